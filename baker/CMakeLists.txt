@@ -1,0 +1,23 @@
+# baker/: the offline bake (volume input, transfer functions, view sets, ray caster, proxy, key
+# views, packing) as a library, plus the thin ibvr-bake CLI.
+file(GLOB IBVR_BAKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+if(NOT IBVR_BAKER_SOURCES)
+  message(STATUS "baker: no sources yet, skipped")
+  return()
+endif()
+add_library(ibvr_baker ${IBVR_BAKER_SOURCES})
+add_library(ibvr::baker ALIAS ibvr_baker)
+target_include_directories(ibvr_baker PUBLIC include PRIVATE src)
+target_link_libraries(ibvr_baker
+  PUBLIC ibvr_formats ibvr_rayslices Threads::Threads
+  PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB CGAL::CGAL zstd::libzstd_shared)
+target_compile_definitions(ibvr_baker PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}"
+  CGAL_DISABLE_GMP=0)
+ibvr_set_warnings(ibvr_baker)
+
+file(GLOB IBVR_BAKE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(ibvr-bake ${IBVR_BAKE_CLI_SOURCES})
+target_link_libraries(ibvr-bake PRIVATE ibvr_baker CLI11::CLI11 nlohmann_json::nlohmann_json glm::glm)
+target_compile_definitions(ibvr-bake PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}")
+ibvr_set_warnings(ibvr-bake)
+install(TARGETS ibvr-bake RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

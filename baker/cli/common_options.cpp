@@ -1,0 +1,122 @@
+// baker/cli/common_options.cpp: shared option parsing and the terminal progress bar.
+#include "common_options.h"
+
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <unistd.h>
+
+namespace ibvr::cli {
+
+void addCameraOptions(CLI::App& app, CameraOptions* o) {
+    app.add_option("--eye", o->eye, "camera position X,Y,Z (world units)");
+    app.add_option("--at", o->at, "look-at point X,Y,Z");
+    app.add_option("--up", o->up, "up vector X,Y,Z");
+    app.add_option("--fov", o->fov, "full vertical field of view in degrees (perspective; default 30)");
+    app.add_option("--ortho", o->ortho, "orthographic: full view height in world units");
+    app.add_option("--size", o->size, "image size WxH in pixels")->capture_default_str();
+    app.add_option("--views", o->views,
+                   "view set: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or a JSON camera file");
+}
+
+formats::Status resolveCameras(const CameraOptions& o, const baker::VolumeInfo& volume,
+                               std::vector<formats::Camera>* out, bool* is_view_set) {
+    using formats::Status;
+    out->clear();
+    uint32_t w = 0, h = 0;
+    if (Status s = baker::parseSize(o.size, &w, &h); !s.ok()) return s;
+    const bool have_camera = !o.eye.empty() || !o.at.empty() || !o.up.empty();
+    if (have_camera && !o.views.empty()) return Status::error("give either --eye/--at/--up or --views, not both");
+    if (!o.views.empty()) {
+        if (o.ortho > 0) return Status::error("--ortho is not supported with --views (view sets are perspective)");
+        baker::ViewSetParams p;
+        p.fov_deg = o.fov > 0 ? o.fov : 30.0;
+        p.width = w;
+        p.height = h;
+        *is_view_set = true;
+        return baker::makeViewSet(o.views, volume, p, out);
+    }
+    if (o.eye.empty() || o.at.empty() || o.up.empty())
+        return Status::error("a camera needs --eye, --at and --up (or give --views SPEC)");
+    formats::Camera c;
+    if (Status s = baker::parseVec3(o.eye, "--eye", c.eye); !s.ok()) return s;
+    if (Status s = baker::parseVec3(o.at, "--at", c.at); !s.ok()) return s;
+    if (Status s = baker::parseVec3(o.up, "--up", c.up); !s.ok()) return s;
+    if (o.ortho > 0 && o.fov > 0) return Status::error("give either --fov or --ortho, not both");
+    if (o.ortho > 0) {
+        c.ortho_height = o.ortho;
+    } else {
+        c.fov_deg = o.fov > 0 ? o.fov : 30.0;
+        if (!(c.fov_deg < 179.0)) return Status::error("--fov: must be in (0, 179) degrees");
+    }
+    c.width = w;
+    c.height = h;
+    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
+    double cx = n[1] * c.up[2] - n[2] * c.up[1], cy = n[2] * c.up[0] - n[0] * c.up[2],
+           cz = n[0] * c.up[1] - n[1] * c.up[0];
+    if (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] == 0) return Status::error("--eye and --at: must differ");
+    if (cx * cx + cy * cy + cz * cz == 0) return Status::error("--up: parallel to the view direction");
+    *is_view_set = false;
+    out->push_back(c);
+    return Status::success();
+}
+
+void addClipOption(CLI::App& app, std::vector<std::string>* clips) {
+    // Repeatable; each occurrence takes exactly one A,B,C,D value (write --clip=-1,0,0,0 when A < 0).
+    app.add_option("--clip", *clips, "clip plane A,B,C,D keeping A*x+B*y+C*z+D >= 0 (repeatable)")
+        ->allow_extra_args(false);
+}
+
+formats::Status parseClips(const std::vector<std::string>& clips, std::vector<std::array<double, 4>>* out) {
+    out->clear();
+    for (const std::string& c : clips) {
+        std::array<double, 4> p{};
+        if (formats::Status s = baker::parsePlane(c, p.data()); !s.ok()) return s;
+        out->push_back(p);
+    }
+    return formats::Status::success();
+}
+
+bool stderrIsTerminal() { return ::isatty(2) == 1; }
+
+double nowSeconds() {
+    using namespace std::chrono;
+    return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+static std::mutex s_progress_mutex;
+
+ProgressBar::ProgressBar(std::string label, uint64_t total)
+    : m_label(std::move(label)), m_total(total ? total : 1), m_start(nowSeconds()), m_tty(stderrIsTerminal()) {}
+
+ProgressBar::~ProgressBar() { finish(); }
+
+void ProgressBar::update(uint64_t done) {
+    if (!m_tty || m_done) return;
+    std::lock_guard<std::mutex> lock(s_progress_mutex);
+    double t = nowSeconds();
+    if (done < m_total && t - m_last_draw < 0.1) return;
+    m_last_draw = t;
+    double f = double(done) / double(m_total);
+    if (f > 1) f = 1;
+    double elapsed = t - m_start;
+    double eta = f > 0 ? elapsed * (1 - f) / f : 0;
+    const int width = 30;
+    int filled = int(f * width);
+    char bar[width + 1];
+    for (int i = 0; i < width; ++i) bar[i] = i < filled ? '#' : '-';
+    bar[width] = 0;
+    std::fprintf(stderr, "\r%-10s [%s] %5.1f%%  %6.1fs elapsed, eta %6.1fs ", m_label.c_str(), bar, f * 100.0,
+                 elapsed, eta);
+    std::fflush(stderr);
+}
+
+void ProgressBar::finish() {
+    if (!m_tty || m_done) return;
+    m_done = true;
+    std::lock_guard<std::mutex> lock(s_progress_mutex);
+    std::fprintf(stderr, "\r\033[K");
+    std::fflush(stderr);
+}
+
+} // namespace ibvr::cli

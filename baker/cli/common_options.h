@@ -1,0 +1,56 @@
+// baker/cli/common_options.h: the option groups several subcommands share (camera or view set,
+// transfer function, clip planes), parsed the same way everywhere per ../shared/CONTRACT.md.
+#pragma once
+
+#include "command.h"
+
+#include <ibvr/baker/transfer_function.h>
+#include <ibvr/baker/views.h>
+#include <ibvr/baker/volume.h>
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace ibvr::cli {
+
+struct CameraOptions {
+    std::string eye, at, up;   // X,Y,Z
+    std::string views;         // SPEC
+    double fov = -1;           // full vertical angle; < 0: default (30)
+    double ortho = 0;          // > 0: orthographic view height
+    std::string size = "256x256";
+};
+
+// Adds --eye --at --up --fov --ortho --size --views. `require` demands a camera or a view set.
+void addCameraOptions(CLI::App& app, CameraOptions* opts);
+// Either one camera (CAMERA) or the view set; error when neither or both are given.
+formats::Status resolveCameras(const CameraOptions& opts, const baker::VolumeInfo& volume,
+                               std::vector<formats::Camera>* out, bool* is_view_set);
+
+void addClipOption(CLI::App& app, std::vector<std::string>* clips);
+formats::Status parseClips(const std::vector<std::string>& clips, std::vector<std::array<double, 4>>* out);
+
+// True when stderr is a terminal (progress bars are drawn only then).
+bool stderrIsTerminal();
+
+// A progress bar with an ETA on stderr when it is a terminal; silent otherwise. Thread-safe.
+class ProgressBar {
+public:
+    ProgressBar(std::string label, uint64_t total);
+    ~ProgressBar();
+    void update(uint64_t done);
+    void finish();
+
+private:
+    std::string m_label;
+    uint64_t m_total;
+    double m_start;
+    double m_last_draw = -1;
+    bool m_tty;
+    bool m_done = false;
+};
+
+double nowSeconds();
+
+} // namespace ibvr::cli

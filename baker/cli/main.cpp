@@ -1,0 +1,58 @@
+// baker/cli/main.cpp: ibvr-bake entry point. Builds the CLI11 app from the registered subcommands
+// (see command.h), runs the chosen one, and turns every failure into one line on stderr + exit 1.
+#include "command.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+
+namespace ibvr::cli {
+
+std::vector<Command>& commandRegistry() {
+    static std::vector<Command> commands;
+    return commands;
+}
+
+int fail(const std::string& message) {
+    std::fprintf(stderr, "ibvr-bake: %s\n", message.c_str());
+    return 1;
+}
+
+} // namespace ibvr::cli
+
+int main(int argc, char** argv) {
+    using namespace ibvr::cli;
+    CLI::App app{"ibvr-bake " IBVR_VERSION_STRING
+                 ": bakes volumes into opacity light field assets (.olf).\n"
+                 "Contract: see README.md (command-line contract). Each subcommand has --help."};
+    app.set_version_flag("--version", std::string("ibvr-bake ") + IBVR_VERSION_STRING);
+    app.require_subcommand(1);
+    auto commands = commandRegistry();
+    std::sort(commands.begin(), commands.end(), [](const Command& a, const Command& b) { return a.order < b.order; });
+    std::function<int()> action;
+    for (const Command& c : commands) {
+        CLI::App* sub = app.add_subcommand(c.name, c.summary);
+        auto run = c.setup(*sub);
+        sub->callback([&action, run] { action = run; });
+    }
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        // One clear line (CLI11's own message) and exit 1, as the contract asks.
+        return fail(e.what());
+    }
+    if (!action) return fail("no subcommand given (see --help)");
+    try {
+        return action();
+    } catch (const std::bad_alloc&) {
+        return fail("out of memory");
+    } catch (const std::exception& e) {
+        return fail(e.what());
+    }
+}

@@ -1,0 +1,132 @@
+// ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw).
+// World placement (../shared/CONTRACT.md): voxel (i,j,k) sits at origin + (i*sx, j*sy, k*sz),
+// node-centred; the box is [origin, origin + (N-1)*spacing]. A file without an origin is placed with
+// its box centred on the world origin. Axis-aligned `space directions` are honoured (a negative
+// direction is folded into the data order so spacing is always positive: the axis is flipped and
+// the origin moved to the other end, so every voxel keeps its world position). A permutation of the
+// axes (axis 0 along world y, say) is folded the same way. Coordinates are taken as written (no
+// RAS/LPS conversion), exactly as teem's gage and the VTK peer script use them.
+//
+// Access goes through the Volume interface so that bricked or memory-mapped storage can stand
+// behind it: consumers read boxes of voxels as float, never a raw pointer to the whole grid.
+//
+// Readers: safe for untrusted input. Every size is checked with overflow-safe arithmetic against
+// VolumeLimits before anything is allocated; gzip/zlib payloads are inflated into a buffer of exactly
+// the expected size, never more. Every failure is a Status whose message reads
+// "<file>: <field>: <problem>".
+//
+// Supported (details in docs in each reader's source file):
+//   NRRD (.nrrd attached, .nhdr detached): types int8..uint32, float, double and every NRRD alias
+//     ("uchar", "unsigned short", "int32_t", ...); encodings raw, gzip and ascii; endian; `spacings`
+//     or axis-aligned `space directions` + `space origin`; `line skip`, `byte skip` (-1 for raw);
+//     `data file` naming one file beside the header (see VolumeLimits::allow_remote_data_files).
+//   MetaImage (.mhd with .raw/.zraw beside it, .mha with LOCAL data): MET_CHAR..MET_DOUBLE,
+//     CompressedData (zlib), ElementSpacing, Offset/Origin/Position, axis-aligned TransformMatrix.
+//   NIfTI-1 (.nii, .nii.gz, .hdr+.img): both byte orders, uint8..uint32/int8/float/double,
+//     pixdim as spacing, scl_slope/scl_inter applied, sform (preferred) or qform if axis-aligned.
+//   Raw (.raw): dims/type from RawHints or from the name NAME_XxYxZ_TYPE.raw.
+//
+// Memory: MemoryVolume stores float, i.e. 4 bytes per voxel whatever the file's type (a 256^3 uint8
+// file takes 64 MiB). Decoding streams through a 1 MiB buffer, so the peak is the float grid plus
+// that buffer. int32/uint32/double values beyond 2^24 lose precision in float.
+#pragma once
+
+#include <ibvr/formats/asset.h>  // Status
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ibvr::baker {
+
+using formats::Status;
+
+enum class ScalarType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
+// NRRD-style canonical names: "int8", "uint8", ..., "float", "double".
+const char* scalarTypeName(ScalarType t);
+size_t scalarTypeSize(ScalarType t);
+// Accepts the canonical names and the NRRD aliases ("uchar", "unsigned short", "int16_t", "float32",
+// "float64", ...), case-insensitively. False for anything else.
+bool parseScalarTypeName(const std::string& name, ScalarType* out);
+
+struct VolumeInfo {
+    std::array<int64_t, 3> dims{0, 0, 0};
+    std::array<double, 3> spacing{1, 1, 1};
+    std::array<double, 3> origin{0, 0, 0};
+    ScalarType source_type = ScalarType::UInt8;
+    double value_min = 0, value_max = 0;  // over all voxels
+    std::string source;                   // file path or generator name
+
+    std::array<double, 3> boxMin() const { return origin; }
+    std::array<double, 3> boxMax() const {
+        return {origin[0] + double(dims[0] - 1) * spacing[0], origin[1] + double(dims[1] - 1) * spacing[1],
+                origin[2] + double(dims[2] - 1) * spacing[2]};
+    }
+    uint64_t voxelCount() const { return uint64_t(dims[0]) * uint64_t(dims[1]) * uint64_t(dims[2]); }
+};
+
+// Read-only voxel access. Implementations must be safe to call from several threads at once.
+class Volume {
+public:
+    virtual ~Volume() = default;
+    virtual const VolumeInfo& info() const = 0;
+    // Copies voxels [x0, x0+nx) x [y0, y0+ny) x [z0, z0+nz) as float (x fastest) into dst.
+    // The box must lie inside the grid.
+    virtual void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz,
+                         float* dst) const = 0;
+};
+
+// A volume held in memory as float.
+class MemoryVolume final : public Volume {
+public:
+    MemoryVolume(VolumeInfo info, std::vector<float> voxels);
+    const VolumeInfo& info() const override { return m_info; }
+    void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz,
+                 float* dst) const override;
+    const std::vector<float>& voxels() const { return m_voxels; }
+
+private:
+    VolumeInfo m_info;
+    std::vector<float> m_voxels;
+};
+
+struct VolumeLimits {
+    int64_t max_dim = 1 << 15;               // per axis
+    uint64_t max_voxels = 1ull << 31;        // 2 Gi voxels (8 GiB as float)
+    uint64_t max_header_bytes = 1 << 20;     // NRRD/MetaImage header text; NIfTI vox_offset
+    // Detached headers (NRRD `data file`, MetaImage ElementDataFile) may only name a file in the
+    // header's own directory (a plain name or "./name"); with this set, any relative or absolute
+    // path is followed.
+    bool allow_remote_data_files = false;
+};
+
+// Raw-file hints (flags or NAME_XxYxZ_TYPE.raw naming).
+struct RawHints {
+    std::array<int64_t, 3> dims{0, 0, 0};
+    std::array<double, 3> spacing{1, 1, 1};
+    ScalarType type = ScalarType::UInt8;
+    bool big_endian = false;
+    bool have_dims = false, have_type = false;
+};
+
+enum class VolumeFormat { Auto, Nrrd, MetaImage, Nifti, Raw };
+
+// Loads any supported volume by extension/magic: .nrrd/.nhdr, .mhd/.mha, .nii/.nii.gz, .hdr, .raw.
+// With `raw` given (dims and type set), the file is read as raw voxels whatever its name.
+Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits = {},
+                  const RawHints* raw = nullptr);
+
+// Parses a volume held entirely in memory: an attached-header NRRD, a MetaImage with
+// ElementDataFile = LOCAL, or a single-file NIfTI-1 (optionally gzip-compressed). Headers that name
+// a separate data file are refused (no file system access). `name` appears in messages. With
+// VolumeFormat::Auto the format is chosen by magic bytes. This is the fuzzing entry point.
+Status parseVolumeFromMemory(const void* data, size_t size, const std::string& name, VolumeFormat format,
+                             std::unique_ptr<Volume>* out, const VolumeLimits& limits = {});
+
+// Fills dims and type from a name like "foo_256x256x128_uint8.raw" (the open-scivis convention;
+// the type token accepts the scalar type names above). Error when the name does not follow it.
+Status rawHintsFromFileName(const std::string& path, RawHints* out);
+
+} // namespace ibvr::baker

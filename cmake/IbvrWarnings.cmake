@@ -1,0 +1,10 @@
+# ibvr_set_warnings(target): the project's warning flags, identical for g++ 12 and clang 14.
+function(ibvr_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow=local -Wno-missing-field-initializers)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    target_compile_options(${target} PRIVATE -Wno-shadow-field-in-constructor)
+  endif()
+  if(IBVR_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()

@@ -1,0 +1,35 @@
+# formats/: the one place that knows the bytes of the .olf asset and of the ray-slice set.
+# ibvr::formats   asset reader + writer (zstd only; the runtime links it)
+# ibvr::rayslices ray-slice set directory, PNG and camera JSON (libpng, nlohmann_json; baker side)
+add_library(ibvr_formats src/asset_reader.cpp src/asset_writer.cpp src/asset_layout.cpp src/bytes.cpp)
+add_library(ibvr::formats ALIAS ibvr_formats)
+target_include_directories(ibvr_formats PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE src)
+target_link_libraries(ibvr_formats PRIVATE zstd::libzstd_shared)
+set_target_properties(ibvr_formats PROPERTIES EXPORT_NAME formats)
+ibvr_set_warnings(ibvr_formats)
+
+if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES OR IBVR_BUILD_TESTS OR IBVR_BUILD_FUZZERS)
+  # A fuzz-only build (baker, samples and tests off) has not looked for these yet; GLOBAL so the
+  # fuzz targets in fuzz/ can link what ibvr_rayslices links.
+  if(NOT TARGET PNG::PNG)
+    find_package(PNG REQUIRED GLOBAL)
+  endif()
+  if(NOT TARGET nlohmann_json::nlohmann_json)
+    find_package(nlohmann_json 3.10 CONFIG REQUIRED GLOBAL)
+  endif()
+  add_library(ibvr_rayslices src/rayslices.cpp src/png_io.cpp src/camera_json.cpp)
+  add_library(ibvr::rayslices ALIAS ibvr_rayslices)
+  target_include_directories(ibvr_rayslices PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> PRIVATE src)
+  target_link_libraries(ibvr_rayslices PUBLIC ibvr_formats PRIVATE PNG::PNG nlohmann_json::nlohmann_json)
+  ibvr_set_warnings(ibvr_rayslices)
+endif()
+
+# The golden asset's generator (formats/golden/regenerate.sh runs it).
+if(IBVR_BUILD_TESTS)
+  add_executable(ibvr_make_golden golden/make_golden.cpp)
+  target_link_libraries(ibvr_make_golden PRIVATE ibvr_formats zstd::libzstd_shared)
+  ibvr_set_warnings(ibvr_make_golden)
+endif()

@@ -1,0 +1,89 @@
+// formats/golden/golden_asset.h: the content of the golden asset formats/golden/tiny.olf, built
+// deterministically from integers so the generator (make_golden.cpp) and the tests
+// (tests/formats/) agree on every value without reading any file. Changing anything here changes
+// the golden bytes: rerun formats/golden/regenerate.sh and say why in the commit.
+#pragma once
+
+#include <ibvr/formats/asset.h>
+
+#include <cstdint>
+
+namespace ibvr::formats::golden {
+
+// Two key views (one perspective, one orthographic) of a tetrahedron, 8x6 pixels, cropped key
+// views, a two-node BSP tree, and two ray slices per view. Covers every section type of 1.0.
+inline AssetData tinyAsset() {
+    AssetData a;
+    a.metadata_json =
+        "{\"generator\":\"ibvr golden\",\"volume\":{\"file\":\"none\",\"dims\":[4,4,4],\"spacing\":[1,1,1]},"
+        "\"transfer_function\":\"golden\",\"bake\":{\"views\":\"golden:2\",\"slices\":2},\"tool_version\":\"1.0\"}";
+    Camera persp;
+    persp.eye[0] = 0; persp.eye[1] = -5; persp.eye[2] = 2;
+    persp.at[0] = 0; persp.at[1] = 0; persp.at[2] = 0;
+    persp.up[0] = 0; persp.up[1] = 0; persp.up[2] = 1;
+    persp.fov_deg = 30;
+    persp.width = 8;
+    persp.height = 6;
+    Camera ortho = persp;
+    ortho.eye[0] = 5; ortho.eye[1] = 0; ortho.eye[2] = 0;
+    ortho.ortho_height = 2.5;
+    a.cameras = {persp, ortho};
+
+    a.proxy.positions = {1, 1, 1, -1, -1, 1, -1, 1, -1, 1, -1, -1};
+    a.proxy.indices = {0, 1, 2, 0, 3, 1, 0, 2, 3, 1, 3, 2};
+
+    a.visibility.view_count = 2;
+    a.visibility.words_per_vertex = 1;
+    a.visibility.bits = {0x3, 0x1, 0x2, 0x3};
+
+    BspNode root;
+    root.plane[0] = 0; root.plane[1] = 0; root.plane[2] = 1; root.plane[3] = -0.25f;
+    root.front = -1;
+    root.back = 1;
+    root.first_triangle = 0;
+    root.triangle_count = 1;
+    BspNode child;
+    child.plane[0] = 1; child.plane[1] = 0; child.plane[2] = 0; child.plane[3] = 0;
+    child.first_triangle = 1;
+    child.triangle_count = 3;
+    a.bsp = {root, child};
+
+    for (uint32_t v = 0; v < 2; ++v) {
+        KeyViewImage k;
+        k.width = 8;
+        k.height = 6;
+        k.crop_x = 1 + v;
+        k.crop_y = 1;
+        k.crop_w = 5;
+        k.crop_h = 4;
+        k.rgba.resize(size_t(k.crop_w) * k.crop_h * 4);
+        for (uint32_t y = 0; y < k.crop_h; ++y)
+            for (uint32_t x = 0; x < k.crop_w; ++x) {
+                uint8_t* p = &k.rgba[(size_t(y) * k.crop_w + x) * 4];
+                uint8_t alpha = uint8_t(40 * x + 30 * y + 17 * v);
+                p[0] = uint8_t(alpha * (x + 1) / 6);  // premultiplied: colour <= alpha
+                p[1] = uint8_t(alpha * (y + 1) / 5);
+                p[2] = uint8_t(alpha / (v + 2));
+                p[3] = alpha;
+            }
+        a.key_views.push_back(std::move(k));
+
+        RaySliceView r;
+        r.depths = {4.0f + float(v), 5.5f + float(v)};
+        for (uint32_t s = 0; s < 2; ++s) {
+            std::vector<uint8_t> img(8 * 6 * 4);
+            for (size_t i = 0; i < 8 * 6; ++i) {
+                uint8_t alpha = uint8_t((i * 5 + s * 60 + v * 3) % 256);
+                img[i * 4 + 0] = uint8_t(alpha / 2);
+                img[i * 4 + 1] = uint8_t(alpha / 3);
+                img[i * 4 + 2] = uint8_t(alpha / 4);
+                img[i * 4 + 3] = alpha;
+            }
+            r.rgba.push_back(std::move(img));
+        }
+        a.ray_slices.push_back(std::move(r));
+    }
+    return a;
+}
+
+} // namespace ibvr::formats::golden

@@ -1,0 +1,161 @@
+// ibvr/formats/asset.h: the .olf opacity light field asset, in memory, and its reader and writer.
+// formats/SPEC.md is the normative byte layout; this header is the C++ face of it.
+//
+// Reader: safe for untrusted input. It never crashes, hangs, reads out of bounds or allocates more
+// than the caps in AssetLimits allow; every failure is a Status whose message names the file (as
+// given by the caller), the section and the field. Key views are decoded lazily, one zstd frame each,
+// so a caller can decode one view without touching the others. No global state; a reader may be
+// used from one thread at a time, distinct readers from distinct threads.
+//
+// Writer: deterministic bytes for the same AssetData; writes atomically (temporary file beside the
+// target, fsync, rename), so a failed or interrupted write leaves the previous file or none.
+#pragma once
+
+#include <ibvr/formats/camera.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ibvr::formats {
+
+// Result of any formats operation. ok() or a message naming file, section, field and problem.
+struct Status {
+    bool ok_ = true;
+    std::string message;
+    bool ok() const { return ok_; }
+    static Status success() { return {}; }
+    static Status error(std::string msg) { return {false, std::move(msg)}; }
+};
+
+// Caps checked before any allocation (the reader refuses assets that exceed them).
+struct AssetLimits {
+    uint64_t max_file_bytes = 1ull << 34;          // 16 GiB
+    uint32_t max_views = 1u << 16;
+    uint32_t max_view_pixels = 8192u * 8192u;
+    uint32_t max_vertices = 1u << 26;
+    uint32_t max_triangles = 1u << 26;
+    uint32_t max_bsp_nodes = 1u << 27;
+    uint64_t max_section_bytes = 1ull << 33;       // decoded size of one section
+    uint32_t max_sections = 2u * (1u << 16) + 64;  // a key view and a ray-slice section per view
+    uint32_t max_slices_per_view = 1024;           // ray slices stored per key view
+};
+
+// Proxy mesh: float32 xyz positions (world space), uint32 triangle indices (counter-clockwise seen
+// from outside, outward normals).
+struct ProxyMesh {
+    std::vector<float> positions;   // 3 * vertex_count
+    std::vector<uint32_t> indices;  // 3 * triangle_count
+    uint32_t vertexCount() const { return uint32_t(positions.size() / 3); }
+    uint32_t triangleCount() const { return uint32_t(indices.size() / 3); }
+};
+
+// One BSP node over the proxy's triangles. The triangles of a node are those lying in its plane:
+// indices[3*first_triangle .. 3*(first_triangle+triangle_count)). The plane is a*x+b*y+c*z+d = 0
+// with the "front" half-space where the expression is > 0. Children are node indices or -1.
+// Back-to-front for an eye E: if plane(E) > 0 draw back, node, front; else front, node, back.
+struct BspNode {
+    float plane[4] = {0, 0, 0, 0};
+    int32_t front = -1;
+    int32_t back = -1;
+    uint32_t first_triangle = 0;
+    uint32_t triangle_count = 0;
+};
+
+// Per-vertex key-view visibility: bit v of vertex i is set when key view v sees vertex i.
+// Stored as words_per_vertex = ceil(view_count / 64) little-endian uint64 per vertex.
+struct Visibility {
+    uint32_t view_count = 0;
+    uint32_t words_per_vertex = 0;
+    std::vector<uint64_t> bits;  // vertex_count * words_per_vertex
+    bool visible(uint32_t vertex, uint32_t view) const {
+        return (bits[size_t(vertex) * words_per_vertex + view / 64] >> (view % 64)) & 1u;
+    }
+};
+
+// A key view: RGBA8, PREMULTIPLIED alpha, linear values, row 0 = top, width x height of its
+// camera. Only the crop rectangle [x0, x0+crop_w) x [y0, y0+crop_h) is stored; outside it the view
+// is transparent (0,0,0,0).
+struct KeyViewImage {
+    uint32_t width = 0, height = 0;
+    uint32_t crop_x = 0, crop_y = 0, crop_w = 0, crop_h = 0;
+    std::vector<uint8_t> rgba;  // crop_w * crop_h * 4
+};
+
+// Optional ray slices (for re-clipping without the volume): per view, slice depths and images
+// (RGBA8 premultiplied, full view size).
+struct RaySliceView {
+    std::vector<float> depths;
+    std::vector<std::vector<uint8_t>> rgba;  // one full-size image per depth
+};
+
+// Everything an asset holds, decoded.
+struct AssetData {
+    std::string metadata_json;            // source volume, dims, spacing, TF, bake params, tool version
+    std::vector<Camera> cameras;          // one per key view
+    ProxyMesh proxy;
+    Visibility visibility;
+    std::vector<BspNode> bsp;             // node 0 is the root (empty when no triangles)
+    std::vector<KeyViewImage> key_views;  // one per camera
+    std::vector<RaySliceView> ray_slices; // empty, or one per camera
+};
+
+// Writes `asset` to `path` atomically. zstd level `level` (deterministic for a given level).
+Status writeAsset(const std::string& path, const AssetData& asset, int level = 19);
+// Serialises to bytes (same bytes writeAsset writes).
+Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level = 19);
+
+// Section summary for inspect.
+struct SectionInfo {
+    uint32_t type = 0;
+    std::string name;
+    bool critical = false;
+    uint64_t offset = 0, stored_size = 0, decoded_size = 0;
+};
+
+class AssetReader {
+public:
+    AssetReader();
+    ~AssetReader();
+    AssetReader(AssetReader&&) noexcept;
+    AssetReader& operator=(AssetReader&&) noexcept;
+    AssetReader(const AssetReader&) = delete;
+    AssetReader& operator=(const AssetReader&) = delete;
+
+    // Parses and validates header, section table and the small sections (metadata, cameras, proxy,
+    // visibility, BSP); key views and ray slices are validated for bounds but decoded on demand.
+    // `name` is used in messages only. The reader copies `data`.
+    Status openMemory(const uint8_t* data, size_t size, const std::string& name,
+                      const AssetLimits& limits = {});
+    Status openFile(const std::string& path, const AssetLimits& limits = {});
+
+    // Checks every checksum (header, table, every frame), the padding and the recorded file size.
+    Status verify() const;
+
+    uint32_t majorVersion() const;
+    uint32_t minorVersion() const;
+    uint64_t fileSize() const;
+    const std::string& metadataJson() const;
+    const std::vector<Camera>& cameras() const;
+    const ProxyMesh& proxy() const;
+    const Visibility& visibility() const;
+    const std::vector<BspNode>& bsp() const;
+    std::vector<SectionInfo> sections() const;
+    uint32_t keyViewCount() const;
+    bool hasRaySlices() const;
+
+    // Decodes key view `index` (its own zstd frame, checksum verified).
+    Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
+    Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
+    // Decodes everything into an AssetData (for tools and round-trip tests).
+    Status decodeAll(AssetData* out) const;
+
+private:
+    struct Impl;
+    const Impl& impl() const;  // a moved-from reader behaves as one that opened nothing
+    std::unique_ptr<Impl> m_impl;
+};
+
+} // namespace ibvr::formats

@@ -1,0 +1,89 @@
+// ibvr/formats/rayslices.h: the ray-slice set directory (formats/RAYSLICES.md is normative).
+// A directory with views.json and PNG images (RGBA, 8 or 16 bit, straight alpha, linear values).
+// Slice k of a view is the emission-absorption integral from the image-aligned plane at depth
+// d_k (along N from the eye) to the back of the volume.
+//
+// The reader is safe for untrusted input: views.json and every PNG are size-capped before
+// allocation, file names may not leave the directory, and every error names file, field, problem.
+// The writer writes each file atomically (temporary + rename) and views.json last.
+#pragma once
+
+#include <ibvr/formats/asset.h>
+#include <ibvr/formats/camera.h>
+
+#include <string>
+#include <vector>
+
+namespace ibvr::formats {
+
+// Linear RGBA image in float, PREMULTIPLIED, row 0 = top. Used in memory by the baker.
+struct ImageRGBA {
+    uint32_t width = 0, height = 0;
+    std::vector<float> rgba;  // width * height * 4
+};
+
+struct SliceRecord {
+    double depth = 0.0;     // along N from the eye
+    std::string file;       // relative to the set's directory
+};
+
+struct RaySliceSetView {
+    Camera camera;
+    std::vector<SliceRecord> slices;  // depth strictly increasing
+};
+
+struct RaySliceSet {
+    std::string metadata_json = "{}";  // free-form: generator, volume, tf, step
+    std::vector<RaySliceSetView> views;
+};
+
+struct RaySliceLimits {
+    uint64_t max_json_bytes = 64ull << 20;
+    uint32_t max_views = 1u << 16;
+    uint32_t max_slices_per_view = 1024;
+    uint32_t max_image_pixels = 8192u * 8192u;
+};
+
+// Reads and validates dir/views.json (not the images).
+Status readRaySliceSet(const std::string& dir, RaySliceSet* out, const RaySliceLimits& limits = {});
+// Writes dir/views.json atomically. Validates the set first (same rules as the reader).
+Status writeRaySliceSetJson(const std::string& dir, const RaySliceSet& set);
+
+// Parses views.json text (what readRaySliceSet does after reading the file); `name` is used in
+// messages only. Safe for untrusted input.
+Status parseRaySliceSetJson(const std::string& text, const std::string& name, RaySliceSet* out,
+                            const RaySliceLimits& limits = {});
+// The views.json text for `set` (deterministic; what writeRaySliceSetJson writes).
+Status rayslicesToJson(const RaySliceSet& set, std::string* out);
+// Reads slice `slice` of view `view` of a set read from `dir`: the PNG, checked to have the size of
+// the view's camera. Returns premultiplied float RGBA.
+Status readSliceImage(const std::string& dir, const RaySliceSet& set, size_t view, size_t slice, ImageRGBA* out,
+                      const RaySliceLimits& limits = {});
+// True when `file` is a name views.json may use: relative, components of [A-Za-z0-9._-] that are
+// not "." or "..", ending in ".png" (RAYSLICES.md §4). Such a name cannot leave the directory.
+bool isSafeRelativePngName(const std::string& file);
+
+// A view set's views.json (the contract's `-o DIR` with a view set, and keyviews' output):
+// each view's camera, plus its image file when `files` is not empty (one per camera).
+std::string viewSetToJson(const std::vector<Camera>& cameras, const std::vector<std::string>& files = {});
+Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& cameras,
+                        const std::vector<std::string>& files = {});
+
+// PNG I/O. Writing converts premultiplied float to straight alpha, rounds (never truncates) to
+// `bits` (8 or 16). Reading returns premultiplied float; 8/16-bit RGBA, RGB, gray, gray+alpha.
+Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits = 8);
+Status readPngRGBA(const std::string& path, ImageRGBA* out, const RaySliceLimits& limits = {});
+// The same from bytes in memory (`name` for messages). Safe for untrusted input: dimensions are
+// capped by limits.max_image_pixels before any allocation, libpng errors become a Status.
+Status readPngRGBAMemory(const uint8_t* data, size_t size, const std::string& name, ImageRGBA* out,
+                         const RaySliceLimits& limits = {});
+// The PNG bytes writePngRGBA writes (straight alpha, rounded to `bits`), without touching a file.
+Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out);
+// Writes straight RGB composited over an opaque background (the contract's --over).
+Status writePngOver(const std::string& path, const ImageRGBA& image, const float background[3]);
+
+// Serialises cameras (the contract's views.json "cameras" list and `--views FILE.json` input).
+std::string camerasToJson(const std::vector<Camera>& cameras);
+Status camerasFromJson(const std::string& text, const std::string& name, std::vector<Camera>* out);
+
+} // namespace ibvr::formats

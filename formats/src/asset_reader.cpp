@@ -1,0 +1,614 @@
+// formats/src/asset_reader.cpp: the .olf reader (formats/SPEC.md), safe for untrusted input.
+// Every size is checked against the bytes actually present (as subtractions, which cannot wrap) and
+// against AssetLimits before anything is allocated; every decoded length must equal the recorded
+// one; every error names the file, the section and the field.
+#include "asset_layout.h"
+#include "bytes.h"
+
+#include <zstd.h>
+
+#include <cstring>
+#include <limits>
+#include <new>
+
+namespace ibvr::formats {
+
+using namespace detail;
+
+namespace {
+
+struct Entry {
+    uint32_t type = 0, flags = 0, index = 0;
+    uint64_t offset = 0, stored_size = 0, decoded_size = 0, checksum = 0;
+};
+
+constexpr uint32_t kZstdMagic = 0xFD2FB528u;
+constexpr int64_t kNone = -1;
+
+std::string hex64(uint64_t v) {
+    char buf[24];
+    std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(v));
+    return buf;
+}
+
+} // namespace
+
+struct AssetReader::Impl {
+    std::string name;
+    AssetLimits limits;
+    std::vector<uint8_t> bytes;
+    bool open = false;
+    uint16_t major = 0, minor = 0;
+    std::vector<Entry> entries;
+    std::string metadata;
+    std::vector<Camera> cameras;
+    ProxyMesh proxy;
+    Visibility visibility;
+    std::vector<BspNode> bsp;
+    std::vector<int64_t> key_view_entry;   // entry index per view
+    std::vector<int64_t> ray_slice_entry;  // entry index per view, kNone when absent
+
+    Status err(const std::string& where, const std::string& what) const {
+        return Status::error(name + ": " + where + ": " + what);
+    }
+    Status sectionErr(const Entry& e, const std::string& what) const {
+        return err("section '" + sectionLabel(e.type, e.index) + "'", what);
+    }
+
+    Status parseHeaderAndTable();
+    Status decodeFrame(const Entry& e, std::vector<uint8_t>* out) const;
+    Status parseCameras(const std::vector<uint8_t>& p);
+    Status parseProxy(const std::vector<uint8_t>& p);
+    Status parseVisibility(const std::vector<uint8_t>& p);
+    Status parseBsp(const std::vector<uint8_t>& p);
+    Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
+    Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
+};
+
+Status AssetReader::Impl::parseHeaderAndTable() {
+    const uint64_t size = bytes.size();
+    const uint8_t* b = bytes.data();
+    if (size < kHeaderSize)
+        return err("header", "file has " + std::to_string(size) + " bytes, less than the 64-byte header (truncated)");
+    for (size_t i = 0; i < sizeof(kIdentifier); ++i) {
+        if (b[i] != kIdentifier[i]) {
+            // Bytes 7..11 are the ones that text-mode and 7-bit transfers damage.
+            const char* why = i == 0 || i == 7 ? " (high bit stripped by a 7-bit transfer?)"
+                              : i >= 8         ? " (line endings converted by a text-mode transfer?)"
+                                               : "";
+            return err("header", "field 'identifier': byte " + std::to_string(i) +
+                                     " differs; not an .olf asset or damaged in transfer" + why);
+        }
+    }
+    major = loadU16(b + kHdrMajor);
+    minor = loadU16(b + kHdrMinor);
+    if (major != kMajorVersion)
+        return err("header", "field 'major_version': " + std::to_string(major) + " is not supported (this reader reads " +
+                                 std::to_string(kMajorVersion) + ".x" +
+                                 (major > kMajorVersion ? "; the asset needs a newer reader)" : ")"));
+    const uint64_t header_checksum = loadU64(b + kHdrChecksum);
+    if (xxh64(b, kHdrChecksum) != header_checksum)
+        return err("header", "field 'header_checksum': " + hex64(header_checksum) + " does not match the header bytes");
+    const uint64_t file_size = loadU64(b + kHdrFileSize);
+    if (file_size > limits.max_file_bytes)
+        return err("header", "field 'file_size': " + std::to_string(file_size) + " exceeds limit " +
+                                 std::to_string(limits.max_file_bytes));
+    if (file_size != size)
+        return err("header", "field 'file_size': records " + std::to_string(file_size) + " bytes but the file has " +
+                                 std::to_string(size) + (size < file_size ? " (truncated)" : " (trailing bytes)"));
+    const uint32_t count = loadU32(b + kHdrSectionCount);
+    if (count > limits.max_sections)
+        return err("header", "field 'section_count': " + std::to_string(count) + " exceeds limit " +
+                                 std::to_string(limits.max_sections));
+    const uint32_t entry_size = loadU32(b + kHdrEntrySize);
+    if (entry_size != kEntrySize)
+        return err("header", "field 'table_entry_size': " + std::to_string(entry_size) + " is not " +
+                                 std::to_string(kEntrySize));
+    const uint64_t table_size = uint64_t(count) * kEntrySize;
+    if (table_size > size - kHeaderSize)
+        return err("section table", "field 'section_count': " + std::to_string(count) +
+                                        " entries do not fit in the file");
+    const uint64_t table_checksum = loadU64(b + kHdrTableChecksum);
+    if (xxh64(b + kHeaderSize, size_t(table_size)) != table_checksum)
+        return err("section table", "field 'table_checksum': " + hex64(table_checksum) +
+                                        " does not match the table bytes");
+
+    entries.resize(count);
+    uint64_t prev_end = kHeaderSize + table_size;
+    std::string prev_label = "section table";
+    for (uint32_t i = 0; i < count; ++i) {
+        const uint8_t* p = b + kHeaderSize + uint64_t(i) * kEntrySize;
+        Entry& e = entries[i];
+        e.type = loadU32(p + kEntType);
+        e.flags = loadU32(p + kEntFlags);
+        e.offset = loadU64(p + kEntOffset);
+        e.stored_size = loadU64(p + kEntStoredSize);
+        e.decoded_size = loadU64(p + kEntDecodedSize);
+        e.checksum = loadU64(p + kEntChecksum);
+        e.index = loadU32(p + kEntIndex);
+        const std::string where = "section table entry " + std::to_string(i) + " ('" + sectionLabel(e.type, e.index) + "')";
+        if (e.offset < prev_end)
+            return err(where, "field 'offset': " + std::to_string(e.offset) + " overlaps " + prev_label +
+                                  " (which ends at " + std::to_string(prev_end) + ")");
+        if (e.offset % kAlignment != 0)
+            return err(where, "field 'offset': " + std::to_string(e.offset) + " is not a multiple of 64");
+        if (e.offset != alignUp(prev_end))
+            return err(where, "field 'offset': " + std::to_string(e.offset) + " leaves a gap after " + prev_label +
+                                  " (expected " + std::to_string(alignUp(prev_end)) + ")");
+        if (e.offset > size)
+            return err(where, "field 'offset': " + std::to_string(e.offset) + " is past the end of the file (" +
+                                  std::to_string(size) + " bytes)");
+        if (e.stored_size > size - e.offset)
+            return err(where, "field 'stored_size': " + std::to_string(e.stored_size) + " at offset " +
+                                  std::to_string(e.offset) + " runs past the end of the file (" + std::to_string(size) +
+                                  " bytes)");
+        if (e.decoded_size > limits.max_section_bytes)
+            return err(where, "field 'decoded_size': " + std::to_string(e.decoded_size) + " exceeds limit " +
+                                  std::to_string(limits.max_section_bytes));
+        for (uint64_t k = prev_end; k < e.offset; ++k)
+            if (b[k] != 0) return err("padding after " + prev_label, "byte " + std::to_string(k) + " is not zero");
+        prev_end = e.offset + e.stored_size;
+        prev_label = "section '" + sectionLabel(e.type, e.index) + "'";
+    }
+    for (uint64_t k = prev_end; k < size && k < alignUp(prev_end); ++k)
+        if (b[k] != 0) return err("padding after " + prev_label, "byte " + std::to_string(k) + " is not zero");
+    if (alignUp(prev_end) != size)
+        return err("header", "field 'file_size': " + std::to_string(size) + " is not the end of the last section (" +
+                                 std::to_string(prev_end) + ") rounded up to 64 (trailing bytes)");
+    return Status::success();
+}
+
+Status AssetReader::Impl::decodeFrame(const Entry& e, std::vector<uint8_t>* out) const {
+    const uint8_t* p = bytes.data() + e.offset;
+    const size_t n = size_t(e.stored_size);
+    if (xxh64(p, n) != e.checksum)
+        return sectionErr(e, "field 'checksum': " + hex64(e.checksum) + " does not match the stored bytes");
+    if (n < 6 || loadU32(p) != kZstdMagic)
+        return sectionErr(e, "payload: not a zstd frame (bad magic number)");
+    const uint8_t descriptor = p[4];
+    if (!(descriptor & 0x04)) return sectionErr(e, "payload: zstd frame has no content checksum");
+    if (descriptor & 0x03) return sectionErr(e, "payload: zstd frame needs a dictionary");
+    const unsigned long long content = ZSTD_getFrameContentSize(p, n);
+    if (content == ZSTD_CONTENTSIZE_ERROR) return sectionErr(e, "payload: zstd frame header is invalid");
+    if (content == ZSTD_CONTENTSIZE_UNKNOWN) return sectionErr(e, "payload: zstd frame does not record its content size");
+    if (content != e.decoded_size)
+        return sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) +
+                                 " differs from the zstd frame's content size " + std::to_string(content));
+    const size_t frame_size = ZSTD_findFrameCompressedSize(p, n);
+    if (ZSTD_isError(frame_size)) return sectionErr(e, std::string("payload: ") + ZSTD_getErrorName(frame_size));
+    if (frame_size != n)
+        return sectionErr(e, "field 'stored_size': " + std::to_string(n) + " but the zstd frame is " +
+                                 std::to_string(frame_size) + " bytes");
+    out->resize(size_t(e.decoded_size));
+    ZSTD_DCtx* dctx = ZSTD_createDCtx();
+    if (!dctx) return sectionErr(e, "payload: cannot create a zstd context");
+    const size_t r = ZSTD_decompressDCtx(dctx, out->data(), out->size(), p, n);
+    ZSTD_freeDCtx(dctx);
+    if (ZSTD_isError(r)) {
+        out->clear();
+        return sectionErr(e, std::string("payload: zstd: ") + ZSTD_getErrorName(r));
+    }
+    if (r != e.decoded_size) {
+        out->clear();
+        return sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) + " but " + std::to_string(r) +
+                                 " bytes decoded");
+    }
+    return Status::success();
+}
+
+Status AssetReader::Impl::parseCameras(const std::vector<uint8_t>& p) {
+    const Entry e{kTypeCameras};
+    ByteReader r(p.data(), p.size());
+    const uint32_t count = r.u32();
+    const uint32_t record = r.u32();
+    if (!r.ok()) return sectionErr(e, "field 'count': payload shorter than its 8-byte header");
+    if (count > limits.max_views)
+        return sectionErr(e, "field 'count': " + std::to_string(count) + " exceeds limit " + std::to_string(limits.max_views));
+    if (record != kCameraRecordSize)
+        return sectionErr(e, "field 'record_size': " + std::to_string(record) + " is not " + std::to_string(kCameraRecordSize));
+    if (r.remaining() != uint64_t(count) * kCameraRecordSize)
+        return sectionErr(e, "field 'count': " + std::to_string(count) + " records need " +
+                                 std::to_string(uint64_t(count) * kCameraRecordSize) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    cameras.resize(count);
+    for (uint32_t i = 0; i < count; ++i) {
+        Camera& c = cameras[i];
+        for (double& v : c.eye) v = r.f64();
+        for (double& v : c.at) v = r.f64();
+        for (double& v : c.up) v = r.f64();
+        c.fov_deg = r.f64();
+        c.ortho_height = r.f64();
+        c.width = r.u32();
+        c.height = r.u32();
+        if (std::string m = validateCamera(c, limits, "cameras[" + std::to_string(i) + "]"); !m.empty())
+            return sectionErr(e, m);
+    }
+    return Status::success();
+}
+
+Status AssetReader::Impl::parseProxy(const std::vector<uint8_t>& p) {
+    const Entry e{kTypeProxy};
+    ByteReader r(p.data(), p.size());
+    const uint32_t vc = r.u32();
+    const uint32_t tc = r.u32();
+    if (!r.ok()) return sectionErr(e, "field 'vertex_count': payload shorter than its 8-byte header");
+    if (vc > limits.max_vertices)
+        return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " exceeds limit " +
+                                 std::to_string(limits.max_vertices));
+    if (tc > limits.max_triangles)
+        return sectionErr(e, "field 'triangle_count': " + std::to_string(tc) + " exceeds limit " +
+                                 std::to_string(limits.max_triangles));
+    const uint64_t need = uint64_t(vc) * 12 + uint64_t(tc) * 12;
+    if (r.remaining() != need)
+        return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " vertices and " + std::to_string(tc) +
+                                 " triangles need " + std::to_string(need) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    proxy.positions.resize(size_t(vc) * 3);
+    proxy.indices.resize(size_t(tc) * 3);
+    for (float& v : proxy.positions) v = r.f32();
+    for (uint32_t& i : proxy.indices) i = r.u32();
+    if (std::string m = validateProxy(proxy, limits); !m.empty()) return sectionErr(e, m);
+    return Status::success();
+}
+
+Status AssetReader::Impl::parseVisibility(const std::vector<uint8_t>& p) {
+    const Entry e{kTypeVisibility};
+    ByteReader r(p.data(), p.size());
+    const uint32_t vc = r.u32();
+    visibility.view_count = r.u32();
+    visibility.words_per_vertex = r.u32();
+    (void)r.u32();  // reserved
+    if (!r.ok()) return sectionErr(e, "field 'vertex_count': payload shorter than its 16-byte header");
+    if (vc != proxy.vertexCount())
+        return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " differs from the proxy's " +
+                                 std::to_string(proxy.vertexCount()));
+    if (visibility.view_count != cameras.size())
+        return sectionErr(e, "field 'view_count': " + std::to_string(visibility.view_count) +
+                                 " differs from the camera count " + std::to_string(cameras.size()));
+    const uint32_t wpv = uint32_t((uint64_t(cameras.size()) + 63) / 64);
+    if (visibility.words_per_vertex != wpv)
+        return sectionErr(e, "field 'words_per_vertex': " + std::to_string(visibility.words_per_vertex) +
+                                 " is not ceil(view_count/64) = " + std::to_string(wpv));
+    const uint64_t need = uint64_t(vc) * wpv * 8;
+    if (r.remaining() != need)
+        return sectionErr(e, "field 'bits': need " + std::to_string(need) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    visibility.bits.resize(size_t(vc) * wpv);
+    for (uint64_t& w : visibility.bits) w = r.u64();
+    if (std::string m = validateVisibility(visibility, vc, uint32_t(cameras.size())); !m.empty())
+        return sectionErr(e, m);
+    return Status::success();
+}
+
+Status AssetReader::Impl::parseBsp(const std::vector<uint8_t>& p) {
+    const Entry e{kTypeBsp};
+    ByteReader r(p.data(), p.size());
+    const uint32_t count = r.u32();
+    (void)r.u32();  // reserved
+    if (!r.ok()) return sectionErr(e, "field 'node_count': payload shorter than its 8-byte header");
+    if (count > limits.max_bsp_nodes)
+        return sectionErr(e, "field 'node_count': " + std::to_string(count) + " exceeds limit " +
+                                 std::to_string(limits.max_bsp_nodes));
+    if (r.remaining() != uint64_t(count) * kBspNodeSize)
+        return sectionErr(e, "field 'node_count': " + std::to_string(count) + " nodes need " +
+                                 std::to_string(uint64_t(count) * kBspNodeSize) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    bsp.resize(count);
+    for (BspNode& n : bsp) {
+        for (float& v : n.plane) v = r.f32();
+        n.front = r.i32();
+        n.back = r.i32();
+        n.first_triangle = r.u32();
+        n.triangle_count = r.u32();
+    }
+    if (std::string m = validateBsp(bsp, proxy.triangleCount(), limits); !m.empty()) return sectionErr(e, m);
+    return Status::success();
+}
+
+Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const {
+    if (!open) return Status::error(name + ": no asset open");
+    if (index >= key_view_entry.size())
+        return err("section 'key_view'", "index " + std::to_string(index) + " is not below the view count " +
+                                             std::to_string(key_view_entry.size()));
+    const Entry& e = entries[size_t(key_view_entry[index])];
+    std::vector<uint8_t> p;
+    if (Status s = decodeFrame(e, &p); !s.ok()) return s;
+    ByteReader r(p.data(), p.size());
+    KeyViewImage k;
+    k.width = r.u32();
+    k.height = r.u32();
+    k.crop_x = r.u32();
+    k.crop_y = r.u32();
+    k.crop_w = r.u32();
+    k.crop_h = r.u32();
+    const uint32_t filter = r.u32();
+    (void)r.u32();  // reserved
+    if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
+    if (filter != kFilterPngRows)
+        return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
+    const Camera& cam = cameras[index];
+    if (k.width != cam.width || k.height != cam.height)
+        return sectionErr(e, "field 'width': " + std::to_string(k.width) + "x" + std::to_string(k.height) +
+                                 " differs from its camera's " + std::to_string(cam.width) + "x" +
+                                 std::to_string(cam.height));
+    if (k.crop_x > k.width || k.crop_w > k.width - k.crop_x)
+        return sectionErr(e, "field 'crop_w': crop [" + std::to_string(k.crop_x) + ", +" + std::to_string(k.crop_w) +
+                                 ") exceeds width " + std::to_string(k.width));
+    if (k.crop_y > k.height || k.crop_h > k.height - k.crop_y)
+        return sectionErr(e, "field 'crop_h': crop [" + std::to_string(k.crop_y) + ", +" + std::to_string(k.crop_h) +
+                                 ") exceeds height " + std::to_string(k.height));
+    if (r.remaining() != filteredSize(k.crop_w, k.crop_h))
+        return sectionErr(e, "field 'decoded_size': crop " + std::to_string(k.crop_w) + "x" + std::to_string(k.crop_h) +
+                                 " needs " + std::to_string(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h)) +
+                                 " bytes, payload has " + std::to_string(p.size()));
+    k.rgba.resize(size_t(k.crop_w) * k.crop_h * 4);
+    uint32_t bad_row = 0;
+    if (!unfilterRows(p.data() + kKeyViewHeaderSize, k.crop_w, k.crop_h, k.rgba.data(), &bad_row))
+        return sectionErr(e, "field 'row_filter': row " + std::to_string(bad_row) + " has an unknown filter type");
+    *out = std::move(k);
+    return Status::success();
+}
+
+Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) const {
+    if (!open) return Status::error(name + ": no asset open");
+    if (index >= ray_slice_entry.size() || ray_slice_entry[index] == kNone)
+        return err("section 'ray_slices'", "the asset holds no ray slices for view " + std::to_string(index));
+    const Entry& e = entries[size_t(ray_slice_entry[index])];
+    std::vector<uint8_t> p;
+    if (Status s = decodeFrame(e, &p); !s.ok()) return s;
+    ByteReader r(p.data(), p.size());
+    const uint32_t w = r.u32(), h = r.u32(), count = r.u32(), filter = r.u32();
+    if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 16-byte header");
+    const Camera& cam = cameras[index];
+    if (w != cam.width || h != cam.height)
+        return sectionErr(e, "field 'width': " + std::to_string(w) + "x" + std::to_string(h) +
+                                 " differs from its camera's " + std::to_string(cam.width) + "x" +
+                                 std::to_string(cam.height));
+    if (filter != kFilterPngRows)
+        return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
+    if (count > limits.max_slices_per_view)
+        return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " exceeds limit " +
+                                 std::to_string(limits.max_slices_per_view));
+    const uint64_t per_slice = filteredSize(w, h);
+    if (r.remaining() != uint64_t(count) * (4 + per_slice))
+        return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " slices need " +
+                                 std::to_string(kRaySlicesHeaderSize + uint64_t(count) * (4 + per_slice)) +
+                                 " bytes, payload has " + std::to_string(p.size()));
+    RaySliceView v;
+    v.depths.resize(count);
+    for (float& d : v.depths) d = r.f32();
+    v.rgba.resize(count);
+    const uint8_t* src = p.data() + r.position();
+    for (uint32_t k = 0; k < count; ++k) {
+        v.rgba[k].resize(size_t(w) * h * 4);
+        uint32_t bad_row = 0;
+        if (!unfilterRows(src + k * per_slice, w, h, v.rgba[k].data(), &bad_row))
+            return sectionErr(e, "field 'row_filter': slice " + std::to_string(k) + " row " + std::to_string(bad_row) +
+                                     " has an unknown filter type");
+    }
+    if (std::string m = validateRaySliceView(v, cam, limits); !m.empty()) return sectionErr(e, m);
+    *out = std::move(v);
+    return Status::success();
+}
+
+// ---- AssetReader --------------------------------------------------------------------------------
+
+const AssetReader::Impl& AssetReader::impl() const {
+    static const Impl empty;
+    return m_impl ? *m_impl : empty;
+}
+
+AssetReader::AssetReader() : m_impl(std::make_unique<Impl>()) {}
+AssetReader::~AssetReader() = default;
+AssetReader::AssetReader(AssetReader&&) noexcept = default;
+AssetReader& AssetReader::operator=(AssetReader&&) noexcept = default;
+
+Status AssetReader::openMemory(const uint8_t* data, size_t size, const std::string& name, const AssetLimits& limits) {
+    m_impl = std::make_unique<Impl>();
+    Impl& m = *m_impl;
+    m.name = name;
+    m.limits = limits;
+    if (uint64_t(size) > limits.max_file_bytes)
+        return m.err("header", "file size " + std::to_string(size) + " exceeds limit " +
+                                   std::to_string(limits.max_file_bytes));
+    try {
+        m.bytes.assign(data, data + size);
+    } catch (const std::bad_alloc&) {
+        return m.err("header", "out of memory for " + std::to_string(size) + " bytes");
+    }
+    Status s = Status::success();
+    try {
+        s = [&]() -> Status {
+            if (Status h = m.parseHeaderAndTable(); !h.ok()) return h;
+            int64_t meta = kNone, cams = kNone, proxy = kNone, vis = kNone, bsp = kNone;
+            std::vector<Entry> indexed;
+            for (size_t i = 0; i < m.entries.size(); ++i) {
+                const Entry& e = m.entries[i];
+                int64_t* single = e.type == kTypeMetadata     ? &meta
+                                  : e.type == kTypeCameras    ? &cams
+                                  : e.type == kTypeProxy      ? &proxy
+                                  : e.type == kTypeVisibility ? &vis
+                                  : e.type == kTypeBsp        ? &bsp
+                                                              : nullptr;
+                if (single) {
+                    if (*single != kNone) return m.sectionErr(e, "appears more than once");
+                    if (e.index != 0) return m.sectionErr(e, "field 'index': " + std::to_string(e.index) + " is not 0");
+                    *single = int64_t(i);
+                } else if (e.type != kTypeKeyView && e.type != kTypeRaySlices) {
+                    if (e.flags & kFlagCritical)
+                        return m.sectionErr(e, "unknown critical section type; the asset needs a newer reader");
+                    // Unknown optional section: skipped (verify() still checks its bytes).
+                }
+            }
+            const char* names[] = {"metadata", "cameras", "proxy", "visibility", "bsp"};
+            const int64_t found[] = {meta, cams, proxy, vis, bsp};
+            for (int k = 0; k < 5; ++k)
+                if (found[k] == kNone) return m.err("section '" + std::string(names[k]) + "'", "missing");
+
+            std::vector<uint8_t> payload;
+            if (Status d = m.decodeFrame(m.entries[size_t(meta)], &payload); !d.ok()) return d;
+            m.metadata.assign(payload.begin(), payload.end());
+            if (m.metadata.find('\0') != std::string::npos)
+                return m.sectionErr(m.entries[size_t(meta)], "field 'text': contains a NUL byte");
+            if (Status d = m.decodeFrame(m.entries[size_t(cams)], &payload); !d.ok()) return d;
+            if (Status d = m.parseCameras(payload); !d.ok()) return d;
+            if (Status d = m.decodeFrame(m.entries[size_t(proxy)], &payload); !d.ok()) return d;
+            if (Status d = m.parseProxy(payload); !d.ok()) return d;
+            if (Status d = m.decodeFrame(m.entries[size_t(vis)], &payload); !d.ok()) return d;
+            if (Status d = m.parseVisibility(payload); !d.ok()) return d;
+            if (Status d = m.decodeFrame(m.entries[size_t(bsp)], &payload); !d.ok()) return d;
+            if (Status d = m.parseBsp(payload); !d.ok()) return d;
+
+            const size_t views = m.cameras.size();
+            m.key_view_entry.assign(views, kNone);
+            m.ray_slice_entry.assign(views, kNone);
+            size_t ray_slice_count = 0;
+            for (size_t i = 0; i < m.entries.size(); ++i) {
+                const Entry& e = m.entries[i];
+                if (e.type != kTypeKeyView && e.type != kTypeRaySlices) continue;
+                if (e.index >= views)
+                    return m.sectionErr(e, "field 'index': " + std::to_string(e.index) +
+                                               " is not below the camera count " + std::to_string(views));
+                std::vector<int64_t>& slot = e.type == kTypeKeyView ? m.key_view_entry : m.ray_slice_entry;
+                if (slot[e.index] != kNone) return m.sectionErr(e, "appears more than once");
+                slot[e.index] = int64_t(i);
+                const Camera& c = m.cameras[e.index];
+                // The largest payload the camera allows; refuses huge frames before any allocation.
+                const uint64_t cap = e.type == kTypeKeyView
+                                         ? kKeyViewHeaderSize + filteredSize(c.width, c.height)
+                                         : kRaySlicesHeaderSize + uint64_t(m.limits.max_slices_per_view) *
+                                                                      (4 + filteredSize(c.width, c.height));
+                if (e.decoded_size > cap)
+                    return m.sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) +
+                                               " exceeds the " + std::to_string(cap) + " bytes its camera allows");
+                if (e.type == kTypeRaySlices) ++ray_slice_count;
+            }
+            for (size_t v = 0; v < views; ++v)
+                if (m.key_view_entry[v] == kNone) return m.err("section 'key_view[" + std::to_string(v) + "]'", "missing");
+            if (ray_slice_count != 0 && ray_slice_count != views)
+                return m.err("section 'ray_slices'", "present for " + std::to_string(ray_slice_count) + " of " +
+                                                         std::to_string(views) + " views (need none or all)");
+            if (ray_slice_count == 0) m.ray_slice_entry.clear();
+            return Status::success();
+        }();
+    } catch (const std::bad_alloc&) {
+        s = m.err("asset", "out of memory while decoding");
+    }
+    if (!s.ok()) {
+        std::string keep_name = m.name;
+        m_impl = std::make_unique<Impl>();
+        m_impl->name = keep_name;
+        return s;
+    }
+    m.open = true;
+    return s;
+}
+
+Status AssetReader::openFile(const std::string& path, const AssetLimits& limits) {
+    std::vector<uint8_t> data;
+    if (Status s = readFileCapped(path, limits.max_file_bytes, &data); !s.ok()) {
+        m_impl = std::make_unique<Impl>();
+        m_impl->name = path;
+        return s;
+    }
+    return openMemory(data.data(), data.size(), path, limits);
+}
+
+Status AssetReader::verify() const {
+    const Impl& m = impl();
+    if (!m.open) return Status::error(m.name + ": no asset open");
+    try {
+        uint64_t prev_end = kHeaderSize + uint64_t(m.entries.size()) * kEntrySize;
+        auto checkPadding = [&](uint64_t from, uint64_t to, const std::string& after) -> Status {
+            for (uint64_t i = from; i < to; ++i)
+                if (m.bytes[size_t(i)] != 0)
+                    return m.err("padding after " + after, "byte " + std::to_string(i) + " is not zero");
+            return Status::success();
+        };
+        std::string prev_label = "section table";
+        std::vector<uint8_t> payload;
+        for (const Entry& e : m.entries) {
+            if (Status s = checkPadding(prev_end, e.offset, prev_label); !s.ok()) return s;
+            // Decoding checks both the stored-bytes XXH64 and zstd's content checksum; key views and
+            // ray slices are decoded (and their content checked) once, below.
+            if (e.type != kTypeKeyView && e.type != kTypeRaySlices)
+                if (Status s = m.decodeFrame(e, &payload); !s.ok()) return s;
+            prev_end = e.offset + e.stored_size;
+            prev_label = "section '" + sectionLabel(e.type, e.index) + "'";
+        }
+        if (Status s = checkPadding(prev_end, m.bytes.size(), prev_label); !s.ok()) return s;
+        // Content of the lazily decoded sections (row filters, crops, depths).
+        KeyViewImage k;
+        for (uint32_t v = 0; v < m.key_view_entry.size(); ++v)
+            if (Status s = m.decodeKeyView(v, &k); !s.ok()) return s;
+        RaySliceView r;
+        for (uint32_t v = 0; v < m.ray_slice_entry.size(); ++v)
+            if (Status s = m.decodeRaySlices(v, &r); !s.ok()) return s;
+    } catch (const std::bad_alloc&) {
+        return m.err("asset", "out of memory while verifying");
+    }
+    return Status::success();
+}
+
+uint32_t AssetReader::majorVersion() const { return impl().major; }
+uint32_t AssetReader::minorVersion() const { return impl().minor; }
+uint64_t AssetReader::fileSize() const { return impl().open ? impl().bytes.size() : 0; }
+const std::string& AssetReader::metadataJson() const { return impl().metadata; }
+const std::vector<Camera>& AssetReader::cameras() const { return impl().cameras; }
+const ProxyMesh& AssetReader::proxy() const { return impl().proxy; }
+const Visibility& AssetReader::visibility() const { return impl().visibility; }
+const std::vector<BspNode>& AssetReader::bsp() const { return impl().bsp; }
+uint32_t AssetReader::keyViewCount() const { return uint32_t(impl().key_view_entry.size()); }
+bool AssetReader::hasRaySlices() const { return !impl().ray_slice_entry.empty(); }
+
+std::vector<SectionInfo> AssetReader::sections() const {
+    std::vector<SectionInfo> out;
+    for (const Entry& e : impl().entries) {
+        SectionInfo s;
+        s.type = e.type;
+        s.name = sectionLabel(e.type, e.index);
+        s.critical = (e.flags & kFlagCritical) != 0;
+        s.offset = e.offset;
+        s.stored_size = e.stored_size;
+        s.decoded_size = e.decoded_size;
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
+Status AssetReader::decodeKeyView(uint32_t index, KeyViewImage* out) const {
+    try {
+        return impl().decodeKeyView(index, out);
+    } catch (const std::bad_alloc&) {
+        return impl().err("section 'key_view[" + std::to_string(index) + "]'", "out of memory");
+    }
+}
+
+Status AssetReader::decodeRaySlices(uint32_t index, RaySliceView* out) const {
+    try {
+        return impl().decodeRaySlices(index, out);
+    } catch (const std::bad_alloc&) {
+        return impl().err("section 'ray_slices[" + std::to_string(index) + "]'", "out of memory");
+    }
+}
+
+Status AssetReader::decodeAll(AssetData* out) const {
+    const Impl& m = impl();
+    if (!m.open) return Status::error(m.name + ": no asset open");
+    AssetData a;
+    a.metadata_json = m.metadata;
+    a.cameras = m.cameras;
+    a.proxy = m.proxy;
+    a.visibility = m.visibility;
+    a.bsp = m.bsp;
+    a.key_views.resize(m.key_view_entry.size());
+    for (uint32_t v = 0; v < a.key_views.size(); ++v)
+        if (Status s = decodeKeyView(v, &a.key_views[v]); !s.ok()) return s;
+    a.ray_slices.resize(m.ray_slice_entry.size());
+    for (uint32_t v = 0; v < a.ray_slices.size(); ++v)
+        if (Status s = decodeRaySlices(v, &a.ray_slices[v]); !s.ok()) return s;
+    *out = std::move(a);
+    return Status::success();
+}
+
+} // namespace ibvr::formats

@@ -1,0 +1,268 @@
+// formats/src/asset_writer.cpp: serialises an AssetData to .olf 1.0 bytes (formats/SPEC.md) and
+// writes them atomically. The bytes depend only on the AssetData, the zstd level and the zstd
+// library version: sections in a fixed order, canonical offsets, zero padding, single-threaded zstd
+// per frame (frames are compressed in parallel, but each frame's bytes do not depend on that).
+#include "asset_layout.h"
+#include "bytes.h"
+
+#include <zstd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+namespace ibvr::formats {
+namespace {
+
+using namespace detail;
+
+struct PendingSection {
+    uint32_t type = 0;
+    uint32_t index = 0;
+    uint32_t flags = 0;
+    std::vector<uint8_t> raw;     // decoded payload
+    std::vector<uint8_t> stored;  // zstd frame
+};
+
+std::vector<uint8_t> encodeCameras(const std::vector<Camera>& cameras) {
+    std::vector<uint8_t> out;
+    out.reserve(kCamerasHeaderSize + cameras.size() * kCameraRecordSize);
+    ByteWriter w(&out);
+    w.u32(uint32_t(cameras.size()));
+    w.u32(uint32_t(kCameraRecordSize));
+    for (const Camera& c : cameras) {
+        for (double v : c.eye) w.f64(v);
+        for (double v : c.at) w.f64(v);
+        for (double v : c.up) w.f64(v);
+        w.f64(c.fov_deg);
+        w.f64(c.ortho_height);
+        w.u32(c.width);
+        w.u32(c.height);
+    }
+    return out;
+}
+
+std::vector<uint8_t> encodeProxy(const ProxyMesh& p) {
+    std::vector<uint8_t> out;
+    out.reserve(kProxyHeaderSize + p.positions.size() * 4 + p.indices.size() * 4);
+    ByteWriter w(&out);
+    w.u32(p.vertexCount());
+    w.u32(p.triangleCount());
+    for (float v : p.positions) w.f32(v);
+    for (uint32_t i : p.indices) w.u32(i);
+    return out;
+}
+
+std::vector<uint8_t> encodeVisibility(const Visibility& v, uint32_t vertex_count) {
+    std::vector<uint8_t> out;
+    out.reserve(kVisibilityHeaderSize + v.bits.size() * 8);
+    ByteWriter w(&out);
+    w.u32(vertex_count);
+    w.u32(v.view_count);
+    w.u32(v.words_per_vertex);
+    w.u32(0);
+    for (uint64_t b : v.bits) w.u64(b);
+    return out;
+}
+
+std::vector<uint8_t> encodeBsp(const std::vector<BspNode>& nodes) {
+    std::vector<uint8_t> out;
+    out.reserve(kBspHeaderSize + nodes.size() * kBspNodeSize);
+    ByteWriter w(&out);
+    w.u32(uint32_t(nodes.size()));
+    w.u32(0);
+    for (const BspNode& n : nodes) {
+        for (float v : n.plane) w.f32(v);
+        w.i32(n.front);
+        w.i32(n.back);
+        w.u32(n.first_triangle);
+        w.u32(n.triangle_count);
+    }
+    return out;
+}
+
+std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
+    std::vector<uint8_t> out;
+    out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h));
+    ByteWriter w(&out);
+    for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows, 0u}) w.u32(v);
+    filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out);
+    return out;
+}
+
+std::vector<uint8_t> encodeRaySlices(const RaySliceView& r, const Camera& camera) {
+    std::vector<uint8_t> out;
+    out.reserve(kRaySlicesHeaderSize + r.depths.size() * (4 + filteredSize(camera.width, camera.height)));
+    ByteWriter w(&out);
+    w.u32(camera.width);
+    w.u32(camera.height);
+    w.u32(uint32_t(r.depths.size()));
+    w.u32(kFilterPngRows);
+    for (float d : r.depths) w.f32(d);
+    for (const auto& img : r.rgba) filterRows(img.data(), camera.width, camera.height, &out);
+    return out;
+}
+
+Status validateAsset(const AssetData& a) {
+    const AssetLimits limits;  // refuse to write what a default reader refuses to read
+    auto fail = [](const char* section, const std::string& what) {
+        return Status::error(std::string("encodeAsset: section '") + section + "': " + what);
+    };
+    if (a.cameras.size() > limits.max_views)
+        return fail("cameras", "field 'count': " + std::to_string(a.cameras.size()) + " exceeds limit " +
+                                   std::to_string(limits.max_views));
+    for (size_t i = 0; i < a.cameras.size(); ++i) {
+        std::string e = validateCamera(a.cameras[i], limits, "cameras[" + std::to_string(i) + "]");
+        if (!e.empty()) return fail("cameras", e);
+    }
+    if (std::string e = validateProxy(a.proxy, limits); !e.empty()) return fail("proxy", e);
+    if (std::string e = validateVisibility(a.visibility, a.proxy.vertexCount(), uint32_t(a.cameras.size()));
+        !e.empty())
+        return fail("visibility", e);
+    if (std::string e = validateBsp(a.bsp, a.proxy.triangleCount(), limits); !e.empty()) return fail("bsp", e);
+    if (a.key_views.size() != a.cameras.size())
+        return fail("key_view", std::to_string(a.key_views.size()) + " key views for " +
+                                    std::to_string(a.cameras.size()) + " cameras");
+    for (size_t i = 0; i < a.key_views.size(); ++i)
+        if (std::string e = validateKeyView(a.key_views[i], a.cameras[i]); !e.empty())
+            return fail(("key_view[" + std::to_string(i) + "]").c_str(), e);
+    if (!a.ray_slices.empty() && a.ray_slices.size() != a.cameras.size())
+        return fail("ray_slices", std::to_string(a.ray_slices.size()) + " ray-slice views for " +
+                                      std::to_string(a.cameras.size()) + " cameras (need none or one each)");
+    for (size_t i = 0; i < a.ray_slices.size(); ++i)
+        if (std::string e = validateRaySliceView(a.ray_slices[i], a.cameras[i], limits); !e.empty())
+            return fail(("ray_slices[" + std::to_string(i) + "]").c_str(), e);
+    if (a.metadata_json.find('\0') != std::string::npos)
+        return fail("metadata", "field 'text': contains a NUL byte");
+    return Status::success();
+}
+
+// Compresses every section, several at a time. zstd's output for one frame does not depend on
+// which thread makes it, so the bytes are the same for any thread count.
+Status compressAll(std::vector<PendingSection>* sections, int level) {
+    const size_t n = sections->size();
+    unsigned threads = std::max(1u, std::min(std::thread::hardware_concurrency(), 8u));
+    threads = unsigned(std::min<size_t>(threads, n));
+    std::atomic<size_t> next{0};
+    std::mutex error_mutex;
+    std::string error;
+    auto work = [&]() {
+        ZSTD_CCtx* cctx = ZSTD_createCCtx();
+        if (!cctx) {
+            std::lock_guard<std::mutex> lock(error_mutex);
+            error = "encodeAsset: cannot create a zstd context";
+            return;
+        }
+        ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, level);
+        ZSTD_CCtx_setParameter(cctx, ZSTD_c_checksumFlag, 1);
+        ZSTD_CCtx_setParameter(cctx, ZSTD_c_contentSizeFlag, 1);
+        try {
+            for (size_t i = next++; i < n; i = next++) {
+                PendingSection& s = (*sections)[i];
+                s.stored.resize(ZSTD_compressBound(s.raw.size()));
+                size_t r = ZSTD_compress2(cctx, s.stored.data(), s.stored.size(), s.raw.data(), s.raw.size());
+                if (ZSTD_isError(r)) {
+                    std::lock_guard<std::mutex> lock(error_mutex);
+                    error = "encodeAsset: section '" + sectionLabel(s.type, s.index) +
+                            "': zstd: " + ZSTD_getErrorName(r);
+                    break;
+                }
+                s.stored.resize(r);
+                s.raw = {};
+            }
+        } catch (const std::exception& e) {
+            std::lock_guard<std::mutex> lock(error_mutex);
+            error = std::string("encodeAsset: ") + e.what();
+        }
+        ZSTD_freeCCtx(cctx);
+    };
+    if (threads <= 1) {
+        work();
+    } else {
+        std::vector<std::thread> pool;
+        for (unsigned t = 0; t < threads; ++t) pool.emplace_back(work);
+        for (auto& t : pool) t.join();
+    }
+    return error.empty() ? Status::success() : Status::error(error);
+}
+
+} // namespace
+
+Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level) {
+    out->clear();
+    if (level < 1 || level > ZSTD_maxCLevel())
+        return Status::error("encodeAsset: zstd level " + std::to_string(level) + " is not in [1, " +
+                             std::to_string(ZSTD_maxCLevel()) + "]");
+    if (Status s = validateAsset(asset); !s.ok()) return s;
+
+    std::vector<PendingSection> sections;
+    auto add = [&](uint32_t type, uint32_t index, uint32_t flags, std::vector<uint8_t> raw) {
+        PendingSection s;
+        s.type = type;
+        s.index = index;
+        s.flags = flags;
+        s.raw = std::move(raw);
+        sections.push_back(std::move(s));
+    };
+    add(kTypeMetadata, 0, kFlagCritical,
+        std::vector<uint8_t>(asset.metadata_json.begin(), asset.metadata_json.end()));
+    add(kTypeCameras, 0, kFlagCritical, encodeCameras(asset.cameras));
+    add(kTypeProxy, 0, kFlagCritical, encodeProxy(asset.proxy));
+    add(kTypeVisibility, 0, kFlagCritical, encodeVisibility(asset.visibility, asset.proxy.vertexCount()));
+    add(kTypeBsp, 0, kFlagCritical, encodeBsp(asset.bsp));
+    for (size_t i = 0; i < asset.key_views.size(); ++i)
+        add(kTypeKeyView, uint32_t(i), kFlagCritical, encodeKeyView(asset.key_views[i]));
+    // Ray slices are optional: a reader that does not know them can still show the asset.
+    for (size_t i = 0; i < asset.ray_slices.size(); ++i)
+        add(kTypeRaySlices, uint32_t(i), 0, encodeRaySlices(asset.ray_slices[i], asset.cameras[i]));
+
+    std::vector<uint64_t> decoded_sizes(sections.size());
+    for (size_t i = 0; i < sections.size(); ++i) decoded_sizes[i] = sections[i].raw.size();
+    if (Status s = compressAll(&sections, level); !s.ok()) return s;
+
+    // Canonical layout: header, table, then each payload at the next multiple of 64.
+    const uint64_t table_size = uint64_t(sections.size()) * kEntrySize;
+    std::vector<uint64_t> offsets(sections.size());
+    uint64_t end = kHeaderSize + table_size;
+    for (size_t i = 0; i < sections.size(); ++i) {
+        offsets[i] = alignUp(end);
+        end = offsets[i] + sections[i].stored.size();
+    }
+    const uint64_t file_size = alignUp(end);
+    out->assign(size_t(file_size), 0);
+    uint8_t* base = out->data();
+
+    for (size_t i = 0; i < sections.size(); ++i) {
+        const PendingSection& s = sections[i];
+        uint8_t* e = base + kHeaderSize + i * kEntrySize;
+        storeU32(e + kEntType, s.type);
+        storeU32(e + kEntFlags, s.flags);
+        storeU64(e + kEntOffset, offsets[i]);
+        storeU64(e + kEntStoredSize, s.stored.size());
+        storeU64(e + kEntDecodedSize, decoded_sizes[i]);
+        storeU64(e + kEntChecksum, xxh64(s.stored.data(), s.stored.size()));
+        storeU32(e + kEntIndex, s.index);
+        std::memcpy(base + offsets[i], s.stored.data(), s.stored.size());
+    }
+    std::memcpy(base + kHdrIdentifier, kIdentifier, sizeof(kIdentifier));
+    storeU16(base + kHdrMajor, kMajorVersion);
+    storeU16(base + kHdrMinor, kMinorVersion);
+    storeU64(base + kHdrFileSize, file_size);
+    storeU32(base + kHdrSectionCount, uint32_t(sections.size()));
+    storeU32(base + kHdrEntrySize, uint32_t(kEntrySize));
+    storeU64(base + kHdrTableChecksum, xxh64(base + kHeaderSize, size_t(table_size)));
+    storeU64(base + kHdrChecksum, xxh64(base, kHdrChecksum));
+    return Status::success();
+}
+
+Status writeAsset(const std::string& path, const AssetData& asset, int level) {
+    std::vector<uint8_t> bytes;
+    if (Status s = encodeAsset(asset, &bytes, level); !s.ok())
+        return Status::error(path + ": " + s.message);
+    return writeFileAtomic(path, bytes.data(), bytes.size());
+}
+
+} // namespace ibvr::formats

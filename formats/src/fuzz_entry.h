@@ -1,0 +1,125 @@
+// formats/src/fuzz_entry.h: the bodies of the formats fuzz targets, shared by the libFuzzer
+// binaries (fuzz/fuzz_*.cpp) and the corpus-replay test (tests/formats/corpus_replay_test.cpp), so
+// the seed corpus keeps guarding the same code without clang. Each entry accepts any bytes; it
+// must return normally for every input, and aborts (a finding) only when a property that must hold
+// for every accepted input is violated (e.g. a decoded asset that does not re-encode and re-read).
+#pragma once
+
+#include <ibvr/formats/asset.h>
+#include <ibvr/formats/rayslices.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+namespace ibvr::formats::fuzz {
+
+[[noreturn]] inline void propertyFailed(const char* what, const std::string& detail) {
+    std::fprintf(stderr, "fuzz property violated: %s: %s\n", what, detail.c_str());
+    std::abort();
+}
+
+// Limits small enough that no input can make a fuzz run allocate more than ~100 MB.
+inline AssetLimits fuzzAssetLimits() {
+    AssetLimits l;
+    l.max_file_bytes = 1u << 24;
+    l.max_views = 256;
+    l.max_view_pixels = 1u << 16;
+    l.max_vertices = 1u << 16;
+    l.max_triangles = 1u << 16;
+    l.max_bsp_nodes = 1u << 16;
+    l.max_section_bytes = 1u << 25;
+    l.max_sections = 1024;
+    l.max_slices_per_view = 16;
+    return l;
+}
+
+// Open + verify + decode every key view and ray slice; an asset that decodes must re-encode, and
+// the re-encoded bytes must open, verify and decode to the same content.
+inline void fuzzAsset(const uint8_t* data, size_t size) {
+    AssetReader reader;
+    if (!reader.openMemory(data, size, "fuzz.olf", fuzzAssetLimits()).ok()) return;
+    const bool intact = reader.verify().ok();
+    for (uint32_t v = 0; v < reader.keyViewCount(); ++v) {
+        KeyViewImage k;
+        (void)reader.decodeKeyView(v, &k);
+    }
+    if (reader.hasRaySlices())
+        for (uint32_t v = 0; v < reader.keyViewCount(); ++v) {
+            RaySliceView r;
+            (void)reader.decodeRaySlices(v, &r);
+        }
+    AssetData all;
+    const bool decoded = reader.decodeAll(&all).ok();
+    // verify() checks more than decoding does (unknown optional sections), never less.
+    if (intact && !decoded) propertyFailed("a verified asset decodes", "verify ok, decodeAll failed");
+    if (!decoded) return;
+    std::vector<uint8_t> again;
+    Status s = encodeAsset(all, &again, 1);
+    if (!s.ok()) propertyFailed("a decoded asset re-encodes", s.message);
+    AssetReader second;
+    s = second.openMemory(again.data(), again.size(), "reencoded.olf", fuzzAssetLimits());
+    if (!s.ok()) propertyFailed("a re-encoded asset opens", s.message);
+    if (!(s = second.verify()).ok()) propertyFailed("a re-encoded asset verifies", s.message);
+    AssetData back;
+    if (!(s = second.decodeAll(&back)).ok()) propertyFailed("a re-encoded asset decodes", s.message);
+    if (back.metadata_json != all.metadata_json || back.proxy.indices != all.proxy.indices ||
+        back.visibility.bits != all.visibility.bits || back.key_views.size() != all.key_views.size())
+        propertyFailed("re-encoding preserves content", "decoded content differs");
+    for (size_t v = 0; v < all.key_views.size(); ++v)
+        if (back.key_views[v].rgba != all.key_views[v].rgba) propertyFailed("re-encoding preserves key views", std::to_string(v));
+}
+
+inline RaySliceLimits fuzzRaySliceLimits() {
+    RaySliceLimits l;
+    l.max_json_bytes = 1u << 20;
+    l.max_views = 1024;
+    l.max_slices_per_view = 256;
+    l.max_image_pixels = 1u << 20;
+    return l;
+}
+
+// views.json and camera lists: a set that parses must serialise and parse back to the same set.
+inline void fuzzViewsJson(const uint8_t* data, size_t size) {
+    const std::string text(reinterpret_cast<const char*>(data), size);
+    std::vector<Camera> cams;
+    if (camerasFromJson(text, "fuzz.json", &cams).ok()) {
+        std::vector<Camera> again;
+        Status s = camerasFromJson(camerasToJson(cams), "again.json", &again);
+        if (!s.ok()) propertyFailed("camera list round trip", s.message);
+        if (again.size() != cams.size()) propertyFailed("camera list round trip", "count differs");
+    }
+    RaySliceSet set;
+    if (!parseRaySliceSetJson(text, "fuzz/views.json", &set, fuzzRaySliceLimits()).ok()) return;
+    std::string out;
+    Status s = rayslicesToJson(set, &out);
+    if (!s.ok()) propertyFailed("a parsed set serialises", s.message);
+    RaySliceSet back;
+    s = parseRaySliceSetJson(out, "again/views.json", &back, fuzzRaySliceLimits());
+    if (!s.ok()) propertyFailed("a serialised set parses", s.message);
+    if (back.views.size() != set.views.size()) propertyFailed("set round trip", "view count differs");
+    for (size_t i = 0; i < set.views.size(); ++i) {
+        if (back.views[i].slices.size() != set.views[i].slices.size()) propertyFailed("set round trip", "slice count");
+        for (size_t k = 0; k < set.views[i].slices.size(); ++k)
+            if (back.views[i].slices[k].depth != set.views[i].slices[k].depth ||
+                back.views[i].slices[k].file != set.views[i].slices[k].file)
+                propertyFailed("set round trip", "slice differs");
+    }
+}
+
+// PNG: any image that decodes must encode at 16 bits and decode to the same size.
+inline void fuzzPng(const uint8_t* data, size_t size) {
+    ImageRGBA img;
+    if (!readPngRGBAMemory(data, size, "fuzz.png", &img, fuzzRaySliceLimits()).ok()) return;
+    std::vector<uint8_t> bytes;
+    Status s = encodePngRGBA(img, 16, &bytes);
+    if (!s.ok()) propertyFailed("a decoded PNG re-encodes", s.message);
+    ImageRGBA back;
+    s = readPngRGBAMemory(bytes.data(), bytes.size(), "again.png", &back, fuzzRaySliceLimits());
+    if (!s.ok()) propertyFailed("a re-encoded PNG decodes", s.message);
+    if (back.width != img.width || back.height != img.height) propertyFailed("PNG round trip", "size differs");
+}
+
+} // namespace ibvr::formats::fuzz

@@ -1,0 +1,16 @@
+# fuzz/: libFuzzer targets (clang). Each target's corpus in tests/corpus/<name>/ also replays as an
+# ordinary test (see tests/), so the corpus keeps guarding against regressions without clang.
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "IBVR_BUILD_FUZZERS needs clang (CC=clang CXX=clang++)")
+endif()
+file(GLOB IBVR_FUZZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
+foreach(src ${IBVR_FUZZ_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(${name} PRIVATE ibvr_formats)
+  if(TARGET ibvr_baker)
+    target_link_libraries(${name} PRIVATE ibvr_baker)
+  endif()
+endforeach()

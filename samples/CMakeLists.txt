@@ -1,0 +1,9 @@
+# samples/: small programs a host-app author reads first.
+if(NOT TARGET ibvr_runtime)
+  return()
+endif()
+foreach(d render view embed)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${d}/CMakeLists.txt)
+    add_subdirectory(${d})
+  endif()
+endforeach()

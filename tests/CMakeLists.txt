@@ -1,0 +1,38 @@
+# tests/: GoogleTest suites mirroring the component tree. Tests that need real volumes read them
+# from $IBVR_DATA (../shared/data in CI); GL tests run headless on EGL (label `gl`).
+set(IBVR_TEST_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+function(ibvr_add_test_suite name dir)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  add_executable(${name} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/common/test_util.cpp)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main ${ARGN})
+  target_compile_definitions(${name} PRIVATE
+    IBVR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    IBVR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    IBVR_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  ibvr_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${dir}
+    ENVIRONMENT "IBVR_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endfunction()
+
+ibvr_add_test_suite(ibvr_formats_tests formats ibvr_formats ibvr_rayslices)
+if(TARGET ibvr_baker)
+  ibvr_add_test_suite(ibvr_baker_tests baker ibvr_baker glm::glm nlohmann_json::nlohmann_json)
+endif()
+if(TARGET ibvr_runtime)
+  ibvr_add_test_suite(ibvr_runtime_tests runtime ibvr_runtime ibvr_formats PkgConfig::EGL PkgConfig::GLES)
+endif()
+if(IBVR_BUILD_SAMPLES)
+  ibvr_add_test_suite(ibvr_samples_tests samples ibvr_formats glm::glm)
+  if(TARGET ibvr_samples_tests)
+    target_sources(ibvr_samples_tests PRIVATE ${PROJECT_SOURCE_DIR}/samples/view/orbit_camera.cpp)
+    target_include_directories(ibvr_samples_tests PRIVATE ${PROJECT_SOURCE_DIR}/samples/view)
+  endif()
+endif()
+if(IBVR_BUILD_SAMPLES AND TARGET ibvr_baker)
+  ibvr_add_test_suite(ibvr_cli_tests cli ibvr_baker)
+endif()

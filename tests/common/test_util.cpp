@@ -1,0 +1,50 @@
+// tests/common/test_util.cpp: data paths and scratch directories for the test suites.
+#include "test_util.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace ibvr::test {
+
+std::string dataVolume(const std::string& name) {
+    const char* root = std::getenv("IBVR_DATA");
+    if (!root || !*root) return {};
+    fs::path p = fs::path(root) / "volumes" / name;
+    return fs::exists(p) ? p.string() : std::string();
+}
+
+std::string makeTempDir(const std::string& tag) {
+    static int counter = 0;
+    fs::path base = fs::path(IBVR_BINARY_DIR) / "Testing" / "tmp";
+    fs::path dir = base / (tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir.string();
+}
+
+std::string readFileBytes(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+}
+
+void writeFileBytes(const std::string& path, const std::string& bytes) {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f.write(bytes.data(), std::streamsize(bytes.size()));
+}
+
+std::string toolPath(const std::string& name) {
+    for (const char* sub : {"baker", "samples/render", "samples/view", "samples/embed", ""}) {
+        fs::path p = fs::path(IBVR_BINARY_DIR) / sub / name;
+        if (fs::exists(p)) return p.string();
+    }
+    return name;
+}
+
+} // namespace ibvr::test

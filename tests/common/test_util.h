@@ -1,0 +1,21 @@
+// tests/common/test_util.h: helpers shared by every test suite (data paths, temporary dirs).
+#pragma once
+#include <string>
+
+namespace ibvr::test {
+
+// $IBVR_DATA/volumes/<name>, or "" when IBVR_DATA is unset or the file is missing.
+std::string dataVolume(const std::string& name);
+// A fresh empty directory under the build tree's Testing/tmp, removed at process exit.
+std::string makeTempDir(const std::string& tag);
+std::string readFileBytes(const std::string& path);
+void writeFileBytes(const std::string& path, const std::string& bytes);
+// Path of a built executable (e.g. "ibvr-bake") in the build tree.
+std::string toolPath(const std::string& name);
+
+} // namespace ibvr::test
+
+// Skips the current test when a shared volume is unavailable, with the reason.
+#define IBVR_REQUIRE_VOLUME(var, name)                                                      \
+    std::string var = ::ibvr::test::dataVolume(name);                                       \
+    if (var.empty()) GTEST_SKIP() << "IBVR_DATA not set or " << name << " missing"

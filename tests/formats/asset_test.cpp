@@ -1,0 +1,619 @@
+// tests/formats/asset_test.cpp: the .olf reader and writer against formats/SPEC.md: round trips,
+// golden bytes, corruption of every kind (truncation, any changed byte, trailing bytes), versions,
+// hostile sizes and counts that pass every checksum, unknown sections, lazy per-view decoding.
+#include "asset_test_util.h"
+#include "test_util.h"
+
+#include "../../formats/golden/golden_asset.h"
+
+#include <ibvr/formats/asset.h>
+#include <ibvr/formats/file_io.h>
+
+#include <gtest/gtest.h>
+#include <zstd.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+using namespace ibvr::formats;
+using namespace ibvr::formats::detail;
+using ibvr::test::assemble;
+using ibvr::test::explode;
+using ibvr::test::findSection;
+using ibvr::test::openBytes;
+using ibvr::test::RawSection;
+using ibvr::test::resealHeader;
+
+namespace {
+
+std::vector<uint8_t> goldenBytes() {
+    std::vector<uint8_t> b;
+    Status s = encodeAsset(golden::tinyAsset(), &b);
+    EXPECT_TRUE(s.ok()) << s.message;
+    return b;
+}
+
+std::vector<uint8_t> committedGolden() {
+    std::string s = ibvr::test::readFileBytes(std::string(IBVR_SOURCE_DIR) + "/formats/golden/tiny.olf");
+    return std::vector<uint8_t>(s.begin(), s.end());
+}
+
+// Opens, then verifies; the first failure's message, or "" when both succeed.
+std::string openAndVerify(const std::vector<uint8_t>& bytes, const AssetLimits& limits = {}) {
+    AssetReader r;
+    Status s = openBytes(bytes, &r, limits);
+    if (s.ok()) s = r.verify();
+    return s.ok() ? std::string() : s.message;
+}
+
+uint8_t* entryField(std::vector<uint8_t>* f, size_t entry, size_t field) {
+    return f->data() + kHeaderSize + entry * kEntrySize + field;
+}
+
+// Index of the first table entry of `type`.
+size_t entryOf(const std::vector<uint8_t>& f, uint32_t type, uint32_t index = 0) {
+    const uint32_t count = loadU32(f.data() + kHdrSectionCount);
+    for (size_t i = 0; i < count; ++i) {
+        const uint8_t* e = f.data() + kHeaderSize + i * kEntrySize;
+        if (loadU32(e + kEntType) == type && loadU32(e + kEntIndex) == index) return i;
+    }
+    ADD_FAILURE() << "no entry";
+    return 0;
+}
+
+} // namespace
+
+// ---- Round trips and golden bytes ---------------------------------------------------------------
+
+TEST(Asset, RoundTripPreservesEveryField) {
+    const AssetData in = golden::tinyAsset();
+    std::vector<uint8_t> bytes = goldenBytes();
+    AssetReader r;
+    Status s = openBytes(bytes, &r);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(r.majorVersion(), 1u);
+    EXPECT_EQ(r.minorVersion(), 0u);
+    EXPECT_EQ(r.fileSize(), bytes.size());
+    EXPECT_EQ(r.keyViewCount(), 2u);
+    EXPECT_TRUE(r.hasRaySlices());
+    ASSERT_TRUE(r.verify().ok());
+    AssetData out;
+    ASSERT_TRUE(r.decodeAll(&out).ok());
+    ibvr::test::expectEqual(in, out);
+}
+
+TEST(Asset, RoundTripWithoutRaySlicesAndEmptyCrop) {
+    AssetData in = golden::tinyAsset();
+    in.ray_slices.clear();
+    in.key_views[1].crop_w = 0;  // a view that sees nothing stores no pixels
+    in.key_views[1].crop_h = 0;
+    in.key_views[1].rgba.clear();
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(encodeAsset(in, &bytes, 3).ok());
+    AssetReader r;
+    ASSERT_TRUE(openBytes(bytes, &r).ok());
+    EXPECT_FALSE(r.hasRaySlices());
+    ASSERT_TRUE(r.verify().ok());
+    AssetData out;
+    ASSERT_TRUE(r.decodeAll(&out).ok());
+    ibvr::test::expectEqual(in, out);
+    RaySliceView none;
+    Status s = r.decodeRaySlices(0, &none);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("no ray slices"), std::string::npos) << s.message;
+}
+
+TEST(Asset, LargerRoundTripWithManyViews) {
+    // 70 views exercise a second visibility word per vertex and the parallel frame encoder.
+    AssetData a = golden::tinyAsset();
+    a.ray_slices.clear();
+    const Camera base = a.cameras[0];
+    const KeyViewImage kv = a.key_views[0];
+    a.cameras.assign(70, base);
+    a.key_views.assign(70, kv);
+    for (size_t i = 0; i < 70; ++i) a.key_views[i].rgba[i % kv.rgba.size()] = uint8_t(i);
+    a.visibility.view_count = 70;
+    a.visibility.words_per_vertex = 2;
+    a.visibility.bits = {~0ull, 0x3Full, 1, 0, 0, 0x20, 5, 1};
+    std::vector<uint8_t> bytes;
+    Status st = encodeAsset(a, &bytes, 1);
+    ASSERT_TRUE(st.ok()) << st.message;
+    AssetReader r;
+    st = openBytes(bytes, &r);
+    ASSERT_TRUE(st.ok()) << st.message;
+    ASSERT_TRUE(r.verify().ok());
+    EXPECT_TRUE(r.visibility().visible(0, 69));
+    EXPECT_FALSE(r.visibility().visible(1, 6));
+    EXPECT_TRUE(r.visibility().visible(2, 69));
+    EXPECT_FALSE(r.visibility().visible(2, 0));
+    EXPECT_TRUE(r.visibility().visible(3, 2));
+    AssetData out;
+    ASSERT_TRUE(r.decodeAll(&out).ok());
+    ibvr::test::expectEqual(a, out);
+}
+
+TEST(Asset, EncodingIsDeterministic) {
+    std::vector<uint8_t> a = goldenBytes(), b = goldenBytes();
+    EXPECT_EQ(a, b);
+}
+
+TEST(Asset, CommittedGoldenAssetDecodesToGoldenContent) {
+    std::vector<uint8_t> committed = committedGolden();
+    ASSERT_FALSE(committed.empty()) << "formats/golden/tiny.olf missing";
+    EXPECT_LT(committed.size(), 50u * 1024);
+    AssetReader r;
+    Status s = openBytes(committed, &r);
+    ASSERT_TRUE(s.ok()) << s.message;
+    ASSERT_TRUE(r.verify().ok());
+    AssetData out;
+    ASSERT_TRUE(r.decodeAll(&out).ok());
+    ibvr::test::expectEqual(golden::tinyAsset(), out);
+}
+
+TEST(Asset, WriterReproducesGoldenBytes) {
+    std::ifstream v(std::string(IBVR_SOURCE_DIR) + "/formats/golden/tiny.olf.zstd-version");
+    unsigned version = 0;
+    v >> version;
+    if (version != ZSTD_versionNumber())
+        GTEST_SKIP() << "golden bytes were made with zstd " << version << ", this is " << ZSTD_versionNumber()
+                     << "; compressed bytes differ between zstd versions (content is checked above)";
+    EXPECT_EQ(goldenBytes(), committedGolden())
+        << "the writer's bytes changed; if intended, run formats/golden/regenerate.sh";
+}
+
+TEST(Asset, WriteAssetWritesAtomicallyAndReplaces) {
+    const std::string dir = ibvr::test::makeTempDir("asset_write");
+    const std::string path = dir + "/a.olf";
+    ibvr::test::writeFileBytes(path, "previous");
+    ASSERT_TRUE(writeAsset(path, golden::tinyAsset()).ok());
+    std::string bytes = ibvr::test::readFileBytes(path);
+    EXPECT_EQ(std::vector<uint8_t>(bytes.begin(), bytes.end()), goldenBytes());
+    AssetReader r;
+    ASSERT_TRUE(r.openFile(path).ok());
+    // A failed write (invalid data) leaves the previous file untouched and no temporary behind.
+    AssetData bad = golden::tinyAsset();
+    bad.key_views.pop_back();
+    Status s = writeAsset(path, bad);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("a.olf"), std::string::npos) << s.message;
+    EXPECT_EQ(ibvr::test::readFileBytes(path), bytes);
+    size_t entries = 0;
+    for (const auto& e : fs::directory_iterator(dir)) (void)e, ++entries;
+    EXPECT_EQ(entries, 1u);
+}
+
+TEST(Asset, WriteIntoMissingDirectoryFailsCleanly) {
+    const std::string dir = ibvr::test::makeTempDir("asset_nodir");
+    Status s = writeAsset(dir + "/missing/a.olf", golden::tinyAsset());
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("missing/a.olf"), std::string::npos) << s.message;
+    EXPECT_FALSE(fs::exists(dir + "/missing"));
+}
+
+TEST(Asset, OpenFileNamesTheMissingFile) {
+    AssetReader r;
+    Status s = r.openFile("/nonexistent/dir/x.olf");
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("/nonexistent/dir/x.olf"), std::string::npos) << s.message;
+}
+
+TEST(Asset, MovedFromReaderIsEmptyNotBroken) {
+    std::vector<uint8_t> bytes = goldenBytes();
+    AssetReader a;
+    ASSERT_TRUE(openBytes(bytes, &a).ok());
+    AssetReader b(std::move(a));
+    EXPECT_EQ(b.keyViewCount(), 2u);
+    EXPECT_EQ(a.keyViewCount(), 0u);  // NOLINT(bugprone-use-after-move): documented behaviour
+    EXPECT_FALSE(a.verify().ok());
+    KeyViewImage k;
+    EXPECT_FALSE(a.decodeKeyView(0, &k).ok());
+}
+
+// ---- Corruption ---------------------------------------------------------------------------------
+
+TEST(Asset, EveryTruncatedPrefixIsRejected) {
+    std::vector<uint8_t> bytes = committedGolden();
+    ASSERT_FALSE(bytes.empty());
+    for (size_t n = 0; n < bytes.size(); ++n) {
+        AssetReader r;
+        Status s = r.openMemory(bytes.data(), n, "x.olf");
+        ASSERT_FALSE(s.ok()) << "prefix of " << n << " bytes accepted";
+        ASSERT_EQ(s.message.rfind("x.olf: ", 0), 0u) << s.message;
+    }
+}
+
+TEST(Asset, EverySingleByteChangeIsRejectedByVerify) {
+    const std::vector<uint8_t> bytes = committedGolden();
+    ASSERT_FALSE(bytes.empty());
+    for (size_t i = 0; i < bytes.size(); ++i) {
+        for (uint8_t flip : {uint8_t(0x01), uint8_t(0x80), uint8_t(0xFF)}) {
+            std::vector<uint8_t> c = bytes;
+            c[i] ^= flip;
+            ASSERT_NE(openAndVerify(c), "") << "change of byte " << i << " (xor " << int(flip) << ") not detected";
+        }
+    }
+}
+
+TEST(Asset, TrailingBytesAreRejected) {
+    for (size_t extra : {size_t(1), size_t(64), size_t(1000)}) {
+        std::vector<uint8_t> c = committedGolden();
+        c.resize(c.size() + extra, 0);
+        std::string m = openAndVerify(c);
+        EXPECT_NE(m.find("trailing bytes"), std::string::npos) << m;
+    }
+}
+
+TEST(Asset, TruncationMessageSaysTruncated) {
+    std::vector<uint8_t> c = committedGolden();
+    c.resize(c.size() - 100);
+    std::string m = openAndVerify(c);
+    EXPECT_NE(m.find("truncated"), std::string::npos) << m;
+}
+
+TEST(Asset, NonZeroPaddingIsRejected) {
+    std::vector<uint8_t> c = goldenBytes();
+    // The table ends at 64 + 9*64; the first payload starts there too, so find real padding:
+    // the bytes after the metadata frame up to the next 64-byte boundary.
+    const size_t e = entryOf(c, kTypeMetadata);
+    const uint64_t end = loadU64(entryField(&c, e, kEntOffset)) + loadU64(entryField(&c, e, kEntStoredSize));
+    ASSERT_NE(end % 64, 0u) << "golden layout changed: metadata frame ends on a boundary";
+    c[size_t(end)] = 1;
+    std::string m = openAndVerify(c);
+    EXPECT_NE(m.find("padding after section 'metadata'"), std::string::npos) << m;
+}
+
+TEST(Asset, BadIdentifierIsRejected) {
+    std::vector<uint8_t> c = committedGolden();
+    c[0] = 0x2B;  // high bit stripped
+    std::string m = openAndVerify(c);
+    EXPECT_NE(m.find("field 'identifier'"), std::string::npos) << m;
+    // A text-mode transfer that turns CR LF into LF.
+    c = committedGolden();
+    c.erase(c.begin() + 8);
+    m = openAndVerify(c);
+    EXPECT_NE(m.find("line endings"), std::string::npos) << m;
+    // Not an asset at all.
+    std::vector<uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+    png.resize(200, 0);
+    EXPECT_NE(openAndVerify(png).find("identifier"), std::string::npos);
+}
+
+TEST(Asset, NewerMajorVersionIsRejected) {
+    std::vector<uint8_t> c = committedGolden();
+    storeU16(c.data() + kHdrMajor, 2);
+    resealHeader(&c);
+    std::string m = openAndVerify(c);
+    EXPECT_NE(m.find("field 'major_version': 2"), std::string::npos) << m;
+    EXPECT_NE(m.find("newer reader"), std::string::npos) << m;
+    storeU16(c.data() + kHdrMajor, 0);
+    resealHeader(&c);
+    EXPECT_NE(openAndVerify(c).find("major_version"), std::string::npos);
+}
+
+TEST(Asset, NewerMinorVersionIsAccepted) {
+    std::vector<uint8_t> c = committedGolden();
+    storeU16(c.data() + kHdrMinor, 7);
+    resealHeader(&c);
+    AssetReader r;
+    Status s = openBytes(c, &r);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(r.minorVersion(), 7u);
+    EXPECT_TRUE(r.verify().ok());
+}
+
+TEST(Asset, HeaderChecksumMismatchIsNamed) {
+    std::vector<uint8_t> c = committedGolden();
+    c[kHdrFileSize] ^= 1;  // not resealed
+    std::string m = openAndVerify(c);
+    EXPECT_NE(m.find("x.olf: header: field 'header_checksum'"), std::string::npos) << m;
+}
+
+// ---- Hostile sizes that pass the checksums ------------------------------------------------------
+
+TEST(Asset, HostileTableSizesAreRejected) {
+    const std::vector<uint8_t> base = committedGolden();
+    struct Case {
+        size_t field;
+        uint64_t value;
+        const char* expect;
+    };
+    const size_t cams = entryOf(base, kTypeCameras);
+    const uint64_t cams_offset = loadU64(base.data() + kHeaderSize + cams * kEntrySize + kEntOffset);
+    const Case cases[] = {
+        {kEntStoredSize, 1ull << 63, "field 'stored_size': 9223372036854775808"},
+        {kEntStoredSize, ~0ull, "runs past the end"},
+        {kEntOffset, 1ull << 63, "field 'offset'"},
+        {kEntOffset, ~0ull - 63, "field 'offset'"},
+        {kEntOffset, base.size() + 64, "field 'offset'"},
+        {kEntOffset, cams_offset - 64, "overlaps"},
+        {kEntDecodedSize, 1ull << 63, "field 'decoded_size': 9223372036854775808 exceeds limit"},
+    };
+    for (const Case& k : cases) {
+        std::vector<uint8_t> c = base;
+        storeU64(entryField(&c, cams, k.field), k.value);
+        resealHeader(&c);
+        std::string m = openAndVerify(c);
+        EXPECT_NE(m.find(k.expect), std::string::npos) << "field at " << k.field << " = " << k.value << ": " << m;
+    }
+}
+
+TEST(Asset, HostileSectionCountIsRejected) {
+    for (uint32_t count : {131137u, 0xFFFFFFFFu, 100u}) {
+        std::vector<uint8_t> c = committedGolden();
+        storeU32(c.data() + kHdrSectionCount, count);
+        resealHeader(&c);
+        std::string m = openAndVerify(c);
+        EXPECT_NE(m.find("section_count"), std::string::npos) << count << ": " << m;
+    }
+    {  // one entry more than written: the payload bytes read as an entry do not form a valid one
+        std::vector<uint8_t> c = committedGolden();
+        storeU32(c.data() + kHdrSectionCount, loadU32(c.data() + kHdrSectionCount) + 1);
+        resealHeader(&c);
+        EXPECT_NE(openAndVerify(c), "");
+    }
+    std::vector<uint8_t> c = committedGolden();
+    storeU64(c.data() + kHdrFileSize, 1ull << 63);
+    resealHeader(&c);
+    EXPECT_NE(openAndVerify(c).find("field 'file_size': 9223372036854775808 exceeds limit"), std::string::npos);
+}
+
+TEST(Asset, DecodedSizeDifferentFromFrameIsRejected) {
+    std::vector<uint8_t> c = committedGolden();
+    const size_t e = entryOf(c, kTypeProxy);
+    storeU64(entryField(&c, e, kEntDecodedSize), loadU64(entryField(&c, e, kEntDecodedSize)) + 1);
+    resealHeader(&c);
+    std::string m = openAndVerify(c);
+    EXPECT_NE(m.find("section 'proxy': field 'decoded_size'"), std::string::npos) << m;
+}
+
+TEST(Asset, CountsOverCapsAreRejectedWithSectionAndField) {
+    const std::vector<RawSection> base = explode(committedGolden());
+    {
+        auto s = base;
+        storeU32(findSection(&s, kTypeProxy)->raw.data(), 0xFFFFFFFFu);
+        EXPECT_EQ(openAndVerify(assemble(s)),
+                  "x.olf: section 'proxy': field 'vertex_count': 4294967295 exceeds limit 67108864");
+    }
+    {
+        auto s = base;
+        storeU32(findSection(&s, kTypeProxy)->raw.data() + 4, 0x7FFFFFFFu);
+        EXPECT_NE(openAndVerify(assemble(s)).find("field 'triangle_count': 2147483647 exceeds limit"), std::string::npos);
+    }
+    {
+        auto s = base;
+        storeU32(findSection(&s, kTypeCameras)->raw.data(), 0xFFFFFFFFu);
+        EXPECT_NE(openAndVerify(assemble(s)).find("section 'cameras': field 'count': 4294967295 exceeds limit"),
+                  std::string::npos);
+    }
+    {
+        auto s = base;
+        storeU32(findSection(&s, kTypeBsp)->raw.data(), 0xFFFFFFFFu);
+        EXPECT_NE(openAndVerify(assemble(s)).find("section 'bsp': field 'node_count'"), std::string::npos);
+    }
+    {
+        auto s = base;
+        storeU32(findSection(&s, kTypeCameras)->raw.data() + 8 + 88, 100000);  // camera 0 width
+        storeU32(findSection(&s, kTypeCameras)->raw.data() + 8 + 92, 100000);  // and height
+        EXPECT_NE(openAndVerify(assemble(s)).find("field 'cameras[0].width'"), std::string::npos);
+    }
+    {
+        // A count that fits the caps but not the payload.
+        auto s = base;
+        storeU32(findSection(&s, kTypeProxy)->raw.data(), 1000);
+        EXPECT_NE(openAndVerify(assemble(s)).find("need"), std::string::npos);
+    }
+}
+
+TEST(Asset, CallerLimitsAreHonoured) {
+    AssetLimits l;
+    l.max_views = 1;
+    EXPECT_NE(openAndVerify(committedGolden(), l).find("field 'count': 2 exceeds limit 1"), std::string::npos);
+    l = {};
+    l.max_file_bytes = 1000;
+    EXPECT_NE(openAndVerify(committedGolden(), l).find("exceeds limit 1000"), std::string::npos);
+    l = {};
+    l.max_sections = 3;
+    EXPECT_NE(openAndVerify(committedGolden(), l).find("section_count"), std::string::npos);
+}
+
+TEST(Asset, InconsistentContentIsRejected) {
+    const std::vector<RawSection> base = explode(committedGolden());
+    auto expectReject = [&](std::vector<RawSection> s, const std::string& expect) {
+        std::string m = openAndVerify(assemble(s));
+        EXPECT_NE(m.find(expect), std::string::npos) << "expected '" << expect << "', got: " << m;
+    };
+    {  // index past the vertex count
+        auto s = base;
+        storeU32(findSection(&s, kTypeProxy)->raw.data() + 8 + 4 * 12, 4);
+        expectReject(s, "field 'indices[0]': 4 is not below vertex_count 4");
+    }
+    {  // BSP cycle: node 1's front points back at the root
+        auto s = base;
+        storeI32(findSection(&s, kTypeBsp)->raw.data() + 8 + 32 + 16, 0);
+        expectReject(s, "section 'bsp': field 'nodes[1].front'");
+    }
+    {  // BSP child out of range
+        auto s = base;
+        storeI32(findSection(&s, kTypeBsp)->raw.data() + 8 + 20, 7);
+        expectReject(s, "field 'nodes[0].back': 7 is neither -1 nor a node index");
+    }
+    {  // triangles covered twice
+        auto s = base;
+        storeU32(findSection(&s, kTypeBsp)->raw.data() + 8 + 32 + 24, 0);
+        expectReject(s, "triangle ranges");
+    }
+    {  // visibility bits beyond view_count
+        auto s = base;
+        storeU64(findSection(&s, kTypeVisibility)->raw.data() + 16, 0x7);
+        expectReject(s, "section 'visibility': field 'bits[0]': has bits set beyond view_count");
+    }
+    {  // a NaN position
+        auto s = base;
+        storeU32(findSection(&s, kTypeProxy)->raw.data() + 8, 0x7FC00000u);
+        expectReject(s, "field 'positions[0]': not finite");
+    }
+    {  // degenerate camera
+        auto s = base;
+        uint8_t* cam = findSection(&s, kTypeCameras)->raw.data() + 8;
+        for (int k = 0; k < 3; ++k) storeF64(cam + 24 + 8 * k, loadF64(cam + 8 * k));
+        expectReject(s, "field 'cameras[0].at': equals eye");
+    }
+    {  // key view index past the camera count
+        auto s = base;
+        findSection(&s, kTypeKeyView, 1)->index = 2;
+        expectReject(s, "section 'key_view[2]': field 'index': 2 is not below the camera count 2");
+    }
+    {  // a key view twice, the other missing
+        auto s = base;
+        findSection(&s, kTypeKeyView, 1)->index = 0;
+        expectReject(s, "section 'key_view[0]': appears more than once");
+    }
+    {  // a required section missing
+        auto s = base;
+        s.erase(s.begin() + 4);  // bsp
+        expectReject(s, "section 'bsp': missing");
+    }
+    {  // a singleton twice
+        auto s = base;
+        s.insert(s.begin() + 1, s[0]);
+        expectReject(s, "section 'metadata': appears more than once");
+    }
+    {  // ray slices for only one view
+        auto s = base;
+        s.pop_back();
+        expectReject(s, "present for 1 of 2 views");
+    }
+    {  // key view crop outside the image (found at decode, reported by verify)
+        auto s = base;
+        storeU32(findSection(&s, kTypeKeyView, 1)->raw.data() + 8, 7);  // crop_x 7 + crop_w 5 > 8
+        expectReject(s, "section 'key_view[1]': field 'crop_w'");
+    }
+    {  // unknown row filter type
+        auto s = base;
+        findSection(&s, kTypeKeyView, 0)->raw[kKeyViewHeaderSize + 21] = 9;  // row 1's filter byte
+        expectReject(s, "section 'key_view[0]': field 'row_filter': row 1");
+    }
+    {  // unknown filter method
+        auto s = base;
+        storeU32(findSection(&s, kTypeKeyView, 0)->raw.data() + 24, 2);
+        expectReject(s, "field 'filter': 2 is not a known filter method");
+    }
+    {  // ray slice depths not increasing
+        auto s = base;
+        uint8_t* rs = findSection(&s, kTypeRaySlices, 0)->raw.data();
+        storeF32(rs + 16 + 4, loadF32(rs + 16));
+        expectReject(s, "section 'ray_slices[0]': field 'depths[1]': not greater");
+    }
+    {  // visibility for the wrong number of vertices
+        auto s = base;
+        storeU32(findSection(&s, kTypeVisibility)->raw.data(), 3);
+        expectReject(s, "field 'vertex_count': 3 differs from the proxy's 4");
+    }
+}
+
+// ---- Sections the reader does not know ----------------------------------------------------------
+
+TEST(Asset, UnknownOptionalSectionIsSkipped) {
+    auto s = explode(committedGolden());
+    RawSection extra;
+    extra.type = fourcc('X', 'T', 'R', 'A');
+    extra.flags = 0;
+    extra.raw = {1, 2, 3, 4, 5};
+    s.insert(s.begin() + 2, extra);
+    std::vector<uint8_t> bytes = assemble(s);
+    AssetReader r;
+    Status st = openBytes(bytes, &r);
+    ASSERT_TRUE(st.ok()) << st.message;
+    ASSERT_TRUE(r.verify().ok());
+    AssetData out;
+    ASSERT_TRUE(r.decodeAll(&out).ok());
+    ibvr::test::expectEqual(golden::tinyAsset(), out);
+    bool listed = false;
+    for (const SectionInfo& i : r.sections()) listed |= i.type == extra.type && !i.critical;
+    EXPECT_TRUE(listed);
+    // The skipped section's bytes are still covered by verify.
+    const size_t e = entryOf(bytes, extra.type);
+    bytes[size_t(loadU64(entryField(&bytes, e, kEntOffset))) + 6] ^= 1;
+    AssetReader r2;
+    ASSERT_TRUE(openBytes(bytes, &r2).ok());
+    st = r2.verify();
+    EXPECT_FALSE(st.ok());
+    EXPECT_NE(st.message.find("section '0x41525458': field 'checksum'"), std::string::npos) << st.message;
+}
+
+TEST(Asset, UnknownCriticalSectionIsRejected) {
+    auto s = explode(committedGolden());
+    RawSection extra;
+    extra.type = fourcc('X', 'T', 'R', 'A');
+    extra.flags = kFlagCritical;
+    extra.raw = {1, 2, 3};
+    s.push_back(extra);
+    std::string m = openAndVerify(assemble(s));
+    EXPECT_NE(m.find("unknown critical section"), std::string::npos) << m;
+}
+
+TEST(Asset, UnknownOptionalRaySlicesReaderStillShowsAsset) {
+    // Ray slices are optional: clearing the critical bit of every other section is not allowed,
+    // but an asset without ray slices needs nothing else.
+    auto s = explode(committedGolden());
+    for (const RawSection& r : s)
+        EXPECT_EQ(r.flags & kFlagCritical, r.type == kTypeRaySlices ? 0u : kFlagCritical) << sectionLabel(r.type, r.index);
+}
+
+// ---- Lazy decoding --------------------------------------------------------------------------------
+
+TEST(Asset, OneKeyViewDecodesWithoutTheOthers) {
+    std::vector<uint8_t> bytes = committedGolden();
+    const size_t e = entryOf(bytes, kTypeKeyView, 0);
+    const uint64_t off = loadU64(entryField(&bytes, e, kEntOffset));
+    bytes[size_t(off) + 10] ^= 0x55;  // damage key view 0's frame only
+    AssetReader r;
+    Status s = openBytes(bytes, &r);
+    ASSERT_TRUE(s.ok()) << "open must not decode key views: " << s.message;
+    KeyViewImage k1;
+    s = r.decodeKeyView(1, &k1);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(k1.rgba, golden::tinyAsset().key_views[1].rgba);
+    KeyViewImage k0;
+    s = r.decodeKeyView(0, &k0);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("section 'key_view[0]': field 'checksum'"), std::string::npos) << s.message;
+    EXPECT_FALSE(r.verify().ok());
+    EXPECT_FALSE(r.decodeKeyView(2, &k0).ok());
+}
+
+// ---- Writer input validation ----------------------------------------------------------------------
+
+TEST(Asset, WriterRejectsInconsistentData) {
+    auto expectFail = [](const AssetData& a, const std::string& expect) {
+        std::vector<uint8_t> out;
+        Status s = encodeAsset(a, &out);
+        EXPECT_FALSE(s.ok());
+        EXPECT_NE(s.message.find(expect), std::string::npos) << s.message;
+        EXPECT_TRUE(out.empty());
+    };
+    AssetData a = golden::tinyAsset();
+    a.key_views.pop_back();
+    expectFail(a, "1 key views for 2 cameras");
+    a = golden::tinyAsset();
+    a.proxy.indices[5] = 99;
+    expectFail(a, "indices[5]");
+    a = golden::tinyAsset();
+    a.key_views[0].rgba.pop_back();
+    expectFail(a, "key_view[0]");
+    a = golden::tinyAsset();
+    a.visibility.words_per_vertex = 2;
+    expectFail(a, "words_per_vertex");
+    a = golden::tinyAsset();
+    a.cameras[1].fov_deg = 180;
+    a.cameras[1].ortho_height = 0;
+    expectFail(a, "cameras[1].fov_deg");
+    a = golden::tinyAsset();
+    a.ray_slices[1].depths[1] = a.ray_slices[1].depths[0];
+    expectFail(a, "ray_slices[1]");
+    a = golden::tinyAsset();
+    std::vector<uint8_t> out;
+    EXPECT_FALSE(encodeAsset(a, &out, 0).ok());
+    EXPECT_FALSE(encodeAsset(a, &out, 99).ok());
+}

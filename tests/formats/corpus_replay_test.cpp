@@ -1,0 +1,47 @@
+// tests/formats/corpus_replay_test.cpp: replays each formats fuzz target's seed corpus (and any
+// crash reproducer added there) through the same entry function the libFuzzer binary runs
+// (formats/src/fuzz_entry.h), so the corpus guards against regressions in every build, without clang.
+#include "../../formats/src/fuzz_entry.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+size_t replay(const std::string& dir, void (*entry)(const uint8_t*, size_t)) {
+    size_t n = 0;
+    for (const auto& e : fs::recursive_directory_iterator(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/" + dir)) {
+        if (!e.is_regular_file()) continue;
+        const std::string bytes = ibvr::test::readFileBytes(e.path().string());
+        SCOPED_TRACE(e.path().string());
+        entry(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+        // Every prefix too: the corpus is small, and truncation is the commonest damage.
+        for (size_t len = 0; len < bytes.size(); len += 1 + bytes.size() / 64)
+            entry(reinterpret_cast<const uint8_t*>(bytes.data()), len);
+        ++n;
+    }
+    return n;
+}
+
+} // namespace
+
+TEST(CorpusReplay, Asset) { EXPECT_GE(replay("asset", ibvr::formats::fuzz::fuzzAsset), 3u); }
+TEST(CorpusReplay, ViewsJson) { EXPECT_GE(replay("rayslices/views_json", ibvr::formats::fuzz::fuzzViewsJson), 3u); }
+TEST(CorpusReplay, Png) { EXPECT_GE(replay("rayslices/png", ibvr::formats::fuzz::fuzzPng), 3u); }
+
+TEST(CorpusReplay, SeedsAreMeaningful) {
+    // The seeds must reach the deep paths: the golden asset and a views.json must be accepted.
+    ibvr::formats::AssetReader r;
+    const std::string golden = ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/asset/golden_tiny.olf");
+    ASSERT_TRUE(r.openMemory(reinterpret_cast<const uint8_t*>(golden.data()), golden.size(), "golden").ok());
+    EXPECT_TRUE(r.verify().ok());
+    ibvr::formats::RaySliceSet set;
+    EXPECT_TRUE(ibvr::formats::parseRaySliceSetJson(
+                    ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/rayslices/views_json/rayslices_views.json"),
+                    "seed", &set)
+                    .ok());
+}
