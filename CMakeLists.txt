@@ -26,6 +26,11 @@ endif()
 include(GNUInstallDirs)
 include(cmake/IbvrWarnings.cmake)
 
+if(IBVR_BUILD_FUZZERS)
+  # Coverage instrumentation for every library the fuzz targets link (fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(IBVR_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -1,8 +1,11 @@
-# ibvr_set_warnings(target): the project's warning flags, identical for g++ 12 and clang 14.
+# ibvr_set_warnings(target): the project's warning flags for g++ 12 and clang 14.
 function(ibvr_set_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow=local -Wno-missing-field-initializers)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    target_compile_options(${target} PRIVATE -Wno-shadow-field-in-constructor)
+    # clang has no -Wshadow=local; plain -Wshadow is the closest and the code is clean under it.
+    target_compile_options(${target} PRIVATE -Wshadow)
+  else()
+    target_compile_options(${target} PRIVATE -Wshadow=local)
   endif()
   if(IBVR_WERROR)
     target_compile_options(${target} PRIVATE -Werror)

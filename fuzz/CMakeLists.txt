@@ -1,16 +1,26 @@
-# fuzz/: libFuzzer targets (clang). Each target's corpus in tests/corpus/<name>/ also replays as an
+# fuzz/: libFuzzer targets (clang). Each target's seed corpus under tests/corpus/ also replays as an
 # ordinary test (see tests/), so the corpus keeps guarding against regressions without clang.
+# The top-level CMakeLists instruments every library with -fsanitize=fuzzer-no-link when fuzzers are
+# on, so coverage reaches our readers, not only the entry points.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "IBVR_BUILD_FUZZERS needs clang (CC=clang CXX=clang++)")
 endif()
+set(IBVR_BAKER_FUZZERS fuzz_mesh fuzz_volume_header fuzz_tf)
 file(GLOB IBVR_FUZZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
 foreach(src ${IBVR_FUZZ_SOURCES})
   get_filename_component(name ${src} NAME_WE)
+  if(name IN_LIST IBVR_BAKER_FUZZERS AND NOT TARGET ibvr_baker)
+    continue()
+  endif()
   add_executable(${name} ${src})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(${name} PRIVATE ibvr_formats)
+  if(TARGET ibvr_rayslices)
+    target_link_libraries(${name} PRIVATE ibvr_rayslices)
+  endif()
   if(TARGET ibvr_baker)
     target_link_libraries(${name} PRIVATE ibvr_baker)
   endif()
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/formats/src ${PROJECT_SOURCE_DIR}/baker/src)
 endforeach()

@@ -15,7 +15,12 @@ function(ibvr_add_test_suite name dir)
     IBVR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     IBVR_BINARY_DIR="${PROJECT_BINARY_DIR}")
   ibvr_set_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${dir}
+  set(labels ${dir})
+  if(dir STREQUAL "runtime")
+    list(APPEND labels gl)  # needs EGL (Mesa llvmpipe, surfaceless platform)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS "${labels}" SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
     ENVIRONMENT "IBVR_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
 
@@ -33,6 +38,6 @@ if(IBVR_BUILD_SAMPLES)
     target_include_directories(ibvr_samples_tests PRIVATE ${PROJECT_SOURCE_DIR}/samples/view)
   endif()
 endif()
-if(IBVR_BUILD_SAMPLES AND TARGET ibvr_baker)
+if(TARGET ibvr_baker)
   ibvr_add_test_suite(ibvr_cli_tests cli ibvr_baker)
 endif()

@@ -5,13 +5,20 @@
 // for every accepted input is violated (e.g. a decoded asset that does not re-encode and re-read).
 #pragma once
 
+#include "asset_layout.h"
+#include "bytes.h"
+
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/rayslices.h>
+
+#include <zstd.h>
 
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 
 namespace ibvr::formats::fuzz {
@@ -38,7 +45,7 @@ inline AssetLimits fuzzAssetLimits() {
 
 // Open + verify + decode every key view and ray slice; an asset that decodes must re-encode, and
 // the re-encoded bytes must open, verify and decode to the same content.
-inline void fuzzAsset(const uint8_t* data, size_t size) {
+inline void fuzzAssetBytes(const uint8_t* data, size_t size) {
     AssetReader reader;
     if (!reader.openMemory(data, size, "fuzz.olf", fuzzAssetLimits()).ok()) return;
     const bool intact = reader.verify().ok();
@@ -70,6 +77,91 @@ inline void fuzzAsset(const uint8_t* data, size_t size) {
         propertyFailed("re-encoding preserves content", "decoded content differs");
     for (size_t v = 0; v < all.key_views.size(); ++v)
         if (back.key_views[v].rgba != all.key_views[v].rgba) propertyFailed("re-encoding preserves key views", std::to_string(v));
+}
+
+// Recomputes every checksum of a (mutated) file where its table allows, so mutations reach the
+// checks behind the checksums instead of stopping at them.
+inline std::vector<uint8_t> reseal(const uint8_t* data, size_t size) {
+    using namespace detail;
+    std::vector<uint8_t> f(data, data + size);
+    if (size < kHeaderSize) return f;
+    const uint64_t count = loadU32(f.data() + kHdrSectionCount);
+    const uint64_t entries = std::min<uint64_t>(count, (size - kHeaderSize) / kEntrySize);
+    for (uint64_t i = 0; i < entries; ++i) {
+        uint8_t* e = f.data() + kHeaderSize + i * kEntrySize;
+        const uint64_t off = loadU64(e + kEntOffset), len = loadU64(e + kEntStoredSize);
+        if (off <= size && len <= size - off) storeU64(e + kEntChecksum, xxh64(f.data() + off, size_t(len)));
+    }
+    storeU64(f.data() + kHdrTableChecksum, xxh64(f.data() + kHeaderSize, size_t(entries * kEntrySize)));
+    storeU64(f.data() + kHdrChecksum, xxh64(f.data(), kHdrChecksum));
+    return f;
+}
+
+// Builds a canonical asset from framed sections — repeated [u32 type][u32 flags | index << 1]
+// [u32 length][length bytes] — so the fuzzer mutates decoded payloads directly and reaches every
+// section parser with valid checksums and zstd frames.
+inline std::vector<uint8_t> assembleFramed(const uint8_t* data, size_t size) {
+    using namespace detail;
+    struct Raw {
+        uint32_t type, flags, index;
+        const uint8_t* p;
+        size_t n;
+    };
+    std::vector<Raw> secs;
+    ByteReader r(data, size);
+    while (r.remaining() >= 12 && secs.size() < 64) {
+        Raw s;
+        s.type = r.u32();
+        const uint32_t fi = r.u32();
+        s.flags = fi & 1u;
+        s.index = fi >> 1;
+        s.n = std::min<size_t>(r.u32(), r.remaining());
+        r.take(s.n, &s.p);
+        secs.push_back(s);
+    }
+    std::vector<std::vector<uint8_t>> frames(secs.size());
+    for (size_t i = 0; i < secs.size(); ++i) {
+        frames[i].resize(ZSTD_compressBound(secs[i].n));
+        ZSTD_CCtx* c = ZSTD_createCCtx();
+        ZSTD_CCtx_setParameter(c, ZSTD_c_compressionLevel, 1);
+        ZSTD_CCtx_setParameter(c, ZSTD_c_checksumFlag, 1);
+        const size_t n = ZSTD_compress2(c, frames[i].data(), frames[i].size(), secs[i].p, secs[i].n);
+        ZSTD_freeCCtx(c);
+        frames[i].resize(ZSTD_isError(n) ? 0 : n);
+    }
+    uint64_t end = kHeaderSize + secs.size() * kEntrySize;
+    std::vector<uint64_t> offsets;
+    for (const auto& fr : frames) {
+        offsets.push_back(alignUp(end));
+        end = offsets.back() + fr.size();
+    }
+    std::vector<uint8_t> f(size_t(alignUp(end)), 0);
+    std::memcpy(f.data(), kIdentifier, sizeof kIdentifier);
+    storeU16(f.data() + kHdrMajor, kMajorVersion);
+    storeU64(f.data() + kHdrFileSize, f.size());
+    storeU32(f.data() + kHdrSectionCount, uint32_t(secs.size()));
+    storeU32(f.data() + kHdrEntrySize, uint32_t(kEntrySize));
+    for (size_t i = 0; i < secs.size(); ++i) {
+        uint8_t* e = f.data() + kHeaderSize + i * kEntrySize;
+        storeU32(e + kEntType, secs[i].type);
+        storeU32(e + kEntFlags, secs[i].flags);
+        storeU64(e + kEntOffset, offsets[i]);
+        storeU64(e + kEntStoredSize, frames[i].size());
+        storeU64(e + kEntDecodedSize, secs[i].n);
+        storeU32(e + kEntIndex, secs[i].index);
+        if (!frames[i].empty()) std::memcpy(f.data() + offsets[i], frames[i].data(), frames[i].size());
+    }
+    return reseal(f.data(), f.size());
+}
+
+// The asset target: the bytes as given, the same bytes with their checksums repaired, and the
+// bytes read as framed sections.
+inline void fuzzAsset(const uint8_t* data, size_t size) {
+    fuzzAssetBytes(data, size);
+    const std::vector<uint8_t> resealed = reseal(data, size);
+    fuzzAssetBytes(resealed.data(), resealed.size());
+    const std::vector<uint8_t> framed = assembleFramed(data, size);
+    fuzzAssetBytes(framed.data(), framed.size());
 }
 
 inline RaySliceLimits fuzzRaySliceLimits() {

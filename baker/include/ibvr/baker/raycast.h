@@ -42,6 +42,7 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace ibvr::baker {
@@ -101,8 +102,13 @@ std::vector<double> evenSliceDepths(const VolumeInfo& volume, const formats::Cam
 // The clip plane (A, B, C, D) that keeps everything at depth >= `depth` along N from the eye; a
 // truth render clipped by it equals the ray slice at `depth`.
 std::array<double, 4> slicePlane(const formats::Camera& camera, double depth);
-// Validates a camera for rendering (size, distinct eye/at, up not parallel, fov range). `field`
-// prefixes the message.
+// Validates a camera for rendering (size 1..16384, finite, distinct eye/at, up not parallel to the
+// view direction, fov in (0, 179)).
 Status validateCamera(const formats::Camera& camera);
+
+// Writes a premultiplied float image as a float32 little-endian .npy array (H x W x 4, row 0 =
+// top) for reference comparisons; with `background` (RGB) the image is composited over it and
+// written as H x W x 3. Atomic (temporary file + rename).
+Status writeNpy(const std::string& path, const formats::ImageRGBA& image, const float* background = nullptr);
 
 } // namespace ibvr::baker

@@ -74,7 +74,8 @@ Status loadTransferFunction(const std::string& spec, const VolumeInfo& volume, T
 //                     [-1024, 3071] is stretched over [value_min, value_max].
 //   mri               soft tissue ramp over the data range (after the MR-Default preset).
 //   generic           a ramp over the data range: transparent below 10 %, warm colours above.
-//   demo              for the demo volume (demo_volume.h; values 0..255, reference 1.5625 world units).
+//   demo              for the demo volume (demo_volume.h): skull 60, brain 140, frontal 190, lesions
+//                     240 each in its own band; reference step 1.5625 world units (mm).
 std::vector<std::string> builtinTransferFunctionNames();
 
 // How ct-skin/ct-bone map Hounsfield units onto a volume with this value range:

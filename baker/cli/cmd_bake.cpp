@@ -1,0 +1,103 @@
+// baker/cli/cmd_bake.cpp: `ibvr-bake bake VOLUME [--tf TF] [--views SPEC] [--slices N] [--size WxH]
+// [--proxy iso|sphere|FILE] [--clip ...] -o ASSET.olf`: every stage in one process (bake.h), slices
+// kept in memory unless --keep-slices. Defaults (see --help) are what the quality targets were met with.
+#include "command.h"
+#include "common_options.h"
+
+#include <ibvr/baker/bake.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+namespace ibvr::cli {
+namespace {
+
+struct BakeOptions {
+    std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", iso = "auto", keep, out;
+    double fov = 30, step = 0;
+    int slices = 20, level = 19;
+    uint32_t faces = 10000;
+    unsigned threads = 0;
+    bool editable = false;
+    std::vector<std::string> clips;
+};
+
+int runBake(const BakeOptions& o) {
+    const double t0 = nowSeconds();
+    baker::BakeParams p;
+    p.volume_path = o.volume;
+    p.tf_spec = o.tf;
+    p.views_spec = o.views;
+    p.fov_deg = o.fov;
+    if (formats::Status s = baker::parseSize(o.size, &p.width, &p.height); !s.ok()) return fail(s.message);
+    p.slices = o.slices;
+    p.step = o.step;
+    p.proxy_spec = o.proxy;
+    p.proxy.faces = o.faces;
+    if (o.iso != "auto") {
+        char* end = nullptr;
+        p.proxy.iso = std::strtod(o.iso.c_str(), &end);
+        if (end == o.iso.c_str() || *end != 0 || !std::isfinite(p.proxy.iso))
+            return fail("--iso: expected 'auto' or a finite number, got '" + o.iso + "'");
+    }
+    if (formats::Status s = parseClips(o.clips, &p.proxy.clip); !s.ok()) return fail(s.message);
+    p.keep_slices_dir = o.keep;
+    p.editable = o.editable;
+    p.threads = o.threads;
+    if (o.level < 1 || o.level > 22) return fail("--level: must be in 1..22");
+    p.pack.zstd_level = o.level;
+    std::unique_ptr<ProgressBar> bar;
+    std::string current;
+    p.progress = [&](const char* stage, uint64_t d, uint64_t n) {
+        if (current != stage) {
+            if (bar) bar->finish();
+            current = stage;
+            bar = std::make_unique<ProgressBar>(stage, n);
+        }
+        bar->update(d);
+    };
+    baker::BakeReport report;
+    formats::Status s = baker::bakeAsset(o.out, p, &report);
+    if (bar) bar->finish();
+    if (!s.ok()) return fail(s.message);
+    std::fprintf(stderr, "bake: %zu views, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
+                 report.tf_name.c_str(), report.proxy.final_triangles, report.pack.triangles);
+    std::fprintf(stderr, "  %-11s %9s %12s\n", "stage", "seconds", "MB");
+    for (const auto& st : report.stages)
+        std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
+    std::fprintf(stderr, "  %-11s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(report.asset_bytes) / 1e6,
+                 o.out.c_str());
+    return 0;
+}
+
+IBVR_BAKE_COMMAND("bake", "volume -> .olf asset in one process (slices, proxy, key views, pack)", 60,
+                  [](CLI::App& sub) -> std::function<int()> {
+                      auto o = std::make_shared<BakeOptions>();
+                      sub.add_option("VOLUME", o->volume, "volume file")->required();
+                      sub.add_option("--tf", o->tf,
+                                     "transfer function (file or preset); default: ct-bone for CT-like ranges, else generic");
+                      sub.add_option("--views", o->views,
+                                     "key views: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or a JSON file")
+                          ->capture_default_str();
+                      sub.add_option("--fov", o->fov, "full vertical field of view of the key views (degrees)")
+                          ->capture_default_str();
+                      sub.add_option("--size", o->size, "key view size WxH")->capture_default_str();
+                      sub.add_option("--slices", o->slices, "ray slices per view (evenly over the box's depth range)")
+                          ->capture_default_str();
+                      sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
+                      sub.add_option("--proxy", o->proxy, "proxy: iso (wrapped isosurface), sphere, or a mesh file")
+                          ->capture_default_str();
+                      sub.add_option("--iso", o->iso, "isovalue of the iso proxy, or 'auto'")->capture_default_str();
+                      sub.add_option("--faces", o->faces, "proxy triangle target")->capture_default_str();
+                      addClipOption(sub, &o->clips);
+                      sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");
+                      sub.add_flag("--editable", o->editable, "store the ray slices in the asset (re-clipping without the volume)");
+                      sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
+                      sub.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
+                      sub.add_option("-o,--output", o->out, "output asset (.olf)")->required();
+                      return [o] { return runBake(*o); };
+                  });
+
+} // namespace
+} // namespace ibvr::cli

@@ -1,0 +1,179 @@
+// baker/cli/cmd_truth.cpp: `ibvr-bake truth` renders the full emission-absorption integral (the
+// ground truth every later stage is measured against) for one camera or a view set.
+//   ibvr-bake truth VOLUME --tf TF (CAMERA | --views SPEC) [--step S] [--threads N] [--clip ...]
+//                   [--over R,G,B] [--format png8|png16|float] [--shade] -o OUT
+// One camera: OUT is the image. A view set: OUT is a directory with view_0000.png, ... and
+// views.json (each view's camera and file). `--format float` writes float32 premultiplied RGBA
+// .npy (H x W x 4, row 0 = top) for reference comparisons (../shared/peers/imgtool.py reads it).
+#include "command.h"
+#include "common_options.h"
+
+#include <ibvr/baker/raycast.h>
+#include <ibvr/formats/rayslices.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <vector>
+
+namespace ibvr::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using formats::Status;
+
+struct TruthOptions {
+    std::string volume, tf, out, over, format = "png8";
+    CameraOptions camera;
+    std::vector<std::string> clips;
+    double step = 0;
+    unsigned threads = 0;
+    bool shade = false, no_skip = false, no_termination = false, exact_tf = false;
+};
+
+// Removes what this run wrote unless keep() is called: a failed run leaves no partial view set.
+struct OutputGuard {
+    std::vector<std::string> written;
+    bool kept = false;
+    void keep() { kept = true; }
+    ~OutputGuard() {
+        if (kept) return;
+        std::error_code ec;
+        for (const std::string& p : written) fs::remove(p, ec);
+    }
+};
+
+Status checkOutputFile(const std::string& path) {
+    const fs::path p(path);
+    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) return Status::error(path + ": output: directory " + dir.string() + " does not exist");
+    if (fs::is_directory(p, ec)) return Status::error(path + ": output: is a directory (one camera writes one image)");
+    return Status::success();
+}
+
+Status makeOutputDir(const std::string& path) {
+    std::error_code ec;
+    if (fs::exists(path, ec) && !fs::is_directory(path, ec))
+        return Status::error(path + ": output: exists and is not a directory (a view set writes a directory)");
+    fs::create_directories(path, ec);
+    if (ec) return Status::error(path + ": output: cannot create directory: " + ec.message());
+    return Status::success();
+}
+
+int runTruth(const TruthOptions& o) {
+    if (o.format != "png8" && o.format != "png16" && o.format != "float")
+        return fail("--format: must be png8, png16 or float (got \"" + o.format + "\")");
+    float background[3] = {0, 0, 0};
+    const bool over = !o.over.empty();
+    if (over) {
+        double bg[3];
+        if (Status s = baker::parseVec3(o.over, "--over", bg); !s.ok()) return fail(s.message);
+        for (int c = 0; c < 3; ++c) {
+            if (!(bg[c] >= 0 && bg[c] <= 1)) return fail("--over: components must be in [0, 1]");
+            background[c] = float(bg[c]);
+        }
+        if (o.format == "png16") return fail("--over: writes 8-bit RGB PNG or float; not with --format png16");
+    }
+    if (o.threads > 4096) return fail("--threads: at most 4096");
+
+    std::unique_ptr<baker::Volume> volume;
+    if (Status s = baker::loadVolume(o.volume, &volume); !s.ok()) return fail(s.message);
+    baker::TransferFunction tf;
+    if (Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s.message);
+    std::vector<formats::Camera> cameras;
+    bool is_view_set = false;
+    if (Status s = resolveCameras(o.camera, volume->info(), &cameras, &is_view_set); !s.ok()) return fail(s.message);
+    baker::RenderParams params;
+    if (Status s = parseClips(o.clips, &params.clip); !s.ok()) return fail(s.message);
+    if (o.step < 0) return fail("--step: must be positive");
+    params.step = o.step;
+    params.threads = o.threads;
+    params.shading = o.shade;
+    params.empty_space_skipping = !o.no_skip;
+    params.exact_classification = o.exact_tf;
+    if (o.no_termination) params.termination_transmittance = 0;
+
+    std::vector<std::string> files;
+    if (is_view_set) {
+        if (Status s = makeOutputDir(o.out); !s.ok()) return fail(s.message);
+        for (size_t v = 0; v < cameras.size(); ++v) {
+            char name[32];
+            std::snprintf(name, sizeof name, "view_%04zu.%s", v, o.format == "float" ? "npy" : "png");
+            files.push_back(name);
+        }
+    } else if (Status s = checkOutputFile(o.out); !s.ok()) {
+        return fail(s.message);
+    }
+
+    const double t_start = nowSeconds();
+    std::unique_ptr<baker::RayCaster> caster;
+    if (Status s = baker::RayCaster::create(*volume, tf, params, &caster); !s.ok()) return fail(s.message);
+    const double t_prepared = nowSeconds();
+
+    const size_t views = cameras.size();
+    ProgressBar bar("truth", views * 1000);
+    size_t view = 0;
+    caster->setProgress([&](uint64_t done, uint64_t total) { bar.update(view * 1000 + done * 1000 / total); });
+    OutputGuard guard;
+    baker::RenderStats totals;
+    for (view = 0; view < views; ++view) {
+        formats::ImageRGBA image;
+        baker::RenderStats stats;
+        if (Status s = caster->renderTruth(cameras[view], &image, &stats); !s.ok())
+            return fail(o.volume + ": view " + std::to_string(view) + ": " + s.message);
+        totals.rays += stats.rays;
+        totals.samples += stats.samples;
+        totals.seconds += stats.seconds;
+        const std::string path = is_view_set ? (fs::path(o.out) / files[view]).string() : o.out;
+        Status s;
+        if (o.format == "float")
+            s = baker::writeNpy(path, image, over ? background : nullptr);
+        else if (over)
+            s = formats::writePngOver(path, image, background);
+        else
+            s = formats::writePngRGBA(path, image, o.format == "png16" ? 16 : 8);
+        if (!s.ok()) return fail(s.message);
+        guard.written.push_back(path);
+    }
+    bar.finish();
+    if (is_view_set) {
+        // views.json names PNG files only; float outputs are listed by camera, in file order.
+        Status s = formats::writeViewSetJson(o.out, cameras, o.format == "float" ? std::vector<std::string>{} : files);
+        if (!s.ok()) return fail(s.message);
+    }
+    guard.keep();
+    std::fprintf(stderr,
+                 "ibvr-bake truth: %zu view%s, %llu rays, %llu samples, %.3f s rendering (+%.3f s setup), "
+                 "%.3g samples/s, step %.6g\n",
+                 views, views == 1 ? "" : "s", (unsigned long long)totals.rays, (unsigned long long)totals.samples,
+                 totals.seconds, t_prepared - t_start, totals.seconds > 0 ? double(totals.samples) / totals.seconds : 0.0,
+                 caster->step());
+    return 0;
+}
+
+IBVR_BAKE_COMMAND("truth", "render the full emission-absorption integral (ground truth)", 10, [](CLI::App& sub) {
+    auto o = std::make_shared<TruthOptions>();
+    sub.add_option("volume", o->volume, "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw)")->required();
+    sub.add_option("--tf", o->tf, "transfer function: ParaView preset .json, peers' text format, or a built-in name")
+        ->required();
+    addCameraOptions(sub, &o->camera);
+    addClipOption(sub, &o->clips);
+    sub.add_option("--step", o->step, "sample spacing along each ray, world units (default: half the smallest spacing)");
+    sub.add_option("--threads", o->threads, "worker threads (default: all cores; the result is the same for any)");
+    sub.add_option("--over", o->over, "composite over this opaque background R,G,B (0..1) and write RGB");
+    sub.add_option("--format", o->format, "png8, png16, or float (float32 premultiplied RGBA .npy, H x W x 4)")
+        ->capture_default_str();
+    sub.add_flag("--shade", o->shade, "gradient (Phong headlight) shading; off by default");
+    sub.add_flag("--no-skip", o->no_skip, "disable empty-space skipping (same image, slower; for checking)");
+    sub.add_flag("--no-early-termination", o->no_termination,
+                 "integrate every sample (early termination changes results by < 1e-4)");
+    sub.add_flag("--exact-tf", o->exact_tf, "evaluate the transfer function per sample instead of the 4096-entry table");
+    sub.add_option("-o,--output", o->out, "output image (one camera) or directory (view set)")->required();
+    return [o] { return runTruth(*o); };
+});
+
+} // namespace
+} // namespace ibvr::cli

@@ -1,0 +1,88 @@
+// ibvr/baker/keyviews.h: the proxy's depth seen by a key camera, and key views interpolated from
+// ray slices at that depth.
+//
+// Rasteriser: half-space, pixel centres exactly as formats/camera.h (pixel (i, j), j from the top,
+// samples (i + 0.5, j + 0.5)), top-left fill rule with edge functions evaluated in a canonical
+// vertex order, so two triangles sharing an edge cover every pixel on it exactly once (a closed
+// proxy shows no cracks). Depth is image-aligned: z = dot(P - eye, N), the ray-slice convention,
+// interpolated perspective-correctly (1/z linear in screen space); triangles are clipped against a
+// near plane, so a proxy reaching behind the eye is handled. The nearest surface wins (smallest z).
+#pragma once
+
+#include <ibvr/baker/mesh.h>
+#include <ibvr/formats/camera.h>
+#include <ibvr/formats/rayslices.h>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <limits>
+#include <vector>
+
+namespace ibvr::baker {
+
+struct DepthBuffer {
+    uint32_t width = 0, height = 0;
+    std::vector<float> depth;         // +inf where no triangle covers the pixel centre
+    std::vector<uint32_t> triangle;   // front-most triangle, UINT32_MAX where uncovered
+    // Nearest depth at which the ray crosses a clip plane into clipped-away space; the planes are
+    // recovered from the kFaceCap faces. +inf where it does not; empty when the mesh has no caps.
+    std::vector<float> cap_exit;
+    bool covered(uint32_t i, uint32_t j) const { return triangle[size_t(j) * width + i] != UINT32_MAX; }
+};
+
+// The camera's frame (N, U, V) and projection, precomputed (formats/camera.h conventions).
+struct CameraFrame {
+    double eye[3], n[3], u[3], v[3];
+    double tan_half = 0, aspect = 1, ortho_half = 0;  // ortho_half > 0: orthographic
+    uint32_t width = 0, height = 0;
+    explicit CameraFrame(const formats::Camera& camera);
+    // View-space depth along N.
+    double depth(const std::array<double, 3>& p) const;
+    // Continuous screen position (pixel centre of (i, j) is (i + 0.5, j + 0.5)); z = depth. Only
+    // meaningful for z > 0 with a perspective camera.
+    void project(const std::array<double, 3>& p, double* sx, double* sy, double* z) const;
+};
+
+void rasteriseDepth(const formats::Camera& camera, const Mesh& mesh, DepthBuffer* out);
+
+// How key views treat the depth between slices.
+//  - Faces with kFaceOuter (the space in front of them holds nothing visible): the integral from
+//    any depth in front of the face equals the integral from the face, so the slice in front of the
+//    proxy depth (d_k <= d) IS the exact value: it is used as is.
+//  - Other faces (clip caps, user meshes): premultiplied linear interpolation between the slices
+//    that bracket d, weight (d - d_k) / (d_{k+1} - d_k).
+//  - Before the first slice: slice 0 (the integral cannot gain anything in front of the box).
+//  - Behind the last slice: the last slice. The alternative, transparent, would erase every pixel
+//    whose proxy point lies in the last slab although matter lies behind it; the last slice only
+//    adds what lies between its plane and the proxy, which for an outer face is nothing.
+//  - Where the ray crosses a clip plane into clipped-away space (DepthBuffer::cap_exit), everything
+//    behind that point is clipped away, yet every slice still holds it. With S(d_front) = F and the slice value
+//    at the exit B (same interpolation; past the last slice it fades to transparent one slab later),
+//    F = C + T B for the kept segment's colour C and transmittance T, so T = (1 - F.a) / (1 - B.a)
+//    and C = F - T B. Where B is opaque (1 - B.a <= 1e-3) alpha cannot separate them: F and B
+//    agreeing to 4/255 means nothing kept lies in between (transparent), otherwise F stands.
+//  - With a single slice the key view is that slice masked by the proxy.
+//  - Pixels the proxy does not cover are transparent.
+struct KeyViewParams {
+    bool exact_outer_faces = true;  // false: interpolate everywhere (the paper's rule, for comparison)
+};
+
+// `slices` premultiplied, all camera.width x camera.height, depths strictly increasing.
+formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+                               const std::vector<const formats::ImageRGBA*>& slices, const KeyViewParams& params,
+                               formats::ImageRGBA* out);
+
+// The whole keyviews stage over a ray-slice directory: reads each view's PNG slices (threads over
+// views, deterministic output), rasterises `proxy`, composes and writes DIR/view_NNNN.png,
+// DIR/keyviews.json (the slice set's provenance, for pack) and, last, DIR/views.json (cameras). `progress(done, total)` is serialised.
+struct KeyViewStageStats {
+    uint32_t views = 0;
+    uint64_t slices_read = 0;
+    double seconds_read = 0, seconds_compose = 0, seconds_write = 0;  // summed over threads
+};
+formats::Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const std::string& out_dir,
+                                unsigned threads, const KeyViewParams& params,
+                                const std::function<void(uint64_t, uint64_t)>& progress, KeyViewStageStats* stats);
+
+} // namespace ibvr::baker

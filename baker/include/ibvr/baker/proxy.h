@@ -1,0 +1,89 @@
+// ibvr/baker/proxy.h: the proxy surface of the opacity light field.
+//
+// The iso proxy (buildIsoProxy) is a closed, manifold, outward-oriented triangle mesh just outside
+// everything the transfer function shows:
+//   1. marching cubes on the volume at the isovalue (hand-written, table-free tetrahedral variant;
+//      marching.cpp), with the grid padded by one below-iso layer so surfaces close at the box faces;
+//   2. CGAL::alpha_wrap_3 of that triangle soup with alpha and offset of about a voxel: the wrap is
+//      watertight, 2-manifold, outer-only (closed interior shells are never reached by the wrapping
+//      ball, so they vanish) and lies `offset` outside the isosurface;
+//   3. edge-collapse simplification to `faces` (CGAL Surface_mesh_simplification, Lindstrom-Turk
+//      placement bounded to stay near the wrap);
+//   4. a containment check of every boundary voxel the TF shows (CGAL Side_of_triangle_mesh); any
+//      voxel outside grows the offset by its distance and the wrap is redone.
+// Clip planes (clipMesh) cut the proxy and cap the cut (CGAL PMP::clip with clip_volume), so the
+// cap is part of the proxy and key views show the interior there.
+#pragma once
+
+#include <ibvr/baker/mesh.h>
+#include <ibvr/baker/transfer_function.h>
+#include <ibvr/baker/volume.h>
+
+#include <array>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace ibvr::baker {
+
+struct ProxyParams {
+    double iso = std::numeric_limits<double>::quiet_NaN();  // NaN: auto (tf.lowestVisibleValue)
+    double opacity_threshold = 0.01;  // a voxel is visible when its TF opacity exceeds this
+    uint32_t faces = 10000;           // target triangle count after simplification
+    double alpha_voxels = 2.0;        // wrap ball size, in units of the largest voxel spacing
+    double offset_voxels = 1.0;       // initial wrap offset, same unit
+    int max_attempts = 4;             // containment retries (offset grows each time)
+    std::vector<std::array<double, 4>> clip;  // keep A x + B y + C z + D >= 0
+    // (stage, done, total): stage is "mc", "wrap", "simplify", "check"
+    std::function<void(const char*, uint64_t, uint64_t)> progress;
+};
+
+struct ProxyReport {
+    double iso = 0;
+    uint64_t visible_voxels = 0;
+    uint64_t checked_voxels = 0;     // boundary voxels tested for containment
+    uint64_t outside_voxels = 0;     // after the last attempt (0 unless every attempt failed)
+    size_t mc_triangles = 0, wrap_triangles = 0, final_triangles = 0;
+    double offset = 0;               // world units, of the accepted wrap
+    int attempts = 0;
+    double seconds_mc = 0, seconds_wrap = 0, seconds_simplify = 0, seconds_check = 0;
+};
+
+// Marching cubes of {value >= iso} over the whole grid, padded with a below-iso layer so the surface
+// is closed at the box (where the data touches the box, the surface lies a quarter voxel outside it). Output is a triangle soup (shared vertices on cell edges), outward-oriented
+// toward lower values; not guaranteed manifold at ambiguous cells (the wrap fixes that).
+Status marchingCubes(const Volume& volume, double iso, Mesh* out);
+
+// The iso proxy (see the file comment). Every face gets kFaceOuter; clip caps do not.
+Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, Mesh* out,
+                     ProxyReport* report);
+
+// The bounding sphere of the visible voxels (Ritter's sphere grown by one voxel diagonal), as an
+// icosphere with about `faces` triangles (subdivision level chosen so it is not fewer than faces/4),
+// vertices pushed out so the polyhedron (not just its vertices) contains the sphere.
+Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, Mesh* out,
+                        ProxyReport* report);
+
+// Icosahedron subdivided to about `faces` triangles (20 * 4^L closest in ratio), scaled so that the
+// polyhedron contains the sphere (centre, radius): its nearest face plane lies at `radius`.
+Mesh makeIcosphere(const std::array<double, 3>& centre, double radius, uint32_t faces);
+
+// Reads a user mesh (PLY/OBJ/OFF), validates it (closed, manifold, consistently oriented; flipped
+// when inward) and clips it. Errors name the file.
+Status loadUserProxy(const std::string& path, const ProxyParams& params, Mesh* out);
+
+// Cuts with every plane (keeps the >= 0 side) and closes each cut with a planar cap; cap faces get
+// no kFaceOuter. The result is closed and manifold; an empty result is an error ("clip removes the
+// whole proxy").
+Status clipMesh(Mesh* mesh, const std::vector<std::array<double, 4>>& planes);
+
+// CGAL's view of the same checks as checkClosedManifold plus self-intersection (slow; tests).
+bool meshIsClosedManifoldCgal(const Mesh& mesh, bool* self_intersects);
+
+// Signed-distance-free containment for many points: counts points strictly outside `mesh`, and the
+// largest distance of one of them to the surface (CGAL AABB tree + Side_of_triangle_mesh).
+uint64_t countPointsOutside(const Mesh& mesh, const std::vector<std::array<double, 3>>& points,
+                            double* max_distance_outside);
+
+} // namespace ibvr::baker

@@ -1,0 +1,345 @@
+// baker/src/proxy.cpp: the proxy builders of proxy.h (iso proxy, bounding sphere, user mesh) and
+// clipping with caps; the CGAL work itself lives in proxy_cgal.cpp.
+#include "proxy_internal.h"
+
+#include <ibvr/baker/mesh_io.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+namespace ibvr::baker {
+
+namespace {
+
+double seconds() {
+    using namespace std::chrono;
+    return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+double largestSpacing(const VolumeInfo& info) {
+    return std::max({info.spacing[0], info.spacing[1], info.spacing[2]});
+}
+
+// Visible voxels: TF opacity above the threshold and value >= iso (for --iso auto the second
+// condition is implied). Returns the voxels on the visible region's boundary (a 6-neighbour not
+// visible, or on the grid's edge): a closed surface that contains them contains the whole region
+// unless it pokes into the region's interior, which the wrap's offset rules out.
+struct VisibleSet {
+    uint64_t count = 0;
+    std::vector<std::array<double, 3>> boundary;
+    std::vector<std::array<double, 3>> all_for_sphere;  // filled only when asked (sphere proxy)
+};
+
+Status classify(const Volume& volume, const TransferFunction& tf, double iso, double threshold, bool keep_all,
+                VisibleSet* out) {
+    const VolumeInfo& info = volume.info();
+    const int64_t nx = info.dims[0], ny = info.dims[1], nz = info.dims[2];
+    const size_t plane = size_t(nx * ny);
+    std::vector<uint8_t> vis[3] = {std::vector<uint8_t>(plane, 0), std::vector<uint8_t>(plane, 0),
+                                   std::vector<uint8_t>(plane, 0)};
+    std::vector<float> values(plane);
+    // Classification cache per distinct value would need a bounded range; evaluating the TF is cheap
+    // enough (a binary search over a handful of points) for the volumes the baker takes.
+    auto load = [&](int64_t z, std::vector<uint8_t>& dst) {
+        if (z < 0 || z >= nz) {
+            std::fill(dst.begin(), dst.end(), uint8_t(0));
+            return;
+        }
+        volume.readBox(0, 0, z, nx, ny, 1, values.data());
+        for (size_t i = 0; i < plane; ++i) {
+            const float v = values[i];
+            float rgba[4];
+            tf.evaluate(v, rgba);
+            dst[i] = (v >= iso && rgba[3] > threshold) ? 1 : 0;
+        }
+    };
+    load(0, vis[1]);
+    for (int64_t z = 0; z < nz; ++z) {
+        // vis[0] = z - 1, vis[1] = z, vis[2] = z + 1
+        load(z + 1, vis[2]);
+        for (int64_t y = 0; y < ny; ++y)
+            for (int64_t x = 0; x < nx; ++x) {
+                const size_t i = size_t(y * nx + x);
+                if (!vis[1][i]) continue;
+                ++out->count;
+                const std::array<double, 3> p{info.origin[0] + double(x) * info.spacing[0],
+                                              info.origin[1] + double(y) * info.spacing[1],
+                                              info.origin[2] + double(z) * info.spacing[2]};
+                if (keep_all) out->all_for_sphere.push_back(p);
+                const bool edge = x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1;
+                if (edge || !vis[1][i - 1] || !vis[1][i + 1] || !vis[1][i - size_t(nx)] || !vis[1][i + size_t(nx)] ||
+                    !vis[0][i] || !vis[2][i])
+                    out->boundary.push_back(p);
+            }
+        std::swap(vis[0], vis[1]);
+        std::swap(vis[1], vis[2]);
+    }
+    return Status::success();
+}
+
+Status resolveIso(const VolumeInfo& info, const TransferFunction& tf, const ProxyParams& params, double* iso) {
+    *iso = params.iso;
+    if (std::isnan(*iso)) {
+        *iso = tf.lowestVisibleValue(params.opacity_threshold);
+        if (std::isnan(*iso))
+            return Status::error(tf.name + ": opacity: no value has opacity above " +
+                                 std::to_string(params.opacity_threshold) + " (nothing is visible)");
+    }
+    if (!std::isfinite(*iso)) return Status::error("--iso: not a finite value");
+    (void)info;
+    return Status::success();
+}
+
+void setAllFlags(Mesh* mesh, uint8_t flags) { mesh->face_flags.assign(mesh->triangles.size(), flags); }
+
+} // namespace
+
+Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, Mesh* out,
+                     ProxyReport* report) {
+    ProxyReport local;
+    ProxyReport& r = report ? *report : local;
+    r = ProxyReport{};
+    const VolumeInfo& info = volume.info();
+    if (params.faces < 4) return Status::error("--faces: must be at least 4");
+    double iso = 0;
+    if (Status s = resolveIso(info, tf, params, &iso); !s.ok()) return s;
+    r.iso = iso;
+
+    double t0 = seconds();
+    if (params.progress) params.progress("mc", 0, 2);
+    VisibleSet visible;
+    if (Status s = classify(volume, tf, iso, params.opacity_threshold, false, &visible); !s.ok()) return s;
+    r.visible_voxels = visible.count;
+    if (visible.count == 0)
+        return Status::error(info.source + ": no voxel is visible with this transfer function and iso " +
+                             std::to_string(iso));
+    Mesh soup;
+    if (Status s = marchingCubes(volume, iso, &soup); !s.ok()) return s;
+    r.mc_triangles = soup.triangles.size();
+    if (params.progress) params.progress("mc", 2, 2);
+    r.seconds_mc = seconds() - t0;
+
+    const double voxel = largestSpacing(info);
+    const double alpha = params.alpha_voxels * voxel;
+    double offset = params.offset_voxels * voxel;
+    Mesh mesh;
+    for (int attempt = 1; attempt <= std::max(1, params.max_attempts); ++attempt) {
+        r.attempts = attempt;
+        double t1 = seconds();
+        if (params.progress) params.progress("wrap", uint64_t(attempt - 1), uint64_t(params.max_attempts));
+        if (Status s = alphaWrap(soup, alpha, offset, &mesh); !s.ok()) return s;
+        r.wrap_triangles = mesh.triangles.size();
+        double t2 = seconds();
+        r.seconds_wrap += t2 - t1;
+        if (params.progress) params.progress("simplify", 0, 1);
+        if (Status s = simplifyMesh(&mesh, params.faces, 0.5 * offset); !s.ok()) return s;
+        double t3 = seconds();
+        r.seconds_simplify += t3 - t2;
+        if (params.progress) params.progress("check", 0, 1);
+        double worst = 0;
+        r.checked_voxels = visible.boundary.size();
+        r.outside_voxels = countPointsOutside(mesh, visible.boundary, &worst);
+        r.seconds_check += seconds() - t3;
+        r.offset = offset;
+        if (r.outside_voxels == 0) break;
+        // Simplification moved the surface inward somewhere: grow the offset by the worst depth (plus
+        // half a voxel of margin) and wrap again.
+        offset += worst + 0.5 * voxel;
+    }
+    if (r.outside_voxels != 0)
+        return Status::error(info.source + ": proxy: " + std::to_string(r.outside_voxels) +
+                             " visible voxels remain outside the simplified proxy after " +
+                             std::to_string(r.attempts) + " attempts (raise --faces)");
+    setAllFlags(&mesh, kFaceOuter);
+    if (!params.clip.empty())
+        if (Status s = clipMesh(&mesh, params.clip); !s.ok()) return s;
+    r.final_triangles = mesh.triangles.size();
+    if (Status s = checkClosedManifold(mesh, "proxy"); !s.ok()) return s;
+    *out = std::move(mesh);
+    return Status::success();
+}
+
+namespace {
+
+// Icosahedron subdivided `level` times, vertices on the unit sphere; deterministic vertex order.
+Mesh icosphere(int level) {
+    const double g = (1.0 + std::sqrt(5.0)) / 2.0;
+    Mesh m;
+    m.positions = {{-1, g, 0}, {1, g, 0}, {-1, -g, 0}, {1, -g, 0}, {0, -1, g}, {0, 1, g},
+                   {0, -1, -g}, {0, 1, -g}, {g, 0, -1}, {g, 0, 1}, {-g, 0, -1}, {-g, 0, 1}};
+    m.triangles = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                   {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+                   {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+    auto normalise = [](std::array<double, 3>& p) {
+        double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+        for (double& c : p) c /= l;
+    };
+    for (auto& p : m.positions) normalise(p);
+    for (int l = 0; l < level; ++l) {
+        std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
+        auto midpoint = [&](uint32_t a, uint32_t b) {
+            auto key = std::minmax(a, b);
+            auto it = mid.find(key);
+            if (it != mid.end()) return it->second;
+            std::array<double, 3> p{(m.positions[a][0] + m.positions[b][0]) / 2,
+                                    (m.positions[a][1] + m.positions[b][1]) / 2,
+                                    (m.positions[a][2] + m.positions[b][2]) / 2};
+            normalise(p);
+            uint32_t id = uint32_t(m.positions.size());
+            m.positions.push_back(p);
+            mid.emplace(key, id);
+            return id;
+        };
+        std::vector<std::array<uint32_t, 3>> next;
+        next.reserve(m.triangles.size() * 4);
+        for (const auto& t : m.triangles) {
+            uint32_t a = midpoint(t[0], t[1]), b = midpoint(t[1], t[2]), c = midpoint(t[2], t[0]);
+            next.push_back({t[0], a, c});
+            next.push_back({t[1], b, a});
+            next.push_back({t[2], c, b});
+            next.push_back({a, b, c});
+        }
+        m.triangles = std::move(next);
+    }
+    return m;
+}
+
+} // namespace
+
+Mesh makeIcosphere(const std::array<double, 3>& centre, double radius, uint32_t faces) {
+    // Level whose face count 20 * 4^L is closest to `faces` in ratio.
+    int level = 0;
+    while (level < 7 && std::abs(std::log(20.0 * std::pow(4.0, level + 1) / faces)) <
+                            std::abs(std::log(20.0 * std::pow(4.0, level) / faces)))
+        ++level;
+    Mesh m = icosphere(level);
+    // The faces of an inscribed polyhedron cut inside the sphere; scale so the nearest face plane is
+    // at `radius` (the polyhedron then contains the whole sphere).
+    double min_plane = 1.0;
+    for (const auto& t : m.triangles) {
+        const auto& a = m.positions[t[0]];
+        const auto& b = m.positions[t[1]];
+        const auto& c = m.positions[t[2]];
+        double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+        double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        min_plane = std::min(min_plane, (n[0] * a[0] + n[1] * a[1] + n[2] * a[2]) / l);
+    }
+    const double scale = radius / min_plane;
+    for (auto& p : m.positions)
+        for (int k = 0; k < 3; ++k) p[size_t(k)] = centre[size_t(k)] + p[size_t(k)] * scale;
+    return m;
+}
+
+Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, Mesh* out,
+                        ProxyReport* report) {
+    ProxyReport local;
+    ProxyReport& r = report ? *report : local;
+    r = ProxyReport{};
+    const VolumeInfo& info = volume.info();
+    if (params.faces < 4) return Status::error("--faces: must be at least 4");
+    double iso = 0;
+    if (Status s = resolveIso(info, tf, params, &iso); !s.ok()) return s;
+    r.iso = iso;
+    double t0 = seconds();
+    VisibleSet visible;
+    if (Status s = classify(volume, tf, iso, params.opacity_threshold, true, &visible); !s.ok()) return s;
+    r.visible_voxels = visible.count;
+    const auto& pts = visible.all_for_sphere;
+    if (pts.empty())
+        return Status::error(info.source + ": no voxel is visible with this transfer function");
+    // Ritter's bounding sphere (two sweeps, then grow), exact enough: the result bounds every point.
+    auto dist2 = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
+        return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
+    };
+    std::array<double, 3> a = pts[0], b = pts[0];
+    for (const auto& p : pts)
+        if (dist2(p, a) > dist2(b, a)) b = p;
+    a = b;
+    for (const auto& p : pts)
+        if (dist2(p, b) > dist2(a, b)) a = p;
+    std::array<double, 3> c{(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2};
+    double rad = std::sqrt(dist2(a, b)) / 2;
+    for (const auto& p : pts) {
+        double d = std::sqrt(dist2(p, c));
+        if (d > rad) {
+            double nr = (rad + d) / 2;
+            double k = (nr - rad) / d;
+            for (int i = 0; i < 3; ++i) c[size_t(i)] += (p[size_t(i)] - c[size_t(i)]) * k;
+            rad = nr;
+        }
+    }
+    // Trilinear reconstruction reaches up to one voxel diagonal beyond a visible voxel.
+    const double diag = std::sqrt(info.spacing[0] * info.spacing[0] + info.spacing[1] * info.spacing[1] +
+                                  info.spacing[2] * info.spacing[2]);
+    rad += diag;
+    Mesh mesh = makeIcosphere(c, rad, params.faces);
+    r.offset = diag;
+    setAllFlags(&mesh, kFaceOuter);
+    if (!params.clip.empty())
+        if (Status s = clipMesh(&mesh, params.clip); !s.ok()) return s;
+    r.final_triangles = mesh.triangles.size();
+    r.seconds_wrap = seconds() - t0;
+    if (Status s = checkClosedManifold(mesh, "proxy"); !s.ok()) return s;
+    *out = std::move(mesh);
+    return Status::success();
+}
+
+Status loadUserProxy(const std::string& path, const ProxyParams& params, Mesh* out) {
+    Mesh mesh;
+    if (Status s = readMesh(path, &mesh); !s.ok()) return s;
+    compactVertices(&mesh);
+    // A consistently but inwardly oriented mesh (common after exports with flipped normals) is
+    // turned outward; everything else must already be a valid closed manifold.
+    if (signedVolume(mesh) < 0) flipOrientation(&mesh);
+    if (Status s = checkClosedManifold(mesh, path); !s.ok()) return s;
+    mesh.face_flags.clear();  // nothing is known about what lies in front of a user's faces
+    if (!params.clip.empty())
+        if (Status s = clipMesh(&mesh, params.clip); !s.ok()) return Status::error(path + ": " + s.message);
+    if (Status s = checkClosedManifold(mesh, path + " (after clipping)"); !s.ok()) return s;
+    *out = std::move(mesh);
+    return Status::success();
+}
+
+Status clipMesh(Mesh* mesh, const std::vector<std::array<double, 4>>& planes) {
+    if (planes.empty()) return Status::success();
+    bool all_outer = !mesh->triangles.empty();
+    for (size_t t = 0; t < mesh->triangles.size(); ++t)
+        if (!(mesh->faceFlags(t) & kFaceOuter)) all_outer = false;
+    const MeshBounds bounds = meshBounds(*mesh);
+    const double scale = std::max({bounds.max[0] - bounds.min[0], bounds.max[1] - bounds.min[1],
+                                   bounds.max[2] - bounds.min[2], 1e-30});
+    std::vector<std::array<double, 4>> unit;
+    for (size_t i = 0; i < planes.size(); ++i) {
+        const auto& p = planes[i];
+        double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+        if (!(l > 0) || !std::isfinite(l) || !std::isfinite(p[3]))
+            return Status::error("--clip " + std::to_string(i + 1) + ": plane normal (A,B,C) must be finite and non-zero");
+        unit.push_back({p[0] / l, p[1] / l, p[2] / l, p[3] / l});
+        if (Status s = clipMeshCgal(mesh, unit.back()); !s.ok()) return s;
+        if (mesh->triangles.empty())
+            return Status::error("--clip " + std::to_string(i + 1) + ": the plane removes the whole proxy");
+    }
+    // Cap faces lie in a clip plane and face its removed side (kFaceCap); every other face keeps the
+    // input's kFaceOuter (CGAL does not carry face properties through the corefinement).
+    const double eps = 1e-9 * scale;
+    mesh->face_flags.assign(mesh->triangles.size(), all_outer ? kFaceOuter : uint8_t(0));
+    for (size_t t = 0; t < mesh->triangles.size(); ++t) {
+        const auto& tri = mesh->triangles[t];
+        const auto& a = mesh->positions[tri[0]];
+        const auto& b = mesh->positions[tri[1]];
+        const auto& c = mesh->positions[tri[2]];
+        for (const auto& p : unit) {
+            auto d = [&](const std::array<double, 3>& q) { return p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3]; };
+            if (std::abs(d(a)) <= eps && std::abs(d(b)) <= eps && std::abs(d(c)) <= eps) {
+                mesh->face_flags[t] = kFaceCap;
+                break;
+            }
+        }
+    }
+    return Status::success();
+}
+
+} // namespace ibvr::baker

@@ -1,0 +1,665 @@
+// baker/src/raycast.cpp: the emission-absorption ray caster (truth renders and ray slices).
+// What the images mean is specified in ibvr/baker/raycast.h; this file is the how:
+// - pixels are independent: tiles of 16x16 are handed to `threads` workers through an atomic
+//   counter, and each pixel's value depends on nothing but its ray, hence the same bytes for any
+//   thread count and no seams between tiles;
+// - along a ray, the lattice is walked brick by brick (8^3 cells, bricked copy with a one-node
+//   apron): per brick one exit computation, then a tight loop of trilinear fetch + table lookup +
+//   front-to-back compositing inside ~3 KB of voxels; empty bricks are jumped over;
+// - ray slices: each ray is cut at the slice planes into segments, every segment composited front
+//   to back in the same single walk, then folded back to front (slice k = head_k over segment k
+//   over slice k+1 without its head), so all slices cost one pass plus one sample per plane.
+#include <ibvr/baker/raycast.h>
+
+#include "raycast_bricks.h"
+#include "raycast_kernel.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <new>
+#include <numbers>
+#include <string>
+#include <system_error>
+#include <thread>
+
+namespace ibvr::baker {
+
+using detail::BrickedVolume;
+using detail::ClassificationTable;
+using detail::kBrickCells;
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr uint32_t kTile = 16;
+constexpr uint32_t kMaxImageSide = 16384;
+constexpr uint64_t kMaxOutputPixels = uint64_t(1) << 30;  // slices * width * height
+constexpr double kMaxSamplesPerRay = double(1 << 24);
+
+double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+void cross3(const double a[3], const double b[3], double out[3]) {
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+bool normalize3(double v[3]) {
+    const double len = std::sqrt(dot3(v, v));
+    if (!(len > 0) || !std::isfinite(len)) return false;
+    for (int a = 0; a < 3; ++a) v[a] /= len;
+    return true;
+}
+
+// The camera's basis and pixel-ray generator (formats/camera.h conventions).
+struct CameraFrame {
+    double eye[3], n[3], u[3], v[3];
+    double half_w, half_h;  // perspective: tan extents; ortho: world half extents
+    bool ortho;
+    uint32_t width, height;
+
+    explicit CameraFrame(const formats::Camera& c) : ortho(c.isOrtho()), width(c.width), height(c.height) {
+        for (int a = 0; a < 3; ++a) {
+            eye[a] = c.eye[a];
+            n[a] = c.at[a] - c.eye[a];
+        }
+        normalize3(n);
+        cross3(n, c.up, u);
+        normalize3(u);
+        cross3(u, n, v);
+        const double aspect = double(c.width) / double(c.height);
+        half_h = ortho ? c.ortho_height / 2 : std::tan(c.fov_deg * std::numbers::pi / 360.0);
+        half_w = half_h * aspect;
+    }
+
+    void ray(uint32_t i, uint32_t j, double o[3], double d[3]) const {
+        const double x = (2.0 * (double(i) + 0.5) / double(width) - 1.0) * half_w;
+        const double y = (1.0 - 2.0 * (double(j) + 0.5) / double(height)) * half_h;
+        for (int a = 0; a < 3; ++a) {
+            if (ortho) {
+                o[a] = eye[a] + x * u[a] + y * v[a];
+                d[a] = n[a];
+            } else {
+                o[a] = eye[a];
+                d[a] = n[a] + x * u[a] + y * v[a];
+            }
+        }
+        if (!ortho) normalize3(d);
+    }
+};
+
+// Premultiplied colour and transmittance of a composited stretch of ray.
+struct Accum {
+    float c[3] = {0, 0, 0};
+    float t = 1;
+};
+
+// front over back
+Accum over(const Accum& front, const Accum& back) {
+    Accum r;
+    for (int k = 0; k < 3; ++k) r.c[k] = front.c[k] + front.t * back.c[k];
+    r.t = front.t * back.t;
+    return r;
+}
+
+enum class Classify { Table, Exact };
+
+class RayCasterImpl final : public RayCaster {
+public:
+    Status init(const Volume& volume, const TransferFunction& tf, const RenderParams& params);
+    Status renderTruth(const formats::Camera& camera, formats::ImageRGBA* out, RenderStats* stats) override;
+    Status renderSlices(const formats::Camera& camera, const std::vector<double>& depths,
+                        std::vector<formats::ImageRGBA>* out, RenderStats* stats) override;
+    double step() const override { return m_step; }
+    void setProgress(std::function<void(uint64_t, uint64_t)> progress) override {
+        m_params.progress = std::move(progress);
+    }
+
+private:
+    struct Ray {
+        double o[3], d[3];           // world, |d| = 1
+        double ov[3], dv[3], inv_dv[3];  // voxel coordinates
+        double anchor = 0;           // t of lattice sample 0 (box entry, or 0 inside the box)
+        double t0 = 0, t1 = 0;       // kept interval (box, t >= 0, clip planes)
+        int64_t j_end = 0;           // lattice samples j < j_end lie in [anchor, t1)
+    };
+    struct PixelScratch {
+        std::vector<double> bound;  // per slice: where its integral starts
+        std::vector<int64_t> first; // per slice: first lattice sample at or after bound
+        std::vector<Accum> head, segment;
+    };
+
+    bool setupRay(const double o[3], const double d[3], Ray* r) const;
+    int64_t firstLatticeAtOrAfter(const Ray& r, double t) const;
+    template <Classify kMode, bool kShade>
+    void march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const;
+    template <Classify kMode, bool kShade>
+    void classifyAt(const Ray& r, const double p[3], float u, float e[4]) const;
+    void partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const;
+    void shade(const Ray& r, const double p[3], float e[4]) const;
+    void integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, PixelScratch* s,
+                   float* out, size_t out_stride, uint64_t* samples) const;
+    Status render(const formats::Camera& camera, const std::vector<double>* depths,
+                  std::vector<formats::ImageRGBA>* out, RenderStats* stats);
+
+    BrickedVolume m_vol;
+    ClassificationTable m_table;
+    TransferFunction m_tf;
+    RenderParams m_params;
+    std::vector<uint8_t> m_skip;  // per brick: 1 = transparent, skip it
+    double m_step = 0;
+    double m_box_min[3], m_box_max[3], m_origin[3], m_spacing[3];
+    unsigned m_threads = 1;
+    float m_eps = 0;
+};
+
+Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, const RenderParams& params) {
+    const VolumeInfo& info = volume.info();
+    m_params = params;
+    m_tf = tf;
+    if (tf.color.empty() && tf.opacity.empty())
+        return Status::error(tf.name + ": transfer function: no points");
+    if (!(tf.unit_distance > 0) || !std::isfinite(tf.unit_distance))
+        return Status::error(tf.name + ": ScalarOpacityUnitDistance: must be a positive number");
+    double min_spacing = kInf, diag2 = 0;
+    for (int a = 0; a < 3; ++a) {
+        if (!(info.spacing[a] > 0) || !std::isfinite(info.spacing[a]) || !std::isfinite(info.origin[a]))
+            return Status::error(info.source + ": spacing/origin: must be finite, spacing positive");
+        min_spacing = std::min(min_spacing, info.spacing[a]);
+        m_origin[a] = info.origin[a];
+        m_spacing[a] = info.spacing[a];
+        m_box_min[a] = info.boxMin()[a];
+        m_box_max[a] = info.boxMax()[a];
+        diag2 += (m_box_max[a] - m_box_min[a]) * (m_box_max[a] - m_box_min[a]);
+    }
+    m_step = params.step > 0 ? params.step : 0.5 * min_spacing;
+    if (!std::isfinite(m_step)) return Status::error("--step: must be a finite number");
+    if (std::sqrt(diag2) / m_step > kMaxSamplesPerRay)
+        return Status::error("--step: " + std::to_string(m_step) + " is too small for this volume (more than " +
+                             std::to_string(int64_t(kMaxSamplesPerRay)) + " samples per ray)");
+    for (const auto& p : params.clip) {
+        const double nn = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+        if (!(nn > 0) || !std::isfinite(nn) || !std::isfinite(p[3]))
+            return Status::error("--clip: plane needs a finite, non-zero normal (A,B,C)");
+    }
+    if (params.table_size < 2 || params.table_size > (1u << 20))
+        return Status::error("table_size: must be in [2, 2^20]");
+    if (!(params.termination_transmittance >= 0 && params.termination_transmittance < 1))
+        return Status::error("termination_transmittance: must be in [0, 1)");
+    m_eps = float(params.termination_transmittance);
+    m_threads = params.threads ? params.threads : std::max(1u, std::thread::hardware_concurrency());
+
+    if (Status s = detail::buildBrickedVolume(volume, params.table_size, m_threads, &m_vol); !s.ok()) return s;
+    detail::buildClassificationTable(tf, m_vol, m_step, params.table_size, &m_table);
+    // Exact classification can be non-zero between two zero table entries, so only the table
+    // path may skip bricks classified through the table.
+    const bool skip = params.empty_space_skipping && !params.exact_classification;
+    m_skip.assign(m_vol.brick_min.size(), 0);
+    if (skip)
+        for (size_t b = 0; b < m_skip.size(); ++b)
+            m_skip[b] = m_table.transparent(m_vol.brick_min[b], m_vol.brick_max[b]) ? 1 : 0;
+    return Status::success();
+}
+
+bool RayCasterImpl::setupRay(const double o[3], const double d[3], Ray* r) const {
+    double tb0 = 0.0, tb1 = kInf;  // t >= 0: only what lies in front of the eye (plane)
+    for (int a = 0; a < 3; ++a) {
+        r->o[a] = o[a];
+        r->d[a] = d[a];
+        if (d[a] == 0.0) {
+            if (o[a] < m_box_min[a] || o[a] > m_box_max[a]) return false;
+            continue;
+        }
+        double ta = (m_box_min[a] - o[a]) / d[a], tb = (m_box_max[a] - o[a]) / d[a];
+        if (ta > tb) std::swap(ta, tb);
+        tb0 = std::max(tb0, ta);
+        tb1 = std::min(tb1, tb);
+    }
+    if (!(tb0 < tb1)) return false;
+    double t0 = tb0, t1 = tb1;
+    for (const auto& p : m_params.clip) {
+        const double f0 = p[0] * o[0] + p[1] * o[1] + p[2] * o[2] + p[3];
+        const double f1 = p[0] * d[0] + p[1] * d[1] + p[2] * d[2];
+        if (f1 == 0.0) {
+            if (f0 < 0.0) return false;
+        } else if (f1 > 0.0) {
+            t0 = std::max(t0, -f0 / f1);
+        } else {
+            t1 = std::min(t1, -f0 / f1);
+        }
+    }
+    if (!(t0 < t1)) return false;
+    r->anchor = tb0;
+    r->t0 = t0;
+    r->t1 = t1;
+    for (int a = 0; a < 3; ++a) {
+        r->ov[a] = (o[a] - m_origin[a]) / m_spacing[a];
+        r->dv[a] = d[a] / m_spacing[a];
+        r->inv_dv[a] = r->dv[a] != 0.0 ? 1.0 / r->dv[a] : kInf;
+    }
+    r->j_end = firstLatticeAtOrAfter(*r, t1);
+    return true;
+}
+
+int64_t RayCasterImpl::firstLatticeAtOrAfter(const Ray& r, double t) const {
+    // ceil() of the quotient, then corrected against the lattice positions as they are computed
+    // everywhere else (anchor + j*step), so the answer is exact for those positions.
+    int64_t j = std::max<int64_t>(0, int64_t(std::ceil((t - r.anchor) / m_step)));
+    while (j > 0 && r.anchor + double(j - 1) * m_step >= t) --j;
+    while (r.anchor + double(j) * m_step < t) ++j;
+    return j;
+}
+
+template <Classify kMode, bool kShade>
+void RayCasterImpl::classifyAt(const Ray& r, const double p[3], float u, float e[4]) const {
+    if constexpr (kMode == Classify::Table) {
+        detail::classify(m_table.rgba.data(), int(m_table.size) - 1, u, e);
+    } else {
+        const double value =
+            m_vol.to_table > 0 ? m_vol.value_min + double(u) / m_vol.to_table : m_vol.value_min;
+        float tf[4];
+        m_tf.evaluate(value, tf);
+        const double a = detail::correctOpacity(tf[3], m_step / m_tf.unit_distance);
+        for (int c = 0; c < 3; ++c) e[c] = float(tf[c] * a);
+        e[3] = float(a);
+    }
+    if constexpr (kShade) {
+        if (e[3] > 0.0f) shade(r, p, e);
+    }
+}
+
+void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
+    // Central differences of the trilinear field one voxel apart, in world units; headlight.
+    double g[3];
+    for (int a = 0; a < 3; ++a) {
+        double q0[3] = {p[0], p[1], p[2]}, q1[3] = {p[0], p[1], p[2]};
+        q0[a] -= 1.0;
+        q1[a] += 1.0;
+        g[a] = (double(m_vol.sample(q1)) - double(m_vol.sample(q0))) / (2.0 * m_spacing[a]);
+    }
+    double diffuse = 1.0, spec = 0.0;
+    if (normalize3(g)) {
+        diffuse = std::fabs(dot3(g, r.d));  // light and view both along -d
+        spec = std::pow(diffuse, double(m_params.shininess));
+    }
+    const float k = float(m_params.ambient + m_params.diffuse * diffuse);
+    const float ks = float(m_params.specular * spec);
+    for (int c = 0; c < 3; ++c) e[c] = e[c] * k + ks * e[3];
+}
+
+template <Classify kMode, bool kShade>
+void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const {
+    const double s = m_step;
+    const float* table = m_table.rgba.data();
+    const int last_index = int(m_table.size) - 1;
+    const float eps = m_eps;
+    float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
+    uint64_t count = 0;
+    const float dx = float(r.dv[0] * s), dy = float(r.dv[1] * s), dz = float(r.dv[2] * s);
+    if (ja >= jb) return;
+    // 3-D DDA over the bricks (Amanatides & Woo): stepping over a transparent brick costs a
+    // comparison and an add; only bricks with samples to composite pay for the setup below.
+    int32_t b[3], step_b[3];
+    double t_max[3], t_delta[3];
+    {
+        const double t = r.anchor + double(ja) * s;
+        for (int a = 0; a < 3; ++a) {
+            const double p = r.ov[a] + t * r.dv[a];
+            b[a] = std::clamp(int32_t(std::floor(p / kBrickCells)), 0, m_vol.bricks[a] - 1);
+            if (r.dv[a] > 0) {
+                step_b[a] = 1;
+                t_max[a] = (double(b[a] + 1) * kBrickCells - r.ov[a]) * r.inv_dv[a];
+                t_delta[a] = kBrickCells * r.inv_dv[a];
+            } else if (r.dv[a] < 0) {
+                step_b[a] = -1;
+                t_max[a] = (double(b[a]) * kBrickCells - r.ov[a]) * r.inv_dv[a];
+                t_delta[a] = -kBrickCells * r.inv_dv[a];
+            } else {
+                step_b[a] = 0;
+                t_max[a] = t_delta[a] = kInf;
+            }
+        }
+    }
+    const double t_last = r.anchor + double(jb) * s;
+    const int64_t stride[3] = {int64_t(step_b[0]), int64_t(step_b[1]) * m_vol.bricks[0],
+                               int64_t(step_b[2]) * m_vol.bricks[0] * m_vol.bricks[1]};
+    int64_t bi = int64_t(m_vol.brickIndex(b[0], b[1], b[2]));
+    int64_t j = ja;
+    double t_pending = -kInf;  // exit of the last transparent brick passed over
+    for (;;) {
+        const int axis = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
+        const double t_exit = t_max[axis];
+        if (!m_skip[size_t(bi)]) {
+            // Samples [j, je) lie in this brick: those before its exit. j continues from the
+            // last brick passed; ceil() of the exits is monotone along the walk, so computing it
+            // only for the last of a run of skipped bricks gives the j a full walk would give.
+            if (t_pending > -kInf) {
+                j = std::clamp<int64_t>(int64_t(std::ceil((t_pending - r.anchor) / s)), j, jb);
+                t_pending = -kInf;
+            }
+            const int64_t je =
+                t_exit < t_last ? std::clamp<int64_t>(int64_t(std::ceil((t_exit - r.anchor) / s)), j, jb) : jb;
+            if (je > j) {
+                const double t = r.anchor + double(j) * s;
+                double p[3];
+                for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
+                const float* brick = m_vol.brick(size_t(bi));
+                const float lx = float(p[0] - double(b[0]) * kBrickCells);
+                const float ly = float(p[1] - double(b[1]) * kBrickCells);
+                const float lz = float(p[2] - double(b[2]) * kBrickCells);
+                const int n = int(je - j);
+                int i = 0;
+                if constexpr (kMode == Classify::Table && !kShade) {
+                    // Two phases per chunk: the reconstructions are independent of each other (the CPU
+                    // overlaps their load/lerp latency chains), only the compositing below is serial.
+                    constexpr int kChunk = 32;
+                    float values[kChunk];
+                    while (i < n) {
+                        const int m = std::min(kChunk, n - i);
+                        detail::reconstructRun(brick, lx, ly, lz, dx, dy, dz, i, m, values);
+                        int q = 0;
+                        while (q < m) {
+                            float e[4];
+                            detail::classify(table, last_index, values[q], e);
+                            c0 += tr * e[0];
+                            c1 += tr * e[1];
+                            c2 += tr * e[2];
+                            tr *= 1.0f - e[3];
+                            ++q;
+                            if (tr < eps) break;
+                        }
+                        i += q;
+                        if (tr < eps) break;
+                    }
+                } else {
+                    while (i < n) {
+                        const float fi = float(i);
+                        const float x = lx + fi * dx, y = ly + fi * dy, z = lz + fi * dz;
+                        const float u = detail::trilinear(brick, x, y, z);
+                        float e[4];
+                        double q[3] = {0, 0, 0};
+                        if constexpr (kShade) {
+                            q[0] = double(b[0]) * kBrickCells + double(x);
+                            q[1] = double(b[1]) * kBrickCells + double(y);
+                            q[2] = double(b[2]) * kBrickCells + double(z);
+                        }
+                        classifyAt<kMode, kShade>(r, q, u, e);
+                        c0 += tr * e[0];
+                        c1 += tr * e[1];
+                        c2 += tr * e[2];
+                        tr *= 1.0f - e[3];
+                        ++i;
+                        if (tr < eps) break;
+                    }
+                }
+                count += uint64_t(i);
+                if (tr < eps) break;
+            }
+            j = je;
+            if (j >= jb) break;
+        } else {
+            if (t_exit >= t_last) break;  // the rest of the ray lies in this transparent brick
+            t_pending = t_exit;
+        }
+        // Next brick; leaving the grid (rounding at the box faces) keeps the last brick.
+        const int32_t nb = b[axis] + step_b[axis];
+        if (nb < 0 || nb >= m_vol.bricks[axis]) {
+            t_max[axis] = kInf;
+        } else {
+            b[axis] = nb;
+            bi += stride[axis];
+            t_max[axis] += t_delta[axis];
+        }
+    }
+    acc->c[0] = c0;
+    acc->c[1] = c1;
+    acc->c[2] = c2;
+    acc->t = tr;
+    *samples += count;
+}
+
+void RayCasterImpl::partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const {
+    if (!(weight > 0)) return;
+    weight = std::min(weight, 1.0);
+    double p[3];
+    for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
+    const float u = m_vol.sample(p);
+    float e[4];
+    const bool exact = m_params.exact_classification;
+    if (m_params.shading)
+        exact ? classifyAt<Classify::Exact, true>(r, p, u, e) : classifyAt<Classify::Table, true>(r, p, u, e);
+    else
+        exact ? classifyAt<Classify::Exact, false>(r, p, u, e) : classifyAt<Classify::Table, false>(r, p, u, e);
+    ++*samples;
+    if (!(e[3] > 0.0f)) return;
+    // The sample stands for weight*step: a_w = 1 - (1 - a_step)^weight, colour scaled alike.
+    const double a = std::min(double(e[3]), 1.0);
+    const double aw = a >= 1.0 ? 1.0 : -std::expm1(weight * std::log1p(-a));
+    const float scale = float(aw / a);
+    for (int c = 0; c < 3; ++c) acc->c[c] += acc->t * e[c] * scale;
+    acc->t *= float(1.0 - aw);
+}
+
+void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, PixelScratch* sc,
+                              float* out, size_t out_stride, uint64_t* samples) const {
+    const size_t k_count = planes.empty() ? 1 : planes.size();
+    const double s = m_step;
+    for (size_t k = 0; k < k_count; ++k) {
+        double b = r.t0;
+        if (!planes.empty()) {
+            // Same arithmetic as a clip plane in setupRay, so slice k == truth clipped at plane k.
+            const auto& p = planes[k];
+            const double f0 = p[0] * r.o[0] + p[1] * r.o[1] + p[2] * r.o[2] + p[3];
+            const double f1 = p[0] * r.d[0] + p[1] * r.d[1] + p[2] * r.d[2];
+            b = std::clamp(-f0 / f1, r.t0, r.t1);
+        }
+        sc->bound[k] = b;
+        sc->first[k] = std::min(firstLatticeAtOrAfter(r, b), r.j_end);
+    }
+    const bool exact = m_params.exact_classification, shaded = m_params.shading;
+    auto run = [&](int64_t ja, int64_t jb, Accum* acc) {
+        if (ja >= jb) return;
+        if (exact)
+            shaded ? march<Classify::Exact, true>(r, ja, jb, acc, samples)
+                   : march<Classify::Exact, false>(r, ja, jb, acc, samples);
+        else
+            shaded ? march<Classify::Table, true>(r, ja, jb, acc, samples)
+                   : march<Classify::Table, false>(r, ja, jb, acc, samples);
+    };
+    // One walk from front to back: per slice its head sample (ON the plane, standing for the
+    // distance to the next lattice point) and its segment of lattice samples up to the next slice.
+    const int64_t j_last = r.j_end - 1;  // stands for [t_last, t1): partial weight
+    for (size_t k = 0; k < k_count; ++k) {
+        const double b = sc->bound[k];
+        const int64_t m = sc->first[k];
+        const int64_t m_next = k + 1 < k_count ? sc->first[k + 1] : r.j_end;
+        Accum head;
+        if (b < r.t1) {
+            const double next = m < r.j_end ? r.anchor + double(m) * s : r.t1;
+            partialSample(r, b, (next - b) / s, &head, samples);
+        }
+        sc->head[k] = head;
+        Accum seg;
+        run(m, std::min(m_next, j_last), &seg);
+        if (j_last >= m && j_last < m_next && !(seg.t < m_eps)) {
+            const double tl = r.anchor + double(j_last) * s;
+            partialSample(r, tl, (r.t1 - tl) / s, &seg, samples);
+        }
+        sc->segment[k] = seg;
+    }
+    // Fold back to front: slice k = head_k over segment_k over (slice k+1 without its head).
+    Accum behind;
+    for (size_t k = k_count; k-- > 0;) {
+        behind = over(sc->segment[k], behind);
+        const Accum slice = over(sc->head[k], behind);
+        float* o = out + k * out_stride;
+        o[0] = slice.c[0];
+        o[1] = slice.c[1];
+        o[2] = slice.c[2];
+        o[3] = 1.0f - slice.t;
+    }
+}
+
+Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<double>* depths,
+                             std::vector<formats::ImageRGBA>* out, RenderStats* stats) {
+    const auto start = std::chrono::steady_clock::now();
+    if (Status s = validateCamera(camera); !s.ok()) return s;
+    std::vector<std::array<double, 4>> planes;
+    if (depths) {
+        if (depths->empty()) return Status::error("slice depths: need at least one");
+        for (size_t k = 0; k < depths->size(); ++k) {
+            if (!std::isfinite((*depths)[k])) return Status::error("slice depths: must be finite numbers");
+            if (k > 0 && !((*depths)[k] > (*depths)[k - 1]))
+                return Status::error("slice depths: must be strictly increasing");
+            planes.push_back(slicePlane(camera, (*depths)[k]));
+        }
+    }
+    const size_t k_count = depths ? depths->size() : 1;
+    const uint64_t pixels = uint64_t(camera.width) * camera.height;
+    if (pixels * k_count > kMaxOutputPixels)
+        return Status::error("slices x width x height: more than 2^30 output pixels");
+    try {
+        out->assign(k_count, formats::ImageRGBA{});
+        for (auto& img : *out) {
+            img.width = camera.width;
+            img.height = camera.height;
+            img.rgba.assign(size_t(pixels) * 4, 0.0f);
+        }
+    } catch (const std::bad_alloc&) {
+        return Status::error("out of memory for the output images");
+    }
+
+    const CameraFrame frame(camera);
+    const uint32_t tiles_x = (camera.width + kTile - 1) / kTile, tiles_y = (camera.height + kTile - 1) / kTile;
+    const uint64_t tile_count = uint64_t(tiles_x) * tiles_y;
+    std::atomic<uint64_t> next_tile{0};
+    std::atomic<uint64_t> done_tiles{0};
+    std::atomic<uint64_t> total_samples{0};
+    std::mutex progress_mutex;
+    const auto& progress = m_params.progress;
+
+    auto worker = [&]() {
+        PixelScratch sc;
+        sc.bound.resize(k_count);
+        sc.first.resize(k_count);
+        sc.head.resize(k_count);
+        sc.segment.resize(k_count);
+        std::vector<float> px(k_count * 4);
+        uint64_t samples = 0;
+        for (;;) {
+            const uint64_t tile = next_tile.fetch_add(1);
+            if (tile >= tile_count) break;
+            const uint32_t x0 = uint32_t(tile % tiles_x) * kTile, y0 = uint32_t(tile / tiles_x) * kTile;
+            const uint32_t x1 = std::min(x0 + kTile, camera.width), y1 = std::min(y0 + kTile, camera.height);
+            for (uint32_t y = y0; y < y1; ++y) {
+                for (uint32_t x = x0; x < x1; ++x) {
+                    double o[3], d[3];
+                    frame.ray(x, y, o, d);
+                    Ray r;
+                    if (!setupRay(o, d, &r)) continue;  // images start transparent black
+                    integrate(r, planes, &sc, px.data(), 4, &samples);
+                    const size_t at = (size_t(y) * camera.width + x) * 4;
+                    for (size_t k = 0; k < k_count; ++k)
+                        std::copy_n(&px[k * 4], 4, &(*out)[k].rgba[at]);
+                }
+            }
+            const uint64_t done = done_tiles.fetch_add(1) + 1;
+            if (progress) {
+                std::lock_guard<std::mutex> lock(progress_mutex);
+                progress(done, tile_count);
+            }
+        }
+        total_samples += samples;
+    };
+    const unsigned workers = unsigned(std::min<uint64_t>(m_threads, tile_count));
+    std::vector<std::thread> pool;
+    try {
+        for (unsigned w = 1; w < workers; ++w) pool.emplace_back(worker);
+    } catch (const std::system_error&) {
+        // Fewer threads than asked only costs time; the result does not depend on the count.
+    }
+    worker();
+    for (auto& t : pool) t.join();
+
+    if (stats) {
+        stats->rays = pixels;
+        stats->samples = total_samples.load();
+        stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+    return Status::success();
+}
+
+Status RayCasterImpl::renderTruth(const formats::Camera& camera, formats::ImageRGBA* out, RenderStats* stats) {
+    std::vector<formats::ImageRGBA> images;
+    if (Status s = render(camera, nullptr, &images, stats); !s.ok()) return s;
+    *out = std::move(images[0]);
+    return Status::success();
+}
+
+Status RayCasterImpl::renderSlices(const formats::Camera& camera, const std::vector<double>& depths,
+                                   std::vector<formats::ImageRGBA>* out, RenderStats* stats) {
+    return render(camera, &depths, out, stats);
+}
+
+} // namespace
+
+Status RayCaster::create(const Volume& volume, const TransferFunction& tf, const RenderParams& params,
+                         std::unique_ptr<RayCaster>* out) {
+    auto impl = std::make_unique<RayCasterImpl>();
+    if (Status s = impl->init(volume, tf, params); !s.ok()) return s;
+    *out = std::move(impl);
+    return Status::success();
+}
+
+void depthRange(const VolumeInfo& volume, const formats::Camera& camera, double* dmin, double* dmax) {
+    const CameraFrame f(camera);
+    const auto lo = volume.boxMin(), hi = volume.boxMax();
+    *dmin = kInf;
+    *dmax = -kInf;
+    for (int c = 0; c < 8; ++c) {
+        const double p[3] = {(c & 1 ? hi : lo)[0] - f.eye[0], (c & 2 ? hi : lo)[1] - f.eye[1],
+                             (c & 4 ? hi : lo)[2] - f.eye[2]};
+        const double d = dot3(p, f.n);
+        *dmin = std::min(*dmin, d);
+        *dmax = std::max(*dmax, d);
+    }
+}
+
+std::vector<double> evenSliceDepths(const VolumeInfo& volume, const formats::Camera& camera, int count) {
+    std::vector<double> out;
+    if (count <= 0) return out;
+    double dmin = 0, dmax = 0;
+    depthRange(volume, camera, &dmin, &dmax);
+    for (int k = 0; k < count; ++k) out.push_back(dmin + double(k) * (dmax - dmin) / double(count));
+    return out;
+}
+
+std::array<double, 4> slicePlane(const formats::Camera& camera, double depth) {
+    const CameraFrame f(camera);
+    return {f.n[0], f.n[1], f.n[2], -dot3(f.n, f.eye) - depth};
+}
+
+Status validateCamera(const formats::Camera& c) {
+    if (c.width < 1 || c.height < 1 || c.width > kMaxImageSide || c.height > kMaxImageSide)
+        return Status::error("camera: size: width and height must be in [1, 16384]");
+    for (int a = 0; a < 3; ++a)
+        if (!std::isfinite(c.eye[a]) || !std::isfinite(c.at[a]) || !std::isfinite(c.up[a]))
+            return Status::error("camera: eye/at/up: must be finite numbers");
+    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]}, u[3];
+    if (!normalize3(n)) return Status::error("camera: eye and at: must differ");
+    cross3(n, c.up, u);
+    const double up_len = std::sqrt(dot3(c.up, c.up));
+    if (!(std::sqrt(dot3(u, u)) > 1e-9 * up_len)) return Status::error("camera: up: parallel to the view direction");
+    if (c.isOrtho()) {
+        if (!std::isfinite(c.ortho_height)) return Status::error("camera: ortho_height: must be finite");
+    } else if (!(c.fov_deg > 0 && c.fov_deg < 179)) {
+        return Status::error("camera: fov: must be in (0, 179) degrees");
+    }
+    return Status::success();
+}
+
+} // namespace ibvr::baker

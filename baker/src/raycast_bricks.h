@@ -1,0 +1,68 @@
+// baker/src/raycast_bricks.h: the ray caster's private volume layout and classification table.
+//
+// Layout: the grid of N-1 cells per axis is cut into bricks of 8^3 cells. Each brick stores its
+// 9^3 nodes (its cells plus the shared face nodes of the next brick, i.e. a one-node apron), so
+// every trilinear fetch of a sample inside a brick touches that brick's ~3 KB only. Values are
+// stored already mapped to classification-table coordinates u = (v - vmin) * (n-1)/(vmax - vmin),
+// which trilinear interpolation commutes with (it is affine), so a sample's table index is its
+// interpolated value. Nodes past the grid's last node (partial bricks) repeat the edge node.
+//
+// Min-max per brick is over exactly the 9^3 nodes, which bound every trilinear value in it.
+#pragma once
+
+#include <ibvr/baker/raycast.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace ibvr::baker::detail {
+
+constexpr int kBrickCells = 8;
+constexpr int kBrickNodes = kBrickCells + 1;
+constexpr int kBrickFloats = 736;  // 9^3 = 729, padded to a multiple of 64 bytes
+static_assert(kBrickFloats >= kBrickNodes * kBrickNodes * kBrickNodes);
+static_assert(kBrickFloats * sizeof(float) % 64 == 0);
+
+struct BrickedVolume {
+    std::array<int64_t, 3> nodes{0, 0, 0};  // grid nodes per axis
+    std::array<int32_t, 3> bricks{0, 0, 0}; // bricks per axis
+    // bricks * kBrickFloats, x fastest inside a brick; not zero-filled (every node is written, the
+    // 7 padding floats per brick are never read), which saves a pass over ~1.4x the volume.
+    std::unique_ptr<float[]> data;
+    std::vector<float> brick_min, brick_max;
+    double value_min = 0, value_max = 0;    // over all voxels
+    double to_table = 0;                    // u = (v - value_min) * to_table
+
+    size_t brickIndex(int32_t bx, int32_t by, int32_t bz) const {
+        return (size_t(bz) * size_t(bricks[1]) + size_t(by)) * size_t(bricks[0]) + size_t(bx);
+    }
+    const float* brick(size_t index) const { return data.get() + index * kBrickFloats; }
+    // Trilinear value (table coordinates) at voxel coordinates p, clamped into the grid. Uses the
+    // same per-brick arithmetic as the ray caster's inner loop.
+    float sample(const double p[3]) const;
+};
+
+// Reads `volume` slab by slab (readBox) with `threads` workers into the bricked layout.
+Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned threads, BrickedVolume* out);
+
+// Opacity-corrected premultiplied RGBA per table entry for a given step:
+// entry i is the TF at v_i = vmin + i (vmax - vmin)/(n-1): (r a_s, g a_s, b a_s, a_s) with
+// a_s = 1 - (1 - a)^(step/ref). One extra entry repeats the last, so index n-1 interpolates safely.
+struct ClassificationTable {
+    uint32_t size = 0;
+    std::vector<float> rgba;              // (size + 1) * 4
+    std::vector<uint32_t> nonzero_before; // nonzero_before[i] = #entries < i with a_s > 0 (size + 2)
+
+    // True when every entry that interpolation at u in [lo, hi] can touch has zero opacity.
+    bool transparent(float lo, float hi) const;
+};
+
+void buildClassificationTable(const TransferFunction& tf, const BrickedVolume& volume, double step,
+                              uint32_t size, ClassificationTable* out);
+
+// a_s for a reference-step opacity a (clamped to [0, 1]).
+double correctOpacity(double a, double step_over_ref);
+
+} // namespace ibvr::baker::detail

@@ -1,0 +1,134 @@
+// baker/src/volume_io.h: the machinery the volume readers share (private to the baker): byte
+// sources (memory, file, zlib/gzip inflate), the axis layout a header describes, and the decoder
+// that turns a payload into a MemoryVolume. Safe for untrusted input: sizes are checked against
+// VolumeLimits with overflow-safe arithmetic before any allocation, and a source never yields more
+// bytes than the caller asked for.
+#pragma once
+
+#include <ibvr/baker/volume.h>
+
+#include <array>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <string_view>
+
+namespace ibvr::baker::detail {
+
+// A sequential stream of bytes. read() fills up to n bytes; *got < n only at the end of the data.
+class ByteSource {
+public:
+    virtual ~ByteSource() = default;
+    virtual Status read(uint8_t* dst, size_t n, size_t* got) = 0;
+    // Bytes left, when known (files, memory); -1 otherwise (inflated streams).
+    virtual int64_t remaining() const { return -1; }
+};
+
+class SpanSource final : public ByteSource {
+public:
+    SpanSource(const uint8_t* data, size_t size) : m_data(data), m_size(size) {}
+    Status read(uint8_t* dst, size_t n, size_t* got) override;
+    int64_t remaining() const override { return int64_t(m_size - m_pos); }
+
+private:
+    const uint8_t* m_data;
+    size_t m_size;
+    size_t m_pos = 0;
+};
+
+// Reads a file from `offset` on. `name` and `field` appear in messages.
+class FileSource final : public ByteSource {
+public:
+    ~FileSource() override;
+    static Status open(const std::string& path, uint64_t offset, const std::string& field,
+                       std::unique_ptr<FileSource>* out);
+    Status read(uint8_t* dst, size_t n, size_t* got) override;
+    int64_t remaining() const override { return int64_t(m_size - m_pos); }
+    uint64_t fileSize() const { return m_size; }
+
+private:
+    FileSource() = default;
+    FILE* m_file = nullptr;
+    std::string m_path, m_field;
+    uint64_t m_size = 0, m_pos = 0;
+};
+
+// Inflates a zlib or gzip stream (auto-detected; concatenated gzip members are followed). Bytes after
+// the last member that do not start another member are ignored, as gzip(1) does with a warning.
+class InflateSource final : public ByteSource {
+public:
+    InflateSource(ByteSource* inner, std::string name, std::string field);
+    ~InflateSource() override;
+    Status read(uint8_t* dst, size_t n, size_t* got) override;
+
+private:
+    struct State;
+    std::unique_ptr<State> m_state;
+    ByteSource* m_inner;
+    std::string m_name, m_field;
+};
+
+// Skips exactly n bytes; error "<name>: <field>: ..." when the data ends first.
+Status skipBytes(ByteSource& src, uint64_t n, const std::string& name, const std::string& field);
+// Skips n lines (each ending in '\n').
+Status skipLines(ByteSource& src, uint64_t n, const std::string& name, const std::string& field);
+
+// What a header says about the payload and its placement in the world.
+struct PayloadLayout {
+    std::array<int64_t, 3> file_dims{0, 0, 0};   // sizes in file order (axis 0 fastest)
+    ScalarType type = ScalarType::UInt8;
+    bool big_endian = false;
+    // File axis a runs along world axis world_axis[a] with signed world step step[a] per sample.
+    std::array<int, 3> world_axis{0, 1, 2};
+    std::array<double, 3> step{1, 1, 1};
+    bool have_origin = false;
+    std::array<double, 3> origin{0, 0, 0};  // world position of file voxel (0,0,0)
+    double scale = 1.0, offset = 0.0;       // value = scale * stored + offset (NIfTI scl_*)
+};
+
+// Checks dims against the limits (each >= 2, <= max_dim, product <= max_voxels, product * type size
+// without overflow). `field` names the header field the dims came from.
+Status checkDims(const std::array<int64_t, 3>& dims, ScalarType type, const VolumeLimits& limits,
+                 const std::string& name, const std::string& field);
+// Expected payload bytes (dims must have passed checkDims).
+uint64_t payloadBytes(const PayloadLayout& layout);
+
+enum class PayloadEncoding { Binary, Ascii };
+
+// Decodes exactly payloadBytes(layout) bytes (Binary) or voxelCount numbers (Ascii) from `src`
+// into a MemoryVolume placed as the layout says. Fails on short data; with `require_end`, also
+// when the source holds more bytes after the payload. `source_label` fills VolumeInfo::source.
+Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, bool require_end,
+                     const std::string& name, const std::string& field, std::unique_ptr<Volume>* out);
+
+// Checks a per-axis direction set is axis-aligned (each vector has one non-zero component, the
+// three components distinct) and fills layout.world_axis / layout.step.
+Status axisAlignedLayout(const double dirs[3][3], const std::string& name, const std::string& field,
+                         PayloadLayout* layout);
+
+// A data file named by a detached header: resolved beside `header_path`, refused outside its
+// directory unless limits.allow_remote_data_files.
+Status resolveDataFile(const std::string& header_path, const std::string& data_name, const VolumeLimits& limits,
+                       const std::string& field, std::string* out_path);
+
+// Per-format readers. `bytes` holds the start of the file (at most max_header_bytes for the text
+// formats, the whole file for parse-from-memory); `path` is "" when parsing from memory (then any
+// reference to another file is refused).
+struct ReadRequest {
+    std::string name;                 // for messages (file path, or the caller's name)
+    std::string path;                 // "" when parsing from memory
+    const uint8_t* bytes = nullptr;   // file prefix or the whole buffer
+    size_t size = 0;
+    bool whole = false;               // bytes holds the whole input
+    const VolumeLimits* limits = nullptr;
+};
+Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out);
+Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out);
+Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out);
+Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimits& limits,
+               std::unique_ptr<Volume>* out);
+
+Status errorAt(const std::string& name, const std::string& field, const std::string& problem);
+
+} // namespace ibvr::baker::detail

@@ -1,0 +1,306 @@
+/* ibvr/ibvr.h: the ibvr runtime, a C API that renders opacity light field assets (.olf) inside a
+ * host application's OpenGL ES 3.0 (or desktop OpenGL 3.3 core) context.
+ *
+ * Two objects:
+ *   ibvr_asset     an opened .olf file: parsed and validated, no GL needed. Key views (one zstd frame
+ *                  each) are decoded on demand by the renderers that use the asset.
+ *   ibvr_renderer  GL resources for drawing one asset in one GL context (or share group): a texture
+ *                  array of key-view slots, a program, buffers. Draws with unstructured lumigraph
+ *                  blending (Buehler et al. 2001) of the key views over the proxy mesh, triangles
+ *                  back to front from the asset's BSP tree, composited premultiplied over whatever the
+ *                  host has drawn.
+ *
+ * Conventions
+ *   - Every function returns an ibvr_result (or a plain value that cannot fail). Created objects come
+ *     back through out-parameters, which are set to NULL on failure. *_destroy(NULL) is a no-op.
+ *   - Create-info structs mean their defaults when zero-initialised ({0} in C, {} in C++); a NULL
+ *     create-info pointer is the same as a zeroed one.
+ *   - Failures that carry details fill an optional caller-owned ibvr_error (pass NULL if you do not
+ *     want it) and are also sent to the log callback. Messages name the file, the section or field
+ *     and the problem, e.g. "head.olf: key view 12: checksum mismatch".
+ *   - No global state: everything lives in the objects. No exceptions cross this API.
+ *   - Matrices are column-major float[16] (OpenGL convention: element (row r, column c) at [c*4 + r]),
+ *     mapping world space to eye space (view) and eye space to clip space (projection).
+ *   - Images follow the asset's camera convention (formats/SPEC.md, ../shared/CONTRACT.md): pixel
+ *     (i, j), j counted from the TOP row, looks through its centre. ibvr_camera_matrices() builds the
+ *     matrices for which GL's rasterisation reproduces exactly that convention once the framebuffer is
+ *     read back with its bottom row last.
+ *
+ * Thread safety
+ *   - ibvr_asset functions are thread-safe (an asset is immutable after opening; key-view decoding is
+ *     serialised by a mutex inside the asset), so several renderers may share one asset.
+ *   - An ibvr_renderer belongs to the GL context that was current at its creation (or its share
+ *     group) and must be used from one thread at a time, with that context current.
+ *
+ * Memory
+ *   - The optional allocator serves the runtime objects and their per-frame buffers (vertex data,
+ *     per-vertex selections, upload staging). The per-view camera tables, the asset reader of
+ *     ibvr::formats (including decoded key views in transit) and zstd allocate with the global
+ *     operator new / malloc.
+ */
+#ifndef IBVR_IBVR_H
+#define IBVR_IBVR_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- Version ------------------------------------------------------------------------------------ */
+
+#define IBVR_VERSION_MAJOR 0
+#define IBVR_VERSION_MINOR 1
+#define IBVR_VERSION_PATCH 0
+#define IBVR_MAKE_VERSION(major, minor, patch) \
+    ((((uint32_t)(major)) << 22) | (((uint32_t)(minor)) << 12) | ((uint32_t)(patch)))
+/* The version this header describes. Compare with ibvr_version() at run time: a library with the
+ * same major and an equal or newer minor version is compatible. */
+#define IBVR_VERSION IBVR_MAKE_VERSION(IBVR_VERSION_MAJOR, IBVR_VERSION_MINOR, IBVR_VERSION_PATCH)
+#define IBVR_VERSION_GET_MAJOR(v) (((uint32_t)(v)) >> 22)
+#define IBVR_VERSION_GET_MINOR(v) ((((uint32_t)(v)) >> 12) & 0x3ffu)
+#define IBVR_VERSION_GET_PATCH(v) (((uint32_t)(v)) & 0xfffu)
+
+/* The version of the library actually linked (IBVR_MAKE_VERSION encoding). */
+uint32_t ibvr_version(void);
+/* "MAJOR.MINOR.PATCH"; static storage. */
+const char* ibvr_version_string(void);
+
+/* ---- Results, errors, logging ------------------------------------------------------------------- */
+
+typedef enum ibvr_result {
+    IBVR_SUCCESS = 0,
+    IBVR_ERROR_INVALID_ARGUMENT = 1, /* NULL where an object is required, out-of-range value */
+    IBVR_ERROR_OUT_OF_MEMORY = 2,    /* the allocator (or operator new) failed */
+    IBVR_ERROR_IO = 3,               /* the file could not be opened or read */
+    IBVR_ERROR_INVALID_ASSET = 4,    /* corrupt, truncated, hostile or unsupported asset bytes */
+    IBVR_ERROR_GL = 5,               /* missing GL function, unsupported context, shader or GL error */
+    IBVR_ERROR_LIMIT = 6             /* the asset exceeds a cap of the runtime or of the GL context */
+} ibvr_result;
+
+/* A short English description of `result` ("success", "invalid asset", ...); static storage. */
+const char* ibvr_result_string(ibvr_result result);
+
+/* Caller-owned buffer for the message of a failure. Always NUL-terminated; truncated if longer. */
+typedef struct ibvr_error {
+    char message[1024];
+} ibvr_error;
+
+typedef enum ibvr_log_level {
+    IBVR_LOG_DEBUG = 0,
+    IBVR_LOG_INFO = 1,
+    IBVR_LOG_WARNING = 2, /* e.g. a key view failed its checksum while streaming and was left out */
+    IBVR_LOG_ERROR = 3    /* an API call is about to fail; the same text goes into ibvr_error */
+} ibvr_log_level;
+
+/* Called synchronously from the thread that called into the runtime; `message` is valid only for
+ * the duration of the call. Must not call back into the object that logs. */
+typedef void (*ibvr_log_fn)(void* user, ibvr_log_level level, const char* message);
+
+typedef struct ibvr_log_callback {
+    ibvr_log_fn fn;          /* NULL: no logging */
+    void* user;
+    ibvr_log_level min_level; /* messages below this level are not sent (zero: everything) */
+} ibvr_log_callback;
+
+/* Both NULL: malloc/free. Either NULL while the other is set is IBVR_ERROR_INVALID_ARGUMENT.
+ * alloc must return memory aligned to `alignment` (a power of two, at most 64) or NULL. */
+typedef struct ibvr_allocator {
+    void* (*alloc)(void* user, size_t size, size_t alignment);
+    void (*free)(void* user, void* ptr); /* ptr is never NULL */
+    void* user;
+} ibvr_allocator;
+
+/* ---- Cameras ------------------------------------------------------------------------------------ */
+
+/* The asset's camera record (formats/camera.h): N = normalize(at - eye), U = normalize(N x up),
+ * V = U x N; fov_deg is the FULL vertical angle; ortho_height > 0 selects an orthographic camera
+ * whose view window is ortho_height world units high; width x height pixels. */
+typedef struct ibvr_camera {
+    double eye[3];
+    double at[3];
+    double up[3];
+    double fov_deg;
+    double ortho_height;
+    uint32_t width;
+    uint32_t height;
+} ibvr_camera;
+
+/* Builds the view and projection matrices of `camera` with clip planes at depths near_z and far_z
+ * (along N, world units; 0 < near_z < far_z for perspective, near_z < far_z for orthographic).
+ * Rendering with these matrices into a width x height viewport reproduces the camera convention:
+ * the fragment of GL pixel (i, height-1-j) is the ray of contract pixel (i, j). Pure math, no GL.
+ * Fails with IBVR_ERROR_INVALID_ARGUMENT for degenerate cameras (eye == at, up parallel to N, zero
+ * size, fov outside (0, 180)). */
+ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, double far_z,
+                                 float view[16], float projection[16]);
+
+/* ---- Assets ------------------------------------------------------------------------------------- */
+
+typedef struct ibvr_asset ibvr_asset;
+
+typedef struct ibvr_asset_open_info {
+    ibvr_allocator allocator;
+    ibvr_log_callback log;
+    /* Caps checked before any allocation; zero means the formats library's default. */
+    uint64_t max_file_bytes;
+    uint32_t max_views;
+    uint32_t max_view_pixels;
+    uint32_t max_triangles;
+} ibvr_asset_open_info;
+
+/* Opens and validates an asset file: header, section table, metadata, cameras, proxy, visibility
+ * and BSP are parsed and checked; key views are bounds-checked and later decoded on demand, each
+ * from its own zstd frame with its checksum. Safe for untrusted input. Needs no GL context.
+ * Failure modes: IBVR_ERROR_IO (cannot open/read), IBVR_ERROR_INVALID_ASSET (corrupt or unsupported;
+ * the message names file, section, field), IBVR_ERROR_OUT_OF_MEMORY. The file is read during the
+ * call; it may change or disappear afterwards. `path` and `info` need to live only during the call. */
+ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* info, ibvr_asset** out_asset,
+                                 ibvr_error* out_error);
+
+/* As ibvr_asset_open_file, from memory. The bytes are copied; `data` may be freed afterwards.
+ * `name` (may be NULL: "<memory>") is used in messages only. */
+ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name,
+                                   const ibvr_asset_open_info* info, ibvr_asset** out_asset,
+                                   ibvr_error* out_error);
+
+/* Destroys the asset. Every renderer created from it must be destroyed first. NULL is a no-op. */
+void ibvr_asset_destroy(ibvr_asset* asset);
+
+typedef struct ibvr_asset_info {
+    uint32_t format_major, format_minor;
+    uint64_t file_bytes;
+    uint32_t view_count;
+    uint32_t vertex_count;
+    uint32_t triangle_count;
+    uint32_t bsp_node_count;
+    float bounds_min[3], bounds_max[3]; /* axis-aligned box of the proxy mesh (world units) */
+    uint32_t max_view_width, max_view_height; /* largest camera image size */
+    /* Bytes of GPU memory the renderer needs for one key-view slot and for all of them: the cap of
+     * ibvr_renderer_create_info.texture_memory_cap is measured in these units. */
+    uint64_t key_view_slot_bytes;
+    uint64_t key_view_texture_bytes;
+} ibvr_asset_info;
+
+ibvr_result ibvr_asset_get_info(const ibvr_asset* asset, ibvr_asset_info* out_info);
+
+/* The key view camera `index` (< view_count). */
+ibvr_result ibvr_asset_get_camera(const ibvr_asset* asset, uint32_t index, ibvr_camera* out_camera);
+
+/* The asset's metadata JSON (source volume, transfer function, bake parameters), NUL-terminated,
+ * owned by the asset and valid until ibvr_asset_destroy. NULL asset: "". */
+const char* ibvr_asset_metadata_json(const ibvr_asset* asset);
+
+/* Near and far depths (along the camera's N) that enclose the proxy mesh, with a small margin, for
+ * ibvr_camera_matrices. near is clamped to at least far * 1e-4 for perspective cameras. */
+ibvr_result ibvr_asset_depth_range(const ibvr_asset* asset, const ibvr_camera* camera, double* out_near,
+                                   double* out_far);
+
+/* ---- Renderers ---------------------------------------------------------------------------------- */
+
+typedef struct ibvr_renderer ibvr_renderer;
+
+typedef void (*ibvr_gl_proc)(void);
+/* Resolves an OpenGL (ES) function by name, e.g. eglGetProcAddress or glfwGetProcAddress. */
+typedef ibvr_gl_proc (*ibvr_get_proc_address_fn)(const char* name);
+
+typedef struct ibvr_renderer_create_info {
+    ibvr_allocator allocator;
+    ibvr_log_callback log;
+    /* Every GL function the runtime calls is loaded through this. NULL: the library uses the
+     * OpenGL ES 3 symbols it was linked against (libGLESv2). */
+    ibvr_get_proc_address_fn get_proc_address;
+    /* GPU memory for key views, in bytes (see ibvr_asset_info.key_view_slot_bytes). 0: enough for
+     * every view of the asset (subject to GL_MAX_ARRAY_TEXTURE_LAYERS). Below the asset's size only
+     * the views in use stay resident (least recently used slots are reused) and the others stream in
+     * from their zstd frames. At least one slot is always allocated. */
+    uint64_t texture_memory_cap;
+    /* Key views that may be decoded and uploaded per draw for views the frame needs. 0: unlimited:
+     * every needed view is made resident before drawing, so every frame is exact, at the price of a
+     * stall when the eye jumps far. N > 0: at most N; until the others arrive (next frames) a vertex
+     * whose view is not resident uses the resident view closest in direction instead. */
+    uint32_t max_uploads_per_draw;
+    /* Views predicted next (closest to the eye after those in use) decoded per draw into free or
+     * least recently used slots. 0: default (2); negative: no prefetching. */
+    int32_t prefetch_per_draw;
+    /* Views blended per vertex, k in [1, 3]. 0: 3. */
+    uint32_t views_per_vertex;
+    /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.1; negative: 0. */
+    float resolution_weight;
+} ibvr_renderer_create_info;
+
+/* Creates GL resources for drawing `asset`. Preconditions: a GL ES 3.0+ (or desktop GL 3.3 core+)
+ * context is current on the calling thread; `asset` outlives the renderer. The GL bindings this
+ * call changes (texture, buffer, vertex array, unpack state) are restored before it returns.
+ * Key views are not decoded here; the first draw decodes the ones it needs.
+ * Failure modes: IBVR_ERROR_GL (missing function, shader compile/link log in the message, texture
+ * allocation failed), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
+ * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT. */
+ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info,
+                                 ibvr_renderer** out_renderer, ibvr_error* out_error);
+
+/* Deletes the renderer's GL objects. Precondition: its GL context (or one of its share group) is
+ * current. NULL is a no-op. */
+void ibvr_renderer_destroy(ibvr_renderer* renderer);
+
+/* Draw flags. */
+#define IBVR_DRAW_NO_DEPTH_TEST 0x1u  /* do not test against the host's depth buffer */
+#define IBVR_DRAW_DEPTH_WRITE 0x2u    /* write the proxy's depth (off by default: the light field is
+                                         translucent) */
+
+typedef struct ibvr_view {
+    float view[16];       /* world -> eye, column-major */
+    float projection[16]; /* eye -> clip, column-major; perspective or orthographic */
+    /* x, y, width, height in pixels. width or height 0: the host's current GL_VIEWPORT. */
+    int32_t viewport[4];
+    uint32_t flags;       /* IBVR_DRAW_* */
+} ibvr_view;
+
+/* Draws the light field into the currently bound draw framebuffer.
+ *
+ * Composites premultiplied "over" what the host has drawn (glBlendFuncSeparate(ONE,
+ * ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA)), tests against the host's depth buffer with
+ * GL_LEQUAL and writes no depth unless asked (flags). The host's scissor, stencil, colour mask and
+ * framebuffer are honoured, never changed.
+ *
+ * GL state set during the call and restored before it returns (as Dear ImGui's OpenGL3 backend
+ * does): current program, vertex array binding, GL_ARRAY_BUFFER binding, active texture unit,
+ * GL_TEXTURE_2D_ARRAY binding and sampler binding of units 0 and 1 (GL_TEXTURE_2D binding of unit
+ * 1), GL_BLEND enable, blend functions and equations, GL_DEPTH_TEST enable, depth function, depth
+ * write mask, GL_CULL_FACE enable (back faces are culled on the CPU), GL_SAMPLE_ALPHA_TO_COVERAGE
+ * enable, viewport (only if view->viewport is given), GL_PIXEL_UNPACK_BUFFER binding and the
+ * GL_UNPACK_* pixel-store parameters (key views streamed in during the draw).
+ *
+ * Key views the frame needs and that are not resident are decoded and uploaded here (see
+ * max_uploads_per_draw). A key view that fails its checksum or decoding is reported through the log
+ * callback (IBVR_LOG_WARNING), left out from then on, and the frame is still drawn from the others.
+ * Returns IBVR_ERROR_GL if GL reported an error during the draw (the state is restored anyway),
+ * IBVR_ERROR_INVALID_ARGUMENT for NULL arguments or a singular view matrix. */
+ibvr_result ibvr_renderer_draw(ibvr_renderer* renderer, const ibvr_view* view);
+
+typedef struct ibvr_frame_stats {
+    uint32_t triangles_drawn;  /* front-facing triangles with at least one key view */
+    uint32_t views_used;       /* distinct key views blended by the last draw */
+    uint32_t uploads;          /* key views decoded and uploaded during the last draw (incl. prefetch) */
+    uint32_t fallbacks;        /* needed views replaced by a resident one (budget or slots exhausted) */
+    uint32_t slot_count;       /* key-view slots (texture array layers) */
+    uint32_t resident_views;   /* views resident after the last draw */
+    uint32_t failed_views;     /* views left out since creation (checksum or decode failure) */
+    uint64_t texture_bytes;    /* GPU memory of the key-view slots */
+} ibvr_frame_stats;
+
+/* Statistics of the last draw. */
+ibvr_result ibvr_renderer_get_stats(const ibvr_renderer* renderer, ibvr_frame_stats* out_stats);
+
+/* The key views blended by the last draw (those counted in ibvr_frame_stats.views_used), in
+ * increasing index order: writes min(capacity, count) indices to out_views (may be NULL when
+ * capacity is 0) and the full count to *out_count. For viewers that highlight the cameras in use. */
+ibvr_result ibvr_renderer_get_used_views(const ibvr_renderer* renderer, uint32_t* out_views, uint32_t capacity,
+                                         uint32_t* out_count);
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif
+
+#endif /* IBVR_IBVR_H */

@@ -1,0 +1,273 @@
+// runtime/src/asset.cpp: the C API of ibvr_asset, versions, result strings and camera helpers.
+#include "asset_impl.h"
+#include "camera_math.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <new>
+
+using ibvr::runtime::Host;
+namespace formats = ibvr::formats;
+
+namespace {
+
+formats::Camera toFormats(const ibvr_camera& c) {
+    formats::Camera out;
+    for (int i = 0; i < 3; ++i) {
+        out.eye[i] = c.eye[i];
+        out.at[i] = c.at[i];
+        out.up[i] = c.up[i];
+    }
+    out.fov_deg = c.fov_deg;
+    out.ortho_height = c.ortho_height;
+    out.width = c.width;
+    out.height = c.height;
+    return out;
+}
+
+formats::AssetLimits limitsOf(const ibvr_asset_open_info& info) {
+    formats::AssetLimits limits;
+    if (info.max_file_bytes) limits.max_file_bytes = info.max_file_bytes;
+    if (info.max_views) limits.max_views = info.max_views;
+    if (info.max_view_pixels) limits.max_view_pixels = info.max_view_pixels;
+    if (info.max_triangles) limits.max_triangles = info.max_triangles;
+    return limits;
+}
+
+// Derived data and the consistency checks the runtime relies on beyond the reader's own.
+ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
+    const formats::AssetReader& r = asset->reader;
+    const auto& cameras = r.cameras();
+    if (r.keyViewCount() != cameras.size())
+        return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
+                                asset->name + ": key views: count " + std::to_string(r.keyViewCount()) +
+                                    " differs from the camera count " + std::to_string(cameras.size()),
+                                out_error);
+    for (size_t i = 0; i < cameras.size(); ++i) {
+        ibvr::runtime::KeyCamera k;
+        if (!ibvr::runtime::makeKeyCamera(cameras[i], &k))
+            return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
+                                    asset->name + ": cameras: camera " + std::to_string(i) +
+                                        ": degenerate (eye == at, up parallel to the view direction, bad fov or size)",
+                                    out_error);
+        asset->max_view_width = std::max(asset->max_view_width, cameras[i].width);
+        asset->max_view_height = std::max(asset->max_view_height, cameras[i].height);
+    }
+    const auto& proxy = r.proxy();
+    const auto& vis = r.visibility();
+    if (proxy.vertexCount() > 0 && (vis.view_count != cameras.size() ||
+                                    vis.bits.size() != size_t(proxy.vertexCount()) * vis.words_per_vertex ||
+                                    uint64_t(vis.words_per_vertex) * 64 < vis.view_count))
+        return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
+                                asset->name + ": visibility: size does not match the vertex and view counts", out_error);
+    const uint32_t nv = proxy.vertexCount();
+    for (size_t i = 0; i < proxy.indices.size(); ++i)
+        if (proxy.indices[i] >= nv)
+            return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
+                                    asset->name + ": proxy: index " + std::to_string(i) + " out of range", out_error);
+    float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    for (uint32_t v = 0; v < nv; ++v)
+        for (int a = 0; a < 3; ++a) {
+            const float x = proxy.positions[size_t(v) * 3 + a];
+            if (!std::isfinite(x))
+                return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
+                                        asset->name + ": proxy: vertex " + std::to_string(v) + " is not finite", out_error);
+            lo[a] = v == 0 ? x : std::min(lo[a], x);
+            hi[a] = v == 0 ? x : std::max(hi[a], x);
+        }
+    const uint64_t tri = proxy.triangleCount();
+    for (size_t i = 0; i < r.bsp().size(); ++i) {
+        const formats::BspNode& node = r.bsp()[i];
+        const int64_t nodes = int64_t(r.bsp().size());
+        if (uint64_t(node.first_triangle) > tri || uint64_t(node.triangle_count) > tri - node.first_triangle ||
+            node.front >= nodes || node.back >= nodes || node.front < -1 || node.back < -1)
+            return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
+                                    asset->name + ": bsp: node " + std::to_string(i) + ": child or triangle range out of bounds",
+                                    out_error);
+    }
+    std::copy(lo, lo + 3, asset->bounds_min);
+    std::copy(hi, hi + 3, asset->bounds_max);
+    return IBVR_SUCCESS;
+}
+
+template <typename OpenFn>
+ibvr_result openCommon(const ibvr_asset_open_info* info_in, const char* name, ibvr_asset** out_asset,
+                       ibvr_error* out_error, OpenFn&& open) {
+    if (out_error) out_error->message[0] = '\0';
+    if (!out_asset) {
+        Host::setError(out_error, "ibvr_asset_open: out_asset is NULL");
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
+    *out_asset = nullptr;
+    const ibvr_asset_open_info info = info_in ? *info_in : ibvr_asset_open_info{};
+    if (!Host::validAllocator(info.allocator)) {
+        Host::setError(out_error, "ibvr_asset_open: allocator: alloc and free must both be set or both NULL");
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
+    Host host(info.allocator, info.log);
+    ibvr_asset* asset = nullptr;
+    try {
+        asset = host.create<ibvr_asset>(host);
+        if (!asset) return host.fail(IBVR_ERROR_OUT_OF_MEMORY, std::string(name) + ": out of memory", out_error);
+        asset->name = name;
+        ibvr_result res = open(asset, limitsOf(info));
+        if (res == IBVR_SUCCESS) res = finishOpen(asset, out_error);
+        if (res != IBVR_SUCCESS) {
+            host.destroy(asset);
+            return res;
+        }
+    } catch (const std::bad_alloc&) {
+        host.destroy(asset);
+        return host.fail(IBVR_ERROR_OUT_OF_MEMORY, std::string(name) + ": out of memory", out_error);
+    } catch (const std::exception& e) {
+        host.destroy(asset);
+        return host.fail(IBVR_ERROR_INVALID_ASSET, std::string(name) + ": " + e.what(), out_error);
+    }
+    *out_asset = asset;
+    return IBVR_SUCCESS;
+}
+
+} // namespace
+
+extern "C" {
+
+uint32_t ibvr_version(void) { return IBVR_VERSION; }
+
+const char* ibvr_version_string(void) { return IBVR_VERSION_STRING; }
+
+const char* ibvr_result_string(ibvr_result result) {
+    switch (result) {
+    case IBVR_SUCCESS: return "success";
+    case IBVR_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case IBVR_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case IBVR_ERROR_IO: return "i/o error";
+    case IBVR_ERROR_INVALID_ASSET: return "invalid asset";
+    case IBVR_ERROR_GL: return "OpenGL error";
+    case IBVR_ERROR_LIMIT: return "limit exceeded";
+    }
+    return "unknown result";
+}
+
+ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, double far_z, float view[16],
+                                 float projection[16]) {
+    if (!camera || !view || !projection) return IBVR_ERROR_INVALID_ARGUMENT;
+    return ibvr::runtime::cameraMatrices(toFormats(*camera), near_z, far_z, view, projection) ? IBVR_SUCCESS
+                                                                                               : IBVR_ERROR_INVALID_ARGUMENT;
+}
+
+ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* info, ibvr_asset** out_asset,
+                                 ibvr_error* out_error) {
+    if (!path) {
+        if (out_asset) *out_asset = nullptr;
+        Host::setError(out_error, "ibvr_asset_open_file: path is NULL");
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
+    return openCommon(info, path, out_asset, out_error, [&](ibvr_asset* asset, const formats::AssetLimits& limits) {
+        // Tell "cannot read the file" (IBVR_ERROR_IO) apart from "the bytes are bad".
+        std::FILE* f = std::fopen(path, "rb");
+        if (!f) return asset->host.fail(IBVR_ERROR_IO, std::string(path) + ": " + std::strerror(errno), out_error);
+        std::fclose(f);
+        formats::Status st = asset->reader.openFile(path, limits);
+        if (!st.ok()) return asset->host.fail(IBVR_ERROR_INVALID_ASSET, st.message, out_error);
+        return IBVR_SUCCESS;
+    });
+}
+
+ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name, const ibvr_asset_open_info* info,
+                                   ibvr_asset** out_asset, ibvr_error* out_error) {
+    const char* label = name ? name : "<memory>";
+    if (!data && size > 0) {
+        if (out_asset) *out_asset = nullptr;
+        Host::setError(out_error, std::string(label) + ": data is NULL");
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
+    return openCommon(info, label, out_asset, out_error, [&](ibvr_asset* asset, const formats::AssetLimits& limits) {
+        static const uint8_t kEmpty = 0;
+        formats::Status st = asset->reader.openMemory(data ? static_cast<const uint8_t*>(data) : &kEmpty, size, label, limits);
+        if (!st.ok()) return asset->host.fail(IBVR_ERROR_INVALID_ASSET, st.message, out_error);
+        return IBVR_SUCCESS;
+    });
+}
+
+void ibvr_asset_destroy(ibvr_asset* asset) {
+    if (!asset) return;
+    Host host = asset->host;
+    host.destroy(asset);
+}
+
+ibvr_result ibvr_asset_get_info(const ibvr_asset* asset, ibvr_asset_info* out) {
+    if (!asset || !out) return IBVR_ERROR_INVALID_ARGUMENT;
+    const formats::AssetReader& r = asset->reader;
+    ibvr_asset_info info{};
+    info.format_major = r.majorVersion();
+    info.format_minor = r.minorVersion();
+    info.file_bytes = r.fileSize();
+    info.view_count = uint32_t(r.cameras().size());
+    info.vertex_count = r.proxy().vertexCount();
+    info.triangle_count = r.proxy().triangleCount();
+    info.bsp_node_count = uint32_t(r.bsp().size());
+    for (int i = 0; i < 3; ++i) {
+        info.bounds_min[i] = asset->bounds_min[i];
+        info.bounds_max[i] = asset->bounds_max[i];
+    }
+    info.max_view_width = asset->max_view_width;
+    info.max_view_height = asset->max_view_height;
+    info.key_view_slot_bytes = info.view_count ? asset->slotBytes() : 0;
+    info.key_view_texture_bytes = info.key_view_slot_bytes * info.view_count;
+    *out = info;
+    return IBVR_SUCCESS;
+}
+
+ibvr_result ibvr_asset_get_camera(const ibvr_asset* asset, uint32_t index, ibvr_camera* out) {
+    if (!asset || !out || index >= asset->reader.cameras().size()) return IBVR_ERROR_INVALID_ARGUMENT;
+    const formats::Camera& c = asset->reader.cameras()[index];
+    ibvr_camera cam{};
+    for (int i = 0; i < 3; ++i) {
+        cam.eye[i] = c.eye[i];
+        cam.at[i] = c.at[i];
+        cam.up[i] = c.up[i];
+    }
+    cam.fov_deg = c.fov_deg;
+    cam.ortho_height = c.ortho_height;
+    cam.width = c.width;
+    cam.height = c.height;
+    *out = cam;
+    return IBVR_SUCCESS;
+}
+
+const char* ibvr_asset_metadata_json(const ibvr_asset* asset) {
+    return asset ? asset->reader.metadataJson().c_str() : "";
+}
+
+ibvr_result ibvr_asset_depth_range(const ibvr_asset* asset, const ibvr_camera* camera, double* out_near,
+                                   double* out_far) {
+    if (!asset || !camera || !out_near || !out_far) return IBVR_ERROR_INVALID_ARGUMENT;
+    double n[3] = {camera->at[0] - camera->eye[0], camera->at[1] - camera->eye[1], camera->at[2] - camera->eye[2]};
+    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(len > 0) || !std::isfinite(len)) return IBVR_ERROR_INVALID_ARGUMENT;
+    double lo = 0, hi = 0;
+    for (int c = 0; c < 8; ++c) {
+        double d = 0;
+        for (int a = 0; a < 3; ++a) {
+            const double x = (c >> a) & 1 ? asset->bounds_max[a] : asset->bounds_min[a];
+            d += (x - camera->eye[a]) * n[a] / len;
+        }
+        lo = c == 0 ? d : std::min(lo, d);
+        hi = c == 0 ? d : std::max(hi, d);
+    }
+    const double margin = 1e-3 * (hi - lo) + 1e-6 * (std::fabs(hi) + 1);
+    lo -= margin;
+    hi += margin;
+    if (camera->ortho_height <= 0) {
+        if (!(hi > 0)) hi = 1;  // the proxy is behind the camera: any valid range draws nothing
+        lo = std::max(lo, hi * 1e-4);
+    }
+    *out_near = lo;
+    *out_far = hi;
+    return IBVR_SUCCESS;
+}
+
+} // extern "C"

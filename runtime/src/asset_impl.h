@@ -1,0 +1,32 @@
+// runtime/src/asset_impl.h: the ibvr_asset object behind the C handle.
+#pragma once
+
+#include "host.h"
+
+#include <ibvr/formats/asset.h>
+#include <ibvr/ibvr.h>
+
+#include <mutex>
+#include <string>
+
+struct ibvr_asset {
+    explicit ibvr_asset(const ibvr::runtime::Host& h) : host(h) {}
+
+    ibvr::runtime::Host host;
+    std::string name;  // file name as given, for messages
+    ibvr::formats::AssetReader reader;
+    mutable std::mutex decode_mutex;  // the reader decodes from one thread at a time
+    float bounds_min[3] = {0, 0, 0}, bounds_max[3] = {0, 0, 0};
+    uint32_t max_view_width = 0, max_view_height = 0;
+
+    // Slot size of the texture array: the largest view plus a transparent border texel each side.
+    uint32_t slotWidth() const { return max_view_width + 2; }
+    uint32_t slotHeight() const { return max_view_height + 2; }
+    uint64_t slotBytes() const { return uint64_t(slotWidth()) * slotHeight() * 4; }
+
+    // Thread-safe decode of one key view.
+    ibvr::formats::Status decodeKeyView(uint32_t index, ibvr::formats::KeyViewImage* out) const {
+        std::lock_guard<std::mutex> lock(decode_mutex);
+        return reader.decodeKeyView(index, out);
+    }
+};

@@ -1,0 +1,171 @@
+// runtime/src/camera_math.cpp: see camera_math.h.
+#include "camera_math.h"
+
+#include <cmath>
+
+namespace ibvr::runtime {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Basis {
+    double n[3], u[3], v[3];
+    double half_w, half_h;
+};
+
+bool basisOf(const formats::Camera& c, Basis* b) {
+    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
+    double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(nl > 0) || !std::isfinite(nl) || c.width == 0 || c.height == 0) return false;
+    for (double& x : n) x /= nl;
+    double u[3] = {n[1] * c.up[2] - n[2] * c.up[1], n[2] * c.up[0] - n[0] * c.up[2], n[0] * c.up[1] - n[1] * c.up[0]};
+    double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    if (!(ul > 1e-12) || !std::isfinite(ul)) return false;
+    for (double& x : u) x /= ul;
+    for (int i = 0; i < 3; ++i) {
+        b->n[i] = n[i];
+        b->u[i] = u[i];
+    }
+    b->v[0] = u[1] * n[2] - u[2] * n[1];
+    b->v[1] = u[2] * n[0] - u[0] * n[2];
+    b->v[2] = u[0] * n[1] - u[1] * n[0];
+    if (c.isOrtho()) {
+        if (!std::isfinite(c.ortho_height)) return false;
+        b->half_h = c.ortho_height / 2;
+    } else {
+        if (!(c.fov_deg > 0 && c.fov_deg < 180)) return false;
+        b->half_h = std::tan(c.fov_deg * kPi / 360.0);
+    }
+    b->half_w = b->half_h * double(c.width) / double(c.height);
+    return true;
+}
+
+double dot3(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+} // namespace
+
+bool cameraMatrices(const formats::Camera& c, double near_z, double far_z, float view[16], float projection[16]) {
+    Basis b;
+    if (!basisOf(c, &b)) return false;
+    if (!(far_z > near_z) || (!c.isOrtho() && !(near_z > 0)) || !std::isfinite(far_z) || !std::isfinite(near_z))
+        return false;
+    // Rows U, V, -N: GL's eye space looks down -Z.
+    for (int i = 0; i < 3; ++i) {
+        view[i * 4 + 0] = float(b.u[i]);
+        view[i * 4 + 1] = float(b.v[i]);
+        view[i * 4 + 2] = float(-b.n[i]);
+        view[i * 4 + 3] = 0.0f;
+    }
+    view[12] = float(-dot3(b.u, c.eye));
+    view[13] = float(-dot3(b.v, c.eye));
+    view[14] = float(dot3(b.n, c.eye));
+    view[15] = 1.0f;
+    for (int i = 0; i < 16; ++i) projection[i] = 0.0f;
+    if (c.isOrtho()) {
+        projection[0] = float(1.0 / b.half_w);
+        projection[5] = float(1.0 / b.half_h);
+        projection[10] = float(-2.0 / (far_z - near_z));
+        projection[14] = float(-(far_z + near_z) / (far_z - near_z));
+        projection[15] = 1.0f;
+    } else {
+        projection[0] = float(1.0 / b.half_w);
+        projection[5] = float(1.0 / b.half_h);
+        projection[10] = float((far_z + near_z) / (near_z - far_z));
+        projection[11] = -1.0f;
+        projection[14] = float(2.0 * far_z * near_z / (near_z - far_z));
+    }
+    return true;
+}
+
+bool keyTextureRows(const formats::Camera& c, uint32_t crop_x, uint32_t crop_y, uint32_t slot_w, uint32_t slot_h,
+                    float rows[12]) {
+    Basis b;
+    if (!basisOf(c, &b) || slot_w == 0 || slot_h == 0) return false;
+    const double W = c.width, H = c.height, Sw = slot_w, Sh = slot_h;
+    // Camera-space coefficients: s*w = ax * x + az * z (+ ac), t*w = by * y + bz * z (+ bc), w = z or 1.
+    const double ax = W / (2 * b.half_w * Sw), by = -H / (2 * b.half_h * Sh);
+    const double ks = (W / 2 + 1 - double(crop_x)) / Sw, kt = (H / 2 + 1 - double(crop_y)) / Sh;
+    double r[3][4];
+    const double ue = dot3(b.u, c.eye), ve = dot3(b.v, c.eye), ne = dot3(b.n, c.eye);
+    if (c.isOrtho()) {
+        for (int i = 0; i < 3; ++i) {
+            r[0][i] = ax * b.u[i];
+            r[1][i] = by * b.v[i];
+            r[2][i] = 0;
+        }
+        r[0][3] = -ax * ue + ks;
+        r[1][3] = -by * ve + kt;
+        r[2][3] = 1;
+    } else {
+        for (int i = 0; i < 3; ++i) {
+            r[0][i] = ax * b.u[i] + ks * b.n[i];
+            r[1][i] = by * b.v[i] + kt * b.n[i];
+            r[2][i] = b.n[i];
+        }
+        r[0][3] = -ax * ue - ks * ne;
+        r[1][3] = -by * ve - kt * ne;
+        r[2][3] = -ne;
+    }
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 4; ++j) rows[i * 4 + j] = float(r[i][j]);
+    return true;
+}
+
+bool invert4(const double m[16], double inv[16]) {
+    inv[0] = m[5] * m[10] * m[15] - m[5] * m[11] * m[14] - m[9] * m[6] * m[15] + m[9] * m[7] * m[14] + m[13] * m[6] * m[11] - m[13] * m[7] * m[10];
+    inv[4] = -m[4] * m[10] * m[15] + m[4] * m[11] * m[14] + m[8] * m[6] * m[15] - m[8] * m[7] * m[14] - m[12] * m[6] * m[11] + m[12] * m[7] * m[10];
+    inv[8] = m[4] * m[9] * m[15] - m[4] * m[11] * m[13] - m[8] * m[5] * m[15] + m[8] * m[7] * m[13] + m[12] * m[5] * m[11] - m[12] * m[7] * m[9];
+    inv[12] = -m[4] * m[9] * m[14] + m[4] * m[10] * m[13] + m[8] * m[5] * m[14] - m[8] * m[6] * m[13] - m[12] * m[5] * m[10] + m[12] * m[6] * m[9];
+    inv[1] = -m[1] * m[10] * m[15] + m[1] * m[11] * m[14] + m[9] * m[2] * m[15] - m[9] * m[3] * m[14] - m[13] * m[2] * m[11] + m[13] * m[3] * m[10];
+    inv[5] = m[0] * m[10] * m[15] - m[0] * m[11] * m[14] - m[8] * m[2] * m[15] + m[8] * m[3] * m[14] + m[12] * m[2] * m[11] - m[12] * m[3] * m[10];
+    inv[9] = -m[0] * m[9] * m[15] + m[0] * m[11] * m[13] + m[8] * m[1] * m[15] - m[8] * m[3] * m[13] - m[12] * m[1] * m[11] + m[12] * m[3] * m[9];
+    inv[13] = m[0] * m[9] * m[14] - m[0] * m[10] * m[13] - m[8] * m[1] * m[14] + m[8] * m[2] * m[13] + m[12] * m[1] * m[10] - m[12] * m[2] * m[9];
+    inv[2] = m[1] * m[6] * m[15] - m[1] * m[7] * m[14] - m[5] * m[2] * m[15] + m[5] * m[3] * m[14] + m[13] * m[2] * m[7] - m[13] * m[3] * m[6];
+    inv[6] = -m[0] * m[6] * m[15] + m[0] * m[7] * m[14] + m[4] * m[2] * m[15] - m[4] * m[3] * m[14] - m[12] * m[2] * m[7] + m[12] * m[3] * m[6];
+    inv[10] = m[0] * m[5] * m[15] - m[0] * m[7] * m[13] - m[4] * m[1] * m[15] + m[4] * m[3] * m[13] + m[12] * m[1] * m[7] - m[12] * m[3] * m[5];
+    inv[14] = -m[0] * m[5] * m[14] + m[0] * m[6] * m[13] + m[4] * m[1] * m[14] - m[4] * m[2] * m[13] - m[12] * m[1] * m[6] + m[12] * m[2] * m[5];
+    inv[3] = -m[1] * m[6] * m[11] + m[1] * m[7] * m[10] + m[5] * m[2] * m[11] - m[5] * m[3] * m[10] - m[9] * m[2] * m[7] + m[9] * m[3] * m[6];
+    inv[7] = m[0] * m[6] * m[11] - m[0] * m[7] * m[10] - m[4] * m[2] * m[11] + m[4] * m[3] * m[10] + m[8] * m[2] * m[7] - m[8] * m[3] * m[6];
+    inv[11] = -m[0] * m[5] * m[11] + m[0] * m[7] * m[9] + m[4] * m[1] * m[11] - m[4] * m[3] * m[9] - m[8] * m[1] * m[7] + m[8] * m[3] * m[5];
+    inv[15] = m[0] * m[5] * m[10] - m[0] * m[6] * m[9] - m[4] * m[1] * m[10] + m[4] * m[2] * m[9] + m[8] * m[1] * m[6] - m[8] * m[2] * m[5];
+    double det = m[0] * inv[0] + m[1] * inv[4] + m[2] * inv[8] + m[3] * inv[12];
+    if (!(std::fabs(det) > 1e-300) || !std::isfinite(det)) return false;
+    for (int i = 0; i < 16; ++i) inv[i] /= det;
+    return true;
+}
+
+bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out) {
+    // Null vector of rows 0, 1, 3 of the projection: the generalised cross product of three 4-vectors.
+    double r[3][4];
+    const int rows[3] = {0, 1, 3};
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 4; ++j) r[i][j] = projection[j * 4 + rows[i]];
+    auto det3 = [&](int a, int b, int c) {
+        return r[0][a] * (r[1][b] * r[2][c] - r[1][c] * r[2][b]) - r[0][b] * (r[1][a] * r[2][c] - r[1][c] * r[2][a]) +
+               r[0][c] * (r[1][a] * r[2][b] - r[1][b] * r[2][a]);
+    };
+    double ce[4] = {det3(1, 2, 3), -det3(0, 2, 3), det3(0, 1, 3), -det3(0, 1, 2)};
+    double v[16], inv[16];
+    for (int i = 0; i < 16; ++i) v[i] = view[i];
+    if (!invert4(v, inv)) return false;
+    double cw[4];
+    for (int i = 0; i < 4; ++i) cw[i] = inv[i] * ce[0] + inv[4 + i] * ce[1] + inv[8 + i] * ce[2] + inv[12 + i] * ce[3];
+    const double len = std::sqrt(cw[0] * cw[0] + cw[1] * cw[1] + cw[2] * cw[2]);
+    if (!(len > 0) && !(std::fabs(cw[3]) > 0)) return false;
+    Eye e;
+    if (std::fabs(cw[3]) > 1e-9 * len) {
+        e.ortho = false;
+        for (int i = 0; i < 3; ++i) e.pos[i] = float(cw[i] / cw[3]);
+    } else {
+        // Point at infinity: the viewer lies along +Z of eye space; orient the direction that way.
+        const double sign = ce[2] >= 0 ? 1.0 : -1.0;
+        e.ortho = true;
+        for (int i = 0; i < 3; ++i) e.to_viewer[i] = float(sign * cw[i] / len);
+    }
+    for (int i = 0; i < 3; ++i)
+        if (!std::isfinite(e.pos[i]) || !std::isfinite(e.to_viewer[i])) return false;
+    *out = e;
+    return true;
+}
+
+} // namespace ibvr::runtime

@@ -1,0 +1,24 @@
+// runtime/src/gl_api.cpp: see gl_api.h.
+#include "gl_api.h"
+
+namespace ibvr::runtime {
+
+bool loadGlApi(GetProcAddress get_proc_address, GlApi* api, std::string* missing) {
+    if (get_proc_address) {
+#define IBVR_GL_LOAD(type, name)                                          \
+    api->name = reinterpret_cast<type>(get_proc_address(#name));          \
+    if (!api->name) {                                                     \
+        *missing = #name;                                                 \
+        return false;                                                     \
+    }
+        IBVR_GL_FUNCTIONS(IBVR_GL_LOAD)
+#undef IBVR_GL_LOAD
+    } else {
+#define IBVR_GL_LINKED(type, name) api->name = &::name;
+        IBVR_GL_FUNCTIONS(IBVR_GL_LINKED)
+#undef IBVR_GL_LINKED
+    }
+    return true;
+}
+
+} // namespace ibvr::runtime

@@ -1,0 +1,7 @@
+# samples/view: ibvr-view, the GLFW viewer (Dear ImGui for the stats overlay, from Debian's libimgui-dev).
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+add_executable(ibvr-view main.cpp orbit_camera.cpp view_overlay.cpp)
+target_link_libraries(ibvr-view PRIVATE ibvr_runtime ibvr_formats ibvr_rayslices glfw PkgConfig::IMGUI
+  PkgConfig::GLES CLI11::CLI11 glm::glm ${CMAKE_DL_LIBS})
+ibvr_set_warnings(ibvr-view)
+install(TARGETS ibvr-view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,161 @@
+// samples/view/view_overlay.cpp: proxy wireframe and key-view camera glyphs (see view_overlay.h).
+#include "view_overlay.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <utility>
+
+namespace ibvr::view {
+
+namespace {
+
+GLuint compile(GLenum type, const std::string& src, std::string* error) {
+    GLuint s = glCreateShader(type);
+    const char* p = src.c_str();
+    glShaderSource(s, 1, &p, nullptr);
+    glCompileShader(s);
+    GLint ok = 0;
+    glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char log[1024] = {};
+        glGetShaderInfoLog(s, sizeof log, nullptr, log);
+        *error = std::string("shader: ") + log;
+        glDeleteShader(s);
+        return 0;
+    }
+    return s;
+}
+
+void multiply(const float a[16], const float b[16], float out[16]) {
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) {
+            float s = 0;
+            for (int k = 0; k < 4; ++k) s += a[k * 4 + r] * b[c * 4 + k];
+            out[c * 4 + r] = s;
+        }
+}
+
+} // namespace
+
+bool Overlay::init(const formats::AssetReader& reader, std::string* error) {
+    const bool es = glsl_version.find("es") != std::string::npos;
+    std::string header = glsl_version + "\n" + (es ? "precision highp float;\n" : "");
+    std::string vs = header +
+                     "layout(location = 0) in vec3 a_pos;\nlayout(location = 1) in vec3 a_color;\n"
+                     "uniform mat4 u_mvp;\nout vec3 v_color;\n"
+                     "void main() { v_color = a_color; gl_Position = u_mvp * vec4(a_pos, 1.0); }\n";
+    std::string fs = header + "in vec3 v_color;\nout vec4 o_color;\nvoid main() { o_color = vec4(v_color, 1.0); }\n";
+    GLuint v = compile(GL_VERTEX_SHADER, vs, error);
+    if (!v) return false;
+    GLuint f = compile(GL_FRAGMENT_SHADER, fs, error);
+    if (!f) {
+        glDeleteShader(v);
+        return false;
+    }
+    m_program = glCreateProgram();
+    glAttachShader(m_program, v);
+    glAttachShader(m_program, f);
+    glLinkProgram(m_program);
+    glDeleteShader(v);
+    glDeleteShader(f);
+    GLint ok = 0;
+    glGetProgramiv(m_program, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        *error = "overlay program failed to link";
+        return false;
+    }
+    m_mvp_location = glGetUniformLocation(m_program, "u_mvp");
+    glGenVertexArrays(1, &m_vao);
+    glGenBuffers(1, &m_vbo);
+
+    // Unique edges of the proxy.
+    const formats::ProxyMesh& mesh = reader.proxy();
+    std::set<std::pair<uint32_t, uint32_t>> edges;
+    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+        for (int e = 0; e < 3; ++e) {
+            uint32_t a = mesh.indices[t + e], b = mesh.indices[t + (e + 1) % 3];
+            edges.insert({std::min(a, b), std::max(a, b)});
+        }
+    m_wire.reserve(edges.size() * 12);
+    for (auto [a, b] : edges)
+        for (uint32_t i : {a, b}) {
+            m_wire.insert(m_wire.end(), {mesh.positions[3 * i], mesh.positions[3 * i + 1], mesh.positions[3 * i + 2]});
+            m_wire.insert(m_wire.end(), {0.2f, 0.9f, 0.4f});
+        }
+
+    // Camera glyphs: a frustum whose depth is a tenth of the eye's distance to its target.
+    const auto& cams = reader.cameras();
+    m_camera_count = uint32_t(cams.size());
+    for (const formats::Camera& c : cams) {
+        double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
+        double dist = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        for (double& x : n) x /= dist;
+        double u[3] = {n[1] * c.up[2] - n[2] * c.up[1], n[2] * c.up[0] - n[0] * c.up[2], n[0] * c.up[1] - n[1] * c.up[0]};
+        double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        for (double& x : u) x /= ul;
+        double w[3] = {u[1] * n[2] - u[2] * n[1], u[2] * n[0] - u[0] * n[2], u[0] * n[1] - u[1] * n[0]};
+        double depth = dist * 0.1;
+        double hh = c.isOrtho() ? c.ortho_height * 0.05 : depth * std::tan(c.fov_deg * M_PI / 360.0);
+        double hw = hh * double(c.width) / double(std::max(c.height, 1u));
+        float corner[4][3];
+        const int su[4] = {-1, 1, 1, -1}, sv[4] = {-1, -1, 1, 1};
+        for (int k = 0; k < 4; ++k)
+            for (int i = 0; i < 3; ++i)
+                corner[k][i] = float(c.eye[i] + n[i] * depth + u[i] * hw * su[k] + w[i] * hh * sv[k]);
+        for (int k = 0; k < 4; ++k) {
+            m_camera_lines.insert(m_camera_lines.end(), {float(c.eye[0]), float(c.eye[1]), float(c.eye[2])});
+            m_camera_lines.insert(m_camera_lines.end(), {corner[k][0], corner[k][1], corner[k][2]});
+        }
+        for (int k = 0; k < 4; ++k) {
+            m_camera_lines.insert(m_camera_lines.end(), {corner[k][0], corner[k][1], corner[k][2]});
+            int j = (k + 1) % 4;
+            m_camera_lines.insert(m_camera_lines.end(), {corner[j][0], corner[j][1], corner[j][2]});
+        }
+    }
+    return true;
+}
+
+void Overlay::draw(const float view[16], const float projection[16], bool wireframe, bool cameras,
+                   const std::vector<uint32_t>& used_views) {
+    if (!m_program || (!wireframe && !cameras)) return;
+    m_scratch.clear();
+    if (wireframe) m_scratch = m_wire;
+    if (cameras) {
+        std::vector<bool> used(m_camera_count, false);
+        for (uint32_t i : used_views)
+            if (i < m_camera_count) used[i] = true;
+        for (uint32_t c = 0; c < m_camera_count; ++c) {
+            const float* p = &m_camera_lines[size_t(c) * 16 * 3];
+            float r = used[c] ? 1.0f : 0.45f, g = used[c] ? 0.85f : 0.45f, b = used[c] ? 0.1f : 0.5f;
+            for (int k = 0; k < 16; ++k) m_scratch.insert(m_scratch.end(), {p[3 * k], p[3 * k + 1], p[3 * k + 2], r, g, b});
+        }
+    }
+    if (m_scratch.empty()) return;
+    float mvp[16];
+    multiply(projection, view, mvp);
+    glUseProgram(m_program);
+    glUniformMatrix4fv(m_mvp_location, 1, GL_FALSE, mvp);
+    glBindVertexArray(m_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, m_vbo);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(m_scratch.size() * sizeof(float)), m_scratch.data(), GL_STREAM_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LEQUAL);
+    glDisable(GL_BLEND);
+    glDrawArrays(GL_LINES, 0, GLsizei(m_scratch.size() / 6));
+    glBindVertexArray(0);
+    glUseProgram(0);
+}
+
+void Overlay::destroy() {
+    if (m_vbo) glDeleteBuffers(1, &m_vbo);
+    if (m_vao) glDeleteVertexArrays(1, &m_vao);
+    if (m_program) glDeleteProgram(m_program);
+    m_vbo = m_vao = m_program = 0;
+}
+
+} // namespace ibvr::view

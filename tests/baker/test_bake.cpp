@@ -1,0 +1,178 @@
+// tests/baker/test_bake.cpp: packing and the one-shot bake: deterministic bytes (any thread count),
+// staged (keep-slices -> proxy -> keyviews -> pack) == one-shot with a clip plane, the in-memory PNG
+// quantisation matches the files, crop rectangles.
+#include "proxy_test_volumes.h"
+#include "test_util.h"
+
+#include <ibvr/baker/bake.h>
+#include <ibvr/baker/keyviews.h>
+#include <ibvr/baker/mesh_io.h>
+#include <ibvr/baker/nrrd_write.h>
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+
+using namespace ibvr;
+using namespace ibvr::baker;
+
+namespace {
+
+std::string writeBallVolume(const std::string& dir) {
+    auto vol = test::makeVolume(24, [](double x, double y, double z) {
+        double a = 100.0 * (1.0 - std::sqrt(x * x + y * y + z * z) / 0.8);
+        double b = 100.0 * (1.0 - std::sqrt((x - 0.4) * (x - 0.4) + (y + 0.3) * (y + 0.3) + z * z) / 0.35);
+        return float(std::max(a, b) * 2.0);
+    });
+    const std::string path = dir + "/ball.nrrd";
+    EXPECT_TRUE(writeNrrd(path, *vol).ok());
+    return path;
+}
+
+BakeParams smallBake(const std::string& volume) {
+    BakeParams p;
+    p.volume_path = volume;
+    p.tf_spec = "generic";
+    p.views_spec = "sphere:6";
+    p.width = 40;
+    p.height = 32;
+    p.slices = 4;
+    p.proxy.faces = 300;
+    return p;
+}
+
+} // namespace
+
+TEST(Bake, QuantisationMatchesThePngRoundTrip) {
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0, 1);
+    formats::ImageRGBA img;
+    img.width = 61;
+    img.height = 17;
+    for (size_t i = 0; i < size_t(img.width) * img.height; ++i) {
+        float a = i % 7 == 0 ? 0.0f : u(rng);
+        img.rgba.insert(img.rgba.end(), {u(rng) * a, u(rng) * a, u(rng) * a, a});
+    }
+    std::vector<uint8_t> png;
+    ASSERT_TRUE(formats::encodePngRGBA(img, 8, &png).ok());
+    formats::ImageRGBA decoded;
+    ASSERT_TRUE(formats::readPngRGBAMemory(png.data(), png.size(), "mem", &decoded).ok());
+    quantizeLikePng8(&img);
+    EXPECT_EQ(img.rgba, decoded.rgba);  // bit-identical, or staged and one-shot bakes would differ
+}
+
+TEST(Bake, KeyViewCropIsTheTightRectangle) {
+    formats::ImageRGBA img;
+    img.width = 10;
+    img.height = 8;
+    img.rgba.assign(10 * 8 * 4, 0.0f);
+    auto set = [&](int x, int y, float a) { img.rgba[size_t(y * 10 + x) * 4 + 3] = a; };
+    set(2, 3, 0.5f);
+    set(6, 5, 1.0f);
+    set(8, 0, 0.001f);  // rounds to 0: not part of the crop
+    formats::KeyViewImage kv = toKeyViewImage(img);
+    EXPECT_EQ(kv.crop_x, 2u);
+    EXPECT_EQ(kv.crop_y, 3u);
+    EXPECT_EQ(kv.crop_w, 5u);
+    EXPECT_EQ(kv.crop_h, 3u);
+    ASSERT_EQ(kv.rgba.size(), 5u * 3u * 4u);
+    EXPECT_EQ(kv.rgba[3], 128);  // (2,3): 0.5 -> 128 (rounded, not truncated)
+    EXPECT_EQ(kv.rgba[(2 * 5 + 4) * 4 + 3], 255);
+    formats::ImageRGBA empty = img;
+    std::fill(empty.rgba.begin(), empty.rgba.end(), 0.0f);
+    kv = toKeyViewImage(empty);
+    EXPECT_EQ(kv.crop_w, 0u);
+    EXPECT_TRUE(kv.rgba.empty());
+}
+
+TEST(Bake, SameBytesTwiceAndForAnyThreadCount) {
+    const std::string dir = test::makeTempDir("bake_det");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    p.threads = 1;
+    BakeReport r1;
+    Status s = bakeAsset(dir + "/a.olf", p, &r1);
+    ASSERT_TRUE(s.ok()) << s.message;
+    p.threads = 2;
+    ASSERT_TRUE(bakeAsset(dir + "/b.olf", p, nullptr).ok());
+    const std::string a = test::readFileBytes(dir + "/a.olf"), b = test::readFileBytes(dir + "/b.olf");
+    ASSERT_FALSE(a.empty());
+    EXPECT_EQ(a, b);
+    formats::AssetReader reader;
+    ASSERT_TRUE(reader.openFile(dir + "/a.olf").ok());
+    EXPECT_TRUE(reader.verify().ok());
+    EXPECT_EQ(reader.keyViewCount(), 6u);
+    EXPECT_EQ(reader.visibility().view_count, 6u);
+    EXPECT_FALSE(reader.bsp().empty());
+    EXPECT_NE(reader.metadataJson().find("\"tool\""), std::string::npos);
+    // Every key view holds something (the ball fills the middle of every view).
+    for (uint32_t v = 0; v < 6; ++v) {
+        formats::KeyViewImage kv;
+        ASSERT_TRUE(reader.decodeKeyView(v, &kv).ok());
+        EXPECT_GT(kv.crop_w, 0u);
+    }
+}
+
+TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
+    const std::string dir = test::makeTempDir("bake_staged");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    p.proxy.clip = {{1, 0.2, 0, 0.1}};  // keep x + 0.2 y + 0.1 >= 0
+    const std::string slices = dir + "/slices";
+    std::filesystem::create_directories(slices);
+    p.keep_slices_dir = slices;
+    Status s = bakeAsset(dir + "/oneshot.olf", p, nullptr);
+    ASSERT_TRUE(s.ok()) << s.message;
+
+    // proxy --clip
+    std::unique_ptr<Volume> volume;
+    ASSERT_TRUE(loadVolume(vol, &volume).ok());
+    TransferFunction tf;
+    ASSERT_TRUE(loadTransferFunction("generic", volume->info(), &tf).ok());
+    ProxyParams pp;
+    pp.faces = 300;
+    pp.clip = p.proxy.clip;
+    Mesh proxy;
+    ProxyReport report;
+    ASSERT_TRUE(buildIsoProxy(*volume, tf, pp, &proxy, &report).ok());
+    proxy.metadata = proxyMetadata("iso", volume->info(), tf, pp, report);
+    ASSERT_TRUE(writePly(dir + "/proxy.ply", proxy).ok());
+    // keyviews
+    Mesh loaded;
+    ASSERT_TRUE(loadProxyFile(dir + "/proxy.ply", &loaded).ok());
+    const std::string keys = dir + "/keys";
+    std::filesystem::create_directories(keys);
+    s = buildKeyViewDir(slices, loaded, keys, 2, KeyViewParams{}, {}, nullptr);
+    ASSERT_TRUE(s.ok()) << s.message;
+    // pack
+    PackInput input;
+    ASSERT_TRUE(loadProxyFile(dir + "/proxy.ply", &input.proxy).ok());
+    s = readKeyViewDir(keys, 2, &input);
+    ASSERT_TRUE(s.ok()) << s.message;
+    formats::AssetData asset;
+    ASSERT_TRUE(packAsset(input, PackParams{}, &asset, nullptr).ok());
+    ASSERT_TRUE(formats::writeAsset(dir + "/staged.olf", asset).ok());
+    const std::string a = test::readFileBytes(dir + "/oneshot.olf"), b = test::readFileBytes(dir + "/staged.olf");
+    ASSERT_FALSE(a.empty());
+    EXPECT_EQ(a.size(), b.size());
+    EXPECT_TRUE(a == b) << "staged and one-shot assets differ";
+}
+
+TEST(Bake, ClearErrorsBeforeAnyWork) {
+    const std::string dir = test::makeTempDir("bake_err");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    p.proxy.clip = {{1, 0, 0, -10}};  // removes everything
+    Status s = bakeAsset(dir + "/x.olf", p, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("removes the whole proxy"), std::string::npos) << s.message;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/x.olf"));
+    p = smallBake(vol);
+    p.keep_slices_dir = dir + "/missing";
+    EXPECT_FALSE(bakeAsset(dir + "/x.olf", p, nullptr).ok());
+    p = smallBake(dir + "/nope.nrrd");
+    s = bakeAsset(dir + "/x.olf", p, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("nope.nrrd"), std::string::npos) << s.message;
+}

@@ -1,0 +1,223 @@
+// tests/baker/test_proxy.cpp: marching cubes, the wrapped iso proxy (closed, manifold, outer-only,
+// holds every visible voxel), the sphere proxy, clipping with caps, and user meshes.
+#include "proxy_test_volumes.h"
+#include "test_util.h"
+
+#include <ibvr/baker/mesh_io.h>
+#include <ibvr/baker/proxy.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace ibvr;
+using namespace ibvr::baker;
+
+namespace {
+
+size_t countOutsideBrute(const Mesh& m, const std::vector<std::array<double, 3>>& pts) {
+    size_t n = 0;
+    for (const auto& p : pts) n += pointInsideClosedMesh(m, p) ? 0 : 1;
+    return n;
+}
+
+} // namespace
+
+TEST(MarchingCubes, BallIsClosedOutwardWithTheBallsVolume) {
+    auto vol = test::makeVolume(33, test::ballField(0.7));
+    Mesh m;
+    ASSERT_TRUE(marchingCubes(*vol, 50.0, &m).ok());  // iso 50: radius 0.35
+    EXPECT_TRUE(checkClosedManifold(m, "mc").ok()) << checkClosedManifold(m, "mc").message;
+    const double expected = 4.0 / 3.0 * M_PI * std::pow(0.35, 3);
+    EXPECT_NEAR(signedVolume(m), expected, 0.05 * expected);
+}
+
+TEST(MarchingCubes, SurfaceClosesAtTheBoxWhenTheDataTouchesIt) {
+    // Everything above iso: the surface is the box itself (padding closes it).
+    auto vol = test::makeVolume(9, [](double, double, double) { return 10.0f; });
+    Mesh m;
+    ASSERT_TRUE(marchingCubes(*vol, 5.0, &m).ok());
+    EXPECT_TRUE(checkClosedManifold(m, "mc").ok()) << checkClosedManifold(m, "mc").message;
+    // The box [-1, 1]^3 grown by at most a quarter voxel (0.0625) on every side.
+    EXPECT_GT(signedVolume(m), 8.0);
+    EXPECT_LT(signedVolume(m), std::pow(2.125, 3));
+}
+
+TEST(MarchingCubes, RejectsNonFiniteIso) {
+    auto vol = test::makeVolume(5, test::ballField(0.5));
+    Mesh m;
+    EXPECT_FALSE(marchingCubes(*vol, NAN, &m).ok());
+}
+
+TEST(IsoProxy, ClosedManifoldOuterOnlyAndHoldsEveryVisibleVoxel) {
+    // A thick visible shell (0.45 < r < 0.75) with a separate visible blob inside its cavity: the
+    // outer-only proxy must be one closed component that holds both.
+    auto vol = test::makeVolume(40, [](double x, double y, double z) {
+        double r = std::sqrt(x * x + y * y + z * z);
+        double shell = 100.0 * (1.0 - std::abs(r - 0.6) / 0.15);
+        double blob = 100.0 * (1.0 - std::sqrt((x - 0.1) * (x - 0.1) + y * y + z * z) / 0.2);
+        return float(std::max(shell, blob));
+    });
+    auto tf = test::stepTf(20, 30);
+    ProxyParams params;
+    params.faces = 600;
+    Mesh proxy;
+    ProxyReport report;
+    Status s = buildIsoProxy(*vol, tf, params, &proxy, &report);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_TRUE(checkClosedManifold(proxy, "proxy").ok());
+    bool self = true;
+    EXPECT_TRUE(meshIsClosedManifoldCgal(proxy, &self));
+    EXPECT_FALSE(self);
+    EXPECT_EQ(test::meshComponents(proxy), 1u);
+    EXPECT_LE(proxy.triangles.size(), 700u);
+    EXPECT_NEAR(report.iso, tf.lowestVisibleValue(0.01), 1e-9);
+    const auto visible = test::visibleVoxels(*vol, tf);
+    ASSERT_GT(visible.size(), 1000u);
+    EXPECT_EQ(report.visible_voxels, visible.size());
+    EXPECT_EQ(countOutsideBrute(proxy, visible), 0u);
+    for (size_t t = 0; t < proxy.triangles.size(); ++t) EXPECT_EQ(proxy.faceFlags(t), kFaceOuter);
+    // "Just outside": no vertex farther than a few voxels from the visible shell's outer radius.
+    const double voxel = 2.0 / 39;
+    for (const auto& p : proxy.positions) {
+        double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+        EXPECT_LT(r, 0.75 + 6 * voxel);
+    }
+}
+
+TEST(IsoProxy, FailsClearlyWhenNothingIsVisible) {
+    auto vol = test::makeVolume(9, test::ballField(0.5));
+    auto tf = test::stepTf(500, 600);  // above every value
+    ProxyParams params;
+    params.iso = 550;
+    Mesh proxy;
+    Status s = buildIsoProxy(*vol, tf, params, &proxy, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("visible"), std::string::npos) << s.message;
+}
+
+TEST(Clip, CutIsCappedClosedAndManifold) {
+    auto vol = test::makeVolume(33, test::ballField(0.8));
+    auto tf = test::stepTf(20, 30);
+    ProxyParams params;
+    params.faces = 800;
+    params.clip = {{1, 0, 0, -0.1}, {0, 1, 1, 0.2}};  // x >= 0.1 and y + z >= -0.2
+    Mesh proxy;
+    Status s = buildIsoProxy(*vol, tf, params, &proxy, nullptr);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_TRUE(checkClosedManifold(proxy, "clipped").ok()) << checkClosedManifold(proxy, "clipped").message;
+    bool self = true;
+    EXPECT_TRUE(meshIsClosedManifoldCgal(proxy, &self));
+    EXPECT_FALSE(self);
+    size_t caps = 0, outer = 0;
+    for (const auto& p : proxy.positions) {
+        EXPECT_GE(p[0] - 0.1, -1e-9);
+        EXPECT_GE((p[1] + p[2]) / std::sqrt(2.0) + 0.2 / std::sqrt(2.0), -1e-9);
+    }
+    for (size_t t = 0; t < proxy.triangles.size(); ++t) {
+        const auto& tri = proxy.triangles[t];
+        if (proxy.faceFlags(t) & kFaceOuter) {
+            ++outer;
+            continue;
+        }
+        ++caps;
+        // A cap lies in one of the planes and faces the removed side.
+        const auto& a = proxy.positions[tri[0]];
+        const auto& b = proxy.positions[tri[1]];
+        const auto& c = proxy.positions[tri[2]];
+        double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+        bool on_x = std::abs(a[0] - 0.1) < 1e-9 && std::abs(b[0] - 0.1) < 1e-9 && std::abs(c[0] - 0.1) < 1e-9;
+        if (on_x) EXPECT_LT(n[0], 0);
+        else EXPECT_LT(n[1] + n[2], 0);
+    }
+    EXPECT_GT(caps, 0u);
+    EXPECT_GT(outer, 0u);
+    // The clipped proxy still holds every visible voxel of the kept half-spaces.
+    std::vector<std::array<double, 3>> kept;
+    for (const auto& p : test::visibleVoxels(*vol, tf))
+        if (p[0] > 0.1 + 1e-6 && p[1] + p[2] > -0.2 + 1e-6) kept.push_back(p);
+    ASSERT_FALSE(kept.empty());
+    EXPECT_EQ(countOutsideBrute(proxy, kept), 0u);
+}
+
+TEST(Clip, PlaneThatRemovesEverythingIsAnError) {
+    Mesh m = makeIcosphere({0, 0, 0}, 1.0, 80);
+    Status s = clipMesh(&m, {{1, 0, 0, -5}});  // keeps x >= 5
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("removes the whole proxy"), std::string::npos) << s.message;
+    Mesh z = makeIcosphere({0, 0, 0}, 1.0, 80);
+    EXPECT_FALSE(clipMesh(&z, {{0, 0, 0, 1}}).ok());  // zero normal
+}
+
+TEST(SphereProxy, IcosphereContainsItsSphereAndTheVisibleVoxels) {
+    Mesh m = makeIcosphere({1, 2, 3}, 2.0, 1280);
+    EXPECT_EQ(m.triangles.size(), 1280u);
+    EXPECT_TRUE(checkClosedManifold(m, "ico").ok());
+    // Every face plane is at least the radius from the centre: the polyhedron contains the sphere.
+    for (const auto& t : m.triangles) {
+        const auto& a = m.positions[t[0]];
+        const auto& b = m.positions[t[1]];
+        const auto& c = m.positions[t[2]];
+        double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+        double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        double d = (n[0] * (a[0] - 1) + n[1] * (a[1] - 2) + n[2] * (a[2] - 3)) / l;
+        EXPECT_GE(d, 2.0 - 1e-9);
+    }
+    auto vol = test::makeVolume(25, test::ballField(0.5, 0.2, -0.1, 0.3));
+    auto tf = test::stepTf(20, 30);
+    ProxyParams params;
+    params.faces = 300;
+    Mesh proxy;
+    ASSERT_TRUE(buildSphereProxy(*vol, tf, params, &proxy, nullptr).ok());
+    EXPECT_EQ(proxy.triangles.size(), 320u);
+    EXPECT_EQ(countOutsideBrute(proxy, test::visibleVoxels(*vol, tf)), 0u);
+}
+
+TEST(UserProxy, InwardMeshIsFlippedOpenMeshIsRejected) {
+    const std::string dir = test::makeTempDir("user_proxy");
+    // A cube with every face wound inward.
+    const std::string cube_in =
+        "OFF\n8 12 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n"
+        "3 0 1 2\n3 0 2 3\n3 4 6 5\n3 4 7 6\n3 0 4 5\n3 0 5 1\n3 1 5 6\n3 1 6 2\n3 2 6 7\n3 2 7 3\n3 3 7 4\n3 3 4 0\n";
+    test::writeFileBytes(dir + "/cube.off", cube_in);
+    Mesh m;
+    Status s = loadUserProxy(dir + "/cube.off", ProxyParams{}, &m);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_NEAR(signedVolume(m), 1.0, 1e-12);
+    // Drop the last face: a border appears.
+    std::string open = cube_in;
+    open.replace(open.find("8 12 0"), 6, "8 11 0");
+    open.resize(open.size() - std::string("3 3 4 0\n").size());
+    test::writeFileBytes(dir + "/open.off", open);
+    s = loadUserProxy(dir + "/open.off", ProxyParams{}, &m);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("open.off"), std::string::npos) << s.message;
+    EXPECT_NE(s.message.find("not closed"), std::string::npos) << s.message;
+    // Clipping a user mesh caps it.
+    ProxyParams clip;
+    clip.clip = {{0, 0, 1, -0.5}};
+    s = loadUserProxy(dir + "/cube.off", clip, &m);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_NEAR(signedVolume(m), 0.5, 1e-9);
+}
+
+TEST(IsoProxy, SharedCtHeadProxyHoldsEveryVisibleVoxel) {
+    IBVR_REQUIRE_VOLUME(path, "ct_head_headsq_64x64x93_int16.nrrd");
+    std::unique_ptr<Volume> vol;
+    ASSERT_TRUE(loadVolume(path, &vol).ok());
+    TransferFunction tf;
+    ASSERT_TRUE(loadTransferFunction("ct-bone", vol->info(), &tf).ok());
+    ProxyParams params;
+    params.faces = 3000;
+    Mesh proxy;
+    ProxyReport report;
+    Status s = buildIsoProxy(*vol, tf, params, &proxy, &report);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_TRUE(checkClosedManifold(proxy, "head").ok());
+    const auto visible = test::visibleVoxels(*vol, tf);
+    double worst = 0;
+    EXPECT_EQ(countPointsOutside(proxy, visible, &worst), 0u) << "worst " << worst;
+    EXPECT_LE(proxy.triangles.size(), 3300u);
+}

@@ -1,0 +1,208 @@
+// tests/cli/test_cli_truth.cpp: `ibvr-bake truth` and `ibvr-bake slices` as the contract
+// (../shared/CONTRACT.md) describes them: outputs, view sets, ray-slice sets that read back,
+// determinism across --threads, and one-line errors with nothing written.
+#include <ibvr/baker/nrrd_write.h>
+#include <ibvr/baker/raycast.h>
+#include <ibvr/formats/rayslices.h>
+
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sys/wait.h>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace ibvr;
+
+struct Result {
+    int code = -1;
+    std::string err;
+};
+
+Result bake(const std::string& args, const std::string& dir) {
+    const std::string err_file = dir + "/stderr.txt";
+    const std::string cmd = test::toolPath("ibvr-bake") + " " + args + " 2>" + err_file;
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.err = test::readFileBytes(err_file);
+    return r;
+}
+
+// A 32^3 uint8 blob volume, box [-1, 1]^3, written as NRRD, plus a peers' text TF.
+struct Inputs {
+    std::string dir, volume, tf;
+};
+
+Inputs makeInputs(const std::string& tag) {
+    Inputs in;
+    in.dir = test::makeTempDir(tag);
+    in.volume = in.dir + "/blob.nrrd";
+    in.tf = in.dir + "/tf.txt";
+    const int n = 32;
+    baker::VolumeInfo info;
+    info.dims = {n, n, n};
+    info.spacing = {2.0 / (n - 1), 2.0 / (n - 1), 2.0 / (n - 1)};
+    info.origin = {-1, -1, -1};
+    info.source_type = baker::ScalarType::UInt8;
+    std::vector<float> v(size_t(n) * n * n);
+    for (int z = 0; z < n; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                const double px = -1 + 2.0 * x / (n - 1), py = -1 + 2.0 * y / (n - 1), pz = -1 + 2.0 * z / (n - 1);
+                const double r = std::sqrt(px * px + py * py + pz * pz);
+                v[(size_t(z) * n + y) * n + x] = float(std::round(255.0 * std::exp(-3.0 * r * r)));
+            }
+    info.value_min = 0;
+    info.value_max = 255;
+    baker::MemoryVolume vol(info, std::move(v));
+    EXPECT_TRUE(baker::writeNrrd(in.volume, vol).ok());
+    std::ofstream(in.tf) << "ref 0.05\n0 0 0 0 0\n40 0.2 0.4 1 0\n120 0.2 1 0.3 0.1\n255 1 1 1 0.5\n";
+    return in;
+}
+
+const char* kCamera = "--eye 0,-5,2 --at 0,0,0 --up 0,0,1 --fov 30 --size 40x32";
+
+TEST(CliTruth, OneCameraWritesAPng) {
+    const Inputs in = makeInputs("truth_png");
+    const Result r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " -o " + in.dir + "/out.png", in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    formats::ImageRGBA img;
+    ASSERT_TRUE(formats::readPngRGBA(in.dir + "/out.png", &img).ok());
+    EXPECT_EQ(img.width, 40u);
+    EXPECT_EQ(img.height, 32u);
+    double alpha = 0;
+    for (size_t i = 3; i < img.rgba.size(); i += 4) alpha += img.rgba[i];
+    EXPECT_GT(alpha, 10.0);
+    EXPECT_EQ(img.rgba[3], 0.0f);  // the corner misses the volume
+    // The closing summary on stderr.
+    EXPECT_NE(r.err.find("1 view, 1280 rays"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("samples/s"), std::string::npos) << r.err;
+}
+
+TEST(CliTruth, SameBytesForAnyThreadCount) {
+    const Inputs in = makeInputs("truth_threads");
+    for (const char* t : {"1", "2", "3"}) {
+        const Result r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --threads " + t + " -o " +
+                                  in.dir + "/t" + t + ".png",
+                              in.dir);
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
+    const std::string a = test::readFileBytes(in.dir + "/t1.png");
+    EXPECT_FALSE(a.empty());
+    EXPECT_EQ(a, test::readFileBytes(in.dir + "/t2.png"));
+    EXPECT_EQ(a, test::readFileBytes(in.dir + "/t3.png"));
+}
+
+TEST(CliTruth, ViewSetWritesADirectory) {
+    const Inputs in = makeInputs("truth_views");
+    const std::string out = in.dir + "/views";
+    const Result r = bake("truth " + in.volume + " --tf " + in.tf + " --views rings:1:90 --size 24x24 -o " + out, in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    for (const char* f : {"view_0000.png", "view_0001.png", "view_0002.png", "view_0003.png", "views.json"})
+        EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+    std::vector<formats::Camera> cams;
+    ASSERT_TRUE(formats::camerasFromJson(test::readFileBytes(out + "/views.json"), "views.json", &cams).ok());
+    EXPECT_EQ(cams.size(), 4u);
+}
+
+TEST(CliTruth, OverAndFloatFormats) {
+    const Inputs in = makeInputs("truth_formats");
+    Result r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --over 1,1,1 -o " + in.dir + "/w.png",
+                    in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    formats::ImageRGBA img;
+    ASSERT_TRUE(formats::readPngRGBA(in.dir + "/w.png", &img).ok());
+    EXPECT_FLOAT_EQ(img.rgba[0], 1.0f);  // background white, opaque RGB
+    EXPECT_FLOAT_EQ(img.rgba[3], 1.0f);
+    r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --format float -o " + in.dir + "/f.npy", in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string npy = test::readFileBytes(in.dir + "/f.npy");
+    ASSERT_GT(npy.size(), 128u);
+    EXPECT_EQ(npy.substr(1, 5), "NUMPY");
+    EXPECT_NE(npy.find("'shape': (32, 40, 4)"), std::string::npos);
+    EXPECT_EQ((npy.size() - 128) % (32 * 40 * 4 * 4), 0u);
+}
+
+TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
+    const Inputs in = makeInputs("truth_errors");
+    const std::string out = in.dir + "/never.png";
+    const std::vector<std::string> bad = {
+        "truth " + in.dir + "/missing.nrrd --tf " + in.tf + " " + kCamera + " -o " + out,
+        "truth " + in.volume + " --tf " + in.dir + "/missing.json " + kCamera + " -o " + out,
+        "truth " + in.volume + " --tf " + in.tf + " --eye 0,0,0 --at 0,0,0 --up 0,0,1 -o " + out,
+        "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --format jpeg -o " + out,
+        "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --clip 0,0,0,1 -o " + out,
+        "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " -o " + in.dir + "/no/such/dir/x.png",
+        "slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slices 3 --slice-depths 4,5 -o " + in.dir + "/s",
+        "slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slice-depths 5,4 -o " + in.dir + "/s",
+    };
+    for (const std::string& args : bad) {
+        const Result r = bake(args, in.dir);
+        EXPECT_EQ(r.code, 1) << args;
+        EXPECT_EQ(r.err.rfind("ibvr-bake: ", 0), 0u) << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    }
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(in.dir + "/s/views.json"));
+}
+
+TEST(CliSlices, WritesARaySliceSetThatReadsBack) {
+    const Inputs in = makeInputs("slices_set");
+    const std::string out = in.dir + "/set";
+    const Result r = bake("slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slices 4 -o " + out, in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    formats::RaySliceSet set;
+    formats::Status s = formats::readRaySliceSet(out, &set);
+    ASSERT_TRUE(s.ok()) << s.message;
+    ASSERT_EQ(set.views.size(), 1u);
+    ASSERT_EQ(set.views[0].slices.size(), 4u);
+    // Default depths: d_k = dmin + k (dmax - dmin)/4 over the box [-1,1]^3 seen from (0,-5,2).
+    double dmin = 1e9, dmax = -1e9;
+    const double n[3] = {0, 5 / std::sqrt(29.0), -2 / std::sqrt(29.0)};
+    for (int c = 0; c < 8; ++c) {
+        const double p[3] = {c & 1 ? 1.0 : -1.0, (c & 2 ? 1.0 : -1.0) + 5, (c & 4 ? 1.0 : -1.0) - 2};
+        const double d = p[0] * n[0] + p[1] * n[1] + p[2] * n[2];
+        dmin = std::min(dmin, d);
+        dmax = std::max(dmax, d);
+    }
+    double last_alpha = 1e30;
+    for (size_t k = 0; k < 4; ++k) {
+        EXPECT_NEAR(set.views[0].slices[k].depth, dmin + double(k) * (dmax - dmin) / 4, 1e-9);
+        formats::ImageRGBA img;
+        ASSERT_TRUE(formats::readSliceImage(out, set, 0, k, &img).ok());
+        double alpha = 0;
+        for (size_t i = 3; i < img.rgba.size(); i += 4) alpha += img.rgba[i];
+        EXPECT_LE(alpha, last_alpha + 0.5);  // slices empty out with depth (up to 16-bit rounding)
+        last_alpha = alpha;
+    }
+    EXPECT_NE(r.err.find("4 slices"), std::string::npos) << r.err;
+}
+
+TEST(CliSlices, ExplicitDepthsAndViewSets) {
+    const Inputs in = makeInputs("slices_views");
+    const std::string out = in.dir + "/set";
+    const Result r = bake("slices " + in.volume + " --tf " + in.tf +
+                              " --views sphere:3 --size 16x16 --slice-depths 1,2.5,4 --bits 8 -o " + out,
+                          in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    formats::RaySliceSet set;
+    ASSERT_TRUE(formats::readRaySliceSet(out, &set).ok());
+    ASSERT_EQ(set.views.size(), 3u);
+    for (const auto& v : set.views) {
+        ASSERT_EQ(v.slices.size(), 3u);
+        EXPECT_DOUBLE_EQ(v.slices[1].depth, 2.5);
+    }
+}
+
+} // namespace

@@ -1,0 +1,251 @@
+// tests/runtime/runtime_test_util.h: synthetic assets built in code (a subdivided quad proxy with
+// analytic key views and known cameras), a shared headless EGL context, and image helpers.
+#pragma once
+
+#include "../../samples/render/headless_egl.h"
+
+#include <ibvr/formats/asset.h>
+#include <ibvr/ibvr.h>
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ibvr::test {
+
+using formats::Camera;
+
+inline Camera makeCamera(std::array<double, 3> eye, std::array<double, 3> at, std::array<double, 3> up, double fov,
+                         uint32_t w, uint32_t h, double ortho = 0) {
+    Camera c;
+    for (int i = 0; i < 3; ++i) {
+        c.eye[i] = eye[i];
+        c.at[i] = at[i];
+        c.up[i] = up[i];
+    }
+    c.fov_deg = fov;
+    c.ortho_height = ortho;
+    c.width = w;
+    c.height = h;
+    return c;
+}
+
+inline ibvr_camera toC(const Camera& c) {
+    ibvr_camera out{};
+    for (int i = 0; i < 3; ++i) {
+        out.eye[i] = c.eye[i];
+        out.at[i] = c.at[i];
+        out.up[i] = c.up[i];
+    }
+    out.fov_deg = c.fov_deg;
+    out.ortho_height = c.ortho_height;
+    out.width = c.width;
+    out.height = c.height;
+    return out;
+}
+
+// The world point where pixel (i, j) of `c` (contract convention) meets the plane z = 0, if it does
+// in front of the camera.
+inline bool pixelHitsPlaneZ0(const Camera& c, double px, double py, double hit[3]) {
+    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
+    double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (double& x : n) x /= nl;
+    double u[3] = {n[1] * c.up[2] - n[2] * c.up[1], n[2] * c.up[0] - n[0] * c.up[2], n[0] * c.up[1] - n[1] * c.up[0]};
+    double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (double& x : u) x /= ul;
+    double v[3] = {u[1] * n[2] - u[2] * n[1], u[2] * n[0] - u[0] * n[2], u[0] * n[1] - u[1] * n[0]};
+    const double aspect = double(c.width) / c.height;
+    const double sx = (2 * px / c.width - 1), sy = (1 - 2 * py / c.height);
+    double origin[3], dir[3];
+    if (c.isOrtho()) {
+        for (int a = 0; a < 3; ++a) {
+            origin[a] = c.eye[a] + sx * c.ortho_height / 2 * aspect * u[a] + sy * c.ortho_height / 2 * v[a];
+            dir[a] = n[a];
+        }
+    } else {
+        const double t = std::tan(c.fov_deg * M_PI / 360);
+        for (int a = 0; a < 3; ++a) {
+            origin[a] = c.eye[a];
+            dir[a] = n[a] + sx * t * aspect * u[a] + sy * t * v[a];
+        }
+    }
+    if (std::fabs(dir[2]) < 1e-12) return false;
+    const double s = -origin[2] / dir[2];
+    if (s <= 0) return false;
+    for (int a = 0; a < 3; ++a) hit[a] = origin[a] + s * dir[a];
+    return true;
+}
+
+// Premultiplied RGBA8 colour of key view `view` where its pixel ray meets the proxy at `hit`.
+using KeyViewShader = std::function<std::array<uint8_t, 4>(uint32_t view, const double hit[3])>;
+
+struct QuadAssetOptions {
+    int grid = 8;             // the quad [-1,1]^2 x {0} is split into grid x grid cells
+    bool crop = true;         // store only the bounding rectangle of the quad's pixels
+};
+
+// A light field of the quad z = 0, |x|, |y| <= 1 (normal +z), seen by `cameras`: key view pixels
+// whose ray hits the quad take shade(view, hit), others are transparent. Every view sees every
+// vertex; one BSP node holds every triangle.
+inline formats::AssetData makeQuadAsset(const std::vector<Camera>& cameras, const KeyViewShader& shade,
+                                        QuadAssetOptions opt = {}) {
+    formats::AssetData a;
+    a.metadata_json = R"({"generator":"ibvr runtime tests","volume":{"box_min":[-1,-1,-1],"box_max":[1,1,1]}})";
+    a.cameras = cameras;
+    const int g = opt.grid;
+    for (int y = 0; y <= g; ++y)
+        for (int x = 0; x <= g; ++x) {
+            a.proxy.positions.push_back(float(-1.0 + 2.0 * x / g));
+            a.proxy.positions.push_back(float(-1.0 + 2.0 * y / g));
+            a.proxy.positions.push_back(0.0f);
+        }
+    for (int y = 0; y < g; ++y)
+        for (int x = 0; x < g; ++x) {
+            const uint32_t i0 = uint32_t(y * (g + 1) + x), i1 = i0 + 1, i2 = i0 + uint32_t(g + 1), i3 = i2 + 1;
+            for (uint32_t i : {i0, i1, i3, i0, i3, i2}) a.proxy.indices.push_back(i);
+        }
+    const uint32_t nv = a.proxy.vertexCount();
+    a.visibility.view_count = uint32_t(cameras.size());
+    a.visibility.words_per_vertex = (a.visibility.view_count + 63) / 64;
+    a.visibility.bits.assign(size_t(nv) * a.visibility.words_per_vertex, 0);
+    for (uint32_t v = 0; v < nv; ++v)
+        for (uint32_t k = 0; k < a.visibility.view_count; ++k)
+            a.visibility.bits[size_t(v) * a.visibility.words_per_vertex + k / 64] |= uint64_t(1) << (k % 64);
+    formats::BspNode root;
+    root.plane[2] = 1.0f;
+    root.triangle_count = a.proxy.triangleCount();
+    a.bsp.push_back(root);
+    for (uint32_t k = 0; k < cameras.size(); ++k) {
+        const Camera& c = cameras[k];
+        std::vector<uint8_t> full(size_t(c.width) * c.height * 4, 0);
+        uint32_t x0 = c.width, y0 = c.height, x1 = 0, y1 = 0;
+        for (uint32_t j = 0; j < c.height; ++j)
+            for (uint32_t i = 0; i < c.width; ++i) {
+                double hit[3];
+                if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 1 || std::fabs(hit[1]) > 1) continue;
+                const auto rgba = shade(k, hit);
+                std::copy(rgba.begin(), rgba.end(), &full[(size_t(j) * c.width + i) * 4]);
+                x0 = std::min(x0, i), y0 = std::min(y0, j), x1 = std::max(x1, i + 1), y1 = std::max(y1, j + 1);
+            }
+        formats::KeyViewImage img;
+        img.width = c.width;
+        img.height = c.height;
+        if (!opt.crop || x1 <= x0) x0 = 0, y0 = 0, x1 = c.width, y1 = c.height;
+        img.crop_x = x0, img.crop_y = y0, img.crop_w = x1 - x0, img.crop_h = y1 - y0;
+        img.rgba.resize(size_t(img.crop_w) * img.crop_h * 4);
+        for (uint32_t j = 0; j < img.crop_h; ++j)
+            std::copy(&full[((size_t(j) + y0) * c.width + x0) * 4], &full[((size_t(j) + y0) * c.width + x1) * 4],
+                      &img.rgba[size_t(j) * img.crop_w * 4]);
+        a.key_views.push_back(std::move(img));
+    }
+    return a;
+}
+
+inline std::vector<uint8_t> encode(const formats::AssetData& a) {
+    std::vector<uint8_t> bytes;
+    formats::Status st = formats::encodeAsset(a, &bytes, 3);
+    EXPECT_TRUE(st.ok()) << st.message;
+    return bytes;
+}
+
+struct AssetDeleter {
+    void operator()(ibvr_asset* a) const { ibvr_asset_destroy(a); }
+};
+struct RendererDeleter {
+    void operator()(ibvr_renderer* r) const { ibvr_renderer_destroy(r); }
+};
+using AssetPtr = std::unique_ptr<ibvr_asset, AssetDeleter>;
+using RendererPtr = std::unique_ptr<ibvr_renderer, RendererDeleter>;
+
+inline AssetPtr openAsset(const std::vector<uint8_t>& bytes, const ibvr_asset_open_info* info = nullptr) {
+    ibvr_asset* asset = nullptr;
+    ibvr_error err{};
+    const ibvr_result r = ibvr_asset_open_memory(bytes.data(), bytes.size(), "test.olf", info, &asset, &err);
+    EXPECT_EQ(r, IBVR_SUCCESS) << err.message;
+    return AssetPtr(asset);
+}
+
+// One EGL context for the whole test binary (creating llvmpipe contexts is slow).
+inline samples::HeadlessGl* sharedGl(std::string* why) {
+    static std::unique_ptr<samples::HeadlessGl> gl;
+    static std::string error;
+    static bool tried = false;
+    if (!tried) {
+        tried = true;
+        gl = std::make_unique<samples::HeadlessGl>();
+        if (!gl->init(&error)) gl.reset();
+    }
+    *why = error;
+    return gl.get();
+}
+
+// Fixture for tests that need GL: skips cleanly when EGL cannot give an ES 3 context.
+class GlTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        std::string why;
+        if (!sharedGl(&why)) GTEST_SKIP() << "no headless OpenGL ES 3 context: " << why;
+    }
+};
+
+// Renders `asset` from `camera` into a fresh framebuffer cleared to `clear` (straight RGBA in
+// [0,1]); returns top-down RGBA8.
+struct RenderResult {
+    std::vector<uint8_t> pixels;
+    ibvr_frame_stats stats{};
+    ibvr_result result = IBVR_SUCCESS;
+};
+
+inline ibvr_view viewFor(const ibvr_asset* asset, const Camera& c) {
+    ibvr_view v{};
+    ibvr_camera cc = toC(c);
+    double n = 0, f = 0;
+    EXPECT_EQ(ibvr_asset_depth_range(asset, &cc, &n, &f), IBVR_SUCCESS);
+    EXPECT_EQ(ibvr_camera_matrices(&cc, n, f, v.view, v.projection), IBVR_SUCCESS);
+    return v;
+}
+
+inline RenderResult renderWith(ibvr_renderer* renderer, const ibvr_asset* asset, const Camera& c,
+                               std::array<float, 4> clear = {0, 0, 0, 0}) {
+    RenderResult out;
+    samples::OffscreenFramebuffer fb;
+    std::string err;
+    EXPECT_TRUE(fb.create(c.width, c.height, &err)) << err;
+    fb.bind();
+    glClearColor(clear[0], clear[1], clear[2], clear[3]);
+    glClearDepthf(1.0f);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    ibvr_view v = viewFor(asset, c);
+    out.result = ibvr_renderer_draw(renderer, &v);
+    ibvr_renderer_get_stats(renderer, &out.stats);
+    out.pixels = fb.readTopDown();
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    return out;
+}
+
+inline RendererPtr makeRenderer(ibvr_asset* asset, const ibvr_renderer_create_info* info = nullptr) {
+    ibvr_renderer* r = nullptr;
+    ibvr_error err{};
+    EXPECT_EQ(ibvr_renderer_create(asset, info, &r, &err), IBVR_SUCCESS) << err.message;
+    return RendererPtr(r);
+}
+
+// Largest per-channel difference and the count of pixels differing by more than `tol`.
+inline int maxDiff(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b, int tol, size_t* over) {
+    int m = 0;
+    *over = 0;
+    for (size_t p = 0; p + 3 < a.size() && p + 3 < b.size(); p += 4) {
+        int pm = 0;
+        for (int c = 0; c < 4; ++c) pm = std::max(pm, std::abs(int(a[p + c]) - int(b[p + c])));
+        if (pm > tol) ++*over;
+        m = std::max(m, pm);
+    }
+    return m;
+}
+
+} // namespace ibvr::test

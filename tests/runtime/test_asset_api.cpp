@@ -1,0 +1,167 @@
+// tests/runtime/test_asset_api.cpp: the C API without GL: opening assets (valid, corrupt,
+// truncated, missing), info and cameras, versions, result strings, camera helpers, NULL handling.
+#include "runtime_test_util.h"
+#include "test_util.h"
+
+#include <ibvr/ibvr.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+using namespace ibvr::test;
+
+namespace {
+
+std::vector<uint8_t> smallAssetBytes() {
+    const std::vector<Camera> cams = {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 16, 12),
+                                      makeCamera({1, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 20, 10)};
+    return encode(makeQuadAsset(cams, [](uint32_t, const double*) { return std::array<uint8_t, 4>{1, 2, 3, 4}; }));
+}
+
+TEST(AssetApi, OpensAndDescribesAnAsset) {
+    const auto bytes = smallAssetBytes();
+    AssetPtr asset = openAsset(bytes);
+    ASSERT_TRUE(asset);
+    ibvr_asset_info info{};
+    ASSERT_EQ(ibvr_asset_get_info(asset.get(), &info), IBVR_SUCCESS);
+    EXPECT_EQ(info.view_count, 2u);
+    EXPECT_EQ(info.vertex_count, 81u);
+    EXPECT_EQ(info.triangle_count, 128u);
+    EXPECT_EQ(info.file_bytes, bytes.size());
+    EXPECT_FLOAT_EQ(info.bounds_min[0], -1);
+    EXPECT_FLOAT_EQ(info.bounds_max[1], 1);
+    EXPECT_EQ(info.max_view_width, 20u);
+    EXPECT_EQ(info.max_view_height, 12u);
+    EXPECT_EQ(info.key_view_slot_bytes, uint64_t(22 * 14 * 4));
+    EXPECT_EQ(info.key_view_texture_bytes, 2 * info.key_view_slot_bytes);
+    ibvr_camera cam{};
+    ASSERT_EQ(ibvr_asset_get_camera(asset.get(), 1, &cam), IBVR_SUCCESS);
+    EXPECT_EQ(cam.eye[0], 1.0);
+    EXPECT_EQ(cam.width, 20u);
+    EXPECT_EQ(ibvr_asset_get_camera(asset.get(), 2, &cam), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(ibvr_asset_metadata_json(asset.get())).find("box_min"), std::string::npos);
+    double n = 0, f = 0;
+    ASSERT_EQ(ibvr_asset_depth_range(asset.get(), &cam, &n, &f), IBVR_SUCCESS);
+    EXPECT_LT(n, 5.0);   // the quad lies at depth about 5
+    EXPECT_GT(f, 5.0);
+    EXPECT_GT(n, 0.0);
+}
+
+TEST(AssetApi, RejectsCorruptAssetsWithAClearMessage) {
+    auto bytes = smallAssetBytes();
+    // Bad identifier.
+    auto bad = bytes;
+    bad[1] ^= 0xff;
+    ibvr_asset* asset = reinterpret_cast<ibvr_asset*>(&bad);  // must be reset to NULL on failure
+    ibvr_error err{};
+    EXPECT_EQ(ibvr_asset_open_memory(bad.data(), bad.size(), "bad.olf", nullptr, &asset, &err), IBVR_ERROR_INVALID_ASSET);
+    EXPECT_EQ(asset, nullptr);
+    EXPECT_EQ(std::string(err.message).rfind("bad.olf: header", 0), 0u) << err.message;
+    // Every truncation of the small sections is rejected (prefixes up to the first key view).
+    for (size_t len : {size_t(0), size_t(10), size_t(63), size_t(64), bytes.size() / 3, bytes.size() - 1}) {
+        EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), len, "cut.olf", nullptr, &asset, &err), IBVR_ERROR_INVALID_ASSET)
+            << len;
+        EXPECT_EQ(asset, nullptr);
+        EXPECT_EQ(std::string(err.message).rfind("cut.olf: ", 0), 0u) << err.message;
+    }
+    // A changed byte in the proxy section (decoded at open) fails its checksum.
+    ibvr::formats::AssetReader reader;
+    ASSERT_TRUE(reader.openMemory(bytes.data(), bytes.size(), "x").ok());
+    for (const auto& s : reader.sections())
+        if (s.name == "proxy") bytes[size_t(s.offset + s.stored_size / 2)] ^= 1;
+    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "flip.olf", nullptr, &asset, &err),
+              IBVR_ERROR_INVALID_ASSET);
+    EXPECT_NE(std::string(err.message).find("proxy"), std::string::npos) << err.message;
+}
+
+TEST(AssetApi, MissingFileIsAnIoError) {
+    ibvr_asset* asset = nullptr;
+    ibvr_error err{};
+    EXPECT_EQ(ibvr_asset_open_file("/nonexistent/dir/x.olf", nullptr, &asset, &err), IBVR_ERROR_IO);
+    EXPECT_EQ(asset, nullptr);
+    EXPECT_EQ(std::string(err.message).rfind("/nonexistent/dir/x.olf: ", 0), 0u) << err.message;
+}
+
+TEST(AssetApi, OpensFromFileWithTheSameResult) {
+    const auto bytes = smallAssetBytes();
+    const std::string dir = makeTempDir("runtime_asset");
+    const std::string path = dir + "/a.olf";
+    writeFileBytes(path, std::string(bytes.begin(), bytes.end()));
+    ibvr_asset* asset = nullptr;
+    ibvr_error err{};
+    ASSERT_EQ(ibvr_asset_open_file(path.c_str(), nullptr, &asset, &err), IBVR_SUCCESS) << err.message;
+    ibvr_asset_info info{};
+    ASSERT_EQ(ibvr_asset_get_info(asset, &info), IBVR_SUCCESS);
+    EXPECT_EQ(info.view_count, 2u);
+    ibvr_asset_destroy(asset);
+}
+
+TEST(AssetApi, CapsFromOpenInfoApply) {
+    const auto bytes = smallAssetBytes();
+    ibvr_asset_open_info info{};
+    info.max_views = 1;
+    ibvr_asset* asset = nullptr;
+    ibvr_error err{};
+    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "caps.olf", &info, &asset, &err),
+              IBVR_ERROR_INVALID_ASSET);
+    EXPECT_NE(std::string(err.message).find("limit"), std::string::npos) << err.message;
+}
+
+TEST(AssetApi, NullArgumentsAndDefaults) {
+    ibvr_asset_destroy(nullptr);
+    ibvr_renderer_destroy(nullptr);
+    EXPECT_EQ(ibvr_asset_open_memory(nullptr, 0, nullptr, nullptr, nullptr, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    ibvr_asset* asset = nullptr;
+    EXPECT_EQ(ibvr_asset_open_file(nullptr, nullptr, &asset, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    ibvr_asset_open_info half{};
+    half.allocator.alloc = [](void*, size_t, size_t) -> void* { return nullptr; };
+    const auto bytes = smallAssetBytes();
+    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "a", &half, &asset, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(ibvr_asset_get_info(nullptr, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_STREQ(ibvr_asset_metadata_json(nullptr), "");
+    ibvr_renderer* r = nullptr;
+    EXPECT_EQ(ibvr_renderer_create(nullptr, nullptr, &r, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(ibvr_renderer_draw(nullptr, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+}
+
+TEST(AssetApi, FailingAllocatorIsOutOfMemory) {
+    ibvr_asset_open_info info{};
+    info.allocator = {[](void*, size_t, size_t) -> void* { return nullptr; }, [](void*, void*) {}, nullptr};
+    const auto bytes = smallAssetBytes();
+    ibvr_asset* asset = nullptr;
+    ibvr_error err{};
+    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "a", &info, &asset, &err), IBVR_ERROR_OUT_OF_MEMORY);
+    EXPECT_EQ(asset, nullptr);
+}
+
+TEST(AssetApi, VersionAndResultStrings) {
+    EXPECT_EQ(ibvr_version(), IBVR_VERSION);
+    EXPECT_EQ(IBVR_VERSION_GET_MAJOR(ibvr_version()), uint32_t(IBVR_VERSION_MAJOR));
+    EXPECT_EQ(IBVR_VERSION_GET_MINOR(ibvr_version()), uint32_t(IBVR_VERSION_MINOR));
+    char expect[32];
+    std::snprintf(expect, sizeof expect, "%d.%d.%d", IBVR_VERSION_MAJOR, IBVR_VERSION_MINOR, IBVR_VERSION_PATCH);
+    EXPECT_STREQ(ibvr_version_string(), expect);
+    EXPECT_STREQ(ibvr_result_string(IBVR_SUCCESS), "success");
+    EXPECT_STREQ(ibvr_result_string(IBVR_ERROR_INVALID_ASSET), "invalid asset");
+    EXPECT_STREQ(ibvr_result_string(ibvr_result(999)), "unknown result");
+}
+
+TEST(AssetApi, CppWrapperIsMoveOnlyAndReportsErrors) {
+    static_assert(!std::is_copy_constructible_v<ibvr::Asset>);
+    static_assert(std::is_nothrow_move_constructible_v<ibvr::Asset>);
+    static_assert(!std::is_copy_constructible_v<ibvr::Renderer>);
+    const auto bytes = smallAssetBytes();
+    ibvr::Asset a;
+    std::string message;
+    ASSERT_EQ(ibvr::Asset::openMemory(bytes.data(), bytes.size(), "w.olf", &a, &message), IBVR_SUCCESS) << message;
+    EXPECT_TRUE(a);
+    EXPECT_EQ(a.info().view_count, 2u);
+    ibvr::Asset b = std::move(a);
+    EXPECT_FALSE(a);
+    EXPECT_TRUE(b);
+    EXPECT_EQ(ibvr::Asset::openFile("/nonexistent.olf", &a, &message), IBVR_ERROR_IO);
+    EXPECT_NE(message.find("/nonexistent.olf"), std::string::npos);
+}
+
+} // namespace

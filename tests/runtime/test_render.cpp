@@ -1,0 +1,468 @@
+// tests/runtime/test_render.cpp: GL renders of synthetic light fields (EGL, headless) against
+// closed-form images: a key view reproduced at its own camera, the mix of two views at their
+// midpoint, compositing over the host's background, the host's depth buffer, GL state restoration,
+// streaming under a texture cap, and a key view corrupted in the file.
+#include "runtime_test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+using namespace ibvr::test;
+namespace formats = ibvr::formats;
+
+namespace {
+
+// Opaque surface texture: red and green follow the hit point, blue identifies the key view.
+std::array<uint8_t, 4> pattern(uint32_t view, const double hit[3]) {
+    return {uint8_t(std::lround((hit[0] + 1) / 2 * 255)), uint8_t(std::lround((hit[1] + 1) / 2 * 255)),
+            uint8_t(40 + 60 * view), 255};
+}
+
+std::vector<Camera> threeCameras(uint32_t w = 64, uint32_t h = 48) {
+    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h), makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
+            makeCamera({-0.8, -1.0, 4.7}, {0, 0.1, 0}, {0.2, 1, 0}, 32, w, h)};
+}
+
+TEST_F(GlTest, KeyViewReproducedAtItsOwnCamera) {
+    const auto cams = threeCameras();
+    const auto bytes = encode(makeQuadAsset(cams, pattern));
+    AssetPtr asset = openAsset(bytes);
+    ASSERT_TRUE(asset);
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    for (uint32_t k = 0; k < cams.size(); ++k) {
+        const RenderResult out = renderWith(r.get(), asset.get(), cams[k]);
+        ASSERT_EQ(out.result, IBVR_SUCCESS);
+        // Expected: the key view itself (transparent off the quad).
+        const Camera& c = cams[k];
+        std::vector<uint8_t> expected(size_t(c.width) * c.height * 4, 0);
+        for (uint32_t j = 0; j < c.height; ++j)
+            for (uint32_t i = 0; i < c.width; ++i) {
+                double hit[3];
+                if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 1 || std::fabs(hit[1]) > 1) continue;
+                const auto p = pattern(k, hit);
+                std::memcpy(&expected[(size_t(j) * c.width + i) * 4], p.data(), 4);
+            }
+        size_t over = 0;
+        maxDiff(out.pixels, expected, 2, &over);
+        if (getenv("IBVR_TEST_DEBUG"))
+            for (size_t p = 0; p < expected.size(); p += 4)
+                for (int ch = 0; ch < 4; ++ch)
+                    if (std::abs(int(out.pixels[p + ch]) - int(expected[p + ch])) > 2) {
+                        printf("view %u px %zu,%zu ch %d got %d want %d\n", k, (p / 4) % c.width, (p / 4) / c.width, ch,
+                               out.pixels[p + ch], expected[p + ch]);
+                        break;
+                    }
+        // Rasterisation and the key view's own coverage agree except at ties on the quad's edges.
+        EXPECT_LE(over, size_t(4)) << "view " << k;
+        EXPECT_GT(out.stats.triangles_drawn, 0u);
+    }
+}
+
+TEST_F(GlTest, MidpointOfTwoViewsIsTheirMix) {
+    // Orthographic key views 20 degrees either side of +z: from the bisector every vertex sees both
+    // at the same angle, so the weights are exactly 1/2 everywhere.
+    const double s = std::sin(20 * M_PI / 180) * 5, c5 = std::cos(20 * M_PI / 180) * 5;
+    const std::vector<Camera> cams = {makeCamera({s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0),
+                                      makeCamera({-s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0)};
+    const auto shade = [](uint32_t view, const double*) {
+        return view == 0 ? std::array<uint8_t, 4>{200, 0, 0, 255} : std::array<uint8_t, 4>{0, 0, 100, 255};
+    };
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, shade)));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const Camera mid = makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0);
+    const RenderResult out = renderWith(r.get(), asset.get(), mid);
+    ASSERT_EQ(out.result, IBVR_SUCCESS);
+    // The quad covers the middle two thirds of the ortho window; check its interior.
+    for (uint32_t j = 12; j < 36; ++j)
+        for (uint32_t i = 12; i < 36; ++i) {
+            const uint8_t* p = &out.pixels[(size_t(j) * 48 + i) * 4];
+            ASSERT_NEAR(p[0], 100, 1) << i << "," << j;
+            ASSERT_NEAR(p[1], 0, 1);
+            ASSERT_NEAR(p[2], 50, 1);
+            ASSERT_EQ(p[3], 255);
+        }
+    // Corners of the window lie off the quad: nothing drawn.
+    EXPECT_EQ(out.pixels[3], 0);
+}
+
+TEST_F(GlTest, CompositesPremultipliedOverHostBackground) {
+    const auto cams = threeCameras(32, 32);
+    const auto shade = [](uint32_t, const double*) { return std::array<uint8_t, 4>{96, 48, 0, 128}; };
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, shade)));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const RenderResult out = renderWith(r.get(), asset.get(), cams[0], {0.2f, 0.4f, 1.0f, 1.0f});
+    ASSERT_EQ(out.result, IBVR_SUCCESS);
+    // Centre pixel: src + (1 - a) * dst with a = 128/255.
+    const uint8_t* p = &out.pixels[(size_t(16) * 32 + 16) * 4];
+    const double k = 1 - 128.0 / 255;
+    EXPECT_NEAR(p[0], 96 + k * 0.2 * 255, 1.5);
+    EXPECT_NEAR(p[1], 48 + k * 0.4 * 255, 1.5);
+    EXPECT_NEAR(p[2], 0 + k * 1.0 * 255, 1.5);
+    EXPECT_NEAR(p[3], 128 + k * 255, 1.5);
+    // A corner is off the quad: the background is untouched.
+    EXPECT_NEAR(out.pixels[0], 0.2 * 255, 1);
+    EXPECT_NEAR(out.pixels[2], 255, 1);
+}
+
+TEST_F(GlTest, HonoursHostDepthBufferWithoutWritingIt) {
+    const auto cams = threeCameras(32, 32);
+    const auto shade = [](uint32_t, const double*) { return std::array<uint8_t, 4>{255, 255, 255, 255}; };
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, shade)));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    ibvr::samples::OffscreenFramebuffer fb;
+    std::string err;
+    ASSERT_TRUE(fb.create(32, 32, &err)) << err;
+    fb.bind();
+    glClearColor(0, 0, 0, 1);
+    glClearDepthf(1.0f);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    // Host geometry in front of everything on the left half: depth 0 there.
+    glEnable(GL_SCISSOR_TEST);
+    glScissor(0, 0, 16, 32);
+    glClearDepthf(0.0f);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glDisable(GL_SCISSOR_TEST);
+    ibvr_view v = viewFor(asset.get(), cams[0]);
+    ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+    std::vector<uint8_t> px = fb.readTopDown();
+    EXPECT_EQ(px[(size_t(16) * 32 + 8) * 4], 0);     // left: hidden by the host's depth
+    EXPECT_EQ(px[(size_t(16) * 32 + 24) * 4], 255);  // right: drawn
+    // With IBVR_DRAW_NO_DEPTH_TEST the host's depth is ignored.
+    glClearColor(0, 0, 0, 1);
+    glClear(GL_COLOR_BUFFER_BIT);
+    v.flags = IBVR_DRAW_NO_DEPTH_TEST;
+    ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+    px = fb.readTopDown();
+    EXPECT_EQ(px[(size_t(16) * 32 + 8) * 4], 255);  // depth test off: drawn over the host's geometry
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+TEST_F(GlTest, DepthWriteFlagWritesProxyDepth) {
+    // Without IBVR_DRAW_DEPTH_WRITE the depth buffer stays as the host cleared it (1.0) where the
+    // proxy was drawn; with it, the proxy's depth (< 1) is written. ES cannot read depth back, so a
+    // full-screen white pass at depth 1 with GL_EQUAL reveals where the depth is still 1.
+    const auto cams = threeCameras(32, 32);
+    const auto shade = [](uint32_t, const double*) { return std::array<uint8_t, 4>{0, 0, 0, 0}; };
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, shade)));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    ibvr::samples::OffscreenFramebuffer fb;
+    std::string err;
+    ASSERT_TRUE(fb.create(32, 32, &err)) << err;
+    for (uint32_t flags : {0u, unsigned(IBVR_DRAW_DEPTH_WRITE)}) {
+        fb.bind();
+        glClearColor(0, 0, 0, 0);
+        glClearDepthf(1.0f);
+        glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+        ibvr_view v = viewFor(asset.get(), cams[0]);
+        v.flags = flags;
+        ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+        // Host geometry drawn afterwards at the far plane, only where the depth is still 1.
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_EQUAL);
+        glDepthMask(GL_FALSE);
+        static const char* vs = "#version 300 es\nvoid main(){vec2 p=vec2(float((gl_VertexID&1)*4-1),float((gl_VertexID&2)*2-1));gl_Position=vec4(p,1.0,1.0);}";
+        static const char* fs = "#version 300 es\nprecision mediump float;out vec4 o;void main(){o=vec4(1.0);}";
+        GLuint prog = glCreateProgram();
+        for (auto [type, src] : {std::pair{GL_VERTEX_SHADER, vs}, std::pair{GL_FRAGMENT_SHADER, fs}}) {
+            GLuint sh = glCreateShader(type);
+            glShaderSource(sh, 1, &src, nullptr);
+            glCompileShader(sh);
+            glAttachShader(prog, sh);
+            glDeleteShader(sh);
+        }
+        glLinkProgram(prog);
+        glUseProgram(prog);
+        GLuint vao;
+        glGenVertexArrays(1, &vao);
+        glBindVertexArray(vao);
+        glDrawArrays(GL_TRIANGLES, 0, 3);
+        glBindVertexArray(0);
+        glDeleteVertexArrays(1, &vao);
+        glUseProgram(0);
+        glDeleteProgram(prog);
+        glDepthFunc(GL_LESS);
+        glDepthMask(GL_TRUE);
+        glDisable(GL_DEPTH_TEST);
+        const std::vector<uint8_t> px = fb.readTopDown();
+        const uint8_t centre = px[(size_t(16) * 32 + 16) * 4];
+        if (flags == 0) EXPECT_EQ(centre, 255) << "depth was written without IBVR_DRAW_DEPTH_WRITE";
+        else EXPECT_EQ(centre, 0) << "IBVR_DRAW_DEPTH_WRITE did not write the proxy's depth";
+        EXPECT_EQ(px[0], 255);  // off the proxy the depth stays 1 in both cases
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+struct GlSnapshot {
+    GLint ints[40] = {};
+    GLboolean bools[8] = {};
+    bool operator==(const GlSnapshot& o) const {
+        return std::memcmp(ints, o.ints, sizeof(ints)) == 0 && std::memcmp(bools, o.bools, sizeof(bools)) == 0;
+    }
+};
+
+GlSnapshot snapshot() {
+    GlSnapshot s;
+    int n = 0;
+    for (GLenum e : {GL_CURRENT_PROGRAM, GL_VERTEX_ARRAY_BINDING, GL_ARRAY_BUFFER_BINDING, GL_ACTIVE_TEXTURE,
+                     GL_PIXEL_UNPACK_BUFFER_BINDING, GL_BLEND_SRC_RGB, GL_BLEND_DST_RGB, GL_BLEND_SRC_ALPHA,
+                     GL_BLEND_DST_ALPHA, GL_BLEND_EQUATION_RGB, GL_BLEND_EQUATION_ALPHA, GL_DEPTH_FUNC,
+                     GL_UNPACK_ALIGNMENT, GL_UNPACK_ROW_LENGTH, GL_UNPACK_SKIP_ROWS, GL_UNPACK_SKIP_PIXELS,
+                     GL_UNPACK_IMAGE_HEIGHT, GL_UNPACK_SKIP_IMAGES, GL_FRAMEBUFFER_BINDING, GL_ELEMENT_ARRAY_BUFFER_BINDING})
+        glGetIntegerv(e, &s.ints[n++]);
+    glGetIntegerv(GL_VIEWPORT, &s.ints[n]);
+    n += 4;
+    GLint active = 0;
+    glGetIntegerv(GL_ACTIVE_TEXTURE, &active);
+    for (int u = 0; u < 3; ++u) {
+        glActiveTexture(GLenum(GL_TEXTURE0 + u));
+        glGetIntegerv(GL_TEXTURE_BINDING_2D, &s.ints[n++]);
+        glGetIntegerv(GL_TEXTURE_BINDING_2D_ARRAY, &s.ints[n++]);
+        glGetIntegerv(GL_SAMPLER_BINDING, &s.ints[n++]);
+    }
+    glActiveTexture(GLenum(active));
+    int b = 0;
+    for (GLenum e : {GL_BLEND, GL_DEPTH_TEST, GL_CULL_FACE, GL_SAMPLE_ALPHA_TO_COVERAGE, GL_SCISSOR_TEST, GL_STENCIL_TEST})
+        s.bools[b++] = glIsEnabled(e);
+    glGetBooleanv(GL_DEPTH_WRITEMASK, &s.bools[b++]);
+    return s;
+}
+
+TEST_F(GlTest, RestoresTheGlStateItTouches) {
+    const auto cams = threeCameras(32, 32);
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, pattern)));
+    ibvr::samples::OffscreenFramebuffer fb;
+    std::string err;
+    ASSERT_TRUE(fb.create(32, 32, &err)) << err;
+    fb.bind();
+    // A host with unusual state everywhere the runtime goes.
+    GLuint tex[4], buf[2], vao, sampler;
+    glGenTextures(4, tex);
+    glGenBuffers(2, buf);
+    glGenVertexArrays(1, &vao);
+    glGenSamplers(1, &sampler);
+    glBindVertexArray(vao);
+    glBindBuffer(GL_ARRAY_BUFFER, buf[0]);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, buf[1]);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, tex[0]);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, tex[1]);
+    glBindSampler(0, sampler);
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D, tex[2]);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, tex[3]);
+    glActiveTexture(GL_TEXTURE2);
+    glEnable(GL_CULL_FACE);
+    glEnable(GL_BLEND);
+    glBlendFuncSeparate(GL_SRC_COLOR, GL_DST_ALPHA, GL_ZERO, GL_CONSTANT_COLOR);
+    glBlendEquationSeparate(GL_FUNC_SUBTRACT, GL_MAX);
+    glDepthFunc(GL_GREATER);
+    glDepthMask(GL_TRUE);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glPixelStorei(GL_UNPACK_ROW_LENGTH, 7);
+    glViewport(3, 4, 20, 21);
+    const GlSnapshot before = snapshot();
+    {
+        RendererPtr r = makeRenderer(asset.get());
+        ASSERT_TRUE(r);
+        EXPECT_TRUE(snapshot() == before) << "ibvr_renderer_create changed the GL state";
+        ibvr_view v = viewFor(asset.get(), cams[1]);
+        v.viewport[0] = 0, v.viewport[1] = 0, v.viewport[2] = 32, v.viewport[3] = 32;
+        ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+        EXPECT_TRUE(snapshot() == before) << "ibvr_renderer_draw changed the GL state";
+        GlSnapshot after = snapshot();
+        for (int i = 0; i < 40; ++i) EXPECT_EQ(before.ints[i], after.ints[i]) << "int state " << i;
+        for (int i = 0; i < 8; ++i) EXPECT_EQ(before.bools[i], after.bools[i]) << "bool state " << i;
+    }
+    glDisable(GL_CULL_FACE);
+    glDisable(GL_BLEND);
+    glBlendFuncSeparate(GL_ONE, GL_ZERO, GL_ONE, GL_ZERO);
+    glBlendEquationSeparate(GL_FUNC_ADD, GL_FUNC_ADD);
+    glDepthFunc(GL_LESS);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+    glBindSampler(0, 0);
+    glBindVertexArray(0);
+    glDeleteSamplers(1, &sampler);
+    glDeleteVertexArrays(1, &vao);
+    glDeleteBuffers(2, buf);
+    glDeleteTextures(4, tex);
+    glActiveTexture(GL_TEXTURE0);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+TEST_F(GlTest, GetProcAddressPathMatchesLinkedPath) {
+    const auto cams = threeCameras(32, 32);
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, pattern)));
+    ibvr_renderer_create_info info{};
+    info.get_proc_address = ibvr::samples::HeadlessGl::getProcAddress;
+    RendererPtr a = makeRenderer(asset.get(), &info);
+    RendererPtr b = makeRenderer(asset.get());
+    ASSERT_TRUE(a && b);
+    const Camera novel = makeCamera({0.5, -0.4, 4.8}, {0, 0, 0}, {0, 1, 0}, 30, 32, 32);
+    EXPECT_EQ(renderWith(a.get(), asset.get(), novel).pixels, renderWith(b.get(), asset.get(), novel).pixels);
+    // A loader that lacks a function fails creation with a message naming it.
+    info.get_proc_address = [](const char* name) -> ibvr_gl_proc {
+        return std::strcmp(name, "glTexImage3D") == 0 ? nullptr : ibvr::samples::HeadlessGl::getProcAddress(name);
+    };
+    ibvr_renderer* r = nullptr;
+    ibvr_error err{};
+    EXPECT_EQ(ibvr_renderer_create(asset.get(), &info, &r, &err), IBVR_ERROR_GL);
+    EXPECT_EQ(r, nullptr);
+    EXPECT_NE(std::string(err.message).find("glTexImage3D"), std::string::npos) << err.message;
+}
+
+// A cone of 60 key views with distinct colours, so any view substituted for another shows.
+std::vector<Camera> coneCameras(uint32_t n, uint32_t size) {
+    std::vector<Camera> cams;
+    for (uint32_t i = 0; i < n; ++i) {
+        const double ring = 1 + i / 12, az = (i % 12) * 2 * M_PI / 12 + ring * 0.3;
+        const double tilt = ring * 8 * M_PI / 180;
+        cams.push_back(makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
+                                  {0, 0, 0}, {0, 1, 0}, 20, size, size));
+    }
+    return cams;
+}
+
+std::array<uint8_t, 4> viewColour(uint32_t view, const double* hit) {
+    return {uint8_t((view * 53) % 256), uint8_t((view * 97 + 30) % 256), uint8_t(std::lround((hit[0] + 1) * 100)), 255};
+}
+
+TEST_F(GlTest, TextureCapOfATenthGivesTheSameImages) {
+    const auto cams = coneCameras(60, 48);
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, viewColour, {4, true})));
+    ASSERT_TRUE(asset);
+    ibvr_asset_info ai{};
+    ASSERT_EQ(ibvr_asset_get_info(asset.get(), &ai), IBVR_SUCCESS);
+    RendererPtr full = makeRenderer(asset.get());
+    ibvr_renderer_create_info capped_info{};
+    capped_info.texture_memory_cap = ai.key_view_texture_bytes / 10;
+    RendererPtr capped = makeRenderer(asset.get(), &capped_info);
+    ASSERT_TRUE(full && capped);
+    uint32_t streamed = 0;
+    for (int f = 0; f < 12; ++f) {
+        const double az = f * 0.5, tilt = (10 + 2 * (f % 5)) * M_PI / 180;
+        const Camera eye = makeCamera({9 * std::sin(tilt) * std::cos(az), 9 * std::sin(tilt) * std::sin(az), 9 * std::cos(tilt)},
+                                      {0, 0, 0}, {0, 1, 0}, 20, 48, 48);
+        const RenderResult a = renderWith(full.get(), asset.get(), eye);
+        const RenderResult b = renderWith(capped.get(), asset.get(), eye);
+        ASSERT_EQ(b.result, IBVR_SUCCESS);
+        EXPECT_EQ(b.stats.slot_count, 6u);
+        EXPECT_LE(b.stats.resident_views, 6u);
+        EXPECT_LE(b.stats.texture_bytes, capped_info.texture_memory_cap);
+        EXPECT_EQ(b.stats.fallbacks, 0u) << "frame " << f;
+        EXPECT_GT(a.stats.views_used, 1u);
+        size_t over = 0;
+        EXPECT_EQ(maxDiff(a.pixels, b.pixels, 0, &over), 0) << "frame " << f << ": " << over << " pixels differ";
+        if (f > 0) streamed += b.stats.uploads;
+    }
+    EXPECT_GT(streamed, 0u) << "the capped renderer never streamed";
+}
+
+TEST_F(GlTest, UploadBudgetFallsBackThenConverges) {
+    const auto cams = coneCameras(60, 48);
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, viewColour, {4, true})));
+    ibvr_renderer_create_info info{};
+    info.max_uploads_per_draw = 1;
+    info.prefetch_per_draw = -1;
+    RendererPtr budget = makeRenderer(asset.get(), &info);
+    RendererPtr exact = makeRenderer(asset.get());
+    ASSERT_TRUE(budget && exact);
+    const Camera a = makeCamera({0.5, 0.2, 8}, {0, 0, 0}, {0, 1, 0}, 20, 48, 48);
+    const Camera b = makeCamera({-3.5, -2.0, 7}, {0, 0, 0}, {0, 1, 0}, 20, 48, 48);
+    renderWith(budget.get(), asset.get(), a);
+    RenderResult first_b = renderWith(budget.get(), asset.get(), b);
+    EXPECT_LE(first_b.stats.uploads, 1u);
+    EXPECT_GT(first_b.stats.fallbacks, 0u);  // the jump needs views that are not resident yet
+    const std::vector<uint8_t> want = renderWith(exact.get(), asset.get(), b).pixels;
+    RenderResult out;
+    for (int i = 0; i < 12; ++i) out = renderWith(budget.get(), asset.get(), b);
+    EXPECT_EQ(out.stats.fallbacks, 0u);
+    EXPECT_EQ(out.pixels, want);
+}
+
+struct LogCapture {
+    std::vector<std::string> warnings;
+    static void fn(void* user, ibvr_log_level level, const char* msg) {
+        if (level >= IBVR_LOG_WARNING) static_cast<LogCapture*>(user)->warnings.push_back(msg);
+    }
+};
+
+TEST_F(GlTest, CorruptKeyViewIsLoggedAndLeftOut) {
+    const auto cams = threeCameras(40, 40);
+    formats::AssetData data = makeQuadAsset(cams, pattern);
+    std::vector<uint8_t> bytes = encode(data);
+    // Flip a byte in the middle of key view 0's zstd frame: the file still opens (payloads are
+    // checked when decoded), the view fails its checksum when it streams in.
+    formats::AssetReader reader;
+    ASSERT_TRUE(reader.openMemory(bytes.data(), bytes.size(), "x").ok());
+    bool flipped = false;
+    for (const auto& s : reader.sections())
+        if (s.name == "key_view[0]") {
+            bytes[size_t(s.offset + s.stored_size / 2)] ^= 0x5a;
+            flipped = true;
+        }
+    ASSERT_TRUE(flipped);
+    LogCapture log;
+    ibvr_asset_open_info oi{};
+    oi.log = {LogCapture::fn, &log, IBVR_LOG_DEBUG};
+    AssetPtr asset = openAsset(bytes, &oi);
+    ASSERT_TRUE(asset);
+    ibvr_renderer_create_info ri{};
+    ri.log = {LogCapture::fn, &log, IBVR_LOG_DEBUG};
+    RendererPtr r = makeRenderer(asset.get(), &ri);
+    ASSERT_TRUE(r);
+    const RenderResult out = renderWith(r.get(), asset.get(), cams[0]);
+    ASSERT_EQ(out.result, IBVR_SUCCESS);
+    EXPECT_EQ(out.stats.failed_views, 1u);
+    ASSERT_FALSE(log.warnings.empty());
+    EXPECT_NE(log.warnings[0].find("key_view[0]"), std::string::npos) << log.warnings[0];
+    // The frame is what an asset without view 0 gives: the same asset with view 0 invisible.
+    for (auto& w : data.visibility.bits) w &= ~uint64_t(1);
+    AssetPtr without = openAsset(encode(data));
+    RendererPtr r2 = makeRenderer(without.get());
+    EXPECT_EQ(out.pixels, renderWith(r2.get(), without.get(), cams[0]).pixels);
+    EXPECT_GT(out.stats.triangles_drawn, 0u);
+}
+
+// Counts the runtime's allocations through the host allocator.
+struct CountingAllocator {
+    size_t live = 0, total = 0;
+    static void* alloc(void* user, size_t size, size_t alignment) {
+        auto* self = static_cast<CountingAllocator*>(user);
+        ++self->live;
+        ++self->total;
+        return std::aligned_alloc(alignment, (size + alignment - 1) / alignment * alignment);
+    }
+    static void release(void* user, void* p) {
+        --static_cast<CountingAllocator*>(user)->live;
+        std::free(p);
+    }
+};
+
+TEST_F(GlTest, CreateDrawDestroyCyclesReleaseEverything) {
+    const auto cams = threeCameras(32, 32);
+    const auto bytes = encode(makeQuadAsset(cams, pattern));
+    CountingAllocator counter;
+    for (int cycle = 0; cycle < 5; ++cycle) {
+        ibvr_asset_open_info oi{};
+        oi.allocator = {CountingAllocator::alloc, CountingAllocator::release, &counter};
+        AssetPtr asset = openAsset(bytes, &oi);
+        ibvr_renderer_create_info ri{};
+        ri.allocator = oi.allocator;
+        ri.texture_memory_cap = 1;  // one slot: exercises eviction too
+        RendererPtr r = makeRenderer(asset.get(), &ri);
+        ASSERT_TRUE(r);
+        for (const Camera& c : cams) EXPECT_EQ(renderWith(r.get(), asset.get(), c).result, IBVR_SUCCESS);
+    }
+    EXPECT_GT(counter.total, 0u);
+    EXPECT_EQ(counter.live, 0u);
+    EXPECT_EQ(glGetError(), GLenum(GL_NO_ERROR));
+}
+
+} // namespace

@@ -1,0 +1,314 @@
+// tests/runtime/test_runtime_math.cpp: the runtime's math without GL: ULR weights against closed
+// forms, the pruned view search against brute force, camera and key-view texture matrices against
+// the contract's pixel convention, eye recovery, BSP ordering and LRU slot bookkeeping.
+#include "../../runtime/src/bsp_order.h"
+#include "../../runtime/src/camera_math.h"
+#include "../../runtime/src/slot_cache.h"
+#include "../../runtime/src/ulr.h"
+#include "runtime_test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+using namespace ibvr::runtime;
+using ibvr::test::makeCamera;
+
+namespace {
+
+Candidate cand(uint32_t v, float p) { return {v, p}; }
+
+TEST(UlrWeights, ClosedFormWithThreshold) {
+    // Penalties 0.1, 0.2, 0.3 with the 4th at 0.4: w~ = (1 - p/0.4) / p = 7.5, 2.5, 0.8333.
+    const Candidate best[4] = {cand(7, 0.1f), cand(3, 0.2f), cand(9, 0.3f), cand(1, 0.4f)};
+    uint32_t views[3];
+    float w[3];
+    ASSERT_EQ(ulrBlendWeights(best, 4, 3, views, w), 3u);
+    const double a = 7.5, b = 2.5, c = 0.25 / 0.3, s = a + b + c;
+    EXPECT_EQ(views[0], 7u);
+    EXPECT_EQ(views[1], 3u);
+    EXPECT_EQ(views[2], 9u);
+    EXPECT_NEAR(w[0], a / s, 1e-6);
+    EXPECT_NEAR(w[1], b / s, 1e-6);
+    EXPECT_NEAR(w[2], c / s, 1e-6);
+}
+
+TEST(UlrWeights, KthViewFadesToZeroContinuously) {
+    // As the third penalty approaches the threshold its weight goes to 0 and the others' weights
+    // approach the k=2 solution: no pop when the third view leaves the set.
+    for (float third : {0.39f, 0.399f, 0.3999f}) {
+        const Candidate best[4] = {cand(0, 0.1f), cand(1, 0.2f), cand(2, third), cand(3, 0.4f)};
+        uint32_t views[3];
+        float w[3];
+        ASSERT_EQ(ulrBlendWeights(best, 4, 3, views, w), 3u);
+        const double w2 = (0.4 - third) / (0.4 * third);
+        EXPECT_NEAR(w[2], w2 / (10 + w2), 1e-5);
+        EXPECT_NEAR(w[0], 7.5 / (10 + w2), 1e-5);
+        EXPECT_LT(w[2], 2.6 * (0.4 - third) / third / 10 + 1e-6);  // -> 0 linearly at the threshold
+    }
+    const Candidate tie[4] = {cand(0, 0.1f), cand(1, 0.2f), cand(2, 0.4f), cand(3, 0.4f)};
+    uint32_t views[3];
+    float w[3];
+    ASSERT_EQ(ulrBlendWeights(tie, 4, 3, views, w), 2u);
+    EXPECT_NEAR(w[0], 0.75, 1e-6);
+    EXPECT_NEAR(w[1], 0.25, 1e-6);
+}
+
+TEST(UlrWeights, EpipoleConsistent) {
+    const Candidate best[4] = {cand(5, 0.0f), cand(1, 0.05f), cand(2, 0.06f), cand(3, 0.08f)};
+    uint32_t views[3];
+    float w[3];
+    ASSERT_EQ(ulrBlendWeights(best, 4, 3, views, w), 3u);
+    EXPECT_EQ(views[0], 5u);
+    EXPECT_GT(w[0], 0.9999f);
+}
+
+TEST(UlrWeights, FewerCandidatesThanK) {
+    const Candidate best[2] = {cand(0, 0.1f), cand(1, 0.3f)};
+    uint32_t views[3];
+    float w[3];
+    ASSERT_EQ(ulrBlendWeights(best, 2, 3, views, w), 2u);
+    EXPECT_NEAR(w[0], 0.75, 1e-6);  // 1/p normalised: 10 / (10 + 3.333)
+    EXPECT_NEAR(w[1], 0.25, 1e-6);
+    EXPECT_EQ(ulrBlendWeights(best, 0, 3, views, w), 0u);
+}
+
+TEST(UlrWeights, AllTiedGivesEqualWeights) {
+    const Candidate best[4] = {cand(0, 0.2f), cand(1, 0.2f), cand(2, 0.2f), cand(3, 0.2f)};
+    uint32_t views[3];
+    float w[3];
+    ASSERT_EQ(ulrBlendWeights(best, 4, 3, views, w), 3u);
+    for (float x : w) EXPECT_NEAR(x, 1.0 / 3, 1e-6);
+}
+
+TEST(UlrPenalty, AngleResolutionAndFrustum) {
+    KeyCamera cam;
+    ASSERT_TRUE(makeKeyCamera(makeCamera({0, 0, 10}, {0, 0, 0}, {0, 1, 0}, 30, 64, 64), &cam));
+    UlrParams params;
+    params.resolution_weight = 0.5f;
+    const float p[3] = {0, 0, 0};
+    Eye eye;
+    // Eye at 5 on a ray 30 degrees off: angle = pi/6, resolution = 0.5 * (1 - 5/10).
+    eye.pos[0] = float(5 * std::sin(M_PI / 6));
+    eye.pos[2] = float(5 * std::cos(M_PI / 6));
+    float pen = 0;
+    ASSERT_TRUE(ulrPenalty(cam, p, eye, params, &pen));
+    EXPECT_NEAR(pen, M_PI / 6 + 0.25, 1e-5);
+    // Eye farther than the key camera: no resolution penalty.
+    eye.pos[0] = 0, eye.pos[2] = 20;
+    ASSERT_TRUE(ulrPenalty(cam, p, eye, params, &pen));
+    EXPECT_NEAR(pen, 0.0, 1e-6);
+    // A vertex outside the key view's frustum (half-angle 15 degrees) is not a candidate.
+    const float outside[3] = {4, 0, 0};
+    EXPECT_FALSE(ulrPenalty(cam, outside, eye, params, &pen));
+    const float behind[3] = {0, 0, 11};
+    EXPECT_FALSE(ulrPenalty(cam, behind, eye, params, &pen));
+    // Near the image border the field-of-view term rises smoothly (smoothstep over the outer 5%).
+    const float edge = float(10 * std::tan(M_PI / 12));  // exactly at the border: e = 1
+    const float near_edge[3] = {edge * 0.999f, 0, 0};
+    eye.pos[0] = near_edge[0], eye.pos[1] = 0, eye.pos[2] = 20;
+    ASSERT_TRUE(ulrPenalty(cam, near_edge, eye, params, &pen));
+    EXPECT_GT(pen, 0.9f * kFovPenalty);
+    const float inside[3] = {edge * 0.5f, 0, 0};
+    eye.pos[0] = -inside[0], eye.pos[2] = 20;  // on the ray from the vertex through the key camera, farther
+    ASSERT_TRUE(ulrPenalty(cam, inside, eye, params, &pen));
+    EXPECT_NEAR(pen, 0.0, 1e-3);
+}
+
+TEST(UlrPenalty, OrthographicDirections) {
+    KeyCamera cam;
+    ASSERT_TRUE(makeKeyCamera(makeCamera({0, -10, 0}, {0, 0, 0}, {0, 0, 1}, 30, 32, 32, 4.0), &cam));
+    Eye eye;
+    eye.ortho = true;
+    eye.to_viewer[0] = 0, eye.to_viewer[1] = float(-std::cos(0.3)), eye.to_viewer[2] = float(std::sin(0.3));
+    float pen = 0;
+    for (float x : {-1.0f, 0.0f, 1.5f}) {
+        const float p[3] = {x, 0, 0.5f};
+        ASSERT_TRUE(ulrPenalty(cam, p, eye, UlrParams{}, &pen));
+        EXPECT_NEAR(pen, 0.3, 1e-5);  // the same angle for every vertex: no parallax
+    }
+}
+
+// The pruned search must give exactly what visiting every view gives.
+TEST(ViewSelector, PrunedSearchEqualsBruteForce) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(-1, 1);
+    std::vector<KeyCamera> cams;
+    for (int i = 0; i < 200; ++i) {
+        double d[3] = {u(rng), u(rng), u(rng)};
+        const double l = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) + 1e-9;
+        const double r = 4 + 2 * (u(rng) + 1);
+        KeyCamera c;
+        ASSERT_TRUE(makeKeyCamera(makeCamera({d[0] / l * r, d[1] / l * r, d[2] / l * r}, {0, 0, 0},
+                                             std::fabs(d[2] / l) > 0.9 ? std::array<double, 3>{1, 0, 0}
+                                                                       : std::array<double, 3>{0, 0, 1},
+                                             i % 7 == 0 ? 20 : 40, 64, 48, i % 11 == 0 ? 3.0 : 0.0),
+                                  &c));
+        cams.push_back(c);
+    }
+    const float centre[3] = {0, 0, 0};
+    ViewSelector sel;
+    sel.init(cams, centre, UlrParams{});
+    std::vector<uint64_t> vis(4);
+    std::vector<uint8_t> excluded(cams.size(), 0);
+    excluded[3] = 1;
+    for (int trial = 0; trial < 200; ++trial) {
+        Eye eye;
+        eye.ortho = trial % 5 == 0;
+        const float e[3] = {u(rng) * 8, u(rng) * 8, u(rng) * 8};
+        const float el = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+        for (int a = 0; a < 3; ++a) {
+            eye.pos[a] = e[a];
+            eye.to_viewer[a] = e[a] / el;
+        }
+        sel.beginFrame(eye);
+        for (auto& w : vis) w = (uint64_t(rng()) << 32) | rng();
+        const float p[3] = {u(rng), u(rng), u(rng)};
+        uint32_t views[3], bviews[3];
+        float w[3], bw[3];
+        const uint32_t n = sel.select(p, vis.data(), excluded.data(), views, w);
+        // Brute force.
+        std::vector<Candidate> all;
+        for (uint32_t v = 0; v < cams.size(); ++v) {
+            float pen;
+            if (!((vis[v >> 6] >> (v & 63)) & 1) || excluded[v]) continue;
+            if (ulrPenalty(cams[v], p, eye, sel.params(), &pen)) all.push_back({v, pen});
+        }
+        std::sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
+            return a.penalty < b.penalty || (a.penalty == b.penalty && a.view < b.view);
+        });
+        const uint32_t bn = ulrBlendWeights(all.data(), uint32_t(std::min<size_t>(all.size(), 4)), 3, bviews, bw);
+        ASSERT_EQ(n, bn) << "trial " << trial;
+        for (uint32_t i = 0; i < n; ++i) {
+            EXPECT_EQ(views[i], bviews[i]) << "trial " << trial;
+            EXPECT_FLOAT_EQ(w[i], bw[i]) << "trial " << trial;
+        }
+    }
+}
+
+// GL maps NDC x in [-1, 1] onto [0, W] in window coordinates, so pixel i's centre is at window
+// x = i + 0.5; row j from the top is GL row H-1-j. The camera matrices must put the contract ray of
+// pixel (i, j) there.
+TEST(CameraMatrices, ContractPixelCentres) {
+    for (double ortho : {0.0, 2.5}) {
+        const auto cam = makeCamera({1, -4, 2}, {0.2, 0.1, -0.3}, {0, 0, 1}, 37, 40, 30, ortho);
+        float view[16], proj[16];
+        ASSERT_TRUE(cameraMatrices(cam, 0.5, 20, view, proj));
+        for (auto [i, j] : {std::pair{0, 0}, std::pair{39, 29}, std::pair{17, 5}}) {
+            double hit[3];
+            // Any point on the pixel's ray: take where it meets z = 0.
+            ASSERT_TRUE(ibvr::test::pixelHitsPlaneZ0(cam, i + 0.5, j + 0.5, hit));
+            double eye_p[4], clip[4];
+            for (int r = 0; r < 4; ++r)
+                eye_p[r] = view[r] * hit[0] + view[4 + r] * hit[1] + view[8 + r] * hit[2] + view[12 + r];
+            for (int r = 0; r < 4; ++r)
+                clip[r] = proj[r] * eye_p[0] + proj[4 + r] * eye_p[1] + proj[8 + r] * eye_p[2] + proj[12 + r] * eye_p[3];
+            const double wx = (clip[0] / clip[3] + 1) / 2 * 40, wy = (clip[1] / clip[3] + 1) / 2 * 30;
+            EXPECT_NEAR(wx, i + 0.5, 1e-4);
+            EXPECT_NEAR(wy, (29 - j) + 0.5, 1e-4);
+            EXPECT_GT(clip[3], 0);
+        }
+    }
+}
+
+TEST(CameraMatrices, KeyTextureRowsHitTexelCentres) {
+    for (double ortho : {0.0, 3.0}) {
+        const auto cam = makeCamera({0.5, 3, 4}, {0, 0, 0}, {0, 1, 0}, 28, 50, 40, ortho);
+        float rows[12];
+        const uint32_t sw = 52, sh = 42;
+        ASSERT_TRUE(keyTextureRows(cam, 0, 0, sw, sh, rows));
+        for (auto [i, j] : {std::pair{0, 0}, std::pair{49, 39}, std::pair{20, 11}}) {
+            double hit[3];
+            ASSERT_TRUE(ibvr::test::pixelHitsPlaneZ0(cam, i + 0.5, j + 0.5, hit));
+            double h[3];
+            for (int r = 0; r < 3; ++r)
+                h[r] = rows[r * 4] * hit[0] + rows[r * 4 + 1] * hit[1] + rows[r * 4 + 2] * hit[2] + rows[r * 4 + 3];
+            ASSERT_GT(h[2], 0);
+            // Texel (1 + i, 1 + j) of the slot (border of one), t counted from the slot's first row.
+            EXPECT_NEAR(h[0] / h[2] * sw, 1 + i + 0.5, 1e-3);
+            EXPECT_NEAR(h[1] / h[2] * sh, 1 + j + 0.5, 1e-3);
+        }
+    }
+}
+
+TEST(CameraMatrices, EyeRecoveredFromMatrices) {
+    const auto persp = makeCamera({1, -4, 2}, {0, 0, 0}, {0, 0, 1}, 30, 64, 64);
+    float view[16], proj[16];
+    ASSERT_TRUE(cameraMatrices(persp, 0.1, 10, view, proj));
+    Eye e;
+    ASSERT_TRUE(eyeFromMatrices(view, proj, &e));
+    EXPECT_FALSE(e.ortho);
+    EXPECT_NEAR(e.pos[0], 1, 1e-4);
+    EXPECT_NEAR(e.pos[1], -4, 1e-4);
+    EXPECT_NEAR(e.pos[2], 2, 1e-4);
+    const auto ortho = makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 64, 64, 2);
+    ASSERT_TRUE(cameraMatrices(ortho, 0.1, 10, view, proj));
+    ASSERT_TRUE(eyeFromMatrices(view, proj, &e));
+    EXPECT_TRUE(e.ortho);
+    EXPECT_NEAR(e.to_viewer[2], 1, 1e-5);
+    const float zero[16] = {0};
+    EXPECT_FALSE(eyeFromMatrices(zero, proj, &e));
+}
+
+TEST(CameraMatrices, RejectsDegenerateCameras) {
+    float view[16], proj[16];
+    EXPECT_FALSE(cameraMatrices(makeCamera({0, 0, 1}, {0, 0, 1}, {0, 1, 0}, 30, 8, 8), 0.1, 10, view, proj));
+    EXPECT_FALSE(cameraMatrices(makeCamera({0, 0, 1}, {0, 0, 0}, {0, 0, 1}, 30, 8, 8), 0.1, 10, view, proj));
+    EXPECT_FALSE(cameraMatrices(makeCamera({0, 0, 1}, {0, 0, 0}, {0, 1, 0}, 180, 8, 8), 0.1, 10, view, proj));
+    EXPECT_FALSE(cameraMatrices(makeCamera({0, 0, 1}, {0, 0, 0}, {0, 1, 0}, 30, 8, 8), 0.0, 10, view, proj));
+}
+
+TEST(BspOrder, BackToFrontForBothSides) {
+    // Root plane x = 0 with a front child (x > 0) and a back child (x < 0).
+    std::vector<ibvr::formats::BspNode> nodes(3);
+    nodes[0].plane[0] = 1;
+    nodes[0].front = 1;
+    nodes[0].back = 2;
+    std::vector<uint32_t> order;
+    std::vector<int64_t> stack;
+    std::vector<uint8_t> seen;
+    const double eye_front[4] = {5, 0, 0, 1}, eye_back[4] = {-5, 0, 0, 1}, dir_back[4] = {-1, 0, 0, 0};
+    ASSERT_TRUE(bspBackToFront(nodes, eye_front, &order, &stack, &seen));
+    EXPECT_EQ(order, (std::vector<uint32_t>{2, 0, 1}));
+    ASSERT_TRUE(bspBackToFront(nodes, eye_back, &order, &stack, &seen));
+    EXPECT_EQ(order, (std::vector<uint32_t>{1, 0, 2}));
+    ASSERT_TRUE(bspBackToFront(nodes, dir_back, &order, &stack, &seen));
+    EXPECT_EQ(order, (std::vector<uint32_t>{1, 0, 2}));
+}
+
+TEST(BspOrder, HostileTreesTerminate) {
+    std::vector<ibvr::formats::BspNode> nodes(2);
+    nodes[0].front = 1;
+    nodes[1].front = 0;  // cycle
+    nodes[1].back = 7;   // out of range
+    std::vector<uint32_t> order;
+    std::vector<int64_t> stack;
+    std::vector<uint8_t> seen;
+    const double eye[4] = {0, 0, 0, 1};
+    EXPECT_FALSE(bspBackToFront(nodes, eye, &order, &stack, &seen));
+    EXPECT_EQ(order.size(), 2u);
+}
+
+TEST(SlotCache, LeastRecentlyUsedAndFrameProtection) {
+    SlotCache c;
+    c.reset(2, 5);
+    int32_t ev;
+    EXPECT_EQ(c.acquire(0, 1, &ev), 0);
+    EXPECT_EQ(ev, SlotCache::kNone);
+    EXPECT_EQ(c.acquire(1, 1, &ev), 1);
+    // Both slots are used in frame 1: nothing can be evicted for this frame.
+    EXPECT_EQ(c.acquire(2, 1, &ev), SlotCache::kNone);
+    EXPECT_FALSE(c.hasFreeOrEvictable(1));
+    c.touch(0, 2);  // view 0 used in frame 2, view 1 not: view 1 is the LRU
+    EXPECT_EQ(c.acquire(2, 2, &ev), 1);
+    EXPECT_EQ(ev, 1);
+    EXPECT_EQ(c.slotOf(1), SlotCache::kNone);
+    EXPECT_EQ(c.slotOf(2), 1);
+    c.release(2);
+    EXPECT_EQ(c.residentCount(), 1u);
+    EXPECT_EQ(c.acquire(4, 2, &ev), 1);
+    EXPECT_EQ(ev, SlotCache::kNone);
+}
+
+} // namespace
