@@ -19,11 +19,13 @@
 namespace ibvr::baker {
 
 struct BspParams {
-    uint32_t candidates = 16;     // splitter candidates per node
-    uint32_t sample = 256;        // triangles a candidate is scored on
-    // One split costs this much imbalance. Splits grow the mesh the runtime draws every frame;
-    // imbalance only deepens the tree (traversal is linear in the node count either way).
-    double split_weight = 32.0;
+    // Tuned on the shared CT chest's 10k-triangle proxy (9998 -> 26180 triangles; 8 candidates on a
+    // 256 sample gave 31746): building is cheap (0.3 s), every split is drawn every frame.
+    uint32_t candidates = 64;     // splitter candidates per node
+    uint32_t sample = 1024;       // triangles a candidate is scored on
+    // One split costs this much imbalance. Heavier weights look cheaper per node but leave long
+    // unbalanced chains whose planes cut more triangles further down (measured: more splits).
+    double split_weight = 8.0;
     double epsilon = 1e-6;        // coplanarity, relative to the mesh's bounding box size
 };
 

@@ -1,0 +1,214 @@
+#!/bin/bash
+# bench/quality_runtime.sh: image quality of the opacity light field at novel views (issue 5, "Quality").
+#
+# usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
+#          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-novel 12]
+#          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-keep]
+#
+# Per volume V and ring spacing S (degrees):
+#   ibvr-bake bake V --tf TF --views rings:6:S --slices 20 --size NxN -o A.olf   (timed; asset size)
+#   novel cameras MIDWAY between key views: the key cameras come from `ibvr-bake inspect --json A.olf`;
+#     each novel eye is half a step in azimuth and half a step in latitude away from a key eye, i.e.
+#     in the middle of the 4 key views around it (the farthest point from all key views); -novel N of
+#     them, spread evenly in azimuth and cycling over the 5 gaps between the 6 rings.
+#   ibvr-render A.olf --views novel.json --over 0,0,0 -o LF/
+#   ibvr-bake truth V --tf TF --views novel.json --over 0,0,0 -o TRUTH/
+#   bench/quality_metrics.py LF TRUTH: PSNR (RGB over black, peak 1) and SSIM (Wang 2004, luma,
+#     11x11 Gaussian sigma 1.5), mean and minimum over the novel views.
+# The proxy comparison (-proxy-case, default ct_head at 4 degrees) adds, for the same volume and
+# spacing, the sphere proxy (--proxy sphere) and a clipped iso proxy (--clip 0,1,0,0 in BOTH bake
+# and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
+# TF: ct-bone for the CT volumes, generic for ct_tooth (its uint8 range is not Hounsfield units).
+# Spacing 2 gives 6 x 180 = 1080 views (about 4x the bake time of 4 degrees); pass -spacings "2 4 8".
+# Prints a table at the end and writes it to OUT/quality.tsv. Exit 1 if any step failed (the table
+# marks the failed rows FAILED and names the log).
+set -uo pipefail
+HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+ROOT="$(cd "$HERE/.." && pwd)"
+PY=/usr/bin/python3
+DATA="${IBVR_DATA:-$ROOT/../shared/data}"
+DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 NOVEL=12
+PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0
+BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    -dir) DIR=$2; shift 2;;
+    -bake) BAKE=$2; shift 2;;
+    -render) RENDER=$2; shift 2;;
+    -data) DATA=$2; shift 2;;
+    -volumes) VOLUMES=$2; shift 2;;
+    -spacings) SPACINGS=$2; shift 2;;
+    -size) SIZE=$2; shift 2;;
+    -novel) NOVEL=$2; shift 2;;
+    -proxies) PROXIES=$2; shift 2;;
+    -proxy-case) PROXY_CASE=$2; shift 2;;
+    -keep) KEEP=1; shift;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0;;
+    *) echo "quality_runtime.sh: unknown option $1 (see -h)" >&2; exit 2;;
+  esac
+done
+case "$SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -size: not a positive integer: $SIZE" >&2; exit 2;; esac
+case "$NOVEL" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -novel: not a positive integer: $NOVEL" >&2; exit 2;; esac
+if [ -z "$BAKE" ]; then
+  for b in "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
+fi
+if [ -z "$RENDER" ]; then
+  for b in "$ROOT"/build*/samples/render/ibvr-render; do [ -x "$b" ] && RENDER=$b && break; done
+fi
+[ -x "$BAKE" ] || { echo "quality_runtime.sh: ibvr-bake not found (build it or pass -bake PATH)" >&2; exit 1; }
+[ -x "$RENDER" ] || { echo "quality_runtime.sh: ibvr-render not found (build it or pass -render PATH)" >&2; exit 1; }
+mkdir -p "$DIR" || exit 1
+
+volume_of() {
+  case "$1" in
+    ct_head) echo "$DATA/volumes/ct_head_headsq_64x64x93_int16.nrrd";;
+    ct_tooth) echo "$DATA/volumes/ct_tooth_103x94x161_uint8.nrrd";;
+    ct_chest) echo "$DATA/volumes/ct_chest_lidc2_256x256x133_uint8.nrrd";;
+    *) return 1;;
+  esac
+}
+tf_of() { case "$1" in ct_tooth) echo generic;; *) echo ct-bone;; esac; }
+
+# Novel cameras midway between the key views of a rings:R:S asset (see the header).
+novel_cameras() {  # ASSET OUT.json
+  "$BAKE" inspect --json "$1" | "$PY" -c '
+import json, math, sys
+n_novel, size, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+cams = json.load(sys.stdin)["cameras"]
+if not cams:
+    sys.exit("asset has no cameras")
+def polar(c):
+    d = [c["eye"][i] - c["at"][i] for i in range(3)]
+    r = math.sqrt(sum(v * v for v in d))
+    return r, math.degrees(math.asin(d[2] / r)), math.degrees(math.atan2(d[1], d[0]))
+rings = {}
+for c in cams:
+    r, lat, az = polar(c)
+    rings.setdefault(round(lat, 3), []).append((az, r, c))
+lats = sorted(rings)
+if len(lats) < 2:
+    sys.exit("need at least 2 rings of latitude, found %d" % len(lats))
+novel = []
+for k in range(n_novel):
+    g = k % (len(lats) - 1)                       # gap between ring g and g+1
+    lo, hi = rings[lats[g]], rings[lats[g + 1]]
+    lo = sorted(lo, key=lambda t: t[0])
+    n = len(lo)
+    step = 360.0 / n
+    j = int(round(k * n / n_novel)) % n           # spread evenly in azimuth
+    az0, r0, c0 = lo[j]
+    # Neighbouring rings have the same azimuths in rings:R:S; check, since otherwise "midway" is not.
+    if len(hi) != n:
+        sys.exit("rings at %.3f and %.3f deg hold %d and %d views" % (lats[g], lats[g + 1], n, len(hi)))
+    r1 = min(hi, key=lambda t: abs((t[0] - az0 + 180.0) % 360.0 - 180.0))[1]
+    lat = math.radians(0.5 * (lats[g] + lats[g + 1]))
+    az = math.radians(az0 + 0.5 * step)
+    r = 0.5 * (r0 + r1)
+    at = c0["at"]
+    eye = [at[0] + r * math.cos(lat) * math.cos(az), at[1] + r * math.cos(lat) * math.sin(az),
+           at[2] + r * math.sin(lat)]
+    cam = {"eye": eye, "at": at, "up": c0["up"], "width": size, "height": size}
+    if "fov_deg" in c0:
+        cam["fov_deg"] = c0["fov_deg"]
+    else:
+        cam["ortho_height"] = c0["ortho_height"]
+    novel.append(cam)
+with open(out, "w") as f:
+    json.dump(novel, f, indent=1)
+' "$NOVEL" "$SIZE" "$2"
+}
+
+now() { date +%s.%N; }
+TSV="$DIR/quality.tsv"
+printf 'dataset\tspacing\tproxy\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\n' > "$TSV"
+FAILED=0
+
+# run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
+run_case() {
+  local name=$1 s=$2 kind=$3 vol tf case_dir bake_extra=() truth_extra=()
+  vol=$(volume_of "$name") || { echo "quality_runtime.sh: unknown volume $name" >&2; FAILED=1; return; }
+  tf=$(tf_of "$name")
+  case "$kind" in
+    iso) ;;
+    sphere) bake_extra=(--proxy sphere);;
+    clip) bake_extra=(--clip 0,1,0,0); truth_extra=(--clip 0,1,0,0);;
+    *) echo "quality_runtime.sh: unknown proxy kind $kind (iso, sphere, clip)" >&2; FAILED=1; return;;
+  esac
+  case_dir="$DIR/${name}_s${s}_${kind}"
+  mkdir -p "$case_dir"
+  local log="$case_dir/log.txt" asset="$case_dir/A.olf" row_fail=""
+  : > "$log"
+  if [ ! -r "$vol" ]; then
+    row_fail="volume $vol missing (set IBVR_DATA or -data)"
+  fi
+  echo "== $name rings:6:$s proxy=$kind" >&2
+  local t0 t1 bake_s=nan size_mb=nan views=nan
+  if [ -z "$row_fail" ]; then
+    local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices 20 --size "${SIZE}x${SIZE}"
+               "${bake_extra[@]}" -o "$asset")
+    echo "\$ ${cmd[*]}" >> "$log"
+    t0=$(now)
+    if "${cmd[@]}" >> "$log" 2>&1; then
+      t1=$(now)
+      bake_s=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+      size_mb=$(awk -v n="$(stat -c %s "$asset")" 'BEGIN{printf "%.2f", n/1e6}')
+    else
+      row_fail="bake failed"
+    fi
+  fi
+  if [ -z "$row_fail" ]; then
+    if ! novel_cameras "$asset" "$case_dir/novel.json" >> "$log" 2>&1; then row_fail="novel cameras failed"; fi
+    views=$("$BAKE" inspect --json "$asset" 2>/dev/null | "$PY" -c 'import json,sys; print(len(json.load(sys.stdin)["cameras"]))' || echo nan)
+  fi
+  if [ -z "$row_fail" ]; then
+    rm -rf "$case_dir/lf" "$case_dir/truth"
+    local rcmd=("$RENDER" "$asset" --views "$case_dir/novel.json" --over 0,0,0 -o "$case_dir/lf")
+    local tcmd=("$BAKE" truth "$vol" --tf "$tf" --views "$case_dir/novel.json" "${truth_extra[@]}"
+                --over 0,0,0 -o "$case_dir/truth")
+    echo "\$ ${rcmd[*]}" >> "$log"
+    "${rcmd[@]}" >> "$log" 2>&1 || row_fail="ibvr-render failed"
+    echo "\$ ${tcmd[*]}" >> "$log"
+    "${tcmd[@]}" >> "$log" 2>&1 || row_fail="${row_fail:+$row_fail, }truth failed"
+  fi
+  local line=""
+  if [ -z "$row_fail" ]; then
+    echo "\$ $PY $HERE/quality_metrics.py --label ${name}_s${s}_${kind} $case_dir/lf $case_dir/truth" >> "$log"
+    "$PY" "$HERE/quality_metrics.py" --label "${name}_s${s}_${kind}" --json "$case_dir/metrics.json" \
+      "$case_dir/lf" "$case_dir/truth" >> "$log" 2>&1 || row_fail="metrics failed"
+    line=$(tail -n 1 "$log")
+  fi
+  if [ -n "$row_fail" ]; then
+    echo "quality_runtime.sh: $name rings:6:$s $kind: $row_fail (see $log)" >&2
+    printf '%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\n' "$name" "$s" "$kind" "$views" "$bake_s" "$size_mb" "$log" >> "$TSV"
+    FAILED=1
+    return
+  fi
+  local pm pn sm sn
+  pm=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$line")
+  pn=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$line")
+  sm=$(sed -n 's/.*ssim_mean=\([^ ]*\).*/\1/p' <<< "$line")
+  sn=$(sed -n 's/.*ssim_min=\([^ ]*\).*/\1/p' <<< "$line")
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$views" "$bake_s" "$size_mb" \
+    "$pm" "$pn" "$sm" "$sn" >> "$TSV"
+  echo "   $line  bake=${bake_s}s asset=${size_mb}MB" >&2
+  [ "$KEEP" = 1 ] || rm -f "$asset"
+}
+
+for name in $VOLUMES; do
+  for s in $SPACINGS; do
+    run_case "$name" "$s" iso
+  done
+done
+pc_name=${PROXY_CASE%%:*} pc_s=${PROXY_CASE##*:}
+if [ -n "$PROXY_CASE" ]; then
+  for kind in $PROXIES; do
+    # The iso row of the proxy case is the main sweep's when that ran it.
+    if [ "$kind" = iso ] && grep -q "^$pc_name	$pc_s	iso	" "$TSV"; then continue; fi
+    run_case "$pc_name" "$pc_s" "$kind"
+  done
+fi
+
+echo
+column -t -s $'\t' "$TSV" 2>/dev/null || cat "$TSV"
+echo "(novel views: $NOVEL per row, ${SIZE}x${SIZE}, midway between 4 key views; PSNR in dB over black; table in $TSV)"
+exit $FAILED

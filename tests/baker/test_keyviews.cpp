@@ -1,0 +1,286 @@
+// tests/baker/test_keyviews.cpp: the depth rasteriser (coverage, watertightness, perspective-correct
+// image-aligned depth, near clipping) and key-view interpolation against closed forms.
+#include <ibvr/baker/keyviews.h>
+#include <ibvr/baker/proxy.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+using namespace ibvr;
+using namespace ibvr::baker;
+
+namespace {
+
+formats::Camera lookDownZ(uint32_t w, uint32_t h, double fov = 40) {
+    formats::Camera c;
+    c.eye[0] = 0; c.eye[1] = 0; c.eye[2] = 10;
+    c.at[0] = 0; c.at[1] = 0; c.at[2] = 0;
+    c.up[0] = 0; c.up[1] = 1; c.up[2] = 0;
+    c.fov_deg = fov;
+    c.width = w;
+    c.height = h;
+    return c;
+}
+
+// A jittered grid of triangles over [-s, s]^2 in the plane z = z0 (many shared edges).
+Mesh jitteredPlane(double s, double z0, int n, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> jit(-0.3, 0.3);
+    Mesh m;
+    for (int j = 0; j <= n; ++j)
+        for (int i = 0; i <= n; ++i) {
+            double x = -s + 2 * s * i / n, y = -s + 2 * s * j / n;
+            if (i > 0 && i < n) x += jit(rng) * 2 * s / n;
+            if (j > 0 && j < n) y += jit(rng) * 2 * s / n;
+            m.positions.push_back({x, y, z0});
+        }
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1), d = c + 1;
+            m.triangles.push_back({a, b, d});
+            m.triangles.push_back({a, d, c});
+        }
+    return m;
+}
+
+} // namespace
+
+TEST(Raster, PlaneFacingTheCameraHasItsExactImageAlignedDepthAndNoCracks) {
+    const auto cam = lookDownZ(64, 48);
+    // Much larger than the view, so every pixel centre must be covered (a crack would show as inf).
+    Mesh plane = jitteredPlane(20, 2.0, 37, 1);
+    DepthBuffer buf;
+    rasteriseDepth(cam, plane, &buf);
+    for (size_t i = 0; i < buf.depth.size(); ++i) {
+        ASSERT_NE(buf.triangle[i], UINT32_MAX) << "crack at pixel " << i;
+        // Image-aligned depth: dot(P - eye, N) = 10 - 2 for every pixel, not the ray length.
+        EXPECT_NEAR(buf.depth[i], 8.0, 1e-5);
+    }
+}
+
+TEST(Raster, PixelCentresAndTopLeftRuleCountEachPixelOnce) {
+    // Orthographic 8x8 view of width 8: pixel (i, j) centre at x = i - 3.5, y = 3.5 - j.
+    formats::Camera cam = lookDownZ(8, 8);
+    cam.ortho_height = 8;
+    // Square [-2, 2] x [-1, 3]: centres x in {-1.5..1.5} (4), y in {-0.5..2.5} (4) -> 16 pixels. A second
+    // square sharing the edge x = 2 on [2, 3] covers centres x = 2.5 only (4 more): the shared edge
+    // hosts no centre, but a square [-2, 0] + [0, 2] split would: test that too.
+    Mesh m;
+    m.positions = {{-2, -1, 0}, {0, -1, 0}, {0, 3, 0}, {-2, 3, 0}, {2, -1, 0}, {2, 3, 0}};
+    m.triangles = {{0, 1, 2}, {0, 2, 3}, {1, 4, 5}, {1, 5, 2}};
+    DepthBuffer buf;
+    rasteriseDepth(cam, m, &buf);
+    size_t covered = 0;
+    for (uint32_t j = 0; j < 8; ++j)
+        for (uint32_t i = 0; i < 8; ++i) {
+            double x = i - 3.5, y = 3.5 - j;
+            bool inside = x > -2 && x < 2 && y > -1 && y < 3;
+            EXPECT_EQ(buf.covered(i, j), inside) << i << "," << j;
+            covered += buf.covered(i, j);
+        }
+    EXPECT_EQ(covered, 16u);
+    // Pixel centres exactly on the square's edges: x = 0.5 edge through centres of column 4.
+    Mesh edge;
+    edge.positions = {{-4, -4, 0}, {0.5, -4, 0}, {0.5, 4, 0}, {-4, 4, 0}, {4, -4, 0}, {4, 4, 0}};
+    edge.triangles = {{0, 1, 2}, {0, 2, 3}, {1, 4, 5}, {1, 5, 2}};
+    rasteriseDepth(cam, edge, &buf);
+    for (uint32_t j = 0; j < 8; ++j)
+        for (uint32_t i = 0; i < 8; ++i) EXPECT_TRUE(buf.covered(i, j)) << i << "," << j;
+}
+
+TEST(Raster, NearestSurfaceWinsAndSlantedDepthIsPerspectiveCorrect) {
+    const auto cam = lookDownZ(32, 32, 60);
+    Mesh m = jitteredPlane(30, 0.0, 4, 2);
+    // Tilt it: z = 0.25 x (a slanted plane), and add a closer small square at z = 5.
+    for (auto& p : m.positions) p[2] = 0.25 * p[0];
+    const uint32_t base = uint32_t(m.positions.size());
+    m.positions.push_back({-0.5, -0.5, 5});
+    m.positions.push_back({0.5, -0.5, 5});
+    m.positions.push_back({0.5, 0.5, 5});
+    m.positions.push_back({-0.5, 0.5, 5});
+    m.triangles.push_back({base, base + 1, base + 2});
+    m.triangles.push_back({base, base + 2, base + 3});
+    DepthBuffer buf;
+    rasteriseDepth(cam, m, &buf);
+    const CameraFrame f(cam);
+    for (uint32_t j = 0; j < 32; ++j)
+        for (uint32_t i = 0; i < 32; ++i) {
+            // Ray through the pixel centre (camera.h): dir = N + u U + v V with N = -z.
+            double u = (2 * (i + 0.5) / 32 - 1) * f.tan_half, v = (1 - 2 * (j + 0.5) / 32) * f.tan_half;
+            // P = eye + t (0,0,-1) + t u U + t v V; here U = +x, V = +y; depth along N is t.
+            double t_small = 5.0;  // plane z = 5
+            double x_small = t_small * u, y_small = t_small * v;
+            double expect;
+            if (std::abs(x_small) < 0.5 && std::abs(y_small) < 0.5) {
+                expect = t_small;
+            } else {
+                // 10 - t = 0.25 * t * u  ->  t = 10 / (1 + 0.25 u)
+                expect = 10.0 / (1.0 + 0.25 * u);
+            }
+            if (std::abs(std::abs(x_small) - 0.5) < 0.02 || std::abs(std::abs(y_small) - 0.5) < 0.02) continue;
+            EXPECT_NEAR(buf.depth[size_t(j) * 32 + i], expect, 1e-4 * expect) << i << "," << j;
+        }
+}
+
+TEST(Raster, TrianglesCrossingTheEyePlaneAreClipped) {
+    const auto cam = lookDownZ(16, 16, 90);
+    // A huge triangle from behind the eye to far in front: the part in front still covers the view.
+    Mesh m;
+    m.positions = {{-100, -60, 11}, {100, -60, 11}, {0, 100, -5}};  // plane z = 5 - 0.1 y
+    m.triangles = {{0, 1, 2}};
+    DepthBuffer buf;
+    rasteriseDepth(cam, m, &buf);
+    size_t covered = 0;
+    for (size_t i = 0; i < buf.depth.size(); ++i)
+        if (buf.triangle[i] != UINT32_MAX) {
+            ++covered;
+            EXPECT_GT(buf.depth[i], 0.0f);
+            EXPECT_LT(buf.depth[i], 16.0f);
+        }
+    EXPECT_GT(covered, 0u);
+}
+
+namespace {
+
+// Builds a 4x1 depth buffer by hand: pixel 0 uncovered, pixels 1..3 at the given depths on triangle t.
+DepthBuffer handBuffer(float d1, float d2, float d3, uint32_t tri = 0) {
+    DepthBuffer b;
+    b.width = 4;
+    b.height = 1;
+    b.depth = {INFINITY, d1, d2, d3};
+    b.triangle = {UINT32_MAX, tri, tri, tri};
+    return b;
+}
+
+formats::ImageRGBA constant(float r, float g, float b, float a) {
+    formats::ImageRGBA img;
+    img.width = 4;
+    img.height = 1;
+    // Sized up front: GCC 12 reports a false -Wstringop-overflow for repeated initializer-list inserts.
+    img.rgba.resize(16);
+    for (int i = 0; i < 4; ++i) {
+        img.rgba[4 * i + 0] = r;
+        img.rgba[4 * i + 1] = g;
+        img.rgba[4 * i + 2] = b;
+        img.rgba[4 * i + 3] = a;
+    }
+    return img;
+}
+
+} // namespace
+
+TEST(KeyView, InterpolatesPremultipliedAndLinearlyBetweenBracketingSlices) {
+    Mesh m;  // one triangle, no flags (a cap or user mesh): interpolation
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    const std::vector<double> depths = {1.0, 2.0, 4.0};
+    auto s0 = constant(0.8f, 0.4f, 0.2f, 0.9f), s1 = constant(0.4f, 0.2f, 0.1f, 0.5f), s2 = constant(0.1f, 0, 0, 0.1f);
+    std::vector<const formats::ImageRGBA*> slices = {&s0, &s1, &s2};
+    // Depths: 1.25 (between 0 and 1, t = 0.25), 3.0 (between 1 and 2, t = 0.5), 0.5 (before slice 0).
+    DepthBuffer buf = handBuffer(1.25f, 3.0f, 0.5f);
+    formats::ImageRGBA out;
+    ASSERT_TRUE(composeKeyView(buf, m, depths, slices, KeyViewParams{}, &out).ok());
+    for (int c = 0; c < 4; ++c) EXPECT_EQ(out.rgba[size_t(c)], 0.0f);  // uncovered -> transparent
+    const float e1[4] = {0.8f + 0.25f * (0.4f - 0.8f), 0.4f + 0.25f * (0.2f - 0.4f), 0.2f + 0.25f * (0.1f - 0.2f),
+                         0.9f + 0.25f * (0.5f - 0.9f)};
+    const float e2[4] = {0.25f, 0.1f, 0.05f, 0.3f};
+    for (int c = 0; c < 4; ++c) {
+        EXPECT_NEAR(out.rgba[4 + size_t(c)], e1[c], 1e-6);
+        EXPECT_NEAR(out.rgba[8 + size_t(c)], e2[c], 1e-6);
+        EXPECT_EQ(out.rgba[12 + size_t(c)], s0.rgba[size_t(c)]);  // before the first: slice 0
+    }
+    // Behind the last slice: the last slice; exactly on a slice depth: that slice.
+    buf = handBuffer(9.0f, 2.0f, 4.0f);
+    ASSERT_TRUE(composeKeyView(buf, m, depths, slices, KeyViewParams{}, &out).ok());
+    for (int c = 0; c < 4; ++c) {
+        EXPECT_EQ(out.rgba[4 + size_t(c)], s2.rgba[size_t(c)]);
+        EXPECT_EQ(out.rgba[8 + size_t(c)], s1.rgba[size_t(c)]);
+        EXPECT_EQ(out.rgba[12 + size_t(c)], s2.rgba[size_t(c)]);
+    }
+}
+
+TEST(KeyView, OuterFacesTakeTheExactFrontSliceAndOneSliceIsMasked) {
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    m.face_flags = {kFaceOuter};
+    const std::vector<double> depths = {1.0, 2.0};
+    auto s0 = constant(0.5f, 0.5f, 0.5f, 0.5f), s1 = constant(0.1f, 0.1f, 0.1f, 0.1f);
+    std::vector<const formats::ImageRGBA*> slices = {&s0, &s1};
+    DepthBuffer buf = handBuffer(1.9f, 1.0f, 2.5f);
+    formats::ImageRGBA out;
+    ASSERT_TRUE(composeKeyView(buf, m, depths, slices, KeyViewParams{}, &out).ok());
+    EXPECT_EQ(out.rgba[4], 0.5f);   // in front of the surface nothing is visible: S(d) = S(d_0)
+    EXPECT_EQ(out.rgba[8], 0.5f);
+    EXPECT_EQ(out.rgba[12], 0.1f);  // behind the last: the last
+    KeyViewParams paper;
+    paper.exact_outer_faces = false;
+    ASSERT_TRUE(composeKeyView(buf, m, depths, slices, paper, &out).ok());
+    EXPECT_NEAR(out.rgba[4], 0.5f + 0.9f * (0.1f - 0.5f), 1e-6);
+    // One slice: the slice masked by the proxy.
+    std::vector<const formats::ImageRGBA*> one = {&s1};
+    ASSERT_TRUE(composeKeyView(buf, m, {1.5}, one, paper, &out).ok());
+    EXPECT_EQ(out.rgba[0], 0.0f);
+    for (int p = 1; p < 4; ++p) EXPECT_EQ(out.rgba[size_t(p) * 4 + 3], 0.1f);
+}
+
+TEST(KeyView, RejectsMismatchedInputs) {
+    Mesh m;
+    DepthBuffer buf = handBuffer(1, 1, 1);
+    auto s0 = constant(0, 0, 0, 0);
+    formats::ImageRGBA wrong;
+    wrong.width = 3;
+    wrong.height = 1;
+    wrong.rgba.resize(12);
+    formats::ImageRGBA out;
+    std::vector<const formats::ImageRGBA*> a = {&s0, &wrong};
+    EXPECT_FALSE(composeKeyView(buf, m, {1, 2}, a, KeyViewParams{}, &out).ok());
+    std::vector<const formats::ImageRGBA*> b = {&s0, &s0};
+    EXPECT_FALSE(composeKeyView(buf, m, {2, 1}, b, KeyViewParams{}, &out).ok());
+    EXPECT_FALSE(composeKeyView(buf, m, {1}, b, KeyViewParams{}, &out).ok());
+}
+
+TEST(KeyView, WhatLiesBehindAClipCapIsUncomposited) {
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    m.face_flags = {kFaceOuter};
+    // Kept segment C (alpha 0.5, transmittance 0.5) in front of clipped-away matter B.
+    const float C[4] = {0.3f, 0.2f, 0.1f, 0.5f}, B[4] = {0.2f, 0.2f, 0.2f, 0.4f};
+    auto s0 = constant(C[0] + 0.5f * B[0], C[1] + 0.5f * B[1], C[2] + 0.5f * B[2], C[3] + 0.5f * B[3]);
+    auto s1 = constant(B[0], B[1], B[2], B[3]);
+    std::vector<const formats::ImageRGBA*> slices = {&s0, &s1};
+    DepthBuffer buf = handBuffer(1.0f, 1.0f, 1.0f);
+    buf.cap_exit = {INFINITY, 2.0f, INFINITY, 0.5f};  // pixel 2: no cap behind; pixel 3: exit before front (ignored)
+    formats::ImageRGBA out;
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0}, slices, KeyViewParams{}, &out).ok());
+    for (int c = 0; c < 4; ++c) {
+        EXPECT_NEAR(out.rgba[4 + size_t(c)], C[c], 1e-6);
+        EXPECT_EQ(out.rgba[8 + size_t(c)], s0.rgba[size_t(c)]);
+        EXPECT_EQ(out.rgba[12 + size_t(c)], s0.rgba[size_t(c)]);
+    }
+}
+
+TEST(Raster, CapPlanesGiveTheExitDepth) {
+    // Unit cube z in [0, 1] seen from above (eye z = 10); its bottom face (z = 0) is a cap.
+    Mesh m;
+    m.positions = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}, {-1, -1, 1}, {1, -1, 1}, {1, 1, 1}, {-1, 1, 1}};
+    m.triangles = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}, {0, 1, 5}, {0, 5, 4},
+                   {1, 2, 6}, {1, 6, 5}, {2, 3, 7}, {2, 7, 6}, {3, 0, 4}, {3, 4, 7}};
+    m.face_flags.assign(12, kFaceOuter);
+    m.face_flags[0] = m.face_flags[1] = kFaceCap;
+    formats::Camera cam = lookDownZ(16, 16);
+    cam.ortho_height = 4;
+    DepthBuffer buf;
+    rasteriseDepth(cam, m, &buf);
+    ASSERT_EQ(buf.cap_exit.size(), 256u);
+    EXPECT_NEAR(buf.depth[8 * 16 + 8], 9.0f, 1e-5);
+    EXPECT_NEAR(buf.cap_exit[8 * 16 + 8], 10.0f, 1e-5);
+    // Seen from below, the cap is in front: no exit through it.
+    cam.eye[2] = -10;
+    rasteriseDepth(cam, m, &buf);
+    EXPECT_NEAR(buf.depth[8 * 16 + 8], 10.0f, 1e-5);
+    EXPECT_TRUE(std::isinf(buf.cap_exit[8 * 16 + 8]));
+}
