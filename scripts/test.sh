@@ -1,16 +1,68 @@
 #!/usr/bin/env bash
-# scripts/test.sh: installs what ibvr needs, builds it with warnings as errors, and runs the whole
-# test suite with ctest. Fails on any failure. Real volumes come from $IBVR_DATA (default
-# ../shared/data beside the clone, when present).
+# scripts/test.sh: installs what ibvr needs, builds it with warnings as errors and runs the whole
+# test suite with ctest, then (each stage can be turned off):
+#   - builds samples/embed against a fresh `cmake --install` tree (find_package(ibvr));
+#   - IBVR_TEST_SANITIZE=1 (default 0 until the whole suite has been run clean under it): the suite again under AddressSanitizer + UndefinedBehaviorSanitizer;
+#   - IBVR_TEST_FUZZ_SECONDS=30 (default): each formats libFuzzer target (clang) for that long on its
+#     seed corpus.
+# Fails on any failure. Real volumes come from $IBVR_DATA (default ../shared/data beside the clone).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 bash scripts/deps.sh
 if [ -z "${IBVR_DATA:-}" ] && [ -d "$root/../shared/data" ]; then
-  export IBVR_DATA=$(cd "$root/../shared/data" && pwd)
+  IBVR_DATA=$(cd "$root/../shared/data" && pwd)
+  export IBVR_DATA
 fi
 echo "test: IBVR_DATA=${IBVR_DATA:-<unset: tests on shared volumes are skipped>}"
+jobs=$(nproc)
+stage() { echo; echo "=== test: $* ($(date +%T))"; }
+
+stage "build (Release, -Werror)"
 build=${IBVR_TEST_BUILD_DIR:-$root/build-test}
 bash scripts/build.sh "$build" -DIBVR_WERROR=ON -DIBVR_BUILD_BENCH=ON
-cd "$build"
-ctest --output-on-failure -j "$(nproc)" --timeout 900
+
+stage "ctest"
+(cd "$build" && ctest --output-on-failure -j "$jobs" --timeout 900)
+
+stage "install + samples/embed against the installed tree"
+prefix=$build/install-check
+rm -rf "$prefix" "$build/embed-check"
+cmake --install "$build" --prefix "$prefix" >/dev/null
+cmake -S samples/embed -B "$build/embed-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
+cmake --build "$build/embed-check" >/dev/null
+echo "embed sample built against $prefix"
+
+if [ "${IBVR_TEST_SANITIZE:-0}" != 0 ]; then
+  stage "sanitizer build (ASan + UBSan) and ctest"
+  asan=$root/build-test-asan
+  bash scripts/build.sh "$asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIBVR_SANITIZE=ON -DIBVR_WERROR=ON \
+    -DIBVR_BUILD_BENCH=OFF -DIBVR_BUILD_SAMPLES=OFF
+  (cd "$asan" && \
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+    LSAN_OPTIONS=suppressions=$root/tests/lsan.supp:print_suppressions=0 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --output-on-failure -j "$jobs" --timeout 1800)
+fi
+
+fuzz_seconds=${IBVR_TEST_FUZZ_SECONDS:-30}
+if [ "$fuzz_seconds" != 0 ]; then
+  stage "fuzzers (${fuzz_seconds}s each)"
+  fuzz=$root/build-test-fuzz
+  CC=clang CXX=clang++ cmake -S "$root" -B "$fuzz" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DIBVR_BUILD_FUZZERS=ON -DIBVR_BUILD_BAKER=OFF -DIBVR_BUILD_RUNTIME=OFF -DIBVR_BUILD_SAMPLES=OFF \
+    -DIBVR_BUILD_TESTS=OFF -DIBVR_BUILD_BENCH=OFF >/dev/null
+  cmake --build "$fuzz" -j "$jobs"
+  for t in asset:tests/corpus/asset views_json:tests/corpus/rayslices/views_json png:tests/corpus/rayslices/png; do
+    name=${t%%:*}
+    corpus=${t#*:}
+    work=$fuzz/corpus-$name
+    mkdir -p "$work"
+    echo "fuzz_$name: ${fuzz_seconds}s on $corpus"
+    "$fuzz/fuzz/fuzz_$name" -max_total_time="$fuzz_seconds" -print_final_stats=1 "$work" "$root/$corpus" \
+      2>"$fuzz/fuzz_$name.log" || { tail -40 "$fuzz/fuzz_$name.log"; exit 1; }
+    grep -E "stat::number_of_executed_units" "$fuzz/fuzz_$name.log" || true
+  done
+fi
+echo
+echo "test: all stages passed"

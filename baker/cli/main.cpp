@@ -3,6 +3,7 @@
 #include "command.h"
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
@@ -22,6 +23,9 @@ int fail(const std::string& message) {
 
 int main(int argc, char** argv) {
     using namespace ibvr::cli;
+    // Past `ulimit -f` a write must fail with EFBIG (a clear error, the temporary file removed), not
+    // kill the process with SIGXFSZ and leave the temporary behind.
+    std::signal(SIGXFSZ, SIG_IGN);
     CLI::App app{"ibvr-bake " IBVR_VERSION_STRING
                  ": bakes volumes into opacity light field assets (.olf).\n"
                  "Contract: see README.md (command-line contract). Each subcommand has --help."};
