@@ -12,7 +12,8 @@ Prints one line per pair ("name psnr_db ssim"), then a summary line
 
 Definitions (so numbers can be compared with other papers' tables):
 - Images are composited over black first (an RGBA PNG is taken as straight alpha: rgb * a), then
-  scaled to [0, 1]. 8- and 16-bit PNGs are both read at full precision.
+  scaled to [0, 1]. 16-bit grey PNGs keep their precision; PIL reads 16-bit RGB(A) PNGs as 8 bits
+  per channel, so compare 8-bit images (what ibvr-render and `truth --over` write).
 - PSNR: 10 log10(1 / MSE) over the R, G, B channels of all pixels (peak 1). Identical images give
   inf; the mean over pairs then is inf as well, which is reported honestly rather than clamped.
 - SSIM: Wang, Bovik, Sheikh, Simoncelli 2004, on luminance Y = 0.299 R + 0.587 G + 0.114 B (Rec. 601,

@@ -19,7 +19,7 @@
 # spacing, the sphere proxy (--proxy sphere) and a clipped iso proxy (--clip 0,1,0,0 in BOTH bake
 # and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
 # TF: ct-bone for the CT volumes, generic for ct_tooth (its uint8 range is not Hounsfield units).
-# Spacing 2 gives 6 x 180 = 1080 views (about 4x the bake time of 4 degrees); pass -spacings "2 4 8".
+# Spacing 2 gives 6 x 180 = 1080 views (about twice the bake time of 4 degrees); pass -spacings "2 4 8".
 # Prints a table at the end and writes it to OUT/quality.tsv. Exit 1 if any step failed (the table
 # marks the failed rows FAILED and names the log).
 set -uo pipefail
@@ -43,18 +43,17 @@ while [ $# -gt 0 ]; do
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
     -keep) KEEP=1; shift;;
-    -h|--help) sed -n '2,27p' "$0"; exit 0;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0;;
     *) echo "quality_runtime.sh: unknown option $1 (see -h)" >&2; exit 2;;
   esac
 done
 case "$SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -size: not a positive integer: $SIZE" >&2; exit 2;; esac
 case "$NOVEL" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -novel: not a positive integer: $NOVEL" >&2; exit 2;; esac
-if [ -z "$BAKE" ]; then
-  for b in "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
-fi
-if [ -z "$RENDER" ]; then
-  for b in "$ROOT"/build*/samples/render/ibvr-render; do [ -x "$b" ] && RENDER=$b && break; done
-fi
+# Default tools: the most recently built ones among ROOT/build*/ (several build dirs can coexist and
+# the alphabetically first may be stale). The paths used are printed in each case's log.
+newest() { ls -t "$@" 2>/dev/null | head -n 1; }
+[ -n "$BAKE" ] || BAKE=$(newest "$ROOT"/build*/baker/ibvr-bake)
+[ -n "$RENDER" ] || RENDER=$(newest "$ROOT"/build*/samples/render/ibvr-render)
 [ -x "$BAKE" ] || { echo "quality_runtime.sh: ibvr-bake not found (build it or pass -bake PATH)" >&2; exit 1; }
 [ -x "$RENDER" ] || { echo "quality_runtime.sh: ibvr-render not found (build it or pass -render PATH)" >&2; exit 1; }
 mkdir -p "$DIR" || exit 1
