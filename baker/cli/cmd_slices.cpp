@@ -32,14 +32,11 @@ using formats::Status;
 constexpr int kMaxSlices = 1024;  // formats::RaySliceLimits::max_slices_per_view
 
 struct SlicesOptions {
-    std::string volume, tf, out, depths_text;
-    CameraOptions camera;
-    std::vector<std::string> clips;
+    RenderOptions render;
+    std::string out, depths_text;
     int slices = 0;
     int bits = 16;
-    double step = 0;
-    unsigned threads = 0;
-    bool npy = false, shade = false, no_skip = false, no_termination = false, exact_tf = false;
+    bool npy = false;
 };
 
 // Removes what this run wrote unless keep() is called: a failed run leaves no partial set.
@@ -85,24 +82,10 @@ int runSlices(const SlicesOptions& o) {
         if (Status s = parseDepths(o.depths_text, &fixed_depths); !s.ok()) return fail(s.message);
     }
     if (o.bits != 8 && o.bits != 16) return fail("--bits: must be 8 or 16");
-    if (o.threads > 4096) return fail("--threads: at most 4096");
-    if (o.step < 0) return fail("--step: must be positive");
-
-    std::unique_ptr<baker::Volume> volume;
-    if (Status s = baker::loadVolume(o.volume, &volume); !s.ok()) return fail(s.message);
-    baker::TransferFunction tf;
-    if (Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s.message);
-    std::vector<formats::Camera> cameras;
-    bool is_view_set = false;
-    if (Status s = resolveCameras(o.camera, volume->info(), &cameras, &is_view_set); !s.ok()) return fail(s.message);
-    baker::RenderParams params;
-    if (Status s = parseClips(o.clips, &params.clip); !s.ok()) return fail(s.message);
-    params.step = o.step;
-    params.threads = o.threads;
-    params.shading = o.shade;
-    params.empty_space_skipping = !o.no_skip;
-    params.exact_classification = o.exact_tf;
-    if (o.no_termination) params.termination_transmittance = 0;
+    PreparedRender prep;
+    if (Status s = prepareRender(o.render, &prep); !s.ok()) return fail(s.message);
+    const std::vector<formats::Camera>& cameras = prep.cameras;
+    const baker::TransferFunction& tf = prep.tf;
 
     std::error_code ec;
     if (fs::exists(o.out, ec) && !fs::is_directory(o.out, ec))
@@ -114,16 +97,16 @@ int runSlices(const SlicesOptions& o) {
 
     const double t_start = nowSeconds();
     std::unique_ptr<baker::RayCaster> caster;
-    if (Status s = baker::RayCaster::create(*volume, tf, params, &caster); !s.ok()) return fail(s.message);
+    if (Status s = baker::RayCaster::create(*prep.volume, tf, prep.params, &caster); !s.ok()) return fail(s.message);
     const double t_prepared = nowSeconds();
 
     formats::RaySliceSet set;
     nlohmann::json meta = {{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
-                           {"volume", fs::path(o.volume).filename().string()},
-                           {"tf", tf.name.empty() ? o.tf : tf.name},
+                           {"volume", fs::path(o.render.volume).filename().string()},
+                           {"tf", tf.name.empty() ? o.render.tf : tf.name},
                            {"step", caster->step()},
                            {"step_along", "ray"},
-                           {"shading", o.shade}};
+                           {"shading", o.render.shade}};
     set.metadata_json = meta.dump();
 
     const size_t views = cameras.size();
@@ -135,11 +118,11 @@ int runSlices(const SlicesOptions& o) {
     for (view = 0; view < views; ++view) {
         const formats::Camera& cam = cameras[view];
         const std::vector<double> depths =
-            explicit_depths ? fixed_depths : baker::evenSliceDepths(volume->info(), cam, o.slices);
+            explicit_depths ? fixed_depths : baker::evenSliceDepths(prep.volume->info(), cam, o.slices);
         std::vector<formats::ImageRGBA> slices;
         baker::RenderStats stats;
         if (Status s = caster->renderSlices(cam, depths, &slices, &stats); !s.ok())
-            return fail(o.volume + ": view " + std::to_string(view) + ": " + s.message);
+            return fail(o.render.volume + ": view " + std::to_string(view) + ": " + s.message);
         totals.rays += stats.rays;
         totals.samples += stats.samples;
         totals.seconds += stats.seconds;
@@ -170,33 +153,21 @@ int runSlices(const SlicesOptions& o) {
     bar.finish();
     if (Status s = formats::writeRaySliceSetJson(o.out, set); !s.ok()) return fail(s.message);
     guard.keep();
-    std::fprintf(stderr,
-                 "ibvr-bake slices: %zu view%s, %llu slices, %llu rays, %llu samples, %.3f s rendering (+%.3f s "
-                 "setup), %.3g samples/s, step %.6g\n",
-                 views, views == 1 ? "" : "s", (unsigned long long)images, (unsigned long long)totals.rays,
-                 (unsigned long long)totals.samples, totals.seconds, t_prepared - t_start,
-                 totals.seconds > 0 ? double(totals.samples) / totals.seconds : 0.0, caster->step());
+    printRenderSummary("slices", views, ", " + std::to_string(images) + " slices", totals, t_prepared - t_start,
+                       caster->step());
     return 0;
 }
 
 IBVR_BAKE_COMMAND("slices", "render ray slices (formats/RAYSLICES.md), one pass per ray", 20, [](CLI::App& sub) {
     auto o = std::make_shared<SlicesOptions>();
-    sub.add_option("volume", o->volume, "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw)")->required();
-    sub.add_option("--tf", o->tf, "transfer function: ParaView preset .json, peers' text format, or a built-in name")
-        ->required();
-    addCameraOptions(sub, &o->camera);
-    addClipOption(sub, &o->clips);
-    sub.add_option("--slices", o->slices, "N slices evenly spaced over the box's depth range: d_k = dmin + k (dmax-dmin)/N");
-    sub.add_option("--slice-depths", o->depths_text, "explicit depths D1,D2,... along the view direction (increasing)");
-    sub.add_option("--step", o->step, "sample spacing along each ray, world units (default: half the smallest spacing)");
-    sub.add_option("--threads", o->threads, "worker threads (default: all cores; the result is the same for any)");
-    sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16")->capture_default_str();
-    sub.add_flag("--npy", o->npy, "also write each slice as float32 premultiplied RGBA .npy beside its PNG");
-    sub.add_flag("--shade", o->shade, "gradient (Phong headlight) shading; off by default");
-    sub.add_flag("--no-skip", o->no_skip, "disable empty-space skipping (same images, slower; for checking)");
-    sub.add_flag("--no-early-termination", o->no_termination,
-                 "integrate every sample (per-segment early termination changes results by < 1e-4)");
-    sub.add_flag("--exact-tf", o->exact_tf, "evaluate the transfer function per sample instead of the 4096-entry table");
+    addRenderOptions(sub, &o->render, [&] {
+        sub.add_option("--slices", o->slices,
+                       "N slices evenly spaced over the box's depth range: d_k = dmin + k (dmax-dmin)/N");
+        sub.add_option("--slice-depths", o->depths_text,
+                       "explicit depths D1,D2,... along the view direction (increasing)");
+        sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16")->capture_default_str();
+        sub.add_flag("--npy", o->npy, "also write each slice as float32 premultiplied RGBA .npy beside its PNG");
+    });
     sub.add_option("-o,--output", o->out, "output directory (the ray-slice set)")->required();
     return [o] { return runSlices(*o); };
 });

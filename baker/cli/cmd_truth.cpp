@@ -25,12 +25,8 @@ namespace fs = std::filesystem;
 using formats::Status;
 
 struct TruthOptions {
-    std::string volume, tf, out, over, format = "png8";
-    CameraOptions camera;
-    std::vector<std::string> clips;
-    double step = 0;
-    unsigned threads = 0;
-    bool shade = false, no_skip = false, no_termination = false, exact_tf = false;
+    RenderOptions render;
+    std::string out, over, format = "png8";
 };
 
 // Removes what this run wrote unless keep() is called: a failed run leaves no partial view set.
@@ -77,24 +73,10 @@ int runTruth(const TruthOptions& o) {
         }
         if (o.format == "png16") return fail("--over: writes 8-bit RGB PNG or float; not with --format png16");
     }
-    if (o.threads > 4096) return fail("--threads: at most 4096");
-
-    std::unique_ptr<baker::Volume> volume;
-    if (Status s = baker::loadVolume(o.volume, &volume); !s.ok()) return fail(s.message);
-    baker::TransferFunction tf;
-    if (Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s.message);
-    std::vector<formats::Camera> cameras;
-    bool is_view_set = false;
-    if (Status s = resolveCameras(o.camera, volume->info(), &cameras, &is_view_set); !s.ok()) return fail(s.message);
-    baker::RenderParams params;
-    if (Status s = parseClips(o.clips, &params.clip); !s.ok()) return fail(s.message);
-    if (o.step < 0) return fail("--step: must be positive");
-    params.step = o.step;
-    params.threads = o.threads;
-    params.shading = o.shade;
-    params.empty_space_skipping = !o.no_skip;
-    params.exact_classification = o.exact_tf;
-    if (o.no_termination) params.termination_transmittance = 0;
+    PreparedRender prep;
+    if (Status s = prepareRender(o.render, &prep); !s.ok()) return fail(s.message);
+    const std::vector<formats::Camera>& cameras = prep.cameras;
+    const bool is_view_set = prep.is_view_set;
 
     std::vector<std::string> files;
     if (is_view_set) {
@@ -110,7 +92,8 @@ int runTruth(const TruthOptions& o) {
 
     const double t_start = nowSeconds();
     std::unique_ptr<baker::RayCaster> caster;
-    if (Status s = baker::RayCaster::create(*volume, tf, params, &caster); !s.ok()) return fail(s.message);
+    if (Status s = baker::RayCaster::create(*prep.volume, prep.tf, prep.params, &caster); !s.ok())
+        return fail(s.message);
     const double t_prepared = nowSeconds();
 
     const size_t views = cameras.size();
@@ -123,7 +106,7 @@ int runTruth(const TruthOptions& o) {
         formats::ImageRGBA image;
         baker::RenderStats stats;
         if (Status s = caster->renderTruth(cameras[view], &image, &stats); !s.ok())
-            return fail(o.volume + ": view " + std::to_string(view) + ": " + s.message);
+            return fail(o.render.volume + ": view " + std::to_string(view) + ": " + s.message);
         totals.rays += stats.rays;
         totals.samples += stats.samples;
         totals.seconds += stats.seconds;
@@ -145,32 +128,17 @@ int runTruth(const TruthOptions& o) {
         if (!s.ok()) return fail(s.message);
     }
     guard.keep();
-    std::fprintf(stderr,
-                 "ibvr-bake truth: %zu view%s, %llu rays, %llu samples, %.3f s rendering (+%.3f s setup), "
-                 "%.3g samples/s, step %.6g\n",
-                 views, views == 1 ? "" : "s", (unsigned long long)totals.rays, (unsigned long long)totals.samples,
-                 totals.seconds, t_prepared - t_start, totals.seconds > 0 ? double(totals.samples) / totals.seconds : 0.0,
-                 caster->step());
+    printRenderSummary("truth", views, "", totals, t_prepared - t_start, caster->step());
     return 0;
 }
 
 IBVR_BAKE_COMMAND("truth", "render the full emission-absorption integral (ground truth)", 10, [](CLI::App& sub) {
     auto o = std::make_shared<TruthOptions>();
-    sub.add_option("volume", o->volume, "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw)")->required();
-    sub.add_option("--tf", o->tf, "transfer function: ParaView preset .json, peers' text format, or a built-in name")
-        ->required();
-    addCameraOptions(sub, &o->camera);
-    addClipOption(sub, &o->clips);
-    sub.add_option("--step", o->step, "sample spacing along each ray, world units (default: half the smallest spacing)");
-    sub.add_option("--threads", o->threads, "worker threads (default: all cores; the result is the same for any)");
-    sub.add_option("--over", o->over, "composite over this opaque background R,G,B (0..1) and write RGB");
-    sub.add_option("--format", o->format, "png8, png16, or float (float32 premultiplied RGBA .npy, H x W x 4)")
-        ->capture_default_str();
-    sub.add_flag("--shade", o->shade, "gradient (Phong headlight) shading; off by default");
-    sub.add_flag("--no-skip", o->no_skip, "disable empty-space skipping (same image, slower; for checking)");
-    sub.add_flag("--no-early-termination", o->no_termination,
-                 "integrate every sample (early termination changes results by < 1e-4)");
-    sub.add_flag("--exact-tf", o->exact_tf, "evaluate the transfer function per sample instead of the 4096-entry table");
+    addRenderOptions(sub, &o->render, [&] {
+        sub.add_option("--over", o->over, "composite over this opaque background R,G,B (0..1) and write RGB");
+        sub.add_option("--format", o->format, "png8, png16, or float (float32 premultiplied RGBA .npy, H x W x 4)")
+            ->capture_default_str();
+    });
     sub.add_option("-o,--output", o->out, "output image (one camera) or directory (view set)")->required();
     return [o] { return runTruth(*o); };
 });

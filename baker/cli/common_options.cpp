@@ -77,6 +77,49 @@ formats::Status parseClips(const std::vector<std::string>& clips, std::vector<st
     return formats::Status::success();
 }
 
+void addRenderOptions(CLI::App& app, RenderOptions* o, const std::function<void()>& middle) {
+    app.add_option("volume", o->volume, "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw)")->required();
+    app.add_option("--tf", o->tf, "transfer function: ParaView preset .json, peers' text format, or a built-in name")
+        ->required();
+    addCameraOptions(app, &o->camera);
+    addClipOption(app, &o->clips);
+    if (middle) middle();
+    app.add_option("--step", o->step, "sample spacing along each ray, world units (default: half the smallest spacing)");
+    app.add_option("--threads", o->threads, "worker threads (default: all cores; the result is the same for any)");
+    app.add_flag("--shade", o->shade, "gradient (Phong headlight) shading; off by default");
+    app.add_flag("--no-skip", o->no_skip, "disable empty-space skipping (same result, slower; for checking)");
+    app.add_flag("--no-early-termination", o->no_termination,
+                 "integrate every sample (early termination changes results by < 1e-4)");
+    app.add_flag("--exact-tf", o->exact_tf, "evaluate the transfer function per sample instead of the 4096-entry table");
+}
+
+formats::Status prepareRender(const RenderOptions& o, PreparedRender* out) {
+    using formats::Status;
+    if (o.threads > 4096) return Status::error("--threads: at most 4096");
+    if (o.step < 0) return Status::error("--step: must be positive");
+    if (Status s = baker::loadVolume(o.volume, &out->volume); !s.ok()) return s;
+    if (Status s = baker::loadTransferFunction(o.tf, out->volume->info(), &out->tf); !s.ok()) return s;
+    if (Status s = resolveCameras(o.camera, out->volume->info(), &out->cameras, &out->is_view_set); !s.ok()) return s;
+    if (Status s = parseClips(o.clips, &out->params.clip); !s.ok()) return s;
+    out->params.step = o.step;
+    out->params.threads = o.threads;
+    out->params.shading = o.shade;
+    out->params.empty_space_skipping = !o.no_skip;
+    out->params.exact_classification = o.exact_tf;
+    if (o.no_termination) out->params.termination_transmittance = 0;
+    return Status::success();
+}
+
+void printRenderSummary(const char* command, size_t views, const std::string& extra, const baker::RenderStats& totals,
+                        double setup_seconds, double step) {
+    std::fprintf(stderr,
+                 "ibvr-bake %s: %zu view%s%s, %llu rays, %llu samples, %.3f s rendering (+%.3f s setup), "
+                 "%.3g samples/s, step %.6g\n",
+                 command, views, views == 1 ? "" : "s", extra.c_str(), (unsigned long long)totals.rays,
+                 (unsigned long long)totals.samples, totals.seconds, setup_seconds,
+                 totals.seconds > 0 ? double(totals.samples) / totals.seconds : 0.0, step);
+}
+
 bool stderrIsTerminal() { return ::isatty(2) == 1; }
 
 double nowSeconds() {

@@ -4,11 +4,14 @@
 
 #include "command.h"
 
+#include <ibvr/baker/raycast.h>
 #include <ibvr/baker/transfer_function.h>
 #include <ibvr/baker/views.h>
 #include <ibvr/baker/volume.h>
 
 #include <array>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -30,6 +33,34 @@ formats::Status resolveCameras(const CameraOptions& opts, const baker::VolumeInf
 
 void addClipOption(CLI::App& app, std::vector<std::string>* clips);
 formats::Status parseClips(const std::vector<std::string>& clips, std::vector<std::array<double, 4>>* out);
+
+// What `truth` and `slices` share: the volume, the TF, the cameras, clip planes and the ray caster's
+// switches. addRenderOptions registers them; prepareRender loads and checks them.
+struct RenderOptions {
+    std::string volume, tf;
+    CameraOptions camera;
+    std::vector<std::string> clips;
+    double step = 0;
+    unsigned threads = 0;
+    bool shade = false, no_skip = false, no_termination = false, exact_tf = false;
+};
+
+struct PreparedRender {
+    std::unique_ptr<baker::Volume> volume;
+    baker::TransferFunction tf;
+    std::vector<formats::Camera> cameras;
+    bool is_view_set = false;
+    baker::RenderParams params;
+};
+
+// Adds VOLUME, --tf, the camera options and --clip; then, after `middle` (the command's own options,
+// so --help lists them next to the camera), --step, --threads, --shade, --no-skip,
+// --no-early-termination and --exact-tf.
+void addRenderOptions(CLI::App& app, RenderOptions* opts, const std::function<void()>& middle);
+formats::Status prepareRender(const RenderOptions& opts, PreparedRender* out);
+// The closing summary line: "ibvr-bake CMD: V views[, extra], R rays, S samples, ... samples/s, step X".
+void printRenderSummary(const char* command, size_t views, const std::string& extra, const baker::RenderStats& totals,
+                        double setup_seconds, double step);
 
 // True when stderr is a terminal (progress bars are drawn only then).
 bool stderrIsTerminal();
