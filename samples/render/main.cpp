@@ -6,6 +6,7 @@
 // View sets: SPEC gives the cameras the baker gives for the same SPEC (ibvr::baker::makeViewSet) for
 // the volume box recorded in the asset's metadata (the first "volume" object with "dims",
 // "spacing", "origin", or "box_min", "box_max"). A JSON camera file works without the metadata.
+#include "camera_convert.h"
 #include "headless_egl.h"
 
 #include <ibvr/formats/rayslices.h>
@@ -236,16 +237,7 @@ int main(int argc, char** argv) {
         const Camera& c = cams[k];
         ibvr::samples::OffscreenFramebuffer fb;
         if (!fb.create(c.width, c.height, &message)) die(message);
-        ibvr_camera cc{};
-        for (int i = 0; i < 3; ++i) {
-            cc.eye[i] = c.eye[i];
-            cc.at[i] = c.at[i];
-            cc.up[i] = c.up[i];
-        }
-        cc.fov_deg = c.fov_deg;
-        cc.ortho_height = c.ortho_height;
-        cc.width = c.width;
-        cc.height = c.height;
+        ibvr_camera cc = ibvr::samples::toIbvrCamera(c);
         ibvr_view view{};
         double near_z = 0, far_z = 0;
         if (ibvr_asset_depth_range(asset.get(), &cc, &near_z, &far_z) != IBVR_SUCCESS ||

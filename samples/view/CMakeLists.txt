@@ -3,5 +3,6 @@ pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 add_executable(ibvr-view main.cpp orbit_camera.cpp view_overlay.cpp)
 target_link_libraries(ibvr-view PRIVATE ibvr_runtime ibvr_formats ibvr_rayslices glfw PkgConfig::IMGUI
   PkgConfig::GLES CLI11::CLI11 glm::glm ${CMAKE_DL_LIBS})
+target_include_directories(ibvr-view PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../common)
 ibvr_set_warnings(ibvr-view)
 install(TARGETS ibvr-view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

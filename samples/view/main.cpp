@@ -6,6 +6,7 @@
 //
 // Controls: left drag orbit, right/middle drag pan, wheel zoom, R reset, S screenshot, W proxy
 // wireframe, C key-view cameras, H stats overlay, Esc/Q quit.
+#include "camera_convert.h"
 #include "orbit_camera.h"
 #include "view_overlay.h"
 
@@ -266,12 +267,7 @@ int main(int argc, char** argv) {
         ibvr_asset_destroy(v.asset);
         return fail(o.asset + ": asset has no key views");
     }
-    ibvr::formats::Camera start;
-    std::copy(first.eye, first.eye + 3, start.eye);
-    std::copy(first.at, first.at + 3, start.at);
-    std::copy(first.up, first.up + 3, start.up);
-    start.fov_deg = first.fov_deg;
-    start.ortho_height = first.ortho_height;
+    ibvr::formats::Camera start = ibvr::samples::fromIbvrCamera(first);
     start.width = std::max(first.width, 768u);
     start.height = std::max(first.height, 768u);
     bool have_camera = !o.eye.empty() || !o.at.empty() || !o.up.empty();
@@ -384,14 +380,7 @@ int main(int argc, char** argv) {
         glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
 
         ibvr::formats::Camera cam = ibvr::view::toCamera(v.camera, uint32_t(fbw), uint32_t(fbh));
-        ibvr_camera c{};
-        std::copy(cam.eye, cam.eye + 3, c.eye);
-        std::copy(cam.at, cam.at + 3, c.at);
-        std::copy(cam.up, cam.up + 3, c.up);
-        c.fov_deg = cam.fov_deg;
-        c.ortho_height = cam.ortho_height;
-        c.width = cam.width;
-        c.height = cam.height;
+        ibvr_camera c = ibvr::samples::toIbvrCamera(cam);
         double znear = 0.01, zfar = 100;
         ibvr_asset_depth_range(v.asset, &c, &znear, &zfar);
         ibvr_view view{};
