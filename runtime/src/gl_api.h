@@ -14,16 +14,23 @@ namespace ibvr::runtime {
     X(PFNGLATTACHSHADERPROC, glAttachShader)                                                                   \
     X(PFNGLBINDATTRIBLOCATIONPROC, glBindAttribLocation)                                                       \
     X(PFNGLBINDBUFFERPROC, glBindBuffer)                                                                       \
+    X(PFNGLBINDFRAMEBUFFERPROC, glBindFramebuffer)                                                             \
     X(PFNGLBINDSAMPLERPROC, glBindSampler)                                                                     \
     X(PFNGLBINDTEXTUREPROC, glBindTexture)                                                                     \
     X(PFNGLBINDVERTEXARRAYPROC, glBindVertexArray)                                                             \
     X(PFNGLBLENDEQUATIONSEPARATEPROC, glBlendEquationSeparate)                                                 \
     X(PFNGLBLENDFUNCSEPARATEPROC, glBlendFuncSeparate)                                                         \
     X(PFNGLBUFFERDATAPROC, glBufferData)                                                                       \
+    X(PFNGLCHECKFRAMEBUFFERSTATUSPROC, glCheckFramebufferStatus)                                               \
+    X(PFNGLCLEARPROC, glClear)                                                                                 \
+    X(PFNGLCLEARCOLORPROC, glClearColor)                                                                       \
+    X(PFNGLCLEARDEPTHFPROC, glClearDepthf)                                                                     \
+    X(PFNGLCOLORMASKPROC, glColorMask)                                                                         \
     X(PFNGLCOMPILESHADERPROC, glCompileShader)                                                                 \
     X(PFNGLCREATEPROGRAMPROC, glCreateProgram)                                                                 \
     X(PFNGLCREATESHADERPROC, glCreateShader)                                                                   \
     X(PFNGLDELETEBUFFERSPROC, glDeleteBuffers)                                                                 \
+    X(PFNGLDELETEFRAMEBUFFERSPROC, glDeleteFramebuffers)                                                       \
     X(PFNGLDELETEPROGRAMPROC, glDeleteProgram)                                                                 \
     X(PFNGLDELETESHADERPROC, glDeleteShader)                                                                   \
     X(PFNGLDELETETEXTURESPROC, glDeleteTextures)                                                               \
@@ -34,11 +41,14 @@ namespace ibvr::runtime {
     X(PFNGLDRAWARRAYSPROC, glDrawArrays)                                                                       \
     X(PFNGLENABLEPROC, glEnable)                                                                               \
     X(PFNGLENABLEVERTEXATTRIBARRAYPROC, glEnableVertexAttribArray)                                             \
+    X(PFNGLFRAMEBUFFERTEXTURE2DPROC, glFramebufferTexture2D)                                                   \
     X(PFNGLGENBUFFERSPROC, glGenBuffers)                                                                       \
+    X(PFNGLGENFRAMEBUFFERSPROC, glGenFramebuffers)                                                             \
     X(PFNGLGENTEXTURESPROC, glGenTextures)                                                                     \
     X(PFNGLGENVERTEXARRAYSPROC, glGenVertexArrays)                                                             \
     X(PFNGLGETBOOLEANVPROC, glGetBooleanv)                                                                     \
     X(PFNGLGETERRORPROC, glGetError)                                                                           \
+    X(PFNGLGETFLOATVPROC, glGetFloatv)                                                                         \
     X(PFNGLGETINTEGERVPROC, glGetIntegerv)                                                                     \
     X(PFNGLGETPROGRAMINFOLOGPROC, glGetProgramInfoLog)                                                         \
     X(PFNGLGETPROGRAMIVPROC, glGetProgramiv)                                                                   \
@@ -56,6 +66,7 @@ namespace ibvr::runtime {
     X(PFNGLTEXSUBIMAGE2DPROC, glTexSubImage2D)                                                                 \
     X(PFNGLTEXSUBIMAGE3DPROC, glTexSubImage3D)                                                                 \
     X(PFNGLUNIFORM1IPROC, glUniform1i)                                                                         \
+    X(PFNGLUNIFORM2IPROC, glUniform2i)                                                                         \
     X(PFNGLUNIFORMMATRIX4FVPROC, glUniformMatrix4fv)                                                           \
     X(PFNGLUSEPROGRAMPROC, glUseProgram)                                                                       \
     X(PFNGLVERTEXATTRIBIPOINTERPROC, glVertexAttribIPointer)                                                   \

@@ -10,10 +10,16 @@
 //     corner does not use being 0, so a view fades out across the triangle instead of popping.
 //  4. Views the frame needs are made resident (decoded from their zstd frame and uploaded into a
 //     slot of the texture array), then a few predicted views are prefetched.
-//  5. One glDrawArrays of unshared corners in back-to-front order. The vertex shader projects each
-//     corner into each of its triangle's key views (3x4 rows per slot, fetched from a float
-//     texture); the interpolated homogeneous coordinates give an exact projective lookup per
-//     fragment; the fragment shader blends the premultiplied key-view samples and renormalises.
+//  5. One glDrawArrays of unshared corners. The vertex shader projects each corner into each of its
+//     triangle's key views (3x4 rows per slot, fetched from a float texture); the interpolated
+//     homogeneous coordinates give an exact projective lookup per fragment; the fragment shader
+//     blends the premultiplied key-view samples and renormalises.
+//     Nearest layer (default): corners go front to back into the renderer's offscreen colour+depth
+//     target with GL_LESS, so each pixel keeps the nearest front-facing proxy surface (a key-view
+//     pixel integrates the whole ray behind the first surface; deeper layers would count it twice);
+//     then one full-viewport triangle composites the target over the host's framebuffer, writing
+//     the stored depth to gl_FragDepth so the host's depth test still applies.
+//     IBVR_DRAW_ALL_LAYERS: corners go back to front straight into the host's framebuffer.
 #include "asset_impl.h"
 #include "bsp_order.h"
 #include "camera_math.h"
@@ -107,6 +113,27 @@ void main() {
 }
 )GLSL";
 
+// The nearest-layer target composited over the host's framebuffer: one triangle covering the viewport.
+const char* kCompositeVertexShader = R"GLSL(
+void main() {
+    gl_Position = vec4(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0, 0.0, 1.0);
+}
+)GLSL";
+
+const char* kCompositeFragmentShader = R"GLSL(
+uniform highp sampler2D u_color;
+uniform highp sampler2D u_depth;
+uniform ivec2 u_origin;
+layout(location = 0) out vec4 o_color;
+void main() {
+    ivec2 p = ivec2(gl_FragCoord.xy) - u_origin;
+    float d = texelFetch(u_depth, p, 0).r;
+    if (d >= 1.0) discard;  // cleared: no proxy surface at this pixel
+    gl_FragDepth = d;
+    o_color = texelFetch(u_color, p, 0);
+}
+)GLSL";
+
 // The GL state draw and create change, captured before and restored after.
 struct SavedGlState {
     GLint program = 0, vao = 0, array_buffer = 0, active_texture = 0, unpack_buffer = 0;
@@ -116,6 +143,9 @@ struct SavedGlState {
     GLint blend_src_rgb = 0, blend_dst_rgb = 0, blend_src_a = 0, blend_dst_a = 0, blend_eq_rgb = 0, blend_eq_a = 0;
     GLint depth_func = 0;
     GLint viewport[4] = {0, 0, 0, 0};
+    GLint draw_fb = 0, read_fb = 0;
+    GLboolean scissor_test = 0, stencil_test = 0, color_mask[4] = {1, 1, 1, 1};
+    GLfloat clear_color[4] = {0, 0, 0, 0}, clear_depth = 1;
 };
 
 constexpr GLenum kUnpackParams[6] = {GL_UNPACK_ALIGNMENT,   GL_UNPACK_ROW_LENGTH, GL_UNPACK_IMAGE_HEIGHT,
@@ -166,6 +196,13 @@ void saveDrawState(const GlApi& gl, SavedGlState* s) {
     gl.glGetIntegerv(GL_DEPTH_FUNC, &s->depth_func);
     gl.glGetBooleanv(GL_DEPTH_WRITEMASK, &s->depth_mask);
     gl.glGetIntegerv(GL_VIEWPORT, s->viewport);
+    gl.glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &s->draw_fb);
+    gl.glGetIntegerv(GL_READ_FRAMEBUFFER_BINDING, &s->read_fb);
+    s->scissor_test = gl.glIsEnabled(GL_SCISSOR_TEST);
+    s->stencil_test = gl.glIsEnabled(GL_STENCIL_TEST);
+    gl.glGetBooleanv(GL_COLOR_WRITEMASK, s->color_mask);
+    gl.glGetFloatv(GL_COLOR_CLEAR_VALUE, s->clear_color);
+    gl.glGetFloatv(GL_DEPTH_CLEAR_VALUE, &s->clear_depth);
 }
 
 void setEnabled(const GlApi& gl, GLenum cap, GLboolean on) {
@@ -173,7 +210,19 @@ void setEnabled(const GlApi& gl, GLenum cap, GLboolean on) {
     else gl.glDisable(cap);
 }
 
+// What drawing into the offscreen target changes; undone before compositing and at the end.
+void restoreTargetState(const GlApi& gl, const SavedGlState& s) {
+    gl.glBindFramebuffer(GL_DRAW_FRAMEBUFFER, GLuint(s.draw_fb));
+    gl.glBindFramebuffer(GL_READ_FRAMEBUFFER, GLuint(s.read_fb));
+    setEnabled(gl, GL_SCISSOR_TEST, s.scissor_test);
+    setEnabled(gl, GL_STENCIL_TEST, s.stencil_test);
+    gl.glColorMask(s.color_mask[0], s.color_mask[1], s.color_mask[2], s.color_mask[3]);
+    gl.glClearColor(s.clear_color[0], s.clear_color[1], s.clear_color[2], s.clear_color[3]);
+    gl.glClearDepthf(s.clear_depth);
+}
+
 void restoreDrawState(const GlApi& gl, const SavedGlState& s, bool viewport_changed) {
+    restoreTargetState(gl, s);
     setEnabled(gl, GL_BLEND, s.blend);
     setEnabled(gl, GL_DEPTH_TEST, s.depth_test);
     setEnabled(gl, GL_CULL_FACE, s.cull_face);
@@ -242,6 +291,10 @@ struct ibvr_renderer {
     // GL objects.
     GLuint program = 0, vao = 0, vbo = 0, tex_views = 0, tex_rows = 0;
     GLint loc_mvp = -1, loc_rows = -1, loc_views = -1;
+    // Nearest-layer target (created at the first draw that needs it, resized with the viewport).
+    GLuint composite_program = 0, composite_vao = 0, target_fbo = 0, target_color = 0, target_depth = 0;
+    GLint loc_color = -1, loc_depth = -1, loc_origin = -1;
+    int32_t target_w = 0, target_h = 0;
     uint32_t slot_w = 0, slot_h = 0;
 
     ibvr_frame_stats stats{};
@@ -253,6 +306,11 @@ struct ibvr_renderer {
             if (vbo) gl.glDeleteBuffers(1, &vbo);
             if (tex_views) gl.glDeleteTextures(1, &tex_views);
             if (tex_rows) gl.glDeleteTextures(1, &tex_rows);
+            if (composite_program) gl.glDeleteProgram(composite_program);
+            if (composite_vao) gl.glDeleteVertexArrays(1, &composite_vao);
+            if (target_fbo) gl.glDeleteFramebuffers(1, &target_fbo);
+            if (target_color) gl.glDeleteTextures(1, &target_color);
+            if (target_depth) gl.glDeleteTextures(1, &target_depth);
         }
     }
 
@@ -278,31 +336,83 @@ struct ibvr_renderer {
         return {};
     }
 
-    std::string buildProgram() {
+    std::string linkProgram(const char* vs_body, const char* fs_body, GLuint* out) {
         GLuint vs = 0, fs = 0;
-        std::string err = compileShader(GL_VERTEX_SHADER, kVertexShader, &vs);
+        std::string err = compileShader(GL_VERTEX_SHADER, vs_body, &vs);
         if (!err.empty()) return err;
-        err = compileShader(GL_FRAGMENT_SHADER, kFragmentShader, &fs);
+        err = compileShader(GL_FRAGMENT_SHADER, fs_body, &fs);
         if (!err.empty()) {
             gl.glDeleteShader(vs);
             return err;
         }
-        program = gl.glCreateProgram();
-        gl.glAttachShader(program, vs);
-        gl.glAttachShader(program, fs);
-        gl.glLinkProgram(program);
+        *out = gl.glCreateProgram();
+        gl.glAttachShader(*out, vs);
+        gl.glAttachShader(*out, fs);
+        gl.glLinkProgram(*out);
         gl.glDeleteShader(vs);
         gl.glDeleteShader(fs);
         GLint ok = 0;
-        gl.glGetProgramiv(program, GL_LINK_STATUS, &ok);
+        gl.glGetProgramiv(*out, GL_LINK_STATUS, &ok);
         if (!ok) {
             char log[2048] = {0};
-            gl.glGetProgramInfoLog(program, sizeof(log) - 1, nullptr, log);
+            gl.glGetProgramInfoLog(*out, sizeof(log) - 1, nullptr, log);
             return std::string("program link: ") + log;
         }
+        return {};
+    }
+
+    std::string buildProgram() {
+        std::string err = linkProgram(kVertexShader, kFragmentShader, &program);
+        if (!err.empty()) return err;
         loc_mvp = gl.glGetUniformLocation(program, "u_mvp");
         loc_rows = gl.glGetUniformLocation(program, "u_rows");
         loc_views = gl.glGetUniformLocation(program, "u_views");
+        err = linkProgram(kCompositeVertexShader, kCompositeFragmentShader, &composite_program);
+        if (!err.empty()) return "composite " + err;
+        loc_color = gl.glGetUniformLocation(composite_program, "u_color");
+        loc_depth = gl.glGetUniformLocation(composite_program, "u_depth");
+        loc_origin = gl.glGetUniformLocation(composite_program, "u_origin");
+        gl.glGenVertexArrays(1, &composite_vao);
+        return {};
+    }
+
+    // The nearest-layer target at w x h: RGBA8 colour and 24-bit depth textures (sampled by the
+    // composite pass). Empty string on success. Leaves GL_TEXTURE0's 2D binding changed (the
+    // draw's state guard restores it) and the target's framebuffer bound.
+    std::string ensureTarget(int32_t w, int32_t h) {
+        if (!target_fbo) gl.glGenFramebuffers(1, &target_fbo);
+        gl.glBindFramebuffer(GL_FRAMEBUFFER, target_fbo);
+        if (w == target_w && h == target_h && target_color) return {};
+        GLint max_size = 0;
+        gl.glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+        if (w > max_size || h > max_size)
+            return "viewport " + std::to_string(w) + "x" + std::to_string(h) + " exceeds GL_MAX_TEXTURE_SIZE " +
+                   std::to_string(max_size) + " (draw with IBVR_DRAW_ALL_LAYERS)";
+        gl.glActiveTexture(GL_TEXTURE0);
+        for (GLuint* tex : {&target_color, &target_depth}) {
+            if (!*tex) gl.glGenTextures(1, tex);
+            gl.glBindTexture(GL_TEXTURE_2D, *tex);
+            gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+            gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+            gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+            gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+            gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+        }
+        gl.glBindTexture(GL_TEXTURE_2D, target_color);
+        gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+        gl.glBindTexture(GL_TEXTURE_2D, target_depth);
+        gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT24, w, h, 0, GL_DEPTH_COMPONENT, GL_UNSIGNED_INT, nullptr);
+        gl.glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, target_color, 0);
+        gl.glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, target_depth, 0);
+        const GLenum status = gl.glCheckFramebufferStatus(GL_FRAMEBUFFER);
+        if (status != GL_FRAMEBUFFER_COMPLETE) {
+            char b[16];
+            std::snprintf(b, sizeof(b), "%04x", unsigned(status));
+            target_w = target_h = 0;
+            return std::string("offscreen target incomplete (status 0x") + b + ")";
+        }
+        target_w = w;
+        target_h = h;
         return {};
     }
 
@@ -540,9 +650,12 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
     prefetchViews();
 
     // 5. Corners.
+    // Nearest layer: front to back (the reverse of the BSP order), so the depth test rejects early.
+    const bool all_layers = (v.flags & IBVR_DRAW_ALL_LAYERS) != 0;
     corners.resize(drawn.size() * 3);
     size_t nc = 0;
-    for (size_t t = 0; t < drawn.size(); ++t) {
+    for (size_t q = 0; q < drawn.size(); ++q) {
+        const size_t t = all_layers ? q : drawn.size() - 1 - q;
         const uint32_t count = tri_count[t];
         if (count == 0) continue;
         Corner proto{};
@@ -576,11 +689,27 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
     stats.triangles_drawn = uint32_t(nc / 3);
     stats.resident_views = slots.residentCount();
 
+    int32_t vp[4] = {guard.saved.viewport[0], guard.saved.viewport[1], guard.saved.viewport[2], guard.saved.viewport[3]};
+    if (set_viewport) std::memcpy(vp, v.viewport, sizeof(vp));
+    if (nc > 0 && !all_layers && (vp[2] <= 0 || vp[3] <= 0)) nc = 0;  // nothing to draw into
     if (nc > 0) {
-        guard.viewport_changed = set_viewport;
+        guard.viewport_changed = true;
         float mvp[16];
         multiply4(v.projection, v.view, mvp);
-        if (set_viewport) gl.glViewport(v.viewport[0], v.viewport[1], v.viewport[2], v.viewport[3]);
+        if (!all_layers) {
+            const std::string err = ensureTarget(vp[2], vp[3]);
+            if (!err.empty()) return host.fail(IBVR_ERROR_GL, "ibvr_renderer_draw: " + err, nullptr);
+            gl.glViewport(0, 0, vp[2], vp[3]);
+            gl.glDisable(GL_SCISSOR_TEST);
+            gl.glDisable(GL_STENCIL_TEST);
+            gl.glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+            gl.glDepthMask(GL_TRUE);
+            gl.glClearColor(0, 0, 0, 0);
+            gl.glClearDepthf(1);
+            gl.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+        } else {
+            gl.glViewport(vp[0], vp[1], vp[2], vp[3]);
+        }
         gl.glUseProgram(program);
         gl.glUniformMatrix4fv(loc_mvp, 1, GL_FALSE, mvp);
         gl.glUniform1i(loc_views, 0);
@@ -594,19 +723,44 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
         gl.glBindVertexArray(vao);
         gl.glBindBuffer(GL_ARRAY_BUFFER, vbo);
         gl.glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(nc * sizeof(Corner)), corners.data(), GL_STREAM_DRAW);
-        gl.glEnable(GL_BLEND);
         gl.glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
         gl.glBlendEquationSeparate(GL_FUNC_ADD, GL_FUNC_ADD);
         gl.glDisable(GL_CULL_FACE);
         gl.glDisable(GL_SAMPLE_ALPHA_TO_COVERAGE);
-        if (v.flags & IBVR_DRAW_NO_DEPTH_TEST) {
-            gl.glDisable(GL_DEPTH_TEST);
+        auto hostDepthState = [&] {
+            if (v.flags & IBVR_DRAW_NO_DEPTH_TEST) {
+                gl.glDisable(GL_DEPTH_TEST);
+            } else {
+                gl.glEnable(GL_DEPTH_TEST);
+                gl.glDepthFunc(GL_LEQUAL);
+            }
+            gl.glDepthMask((v.flags & IBVR_DRAW_DEPTH_WRITE) ? GL_TRUE : GL_FALSE);
+        };
+        if (all_layers) {
+            gl.glEnable(GL_BLEND);
+            hostDepthState();
+            gl.glDrawArrays(GL_TRIANGLES, 0, GLsizei(nc));
         } else {
+            gl.glDisable(GL_BLEND);
             gl.glEnable(GL_DEPTH_TEST);
-            gl.glDepthFunc(GL_LEQUAL);
+            gl.glDepthFunc(GL_LESS);
+            gl.glDrawArrays(GL_TRIANGLES, 0, GLsizei(nc));
+            // Composite over the host's framebuffer with the host's scissor, stencil and mask.
+            restoreTargetState(gl, guard.saved);
+            gl.glViewport(vp[0], vp[1], vp[2], vp[3]);
+            gl.glEnable(GL_BLEND);
+            hostDepthState();
+            gl.glUseProgram(composite_program);
+            gl.glUniform1i(loc_color, 0);
+            gl.glUniform1i(loc_depth, 1);
+            gl.glUniform2i(loc_origin, vp[0], vp[1]);
+            gl.glActiveTexture(GL_TEXTURE0);
+            gl.glBindTexture(GL_TEXTURE_2D, target_color);
+            gl.glActiveTexture(GL_TEXTURE1);
+            gl.glBindTexture(GL_TEXTURE_2D, target_depth);
+            gl.glBindVertexArray(composite_vao);
+            gl.glDrawArrays(GL_TRIANGLES, 0, 3);
         }
-        gl.glDepthMask((v.flags & IBVR_DRAW_DEPTH_WRITE) ? GL_TRUE : GL_FALSE);
-        gl.glDrawArrays(GL_TRIANGLES, 0, GLsizei(nc));
     }
     }
     const GLenum err = gl.glGetError();

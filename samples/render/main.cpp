@@ -37,6 +37,7 @@ struct Options {
     std::string eye, at = "0,0,0", up = "0,0,1", views, size = "256x256", over;
     double fov = 30, ortho = 0;
     int repeat = 0;
+    bool all_layers = false;
 };
 
 [[noreturn]] void die(const std::string& message) {
@@ -197,6 +198,8 @@ int main(int argc, char** argv) {
     app.add_option("--size", o.size, "image size WxH (default 256x256)");
     app.add_option("--views", o.views, "view set: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or FILE.json");
     app.add_option("--over", o.over, "composite over this opaque background R,G,B in [0,1]; writes RGB");
+    app.add_flag("--all-layers", o.all_layers,
+                 "composite every front-facing proxy layer back to front (the seed paper's method) instead of the nearest");
     app.add_option("--repeat", o.repeat, "render each frame N more times and print ms_per_frame=<mean>")
         ->check(CLI::NonNegativeNumber);
     app.add_option("-o,--out", o.out, "output PNG (one camera) or directory (view set)")->required();
@@ -239,6 +242,7 @@ int main(int argc, char** argv) {
         if (!fb.create(c.width, c.height, &message)) die(message);
         ibvr_camera cc = ibvr::samples::toIbvrCamera(c);
         ibvr_view view{};
+        if (o.all_layers) view.flags |= IBVR_DRAW_ALL_LAYERS;
         double near_z = 0, far_z = 0;
         if (ibvr_asset_depth_range(asset.get(), &cc, &near_z, &far_z) != IBVR_SUCCESS ||
             ibvr_camera_matrices(&cc, near_z, far_z, view.view, view.projection) != IBVR_SUCCESS)

@@ -49,9 +49,9 @@ inline ibvr_camera toC(const Camera& c) {
     return out;
 }
 
-// The world point where pixel (i, j) of `c` (contract convention) meets the plane z = 0, if it does
-// in front of the camera.
-inline bool pixelHitsPlaneZ0(const Camera& c, double px, double py, double hit[3]) {
+// The world point where pixel (i, j) of `c` (contract convention) meets the plane z = plane_z, if it
+// does in front of the camera.
+inline bool pixelHitsPlaneZ(const Camera& c, double px, double py, double plane_z, double hit[3]) {
     double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
     double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
     for (double& x : n) x /= nl;
@@ -75,10 +75,14 @@ inline bool pixelHitsPlaneZ0(const Camera& c, double px, double py, double hit[3
         }
     }
     if (std::fabs(dir[2]) < 1e-12) return false;
-    const double s = -origin[2] / dir[2];
+    const double s = (plane_z - origin[2]) / dir[2];
     if (s <= 0) return false;
     for (int a = 0; a < 3; ++a) hit[a] = origin[a] + s * dir[a];
     return true;
+}
+
+inline bool pixelHitsPlaneZ0(const Camera& c, double px, double py, double hit[3]) {
+    return pixelHitsPlaneZ(c, px, py, 0.0, hit);
 }
 
 // Premultiplied RGBA8 colour of key view `view` where its pixel ray meets the proxy at `hit`.

@@ -88,6 +88,83 @@ TEST_F(GlTest, MidpointOfTwoViewsIsTheirMix) {
     EXPECT_EQ(out.pixels[3], 0);
 }
 
+// Two parallel quads facing +z: a translucent small one (|x|, |y| <= 0.5, z = 0) in front of an
+// opaque large one (|x|, |y| <= 1, z = -0.5), the back one first in the single BSP node. Like a
+// baked key view, each pixel holds what lies behind the FIRST quad its ray meets: `front` where it
+// meets the small quad, `back` where it meets only the large one.
+formats::AssetData makeTwoLayerAsset(const std::vector<Camera>& cams, std::array<uint8_t, 4> front,
+                                     std::array<uint8_t, 4> back) {
+    formats::AssetData a;
+    a.metadata_json = R"({"generator":"ibvr runtime tests","volume":{"box_min":[-1,-1,-1],"box_max":[1,1,1]}})";
+    a.cameras = cams;
+    for (const auto& [half, z] : {std::pair{1.0, -0.5}, std::pair{0.5, 0.0}}) {
+        const uint32_t base = a.proxy.vertexCount();
+        for (const auto& [x, y] : {std::pair{-half, -half}, std::pair{half, -half}, std::pair{half, half}, std::pair{-half, half}})
+            for (double c : {x, y, z}) a.proxy.positions.push_back(float(c));
+        for (uint32_t i : {0u, 1u, 2u, 0u, 2u, 3u}) a.proxy.indices.push_back(base + i);
+    }
+    a.visibility.view_count = uint32_t(cams.size());
+    a.visibility.words_per_vertex = 1;
+    a.visibility.bits.assign(a.proxy.vertexCount(), (uint64_t(1) << cams.size()) - 1);
+    formats::BspNode root;
+    root.plane[2] = 1.0f;
+    root.triangle_count = a.proxy.triangleCount();
+    a.bsp.push_back(root);
+    for (const Camera& c : cams) {
+        formats::KeyViewImage img;
+        img.width = img.crop_w = c.width;
+        img.height = img.crop_h = c.height;
+        img.rgba.assign(size_t(c.width) * c.height * 4, 0);
+        for (uint32_t j = 0; j < c.height; ++j)
+            for (uint32_t i = 0; i < c.width; ++i) {
+                double hit[3];
+                const std::array<uint8_t, 4>* rgba = nullptr;
+                if (pixelHitsPlaneZ(c, i + 0.5, j + 0.5, 0.0, hit) && std::fabs(hit[0]) <= 0.5 && std::fabs(hit[1]) <= 0.5)
+                    rgba = &front;
+                else if (pixelHitsPlaneZ(c, i + 0.5, j + 0.5, -0.5, hit) && std::fabs(hit[0]) <= 1 && std::fabs(hit[1]) <= 1)
+                    rgba = &back;
+                if (rgba) std::copy(rgba->begin(), rgba->end(), &img.rgba[(size_t(j) * c.width + i) * 4]);
+            }
+        a.key_views.push_back(std::move(img));
+    }
+    return a;
+}
+
+TEST_F(GlTest, OnlyTheNearestProxyLayerContributesUnlessAllLayers) {
+    const std::vector<Camera> cams = {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 32, 32)};
+    AssetPtr asset = openAsset(encode(makeTwoLayerAsset(cams, {100, 0, 0, 128}, {0, 0, 200, 255})));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    ibvr::samples::OffscreenFramebuffer fb;
+    std::string err;
+    ASSERT_TRUE(fb.create(32, 32, &err)) << err;
+    for (const uint32_t flags : {0u, uint32_t(IBVR_DRAW_ALL_LAYERS)}) {
+        fb.bind();
+        glClearColor(0, 0, 0, 0);
+        glClearDepthf(1.0f);
+        glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+        ibvr_view v = viewFor(asset.get(), cams[0]);
+        v.flags = flags;
+        ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+        const std::vector<uint8_t> px = fb.readTopDown();
+        const uint8_t* centre = &px[(size_t(16) * 32 + 16) * 4];
+        const uint8_t* rim = &px[(size_t(16) * 32 + 8) * 4];  // on the large quad only
+        EXPECT_NEAR(rim[2], 200, 1) << "flags " << flags;
+        EXPECT_NEAR(rim[3], 255, 1) << "flags " << flags;
+        if (flags == 0) {
+            // The key view's pixel already integrates everything behind the small quad.
+            EXPECT_NEAR(centre[0], 100, 1);
+            EXPECT_NEAR(centre[3], 128, 1);
+        } else {
+            // The seed paper's compositing: the back layer samples the same pixel, counted twice.
+            const double k = 1 - 128.0 / 255;
+            EXPECT_NEAR(centre[0], 100 + k * 100, 1.5);
+            EXPECT_NEAR(centre[3], 128 + k * 128, 1.5);
+        }
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
 TEST_F(GlTest, CompositesPremultipliedOverHostBackground) {
     const auto cams = threeCameras(32, 32);
     const auto shade = [](uint32_t, const double*) { return std::array<uint8_t, 4>{96, 48, 0, 128}; };
@@ -199,10 +276,12 @@ TEST_F(GlTest, DepthWriteFlagWritesProxyDepth) {
 }
 
 struct GlSnapshot {
-    GLint ints[40] = {};
-    GLboolean bools[8] = {};
+    GLint ints[48] = {};
+    GLboolean bools[12] = {};
+    GLfloat floats[5] = {};
     bool operator==(const GlSnapshot& o) const {
-        return std::memcmp(ints, o.ints, sizeof(ints)) == 0 && std::memcmp(bools, o.bools, sizeof(bools)) == 0;
+        return std::memcmp(ints, o.ints, sizeof(ints)) == 0 && std::memcmp(bools, o.bools, sizeof(bools)) == 0 &&
+               std::memcmp(floats, o.floats, sizeof(floats)) == 0;
     }
 };
 
@@ -213,7 +292,8 @@ GlSnapshot snapshot() {
                      GL_PIXEL_UNPACK_BUFFER_BINDING, GL_BLEND_SRC_RGB, GL_BLEND_DST_RGB, GL_BLEND_SRC_ALPHA,
                      GL_BLEND_DST_ALPHA, GL_BLEND_EQUATION_RGB, GL_BLEND_EQUATION_ALPHA, GL_DEPTH_FUNC,
                      GL_UNPACK_ALIGNMENT, GL_UNPACK_ROW_LENGTH, GL_UNPACK_SKIP_ROWS, GL_UNPACK_SKIP_PIXELS,
-                     GL_UNPACK_IMAGE_HEIGHT, GL_UNPACK_SKIP_IMAGES, GL_FRAMEBUFFER_BINDING, GL_ELEMENT_ARRAY_BUFFER_BINDING})
+                     GL_UNPACK_IMAGE_HEIGHT, GL_UNPACK_SKIP_IMAGES, GL_DRAW_FRAMEBUFFER_BINDING, GL_READ_FRAMEBUFFER_BINDING,
+                     GL_ELEMENT_ARRAY_BUFFER_BINDING})
         glGetIntegerv(e, &s.ints[n++]);
     glGetIntegerv(GL_VIEWPORT, &s.ints[n]);
     n += 4;
@@ -230,6 +310,9 @@ GlSnapshot snapshot() {
     for (GLenum e : {GL_BLEND, GL_DEPTH_TEST, GL_CULL_FACE, GL_SAMPLE_ALPHA_TO_COVERAGE, GL_SCISSOR_TEST, GL_STENCIL_TEST})
         s.bools[b++] = glIsEnabled(e);
     glGetBooleanv(GL_DEPTH_WRITEMASK, &s.bools[b++]);
+    glGetBooleanv(GL_COLOR_WRITEMASK, &s.bools[b]);
+    glGetFloatv(GL_COLOR_CLEAR_VALUE, s.floats);
+    glGetFloatv(GL_DEPTH_CLEAR_VALUE, &s.floats[4]);
     return s;
 }
 
@@ -266,6 +349,21 @@ TEST_F(GlTest, RestoresTheGlStateItTouches) {
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glPixelStorei(GL_UNPACK_ROW_LENGTH, 7);
     glViewport(3, 4, 20, 21);
+    glColorMask(GL_TRUE, GL_FALSE, GL_TRUE, GL_TRUE);
+    glClearColor(0.25f, 0.5f, 0.75f, 0.125f);
+    glClearDepthf(0.375f);
+    glEnable(GL_SCISSOR_TEST);
+    glScissor(1, 1, 30, 30);
+    // Separate read and draw framebuffers: both bindings must come back.
+    ibvr::samples::OffscreenFramebuffer read_fb;
+    ASSERT_TRUE(read_fb.create(8, 8, &err)) << err;
+    fb.bind();
+    GLint read_name = 0;
+    read_fb.bind();
+    glGetIntegerv(GL_FRAMEBUFFER_BINDING, &read_name);
+    fb.bind();
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, GLuint(read_name));
+    glViewport(3, 4, 20, 21);
     const GlSnapshot before = snapshot();
     {
         RendererPtr r = makeRenderer(asset.get());
@@ -275,12 +373,20 @@ TEST_F(GlTest, RestoresTheGlStateItTouches) {
         v.viewport[0] = 0, v.viewport[1] = 0, v.viewport[2] = 32, v.viewport[3] = 32;
         ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
         EXPECT_TRUE(snapshot() == before) << "ibvr_renderer_draw changed the GL state";
+        v.flags = IBVR_DRAW_ALL_LAYERS;
+        ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+        EXPECT_TRUE(snapshot() == before) << "ibvr_renderer_draw (IBVR_DRAW_ALL_LAYERS) changed the GL state";
         GlSnapshot after = snapshot();
-        for (int i = 0; i < 40; ++i) EXPECT_EQ(before.ints[i], after.ints[i]) << "int state " << i;
-        for (int i = 0; i < 8; ++i) EXPECT_EQ(before.bools[i], after.bools[i]) << "bool state " << i;
+        for (int i = 0; i < 48; ++i) EXPECT_EQ(before.ints[i], after.ints[i]) << "int state " << i;
+        for (int i = 0; i < 12; ++i) EXPECT_EQ(before.bools[i], after.bools[i]) << "bool state " << i;
+        for (int i = 0; i < 5; ++i) EXPECT_EQ(before.floats[i], after.floats[i]) << "float state " << i;
     }
     glDisable(GL_CULL_FACE);
     glDisable(GL_BLEND);
+    glDisable(GL_SCISSOR_TEST);
+    glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    glClearColor(0, 0, 0, 0);
+    glClearDepthf(1.0f);
     glBlendFuncSeparate(GL_ONE, GL_ZERO, GL_ONE, GL_ZERO);
     glBlendEquationSeparate(GL_FUNC_ADD, GL_FUNC_ADD);
     glDepthFunc(GL_LESS);
@@ -466,3 +572,36 @@ TEST_F(GlTest, CreateDrawDestroyCyclesReleaseEverything) {
 }
 
 } // namespace
+
+TEST_F(GlTest, UsedViewsListWhatTheLastDrawBlended) {
+    // Orthographic key views 20 degrees either side of +z and one looking from -z that no vertex
+    // sees (its visibility bits cleared): from the bisector exactly the first two are blended.
+    const double s = std::sin(20 * M_PI / 180) * 5, c5 = std::cos(20 * M_PI / 180) * 5;
+    const std::vector<Camera> cams = {makeCamera({s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0),
+                                      makeCamera({-s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0),
+                                      makeCamera({0, 0, -5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0)};
+    const auto shade = [](uint32_t, const double*) { return std::array<uint8_t, 4>{50, 50, 50, 255}; };
+    formats::AssetData data = makeQuadAsset(cams, shade);
+    for (uint64_t& word : data.visibility.bits) word &= ~uint64_t(4);
+    AssetPtr asset = openAsset(encode(data));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    uint32_t count = 99;
+    ASSERT_EQ(ibvr_renderer_get_used_views(r.get(), nullptr, 0, &count), IBVR_SUCCESS);
+    EXPECT_EQ(count, 0u);  // nothing drawn yet
+    const RenderResult out = renderWith(r.get(), asset.get(), makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0));
+    ASSERT_EQ(out.result, IBVR_SUCCESS);
+    uint32_t views[4] = {7, 7, 7, 7};
+    ASSERT_EQ(ibvr_renderer_get_used_views(r.get(), views, 4, &count), IBVR_SUCCESS);
+    EXPECT_EQ(count, out.stats.views_used);
+    ASSERT_EQ(count, 2u);
+    EXPECT_EQ(views[0], 0u);
+    EXPECT_EQ(views[1], 1u);
+    EXPECT_EQ(views[2], 7u);  // untouched past the count
+    // A short buffer gets the first ones and the full count.
+    uint32_t one = 7;
+    ASSERT_EQ(ibvr_renderer_get_used_views(r.get(), &one, 1, &count), IBVR_SUCCESS);
+    EXPECT_EQ(count, 2u);
+    EXPECT_EQ(one, 0u);
+    EXPECT_EQ(ibvr_renderer_get_used_views(r.get(), nullptr, 1, &count), IBVR_ERROR_INVALID_ARGUMENT);
+}

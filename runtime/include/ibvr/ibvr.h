@@ -248,6 +248,8 @@ void ibvr_renderer_destroy(ibvr_renderer* renderer);
 #define IBVR_DRAW_NO_DEPTH_TEST 0x1u  /* do not test against the host's depth buffer */
 #define IBVR_DRAW_DEPTH_WRITE 0x2u    /* write the proxy's depth (off by default: the light field is
                                          translucent) */
+#define IBVR_DRAW_ALL_LAYERS 0x4u     /* composite every front-facing proxy layer back to front, as the
+                                         seed paper did, instead of the nearest one (see below) */
 
 typedef struct ibvr_view {
     float view[16];       /* world -> eye, column-major */
@@ -259,6 +261,17 @@ typedef struct ibvr_view {
 
 /* Draws the light field into the currently bound draw framebuffer.
  *
+ * Layers. A key-view pixel holds the whole ray integral behind the FIRST proxy surface that pixel's
+ * ray meets, so where the eye's ray crosses the proxy more than once (a concave proxy: a jaw, a
+ * spine, a clip cap seen past the outer wall) only the nearest front-facing layer may contribute;
+ * drawing the deeper layers too counts their volume twice. By default the draw therefore renders
+ * the nearest layer into a renderer-owned offscreen colour + depth target of the viewport's size
+ * (front to back, depth-tested, BSP order reversed) and then composites that target over the host's
+ * framebuffer in one full-viewport pass that carries the proxy's depth (gl_FragDepth), so host
+ * geometry in front still hides it. IBVR_DRAW_ALL_LAYERS instead blends every front-facing
+ * triangle straight into the host's framebuffer in BSP back-to-front order (the seed paper's
+ * method; no offscreen target; measurably worse on concave proxies, see README).
+ *
  * Composites premultiplied "over" what the host has drawn (glBlendFuncSeparate(ONE,
  * ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA)), tests against the host's depth buffer with
  * GL_LEQUAL and writes no depth unless asked (flags). The host's scissor, stencil, colour mask and
@@ -266,10 +279,11 @@ typedef struct ibvr_view {
  *
  * GL state set during the call and restored before it returns (as Dear ImGui's OpenGL3 backend
  * does): current program, vertex array binding, GL_ARRAY_BUFFER binding, active texture unit,
- * GL_TEXTURE_2D_ARRAY binding and sampler binding of units 0 and 1 (GL_TEXTURE_2D binding of unit
- * 1), GL_BLEND enable, blend functions and equations, GL_DEPTH_TEST enable, depth function, depth
+ * GL_TEXTURE_2D_ARRAY, GL_TEXTURE_2D and sampler bindings of units 0 and 1, the draw and read
+ * framebuffer bindings, colour and depth clear values, GL_SCISSOR_TEST and GL_STENCIL_TEST enables
+ * and the colour write mask (changed only while drawing into the offscreen target), GL_BLEND enable, blend functions and equations, GL_DEPTH_TEST enable, depth function, depth
  * write mask, GL_CULL_FACE enable (back faces are culled on the CPU), GL_SAMPLE_ALPHA_TO_COVERAGE
- * enable, viewport (only if view->viewport is given), GL_PIXEL_UNPACK_BUFFER binding and the
+ * enable, viewport, GL_PIXEL_UNPACK_BUFFER binding and the
  * GL_UNPACK_* pixel-store parameters (key views streamed in during the draw).
  *
  * Key views the frame needs and that are not resident are decoded and uploaded here (see
