@@ -2,11 +2,20 @@
 // every key view, and encode — on a synthetic asset shaped like a baked CT: 64 views of 256^2,
 // cropped, smooth premultiplied content with a transparent surround. Bytes processed are DECODED
 // bytes (what the runtime uploads), so MB/s compares across compression levels.
+//
+// BM_KeyViewFilter/C and BM_KeyViewDecode/C compare the writer's two row-filter choices for key
+// views (C = 0: per-row min |residual|, the 1.0 writer; 1: None, the current writer): stored bytes at
+// zstd 19, and the decode cost (zstd + unfilter) per view. On $IBVR_BENCH_ASSET's key views (a baked
+// .olf) when set, else on the synthetic asset.
+#include "../formats/src/asset_layout.h"  // the row filter, private to formats/
+
 #include <ibvr/formats/asset.h>
 
 #include <benchmark/benchmark.h>
+#include <zstd.h>
 
 #include <cmath>
+#include <cstdlib>
 
 using namespace ibvr::formats;
 
@@ -110,6 +119,83 @@ void BM_Encode(benchmark::State& state) {
     state.counters["file_MB"] = double(out.size()) / 1e6;
 }
 BENCHMARK(BM_Encode)->Arg(3)->Arg(19)->Unit(benchmark::kMillisecond)->UseRealTime();  // frames encode on worker threads
+
+const std::vector<KeyViewImage>& filterBenchViews() {
+    static std::vector<KeyViewImage> views;
+    if (!views.empty()) return views;
+    const char* path = std::getenv("IBVR_BENCH_ASSET");
+    AssetReader r;
+    if (path && *path && r.openFile(path).ok()) {
+        views.resize(r.keyViewCount());
+        for (uint32_t v = 0; v < r.keyViewCount(); ++v)
+            if (!r.decodeKeyView(v, &views[v]).ok()) views[v] = KeyViewImage{};
+    } else {
+        views = syntheticAsset(64, 256).key_views;
+    }
+    return views;
+}
+
+struct FilteredFrames {
+    std::vector<std::vector<uint8_t>> frames;  // zstd frames of the filtered rows
+    uint64_t raw = 0, stored = 0;
+};
+
+const FilteredFrames& filteredFrames(int choice) {
+    static FilteredFrames cache[2];
+    FilteredFrames& f = cache[choice];
+    if (!f.frames.empty()) return f;
+    for (const KeyViewImage& k : filterBenchViews()) {
+        std::vector<uint8_t> rows;
+        detail::filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
+                           choice ? detail::RowFilterChoice::None : detail::RowFilterChoice::MinAbsResidual);
+        std::vector<uint8_t> z(ZSTD_compressBound(rows.size()));
+        z.resize(ZSTD_compress(z.data(), z.size(), rows.data(), rows.size(), 19));
+        f.raw += k.rgba.size();
+        f.stored += z.size();
+        f.frames.push_back(std::move(z));
+    }
+    return f;
+}
+
+void BM_KeyViewFilter(benchmark::State& state) {
+    const int choice = int(state.range(0));
+    const auto& views = filterBenchViews();
+    std::vector<uint8_t> rows;
+    size_t i = 0;
+    for (auto _ : state) {
+        const KeyViewImage& k = views[i++ % views.size()];
+        rows.clear();
+        detail::filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
+                           choice ? detail::RowFilterChoice::None : detail::RowFilterChoice::MinAbsResidual);
+        benchmark::DoNotOptimize(rows.data());
+    }
+    const FilteredFrames& f = filteredFrames(choice);
+    state.counters["views"] = double(views.size());
+    state.counters["stored_MB_zstd19"] = double(f.stored) / 1e6;
+    state.counters["ratio"] = double(f.raw) / double(f.stored);
+}
+BENCHMARK(BM_KeyViewFilter)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_KeyViewDecode(benchmark::State& state) {
+    const FilteredFrames& f = filteredFrames(int(state.range(0)));
+    const auto& views = filterBenchViews();
+    std::vector<uint8_t> rows, rgba;
+    uint64_t bytes = 0;
+    size_t i = 0;
+    for (auto _ : state) {
+        const size_t v = i++ % views.size();
+        const KeyViewImage& k = views[v];
+        rows.resize(detail::filteredSize(k.crop_w, k.crop_h));
+        rgba.resize(k.rgba.size());
+        if (ZSTD_isError(ZSTD_decompress(rows.data(), rows.size(), f.frames[v].data(), f.frames[v].size())))
+            state.SkipWithError("zstd failed");
+        uint32_t bad = 0;
+        if (!detail::unfilterRows(rows.data(), k.crop_w, k.crop_h, rgba.data(), &bad)) state.SkipWithError("unfilter");
+        bytes += rgba.size();
+    }
+    state.SetBytesProcessed(int64_t(bytes));
+}
+BENCHMARK(BM_KeyViewDecode)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 } // namespace
 

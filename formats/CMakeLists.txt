@@ -19,11 +19,16 @@ if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES OR IBVR_BUILD_TESTS OR IBVR_BUILD_FUZZ
   if(NOT TARGET nlohmann_json::nlohmann_json)
     find_package(nlohmann_json 3.10 CONFIG REQUIRED GLOBAL)
   endif()
+  # libdeflate: the fast PNG decode path of png_io.cpp (libpng's zlib inflate is several times slower).
+  if(NOT TARGET PkgConfig::LIBDEFLATE)
+    find_package(PkgConfig REQUIRED)
+    pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
+  endif()
   add_library(ibvr_rayslices src/rayslices.cpp src/png_io.cpp src/camera_json.cpp)
   add_library(ibvr::rayslices ALIAS ibvr_rayslices)
   target_include_directories(ibvr_rayslices PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> PRIVATE src)
-  target_link_libraries(ibvr_rayslices PUBLIC ibvr_formats PRIVATE PNG::PNG nlohmann_json::nlohmann_json)
+  target_link_libraries(ibvr_rayslices PUBLIC ibvr_formats PRIVATE PNG::PNG PkgConfig::LIBDEFLATE nlohmann_json::nlohmann_json)
   ibvr_set_warnings(ibvr_rayslices)
 endif()
 

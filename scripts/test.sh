@@ -3,8 +3,8 @@
 # test suite with ctest, then (each stage can be turned off):
 #   - builds samples/embed against a fresh `cmake --install` tree (find_package(ibvr));
 #   - IBVR_TEST_SANITIZE=1 (default 0 until the whole suite has been run clean under it): the suite again under AddressSanitizer + UndefinedBehaviorSanitizer;
-#   - IBVR_TEST_FUZZ_SECONDS=30 (default): each formats libFuzzer target (clang) for that long on its
-#     seed corpus.
+#   - IBVR_TEST_FUZZ_SECONDS=30 (default): each libFuzzer target (clang; the formats readers and the
+#     baker's volume, transfer-function and mesh readers) for that long on its seed corpus.
 # Fails on any failure. Real volumes come from $IBVR_DATA (default ../shared/data beside the clone).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -53,13 +53,17 @@ if [ "$fuzz_seconds" != 0 ]; then
     -DIBVR_BUILD_FUZZERS=ON -DIBVR_BUILD_BAKER=OFF -DIBVR_BUILD_RUNTIME=OFF -DIBVR_BUILD_SAMPLES=OFF \
     -DIBVR_BUILD_TESTS=OFF -DIBVR_BUILD_BENCH=OFF >/dev/null
   cmake --build "$fuzz" -j "$jobs"
-  for t in asset:tests/corpus/asset views_json:tests/corpus/rayslices/views_json png:tests/corpus/rayslices/png; do
+  # name:seed-dir[,seed-dir...]; the first directory given to libFuzzer is where it adds new inputs.
+  for t in asset:tests/corpus/asset views_json:tests/corpus/rayslices/views_json png:tests/corpus/rayslices/png \
+      volume_header:tests/corpus/nrrd,tests/corpus/mhd,tests/corpus/nifti tf:tests/corpus/tf mesh:tests/corpus/mesh; do
     name=${t%%:*}
-    corpus=${t#*:}
+    corpora=()
+    IFS=, read -r -a seeds <<<"${t#*:}"
+    for c in "${seeds[@]}"; do corpora+=("$root/$c"); done
     work=$fuzz/corpus-$name
     mkdir -p "$work"
-    echo "fuzz_$name: ${fuzz_seconds}s on $corpus"
-    "$fuzz/fuzz/fuzz_$name" -max_total_time="$fuzz_seconds" -print_final_stats=1 "$work" "$root/$corpus" \
+    echo "fuzz_$name: ${fuzz_seconds}s on ${t#*:}"
+    "$fuzz/fuzz/fuzz_$name" -max_total_time="$fuzz_seconds" -print_final_stats=1 "$work" "${corpora[@]}" \
       2>"$fuzz/fuzz_$name.log" || { tail -40 "$fuzz/fuzz_$name.log"; exit 1; }
     grep -E "stat::number_of_executed_units" "$fuzz/fuzz_$name.log" || true
   done

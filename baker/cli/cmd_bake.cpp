@@ -1,10 +1,15 @@
 // baker/cli/cmd_bake.cpp: `ibvr-bake bake VOLUME [--tf TF] [--views SPEC] [--slices N] [--size WxH]
 // [--proxy iso|sphere|FILE] [--clip ...] -o ASSET.olf`: every stage in one process (bake.h), slices
 // kept in memory unless --keep-slices. Defaults (see --help) are what the quality targets were met with.
+// The asset is written atomically at the end: a failed or interrupted bake leaves the previous file
+// (or none). Kept slices this run wrote are removed on failure too, unless --resume, which keeps
+// every complete view for the next --resume run (slice_progress.h).
 #include "command.h"
 #include "common_options.h"
+#include "interrupt.h"
 
 #include <ibvr/baker/bake.h>
+#include <ibvr/formats/file_io.h>
 
 #include <cmath>
 #include <cstdio>
@@ -19,7 +24,7 @@ struct BakeOptions {
     int slices = 20, level = 19;
     uint32_t faces = 10000;
     unsigned threads = 0;
-    bool editable = false;
+    bool editable = false, resume = false;
     std::vector<std::string> clips;
 };
 
@@ -43,6 +48,16 @@ int runBake(const BakeOptions& o) {
     }
     if (formats::Status s = parseClips(o.clips, &p.proxy.clip); !s.ok()) return fail(s.message);
     p.keep_slices_dir = o.keep;
+    p.resume = o.resume;
+    if (o.resume && o.keep.empty()) return fail("--resume: needs --keep-slices DIR (the kept slices are what a bake resumes from)");
+    OutputCleanup cleanup;
+    if (o.resume) {
+        cleanup.keep();
+        setInterruptNote("complete views kept in " + o.keep + "; run the same command again to continue");
+    }
+    p.before_write = [&cleanup](const std::string& path) { cleanup.addFile(path); };
+    // Temporaries a killed earlier run left among the kept slices (main.cpp does the same for -o).
+    if (!o.keep.empty()) formats::removeStaleTemporariesUnder(o.keep);
     p.editable = o.editable;
     p.threads = o.threads;
     if (o.level < 1 || o.level > 22) return fail("--level: must be in 1..22");
@@ -61,6 +76,7 @@ int runBake(const BakeOptions& o) {
     formats::Status s = baker::bakeAsset(o.out, p, &report);
     if (bar) bar->finish();
     if (!s.ok()) return fail(s.message);
+    cleanup.keep();
     std::fprintf(stderr, "bake: %zu views, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
                  report.tf_name.c_str(), report.proxy.final_triangles, report.pack.triangles);
     std::fprintf(stderr, "  %-11s %9s %12s\n", "stage", "seconds", "MB");
@@ -92,6 +108,9 @@ IBVR_BAKE_COMMAND("bake", "volume -> .olf asset in one process (slices, proxy, k
                       sub.add_option("--faces", o->faces, "proxy triangle target")->capture_default_str();
                       addClipOption(sub, &o->clips);
                       sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");
+                      sub.add_flag("--resume", o->resume,
+                                   "with --keep-slices: reuse each kept view whose progress record and files check "
+                                   "out, render the others");
                       sub.add_flag("--editable", o->editable, "store the ray slices in the asset (re-clipping without the volume)");
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
                       sub.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();

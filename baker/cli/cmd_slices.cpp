@@ -2,13 +2,19 @@
 // per view, slice k is the integral from the image-aligned plane at depth d_k to the back of the
 // volume, all slices of a view from one pass along each ray.
 //   ibvr-bake slices VOLUME --tf TF (CAMERA | --views SPEC) (--slices N | --slice-depths D1,D2,...)
-//                    [--step S] [--threads N] [--clip ...] [--bits 8|16] [--npy] -o DIR
-// Writes DIR/view_NNNN/slice_KKK.png (RGBA, straight alpha) and DIR/views.json (last).
+//                    [--step S] [--threads N] [--clip ...] [--bits 8|16] [--npy] [--resume] -o DIR
+// Writes DIR/view_NNNN/slice_KKK.png (RGBA, straight alpha), after each view its progress record
+// DIR/progress/view_NNNN.json (formats/RAYSLICES.md §7), and DIR/views.json (last).
 // Default depths: d_k = dmin + k (dmax - dmin)/N over the box's depth range, as miter_rayslices.sh.
+// A failed or interrupted run removes what it wrote, unless --resume: then complete views stay, and
+// the next --resume run keeps each one whose record and files check out and renders the rest.
 #include "command.h"
 #include "common_options.h"
+#include "interrupt.h"
 
 #include <ibvr/baker/raycast.h>
+#include <ibvr/baker/slice_progress.h>
+#include <ibvr/formats/file_io.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <nlohmann/json.hpp>
@@ -36,21 +42,34 @@ struct SlicesOptions {
     std::string out, depths_text;
     int slices = 0;
     int bits = 16;
-    bool npy = false;
+    bool npy = false, resume = false;
 };
 
-// Removes what this run wrote unless keep() is called: a failed run leaves no partial set.
-struct OutputGuard {
-    std::vector<std::string> files, dirs;
-    bool kept = false;
-    void keep() { kept = true; }
-    ~OutputGuard() {
-        if (kept) return;
-        std::error_code ec;
-        for (const std::string& p : files) fs::remove(p, ec);
-        for (auto it = dirs.rbegin(); it != dirs.rend(); ++it) fs::remove(*it, ec);  // only if empty
-    }
-};
+// Everything the bytes of a slice run depend on, for its run id (slice_progress.h): the whole
+// views.json the run will write (cameras, depths, names, metadata), the encoding, the render
+// switches, the transfer function and the volume file.
+std::string runParameters(const SlicesOptions& o, const PreparedRender& prep, const formats::RaySliceSet& planned) {
+    std::string views_json;
+    (void)formats::rayslicesToJson(planned, &views_json);
+    nlohmann::json clip = nlohmann::json::array();
+    for (const auto& c : prep.params.clip) clip.push_back({c[0], c[1], c[2], c[3]});
+    const baker::RenderParams& p = prep.params;
+    nlohmann::json j{{"command", "slices"},
+                     {"views_json", views_json},
+                     {"bits", o.bits},
+                     {"npy", o.npy},
+                     {"render",
+                      {{"step", p.step},
+                       {"clip", clip},
+                       {"shading", p.shading},
+                       {"termination", p.termination_transmittance},
+                       {"skip", p.empty_space_skipping},
+                       {"exact", p.exact_classification},
+                       {"table", p.table_size}}},
+                     {"tf", prep.tf.toJson()},
+                     {"volume", baker::volumeFingerprint(o.render.volume, prep.volume->info())}};
+    return j.dump();
+}
 
 Status parseDepths(const std::string& text, std::vector<double>* out) {
     out->clear();
@@ -90,9 +109,12 @@ int runSlices(const SlicesOptions& o) {
     std::error_code ec;
     if (fs::exists(o.out, ec) && !fs::is_directory(o.out, ec))
         return fail(o.out + ": output: exists and is not a directory");
-    OutputGuard guard;
-    if (!fs::exists(o.out, ec)) guard.dirs.push_back(o.out);
-    fs::create_directories(o.out, ec);
+    OutputCleanup cleanup;
+    if (o.resume) {
+        cleanup.keep();
+        setInterruptNote("complete views kept in " + o.out + "; run the same command again to continue");
+    }
+    cleanup.createDirectories(o.out, ec);
     if (ec) return fail(o.out + ": output: cannot create directory: " + ec.message());
 
     const double t_start = nowSeconds();
@@ -100,6 +122,7 @@ int runSlices(const SlicesOptions& o) {
     if (Status s = baker::RayCaster::create(*prep.volume, tf, prep.params, &caster); !s.ok()) return fail(s.message);
     const double t_prepared = nowSeconds();
 
+    // The whole set is planned first (cameras, depths, names): its views.json is part of the run id.
     formats::RaySliceSet set;
     nlohmann::json meta = {{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
                            {"volume", fs::path(o.render.volume).filename().string()},
@@ -108,17 +131,49 @@ int runSlices(const SlicesOptions& o) {
                            {"step_along", "ray"},
                            {"shading", o.render.shade}};
     set.metadata_json = meta.dump();
-
     const size_t views = cameras.size();
+    for (size_t v = 0; v < views; ++v) {
+        formats::RaySliceSetView record;
+        record.camera = cameras[v];
+        const std::vector<double> depths =
+            explicit_depths ? fixed_depths : baker::evenSliceDepths(prep.volume->info(), cameras[v], o.slices);
+        for (size_t k = 0; k < depths.size(); ++k) {
+            char name[64];
+            std::snprintf(name, sizeof name, "view_%04zu/slice_%03zu.png", v, k);
+            record.slices.push_back({depths[k], name});
+        }
+        set.views.push_back(std::move(record));
+    }
+    const baker::SliceProgress progress(o.out, baker::sliceRunId(runParameters(o, prep, set)));
+    cleanup.createDirectories(progress.recordDir(), ec);
+    if (ec) return fail(progress.recordDir() + ": output: cannot create directory: " + ec.message());
+
     ProgressBar bar("slices", views * 1000);
     size_t view = 0;
     caster->setProgress([&](uint64_t done, uint64_t total) { bar.update(view * 1000 + done * 1000 / total); });
     baker::RenderStats totals;
     uint64_t images = 0;
+    size_t resumed = 0;
     for (view = 0; view < views; ++view) {
-        const formats::Camera& cam = cameras[view];
-        const std::vector<double> depths =
-            explicit_depths ? fixed_depths : baker::evenSliceDepths(prep.volume->info(), cam, o.slices);
+        const formats::RaySliceSetView& planned = set.views[view];
+        const formats::Camera& cam = planned.camera;
+        std::vector<baker::SliceFileEntry> expected;
+        for (const formats::SliceRecord& r : planned.slices) {
+            expected.push_back({r.file, r.depth});
+            if (o.npy) expected.push_back({r.file.substr(0, r.file.size() - 4) + ".npy", r.depth});
+        }
+        images += planned.slices.size();
+        if (o.resume) {
+            std::string why;
+            if (progress.check(view, expected, cam.width, cam.height, &why)) {
+                ++resumed;
+                continue;
+            }
+            if (why != "no progress record")
+                std::fprintf(stderr, "ibvr-bake: slices: view %zu: %s; rendering it again\n", view, why.c_str());
+        }
+        std::vector<double> depths;
+        for (const formats::SliceRecord& r : planned.slices) depths.push_back(r.depth);
         std::vector<formats::ImageRGBA> slices;
         baker::RenderStats stats;
         if (Status s = caster->renderSlices(cam, depths, &slices, &stats); !s.ok())
@@ -126,35 +181,37 @@ int runSlices(const SlicesOptions& o) {
         totals.rays += stats.rays;
         totals.samples += stats.samples;
         totals.seconds += stats.seconds;
-        char dir_name[32];
-        std::snprintf(dir_name, sizeof dir_name, "view_%04zu", view);
-        const fs::path dir = fs::path(o.out) / dir_name;
-        if (!fs::exists(dir, ec)) guard.dirs.push_back(dir.string());
-        fs::create_directories(dir, ec);
-        if (ec) return fail(dir.string() + ": output: cannot create directory: " + ec.message());
-        formats::RaySliceSetView record;
-        record.camera = cam;
+        cleanup.createDirectories((fs::path(o.out) / fs::path(planned.slices[0].file).parent_path()).string(), ec);
+        if (ec) return fail(o.out + ": output: cannot create directory: " + ec.message());
+        std::vector<baker::SliceFileEntry> written;
+        std::vector<uint8_t> bytes;
         for (size_t k = 0; k < depths.size(); ++k) {
-            char name[48];
-            std::snprintf(name, sizeof name, "%s/slice_%03zu.png", dir_name, k);
+            const std::string& name = planned.slices[k].file;
             const std::string path = (fs::path(o.out) / name).string();
-            if (Status s = formats::writePngRGBA(path, slices[k], o.bits); !s.ok()) return fail(s.message);
-            guard.files.push_back(path);
+            if (Status s = formats::encodePngRGBA(slices[k], o.bits, &bytes); !s.ok()) return fail(path + ": " + s.message);
+            cleanup.addFile(path);
+            if (Status s = formats::writeFileAtomic(path, bytes.data(), bytes.size()); !s.ok()) return fail(s.message);
+            written.push_back(baker::describeSliceFile(name, depths[k], bytes));
             if (o.npy) {
+                const std::string npy_name = name.substr(0, name.size() - 4) + ".npy";
                 const std::string npy = path.substr(0, path.size() - 4) + ".npy";
+                cleanup.addFile(npy);
                 if (Status s = baker::writeNpy(npy, slices[k]); !s.ok()) return fail(s.message);
-                guard.files.push_back(npy);
+                if (Status s = formats::readFileCapped(npy, uint64_t(1) << 40, &bytes); !s.ok()) return fail(s.message);
+                written.push_back(baker::describeSliceFile(npy_name, depths[k], bytes));
             }
-            record.slices.push_back({depths[k], name});
-            ++images;
         }
-        set.views.push_back(std::move(record));
+        cleanup.addFile(progress.recordPath(view));
+        if (Status s = progress.record(view, written); !s.ok()) return fail(s.message);
     }
     bar.finish();
+    cleanup.addFile((fs::path(o.out) / "views.json").string());
     if (Status s = formats::writeRaySliceSetJson(o.out, set); !s.ok()) return fail(s.message);
-    guard.keep();
-    printRenderSummary("slices", views, ", " + std::to_string(images) + " slices", totals, t_prepared - t_start,
-                       caster->step());
+    cleanup.keep();
+    std::string extra = ", " + std::to_string(images) + " slices";
+    if (o.resume) extra += " (" + std::to_string(resumed) + " views checked and kept, " + std::to_string(views - resumed) +
+                           " rendered)";
+    printRenderSummary("slices", views, extra, totals, t_prepared - t_start, caster->step());
     return 0;
 }
 
@@ -167,6 +224,9 @@ IBVR_BAKE_COMMAND("slices", "render ray slices (formats/RAYSLICES.md), one pass 
                        "explicit depths D1,D2,... along the view direction (increasing)");
         sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16")->capture_default_str();
         sub.add_flag("--npy", o->npy, "also write each slice as float32 premultiplied RGBA .npy beside its PNG");
+        sub.add_flag("--resume", o->resume,
+                     "continue an interrupted run into DIR: keep each view whose progress record and files check "
+                     "out, render the others (and keep complete views if this run fails too)");
     });
     sub.add_option("-o,--output", o->out, "output directory (the ray-slice set)")->required();
     return [o] { return runSlices(*o); };

@@ -7,6 +7,7 @@
 // .npy (H x W x 4, row 0 = top) for reference comparisons (../shared/peers/imgtool.py reads it).
 #include "command.h"
 #include "common_options.h"
+#include "interrupt.h"
 
 #include <ibvr/baker/raycast.h>
 #include <ibvr/formats/rayslices.h>
@@ -29,18 +30,6 @@ struct TruthOptions {
     std::string out, over, format = "png8";
 };
 
-// Removes what this run wrote unless keep() is called: a failed run leaves no partial view set.
-struct OutputGuard {
-    std::vector<std::string> written;
-    bool kept = false;
-    void keep() { kept = true; }
-    ~OutputGuard() {
-        if (kept) return;
-        std::error_code ec;
-        for (const std::string& p : written) fs::remove(p, ec);
-    }
-};
-
 Status checkOutputFile(const std::string& path) {
     const fs::path p(path);
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
@@ -50,11 +39,11 @@ Status checkOutputFile(const std::string& path) {
     return Status::success();
 }
 
-Status makeOutputDir(const std::string& path) {
+Status makeOutputDir(const std::string& path, OutputCleanup* cleanup) {
     std::error_code ec;
     if (fs::exists(path, ec) && !fs::is_directory(path, ec))
         return Status::error(path + ": output: exists and is not a directory (a view set writes a directory)");
-    fs::create_directories(path, ec);
+    cleanup->createDirectories(path, ec);
     if (ec) return Status::error(path + ": output: cannot create directory: " + ec.message());
     return Status::success();
 }
@@ -78,9 +67,12 @@ int runTruth(const TruthOptions& o) {
     const std::vector<formats::Camera>& cameras = prep.cameras;
     const bool is_view_set = prep.is_view_set;
 
+    // Removes what this run wrote unless keep() is called: a failed or interrupted run leaves no
+    // partial view set (and a one-camera run writes its image atomically, so none there either).
+    OutputCleanup guard;
     std::vector<std::string> files;
     if (is_view_set) {
-        if (Status s = makeOutputDir(o.out); !s.ok()) return fail(s.message);
+        if (Status s = makeOutputDir(o.out, &guard); !s.ok()) return fail(s.message);
         for (size_t v = 0; v < cameras.size(); ++v) {
             char name[32];
             std::snprintf(name, sizeof name, "view_%04zu.%s", v, o.format == "float" ? "npy" : "png");
@@ -100,7 +92,6 @@ int runTruth(const TruthOptions& o) {
     ProgressBar bar("truth", views * 1000);
     size_t view = 0;
     caster->setProgress([&](uint64_t done, uint64_t total) { bar.update(view * 1000 + done * 1000 / total); });
-    OutputGuard guard;
     baker::RenderStats totals;
     for (view = 0; view < views; ++view) {
         formats::ImageRGBA image;
@@ -111,6 +102,7 @@ int runTruth(const TruthOptions& o) {
         totals.samples += stats.samples;
         totals.seconds += stats.seconds;
         const std::string path = is_view_set ? (fs::path(o.out) / files[view]).string() : o.out;
+        if (is_view_set) guard.addFile(path);
         Status s;
         if (o.format == "float")
             s = baker::writeNpy(path, image, over ? background : nullptr);
@@ -119,11 +111,11 @@ int runTruth(const TruthOptions& o) {
         else
             s = formats::writePngRGBA(path, image, o.format == "png16" ? 16 : 8);
         if (!s.ok()) return fail(s.message);
-        guard.written.push_back(path);
     }
     bar.finish();
     if (is_view_set) {
         // views.json names PNG files only; float outputs are listed by camera, in file order.
+        guard.addFile((fs::path(o.out) / "views.json").string());
         Status s = formats::writeViewSetJson(o.out, cameras, o.format == "float" ? std::vector<std::string>{} : files);
         if (!s.ok()) return fail(s.message);
     }

@@ -1,11 +1,15 @@
 // baker/cli/main.cpp: ibvr-bake entry point. Builds the CLI11 app from the registered subcommands
 // (see command.h), runs the chosen one, and turns every failure into one line on stderr + exit 1.
 #include "command.h"
+#include "interrupt.h"
+
+#include <ibvr/formats/file_io.h>
 
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <exception>
+#include <sys/stat.h>
 
 namespace ibvr::cli {
 
@@ -15,6 +19,9 @@ std::vector<Command>& commandRegistry() {
 }
 
 int fail(const std::string& message) {
+    // A failure caused by an interruption (the halted writes) is the interrupt thread's to report:
+    // it removes this run's files and exits 128 + signal; returning would race it to exit(1).
+    if (interruptPending()) awaitInterruptExit();
     std::fprintf(stderr, "ibvr-bake: %s\n", message.c_str());
     return 1;
 }
@@ -26,6 +33,8 @@ int main(int argc, char** argv) {
     // Past `ulimit -f` a write must fail with EFBIG (a clear error, the temporary file removed), not
     // kill the process with SIGXFSZ and leave the temporary behind.
     std::signal(SIGXFSZ, SIG_IGN);
+    // SIGINT / SIGTERM: halt writes, remove what the command registered, one line, exit 128 + sig.
+    installInterruptHandler();
     CLI::App app{"ibvr-bake " IBVR_VERSION_STRING
                  ": bakes volumes into opacity light field assets (.olf).\n"
                  "Contract: see README.md (command-line contract). Each subcommand has --help."};
@@ -34,10 +43,15 @@ int main(int argc, char** argv) {
     auto commands = commandRegistry();
     std::sort(commands.begin(), commands.end(), [](const Command& a, const Command& b) { return a.order < b.order; });
     std::function<int()> action;
+    std::string output;
     for (const Command& c : commands) {
         CLI::App* sub = app.add_subcommand(c.name, c.summary);
         auto run = c.setup(*sub);
-        sub->callback([&action, run] { action = run; });
+        sub->callback([&action, &output, run, sub] {
+            action = run;
+            if (const CLI::Option* opt = sub->get_option_no_throw("--output"); opt && opt->count() > 0)
+                output = opt->as<std::string>();
+        });
     }
     try {
         app.parse(argc, argv);
@@ -52,8 +66,18 @@ int main(int argc, char** argv) {
         return fail(e.what());
     }
     if (!action) return fail("no subcommand given (see --help)");
+    // A run killed with SIGKILL can leave writeFileAtomic's temporary ("OUT.tmp-PID-N") behind; the
+    // next run on the same output (a file, or a directory and everything under it) removes those
+    // whose process is gone.
+    if (!output.empty()) {
+        ibvr::formats::removeStaleTemporaries(output);
+        struct stat st {};
+        if (::stat(output.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) ibvr::formats::removeStaleTemporariesUnder(output);
+    }
     try {
-        return action();
+        const int code = action();
+        if (interruptPending()) awaitInterruptExit();
+        return code;
     } catch (const std::bad_alloc&) {
         return fail("out of memory");
     } catch (const std::exception& e) {

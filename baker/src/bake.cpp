@@ -4,6 +4,8 @@
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/raycast.h>
+#include <ibvr/baker/recut.h>
+#include <ibvr/baker/slice_progress.h>
 #include <ibvr/baker/views.h>
 #include <ibvr/formats/file_io.h>
 
@@ -257,12 +259,14 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     bsp_meta["epsilon"] = params.bsp.epsilon;
     bsp_meta["nodes"] = tree.nodes.size();
     bsp_meta["splits"] = tree.splits;
-    json pack_meta = json::object();
+    json pack_meta = json::object(), meta_editable;
     pack_meta["zstd_level"] = params.zstd_level;
     pack_meta["bsp"] = bsp_meta;
     pack_meta["visibility"] = json{{"rel_tolerance", params.visibility.rel_tolerance},
                                    {"pixel_tolerance", params.visibility.pixel_tolerance}};
     pack_meta["editable"] = !input.ray_slices.empty();
+    if (!input.ray_slices.empty() && !input.editable_metadata.empty())
+        meta_editable = parseOr(input.editable_metadata, json(nullptr));
     json counts = json::object();
     counts["views"] = input.cameras.size();
     counts["proxy_triangles"] = input.proxy.triangles.size();
@@ -274,6 +278,7 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     meta["proxy"] = input.proxy.metadata.empty() ? json(nullptr) : parseOr(input.proxy.metadata, json(input.proxy.metadata));
     meta["pack"] = pack_meta;
     meta["counts"] = counts;
+    if (!meta_editable.is_null()) meta["editable"] = std::move(meta_editable);
     out->metadata_json = meta.dump(2);
     out->cameras = input.cameras;
     out->proxy = toProxyMesh(tree.mesh);
@@ -319,12 +324,16 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
     if (p.slices < 1 || p.slices > 1024) return Status::error("--slices: must be in 1..1024");
     if (!p.keep_slices_dir.empty() && !isDirectory(p.keep_slices_dir))
         return Status::error(p.keep_slices_dir + ": --keep-slices: not a directory (create it first)");
+    if (p.resume && p.keep_slices_dir.empty())
+        return Status::error("--resume: needs --keep-slices DIR (the kept slices are what a bake resumes from)");
     stage("load", info.voxelCount() * 4);
 
     // Proxy first: it is cheap next to the slices and its errors (nothing visible, clip removes all)
     // should surface before minutes of rendering.
     Mesh proxy;
     ProxyParams pp = p.proxy;
+    // Editable: build the outer proxy unclipped, keep it in the asset, and cut it as recut does.
+    if (p.editable) pp.clip.clear();
     pp.progress = [&](const char*, uint64_t d, uint64_t n) { progress("proxy", d, n); };
     if (p.proxy_spec == "iso" || p.proxy_spec.empty()) {
         if (Status s = buildIsoProxy(*volume, tf, pp, &proxy, &rep.proxy); !s.ok()) return s;
@@ -336,6 +345,15 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
         if (Status s = loadProxyFile(p.proxy_spec, &proxy); !s.ok()) return s;
         if (!pp.clip.empty())
             if (Status s = clipMesh(&proxy, pp.clip); !s.ok()) return Status::error(p.proxy_spec + ": " + s.message);
+        rep.proxy.final_triangles = proxy.triangles.size();
+    }
+    std::string editable_metadata;
+    if (p.editable) {
+        const bool built = p.proxy_spec == "iso" || p.proxy_spec.empty() || p.proxy_spec == "sphere";
+        editable_metadata = editableMetadata(proxy, built);
+        const Mesh outer = std::move(proxy);
+        if (Status s = cutOuterProxy(outer, p.proxy.clip, built, &proxy); !s.ok())
+            return built ? s : Status::error(p.proxy_spec + ": " + s.message);
         rep.proxy.final_triangles = proxy.triangles.size();
     }
     // Exactly what the staged path sees: the proxy as its PLY file gives it back.
@@ -364,39 +382,84 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
     input.cameras = cameras;
     input.key_views.resize(cameras.size());
     input.keyviews_metadata = json::parse(keyviewsMetadata(slice_meta)).dump();
+    input.editable_metadata = editable_metadata;
     formats::RaySliceSet kept;
     kept.metadata_json = slice_meta;
+    const bool keep = !p.keep_slices_dir.empty();
+    auto before_write = [&](const std::string& path) {
+        if (p.before_write) p.before_write(path);
+    };
+    // The kept slices' run id: everything their bytes depend on (slice_progress.h).
+    std::string run_id;
+    if (keep) {
+        json run{{"command", "bake --keep-slices"},
+                 {"slices_metadata", slice_meta},
+                 {"cameras", formats::camerasToJson(cameras)},
+                 {"png_bits", 8},
+                 {"step", caster->step()},
+                 {"tf", tf.toJson()},
+                 {"volume", volumeFingerprint(p.volume_path, info)}};
+        run_id = sliceRunId(run.dump());
+    }
+    const SliceProgress record(p.keep_slices_dir, run_id);
+    if (keep && !isDirectory(record.recordDir())) {
+        before_write(record.recordDir());  // an empty directory: removed like a file on failure
+        if (::mkdir(record.recordDir().c_str(), 0755) != 0 && !isDirectory(record.recordDir()))
+            return Status::error(record.recordDir() + ": cannot create directory");
+    }
     if (p.editable) input.ray_slices.resize(cameras.size());
     std::vector<ImageRGBA> slices;
     DepthBuffer depth;
     ImageRGBA key;
     double seconds_slices = 0, seconds_keys = 0;
     uint64_t slice_bytes = 0, key_bytes = 0;
+    std::vector<uint8_t> png;
     for (size_t v = 0; v < cameras.size(); ++v) {
         double a = seconds();
         const std::vector<double> depths = evenSliceDepths(info, cameras[v], p.slices);
-        RenderStats rs;
-        if (Status s = caster->renderSlices(cameras[v], depths, &slices, &rs); !s.ok()) return s;
         formats::RaySliceSetView kv;
         kv.camera = cameras[v];
+        std::vector<SliceFileEntry> expected;
+        for (size_t k = 0; keep && k < depths.size(); ++k) {
+            char name[64];
+            std::snprintf(name, sizeof name, "view_%04zu_slice_%03zu.png", v, k);
+            kv.slices.push_back({depths[k], name});
+            expected.push_back({name, depths[k]});
+        }
+        std::string why;
+        // A kept view that checks out is read back: its PNGs hold exactly what quantizeLikePng8
+        // makes of the render, so the key view composed from them is the same.
+        const bool resumed =
+            p.resume && record.check(v, expected, cameras[v].width, cameras[v].height, &why, &slices);
+        if (p.resume && !resumed && why != "no progress record")
+            std::fprintf(stderr, "ibvr-bake: bake: kept view %zu: %s; rendering it again\n", v, why.c_str());
+        if (!resumed) {
+            RenderStats rs;
+            if (Status s = caster->renderSlices(cameras[v], depths, &slices, &rs); !s.ok()) return s;
+        }
+        std::vector<SliceFileEntry> written;
         for (size_t k = 0; k < slices.size(); ++k) {
-            if (!p.keep_slices_dir.empty()) {
-                char name[64];
-                std::snprintf(name, sizeof name, "view_%04zu_slice_%03zu.png", v, k);
-                if (Status s = formats::writePngRGBA(p.keep_slices_dir + "/" + name, slices[k], 8); !s.ok()) return s;
-                kv.slices.push_back({depths[k], name});
+            if (keep && !resumed) {
+                const std::string path = p.keep_slices_dir + "/" + kv.slices[k].file;
+                if (Status s = formats::encodePngRGBA(slices[k], 8, &png); !s.ok())
+                    return Status::error(path + ": " + s.message);
+                before_write(path);
+                if (Status s = formats::writeFileAtomic(path, png.data(), png.size()); !s.ok()) return s;
+                written.push_back(describeSliceFile(kv.slices[k].file, depths[k], png));
             }
             quantizeLikePng8(&slices[k]);
             slice_bytes += slices[k].rgba.size();  // 8-bit RGBA bytes: one per float channel
         }
-        if (!p.keep_slices_dir.empty()) kept.views.push_back(std::move(kv));
+        if (keep && !resumed) {
+            before_write(record.recordPath(v));
+            if (Status s = record.record(v, written); !s.ok()) return s;
+        }
+        if (keep) kept.views.push_back(std::move(kv));
         if (p.editable) {
             formats::RaySliceView& rv = input.ray_slices[v];
             for (size_t k = 0; k < slices.size(); ++k) {
                 rv.depths.push_back(float(depths[k]));
-                std::vector<uint8_t> q(slices[k].rgba.size());
-                for (size_t i = 0; i < q.size(); ++i) q[i] = uint8_t(quantize(slices[k].rgba[i], 255));
-                rv.rgba.push_back(std::move(q));
+                rv.rgba.push_back(raySliceBytes(slices[k]));  // the bytes of the slice's PNG (recut.h)
             }
         }
         double b = seconds();
@@ -412,8 +475,10 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
         seconds_keys += c - b;
         progress("slices", v + 1, cameras.size());
     }
-    if (!p.keep_slices_dir.empty())
+    if (keep) {
+        before_write(p.keep_slices_dir + "/views.json");
         if (Status s = formats::writeRaySliceSetJson(p.keep_slices_dir, kept); !s.ok()) return s;
+    }
     rep.stages.push_back({"slices", seconds_slices, slice_bytes});
     rep.stages.push_back({"keyviews", seconds_keys, key_bytes});
     t = seconds();

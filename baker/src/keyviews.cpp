@@ -16,23 +16,36 @@ namespace ibvr::baker {
 
 using formats::ImageRGBA;
 
-Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
-                      const std::vector<const ImageRGBA*>& slices, const KeyViewParams& params, ImageRGBA* out) {
-    if (slices.empty() || slices.size() != depths.size())
-        return Status::error("key view: " + std::to_string(slices.size()) + " slices for " +
-                             std::to_string(depths.size()) + " depths");
+namespace {
+
+// The checks composeKeyView makes; `size(k)` gives slice k's (width, height, float count) or, for a
+// slice that was not read, nothing (it must then never be sampled; see slicesUsed).
+Status checkSlices(const DepthBuffer& depth, const std::vector<double>& depths, size_t count,
+                   const std::function<bool(size_t, uint32_t*, uint32_t*, size_t*)>& size) {
+    if (count == 0 || count != depths.size())
+        return Status::error("key view: " + std::to_string(count) + " slices for " + std::to_string(depths.size()) +
+                             " depths");
     const size_t n = size_t(depth.width) * depth.height;
-    for (size_t k = 0; k < slices.size(); ++k) {
-        if (slices[k]->width != depth.width || slices[k]->height != depth.height || slices[k]->rgba.size() != n * 4)
-            return Status::error("key view: slice " + std::to_string(k) + " is " + std::to_string(slices[k]->width) +
-                                 "x" + std::to_string(slices[k]->height) + ", the camera is " +
-                                 std::to_string(depth.width) + "x" + std::to_string(depth.height));
+    for (size_t k = 0; k < count; ++k) {
+        uint32_t w = 0, h = 0;
+        size_t floats = 0;
+        if (size(k, &w, &h, &floats) && (w != depth.width || h != depth.height || floats != n * 4))
+            return Status::error("key view: slice " + std::to_string(k) + " is " + std::to_string(w) + "x" +
+                                 std::to_string(h) + ", the camera is " + std::to_string(depth.width) + "x" +
+                                 std::to_string(depth.height));
         if (k > 0 && !(depths[k] > depths[k - 1]))
             return Status::error("key view: slice depths are not strictly increasing");
     }
-    out->width = depth.width;
-    out->height = depth.height;
-    out->rgba.assign(n * 4, 0.0f);
+    return Status::success();
+}
+
+// The key view, with `fetch(k, i, o)` giving pixel i of slice k premultiplied in o[4]. One body for
+// slices in float (the one-shot bake) and PNG samples (the keyviews stage), so both give the same
+// bits; slicesUsed runs it with a fetch that only records k.
+template <class Fetch>
+void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+                 const KeyViewParams& params, Fetch&& fetch, float* out) {
+    const size_t n = size_t(depth.width) * depth.height;
     const size_t count = depths.size();
     const bool have_exit = depth.cap_exit.size() == n;
     // S(d) from the slices: linear between the bracketing slices; slice 0 before the first; past the
@@ -41,11 +54,11 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
     auto sample = [&](size_t i, double d, bool front_slice, bool fade, float o[4]) {
         const size_t k = size_t(std::upper_bound(depths.begin(), depths.end(), d) - depths.begin());
         if (k == 0 || (front_slice && k < count)) {
-            const float* s = &slices[k == 0 ? 0 : k - 1]->rgba[i * 4];
-            for (int c = 0; c < 4; ++c) o[c] = s[c];
+            fetch(k == 0 ? 0 : k - 1, i, o);
             return;
         }
-        const float* a = &slices[k - 1]->rgba[i * 4];
+        float a[4];
+        fetch(k - 1, i, a);
         if (k == count) {
             const double slab = count > 1 ? depths[count - 1] - depths[count - 2] : 0.0;
             const float keep = fade && slab > 0 ? float(std::max(0.0, 1.0 - (d - depths[count - 1]) / slab)) : 1.0f;
@@ -53,14 +66,15 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
             return;
         }
         const float t = float((d - depths[k - 1]) / (depths[k] - depths[k - 1]));
-        const float* b = &slices[k]->rgba[i * 4];
+        float b[4];
+        fetch(k, i, b);
         for (int c = 0; c < 4; ++c) o[c] = a[c] + t * (b[c] - a[c]);
     };
     for (size_t i = 0; i < n; ++i) {
         const uint32_t tri = depth.triangle[i];
         if (tri == UINT32_MAX) continue;
         const double d = depth.depth[i];
-        float* o = &out->rgba[i * 4];
+        float* o = &out[i * 4];
         const bool outer = params.exact_outer_faces && (mesh.faceFlags(tri) & kFaceOuter);
         sample(i, d, outer, false, o);
         if (!have_exit || !(depth.cap_exit[i] > depth.depth[i]) || !std::isfinite(depth.cap_exit[i])) continue;
@@ -81,8 +95,101 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
         for (int c = 0; c < 3; ++c) o[c] = std::max(0.0f, o[c] - trans * b[c]);
         o[3] = 1.0f - trans;
     }
+}
+
+} // namespace
+
+Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+                      const std::vector<const ImageRGBA*>& slices, const KeyViewParams& params, ImageRGBA* out) {
+    if (Status s = checkSlices(depth, depths, slices.size(),
+                               [&](size_t k, uint32_t* w, uint32_t* h, size_t* floats) {
+                                   *w = slices[k]->width;
+                                   *h = slices[k]->height;
+                                   *floats = slices[k]->rgba.size();
+                                   return true;
+                               });
+        !s.ok())
+        return s;
+    out->width = depth.width;
+    out->height = depth.height;
+    out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
+    composeWith(depth, mesh, depths, params,
+                [&](size_t k, size_t i, float o[4]) {
+                    const float* s = &slices[k]->rgba[i * 4];
+                    for (int c = 0; c < 4; ++c) o[c] = s[c];
+                },
+                out->rgba.data());
     return Status::success();
 }
+
+std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+                             const KeyViewParams& params) {
+    std::vector<bool> used(depths.size(), false);
+    if (depths.empty()) return used;
+    // Only the indices matter; the recorded values are zeros and the output is scratch.
+    std::vector<float> scratch(size_t(depth.width) * depth.height * 4);
+    composeWith(depth, mesh, depths, params,
+                [&](size_t k, size_t, float o[4]) {
+                    used[k] = true;
+                    for (int c = 0; c < 4; ++c) o[c] = 0.0f;
+                },
+                scratch.data());
+    return used;
+}
+
+Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+                             const std::vector<const formats::PngSamples*>& slices, const KeyViewParams& params,
+                             ImageRGBA* out) {
+    if (Status s = checkSlices(depth, depths, slices.size(),
+                               [&](size_t k, uint32_t* w, uint32_t* h, size_t* floats) {
+                                   if (!slices[k]) return false;
+                                   *w = slices[k]->width;
+                                   *h = slices[k]->height;
+                                   *floats = (slices[k]->bits == 8 ? slices[k]->rgba8.size() : slices[k]->rgba16.size());
+                                   return true;
+                               });
+        !s.ok())
+        return s;
+    out->width = depth.width;
+    out->height = depth.height;
+    out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
+    size_t missing = SIZE_MAX;
+    composeWith(depth, mesh, depths, params,
+                [&](size_t k, size_t i, float o[4]) {
+                    if (slices[k]) {
+                        slices[k]->premultiplied(i, o);
+                    } else {
+                        missing = std::min(missing, k);
+                        for (int c = 0; c < 4; ++c) o[c] = 0.0f;
+                    }
+                },
+                out->rgba.data());
+    if (missing != SIZE_MAX)
+        return Status::error("key view: slice " + std::to_string(missing) + " is needed but was not read");
+    return Status::success();
+}
+
+namespace {
+
+// formats::readSliceImage's checks and messages, reading PNG samples instead of float.
+Status readSlice(const std::string& dir, const formats::RaySliceSet& set, size_t view, size_t slice,
+                 formats::PngSamples* out) {
+    const formats::RaySliceSetView& v = set.views[view];
+    const std::string& file = v.slices[slice].file;
+    const std::string field = "views[" + std::to_string(view) + "].slices[" + std::to_string(slice) + "].file";
+    const std::string sep = !dir.empty() && dir.back() != '/' ? "/" : "";
+    if (!formats::isSafeRelativePngName(file))
+        return Status::error(dir + sep + "views.json: field '" + field + "': not a safe relative .png name");
+    const std::string path = dir + sep + file;
+    if (Status s = formats::readPngSamples(path, out); !s.ok()) return s;
+    if (out->width != v.camera.width || out->height != v.camera.height)
+        return Status::error(path + ": image is " + std::to_string(out->width) + "x" + std::to_string(out->height) +
+                             ", but its view's camera (" + field + ") is " + std::to_string(v.camera.width) + "x" +
+                             std::to_string(v.camera.height));
+    return Status::success();
+}
+
+} // namespace
 
 Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const std::string& out_dir, unsigned threads,
                        const KeyViewParams& params, const std::function<void(uint64_t, uint64_t)>& progress,
@@ -99,40 +206,51 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
     std::atomic<bool> failed{false};
     std::mutex stats_mutex, progress_mutex;
     KeyViewStageStats total;
+    // Each view: raster first, then read only the slices the proxy's depths bracket (slicesUsed; an
+    // outer face needs only the slice in front of it), as PNG samples converted per used pixel.
+    // Buffers are per thread and reused from view to view.
     auto worker = [&] {
         KeyViewStageStats local;
-        std::vector<ImageRGBA> slices;
+        std::vector<formats::PngSamples> slices;
+        std::vector<const formats::PngSamples*> ptrs;
+        std::vector<double> depths;
         DepthBuffer depth;
         ImageRGBA key;
         for (;;) {
             const size_t v = next.fetch_add(1);
             if (v >= views || failed.load()) break;
             const auto& view = set.views[v];
+            const size_t count = view.slices.size();
             auto t0 = clock::now();
-            slices.resize(view.slices.size());
-            std::vector<double> depths(view.slices.size());
-            std::vector<const ImageRGBA*> ptrs(view.slices.size());
-            Status s;
-            for (size_t k = 0; k < view.slices.size() && s.ok(); ++k) {
-                s = formats::readSliceImage(slice_dir, set, v, k, &slices[k]);
-                depths[k] = view.slices[k].depth;
-                ptrs[k] = &slices[k];
-            }
-            local.slices_read += view.slices.size();
+            rasteriseDepth(view.camera, proxy, &depth);
+            depths.resize(count);
+            for (size_t k = 0; k < count; ++k) depths[k] = view.slices[k].depth;
+            const std::vector<bool> used = slicesUsed(depth, proxy, depths, params);
             auto t1 = clock::now();
-            if (s.ok()) {
-                rasteriseDepth(view.camera, proxy, &depth);
-                s = composeKeyView(depth, proxy, depths, ptrs, params, &key);
+            slices.resize(std::max(slices.size(), count));
+            ptrs.assign(count, nullptr);
+            Status s;
+            for (size_t k = 0; k < count && s.ok(); ++k) {
+                if (!used[k]) {
+                    ++local.slices_skipped;
+                    continue;
+                }
+                s = readSlice(slice_dir, set, v, k, &slices[k]);
+                ptrs[k] = &slices[k];
+                ++local.slices_read;
             }
             auto t2 = clock::now();
+            if (s.ok()) s = composeKeyViewSamples(depth, proxy, depths, ptrs, params, &key);
+            auto t3 = clock::now();
             char name[32];
             std::snprintf(name, sizeof name, "view_%04zu.png", v);
             files[v] = name;
-            if (s.ok()) s = formats::writePngRGBA(out_dir + "/" + name, key, 8);
-            auto t3 = clock::now();
-            local.seconds_read += std::chrono::duration<double>(t1 - t0).count();
-            local.seconds_compose += std::chrono::duration<double>(t2 - t1).count();
-            local.seconds_write += std::chrono::duration<double>(t3 - t2).count();
+            // Fast zlib: pack decodes the key views and stores them with its own filter + zstd.
+            if (s.ok()) s = formats::writePngRGBA(out_dir + "/" + name, key, 8, formats::kPngFast);
+            auto t4 = clock::now();
+            local.seconds_read += std::chrono::duration<double>(t2 - t1).count();
+            local.seconds_compose += std::chrono::duration<double>((t1 - t0) + (t3 - t2)).count();
+            local.seconds_write += std::chrono::duration<double>(t4 - t3).count();
             if (!s.ok()) {
                 errors[v] = s;
                 failed.store(true);
@@ -146,6 +264,7 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
         }
         std::lock_guard<std::mutex> lock(stats_mutex);
         total.slices_read += local.slices_read;
+        total.slices_skipped += local.slices_skipped;
         total.seconds_read += local.seconds_read;
         total.seconds_compose += local.seconds_compose;
         total.seconds_write += local.seconds_write;

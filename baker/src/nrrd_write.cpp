@@ -1,6 +1,6 @@
-// baker/src/nrrd_write.cpp: the attached-header NRRD writer (see nrrd_write.h) and the atomic file
-// write it uses.
+// baker/src/nrrd_write.cpp: the attached-header NRRD writer (see nrrd_write.h).
 #include <ibvr/baker/nrrd_write.h>
+#include <ibvr/formats/file_io.h>
 
 #include <zlib.h>
 
@@ -126,51 +126,10 @@ Status encodeNrrd(const Volume& volume, const NrrdWriteOptions& o, std::string* 
     return Status::success();
 }
 
+// The same atomic write as every other ibvr output (formats/file_io.h): one temporary naming
+// scheme, so a stale one is recognised and removed, and halted on SIGINT / SIGTERM like the rest.
 Status writeFileAtomic(const std::string& path, const std::string& bytes) {
-    std::string dir = ".";
-    size_t slash = path.find_last_of('/');
-    if (slash != std::string::npos) dir = slash == 0 ? "/" : path.substr(0, slash);
-    std::string tmpl = path + ".tmp.XXXXXX";
-    std::vector<char> name(tmpl.begin(), tmpl.end());
-    name.push_back('\0');
-    int fd = ::mkstemp(name.data());
-    if (fd < 0) return Status::error(path + ": cannot create a temporary file: " + std::strerror(errno));
-    const char* p = bytes.data();
-    size_t left = bytes.size();
-    while (left > 0) {
-        ssize_t w = ::write(fd, p, left);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) {
-            int e = errno;
-            ::close(fd);
-            ::unlink(name.data());
-            return Status::error(path + ": write failed: " + std::strerror(e));
-        }
-        p += w;
-        left -= size_t(w);
-    }
-    // mkstemp creates 0600; make the output readable like any other file the tools write (reading
-    // the umask would mean changing it, which races with other threads).
-    ::fchmod(fd, 0644);
-    int sync_rc = ::fsync(fd);
-    int sync_errno = errno;
-    int close_rc = ::close(fd);
-    if (sync_rc != 0 || close_rc != 0) {
-        int e = sync_rc != 0 ? sync_errno : errno;
-        ::unlink(name.data());
-        return Status::error(path + ": write failed: " + std::strerror(e));
-    }
-    if (::rename(name.data(), path.c_str()) != 0) {
-        int e = errno;
-        ::unlink(name.data());
-        return Status::error(path + ": cannot rename the temporary file into place: " + std::strerror(e));
-    }
-    int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-    if (dfd >= 0) {
-        ::fsync(dfd);  // make the rename durable; failure here does not undo the write
-        ::close(dfd);
-    }
-    return Status::success();
+    return formats::writeFileAtomic(path, bytes.data(), bytes.size());
 }
 
 Status writeNrrd(const std::string& path, const Volume& volume, const NrrdWriteOptions& options) {

@@ -61,8 +61,15 @@ inline uint8_t predict(int type, const uint8_t* cur, const uint8_t* prev, size_t
 
 } // namespace
 
-void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t>* out) {
+void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t>* out, RowFilterChoice choice) {
     const size_t row_bytes = size_t(w) * 4;
+    if (choice == RowFilterChoice::None) {
+        for (uint32_t y = 0; y < h; ++y) {
+            out->push_back(0);
+            out->insert(out->end(), rgba + size_t(y) * row_bytes, rgba + size_t(y + 1) * row_bytes);
+        }
+        return;
+    }
     std::vector<uint8_t> zero(row_bytes, 0);
     std::vector<uint8_t> trial(row_bytes);
     for (uint32_t y = 0; y < h; ++y) {

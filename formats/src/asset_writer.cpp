@@ -89,7 +89,7 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h));
     ByteWriter w(&out);
     for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows, 0u}) w.u32(v);
-    filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out);
+    filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
     return out;
 }
 

@@ -6,17 +6,29 @@
 // a small function whose frame holds only trivially destructible objects; buffers are allocated
 // outside those frames (after the header has been read and its dimensions capped) and passed in as
 // raw pointers.
+//
+// Fast path: the PNGs this project writes (RGBA, 8 or 16 bit, not interlaced) are decoded with
+// libdeflate, several times faster than zlib's inflate (the keyviews stage reads thousands of
+// slices). It checks every chunk's CRC and the zlib Adler-32 as libpng does and hands every file it
+// does not accept, for whatever reason, to libpng, so errors and other PNG kinds are libpng's.
 #include <ibvr/formats/file_io.h>
 #include <ibvr/formats/rayslices.h>
 
+#include <libdeflate.h>
 #include <png.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <csetjmp>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <memory>
 
 namespace ibvr::formats {
 namespace {
@@ -73,6 +85,7 @@ bool pngReadHeader(png_structp png, png_infop info, MemorySource* src, uint32_t 
     const bool has_alpha = (color & PNG_COLOR_MASK_ALPHA) || png_get_valid(png, info, PNG_INFO_tRNS);
     if (!has_alpha) png_set_add_alpha(png, depth == 16 ? 0xFFFF : 0xFF, PNG_FILLER_AFTER);
     if (interlace != PNG_INTERLACE_NONE) png_set_interlace_handling(png);
+    if (depth == 16 && std::endian::native == std::endian::little) png_set_swap(png);  // host-order uint16
     png_read_update_info(png, info);
     out->width = w;
     out->height = h;
@@ -85,6 +98,185 @@ bool pngReadRows(png_structp png, png_infop info, png_bytepp rows) {
     if (setjmp(png_jmpbuf(png))) return false;
     png_read_image(png, rows);
     png_read_end(png, info);
+    return true;
+}
+
+// ---- Fast path --------------------------------------------------------------------------------
+
+inline uint32_t be32(const uint8_t* p) {
+    return (uint32_t(p[0]) << 24) | (uint32_t(p[1]) << 16) | (uint32_t(p[2]) << 8) | p[3];
+}
+
+inline uint8_t paethPredictor(int a, int b, int c) {
+    const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+    if (pa <= pb && pa <= pc) return uint8_t(a);
+    return uint8_t(pb <= pc ? b : c);
+}
+
+#if defined(__SSE2__)
+// Paeth reversal one pixel (4 or 8 bytes) at a time in 16-bit lanes: the bytes of a pixel are
+// independent, only pixel to pixel is serial. Same result as paethPredictor per byte (ties: a, b).
+inline __m128i loadPixel(const uint8_t* p, size_t bpp) {
+    if (bpp == 8) return _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
+    int32_t v;
+    std::memcpy(&v, p, 4);
+    return _mm_cvtsi32_si128(v);
+}
+inline void storePixel(uint8_t* p, __m128i v, size_t bpp) {
+    if (bpp == 8) {
+        _mm_storel_epi64(reinterpret_cast<__m128i*>(p), v);
+        return;
+    }
+    const int32_t x = _mm_cvtsi128_si32(v);
+    std::memcpy(p, &x, 4);
+}
+void unpaethSse2(uint8_t* cur, const uint8_t* prev, size_t n, size_t bpp) {
+    const __m128i zero = _mm_setzero_si128();
+    __m128i a = zero, c = zero;  // left pixel (reconstructed) and upper-left, 16-bit lanes
+    for (size_t x = 0; x + bpp <= n; x += bpp) {
+        const __m128i b = _mm_unpacklo_epi8(loadPixel(prev + x, bpp), zero);
+        const __m128i raw = _mm_unpacklo_epi8(loadPixel(cur + x, bpp), zero);
+        // pa = |b - c|, pb = |a - c|, pc = |a + b - 2c|
+        const __m128i bc = _mm_sub_epi16(b, c), ac = _mm_sub_epi16(a, c);
+        const __m128i pa = _mm_max_epi16(bc, _mm_sub_epi16(zero, bc));
+        const __m128i pb = _mm_max_epi16(ac, _mm_sub_epi16(zero, ac));
+        const __m128i abc = _mm_add_epi16(ac, bc);
+        const __m128i pc = _mm_max_epi16(abc, _mm_sub_epi16(zero, abc));
+        // a when pa <= pb && pa <= pc; else b when pb <= pc; else c.
+        const __m128i not_a = _mm_or_si128(_mm_cmpgt_epi16(pa, pb), _mm_cmpgt_epi16(pa, pc));
+        const __m128i not_b = _mm_cmpgt_epi16(pb, pc);
+        const __m128i bc_pick = _mm_or_si128(_mm_and_si128(not_b, c), _mm_andnot_si128(not_b, b));
+        const __m128i pred = _mm_or_si128(_mm_and_si128(not_a, bc_pick), _mm_andnot_si128(not_a, a));
+        const __m128i v = _mm_and_si128(_mm_add_epi16(raw, pred), _mm_set1_epi16(0xFF));
+        storePixel(cur + x, _mm_packus_epi16(v, v), bpp);
+        a = v;
+        c = b;
+    }
+}
+#endif
+
+// Reverses PNG filter `type` on one row of `n` bytes, `bpp` bytes per pixel, `prev` the previous
+// reconstructed row (nullptr for the first). Returns false for an unknown type.
+bool unfilterRow(int type, uint8_t* cur, const uint8_t* prev, size_t n, size_t bpp) {
+    switch (type) {
+    case 0: return true;
+    case 1:
+        for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + cur[x - bpp]);
+        return true;
+    case 2:
+        if (prev)
+            for (size_t x = 0; x < n; ++x) cur[x] = uint8_t(cur[x] + prev[x]);
+        return true;
+    case 3:
+        if (!prev) {
+            for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + (cur[x - bpp] >> 1));
+            return true;
+        }
+        for (size_t x = 0; x < bpp; ++x) cur[x] = uint8_t(cur[x] + (prev[x] >> 1));
+        for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + ((cur[x - bpp] + prev[x]) >> 1));
+        return true;
+    case 4:
+        if (!prev) {  // b = c = 0: Paeth picks a
+            for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + cur[x - bpp]);
+            return true;
+        }
+#if defined(__SSE2__)
+        if (bpp == 4 || bpp == 8) {
+            unpaethSse2(cur, prev, n, bpp);
+            return true;
+        }
+#endif
+        for (size_t x = 0; x < bpp; ++x) cur[x] = uint8_t(cur[x] + prev[x]);
+        for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + paethPredictor(cur[x - bpp], prev[x], prev[x - bpp]));
+        return true;
+    default: return false;
+    }
+}
+
+struct Inflater {
+    libdeflate_decompressor* d = libdeflate_alloc_decompressor();
+    ~Inflater() { libdeflate_free_decompressor(d); }
+};
+
+// Decodes `data` into `out` when it is a PNG the fast path takes: signature, IHDR (RGBA, 8 or 16
+// bit, deflate, filter 0, not interlaced, within the limits), consecutive IDATs, IEND; ancillary
+// chunks skipped; every CRC right; one zlib stream (Adler-32 right) of exactly the image's size; row
+// filters 0..4. Anything else returns false and leaves the file to libpng.
+bool decodeFast(const uint8_t* data, size_t size, const RaySliceLimits& limits, PngSamples* out) {
+    thread_local Inflater inflater;
+    thread_local std::vector<uint8_t> zdata, filtered;
+    if (!inflater.d || size < 8 + 25 || std::memcmp(data + 12, "IHDR", 4) != 0 || be32(data + 8) != 13) return false;
+    const uint32_t w = be32(data + 16), h = be32(data + 20);
+    const int depth = data[24], color = data[25];
+    if (w == 0 || h == 0 || w > 0x7FFFFFFFu || h > 0x7FFFFFFFu || color != 6 || (depth != 8 && depth != 16) ||
+        data[26] != 0 || data[27] != 0 || data[28] != 0)
+        return false;
+    const uint64_t pixels = uint64_t(w) * h;
+    if (pixels > limits.max_image_pixels || w > limits.max_image_pixels || h > limits.max_image_pixels) return false;
+    zdata.clear();
+    size_t pos = 8;
+    bool seen_idat = false, idat_done = false, ended = false;
+    while (!ended) {
+        if (size - pos < 12) return false;
+        const uint32_t len = be32(data + pos);
+        if (len > 0x7FFFFFFFu || len > size - pos - 12) return false;
+        const uint8_t* type = data + pos + 4;
+        const uint8_t* body = data + pos + 8;
+        for (int i = 0; i < 4; ++i)
+            if (!((type[i] >= 'A' && type[i] <= 'Z') || (type[i] >= 'a' && type[i] <= 'z'))) return false;
+        if (libdeflate_crc32(0, type, size_t(len) + 4) != be32(body + len)) return false;
+        if (std::memcmp(type, "IDAT", 4) == 0) {
+            if (idat_done) return false;
+            seen_idat = true;
+            zdata.insert(zdata.end(), body, body + len);
+        } else {
+            if (seen_idat) idat_done = true;
+            if (std::memcmp(type, "IEND", 4) == 0) {
+                if (len != 0) return false;
+                ended = true;
+            } else if (pos != 8 && !(type[0] & 0x20)) {
+                return false;  // a critical chunk other than IHDR/IDAT/IEND (PLTE...): libpng's business
+            } else if (pos != 8 && std::memcmp(type, "IHDR", 4) == 0) {
+                return false;
+            }
+        }
+        pos += 12 + size_t(len);
+    }
+    if (!seen_idat) return false;
+    const size_t bpp = size_t(depth / 8) * 4;
+    const size_t row = size_t(w) * bpp;
+    const uint64_t raw_size = uint64_t(h) * (1 + row);
+    // Large images are rare here and stay with libpng (no second full-size buffer); a stream that
+    // cannot inflate to the image's size (deflate expands at most 1032:1) is libpng's to refuse.
+    if (raw_size > (uint64_t(64) << 20) || raw_size / 1032 > zdata.size()) return false;
+    filtered.resize(size_t(raw_size));
+    size_t in_used = 0, out_used = 0;
+    if (libdeflate_zlib_decompress_ex(inflater.d, zdata.data(), zdata.size(), filtered.data(), filtered.size(),
+                                      &in_used, &out_used) != LIBDEFLATE_SUCCESS ||
+        in_used != zdata.size() || out_used != filtered.size())
+        return false;
+    uint8_t* base = nullptr;
+    if (depth == 8) {
+        out->rgba8.resize(size_t(pixels) * 4);
+        base = out->rgba8.data();
+    } else {
+        out->rgba16.resize(size_t(pixels) * 4);
+        base = reinterpret_cast<uint8_t*>(out->rgba16.data());
+    }
+    // Unfilter in place, then copy each row out (16-bit: from big-endian, in the same pass).
+    for (uint32_t y = 0; y < h; ++y) {
+        uint8_t* cur = filtered.data() + size_t(y) * (1 + row) + 1;
+        if (!unfilterRow(cur[-1], cur, y ? cur - 1 - row : nullptr, row, bpp)) return false;
+        if (depth == 8) {
+            std::memcpy(base + size_t(y) * row, cur, row);
+        } else {
+            uint16_t* dst = out->rgba16.data() + size_t(y) * w * 4;
+            for (size_t i = 0; i < size_t(w) * 4; ++i) dst[i] = uint16_t((uint16_t(cur[2 * i]) << 8) | cur[2 * i + 1]);
+        }
+    }
+    out->width = w;
+    out->height = h;
+    out->bits = depth;
     return true;
 }
 
@@ -112,9 +304,12 @@ void writeToMemory(png_structp png, png_bytep in, size_t n) {
 void flushMemory(png_structp) {}
 
 bool pngWriteAll(png_structp png, png_infop info, MemorySink* sink, uint32_t w, uint32_t h, int bits, int color,
-                 png_bytepp rows) {
+                 int zlib_level, png_bytepp rows) {
     if (setjmp(png_jmpbuf(png))) return false;
     png_set_write_fn(png, sink, writeToMemory, flushMemory);
+    png_set_compression_level(png, zlib_level);
+    // Fast writes: one filter for every row instead of trying all five per row (libpng's default).
+    if (zlib_level <= kPngFast) png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_PAETH);
     png_set_IHDR(png, info, w, h, bits, color, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                  PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
@@ -131,7 +326,7 @@ inline uint32_t quantize(float v, uint32_t max) {
 }
 
 Status encodeRows(const std::string& name, const std::vector<uint8_t>& pixels, uint32_t w, uint32_t h, int bits,
-                  int color, std::vector<uint8_t>* out) {
+                  int color, int zlib_level, std::vector<uint8_t>* out) {
     const size_t row_bytes = pixels.size() / (h ? h : 1);
     std::vector<png_bytep> rows(h);
     for (uint32_t y = 0; y < h; ++y) rows[y] = const_cast<png_bytep>(pixels.data() + size_t(y) * row_bytes);
@@ -144,7 +339,7 @@ Status encodeRows(const std::string& name, const std::vector<uint8_t>& pixels, u
         return Status::error(name + ": cannot create a libpng writer");
     }
     MemorySink sink{nullptr, 0, 0};
-    const bool ok = pngWriteAll(png, info, &sink, w, h, bits, color, rows.data());
+    const bool ok = pngWriteAll(png, info, &sink, w, h, bits, color, zlib_level, rows.data());
     png_destroy_write_struct(&png, &info);
     if (!ok) {
         std::free(sink.data);
@@ -167,8 +362,10 @@ Status checkImage(const std::string& name, const ImageRGBA& image) {
 
 } // namespace
 
-Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out) {
+Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out, int zlib_level) {
     if (bits != 8 && bits != 16) return Status::error("PNG: bit depth " + std::to_string(bits) + " is not 8 or 16");
+    if (zlib_level < 0 || zlib_level > 9)
+        return Status::error("PNG: zlib level " + std::to_string(zlib_level) + " is not in 0..9");
     if (Status s = checkImage("PNG", image); !s.ok()) return s;
     const uint32_t max = bits == 8 ? 255u : 65535u;
     const size_t bytes_per = size_t(bits / 8);
@@ -189,12 +386,13 @@ Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out
             }
         }
     }
-    return encodeRows("PNG", pixels, image.width, image.height, bits, PNG_COLOR_TYPE_RGB_ALPHA, out);
+    return encodeRows("PNG", pixels, image.width, image.height, bits, PNG_COLOR_TYPE_RGB_ALPHA, zlib_level, out);
 }
 
-Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits) {
+Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits, int zlib_level) {
     std::vector<uint8_t> bytes;
-    if (Status s = encodePngRGBA(image, bits, &bytes); !s.ok()) return Status::error(path + ": " + s.message);
+    if (Status s = encodePngRGBA(image, bits, &bytes, zlib_level); !s.ok())
+        return Status::error(path + ": " + s.message);
     return writeFileAtomic(path, bytes.data(), bytes.size());
 }
 
@@ -208,13 +406,14 @@ Status writePngOver(const std::string& path, const ImageRGBA& image, const float
         for (int c = 0; c < 3; ++c) pixels[i * 3 + size_t(c)] = uint8_t(quantize(p[c] + (1.0f - a) * background[c], 255));
     }
     std::vector<uint8_t> bytes;
-    if (Status s = encodeRows(path, pixels, image.width, image.height, 8, PNG_COLOR_TYPE_RGB, &bytes); !s.ok())
+    if (Status s = encodeRows(path, pixels, image.width, image.height, 8, PNG_COLOR_TYPE_RGB, kPngSmall, &bytes);
+        !s.ok())
         return s;
     return writeFileAtomic(path, bytes.data(), bytes.size());
 }
 
-Status readPngRGBAMemory(const uint8_t* data, size_t size, const std::string& name, ImageRGBA* out,
-                         const RaySliceLimits& limits) {
+Status readPngSamplesMemory(const uint8_t* data, size_t size, const std::string& name, PngSamples* out,
+                            const RaySliceLimits& limits) {
     if (size < 8 || png_sig_cmp(data, 0, 8) != 0) return Status::error(name + ": not a PNG file (bad signature)");
     // IHDR is always the first chunk (PNG spec 5.6); refuse oversized images from its two fields
     // before libpng allocates anything for them.
@@ -227,6 +426,7 @@ Status readPngRGBAMemory(const uint8_t* data, size_t size, const std::string& na
             return Status::error(name + ": field 'IHDR': " + std::to_string(w) + "x" + std::to_string(h) +
                                  " pixels exceed limit " + std::to_string(limits.max_image_pixels));
     }
+    if (decodeFast(data, size, limits, out)) return Status::success();
     PngErrorState st{};
     png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &st, pngError, pngWarning);
     if (!png) return Status::error(name + ": cannot create a libpng reader");
@@ -254,39 +454,67 @@ Status readPngRGBAMemory(const uint8_t* data, size_t size, const std::string& na
         png_destroy_read_struct(&png, &info, nullptr);
         return Status::error(name + ": unsupported PNG layout (bit depth " + std::to_string(hdr.bit_depth) + ")");
     }
-    std::vector<uint8_t> buffer(size_t(pixels) * 4 * size_t(hdr.bit_depth / 8));
+    // libpng writes the rows straight into the caller's (reused) buffer: no copy, no conversion.
+    uint8_t* base = nullptr;
+    if (hdr.bit_depth == 8) {
+        out->rgba8.resize(size_t(pixels) * 4);
+        base = out->rgba8.data();
+    } else {
+        out->rgba16.resize(size_t(pixels) * 4);
+        base = reinterpret_cast<uint8_t*>(out->rgba16.data());
+    }
     std::vector<png_bytep> rows(hdr.height);
-    for (uint32_t y = 0; y < hdr.height; ++y) rows[y] = buffer.data() + size_t(y) * hdr.row_bytes;
+    for (uint32_t y = 0; y < hdr.height; ++y) rows[y] = base + size_t(y) * hdr.row_bytes;
     const bool ok = pngReadRows(png, info, rows.data());
     png_destroy_read_struct(&png, &info, nullptr);
-    if (!ok) return Status::error(name + ": invalid PNG: " + st.message);
-
-    ImageRGBA img;
-    img.width = hdr.width;
-    img.height = hdr.height;
-    img.rgba.resize(size_t(pixels) * 4);
-    const float inv = hdr.bit_depth == 8 ? 1.0f / 255.0f : 1.0f / 65535.0f;
-    for (size_t i = 0; i < size_t(pixels); ++i) {
-        float v[4];
-        for (int c = 0; c < 4; ++c) {
-            const size_t k = i * 4 + size_t(c);
-            const uint32_t q = hdr.bit_depth == 8 ? buffer[k] : (uint32_t(buffer[2 * k]) << 8) | buffer[2 * k + 1];
-            v[c] = float(q) * inv;
-        }
-        for (int c = 0; c < 3; ++c) img.rgba[i * 4 + size_t(c)] = v[c] * v[3];
-        img.rgba[i * 4 + 3] = v[3];
+    if (!ok) {
+        out->width = out->height = 0;
+        return Status::error(name + ": invalid PNG: " + st.message);
     }
+    out->width = hdr.width;
+    out->height = hdr.height;
+    out->bits = hdr.bit_depth;
+    return Status::success();
+}
+
+Status readPngRGBAMemory(const uint8_t* data, size_t size, const std::string& name, ImageRGBA* out,
+                         const RaySliceLimits& limits) {
+    PngSamples samples;
+    if (Status s = readPngSamplesMemory(data, size, name, &samples, limits); !s.ok()) return s;
+    ImageRGBA img;
+    img.width = samples.width;
+    img.height = samples.height;
+    const size_t pixels = size_t(samples.width) * samples.height;
+    img.rgba.resize(pixels * 4);
+    for (size_t i = 0; i < pixels; ++i) samples.premultiplied(i, &img.rgba[i * 4]);
     *out = std::move(img);
     return Status::success();
 }
 
-Status readPngRGBA(const std::string& path, ImageRGBA* out, const RaySliceLimits& limits) {
-    // A PNG larger than 16 bytes per pixel of the largest allowed image plus 64 MiB of chunks is not
-    // one this project wrote or needs; refuse it before reading it into memory.
+namespace {
+
+// A PNG larger than 16 bytes per pixel of the largest allowed image plus 64 MiB of chunks is not
+// one this project wrote or needs; refuse it before reading it into memory.
+Status readPngFile(const std::string& path, const RaySliceLimits& limits, std::vector<uint8_t>* bytes) {
     const uint64_t cap = uint64_t(limits.max_image_pixels) * 16 + (64ull << 20);
+    return readFileCapped(path, cap, bytes);
+}
+
+} // namespace
+
+Status readPngRGBA(const std::string& path, ImageRGBA* out, const RaySliceLimits& limits) {
     std::vector<uint8_t> bytes;
-    if (Status s = readFileCapped(path, cap, &bytes); !s.ok()) return s;
+    if (Status s = readPngFile(path, limits, &bytes); !s.ok()) return s;
     return readPngRGBAMemory(bytes.data(), bytes.size(), path, out, limits);
+}
+
+Status readPngSamples(const std::string& path, PngSamples* out, const RaySliceLimits& limits) {
+    thread_local std::vector<uint8_t> bytes;  // reused across calls: the keyviews stage reads thousands
+    if (Status s = readPngFile(path, limits, &bytes); !s.ok()) return s;
+    Status s = readPngSamplesMemory(bytes.data(), bytes.size(), path, out, limits);
+    // Do not keep an unusually large file's buffer alive for the thread's lifetime.
+    if (bytes.capacity() > (16u << 20)) std::vector<uint8_t>().swap(bytes);
+    return s;
 }
 
 } // namespace ibvr::formats

@@ -2,10 +2,15 @@
 // exactly as it would into any host app: the viewer owns the window, the context, the clear colour
 // and its own overlays (proxy wireframe, key-view cameras, stats), and calls ibvr_renderer_draw.
 //
-//   ibvr-view ASSET.olf [CAMERA] [--background R,G,B] [--screenshot FILE.png]
+//   ibvr-view ASSET.olf [CAMERA] [--background R,G,B] [--screenshot FILE.png] [--clip A,B,C,D ...]
 //
 // Controls: left drag orbit, right/middle drag pan, wheel zoom, R reset, S screenshot, W proxy
-// wireframe, C key-view cameras, H stats overlay, Esc/Q quit.
+// wireframe, C key-view cameras, H stats overlay, P clip-plane panel, Esc/Q quit.
+//
+// Re-cutting (assets baked with --editable): the clip panel places a plane; "Re-cut" runs
+// ibvr::baker::recutAsset on a worker thread (it needs no GL), which hands back finished asset
+// bytes; between two frames the main thread, which owns the GL context, opens them with
+// ibvr_asset_open_memory, creates a renderer for them and drops the old pair.
 #include "camera_convert.h"
 #include "orbit_camera.h"
 #include "view_overlay.h"
@@ -13,6 +18,9 @@
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/rayslices.h>
 #include <ibvr/ibvr.h>
+#if IBVR_VIEW_RECUT
+#include <ibvr/baker/recut.h>
+#endif
 
 #include <CLI/CLI.hpp>
 #define GLFW_INCLUDE_NONE
@@ -23,12 +31,17 @@
 #include <backends/imgui_impl_opengl3.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
+#include <mutex>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -61,6 +74,41 @@ struct Options {
     std::string gl = "auto";
     int texture_cap_mb = 0;
     bool no_vsync = false;
+    std::vector<std::string> clips;
+};
+
+using Plane = std::array<double, 4>;
+
+// A re-cut in flight: the worker writes progress and, last, the result; the main thread polls.
+struct RecutJob {
+    std::thread thread;
+    std::atomic<bool> cancel{false}, finished{false};
+    std::mutex mutex;  // guards stage, done, total
+    std::string stage = "proxy";
+    uint64_t done = 0, total = 1;
+    std::vector<Plane> planes;
+    std::vector<uint8_t> result;  // asset bytes (display-only: no ray slices)
+    ibvr::formats::Status status;
+    double seconds = 0;
+};
+
+// The clip-plane panel: the normal by two angles (or an axis preset), the offset from the centre
+// of the asset's box along it, and which side is kept.
+struct ClipPanel {
+    bool open = false;
+    bool use_plane = true;  // off: re-cut without planes (the unclipped asset)
+    float azimuth = 0, elevation = 0;  // degrees; azimuth from +x toward +y, elevation toward +z
+    float offset = 0;                  // world units from the box centre along the normal
+    bool flip = false;                 // keep the other side
+    double centre[3] = {0, 0, 0};
+    double radius = 1;
+    Plane plane() const {
+        const double az = azimuth * M_PI / 180, el = elevation * M_PI / 180;
+        const double n[3] = {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
+        const double s = flip ? -1 : 1;
+        const double d = -(n[0] * centre[0] + n[1] * centre[1] + n[2] * centre[2] + offset);
+        return {s * n[0], s * n[1], s * n[2], s * d};
+    }
 };
 
 struct Viewer {
@@ -80,6 +128,17 @@ struct Viewer {
     std::string gl_description;
     double last_draw_ms = 0;
     ibvr_asset_info info{};
+    // Re-cutting: the editable asset as opened (the worker reads it while a job runs, the main thread
+    // only when none does), why re-cutting is off ("" when it is on), the job and its outcome.
+    std::string asset_name;
+    ibvr::formats::AssetReader source;
+    std::string recut_unavailable;
+    ClipPanel clip;
+    std::unique_ptr<RecutJob> job;
+    std::vector<Plane> planes;  // of the asset now shown (after a re-cut)
+    double last_recut_seconds = -1;
+    std::string recut_error;
+    ibvr_renderer_create_info rinfo{};
 };
 
 std::string nextScreenshotName(Viewer& v) {
@@ -151,6 +210,7 @@ void onKey(GLFWwindow* w, int key, int, int action, int) {
     case GLFW_KEY_W: v->show_wireframe = !v->show_wireframe; break;
     case GLFW_KEY_C: v->show_cameras = !v->show_cameras; break;
     case GLFW_KEY_H: v->show_stats = !v->show_stats; break;
+    case GLFW_KEY_P: v->clip.open = !v->clip.open; break;
     case GLFW_KEY_ESCAPE:
     case GLFW_KEY_Q: glfwSetWindowShouldClose(w, GLFW_TRUE); break;
     default: break;
@@ -190,6 +250,17 @@ bool createWindow(const Options& o, int width, int height, Viewer* v, std::strin
     return false;
 }
 
+std::string planesText(const std::vector<Plane>& planes) {
+    if (planes.empty()) return "none";
+    std::string out;
+    for (const Plane& p : planes) {
+        char buf[128];
+        std::snprintf(buf, sizeof buf, "%s%.4g,%.4g,%.4g,%.4g", out.empty() ? "" : "  ", p[0], p[1], p[2], p[3]);
+        out += buf;
+    }
+    return out;
+}
+
 void drawStatsWindow(Viewer& v, const ibvr_frame_stats& stats, double fps, double frame_ms) {
     ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_Always);
     ImGui::SetNextWindowBgAlpha(0.6f);
@@ -204,14 +275,169 @@ void drawStatsWindow(Viewer& v, const ibvr_frame_stats& stats, double fps, doubl
     ImGui::Text("asset %.1f MB, key views %.1f MB on GPU if all resident", double(v.info.file_bytes) / 1e6,
                 double(v.info.key_view_texture_bytes) / 1e6);
     ImGui::Text("drawn: %u triangles, %u views blended", stats.triangles_drawn, stats.views_used);
+    if (v.last_recut_seconds >= 0)
+        ImGui::Text("re-cut: %.1f s  (clip planes: %s)", v.last_recut_seconds, planesText(v.planes).c_str());
+    else if (v.job)
+        ImGui::TextUnformatted("re-cut: running...");
     ImGui::Text("resident %u / %u slots (%.1f MB)  uploads %u  fallbacks %u  failed %u", stats.resident_views,
                 stats.slot_count, double(stats.texture_bytes) / 1e6, stats.uploads, stats.fallbacks,
                 stats.failed_views);
     ImGui::Separator();
     ImGui::Checkbox("proxy wireframe (W)", &v.show_wireframe);
     ImGui::Checkbox("key-view cameras (C)", &v.show_cameras);
+    ImGui::Checkbox("clip plane panel (P)", &v.clip.open);
     ImGui::ColorEdit3("background", v.background, ImGuiColorEditFlags_NoInputs);
-    ImGui::TextDisabled("drag: orbit | right/middle drag: pan | wheel: zoom | R reset | S screenshot | H hide");
+    ImGui::TextDisabled("drag: orbit | right/middle drag: pan | wheel: zoom | R reset | S screenshot | P clip | H hide");
+    ImGui::End();
+}
+
+
+#if IBVR_VIEW_RECUT
+// Starts a re-cut of v.source on a worker thread. The worker touches only the job and v.source.
+void startRecut(Viewer& v, std::vector<Plane> planes) {
+    auto job = std::make_unique<RecutJob>();
+    job->planes = std::move(planes);
+    RecutJob* j = job.get();
+    const ibvr::formats::AssetReader* source = &v.source;
+    const std::string name = v.asset_name;
+    j->thread = std::thread([j, source, name] {
+        const auto t0 = std::chrono::steady_clock::now();
+        ibvr::baker::RecutParams p;
+        p.clip = j->planes;
+        p.keep_ray_slices = false;  // the viewer keeps the editable source; the result only shows
+        p.zstd_level = 1;           // bytes that live only in memory: fastest
+        p.cancel = &j->cancel;
+        p.progress = [j](const char* stage, uint64_t d, uint64_t n) {
+            std::lock_guard<std::mutex> lock(j->mutex);
+            j->stage = stage;
+            j->done = d;
+            j->total = std::max<uint64_t>(n, 1);
+        };
+        ibvr::formats::AssetData asset;
+        ibvr::formats::Status s = ibvr::baker::recutAsset(*source, name, p, &asset, nullptr);
+        std::vector<uint8_t> bytes;
+        if (s.ok()) {
+            p.progress("encode", 0, 1);
+            s = ibvr::formats::encodeAsset(asset, &bytes, 1);
+        }
+        j->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        j->status = s;
+        j->result = std::move(bytes);
+        j->finished = true;
+        glfwPostEmptyEvent();  // wake a main loop that waits for events
+    });
+    v.recut_error.clear();
+    v.job = std::move(job);
+}
+#endif
+
+// Main thread, between frames: takes a finished job's asset and swaps it in (asset, renderer,
+// overlays), or keeps the old one and records the error. Returns false only when the GL side of
+// the swap failed so badly that the viewer cannot go on.
+bool finishRecut(Viewer& v) {
+    if (!v.job || !v.job->finished) return true;
+    std::unique_ptr<RecutJob> job = std::move(v.job);
+    job->thread.join();
+    if (!job->status.ok()) {
+        v.recut_error = job->status.message;
+        std::fprintf(stderr, "ibvr-view: re-cut: %s\n", job->status.message.c_str());
+        return true;
+    }
+    ibvr_error err{};
+    ibvr_asset* asset = nullptr;
+    ibvr_renderer* renderer = nullptr;
+    ibvr::formats::AssetReader reader;
+    const std::string name = v.asset_name + " (re-cut)";
+    if (ibvr_asset_open_memory(job->result.data(), job->result.size(), name.c_str(), nullptr, &asset, &err) !=
+        IBVR_SUCCESS) {
+        v.recut_error = err.message;
+        return true;
+    }
+    if (ibvr::formats::Status s = reader.openMemory(job->result.data(), job->result.size(), name); !s.ok()) {
+        v.recut_error = s.message;
+        ibvr_asset_destroy(asset);
+        return true;
+    }
+    if (v.window && ibvr_renderer_create(asset, &v.rinfo, &renderer, &err) != IBVR_SUCCESS) {
+        v.recut_error = err.message;
+        ibvr_asset_destroy(asset);
+        return true;
+    }
+    if (v.renderer) ibvr_renderer_destroy(v.renderer);
+    ibvr_asset_destroy(v.asset);
+    v.asset = asset;
+    v.renderer = renderer;
+    ibvr_asset_get_info(v.asset, &v.info);
+    v.planes = job->planes;
+    v.last_recut_seconds = job->seconds;
+    std::fprintf(stderr, "ibvr-view: re-cut: %.1f s, clip planes: %s\n", job->seconds, planesText(v.planes).c_str());
+    if (v.window) {
+        v.overlay.destroy();
+        std::string oerr;
+        if (!v.overlay.init(reader, &oerr)) {
+            v.recut_error = "overlay: " + oerr;
+            return false;
+        }
+    }
+    return true;
+}
+
+void drawClipPanel(Viewer& v) {
+    ImGui::SetNextWindowPos(ImVec2(8, 200), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowBgAlpha(0.75f);
+    if (!ImGui::Begin("clip plane (P)", &v.clip.open, ImGuiWindowFlags_AlwaysAutoResize)) {
+        ImGui::End();
+        return;
+    }
+    if (!v.recut_unavailable.empty()) {
+        ImGui::TextWrapped("Re-cutting is off: %s", v.recut_unavailable.c_str());
+        ImGui::End();
+        return;
+    }
+    ClipPanel& c = v.clip;
+    const bool busy = v.job != nullptr;
+    ImGui::Checkbox("clip plane", &c.use_plane);
+    if (c.use_plane) {
+        struct Preset { const char* name; float az, el; };
+        const Preset presets[] = {{"+X", 0, 0}, {"-X", 180, 0}, {"+Y", 90, 0}, {"-Y", -90, 0}, {"+Z", 0, 90}, {"-Z", 0, -90}};
+        for (const Preset& p : presets) {
+            if (ImGui::Button(p.name)) c.azimuth = p.az, c.elevation = p.el;
+            ImGui::SameLine();
+        }
+        ImGui::TextUnformatted("normal");
+        ImGui::SliderFloat("azimuth", &c.azimuth, -180, 180, "%.1f deg");
+        ImGui::SliderFloat("elevation", &c.elevation, -90, 90, "%.1f deg");
+        ImGui::SliderFloat("offset", &c.offset, float(-c.radius), float(c.radius), "%.3g");
+        ImGui::Checkbox("keep the other side", &c.flip);
+        const Plane p = c.plane();
+        ImGui::Text("--clip=%.4g,%.4g,%.4g,%.4g", p[0], p[1], p[2], p[3]);
+    }
+    ImGui::BeginDisabled(busy);
+    if (ImGui::Button(c.use_plane ? "Re-cut" : "Re-cut without planes")) {
+#if IBVR_VIEW_RECUT
+        startRecut(v, c.use_plane ? std::vector<Plane>{c.plane()} : std::vector<Plane>{});
+#endif
+    }
+    ImGui::EndDisabled();
+    if (busy) {
+        std::string stage;
+        uint64_t done = 0, total = 1;
+        {
+            std::lock_guard<std::mutex> lock(v.job->mutex);
+            stage = v.job->stage;
+            done = v.job->done;
+            total = v.job->total;
+        }
+        char label[96];
+        std::snprintf(label, sizeof label, "%s %llu/%llu", stage.c_str(), static_cast<unsigned long long>(done),
+                      static_cast<unsigned long long>(total));
+        ImGui::SameLine();
+        if (ImGui::Button("Cancel")) v.job->cancel = true;
+        ImGui::ProgressBar(float(double(done) / double(total)), ImVec2(260, 0), label);
+    }
+    ImGui::Text("shown: %s", planesText(v.planes).c_str());
+    if (v.last_recut_seconds >= 0) ImGui::Text("last re-cut: %.1f s", v.last_recut_seconds);
+    if (!v.recut_error.empty()) ImGui::TextWrapped("re-cut failed: %s", v.recut_error.c_str());
     ImGui::End();
 }
 
@@ -220,11 +446,13 @@ void drawStatsWindow(Viewer& v, const ibvr_frame_stats& stats, double fps, doubl
 int main(int argc, char** argv) {
     Options o;
     CLI::App app{"ibvr-view: shows an opacity light field asset (.olf) in a window.\n"
-                 "  ibvr-view ASSET.olf [CAMERA] [--background R,G,B] [--screenshot FILE.png]\n"
+                 "  ibvr-view ASSET.olf [CAMERA] [--background R,G,B] [--screenshot FILE.png] [--clip A,B,C,D ...]\n"
                  "CAMERA is --eye X,Y,Z --at X,Y,Z --up X,Y,Z [--fov DEG | --ortho H] [--size WxH];\n"
                  "without it the view starts at the asset's first key camera.\n"
                  "Controls: left drag orbit, right/middle drag pan, wheel zoom, R reset, S screenshot,\n"
-                 "W proxy wireframe, C key-view cameras (blended ones highlighted), H stats, Esc quit."};
+                 "W proxy wireframe, C key-view cameras (blended ones highlighted), H stats, P clip-plane panel,\n"
+                 "Esc quit. Assets baked with `ibvr-bake bake --editable` can be re-cut in the clip-plane panel\n"
+                 "(or with --clip, before the first frame); the stats overlay says how long the re-cut took."};
     app.add_option("asset", o.asset, "the .olf asset")->required();
     app.add_option("--eye", o.eye, "camera position X,Y,Z");
     app.add_option("--at", o.at, "look-at point X,Y,Z");
@@ -237,6 +465,10 @@ int main(int argc, char** argv) {
     app.add_option("--gl", o.gl, "context: auto (GLES 3.0, else GL 3.3 core), es or core")->capture_default_str();
     app.add_option("--texture-cap-mb", o.texture_cap_mb, "GPU memory cap for key views in MB (0: all resident)");
     app.add_flag("--no-vsync", o.no_vsync, "do not wait for vertical sync");
+    app.add_option("--clip", o.clips,
+                   "re-cut an --editable asset with the clip plane A,B,C,D (keeps A*x+B*y+C*z+D >= 0) before the "
+                   "first frame; repeatable; write --clip=-1,0,0,0 when A < 0")
+        ->allow_extra_args(false);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -251,15 +483,82 @@ int main(int argc, char** argv) {
     if (!parseFloats(o.background, 3, bg)) return fail("--background: expected R,G,B (three numbers in [0,1])");
     for (int i = 0; i < 3; ++i) v.background[i] = float(std::clamp(bg[i], 0.0, 1.0));
 
+    std::vector<Plane> clip_planes;
+    std::vector<uint8_t> overlay_bytes;
+    for (const std::string& c : o.clips) {
+        Plane p{};
+        if (!parseFloats(c, 4, p.data()) || !(p[0] != 0 || p[1] != 0 || p[2] != 0))
+            return fail("--clip: expected A,B,C,D (four numbers, A,B,C not all zero), got '" + c + "'");
+        clip_planes.push_back(p);
+    }
+
     // Open (and validate) the asset before any window exists: a bad file fails fast and clearly.
     ibvr_error err{};
     if (ibvr_asset_open_file(o.asset.c_str(), nullptr, &v.asset, &err) != IBVR_SUCCESS) return fail(err.message);
     ibvr_asset_get_info(v.asset, &v.info);
-    ibvr::formats::AssetReader reader;  // proxy mesh and cameras for the overlays
+    v.asset_name = o.asset;
+    // Proxy mesh and cameras for the overlays; for an editable asset also the re-cut's source.
+    ibvr::formats::AssetReader& reader = v.source;
     if (ibvr::formats::Status s = reader.openFile(o.asset); !s.ok()) {
         ibvr_asset_destroy(v.asset);
         return fail(s.message);
     }
+#if IBVR_VIEW_RECUT
+    v.recut_unavailable = ibvr::baker::recutUnavailableReason(reader);
+#else
+    v.recut_unavailable = "this ibvr-view was built without the baker (IBVR_BUILD_BAKER=OFF)";
+#endif
+    {
+        // The panel's plane moves through the asset's box, as the asset was opened.
+        double r2 = 0;
+        for (int i = 0; i < 3; ++i) {
+            v.clip.centre[i] = 0.5 * (double(v.info.bounds_min[i]) + double(v.info.bounds_max[i]));
+            r2 += std::pow(double(v.info.bounds_max[i]) - double(v.info.bounds_min[i]), 2);
+        }
+        v.clip.radius = std::max(0.5 * std::sqrt(r2), 1e-6);
+    }
+    if (!clip_planes.empty()) {
+        if (!v.recut_unavailable.empty()) {
+            ibvr_asset_destroy(v.asset);
+            return fail(o.asset + ": --clip: cannot re-cut: " + v.recut_unavailable);
+        }
+#if IBVR_VIEW_RECUT
+        // Before the first frame, on this thread: the same job the panel runs, waited for.
+        startRecut(v, clip_planes);
+        v.job->thread.join();
+        if (!v.job->status.ok()) {
+            const std::string message = v.job->status.message;
+            v.job.reset();
+            ibvr_asset_destroy(v.asset);
+            return fail(message);
+        }
+        std::unique_ptr<RecutJob> job = std::move(v.job);
+        // The window does not exist yet: swap the asset only; renderer and overlays are made below.
+        ibvr_asset* asset = nullptr;
+        if (ibvr_asset_open_memory(job->result.data(), job->result.size(), (o.asset + " (re-cut)").c_str(), nullptr,
+                                   &asset, &err) != IBVR_SUCCESS) {
+            ibvr_asset_destroy(v.asset);
+            return fail(err.message);
+        }
+        ibvr_asset_destroy(v.asset);
+        v.asset = asset;
+        ibvr_asset_get_info(v.asset, &v.info);
+        v.planes = job->planes;
+        v.last_recut_seconds = job->seconds;
+        std::fprintf(stderr, "ibvr-view: re-cut: %.1f s, clip planes: %s\n", job->seconds, planesText(v.planes).c_str());
+        overlay_bytes = std::move(job->result);
+#endif
+    }
+    ibvr::formats::AssetReader recut_reader;  // the overlays' view of a re-cut asset
+    if (!overlay_bytes.empty()) {
+        if (ibvr::formats::Status s = recut_reader.openMemory(overlay_bytes.data(), overlay_bytes.size(), o.asset);
+            !s.ok()) {
+            ibvr_asset_destroy(v.asset);
+            return fail(s.message);
+        }
+        overlay_bytes = {};
+    }
+    const ibvr::formats::AssetReader& overlay_reader = recut_reader.keyViewCount() ? recut_reader : reader;
 
     // Camera: the one given, else the first key camera.
     ibvr_camera first{};
@@ -346,7 +645,7 @@ int main(int argc, char** argv) {
     });
     glfwSetCharCallback(v.window, ImGui_ImplGlfw_CharCallback);
 
-    ibvr_renderer_create_info rinfo{};
+    ibvr_renderer_create_info& rinfo = v.rinfo;  // kept: a re-cut creates a renderer the same way
     rinfo.get_proc_address = reinterpret_cast<ibvr_get_proc_address_fn>(glfwGetProcAddress);
     rinfo.texture_memory_cap = uint64_t(std::max(o.texture_cap_mb, 0)) << 20;
     // Interactive: never stall a frame on a burst of uploads; the screenshot wants the exact image.
@@ -358,7 +657,7 @@ int main(int argc, char** argv) {
     int exit_code = 0;
     if (ibvr_renderer_create(v.asset, &rinfo, &v.renderer, &err) != IBVR_SUCCESS) {
         exit_code = fail(err.message);
-    } else if (std::string oerr; !v.overlay.init(reader, &oerr)) {
+    } else if (std::string oerr; !v.overlay.init(overlay_reader, &oerr)) {
         exit_code = fail("overlay: " + oerr);
     }
 
@@ -366,6 +665,10 @@ int main(int argc, char** argv) {
     double fps = 0, frame_ms = 0;
     while (exit_code == 0 && !glfwWindowShouldClose(v.window)) {
         glfwPollEvents();
+        if (!finishRecut(v)) {  // a finished re-cut is swapped in between frames
+            exit_code = fail(v.recut_error);
+            break;
+        }
         int fbw = 0, fbh = 0;
         glfwGetFramebufferSize(v.window, &fbw, &fbh);
         if (fbw <= 0 || fbh <= 0) {  // minimised
@@ -416,11 +719,16 @@ int main(int argc, char** argv) {
         ibvr_renderer_get_used_views(v.renderer, used.data(), uint32_t(used.size()), &used_count);
         used.resize(std::min<uint32_t>(used_count, uint32_t(used.size())));
         v.overlay.draw(view.view, view.projection, v.show_wireframe, v.show_cameras, used);
+        if (v.clip.open && v.clip.use_plane && v.recut_unavailable.empty()) {
+            const Plane p = v.clip.plane();
+            v.overlay.drawPlane(view.view, view.projection, p.data(), v.clip.centre, v.clip.radius);
+        }
 
         ImGui_ImplOpenGL3_NewFrame();
         ImGui_ImplGlfw_NewFrame();
         ImGui::NewFrame();
         if (v.show_stats) drawStatsWindow(v, stats, fps, frame_ms);
+        if (v.clip.open) drawClipPanel(v);
         ImGui::Render();
         ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
         glfwSwapBuffers(v.window);
@@ -432,6 +740,11 @@ int main(int argc, char** argv) {
         fps = frame_ms > 0 ? 1e3 / frame_ms : 0;
     }
 
+    if (v.job) {  // quitting during a re-cut: stop it and wait (it holds v.source)
+        v.job->cancel = true;
+        v.job->thread.join();
+        v.job.reset();
+    }
     v.overlay.destroy();
     ibvr_renderer_destroy(v.renderer);
     ImGui_ImplOpenGL3_Shutdown();

@@ -45,7 +45,9 @@ bool Overlay::init(const formats::AssetReader& reader, std::string* error) {
                      "layout(location = 0) in vec3 a_pos;\nlayout(location = 1) in vec3 a_color;\n"
                      "uniform mat4 u_mvp;\nout vec3 v_color;\n"
                      "void main() { v_color = a_color; gl_Position = u_mvp * vec4(a_pos, 1.0); }\n";
-    std::string fs = header + "in vec3 v_color;\nout vec4 o_color;\nvoid main() { o_color = vec4(v_color, 1.0); }\n";
+    std::string fs = header +
+                     "in vec3 v_color;\nuniform float u_alpha;\nout vec4 o_color;\n"
+                     "void main() { o_color = vec4(v_color, u_alpha); }\n";
     GLuint v = compile(GL_VERTEX_SHADER, vs, error);
     if (!v) return false;
     GLuint f = compile(GL_FRAGMENT_SHADER, fs, error);
@@ -66,10 +68,13 @@ bool Overlay::init(const formats::AssetReader& reader, std::string* error) {
         return false;
     }
     m_mvp_location = glGetUniformLocation(m_program, "u_mvp");
+    m_alpha_location = glGetUniformLocation(m_program, "u_alpha");
     glGenVertexArrays(1, &m_vao);
     glGenBuffers(1, &m_vbo);
 
-    // Unique edges of the proxy.
+    // Unique edges of the proxy (init runs again when a re-cut swaps the asset).
+    m_wire.clear();
+    m_camera_lines.clear();
     const formats::ProxyMesh& mesh = reader.proxy();
     std::set<std::pair<uint32_t, uint32_t>> edges;
     for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
@@ -136,6 +141,7 @@ void Overlay::draw(const float view[16], const float projection[16], bool wirefr
     multiply(projection, view, mvp);
     glUseProgram(m_program);
     glUniformMatrix4fv(m_mvp_location, 1, GL_FALSE, mvp);
+    glUniform1f(m_alpha_location, 1.0f);
     glBindVertexArray(m_vao);
     glBindBuffer(GL_ARRAY_BUFFER, m_vbo);
     glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(m_scratch.size() * sizeof(float)), m_scratch.data(), GL_STREAM_DRAW);
@@ -147,6 +153,66 @@ void Overlay::draw(const float view[16], const float projection[16], bool wirefr
     glDepthFunc(GL_LEQUAL);
     glDisable(GL_BLEND);
     glDrawArrays(GL_LINES, 0, GLsizei(m_scratch.size() / 6));
+    glBindVertexArray(0);
+    glUseProgram(0);
+}
+
+void Overlay::drawPlane(const float view[16], const float projection[16], const double plane[4],
+                        const double centre[3], double half) {
+    if (!m_program) return;
+    double n[3] = {plane[0], plane[1], plane[2]};
+    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(len > 0)) return;
+    for (double& x : n) x /= len;
+    const double dist = (n[0] * centre[0] + n[1] * centre[1] + n[2] * centre[2]) + plane[3] / len;
+    double p0[3], u[3], w[3];
+    for (int i = 0; i < 3; ++i) p0[i] = centre[i] - dist * n[i];
+    // Any vector not parallel to n gives the square's in-plane axes.
+    const double a[3] = {std::fabs(n[0]) < 0.9 ? 1.0 : 0.0, std::fabs(n[0]) < 0.9 ? 0.0 : 1.0, 0.0};
+    u[0] = n[1] * a[2] - n[2] * a[1], u[1] = n[2] * a[0] - n[0] * a[2], u[2] = n[0] * a[1] - n[1] * a[0];
+    const double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (double& x : u) x /= ul;
+    w[0] = n[1] * u[2] - n[2] * u[1], w[1] = n[2] * u[0] - n[0] * u[2], w[2] = n[0] * u[1] - n[1] * u[0];
+    float corner[4][3];
+    const int su[4] = {-1, 1, 1, -1}, sv[4] = {-1, -1, 1, 1};
+    for (int k = 0; k < 4; ++k)
+        for (int i = 0; i < 3; ++i) corner[k][i] = float(p0[i] + half * (su[k] * u[i] + sv[k] * w[i]));
+    const float fill[3] = {1.0f, 0.55f, 0.1f};
+    std::vector<float> tri, lines;
+    for (int k : {0, 1, 2, 0, 2, 3}) tri.insert(tri.end(), {corner[k][0], corner[k][1], corner[k][2], fill[0], fill[1], fill[2]});
+    for (int k = 0; k < 4; ++k) {
+        const int j = (k + 1) % 4;
+        lines.insert(lines.end(), {corner[k][0], corner[k][1], corner[k][2], 1.0f, 0.8f, 0.3f});
+        lines.insert(lines.end(), {corner[j][0], corner[j][1], corner[j][2], 1.0f, 0.8f, 0.3f});
+    }
+    // The normal points to the side that is kept.
+    lines.insert(lines.end(), {float(p0[0]), float(p0[1]), float(p0[2]), 1.0f, 1.0f, 1.0f});
+    lines.insert(lines.end(), {float(p0[0] + 0.3 * half * n[0]), float(p0[1] + 0.3 * half * n[1]),
+                               float(p0[2] + 0.3 * half * n[2]), 1.0f, 1.0f, 1.0f});
+    float mvp[16];
+    multiply(projection, view, mvp);
+    glUseProgram(m_program);
+    glUniformMatrix4fv(m_mvp_location, 1, GL_FALSE, mvp);
+    glBindVertexArray(m_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, m_vbo);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LEQUAL);
+    // Translucent fill over the light field, not hiding what lies behind it, then an opaque outline.
+    glEnable(GL_BLEND);
+    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    glDepthMask(GL_FALSE);
+    glUniform1f(m_alpha_location, 0.25f);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(tri.size() * sizeof(float)), tri.data(), GL_STREAM_DRAW);
+    glDrawArrays(GL_TRIANGLES, 0, 6);
+    glDepthMask(GL_TRUE);
+    glDisable(GL_BLEND);
+    glUniform1f(m_alpha_location, 1.0f);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(lines.size() * sizeof(float)), lines.data(), GL_STREAM_DRAW);
+    glDrawArrays(GL_LINES, 0, GLsizei(lines.size() / 6));
     glBindVertexArray(0);
     glUseProgram(0);
 }

@@ -3,9 +3,12 @@
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/proxy.h>
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 using namespace ibvr;
@@ -283,4 +286,111 @@ TEST(Raster, CapPlanesGiveTheExitDepth) {
     rasteriseDepth(cam, m, &buf);
     EXPECT_NEAR(buf.depth[8 * 16 + 8], 10.0f, 1e-5);
     EXPECT_TRUE(std::isinf(buf.cap_exit[8 * 16 + 8]));
+}
+
+// ---- The keyviews stage's fast path: only the slices used, from PNG samples ----------------------
+
+TEST(KeyView, SlicesUsedAreTheOnesTheComposeReads) {
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    const std::vector<double> depths = {1.0, 2.0, 3.0, 4.0};
+    DepthBuffer buf = handBuffer(1.5f, 2.5f, 0.5f);
+    // Interpolation: 1.5 reads slices 0 and 1, 2.5 reads 1 and 2, 0.5 reads slice 0.
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}), (std::vector<bool>{true, true, true, false}));
+    // Outer faces read only the slice in front.
+    m.face_flags = {kFaceOuter};
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}), (std::vector<bool>{true, true, false, false}));
+    // Behind the last slice: the last one.
+    buf = handBuffer(9.0f, 9.0f, 9.0f);
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}), (std::vector<bool>{false, false, false, true}));
+    // A cap exit samples at its own depth too.
+    buf = handBuffer(1.5f, 1.5f, 1.5f);
+    buf.cap_exit = {INFINITY, 3.5f, INFINITY, INFINITY};
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}), (std::vector<bool>{true, false, true, true}));
+    // Nothing covered: nothing read.
+    buf.triangle.assign(4, UINT32_MAX);
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}), (std::vector<bool>(4, false)));
+}
+
+TEST(KeyView, SamplesComposeBitForBitAsFloatSlices) {
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}, {0, 2, 1}};
+    m.face_flags = {0, kFaceOuter};
+    const std::vector<double> depths = {1.0, 2.0, 4.0};
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int bits : {8, 16}) {
+        std::vector<formats::ImageRGBA> floats(3);
+        std::vector<formats::PngSamples> samples(3);
+        for (int k = 0; k < 3; ++k) {
+            formats::ImageRGBA img = constant(0, 0, 0, 0);
+            for (int i = 0; i < 4; ++i) {
+                const float a = u(rng);
+                for (int c = 0; c < 3; ++c) img.rgba[size_t(4 * i + c)] = a * u(rng);
+                img.rgba[size_t(4 * i + 3)] = a;
+            }
+            std::vector<uint8_t> png;
+            ASSERT_TRUE(formats::encodePngRGBA(img, bits, &png).ok());
+            ASSERT_TRUE(formats::readPngRGBAMemory(png.data(), png.size(), "s.png", &floats[size_t(k)]).ok());
+            ASSERT_TRUE(formats::readPngSamplesMemory(png.data(), png.size(), "s.png", &samples[size_t(k)]).ok());
+        }
+        std::vector<const formats::ImageRGBA*> fp = {&floats[0], &floats[1], &floats[2]};
+        std::vector<const formats::PngSamples*> sp = {&samples[0], &samples[1], &samples[2]};
+        for (uint32_t tri : {0u, 1u}) {
+            DepthBuffer buf = handBuffer(1.25f, 3.0f, 6.0f, tri);
+            buf.cap_exit = {INFINITY, 1.75f, 4.5f, INFINITY};
+            formats::ImageRGBA a, b;
+            ASSERT_TRUE(composeKeyView(buf, m, depths, fp, KeyViewParams{}, &a).ok());
+            ASSERT_TRUE(composeKeyViewSamples(buf, m, depths, sp, KeyViewParams{}, &b).ok());
+            EXPECT_EQ(a.rgba, b.rgba) << bits << " bits, triangle " << tri;
+        }
+        // A slice that was not read but is needed is an error, never a read through null.
+        std::vector<const formats::PngSamples*> missing = {&samples[0], nullptr, &samples[2]};
+        formats::ImageRGBA out;
+        DepthBuffer buf = handBuffer(1.25f, 1.25f, 1.25f);
+        Status s = composeKeyViewSamples(buf, m, depths, missing, KeyViewParams{}, &out);
+        EXPECT_FALSE(s.ok());
+        EXPECT_NE(s.message.find("slice 1"), std::string::npos) << s.message;
+        // ... and one that is not needed may be missing.
+        buf = handBuffer(0.5f, 0.5f, 0.5f);
+        EXPECT_TRUE(composeKeyViewSamples(buf, m, depths, missing, KeyViewParams{}, &out).ok());
+    }
+}
+
+TEST(KeyView, StageReadsOnlyTheSlicesTheProxyUses) {
+    const std::string dir = test::makeTempDir("keyviews_used");
+    Mesh plane = jitteredPlane(6.0, 0.0, 4, 1);  // depth 10 from the camera, covers the view
+    plane.face_flags.assign(plane.triangles.size(), kFaceOuter);
+    formats::RaySliceSet set;
+    formats::RaySliceSetView view;
+    view.camera = lookDownZ(8, 8);
+    const double depths[4] = {9.0, 9.5, 10.5, 11.0};
+    // Names from a table: GCC 12 reports a false -Wrestrict for "s" + std::to_string(k) + ".png".
+    const char* names[4] = {"s0.png", "s1.png", "s2.png", "s3.png"};
+    for (int k = 0; k < 4; ++k) view.slices.push_back({depths[k], names[k]});
+    set.views = {view};
+    ASSERT_TRUE(formats::writeRaySliceSetJson(dir, set).ok());
+    formats::ImageRGBA img;
+    img.width = img.height = 8;
+    img.rgba.assign(8 * 8 * 4, 0.25f);
+    // Only s1.png (the slice in front of depth 10) exists.
+    ASSERT_TRUE(formats::writePngRGBA(dir + "/s1.png", img, 8).ok());
+    const std::string out = dir + "/keys";
+    std::filesystem::create_directories(out);
+    KeyViewStageStats st;
+    Status s = buildKeyViewDir(dir, plane, out, 1, KeyViewParams{}, {}, &st);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(st.slices_read, 1u);
+    EXPECT_EQ(st.slices_skipped, 3u);
+    formats::ImageRGBA key, slice;
+    ASSERT_TRUE(formats::readPngRGBA(out + "/view_0000.png", &key).ok());
+    ASSERT_TRUE(formats::readPngRGBA(dir + "/s1.png", &slice).ok());
+    EXPECT_EQ(key.rgba, slice.rgba);  // the outer plane covers every pixel: the front slice as is
+    // Without the used slice the stage fails and names it.
+    std::filesystem::remove(dir + "/s1.png");
+    s = buildKeyViewDir(dir, plane, out, 1, KeyViewParams{}, {}, &st);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("s1.png"), std::string::npos) << s.message;
 }

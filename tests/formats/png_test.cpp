@@ -8,6 +8,7 @@
 #include <zlib.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 using namespace ibvr::formats;
@@ -184,4 +185,138 @@ TEST(Png, HostileFilesAreRejectedWithoutCrashing) {
     // A header with no image data.
     std::vector<uint8_t> tiny = headerOnlyPng(2, 2);
     EXPECT_FALSE(readPngRGBAMemory(tiny.data(), tiny.size(), "t.png", &out).ok());
+}
+
+// ---- Fast decode path (libdeflate) against libpng, PngSamples, fast writing ----------------------
+namespace {
+
+// Noisy premultiplied content with smooth and flat parts, so libpng's adaptive writer uses every
+// row filter type.
+ImageRGBA mixedImage(uint32_t w, uint32_t h) {
+    ImageRGBA img;
+    img.width = w;
+    img.height = h;
+    img.rgba.resize(size_t(w) * h * 4);
+    uint32_t seed = 12345;
+    for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x) {
+            seed = seed * 1664525u + 1013904223u;
+            const float noise = float(seed >> 8) / float(1u << 24);
+            const float a = y < h / 4 ? 0.0f : (y < h / 2 ? float(x) / float(w) : noise);
+            float* p = &img.rgba[(size_t(y) * w + x) * 4];
+            p[0] = a * (y % 3 == 0 ? noise : 0.5f);
+            p[1] = a * float(y) / float(h);
+            p[2] = a * (x % 2 ? 1.0f : noise);
+            p[3] = a;
+        }
+    return img;
+}
+
+// The same PNG with a PLTE chunk (a suggested palette, allowed for RGBA) after IHDR: the fast path
+// hands files with critical chunks other than IHDR/IDAT/IEND to libpng, which ignores it.
+std::vector<uint8_t> withPalette(const std::vector<uint8_t>& png) {
+    std::vector<uint8_t> out(png.begin(), png.begin() + 8 + 25);
+    std::vector<uint8_t> chunk = {'P', 'L', 'T', 'E', 10, 20, 30};
+    putU32BE(&out, 3);
+    out.insert(out.end(), chunk.begin(), chunk.end());
+    putU32BE(&out, uint32_t(crc32(0, chunk.data(), uInt(chunk.size()))));
+    out.insert(out.end(), png.begin() + 8 + 25, png.end());
+    return out;
+}
+
+} // namespace
+
+TEST(Png, FastPathDecodesExactlyWhatLibpngDecodes) {
+    for (int bits : {8, 16})
+        for (int level : {kPngSmall, kPngFast}) {
+            std::vector<uint8_t> bytes;
+            ASSERT_TRUE(encodePngRGBA(mixedImage(37, 29), bits, &bytes, level).ok());
+            const std::vector<uint8_t> slow = withPalette(bytes);
+            PngSamples a, b;
+            ASSERT_TRUE(readPngSamplesMemory(bytes.data(), bytes.size(), "fast.png", &a).ok());
+            Status s = readPngSamplesMemory(slow.data(), slow.size(), "slow.png", &b);
+            ASSERT_TRUE(s.ok()) << s.message;
+            EXPECT_EQ(a.width, 37u);
+            EXPECT_EQ(a.height, 29u);
+            EXPECT_EQ(a.bits, bits);
+            EXPECT_EQ(b.bits, bits);
+            if (bits == 8) {
+                EXPECT_EQ(a.rgba8, b.rgba8) << "level " << level;
+            } else {
+                EXPECT_EQ(a.rgba16, b.rgba16) << "level " << level;
+            }
+            ImageRGBA fa, fb;
+            ASSERT_TRUE(readPngRGBAMemory(bytes.data(), bytes.size(), "fast.png", &fa).ok());
+            ASSERT_TRUE(readPngRGBAMemory(slow.data(), slow.size(), "slow.png", &fb).ok());
+            EXPECT_EQ(fa.rgba, fb.rgba);
+        }
+}
+
+TEST(Png, SamplesConvertBitForBitAsReadPngRGBA) {
+    for (int bits : {8, 16}) {
+        std::vector<uint8_t> bytes;
+        ASSERT_TRUE(encodePngRGBA(mixedImage(16, 12), bits, &bytes).ok());
+        PngSamples samples;
+        ImageRGBA img;
+        ASSERT_TRUE(readPngSamplesMemory(bytes.data(), bytes.size(), "t.png", &samples).ok());
+        ASSERT_TRUE(readPngRGBAMemory(bytes.data(), bytes.size(), "t.png", &img).ok());
+        for (size_t i = 0; i < size_t(16) * 12; ++i) {
+            float p[4];
+            samples.premultiplied(i, p);
+            for (int c = 0; c < 4; ++c) ASSERT_EQ(p[c], img.rgba[i * 4 + size_t(c)]) << i;
+        }
+    }
+}
+
+TEST(Png, ReusedSamplesFollowTheFile) {
+    std::vector<uint8_t> big, small;
+    ASSERT_TRUE(encodePngRGBA(mixedImage(20, 20), 16, &big).ok());
+    ASSERT_TRUE(encodePngRGBA(exactImage(3, 2, 255), 8, &small).ok());
+    PngSamples s;
+    ASSERT_TRUE(readPngSamplesMemory(big.data(), big.size(), "big.png", &s).ok());
+    ASSERT_TRUE(readPngSamplesMemory(small.data(), small.size(), "small.png", &s).ok());
+    EXPECT_EQ(s.width, 3u);
+    EXPECT_EQ(s.height, 2u);
+    EXPECT_EQ(s.bits, 8);
+    EXPECT_EQ(s.rgba8.size(), size_t(3 * 2 * 4));
+}
+
+TEST(Png, FastPathRefusesWhatLibpngRefuses) {
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(encodePngRGBA(mixedImage(24, 24), 8, &bytes).ok());
+    PngSamples out;
+    // A flipped bit inside IDAT: the chunk CRC no longer matches (libpng's error, not a wrong image).
+    size_t idat = 8;
+    while (std::memcmp(bytes.data() + idat + 4, "IDAT", 4) != 0)
+        idat += 12 + ((size_t(bytes[idat]) << 24) | (size_t(bytes[idat + 1]) << 16) | (size_t(bytes[idat + 2]) << 8) |
+                      bytes[idat + 3]);
+    std::vector<uint8_t> bad = bytes;
+    bad[idat + 8 + 5] ^= 0x10;
+    Status s = readPngSamplesMemory(bad.data(), bad.size(), "bad.png", &out);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("bad.png"), std::string::npos) << s.message;
+    // Every truncation fails and names the file.
+    for (size_t n = 0; n < bytes.size(); n += 7) {
+        s = readPngSamplesMemory(bytes.data(), n, "cut.png", &out);
+        EXPECT_FALSE(s.ok()) << n;
+    }
+    // Limits hold on the fast path too.
+    RaySliceLimits tiny;
+    tiny.max_image_pixels = 100;
+    s = readPngSamplesMemory(bytes.data(), bytes.size(), "big.png", &out, tiny);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("exceed"), std::string::npos) << s.message;
+}
+
+TEST(Png, FastWritingKeepsThePixels) {
+    const ImageRGBA img = mixedImage(40, 30);
+    std::vector<uint8_t> small, fast;
+    ASSERT_TRUE(encodePngRGBA(img, 8, &small, kPngSmall).ok());
+    ASSERT_TRUE(encodePngRGBA(img, 8, &fast, kPngFast).ok());
+    EXPECT_NE(small, fast);
+    ImageRGBA a, b;
+    ASSERT_TRUE(readPngRGBAMemory(small.data(), small.size(), "a.png", &a).ok());
+    ASSERT_TRUE(readPngRGBAMemory(fast.data(), fast.size(), "b.png", &b).ok());
+    EXPECT_EQ(a.rgba, b.rgba);
+    EXPECT_FALSE(encodePngRGBA(img, 8, &fast, 10).ok());
 }

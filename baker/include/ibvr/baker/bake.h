@@ -54,7 +54,8 @@ struct PackInput {
     std::vector<formats::KeyViewImage> key_views;  // one per camera
     Mesh proxy;                                    // closed proxy (before BSP splitting)
     std::string keyviews_metadata = "{}";          // keyviewsMetadata(): the slice set's and the stage's
-    std::vector<formats::RaySliceView> ray_slices; // optional (--editable)
+    std::vector<formats::RaySliceView> ray_slices; // optional (--editable): 8-bit straight alpha (recut.h)
+    std::string editable_metadata;                 // with ray_slices: META "editable" (recut.h editableMetadata)
 };
 
 struct PackStats {
@@ -86,6 +87,12 @@ struct BakeParams {
     std::string proxy_spec = "iso";  // "iso", "sphere" or a mesh file
     ProxyParams proxy;               // iso, faces, clip (clip also applies to sphere / file)
     std::string keep_slices_dir;     // non-empty: also write the slices there (a slice set)
+    // With keep_slices_dir: keep each view whose slices there check out against their progress
+    // record (slice_progress.h) and read them back instead of rendering; render the others.
+    bool resume = false;
+    // Called with each path before the bake writes the file or creates the directory there (the
+    // CLI registers it for clean-up).
+    std::function<void(const std::string&)> before_write;
     bool editable = false;           // store the slices in the asset
     unsigned threads = 0;
     PackParams pack;

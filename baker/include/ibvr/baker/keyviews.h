@@ -73,13 +73,27 @@ formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const
                                const std::vector<const formats::ImageRGBA*>& slices, const KeyViewParams& params,
                                formats::ImageRGBA* out);
 
-// The whole keyviews stage over a ray-slice directory: reads each view's PNG slices (threads over
-// views, deterministic output), rasterises `proxy`, composes and writes DIR/view_NNNN.png,
-// DIR/keyviews.json (the slice set's provenance, for pack) and, last, DIR/views.json (cameras). `progress(done, total)` is serialised.
+// Which slices composeKeyView reads for this depth buffer (slice k is used when some covered pixel
+// samples it): the others need not be decoded. With outer faces only the slice in front of each
+// pixel's depth is read; a view the proxy misses uses none.
+std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+                             const KeyViewParams& params);
+
+// composeKeyView from PNG samples (straight alpha, converted per used pixel): bit for bit the
+// result of composeKeyView on the slices readPngRGBA gives. A null slice is one that was not read;
+// an error if it is used (see slicesUsed).
+formats::Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+                                      const std::vector<const formats::PngSamples*>& slices,
+                                      const KeyViewParams& params, formats::ImageRGBA* out);
+
+// The whole keyviews stage over a ray-slice directory (threads over views, deterministic output):
+// per view rasterises `proxy`, reads the PNG slices it uses (slicesUsed; unused ones are not
+// opened), composes and writes DIR/view_NNNN.png (fast zlib), then DIR/keyviews.json (the slice
+// set's provenance, for pack) and, last, DIR/views.json (cameras). `progress(done, total)` is serialised.
 struct KeyViewStageStats {
     uint32_t views = 0;
-    uint64_t slices_read = 0;
-    double seconds_read = 0, seconds_compose = 0, seconds_write = 0;  // summed over threads
+    uint64_t slices_read = 0, slices_skipped = 0;
+    double seconds_read = 0, seconds_compose = 0, seconds_write = 0;  // summed over threads (compose: + raster)
 };
 formats::Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const std::string& out_dir,
                                 unsigned threads, const KeyViewParams& params,

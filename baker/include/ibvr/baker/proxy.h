@@ -4,7 +4,8 @@
 // everything the transfer function shows:
 //   1. marching cubes on the volume at the isovalue (hand-written, table-free tetrahedral variant;
 //      marching.cpp), with the grid padded by one below-iso layer so surfaces close at the box faces;
-//   2. CGAL::alpha_wrap_3 of that triangle soup with alpha and offset of about a voxel: the wrap is
+//   2. CGAL::alpha_wrap_3 of that triangle soup with alpha of two voxels and an offset of 0.3 voxel
+//      (grown where step 4 needs it): the wrap is
 //      watertight, 2-manifold, outer-only (closed interior shells are never reached by the wrapping
 //      ball, so they vanish) and lies `offset` outside the isosurface;
 //   3. edge-collapse simplification to `faces` (CGAL Surface_mesh_simplification, Lindstrom-Turk
@@ -32,7 +33,10 @@ struct ProxyParams {
     double opacity_threshold = 0.01;  // a voxel is visible when its TF opacity exceeds this
     uint32_t faces = 10000;           // target triangle count after simplification
     double alpha_voxels = 2.0;        // wrap ball size, in units of the largest voxel spacing
-    double offset_voxels = 1.0;       // initial wrap offset, same unit
+    // Initial wrap offset, same unit. Small because the containment check below grows it wherever a
+    // visible voxel would fall outside: every extra voxel of shell is parallax at novel views
+    // (ct_head, 4 degrees: 29.9 dB at 1.0, 31.2 dB at 0.3; bench/quality_runtime.sh).
+    double offset_voxels = 0.3;
     int max_attempts = 4;             // containment retries (offset grows each time)
     std::vector<std::array<double, 4>> clip;  // keep A x + B y + C z + D >= 0
     // (stage, done, total): stage is "mc", "wrap", "simplify", "check"

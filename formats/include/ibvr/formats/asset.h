@@ -85,7 +85,7 @@ struct KeyViewImage {
 };
 
 // Optional ray slices (for re-clipping without the volume): per view, slice depths and images
-// (RGBA8 premultiplied, full view size).
+// (RGBA8 straight alpha, the bytes of the slice PNGs; full view size). SPEC.md §6.7, §6.8.
 struct RaySliceView {
     std::vector<float> depths;
     std::vector<std::vector<uint8_t>> rgba;  // one full-size image per depth

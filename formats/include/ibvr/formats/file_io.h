@@ -20,6 +20,28 @@ namespace ibvr::formats {
 // Thread-safe (distinct temporaries per call).
 Status writeFileAtomic(const std::string& path, const void* data, size_t size);
 
+// Interruption (the tools call this on SIGINT / SIGTERM): waits until no writeFileAtomic call is
+// between creating its temporary and renaming it, and from then on every writeFileAtomic call fails
+// ("interrupted") before creating anything, or removes its temporary instead of renaming it. When it
+// returns, this process has no temporary left on disk and renames nothing more into place.
+void haltAtomicWrites();
+
+// True when `name` (a file name or path) has the form of writeFileAtomic's temporaries,
+// "<anything>.tmp-<pid>-<n>"; `pid` receives the writer's process id.
+bool isAtomicWriteTemporary(const std::string& name, long* pid = nullptr);
+
+// Removes the temporaries that writeFileAtomic calls of processes no longer running left behind
+// (SIGKILL, power loss) for the output `path`: its siblings "<path>.tmp-<pid>-<n>" whose <pid> is not
+// a live process. A temporary of a live process (this one, or a concurrent run) is left alone.
+// Returns how many were removed; errors are ignored (the next run tries again).
+size_t removeStaleTemporaries(const std::string& path);
+// The same for every such temporary anywhere under the directory `dir` (recursively; symbolic links
+// are not followed).
+size_t removeStaleTemporariesUnder(const std::string& dir);
+
+// XXH64 (seed 0) of `size` bytes: the checksum the asset uses, also what resume records keep.
+uint64_t checksumXxh64(const void* data, size_t size);
+
 // Reads the whole file at `path`, refusing (before allocating) a file larger than `max_bytes`.
 Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out);
 

@@ -71,14 +71,48 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
 
 // PNG I/O. Writing converts premultiplied float to straight alpha, rounds (never truncates) to
 // `bits` (8 or 16). Reading returns premultiplied float; 8/16-bit RGBA, RGB, gray, gray+alpha.
-Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits = 8);
+// `zlib_level` trades size for speed: kPngSmall (zlib 6, libpng's adaptive row filters) or
+// kPngFast (zlib 1 and the Paeth filter on every row, several times faster to write, somewhat
+// larger: for intermediate files such as key views, which pack decodes and re-encodes anyway). The
+// pixels do not depend on it.
+constexpr int kPngSmall = 6;
+constexpr int kPngFast = 1;
+Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits = 8, int zlib_level = kPngSmall);
 Status readPngRGBA(const std::string& path, ImageRGBA* out, const RaySliceLimits& limits = {});
 // The same from bytes in memory (`name` for messages). Safe for untrusted input: dimensions are
 // capped by limits.max_image_pixels before any allocation, libpng errors become a Status.
 Status readPngRGBAMemory(const uint8_t* data, size_t size, const std::string& name, ImageRGBA* out,
                          const RaySliceLimits& limits = {});
 // The PNG bytes writePngRGBA writes (straight alpha, rounded to `bits`), without touching a file.
-Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out);
+Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out, int zlib_level = kPngSmall);
+
+// A PNG's samples as decoded, before conversion to float: RGBA (other colour types expanded as for
+// readPngRGBA), STRAIGHT alpha, row 0 at the top, 8 or 16 bits per channel. Reading into the same
+// object again reuses its buffers, and converting only the pixels one needs is what makes the
+// keyviews stage fast (it reads 20 slices per view and uses one or two of them per pixel).
+struct PngSamples {
+    uint32_t width = 0, height = 0;
+    int bits = 8;                  // 8: rgba8 holds width*height*4 samples; 16: rgba16 does (host order)
+    std::vector<uint8_t> rgba8;    // the vector not selected by `bits` is unused (it keeps its capacity)
+    std::vector<uint16_t> rgba16;
+    // Pixel i premultiplied in float: bit for bit what readPngRGBA returns for it.
+    void premultiplied(size_t i, float out[4]) const {
+        float v[4];
+        if (bits == 8) {
+            const float inv = 1.0f / 255.0f;
+            for (int c = 0; c < 4; ++c) v[c] = float(rgba8[i * 4 + size_t(c)]) * inv;
+        } else {
+            const float inv = 1.0f / 65535.0f;
+            for (int c = 0; c < 4; ++c) v[c] = float(rgba16[i * 4 + size_t(c)]) * inv;
+        }
+        for (int c = 0; c < 3; ++c) out[c] = v[c] * v[3];
+        out[3] = v[3];
+    }
+};
+// Same checks and messages as readPngRGBA / readPngRGBAMemory.
+Status readPngSamples(const std::string& path, PngSamples* out, const RaySliceLimits& limits = {});
+Status readPngSamplesMemory(const uint8_t* data, size_t size, const std::string& name, PngSamples* out,
+                            const RaySliceLimits& limits = {});
 // Writes straight RGB composited over an opaque background (the contract's --over).
 Status writePngOver(const std::string& path, const ImageRGBA& image, const float background[3]);
 

@@ -1,0 +1,83 @@
+// ibvr/baker/recut.h: re-cutting an editable asset (one baked with `--editable`) with new clip
+// planes, without the volume.
+//
+// An editable asset holds, besides what any asset holds, the ray slices of every key view (the
+// optional RSLC sections, formats/SPEC.md §6.7) and the UNclipped outer proxy (META "editable",
+// §6.8). A re-cut clips the outer proxy with the new planes (clipMesh, the same call the bake
+// makes), recomposes every key view from the stored slices (rasteriseDepth + composeKeyView) and
+// packs the result (packAsset: BSP, visibility, metadata). The slices are stored exactly as the
+// staged path's slice PNGs hold them (8-bit straight alpha) and the slice depths are recomputed from
+// the recorded volume box, so re-cutting with planes P gives the same bytes as `bake --editable
+// --clip P` with the same parameters (and, with keep_ray_slices = false, as `bake --clip P`).
+#pragma once
+
+#include <ibvr/baker/mesh.h>
+#include <ibvr/formats/asset.h>
+#include <ibvr/formats/rayslices.h>
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace ibvr::baker {
+
+struct RecutParams {
+    // Replace the asset's clip planes (keep A x + B y + C z + D >= 0); empty: the unclipped proxy.
+    std::vector<std::array<double, 4>> clip;
+    // true: the result is editable again (slices and outer proxy carried over); false: a display-only
+    // asset, what `bake` without --editable would have written.
+    bool keep_ray_slices = true;
+    int zstd_level = 0;    // 0: the level recorded in the asset's metadata (same bytes as the bake)
+    unsigned threads = 0;  // 0: all cores; never changes the bytes
+    // (stage, done, total) for "proxy", "keyviews", "bsp", "visibility", "encode"; called from the
+    // calling thread or, serialised, from workers.
+    std::function<void(const char*, uint64_t, uint64_t)> progress;
+    // Polled between views and stages; when it turns true the re-cut stops with "re-cut cancelled".
+    const std::atomic<bool>* cancel = nullptr;
+};
+
+struct RecutReport {
+    size_t views = 0;
+    size_t proxy_triangles = 0;  // after clipping, before BSP splitting
+    double seconds_proxy = 0, seconds_keyviews = 0, seconds_pack = 0, seconds_encode = 0;
+    double seconds_total = 0;
+};
+
+// Why `reader`'s asset cannot be re-cut ("" when it can): no ray slices, or no outer proxy (baked
+// before editable assets stored it).
+std::string recutUnavailableReason(const formats::AssetReader& reader);
+
+// Re-cuts an open asset into `out` (ready for writeAsset / encodeAsset). `name` (the asset's file)
+// prefixes messages.
+formats::Status recutAsset(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
+                           formats::AssetData* out, RecutReport* report);
+// Same from asset bytes to asset bytes (what a viewer hands to ibvr_asset_open_memory). `name` is
+// used in messages.
+formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::string& name, const RecutParams& params,
+                                std::vector<uint8_t>* out, RecutReport* report);
+// File to file; the output is written atomically (nothing half-written on failure or cancel).
+formats::Status recutAssetFile(const std::string& in_path, const std::string& out_path, const RecutParams& params,
+                               RecutReport* report);
+
+// ---- Shared with the bake (bake.cpp) so both take the same path -----------------------------------
+
+// Clips `outer` with `planes` (clipMesh; none: a copy) into `out`. With `metadata_follows_clip`
+// (proxies the baker built: iso, sphere) the provenance's "clip" and "triangles" are rewritten as
+// proxyMetadata would have written them for the clipped proxy; otherwise it is kept.
+formats::Status cutOuterProxy(const Mesh& outer, const std::vector<std::array<double, 4>>& planes,
+                              bool metadata_follows_clip, Mesh* out);
+
+// The META "editable" object (formats/SPEC.md §6.8) for an asset whose outer proxy is `outer`, as
+// one line of JSON.
+std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip);
+
+// An RSLC image from a slice as the bake holds it (premultiplied float, after quantizeLikePng8): the
+// 8-bit straight-alpha bytes its PNG would hold.
+std::vector<uint8_t> raySliceBytes(const formats::ImageRGBA& slice);
+// The inverse, with the arithmetic of quantizeLikePng8 / the PNG reader: premultiplied float.
+void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, formats::ImageRGBA* out);
+
+} // namespace ibvr::baker

@@ -1,0 +1,461 @@
+// baker/src/recut.cpp: re-cutting an editable asset with new clip planes (recut.h). Everything the
+// bake did after the ray caster is redone with the bake's own functions (clipMesh, the PLY round
+// trip, rasteriseDepth, composeKeyView, packAsset) and the parameters recorded in the asset's META.
+#include <ibvr/baker/recut.h>
+
+#include <ibvr/baker/bake.h>
+#include <ibvr/baker/keyviews.h>
+#include <ibvr/baker/mesh_io.h>
+#include <ibvr/baker/proxy.h>
+#include <ibvr/baker/raycast.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
+namespace ibvr::baker {
+
+using formats::ImageRGBA;
+using nlohmann::json;
+
+namespace {
+
+double seconds() {
+    using namespace std::chrono;
+    return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+// Same rounding as bake.cpp and formats/src/png_io.cpp (round half up; NaN and negatives to 0).
+inline uint8_t quantize8(float v) {
+    if (!(v > 0.0f)) return 0;
+    if (v >= 1.0f) return 255;
+    return uint8_t(std::floor(double(v) * 255 + 0.5));
+}
+
+constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+std::string base64Encode(const std::vector<uint8_t>& in) {
+    std::string out;
+    out.reserve((in.size() + 2) / 3 * 4);
+    for (size_t i = 0; i < in.size(); i += 3) {
+        const uint32_t n = uint32_t(in[i]) << 16 | (i + 1 < in.size() ? uint32_t(in[i + 1]) << 8 : 0u) |
+                           (i + 2 < in.size() ? uint32_t(in[i + 2]) : 0u);
+        out.push_back(kBase64[(n >> 18) & 63]);
+        out.push_back(kBase64[(n >> 12) & 63]);
+        out.push_back(i + 1 < in.size() ? kBase64[(n >> 6) & 63] : '=');
+        out.push_back(i + 2 < in.size() ? kBase64[n & 63] : '=');
+    }
+    return out;
+}
+
+// Strict: length a multiple of 4, padding only at the end, nothing outside the alphabet.
+bool base64Decode(const std::string& in, std::vector<uint8_t>* out) {
+    if (in.size() % 4 != 0) return false;
+    int8_t rev[256];
+    std::memset(rev, -1, sizeof rev);
+    for (int i = 0; i < 64; ++i) rev[uint8_t(kBase64[i])] = int8_t(i);
+    out->clear();
+    out->reserve(in.size() / 4 * 3);
+    for (size_t i = 0; i < in.size(); i += 4) {
+        const bool last = i + 4 == in.size();
+        const int pad = last ? (in[i + 3] == '=') + (in[i + 2] == '=' && in[i + 3] == '=') : 0;
+        uint32_t n = 0;
+        for (int k = 0; k < 4; ++k) {
+            const int8_t v = rev[uint8_t(in[i + size_t(k)])];
+            if (k >= 4 - pad) {
+                n <<= 6;
+                continue;
+            }
+            if (v < 0) return false;
+            n = n << 6 | uint32_t(v);
+        }
+        out->push_back(uint8_t(n >> 16));
+        if (pad < 2) out->push_back(uint8_t(n >> 8));
+        if (pad < 1) out->push_back(uint8_t(n));
+    }
+    return true;
+}
+
+struct TooDeep {};
+
+// META is untrusted text: parse with a nesting cap (dump() and destruction recurse).
+bool parseUntrusted(const std::string& text, json* out) {
+    try {
+        *out = json::parse(text, [](int depth, json::parse_event_t, json&) {
+            if (depth > 64) throw TooDeep{};
+            return true;
+        });
+        return true;
+    } catch (const TooDeep&) {
+    } catch (const json::exception&) {
+    }
+    return false;
+}
+
+json clipJson(const std::vector<std::array<double, 4>>& clip) {
+    json c = json::array();
+    for (const auto& p : clip) c.push_back({p[0], p[1], p[2], p[3]});
+    return c;
+}
+
+// Little-endian blob of the outer proxy: f64 xyz per vertex, u32 abc per triangle, u8 flags per
+// triangle.
+std::vector<uint8_t> meshBlob(const Mesh& m) {
+    std::vector<uint8_t> b;
+    b.reserve(m.positions.size() * 24 + m.triangles.size() * 13);
+    auto put = [&](const void* p, size_t n) {
+        const uint8_t* c = static_cast<const uint8_t*>(p);
+        for (size_t i = 0; i < n; ++i) b.push_back(c[i]);  // the host is little-endian (static_assert below)
+    };
+    for (const auto& p : m.positions)
+        for (double v : p) put(&v, 8);
+    for (const auto& t : m.triangles)
+        for (uint32_t v : t) put(&v, 4);
+    for (size_t t = 0; t < m.triangles.size(); ++t) b.push_back(m.faceFlags(t));
+    return b;
+}
+static_assert(std::endian::native == std::endian::little, "the outer-proxy blob is written as host bytes");
+
+struct EditableInfo {
+    Mesh outer;
+    bool metadata_follows_clip = true;
+};
+
+// Reads META "editable" (formats/SPEC.md §6.8) with the caps of the asset reader.
+formats::Status parseEditable(const json& meta, const std::string& name, EditableInfo* out) {
+    using formats::Status;
+    const std::string where = name + ": section 'metadata': field 'editable.outer_proxy': ";
+    if (!meta.is_object() || !meta.contains("editable") || !meta["editable"].is_object())
+        return Status::error(name + ": not editable: the metadata has no 'editable' object (re-bake with "
+                                    "ibvr-bake bake --editable)");
+    const json& e = meta["editable"];
+    if (!e.contains("format") || !e["format"].is_number_unsigned() || e["format"].get<uint64_t>() != 1)
+        return Status::error(name + ": section 'metadata': field 'editable.format': not 1 (needs a newer ibvr-bake)");
+    if (!e.contains("outer_proxy") || !e["outer_proxy"].is_object()) return Status::error(where + "missing");
+    const json& o = e["outer_proxy"];
+    const formats::AssetLimits limits;
+    auto count = [&](const char* key, uint64_t cap, uint64_t* v) -> Status {
+        if (!o.contains(key) || !o[key].is_number_unsigned())
+            return Status::error(where + "'" + key + "' is not a non-negative integer");
+        *v = o[key].get<uint64_t>();
+        if (*v > cap) return Status::error(where + "'" + key + "': " + std::to_string(*v) + " exceeds limit " + std::to_string(cap));
+        return Status::success();
+    };
+    uint64_t nv = 0, nt = 0;
+    if (Status s = count("vertices", limits.max_vertices, &nv); !s.ok()) return s;
+    if (Status s = count("triangles", limits.max_triangles, &nt); !s.ok()) return s;
+    if (!o.contains("data") || !o["data"].is_string()) return Status::error(where + "'data' is not a string");
+    const std::string& text = o["data"].get_ref<const std::string&>();
+    const uint64_t bytes = nv * 24 + nt * 13;
+    if (text.size() != (bytes + 2) / 3 * 4)
+        return Status::error(where + "'data': " + std::to_string(text.size()) + " base64 characters, expected " +
+                             std::to_string((bytes + 2) / 3 * 4) + " for the counts");
+    std::vector<uint8_t> blob;
+    if (!base64Decode(text, &blob) || blob.size() != bytes) return Status::error(where + "'data': not valid base64");
+    out->outer = Mesh{};
+    out->outer.positions.resize(size_t(nv));
+    out->outer.triangles.resize(size_t(nt));
+    out->outer.face_flags.resize(size_t(nt));
+    const uint8_t* p = blob.data();
+    for (auto& v : out->outer.positions)
+        for (double& c : v) {
+            std::memcpy(&c, p, 8);
+            p += 8;
+            if (!std::isfinite(c)) return Status::error(where + "a position is not finite");
+        }
+    for (auto& t : out->outer.triangles)
+        for (uint32_t& c : t) {
+            std::memcpy(&c, p, 4);
+            p += 4;
+            if (c >= nv) return Status::error(where + "an index is not below the vertex count");
+        }
+    for (auto& f : out->outer.face_flags) f = *p++;
+    if (o.contains("metadata") && o["metadata"].is_string()) out->outer.metadata = o["metadata"].get<std::string>();
+    out->metadata_follows_clip = o.contains("metadata_follows_clip") && o["metadata_follows_clip"].is_boolean() &&
+                                 o["metadata_follows_clip"].get<bool>();
+    return checkClosedManifold(out->outer, name + ": section 'metadata': editable.outer_proxy");
+}
+
+// The depths the bake used for view `camera`: recomputed from the recorded volume box (exact
+// doubles, as the staged path's views.json has them) when they round to the stored floats, else
+// the stored floats.
+std::vector<double> sliceDepths(const json& source, const formats::Camera& camera, const std::vector<float>& stored) {
+    std::vector<double> out(stored.begin(), stored.end());
+    try {
+        const json& s = source.at("slices");
+        const json& v = s.at("volume");
+        VolumeInfo info;
+        for (int a = 0; a < 3; ++a) {
+            info.dims[size_t(a)] = v.at("dims").at(size_t(a)).get<int64_t>();
+            info.spacing[size_t(a)] = v.at("spacing").at(size_t(a)).get<double>();
+            info.origin[size_t(a)] = v.at("origin").at(size_t(a)).get<double>();
+        }
+        if (s.at("slices").get<int64_t>() != int64_t(stored.size())) return out;
+        std::vector<double> d = evenSliceDepths(info, camera, int(stored.size()));
+        if (d.size() != stored.size()) return out;
+        for (size_t k = 0; k < d.size(); ++k)
+            if (float(d[k]) != stored[k]) return out;
+        return d;
+    } catch (const json::exception&) {
+        return out;
+    }
+}
+
+formats::Status plyRoundTrip(Mesh* proxy) {
+    const std::string ply = encodePly(*proxy);
+    Mesh reread;
+    if (formats::Status s = parseMesh(reinterpret_cast<const uint8_t*>(ply.data()), ply.size(), "proxy",
+                                      MeshFileFormat::Ply, &reread);
+        !s.ok())
+        return s;
+    compactVertices(&reread);
+    if (formats::Status s = checkClosedManifold(reread, "proxy"); !s.ok()) return s;
+    *proxy = std::move(reread);
+    return formats::Status::success();
+}
+
+} // namespace
+
+std::vector<uint8_t> raySliceBytes(const ImageRGBA& slice) {
+    const size_t n = slice.rgba.size() / 4;
+    std::vector<uint8_t> q(n * 4);
+    for (size_t i = 0; i < n; ++i) {
+        const float* p = &slice.rgba[i * 4];
+        const float a = p[3];
+        for (int c = 0; c < 3; ++c) q[i * 4 + size_t(c)] = a > 0.0f ? quantize8(p[c] / a) : 0;
+        q[i * 4 + 3] = quantize8(a);
+    }
+    return q;
+}
+
+void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, ImageRGBA* out) {
+    out->width = width;
+    out->height = height;
+    const size_t n = size_t(width) * height;
+    out->rgba.resize(n * 4);
+    const float inv = 1.0f / 255.0f;  // quantizeLikePng8's arithmetic
+    for (size_t i = 0; i < n; ++i) {
+        const uint8_t* q = rgba8 + i * 4;
+        float* p = &out->rgba[i * 4];
+        float v[4];
+        for (int c = 0; c < 4; ++c) v[c] = float(q[c]) * inv;
+        for (int c = 0; c < 3; ++c) p[c] = v[c] * v[3];
+        p[3] = v[3];
+    }
+}
+
+std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip) {
+    json o{{"vertices", outer.positions.size()},
+           {"triangles", outer.triangles.size()},
+           {"encoding", "base64 of little-endian f64 x,y,z per vertex, u32 a,b,c per triangle, u8 flags per triangle"},
+           {"metadata", outer.metadata},
+           {"metadata_follows_clip", metadata_follows_clip},
+           {"data", base64Encode(meshBlob(outer))}};
+    json e{{"format", 1}, {"ray_slices", "rgba8 straight alpha"}, {"outer_proxy", o}};
+    return e.dump();
+}
+
+formats::Status cutOuterProxy(const Mesh& outer, const std::vector<std::array<double, 4>>& planes,
+                              bool metadata_follows_clip, Mesh* out) {
+    Mesh m = outer;
+    if (formats::Status s = clipMesh(&m, planes); !s.ok()) return s;
+    m.metadata = outer.metadata;  // clipMesh rebuilds the mesh from CGAL's, without the provenance
+    if (formats::Status s = checkClosedManifold(m, "proxy"); !s.ok()) return s;
+    if (metadata_follows_clip && !m.metadata.empty()) {
+        json j;
+        if (parseUntrusted(m.metadata, &j) && j.is_object()) {
+            j["clip"] = clipJson(planes);
+            j["triangles"] = m.triangles.size();
+            m.metadata = j.dump();
+        }
+    }
+    *out = std::move(m);
+    return formats::Status::success();
+}
+
+std::string recutUnavailableReason(const formats::AssetReader& reader) {
+    if (!reader.hasRaySlices()) return "the asset holds no ray slices (bake it with ibvr-bake bake --editable)";
+    json meta;
+    if (!parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object() || !meta.contains("editable"))
+        return "the asset holds ray slices but not the unclipped proxy (baked by an older ibvr-bake; re-bake with "
+               "--editable)";
+    return "";
+}
+
+formats::Status recutAsset(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
+                           formats::AssetData* out, RecutReport* report) {
+    using formats::Status;
+    RecutReport local;
+    RecutReport& rep = report ? *report : local;
+    rep = RecutReport{};
+    const double t_start = seconds();
+    auto cancelled = [&] { return params.cancel && params.cancel->load(); };
+    auto progress = [&](const char* stage, uint64_t d, uint64_t n) {
+        if (params.progress) params.progress(stage, d, n);
+    };
+    if (std::string why = recutUnavailableReason(reader); !why.empty()) return Status::error(name + ": not editable: " + why);
+
+    json meta;
+    if (!parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object())
+        return Status::error(name + ": section 'metadata': not a JSON object");
+    EditableInfo ed;
+    if (Status s = parseEditable(meta, name, &ed); !s.ok()) return s;
+    PackParams pk;
+    try {
+        const json& pack = meta.at("pack");
+        pk.zstd_level = pack.at("zstd_level").get<int>();
+        const json& bsp = pack.at("bsp");
+        pk.bsp.candidates = bsp.at("candidates").get<uint32_t>();
+        pk.bsp.sample = bsp.at("sample").get<uint32_t>();
+        pk.bsp.split_weight = bsp.at("split_weight").get<double>();
+        pk.bsp.epsilon = bsp.at("epsilon").get<double>();
+        const json& vis = pack.at("visibility");
+        pk.visibility.rel_tolerance = vis.at("rel_tolerance").get<double>();
+        pk.visibility.pixel_tolerance = vis.at("pixel_tolerance").get<double>();
+    } catch (const json::exception&) {
+        return Status::error(name + ": section 'metadata': field 'pack': missing or malformed bake parameters "
+                                    "(zstd_level, bsp, visibility)");
+    }
+    if (pk.zstd_level < 1 || pk.zstd_level > 22)
+        return Status::error(name + ": section 'metadata': field 'pack.zstd_level': not in 1..22");
+    const json source = meta.contains("source") && meta["source"].is_object() ? meta["source"] : json::object();
+
+    // Proxy: the outer proxy cut as the bake cuts it, then as the staged path's PLY gives it back.
+    double t = seconds();
+    progress("proxy", 0, 1);
+    PackInput input;
+    if (Status s = cutOuterProxy(ed.outer, params.clip, ed.metadata_follows_clip, &input.proxy); !s.ok())
+        return Status::error(name + ": " + s.message);
+    if (Status s = plyRoundTrip(&input.proxy); !s.ok()) return Status::error(name + ": " + s.message);
+    rep.proxy_triangles = input.proxy.triangles.size();
+    rep.seconds_proxy = seconds() - t;
+    progress("proxy", 1, 1);
+    if (cancelled()) return Status::error("re-cut cancelled");
+
+    // Key views, several views at a time; the reader is used by one thread at a time (asset.h).
+    t = seconds();
+    input.cameras = reader.cameras();
+    input.keyviews_metadata = source.dump();
+    const size_t n = input.cameras.size();
+    rep.views = n;
+    input.key_views.assign(n, {});
+    if (params.keep_ray_slices) input.ray_slices.assign(n, {});
+    std::vector<Status> errors(n);
+    std::atomic<size_t> next{0}, done{0};
+    std::mutex reader_mutex, progress_mutex;
+    auto worker = [&] {
+        formats::RaySliceView rv;
+        std::vector<ImageRGBA> slices;
+        DepthBuffer depth;
+        ImageRGBA key;
+        for (;;) {
+            if (cancelled()) break;
+            const size_t v = next.fetch_add(1);
+            if (v >= n) break;
+            {
+                std::lock_guard<std::mutex> lock(reader_mutex);
+                errors[v] = reader.decodeRaySlices(uint32_t(v), &rv);
+            }
+            if (!errors[v].ok()) continue;
+            const formats::Camera& cam = input.cameras[v];
+            slices.resize(rv.rgba.size());
+            std::vector<const ImageRGBA*> ptrs;
+            for (size_t k = 0; k < rv.rgba.size(); ++k) {
+                raySliceImage(rv.rgba[k].data(), cam.width, cam.height, &slices[k]);
+                ptrs.push_back(&slices[k]);
+            }
+            const std::vector<double> depths = sliceDepths(source, cam, rv.depths);
+            rasteriseDepth(cam, input.proxy, &depth);
+            if (Status s = composeKeyView(depth, input.proxy, depths, ptrs, KeyViewParams{}, &key); !s.ok()) {
+                errors[v] = Status::error(name + ": view " + std::to_string(v) + ": " + s.message);
+                continue;
+            }
+            quantizeLikePng8(&key);
+            input.key_views[v] = toKeyViewImage(key);
+            if (params.keep_ray_slices) input.ray_slices[v] = std::move(rv);
+            const size_t d = done.fetch_add(1) + 1;
+            std::lock_guard<std::mutex> lock(progress_mutex);
+            progress("keyviews", d, n);
+        }
+    };
+    unsigned threads = params.threads ? params.threads : std::max(1u, std::thread::hardware_concurrency());
+    {
+        std::vector<std::thread> pool;
+        for (unsigned i = 1; i < std::min<size_t>(threads, std::max<size_t>(n, 1)); ++i) pool.emplace_back(worker);
+        worker();
+        for (auto& th : pool) th.join();
+    }
+    if (cancelled()) return Status::error("re-cut cancelled");
+    for (const Status& e : errors)
+        if (!e.ok()) return e;
+    rep.seconds_keyviews = seconds() - t;
+
+    t = seconds();
+    if (params.keep_ray_slices) input.editable_metadata = meta["editable"].dump();
+    pk.threads = params.threads;
+    pk.progress = [&](const char* s, uint64_t d, uint64_t total) { progress(s, d, total); };
+    if (params.zstd_level > 0) pk.zstd_level = params.zstd_level;
+    if (Status s = packAsset(input, pk, out, nullptr); !s.ok()) return Status::error(name + ": " + s.message);
+    rep.seconds_pack = seconds() - t;
+    rep.seconds_total = seconds() - t_start;
+    if (cancelled()) return Status::error("re-cut cancelled");
+    return Status::success();
+}
+
+namespace {
+
+// The level the packed metadata records (recutAsset already applied params.zstd_level there).
+int recordedLevel(const formats::AssetData& a) {
+    json meta;
+    if (parseUntrusted(a.metadata_json, &meta) && meta.is_object()) {
+        try {
+            return meta.at("pack").at("zstd_level").get<int>();
+        } catch (const json::exception&) {
+        }
+    }
+    return 19;
+}
+
+} // namespace
+
+formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::string& name, const RecutParams& params,
+                                std::vector<uint8_t>* out, RecutReport* report) {
+    formats::AssetReader reader;
+    if (formats::Status s = reader.openMemory(data, size, name); !s.ok()) return s;
+    formats::AssetData asset;
+    RecutReport local;
+    RecutReport& rep = report ? *report : local;
+    if (formats::Status s = recutAsset(reader, name, params, &asset, &rep); !s.ok()) return s;
+    const double t = seconds();
+    if (params.progress) params.progress("encode", 0, 1);
+    if (formats::Status s = formats::encodeAsset(asset, out, recordedLevel(asset)); !s.ok()) return s;
+    if (params.progress) params.progress("encode", 1, 1);
+    rep.seconds_encode = seconds() - t;
+    rep.seconds_total += rep.seconds_encode;
+    return formats::Status::success();
+}
+
+formats::Status recutAssetFile(const std::string& in_path, const std::string& out_path, const RecutParams& params,
+                               RecutReport* report) {
+    formats::AssetReader reader;
+    if (formats::Status s = reader.openFile(in_path); !s.ok()) return s;
+    formats::AssetData asset;
+    RecutReport local;
+    RecutReport& rep = report ? *report : local;
+    if (formats::Status s = recutAsset(reader, in_path, params, &asset, &rep); !s.ok()) return s;
+    const double t = seconds();
+    if (params.progress) params.progress("encode", 0, 1);
+    if (formats::Status s = formats::writeAsset(out_path, asset, recordedLevel(asset)); !s.ok()) return s;
+    if (params.progress) params.progress("encode", 1, 1);
+    rep.seconds_encode = seconds() - t;
+    rep.seconds_total += rep.seconds_encode;
+    return formats::Status::success();
+}
+
+} // namespace ibvr::baker
