@@ -23,6 +23,7 @@ struct BakeOptions {
     double fov = 30, step = 0;
     int slices = 20, level = 19;
     uint32_t faces = 10000;
+    double alpha_voxels = baker::ProxyParams{}.alpha_voxels, offset_voxels = baker::ProxyParams{}.offset_voxels;
     unsigned threads = 0;
     bool editable = false, resume = false;
     std::vector<std::string> clips;
@@ -40,6 +41,10 @@ int runBake(const BakeOptions& o) {
     p.step = o.step;
     p.proxy_spec = o.proxy;
     p.proxy.faces = o.faces;
+    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) || !std::isfinite(o.offset_voxels))
+        return fail("--alpha, --offset: must be positive (voxels)");
+    p.proxy.alpha_voxels = o.alpha_voxels;
+    p.proxy.offset_voxels = o.offset_voxels;
     if (o.iso != "auto") {
         char* end = nullptr;
         p.proxy.iso = std::strtod(o.iso.c_str(), &end);
@@ -62,19 +67,11 @@ int runBake(const BakeOptions& o) {
     p.threads = o.threads;
     if (o.level < 1 || o.level > 22) return fail("--level: must be in 1..22");
     p.pack.zstd_level = o.level;
-    std::unique_ptr<ProgressBar> bar;
-    std::string current;
-    p.progress = [&](const char* stage, uint64_t d, uint64_t n) {
-        if (current != stage) {
-            if (bar) bar->finish();
-            current = stage;
-            bar = std::make_unique<ProgressBar>(stage, n);
-        }
-        bar->update(d);
-    };
+    StageProgress bar;
+    p.progress = bar.callback();
     baker::BakeReport report;
     formats::Status s = baker::bakeAsset(o.out, p, &report);
-    if (bar) bar->finish();
+    bar.finish();
     if (!s.ok()) return fail(s.message);
     cleanup.keep();
     std::fprintf(stderr, "bake: %zu views, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
@@ -106,6 +103,10 @@ IBVR_BAKE_COMMAND("bake", "volume -> .olf asset in one process (slices, proxy, k
                           ->capture_default_str();
                       sub.add_option("--iso", o->iso, "isovalue of the iso proxy, or 'auto'")->capture_default_str();
                       sub.add_option("--faces", o->faces, "proxy triangle target")->capture_default_str();
+                      sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
+                          ->capture_default_str();
+                      sub.add_option("--offset", o->offset_voxels, "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
+                          ->capture_default_str();
                       addClipOption(sub, &o->clips);
                       sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");
                       sub.add_flag("--resume", o->resume,

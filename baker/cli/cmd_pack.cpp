@@ -33,20 +33,12 @@ int runPack(const PackOptions& o) {
     baker::PackParams params;
     params.threads = o.threads;
     params.zstd_level = o.level;
-    std::unique_ptr<ProgressBar> bar;
-    std::string current;
-    params.progress = [&](const char* stage, uint64_t d, uint64_t n) {
-        if (current != stage) {
-            if (bar) bar->finish();
-            current = stage;
-            bar = std::make_unique<ProgressBar>(stage, n);
-        }
-        bar->update(d);
-    };
+    StageProgress bar;
+    params.progress = bar.callback();
     formats::AssetData asset;
     baker::PackStats stats;
     if (formats::Status s = baker::packAsset(input, params, &asset, &stats); !s.ok()) return fail(s.message);
-    if (bar) bar->finish();
+    bar.finish();
     const double t2 = nowSeconds();
     if (formats::Status s = formats::writeAsset(o.out, asset, o.level); !s.ok()) return fail(s.message);
     struct stat st {};

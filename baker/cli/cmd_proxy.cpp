@@ -17,6 +17,7 @@ namespace {
 struct ProxyOptions {
     std::string volume, tf, iso = "auto", out;
     uint32_t faces = 10000;
+    double alpha_voxels = baker::ProxyParams{}.alpha_voxels, offset_voxels = baker::ProxyParams{}.offset_voxels;
     bool sphere = false;
     std::vector<std::string> clips;
 };
@@ -29,6 +30,10 @@ int runProxy(const ProxyOptions& o) {
     if (formats::Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s.message);
     baker::ProxyParams params;
     params.faces = o.faces;
+    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) || !std::isfinite(o.offset_voxels))
+        return fail("--alpha, --offset: must be positive (voxels)");
+    params.alpha_voxels = o.alpha_voxels;
+    params.offset_voxels = o.offset_voxels;
     if (o.iso != "auto") {
         char* end = nullptr;
         params.iso = std::strtod(o.iso.c_str(), &end);
@@ -50,9 +55,9 @@ int runProxy(const ProxyOptions& o) {
     mesh.metadata = baker::proxyMetadata(o.sphere ? "sphere" : "iso", volume->info(), tf, params, report);
     if (formats::Status w = baker::writePly(o.out, mesh); !w.ok()) return fail(w.message);
     std::fprintf(stderr,
-                 "proxy: %zu triangles, %zu vertices, iso %g, offset %g, %llu visible voxels (%llu boundary checked, "
+                 "proxy: %zu triangles, %zu vertices, iso %g, alpha %g, offset %g, %llu visible voxels (%llu boundary checked, "
                  "all inside), %d wrap attempt(s); mc %.2fs wrap %.2fs simplify %.2fs check %.2fs, total %.2fs -> %s\n",
-                 mesh.triangles.size(), mesh.positions.size(), report.iso, report.offset,
+                 mesh.triangles.size(), mesh.positions.size(), report.iso, report.alpha, report.offset,
                  (unsigned long long)report.visible_voxels, (unsigned long long)report.checked_voxels, report.attempts,
                  report.seconds_mc, report.seconds_wrap, report.seconds_simplify, report.seconds_check,
                  nowSeconds() - t0, o.out.c_str());
@@ -68,6 +73,10 @@ IBVR_BAKE_COMMAND("proxy", "build the proxy surface (closed, manifold, outward P
                       sub.add_option("--iso", o->iso, "isovalue, or 'auto' (lowest value the TF makes visible)")
                           ->capture_default_str();
                       sub.add_option("--faces", o->faces, "target triangle count after simplification")
+                          ->capture_default_str();
+                      sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
+                          ->capture_default_str();
+                      sub.add_option("--offset", o->offset_voxels, "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
                           ->capture_default_str();
                       sub.add_flag("--sphere", o->sphere, "bounding sphere of the visible voxels instead of the isosurface");
                       addClipOption(sub, &o->clips);

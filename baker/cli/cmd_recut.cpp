@@ -29,19 +29,11 @@ int runRecut(const RecutOptions& o) {
     p.zstd_level = o.level;
     p.keep_ray_slices = !o.strip;
     p.threads = o.threads;
-    std::unique_ptr<ProgressBar> bar;
-    std::string current;
-    p.progress = [&](const char* stage, uint64_t d, uint64_t n) {
-        if (current != stage) {
-            if (bar) bar->finish();
-            current = stage;
-            bar = std::make_unique<ProgressBar>(stage, n);
-        }
-        bar->update(d);
-    };
+    StageProgress bar;
+    p.progress = bar.callback();
     baker::RecutReport r;
     formats::Status s = baker::recutAssetFile(o.asset, o.out, p, &r);
-    if (bar) bar->finish();
+    bar.finish();
     if (!s.ok()) return fail(s.message);
     struct stat st {};
     const double mb = ::stat(o.out.c_str(), &st) == 0 ? double(st.st_size) / 1e6 : 0;

@@ -82,6 +82,29 @@ private:
     bool m_done = false;
 };
 
+// One ProgressBar per stage for the library's (stage, done, total) callbacks: a new stage name
+// finishes the previous bar. `callback()` is what BakeParams/PackParams/RecutParams take.
+class StageProgress {
+public:
+    std::function<void(const char*, uint64_t, uint64_t)> callback() {
+        return [this](const char* stage, uint64_t done, uint64_t total) {
+            if (m_current != stage) {
+                if (m_bar) m_bar->finish();
+                m_current = stage;
+                m_bar = std::make_unique<ProgressBar>(stage, total);
+            }
+            m_bar->update(done);
+        };
+    }
+    void finish() {
+        if (m_bar) m_bar->finish();
+    }
+
+private:
+    std::unique_ptr<ProgressBar> m_bar;
+    std::string m_current;
+};
+
 double nowSeconds();
 
 } // namespace ibvr::cli

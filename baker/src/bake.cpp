@@ -138,6 +138,7 @@ std::string proxyMetadata(const std::string& kind, const VolumeInfo& volume, con
            {"opacity_threshold", params.opacity_threshold},
            {"faces_target", params.faces},
            {"alpha_voxels", params.alpha_voxels},
+           {"alpha", report.alpha},
            {"offset", report.offset},
            {"clip", clipJson(params.clip)},
            {"triangles", report.final_triangles}};

@@ -122,15 +122,28 @@ Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const Pro
     r.seconds_mc = seconds() - t0;
 
     const double voxel = largestSpacing(info);
-    const double alpha = params.alpha_voxels * voxel;
+    double alpha = params.alpha_voxels * voxel;
     double offset = params.offset_voxels * voxel;
     Mesh mesh;
+    bool alpha_adapted = false;
     for (int attempt = 1; attempt <= std::max(1, params.max_attempts); ++attempt) {
         r.attempts = attempt;
         double t1 = seconds();
         if (params.progress) params.progress("wrap", uint64_t(attempt - 1), uint64_t(params.max_attempts));
         if (Status s = alphaWrap(soup, alpha, offset, &mesh); !s.ok()) return s;
         r.wrap_triangles = mesh.triangles.size();
+        // A wrap far finer than the face budget (a rib cage at 2 voxels) can only be simplified by
+        // chords that cut through thin structures, and the containment check would then grow the
+        // offset everywhere (ct_chest: 19.6 mm). A wrap's triangle count falls roughly with alpha^2,
+        // so once, re-wrap with a ball a little larger than the one that gives the budget: gaps narrower than that
+        // ball are filled instead (ct_chest: alpha 2 -> 5.2 voxels, final offset 2.95 mm instead of 19.6).
+        if (!alpha_adapted && params.adapt_alpha && r.wrap_triangles > 4 * size_t(params.faces)) {
+            alpha_adapted = true;
+            alpha *= 1.15 * std::sqrt(double(r.wrap_triangles) / double(params.faces));
+            if (Status s = alphaWrap(soup, alpha, offset, &mesh); !s.ok()) return s;
+            r.wrap_triangles = mesh.triangles.size();
+        }
+        r.alpha = alpha;
         double t2 = seconds();
         r.seconds_wrap += t2 - t1;
         if (params.progress) params.progress("simplify", 0, 1);

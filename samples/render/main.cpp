@@ -9,6 +9,7 @@
 #include "camera_convert.h"
 #include "headless_egl.h"
 
+#include <ibvr/formats/file_io.h>
 #include <ibvr/formats/rayslices.h>
 #include <ibvr/ibvr.hpp>
 #ifdef IBVR_RENDER_HAVE_BAKER
@@ -166,22 +167,9 @@ std::vector<Camera> resolveCameras(const Options& o, const ibvr::Asset& asset, b
 }
 
 void writeTextAtomic(const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp" + std::to_string(::getpid());
-    {
-        std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-        f << text;
-        f.flush();
-        if (!f) {
-            fs::remove(tmp);
-            die(path + ": cannot write");
-        }
-    }
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec) {
-        fs::remove(tmp);
-        die(path + ": " + ec.message());
-    }
+    // The formats library's atomic writer: temporary beside the target, fsync, rename.
+    const ibvr::formats::Status st = ibvr::formats::writeFileAtomic(path, text.data(), text.size());
+    if (!st.ok()) die(st.message);
 }
 
 } // namespace

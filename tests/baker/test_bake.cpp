@@ -1,6 +1,7 @@
 // tests/baker/test_bake.cpp: packing and the one-shot bake: deterministic bytes (any thread count),
 // staged (keep-slices -> proxy -> keyviews -> pack) == one-shot with a clip plane, the in-memory PNG
 // quantisation matches the files, crop rectangles.
+#include "bake_test_util.h"
 #include "proxy_test_volumes.h"
 #include "test_util.h"
 
@@ -16,33 +17,9 @@
 
 using namespace ibvr;
 using namespace ibvr::baker;
+using ibvr::test::smallBake;
+using ibvr::test::writeBallVolume;
 
-namespace {
-
-std::string writeBallVolume(const std::string& dir) {
-    auto vol = test::makeVolume(24, [](double x, double y, double z) {
-        double a = 100.0 * (1.0 - std::sqrt(x * x + y * y + z * z) / 0.8);
-        double b = 100.0 * (1.0 - std::sqrt((x - 0.4) * (x - 0.4) + (y + 0.3) * (y + 0.3) + z * z) / 0.35);
-        return float(std::max(a, b) * 2.0);
-    });
-    const std::string path = dir + "/ball.nrrd";
-    EXPECT_TRUE(writeNrrd(path, *vol).ok());
-    return path;
-}
-
-BakeParams smallBake(const std::string& volume) {
-    BakeParams p;
-    p.volume_path = volume;
-    p.tf_spec = "generic";
-    p.views_spec = "sphere:6";
-    p.width = 40;
-    p.height = 32;
-    p.slices = 4;
-    p.proxy.faces = 300;
-    return p;
-}
-
-} // namespace
 
 TEST(Bake, QuantisationMatchesThePngRoundTrip) {
     std::mt19937 rng(5);

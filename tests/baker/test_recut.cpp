@@ -2,6 +2,7 @@
 // asset) and re-cutting it (recut.h): recut with planes P gives the bytes of `bake --clip P`, recut
 // with no planes gives the unclipped bake, non-editable and damaged assets are refused clearly,
 // cancellation stops it, and the stored slices are the bytes `--keep-slices` writes.
+#include "bake_test_util.h"
 #include "proxy_test_volumes.h"
 #include "test_util.h"
 
@@ -19,31 +20,11 @@
 
 using namespace ibvr;
 using namespace ibvr::baker;
+using ibvr::test::smallBake;
+using ibvr::test::writeBallVolume;
 
 namespace {
 
-std::string writeBallVolume(const std::string& dir) {
-    auto vol = test::makeVolume(24, [](double x, double y, double z) {
-        double a = 100.0 * (1.0 - std::sqrt(x * x + y * y + z * z) / 0.8);
-        double b = 100.0 * (1.0 - std::sqrt((x - 0.4) * (x - 0.4) + (y + 0.3) * (y + 0.3) + z * z) / 0.35);
-        return float(std::max(a, b) * 2.0);
-    });
-    const std::string path = dir + "/ball.nrrd";
-    EXPECT_TRUE(writeNrrd(path, *vol).ok());
-    return path;
-}
-
-BakeParams smallBake(const std::string& volume) {
-    BakeParams p;
-    p.volume_path = volume;
-    p.tf_spec = "generic";
-    p.views_spec = "sphere:6";
-    p.width = 40;
-    p.height = 32;
-    p.slices = 4;
-    p.proxy.faces = 300;
-    return p;
-}
 
 const std::vector<std::array<double, 4>> kPlanes = {{1, 0.2, 0, 0.1}, {0, -0.3, 1, 0.25}};
 

@@ -10,6 +10,7 @@
 #include <ibvr/baker/volume.h>
 #include <ibvr/formats/asset.h>
 
+#include "cli_test_util.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -36,37 +37,8 @@ namespace fs = std::filesystem;
 using namespace ibvr;
 using Clock = std::chrono::steady_clock;
 
-struct Inputs {
-    std::string dir, volume, tf;
-};
-
-// A 32^3 uint8 blob, box [-1, 1]^3, as NRRD, and a peers' text TF (as tests/cli/test_cli_truth.cpp).
-Inputs makeInputs(const std::string& tag) {
-    Inputs in;
-    in.dir = test::makeTempDir(tag);
-    in.volume = in.dir + "/blob.nrrd";
-    in.tf = in.dir + "/tf.txt";
-    const int n = 32;
-    baker::VolumeInfo info;
-    info.dims = {n, n, n};
-    info.spacing = {2.0 / (n - 1), 2.0 / (n - 1), 2.0 / (n - 1)};
-    info.origin = {-1, -1, -1};
-    info.source_type = baker::ScalarType::UInt8;
-    std::vector<float> v(size_t(n) * n * n);
-    for (int z = 0; z < n; ++z)
-        for (int y = 0; y < n; ++y)
-            for (int x = 0; x < n; ++x) {
-                const double px = -1 + 2.0 * x / (n - 1), py = -1 + 2.0 * y / (n - 1), pz = -1 + 2.0 * z / (n - 1);
-                v[(size_t(z) * n + y) * n + x] =
-                    float(std::round(255.0 * std::exp(-3.0 * (px * px + py * py + pz * pz))));
-            }
-    info.value_min = 0;
-    info.value_max = 255;
-    baker::MemoryVolume vol(info, std::move(v));
-    EXPECT_TRUE(baker::writeNrrd(in.volume, vol).ok());
-    std::ofstream(in.tf) << "ref 0.05\n0 0 0 0 0\n40 0.2 0.4 1 0\n120 0.2 1 0.3 0.1\n255 1 1 1 0.5\n";
-    return in;
-}
+using test::Inputs;
+using test::makeInputs;
 
 std::vector<std::string> split(const std::string& args) {
     std::vector<std::string> out;

@@ -5,6 +5,7 @@
 #include <ibvr/baker/raycast.h>
 #include <ibvr/formats/rayslices.h>
 
+#include "cli_test_util.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -40,36 +41,8 @@ Result bake(const std::string& args, const std::string& dir) {
 }
 
 // A 32^3 uint8 blob volume, box [-1, 1]^3, written as NRRD, plus a peers' text TF.
-struct Inputs {
-    std::string dir, volume, tf;
-};
-
-Inputs makeInputs(const std::string& tag) {
-    Inputs in;
-    in.dir = test::makeTempDir(tag);
-    in.volume = in.dir + "/blob.nrrd";
-    in.tf = in.dir + "/tf.txt";
-    const int n = 32;
-    baker::VolumeInfo info;
-    info.dims = {n, n, n};
-    info.spacing = {2.0 / (n - 1), 2.0 / (n - 1), 2.0 / (n - 1)};
-    info.origin = {-1, -1, -1};
-    info.source_type = baker::ScalarType::UInt8;
-    std::vector<float> v(size_t(n) * n * n);
-    for (int z = 0; z < n; ++z)
-        for (int y = 0; y < n; ++y)
-            for (int x = 0; x < n; ++x) {
-                const double px = -1 + 2.0 * x / (n - 1), py = -1 + 2.0 * y / (n - 1), pz = -1 + 2.0 * z / (n - 1);
-                const double r = std::sqrt(px * px + py * py + pz * pz);
-                v[(size_t(z) * n + y) * n + x] = float(std::round(255.0 * std::exp(-3.0 * r * r)));
-            }
-    info.value_min = 0;
-    info.value_max = 255;
-    baker::MemoryVolume vol(info, std::move(v));
-    EXPECT_TRUE(baker::writeNrrd(in.volume, vol).ok());
-    std::ofstream(in.tf) << "ref 0.05\n0 0 0 0 0\n40 0.2 0.4 1 0\n120 0.2 1 0.3 0.1\n255 1 1 1 0.5\n";
-    return in;
-}
+using test::Inputs;
+using test::makeInputs;
 
 const char* kCamera = "--eye 0,-5,2 --at 0,0,0 --up 0,0,1 --fov 30 --size 40x32";
 

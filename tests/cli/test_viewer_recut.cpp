@@ -3,6 +3,7 @@
 // re-cut"). `ibvr-bake recut` gives the bytes of `bake --clip`, refuses a non-editable asset in one
 // line, and `ibvr-view --clip P --screenshot` under Xvfb shows what ibvr-render shows for the
 // asset `ibvr-bake recut --clip P` wrote (>= 40 dB).
+#include "cli_test_util.h"
 #include "test_util.h"
 
 #include <ibvr/formats/rayslices.h>
@@ -20,22 +21,8 @@ using ibvr::test::toolPath;
 
 namespace {
 
-int run(const std::string& cmd, const std::string& err_file = "/dev/null") {
-    int rc = std::system((cmd + " >/dev/null 2>" + err_file).c_str());
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
-double psnrRgb(const std::string& a, const std::string& b) {
-    ibvr::formats::ImageRGBA x, y;
-    EXPECT_TRUE(ibvr::formats::readPngRGBA(a, &x).ok()) << a;
-    EXPECT_TRUE(ibvr::formats::readPngRGBA(b, &y).ok()) << b;
-    if (x.width != y.width || x.height != y.height || x.rgba.empty()) return 0;
-    double se = 0;
-    for (size_t i = 0; i < x.rgba.size(); i += 4)
-        for (int c = 0; c < 3; ++c) se += std::pow(double(x.rgba[i + c]) - double(y.rgba[i + c]), 2);
-    double mse = se / double(x.width * x.height * 3);
-    return mse == 0 ? 1e9 : 10 * std::log10(1.0 / mse);
-}
+using ibvr::test::psnrRgb;
+using ibvr::test::run;
 
 const char* kBake = " --views sphere:24 --slices 4 --size 96x96 --faces 2000";
 const char* kClip = " --clip=0.2,1,0.1,5";  // keeps the far half: the camera looks into the cut

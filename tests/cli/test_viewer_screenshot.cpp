@@ -1,6 +1,7 @@
 // tests/cli/test_viewer_screenshot.cpp: ibvr-view --screenshot under Xvfb gives the same picture as
 // ibvr-render for the same camera and background (issue: samples, >= 40 dB), and the samples fail
 // cleanly on a bad asset. Bakes a small asset of the demo volume with the real tools first.
+#include "cli_test_util.h"
 #include "test_util.h"
 
 #include <ibvr/formats/rayslices.h>
@@ -18,22 +19,8 @@ using ibvr::test::toolPath;
 
 namespace {
 
-int run(const std::string& cmd) {
-    int rc = std::system((cmd + " >/dev/null 2>&1").c_str());
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
-double psnrRgb(const std::string& a, const std::string& b) {
-    ibvr::formats::ImageRGBA x, y;
-    EXPECT_TRUE(ibvr::formats::readPngRGBA(a, &x).ok()) << a;
-    EXPECT_TRUE(ibvr::formats::readPngRGBA(b, &y).ok()) << b;
-    if (x.width != y.width || x.height != y.height || x.rgba.empty()) return 0;
-    double se = 0;
-    for (size_t i = 0; i < x.rgba.size(); i += 4)
-        for (int c = 0; c < 3; ++c) se += std::pow(double(x.rgba[i + c]) - double(y.rgba[i + c]), 2);
-    double mse = se / double(x.width * x.height * 3);
-    return mse == 0 ? 1e9 : 10 * std::log10(1.0 / mse);
-}
+using ibvr::test::psnrRgb;
+using ibvr::test::run;
 
 bool haveViewerTools() {
     return fs::exists(toolPath("ibvr-view")) && fs::exists(toolPath("ibvr-render")) && fs::exists(toolPath("ibvr-bake")) &&

@@ -37,6 +37,9 @@ struct ProxyParams {
     // visible voxel would fall outside: every extra voxel of shell is parallax at novel views
     // (ct_head, 4 degrees: 29.9 dB at 1.0, 31.2 dB at 0.3; bench/quality_runtime.sh).
     double offset_voxels = 0.3;
+    // When the first wrap has more than 4x `faces` triangles, re-wrap once with alpha scaled so the
+    // wrap has about `faces` (little simplification, so no chords through thin structures).
+    bool adapt_alpha = true;
     int max_attempts = 4;             // containment retries (offset grows each time)
     std::vector<std::array<double, 4>> clip;  // keep A x + B y + C z + D >= 0
     // (stage, done, total): stage is "mc", "wrap", "simplify", "check"
@@ -50,6 +53,7 @@ struct ProxyReport {
     uint64_t outside_voxels = 0;     // after the last attempt (0 unless every attempt failed)
     size_t mc_triangles = 0, wrap_triangles = 0, final_triangles = 0;
     double offset = 0;               // world units, of the accepted wrap
+    double alpha = 0;                // world units, of the accepted wrap (after adapt_alpha)
     int attempts = 0;
     double seconds_mc = 0, seconds_wrap = 0, seconds_simplify = 0, seconds_check = 0;
 };
