@@ -94,18 +94,25 @@ Status resolveIso(const VolumeInfo& info, const TransferFunction& tf, const Prox
 
 void setAllFlags(Mesh* mesh, uint8_t flags) { mesh->face_flags.assign(mesh->triangles.size(), flags); }
 
+// What both proxies begin with: a fresh report, the face target checked and the isovalue resolved.
+Status startProxy(const VolumeInfo& info, const TransferFunction& tf, const ProxyParams& params, ProxyReport* r,
+                  double* iso) {
+    *r = ProxyReport{};
+    if (params.faces < 4) return Status::error("--faces: must be at least 4");
+    if (Status s = resolveIso(info, tf, params, iso); !s.ok()) return s;
+    r->iso = *iso;
+    return Status::success();
+}
+
 } // namespace
 
 Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, Mesh* out,
                      ProxyReport* report) {
     ProxyReport local;
     ProxyReport& r = report ? *report : local;
-    r = ProxyReport{};
     const VolumeInfo& info = volume.info();
-    if (params.faces < 4) return Status::error("--faces: must be at least 4");
     double iso = 0;
-    if (Status s = resolveIso(info, tf, params, &iso); !s.ok()) return s;
-    r.iso = iso;
+    if (Status s = startProxy(info, tf, params, &r, &iso); !s.ok()) return s;
 
     double t0 = seconds();
     if (params.progress) params.progress("mc", 0, 2);
@@ -250,12 +257,9 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
                         ProxyReport* report) {
     ProxyReport local;
     ProxyReport& r = report ? *report : local;
-    r = ProxyReport{};
     const VolumeInfo& info = volume.info();
-    if (params.faces < 4) return Status::error("--faces: must be at least 4");
     double iso = 0;
-    if (Status s = resolveIso(info, tf, params, &iso); !s.ok()) return s;
-    r.iso = iso;
+    if (Status s = startProxy(info, tf, params, &r, &iso); !s.ok()) return s;
     double t0 = seconds();
     VisibleSet visible;
     if (Status s = classify(volume, tf, iso, params.opacity_threshold, true, &visible); !s.ok()) return s;

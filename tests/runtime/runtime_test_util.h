@@ -2,6 +2,7 @@
 // analytic key views and known cameras), a shared headless EGL context, and image helpers.
 #pragma once
 
+#include "../../samples/common/camera_convert.h"
 #include "../../samples/render/headless_egl.h"
 
 #include <ibvr/formats/asset.h>
@@ -35,19 +36,8 @@ inline Camera makeCamera(std::array<double, 3> eye, std::array<double, 3> at, st
     return c;
 }
 
-inline ibvr_camera toC(const Camera& c) {
-    ibvr_camera out{};
-    for (int i = 0; i < 3; ++i) {
-        out.eye[i] = c.eye[i];
-        out.at[i] = c.at[i];
-        out.up[i] = c.up[i];
-    }
-    out.fov_deg = c.fov_deg;
-    out.ortho_height = c.ortho_height;
-    out.width = c.width;
-    out.height = c.height;
-    return out;
-}
+// The samples' conversion (samples/common/camera_convert.h), under the name the tests use.
+inline ibvr_camera toC(const Camera& c) { return samples::toIbvrCamera(c); }
 
 // The world point where pixel (i, j) of `c` (contract convention) meets the plane z = plane_z, if it
 // does in front of the camera.
