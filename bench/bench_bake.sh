@@ -2,7 +2,8 @@
 # bench/bench_bake.sh: issue 4's "what it must show", end to end with the CLI.
 #  1. Key views at the key cameras vs `ibvr-bake truth` for the same cameras (PSNR over black, RGB,
 #     peak 1, mean over views and the worst view), per shared CT volume: outer proxy, and a proxy
-#     clipped through the middle with the same --clip given to truth.
+#     clipped through the middle with the same --clip given to truth ("clip"; "clip-S" is the same
+#     from the slices alone, without the front slices).
 #  2. The paper's head configuration (--views rings:6:4 --slices 20 --size 256x256, 540 views) baked
 #     in one process on the shared CT chest: time per stage and the asset size.
 # Usage: bench/bench_bake.sh [-b BUILD_DIR] [-o OUT_DIR] [-v VIEWS_FOR_PSNR]
@@ -60,6 +61,17 @@ for name in ct_head_headsq_64x64x93_int16 ct_chest_lidc2_256x256x133_uint8 ct_to
   printf "%-34s %-8s %-7s %10s %10s %6s\n" "$name" "$tf" outer "$m" "$w" "$n"
   read -r m w n <<<"$(psnr "$d/keys_clip" "$d/truth_clip")"
   printf "%-34s %-8s %-7s %10s %10s %6s\n" "$name" "$tf" "clip" "$m" "$w" "$n"
+  # The same slices without their front slices (RAYSLICES.md 2.1): what the clipped key views were
+  # before front slices, for comparison in the same run.
+  mkdir -p "$d/slices_lean"
+  for v in "$d"/slices/view_*/; do ln -sfn "$v" "$d/slices_lean/$(basename "$v")"; done
+  /usr/bin/python3 -c 'import json,sys; j=json.load(open(sys.argv[1]))
+for v in j["views"]:
+    for s in v["slices"]: s.pop("front", None)
+json.dump(j, open(sys.argv[2], "w"))' "$d/slices/views.json" "$d/slices_lean/views.json"
+  $BAKE keyviews "$d/slices_lean" --proxy "$d/proxy_clip.ply" -o "$d/keys_clip_lean" 2>/dev/null
+  read -r m w n <<<"$(psnr "$d/keys_clip_lean" "$d/truth_clip")"
+  printf "%-34s %-8s %-7s %10s %10s %6s\n" "$name" "$tf" "clip-S" "$m" "$w" "$n"
 done
 
 echo "# paper head configuration on the CT chest (one process, slices in memory):"

@@ -3,7 +3,7 @@
 #
 # usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
 #          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-novel 12]
-#          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-keep]
+#          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-bake-args "ARGS"] [-keep]
 #
 # Per volume V and ring spacing S (degrees):
 #   ibvr-bake bake V --tf TF --views rings:6:S --slices 20 --size NxN -o A.olf   (timed; asset size)
@@ -20,6 +20,8 @@
 # and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
 # TF: ct-bone for the CT volumes, generic for ct_tooth (its uint8 range is not Hounsfield units).
 # Spacing 2 gives 6 x 180 = 1080 views (about twice the bake time of 4 degrees); pass -spacings "2 4 8".
+# -bake-args appends ARGS (split on spaces) to every bake, e.g. "--faces 40000 --alpha 1" to try a
+# tighter proxy.
 # Prints a table at the end and writes it to OUT/quality.tsv. Exit 1 if any step failed (the table
 # marks the failed rows FAILED and names the log).
 set -uo pipefail
@@ -28,7 +30,7 @@ ROOT="$(cd "$HERE/.." && pwd)"
 PY=/usr/bin/python3
 DATA="${IBVR_DATA:-$ROOT/../shared/data}"
 DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 NOVEL=12
-PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0
+PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS=
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -42,6 +44,7 @@ while [ $# -gt 0 ]; do
     -novel) NOVEL=$2; shift 2;;
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
+    -bake-args) BAKE_ARGS=$2; shift 2;;
     -keep) KEEP=1; shift;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0;;
     *) echo "quality_runtime.sh: unknown option $1 (see -h)" >&2; exit 2;;
@@ -144,7 +147,7 @@ run_case() {
   local t0 t1 bake_s=nan size_mb=nan views=nan
   if [ -z "$row_fail" ]; then
     local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices 20 --size "${SIZE}x${SIZE}"
-               "${bake_extra[@]}" -o "$asset")
+               "${bake_extra[@]}" $BAKE_ARGS -o "$asset")
     echo "\$ ${cmd[*]}" >> "$log"
     t0=$(now)
     if "${cmd[@]}" >> "$log" 2>&1; then

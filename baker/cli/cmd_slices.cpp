@@ -3,7 +3,9 @@
 // volume, all slices of a view from one pass along each ray.
 //   ibvr-bake slices VOLUME --tf TF (CAMERA | --views SPEC) (--slices N | --slice-depths D1,D2,...)
 //                    [--step S] [--threads N] [--clip ...] [--bits 8|16] [--npy] [--resume] -o DIR
-// Writes DIR/view_NNNN/slice_KKK.png (RGBA, straight alpha), after each view its progress record
+// Writes DIR/view_NNNN/slice_KKK.png (RGBA, straight alpha) and, unless --no-front-slices, the front
+// slices DIR/view_NNNN/front_KKK.png (the ray up to the plane; RAYSLICES.md §2.1, what key views of
+// clipped proxies need), after each view its progress record
 // DIR/progress/view_NNNN.json (formats/RAYSLICES.md §7), and DIR/views.json (last).
 // Default depths: d_k = dmin + k (dmax - dmin)/N over the box's depth range, as miter_rayslices.sh.
 // A failed or interrupted run removes what it wrote, unless --resume: then complete views stay, and
@@ -42,7 +44,7 @@ struct SlicesOptions {
     std::string out, depths_text;
     int slices = 0;
     int bits = 16;
-    bool npy = false, resume = false;
+    bool npy = false, resume = false, no_fronts = false;
 };
 
 // Everything the bytes of a slice run depend on, for its run id (slice_progress.h): the whole
@@ -140,7 +142,11 @@ int runSlices(const SlicesOptions& o) {
         for (size_t k = 0; k < depths.size(); ++k) {
             char name[64];
             std::snprintf(name, sizeof name, "view_%04zu/slice_%03zu.png", v, k);
-            record.slices.push_back({depths[k], name});
+            record.slices.push_back({depths[k], name, {}});
+            if (!o.no_fronts) {
+                std::snprintf(name, sizeof name, "view_%04zu/front_%03zu.png", v, k);
+                record.slices.back().front = name;
+            }
         }
         set.views.push_back(std::move(record));
     }
@@ -161,6 +167,7 @@ int runSlices(const SlicesOptions& o) {
         for (const formats::SliceRecord& r : planned.slices) {
             expected.push_back({r.file, r.depth});
             if (o.npy) expected.push_back({r.file.substr(0, r.file.size() - 4) + ".npy", r.depth});
+            if (!r.front.empty()) expected.push_back({r.front, r.depth});
         }
         images += planned.slices.size();
         if (o.resume) {
@@ -174,9 +181,9 @@ int runSlices(const SlicesOptions& o) {
         }
         std::vector<double> depths;
         for (const formats::SliceRecord& r : planned.slices) depths.push_back(r.depth);
-        std::vector<formats::ImageRGBA> slices;
+        std::vector<formats::ImageRGBA> slices, fronts;
         baker::RenderStats stats;
-        if (Status s = caster->renderSlices(cam, depths, &slices, &stats); !s.ok())
+        if (Status s = caster->renderSlices(cam, depths, &slices, &stats, o.no_fronts ? nullptr : &fronts); !s.ok())
             return fail(o.render.volume + ": view " + std::to_string(view) + ": " + s.message);
         totals.rays += stats.rays;
         totals.samples += stats.samples;
@@ -200,6 +207,16 @@ int runSlices(const SlicesOptions& o) {
                 if (Status s = formats::readFileCapped(npy, uint64_t(1) << 40, &bytes); !s.ok()) return fail(s.message);
                 written.push_back(baker::describeSliceFile(npy_name, depths[k], bytes));
             }
+            if (!o.no_fronts) {
+                const std::string& front = planned.slices[k].front;
+                const std::string front_path = (fs::path(o.out) / front).string();
+                if (Status s = formats::encodePngRGBA(fronts[k], o.bits, &bytes); !s.ok())
+                    return fail(front_path + ": " + s.message);
+                cleanup.addFile(front_path);
+                if (Status s = formats::writeFileAtomic(front_path, bytes.data(), bytes.size()); !s.ok())
+                    return fail(s.message);
+                written.push_back(baker::describeSliceFile(front, depths[k], bytes));
+            }
         }
         cleanup.addFile(progress.recordPath(view));
         if (Status s = progress.record(view, written); !s.ok()) return fail(s.message);
@@ -209,6 +226,7 @@ int runSlices(const SlicesOptions& o) {
     if (Status s = formats::writeRaySliceSetJson(o.out, set); !s.ok()) return fail(s.message);
     cleanup.keep();
     std::string extra = ", " + std::to_string(images) + " slices";
+    if (!o.no_fronts) extra += " + " + std::to_string(images) + " front slices";
     if (o.resume) extra += " (" + std::to_string(resumed) + " views checked and kept, " + std::to_string(views - resumed) +
                            " rendered)";
     printRenderSummary("slices", views, extra, totals, t_prepared - t_start, caster->step());
@@ -224,6 +242,9 @@ IBVR_BAKE_COMMAND("slices", "render ray slices (formats/RAYSLICES.md), one pass 
                        "explicit depths D1,D2,... along the view direction (increasing)");
         sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16")->capture_default_str();
         sub.add_flag("--npy", o->npy, "also write each slice as float32 premultiplied RGBA .npy beside its PNG");
+        sub.add_flag("--no-front-slices", o->no_fronts,
+                     "do not write the front slices view_NNNN/front_KKK.png (the ray in front of each plane; "
+                     "key views of clipped proxies need them, RAYSLICES.md 2.1): half the files");
         sub.add_flag("--resume", o->resume,
                      "continue an interrupted run into DIR: keep each view whose progress record and files check "
                      "out, render the others (and keep complete views if this run fails too)");

@@ -409,7 +409,10 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
             return Status::error(record.recordDir() + ": cannot create directory");
     }
     if (p.editable) input.ray_slices.resize(cameras.size());
-    std::vector<ImageRGBA> slices;
+    // Front slices (raycast.h) where a clip cap may need them: a clipped bake, kept slices (which a
+    // later `proxy --clip` may cut) and editable assets (which recut may cut).
+    const bool fronts = !p.proxy.clip.empty() || keep || p.editable;
+    std::vector<ImageRGBA> slices, front_slices;
     DepthBuffer depth;
     ImageRGBA key;
     double seconds_slices = 0, seconds_keys = 0;
@@ -424,7 +427,14 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
         for (size_t k = 0; keep && k < depths.size(); ++k) {
             char name[64];
             std::snprintf(name, sizeof name, "view_%04zu_slice_%03zu.png", v, k);
-            kv.slices.push_back({depths[k], name});
+            kv.slices.push_back({depths[k], name, {}});
+            expected.push_back({name, depths[k]});
+        }
+        // The front slices' files after all slices: check() then reads back composeKeyView's order.
+        for (size_t k = 0; keep && k < depths.size(); ++k) {
+            char name[64];
+            std::snprintf(name, sizeof name, "view_%04zu_front_%03zu.png", v, k);
+            kv.slices[k].front = name;
             expected.push_back({name, depths[k]});
         }
         std::string why;
@@ -436,17 +446,23 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
             std::fprintf(stderr, "ibvr-bake: bake: kept view %zu: %s; rendering it again\n", v, why.c_str());
         if (!resumed) {
             RenderStats rs;
-            if (Status s = caster->renderSlices(cameras[v], depths, &slices, &rs); !s.ok()) return s;
+            if (Status s = caster->renderSlices(cameras[v], depths, &slices, &rs, fronts ? &front_slices : nullptr);
+                !s.ok())
+                return s;
+            for (auto& f : front_slices) slices.push_back(std::move(f));  // [slices..., fronts...]
+            front_slices.clear();
         }
         std::vector<SliceFileEntry> written;
         for (size_t k = 0; k < slices.size(); ++k) {
+            const size_t count = depths.size();
             if (keep && !resumed) {
-                const std::string path = p.keep_slices_dir + "/" + kv.slices[k].file;
+                const std::string& file = k < count ? kv.slices[k].file : kv.slices[k - count].front;
+                const std::string path = p.keep_slices_dir + "/" + file;
                 if (Status s = formats::encodePngRGBA(slices[k], 8, &png); !s.ok())
                     return Status::error(path + ": " + s.message);
                 before_write(path);
                 if (Status s = formats::writeFileAtomic(path, png.data(), png.size()); !s.ok()) return s;
-                written.push_back(describeSliceFile(kv.slices[k].file, depths[k], png));
+                written.push_back(describeSliceFile(file, depths[k % count], png));
             }
             quantizeLikePng8(&slices[k]);
             slice_bytes += slices[k].rgba.size();  // 8-bit RGBA bytes: one per float channel
@@ -459,8 +475,13 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
         if (p.editable) {
             formats::RaySliceView& rv = input.ray_slices[v];
             for (size_t k = 0; k < slices.size(); ++k) {
-                rv.depths.push_back(float(depths[k]));
-                rv.rgba.push_back(raySliceBytes(slices[k]));  // the bytes of the slice's PNG (recut.h)
+                // The bytes of the slice's PNG (recut.h); front slices after the slices.
+                if (k < depths.size()) {
+                    rv.depths.push_back(float(depths[k]));
+                    rv.rgba.push_back(raySliceBytes(slices[k]));
+                } else {
+                    rv.front_rgba.push_back(raySliceBytes(slices[k]));
+                }
             }
         }
         double b = seconds();

@@ -19,10 +19,11 @@ using formats::ImageRGBA;
 namespace {
 
 // The checks composeKeyView makes; `size(k)` gives slice k's (width, height, float count) or, for a
-// slice that was not read, nothing (it must then never be sampled; see slicesUsed).
+// slice that was not read, nothing (it must then never be sampled; see slicesUsed). `count` is the
+// number of images: one per depth, or two with front slices.
 Status checkSlices(const DepthBuffer& depth, const std::vector<double>& depths, size_t count,
                    const std::function<bool(size_t, uint32_t*, uint32_t*, size_t*)>& size) {
-    if (count == 0 || count != depths.size())
+    if (count == 0 || (count != depths.size() && count != 2 * depths.size()))
         return Status::error("key view: " + std::to_string(count) + " slices for " + std::to_string(depths.size()) +
                              " depths");
     const size_t n = size_t(depth.width) * depth.height;
@@ -33,21 +34,23 @@ Status checkSlices(const DepthBuffer& depth, const std::vector<double>& depths, 
             return Status::error("key view: slice " + std::to_string(k) + " is " + std::to_string(w) + "x" +
                                  std::to_string(h) + ", the camera is " + std::to_string(depth.width) + "x" +
                                  std::to_string(depth.height));
-        if (k > 0 && !(depths[k] > depths[k - 1]))
+        if (k > 0 && k < depths.size() && !(depths[k] > depths[k - 1]))
             return Status::error("key view: slice depths are not strictly increasing");
     }
     return Status::success();
 }
 
-// The key view, with `fetch(k, i, o)` giving pixel i of slice k premultiplied in o[4]. One body for
-// slices in float (the one-shot bake) and PNG samples (the keyviews stage), so both give the same
-// bits; slicesUsed runs it with a fetch that only records k.
+// The key view, with `fetch(k, i, o)` giving pixel i of slice k premultiplied in o[4] (k < K: slice
+// k; with `fronts`, K + k: front slice k). One body for slices in float (the one-shot bake) and PNG
+// samples (the keyviews stage), so both give the same bits; slicesUsed runs it with a fetch that
+// only records k.
 template <class Fetch>
-void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
+void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths, bool fronts,
                  const KeyViewParams& params, Fetch&& fetch, float* out) {
     const size_t n = size_t(depth.width) * depth.height;
     const size_t count = depths.size();
     const bool have_exit = depth.cap_exit.size() == n;
+    const double slab = count > 1 ? depths[count - 1] - depths[count - 2] : 0.0;
     // S(d) from the slices: linear between the bracketing slices; slice 0 before the first; past the
     // last, `fade` says whether to fade to transparent one slab later (the volume's far end for even
     // slices) or to hold the last slice.
@@ -60,7 +63,6 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
         float a[4];
         fetch(k - 1, i, a);
         if (k == count) {
-            const double slab = count > 1 ? depths[count - 1] - depths[count - 2] : 0.0;
             const float keep = fade && slab > 0 ? float(std::max(0.0, 1.0 - (d - depths[count - 1]) / slab)) : 1.0f;
             for (int c = 0; c < 4; ++c) o[c] = a[c] * keep;
             return;
@@ -68,6 +70,28 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
         const float t = float((d - depths[k - 1]) / (depths[k] - depths[k - 1]));
         float b[4];
         fetch(k, i, b);
+        for (int c = 0; c < 4; ++c) o[c] = a[c] + t * (b[c] - a[c]);
+    };
+    // F(d) from the front slices, the same way; past the last it grows to the whole ray (front over
+    // slice of the last plane) one slab later.
+    auto sampleFront = [&](size_t i, double d, bool front_slice, float o[4]) {
+        const size_t k = size_t(std::upper_bound(depths.begin(), depths.end(), d) - depths.begin());
+        if (k == 0 || (front_slice && k < count)) {
+            fetch(count + (k == 0 ? 0 : k - 1), i, o);
+            return;
+        }
+        float a[4], b[4];
+        fetch(count + k - 1, i, a);
+        float t = 0;
+        if (k == count) {
+            float back[4];
+            fetch(count - 1, i, back);
+            for (int c = 0; c < 4; ++c) b[c] = a[c] + (1.0f - a[3]) * back[c];
+            t = slab > 0 ? float(std::min(1.0, (d - depths[count - 1]) / slab)) : 1.0f;
+        } else {
+            fetch(count + k, i, b);
+            t = float((d - depths[k - 1]) / (depths[k] - depths[k - 1]));
+        }
         for (int c = 0; c < 4; ++c) o[c] = a[c] + t * (b[c] - a[c]);
     };
     for (size_t i = 0; i < n; ++i) {
@@ -81,6 +105,20 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
         float b[4];
         sample(i, depth.cap_exit[i], false, true, b);
         const float denom = 1.0f - b[3];
+        if (fronts) {
+            // The kept segment [d, exit] is F(exit) without F(d) in front: well conditioned, as
+            // nothing visible lies in front of the proxy. Taken unless S is better conditioned.
+            float fa[4], fb[4];
+            sampleFront(i, d, outer, fa);
+            sampleFront(i, depth.cap_exit[i], false, fb);
+            const float in_front = 1.0f - fa[3];
+            if (in_front > 1e-3f && in_front >= denom) {
+                const float trans = std::clamp((1.0f - fb[3]) / in_front, 0.0f, 1.0f);
+                for (int c = 0; c < 3; ++c) o[c] = std::max(0.0f, (fb[c] - fa[c]) / in_front);
+                o[3] = 1.0f - trans;
+                continue;
+            }
+        }
         if (!(denom > 1e-3f)) {
             // Opaque clipped-away matter behind: alpha cannot separate the kept part. Slices that agree
             // at the front and at the exit mean nothing kept lies between (transparent); otherwise the
@@ -113,7 +151,7 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
     out->width = depth.width;
     out->height = depth.height;
     out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
-    composeWith(depth, mesh, depths, params,
+    composeWith(depth, mesh, depths, slices.size() == 2 * depths.size(), params,
                 [&](size_t k, size_t i, float o[4]) {
                     const float* s = &slices[k]->rgba[i * 4];
                     for (int c = 0; c < 4; ++c) o[c] = s[c];
@@ -123,12 +161,12 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
 }
 
 std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
-                             const KeyViewParams& params) {
-    std::vector<bool> used(depths.size(), false);
+                             const KeyViewParams& params, bool fronts) {
+    std::vector<bool> used(fronts ? 2 * depths.size() : depths.size(), false);
     if (depths.empty()) return used;
     // Only the indices matter; the recorded values are zeros and the output is scratch.
     std::vector<float> scratch(size_t(depth.width) * depth.height * 4);
-    composeWith(depth, mesh, depths, params,
+    composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t, float o[4]) {
                     used[k] = true;
                     for (int c = 0; c < 4; ++c) o[c] = 0.0f;
@@ -154,7 +192,7 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
     out->height = depth.height;
     out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
     size_t missing = SIZE_MAX;
-    composeWith(depth, mesh, depths, params,
+    composeWith(depth, mesh, depths, slices.size() == 2 * depths.size(), params,
                 [&](size_t k, size_t i, float o[4]) {
                     if (slices[k]) {
                         slices[k]->premultiplied(i, o);
@@ -175,8 +213,11 @@ namespace {
 Status readSlice(const std::string& dir, const formats::RaySliceSet& set, size_t view, size_t slice,
                  formats::PngSamples* out) {
     const formats::RaySliceSetView& v = set.views[view];
-    const std::string& file = v.slices[slice].file;
-    const std::string field = "views[" + std::to_string(view) + "].slices[" + std::to_string(slice) + "].file";
+    const bool front = slice >= v.slices.size();  // front slice slice - K (slicesUsed with fronts)
+    const size_t k = front ? slice - v.slices.size() : slice;
+    const std::string& file = front ? v.slices[k].front : v.slices[k].file;
+    const std::string field =
+        "views[" + std::to_string(view) + "].slices[" + std::to_string(k) + "]." + (front ? "front" : "file");
     const std::string sep = !dir.empty() && dir.back() != '/' ? "/" : "";
     if (!formats::isSafeRelativePngName(file))
         return Status::error(dir + sep + "views.json: field '" + field + "': not a safe relative .png name");
@@ -225,12 +266,13 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
             rasteriseDepth(view.camera, proxy, &depth);
             depths.resize(count);
             for (size_t k = 0; k < count; ++k) depths[k] = view.slices[k].depth;
-            const std::vector<bool> used = slicesUsed(depth, proxy, depths, params);
+            const bool fronts = count > 0 && !view.slices[0].front.empty();
+            const std::vector<bool> used = slicesUsed(depth, proxy, depths, params, fronts);
             auto t1 = clock::now();
-            slices.resize(std::max(slices.size(), count));
-            ptrs.assign(count, nullptr);
+            slices.resize(std::max(slices.size(), used.size()));
+            ptrs.assign(used.size(), nullptr);
             Status s;
-            for (size_t k = 0; k < count && s.ok(); ++k) {
+            for (size_t k = 0; k < used.size() && s.ok(); ++k) {
                 if (!used[k]) {
                     ++local.slices_skipped;
                     continue;

@@ -113,7 +113,8 @@ public:
     Status init(const Volume& volume, const TransferFunction& tf, const RenderParams& params);
     Status renderTruth(const formats::Camera& camera, formats::ImageRGBA* out, RenderStats* stats) override;
     Status renderSlices(const formats::Camera& camera, const std::vector<double>& depths,
-                        std::vector<formats::ImageRGBA>* out, RenderStats* stats) override;
+                        std::vector<formats::ImageRGBA>* out, RenderStats* stats,
+                        std::vector<formats::ImageRGBA>* fronts) override;
     double step() const override { return m_step; }
     void setProgress(std::function<void(uint64_t, uint64_t)> progress) override {
         m_params.progress = std::move(progress);
@@ -141,9 +142,11 @@ private:
     void classifyAt(const Ray& r, const double p[3], float u, float e[4]) const;
     void partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const;
     void shade(const Ray& r, const double p[3], float e[4]) const;
-    void integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, PixelScratch* s,
+    // Writes slice k at out + k * out_stride; with `fronts`, front slice k at out + (K + k) * out_stride.
+    void integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, bool fronts, PixelScratch* s,
                    float* out, size_t out_stride, uint64_t* samples) const;
-    Status render(const formats::Camera& camera, const std::vector<double>* depths,
+    // K images (K = depths->size(), or 1 for truth), then with `fronts` K front slices.
+    Status render(const formats::Camera& camera, const std::vector<double>* depths, bool fronts,
                   std::vector<formats::ImageRGBA>* out, RenderStats* stats);
 
     BrickedVolume m_vol;
@@ -444,8 +447,8 @@ void RayCasterImpl::partialSample(const Ray& r, double t, double weight, Accum* 
     acc->t *= float(1.0 - aw);
 }
 
-void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, PixelScratch* sc,
-                              float* out, size_t out_stride, uint64_t* samples) const {
+void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, bool fronts,
+                              PixelScratch* sc, float* out, size_t out_stride, uint64_t* samples) const {
     const size_t k_count = planes.empty() ? 1 : planes.size();
     const double s = m_step;
     for (size_t k = 0; k < k_count; ++k) {
@@ -473,6 +476,14 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
     // One walk from front to back: per slice its head sample (ON the plane, standing for the
     // distance to the next lattice point) and its segment of lattice samples up to the next slice.
     const int64_t j_last = r.j_end - 1;  // stands for [t_last, t1): partial weight
+    // Lattice samples [m, m_next) into `seg`, the last one of the ray with its partial weight.
+    auto segment = [&](int64_t m, int64_t m_next, Accum* seg) {
+        run(m, std::min(m_next, j_last), seg);
+        if (j_last >= m && j_last < m_next && !(seg->t < m_eps)) {
+            const double tl = r.anchor + double(j_last) * s;
+            partialSample(r, tl, (r.t1 - tl) / s, seg, samples);
+        }
+    };
     for (size_t k = 0; k < k_count; ++k) {
         const double b = sc->bound[k];
         const int64_t m = sc->first[k];
@@ -484,12 +495,28 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
         }
         sc->head[k] = head;
         Accum seg;
-        run(m, std::min(m_next, j_last), &seg);
-        if (j_last >= m && j_last < m_next && !(seg.t < m_eps)) {
-            const double tl = r.anchor + double(j_last) * s;
-            partialSample(r, tl, (r.t1 - tl) / s, &seg, samples);
-        }
+        segment(m, m_next, &seg);
         sc->segment[k] = seg;
+    }
+    if (fronts) {
+        // Front slice k = everything in front of plane k: what lies before plane 0 (nothing for
+        // planes that start at the box, as evenSliceDepths' do), then head_j over segment_j for j < k.
+        Accum front;
+        const double b0 = sc->bound[0];
+        if (!planes.empty() && b0 > r.t0) {
+            const int64_t m0 = std::min(firstLatticeAtOrAfter(r, r.t0), r.j_end);
+            const double next = m0 < r.j_end ? r.anchor + double(m0) * s : r.t1;
+            partialSample(r, r.t0, (std::min(next, b0) - r.t0) / s, &front, samples);
+            if (!(front.t < m_eps)) segment(m0, sc->first[0], &front);
+        }
+        for (size_t k = 0; k < k_count; ++k) {
+            float* o = out + (k_count + k) * out_stride;
+            o[0] = front.c[0];
+            o[1] = front.c[1];
+            o[2] = front.c[2];
+            o[3] = 1.0f - front.t;
+            front = over(over(front, sc->head[k]), sc->segment[k]);
+        }
     }
     // Fold back to front: slice k = head_k over segment_k over (slice k+1 without its head).
     Accum behind;
@@ -504,7 +531,7 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
     }
 }
 
-Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<double>* depths,
+Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<double>* depths, bool fronts,
                              std::vector<formats::ImageRGBA>* out, RenderStats* stats) {
     const auto start = std::chrono::steady_clock::now();
     if (Status s = validateCamera(camera); !s.ok()) return s;
@@ -519,11 +546,12 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
         }
     }
     const size_t k_count = depths ? depths->size() : 1;
+    const size_t images = fronts ? 2 * k_count : k_count;
     const uint64_t pixels = uint64_t(camera.width) * camera.height;
-    if (pixels * k_count > kMaxOutputPixels)
+    if (pixels * images > kMaxOutputPixels)
         return Status::error("slices x width x height: more than 2^30 output pixels");
     try {
-        out->assign(k_count, formats::ImageRGBA{});
+        out->assign(images, formats::ImageRGBA{});
         for (auto& img : *out) {
             img.width = camera.width;
             img.height = camera.height;
@@ -548,7 +576,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
         sc.first.resize(k_count);
         sc.head.resize(k_count);
         sc.segment.resize(k_count);
-        std::vector<float> px(k_count * 4);
+        std::vector<float> px(images * 4);
         uint64_t samples = 0;
         for (;;) {
             const uint64_t tile = next_tile.fetch_add(1);
@@ -561,9 +589,9 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
                     frame.ray(x, y, o, d);
                     Ray r;
                     if (!setupRay(o, d, &r)) continue;  // images start transparent black
-                    integrate(r, planes, &sc, px.data(), 4, &samples);
+                    integrate(r, planes, fronts, &sc, px.data(), 4, &samples);
                     const size_t at = (size_t(y) * camera.width + x) * 4;
-                    for (size_t k = 0; k < k_count; ++k)
+                    for (size_t k = 0; k < images; ++k)
                         std::copy_n(&px[k * 4], 4, &(*out)[k].rgba[at]);
                 }
             }
@@ -595,14 +623,21 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
 
 Status RayCasterImpl::renderTruth(const formats::Camera& camera, formats::ImageRGBA* out, RenderStats* stats) {
     std::vector<formats::ImageRGBA> images;
-    if (Status s = render(camera, nullptr, &images, stats); !s.ok()) return s;
+    if (Status s = render(camera, nullptr, false, &images, stats); !s.ok()) return s;
     *out = std::move(images[0]);
     return Status::success();
 }
 
 Status RayCasterImpl::renderSlices(const formats::Camera& camera, const std::vector<double>& depths,
-                                   std::vector<formats::ImageRGBA>* out, RenderStats* stats) {
-    return render(camera, &depths, out, stats);
+                                   std::vector<formats::ImageRGBA>* out, RenderStats* stats,
+                                   std::vector<formats::ImageRGBA>* fronts) {
+    if (Status s = render(camera, &depths, fronts != nullptr, out, stats); !s.ok()) return s;
+    if (fronts) {
+        fronts->assign(std::make_move_iterator(out->begin() + std::ptrdiff_t(depths.size())),
+                       std::make_move_iterator(out->end()));
+        out->resize(depths.size());
+    }
+    return Status::success();
 }
 
 } // namespace

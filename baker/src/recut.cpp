@@ -364,10 +364,13 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
             }
             if (!errors[v].ok()) continue;
             const formats::Camera& cam = input.cameras[v];
-            slices.resize(rv.rgba.size());
+            // The slices, then the front slices where the asset has them (composeKeyView's order).
+            const size_t count = rv.rgba.size();
+            slices.resize(count + rv.front_rgba.size());
             std::vector<const ImageRGBA*> ptrs;
-            for (size_t k = 0; k < rv.rgba.size(); ++k) {
-                raySliceImage(rv.rgba[k].data(), cam.width, cam.height, &slices[k]);
+            for (size_t k = 0; k < slices.size(); ++k) {
+                raySliceImage((k < count ? rv.rgba[k] : rv.front_rgba[k - count]).data(), cam.width, cam.height,
+                              &slices[k]);
                 ptrs.push_back(&slices[k]);
             }
             const std::vector<double> depths = sliceDepths(source, cam, rv.depths);

@@ -286,11 +286,19 @@ std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, co
         if (i > 0 && !(r.depths[i] > r.depths[i - 1]))
             return fieldError("depths[" + std::to_string(i) + "]", "not greater than the previous depth");
     }
+    if (!r.front_rgba.empty() && r.front_rgba.size() != r.depths.size())
+        return fieldError("front_rgba", std::to_string(r.front_rgba.size()) + " front images for " +
+                                            std::to_string(r.depths.size()) + " depths");
     const uint64_t bytes = uint64_t(camera.width) * camera.height * 4;
     for (size_t i = 0; i < r.rgba.size(); ++i)
         if (r.rgba[i].size() != bytes)
             return fieldError("rgba[" + std::to_string(i) + "]", "holds " + std::to_string(r.rgba[i].size()) +
                                                                    " bytes, expected width*height*4 = " + std::to_string(bytes));
+    for (size_t i = 0; i < r.front_rgba.size(); ++i)
+        if (r.front_rgba[i].size() != bytes)
+            return fieldError("front_rgba[" + std::to_string(i) + "]",
+                              "holds " + std::to_string(r.front_rgba[i].size()) +
+                                  " bytes, expected width*height*4 = " + std::to_string(bytes));
     return {};
 }
 

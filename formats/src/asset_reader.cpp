@@ -357,7 +357,8 @@ Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) con
     std::vector<uint8_t> p;
     if (Status s = decodeFrame(e, &p); !s.ok()) return s;
     ByteReader r(p.data(), p.size());
-    const uint32_t w = r.u32(), h = r.u32(), count = r.u32(), filter = r.u32();
+    const uint32_t w = r.u32(), h = r.u32(), count = r.u32(), word = r.u32();
+    const uint32_t filter = word & 0xffffu, flags = word >> 16;
     if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 16-byte header");
     const Camera& cam = cameras[index];
     if (w != cam.width || h != cam.height)
@@ -366,24 +367,30 @@ Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) con
                                  std::to_string(cam.height));
     if (filter != kFilterPngRows)
         return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
+    if ((flags & ~kRaySlicesFlagFronts) != 0)
+        return sectionErr(e, "field 'flags': " + std::to_string(flags) + " has unknown bits");
+    const uint32_t images = (flags & kRaySlicesFlagFronts) ? 2 : 1;
     if (count > limits.max_slices_per_view)
         return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " exceeds limit " +
                                  std::to_string(limits.max_slices_per_view));
     const uint64_t per_slice = filteredSize(w, h);
-    if (r.remaining() != uint64_t(count) * (4 + per_slice))
+    if (r.remaining() != uint64_t(count) * (4 + images * per_slice))
         return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " slices need " +
-                                 std::to_string(kRaySlicesHeaderSize + uint64_t(count) * (4 + per_slice)) +
+                                 std::to_string(kRaySlicesHeaderSize + uint64_t(count) * (4 + images * per_slice)) +
                                  " bytes, payload has " + std::to_string(p.size()));
     RaySliceView v;
     v.depths.resize(count);
     for (float& d : v.depths) d = r.f32();
     v.rgba.resize(count);
+    if (images == 2) v.front_rgba.resize(count);
     const uint8_t* src = p.data() + r.position();
-    for (uint32_t k = 0; k < count; ++k) {
-        v.rgba[k].resize(size_t(w) * h * 4);
+    for (uint32_t k = 0; k < images * count; ++k) {
+        std::vector<uint8_t>& img = k < count ? v.rgba[k] : v.front_rgba[k - count];
+        img.resize(size_t(w) * h * 4);
         uint32_t bad_row = 0;
-        if (!unfilterRows(src + k * per_slice, w, h, v.rgba[k].data(), &bad_row))
-            return sectionErr(e, "field 'row_filter': slice " + std::to_string(k) + " row " + std::to_string(bad_row) +
+        if (!unfilterRows(src + k * per_slice, w, h, img.data(), &bad_row))
+            return sectionErr(e, "field 'row_filter': " + std::string(k < count ? "slice " : "front slice ") +
+                                     std::to_string(k < count ? k : k - count) + " row " + std::to_string(bad_row) +
                                      " has an unknown filter type");
     }
     if (std::string m = validateRaySliceView(v, cam, limits); !m.empty()) return sectionErr(e, m);
@@ -477,7 +484,7 @@ Status AssetReader::openMemory(const uint8_t* data, size_t size, const std::stri
                 const uint64_t cap = e.type == kTypeKeyView
                                          ? kKeyViewHeaderSize + filteredSize(c.width, c.height)
                                          : kRaySlicesHeaderSize + uint64_t(m.limits.max_slices_per_view) *
-                                                                      (4 + filteredSize(c.width, c.height));
+                                                                      (4 + 2 * filteredSize(c.width, c.height));
                 if (e.decoded_size > cap)
                     return m.sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) +
                                                " exceeds the " + std::to_string(cap) + " bytes its camera allows");

@@ -95,14 +95,16 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
 
 std::vector<uint8_t> encodeRaySlices(const RaySliceView& r, const Camera& camera) {
     std::vector<uint8_t> out;
-    out.reserve(kRaySlicesHeaderSize + r.depths.size() * (4 + filteredSize(camera.width, camera.height)));
+    out.reserve(kRaySlicesHeaderSize +
+                r.depths.size() * (4 + (r.front_rgba.empty() ? 1 : 2) * filteredSize(camera.width, camera.height)));
     ByteWriter w(&out);
     w.u32(camera.width);
     w.u32(camera.height);
     w.u32(uint32_t(r.depths.size()));
-    w.u32(kFilterPngRows);
+    w.u32(kFilterPngRows | (r.front_rgba.empty() ? 0u : kRaySlicesFlagFronts << 16));
     for (float d : r.depths) w.f32(d);
     for (const auto& img : r.rgba) filterRows(img.data(), camera.width, camera.height, &out);
+    for (const auto& img : r.front_rgba) filterRows(img.data(), camera.width, camera.height, &out);
     return out;
 }
 

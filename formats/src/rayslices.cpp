@@ -53,6 +53,15 @@ std::string validateView(const RaySliceSetView& v, const std::string& field, con
                    "\" is not a relative .png name inside the directory (components of [A-Za-z0-9._-], no '..', "
                    "no leading '/')";
         if (!files->insert(s.file).second) return "field '" + f + ".file': \"" + s.file + "\" is used twice";
+        if (s.front.empty() != v.slices[0].front.empty())
+            return "field '" + f + ".front': " + (s.front.empty() ? "missing" : "given") + ", but " +
+                   (s.front.empty() ? "given" : "missing") + " for slice 0 (all slices of a view have one or none)";
+        if (s.front.empty()) continue;
+        if (!isSafeRelativePngName(s.front))
+            return "field '" + f + ".front': \"" + s.front.substr(0, 200) +
+                   "\" is not a relative .png name inside the directory (components of [A-Za-z0-9._-], no '..', "
+                   "no leading '/')";
+        if (!files->insert(s.front).second) return "field '" + f + ".front': \"" + s.front + "\" is used twice";
     }
     return {};
 }
@@ -147,6 +156,11 @@ Status parseRaySliceSetJson(const std::string& text, const std::string& name, Ra
             if (!file->is_string()) return fail("field '" + sf + ".file': not a string");
             dst.slices[k].depth = depth->get<double>();
             dst.slices[k].file = file->get<std::string>();
+            if (auto front = s.find("front"); front != s.end()) {
+                if (!front->is_string()) return fail("field '" + sf + ".front': not a string");
+                dst.slices[k].front = front->get<std::string>();
+                if (dst.slices[k].front.empty()) return fail("field '" + sf + ".front': empty");
+            }
         }
     }
     if (std::string e = validateSet(set, limits); !e.empty()) return fail(e);
@@ -176,7 +190,11 @@ Status rayslicesToJson(const RaySliceSet& set, std::string* out) {
     for (const RaySliceSetView& v : set.views) {
         nlohmann::json j = detail::cameraToJsonObject(v.camera);
         nlohmann::json slices = nlohmann::json::array();
-        for (const SliceRecord& s : v.slices) slices.push_back({{"depth", s.depth}, {"file", s.file}});
+        for (const SliceRecord& s : v.slices) {
+            nlohmann::json r{{"depth", s.depth}, {"file", s.file}};
+            if (!s.front.empty()) r["front"] = s.front;
+            slices.push_back(std::move(r));
+        }
         j["slices"] = std::move(slices);
         views.push_back(std::move(j));
     }
@@ -195,12 +213,16 @@ Status writeRaySliceSetJson(const std::string& dir, const RaySliceSet& set) {
 
 Status readSliceImage(const std::string& dir, const RaySliceSet& set, size_t view, size_t slice, ImageRGBA* out,
                       const RaySliceLimits& limits) {
-    if (view >= set.views.size() || slice >= set.views[view].slices.size())
+    const size_t count = view < set.views.size() ? set.views[view].slices.size() : 0;
+    const bool front = slice >= count && count > 0 && !set.views[view].slices[0].front.empty();
+    if (view >= set.views.size() || slice >= (front ? 2 * count : count))
         return Status::error(joinPath(dir, "views.json") + ": no slice " + std::to_string(slice) + " in view " +
                              std::to_string(view));
     const RaySliceSetView& v = set.views[view];
-    const std::string& file = v.slices[slice].file;
-    const std::string field = "views[" + std::to_string(view) + "].slices[" + std::to_string(slice) + "].file";
+    const size_t k = front ? slice - count : slice;
+    const std::string& file = front ? v.slices[k].front : v.slices[k].file;
+    const std::string field =
+        "views[" + std::to_string(view) + "].slices[" + std::to_string(k) + "]." + (front ? "front" : "file");
     if (!isSafeRelativePngName(file))
         return Status::error(joinPath(dir, "views.json") + ": field '" + field + "': not a safe relative .png name");
     const std::string path = joinPath(dir, file);

@@ -242,7 +242,9 @@ TEST(KeyView, RejectsMismatchedInputs) {
     EXPECT_FALSE(composeKeyView(buf, m, {1, 2}, a, KeyViewParams{}, &out).ok());
     std::vector<const formats::ImageRGBA*> b = {&s0, &s0};
     EXPECT_FALSE(composeKeyView(buf, m, {2, 1}, b, KeyViewParams{}, &out).ok());
-    EXPECT_FALSE(composeKeyView(buf, m, {1}, b, KeyViewParams{}, &out).ok());
+    std::vector<const formats::ImageRGBA*> c = {&s0, &s0, &s0};
+    EXPECT_FALSE(composeKeyView(buf, m, {1}, c, KeyViewParams{}, &out).ok());  // neither K nor 2K images
+    EXPECT_TRUE(composeKeyView(buf, m, {1}, b, KeyViewParams{}, &out).ok());   // a slice and its front slice
 }
 
 TEST(KeyView, WhatLiesBehindAClipCapIsUncomposited) {
@@ -264,6 +266,66 @@ TEST(KeyView, WhatLiesBehindAClipCapIsUncomposited) {
         EXPECT_EQ(out.rgba[8 + size_t(c)], s0.rgba[size_t(c)]);
         EXPECT_EQ(out.rgba[12 + size_t(c)], s0.rgba[size_t(c)]);
     }
+}
+
+TEST(KeyView, FrontSlicesSeparateTheKeptPartFromOpaqueMatterBehind) {
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    m.face_flags = {kFaceOuter};
+    // Kept segment C between the proxy (depth 1) and the clip plane (depth 2), OPAQUE clipped-away
+    // matter B behind: slice 0 = C over B has alpha 1, so the slices alone cannot tell C's alpha.
+    const float C[4] = {0.3f, 0.2f, 0.1f, 0.5f}, B[4] = {0.6f, 0.6f, 0.6f, 1.0f};
+    auto s0 = constant(C[0] + 0.5f * B[0], C[1] + 0.5f * B[1], C[2] + 0.5f * B[2], 1.0f);
+    auto s1 = constant(B[0], B[1], B[2], B[3]);
+    auto f0 = constant(0, 0, 0, 0);  // nothing in front of the proxy
+    auto f1 = constant(C[0], C[1], C[2], C[3]);
+    DepthBuffer buf = handBuffer(1.0f, 1.0f, 1.0f);
+    buf.cap_exit = {INFINITY, 2.0f, INFINITY, INFINITY};
+    formats::ImageRGBA out;
+    // Without front slices: the documented fallback keeps slice 0 (B shows through).
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0}, {&s0, &s1}, KeyViewParams{}, &out).ok());
+    for (int c = 0; c < 4; ++c) EXPECT_EQ(out.rgba[4 + size_t(c)], s0.rgba[size_t(c)]);
+    // With them: exactly C; pixels without a cap behind are unchanged.
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0}, {&s0, &s1, &f0, &f1}, KeyViewParams{}, &out).ok());
+    for (int c = 0; c < 4; ++c) {
+        EXPECT_NEAR(out.rgba[4 + size_t(c)], C[c], 1e-6);
+        EXPECT_EQ(out.rgba[8 + size_t(c)], s0.rgba[size_t(c)]);
+    }
+    // Halfway to the next plane: F(1.5) = (f0 + f1) / 2, and the kept part is that, as F(1) = f0 = 0.
+    buf.cap_exit = {INFINITY, 1.5f, INFINITY, INFINITY};
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0}, {&s0, &s1, &f0, &f1}, KeyViewParams{}, &out).ok());
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(out.rgba[4 + size_t(c)], 0.5f * C[c], 1e-6);
+    // Something faint in front of the proxy (F(1) = G, alpha 0.2) is taken off in front:
+    // F(2) = G over C, kept = C.
+    const float G[4] = {0.1f, 0.05f, 0.0f, 0.2f};
+    auto g0 = constant(G[0], G[1], G[2], G[3]);
+    auto g1 = constant(G[0] + 0.8f * C[0], G[1] + 0.8f * C[1], G[2] + 0.8f * C[2], G[3] + 0.8f * C[3]);
+    buf.cap_exit = {INFINITY, 2.0f, INFINITY, INFINITY};
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0}, {&s0, &s1, &g0, &g1}, KeyViewParams{}, &out).ok());
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(out.rgba[4 + size_t(c)], C[c], 1e-6);
+    // Past the last plane the front grows to the whole ray (f1 over s1) one slab later.
+    buf.depth = {1.0f, 2.0f, 1.0f, 1.0f};
+    buf.cap_exit = {INFINITY, 2.5f, INFINITY, INFINITY};
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0}, {&s0, &s1, &f0, &f1}, KeyViewParams{}, &out).ok());
+    // F(2) = C (alpha 0.5), F(2.5) = C + 0.5 (C over B - C) = C + 0.25 B; kept = (F(2.5) - F(2)) / 0.5.
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(out.rgba[4 + size_t(c)], 0.5f * B[c], 1e-6);
+    EXPECT_NEAR(out.rgba[7], 1.0f - (1.0f - (C[3] + 0.25f * B[3])) / 0.5f, 1e-6);
+}
+
+TEST(KeyView, FrontSlicesAreReadOnlyWhereARayLeavesThroughACap) {
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    m.face_flags = {kFaceOuter};
+    const std::vector<double> depths = {1.0, 2.0, 3.0, 4.0};
+    DepthBuffer buf = handBuffer(1.5f, 1.5f, 1.5f);
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
+              (std::vector<bool>{true, false, false, false, false, false, false, false}));
+    buf.cap_exit = {INFINITY, 2.5f, INFINITY, INFINITY};
+    // Slice 0 (outer face), slices 1 and 2 (exit), front 0 (outer face) and fronts 1, 2 (exit).
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
+              (std::vector<bool>{true, true, true, false, true, true, true, false}));
 }
 
 TEST(Raster, CapPlanesGiveTheExitDepth) {

@@ -285,6 +285,48 @@ TEST(RayCast, SliceEqualsTruthClippedAtItsPlane) {
     EXPECT_EQ(alphaSum(slices[4]), alphaSum(slices[4]));  // finite
 }
 
+TEST(RayCast, FrontSlicesAreTheRayInFrontOfEachPlane) {
+    auto vol = blobs();
+    const Camera cam = perspective(19.5, 19.5, 19.5, 90, 32, 32);
+    // Plane 0 inside the box: its front slice holds what lies before it, too.
+    double dmin, dmax;
+    ibvr::baker::depthRange(vol->info(), cam, &dmin, &dmax);
+    const std::vector<double> depths = {dmin + 0.4 * (dmax - dmin), dmin + 0.55 * (dmax - dmin),
+                                        dmin + 0.7 * (dmax - dmin)};
+    RenderParams p;
+    p.termination_transmittance = 0;
+    p.step = 0.43;
+    auto rc = makeCaster(*vol, smoothTf(), p);
+    std::vector<ImageRGBA> slices, fronts, plain;
+    ASSERT_TRUE(rc->renderSlices(cam, depths, &slices, nullptr, &fronts).ok());
+    ASSERT_TRUE(rc->renderSlices(cam, depths, &plain, nullptr).ok());
+    ASSERT_EQ(fronts.size(), depths.size());
+    ASSERT_EQ(slices.size(), depths.size());
+    const ImageRGBA full = truth(*rc, cam);
+    // Steps whose opacity reaches this much can overlap at a plane: the TF's maximum per step.
+    const double a_step = 1 - std::pow(1 - 0.5, p.step);
+    for (size_t k = 0; k < depths.size(); ++k) {
+        EXPECT_EQ(maxAbsDiff(slices[k], plain[k]), 0.0) << "the slices do not change with fronts";
+        // The front slice is the truth clipped to the half-space in front of plane k, and front
+        // over slice is the full render; both up to the one partial step each plane shares.
+        RenderParams pk = p;
+        const auto plane = ibvr::baker::slicePlane(cam, depths[k]);
+        pk.clip = {{-plane[0], -plane[1], -plane[2], -plane[3]}};
+        auto rck = makeCaster(*vol, smoothTf(), pk);
+        EXPECT_LT(maxAbsDiff(fronts[k], truth(*rck, cam)), a_step) << "front " << k;
+        ImageRGBA over = full;
+        for (size_t i = 0; i < over.rgba.size(); i += 4)
+            for (int c = 0; c < 4; ++c)
+                over.rgba[i + size_t(c)] = fronts[k].rgba[i + size_t(c)] +
+                                           (1.0f - fronts[k].rgba[i + 3]) * slices[k].rgba[i + size_t(c)];
+        EXPECT_LT(maxAbsDiff(over, full), a_step) << "front over slice " << k;
+        if (k > 0) {
+            EXPECT_GT(alphaSum(fronts[k]), alphaSum(fronts[k - 1]));
+        }
+    }
+    EXPECT_GT(alphaSum(fronts[0]), 1.0);
+}
+
 TEST(RayCast, SlicesNeverGainOpacityWithDepth) {
     auto vol = blobs();
     const Camera cam = perspective(19.5, 19.5, 19.5, 90, 32, 32);

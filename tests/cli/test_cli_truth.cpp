@@ -159,7 +159,40 @@ TEST(CliSlices, WritesARaySliceSetThatReadsBack) {
         EXPECT_LE(alpha, last_alpha + 0.5);  // slices empty out with depth (up to 16-bit rounding)
         last_alpha = alpha;
     }
-    EXPECT_NE(r.err.find("4 slices"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("4 slices + 4 front slices"), std::string::npos) << r.err;
+    // Front slices (RAYSLICES.md 2.1): nothing in front of plane 0 (it touches the box), and
+    // front k over slice k is slice 0, the full render, up to 16-bit rounding and the partial step
+    // both count at the plane.
+    formats::ImageRGBA full;
+    ASSERT_TRUE(formats::readSliceImage(out, set, 0, 0, &full).ok());
+    for (size_t k = 0; k < 4; ++k) {
+        ASSERT_FALSE(set.views[0].slices[k].front.empty());
+        formats::ImageRGBA back, front;
+        ASSERT_TRUE(formats::readSliceImage(out, set, 0, k, &back).ok());
+        ASSERT_TRUE(formats::readSliceImage(out, set, 0, 4 + k, &front).ok());
+        double worst = 0, alpha = 0;
+        for (size_t i = 0; i < full.rgba.size(); i += 4) {
+            alpha += front.rgba[i + 3];
+            for (int c = 0; c < 4; ++c)
+                worst = std::max(worst, double(std::abs(front.rgba[i + size_t(c)] +
+                                                        (1.0f - front.rgba[i + 3]) * back.rgba[i + size_t(c)] -
+                                                        full.rgba[i + size_t(c)])));
+        }
+        EXPECT_LT(worst, 0.05) << "front " << k;
+        if (k == 0) {
+            EXPECT_EQ(alpha, 0.0);
+        } else if (k == 3) {
+            EXPECT_GT(alpha, 1.0);
+        }
+    }
+    const std::string lean = in.dir + "/lean";
+    const Result r2 =
+        bake("slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slices 4 --no-front-slices -o " + lean, in.dir);
+    ASSERT_EQ(r2.code, 0) << r2.err;
+    formats::RaySliceSet lean_set;
+    ASSERT_TRUE(formats::readRaySliceSet(lean, &lean_set).ok());
+    EXPECT_TRUE(lean_set.views[0].slices[0].front.empty());
+    EXPECT_FALSE(std::filesystem::exists(lean + "/view_0000/front_000.png"));
 }
 
 TEST(CliSlices, ExplicitDepthsAndViewSets) {

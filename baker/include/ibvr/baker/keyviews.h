@@ -62,13 +62,19 @@ void rasteriseDepth(const formats::Camera& camera, const Mesh& mesh, DepthBuffer
 //    F = C + T B for the kept segment's colour C and transmittance T, so T = (1 - F.a) / (1 - B.a)
 //    and C = F - T B. Where B is opaque (1 - B.a <= 1e-3) alpha cannot separate them: F and B
 //    agreeing to 4/255 means nothing kept lies in between (transparent), otherwise F stands.
+//    With front slices (raycast.h; Fr(d) interpolated like S, past the last slice growing to the
+//    whole ray one slab later), the kept segment is Fr(exit) without Fr(d) in front of it:
+//    T = (1 - Fr(exit).a) / (1 - Fr(d).a), C = (Fr(exit) - Fr(d)) / (1 - Fr(d).a), well conditioned
+//    because nothing visible lies in front of the proxy. That is used unless 1 - Fr(d).a is smaller
+//    than 1 - B.a.
 //  - With a single slice the key view is that slice masked by the proxy.
 //  - Pixels the proxy does not cover are transparent.
 struct KeyViewParams {
     bool exact_outer_faces = true;  // false: interpolate everywhere (the paper's rule, for comparison)
 };
 
-// `slices` premultiplied, all camera.width x camera.height, depths strictly increasing.
+// `slices` premultiplied, all camera.width x camera.height, depths strictly increasing: one per
+// depth, or one per depth followed by the front slices (2 K images).
 formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                                const std::vector<const formats::ImageRGBA*>& slices, const KeyViewParams& params,
                                formats::ImageRGBA* out);
@@ -76,8 +82,10 @@ formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const
 // Which slices composeKeyView reads for this depth buffer (slice k is used when some covered pixel
 // samples it): the others need not be decoded. With outer faces only the slice in front of each
 // pixel's depth is read; a view the proxy misses uses none.
+// With `fronts` the result has 2 K entries, the front slices after the slices; front slices are
+// only read where a ray leaves through a clip cap.
 std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
-                             const KeyViewParams& params);
+                             const KeyViewParams& params, bool fronts = false);
 
 // composeKeyView from PNG samples (straight alpha, converted per used pixel): bit for bit the
 // result of composeKeyView on the slices readPngRGBA gives. A null slice is one that was not read;

@@ -86,9 +86,14 @@ public:
     // Full integral for `camera` (premultiplied RGBA float).
     virtual Status renderTruth(const formats::Camera& camera, formats::ImageRGBA* out, RenderStats* stats) = 0;
     // Slice k = integral from the plane at depths[k] (along N from the eye) to the back; depths
-    // strictly increasing. One pass per ray.
+    // strictly increasing. One pass per ray. With `fronts`, also front slice k = the integral from
+    // the box (or eye) to the plane at depths[k], the rest of the ray: F_k over S_k is the full
+    // render up to the one partial step on each plane that both count. Key views of clipped proxies
+    // need them (keyviews.h): what lies in front of a clip plane cannot be told from S alone where
+    // opaque matter lies behind it.
     virtual Status renderSlices(const formats::Camera& camera, const std::vector<double>& depths,
-                                std::vector<formats::ImageRGBA>* out, RenderStats* stats) = 0;
+                                std::vector<formats::ImageRGBA>* out, RenderStats* stats,
+                                std::vector<formats::ImageRGBA>* fronts = nullptr) = 0;
     // The step actually used (world units along each ray).
     virtual double step() const = 0;
     // Replaces the progress callback given in RenderParams (for the following render calls).

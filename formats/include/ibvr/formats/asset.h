@@ -89,6 +89,8 @@ struct KeyViewImage {
 struct RaySliceView {
     std::vector<float> depths;
     std::vector<std::vector<uint8_t>> rgba;  // one full-size image per depth
+    // Empty, or the front slices (RAYSLICES.md §2.1), one full-size image per depth (SPEC §6.7).
+    std::vector<std::vector<uint8_t>> front_rgba;
 };
 
 // Everything an asset holds, decoded.

@@ -25,6 +25,9 @@ struct ImageRGBA {
 struct SliceRecord {
     double depth = 0.0;     // along N from the eye
     std::string file;       // relative to the set's directory
+    // Optional (RAYSLICES.md §2.1): the front slice, the integral from the eye to the plane.
+    // Every slice of a view has one, or none does.
+    std::string front;
 };
 
 struct RaySliceSetView {
@@ -56,7 +59,8 @@ Status parseRaySliceSetJson(const std::string& text, const std::string& name, Ra
 // The views.json text for `set` (deterministic; what writeRaySliceSetJson writes).
 Status rayslicesToJson(const RaySliceSet& set, std::string* out);
 // Reads slice `slice` of view `view` of a set read from `dir`: the PNG, checked to have the size of
-// the view's camera. Returns premultiplied float RGBA.
+// the view's camera. Returns premultiplied float RGBA. For a view with front slices, slice K + k
+// (K = its slice count) is front slice k.
 Status readSliceImage(const std::string& dir, const RaySliceSet& set, size_t view, size_t slice, ImageRGBA* out,
                       const RaySliceLimits& limits = {});
 // True when `file` is a name views.json may use: relative, components of [A-Za-z0-9._-] that are
