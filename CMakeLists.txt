@@ -32,8 +32,8 @@ if(IBVR_BUILD_FUZZERS)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(IBVR_SANITIZE)
-  # -O1 and line tables only: the suite runs at about the speed of -O2 under ASan, the build is much
-  # faster, and reports still name file:line. Frame pointers keep LeakSanitizer's stacks whole.
+  # -O1 and line tables only keep the sanitizer build and its run short (scripts/test.sh); reports
+  # still name file:line. Frame pointers keep LeakSanitizer's stacks whole.
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
     -O1 $<IF:$<CXX_COMPILER_ID:Clang>,-gline-tables-only,-g1>)
   add_link_options(-fsanitize=address,undefined)

@@ -2,7 +2,9 @@
 # scripts/test.sh: installs what ibvr needs, builds it with warnings as errors and runs the whole
 # test suite with ctest, then (each stage can be turned off):
 #   - builds samples/embed against a fresh `cmake --install` tree (find_package(ibvr));
-#   - IBVR_TEST_SANITIZE=1 (default 0 until the whole suite has been run clean under it): the suite again under AddressSanitizer + UndefinedBehaviorSanitizer;
+#   - IBVR_TEST_SANITIZE=1 (default; 0 turns it off): a clang build with AddressSanitizer +
+#     UndefinedBehaviorSanitizer (-DIBVR_SANITIZE=ON, samples included) and the whole suite again
+#     under it, LeakSanitizer on, with the real volumes; any report fails the stage;
 #   - IBVR_TEST_FUZZ_SECONDS=30 (default): each libFuzzer target (clang; the formats readers and the
 #     baker's volume, transfer-function and mesh readers) for that long on its seed corpus.
 # Fails on any failure. Real volumes come from $IBVR_DATA (default ../shared/data beside the clone).
@@ -33,11 +35,14 @@ cmake -S samples/embed -B "$build/embed-check" -G Ninja -DCMAKE_PREFIX_PATH="$pr
 cmake --build "$build/embed-check" >/dev/null
 echo "embed sample built against $prefix"
 
-if [ "${IBVR_TEST_SANITIZE:-0}" != 0 ]; then
-  stage "sanitizer build (ASan + UBSan) and ctest"
+if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
+  stage "sanitizer build (clang, ASan + UBSan + LSan) and ctest"
   asan=$root/build-test-asan
-  bash scripts/build.sh "$asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIBVR_SANITIZE=ON -DIBVR_WERROR=ON \
-    -DIBVR_BUILD_BENCH=OFF -DIBVR_BUILD_SAMPLES=OFF
+  # clang, as for the fuzzers below; -O1 and line tables only (CMakeLists.txt, IBVR_SANITIZE).
+  # Samples stay on: the CLI tests run ibvr-render and ibvr-view, so they are checked too.
+  CC=clang CXX=clang++ bash scripts/build.sh "$asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIBVR_SANITIZE=ON \
+    -DIBVR_WERROR=ON -DIBVR_BUILD_BENCH=OFF
+  # The options reach the tools the CLI tests start, so a report in ibvr-bake fails its test too.
   (cd "$asan" && \
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
     LSAN_OPTIONS=suppressions=$root/tests/lsan.supp:print_suppressions=0 \

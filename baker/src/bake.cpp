@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <mutex>
 #include <sys/stat.h>
 #include <thread>
@@ -85,7 +86,7 @@ void quantizeLikePng8(ImageRGBA* image) {
     }
 }
 
-formats::KeyViewImage toKeyViewImage(const ImageRGBA& image) {
+formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<float>* depth) {
     formats::KeyViewImage kv;
     kv.width = image.width;
     kv.height = image.height;
@@ -116,7 +117,57 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image) {
     for (uint32_t y = 0; y < kv.crop_h; ++y)
         std::copy_n(&full[(size_t(y0 + y) * image.width + x0) * 4], size_t(kv.crop_w) * 4,
                     &kv.rgba[size_t(y) * kv.crop_w * 4]);
+    if (depth && depth->size() == n) {
+        kv.depth.assign(size_t(kv.crop_w) * kv.crop_h, 0.0f);
+        bool any = false;
+        for (uint32_t y = 0; y < kv.crop_h; ++y)
+            for (uint32_t x = 0; x < kv.crop_w; ++x) {
+                const size_t src = size_t(y0 + y) * image.width + x0 + x, dst = size_t(y) * kv.crop_w + x;
+                const uint8_t* p = &kv.rgba[dst * 4];
+                const float z = (*depth)[src];
+                if ((p[0] | p[1] | p[2] | p[3]) != 0 && z > 0.0f && std::isfinite(z)) {
+                    kv.depth[dst] = z;
+                    any = true;
+                }
+            }
+        if (!any) kv.depth.clear();
+    }
     return kv;
+}
+
+Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth) {
+    ImageRGBA img;
+    img.width = width;
+    img.height = height;
+    img.rgba.assign(size_t(width) * height * 4, 0.0f);
+    if (depth.size() != size_t(width) * height) return Status::error(path + ": depth: wrong size");
+    for (size_t i = 0; i < depth.size(); ++i) {
+        uint32_t bits;
+        std::memcpy(&bits, &depth[i], 4);
+        // float(q) / 65535 rounds back to q exactly in the PNG writer (its error is below 0.01).
+        img.rgba[i * 4 + 0] = float(bits >> 16) / 65535.0f;
+        img.rgba[i * 4 + 1] = float(bits & 0xffffu) / 65535.0f;
+        img.rgba[i * 4 + 3] = 1.0f;
+    }
+    return formats::writePngRGBA(path, img, 16, formats::kPngFast);
+}
+
+Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth) {
+    formats::PngSamples png;
+    if (Status s = formats::readPngSamples(path, &png); !s.ok()) return s;
+    if (png.width != width || png.height != height || png.bits != 16)
+        return Status::error(path + ": a depth file must be 16-bit and " + std::to_string(width) + "x" +
+                             std::to_string(height) + " (its key view's size)");
+    depth->resize(size_t(width) * height);
+    for (size_t i = 0; i < depth->size(); ++i) {
+        const uint32_t bits = (uint32_t(png.rgba16[i * 4]) << 16) | png.rgba16[i * 4 + 1];
+        float z;
+        std::memcpy(&z, &bits, 4);
+        if (!std::isfinite(z) || z < 0.0f)
+            return Status::error(path + ": pixel " + std::to_string(i) + ": depth is not a finite value >= 0");
+        (*depth)[i] = z;
+    }
+    return Status::success();
 }
 
 Status loadProxyFile(const std::string& path, Mesh* out) {
@@ -191,15 +242,24 @@ Status readKeyViewDir(const std::string& dir, unsigned threads, PackInput* out,
     std::vector<Status> errors(n);
     std::atomic<size_t> next{0}, done{0};
     std::mutex progress_mutex;
+    // Depth files go with every view or none (keyviews writes them when the slices had fronts).
+    char first_depth[40];
+    std::snprintf(first_depth, sizeof first_depth, "/view_%04d_depth.png", 0);
+    const bool with_depth = n > 0 && ::stat((dir + first_depth).c_str(), &st) == 0;
     auto worker = [&] {
         ImageRGBA img;
+        std::vector<float> depth;
         for (;;) {
             const size_t v = next.fetch_add(1);
             if (v >= n) break;
-            char name[32];
+            char name[40];
             std::snprintf(name, sizeof name, "/view_%04zu.png", v);
             const std::string path = dir + name;
             Status s = formats::readPngRGBA(path, &img);
+            if (s.ok() && with_depth) {
+                std::snprintf(name, sizeof name, "/view_%04zu_depth.png", v);
+                s = readDepthPng(dir + name, out->cameras[v].width, out->cameras[v].height, &depth);
+            }
             if (s.ok() && (img.width != out->cameras[v].width || img.height != out->cameras[v].height))
                 s = Status::error(path + ": size " + std::to_string(img.width) + "x" + std::to_string(img.height) +
                                   " differs from its camera's " + std::to_string(out->cameras[v].width) + "x" +
@@ -208,7 +268,7 @@ Status readKeyViewDir(const std::string& dir, unsigned threads, PackInput* out,
                 errors[v] = s;
                 continue;
             }
-            out->key_views[v] = toKeyViewImage(img);
+            out->key_views[v] = toKeyViewImage(img, with_depth ? &depth : nullptr);
             const size_t d = done.fetch_add(1) + 1;
             if (progress) {
                 std::lock_guard<std::mutex> lock(progress_mutex);
@@ -409,10 +469,11 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
             return Status::error(record.recordDir() + ": cannot create directory");
     }
     if (p.editable) input.ray_slices.resize(cameras.size());
-    // Front slices (raycast.h) where a clip cap may need them: a clipped bake, kept slices (which a
-    // later `proxy --clip` may cut) and editable assets (which recut may cut).
-    const bool fronts = !p.proxy.clip.empty() || keep || p.editable;
+    // Front slices (raycast.h), always: the key views' content depth comes from them, and so do
+    // clipped key views (also later ones: kept slices may be cut by `proxy --clip`, editable assets
+    // by recut).
     std::vector<ImageRGBA> slices, front_slices;
+    std::vector<float> content_depth;
     DepthBuffer depth;
     ImageRGBA key;
     double seconds_slices = 0, seconds_keys = 0;
@@ -446,7 +507,7 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
             std::fprintf(stderr, "ibvr-bake: bake: kept view %zu: %s; rendering it again\n", v, why.c_str());
         if (!resumed) {
             RenderStats rs;
-            if (Status s = caster->renderSlices(cameras[v], depths, &slices, &rs, fronts ? &front_slices : nullptr);
+            if (Status s = caster->renderSlices(cameras[v], depths, &slices, &rs, &front_slices);
                 !s.ok())
                 return s;
             for (auto& f : front_slices) slices.push_back(std::move(f));  // [slices..., fronts...]
@@ -488,9 +549,10 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
         rasteriseDepth(cameras[v], proxy, &depth);
         std::vector<const ImageRGBA*> ptrs;
         for (const auto& s : slices) ptrs.push_back(&s);
-        if (Status s = composeKeyView(depth, proxy, depths, ptrs, KeyViewParams{}, &key); !s.ok()) return s;
+        if (Status s = composeKeyView(depth, proxy, depths, ptrs, KeyViewParams{}, &key, &content_depth); !s.ok())
+            return s;
         quantizeLikePng8(&key);
-        input.key_views[v] = toKeyViewImage(key);
+        input.key_views[v] = toKeyViewImage(key, &content_depth);
         key_bytes += input.key_views[v].rgba.size();
         double c = seconds();
         seconds_slices += b - a;

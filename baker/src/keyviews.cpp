@@ -46,7 +46,7 @@ Status checkSlices(const DepthBuffer& depth, const std::vector<double>& depths, 
 // only records k.
 template <class Fetch>
 void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths, bool fronts,
-                 const KeyViewParams& params, Fetch&& fetch, float* out) {
+                 const KeyViewParams& params, Fetch&& fetch, float* out, float* out_depth = nullptr) {
     const size_t n = size_t(depth.width) * depth.height;
     const size_t count = depths.size();
     const bool have_exit = depth.cap_exit.size() == n;
@@ -94,6 +94,38 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
         }
         for (int c = 0; c < 4; ++c) o[c] = a[c] + t * (b[c] - a[c]);
     };
+    // The content depth (keyviews.h): where Fr's alpha, from d on, reaches half of what it gains up
+    // to `end`. Fr is piecewise linear between d, the planes and `end`; every plane in between is
+    // fetched whatever the values, so slicesUsed sees the same reads.
+    auto contentDepth = [&](size_t i, double d, double end, bool outer) {
+        float f[4];
+        sampleFront(i, d, outer, f);
+        const float a0 = f[3];
+        sampleFront(i, end, false, f);
+        const float a1 = f[3];
+        const float target = a0 + 0.5f * (a1 - a0);
+        double x0 = d, found = 0;
+        float f0 = a0;
+        bool done = !(a1 - a0 > 1e-3f);
+        for (size_t k = size_t(std::upper_bound(depths.begin(), depths.end(), d) - depths.begin());; ++k) {
+            const bool last = k >= count || !(depths[k] < end);
+            const double x1 = last ? end : depths[k];
+            float f1 = a1;
+            if (!last) {
+                fetch(count + k, i, f);
+                f1 = f[3];
+            }
+            if (!done && f1 >= target) {
+                found = f1 > f0 ? x0 + double((target - f0) / (f1 - f0)) * (x1 - x0) : x0;
+                done = true;
+            }
+            if (last) break;
+            x0 = x1;
+            f0 = f1;
+        }
+        return float(std::max(found, 0.0));
+    };
+    const double far_end = count > 0 ? depths[count - 1] + slab : 0.0;
     for (size_t i = 0; i < n; ++i) {
         const uint32_t tri = depth.triangle[i];
         if (tri == UINT32_MAX) continue;
@@ -101,7 +133,10 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
         float* o = &out[i * 4];
         const bool outer = params.exact_outer_faces && (mesh.faceFlags(tri) & kFaceOuter);
         sample(i, d, outer, false, o);
-        if (!have_exit || !(depth.cap_exit[i] > depth.depth[i]) || !std::isfinite(depth.cap_exit[i])) continue;
+        const bool exits = have_exit && depth.cap_exit[i] > depth.depth[i] && std::isfinite(depth.cap_exit[i]);
+        if (fronts && out_depth)
+            out_depth[i] = contentDepth(i, d, exits ? double(depth.cap_exit[i]) : std::max(far_end, d), outer);
+        if (!exits) continue;
         float b[4];
         sample(i, depth.cap_exit[i], false, true, b);
         const float denom = 1.0f - b[3];
@@ -138,7 +173,8 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
 } // namespace
 
 Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
-                      const std::vector<const ImageRGBA*>& slices, const KeyViewParams& params, ImageRGBA* out) {
+                      const std::vector<const ImageRGBA*>& slices, const KeyViewParams& params, ImageRGBA* out,
+                      std::vector<float>* content_depth) {
     if (Status s = checkSlices(depth, depths, slices.size(),
                                [&](size_t k, uint32_t* w, uint32_t* h, size_t* floats) {
                                    *w = slices[k]->width;
@@ -151,12 +187,14 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
     out->width = depth.width;
     out->height = depth.height;
     out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
-    composeWith(depth, mesh, depths, slices.size() == 2 * depths.size(), params,
+    const bool fronts = slices.size() == 2 * depths.size();
+    if (content_depth) content_depth->assign(fronts ? size_t(depth.width) * depth.height : 0, 0.0f);
+    composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t i, float o[4]) {
                     const float* s = &slices[k]->rgba[i * 4];
                     for (int c = 0; c < 4; ++c) o[c] = s[c];
                 },
-                out->rgba.data());
+                out->rgba.data(), content_depth && fronts ? content_depth->data() : nullptr);
     return Status::success();
 }
 
@@ -165,19 +203,20 @@ std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const s
     std::vector<bool> used(fronts ? 2 * depths.size() : depths.size(), false);
     if (depths.empty()) return used;
     // Only the indices matter; the recorded values are zeros and the output is scratch.
-    std::vector<float> scratch(size_t(depth.width) * depth.height * 4);
+    std::vector<float> scratch(size_t(depth.width) * depth.height * 4), scratch_depth;
+    if (fronts) scratch_depth.resize(size_t(depth.width) * depth.height);
     composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t, float o[4]) {
                     used[k] = true;
                     for (int c = 0; c < 4; ++c) o[c] = 0.0f;
                 },
-                scratch.data());
+                scratch.data(), fronts ? scratch_depth.data() : nullptr);
     return used;
 }
 
 Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                              const std::vector<const formats::PngSamples*>& slices, const KeyViewParams& params,
-                             ImageRGBA* out) {
+                             ImageRGBA* out, std::vector<float>* content_depth) {
     if (Status s = checkSlices(depth, depths, slices.size(),
                                [&](size_t k, uint32_t* w, uint32_t* h, size_t* floats) {
                                    if (!slices[k]) return false;
@@ -192,7 +231,9 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
     out->height = depth.height;
     out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
     size_t missing = SIZE_MAX;
-    composeWith(depth, mesh, depths, slices.size() == 2 * depths.size(), params,
+    const bool fronts = slices.size() == 2 * depths.size();
+    if (content_depth) content_depth->assign(fronts ? size_t(depth.width) * depth.height : 0, 0.0f);
+    composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t i, float o[4]) {
                     if (slices[k]) {
                         slices[k]->premultiplied(i, o);
@@ -201,7 +242,7 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
                         for (int c = 0; c < 4; ++c) o[c] = 0.0f;
                     }
                 },
-                out->rgba.data());
+                out->rgba.data(), content_depth && fronts ? content_depth->data() : nullptr);
     if (missing != SIZE_MAX)
         return Status::error("key view: slice " + std::to_string(missing) + " is needed but was not read");
     return Status::success();
@@ -257,6 +298,7 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
         std::vector<double> depths;
         DepthBuffer depth;
         ImageRGBA key;
+        std::vector<float> content_depth;
         for (;;) {
             const size_t v = next.fetch_add(1);
             if (v >= views || failed.load()) break;
@@ -282,13 +324,19 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
                 ++local.slices_read;
             }
             auto t2 = clock::now();
-            if (s.ok()) s = composeKeyViewSamples(depth, proxy, depths, ptrs, params, &key);
+            if (s.ok()) s = composeKeyViewSamples(depth, proxy, depths, ptrs, params, &key, &content_depth);
             auto t3 = clock::now();
             char name[32];
             std::snprintf(name, sizeof name, "view_%04zu.png", v);
             files[v] = name;
             // Fast zlib: pack decodes the key views and stores them with its own filter + zstd.
             if (s.ok()) s = formats::writePngRGBA(out_dir + "/" + name, key, 8, formats::kPngFast);
+            if (s.ok() && fronts) {
+                // The content depth for pack (bake.h); written with fronts only, so every view or none.
+                char depth_name[40];
+                std::snprintf(depth_name, sizeof depth_name, "view_%04zu_depth.png", v);
+                s = writeDepthPng(out_dir + "/" + depth_name, depth.width, depth.height, content_depth);
+            }
             auto t4 = clock::now();
             local.seconds_read += std::chrono::duration<double>(t2 - t1).count();
             local.seconds_compose += std::chrono::duration<double>((t1 - t0) + (t3 - t2)).count();

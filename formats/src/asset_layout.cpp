@@ -271,6 +271,11 @@ std::string validateKeyView(const KeyViewImage& k, const Camera& camera) {
     if (k.rgba.size() != uint64_t(k.crop_w) * k.crop_h * 4)
         return fieldError("rgba", "holds " + std::to_string(k.rgba.size()) + " bytes, expected crop_w*crop_h*4 = " +
                                       std::to_string(uint64_t(k.crop_w) * k.crop_h * 4));
+    if (!k.depth.empty() && k.depth.size() != uint64_t(k.crop_w) * k.crop_h)
+        return fieldError("depth", "holds " + std::to_string(k.depth.size()) + " values, expected crop_w*crop_h = " +
+                                       std::to_string(uint64_t(k.crop_w) * k.crop_h));
+    for (float z : k.depth)
+        if (!std::isfinite(z) || z < 0.0f) return fieldError("depth", "values must be finite and >= 0 (0: none)");
     return {};
 }
 

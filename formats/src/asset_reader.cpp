@@ -7,6 +7,7 @@
 
 #include <zstd.h>
 
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <new>
@@ -322,10 +323,13 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
     k.crop_w = r.u32();
     k.crop_h = r.u32();
     const uint32_t filter = r.u32();
-    (void)r.u32();  // reserved
+    const uint32_t flags = r.u32();
     if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
     if (filter != kFilterPngRows)
         return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
+    if ((flags & ~kKeyViewFlagDepth) != 0)
+        return sectionErr(e, "field 'flags': " + std::to_string(flags) + " has unknown bits");
+    const bool depth = (flags & kKeyViewFlagDepth) != 0;
     const Camera& cam = cameras[index];
     if (k.width != cam.width || k.height != cam.height)
         return sectionErr(e, "field 'width': " + std::to_string(k.width) + "x" + std::to_string(k.height) +
@@ -337,14 +341,35 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
     if (k.crop_y > k.height || k.crop_h > k.height - k.crop_y)
         return sectionErr(e, "field 'crop_h': crop [" + std::to_string(k.crop_y) + ", +" + std::to_string(k.crop_h) +
                                  ") exceeds height " + std::to_string(k.height));
-    if (r.remaining() != filteredSize(k.crop_w, k.crop_h))
+    const uint64_t n = uint64_t(k.crop_w) * k.crop_h;
+    const uint64_t need = filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0);
+    if (r.remaining() != need)
         return sectionErr(e, "field 'decoded_size': crop " + std::to_string(k.crop_w) + "x" + std::to_string(k.crop_h) +
-                                 " needs " + std::to_string(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h)) +
+                                 (depth ? " with depth" : "") + " needs " + std::to_string(kKeyViewHeaderSize + need) +
                                  " bytes, payload has " + std::to_string(p.size()));
     k.rgba.resize(size_t(k.crop_w) * k.crop_h * 4);
     uint32_t bad_row = 0;
     if (!unfilterRows(p.data() + kKeyViewHeaderSize, k.crop_w, k.crop_h, k.rgba.data(), &bad_row))
         return sectionErr(e, "field 'row_filter': row " + std::to_string(bad_row) + " has an unknown filter type");
+    if (depth) {
+        ByteReader dr(p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h), 8);
+        const float near = dr.f32(), far = dr.f32();
+        if (!std::isfinite(near) || !std::isfinite(far) || far < near)
+            return sectionErr(e, "field 'depth_range': [" + std::to_string(near) + ", " + std::to_string(far) +
+                                     "] is not a finite range");
+        const uint8_t* codes = p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + 8;
+        const double step = (double(far) - double(near)) / 254.0;
+        k.depth.resize(size_t(n));
+        for (uint32_t y = 0; y < k.crop_h; ++y) {
+            uint8_t prev = 0;
+            for (uint32_t x = 0; x < k.crop_w; ++x) {
+                const size_t i = size_t(y) * k.crop_w + x;
+                const uint8_t q = uint8_t(prev + codes[i]);
+                prev = q;
+                k.depth[i] = q == 0 ? 0.0f : float(double(near) + double(q - 1) * step);
+            }
+        }
+    }
     *out = std::move(k);
     return Status::success();
 }
@@ -482,7 +507,7 @@ Status AssetReader::openMemory(const uint8_t* data, size_t size, const std::stri
                 const Camera& c = m.cameras[e.index];
                 // The largest payload the camera allows; refuses huge frames before any allocation.
                 const uint64_t cap = e.type == kTypeKeyView
-                                         ? kKeyViewHeaderSize + filteredSize(c.width, c.height)
+                                         ? kKeyViewHeaderSize + filteredSize(c.width, c.height) + 8 + uint64_t(c.width) * c.height
                                          : kRaySlicesHeaderSize + uint64_t(m.limits.max_slices_per_view) *
                                                                       (4 + 2 * filteredSize(c.width, c.height));
                 if (e.decoded_size > cap)

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstring>
 #include <exception>
 #include <mutex>
@@ -86,10 +87,41 @@ std::vector<uint8_t> encodeBsp(const std::vector<BspNode>& nodes) {
 
 std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     std::vector<uint8_t> out;
-    out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h));
+    const size_t n = size_t(k.crop_w) * k.crop_h;
+    const bool depth = !k.depth.empty();
+    out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0));
     ByteWriter w(&out);
-    for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows, 0u}) w.u32(v);
+    for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows,
+                       depth ? kKeyViewFlagDepth : 0u})
+        w.u32(v);
     filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
+    if (!depth) return out;
+    // The depth plane (§6.6): 8-bit codes over [near, far] (0: none), each row delta coded. Eight
+    // bits are plenty: a depth error dz moves a lookup by dz tan(angle to the key view), a few
+    // hundredths of dz at key-view spacings of a few degrees.
+    float near = 0, far = 0;
+    bool any = false;
+    for (float z : k.depth)
+        if (z > 0.0f && std::isfinite(z)) {
+            near = any ? std::min(near, z) : z;
+            far = any ? std::max(far, z) : z;
+            any = true;
+        }
+    w.f32(near);
+    w.f32(far);
+    std::vector<uint8_t> q(n);
+    const double scale = far > near ? 254.0 / (double(far) - double(near)) : 0.0;
+    for (size_t i = 0; i < n; ++i) {
+        const float z = k.depth[i];
+        q[i] = z > 0.0f && std::isfinite(z) ? uint8_t(1 + std::lround((double(z) - near) * scale)) : 0;
+    }
+    const size_t base = out.size();
+    out.resize(base + n);
+    for (uint32_t y = 0; y < k.crop_h; ++y)
+        for (uint32_t x = 0; x < k.crop_w; ++x) {
+            const size_t i = size_t(y) * k.crop_w + x;
+            out[base + i] = uint8_t(q[i] - (x > 0 ? q[i - 1] : 0));
+        }
     return out;
 }
 

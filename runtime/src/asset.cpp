@@ -90,6 +90,21 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
     }
     std::copy(lo, lo + 3, asset->bounds_min);
     std::copy(hi, hi + 3, asset->bounds_max);
+    // Depth planes: probe the first key view that decodes and shows something. Views failing here
+    // are left to the renderer (which excludes them); the probe gives up after a few such failures
+    // so a damaged asset is not decoded in full at open.
+    constexpr uint32_t kMaxProbeFailures = 4;
+    uint32_t failures = 0;
+    for (uint32_t i = 0; i < r.keyViewCount() && failures < kMaxProbeFailures; ++i) {
+        formats::KeyViewImage img;
+        if (!r.decodeKeyView(i, &img).ok()) {
+            ++failures;
+            continue;
+        }
+        if (img.crop_w == 0 || img.crop_h == 0) continue;
+        asset->depth_planes = !img.depth.empty();
+        break;
+    }
     return IBVR_SUCCESS;
 }
 

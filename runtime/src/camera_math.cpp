@@ -111,6 +111,14 @@ bool keyTextureRows(const formats::Camera& c, uint32_t crop_x, uint32_t crop_y, 
     return true;
 }
 
+bool keyDepthRow(const formats::Camera& c, float row[4]) {
+    Basis b;
+    if (!basisOf(c, &b)) return false;
+    for (int i = 0; i < 3; ++i) row[i] = float(b.n[i]);
+    row[3] = float(-dot3(b.n, c.eye));
+    return true;
+}
+
 bool invert4(const double m[16], double inv[16]) {
     inv[0] = m[5] * m[10] * m[15] - m[5] * m[11] * m[14] - m[9] * m[6] * m[15] + m[9] * m[7] * m[14] + m[13] * m[6] * m[11] - m[13] * m[7] * m[10];
     inv[4] = -m[4] * m[10] * m[15] + m[4] * m[11] * m[14] + m[8] * m[6] * m[15] - m[8] * m[7] * m[14] - m[12] * m[6] * m[11] + m[12] * m[7] * m[10];

@@ -18,6 +18,10 @@ bool cameraMatrices(const formats::Camera& camera, double near_z, double far_z, 
 bool keyTextureRows(const formats::Camera& camera, uint32_t crop_x, uint32_t crop_y, uint32_t slot_w,
                     uint32_t slot_h, float rows[12]);
 
+// The depth row of a key camera: dot(row, (X, 1)) is X's depth along its unit view direction N
+// from its eye (the ray-slice and depth-plane convention, formats/SPEC.md §6.6).
+bool keyDepthRow(const formats::Camera& camera, float row[4]);
+
 // Inverse of a column-major 4x4 matrix; false when singular.
 bool invert4(const double m[16], double out[16]);
 

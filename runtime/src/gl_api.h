@@ -67,6 +67,7 @@ namespace ibvr::runtime {
     X(PFNGLTEXSUBIMAGE3DPROC, glTexSubImage3D)                                                                 \
     X(PFNGLUNIFORM1IPROC, glUniform1i)                                                                         \
     X(PFNGLUNIFORM2IPROC, glUniform2i)                                                                         \
+    X(PFNGLUNIFORM4FPROC, glUniform4f)                                                                         \
     X(PFNGLUNIFORMMATRIX4FVPROC, glUniformMatrix4fv)                                                           \
     X(PFNGLUSEPROGRAMPROC, glUseProgram)                                                                       \
     X(PFNGLVERTEXATTRIBIPOINTERPROC, glVertexAttribIPointer)                                                   \

@@ -20,6 +20,10 @@
 //     then one full-viewport triangle composites the target over the host's framebuffer, writing
 //     the stored depth to gl_FragDepth so the host's depth test still applies.
 //     IBVR_DRAW_ALL_LAYERS: corners go back to front straight into the host's framebuffer.
+//     Depth correction (assets with depth planes, unless IBVR_DRAW_NO_DEPTH_CORRECTION): per view,
+//     the fragment walks its eye ray behind the proxy point to where the key view's depth plane
+//     says the pixel's content lies (kDepthIterations search steps) and samples the
+//     key view there, so content deep behind the proxy (ribs behind a chest's skin) stops ghosting.
 #include "asset_impl.h"
 #include "bsp_order.h"
 #include "camera_math.h"
@@ -40,8 +44,22 @@ namespace formats = ibvr::formats;
 
 namespace {
 
-constexpr uint32_t kSlotsPerRow = 512;  // rows texture: 3 RGBA32F texels per slot
+// Rows texture (RGBA32F), in two parts. Static, texel rows [0, R): kRowTexels texels per slot: the
+// 3 projective rows (x, y, w) and the code row: dot(code row, (X, 1)) is the depth-slot code a key
+// pixel showing content at X holds (the depth row (N, -N.eye) mapped through the slot's code range;
+// zero: the view has no depth plane). Per frame, texel rows [R, 2R), depth correction only: one
+// texel per slot at (slot % kSlotsPerRow, R + slot / kSlotsPerRow): the projective rows and the
+// code row applied to the eye (E, 1), or to the direction towards the viewer (D, 0) when
+// orthographic, from which the fragment shader gets the key-image and code gradients along its
+// ray without fetching the rows. 512 x 4 = 2048 texels wide is ES 3's minimum GL_MAX_TEXTURE_SIZE.
+// The shaders spell both numbers out.
+constexpr uint32_t kSlotsPerRow = 512;
+constexpr uint32_t kRowTexels = 4;
 constexpr int32_t kDefaultPrefetch = 2;
+// Search steps of the depth-corrected lookup (see kDepthFragmentShader). Measured on the chest CT
+// asset (540 views, 12 novel views midway between key views, PSNR against `ibvr-bake truth`):
+// 1 step 22.98 dB, 2 steps 23.08 dB, 3 steps 23.13 dB, uncorrected 21.56 dB.
+constexpr int kDepthIterations = 2;
 constexpr uint32_t kMaxSelectionAttempts = 8;
 
 // One unshared triangle corner as the vertex shader reads it.
@@ -69,14 +87,16 @@ flat out uvec4 v_s0;
 flat out uvec4 v_s1;
 flat out uint v_s2;
 flat out int v_count;
+out vec3 v_pos;
 vec3 project(uint s, vec4 p) {
-    ivec2 b = ivec2(int(s % 512u) * 3, int(s / 512u));
+    ivec2 b = ivec2(int(s % 512u) * 4, int(s / 512u));
     return vec3(dot(texelFetch(u_rows, b, 0), p), dot(texelFetch(u_rows, b + ivec2(1, 0), 0), p),
                 dot(texelFetch(u_rows, b + ivec2(2, 0), 0), p));
 }
 void main() {
     vec4 p = vec4(a_pos, 1.0);
     gl_Position = u_mvp * p;
+    v_pos = a_pos;
     float w[9] = float[9](a_w0.x, a_w0.y, a_w0.z, a_w0.w, a_w1.x, a_w1.y, a_w1.z, a_w1.w, a_w2);
     uint s[9] = uint[9](a_s0.x, a_s0.y, a_s0.z, a_s0.w, a_s1.x, a_s1.y, a_s1.z, a_s1.w, a_s2);
     for (int i = 0; i < 9; ++i) v_h[i] = vec4(w[i] > 0.0 ? project(s[i], p) : vec3(0.0), w[i]);
@@ -113,6 +133,79 @@ void main() {
 }
 )GLSL";
 
+// kFragmentShader with depth-corrected lookups. Per view, the novel ray is X(t) = P + t * dir (t = 0
+// at the proxy point P; dir = P - eye, or the viewing direction when orthographic); everything in
+// the key views lies behind the proxy, so t >= 0. The key-image point and the expected depth code
+// are affine in X, so both are their values at P (the interpolated v_h; the code row at P) plus t
+// times their change along dir, which the per-frame eye texel gives. Each step reads the code the
+// key-view texel under X holds and moves X to where the ray has that depth; the first step is the
+// fixed-point step, later ones secant steps (exact for planar content, where fixed-point steps
+// only converge geometrically: measured on a key view 44 degrees off the content plane, 2 secant
+// steps left 14 pixels off against 46 for 3 fixed-point steps). Code 0 (no depth: transparent,
+// outside the crop, the border) or a step behind the key camera stops the walk where it is. Views
+// without a depth plane (zero code row) sample at P as kFragmentShader does.
+const char* kDepthFragmentShader = R"GLSL(
+uniform highp sampler2DArray u_views;
+uniform highp sampler2D u_rows;
+uniform highp sampler2DArray u_depths;
+uniform vec4 u_eye;     // (eye, 1) perspective; (towards the viewer, 0) orthographic
+uniform int u_eye_row;  // first texel row of the per-frame part of u_rows
+in vec4 v_h[9];
+in vec3 v_pos;
+flat in uvec4 v_s0;
+flat in uvec4 v_s1;
+flat in uint v_s2;
+flat in int v_count;
+layout(location = 0) out vec4 o_color;
+const int kIterations = DEPTH_ITERATIONS;
+void main() {
+    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
+    float dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz);
+    vec4 acc = vec4(0.0);
+    float wsum = 0.0;
+    for (int i = 0; i < 9; ++i) {
+        vec4 h = v_h[i];
+        if (i < v_count && h.w > 0.0 && h.z > 0.0) {
+            float layer = float(s[i]);
+            vec3 q = h.xyz;
+            vec4 crow = texelFetch(u_rows, ivec2(int(s[i] % 512u) * 4 + 3, int(s[i] / 512u)), 0);
+            if (crow != vec4(0.0)) {
+                vec4 pe = texelFetch(u_rows, ivec2(int(s[i] % 512u), u_eye_row + int(s[i] / 512u)), 0);
+                float cp = dot(crow, vec4(v_pos, 1.0));  // code of P
+                float dc = u_eye.w * cp - pe.w;          // code gained per unit t
+                // Grazing rays (the key view sees the novel ray nearly end-on) are not walked.
+                if (dc > 1e-3 * length(crow.xyz) * dir_len) {
+                    vec3 qd = u_eye.w * h.xyz - pe.xyz;  // key-image point gained per unit t
+                    float t = 0.0, t_prev = 0.0, g_prev = 0.0;
+                    for (int k = 0; k < kIterations; ++k) {
+                        float code = texture(u_depths, vec3(q.xy / q.z, layer)).r;
+                        if (code <= 0.0) break;
+                        float g = max((code - cp) / dc, 0.0);  // where the ray has that depth
+                        float next = g;
+                        if (k > 0 && abs(t - t_prev) > 1e-6 * max(t, 1.0)) {
+                            // Secant on g(t) = t; the slope is clamped so a depth edge between the
+                            // two samples can at most halve or double the fixed-point step.
+                            float slope = clamp((g - g_prev) / (t - t_prev), -1.0, 0.5);
+                            next = max(t + (g - t) / (1.0 - slope), 0.0);
+                        }
+                        vec3 q_next = h.xyz + next * qd;
+                        if (q_next.z <= 0.0) break;
+                        t_prev = t;
+                        g_prev = g;
+                        t = next;
+                        q = q_next;
+                    }
+                }
+            }
+            acc += h.w * texture(u_views, vec3(q.xy / q.z, layer));
+            wsum += h.w;
+        }
+    }
+    if (wsum <= 0.0) discard;
+    o_color = acc / wsum;
+}
+)GLSL";
+
 // The nearest-layer target composited over the host's framebuffer: one triangle covering the viewport.
 const char* kCompositeVertexShader = R"GLSL(
 void main() {
@@ -134,10 +227,22 @@ void main() {
 }
 )GLSL";
 
+// IEEE half of a finite x in [2^-14, 1] (normal halves), rounded to nearest even. The depth codes
+// are converted here rather than by the driver so every GL gives the same bits.
+uint16_t halfOf(float x) {
+    uint32_t bits;
+    std::memcpy(&bits, &x, sizeof(bits));
+    const uint32_t exponent = ((bits >> 23) & 0xffu) - 127u + 15u, mantissa = bits & 0x7fffffu;
+    uint32_t h = (exponent << 10) | (mantissa >> 13);
+    const uint32_t rest = mantissa & 0x1fffu;
+    if (rest > 0x1000u || (rest == 0x1000u && (h & 1u))) ++h;  // a carry into the exponent is right
+    return uint16_t(h);
+}
+
 // The GL state draw and create change, captured before and restored after.
 struct SavedGlState {
     GLint program = 0, vao = 0, array_buffer = 0, active_texture = 0, unpack_buffer = 0;
-    GLint tex_array[2] = {0, 0}, tex_2d[2] = {0, 0}, sampler[2] = {0, 0};
+    GLint tex_array[3] = {0, 0, 0}, tex_2d[3] = {0, 0, 0}, sampler[3] = {0, 0, 0};
     GLint unpack[6] = {0, 0, 0, 0, 0, 0};
     GLboolean blend = 0, depth_test = 0, cull_face = 0, alpha_to_coverage = 0, depth_mask = 0;
     GLint blend_src_rgb = 0, blend_dst_rgb = 0, blend_src_a = 0, blend_dst_a = 0, blend_eq_rgb = 0, blend_eq_a = 0;
@@ -157,7 +262,7 @@ void saveBindings(const GlApi& gl, SavedGlState* s) {
     gl.glGetIntegerv(GL_ARRAY_BUFFER_BINDING, &s->array_buffer);
     gl.glGetIntegerv(GL_ACTIVE_TEXTURE, &s->active_texture);
     gl.glGetIntegerv(GL_PIXEL_UNPACK_BUFFER_BINDING, &s->unpack_buffer);
-    for (int u = 0; u < 2; ++u) {
+    for (int u = 0; u < 3; ++u) {
         gl.glActiveTexture(GLenum(GL_TEXTURE0 + u));
         gl.glGetIntegerv(GL_TEXTURE_BINDING_2D_ARRAY, &s->tex_array[u]);
         gl.glGetIntegerv(GL_TEXTURE_BINDING_2D, &s->tex_2d[u]);
@@ -167,7 +272,7 @@ void saveBindings(const GlApi& gl, SavedGlState* s) {
 }
 
 void restoreBindings(const GlApi& gl, const SavedGlState& s) {
-    for (int u = 0; u < 2; ++u) {
+    for (int u = 0; u < 3; ++u) {
         gl.glActiveTexture(GLenum(GL_TEXTURE0 + u));
         gl.glBindTexture(GL_TEXTURE_2D_ARRAY, GLuint(s.tex_array[u]));
         gl.glBindTexture(GL_TEXTURE_2D, GLuint(s.tex_2d[u]));
@@ -248,7 +353,8 @@ struct ibvr_renderer {
           tri_count(HostAllocator<uint8_t>(&host)), importance(HostAllocator<float>(&host)),
           importance_stamp(HostAllocator<uint64_t>(&host)), needed(HostAllocator<uint32_t>(&host)), used_frame(HostAllocator<uint64_t>(&host)),
           view_slot(HostAllocator<int32_t>(&host)), corners(HostAllocator<Corner>(&host)),
-          staging(HostAllocator<uint8_t>(&host)) {}
+          staging(HostAllocator<uint8_t>(&host)), depth_staging(HostAllocator<uint16_t>(&host)),
+          slot_rows(HostAllocator<float>(&host)), eye_texels(HostAllocator<float>(&host)) {}
 
     Host host;
     ibvr_asset* asset = nullptr;
@@ -285,12 +391,20 @@ struct ibvr_renderer {
     HostVector<int32_t> view_slot;   // per view: slot used this frame (resident or fallback), -1 none
     HostVector<Corner> corners;
     HostVector<uint8_t> staging;     // one slot of RGBA8
+    HostVector<uint16_t> depth_staging;  // one slot of R16F depth codes (assets with depth planes)
     bool logged_bsp_problem = false;
     bool logged_slot_shortage = false;
+    bool logged_stray_depth = false;
 
     // GL objects.
     GLuint program = 0, vao = 0, vbo = 0, tex_views = 0, tex_rows = 0;
     GLint loc_mvp = -1, loc_rows = -1, loc_views = -1;
+    // Depth correction: the R16F depth slots (0 for assets without depth planes) and its program.
+    GLuint tex_depths = 0, depth_program = 0;
+    GLint loc_dc_mvp = -1, loc_dc_rows = -1, loc_dc_views = -1, loc_dc_depths = -1, loc_dc_eye = -1, loc_dc_eye_row = -1;
+    uint32_t rows_per_part = 0;      // texel rows of each part of the rows texture
+    HostVector<float> slot_rows;     // per slot: the static texels (kRowTexels * 4 floats), on the CPU
+    HostVector<float> eye_texels;    // the per-frame part, rows_per_part * kSlotsPerRow texels
     // Nearest-layer target (created at the first draw that needs it, resized with the viewport).
     GLuint composite_program = 0, composite_vao = 0, target_fbo = 0, target_color = 0, target_depth = 0;
     GLint loc_color = -1, loc_depth = -1, loc_origin = -1;
@@ -306,6 +420,8 @@ struct ibvr_renderer {
             if (vbo) gl.glDeleteBuffers(1, &vbo);
             if (tex_views) gl.glDeleteTextures(1, &tex_views);
             if (tex_rows) gl.glDeleteTextures(1, &tex_rows);
+            if (tex_depths) gl.glDeleteTextures(1, &tex_depths);
+            if (depth_program) gl.glDeleteProgram(depth_program);
             if (composite_program) gl.glDeleteProgram(composite_program);
             if (composite_vao) gl.glDeleteVertexArrays(1, &composite_vao);
             if (target_fbo) gl.glDeleteFramebuffers(1, &target_fbo);
@@ -367,6 +483,18 @@ struct ibvr_renderer {
         loc_mvp = gl.glGetUniformLocation(program, "u_mvp");
         loc_rows = gl.glGetUniformLocation(program, "u_rows");
         loc_views = gl.glGetUniformLocation(program, "u_views");
+        if (asset->depth_planes) {
+            const std::string fs =
+                "#define DEPTH_ITERATIONS " + std::to_string(kDepthIterations) + "\n" + kDepthFragmentShader;
+            err = linkProgram(kVertexShader, fs.c_str(), &depth_program);
+            if (!err.empty()) return "depth-correcting " + err;
+            loc_dc_mvp = gl.glGetUniformLocation(depth_program, "u_mvp");
+            loc_dc_rows = gl.glGetUniformLocation(depth_program, "u_rows");
+            loc_dc_views = gl.glGetUniformLocation(depth_program, "u_views");
+            loc_dc_depths = gl.glGetUniformLocation(depth_program, "u_depths");
+            loc_dc_eye = gl.glGetUniformLocation(depth_program, "u_eye");
+            loc_dc_eye_row = gl.glGetUniformLocation(depth_program, "u_eye_row");
+        }
         err = linkProgram(kCompositeVertexShader, kCompositeFragmentShader, &composite_program);
         if (!err.empty()) return "composite " + err;
         loc_color = gl.glGetUniformLocation(composite_program, "u_color");
@@ -443,13 +571,78 @@ struct ibvr_renderer {
         gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_views);
         gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(slot_w), GLsizei(slot_h), 1, GL_RGBA,
                            GL_UNSIGNED_BYTE, staging.data());
-        float rows[12];
+        float rows[kRowTexels * 4] = {};
         keyTextureRows(cam, 0, 0, slot_w, slot_h, rows);
+        if (!img.depth.empty() && img.depth.size() == size_t(img.crop_w) * img.crop_h) {
+            if (tex_depths) uploadDepth(img, cam, slot, &rows[12]);
+            else if (!logged_stray_depth) {
+                logged_stray_depth = true;
+                host.log(IBVR_LOG_INFO, asset->name + ": key view " + std::to_string(view) +
+                                            " has a depth plane but the asset's first key view has none: "
+                                            "such views are drawn without depth correction");
+            }
+        }
         gl.glActiveTexture(GL_TEXTURE1);
         gl.glBindTexture(GL_TEXTURE_2D, tex_rows);
-        gl.glTexSubImage2D(GL_TEXTURE_2D, 0, GLint(uint32_t(slot) % kSlotsPerRow) * 3, GLint(uint32_t(slot) / kSlotsPerRow),
-                           3, 1, GL_RGBA, GL_FLOAT, rows);
+        gl.glTexSubImage2D(GL_TEXTURE_2D, 0, GLint((uint32_t(slot) % kSlotsPerRow) * kRowTexels),
+                           GLint(uint32_t(slot) / kSlotsPerRow), GLsizei(kRowTexels), 1, GL_RGBA, GL_FLOAT, rows);
+        if (!slot_rows.empty()) std::memcpy(&slot_rows[size_t(slot) * kRowTexels * 4], rows, sizeof(rows));
         return true;
+    }
+
+    // Uploads the depth plane of `img` into depth slot `slot` at the colour slot's texel layout, as
+    // codes (depth - lo) / scale in (0, 1] (R16F: half the memory of R32F, 2^-11 of the view's
+    // depth range; 0: none), and writes the code row ((N, -N.eye) - (0, 0, 0, lo)) / scale to
+    // `code_row`. Leaves it zero (no correction) when the plane holds no depth. lo lies a little
+    // below the nearest depth so that every depth gets a code well above 0 and a normal half.
+    void uploadDepth(const formats::KeyViewImage& img, const formats::Camera& cam, int32_t slot, float code_row[4]) {
+        float near_z = 0, far_z = 0;
+        bool any = false;
+        for (float z : img.depth)
+            if (z > 0 && std::isfinite(z)) {
+                near_z = any ? std::min(near_z, z) : z;
+                far_z = any ? std::max(far_z, z) : z;
+                any = true;
+            }
+        if (!any) return;
+        const double span = std::max(double(far_z) - near_z, 1e-3 * double(far_z));
+        const double lo = double(near_z) - span / 1024, scale = double(far_z) - lo;
+        std::fill(depth_staging.begin(), depth_staging.end(), uint16_t(0));
+        for (uint32_t y = 0; y < img.crop_h; ++y)
+            for (uint32_t x = 0; x < img.crop_w; ++x) {
+                const float z = img.depth[size_t(y) * img.crop_w + x];
+                if (!(z > 0 && std::isfinite(z))) continue;
+                const double code = std::clamp((double(z) - lo) / scale, 1.0 / 2048, 1.0);
+                depth_staging[(size_t(y) + 1 + img.crop_y) * slot_w + 1 + img.crop_x + x] = halfOf(float(code));
+            }
+        gl.glActiveTexture(GL_TEXTURE2);
+        gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_depths);
+        gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 2);
+        gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(slot_w), GLsizei(slot_h), 1, GL_RED,
+                           GL_HALF_FLOAT, depth_staging.data());
+        gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+        float depth_row[4];
+        if (!keyDepthRow(cam, depth_row)) return;  // cameras are validated at open
+        for (int i = 0; i < 4; ++i) code_row[i] = float((double(depth_row[i]) - (i == 3 ? lo : 0.0)) / scale);
+    }
+
+    // The per-frame part of the rows texture for `eye` (see kSlotsPerRow), for every resident slot.
+    void uploadEyeTexels(const Eye& eye) {
+        const double e[4] = {eye.ortho ? eye.to_viewer[0] : eye.pos[0], eye.ortho ? eye.to_viewer[1] : eye.pos[1],
+                             eye.ortho ? eye.to_viewer[2] : eye.pos[2], eye.ortho ? 0.0 : 1.0};
+        std::fill(eye_texels.begin(), eye_texels.end(), 0.0f);
+        for (uint32_t slot = 0; slot < slots.slotCount(); ++slot) {
+            if (slots.viewOf(slot) == SlotCache::kNone) continue;
+            const float* r = &slot_rows[size_t(slot) * kRowTexels * 4];
+            for (uint32_t k = 0; k < kRowTexels; ++k)
+                eye_texels[size_t(slot) * 4 + k] = float(double(r[k * 4]) * e[0] + double(r[k * 4 + 1]) * e[1] +
+                                                         double(r[k * 4 + 2]) * e[2] + double(r[k * 4 + 3]) * e[3]);
+        }
+        const uint32_t per_row = std::min<uint32_t>(std::max<uint32_t>(slots.slotCount(), 1), kSlotsPerRow);
+        gl.glActiveTexture(GL_TEXTURE1);
+        gl.glBindTexture(GL_TEXTURE_2D, tex_rows);
+        gl.glTexSubImage2D(GL_TEXTURE_2D, 0, 0, GLint(rows_per_part), GLsizei(per_row), GLsizei(rows_per_part), GL_RGBA,
+                           GL_FLOAT, eye_texels.data());
     }
 
     // Loads `view` into a free or least recently used slot. Returns the slot, or kNone when every
@@ -598,7 +791,7 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
     stats = ibvr_frame_stats{};
     stats.failed_views = failed_before;
     stats.slot_count = slots.slotCount();
-    stats.texture_bytes = uint64_t(slot_w) * slot_h * 4 * slots.slotCount();
+    stats.texture_bytes = asset->slotBytes() * slots.slotCount();
     const formats::ProxyMesh& proxy = reader().proxy();
     if (proxy.triangleCount() == 0 || reader().cameras().empty()) {
         stats.resident_views = slots.residentCount();
@@ -710,10 +903,25 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
         } else {
             gl.glViewport(vp[0], vp[1], vp[2], vp[3]);
         }
-        gl.glUseProgram(program);
-        gl.glUniformMatrix4fv(loc_mvp, 1, GL_FALSE, mvp);
-        gl.glUniform1i(loc_views, 0);
-        gl.glUniform1i(loc_rows, 1);
+        if (tex_depths && !(v.flags & IBVR_DRAW_NO_DEPTH_CORRECTION)) {
+            gl.glUseProgram(depth_program);
+            gl.glUniformMatrix4fv(loc_dc_mvp, 1, GL_FALSE, mvp);
+            gl.glUniform1i(loc_dc_views, 0);
+            gl.glUniform1i(loc_dc_rows, 1);
+            gl.glUniform1i(loc_dc_depths, 2);
+            gl.glUniform1i(loc_dc_eye_row, GLint(rows_per_part));
+            uploadEyeTexels(eye);
+            if (eye.ortho) gl.glUniform4f(loc_dc_eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
+            else gl.glUniform4f(loc_dc_eye, eye.pos[0], eye.pos[1], eye.pos[2], 1.0f);
+            gl.glActiveTexture(GL_TEXTURE2);
+            gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_depths);
+            gl.glBindSampler(2, 0);
+        } else {
+            gl.glUseProgram(program);
+            gl.glUniformMatrix4fv(loc_mvp, 1, GL_FALSE, mvp);
+            gl.glUniform1i(loc_views, 0);
+            gl.glUniform1i(loc_rows, 1);
+        }
         gl.glActiveTexture(GL_TEXTURE0);
         gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_views);
         gl.glBindSampler(0, 0);
@@ -866,7 +1074,12 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
         host.log(IBVR_LOG_INFO, asset->name + ": " + std::to_string(slot_count) + " key-view slots for " +
                                     std::to_string(view_count) + " views: streaming");
     r->slots.reset(uint32_t(slot_count), view_count);
-    r->staging.resize(size_t(asset->slotBytes()));
+    r->staging.resize(size_t(asset->colorSlotBytes()));
+    if (asset->depth_planes) {
+        r->depth_staging.resize(size_t(asset->depthSlotBytes() / 2));
+        r->slot_rows.assign(size_t(slot_count) * kRowTexels * 4, 0.0f);
+        r->eye_texels.assign(size_t((slot_count + kSlotsPerRow - 1) / kSlotsPerRow) * kSlotsPerRow * 4, 0.0f);
+    }
 
     SavedGlState saved;
     saveBindings(gl, &saved);
@@ -910,9 +1123,25 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
         gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
         gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
         const uint32_t per_row = std::min<uint32_t>(std::max<uint32_t>(uint32_t(layers), 1), kSlotsPerRow);
-        const uint32_t rows = (uint32_t(layers) + kSlotsPerRow - 1) / kSlotsPerRow;
-        gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, GLsizei(per_row * 3), GLsizei(std::max(rows, 1u)), 0, GL_RGBA,
-                        GL_FLOAT, nullptr);
+        r->rows_per_part = std::max((uint32_t(layers) + kSlotsPerRow - 1) / kSlotsPerRow, 1u);
+        gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, GLsizei(per_row * kRowTexels),
+                        GLsizei(r->rows_per_part * (asset->depth_planes ? 2 : 1)), 0, GL_RGBA, GL_FLOAT, nullptr);
+
+        if (asset->depth_planes) {
+            // Depth codes: NEAREST (a filtered code would blend a near and a far surface into a
+            // depth where neither lies); the zero border and CLAMP_TO_EDGE read "none" outside.
+            gl.glActiveTexture(GL_TEXTURE2);
+            gl.glGenTextures(1, &r->tex_depths);
+            gl.glBindTexture(GL_TEXTURE_2D_ARRAY, r->tex_depths);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_BASE_LEVEL, 0);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
+            gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_R16F, GLsizei(std::max(r->slot_w, 1u)),
+                            GLsizei(std::max(r->slot_h, 1u)), layers, 0, GL_RED, GL_HALF_FLOAT, nullptr);
+        }
         const GLenum e = gl.glGetError();
         if (e == GL_OUT_OF_MEMORY)
             err = "key-view texture array of " + std::to_string(uint64_t(layers) * asset->slotBytes()) +

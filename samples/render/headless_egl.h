@@ -9,6 +9,8 @@
 // (EGL_KHR_surfaceless_context); rendering goes to a framebuffer object.
 #pragma once
 
+#include "../common/keep_libraries_mapped.h"
+
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
 #include <GLES3/gl3.h>
@@ -28,6 +30,7 @@ public:
     HeadlessGl& operator=(const HeadlessGl&) = delete;
     ~HeadlessGl() {
         if (m_display != EGL_NO_DISPLAY) {
+            keepLibrariesMappedForLeakCheck();  // eglTerminate unloads the driver
             eglMakeCurrent(m_display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
             if (m_context != EGL_NO_CONTEXT) eglDestroyContext(m_display, m_context);
             eglTerminate(m_display);

@@ -1,5 +1,6 @@
 // samples/render/main.cpp: ibvr-render, the headless renderer of ../shared/CONTRACT.md:
 //     ibvr-render ASSET.olf (CAMERA | --views SPEC) [--over R,G,B] [--repeat N] -o OUT
+// (plus --all-layers and --no-depth-correction, the IBVR_DRAW_* flags of the same names).
 // It is also the smallest complete host of the runtime: an EGL context without a window
 // (headless_egl.h), a framebuffer object, ibvr_renderer_draw, glReadPixels, PNG.
 //
@@ -39,6 +40,7 @@ struct Options {
     double fov = 30, ortho = 0;
     int repeat = 0;
     bool all_layers = false;
+    bool no_depth_correction = false;
 };
 
 [[noreturn]] void die(const std::string& message) {
@@ -188,6 +190,8 @@ int main(int argc, char** argv) {
     app.add_option("--over", o.over, "composite over this opaque background R,G,B in [0,1]; writes RGB");
     app.add_flag("--all-layers", o.all_layers,
                  "composite every front-facing proxy layer back to front (the seed paper's method) instead of the nearest");
+    app.add_flag("--no-depth-correction", o.no_depth_correction,
+                 "sample the key views where the eye ray meets the proxy, ignoring the asset's depth planes");
     app.add_option("--repeat", o.repeat, "render each frame N more times and print ms_per_frame=<mean>")
         ->check(CLI::NonNegativeNumber);
     app.add_option("-o,--out", o.out, "output PNG (one camera) or directory (view set)")->required();
@@ -231,6 +235,7 @@ int main(int argc, char** argv) {
         ibvr_camera cc = ibvr::samples::toIbvrCamera(c);
         ibvr_view view{};
         if (o.all_layers) view.flags |= IBVR_DRAW_ALL_LAYERS;
+        if (o.no_depth_correction) view.flags |= IBVR_DRAW_NO_DEPTH_CORRECTION;
         double near_z = 0, far_z = 0;
         if (ibvr_asset_depth_range(asset.get(), &cc, &near_z, &far_z) != IBVR_SUCCESS ||
             ibvr_camera_matrices(&cc, near_z, far_z, view.view, view.projection) != IBVR_SUCCESS)

@@ -5,13 +5,14 @@
 //   ibvr-view ASSET.olf [CAMERA] [--background R,G,B] [--screenshot FILE.png] [--clip A,B,C,D ...]
 //
 // Controls: left drag orbit, right/middle drag pan, wheel zoom, R reset, S screenshot, W proxy
-// wireframe, C key-view cameras, H stats overlay, P clip-plane panel, Esc/Q quit.
+// wireframe, C key-view cameras, H stats overlay, P clip-plane panel, D depth correction, Esc/Q quit.
 //
 // Re-cutting (assets baked with --editable): the clip panel places a plane; "Re-cut" runs
 // ibvr::baker::recutAsset on a worker thread (it needs no GL), which hands back finished asset
 // bytes; between two frames the main thread, which owns the GL context, opens them with
 // ibvr_asset_open_memory, creates a renderer for them and drops the old pair.
 #include "camera_convert.h"
+#include "keep_libraries_mapped.h"
 #include "orbit_camera.h"
 #include "view_overlay.h"
 
@@ -120,6 +121,7 @@ struct Viewer {
     double min_distance = 0.01, max_distance = 1e6;
     float background[3] = {0.1f, 0.1f, 0.12f};
     bool show_wireframe = false, show_cameras = false, show_stats = true;
+    bool depth_correction = true;  // off: IBVR_DRAW_NO_DEPTH_CORRECTION (compare the ghosting)
     bool dragging_orbit = false, dragging_pan = false;
     double last_x = 0, last_y = 0;
     int screenshot_counter = 0;
@@ -211,6 +213,7 @@ void onKey(GLFWwindow* w, int key, int, int action, int) {
     case GLFW_KEY_C: v->show_cameras = !v->show_cameras; break;
     case GLFW_KEY_H: v->show_stats = !v->show_stats; break;
     case GLFW_KEY_P: v->clip.open = !v->clip.open; break;
+    case GLFW_KEY_D: v->depth_correction = !v->depth_correction; break;
     case GLFW_KEY_ESCAPE:
     case GLFW_KEY_Q: glfwSetWindowShouldClose(w, GLFW_TRUE); break;
     default: break;
@@ -286,6 +289,7 @@ void drawStatsWindow(Viewer& v, const ibvr_frame_stats& stats, double fps, doubl
     ImGui::Checkbox("proxy wireframe (W)", &v.show_wireframe);
     ImGui::Checkbox("key-view cameras (C)", &v.show_cameras);
     ImGui::Checkbox("clip plane panel (P)", &v.clip.open);
+    ImGui::Checkbox("depth correction (D)", &v.depth_correction);
     ImGui::ColorEdit3("background", v.background, ImGuiColorEditFlags_NoInputs);
     ImGui::TextDisabled("drag: orbit | right/middle drag: pan | wheel: zoom | R reset | S screenshot | P clip | H hide");
     ImGui::End();
@@ -451,6 +455,7 @@ int main(int argc, char** argv) {
                  "without it the view starts at the asset's first key camera.\n"
                  "Controls: left drag orbit, right/middle drag pan, wheel zoom, R reset, S screenshot,\n"
                  "W proxy wireframe, C key-view cameras (blended ones highlighted), H stats, P clip-plane panel,\n"
+                 "D depth correction (assets with depth planes), "
                  "Esc quit. Assets baked with `ibvr-bake bake --editable` can be re-cut in the clip-plane panel\n"
                  "(or with --clip, before the first frame); the stats overlay says how long the re-cut took."};
     app.add_option("asset", o.asset, "the .olf asset")->required();
@@ -614,6 +619,7 @@ int main(int argc, char** argv) {
     std::string error;
     if (!createWindow(o, int(start.width), int(start.height), &v, &error)) {
         ibvr_asset_destroy(v.asset);
+        ibvr::samples::keepLibrariesMappedForLeakCheck();  // glfwTerminate unloads libGL
         glfwTerminate();
         return fail(error);
     }
@@ -687,6 +693,7 @@ int main(int argc, char** argv) {
         double znear = 0.01, zfar = 100;
         ibvr_asset_depth_range(v.asset, &c, &znear, &zfar);
         ibvr_view view{};
+        if (!v.depth_correction) view.flags |= IBVR_DRAW_NO_DEPTH_CORRECTION;
         if (ibvr_camera_matrices(&c, znear, zfar, view.view, view.projection) != IBVR_SUCCESS) {
             v.camera = v.home;  // a degenerate camera can only come from extreme input; recover
             continue;
@@ -751,6 +758,7 @@ int main(int argc, char** argv) {
     ImGui_ImplGlfw_Shutdown();
     ImGui::DestroyContext();
     glfwDestroyWindow(v.window);
+    ibvr::samples::keepLibrariesMappedForLeakCheck();  // glfwTerminate unloads libGL
     glfwTerminate();
     ibvr_asset_destroy(v.asset);
     return exit_code;

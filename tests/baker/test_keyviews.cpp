@@ -313,19 +313,49 @@ TEST(KeyView, FrontSlicesSeparateTheKeptPartFromOpaqueMatterBehind) {
     EXPECT_NEAR(out.rgba[7], 1.0f - (1.0f - (C[3] + 0.25f * B[3])) / 0.5f, 1e-6);
 }
 
-TEST(KeyView, FrontSlicesAreReadOnlyWhereARayLeavesThroughACap) {
+TEST(KeyView, FrontSlicesAreReadUpToWhereEachPixelEnds) {
     Mesh m;
     m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
     m.triangles = {{0, 1, 2}};
     m.face_flags = {kFaceOuter};
     const std::vector<double> depths = {1.0, 2.0, 3.0, 4.0};
     DepthBuffer buf = handBuffer(1.5f, 1.5f, 1.5f);
+    // No cap: the content depth scans the fronts up to one slab past the last plane, which grows to
+    // front 3 over slice 3; of the slices, only the one in front of the outer face.
     EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
-              (std::vector<bool>{true, false, false, false, false, false, false, false}));
-    buf.cap_exit = {INFINITY, 2.5f, INFINITY, INFINITY};
-    // Slice 0 (outer face), slices 1 and 2 (exit), front 0 (outer face) and fronts 1, 2 (exit).
+              (std::vector<bool>{true, false, false, true, true, true, true, true}));
+    // Every ray leaves through a cap at 2.5: nothing past it is read (slices 1, 2 and fronts 1, 2
+    // bracket the exit; front 0 and slice 0 the outer face).
+    buf.cap_exit = {INFINITY, 2.5f, 2.5f, 2.5f};
     EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
               (std::vector<bool>{true, true, true, false, true, true, true, false}));
+}
+
+TEST(KeyView, ContentDepthIsWhereHalfTheOpacityIsReached) {
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    m.face_flags = {kFaceOuter};
+    // Fronts from the eye: alpha 0 at planes 1 and 2, 0.8 at plane 3, 0.8 at 4 (all content in
+    // [2, 3]): half of it (0.4) is reached at 2.5 for a pixel whose proxy lies at 1.5.
+    auto s = constant(0.4f, 0.4f, 0.4f, 0.8f), none = constant(0, 0, 0, 0);
+    auto f3 = constant(0.4f, 0.4f, 0.4f, 0.8f);
+    std::vector<const formats::ImageRGBA*> slices = {&s, &s, &none, &none, &none, &none, &f3, &f3};
+    DepthBuffer buf = handBuffer(1.5f, 2.0f, 1.5f);
+    buf.cap_exit = {INFINITY, INFINITY, INFINITY, 2.75f};
+    formats::ImageRGBA out;
+    std::vector<float> depth;
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0, 3.0, 4.0}, slices, KeyViewParams{}, &out, &depth).ok());
+    ASSERT_EQ(depth.size(), 4u);
+    EXPECT_EQ(depth[0], 0.0f);  // not covered
+    EXPECT_NEAR(depth[1], 2.5f, 1e-6);
+    EXPECT_NEAR(depth[2], 2.5f, 1e-6);
+    // Cut at 2.75: the content up to there is [2, 2.75] (alpha 0.6 of it by then), half at 2.375.
+    EXPECT_NEAR(depth[3], 2.375f, 1e-6);
+    // Without front slices there is no content depth.
+    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0, 3.0, 4.0}, {&s, &s, &none, &none}, KeyViewParams{}, &out, &depth)
+                    .ok());
+    EXPECT_TRUE(depth.empty());
 }
 
 TEST(Raster, CapPlanesGiveTheExitDepth) {

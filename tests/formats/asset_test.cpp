@@ -10,6 +10,8 @@
 #include <ibvr/formats/file_io.h>
 
 #include <gtest/gtest.h>
+
+#include <limits>
 #include <zstd.h>
 
 #include <filesystem>
@@ -102,6 +104,61 @@ TEST(Asset, RoundTripWithoutRaySlicesAndEmptyCrop) {
     Status s = r.decodeRaySlices(0, &none);
     EXPECT_FALSE(s.ok());
     EXPECT_NE(s.message.find("no ray slices"), std::string::npos) << s.message;
+}
+
+TEST(Asset, KeyViewDepthAndFrontSlicesRoundTrip) {
+    AssetData in = golden::tinyAsset();
+    KeyViewImage& k = in.key_views[0];
+    const size_t n = size_t(k.crop_w) * k.crop_h;
+    ASSERT_GT(n, 2u);
+    k.depth.assign(n, 0.0f);
+    for (size_t i = 1; i < n; ++i) k.depth[i] = 100.0f + 3.5f * float(i % 7) + (i == n - 1 ? 250.0f : 0.0f);
+    for (RaySliceView& r : in.ray_slices) r.front_rgba = r.rgba;  // any bytes: the format keeps them
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(encodeAsset(in, &bytes, 3).ok());
+    AssetReader r;
+    ASSERT_TRUE(openBytes(bytes, &r).ok());
+    ASSERT_TRUE(r.verify().ok());
+    KeyViewImage out;
+    ASSERT_TRUE(r.decodeKeyView(0, &out).ok());
+    ASSERT_EQ(out.depth.size(), n);
+    // 8 bits over [near, far]: exact at both ends, within (far - near) / 508 elsewhere; 0 stays none.
+    const float near = 100.0f, far = 100.0f + 3.5f * 6 + 250.0f;
+    EXPECT_EQ(out.depth[0], 0.0f);
+    for (size_t i = 1; i < n; ++i) EXPECT_NEAR(out.depth[i], k.depth[i], (far - near) / 508.0f * 1.01f) << i;
+    KeyViewImage other;
+    ASSERT_TRUE(r.decodeKeyView(1, &other).ok());
+    EXPECT_TRUE(other.depth.empty());  // a view without depth next to one with
+    RaySliceView rs;
+    ASSERT_TRUE(r.decodeRaySlices(0, &rs).ok());
+    EXPECT_EQ(rs.front_rgba, in.ray_slices[0].rgba);
+    // Negative or non-finite depths are refused by the writer.
+    k.depth[1] = -1.0f;
+    EXPECT_FALSE(encodeAsset(in, &bytes, 3).ok());
+    k.depth[1] = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_FALSE(encodeAsset(in, &bytes, 3).ok());
+}
+
+TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {
+    AssetData in = golden::tinyAsset();
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(encodeAsset(in, &bytes, 3).ok());
+    for (uint32_t type : {0x5745564Bu, 0x434C5352u}) {  // KVEW, RSLC
+        auto sections = ibvr::test::explode(bytes);
+        ibvr::test::RawSection* kv = ibvr::test::findSection(&sections, type, 0);
+        ASSERT_NE(kv, nullptr);
+        // KVEW flags: u32 at 28; RSLC flags: the high u16 at 14.
+        const size_t at = type == 0x5745564Bu ? 28 : 15;
+        kv->raw[at] |= 0x02;
+        const std::vector<uint8_t> bad = ibvr::test::assemble(sections);
+        AssetReader r;
+        ASSERT_TRUE(openBytes(bad, &r).ok());
+        KeyViewImage k;
+        RaySliceView rs;
+        const Status s = type == 0x5745564Bu ? r.decodeKeyView(0, &k) : r.decodeRaySlices(0, &rs);
+        EXPECT_FALSE(s.ok());
+        EXPECT_NE(s.message.find("field 'flags'"), std::string::npos) << s.message;
+    }
 }
 
 TEST(Asset, LargerRoundTripWithManyViews) {

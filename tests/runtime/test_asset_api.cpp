@@ -144,7 +144,9 @@ TEST(AssetApi, VersionAndResultStrings) {
     EXPECT_STREQ(ibvr_version_string(), expect);
     EXPECT_STREQ(ibvr_result_string(IBVR_SUCCESS), "success");
     EXPECT_STREQ(ibvr_result_string(IBVR_ERROR_INVALID_ASSET), "invalid asset");
-    EXPECT_STREQ(ibvr_result_string(ibvr_result(999)), "unknown result");
+    // 7 is past every enumerator yet inside the enum's range (0..7), so C++ allows it; a larger
+    // value would be undefined behaviour in C++ itself (UBSan's -fsanitize=enum reports it).
+    EXPECT_STREQ(ibvr_result_string(ibvr_result(7)), "unknown result");
 }
 
 TEST(AssetApi, CppWrapperIsMoveOnlyAndReportsErrors) {

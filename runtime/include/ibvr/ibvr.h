@@ -250,6 +250,8 @@ void ibvr_renderer_destroy(ibvr_renderer* renderer);
                                          translucent) */
 #define IBVR_DRAW_ALL_LAYERS 0x4u     /* composite every front-facing proxy layer back to front, as the
                                          seed paper did, instead of the nearest one (see below) */
+#define IBVR_DRAW_NO_DEPTH_CORRECTION 0x8u /* sample every key view where the eye ray meets the
+                                         proxy, ignoring the asset's depth planes (see below) */
 
 typedef struct ibvr_view {
     float view[16];       /* world -> eye, column-major */
@@ -272,6 +274,18 @@ typedef struct ibvr_view {
  * triangle straight into the host's framebuffer in BSP back-to-front order (the seed paper's
  * method; no offscreen target; measurably worse on concave proxies, see README).
  *
+ * Depth correction. A key-view pixel's content usually lies behind the proxy surface (see-through
+ * volumes: ribs at many depths behind a chest's skin), so sampling each key view where the eye's ray
+ * meets the proxy ghosts such content at views between the key views. When the asset's key views
+ * carry depth planes (formats/SPEC.md §6.6; ibvr_asset_info.key_view_slot_bytes then includes an
+ * R16F depth slot), each fragment instead walks its eye ray, per key view, to where that view's
+ * depth plane places the content (two search steps, never in front of the proxy) and samples
+ * there; the ULR weights stay those of the proxy. Views without a depth plane, and every view with
+ * IBVR_DRAW_NO_DEPTH_CORRECTION, are sampled at the proxy; an asset without depth planes draws
+ * exactly as with the flag. Whether the asset has depth planes is read at open from its first key
+ * view that shows something (bakers write them for every view or none); a later view with a
+ * depth plane in an asset whose first such view has none is drawn uncorrected (logged once).
+ *
  * Composites premultiplied "over" what the host has drawn (glBlendFuncSeparate(ONE,
  * ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA)), tests against the host's depth buffer with
  * GL_LEQUAL and writes no depth unless asked (flags). The host's scissor, stencil, colour mask and
@@ -279,7 +293,7 @@ typedef struct ibvr_view {
  *
  * GL state set during the call and restored before it returns (as Dear ImGui's OpenGL3 backend
  * does): current program, vertex array binding, GL_ARRAY_BUFFER binding, active texture unit,
- * GL_TEXTURE_2D_ARRAY, GL_TEXTURE_2D and sampler bindings of units 0 and 1, the draw and read
+ * GL_TEXTURE_2D_ARRAY, GL_TEXTURE_2D and sampler bindings of units 0, 1 and 2, the draw and read
  * framebuffer bindings, colour and depth clear values, GL_SCISSOR_TEST and GL_STENCIL_TEST enables
  * and the colour write mask (changed only while drawing into the offscreen target), GL_BLEND enable, blend functions and equations, GL_DEPTH_TEST enable, depth function, depth
  * write mask, GL_CULL_FACE enable (back faces are culled on the CPU), GL_SAMPLE_ALPHA_TO_COVERAGE

@@ -28,7 +28,13 @@ void quantizeLikePng8(formats::ImageRGBA* image);
 
 // Premultiplied float -> the asset's premultiplied RGBA8 with the tightest crop rectangle around the
 // non-zero pixels (an empty view stores a 0 x 0 crop).
-formats::KeyViewImage toKeyViewImage(const formats::ImageRGBA& image);
+// With `depth` (one per pixel, 0: none), the content depth of the crop's pixels goes with it
+// (0 where the pixel is transparent; none at all when no pixel has one).
+formats::KeyViewImage toKeyViewImage(const formats::ImageRGBA& image, const std::vector<float>* depth = nullptr);
+// The keyviews stage's depth file DIR/view_NNNN_depth.png: 16-bit RGBA, R and G the high and low
+// halves of each pixel's float32 content depth (exact), B 0, A 65535.
+formats::Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth);
+formats::Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth);
 
 // Reads a proxy PLY/OBJ/OFF for keyviews/pack/bake --proxy FILE: closed, manifold, turned outward
 // when inward; keeps ibvr face flags and provenance when the file has them.

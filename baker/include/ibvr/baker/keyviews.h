@@ -75,15 +75,19 @@ struct KeyViewParams {
 
 // `slices` premultiplied, all camera.width x camera.height, depths strictly increasing: one per
 // depth, or one per depth followed by the front slices (2 K images).
+// With front slices and `content_depth`, also the content depth per pixel (0: none; cleared
+// without front slices): where Fr's alpha, accumulated from the proxy's depth d, reaches half of
+// what it gains up to the cap exit (or one slab past the last slice), along N like the slices.
+// It tells the runtime where along the eye ray the pixel's content lies (SPEC §6.6 depth plane).
 formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                                const std::vector<const formats::ImageRGBA*>& slices, const KeyViewParams& params,
-                               formats::ImageRGBA* out);
+                               formats::ImageRGBA* out, std::vector<float>* content_depth = nullptr);
 
 // Which slices composeKeyView reads for this depth buffer (slice k is used when some covered pixel
 // samples it): the others need not be decoded. With outer faces only the slice in front of each
 // pixel's depth is read; a view the proxy misses uses none.
-// With `fronts` the result has 2 K entries, the front slices after the slices; front slices are
-// only read where a ray leaves through a clip cap.
+// With `fronts` the result has 2 K entries, the front slices after the slices (the content depth
+// reads every front slice between a pixel's depth and its end).
 std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                              const KeyViewParams& params, bool fronts = false);
 
@@ -92,7 +96,8 @@ std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const s
 // an error if it is used (see slicesUsed).
 formats::Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                                       const std::vector<const formats::PngSamples*>& slices,
-                                      const KeyViewParams& params, formats::ImageRGBA* out);
+                                      const KeyViewParams& params, formats::ImageRGBA* out,
+                                      std::vector<float>* content_depth = nullptr);
 
 // The whole keyviews stage over a ray-slice directory (threads over views, deterministic output):
 // per view rasterises `proxy`, reads the PNG slices it uses (slicesUsed; unused ones are not

@@ -82,6 +82,11 @@ struct KeyViewImage {
     uint32_t width = 0, height = 0;
     uint32_t crop_x = 0, crop_y = 0, crop_w = 0, crop_h = 0;
     std::vector<uint8_t> rgba;  // crop_w * crop_h * 4
+    // Optional (SPEC §6.6, flags bit 0): per crop pixel, the depth of what it shows (along the key
+    // camera's N from its eye, world units: the median of its opacity), for depth-corrected
+    // lookups; 0 where there is none. Empty, or crop_w * crop_h. Stored in 8 bits over
+    // [min, max] of the view's depths, so a round trip changes values by up to (max - min) / 508.
+    std::vector<float> depth;
 };
 
 // Optional ray slices (for re-clipping without the volume): per view, slice depths and images
