@@ -3,7 +3,7 @@
 #
 # usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
 #          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-novel 12]
-#          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-bake-args "ARGS"] [-keep]
+#          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
 #
 # Per volume V and ring spacing S (degrees):
 #   ibvr-bake bake V --tf TF --views rings:6:S --slices 20 --size NxN -o A.olf   (timed; asset size)
@@ -21,7 +21,7 @@
 # TF: ct-bone for the CT volumes, generic for ct_tooth (its uint8 range is not Hounsfield units).
 # Spacing 2 gives 6 x 180 = 1080 views (about twice the bake time of 4 degrees); pass -spacings "2 4 8".
 # -bake-args appends ARGS (split on spaces) to every bake, e.g. "--faces 40000 --alpha 1" to try a
-# tighter proxy.
+# tighter proxy; -render-args appends ARGS to every ibvr-render, e.g. "--no-depth-correction".
 # Prints a table at the end and writes it to OUT/quality.tsv. Exit 1 if any step failed (the table
 # marks the failed rows FAILED and names the log).
 set -uo pipefail
@@ -30,7 +30,7 @@ ROOT="$(cd "$HERE/.." && pwd)"
 PY=/usr/bin/python3
 DATA="${IBVR_DATA:-$ROOT/../shared/data}"
 DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 NOVEL=12
-PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS=
+PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS=
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -45,6 +45,7 @@ while [ $# -gt 0 ]; do
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
     -bake-args) BAKE_ARGS=$2; shift 2;;
+    -render-args) RENDER_ARGS=$2; shift 2;;
     -keep) KEEP=1; shift;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0;;
     *) echo "quality_runtime.sh: unknown option $1 (see -h)" >&2; exit 2;;
@@ -164,7 +165,7 @@ run_case() {
   fi
   if [ -z "$row_fail" ]; then
     rm -rf "$case_dir/lf" "$case_dir/truth"
-    local rcmd=("$RENDER" "$asset" --views "$case_dir/novel.json" --over 0,0,0 -o "$case_dir/lf")
+    local rcmd=("$RENDER" "$asset" --views "$case_dir/novel.json" --over 0,0,0 $RENDER_ARGS -o "$case_dir/lf")
     local tcmd=("$BAKE" truth "$vol" --tf "$tf" --views "$case_dir/novel.json" "${truth_extra[@]}"
                 --over 0,0,0 -o "$case_dir/truth")
     echo "\$ ${rcmd[*]}" >> "$log"

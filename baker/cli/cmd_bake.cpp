@@ -25,7 +25,7 @@ struct BakeOptions {
     uint32_t faces = 10000;
     double alpha_voxels = baker::ProxyParams{}.alpha_voxels, offset_voxels = baker::ProxyParams{}.offset_voxels;
     unsigned threads = 0;
-    bool editable = false, resume = false;
+    bool editable = false, resume = false, no_depth = false;
     std::vector<std::string> clips;
 };
 
@@ -64,6 +64,7 @@ int runBake(const BakeOptions& o) {
     // Temporaries a killed earlier run left among the kept slices (main.cpp does the same for -o).
     if (!o.keep.empty()) formats::removeStaleTemporariesUnder(o.keep);
     p.editable = o.editable;
+    p.content_depth = !o.no_depth;
     p.threads = o.threads;
     if (o.level < 1 || o.level > 22) return fail("--level: must be in 1..22");
     p.pack.zstd_level = o.level;
@@ -113,6 +114,9 @@ IBVR_BAKE_COMMAND("bake", "volume -> .olf asset in one process (slices, proxy, k
                                    "with --keep-slices: reuse each kept view whose progress record and files check "
                                    "out, render the others");
                       sub.add_flag("--editable", o->editable, "store the ray slices in the asset (re-clipping without the volume)");
+                      sub.add_flag("--no-depth", o->no_depth,
+                                   "no depth planes beside the key views (a smaller asset, about 20% on a chest CT; "
+                                   "the runtime then cannot correct lookups for depth)");
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
                       sub.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
                       sub.add_option("-o,--output", o->out, "output asset (.olf)")->required();

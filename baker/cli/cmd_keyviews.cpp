@@ -18,6 +18,7 @@ namespace {
 struct KeyViewOptions {
     std::string slices, proxy, out;
     unsigned threads = 0;
+    bool no_depth = false;
 };
 
 int runKeyViews(const KeyViewOptions& o) {
@@ -28,8 +29,10 @@ int runKeyViews(const KeyViewOptions& o) {
         return fail(o.out + ": cannot create the output directory: " + std::strerror(errno));
     ProgressBar bar("keyviews", 1);
     baker::KeyViewStageStats stats;
+    baker::KeyViewParams params;
+    params.content_depth = !o.no_depth;
     formats::Status s = baker::buildKeyViewDir(
-        o.slices, proxy, o.out, o.threads, baker::KeyViewParams{},
+        o.slices, proxy, o.out, o.threads, params,
         [&](uint64_t d, uint64_t n) {
             (void)n;
             bar.update(d);
@@ -51,6 +54,10 @@ IBVR_BAKE_COMMAND("keyviews", "interpolate key views from a ray-slice set at the
                       sub.add_option("SLICEDIR", o->slices, "ray-slice set directory (views.json + PNGs)")->required();
                       sub.add_option("--proxy", o->proxy, "proxy mesh (PLY, OBJ or OFF; closed and manifold)")->required();
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores)");
+                      sub.add_flag("--no-depth", o->no_depth,
+                                   "do not compute the content depth (view_NNNN_depth.png) from the front slices: "
+                                   "reads only the fronts clip caps need, about 2.5x faster with front slices, but "
+                                   "the asset gets no depth planes (no depth-corrected lookups; not what bake makes)");
                       sub.add_option("-o,--output", o->out, "output directory (created if missing)")->required();
                       return [o] { return runKeyViews(*o); };
                   });

@@ -549,10 +549,11 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
         rasteriseDepth(cameras[v], proxy, &depth);
         std::vector<const ImageRGBA*> ptrs;
         for (const auto& s : slices) ptrs.push_back(&s);
-        if (Status s = composeKeyView(depth, proxy, depths, ptrs, KeyViewParams{}, &key, &content_depth); !s.ok())
+        std::vector<float>* want_depth = p.content_depth ? &content_depth : nullptr;
+        if (Status s = composeKeyView(depth, proxy, depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
             return s;
         quantizeLikePng8(&key);
-        input.key_views[v] = toKeyViewImage(key, &content_depth);
+        input.key_views[v] = toKeyViewImage(key, want_depth);
         key_bytes += input.key_views[v].rgba.size();
         double c = seconds();
         seconds_slices += b - a;

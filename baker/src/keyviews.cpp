@@ -204,13 +204,13 @@ std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const s
     if (depths.empty()) return used;
     // Only the indices matter; the recorded values are zeros and the output is scratch.
     std::vector<float> scratch(size_t(depth.width) * depth.height * 4), scratch_depth;
-    if (fronts) scratch_depth.resize(size_t(depth.width) * depth.height);
+    if (fronts && params.content_depth) scratch_depth.resize(size_t(depth.width) * depth.height);
     composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t, float o[4]) {
                     used[k] = true;
                     for (int c = 0; c < 4; ++c) o[c] = 0.0f;
                 },
-                scratch.data(), fronts ? scratch_depth.data() : nullptr);
+                scratch.data(), scratch_depth.empty() ? nullptr : scratch_depth.data());
     return used;
 }
 
@@ -324,14 +324,16 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
                 ++local.slices_read;
             }
             auto t2 = clock::now();
-            if (s.ok()) s = composeKeyViewSamples(depth, proxy, depths, ptrs, params, &key, &content_depth);
+            if (s.ok())
+                s = composeKeyViewSamples(depth, proxy, depths, ptrs, params, &key,
+                                          params.content_depth ? &content_depth : nullptr);
             auto t3 = clock::now();
             char name[32];
             std::snprintf(name, sizeof name, "view_%04zu.png", v);
             files[v] = name;
             // Fast zlib: pack decodes the key views and stores them with its own filter + zstd.
             if (s.ok()) s = formats::writePngRGBA(out_dir + "/" + name, key, 8, formats::kPngFast);
-            if (s.ok() && fronts) {
+            if (s.ok() && fronts && params.content_depth) {
                 // The content depth for pack (bake.h); written with fronts only, so every view or none.
                 char depth_name[40];
                 std::snprintf(depth_name, sizeof depth_name, "view_%04zu_depth.png", v);

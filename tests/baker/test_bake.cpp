@@ -9,6 +9,8 @@
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/nrrd_write.h>
+#include <ibvr/baker/raycast.h>
+#include <ibvr/baker/volume.h>
 
 #include <gtest/gtest.h>
 
@@ -88,6 +90,40 @@ TEST(Bake, SameBytesTwiceAndForAnyThreadCount) {
         formats::KeyViewImage kv;
         ASSERT_TRUE(reader.decodeKeyView(v, &kv).ok());
         EXPECT_GT(kv.crop_w, 0u);
+    }
+}
+
+TEST(Bake, KeyViewsCarryTheContentDepthUnlessAskedNot) {
+    const std::string dir = test::makeTempDir("bake_depth");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    ASSERT_TRUE(bakeAsset(dir + "/a.olf", p, nullptr).ok());
+    p.content_depth = false;
+    ASSERT_TRUE(bakeAsset(dir + "/b.olf", p, nullptr).ok());
+    formats::AssetReader with, without;
+    ASSERT_TRUE(with.openFile(dir + "/a.olf").ok());
+    ASSERT_TRUE(without.openFile(dir + "/b.olf").ok());
+    for (uint32_t v = 0; v < with.keyViewCount(); ++v) {
+        formats::KeyViewImage a, b;
+        ASSERT_TRUE(with.decodeKeyView(v, &a).ok());
+        ASSERT_TRUE(without.decodeKeyView(v, &b).ok());
+        EXPECT_EQ(a.rgba, b.rgba);  // the depth changes nothing else
+        EXPECT_TRUE(b.depth.empty());
+        ASSERT_EQ(a.depth.size(), size_t(a.crop_w) * a.crop_h);
+        // The content lies inside the volume's depth range for this camera, behind the proxy.
+        double dmin, dmax;
+        const formats::Camera& cam = with.cameras()[v];
+        std::unique_ptr<Volume> volume;
+        ASSERT_TRUE(loadVolume(vol, &volume).ok());
+        depthRange(volume->info(), cam, &dmin, &dmax);
+        size_t with_depth = 0;
+        for (size_t i = 0; i < a.depth.size(); ++i) {
+            if (a.rgba[i * 4 + 3] == 0) continue;
+            if (a.depth[i] > 0) ++with_depth;
+            EXPECT_GE(a.depth[i], dmin - 1e-3) << "view " << v << " pixel " << i;
+            EXPECT_LE(a.depth[i], dmax + 1e-3) << "view " << v << " pixel " << i;
+        }
+        EXPECT_GT(with_depth, a.depth.size() / 4) << "view " << v;
     }
 }
 

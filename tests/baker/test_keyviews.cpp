@@ -329,6 +329,15 @@ TEST(KeyView, FrontSlicesAreReadUpToWhereEachPixelEnds) {
     buf.cap_exit = {INFINITY, 2.5f, 2.5f, 2.5f};
     EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
               (std::vector<bool>{true, true, true, false, true, true, true, false}));
+    // Without the content depth, only the exit through the cap reads fronts (and only one pixel has one).
+    KeyViewParams no_depth;
+    no_depth.content_depth = false;
+    buf.cap_exit = {INFINITY, INFINITY, 2.5f, INFINITY};
+    EXPECT_EQ(slicesUsed(buf, m, depths, no_depth, true),
+              (std::vector<bool>{true, true, true, false, true, true, true, false}));
+    buf.cap_exit.clear();
+    EXPECT_EQ(slicesUsed(buf, m, depths, no_depth, true),
+              (std::vector<bool>{true, false, false, false, false, false, false, false}));
 }
 
 TEST(KeyView, ContentDepthIsWhereHalfTheOpacityIsReached) {

@@ -100,6 +100,7 @@ struct BakeParams {
     // CLI registers it for clean-up).
     std::function<void(const std::string&)> before_write;
     bool editable = false;           // store the slices in the asset
+    bool content_depth = true;       // depth planes beside the key views (keyviews.h; --no-depth: none)
     unsigned threads = 0;
     PackParams pack;
     // (stage, done, total) for "slices", "proxy", "keyviews", "bsp", "visibility", "write".

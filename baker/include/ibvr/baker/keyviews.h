@@ -71,6 +71,9 @@ void rasteriseDepth(const formats::Camera& camera, const Mesh& mesh, DepthBuffer
 //  - Pixels the proxy does not cover are transparent.
 struct KeyViewParams {
     bool exact_outer_faces = true;  // false: interpolate everywhere (the paper's rule, for comparison)
+    // The keyviews stage (buildKeyViewDir) computes and writes the content depth when the slices
+    // have fronts; false skips it (and reads only the fronts clip caps need).
+    bool content_depth = true;
 };
 
 // `slices` premultiplied, all camera.width x camera.height, depths strictly increasing: one per
@@ -87,7 +90,8 @@ formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const
 // samples it): the others need not be decoded. With outer faces only the slice in front of each
 // pixel's depth is read; a view the proxy misses uses none.
 // With `fronts` the result has 2 K entries, the front slices after the slices (the content depth
-// reads every front slice between a pixel's depth and its end).
+// reads every front slice between a pixel's depth and its end; without params.content_depth only
+// clip caps read fronts).
 std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                              const KeyViewParams& params, bool fronts = false);
 
