@@ -44,4 +44,21 @@ TEST(CorpusReplay, SeedsAreMeaningful) {
                     ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/rayslices/views_json/rayslices_views.json"),
                     "seed", &set)
                     .ok());
+    // And the optional parts: depth planes beside the key views, front slices (in the asset and views.json).
+    ibvr::formats::AssetReader d;
+    const std::string depth =
+        ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/asset/depth_planes_front_slices.olf");
+    ASSERT_TRUE(d.openMemory(reinterpret_cast<const uint8_t*>(depth.data()), depth.size(), "depth").ok());
+    EXPECT_TRUE(d.verify().ok());
+    ibvr::formats::KeyViewImage k;
+    ASSERT_TRUE(d.decodeKeyView(0, &k).ok());
+    EXPECT_FALSE(k.depth.empty());
+    ibvr::formats::RaySliceView rs;
+    ASSERT_TRUE(d.decodeRaySlices(0, &rs).ok());
+    EXPECT_FALSE(rs.front_rgba.empty());
+    EXPECT_TRUE(ibvr::formats::parseRaySliceSetJson(
+                    ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/rayslices/views_json/rayslices_fronts.json"),
+                    "seed", &set)
+                    .ok());
+    EXPECT_FALSE(set.views[0].slices[0].front.empty());
 }
