@@ -308,3 +308,18 @@ std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, co
 }
 
 } // namespace ibvr::formats::detail
+
+namespace ibvr::formats {
+
+bool keyViewDepthRange(const std::vector<float>& depth, float* near, float* far) {
+    bool any = false;
+    for (float z : depth)
+        if (z > 0.0f && std::isfinite(z)) {
+            *near = any ? std::min(*near, z) : z;
+            *far = any ? std::max(*far, z) : z;
+            any = true;
+        }
+    return any;
+}
+
+} // namespace ibvr::formats

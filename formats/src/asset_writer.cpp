@@ -100,13 +100,7 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     // bits are plenty: a depth error dz moves a lookup by dz tan(angle to the key view), a few
     // hundredths of dz at key-view spacings of a few degrees.
     float near = 0, far = 0;
-    bool any = false;
-    for (float z : k.depth)
-        if (z > 0.0f && std::isfinite(z)) {
-            near = any ? std::min(near, z) : z;
-            far = any ? std::max(far, z) : z;
-            any = true;
-        }
+    keyViewDepthRange(k.depth, &near, &far);
     w.f32(near);
     w.f32(far);
     std::vector<uint8_t> q(n);

@@ -597,14 +597,7 @@ struct ibvr_renderer {
     // below the nearest depth so that every depth gets a code well above 0 and a normal half.
     void uploadDepth(const formats::KeyViewImage& img, const formats::Camera& cam, int32_t slot, float code_row[4]) {
         float near_z = 0, far_z = 0;
-        bool any = false;
-        for (float z : img.depth)
-            if (z > 0 && std::isfinite(z)) {
-                near_z = any ? std::min(near_z, z) : z;
-                far_z = any ? std::max(far_z, z) : z;
-                any = true;
-            }
-        if (!any) return;
+        if (!formats::keyViewDepthRange(img.depth, &near_z, &far_z)) return;
         const double span = std::max(double(far_z) - near_z, 1e-3 * double(far_z));
         const double lo = double(near_z) - span / 1024, scale = double(far_z) - lo;
         std::fill(depth_staging.begin(), depth_staging.end(), uint16_t(0));
@@ -1104,17 +1097,21 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
         gl.glVertexAttribIPointer(7, 1, GL_UNSIGNED_SHORT, stride, offset(offsetof(Corner, count)));
 
         const GLsizei layers = GLsizei(std::max<uint64_t>(slot_count, 1));
-        gl.glActiveTexture(GL_TEXTURE0);
-        gl.glGenTextures(1, &r->tex_views);
-        gl.glBindTexture(GL_TEXTURE_2D_ARRAY, r->tex_views);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_BASE_LEVEL, 0);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
-        gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA8, GLsizei(std::max(r->slot_w, 1u)),
-                        GLsizei(std::max(r->slot_h, 1u)), layers, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+        // One slot array (key views, or their depth planes) on texture unit `unit`.
+        auto slotArray = [&](GLenum unit, GLuint* tex, GLint filter, GLenum internal, GLenum format, GLenum type) {
+            gl.glActiveTexture(unit);
+            gl.glGenTextures(1, tex);
+            gl.glBindTexture(GL_TEXTURE_2D_ARRAY, *tex);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, filter);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, filter);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_BASE_LEVEL, 0);
+            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
+            gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GLint(internal), GLsizei(std::max(r->slot_w, 1u)),
+                            GLsizei(std::max(r->slot_h, 1u)), layers, 0, format, type, nullptr);
+        };
+        slotArray(GL_TEXTURE0, &r->tex_views, GL_LINEAR, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE);
 
         gl.glActiveTexture(GL_TEXTURE1);
         gl.glGenTextures(1, &r->tex_rows);
@@ -1130,17 +1127,7 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
         if (asset->depth_planes) {
             // Depth codes: NEAREST (a filtered code would blend a near and a far surface into a
             // depth where neither lies); the zero border and CLAMP_TO_EDGE read "none" outside.
-            gl.glActiveTexture(GL_TEXTURE2);
-            gl.glGenTextures(1, &r->tex_depths);
-            gl.glBindTexture(GL_TEXTURE_2D_ARRAY, r->tex_depths);
-            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_BASE_LEVEL, 0);
-            gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
-            gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_R16F, GLsizei(std::max(r->slot_w, 1u)),
-                            GLsizei(std::max(r->slot_h, 1u)), layers, 0, GL_RED, GL_HALF_FLOAT, nullptr);
+            slotArray(GL_TEXTURE2, &r->tex_depths, GL_NEAREST, GL_R16F, GL_RED, GL_HALF_FLOAT);
         }
         const GLenum e = gl.glGetError();
         if (e == GL_OUT_OF_MEMORY)

@@ -98,6 +98,9 @@ struct RaySliceView {
     std::vector<std::vector<uint8_t>> front_rgba;
 };
 
+// The range [near, far] of the depths in `depth` that are given (> 0 and finite); false when none is.
+bool keyViewDepthRange(const std::vector<float>& depth, float* near, float* far);
+
 // Everything an asset holds, decoded.
 struct AssetData {
     std::string metadata_json;            // source volume, dims, spacing, TF, bake params, tool version
