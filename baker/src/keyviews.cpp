@@ -170,6 +170,18 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
     }
 }
 
+// Sizes the key view (transparent) and, when asked for, the content depth (zeros; empty without
+// front slices, which it comes from). Returns where composeWith writes the depth, or null.
+float* prepareOutputs(const DepthBuffer& depth, bool fronts, ImageRGBA* out, std::vector<float>* content_depth) {
+    const size_t n = size_t(depth.width) * depth.height;
+    out->width = depth.width;
+    out->height = depth.height;
+    out->rgba.assign(n * 4, 0.0f);
+    if (!content_depth) return nullptr;
+    content_depth->assign(fronts ? n : 0, 0.0f);
+    return fronts ? content_depth->data() : nullptr;
+}
+
 } // namespace
 
 Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
@@ -184,17 +196,14 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
                                });
         !s.ok())
         return s;
-    out->width = depth.width;
-    out->height = depth.height;
-    out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
     const bool fronts = slices.size() == 2 * depths.size();
-    if (content_depth) content_depth->assign(fronts ? size_t(depth.width) * depth.height : 0, 0.0f);
+    float* depth_out = prepareOutputs(depth, fronts, out, content_depth);
     composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t i, float o[4]) {
                     const float* s = &slices[k]->rgba[i * 4];
                     for (int c = 0; c < 4; ++c) o[c] = s[c];
                 },
-                out->rgba.data(), content_depth && fronts ? content_depth->data() : nullptr);
+                out->rgba.data(), depth_out);
     return Status::success();
 }
 
@@ -227,12 +236,9 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
                                });
         !s.ok())
         return s;
-    out->width = depth.width;
-    out->height = depth.height;
-    out->rgba.assign(size_t(depth.width) * depth.height * 4, 0.0f);
     size_t missing = SIZE_MAX;
     const bool fronts = slices.size() == 2 * depths.size();
-    if (content_depth) content_depth->assign(fronts ? size_t(depth.width) * depth.height : 0, 0.0f);
+    float* depth_out = prepareOutputs(depth, fronts, out, content_depth);
     composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t i, float o[4]) {
                     if (slices[k]) {
@@ -242,7 +248,7 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
                         for (int c = 0; c < 4; ++c) o[c] = 0.0f;
                     }
                 },
-                out->rgba.data(), content_depth && fronts ? content_depth->data() : nullptr);
+                out->rgba.data(), depth_out);
     if (missing != SIZE_MAX)
         return Status::error("key view: slice " + std::to_string(missing) + " is needed but was not read");
     return Status::success();
