@@ -21,6 +21,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -29,6 +31,7 @@
 #include <memory>
 #include <string>
 #include <system_error>
+#include <thread>
 #include <vector>
 
 namespace ibvr::cli {
@@ -190,15 +193,37 @@ int runSlices(const SlicesOptions& o) {
         totals.seconds += stats.seconds;
         cleanup.createDirectories((fs::path(o.out) / fs::path(planned.slices[0].file).parent_path()).string(), ec);
         if (ec) return fail(o.out + ": output: cannot create directory: " + ec.message());
+        // Encoding dominates writing (tens of thousands of PNGs): the view's images are encoded on
+        // all threads, then written in order by this one (atomic writes, cleanup on failure). Fast
+        // PNG (Paeth, deflate level 1): on 16-bit slices as small as level 6 with adaptive filters.
+        const size_t count = depths.size();
+        const size_t image_count = o.no_fronts ? count : 2 * count;
+        std::vector<std::vector<uint8_t>> encoded(image_count);
+        std::vector<Status> encode_status(image_count);
+        {
+            const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+            const size_t workers = std::min<size_t>(image_count, o.render.threads ? o.render.threads : hw);
+            std::atomic<size_t> next{0};
+            auto encode = [&] {
+                for (size_t i; (i = next.fetch_add(1)) < image_count;)
+                    encode_status[i] = formats::encodePngRGBA(i < count ? slices[i] : fronts[i - count], o.bits, &encoded[i],
+                                                              formats::kPngFast);
+            };
+            std::vector<std::thread> pool;
+            for (size_t t = 1; t < workers; ++t) pool.emplace_back(encode);
+            encode();
+            for (auto& t : pool) t.join();
+        }
         std::vector<baker::SliceFileEntry> written;
         std::vector<uint8_t> bytes;
-        for (size_t k = 0; k < depths.size(); ++k) {
+        for (size_t k = 0; k < count; ++k) {
             const std::string& name = planned.slices[k].file;
             const std::string path = (fs::path(o.out) / name).string();
-            if (Status s = formats::encodePngRGBA(slices[k], o.bits, &bytes); !s.ok()) return fail(path + ": " + s.message);
+            if (!encode_status[k].ok()) return fail(path + ": " + encode_status[k].message);
             cleanup.addFile(path);
-            if (Status s = formats::writeFileAtomic(path, bytes.data(), bytes.size()); !s.ok()) return fail(s.message);
-            written.push_back(baker::describeSliceFile(name, depths[k], bytes));
+            if (Status s = formats::writeFileAtomic(path, encoded[k].data(), encoded[k].size()); !s.ok())
+                return fail(s.message);
+            written.push_back(baker::describeSliceFile(name, depths[k], encoded[k]));
             if (o.npy) {
                 const std::string npy_name = name.substr(0, name.size() - 4) + ".npy";
                 const std::string npy = path.substr(0, path.size() - 4) + ".npy";
@@ -210,12 +235,12 @@ int runSlices(const SlicesOptions& o) {
             if (!o.no_fronts) {
                 const std::string& front = planned.slices[k].front;
                 const std::string front_path = (fs::path(o.out) / front).string();
-                if (Status s = formats::encodePngRGBA(fronts[k], o.bits, &bytes); !s.ok())
-                    return fail(front_path + ": " + s.message);
+                if (!encode_status[count + k].ok()) return fail(front_path + ": " + encode_status[count + k].message);
                 cleanup.addFile(front_path);
-                if (Status s = formats::writeFileAtomic(front_path, bytes.data(), bytes.size()); !s.ok())
+                if (Status s = formats::writeFileAtomic(front_path, encoded[count + k].data(), encoded[count + k].size());
+                    !s.ok())
                     return fail(s.message);
-                written.push_back(baker::describeSliceFile(front, depths[k], bytes));
+                written.push_back(baker::describeSliceFile(front, depths[k], encoded[count + k]));
             }
         }
         cleanup.addFile(progress.recordPath(view));

@@ -281,41 +281,128 @@ bool decodeFast(const uint8_t* data, size_t size, const RaySliceLimits& limits, 
 }
 
 // ---- Writing ------------------------------------------------------------------------------------
+// Written by hand with libdeflate (several times faster than libpng's zlib deflate at the same
+// level and ratio; the slices stage writes tens of thousands of PNGs): signature, IHDR, the zlib
+// stream in IDAT chunks, IEND. Row filters as libpng chooses them: kPngFast puts Paeth on every row;
+// higher levels take, per row, the filter with the smallest sum of |residual| (signed bytes), the
+// PNG spec's recommended heuristic (libpng's default too).
 
-struct MemorySink {
-    uint8_t* data;
-    size_t size;
-    size_t capacity;
-};
-
-void writeToMemory(png_structp png, png_bytep in, size_t n) {
-    auto* sink = static_cast<MemorySink*>(png_get_io_ptr(png));
-    if (n > sink->capacity - sink->size) {
-        size_t want = std::max(sink->capacity * 2, sink->size + n);
-        void* grown = std::realloc(sink->data, want);
-        if (!grown) png_error(png, "out of memory");
-        sink->data = static_cast<uint8_t*>(grown);
-        sink->capacity = want;
-    }
-    std::memcpy(sink->data + sink->size, in, n);
-    sink->size += n;
+void putBe32(std::vector<uint8_t>* out, uint32_t v) {
+    const uint8_t b[4] = {uint8_t(v >> 24), uint8_t(v >> 16), uint8_t(v >> 8), uint8_t(v)};
+    out->insert(out->end(), b, b + 4);
 }
 
-void flushMemory(png_structp) {}
+void putChunk(std::vector<uint8_t>* out, const char type[4], const uint8_t* body, size_t len) {
+    putBe32(out, uint32_t(len));
+    const size_t at = out->size();
+    out->insert(out->end(), type, type + 4);
+    if (len) out->insert(out->end(), body, body + len);
+    putBe32(out, uint32_t(libdeflate_crc32(0, out->data() + at, len + 4)));
+}
 
-bool pngWriteAll(png_structp png, png_infop info, MemorySink* sink, uint32_t w, uint32_t h, int bits, int color,
-                 int zlib_level, png_bytepp rows) {
-    if (setjmp(png_jmpbuf(png))) return false;
-    png_set_write_fn(png, sink, writeToMemory, flushMemory);
-    png_set_compression_level(png, zlib_level);
-    // Fast writes: one filter for every row instead of trying all five per row (libpng's default).
-    if (zlib_level <= kPngFast) png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_PAETH);
-    png_set_IHDR(png, info, w, h, bits, color, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-                 PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    png_write_image(png, rows);
-    png_write_end(png, info);
-    return true;
+inline uint8_t paethPredictorByte(int a, int b, int c) {
+    const int p = a + b - c;
+    const int pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+    return uint8_t(pa <= pb && pa <= pc ? a : (pb <= pc ? b : c));
+}
+
+// Filters row `cur` (n bytes; `prev` the row above or nullptr) with `type` into out[0..n).
+void filterRow(int type, const uint8_t* cur, const uint8_t* prev, size_t n, size_t bpp, uint8_t* out) {
+    switch (type) {
+    case 0: std::memcpy(out, cur, n); return;
+    case 1:
+        for (size_t x = 0; x < n; ++x) out[x] = uint8_t(cur[x] - (x >= bpp ? cur[x - bpp] : 0));
+        return;
+    case 2:
+        for (size_t x = 0; x < n; ++x) out[x] = uint8_t(cur[x] - (prev ? prev[x] : 0));
+        return;
+    case 3:
+        for (size_t x = 0; x < n; ++x)
+            out[x] = uint8_t(cur[x] - ((int(x >= bpp ? cur[x - bpp] : 0) + int(prev ? prev[x] : 0)) >> 1));
+        return;
+    default:
+        if (!prev) {  // b = c = 0: Paeth is Sub
+            filterRow(1, cur, prev, n, bpp, out);
+            return;
+        }
+        for (size_t x = 0; x < bpp && x < n; ++x) out[x] = uint8_t(cur[x] - prev[x]);
+        for (size_t x = bpp; x < n; ++x) out[x] = uint8_t(cur[x] - paethPredictorByte(cur[x - bpp], prev[x], prev[x - bpp]));
+        return;
+    }
+}
+
+uint64_t residualCost(const uint8_t* f, size_t n) {
+    uint64_t sum = 0;
+    for (size_t x = 0; x < n; ++x) sum += uint64_t(f[x] < 128 ? f[x] : 256 - f[x]);
+    return sum;
+}
+
+struct Deflater {
+    int level = -1;
+    libdeflate_compressor* c = nullptr;
+    libdeflate_compressor* get(int want) {
+        if (want != level) {
+            libdeflate_free_compressor(c);
+            c = libdeflate_alloc_compressor(want);
+            level = c ? want : -1;
+        }
+        return c;
+    }
+    ~Deflater() { libdeflate_free_compressor(c); }
+};
+
+// pixels: h rows of packed samples (16-bit big-endian); color 2 (RGB) or 6 (RGBA).
+Status encodeRows(const std::string& name, const std::vector<uint8_t>& pixels, uint32_t w, uint32_t h, int bits,
+                  int color, int zlib_level, std::vector<uint8_t>* out) {
+    const size_t channels = color == 6 ? 4 : 3;
+    const size_t bpp = channels * size_t(bits / 8);
+    const size_t row = size_t(w) * bpp;
+    if (w == 0 || h == 0 || pixels.size() != row * h)
+        return Status::error(name + ": PNG encoding: " + std::to_string(pixels.size()) + " bytes for " +
+                             std::to_string(w) + "x" + std::to_string(h));
+    if (w > 0x7FFFFFFFu || h > 0x7FFFFFFFu) return Status::error(name + ": PNG encoding: image too large");
+    thread_local std::vector<uint8_t> raw, trial, zbuf;
+    thread_local Deflater deflater;
+    raw.resize((row + 1) * h);
+    trial.resize(row);
+    for (uint32_t y = 0; y < h; ++y) {
+        const uint8_t* cur = pixels.data() + size_t(y) * row;
+        const uint8_t* prev = y ? cur - row : nullptr;
+        uint8_t* dst = raw.data() + size_t(y) * (row + 1);
+        if (zlib_level <= kPngFast) {
+            dst[0] = zlib_level == 0 ? 0 : 4;
+            filterRow(dst[0], cur, prev, row, bpp, dst + 1);
+            continue;
+        }
+        uint64_t best = UINT64_MAX;
+        for (int type = 0; type < 5; ++type) {
+            filterRow(type, cur, prev, row, bpp, trial.data());
+            const uint64_t cost = residualCost(trial.data(), row);
+            if (cost < best) {
+                best = cost;
+                dst[0] = uint8_t(type);
+                std::memcpy(dst + 1, trial.data(), row);
+            }
+        }
+    }
+    // libdeflate levels 1..12 (0: stored); zlib's 1..9 map to the same numbers.
+    libdeflate_compressor* c = deflater.get(std::clamp(zlib_level, 0, 12));
+    if (!c) return Status::error(name + ": PNG encoding: cannot create a compressor (out of memory)");
+    zbuf.resize(libdeflate_zlib_compress_bound(c, raw.size()));
+    const size_t zsize = libdeflate_zlib_compress(c, raw.data(), raw.size(), zbuf.data(), zbuf.size());
+    if (zsize == 0) return Status::error(name + ": PNG encoding: compression failed");
+    out->clear();
+    out->reserve(zsize + 64 + (zsize >> 20) * 12);
+    static const uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+    out->insert(out->end(), signature, signature + 8);
+    uint8_t ihdr[13] = {uint8_t(w >> 24), uint8_t(w >> 16), uint8_t(w >> 8), uint8_t(w),
+                        uint8_t(h >> 24), uint8_t(h >> 16), uint8_t(h >> 8), uint8_t(h),
+                        uint8_t(bits), uint8_t(color), 0, 0, 0};
+    putChunk(out, "IHDR", ihdr, sizeof ihdr);
+    constexpr size_t kMaxIdat = size_t(1) << 30;
+    for (size_t at = 0; at < zsize; at += kMaxIdat) putChunk(out, "IDAT", zbuf.data() + at, std::min(kMaxIdat, zsize - at));
+    putChunk(out, "IEND", nullptr, 0);
+    return Status::success();
 }
 
 // Rounds (never truncates) v in [0, 1] to an integer in [0, max]; NaN and negatives become 0.
@@ -323,31 +410,6 @@ inline uint32_t quantize(float v, uint32_t max) {
     if (!(v > 0.0f)) return 0;
     if (v >= 1.0f) return max;
     return uint32_t(std::floor(double(v) * max + 0.5));
-}
-
-Status encodeRows(const std::string& name, const std::vector<uint8_t>& pixels, uint32_t w, uint32_t h, int bits,
-                  int color, int zlib_level, std::vector<uint8_t>* out) {
-    const size_t row_bytes = pixels.size() / (h ? h : 1);
-    std::vector<png_bytep> rows(h);
-    for (uint32_t y = 0; y < h; ++y) rows[y] = const_cast<png_bytep>(pixels.data() + size_t(y) * row_bytes);
-    PngErrorState st{};
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &st, pngError, pngWarning);
-    if (!png) return Status::error(name + ": cannot create a libpng writer");
-    png_infop info = png_create_info_struct(png);
-    if (!info) {
-        png_destroy_write_struct(&png, nullptr);
-        return Status::error(name + ": cannot create a libpng writer");
-    }
-    MemorySink sink{nullptr, 0, 0};
-    const bool ok = pngWriteAll(png, info, &sink, w, h, bits, color, zlib_level, rows.data());
-    png_destroy_write_struct(&png, &info);
-    if (!ok) {
-        std::free(sink.data);
-        return Status::error(name + ": PNG encoding failed: " + st.message);
-    }
-    out->assign(sink.data, sink.data + sink.size);
-    std::free(sink.data);
-    return Status::success();
 }
 
 Status checkImage(const std::string& name, const ImageRGBA& image) {
@@ -386,7 +448,7 @@ Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out
             }
         }
     }
-    return encodeRows("PNG", pixels, image.width, image.height, bits, PNG_COLOR_TYPE_RGB_ALPHA, zlib_level, out);
+    return encodeRows("PNG", pixels, image.width, image.height, bits, 6, zlib_level, out);
 }
 
 Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits, int zlib_level) {
@@ -406,7 +468,7 @@ Status writePngOver(const std::string& path, const ImageRGBA& image, const float
         for (int c = 0; c < 3; ++c) pixels[i * 3 + size_t(c)] = uint8_t(quantize(p[c] + (1.0f - a) * background[c], 255));
     }
     std::vector<uint8_t> bytes;
-    if (Status s = encodeRows(path, pixels, image.width, image.height, 8, PNG_COLOR_TYPE_RGB, kPngSmall, &bytes);
+    if (Status s = encodeRows(path, pixels, image.width, image.height, 8, 2, kPngSmall, &bytes);
         !s.ok())
         return s;
     return writeFileAtomic(path, bytes.data(), bytes.size());

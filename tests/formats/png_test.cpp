@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <set>
 
 using namespace ibvr::formats;
 
@@ -319,4 +320,41 @@ TEST(Png, FastWritingKeepsThePixels) {
     ASSERT_TRUE(readPngRGBAMemory(fast.data(), fast.size(), "b.png", &b).ok());
     EXPECT_EQ(a.rgba, b.rgba);
     EXPECT_FALSE(encodePngRGBA(img, 8, &fast, 10).ok());
+}
+
+// The writer's row filters (png_io.cpp): kPngSmall picks per row, so mixed content uses several
+// types, every one of which libpng must undo to the same pixels; kPngFast uses Paeth throughout.
+TEST(Png, WriterFiltersAreValidForLibpng) {
+    auto filterTypes = [](const std::vector<uint8_t>& png, uint32_t w, uint32_t h, size_t bpp) {
+        std::vector<uint8_t> z;
+        for (size_t at = 8; at + 12 <= png.size();) {
+            const size_t len = (size_t(png[at]) << 24) | (size_t(png[at + 1]) << 16) | (size_t(png[at + 2]) << 8) |
+                               png[at + 3];
+            if (std::memcmp(png.data() + at + 4, "IDAT", 4) == 0)
+                z.insert(z.end(), png.begin() + long(at + 8), png.begin() + long(at + 8 + len));
+            at += 12 + len;
+        }
+        std::vector<uint8_t> raw(size_t(h) * (1 + w * bpp));
+        uLongf n = uLongf(raw.size());
+        EXPECT_EQ(uncompress(raw.data(), &n, z.data(), uLong(z.size())), Z_OK);
+        std::set<int> types;
+        for (uint32_t y = 0; y < h; ++y) types.insert(raw[size_t(y) * (1 + w * bpp)]);
+        return types;
+    };
+    for (int bits : {8, 16}) {
+        const ImageRGBA img = mixedImage(64, 48);
+        std::vector<uint8_t> small, fast;
+        ASSERT_TRUE(encodePngRGBA(img, bits, &small, kPngSmall).ok());
+        ASSERT_TRUE(encodePngRGBA(img, bits, &fast, kPngFast).ok());
+        const size_t bpp = size_t(bits / 8) * 4;
+        EXPECT_GE(filterTypes(small, 64, 48, bpp).size(), 3u) << bits;
+        EXPECT_EQ(filterTypes(fast, 64, 48, bpp), (std::set<int>{4})) << bits;
+        for (const auto* bytes : {&small, &fast}) {
+            const std::vector<uint8_t> slow = withPalette(*bytes);  // decoded by libpng
+            ImageRGBA a, b;
+            ASSERT_TRUE(readPngRGBAMemory(slow.data(), slow.size(), "libpng.png", &a).ok());
+            ASSERT_TRUE(readPngRGBAMemory(bytes->data(), bytes->size(), "fast.png", &b).ok());
+            EXPECT_EQ(a.rgba, b.rgba);
+        }
+    }
 }

@@ -75,10 +75,11 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
 
 // PNG I/O. Writing converts premultiplied float to straight alpha, rounds (never truncates) to
 // `bits` (8 or 16). Reading returns premultiplied float; 8/16-bit RGBA, RGB, gray, gray+alpha.
-// `zlib_level` trades size for speed: kPngSmall (zlib 6, libpng's adaptive row filters) or
-// kPngFast (zlib 1 and the Paeth filter on every row, several times faster to write, somewhat
-// larger: for intermediate files such as key views, which pack decodes and re-encodes anyway). The
-// pixels do not depend on it.
+// `zlib_level` (0..9, deflate through libdeflate) trades size for speed: kPngSmall (level 6, per
+// row the filter with the smallest sum of |residual|, as libpng's adaptive filtering) or kPngFast
+// (level 1 and the Paeth filter on every row, about twice as fast to write; on 16-bit slices about
+// as small, on 8-bit images some 8% larger: for intermediate files such as slices and key views).
+// The pixels do not depend on it.
 constexpr int kPngSmall = 6;
 constexpr int kPngFast = 1;
 Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits = 8, int zlib_level = kPngSmall);
