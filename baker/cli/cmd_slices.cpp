@@ -221,7 +221,7 @@ int runSlices(const SlicesOptions& o) {
             const std::string path = (fs::path(o.out) / name).string();
             if (!encode_status[k].ok()) return fail(path + ": " + encode_status[k].message);
             cleanup.addFile(path);
-            if (Status s = formats::writeFileAtomic(path, encoded[k].data(), encoded[k].size()); !s.ok())
+            if (Status s = formats::writeFileAtomic(path, encoded[k].data(), encoded[k].size(), false); !s.ok())
                 return fail(s.message);
             written.push_back(baker::describeSliceFile(name, depths[k], encoded[k]));
             if (o.npy) {
@@ -237,7 +237,8 @@ int runSlices(const SlicesOptions& o) {
                 const std::string front_path = (fs::path(o.out) / front).string();
                 if (!encode_status[count + k].ok()) return fail(front_path + ": " + encode_status[count + k].message);
                 cleanup.addFile(front_path);
-                if (Status s = formats::writeFileAtomic(front_path, encoded[count + k].data(), encoded[count + k].size());
+                if (Status s = formats::writeFileAtomic(front_path, encoded[count + k].data(), encoded[count + k].size(),
+                                                         false);
                     !s.ok())
                     return fail(s.message);
                 written.push_back(baker::describeSliceFile(front, depths[k], encoded[count + k]));
@@ -247,6 +248,9 @@ int runSlices(const SlicesOptions& o) {
         if (Status s = progress.record(view, written); !s.ok()) return fail(s.message);
     }
     bar.finish();
+    // The slices were written without a sync each (a resumed run checks every file's hash anyway);
+    // views.json, the mark of a complete set, only after they are all on disk.
+    if (Status s = formats::syncFileSystem(o.out); !s.ok()) return fail(s.message);
     cleanup.addFile((fs::path(o.out) / "views.json").string());
     if (Status s = formats::writeRaySliceSetJson(o.out, set); !s.ok()) return fail(s.message);
     cleanup.keep();

@@ -135,7 +135,8 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<f
     return kv;
 }
 
-Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth) {
+Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,
+                     bool durable) {
     ImageRGBA img;
     img.width = width;
     img.height = height;
@@ -149,7 +150,7 @@ Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, c
         img.rgba[i * 4 + 1] = float(bits & 0xffffu) / 65535.0f;
         img.rgba[i * 4 + 3] = 1.0f;
     }
-    return formats::writePngRGBA(path, img, 16, formats::kPngFast);
+    return formats::writePngRGBA(path, img, 16, formats::kPngFast, durable);
 }
 
 Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth) {

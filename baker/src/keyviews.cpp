@@ -3,6 +3,7 @@
 #include <ibvr/baker/keyviews.h>
 
 #include <ibvr/baker/bake.h>
+#include <ibvr/formats/file_io.h>
 
 #include <algorithm>
 #include <atomic>
@@ -337,13 +338,14 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
             char name[32];
             std::snprintf(name, sizeof name, "view_%04zu.png", v);
             files[v] = name;
-            // Fast zlib: pack decodes the key views and stores them with its own filter + zstd.
-            if (s.ok()) s = formats::writePngRGBA(out_dir + "/" + name, key, 8, formats::kPngFast);
+            // Fast zlib: pack decodes the key views and stores them with its own filter + zstd. Not
+            // synced one by one: syncFileSystem below, before views.json, makes them all durable.
+            if (s.ok()) s = formats::writePngRGBA(out_dir + "/" + name, key, 8, formats::kPngFast, false);
             if (s.ok() && fronts && params.content_depth) {
                 // The content depth for pack (bake.h); written with fronts only, so every view or none.
                 char depth_name[40];
                 std::snprintf(depth_name, sizeof depth_name, "view_%04zu_depth.png", v);
-                s = writeDepthPng(out_dir + "/" + depth_name, depth.width, depth.height, content_depth);
+                s = writeDepthPng(out_dir + "/" + depth_name, depth.width, depth.height, content_depth, false);
             }
             auto t4 = clock::now();
             local.seconds_read += std::chrono::duration<double>(t2 - t1).count();
@@ -378,7 +380,8 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
     cameras.reserve(views);
     for (const auto& v : set.views) cameras.push_back(v.camera);
     // keyviews.json carries the slice set's provenance to `pack`; views.json comes last, so a
-    // directory with a views.json is complete.
+    // directory with a views.json is complete (also after a power loss: the key views are synced).
+    if (Status s = formats::syncFileSystem(out_dir); !s.ok()) return s;
     if (Status s = writeKeyViewsMetadata(out_dir, set.metadata_json); !s.ok()) return s;
     if (Status s = formats::writeViewSetJson(out_dir, cameras, files); !s.ok()) return s;
     total.views = uint32_t(views);

@@ -179,7 +179,7 @@ size_t removeStaleTemporariesUnder(const std::string& dir) {
     return removed;
 }
 
-Status writeFileAtomic(const std::string& path, const void* data, size_t size) {
+Status writeFileAtomic(const std::string& path, const void* data, size_t size, bool durable) {
     std::shared_lock<std::shared_mutex> lock(writeLock());
     if (g_halted.load()) return interrupted(path);
     // The counter keeps concurrent writers in one process (e.g. parallel PNG writes) apart.
@@ -203,7 +203,7 @@ Status writeFileAtomic(const std::string& path, const void* data, size_t size) {
         p += n;
         left -= size_t(n);
     }
-    if (::fsync(fd) != 0) {
+    if (durable && ::fsync(fd) != 0) {
         Status s = Status::error(sysError(path, "fsync failed"));
         ::close(fd);
         ::unlink(tmp.c_str());
@@ -223,6 +223,7 @@ Status writeFileAtomic(const std::string& path, const void* data, size_t size) {
         ::unlink(tmp.c_str());
         return s;
     }
+    if (!durable) return Status::success();
     // Make the rename itself durable; a failure here does not un-write the file, so it is ignored.
     int dfd = ::open(dirOf(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (dfd >= 0) {
@@ -230,6 +231,15 @@ Status writeFileAtomic(const std::string& path, const void* data, size_t size) {
         ::close(dfd);
     }
     return Status::success();
+}
+
+Status syncFileSystem(const std::string& path) {
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return Status::error(sysError(path, "cannot open to sync"));
+    const int rc = ::syncfs(fd);
+    Status s = rc == 0 ? Status::success() : Status::error(sysError(path, "syncfs failed"));
+    ::close(fd);
+    return s;
 }
 
 Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out) {

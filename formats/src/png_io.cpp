@@ -451,11 +451,11 @@ Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out
     return encodeRows("PNG", pixels, image.width, image.height, bits, 6, zlib_level, out);
 }
 
-Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits, int zlib_level) {
+Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits, int zlib_level, bool durable) {
     std::vector<uint8_t> bytes;
     if (Status s = encodePngRGBA(image, bits, &bytes, zlib_level); !s.ok())
         return Status::error(path + ": " + s.message);
-    return writeFileAtomic(path, bytes.data(), bytes.size());
+    return writeFileAtomic(path, bytes.data(), bytes.size(), durable);
 }
 
 Status writePngOver(const std::string& path, const ImageRGBA& image, const float background[3]) {

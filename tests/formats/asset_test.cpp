@@ -240,6 +240,27 @@ TEST(Asset, WriteAssetWritesAtomicallyAndReplaces) {
     EXPECT_EQ(entries, 1u);
 }
 
+// The many-files path (file_io.h): no fsync per file, still replaced whole; syncFileSystem then
+// flushes them, and names the path it could not open.
+TEST(Asset, DeferredDurabilityWritesStayAtomic) {
+    const std::string dir = ibvr::test::makeTempDir("atomic_deferred");
+    const std::string path = dir + "/f.bin";
+    ibvr::test::writeFileBytes(path, "previous");
+    const std::string data(100000, 'x');
+    ASSERT_TRUE(writeFileAtomic(path, data.data(), data.size(), false).ok());
+    EXPECT_EQ(ibvr::test::readFileBytes(path), data);
+    size_t entries = 0;
+    for (const auto& e : fs::directory_iterator(dir)) (void)e, ++entries;
+    EXPECT_EQ(entries, 1u) << "no temporary left behind";
+    EXPECT_TRUE(syncFileSystem(dir).ok());
+    Status s = syncFileSystem(dir + "/missing");
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("missing"), std::string::npos) << s.message;
+    s = writeFileAtomic(dir + "/no/such/dir.bin", data.data(), data.size(), false);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("no/such/dir.bin"), std::string::npos) << s.message;
+}
+
 TEST(Asset, WriteIntoMissingDirectoryFailsCleanly) {
     const std::string dir = ibvr::test::makeTempDir("asset_nodir");
     Status s = writeAsset(dir + "/missing/a.olf", golden::tinyAsset());

@@ -33,7 +33,8 @@ void quantizeLikePng8(formats::ImageRGBA* image);
 formats::KeyViewImage toKeyViewImage(const formats::ImageRGBA& image, const std::vector<float>* depth = nullptr);
 // The keyviews stage's depth file DIR/view_NNNN_depth.png: 16-bit RGBA, R and G the high and low
 // halves of each pixel's float32 content depth (exact), B 0, A 65535.
-formats::Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth);
+formats::Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,
+                              bool durable = true);
 formats::Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth);
 
 // Reads a proxy PLY/OBJ/OFF for keyviews/pack/bake --proxy FILE: closed, manifold, turned outward

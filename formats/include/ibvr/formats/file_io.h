@@ -18,7 +18,16 @@ namespace ibvr::formats {
 // and `path` is left as it was: the previous file or none. SIGKILL between write and rename can leave
 // the temporary behind, never a partial `path`. Errors name the path and the system's reason.
 // Thread-safe (distinct temporaries per call).
-Status writeFileAtomic(const std::string& path, const void* data, size_t size);
+//
+// `durable` false leaves out both fsyncs: still atomic (a reader sees the old file or the whole new
+// one), but after a power loss the file may be missing or empty. For the many files of one output
+// directory (slices, key views) whose completion marker (views.json) is written afterwards with
+// `durable` true after syncFileSystem(dir): the marker then never outlives the files it lists.
+Status writeFileAtomic(const std::string& path, const void* data, size_t size, bool durable = true);
+
+// Flushes the file system that holds `path` (syncfs): every file written before it is on disk,
+// including those written with writeFileAtomic(..., durable = false).
+Status syncFileSystem(const std::string& path);
 
 // Interruption (the tools call this on SIGINT / SIGTERM): waits until no writeFileAtomic call is
 // between creating its temporary and renaming it, and from then on every writeFileAtomic call fails

@@ -82,7 +82,9 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
 // The pixels do not depend on it.
 constexpr int kPngSmall = 6;
 constexpr int kPngFast = 1;
-Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits = 8, int zlib_level = kPngSmall);
+// `durable`: as writeFileAtomic's (file_io.h).
+Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits = 8, int zlib_level = kPngSmall,
+                    bool durable = true);
 Status readPngRGBA(const std::string& path, ImageRGBA* out, const RaySliceLimits& limits = {});
 // The same from bytes in memory (`name` for messages). Safe for untrusted input: dimensions are
 // capped by limits.max_image_pixels before any allocation, libpng errors become a Status.
