@@ -14,7 +14,7 @@
 // The slice set is rendered once per process into $TMPDIR (not timed) by the ray caster from
 // $IBVR_DATA/volumes/ct_head_headsq_64x64x93_int16.nrrd with ct-bone (the synthetic demo phantom
 // when that is missing), with an iso proxy of 10 000 faces, views sphere:N, as `ibvr-bake slices`
-// writes them (16-bit PNG unless IBVR_BENCH_BITS=8). IBVR_BENCH_VIEWS (600), IBVR_BENCH_SLICES (20)
+// writes them (8-bit PNG unless IBVR_BENCH_BITS=16). IBVR_BENCH_VIEWS (600), IBVR_BENCH_SLICES (20)
 // and IBVR_BENCH_SIZE (256) size it; the kernel holds IBVR_BENCH_KERNEL_VIEWS (60) views in memory
 // and cycles over them (the float slices of 600 views would need 6 GB). IBVR_BENCH_SLICE_DIR (with
 // IBVR_BENCH_PROXY, a PLY) runs on an existing slice set instead of rendering one.
@@ -55,14 +55,14 @@ struct Fixture {
     std::string dir, source;
     Mesh proxy;
     formats::RaySliceSet set;
-    int views = 0, slices = 0, bits = 16;
+    int views = 0, slices = 0, bits = 8;
     std::vector<std::vector<formats::ImageRGBA>> memory;  // the kernel's views, float slices
     uint64_t slice_file_bytes = 0;
 
     Fixture() {
         views = envInt("IBVR_BENCH_VIEWS", 600);
         slices = envInt("IBVR_BENCH_SLICES", 20);
-        bits = envInt("IBVR_BENCH_BITS", 16);
+        bits = envInt("IBVR_BENCH_BITS", 8);
         const int size = envInt("IBVR_BENCH_SIZE", 256);
         const int kernel_views = std::min(views, envInt("IBVR_BENCH_KERNEL_VIEWS", 60));
         dir = (std::filesystem::temp_directory_path() / ("ibvr_bench_keyviews_" + std::to_string(::getpid()))).string();

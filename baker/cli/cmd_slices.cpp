@@ -14,6 +14,8 @@
 #include "common_options.h"
 #include "interrupt.h"
 
+#include <ibvr/baker/bake.h>
+#include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/slice_progress.h>
 #include <ibvr/formats/file_io.h>
@@ -46,7 +48,7 @@ struct SlicesOptions {
     RenderOptions render;
     std::string out, depths_text;
     int slices = 0;
-    int bits = 16;
+    int bits = 8;  // bake works at 8 too; 16 gave the same key views on the shared CT volumes
     bool npy = false, resume = false, no_fronts = false;
 };
 
@@ -151,6 +153,11 @@ int runSlices(const SlicesOptions& o) {
                 record.slices.back().front = name;
             }
         }
+        if (!o.no_fronts && !depths.empty()) {
+            char name[64];
+            std::snprintf(name, sizeof name, "view_%04zu/content_depth.png", v);
+            record.content_depth = name;
+        }
         set.views.push_back(std::move(record));
     }
     const baker::SliceProgress progress(o.out, baker::sliceRunId(runParameters(o, prep, set)));
@@ -172,6 +179,7 @@ int runSlices(const SlicesOptions& o) {
             if (o.npy) expected.push_back({r.file.substr(0, r.file.size() - 4) + ".npy", r.depth});
             if (!r.front.empty()) expected.push_back({r.front, r.depth});
         }
+        if (!planned.content_depth.empty()) expected.push_back({planned.content_depth, 0.0});
         images += planned.slices.size();
         if (o.resume) {
             std::string why;
@@ -244,6 +252,22 @@ int runSlices(const SlicesOptions& o) {
                 written.push_back(baker::describeSliceFile(front, depths[k], encoded[count + k]));
             }
         }
+        if (!planned.content_depth.empty()) {
+            // The box content depth (keyviews.h), from the alphas the PNGs just written give back,
+            // so that keyviews reads it instead of every front slice and gets the same key views.
+            std::vector<const formats::ImageRGBA*> all;
+            for (const auto& img : slices) all.push_back(&img);
+            for (const auto& img : fronts) all.push_back(&img);
+            std::vector<float> box;
+            baker::boxContentDepth(depths, all, o.bits, &box);
+            const std::string path = (fs::path(o.out) / planned.content_depth).string();
+            cleanup.addFile(path);
+            if (Status s = baker::encodeDepthPng(cam.width, cam.height, box, &bytes); !s.ok())
+                return fail(path + ": " + s.message);
+            if (Status s = formats::writeFileAtomic(path, bytes.data(), bytes.size(), false); !s.ok())
+                return fail(s.message);
+            written.push_back(baker::describeSliceFile(planned.content_depth, 0.0, bytes));
+        }
         cleanup.addFile(progress.recordPath(view));
         if (Status s = progress.record(view, written); !s.ok()) return fail(s.message);
     }
@@ -269,7 +293,7 @@ IBVR_BAKE_COMMAND("slices", "render ray slices (formats/RAYSLICES.md), one pass 
                        "N slices evenly spaced over the box's depth range: d_k = dmin + k (dmax-dmin)/N");
         sub.add_option("--slice-depths", o->depths_text,
                        "explicit depths D1,D2,... along the view direction (increasing)");
-        sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16")->capture_default_str();
+        sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16 (16: twice the bytes to write and read)")->capture_default_str();
         sub.add_flag("--npy", o->npy, "also write each slice as float32 premultiplied RGBA .npy beside its PNG");
         sub.add_flag("--no-front-slices", o->no_fronts,
                      "do not write the front slices view_NNNN/front_KKK.png (the ray in front of each plane; "

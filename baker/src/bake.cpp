@@ -135,13 +135,12 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<f
     return kv;
 }
 
-Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,
-                     bool durable) {
+Status encodeDepthPng(uint32_t width, uint32_t height, const std::vector<float>& depth, std::vector<uint8_t>* out) {
     ImageRGBA img;
     img.width = width;
     img.height = height;
     img.rgba.assign(size_t(width) * height * 4, 0.0f);
-    if (depth.size() != size_t(width) * height) return Status::error(path + ": depth: wrong size");
+    if (depth.size() != size_t(width) * height) return Status::error("depth: wrong size");
     for (size_t i = 0; i < depth.size(); ++i) {
         uint32_t bits;
         std::memcpy(&bits, &depth[i], 4);
@@ -150,7 +149,14 @@ Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, c
         img.rgba[i * 4 + 1] = float(bits & 0xffffu) / 65535.0f;
         img.rgba[i * 4 + 3] = 1.0f;
     }
-    return formats::writePngRGBA(path, img, 16, formats::kPngFast, durable);
+    return formats::encodePngRGBA(img, 16, out, formats::kPngFast);
+}
+
+Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,
+                     bool durable) {
+    std::vector<uint8_t> bytes;
+    if (Status s = encodeDepthPng(width, height, depth, &bytes); !s.ok()) return Status::error(path + ": " + s.message);
+    return formats::writeFileAtomic(path, bytes.data(), bytes.size(), durable);
 }
 
 Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth) {

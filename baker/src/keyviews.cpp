@@ -47,7 +47,8 @@ Status checkSlices(const DepthBuffer& depth, const std::vector<double>& depths, 
 // only records k.
 template <class Fetch>
 void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths, bool fronts,
-                 const KeyViewParams& params, Fetch&& fetch, float* out, float* out_depth = nullptr) {
+                 const KeyViewParams& params, Fetch&& fetch, float* out, float* out_depth = nullptr,
+                 const float* box_depth = nullptr) {
     const size_t n = size_t(depth.width) * depth.height;
     const size_t count = depths.size();
     const bool have_exit = depth.cap_exit.size() == n;
@@ -135,8 +136,15 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
         const bool outer = params.exact_outer_faces && (mesh.faceFlags(tri) & kFaceOuter);
         sample(i, d, outer, false, o);
         const bool exits = have_exit && depth.cap_exit[i] > depth.depth[i] && std::isfinite(depth.cap_exit[i]);
-        if (fronts && out_depth)
-            out_depth[i] = contentDepth(i, d, exits ? double(depth.cap_exit[i]) : std::max(far_end, d), outer);
+        if (fronts && out_depth) {
+            // An outer face with nothing visible in front and the whole ray behind it kept: the
+            // content depth seen from the box (boxContentDepth), no front slice read. Otherwise
+            // from the proxy's depth on, up to the exit.
+            if (box_depth && !exits && (mesh.faceFlags(tri) & kFaceOuter))
+                out_depth[i] = box_depth[i] > 0.0f ? std::max(box_depth[i], float(d)) : 0.0f;
+            else
+                out_depth[i] = contentDepth(i, d, exits ? double(depth.cap_exit[i]) : std::max(far_end, d), outer);
+        }
         if (!exits) continue;
         float b[4];
         sample(i, depth.cap_exit[i], false, true, b);
@@ -171,6 +179,39 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
     }
 }
 
+// boxContentDepth with `alpha(k, i)` the alpha of pixel i of image k (k < K: slice k; K + k: front
+// slice k). The front alpha is piecewise linear through (d_k, Fr_k) and, one slab past the last
+// plane, the whole ray Fr_{K-1} + (1 - Fr_{K-1}) S_{K-1} (sampleFront's rule).
+template <class Alpha>
+void boxDepthWith(const std::vector<double>& depths, size_t n, Alpha&& alpha, float* out) {
+    const size_t count = depths.size();
+    const double slab = count > 1 ? depths[count - 1] - depths[count - 2] : 0.0;
+    const double far_end = depths[count - 1] + slab;
+    for (size_t i = 0; i < n; ++i) {
+        const float last = alpha(2 * count - 1, i);
+        const float whole = last + (1.0f - last) * alpha(count - 1, i);
+        out[i] = 0.0f;
+        if (!(whole > 1e-3f)) continue;
+        const float target = 0.5f * whole;
+        double x0 = depths[0];
+        float f0 = alpha(count, i);
+        if (f0 >= target) {
+            out[i] = float(x0);
+            continue;
+        }
+        for (size_t k = 1; k <= count; ++k) {
+            const double x1 = k < count ? depths[k] : far_end;
+            const float f1 = k < count ? alpha(count + k, i) : whole;
+            if (f1 >= target) {
+                out[i] = float(f1 > f0 ? x0 + double((target - f0) / (f1 - f0)) * (x1 - x0) : x0);
+                break;
+            }
+            x0 = x1;
+            f0 = f1;
+        }
+    }
+}
+
 // Sizes the key view (transparent) and, when asked for, the content depth (zeros; empty without
 // front slices, which it comes from). Returns where composeWith writes the depth, or null.
 float* prepareOutputs(const DepthBuffer& depth, bool fronts, ImageRGBA* out, std::vector<float>* content_depth) {
@@ -187,7 +228,7 @@ float* prepareOutputs(const DepthBuffer& depth, bool fronts, ImageRGBA* out, std
 
 Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                       const std::vector<const ImageRGBA*>& slices, const KeyViewParams& params, ImageRGBA* out,
-                      std::vector<float>* content_depth) {
+                      std::vector<float>* content_depth, const std::vector<float>* box_depth) {
     if (Status s = checkSlices(depth, depths, slices.size(),
                                [&](size_t k, uint32_t* w, uint32_t* h, size_t* floats) {
                                    *w = slices[k]->width;
@@ -199,34 +240,65 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
         return s;
     const bool fronts = slices.size() == 2 * depths.size();
     float* depth_out = prepareOutputs(depth, fronts, out, content_depth);
+    std::vector<float> box;
+    if (depth_out && !box_depth) boxContentDepth(depths, slices, 0, &box);
+    const float* box_in = depth_out ? (box_depth ? box_depth->data() : box.data()) : nullptr;
+    if (box_in && (box_depth ? box_depth : &box)->size() != size_t(depth.width) * depth.height)
+        return Status::error("key view: the box content depth does not match the camera's size");
     composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t i, float o[4]) {
                     const float* s = &slices[k]->rgba[i * 4];
                     for (int c = 0; c < 4; ++c) o[c] = s[c];
                 },
-                out->rgba.data(), depth_out);
+                out->rgba.data(), depth_out, box_in);
     return Status::success();
 }
 
+void boxContentDepth(const std::vector<double>& depths, const std::vector<const ImageRGBA*>& slices, int png_bits,
+                     std::vector<float>* out) {
+    const size_t count = depths.size();
+    if (count == 0 || slices.size() != 2 * count) {
+        out->clear();
+        return;
+    }
+    const size_t n = slices[0]->rgba.size() / 4;
+    out->resize(n);
+    boxDepthWith(depths, n,
+                 [&](size_t k, size_t i) {
+                     const float a = slices[k]->rgba[i * 4 + 3];
+                     return png_bits ? formats::pngStoredAlpha(a, png_bits) : a;
+                 },
+                 out->data());
+}
+
 std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
-                             const KeyViewParams& params, bool fronts) {
+                             const KeyViewParams& params, bool fronts, bool box_depth_given) {
     std::vector<bool> used(fronts ? 2 * depths.size() : depths.size(), false);
     if (depths.empty()) return used;
     // Only the indices matter; the recorded values are zeros and the output is scratch.
-    std::vector<float> scratch(size_t(depth.width) * depth.height * 4), scratch_depth;
-    if (fronts && params.content_depth) scratch_depth.resize(size_t(depth.width) * depth.height);
+    const size_t n = size_t(depth.width) * depth.height;
+    std::vector<float> scratch(n * 4), scratch_depth, scratch_box;
+    if (fronts && params.content_depth) {
+        scratch_depth.resize(n);
+        scratch_box.resize(n);
+        if (!box_depth_given) {  // boxContentDepth's inputs: every front slice and the last slice
+            for (size_t k = depths.size(); k < used.size(); ++k) used[k] = true;
+            used[depths.size() - 1] = true;
+        }
+    }
     composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t, float o[4]) {
                     used[k] = true;
                     for (int c = 0; c < 4; ++c) o[c] = 0.0f;
                 },
-                scratch.data(), scratch_depth.empty() ? nullptr : scratch_depth.data());
+                scratch.data(), scratch_depth.empty() ? nullptr : scratch_depth.data(),
+                scratch_box.empty() ? nullptr : scratch_box.data());
     return used;
 }
 
 Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                              const std::vector<const formats::PngSamples*>& slices, const KeyViewParams& params,
-                             ImageRGBA* out, std::vector<float>* content_depth) {
+                             ImageRGBA* out, std::vector<float>* content_depth, const std::vector<float>* box_depth) {
     if (Status s = checkSlices(depth, depths, slices.size(),
                                [&](size_t k, uint32_t* w, uint32_t* h, size_t* floats) {
                                    if (!slices[k]) return false;
@@ -240,16 +312,30 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
     size_t missing = SIZE_MAX;
     const bool fronts = slices.size() == 2 * depths.size();
     float* depth_out = prepareOutputs(depth, fronts, out, content_depth);
-    composeWith(depth, mesh, depths, fronts, params,
-                [&](size_t k, size_t i, float o[4]) {
-                    if (slices[k]) {
-                        slices[k]->premultiplied(i, o);
-                    } else {
-                        missing = std::min(missing, k);
-                        for (int c = 0; c < 4; ++c) o[c] = 0.0f;
-                    }
-                },
-                out->rgba.data(), depth_out);
+    const size_t n = size_t(depth.width) * depth.height;
+    auto fetch = [&](size_t k, size_t i, float o[4]) {
+        if (slices[k]) {
+            slices[k]->premultiplied(i, o);
+        } else {
+            missing = std::min(missing, k);
+            for (int c = 0; c < 4; ++c) o[c] = 0.0f;
+        }
+    };
+    std::vector<float> box;
+    if (depth_out && !box_depth) {
+        box.resize(n);
+        boxDepthWith(depths, n,
+                     [&](size_t k, size_t i) {
+                         float o[4];
+                         fetch(k, i, o);
+                         return o[3];
+                     },
+                     box.data());
+    }
+    if (box_depth && box_depth->size() != n)
+        return Status::error("key view: the box content depth does not match the camera's size");
+    const float* box_in = depth_out ? (box_depth ? box_depth->data() : box.data()) : nullptr;
+    composeWith(depth, mesh, depths, fronts, params, fetch, out->rgba.data(), depth_out, box_in);
     if (missing != SIZE_MAX)
         return Status::error("key view: slice " + std::to_string(missing) + " is needed but was not read");
     return Status::success();
@@ -305,7 +391,7 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
         std::vector<double> depths;
         DepthBuffer depth;
         ImageRGBA key;
-        std::vector<float> content_depth;
+        std::vector<float> content_depth, box;
         for (;;) {
             const size_t v = next.fetch_add(1);
             if (v >= views || failed.load()) break;
@@ -316,11 +402,23 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
             depths.resize(count);
             for (size_t k = 0; k < count; ++k) depths[k] = view.slices[k].depth;
             const bool fronts = count > 0 && !view.slices[0].front.empty();
-            const std::vector<bool> used = slicesUsed(depth, proxy, depths, params, fronts);
+            // The slice set's box content depth, when it has one, spares reading the front slices
+            // behind outer faces (keyviews.h); without it, it is computed from them.
+            const bool box_given = fronts && params.content_depth && !view.content_depth.empty();
+            const std::vector<bool> used = slicesUsed(depth, proxy, depths, params, fronts, box_given);
             auto t1 = clock::now();
             slices.resize(std::max(slices.size(), used.size()));
             ptrs.assign(used.size(), nullptr);
             Status s;
+            if (box_given) {
+                const std::string sep = !slice_dir.empty() && slice_dir.back() != '/' ? "/" : "";
+                if (!formats::isSafeRelativePngName(view.content_depth))
+                    s = Status::error(slice_dir + sep + "views.json: field 'views[" + std::to_string(v) +
+                                      "].content_depth': not a safe relative .png name");
+                else
+                    s = readDepthPng(slice_dir + sep + view.content_depth, view.camera.width, view.camera.height,
+                                     &box);
+            }
             for (size_t k = 0; k < used.size() && s.ok(); ++k) {
                 if (!used[k]) {
                     ++local.slices_skipped;
@@ -333,7 +431,7 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
             auto t2 = clock::now();
             if (s.ok())
                 s = composeKeyViewSamples(depth, proxy, depths, ptrs, params, &key,
-                                          params.content_depth ? &content_depth : nullptr);
+                                          params.content_depth ? &content_depth : nullptr, box_given ? &box : nullptr);
             auto t3 = clock::now();
             char name[32];
             std::snprintf(name, sizeof name, "view_%04zu.png", v);

@@ -424,6 +424,11 @@ Status checkImage(const std::string& name, const ImageRGBA& image) {
 
 } // namespace
 
+float pngStoredAlpha(float a, int bits) {
+    const uint32_t max = bits == 8 ? 255u : 65535u;
+    return float(quantize(a, max)) * (1.0f / float(max));
+}
+
 Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out, int zlib_level) {
     if (bits != 8 && bits != 16) return Status::error("PNG: bit depth " + std::to_string(bits) + " is not 8 or 16");
     if (zlib_level < 0 || zlib_level > 9)

@@ -63,6 +63,16 @@ std::string validateView(const RaySliceSetView& v, const std::string& field, con
                    "no leading '/')";
         if (!files->insert(s.front).second) return "field '" + f + ".front': \"" + s.front + "\" is used twice";
     }
+    if (!v.content_depth.empty()) {
+        if (v.slices.empty() || v.slices[0].front.empty())
+            return "field '" + field + ".content_depth': given, but the view has no front slices (it comes from them)";
+        if (!isSafeRelativePngName(v.content_depth))
+            return "field '" + field + ".content_depth': \"" + v.content_depth.substr(0, 200) +
+                   "\" is not a relative .png name inside the directory (components of [A-Za-z0-9._-], no '..', "
+                   "no leading '/')";
+        if (!files->insert(v.content_depth).second)
+            return "field '" + field + ".content_depth': \"" + v.content_depth + "\" is used twice";
+    }
     return {};
 }
 
@@ -162,6 +172,11 @@ Status parseRaySliceSetJson(const std::string& text, const std::string& name, Ra
                 if (dst.slices[k].front.empty()) return fail("field '" + sf + ".front': empty");
             }
         }
+        if (auto cd = v.find("content_depth"); cd != v.end()) {
+            if (!cd->is_string()) return fail("field '" + f + ".content_depth': not a string");
+            dst.content_depth = cd->get<std::string>();
+            if (dst.content_depth.empty()) return fail("field '" + f + ".content_depth': empty");
+        }
     }
     if (std::string e = validateSet(set, limits); !e.empty()) return fail(e);
     *out = std::move(set);
@@ -196,6 +211,7 @@ Status rayslicesToJson(const RaySliceSet& set, std::string* out) {
             slices.push_back(std::move(r));
         }
         j["slices"] = std::move(slices);
+        if (!v.content_depth.empty()) j["content_depth"] = v.content_depth;
         views.push_back(std::move(j));
     }
     doc["views"] = std::move(views);

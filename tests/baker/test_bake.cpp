@@ -156,7 +156,8 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     ASSERT_TRUE(loadProxyFile(dir + "/proxy.ply", &loaded).ok());
     const std::string keys = dir + "/keys";
     std::filesystem::create_directories(keys);
-    s = buildKeyViewDir(slices, loaded, keys, 2, KeyViewParams{}, {}, nullptr);
+    KeyViewStageStats computed;
+    s = buildKeyViewDir(slices, loaded, keys, 2, KeyViewParams{}, {}, &computed);
     ASSERT_TRUE(s.ok()) << s.message;
     // pack
     PackInput input;
@@ -170,6 +171,48 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     ASSERT_FALSE(a.empty());
     EXPECT_EQ(a.size(), b.size());
     EXPECT_TRUE(a == b) << "staged and one-shot assets differ";
+
+    // The same slices with a content_depth file per view (as `slices` writes them, RAYSLICES.md
+    // §2.2): keyviews reads it instead of the front slices behind outer faces and writes the same
+    // key views and depths, reading fewer slices.
+    formats::RaySliceSet set;
+    ASSERT_TRUE(formats::readRaySliceSet(slices, &set).ok());
+    for (size_t v = 0; v < set.views.size(); ++v) {
+        const size_t count = set.views[v].slices.size();
+        std::vector<formats::ImageRGBA> images(2 * count);
+        std::vector<const formats::ImageRGBA*> ptrs;
+        std::vector<double> depths;
+        for (size_t k = 0; k < 2 * count; ++k) {
+            ASSERT_TRUE(formats::readSliceImage(slices, set, v, k, &images[k]).ok());
+            ptrs.push_back(&images[k]);
+        }
+        for (const auto& r : set.views[v].slices) depths.push_back(r.depth);
+        std::vector<float> box;
+        boxContentDepth(depths, ptrs, 0, &box);
+        set.views[v].content_depth = "box_" + std::to_string(v) + ".png";
+        ASSERT_TRUE(writeDepthPng(slices + "/" + set.views[v].content_depth, set.views[v].camera.width,
+                                  set.views[v].camera.height, box)
+                        .ok());
+    }
+    ASSERT_TRUE(formats::writeRaySliceSetJson(slices, set).ok());
+    const std::string keys2 = dir + "/keys2";
+    std::filesystem::create_directories(keys2);
+    KeyViewStageStats with_file;
+    s = buildKeyViewDir(slices, loaded, keys2, 2, KeyViewParams{}, {}, &with_file);
+    ASSERT_TRUE(s.ok()) << s.message;
+    size_t files = 0;
+    for (const auto& e : std::filesystem::directory_iterator(keys)) {
+        const std::string name = e.path().filename().string();
+        EXPECT_EQ(test::readFileBytes(keys + "/" + name), test::readFileBytes(keys2 + "/" + name)) << name;
+        ++files;
+    }
+    EXPECT_GT(files, 2 * set.views.size());  // key views and depth files
+    EXPECT_LT(with_file.slices_read, computed.slices_read);
+    // A broken content_depth file is an error naming it.
+    test::writeFileBytes(slices + "/box_0.png", "not a png");
+    s = buildKeyViewDir(slices, loaded, keys2, 2, KeyViewParams{}, {}, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("box_0.png"), std::string::npos) << s.message;
 }
 
 TEST(Bake, ClearErrorsBeforeAnyWork) {

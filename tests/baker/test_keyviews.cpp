@@ -320,15 +320,22 @@ TEST(KeyView, FrontSlicesAreReadUpToWhereEachPixelEnds) {
     m.face_flags = {kFaceOuter};
     const std::vector<double> depths = {1.0, 2.0, 3.0, 4.0};
     DepthBuffer buf = handBuffer(1.5f, 1.5f, 1.5f);
-    // No cap: the content depth scans the fronts up to one slab past the last plane, which grows to
-    // front 3 over slice 3; of the slices, only the one in front of the outer face.
+    // No cap: the box content depth (computed: every front and the last slice, front 3 over slice 3
+    // being the whole ray); of the slices, the one in front of the outer face.
     EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
               (std::vector<bool>{true, false, false, true, true, true, true, true}));
-    // Every ray leaves through a cap at 2.5: nothing past it is read (slices 1, 2 and fronts 1, 2
-    // bracket the exit; front 0 and slice 0 the outer face).
+    // With the slice set's content_depth file nothing but the slice in front of the face is read.
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true, true),
+              (std::vector<bool>{true, false, false, false, false, false, false, false}));
+    // Rays 1..3 leave through a cap at 2.5: their content depth reads fronts up to the exit only
+    // (slices 1, 2 and fronts 1, 2 bracket it; front 0 and slice 0 the outer face); ray 0 uses the
+    // box content depth, given here, so nothing past the exit is read.
     buf.cap_exit = {INFINITY, 2.5f, 2.5f, 2.5f};
-    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true, true),
               (std::vector<bool>{true, true, true, false, true, true, true, false}));
+    // Not given, it is computed from every front and the last slice.
+    EXPECT_EQ(slicesUsed(buf, m, depths, KeyViewParams{}, true),
+              (std::vector<bool>{true, true, true, true, true, true, true, true}));
     // Without the content depth, only the exit through the cap reads fronts (and only one pixel has one).
     KeyViewParams no_depth;
     no_depth.content_depth = false;
@@ -365,6 +372,61 @@ TEST(KeyView, ContentDepthIsWhereHalfTheOpacityIsReached) {
     ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0, 3.0, 4.0}, {&s, &s, &none, &none}, KeyViewParams{}, &out, &depth)
                     .ok());
     EXPECT_TRUE(depth.empty());
+}
+
+// The box content depth (keyviews.h, RAYSLICES.md §2.2) against closed forms, and its use for
+// outer faces without a cap exit.
+TEST(KeyView, BoxContentDepthIsWhereHalfTheWholeRayIsReached) {
+    const std::vector<double> depths = {1.0, 2.0, 3.0, 4.0};
+    auto none = constant(0, 0, 0, 0);
+    // Fronts 0, 0.2, 0.6, 0.6 and last slice 0.5: the whole ray 0.6 + 0.4 * 0.5 = 0.8, half of it
+    // (0.4) reached halfway between planes 2 and 3.
+    auto f1 = constant(0.1f, 0.1f, 0.1f, 0.2f), f2 = constant(0.3f, 0.3f, 0.3f, 0.6f);
+    auto s3 = constant(0.25f, 0.25f, 0.25f, 0.5f);
+    std::vector<const formats::ImageRGBA*> slices = {&none, &none, &none, &s3, &none, &f1, &f2, &f2};
+    std::vector<float> box;
+    boxContentDepth(depths, slices, 0, &box);
+    ASSERT_EQ(box.size(), 4u);
+    EXPECT_NEAR(box[1], 2.5f, 1e-6);
+    // All content behind the last plane: fronts 0, 0, 0, 0.1 and slice 0.9 -> whole 0.91, half of it
+    // reached on the way to one slab (1) past the last plane: 4 + (0.455 - 0.1) / (0.91 - 0.1).
+    auto g3 = constant(0.05f, 0.05f, 0.05f, 0.1f), t3 = constant(0.45f, 0.45f, 0.45f, 0.9f);
+    boxContentDepth(depths, {&none, &none, &none, &t3, &none, &none, &none, &g3}, 0, &box);
+    EXPECT_NEAR(box[1], 4.0f + 0.355f / 0.81f, 1e-5);
+    // Nothing visible: none (0). Without front slices: nothing at all.
+    boxContentDepth(depths, {&none, &none, &none, &none, &none, &none, &none, &none}, 0, &box);
+    EXPECT_EQ(box[1], 0.0f);
+    boxContentDepth(depths, {&none, &none, &none, &none}, 0, &box);
+    EXPECT_TRUE(box.empty());
+    // As a PNG gives it back: from the stored (rounded) alphas.
+    auto odd = constant(0.1f, 0.1f, 0.1f, 0.2001f);
+    std::vector<float> exact, stored;
+    boxContentDepth(depths, {&none, &none, &none, &s3, &none, &odd, &f2, &f2}, 0, &exact);
+    boxContentDepth(depths, {&none, &none, &none, &s3, &none, &odd, &f2, &f2}, 8, &stored);
+    EXPECT_NE(exact[1], stored[1]);
+    const float half = 0.5f * (0.6f + 0.4f * 128.0f / 255);  // 0.5 is stored as 128 / 255
+    EXPECT_NEAR(stored[1], 2.0f + (half - 51.0f / 255) / (153.0f / 255 - 51.0f / 255), 1e-5);
+
+    // In the key view: an outer face in front of 2.5 takes it; one behind it (the proxy cuts into
+    // the content) takes its own depth; a given box content depth is used as given.
+    Mesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.triangles = {{0, 1, 2}};
+    m.face_flags = {kFaceOuter};
+    DepthBuffer buf = handBuffer(1.5f, 3.0f, 2.0f);
+    formats::ImageRGBA out;
+    std::vector<float> depth;
+    ASSERT_TRUE(composeKeyView(buf, m, depths, slices, KeyViewParams{}, &out, &depth).ok());
+    EXPECT_NEAR(depth[1], 2.5f, 1e-6);
+    EXPECT_EQ(depth[2], 3.0f);
+    EXPECT_NEAR(depth[3], 2.5f, 1e-6);
+    const std::vector<float> given = {0.0f, 3.5f, 0.0f, 1.0f};
+    ASSERT_TRUE(composeKeyView(buf, m, depths, slices, KeyViewParams{}, &out, &depth, &given).ok());
+    EXPECT_EQ(depth[1], 3.5f);
+    EXPECT_EQ(depth[2], 0.0f);  // none given: none
+    EXPECT_EQ(depth[3], 2.0f);  // in front of the face: the face
+    const std::vector<float> wrong(3, 1.0f);
+    EXPECT_FALSE(composeKeyView(buf, m, depths, slices, KeyViewParams{}, &out, &depth, &wrong).ok());
 }
 
 TEST(Raster, CapPlanesGiveTheExitDepth) {

@@ -61,4 +61,5 @@ TEST(CorpusReplay, SeedsAreMeaningful) {
                     "seed", &set)
                     .ok());
     EXPECT_FALSE(set.views[0].slices[0].front.empty());
+    EXPECT_FALSE(set.views[0].content_depth.empty());
 }

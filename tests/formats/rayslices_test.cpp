@@ -304,3 +304,43 @@ TEST(ViewSetJson, WriterChecksNamesAndCameras) {
     ASSERT_TRUE(camerasFromJson(ibvr::test::readFileBytes(dir + "/views.json"), "views.json", &out).ok());
     EXPECT_TRUE(sameCamera(out[0], cams[0]));
 }
+
+// The optional per-view content_depth file (RAYSLICES.md §2.2): written, read back, and only
+// accepted with front slices, with a safe name used once.
+TEST(RaySlices, ContentDepthFieldIsCheckedAndRoundTrips) {
+    RaySliceSet set;
+    RaySliceSetView v;
+    v.camera.eye[1] = -5;
+    v.camera.width = v.camera.height = 4;
+    v.slices = {{4.0, "view_0000/slice_000.png", "view_0000/front_000.png"}};
+    v.content_depth = "view_0000/content_depth.png";
+    set.views.push_back(v);
+    std::string text;
+    ASSERT_TRUE(rayslicesToJson(set, &text).ok());
+    RaySliceSet back;
+    Status s = parseRaySliceSetJson(text, "views.json", &back);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(back.views[0].content_depth, v.content_depth);
+    auto fails = [&](RaySliceSetView bad, const std::string& what) {
+        RaySliceSet b;
+        b.views.push_back(std::move(bad));
+        std::string t;
+        const Status w = rayslicesToJson(b, &t);
+        EXPECT_FALSE(w.ok());
+        EXPECT_NE(w.message.find(what), std::string::npos) << w.message;
+    };
+    RaySliceSetView no_fronts = v;
+    no_fronts.slices[0].front.clear();
+    fails(no_fronts, "content_depth': given, but the view has no front slices");
+    RaySliceSetView unsafe = v;
+    unsafe.content_depth = "../depth.png";
+    fails(unsafe, "content_depth': \"../depth.png\" is not a relative .png name");
+    RaySliceSetView twice = v;
+    twice.content_depth = twice.slices[0].file;
+    fails(twice, "is used twice");
+    std::string wrong = text;
+    wrong.replace(wrong.find("\"view_0000/content_depth.png\""), 29, "17");
+    s = parseRaySliceSetJson(wrong, "views.json", &back);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("content_depth': not a string"), std::string::npos) << s.message;
+}

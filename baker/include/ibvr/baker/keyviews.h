@@ -79,12 +79,27 @@ struct KeyViewParams {
 // `slices` premultiplied, all camera.width x camera.height, depths strictly increasing: one per
 // depth, or one per depth followed by the front slices (2 K images).
 // With front slices and `content_depth`, also the content depth per pixel (0: none; cleared
-// without front slices): where Fr's alpha, accumulated from the proxy's depth d, reaches half of
-// what it gains up to the cap exit (or one slab past the last slice), along N like the slices.
-// It tells the runtime where along the eye ray the pixel's content lies (SPEC §6.6 depth plane).
+// without front slices), along N like the slices; it tells the runtime where along the eye ray the
+// pixel's content lies (SPEC §6.6 depth plane):
+//  - on a kFaceOuter face whose ray leaves no kept half-space (no cap exit): the box content depth
+//    (boxContentDepth; `box_depth` when given, else computed from `slices`), or d where that lies
+//    in front of the proxy's depth d. Nothing visible lies in front of such a face, so this is
+//    where Fr reaches half of what it gains behind d, without reading the front slices behind d;
+//  - elsewhere (caps, user meshes, rays that exit through a cap): where Fr's alpha, accumulated
+//    from d, reaches half of what it gains up to the cap exit (or one slab past the last slice).
 formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                                const std::vector<const formats::ImageRGBA*>& slices, const KeyViewParams& params,
-                               formats::ImageRGBA* out, std::vector<float>* content_depth = nullptr);
+                               formats::ImageRGBA* out, std::vector<float>* content_depth = nullptr,
+                               const std::vector<float>* box_depth = nullptr);
+
+// The box content depth of a view (RAYSLICES.md §2.2, `content_depth`), from its K slices and K
+// front slices (`slices`, 2 K images; else `out` is cleared): per pixel, where the front alpha
+// from the box, piecewise linear through (d_k, Fr_k.a) and one slab past the last plane the whole
+// ray's alpha, reaches half of the whole ray's; 0 where the whole ray's alpha is at most 1e-3.
+// `png_bits` 8 or 16 computes it from the alphas a PNG of that depth gives back (the `slices`
+// stage, so that keyviews finds what it would compute from the files); 0 takes them as they are.
+void boxContentDepth(const std::vector<double>& depths, const std::vector<const formats::ImageRGBA*>& slices,
+                     int png_bits, std::vector<float>* out);
 
 // Which slices composeKeyView reads for this depth buffer (slice k is used when some covered pixel
 // samples it): the others need not be decoded. With outer faces only the slice in front of each
@@ -92,8 +107,10 @@ formats::Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const
 // With `fronts` the result has 2 K entries, the front slices after the slices (the content depth
 // reads every front slice between a pixel's depth and its end; without params.content_depth only
 // clip caps read fronts).
+// `box_depth_given`: composeKeyViewSamples will get the box content depth (a slice set's
+// content_depth file), so its inputs (all front slices and the last slice) need not be read.
 std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
-                             const KeyViewParams& params, bool fronts = false);
+                             const KeyViewParams& params, bool fronts = false, bool box_depth_given = false);
 
 // composeKeyView from PNG samples (straight alpha, converted per used pixel): bit for bit the
 // result of composeKeyView on the slices readPngRGBA gives. A null slice is one that was not read;
@@ -101,7 +118,8 @@ std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const s
 formats::Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                                       const std::vector<const formats::PngSamples*>& slices,
                                       const KeyViewParams& params, formats::ImageRGBA* out,
-                                      std::vector<float>* content_depth = nullptr);
+                                      std::vector<float>* content_depth = nullptr,
+                                      const std::vector<float>* box_depth = nullptr);
 
 // The whole keyviews stage over a ray-slice directory (threads over views, deterministic output):
 // per view rasterises `proxy`, reads the PNG slices it uses (slicesUsed; unused ones are not

@@ -33,6 +33,9 @@ struct SliceRecord {
 struct RaySliceSetView {
     Camera camera;
     std::vector<SliceRecord> slices;  // depth strictly increasing
+    // Optional, only with front slices (RAYSLICES.md §2.2): the view's box content depth, a 16-bit
+    // PNG holding each pixel's float in R (high half) and G (low half).
+    std::string content_depth;
 };
 
 struct RaySliceSet {
@@ -82,6 +85,9 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
 // The pixels do not depend on it.
 constexpr int kPngSmall = 6;
 constexpr int kPngFast = 1;
+// The alpha that reading gives back for alpha `a` written at `bits` (8 or 16): bit for bit
+// PngSamples::premultiplied's and readPngRGBA's.
+float pngStoredAlpha(float a, int bits);
 // `durable`: as writeFileAtomic's (file_io.h).
 Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits = 8, int zlib_level = kPngSmall,
                     bool durable = true);
