@@ -203,7 +203,7 @@ int runSlices(const SlicesOptions& o) {
         if (ec) return fail(o.out + ": output: cannot create directory: " + ec.message());
         // Encoding dominates writing (tens of thousands of PNGs): the view's images are encoded on
         // all threads, then written in order by this one (atomic writes, cleanup on failure). Fast
-        // PNG (Paeth, deflate level 1): on 16-bit slices as small as level 6 with adaptive filters.
+        // PNG (Up filter, deflate level 1): quick to write and to read back, a few % larger than level 6.
         const size_t count = depths.size();
         const size_t image_count = o.no_fronts ? count : 2 * count;
         std::vector<std::vector<uint8_t>> encoded(image_count);

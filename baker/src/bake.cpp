@@ -136,20 +136,18 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<f
 }
 
 Status encodeDepthPng(uint32_t width, uint32_t height, const std::vector<float>& depth, std::vector<uint8_t>* out) {
-    ImageRGBA img;
-    img.width = width;
-    img.height = height;
-    img.rgba.assign(size_t(width) * height * 4, 0.0f);
     if (depth.size() != size_t(width) * height) return Status::error("depth: wrong size");
+    formats::PngSamples png;
+    png.width = width;
+    png.height = height;
+    png.bits = 8;
+    png.rgba8.resize(depth.size() * 4);
     for (size_t i = 0; i < depth.size(); ++i) {
         uint32_t bits;
         std::memcpy(&bits, &depth[i], 4);
-        // float(q) / 65535 rounds back to q exactly in the PNG writer (its error is below 0.01).
-        img.rgba[i * 4 + 0] = float(bits >> 16) / 65535.0f;
-        img.rgba[i * 4 + 1] = float(bits & 0xffffu) / 65535.0f;
-        img.rgba[i * 4 + 3] = 1.0f;
+        for (int b = 0; b < 4; ++b) png.rgba8[i * 4 + size_t(b)] = uint8_t(bits >> (24 - 8 * b));
     }
-    return formats::encodePngRGBA(img, 16, out, formats::kPngFast);
+    return formats::encodePngSamples(png, out, formats::kPngFast);
 }
 
 Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,
@@ -162,12 +160,16 @@ Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, c
 Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth) {
     formats::PngSamples png;
     if (Status s = formats::readPngSamples(path, &png); !s.ok()) return s;
-    if (png.width != width || png.height != height || png.bits != 16)
-        return Status::error(path + ": a depth file must be 16-bit and " + std::to_string(width) + "x" +
-                             std::to_string(height) + " (its key view's size)");
+    if (png.width != width || png.height != height)
+        return Status::error(path + ": a depth file must be " + std::to_string(width) + "x" + std::to_string(height) +
+                             " (its view's size), not " + std::to_string(png.width) + "x" + std::to_string(png.height));
     depth->resize(size_t(width) * height);
     for (size_t i = 0; i < depth->size(); ++i) {
-        const uint32_t bits = (uint32_t(png.rgba16[i * 4]) << 16) | png.rgba16[i * 4 + 1];
+        // 8 bit: the float's four bytes, most significant first; 16 bit (files of ibvr 0.1 before
+        // this layout): R and G the high and low halves.
+        const uint32_t bits = png.bits == 8 ? (uint32_t(png.rgba8[i * 4]) << 24) | (uint32_t(png.rgba8[i * 4 + 1]) << 16) |
+                                                  (uint32_t(png.rgba8[i * 4 + 2]) << 8) | png.rgba8[i * 4 + 3]
+                                            : (uint32_t(png.rgba16[i * 4]) << 16) | png.rgba16[i * 4 + 1];
         float z;
         std::memcpy(&z, &bits, 4);
         if (!std::isfinite(z) || z < 0.0f)

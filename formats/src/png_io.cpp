@@ -283,7 +283,8 @@ bool decodeFast(const uint8_t* data, size_t size, const RaySliceLimits& limits, 
 // ---- Writing ------------------------------------------------------------------------------------
 // Written by hand with libdeflate (several times faster than libpng's zlib deflate at the same
 // level and ratio; the slices stage writes tens of thousands of PNGs): signature, IHDR, the zlib
-// stream in IDAT chunks, IEND. Row filters as libpng chooses them: kPngFast puts Paeth on every row;
+// stream in IDAT chunks, IEND. Row filters: kPngFast puts Up on every row (the cheapest for a reader
+// to undo: a fifth less decode time than Paeth on slices, 0.4% larger);
 // higher levels take, per row, the filter with the smallest sum of |residual| (signed bytes), the
 // PNG spec's recommended heuristic (libpng's default too).
 
@@ -300,34 +301,42 @@ void putChunk(std::vector<uint8_t>* out, const char type[4], const uint8_t* body
     putBe32(out, uint32_t(libdeflate_crc32(0, out->data() + at, len + 4)));
 }
 
-inline uint8_t paethPredictorByte(int a, int b, int c) {
-    const int p = a + b - c;
-    const int pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
-    return uint8_t(pa <= pb && pa <= pc ? a : (pb <= pc ? b : c));
-}
-
-// Filters row `cur` (n bytes; `prev` the row above or nullptr) with `type` into out[0..n).
+// Filters row `cur` (n bytes; `prev` the row above or nullptr) with `type` into out[0..n). The
+// loops have no branches inside, so the compiler vectorises them (Paeth included: its predictor
+// reads only the unfiltered rows when encoding).
 void filterRow(int type, const uint8_t* cur, const uint8_t* prev, size_t n, size_t bpp, uint8_t* out) {
-    switch (type) {
-    case 0: std::memcpy(out, cur, n); return;
-    case 1:
-        for (size_t x = 0; x < n; ++x) out[x] = uint8_t(cur[x] - (x >= bpp ? cur[x - bpp] : 0));
+    const size_t head = std::min(bpp, n);
+    if (type == 0) {
+        std::memcpy(out, cur, n);
         return;
-    case 2:
-        for (size_t x = 0; x < n; ++x) out[x] = uint8_t(cur[x] - (prev ? prev[x] : 0));
+    }
+    if (type == 2 && prev) {
+        for (size_t x = 0; x < n; ++x) out[x] = uint8_t(cur[x] - prev[x]);
         return;
-    case 3:
-        for (size_t x = 0; x < n; ++x)
-            out[x] = uint8_t(cur[x] - ((int(x >= bpp ? cur[x - bpp] : 0) + int(prev ? prev[x] : 0)) >> 1));
+    }
+    if (type == 2) {
+        std::memcpy(out, cur, n);
         return;
-    default:
-        if (!prev) {  // b = c = 0: Paeth is Sub
-            filterRow(1, cur, prev, n, bpp, out);
-            return;
-        }
-        for (size_t x = 0; x < bpp && x < n; ++x) out[x] = uint8_t(cur[x] - prev[x]);
-        for (size_t x = bpp; x < n; ++x) out[x] = uint8_t(cur[x] - paethPredictorByte(cur[x - bpp], prev[x], prev[x - bpp]));
+    }
+    if (type == 1 || (type == 4 && !prev)) {  // Sub; Paeth on the first row (b = c = 0) is Sub
+        for (size_t x = 0; x < head; ++x) out[x] = cur[x];
+        for (size_t x = bpp; x < n; ++x) out[x] = uint8_t(cur[x] - cur[x - bpp]);
         return;
+    }
+    if (type == 3) {
+        for (size_t x = 0; x < head; ++x) out[x] = uint8_t(cur[x] - ((prev ? prev[x] : 0) >> 1));
+        if (prev)
+            for (size_t x = bpp; x < n; ++x) out[x] = uint8_t(cur[x] - ((int(cur[x - bpp]) + int(prev[x])) >> 1));
+        else
+            for (size_t x = bpp; x < n; ++x) out[x] = uint8_t(cur[x] - (cur[x - bpp] >> 1));
+        return;
+    }
+    for (size_t x = 0; x < head; ++x) out[x] = uint8_t(cur[x] - prev[x]);
+    for (size_t x = bpp; x < n; ++x) {
+        const int a = cur[x - bpp], b = prev[x], c = prev[x - bpp];
+        const int pa = std::abs(b - c), pb = std::abs(a - c), pc = std::abs(a + b - 2 * c);
+        const int pred = (pa <= pb && pa <= pc) ? a : (pb <= pc ? b : c);
+        out[x] = uint8_t(cur[x] - pred);
     }
 }
 
@@ -370,7 +379,7 @@ Status encodeRows(const std::string& name, const std::vector<uint8_t>& pixels, u
         const uint8_t* prev = y ? cur - row : nullptr;
         uint8_t* dst = raw.data() + size_t(y) * (row + 1);
         if (zlib_level <= kPngFast) {
-            dst[0] = zlib_level == 0 ? 0 : 4;
+            dst[0] = zlib_level == 0 ? 0 : 2;  // Up: the cheapest to undo
             filterRow(dst[0], cur, prev, row, bpp, dst + 1);
             continue;
         }
@@ -454,6 +463,24 @@ Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out
         }
     }
     return encodeRows("PNG", pixels, image.width, image.height, bits, 6, zlib_level, out);
+}
+
+Status encodePngSamples(const PngSamples& samples, std::vector<uint8_t>* out, int zlib_level) {
+    if (samples.bits != 8 && samples.bits != 16)
+        return Status::error("PNG: bit depth " + std::to_string(samples.bits) + " is not 8 or 16");
+    if (zlib_level < 0 || zlib_level > 9)
+        return Status::error("PNG: zlib level " + std::to_string(zlib_level) + " is not in 0..9");
+    const size_t n = size_t(samples.width) * samples.height * 4;
+    if (n == 0 || (samples.bits == 8 ? samples.rgba8.size() : samples.rgba16.size()) != n)
+        return Status::error("PNG: samples do not match " + std::to_string(samples.width) + "x" +
+                             std::to_string(samples.height));
+    if (samples.bits == 8) return encodeRows("PNG", samples.rgba8, samples.width, samples.height, 8, 6, zlib_level, out);
+    std::vector<uint8_t> pixels(n * 2);
+    for (size_t i = 0; i < n; ++i) {  // PNG stores 16-bit samples big-endian
+        pixels[i * 2] = uint8_t(samples.rgba16[i] >> 8);
+        pixels[i * 2 + 1] = uint8_t(samples.rgba16[i]);
+    }
+    return encodeRows("PNG", pixels, samples.width, samples.height, 16, 6, zlib_level, out);
 }
 
 Status writePngRGBA(const std::string& path, const ImageRGBA& image, int bits, int zlib_level, bool durable) {

@@ -14,6 +14,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <filesystem>
 #include <random>
 
@@ -208,6 +210,26 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     }
     EXPECT_GT(files, 2 * set.views.size());  // key views and depth files
     EXPECT_LT(with_file.slices_read, computed.slices_read);
+    // The depth file keeps every float bit; the earlier 16-bit layout (R, G: high, low halves) reads too.
+    const std::vector<float> odd = {0.0f, 1.0f / 3.0f, 123456.789f, 5e-39f};
+    ASSERT_TRUE(writeDepthPng(dir + "/d.png", 2, 2, odd).ok());
+    std::vector<float> back;
+    ASSERT_TRUE(readDepthPng(dir + "/d.png", 2, 2, &back).ok());
+    EXPECT_EQ(std::memcmp(back.data(), odd.data(), 16), 0);
+    formats::PngSamples old16;
+    old16.width = old16.height = 2;
+    old16.bits = 16;
+    for (float z : odd) {
+        uint32_t b;
+        std::memcpy(&b, &z, 4);
+        old16.rgba16.insert(old16.rgba16.end(), {uint16_t(b >> 16), uint16_t(b & 0xffff), 0, 65535});
+    }
+    std::vector<uint8_t> png;
+    ASSERT_TRUE(formats::encodePngSamples(old16, &png).ok());
+    test::writeFileBytes(dir + "/d16.png", std::string(png.begin(), png.end()));
+    ASSERT_TRUE(readDepthPng(dir + "/d16.png", 2, 2, &back).ok());
+    EXPECT_EQ(std::memcmp(back.data(), odd.data(), 16), 0);
+    EXPECT_FALSE(readDepthPng(dir + "/d.png", 3, 2, &back).ok());
     // A broken content_depth file is an error naming it.
     test::writeFileBytes(slices + "/box_0.png", "not a png");
     s = buildKeyViewDir(slices, loaded, keys2, 2, KeyViewParams{}, {}, nullptr);

@@ -323,7 +323,7 @@ TEST(Png, FastWritingKeepsThePixels) {
 }
 
 // The writer's row filters (png_io.cpp): kPngSmall picks per row, so mixed content uses several
-// types, every one of which libpng must undo to the same pixels; kPngFast uses Paeth throughout.
+// types, every one of which libpng must undo to the same pixels; kPngFast uses Up throughout.
 TEST(Png, WriterFiltersAreValidForLibpng) {
     auto filterTypes = [](const std::vector<uint8_t>& png, uint32_t w, uint32_t h, size_t bpp) {
         std::vector<uint8_t> z;
@@ -348,7 +348,7 @@ TEST(Png, WriterFiltersAreValidForLibpng) {
         ASSERT_TRUE(encodePngRGBA(img, bits, &fast, kPngFast).ok());
         const size_t bpp = size_t(bits / 8) * 4;
         EXPECT_GE(filterTypes(small, 64, 48, bpp).size(), 3u) << bits;
-        EXPECT_EQ(filterTypes(fast, 64, 48, bpp), (std::set<int>{4})) << bits;
+        EXPECT_EQ(filterTypes(fast, 64, 48, bpp), (std::set<int>{2})) << bits;
         for (const auto* bytes : {&small, &fast}) {
             const std::vector<uint8_t> slow = withPalette(*bytes);  // decoded by libpng
             ImageRGBA a, b;
@@ -357,4 +357,31 @@ TEST(Png, WriterFiltersAreValidForLibpng) {
             EXPECT_EQ(a.rgba, b.rgba);
         }
     }
+}
+
+// encodePngSamples writes data samples verbatim (no straight-alpha conversion): colour under a
+// zero alpha survives, at 8 and 16 bits.
+TEST(Png, SamplesAreWrittenVerbatim) {
+    PngSamples s8;
+    s8.width = 3;
+    s8.height = 2;
+    s8.bits = 8;
+    s8.rgba8 = {1, 2, 3, 0, 255, 0, 7, 9, 10, 20, 30, 40, 0, 0, 0, 0, 200, 100, 50, 0, 9, 8, 7, 255};
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(encodePngSamples(s8, &bytes).ok());
+    PngSamples back;
+    ASSERT_TRUE(readPngSamplesMemory(bytes.data(), bytes.size(), "s8.png", &back).ok());
+    EXPECT_EQ(back.bits, 8);
+    EXPECT_EQ(back.rgba8, s8.rgba8);
+    PngSamples s16 = s8;
+    s16.bits = 16;
+    s16.rgba16.assign(s8.rgba8.begin(), s8.rgba8.end());
+    s16.rgba16[0] = 65535;
+    s16.rgba16[3] = 258;
+    ASSERT_TRUE(encodePngSamples(s16, &bytes, kPngSmall).ok());
+    ASSERT_TRUE(readPngSamplesMemory(bytes.data(), bytes.size(), "s16.png", &back).ok());
+    EXPECT_EQ(back.bits, 16);
+    EXPECT_EQ(back.rgba16, s16.rgba16);
+    s8.rgba8.pop_back();
+    EXPECT_FALSE(encodePngSamples(s8, &bytes).ok());
 }

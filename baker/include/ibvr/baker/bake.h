@@ -32,8 +32,8 @@ void quantizeLikePng8(formats::ImageRGBA* image);
 // (0 where the pixel is transparent; none at all when no pixel has one).
 formats::KeyViewImage toKeyViewImage(const formats::ImageRGBA& image, const std::vector<float>* depth = nullptr);
 // The keyviews stage's depth file DIR/view_NNNN_depth.png, and a slice set's content_depth file
-// (RAYSLICES.md §2.2): 16-bit RGBA, R and G the high and low
-// halves of each pixel's float32 content depth (exact), B 0, A 65535.
+// (RAYSLICES.md §2.2): 8-bit RGBA, per pixel the four bytes of its float32 depth (exact), most
+// significant in R. readDepthPng also reads the earlier 16-bit layout (R, G: high, low halves).
 formats::Status encodeDepthPng(uint32_t width, uint32_t height, const std::vector<float>& depth,
                                std::vector<uint8_t>* out);
 formats::Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,

@@ -33,8 +33,8 @@ struct SliceRecord {
 struct RaySliceSetView {
     Camera camera;
     std::vector<SliceRecord> slices;  // depth strictly increasing
-    // Optional, only with front slices (RAYSLICES.md §2.2): the view's box content depth, a 16-bit
-    // PNG holding each pixel's float in R (high half) and G (low half).
+    // Optional, only with front slices (RAYSLICES.md §2.2): the view's box content depth, an 8-bit
+    // RGBA PNG holding each pixel's float32 bytes, most significant in R.
     std::string content_depth;
 };
 
@@ -80,8 +80,8 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
 // `bits` (8 or 16). Reading returns premultiplied float; 8/16-bit RGBA, RGB, gray, gray+alpha.
 // `zlib_level` (0..9, deflate through libdeflate) trades size for speed: kPngSmall (level 6, per
 // row the filter with the smallest sum of |residual|, as libpng's adaptive filtering) or kPngFast
-// (level 1 and the Paeth filter on every row, about twice as fast to write; on 16-bit slices about
-// as small, on 8-bit images some 8% larger: for intermediate files such as slices and key views).
+// (level 1 and the Up filter on every row, about twice as fast to write and the cheapest to undo
+// when reading; some 8% larger on 8-bit images: for intermediate files such as slices and key views).
 // The pixels do not depend on it.
 constexpr int kPngSmall = 6;
 constexpr int kPngFast = 1;
@@ -122,6 +122,9 @@ struct PngSamples {
         out[3] = v[3];
     }
 };
+// Writes the samples as they are (RGBA, 8 or 16 bit; no alpha conversion): for PNGs that carry
+// data other than colour, such as depth files.
+Status encodePngSamples(const PngSamples& samples, std::vector<uint8_t>* out, int zlib_level = kPngFast);
 // Same checks and messages as readPngRGBA / readPngRGBAMemory.
 Status readPngSamples(const std::string& path, PngSamples* out, const RaySliceLimits& limits = {});
 Status readPngSamplesMemory(const uint8_t* data, size_t size, const std::string& name, PngSamples* out,
