@@ -16,11 +16,13 @@ struct PackOptions {
     std::string dir, proxy, out;
     unsigned threads = 0;
     int level = 19;
+    unsigned depth_scale = 2;
 };
 
 int runPack(const PackOptions& o) {
     const double t0 = nowSeconds();
     if (o.level < 1 || o.level > 22) return fail("--level: must be in 1..22");
+    if (o.depth_scale != 1 && o.depth_scale != 2) return fail("--depth-scale: must be 1 or 2");
     baker::PackInput input;
     if (formats::Status s = baker::loadProxyFile(o.proxy, &input.proxy); !s.ok()) return fail(s.message);
     {
@@ -33,6 +35,7 @@ int runPack(const PackOptions& o) {
     baker::PackParams params;
     params.threads = o.threads;
     params.zstd_level = o.level;
+    params.depth_scale = o.depth_scale;
     StageProgress bar;
     params.progress = bar.callback();
     formats::AssetData asset;
@@ -58,6 +61,9 @@ IBVR_BAKE_COMMAND("pack", "pack key views + proxy (BSP, visibility) into an .olf
                       sub.add_option("--proxy", o->proxy, "the proxy the key views were made with")->required();
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
                       sub.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
+                      sub.add_option("--depth-scale", o->depth_scale,
+                                     "depth planes: 2 = one code per 2x2 pixels (a third of the bytes), 1 = per pixel")
+                          ->capture_default_str();
                       sub.add_option("-o,--output", o->out, "output asset (.olf, written atomically)")->required();
                       return [o] { return runPack(*o); };
                   });

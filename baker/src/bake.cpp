@@ -355,6 +355,8 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     out->visibility = std::move(vis);
     out->bsp = std::move(tree.nodes);
     out->key_views = input.key_views;
+    for (auto& k : out->key_views)
+        if (!k.depth.empty()) k.depth_scale = params.depth_scale;
     out->ray_slices = input.ray_slices;
     return Status::success();
 }

@@ -276,6 +276,8 @@ std::string validateKeyView(const KeyViewImage& k, const Camera& camera) {
                                        std::to_string(uint64_t(k.crop_w) * k.crop_h));
     for (float z : k.depth)
         if (!std::isfinite(z) || z < 0.0f) return fieldError("depth", "values must be finite and >= 0 (0: none)");
+    if (k.depth_scale != 1 && k.depth_scale != 2)
+        return fieldError("depth_scale", std::to_string(k.depth_scale) + " is not 1 or 2");
     return {};
 }
 

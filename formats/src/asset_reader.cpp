@@ -327,9 +327,12 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
     if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
     if (filter != kFilterPngRows)
         return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
-    if ((flags & ~kKeyViewFlagDepth) != 0)
+    if ((flags & ~(kKeyViewFlagDepth | kKeyViewFlagDepthHalf)) != 0)
         return sectionErr(e, "field 'flags': " + std::to_string(flags) + " has unknown bits");
+    if (flags == kKeyViewFlagDepthHalf)
+        return sectionErr(e, "field 'flags': bit 1 (half-resolution depth) without bit 0 (depth plane)");
     const bool depth = (flags & kKeyViewFlagDepth) != 0;
+    const bool half = (flags & kKeyViewFlagDepthHalf) != 0;
     const Camera& cam = cameras[index];
     if (k.width != cam.width || k.height != cam.height)
         return sectionErr(e, "field 'width': " + std::to_string(k.width) + "x" + std::to_string(k.height) +
@@ -342,7 +345,8 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
         return sectionErr(e, "field 'crop_h': crop [" + std::to_string(k.crop_y) + ", +" + std::to_string(k.crop_h) +
                                  ") exceeds height " + std::to_string(k.height));
     const uint64_t n = uint64_t(k.crop_w) * k.crop_h;
-    const uint64_t need = filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0);
+    const uint32_t dw = half ? (k.crop_w + 1) / 2 : k.crop_w, dh = half ? (k.crop_h + 1) / 2 : k.crop_h;
+    const uint64_t need = filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + uint64_t(dw) * dh : 0);
     if (r.remaining() != need)
         return sectionErr(e, "field 'decoded_size': crop " + std::to_string(k.crop_w) + "x" + std::to_string(k.crop_h) +
                                  (depth ? " with depth" : "") + " needs " + std::to_string(kKeyViewHeaderSize + need) +
@@ -359,15 +363,26 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
                                      "] is not a finite range");
         const uint8_t* codes = p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + 8;
         const double step = (double(far) - double(near)) / 254.0;
-        k.depth.resize(size_t(n));
-        for (uint32_t y = 0; y < k.crop_h; ++y) {
+        std::vector<float> stored(size_t(dw) * dh);
+        for (uint32_t y = 0; y < dh; ++y) {
             uint8_t prev = 0;
-            for (uint32_t x = 0; x < k.crop_w; ++x) {
-                const size_t i = size_t(y) * k.crop_w + x;
+            for (uint32_t x = 0; x < dw; ++x) {
+                const size_t i = size_t(y) * dw + x;
                 const uint8_t q = uint8_t(prev + codes[i]);
                 prev = q;
-                k.depth[i] = q == 0 ? 0.0f : float(double(near) + double(q - 1) * step);
+                stored[i] = q == 0 ? 0.0f : float(double(near) + double(q - 1) * step);
             }
+        }
+        if (!half) {
+            k.depth = std::move(stored);
+        } else {  // every pixel of a block with alpha > 0 takes the block's depth
+            k.depth_scale = 2;
+            k.depth.assign(size_t(n), 0.0f);
+            for (uint32_t y = 0; y < k.crop_h; ++y)
+                for (uint32_t x = 0; x < k.crop_w; ++x) {
+                    const size_t i = size_t(y) * k.crop_w + x;
+                    if (k.rgba[i * 4 + 3] != 0) k.depth[i] = stored[size_t(y / 2) * dw + x / 2];
+                }
         }
     }
     *out = std::move(k);

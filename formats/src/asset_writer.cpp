@@ -85,35 +85,62 @@ std::vector<uint8_t> encodeBsp(const std::vector<BspNode>& nodes) {
     return out;
 }
 
+// The depth plane's values as stored (SPEC §6.6): per pixel, or with depth_scale 2 per 2x2 block
+// the depth of its most opaque pixel that has one (the first in row order on a tie; 0: none).
+std::vector<float> storedDepth(const KeyViewImage& k, uint32_t* w, uint32_t* h) {
+    if (k.depth_scale != 2) {
+        *w = k.crop_w;
+        *h = k.crop_h;
+        return k.depth;
+    }
+    *w = (k.crop_w + 1) / 2;
+    *h = (k.crop_h + 1) / 2;
+    std::vector<float> out(size_t(*w) * *h, 0.0f);
+    for (uint32_t by = 0; by < *h; ++by)
+        for (uint32_t bx = 0; bx < *w; ++bx) {
+            int best = -1;
+            for (uint32_t y = 2 * by; y < std::min(2 * by + 2, k.crop_h); ++y)
+                for (uint32_t x = 2 * bx; x < std::min(2 * bx + 2, k.crop_w); ++x) {
+                    const size_t i = size_t(y) * k.crop_w + x;
+                    if (k.depth[i] > 0.0f && int(k.rgba[i * 4 + 3]) > best) {
+                        best = k.rgba[i * 4 + 3];
+                        out[size_t(by) * *w + bx] = k.depth[i];
+                    }
+                }
+        }
+    return out;
+}
+
 std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     std::vector<uint8_t> out;
-    const size_t n = size_t(k.crop_w) * k.crop_h;
     const bool depth = !k.depth.empty();
+    uint32_t dw = 0, dh = 0;
+    const std::vector<float> stored = depth ? storedDepth(k, &dw, &dh) : std::vector<float>();
+    const size_t n = size_t(dw) * dh;
     out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0));
     ByteWriter w(&out);
-    for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows,
-                       depth ? kKeyViewFlagDepth : 0u})
-        w.u32(v);
+    const uint32_t flags = depth ? kKeyViewFlagDepth | (k.depth_scale == 2 ? kKeyViewFlagDepthHalf : 0u) : 0u;
+    for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows, flags}) w.u32(v);
     filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
     if (!depth) return out;
     // The depth plane (§6.6): 8-bit codes over [near, far] (0: none), each row delta coded. Eight
     // bits are plenty: a depth error dz moves a lookup by dz tan(angle to the key view), a few
     // hundredths of dz at key-view spacings of a few degrees.
     float near = 0, far = 0;
-    keyViewDepthRange(k.depth, &near, &far);
+    keyViewDepthRange(stored, &near, &far);
     w.f32(near);
     w.f32(far);
     std::vector<uint8_t> q(n);
     const double scale = far > near ? 254.0 / (double(far) - double(near)) : 0.0;
     for (size_t i = 0; i < n; ++i) {
-        const float z = k.depth[i];
+        const float z = stored[i];
         q[i] = z > 0.0f && std::isfinite(z) ? uint8_t(1 + std::lround((double(z) - near) * scale)) : 0;
     }
     const size_t base = out.size();
     out.resize(base + n);
-    for (uint32_t y = 0; y < k.crop_h; ++y)
-        for (uint32_t x = 0; x < k.crop_w; ++x) {
-            const size_t i = size_t(y) * k.crop_w + x;
+    for (uint32_t y = 0; y < dh; ++y)
+        for (uint32_t x = 0; x < dw; ++x) {
+            const size_t i = size_t(y) * dw + x;
             out[base + i] = uint8_t(q[i] - (x > 0 ? q[i - 1] : 0));
         }
     return out;

@@ -139,6 +139,81 @@ TEST(Asset, KeyViewDepthAndFrontSlicesRoundTrip) {
     EXPECT_FALSE(encodeAsset(in, &bytes, 3).ok());
 }
 
+// Depth planes with one code per 2x2 block (SPEC §6.6 flags bit 1): each block keeps the depth of
+// its most opaque pixel that has one; every pixel of the block with alpha > 0 gets it back.
+TEST(Asset, HalfResolutionDepthPlaneRoundTrips) {
+    AssetData in = golden::tinyAsset();
+    KeyViewImage& k = in.key_views[0];
+    k.crop_x = k.crop_y = 0;
+    k.crop_w = std::min(k.width, 5u);  // odd: the last block column is one pixel wide
+    k.crop_h = std::min(k.height, 3u);
+    ASSERT_EQ(k.crop_w, 5u);
+    ASSERT_EQ(k.crop_h, 3u);
+    const size_t n = 15;
+    k.rgba.assign(n * 4, 0);
+    k.depth.assign(n, 0.0f);
+    for (size_t i = 0; i < n; ++i) {
+        k.rgba[i * 4 + 3] = uint8_t(10 + 16 * ((i * 7) % 15));  // distinct alphas
+        k.depth[i] = 100.0f + float(i);
+    }
+    k.rgba[1 * 4 + 3] = 0;  // block (0,0): pixels 0, 1, 5, 6; pixel 1 transparent
+    k.depth[6] = 0.0f;      // pixel 6 has no depth although it is the most opaque of the block
+    k.depth_scale = 2;
+    std::vector<uint8_t> half_bytes, full_bytes;
+    ASSERT_TRUE(encodeAsset(in, &half_bytes, 3).ok());
+    AssetReader r;
+    ASSERT_TRUE(openBytes(half_bytes, &r).ok());
+    ASSERT_TRUE(r.verify().ok());
+    KeyViewImage out;
+    ASSERT_TRUE(r.decodeKeyView(0, &out).ok());
+    EXPECT_EQ(out.depth_scale, 2u);
+    EXPECT_EQ(out.rgba, k.rgba);
+    ASSERT_EQ(out.depth.size(), n);
+    // Expected, from the rule: per block the most opaque pixel with depth > 0.
+    float lo = 1e30f, hi = 0;
+    std::vector<float> expect(n, 0.0f);
+    for (uint32_t by = 0; by < 2; ++by)
+        for (uint32_t bx = 0; bx < 3; ++bx) {
+            int best = -1;
+            float z = 0;
+            for (uint32_t y = 2 * by; y < std::min(2 * by + 2, 3u); ++y)
+                for (uint32_t x = 2 * bx; x < std::min(2 * bx + 2, 5u); ++x) {
+                    const size_t i = y * 5 + x;
+                    if (k.depth[i] > 0 && k.rgba[i * 4 + 3] > best) best = k.rgba[i * 4 + 3], z = k.depth[i];
+                }
+            lo = std::min(lo, z);
+            hi = std::max(hi, z);
+            for (uint32_t y = 2 * by; y < std::min(2 * by + 2, 3u); ++y)
+                for (uint32_t x = 2 * bx; x < std::min(2 * bx + 2, 5u); ++x)
+                    expect[y * 5 + x] = k.rgba[(y * 5 + x) * 4 + 3] ? z : 0.0f;
+        }
+    EXPECT_EQ(out.depth[1], 0.0f);       // transparent: none
+    EXPECT_GT(out.depth[6], 0.0f);       // no depth of its own, but alpha > 0: the block's
+    EXPECT_NE(expect[0], k.depth[6]);
+    for (size_t i = 0; i < n; ++i) EXPECT_NEAR(out.depth[i], expect[i], (hi - lo) / 508.0f * 1.01f) << i;
+    // A third of the plane's bytes (6 codes instead of 15), and flag bit 1 alone is refused.
+    k.depth_scale = 1;
+    ASSERT_TRUE(encodeAsset(in, &full_bytes, 3).ok());
+    AssetReader rf;
+    ASSERT_TRUE(openBytes(full_bytes, &rf).ok());
+    KeyViewImage full;
+    ASSERT_TRUE(rf.decodeKeyView(0, &full).ok());
+    EXPECT_EQ(full.depth_scale, 1u);
+    auto sections = ibvr::test::explode(half_bytes);
+    ibvr::test::RawSection* kv = ibvr::test::findSection(&sections, 0x5745564Bu, 0);
+    ASSERT_NE(kv, nullptr);
+    EXPECT_EQ(kv->raw.size(), 32 + 3 * (1 + 4 * 5) + 8 + 6u);
+    kv->raw[28] = 0x02;
+    const std::vector<uint8_t> bad = ibvr::test::assemble(sections);
+    AssetReader rb;
+    ASSERT_TRUE(openBytes(bad, &rb).ok());
+    const Status s = rb.decodeKeyView(0, &out);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("without bit 0"), std::string::npos) << s.message;
+    k.depth_scale = 3;
+    EXPECT_FALSE(encodeAsset(in, &full_bytes, 3).ok());
+}
+
 TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {
     AssetData in = golden::tinyAsset();
     std::vector<uint8_t> bytes;
@@ -149,7 +224,7 @@ TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {
         ASSERT_NE(kv, nullptr);
         // KVEW flags: u32 at 28; RSLC flags: the high u16 at 14.
         const size_t at = type == 0x5745564Bu ? 28 : 15;
-        kv->raw[at] |= 0x02;
+        kv->raw[at] |= type == 0x5745564Bu ? 0x04 : 0x02;  // KVEW bit 1 is the half-resolution depth
         const std::vector<uint8_t> bad = ibvr::test::assemble(sections);
         AssetReader r;
         ASSERT_TRUE(openBytes(bad, &r).ok());

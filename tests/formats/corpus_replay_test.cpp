@@ -56,6 +56,14 @@ TEST(CorpusReplay, SeedsAreMeaningful) {
     ibvr::formats::RaySliceView rs;
     ASSERT_TRUE(d.decodeRaySlices(0, &rs).ok());
     EXPECT_FALSE(rs.front_rgba.empty());
+    // A depth plane with one code per 2x2 block (KVEW flags bit 1).
+    ibvr::formats::AssetReader h;
+    const std::string half = ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/asset/depth_half.olf");
+    ASSERT_TRUE(h.openMemory(reinterpret_cast<const uint8_t*>(half.data()), half.size(), "half").ok());
+    EXPECT_TRUE(h.verify().ok());
+    ASSERT_TRUE(h.decodeKeyView(0, &k).ok());
+    EXPECT_FALSE(k.depth.empty());
+    EXPECT_EQ(k.depth_scale, 2u);
     EXPECT_TRUE(ibvr::formats::parseRaySliceSetJson(
                     ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/rayslices/views_json/rayslices_fronts.json"),
                     "seed", &set)

@@ -53,6 +53,9 @@ std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, 
 
 struct PackParams {
     int zstd_level = 19;
+    // Depth planes (SPEC §6.6): 2 stores one code per 2x2 block (the depth of its most opaque
+    // pixel), about a third of the bytes of 1, one code per pixel. Key-view colour is unaffected.
+    uint32_t depth_scale = 2;
     unsigned threads = 0;
     BspParams bsp;
     VisibilityParams visibility;

@@ -87,6 +87,11 @@ struct KeyViewImage {
     // lookups; 0 where there is none. Empty, or crop_w * crop_h. Stored in 8 bits over
     // [min, max] of the view's depths, so a round trip changes values by up to (max - min) / 508.
     std::vector<float> depth;
+    // How the depth plane is stored (SPEC §6.6): 1, one code per pixel; 2 (flags bit 1), one code
+    // per 2x2 block, the depth of the block's most opaque pixel that has one, which a reader gives
+    // back to every pixel of the block with alpha > 0. `depth` is always per pixel: the writer
+    // reduces it, the reader expands it (and sets this).
+    uint32_t depth_scale = 1;
 };
 
 // Optional ray slices (for re-clipping without the volume): per view, slice depths and images
