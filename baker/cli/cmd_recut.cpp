@@ -17,7 +17,7 @@ namespace {
 struct RecutOptions {
     std::string asset, out;
     std::vector<std::string> clips;
-    bool strip = false;
+    bool strip = false, no_depth = false;
     int level = 0;
     unsigned threads = 0;
 };
@@ -28,6 +28,7 @@ int runRecut(const RecutOptions& o) {
     if (o.level != 0 && (o.level < 1 || o.level > 22)) return fail("--level: must be in 1..22");
     p.zstd_level = o.level;
     p.keep_ray_slices = !o.strip;
+    p.content_depth = !o.no_depth;
     p.threads = o.threads;
     StageProgress bar;
     p.progress = bar.callback();
@@ -52,6 +53,8 @@ IBVR_BAKE_COMMAND("recut", "new clip planes for an --editable asset, without the
                       addClipOption(sub, &o->clips);
                       sub.add_flag("--strip-slices", o->strip,
                                    "write a display-only asset (no ray slices; as bake without --editable)");
+                      sub.add_flag("--no-depth", o->no_depth,
+                                   "key views without depth planes (as bake --no-depth; the same bytes with it)");
                       sub.add_option("--level", o->level, "zstd level 1..22 (default: the level the asset was baked with)");
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
                       sub.add_option("-o,--output", o->out, "output asset (.olf, written atomically)")->required();

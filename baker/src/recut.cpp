@@ -376,13 +376,14 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
             }
             const std::vector<double> depths = sliceDepths(source, cam, rv.depths);
             rasteriseDepth(cam, input.proxy, &depth);
-            if (Status s = composeKeyView(depth, input.proxy, depths, ptrs, KeyViewParams{}, &key, &content_depth);
+            std::vector<float>* want_depth = params.content_depth ? &content_depth : nullptr;
+            if (Status s = composeKeyView(depth, input.proxy, depths, ptrs, KeyViewParams{}, &key, want_depth);
                 !s.ok()) {
                 errors[v] = Status::error(name + ": view " + std::to_string(v) + ": " + s.message);
                 continue;
             }
             quantizeLikePng8(&key);
-            input.key_views[v] = toKeyViewImage(key, &content_depth);
+            input.key_views[v] = toKeyViewImage(key, want_depth);
             if (params.keep_ray_slices) input.ray_slices[v] = std::move(rv);
             const size_t d = done.fetch_add(1) + 1;
             std::lock_guard<std::mutex> lock(progress_mutex);

@@ -220,9 +220,9 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     old16.width = old16.height = 2;
     old16.bits = 16;
     for (float z : odd) {
-        uint32_t b;
-        std::memcpy(&b, &z, 4);
-        old16.rgba16.insert(old16.rgba16.end(), {uint16_t(b >> 16), uint16_t(b & 0xffff), 0, 65535});
+        uint32_t word;
+        std::memcpy(&word, &z, 4);
+        old16.rgba16.insert(old16.rgba16.end(), {uint16_t(word >> 16), uint16_t(word & 0xffff), 0, 65535});
     }
     std::vector<uint8_t> png;
     ASSERT_TRUE(formats::encodePngSamples(old16, &png).ok());

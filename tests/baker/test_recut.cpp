@@ -137,6 +137,19 @@ TEST(Recut, RecutGivesTheBytesOfBakeClip) {
     const std::string stripped = recutToFile(b.editable, kPlanes, false, dir + "/recut_strip.olf");
     EXPECT_TRUE(stripped == test::readFileBytes(dir + "/bake_clip.olf"))
         << "recut --strip-slices --clip P differs from bake --clip P";
+    // Without depth planes, as bake --no-depth --clip P.
+    p.content_depth = false;
+    p.editable = true;
+    ASSERT_TRUE(bakeAsset(dir + "/bake_nodepth_clip.olf", p, nullptr).ok());
+    {
+        RecutParams rp;
+        rp.clip = kPlanes;
+        rp.content_depth = false;
+        ASSERT_TRUE(recutAssetFile(b.editable, dir + "/recut_nodepth.olf", rp, nullptr).ok());
+        EXPECT_TRUE(test::readFileBytes(dir + "/recut_nodepth.olf") == test::readFileBytes(dir + "/bake_nodepth_clip.olf"))
+            << "recut --no-depth --clip P differs from bake --editable --no-depth --clip P";
+        EXPECT_FALSE(test::readFileBytes(dir + "/recut_nodepth.olf") == want);
+    }
     // The clipped editable asset can be re-cut again: back to no planes gives the unclipped bake.
     const std::string unclipped = recutToFile(dir + "/recut.olf", {}, true, dir + "/unclipped.olf");
     EXPECT_TRUE(unclipped == test::readFileBytes(b.editable)) << "recut of a clipped asset without planes";

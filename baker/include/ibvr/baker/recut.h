@@ -30,6 +30,9 @@ struct RecutParams {
     // true: the result is editable again (slices and outer proxy carried over); false: a display-only
     // asset, what `bake` without --editable would have written.
     bool keep_ray_slices = true;
+    // false: key views without depth planes, as `bake --no-depth` writes them (the slices keep
+    // their front slices, so a later re-cut can have them again).
+    bool content_depth = true;
     int zstd_level = 0;    // 0: the level recorded in the asset's metadata (same bytes as the bake)
     unsigned threads = 0;  // 0: all cores; never changes the bytes
     // (stage, done, total) for "proxy", "keyviews", "bsp", "visibility", "encode"; called from the
