@@ -34,7 +34,7 @@ def load(p):
     a = np.asarray(Image.open(p).convert("RGBA"), dtype=np.float64) / 255.0
     return a[..., :3] * a[..., 3:4]          # premultiplied = over black
 vals = []
-for k in sorted(glob.glob(os.path.join(sys.argv[1], "view_*.png"))):
+for k in sorted(glob.glob(os.path.join(sys.argv[1], "view_[0-9][0-9][0-9][0-9].png"))):
     t = os.path.join(sys.argv[2], os.path.basename(k))
     mse = np.mean((load(k) - load(t)) ** 2)
     vals.append(99.0 if mse == 0 else 10 * np.log10(1.0 / mse))
@@ -67,6 +67,7 @@ for name in ct_head_headsq_64x64x93_int16 ct_chest_lidc2_256x256x133_uint8 ct_to
   for v in "$d"/slices/view_*/; do ln -sfn "$v" "$d/slices_lean/$(basename "$v")"; done
   /usr/bin/python3 -c 'import json,sys; j=json.load(open(sys.argv[1]))
 for v in j["views"]:
+    v.pop("content_depth", None)  # it comes from the front slices (RAYSLICES.md 2.2)
     for s in v["slices"]: s.pop("front", None)
 json.dump(j, open(sys.argv[2], "w"))' "$d/slices/views.json" "$d/slices_lean/views.json"
   $BAKE keyviews "$d/slices_lean" --proxy "$d/proxy_clip.ply" -o "$d/keys_clip_lean" 2>/dev/null
