@@ -212,6 +212,25 @@ void boxDepthWith(const std::vector<double>& depths, size_t n, Alpha&& alpha, fl
     }
 }
 
+// The box content depth composeWith gets: null without a depth output; else `given`, which must
+// match the camera, or, without one, `compute(n, scratch)` into `scratch`.
+template <class Compute>
+Status boxDepthInput(const DepthBuffer& depth, const float* depth_out, const std::vector<float>* given,
+                     Compute&& compute, std::vector<float>* scratch, const float** in) {
+    *in = nullptr;
+    if (!depth_out) return Status::success();
+    const size_t n = size_t(depth.width) * depth.height;
+    if (!given) {
+        scratch->resize(n);
+        compute(n, scratch->data());
+        *in = scratch->data();
+        return Status::success();
+    }
+    if (given->size() != n) return Status::error("key view: the box content depth does not match the camera's size");
+    *in = given->data();
+    return Status::success();
+}
+
 // Sizes the key view (transparent) and, when asked for, the content depth (zeros; empty without
 // front slices, which it comes from). Returns where composeWith writes the depth, or null.
 float* prepareOutputs(const DepthBuffer& depth, bool fronts, ImageRGBA* out, std::vector<float>* content_depth) {
@@ -241,10 +260,14 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
     const bool fronts = slices.size() == 2 * depths.size();
     float* depth_out = prepareOutputs(depth, fronts, out, content_depth);
     std::vector<float> box;
-    if (depth_out && !box_depth) boxContentDepth(depths, slices, 0, &box);
-    const float* box_in = depth_out ? (box_depth ? box_depth->data() : box.data()) : nullptr;
-    if (box_in && (box_depth ? box_depth : &box)->size() != size_t(depth.width) * depth.height)
-        return Status::error("key view: the box content depth does not match the camera's size");
+    const float* box_in = nullptr;
+    if (Status s = boxDepthInput(depth, depth_out, box_depth,
+                                 [&](size_t n, float* o) {
+                                     boxDepthWith(depths, n, [&](size_t k, size_t i) { return slices[k]->rgba[i * 4 + 3]; }, o);
+                                 },
+                                 &box, &box_in);
+        !s.ok())
+        return s;
     composeWith(depth, mesh, depths, fronts, params,
                 [&](size_t k, size_t i, float o[4]) {
                     const float* s = &slices[k]->rgba[i * 4];
@@ -312,7 +335,6 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
     size_t missing = SIZE_MAX;
     const bool fronts = slices.size() == 2 * depths.size();
     float* depth_out = prepareOutputs(depth, fronts, out, content_depth);
-    const size_t n = size_t(depth.width) * depth.height;
     auto fetch = [&](size_t k, size_t i, float o[4]) {
         if (slices[k]) {
             slices[k]->premultiplied(i, o);
@@ -322,19 +344,20 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
         }
     };
     std::vector<float> box;
-    if (depth_out && !box_depth) {
-        box.resize(n);
-        boxDepthWith(depths, n,
-                     [&](size_t k, size_t i) {
-                         float o[4];
-                         fetch(k, i, o);
-                         return o[3];
-                     },
-                     box.data());
-    }
-    if (box_depth && box_depth->size() != n)
-        return Status::error("key view: the box content depth does not match the camera's size");
-    const float* box_in = depth_out ? (box_depth ? box_depth->data() : box.data()) : nullptr;
+    const float* box_in = nullptr;
+    if (Status s = boxDepthInput(depth, depth_out, box_depth,
+                                 [&](size_t n, float* o) {
+                                     boxDepthWith(depths, n,
+                                                  [&](size_t k, size_t i) {
+                                                      float v[4];
+                                                      fetch(k, i, v);
+                                                      return v[3];
+                                                  },
+                                                  o);
+                                 },
+                                 &box, &box_in);
+        !s.ok())
+        return s;
     composeWith(depth, mesh, depths, fronts, params, fetch, out->rgba.data(), depth_out, box_in);
     if (missing != SIZE_MAX)
         return Status::error("key view: slice " + std::to_string(missing) + " is needed but was not read");
@@ -342,6 +365,11 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
 }
 
 namespace {
+
+// A file of the slice set in `dir`, by its views.json name.
+std::string sliceSetPath(const std::string& dir, const std::string& file) {
+    return dir + (!dir.empty() && dir.back() != '/' ? "/" : "") + file;
+}
 
 // formats::readSliceImage's checks and messages, reading PNG samples instead of float.
 Status readSlice(const std::string& dir, const formats::RaySliceSet& set, size_t view, size_t slice,
@@ -352,10 +380,9 @@ Status readSlice(const std::string& dir, const formats::RaySliceSet& set, size_t
     const std::string& file = front ? v.slices[k].front : v.slices[k].file;
     const std::string field =
         "views[" + std::to_string(view) + "].slices[" + std::to_string(k) + "]." + (front ? "front" : "file");
-    const std::string sep = !dir.empty() && dir.back() != '/' ? "/" : "";
     if (!formats::isSafeRelativePngName(file))
-        return Status::error(dir + sep + "views.json: field '" + field + "': not a safe relative .png name");
-    const std::string path = dir + sep + file;
+        return Status::error(sliceSetPath(dir, "views.json") + ": field '" + field + "': not a safe relative .png name");
+    const std::string path = sliceSetPath(dir, file);
     if (Status s = formats::readPngSamples(path, out); !s.ok()) return s;
     if (out->width != v.camera.width || out->height != v.camera.height)
         return Status::error(path + ": image is " + std::to_string(out->width) + "x" + std::to_string(out->height) +
@@ -411,13 +438,12 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
             ptrs.assign(used.size(), nullptr);
             Status s;
             if (box_given) {
-                const std::string sep = !slice_dir.empty() && slice_dir.back() != '/' ? "/" : "";
                 if (!formats::isSafeRelativePngName(view.content_depth))
-                    s = Status::error(slice_dir + sep + "views.json: field 'views[" + std::to_string(v) +
+                    s = Status::error(sliceSetPath(slice_dir, "views.json") + ": field 'views[" + std::to_string(v) +
                                       "].content_depth': not a safe relative .png name");
                 else
-                    s = readDepthPng(slice_dir + sep + view.content_depth, view.camera.width, view.camera.height,
-                                     &box);
+                    s = readDepthPng(sliceSetPath(slice_dir, view.content_depth), view.camera.width,
+                                     view.camera.height, &box);
             }
             for (size_t k = 0; k < used.size() && s.ok(); ++k) {
                 if (!used[k]) {

@@ -85,14 +85,9 @@ std::vector<uint8_t> encodeBsp(const std::vector<BspNode>& nodes) {
     return out;
 }
 
-// The depth plane's values as stored (SPEC §6.6): per pixel, or with depth_scale 2 per 2x2 block
-// the depth of its most opaque pixel that has one (the first in row order on a tie; 0: none).
-std::vector<float> storedDepth(const KeyViewImage& k, uint32_t* w, uint32_t* h) {
-    if (k.depth_scale != 2) {
-        *w = k.crop_w;
-        *h = k.crop_h;
-        return k.depth;
-    }
+// With depth_scale 2, the depth plane as stored (SPEC §6.6): per 2x2 block the depth of its most
+// opaque pixel that has one (the first in row order on a tie; 0: none), (w + 1) / 2 x (h + 1) / 2.
+std::vector<float> blockDepth(const KeyViewImage& k, uint32_t* w, uint32_t* h) {
     *w = (k.crop_w + 1) / 2;
     *h = (k.crop_h + 1) / 2;
     std::vector<float> out(size_t(*w) * *h, 0.0f);
@@ -114,9 +109,11 @@ std::vector<float> storedDepth(const KeyViewImage& k, uint32_t* w, uint32_t* h) 
 std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     std::vector<uint8_t> out;
     const bool depth = !k.depth.empty();
-    uint32_t dw = 0, dh = 0;
-    const std::vector<float> stored = depth ? storedDepth(k, &dw, &dh) : std::vector<float>();
-    const size_t n = size_t(dw) * dh;
+    uint32_t dw = k.crop_w, dh = k.crop_h;
+    const bool half = depth && k.depth_scale == 2;
+    const std::vector<float> blocks = half ? blockDepth(k, &dw, &dh) : std::vector<float>();
+    const std::vector<float>& stored = half ? blocks : k.depth;
+    const size_t n = depth ? size_t(dw) * dh : 0;
     out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0));
     ByteWriter w(&out);
     const uint32_t flags = depth ? kKeyViewFlagDepth | (k.depth_scale == 2 ? kKeyViewFlagDepthHalf : 0u) : 0u;
