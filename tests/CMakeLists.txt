@@ -20,8 +20,15 @@ function(ibvr_add_test_suite name dir)
     list(APPEND labels gl)  # needs EGL (Mesa llvmpipe, surfaceless platform)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${labels}" SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+    PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
     ENVIRONMENT "IBVR_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  # Labels are set by a script that ctest includes after the discovered tests: passed through
+  # gtest_discover_tests(PROPERTIES), a list such as "runtime;gl" is split into separate arguments
+  # and `gl` becomes a property name, so `ctest -L gl` found nothing.
+  set(label_script ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  file(WRITE ${label_script}
+    "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${label_script})
 endfunction()
 
 ibvr_add_test_suite(ibvr_formats_tests formats ibvr_formats ibvr_rayslices)
