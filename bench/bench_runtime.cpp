@@ -17,6 +17,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -188,11 +189,23 @@ ibvr_asset* openAsset(benchmark::State& state) {
     return asset;
 }
 
+// The eye orbits the centre of the proxy's box at 4 times its largest half extent (4 for the
+// synthetic unit sphere, which then nearly fills the 30 degree view; a real asset fills it too).
 ibvr_view viewAt(ibvr_asset* asset, double lat, double az, uint32_t size) {
+    ibvr_asset_info info{};
+    ibvr_asset_get_info(asset, &info);
+    double centre[3], ext = 0;
+    for (int i = 0; i < 3; ++i) {
+        centre[i] = 0.5 * (double(info.bounds_min[i]) + double(info.bounds_max[i]));
+        ext = std::max(ext, 0.5 * (double(info.bounds_max[i]) - double(info.bounds_min[i])));
+    }
     double e[3];
-    orbit(lat, az, 4.0, e);
+    orbit(lat, az, 4.0 * ext, e);
     ibvr_camera c{};
-    for (int i = 0; i < 3; ++i) c.eye[i] = e[i];
+    for (int i = 0; i < 3; ++i) {
+        c.eye[i] = centre[i] + e[i];
+        c.at[i] = centre[i];
+    }
     c.up[2] = 1;
     c.fov_deg = 30;
     c.width = c.height = size;

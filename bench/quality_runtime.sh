@@ -2,11 +2,12 @@
 # bench/quality_runtime.sh: image quality of the opacity light field at novel views (issue 5, "Quality").
 #
 # usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
-#          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-novel 12]
+#          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-key-size K] [-novel 12]
 #          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
 #
 # Per volume V and ring spacing S (degrees):
-#   ibvr-bake bake V --tf TF --views rings:6:S --slices 20 --size NxN -o A.olf   (timed; asset size)
+#   ibvr-bake bake V --tf TF --views rings:6:S --slices 20 --size KxK -o A.olf   (timed; asset size)
+#     K = -key-size (default: -size N, the novel views' size)
 #   novel cameras MIDWAY between key views: the key cameras come from `ibvr-bake inspect --json A.olf`;
 #     each novel eye is half a step in azimuth and half a step in latitude away from a key eye, i.e.
 #     in the middle of the 4 key views around it (the farthest point from all key views); -novel N of
@@ -15,6 +16,10 @@
 #   ibvr-bake truth V --tf TF --views novel.json --over 0,0,0 -o TRUTH/
 #   bench/quality_metrics.py LF TRUTH: PSNR (RGB over black, peak 1) and SSIM (Wang 2004, luma,
 #     11x11 Gaussian sigma 1.5), mean and minimum over the novel views.
+#   the resampling limit (bench/resampling_limit.py): truth at 6 key cameras (KxK), resampled
+#     bilinearly a sub-pixel phase away, against truth rendered there: about what a light field
+#     with perfect geometry that looks its key views up bilinearly would score (an estimate, not a
+#     bound); columns limit_mean / limit_min.
 # The proxy comparison (-proxy-case, default ct_head at 4 degrees) adds, for the same volume and
 # spacing, the sphere proxy (--proxy sphere) and a clipped iso proxy (--clip 0,1,0,0 in BOTH bake
 # and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
@@ -29,7 +34,7 @@ HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
 PY=/usr/bin/python3
 DATA="${IBVR_DATA:-$ROOT/../shared/data}"
-DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 NOVEL=12
+DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 KEY_SIZE= NOVEL=12
 PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS=
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
 while [ $# -gt 0 ]; do
@@ -41,6 +46,7 @@ while [ $# -gt 0 ]; do
     -volumes) VOLUMES=$2; shift 2;;
     -spacings) SPACINGS=$2; shift 2;;
     -size) SIZE=$2; shift 2;;
+    -key-size) KEY_SIZE=$2; shift 2;;
     -novel) NOVEL=$2; shift 2;;
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
@@ -52,6 +58,8 @@ while [ $# -gt 0 ]; do
   esac
 done
 case "$SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -size: not a positive integer: $SIZE" >&2; exit 2;; esac
+[ -n "$KEY_SIZE" ] || KEY_SIZE=$SIZE
+case "$KEY_SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -key-size: not a positive integer: $KEY_SIZE" >&2; exit 2;; esac
 case "$NOVEL" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -novel: not a positive integer: $NOVEL" >&2; exit 2;; esac
 # Default tools: the most recently built ones among ROOT/build*/ (several build dirs can coexist and
 # the alphabetically first may be stale). The paths used are printed in each case's log.
@@ -123,7 +131,7 @@ with open(out, "w") as f:
 
 now() { date +%s.%N; }
 TSV="$DIR/quality.tsv"
-printf 'dataset\tspacing\tproxy\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\n' > "$TSV"
+printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\n' > "$TSV"
 FAILED=0
 
 # run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
@@ -147,7 +155,7 @@ run_case() {
   echo "== $name rings:6:$s proxy=$kind" >&2
   local t0 t1 bake_s=nan size_mb=nan views=nan
   if [ -z "$row_fail" ]; then
-    local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices 20 --size "${SIZE}x${SIZE}"
+    local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices 20 --size "${KEY_SIZE}x${KEY_SIZE}"
                "${bake_extra[@]}" $BAKE_ARGS -o "$asset")
     echo "\$ ${cmd[*]}" >> "$log"
     t0=$(now)
@@ -173,6 +181,21 @@ run_case() {
     echo "\$ ${tcmd[*]}" >> "$log"
     "${tcmd[@]}" >> "$log" 2>&1 || row_fail="${row_fail:+$row_fail, }truth failed"
   fi
+  local lim_mean=nan lim_min=nan
+  if [ -z "$row_fail" ]; then
+    local ld="$case_dir/limit" lline
+    rm -rf "$ld"
+    if "$BAKE" inspect --json "$asset" | "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$ld" >> "$log" 2>&1 &&
+       "$BAKE" truth "$vol" --tf "$tf" --views "$ld/key.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/key" >> "$log" 2>&1 &&
+       "$BAKE" truth "$vol" --tf "$tf" --views "$ld/shifted.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/shifted" >> "$log" 2>&1 &&
+       lline=$("$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$ld/key" "$ld/shifted" 2>> "$log"); then
+      echo "$lline" >> "$log"
+      lim_mean=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$lline")
+      lim_min=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$lline")
+    else
+      row_fail="resampling limit failed"
+    fi
+  fi
   local line=""
   if [ -z "$row_fail" ]; then
     echo "\$ $PY $HERE/quality_metrics.py --label ${name}_s${s}_${kind} $case_dir/lf $case_dir/truth" >> "$log"
@@ -182,7 +205,7 @@ run_case() {
   fi
   if [ -n "$row_fail" ]; then
     echo "quality_runtime.sh: $name rings:6:$s $kind: $row_fail (see $log)" >&2
-    printf '%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\n' "$name" "$s" "$kind" "$views" "$bake_s" "$size_mb" "$log" >> "$TSV"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" >> "$TSV"
     FAILED=1
     return
   fi
@@ -191,9 +214,9 @@ run_case() {
   pn=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$line")
   sm=$(sed -n 's/.*ssim_mean=\([^ ]*\).*/\1/p' <<< "$line")
   sn=$(sed -n 's/.*ssim_min=\([^ ]*\).*/\1/p' <<< "$line")
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$views" "$bake_s" "$size_mb" \
-    "$pm" "$pn" "$sm" "$sn" >> "$TSV"
-  echo "   $line  bake=${bake_s}s asset=${size_mb}MB" >&2
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
+    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" >> "$TSV"
+  echo "   $line  limit=${lim_mean}/${lim_min}  bake=${bake_s}s asset=${size_mb}MB" >&2
   [ "$KEEP" = 1 ] || rm -f "$asset"
 }
 
@@ -213,5 +236,6 @@ fi
 
 echo
 column -t -s $'\t' "$TSV" 2>/dev/null || cat "$TSV"
-echo "(novel views: $NOVEL per row, ${SIZE}x${SIZE}, midway between 4 key views; PSNR in dB over black; table in $TSV)"
+echo "(novel views: $NOVEL per row, ${SIZE}x${SIZE}, midway between 4 key views; key views ${KEY_SIZE}x${KEY_SIZE};"
+echo " PSNR in dB over black; limit: the resampling limit, bench/resampling_limit.py; table in $TSV)"
 exit $FAILED

@@ -26,6 +26,10 @@ bash scripts/build.sh "$build" -DIBVR_WERROR=ON -DIBVR_BUILD_BENCH=ON
 
 stage "ctest"
 (cd "$build" && ctest --output-on-failure -j "$jobs" --timeout 900)
+# The GL tests must carry the label `gl` (issue 5; README "Single suites"): fail if none does.
+gl_tests=$(cd "$build" && ctest -N -L gl | sed -n 's/^Total Tests: //p')
+[ "${gl_tests:-0}" -gt 0 ] || { echo "test.sh: ctest -L gl selects no tests (labels lost)" >&2; exit 1; }
+echo "ctest -L gl: $gl_tests GL tests labelled"
 
 stage "install + samples/embed against the installed tree"
 prefix=$build/install-check

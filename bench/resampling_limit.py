@@ -1,0 +1,133 @@
+#!/usr/bin/python3
+"""bench/resampling_limit.py: how well ANY renderer that resamples stored key images can match a
+point-sampled ground truth, for one volume, TF and pair of resolutions (bench/quality_runtime.sh).
+
+usage:
+  resampling_limit.py cameras KEY_SIZE SIZE OUT_DIR [-n 6] < inspect.json
+      From `ibvr-bake inspect --json ASSET` (stdin) picks n key cameras spread over the asset and
+      writes OUT_DIR/key.json (those cameras at KEY_SIZE^2) and OUT_DIR/shifted.json (the same
+      cameras at SIZE^2, turned by a sub-pixel phase: camera j by (fx, fy) SIZE-pixels right and up,
+      (fx, fy) = ((j + 0.5) / n, frac(0.5 + j * 0.618034)), a lattice that covers the phases evenly).
+  resampling_limit.py score KEY_SIZE SIZE KEY_TRUTH_DIR SHIFTED_TRUTH_DIR
+      Resamples each key-camera truth image bilinearly at the shifted cameras' pixel centres and
+      prints "limit n=.. psnr_mean=.. psnr_min=.." against the shifted truth.
+
+Why: a novel view midway between key views samples every key view between its texels. Even with
+perfect geometry (the same camera, turned by half a pixel) a bilinear lookup cannot recreate what a
+point-sampled ray caster shows there when the image holds detail at the pixel scale (a sharp TF on
+coarse voxels, CT grain): that detail aliases. This score is the light field's ceiling with key
+views at KEY_SIZE, rendered at SIZE: if the light field is close to it, the remaining error is in
+the sampling, not in the view interpolation, and only key views finer than the output lift it.
+A novel view mixes phases across its image (parallax); the lattice of phases stands for that mix.
+It is an estimate, not a bound: blending several key views at different phases can do a little
+better than one view at one phase (measured: rings:6:2 on ct_head scores above it).
+"""
+import json
+import math
+import os
+import sys
+
+import numpy as np
+from PIL import Image
+
+
+def phase(j, n):
+    return (j + 0.5) / n, (0.5 + j * 0.618034) % 1.0
+
+
+def cameras(key_size, size, out_dir, n):
+    cams = json.load(sys.stdin)["cameras"]
+    if not cams:
+        sys.exit("resampling_limit.py: asset has no cameras")
+    pick = [cams[(k * len(cams)) // n] for k in range(min(n, len(cams)))]
+    key, shifted = [], []
+    for j, c in enumerate(pick):
+        base = {"eye": c["eye"], "at": c["at"], "up": c["up"]}
+        e, a, up = (np.asarray(c[k], float) for k in ("eye", "at", "up"))
+        f = a - e
+        dist = np.linalg.norm(f)
+        f /= dist
+        right = np.cross(f, up)
+        right /= np.linalg.norm(right)
+        upv = np.cross(right, f)
+        if "fov_deg" in c:
+            base["fov_deg"] = c["fov_deg"]
+            pix = 2.0 * dist * math.tan(math.radians(c["fov_deg"]) / 2.0) / size
+        else:
+            base["ortho_height"] = c["ortho_height"]
+            pix = c["ortho_height"] / size
+        k = dict(base, width=key_size, height=key_size)
+        s = dict(base, width=size, height=size)
+        fx, fy = phase(j, len(pick))
+        shift = pix * (fx * right + fy * upv)
+        s["at"] = (a + shift).tolist()  # perspective: a turn that moves the image by (fx, fy) pixels
+        if "fov_deg" not in c:
+            s["eye"] = (e + shift).tolist()  # orthographic: move eye and target alike
+        key.append(k)
+        shifted.append(s)
+    os.makedirs(out_dir, exist_ok=True)
+    for name, v in (("key.json", key), ("shifted.json", shifted)):
+        with open(os.path.join(out_dir, name), "w") as fp:
+            json.dump(v, fp, indent=1)
+
+
+def load(path):
+    im = Image.open(path)
+    if im.mode == "RGBA":
+        rgba = np.asarray(im, float) / 255.0
+        return rgba[..., :3] * rgba[..., 3:4]
+    return np.asarray(im.convert("RGB"), float) / 255.0
+
+
+def bilinear(img, ys, xs):
+    """img sampled at texel coordinates (row ys, column xs; texel centres at integers), clamped."""
+    h, w = img.shape[:2]
+    y0 = np.floor(ys).astype(int)
+    x0 = np.floor(xs).astype(int)
+    fy = (ys - y0)[:, None, None]
+    fx = (xs - x0)[None, :, None]
+    yy0, yy1 = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+    xx0, xx1 = np.clip(x0, 0, w - 1), np.clip(x0 + 1, 0, w - 1)
+    top = (1 - fx) * img[yy0][:, xx0] + fx * img[yy0][:, xx1]
+    bot = (1 - fx) * img[yy1][:, xx0] + fx * img[yy1][:, xx1]
+    return (1 - fy) * top + fy * bot
+
+
+def score(key_size, size, key_dir, shifted_dir):
+    i = np.arange(size, dtype=float)
+    names = []
+    while os.path.exists(os.path.join(key_dir, "view_%04d.png" % len(names))):
+        names.append("view_%04d.png" % len(names))
+    vals = []
+    for k, name in enumerate(names):
+        # Output pixel centre (i + 0.5) / size, moved fx pixels right (+x) and fy up (-row), in key
+        # texel coordinates (texel centre t at (t + 0.5) / key_size).
+        fx, fy = phase(k, len(names))
+        xs = (i + 0.5 + fx) / size * key_size - 0.5
+        ys = (i + 0.5 - fy) / size * key_size - 0.5
+        key = load(os.path.join(key_dir, name))
+        ref = load(os.path.join(shifted_dir, name))
+        if key.shape[:2] != (key_size, key_size) or ref.shape[:2] != (size, size):
+            sys.exit("resampling_limit.py: %s: unexpected image sizes" % name)
+        mse = float(np.mean((bilinear(key, ys, xs) - ref) ** 2))
+        vals.append(math.inf if mse == 0 else 10.0 * math.log10(1.0 / mse))
+    if not vals:
+        sys.exit("resampling_limit.py: no view_NNNN.png in %s" % key_dir)
+    print("limit n=%d psnr_mean=%.4f psnr_min=%.4f" % (len(vals), float(np.mean(vals)), min(vals)))
+
+
+def main():
+    a = sys.argv[1:]
+    if len(a) >= 4 and a[0] == "cameras":
+        n = 6
+        if len(a) == 6 and a[4] == "-n":
+            n = int(a[5])
+        cameras(int(a[1]), int(a[2]), a[3], n)
+    elif len(a) == 5 and a[0] == "score":
+        score(int(a[1]), int(a[2]), a[3], a[4])
+    else:
+        sys.exit(__doc__)
+
+
+if __name__ == "__main__":
+    main()
