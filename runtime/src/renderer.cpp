@@ -119,11 +119,15 @@ void main() {
     uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
     vec4 acc = vec4(0.0);
     float wsum = 0.0;
-    // v_count is constant over a triangle: whole SIMD blocks skip the views a triangle lacks.
+    // v_count is flat (constant over a triangle), so a SIMD block of fragments leaves the loop
+    // together after the triangle's views. A plain `if (i < v_count)` in the body does not skip
+    // anything on llvmpipe, which runs both sides of a branch under a mask: the break made the
+    // depth-corrected frame about 25% faster there (same image).
     for (int i = 0; i < 9; ++i) {
+        if (i >= v_count) break;
         vec4 h = v_h[i];
         // h.z <= 0: behind the key camera, the view has nothing to say about this fragment.
-        if (i < v_count && h.w > 0.0 && h.z > 0.0) {
+        if (h.w > 0.0 && h.z > 0.0) {
             acc += h.w * texture(u_views, vec3(h.xy / h.z, float(s[i])));
             wsum += h.w;
         }
@@ -164,8 +168,9 @@ void main() {
     vec4 acc = vec4(0.0);
     float wsum = 0.0;
     for (int i = 0; i < 9; ++i) {
+        if (i >= v_count) break;  // flat: see kFragmentShader
         vec4 h = v_h[i];
-        if (i < v_count && h.w > 0.0 && h.z > 0.0) {
+        if (h.w > 0.0 && h.z > 0.0) {
             float layer = float(s[i]);
             vec3 q = h.xyz;
             vec4 crow = texelFetch(u_rows, ivec2(int(s[i] % 512u) * 4 + 3, int(s[i] / 512u)), 0);
