@@ -62,13 +62,7 @@ source_of() {
     *) return 1;;
   esac
 }
-busy() {  # % of all CPUs busy during 1 s (other processes), from /proc/stat
-  read -r _ a b c d e f g _ < /proc/stat; t1=$((a+b+c+d+e+f+g)); i1=$d
-  sleep 1
-  read -r _ a b c d e f g _ < /proc/stat; t2=$((a+b+c+d+e+f+g)); i2=$d
-  echo $(( 100 * ( (t2-t1) - (i2-i1) ) / (t2-t1) ))
-}
-min() { awk -v a="$1" -v b="$2" 'BEGIN{ if (a == "" || b + 0 < a + 0) print b; else print a }'; }
+. "$HERE/timing_lib.sh"  # busy, min
 
 TSV="$DIR/speed_runtime.tsv"
 printf 'dataset\tdims\tsize\tviews\ttriangles\tvtk_step\tibvr_ms\tvtk_gpu_ms\tratio\n' > "$TSV"

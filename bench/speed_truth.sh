@@ -47,17 +47,11 @@ TF="$DIR/bonsai.tf.txt"
 $PY "$HERE/peer_cases.py" tf bonsai "$TF"
 read -r E0 E1 E2 A0 A1 A2 U0 U1 U2 < <($PY "$HERE/peer_cases.py" view "$VOL")
 
-busy() {  # % of all CPUs busy during 1 s (other processes), from /proc/stat
-  read -r _ a b c d e f g _ < /proc/stat; t1=$((a+b+c+d+e+f+g)); i1=$d
-  sleep 1
-  read -r _ a b c d e f g _ < /proc/stat; t2=$((a+b+c+d+e+f+g)); i2=$d
-  echo $(( 100 * ( (t2-t1) - (i2-i1) ) / (t2-t1) ))
-}
+. "$HERE/timing_lib.sh"  # busy, min
 B=$(busy)
 echo "# $(date -u +%FT%TZ) $(nproc) cpus, bonsai 256^3, ${SIZE}x${SIZE}, step $STEP, $NT threads; cpu busy before start: ${B}%"
 [ "$B" -lt 10 ] || echo "# WARNING: other processes are using the CPUs; absolute times are inflated (ratios less so)"
 
-min() { awk -v a="$1" -v b="$2" 'BEGIN{ if (a == "" || b + 0 < a + 0) print b; else print a }'; }
 ib= ms= vt= setup=
 for r in $(seq "$REPS"); do
   line=$("$BAKE" truth "$VOL" --tf "$TF" --eye "$E0,$E1,$E2" --at "$A0,$A1,$A2" --up "$U0,$U1,$U2" --fov 30 \
