@@ -193,11 +193,13 @@ ibvr_asset* openAsset(benchmark::State& state) {
 // synthetic unit sphere, which then nearly fills the 30 degree view; a real asset fills it too).
 ibvr_view viewAt(ibvr_asset* asset, double lat, double az, uint32_t size) {
     ibvr_asset_info info{};
-    ibvr_asset_get_info(asset, &info);
-    double centre[3], ext = 0;
-    for (int i = 0; i < 3; ++i) {
-        centre[i] = 0.5 * (double(info.bounds_min[i]) + double(info.bounds_max[i]));
-        ext = std::max(ext, 0.5 * (double(info.bounds_max[i]) - double(info.bounds_min[i])));
+    double centre[3] = {0, 0, 0}, ext = 1;  // without info: the synthetic asset's framing
+    if (ibvr_asset_get_info(asset, &info) == IBVR_SUCCESS) {
+        ext = 0;
+        for (int i = 0; i < 3; ++i) {
+            centre[i] = 0.5 * (double(info.bounds_min[i]) + double(info.bounds_max[i]));
+            ext = std::max(ext, 0.5 * (double(info.bounds_max[i]) - double(info.bounds_min[i])));
+        }
     }
     double e[3];
     orbit(lat, az, 4.0 * ext, e);

@@ -81,8 +81,8 @@ volume_of() {
 tf_of() { case "$1" in ct_tooth) echo generic;; *) echo ct-bone;; esac; }
 
 # Novel cameras midway between the key views of a rings:R:S asset (see the header).
-novel_cameras() {  # ASSET OUT.json
-  "$BAKE" inspect --json "$1" | "$PY" -c '
+novel_cameras() {  # INSPECT.json OUT.json (INSPECT.json: `ibvr-bake inspect --json` of the asset)
+  "$PY" -c '
 import json, math, sys
 n_novel, size, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 cams = json.load(sys.stdin)["cameras"]
@@ -126,7 +126,7 @@ for k in range(n_novel):
     novel.append(cam)
 with open(out, "w") as f:
     json.dump(novel, f, indent=1)
-' "$NOVEL" "$SIZE" "$2"
+' "$NOVEL" "$SIZE" "$2" < "$1"
 }
 
 now() { date +%s.%N; }
@@ -168,8 +168,13 @@ run_case() {
     fi
   fi
   if [ -z "$row_fail" ]; then
-    if ! novel_cameras "$asset" "$case_dir/novel.json" >> "$log" 2>&1; then row_fail="novel cameras failed"; fi
-    views=$("$BAKE" inspect --json "$asset" 2>/dev/null | "$PY" -c 'import json,sys; print(len(json.load(sys.stdin)["cameras"]))' || echo nan)
+    # The asset's cameras, read once: novel cameras, view count and resampling limit use them.
+    if ! "$BAKE" inspect --json "$asset" > "$case_dir/inspect.json" 2>> "$log"; then
+      row_fail="inspect failed"
+    elif ! novel_cameras "$case_dir/inspect.json" "$case_dir/novel.json" >> "$log" 2>&1; then
+      row_fail="novel cameras failed"
+    fi
+    views=$("$PY" -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["cameras"]))' "$case_dir/inspect.json" 2>/dev/null || echo nan)
   fi
   if [ -z "$row_fail" ]; then
     rm -rf "$case_dir/lf" "$case_dir/truth"
@@ -185,7 +190,7 @@ run_case() {
   if [ -z "$row_fail" ]; then
     local ld="$case_dir/limit" lline
     rm -rf "$ld"
-    if "$BAKE" inspect --json "$asset" | "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$ld" >> "$log" 2>&1 &&
+    if "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$ld" < "$case_dir/inspect.json" >> "$log" 2>&1 &&
        "$BAKE" truth "$vol" --tf "$tf" --views "$ld/key.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/key" >> "$log" 2>&1 &&
        "$BAKE" truth "$vol" --tf "$tf" --views "$ld/shifted.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/shifted" >> "$log" 2>&1 &&
        lline=$("$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$ld/key" "$ld/shifted" 2>> "$log"); then

@@ -72,9 +72,9 @@ static_assert(4 * 4 + 2 * 4 + 2 * 4 == kBspNodeSize);
 constexpr size_t kKeyViewHeaderSize = 32;  // 8 u32
 constexpr size_t kRaySlicesHeaderSize = 16;  // 4 u32
 constexpr uint32_t kFilterPngRows = 1;     // the only filter method of 1.0
-constexpr uint32_t kRaySlicesFlagFronts = 1;
+constexpr uint32_t kRaySlicesFlagFronts = 1;  // RSLC flags bit 0: the front slices follow the slices
+constexpr uint32_t kKeyViewFlagDepth = 1;     // KVEW flags bit 0: a depth plane follows the rows
 constexpr uint32_t kKeyViewFlagDepthHalf = 2; // KVEW flags bit 1: the depth plane has one code per 2x2 block
-constexpr uint32_t kKeyViewFlagDepth = 1;     // KVEW flags bit 0: a depth plane follows the rows  // RSLC flags bit 0: the front slices follow the slices
 
 // Returns the section's name as used in messages and by inspect ("key_view", ...), or "" if unknown.
 const char* sectionTypeName(uint32_t type);

@@ -116,7 +116,7 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     const size_t n = depth ? size_t(dw) * dh : 0;
     out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0));
     ByteWriter w(&out);
-    const uint32_t flags = depth ? kKeyViewFlagDepth | (k.depth_scale == 2 ? kKeyViewFlagDepthHalf : 0u) : 0u;
+    const uint32_t flags = (depth ? kKeyViewFlagDepth : 0u) | (half ? kKeyViewFlagDepthHalf : 0u);
     for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows, flags}) w.u32(v);
     filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
     if (!depth) return out;
