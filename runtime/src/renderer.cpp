@@ -10,10 +10,12 @@
 //     corner does not use being 0, so a view fades out across the triangle instead of popping.
 //  4. Views the frame needs are made resident (decoded from their zstd frame and uploaded into a
 //     slot of the texture array), then a few predicted views are prefetched.
-//  5. One glDrawArrays of unshared corners. The vertex shader projects each corner into each of its
-//     triangle's key views (3x4 rows per slot, fetched from a float texture); the interpolated
-//     homogeneous coordinates give an exact projective lookup per fragment; the fragment shader
-//     blends the premultiplied key-view samples and renormalises.
+//  5. One glDrawArrays of unshared corners per view-count bucket (kViewBuckets: the triangles that
+//     blend at most 3, 4, 6 and 9 views, each with a program of that many varyings). The vertex
+//     shader projects each corner into each of its triangle's key views (3x4 rows per slot,
+//     fetched from a float texture); the interpolated homogeneous coordinates give an exact
+//     projective lookup per fragment; the fragment shader blends the premultiplied key-view
+//     samples and renormalises.
 //     Nearest layer (default): corners go front to back into the renderer's offscreen colour+depth
 //     target with GL_LESS, so each pixel keeps the nearest front-facing proxy surface (a key-view
 //     pixel integrates the whole ray behind the first surface; deeper layers would count it twice);
@@ -61,6 +63,20 @@ constexpr int32_t kDefaultPrefetch = 2;
 // 1 step 22.98 dB, 2 steps 23.08 dB, 3 steps 23.13 dB, uncorrected 21.56 dB.
 constexpr int kDepthIterations = 2;
 constexpr uint32_t kMaxSelectionAttempts = 8;
+// Programs by the number of views a triangle blends (MAX_VIEWS of the shaders): a triangle is drawn
+// by the smallest that holds its view count. Most triangles blend only their corners' common 3
+// views, a quarter or so 4, few more (measured on the CT head and chest assets at 512^2: 50-91% of
+// the fragments 3, 7-43% 4, under 8% 5 or more), and llvmpipe interpolates every varying of every
+// fragment whether the loop reads it or not, so the 9-view program costs the 3-view triangles
+// about 20% of the frame. The last bucket must be kMaxViewsPerTriangle.
+constexpr uint32_t kViewBuckets[] = {3, 4, 6, kMaxViewsPerTriangle};
+constexpr uint32_t kBucketCount = uint32_t(sizeof(kViewBuckets) / sizeof(kViewBuckets[0]));
+static_assert(kViewBuckets[kBucketCount - 1] == kMaxViewsPerTriangle, "the last bucket holds every triangle");
+uint32_t bucketOf(uint32_t count) {
+    uint32_t b = 0;
+    while (kViewBuckets[b] < count) ++b;
+    return b;
+}
 
 // One unshared triangle corner as the vertex shader reads it.
 struct Corner {
@@ -82,7 +98,7 @@ layout(location = 4) in uvec4 a_s0;
 layout(location = 5) in uvec4 a_s1;
 layout(location = 6) in uint a_s2;
 layout(location = 7) in uint a_count;
-out vec4 v_h[9];
+out vec4 v_h[MAX_VIEWS];
 flat out uvec4 v_s0;
 flat out uvec4 v_s1;
 flat out uint v_s2;
@@ -99,7 +115,7 @@ void main() {
     v_pos = a_pos;
     float w[9] = float[9](a_w0.x, a_w0.y, a_w0.z, a_w0.w, a_w1.x, a_w1.y, a_w1.z, a_w1.w, a_w2);
     uint s[9] = uint[9](a_s0.x, a_s0.y, a_s0.z, a_s0.w, a_s1.x, a_s1.y, a_s1.z, a_s1.w, a_s2);
-    for (int i = 0; i < 9; ++i) v_h[i] = vec4(w[i] > 0.0 ? project(s[i], p) : vec3(0.0), w[i]);
+    for (int i = 0; i < MAX_VIEWS; ++i) v_h[i] = vec4(w[i] > 0.0 ? project(s[i], p) : vec3(0.0), w[i]);
     v_count = int(a_count);
     v_s0 = a_s0;
     v_s1 = a_s1;
@@ -109,7 +125,7 @@ void main() {
 
 const char* kFragmentShader = R"GLSL(
 uniform highp sampler2DArray u_views;
-in vec4 v_h[9];
+in vec4 v_h[MAX_VIEWS];
 flat in uvec4 v_s0;
 flat in uvec4 v_s1;
 flat in uint v_s2;
@@ -123,7 +139,7 @@ void main() {
     // together after the triangle's views. A plain `if (i < v_count)` in the body does not skip
     // anything on llvmpipe, which runs both sides of a branch under a mask: the break made the
     // depth-corrected frame about 25% faster there (same image).
-    for (int i = 0; i < 9; ++i) {
+    for (int i = 0; i < MAX_VIEWS; ++i) {
         if (i >= v_count) break;
         vec4 h = v_h[i];
         // h.z <= 0: behind the key camera, the view has nothing to say about this fragment.
@@ -154,7 +170,7 @@ uniform highp sampler2D u_rows;
 uniform highp sampler2DArray u_depths;
 uniform vec4 u_eye;     // (eye, 1) perspective; (towards the viewer, 0) orthographic
 uniform int u_eye_row;  // first texel row of the per-frame part of u_rows
-in vec4 v_h[9];
+in vec4 v_h[MAX_VIEWS];
 in vec3 v_pos;
 flat in uvec4 v_s0;
 flat in uvec4 v_s1;
@@ -167,7 +183,7 @@ void main() {
     float dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz);
     vec4 acc = vec4(0.0);
     float wsum = 0.0;
-    for (int i = 0; i < 9; ++i) {
+    for (int i = 0; i < MAX_VIEWS; ++i) {
         if (i >= v_count) break;  // flat: see kFragmentShader
         vec4 h = v_h[i];
         if (h.w > 0.0 && h.z > 0.0) {
@@ -355,7 +371,8 @@ struct ibvr_renderer {
           node_order(HostAllocator<uint32_t>(&host)), bsp_stack(HostAllocator<int64_t>(&host)),
           bsp_seen(HostAllocator<uint8_t>(&host)), drawn(HostAllocator<uint32_t>(&host)),
           tri_views(HostAllocator<uint32_t>(&host)), tri_weights(HostAllocator<float>(&host)),
-          tri_count(HostAllocator<uint8_t>(&host)), importance(HostAllocator<float>(&host)),
+          tri_count(HostAllocator<uint8_t>(&host)),
+          tri_bucket(HostAllocator<uint8_t>(&host)), importance(HostAllocator<float>(&host)),
           importance_stamp(HostAllocator<uint64_t>(&host)), needed(HostAllocator<uint32_t>(&host)), used_frame(HostAllocator<uint64_t>(&host)),
           view_slot(HostAllocator<int32_t>(&host)), corners(HostAllocator<Corner>(&host)),
           staging(HostAllocator<uint8_t>(&host)), depth_staging(HostAllocator<uint16_t>(&host)),
@@ -389,6 +406,7 @@ struct ibvr_renderer {
     HostVector<uint32_t> tri_views;  // kMaxViewsPerTriangle per drawn triangle
     HostVector<float> tri_weights;   // 3 corners x kMaxViewsPerTriangle per drawn triangle
     HostVector<uint8_t> tri_count;
+    HostVector<uint8_t> tri_bucket;  // per drawn triangle: its program bucket, kBucketCount to skip
     HostVector<float> importance;    // per view: summed weight this frame
     HostVector<uint64_t> importance_stamp;
     HostVector<uint32_t> needed;
@@ -402,11 +420,16 @@ struct ibvr_renderer {
     bool logged_stray_depth = false;
 
     // GL objects.
-    GLuint program = 0, vao = 0, vbo = 0, tex_views = 0, tex_rows = 0;
-    GLint loc_mvp = -1, loc_rows = -1, loc_views = -1;
-    // Depth correction: the R16F depth slots (0 for assets without depth planes) and its program.
-    GLuint tex_depths = 0, depth_program = 0;
-    GLint loc_dc_mvp = -1, loc_dc_rows = -1, loc_dc_views = -1, loc_dc_depths = -1, loc_dc_eye = -1, loc_dc_eye_row = -1;
+    // A light-field program and its uniforms (-1: the program has none of that name).
+    struct DrawProgram {
+        GLuint id = 0;
+        GLint mvp = -1, rows = -1, views = -1, depths = -1, eye = -1, eye_row = -1;
+    };
+    DrawProgram programs[kBucketCount];        // plain lookups, by view bucket
+    DrawProgram depth_programs[kBucketCount];  // depth-corrected (assets with depth planes)
+    GLuint vao = 0, vbo = 0, tex_views = 0, tex_rows = 0;
+    // Depth correction: the R16F depth slots (0 for assets without depth planes).
+    GLuint tex_depths = 0;
     uint32_t rows_per_part = 0;      // texel rows of each part of the rows texture
     HostVector<float> slot_rows;     // per slot: the static texels (kRowTexels * 4 floats), on the CPU
     HostVector<float> eye_texels;    // the per-frame part, rows_per_part * kSlotsPerRow texels
@@ -420,13 +443,15 @@ struct ibvr_renderer {
 
     ~ibvr_renderer() {
         if (gl.glDeleteProgram) {
-            if (program) gl.glDeleteProgram(program);
+            for (uint32_t b = 0; b < kBucketCount; ++b) {
+                if (programs[b].id) gl.glDeleteProgram(programs[b].id);
+                if (depth_programs[b].id) gl.glDeleteProgram(depth_programs[b].id);
+            }
             if (vao) gl.glDeleteVertexArrays(1, &vao);
             if (vbo) gl.glDeleteBuffers(1, &vbo);
             if (tex_views) gl.glDeleteTextures(1, &tex_views);
             if (tex_rows) gl.glDeleteTextures(1, &tex_rows);
             if (tex_depths) gl.glDeleteTextures(1, &tex_depths);
-            if (depth_program) gl.glDeleteProgram(depth_program);
             if (composite_program) gl.glDeleteProgram(composite_program);
             if (composite_vao) gl.glDeleteVertexArrays(1, &composite_vao);
             if (target_fbo) gl.glDeleteFramebuffers(1, &target_fbo);
@@ -482,24 +507,31 @@ struct ibvr_renderer {
         return {};
     }
 
+    std::string buildDrawProgram(const char* fs_body, uint32_t max_views, DrawProgram* out) {
+        const std::string defines = "#define MAX_VIEWS " + std::to_string(max_views) + "\n#define DEPTH_ITERATIONS " +
+                                    std::to_string(kDepthIterations) + "\n";
+        const std::string vs = defines + kVertexShader, fs = defines + fs_body;
+        std::string err = linkProgram(vs.c_str(), fs.c_str(), &out->id);
+        if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view program)";
+        out->mvp = gl.glGetUniformLocation(out->id, "u_mvp");
+        out->rows = gl.glGetUniformLocation(out->id, "u_rows");
+        out->views = gl.glGetUniformLocation(out->id, "u_views");
+        out->depths = gl.glGetUniformLocation(out->id, "u_depths");
+        out->eye = gl.glGetUniformLocation(out->id, "u_eye");
+        out->eye_row = gl.glGetUniformLocation(out->id, "u_eye_row");
+        return {};
+    }
+
     std::string buildProgram() {
-        std::string err = linkProgram(kVertexShader, kFragmentShader, &program);
-        if (!err.empty()) return err;
-        loc_mvp = gl.glGetUniformLocation(program, "u_mvp");
-        loc_rows = gl.glGetUniformLocation(program, "u_rows");
-        loc_views = gl.glGetUniformLocation(program, "u_views");
-        if (asset->depth_planes) {
-            const std::string fs =
-                "#define DEPTH_ITERATIONS " + std::to_string(kDepthIterations) + "\n" + kDepthFragmentShader;
-            err = linkProgram(kVertexShader, fs.c_str(), &depth_program);
-            if (!err.empty()) return "depth-correcting " + err;
-            loc_dc_mvp = gl.glGetUniformLocation(depth_program, "u_mvp");
-            loc_dc_rows = gl.glGetUniformLocation(depth_program, "u_rows");
-            loc_dc_views = gl.glGetUniformLocation(depth_program, "u_views");
-            loc_dc_depths = gl.glGetUniformLocation(depth_program, "u_depths");
-            loc_dc_eye = gl.glGetUniformLocation(depth_program, "u_eye");
-            loc_dc_eye_row = gl.glGetUniformLocation(depth_program, "u_eye_row");
+        std::string err;
+        for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
+            err = buildDrawProgram(kFragmentShader, kViewBuckets[b], &programs[b]);
+            if (err.empty() && asset->depth_planes) {
+                err = buildDrawProgram(kDepthFragmentShader, kViewBuckets[b], &depth_programs[b]);
+                if (!err.empty()) err = "depth-correcting " + err;
+            }
         }
+        if (!err.empty()) return err;
         err = linkProgram(kCompositeVertexShader, kCompositeFragmentShader, &composite_program);
         if (!err.empty()) return "composite " + err;
         loc_color = gl.glGetUniformLocation(composite_program, "u_color");
@@ -842,31 +874,44 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
 
     // 5. Corners.
     // Nearest layer: front to back (the reverse of the BSP order), so the depth test rejects early.
+    // Each bucket's corners are one contiguous run, drawn by its program (nearest layer: the depth
+    // test makes the result independent of the order between runs). All layers blend back to front,
+    // so there every triangle goes into the last bucket, in BSP order.
     const bool all_layers = (v.flags & IBVR_DRAW_ALL_LAYERS) != 0;
-    corners.resize(drawn.size() * 3);
-    size_t nc = 0;
-    for (size_t q = 0; q < drawn.size(); ++q) {
-        const size_t t = all_layers ? q : drawn.size() - 1 - q;
+    size_t run_start[kBucketCount + 1] = {};
+    tri_bucket.resize(drawn.size());
+    for (size_t t = 0; t < drawn.size(); ++t) {
         const uint32_t count = tri_count[t];
-        if (count == 0) continue;
-        Corner proto{};
-        proto.count = uint16_t(count);
         bool any = false;
         for (uint32_t j = 0; j < count; ++j) {
             const uint32_t view = tri_views[t * kMaxViewsPerTriangle + j];
-            const int32_t s = view_slot[view];
-            proto.slot[j] = s == SlotCache::kNone ? 0 : uint16_t(s);
-            if (s != SlotCache::kNone) {
-                any = true;
-                if (used_frame[view] != frame) {
-                    used_frame[view] = frame;
-                    ++stats.views_used;
-                }
+            if (view_slot[view] == SlotCache::kNone) continue;
+            any = true;
+            if (used_frame[view] != frame) {
+                used_frame[view] = frame;
+                ++stats.views_used;
             }
         }
-        if (!any) continue;
+        tri_bucket[t] = uint8_t(!any ? kBucketCount : all_layers ? kBucketCount - 1 : bucketOf(count));
+        if (any) run_start[tri_bucket[t] + 1] += 3;
+    }
+    for (uint32_t b = 0; b < kBucketCount; ++b) run_start[b + 1] += run_start[b];
+    const size_t nc = run_start[kBucketCount];
+    corners.resize(nc);
+    size_t run_end[kBucketCount];
+    std::memcpy(run_end, run_start, sizeof(run_end));
+    for (size_t q = 0; q < drawn.size(); ++q) {
+        const size_t t = all_layers ? q : drawn.size() - 1 - q;
+        if (tri_bucket[t] == kBucketCount) continue;
+        const uint32_t count = tri_count[t];
+        Corner proto{};
+        proto.count = uint16_t(count);
+        for (uint32_t j = 0; j < count; ++j) {
+            const int32_t s = view_slot[tri_views[t * kMaxViewsPerTriangle + j]];
+            proto.slot[j] = s == SlotCache::kNone ? 0 : uint16_t(s);
+        }
         for (uint32_t c = 0; c < 3; ++c) {
-            Corner& out = corners[nc++];
+            Corner& out = corners[run_end[tri_bucket[t]]++];
             out = proto;
             const uint32_t vi = proxy.indices[size_t(drawn[t]) * 3 + c];
             std::memcpy(out.pos, &proxy.positions[size_t(vi) * 3], sizeof(out.pos));
@@ -882,8 +927,7 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
 
     int32_t vp[4] = {guard.saved.viewport[0], guard.saved.viewport[1], guard.saved.viewport[2], guard.saved.viewport[3]};
     if (set_viewport) std::memcpy(vp, v.viewport, sizeof(vp));
-    if (nc > 0 && !all_layers && (vp[2] <= 0 || vp[3] <= 0)) nc = 0;  // nothing to draw into
-    if (nc > 0) {
+    if (nc > 0 && (all_layers || (vp[2] > 0 && vp[3] > 0))) {  // else nothing to draw, or to draw into
         guard.viewport_changed = true;
         float mvp[16];
         multiply4(v.projection, v.view, mvp);
@@ -901,25 +945,30 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
         } else {
             gl.glViewport(vp[0], vp[1], vp[2], vp[3]);
         }
-        if (tex_depths && !(v.flags & IBVR_DRAW_NO_DEPTH_CORRECTION)) {
-            gl.glUseProgram(depth_program);
-            gl.glUniformMatrix4fv(loc_dc_mvp, 1, GL_FALSE, mvp);
-            gl.glUniform1i(loc_dc_views, 0);
-            gl.glUniform1i(loc_dc_rows, 1);
-            gl.glUniform1i(loc_dc_depths, 2);
-            gl.glUniform1i(loc_dc_eye_row, GLint(rows_per_part));
+        const bool depth_corrected = tex_depths && !(v.flags & IBVR_DRAW_NO_DEPTH_CORRECTION);
+        const DrawProgram* kind = depth_corrected ? depth_programs : programs;
+        if (depth_corrected) {
             uploadEyeTexels(eye);
-            if (eye.ortho) gl.glUniform4f(loc_dc_eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
-            else gl.glUniform4f(loc_dc_eye, eye.pos[0], eye.pos[1], eye.pos[2], 1.0f);
             gl.glActiveTexture(GL_TEXTURE2);
             gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_depths);
             gl.glBindSampler(2, 0);
-        } else {
-            gl.glUseProgram(program);
-            gl.glUniformMatrix4fv(loc_mvp, 1, GL_FALSE, mvp);
-            gl.glUniform1i(loc_views, 0);
-            gl.glUniform1i(loc_rows, 1);
         }
+        // One run of corners with its bucket's program; uniforms are per program.
+        auto drawRun = [&](uint32_t b) {
+            if (run_start[b + 1] == run_start[b]) return;
+            const DrawProgram& pr = kind[b];
+            gl.glUseProgram(pr.id);
+            gl.glUniformMatrix4fv(pr.mvp, 1, GL_FALSE, mvp);
+            gl.glUniform1i(pr.views, 0);
+            gl.glUniform1i(pr.rows, 1);
+            if (depth_corrected) {
+                gl.glUniform1i(pr.depths, 2);
+                gl.glUniform1i(pr.eye_row, GLint(rows_per_part));
+                if (eye.ortho) gl.glUniform4f(pr.eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
+                else gl.glUniform4f(pr.eye, eye.pos[0], eye.pos[1], eye.pos[2], 1.0f);
+            }
+            gl.glDrawArrays(GL_TRIANGLES, GLint(run_start[b]), GLsizei(run_start[b + 1] - run_start[b]));
+        };
         gl.glActiveTexture(GL_TEXTURE0);
         gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_views);
         gl.glBindSampler(0, 0);
@@ -945,12 +994,12 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
         if (all_layers) {
             gl.glEnable(GL_BLEND);
             hostDepthState();
-            gl.glDrawArrays(GL_TRIANGLES, 0, GLsizei(nc));
+            drawRun(kBucketCount - 1);
         } else {
             gl.glDisable(GL_BLEND);
             gl.glEnable(GL_DEPTH_TEST);
             gl.glDepthFunc(GL_LESS);
-            gl.glDrawArrays(GL_TRIANGLES, 0, GLsizei(nc));
+            for (uint32_t b = 0; b < kBucketCount; ++b) drawRun(b);
             // Composite over the host's framebuffer with the host's scissor, stencil and mask.
             restoreTargetState(gl, guard.saved);
             gl.glViewport(vp[0], vp[1], vp[2], vp[3]);

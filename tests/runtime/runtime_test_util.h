@@ -4,12 +4,14 @@
 
 #include "../../samples/common/camera_convert.h"
 #include "../../samples/render/headless_egl.h"
+#include "../../runtime/src/ulr.h"
 
 #include <ibvr/formats/asset.h>
 #include <ibvr/ibvr.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
@@ -240,6 +242,79 @@ inline int maxDiff(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b,
         m = std::max(m, pm);
     }
     return m;
+}
+
+// 24 perspective key cameras on three rings 8 to 26 degrees off +z around the quad z = 0: seen
+// from kProgramEye, neighbouring corners of a fine grid pick different views.
+inline std::vector<Camera> programRingCameras() {
+    std::vector<Camera> cams;
+    for (int ring = 0; ring < 3; ++ring)
+        for (int a = 0; a < 8; ++a) {
+            const double tilt = (8 + 9 * ring) * M_PI / 180, az = (a * 45 + 20 * ring) * M_PI / 180;
+            cams.push_back(makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
+                                      {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
+        }
+    return cams;
+}
+inline const Camera kProgramEye = makeCamera({0.3, -0.2, 2.2}, {0, 0, 0}, {0, 1, 0}, 60, 96, 96);
+
+// The renderer draws each triangle with the smallest program that holds its view count (3, 4, 6 or
+// 9 views; renderer.cpp, kViewBuckets) and IBVR_DRAW_ALL_LAYERS draws every triangle with the
+// 9-view program. For an asset of one flat layer the two must give the same bytes. First checks,
+// with the runtime's own view selection, that the triangles' view counts do reach past 3, 4 and 6
+// at kProgramEye, so that every program is exercised.
+inline void expectProgramsAgree(const formats::AssetData& data) {
+    std::vector<runtime::KeyCamera> keys(data.cameras.size());
+    for (size_t k = 0; k < keys.size(); ++k) ASSERT_TRUE(runtime::makeKeyCamera(data.cameras[k], &keys[k]));
+    const float centre[3] = {0, 0, 0};
+    runtime::ViewSelector sel;
+    sel.init(keys, centre, runtime::UlrParams{});
+    runtime::Eye eye;
+    for (int i = 0; i < 3; ++i) eye.pos[i] = float(kProgramEye.eye[i]);
+    sel.beginFrame(eye);
+    const std::vector<uint8_t> excluded(keys.size(), 0);
+    const uint32_t words = data.visibility.words_per_vertex;
+    uint32_t above3 = 0, above4 = 0, above6 = 0;
+    for (uint32_t t = 0; t < data.proxy.triangleCount(); ++t) {
+        std::vector<bool> seen(keys.size(), false);
+        for (uint32_t c = 0; c < 3; ++c) {
+            const uint32_t vi = data.proxy.indices[t * 3 + c];
+            uint32_t views[runtime::kMaxViewsPerVertex];
+            float weights[runtime::kMaxViewsPerVertex];
+            const uint32_t n = sel.select(&data.proxy.positions[size_t(vi) * 3], &data.visibility.bits[size_t(vi) * words],
+                                          excluded.data(), views, weights);
+            for (uint32_t j = 0; j < n; ++j) seen[views[j]] = true;
+        }
+        const auto count = std::count(seen.begin(), seen.end(), true);
+        above3 += count > 3, above4 += count > 4, above6 += count > 6;
+    }
+    ASSERT_GT(above3, 0u) << "no triangle leaves the 3-view program";
+    ASSERT_GT(above4, 0u) << "no triangle leaves the 4-view program";
+    ASSERT_GT(above6, 0u) << "no triangle needs the 9-view program";
+
+    AssetPtr asset = openAsset(encode(data));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    samples::OffscreenFramebuffer fb;
+    std::string err;
+    ASSERT_TRUE(fb.create(kProgramEye.width, kProgramEye.height, &err)) << err;
+    std::vector<uint8_t> images[2];
+    for (int all = 0; all < 2; ++all) {
+        fb.bind();
+        glClearColor(0, 0, 0, 0);
+        glClearDepthf(1.0f);
+        glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+        ibvr_view v = viewFor(asset.get(), kProgramEye);
+        v.flags = all ? IBVR_DRAW_ALL_LAYERS : 0;
+        ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+        images[all] = fb.readTopDown();
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    size_t covered = 0;
+    for (size_t p = 3; p < images[0].size(); p += 4) covered += images[0][p] != 0;
+    EXPECT_GT(covered, images[0].size() / 4 / 2);  // the quad fills most of the view
+    size_t over = 0;
+    EXPECT_EQ(maxDiff(images[0], images[1], 0, &over), 0) << over << " pixels differ";
 }
 
 } // namespace ibvr::test

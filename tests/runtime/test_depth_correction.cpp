@@ -5,7 +5,8 @@
 // (or without depth planes) each key view is sampled where the ray meets the proxy, which for key
 // views looking straight down shows the pattern where the rays meet z = 0. Also: an asset without
 // depth planes draws the same bytes as the flag, the GL state comes back, a texture cap of a tenth
-// gives the same images, and views without a depth plane mixed with views with one.
+// gives the same images, views without a depth plane mixed with views with one, and every
+// view-count program giving the 9-view program's bytes.
 #include "runtime_test_util.h"
 
 #include <gtest/gtest.h>
@@ -369,6 +370,11 @@ TEST_F(GlTest, ViewsWithoutDepthPlanesMixWithViewsWithThem) {
     m = maskedDiff(b.pixels, e, kTol, &over, &checked);
     EXPECT_GT(checked, 300u);
     EXPECT_EQ(over, 0u) << "view without depth: max diff " << m << " over " << checked << " pixels";
+}
+
+// The depth-correcting programs, one per view count, against the 9-view one (expectProgramsAgree).
+TEST_F(GlTest, EveryViewCountDepthProgramCorrectsLikeTheNineViewOne) {
+    expectProgramsAgree(makeDeepAsset(programRingCameras(), {}, 12));
 }
 
 } // namespace

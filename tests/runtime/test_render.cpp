@@ -1,7 +1,8 @@
 // tests/runtime/test_render.cpp: GL renders of synthetic light fields (EGL, headless) against
 // closed-form images: a key view reproduced at its own camera, the mix of two views at their
 // midpoint, compositing over the host's background, the host's depth buffer, GL state restoration,
-// streaming under a texture cap, and a key view corrupted in the file.
+// streaming under a texture cap, a key view corrupted in the file, and every view-count program
+// giving the 9-view program's bytes.
 #include "runtime_test_util.h"
 
 #include <gtest/gtest.h>
@@ -604,4 +605,13 @@ TEST_F(GlTest, UsedViewsListWhatTheLastDrawBlended) {
     EXPECT_EQ(count, 2u);
     EXPECT_EQ(one, 0u);
     EXPECT_EQ(ibvr_renderer_get_used_views(r.get(), nullptr, 1, &count), IBVR_ERROR_INVALID_ARGUMENT);
+}
+
+// Every view-count program against the 9-view one (runtime_test_util.h, expectProgramsAgree).
+TEST_F(GlTest, EveryViewCountProgramBlendsLikeTheNineViewOne) {
+    const auto shade = [](uint32_t view, const double* hit) {
+        return std::array<uint8_t, 4>{uint8_t(20 + 9 * view), uint8_t(std::lround((hit[0] + 1) * 100)),
+                                      uint8_t(std::lround((hit[1] + 1) * 100)), 255};
+    };
+    expectProgramsAgree(makeQuadAsset(programRingCameras(), shade, {.grid = 12}));
 }
