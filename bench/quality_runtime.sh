@@ -3,7 +3,8 @@
 #
 # usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
 #          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-key-size K] [-novel 12]
-#          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
+#          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-tf "TF | NAME:TF ..."]
+#          [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
 #
 # Per volume V and ring spacing S (degrees):
 #   ibvr-bake bake V --tf TF --views rings:6:S --slices 20 --size KxK -o A.olf   (timed; asset size)
@@ -24,6 +25,8 @@
 # spacing, the sphere proxy (--proxy sphere) and a clipped iso proxy (--clip 0,1,0,0 in BOTH bake
 # and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
 # TF: ct-bone for the CT volumes, generic for ct_tooth (its uint8 range is not Hounsfield units).
+# -tf overrides it: a bare TF (a built-in preset or a file) for every volume, NAME:TF for one, e.g.
+# -tf "ct_head:ct-skin ct_chest:ct-skin". The TF of each row is the table's last column.
 # Spacing 2 gives 6 x 180 = 1080 views (about twice the bake time of 4 degrees); pass -spacings "2 4 8".
 # -bake-args appends ARGS (split on spaces) to every bake, e.g. "--faces 40000 --alpha 1" to try a
 # tighter proxy; -render-args appends ARGS to every ibvr-render, e.g. "--no-depth-correction".
@@ -35,7 +38,7 @@ ROOT="$(cd "$HERE/.." && pwd)"
 PY=/usr/bin/python3
 DATA="${IBVR_DATA:-$ROOT/../shared/data}"
 DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 KEY_SIZE= NOVEL=12
-PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS=
+PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS= TF_SPEC=
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -50,6 +53,7 @@ while [ $# -gt 0 ]; do
     -novel) NOVEL=$2; shift 2;;
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
+    -tf) TF_SPEC=$2; shift 2;;
     -bake-args) BAKE_ARGS=$2; shift 2;;
     -render-args) RENDER_ARGS=$2; shift 2;;
     -keep) KEEP=1; shift;;
@@ -78,7 +82,18 @@ volume_of() {
     *) return 1;;
   esac
 }
-tf_of() { case "$1" in ct_tooth) echo generic;; *) echo ct-bone;; esac; }
+tf_of() {  # NAME: the -tf entry for NAME, else a bare -tf entry, else the default
+  local item tf=""
+  for item in $TF_SPEC; do
+    case "$item" in
+      "$1":*) echo "${item#*:}"; return;;
+      *:*) ;;
+      *) tf=$item;;
+    esac
+  done
+  [ -n "$tf" ] && { echo "$tf"; return; }
+  case "$1" in ct_tooth) echo generic;; *) echo ct-bone;; esac
+}
 
 # Novel cameras midway between the key views of a rings:R:S asset (see the header).
 novel_cameras() {  # INSPECT.json OUT.json (INSPECT.json: `ibvr-bake inspect --json` of the asset)
@@ -131,7 +146,7 @@ with open(out, "w") as f:
 
 now() { date +%s.%N; }
 TSV="$DIR/quality.tsv"
-printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\n' > "$TSV"
+printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\ttf\n' > "$TSV"
 FAILED=0
 
 # run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
@@ -152,7 +167,7 @@ run_case() {
   if [ ! -r "$vol" ]; then
     row_fail="volume $vol missing (set IBVR_DATA or -data)"
   fi
-  echo "== $name rings:6:$s proxy=$kind" >&2
+  echo "== $name rings:6:$s proxy=$kind tf=$tf" >&2
   local t0 t1 bake_s=nan size_mb=nan views=nan
   if [ -z "$row_fail" ]; then
     local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices 20 --size "${KEY_SIZE}x${KEY_SIZE}"
@@ -210,7 +225,7 @@ run_case() {
   fi
   if [ -n "$row_fail" ]; then
     echo "quality_runtime.sh: $name rings:6:$s $kind: $row_fail (see $log)" >&2
-    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" >> "$TSV"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" >> "$TSV"
     FAILED=1
     return
   fi
@@ -219,8 +234,8 @@ run_case() {
   pn=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$line")
   sm=$(sed -n 's/.*ssim_mean=\([^ ]*\).*/\1/p' <<< "$line")
   sn=$(sed -n 's/.*ssim_min=\([^ ]*\).*/\1/p' <<< "$line")
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
-    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" >> "$TSV"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
+    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$tf" >> "$TSV"
   echo "   $line  limit=${lim_mean}/${lim_min}  bake=${bake_s}s asset=${size_mb}MB" >&2
   [ "$KEEP" = 1 ] || rm -f "$asset"
 }
