@@ -123,6 +123,12 @@ void main() {
 }
 )GLSL";
 
+// ADD_VIEWS (buildDrawProgram) calls addView for views 0 .. MAX_VIEWS-1, view k under
+// `if (v_count > k)`: a straight line of calls with constant indices rather than a loop. llvmpipe
+// runs both sides of a branch under a mask, so the ifs skip nothing, but each bucket's program has
+// about as many views as its triangles use, and unrolled by hand the depth-correcting shader's
+// frame was 12% faster (its loop body is too big for the compiler to unroll, and a loop that is
+// not unrolled indexes v_h[] and s[] indirectly).
 const char* kFragmentShader = R"GLSL(
 uniform highp sampler2DArray u_views;
 in vec4 v_h[MAX_VIEWS];
@@ -131,23 +137,20 @@ flat in uvec4 v_s1;
 flat in uint v_s2;
 flat in int v_count;
 layout(location = 0) out vec4 o_color;
+vec4 acc;
+float wsum;
+void addView(vec4 h, uint slot) {
+    // h.z <= 0: behind the key camera, the view has nothing to say about this fragment.
+    if (h.w > 0.0 && h.z > 0.0) {
+        acc += h.w * texture(u_views, vec3(h.xy / h.z, float(slot)));
+        wsum += h.w;
+    }
+}
 void main() {
     uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
-    vec4 acc = vec4(0.0);
-    float wsum = 0.0;
-    // v_count is flat (constant over a triangle), so a SIMD block of fragments leaves the loop
-    // together after the triangle's views. A plain `if (i < v_count)` in the body does not skip
-    // anything on llvmpipe, which runs both sides of a branch under a mask: the break made the
-    // depth-corrected frame about 25% faster there (same image).
-    for (int i = 0; i < MAX_VIEWS; ++i) {
-        if (i >= v_count) break;
-        vec4 h = v_h[i];
-        // h.z <= 0: behind the key camera, the view has nothing to say about this fragment.
-        if (h.w > 0.0 && h.z > 0.0) {
-            acc += h.w * texture(u_views, vec3(h.xy / h.z, float(s[i])));
-            wsum += h.w;
-        }
-    }
+    acc = vec4(0.0);
+    wsum = 0.0;
+    ADD_VIEWS
     if (wsum <= 0.0) discard;
     o_color = acc / wsum;
 }
@@ -178,50 +181,52 @@ flat in uint v_s2;
 flat in int v_count;
 layout(location = 0) out vec4 o_color;
 const int kIterations = DEPTH_ITERATIONS;
-void main() {
-    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
-    float dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz);
-    vec4 acc = vec4(0.0);
-    float wsum = 0.0;
-    for (int i = 0; i < MAX_VIEWS; ++i) {
-        if (i >= v_count) break;  // flat: see kFragmentShader
-        vec4 h = v_h[i];
-        if (h.w > 0.0 && h.z > 0.0) {
-            float layer = float(s[i]);
-            vec3 q = h.xyz;
-            vec4 crow = texelFetch(u_rows, ivec2(int(s[i] % 512u) * 4 + 3, int(s[i] / 512u)), 0);
-            if (crow != vec4(0.0)) {
-                vec4 pe = texelFetch(u_rows, ivec2(int(s[i] % 512u), u_eye_row + int(s[i] / 512u)), 0);
-                float cp = dot(crow, vec4(v_pos, 1.0));  // code of P
-                float dc = u_eye.w * cp - pe.w;          // code gained per unit t
-                // Grazing rays (the key view sees the novel ray nearly end-on) are not walked.
-                if (dc > 1e-3 * length(crow.xyz) * dir_len) {
-                    vec3 qd = u_eye.w * h.xyz - pe.xyz;  // key-image point gained per unit t
-                    float t = 0.0, t_prev = 0.0, g_prev = 0.0;
-                    for (int k = 0; k < kIterations; ++k) {
-                        float code = texture(u_depths, vec3(q.xy / q.z, layer)).r;
-                        if (code <= 0.0) break;
-                        float g = max((code - cp) / dc, 0.0);  // where the ray has that depth
-                        float next = g;
-                        if (k > 0 && abs(t - t_prev) > 1e-6 * max(t, 1.0)) {
-                            // Secant on g(t) = t; the slope is clamped so a depth edge between the
-                            // two samples can at most halve or double the fixed-point step.
-                            float slope = clamp((g - g_prev) / (t - t_prev), -1.0, 0.5);
-                            next = max(t + (g - t) / (1.0 - slope), 0.0);
-                        }
-                        vec3 q_next = h.xyz + next * qd;
-                        if (q_next.z <= 0.0) break;
-                        t_prev = t;
-                        g_prev = g;
-                        t = next;
-                        q = q_next;
+float dir_len;
+vec4 acc;
+float wsum;
+void addView(vec4 h, uint slot) {
+    if (h.w > 0.0 && h.z > 0.0) {
+        float layer = float(slot);
+        vec3 q = h.xyz;
+        vec4 crow = texelFetch(u_rows, ivec2(int(slot % 512u) * 4 + 3, int(slot / 512u)), 0);
+        if (crow != vec4(0.0)) {
+            vec4 pe = texelFetch(u_rows, ivec2(int(slot % 512u), u_eye_row + int(slot / 512u)), 0);
+            float cp = dot(crow, vec4(v_pos, 1.0));  // code of P
+            float dc = u_eye.w * cp - pe.w;          // code gained per unit t
+            // Grazing rays (the key view sees the novel ray nearly end-on) are not walked.
+            if (dc > 1e-3 * length(crow.xyz) * dir_len) {
+                vec3 qd = u_eye.w * h.xyz - pe.xyz;  // key-image point gained per unit t
+                float t = 0.0, t_prev = 0.0, g_prev = 0.0;
+                for (int k = 0; k < kIterations; ++k) {
+                    float code = texture(u_depths, vec3(q.xy / q.z, layer)).r;
+                    if (code <= 0.0) break;
+                    float g = max((code - cp) / dc, 0.0);  // where the ray has that depth
+                    float next = g;
+                    if (k > 0 && abs(t - t_prev) > 1e-6 * max(t, 1.0)) {
+                        // Secant on g(t) = t; the slope is clamped so a depth edge between the
+                        // two samples can at most halve or double the fixed-point step.
+                        float slope = clamp((g - g_prev) / (t - t_prev), -1.0, 0.5);
+                        next = max(t + (g - t) / (1.0 - slope), 0.0);
                     }
+                    vec3 q_next = h.xyz + next * qd;
+                    if (q_next.z <= 0.0) break;
+                    t_prev = t;
+                    g_prev = g;
+                    t = next;
+                    q = q_next;
                 }
             }
-            acc += h.w * texture(u_views, vec3(q.xy / q.z, layer));
-            wsum += h.w;
         }
+        acc += h.w * texture(u_views, vec3(q.xy / q.z, layer));
+        wsum += h.w;
     }
+}
+void main() {
+    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
+    dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz);
+    acc = vec4(0.0);
+    wsum = 0.0;
+    ADD_VIEWS
     if (wsum <= 0.0) discard;
     o_color = acc / wsum;
 }
@@ -508,8 +513,11 @@ struct ibvr_renderer {
     }
 
     std::string buildDrawProgram(const char* fs_body, uint32_t max_views, DrawProgram* out) {
-        const std::string defines = "#define MAX_VIEWS " + std::to_string(max_views) + "\n#define DEPTH_ITERATIONS " +
-                                    std::to_string(kDepthIterations) + "\n";
+        std::string defines = "#define MAX_VIEWS " + std::to_string(max_views) + "\n#define DEPTH_ITERATIONS " +
+                              std::to_string(kDepthIterations) + "\n#define ADD_VIEWS addView(v_h[0], s[0]);";
+        for (uint32_t k = 1; k < max_views; ++k)
+            defines += " if (v_count > " + std::to_string(k) + ") addView(v_h[" + std::to_string(k) + "], s[" + std::to_string(k) + "]);";
+        defines += "\n";
         const std::string vs = defines + kVertexShader, fs = defines + fs_body;
         std::string err = linkProgram(vs.c_str(), fs.c_str(), &out->id);
         if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view program)";
