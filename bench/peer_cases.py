@@ -5,6 +5,10 @@
       Rewrites a volume as a raw NRRD with 'space directions' + 'space origin', its box centred
       on the world origin (../shared/CONTRACT.md placement of a file without an origin), so that
       teem-miter (gage), VTK (vtk_render.py) and ibvr all put the voxels at the same world points.
+  peer_cases.py upsample IN.nrrd OUT.nrrd
+      Doubles a centred volume's resolution over the same box (N nodes -> 2N-1, the new nodes the
+      trilinear interpolation of the old ones), for a ray-casting case twice as fine (bonsai 256^3
+      -> 511^3) with the same content, TF and light field.
   peer_cases.py tf NAME OUT.txt
       Writes the transfer function NAME (phantom, ct_head, ct_chest, ct_tooth, bonsai) in the
       peers' text format (../shared/peers/tf.py); unshaded emission colour + opacity per ref.
@@ -58,9 +62,39 @@ def center(inp, out):
                  comments=["bench/peer_cases.py: centred copy of " + os.path.basename(inp)])
 
 
+def upsample(inp, out):
+    arr, hdr = nrrdio.read(inp)
+    org, sp = nrrdio.volume_geometry(hdr)
+    src = arr.astype(np.float32)
+    for axis in range(3):  # one axis at a time: old nodes at even indices, midpoints between
+        n = src.shape[axis]
+        shape = list(src.shape)
+        shape[axis] = 2 * n - 1
+        up = np.empty(shape, dtype=np.float32)
+        even = [slice(None)] * 3
+        odd = [slice(None)] * 3
+        even[axis] = slice(0, None, 2)
+        odd[axis] = slice(1, None, 2)
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[axis] = slice(0, n - 1)
+        hi[axis] = slice(1, n)
+        up[tuple(even)] = src
+        up[tuple(odd)] = 0.5 * (src[tuple(lo)] + src[tuple(hi)])
+        src = up
+    if np.issubdtype(arr.dtype, np.integer):
+        src = np.rint(src)
+    half = [s / 2.0 for s in sp]
+    nrrdio.write(out, src.astype(arr.dtype), space_dirs=[(half[0], 0, 0), (0, half[1], 0), (0, 0, half[2])],
+                 space_origin=list(org), centers=["node"] * 3, kinds=["domain"] * 3,
+                 comments=["bench/peer_cases.py: twice the resolution of " + os.path.basename(inp)])
+
+
 def main():
     if len(sys.argv) == 4 and sys.argv[1] == "center":
         center(sys.argv[2], sys.argv[3])
+    elif len(sys.argv) == 4 and sys.argv[1] == "upsample":
+        upsample(sys.argv[2], sys.argv[3])
     elif len(sys.argv) == 4 and sys.argv[1] == "tf":
         name, out = sys.argv[2], sys.argv[3]
         if name == "phantom":

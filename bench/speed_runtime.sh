@@ -16,6 +16,11 @@
 #           spacing (the step the key views were baked with: ibvr-bake's default; -vtk-step F for F times the smallest spacing),
 #           --reps R: median of R renders after the first, each including the 8-bit read-back
 #           (which forces the finish); under Xvfb, as the peers' README says
+# bonsai_x2 (not in the default list): the bonsai at twice the resolution over the same box, 511^3
+# (peer_cases.py upsample), with the bonsai's TF. Its asset uses the 256^3 bonsai's proxy
+# (ibvr-bake proxy on that volume, kept as WORKDIR/bonsai_proxy.ply): the same content, and the
+# wrap of a 511^3 isosurface would take most of the bake. VTK steps half ITS spacing, so it casts
+# twice the samples per ray of the 256^3 case; the light field's frame should not change.
 # Rounds (-rounds, default 2) are interleaved so that load changes hit both; the best round is kept.
 # The read-back is in VTK's number and not in ibvr's: at 512x512 it is one 1 MiB glReadPixels,
 # small against either frame, but it favours ibvr slightly. Target (issue 5): ibvr >= 10x faster.
@@ -58,7 +63,7 @@ source_of() {
     ct_head) echo "$DATA/volumes/ct_head_headsq_64x64x93_int16.nrrd";;
     ct_chest) echo "$DATA/volumes/ct_chest_lidc2_256x256x133_uint8.nrrd";;
     ct_tooth) echo "$DATA/volumes/ct_tooth_103x94x161_uint8.nrrd";;
-    bonsai) echo "$DATA/volumes/ct_bonsai_256x256x256_uint8.nrrd";;
+    bonsai|bonsai_x2) echo "$DATA/volumes/ct_bonsai_256x256x256_uint8.nrrd";;
     *) return 1;;
   esac
 }
@@ -70,12 +75,27 @@ for name in $VOLUMES; do
   src=$(source_of "$name") || { echo "speed_runtime.sh: unknown volume $name" >&2; exit 2; }
   [ -f "$src" ] || { echo "speed_runtime.sh: $src missing (set IBVR_DATA)" >&2; exit 1; }
   vol="$DIR/$name.nrrd" tf="$DIR/$name.tf.txt" asset="$DIR/$name.olf" log="$DIR/$name.log"
-  [ -f "$vol" ] || $PY "$HERE/peer_cases.py" center "$src" "$vol"
-  $PY "$HERE/peer_cases.py" tf "$name" "$tf"
+  proxy_args=()
+  if [ "$name" = bonsai_x2 ]; then
+    base="$DIR/bonsai.nrrd" base_tf="$DIR/bonsai.tf.txt" ply="$DIR/bonsai_proxy.ply"
+    [ -f "$base" ] || $PY "$HERE/peer_cases.py" center "$src" "$base"
+    [ -f "$vol" ] || $PY "$HERE/peer_cases.py" upsample "$base" "$vol"
+    $PY "$HERE/peer_cases.py" tf bonsai "$tf"
+    cp "$tf" "$base_tf"
+    if [ ! -f "$ply" ]; then
+      echo "== bonsai_x2: the proxy of the 256^3 bonsai ($ply)" >&2
+      "$BAKE" proxy "$base" --tf "$base_tf" -o "$ply" > "$DIR/bonsai_proxy.log" 2>&1 \
+        || { echo "speed_runtime.sh: proxy of bonsai failed (see $DIR/bonsai_proxy.log)" >&2; exit 1; }
+    fi
+    proxy_args=(--proxy "$ply")
+  else
+    [ -f "$vol" ] || $PY "$HERE/peer_cases.py" center "$src" "$vol"
+    $PY "$HERE/peer_cases.py" tf "$name" "$tf"
+  fi
   read -r E0 E1 E2 A0 A1 A2 U0 U1 U2 < <($PY "$HERE/peer_cases.py" view "$vol")
   if [ "$REBAKE" = 1 ] || [ ! -f "$asset" ]; then
     echo "== $name: baking $asset (rings:6:4, 20 slices, 256x256)" >&2
-    "$BAKE" bake "$vol" --tf "$tf" --views rings:6:4 --slices 20 --size 256x256 -o "$asset" > "$log" 2>&1 \
+    "$BAKE" bake "$vol" --tf "$tf" --views rings:6:4 --slices 20 --size 256x256 "${proxy_args[@]}" -o "$asset" > "$log" 2>&1 \
       || { echo "speed_runtime.sh: bake of $name failed (see $log)" >&2; exit 1; }
   fi
   read -r views tris < <("$BAKE" inspect --json "$asset" | $PY -c '
