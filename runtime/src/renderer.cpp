@@ -58,10 +58,13 @@ namespace {
 constexpr uint32_t kSlotsPerRow = 512;
 constexpr uint32_t kRowTexels = 4;
 constexpr int32_t kDefaultPrefetch = 2;
-// Search steps of the depth-corrected lookup (see kDepthFragmentShader). Measured on the chest CT
-// asset (540 views, 12 novel views midway between key views, PSNR against `ibvr-bake truth`):
-// 1 step 22.98 dB, 2 steps 23.08 dB, 3 steps 23.13 dB, uncorrected 21.56 dB.
-constexpr int kDepthIterations = 2;
+// Most search steps of the depth-corrected lookup (see kDepthFragmentShader). Measured at rings:6:4
+// (12 novel views midway between key views, 256^2, PSNR against `ibvr-bake truth`), steps 1 / 2 /
+// 4 / 6: chest, ct-skin, 512^2 key views 33.86 / 34.01 / 34.68 / 34.69 dB; head, ct-bone, 512^2
+// keys 33.93 / 34.08 / 34.29 / 34.33 dB; with 256^2 keys the head gains 0.07 dB and the ct-bone
+// chest 0.05 dB from 2 to 4 (uncorrected chest: 21.56 dB). A fragment leaves the search once a
+// fixed-point step stays on its depth texel, so 4 steps cost about what 2 did on llvmpipe.
+constexpr int kDepthIterations = 4;
 constexpr uint32_t kMaxSelectionAttempts = 8;
 // Programs by the number of views a triangle blends (MAX_VIEWS of the shaders): a triangle is drawn
 // by the smallest that holds its view count. Most triangles blend only their corners' common 3
@@ -173,6 +176,7 @@ uniform highp sampler2D u_rows;
 uniform highp sampler2DArray u_depths;
 uniform vec4 u_eye;     // (eye, 1) perspective; (towards the viewer, 0) orthographic
 uniform int u_eye_row;  // first texel row of the per-frame part of u_rows
+uniform ivec2 u_slot_size;  // texels per slot of u_depths
 in vec4 v_h[MAX_VIEWS];
 in vec3 v_pos;
 flat in uvec4 v_s0;
@@ -182,6 +186,7 @@ flat in int v_count;
 layout(location = 0) out vec4 o_color;
 const int kIterations = DEPTH_ITERATIONS;
 float dir_len;
+vec2 size;
 vec4 acc;
 float wsum;
 void addView(vec4 h, uint slot) {
@@ -198,7 +203,8 @@ void addView(vec4 h, uint slot) {
                 vec3 qd = u_eye.w * h.xyz - pe.xyz;  // key-image point gained per unit t
                 float t = 0.0, t_prev = 0.0, g_prev = 0.0;
                 for (int k = 0; k < kIterations; ++k) {
-                    float code = texture(u_depths, vec3(q.xy / q.z, layer)).r;
+                    vec2 uv = q.xy / q.z;
+                    float code = texture(u_depths, vec3(uv, layer)).r;
                     if (code <= 0.0) break;
                     float g = max((code - cp) / dc, 0.0);  // where the ray has that depth
                     float next = g;
@@ -214,6 +220,10 @@ void addView(vec4 h, uint slot) {
                     g_prev = g;
                     t = next;
                     q = q_next;
+                    // A fixed-point step (t = g) that stays on the same nearest-filtered depth
+                    // texel: the next step would read the same code and stay, so the walk is done.
+                    // (After a secant step t != g, and the next step would still move to g.)
+                    if (next == g && floor(q.xy / q.z * size) == floor(uv * size)) break;
                 }
             }
         }
@@ -224,6 +234,7 @@ void addView(vec4 h, uint slot) {
 void main() {
     uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
     dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz);
+    size = vec2(u_slot_size);
     acc = vec4(0.0);
     wsum = 0.0;
     ADD_VIEWS
@@ -428,7 +439,7 @@ struct ibvr_renderer {
     // A light-field program and its uniforms (-1: the program has none of that name).
     struct DrawProgram {
         GLuint id = 0;
-        GLint mvp = -1, rows = -1, views = -1, depths = -1, eye = -1, eye_row = -1;
+        GLint mvp = -1, rows = -1, views = -1, depths = -1, eye = -1, eye_row = -1, slot_size = -1;
     };
     DrawProgram programs[kBucketCount];        // plain lookups, by view bucket
     DrawProgram depth_programs[kBucketCount];  // depth-corrected (assets with depth planes)
@@ -527,6 +538,7 @@ struct ibvr_renderer {
         out->depths = gl.glGetUniformLocation(out->id, "u_depths");
         out->eye = gl.glGetUniformLocation(out->id, "u_eye");
         out->eye_row = gl.glGetUniformLocation(out->id, "u_eye_row");
+        out->slot_size = gl.glGetUniformLocation(out->id, "u_slot_size");
         return {};
     }
 
@@ -972,6 +984,7 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
             if (depth_corrected) {
                 gl.glUniform1i(pr.depths, 2);
                 gl.glUniform1i(pr.eye_row, GLint(rows_per_part));
+                gl.glUniform2i(pr.slot_size, GLint(slot_w), GLint(slot_h));
                 if (eye.ortho) gl.glUniform4f(pr.eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
                 else gl.glUniform4f(pr.eye, eye.pos[0], eye.pos[1], eye.pos[2], 1.0f);
             }
