@@ -2,12 +2,13 @@
 # bench/quality_runtime.sh: image quality of the opacity light field at novel views (issue 5, "Quality").
 #
 # usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
-#          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-key-size K] [-novel 12]
+#          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-key-size K] [-slices 20] [-novel 12]
 #          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-tf "TF | NAME:TF ..."]
 #          [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
 #
 # Per volume V and ring spacing S (degrees):
-#   ibvr-bake bake V --tf TF --views rings:6:S --slices 20 --size KxK -o A.olf   (timed; asset size)
+#   ibvr-bake bake V --tf TF --views rings:6:S --slices N --size KxK -o A.olf   (timed; asset size)
+#     N = -slices (default 20)
 #     K = -key-size (default: -size N, the novel views' size)
 #   novel cameras MIDWAY between key views: the key cameras come from `ibvr-bake inspect --json A.olf`;
 #     each novel eye is half a step in azimuth and half a step in latitude away from a key eye, i.e.
@@ -26,7 +27,8 @@
 # and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
 # TF: ct-bone for the CT volumes, generic for ct_tooth (its uint8 range is not Hounsfield units).
 # -tf overrides it: a bare TF (a built-in preset or a file) for every volume, NAME:TF for one, e.g.
-# -tf "ct_head:ct-skin ct_chest:ct-skin". The TF of each row is the table's last column.
+# -tf "ct_head:ct-skin ct_chest:ct-skin". The TF and the slice count of each row are the table's
+# last two columns.
 # Spacing 2 gives 6 x 180 = 1080 views (about twice the bake time of 4 degrees); pass -spacings "2 4 8".
 # -bake-args appends ARGS (split on spaces) to every bake, e.g. "--faces 40000 --alpha 1" to try a
 # tighter proxy; -render-args appends ARGS to every ibvr-render, e.g. "--no-depth-correction".
@@ -38,7 +40,7 @@ ROOT="$(cd "$HERE/.." && pwd)"
 PY=/usr/bin/python3
 DATA="${IBVR_DATA:-$ROOT/../shared/data}"
 DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 KEY_SIZE= NOVEL=12
-PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS= TF_SPEC=
+PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS= TF_SPEC= SLICES=20
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -50,6 +52,7 @@ while [ $# -gt 0 ]; do
     -spacings) SPACINGS=$2; shift 2;;
     -size) SIZE=$2; shift 2;;
     -key-size) KEY_SIZE=$2; shift 2;;
+    -slices) SLICES=$2; shift 2;;
     -novel) NOVEL=$2; shift 2;;
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
@@ -64,6 +67,7 @@ done
 case "$SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -size: not a positive integer: $SIZE" >&2; exit 2;; esac
 [ -n "$KEY_SIZE" ] || KEY_SIZE=$SIZE
 case "$KEY_SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -key-size: not a positive integer: $KEY_SIZE" >&2; exit 2;; esac
+case "$SLICES" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -slices: not a positive integer: $SLICES" >&2; exit 2;; esac
 case "$NOVEL" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -novel: not a positive integer: $NOVEL" >&2; exit 2;; esac
 # Default tools: the most recently built ones among ROOT/build*/ (several build dirs can coexist and
 # the alphabetically first may be stale). The paths used are printed in each case's log.
@@ -146,7 +150,7 @@ with open(out, "w") as f:
 
 now() { date +%s.%N; }
 TSV="$DIR/quality.tsv"
-printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\ttf\n' > "$TSV"
+printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\ttf\tslices\n' > "$TSV"
 FAILED=0
 
 # run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
@@ -170,7 +174,7 @@ run_case() {
   echo "== $name rings:6:$s proxy=$kind tf=$tf" >&2
   local t0 t1 bake_s=nan size_mb=nan views=nan
   if [ -z "$row_fail" ]; then
-    local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices 20 --size "${KEY_SIZE}x${KEY_SIZE}"
+    local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices "$SLICES" --size "${KEY_SIZE}x${KEY_SIZE}"
                "${bake_extra[@]}" $BAKE_ARGS -o "$asset")
     echo "\$ ${cmd[*]}" >> "$log"
     t0=$(now)
@@ -225,7 +229,7 @@ run_case() {
   fi
   if [ -n "$row_fail" ]; then
     echo "quality_runtime.sh: $name rings:6:$s $kind: $row_fail (see $log)" >&2
-    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" >> "$TSV"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" "$SLICES" >> "$TSV"
     FAILED=1
     return
   fi
@@ -234,8 +238,8 @@ run_case() {
   pn=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$line")
   sm=$(sed -n 's/.*ssim_mean=\([^ ]*\).*/\1/p' <<< "$line")
   sn=$(sed -n 's/.*ssim_min=\([^ ]*\).*/\1/p' <<< "$line")
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
-    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$tf" >> "$TSV"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
+    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$tf" "$SLICES" >> "$TSV"
   echo "   $line  limit=${lim_mean}/${lim_min}  bake=${bake_s}s asset=${size_mb}MB" >&2
   [ "$KEEP" = 1 ] || rm -f "$asset"
 }
