@@ -77,14 +77,13 @@ for name in $VOLUMES; do
   vol="$DIR/$name.nrrd" tf="$DIR/$name.tf.txt" asset="$DIR/$name.olf" log="$DIR/$name.log"
   proxy_args=()
   if [ "$name" = bonsai_x2 ]; then
-    base="$DIR/bonsai.nrrd" base_tf="$DIR/bonsai.tf.txt" ply="$DIR/bonsai_proxy.ply"
+    base="$DIR/bonsai.nrrd" ply="$DIR/bonsai_proxy.ply"
     [ -f "$base" ] || $PY "$HERE/peer_cases.py" center "$src" "$base"
     [ -f "$vol" ] || $PY "$HERE/peer_cases.py" upsample "$base" "$vol"
     $PY "$HERE/peer_cases.py" tf bonsai "$tf"
-    cp "$tf" "$base_tf"
     if [ ! -f "$ply" ]; then
       echo "== bonsai_x2: the proxy of the 256^3 bonsai ($ply)" >&2
-      "$BAKE" proxy "$base" --tf "$base_tf" -o "$ply" > "$DIR/bonsai_proxy.log" 2>&1 \
+      "$BAKE" proxy "$base" --tf "$tf" -o "$ply" > "$DIR/bonsai_proxy.log" 2>&1 \
         || { echo "speed_runtime.sh: proxy of bonsai failed (see $DIR/bonsai_proxy.log)" >&2; exit 1; }
     fi
     proxy_args=(--proxy "$ply")

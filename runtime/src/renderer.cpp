@@ -543,6 +543,22 @@ struct ibvr_renderer {
         return {};
     }
 
+    // The light-field programs' uniforms that stay for the renderer's life: the texture units and,
+    // for depth correction, the rows texture's layout and the slot size. Changes the current program
+    // (create's state guard restores it).
+    void setConstantUniforms() {
+        for (uint32_t b = 0; b < kBucketCount; ++b)
+            for (const DrawProgram* pr : {&programs[b], &depth_programs[b]}) {
+                if (!pr->id) continue;
+                gl.glUseProgram(pr->id);
+                gl.glUniform1i(pr->views, 0);
+                gl.glUniform1i(pr->rows, 1);
+                gl.glUniform1i(pr->depths, 2);  // -1 (ignored) in the plain programs
+                gl.glUniform1i(pr->eye_row, GLint(rows_per_part));
+                gl.glUniform2i(pr->slot_size, GLint(slot_w), GLint(slot_h));
+            }
+    }
+
     std::string buildProgram() {
         std::string err;
         for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
@@ -974,18 +990,14 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
             gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_depths);
             gl.glBindSampler(2, 0);
         }
-        // One run of corners with its bucket's program; uniforms are per program.
+        // One run of corners with its bucket's program. Uniforms are per program; those that do
+        // not change between frames were set once (setConstantUniforms).
         auto drawRun = [&](uint32_t b) {
             if (run_start[b + 1] == run_start[b]) return;
             const DrawProgram& pr = kind[b];
             gl.glUseProgram(pr.id);
             gl.glUniformMatrix4fv(pr.mvp, 1, GL_FALSE, mvp);
-            gl.glUniform1i(pr.views, 0);
-            gl.glUniform1i(pr.rows, 1);
             if (depth_corrected) {
-                gl.glUniform1i(pr.depths, 2);
-                gl.glUniform1i(pr.eye_row, GLint(rows_per_part));
-                gl.glUniform2i(pr.slot_size, GLint(slot_w), GLint(slot_h));
                 if (eye.ortho) gl.glUniform4f(pr.eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
                 else gl.glUniform4f(pr.eye, eye.pos[0], eye.pos[1], eye.pos[2], 1.0f);
             }
@@ -1205,6 +1217,7 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
             // depth where neither lies); the zero border and CLAMP_TO_EDGE read "none" outside.
             slotArray(GL_TEXTURE2, &r->tex_depths, GL_NEAREST, GL_R16F, GL_RED, GL_HALF_FLOAT);
         }
+        r->setConstantUniforms();
         const GLenum e = gl.glGetError();
         if (e == GL_OUT_OF_MEMORY)
             err = "key-view texture array of " + std::to_string(uint64_t(layers) * asset->slotBytes()) +
