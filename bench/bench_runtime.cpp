@@ -1,5 +1,6 @@
 // bench/bench_runtime.cpp: the runtime's speed through EGL (llvmpipe where there is no GPU):
-// opening an asset, decoding key views, the first frame, the steady frame at 512^2 and 1024^2, and
+// opening an asset, decoding key views, the first frame, the steady frame at 512^2 and 1024^2, the
+// fill of a key view's empty depth texels before upload (per streamed view with depth planes), and
 // the reference 3D-texture ray caster (raycast_gl.h) on the same GL device for volumes from 64^3 to
 // 512^3, so that the light field's flat frame time can be read against ray casting's growth.
 //
@@ -9,6 +10,7 @@
 // sphere's normals, and a BSP chain (valid for a convex proxy: every other face lies behind each
 // face's plane). Set IBVR_BENCH_ASSET=FILE.olf to time a real asset instead, and
 // IBVR_BENCH_WRITE_ASSET=FILE.olf to save the synthetic one (e.g. for ibvr-render --repeat).
+#include "../runtime/src/depth_fill.h"
 #include "../samples/render/headless_egl.h"
 #include "raycast_gl.h"
 
@@ -23,6 +25,7 @@
 #include <fstream>
 #include <memory>
 #include <stdexcept>
+#include <vector>
 
 namespace {
 
@@ -277,6 +280,28 @@ void BM_FirstFrame(benchmark::State& state) {
     ibvr_asset_destroy(asset);
 }
 BENCHMARK(BM_FirstFrame)->Arg(512)->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+
+// The runtime fills the empty texels of each depth slot it uploads (depth_fill.h). The slot of a
+// KxK key view is (K+2)^2; here the content is a disc of radius 0.4 K in its middle, with depth
+// codes that vary across it, as a CT head's key view has (about half of the slot empty).
+void BM_DepthFill(benchmark::State& state) {
+    const uint32_t k = uint32_t(state.range(0)), w = k + 2;
+    std::vector<uint16_t> content(size_t(w) * w, 0), codes;
+    for (uint32_t y = 0; y < w; ++y)
+        for (uint32_t x = 0; x < w; ++x) {
+            const double dx = x - w / 2.0, dy = y - w / 2.0;
+            if (dx * dx + dy * dy < 0.16 * k * k) content[size_t(y) * w + x] = uint16_t(0x3000 + (x * 7 + y * 3) % 0x0c00);
+        }
+    std::vector<uint32_t> scratch(content.size());
+    for (auto _ : state) {
+        state.PauseTiming();
+        codes = content;
+        state.ResumeTiming();
+        benchmark::DoNotOptimize(ibvr::runtime::fillEmptyDepthCodes(codes.data(), w, w, scratch.data()));
+    }
+    state.SetItemsProcessed(int64_t(state.iterations()) * w * w);
+}
+BENCHMARK(BM_DepthFill)->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond);
 
 // Steady frames: the eye orbits a quarter degree per frame between the key-view rings (so the view
 // selection and blending change every frame, as when a user drags the view).

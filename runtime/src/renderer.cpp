@@ -29,6 +29,7 @@
 #include "asset_impl.h"
 #include "bsp_order.h"
 #include "camera_math.h"
+#include "depth_fill.h"
 #include "gl_api.h"
 #include "host.h"
 #include "slot_cache.h"
@@ -168,9 +169,11 @@ void main() {
 // key-view texel under X holds and moves X to where the ray has that depth; the first step is the
 // fixed-point step, later ones secant steps (exact for planar content, where fixed-point steps
 // only converge geometrically: measured on a key view 44 degrees off the content plane, 2 secant
-// steps left 14 pixels off against 46 for 3 fixed-point steps). Code 0 (no depth: transparent,
-// outside the crop, the border) or a step behind the key camera stops the walk where it is. Views
-// without a depth plane (zero code row) sample at P as kFragmentShader does.
+// steps left 14 pixels off against 46 for 3 fixed-point steps). Texels that show nothing carry the
+// depth of the content nearest to them (uploadDepth, depth_fill.h), so the walk crosses them; code 0
+// (no depth) is then never read in a view that is walked, and stops the walk as a guard. A step
+// behind the key camera stops it too. Views without a depth plane (zero code row) sample at P as
+// kFragmentShader does.
 const char* kDepthFragmentShader = R"GLSL(
 uniform highp sampler2DArray u_views;
 uniform highp sampler2D u_rows;
@@ -393,6 +396,7 @@ struct ibvr_renderer {
           importance_stamp(HostAllocator<uint64_t>(&host)), needed(HostAllocator<uint32_t>(&host)), used_frame(HostAllocator<uint64_t>(&host)),
           view_slot(HostAllocator<int32_t>(&host)), corners(HostAllocator<Corner>(&host)),
           staging(HostAllocator<uint8_t>(&host)), depth_staging(HostAllocator<uint16_t>(&host)),
+          fill_scratch(HostAllocator<uint32_t>(&host)),
           slot_rows(HostAllocator<float>(&host)), eye_texels(HostAllocator<float>(&host)) {}
 
     Host host;
@@ -432,6 +436,7 @@ struct ibvr_renderer {
     HostVector<Corner> corners;
     HostVector<uint8_t> staging;     // one slot of RGBA8
     HostVector<uint16_t> depth_staging;  // one slot of R16F depth codes (assets with depth planes)
+    HostVector<uint32_t> fill_scratch;   // of fillEmptyDepthCodes: one slot's texels
     bool logged_bsp_problem = false;
     bool logged_slot_shortage = false;
     bool logged_stray_depth = false;
@@ -666,9 +671,11 @@ struct ibvr_renderer {
 
     // Uploads the depth plane of `img` into depth slot `slot` at the colour slot's texel layout, as
     // codes (depth - lo) / scale in (0, 1] (R16F: half the memory of R32F, 2^-11 of the view's
-    // depth range; 0: none), and writes the code row ((N, -N.eye) - (0, 0, 0, lo)) / scale to
-    // `code_row`. Leaves it zero (no correction) when the plane holds no depth. lo lies a little
-    // below the nearest depth so that every depth gets a code well above 0 and a normal half.
+    // depth range), and writes the code row ((N, -N.eye) - (0, 0, 0, lo)) / scale to `code_row`.
+    // Texels without depth (transparent, outside the crop, the border) take the code of the content
+    // nearest to them (fillEmptyDepthCodes). Leaves the code row zero (no correction) when the plane
+    // holds no depth. lo lies a little below the nearest depth so that every depth gets a code well
+    // above 0 and a normal half.
     void uploadDepth(const formats::KeyViewImage& img, const formats::Camera& cam, int32_t slot, float code_row[4]) {
         float near_z = 0, far_z = 0;
         if (!formats::keyViewDepthRange(img.depth, &near_z, &far_z)) return;
@@ -682,6 +689,7 @@ struct ibvr_renderer {
                 const double code = std::clamp((double(z) - lo) / scale, 1.0 / 2048, 1.0);
                 depth_staging[(size_t(y) + 1 + img.crop_y) * slot_w + 1 + img.crop_x + x] = halfOf(float(code));
             }
+        fillEmptyDepthCodes(depth_staging.data(), slot_w, slot_h, fill_scratch.data());
         gl.glActiveTexture(GL_TEXTURE2);
         gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex_depths);
         gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 2);
@@ -1158,6 +1166,7 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
     r->staging.resize(size_t(asset->colorSlotBytes()));
     if (asset->depth_planes) {
         r->depth_staging.resize(size_t(asset->depthSlotBytes() / 2));
+        r->fill_scratch.resize(r->depth_staging.size());
         r->slot_rows.assign(size_t(slot_count) * kRowTexels * 4, 0.0f);
         r->eye_texels.assign(size_t((slot_count + kSlotsPerRow - 1) / kSlotsPerRow) * kSlotsPerRow * 4, 0.0f);
     }

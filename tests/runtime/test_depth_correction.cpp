@@ -5,8 +5,8 @@
 // (or without depth planes) each key view is sampled where the ray meets the proxy, which for key
 // views looking straight down shows the pattern where the rays meet z = 0. Also: an asset without
 // depth planes draws the same bytes as the flag, the GL state comes back, a texture cap of a tenth
-// gives the same images, views without a depth plane mixed with views with one, and every
-// view-count program giving the 9-view program's bytes.
+// gives the same images, views without a depth plane mixed with views with one, every view-count
+// program giving the 9-view program's bytes, and content that ends inside the proxy.
 #include "runtime_test_util.h"
 
 #include <gtest/gtest.h>
@@ -43,14 +43,16 @@ std::array<double, 3> behind(const Camera& c, const double hit[3]) {
     return {hit[0] + s * d[0], hit[1] + s * d[1], hit[2] + s * d[2]};
 }
 
-// The quad asset with the pattern on z = -kDepth; views listed in `with_depth` (all when empty)
-// get their depth planes.
-formats::AssetData makeDeepAsset(const std::vector<Camera>& cams, std::vector<bool> with_depth = {}, int grid = 8) {
+// The quad asset with the pattern on z = -kDepth, within |x|, |y| <= edge there (transparent and
+// without depth beyond); views listed in `with_depth` (all when empty) get their depth planes.
+formats::AssetData makeDeepAsset(const std::vector<Camera>& cams, std::vector<bool> with_depth = {}, int grid = 8,
+                                 double edge = 1e9) {
+    auto inside = [edge](const std::array<double, 3>& x) { return std::max(std::fabs(x[0]), std::fabs(x[1])) <= edge; };
     formats::AssetData a = makeQuadAsset(
         cams,
         [&](uint32_t view, const double hit[3]) {
             const auto x = behind(cams[view], hit);
-            return patternAt(x[0], x[1]);
+            return inside(x) ? patternAt(x[0], x[1]) : std::array<uint8_t, 4>{0, 0, 0, 0};
         },
         {grid, true});
     if (with_depth.empty()) with_depth.assign(cams.size(), true);
@@ -67,6 +69,7 @@ formats::AssetData makeDeepAsset(const std::vector<Camera>& cams, std::vector<bo
                     std::fabs(hit[1]) > 1)
                     continue;
                 const auto x = behind(c, hit);
+                if (!inside(x)) continue;
                 double z = 0;
                 for (int q = 0; q < 3; ++q) z += (x[q] - c.eye[q]) * n[q];
                 img.depth[size_t(j) * img.crop_w + i] = float(z);
@@ -176,6 +179,54 @@ TEST_F(GlTest, CorrectedLookupsShowTheContentWhereTheEyeRaysMeetIt) {
     EXPECT_EQ(over, 0u) << "IBVR_DRAW_NO_DEPTH_CORRECTION: max diff " << m << " over " << checked << " pixels";
 }
 
+TEST_F(GlTest, ContentEdgesShowWhereTheEyeRaysMeetThem) {
+    // The pattern ends at |x|, |y| = kEdge on z = -kDepth; the proxy (z = 0) reaches to 1. Where
+    // the eye's ray (about 45 degrees off the key views) meets the proxy beyond the key views' content but the content plane
+    // inside it, the key texel under the proxy point shows nothing: the walk must still go on to
+    // the content (the filled depth, depth_fill.h), and a ray that meets the plane beyond the edge
+    // must come out transparent. A band 0.08 wide (2 key texels) around the edge is not checked.
+    constexpr double kEdge = 0.5, kBand = 0.08;
+    const auto cams = downCameras();
+    AssetPtr asset = openAsset(encode(makeDeepAsset(cams, {}, 8, kEdge)));
+    ASSERT_TRUE(asset);
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const Camera eye = makeCamera({2.4, -1.2, 2.4}, {0, 0, -0.2}, {0, 1, 0}, 40, 64, 64);
+    const RenderResult on = renderFlags(r.get(), asset.get(), eye, 0);
+    ASSERT_EQ(on.result, IBVR_SUCCESS);
+    size_t checked_in = 0, checked_out = 0, wrong_in = 0, wrong_out = 0, walked_in = 0;
+    int worst = 0;
+    for (uint32_t j = 0; j < eye.height; ++j)
+        for (uint32_t i = 0; i < eye.width; ++i) {
+            double p[3], x[3];
+            if (!pixelHitsPlaneZ(eye, i + 0.5, j + 0.5, 0, p) ||
+                !pixelHitsPlaneZ(eye, i + 0.5, j + 0.5, -kDepth, x) ||
+                std::max(std::fabs(p[0]), std::fabs(p[1])) > 0.85)
+                continue;
+            const double d = std::max(std::fabs(x[0]), std::fabs(x[1]));
+            if (std::fabs(d - kEdge) < kBand) continue;
+            const uint8_t* got = &on.pixels[(size_t(j) * eye.width + i) * 4];
+            const auto want = d < kEdge ? patternAt(x[0], x[1]) : std::array<uint8_t, 4>{0, 0, 0, 0};
+            int m = 0;
+            for (int c = 0; c < 4; ++c) m = std::max(m, std::abs(int(got[c]) - int(want[c])));
+            worst = std::max(worst, m);
+            if (d < kEdge) {
+                ++checked_in;
+                wrong_in += m > kTol;
+                // The cases this test is about: the key texels under the proxy point show nothing.
+                walked_in += std::max(std::fabs(p[0]), std::fabs(p[1])) > kEdge + 0.05;
+            } else {
+                ++checked_out;
+                wrong_out += m > kTol;
+            }
+        }
+    EXPECT_GT(checked_in, 200u);
+    EXPECT_GT(checked_out, 200u);
+    EXPECT_GT(walked_in, 50u) << "the eye must see content behind proxy points beyond the content";
+    EXPECT_EQ(wrong_in, 0u) << "content: max diff " << worst << " over " << checked_in << " pixels";
+    EXPECT_EQ(wrong_out, 0u) << "beyond the edge: max diff " << worst << " over " << checked_out << " pixels";
+}
+
 TEST_F(GlTest, PerspectiveTiltedKeyViewsConverge) {
     // Tilted perspective key views: the depth of z = -kDepth varies across each key image, so the
     // lookup needs the iterations; their blend must still land on the content.
@@ -194,9 +245,9 @@ TEST_F(GlTest, PerspectiveTiltedKeyViewsConverge) {
     EXPECT_GT(on.stats.views_used, 1u);
     size_t over = 0, checked = 0;
     const int m = maskedDiff(on.pixels, expectedImage(eye, -kDepth), kTol, &over, &checked);
-    // A few pixels (1.3% here) lie where the content the ray meets is outside some blended view's
-    // image, so that view stops at the proxy.
-    EXPECT_LE(over, checked / 40) << "max diff " << m << " over " << checked << " pixels";
+    // A few pixels (0.5% here) lie where the content the ray meets is outside some blended view's
+    // image. (1.3% when the walk stopped on texels without depth; depth_fill.h.)
+    EXPECT_LE(over, checked / 100) << "max diff " << m << " over " << checked << " pixels";
     // Uncorrected, the views disagree (ghosting): far from the content.
     const RenderResult off = renderFlags(r.get(), asset.get(), eye, IBVR_DRAW_NO_DEPTH_CORRECTION);
     maskedDiff(off.pixels, expectedImage(eye, -kDepth), kTol, &over, &checked);

@@ -1,8 +1,10 @@
 // tests/runtime/test_runtime_math.cpp: the runtime's math without GL: ULR weights against closed
 // forms, the pruned view search against brute force, camera and key-view texture matrices against
-// the contract's pixel convention, eye recovery, BSP ordering and LRU slot bookkeeping.
+// the contract's pixel convention, eye recovery, BSP ordering, LRU slot bookkeeping and the fill of
+// empty depth texels against a plain iterated dilation.
 #include "../../runtime/src/bsp_order.h"
 #include "../../runtime/src/camera_math.h"
+#include "../../runtime/src/depth_fill.h"
 #include "../../runtime/src/slot_cache.h"
 #include "../../runtime/src/ulr.h"
 #include "runtime_test_util.h"
@@ -311,4 +313,70 @@ TEST(SlotCache, LeastRecentlyUsedAndFrameProtection) {
     EXPECT_EQ(ev, SlotCache::kNone);
 }
 
-} // namespace
+// The fill's definition, done the slow way: whole-grid passes, each empty texel taking the largest
+// code of its 8 neighbours as they were before the pass, until a pass changes nothing.
+std::vector<uint16_t> dilateByPasses(std::vector<uint16_t> g, uint32_t w, uint32_t h, uint32_t* passes) {
+    *passes = 0;
+    for (;;) {
+        std::vector<uint16_t> n = g;
+        bool changed = false;
+        for (uint32_t y = 0; y < h; ++y)
+            for (uint32_t x = 0; x < w; ++x) {
+                if (g[y * w + x]) continue;
+                uint16_t best = 0;
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const int nx = int(x) + dx, ny = int(y) + dy;
+                        if ((dx || dy) && nx >= 0 && ny >= 0 && nx < int(w) && ny < int(h))
+                            best = std::max(best, g[size_t(ny) * w + nx]);
+                    }
+                if (best) n[y * w + x] = best, changed = true;
+            }
+        if (!changed) return g;
+        g.swap(n);
+        ++*passes;
+    }
+}
+
+uint32_t fill(std::vector<uint16_t>* g, uint32_t w, uint32_t h) {
+    std::vector<uint32_t> scratch(size_t(w) * h);
+    return fillEmptyDepthCodes(g->data(), w, h, scratch.data());
+}
+
+TEST(DepthFill, RingsTakeTheFarthestCodeBeforeThem) {
+    // 7 x 1: codes 0x3000 at x = 1 and 0x3800 at x = 4. x = 2 and 3 (ring 1) take their own
+    // neighbour's code; x = 0, 5 (ring 1) and 6 (ring 2) spread outwards.
+    std::vector<uint16_t> g = {0, 0x3000, 0, 0, 0x3800, 0, 0};
+    EXPECT_EQ(fill(&g, 7, 1), 2u);
+    EXPECT_EQ(g, (std::vector<uint16_t>{0x3000, 0x3000, 0x3000, 0x3800, 0x3800, 0x3800, 0x3800}));
+    // 3 x 3, two top corners coded. Ring 1 is the middle row's left and centre, the top centre and
+    // the middle right: the left texel has only the small corner before it, the others the large
+    // one. Ring 2 (the bottom row) sees the centre, so takes the large code.
+    std::vector<uint16_t> c = {0x2000, 0, 0x3c00, 0, 0, 0, 0, 0, 0};
+    EXPECT_EQ(fill(&c, 3, 3), 2u);
+    EXPECT_EQ(c, (std::vector<uint16_t>{0x2000, 0x3c00, 0x3c00, 0x2000, 0x3c00, 0x3c00, 0x3c00, 0x3c00, 0x3c00}));
+    // Nothing coded: nothing to spread.
+    std::vector<uint16_t> e(12, 0);
+    EXPECT_EQ(fill(&e, 4, 3), 0u);
+    EXPECT_EQ(e, std::vector<uint16_t>(12, 0));
+}
+
+TEST(DepthFill, EqualsIteratedDilationOnRandomGrids) {
+    std::mt19937 rng(7);
+    for (int trial = 0; trial < 200; ++trial) {
+        const uint32_t w = 1 + rng() % 40, h = 1 + rng() % 40;
+        const double density = std::pow(10.0, -3.0 * double(rng() % 1000) / 1000.0);  // 1 to 0.001
+        std::vector<uint16_t> g(size_t(w) * h, 0);
+        for (uint16_t& v : g)
+            if (double(rng() % 100000) / 100000 < density) v = uint16_t(0x1000 + rng() % 0x2c01);  // in (0, 1]
+        uint32_t passes = 0;
+        const std::vector<uint16_t> want = dilateByPasses(g, w, h, &passes);
+        std::vector<uint16_t> got = g;
+        EXPECT_EQ(fill(&got, w, h), passes) << "trial " << trial;
+        ASSERT_EQ(got, want) << "trial " << trial << ": " << w << " x " << h;
+        const bool any = std::any_of(g.begin(), g.end(), [](uint16_t v) { return v != 0; });
+        EXPECT_EQ(std::count(got.begin(), got.end(), uint16_t(0)), any ? 0 : long(g.size())) << "trial " << trial;
+    }
+}
+
+}  // namespace

@@ -1,0 +1,27 @@
+// runtime/src/depth_fill.h: fills the empty texels of a key view's depth slot before upload, so that
+// the depth-corrected lookup can walk across them (renderer.cpp, kDepthFragmentShader).
+//
+// Why: a key-view texel that shows nothing has no depth. The walk used to stop on such a texel and
+// sample the key view where it stood, which is wherever the novel ray met the proxy: near the key
+// view's silhouette, and wherever the proxy lies well in front of the content, that sample is
+// misregistered against the other views' samples, and their blend is blurred and too wide. With the
+// content's depth carried outwards, the walk goes on to the depth the content has at its edge: a
+// ray that meets content there lands on it, and one that misses lands beside it, on transparent
+// texels, in every view alike. Measured on rings:6:4 assets (256² novel views, bench/quality_runtime.sh
+// assets): +0.3 to +0.8 dB mean PSNR on the CT head and chest with VTK's CT-Bone and CT-Skin presets.
+// Carrying the farthest neighbouring depth scored better than the nearest or the mean (0.1 dB), and
+// filling every empty texel better than a band a few texels wide.
+#pragma once
+
+#include <cstdint>
+
+namespace ibvr::runtime {
+
+// Gives every texel of the w x h grid `codes` that holds no code (0) one, ring by ring outwards from
+// the texels that hold one: each empty texel takes the largest code among its 8 neighbours that
+// held one before its ring. Codes are halves in (0, 1], compared as their bit patterns (which order
+// as their values). `scratch` holds w * h entries. Returns the number of rings; a grid without codes
+// stays as it is (0 rings).
+uint32_t fillEmptyDepthCodes(uint16_t* codes, uint32_t w, uint32_t h, uint32_t* scratch);
+
+}  // namespace ibvr::runtime
