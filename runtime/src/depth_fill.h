@@ -17,11 +17,14 @@
 
 namespace ibvr::runtime {
 
-// Gives every texel of the w x h grid `codes` that holds no code (0) one, ring by ring outwards from
-// the texels that hold one: each empty texel takes the largest code among its 8 neighbours that
-// held one before its ring. Codes are halves in (0, 1], compared as their bit patterns (which order
-// as their values). `scratch` holds w * h entries. Returns the number of rings; a grid without codes
-// stays as it is (0 rings).
+// Gives every texel of the w x h grid `codes` that holds no code (0) one. The grid is cut into
+// blocks of 2 x 2 texels (the resolution at which assets store depth by default, formats/SPEC.md
+// §6.6), each holding the largest code of its texels. Ring by ring outwards from the blocks that
+// hold one, each block without a code takes the largest code among its 8 neighbours that held one
+// before its ring; then each texel without a code takes its block's. Codes are halves in (0, 1],
+// compared as their bit patterns (which order as their values). `scratch` holds w * h entries.
+// Returns the number of rings; a grid without codes stays as it is (0 rings), as does one with a
+// side of 2^15 texels or more (larger than any GL texture a slot can be).
 uint32_t fillEmptyDepthCodes(uint16_t* codes, uint32_t w, uint32_t h, uint32_t* scratch);
 
 }  // namespace ibvr::runtime

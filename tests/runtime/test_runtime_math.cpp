@@ -313,29 +313,40 @@ TEST(SlotCache, LeastRecentlyUsedAndFrameProtection) {
     EXPECT_EQ(ev, SlotCache::kNone);
 }
 
-// The fill's definition, done the slow way: whole-grid passes, each empty texel taking the largest
-// code of its 8 neighbours as they were before the pass, until a pass changes nothing.
-std::vector<uint16_t> dilateByPasses(std::vector<uint16_t> g, uint32_t w, uint32_t h, uint32_t* passes) {
+// The fill's definition, done the slow way: blocks of 2x2 texels taking their texels' largest code,
+// whole-grid passes over the blocks, each block without a code taking the largest code of its 8
+// neighbours as they were before the pass until a pass changes nothing, then every texel without
+// a code taking its block's.
+std::vector<uint16_t> fillByPasses(const std::vector<uint16_t>& g, uint32_t w, uint32_t h, uint32_t* passes) {
+    const uint32_t bw = (w + 1) / 2, bh = (h + 1) / 2;
+    std::vector<uint16_t> b(size_t(bw) * bh, 0);
+    for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x) b[(y / 2) * bw + x / 2] = std::max(b[(y / 2) * bw + x / 2], g[y * w + x]);
     *passes = 0;
     for (;;) {
-        std::vector<uint16_t> n = g;
+        std::vector<uint16_t> n = b;
         bool changed = false;
-        for (uint32_t y = 0; y < h; ++y)
-            for (uint32_t x = 0; x < w; ++x) {
-                if (g[y * w + x]) continue;
+        for (uint32_t y = 0; y < bh; ++y)
+            for (uint32_t x = 0; x < bw; ++x) {
+                if (b[y * bw + x]) continue;
                 uint16_t best = 0;
                 for (int dy = -1; dy <= 1; ++dy)
                     for (int dx = -1; dx <= 1; ++dx) {
                         const int nx = int(x) + dx, ny = int(y) + dy;
-                        if ((dx || dy) && nx >= 0 && ny >= 0 && nx < int(w) && ny < int(h))
-                            best = std::max(best, g[size_t(ny) * w + nx]);
+                        if ((dx || dy) && nx >= 0 && ny >= 0 && nx < int(bw) && ny < int(bh))
+                            best = std::max(best, b[size_t(ny) * bw + nx]);
                     }
-                if (best) n[y * w + x] = best, changed = true;
+                if (best) n[y * bw + x] = best, changed = true;
             }
-        if (!changed) return g;
-        g.swap(n);
+        if (!changed) break;
+        b.swap(n);
         ++*passes;
     }
+    std::vector<uint16_t> out = g;
+    for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x)
+            if (!out[y * w + x]) out[y * w + x] = b[(y / 2) * bw + x / 2];
+    return out;
 }
 
 uint32_t fill(std::vector<uint16_t>* g, uint32_t w, uint32_t h) {
@@ -343,18 +354,24 @@ uint32_t fill(std::vector<uint16_t>* g, uint32_t w, uint32_t h) {
     return fillEmptyDepthCodes(g->data(), w, h, scratch.data());
 }
 
-TEST(DepthFill, RingsTakeTheFarthestCodeBeforeThem) {
-    // 7 x 1: codes 0x3000 at x = 1 and 0x3800 at x = 4. x = 2 and 3 (ring 1) take their own
-    // neighbour's code; x = 0, 5 (ring 1) and 6 (ring 2) spread outwards.
+TEST(DepthFill, BlocksTakeTheFarthestCodeBeforeTheirRing) {
+    // 7 x 1, blocks {0, 1} {2, 3} {4, 5} {6}: codes 0x3000 at x = 1 and 0x3800 at x = 4. x = 0 and
+    // 5 take their block's code; the block {2, 3} (ring 1, between both) takes the larger, as does
+    // the block {6}.
     std::vector<uint16_t> g = {0, 0x3000, 0, 0, 0x3800, 0, 0};
-    EXPECT_EQ(fill(&g, 7, 1), 2u);
-    EXPECT_EQ(g, (std::vector<uint16_t>{0x3000, 0x3000, 0x3000, 0x3800, 0x3800, 0x3800, 0x3800}));
-    // 3 x 3, two top corners coded. Ring 1 is the middle row's left and centre, the top centre and
-    // the middle right: the left texel has only the small corner before it, the others the large
-    // one. Ring 2 (the bottom row) sees the centre, so takes the large code.
-    std::vector<uint16_t> c = {0x2000, 0, 0x3c00, 0, 0, 0, 0, 0, 0};
-    EXPECT_EQ(fill(&c, 3, 3), 2u);
-    EXPECT_EQ(c, (std::vector<uint16_t>{0x2000, 0x3c00, 0x3c00, 0x2000, 0x3c00, 0x3c00, 0x3c00, 0x3c00, 0x3c00}));
+    EXPECT_EQ(fill(&g, 7, 1), 1u);
+    EXPECT_EQ(g, (std::vector<uint16_t>{0x3000, 0x3000, 0x3800, 0x3800, 0x3800, 0x3800, 0x3800}));
+    // 6 x 6 texels, 3 x 3 blocks, the two top corner blocks coded (by one texel each). Ring 1 is
+    // the middle row's left and centre blocks, the top centre and the middle right: the left block
+    // has only the small corner before it, the others the large one. Ring 2 (the bottom row) sees
+    // the centre, so takes the large code.
+    std::vector<uint16_t> c(36, 0);
+    c[0] = 0x2000;
+    c[5] = 0x3c00;
+    EXPECT_EQ(fill(&c, 6, 6), 2u);
+    const uint16_t want[3][3] = {{0x2000, 0x3c00, 0x3c00}, {0x2000, 0x3c00, 0x3c00}, {0x3c00, 0x3c00, 0x3c00}};
+    for (uint32_t y = 0; y < 6; ++y)
+        for (uint32_t x = 0; x < 6; ++x) EXPECT_EQ(c[y * 6 + x], want[y / 2][x / 2]) << x << ", " << y;
     // Nothing coded: nothing to spread.
     std::vector<uint16_t> e(12, 0);
     EXPECT_EQ(fill(&e, 4, 3), 0u);
@@ -363,14 +380,14 @@ TEST(DepthFill, RingsTakeTheFarthestCodeBeforeThem) {
 
 TEST(DepthFill, EqualsIteratedDilationOnRandomGrids) {
     std::mt19937 rng(7);
-    for (int trial = 0; trial < 200; ++trial) {
-        const uint32_t w = 1 + rng() % 40, h = 1 + rng() % 40;
+    for (int trial = 0; trial < 300; ++trial) {
+        const uint32_t w = 1 + rng() % 60, h = 1 + rng() % 60;
         const double density = std::pow(10.0, -3.0 * double(rng() % 1000) / 1000.0);  // 1 to 0.001
         std::vector<uint16_t> g(size_t(w) * h, 0);
         for (uint16_t& v : g)
             if (double(rng() % 100000) / 100000 < density) v = uint16_t(0x1000 + rng() % 0x2c01);  // in (0, 1]
         uint32_t passes = 0;
-        const std::vector<uint16_t> want = dilateByPasses(g, w, h, &passes);
+        const std::vector<uint16_t> want = fillByPasses(g, w, h, &passes);
         std::vector<uint16_t> got = g;
         EXPECT_EQ(fill(&got, w, h), passes) << "trial " << trial;
         ASSERT_EQ(got, want) << "trial " << trial << ": " << w << " x " << h;
