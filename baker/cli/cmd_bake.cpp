@@ -21,8 +21,8 @@ namespace {
 struct BakeOptions {
     std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", iso = "auto", keep, out;
     double fov = 30, step = 0;
-    int slices = 20, level = 19;
-    unsigned depth_scale = 2;
+    int slices = 20;
+    PackOptions pack;
     uint32_t faces = 10000;
     double alpha_voxels = baker::ProxyParams{}.alpha_voxels, offset_voxels = baker::ProxyParams{}.offset_voxels;
     unsigned threads = 0;
@@ -67,10 +67,9 @@ int runBake(const BakeOptions& o) {
     p.editable = o.editable;
     p.content_depth = !o.no_depth;
     p.threads = o.threads;
-    if (o.level < 1 || o.level > 22) return fail("--level: must be in 1..22");
-    if (o.depth_scale != 1 && o.depth_scale != 2) return fail("--depth-scale: must be 1 or 2");
-    p.pack.zstd_level = o.level;
-    p.pack.depth_scale = o.depth_scale;
+    if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
+    p.pack.zstd_level = o.pack.level;
+    p.pack.depth_scale = o.pack.depth_scale;
     StageProgress bar;
     p.progress = bar.callback();
     baker::BakeReport report;
@@ -121,10 +120,7 @@ IBVR_BAKE_COMMAND("bake", "volume -> .olf asset in one process (slices, proxy, k
                                    "no depth planes beside the key views (a smaller asset, about 20% on a chest CT; "
                                    "the runtime then cannot correct lookups for depth)");
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
-                      sub.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
-                      sub.add_option("--depth-scale", o->depth_scale,
-                                     "depth planes: 2 = one code per 2x2 pixels (a third of the bytes), 1 = per pixel")
-                          ->capture_default_str();
+                      addPackOptions(sub, &o->pack);
                       sub.add_option("-o,--output", o->out, "output asset (.olf)")->required();
                       return [o] { return runBake(*o); };
                   });

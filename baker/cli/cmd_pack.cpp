@@ -12,17 +12,15 @@
 namespace ibvr::cli {
 namespace {
 
-struct PackOptions {
+struct PackCommandOptions {
     std::string dir, proxy, out;
     unsigned threads = 0;
-    int level = 19;
-    unsigned depth_scale = 2;
+    PackOptions pack;
 };
 
-int runPack(const PackOptions& o) {
+int runPack(const PackCommandOptions& o) {
     const double t0 = nowSeconds();
-    if (o.level < 1 || o.level > 22) return fail("--level: must be in 1..22");
-    if (o.depth_scale != 1 && o.depth_scale != 2) return fail("--depth-scale: must be 1 or 2");
+    if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
     baker::PackInput input;
     if (formats::Status s = baker::loadProxyFile(o.proxy, &input.proxy); !s.ok()) return fail(s.message);
     {
@@ -34,8 +32,8 @@ int runPack(const PackOptions& o) {
     const double t1 = nowSeconds();
     baker::PackParams params;
     params.threads = o.threads;
-    params.zstd_level = o.level;
-    params.depth_scale = o.depth_scale;
+    params.zstd_level = o.pack.level;
+    params.depth_scale = o.pack.depth_scale;
     StageProgress bar;
     params.progress = bar.callback();
     formats::AssetData asset;
@@ -43,7 +41,7 @@ int runPack(const PackOptions& o) {
     if (formats::Status s = baker::packAsset(input, params, &asset, &stats); !s.ok()) return fail(s.message);
     bar.finish();
     const double t2 = nowSeconds();
-    if (formats::Status s = formats::writeAsset(o.out, asset, o.level); !s.ok()) return fail(s.message);
+    if (formats::Status s = formats::writeAsset(o.out, asset, o.pack.level); !s.ok()) return fail(s.message);
     struct stat st {};
     const double mb = ::stat(o.out.c_str(), &st) == 0 ? double(st.st_size) / 1e6 : 0;
     std::fprintf(stderr,
@@ -56,14 +54,11 @@ int runPack(const PackOptions& o) {
 
 IBVR_BAKE_COMMAND("pack", "pack key views + proxy (BSP, visibility) into an .olf asset", 50,
                   [](CLI::App& sub) -> std::function<int()> {
-                      auto o = std::make_shared<PackOptions>();
+                      auto o = std::make_shared<PackCommandOptions>();
                       sub.add_option("KEYVIEWDIR", o->dir, "key view directory (from ibvr-bake keyviews)")->required();
                       sub.add_option("--proxy", o->proxy, "the proxy the key views were made with")->required();
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
-                      sub.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
-                      sub.add_option("--depth-scale", o->depth_scale,
-                                     "depth planes: 2 = one code per 2x2 pixels (a third of the bytes), 1 = per pixel")
-                          ->capture_default_str();
+                      addPackOptions(sub, &o->pack);
                       sub.add_option("-o,--output", o->out, "output asset (.olf, written atomically)")->required();
                       return [o] { return runPack(*o); };
                   });

@@ -67,6 +67,20 @@ void addClipOption(CLI::App& app, std::vector<std::string>* clips) {
         ->allow_extra_args(false);
 }
 
+void addPackOptions(CLI::App& app, PackOptions* o) {
+    app.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
+    app.add_option("--depth-scale", o->depth_scale,
+                   "depth planes: 1 = one code per pixel, 2 = per 2x2 pixels (a third of their bytes, an asset "
+                   "about 15% smaller, about 0.4 dB lower PSNR on CT)")
+        ->capture_default_str();
+}
+
+std::string checkPackOptions(const PackOptions& o) {
+    if (o.level < 1 || o.level > 22) return "--level: must be in 1..22";
+    if (o.depth_scale != 1 && o.depth_scale != 2) return "--depth-scale: must be 1 or 2";
+    return {};
+}
+
 formats::Status parseClips(const std::vector<std::string>& clips, std::vector<std::array<double, 4>>* out) {
     out->clear();
     for (const std::string& c : clips) {

@@ -32,6 +32,15 @@ formats::Status resolveCameras(const CameraOptions& opts, const baker::VolumeInf
                                std::vector<formats::Camera>* out, bool* is_view_set);
 
 void addClipOption(CLI::App& app, std::vector<std::string>* clips);
+
+// What `pack` and `bake` share: the zstd level and the resolution of the depth planes.
+struct PackOptions {
+    int level = 19;
+    unsigned depth_scale = 1;  // baker::PackParams::depth_scale
+};
+void addPackOptions(CLI::App& app, PackOptions* opts);
+// Empty when the values are valid, else the message for the user.
+std::string checkPackOptions(const PackOptions& opts);
 formats::Status parseClips(const std::vector<std::string>& clips, std::vector<std::array<double, 4>>* out);
 
 // What `truth` and `slices` share: the volume, the TF, the cameras, clip planes and the ray caster's

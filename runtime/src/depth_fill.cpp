@@ -16,8 +16,8 @@
 // 4 blocks per carried min).
 //
 // Blocks rather than texels: a quarter of the work (0.39 against 0.86 ms for a 514^2 slot on this
-// project's 2-core Xeon, bench_runtime BM_DepthFill), for 0.00 to 0.07 dB less PSNR than the same
-// fill per texel on the rings:6:4 CT assets.
+// project's 2-core Xeon, bench_runtime BM_DepthFill), for 0.01 to 0.03 dB less PSNR than the same
+// fill per texel on rings:6:4 CT assets with per-pixel depth planes (0.00 to 0.07 with 2x2 ones).
 #include "depth_fill.h"
 
 #include <algorithm>

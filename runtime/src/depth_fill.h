@@ -18,7 +18,7 @@
 namespace ibvr::runtime {
 
 // Gives every texel of the w x h grid `codes` that holds no code (0) one. The grid is cut into
-// blocks of 2 x 2 texels (the resolution at which assets store depth by default, formats/SPEC.md
+// blocks of 2 x 2 texels (the resolution of depth planes stored with depth scale 2, formats/SPEC.md
 // §6.6), each holding the largest code of its texels. Ring by ring outwards from the blocks that
 // hold one, each block without a code takes the largest code among its 8 neighbours that held one
 // before its ring; then each texel without a code takes its block's. Codes are halves in (0, 1],

@@ -53,9 +53,11 @@ std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, 
 
 struct PackParams {
     int zstd_level = 19;
-    // Depth planes (SPEC §6.6): 2 stores one code per 2x2 block (the depth of its most opaque
-    // pixel), about a third of the bytes of 1, one code per pixel. Key-view colour is unaffected.
-    uint32_t depth_scale = 2;
+    // Depth planes (SPEC §6.6): 1 stores one code per pixel; 2 one per 2x2 block (the depth of its
+    // most opaque pixel), about a third of the bytes. Key-view colour is unaffected. 1 is the
+    // default since the runtime fills the texels without depth (runtime/src/depth_fill.h): at
+    // rings:6:4, 256^2, it scores 0.4 dB more PSNR on the CT head and chest for a 16-18% larger asset.
+    uint32_t depth_scale = 1;
     unsigned threads = 0;
     BspParams bsp;
     VisibilityParams visibility;
