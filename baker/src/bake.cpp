@@ -331,6 +331,7 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     bsp_meta["splits"] = tree.splits;
     json pack_meta = json::object(), meta_editable;
     pack_meta["zstd_level"] = params.zstd_level;
+    pack_meta["depth_scale"] = params.depth_scale;
     pack_meta["bsp"] = bsp_meta;
     pack_meta["visibility"] = json{{"rel_tolerance", params.visibility.rel_tolerance},
                                    {"pixel_tolerance", params.visibility.pixel_tolerance}};

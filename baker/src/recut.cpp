@@ -318,12 +318,17 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
         const json& vis = pack.at("visibility");
         pk.visibility.rel_tolerance = vis.at("rel_tolerance").get<double>();
         pk.visibility.pixel_tolerance = vis.at("pixel_tolerance").get<double>();
+        // Assets packed before the field was recorded used the then default, 2 per side.
+        pk.depth_scale = pack.contains("depth_scale") ? pack.at("depth_scale").get<uint32_t>() : 2;
     } catch (const json::exception&) {
         return Status::error(name + ": section 'metadata': field 'pack': missing or malformed bake parameters "
-                                    "(zstd_level, bsp, visibility)");
+                                    "(zstd_level, depth_scale, bsp, visibility)");
     }
     if (pk.zstd_level < 1 || pk.zstd_level > 22)
         return Status::error(name + ": section 'metadata': field 'pack.zstd_level': not in 1..22");
+    if (pk.depth_scale != 1 && pk.depth_scale != 2)
+        return Status::error(name + ": section 'metadata': field 'pack.depth_scale': " + std::to_string(pk.depth_scale) +
+                             " is not 1 or 2");
     const json source = meta.contains("source") && meta["source"].is_object() ? meta["source"] : json::object();
 
     // Proxy: the outer proxy cut as the bake cuts it, then as the staged path's PLY gives it back.

@@ -150,6 +150,18 @@ TEST(Recut, RecutGivesTheBytesOfBakeClip) {
             << "recut --no-depth --clip P differs from bake --editable --no-depth --clip P";
         EXPECT_FALSE(test::readFileBytes(dir + "/recut_nodepth.olf") == want);
     }
+    // Depth planes per 2x2 pixels (not the default): the recut keeps the asset's scale.
+    p.content_depth = true;
+    p.pack.depth_scale = 2;
+    ASSERT_TRUE(bakeAsset(dir + "/bake_half_clip.olf", p, nullptr).ok());
+    p.proxy.clip.clear();
+    ASSERT_TRUE(bakeAsset(dir + "/bake_half.olf", p, nullptr).ok());
+    {
+        const std::string half = recutToFile(dir + "/bake_half.olf", kPlanes, true, dir + "/recut_half.olf");
+        EXPECT_TRUE(half == test::readFileBytes(dir + "/bake_half_clip.olf"))
+            << "recut --clip P of a --depth-scale 2 bake differs from bake --editable --depth-scale 2 --clip P";
+        EXPECT_FALSE(half == want);
+    }
     // The clipped editable asset can be re-cut again: back to no planes gives the unclipped bake.
     const std::string unclipped = recutToFile(dir + "/recut.olf", {}, true, dir + "/unclipped.olf");
     EXPECT_TRUE(unclipped == test::readFileBytes(b.editable)) << "recut of a clipped asset without planes";
