@@ -71,7 +71,7 @@ void addPackOptions(CLI::App& app, PackOptions* o) {
     app.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
     app.add_option("--depth-scale", o->depth_scale,
                    "depth planes: 1 = one code per pixel, 2 = per 2x2 pixels (a third of their bytes, an asset "
-                   "about 15% smaller, about 0.4 dB lower PSNR on CT)")
+                   "about 15% smaller; 0.4 dB lower PSNR on the CT head and chest, 0.3 dB higher on the tooth)")
         ->capture_default_str();
 }
 

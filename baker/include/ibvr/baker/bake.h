@@ -56,7 +56,8 @@ struct PackParams {
     // Depth planes (SPEC §6.6): 1 stores one code per pixel; 2 one per 2x2 block (the depth of its
     // most opaque pixel), about a third of the bytes. Key-view colour is unaffected. 1 is the
     // default since the runtime fills the texels without depth (runtime/src/depth_fill.h): at
-    // rings:6:4, 256^2, it scores 0.4 dB more PSNR on the CT head and chest for a 16-18% larger asset.
+    // rings:6:4, 256^2, it scores 0.4 dB more PSNR on the CT head and chest (0.3 dB less on the
+    // tooth) for a 13-18% larger asset.
     uint32_t depth_scale = 1;
     unsigned threads = 0;
     BspParams bsp;
