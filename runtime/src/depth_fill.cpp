@@ -15,9 +15,10 @@
 // the row, so the compiler vectorises it), then the one before in the same row (a running min,
 // 4 blocks per carried min).
 //
-// Blocks rather than texels: a quarter of the work (0.39 against 0.86 ms for a 514^2 slot on this
-// project's 2-core Xeon, bench_runtime BM_DepthFill), for 0.01 to 0.03 dB less PSNR than the same
-// fill per texel on rings:6:4 CT assets with per-pixel depth planes (0.00 to 0.07 with 2x2 ones).
+// Blocks rather than texels: less than half the time (0.45 against 1.0 ms for a 514^2 slot on this
+// project's 2-core Xeon, the two versions side by side in one process; bench_runtime BM_DepthFill/512
+// gives 0.57-0.79 ms for this one), for 0.01 to 0.03 dB less PSNR than the same fill per texel on
+// rings:6:4 CT assets with per-pixel depth planes (0.00 to 0.07 with 2x2 ones).
 #include "depth_fill.h"
 
 #include <algorithm>
