@@ -6,7 +6,8 @@
 #     UndefinedBehaviorSanitizer (-DIBVR_SANITIZE=ON, samples included) and the whole suite again
 #     under it, LeakSanitizer on, with the real volumes; any report fails the stage;
 #   - IBVR_TEST_FUZZ_SECONDS=30 (default): each libFuzzer target (clang; the formats readers and the
-#     baker's volume, transfer-function and mesh readers) for that long on its seed corpus.
+#     baker's volume, transfer-function and mesh readers) for that long on its seed corpus, through
+#     scripts/fuzz.sh: any input taking over 5 s is a hang and fails the stage, as a crash does.
 # Fails on any failure. Real volumes come from $IBVR_DATA (default ../shared/data beside the clone).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -56,26 +57,8 @@ fi
 
 fuzz_seconds=${IBVR_TEST_FUZZ_SECONDS:-30}
 if [ "$fuzz_seconds" != 0 ]; then
-  stage "fuzzers (${fuzz_seconds}s each)"
-  fuzz=$root/build-test-fuzz
-  CC=clang CXX=clang++ cmake -S "$root" -B "$fuzz" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DIBVR_BUILD_FUZZERS=ON -DIBVR_BUILD_BAKER=OFF -DIBVR_BUILD_RUNTIME=OFF -DIBVR_BUILD_SAMPLES=OFF \
-    -DIBVR_BUILD_TESTS=OFF -DIBVR_BUILD_BENCH=OFF >/dev/null
-  cmake --build "$fuzz" -j "$jobs"
-  # name:seed-dir[,seed-dir...]; the first directory given to libFuzzer is where it adds new inputs.
-  for t in asset:tests/corpus/asset views_json:tests/corpus/rayslices/views_json png:tests/corpus/rayslices/png \
-      volume_header:tests/corpus/nrrd,tests/corpus/mhd,tests/corpus/nifti tf:tests/corpus/tf mesh:tests/corpus/mesh; do
-    name=${t%%:*}
-    corpora=()
-    IFS=, read -r -a seeds <<<"${t#*:}"
-    for c in "${seeds[@]}"; do corpora+=("$root/$c"); done
-    work=$fuzz/corpus-$name
-    mkdir -p "$work"
-    echo "fuzz_$name: ${fuzz_seconds}s on ${t#*:}"
-    "$fuzz/fuzz/fuzz_$name" -max_total_time="$fuzz_seconds" -print_final_stats=1 "$work" "${corpora[@]}" \
-      2>"$fuzz/fuzz_$name.log" || { tail -40 "$fuzz/fuzz_$name.log"; exit 1; }
-    grep -E "stat::number_of_executed_units" "$fuzz/fuzz_$name.log" || true
-  done
+  stage "fuzzers (${fuzz_seconds}s each, 5 s per input: a hang fails the stage)"
+  IBVR_FUZZ_DIR=$root/build-test-fuzz bash scripts/fuzz.sh --per-target "$fuzz_seconds"
 fi
 echo
 echo "test: all stages passed"

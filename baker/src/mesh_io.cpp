@@ -295,6 +295,38 @@ struct AsciiReader {
     }
 };
 
+// The least number of bytes one row of `e` can take: binary, the sizes of its scalars and of its
+// list counts (an empty list is its count alone); ascii, one token per property, each a character
+// and a separator. Zero for an element without properties.
+uint64_t plyMinRowBytes(const PlyElement& e, bool binary) {
+    uint64_t n = 0;
+    for (const PlyProperty& p : e.props) n += binary ? plySize(p.is_list ? p.count_type : p.type) : 2;
+    return n;
+}
+
+// Bounds the body's work by its bytes before any row is read: every element's rows must fit in
+// what follows the header, and an element with rows but no properties (rows of zero bytes, which
+// no count could be checked against) is refused.
+Status checkPlyBodyFits(const std::vector<PlyElement>& elements, bool binary, uint64_t remaining,
+                        const std::string& name) {
+    uint64_t need = 0;
+    for (const PlyElement& e : elements) {
+        if (e.count == 0) continue;
+        const uint64_t row = plyMinRowBytes(e, binary);
+        if (row == 0)
+            return Status::error(name + ": element " + e.name + ": " + std::to_string(e.count) +
+                                 " rows but no properties (a row of no bytes cannot be read)");
+        uint64_t bytes = 0;
+        // Ascii: the last token of the file needs no separator after it.
+        if (__builtin_mul_overflow(e.count, row, &bytes) || __builtin_add_overflow(need, bytes, &need) ||
+            need > remaining + (binary ? 0 : 1))
+            return Status::error(name + ": element " + e.name + ": count " + std::to_string(e.count) +
+                                 " needs more than the " + std::to_string(remaining) +
+                                 " bytes after the header (file truncated or count wrong)");
+    }
+    return Status::success();
+}
+
 Status parsePly(const uint8_t* data, size_t size, const std::string& name, const MeshLimits& limits, Mesh* out) {
     Cursor c{reinterpret_cast<const char*>(data), size};
     constexpr size_t kMaxHeader = 1 << 16;
@@ -387,8 +419,9 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
         return Status::error(name + ": element face: vertex_indices must be an integer list");
 
     const size_t body = c.pos;
-    // Every vertex needs at least 3 bytes (binary int8) or 6 (ascii); cap reservations by the file.
     const size_t remaining = size - body;
+    if (Status s = checkPlyBodyFits(elements, fmt != Ascii, remaining, name); !s.ok()) return s;
+    // Every vertex needs at least 3 bytes (binary int8) or 6 (ascii); cap reservations by the file.
     out->positions.reserve(size_t(std::min<uint64_t>(vertex_el->count, remaining / 3)));
     out->triangles.reserve(size_t(std::min<uint64_t>(face_el->count, remaining / 4)));
     if (flags_prop >= 0) out->face_flags.reserve(size_t(std::min<uint64_t>(face_el->count, remaining / 4)));
@@ -404,29 +437,30 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
             uint8_t flags = 0;
             for (size_t pi = 0; pi < e.props.size(); ++pi) {
                 const auto& prop = e.props[pi];
-                const std::string ctx = name + ": element " + e.name + " " + std::to_string(r) + ": property " + prop.name;
+                // Built only on failure: this runs once per property of every row.
+                auto ctx = [&] { return name + ": element " + e.name + " " + std::to_string(r) + ": property " + prop.name; };
                 if (prop.is_list) {
                     double n = 0;
-                    if (!readValue(prop.count_type, &n)) return Status::error(ctx + ": truncated or not a number");
+                    if (!readValue(prop.count_type, &n)) return Status::error(ctx() + ": truncated or not a number");
                     if (!(n >= 0) || n > limits.max_face_vertices || n != std::floor(n))
-                        return Status::error(ctx + ": list length " + std::to_string(n) + " is invalid or over " +
+                        return Status::error(ctx() + ": list length " + std::to_string(n) + " is invalid or over " +
                                              std::to_string(limits.max_face_vertices));
                     for (uint32_t k = 0; k < uint32_t(n); ++k) {
                         double v = 0;
-                        if (!readValue(prop.type, &v)) return Status::error(ctx + ": truncated or not a number");
+                        if (!readValue(prop.type, &v)) return Status::error(ctx() + ": truncated or not a number");
                         if (is_face && int(pi) == index_prop) {
                             if (v != std::floor(v) || v < 0 || v > 4294967295.0)
-                                return Status::error(ctx + ": vertex index is not a valid integer");
+                                return Status::error(ctx() + ": vertex index is not a valid integer");
                             idx.push_back(int64_t(v));
                         }
                     }
                 } else {
                     double v = 0;
-                    if (!readValue(prop.type, &v)) return Status::error(ctx + ": truncated or not a number");
+                    if (!readValue(prop.type, &v)) return Status::error(ctx() + ": truncated or not a number");
                     if (is_vertex)
                         for (int k = 0; k < 3; ++k)
                             if (int(pi) == xyz[k]) {
-                                if (!std::isfinite(v)) return Status::error(ctx + ": not a finite number");
+                                if (!std::isfinite(v)) return Status::error(ctx() + ": not a finite number");
                                 p[size_t(k)] = v;
                             }
                     if (is_face && int(pi) == flags_prop) flags = uint8_t(std::clamp(v, 0.0, 255.0));

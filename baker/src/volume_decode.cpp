@@ -143,6 +143,15 @@ Status InflateSource::read(uint8_t* dst, size_t n, size_t* got) {
     return Status::success();
 }
 
+int64_t InflateSource::maxRemaining() const {
+    if (m_state->ended) return 0;
+    const int64_t inner = m_inner->maxRemaining();
+    if (inner < 0) return -1;
+    constexpr int64_t kMaxDeflateRatio = 1032;
+    const int64_t in = inner + int64_t(m_state->zs.avail_in);
+    return in > INT64_MAX / kMaxDeflateRatio ? INT64_MAX : in * kMaxDeflateRatio;
+}
+
 Status skipBytes(ByteSource& src, uint64_t n, const std::string& name, const std::string& field) {
     uint8_t buf[1 << 14];
     while (n > 0) {
@@ -448,6 +457,21 @@ Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncodi
     }
 
     const uint64_t voxels = info.voxelCount();
+    // The input must be able to hold the payload before the grid is allocated for it: a header
+    // that promises more voxels than its data can carry costs an error, not gigabytes.
+    if (const int64_t most = src.maxRemaining(); most >= 0) {
+        const uint64_t least = encoding == PayloadEncoding::Binary ? payloadBytes(layout) : 2 * voxels - 1;
+        if (uint64_t(most) < least) {
+            const bool exact = src.remaining() >= 0;
+            return errorAt(name, field,
+                           "size mismatch: the data holds " + std::string(exact ? "" : "at most ") +
+                               std::to_string(most) + " bytes but " + std::to_string(info.dims[0]) + "x" +
+                               std::to_string(info.dims[1]) + "x" + std::to_string(info.dims[2]) + " " +
+                               scalarTypeName(layout.type) +
+                               (encoding == PayloadEncoding::Binary ? " needs " : " as ascii needs at least ") +
+                               std::to_string(least));
+        }
+    }
     std::vector<float> grid;
     grid.reserve(static_cast<size_t>(voxels));  // checkDims has bounded this
     adviseHugePages(grid.data(), grid.capacity() * sizeof(float));

@@ -23,6 +23,9 @@ public:
     virtual Status read(uint8_t* dst, size_t n, size_t* got) = 0;
     // Bytes left, when known (files, memory); -1 otherwise (inflated streams).
     virtual int64_t remaining() const { return -1; }
+    // An upper bound on the bytes left, when one is known (remaining() where that is known); -1
+    // otherwise. Lets a decoder refuse a payload the input cannot hold before allocating for it.
+    virtual int64_t maxRemaining() const { return remaining(); }
 };
 
 class SpanSource final : public ByteSource {
@@ -61,6 +64,8 @@ public:
     InflateSource(ByteSource* inner, std::string name, std::string field);
     ~InflateSource() override;
     Status read(uint8_t* dst, size_t n, size_t* got) override;
+    // Deflate expands at most 1032:1, whatever the number of gzip members.
+    int64_t maxRemaining() const override;
 
 private:
     struct State;

@@ -548,6 +548,14 @@ Status readPngSamplesMemory(const uint8_t* data, size_t size, const std::string&
         png_destroy_read_struct(&png, &info, nullptr);
         return Status::error(name + ": unsupported PNG layout (bit depth " + std::to_string(hdr.bit_depth) + ")");
     }
+    // Deflate expands at most 1032:1: a file too small to hold the filtered rows is refused before
+    // the pixel buffer is allocated, so the allocation follows the bytes given, not the header.
+    if (const uint64_t filtered = uint64_t(hdr.height) * (1 + uint64_t(expect_row)); filtered / 1032 > size) {
+        png_destroy_read_struct(&png, &info, nullptr);
+        return Status::error(name + ": field 'IDAT': " + std::to_string(size) + " bytes cannot hold " +
+                             std::to_string(hdr.width) + "x" + std::to_string(hdr.height) +
+                             " pixels (deflate expands at most 1032:1; file truncated?)");
+    }
     // libpng writes the rows straight into the caller's (reused) buffer: no copy, no conversion.
     uint8_t* base = nullptr;
     if (hdr.bit_depth == 8) {

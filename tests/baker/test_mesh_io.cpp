@@ -187,6 +187,58 @@ TEST(MeshIo, ClosedManifoldCheckFindsEachDefect) {
         << checkClosedManifold(bowtie, "m").message;
 }
 
+// Issue 16: an element with rows of no bytes made parsePly spin for ~9e18 rows. Both reproducers
+// (ascii from the report, binary from fuzz_mesh) must be refused at once, naming the element.
+TEST(MeshIo, ElementWithoutPropertiesIsRefusedNotLoopedOver) {
+    for (const char* file : {"repro_empty_element_hang_ascii.ply", "repro_empty_element_hang_le.ply"}) {
+        const std::string bytes =
+            test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/mesh/" + file);
+        ASSERT_FALSE(bytes.empty()) << file;
+        ASSERT_TRUE(test::finishesWithin(10, [&] {
+            Mesh m;
+            Status s = parse(bytes, &m, MeshFileFormat::Ply);  // as readMesh takes a .ply
+            if (s.ok() || s.message.find("test.mesh: element ") == std::string::npos) std::abort();
+        })) << file << ": the reader hung or did not name the element";
+        Mesh m;
+        Status s = parse(bytes, &m, MeshFileFormat::Ply);
+        EXPECT_FALSE(s.ok()) << file;
+        EXPECT_NE(s.message.find("no properties"), std::string::npos) << s.message;
+    }
+}
+
+// Rows are checked against the bytes after the header before any is read: counts that the body
+// cannot hold fail with the element's name, in every format, whatever the caps allow.
+TEST(MeshIo, ElementCountsMustFitTheBody) {
+    const std::string head = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                             "property float y\nproperty float z\n";
+    const std::string tri = std::string(36, '\0') + std::string("\x03\0\0\0\0\x01\0\0\0\x02\0\0\0", 13);
+    Mesh m;
+    // Counted lists: 1 byte per empty row at least, so 2^40 rows cannot fit in 49 bytes.
+    std::string many = head + "element extra 1099511627776\nproperty list uchar int l\nelement face 1\n"
+                              "property list uchar int vertex_indices\nend_header\n" + tri;
+    Status s = parse(many, &m);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("element extra: count 1099511627776 needs more than the 49 bytes"), std::string::npos)
+        << s.message;
+    // Overflow of count x row size is caught, not wrapped.
+    std::string wrap = head + "element extra 4611686018427387904\nproperty double a\nproperty double b\n"
+                              "element face 1\nproperty list uchar int vertex_indices\nend_header\n" + tri;
+    s = parse(wrap, &m);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("element extra"), std::string::npos) << s.message;
+    // Ascii: one token of at least one character per property; a count of 0 needs nothing.
+    std::string asc = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                      "property float z\nelement none 0\nelement face 1\nproperty list uchar int vertex_indices\n"
+                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2";
+    s = parse(asc, &m);
+    EXPECT_TRUE(s.ok()) << s.message;  // the last token needs no separator after it
+    std::string asc_short = asc;
+    asc_short.replace(asc_short.find("vertex 3"), 8, "vertex 9");
+    s = parse(asc_short, &m);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("element vertex: count 9 needs more"), std::string::npos) << s.message;
+}
+
 // Replays tests/corpus/mesh (the fuzz_mesh seed corpus): every file parses or fails cleanly.
 TEST(MeshIo, FuzzCorpusReplays) {
     namespace fs = std::filesystem;

@@ -344,6 +344,12 @@ TEST_F(NrrdTest, ErrorsNameFileFieldAndProblem) {
         EXPECT_NE(s.message.find("gzip"), std::string::npos) << s.message;
     }
     expectError(write("gzshort.nrrd", header("uint8", "gzip", "") + "\n" + compress(good.substr(1))), "gzip", "size mismatch");
+    // Headers that promise more than their data can hold are refused before the grid is allocated
+    // (4 GiB of float here): raw by the bytes left, gzip by deflate's 1032:1, ascii by 2 bytes a value.
+    const std::string big = "NRRD0004\ntype: float\ndimension: 3\nsizes: 1024 1024 1024\nendian: little\nencoding: ";
+    expectError(write("bigraw.nrrd", big + "raw\n\n" + good), "data", "size mismatch: the data holds 60 bytes but");
+    expectError(write("biggz.nrrd", big + "gzip\n\n" + gz), "data (gzip)", "size mismatch: the data holds at most");
+    expectError(write("bigtxt.nrrd", big + "ascii\n\n1 2 3\n"), "data (ascii)", "as ascii needs at least 2147483647");
     expectError(write("enc.nrrd", header("uint8", "bzip2", "") + "\n" + good), "encoding", "not supported");
     expectError(write("dim.nrrd", "NRRD0004\ntype: uint8\ndimension: 4\nsizes: 1 5 4 3\nencoding: raw\n\n" + good),
                 "dimension");

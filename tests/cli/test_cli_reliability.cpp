@@ -429,6 +429,37 @@ TEST(CliSignals, TruthOneImageKeepsThePreviousFile) {
     }
 }
 
+// ---- Hostile proxies (issue 16) ------------------------------------------------------------------
+
+// The reproducers of a PLY reader that looped over ~9e18 empty rows: `bake --proxy` must refuse them
+// within seconds with one line naming the file and the element, and write no asset.
+TEST(CliHostileInput, ProxyWithEmptyElementIsRefusedAtOnce) {
+    const Inputs in = makeInputs("hostile_proxy");
+    for (const char* file : {"repro_empty_element_hang_ascii.ply", "repro_empty_element_hang_le.ply"}) {
+        SCOPED_TRACE(file);
+        const std::string proxy = std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/mesh/" + file;
+        const std::string out = in.dir + "/a.olf", err = in.dir + "/err.txt";
+        const pid_t pid = spawn("bake " + in.volume + " --tf " + in.tf +
+                                    " --views sphere:8 --size 16x16 --slices 4 --threads 1 --proxy " + proxy +
+                                    " -o " + out,
+                                err);
+        const auto end = Clock::now() + std::chrono::seconds(20);
+        siginfo_t info{};
+        while (Clock::now() < end &&
+               !(::waitid(P_PID, id_t(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == pid))
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        const bool ended = info.si_pid == pid;
+        if (!ended) ::kill(pid, SIGKILL);
+        const Exit e = waitFor(pid, err);
+        ASSERT_TRUE(ended) << "still running after 20 s";
+        EXPECT_EQ(e.code, 1) << e.err;
+        EXPECT_NE(e.err.find(proxy + ": element "), std::string::npos) << e.err;
+        EXPECT_NE(e.err.find("no properties"), std::string::npos) << e.err;
+        EXPECT_EQ(std::count(e.err.begin(), e.err.end(), '\n'), 1) << e.err;
+        EXPECT_FALSE(fs::exists(out));
+    }
+}
+
 // ---- Full disk (ulimit -f) ---------------------------------------------------------------------
 
 struct DiskCase {

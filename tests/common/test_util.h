@@ -1,5 +1,6 @@
 // tests/common/test_util.h: helpers shared by every test suite (data paths, temporary dirs).
 #pragma once
+#include <functional>
 #include <string>
 
 namespace ibvr::test {
@@ -12,6 +13,10 @@ std::string readFileBytes(const std::string& path);
 void writeFileBytes(const std::string& path, const std::string& bytes);
 // Path of a built executable (e.g. "ibvr-bake") in the build tree.
 std::string toolPath(const std::string& name);
+// Runs fn in a forked child and waits at most `seconds` for it: true when it returned in time,
+// false when it was still running (then the child is killed) or died. A hang becomes a failure
+// with a name instead of a test that never ends.
+bool finishesWithin(double seconds, const std::function<void()>& fn);
 
 } // namespace ibvr::test
 

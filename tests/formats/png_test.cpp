@@ -51,8 +51,9 @@ void putU32BE(std::vector<uint8_t>* v, uint32_t x) {
     for (int i = 3; i >= 0; --i) v->push_back(uint8_t(x >> (8 * i)));
 }
 
-// A PNG holding just signature + IHDR with the given size (valid CRC) and an empty IEND.
-std::vector<uint8_t> headerOnlyPng(uint32_t w, uint32_t h) {
+// A PNG holding signature + IHDR with the given size (valid CRC), an IDAT with `idat` when that is
+// not empty, and an empty IEND.
+std::vector<uint8_t> headerOnlyPng(uint32_t w, uint32_t h, const std::vector<uint8_t>& idat = {}) {
     std::vector<uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
     std::vector<uint8_t> chunk = {'I', 'H', 'D', 'R'};
     putU32BE(&chunk, w);
@@ -61,6 +62,13 @@ std::vector<uint8_t> headerOnlyPng(uint32_t w, uint32_t h) {
     putU32BE(&png, 13);
     png.insert(png.end(), chunk.begin(), chunk.end());
     putU32BE(&png, uint32_t(crc32(0, chunk.data(), uInt(chunk.size()))));
+    if (!idat.empty()) {
+        std::vector<uint8_t> body = {'I', 'D', 'A', 'T'};
+        body.insert(body.end(), idat.begin(), idat.end());
+        putU32BE(&png, uint32_t(idat.size()));
+        png.insert(png.end(), body.begin(), body.end());
+        putU32BE(&png, uint32_t(crc32(0, body.data(), uInt(body.size()))));
+    }
     const uint8_t iend[] = {'I', 'E', 'N', 'D'};
     putU32BE(&png, 0);
     png.insert(png.end(), iend, iend + 4);
@@ -186,6 +194,18 @@ TEST(Png, HostileFilesAreRejectedWithoutCrashing) {
     // A header with no image data.
     std::vector<uint8_t> tiny = headerOnlyPng(2, 2);
     EXPECT_FALSE(readPngRGBAMemory(tiny.data(), tiny.size(), "t.png", &out).ok());
+    // Within the cap, but a few dozen bytes cannot inflate to 8000x8000 pixels (deflate's 1032:1): refused
+    // before a 256 MB buffer is allocated for them.
+    std::vector<uint8_t> zeros(64, 0), z(128);
+    uLongf zn = uLongf(z.size());
+    ASSERT_EQ(compress2(z.data(), &zn, zeros.data(), uLong(zeros.size()), 9), Z_OK);
+    z.resize(zn);
+    std::vector<uint8_t> claims = headerOnlyPng(8000, 8000, z);
+    s = readPngRGBAMemory(claims.data(), claims.size(), "t.png", &out);
+    EXPECT_NE(s.message.find("t.png: field 'IDAT': " + std::to_string(claims.size()) +
+                             " bytes cannot hold 8000x8000 pixels"),
+              std::string::npos)
+        << s.message;
 }
 
 // ---- Fast decode path (libdeflate) against libpng, PngSamples, fast writing ----------------------
