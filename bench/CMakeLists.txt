@@ -2,7 +2,7 @@
 file(GLOB IBVR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(src ${IBVR_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
-  set(libs ibvr_formats benchmark::benchmark)
+  set(libs ibvr_formats ibvr_formats_writer benchmark::benchmark)
   if(name MATCHES "^bench_(baker|raycast|volume|proxy|keyviews)")
     if(NOT TARGET ibvr_baker)
       continue()

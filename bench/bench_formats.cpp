@@ -10,6 +10,8 @@
 #include "../formats/src/asset_layout.h"  // the row filter, private to formats/
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/asset_reader.h>
 
 #include <benchmark/benchmark.h>
 #include <zstd.h>

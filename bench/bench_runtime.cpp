@@ -15,6 +15,8 @@
 #include "raycast_gl.h"
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/ibvr.h>
 
 #include <benchmark/benchmark.h>

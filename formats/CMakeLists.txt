@@ -1,7 +1,10 @@
 # formats/: the one place that knows the bytes of the .olf asset and of the ray-slice set.
-# ibvr::formats   asset reader + writer (zstd only; the runtime links it)
-# ibvr::rayslices ray-slice set directory, PNG and camera JSON (libpng, nlohmann_json; baker side)
-add_library(ibvr_formats src/asset_reader.cpp src/asset_writer.cpp src/asset_layout.cpp src/bytes.cpp)
+# ibvr::formats         the asset reader (zstd only): all the runtime links; no writer, no global state
+# ibvr::formats_writer  the asset writer and the crash-safe file write (atomic replacement, halt on
+#                       interruption, clean-up of dead writers' temporaries): the tools' side
+# ibvr::rayslices       ray-slice sets, PNG, camera JSON and the other interchange files of the bake
+#                       (libpng, libdeflate, nlohmann_json)
+add_library(ibvr_formats src/asset_reader.cpp src/asset_layout.cpp src/bytes.cpp)
 add_library(ibvr::formats ALIAS ibvr_formats)
 target_include_directories(ibvr_formats PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
@@ -9,6 +12,13 @@ target_include_directories(ibvr_formats PUBLIC
 target_link_libraries(ibvr_formats PRIVATE zstd::libzstd_shared)
 set_target_properties(ibvr_formats PROPERTIES EXPORT_NAME formats)
 ibvr_set_warnings(ibvr_formats)
+
+add_library(ibvr_formats_writer src/asset_writer.cpp src/file_write.cpp)
+add_library(ibvr::formats_writer ALIAS ibvr_formats_writer)
+target_include_directories(ibvr_formats_writer PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> PRIVATE src)
+target_link_libraries(ibvr_formats_writer PUBLIC ibvr_formats PRIVATE zstd::libzstd_shared Threads::Threads)
+ibvr_set_warnings(ibvr_formats_writer)
 
 if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES OR IBVR_BUILD_TESTS OR IBVR_BUILD_FUZZERS)
   # A fuzz-only build (baker, samples and tests off) has not looked for these yet; GLOBAL so the
@@ -28,13 +38,13 @@ if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES OR IBVR_BUILD_TESTS OR IBVR_BUILD_FUZZ
   add_library(ibvr::rayslices ALIAS ibvr_rayslices)
   target_include_directories(ibvr_rayslices PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> PRIVATE src)
-  target_link_libraries(ibvr_rayslices PUBLIC ibvr_formats PRIVATE PNG::PNG PkgConfig::LIBDEFLATE nlohmann_json::nlohmann_json)
+  target_link_libraries(ibvr_rayslices PUBLIC ibvr_formats_writer PRIVATE PNG::PNG PkgConfig::LIBDEFLATE nlohmann_json::nlohmann_json)
   ibvr_set_warnings(ibvr_rayslices)
 endif()
 
 # The golden asset's generator (formats/golden/regenerate.sh runs it).
 if(IBVR_BUILD_TESTS)
   add_executable(ibvr_make_golden golden/make_golden.cpp)
-  target_link_libraries(ibvr_make_golden PRIVATE ibvr_formats zstd::libzstd_shared)
+  target_link_libraries(ibvr_make_golden PRIVATE ibvr_formats_writer zstd::libzstd_shared)
   ibvr_set_warnings(ibvr_make_golden)
 endif()

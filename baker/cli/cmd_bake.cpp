@@ -9,7 +9,7 @@
 #include "interrupt.h"
 
 #include <ibvr/baker/bake.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <cmath>
 #include <cstdio>

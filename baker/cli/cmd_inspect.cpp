@@ -4,6 +4,7 @@
 #include "command.h"
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <nlohmann/json.hpp>

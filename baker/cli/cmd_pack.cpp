@@ -4,6 +4,7 @@
 #include "common_options.h"
 
 #include <ibvr/baker/bake.h>
+#include <ibvr/formats/asset_writer.h>
 
 #include <cstdio>
 #include <memory>

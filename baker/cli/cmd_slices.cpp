@@ -18,7 +18,7 @@
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/slice_progress.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <nlohmann/json.hpp>

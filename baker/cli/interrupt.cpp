@@ -2,7 +2,7 @@
 // handler, so the clean-up may take locks and call the file system like any other code.
 #include "interrupt.h"
 
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <algorithm>
 #include <atomic>

@@ -3,7 +3,7 @@
 #include "command.h"
 #include "interrupt.h"
 
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <algorithm>
 #include <csignal>

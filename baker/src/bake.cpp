@@ -7,7 +7,8 @@
 #include <ibvr/baker/recut.h>
 #include <ibvr/baker/slice_progress.h>
 #include <ibvr/baker/views.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
+#include <ibvr/formats/asset_writer.h>
 
 #include <nlohmann/json.hpp>
 

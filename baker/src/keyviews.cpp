@@ -3,7 +3,7 @@
 #include <ibvr/baker/keyviews.h>
 
 #include <ibvr/baker/bake.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <algorithm>
 #include <atomic>

@@ -2,7 +2,7 @@
 // binary PLY writer, and the baker's atomic file write. Readers are safe for untrusted input: caps
 // are checked before allocation, reads are bounds-checked by subtraction, errors name the field.
 #include <ibvr/baker/mesh_io.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <algorithm>
 #include <charconv>

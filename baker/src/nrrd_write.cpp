@@ -1,6 +1,6 @@
 // baker/src/nrrd_write.cpp: the attached-header NRRD writer (see nrrd_write.h).
 #include <ibvr/baker/nrrd_write.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <zlib.h>
 

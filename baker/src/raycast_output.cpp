@@ -1,7 +1,7 @@
 // baker/src/raycast_output.cpp: float reference images as .npy (the format ../shared/peers/imgtool.py
 // compares), so truth renders can be scored without 8-bit rounding.
 #include <ibvr/baker/raycast.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <cstring>
 #include <string>

@@ -8,6 +8,8 @@
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/proxy.h>
 #include <ibvr/baker/raycast.h>
+#include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 
 #include <nlohmann/json.hpp>
 

@@ -1,7 +1,7 @@
 // baker/src/slice_progress.cpp: per-view progress records for --resume (slice_progress.h).
 #include <ibvr/baker/slice_progress.h>
 
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 
 #include <nlohmann/json.hpp>
 

@@ -3,6 +3,7 @@
 // against AssetLimits before anything is allocated; every decoded length must equal the recorded
 // one; every error names the file, the section and the field.
 #include "asset_layout.h"
+#include <ibvr/formats/asset_reader.h>
 #include "bytes.h"
 
 #include <zstd.h>

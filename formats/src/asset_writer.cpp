@@ -3,6 +3,8 @@
 // library version: sections in a fixed order, canonical offsets, zero padding, single-threaded zstd
 // per frame (frames are compressed in parallel, but each frame's bytes do not depend on that).
 #include "asset_layout.h"
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/file_write.h>
 #include "bytes.h"
 
 #include <zstd.h>

@@ -4,7 +4,7 @@
 #pragma once
 
 #include <ibvr/formats/asset.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_read.h>
 
 #include <cstddef>
 #include <cstdint>

@@ -9,6 +9,8 @@
 #include "bytes.h"
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <zstd.h>

@@ -11,7 +11,7 @@
 // libdeflate, several times faster than zlib's inflate (the keyviews stage reads thousands of
 // slices). It checks every chunk's CRC and the zlib Adler-32 as libpng does and hands every file it
 // does not accept, for whatever reason, to libpng, so errors and other PNG kinds are libpng's.
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <libdeflate.h>

@@ -5,7 +5,7 @@
 #include "bytes.h"
 #include "json_util.h"
 
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <cmath>

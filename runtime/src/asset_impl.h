@@ -3,7 +3,8 @@
 
 #include "host.h"
 
-#include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/ibvr.h>
 
 #include <mutex>

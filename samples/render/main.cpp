@@ -10,7 +10,7 @@
 #include "camera_convert.h"
 #include "headless_egl.h"
 
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
 #include <ibvr/ibvr.hpp>
 #ifdef IBVR_RENDER_HAVE_BAKER

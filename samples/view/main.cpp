@@ -17,6 +17,8 @@
 #include "view_overlay.h"
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/rayslices.h>
 #include <ibvr/ibvr.h>
 #if IBVR_VIEW_RECUT

@@ -1,5 +1,6 @@
 // samples/view/view_overlay.cpp: proxy wireframe and key-view camera glyphs (see view_overlay.h).
 #include "view_overlay.h"
+#include <ibvr/formats/asset_reader.h>
 
 #include <algorithm>
 #include <cmath>

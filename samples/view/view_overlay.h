@@ -5,6 +5,7 @@
 #pragma once
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_reader.h>
 
 #include <GLES3/gl3.h>
 

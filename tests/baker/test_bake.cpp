@@ -11,6 +11,8 @@
 #include <ibvr/baker/nrrd_write.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/volume.h>
+#include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 
 #include <gtest/gtest.h>
 

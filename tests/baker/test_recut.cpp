@@ -9,6 +9,8 @@
 #include <ibvr/baker/bake.h>
 #include <ibvr/baker/nrrd_write.h>
 #include <ibvr/baker/recut.h>
+#include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 
 #include <gtest/gtest.h>
 

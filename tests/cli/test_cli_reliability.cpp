@@ -9,6 +9,7 @@
 #include <ibvr/baker/nrrd_write.h>
 #include <ibvr/baker/volume.h>
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_reader.h>
 
 #include "cli_test_util.h"
 #include "test_util.h"

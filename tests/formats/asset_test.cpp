@@ -7,7 +7,9 @@
 #include "../../formats/golden/golden_asset.h"
 
 #include <ibvr/formats/asset.h>
-#include <ibvr/formats/file_io.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/file_write.h>
 
 #include <gtest/gtest.h>
 

@@ -8,6 +8,7 @@
 #include "../../formats/src/bytes.h"
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_reader.h>
 
 #include <gtest/gtest.h>
 #include <zstd.h>

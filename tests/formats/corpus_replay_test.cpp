@@ -3,6 +3,7 @@
 // (formats/src/fuzz_entry.h), so the corpus guards against regressions in every build, without clang.
 #include "../../formats/src/fuzz_entry.h"
 #include "test_util.h"
+#include <ibvr/formats/asset_reader.h>
 
 #include <gtest/gtest.h>
 

@@ -7,6 +7,7 @@
 #include "../../runtime/src/ulr.h"
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_writer.h>
 #include <ibvr/ibvr.h>
 
 #include <gtest/gtest.h>

@@ -4,6 +4,7 @@
 #include "test_util.h"
 
 #include <ibvr/ibvr.hpp>
+#include <ibvr/formats/asset_reader.h>
 
 #include <gtest/gtest.h>
 

@@ -4,6 +4,7 @@
 // streaming under a texture cap, a key view corrupted in the file, and every view-count program
 // giving the 9-view program's bytes.
 #include "runtime_test_util.h"
+#include <ibvr/formats/asset_reader.h>
 
 #include <gtest/gtest.h>
 

@@ -14,6 +14,7 @@
 #include <ibvr/baker/volume.h>
 #include <ibvr/baker/transfer_function.h>
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <functional>

@@ -13,6 +13,8 @@
 
 #include <ibvr/baker/mesh.h>
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <array>

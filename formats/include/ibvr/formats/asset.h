@@ -1,17 +1,10 @@
-// ibvr/formats/asset.h: the .olf opacity light field asset, in memory, and its reader and writer.
-// formats/SPEC.md is the normative byte layout; this header is the C++ face of it.
-//
-// Reader: safe for untrusted input. It never crashes, hangs, reads out of bounds or allocates more
-// than the caps in AssetLimits allow; every failure is a Status whose message names the file (as
-// given by the caller), the section and the field. Key views are decoded lazily, one zstd frame each,
-// so a caller can decode one view without touching the others. No global state; a reader may be
-// used from one thread at a time, distinct readers from distinct threads.
-//
-// Writer: deterministic bytes for the same AssetData; writes atomically (temporary file beside the
-// target, fsync, rename), so a failed or interrupted write leaves the previous file or none.
+// ibvr/formats/asset.h: the .olf opacity light field asset in memory: what an asset holds, and the
+// caps a reader checks. formats/SPEC.md is the normative byte layout; asset_reader.h reads it
+// (ibvr_formats, all the runtime links) and asset_writer.h writes it (ibvr_formats_writer).
 #pragma once
 
 #include <ibvr/formats/camera.h>
+#include <ibvr/formats/status.h>
 
 #include <cstddef>
 #include <cstdint>
@@ -20,15 +13,6 @@
 #include <vector>
 
 namespace ibvr::formats {
-
-// Result of any formats operation. ok() or a message naming file, section, field and problem.
-struct Status {
-    bool ok_ = true;
-    std::string message;
-    bool ok() const { return ok_; }
-    static Status success() { return {}; }
-    static Status error(std::string msg) { return {false, std::move(msg)}; }
-};
 
 // Caps checked before any allocation (the reader refuses assets that exceed them).
 struct AssetLimits {
@@ -115,62 +99,6 @@ struct AssetData {
     std::vector<BspNode> bsp;             // node 0 is the root (empty when no triangles)
     std::vector<KeyViewImage> key_views;  // one per camera
     std::vector<RaySliceView> ray_slices; // empty, or one per camera
-};
-
-// Writes `asset` to `path` atomically. zstd level `level` (deterministic for a given level).
-Status writeAsset(const std::string& path, const AssetData& asset, int level = 19);
-// Serialises to bytes (same bytes writeAsset writes).
-Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level = 19);
-
-// Section summary for inspect.
-struct SectionInfo {
-    uint32_t type = 0;
-    std::string name;
-    bool critical = false;
-    uint64_t offset = 0, stored_size = 0, decoded_size = 0;
-};
-
-class AssetReader {
-public:
-    AssetReader();
-    ~AssetReader();
-    AssetReader(AssetReader&&) noexcept;
-    AssetReader& operator=(AssetReader&&) noexcept;
-    AssetReader(const AssetReader&) = delete;
-    AssetReader& operator=(const AssetReader&) = delete;
-
-    // Parses and validates header, section table and the small sections (metadata, cameras, proxy,
-    // visibility, BSP); key views and ray slices are validated for bounds but decoded on demand.
-    // `name` is used in messages only. The reader copies `data`.
-    Status openMemory(const uint8_t* data, size_t size, const std::string& name,
-                      const AssetLimits& limits = {});
-    Status openFile(const std::string& path, const AssetLimits& limits = {});
-
-    // Checks every checksum (header, table, every frame), the padding and the recorded file size.
-    Status verify() const;
-
-    uint32_t majorVersion() const;
-    uint32_t minorVersion() const;
-    uint64_t fileSize() const;
-    const std::string& metadataJson() const;
-    const std::vector<Camera>& cameras() const;
-    const ProxyMesh& proxy() const;
-    const Visibility& visibility() const;
-    const std::vector<BspNode>& bsp() const;
-    std::vector<SectionInfo> sections() const;
-    uint32_t keyViewCount() const;
-    bool hasRaySlices() const;
-
-    // Decodes key view `index` (its own zstd frame, checksum verified).
-    Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
-    Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
-    // Decodes everything into an AssetData (for tools and round-trip tests).
-    Status decodeAll(AssetData* out) const;
-
-private:
-    struct Impl;
-    const Impl& impl() const;  // a moved-from reader behaves as one that opened nothing
-    std::unique_ptr<Impl> m_impl;
 };
 
 } // namespace ibvr::formats

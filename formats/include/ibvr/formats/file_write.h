@@ -1,9 +1,13 @@
-// ibvr/formats/file_io.h: whole-file I/O used by every writer and reader in ibvr (the asset, the
-// ray-slice set, PNGs) and available to the baker for its own outputs, so that every file ibvr writes
-// is written the same crash-safe way.
+// ibvr/formats/file_write.h: the crash-safe whole-file write of every ibvr writer (the asset, the
+// ray-slice set, PNGs, the baker's own outputs), so that every file ibvr writes is written the same
+// way. Part of the writer library (ibvr_formats_writer); the runtime does not link it.
+//
+// The one piece of process-wide state in ibvr lives here: the halt flag that haltAtomicWrites sets
+// from a tool's signal handling thread, which every later write of the process must see.
 #pragma once
 
-#include <ibvr/formats/asset.h>
+#include <ibvr/formats/file_read.h>
+#include <ibvr/formats/status.h>
 
 #include <cstddef>
 #include <cstdint>
@@ -47,11 +51,5 @@ size_t removeStaleTemporaries(const std::string& path);
 // The same for every such temporary anywhere under the directory `dir` (recursively; symbolic links
 // are not followed).
 size_t removeStaleTemporariesUnder(const std::string& dir);
-
-// XXH64 (seed 0) of `size` bytes: the checksum the asset uses, also what resume records keep.
-uint64_t checksumXxh64(const void* data, size_t size);
-
-// Reads the whole file at `path`, refusing (before allocating) a file larger than `max_bytes`.
-Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out);
 
 } // namespace ibvr::formats
