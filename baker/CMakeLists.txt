@@ -17,7 +17,7 @@ ibvr_set_warnings(ibvr_baker)
 
 file(GLOB IBVR_BAKE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(ibvr-bake ${IBVR_BAKE_CLI_SOURCES})
-target_link_libraries(ibvr-bake PRIVATE ibvr_baker CLI11::CLI11 nlohmann_json::nlohmann_json glm::glm)
+target_link_libraries(ibvr-bake PRIVATE ibvr_baker ibvr_cli_support CLI11::CLI11 nlohmann_json::nlohmann_json glm::glm)
 target_compile_definitions(ibvr-bake PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}")
 ibvr_set_warnings(ibvr-bake)
 install(TARGETS ibvr-bake RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

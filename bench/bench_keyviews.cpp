@@ -24,7 +24,7 @@
 #include <ibvr/baker/proxy.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/transfer_function.h>
-#include <ibvr/baker/views.h>
+#include <ibvr/formats/view_set.h>
 #include <ibvr/baker/volume.h>
 
 #include <benchmark/benchmark.h>
@@ -85,10 +85,10 @@ struct Fixture {
         ProxyParams pp;
         ProxyReport report;
         if (Status s = buildIsoProxy(*volume, tf, pp, &proxy, &report); !s.ok()) die(s.message);
-        ViewSetParams vsp;
+        formats::ViewSetParams vsp;
         vsp.width = vsp.height = uint32_t(size);
         std::vector<formats::Camera> cameras;
-        if (Status s = makeViewSet("sphere:" + std::to_string(views), info, vsp, &cameras); !s.ok()) die(s.message);
+        if (Status s = formats::makeViewSet("sphere:" + std::to_string(views), info.viewBox(), vsp, &cameras); !s.ok()) die(s.message);
         std::unique_ptr<RayCaster> caster;
         if (Status s = RayCaster::create(*volume, tf, RenderParams{}, &caster); !s.ok()) die(s.message);
         std::vector<formats::ImageRGBA> imgs;

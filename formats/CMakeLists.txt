@@ -34,7 +34,8 @@ if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES OR IBVR_BUILD_TESTS OR IBVR_BUILD_FUZZ
     find_package(PkgConfig REQUIRED)
     pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
   endif()
-  add_library(ibvr_rayslices src/rayslices.cpp src/png_io.cpp src/camera_json.cpp)
+  add_library(ibvr_rayslices src/rayslices.cpp src/png_io.cpp src/camera_json.cpp src/depth_png.cpp
+    src/editable.cpp src/progress_record.cpp src/asset_metadata.cpp src/view_set.cpp src/text_parse.cpp)
   add_library(ibvr::rayslices ALIAS ibvr_rayslices)
   target_include_directories(ibvr_rayslices PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> PRIVATE src)

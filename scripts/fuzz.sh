@@ -37,6 +37,9 @@ TARGETS=(
   volume_header:tests/corpus/nrrd,tests/corpus/mhd,tests/corpus/nifti
   tf:tests/corpus/tf
   mesh:tests/corpus/mesh
+  depth_png:tests/corpus/depth_png
+  asset_metadata:tests/corpus/metadata
+  progress_record:tests/corpus/progress
 )
 if [ -n "$only" ]; then
   sel=()

@@ -37,7 +37,7 @@ int runBake(const BakeOptions& o) {
     p.tf_spec = o.tf;
     p.views_spec = o.views;
     p.fov_deg = o.fov;
-    if (formats::Status s = baker::parseSize(o.size, &p.width, &p.height); !s.ok()) return fail(s.message);
+    if (formats::Status s = formats::parseSize(o.size, &p.width, &p.height); !s.ok()) return fail(s);
     p.slices = o.slices;
     p.step = o.step;
     p.proxy_spec = o.proxy;
@@ -52,7 +52,7 @@ int runBake(const BakeOptions& o) {
         if (end == o.iso.c_str() || *end != 0 || !std::isfinite(p.proxy.iso))
             return fail("--iso: expected 'auto' or a finite number, got '" + o.iso + "'");
     }
-    if (formats::Status s = parseClips(o.clips, &p.proxy.clip); !s.ok()) return fail(s.message);
+    if (formats::Status s = parseClips(o.clips, &p.proxy.clip); !s.ok()) return fail(s);
     p.keep_slices_dir = o.keep;
     p.resume = o.resume;
     if (o.resume && o.keep.empty()) return fail("--resume: needs --keep-slices DIR (the kept slices are what a bake resumes from)");
@@ -75,7 +75,7 @@ int runBake(const BakeOptions& o) {
     baker::BakeReport report;
     formats::Status s = baker::bakeAsset(o.out, p, &report);
     bar.finish();
-    if (!s.ok()) return fail(s.message);
+    if (!s.ok()) return fail(s);
     cleanup.keep();
     std::fprintf(stderr, "bake: %zu views, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
                  report.tf_name.c_str(), report.proxy.final_triangles, report.pack.triangles);

@@ -27,11 +27,11 @@ struct DemoOptions {
 int runDemo(const DemoOptions& o) {
     const double t0 = nowSeconds();
     std::unique_ptr<baker::Volume> volume;
-    if (Status s = baker::makeDemoVolume(o.size, &volume); !s.ok()) return fail(s.message);
+    if (Status s = baker::makeDemoVolume(o.size, &volume); !s.ok()) return fail(s);
     baker::NrrdWriteOptions w;
     w.gzip = !o.raw;
     w.comment = "ibvr-bake demo-volume: 3-D modified Shepp-Logan head phantom, box [-100,100]^3 mm; try --tf demo";
-    if (Status s = baker::writeNrrd(o.out, *volume, w); !s.ok()) return fail(s.message);
+    if (Status s = baker::writeNrrd(o.out, *volume, w); !s.ok()) return fail(s);
     const baker::VolumeInfo& info = volume->info();
     std::fprintf(stderr,
                  "demo-volume: wrote %s: %lldx%lldx%lld uint8, spacing %.4g mm, box [%.4g, %.4g]^3 mm, values %g..%g, "

@@ -44,7 +44,7 @@ std::string humanBytes(uint64_t n) {
 
 int runInspect(const std::string& path, bool json) {
     formats::AssetReader reader;
-    if (formats::Status s = reader.openFile(path); !s.ok()) return fail(s.message);
+    if (formats::Status s = reader.openFile(path); !s.ok()) return fail(s);
     const auto sections = reader.sections();
     const auto& cams = reader.cameras();
     nlohmann::json meta;

@@ -24,7 +24,7 @@ struct KeyViewOptions {
 int runKeyViews(const KeyViewOptions& o) {
     const double t0 = nowSeconds();
     baker::Mesh proxy;
-    if (formats::Status s = baker::loadProxyFile(o.proxy, &proxy); !s.ok()) return fail(s.message);
+    if (formats::Status s = baker::loadProxyFile(o.proxy, &proxy); !s.ok()) return fail(s);
     if (::mkdir(o.out.c_str(), 0755) != 0 && errno != EEXIST)
         return fail(o.out + ": cannot create the output directory: " + std::strerror(errno));
     ProgressBar bar("keyviews", 1);
@@ -39,7 +39,7 @@ int runKeyViews(const KeyViewOptions& o) {
         },
         &stats);
     bar.finish();
-    if (!s.ok()) return fail(s.message);
+    if (!s.ok()) return fail(s);
     std::fprintf(stderr,
                  "keyviews: %u views from %llu slices in %.2fs (thread-seconds: read+decode %.2f, raster+compose %.2f, "
                  "encode+write %.2f) -> %s\n",

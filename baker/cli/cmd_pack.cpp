@@ -23,12 +23,12 @@ int runPack(const PackCommandOptions& o) {
     const double t0 = nowSeconds();
     if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
     baker::PackInput input;
-    if (formats::Status s = baker::loadProxyFile(o.proxy, &input.proxy); !s.ok()) return fail(s.message);
+    if (formats::Status s = baker::loadProxyFile(o.proxy, &input.proxy); !s.ok()) return fail(s);
     {
         ProgressBar bar("read", 1);
         formats::Status s = baker::readKeyViewDir(o.dir, o.threads, &input, [&](uint64_t d, uint64_t) { bar.update(d); });
         bar.finish();
-        if (!s.ok()) return fail(s.message);
+        if (!s.ok()) return fail(s);
     }
     const double t1 = nowSeconds();
     baker::PackParams params;
@@ -39,10 +39,10 @@ int runPack(const PackCommandOptions& o) {
     params.progress = bar.callback();
     formats::AssetData asset;
     baker::PackStats stats;
-    if (formats::Status s = baker::packAsset(input, params, &asset, &stats); !s.ok()) return fail(s.message);
+    if (formats::Status s = baker::packAsset(input, params, &asset, &stats); !s.ok()) return fail(s);
     bar.finish();
     const double t2 = nowSeconds();
-    if (formats::Status s = formats::writeAsset(o.out, asset, o.pack.level); !s.ok()) return fail(s.message);
+    if (formats::Status s = formats::writeAsset(o.out, asset, o.pack.level); !s.ok()) return fail(s);
     struct stat st {};
     const double mb = ::stat(o.out.c_str(), &st) == 0 ? double(st.st_size) / 1e6 : 0;
     std::fprintf(stderr,

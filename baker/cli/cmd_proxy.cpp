@@ -25,9 +25,9 @@ struct ProxyOptions {
 int runProxy(const ProxyOptions& o) {
     const double t0 = nowSeconds();
     std::unique_ptr<baker::Volume> volume;
-    if (formats::Status s = baker::loadVolume(o.volume, &volume); !s.ok()) return fail(s.message);
+    if (formats::Status s = baker::loadVolume(o.volume, &volume); !s.ok()) return fail(s);
     baker::TransferFunction tf;
-    if (formats::Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s.message);
+    if (formats::Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s);
     baker::ProxyParams params;
     params.faces = o.faces;
     if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) || !std::isfinite(o.offset_voxels))
@@ -40,7 +40,7 @@ int runProxy(const ProxyOptions& o) {
         if (end == o.iso.c_str() || *end != 0 || !std::isfinite(params.iso))
             return fail("--iso: expected 'auto' or a finite number, got '" + o.iso + "'");
     }
-    if (formats::Status s = parseClips(o.clips, &params.clip); !s.ok()) return fail(s.message);
+    if (formats::Status s = parseClips(o.clips, &params.clip); !s.ok()) return fail(s);
     ProgressBar bar("proxy", 4);
     params.progress = [&](const char* stage, uint64_t, uint64_t) {
         const std::string st = stage;
@@ -51,7 +51,7 @@ int runProxy(const ProxyOptions& o) {
     formats::Status s = o.sphere ? baker::buildSphereProxy(*volume, tf, params, &mesh, &report)
                                  : baker::buildIsoProxy(*volume, tf, params, &mesh, &report);
     bar.finish();
-    if (!s.ok()) return fail(s.message);
+    if (!s.ok()) return fail(s);
     mesh.metadata = baker::proxyMetadata(o.sphere ? "sphere" : "iso", volume->info(), tf, params, report);
     if (formats::Status w = baker::writePly(o.out, mesh); !w.ok()) return fail(w.message);
     std::fprintf(stderr,

@@ -24,7 +24,7 @@ struct RecutOptions {
 
 int runRecut(const RecutOptions& o) {
     baker::RecutParams p;
-    if (formats::Status s = parseClips(o.clips, &p.clip); !s.ok()) return fail(s.message);
+    if (formats::Status s = parseClips(o.clips, &p.clip); !s.ok()) return fail(s);
     if (o.level != 0 && (o.level < 1 || o.level > 22)) return fail("--level: must be in 1..22");
     p.zstd_level = o.level;
     p.keep_ray_slices = !o.strip;
@@ -35,7 +35,7 @@ int runRecut(const RecutOptions& o) {
     baker::RecutReport r;
     formats::Status s = baker::recutAssetFile(o.asset, o.out, p, &r);
     bar.finish();
-    if (!s.ok()) return fail(s.message);
+    if (!s.ok()) return fail(s);
     struct stat st {};
     const double mb = ::stat(o.out.c_str(), &st) == 0 ? double(st.st_size) / 1e6 : 0;
     std::fprintf(stderr,

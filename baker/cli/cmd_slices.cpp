@@ -18,6 +18,7 @@
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/slice_progress.h>
+#include <ibvr/formats/depth_png.h>
 #include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
 
@@ -105,11 +106,11 @@ int runSlices(const SlicesOptions& o) {
     if (!explicit_depths && (o.slices < 1 || o.slices > kMaxSlices)) return fail("--slices: must be in [1, 1024]");
     std::vector<double> fixed_depths;
     if (explicit_depths) {
-        if (Status s = parseDepths(o.depths_text, &fixed_depths); !s.ok()) return fail(s.message);
+        if (Status s = parseDepths(o.depths_text, &fixed_depths); !s.ok()) return fail(s);
     }
     if (o.bits != 8 && o.bits != 16) return fail("--bits: must be 8 or 16");
     PreparedRender prep;
-    if (Status s = prepareRender(o.render, &prep); !s.ok()) return fail(s.message);
+    if (Status s = prepareRender(o.render, &prep); !s.ok()) return fail(s);
     const std::vector<formats::Camera>& cameras = prep.cameras;
     const baker::TransferFunction& tf = prep.tf;
 
@@ -126,7 +127,7 @@ int runSlices(const SlicesOptions& o) {
 
     const double t_start = nowSeconds();
     std::unique_ptr<baker::RayCaster> caster;
-    if (Status s = baker::RayCaster::create(*prep.volume, tf, prep.params, &caster); !s.ok()) return fail(s.message);
+    if (Status s = baker::RayCaster::create(*prep.volume, tf, prep.params, &caster); !s.ok()) return fail(s);
     const double t_prepared = nowSeconds();
 
     // The whole set is planned first (cameras, depths, names): its views.json is part of the run id.
@@ -230,14 +231,14 @@ int runSlices(const SlicesOptions& o) {
             if (!encode_status[k].ok()) return fail(path + ": " + encode_status[k].message);
             cleanup.addFile(path);
             if (Status s = formats::writeFileAtomic(path, encoded[k].data(), encoded[k].size(), false); !s.ok())
-                return fail(s.message);
+                return fail(s);
             written.push_back(baker::describeSliceFile(name, depths[k], encoded[k]));
             if (o.npy) {
                 const std::string npy_name = name.substr(0, name.size() - 4) + ".npy";
                 const std::string npy = path.substr(0, path.size() - 4) + ".npy";
                 cleanup.addFile(npy);
-                if (Status s = baker::writeNpy(npy, slices[k]); !s.ok()) return fail(s.message);
-                if (Status s = formats::readFileCapped(npy, uint64_t(1) << 40, &bytes); !s.ok()) return fail(s.message);
+                if (Status s = baker::writeNpy(npy, slices[k]); !s.ok()) return fail(s);
+                if (Status s = formats::readFileCapped(npy, uint64_t(1) << 40, &bytes); !s.ok()) return fail(s);
                 written.push_back(baker::describeSliceFile(npy_name, depths[k], bytes));
             }
             if (!o.no_fronts) {
@@ -248,7 +249,7 @@ int runSlices(const SlicesOptions& o) {
                 if (Status s = formats::writeFileAtomic(front_path, encoded[count + k].data(), encoded[count + k].size(),
                                                          false);
                     !s.ok())
-                    return fail(s.message);
+                    return fail(s);
                 written.push_back(baker::describeSliceFile(front, depths[k], encoded[count + k]));
             }
         }
@@ -262,21 +263,21 @@ int runSlices(const SlicesOptions& o) {
             baker::boxContentDepth(depths, all, o.bits, &box);
             const std::string path = (fs::path(o.out) / planned.content_depth).string();
             cleanup.addFile(path);
-            if (Status s = baker::encodeDepthPng(cam.width, cam.height, box, &bytes); !s.ok())
+            if (Status s = formats::encodeDepthPng(cam.width, cam.height, box, &bytes); !s.ok())
                 return fail(path + ": " + s.message);
             if (Status s = formats::writeFileAtomic(path, bytes.data(), bytes.size(), false); !s.ok())
-                return fail(s.message);
+                return fail(s);
             written.push_back(baker::describeSliceFile(planned.content_depth, 0.0, bytes));
         }
         cleanup.addFile(progress.recordPath(view));
-        if (Status s = progress.record(view, written); !s.ok()) return fail(s.message);
+        if (Status s = progress.record(view, written); !s.ok()) return fail(s);
     }
     bar.finish();
     // The slices were written without a sync each (a resumed run checks every file's hash anyway);
     // views.json, the mark of a complete set, only after they are all on disk.
-    if (Status s = formats::syncFileSystem(o.out); !s.ok()) return fail(s.message);
+    if (Status s = formats::syncFileSystem(o.out); !s.ok()) return fail(s);
     cleanup.addFile((fs::path(o.out) / "views.json").string());
-    if (Status s = formats::writeRaySliceSetJson(o.out, set); !s.ok()) return fail(s.message);
+    if (Status s = formats::writeRaySliceSetJson(o.out, set); !s.ok()) return fail(s);
     cleanup.keep();
     std::string extra = ", " + std::to_string(images) + " slices";
     if (!o.no_fronts) extra += " + " + std::to_string(images) + " front slices";

@@ -55,7 +55,7 @@ int runTruth(const TruthOptions& o) {
     const bool over = !o.over.empty();
     if (over) {
         double bg[3];
-        if (Status s = baker::parseVec3(o.over, "--over", bg); !s.ok()) return fail(s.message);
+        if (Status s = formats::parseVec3(o.over, "over", bg); !s.ok()) return fail(s);
         for (int c = 0; c < 3; ++c) {
             if (!(bg[c] >= 0 && bg[c] <= 1)) return fail("--over: components must be in [0, 1]");
             background[c] = float(bg[c]);
@@ -63,7 +63,7 @@ int runTruth(const TruthOptions& o) {
         if (o.format == "png16") return fail("--over: writes 8-bit RGB PNG or float; not with --format png16");
     }
     PreparedRender prep;
-    if (Status s = prepareRender(o.render, &prep); !s.ok()) return fail(s.message);
+    if (Status s = prepareRender(o.render, &prep); !s.ok()) return fail(s);
     const std::vector<formats::Camera>& cameras = prep.cameras;
     const bool is_view_set = prep.is_view_set;
 
@@ -72,20 +72,20 @@ int runTruth(const TruthOptions& o) {
     OutputCleanup guard;
     std::vector<std::string> files;
     if (is_view_set) {
-        if (Status s = makeOutputDir(o.out, &guard); !s.ok()) return fail(s.message);
+        if (Status s = makeOutputDir(o.out, &guard); !s.ok()) return fail(s);
         for (size_t v = 0; v < cameras.size(); ++v) {
             char name[32];
             std::snprintf(name, sizeof name, "view_%04zu.%s", v, o.format == "float" ? "npy" : "png");
             files.push_back(name);
         }
     } else if (Status s = checkOutputFile(o.out); !s.ok()) {
-        return fail(s.message);
+        return fail(s);
     }
 
     const double t_start = nowSeconds();
     std::unique_ptr<baker::RayCaster> caster;
     if (Status s = baker::RayCaster::create(*prep.volume, prep.tf, prep.params, &caster); !s.ok())
-        return fail(s.message);
+        return fail(s);
     const double t_prepared = nowSeconds();
 
     const size_t views = cameras.size();
@@ -110,14 +110,14 @@ int runTruth(const TruthOptions& o) {
             s = formats::writePngOver(path, image, background);
         else
             s = formats::writePngRGBA(path, image, o.format == "png16" ? 16 : 8);
-        if (!s.ok()) return fail(s.message);
+        if (!s.ok()) return fail(s);
     }
     bar.finish();
     if (is_view_set) {
         // views.json names PNG files only; float outputs are listed by camera, in file order.
         guard.addFile((fs::path(o.out) / "views.json").string());
         Status s = formats::writeViewSetJson(o.out, cameras, o.format == "float" ? std::vector<std::string>{} : files);
-        if (!s.ok()) return fail(s.message);
+        if (!s.ok()) return fail(s);
     }
     guard.keep();
     printRenderSummary("truth", views, "", totals, t_prepared - t_start, caster->step());

@@ -15,8 +15,8 @@ namespace {
 
 int runVerify(const std::string& path) {
     formats::AssetReader reader;
-    if (formats::Status s = reader.openFile(path); !s.ok()) return fail(s.message);
-    if (formats::Status s = reader.verify(); !s.ok()) return fail(s.message);
+    if (formats::Status s = reader.openFile(path); !s.ok()) return fail(s);
+    if (formats::Status s = reader.verify(); !s.ok()) return fail(s);
     std::printf("%s: OK (.olf %u.%u, %zu sections, %llu bytes, %u key views%s)\n", path.c_str(),
                 reader.majorVersion(), reader.minorVersion(), reader.sections().size(),
                 static_cast<unsigned long long>(reader.fileSize()), reader.keyViewCount(),

@@ -3,6 +3,8 @@
 // new subcommand is one new file.
 #pragma once
 
+#include <ibvr/formats/status.h>
+
 #include <CLI/CLI.hpp>
 
 #include <functional>
@@ -27,6 +29,13 @@ struct CommandRegistrar {
 
 // Prints "ibvr-bake: <message>" on stderr and returns 1 (the contract's one clear line).
 int fail(const std::string& message);
+// The same for a library error, whose parameter name (Status::param) becomes its flag ("slices"
+// -> "--slices"; flagName()).
+int fail(const formats::Status& status);
+// The command-line flag of a library parameter, or "" when the parameter has none.
+const char* flagName(const std::string& param);
+// `status`'s message with its parameter's name written as the flag.
+std::string flagged(const formats::Status& status);
 
 } // namespace ibvr::cli
 

@@ -8,59 +8,6 @@
 
 namespace ibvr::cli {
 
-void addCameraOptions(CLI::App& app, CameraOptions* o) {
-    app.add_option("--eye", o->eye, "camera position X,Y,Z (world units)");
-    app.add_option("--at", o->at, "look-at point X,Y,Z");
-    app.add_option("--up", o->up, "up vector X,Y,Z");
-    app.add_option("--fov", o->fov, "full vertical field of view in degrees (perspective; default 30)");
-    app.add_option("--ortho", o->ortho, "orthographic: full view height in world units");
-    app.add_option("--size", o->size, "image size WxH in pixels")->capture_default_str();
-    app.add_option("--views", o->views,
-                   "view set: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or a JSON camera file");
-}
-
-formats::Status resolveCameras(const CameraOptions& o, const baker::VolumeInfo& volume,
-                               std::vector<formats::Camera>* out, bool* is_view_set) {
-    using formats::Status;
-    out->clear();
-    uint32_t w = 0, h = 0;
-    if (Status s = baker::parseSize(o.size, &w, &h); !s.ok()) return s;
-    const bool have_camera = !o.eye.empty() || !o.at.empty() || !o.up.empty();
-    if (have_camera && !o.views.empty()) return Status::error("give either --eye/--at/--up or --views, not both");
-    if (!o.views.empty()) {
-        if (o.ortho > 0) return Status::error("--ortho is not supported with --views (view sets are perspective)");
-        baker::ViewSetParams p;
-        p.fov_deg = o.fov > 0 ? o.fov : 30.0;
-        p.width = w;
-        p.height = h;
-        *is_view_set = true;
-        return baker::makeViewSet(o.views, volume, p, out);
-    }
-    if (o.eye.empty() || o.at.empty() || o.up.empty())
-        return Status::error("a camera needs --eye, --at and --up (or give --views SPEC)");
-    formats::Camera c;
-    if (Status s = baker::parseVec3(o.eye, "--eye", c.eye); !s.ok()) return s;
-    if (Status s = baker::parseVec3(o.at, "--at", c.at); !s.ok()) return s;
-    if (Status s = baker::parseVec3(o.up, "--up", c.up); !s.ok()) return s;
-    if (o.ortho > 0 && o.fov > 0) return Status::error("give either --fov or --ortho, not both");
-    if (o.ortho > 0) {
-        c.ortho_height = o.ortho;
-    } else {
-        c.fov_deg = o.fov > 0 ? o.fov : 30.0;
-        if (!(c.fov_deg < 179.0)) return Status::error("--fov: must be in (0, 179) degrees");
-    }
-    c.width = w;
-    c.height = h;
-    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
-    double cx = n[1] * c.up[2] - n[2] * c.up[1], cy = n[2] * c.up[0] - n[0] * c.up[2],
-           cz = n[0] * c.up[1] - n[1] * c.up[0];
-    if (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] == 0) return Status::error("--eye and --at: must differ");
-    if (cx * cx + cy * cy + cz * cz == 0) return Status::error("--up: parallel to the view direction");
-    *is_view_set = false;
-    out->push_back(c);
-    return Status::success();
-}
-
 void addClipOption(CLI::App& app, std::vector<std::string>* clips) {
     // Repeatable; each occurrence takes exactly one A,B,C,D value (write --clip=-1,0,0,0 when A < 0).
     app.add_option("--clip", *clips, "clip plane A,B,C,D keeping A*x+B*y+C*z+D >= 0 (repeatable)")
@@ -85,7 +32,7 @@ formats::Status parseClips(const std::vector<std::string>& clips, std::vector<st
     out->clear();
     for (const std::string& c : clips) {
         std::array<double, 4> p{};
-        if (formats::Status s = baker::parsePlane(c, p.data()); !s.ok()) return s;
+        if (formats::Status s = formats::parsePlane(c, p.data()); !s.ok()) return s;
         out->push_back(p);
     }
     return formats::Status::success();
@@ -113,7 +60,8 @@ formats::Status prepareRender(const RenderOptions& o, PreparedRender* out) {
     if (o.step < 0) return Status::error("--step: must be positive");
     if (Status s = baker::loadVolume(o.volume, &out->volume); !s.ok()) return s;
     if (Status s = baker::loadTransferFunction(o.tf, out->volume->info(), &out->tf); !s.ok()) return s;
-    if (Status s = resolveCameras(o.camera, out->volume->info(), &out->cameras, &out->is_view_set); !s.ok()) return s;
+    const formats::ViewBox box = out->volume->info().viewBox();
+    if (Status s = resolveCameras(o.camera, &box, &out->cameras, &out->is_view_set); !s.ok()) return s;
     if (Status s = parseClips(o.clips, &out->params.clip); !s.ok()) return s;
     out->params.step = o.step;
     out->params.threads = o.threads;

@@ -1,12 +1,14 @@
 // baker/cli/common_options.h: the option groups several subcommands share (camera or view set,
-// transfer function, clip planes), parsed the same way everywhere per ../shared/CONTRACT.md.
+// transfer function, clip planes), parsed the same way everywhere (docs/cli.md). The camera options
+// themselves are those of every ibvr command line (samples/common/camera_options.h).
 #pragma once
 
+#include "camera_options.h"
 #include "command.h"
 
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/transfer_function.h>
-#include <ibvr/baker/views.h>
+#include <ibvr/formats/view_set.h>
 #include <ibvr/baker/volume.h>
 
 #include <array>
@@ -16,20 +18,6 @@
 #include <vector>
 
 namespace ibvr::cli {
-
-struct CameraOptions {
-    std::string eye, at, up;   // X,Y,Z
-    std::string views;         // SPEC
-    double fov = -1;           // full vertical angle; < 0: default (30)
-    double ortho = 0;          // > 0: orthographic view height
-    std::string size = "256x256";
-};
-
-// Adds --eye --at --up --fov --ortho --size --views. `require` demands a camera or a view set.
-void addCameraOptions(CLI::App& app, CameraOptions* opts);
-// Either one camera (CAMERA) or the view set; error when neither or both are given.
-formats::Status resolveCameras(const CameraOptions& opts, const baker::VolumeInfo& volume,
-                               std::vector<formats::Camera>* out, bool* is_view_set);
 
 void addClipOption(CLI::App& app, std::vector<std::string>* clips);
 
@@ -47,7 +35,7 @@ formats::Status parseClips(const std::vector<std::string>& clips, std::vector<st
 // switches. addRenderOptions registers them; prepareRender loads and checks them.
 struct RenderOptions {
     std::string volume, tf;
-    CameraOptions camera;
+    CameraOptions camera = {.size = "256x256"};
     std::vector<std::string> clips;
     double step = 0;
     unsigned threads = 0;

@@ -18,6 +18,37 @@ std::vector<Command>& commandRegistry() {
     return commands;
 }
 
+const char* flagName(const std::string& param) {
+    // Library parameter names (the fields of the params structs) and the flags that set them.
+    static const struct {
+        const char* param;
+        const char* flag;
+    } kFlags[] = {{"views", "--views"}, {"fov_deg", "--fov"},     {"size", "--size"},   {"clip", "--clip"},
+                  {"eye", "--eye"},     {"at", "--at"},           {"up", "--up"},       {"over", "--over"},
+                  {"slices", "--slices"}, {"keep_slices_dir", "--keep-slices"}, {"resume", "--resume"},
+                  {"iso", "--iso"},     {"faces", "--faces"},     {"step", "--step"},   {"tf", "--tf"}};
+    for (const auto& f : kFlags)
+        if (param == f.param) return f.flag;
+    return "";
+}
+
+std::string flagged(const formats::Status& s) {
+    const char* flag = flagName(s.param);
+    if (!*flag) return s.message;
+    // The first occurrence of the name as a word: at the start or after a blank or '(', followed by
+    // ':', ' ' or ')'.
+    const std::string& m = s.message;
+    for (size_t at = m.find(s.param); at != std::string::npos; at = m.find(s.param, at + 1)) {
+        const size_t end = at + s.param.size();
+        const bool starts = at == 0 || m[at - 1] == ' ' || m[at - 1] == '(';
+        const bool ends = end == m.size() || m[end] == ':' || m[end] == ' ' || m[end] == ')';
+        if (starts && ends) return m.substr(0, at) + flag + m.substr(end);
+    }
+    return m;
+}
+
+int fail(const formats::Status& status) { return fail(flagged(status)); }
+
 int fail(const std::string& message) {
     // A failure caused by an interruption (the halted writes) is the interrupt thread's to report:
     // it removes this run's files and exits 128 + signal; returning would race it to exit(1).

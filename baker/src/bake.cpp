@@ -6,7 +6,8 @@
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/recut.h>
 #include <ibvr/baker/slice_progress.h>
-#include <ibvr/baker/views.h>
+#include <ibvr/formats/depth_png.h>
+#include <ibvr/formats/view_set.h>
 #include <ibvr/formats/file_write.h>
 #include <ibvr/formats/asset_writer.h>
 
@@ -136,50 +137,6 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<f
     return kv;
 }
 
-Status encodeDepthPng(uint32_t width, uint32_t height, const std::vector<float>& depth, std::vector<uint8_t>* out) {
-    if (depth.size() != size_t(width) * height) return Status::error("depth: wrong size");
-    formats::PngSamples png;
-    png.width = width;
-    png.height = height;
-    png.bits = 8;
-    png.rgba8.resize(depth.size() * 4);
-    for (size_t i = 0; i < depth.size(); ++i) {
-        uint32_t bits;
-        std::memcpy(&bits, &depth[i], 4);
-        for (int b = 0; b < 4; ++b) png.rgba8[i * 4 + size_t(b)] = uint8_t(bits >> (24 - 8 * b));
-    }
-    return formats::encodePngSamples(png, out, formats::kPngFast);
-}
-
-Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,
-                     bool durable) {
-    std::vector<uint8_t> bytes;
-    if (Status s = encodeDepthPng(width, height, depth, &bytes); !s.ok()) return Status::error(path + ": " + s.message);
-    return formats::writeFileAtomic(path, bytes.data(), bytes.size(), durable);
-}
-
-Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth) {
-    formats::PngSamples png;
-    if (Status s = formats::readPngSamples(path, &png); !s.ok()) return s;
-    if (png.width != width || png.height != height)
-        return Status::error(path + ": a depth file must be " + std::to_string(width) + "x" + std::to_string(height) +
-                             " (its view's size), not " + std::to_string(png.width) + "x" + std::to_string(png.height));
-    depth->resize(size_t(width) * height);
-    for (size_t i = 0; i < depth->size(); ++i) {
-        // 8 bit: the float's four bytes, most significant first; 16 bit (files of ibvr 0.1 before
-        // this layout): R and G the high and low halves.
-        const uint32_t bits = png.bits == 8 ? (uint32_t(png.rgba8[i * 4]) << 24) | (uint32_t(png.rgba8[i * 4 + 1]) << 16) |
-                                                  (uint32_t(png.rgba8[i * 4 + 2]) << 8) | png.rgba8[i * 4 + 3]
-                                            : (uint32_t(png.rgba16[i * 4]) << 16) | png.rgba16[i * 4 + 1];
-        float z;
-        std::memcpy(&z, &bits, 4);
-        if (!std::isfinite(z) || z < 0.0f)
-            return Status::error(path + ": pixel " + std::to_string(i) + ": depth is not a finite value >= 0");
-        (*depth)[i] = z;
-    }
-    return Status::success();
-}
-
 Status loadProxyFile(const std::string& path, Mesh* out) {
     Mesh mesh;
     if (Status s = readMesh(path, &mesh); !s.ok()) return s;
@@ -268,7 +225,7 @@ Status readKeyViewDir(const std::string& dir, unsigned threads, PackInput* out,
             Status s = formats::readPngRGBA(path, &img);
             if (s.ok() && with_depth) {
                 std::snprintf(name, sizeof name, "/view_%04zu_depth.png", v);
-                s = readDepthPng(dir + name, out->cameras[v].width, out->cameras[v].height, &depth);
+                s = formats::readDepthPng(dir + name, out->cameras[v].width, out->cameras[v].height, &depth);
             }
             if (s.ok() && (img.width != out->cameras[v].width || img.height != out->cameras[v].height))
                 s = Status::error(path + ": size " + std::to_string(img.width) + "x" + std::to_string(img.height) +
@@ -389,17 +346,17 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
     if (Status s = loadTransferFunction(tf_spec, info.value_min, info.value_max, &tf); !s.ok()) return s;
     rep.tf_name = tf.name;
     std::vector<formats::Camera> cameras;
-    ViewSetParams vsp;
+    formats::ViewSetParams vsp;
     vsp.fov_deg = p.fov_deg;
     vsp.width = p.width;
     vsp.height = p.height;
-    if (Status s = makeViewSet(p.views_spec, info, vsp, &cameras); !s.ok()) return s;
+    if (Status s = formats::makeViewSet(p.views_spec, info.viewBox(), vsp, &cameras); !s.ok()) return s;
     rep.views = cameras.size();
-    if (p.slices < 1 || p.slices > 1024) return Status::error("--slices: must be in 1..1024");
+    if (p.slices < 1 || p.slices > 1024) return Status::paramError("slices", "slices: must be in 1..1024");
     if (!p.keep_slices_dir.empty() && !isDirectory(p.keep_slices_dir))
-        return Status::error(p.keep_slices_dir + ": --keep-slices: not a directory (create it first)");
+        return Status::paramError("keep_slices_dir", p.keep_slices_dir + ": keep_slices_dir: not a directory (create it first)");
     if (p.resume && p.keep_slices_dir.empty())
-        return Status::error("--resume: needs --keep-slices DIR (the kept slices are what a bake resumes from)");
+        return Status::paramError("resume", "resume: needs a keep_slices_dir (the kept slices are what a bake resumes from)");
     stage("load", info.voxelCount() * 4);
 
     // Proxy first: it is cheap next to the slices and its errors (nothing visible, clip removes all)

@@ -69,7 +69,7 @@ double demoPhantomValue(const double p[3], double edge) {
 
 Status makeDemoVolume(int size, std::unique_ptr<Volume>* out) {
     if (size < kDemoMinSize || size > kDemoMaxSize)
-        return Status::error("demo-volume: --size: " + std::to_string(size) + " is outside [" +
+        return Status::paramError("size", "demo-volume: size: " + std::to_string(size) + " is outside [" +
                              std::to_string(kDemoMinSize) + ", " + std::to_string(kDemoMaxSize) + "]");
     const int64_t n = size;
     VolumeInfo info;

@@ -1,6 +1,7 @@
 // baker/src/keyviews.cpp: key views from ray slices at the proxy's depth (keyviews.h), and the
 // keyviews stage over a ray-slice directory.
 #include <ibvr/baker/keyviews.h>
+#include <ibvr/formats/depth_png.h>
 
 #include <ibvr/baker/bake.h>
 #include <ibvr/formats/file_write.h>
@@ -442,7 +443,7 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
                     s = Status::error(sliceSetPath(slice_dir, "views.json") + ": field 'views[" + std::to_string(v) +
                                       "].content_depth': not a safe relative .png name");
                 else
-                    s = readDepthPng(sliceSetPath(slice_dir, view.content_depth), view.camera.width,
+                    s = formats::readDepthPng(sliceSetPath(slice_dir, view.content_depth), view.camera.width,
                                      view.camera.height, &box);
             }
             for (size_t k = 0; k < used.size() && s.ok(); ++k) {
@@ -469,7 +470,7 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
                 // The content depth for pack (bake.h); written with fronts only, so every view or none.
                 char depth_name[40];
                 std::snprintf(depth_name, sizeof depth_name, "view_%04zu_depth.png", v);
-                s = writeDepthPng(out_dir + "/" + depth_name, depth.width, depth.height, content_depth, false);
+                s = formats::writeDepthPng(out_dir + "/" + depth_name, depth.width, depth.height, content_depth, false);
             }
             auto t4 = clock::now();
             local.seconds_read += std::chrono::duration<double>(t2 - t1).count();

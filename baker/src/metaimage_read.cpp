@@ -8,7 +8,7 @@
 // ElementByteOrderMSB, CompressedData (zlib or gzip), HeaderSize (-1 = data at the end of the file),
 // ElementDataFile = LOCAL or one file beside the header (LIST and patterns are refused). Keys match
 // case-sensitively, as MetaIO's do. Without an Offset the box is centred on the world origin.
-#include "parse_util.h"
+#include "volume_text.h"
 #include "volume_io.h"
 
 #include <cmath>

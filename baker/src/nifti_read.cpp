@@ -8,7 +8,7 @@
 // sform_code > 0, else the qform when qform_code > 0 (quaternion, qfac = pixdim[0]), each only if
 // axis-aligned; with neither, spacing |pixdim| and the box centred on the world origin.
 // Coordinates are the file's (RAS+) as written.
-#include "parse_util.h"
+#include "volume_text.h"
 #include "volume_io.h"
 
 #include <cmath>

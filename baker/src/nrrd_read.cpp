@@ -11,7 +11,7 @@
 // are accepted and ignored. Ignoring `axis mins`, `space` (RAS/LPS) and `centers` is deliberate: the
 // peers (teem's gage, VTK) place voxels from space origin/directions alone, and so does ibvr.
 // Without `space origin`, the box is centred on the world origin (../shared/CONTRACT.md).
-#include "parse_util.h"
+#include "volume_text.h"
 #include "volume_io.h"
 
 #include <cmath>

@@ -87,7 +87,7 @@ Status resolveIso(const VolumeInfo& info, const TransferFunction& tf, const Prox
             return Status::error(tf.name + ": opacity: no value has opacity above " +
                                  std::to_string(params.opacity_threshold) + " (nothing is visible)");
     }
-    if (!std::isfinite(*iso)) return Status::error("--iso: not a finite value");
+    if (!std::isfinite(*iso)) return Status::paramError("iso", "iso: not a finite value");
     (void)info;
     return Status::success();
 }
@@ -98,7 +98,7 @@ void setAllFlags(Mesh* mesh, uint8_t flags) { mesh->face_flags.assign(mesh->tria
 Status startProxy(const VolumeInfo& info, const TransferFunction& tf, const ProxyParams& params, ProxyReport* r,
                   double* iso) {
     *r = ProxyReport{};
-    if (params.faces < 4) return Status::error("--faces: must be at least 4");
+    if (params.faces < 4) return Status::paramError("faces", "faces: must be at least 4");
     if (Status s = resolveIso(info, tf, params, iso); !s.ok()) return s;
     r->iso = *iso;
     return Status::success();
@@ -169,9 +169,9 @@ Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const Pro
         offset += worst + 0.5 * voxel;
     }
     if (r.outside_voxels != 0)
-        return Status::error(info.source + ": proxy: " + std::to_string(r.outside_voxels) +
-                             " visible voxels remain outside the simplified proxy after " +
-                             std::to_string(r.attempts) + " attempts (raise --faces)");
+        return Status::paramError("faces", info.source + ": proxy: " + std::to_string(r.outside_voxels) +
+                                               " visible voxels remain outside the simplified proxy after " +
+                                               std::to_string(r.attempts) + " attempts (raise faces)");
     setAllFlags(&mesh, kFaceOuter);
     if (!params.clip.empty())
         if (Status s = clipMesh(&mesh, params.clip); !s.ok()) return s;
@@ -333,11 +333,11 @@ Status clipMesh(Mesh* mesh, const std::vector<std::array<double, 4>>& planes) {
         const auto& p = planes[i];
         double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
         if (!(l > 0) || !std::isfinite(l) || !std::isfinite(p[3]))
-            return Status::error("--clip " + std::to_string(i + 1) + ": plane normal (A,B,C) must be finite and non-zero");
+            return Status::paramError("clip", "clip " + std::to_string(i + 1) + ": plane normal (A,B,C) must be finite and non-zero");
         unit.push_back({p[0] / l, p[1] / l, p[2] / l, p[3] / l});
         if (Status s = clipMeshCgal(mesh, unit.back()); !s.ok()) return s;
         if (mesh->triangles.empty())
-            return Status::error("--clip " + std::to_string(i + 1) + ": the plane removes the whole proxy");
+            return Status::paramError("clip", "clip " + std::to_string(i + 1) + ": the plane removes the whole proxy");
     }
     // Cap faces lie in a clip plane and face its removed side (kFaceCap); every other face keeps the
     // input's kFaceOuter (CGAL does not carry face properties through the corefinement).

@@ -2,7 +2,7 @@
 // from the open-scivis naming NAME_XxYxZ_TYPE.raw (e.g. bonsai_256x256x256_uint8.raw). The file must
 // hold exactly X*Y*Z*sizeof(TYPE) bytes (a size mismatch almost always means wrong dims or type);
 // a ".raw.gz" file is inflated first. No origin: the box is centred on the world origin.
-#include "parse_util.h"
+#include "volume_text.h"
 #include "volume_io.h"
 
 namespace ibvr::baker {

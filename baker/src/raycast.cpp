@@ -180,14 +180,14 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
         diag2 += (m_box_max[a] - m_box_min[a]) * (m_box_max[a] - m_box_min[a]);
     }
     m_step = params.step > 0 ? params.step : 0.5 * min_spacing;
-    if (!std::isfinite(m_step)) return Status::error("--step: must be a finite number");
+    if (!std::isfinite(m_step)) return Status::paramError("step", "step: must be a finite number");
     if (std::sqrt(diag2) / m_step > kMaxSamplesPerRay)
-        return Status::error("--step: " + std::to_string(m_step) + " is too small for this volume (more than " +
+        return Status::paramError("step", "step: " + std::to_string(m_step) + " is too small for this volume (more than " +
                              std::to_string(int64_t(kMaxSamplesPerRay)) + " samples per ray)");
     for (const auto& p : params.clip) {
         const double nn = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
         if (!(nn > 0) || !std::isfinite(nn) || !std::isfinite(p[3]))
-            return Status::error("--clip: plane needs a finite, non-zero normal (A,B,C)");
+            return Status::paramError("clip", "clip: plane needs a finite, non-zero normal (A,B,C)");
     }
     if (params.table_size < 2 || params.table_size > (1u << 20))
         return Status::error("table_size: must be in [2, 2^20]");

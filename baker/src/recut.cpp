@@ -2,6 +2,7 @@
 // bake did after the ray caster is redone with the bake's own functions (clipMesh, the PLY round
 // trip, rasteriseDepth, composeKeyView, packAsset) and the parameters recorded in the asset's META.
 #include <ibvr/baker/recut.h>
+#include <ibvr/formats/editable.h>
 
 #include <ibvr/baker/bake.h>
 #include <ibvr/baker/keyviews.h>
@@ -40,50 +41,6 @@ inline uint8_t quantize8(float v) {
     return uint8_t(std::floor(double(v) * 255 + 0.5));
 }
 
-constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-std::string base64Encode(const std::vector<uint8_t>& in) {
-    std::string out;
-    out.reserve((in.size() + 2) / 3 * 4);
-    for (size_t i = 0; i < in.size(); i += 3) {
-        const uint32_t n = uint32_t(in[i]) << 16 | (i + 1 < in.size() ? uint32_t(in[i + 1]) << 8 : 0u) |
-                           (i + 2 < in.size() ? uint32_t(in[i + 2]) : 0u);
-        out.push_back(kBase64[(n >> 18) & 63]);
-        out.push_back(kBase64[(n >> 12) & 63]);
-        out.push_back(i + 1 < in.size() ? kBase64[(n >> 6) & 63] : '=');
-        out.push_back(i + 2 < in.size() ? kBase64[n & 63] : '=');
-    }
-    return out;
-}
-
-// Strict: length a multiple of 4, padding only at the end, nothing outside the alphabet.
-bool base64Decode(const std::string& in, std::vector<uint8_t>* out) {
-    if (in.size() % 4 != 0) return false;
-    int8_t rev[256];
-    std::memset(rev, -1, sizeof rev);
-    for (int i = 0; i < 64; ++i) rev[uint8_t(kBase64[i])] = int8_t(i);
-    out->clear();
-    out->reserve(in.size() / 4 * 3);
-    for (size_t i = 0; i < in.size(); i += 4) {
-        const bool last = i + 4 == in.size();
-        const int pad = last ? (in[i + 3] == '=') + (in[i + 2] == '=' && in[i + 3] == '=') : 0;
-        uint32_t n = 0;
-        for (int k = 0; k < 4; ++k) {
-            const int8_t v = rev[uint8_t(in[i + size_t(k)])];
-            if (k >= 4 - pad) {
-                n <<= 6;
-                continue;
-            }
-            if (v < 0) return false;
-            n = n << 6 | uint32_t(v);
-        }
-        out->push_back(uint8_t(n >> 16));
-        if (pad < 2) out->push_back(uint8_t(n >> 8));
-        if (pad < 1) out->push_back(uint8_t(n));
-    }
-    return true;
-}
-
 struct TooDeep {};
 
 // META is untrusted text: parse with a nesting cap (dump() and destruction recurse).
@@ -106,82 +63,18 @@ json clipJson(const std::vector<std::array<double, 4>>& clip) {
     return c;
 }
 
-// Little-endian blob of the outer proxy: f64 xyz per vertex, u32 abc per triangle, u8 flags per
-// triangle.
-std::vector<uint8_t> meshBlob(const Mesh& m) {
-    std::vector<uint8_t> b;
-    b.reserve(m.positions.size() * 24 + m.triangles.size() * 13);
-    auto put = [&](const void* p, size_t n) {
-        const uint8_t* c = static_cast<const uint8_t*>(p);
-        for (size_t i = 0; i < n; ++i) b.push_back(c[i]);  // the host is little-endian (static_assert below)
-    };
-    for (const auto& p : m.positions)
-        for (double v : p) put(&v, 8);
-    for (const auto& t : m.triangles)
-        for (uint32_t v : t) put(&v, 4);
-    for (size_t t = 0; t < m.triangles.size(); ++t) b.push_back(m.faceFlags(t));
-    return b;
-}
-static_assert(std::endian::native == std::endian::little, "the outer-proxy blob is written as host bytes");
-
-struct EditableInfo {
-    Mesh outer;
-    bool metadata_follows_clip = true;
-};
-
-// Reads META "editable" (formats/SPEC.md §6.8) with the caps of the asset reader.
-formats::Status parseEditable(const json& meta, const std::string& name, EditableInfo* out) {
-    using formats::Status;
-    const std::string where = name + ": section 'metadata': field 'editable.outer_proxy': ";
-    if (!meta.is_object() || !meta.contains("editable") || !meta["editable"].is_object())
-        return Status::error(name + ": not editable: the metadata has no 'editable' object (re-bake with "
-                                    "ibvr-bake bake --editable)");
-    const json& e = meta["editable"];
-    if (!e.contains("format") || !e["format"].is_number_unsigned() || e["format"].get<uint64_t>() != 1)
-        return Status::error(name + ": section 'metadata': field 'editable.format': not 1 (needs a newer ibvr-bake)");
-    if (!e.contains("outer_proxy") || !e["outer_proxy"].is_object()) return Status::error(where + "missing");
-    const json& o = e["outer_proxy"];
-    const formats::AssetLimits limits;
-    auto count = [&](const char* key, uint64_t cap, uint64_t* v) -> Status {
-        if (!o.contains(key) || !o[key].is_number_unsigned())
-            return Status::error(where + "'" + key + "' is not a non-negative integer");
-        *v = o[key].get<uint64_t>();
-        if (*v > cap) return Status::error(where + "'" + key + "': " + std::to_string(*v) + " exceeds limit " + std::to_string(cap));
-        return Status::success();
-    };
-    uint64_t nv = 0, nt = 0;
-    if (Status s = count("vertices", limits.max_vertices, &nv); !s.ok()) return s;
-    if (Status s = count("triangles", limits.max_triangles, &nt); !s.ok()) return s;
-    if (!o.contains("data") || !o["data"].is_string()) return Status::error(where + "'data' is not a string");
-    const std::string& text = o["data"].get_ref<const std::string&>();
-    const uint64_t bytes = nv * 24 + nt * 13;
-    if (text.size() != (bytes + 2) / 3 * 4)
-        return Status::error(where + "'data': " + std::to_string(text.size()) + " base64 characters, expected " +
-                             std::to_string((bytes + 2) / 3 * 4) + " for the counts");
-    std::vector<uint8_t> blob;
-    if (!base64Decode(text, &blob) || blob.size() != bytes) return Status::error(where + "'data': not valid base64");
-    out->outer = Mesh{};
-    out->outer.positions.resize(size_t(nv));
-    out->outer.triangles.resize(size_t(nt));
-    out->outer.face_flags.resize(size_t(nt));
-    const uint8_t* p = blob.data();
-    for (auto& v : out->outer.positions)
-        for (double& c : v) {
-            std::memcpy(&c, p, 8);
-            p += 8;
-            if (!std::isfinite(c)) return Status::error(where + "a position is not finite");
-        }
-    for (auto& t : out->outer.triangles)
-        for (uint32_t& c : t) {
-            std::memcpy(&c, p, 4);
-            p += 4;
-            if (c >= nv) return Status::error(where + "an index is not below the vertex count");
-        }
-    for (auto& f : out->outer.face_flags) f = *p++;
-    if (o.contains("metadata") && o["metadata"].is_string()) out->outer.metadata = o["metadata"].get<std::string>();
-    out->metadata_follows_clip = o.contains("metadata_follows_clip") && o["metadata_follows_clip"].is_boolean() &&
-                                 o["metadata_follows_clip"].get<bool>();
-    return checkClosedManifold(out->outer, name + ": section 'metadata': editable.outer_proxy");
+// META "editable" (formats/editable.h) as the baker's mesh, checked closed and manifold.
+formats::Status parseEditable(const std::string& metadata, const std::string& name, Mesh* outer,
+                              bool* metadata_follows_clip) {
+    formats::EditableProxy e;
+    if (formats::Status s = formats::parseEditableMetadata(metadata, name, &e); !s.ok()) return s;
+    *outer = Mesh{};
+    outer->positions = std::move(e.positions);
+    outer->triangles = std::move(e.triangles);
+    outer->face_flags = std::move(e.face_flags);
+    outer->metadata = std::move(e.metadata);
+    *metadata_follows_clip = e.metadata_follows_clip;
+    return checkClosedManifold(*outer, name + ": section 'metadata': editable.outer_proxy");
 }
 
 // The depths the bake used for view `camera`: recomputed from the recorded volume box (exact
@@ -253,14 +146,13 @@ void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, ImageR
 }
 
 std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip) {
-    json o{{"vertices", outer.positions.size()},
-           {"triangles", outer.triangles.size()},
-           {"encoding", "base64 of little-endian f64 x,y,z per vertex, u32 a,b,c per triangle, u8 flags per triangle"},
-           {"metadata", outer.metadata},
-           {"metadata_follows_clip", metadata_follows_clip},
-           {"data", base64Encode(meshBlob(outer))}};
-    json e{{"format", 1}, {"ray_slices", "rgba8 straight alpha"}, {"outer_proxy", o}};
-    return e.dump();
+    formats::EditableProxy e;
+    e.positions = outer.positions;
+    e.triangles = outer.triangles;
+    for (size_t t = 0; t < outer.triangles.size(); ++t) e.face_flags.push_back(outer.faceFlags(t));
+    e.metadata = outer.metadata;
+    e.metadata_follows_clip = metadata_follows_clip;
+    return formats::encodeEditableMetadata(e);
 }
 
 formats::Status cutOuterProxy(const Mesh& outer, const std::vector<std::array<double, 4>>& planes,
@@ -306,8 +198,11 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
     json meta;
     if (!parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object())
         return Status::error(name + ": section 'metadata': not a JSON object");
-    EditableInfo ed;
-    if (Status s = parseEditable(meta, name, &ed); !s.ok()) return s;
+    struct {
+        Mesh outer;
+        bool metadata_follows_clip = true;
+    } ed;
+    if (Status s = parseEditable(reader.metadataJson(), name, &ed.outer, &ed.metadata_follows_clip); !s.ok()) return s;
     PackParams pk;
     try {
         const json& pack = meta.at("pack");

@@ -2,6 +2,7 @@
 #include <ibvr/baker/slice_progress.h>
 
 #include <ibvr/formats/file_write.h>
+#include <ibvr/formats/progress_record.h>
 
 #include <nlohmann/json.hpp>
 
@@ -16,15 +17,6 @@ using formats::Status;
 
 namespace {
 
-constexpr const char* kFormat = "ibvr-slice-progress";
-constexpr uint64_t kMaxRecordBytes = 4u << 20;  // 1024 slices + side files of short names
-
-std::string hex64(uint64_t v) {
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
-    return buf;
-}
-
 bool endsWith(const std::string& s, const char* suffix) {
     const size_t n = std::char_traits<char>::length(suffix);
     return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
@@ -32,9 +24,7 @@ bool endsWith(const std::string& s, const char* suffix) {
 
 } // namespace
 
-std::string sliceRunId(const std::string& parameters_text) {
-    return hex64(formats::checksumXxh64(parameters_text.data(), parameters_text.size()));
-}
+std::string sliceRunId(const std::string& parameters_text) { return formats::progressRunId(parameters_text); }
 
 std::string volumeFingerprint(const std::string& path, const VolumeInfo& info) {
     struct stat st {};
@@ -52,14 +42,11 @@ std::string volumeFingerprint(const std::string& path, const VolumeInfo& info) {
 }
 
 SliceFileEntry describeSliceFile(const std::string& file, double depth, const std::vector<uint8_t>& data) {
-    return {file, depth, data.size(), formats::checksumXxh64(data.data(), data.size())};
+    const formats::ProgressFile f = formats::describeProgressFile(file, depth, data);
+    return {f.file, f.depth, f.bytes, f.xxh64};
 }
 
-std::string SliceProgress::recordPath(size_t view) const {
-    char name[32];
-    std::snprintf(name, sizeof name, "/view_%04zu.json", view);
-    return recordDir() + name;
-}
+std::string SliceProgress::recordPath(size_t view) const { return formats::progressRecordPath(m_dir, view); }
 
 bool SliceProgress::check(size_t view, const std::vector<SliceFileEntry>& expected, uint32_t width, uint32_t height,
                           std::string* why, std::vector<formats::ImageRGBA>* images) const {
@@ -70,55 +57,46 @@ bool SliceProgress::check(size_t view, const std::vector<SliceFileEntry>& expect
         *why = "no progress record";
         return false;
     }
-    if (Status s = formats::readFileCapped(path, kMaxRecordBytes, &bytes); !s.ok()) {
+    if (Status s = formats::readFileCapped(path, formats::kMaxProgressRecordBytes, &bytes); !s.ok()) {
         *why = s.message;
         return false;
     }
-    const json j = json::parse(bytes.begin(), bytes.end(), nullptr, false);
-    if (j.is_discarded() || !j.is_object() || j.value("format", "") != kFormat || j.value("version", 0) != 1 ||
-        !j.contains("files") || !j["files"].is_array()) {
-        *why = path + ": not a progress record";
+    formats::ProgressRecord rec;
+    if (Status s = formats::parseProgressRecord(std::string(bytes.begin(), bytes.end()), path, &rec); !s.ok()) {
+        *why = s.message;
         return false;
     }
-    if (j.value("run", "") != m_run) {
+    if (rec.run != m_run) {
         *why = "recorded by a run with other parameters";
         return false;
     }
-    if (!j.contains("view") || !j["view"].is_number_unsigned() || j["view"].get<uint64_t>() != view) {
+    if (rec.view != view) {
         *why = path + ": names another view";
         return false;
     }
-    const json& files = j["files"];
-    if (files.size() != expected.size()) {
-        *why = "records " + std::to_string(files.size()) + " files, expected " + std::to_string(expected.size());
+    if (rec.files.size() != expected.size()) {
+        *why = "records " + std::to_string(rec.files.size()) + " files, expected " + std::to_string(expected.size());
         return false;
     }
     if (images) images->clear();
     for (size_t i = 0; i < expected.size(); ++i) {
-        const json& f = files[i];
-        if (!f.is_object() || !f.contains("file") || !f["file"].is_string() || !f.contains("depth") ||
-            !f["depth"].is_number() || !f.contains("bytes") || !f["bytes"].is_number_unsigned() ||
-            !f.contains("xxh64") || !f["xxh64"].is_string()) {
-            *why = path + ": files[" + std::to_string(i) + "]: malformed";
-            return false;
-        }
+        const formats::ProgressFile& f = rec.files[i];
         const SliceFileEntry& e = expected[i];
-        if (f["file"].get<std::string>() != e.file || f["depth"].get<double>() != e.depth) {
+        if (f.file != e.file || f.depth != e.depth) {
             *why = e.file + ": recorded with another name or depth";
             return false;
         }
-        const uint64_t size = f["bytes"].get<uint64_t>();
         const std::string file_path = m_dir + "/" + e.file;
         std::vector<uint8_t> data;
-        if (Status s = formats::readFileCapped(file_path, size, &data); !s.ok()) {
+        if (Status s = formats::readFileCapped(file_path, f.bytes, &data); !s.ok()) {
             *why = s.message;
             return false;
         }
-        if (data.size() != size) {
-            *why = file_path + ": " + std::to_string(data.size()) + " bytes, recorded " + std::to_string(size);
+        if (data.size() != f.bytes) {
+            *why = file_path + ": " + std::to_string(data.size()) + " bytes, recorded " + std::to_string(f.bytes);
             return false;
         }
-        if (hex64(formats::checksumXxh64(data.data(), data.size())) != f["xxh64"].get<std::string>()) {
+        if (formats::checksumXxh64(data.data(), data.size()) != f.xxh64) {
             *why = file_path + ": checksum differs from its record";
             return false;
         }
@@ -140,11 +118,9 @@ bool SliceProgress::check(size_t view, const std::vector<SliceFileEntry>& expect
 }
 
 Status SliceProgress::record(size_t view, const std::vector<SliceFileEntry>& files) const {
-    json list = json::array();
-    for (const SliceFileEntry& e : files)
-        list.push_back(json{{"file", e.file}, {"depth", e.depth}, {"bytes", e.bytes}, {"xxh64", hex64(e.xxh64)}});
-    const std::string text =
-        json{{"format", kFormat}, {"version", 1}, {"run", m_run}, {"view", view}, {"files", list}}.dump() + "\n";
+    formats::ProgressRecord rec{m_run, view, {}};
+    for (const SliceFileEntry& e : files) rec.files.push_back({e.file, e.depth, e.bytes, e.xxh64});
+    const std::string text = formats::encodeProgressRecord(rec);
     return formats::writeFileAtomic(recordPath(view), text.data(), text.size());
 }
 

@@ -2,7 +2,7 @@
 // semantics), the ParaView preset and peers' text parsers, JSON output, and the built-in presets.
 #include <ibvr/baker/transfer_function.h>
 
-#include "parse_util.h"
+#include "volume_text.h"
 
 #include <nlohmann/json.hpp>
 
@@ -418,10 +418,10 @@ Status loadImpl(const std::string& spec, double vmin, double vmax, double relati
         if (builtin(spec, vmin, vmax, relative_ref, out)) return Status::success();
         std::string names;
         for (const std::string& n : builtinTransferFunctionNames()) names += (names.empty() ? "" : ", ") + n;
-        return Status::error(spec + ": --tf: neither a file nor a built-in preset (built-ins: " + names + ")");
+        return Status::paramError("tf", spec + ": tf: neither a file nor a built-in preset (built-ins: " + names + ")");
     }
     std::string text, why;
-    if (!detail::readWholeFile(spec, kMaxTfFileBytes, &text, &why)) return Status::error(spec + ": --tf: " + why);
+    if (!detail::readWholeFile(spec, kMaxTfFileBytes, &text, &why)) return Status::paramError("tf", spec + ": tf: " + why);
     return parseTransferFunction(text, spec, out);
 }
 

@@ -1,6 +1,6 @@
 // baker/src/volume.cpp: MemoryVolume, scalar type names, and the loadVolume / parseVolumeFromMemory
 // dispatch (by extension, then by magic bytes) to the per-format readers.
-#include "parse_util.h"
+#include "volume_text.h"
 #include "volume_io.h"
 
 #include <cerrno>

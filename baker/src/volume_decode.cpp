@@ -2,7 +2,7 @@
 // by the NRRD, MetaImage, NIfTI and raw readers. The decoder streams through a fixed 1 MiB buffer
 // and writes each value straight into its place in the float grid, folding axis flips and
 // permutations into the write strides, so no second copy of the volume is ever held.
-#include "parse_util.h"
+#include "volume_text.h"
 #include "volume_io.h"
 
 #include <zlib.h>

@@ -11,6 +11,10 @@
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_metadata.h>
+#include <ibvr/formats/depth_png.h>
+#include <ibvr/formats/editable.h>
+#include <ibvr/formats/progress_record.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <zstd.h>
@@ -214,6 +218,51 @@ inline void fuzzPng(const uint8_t* data, size_t size) {
     s = readPngRGBAMemory(bytes.data(), bytes.size(), "again.png", &back, fuzzRaySliceLimits());
     if (!s.ok()) propertyFailed("a re-encoded PNG decodes", s.message);
     if (back.width != img.width || back.height != img.height) propertyFailed("PNG round trip", "size differs");
+}
+
+// Depth PNGs (depth_png.h): the first two bytes pick the expected size (1..16 each, so the seeds'
+// small images match); a depth plane that decodes must re-encode to one that decodes to the same
+// values.
+inline void fuzzDepthPng(const uint8_t* data, size_t size) {
+    if (size < 2) return;
+    const uint32_t w = 1 + data[0] % 16, h = 1 + data[1] % 16;
+    std::vector<float> depth;
+    if (!decodeDepthPng(data + 2, size - 2, "fuzz.png", w, h, &depth, fuzzRaySliceLimits()).ok()) return;
+    std::vector<uint8_t> again;
+    std::vector<float> back;
+    if (!encodeDepthPng(w, h, depth, &again).ok() ||
+        !decodeDepthPng(again.data(), again.size(), "again.png", w, h, &back).ok() || back != depth)
+        propertyFailed("depth png", "a decoded depth plane does not round-trip");
+}
+
+// META text (asset_metadata.h, editable.h): the volume box search and the editable outer proxy; an
+// editable object that parses must re-encode to one that parses to the same mesh.
+inline void fuzzAssetMetadata(const uint8_t* data, size_t size) {
+    const std::string text(reinterpret_cast<const char*>(data), size);
+    ViewBox box;
+    (void)findVolumeBox(text, &box);
+    EditableProxy e;
+    AssetLimits limits = fuzzAssetLimits();
+    if (!parseEditableMetadata(text, "fuzz.olf", &e, limits).ok()) return;
+    EditableProxy back;
+    const std::string again = "{\"editable\":" + encodeEditableMetadata(e) + "}";
+    if (!parseEditableMetadata(again, "again", &back, limits).ok() || back.positions != e.positions ||
+        back.triangles != e.triangles || back.face_flags != e.face_flags || back.metadata != e.metadata)
+        propertyFailed("editable", "a parsed outer proxy does not round-trip");
+}
+
+// Progress records (progress_record.h): a record that parses must re-encode to the same record.
+inline void fuzzProgressRecord(const uint8_t* data, size_t size) {
+    ProgressRecord r;
+    if (!parseProgressRecord(std::string(reinterpret_cast<const char*>(data), size), "fuzz.json", &r).ok()) return;
+    ProgressRecord back;
+    if (!parseProgressRecord(encodeProgressRecord(r), "again", &back).ok() || back.run != r.run ||
+        back.view != r.view || back.files.size() != r.files.size())
+        propertyFailed("progress record", "a parsed record does not round-trip");
+    for (size_t i = 0; i < r.files.size(); ++i)
+        if (back.files[i].file != r.files[i].file || back.files[i].bytes != r.files[i].bytes ||
+            back.files[i].xxh64 != r.files[i].xxh64 || !(back.files[i].depth == r.files[i].depth))
+            propertyFailed("progress record", "file " + std::to_string(i) + " does not round-trip");
 }
 
 } // namespace ibvr::formats::fuzz

@@ -4,21 +4,20 @@
 // It is also the smallest complete host of the runtime: an EGL context without a window
 // (headless_egl.h), a framebuffer object, ibvr_renderer_draw, glReadPixels, PNG.
 //
-// View sets: SPEC gives the cameras the baker gives for the same SPEC (ibvr::baker::makeViewSet) for
-// the volume box recorded in the asset's metadata (the first "volume" object with "dims",
-// "spacing", "origin", or "box_min", "box_max"). A JSON camera file works without the metadata.
+// View sets: SPEC gives the cameras the baker gives for the same SPEC (formats/view_set.h) for the
+// volume box recorded in the asset's metadata (formats/asset_metadata.h). A JSON camera file works
+// without the metadata.
 #include "camera_convert.h"
+#include "camera_options.h"
 #include "headless_egl.h"
 
+#include <ibvr/formats/asset_metadata.h>
 #include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
+#include <ibvr/formats/view_set.h>
 #include <ibvr/ibvr.hpp>
-#ifdef IBVR_RENDER_HAVE_BAKER
-#include <ibvr/baker/views.h>
-#endif
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -34,10 +33,11 @@ using ibvr::formats::Camera;
 
 namespace {
 
+const ibvr::cli::CameraOptions kCameraDefaults = {.at = "0,0,0", .up = "0,0,1", .size = "256x256"};
+
 struct Options {
-    std::string asset, out;
-    std::string eye, at = "0,0,0", up = "0,0,1", views, size = "256x256", over;
-    double fov = 30, ortho = 0;
+    std::string asset, out, over;
+    ibvr::cli::CameraOptions camera = kCameraDefaults;
     int repeat = 0;
     bool all_layers = false;
     bool no_depth_correction = false;
@@ -48,124 +48,21 @@ struct Options {
     std::exit(1);
 }
 
-bool parseList(const std::string& text, size_t n, double* out) {
-    std::stringstream ss(text);
-    std::string item;
-    size_t i = 0;
-    while (std::getline(ss, item, ',')) {
-        if (i >= n) return false;
-        char* end = nullptr;
-        out[i] = std::strtod(item.c_str(), &end);
-        if (item.empty() || *end != '\0' || !std::isfinite(out[i])) return false;
-        ++i;
-    }
-    return i == n;
-}
-
-void parseSize(const std::string& text, uint32_t* w, uint32_t* h) {
-    unsigned a = 0, b = 0;
-    char x = 0, extra = 0;
-    if (std::sscanf(text.c_str(), "%u%c%u%c", &a, &x, &b, &extra) != 3 || (x != 'x' && x != 'X') || a == 0 || b == 0 ||
-        a > 16384 || b > 16384)
-        die("--size: '" + text + "' is not WxH with 1 <= W, H <= 16384");
-    *w = a;
-    *h = b;
-}
-
-std::string readText(const std::string& path, size_t cap) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) die(path + ": cannot open");
-    std::string s;
-    s.resize(cap + 1);
-    f.read(s.data(), std::streamsize(s.size()));
-    s.resize(size_t(f.gcount()));
-    if (s.size() > cap) die(path + ": larger than " + std::to_string(cap) + " bytes");
-    return s;
-}
-
-// The first object named "volume" (depth-capped search) with the box in a form makeViewSet takes.
-bool findVolumeBox(const nlohmann::json& j, int depth, double origin[3], double spacing[3], int64_t dims[3]) {
-    if (depth > 8 || !j.is_object()) return false;
-    if (auto it = j.find("volume"); it != j.end() && it->is_object()) {
-        const nlohmann::json& v = *it;
-        auto vec3 = [&](const char* key, double* out) {
-            auto f = v.find(key);
-            if (f == v.end() || !f->is_array() || f->size() != 3) return false;
-            for (int i = 0; i < 3; ++i) {
-                if (!(*f)[size_t(i)].is_number()) return false;
-                out[i] = (*f)[size_t(i)].get<double>();
-            }
-            return true;
-        };
-        double d[3];
-        if (vec3("dims", d) && vec3("spacing", spacing) && vec3("origin", origin)) {
-            for (int i = 0; i < 3; ++i) dims[i] = int64_t(d[i]);
-            return true;
-        }
-        double lo[3], hi[3];
-        if (vec3("box_min", lo) && vec3("box_max", hi)) {
-            // A two-voxel grid spanning the box has exactly that box.
-            for (int i = 0; i < 3; ++i) {
-                origin[i] = lo[i];
-                spacing[i] = hi[i] - lo[i];
-                dims[i] = 2;
-            }
-            return true;
-        }
-    }
-    for (const auto& item : j.items())
-        if (findVolumeBox(item.value(), depth + 1, origin, spacing, dims)) return true;
-    return false;
-}
 
 std::vector<Camera> resolveCameras(const Options& o, const ibvr::Asset& asset, bool* is_set) {
-    uint32_t w = 0, h = 0;
-    parseSize(o.size, &w, &h);
-    std::vector<Camera> cams;
-    const bool have_camera = !o.eye.empty();
-    if (have_camera == !o.views.empty()) die("give either a camera (--eye ...) or --views SPEC");
-    if (o.ortho < 0 || (o.ortho == 0 && !(o.fov > 0 && o.fov < 180))) die("--fov: must lie in (0, 180)");
-    *is_set = !have_camera;
-    if (have_camera) {
-        Camera c;
-        if (!parseList(o.eye, 3, c.eye)) die("--eye: '" + o.eye + "' is not X,Y,Z");
-        if (!parseList(o.at, 3, c.at)) die("--at: '" + o.at + "' is not X,Y,Z");
-        if (!parseList(o.up, 3, c.up)) die("--up: '" + o.up + "' is not X,Y,Z");
-        c.fov_deg = o.fov;
-        c.ortho_height = o.ortho;
-        c.width = w;
-        c.height = h;
-        cams.push_back(c);
-        return cams;
-    }
-    if (o.views.size() > 5 && o.views.substr(o.views.size() - 5) == ".json") {
-        const std::string text = readText(o.views, 64u << 20);
-        if (auto st = ibvr::formats::camerasFromJson(text, o.views, &cams); !st.ok()) die(st.message);
-        return cams;
-    }
-#ifdef IBVR_RENDER_HAVE_BAKER
-    const nlohmann::json meta = nlohmann::json::parse(asset.metadataJson(), nullptr, false);
-    ibvr::baker::VolumeInfo vol;
-    double origin[3], spacing[3];
-    int64_t dims[3];
-    if (meta.is_discarded() || !findVolumeBox(meta, 0, origin, spacing, dims))
+    const std::string& spec = o.camera.views;
+    const bool camera_file = spec.size() > 5 && spec.substr(spec.size() - 5) == ".json";
+    ibvr::formats::ViewBox box;
+    const bool have_box = ibvr::formats::findVolumeBox(asset.metadataJson(), &box);
+    if (!spec.empty() && !camera_file && !have_box)
         die(o.asset + ": metadata: no volume box (\"volume\" with dims/spacing/origin or box_min/box_max); "
                       "--views SPEC needs it, a JSON camera file does not");
-    for (int i = 0; i < 3; ++i) {
-        vol.origin[size_t(i)] = origin[i];
-        vol.spacing[size_t(i)] = spacing[i];
-        vol.dims[size_t(i)] = dims[i];
-    }
-    ibvr::baker::ViewSetParams params;
-    params.fov_deg = o.fov;
-    params.width = w;
-    params.height = h;
-    if (auto st = ibvr::baker::makeViewSet(o.views, vol, params, &cams); !st.ok()) die("--views: " + st.message);
+    std::vector<Camera> cams;
+    if (ibvr::formats::Status s = ibvr::cli::resolveCameras(o.camera, have_box ? &box : nullptr, &cams, is_set,
+                                                            kCameraDefaults);
+        !s.ok())
+        die(s.message);
     return cams;
-#else
-    (void)asset;
-    die("--views: this build has no baker library; only a JSON camera file is accepted");
-#endif
 }
 
 void writeTextAtomic(const std::string& path, const std::string& text) {
@@ -180,13 +77,7 @@ int main(int argc, char** argv) {
     Options o;
     CLI::App app{"ibvr-render: render an opacity light field asset headless (EGL) to PNG"};
     app.add_option("asset", o.asset, "ASSET.olf")->required();
-    app.add_option("--eye", o.eye, "camera position X,Y,Z");
-    app.add_option("--at", o.at, "look-at point X,Y,Z (default 0,0,0)");
-    app.add_option("--up", o.up, "up vector X,Y,Z (default 0,0,1)");
-    app.add_option("--fov", o.fov, "full vertical field of view in degrees (default 30)");
-    app.add_option("--ortho", o.ortho, "orthographic: full view height in world units");
-    app.add_option("--size", o.size, "image size WxH (default 256x256)");
-    app.add_option("--views", o.views, "view set: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or FILE.json");
+    ibvr::cli::addCameraOptions(app, &o.camera);
     app.add_option("--over", o.over, "composite over this opaque background R,G,B in [0,1]; writes RGB");
     app.add_flag("--all-layers", o.all_layers,
                  "composite every front-facing proxy layer back to front (the seed paper's method) instead of the nearest");
@@ -203,7 +94,7 @@ int main(int argc, char** argv) {
     float background[3] = {0, 0, 0};
     if (!o.over.empty()) {
         double bg[3];
-        if (!parseList(o.over, 3, bg) || bg[0] < 0 || bg[0] > 1 || bg[1] < 0 || bg[1] > 1 || bg[2] < 0 || bg[2] > 1)
+        if (!ibvr::formats::parseVec3(o.over, "over", bg).ok() || bg[0] < 0 || bg[0] > 1 || bg[1] < 0 || bg[1] > 1 || bg[2] < 0 || bg[2] > 1)
             die("--over: '" + o.over + "' is not R,G,B in [0,1]");
         for (int i = 0; i < 3; ++i) background[i] = float(bg[i]);
     }

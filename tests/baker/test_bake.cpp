@@ -6,6 +6,7 @@
 #include "test_util.h"
 
 #include <ibvr/baker/bake.h>
+#include <ibvr/formats/depth_png.h>
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/nrrd_write.h>
@@ -194,7 +195,7 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
         std::vector<float> box;
         boxContentDepth(depths, ptrs, 0, &box);
         set.views[v].content_depth = "box_" + std::to_string(v) + ".png";
-        ASSERT_TRUE(writeDepthPng(slices + "/" + set.views[v].content_depth, set.views[v].camera.width,
+        ASSERT_TRUE(formats::writeDepthPng(slices + "/" + set.views[v].content_depth, set.views[v].camera.width,
                                   set.views[v].camera.height, box)
                         .ok());
     }
@@ -214,9 +215,9 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     EXPECT_LT(with_file.slices_read, computed.slices_read);
     // The depth file keeps every float bit; the earlier 16-bit layout (R, G: high, low halves) reads too.
     const std::vector<float> odd = {0.0f, 1.0f / 3.0f, 123456.789f, 5e-39f};
-    ASSERT_TRUE(writeDepthPng(dir + "/d.png", 2, 2, odd).ok());
+    ASSERT_TRUE(formats::writeDepthPng(dir + "/d.png", 2, 2, odd).ok());
     std::vector<float> back;
-    ASSERT_TRUE(readDepthPng(dir + "/d.png", 2, 2, &back).ok());
+    ASSERT_TRUE(formats::readDepthPng(dir + "/d.png", 2, 2, &back).ok());
     EXPECT_EQ(std::memcmp(back.data(), odd.data(), 16), 0);
     formats::PngSamples old16;
     old16.width = old16.height = 2;
@@ -229,9 +230,9 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     std::vector<uint8_t> png;
     ASSERT_TRUE(formats::encodePngSamples(old16, &png).ok());
     test::writeFileBytes(dir + "/d16.png", std::string(png.begin(), png.end()));
-    ASSERT_TRUE(readDepthPng(dir + "/d16.png", 2, 2, &back).ok());
+    ASSERT_TRUE(formats::readDepthPng(dir + "/d16.png", 2, 2, &back).ok());
     EXPECT_EQ(std::memcmp(back.data(), odd.data(), 16), 0);
-    EXPECT_FALSE(readDepthPng(dir + "/d.png", 3, 2, &back).ok());
+    EXPECT_FALSE(formats::readDepthPng(dir + "/d.png", 3, 2, &back).ok());
     // A broken content_depth file is an error naming it.
     test::writeFileBytes(slices + "/box_0.png", "not a png");
     s = buildKeyViewDir(slices, loaded, keys2, 2, KeyViewParams{}, {}, nullptr);

@@ -33,6 +33,29 @@ size_t replay(const std::string& dir, void (*entry)(const uint8_t*, size_t)) {
 TEST(CorpusReplay, Asset) { EXPECT_GE(replay("asset", ibvr::formats::fuzz::fuzzAsset), 3u); }
 TEST(CorpusReplay, ViewsJson) { EXPECT_GE(replay("rayslices/views_json", ibvr::formats::fuzz::fuzzViewsJson), 3u); }
 TEST(CorpusReplay, Png) { EXPECT_GE(replay("rayslices/png", ibvr::formats::fuzz::fuzzPng), 3u); }
+TEST(CorpusReplay, DepthPng) { EXPECT_GE(replay("depth_png", ibvr::formats::fuzz::fuzzDepthPng), 2u); }
+TEST(CorpusReplay, AssetMetadata) { EXPECT_GE(replay("metadata", ibvr::formats::fuzz::fuzzAssetMetadata), 2u); }
+TEST(CorpusReplay, ProgressRecord) { EXPECT_GE(replay("progress", ibvr::formats::fuzz::fuzzProgressRecord), 2u); }
+
+TEST(CorpusReplay, SideFileSeedsAreMeaningful) {
+    const std::string dir = std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/";
+    ibvr::formats::EditableProxy e;
+    EXPECT_TRUE(ibvr::formats::parseEditableMetadata(ibvr::test::readFileBytes(dir + "metadata/editable_sphere.json"),
+                                                     "seed", &e)
+                    .ok());
+    EXPECT_FALSE(e.triangles.empty());
+    ibvr::formats::ViewBox box;
+    EXPECT_TRUE(ibvr::formats::findVolumeBox(ibvr::test::readFileBytes(dir + "metadata/plain_volume.json"), &box));
+    ibvr::formats::ProgressRecord r;
+    EXPECT_TRUE(ibvr::formats::parseProgressRecord(ibvr::test::readFileBytes(dir + "progress/slices_view_0000.json"),
+                                                   "seed", &r)
+                    .ok());
+    const std::string d = ibvr::test::readFileBytes(dir + "depth_png/depth_4x3_8bit.bin");
+    std::vector<float> depth;
+    EXPECT_TRUE(ibvr::formats::decodeDepthPng(reinterpret_cast<const uint8_t*>(d.data()) + 2, d.size() - 2, "seed", 4, 3,
+                                              &depth)
+                    .ok());
+}
 
 TEST(CorpusReplay, SeedsAreMeaningful) {
     // The seeds must reach the deep paths: the golden asset and a views.json must be accepted.

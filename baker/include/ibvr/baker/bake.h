@@ -32,15 +32,6 @@ void quantizeLikePng8(formats::ImageRGBA* image);
 // With `depth` (one per pixel, 0: none), the content depth of the crop's pixels goes with it
 // (0 where the pixel is transparent; none at all when no pixel has one).
 formats::KeyViewImage toKeyViewImage(const formats::ImageRGBA& image, const std::vector<float>* depth = nullptr);
-// The keyviews stage's depth file DIR/view_NNNN_depth.png, and a slice set's content_depth file
-// (RAYSLICES.md §2.2): 8-bit RGBA, per pixel the four bytes of its float32 depth (exact), most
-// significant in R. readDepthPng also reads the earlier 16-bit layout (R, G: high, low halves).
-formats::Status encodeDepthPng(uint32_t width, uint32_t height, const std::vector<float>& depth,
-                               std::vector<uint8_t>* out);
-formats::Status writeDepthPng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& depth,
-                              bool durable = true);
-formats::Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth);
-
 // Reads a proxy PLY/OBJ/OFF for keyviews/pack/bake --proxy FILE: closed, manifold, turned outward
 // when inward; keeps ibvr face flags and provenance when the file has them.
 Status loadProxyFile(const std::string& path, Mesh* out);

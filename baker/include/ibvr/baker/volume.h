@@ -31,7 +31,8 @@
 // that buffer. int32/uint32/double values beyond 2^24 lose precision in float.
 #pragma once
 
-#include <ibvr/formats/asset.h>  // Status
+#include <ibvr/formats/status.h>
+#include <ibvr/formats/view_box.h>
 
 #include <array>
 #include <cstdint>
@@ -65,6 +66,16 @@ struct VolumeInfo {
                 origin[2] + double(dims[2] - 1) * spacing[2]};
     }
     uint64_t voxelCount() const { return uint64_t(dims[0]) * uint64_t(dims[1]) * uint64_t(dims[2]); }
+    // The box as view sets frame it (formats/view_set.h).
+    formats::ViewBox viewBox() const {
+        formats::ViewBox b;
+        const auto lo = boxMin(), hi = boxMax();
+        for (int a = 0; a < 3; ++a) {
+            b.lo[a] = lo[size_t(a)];
+            b.hi[a] = hi[size_t(a)];
+        }
+        return b;
+    }
 };
 
 // Read-only voxel access. Implementations must be safe to call from several threads at once.

@@ -1,6 +1,6 @@
-// tests/baker/test_views.cpp: view sets (counts, order, determinism, distance fitting the bounding
-// sphere, poles on z, up vectors), camera files, and the CLI vector/size/plane parsers.
-#include <ibvr/baker/views.h>
+// tests/formats/view_set_test.cpp: view sets (counts, order, determinism, distance fitting the
+// bounding sphere, poles on z, up vectors), camera files, and the text forms of camera values.
+#include <ibvr/formats/view_set.h>
 #include <ibvr/formats/rayslices.h>
 
 #include "test_util.h"
@@ -12,22 +12,18 @@
 
 namespace {
 
-using namespace ibvr::baker;
+using namespace ibvr::formats;
 constexpr double kPi = 3.14159265358979323846;
 
-VolumeInfo box() {
-    VolumeInfo v;
-    v.dims = {11, 21, 31};
-    v.spacing = {1, 0.5, 2};
-    v.origin = {5, -3, 1};  // box [5,15] x [-3,7] x [1,61]
-    return v;
+ViewBox box() {
+    return ViewBox{{5, -3, 1}, {15, 7, 61}};
 }
 
-void centre(const VolumeInfo& v, double c[3], double* r) {
+void centre(const ViewBox& v, double c[3], double* r) {
     double r2 = 0;
     for (int a = 0; a < 3; ++a) {
-        c[a] = 0.5 * (v.boxMin()[a] + v.boxMax()[a]);
-        r2 += std::pow(0.5 * (v.boxMax()[a] - v.boxMin()[a]), 2);
+        c[a] = 0.5 * (v.lo[a] + v.hi[a]);
+        r2 += std::pow(0.5 * (v.hi[a] - v.lo[a]), 2);
     }
     *r = std::sqrt(r2);
 }
@@ -193,26 +189,31 @@ TEST(ViewSets, BadSpecs) {
         std::vector<Camera> out;
         Status s = makeViewSet(spec, box(), {}, &out);
         EXPECT_FALSE(s.ok()) << spec;
-        EXPECT_NE(s.message.find("--views"), std::string::npos) << spec << ": " << s.message;
+        // The library names its parameter, not a flag (Status::param says which).
+        EXPECT_EQ(s.param, "views") << spec << ": " << s.message;
+        EXPECT_EQ(s.message.find("--"), std::string::npos) << spec << ": " << s.message;
         EXPECT_TRUE(out.empty());
     }
     std::vector<Camera> out;
     ViewSetParams p;
     p.fov_deg = 0;
-    EXPECT_FALSE(makeViewSet("sphere:3", box(), p, &out).ok());
+    Status s = makeViewSet("sphere:3", box(), p, &out);
+    EXPECT_FALSE(s.ok());
+    EXPECT_EQ(s.param, "fov_deg");
 }
 
 TEST(Parsers, Vec3SizePlane) {
     double v[3];
-    ASSERT_TRUE(parseVec3("1, -2.5,3e2", "--eye", v).ok());
+    ASSERT_TRUE(parseVec3("1, -2.5,3e2", "eye", v).ok());
     EXPECT_EQ(v[1], -2.5);
     EXPECT_EQ(v[2], 300);
-    Status s = parseVec3("1,2", "--eye", v);
+    Status s = parseVec3("1,2", "eye", v);
     EXPECT_FALSE(s.ok());
-    EXPECT_EQ(s.message.rfind("--eye:", 0), 0u) << s.message;
-    s = parseVec3("1,nan,2", "--at", v);
-    EXPECT_EQ(s.message.rfind("--at:", 0), 0u) << s.message;
-    EXPECT_FALSE(parseVec3("1,2,3x", "--up", v).ok());
+    EXPECT_EQ(s.message.rfind("eye:", 0), 0u) << s.message;
+    EXPECT_EQ(s.param, "eye");
+    s = parseVec3("1,nan,2", "at", v);
+    EXPECT_EQ(s.message.rfind("at:", 0), 0u) << s.message;
+    EXPECT_FALSE(parseVec3("1,2,3x", "up", v).ok());
 
     uint32_t w, h;
     ASSERT_TRUE(parseSize("640x480", &w, &h).ok());
@@ -225,7 +226,7 @@ TEST(Parsers, Vec3SizePlane) {
     for (const char* bad : {"640", "0x10", "10x", "x10", "99999x10", "10x-1", "axb"}) {
         s = parseSize(bad, &w, &h);
         EXPECT_FALSE(s.ok()) << bad;
-        EXPECT_EQ(s.message.rfind("--size:", 0), 0u) << s.message;
+        EXPECT_EQ(s.message.rfind("size:", 0), 0u) << s.message;
     }
     double p[4];
     ASSERT_TRUE(parsePlane("-1,0,0,0.5", p).ok());
@@ -233,7 +234,8 @@ TEST(Parsers, Vec3SizePlane) {
     for (const char* bad : {"1,0,0", "0,0,0,1", "1,0,0,inf"}) {
         s = parsePlane(bad, p);
         EXPECT_FALSE(s.ok()) << bad;
-        EXPECT_EQ(s.message.rfind("--clip:", 0), 0u) << s.message;
+        EXPECT_EQ(s.message.rfind("clip:", 0), 0u) << s.message;
+        EXPECT_EQ(s.param, "clip");
     }
 }
 

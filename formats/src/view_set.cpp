@@ -1,15 +1,17 @@
-// baker/src/views.cpp: view-set generation (rings, cone, sphere, hemisphere, camera files) and the
-// CLI's vector/size/plane parsers. Conventions in views.h.
-#include <ibvr/baker/views.h>
-#include <ibvr/formats/rayslices.h>
+// formats/src/view_set.cpp: view-set generation (rings, cone, sphere, hemisphere, camera files) and
+// the text forms of camera values. Conventions in view_set.h.
+#include <ibvr/formats/view_set.h>
 
-#include "parse_util.h"
+#include <ibvr/formats/rayslices.h>
+#include <ibvr/formats/text_parse.h>
 
 #include <algorithm>
 #include <cmath>
 #include <sys/stat.h>
 
-namespace ibvr::baker {
+namespace ibvr::formats {
+
+namespace detail = text;
 
 namespace {
 
@@ -18,12 +20,12 @@ constexpr double kDeg = kPi / 180.0;
 constexpr uint64_t kMaxCameraFileBytes = 64u << 20;
 
 Status specError(const std::string& spec, const std::string& problem) {
-    return Status::error("--views " + spec + ": " + problem);
+    return Status::paramError("views", "views " + spec + ": " + problem);
 }
 
-void boxCentreRadius(const VolumeInfo& v, double c[3], double* r) {
-    auto lo = v.boxMin();
-    auto hi = v.boxMax();
+void boxCentreRadius(const ViewBox& box, double c[3], double* r) {
+    const double* lo = box.lo;
+    const double* hi = box.hi;
     double r2 = 0;
     for (int a = 0; a < 3; ++a) {
         c[a] = 0.5 * (lo[a] + hi[a]);
@@ -65,7 +67,7 @@ Status checkCount(uint64_t n, const std::string& spec) {
 
 } // namespace
 
-double fitDistance(const VolumeInfo& volume, const ViewSetParams& p) {
+double fitDistance(const ViewBox& volume, const ViewSetParams& p) {
     double c[3], r;
     boxCentreRadius(volume, c, &r);
     const double half_v = 0.5 * p.fov_deg * kDeg;
@@ -74,7 +76,7 @@ double fitDistance(const VolumeInfo& volume, const ViewSetParams& p) {
     return r / std::sin(std::min(half_v, half_h));
 }
 
-Camera viewFromDirection(const double dir[3], const VolumeInfo& volume, const ViewSetParams& p) {
+Camera viewFromDirection(const double dir[3], const ViewBox& volume, const ViewSetParams& p) {
     double c[3], r;
     boxCentreRadius(volume, c, &r);
     const double dist = fitDistance(volume, p);
@@ -94,12 +96,13 @@ Camera viewFromDirection(const double dir[3], const VolumeInfo& volume, const Vi
     return cam;
 }
 
-Status makeViewSet(const std::string& spec, const VolumeInfo& volume, const ViewSetParams& params,
+Status makeViewSet(const std::string& spec, const ViewBox& volume, const ViewSetParams& params,
                    std::vector<Camera>* out) {
     out->clear();
     if (!(params.fov_deg > 0 && params.fov_deg < 179))
-        return Status::error("--fov: must be in (0, 179) degrees, got " + std::to_string(params.fov_deg));
-    if (params.width == 0 || params.height == 0) return Status::error("--size: width and height must be positive");
+        return Status::paramError("fov_deg", "fov_deg: must be in (0, 179) degrees, got " + std::to_string(params.fov_deg));
+    if (params.width == 0 || params.height == 0)
+        return Status::paramError("size", "size: width and height must be positive");
     auto parts = detail::split(spec, ":", false);
     const std::string kind = parts.empty() ? std::string() : detail::toLower(parts[0]);
     std::vector<Camera> cams;
@@ -182,11 +185,12 @@ Status makeViewSet(const std::string& spec, const VolumeInfo& volume, const View
         struct stat st {};
         if (::stat(spec.c_str(), &st) != 0) {
             if (detail::endsWith(spec, ".json"))
-                return Status::error(spec + ": --views: camera file is missing");
+                return Status::paramError("views", spec + ": views: camera file is missing");
             return specError(spec, "not a view set (rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N) nor a camera file");
         }
         std::string text, why;
-        if (!detail::readWholeFile(spec, kMaxCameraFileBytes, &text, &why)) return Status::error(spec + ": --views: " + why);
+        if (!detail::readWholeFile(spec, kMaxCameraFileBytes, &text, &why))
+            return Status::paramError("views", spec + ": views: " + why);
         if (Status s = formats::camerasFromJson(text, spec, &cams); !s.ok()) return s;
         if (cams.empty()) return Status::error(spec + ": cameras: the file lists no cameras");
         if (Status s = checkCount(cams.size(), spec); !s.ok()) return s;
@@ -195,38 +199,45 @@ Status makeViewSet(const std::string& spec, const VolumeInfo& volume, const View
     return Status::success();
 }
 
-Status parseVec3(const std::string& text, const char* field, double out[3]) {
+Status parseVec3(const std::string& text, const char* param, double out[3]) {
     auto parts = detail::split(text, ",", false);
     if (parts.size() != 3)
-        return Status::error(std::string(field) + ": expected X,Y,Z (3 numbers), got " + detail::quoteForMessage(text));
+        return Status::paramError(param, std::string(param) + ": expected X,Y,Z (3 numbers), got " +
+                                             detail::quoteForMessage(text));
     for (int i = 0; i < 3; ++i)
         if (!detail::parseDouble(parts[i], &out[i]))
-            return Status::error(std::string(field) + ": " + detail::quoteForMessage(parts[i]) + " is not a finite number");
+            return Status::paramError(param, std::string(param) + ": " + detail::quoteForMessage(parts[i]) +
+                                                 " is not a finite number");
     return Status::success();
 }
 
-Status parseSize(const std::string& text, uint32_t* w, uint32_t* h) {
+Status parseSize(const std::string& text, uint32_t* w, uint32_t* h, const char* param) {
     const std::string lower = detail::toLower(text);  // split() returns views into it
     auto parts = detail::split(lower, "x", false);
-    if (parts.size() != 2) return Status::error("--size: expected WxH, got " + detail::quoteForMessage(text));
+    if (parts.size() != 2)
+        return Status::paramError(param, std::string(param) + ": expected WxH, got " + detail::quoteForMessage(text));
     int64_t v[2];
     for (int i = 0; i < 2; ++i)
         if (!detail::parseInt64(parts[i], &v[i]) || v[i] < 1 || v[i] > 16384)
-            return Status::error("--size: " + detail::quoteForMessage(parts[i]) + " is not an integer in [1, 16384]");
+            return Status::paramError(param, std::string(param) + ": " + detail::quoteForMessage(parts[i]) +
+                                                 " is not an integer in [1, 16384]");
     *w = uint32_t(v[0]);
     *h = uint32_t(v[1]);
     return Status::success();
 }
 
-Status parsePlane(const std::string& text, double out[4]) {
+Status parsePlane(const std::string& text, double out[4], const char* param) {
     auto parts = detail::split(text, ",", false);
     if (parts.size() != 4)
-        return Status::error("--clip: expected A,B,C,D (4 numbers), got " + detail::quoteForMessage(text));
+        return Status::paramError(param, std::string(param) + ": expected A,B,C,D (4 numbers), got " +
+                                             detail::quoteForMessage(text));
     for (int i = 0; i < 4; ++i)
         if (!detail::parseDouble(parts[i], &out[i]))
-            return Status::error("--clip: " + detail::quoteForMessage(parts[i]) + " is not a finite number");
-    if (out[0] == 0 && out[1] == 0 && out[2] == 0) return Status::error("--clip: the normal (A,B,C) is zero");
+            return Status::paramError(param, std::string(param) + ": " + detail::quoteForMessage(parts[i]) +
+                                                 " is not a finite number");
+    if (out[0] == 0 && out[1] == 0 && out[2] == 0)
+        return Status::paramError(param, std::string(param) + ": the normal (A,B,C) is zero");
     return Status::success();
 }
 
-} // namespace ibvr::baker
+} // namespace ibvr::formats

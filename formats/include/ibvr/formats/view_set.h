@@ -1,4 +1,6 @@
-// ibvr/baker/views.h: view sets (../shared/CONTRACT.md `--views SPEC`) and camera helpers.
+// ibvr/formats/view_set.h: view sets (the command-line contract's `--views SPEC`, docs/cli.md) and the
+// text forms of camera values. Every tool that takes a view set generates it here, so the same SPEC
+// gives the same cameras in every command.
 //
 // Every generated view looks at the box centre C from eye = C + dist * d, d a unit direction, with
 // dist = r / sin(a/2): r the radius of the box's bounding sphere (half its diagonal) and a the
@@ -26,34 +28,36 @@
 // The same SPEC gives the same cameras in the same order. At most kMaxViews views.
 #pragma once
 
-#include <ibvr/baker/volume.h>
 #include <ibvr/formats/camera.h>
+#include <ibvr/formats/status.h>
+#include <ibvr/formats/view_box.h>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
-namespace ibvr::baker {
+namespace ibvr::formats {
 
-using formats::Camera;
-
-constexpr uint32_t kMaxViews = 1u << 16;  // = formats::AssetLimits::max_views
+constexpr uint32_t kMaxViews = 1u << 16;  // = AssetLimits::max_views
 
 struct ViewSetParams {
     double fov_deg = 30.0;
     uint32_t width = 256, height = 256;
 };
 
-Status makeViewSet(const std::string& spec, const VolumeInfo& volume, const ViewSetParams& params,
+// Errors name the parameters "views" (the spec), "fov_deg" and "size" (Status::param).
+Status makeViewSet(const std::string& spec, const ViewBox& box, const ViewSetParams& params,
                    std::vector<Camera>* out);
 
 // The camera at unit direction `dir` (from the box centre towards the eye) as makeViewSet builds it.
-Camera viewFromDirection(const double dir[3], const VolumeInfo& volume, const ViewSetParams& params);
+Camera viewFromDirection(const double dir[3], const ViewBox& box, const ViewSetParams& params);
 // Distance from the box centre at which the box's bounding sphere just fits the view.
-double fitDistance(const VolumeInfo& volume, const ViewSetParams& params);
+double fitDistance(const ViewBox& box, const ViewSetParams& params);
 
-// Parses "X,Y,Z" / "WxH" / "A,B,C,D" for the CLIs. Messages name the option ("--eye: ...").
-Status parseVec3(const std::string& text, const char* field, double out[3]);
-Status parseSize(const std::string& text, uint32_t* w, uint32_t* h);  // 1..16384 each, "--size"
-Status parsePlane(const std::string& text, double out[4]);            // normal non-zero, "--clip"
+// The text forms of camera values: "X,Y,Z", "WxH" (1..16384 each) and "A,B,C,D" (a plane with a
+// non-zero normal). Messages start with `param`, the parameter's name (Status::param).
+Status parseVec3(const std::string& text, const char* param, double out[3]);
+Status parseSize(const std::string& text, uint32_t* w, uint32_t* h, const char* param = "size");
+Status parsePlane(const std::string& text, double out[4], const char* param = "clip");
 
-} // namespace ibvr::baker
+} // namespace ibvr::formats

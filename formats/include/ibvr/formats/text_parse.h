@@ -1,6 +1,6 @@
-// baker/src/parse_util.h: strict text-to-number helpers and overflow-safe arithmetic shared by the
-// volume, transfer-function and view-set parsers. Every function here is safe for untrusted input:
-// no exceptions, no locale dependence, no reads past the given view.
+// ibvr/formats/text_parse.h: strict text-to-number helpers and overflow-safe arithmetic for every
+// text parser of ibvr (volume headers, transfer functions, view sets, command-line values). Safe
+// for untrusted input: no exceptions, no locale dependence, no reads past the given view.
 #pragma once
 
 #include <cstdint>
@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-namespace ibvr::baker::detail {
+namespace ibvr::formats::text {
 
 // The whole of `text` (after trimming ASCII whitespace) must be one number; false otherwise.
 // parseDouble accepts "nan"/"inf" only when `allow_non_finite` is set.
@@ -29,7 +29,8 @@ bool addOverflow(uint64_t a, uint64_t b, uint64_t* out);
 // A short, printable excerpt of untrusted text for error messages (control bytes escaped, capped).
 std::string quoteForMessage(std::string_view text, size_t max_chars = 60);
 
-// Reads a whole file, refusing files larger than `max_bytes`. `what` names the file in messages.
+// Reads a whole text file, refusing (before allocating) files larger than `max_bytes`; on failure
+// *error says why, without the path ("not a regular file", the system's reason, the size).
 bool readWholeFile(const std::string& path, uint64_t max_bytes, std::string* out, std::string* error);
 
-} // namespace ibvr::baker::detail
+} // namespace ibvr::formats::text

@@ -1,6 +1,6 @@
-// baker/src/parse_util.cpp: strict number parsing, overflow-safe arithmetic and bounded file reads
-// for the baker's input parsers (see parse_util.h).
-#include "parse_util.h"
+// formats/src/text_parse.cpp: strict number parsing, overflow-safe arithmetic and bounded text-file
+// reads (text_parse.h).
+#include <ibvr/formats/text_parse.h>
 
 #include <cerrno>
 #include <charconv>
@@ -9,7 +9,7 @@
 #include <cstring>
 #include <sys/stat.h>
 
-namespace ibvr::baker::detail {
+namespace ibvr::formats::text {
 
 static bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
 
@@ -129,4 +129,4 @@ bool readWholeFile(const std::string& path, uint64_t max_bytes, std::string* out
     return true;
 }
 
-} // namespace ibvr::baker::detail
+} // namespace ibvr::formats::text
