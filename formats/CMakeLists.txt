@@ -9,7 +9,7 @@ add_library(ibvr::formats ALIAS ibvr_formats)
 target_include_directories(ibvr_formats PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE src)
-target_link_libraries(ibvr_formats PRIVATE zstd::libzstd_shared)
+target_link_libraries(ibvr_formats PUBLIC $<BUILD_INTERFACE:glm::glm> PRIVATE zstd::libzstd_shared)
 set_target_properties(ibvr_formats PROPERTIES EXPORT_NAME formats)
 ibvr_set_warnings(ibvr_formats)
 

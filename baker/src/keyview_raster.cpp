@@ -1,6 +1,8 @@
 // baker/src/keyview_raster.cpp: the depth rasteriser of keyviews.h (also used by visibility).
 #include <ibvr/baker/keyviews.h>
 
+#include <ibvr/formats/camera_model.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -8,17 +10,7 @@ namespace ibvr::baker {
 
 namespace {
 
-void normalise(double v[3]) {
-    double l = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    if (l > 0)
-        for (int k = 0; k < 3; ++k) v[k] /= l;
-}
-
-void cross(const double a[3], const double b[3], double out[3]) {
-    out[0] = a[1] * b[2] - a[2] * b[1];
-    out[1] = a[2] * b[0] - a[0] * b[2];
-    out[2] = a[0] * b[1] - a[1] * b[0];
-}
+using formats::CameraFrame;
 
 struct ScreenVertex {
     double x, y, z;
@@ -95,14 +87,12 @@ static std::vector<std::array<double, 4>> capPlanes(const Mesh& mesh) {
         const auto& p0 = mesh.positions[mesh.triangles[t][0]];
         const auto& p1 = mesh.positions[mesh.triangles[t][1]];
         const auto& p2 = mesh.positions[mesh.triangles[t][2]];
-        const double e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]};
-        const double e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
-        double nrm[3];
-        cross(e1, e2, nrm);
-        const double l = std::sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+        const glm::dvec3 a = formats::toVec3(p0.data());
+        const glm::dvec3 nrm = glm::cross(formats::toVec3(p1.data()) - a, formats::toVec3(p2.data()) - a);
+        const double l = glm::length(nrm);
         if (!(l > 0)) continue;
-        std::array<double, 4> q{nrm[0] / l, nrm[1] / l, nrm[2] / l, 0};
-        q[3] = -(q[0] * p0[0] + q[1] * p0[1] + q[2] * p0[2]);
+        const glm::dvec3 un = nrm / l;
+        const std::array<double, 4> q{un.x, un.y, un.z, -glm::dot(un, a)};
         bool known = false;
         for (const auto& e : planes)
             if (std::abs(e[0] - q[0]) < 1e-6 && std::abs(e[1] - q[1]) < 1e-6 && std::abs(e[2] - q[2]) < 1e-6 &&
@@ -122,20 +112,10 @@ static void capExits(const CameraFrame& f, const Mesh& mesh, DepthBuffer* out) {
     if (planes.empty()) return;
     const size_t n = size_t(f.width) * f.height;
     out->cap_exit.assign(n, std::numeric_limits<float>::infinity());
-    const double aspect = f.aspect;
     for (uint32_t j = 0; j < f.height; ++j)
         for (uint32_t i = 0; i < f.width; ++i) {
-            const double u = 2.0 * (i + 0.5) / f.width - 1.0, v = 1.0 - 2.0 * (j + 0.5) / f.height;
-            double o[3], d[3];
-            for (int k = 0; k < 3; ++k) {
-                if (f.ortho_half > 0) {
-                    o[k] = f.eye[k] + u * f.ortho_half * aspect * f.u[k] + v * f.ortho_half * f.v[k];
-                    d[k] = f.n[k];
-                } else {
-                    o[k] = f.eye[k];
-                    d[k] = f.n[k] + u * f.tan_half * aspect * f.u[k] + v * f.tan_half * f.v[k];
-                }
-            }
+            glm::dvec3 o, d;
+            f.pixelRay(i, j, &o, &d);
             // With dir . N = 1 the ray parameter is the image-aligned depth.
             double best = std::numeric_limits<double>::infinity();
             for (const auto& p : planes) {
@@ -149,47 +129,8 @@ static void capExits(const CameraFrame& f, const Mesh& mesh, DepthBuffer* out) {
         }
 }
 
-CameraFrame::CameraFrame(const formats::Camera& c) {
-    for (int k = 0; k < 3; ++k) {
-        eye[k] = c.eye[k];
-        n[k] = c.at[k] - c.eye[k];
-    }
-    normalise(n);
-    cross(n, c.up, u);
-    normalise(u);
-    cross(u, n, v);
-    width = c.width;
-    height = c.height;
-    aspect = c.height ? double(c.width) / double(c.height) : 1.0;
-    if (c.isOrtho()) {
-        ortho_half = c.ortho_height / 2;
-    } else {
-        tan_half = std::tan(c.fov_deg * 3.14159265358979323846 / 360.0);
-    }
-}
-
-double CameraFrame::depth(const std::array<double, 3>& p) const {
-    return (p[0] - eye[0]) * n[0] + (p[1] - eye[1]) * n[1] + (p[2] - eye[2]) * n[2];
-}
-
-void CameraFrame::project(const std::array<double, 3>& p, double* sx, double* sy, double* z) const {
-    const double r[3] = {p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]};
-    const double zz = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
-    double x = r[0] * u[0] + r[1] * u[1] + r[2] * u[2];
-    double y = r[0] * v[0] + r[1] * v[1] + r[2] * v[2];
-    double half = ortho_half;
-    if (ortho_half <= 0) {
-        x /= zz;
-        y /= zz;
-        half = tan_half;
-    }
-    *sx = (x / (half * aspect) + 1.0) * 0.5 * width;
-    *sy = (1.0 - y / half) * 0.5 * height;
-    *z = zz;
-}
-
 void rasteriseDepth(const formats::Camera& camera, const Mesh& mesh, DepthBuffer* out) {
-    const CameraFrame f(camera);
+    const CameraFrame f = formats::cameraFrame(camera);
     out->width = camera.width;
     out->height = camera.height;
     const size_t n = size_t(camera.width) * camera.height;
@@ -200,15 +141,16 @@ void rasteriseDepth(const formats::Camera& camera, const Mesh& mesh, DepthBuffer
     // Near plane for perspective: a tiny fraction of the farthest vertex depth (never 0, where
     // projection divides by zero).
     double zmax = 0;
-    for (const auto& p : mesh.positions) zmax = std::max(zmax, f.depth(p));
+    for (const auto& p : mesh.positions) zmax = std::max(zmax, f.depth(formats::toVec3(p.data())));
     const double near = std::max(zmax * 1e-6, 1e-12);
     for (size_t t = 0; t < mesh.triangles.size(); ++t) {
         const auto& tri = mesh.triangles[t];
         std::array<double, 3> p[3] = {mesh.positions[tri[0]], mesh.positions[tri[1]], mesh.positions[tri[2]]};
-        double z[3] = {f.depth(p[0]), f.depth(p[1]), f.depth(p[2])};
+        double z[3] = {f.depth(formats::toVec3(p[0].data())), f.depth(formats::toVec3(p[1].data())),
+                       f.depth(formats::toVec3(p[2].data()))};
         auto toScreen = [&](const std::array<double, 3>& q) {
             ScreenVertex s{};
-            f.project(q, &s.x, &s.y, &s.z);
+            f.project(formats::toVec3(q.data()), &s.x, &s.y, &s.z);
             return s;
         };
         auto raster = [&](const ScreenVertex& a, const ScreenVertex& b, const ScreenVertex& c) {

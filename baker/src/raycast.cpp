@@ -14,6 +14,8 @@
 #include "raycast_bricks.h"
 #include "raycast_kernel.h"
 
+#include <ibvr/formats/camera_model.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -40,57 +42,6 @@ constexpr uint32_t kMaxImageSide = 16384;
 constexpr uint64_t kMaxOutputPixels = uint64_t(1) << 30;  // slices * width * height
 constexpr double kMaxSamplesPerRay = double(1 << 24);
 
-double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-void cross3(const double a[3], const double b[3], double out[3]) {
-    out[0] = a[1] * b[2] - a[2] * b[1];
-    out[1] = a[2] * b[0] - a[0] * b[2];
-    out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-bool normalize3(double v[3]) {
-    const double len = std::sqrt(dot3(v, v));
-    if (!(len > 0) || !std::isfinite(len)) return false;
-    for (int a = 0; a < 3; ++a) v[a] /= len;
-    return true;
-}
-
-// The camera's basis and pixel-ray generator (formats/camera.h conventions).
-struct CameraFrame {
-    double eye[3], n[3], u[3], v[3];
-    double half_w, half_h;  // perspective: tan extents; ortho: world half extents
-    bool ortho;
-    uint32_t width, height;
-
-    explicit CameraFrame(const formats::Camera& c) : ortho(c.isOrtho()), width(c.width), height(c.height) {
-        for (int a = 0; a < 3; ++a) {
-            eye[a] = c.eye[a];
-            n[a] = c.at[a] - c.eye[a];
-        }
-        normalize3(n);
-        cross3(n, c.up, u);
-        normalize3(u);
-        cross3(u, n, v);
-        const double aspect = double(c.width) / double(c.height);
-        half_h = ortho ? c.ortho_height / 2 : std::tan(c.fov_deg * std::numbers::pi / 360.0);
-        half_w = half_h * aspect;
-    }
-
-    void ray(uint32_t i, uint32_t j, double o[3], double d[3]) const {
-        const double x = (2.0 * (double(i) + 0.5) / double(width) - 1.0) * half_w;
-        const double y = (1.0 - 2.0 * (double(j) + 0.5) / double(height)) * half_h;
-        for (int a = 0; a < 3; ++a) {
-            if (ortho) {
-                o[a] = eye[a] + x * u[a] + y * v[a];
-                d[a] = n[a];
-            } else {
-                o[a] = eye[a];
-                d[a] = n[a] + x * u[a] + y * v[a];
-            }
-        }
-        if (!ortho) normalize3(d);
-    }
-};
 
 // Premultiplied colour and transmittance of a composited stretch of ray.
 struct Accum {
@@ -277,7 +228,7 @@ void RayCasterImpl::classifyAt(const Ray& r, const double p[3], float u, float e
 
 void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
     // Central differences of the trilinear field one voxel apart, in world units; headlight.
-    double g[3];
+    glm::dvec3 g;
     for (int a = 0; a < 3; ++a) {
         double q0[3] = {p[0], p[1], p[2]}, q1[3] = {p[0], p[1], p[2]};
         q0[a] -= 1.0;
@@ -285,8 +236,8 @@ void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
         g[a] = (double(m_vol.sample(q1)) - double(m_vol.sample(q0))) / (2.0 * m_spacing[a]);
     }
     double diffuse = 1.0, spec = 0.0;
-    if (normalize3(g)) {
-        diffuse = std::fabs(dot3(g, r.d));  // light and view both along -d
+    if (const double len = glm::length(g); len > 0 && std::isfinite(len)) {
+        diffuse = std::fabs(glm::dot(g / len, formats::toVec3(r.d)));  // light and view both along -d
         spec = std::pow(diffuse, double(m_params.shininess));
     }
     const float k = float(m_params.ambient + m_params.diffuse * diffuse);
@@ -561,7 +512,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
         return Status::error("out of memory for the output images");
     }
 
-    const CameraFrame frame(camera);
+    const formats::CameraFrame frame = formats::cameraFrame(camera);
     const uint32_t tiles_x = (camera.width + kTile - 1) / kTile, tiles_y = (camera.height + kTile - 1) / kTile;
     const uint64_t tile_count = uint64_t(tiles_x) * tiles_y;
     std::atomic<uint64_t> next_tile{0};
@@ -585,8 +536,10 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
             const uint32_t x1 = std::min(x0 + kTile, camera.width), y1 = std::min(y0 + kTile, camera.height);
             for (uint32_t y = y0; y < y1; ++y) {
                 for (uint32_t x = x0; x < x1; ++x) {
-                    double o[3], d[3];
-                    frame.ray(x, y, o, d);
+                    glm::dvec3 origin, dir;
+                    frame.pixelRay(x, y, &origin, &dir);
+                    if (!frame.ortho) dir = formats::unit(dir);
+                    const double o[3] = {origin.x, origin.y, origin.z}, d[3] = {dir.x, dir.y, dir.z};
                     Ray r;
                     if (!setupRay(o, d, &r)) continue;  // images start transparent black
                     integrate(r, planes, fronts, &sc, px.data(), 4, &samples);
@@ -651,14 +604,12 @@ Status RayCaster::create(const Volume& volume, const TransferFunction& tf, const
 }
 
 void depthRange(const VolumeInfo& volume, const formats::Camera& camera, double* dmin, double* dmax) {
-    const CameraFrame f(camera);
+    const formats::CameraFrame f = formats::cameraFrame(camera);
     const auto lo = volume.boxMin(), hi = volume.boxMax();
     *dmin = kInf;
     *dmax = -kInf;
     for (int c = 0; c < 8; ++c) {
-        const double p[3] = {(c & 1 ? hi : lo)[0] - f.eye[0], (c & 2 ? hi : lo)[1] - f.eye[1],
-                             (c & 4 ? hi : lo)[2] - f.eye[2]};
-        const double d = dot3(p, f.n);
+        const double d = f.depth({(c & 1 ? hi : lo)[0], (c & 2 ? hi : lo)[1], (c & 4 ? hi : lo)[2]});
         *dmin = std::min(*dmin, d);
         *dmax = std::max(*dmax, d);
     }
@@ -674,26 +625,15 @@ std::vector<double> evenSliceDepths(const VolumeInfo& volume, const formats::Cam
 }
 
 std::array<double, 4> slicePlane(const formats::Camera& camera, double depth) {
-    const CameraFrame f(camera);
-    return {f.n[0], f.n[1], f.n[2], -dot3(f.n, f.eye) - depth};
+    const formats::CameraFrame f = formats::cameraFrame(camera);
+    return {f.n.x, f.n.y, f.n.z, -glm::dot(f.n, f.eye) - depth};
 }
 
 Status validateCamera(const formats::Camera& c) {
     if (c.width < 1 || c.height < 1 || c.width > kMaxImageSide || c.height > kMaxImageSide)
         return Status::error("camera: size: width and height must be in [1, 16384]");
-    for (int a = 0; a < 3; ++a)
-        if (!std::isfinite(c.eye[a]) || !std::isfinite(c.at[a]) || !std::isfinite(c.up[a]))
-            return Status::error("camera: eye/at/up: must be finite numbers");
-    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]}, u[3];
-    if (!normalize3(n)) return Status::error("camera: eye and at: must differ");
-    cross3(n, c.up, u);
-    const double up_len = std::sqrt(dot3(c.up, c.up));
-    if (!(std::sqrt(dot3(u, u)) > 1e-9 * up_len)) return Status::error("camera: up: parallel to the view direction");
-    if (c.isOrtho()) {
-        if (!std::isfinite(c.ortho_height)) return Status::error("camera: ortho_height: must be finite");
-    } else if (!(c.fov_deg > 0 && c.fov_deg < 179)) {
-        return Status::error("camera: fov: must be in (0, 179) degrees");
-    }
+    if (std::string why = formats::cameraProblem(c); !why.empty()) return Status::error("camera: " + why);
+    if (!c.isOrtho() && !(c.fov_deg < 179)) return Status::error("camera: fov: must be in (0, 179) degrees");
     return Status::success();
 }
 

@@ -2,6 +2,7 @@
 #include <ibvr/baker/visibility.h>
 
 #include <ibvr/baker/keyviews.h>
+#include <ibvr/formats/camera_model.h>
 
 #include <algorithm>
 #include <atomic>
@@ -33,11 +34,11 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
             if (v >= cameras.size()) break;
             const formats::Camera& cam = cameras[v];
             rasteriseDepth(cam, occluder, &buf);
-            const CameraFrame f(cam);
+            const formats::CameraFrame f = formats::cameraFrame(cam);
             seen.clear();
             for (size_t i = 0; i < nv; ++i) {
                 double sx, sy, z;
-                f.project(vertices.positions[i], &sx, &sy, &z);
+                f.project(formats::toVec3(vertices.positions[i].data()), &sx, &sy, &z);
                 if (!(z > 0) || !(sx >= 0) || !(sy >= 0) || !(sx <= double(cam.width)) || !(sy <= double(cam.height)))
                     continue;
                 const int64_t pi = std::min<int64_t>(int64_t(sx), int64_t(cam.width) - 1);
@@ -53,7 +54,7 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
                         deepest = std::max(deepest, buf.depth[size_t(y) * cam.width + size_t(x)]);
                     }
                 const double footprint =
-                    f.ortho_half > 0 ? 2.0 * f.ortho_half / cam.height : 2.0 * z * f.tan_half / cam.height;
+                    f.ortho ? 2.0 * f.half_h / cam.height : 2.0 * z * f.half_h / cam.height;
                 const double tol = params.rel_tolerance * z + params.pixel_tolerance * footprint;
                 if (z <= double(deepest) + tol) seen.push_back(uint32_t(i));
             }

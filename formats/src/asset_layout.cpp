@@ -2,6 +2,8 @@
 // .olf reader and writer (see asset_layout.h).
 #include "asset_layout.h"
 
+#include <ibvr/formats/camera_model.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -119,34 +121,15 @@ std::string fieldError(const std::string& field, const std::string& problem) {
     return "field '" + field + "': " + problem;
 }
 
-std::string num(double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
-}
 
-bool finite3(const double v[3]) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
 
 } // namespace
 
 std::string validateCamera(const Camera& c, const AssetLimits& limits, const std::string& field) {
-    if (!finite3(c.eye)) return fieldError(field + ".eye", "not finite");
-    if (!finite3(c.at)) return fieldError(field + ".at", "not finite");
-    if (!finite3(c.up)) return fieldError(field + ".up", "not finite");
-    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
-    double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    if (!(nl > 0.0) || !std::isfinite(nl)) return fieldError(field + ".at", "equals eye (no view direction)");
-    double ul = std::sqrt(c.up[0] * c.up[0] + c.up[1] * c.up[1] + c.up[2] * c.up[2]);
-    if (!(ul > 0.0) || !std::isfinite(ul)) return fieldError(field + ".up", "is the zero vector");
-    double x[3] = {n[1] * c.up[2] - n[2] * c.up[1], n[2] * c.up[0] - n[0] * c.up[2], n[0] * c.up[1] - n[1] * c.up[0]};
-    double xl = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
-    if (!(xl > 1e-9 * nl * ul)) return fieldError(field + ".up", "is parallel to the view direction");
-    if (!std::isfinite(c.ortho_height) || c.ortho_height < 0.0)
-        return fieldError(field + ".ortho_height", num(c.ortho_height) + " is not a finite value >= 0");
-    if (!c.isOrtho() && !(c.fov_deg > 0.0 && c.fov_deg < 180.0))
-        return fieldError(field + ".fov_deg", num(c.fov_deg) + " is not in (0, 180)");
-    if (c.width == 0) return fieldError(field + ".width", "is 0");
-    if (c.height == 0) return fieldError(field + ".height", "is 0");
+    if (const std::string why = cameraProblem(c); !why.empty()) {
+        const size_t colon = why.find(": ");
+        return fieldError(field + "." + why.substr(0, colon), why.substr(colon + 2));
+    }
     if (uint64_t(c.width) * c.height > limits.max_view_pixels)
         return fieldError(field + ".width", std::to_string(c.width) + "x" + std::to_string(c.height) +
                                                 " pixels exceed limit " + std::to_string(limits.max_view_pixels));

@@ -1,6 +1,8 @@
 // runtime/src/camera_math.cpp: see camera_math.h.
 #include "camera_math.h"
 
+#include <ibvr/formats/camera_model.h>
+
 #include <cmath>
 
 namespace ibvr::runtime {
@@ -8,44 +10,18 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-struct Basis {
-    double n[3], u[3], v[3];
-    double half_w, half_h;
-};
-
-bool basisOf(const formats::Camera& c, Basis* b) {
-    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
-    double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    if (!(nl > 0) || !std::isfinite(nl) || c.width == 0 || c.height == 0) return false;
-    for (double& x : n) x /= nl;
-    double u[3] = {n[1] * c.up[2] - n[2] * c.up[1], n[2] * c.up[0] - n[0] * c.up[2], n[0] * c.up[1] - n[1] * c.up[0]};
-    double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-    if (!(ul > 1e-12) || !std::isfinite(ul)) return false;
-    for (double& x : u) x /= ul;
-    for (int i = 0; i < 3; ++i) {
-        b->n[i] = n[i];
-        b->u[i] = u[i];
-    }
-    b->v[0] = u[1] * n[2] - u[2] * n[1];
-    b->v[1] = u[2] * n[0] - u[0] * n[2];
-    b->v[2] = u[0] * n[1] - u[1] * n[0];
-    if (c.isOrtho()) {
-        if (!std::isfinite(c.ortho_height)) return false;
-        b->half_h = c.ortho_height / 2;
-    } else {
-        if (!(c.fov_deg > 0 && c.fov_deg < 180)) return false;
-        b->half_h = std::tan(c.fov_deg * kPi / 360.0);
-    }
-    b->half_w = b->half_h * double(c.width) / double(c.height);
+// The camera's frame (formats/camera_model.h), or false for a camera that rule refuses.
+bool basisOf(const formats::Camera& c, formats::CameraFrame* f) {
+    if (!formats::cameraProblem(c).empty()) return false;
+    *f = formats::cameraFrame(c);
     return true;
 }
 
-double dot3(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 } // namespace
 
 bool cameraMatrices(const formats::Camera& c, double near_z, double far_z, float view[16], float projection[16]) {
-    Basis b;
+    formats::CameraFrame b;
     if (!basisOf(c, &b)) return false;
     if (!(far_z > near_z) || (!c.isOrtho() && !(near_z > 0)) || !std::isfinite(far_z) || !std::isfinite(near_z))
         return false;
@@ -56,9 +32,9 @@ bool cameraMatrices(const formats::Camera& c, double near_z, double far_z, float
         view[i * 4 + 2] = float(-b.n[i]);
         view[i * 4 + 3] = 0.0f;
     }
-    view[12] = float(-dot3(b.u, c.eye));
-    view[13] = float(-dot3(b.v, c.eye));
-    view[14] = float(dot3(b.n, c.eye));
+    view[12] = float(-glm::dot(b.u, b.eye));
+    view[13] = float(-glm::dot(b.v, b.eye));
+    view[14] = float(glm::dot(b.n, b.eye));
     view[15] = 1.0f;
     for (int i = 0; i < 16; ++i) projection[i] = 0.0f;
     if (c.isOrtho()) {
@@ -79,14 +55,14 @@ bool cameraMatrices(const formats::Camera& c, double near_z, double far_z, float
 
 bool keyTextureRows(const formats::Camera& c, uint32_t crop_x, uint32_t crop_y, uint32_t slot_w, uint32_t slot_h,
                     float rows[12]) {
-    Basis b;
+    formats::CameraFrame b;
     if (!basisOf(c, &b) || slot_w == 0 || slot_h == 0) return false;
     const double W = c.width, H = c.height, Sw = slot_w, Sh = slot_h;
     // Camera-space coefficients: s*w = ax * x + az * z (+ ac), t*w = by * y + bz * z (+ bc), w = z or 1.
     const double ax = W / (2 * b.half_w * Sw), by = -H / (2 * b.half_h * Sh);
     const double ks = (W / 2 + 1 - double(crop_x)) / Sw, kt = (H / 2 + 1 - double(crop_y)) / Sh;
     double r[3][4];
-    const double ue = dot3(b.u, c.eye), ve = dot3(b.v, c.eye), ne = dot3(b.n, c.eye);
+    const double ue = glm::dot(b.u, b.eye), ve = glm::dot(b.v, b.eye), ne = glm::dot(b.n, b.eye);
     if (c.isOrtho()) {
         for (int i = 0; i < 3; ++i) {
             r[0][i] = ax * b.u[i];
@@ -112,10 +88,10 @@ bool keyTextureRows(const formats::Camera& c, uint32_t crop_x, uint32_t crop_y, 
 }
 
 bool keyDepthRow(const formats::Camera& c, float row[4]) {
-    Basis b;
+    formats::CameraFrame b;
     if (!basisOf(c, &b)) return false;
     for (int i = 0; i < 3; ++i) row[i] = float(b.n[i]);
-    row[3] = float(-dot3(b.n, c.eye));
+    row[3] = float(-glm::dot(b.n, b.eye));
     return true;
 }
 

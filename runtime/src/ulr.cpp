@@ -1,6 +1,8 @@
 // runtime/src/ulr.cpp: ULR penalties, blending weights and the per-vertex view search.
 #include "ulr.h"
 
+#include <ibvr/formats/camera_model.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -19,32 +21,18 @@ inline float angleOf(float cosine) { return std::acos(std::clamp(cosine, -1.0f, 
 } // namespace
 
 bool makeKeyCamera(const formats::Camera& c, KeyCamera* out) {
-    double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
-    double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    if (!(nl > 0) || !std::isfinite(nl) || c.width == 0 || c.height == 0) return false;
-    for (double& x : n) x /= nl;
-    double u[3] = {n[1] * c.up[2] - n[2] * c.up[1], n[2] * c.up[0] - n[0] * c.up[2], n[0] * c.up[1] - n[1] * c.up[0]};
-    double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-    if (!(ul > 1e-12) || !std::isfinite(ul)) return false;
-    for (double& x : u) x /= ul;
-    double v[3] = {u[1] * n[2] - u[2] * n[1], u[2] * n[0] - u[0] * n[2], u[0] * n[1] - u[1] * n[0]};
-    const double aspect = double(c.width) / double(c.height);
+    if (!formats::cameraProblem(c).empty()) return false;
+    const formats::CameraFrame f = formats::cameraFrame(c);
     KeyCamera k;
-    k.ortho = c.isOrtho();
-    if (k.ortho) {
-        if (!std::isfinite(c.ortho_height)) return false;
-        k.half_h = float(c.ortho_height / 2);
-    } else {
-        if (!(c.fov_deg > 0 && c.fov_deg < 180)) return false;
-        k.half_h = float(std::tan(c.fov_deg * kPi / 360.0));
-    }
-    k.half_w = float(k.half_h * aspect);
+    k.ortho = f.ortho;
+    // In float, as the per-vertex search works; half_w from the float half_h, as it always was.
+    k.half_h = float(f.half_h);
+    k.half_w = float(double(k.half_h) * (double(c.width) / double(c.height)));
     for (int i = 0; i < 3; ++i) {
-        if (!std::isfinite(c.eye[i])) return false;
-        k.eye[i] = float(c.eye[i]);
-        k.n[i] = float(n[i]);
-        k.u[i] = float(u[i]);
-        k.v[i] = float(v[i]);
+        k.eye[i] = float(f.eye[i]);
+        k.n[i] = float(f.n[i]);
+        k.u[i] = float(f.u[i]);
+        k.v[i] = float(f.v[i]);
     }
     *out = k;
     return true;

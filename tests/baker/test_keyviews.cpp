@@ -1,6 +1,7 @@
 // tests/baker/test_keyviews.cpp: the depth rasteriser (coverage, watertightness, perspective-correct
 // image-aligned depth, near clipping) and key-view interpolation against closed forms.
 #include <ibvr/baker/keyviews.h>
+#include <ibvr/formats/camera_model.h>
 #include <ibvr/baker/proxy.h>
 
 #include "test_util.h"
@@ -107,11 +108,11 @@ TEST(Raster, NearestSurfaceWinsAndSlantedDepthIsPerspectiveCorrect) {
     m.triangles.push_back({base, base + 2, base + 3});
     DepthBuffer buf;
     rasteriseDepth(cam, m, &buf);
-    const CameraFrame f(cam);
+    const formats::CameraFrame f = formats::cameraFrame(cam);
     for (uint32_t j = 0; j < 32; ++j)
         for (uint32_t i = 0; i < 32; ++i) {
             // Ray through the pixel centre (camera.h): dir = N + u U + v V with N = -z.
-            double u = (2 * (i + 0.5) / 32 - 1) * f.tan_half, v = (1 - 2 * (j + 0.5) / 32) * f.tan_half;
+            double u = (2 * (i + 0.5) / 32 - 1) * f.half_h, v = (1 - 2 * (j + 0.5) / 32) * f.half_h;
             // P = eye + t (0,0,-1) + t u U + t v V; here U = +x, V = +y; depth along N is t.
             double t_small = 5.0;  // plane z = 5
             double x_small = t_small * u, y_small = t_small * v;

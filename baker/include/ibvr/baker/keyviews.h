@@ -31,19 +31,6 @@ struct DepthBuffer {
     bool covered(uint32_t i, uint32_t j) const { return triangle[size_t(j) * width + i] != UINT32_MAX; }
 };
 
-// The camera's frame (N, U, V) and projection, precomputed (formats/camera.h conventions).
-struct CameraFrame {
-    double eye[3], n[3], u[3], v[3];
-    double tan_half = 0, aspect = 1, ortho_half = 0;  // ortho_half > 0: orthographic
-    uint32_t width = 0, height = 0;
-    explicit CameraFrame(const formats::Camera& camera);
-    // View-space depth along N.
-    double depth(const std::array<double, 3>& p) const;
-    // Continuous screen position (pixel centre of (i, j) is (i + 0.5, j + 0.5)); z = depth. Only
-    // meaningful for z > 0 with a perspective camera.
-    void project(const std::array<double, 3>& p, double* sx, double* sy, double* z) const;
-};
-
 void rasteriseDepth(const formats::Camera& camera, const Mesh& mesh, DepthBuffer* out);
 
 // How key views treat the depth between slices.
