@@ -1,6 +1,8 @@
 # baker/: the offline bake (volume input, transfer functions, view sets, ray caster, proxy, key
 # views, packing) as a library, plus the thin ibvr-bake CLI.
-file(GLOB IBVR_BAKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# One folder per subsystem under src/ (volume, tf, raycast, mesh, proxy, slices, keyviews, pack,
+# recut, bake, common).
+file(GLOB_RECURSE IBVR_BAKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(NOT IBVR_BAKER_SOURCES)
   message(STATUS "baker: no sources yet, skipped")
   return()

@@ -18,9 +18,9 @@ else()
   endif()
   set(src ${PROJECT_SOURCE_DIR}/baker/src)
   add_library(ibvr_fuzz_readers STATIC
-    ${src}/volume.cpp ${src}/volume_decode.cpp ${src}/nrrd_read.cpp
-    ${src}/metaimage_read.cpp ${src}/nifti_read.cpp ${src}/raw_read.cpp
-    ${src}/transfer_function.cpp ${src}/mesh_io.cpp ${src}/mesh.cpp)
+    ${src}/volume/volume.cpp ${src}/volume/volume_decode.cpp ${src}/volume/nrrd_read.cpp
+    ${src}/volume/metaimage_read.cpp ${src}/volume/nifti_read.cpp ${src}/volume/raw_read.cpp
+    ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp)
   target_include_directories(ibvr_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR}/baker/include PRIVATE ${src})
   target_link_libraries(ibvr_fuzz_readers PUBLIC ibvr_rayslices PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
   ibvr_set_warnings(ibvr_fuzz_readers)

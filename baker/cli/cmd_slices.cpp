@@ -17,7 +17,7 @@
 #include <ibvr/baker/bake.h>
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/raycast.h>
-#include <ibvr/baker/slice_progress.h>
+#include <ibvr/baker/slice_writer.h>
 #include <ibvr/formats/depth_png.h>
 #include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
@@ -42,8 +42,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using formats::Status;
-
-constexpr int kMaxSlices = 1024;  // formats::RaySliceLimits::max_slices_per_view
 
 struct SlicesOptions {
     RenderOptions render;
@@ -79,6 +77,16 @@ std::string runParameters(const SlicesOptions& o, const PreparedRender& prep, co
     return j.dump();
 }
 
+baker::SliceSetLayout layoutOf(const SlicesOptions& o) {
+    baker::SliceSetLayout l;
+    l.fronts = !o.no_fronts;
+    l.content_depth = true;
+    l.npy = o.npy;
+    l.bits = o.bits;
+    l.png_level = formats::kPngFast;  // quick to write and to read back, a few % larger than level 6
+    return l;
+}
+
 Status parseDepths(const std::string& text, std::vector<double>* out) {
     out->clear();
     size_t pos = 0;
@@ -93,17 +101,34 @@ Status parseDepths(const std::string& text, std::vector<double>* out) {
         if (!out->empty() && !(d > out->back()))
             return Status::error("--slice-depths: depths must be strictly increasing");
         out->push_back(d);
-        if (out->size() > size_t(kMaxSlices)) return Status::error("--slice-depths: more than 1024 depths");
+        if (out->size() > formats::kMaxSlicesPerView)
+            return Status::error("--slice-depths: more than " + std::to_string(formats::kMaxSlicesPerView) + " depths");
         if (comma == std::string::npos) break;
         pos = comma + 1;
     }
     return Status::success();
 }
 
+// The set planned from the options: cameras, depths (explicit or even), names and metadata.
+formats::RaySliceSet planSet(const SlicesOptions& o, const PreparedRender& prep, const std::vector<double>& fixed_depths,
+                             double step) {
+    const nlohmann::json meta = {{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
+                                 {"volume", fs::path(o.render.volume).filename().string()},
+                                 {"tf", prep.tf.name.empty() ? o.render.tf : prep.tf.name},
+                                 {"step", step},
+                                 {"step_along", "ray"},
+                                 {"shading", o.render.shade}};
+    std::vector<std::vector<double>> depths;
+    for (const formats::Camera& c : prep.cameras)
+        depths.push_back(fixed_depths.empty() ? baker::evenSliceDepths(prep.volume->info(), c, o.slices) : fixed_depths);
+    return baker::planSliceSet(prep.cameras, depths, layoutOf(o), meta.dump());
+}
+
 int runSlices(const SlicesOptions& o) {
     const bool explicit_depths = !o.depths_text.empty();
     if (explicit_depths == (o.slices != 0)) return fail("give exactly one of --slices N and --slice-depths D1,D2,...");
-    if (!explicit_depths && (o.slices < 1 || o.slices > kMaxSlices)) return fail("--slices: must be in [1, 1024]");
+    if (!explicit_depths && (o.slices < 1 || uint32_t(o.slices) > formats::kMaxSlicesPerView))
+        return fail("--slices: must be in [1, " + std::to_string(formats::kMaxSlicesPerView) + "]");
     std::vector<double> fixed_depths;
     if (explicit_depths) {
         if (Status s = parseDepths(o.depths_text, &fixed_depths); !s.ok()) return fail(s);
@@ -111,8 +136,6 @@ int runSlices(const SlicesOptions& o) {
     if (o.bits != 8 && o.bits != 16) return fail("--bits: must be 8 or 16");
     PreparedRender prep;
     if (Status s = prepareRender(o.render, &prep); !s.ok()) return fail(s);
-    const std::vector<formats::Camera>& cameras = prep.cameras;
-    const baker::TransferFunction& tf = prep.tf;
 
     std::error_code ec;
     if (fs::exists(o.out, ec) && !fs::is_directory(o.out, ec))
@@ -127,44 +150,17 @@ int runSlices(const SlicesOptions& o) {
 
     const double t_start = nowSeconds();
     std::unique_ptr<baker::RayCaster> caster;
-    if (Status s = baker::RayCaster::create(*prep.volume, tf, prep.params, &caster); !s.ok()) return fail(s);
+    if (Status s = baker::RayCaster::create(*prep.volume, prep.tf, prep.params, &caster); !s.ok()) return fail(s);
     const double t_prepared = nowSeconds();
 
-    // The whole set is planned first (cameras, depths, names): its views.json is part of the run id.
-    formats::RaySliceSet set;
-    nlohmann::json meta = {{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
-                           {"volume", fs::path(o.render.volume).filename().string()},
-                           {"tf", tf.name.empty() ? o.render.tf : tf.name},
-                           {"step", caster->step()},
-                           {"step_along", "ray"},
-                           {"shading", o.render.shade}};
-    set.metadata_json = meta.dump();
-    const size_t views = cameras.size();
-    for (size_t v = 0; v < views; ++v) {
-        formats::RaySliceSetView record;
-        record.camera = cameras[v];
-        const std::vector<double> depths =
-            explicit_depths ? fixed_depths : baker::evenSliceDepths(prep.volume->info(), cameras[v], o.slices);
-        for (size_t k = 0; k < depths.size(); ++k) {
-            char name[64];
-            std::snprintf(name, sizeof name, "view_%04zu/slice_%03zu.png", v, k);
-            record.slices.push_back({depths[k], name, {}});
-            if (!o.no_fronts) {
-                std::snprintf(name, sizeof name, "view_%04zu/front_%03zu.png", v, k);
-                record.slices.back().front = name;
-            }
-        }
-        if (!o.no_fronts && !depths.empty()) {
-            char name[64];
-            std::snprintf(name, sizeof name, "view_%04zu/content_depth.png", v);
-            record.content_depth = name;
-        }
-        set.views.push_back(std::move(record));
-    }
-    const baker::SliceProgress progress(o.out, baker::sliceRunId(runParameters(o, prep, set)));
-    cleanup.createDirectories(progress.recordDir(), ec);
-    if (ec) return fail(progress.recordDir() + ": output: cannot create directory: " + ec.message());
+    // The whole set is planned first: its views.json is part of the run id.
+    formats::RaySliceSet set = planSet(o, prep, fixed_depths, caster->step());
+    const std::string run_id = baker::sliceRunId(runParameters(o, prep, set));
+    baker::SliceSetWriter writer(o.out, std::move(set), layoutOf(o), run_id, o.render.threads,
+                                 [&cleanup](const std::string& path) { cleanup.addFile(path); });
+    if (Status s = writer.prepare(); !s.ok()) return fail(s);
 
+    const size_t views = writer.plan().views.size();
     ProgressBar bar("slices", views * 1000);
     size_t view = 0;
     caster->setProgress([&](uint64_t done, uint64_t total) { bar.update(view * 1000 + done * 1000 / total); });
@@ -172,19 +168,11 @@ int runSlices(const SlicesOptions& o) {
     uint64_t images = 0;
     size_t resumed = 0;
     for (view = 0; view < views; ++view) {
-        const formats::RaySliceSetView& planned = set.views[view];
-        const formats::Camera& cam = planned.camera;
-        std::vector<baker::SliceFileEntry> expected;
-        for (const formats::SliceRecord& r : planned.slices) {
-            expected.push_back({r.file, r.depth});
-            if (o.npy) expected.push_back({r.file.substr(0, r.file.size() - 4) + ".npy", r.depth});
-            if (!r.front.empty()) expected.push_back({r.front, r.depth});
-        }
-        if (!planned.content_depth.empty()) expected.push_back({planned.content_depth, 0.0});
+        const formats::RaySliceSetView& planned = writer.plan().views[view];
         images += planned.slices.size();
         if (o.resume) {
             std::string why;
-            if (progress.check(view, expected, cam.width, cam.height, &why)) {
+            if (writer.checkView(view, &why)) {
                 ++resumed;
                 continue;
             }
@@ -195,89 +183,16 @@ int runSlices(const SlicesOptions& o) {
         for (const formats::SliceRecord& r : planned.slices) depths.push_back(r.depth);
         std::vector<formats::ImageRGBA> slices, fronts;
         baker::RenderStats stats;
-        if (Status s = caster->renderSlices(cam, depths, &slices, &stats, o.no_fronts ? nullptr : &fronts); !s.ok())
+        if (Status s = caster->renderSlices(planned.camera, depths, &slices, &stats, o.no_fronts ? nullptr : &fronts);
+            !s.ok())
             return fail(o.render.volume + ": view " + std::to_string(view) + ": " + s.message);
         totals.rays += stats.rays;
         totals.samples += stats.samples;
         totals.seconds += stats.seconds;
-        cleanup.createDirectories((fs::path(o.out) / fs::path(planned.slices[0].file).parent_path()).string(), ec);
-        if (ec) return fail(o.out + ": output: cannot create directory: " + ec.message());
-        // Encoding dominates writing (tens of thousands of PNGs): the view's images are encoded on
-        // all threads, then written in order by this one (atomic writes, cleanup on failure). Fast
-        // PNG (Up filter, deflate level 1): quick to write and to read back, a few % larger than level 6.
-        const size_t count = depths.size();
-        const size_t image_count = o.no_fronts ? count : 2 * count;
-        std::vector<std::vector<uint8_t>> encoded(image_count);
-        std::vector<Status> encode_status(image_count);
-        {
-            const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-            const size_t workers = std::min<size_t>(image_count, o.render.threads ? o.render.threads : hw);
-            std::atomic<size_t> next{0};
-            auto encode = [&] {
-                for (size_t i; (i = next.fetch_add(1)) < image_count;)
-                    encode_status[i] = formats::encodePngRGBA(i < count ? slices[i] : fronts[i - count], o.bits, &encoded[i],
-                                                              formats::kPngFast);
-            };
-            std::vector<std::thread> pool;
-            for (size_t t = 1; t < workers; ++t) pool.emplace_back(encode);
-            encode();
-            for (auto& t : pool) t.join();
-        }
-        std::vector<baker::SliceFileEntry> written;
-        std::vector<uint8_t> bytes;
-        for (size_t k = 0; k < count; ++k) {
-            const std::string& name = planned.slices[k].file;
-            const std::string path = (fs::path(o.out) / name).string();
-            if (!encode_status[k].ok()) return fail(path + ": " + encode_status[k].message);
-            cleanup.addFile(path);
-            if (Status s = formats::writeFileAtomic(path, encoded[k].data(), encoded[k].size(), false); !s.ok())
-                return fail(s);
-            written.push_back(baker::describeSliceFile(name, depths[k], encoded[k]));
-            if (o.npy) {
-                const std::string npy_name = name.substr(0, name.size() - 4) + ".npy";
-                const std::string npy = path.substr(0, path.size() - 4) + ".npy";
-                cleanup.addFile(npy);
-                if (Status s = baker::writeNpy(npy, slices[k]); !s.ok()) return fail(s);
-                if (Status s = formats::readFileCapped(npy, uint64_t(1) << 40, &bytes); !s.ok()) return fail(s);
-                written.push_back(baker::describeSliceFile(npy_name, depths[k], bytes));
-            }
-            if (!o.no_fronts) {
-                const std::string& front = planned.slices[k].front;
-                const std::string front_path = (fs::path(o.out) / front).string();
-                if (!encode_status[count + k].ok()) return fail(front_path + ": " + encode_status[count + k].message);
-                cleanup.addFile(front_path);
-                if (Status s = formats::writeFileAtomic(front_path, encoded[count + k].data(), encoded[count + k].size(),
-                                                         false);
-                    !s.ok())
-                    return fail(s);
-                written.push_back(baker::describeSliceFile(front, depths[k], encoded[count + k]));
-            }
-        }
-        if (!planned.content_depth.empty()) {
-            // The box content depth (keyviews.h), from the alphas the PNGs just written give back,
-            // so that keyviews reads it instead of every front slice and gets the same key views.
-            std::vector<const formats::ImageRGBA*> all;
-            for (const auto& img : slices) all.push_back(&img);
-            for (const auto& img : fronts) all.push_back(&img);
-            std::vector<float> box;
-            baker::boxContentDepth(depths, all, o.bits, &box);
-            const std::string path = (fs::path(o.out) / planned.content_depth).string();
-            cleanup.addFile(path);
-            if (Status s = formats::encodeDepthPng(cam.width, cam.height, box, &bytes); !s.ok())
-                return fail(path + ": " + s.message);
-            if (Status s = formats::writeFileAtomic(path, bytes.data(), bytes.size(), false); !s.ok())
-                return fail(s);
-            written.push_back(baker::describeSliceFile(planned.content_depth, 0.0, bytes));
-        }
-        cleanup.addFile(progress.recordPath(view));
-        if (Status s = progress.record(view, written); !s.ok()) return fail(s);
+        if (Status s = writer.writeView(view, slices, fronts); !s.ok()) return fail(s);
     }
     bar.finish();
-    // The slices were written without a sync each (a resumed run checks every file's hash anyway);
-    // views.json, the mark of a complete set, only after they are all on disk.
-    if (Status s = formats::syncFileSystem(o.out); !s.ok()) return fail(s);
-    cleanup.addFile((fs::path(o.out) / "views.json").string());
-    if (Status s = formats::writeRaySliceSetJson(o.out, set); !s.ok()) return fail(s);
+    if (Status s = writer.finish(); !s.ok()) return fail(s);
     cleanup.keep();
     std::string extra = ", " + std::to_string(images) + " slices";
     if (!o.no_fronts) extra += " + " + std::to_string(images) + " front slices";

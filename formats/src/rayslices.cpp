@@ -8,6 +8,8 @@
 #include <ibvr/formats/file_write.h>
 #include <ibvr/formats/rayslices.h>
 
+#include <cstdio>
+
 #include <cmath>
 #include <set>
 
@@ -282,6 +284,36 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
             return Status::error(path + ": " + e);
     const std::string text = viewSetToJson(cameras, files);
     return writeFileAtomic(path, text.data(), text.size());
+}
+
+std::string sliceFileName(size_t view, size_t slice) {
+    char name[64];
+    std::snprintf(name, sizeof name, "view_%04zu/slice_%03zu.png", view, slice);
+    return name;
+}
+
+std::string frontSliceFileName(size_t view, size_t slice) {
+    char name[64];
+    std::snprintf(name, sizeof name, "view_%04zu/front_%03zu.png", view, slice);
+    return name;
+}
+
+std::string contentDepthFileName(size_t view) {
+    char name[64];
+    std::snprintf(name, sizeof name, "view_%04zu/content_depth.png", view);
+    return name;
+}
+
+std::string viewFileName(size_t view, const char* ext) {
+    char name[64];
+    std::snprintf(name, sizeof name, "view_%04zu.%s", view, ext);
+    return name;
+}
+
+std::string keyViewDepthFileName(size_t view) {
+    char name[64];
+    std::snprintf(name, sizeof name, "view_%04zu_depth.png", view);
+    return name;
 }
 
 } // namespace ibvr::formats

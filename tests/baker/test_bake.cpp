@@ -156,7 +156,17 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     ASSERT_TRUE(buildIsoProxy(*volume, tf, pp, &proxy, &report).ok());
     proxy.metadata = proxyMetadata("iso", volume->info(), tf, pp, report);
     ASSERT_TRUE(writePly(dir + "/proxy.ply", proxy).ok());
-    // keyviews
+    // keyviews, first computing the content depth from the front slices: the kept set's own
+    // content_depth files are left out of its views.json (they come back below).
+    {
+        formats::RaySliceSet kept;
+        ASSERT_TRUE(formats::readRaySliceSet(slices, &kept).ok());
+        for (auto& v : kept.views) {
+            EXPECT_FALSE(v.content_depth.empty()) << "the bake keeps what `slices` writes";
+            v.content_depth.clear();
+        }
+        ASSERT_TRUE(formats::writeRaySliceSetJson(slices, kept).ok());
+    }
     Mesh loaded;
     ASSERT_TRUE(loadProxyFile(dir + "/proxy.ply", &loaded).ok());
     const std::string keys = dir + "/keys";

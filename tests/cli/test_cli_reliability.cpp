@@ -272,7 +272,7 @@ TEST(CliResume, KilledBakeWithKeptSlicesResumesToTheSameAsset) {
     ASSERT_TRUE(mid) << e.err;
     ASSERT_FALSE(fs::exists(in.dir + "/a2.olf"));
     // A kept slice is damaged while the run is down: that view is rendered again.
-    const std::string victim = in.dir + "/k2/view_0001_slice_002.png";
+    const std::string victim = in.dir + "/k2/view_0001/slice_002.png";  // the layout of `slices`
     std::string bytes = test::readFileBytes(victim);
     ASSERT_FALSE(bytes.empty());
     bytes[bytes.size() / 3] = char(bytes[bytes.size() / 3] ^ 0x10);

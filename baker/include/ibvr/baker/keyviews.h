@@ -117,6 +117,12 @@ struct KeyViewStageStats {
     uint64_t slices_read = 0, slices_skipped = 0;
     double seconds_read = 0, seconds_compose = 0, seconds_write = 0;  // summed over threads (compose: + raster)
 };
+// The keyviews stage's metadata (DIR/keyviews.json "metadata", and what the one-shot bake records
+// for the same slices): the slice set's provenance carried forward.
+std::string keyviewsMetadata(const std::string& slices_metadata);
+// Writes DIR/keyviews.json (atomic) next to views.json.
+formats::Status writeKeyViewsMetadata(const std::string& dir, const std::string& slices_metadata);
+
 formats::Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const std::string& out_dir,
                                 unsigned threads, const KeyViewParams& params,
                                 const std::function<void(uint64_t, uint64_t)>& progress, KeyViewStageStats* stats);

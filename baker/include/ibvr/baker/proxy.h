@@ -94,4 +94,25 @@ bool meshIsClosedManifoldCgal(const Mesh& mesh, bool* self_intersects);
 uint64_t countPointsOutside(const Mesh& mesh, const std::vector<std::array<double, 3>>& points,
                             double* max_distance_outside);
 
+// ---- Proxies from and for files ------------------------------------------------------------------
+
+// Reads a proxy PLY/OBJ/OFF (keyviews, pack, bake's proxy FILE): closed and manifold, turned outward
+// when inward; ibvr face flags and provenance are kept when the file has them.
+Status loadProxyFile(const std::string& path, Mesh* out);
+
+// Provenance of a proxy built from a volume (one line of JSON, stored in the PLY and the asset).
+std::string proxyMetadata(const std::string& kind, const VolumeInfo& volume, const TransferFunction& tf,
+                          const ProxyParams& params, const ProxyReport& report);
+
+// Clips `outer` with `planes` (clipMesh; none: a copy) into `out`. With `metadata_follows_clip`
+// (proxies the baker built: iso, sphere) the provenance's "clip" and "triangles" are rewritten as
+// proxyMetadata would have written them for the clipped proxy; otherwise it is kept. The bake and
+// recut both cut through here, so a re-cut gives the bytes of a bake with the same planes.
+Status cutOuterProxy(const Mesh& outer, const std::vector<std::array<double, 4>>& planes, bool metadata_follows_clip,
+                     Mesh* out);
+
+// The proxy exactly as its PLY file gives it back (what the staged path sees): encodePly, parse,
+// compact, check closed and manifold. `ply_bytes`: the size of that PLY.
+Status roundTripThroughPly(Mesh* proxy, uint64_t* ply_bytes = nullptr);
+
 } // namespace ibvr::baker

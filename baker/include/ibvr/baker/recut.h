@@ -5,7 +5,7 @@
 // optional RSLC sections, formats/SPEC.md §6.7) and the UNclipped outer proxy (META "editable",
 // §6.8). A re-cut clips the outer proxy with the new planes (clipMesh, the same call the bake
 // makes), recomposes every key view from the stored slices (rasteriseDepth + composeKeyView) and
-// packs the result (packAsset: BSP, visibility, metadata). The slices are stored exactly as the
+// packs the result (packAsset, pack.h: BSP, visibility, metadata). The slices are stored exactly as the
 // staged path's slice PNGs hold them (8-bit straight alpha) and the slice depths are recomputed from
 // the recorded volume box, so re-cutting with planes P gives the same bytes as `bake --editable
 // --clip P` with the same parameters (and, with keep_ray_slices = false, as `bake --clip P`).
@@ -66,23 +66,5 @@ formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::str
 // File to file; the output is written atomically (nothing half-written on failure or cancel).
 formats::Status recutAssetFile(const std::string& in_path, const std::string& out_path, const RecutParams& params,
                                RecutReport* report);
-
-// ---- Shared with the bake (bake.cpp) so both take the same path -----------------------------------
-
-// Clips `outer` with `planes` (clipMesh; none: a copy) into `out`. With `metadata_follows_clip`
-// (proxies the baker built: iso, sphere) the provenance's "clip" and "triangles" are rewritten as
-// proxyMetadata would have written them for the clipped proxy; otherwise it is kept.
-formats::Status cutOuterProxy(const Mesh& outer, const std::vector<std::array<double, 4>>& planes,
-                              bool metadata_follows_clip, Mesh* out);
-
-// The META "editable" object (formats/SPEC.md §6.8) for an asset whose outer proxy is `outer`, as
-// one line of JSON.
-std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip);
-
-// An RSLC image from a slice as the bake holds it (premultiplied float, after quantizeLikePng8): the
-// 8-bit straight-alpha bytes its PNG would hold.
-std::vector<uint8_t> raySliceBytes(const formats::ImageRGBA& slice);
-// The inverse, with the arithmetic of quantizeLikePng8 / the PNG reader: premultiplied float.
-void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, formats::ImageRGBA* out);
 
 } // namespace ibvr::baker

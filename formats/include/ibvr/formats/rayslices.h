@@ -45,9 +45,9 @@ struct RaySliceSet {
 
 struct RaySliceLimits {
     uint64_t max_json_bytes = 64ull << 20;
-    uint32_t max_views = 1u << 16;
-    uint32_t max_slices_per_view = 1024;
-    uint32_t max_image_pixels = 8192u * 8192u;
+    uint32_t max_views = kMaxViews;
+    uint32_t max_slices_per_view = kMaxSlicesPerView;
+    uint32_t max_image_pixels = kMaxViewPixels;
 };
 
 // Reads and validates dir/views.json (not the images).
@@ -66,6 +66,17 @@ Status rayslicesToJson(const RaySliceSet& set, std::string* out);
 // (K = its slice count) is front slice k.
 Status readSliceImage(const std::string& dir, const RaySliceSet& set, size_t view, size_t slice, ImageRGBA* out,
                       const RaySliceLimits& limits = {});
+// The file names of the layout every ibvr writer uses (RAYSLICES.md §4; a reader takes the names
+// views.json gives, whatever they are):
+std::string sliceFileName(size_t view, size_t slice);       // "view_NNNN/slice_KKK.png"
+std::string frontSliceFileName(size_t view, size_t slice);  // "view_NNNN/front_KKK.png"
+std::string contentDepthFileName(size_t view);             // "view_NNNN/content_depth.png"
+// A view set's images (key views, `truth --views`, ibvr-render --views): "view_NNNN.<ext>".
+std::string viewFileName(size_t view, const char* ext = "png");
+// The keyviews stage's depth file beside view_NNNN.png, and its provenance file.
+std::string keyViewDepthFileName(size_t view);  // "view_NNNN_depth.png"
+constexpr const char* kKeyViewsMetadataFile = "keyviews.json";
+
 // True when `file` is a name views.json may use: relative, components of [A-Za-z0-9._-] that are
 // not "." or "..", ending in ".png" (RAYSLICES.md §4). Such a name cannot leave the directory.
 bool isSafeRelativePngName(const std::string& file);

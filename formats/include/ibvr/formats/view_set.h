@@ -28,6 +28,7 @@
 // The same SPEC gives the same cameras in the same order. At most kMaxViews views.
 #pragma once
 
+#include <ibvr/formats/asset.h>
 #include <ibvr/formats/camera.h>
 #include <ibvr/formats/status.h>
 #include <ibvr/formats/view_box.h>
@@ -38,7 +39,6 @@
 
 namespace ibvr::formats {
 
-constexpr uint32_t kMaxViews = 1u << 16;  // = AssetLimits::max_views
 
 struct ViewSetParams {
     double fov_deg = 30.0;

@@ -2,15 +2,17 @@
 // bake did after the ray caster is redone with the bake's own functions (clipMesh, the PLY round
 // trip, rasteriseDepth, composeKeyView, packAsset) and the parameters recorded in the asset's META.
 #include <ibvr/baker/recut.h>
-#include <ibvr/formats/editable.h>
 
-#include <ibvr/baker/bake.h>
+#include "../common/metadata_json.h"
+
 #include <ibvr/baker/keyviews.h>
+#include <ibvr/baker/pack.h>
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/proxy.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/editable.h>
 
 #include <nlohmann/json.hpp>
 
@@ -32,35 +34,6 @@ namespace {
 double seconds() {
     using namespace std::chrono;
     return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
-
-// Same rounding as bake.cpp and formats/src/png_io.cpp (round half up; NaN and negatives to 0).
-inline uint8_t quantize8(float v) {
-    if (!(v > 0.0f)) return 0;
-    if (v >= 1.0f) return 255;
-    return uint8_t(std::floor(double(v) * 255 + 0.5));
-}
-
-struct TooDeep {};
-
-// META is untrusted text: parse with a nesting cap (dump() and destruction recurse).
-bool parseUntrusted(const std::string& text, json* out) {
-    try {
-        *out = json::parse(text, [](int depth, json::parse_event_t, json&) {
-            if (depth > 64) throw TooDeep{};
-            return true;
-        });
-        return true;
-    } catch (const TooDeep&) {
-    } catch (const json::exception&) {
-    }
-    return false;
-}
-
-json clipJson(const std::vector<std::array<double, 4>>& clip) {
-    json c = json::array();
-    for (const auto& p : clip) c.push_back({p[0], p[1], p[2], p[3]});
-    return c;
 }
 
 // META "editable" (formats/editable.h) as the baker's mesh, checked closed and manifold.
@@ -102,81 +75,13 @@ std::vector<double> sliceDepths(const json& source, const formats::Camera& camer
     }
 }
 
-formats::Status plyRoundTrip(Mesh* proxy) {
-    const std::string ply = encodePly(*proxy);
-    Mesh reread;
-    if (formats::Status s = parseMesh(reinterpret_cast<const uint8_t*>(ply.data()), ply.size(), "proxy",
-                                      MeshFileFormat::Ply, &reread);
-        !s.ok())
-        return s;
-    compactVertices(&reread);
-    if (formats::Status s = checkClosedManifold(reread, "proxy"); !s.ok()) return s;
-    *proxy = std::move(reread);
-    return formats::Status::success();
-}
 
 } // namespace
-
-std::vector<uint8_t> raySliceBytes(const ImageRGBA& slice) {
-    const size_t n = slice.rgba.size() / 4;
-    std::vector<uint8_t> q(n * 4);
-    for (size_t i = 0; i < n; ++i) {
-        const float* p = &slice.rgba[i * 4];
-        const float a = p[3];
-        for (int c = 0; c < 3; ++c) q[i * 4 + size_t(c)] = a > 0.0f ? quantize8(p[c] / a) : 0;
-        q[i * 4 + 3] = quantize8(a);
-    }
-    return q;
-}
-
-void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, ImageRGBA* out) {
-    out->width = width;
-    out->height = height;
-    const size_t n = size_t(width) * height;
-    out->rgba.resize(n * 4);
-    const float inv = 1.0f / 255.0f;  // quantizeLikePng8's arithmetic
-    for (size_t i = 0; i < n; ++i) {
-        const uint8_t* q = rgba8 + i * 4;
-        float* p = &out->rgba[i * 4];
-        float v[4];
-        for (int c = 0; c < 4; ++c) v[c] = float(q[c]) * inv;
-        for (int c = 0; c < 3; ++c) p[c] = v[c] * v[3];
-        p[3] = v[3];
-    }
-}
-
-std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip) {
-    formats::EditableProxy e;
-    e.positions = outer.positions;
-    e.triangles = outer.triangles;
-    for (size_t t = 0; t < outer.triangles.size(); ++t) e.face_flags.push_back(outer.faceFlags(t));
-    e.metadata = outer.metadata;
-    e.metadata_follows_clip = metadata_follows_clip;
-    return formats::encodeEditableMetadata(e);
-}
-
-formats::Status cutOuterProxy(const Mesh& outer, const std::vector<std::array<double, 4>>& planes,
-                              bool metadata_follows_clip, Mesh* out) {
-    Mesh m = outer;
-    if (formats::Status s = clipMesh(&m, planes); !s.ok()) return s;
-    m.metadata = outer.metadata;  // clipMesh rebuilds the mesh from CGAL's, without the provenance
-    if (formats::Status s = checkClosedManifold(m, "proxy"); !s.ok()) return s;
-    if (metadata_follows_clip && !m.metadata.empty()) {
-        json j;
-        if (parseUntrusted(m.metadata, &j) && j.is_object()) {
-            j["clip"] = clipJson(planes);
-            j["triangles"] = m.triangles.size();
-            m.metadata = j.dump();
-        }
-    }
-    *out = std::move(m);
-    return formats::Status::success();
-}
 
 std::string recutUnavailableReason(const formats::AssetReader& reader) {
     if (!reader.hasRaySlices()) return "the asset holds no ray slices (bake it with ibvr-bake bake --editable)";
     json meta;
-    if (!parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object() || !meta.contains("editable"))
+    if (!detail::parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object() || !meta.contains("editable"))
         return "the asset holds ray slices but not the unclipped proxy (baked by an older ibvr-bake; re-bake with "
                "--editable)";
     return "";
@@ -196,7 +101,7 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
     if (std::string why = recutUnavailableReason(reader); !why.empty()) return Status::error(name + ": not editable: " + why);
 
     json meta;
-    if (!parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object())
+    if (!detail::parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object())
         return Status::error(name + ": section 'metadata': not a JSON object");
     struct {
         Mesh outer;
@@ -234,7 +139,7 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
     PackInput input;
     if (Status s = cutOuterProxy(ed.outer, params.clip, ed.metadata_follows_clip, &input.proxy); !s.ok())
         return Status::error(name + ": " + s.message);
-    if (Status s = plyRoundTrip(&input.proxy); !s.ok()) return Status::error(name + ": " + s.message);
+    if (Status s = roundTripThroughPly(&input.proxy); !s.ok()) return Status::error(name + ": " + s.message);
     rep.proxy_triangles = input.proxy.triangles.size();
     rep.seconds_proxy = seconds() - t;
     progress("proxy", 1, 1);
@@ -321,7 +226,7 @@ namespace {
 // The level the packed metadata records (recutAsset already applied params.zstd_level there).
 int recordedLevel(const formats::AssetData& a) {
     json meta;
-    if (parseUntrusted(a.metadata_json, &meta) && meta.is_object()) {
+    if (detail::parseUntrusted(a.metadata_json, &meta) && meta.is_object()) {
         try {
             return meta.at("pack").at("zstd_level").get<int>();
         } catch (const json::exception&) {

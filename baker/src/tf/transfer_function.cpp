@@ -2,7 +2,7 @@
 // semantics), the ParaView preset and peers' text parsers, JSON output, and the built-in presets.
 #include <ibvr/baker/transfer_function.h>
 
-#include "volume_text.h"
+#include "../volume/volume_text.h"
 
 #include <nlohmann/json.hpp>
 

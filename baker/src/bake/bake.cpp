@@ -1,0 +1,257 @@
+// baker/src/bake/bake.cpp: the one-command bake (bake.h), an orchestrator of the stages' components:
+// load, proxy (proxy.h), slices and key views view by view (raycast.h, slice_writer.h, keyviews.h),
+// pack (pack.h), write.
+#include <ibvr/baker/bake.h>
+
+#include "../common/metadata_json.h"
+
+#include <ibvr/baker/keyviews.h>
+#include <ibvr/baker/raycast.h>
+#include <ibvr/baker/slice_writer.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/view_set.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <sys/stat.h>
+
+namespace ibvr::baker {
+
+using formats::ImageRGBA;
+using nlohmann::json;
+
+namespace {
+
+double seconds() {
+    using namespace std::chrono;
+    return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+bool isDirectory(const std::string& path) {
+    struct stat st {};
+    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+bool isBuiltProxy(const std::string& spec) { return spec == "iso" || spec.empty() || spec == "sphere"; }
+
+// Provenance of the bake's ray slices (views.json "metadata", and the asset's through keyviews).
+std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, const std::string& views_spec,
+                          int slices, double step) {
+    json j{{"generator", "ibvr-bake bake"},
+           {"volume", detail::volumeJson(volume)},
+           {"tf", tf.name},
+           {"tf_preset", detail::parseOr(tf.toJson(), json(tf.name))},
+           {"views", views_spec},
+           {"slices", slices},
+           {"step", step}};
+    return j.dump();
+}
+
+// What every stage reads: the volume, its transfer function and the key cameras.
+struct BakeInputs {
+    std::unique_ptr<Volume> volume;
+    TransferFunction tf;
+    std::vector<formats::Camera> cameras;
+};
+
+Status loadInputs(const BakeParams& p, BakeInputs* in) {
+    if (p.slices < 1 || uint32_t(p.slices) > formats::kMaxSlicesPerView)
+        return Status::paramError("slices", "slices: must be in 1.." + std::to_string(formats::kMaxSlicesPerView));
+    if (!p.keep_slices_dir.empty() && !isDirectory(p.keep_slices_dir))
+        return Status::paramError("keep_slices_dir",
+                                  p.keep_slices_dir + ": keep_slices_dir: not a directory (create it first)");
+    if (p.resume && p.keep_slices_dir.empty())
+        return Status::paramError("resume", "resume: needs a keep_slices_dir (the kept slices are what a bake resumes from)");
+    if (Status s = loadVolume(p.volume_path, &in->volume); !s.ok()) return s;
+    const VolumeInfo& info = in->volume->info();
+    const std::string tf_spec = p.tf_spec.empty() ? defaultTransferFunction(info) : p.tf_spec;
+    if (Status s = loadTransferFunction(tf_spec, info.value_min, info.value_max, &in->tf); !s.ok()) return s;
+    formats::ViewSetParams vsp;
+    vsp.fov_deg = p.fov_deg;
+    vsp.width = p.width;
+    vsp.height = p.height;
+    return formats::makeViewSet(p.views_spec, info.viewBox(), vsp, &in->cameras);
+}
+
+// The proxy the key views are composed on, as the staged path would read it back from its PLY,
+// and, for an editable asset, META "editable" of the unclipped one. First: it is cheap next to the
+// slices and its errors (nothing visible, a clip removes all) should surface before minutes of
+// rendering.
+Status bakeProxy(const BakeParams& p, const BakeInputs& in, Mesh* proxy, std::string* editable_metadata,
+                 BakeReport* rep, uint64_t* ply_bytes) {
+    const VolumeInfo& info = in.volume->info();
+    ProxyParams pp = p.proxy;
+    if (p.editable) pp.clip.clear();  // the outer proxy unclipped, cut below as recut cuts it
+    pp.progress = [&](const char*, uint64_t d, uint64_t n) {
+        if (p.progress) p.progress("proxy", d, n);
+    };
+    if (p.proxy_spec == "iso" || p.proxy_spec.empty()) {
+        if (Status s = buildIsoProxy(*in.volume, in.tf, pp, proxy, &rep->proxy); !s.ok()) return s;
+        proxy->metadata = proxyMetadata("iso", info, in.tf, pp, rep->proxy);
+    } else if (p.proxy_spec == "sphere") {
+        if (Status s = buildSphereProxy(*in.volume, in.tf, pp, proxy, &rep->proxy); !s.ok()) return s;
+        proxy->metadata = proxyMetadata("sphere", info, in.tf, pp, rep->proxy);
+    } else {
+        if (Status s = loadProxyFile(p.proxy_spec, proxy); !s.ok()) return s;
+        if (!pp.clip.empty())
+            if (Status s = clipMesh(proxy, pp.clip); !s.ok()) return Status::error(p.proxy_spec + ": " + s.message);
+        rep->proxy.final_triangles = proxy->triangles.size();
+    }
+    if (p.editable) {
+        const bool built = isBuiltProxy(p.proxy_spec);
+        *editable_metadata = editableMetadata(*proxy, built);
+        const Mesh outer = std::move(*proxy);
+        if (Status s = cutOuterProxy(outer, p.proxy.clip, built, proxy); !s.ok())
+            return built ? s : Status::error(p.proxy_spec + ": " + s.message);
+        rep->proxy.final_triangles = proxy->triangles.size();
+    }
+    return roundTripThroughPly(proxy, ply_bytes);
+}
+
+// The kept slices' writer (slice_writer.h), when the bake keeps them: the set planned with the
+// bake's depths and provenance, its run id naming everything the kept bytes depend on.
+std::unique_ptr<SliceSetWriter> keptSliceWriter(const BakeParams& p, const BakeInputs& in, const std::string& slice_meta,
+                                                double step) {
+    if (p.keep_slices_dir.empty()) return nullptr;
+    std::vector<std::vector<double>> depths;
+    for (const formats::Camera& c : in.cameras) depths.push_back(evenSliceDepths(in.volume->info(), c, p.slices));
+    SliceSetLayout layout;
+    layout.png_level = formats::kPngSmall;  // kept, so compressed harder than an intermediate set
+    const json run{{"command", "bake --keep-slices"},
+                   {"slices_metadata", slice_meta},
+                   {"cameras", formats::camerasToJson(in.cameras)},
+                   {"png_bits", 8},
+                   {"step", step},
+                   {"tf", in.tf.toJson()},
+                   {"volume", volumeFingerprint(p.volume_path, in.volume->info())}};
+    return std::make_unique<SliceSetWriter>(p.keep_slices_dir,
+                                            planSliceSet(in.cameras, depths, layout, slice_meta), layout,
+                                            sliceRunId(run.dump()), p.threads, p.before_write);
+}
+
+struct ViewTotals {
+    double seconds_slices = 0, seconds_keys = 0;
+    uint64_t slice_bytes = 0, key_bytes = 0;
+};
+
+// Slices -> key views, view by view (the slices of one view live only while it is composed). Front
+// slices always: the key views' content depth comes from them, and so do clipped key views (also
+// later ones: kept slices may be cut by `proxy --clip`, editable assets by recut).
+Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, SliceSetWriter* kept, PackInput* input,
+                 ViewTotals* totals) {
+    const size_t views = in.cameras.size();
+    input->key_views.resize(views);
+    if (p.editable) input->ray_slices.resize(views);
+    std::vector<ImageRGBA> slices, fronts;
+    std::vector<float> content_depth;
+    DepthBuffer depth;
+    ImageRGBA key;
+    for (size_t v = 0; v < views; ++v) {
+        const double a = seconds();
+        const std::vector<double> depths = evenSliceDepths(in.volume->info(), in.cameras[v], p.slices);
+        std::string why;
+        // A kept view that checks out is read back: its PNGs hold exactly what quantizeLikePng8
+        // makes of the render, so the key view composed from them is the same.
+        const bool resumed = kept && p.resume && kept->checkView(v, &why, &slices, &fronts);
+        if (p.resume && !resumed && why != "no progress record")
+            std::fprintf(stderr, "ibvr-bake: bake: kept view %zu: %s; rendering it again\n", v, why.c_str());
+        if (!resumed) {
+            RenderStats rs;
+            if (Status s = caster.renderSlices(in.cameras[v], depths, &slices, &rs, &fronts); !s.ok()) return s;
+            if (kept)
+                if (Status s = kept->writeView(v, slices, fronts); !s.ok()) return s;
+        }
+        for (auto* set : {&slices, &fronts})
+            for (ImageRGBA& img : *set) {
+                quantizeLikePng8(&img);
+                totals->slice_bytes += img.rgba.size();  // 8-bit RGBA bytes: one per float channel
+            }
+        if (p.editable) {
+            formats::RaySliceView& rv = input->ray_slices[v];
+            for (size_t k = 0; k < slices.size(); ++k) {
+                rv.depths.push_back(float(depths[k]));
+                rv.rgba.push_back(raySliceBytes(slices[k]));
+            }
+            for (const ImageRGBA& f : fronts) rv.front_rgba.push_back(raySliceBytes(f));
+        }
+        const double b = seconds();
+        rasteriseDepth(in.cameras[v], input->proxy, &depth);
+        std::vector<const ImageRGBA*> ptrs;  // the slices, then the front slices
+        for (const auto& s : slices) ptrs.push_back(&s);
+        for (const auto& f : fronts) ptrs.push_back(&f);
+        std::vector<float>* want_depth = p.content_depth ? &content_depth : nullptr;
+        if (Status s = composeKeyView(depth, input->proxy, depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
+            return s;
+        quantizeLikePng8(&key);
+        input->key_views[v] = toKeyViewImage(key, want_depth);
+        totals->key_bytes += input->key_views[v].rgba.size();
+        totals->seconds_slices += b - a;
+        totals->seconds_keys += seconds() - b;
+        if (p.progress) p.progress("slices", v + 1, views);
+    }
+    return kept ? kept->finish() : Status::success();
+}
+
+} // namespace
+
+std::string defaultTransferFunction(const VolumeInfo& info) {
+    return (info.value_max > 1000 || info.value_min < -500) ? "ct-bone" : "generic";
+}
+
+Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* report) {
+    BakeReport local;
+    BakeReport& rep = report ? *report : local;
+    rep = BakeReport{};
+    double t = seconds();
+    auto stage = [&](const char* name, uint64_t bytes) {
+        const double now = seconds();
+        rep.stages.push_back({name, now - t, bytes});
+        t = now;
+    };
+
+    BakeInputs in;
+    if (Status s = loadInputs(p, &in); !s.ok()) return s;
+    rep.tf_name = in.tf.name;
+    rep.views = in.cameras.size();
+    stage("load", in.volume->info().voxelCount() * 4);
+
+    PackInput input;
+    uint64_t ply_bytes = 0;
+    if (Status s = bakeProxy(p, in, &input.proxy, &input.editable_metadata, &rep, &ply_bytes); !s.ok()) return s;
+    stage("proxy", ply_bytes);
+
+    RenderParams rp;
+    rp.step = p.step;
+    rp.threads = p.threads;
+    std::unique_ptr<RayCaster> caster;
+    if (Status s = RayCaster::create(*in.volume, in.tf, rp, &caster); !s.ok()) return s;
+    const std::string slice_meta = sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step);
+    std::unique_ptr<SliceSetWriter> kept = keptSliceWriter(p, in, slice_meta, caster->step());
+    if (kept)
+        if (Status s = kept->prepare(); !s.ok()) return s;
+    input.cameras = in.cameras;
+    input.keyviews_metadata = json::parse(keyviewsMetadata(slice_meta)).dump();
+    ViewTotals totals;
+    if (Status s = bakeViews(p, in, *caster, kept.get(), &input, &totals); !s.ok()) return s;
+    rep.stages.push_back({"slices", totals.seconds_slices, totals.slice_bytes});
+    rep.stages.push_back({"keyviews", totals.seconds_keys, totals.key_bytes});
+
+    formats::AssetData asset;
+    PackParams pk = p.pack;
+    pk.threads = p.threads;
+    pk.progress = p.progress;
+    if (Status s = packAsset(input, pk, &asset, &rep.pack); !s.ok()) return s;
+    rep.stages.push_back({"bsp", rep.pack.seconds_bsp, rep.pack.bsp_nodes * sizeof(formats::BspNode)});
+    rep.stages.push_back({"visibility", rep.pack.seconds_visibility, asset.visibility.bits.size() * 8});
+    t = seconds();
+    if (p.progress) p.progress("write", 0, 1);
+    if (Status s = formats::writeAsset(out_path, asset, pk.zstd_level); !s.ok()) return s;
+    struct stat st {};
+    rep.asset_bytes = ::stat(out_path.c_str(), &st) == 0 ? uint64_t(st.st_size) : 0;
+    stage("write", rep.asset_bytes);
+    if (p.progress) p.progress("write", 1, 1);
+    return Status::success();
+}
+
+} // namespace ibvr::baker
