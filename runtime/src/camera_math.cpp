@@ -152,4 +152,11 @@ bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out)
     return true;
 }
 
+void eyeHomogeneous(const Eye& eye, double out[4]) {
+    out[0] = eye.ortho ? eye.to_viewer[0] : eye.pos[0];
+    out[1] = eye.ortho ? eye.to_viewer[1] : eye.pos[1];
+    out[2] = eye.ortho ? eye.to_viewer[2] : eye.pos[2];
+    out[3] = eye.ortho ? 0.0 : 1.0;
+}
+
 } // namespace ibvr::runtime

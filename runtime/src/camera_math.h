@@ -30,4 +30,8 @@ bool invert4(const double m[16], double out[16]);
 // viewer. False for a singular view matrix or a degenerate projection.
 bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out);
 
+// The eye in homogeneous form: (pos, 1) for a point, (to_viewer, 0) for an orthographic eye. The
+// side of a plane (a, b, c, d) the eye is on is the sign of the dot product.
+void eyeHomogeneous(const Eye& eye, double out[4]);
+
 } // namespace ibvr::runtime

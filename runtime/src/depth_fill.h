@@ -1,5 +1,5 @@
 // runtime/src/depth_fill.h: fills the empty texels of a key view's depth slot before upload, so that
-// the depth-corrected lookup can walk across them (renderer.cpp, kDepthFragmentShader).
+// the depth-corrected lookup can walk across them (shaders.cpp, kDepthFragmentShader).
 //
 // Why: a key-view texel that shows nothing has no depth. The walk used to stop on such a texel and
 // sample the key view where it stood, which is wherever the novel ray met the proxy: near the key

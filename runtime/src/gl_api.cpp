@@ -1,6 +1,8 @@
 // runtime/src/gl_api.cpp: see gl_api.h.
 #include "gl_api.h"
 
+#include <cstdio>
+
 namespace ibvr::runtime {
 
 bool loadGlApi(GetProcAddress get_proc_address, GlApi* api, std::string* missing) {
@@ -20,5 +22,13 @@ bool loadGlApi(GetProcAddress get_proc_address, GlApi* api, std::string* missing
     }
     return true;
 }
+
+std::string glHex(GLenum value) {
+    char b[16];
+    std::snprintf(b, sizeof(b), "0x%04x", unsigned(value));
+    return b;
+}
+
+std::string glErrorMessage(GLenum error) { return "GL error " + glHex(error); }
 
 } // namespace ibvr::runtime

@@ -85,4 +85,9 @@ using GetProcAddress = void (*(*)(const char*))(void);
 // Fills `api`; on failure returns false and names the first missing function in *missing.
 bool loadGlApi(GetProcAddress get_proc_address, GlApi* api, std::string* missing);
 
+// A GL enum as messages show it: "0x" and at least 4 hex digits ("0x0505").
+std::string glHex(GLenum value);
+// A glGetError result as messages show it: "GL error 0x0505". The one spelling for every message.
+std::string glErrorMessage(GLenum error);
+
 } // namespace ibvr::runtime

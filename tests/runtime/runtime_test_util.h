@@ -260,7 +260,7 @@ inline std::vector<Camera> programRingCameras() {
 inline const Camera kProgramEye = makeCamera({0.3, -0.2, 2.2}, {0, 0, 0}, {0, 1, 0}, 60, 96, 96);
 
 // The renderer draws each triangle with the smallest program that holds its view count (3, 4, 6 or
-// 9 views; renderer.cpp, kViewBuckets) and IBVR_DRAW_ALL_LAYERS draws every triangle with the
+// 9 views; view_buckets.h, kViewBuckets) and IBVR_DRAW_ALL_LAYERS draws every triangle with the
 // 9-view program. For an asset of one flat layer the two must give the same bytes. First checks,
 // with the runtime's own view selection, that the triangles' view counts do reach past 3, 4 and 6
 // at kProgramEye, so that every program is exercised.

@@ -1,0 +1,107 @@
+// runtime/src/residency.h: key-view residency: which key views are in the texture-array slots
+// (SlotCache, least recently used), decoding them from their zstd frames and uploading their
+// colour, depth plane and projective rows, falling back to the nearest resident view when a view
+// cannot be loaded this frame, and prefetching the views the next frames are likely to need.
+#pragma once
+
+#include "asset_impl.h"
+#include "gl_api.h"
+#include "host.h"
+#include "slot_cache.h"
+#include "ulr.h"
+
+#include <ibvr/ibvr.h>
+
+#include <cstdint>
+#include <string>
+
+namespace ibvr::runtime {
+
+// Rows texture (RGBA32F), in two parts. Static, texel rows [0, R): kRowTexels texels per slot: the
+// 3 projective rows (x, y, w) and the code row: dot(code row, (X, 1)) is the depth-slot code a key
+// pixel showing content at X holds (the depth row (N, -N.eye) mapped through the slot's code range;
+// zero: the view has no depth plane). Per frame, texel rows [R, 2R), depth correction only: one
+// texel per slot at (slot % kSlotsPerRow, R + slot / kSlotsPerRow): the projective rows and the
+// code row applied to the eye (E, 1), or to the direction towards the viewer (D, 0) when
+// orthographic, from which the fragment shader gets the key-image and code gradients along its
+// ray without fetching the rows. 512 x 4 = 2048 texels wide is ES 3's minimum GL_MAX_TEXTURE_SIZE.
+// The shaders spell both numbers out.
+inline constexpr uint32_t kSlotsPerRow = 512;
+inline constexpr uint32_t kRowTexels = 4;
+// Views prefetched per draw when the host leaves prefetch_per_draw 0.
+inline constexpr int32_t kDefaultPrefetch = 2;
+
+class Residency {
+public:
+    // `host` and `gl` belong to the renderer and outlive this object.
+    Residency(const Host& host, const GlApi& gl);
+
+    // At create, before any GL object: the slot count (one per view, or what texture_memory_cap
+    // bytes and GL_MAX_ARRAY_TEXTURE_LAYERS allow: then views stream) and the CPU-side buffers.
+    // max_uploads: loads per draw before views fall back to resident ones (0: unlimited);
+    // prefetch: views loaded ahead per draw. Empty string on success, else why the asset's key
+    // views do not fit the GL (an IBVR_ERROR_LIMIT).
+    std::string init(const ibvr_asset* asset, uint64_t texture_memory_cap, uint32_t max_uploads, int32_t prefetch);
+    // At create, with the host's bindings saved: the colour and depth slot arrays (texture units 0
+    // and 2) and the rows texture (unit 1). GL errors are left for the caller to read.
+    void createTextures();
+    // Deletes the textures (at destruction; GL must be loaded).
+    void release();
+
+    // Step 4 of a frame: gives each view of `needed` (most important first) a slot in view_slots():
+    // its own, loaded if it is not resident, or, when no slot is free, the upload budget is spent or
+    // it fails, the nearest resident view's. True when a view failed to decode: it is excluded from
+    // now on and the frame's selection must be redone without it (view_slots() is then incomplete).
+    bool makeResident(const HostVector<uint32_t>& needed, uint64_t frame, const ViewSelector& selector,
+                      ibvr_frame_stats* stats);
+    // Loads up to the prefetch count of views in the selector's frame order that are not resident,
+    // into free slots or slots no view of `frame` uses.
+    void prefetch(uint64_t frame, const ViewSelector& selector, ibvr_frame_stats* stats);
+    // The per-frame part of the rows texture for `eye` (see kSlotsPerRow), for every resident slot.
+    void uploadEyeTexels(const Eye& eye);
+
+    const SlotCache& slots() const { return m_slots; }
+    // Per view: non-zero once it failed its checksum or decoding.
+    const uint8_t* excluded() const { return m_excluded.data(); }
+    // Per view: the slot this frame draws it from (resident or fallback), SlotCache::kNone for none.
+    const int32_t* viewSlots() const { return m_view_slot.data(); }
+    GLuint viewsTexture() const { return m_tex_views; }
+    GLuint rowsTexture() const { return m_tex_rows; }
+    GLuint depthsTexture() const { return m_tex_depths; }  // 0 for assets without depth planes
+    uint32_t rowsPerPart() const { return m_rows_per_part; }
+    uint32_t slotWidth() const { return m_slot_w; }
+    uint32_t slotHeight() const { return m_slot_h; }
+    // Layers of the slot arrays (at least 1) and the GPU memory they take.
+    uint32_t layers() const { return m_slots.slotCount() > 0 ? m_slots.slotCount() : 1u; }
+    uint64_t textureBytes() const { return uint64_t(layers()) * m_asset->slotBytes(); }
+
+private:
+    int32_t load(uint32_t view, uint64_t frame, ibvr_frame_stats* stats, bool* failed);
+    bool upload(uint32_t view, int32_t slot);
+    void uploadDepth(const formats::KeyViewImage& img, const formats::Camera& cam, int32_t slot, float code_row[4]);
+    int32_t nearestResidentSlot(uint32_t view, const ViewSelector& selector) const;
+
+    const Host& m_host;
+    const GlApi& m_gl;
+    const ibvr_asset* m_asset = nullptr;
+    uint32_t m_max_uploads = 0;  // 0: unlimited
+    int32_t m_prefetch = kDefaultPrefetch;
+
+    SlotCache m_slots;
+    HostVector<uint8_t> m_excluded;
+    HostVector<int32_t> m_view_slot;
+    HostVector<uint8_t> m_staging;           // one slot of RGBA8
+    HostVector<uint16_t> m_depth_staging;    // one slot of R16F depth codes (assets with depth planes)
+    HostVector<uint32_t> m_fill_scratch;     // of fillEmptyDepthCodes: one slot's texels
+    HostVector<float> m_slot_rows;           // per slot: the static texels (kRowTexels * 4 floats)
+    HostVector<float> m_eye_texels;          // the per-frame part, rows_per_part * kSlotsPerRow texels
+    bool m_logged_slot_shortage = false;
+    bool m_logged_stray_depth = false;
+
+    GLuint m_tex_views = 0, m_tex_rows = 0;
+    GLuint m_tex_depths = 0;         // the R16F depth slots (0 for assets without depth planes)
+    uint32_t m_rows_per_part = 0;    // texel rows of each part of the rows texture
+    uint32_t m_slot_w = 0, m_slot_h = 0;
+};
+
+} // namespace ibvr::runtime

@@ -1,0 +1,301 @@
+// runtime/src/shaders.cpp: the GLSL of the light-field and composite passes, and how the programs
+// are built from it (see shaders.h).
+//
+// The vertex shader projects each corner into each of its triangle's key views (3x4 rows per slot,
+// fetched from the rows texture, residency.h); the interpolated homogeneous coordinates give an
+// exact projective lookup per fragment; the fragment shader blends the premultiplied key-view
+// samples and renormalises. Slot s's rows start at texel (s % 512 * 4, s / 512): the shaders spell
+// out kSlotsPerRow and kRowTexels.
+#include "shaders.h"
+
+namespace ibvr::runtime {
+namespace {
+
+const char* kVertexShader = R"GLSL(
+uniform mat4 u_mvp;
+uniform highp sampler2D u_rows;
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec4 a_w0;
+layout(location = 2) in vec4 a_w1;
+layout(location = 3) in float a_w2;
+layout(location = 4) in uvec4 a_s0;
+layout(location = 5) in uvec4 a_s1;
+layout(location = 6) in uint a_s2;
+layout(location = 7) in uint a_count;
+out vec4 v_h[MAX_VIEWS];
+flat out uvec4 v_s0;
+flat out uvec4 v_s1;
+flat out uint v_s2;
+flat out int v_count;
+out vec3 v_pos;
+vec3 project(uint s, vec4 p) {
+    ivec2 b = ivec2(int(s % 512u) * 4, int(s / 512u));
+    return vec3(dot(texelFetch(u_rows, b, 0), p), dot(texelFetch(u_rows, b + ivec2(1, 0), 0), p),
+                dot(texelFetch(u_rows, b + ivec2(2, 0), 0), p));
+}
+void main() {
+    vec4 p = vec4(a_pos, 1.0);
+    gl_Position = u_mvp * p;
+    v_pos = a_pos;
+    float w[9] = float[9](a_w0.x, a_w0.y, a_w0.z, a_w0.w, a_w1.x, a_w1.y, a_w1.z, a_w1.w, a_w2);
+    uint s[9] = uint[9](a_s0.x, a_s0.y, a_s0.z, a_s0.w, a_s1.x, a_s1.y, a_s1.z, a_s1.w, a_s2);
+    for (int i = 0; i < MAX_VIEWS; ++i) v_h[i] = vec4(w[i] > 0.0 ? project(s[i], p) : vec3(0.0), w[i]);
+    v_count = int(a_count);
+    v_s0 = a_s0;
+    v_s1 = a_s1;
+    v_s2 = a_s2;
+}
+)GLSL";
+
+// ADD_VIEWS (buildDrawProgram) calls addView for views 0 .. MAX_VIEWS-1, view k under
+// `if (v_count > k)`: a straight line of calls with constant indices rather than a loop. llvmpipe
+// runs both sides of a branch under a mask, so the ifs skip nothing, but each bucket's program has
+// about as many views as its triangles use, and unrolled by hand the depth-correcting shader's
+// frame was 12% faster (its loop body is too big for the compiler to unroll, and a loop that is
+// not unrolled indexes v_h[] and s[] indirectly).
+const char* kFragmentShader = R"GLSL(
+uniform highp sampler2DArray u_views;
+in vec4 v_h[MAX_VIEWS];
+flat in uvec4 v_s0;
+flat in uvec4 v_s1;
+flat in uint v_s2;
+flat in int v_count;
+layout(location = 0) out vec4 o_color;
+vec4 acc;
+float wsum;
+void addView(vec4 h, uint slot) {
+    // h.z <= 0: behind the key camera, the view has nothing to say about this fragment.
+    if (h.w > 0.0 && h.z > 0.0) {
+        acc += h.w * texture(u_views, vec3(h.xy / h.z, float(slot)));
+        wsum += h.w;
+    }
+}
+void main() {
+    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
+    acc = vec4(0.0);
+    wsum = 0.0;
+    ADD_VIEWS
+    if (wsum <= 0.0) discard;
+    o_color = acc / wsum;
+}
+)GLSL";
+
+// kFragmentShader with depth-corrected lookups. Per view, the novel ray is X(t) = P + t * dir (t = 0
+// at the proxy point P; dir = P - eye, or the viewing direction when orthographic); everything in
+// the key views lies behind the proxy, so t >= 0. The key-image point and the expected depth code
+// are affine in X, so both are their values at P (the interpolated v_h; the code row at P) plus t
+// times their change along dir, which the per-frame eye texel gives. Each step reads the code the
+// key-view texel under X holds and moves X to where the ray has that depth; the first step is the
+// fixed-point step, later ones secant steps (exact for planar content, where fixed-point steps
+// only converge geometrically: measured on a key view 44 degrees off the content plane, 2 secant
+// steps left 14 pixels off against 46 for 3 fixed-point steps). Texels that show nothing carry the
+// depth of the content nearest to them (uploadDepth, depth_fill.h), so the walk crosses them; code 0
+// (no depth) is then never read in a view that is walked, and stops the walk as a guard. A step
+// behind the key camera stops it too. Views without a depth plane (zero code row) sample at P as
+// kFragmentShader does.
+const char* kDepthFragmentShader = R"GLSL(
+uniform highp sampler2DArray u_views;
+uniform highp sampler2D u_rows;
+uniform highp sampler2DArray u_depths;
+uniform vec4 u_eye;     // (eye, 1) perspective; (towards the viewer, 0) orthographic
+uniform int u_eye_row;  // first texel row of the per-frame part of u_rows
+uniform ivec2 u_slot_size;  // texels per slot of u_depths
+in vec4 v_h[MAX_VIEWS];
+in vec3 v_pos;
+flat in uvec4 v_s0;
+flat in uvec4 v_s1;
+flat in uint v_s2;
+flat in int v_count;
+layout(location = 0) out vec4 o_color;
+const int kIterations = DEPTH_ITERATIONS;
+float dir_len;
+vec2 size;
+vec4 acc;
+float wsum;
+void addView(vec4 h, uint slot) {
+    if (h.w > 0.0 && h.z > 0.0) {
+        float layer = float(slot);
+        vec3 q = h.xyz;
+        vec4 crow = texelFetch(u_rows, ivec2(int(slot % 512u) * 4 + 3, int(slot / 512u)), 0);
+        if (crow != vec4(0.0)) {
+            vec4 pe = texelFetch(u_rows, ivec2(int(slot % 512u), u_eye_row + int(slot / 512u)), 0);
+            float cp = dot(crow, vec4(v_pos, 1.0));  // code of P
+            float dc = u_eye.w * cp - pe.w;          // code gained per unit t
+            // Grazing rays (the key view sees the novel ray nearly end-on) are not walked.
+            if (dc > 1e-3 * length(crow.xyz) * dir_len) {
+                vec3 qd = u_eye.w * h.xyz - pe.xyz;  // key-image point gained per unit t
+                float t = 0.0, t_prev = 0.0, g_prev = 0.0;
+                for (int k = 0; k < kIterations; ++k) {
+                    vec2 uv = q.xy / q.z;
+                    float code = texture(u_depths, vec3(uv, layer)).r;
+                    if (code <= 0.0) break;
+                    float g = max((code - cp) / dc, 0.0);  // where the ray has that depth
+                    float next = g;
+                    if (k > 0 && abs(t - t_prev) > 1e-6 * max(t, 1.0)) {
+                        // Secant on g(t) = t; the slope is clamped so a depth edge between the
+                        // two samples can at most halve or double the fixed-point step.
+                        float slope = clamp((g - g_prev) / (t - t_prev), -1.0, 0.5);
+                        next = max(t + (g - t) / (1.0 - slope), 0.0);
+                    }
+                    vec3 q_next = h.xyz + next * qd;
+                    if (q_next.z <= 0.0) break;
+                    t_prev = t;
+                    g_prev = g;
+                    t = next;
+                    q = q_next;
+                    // A fixed-point step (t = g) that stays on the same nearest-filtered depth
+                    // texel: the next step would read the same code and stay, so the walk is done.
+                    // (After a secant step t != g, and the next step would still move to g.)
+                    if (next == g && floor(q.xy / q.z * size) == floor(uv * size)) break;
+                }
+            }
+        }
+        acc += h.w * texture(u_views, vec3(q.xy / q.z, layer));
+        wsum += h.w;
+    }
+}
+void main() {
+    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
+    dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz);
+    size = vec2(u_slot_size);
+    acc = vec4(0.0);
+    wsum = 0.0;
+    ADD_VIEWS
+    if (wsum <= 0.0) discard;
+    o_color = acc / wsum;
+}
+)GLSL";
+
+// The nearest-layer target composited over the host's framebuffer: one triangle covering the viewport.
+const char* kCompositeVertexShader = R"GLSL(
+void main() {
+    gl_Position = vec4(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0, 0.0, 1.0);
+}
+)GLSL";
+
+const char* kCompositeFragmentShader = R"GLSL(
+uniform highp sampler2D u_color;
+uniform highp sampler2D u_depth;
+uniform ivec2 u_origin;
+layout(location = 0) out vec4 o_color;
+void main() {
+    ivec2 p = ivec2(gl_FragCoord.xy) - u_origin;
+    float d = texelFetch(u_depth, p, 0).r;
+    if (d >= 1.0) discard;  // cleared: no proxy surface at this pixel
+    gl_FragDepth = d;
+    o_color = texelFetch(u_color, p, 0);
+}
+)GLSL";
+
+} // namespace
+
+std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* body, GLuint* out) {
+    const char* header = gles ? "#version 300 es\nprecision highp float;\nprecision highp int;\n"
+                              : "#version 330 core\n";
+    const char* sources[2] = {header, body};
+    GLuint s = gl.glCreateShader(type);
+    if (!s) return "glCreateShader failed";
+    gl.glShaderSource(s, 2, sources, nullptr);
+    gl.glCompileShader(s);
+    GLint ok = 0;
+    gl.glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char log[2048] = {0};
+        gl.glGetShaderInfoLog(s, sizeof(log) - 1, nullptr, log);
+        gl.glDeleteShader(s);
+        return std::string(type == GL_VERTEX_SHADER ? "vertex" : "fragment") + " shader: " + log;
+    }
+    *out = s;
+    return {};
+}
+
+std::string linkProgram(const GlApi& gl, bool gles, const char* vs_body, const char* fs_body, GLuint* out) {
+    GLuint vs = 0, fs = 0;
+    std::string err = compileShader(gl, gles, GL_VERTEX_SHADER, vs_body, &vs);
+    if (!err.empty()) return err;
+    err = compileShader(gl, gles, GL_FRAGMENT_SHADER, fs_body, &fs);
+    if (!err.empty()) {
+        gl.glDeleteShader(vs);
+        return err;
+    }
+    *out = gl.glCreateProgram();
+    gl.glAttachShader(*out, vs);
+    gl.glAttachShader(*out, fs);
+    gl.glLinkProgram(*out);
+    gl.glDeleteShader(vs);
+    gl.glDeleteShader(fs);
+    GLint ok = 0;
+    gl.glGetProgramiv(*out, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        char log[2048] = {0};
+        gl.glGetProgramInfoLog(*out, sizeof(log) - 1, nullptr, log);
+        return std::string("program link: ") + log;
+    }
+    return {};
+}
+
+std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, uint32_t max_views, DrawProgram* out) {
+    std::string defines = "#define MAX_VIEWS " + std::to_string(max_views) + "\n#define DEPTH_ITERATIONS " +
+                          std::to_string(kDepthIterations) + "\n#define ADD_VIEWS addView(v_h[0], s[0]);";
+    for (uint32_t k = 1; k < max_views; ++k)
+        defines += " if (v_count > " + std::to_string(k) + ") addView(v_h[" + std::to_string(k) + "], s[" +
+                   std::to_string(k) + "]);";
+    defines += "\n";
+    const std::string vs = defines + kVertexShader;
+    const std::string fs = defines + (depth_corrected ? kDepthFragmentShader : kFragmentShader);
+    std::string err = linkProgram(gl, gles, vs.c_str(), fs.c_str(), &out->id);
+    if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view program)";
+    out->mvp = gl.glGetUniformLocation(out->id, "u_mvp");
+    out->rows = gl.glGetUniformLocation(out->id, "u_rows");
+    out->views = gl.glGetUniformLocation(out->id, "u_views");
+    out->depths = gl.glGetUniformLocation(out->id, "u_depths");
+    out->eye = gl.glGetUniformLocation(out->id, "u_eye");
+    out->eye_row = gl.glGetUniformLocation(out->id, "u_eye_row");
+    out->slot_size = gl.glGetUniformLocation(out->id, "u_slot_size");
+    return {};
+}
+
+std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
+    std::string err;
+    for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
+        err = buildDrawProgram(gl, gles, false, kViewBuckets[b], &plain[b]);
+        if (err.empty() && depth_planes) {
+            err = buildDrawProgram(gl, gles, true, kViewBuckets[b], &depth[b]);
+            if (!err.empty()) err = "depth-correcting " + err;
+        }
+    }
+    if (!err.empty()) return err;
+    err = linkProgram(gl, gles, kCompositeVertexShader, kCompositeFragmentShader, &composite);
+    if (!err.empty()) return "composite " + err;
+    loc_color = gl.glGetUniformLocation(composite, "u_color");
+    loc_depth = gl.glGetUniformLocation(composite, "u_depth");
+    loc_origin = gl.glGetUniformLocation(composite, "u_origin");
+    gl.glGenVertexArrays(1, &composite_vao);
+    return {};
+}
+
+void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, uint32_t slot_w,
+                                     uint32_t slot_h) const {
+    for (uint32_t b = 0; b < kBucketCount; ++b)
+        for (const DrawProgram* pr : {&plain[b], &depth[b]}) {
+            if (!pr->id) continue;
+            gl.glUseProgram(pr->id);
+            gl.glUniform1i(pr->views, 0);
+            gl.glUniform1i(pr->rows, 1);
+            gl.glUniform1i(pr->depths, 2);  // -1 (ignored) in the plain programs
+            gl.glUniform1i(pr->eye_row, GLint(rows_per_part));
+            gl.glUniform2i(pr->slot_size, GLint(slot_w), GLint(slot_h));
+        }
+}
+
+void ProgramSet::release(const GlApi& gl) {
+    for (uint32_t b = 0; b < kBucketCount; ++b) {
+        if (plain[b].id) gl.glDeleteProgram(plain[b].id);
+        if (depth[b].id) gl.glDeleteProgram(depth[b].id);
+    }
+    if (composite) gl.glDeleteProgram(composite);
+    if (composite_vao) gl.glDeleteVertexArrays(1, &composite_vao);
+    *this = ProgramSet{};
+}
+
+} // namespace ibvr::runtime

@@ -1,0 +1,58 @@
+// runtime/src/shaders.h: the renderer's GL programs: one light-field program per view bucket
+// (plain lookups, and depth-corrected ones for assets with depth planes) and the composite pass of
+// the nearest-layer target. The GLSL itself is in shaders.cpp.
+#pragma once
+
+#include "gl_api.h"
+#include "view_buckets.h"
+
+#include <cstdint>
+#include <string>
+
+namespace ibvr::runtime {
+
+// Most search steps of the depth-corrected lookup (see kDepthFragmentShader in shaders.cpp).
+// Measured at rings:6:4 (12 novel views midway between key views, 256^2, PSNR against `ibvr-bake
+// truth`), steps 1 / 2 / 4 / 6: chest, ct-skin, 512^2 key views 33.86 / 34.01 / 34.68 / 34.69 dB;
+// head, ct-bone, 512^2 keys 33.93 / 34.08 / 34.29 / 34.33 dB; with 256^2 keys the head gains 0.07 dB
+// and the ct-bone chest 0.05 dB from 2 to 4 (uncorrected chest: 21.56 dB). A fragment leaves the
+// search once a fixed-point step stays on its depth texel, so 4 steps cost about what 2 did on
+// llvmpipe.
+inline constexpr int kDepthIterations = 4;
+
+// A light-field program and its uniforms (-1: the program has none of that name).
+struct DrawProgram {
+    GLuint id = 0;
+    GLint mvp = -1, rows = -1, views = -1, depths = -1, eye = -1, eye_row = -1, slot_size = -1;
+};
+
+// Compiles one shader of `type` from `body` behind the version header of the context (gles: GLSL ES
+// 3.00, else GLSL 3.30 core). Empty string on success, else the compile log.
+std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* body, GLuint* out);
+
+// Compiles and links a program from two shader bodies. Empty string on success, else the log.
+std::string linkProgram(const GlApi& gl, bool gles, const char* vs_body, const char* fs_body, GLuint* out);
+
+// The light-field program of `max_views` views (MAX_VIEWS), plain or depth-corrected, and its
+// uniform locations. Empty string on success.
+std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, uint32_t max_views, DrawProgram* out);
+
+// Every program a renderer draws with.
+struct ProgramSet {
+    DrawProgram plain[kBucketCount];  // plain lookups, by view bucket
+    DrawProgram depth[kBucketCount];  // depth-corrected (assets with depth planes), by view bucket
+    // The composite pass: its program, uniforms and the empty vertex array it draws with.
+    GLuint composite = 0, composite_vao = 0;
+    GLint loc_color = -1, loc_depth = -1, loc_origin = -1;
+
+    // Builds every program (the depth-corrected ones only with `depth_planes`) and the composite
+    // pass's vertex array. Empty string on success, else what failed.
+    std::string build(const GlApi& gl, bool gles, bool depth_planes);
+    // The light-field programs' uniforms that stay for the renderer's life: the texture units and,
+    // for depth correction, the rows texture's layout and the slot size. Changes the current
+    // program (create restores it).
+    void setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, uint32_t slot_w, uint32_t slot_h) const;
+    void release(const GlApi& gl);
+};
+
+} // namespace ibvr::runtime
