@@ -1,5 +1,5 @@
 // bench/bench_raycast.cpp: samples per second of the ray caster (truth renders and ray slices) on
-// a generated 128^3 phantom (the ellipsoids of ../shared/peers/make_phantom.py, same TF as
+// a generated 128^3 phantom (the ellipsoids of the reference make_phantom.py in $IBVR_PEERS, same TF as
 // phantom_tf.txt), 256x256, the peers' default view and step. With IBVR_DATA set, the same on
 // the 256^3 bonsai. The peers (teem-miter, VTK) are timed side by side by bench/compare_truth.sh.
 #include <ibvr/baker/raycast.h>

@@ -5,7 +5,7 @@
 # usage: bench/compare_truth.sh [-dir WORKDIR] [-cases "phantom ct_head ct_chest ct_tooth"]
 #          [-size N] [-slice-size N] [-slices K] [-bake PATH] [-nt THREADS]
 #
-# How it compares (../shared/peers/README.md "Making comparisons fair"):
+# How it compares (the reference renderers' README in $IBVR_PEERS, "Making comparisons fair"):
 # - Every volume is rewritten once with 'space directions' + a centred 'space origin'
 #   (bench/peer_cases.py center) and BOTH renderers read that file, so voxels sit at the same
 #   world points. The TF is one text file (peers' format) read by both: ibvr directly, miter
@@ -22,8 +22,8 @@
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
-PEERS="${IBVR_PEERS:-$ROOT/../shared/peers}"
-DATA="${IBVR_DATA:-$ROOT/../shared/data}"
+PEERS="${IBVR_PEERS:-${IBVR_DATA:+$IBVR_DATA/../peers}}"
+DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
 PY=/usr/bin/python3
 DIR=compare_out CASES="phantom ct_head ct_chest ct_tooth" SIZE=256 SSIZE=160 K=6 NT=2
 BAKE="${IBVR_BAKE:-}"

@@ -3,7 +3,7 @@
 
   peer_cases.py center IN.nrrd OUT.nrrd
       Rewrites a volume as a raw NRRD with 'space directions' + 'space origin', its box centred
-      on the world origin (../shared/CONTRACT.md placement of a file without an origin), so that
+      on the world origin (docs/cli.md: the placement of a file without an origin), so that
       teem-miter (gage), VTK (vtk_render.py) and ibvr all put the voxels at the same world points.
   peer_cases.py upsample IN.nrrd OUT.nrrd
       Doubles a centred volume's resolution over the same box (N nodes -> 2N-1, the new nodes the
@@ -11,7 +11,7 @@
       -> 511^3) with the same content, TF and light field.
   peer_cases.py tf NAME OUT.txt
       Writes the transfer function NAME (phantom, ct_head, ct_chest, ct_tooth, bonsai) in the
-      peers' text format (../shared/peers/tf.py); unshaded emission colour + opacity per ref.
+      peers' text format ($IBVR_PEERS/tf.py); unshaded emission colour + opacity per ref.
   peer_cases.py view VOL.nrrd
       Prints "EYE AT UP" (9 numbers): a view of the box centre from direction (0.3, -1, 0.4),
       far enough that the box's bounding sphere fits a 30 degree field of view.
@@ -31,7 +31,7 @@ import nrrdio  # noqa: E402
 
 # value r g b alpha (alpha at the reference step 'ref', world units)
 TFS = {
-    "phantom": None,  # ../shared/peers/phantom_tf.txt
+    "phantom": None,  # $IBVR_PEERS/phantom_tf.txt
     "ct_head": ("ref 1.5", [(0, 0, 0, 0, 0), (700, 0.9, 0.6, 0.5, 0), (1000, 0.9, 0.6, 0.5, 0.02),
                             (1250, 0.9, 0.6, 0.5, 0.02), (1500, 1, 0.95, 0.85, 0.1), (2500, 1, 1, 0.95, 0.3),
                             (3926, 1, 1, 1, 0.5)]),

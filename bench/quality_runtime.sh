@@ -38,7 +38,7 @@ set -uo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
 PY=/usr/bin/python3
-DATA="${IBVR_DATA:-$ROOT/../shared/data}"
+DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
 DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 KEY_SIZE= NOVEL=12
 PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS= TF_SPEC= SLICES=20
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"

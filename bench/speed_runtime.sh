@@ -1,6 +1,6 @@
 #!/bin/bash
 # bench/speed_runtime.sh: frame time of the light field (ibvr-render) against VTK's GPU ray caster
-# (vtkOpenGLGPUVolumeRayCastMapper, ../shared/peers/vtk_render.py), same volume, same TF, same
+# (vtkOpenGLGPUVolumeRayCastMapper, $IBVR_PEERS/vtk_render.py), same volume, same TF, same
 # camera, same GL device (here Mesa llvmpipe), same run; prints ms per frame and the ratio.
 #
 # usage: bench/speed_runtime.sh [-dir WORKDIR] [-volumes "ct_head ct_chest bonsai"] [-size 512]
@@ -27,8 +27,8 @@
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
-PEERS="${IBVR_PEERS:-$ROOT/../shared/peers}"
-DATA="${IBVR_DATA:-$ROOT/../shared/data}"
+PEERS="${IBVR_PEERS:-${IBVR_DATA:+$IBVR_DATA/../peers}}"
+DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
 PY=/usr/bin/python3
 DIR=speed_runtime_out VOLUMES="ct_head ct_chest bonsai" SIZE=512 REPS=30 ROUNDS=2 REBAKE=0 VTK_STEP=0.5
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"

@@ -14,8 +14,8 @@
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
-PEERS="${IBVR_PEERS:-$ROOT/../shared/peers}"
-DATA="${IBVR_DATA:-$ROOT/../shared/data}"
+PEERS="${IBVR_PEERS:-${IBVR_DATA:+$IBVR_DATA/../peers}}"
+DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
 PY=/usr/bin/python3
 DIR=speed_out REPS=3 NT=2 STEP=0.5 SIZE=256
 BAKE="${IBVR_BAKE:-}"

@@ -7,16 +7,16 @@
 #          (-eye X Y Z -at X Y Z -up X Y Z [-fov DEG | -ortho H] [-size W H] | -cameras FILE.json)
 #          [-n K | -depths "d1 d2 ..."] [-step S] [-range LO HI] [-nt THREADS]
 #   VOL      NRRD with 'space directions' + 'space origin' (teem places voxels by them; without
-#            an origin it would cram the volume into a bi-unit cube, see ../shared/peers/README.md)
-#   TF       transfer function in the peers' text format (../shared/peers/tf.py)
+#            an origin it would cram the volume into a bi-unit cube, see the README in $IBVR_PEERS)
+#   TF       transfer function in the peers' text format ($IBVR_PEERS/tf.py)
 #   -cameras a JSON camera list (ibvr views.json, a ray-slice set, or [{eye, at, up, ...}, ...])
 #   -n K     K depths per view over its box depth range: d_k = dmin + k (dmax - dmin)/K (default 8)
 # Writes DIR/view_NNNN/slice_KKK.png (8-bit RGBA, straight alpha, linear) and DIR/views.json last.
 # Each slice is one teem-miter render with its near plane at d_k (first sample ON the plane, step
-# along the view direction, -n1 1.0: no early termination, unshaded), via ../shared/peers.
+# along the view direction, -n1 1.0: no early termination, unshaded), via the scripts in $IBVR_PEERS.
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-PEERS="${IBVR_PEERS:-$HERE/../../shared/peers}"
+PEERS="${IBVR_PEERS:?set IBVR_PEERS to the folder of the reference renderer scripts (miter_rayslices.sh)}"
 PY=/usr/bin/python3
 
 VOL= TF= OUT= CAMS= K=8 DEPTHS= EYE= AT= UP="0 0 1" FOV=30 ORTHO= SIZE="256 256" STEP= RANGE= NT=1

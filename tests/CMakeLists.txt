@@ -1,5 +1,5 @@
 # tests/: GoogleTest suites mirroring the component tree. Tests that need real volumes read them
-# from $IBVR_DATA (../shared/data in CI); GL tests run headless on EGL (label `gl`).
+# from $IBVR_DATA (.ci/run sets it); GL tests run headless on EGL (label `gl`).
 set(IBVR_TEST_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 
 function(ibvr_add_test_suite name dir)

@@ -117,8 +117,8 @@ IBVR_BAKE_COMMAND("bake", "volume -> .olf asset in one process (slices, proxy, k
                                    "out, render the others");
                       sub.add_flag("--editable", o->editable, "store the ray slices in the asset (re-clipping without the volume)");
                       sub.add_flag("--no-depth", o->no_depth,
-                                   "no depth planes beside the key views (a smaller asset, about 20% on a chest CT; "
-                                   "the runtime then cannot correct lookups for depth)");
+                                   "no depth planes beside the key views (a smaller asset; the runtime then cannot "
+                                   "correct lookups for depth; docs/benchmarks.md)");
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
                       addPackOptions(sub, &o->pack);
                       sub.add_option("-o,--output", o->out, "output asset (.olf)")->required();

@@ -4,7 +4,7 @@
 //                   [--over R,G,B] [--format png8|png16|float] [--shade] -o OUT
 // One camera: OUT is the image. A view set: OUT is a directory with view_0000.png, ... and
 // views.json (each view's camera and file). `--format float` writes float32 premultiplied RGBA
-// .npy (H x W x 4, row 0 = top) for reference comparisons (../shared/peers/imgtool.py reads it).
+// .npy (H x W x 4, row 0 = top) for reference comparisons (numpy.load reads it).
 #include "command.h"
 #include "common_options.h"
 #include "interrupt.h"

@@ -17,8 +17,8 @@ void addClipOption(CLI::App& app, std::vector<std::string>* clips) {
 void addPackOptions(CLI::App& app, PackOptions* o) {
     app.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
     app.add_option("--depth-scale", o->depth_scale,
-                   "depth planes: 1 = one code per pixel, 2 = per 2x2 pixels (a third of their bytes, an asset "
-                   "about 15% smaller; 0.4 dB lower PSNR on the CT head and chest, 0.3 dB higher on the tooth)")
+                   "depth planes: 1 = one code per pixel, 2 = per 2x2 pixels (a third of their bytes; the "
+                   "quality trade depends on the volume: docs/benchmarks.md)")
         ->capture_default_str();
 }
 

@@ -89,8 +89,7 @@ inline uint64_t filteredSize(uint64_t w, uint64_t h) { return h * (1 + 4 * w); }
 // How the writer picks each row's filter type (both deterministic):
 //  - MinAbsResidual: the minimum sum of absolute signed residuals (ties: lowest type), PNG's heuristic.
 //  - None: type 0 on every row. Key views use it: zstd finds the repeats in their raw pixels that the
-//    residuals hide, so they come out 15-21% smaller than with MinAbsResidual (CT head and chest,
-//    540 views; bench/bench_formats.cpp BM_KeyViewFilter).
+//    residuals hide, so they come out smaller than with MinAbsResidual (docs/benchmarks.md).
 enum class RowFilterChoice { MinAbsResidual, None };
 // Appends the filtered rows of `rgba` (w*h*4 bytes) to `out`.
 void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t>* out,

@@ -1,5 +1,5 @@
 // formats/src/camera_json.cpp: camera lists as JSON (views.json of view sets and ray-slice sets,
-// `--views FILE.json`). Field names follow ../shared/CONTRACT.md and formats/RAYSLICES.md §3.
+// `--views FILE.json`). Field names follow docs/cli.md and formats/RAYSLICES.md §3.
 #include "asset_layout.h"
 #include "json_util.h"
 

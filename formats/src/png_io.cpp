@@ -284,7 +284,7 @@ bool decodeFast(const uint8_t* data, size_t size, const RaySliceLimits& limits, 
 // Written by hand with libdeflate (several times faster than libpng's zlib deflate at the same
 // level and ratio; the slices stage writes tens of thousands of PNGs): signature, IHDR, the zlib
 // stream in IDAT chunks, IEND. Row filters: kPngFast puts Up on every row (the cheapest for a reader
-// to undo: a fifth less decode time than Paeth on slices, 0.4% larger);
+// to undo, for a few bytes more; docs/benchmarks.md);
 // higher levels take, per row, the filter with the smallest sum of |residual| (signed bytes), the
 // PNG spec's recommended heuristic (libpng's default too).
 

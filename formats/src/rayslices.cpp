@@ -286,34 +286,24 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
     return writeFileAtomic(path, text.data(), text.size());
 }
 
-std::string sliceFileName(size_t view, size_t slice) {
+namespace {
+
+// "view_NNNN" followed by `rest` formatted with `n` (at most one %zu or %s in it).
+template <typename T>
+std::string viewName(size_t view, const char* rest, T n) {
+    char tail[48];
+    std::snprintf(tail, sizeof tail, rest, n);
     char name[64];
-    std::snprintf(name, sizeof name, "view_%04zu/slice_%03zu.png", view, slice);
+    std::snprintf(name, sizeof name, "view_%04zu%s", view, tail);
     return name;
 }
 
-std::string frontSliceFileName(size_t view, size_t slice) {
-    char name[64];
-    std::snprintf(name, sizeof name, "view_%04zu/front_%03zu.png", view, slice);
-    return name;
-}
+} // namespace
 
-std::string contentDepthFileName(size_t view) {
-    char name[64];
-    std::snprintf(name, sizeof name, "view_%04zu/content_depth.png", view);
-    return name;
-}
-
-std::string viewFileName(size_t view, const char* ext) {
-    char name[64];
-    std::snprintf(name, sizeof name, "view_%04zu.%s", view, ext);
-    return name;
-}
-
-std::string keyViewDepthFileName(size_t view) {
-    char name[64];
-    std::snprintf(name, sizeof name, "view_%04zu_depth.png", view);
-    return name;
-}
+std::string sliceFileName(size_t view, size_t slice) { return viewName(view, "/slice_%03zu.png", slice); }
+std::string frontSliceFileName(size_t view, size_t slice) { return viewName(view, "/front_%03zu.png", slice); }
+std::string contentDepthFileName(size_t view) { return viewName(view, "%s", "/content_depth.png"); }
+std::string viewFileName(size_t view, const char* ext) { return viewName(view, ".%s", ext); }
+std::string keyViewDepthFileName(size_t view) { return viewName(view, "%s", "_depth.png"); }
 
 } // namespace ibvr::formats

@@ -199,16 +199,25 @@ Status makeViewSet(const std::string& spec, const ViewBox& volume, const ViewSet
     return Status::success();
 }
 
-Status parseVec3(const std::string& text, const char* param, double out[3]) {
+namespace {
+
+// `n` comma-separated finite numbers ("X,Y,Z", "A,B,C,D"); `form` names them in messages.
+Status parseNumbers(const std::string& text, size_t n, const char* form, const char* param, double* out) {
     auto parts = detail::split(text, ",", false);
-    if (parts.size() != 3)
-        return Status::paramError(param, std::string(param) + ": expected X,Y,Z (3 numbers), got " +
-                                             detail::quoteForMessage(text));
-    for (int i = 0; i < 3; ++i)
+    if (parts.size() != n)
+        return Status::paramError(param, std::string(param) + ": expected " + form + " (" + std::to_string(n) +
+                                             " numbers), got " + detail::quoteForMessage(text));
+    for (size_t i = 0; i < n; ++i)
         if (!detail::parseDouble(parts[i], &out[i]))
             return Status::paramError(param, std::string(param) + ": " + detail::quoteForMessage(parts[i]) +
                                                  " is not a finite number");
     return Status::success();
+}
+
+} // namespace
+
+Status parseVec3(const std::string& text, const char* param, double out[3]) {
+    return parseNumbers(text, 3, "X,Y,Z", param, out);
 }
 
 Status parseSize(const std::string& text, uint32_t* w, uint32_t* h, const char* param) {
@@ -227,14 +236,7 @@ Status parseSize(const std::string& text, uint32_t* w, uint32_t* h, const char* 
 }
 
 Status parsePlane(const std::string& text, double out[4], const char* param) {
-    auto parts = detail::split(text, ",", false);
-    if (parts.size() != 4)
-        return Status::paramError(param, std::string(param) + ": expected A,B,C,D (4 numbers), got " +
-                                             detail::quoteForMessage(text));
-    for (int i = 0; i < 4; ++i)
-        if (!detail::parseDouble(parts[i], &out[i]))
-            return Status::paramError(param, std::string(param) + ": " + detail::quoteForMessage(parts[i]) +
-                                                 " is not a finite number");
+    if (Status s = parseNumbers(text, 4, "A,B,C,D", param, out); !s.ok()) return s;
     if (out[0] == 0 && out[1] == 0 && out[2] == 0)
         return Status::paramError(param, std::string(param) + ": the normal (A,B,C) is zero");
     return Status::success();

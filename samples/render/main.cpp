@@ -1,4 +1,4 @@
-// samples/render/main.cpp: ibvr-render, the headless renderer of ../shared/CONTRACT.md:
+// samples/render/main.cpp: ibvr-render, the headless renderer of the command-line contract (docs/cli.md):
 //     ibvr-render ASSET.olf (CAMERA | --views SPEC) [--over R,G,B] [--repeat N] -o OUT
 // (plus --all-layers and --no-depth-correction, the IBVR_DRAW_* flags of the same names).
 // It is also the smallest complete host of the runtime: an EGL context without a window

@@ -71,13 +71,7 @@ OrbitCamera zoom(const OrbitCamera& c, double steps, double min_distance, double
 
 formats::Camera toCamera(const OrbitCamera& c, uint32_t width, uint32_t height) {
     formats::Camera k;
-    for (int i = 0; i < 3; ++i) {
-        k.eye[i] = c.eye[i];
-        k.at[i] = c.at[i];
-        k.up[i] = c.up[i];
-    }
-    k.fov_deg = c.fov_deg;
-    k.ortho_height = c.ortho_height;
+    formats::copyCameraPose(c, &k);
     k.width = width;
     k.height = height;
     return k;
@@ -85,11 +79,7 @@ formats::Camera toCamera(const OrbitCamera& c, uint32_t width, uint32_t height) 
 
 OrbitCamera fromCamera(const formats::Camera& k) {
     OrbitCamera c;
-    c.eye = {k.eye[0], k.eye[1], k.eye[2]};
-    c.at = {k.at[0], k.at[1], k.at[2]};
-    c.up = {k.up[0], k.up[1], k.up[2]};
-    c.fov_deg = k.fov_deg;
-    c.ortho_height = k.ortho_height;
+    formats::copyCameraPose(k, &c);
     return c;
 }
 

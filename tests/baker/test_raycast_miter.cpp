@@ -1,7 +1,7 @@
 // tests/baker/test_raycast_miter.cpp: ibvr's ray caster against teem-miter (the seed paper's
 // renderer) on the peers' phantom, and scripts/miter_to_rayslices.sh read back as a ray-slice set.
 // Small cases (64^3 phantom, <= 96x96) so CI can run them: `ctest -R Miter`. Skipped when
-// teem-miter, /usr/bin/python3 or ../shared/peers are missing. Comparison conditions as in
+// teem-miter, /usr/bin/python3 or the reference scripts (test::peersDir) are missing. Comparison conditions as in
 // bench/compare_truth.sh: same NRRD (space directions + origin), same TF file, same camera and
 // step, first sample on the plane, no shading, no early termination; PSNR over black, RGB.
 #include <ibvr/baker/raycast.h>
@@ -24,10 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace ibvr;
 
-std::string peersDir() {
-    const char* env = std::getenv("IBVR_PEERS");
-    return env && *env ? std::string(env) : std::string(IBVR_SOURCE_DIR) + "/../shared/peers";
-}
+using test::peersDir;
 
 bool haveMiter() {
     return std::system("command -v teem-miter >/dev/null 2>&1") == 0 && fs::exists("/usr/bin/python3") &&

@@ -115,7 +115,7 @@ TEST(TransferFunction, PeersTextFormat) {
 }
 
 TEST(TransferFunction, SharedPhantomTf) {
-    const std::string path = std::string(IBVR_SOURCE_DIR) + "/../shared/peers/phantom_tf.txt";
+    const std::string path = ibvr::test::peersDir() + "/phantom_tf.txt";
     if (ibvr::test::readFileBytes(path).empty()) GTEST_SKIP() << path << " not available";
     TransferFunction tf;
     Status s = loadTransferFunction(path, 0, 255, &tf);

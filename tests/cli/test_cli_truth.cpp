@@ -1,5 +1,5 @@
 // tests/cli/test_cli_truth.cpp: `ibvr-bake truth` and `ibvr-bake slices` as the contract
-// (../shared/CONTRACT.md) describes them: outputs, view sets, ray-slice sets that read back,
+// (docs/cli.md) describes them: outputs, view sets, ray-slice sets that read back,
 // determinism across --threads, and one-line errors with nothing written.
 #include <ibvr/baker/nrrd_write.h>
 #include <ibvr/baker/raycast.h>

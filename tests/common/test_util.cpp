@@ -22,6 +22,14 @@ std::string dataVolume(const std::string& name) {
     return fs::exists(p) ? p.string() : std::string();
 }
 
+std::string peersDir() {
+    if (const char* env = std::getenv("IBVR_PEERS"); env && *env) return env;
+    const char* data = std::getenv("IBVR_DATA");
+    if (!data || !*data) return {};
+    const fs::path p = fs::path(data).parent_path() / "peers";
+    return fs::is_directory(p) ? p.string() : std::string();
+}
+
 std::string makeTempDir(const std::string& tag) {
     static int counter = 0;
     fs::path base = fs::path(IBVR_BINARY_DIR) / "Testing" / "tmp";

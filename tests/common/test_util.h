@@ -7,6 +7,9 @@ namespace ibvr::test {
 
 // $IBVR_DATA/volumes/<name>, or "" when IBVR_DATA is unset or the file is missing.
 std::string dataVolume(const std::string& name);
+// The reference renderers' scripts: $IBVR_PEERS, else the "peers" folder beside $IBVR_DATA; "" when
+// neither exists.
+std::string peersDir();
 // A fresh empty directory under the build tree's Testing/tmp, removed at process exit.
 std::string makeTempDir(const std::string& tag);
 std::string readFileBytes(const std::string& path);

@@ -3,6 +3,7 @@
 // pack (pack.h), write.
 #include <ibvr/baker/bake.h>
 
+#include "../common/clock.h"
 #include "../common/metadata_json.h"
 
 #include <ibvr/baker/keyviews.h>
@@ -18,15 +19,11 @@
 
 namespace ibvr::baker {
 
+using detail::seconds;
 using formats::ImageRGBA;
 using nlohmann::json;
 
 namespace {
-
-double seconds() {
-    using namespace std::chrono;
-    return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
 
 bool isDirectory(const std::string& path) {
     struct stat st {};

@@ -1,4 +1,4 @@
-// baker/src/keyview_raster.cpp: the depth rasteriser of keyviews.h (also used by visibility).
+// baker/src/keyviews/keyview_raster.cpp: the depth rasteriser of keyviews.h (also used by visibility).
 #include <ibvr/baker/keyviews.h>
 
 #include <ibvr/formats/camera_model.h>

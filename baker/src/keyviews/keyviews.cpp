@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 namespace ibvr::baker {
 
@@ -36,18 +37,22 @@ Status checkSlices(const DepthBuffer& depth, const std::vector<double>& depths, 
 // k; with `fronts`, K + k: front slice k). One body for slices in float (the one-shot bake) and PNG
 // samples (the keyviews stage), so both give the same bits; slicesUsed runs it with a fetch that
 // only records k.
+// The slices of one view as functions of depth: S(d) (sample), F(d) (sampleFront) and the content
+// depth, over `fetch(k, i, rgba)` (image k of pixel i: k < K slice k, K + k front slice k).
 template <class Fetch>
-void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths, bool fronts,
-                 const KeyViewParams& params, Fetch&& fetch, float* out, float* out_depth = nullptr,
-                 const float* box_depth = nullptr) {
-    const size_t n = size_t(depth.width) * depth.height;
-    const size_t count = depths.size();
-    const bool have_exit = depth.cap_exit.size() == n;
-    const double slab = count > 1 ? depths[count - 1] - depths[count - 2] : 0.0;
-    // S(d) from the slices: linear between the bracketing slices; slice 0 before the first; past the
-    // last, `fade` says whether to fade to transparent one slab later (the volume's far end for even
-    // slices) or to hold the last slice.
-    auto sample = [&](size_t i, double d, bool front_slice, bool fade, float o[4]) {
+struct SliceSampler {
+    const std::vector<double>& depths;
+    Fetch& fetch;
+    size_t count;
+    double slab;
+
+    SliceSampler(const std::vector<double>& d, Fetch& f)
+        : depths(d), fetch(f), count(d.size()), slab(d.size() > 1 ? d[d.size() - 1] - d[d.size() - 2] : 0.0) {}
+
+    // S(d) from the slices: linear between the bracketing slices; slice 0 before the first; past
+    // the last, `fade` says whether to fade to transparent one slab later (the volume's far end for
+    // even slices) or to hold the last slice.
+    void sample(size_t i, double d, bool front_slice, bool fade, float o[4]) const {
         const size_t k = size_t(std::upper_bound(depths.begin(), depths.end(), d) - depths.begin());
         if (k == 0 || (front_slice && k < count)) {
             fetch(k == 0 ? 0 : k - 1, i, o);
@@ -64,10 +69,11 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
         float b[4];
         fetch(k, i, b);
         for (int c = 0; c < 4; ++c) o[c] = a[c] + t * (b[c] - a[c]);
-    };
+    }
+
     // F(d) from the front slices, the same way; past the last it grows to the whole ray (front over
     // slice of the last plane) one slab later.
-    auto sampleFront = [&](size_t i, double d, bool front_slice, float o[4]) {
+    void sampleFront(size_t i, double d, bool front_slice, float o[4]) const {
         const size_t k = size_t(std::upper_bound(depths.begin(), depths.end(), d) - depths.begin());
         if (k == 0 || (front_slice && k < count)) {
             fetch(count + (k == 0 ? 0 : k - 1), i, o);
@@ -86,11 +92,12 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
             t = float((d - depths[k - 1]) / (depths[k] - depths[k - 1]));
         }
         for (int c = 0; c < 4; ++c) o[c] = a[c] + t * (b[c] - a[c]);
-    };
+    }
+
     // The content depth (keyviews.h): where Fr's alpha, from d on, reaches half of what it gains up
     // to `end`. Fr is piecewise linear between d, the planes and `end`; every plane in between is
     // fetched whatever the values, so slicesUsed sees the same reads.
-    auto contentDepth = [&](size_t i, double d, double end, bool outer) {
+    float contentDepth(size_t i, double d, double end, bool outer) const {
         float f[4];
         sampleFront(i, d, outer, f);
         const float a0 = f[3];
@@ -117,15 +124,60 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
             f0 = f1;
         }
         return float(std::max(found, 0.0));
-    };
-    const double far_end = count > 0 ? depths[count - 1] + slab : 0.0;
+    }
+};
+
+// Where the ray leaves the kept half-spaces at `exit` behind the proxy depth d: the kept segment
+// [d, exit] in `o` (holding S(d) on entry), from the front slices when they are better conditioned
+// (nothing visible lies in front of the proxy), else from S(d) and S(exit).
+template <class Sampler>
+void keptSegment(const Sampler& smp, size_t i, double d, double exit, bool outer, bool fronts, float o[4]) {
+    float b[4];
+    smp.sample(i, exit, false, true, b);
+    const float denom = 1.0f - b[3];
+    if (fronts) {
+        float fa[4], fb[4];
+        smp.sampleFront(i, d, outer, fa);
+        smp.sampleFront(i, exit, false, fb);
+        const float in_front = 1.0f - fa[3];
+        if (in_front > 1e-3f && in_front >= denom) {
+            const float trans = std::clamp((1.0f - fb[3]) / in_front, 0.0f, 1.0f);
+            for (int c = 0; c < 3; ++c) o[c] = std::max(0.0f, (fb[c] - fa[c]) / in_front);
+            o[3] = 1.0f - trans;
+            return;
+        }
+    }
+    if (!(denom > 1e-3f)) {
+        // Opaque clipped-away matter behind: alpha cannot separate the kept part. Slices that agree
+        // at the front and at the exit mean nothing kept lies between (transparent); otherwise the
+        // kept part is itself (nearly) opaque and F stands.
+        float diff = 0;
+        for (int c = 0; c < 4; ++c) diff = std::max(diff, std::abs(o[c] - b[c]));
+        if (diff < 4.0f / 255.0f)
+            for (int c = 0; c < 4; ++c) o[c] = 0.0f;
+        return;
+    }
+    const float trans = std::clamp((1.0f - o[3]) / denom, 0.0f, 1.0f);
+    for (int c = 0; c < 3; ++c) o[c] = std::max(0.0f, o[c] - trans * b[c]);
+    o[3] = 1.0f - trans;
+}
+
+template <class Fetch>
+void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths, bool fronts,
+                 const KeyViewParams& params, Fetch&& fetch, float* out, float* out_depth = nullptr,
+                 const float* box_depth = nullptr) {
+    const size_t n = size_t(depth.width) * depth.height;
+    const size_t count = depths.size();
+    const bool have_exit = depth.cap_exit.size() == n;
+    const SliceSampler<std::remove_reference_t<Fetch>> smp(depths, fetch);
+    const double far_end = count > 0 ? depths[count - 1] + smp.slab : 0.0;
     for (size_t i = 0; i < n; ++i) {
         const uint32_t tri = depth.triangle[i];
         if (tri == UINT32_MAX) continue;
         const double d = depth.depth[i];
         float* o = &out[i * 4];
         const bool outer = params.exact_outer_faces && (mesh.faceFlags(tri) & kFaceOuter);
-        sample(i, d, outer, false, o);
+        smp.sample(i, d, outer, false, o);
         const bool exits = have_exit && depth.cap_exit[i] > depth.depth[i] && std::isfinite(depth.cap_exit[i]);
         if (fronts && out_depth) {
             // An outer face with nothing visible in front and the whole ray behind it kept: the
@@ -134,39 +186,9 @@ void composeWith(const DepthBuffer& depth, const Mesh& mesh, const std::vector<d
             if (box_depth && !exits && (mesh.faceFlags(tri) & kFaceOuter))
                 out_depth[i] = box_depth[i] > 0.0f ? std::max(box_depth[i], float(d)) : 0.0f;
             else
-                out_depth[i] = contentDepth(i, d, exits ? double(depth.cap_exit[i]) : std::max(far_end, d), outer);
+                out_depth[i] = smp.contentDepth(i, d, exits ? double(depth.cap_exit[i]) : std::max(far_end, d), outer);
         }
-        if (!exits) continue;
-        float b[4];
-        sample(i, depth.cap_exit[i], false, true, b);
-        const float denom = 1.0f - b[3];
-        if (fronts) {
-            // The kept segment [d, exit] is F(exit) without F(d) in front: well conditioned, as
-            // nothing visible lies in front of the proxy. Taken unless S is better conditioned.
-            float fa[4], fb[4];
-            sampleFront(i, d, outer, fa);
-            sampleFront(i, depth.cap_exit[i], false, fb);
-            const float in_front = 1.0f - fa[3];
-            if (in_front > 1e-3f && in_front >= denom) {
-                const float trans = std::clamp((1.0f - fb[3]) / in_front, 0.0f, 1.0f);
-                for (int c = 0; c < 3; ++c) o[c] = std::max(0.0f, (fb[c] - fa[c]) / in_front);
-                o[3] = 1.0f - trans;
-                continue;
-            }
-        }
-        if (!(denom > 1e-3f)) {
-            // Opaque clipped-away matter behind: alpha cannot separate the kept part. Slices that agree
-            // at the front and at the exit mean nothing kept lies between (transparent); otherwise the
-            // kept part is itself (nearly) opaque and F stands.
-            float diff = 0;
-            for (int c = 0; c < 4; ++c) diff = std::max(diff, std::abs(o[c] - b[c]));
-            if (diff < 4.0f / 255.0f)
-                for (int c = 0; c < 4; ++c) o[c] = 0.0f;
-            continue;
-        }
-        const float trans = std::clamp((1.0f - o[3]) / denom, 0.0f, 1.0f);
-        for (int c = 0; c < 3; ++c) o[c] = std::max(0.0f, o[c] - trans * b[c]);
-        o[3] = 1.0f - trans;
+        if (exits) keptSegment(smp, i, d, depth.cap_exit[i], outer, fronts, o);
     }
 }
 

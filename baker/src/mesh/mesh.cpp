@@ -1,4 +1,4 @@
-// baker/src/mesh.cpp: mesh bookkeeping and the closed/manifold/orientation checks of mesh.h.
+// baker/src/mesh/mesh.cpp: mesh bookkeeping and the closed/manifold/orientation checks of mesh.h.
 #include <ibvr/baker/mesh.h>
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// baker/src/mesh_io.cpp: PLY (ascii, binary LE/BE), OBJ and OFF readers for user proxies, the
+// baker/src/mesh/mesh_io.cpp: PLY (ascii, binary LE/BE), OBJ and OFF readers for user proxies, the
 // binary PLY writer, and the baker's atomic file write. Readers are safe for untrusted input: caps
 // are checked before allocation, reads are bounds-checked by subtraction, errors name the field.
 #include <ibvr/baker/mesh_io.h>
@@ -327,12 +327,22 @@ Status checkPlyBodyFits(const std::vector<PlyElement>& elements, bool binary, ui
     return Status::success();
 }
 
-Status parsePly(const uint8_t* data, size_t size, const std::string& name, const MeshLimits& limits, Mesh* out) {
+enum class PlyFormat { Ascii, Le, Be };
+
+struct PlyHeader {
+    PlyFormat format = PlyFormat::Ascii;
+    std::vector<PlyElement> elements;
+    size_t body = 0;  // offset of the first byte after end_header
+};
+
+// The header: format, elements and their properties, the ibvr provenance comment.
+Status parsePlyHeader(const uint8_t* data, size_t size, const std::string& name, const MeshLimits& limits,
+                      PlyHeader* h, std::string* metadata) {
     Cursor c{reinterpret_cast<const char*>(data), size};
     constexpr size_t kMaxHeader = 1 << 16;
     std::string_view l = trim(c.nextLine());
     if (l != "ply") return Status::error(name + ": header: missing 'ply' magic");
-    enum { Ascii, Le, Be } fmt = Ascii;
+    PlyFormat fmt = PlyFormat::Ascii;
     bool have_format = false;
     std::vector<PlyElement> elements;
     std::vector<std::string_view> tok;
@@ -343,16 +353,16 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
         if (l == "end_header") break;
         if (l.substr(0, 8) == "comment " || l == "comment" || l.substr(0, 9) == "obj_info ") {
             constexpr std::string_view kMeta = "comment ibvr-meta ";
-            if (l.substr(0, kMeta.size()) == kMeta) out->metadata = std::string(l.substr(kMeta.size()));
+            if (l.substr(0, kMeta.size()) == kMeta) *metadata = std::string(l.substr(kMeta.size()));
             continue;
         }
         if (l.empty()) continue;
         if (!tokens(l, &tok, 8) || tok.empty()) return Status::error(where(name, line) + ": header: malformed line");
         if (tok[0] == "format") {
             if (tok.size() != 3 || tok[2] != "1.0") return Status::error(where(name, line) + ": format: expected '<type> 1.0'");
-            if (tok[1] == "ascii") fmt = Ascii;
-            else if (tok[1] == "binary_little_endian") fmt = Le;
-            else if (tok[1] == "binary_big_endian") fmt = Be;
+            if (tok[1] == "ascii") fmt = PlyFormat::Ascii;
+            else if (tok[1] == "binary_little_endian") fmt = PlyFormat::Le;
+            else if (tok[1] == "binary_big_endian") fmt = PlyFormat::Be;
             else return Status::error(where(name, line) + ": format: unknown '" + std::string(tok[1]) + "'");
             have_format = true;
         } else if (tok[0] == "element") {
@@ -386,8 +396,24 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
         }
     }
     if (!have_format) return Status::error(name + ": format: missing");
+    h->format = fmt;
+    h->elements = std::move(elements);
+    h->body = c.pos;
+    return Status::success();
+}
+
+// Where the mesh is in the elements: the vertex and face elements and the properties read.
+struct PlyLayout {
     const PlyElement* vertex_el = nullptr;
     const PlyElement* face_el = nullptr;
+    int xyz[3] = {-1, -1, -1};
+    int index_prop = -1, flags_prop = -1;
+};
+
+Status plyLayout(const std::vector<PlyElement>& elements, const std::string& name, const MeshLimits& limits,
+                 PlyLayout* out) {
+    const PlyElement*& vertex_el = out->vertex_el;
+    const PlyElement*& face_el = out->face_el;
     for (const auto& e : elements) {
         if (e.name == "vertex") vertex_el = &e;
         if (e.name == "face") face_el = &e;
@@ -400,14 +426,15 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
     if (face_el->count > limits.max_faces)
         return Status::error(name + ": element face: count " + std::to_string(face_el->count) + " exceeds the limit " +
                              std::to_string(limits.max_faces));
-    int xyz[3] = {-1, -1, -1};
+    int* xyz = out->xyz;
     for (size_t i = 0; i < vertex_el->props.size(); ++i) {
         const auto& p = vertex_el->props[i];
         for (int k = 0; k < 3; ++k)
             if (!p.is_list && p.name == std::string(1, char('x' + k))) xyz[k] = int(i);
     }
     if (xyz[0] < 0 || xyz[1] < 0 || xyz[2] < 0) return Status::error(name + ": element vertex: needs properties x, y, z");
-    int index_prop = -1, flags_prop = -1;
+    int& index_prop = out->index_prop;
+    int& flags_prop = out->flags_prop;
     for (size_t i = 0; i < face_el->props.size(); ++i) {
         const auto& p = face_el->props[i];
         if (p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index")) index_prop = int(i);
@@ -418,16 +445,29 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
         face_el->props[size_t(index_prop)].type == PlyType::Float64)
         return Status::error(name + ": element face: vertex_indices must be an integer list");
 
-    const size_t body = c.pos;
+    return Status::success();
+}
+
+// The rows of every element, reading the mesh's values into `out`. The body was checked to hold
+// every row (checkPlyBodyFits), so the work is bounded by the bytes.
+Status readPlyBody(const uint8_t* data, size_t size, const std::string& name, const MeshLimits& limits,
+                   const PlyHeader& h, const PlyLayout& layout, Mesh* out) {
+    const PlyFormat fmt = h.format;
+    const std::vector<PlyElement>& elements = h.elements;
+    const PlyElement* vertex_el = layout.vertex_el;
+    const PlyElement* face_el = layout.face_el;
+    const int* xyz = layout.xyz;
+    const int index_prop = layout.index_prop, flags_prop = layout.flags_prop;
+    const size_t body = h.body;
     const size_t remaining = size - body;
-    if (Status s = checkPlyBodyFits(elements, fmt != Ascii, remaining, name); !s.ok()) return s;
+    if (Status s = checkPlyBodyFits(elements, fmt != PlyFormat::Ascii, remaining, name); !s.ok()) return s;
     // Every vertex needs at least 3 bytes (binary int8) or 6 (ascii); cap reservations by the file.
     out->positions.reserve(size_t(std::min<uint64_t>(vertex_el->count, remaining / 3)));
     out->triangles.reserve(size_t(std::min<uint64_t>(face_el->count, remaining / 4)));
     if (flags_prop >= 0) out->face_flags.reserve(size_t(std::min<uint64_t>(face_el->count, remaining / 4)));
-    BinReader bin{data, size, body, fmt == Be};
+    BinReader bin{data, size, body, fmt == PlyFormat::Be};
     AsciiReader asc{Cursor{reinterpret_cast<const char*>(data) + body, size - body}};
-    auto readValue = [&](PlyType t, double* v) { return fmt == Ascii ? asc.read(v) : bin.read(t, v); };
+    auto readValue = [&](PlyType t, double* v) { return fmt == PlyFormat::Ascii ? asc.read(v) : bin.read(t, v); };
     std::vector<int64_t> idx;
     for (const auto& e : elements) {
         const bool is_vertex = &e == vertex_el, is_face = &e == face_el;
@@ -475,6 +515,14 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
         }
     }
     return Status::success();
+}
+
+Status parsePly(const uint8_t* data, size_t size, const std::string& name, const MeshLimits& limits, Mesh* out) {
+    PlyHeader h;
+    if (Status s = parsePlyHeader(data, size, name, limits, &h, &out->metadata); !s.ok()) return s;
+    PlyLayout layout;
+    if (Status s = plyLayout(h.elements, name, limits, &layout); !s.ok()) return s;
+    return readPlyBody(data, size, name, limits, h, layout, out);
 }
 
 } // namespace

@@ -1,4 +1,4 @@
-// baker/src/bsp.cpp: BSP construction and back-to-front traversal (bsp.h).
+// baker/src/pack/bsp.cpp: BSP construction and back-to-front traversal (bsp.h).
 #include <ibvr/baker/bsp.h>
 
 #include <algorithm>
@@ -103,6 +103,58 @@ struct Builder {
     }
 };
 
+// The splitter among evenly spaced candidates, scored on an evenly spaced sample of `tris`: the
+// fewest splits (weighted) and the best balance.
+Plane chooseSplitter(const Builder& b, const std::vector<uint32_t>& tris, const BspParams& params) {
+    const size_t n = tris.size();
+    const size_t nc = std::min<size_t>(std::max<uint32_t>(params.candidates, 1), n);
+    const size_t ns = std::min<size_t>(std::max<uint32_t>(params.sample, 1), n);
+    Plane best{};
+    double best_score = INFINITY;
+    for (size_t c = 0; c < nc; ++c) {
+        Plane p;
+        if (!b.planeOf(tris[c * n / nc], &p)) continue;
+        size_t f = 0, k = 0, s = 0;
+        for (size_t i = 0; i < ns; ++i) {
+            int cl = b.classify(tris[i * n / ns], p);
+            if (cl == 1) ++f;
+            else if (cl == -1) ++k;
+            else if (cl == 2) ++s;
+        }
+        double score = double(s) * params.split_weight + std::abs(double(f) - double(k));
+        if (score < best_score) {
+            best_score = score;
+            best = p;
+        }
+    }
+    if (!(best_score < INFINITY)) {
+        // Only degenerate planes among the candidates (cannot happen: zero-area triangles are
+        // dropped above); keep the triangles here rather than loop.
+        b.planeOf(tris[0], &best);
+    }
+    return best;
+}
+
+// The post-split mesh: vertices in first-use order, triangles in node order.
+void emitMesh(const Builder& b, const std::vector<uint32_t>& order, BspTree* out) {
+    std::vector<uint32_t> remap(b.positions.size(), UINT32_MAX);
+    Mesh& m = out->mesh;
+    for (uint32_t t : order) {
+        std::array<uint32_t, 3> tri{};
+        for (int k = 0; k < 3; ++k) {
+            uint32_t v = b.tris[t][size_t(k)];
+            if (remap[v] == UINT32_MAX) {
+                remap[v] = uint32_t(m.positions.size());
+                m.positions.push_back(b.positions[v]);
+            }
+            tri[size_t(k)] = remap[v];
+        }
+        m.triangles.push_back(tri);
+        m.face_flags.push_back(b.flags[t]);
+        out->source_triangle.push_back(b.source[t]);
+    }
+}
+
 } // namespace
 
 Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out) {
@@ -138,33 +190,7 @@ Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out) {
     while (!stack.empty()) {
         Work w = std::move(stack.back());
         stack.pop_back();
-        // Choose the splitter among evenly spaced candidates, scored on an evenly spaced sample.
-        const size_t n = w.tris.size();
-        const size_t nc = std::min<size_t>(std::max<uint32_t>(params.candidates, 1), n);
-        const size_t ns = std::min<size_t>(std::max<uint32_t>(params.sample, 1), n);
-        Plane best{};
-        double best_score = INFINITY;
-        for (size_t c = 0; c < nc; ++c) {
-            Plane p;
-            if (!b.planeOf(w.tris[c * n / nc], &p)) continue;
-            size_t f = 0, k = 0, s = 0;
-            for (size_t i = 0; i < ns; ++i) {
-                int cl = b.classify(w.tris[i * n / ns], p);
-                if (cl == 1) ++f;
-                else if (cl == -1) ++k;
-                else if (cl == 2) ++s;
-            }
-            double score = double(s) * params.split_weight + std::abs(double(f) - double(k));
-            if (score < best_score) {
-                best_score = score;
-                best = p;
-            }
-        }
-        if (!(best_score < INFINITY)) {
-            // Only degenerate planes among the candidates (cannot happen: zero-area triangles are
-            // dropped above); keep the triangles here rather than loop.
-            b.planeOf(w.tris[0], &best);
-        }
+        const Plane best = chooseSplitter(b, w.tris, params);
         std::vector<uint32_t> front, back;
         std::map<std::pair<uint32_t, uint32_t>, uint32_t> cut;
         formats::BspNode& node = out->nodes[size_t(w.node)];
@@ -214,23 +240,7 @@ Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out) {
             stack.push_back({id, std::move(front)});
         }
     }
-    // Emit the post-split mesh: vertices in first-use order, triangles in node order.
-    std::vector<uint32_t> remap(b.positions.size(), UINT32_MAX);
-    Mesh& m = out->mesh;
-    for (uint32_t t : order) {
-        std::array<uint32_t, 3> tri{};
-        for (int k = 0; k < 3; ++k) {
-            uint32_t v = b.tris[t][size_t(k)];
-            if (remap[v] == UINT32_MAX) {
-                remap[v] = uint32_t(m.positions.size());
-                m.positions.push_back(b.positions[v]);
-            }
-            tri[size_t(k)] = remap[v];
-        }
-        m.triangles.push_back(tri);
-        m.face_flags.push_back(b.flags[t]);
-        out->source_triangle.push_back(b.source[t]);
-    }
+    emitMesh(b, order, out);
     return Status::success();
 }
 

@@ -1,23 +1,14 @@
 // baker/src/pack/pack.cpp: the BSP, visibility and metadata of an asset (pack.h).
 #include <ibvr/baker/pack.h>
 
+#include "../common/clock.h"
 #include "../common/metadata_json.h"
-
-#include <chrono>
 
 namespace ibvr::baker {
 
-using nlohmann::json;
 using detail::parseOr;
-
-namespace {
-
-double seconds() {
-    using namespace std::chrono;
-    return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
-
-} // namespace
+using detail::seconds;
+using nlohmann::json;
 
 Status packAsset(const PackInput& input, const PackParams& params, formats::AssetData* out, PackStats* stats) {
     PackStats local;

@@ -1,4 +1,4 @@
-// baker/src/visibility.cpp: per-vertex key-view visibility (visibility.h).
+// baker/src/pack/visibility.cpp: per-vertex key-view visibility (visibility.h).
 #include <ibvr/baker/visibility.h>
 
 #include <ibvr/baker/keyviews.h>

@@ -1,4 +1,4 @@
-// baker/src/marching.cpp: isosurface extraction for the proxy (hand-written).
+// baker/src/proxy/marching.cpp: isosurface extraction for the proxy (hand-written).
 //
 // No Debian package extracts an isosurface from a raw scalar grid in a form that fits here (VTK is
 // not a dependency; CGAL meshes implicit functions by Delaunay refinement, far slower for a grid).

@@ -1,6 +1,8 @@
-// baker/src/proxy.cpp: the proxy builders of proxy.h (iso proxy, bounding sphere, user mesh) and
+// baker/src/proxy/proxy.cpp: the proxy builders of proxy.h (iso proxy, bounding sphere, user mesh) and
 // clipping with caps; the CGAL work itself lives in proxy_cgal.cpp.
 #include "proxy_internal.h"
+
+#include "../common/clock.h"
 
 #include <ibvr/baker/mesh_io.h>
 
@@ -11,12 +13,9 @@
 
 namespace ibvr::baker {
 
-namespace {
+using detail::seconds;
 
-double seconds() {
-    using namespace std::chrono;
-    return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
+namespace {
 
 double largestSpacing(const VolumeInfo& info) {
     return std::max({info.spacing[0], info.spacing[1], info.spacing[2]});
@@ -94,13 +93,17 @@ Status resolveIso(const VolumeInfo& info, const TransferFunction& tf, const Prox
 
 void setAllFlags(Mesh* mesh, uint8_t flags) { mesh->face_flags.assign(mesh->triangles.size(), flags); }
 
-// What both proxies begin with: a fresh report, the face target checked and the isovalue resolved.
-Status startProxy(const VolumeInfo& info, const TransferFunction& tf, const ProxyParams& params, ProxyReport* r,
-                  double* iso) {
+// What both proxies begin with: a fresh report, the face target checked, the isovalue resolved and
+// the visible voxels classified (`keep_all`: every one of them, for the sphere).
+Status startProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, bool keep_all,
+                  ProxyReport* r, double* iso, VisibleSet* visible) {
     *r = ProxyReport{};
     if (params.faces < 4) return Status::paramError("faces", "faces: must be at least 4");
-    if (Status s = resolveIso(info, tf, params, iso); !s.ok()) return s;
+    if (Status s = resolveIso(volume.info(), tf, params, iso); !s.ok()) return s;
     r->iso = *iso;
+    if (!keep_all && params.progress) params.progress("mc", 0, 2);
+    if (Status s = classify(volume, tf, *iso, params.opacity_threshold, keep_all, visible); !s.ok()) return s;
+    r->visible_voxels = visible->count;
     return Status::success();
 }
 
@@ -110,15 +113,11 @@ Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const Pro
                      ProxyReport* report) {
     ProxyReport local;
     ProxyReport& r = report ? *report : local;
-    const VolumeInfo& info = volume.info();
+    const double t0 = seconds();
     double iso = 0;
-    if (Status s = startProxy(info, tf, params, &r, &iso); !s.ok()) return s;
-
-    double t0 = seconds();
-    if (params.progress) params.progress("mc", 0, 2);
     VisibleSet visible;
-    if (Status s = classify(volume, tf, iso, params.opacity_threshold, false, &visible); !s.ok()) return s;
-    r.visible_voxels = visible.count;
+    if (Status s = startProxy(volume, tf, params, false, &r, &iso, &visible); !s.ok()) return s;
+    const VolumeInfo& info = volume.info();
     if (visible.count == 0)
         return Status::error(info.source + ": no voxel is visible with this transfer function and iso " +
                              std::to_string(iso));
@@ -258,12 +257,10 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
     ProxyReport local;
     ProxyReport& r = report ? *report : local;
     const VolumeInfo& info = volume.info();
+    const double t0 = seconds();
     double iso = 0;
-    if (Status s = startProxy(info, tf, params, &r, &iso); !s.ok()) return s;
-    double t0 = seconds();
     VisibleSet visible;
-    if (Status s = classify(volume, tf, iso, params.opacity_threshold, true, &visible); !s.ok()) return s;
-    r.visible_voxels = visible.count;
+    if (Status s = startProxy(volume, tf, params, true, &r, &iso, &visible); !s.ok()) return s;
     const auto& pts = visible.all_for_sphere;
     if (pts.empty())
         return Status::error(info.source + ": no voxel is visible with this transfer function");

@@ -1,4 +1,4 @@
-// baker/src/proxy_cgal.cpp: every use of CGAL in the baker, kept in one translation unit because
+// baker/src/proxy/proxy_cgal.cpp: every use of CGAL in the baker, kept in one translation unit because
 // CGAL headers take about a minute to compile: alpha wrapping, edge-collapse simplification, plane
 // clipping with caps, and the containment / manifold checks. All of it single-threaded and free of
 // random seeds, so the same input gives the same mesh bytes (the bake is deterministic).

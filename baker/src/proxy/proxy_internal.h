@@ -1,4 +1,4 @@
-// baker/src/proxy_internal.h: the CGAL operations (proxy_cgal.cpp) behind proxy.h, declared without
+// baker/src/proxy/proxy_internal.h: the CGAL operations (proxy_cgal.cpp) behind proxy.h, declared without
 // CGAL types so only one translation unit pays for CGAL's headers.
 #pragma once
 

@@ -1,4 +1,4 @@
-// baker/src/raycast.cpp: the emission-absorption ray caster (truth renders and ray slices).
+// baker/src/raycast/raycast.cpp: the emission-absorption ray caster (truth renders and ray slices).
 // What the images mean is specified in ibvr/baker/raycast.h; this file is the how:
 // - pixels are independent: tiles of 16x16 are handed to `threads` workers through an atomic
 //   counter, and each pixel's value depends on nothing but its ray, hence the same bytes for any
@@ -89,6 +89,12 @@ private:
     int64_t firstLatticeAtOrAfter(const Ray& r, double t) const;
     template <Classify kMode, bool kShade>
     void march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const;
+    // Composites the n samples of `brick` from local position l stepping d per sample into acc
+    // (colour c, transmittance t), stopping early below the termination threshold; returns how
+    // many were taken.
+    template <Classify kMode, bool kShade>
+    int compositeRun(const Ray& r, const int32_t b[3], const float* brick, const float l[3], const float d[3], int n,
+                     Accum* acc) const;
     template <Classify kMode, bool kShade>
     void classifyAt(const Ray& r, const double p[3], float u, float e[4]) const;
     void partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const;
@@ -246,10 +252,68 @@ void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
 }
 
 template <Classify kMode, bool kShade>
-void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const {
-    const double s = m_step;
+int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const float* brick, const float l[3],
+                                const float d[3], int n, Accum* acc) const {
     const float* table = m_table.rgba.data();
     const int last_index = int(m_table.size) - 1;
+    const float eps = m_eps;
+    const float lx = l[0], ly = l[1], lz = l[2], dx = d[0], dy = d[1], dz = d[2];
+    float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
+    // One sample's premultiplied colour and opacity behind what is composited so far.
+    auto over = [&](const float e[4]) {
+        c0 += tr * e[0];
+        c1 += tr * e[1];
+        c2 += tr * e[2];
+        tr *= 1.0f - e[3];
+    };
+    int i = 0;
+    if constexpr (kMode == Classify::Table && !kShade) {
+        // Two phases per chunk: the reconstructions are independent of each other (the CPU
+        // overlaps their load/lerp latency chains), only the compositing below is serial.
+        constexpr int kChunk = 32;
+        float values[kChunk];
+        while (i < n) {
+            const int m = std::min(kChunk, n - i);
+            detail::reconstructRun(brick, lx, ly, lz, dx, dy, dz, i, m, values);
+            int q = 0;
+            while (q < m) {
+                float e[4];
+                detail::classify(table, last_index, values[q], e);
+                over(e);
+                ++q;
+                if (tr < eps) break;
+            }
+            i += q;
+            if (tr < eps) break;
+        }
+    } else {
+        while (i < n) {
+            const float fi = float(i);
+            const float x = lx + fi * dx, y = ly + fi * dy, z = lz + fi * dz;
+            const float u = detail::trilinear(brick, x, y, z);
+            float e[4];
+            double q[3] = {0, 0, 0};
+            if constexpr (kShade) {
+                q[0] = double(b[0]) * kBrickCells + double(x);
+                q[1] = double(b[1]) * kBrickCells + double(y);
+                q[2] = double(b[2]) * kBrickCells + double(z);
+            }
+            classifyAt<kMode, kShade>(r, q, u, e);
+            over(e);
+            ++i;
+            if (tr < eps) break;
+        }
+    }
+    acc->c[0] = c0;
+    acc->c[1] = c1;
+    acc->c[2] = c2;
+    acc->t = tr;
+    return i;
+}
+
+template <Classify kMode, bool kShade>
+void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const {
+    const double s = m_step;
     const float eps = m_eps;
     float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
     uint64_t count = 0;
@@ -305,51 +369,13 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
                 const float lx = float(p[0] - double(b[0]) * kBrickCells);
                 const float ly = float(p[1] - double(b[1]) * kBrickCells);
                 const float lz = float(p[2] - double(b[2]) * kBrickCells);
-                const int n = int(je - j);
-                int i = 0;
-                if constexpr (kMode == Classify::Table && !kShade) {
-                    // Two phases per chunk: the reconstructions are independent of each other (the CPU
-                    // overlaps their load/lerp latency chains), only the compositing below is serial.
-                    constexpr int kChunk = 32;
-                    float values[kChunk];
-                    while (i < n) {
-                        const int m = std::min(kChunk, n - i);
-                        detail::reconstructRun(brick, lx, ly, lz, dx, dy, dz, i, m, values);
-                        int q = 0;
-                        while (q < m) {
-                            float e[4];
-                            detail::classify(table, last_index, values[q], e);
-                            c0 += tr * e[0];
-                            c1 += tr * e[1];
-                            c2 += tr * e[2];
-                            tr *= 1.0f - e[3];
-                            ++q;
-                            if (tr < eps) break;
-                        }
-                        i += q;
-                        if (tr < eps) break;
-                    }
-                } else {
-                    while (i < n) {
-                        const float fi = float(i);
-                        const float x = lx + fi * dx, y = ly + fi * dy, z = lz + fi * dz;
-                        const float u = detail::trilinear(brick, x, y, z);
-                        float e[4];
-                        double q[3] = {0, 0, 0};
-                        if constexpr (kShade) {
-                            q[0] = double(b[0]) * kBrickCells + double(x);
-                            q[1] = double(b[1]) * kBrickCells + double(y);
-                            q[2] = double(b[2]) * kBrickCells + double(z);
-                        }
-                        classifyAt<kMode, kShade>(r, q, u, e);
-                        c0 += tr * e[0];
-                        c1 += tr * e[1];
-                        c2 += tr * e[2];
-                        tr *= 1.0f - e[3];
-                        ++i;
-                        if (tr < eps) break;
-                    }
-                }
+                const float l[3] = {lx, ly, lz}, d[3] = {dx, dy, dz};
+                Accum run{{c0, c1, c2}, tr};
+                const int i = compositeRun<kMode, kShade>(r, b, brick, l, d, int(je - j), &run);
+                c0 = run.c[0];
+                c1 = run.c[1];
+                c2 = run.c[2];
+                tr = run.t;
                 count += uint64_t(i);
                 if (tr < eps) break;
             }

@@ -1,4 +1,4 @@
-// baker/src/raycast_bricks.cpp: builds the ray caster's bricked volume (with min-max per brick)
+// baker/src/raycast/raycast_bricks.cpp: builds the ray caster's bricked volume (with min-max per brick)
 // and its classification table. See raycast_bricks.h for the layout.
 #include "raycast_bricks.h"
 #include "raycast_kernel.h"

@@ -1,4 +1,4 @@
-// baker/src/raycast_bricks.h: the ray caster's private volume layout and classification table.
+// baker/src/raycast/raycast_bricks.h: the ray caster's private volume layout and classification table.
 //
 // Layout: the grid of N-1 cells per axis is cut into bricks of 8^3 cells. Each brick stores its
 // 9^3 nodes (its cells plus the shared face nodes of the next brick, i.e. a one-node apron), so

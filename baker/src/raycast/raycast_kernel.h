@@ -1,4 +1,4 @@
-// baker/src/raycast_kernel.h: the per-sample arithmetic shared by the ray caster's inner loop and
+// baker/src/raycast/raycast_kernel.h: the per-sample arithmetic shared by the ray caster's inner loop and
 // its generic (partial-step, gradient) samples, so both reconstruct exactly the same values.
 #pragma once
 

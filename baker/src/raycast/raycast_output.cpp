@@ -1,5 +1,5 @@
-// baker/src/raycast_output.cpp: float reference images as .npy (the format ../shared/peers/imgtool.py
-// compares), so truth renders can be scored without 8-bit rounding.
+// baker/src/raycast/raycast_output.cpp: float reference images as .npy (numpy's format, which the
+// comparison scripts read), so truth renders can be scored without 8-bit rounding.
 #include <ibvr/baker/raycast.h>
 #include <ibvr/formats/file_write.h>
 

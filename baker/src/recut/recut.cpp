@@ -1,8 +1,9 @@
-// baker/src/recut.cpp: re-cutting an editable asset with new clip planes (recut.h). Everything the
+// baker/src/recut/recut.cpp: re-cutting an editable asset with new clip planes (recut.h). Everything the
 // bake did after the ray caster is redone with the bake's own functions (clipMesh, the PLY round
 // trip, rasteriseDepth, composeKeyView, packAsset) and the parameters recorded in the asset's META.
 #include <ibvr/baker/recut.h>
 
+#include "../common/clock.h"
 #include "../common/metadata_json.h"
 
 #include <ibvr/baker/keyviews.h>
@@ -26,15 +27,11 @@
 
 namespace ibvr::baker {
 
+using detail::seconds;
 using formats::ImageRGBA;
 using nlohmann::json;
 
 namespace {
-
-double seconds() {
-    using namespace std::chrono;
-    return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
 
 // META "editable" (formats/editable.h) as the baker's mesh, checked closed and manifold.
 formats::Status parseEditable(const std::string& metadata, const std::string& name, Mesh* outer,
@@ -87,28 +84,12 @@ std::string recutUnavailableReason(const formats::AssetReader& reader) {
     return "";
 }
 
-formats::Status recutAsset(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
-                           formats::AssetData* out, RecutReport* report) {
-    using formats::Status;
-    RecutReport local;
-    RecutReport& rep = report ? *report : local;
-    rep = RecutReport{};
-    const double t_start = seconds();
-    auto cancelled = [&] { return params.cancel && params.cancel->load(); };
-    auto progress = [&](const char* stage, uint64_t d, uint64_t n) {
-        if (params.progress) params.progress(stage, d, n);
-    };
-    if (std::string why = recutUnavailableReason(reader); !why.empty()) return Status::error(name + ": not editable: " + why);
+namespace {
 
-    json meta;
-    if (!detail::parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object())
-        return Status::error(name + ": section 'metadata': not a JSON object");
-    struct {
-        Mesh outer;
-        bool metadata_follows_clip = true;
-    } ed;
-    if (Status s = parseEditable(reader.metadataJson(), name, &ed.outer, &ed.metadata_follows_clip); !s.ok()) return s;
-    PackParams pk;
+// The pack parameters the asset was baked with (META "pack"), so the re-cut packs alike.
+formats::Status recordedPackParams(const json& meta, const std::string& name, PackParams* out) {
+    using formats::Status;
+    PackParams& pk = *out;
     try {
         const json& pack = meta.at("pack");
         pk.zstd_level = pack.at("zstd_level").get<int>();
@@ -131,26 +112,20 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
     if (pk.depth_scale != 1 && pk.depth_scale != 2)
         return Status::error(name + ": section 'metadata': field 'pack.depth_scale': " + std::to_string(pk.depth_scale) +
                              " is not 1 or 2");
-    const json source = meta.contains("source") && meta["source"].is_object() ? meta["source"] : json::object();
+    return Status::success();
+}
 
-    // Proxy: the outer proxy cut as the bake cuts it, then as the staged path's PLY gives it back.
-    double t = seconds();
-    progress("proxy", 0, 1);
-    PackInput input;
-    if (Status s = cutOuterProxy(ed.outer, params.clip, ed.metadata_follows_clip, &input.proxy); !s.ok())
-        return Status::error(name + ": " + s.message);
-    if (Status s = roundTripThroughPly(&input.proxy); !s.ok()) return Status::error(name + ": " + s.message);
-    rep.proxy_triangles = input.proxy.triangles.size();
-    rep.seconds_proxy = seconds() - t;
-    progress("proxy", 1, 1);
-    if (cancelled()) return Status::error("re-cut cancelled");
-
-    // Key views, several views at a time; the reader is used by one thread at a time (asset.h).
-    t = seconds();
-    input.cameras = reader.cameras();
-    input.keyviews_metadata = source.dump();
+// Every key view recomposed from its stored slices on the re-cut proxy, several views at a time;
+// the reader is used by one thread at a time (asset_reader.h).
+formats::Status recomposeKeyViews(const formats::AssetReader& reader, const std::string& name,
+                                  const RecutParams& params, const json& source, PackInput* in) {
+    using formats::Status;
+    PackInput& input = *in;
+    auto cancelled = [&] { return params.cancel && params.cancel->load(); };
+    auto progress = [&](const char* stage, uint64_t d, uint64_t n) {
+        if (params.progress) params.progress(stage, d, n);
+    };
     const size_t n = input.cameras.size();
-    rep.views = n;
     input.key_views.assign(n, {});
     if (params.keep_ray_slices) input.ray_slices.assign(n, {});
     std::vector<Status> errors(n);
@@ -207,6 +182,51 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
     if (cancelled()) return Status::error("re-cut cancelled");
     for (const Status& e : errors)
         if (!e.ok()) return e;
+    return Status::success();
+}
+
+} // namespace
+
+formats::Status recutAsset(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
+                           formats::AssetData* out, RecutReport* report) {
+    using formats::Status;
+    RecutReport local;
+    RecutReport& rep = report ? *report : local;
+    rep = RecutReport{};
+    const double t_start = seconds();
+    auto cancelled = [&] { return params.cancel && params.cancel->load(); };
+    auto progress = [&](const char* stage, uint64_t d, uint64_t n) {
+        if (params.progress) params.progress(stage, d, n);
+    };
+    if (std::string why = recutUnavailableReason(reader); !why.empty()) return Status::error(name + ": not editable: " + why);
+
+    json meta;
+    if (!detail::parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object())
+        return Status::error(name + ": section 'metadata': not a JSON object");
+    Mesh outer;
+    bool follows_clip = true;
+    if (Status s = parseEditable(reader.metadataJson(), name, &outer, &follows_clip); !s.ok()) return s;
+    PackParams pk;
+    if (Status s = recordedPackParams(meta, name, &pk); !s.ok()) return s;
+    const json source = meta.contains("source") && meta["source"].is_object() ? meta["source"] : json::object();
+
+    // Proxy: the outer proxy cut as the bake cuts it, then as the staged path's PLY gives it back.
+    double t = seconds();
+    progress("proxy", 0, 1);
+    PackInput input;
+    if (Status s = cutOuterProxy(outer, params.clip, follows_clip, &input.proxy); !s.ok())
+        return Status::error(name + ": " + s.message);
+    if (Status s = roundTripThroughPly(&input.proxy); !s.ok()) return Status::error(name + ": " + s.message);
+    rep.proxy_triangles = input.proxy.triangles.size();
+    rep.seconds_proxy = seconds() - t;
+    progress("proxy", 1, 1);
+    if (cancelled()) return Status::error("re-cut cancelled");
+
+    t = seconds();
+    input.cameras = reader.cameras();
+    input.keyviews_metadata = source.dump();
+    rep.views = input.cameras.size();
+    if (Status s = recomposeKeyViews(reader, name, params, source, &input); !s.ok()) return s;
     rep.seconds_keyviews = seconds() - t;
 
     t = seconds();
@@ -237,38 +257,43 @@ int recordedLevel(const formats::AssetData& a) {
 
 } // namespace
 
-formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::string& name, const RecutParams& params,
-                                std::vector<uint8_t>* out, RecutReport* report) {
-    formats::AssetReader reader;
-    if (formats::Status s = reader.openMemory(data, size, name); !s.ok()) return s;
+namespace {
+
+// Re-cuts `reader`'s asset and hands it to `store` (encode to bytes, or write a file), timing that
+// as the encode stage.
+template <class Store>
+formats::Status recutAndStore(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
+                              RecutReport* report, Store&& store) {
     formats::AssetData asset;
     RecutReport local;
     RecutReport& rep = report ? *report : local;
     if (formats::Status s = recutAsset(reader, name, params, &asset, &rep); !s.ok()) return s;
     const double t = seconds();
     if (params.progress) params.progress("encode", 0, 1);
-    if (formats::Status s = formats::encodeAsset(asset, out, recordedLevel(asset)); !s.ok()) return s;
+    if (formats::Status s = store(asset, recordedLevel(asset)); !s.ok()) return s;
     if (params.progress) params.progress("encode", 1, 1);
     rep.seconds_encode = seconds() - t;
     rep.seconds_total += rep.seconds_encode;
     return formats::Status::success();
 }
 
+} // namespace
+
+formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::string& name, const RecutParams& params,
+                                std::vector<uint8_t>* out, RecutReport* report) {
+    formats::AssetReader reader;
+    if (formats::Status s = reader.openMemory(data, size, name); !s.ok()) return s;
+    return recutAndStore(reader, name, params, report,
+                         [&](const formats::AssetData& a, int level) { return formats::encodeAsset(a, out, level); });
+}
+
 formats::Status recutAssetFile(const std::string& in_path, const std::string& out_path, const RecutParams& params,
                                RecutReport* report) {
     formats::AssetReader reader;
     if (formats::Status s = reader.openFile(in_path); !s.ok()) return s;
-    formats::AssetData asset;
-    RecutReport local;
-    RecutReport& rep = report ? *report : local;
-    if (formats::Status s = recutAsset(reader, in_path, params, &asset, &rep); !s.ok()) return s;
-    const double t = seconds();
-    if (params.progress) params.progress("encode", 0, 1);
-    if (formats::Status s = formats::writeAsset(out_path, asset, recordedLevel(asset)); !s.ok()) return s;
-    if (params.progress) params.progress("encode", 1, 1);
-    rep.seconds_encode = seconds() - t;
-    rep.seconds_total += rep.seconds_encode;
-    return formats::Status::success();
+    return recutAndStore(reader, in_path, params, report, [&](const formats::AssetData& a, int level) {
+        return formats::writeAsset(out_path, a, level);
+    });
 }
 
 } // namespace ibvr::baker

@@ -1,4 +1,4 @@
-// baker/src/transfer_function.cpp: transfer-function evaluation (ParaView piecewise-function
+// baker/src/tf/transfer_function.cpp: transfer-function evaluation (ParaView piecewise-function
 // semantics), the ParaView preset and peers' text parsers, JSON output, and the built-in presets.
 #include <ibvr/baker/transfer_function.h>
 
@@ -197,6 +197,22 @@ Status numberArray(const nlohmann::json& obj, const char* key, size_t group, con
     return Status::success();
 }
 
+
+// Points of 4 numbers each (x and three values in [0, 1], named `names`), sorted by x.
+template <class Point>
+Status readPoints(const std::vector<double>& v, const std::string& name, const char* field, const char* names[3],
+                  std::vector<Point>* out) {
+    for (size_t i = 0; i < v.size() / 4; ++i) {
+        const Point p{v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]};
+        for (int k = 0; k < 3; ++k)
+            if (Status s = checkUnit(v[4 * i + 1 + size_t(k)], name, field, i, names[k]); !s.ok()) return s;
+        if (i > 0 && p.x < out->back().x)
+            return err(name, field, "point " + std::to_string(i) + ": x decreases (points must be sorted by x)");
+        out->push_back(p);
+    }
+    return Status::success();
+}
+
 Status parseParaView(const std::string& text, const std::string& name, TransferFunction* out) {
     if (jsonDepth(text) > kMaxJsonDepth) return err(name, "JSON", "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
     nlohmann::json doc;
@@ -229,24 +245,10 @@ Status parseParaView(const std::string& text, const std::string& name, TransferF
             return err(name, "Points", "missing (a colour map without an opacity function cannot render a volume)");
         return s;
     }
-    for (size_t i = 0; i < rgb.size() / 4; ++i) {
-        TransferFunction::ColorPoint c{rgb[4 * i], rgb[4 * i + 1], rgb[4 * i + 2], rgb[4 * i + 3]};
-        if (Status s = checkUnit(c.r, name, "RGBPoints", i, "red"); !s.ok()) return s;
-        if (Status s = checkUnit(c.g, name, "RGBPoints", i, "green"); !s.ok()) return s;
-        if (Status s = checkUnit(c.b, name, "RGBPoints", i, "blue"); !s.ok()) return s;
-        if (i > 0 && c.x < tf.color.back().x)
-            return err(name, "RGBPoints", "point " + std::to_string(i) + ": x decreases (points must be sorted by x)");
-        tf.color.push_back(c);
-    }
-    for (size_t i = 0; i < pts.size() / 4; ++i) {
-        TransferFunction::OpacityPoint o{pts[4 * i], pts[4 * i + 1], pts[4 * i + 2], pts[4 * i + 3]};
-        if (Status s = checkUnit(o.a, name, "Points", i, "opacity"); !s.ok()) return s;
-        if (Status s = checkUnit(o.midpoint, name, "Points", i, "midpoint"); !s.ok()) return s;
-        if (Status s = checkUnit(o.sharpness, name, "Points", i, "sharpness"); !s.ok()) return s;
-        if (i > 0 && o.x < tf.opacity.back().x)
-            return err(name, "Points", "point " + std::to_string(i) + ": x decreases (points must be sorted by x)");
-        tf.opacity.push_back(o);
-    }
+    const char* rgb_names[3] = {"red", "green", "blue"};
+    if (Status s = readPoints(rgb, name, "RGBPoints", rgb_names, &tf.color); !s.ok()) return s;
+    const char* opacity_names[3] = {"opacity", "midpoint", "sharpness"};
+    if (Status s = readPoints(pts, name, "Points", opacity_names, &tf.opacity); !s.ok()) return s;
     auto ud = entry->find("ScalarOpacityUnitDistance");
     if (ud != entry->end()) {
         if (!ud->is_number()) return err(name, "ScalarOpacityUnitDistance", "not a number");
@@ -260,7 +262,7 @@ Status parseParaView(const std::string& text, const std::string& name, TransferF
     return Status::success();
 }
 
-// The peers' format (../shared/peers/tf.py): "value r g b alpha" lines, "ref X", '#' comments;
+// The reference renderers' text format: "value r g b alpha" lines, "ref X", '#' comments;
 // values strictly increasing, at least two points.
 Status parsePeerText(const std::string& text, const std::string& name, TransferFunction* out) {
     TransferFunction tf;

@@ -1,4 +1,4 @@
-// baker/src/demo_volume.cpp: the demo head phantom on the 3-D Shepp-Logan geometry (see demo_volume.h).
+// baker/src/volume/demo_volume.cpp: the demo head phantom on the 3-D Shepp-Logan geometry (see demo_volume.h).
 #include <ibvr/baker/demo_volume.h>
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// baker/src/metaimage_read.cpp: the MetaImage reader (.mhd + data file, .mha with LOCAL data), after
+// baker/src/volume/metaimage_read.cpp: the MetaImage reader (.mhd + data file, .mha with LOCAL data), after
 // ITK's MetaIO. Safe for untrusted input.
 //
 // Read: NDims = 3, DimSize, ElementType (MET_CHAR, MET_UCHAR, MET_SHORT, MET_USHORT, MET_INT,
@@ -16,12 +16,19 @@
 
 namespace ibvr::baker::detail {
 
-Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
+namespace {
+
+using Fields = std::map<std::string, std::string>;
+
+// The "Key = Value" lines up to ElementDataFile (MetaIO: always the last field; LOCAL data follows).
+Status parseMetaHeader(const ReadRequest& req, Fields* fields, size_t* data_offset_out) {
     const std::string& name = req.name;
+    Fields& f = *fields;
+    size_t& data_offset = *data_offset_out;
     const uint64_t cap = req.limits->max_header_bytes;
     std::string_view all(reinterpret_cast<const char*>(req.bytes), req.size);
-    std::map<std::string, std::string> f;
-    size_t pos = 0, data_offset = 0;
+    size_t pos = 0;
+    data_offset = 0;
     bool found_data_file = false;
     int line_no = 0;
     while (pos < all.size()) {
@@ -44,13 +51,26 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         if (key.empty()) return errorAt(name, "header line " + std::to_string(line_no), "empty key");
         if (f.count(key)) return errorAt(name, key, "given twice");
         f[key] = value;
-        if (key == "ElementDataFile") {  // MetaIO: always the last field; LOCAL data follows it
+        if (key == "ElementDataFile") {
             found_data_file = true;
             data_offset = pos;
             break;
         }
     }
     if (!found_data_file) return errorAt(name, "ElementDataFile", "missing (it must be the header's last field)");
+    return Status::success();
+}
+
+// What the header says about the voxels: type, sizes, spacing, axes, origin, byte order,
+// compression and the bytes to skip before the data (-1: the data is the file's last bytes).
+struct MetaLayout {
+    PayloadLayout layout;
+    bool compressed = false;
+    int64_t header_size = 0;
+};
+
+Status metaLayout(const ReadRequest& req, Fields& f, MetaLayout* out) {
+    const std::string& name = req.name;
     auto has = [&](const char* k) { return f.count(k) != 0; };
     auto first = [&](std::initializer_list<const char*> keys) -> const char* {
         for (const char* k : keys)
@@ -69,7 +89,7 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         if (!parseInt64(f["ElementNumberOfChannels"], &ch) || ch != 1)
             return errorAt(name, "ElementNumberOfChannels", quoteForMessage(f["ElementNumberOfChannels"]) + ": only scalar (1-channel) images are supported");
     }
-    PayloadLayout layout;
+    PayloadLayout& layout = out->layout;
     if (!has("ElementType")) return errorAt(name, "ElementType", "missing");
     {
         static const std::pair<const char*, ScalarType> kTypes[] = {
@@ -133,7 +153,8 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         layout.have_origin = true;
         for (int c = 0; c < 3; ++c) layout.origin[c] = o[c];
     }
-    bool binary = true, compressed = false, msb = false;
+    bool binary = true, msb = false;
+    bool& compressed = out->compressed;
     if (has("BinaryData"))
         if (Status s = boolean("BinaryData", &binary); !s.ok()) return s;
     if (!binary) return errorAt(name, "BinaryData", "ASCII MetaImage data is not supported");
@@ -142,12 +163,27 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     layout.big_endian = msb;
     if (has("CompressedData"))
         if (Status s = boolean("CompressedData", &compressed); !s.ok()) return s;
-    int64_t header_size = 0;
+    int64_t& header_size = out->header_size;
     if (has("HeaderSize") && (!parseInt64(f["HeaderSize"], &header_size) || header_size < -1))
         return errorAt(name, "HeaderSize", quoteForMessage(f["HeaderSize"]) + " is not an integer >= -1");
     if (header_size == -1 && compressed)
         return errorAt(name, "HeaderSize", "-1 (data at the end of the file) cannot be used with compressed data");
 
+    return Status::success();
+}
+
+} // namespace
+
+Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
+    const std::string& name = req.name;
+    Fields f;
+    size_t data_offset = 0;
+    if (Status s = parseMetaHeader(req, &f, &data_offset); !s.ok()) return s;
+    MetaLayout ml;
+    if (Status s = metaLayout(req, f, &ml); !s.ok()) return s;
+    const PayloadLayout& layout = ml.layout;
+    int64_t header_size = ml.header_size;
+    const bool compressed = ml.compressed;
     std::unique_ptr<FileSource> file;
     std::unique_ptr<SpanSource> span;
     ByteSource* src = nullptr;

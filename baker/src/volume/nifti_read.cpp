@@ -1,4 +1,4 @@
-// baker/src/nifti_read.cpp: the NIfTI-1 reader (.nii, .nii.gz, .hdr + .img pairs). Safe for untrusted
+// baker/src/volume/nifti_read.cpp: the NIfTI-1 reader (.nii, .nii.gz, .hdr + .img pairs). Safe for untrusted
 // input.
 //
 // Read: either byte order (told apart by sizeof_hdr = 348), magic "n+1" (single file, data at
@@ -43,6 +43,82 @@ struct HeaderReader {
 
 } // namespace
 
+namespace {
+
+// dim, datatype, bitpix and the byte order: the payload's type and sizes.
+Status niftiType(const HeaderReader& h, const ReadRequest& req, PayloadLayout* out) {
+    const std::string& name = req.name;
+    PayloadLayout& layout = *out;
+    const int ndim = h.i16(40);
+    if (ndim < 3 || ndim > 7) return errorAt(name, "dim[0]", std::to_string(ndim) + ": a 3-D volume needs dim[0] = 3");
+    for (int i = 4; i <= ndim; ++i)
+        if (h.i16(size_t(40 + 2 * i)) != 1)
+            return errorAt(name, "dim[" + std::to_string(i) + "]",
+                           std::to_string(h.i16(size_t(40 + 2 * i))) + ": only a single 3-D volume is supported");
+    for (int a = 0; a < 3; ++a) layout.file_dims[a] = h.i16(size_t(42 + 2 * a));
+    const int datatype = h.i16(70);
+    switch (datatype) {
+    case 2: layout.type = ScalarType::UInt8; break;
+    case 4: layout.type = ScalarType::Int16; break;
+    case 8: layout.type = ScalarType::Int32; break;
+    case 16: layout.type = ScalarType::Float32; break;
+    case 64: layout.type = ScalarType::Float64; break;
+    case 256: layout.type = ScalarType::Int8; break;
+    case 512: layout.type = ScalarType::UInt16; break;
+    case 768: layout.type = ScalarType::UInt32; break;
+    default: return errorAt(name, "datatype", std::to_string(datatype) + " is not a supported scalar type");
+    }
+    const int bitpix = h.i16(72);
+    if (bitpix != int(8 * scalarTypeSize(layout.type)))
+        return errorAt(name, "bitpix", std::to_string(bitpix) + " does not match datatype " + std::to_string(datatype));
+    if (Status s = checkDims(layout.file_dims, layout.type, *req.limits, name, "dim"); !s.ok()) return s;
+    layout.big_endian = h.swap ? true : false;
+    {
+        // The file's byte order is the one sizeof_hdr reads in; the decoder wants it absolute.
+        const uint16_t one = 1;
+        uint8_t host_little;
+        std::memcpy(&host_little, &one, 1);
+        layout.big_endian = host_little ? h.swap : !h.swap;
+    }
+
+    return Status::success();
+}
+
+// The placement: sform (preferred) or qform when axis-aligned, else pixdim as spacing.
+Status niftiPlacement(const HeaderReader& h, const std::string& name, const double pixdim[4], PayloadLayout* out) {
+    PayloadLayout& layout = *out;
+    const int qform_code = h.i16(252), sform_code = h.i16(254);
+    double dirs[3][3];
+    if (sform_code > 0) {
+        for (int a = 0; a < 3; ++a)
+            for (int r = 0; r < 3; ++r) dirs[a][r] = h.f32(size_t(280 + 16 * r + 4 * a));
+        for (int r = 0; r < 3; ++r) layout.origin[r] = h.f32(size_t(280 + 16 * r + 12));
+        if (Status s = axisAlignedLayout(dirs, name, "sform (srow_x/y/z)", &layout); !s.ok()) return s;
+        layout.have_origin = true;
+    } else if (qform_code > 0) {
+        const double b = h.f32(256), c = h.f32(260), d = h.f32(264);
+        const double a = std::sqrt(std::fmax(0.0, 1.0 - (b * b + c * c + d * d)));
+        const double R[3][3] = {{a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)},
+                                {2 * (b * c + a * d), a * a + c * c - b * b - d * d, 2 * (c * d - a * b)},
+                                {2 * (b * d - a * c), 2 * (c * d + a * b), a * a + d * d - b * b - c * c}};
+        const double qfac = pixdim[0] < 0 ? -1.0 : 1.0;
+        for (int ax = 0; ax < 3; ++ax)
+            for (int r = 0; r < 3; ++r)
+                dirs[ax][r] = R[r][ax] * pixdim[ax + 1] * (ax == 2 ? qfac : 1.0);
+        for (int r = 0; r < 3; ++r) layout.origin[r] = h.f32(size_t(268 + 4 * r));
+        if (Status s = axisAlignedLayout(dirs, name, "qform (quatern_b/c/d)", &layout); !s.ok()) return s;
+        layout.have_origin = true;
+    } else {
+        for (int a = 0; a < 3; ++a) layout.step[a] = std::fabs(pixdim[a + 1]);
+    }
+    for (int r = 0; r < 3; ++r)
+        if (!std::isfinite(layout.origin[r])) return errorAt(name, "qoffset/srow", "the origin is not finite");
+
+    return Status::success();
+}
+
+} // namespace
+
 Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     const std::string& name = req.name;
     std::unique_ptr<FileSource> file;
@@ -78,39 +154,8 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
             return errorAt(name, "magic", "NIfTI-2 is not supported");
         return errorAt(name, "magic", "neither \"n+1\" nor \"ni1\" (an ANALYZE 7.5 file is not supported)");
     }
-    const int ndim = h.i16(40);
-    if (ndim < 3 || ndim > 7) return errorAt(name, "dim[0]", std::to_string(ndim) + ": a 3-D volume needs dim[0] = 3");
-    for (int i = 4; i <= ndim; ++i)
-        if (h.i16(size_t(40 + 2 * i)) != 1)
-            return errorAt(name, "dim[" + std::to_string(i) + "]",
-                           std::to_string(h.i16(size_t(40 + 2 * i))) + ": only a single 3-D volume is supported");
     PayloadLayout layout;
-    for (int a = 0; a < 3; ++a) layout.file_dims[a] = h.i16(size_t(42 + 2 * a));
-    const int datatype = h.i16(70);
-    switch (datatype) {
-    case 2: layout.type = ScalarType::UInt8; break;
-    case 4: layout.type = ScalarType::Int16; break;
-    case 8: layout.type = ScalarType::Int32; break;
-    case 16: layout.type = ScalarType::Float32; break;
-    case 64: layout.type = ScalarType::Float64; break;
-    case 256: layout.type = ScalarType::Int8; break;
-    case 512: layout.type = ScalarType::UInt16; break;
-    case 768: layout.type = ScalarType::UInt32; break;
-    default: return errorAt(name, "datatype", std::to_string(datatype) + " is not a supported scalar type");
-    }
-    const int bitpix = h.i16(72);
-    if (bitpix != int(8 * scalarTypeSize(layout.type)))
-        return errorAt(name, "bitpix", std::to_string(bitpix) + " does not match datatype " + std::to_string(datatype));
-    if (Status s = checkDims(layout.file_dims, layout.type, *req.limits, name, "dim"); !s.ok()) return s;
-    layout.big_endian = h.swap ? true : false;
-    {
-        // The file's byte order is the one sizeof_hdr reads in; the decoder wants it absolute.
-        const uint16_t one = 1;
-        uint8_t host_little;
-        std::memcpy(&host_little, &one, 1);
-        layout.big_endian = host_little ? h.swap : !h.swap;
-    }
-
+    if (Status s = niftiType(h, req, &layout); !s.ok()) return s;
     double pixdim[4];
     for (int i = 0; i < 4; ++i) pixdim[i] = h.f32(size_t(76 + 4 * i));
     for (int a = 1; a <= 3; ++a)
@@ -126,32 +171,7 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         layout.offset = std::isfinite(inter) ? inter : 0.0;
     }
 
-    const int qform_code = h.i16(252), sform_code = h.i16(254);
-    double dirs[3][3];
-    if (sform_code > 0) {
-        for (int a = 0; a < 3; ++a)
-            for (int r = 0; r < 3; ++r) dirs[a][r] = h.f32(size_t(280 + 16 * r + 4 * a));
-        for (int r = 0; r < 3; ++r) layout.origin[r] = h.f32(size_t(280 + 16 * r + 12));
-        if (Status s = axisAlignedLayout(dirs, name, "sform (srow_x/y/z)", &layout); !s.ok()) return s;
-        layout.have_origin = true;
-    } else if (qform_code > 0) {
-        const double b = h.f32(256), c = h.f32(260), d = h.f32(264);
-        const double a = std::sqrt(std::fmax(0.0, 1.0 - (b * b + c * c + d * d)));
-        const double R[3][3] = {{a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)},
-                                {2 * (b * c + a * d), a * a + c * c - b * b - d * d, 2 * (c * d - a * b)},
-                                {2 * (b * d - a * c), 2 * (c * d + a * b), a * a + d * d - b * b - c * c}};
-        const double qfac = pixdim[0] < 0 ? -1.0 : 1.0;
-        for (int ax = 0; ax < 3; ++ax)
-            for (int r = 0; r < 3; ++r)
-                dirs[ax][r] = R[r][ax] * pixdim[ax + 1] * (ax == 2 ? qfac : 1.0);
-        for (int r = 0; r < 3; ++r) layout.origin[r] = h.f32(size_t(268 + 4 * r));
-        if (Status s = axisAlignedLayout(dirs, name, "qform (quatern_b/c/d)", &layout); !s.ok()) return s;
-        layout.have_origin = true;
-    } else {
-        for (int a = 0; a < 3; ++a) layout.step[a] = std::fabs(pixdim[a + 1]);
-    }
-    for (int r = 0; r < 3; ++r)
-        if (!std::isfinite(layout.origin[r])) return errorAt(name, "qoffset/srow", "the origin is not finite");
+    if (Status s = niftiPlacement(h, name, pixdim, &layout); !s.ok()) return s;
 
     if (pair) {
         if (req.path.empty()) return errorAt(name, "magic", "\"ni1\" (header + .img pair) cannot be read from memory");

@@ -1,4 +1,4 @@
-// baker/src/nrrd_read.cpp: the NRRD reader (attached .nrrd and detached .nhdr headers), after the
+// baker/src/volume/nrrd_read.cpp: the NRRD reader (attached .nrrd and detached .nhdr headers), after the
 // NRRD0005 specification (teem.sourceforge.net/nrrd/format.html). Safe for untrusted input.
 //
 // What is read: `type` (every alias), `dimension: 3`, `sizes`, `endian`, `encoding` (raw, gzip/gz,
@@ -10,7 +10,7 @@
 // that do not affect the voxels or their placement (kinds, centers, labels, units, axis mins, ...)
 // are accepted and ignored. Ignoring `axis mins`, `space` (RAS/LPS) and `centers` is deliberate: the
 // peers (teem's gage, VTK) place voxels from space origin/directions alone, and so does ibvr.
-// Without `space origin`, the box is centred on the world origin (../shared/CONTRACT.md).
+// Without `space origin`, the box is centred on the world origin (docs/cli.md, "World space").
 #include "volume_text.h"
 #include "volume_io.h"
 
@@ -130,16 +130,14 @@ std::vector<std::string_view> splitVectors(std::string_view s) {
     return out;
 }
 
-} // namespace
-
-Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
+// What the header says about the payload and its placement: type, sizes, encoding, endianness,
+// spacings or space directions, space origin.
+Status nrrdLayout(const NrrdHeader& h, const ReadRequest& req, PayloadLayout* out, NrrdEncoding* out_encoding) {
     const std::string& name = req.name;
-    NrrdHeader h;
-    if (Status s = parseHeader(req, &h); !s.ok()) return s;
     auto has = [&](const char* f) { return h.fields.count(f) != 0; };
     auto get = [&](const char* f) -> const std::string& { return h.fields.at(f); };
-
-    PayloadLayout layout;
+    PayloadLayout& layout = *out;
+    NrrdEncoding& encoding = *out_encoding;
     for (const char* required : {"type", "dimension", "sizes", "encoding"})
         if (!has(required)) return errorAt(name, required, "missing (a NRRD header needs type, dimension, sizes and encoding)");
 
@@ -165,7 +163,6 @@ Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
             return errorAt(name, "sizes", "axis " + std::to_string(a) + " size " + quoteForMessage(size_tokens[a]) + " is not an integer");
     if (Status s = checkDims(layout.file_dims, layout.type, *req.limits, name, "sizes"); !s.ok()) return s;
 
-    NrrdEncoding encoding;
     {
         std::string e = toLower(get("encoding"));
         if (e == "raw") encoding = NrrdEncoding::Raw;
@@ -212,7 +209,16 @@ Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         for (int c = 0; c < 3; ++c) layout.origin[c] = o[c];
     }
 
-    int64_t line_skip = 0, byte_skip = 0;
+    return Status::success();
+}
+
+// `line skip` and `byte skip` (-1: the data is the file's last bytes, raw only).
+Status nrrdSkips(const NrrdHeader& h, const std::string& name, NrrdEncoding encoding, int64_t* line_skip_out,
+                 int64_t* byte_skip_out) {
+    auto has = [&](const char* f) { return h.fields.count(f) != 0; };
+    auto get = [&](const char* f) -> const std::string& { return h.fields.at(f); };
+    int64_t& line_skip = *line_skip_out;
+    int64_t& byte_skip = *byte_skip_out;
     if (has("lineskip") && (!parseInt64(get("lineskip"), &line_skip) || line_skip < 0))
         return errorAt(name, "line skip", quoteForMessage(get("lineskip")) + " is not a non-negative integer");
     if (has("byteskip") && (!parseInt64(get("byteskip"), &byte_skip) || byte_skip < -1))
@@ -220,12 +226,27 @@ Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     if (byte_skip == -1 && encoding != NrrdEncoding::Raw)
         return errorAt(name, "byte skip", "-1 (data at the end of the file) is only allowed with raw encoding");
 
-    // The data: attached after the blank line, or in a detached file.
+    return Status::success();
+}
+
+// The data: attached after the blank line, or in a detached file. `src` points into `file` or
+// `span`, whichever is set.
+struct NrrdData {
     std::unique_ptr<FileSource> file;
     std::unique_ptr<SpanSource> span;
     ByteSource* src = nullptr;
-    std::string data_field = "data";
-    std::string data_name = name;
+    std::string name, field = "data";
+};
+
+Status openNrrdData(const NrrdHeader& h, const ReadRequest& req, NrrdData* d) {
+    const std::string& name = req.name;
+    auto has = [&](const char* f) { return h.fields.count(f) != 0; };
+    auto get = [&](const char* f) -> const std::string& { return h.fields.at(f); };
+    std::unique_ptr<FileSource>& file = d->file;
+    std::unique_ptr<SpanSource>& span = d->span;
+    ByteSource*& src = d->src;
+    std::string& data_name = d->name;
+    data_name = name;
     if (has("datafile")) {
         std::string df = get("datafile");
         auto toks = split(df, " \t", true);
@@ -249,6 +270,25 @@ Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
             src = file.get();
         }
     }
+    return Status::success();
+}
+
+} // namespace
+
+Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
+    const std::string& name = req.name;
+    NrrdHeader h;
+    if (Status s = parseHeader(req, &h); !s.ok()) return s;
+    PayloadLayout layout;
+    NrrdEncoding encoding;
+    if (Status s = nrrdLayout(h, req, &layout, &encoding); !s.ok()) return s;
+    int64_t line_skip = 0, byte_skip = 0;
+    if (Status s = nrrdSkips(h, name, encoding, &line_skip, &byte_skip); !s.ok()) return s;
+    NrrdData data;
+    if (Status s = openNrrdData(h, req, &data); !s.ok()) return s;
+    ByteSource* src = data.src;
+    const std::string& data_name = data.name;
+    const std::string& data_field = data.field;
     if (line_skip > 0)
         if (Status s = skipLines(*src, uint64_t(line_skip), data_name, "line skip"); !s.ok()) return s;
 

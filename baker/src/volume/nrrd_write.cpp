@@ -1,4 +1,4 @@
-// baker/src/nrrd_write.cpp: the attached-header NRRD writer (see nrrd_write.h).
+// baker/src/volume/nrrd_write.cpp: the attached-header NRRD writer (see nrrd_write.h).
 #include <ibvr/baker/nrrd_write.h>
 #include <ibvr/formats/file_write.h>
 

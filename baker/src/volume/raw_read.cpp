@@ -1,4 +1,4 @@
-// baker/src/raw_read.cpp: headerless raw volumes. Dims and type come from RawHints (CLI flags) or
+// baker/src/volume/raw_read.cpp: headerless raw volumes. Dims and type come from RawHints (CLI flags) or
 // from the open-scivis naming NAME_XxYxZ_TYPE.raw (e.g. bonsai_256x256x256_uint8.raw). The file must
 // hold exactly X*Y*Z*sizeof(TYPE) bytes (a size mismatch almost always means wrong dims or type);
 // a ".raw.gz" file is inflated first. No origin: the box is centred on the world origin.

@@ -1,4 +1,4 @@
-// baker/src/volume.cpp: MemoryVolume, scalar type names, and the loadVolume / parseVolumeFromMemory
+// baker/src/volume/volume.cpp: MemoryVolume, scalar type names, and the loadVolume / parseVolumeFromMemory
 // dispatch (by extension, then by magic bytes) to the per-format readers.
 #include "volume_text.h"
 #include "volume_io.h"

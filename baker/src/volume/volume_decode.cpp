@@ -1,4 +1,4 @@
-// baker/src/volume_decode.cpp: byte sources (memory, file, zlib/gzip) and the payload decoder shared
+// baker/src/volume/volume_decode.cpp: byte sources (memory, file, zlib/gzip) and the payload decoder shared
 // by the NRRD, MetaImage, NIfTI and raw readers. The decoder streams through a fixed 1 MiB buffer
 // and writes each value straight into its place in the float grid, folding axis flips and
 // permutations into the write strides, so no second copy of the volume is ever held.
@@ -360,8 +360,8 @@ void convertAny(ScalarType t, const uint8_t* src, size_t count, bool swap, bool 
 }
 
 // Asks for transparent huge pages on a large grid before it is first touched: with 4 KiB pages,
-// faulting in a 64 MiB grid took about 80 % of a 256^3 load on a virtual machine (perf), with 2 MiB
-// pages it is a rounding error. Advice only; failure changes nothing.
+// faulting the grid in dominates a load (docs/benchmarks.md, "File encodings"). Advice only;
+// failure changes nothing.
 void adviseHugePages(void* p, size_t bytes) {
     const uintptr_t page = 4096;
     uintptr_t start = (reinterpret_cast<uintptr_t>(p) + page - 1) & ~(page - 1);
@@ -430,9 +430,12 @@ private:
 
 } // namespace
 
-Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, bool require_end,
-                     const std::string& name, const std::string& field, std::unique_ptr<Volume>* out) {
-    VolumeInfo info;
+namespace {
+
+// Where the voxels go in the world: the output grid's dims, spacing and origin (flipped and
+// permuted axes folded in).
+Status placedInfo(const PayloadLayout& layout, const std::string& name, const std::string& field, VolumeInfo* out) {
+    VolumeInfo& info = *out;
     info.source = name;
     info.source_type = layout.type;
     std::array<int64_t, 3> out_dims{};
@@ -456,6 +459,107 @@ Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncodi
         if (!std::isfinite(info.origin[w])) return errorAt(name, field, "the origin is not finite");
     }
 
+    return Status::success();
+}
+
+// The x-fastest output grid's write strides for the file's axes (Placement).
+Placement placementFor(const PayloadLayout& layout, const std::array<int64_t, 3>& out_dims, float* grid) {
+    const int64_t out_stride[3] = {1, out_dims[0], out_dims[0] * out_dims[1]};
+    Placement pl;
+    pl.out = grid;
+    pl.n0 = layout.file_dims[0];
+    pl.n1 = layout.file_dims[1];
+    pl.n2 = layout.file_dims[2];
+    int64_t* strides[3] = {&pl.s0, &pl.s1, &pl.s2};
+    for (int a = 0; a < 3; ++a) {
+        int64_t s = out_stride[layout.world_axis[a]];
+        if (layout.step[a] < 0) {
+            pl.base += (layout.file_dims[a] - 1) * s;
+            s = -s;
+        }
+        *strides[a] = s;
+    }
+    pl.pos = pl.base;
+    return pl;
+}
+
+Status readBinary(ByteSource& src, const PayloadLayout& layout, const VolumeInfo& info, bool scaled,
+                  const std::string& name, const std::string& field, Placement* pl_out) {
+    Placement& pl = *pl_out;
+    const uint64_t voxels = info.voxelCount();
+    const size_t elem = scalarTypeSize(layout.type);
+    const bool swap = elem > 1 && layout.big_endian != hostIsBigEndian();
+    const uint64_t total = voxels * elem;
+    std::vector<uint8_t> buf(size_t(std::min<uint64_t>(total, (1u << 20) / elem * elem)));
+    uint64_t done = 0;
+    while (done < total) {
+        size_t want = size_t(std::min<uint64_t>(buf.size(), total - done)), got = 0;
+        if (Status s = src.read(buf.data(), want, &got); !s.ok()) return s;
+        if (got < want) {
+            // Count what else is there, for the message, without trusting the source's size.
+            return errorAt(name, field,
+                           "size mismatch: the data holds " + std::to_string(done + got) + " bytes but " +
+                               std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) + "x" +
+                               std::to_string(info.dims[2]) + " " + scalarTypeName(layout.type) + " needs " +
+                               std::to_string(total));
+        }
+        convertAny(layout.type, buf.data(), got / elem, swap, scaled, layout.scale, layout.offset, &pl);
+        done += got;
+    }
+    return Status::success();
+}
+
+Status readAscii(ByteSource& src, const PayloadLayout& layout, const VolumeInfo& info, bool scaled,
+                 const std::string& name, const std::string& field, Placement* pl_out) {
+    Placement& pl = *pl_out;
+    const uint64_t voxels = info.voxelCount();
+    NumberReader reader(src);
+    for (uint64_t i = 0; i < voxels; ++i) {
+        double v = 0;
+        int r = 0;
+        std::string bad;
+        if (Status s = reader.next(&v, &r, &bad); !s.ok()) return s;
+        if (r == 0)
+            return errorAt(name, field,
+                           "size mismatch: the ascii data holds " + std::to_string(i) + " values but " +
+                               std::to_string(voxels) + " are needed");
+        if (r < 0) return errorAt(name, field, "value " + std::to_string(i) + " is not a number: " + quoteForMessage(bad));
+        pl.put(float(scaled ? layout.scale * v + layout.offset : v));
+    }
+    return Status::success();
+}
+
+// With `require_end`: the source must hold nothing after the payload.
+Status checkEnd(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, const VolumeInfo& info,
+                const std::string& name, const std::string& field) {
+    const uint64_t voxels = info.voxelCount();
+    uint8_t extra[1];
+    size_t got = 0;
+    if (encoding == PayloadEncoding::Binary) {
+        if (Status s = src.read(extra, 1, &got); !s.ok()) return s;
+        if (got)
+            return errorAt(name, field,
+                           "size mismatch: the data holds more than the " + std::to_string(voxels * scalarTypeSize(layout.type)) +
+                               " bytes that " + std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) +
+                               "x" + std::to_string(info.dims[2]) + " " + scalarTypeName(layout.type) + " needs");
+    } else {
+        NumberReader reader(src);
+        double v = 0;
+        int r = 0;
+        std::string bad;
+        if (Status s = reader.next(&v, &r, &bad); !s.ok()) return s;
+        if (r != 0) return errorAt(name, field, "size mismatch: more than " + std::to_string(voxels) + " ascii values");
+    }
+    return Status::success();
+}
+
+} // namespace
+
+Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, bool require_end,
+                     const std::string& name, const std::string& field, std::unique_ptr<Volume>* out) {
+    VolumeInfo info;
+    if (Status s = placedInfo(layout, name, field, &info); !s.ok()) return s;
+    const std::array<int64_t, 3> out_dims = info.dims;
     const uint64_t voxels = info.voxelCount();
     // The input must be able to hold the payload before the grid is allocated for it: a header
     // that promises more voxels than its data can carry costs an error, not gigabytes.
@@ -476,78 +580,14 @@ Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncodi
     grid.reserve(static_cast<size_t>(voxels));  // checkDims has bounded this
     adviseHugePages(grid.data(), grid.capacity() * sizeof(float));
     grid.resize(static_cast<size_t>(voxels));
-    const int64_t out_stride[3] = {1, out_dims[0], out_dims[0] * out_dims[1]};
-    Placement pl;
-    pl.out = grid.data();
-    pl.n0 = layout.file_dims[0];
-    pl.n1 = layout.file_dims[1];
-    pl.n2 = layout.file_dims[2];
-    int64_t* strides[3] = {&pl.s0, &pl.s1, &pl.s2};
-    for (int a = 0; a < 3; ++a) {
-        int64_t s = out_stride[layout.world_axis[a]];
-        if (layout.step[a] < 0) {
-            pl.base += (layout.file_dims[a] - 1) * s;
-            s = -s;
-        }
-        *strides[a] = s;
-    }
-    pl.pos = pl.base;
-
+    Placement pl = placementFor(layout, out_dims, grid.data());
     const bool scaled = !(layout.scale == 1.0 && layout.offset == 0.0);
-    if (encoding == PayloadEncoding::Binary) {
-        const size_t elem = scalarTypeSize(layout.type);
-        const bool swap = elem > 1 && layout.big_endian != hostIsBigEndian();
-        const uint64_t total = voxels * elem;
-        std::vector<uint8_t> buf(size_t(std::min<uint64_t>(total, (1u << 20) / elem * elem)));
-        uint64_t done = 0;
-        while (done < total) {
-            size_t want = size_t(std::min<uint64_t>(buf.size(), total - done)), got = 0;
-            if (Status s = src.read(buf.data(), want, &got); !s.ok()) return s;
-            if (got < want) {
-                // Count what else is there, for the message, without trusting the source's size.
-                return errorAt(name, field,
-                               "size mismatch: the data holds " + std::to_string(done + got) + " bytes but " +
-                                   std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) + "x" +
-                                   std::to_string(info.dims[2]) + " " + scalarTypeName(layout.type) + " needs " +
-                                   std::to_string(total));
-            }
-            convertAny(layout.type, buf.data(), got / elem, swap, scaled, layout.scale, layout.offset, &pl);
-            done += got;
-        }
-    } else {
-        NumberReader reader(src);
-        for (uint64_t i = 0; i < voxels; ++i) {
-            double v = 0;
-            int r = 0;
-            std::string bad;
-            if (Status s = reader.next(&v, &r, &bad); !s.ok()) return s;
-            if (r == 0)
-                return errorAt(name, field,
-                               "size mismatch: the ascii data holds " + std::to_string(i) + " values but " +
-                                   std::to_string(voxels) + " are needed");
-            if (r < 0) return errorAt(name, field, "value " + std::to_string(i) + " is not a number: " + quoteForMessage(bad));
-            pl.put(float(scaled ? layout.scale * v + layout.offset : v));
-        }
-    }
-    if (require_end) {
-        uint8_t extra[1];
-        size_t got = 0;
-        if (encoding == PayloadEncoding::Binary) {
-            if (Status s = src.read(extra, 1, &got); !s.ok()) return s;
-            if (got)
-                return errorAt(name, field,
-                               "size mismatch: the data holds more than the " + std::to_string(voxels * scalarTypeSize(layout.type)) +
-                                   " bytes that " + std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) +
-                                   "x" + std::to_string(info.dims[2]) + " " + scalarTypeName(layout.type) + " needs");
-        } else {
-            NumberReader reader(src);
-            double v = 0;
-            int r = 0;
-            std::string bad;
-            if (Status s = reader.next(&v, &r, &bad); !s.ok()) return s;
-            if (r != 0) return errorAt(name, field, "size mismatch: more than " + std::to_string(voxels) + " ascii values");
-        }
-    }
+    if (Status s = encoding == PayloadEncoding::Binary ? readBinary(src, layout, info, scaled, name, field, &pl)
+                                                       : readAscii(src, layout, info, scaled, name, field, &pl);
+        !s.ok())
+        return s;
+    if (require_end)
+        if (Status s = checkEnd(src, layout, encoding, info, name, field); !s.ok()) return s;
 
     // Range and finiteness in one branch-free pass (vectorises); locate a bad voxel only if needed.
     float lo = grid[0], hi = grid[0];

@@ -1,4 +1,4 @@
-// baker/src/volume_io.h: the machinery the volume readers share (private to the baker): byte
+// baker/src/volume/volume_io.h: the machinery the volume readers share (private to the baker): byte
 // sources (memory, file, zlib/gzip inflate), the axis layout a header describes, and the decoder
 // that turns a payload into a MemoryVolume. Safe for untrusted input: sizes are checked against
 // VolumeLimits with overflow-safe arithmetic before any allocation, and a source never yields more

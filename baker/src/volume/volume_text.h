@@ -1,4 +1,4 @@
-// baker/src/volume_text.h: the baker's readers parse text with formats' strict helpers
+// baker/src/volume/volume_text.h: the baker's readers parse text with formats' strict helpers
 // (ibvr/formats/text_parse.h); this brings them into ibvr::baker::detail, where the readers live.
 #pragma once
 

@@ -35,7 +35,7 @@ struct ProxyParams {
     double alpha_voxels = 2.0;        // wrap ball size, in units of the largest voxel spacing
     // Initial wrap offset, same unit. Small because the containment check below grows it wherever a
     // visible voxel would fall outside: every extra voxel of shell is parallax at novel views
-    // (ct_head, 4 degrees: 29.9 dB at 1.0, 31.2 dB at 0.3; bench/quality_runtime.sh).
+    // (docs/benchmarks.md, "Bake settings").
     double offset_voxels = 0.3;
     // When the first wrap has more than 4x `faces` triangles, re-wrap once with alpha scaled so the
     // wrap has about `faces` (little simplification, so no chords through thin structures).

@@ -1,7 +1,7 @@
 // ibvr/baker/raycast.h: the CPU emission-absorption ray caster that renders ground truth and ray
 // slices (one pass along each ray yields every slice).
 //
-// Integration (../shared/CONTRACT.md): trilinear reconstruction, samples every `step` world units
+// Integration (docs/cli.md, "Conventions"): trilinear reconstruction, samples every `step` world units
 // along each ray (default half the smallest voxel spacing), the first sample on the clip plane or
 // box entry, opacity correction 1 - (1 - a)^(step/ref), no shading unless asked. Results are
 // bit-identical for any thread count.
@@ -100,7 +100,7 @@ public:
     virtual void setProgress(std::function<void(uint64_t, uint64_t)> progress) = 0;
 };
 
-// The box's depth range [dmin, dmax] along N for `camera` (as ../shared/peers/camera.py).
+// The box's depth range [dmin, dmax] along N for `camera` (the extremes of the box corners' depths).
 void depthRange(const VolumeInfo& volume, const formats::Camera& camera, double* dmin, double* dmax);
 // d_k = dmin + k (dmax - dmin) / K, k = 0..K-1 (as miter_rayslices.sh -n K).
 std::vector<double> evenSliceDepths(const VolumeInfo& volume, const formats::Camera& camera, int count);

@@ -16,7 +16,7 @@
 //     "Points" [x, opacity, midpoint, sharpness, ...] (a single object is accepted too);
 //     optional "ScalarOpacityUnitDistance" (default 1.0 world unit, vtkVolumeProperty's default),
 //     "ColorSpace" must be "RGB" when present (other interpolation spaces are refused, not guessed).
-//   - The peers' text format (../shared/peers/tf.py): lines "value r g b alpha", "ref X", '#'
+//   - The reference renderers' text format: lines "value r g b alpha", "ref X", '#'
 //     comments; without a "ref" line the reference step is 0.01, the peers' default.
 #pragma once
 

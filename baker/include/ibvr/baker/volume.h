@@ -1,5 +1,5 @@
 // ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw).
-// World placement (../shared/CONTRACT.md): voxel (i,j,k) sits at origin + (i*sx, j*sy, k*sz),
+// World placement (docs/cli.md, "World space"): voxel (i,j,k) sits at origin + (i*sx, j*sy, k*sz),
 // node-centred; the box is [origin, origin + (N-1)*spacing]. A file without an origin is placed with
 // its box centred on the world origin. Axis-aligned `space directions` are honoured (a negative
 // direction is folded into the data order so spacing is always positive: the axis is flipped and

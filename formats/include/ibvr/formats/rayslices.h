@@ -91,8 +91,8 @@ Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& camer
 // `bits` (8 or 16). Reading returns premultiplied float; 8/16-bit RGBA, RGB, gray, gray+alpha.
 // `zlib_level` (0..9, deflate through libdeflate) trades size for speed: kPngSmall (level 6, per
 // row the filter with the smallest sum of |residual|, as libpng's adaptive filtering) or kPngFast
-// (level 1 and the Up filter on every row, about twice as fast to write and the cheapest to undo
-// when reading; some 8% larger on 8-bit images: for intermediate files such as slices and key views).
+// (level 1 and the Up filter on every row, faster to write and the cheapest to undo when reading,
+// somewhat larger: for intermediate files such as slices and key views; docs/benchmarks.md).
 // The pixels do not depend on it.
 constexpr int kPngSmall = 6;
 constexpr int kPngFast = 1;
