@@ -16,7 +16,7 @@ function(ibvr_add_test_suite name dir)
     IBVR_BINARY_DIR="${PROJECT_BINARY_DIR}")
   ibvr_set_warnings(${name})
   set(labels ${dir})
-  if(dir STREQUAL "runtime")
+  if(dir STREQUAL "runtime" OR dir STREQUAL "runtime_alloc")
     list(APPEND labels gl)  # needs EGL (Mesa llvmpipe, surfaceless platform)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
@@ -37,6 +37,9 @@ if(TARGET ibvr_baker)
 endif()
 if(TARGET ibvr_runtime)
   ibvr_add_test_suite(ibvr_runtime_tests runtime ibvr_runtime ibvr_formats ibvr_formats_writer PkgConfig::EGL PkgConfig::GLES)
+  # Its own executable: it replaces the global operator new to count what bypasses the host's allocator.
+  ibvr_add_test_suite(ibvr_runtime_alloc_tests runtime_alloc ibvr_runtime ibvr_formats ibvr_formats_writer
+    PkgConfig::EGL PkgConfig::GLES)
 endif()
 if(IBVR_BUILD_SAMPLES)
   ibvr_add_test_suite(ibvr_samples_tests samples ibvr_formats glm::glm)

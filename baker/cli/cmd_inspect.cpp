@@ -18,9 +18,9 @@ namespace {
 struct TooDeep {};
 
 // The metadata is untrusted text: parse it with a nesting cap (dump() recurses).
-bool parseMetadata(const std::string& text, nlohmann::json* out) {
+bool parseMetadata(std::string_view text, nlohmann::json* out) {
     try {
-        *out = nlohmann::json::parse(text, [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+        *out = nlohmann::json::parse(text.begin(), text.end(), [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
             if (depth > 64) throw TooDeep{};
             return true;
         });
@@ -58,7 +58,7 @@ int runInspect(const std::string& path, bool json) {
             doc["metadata"] = meta;
         } else {
             doc["metadata"] = nullptr;
-            doc["metadata_text"] = reader.metadataJson();
+            doc["metadata_text"] = std::string(reader.metadataJson());
         }
         // The same camera objects as views.json (formats/RAYSLICES.md §3).
         doc["cameras"] = nlohmann::json::parse(formats::camerasToJson(cams))["views"];

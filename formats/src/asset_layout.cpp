@@ -47,11 +47,11 @@ inline uint8_t paeth(int a, int b, int c) {
 }
 
 // Predictor of byte x of a row for filter `type`, given the current row's reconstructed bytes
-// `cur` and the previous row `prev` (all zero for row 0), on 4-byte pixels.
+// `cur` and the previous row `prev` (null for row 0: all zero), on 4-byte pixels.
 inline uint8_t predict(int type, const uint8_t* cur, const uint8_t* prev, size_t x) {
     int a = x >= 4 ? cur[x - 4] : 0;
-    int b = prev[x];
-    int c = x >= 4 ? prev[x - 4] : 0;
+    int b = prev ? prev[x] : 0;
+    int c = prev && x >= 4 ? prev[x - 4] : 0;
     switch (type) {
     case 1: return uint8_t(a);
     case 2: return uint8_t(b);
@@ -98,7 +98,6 @@ void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t
 
 bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint32_t* bad_row) {
     const size_t row_bytes = size_t(w) * 4;
-    std::vector<uint8_t> zero(row_bytes, 0);
     for (uint32_t y = 0; y < h; ++y) {
         const uint8_t* src = in + size_t(y) * (row_bytes + 1);
         int type = src[0];
@@ -108,7 +107,7 @@ bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint
         }
         ++src;
         uint8_t* cur = rgba + size_t(y) * row_bytes;
-        const uint8_t* prev = y > 0 ? cur - row_bytes : zero.data();
+        const uint8_t* prev = y > 0 ? cur - row_bytes : nullptr;
         for (size_t x = 0; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + predict(type, cur, prev, x));
     }
     return true;
@@ -134,6 +133,11 @@ std::string validateCamera(const Camera& c, const AssetLimits& limits, const std
         return fieldError(field + ".width", std::to_string(c.width) + "x" + std::to_string(c.height) +
                                                 " pixels exceed limit " + std::to_string(limits.max_view_pixels));
     return {};
+}
+
+std::string validateCamera(const Camera& c, const AssetLimits& limits, const char* list, size_t index) {
+    if (cameraProblem(c).empty() && uint64_t(c.width) * c.height <= limits.max_view_pixels) return {};
+    return validateCamera(c, limits, std::string(list) + "[" + std::to_string(index) + "]");
 }
 
 std::string validateProxy(const ProxyMesh& p, const AssetLimits& limits) {
@@ -176,7 +180,8 @@ std::string validateVisibility(const Visibility& v, uint32_t vertex_count, uint3
     return {};
 }
 
-std::string validateBsp(const std::vector<BspNode>& nodes, uint32_t triangle_count, const AssetLimits& limits) {
+std::string validateBsp(std::span<const BspNode> nodes, uint32_t triangle_count, const AssetLimits& limits,
+                        const Allocator* allocator) {
     if (nodes.size() > limits.max_bsp_nodes)
         return fieldError("node_count", std::to_string(nodes.size()) + " exceeds limit " +
                                             std::to_string(limits.max_bsp_nodes));
@@ -185,36 +190,36 @@ std::string validateBsp(const std::vector<BspNode>& nodes, uint32_t triangle_cou
         return {};
     }
     const uint32_t n = uint32_t(nodes.size());
-    std::vector<uint8_t> has_parent(n, 0);
-    std::vector<std::pair<uint32_t, uint32_t>> ranges;
+    Vector<uint8_t> has_parent(n, 0, AllocatorRef<uint8_t>(allocator));
+    Vector<std::pair<uint32_t, uint32_t>> ranges{AllocatorRef<std::pair<uint32_t, uint32_t>>(allocator)};
     ranges.reserve(n);
     for (uint32_t i = 0; i < n; ++i) {
         const BspNode& b = nodes[i];
-        const std::string f = "nodes[" + std::to_string(i) + "]";
+        const auto node = [i] { return "nodes[" + std::to_string(i) + "]"; };
         for (int k = 0; k < 4; ++k)
-            if (!std::isfinite(b.plane[k])) return fieldError(f + ".plane", "not finite");
-        if (b.front != -1 && b.front == b.back) return fieldError(f + ".back", "equals front");
+            if (!std::isfinite(b.plane[k])) return fieldError(node() + ".plane", "not finite");
+        if (b.front != -1 && b.front == b.back) return fieldError(node() + ".back", "equals front");
         for (int side = 0; side < 2; ++side) {
             const int32_t child = side == 0 ? b.front : b.back;
             const char* which = side == 0 ? ".front" : ".back";
             if (child == -1) continue;
             if (child < 0 || uint32_t(child) >= n)
-                return fieldError(f + which, std::to_string(child) + " is neither -1 nor a node index below " +
+                return fieldError(node() + which, std::to_string(child) + " is neither -1 nor a node index below " +
                                                  std::to_string(n));
             if (child == 0 || has_parent[uint32_t(child)])
-                return fieldError(f + which, "node " + std::to_string(child) + " has more than one parent");
+                return fieldError(node() + which, "node " + std::to_string(child) + " has more than one parent");
             has_parent[uint32_t(child)] = 1;
         }
         if (b.first_triangle > triangle_count || b.triangle_count > triangle_count - b.first_triangle)
-            return fieldError(f + ".triangle_count", "range [" + std::to_string(b.first_triangle) + ", +" +
+            return fieldError(node() + ".triangle_count", "range [" + std::to_string(b.first_triangle) + ", +" +
                                                          std::to_string(b.triangle_count) + ") exceeds triangle_count " +
                                                          std::to_string(triangle_count));
         if (b.triangle_count > 0) ranges.emplace_back(b.first_triangle, b.triangle_count);
     }
     // Every node but the root has exactly one parent and the root none; with n-1 parent links this
     // is a tree exactly when every node is reachable from the root (no cycles, no second root).
-    std::vector<uint32_t> stack{0};
-    std::vector<uint8_t> seen(n, 0);
+    Vector<uint32_t> stack(1, 0, AllocatorRef<uint32_t>(allocator));
+    Vector<uint8_t> seen(n, 0, AllocatorRef<uint8_t>(allocator));
     uint32_t reached = 0;
     while (!stack.empty()) {
         uint32_t i = stack.back();
@@ -296,10 +301,10 @@ std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, co
 
 namespace ibvr::formats {
 
-bool keyViewDepthRange(const std::vector<float>& depth, float* near, float* far) {
+bool keyViewDepthRange(const float* depth, size_t count, float* near, float* far) {
     bool any = false;
-    for (float z : depth)
-        if (z > 0.0f && std::isfinite(z)) {
+    for (size_t i = 0; i < count; ++i)
+        if (const float z = depth[i]; z > 0.0f && std::isfinite(z)) {
             *near = any ? std::min(*near, z) : z;
             *far = any ? std::max(*far, z) : z;
             any = true;

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -101,9 +102,13 @@ bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint
 // ---- Content validation (shared by reader and writer) -------------------------------------------
 // Each returns "" when valid, else "field '<field>': <problem>".
 std::string validateCamera(const Camera& c, const AssetLimits& limits, const std::string& field);
+// The same for element `index` of the list `list` ("cameras[3]"), naming it only on failure.
+std::string validateCamera(const Camera& c, const AssetLimits& limits, const char* list, size_t index);
 std::string validateProxy(const ProxyMesh& p, const AssetLimits& limits);
 std::string validateVisibility(const Visibility& v, uint32_t vertex_count, uint32_t view_count);
-std::string validateBsp(const std::vector<BspNode>& nodes, uint32_t triangle_count, const AssetLimits& limits);
+// Scratch on `allocator` (null: malloc).
+std::string validateBsp(std::span<const BspNode> nodes, uint32_t triangle_count, const AssetLimits& limits,
+                        const Allocator* allocator = nullptr);
 std::string validateKeyView(const KeyViewImage& k, const Camera& camera);
 std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, const AssetLimits& limits);
 

@@ -45,7 +45,7 @@ bool search(const json& j, int depth, ViewBox* out) {
 
 } // namespace
 
-bool findVolumeBox(const std::string& metadata_json, ViewBox* out) {
+bool findVolumeBox(std::string_view metadata_json, ViewBox* out) {
     json j;
     std::string why;
     if (!detail::parseJsonGuarded(metadata_json, &j, &why)) return false;

@@ -6,6 +6,7 @@
 #include <ibvr/formats/asset_reader.h>
 #include "bytes.h"
 
+#define ZSTD_STATIC_LINKING_ONLY  // ZSTD_createDCtx_advanced: a context on the reader's allocator
 #include <zstd.h>
 
 #include <cmath>
@@ -36,36 +37,69 @@ std::string hex64(uint64_t v) {
 } // namespace
 
 struct AssetReader::Impl {
-    std::string name;
+    // Everything below allocates from `allocator` (the Impl itself too: see ImplDeleter).
+    explicit Impl(const Allocator& a)
+        : allocator(a), name(ref<char>()), bytes(ref<uint8_t>()), entries(ref<Entry>()), metadata(ref<char>()), cameras(ref<Camera>()),
+          bsp(ref<BspNode>()), key_view_entry(ref<int64_t>()), ray_slice_entry(ref<int64_t>()) {
+        proxy.positions = Vector<float>(ref<float>());
+        proxy.indices = Vector<uint32_t>(ref<uint32_t>());
+        visibility.bits = Vector<uint64_t>(ref<uint64_t>());
+    }
+    ~Impl() {
+        if (dctx) ZSTD_freeDCtx(dctx);
+    }
+    Impl(const Impl&) = delete;
+    Impl& operator=(const Impl&) = delete;
+
+    template <typename T>
+    AllocatorRef<T> ref() const {
+        return AllocatorRef<T>(&allocator);
+    }
+
+    Allocator allocator;
+    String name;  // file name as given
     AssetLimits limits;
-    std::vector<uint8_t> bytes;
+    Vector<uint8_t> bytes;
     bool open = false;
     uint16_t major = 0, minor = 0;
-    std::vector<Entry> entries;
-    std::string metadata;
-    std::vector<Camera> cameras;
+    Vector<Entry> entries;
+    String metadata;
+    Vector<Camera> cameras;
     ProxyMesh proxy;
     Visibility visibility;
-    std::vector<BspNode> bsp;
-    std::vector<int64_t> key_view_entry;   // entry index per view
-    std::vector<int64_t> ray_slice_entry;  // entry index per view, kNone when absent
+    Vector<BspNode> bsp;
+    Vector<int64_t> key_view_entry;   // entry index per view
+    Vector<int64_t> ray_slice_entry;  // entry index per view, kNone when absent
+    // Created at the first decode, on the allocator; decodes are serialised (one thread at a time).
+    mutable ZSTD_DCtx* dctx = nullptr;
 
     Status err(const std::string& where, const std::string& what) const {
-        return Status::error(name + ": " + where + ": " + what);
+        return Status::error(label() + ": " + where + ": " + what);
+    }
+    std::string label() const { return std::string(name.data(), name.size()); }  // for messages
+    Status notOpen() const { return Status::error(label() + ": no asset open");
     }
     Status sectionErr(const Entry& e, const std::string& what) const {
         return err("section '" + sectionLabel(e.type, e.index) + "'", what);
     }
 
     Status parseHeaderAndTable();
-    Status decodeFrame(const Entry& e, std::vector<uint8_t>* out) const;
-    Status parseCameras(const std::vector<uint8_t>& p);
-    Status parseProxy(const std::vector<uint8_t>& p);
-    Status parseVisibility(const std::vector<uint8_t>& p);
-    Status parseBsp(const std::vector<uint8_t>& p);
+    Status parseSections();
+    Status decodeFrame(const Entry& e, Vector<uint8_t>* out) const;
+    Status parseCameras(const Vector<uint8_t>& p);
+    Status parseProxy(const Vector<uint8_t>& p);
+    Status parseVisibility(const Vector<uint8_t>& p);
+    Status parseBsp(const Vector<uint8_t>& p);
     Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
 };
+
+namespace {
+
+void* zstdAlloc(void* opaque, size_t size) { return static_cast<const Allocator*>(opaque)->allocate(size, 16); }
+void zstdFree(void* opaque, void* p) { static_cast<const Allocator*>(opaque)->deallocate(p); }
+
+} // namespace
 
 Status AssetReader::Impl::parseHeaderAndTable() {
     const uint64_t size = bytes.size();
@@ -117,7 +151,9 @@ Status AssetReader::Impl::parseHeaderAndTable() {
 
     entries.resize(count);
     uint64_t prev_end = kHeaderSize + table_size;
-    std::string prev_label = "section table";
+    // Labels for messages, built only when one is needed.
+    auto labelOf = [&](uint32_t i) { return i == 0 ? std::string("section table")
+                                                    : "section '" + sectionLabel(entries[i - 1].type, entries[i - 1].index) + "'"; };
     for (uint32_t i = 0; i < count; ++i) {
         const uint8_t* p = b + kHeaderSize + uint64_t(i) * kEntrySize;
         Entry& e = entries[i];
@@ -128,39 +164,39 @@ Status AssetReader::Impl::parseHeaderAndTable() {
         e.decoded_size = loadU64(p + kEntDecodedSize);
         e.checksum = loadU64(p + kEntChecksum);
         e.index = loadU32(p + kEntIndex);
-        const std::string where = "section table entry " + std::to_string(i) + " ('" + sectionLabel(e.type, e.index) + "')";
+        auto where = [&] { return "section table entry " + std::to_string(i) + " ('" + sectionLabel(e.type, e.index) + "')"; };
+        const auto prev_label = [&] { return labelOf(i); };
         if (e.offset < prev_end)
-            return err(where, "field 'offset': " + std::to_string(e.offset) + " overlaps " + prev_label +
+            return err(where(), "field 'offset': " + std::to_string(e.offset) + " overlaps " + prev_label() +
                                   " (which ends at " + std::to_string(prev_end) + ")");
         if (e.offset % kAlignment != 0)
-            return err(where, "field 'offset': " + std::to_string(e.offset) + " is not a multiple of 64");
+            return err(where(), "field 'offset': " + std::to_string(e.offset) + " is not a multiple of 64");
         if (e.offset != alignUp(prev_end))
-            return err(where, "field 'offset': " + std::to_string(e.offset) + " leaves a gap after " + prev_label +
+            return err(where(), "field 'offset': " + std::to_string(e.offset) + " leaves a gap after " + prev_label() +
                                   " (expected " + std::to_string(alignUp(prev_end)) + ")");
         if (e.offset > size)
-            return err(where, "field 'offset': " + std::to_string(e.offset) + " is past the end of the file (" +
+            return err(where(), "field 'offset': " + std::to_string(e.offset) + " is past the end of the file (" +
                                   std::to_string(size) + " bytes)");
         if (e.stored_size > size - e.offset)
-            return err(where, "field 'stored_size': " + std::to_string(e.stored_size) + " at offset " +
+            return err(where(), "field 'stored_size': " + std::to_string(e.stored_size) + " at offset " +
                                   std::to_string(e.offset) + " runs past the end of the file (" + std::to_string(size) +
                                   " bytes)");
         if (e.decoded_size > limits.max_section_bytes)
-            return err(where, "field 'decoded_size': " + std::to_string(e.decoded_size) + " exceeds limit " +
+            return err(where(), "field 'decoded_size': " + std::to_string(e.decoded_size) + " exceeds limit " +
                                   std::to_string(limits.max_section_bytes));
         for (uint64_t k = prev_end; k < e.offset; ++k)
-            if (b[k] != 0) return err("padding after " + prev_label, "byte " + std::to_string(k) + " is not zero");
+            if (b[k] != 0) return err("padding after " + prev_label(), "byte " + std::to_string(k) + " is not zero");
         prev_end = e.offset + e.stored_size;
-        prev_label = "section '" + sectionLabel(e.type, e.index) + "'";
     }
     for (uint64_t k = prev_end; k < size && k < alignUp(prev_end); ++k)
-        if (b[k] != 0) return err("padding after " + prev_label, "byte " + std::to_string(k) + " is not zero");
+        if (b[k] != 0) return err("padding after " + labelOf(count), "byte " + std::to_string(k) + " is not zero");
     if (alignUp(prev_end) != size)
         return err("header", "field 'file_size': " + std::to_string(size) + " is not the end of the last section (" +
                                  std::to_string(prev_end) + ") rounded up to 64 (trailing bytes)");
     return Status::success();
 }
 
-Status AssetReader::Impl::decodeFrame(const Entry& e, std::vector<uint8_t>* out) const {
+Status AssetReader::Impl::decodeFrame(const Entry& e, Vector<uint8_t>* out) const {
     const uint8_t* p = bytes.data() + e.offset;
     const size_t n = size_t(e.stored_size);
     if (xxh64(p, n) != e.checksum)
@@ -182,10 +218,12 @@ Status AssetReader::Impl::decodeFrame(const Entry& e, std::vector<uint8_t>* out)
         return sectionErr(e, "field 'stored_size': " + std::to_string(n) + " but the zstd frame is " +
                                  std::to_string(frame_size) + " bytes");
     out->resize(size_t(e.decoded_size));
-    ZSTD_DCtx* dctx = ZSTD_createDCtx();
-    if (!dctx) return sectionErr(e, "payload: cannot create a zstd context");
+    if (!dctx) {
+        const ZSTD_customMem mem = {zstdAlloc, zstdFree, const_cast<Allocator*>(&allocator)};
+        dctx = ZSTD_createDCtx_advanced(mem);
+        if (!dctx) return sectionErr(e, "payload: cannot create a zstd context");
+    }
     const size_t r = ZSTD_decompressDCtx(dctx, out->data(), out->size(), p, n);
-    ZSTD_freeDCtx(dctx);
     if (ZSTD_isError(r)) {
         out->clear();
         return sectionErr(e, std::string("payload: zstd: ") + ZSTD_getErrorName(r));
@@ -198,7 +236,7 @@ Status AssetReader::Impl::decodeFrame(const Entry& e, std::vector<uint8_t>* out)
     return Status::success();
 }
 
-Status AssetReader::Impl::parseCameras(const std::vector<uint8_t>& p) {
+Status AssetReader::Impl::parseCameras(const Vector<uint8_t>& p) {
     const Entry e{kTypeCameras};
     ByteReader r(p.data(), p.size());
     const uint32_t count = r.u32();
@@ -222,13 +260,13 @@ Status AssetReader::Impl::parseCameras(const std::vector<uint8_t>& p) {
         c.ortho_height = r.f64();
         c.width = r.u32();
         c.height = r.u32();
-        if (std::string m = validateCamera(c, limits, "cameras[" + std::to_string(i) + "]"); !m.empty())
+        if (std::string m = validateCamera(c, limits, "cameras", i); !m.empty())
             return sectionErr(e, m);
     }
     return Status::success();
 }
 
-Status AssetReader::Impl::parseProxy(const std::vector<uint8_t>& p) {
+Status AssetReader::Impl::parseProxy(const Vector<uint8_t>& p) {
     const Entry e{kTypeProxy};
     ByteReader r(p.data(), p.size());
     const uint32_t vc = r.u32();
@@ -253,7 +291,7 @@ Status AssetReader::Impl::parseProxy(const std::vector<uint8_t>& p) {
     return Status::success();
 }
 
-Status AssetReader::Impl::parseVisibility(const std::vector<uint8_t>& p) {
+Status AssetReader::Impl::parseVisibility(const Vector<uint8_t>& p) {
     const Entry e{kTypeVisibility};
     ByteReader r(p.data(), p.size());
     const uint32_t vc = r.u32();
@@ -282,7 +320,7 @@ Status AssetReader::Impl::parseVisibility(const std::vector<uint8_t>& p) {
     return Status::success();
 }
 
-Status AssetReader::Impl::parseBsp(const std::vector<uint8_t>& p) {
+Status AssetReader::Impl::parseBsp(const Vector<uint8_t>& p) {
     const Entry e{kTypeBsp};
     ByteReader r(p.data(), p.size());
     const uint32_t count = r.u32();
@@ -303,20 +341,21 @@ Status AssetReader::Impl::parseBsp(const std::vector<uint8_t>& p) {
         n.first_triangle = r.u32();
         n.triangle_count = r.u32();
     }
-    if (std::string m = validateBsp(bsp, proxy.triangleCount(), limits); !m.empty()) return sectionErr(e, m);
+    if (std::string m = validateBsp(bsp, proxy.triangleCount(), limits, &allocator); !m.empty()) return sectionErr(e, m);
     return Status::success();
 }
 
 Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const {
-    if (!open) return Status::error(name + ": no asset open");
+    if (!open) return notOpen();
     if (index >= key_view_entry.size())
         return err("section 'key_view'", "index " + std::to_string(index) + " is not below the view count " +
                                              std::to_string(key_view_entry.size()));
     const Entry& e = entries[size_t(key_view_entry[index])];
-    std::vector<uint8_t> p;
+    Vector<uint8_t> p(ref<uint8_t>());
     if (Status s = decodeFrame(e, &p); !s.ok()) return s;
     ByteReader r(p.data(), p.size());
-    KeyViewImage k;
+    // Built beside `out`, on out's allocator, and moved in only when whole.
+    KeyViewImage k(out->rgba.get_allocator().source());
     k.width = r.u32();
     k.height = r.u32();
     k.crop_x = r.u32();
@@ -364,7 +403,7 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
                                      "] is not a finite range");
         const uint8_t* codes = p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + 8;
         const double step = (double(far) - double(near)) / 254.0;
-        std::vector<float> stored(size_t(dw) * dh);
+        Vector<float> stored(size_t(dw) * dh, 0.0f, ref<float>());
         for (uint32_t y = 0; y < dh; ++y) {
             uint8_t prev = 0;
             for (uint32_t x = 0; x < dw; ++x) {
@@ -391,11 +430,11 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
 }
 
 Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) const {
-    if (!open) return Status::error(name + ": no asset open");
+    if (!open) return notOpen();
     if (index >= ray_slice_entry.size() || ray_slice_entry[index] == kNone)
         return err("section 'ray_slices'", "the asset holds no ray slices for view " + std::to_string(index));
     const Entry& e = entries[size_t(ray_slice_entry[index])];
-    std::vector<uint8_t> p;
+    Vector<uint8_t> p(ref<uint8_t>());
     if (Status s = decodeFrame(e, &p); !s.ok()) return s;
     ByteReader r(p.data(), p.size());
     const uint32_t w = r.u32(), h = r.u32(), count = r.u32(), word = r.u32();
@@ -441,130 +480,161 @@ Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) con
 
 // ---- AssetReader --------------------------------------------------------------------------------
 
+void AssetReader::ImplDeleter::operator()(Impl* impl) const {
+    if (!impl) return;
+    const Allocator allocator = impl->allocator;  // the Impl holds the allocator it lives on
+    impl->~Impl();
+    allocator.deallocate(impl);
+}
+
 const AssetReader::Impl& AssetReader::impl() const {
-    static const Impl empty;
+    static const Impl empty{Allocator{}};
     return m_impl ? *m_impl : empty;
 }
 
-AssetReader::AssetReader() : m_impl(std::make_unique<Impl>()) {}
+void AssetReader::reset(const Allocator& allocator) {
+    m_impl.reset();
+    void* mem = allocator.allocate(sizeof(Impl), alignof(Impl));
+    if (!mem) throw std::bad_alloc();
+    m_impl.reset(new (mem) Impl(allocator));
+}
+
+AssetReader::AssetReader() { reset(Allocator{}); }
 AssetReader::~AssetReader() = default;
 AssetReader::AssetReader(AssetReader&&) noexcept = default;
 AssetReader& AssetReader::operator=(AssetReader&&) noexcept = default;
 
-Status AssetReader::openMemory(const uint8_t* data, size_t size, const std::string& name, const AssetLimits& limits) {
-    m_impl = std::make_unique<Impl>();
-    Impl& m = *m_impl;
-    m.name = name;
-    m.limits = limits;
-    if (uint64_t(size) > limits.max_file_bytes)
-        return m.err("header", "file size " + std::to_string(size) + " exceeds limit " +
-                                   std::to_string(limits.max_file_bytes));
-    try {
-        m.bytes.assign(data, data + size);
-    } catch (const std::bad_alloc&) {
-        return m.err("header", "out of memory for " + std::to_string(size) + " bytes");
+// Everything after the header and table: the five small sections decoded and checked, the key views
+// and ray slices indexed and bounds-checked against their cameras.
+Status AssetReader::Impl::parseSections() {
+    if (Status h = parseHeaderAndTable(); !h.ok()) return h;
+    int64_t meta = kNone, cams = kNone, proxy = kNone, vis = kNone, bsp = kNone;
+    for (size_t i = 0; i < entries.size(); ++i) {
+        const Entry& e = entries[i];
+        int64_t* single = e.type == kTypeMetadata     ? &meta
+                          : e.type == kTypeCameras    ? &cams
+                          : e.type == kTypeProxy      ? &proxy
+                          : e.type == kTypeVisibility ? &vis
+                          : e.type == kTypeBsp        ? &bsp
+                                                      : nullptr;
+        if (single) {
+            if (*single != kNone) return sectionErr(e, "appears more than once");
+            if (e.index != 0) return sectionErr(e, "field 'index': " + std::to_string(e.index) + " is not 0");
+            *single = int64_t(i);
+        } else if (e.type != kTypeKeyView && e.type != kTypeRaySlices) {
+            if (e.flags & kFlagCritical)
+                return sectionErr(e, "unknown critical section type; the asset needs a newer reader");
+            // Unknown optional section: skipped (verify() still checks its bytes).
+        }
     }
+    const char* names[] = {"metadata", "cameras", "proxy", "visibility", "bsp"};
+    const int64_t found[] = {meta, cams, proxy, vis, bsp};
+    for (int k = 0; k < 5; ++k)
+        if (found[k] == kNone) return err("section '" + std::string(names[k]) + "'", "missing");
+
+    Vector<uint8_t> payload(ref<uint8_t>());
+    if (Status d = decodeFrame(entries[size_t(meta)], &payload); !d.ok()) return d;
+    metadata.assign(payload.begin(), payload.end());
+    if (metadata.find('\0') != std::string::npos)
+        return sectionErr(entries[size_t(meta)], "field 'text': contains a NUL byte");
+    if (Status d = decodeFrame(entries[size_t(cams)], &payload); !d.ok()) return d;
+    if (Status d = parseCameras(payload); !d.ok()) return d;
+    if (Status d = decodeFrame(entries[size_t(proxy)], &payload); !d.ok()) return d;
+    if (Status d = parseProxy(payload); !d.ok()) return d;
+    if (Status d = decodeFrame(entries[size_t(vis)], &payload); !d.ok()) return d;
+    if (Status d = parseVisibility(payload); !d.ok()) return d;
+    if (Status d = decodeFrame(entries[size_t(bsp)], &payload); !d.ok()) return d;
+    if (Status d = parseBsp(payload); !d.ok()) return d;
+
+    const size_t views = cameras.size();
+    key_view_entry.assign(views, kNone);
+    ray_slice_entry.assign(views, kNone);
+    size_t ray_slice_count = 0;
+    for (size_t i = 0; i < entries.size(); ++i) {
+        const Entry& e = entries[i];
+        if (e.type != kTypeKeyView && e.type != kTypeRaySlices) continue;
+        if (e.index >= views)
+            return sectionErr(e, "field 'index': " + std::to_string(e.index) +
+                                       " is not below the camera count " + std::to_string(views));
+        Vector<int64_t>& slot = e.type == kTypeKeyView ? key_view_entry : ray_slice_entry;
+        if (slot[e.index] != kNone) return sectionErr(e, "appears more than once");
+        slot[e.index] = int64_t(i);
+        const Camera& c = cameras[e.index];
+        // The largest payload the camera allows; refuses huge frames before any allocation.
+        const uint64_t cap = e.type == kTypeKeyView
+                                 ? kKeyViewHeaderSize + filteredSize(c.width, c.height) + 8 + uint64_t(c.width) * c.height
+                                 : kRaySlicesHeaderSize + uint64_t(limits.max_slices_per_view) *
+                                                              (4 + 2 * filteredSize(c.width, c.height));
+        if (e.decoded_size > cap)
+            return sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) +
+                                       " exceeds the " + std::to_string(cap) + " bytes its camera allows");
+        if (e.type == kTypeRaySlices) ++ray_slice_count;
+    }
+    for (size_t v = 0; v < views; ++v)
+        if (key_view_entry[v] == kNone) return err("section 'key_view[" + std::to_string(v) + "]'", "missing");
+    if (ray_slice_count != 0 && ray_slice_count != views)
+        return err("section 'ray_slices'", "present for " + std::to_string(ray_slice_count) + " of " +
+                                                 std::to_string(views) + " views (need none or all)");
+    if (ray_slice_count == 0) ray_slice_entry.clear();
+    return Status::success();
+}
+
+Status AssetReader::open(std::string_view name, const AssetLimits& limits, const Allocator& allocator,
+                         FillBytes fill, const void* context) {
     Status s = Status::success();
     try {
-        s = [&]() -> Status {
-            if (Status h = m.parseHeaderAndTable(); !h.ok()) return h;
-            int64_t meta = kNone, cams = kNone, proxy = kNone, vis = kNone, bsp = kNone;
-            std::vector<Entry> indexed;
-            for (size_t i = 0; i < m.entries.size(); ++i) {
-                const Entry& e = m.entries[i];
-                int64_t* single = e.type == kTypeMetadata     ? &meta
-                                  : e.type == kTypeCameras    ? &cams
-                                  : e.type == kTypeProxy      ? &proxy
-                                  : e.type == kTypeVisibility ? &vis
-                                  : e.type == kTypeBsp        ? &bsp
-                                                              : nullptr;
-                if (single) {
-                    if (*single != kNone) return m.sectionErr(e, "appears more than once");
-                    if (e.index != 0) return m.sectionErr(e, "field 'index': " + std::to_string(e.index) + " is not 0");
-                    *single = int64_t(i);
-                } else if (e.type != kTypeKeyView && e.type != kTypeRaySlices) {
-                    if (e.flags & kFlagCritical)
-                        return m.sectionErr(e, "unknown critical section type; the asset needs a newer reader");
-                    // Unknown optional section: skipped (verify() still checks its bytes).
-                }
-            }
-            const char* names[] = {"metadata", "cameras", "proxy", "visibility", "bsp"};
-            const int64_t found[] = {meta, cams, proxy, vis, bsp};
-            for (int k = 0; k < 5; ++k)
-                if (found[k] == kNone) return m.err("section '" + std::string(names[k]) + "'", "missing");
-
-            std::vector<uint8_t> payload;
-            if (Status d = m.decodeFrame(m.entries[size_t(meta)], &payload); !d.ok()) return d;
-            m.metadata.assign(payload.begin(), payload.end());
-            if (m.metadata.find('\0') != std::string::npos)
-                return m.sectionErr(m.entries[size_t(meta)], "field 'text': contains a NUL byte");
-            if (Status d = m.decodeFrame(m.entries[size_t(cams)], &payload); !d.ok()) return d;
-            if (Status d = m.parseCameras(payload); !d.ok()) return d;
-            if (Status d = m.decodeFrame(m.entries[size_t(proxy)], &payload); !d.ok()) return d;
-            if (Status d = m.parseProxy(payload); !d.ok()) return d;
-            if (Status d = m.decodeFrame(m.entries[size_t(vis)], &payload); !d.ok()) return d;
-            if (Status d = m.parseVisibility(payload); !d.ok()) return d;
-            if (Status d = m.decodeFrame(m.entries[size_t(bsp)], &payload); !d.ok()) return d;
-            if (Status d = m.parseBsp(payload); !d.ok()) return d;
-
-            const size_t views = m.cameras.size();
-            m.key_view_entry.assign(views, kNone);
-            m.ray_slice_entry.assign(views, kNone);
-            size_t ray_slice_count = 0;
-            for (size_t i = 0; i < m.entries.size(); ++i) {
-                const Entry& e = m.entries[i];
-                if (e.type != kTypeKeyView && e.type != kTypeRaySlices) continue;
-                if (e.index >= views)
-                    return m.sectionErr(e, "field 'index': " + std::to_string(e.index) +
-                                               " is not below the camera count " + std::to_string(views));
-                std::vector<int64_t>& slot = e.type == kTypeKeyView ? m.key_view_entry : m.ray_slice_entry;
-                if (slot[e.index] != kNone) return m.sectionErr(e, "appears more than once");
-                slot[e.index] = int64_t(i);
-                const Camera& c = m.cameras[e.index];
-                // The largest payload the camera allows; refuses huge frames before any allocation.
-                const uint64_t cap = e.type == kTypeKeyView
-                                         ? kKeyViewHeaderSize + filteredSize(c.width, c.height) + 8 + uint64_t(c.width) * c.height
-                                         : kRaySlicesHeaderSize + uint64_t(m.limits.max_slices_per_view) *
-                                                                      (4 + 2 * filteredSize(c.width, c.height));
-                if (e.decoded_size > cap)
-                    return m.sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) +
-                                               " exceeds the " + std::to_string(cap) + " bytes its camera allows");
-                if (e.type == kTypeRaySlices) ++ray_slice_count;
-            }
-            for (size_t v = 0; v < views; ++v)
-                if (m.key_view_entry[v] == kNone) return m.err("section 'key_view[" + std::to_string(v) + "]'", "missing");
-            if (ray_slice_count != 0 && ray_slice_count != views)
-                return m.err("section 'ray_slices'", "present for " + std::to_string(ray_slice_count) + " of " +
-                                                         std::to_string(views) + " views (need none or all)");
-            if (ray_slice_count == 0) m.ray_slice_entry.clear();
-            return Status::success();
-        }();
+        reset(allocator);
+        m_impl->name.assign(name.data(), name.size());
+    } catch (const std::bad_alloc&) {
+        return Status::error(std::string(name) + ": asset: out of memory");
+    }
+    Impl& m = *m_impl;
+    m.limits = limits;
+    try {
+        s = fill(context, m.name.c_str(), &m.bytes);
+        if (s.ok()) s = m.parseSections();
     } catch (const std::bad_alloc&) {
         s = m.err("asset", "out of memory while decoding");
     }
     if (!s.ok()) {
-        std::string keep_name = m.name;
-        m_impl = std::make_unique<Impl>();
-        m_impl->name = keep_name;
+        const std::string keep_name = m.label();
+        reset(allocator);
+        m_impl->name.assign(keep_name.data(), keep_name.size());
         return s;
     }
     m.open = true;
     return s;
 }
 
-Status AssetReader::openFile(const std::string& path, const AssetLimits& limits) {
-    std::vector<uint8_t> data;
-    if (Status s = readFileCapped(path, limits.max_file_bytes, &data); !s.ok()) {
-        m_impl = std::make_unique<Impl>();
-        m_impl->name = path;
-        return s;
-    }
-    return openMemory(data.data(), data.size(), path, limits);
+Status AssetReader::openMemory(const uint8_t* data, size_t size, std::string_view name, const AssetLimits& limits,
+                               const Allocator& allocator) {
+    struct Source {
+        const uint8_t* data;
+        size_t size;
+        uint64_t cap;
+    } source{data, size, limits.max_file_bytes};
+    auto fill = [](const void* context, const char* label, Vector<uint8_t>* bytes) {
+        const Source& src = *static_cast<const Source*>(context);
+        if (uint64_t(src.size) > src.cap)
+            return Status::error(std::string(label) + ": header: file size " + std::to_string(src.size) +
+                                 " exceeds limit " + std::to_string(src.cap));
+        bytes->assign(src.data, src.data + src.size);
+        return Status::success();
+    };
+    return open(name, limits, allocator, fill, &source);
+}
+
+Status AssetReader::openFile(std::string_view path, const AssetLimits& limits, const Allocator& allocator) {
+    const uint64_t cap = limits.max_file_bytes;
+    auto fill = [](const void* context, const char* file, Vector<uint8_t>* bytes) {
+        return readFileCapped(file, *static_cast<const uint64_t*>(context), bytes);
+    };
+    return open(path, limits, allocator, fill, &cap);
 }
 
 Status AssetReader::verify() const {
     const Impl& m = impl();
-    if (!m.open) return Status::error(m.name + ": no asset open");
+    if (!m.open) return m.notOpen();
     try {
         uint64_t prev_end = kHeaderSize + uint64_t(m.entries.size()) * kEntrySize;
         auto checkPadding = [&](uint64_t from, uint64_t to, const std::string& after) -> Status {
@@ -574,7 +644,7 @@ Status AssetReader::verify() const {
             return Status::success();
         };
         std::string prev_label = "section table";
-        std::vector<uint8_t> payload;
+        Vector<uint8_t> payload(m.ref<uint8_t>());
         for (const Entry& e : m.entries) {
             if (Status s = checkPadding(prev_end, e.offset, prev_label); !s.ok()) return s;
             // Decoding checks both the stored-bytes XXH64 and zstd's content checksum; key views and
@@ -586,7 +656,7 @@ Status AssetReader::verify() const {
         }
         if (Status s = checkPadding(prev_end, m.bytes.size(), prev_label); !s.ok()) return s;
         // Content of the lazily decoded sections (row filters, crops, depths).
-        KeyViewImage k;
+        KeyViewImage k(&m.allocator);
         for (uint32_t v = 0; v < m.key_view_entry.size(); ++v)
             if (Status s = m.decodeKeyView(v, &k); !s.ok()) return s;
         RaySliceView r;
@@ -601,11 +671,11 @@ Status AssetReader::verify() const {
 uint32_t AssetReader::majorVersion() const { return impl().major; }
 uint32_t AssetReader::minorVersion() const { return impl().minor; }
 uint64_t AssetReader::fileSize() const { return impl().open ? impl().bytes.size() : 0; }
-const std::string& AssetReader::metadataJson() const { return impl().metadata; }
-const std::vector<Camera>& AssetReader::cameras() const { return impl().cameras; }
+std::string_view AssetReader::metadataJson() const { return {impl().metadata.data(), impl().metadata.size()}; }
+const Vector<Camera>& AssetReader::cameras() const { return impl().cameras; }
 const ProxyMesh& AssetReader::proxy() const { return impl().proxy; }
 const Visibility& AssetReader::visibility() const { return impl().visibility; }
-const std::vector<BspNode>& AssetReader::bsp() const { return impl().bsp; }
+const Vector<BspNode>& AssetReader::bsp() const { return impl().bsp; }
 uint32_t AssetReader::keyViewCount() const { return uint32_t(impl().key_view_entry.size()); }
 bool AssetReader::hasRaySlices() const { return !impl().ray_slice_entry.empty(); }
 
@@ -642,13 +712,16 @@ Status AssetReader::decodeRaySlices(uint32_t index, RaySliceView* out) const {
 
 Status AssetReader::decodeAll(AssetData* out) const {
     const Impl& m = impl();
-    if (!m.open) return Status::error(m.name + ": no asset open");
+    if (!m.open) return m.notOpen();
     AssetData a;
-    a.metadata_json = m.metadata;
-    a.cameras = m.cameras;
-    a.proxy = m.proxy;
-    a.visibility = m.visibility;
-    a.bsp = m.bsp;
+    a.metadata_json.assign(m.metadata.begin(), m.metadata.end());
+    a.cameras.assign(m.cameras.begin(), m.cameras.end());
+    a.proxy.positions.assign(m.proxy.positions.begin(), m.proxy.positions.end());
+    a.proxy.indices.assign(m.proxy.indices.begin(), m.proxy.indices.end());
+    a.visibility.view_count = m.visibility.view_count;
+    a.visibility.words_per_vertex = m.visibility.words_per_vertex;
+    a.visibility.bits.assign(m.visibility.bits.begin(), m.visibility.bits.end());
+    a.bsp.assign(m.bsp.begin(), m.bsp.end());
     a.key_views.resize(m.key_view_entry.size());
     for (uint32_t v = 0; v < a.key_views.size(); ++v)
         if (Status s = decodeKeyView(v, &a.key_views[v]); !s.ok()) return s;

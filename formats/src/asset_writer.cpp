@@ -15,6 +15,7 @@
 #include <cstring>
 #include <exception>
 #include <mutex>
+#include <span>
 #include <thread>
 
 namespace ibvr::formats {
@@ -114,7 +115,7 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     uint32_t dw = k.crop_w, dh = k.crop_h;
     const bool half = depth && k.depth_scale == 2;
     const std::vector<float> blocks = half ? blockDepth(k, &dw, &dh) : std::vector<float>();
-    const std::vector<float>& stored = half ? blocks : k.depth;
+    const std::span<const float> stored = half ? std::span<const float>(blocks) : std::span<const float>(k.depth);
     const size_t n = depth ? size_t(dw) * dh : 0;
     out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0));
     ByteWriter w(&out);
@@ -126,7 +127,7 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     // bits are plenty: a depth error dz moves a lookup by dz tan(angle to the key view), a few
     // hundredths of dz at key-view spacings of a few degrees.
     float near = 0, far = 0;
-    keyViewDepthRange(stored, &near, &far);
+    keyViewDepthRange(stored.data(), stored.size(), &near, &far);
     w.f32(near);
     w.f32(far);
     std::vector<uint8_t> q(n);

@@ -88,24 +88,29 @@ std::string sysError(const std::string& path, const char* what) {
 
 uint64_t checksumXxh64(const void* data, size_t size) { return detail::xxh64(data, size, 0); }
 
-Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out) {
+namespace {
+
+template <typename Bytes>
+Status readCapped(const char* path_cstr, uint64_t max_bytes, Bytes* out) {
     out->clear();
-    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return Status::error(sysError(path, "cannot open"));
+    int fd = ::open(path_cstr, O_RDONLY | O_CLOEXEC);
+    // Only failures make a std::string of the path (for their messages).
+    auto path = [path_cstr] { return std::string(path_cstr); };
+    if (fd < 0) return Status::error(sysError(path(), "cannot open"));
     struct stat st;
     if (::fstat(fd, &st) != 0) {
-        Status s = Status::error(sysError(path, "cannot stat"));
+        Status s = Status::error(sysError(path(), "cannot stat"));
         ::close(fd);
         return s;
     }
     if (!S_ISREG(st.st_mode)) {
         ::close(fd);
-        return Status::error(path + ": not a regular file");
+        return Status::error(path() + ": not a regular file");
     }
     uint64_t size = uint64_t(st.st_size);
     if (size > max_bytes || size > uint64_t(std::numeric_limits<size_t>::max() / 2)) {
         ::close(fd);
-        return Status::error(path + ": file size " + std::to_string(size) + " exceeds limit " +
+        return Status::error(path() + ": file size " + std::to_string(size) + " exceeds limit " +
                              std::to_string(max_bytes));
     }
     out->resize(size_t(size));
@@ -114,7 +119,7 @@ Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<u
         ssize_t n = ::read(fd, out->data() + done, size_t(size) - done);
         if (n < 0 && errno == EINTR) continue;
         if (n < 0) {
-            Status s = Status::error(sysError(path, "read failed"));
+            Status s = Status::error(sysError(path(), "read failed"));
             ::close(fd);
             out->clear();
             return s;
@@ -127,8 +132,18 @@ Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<u
     uint8_t extra;
     ssize_t more = ::read(fd, &extra, 1);
     ::close(fd);
-    if (more > 0) return Status::error(path + ": file changed while being read");
+    if (more > 0) return Status::error(path() + ": file changed while being read");
     return Status::success();
+}
+
+} // namespace
+
+Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out) {
+    return readCapped(path.c_str(), max_bytes, out);
+}
+
+Status readFileCapped(const char* path, uint64_t max_bytes, Vector<uint8_t>* out) {
+    return readCapped(path, max_bytes, out);
 }
 
 } // namespace ibvr::formats

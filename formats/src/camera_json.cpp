@@ -16,9 +16,9 @@ namespace {
 struct DepthExceeded {};
 } // namespace
 
-bool parseJsonGuarded(const std::string& text, nlohmann::json* out, std::string* error) {
+bool parseJsonGuarded(std::string_view text, nlohmann::json* out, std::string* error) {
     try {
-        *out = nlohmann::json::parse(text, [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+        *out = nlohmann::json::parse(text.begin(), text.end(), [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
             if (depth > kMaxJsonDepth) throw DepthExceeded{};
             return true;
         });
@@ -104,7 +104,7 @@ std::string cameraFromJsonObject(const nlohmann::json& j, const std::string& fie
 
 } // namespace detail
 
-std::string camerasToJson(const std::vector<Camera>& cameras) {
+std::string camerasToJson(std::span<const Camera> cameras) {
     nlohmann::json list = nlohmann::json::array();
     for (const Camera& c : cameras) list.push_back(detail::cameraToJsonObject(c));
     nlohmann::json doc;

@@ -119,7 +119,7 @@ std::string encodeEditableMetadata(const EditableProxy& proxy) {
     return e.dump();
 }
 
-Status parseEditableMetadata(const std::string& metadata_json, const std::string& name, EditableProxy* out,
+Status parseEditableMetadata(std::string_view metadata_json, const std::string& name, EditableProxy* out,
                              const AssetLimits& limits) {
     *out = EditableProxy{};
     json meta;

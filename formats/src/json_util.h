@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <string_view>
 
 namespace ibvr::formats::detail {
 
@@ -15,7 +16,7 @@ namespace ibvr::formats::detail {
 constexpr int kMaxJsonDepth = 64;
 
 // Parses `text`; on failure returns false with a one-line reason in *error (position included).
-bool parseJsonGuarded(const std::string& text, nlohmann::json* out, std::string* error);
+bool parseJsonGuarded(std::string_view text, nlohmann::json* out, std::string* error);
 
 // The camera's JSON object: eye, at, up, fov_deg (perspective) or ortho_height, width, height.
 nlohmann::json cameraToJsonObject(const Camera& c);

@@ -254,7 +254,7 @@ Status readSliceImage(const std::string& dir, const RaySliceSet& set, size_t vie
     return Status::success();
 }
 
-std::string viewSetToJson(const std::vector<Camera>& cameras, const std::vector<std::string>& files) {
+std::string viewSetToJson(std::span<const Camera> cameras, const std::vector<std::string>& files) {
     nlohmann::json views = nlohmann::json::array();
     for (size_t i = 0; i < cameras.size(); ++i) {
         nlohmann::json j = detail::cameraToJsonObject(cameras[i]);
@@ -268,7 +268,7 @@ std::string viewSetToJson(const std::vector<Camera>& cameras, const std::vector<
     return doc.dump(2) + "\n";
 }
 
-Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& cameras,
+Status writeViewSetJson(const std::string& dir, std::span<const Camera> cameras,
                         const std::vector<std::string>& files) {
     const std::string path = joinPath(dir, "views.json");
     if (!files.empty() && files.size() != cameras.size())

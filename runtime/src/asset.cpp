@@ -43,14 +43,14 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
     const auto& cameras = r.cameras();
     if (r.keyViewCount() != cameras.size())
         return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                asset->name + ": key views: count " + std::to_string(r.keyViewCount()) +
+                                asset->label() + ": key views: count " + std::to_string(r.keyViewCount()) +
                                     " differs from the camera count " + std::to_string(cameras.size()),
                                 out_error);
     for (size_t i = 0; i < cameras.size(); ++i) {
         ibvr::runtime::KeyCamera k;
         if (!ibvr::runtime::makeKeyCamera(cameras[i], &k))
             return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                    asset->name + ": cameras: camera " + std::to_string(i) +
+                                    asset->label() + ": cameras: camera " + std::to_string(i) +
                                         ": degenerate (eye == at, up parallel to the view direction, bad fov or size)",
                                     out_error);
         asset->max_view_width = std::max(asset->max_view_width, cameras[i].width);
@@ -62,19 +62,19 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
                                     vis.bits.size() != size_t(proxy.vertexCount()) * vis.words_per_vertex ||
                                     uint64_t(vis.words_per_vertex) * 64 < vis.view_count))
         return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                asset->name + ": visibility: size does not match the vertex and view counts", out_error);
+                                asset->label() + ": visibility: size does not match the vertex and view counts", out_error);
     const uint32_t nv = proxy.vertexCount();
     for (size_t i = 0; i < proxy.indices.size(); ++i)
         if (proxy.indices[i] >= nv)
             return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                    asset->name + ": proxy: index " + std::to_string(i) + " out of range", out_error);
+                                    asset->label() + ": proxy: index " + std::to_string(i) + " out of range", out_error);
     float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     for (uint32_t v = 0; v < nv; ++v)
         for (int a = 0; a < 3; ++a) {
             const float x = proxy.positions[size_t(v) * 3 + a];
             if (!std::isfinite(x))
                 return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                        asset->name + ": proxy: vertex " + std::to_string(v) + " is not finite", out_error);
+                                        asset->label() + ": proxy: vertex " + std::to_string(v) + " is not finite", out_error);
             lo[a] = v == 0 ? x : std::min(lo[a], x);
             hi[a] = v == 0 ? x : std::max(hi[a], x);
         }
@@ -85,7 +85,7 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
         if (uint64_t(node.first_triangle) > tri || uint64_t(node.triangle_count) > tri - node.first_triangle ||
             node.front >= nodes || node.back >= nodes || node.front < -1 || node.back < -1)
             return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                    asset->name + ": bsp: node " + std::to_string(i) + ": child or triangle range out of bounds",
+                                    asset->label() + ": bsp: node " + std::to_string(i) + ": child or triangle range out of bounds",
                                     out_error);
     }
     std::copy(lo, lo + 3, asset->bounds_min);
@@ -96,7 +96,7 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
     constexpr uint32_t kMaxProbeFailures = 4;
     uint32_t failures = 0;
     for (uint32_t i = 0; i < r.keyViewCount() && failures < kMaxProbeFailures; ++i) {
-        formats::KeyViewImage img;
+        formats::KeyViewImage img(&asset->allocator);
         if (!r.decodeKeyView(i, &img).ok()) {
             ++failures;
             continue;
@@ -185,7 +185,7 @@ ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* i
         std::FILE* f = std::fopen(path, "rb");
         if (!f) return asset->host.fail(IBVR_ERROR_IO, std::string(path) + ": " + std::strerror(errno), out_error);
         std::fclose(f);
-        formats::Status st = asset->reader.openFile(path, limits);
+        formats::Status st = asset->reader.openFile(path, limits, asset->allocator);
         if (!st.ok()) return asset->host.fail(IBVR_ERROR_INVALID_ASSET, st.message, out_error);
         return IBVR_SUCCESS;
     });
@@ -201,7 +201,8 @@ ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* na
     }
     return openCommon(info, label, out_asset, out_error, [&](ibvr_asset* asset, const formats::AssetLimits& limits) {
         static const uint8_t kEmpty = 0;
-        formats::Status st = asset->reader.openMemory(data ? static_cast<const uint8_t*>(data) : &kEmpty, size, label, limits);
+        formats::Status st = asset->reader.openMemory(data ? static_cast<const uint8_t*>(data) : &kEmpty, size, label,
+                                                      limits, asset->allocator);
         if (!st.ok()) return asset->host.fail(IBVR_ERROR_INVALID_ASSET, st.message, out_error);
         return IBVR_SUCCESS;
     });
@@ -254,7 +255,7 @@ ibvr_result ibvr_asset_get_camera(const ibvr_asset* asset, uint32_t index, ibvr_
 }
 
 const char* ibvr_asset_metadata_json(const ibvr_asset* asset) {
-    return asset ? asset->reader.metadataJson().c_str() : "";
+    return asset ? asset->reader.metadataJson().data() : "";
 }
 
 ibvr_result ibvr_asset_depth_range(const ibvr_asset* asset, const ibvr_camera* camera, double* out_near,

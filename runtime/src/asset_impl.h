@@ -4,17 +4,20 @@
 #include "host.h"
 
 #include <ibvr/formats/asset_reader.h>
-#include <ibvr/formats/asset_reader.h>
 #include <ibvr/ibvr.h>
 
 #include <mutex>
 #include <string>
 
 struct ibvr_asset {
-    explicit ibvr_asset(const ibvr::runtime::Host& h) : host(h) {}
+    explicit ibvr_asset(const ibvr::runtime::Host& h)
+        : host(h), allocator(h.formatsAllocator()), name(ibvr::formats::AllocatorRef<char>(&allocator)) {}
 
     ibvr::runtime::Host host;
-    std::string name;  // file name as given, for messages
+    // The host's allocator as the reader and decoded key views take it (formats/allocator.h).
+    ibvr::formats::Allocator allocator;
+    ibvr::formats::String name;  // file name as given, on the host's allocator
+    std::string label() const { return std::string(name.data(), name.size()); }  // for messages
     ibvr::formats::AssetReader reader;
     mutable std::mutex decode_mutex;  // the reader decodes from one thread at a time
     float bounds_min[3] = {0, 0, 0}, bounds_max[3] = {0, 0, 0};

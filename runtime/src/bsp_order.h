@@ -4,6 +4,7 @@
 #include <ibvr/formats/asset.h>
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace ibvr::runtime {
@@ -14,7 +15,7 @@ namespace ibvr::runtime {
 // is skipped and reported by returning false (the order of the rest is still produced). `stack` and
 // `seen` are scratch buffers kept by the caller so that a frame allocates nothing.
 template <typename OutVec, typename StackVec, typename SeenVec>
-bool bspBackToFront(const std::vector<formats::BspNode>& nodes, const double eye[4], OutVec* out, StackVec* stack,
+bool bspBackToFront(std::span<const formats::BspNode> nodes, const double eye[4], OutVec* out, StackVec* stack,
                     SeenVec* seen) {
     out->clear();
     if (nodes.empty()) return true;

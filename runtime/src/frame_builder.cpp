@@ -45,7 +45,7 @@ void FrameBuilder::init(const formats::ProxyMesh& proxy, uint32_t view_count) {
     }
 }
 
-bool FrameBuilder::orderTriangles(const formats::ProxyMesh& proxy, const std::vector<formats::BspNode>& bsp,
+bool FrameBuilder::orderTriangles(const formats::ProxyMesh& proxy, std::span<const formats::BspNode> bsp,
                                   const Eye& eye) {
     double eye_h[4];
     eyeHomogeneous(eye, eye_h);

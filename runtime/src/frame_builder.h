@@ -13,6 +13,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace ibvr::runtime {
@@ -38,7 +39,7 @@ public:
     // order of bspBackToFront (bsp_order.h) over `bsp`, or in index order when `bsp` is empty (an
     // asset without a tree). False when the tree has a cycle or shared subtree: nodes reached twice
     // are drawn once.
-    bool orderTriangles(const formats::ProxyMesh& proxy, const std::vector<formats::BspNode>& bsp, const Eye& eye);
+    bool orderTriangles(const formats::ProxyMesh& proxy, std::span<const formats::BspNode> bsp, const Eye& eye);
 
     // Step 3, for the triangles of drawn(): each of their vertices gets its k best views and ULR
     // weights from `selector` (after its beginFrame; views with a non-zero `excluded` byte left out);

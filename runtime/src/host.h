@@ -2,6 +2,7 @@
 // the STL allocator adapter that routes the runtime's containers through the host's allocator.
 #pragma once
 
+#include <ibvr/formats/allocator.h>
 #include <ibvr/ibvr.h>
 
 #include <cstddef>
@@ -30,6 +31,9 @@ public:
         if (m_allocator.free) m_allocator.free(m_allocator.user, ptr);
         else std::free(ptr);
     }
+
+    // The same allocator for the formats reader (the asset's bytes, sections, zstd contexts).
+    formats::Allocator formatsAllocator() const { return {m_allocator.alloc, m_allocator.free, m_allocator.user}; }
 
     void log(ibvr_log_level level, const std::string& message) const {
         if (m_log.fn && level >= m_log.min_level) m_log.fn(m_log.user, level, message.c_str());
@@ -77,27 +81,29 @@ private:
     ibvr_log_callback m_log{};
 };
 
-// std::allocator replacement backed by a Host (throws std::bad_alloc like std::allocator).
+// std::allocator replacement backed by a Host (throws std::bad_alloc like std::allocator); a null
+// Host is malloc/free (objects tests build on their own).
 template <typename T>
 class HostAllocator {
 public:
     using value_type = T;
+    HostAllocator() = default;
     explicit HostAllocator(const Host* host) : m_host(host) {}
     template <typename U>
     HostAllocator(const HostAllocator<U>& other) : m_host(other.host()) {}
     T* allocate(size_t n) {
         if (n > size_t(-1) / sizeof(T)) throw std::bad_alloc();
-        void* p = m_host->allocate(n * sizeof(T), alignof(T) < 16 ? 16 : alignof(T));
+        void* p = (m_host ? *m_host : Host()).allocate(n * sizeof(T), alignof(T) < 16 ? 16 : alignof(T));
         if (!p) throw std::bad_alloc();
         return static_cast<T*>(p);
     }
-    void deallocate(T* p, size_t) { m_host->deallocate(p); }
+    void deallocate(T* p, size_t) { (m_host ? *m_host : Host()).deallocate(p); }
     const Host* host() const { return m_host; }
     template <typename U>
     bool operator==(const HostAllocator<U>& o) const { return m_host == o.host(); }
 
 private:
-    const Host* m_host;
+    const Host* m_host = nullptr;
 };
 
 template <typename T>

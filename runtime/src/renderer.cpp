@@ -67,7 +67,7 @@ void multiply4(const float a[16], const float b[16], float out[16]) {
 } // namespace
 
 struct ibvr_renderer {
-    explicit ibvr_renderer(const Host& h) : host(h), residency(host, gl), builder(&host) {}
+    explicit ibvr_renderer(const Host& h) : host(h), selector(&host), residency(host, gl), builder(&host) {}
 
     Host host;
     ibvr_asset* asset = nullptr;
@@ -303,7 +303,7 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
     // 2. Back-to-front front-facing triangles.
     if (!builder.orderTriangles(proxy, reader().bsp(), eye) && !logged_bsp_problem) {
         logged_bsp_problem = true;
-        host.log(IBVR_LOG_WARNING, asset->name + ": bsp: the tree has a cycle or shared subtree; "
+        host.log(IBVR_LOG_WARNING, asset->label() + ": bsp: the tree has a cycle or shared subtree; "
                                                  "nodes reached twice are drawn once");
     }
 
@@ -375,7 +375,7 @@ void initSelection(ibvr_renderer* r, const ibvr_renderer_create_info& info) {
     const ibvr_asset* asset = r->asset;
     const formats::AssetReader& rd = asset->reader;
     const uint32_t view_count = uint32_t(rd.cameras().size());
-    std::vector<KeyCamera> cams(view_count);
+    HostVector<KeyCamera> cams(view_count, KeyCamera{}, HostAllocator<KeyCamera>(&r->host));
     for (uint32_t i = 0; i < view_count; ++i) makeKeyCamera(rd.cameras()[i], &cams[i]);  // validated at open
     UlrParams params;
     params.k = info.views_per_vertex == 0 ? 3u : std::clamp<uint32_t>(info.views_per_vertex, 1, kMaxViewsPerVertex);

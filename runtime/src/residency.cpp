@@ -26,7 +26,7 @@ uint16_t halfOf(float x) {
 } // namespace
 
 Residency::Residency(const Host& host, const GlApi& gl)
-    : m_host(host), m_gl(gl), m_excluded(HostAllocator<uint8_t>(&host)), m_view_slot(HostAllocator<int32_t>(&host)),
+    : m_host(host), m_gl(gl), m_slots(&host), m_excluded(HostAllocator<uint8_t>(&host)), m_view_slot(HostAllocator<int32_t>(&host)),
       m_staging(HostAllocator<uint8_t>(&host)), m_depth_staging(HostAllocator<uint16_t>(&host)),
       m_fill_scratch(HostAllocator<uint32_t>(&host)), m_slot_rows(HostAllocator<float>(&host)),
       m_eye_texels(HostAllocator<float>(&host)) {}
@@ -46,7 +46,7 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
     m_slot_w = asset->slotWidth();
     m_slot_h = asset->slotHeight();
     if (view_count > 0 && (m_slot_w > uint32_t(max_size) || m_slot_h > uint32_t(max_size)))
-        return asset->name + ": key views: " + std::to_string(asset->max_view_width) + "x" +
+        return asset->label() + ": key views: " + std::to_string(asset->max_view_width) + "x" +
                std::to_string(asset->max_view_height) + " exceeds GL_MAX_TEXTURE_SIZE " + std::to_string(max_size);
     uint64_t slot_count = view_count;
     if (texture_memory_cap > 0 && view_count > 0)
@@ -55,7 +55,7 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
     slot_count = std::min<uint64_t>(slot_count, 0xffffu);  // slot ids travel as uint16
     if (view_count == 0) slot_count = 0;
     if (slot_count < view_count)
-        m_host.log(IBVR_LOG_INFO, asset->name + ": " + std::to_string(slot_count) + " key-view slots for " +
+        m_host.log(IBVR_LOG_INFO, asset->label() + ": " + std::to_string(slot_count) + " key-view slots for " +
                                       std::to_string(view_count) + " views: streaming");
     m_slots.reset(uint32_t(slot_count), view_count);
     m_staging.resize(size_t(asset->colorSlotBytes()));
@@ -115,14 +115,14 @@ void Residency::release() {
 // Decodes key view `view` into slot `slot`. False (and logs) when the view is bad.
 bool Residency::upload(uint32_t view, int32_t slot) {
     const GlApi& gl = m_gl;
-    formats::KeyViewImage img;
+    formats::KeyViewImage img(&m_asset->allocator);
     formats::Status st = m_asset->decodeKeyView(view, &img);
     const formats::Camera& cam = m_asset->reader.cameras()[view];
     if (st.ok() && (img.width != cam.width || img.height != cam.height || img.crop_x > img.width ||
                     img.crop_w > img.width - img.crop_x || img.crop_y > img.height ||
                     img.crop_h > img.height - img.crop_y ||
                     img.rgba.size() != size_t(img.crop_w) * img.crop_h * 4))
-        st = formats::Status::error(m_asset->name + ": key view " + std::to_string(view) +
+        st = formats::Status::error(m_asset->label() + ": key view " + std::to_string(view) +
                                     ": image size or crop does not match its camera");
     if (!st.ok()) {
         m_host.log(IBVR_LOG_WARNING, st.message + " (key view left out)");
@@ -146,7 +146,7 @@ bool Residency::upload(uint32_t view, int32_t slot) {
         if (m_tex_depths) uploadDepth(img, cam, slot, &rows[12]);
         else if (!m_logged_stray_depth) {
             m_logged_stray_depth = true;
-            m_host.log(IBVR_LOG_INFO, m_asset->name + ": key view " + std::to_string(view) +
+            m_host.log(IBVR_LOG_INFO, m_asset->label() + ": key view " + std::to_string(view) +
                                           " has a depth plane but the asset's first key view has none: "
                                           "such views are drawn without depth correction");
         }
@@ -170,7 +170,7 @@ void Residency::uploadDepth(const formats::KeyViewImage& img, const formats::Cam
                             float code_row[4]) {
     const GlApi& gl = m_gl;
     float near_z = 0, far_z = 0;
-    if (!formats::keyViewDepthRange(img.depth, &near_z, &far_z)) return;
+    if (!formats::keyViewDepthRange(img.depth.data(), img.depth.size(), &near_z, &far_z)) return;
     const double span = std::max(double(far_z) - near_z, 1e-3 * double(far_z));
     const double lo = double(near_z) - span / 1024, scale = double(far_z) - lo;
     std::fill(m_depth_staging.begin(), m_depth_staging.end(), uint16_t(0));
@@ -260,7 +260,7 @@ bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame,
         if (m_view_slot[view] == SlotCache::kNone && !failed && !m_logged_slot_shortage) {
             m_logged_slot_shortage = true;
             m_host.log(IBVR_LOG_WARNING,
-                       m_asset->name + ": a frame needs more key views than the " +
+                       m_asset->label() + ": a frame needs more key views than the " +
                            std::to_string(m_slots.slotCount()) +
                            " slots the texture cap allows; the rest use the nearest resident views");
         }

@@ -8,6 +8,8 @@
 // out kSlotsPerRow and kRowTexels.
 #include "shaders.h"
 
+#include <cstdio>
+
 namespace ibvr::runtime {
 namespace {
 
@@ -189,13 +191,13 @@ void main() {
 
 } // namespace
 
-std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* body, GLuint* out) {
+std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out) {
     const char* header = gles ? "#version 300 es\nprecision highp float;\nprecision highp int;\n"
                               : "#version 330 core\n";
-    const char* sources[2] = {header, body};
+    const char* sources[3] = {header, defines, body};
     GLuint s = gl.glCreateShader(type);
     if (!s) return "glCreateShader failed";
-    gl.glShaderSource(s, 2, sources, nullptr);
+    gl.glShaderSource(s, 3, sources, nullptr);
     gl.glCompileShader(s);
     GLint ok = 0;
     gl.glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
@@ -209,11 +211,12 @@ std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* b
     return {};
 }
 
-std::string linkProgram(const GlApi& gl, bool gles, const char* vs_body, const char* fs_body, GLuint* out) {
+std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const char* vs_body, const char* fs_body,
+                        GLuint* out) {
     GLuint vs = 0, fs = 0;
-    std::string err = compileShader(gl, gles, GL_VERTEX_SHADER, vs_body, &vs);
+    std::string err = compileShader(gl, gles, GL_VERTEX_SHADER, defines, vs_body, &vs);
     if (!err.empty()) return err;
-    err = compileShader(gl, gles, GL_FRAGMENT_SHADER, fs_body, &fs);
+    err = compileShader(gl, gles, GL_FRAGMENT_SHADER, defines, fs_body, &fs);
     if (!err.empty()) {
         gl.glDeleteShader(vs);
         return err;
@@ -235,15 +238,15 @@ std::string linkProgram(const GlApi& gl, bool gles, const char* vs_body, const c
 }
 
 std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, uint32_t max_views, DrawProgram* out) {
-    std::string defines = "#define MAX_VIEWS " + std::to_string(max_views) + "\n#define DEPTH_ITERATIONS " +
-                          std::to_string(kDepthIterations) + "\n#define ADD_VIEWS addView(v_h[0], s[0]);";
+    // In a fixed buffer: creating a renderer allocates nothing outside the host's allocator.
+    char defines[1024];
+    int at = std::snprintf(defines, sizeof defines, "#define MAX_VIEWS %u\n#define DEPTH_ITERATIONS %d\n#define ADD_VIEWS addView(v_h[0], s[0]);",
+                           max_views, kDepthIterations);
     for (uint32_t k = 1; k < max_views; ++k)
-        defines += " if (v_count > " + std::to_string(k) + ") addView(v_h[" + std::to_string(k) + "], s[" +
-                   std::to_string(k) + "]);";
-    defines += "\n";
-    const std::string vs = defines + kVertexShader;
-    const std::string fs = defines + (depth_corrected ? kDepthFragmentShader : kFragmentShader);
-    std::string err = linkProgram(gl, gles, vs.c_str(), fs.c_str(), &out->id);
+        at += std::snprintf(defines + at, sizeof defines - size_t(at), " if (v_count > %u) addView(v_h[%u], s[%u]);", k, k, k);
+    std::snprintf(defines + at, sizeof defines - size_t(at), "\n");
+    const char* fs = depth_corrected ? kDepthFragmentShader : kFragmentShader;
+    std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id);
     if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view program)";
     out->mvp = gl.glGetUniformLocation(out->id, "u_mvp");
     out->rows = gl.glGetUniformLocation(out->id, "u_rows");
@@ -265,7 +268,7 @@ std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
         }
     }
     if (!err.empty()) return err;
-    err = linkProgram(gl, gles, kCompositeVertexShader, kCompositeFragmentShader, &composite);
+    err = linkProgram(gl, gles, "", kCompositeVertexShader, kCompositeFragmentShader, &composite);
     if (!err.empty()) return "composite " + err;
     loc_color = gl.glGetUniformLocation(composite, "u_color");
     loc_depth = gl.glGetUniformLocation(composite, "u_depth");

@@ -28,10 +28,11 @@ struct DrawProgram {
 
 // Compiles one shader of `type` from `body` behind the version header of the context (gles: GLSL ES
 // 3.00, else GLSL 3.30 core). Empty string on success, else the compile log.
-std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* body, GLuint* out);
+std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out);
 
 // Compiles and links a program from two shader bodies. Empty string on success, else the log.
-std::string linkProgram(const GlApi& gl, bool gles, const char* vs_body, const char* fs_body, GLuint* out);
+std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const char* vs_body, const char* fs_body,
+                        GLuint* out);
 
 // The light-field program of `max_views` views (MAX_VIEWS), plain or depth-corrected, and its
 // uniform locations. Empty string on success.

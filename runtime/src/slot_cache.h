@@ -2,15 +2,21 @@
 // replacement. Pure bookkeeping, no GL, so residency policies are testable on their own.
 #pragma once
 
+#include "host.h"
+
 #include <cstddef>
 #include <cstdint>
-#include <vector>
 
 namespace ibvr::runtime {
 
 class SlotCache {
 public:
     static constexpr int32_t kNone = -1;
+
+    // Tables on `host`'s allocator (null: malloc).
+    explicit SlotCache(const Host* host = nullptr)
+        : m_slot_of_view(HostAllocator<int32_t>(host)), m_view_of_slot(HostAllocator<int32_t>(host)),
+          m_last_used(HostAllocator<uint64_t>(host)) {}
 
     void reset(uint32_t slot_count, uint32_t view_count);
     uint32_t slotCount() const { return uint32_t(m_view_of_slot.size()); }
@@ -29,9 +35,9 @@ public:
     bool hasFreeOrEvictable(uint64_t frame) const;
 
 private:
-    std::vector<int32_t> m_slot_of_view;
-    std::vector<int32_t> m_view_of_slot;
-    std::vector<uint64_t> m_last_used;  // per slot; 0 = never
+    HostVector<int32_t> m_slot_of_view;
+    HostVector<int32_t> m_view_of_slot;
+    HostVector<uint64_t> m_last_used;  // per slot; 0 = never
     uint32_t m_resident = 0;
 };
 

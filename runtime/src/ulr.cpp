@@ -126,8 +126,8 @@ uint32_t ulrBlendWeights(const Candidate* best, uint32_t n, uint32_t k, uint32_t
     return out;
 }
 
-void ViewSelector::init(std::vector<KeyCamera> cameras, const float centre[3], UlrParams params) {
-    m_cameras = std::move(cameras);
+void ViewSelector::init(std::span<const KeyCamera> cameras, const float centre[3], UlrParams params) {
+    m_cameras.assign(cameras.begin(), cameras.end());
     m_params = params;
     m_params.k = std::clamp<uint32_t>(m_params.k, 1, kMaxViewsPerVertex);
     m_params.resolution_weight = std::max(m_params.resolution_weight, 0.0f);
@@ -173,7 +173,7 @@ void ViewSelector::beginFrame(const Eye& eye) {
         }
     }
     const size_t n = m_cameras.size();
-    std::vector<float>& angle = m_angle;
+    HostVector<float>& angle = m_angle;
     angle.resize(n);
     for (size_t i = 0; i < n; ++i) angle[i] = angleOf(dot3(&m_dir[3 * i], b));
     std::iota(m_order.begin(), m_order.end(), 0u);

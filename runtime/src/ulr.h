@@ -16,9 +16,12 @@
 // than Buehler's absolute distance difference so that one default works for any world unit.
 #pragma once
 
+#include "host.h"
+
 #include <ibvr/formats/camera.h>
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace ibvr::runtime {
@@ -73,8 +76,13 @@ uint32_t ulrBlendWeights(const Candidate* best, uint32_t n, uint32_t k, uint32_t
 // as that lower bound reaches the current (k+1)-th best penalty. The result is exact.
 class ViewSelector {
 public:
-    void init(std::vector<KeyCamera> cameras, const float centre[3], UlrParams params);
-    const std::vector<KeyCamera>& cameras() const { return m_cameras; }
+    // Tables on `host`'s allocator (null: malloc).
+    explicit ViewSelector(const Host* host = nullptr)
+        : m_cameras(HostAllocator<KeyCamera>(host)), m_dir(HostAllocator<float>(host)), m_dist(HostAllocator<float>(host)),
+          m_order(HostAllocator<uint32_t>(host)), m_order_angle(HostAllocator<float>(host)),
+          m_angle(HostAllocator<float>(host)) {}
+    void init(std::span<const KeyCamera> cameras, const float centre[3], UlrParams params);
+    const HostVector<KeyCamera>& cameras() const { return m_cameras; }
     const UlrParams& params() const { return m_params; }
 
     void beginFrame(const Eye& eye);
@@ -85,22 +93,22 @@ public:
                     uint32_t* out_views, float* out_weights) const;
     // Views in ascending order of their angle from the eye seen from the centre (valid after
     // beginFrame): the prefetch order.
-    const std::vector<uint32_t>& frameOrder() const { return m_order; }
+    const HostVector<uint32_t>& frameOrder() const { return m_order; }
     // Angle between the directions of views a and b seen from the centre (fallback choice).
     float centreAngle(uint32_t a, uint32_t b) const;
 
 private:
-    std::vector<KeyCamera> m_cameras;
-    std::vector<float> m_dir;       // 3 per view: unit direction from the centre towards the camera
-    std::vector<float> m_dist;      // per view: |C - c| (infinite for orthographic cameras)
+    HostVector<KeyCamera> m_cameras;
+    HostVector<float> m_dir;       // 3 per view: unit direction from the centre towards the camera
+    HostVector<float> m_dist;      // per view: |C - c| (infinite for orthographic cameras)
     float m_centre[3] = {0, 0, 0};
     float m_min_dist = 0;           // min over perspective cameras of |C - c|
     UlrParams m_params;
     Eye m_eye;
     float m_eye_dist = 0;           // |E - c|, infinite for orthographic eyes
-    std::vector<uint32_t> m_order;  // views by ascending centre angle
-    std::vector<float> m_order_angle;
-    std::vector<float> m_angle;     // scratch of beginFrame
+    HostVector<uint32_t> m_order;  // views by ascending centre angle
+    HostVector<float> m_order_angle;
+    HostVector<float> m_angle;     // scratch of beginFrame
 };
 
 } // namespace ibvr::runtime

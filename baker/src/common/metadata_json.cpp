@@ -32,9 +32,9 @@ namespace {
 struct TooDeep {};
 } // namespace
 
-bool parseUntrusted(const std::string& text, json* out) {
+bool parseUntrusted(std::string_view text, json* out) {
     try {
-        *out = json::parse(text, [](int depth, json::parse_event_t, json&) {
+        *out = json::parse(text.begin(), text.end(), [](int depth, json::parse_event_t, json&) {
             if (depth > 64) throw TooDeep{};
             return true;
         });

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ibvr::baker::detail {
@@ -19,6 +20,6 @@ nlohmann::json clipJson(const std::vector<std::array<double, 4>>& clip);
 // `text` parsed, or `fallback` when it is not JSON.
 nlohmann::json parseOr(const std::string& text, nlohmann::json fallback);
 // Metadata is untrusted text: parsed with a nesting cap (dump() and destruction recurse).
-bool parseUntrusted(const std::string& text, nlohmann::json* out);
+bool parseUntrusted(std::string_view text, nlohmann::json* out);
 
 } // namespace ibvr::baker::detail

@@ -34,7 +34,7 @@ using nlohmann::json;
 namespace {
 
 // META "editable" (formats/editable.h) as the baker's mesh, checked closed and manifold.
-formats::Status parseEditable(const std::string& metadata, const std::string& name, Mesh* outer,
+formats::Status parseEditable(std::string_view metadata, const std::string& name, Mesh* outer,
                               bool* metadata_follows_clip) {
     formats::EditableProxy e;
     if (formats::Status s = formats::parseEditableMetadata(metadata, name, &e); !s.ok()) return s;
@@ -223,7 +223,7 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
     if (cancelled()) return Status::error("re-cut cancelled");
 
     t = seconds();
-    input.cameras = reader.cameras();
+    input.cameras.assign(reader.cameras().begin(), reader.cameras().end());
     input.keyviews_metadata = source.dump();
     rep.views = input.cameras.size();
     if (Status s = recomposeKeyViews(reader, name, params, source, &input); !s.ok()) return s;

@@ -3,6 +3,7 @@
 // (ibvr_formats, all the runtime links) and asset_writer.h writes it (ibvr_formats_writer).
 #pragma once
 
+#include <ibvr/formats/allocator.h>
 #include <ibvr/formats/camera.h>
 #include <ibvr/formats/status.h>
 
@@ -35,8 +36,8 @@ struct AssetLimits {
 // Proxy mesh: float32 xyz positions (world space), uint32 triangle indices (counter-clockwise seen
 // from outside, outward normals).
 struct ProxyMesh {
-    std::vector<float> positions;   // 3 * vertex_count
-    std::vector<uint32_t> indices;  // 3 * triangle_count
+    Vector<float> positions;   // 3 * vertex_count
+    Vector<uint32_t> indices;  // 3 * triangle_count
     uint32_t vertexCount() const { return uint32_t(positions.size() / 3); }
     uint32_t triangleCount() const { return uint32_t(indices.size() / 3); }
 };
@@ -58,7 +59,7 @@ struct BspNode {
 struct Visibility {
     uint32_t view_count = 0;
     uint32_t words_per_vertex = 0;
-    std::vector<uint64_t> bits;  // vertex_count * words_per_vertex
+    Vector<uint64_t> bits;  // vertex_count * words_per_vertex
     bool visible(uint32_t vertex, uint32_t view) const {
         return (bits[size_t(vertex) * words_per_vertex + view / 64] >> (view % 64)) & 1u;
     }
@@ -68,14 +69,19 @@ struct Visibility {
 // camera. Only the crop rectangle [x0, x0+crop_w) x [y0, y0+crop_h) is stored; outside it the view
 // is transparent (0,0,0,0).
 struct KeyViewImage {
+    KeyViewImage() = default;
+    // Empty, with its vectors on `allocator` (which must outlive them).
+    explicit KeyViewImage(const Allocator* allocator)
+        : rgba(AllocatorRef<uint8_t>(allocator)), depth(AllocatorRef<float>(allocator)) {}
+
     uint32_t width = 0, height = 0;
     uint32_t crop_x = 0, crop_y = 0, crop_w = 0, crop_h = 0;
-    std::vector<uint8_t> rgba;  // crop_w * crop_h * 4
+    Vector<uint8_t> rgba;  // crop_w * crop_h * 4
     // Optional (SPEC §6.6, flags bit 0): per crop pixel, the depth of what it shows (along the key
     // camera's N from its eye, world units: the median of its opacity), for depth-corrected
     // lookups; 0 where there is none. Empty, or crop_w * crop_h. Stored in 8 bits over
     // [min, max] of the view's depths, so a round trip changes values by up to (max - min) / 508.
-    std::vector<float> depth;
+    Vector<float> depth;
     // How the depth plane is stored (SPEC §6.6): 1, one code per pixel; 2 (flags bit 1), one code
     // per 2x2 block, the depth of the block's most opaque pixel that has one, which a reader gives
     // back to every pixel of the block with alpha > 0. `depth` is always per pixel: the writer
@@ -93,7 +99,7 @@ struct RaySliceView {
 };
 
 // The range [near, far] of the depths in `depth` that are given (> 0 and finite); false when none is.
-bool keyViewDepthRange(const std::vector<float>& depth, float* near, float* far);
+bool keyViewDepthRange(const float* depth, size_t count, float* near, float* far);
 
 // Everything an asset holds, decoded.
 struct AssetData {

@@ -5,7 +5,7 @@
 
 #include <ibvr/formats/view_box.h>
 
-#include <string>
+#include <string_view>
 
 namespace ibvr::formats {
 
@@ -13,6 +13,6 @@ namespace ibvr::formats {
 // "box_min" and "box_max", or "dims", "spacing" and "origin" (box = [origin, origin + (dims-1) *
 // spacing], the contract's node-centred convention). False when there is none or the text is not
 // JSON.
-bool findVolumeBox(const std::string& metadata_json, ViewBox* out);
+bool findVolumeBox(std::string_view metadata_json, ViewBox* out);
 
 } // namespace ibvr::formats

@@ -5,14 +5,20 @@
 // by the caller), the section and the field. Key views are decoded lazily, one zstd frame each, so
 // a caller can decode one view without touching the others. No global state; a reader may be used
 // from one thread at a time, distinct readers from distinct threads.
+//
+// Memory: every buffer the reader holds (its copy of the file, the parsed sections, scratch for
+// decoding) and its zstd context come from the Allocator given at open (allocator.h; default:
+// malloc). A decoded key view goes into the caller's KeyViewImage, with that object's allocator.
 #pragma once
 
+#include <ibvr/formats/allocator.h>
 #include <ibvr/formats/asset.h>
 
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ibvr::formats {
@@ -36,10 +42,11 @@ public:
 
     // Parses and validates header, section table and the small sections (metadata, cameras, proxy,
     // visibility, BSP); key views and ray slices are validated for bounds but decoded on demand.
-    // `name` is used in messages only. The reader copies `data`.
-    Status openMemory(const uint8_t* data, size_t size, const std::string& name,
-                      const AssetLimits& limits = {});
-    Status openFile(const std::string& path, const AssetLimits& limits = {});
+    // `name` is used in messages only. The reader copies `data`. `allocator` serves everything the
+    // reader allocates until it is destroyed or opens another asset.
+    Status openMemory(const uint8_t* data, size_t size, std::string_view name, const AssetLimits& limits = {},
+                      const Allocator& allocator = {});
+    Status openFile(std::string_view path, const AssetLimits& limits = {}, const Allocator& allocator = {});
 
     // Checks every checksum (header, table, every frame), the padding and the recorded file size.
     Status verify() const;
@@ -47,16 +54,17 @@ public:
     uint32_t majorVersion() const;
     uint32_t minorVersion() const;
     uint64_t fileSize() const;
-    const std::string& metadataJson() const;
-    const std::vector<Camera>& cameras() const;
+    std::string_view metadataJson() const;  // valid while the reader is and until it reopens
+    const Vector<Camera>& cameras() const;
     const ProxyMesh& proxy() const;
     const Visibility& visibility() const;
-    const std::vector<BspNode>& bsp() const;
+    const Vector<BspNode>& bsp() const;
     std::vector<SectionInfo> sections() const;
     uint32_t keyViewCount() const;
     bool hasRaySlices() const;
 
-    // Decodes key view `index` (its own zstd frame, checksum verified).
+    // Decodes key view `index` (its own zstd frame, checksum verified) into `out`, whose vectors keep
+    // their allocator.
     Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
     // Decodes everything into an AssetData (for tools and round-trip tests).
@@ -64,8 +72,17 @@ public:
 
 private:
     struct Impl;
+    struct ImplDeleter {
+        void operator()(Impl* impl) const;
+    };
     const Impl& impl() const;  // a moved-from reader behaves as one that opened nothing
-    std::unique_ptr<Impl> m_impl;
+    void reset(const Allocator& allocator);
+    // `fill` puts the file's bytes in place; a plain callback, since std::function would allocate.
+    // It gets the name as the reader keeps it, NUL-terminated.
+    using FillBytes = Status (*)(const void* context, const char* name, Vector<uint8_t>* bytes);
+    Status open(std::string_view name, const AssetLimits& limits, const Allocator& allocator, FillBytes fill,
+                const void* context);
+    std::unique_ptr<Impl, ImplDeleter> m_impl;
 };
 
 } // namespace ibvr::formats

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ibvr::formats {
@@ -31,7 +32,7 @@ std::string encodeEditableMetadata(const EditableProxy& proxy);
 
 // Reads META "editable" from the asset's whole metadata text. `name` (the asset) prefixes messages.
 // Does not check that the mesh is closed: the baker's caller does (it owns the mesh checks).
-Status parseEditableMetadata(const std::string& metadata_json, const std::string& name, EditableProxy* out,
+Status parseEditableMetadata(std::string_view metadata_json, const std::string& name, EditableProxy* out,
                              const AssetLimits& limits = {});
 
 } // namespace ibvr::formats

@@ -1,6 +1,7 @@
 // ibvr/formats/file_read.h: the bounded whole-file read and the checksum every ibvr reader uses.
 #pragma once
 
+#include <ibvr/formats/allocator.h>
 #include <ibvr/formats/status.h>
 
 #include <cstddef>
@@ -15,5 +16,7 @@ uint64_t checksumXxh64(const void* data, size_t size);
 
 // Reads the whole file at `path`, refusing (before allocating) a file larger than `max_bytes`.
 Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out);
+// The same into a vector on an Allocator (allocator.h); allocates nothing else unless it fails.
+Status readFileCapped(const char* path, uint64_t max_bytes, Vector<uint8_t>* out);
 
 } // namespace ibvr::formats

@@ -11,6 +11,7 @@
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/camera.h>
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -83,8 +84,8 @@ bool isSafeRelativePngName(const std::string& file);
 
 // A view set's views.json (the contract's `-o DIR` with a view set, and keyviews' output):
 // each view's camera, plus its image file when `files` is not empty (one per camera).
-std::string viewSetToJson(const std::vector<Camera>& cameras, const std::vector<std::string>& files = {});
-Status writeViewSetJson(const std::string& dir, const std::vector<Camera>& cameras,
+std::string viewSetToJson(std::span<const Camera> cameras, const std::vector<std::string>& files = {});
+Status writeViewSetJson(const std::string& dir, std::span<const Camera> cameras,
                         const std::vector<std::string>& files = {});
 
 // PNG I/O. Writing converts premultiplied float to straight alpha, rounds (never truncates) to
@@ -144,7 +145,7 @@ Status readPngSamplesMemory(const uint8_t* data, size_t size, const std::string&
 Status writePngOver(const std::string& path, const ImageRGBA& image, const float background[3]);
 
 // Serialises cameras (the contract's views.json "cameras" list and `--views FILE.json` input).
-std::string camerasToJson(const std::vector<Camera>& cameras);
+std::string camerasToJson(std::span<const Camera> cameras);
 Status camerasFromJson(const std::string& text, const std::string& name, std::vector<Camera>* out);
 
 } // namespace ibvr::formats
