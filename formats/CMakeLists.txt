@@ -4,7 +4,7 @@
 #                       interruption, clean-up of dead writers' temporaries): the tools' side
 # ibvr::rayslices       ray-slice sets, PNG, camera JSON and the other interchange files of the bake
 #                       (libpng, libdeflate, nlohmann_json)
-add_library(ibvr_formats src/asset_reader.cpp src/asset_layout.cpp src/bytes.cpp)
+add_library(ibvr_formats src/asset_reader.cpp src/asset_sections.cpp src/asset_layout.cpp src/bytes.cpp)
 add_library(ibvr::formats ALIAS ibvr_formats)
 target_include_directories(ibvr_formats PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

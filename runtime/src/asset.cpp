@@ -1,6 +1,7 @@
 // runtime/src/asset.cpp: the C API of ibvr_asset, versions, result strings and camera helpers.
 #include "asset_impl.h"
 #include "camera_math.h"
+#include "struct_size.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -10,21 +11,16 @@
 #include <new>
 
 using ibvr::runtime::Host;
+using ibvr::runtime::fillOut;
+using ibvr::runtime::knownStructSize;
+using ibvr::runtime::structSizeMessage;
 namespace formats = ibvr::formats;
 
 namespace {
 
 formats::Camera toFormats(const ibvr_camera& c) {
     formats::Camera out;
-    for (int i = 0; i < 3; ++i) {
-        out.eye[i] = c.eye[i];
-        out.at[i] = c.at[i];
-        out.up[i] = c.up[i];
-    }
-    out.fov_deg = c.fov_deg;
-    out.ortho_height = c.ortho_height;
-    out.width = c.width;
-    out.height = c.height;
+    formats::copyCamera(c, &out);
     return out;
 }
 
@@ -117,6 +113,11 @@ ibvr_result openCommon(const ibvr_asset_open_info* info_in, const char* name, ib
         return IBVR_ERROR_INVALID_ARGUMENT;
     }
     *out_asset = nullptr;
+    if (info_in && !knownStructSize<ibvr_asset_open_info>(info_in->struct_size)) {
+        Host::setError(out_error,
+                       structSizeMessage<ibvr_asset_open_info>("ibvr_asset_open", "info", info_in->struct_size));
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
     const ibvr_asset_open_info info = info_in ? *info_in : ibvr_asset_open_info{};
     if (!Host::validAllocator(info.allocator)) {
         Host::setError(out_error, "ibvr_asset_open: allocator: alloc and free must both be set or both NULL");
@@ -215,7 +216,7 @@ void ibvr_asset_destroy(ibvr_asset* asset) {
 }
 
 ibvr_result ibvr_asset_get_info(const ibvr_asset* asset, ibvr_asset_info* out) {
-    if (!asset || !out) return IBVR_ERROR_INVALID_ARGUMENT;
+    if (!asset || !out || !knownStructSize<ibvr_asset_info>(out->struct_size)) return IBVR_ERROR_INVALID_ARGUMENT;
     const formats::AssetReader& r = asset->reader;
     ibvr_asset_info info{};
     info.format_major = r.majorVersion();
@@ -233,23 +234,26 @@ ibvr_result ibvr_asset_get_info(const ibvr_asset* asset, ibvr_asset_info* out) {
     info.max_view_height = asset->max_view_height;
     info.key_view_slot_bytes = info.view_count ? asset->slotBytes() : 0;
     info.key_view_texture_bytes = info.key_view_slot_bytes * info.view_count;
-    *out = info;
+    fillOut(info, out);
+    return IBVR_SUCCESS;
+}
+
+ibvr_result ibvr_asset_get_proxy(const ibvr_asset* asset, ibvr_proxy_mesh* out) {
+    if (!asset || !out) return IBVR_ERROR_INVALID_ARGUMENT;
+    const formats::ProxyMesh& mesh = asset->reader.proxy();
+    ibvr_proxy_mesh m{};
+    m.vertex_count = mesh.vertexCount();
+    m.triangle_count = mesh.triangleCount();
+    m.positions = m.vertex_count ? mesh.positions.data() : nullptr;
+    m.indices = m.triangle_count ? mesh.indices.data() : nullptr;
+    *out = m;
     return IBVR_SUCCESS;
 }
 
 ibvr_result ibvr_asset_get_camera(const ibvr_asset* asset, uint32_t index, ibvr_camera* out) {
     if (!asset || !out || index >= asset->reader.cameras().size()) return IBVR_ERROR_INVALID_ARGUMENT;
-    const formats::Camera& c = asset->reader.cameras()[index];
     ibvr_camera cam{};
-    for (int i = 0; i < 3; ++i) {
-        cam.eye[i] = c.eye[i];
-        cam.at[i] = c.at[i];
-        cam.up[i] = c.up[i];
-    }
-    cam.fov_deg = c.fov_deg;
-    cam.ortho_height = c.ortho_height;
-    cam.width = c.width;
-    cam.height = c.height;
+    formats::copyCamera(asset->reader.cameras()[index], &cam);
     *out = cam;
     return IBVR_SUCCESS;
 }

@@ -31,6 +31,7 @@
 // The host's GL state is saved before and restored after (gl_state.h).
 #include "asset_impl.h"
 #include "camera_math.h"
+#include "struct_size.h"
 #include "frame_builder.h"
 #include "gl_api.h"
 #include "gl_state.h"
@@ -442,6 +443,11 @@ ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_i
         Host::setError(out_error, "ibvr_renderer_create: asset is NULL");
         return IBVR_ERROR_INVALID_ARGUMENT;
     }
+    if (info_in && !knownStructSize<ibvr_renderer_create_info>(info_in->struct_size)) {
+        Host::setError(out_error, structSizeMessage<ibvr_renderer_create_info>("ibvr_renderer_create", "info",
+                                                                               info_in->struct_size));
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
     const ibvr_renderer_create_info info = info_in ? *info_in : ibvr_renderer_create_info{};
     if (!Host::validAllocator(info.allocator)) {
         Host::setError(out_error, "ibvr_renderer_create: allocator: alloc and free must both be set or both NULL");
@@ -481,8 +487,9 @@ ibvr_result ibvr_renderer_draw(ibvr_renderer* renderer, const ibvr_view* view) {
 }
 
 ibvr_result ibvr_renderer_get_stats(const ibvr_renderer* renderer, ibvr_frame_stats* out_stats) {
-    if (!renderer || !out_stats) return IBVR_ERROR_INVALID_ARGUMENT;
-    *out_stats = renderer->stats;
+    if (!renderer || !out_stats || !knownStructSize<ibvr_frame_stats>(out_stats->struct_size))
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    fillOut(renderer->stats, out_stats);
     return IBVR_SUCCESS;
 }
 

@@ -1,6 +1,7 @@
 // samples/view/view_overlay.cpp: proxy wireframe and key-view camera glyphs (see view_overlay.h).
 #include "view_overlay.h"
-#include <ibvr/formats/asset_reader.h>
+
+#include <ibvr/formats/camera_model.h>
 
 #include <algorithm>
 #include <cmath>
@@ -39,7 +40,7 @@ void multiply(const float a[16], const float b[16], float out[16]) {
 
 } // namespace
 
-bool Overlay::init(const formats::AssetReader& reader, std::string* error) {
+bool Overlay::init(const ibvr_asset* asset, std::string* error) {
     const bool es = glsl_version.find("es") != std::string::npos;
     std::string header = glsl_version + "\n" + (es ? "precision highp float;\n" : "");
     std::string vs = header +
@@ -76,9 +77,10 @@ bool Overlay::init(const formats::AssetReader& reader, std::string* error) {
     // Unique edges of the proxy (init runs again when a re-cut swaps the asset).
     m_wire.clear();
     m_camera_lines.clear();
-    const formats::ProxyMesh& mesh = reader.proxy();
+    ibvr_proxy_mesh mesh{};
+    ibvr_asset_get_proxy(asset, &mesh);
     std::set<std::pair<uint32_t, uint32_t>> edges;
-    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+    for (size_t t = 0; t < size_t(mesh.triangle_count) * 3; t += 3)
         for (int e = 0; e < 3; ++e) {
             uint32_t a = mesh.indices[t + e], b = mesh.indices[t + (e + 1) % 3];
             edges.insert({std::min(a, b), std::max(a, b)});
@@ -91,33 +93,28 @@ bool Overlay::init(const formats::AssetReader& reader, std::string* error) {
         }
 
     // Camera glyphs: a frustum whose depth is a tenth of the eye's distance to its target.
-    const auto& cams = reader.cameras();
-    m_camera_count = uint32_t(cams.size());
-    for (const formats::Camera& c : cams) {
-        double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
-        double dist = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        for (double& x : n) x /= dist;
-        double u[3] = {n[1] * c.up[2] - n[2] * c.up[1], n[2] * c.up[0] - n[0] * c.up[2], n[0] * c.up[1] - n[1] * c.up[0]};
-        double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-        for (double& x : u) x /= ul;
-        double w[3] = {u[1] * n[2] - u[2] * n[1], u[2] * n[0] - u[0] * n[2], u[0] * n[1] - u[1] * n[0]};
-        double depth = dist * 0.1;
-        double hh = c.isOrtho() ? c.ortho_height * 0.05 : depth * std::tan(c.fov_deg * M_PI / 360.0);
-        double hw = hh * double(c.width) / double(std::max(c.height, 1u));
-        float corner[4][3];
+    ibvr_asset_info info{};
+    ibvr_asset_get_info(asset, &info);
+    m_camera_count = info.view_count;
+    for (uint32_t k = 0; k < info.view_count; ++k) {
+        ibvr_camera cc{};
+        ibvr_asset_get_camera(asset, k, &cc);
+        formats::Camera c;
+        formats::copyCamera(cc, &c);
+        const formats::CameraFrame fr = formats::cameraFrame(c);
+        const double depth = glm::length(formats::toVec3(c.at) - fr.eye) * 0.1;
+        const double scale = fr.ortho ? 0.1 : depth;  // half extents of the glyph's far rectangle
+        const glm::dvec3 centre = fr.eye + fr.n * depth;
+        glm::vec3 corner[4];
         const int su[4] = {-1, 1, 1, -1}, sv[4] = {-1, -1, 1, 1};
-        for (int k = 0; k < 4; ++k)
-            for (int i = 0; i < 3; ++i)
-                corner[k][i] = float(c.eye[i] + n[i] * depth + u[i] * hw * su[k] + w[i] * hh * sv[k]);
-        for (int k = 0; k < 4; ++k) {
-            m_camera_lines.insert(m_camera_lines.end(), {float(c.eye[0]), float(c.eye[1]), float(c.eye[2])});
-            m_camera_lines.insert(m_camera_lines.end(), {corner[k][0], corner[k][1], corner[k][2]});
-        }
-        for (int k = 0; k < 4; ++k) {
-            m_camera_lines.insert(m_camera_lines.end(), {corner[k][0], corner[k][1], corner[k][2]});
-            int j = (k + 1) % 4;
-            m_camera_lines.insert(m_camera_lines.end(), {corner[j][0], corner[j][1], corner[j][2]});
-        }
+        for (int q = 0; q < 4; ++q)
+            corner[q] = glm::vec3(centre + fr.u * (fr.half_w * scale * su[q]) + fr.v * (fr.half_h * scale * sv[q]));
+        const glm::vec3 eye(fr.eye);
+        auto line = [&](const glm::vec3& a, const glm::vec3& b) {
+            m_camera_lines.insert(m_camera_lines.end(), {a.x, a.y, a.z, b.x, b.y, b.z});
+        };
+        for (int q = 0; q < 4; ++q) line(eye, corner[q]);
+        for (int q = 0; q < 4; ++q) line(corner[q], corner[(q + 1) % 4]);
     }
     return true;
 }

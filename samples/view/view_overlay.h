@@ -1,11 +1,11 @@
 // samples/view/view_overlay.h: the viewer's own GL drawing on top of the light field: the proxy as
 // a wireframe, the key-view cameras as small frusta (the ones the runtime is blending highlighted),
-// and the clip plane being placed (a translucent quad with its outline and the kept side's normal). Host-side code (it is not part of the runtime): it shows how a host draws its own
-// content in the same context around ibvr_renderer_draw.
+// and the clip plane being placed (a translucent quad with its outline and the kept side's normal).
+// Host-side code (it is not part of the runtime): it shows how a host draws its own content in the
+// same context around ibvr_renderer_draw.
 #pragma once
 
-#include <ibvr/formats/asset.h>
-#include <ibvr/formats/asset_reader.h>
+#include <ibvr/ibvr.h>
 
 #include <GLES3/gl3.h>
 
@@ -19,7 +19,8 @@ class Overlay {
 public:
     std::string glsl_version = "#version 300 es";
 
-    bool init(const formats::AssetReader& reader, std::string* error);
+    // Builds the wireframe and camera glyphs from the asset through the C API, as any host would.
+    bool init(const ibvr_asset* asset, std::string* error);
     // view/projection: column-major float[16]. used_views: key views blended in the last frame.
     void draw(const float view[16], const float projection[16], bool wireframe, bool cameras,
               const std::vector<uint32_t>& used_views);

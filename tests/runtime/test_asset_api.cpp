@@ -14,6 +14,17 @@ using namespace ibvr::test;
 
 namespace {
 
+ibvr_camera makeIbvrCameraAt(double x, double y, double z) {
+    ibvr_camera c{};
+    c.eye[0] = x;
+    c.eye[1] = y;
+    c.eye[2] = z;
+    c.up[1] = 1;
+    c.fov_deg = 30;
+    c.width = c.height = 16;
+    return c;
+}
+
 std::vector<uint8_t> smallAssetBytes() {
     const std::vector<Camera> cams = {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 16, 12),
                                       makeCamera({1, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 20, 10)};
@@ -124,6 +135,85 @@ TEST(AssetApi, NullArgumentsAndDefaults) {
     ibvr_renderer* r = nullptr;
     EXPECT_EQ(ibvr_renderer_create(nullptr, nullptr, &r, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(ibvr_renderer_draw(nullptr, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+}
+
+TEST(AssetApi, ProxyMeshIsTheAssetsOwn) {
+    const auto cams = std::vector<Camera>{makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 16, 12)};
+    const ibvr::formats::AssetData data =
+        makeQuadAsset(cams, [](uint32_t, const double*) { return std::array<uint8_t, 4>{1, 2, 3, 4}; });
+    AssetPtr asset = openAsset(encode(data));
+    ASSERT_TRUE(asset);
+    ibvr_proxy_mesh mesh{};
+    ASSERT_EQ(ibvr_asset_get_proxy(asset.get(), &mesh), IBVR_SUCCESS);
+    ASSERT_EQ(mesh.vertex_count, data.proxy.vertexCount());
+    ASSERT_EQ(mesh.triangle_count, data.proxy.triangleCount());
+    EXPECT_EQ(std::memcmp(mesh.positions, data.proxy.positions.data(), data.proxy.positions.size() * sizeof(float)), 0);
+    EXPECT_EQ(std::memcmp(mesh.indices, data.proxy.indices.data(), data.proxy.indices.size() * sizeof(uint32_t)), 0);
+    EXPECT_EQ(ibvr_asset_get_proxy(asset.get(), nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(ibvr_asset_get_proxy(nullptr, &mesh), IBVR_ERROR_INVALID_ARGUMENT);
+    ibvr::Asset wrapped;
+    const std::vector<uint8_t> bytes = encode(data);
+    ASSERT_EQ(ibvr::Asset::openMemory(bytes.data(), bytes.size(), "quad.olf", &wrapped), IBVR_SUCCESS);
+    EXPECT_EQ(wrapped.proxy().triangle_count, mesh.triangle_count);
+}
+
+TEST(AssetApi, StructSizeNamesTheLayout) {
+    const auto bytes = smallAssetBytes();
+    ibvr_asset_open_info info{};
+    ibvr_asset* asset = nullptr;
+    ibvr_error err{};
+    info.struct_size = sizeof info + 8;  // a header newer than the library
+    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "a.olf", &info, &asset, &err),
+              IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(asset, nullptr);
+    EXPECT_NE(std::string(err.message).find("struct_size"), std::string::npos) << err.message;
+    info.struct_size = 4;  // no layout is that small
+    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "a.olf", &info, &asset, &err),
+              IBVR_ERROR_INVALID_ARGUMENT);
+    info.struct_size = sizeof info;
+    ASSERT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "a.olf", &info, &asset, &err), IBVR_SUCCESS)
+        << err.message;
+    AssetPtr owned(asset);
+
+    ibvr_asset_info out{};
+    out.struct_size = sizeof out;
+    ASSERT_EQ(ibvr_asset_get_info(asset, &out), IBVR_SUCCESS);
+    EXPECT_EQ(out.struct_size, sizeof out);  // the caller's value stays
+    EXPECT_EQ(out.view_count, 2u);
+    ibvr_asset_info untouched{};
+    untouched.struct_size = sizeof untouched + 4;
+    EXPECT_EQ(ibvr_asset_get_info(asset, &untouched), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(untouched.view_count, 0u);  // left unchanged on failure
+
+    ibvr_renderer_create_info ri{};
+    ri.struct_size = 1;
+    ibvr_renderer* r = reinterpret_cast<ibvr_renderer*>(&ri);
+    EXPECT_EQ(ibvr_renderer_create(asset, &ri, &r, &err), IBVR_ERROR_INVALID_ARGUMENT);  // refused before GL
+    EXPECT_EQ(r, nullptr);
+    EXPECT_NE(std::string(err.message).find("struct_size 1"), std::string::npos) << err.message;
+}
+
+TEST(AssetApi, DocumentedFailuresLeaveOutputsUnchanged) {
+    AssetPtr asset = openAsset(smallAssetBytes());
+    ASSERT_TRUE(asset);
+    ibvr_camera cam{};
+    cam.width = 77;
+    EXPECT_EQ(ibvr_asset_get_camera(asset.get(), 2, &cam), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(cam.width, 77u);
+    EXPECT_EQ(ibvr_asset_get_camera(nullptr, 0, &cam), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(ibvr_asset_get_camera(asset.get(), 0, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    ibvr_camera degenerate = makeIbvrCameraAt(0, 0, 5);
+    degenerate.at[2] = 5;  // eye == at
+    double n = -1, f = -1;
+    EXPECT_EQ(ibvr_asset_depth_range(asset.get(), &degenerate, &n, &f), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(n, -1.0);
+    EXPECT_EQ(f, -1.0);
+    ibvr_camera behind = makeIbvrCameraAt(0, 0, 5);
+    behind.at[2] = 10;  // looking away from the quad
+    ASSERT_EQ(ibvr_asset_depth_range(asset.get(), &behind, &n, &f), IBVR_SUCCESS);
+    EXPECT_DOUBLE_EQ(f, 1.0);
+    EXPECT_DOUBLE_EQ(n, 1e-4);
+    EXPECT_EQ(ibvr_asset_depth_range(asset.get(), nullptr, &n, &f), IBVR_ERROR_INVALID_ARGUMENT);
 }
 
 TEST(AssetApi, FailingAllocatorIsOutOfMemory) {

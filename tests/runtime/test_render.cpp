@@ -606,6 +606,16 @@ TEST_F(GlTest, UsedViewsListWhatTheLastDrawBlended) {
     EXPECT_EQ(count, 2u);
     EXPECT_EQ(one, 0u);
     EXPECT_EQ(ibvr_renderer_get_used_views(r.get(), nullptr, 1, &count), IBVR_ERROR_INVALID_ARGUMENT);
+    // Stats by the caller's layout: the current one, or refused (and untouched) for an unknown size.
+    ibvr_frame_stats stats{};
+    stats.struct_size = sizeof stats;
+    ASSERT_EQ(ibvr_renderer_get_stats(r.get(), &stats), IBVR_SUCCESS);
+    EXPECT_EQ(stats.views_used, 2u);
+    EXPECT_EQ(stats.struct_size, sizeof stats);
+    ibvr_frame_stats newer{};
+    newer.struct_size = sizeof newer + 16;
+    EXPECT_EQ(ibvr_renderer_get_stats(r.get(), &newer), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(newer.views_used, 0u);
 }
 
 // Every view-count program against the 9-view one (runtime_test_util.h, expectProgramsAgree).

@@ -15,13 +15,19 @@
  *     back through out-parameters, which are set to NULL on failure. *_destroy(NULL) is a no-op.
  *   - Create-info structs mean their defaults when zero-initialised ({0} in C, {} in C++); a NULL
  *     create-info pointer is the same as a zeroed one.
+ *   - Structs that cross the API (create-infos, ibvr_asset_info, ibvr_frame_stats) start with
+ *     `uint32_t struct_size`, so that later versions can append fields without breaking hosts built
+ *     against this header: set it to sizeof(the struct), or leave it 0, which means the 0.1 layout
+ *     (the one in this header). The library reads, or fills, only the layout the size names; a size
+ *     it does not know (a header newer than the library, or a corrupt value) is
+ *     IBVR_ERROR_INVALID_ARGUMENT. Fields are only ever appended.
  *   - Failures that carry details fill an optional caller-owned ibvr_error (pass NULL if you do not
  *     want it) and are also sent to the log callback. Messages name the file, the section or field
  *     and the problem, e.g. "head.olf: key view 12: checksum mismatch".
  *   - No global state: everything lives in the objects. No exceptions cross this API.
  *   - Matrices are column-major float[16] (OpenGL convention: element (row r, column c) at [c*4 + r]),
  *     mapping world space to eye space (view) and eye space to clip space (projection).
- *   - Images follow the asset's camera convention (formats/SPEC.md, ../shared/CONTRACT.md): pixel
+ *   - Images follow the asset's camera convention (formats/SPEC.md §6.2, docs/cli.md "Camera"): pixel
  *     (i, j), j counted from the TOP row, looks through its centre. ibvr_camera_matrices() builds the
  *     matrices for which GL's rasterisation reproduces exactly that convention once the framebuffer is
  *     read back with its bottom row last.
@@ -33,10 +39,22 @@
  *     group) and must be used from one thread at a time, with that context current.
  *
  * Memory
- *   - The optional allocator serves the runtime objects and their per-frame buffers (vertex data,
- *     per-vertex selections, upload staging). The per-view camera tables, the asset reader of
- *     ibvr::formats (including decoded key views in transit) and zstd allocate with the global
- *     operator new / malloc.
+ *   - Everything the library allocates comes from the allocator given at creation (ibvr_allocator;
+ *     default malloc/free): the objects, the file's bytes, the parsed sections, zstd's decompression
+ *     context, decoded key views, per-frame buffers (vertex data, view selections, upload staging)
+ *     and the asset's name. A renderer uses its own create-info's allocator for what it owns and the
+ *     asset's for decoding key views. On success paths nothing else is allocated (tested by counting
+ *     operator new during open and streaming draws).
+ *   - Exceptions: the text of a failure or log message is built with std::string (heap) on the way
+ *     out; the GL driver allocates as it sees fit.
+ *   - Memory use: an open asset holds its file's bytes plus its small sections decoded (cameras,
+ *     proxy, visibility bits, BSP); a renderer holds one staging buffer of a key-view slot and its
+ *     per-frame arrays, proportional to the proxy's triangle count.
+ *
+ * Caps on untrusted input (ibvr_asset_open_info; zero selects the default)
+ *   file size 16 GiB, 65536 views, 8192 x 8192 pixels per key view (2^26), 2^26 proxy triangles,
+ *   and, not adjustable here, 2^26 vertices, 2^27 BSP nodes, 8 GiB decoded per section. An asset
+ *   over a cap fails to open with IBVR_ERROR_INVALID_ASSET naming the field and the cap.
  */
 #ifndef IBVR_IBVR_H
 #define IBVR_IBVR_H
@@ -141,9 +159,10 @@ ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, doubl
 typedef struct ibvr_asset ibvr_asset;
 
 typedef struct ibvr_asset_open_info {
+    uint32_t struct_size; /* sizeof(ibvr_asset_open_info) or 0 (see Conventions) */
     ibvr_allocator allocator;
     ibvr_log_callback log;
-    /* Caps checked before any allocation; zero means the formats library's default. */
+    /* Caps checked before any allocation; zero means the default (see "Caps" above). */
     uint64_t max_file_bytes;
     uint32_t max_views;
     uint32_t max_view_pixels;
@@ -154,13 +173,16 @@ typedef struct ibvr_asset_open_info {
  * and BSP are parsed and checked; key views are bounds-checked and later decoded on demand, each
  * from its own zstd frame with its checksum. Safe for untrusted input. Needs no GL context.
  * Failure modes: IBVR_ERROR_IO (cannot open/read), IBVR_ERROR_INVALID_ASSET (corrupt or unsupported;
- * the message names file, section, field), IBVR_ERROR_OUT_OF_MEMORY. The file is read during the
- * call; it may change or disappear afterwards. `path` and `info` need to live only during the call. */
+ * the message names file, section, field; also an asset over a cap), IBVR_ERROR_OUT_OF_MEMORY,
+ * IBVR_ERROR_INVALID_ARGUMENT (NULL path or out_asset, half-set allocator, unknown struct_size).
+ * The file is read during the call; it may change or disappear afterwards. `path` and `info` need to
+ * live only during the call. */
 ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* info, ibvr_asset** out_asset,
                                  ibvr_error* out_error);
 
 /* As ibvr_asset_open_file, from memory. The bytes are copied; `data` may be freed afterwards.
- * `name` (may be NULL: "<memory>") is used in messages only. */
+ * `name` (may be NULL: "<memory>") is used in messages only. Failure modes as for open_file, without
+ * IBVR_ERROR_IO; data == NULL with size > 0 is IBVR_ERROR_INVALID_ARGUMENT. */
 ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name,
                                    const ibvr_asset_open_info* info, ibvr_asset** out_asset,
                                    ibvr_error* out_error);
@@ -169,6 +191,7 @@ ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* na
 void ibvr_asset_destroy(ibvr_asset* asset);
 
 typedef struct ibvr_asset_info {
+    uint32_t struct_size; /* set by the caller: sizeof(ibvr_asset_info) or 0 (see Conventions) */
     uint32_t format_major, format_minor;
     uint64_t file_bytes;
     uint32_t view_count;
@@ -183,17 +206,40 @@ typedef struct ibvr_asset_info {
     uint64_t key_view_texture_bytes;
 } ibvr_asset_info;
 
+/* Fills *out_info (the layout its struct_size names). Failure modes: IBVR_ERROR_INVALID_ARGUMENT for
+ * a NULL argument or an unknown struct_size; *out_info is then left unchanged. Cannot fail otherwise. */
 ibvr_result ibvr_asset_get_info(const ibvr_asset* asset, ibvr_asset_info* out_info);
 
-/* The key view camera `index` (< view_count). */
+/* The key view camera `index`. Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL argument or
+ * index >= view_count; *out_camera is then left unchanged. */
 ibvr_result ibvr_asset_get_camera(const ibvr_asset* asset, uint32_t index, ibvr_camera* out_camera);
 
+/* The proxy mesh the light field is drawn on, for hosts that draw it themselves (a wireframe,
+ * picking, their own depth pre-pass): world-space positions, xyz float triplets, and triangles,
+ * three uint32 vertex indices each, counter-clockwise seen from outside. The arrays are owned by the
+ * asset and valid until ibvr_asset_destroy. */
+typedef struct ibvr_proxy_mesh {
+    const float* positions;  /* 3 * vertex_count floats */
+    const uint32_t* indices; /* 3 * triangle_count indices, each < vertex_count */
+    uint32_t vertex_count;
+    uint32_t triangle_count;
+} ibvr_proxy_mesh;
+
+/* Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL argument. An asset with an empty proxy
+ * gives counts of 0 and NULL arrays. */
+ibvr_result ibvr_asset_get_proxy(const ibvr_asset* asset, ibvr_proxy_mesh* out_mesh);
+
 /* The asset's metadata JSON (source volume, transfer function, bake parameters), NUL-terminated,
- * owned by the asset and valid until ibvr_asset_destroy. NULL asset: "". */
+ * owned by the asset and valid until ibvr_asset_destroy. Cannot fail: a NULL asset gives "". The
+ * runtime checks only that it holds no NUL byte, not that it is UTF-8 or parses: treat it as
+ * untrusted JSON (formats/SPEC.md §6.1 lists the keys bakers write). */
 const char* ibvr_asset_metadata_json(const ibvr_asset* asset);
 
 /* Near and far depths (along the camera's N) that enclose the proxy mesh, with a small margin, for
- * ibvr_camera_matrices. near is clamped to at least far * 1e-4 for perspective cameras. */
+ * ibvr_camera_matrices. near is clamped to at least far * 1e-4 for perspective cameras; when the
+ * proxy lies wholly behind a perspective camera the range is (1e-4, 1), which draws nothing.
+ * Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL argument or a camera with eye == at or a
+ * non-finite position; the outputs are then left unchanged. */
 ibvr_result ibvr_asset_depth_range(const ibvr_asset* asset, const ibvr_camera* camera, double* out_near,
                                    double* out_far);
 
@@ -206,6 +252,7 @@ typedef void (*ibvr_gl_proc)(void);
 typedef ibvr_gl_proc (*ibvr_get_proc_address_fn)(const char* name);
 
 typedef struct ibvr_renderer_create_info {
+    uint32_t struct_size; /* sizeof(ibvr_renderer_create_info) or 0 (see Conventions) */
     ibvr_allocator allocator;
     ibvr_log_callback log;
     /* Every GL function the runtime calls is loaded through this. NULL: the library uses the
@@ -236,7 +283,8 @@ typedef struct ibvr_renderer_create_info {
  * Key views are not decoded here; the first draw decodes the ones it needs.
  * Failure modes: IBVR_ERROR_GL (missing function, shader compile/link log in the message, texture
  * allocation failed), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
- * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT. */
+ * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT (NULL asset or out_renderer, half-set
+ * allocator, unknown struct_size). */
 ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info,
                                  ibvr_renderer** out_renderer, ibvr_error* out_error);
 
@@ -308,6 +356,7 @@ typedef struct ibvr_view {
 ibvr_result ibvr_renderer_draw(ibvr_renderer* renderer, const ibvr_view* view);
 
 typedef struct ibvr_frame_stats {
+    uint32_t struct_size;      /* set by the caller: sizeof(ibvr_frame_stats) or 0 (see Conventions) */
     uint32_t triangles_drawn;  /* front-facing triangles with at least one key view */
     uint32_t views_used;       /* distinct key views blended by the last draw */
     uint32_t uploads;          /* key views decoded and uploaded during the last draw (incl. prefetch) */
@@ -318,12 +367,15 @@ typedef struct ibvr_frame_stats {
     uint64_t texture_bytes;    /* GPU memory of the key-view slots */
 } ibvr_frame_stats;
 
-/* Statistics of the last draw. */
+/* Statistics of the last draw (all zero before the first). Failure modes: IBVR_ERROR_INVALID_ARGUMENT
+ * for a NULL argument or an unknown struct_size; *out_stats is then left unchanged. */
 ibvr_result ibvr_renderer_get_stats(const ibvr_renderer* renderer, ibvr_frame_stats* out_stats);
 
 /* The key views blended by the last draw (those counted in ibvr_frame_stats.views_used), in
  * increasing index order: writes min(capacity, count) indices to out_views (may be NULL when
- * capacity is 0) and the full count to *out_count. For viewers that highlight the cameras in use. */
+ * capacity is 0) and the full count to *out_count. For viewers that highlight the cameras in use.
+ * Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL renderer or out_count, or for out_views NULL
+ * with capacity > 0. */
 ibvr_result ibvr_renderer_get_used_views(const ibvr_renderer* renderer, uint32_t* out_views, uint32_t capacity,
                                          uint32_t* out_count);
 

@@ -62,6 +62,7 @@ public:
 
     ibvr_asset_info info() const {
         ibvr_asset_info i{};
+        i.struct_size = sizeof i;
         ibvr_asset_get_info(get(), &i);
         return i;
     }
@@ -69,6 +70,11 @@ public:
         ibvr_camera c{};
         ibvr_asset_get_camera(get(), index, &c);
         return c;
+    }
+    ibvr_proxy_mesh proxy() const {
+        ibvr_proxy_mesh m{};
+        ibvr_asset_get_proxy(get(), &m);
+        return m;
     }
     const char* metadataJson() const { return ibvr_asset_metadata_json(get()); }
 
@@ -100,6 +106,7 @@ public:
     ibvr_result draw(const ibvr_view& view) { return ibvr_renderer_draw(get(), &view); }
     ibvr_frame_stats stats() const {
         ibvr_frame_stats s{};
+        s.struct_size = sizeof s;
         ibvr_renderer_get_stats(get(), &s);
         return s;
     }

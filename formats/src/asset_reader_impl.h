@@ -1,0 +1,93 @@
+// formats/src/asset_reader_impl.h: the reader's state (AssetReader::Impl), shared by the files of
+// the reader: asset_reader.cpp (header, table, frames, opening, verifying) and asset_sections.cpp
+// (the payload of each section kind).
+#pragma once
+
+#include "asset_layout.h"
+#include <ibvr/formats/asset_reader.h>
+#include "bytes.h"
+
+#include <zstd.h>
+
+#include <cstdio>
+#include <string>
+
+namespace ibvr::formats {
+
+namespace detail {
+
+struct Entry {
+    uint32_t type = 0, flags = 0, index = 0;
+    uint64_t offset = 0, stored_size = 0, decoded_size = 0, checksum = 0;
+};
+
+constexpr uint32_t kZstdMagic = 0xFD2FB528u;
+constexpr int64_t kNone = -1;
+
+inline std::string hex64(uint64_t v) {
+    char buf[24];
+    std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(v));
+    return buf;
+}
+
+} // namespace detail
+
+struct AssetReader::Impl {
+    // Everything below allocates from `allocator` (the Impl itself too: see ImplDeleter).
+    explicit Impl(const Allocator& a)
+        : allocator(a), name(ref<char>()), bytes(ref<uint8_t>()), entries(ref<detail::Entry>()), metadata(ref<char>()), cameras(ref<Camera>()),
+          bsp(ref<BspNode>()), key_view_entry(ref<int64_t>()), ray_slice_entry(ref<int64_t>()) {
+        proxy.positions = Vector<float>(ref<float>());
+        proxy.indices = Vector<uint32_t>(ref<uint32_t>());
+        visibility.bits = Vector<uint64_t>(ref<uint64_t>());
+    }
+    ~Impl() {
+        if (dctx) ZSTD_freeDCtx(dctx);
+    }
+    Impl(const Impl&) = delete;
+    Impl& operator=(const Impl&) = delete;
+
+    template <typename T>
+    AllocatorRef<T> ref() const {
+        return AllocatorRef<T>(&allocator);
+    }
+
+    Allocator allocator;
+    String name;  // file name as given
+    AssetLimits limits;
+    Vector<uint8_t> bytes;
+    bool open = false;
+    uint16_t major = 0, minor = 0;
+    Vector<detail::Entry> entries;
+    String metadata;
+    Vector<Camera> cameras;
+    ProxyMesh proxy;
+    Visibility visibility;
+    Vector<BspNode> bsp;
+    Vector<int64_t> key_view_entry;   // entry index per view
+    Vector<int64_t> ray_slice_entry;  // entry index per view, kNone when absent
+    // Created at the first decode, on the allocator; decodes are serialised (one thread at a time).
+    mutable ZSTD_DCtx* dctx = nullptr;
+
+    Status err(const std::string& where, const std::string& what) const {
+        return Status::error(label() + ": " + where + ": " + what);
+    }
+    std::string label() const { return std::string(name.data(), name.size()); }  // for messages
+    Status notOpen() const { return Status::error(label() + ": no asset open");
+    }
+    Status sectionErr(const detail::Entry& e, const std::string& what) const {
+        return err("section '" + detail::sectionLabel(e.type, e.index) + "'", what);
+    }
+
+    Status parseHeaderAndTable();
+    Status parseSections();
+    Status decodeFrame(const detail::Entry& e, Vector<uint8_t>* out) const;
+    Status parseCameras(const Vector<uint8_t>& p);
+    Status parseProxy(const Vector<uint8_t>& p);
+    Status parseVisibility(const Vector<uint8_t>& p);
+    Status parseBsp(const Vector<uint8_t>& p);
+    Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
+    Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
+};
+
+} // namespace ibvr::formats

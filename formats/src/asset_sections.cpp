@@ -1,0 +1,256 @@
+// formats/src/asset_sections.cpp: the payloads of the reader's sections (formats/SPEC.md §6):
+// cameras, proxy, visibility and BSP at open, key views and ray slices on demand. Every count is
+// checked against the limits and the bytes present before anything is allocated.
+#include "asset_reader_impl.h"
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+namespace ibvr::formats {
+
+using namespace detail;
+
+Status AssetReader::Impl::parseCameras(const Vector<uint8_t>& p) {
+    const Entry e{kTypeCameras};
+    ByteReader r(p.data(), p.size());
+    const uint32_t count = r.u32();
+    const uint32_t record = r.u32();
+    if (!r.ok()) return sectionErr(e, "field 'count': payload shorter than its 8-byte header");
+    if (count > limits.max_views)
+        return sectionErr(e, "field 'count': " + std::to_string(count) + " exceeds limit " + std::to_string(limits.max_views));
+    if (record != kCameraRecordSize)
+        return sectionErr(e, "field 'record_size': " + std::to_string(record) + " is not " + std::to_string(kCameraRecordSize));
+    if (r.remaining() != uint64_t(count) * kCameraRecordSize)
+        return sectionErr(e, "field 'count': " + std::to_string(count) + " records need " +
+                                 std::to_string(uint64_t(count) * kCameraRecordSize) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    cameras.resize(count);
+    for (uint32_t i = 0; i < count; ++i) {
+        Camera& c = cameras[i];
+        for (double& v : c.eye) v = r.f64();
+        for (double& v : c.at) v = r.f64();
+        for (double& v : c.up) v = r.f64();
+        c.fov_deg = r.f64();
+        c.ortho_height = r.f64();
+        c.width = r.u32();
+        c.height = r.u32();
+        if (std::string m = validateCamera(c, limits, "cameras", i); !m.empty())
+            return sectionErr(e, m);
+    }
+    return Status::success();
+}
+
+Status AssetReader::Impl::parseProxy(const Vector<uint8_t>& p) {
+    const Entry e{kTypeProxy};
+    ByteReader r(p.data(), p.size());
+    const uint32_t vc = r.u32();
+    const uint32_t tc = r.u32();
+    if (!r.ok()) return sectionErr(e, "field 'vertex_count': payload shorter than its 8-byte header");
+    if (vc > limits.max_vertices)
+        return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " exceeds limit " +
+                                 std::to_string(limits.max_vertices));
+    if (tc > limits.max_triangles)
+        return sectionErr(e, "field 'triangle_count': " + std::to_string(tc) + " exceeds limit " +
+                                 std::to_string(limits.max_triangles));
+    const uint64_t need = uint64_t(vc) * 12 + uint64_t(tc) * 12;
+    if (r.remaining() != need)
+        return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " vertices and " + std::to_string(tc) +
+                                 " triangles need " + std::to_string(need) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    proxy.positions.resize(size_t(vc) * 3);
+    proxy.indices.resize(size_t(tc) * 3);
+    for (float& v : proxy.positions) v = r.f32();
+    for (uint32_t& i : proxy.indices) i = r.u32();
+    if (std::string m = validateProxy(proxy, limits); !m.empty()) return sectionErr(e, m);
+    return Status::success();
+}
+
+Status AssetReader::Impl::parseVisibility(const Vector<uint8_t>& p) {
+    const Entry e{kTypeVisibility};
+    ByteReader r(p.data(), p.size());
+    const uint32_t vc = r.u32();
+    visibility.view_count = r.u32();
+    visibility.words_per_vertex = r.u32();
+    (void)r.u32();  // reserved
+    if (!r.ok()) return sectionErr(e, "field 'vertex_count': payload shorter than its 16-byte header");
+    if (vc != proxy.vertexCount())
+        return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " differs from the proxy's " +
+                                 std::to_string(proxy.vertexCount()));
+    if (visibility.view_count != cameras.size())
+        return sectionErr(e, "field 'view_count': " + std::to_string(visibility.view_count) +
+                                 " differs from the camera count " + std::to_string(cameras.size()));
+    const uint32_t wpv = uint32_t((uint64_t(cameras.size()) + 63) / 64);
+    if (visibility.words_per_vertex != wpv)
+        return sectionErr(e, "field 'words_per_vertex': " + std::to_string(visibility.words_per_vertex) +
+                                 " is not ceil(view_count/64) = " + std::to_string(wpv));
+    const uint64_t need = uint64_t(vc) * wpv * 8;
+    if (r.remaining() != need)
+        return sectionErr(e, "field 'bits': need " + std::to_string(need) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    visibility.bits.resize(size_t(vc) * wpv);
+    for (uint64_t& w : visibility.bits) w = r.u64();
+    if (std::string m = validateVisibility(visibility, vc, uint32_t(cameras.size())); !m.empty())
+        return sectionErr(e, m);
+    return Status::success();
+}
+
+Status AssetReader::Impl::parseBsp(const Vector<uint8_t>& p) {
+    const Entry e{kTypeBsp};
+    ByteReader r(p.data(), p.size());
+    const uint32_t count = r.u32();
+    (void)r.u32();  // reserved
+    if (!r.ok()) return sectionErr(e, "field 'node_count': payload shorter than its 8-byte header");
+    if (count > limits.max_bsp_nodes)
+        return sectionErr(e, "field 'node_count': " + std::to_string(count) + " exceeds limit " +
+                                 std::to_string(limits.max_bsp_nodes));
+    if (r.remaining() != uint64_t(count) * kBspNodeSize)
+        return sectionErr(e, "field 'node_count': " + std::to_string(count) + " nodes need " +
+                                 std::to_string(uint64_t(count) * kBspNodeSize) + " bytes, payload has " +
+                                 std::to_string(r.remaining()));
+    bsp.resize(count);
+    for (BspNode& n : bsp) {
+        for (float& v : n.plane) v = r.f32();
+        n.front = r.i32();
+        n.back = r.i32();
+        n.first_triangle = r.u32();
+        n.triangle_count = r.u32();
+    }
+    if (std::string m = validateBsp(bsp, proxy.triangleCount(), limits, &allocator); !m.empty()) return sectionErr(e, m);
+    return Status::success();
+}
+
+Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const {
+    if (!open) return notOpen();
+    if (index >= key_view_entry.size())
+        return err("section 'key_view'", "index " + std::to_string(index) + " is not below the view count " +
+                                             std::to_string(key_view_entry.size()));
+    const Entry& e = entries[size_t(key_view_entry[index])];
+    Vector<uint8_t> p(ref<uint8_t>());
+    if (Status s = decodeFrame(e, &p); !s.ok()) return s;
+    ByteReader r(p.data(), p.size());
+    // Built beside `out`, on out's allocator, and moved in only when whole.
+    KeyViewImage k(out->rgba.get_allocator().source());
+    k.width = r.u32();
+    k.height = r.u32();
+    k.crop_x = r.u32();
+    k.crop_y = r.u32();
+    k.crop_w = r.u32();
+    k.crop_h = r.u32();
+    const uint32_t filter = r.u32();
+    const uint32_t flags = r.u32();
+    if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
+    if (filter != kFilterPngRows)
+        return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
+    if ((flags & ~(kKeyViewFlagDepth | kKeyViewFlagDepthHalf)) != 0)
+        return sectionErr(e, "field 'flags': " + std::to_string(flags) + " has unknown bits");
+    if (flags == kKeyViewFlagDepthHalf)
+        return sectionErr(e, "field 'flags': bit 1 (half-resolution depth) without bit 0 (depth plane)");
+    const bool depth = (flags & kKeyViewFlagDepth) != 0;
+    const bool half = (flags & kKeyViewFlagDepthHalf) != 0;
+    const Camera& cam = cameras[index];
+    if (k.width != cam.width || k.height != cam.height)
+        return sectionErr(e, "field 'width': " + std::to_string(k.width) + "x" + std::to_string(k.height) +
+                                 " differs from its camera's " + std::to_string(cam.width) + "x" +
+                                 std::to_string(cam.height));
+    if (k.crop_x > k.width || k.crop_w > k.width - k.crop_x)
+        return sectionErr(e, "field 'crop_w': crop [" + std::to_string(k.crop_x) + ", +" + std::to_string(k.crop_w) +
+                                 ") exceeds width " + std::to_string(k.width));
+    if (k.crop_y > k.height || k.crop_h > k.height - k.crop_y)
+        return sectionErr(e, "field 'crop_h': crop [" + std::to_string(k.crop_y) + ", +" + std::to_string(k.crop_h) +
+                                 ") exceeds height " + std::to_string(k.height));
+    const uint64_t n = uint64_t(k.crop_w) * k.crop_h;
+    const uint32_t dw = half ? (k.crop_w + 1) / 2 : k.crop_w, dh = half ? (k.crop_h + 1) / 2 : k.crop_h;
+    const uint64_t need = filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + uint64_t(dw) * dh : 0);
+    if (r.remaining() != need)
+        return sectionErr(e, "field 'decoded_size': crop " + std::to_string(k.crop_w) + "x" + std::to_string(k.crop_h) +
+                                 (depth ? " with depth" : "") + " needs " + std::to_string(kKeyViewHeaderSize + need) +
+                                 " bytes, payload has " + std::to_string(p.size()));
+    k.rgba.resize(size_t(k.crop_w) * k.crop_h * 4);
+    uint32_t bad_row = 0;
+    if (!unfilterRows(p.data() + kKeyViewHeaderSize, k.crop_w, k.crop_h, k.rgba.data(), &bad_row))
+        return sectionErr(e, "field 'row_filter': row " + std::to_string(bad_row) + " has an unknown filter type");
+    if (depth) {
+        ByteReader dr(p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h), 8);
+        const float near = dr.f32(), far = dr.f32();
+        if (!std::isfinite(near) || !std::isfinite(far) || far < near)
+            return sectionErr(e, "field 'depth_range': [" + std::to_string(near) + ", " + std::to_string(far) +
+                                     "] is not a finite range");
+        const uint8_t* codes = p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + 8;
+        const double step = (double(far) - double(near)) / 254.0;
+        Vector<float> stored(size_t(dw) * dh, 0.0f, ref<float>());
+        for (uint32_t y = 0; y < dh; ++y) {
+            uint8_t prev = 0;
+            for (uint32_t x = 0; x < dw; ++x) {
+                const size_t i = size_t(y) * dw + x;
+                const uint8_t q = uint8_t(prev + codes[i]);
+                prev = q;
+                stored[i] = q == 0 ? 0.0f : float(double(near) + double(q - 1) * step);
+            }
+        }
+        if (!half) {
+            k.depth = std::move(stored);
+        } else {  // every pixel of a block with alpha > 0 takes the block's depth
+            k.depth_scale = 2;
+            k.depth.assign(size_t(n), 0.0f);
+            for (uint32_t y = 0; y < k.crop_h; ++y)
+                for (uint32_t x = 0; x < k.crop_w; ++x) {
+                    const size_t i = size_t(y) * k.crop_w + x;
+                    if (k.rgba[i * 4 + 3] != 0) k.depth[i] = stored[size_t(y / 2) * dw + x / 2];
+                }
+        }
+    }
+    *out = std::move(k);
+    return Status::success();
+}
+
+Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) const {
+    if (!open) return notOpen();
+    if (index >= ray_slice_entry.size() || ray_slice_entry[index] == kNone)
+        return err("section 'ray_slices'", "the asset holds no ray slices for view " + std::to_string(index));
+    const Entry& e = entries[size_t(ray_slice_entry[index])];
+    Vector<uint8_t> p(ref<uint8_t>());
+    if (Status s = decodeFrame(e, &p); !s.ok()) return s;
+    ByteReader r(p.data(), p.size());
+    const uint32_t w = r.u32(), h = r.u32(), count = r.u32(), word = r.u32();
+    const uint32_t filter = word & 0xffffu, flags = word >> 16;
+    if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 16-byte header");
+    const Camera& cam = cameras[index];
+    if (w != cam.width || h != cam.height)
+        return sectionErr(e, "field 'width': " + std::to_string(w) + "x" + std::to_string(h) +
+                                 " differs from its camera's " + std::to_string(cam.width) + "x" +
+                                 std::to_string(cam.height));
+    if (filter != kFilterPngRows)
+        return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
+    if ((flags & ~kRaySlicesFlagFronts) != 0)
+        return sectionErr(e, "field 'flags': " + std::to_string(flags) + " has unknown bits");
+    const uint32_t images = (flags & kRaySlicesFlagFronts) ? 2 : 1;
+    if (count > limits.max_slices_per_view)
+        return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " exceeds limit " +
+                                 std::to_string(limits.max_slices_per_view));
+    const uint64_t per_slice = filteredSize(w, h);
+    if (r.remaining() != uint64_t(count) * (4 + images * per_slice))
+        return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " slices need " +
+                                 std::to_string(kRaySlicesHeaderSize + uint64_t(count) * (4 + images * per_slice)) +
+                                 " bytes, payload has " + std::to_string(p.size()));
+    RaySliceView v;
+    v.depths.resize(count);
+    for (float& d : v.depths) d = r.f32();
+    v.rgba.resize(count);
+    if (images == 2) v.front_rgba.resize(count);
+    const uint8_t* src = p.data() + r.position();
+    for (uint32_t k = 0; k < images * count; ++k) {
+        std::vector<uint8_t>& img = k < count ? v.rgba[k] : v.front_rgba[k - count];
+        img.resize(size_t(w) * h * 4);
+        uint32_t bad_row = 0;
+        if (!unfilterRows(src + k * per_slice, w, h, img.data(), &bad_row))
+            return sectionErr(e, "field 'row_filter': " + std::string(k < count ? "slice " : "front slice ") +
+                                     std::to_string(k < count ? k : k - count) + " row " + std::to_string(bad_row) +
+                                     " has an unknown filter type");
+    }
+    if (std::string m = validateRaySliceView(v, cam, limits); !m.empty()) return sectionErr(e, m);
+    *out = std::move(v);
+    return Status::success();
+}
+
+} // namespace ibvr::formats
