@@ -75,8 +75,10 @@ add_subdirectory(formats)
 if(IBVR_BUILD_RUNTIME)
   add_subdirectory(runtime)
 endif()
-if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES)
-  add_subdirectory(samples/common)  # the command lines' shared options (ibvr-bake uses them too)
+if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES OR IBVR_BUILD_TESTS OR IBVR_BUILD_BENCH)
+  # The command lines' shared options (ibvr-bake uses them too) and the host-side helpers that the
+  # samples, tests and benchmarks share.
+  add_subdirectory(samples/common)
 endif()
 if(IBVR_BUILD_BAKER)
   add_subdirectory(baker)

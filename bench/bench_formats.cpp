@@ -7,7 +7,7 @@
 // views (C = 0: per-row min |residual|, the 1.0 writer; 1: None, the current writer): stored bytes at
 // zstd 19, and the decode cost (zstd + unfilter) per view. On $IBVR_BENCH_ASSET's key views (a baked
 // .olf) when set, else on the synthetic asset.
-#include "../formats/src/asset_layout.h"  // the row filter, private to formats/
+#include <ibvr/formats/row_filter.h>
 
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/asset_writer.h>
@@ -148,8 +148,8 @@ const FilteredFrames& filteredFrames(int choice) {
     if (!f.frames.empty()) return f;
     for (const KeyViewImage& k : filterBenchViews()) {
         std::vector<uint8_t> rows;
-        detail::filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
-                           choice ? detail::RowFilterChoice::None : detail::RowFilterChoice::MinAbsResidual);
+        filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
+                           choice ? RowFilterChoice::None : RowFilterChoice::MinAbsResidual);
         std::vector<uint8_t> z(ZSTD_compressBound(rows.size()));
         z.resize(ZSTD_compress(z.data(), z.size(), rows.data(), rows.size(), 19));
         f.raw += k.rgba.size();
@@ -167,8 +167,8 @@ void BM_KeyViewFilter(benchmark::State& state) {
     for (auto _ : state) {
         const KeyViewImage& k = views[i++ % views.size()];
         rows.clear();
-        detail::filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
-                           choice ? detail::RowFilterChoice::None : detail::RowFilterChoice::MinAbsResidual);
+        filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
+                           choice ? RowFilterChoice::None : RowFilterChoice::MinAbsResidual);
         benchmark::DoNotOptimize(rows.data());
     }
     const FilteredFrames& f = filteredFrames(choice);
@@ -187,12 +187,12 @@ void BM_KeyViewDecode(benchmark::State& state) {
     for (auto _ : state) {
         const size_t v = i++ % views.size();
         const KeyViewImage& k = views[v];
-        rows.resize(detail::filteredSize(k.crop_w, k.crop_h));
+        rows.resize(filteredSize(k.crop_w, k.crop_h));
         rgba.resize(k.rgba.size());
         if (ZSTD_isError(ZSTD_decompress(rows.data(), rows.size(), f.frames[v].data(), f.frames[v].size())))
             state.SkipWithError("zstd failed");
         uint32_t bad = 0;
-        if (!detail::unfilterRows(rows.data(), k.crop_w, k.crop_h, rgba.data(), &bad)) state.SkipWithError("unfilter");
+        if (!unfilterRows(rows.data(), k.crop_w, k.crop_h, rgba.data(), &bad)) state.SkipWithError("unfilter");
         bytes += rgba.size();
     }
     state.SetBytesProcessed(int64_t(bytes));

@@ -11,7 +11,7 @@
 // face's plane). Set IBVR_BENCH_ASSET=FILE.olf to time a real asset instead, and
 // IBVR_BENCH_WRITE_ASSET=FILE.olf to save the synthetic one (e.g. for ibvr-render --repeat).
 #include "../runtime/src/depth_fill.h"
-#include "../samples/render/headless_egl.h"
+#include <headless_egl.h>
 #include "raycast_gl.h"
 
 #include <ibvr/formats/asset.h>

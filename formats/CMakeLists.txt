@@ -43,9 +43,19 @@ if(IBVR_BUILD_BAKER OR IBVR_BUILD_SAMPLES OR IBVR_BUILD_TESTS OR IBVR_BUILD_FUZZ
   ibvr_set_warnings(ibvr_rayslices)
 endif()
 
+# ibvr::formats_testing: what the tests, benchmarks and fuzz targets use of formats beyond its
+# public API, as headers of their own: the golden asset's content and the fuzz targets' bodies
+# (formats/testing/include/ibvr/formats/testing/). They use only public headers of formats.
+if(IBVR_BUILD_TESTS OR IBVR_BUILD_FUZZERS)
+  add_library(ibvr_formats_testing INTERFACE)
+  add_library(ibvr::formats_testing ALIAS ibvr_formats_testing)
+  target_include_directories(ibvr_formats_testing INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/testing/include)
+  target_link_libraries(ibvr_formats_testing INTERFACE ibvr_rayslices zstd::libzstd_shared)
+endif()
+
 # The golden asset's generator (formats/golden/regenerate.sh runs it).
 if(IBVR_BUILD_TESTS)
   add_executable(ibvr_make_golden golden/make_golden.cpp)
-  target_link_libraries(ibvr_make_golden PRIVATE ibvr_formats_writer zstd::libzstd_shared)
+  target_link_libraries(ibvr_make_golden PRIVATE ibvr_formats_writer ibvr_formats_testing zstd::libzstd_shared)
   ibvr_set_warnings(ibvr_make_golden)
 endif()

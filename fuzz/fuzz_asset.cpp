@@ -1,7 +1,7 @@
 // fuzz/fuzz_asset.cpp: libFuzzer target; the body is ibvr::formats::fuzz::fuzzAsset
-// (formats/src/fuzz_entry.h), which tests/formats/corpus_replay_test.cpp also runs over the seed
+// (ibvr/formats/testing/fuzz_entry.h), which tests/formats/corpus_replay_test.cpp also runs over the seed
 // corpus in tests/corpus/asset/. Run: fuzz_asset tests/corpus/asset -max_total_time=60
-#include "../formats/src/fuzz_entry.h"
+#include <ibvr/formats/testing/fuzz_entry.h>
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     ibvr::formats::fuzz::fuzzAsset(data, size);

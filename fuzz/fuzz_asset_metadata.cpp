@@ -1,7 +1,7 @@
 // fuzz/fuzz_asset_metadata.cpp: libFuzzer target; the body is ibvr::formats::fuzz::fuzzAssetMetadata
-// (formats/src/fuzz_entry.h), which tests/formats/corpus_replay_test.cpp also runs over the seed
+// (ibvr/formats/testing/fuzz_entry.h), which tests/formats/corpus_replay_test.cpp also runs over the seed
 // corpus in tests/corpus/metadata/. Run: scripts/fuzz.sh --per-target 60 --targets asset_metadata
-#include "../formats/src/fuzz_entry.h"
+#include <ibvr/formats/testing/fuzz_entry.h>
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     ibvr::formats::fuzz::fuzzAssetMetadata(data, size);

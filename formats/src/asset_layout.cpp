@@ -35,84 +35,6 @@ std::string sectionLabel(uint32_t type, uint32_t index) {
     return name;
 }
 
-// ---- Row filter ---------------------------------------------------------------------------------
-namespace {
-
-inline uint8_t paeth(int a, int b, int c) {
-    int p = a + b - c;
-    int pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
-    if (pa <= pb && pa <= pc) return uint8_t(a);
-    if (pb <= pc) return uint8_t(b);
-    return uint8_t(c);
-}
-
-// Predictor of byte x of a row for filter `type`, given the current row's reconstructed bytes
-// `cur` and the previous row `prev` (null for row 0: all zero), on 4-byte pixels.
-inline uint8_t predict(int type, const uint8_t* cur, const uint8_t* prev, size_t x) {
-    int a = x >= 4 ? cur[x - 4] : 0;
-    int b = prev ? prev[x] : 0;
-    int c = prev && x >= 4 ? prev[x - 4] : 0;
-    switch (type) {
-    case 1: return uint8_t(a);
-    case 2: return uint8_t(b);
-    case 3: return uint8_t((a + b) >> 1);
-    case 4: return paeth(a, b, c);
-    default: return 0;
-    }
-}
-
-} // namespace
-
-void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t>* out, RowFilterChoice choice) {
-    const size_t row_bytes = size_t(w) * 4;
-    if (choice == RowFilterChoice::None) {
-        for (uint32_t y = 0; y < h; ++y) {
-            out->push_back(0);
-            out->insert(out->end(), rgba + size_t(y) * row_bytes, rgba + size_t(y + 1) * row_bytes);
-        }
-        return;
-    }
-    std::vector<uint8_t> zero(row_bytes, 0);
-    std::vector<uint8_t> trial(row_bytes);
-    for (uint32_t y = 0; y < h; ++y) {
-        const uint8_t* cur = rgba + size_t(y) * row_bytes;
-        const uint8_t* prev = y > 0 ? cur - row_bytes : zero.data();
-        int best_type = 0;
-        uint64_t best_cost = ~uint64_t(0);
-        for (int type = 0; type <= 4; ++type) {
-            uint64_t cost = 0;
-            for (size_t x = 0; x < row_bytes; ++x) {
-                int8_t r = int8_t(uint8_t(cur[x] - predict(type, cur, prev, x)));
-                cost += uint64_t(r < 0 ? -int(r) : int(r));
-            }
-            if (cost < best_cost) {
-                best_cost = cost;
-                best_type = type;
-            }
-        }
-        out->push_back(uint8_t(best_type));
-        for (size_t x = 0; x < row_bytes; ++x) trial[x] = uint8_t(cur[x] - predict(best_type, cur, prev, x));
-        out->insert(out->end(), trial.begin(), trial.end());
-    }
-}
-
-bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint32_t* bad_row) {
-    const size_t row_bytes = size_t(w) * 4;
-    for (uint32_t y = 0; y < h; ++y) {
-        const uint8_t* src = in + size_t(y) * (row_bytes + 1);
-        int type = src[0];
-        if (type > 4) {
-            *bad_row = y;
-            return false;
-        }
-        ++src;
-        uint8_t* cur = rgba + size_t(y) * row_bytes;
-        const uint8_t* prev = y > 0 ? cur - row_bytes : nullptr;
-        for (size_t x = 0; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + predict(type, cur, prev, x));
-    }
-    return true;
-}
-
 // ---- Validation ---------------------------------------------------------------------------------
 namespace {
 
@@ -310,6 +232,85 @@ bool keyViewDepthRange(const float* depth, size_t count, float* near, float* far
             any = true;
         }
     return any;
+}
+
+
+// ---- Row filter ---------------------------------------------------------------------------------
+namespace {
+
+inline uint8_t paeth(int a, int b, int c) {
+    int p = a + b - c;
+    int pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+    if (pa <= pb && pa <= pc) return uint8_t(a);
+    if (pb <= pc) return uint8_t(b);
+    return uint8_t(c);
+}
+
+// Predictor of byte x of a row for filter `type`, given the current row's reconstructed bytes
+// `cur` and the previous row `prev` (null for row 0: all zero), on 4-byte pixels.
+inline uint8_t predict(int type, const uint8_t* cur, const uint8_t* prev, size_t x) {
+    int a = x >= 4 ? cur[x - 4] : 0;
+    int b = prev ? prev[x] : 0;
+    int c = prev && x >= 4 ? prev[x - 4] : 0;
+    switch (type) {
+    case 1: return uint8_t(a);
+    case 2: return uint8_t(b);
+    case 3: return uint8_t((a + b) >> 1);
+    case 4: return paeth(a, b, c);
+    default: return 0;
+    }
+}
+
+} // namespace
+
+void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t>* out, RowFilterChoice choice) {
+    const size_t row_bytes = size_t(w) * 4;
+    if (choice == RowFilterChoice::None) {
+        for (uint32_t y = 0; y < h; ++y) {
+            out->push_back(0);
+            out->insert(out->end(), rgba + size_t(y) * row_bytes, rgba + size_t(y + 1) * row_bytes);
+        }
+        return;
+    }
+    std::vector<uint8_t> zero(row_bytes, 0);
+    std::vector<uint8_t> trial(row_bytes);
+    for (uint32_t y = 0; y < h; ++y) {
+        const uint8_t* cur = rgba + size_t(y) * row_bytes;
+        const uint8_t* prev = y > 0 ? cur - row_bytes : zero.data();
+        int best_type = 0;
+        uint64_t best_cost = ~uint64_t(0);
+        for (int type = 0; type <= 4; ++type) {
+            uint64_t cost = 0;
+            for (size_t x = 0; x < row_bytes; ++x) {
+                int8_t r = int8_t(uint8_t(cur[x] - predict(type, cur, prev, x)));
+                cost += uint64_t(r < 0 ? -int(r) : int(r));
+            }
+            if (cost < best_cost) {
+                best_cost = cost;
+                best_type = type;
+            }
+        }
+        out->push_back(uint8_t(best_type));
+        for (size_t x = 0; x < row_bytes; ++x) trial[x] = uint8_t(cur[x] - predict(best_type, cur, prev, x));
+        out->insert(out->end(), trial.begin(), trial.end());
+    }
+}
+
+bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint32_t* bad_row) {
+    const size_t row_bytes = size_t(w) * 4;
+    for (uint32_t y = 0; y < h; ++y) {
+        const uint8_t* src = in + size_t(y) * (row_bytes + 1);
+        int type = src[0];
+        if (type > 4) {
+            *bad_row = y;
+            return false;
+        }
+        ++src;
+        uint8_t* cur = rgba + size_t(y) * row_bytes;
+        const uint8_t* prev = y > 0 ? cur - row_bytes : nullptr;
+        for (size_t x = 0; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + predict(type, cur, prev, x));
+    }
+    return true;
 }
 
 } // namespace ibvr::formats

@@ -86,7 +86,7 @@ std::string sysError(const std::string& path, const char* what) {
 
 } // namespace
 
-uint64_t checksumXxh64(const void* data, size_t size) { return detail::xxh64(data, size, 0); }
+uint64_t checksumXxh64(const void* data, size_t size, uint64_t seed) { return detail::xxh64(data, size, seed); }
 
 namespace {
 

@@ -15,10 +15,8 @@
 // the row, so the compiler vectorises it), then the one before in the same row (a running min,
 // 4 blocks per carried min).
 //
-// Blocks rather than texels: less than half the time (0.45 against 1.0 ms for a 514^2 slot on this
-// project's 2-core Xeon, the two versions side by side in one process; bench_runtime BM_DepthFill/512
-// gives 0.57-0.79 ms for this one), for 0.01 to 0.03 dB less PSNR than the same fill per texel on
-// rings:6:4 CT assets with per-pixel depth planes (0.00 to 0.07 with 2x2 ones).
+// Blocks rather than texels: the fill takes less than half the time for a few hundredths of a dB
+// (docs/benchmarks.md, "Filling texels without depth"; bench_runtime BM_DepthFill times it).
 #include "depth_fill.h"
 
 #include <algorithm>

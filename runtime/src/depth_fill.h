@@ -1,16 +1,15 @@
 // runtime/src/depth_fill.h: fills the empty texels of a key view's depth slot before upload, so that
 // the depth-corrected lookup can walk across them (shaders.cpp, kDepthFragmentShader).
 //
-// Why: a key-view texel that shows nothing has no depth. The walk used to stop on such a texel and
+// Why: a key-view texel that shows nothing has no depth. A walk that stopped on such a texel would
 // sample the key view where it stood, which is wherever the novel ray met the proxy: near the key
 // view's silhouette, and wherever the proxy lies well in front of the content, that sample is
 // misregistered against the other views' samples, and their blend is blurred and too wide. With the
 // content's depth carried outwards, the walk goes on to the depth the content has at its edge: a
 // ray that meets content there lands on it, and one that misses lands beside it, on transparent
-// texels, in every view alike. Measured on rings:6:4 assets (256² novel views, bench/quality_runtime.sh
-// assets): +0.3 to +0.8 dB mean PSNR on the CT head and chest with VTK's CT-Bone and CT-Skin presets.
-// Carrying the farthest neighbouring depth scored better than the nearest or the mean (0.1 dB), and
-// filling every empty texel better than a band a few texels wide.
+// texels, in every view alike. Carrying the farthest neighbouring depth scored better than the
+// nearest or the mean, and filling every empty texel better than a band a few texels wide
+// (docs/benchmarks.md, "Filling texels without depth").
 #pragma once
 
 #include <cstdint>

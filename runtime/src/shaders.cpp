@@ -53,8 +53,8 @@ void main() {
 // `if (v_count > k)`: a straight line of calls with constant indices rather than a loop. llvmpipe
 // runs both sides of a branch under a mask, so the ifs skip nothing, but each bucket's program has
 // about as many views as its triangles use, and unrolled by hand the depth-correcting shader's
-// frame was 12% faster (its loop body is too big for the compiler to unroll, and a loop that is
-// not unrolled indexes v_h[] and s[] indirectly).
+// frame is faster (docs/benchmarks.md, "Programs by view count"): its loop body is too big for the
+// compiler to unroll, and a loop that is not unrolled indexes v_h[] and s[] indirectly.
 const char* kFragmentShader = R"GLSL(
 uniform highp sampler2DArray u_views;
 in vec4 v_h[MAX_VIEWS];
@@ -89,8 +89,7 @@ void main() {
 // times their change along dir, which the per-frame eye texel gives. Each step reads the code the
 // key-view texel under X holds and moves X to where the ray has that depth; the first step is the
 // fixed-point step, later ones secant steps (exact for planar content, where fixed-point steps
-// only converge geometrically: measured on a key view 44 degrees off the content plane, 2 secant
-// steps left 14 pixels off against 46 for 3 fixed-point steps). Texels that show nothing carry the
+// only converge geometrically; docs/benchmarks.md, "Depth-corrected lookups"). Texels that show nothing carry the
 // depth of the content nearest to them (uploadDepth, depth_fill.h), so the walk crosses them; code 0
 // (no depth) is then never read in a view that is walked, and stops the walk as a guard. A step
 // behind the key camera stops it too. Views without a depth plane (zero code row) sample at P as

@@ -11,13 +11,9 @@
 
 namespace ibvr::runtime {
 
-// Most search steps of the depth-corrected lookup (see kDepthFragmentShader in shaders.cpp).
-// Measured at rings:6:4 (12 novel views midway between key views, 256^2, PSNR against `ibvr-bake
-// truth`), steps 1 / 2 / 4 / 6: chest, ct-skin, 512^2 key views 33.86 / 34.01 / 34.68 / 34.69 dB;
-// head, ct-bone, 512^2 keys 33.93 / 34.08 / 34.29 / 34.33 dB; with 256^2 keys the head gains 0.07 dB
-// and the ct-bone chest 0.05 dB from 2 to 4 (uncorrected chest: 21.56 dB). A fragment leaves the
-// search once a fixed-point step stays on its depth texel, so 4 steps cost about what 2 did on
-// llvmpipe.
+// Most search steps of the depth-corrected lookup (see kDepthFragmentShader in shaders.cpp): past
+// 4 the images stop improving (docs/benchmarks.md, "Depth-corrected lookups, search steps"). A
+// fragment leaves the search once a step stays on its depth texel, so most take fewer.
 inline constexpr int kDepthIterations = 4;
 
 // A light-field program and its uniforms (-1: the program has none of that name).

@@ -11,11 +11,9 @@ namespace ibvr::runtime {
 
 // Programs by the number of views a triangle blends (MAX_VIEWS of the shaders): a triangle is drawn
 // by the smallest that holds its view count. Most triangles blend only their corners' common 3
-// views, a quarter or so 4, few more (measured on the CT head and chest assets at 512^2: 50-91% of
-// the fragments 3, 7-43% 4, under 8% 5 or more), and llvmpipe interpolates every varying of every
-// fragment whether the shader reads it or not: one 9-view program for all made bench_runtime's
-// synthetic 512^2 frame take 30-31 ms against 21 ms with the buckets. The last bucket must be
-// kMaxViewsPerTriangle.
+// views, some 4, few more, and llvmpipe interpolates every varying of every fragment whether the
+// shader reads it or not, so one 9-view program for all is much slower (docs/benchmarks.md,
+// "Programs by view count"). The last bucket must be kMaxViewsPerTriangle.
 inline constexpr uint32_t kViewBuckets[] = {3, 4, 6, kMaxViewsPerTriangle};
 inline constexpr uint32_t kBucketCount = uint32_t(sizeof(kViewBuckets) / sizeof(kViewBuckets[0]));
 static_assert(kViewBuckets[kBucketCount - 1] == kMaxViewsPerTriangle, "the last bucket holds every triangle");

@@ -3,7 +3,6 @@
 # box recorded in the asset's metadata; it links no baker code.
 add_executable(ibvr-render main.cpp)
 target_link_libraries(ibvr-render PRIVATE ibvr_runtime ibvr_formats ibvr_rayslices ibvr_cli_support
-  PkgConfig::EGL PkgConfig::GLES CLI11::CLI11)
-target_include_directories(ibvr-render PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../common)
+  ibvr_host_support CLI11::CLI11)
 ibvr_set_warnings(ibvr-render)
 install(TARGETS ibvr-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

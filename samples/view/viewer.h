@@ -4,7 +4,7 @@
 #pragma once
 
 #include "camera_options.h"
-#include "orbit_camera.h"
+#include <orbit_camera.h>
 #include "view_overlay.h"
 
 #include <ibvr/formats/asset_reader.h>

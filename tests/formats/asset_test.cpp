@@ -4,7 +4,7 @@
 #include "asset_test_util.h"
 #include "test_util.h"
 
-#include "../../formats/golden/golden_asset.h"
+#include <ibvr/formats/testing/golden_asset.h>
 
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/asset_writer.h>
@@ -21,7 +21,7 @@
 
 namespace fs = std::filesystem;
 using namespace ibvr::formats;
-using namespace ibvr::formats::detail;
+using namespace ibvr::formats::layout;
 using ibvr::test::assemble;
 using ibvr::test::explode;
 using ibvr::test::findSection;
@@ -713,7 +713,7 @@ TEST(Asset, UnknownOptionalRaySlicesReaderStillShowsAsset) {
     // but an asset without ray slices needs nothing else.
     auto s = explode(committedGolden());
     for (const RawSection& r : s)
-        EXPECT_EQ(r.flags & kFlagCritical, r.type == kTypeRaySlices ? 0u : kFlagCritical) << sectionLabel(r.type, r.index);
+        EXPECT_EQ(r.flags & kFlagCritical, r.type == kTypeRaySlices ? 0u : kFlagCritical) << "type " << r.type << " index " << r.index;
 }
 
 // ---- Lazy decoding --------------------------------------------------------------------------------

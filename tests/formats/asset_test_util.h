@@ -4,11 +4,10 @@
 // value, and check that the reader's bounds and caps (not its checksums) refuse it.
 #pragma once
 
-#include "../../formats/src/asset_layout.h"
-#include "../../formats/src/bytes.h"
-
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/file_read.h>
+#include <ibvr/formats/olf_layout.h>
 
 #include <gtest/gtest.h>
 #include <zstd.h>
@@ -25,7 +24,7 @@ struct RawSection {
 };
 
 inline std::vector<RawSection> explode(const std::vector<uint8_t>& file) {
-    using namespace formats::detail;
+    using namespace formats::layout;
     std::vector<RawSection> out;
     const uint32_t count = loadU32(file.data() + kHdrSectionCount);
     for (uint32_t i = 0; i < count; ++i) {
@@ -45,15 +44,15 @@ inline std::vector<RawSection> explode(const std::vector<uint8_t>& file) {
 
 // Recomputes the table and header checksums after a test changed header or table fields.
 inline void resealHeader(std::vector<uint8_t>* file) {
-    using namespace formats::detail;
+    using namespace formats::layout;
     const uint32_t count = loadU32(file->data() + kHdrSectionCount);
     const size_t table = std::min<size_t>(size_t(count) * kEntrySize, file->size() - kHeaderSize);
-    storeU64(file->data() + kHdrTableChecksum, xxh64(file->data() + kHeaderSize, table));
-    storeU64(file->data() + kHdrChecksum, xxh64(file->data(), kHdrChecksum));
+    storeU64(file->data() + kHdrTableChecksum, formats::checksumXxh64(file->data() + kHeaderSize, table));
+    storeU64(file->data() + kHdrChecksum, formats::checksumXxh64(file->data(), kHdrChecksum));
 }
 
 inline std::vector<uint8_t> assemble(const std::vector<RawSection>& sections, uint16_t minor = 0) {
-    using namespace formats::detail;
+    using namespace formats::layout;
     std::vector<std::vector<uint8_t>> frames;
     for (const RawSection& s : sections) {
         std::vector<uint8_t> f(ZSTD_compressBound(s.raw.size()));
@@ -85,7 +84,7 @@ inline std::vector<uint8_t> assemble(const std::vector<RawSection>& sections, ui
         storeU64(e + kEntOffset, offsets[i]);
         storeU64(e + kEntStoredSize, frames[i].size());
         storeU64(e + kEntDecodedSize, sections[i].raw.size());
-        storeU64(e + kEntChecksum, xxh64(frames[i].data(), frames[i].size()));
+        storeU64(e + kEntChecksum, formats::checksumXxh64(frames[i].data(), frames[i].size()));
         storeU32(e + kEntIndex, sections[i].index);
         std::memcpy(file.data() + offsets[i], frames[i].data(), frames[i].size());
     }

@@ -1,7 +1,7 @@
 // tests/formats/corpus_replay_test.cpp: replays each formats fuzz target's seed corpus (and any
 // crash reproducer added there) through the same entry function the libFuzzer binary runs
-// (formats/src/fuzz_entry.h), so the corpus guards against regressions in every build, without clang.
-#include "../../formats/src/fuzz_entry.h"
+// (ibvr/formats/testing/fuzz_entry.h), so the corpus guards against regressions in every build, without clang.
+#include <ibvr/formats/testing/fuzz_entry.h>
 #include "test_util.h"
 #include <ibvr/formats/asset_reader.h>
 

@@ -1,6 +1,7 @@
 // tests/formats/xxh64_test.cpp: the hand-written XXH64 (formats/src/bytes.cpp) against published
 // test vectors and against zstd's own frame checksum (the low 32 bits of XXH64 of the content).
-#include "../../formats/src/bytes.h"
+#include <ibvr/formats/file_read.h>
+#include <ibvr/formats/olf_layout.h>
 
 #include <gtest/gtest.h>
 #include <zstd.h>
@@ -8,8 +9,11 @@
 #include <string>
 #include <vector>
 
-using ibvr::formats::detail::loadU32;
-using ibvr::formats::detail::xxh64;
+using ibvr::formats::layout::loadU32;
+
+namespace {
+uint64_t xxh64(const void* data, size_t size, uint64_t seed = 0) { return ibvr::formats::checksumXxh64(data, size, seed); }
+} // namespace
 
 TEST(Xxh64, ReferenceVectors) {
     EXPECT_EQ(xxh64("", 0), 0xEF46DB3751D8E999ull);

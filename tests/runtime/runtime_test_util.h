@@ -2,8 +2,8 @@
 // analytic key views and known cameras), a shared headless EGL context, and image helpers.
 #pragma once
 
-#include "../../samples/common/camera_convert.h"
-#include "../../samples/render/headless_egl.h"
+#include <camera_convert.h>
+#include <headless_egl.h>
 #include "../../runtime/src/ulr.h"
 
 #include <ibvr/formats/asset.h>

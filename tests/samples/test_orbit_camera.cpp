@@ -1,5 +1,5 @@
 // tests/samples/test_orbit_camera.cpp: the viewer's orbit / pan / zoom controls against closed forms.
-#include "orbit_camera.h"
+#include <orbit_camera.h>
 
 #include <gtest/gtest.h>
 

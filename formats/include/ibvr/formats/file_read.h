@@ -11,8 +11,8 @@
 
 namespace ibvr::formats {
 
-// XXH64 (seed 0) of `size` bytes: the checksum the asset uses, also what resume records keep.
-uint64_t checksumXxh64(const void* data, size_t size);
+// XXH64 of `size` bytes; seed 0 is the checksum the asset uses, also what resume records keep.
+uint64_t checksumXxh64(const void* data, size_t size, uint64_t seed = 0);
 
 // Reads the whole file at `path`, refusing (before allocating) a file larger than `max_bytes`.
 Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out);

@@ -1,12 +1,9 @@
-// formats/src/fuzz_entry.h: the bodies of the formats fuzz targets, shared by the libFuzzer
+// ibvr/formats/testing/fuzz_entry.h: the bodies of the formats fuzz targets, shared by the libFuzzer
 // binaries (fuzz/fuzz_*.cpp) and the corpus-replay test (tests/formats/corpus_replay_test.cpp), so
 // the seed corpus keeps guarding the same code without clang. Each entry accepts any bytes; it
 // must return normally for every input, and aborts (a finding) only when a property that must hold
 // for every accepted input is violated (e.g. a decoded asset that does not re-encode and re-read).
 #pragma once
-
-#include "asset_layout.h"
-#include "bytes.h"
 
 #include <ibvr/formats/asset.h>
 #include <ibvr/formats/asset_writer.h>
@@ -14,6 +11,8 @@
 #include <ibvr/formats/asset_metadata.h>
 #include <ibvr/formats/depth_png.h>
 #include <ibvr/formats/editable.h>
+#include <ibvr/formats/file_read.h>
+#include <ibvr/formats/olf_layout.h>
 #include <ibvr/formats/progress_record.h>
 #include <ibvr/formats/rayslices.h>
 
@@ -88,7 +87,7 @@ inline void fuzzAssetBytes(const uint8_t* data, size_t size) {
 // Recomputes every checksum of a (mutated) file where its table allows, so mutations reach the
 // checks behind the checksums instead of stopping at them.
 inline std::vector<uint8_t> reseal(const uint8_t* data, size_t size) {
-    using namespace detail;
+    using namespace layout;
     std::vector<uint8_t> f(data, data + size);
     if (size < kHeaderSize) return f;
     const uint64_t count = loadU32(f.data() + kHdrSectionCount);
@@ -96,10 +95,10 @@ inline std::vector<uint8_t> reseal(const uint8_t* data, size_t size) {
     for (uint64_t i = 0; i < entries; ++i) {
         uint8_t* e = f.data() + kHeaderSize + i * kEntrySize;
         const uint64_t off = loadU64(e + kEntOffset), len = loadU64(e + kEntStoredSize);
-        if (off <= size && len <= size - off) storeU64(e + kEntChecksum, xxh64(f.data() + off, size_t(len)));
+        if (off <= size && len <= size - off) storeU64(e + kEntChecksum, checksumXxh64(f.data() + off, size_t(len)));
     }
-    storeU64(f.data() + kHdrTableChecksum, xxh64(f.data() + kHeaderSize, size_t(entries * kEntrySize)));
-    storeU64(f.data() + kHdrChecksum, xxh64(f.data(), kHdrChecksum));
+    storeU64(f.data() + kHdrTableChecksum, checksumXxh64(f.data() + kHeaderSize, size_t(entries * kEntrySize)));
+    storeU64(f.data() + kHdrChecksum, checksumXxh64(f.data(), kHdrChecksum));
     return f;
 }
 
@@ -107,7 +106,7 @@ inline std::vector<uint8_t> reseal(const uint8_t* data, size_t size) {
 // [u32 length][length bytes] — so the fuzzer mutates decoded payloads directly and reaches every
 // section parser with valid checksums and zstd frames.
 inline std::vector<uint8_t> assembleFramed(const uint8_t* data, size_t size) {
-    using namespace detail;
+    using namespace layout;
     struct Raw {
         uint32_t type, flags, index;
         const uint8_t* p;

@@ -1,4 +1,4 @@
-// formats/golden/golden_asset.h: the content of the golden asset formats/golden/tiny.olf, built
+// ibvr/formats/testing/golden_asset.h: the content of the golden asset formats/golden/tiny.olf, built
 // deterministically from integers so the generator (make_golden.cpp) and the tests
 // (tests/formats/) agree on every value without reading any file. Changing anything here changes
 // the golden bytes: rerun formats/golden/regenerate.sh and say why in the commit.
