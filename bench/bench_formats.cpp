@@ -10,8 +10,8 @@
 #include <ibvr/formats/row_filter.h>
 
 #include <ibvr/formats/asset.h>
-#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 
 #include <benchmark/benchmark.h>
 #include <zstd.h>
@@ -57,7 +57,8 @@ AssetData syntheticAsset(uint32_t views, uint32_t size) {
                 // A soft blob with fine "tissue" texture, like a unshaded CT key view.
                 const double dx = (x - k.crop_w / 2.0) / k.crop_w, dy = (y - k.crop_h / 2.0) / k.crop_h;
                 const double r = std::sqrt(dx * dx + dy * dy);
-                const double alpha = r < 0.5 ? (1 - 2 * r) * (0.8 + 0.2 * std::sin(x * 0.7 + v) * std::cos(y * 0.5)) : 0;
+                const double alpha =
+                    r < 0.5 ? (1 - 2 * r) * (0.8 + 0.2 * std::sin(x * 0.7 + v) * std::cos(y * 0.5)) : 0;
                 uint8_t* p = &k.rgba[(size_t(y) * k.crop_w + x) * 4];
                 p[3] = uint8_t(std::lround(255 * alpha));
                 p[0] = uint8_t(p[3] * 0.9);
@@ -149,7 +150,7 @@ const FilteredFrames& filteredFrames(int choice) {
     for (const KeyViewImage& k : filterBenchViews()) {
         std::vector<uint8_t> rows;
         filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
-                           choice ? RowFilterChoice::None : RowFilterChoice::MinAbsResidual);
+                   choice ? RowFilterChoice::None : RowFilterChoice::MinAbsResidual);
         std::vector<uint8_t> z(ZSTD_compressBound(rows.size()));
         z.resize(ZSTD_compress(z.data(), z.size(), rows.data(), rows.size(), 19));
         f.raw += k.rgba.size();
@@ -168,7 +169,7 @@ void BM_KeyViewFilter(benchmark::State& state) {
         const KeyViewImage& k = views[i++ % views.size()];
         rows.clear();
         filterRows(k.rgba.data(), k.crop_w, k.crop_h, &rows,
-                           choice ? RowFilterChoice::None : RowFilterChoice::MinAbsResidual);
+                   choice ? RowFilterChoice::None : RowFilterChoice::MinAbsResidual);
         benchmark::DoNotOptimize(rows.data());
     }
     const FilteredFrames& f = filteredFrames(choice);
@@ -199,6 +200,6 @@ void BM_KeyViewDecode(benchmark::State& state) {
 }
 BENCHMARK(BM_KeyViewDecode)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
-} // namespace
+}  // namespace
 
 BENCHMARK_MAIN();

@@ -24,17 +24,17 @@
 #include <ibvr/baker/proxy.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/transfer_function.h>
-#include <ibvr/formats/view_set.h>
 #include <ibvr/baker/volume.h>
+#include <ibvr/formats/view_set.h>
 
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <thread>
-#include <unistd.h>
 
 using namespace ibvr;
 using namespace ibvr::baker;
@@ -74,7 +74,8 @@ struct Fixture {
 
         std::unique_ptr<Volume> volume;
         const char* data = std::getenv("IBVR_DATA");
-        source = std::string(data && *data ? data : "/work/shared/data") + "/volumes/ct_head_headsq_64x64x93_int16.nrrd";
+        source =
+            std::string(data && *data ? data : "/work/shared/data") + "/volumes/ct_head_headsq_64x64x93_int16.nrrd";
         if (!std::filesystem::exists(source) || !loadVolume(source, &volume).ok()) {
             source = "demo phantom 64^3";
             if (Status s = makeDemoVolume(64, &volume); !s.ok()) die(s.message);
@@ -88,7 +89,8 @@ struct Fixture {
         formats::ViewSetParams vsp;
         vsp.width = vsp.height = uint32_t(size);
         std::vector<formats::Camera> cameras;
-        if (Status s = formats::makeViewSet("sphere:" + std::to_string(views), info.viewBox(), vsp, &cameras); !s.ok()) die(s.message);
+        if (Status s = formats::makeViewSet("sphere:" + std::to_string(views), info.viewBox(), vsp, &cameras); !s.ok())
+            die(s.message);
         std::unique_ptr<RayCaster> caster;
         if (Status s = RayCaster::create(*volume, tf, RenderParams{}, &caster); !s.ok()) die(s.message);
         std::vector<formats::ImageRGBA> imgs;
@@ -113,7 +115,8 @@ struct Fixture {
             set.views.push_back(std::move(view));
         }
         if (Status s = formats::writeRaySliceSetJson(dir + "/slices", set); !s.ok()) die(s.message);
-        std::fprintf(stderr, "bench_keyviews: %d views x %d slices at %dx%d, %d-bit PNG (%.1f MB) from %s, proxy %zu faces\n",
+        std::fprintf(stderr,
+                     "bench_keyviews: %d views x %d slices at %dx%d, %d-bit PNG (%.1f MB) from %s, proxy %zu faces\n",
                      views, slices, size, size, bits, slice_file_bytes / 1e6, source.c_str(), proxy.triangles.size());
     }
     ~Fixture() { std::filesystem::remove_all(dir); }
@@ -293,7 +296,7 @@ void BM_KeyViewEncode(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations());
 }
 
-} // namespace
+}  // namespace
 
 BENCHMARK(BM_KeyViewsStage)->Arg(2)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_KeyViewsStageAllSlices)->Arg(2)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -29,7 +29,8 @@ std::unique_ptr<Volume> twoBalls(int n) {
                 double px = -1 + x * s, py = -1 + y * s, pz = -1 + z * s;
                 double a = 1 - std::sqrt(px * px + py * py + pz * pz) / 0.7;
                 double b = 1 - std::sqrt((px - 0.5) * (px - 0.5) + py * py + pz * pz) / 0.4;
-                v[(size_t(z) * n + y) * n + x] = float(100 * std::max(a, b) + 5 * std::sin(20 * px) * std::sin(17 * py));
+                v[(size_t(z) * n + y) * n + x] =
+                    float(100 * std::max(a, b) + 5 * std::sin(20 * px) * std::sin(17 * py));
             }
     info.value_min = -300;
     info.value_max = 100;
@@ -114,7 +115,9 @@ void BM_BspAndVisibility(benchmark::State& state) {
         c.eye[1] = 4 * std::sin(i * 0.1);
         c.eye[2] = 1;
         c.at[0] = c.at[1] = c.at[2] = 0;
-        c.up[0] = 0; c.up[1] = 0; c.up[2] = 1;
+        c.up[0] = 0;
+        c.up[1] = 0;
+        c.up[2] = 1;
         cams.push_back(c);
     }
     for (auto _ : state) {
@@ -126,7 +129,7 @@ void BM_BspAndVisibility(benchmark::State& state) {
     }
 }
 
-} // namespace
+}  // namespace
 
 BENCHMARK(BM_MarchingCubes)->Arg(96)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_IsoProxy)->Arg(96)->Unit(benchmark::kSecond)->Iterations(1);

@@ -22,7 +22,7 @@ std::unique_ptr<baker::MemoryVolume> makePhantom(int n) {
         double density, c[3], r[3];
     };
     const Ellipsoid objects[] = {
-        {60, {0.00, 0.00, 0.00}, {0.80, 0.60, 0.70}},   {120, {0.35, 0.10, 0.10}, {0.25, 0.25, 0.25}},
+        {60, {0.00, 0.00, 0.00}, {0.80, 0.60, 0.70}},    {120, {0.35, 0.10, 0.10}, {0.25, 0.25, 0.25}},
         {200, {-0.30, -0.20, 0.20}, {0.18, 0.18, 0.18}}, {250, {0.00, 0.40, -0.30}, {0.12, 0.12, 0.12}},
         {160, {-0.20, 0.25, -0.35}, {0.30, 0.10, 0.12}}, {230, {0.60, 0.45, 0.50}, {0.08, 0.08, 0.08}},
     };
@@ -34,8 +34,8 @@ std::unique_ptr<baker::MemoryVolume> makePhantom(int n) {
                 const double p[3] = {-1 + x * h, -1 + y * h, -1 + z * h};
                 double value = 0;
                 for (const Ellipsoid& e : objects) {
-                    const double q = std::hypot((p[0] - e.c[0]) / e.r[0], (p[1] - e.c[1]) / e.r[1],
-                                                (p[2] - e.c[2]) / e.r[2]);
+                    const double q =
+                        std::hypot((p[0] - e.c[0]) / e.r[0], (p[1] - e.c[1]) / e.r[1], (p[2] - e.c[2]) / e.r[2]);
                     const double sd = (q - 1.0) * std::min({e.r[0], e.r[1], e.r[2]});
                     double w = std::clamp(0.5 - sd / (2 * edge), 0.0, 1.0);
                     w = w * w * (3 - 2 * w);
@@ -56,7 +56,7 @@ std::unique_ptr<baker::MemoryVolume> makePhantom(int n) {
 baker::TransferFunction phantomTf() {
     baker::TransferFunction tf;
     tf.name = "phantom_tf";
-    const double pts[][5] = {{0, 0, 0, 0, 0},       {30, 0.2, 0.4, 1, 0},      {60, 0.2, 0.4, 1, 0.01},
+    const double pts[][5] = {{0, 0, 0, 0, 0},         {30, 0.2, 0.4, 1, 0},     {60, 0.2, 0.4, 1, 0.01},
                              {90, 0.2, 0.4, 1, 0.01}, {120, 0.1, 1, 0.2, 0.06}, {150, 1, 1, 0.2, 0.06},
                              {165, 1, 1, 0.2, 0.10},  {200, 1, 0.4, 0.1, 0.15}, {230, 1, 0.1, 0.1, 0.30},
                              {255, 1, 1, 1, 0.40}};
@@ -141,7 +141,7 @@ void BM_BonsaiTruth(benchmark::State& state) {
     }
     baker::TransferFunction tf;
     tf.name = "bonsai";
-    const double pts[][5] = {{0, 0, 0, 0, 0},         {35, 0.2, 0.8, 0.2, 0},    {50, 0.2, 0.8, 0.2, 0.03},
+    const double pts[][5] = {{0, 0, 0, 0, 0},           {35, 0.2, 0.8, 0.2, 0},     {50, 0.2, 0.8, 0.2, 0.03},
                              {90, 0.3, 0.7, 0.2, 0.06}, {120, 0.6, 0.4, 0.2, 0.15}, {255, 0.9, 0.8, 0.7, 0.4}};
     for (const auto& p : pts) {
         tf.color.push_back({p[0], p[1], p[2], p[3]});
@@ -184,6 +184,6 @@ void BM_Prepare(benchmark::State& state) {
 }
 BENCHMARK(BM_Prepare)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-} // namespace
+}  // namespace
 
 BENCHMARK_MAIN();

@@ -10,13 +10,13 @@
 // sphere's normals, and a BSP chain (valid for a convex proxy: every other face lies behind each
 // face's plane). Set IBVR_BENCH_ASSET=FILE.olf to time a real asset instead, and
 // IBVR_BENCH_WRITE_ASSET=FILE.olf to save the synthetic one (e.g. for ibvr-render --repeat).
-#include "../runtime/src/depth_fill.h"
 #include <headless_egl.h>
+#include "../runtime/src/depth_fill.h"
 #include "raycast_gl.h"
 
 #include <ibvr/formats/asset.h>
-#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 #include <ibvr/ibvr.h>
 
 #include <benchmark/benchmark.h>
@@ -66,7 +66,8 @@ AssetData makeSyntheticAsset() {
     for (int s = 1; s < stacks; ++s)
         for (int k = 0; k < slices; ++k) {
             const double th = kPi * s / stacks, ph = 2 * kPi * k / slices;
-            pos.insert(pos.end(), {float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)), float(std::cos(th))});
+            pos.insert(pos.end(),
+                       {float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)), float(std::cos(th))});
         }
     pos.insert(pos.end(), {0, 0, -1});
     const uint32_t south = uint32_t(pos.size() / 3 - 1);
@@ -84,7 +85,8 @@ AssetData makeSyntheticAsset() {
         const float* p0 = &pos[size_t(idx[3 * t]) * 3];
         const float* p1 = &pos[size_t(idx[3 * t + 1]) * 3];
         const float* p2 = &pos[size_t(idx[3 * t + 2]) * 3];
-        const double e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]}, e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
+        const double e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]},
+                     e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
         double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
         const double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
         ibvr::formats::BspNode node;
@@ -132,7 +134,8 @@ AssetData makeSyntheticAsset() {
         for (uint32_t j = 0; j < c.height; ++j)
             for (uint32_t i = 0; i < c.width; ++i) {
                 const double sx = (2 * (i + 0.5) / c.width - 1) * t, sy = (1 - 2 * (j + 0.5) / c.height) * t;
-                double d[3] = {n[0] + sx * u[0] + sy * v[0], n[1] + sx * u[1] + sy * v[1], n[2] + sx * u[2] + sy * v[2]};
+                double d[3] = {n[0] + sx * u[0] + sy * v[0], n[1] + sx * u[1] + sy * v[1],
+                               n[2] + sx * u[2] + sy * v[2]};
                 const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
                 for (double& x : d) x /= dl;
                 const double b = e[0] * d[0] + e[1] * d[1] + e[2] * d[2];
@@ -141,7 +144,8 @@ AssetData makeSyntheticAsset() {
                 const double s = -b - std::sqrt(disc);
                 const double h[3] = {e[0] + s * d[0], e[1] + s * d[1], e[2] + s * d[2]};
                 const double alpha = 0.6;
-                const double r = 0.5 + 0.5 * std::sin(8 * h[0]), g = 0.5 + 0.5 * std::sin(8 * h[1] + 1), bl = 0.5 + 0.5 * std::sin(8 * h[2] + 2);
+                const double r = 0.5 + 0.5 * std::sin(8 * h[0]), g = 0.5 + 0.5 * std::sin(8 * h[1] + 1),
+                             bl = 0.5 + 0.5 * std::sin(8 * h[2] + 2);
                 uint8_t* px = &full[(size_t(j) * c.width + i) * 4];
                 px[0] = uint8_t(std::lround(r * alpha * 255));
                 px[1] = uint8_t(std::lround(g * alpha * 255));
@@ -292,7 +296,8 @@ void BM_DepthFill(benchmark::State& state) {
     for (uint32_t y = 0; y < w; ++y)
         for (uint32_t x = 0; x < w; ++x) {
             const double dx = x - w / 2.0, dy = y - w / 2.0;
-            if (dx * dx + dy * dy < 0.16 * k * k) content[size_t(y) * w + x] = uint16_t(0x3000 + (x * 7 + y * 3) % 0x0c00);
+            if (dx * dx + dy * dy < 0.16 * k * k)
+                content[size_t(y) * w + x] = uint16_t(0x3000 + (x * 7 + y * 3) % 0x0c00);
         }
     std::vector<uint32_t> scratch(content.size());
     for (auto _ : state) {
@@ -367,7 +372,8 @@ void BM_RayCastGl(benchmark::State& state) {
             for (uint32_t x = 0; x < n; ++x) {
                 const double px = 2.0 * x / (n - 1) - 1, py = 2.0 * y / (n - 1) - 1, pz = 2.0 * z / (n - 1) - 1;
                 const double r2 = px * px + py * py + pz * pz;
-                const double f = std::exp(-3 * r2) * (0.75 + 0.25 * std::sin(9 * px) * std::sin(9 * py) * std::sin(9 * pz));
+                const double f =
+                    std::exp(-3 * r2) * (0.75 + 0.25 * std::sin(9 * px) * std::sin(9 * py) * std::sin(9 * pz));
                 vox[(size_t(z) * n + y) * n + x] = uint8_t(std::clamp(f * 255, 0.0, 255.0));
             }
     std::vector<uint8_t> tf(256 * 4);
@@ -403,8 +409,15 @@ void BM_RayCastGl(benchmark::State& state) {
     state.counters["fps"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
     state.SetItemsProcessed(int64_t(state.iterations()) * size * size);
 }
-BENCHMARK(BM_RayCastGl)->Arg(64)->Arg(128)->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond)->MinTime(1.0)->UseRealTime();
+BENCHMARK(BM_RayCastGl)
+    ->Arg(64)
+    ->Arg(128)
+    ->Arg(256)
+    ->Arg(512)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0)
+    ->UseRealTime();
 
-} // namespace
+}  // namespace
 
 BENCHMARK_MAIN();

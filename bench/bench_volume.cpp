@@ -7,12 +7,12 @@
 
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 
 namespace {
 
@@ -67,7 +67,8 @@ void BM_ParseBonsaiGzipFromMemory(benchmark::State& state) {
     uint64_t decoded = 0;
     for (auto _ : state) {
         std::unique_ptr<ibvr::baker::Volume> v;
-        if (!ibvr::baker::parseVolumeFromMemory(bytes.data(), bytes.size(), path, ibvr::baker::VolumeFormat::Auto, &v).ok())
+        if (!ibvr::baker::parseVolumeFromMemory(bytes.data(), bytes.size(), path, ibvr::baker::VolumeFormat::Auto, &v)
+                 .ok())
             return state.SkipWithError("parse failed");
         decoded = v->info().voxelCount();
         benchmark::DoNotOptimize(v.get());
@@ -79,6 +80,6 @@ BENCHMARK(BM_LoadBonsaiGzipFile)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LoadBonsaiRawFile)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ParseBonsaiGzipFromMemory)->Unit(benchmark::kMillisecond);
 
-} // namespace
+}  // namespace
 
 BENCHMARK_MAIN();

@@ -80,7 +80,8 @@ void main() {
         glGenTextures(1, &m_volume);
         glBindTexture(GL_TEXTURE_3D, m_volume);
         glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-        glTexImage3D(GL_TEXTURE_3D, 0, GL_R8, GLsizei(n), GLsizei(n), GLsizei(n), 0, GL_RED, GL_UNSIGNED_BYTE, voxels.data());
+        glTexImage3D(GL_TEXTURE_3D, 0, GL_R8, GLsizei(n), GLsizei(n), GLsizei(n), 0, GL_RED, GL_UNSIGNED_BYTE,
+                     voxels.data());
         for (GLenum p : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER}) glTexParameteri(GL_TEXTURE_3D, p, GL_LINEAR);
         for (GLenum p : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
             glTexParameteri(GL_TEXTURE_3D, p, GL_CLAMP_TO_EDGE);
@@ -188,4 +189,4 @@ private:
     float m_ref_step = 1;
 };
 
-} // namespace ibvr::bench
+}  // namespace ibvr::bench

@@ -1,5 +1,5 @@
 // fuzz/fuzz_asset_metadata.cpp: libFuzzer target; the body is ibvr::formats::fuzz::fuzzAssetMetadata
-// (ibvr/formats/testing/fuzz_entry.h), which tests/formats/corpus_replay_test.cpp also runs over the seed
+// (ibvr/formats/testing/fuzz_entry.h), which tests/formats/test_corpus_replay.cpp also runs over the seed
 // corpus in tests/corpus/metadata/. Run: scripts/fuzz.sh --per-target 60 --targets asset_metadata
 #include <ibvr/formats/testing/fuzz_entry.h>
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # scripts/test.sh: installs what ibvr needs, builds it with warnings as errors and runs the whole
-# test suite with ctest, then (each stage can be turned off):
+# test suite with ctest (after checking that every source is clang-formatted, scripts/format.sh),
+# then (each stage can be turned off):
 #   - builds samples/embed against a fresh `cmake --install` tree (find_package(ibvr));
 #   - IBVR_TEST_SANITIZE=1 (default; 0 turns it off): a clang build with AddressSanitizer +
 #     UndefinedBehaviorSanitizer (-DIBVR_SANITIZE=ON, samples included) and the whole suite again
@@ -20,6 +21,9 @@ fi
 echo "test: IBVR_DATA=${IBVR_DATA:-<unset: tests on shared volumes are skipped>}"
 jobs=$(nproc)
 stage() { echo; echo "=== test: $* ($(date +%T))"; }
+
+stage "format (.clang-format)"
+bash scripts/format.sh --check
 
 stage "build (Release, -Werror)"
 build=${IBVR_TEST_BUILD_DIR:-$root/build-test}

@@ -42,7 +42,8 @@ int runBake(const BakeOptions& o) {
     p.step = o.step;
     p.proxy_spec = o.proxy;
     p.proxy.faces = o.faces;
-    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) || !std::isfinite(o.offset_voxels))
+    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) ||
+        !std::isfinite(o.offset_voxels))
         return fail("--alpha, --offset: must be positive (voxels)");
     p.proxy.alpha_voxels = o.alpha_voxels;
     p.proxy.offset_voxels = o.offset_voxels;
@@ -55,7 +56,8 @@ int runBake(const BakeOptions& o) {
     if (formats::Status s = parseClips(o.clips, &p.proxy.clip); !s.ok()) return fail(s);
     p.keep_slices_dir = o.keep;
     p.resume = o.resume;
-    if (o.resume && o.keep.empty()) return fail("--resume: needs --keep-slices DIR (the kept slices are what a bake resumes from)");
+    if (o.resume && o.keep.empty())
+        return fail("--resume: needs --keep-slices DIR (the kept slices are what a bake resumes from)");
     OutputCleanup cleanup;
     if (o.resume) {
         cleanup.keep();
@@ -87,43 +89,45 @@ int runBake(const BakeOptions& o) {
     return 0;
 }
 
-IBVR_BAKE_COMMAND("bake", "volume -> .olf asset in one process (slices, proxy, key views, pack)", 60,
-                  [](CLI::App& sub) -> std::function<int()> {
-                      auto o = std::make_shared<BakeOptions>();
-                      sub.add_option("VOLUME", o->volume, "volume file")->required();
-                      sub.add_option("--tf", o->tf,
-                                     "transfer function (file or preset); default: ct-bone for CT-like ranges, else generic");
-                      sub.add_option("--views", o->views,
-                                     "key views: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or a JSON file")
-                          ->capture_default_str();
-                      sub.add_option("--fov", o->fov, "full vertical field of view of the key views (degrees)")
-                          ->capture_default_str();
-                      sub.add_option("--size", o->size, "key view size WxH")->capture_default_str();
-                      sub.add_option("--slices", o->slices, "ray slices per view (evenly over the box's depth range)")
-                          ->capture_default_str();
-                      sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
-                      sub.add_option("--proxy", o->proxy, "proxy: iso (wrapped isosurface), sphere, or a mesh file")
-                          ->capture_default_str();
-                      sub.add_option("--iso", o->iso, "isovalue of the iso proxy, or 'auto'")->capture_default_str();
-                      sub.add_option("--faces", o->faces, "proxy triangle target")->capture_default_str();
-                      sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
-                          ->capture_default_str();
-                      sub.add_option("--offset", o->offset_voxels, "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
-                          ->capture_default_str();
-                      addClipOption(sub, &o->clips);
-                      sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");
-                      sub.add_flag("--resume", o->resume,
-                                   "with --keep-slices: reuse each kept view whose progress record and files check "
-                                   "out, render the others");
-                      sub.add_flag("--editable", o->editable, "store the ray slices in the asset (re-clipping without the volume)");
-                      sub.add_flag("--no-depth", o->no_depth,
-                                   "no depth planes beside the key views (a smaller asset; the runtime then cannot "
-                                   "correct lookups for depth; docs/benchmarks.md)");
-                      sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
-                      addPackOptions(sub, &o->pack);
-                      sub.add_option("-o,--output", o->out, "output asset (.olf)")->required();
-                      return [o] { return runBake(*o); };
-                  });
+IBVR_BAKE_COMMAND(
+    "bake", "volume -> .olf asset in one process (slices, proxy, key views, pack)", 60,
+    [](CLI::App& sub) -> std::function<int()> {
+        auto o = std::make_shared<BakeOptions>();
+        sub.add_option("VOLUME", o->volume, "volume file")->required();
+        sub.add_option("--tf", o->tf,
+                       "transfer function (file or preset); default: ct-bone for CT-like ranges, else generic");
+        sub.add_option("--views", o->views,
+                       "key views: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or a JSON file")
+            ->capture_default_str();
+        sub.add_option("--fov", o->fov, "full vertical field of view of the key views (degrees)")
+            ->capture_default_str();
+        sub.add_option("--size", o->size, "key view size WxH")->capture_default_str();
+        sub.add_option("--slices", o->slices, "ray slices per view (evenly over the box's depth range)")
+            ->capture_default_str();
+        sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
+        sub.add_option("--proxy", o->proxy, "proxy: iso (wrapped isosurface), sphere, or a mesh file")
+            ->capture_default_str();
+        sub.add_option("--iso", o->iso, "isovalue of the iso proxy, or 'auto'")->capture_default_str();
+        sub.add_option("--faces", o->faces, "proxy triangle target")->capture_default_str();
+        sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
+            ->capture_default_str();
+        sub.add_option("--offset", o->offset_voxels,
+                       "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
+            ->capture_default_str();
+        addClipOption(sub, &o->clips);
+        sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");
+        sub.add_flag("--resume", o->resume,
+                     "with --keep-slices: reuse each kept view whose progress record and files check "
+                     "out, render the others");
+        sub.add_flag("--editable", o->editable, "store the ray slices in the asset (re-clipping without the volume)");
+        sub.add_flag("--no-depth", o->no_depth,
+                     "no depth planes beside the key views (a smaller asset; the runtime then cannot "
+                     "correct lookups for depth; docs/benchmarks.md)");
+        sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
+        addPackOptions(sub, &o->pack);
+        sub.add_option("-o,--output", o->out, "output asset (.olf)")->required();
+        return [o] { return runBake(*o); };
+    });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

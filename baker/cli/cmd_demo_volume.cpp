@@ -50,5 +50,5 @@ IBVR_BAKE_COMMAND("demo-volume", "write the built-in demo volume (3-D Shepp-Loga
                       return [o] { return runDemo(*o); };
                   });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

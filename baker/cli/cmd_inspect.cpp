@@ -20,10 +20,11 @@ struct TooDeep {};
 // The metadata is untrusted text: parse it with a nesting cap (dump() recurses).
 bool parseMetadata(std::string_view text, nlohmann::json* out) {
     try {
-        *out = nlohmann::json::parse(text.begin(), text.end(), [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
-            if (depth > 64) throw TooDeep{};
-            return true;
-        });
+        *out = nlohmann::json::parse(text.begin(), text.end(),
+                                     [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+                                         if (depth > 64) throw TooDeep{};
+                                         return true;
+                                     });
         return true;
     } catch (const TooDeep&) {
     } catch (const nlohmann::json::exception&) {
@@ -103,7 +104,8 @@ int runInspect(const std::string& path, bool json) {
     std::printf("  ray slices         %s\n", reader.hasRaySlices() ? "yes" : "no");
     uint64_t stored = 0, decoded = 0;
     for (const auto& s : sections) stored += s.stored_size, decoded += s.decoded_size;
-    std::printf("  payload            %s stored, %s decoded\n", humanBytes(stored).c_str(), humanBytes(decoded).c_str());
+    std::printf("  payload            %s stored, %s decoded\n", humanBytes(stored).c_str(),
+                humanBytes(decoded).c_str());
     std::printf("  %-16s %-4s %12s %12s %12s\n", "section", "crit", "offset", "stored", "decoded");
     const size_t shown = sections.size() <= 24 ? sections.size() : 20;
     for (size_t i = 0; i < shown; ++i) {
@@ -120,11 +122,12 @@ IBVR_BAKE_COMMAND("inspect", "print what an asset holds (--json: metadata, camer
                   [](CLI::App& sub) -> std::function<int()> {
                       auto path = std::make_shared<std::string>();
                       auto json = std::make_shared<bool>(false);
-                      sub.add_flag("--json", *json, "Print JSON: metadata, cameras (eye, at, up, fov_deg or "
-                                                    "ortho_height, width, height), sections");
+                      sub.add_flag("--json", *json,
+                                   "Print JSON: metadata, cameras (eye, at, up, fov_deg or "
+                                   "ortho_height, width, height), sections");
                       sub.add_option("ASSET", *path, "The .olf asset")->required();
                       return [path, json] { return runInspect(*path, *json); };
                   });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

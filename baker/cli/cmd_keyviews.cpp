@@ -6,11 +6,11 @@
 #include <ibvr/baker/bake.h>
 #include <ibvr/baker/keyviews.h>
 
+#include <sys/stat.h>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <memory>
-#include <sys/stat.h>
 
 namespace ibvr::cli {
 namespace {
@@ -48,19 +48,20 @@ int runKeyViews(const KeyViewOptions& o) {
     return 0;
 }
 
-IBVR_BAKE_COMMAND("keyviews", "interpolate key views from a ray-slice set at the proxy's depth", 40,
-                  [](CLI::App& sub) -> std::function<int()> {
-                      auto o = std::make_shared<KeyViewOptions>();
-                      sub.add_option("SLICEDIR", o->slices, "ray-slice set directory (views.json + PNGs)")->required();
-                      sub.add_option("--proxy", o->proxy, "proxy mesh (PLY, OBJ or OFF; closed and manifold)")->required();
-                      sub.add_option("--threads", o->threads, "worker threads (0: all cores)");
-                      sub.add_flag("--no-depth", o->no_depth,
-                                   "do not compute the content depth (view_NNNN_depth.png) from the front slices: "
-                                   "reads only the fronts clip caps need, about 2.5x faster with front slices, but "
-                                   "the asset gets no depth planes (no depth-corrected lookups; not what bake makes)");
-                      sub.add_option("-o,--output", o->out, "output directory (created if missing)")->required();
-                      return [o] { return runKeyViews(*o); };
-                  });
+IBVR_BAKE_COMMAND(
+    "keyviews", "interpolate key views from a ray-slice set at the proxy's depth", 40,
+    [](CLI::App& sub) -> std::function<int()> {
+        auto o = std::make_shared<KeyViewOptions>();
+        sub.add_option("SLICEDIR", o->slices, "ray-slice set directory (views.json + PNGs)")->required();
+        sub.add_option("--proxy", o->proxy, "proxy mesh (PLY, OBJ or OFF; closed and manifold)")->required();
+        sub.add_option("--threads", o->threads, "worker threads (0: all cores)");
+        sub.add_flag("--no-depth", o->no_depth,
+                     "do not compute the content depth (view_NNNN_depth.png) from the front slices: "
+                     "reads only the fronts clip caps need, about 2.5x faster with front slices, but "
+                     "the asset gets no depth planes (no depth-corrected lookups; not what bake makes)");
+        sub.add_option("-o,--output", o->out, "output directory (created if missing)")->required();
+        return [o] { return runKeyViews(*o); };
+    });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

@@ -6,9 +6,9 @@
 #include <ibvr/baker/bake.h>
 #include <ibvr/formats/asset_writer.h>
 
+#include <sys/stat.h>
 #include <cstdio>
 #include <memory>
-#include <sys/stat.h>
 
 namespace ibvr::cli {
 namespace {
@@ -26,7 +26,8 @@ int runPack(const PackCommandOptions& o) {
     if (formats::Status s = baker::loadProxyFile(o.proxy, &input.proxy); !s.ok()) return fail(s);
     {
         ProgressBar bar("read", 1);
-        formats::Status s = baker::readKeyViewDir(o.dir, o.threads, &input, [&](uint64_t d, uint64_t) { bar.update(d); });
+        formats::Status s =
+            baker::readKeyViewDir(o.dir, o.threads, &input, [&](uint64_t d, uint64_t) { bar.update(d); });
         bar.finish();
         if (!s.ok()) return fail(s);
     }
@@ -64,5 +65,5 @@ IBVR_BAKE_COMMAND("pack", "pack key views + proxy (BSP, visibility) into an .olf
                       return [o] { return runPack(*o); };
                   });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

@@ -30,7 +30,8 @@ int runProxy(const ProxyOptions& o) {
     if (formats::Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s);
     baker::ProxyParams params;
     params.faces = o.faces;
-    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) || !std::isfinite(o.offset_voxels))
+    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) ||
+        !std::isfinite(o.offset_voxels))
         return fail("--alpha, --offset: must be positive (voxels)");
     params.alpha_voxels = o.alpha_voxels;
     params.offset_voxels = o.offset_voxels;
@@ -54,35 +55,36 @@ int runProxy(const ProxyOptions& o) {
     if (!s.ok()) return fail(s);
     mesh.metadata = baker::proxyMetadata(o.sphere ? "sphere" : "iso", volume->info(), tf, params, report);
     if (formats::Status w = baker::writePly(o.out, mesh); !w.ok()) return fail(w.message);
-    std::fprintf(stderr,
-                 "proxy: %zu triangles, %zu vertices, iso %g, alpha %g, offset %g, %llu visible voxels (%llu boundary checked, "
-                 "all inside), %d wrap attempt(s); mc %.2fs wrap %.2fs simplify %.2fs check %.2fs, total %.2fs -> %s\n",
-                 mesh.triangles.size(), mesh.positions.size(), report.iso, report.alpha, report.offset,
-                 (unsigned long long)report.visible_voxels, (unsigned long long)report.checked_voxels, report.attempts,
-                 report.seconds_mc, report.seconds_wrap, report.seconds_simplify, report.seconds_check,
-                 nowSeconds() - t0, o.out.c_str());
+    std::fprintf(
+        stderr,
+        "proxy: %zu triangles, %zu vertices, iso %g, alpha %g, offset %g, %llu visible voxels (%llu boundary checked, "
+        "all inside), %d wrap attempt(s); mc %.2fs wrap %.2fs simplify %.2fs check %.2fs, total %.2fs -> %s\n",
+        mesh.triangles.size(), mesh.positions.size(), report.iso, report.alpha, report.offset,
+        (unsigned long long)report.visible_voxels, (unsigned long long)report.checked_voxels, report.attempts,
+        report.seconds_mc, report.seconds_wrap, report.seconds_simplify, report.seconds_check, nowSeconds() - t0,
+        o.out.c_str());
     return 0;
 }
 
-IBVR_BAKE_COMMAND("proxy", "build the proxy surface (closed, manifold, outward PLY) from a volume and TF", 30,
-                  [](CLI::App& sub) -> std::function<int()> {
-                      auto o = std::make_shared<ProxyOptions>();
-                      sub.add_option("VOLUME", o->volume, "volume file (.nrrd, .nhdr, .mhd, .mha, .nii, .raw)")
-                          ->required();
-                      sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
-                      sub.add_option("--iso", o->iso, "isovalue, or 'auto' (lowest value the TF makes visible)")
-                          ->capture_default_str();
-                      sub.add_option("--faces", o->faces, "target triangle count after simplification")
-                          ->capture_default_str();
-                      sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
-                          ->capture_default_str();
-                      sub.add_option("--offset", o->offset_voxels, "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
-                          ->capture_default_str();
-                      sub.add_flag("--sphere", o->sphere, "bounding sphere of the visible voxels instead of the isosurface");
-                      addClipOption(sub, &o->clips);
-                      sub.add_option("-o,--output", o->out, "output PLY (binary, written atomically)")->required();
-                      return [o] { return runProxy(*o); };
-                  });
+IBVR_BAKE_COMMAND(
+    "proxy", "build the proxy surface (closed, manifold, outward PLY) from a volume and TF", 30,
+    [](CLI::App& sub) -> std::function<int()> {
+        auto o = std::make_shared<ProxyOptions>();
+        sub.add_option("VOLUME", o->volume, "volume file (.nrrd, .nhdr, .mhd, .mha, .nii, .raw)")->required();
+        sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
+        sub.add_option("--iso", o->iso, "isovalue, or 'auto' (lowest value the TF makes visible)")
+            ->capture_default_str();
+        sub.add_option("--faces", o->faces, "target triangle count after simplification")->capture_default_str();
+        sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
+            ->capture_default_str();
+        sub.add_option("--offset", o->offset_voxels,
+                       "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
+            ->capture_default_str();
+        sub.add_flag("--sphere", o->sphere, "bounding sphere of the visible voxels instead of the isosurface");
+        addClipOption(sub, &o->clips);
+        sub.add_option("-o,--output", o->out, "output PLY (binary, written atomically)")->required();
+        return [o] { return runProxy(*o); };
+    });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

@@ -7,9 +7,9 @@
 
 #include <ibvr/baker/recut.h>
 
+#include <sys/stat.h>
 #include <cstdio>
 #include <memory>
-#include <sys/stat.h>
 
 namespace ibvr::cli {
 namespace {
@@ -55,12 +55,13 @@ IBVR_BAKE_COMMAND("recut", "new clip planes for an --editable asset, without the
                                    "write a display-only asset (no ray slices; as bake without --editable)");
                       sub.add_flag("--no-depth", o->no_depth,
                                    "key views without depth planes (as bake --no-depth; the same bytes with it)");
-                      sub.add_option("--level", o->level, "zstd level 1..22 (default: the level the asset was baked with)");
+                      sub.add_option("--level", o->level,
+                                     "zstd level 1..22 (default: the level the asset was baked with)");
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
                       sub.add_option("-o,--output", o->out, "output asset (.olf, written atomically)")->required();
                       sub.footer("The planes replace the asset's clip planes; without --clip the result is unclipped.");
                       return [o] { return runRecut(*o); };
                   });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

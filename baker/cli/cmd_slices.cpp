@@ -110,8 +110,8 @@ Status parseDepths(const std::string& text, std::vector<double>* out) {
 }
 
 // The set planned from the options: cameras, depths (explicit or even), names and metadata.
-formats::RaySliceSet planSet(const SlicesOptions& o, const PreparedRender& prep, const std::vector<double>& fixed_depths,
-                             double step) {
+formats::RaySliceSet planSet(const SlicesOptions& o, const PreparedRender& prep,
+                             const std::vector<double>& fixed_depths, double step) {
     const nlohmann::json meta = {{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
                                  {"volume", fs::path(o.render.volume).filename().string()},
                                  {"tf", prep.tf.name.empty() ? o.render.tf : prep.tf.name},
@@ -120,7 +120,8 @@ formats::RaySliceSet planSet(const SlicesOptions& o, const PreparedRender& prep,
                                  {"shading", o.render.shade}};
     std::vector<std::vector<double>> depths;
     for (const formats::Camera& c : prep.cameras)
-        depths.push_back(fixed_depths.empty() ? baker::evenSliceDepths(prep.volume->info(), c, o.slices) : fixed_depths);
+        depths.push_back(fixed_depths.empty() ? baker::evenSliceDepths(prep.volume->info(), c, o.slices)
+                                              : fixed_depths);
     return baker::planSliceSet(prep.cameras, depths, layoutOf(o), meta.dump());
 }
 
@@ -196,8 +197,9 @@ int runSlices(const SlicesOptions& o) {
     cleanup.keep();
     std::string extra = ", " + std::to_string(images) + " slices";
     if (!o.no_fronts) extra += " + " + std::to_string(images) + " front slices";
-    if (o.resume) extra += " (" + std::to_string(resumed) + " views checked and kept, " + std::to_string(views - resumed) +
-                           " rendered)";
+    if (o.resume)
+        extra += " (" + std::to_string(resumed) + " views checked and kept, " + std::to_string(views - resumed) +
+                 " rendered)";
     printRenderSummary("slices", views, extra, totals, t_prepared - t_start, caster->step());
     return 0;
 }
@@ -209,7 +211,8 @@ IBVR_BAKE_COMMAND("slices", "render ray slices (formats/RAYSLICES.md), one pass 
                        "N slices evenly spaced over the box's depth range: d_k = dmin + k (dmax-dmin)/N");
         sub.add_option("--slice-depths", o->depths_text,
                        "explicit depths D1,D2,... along the view direction (increasing)");
-        sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16 (16: twice the bytes to write and read)")->capture_default_str();
+        sub.add_option("--bits", o->bits, "PNG bits per channel, 8 or 16 (16: twice the bytes to write and read)")
+            ->capture_default_str();
         sub.add_flag("--npy", o->npy, "also write each slice as float32 premultiplied RGBA .npy beside its PNG");
         sub.add_flag("--no-front-slices", o->no_fronts,
                      "do not write the front slices view_NNNN/front_KKK.png (the ray in front of each plane; "
@@ -222,5 +225,5 @@ IBVR_BAKE_COMMAND("slices", "render ray slices (formats/RAYSLICES.md), one pass 
     return [o] { return runSlices(*o); };
 });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

@@ -34,7 +34,8 @@ Status checkOutputFile(const std::string& path) {
     const fs::path p(path);
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
     std::error_code ec;
-    if (!fs::is_directory(dir, ec)) return Status::error(path + ": output: directory " + dir.string() + " does not exist");
+    if (!fs::is_directory(dir, ec))
+        return Status::error(path + ": output: directory " + dir.string() + " does not exist");
     if (fs::is_directory(p, ec)) return Status::error(path + ": output: is a directory (one camera writes one image)");
     return Status::success();
 }
@@ -84,8 +85,7 @@ int runTruth(const TruthOptions& o) {
 
     const double t_start = nowSeconds();
     std::unique_ptr<baker::RayCaster> caster;
-    if (Status s = baker::RayCaster::create(*prep.volume, prep.tf, prep.params, &caster); !s.ok())
-        return fail(s);
+    if (Status s = baker::RayCaster::create(*prep.volume, prep.tf, prep.params, &caster); !s.ok()) return fail(s);
     const double t_prepared = nowSeconds();
 
     const size_t views = cameras.size();
@@ -135,5 +135,5 @@ IBVR_BAKE_COMMAND("truth", "render the full emission-absorption integral (ground
     return [o] { return runTruth(*o); };
 });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

@@ -17,10 +17,9 @@ int runVerify(const std::string& path) {
     formats::AssetReader reader;
     if (formats::Status s = reader.openFile(path); !s.ok()) return fail(s);
     if (formats::Status s = reader.verify(); !s.ok()) return fail(s);
-    std::printf("%s: OK (.olf %u.%u, %zu sections, %llu bytes, %u key views%s)\n", path.c_str(),
-                reader.majorVersion(), reader.minorVersion(), reader.sections().size(),
-                static_cast<unsigned long long>(reader.fileSize()), reader.keyViewCount(),
-                reader.hasRaySlices() ? ", ray slices" : "");
+    std::printf("%s: OK (.olf %u.%u, %zu sections, %llu bytes, %u key views%s)\n", path.c_str(), reader.majorVersion(),
+                reader.minorVersion(), reader.sections().size(), static_cast<unsigned long long>(reader.fileSize()),
+                reader.keyViewCount(), reader.hasRaySlices() ? ", ray slices" : "");
     return 0;
 }
 
@@ -31,5 +30,5 @@ IBVR_BAKE_COMMAND("verify", "check every byte of an asset (exit 0 intact, 1 othe
                       return [path] { return runVerify(*path); };
                   });
 
-} // namespace
-} // namespace ibvr::cli
+}  // namespace
+}  // namespace ibvr::cli

@@ -37,9 +37,11 @@ const char* flagName(const std::string& param);
 // `status`'s message with its parameter's name written as the flag.
 std::string flagged(const formats::Status& status);
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli
 
 #define IBVR_BAKE_CONCAT2(a, b) a##b
 #define IBVR_BAKE_CONCAT(a, b) IBVR_BAKE_CONCAT2(a, b)
-#define IBVR_BAKE_COMMAND(...) \
-    static ::ibvr::cli::CommandRegistrar IBVR_BAKE_CONCAT(s_command_, __LINE__){::ibvr::cli::Command{__VA_ARGS__}}
+#define IBVR_BAKE_COMMAND(...)                                                    \
+    static ::ibvr::cli::CommandRegistrar IBVR_BAKE_CONCAT(s_command_, __LINE__) { \
+        ::ibvr::cli::Command { __VA_ARGS__ }                                      \
+    }

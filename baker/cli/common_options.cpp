@@ -1,10 +1,10 @@
 // baker/cli/common_options.cpp: shared option parsing and the terminal progress bar.
 #include "common_options.h"
 
+#include <unistd.h>
 #include <chrono>
 #include <cstdio>
 #include <mutex>
-#include <unistd.h>
 
 namespace ibvr::cli {
 
@@ -45,13 +45,15 @@ void addRenderOptions(CLI::App& app, RenderOptions* o, const std::function<void(
     addCameraOptions(app, &o->camera);
     addClipOption(app, &o->clips);
     if (middle) middle();
-    app.add_option("--step", o->step, "sample spacing along each ray, world units (default: half the smallest spacing)");
+    app.add_option("--step", o->step,
+                   "sample spacing along each ray, world units (default: half the smallest spacing)");
     app.add_option("--threads", o->threads, "worker threads (default: all cores; the result is the same for any)");
     app.add_flag("--shade", o->shade, "gradient (Phong headlight) shading; off by default");
     app.add_flag("--no-skip", o->no_skip, "disable empty-space skipping (same result, slower; for checking)");
     app.add_flag("--no-early-termination", o->no_termination,
                  "integrate every sample (early termination changes results by < 1e-4)");
-    app.add_flag("--exact-tf", o->exact_tf, "evaluate the transfer function per sample instead of the 4096-entry table");
+    app.add_flag("--exact-tf", o->exact_tf,
+                 "evaluate the transfer function per sample instead of the 4096-entry table");
 }
 
 formats::Status prepareRender(const RenderOptions& o, PreparedRender* out) {
@@ -111,8 +113,8 @@ void ProgressBar::update(uint64_t done) {
     char bar[width + 1];
     for (int i = 0; i < width; ++i) bar[i] = i < filled ? '#' : '-';
     bar[width] = 0;
-    std::fprintf(stderr, "\r%-10s [%s] %5.1f%%  %6.1fs elapsed, eta %6.1fs ", m_label.c_str(), bar, f * 100.0,
-                 elapsed, eta);
+    std::fprintf(stderr, "\r%-10s [%s] %5.1f%%  %6.1fs elapsed, eta %6.1fs ", m_label.c_str(), bar, f * 100.0, elapsed,
+                 eta);
     std::fflush(stderr);
 }
 
@@ -124,4 +126,4 @@ void ProgressBar::finish() {
     std::fflush(stderr);
 }
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli

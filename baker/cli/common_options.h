@@ -8,8 +8,8 @@
 
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/transfer_function.h>
-#include <ibvr/formats/view_set.h>
 #include <ibvr/baker/volume.h>
+#include <ibvr/formats/view_set.h>
 
 #include <array>
 #include <functional>
@@ -104,4 +104,4 @@ private:
 
 double nowSeconds();
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli

@@ -4,15 +4,15 @@
 
 #include <ibvr/formats/file_write.h>
 
+#include <pthread.h>
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <mutex>
-#include <pthread.h>
 #include <thread>
-#include <unistd.h>
 
 namespace ibvr::cli {
 namespace {
@@ -51,15 +51,14 @@ sigset_t interruptSignals() {
     formats::haltAtomicWrites();
     registryMutex().lock();  // held until _exit
     for (OutputCleanup* c : registry()) c->removeAll();
-    const std::string line = std::string("ibvr-bake: interrupted by ") + (sig == SIGINT ? "SIGINT" : "SIGTERM") +
-                             "; " +
+    const std::string line = std::string("ibvr-bake: interrupted by ") + (sig == SIGINT ? "SIGINT" : "SIGTERM") + "; " +
                              (interruptNote().empty() ? "no partial output or temporary file left" : interruptNote()) +
                              "\n";
     (void)!::write(2, line.data(), line.size());
     ::_exit(128 + sig);
 }
 
-} // namespace
+}  // namespace
 
 bool interruptPending() { return g_pending.load(); }
 
@@ -129,4 +128,4 @@ void OutputCleanup::removeAll() {
     m_dirs.clear();
 }
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli

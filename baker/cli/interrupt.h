@@ -52,4 +52,4 @@ private:
     bool m_kept = false;
 };
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli

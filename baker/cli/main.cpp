@@ -5,11 +5,11 @@
 
 #include <ibvr/formats/file_write.h>
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <exception>
-#include <sys/stat.h>
 
 namespace ibvr::cli {
 
@@ -23,10 +23,14 @@ const char* flagName(const std::string& param) {
     static const struct {
         const char* param;
         const char* flag;
-    } kFlags[] = {{"views", "--views"}, {"fov_deg", "--fov"},     {"size", "--size"},   {"clip", "--clip"},
-                  {"eye", "--eye"},     {"at", "--at"},           {"up", "--up"},       {"over", "--over"},
-                  {"slices", "--slices"}, {"keep_slices_dir", "--keep-slices"}, {"resume", "--resume"},
-                  {"iso", "--iso"},     {"faces", "--faces"},     {"step", "--step"},   {"tf", "--tf"}};
+    } kFlags[] = {{"views", "--views"},   {"fov_deg", "--fov"},
+                  {"size", "--size"},     {"clip", "--clip"},
+                  {"eye", "--eye"},       {"at", "--at"},
+                  {"up", "--up"},         {"over", "--over"},
+                  {"slices", "--slices"}, {"keep_slices_dir", "--keep-slices"},
+                  {"resume", "--resume"}, {"iso", "--iso"},
+                  {"faces", "--faces"},   {"step", "--step"},
+                  {"tf", "--tf"}};
     for (const auto& f : kFlags)
         if (param == f.param) return f.flag;
     return "";
@@ -57,7 +61,7 @@ int fail(const std::string& message) {
     return 1;
 }
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli
 
 int main(int argc, char** argv) {
     using namespace ibvr::cli;

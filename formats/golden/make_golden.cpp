@@ -1,7 +1,7 @@
 // formats/golden/make_golden.cpp: writes the golden asset (golden_asset.h) and the zstd version it
 // was made with. Run through formats/golden/regenerate.sh.
-#include <ibvr/formats/testing/golden_asset.h>
 #include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/testing/golden_asset.h>
 
 #include <zstd.h>
 

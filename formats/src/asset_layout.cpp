@@ -13,14 +13,14 @@ namespace ibvr::formats::detail {
 
 const char* sectionTypeName(uint32_t type) {
     switch (type) {
-    case kTypeMetadata: return "metadata";
-    case kTypeCameras: return "cameras";
-    case kTypeProxy: return "proxy";
-    case kTypeVisibility: return "visibility";
-    case kTypeBsp: return "bsp";
-    case kTypeKeyView: return "key_view";
-    case kTypeRaySlices: return "ray_slices";
-    default: return "";
+        case kTypeMetadata: return "metadata";
+        case kTypeCameras: return "cameras";
+        case kTypeProxy: return "proxy";
+        case kTypeVisibility: return "visibility";
+        case kTypeBsp: return "bsp";
+        case kTypeKeyView: return "key_view";
+        case kTypeRaySlices: return "ray_slices";
+        default: return "";
     }
 }
 
@@ -42,9 +42,7 @@ std::string fieldError(const std::string& field, const std::string& problem) {
     return "field '" + field + "': " + problem;
 }
 
-
-
-} // namespace
+}  // namespace
 
 std::string validateCamera(const Camera& c, const AssetLimits& limits, const std::string& field) {
     if (const std::string why = cameraProblem(c); !why.empty()) {
@@ -72,8 +70,7 @@ std::string validateProxy(const ProxyMesh& p, const AssetLimits& limits) {
         return fieldError("triangle_count", std::to_string(p.indices.size() / 3) + " exceeds limit " +
                                                 std::to_string(limits.max_triangles));
     for (size_t i = 0; i < p.positions.size(); ++i)
-        if (!std::isfinite(p.positions[i]))
-            return fieldError("positions[" + std::to_string(i / 3) + "]", "not finite");
+        if (!std::isfinite(p.positions[i])) return fieldError("positions[" + std::to_string(i / 3) + "]", "not finite");
     const uint32_t vc = p.vertexCount();
     for (size_t i = 0; i < p.indices.size(); ++i)
         if (p.indices[i] >= vc)
@@ -88,8 +85,8 @@ std::string validateVisibility(const Visibility& v, uint32_t vertex_count, uint3
                                             std::to_string(view_count));
     uint32_t wpv = uint32_t((uint64_t(view_count) + 63) / 64);
     if (v.words_per_vertex != wpv)
-        return fieldError("words_per_vertex", std::to_string(v.words_per_vertex) + " is not ceil(view_count/64) = " +
-                                                  std::to_string(wpv));
+        return fieldError("words_per_vertex",
+                          std::to_string(v.words_per_vertex) + " is not ceil(view_count/64) = " + std::to_string(wpv));
     if (v.bits.size() != uint64_t(vertex_count) * wpv)
         return fieldError("bits", "holds " + std::to_string(v.bits.size()) + " words, expected vertex_count * " +
                                       "words_per_vertex = " + std::to_string(uint64_t(vertex_count) * wpv));
@@ -105,8 +102,8 @@ std::string validateVisibility(const Visibility& v, uint32_t vertex_count, uint3
 std::string validateBsp(std::span<const BspNode> nodes, uint32_t triangle_count, const AssetLimits& limits,
                         const Allocator* allocator) {
     if (nodes.size() > limits.max_bsp_nodes)
-        return fieldError("node_count", std::to_string(nodes.size()) + " exceeds limit " +
-                                            std::to_string(limits.max_bsp_nodes));
+        return fieldError("node_count",
+                          std::to_string(nodes.size()) + " exceeds limit " + std::to_string(limits.max_bsp_nodes));
     if (nodes.empty()) {
         if (triangle_count != 0) return fieldError("node_count", "0, but the proxy has triangles");
         return {};
@@ -126,16 +123,16 @@ std::string validateBsp(std::span<const BspNode> nodes, uint32_t triangle_count,
             const char* which = side == 0 ? ".front" : ".back";
             if (child == -1) continue;
             if (child < 0 || uint32_t(child) >= n)
-                return fieldError(node() + which, std::to_string(child) + " is neither -1 nor a node index below " +
-                                                 std::to_string(n));
+                return fieldError(node() + which,
+                                  std::to_string(child) + " is neither -1 nor a node index below " + std::to_string(n));
             if (child == 0 || has_parent[uint32_t(child)])
                 return fieldError(node() + which, "node " + std::to_string(child) + " has more than one parent");
             has_parent[uint32_t(child)] = 1;
         }
         if (b.first_triangle > triangle_count || b.triangle_count > triangle_count - b.first_triangle)
-            return fieldError(node() + ".triangle_count", "range [" + std::to_string(b.first_triangle) + ", +" +
-                                                         std::to_string(b.triangle_count) + ") exceeds triangle_count " +
-                                                         std::to_string(triangle_count));
+            return fieldError(node() + ".triangle_count",
+                              "range [" + std::to_string(b.first_triangle) + ", +" + std::to_string(b.triangle_count) +
+                                  ") exceeds triangle_count " + std::to_string(triangle_count));
         if (b.triangle_count > 0) ranges.emplace_back(b.first_triangle, b.triangle_count);
     }
     // Every node but the root has exactly one parent and the root none; with n-1 parent links this
@@ -152,14 +149,14 @@ std::string validateBsp(std::span<const BspNode> nodes, uint32_t triangle_count,
         if (nodes[i].front >= 0) stack.push_back(uint32_t(nodes[i].front));
         if (nodes[i].back >= 0) stack.push_back(uint32_t(nodes[i].back));
     }
-    if (reached != n)
-        return fieldError("nodes", std::to_string(n - reached) + " node(s) not reachable from the root");
+    if (reached != n) return fieldError("nodes", std::to_string(n - reached) + " node(s) not reachable from the root");
     std::sort(ranges.begin(), ranges.end());
     uint64_t next = 0;
     for (const auto& r : ranges) {
         if (r.first != next)
-            return fieldError("triangle ranges", r.first < next ? "triangle " + std::to_string(r.first) + " is in two nodes"
-                                                                : "triangle " + std::to_string(next) + " is in no node");
+            return fieldError("triangle ranges", r.first < next
+                                                     ? "triangle " + std::to_string(r.first) + " is in two nodes"
+                                                     : "triangle " + std::to_string(next) + " is in no node");
         next = uint64_t(r.first) + r.second;
     }
     if (next != triangle_count)
@@ -196,8 +193,8 @@ std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, co
         return fieldError("slice_count", std::to_string(r.depths.size()) + " exceeds limit " +
                                              std::to_string(limits.max_slices_per_view));
     if (r.rgba.size() != r.depths.size())
-        return fieldError("rgba", std::to_string(r.rgba.size()) + " images for " + std::to_string(r.depths.size()) +
-                                      " depths");
+        return fieldError("rgba",
+                          std::to_string(r.rgba.size()) + " images for " + std::to_string(r.depths.size()) + " depths");
     for (size_t i = 0; i < r.depths.size(); ++i) {
         if (!std::isfinite(r.depths[i])) return fieldError("depths[" + std::to_string(i) + "]", "not finite");
         if (i > 0 && !(r.depths[i] > r.depths[i - 1]))
@@ -209,8 +206,9 @@ std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, co
     const uint64_t bytes = uint64_t(camera.width) * camera.height * 4;
     for (size_t i = 0; i < r.rgba.size(); ++i)
         if (r.rgba[i].size() != bytes)
-            return fieldError("rgba[" + std::to_string(i) + "]", "holds " + std::to_string(r.rgba[i].size()) +
-                                                                   " bytes, expected width*height*4 = " + std::to_string(bytes));
+            return fieldError("rgba[" + std::to_string(i) + "]",
+                              "holds " + std::to_string(r.rgba[i].size()) +
+                                  " bytes, expected width*height*4 = " + std::to_string(bytes));
     for (size_t i = 0; i < r.front_rgba.size(); ++i)
         if (r.front_rgba[i].size() != bytes)
             return fieldError("front_rgba[" + std::to_string(i) + "]",
@@ -219,7 +217,7 @@ std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, co
     return {};
 }
 
-} // namespace ibvr::formats::detail
+}  // namespace ibvr::formats::detail
 
 namespace ibvr::formats {
 
@@ -233,7 +231,6 @@ bool keyViewDepthRange(const float* depth, size_t count, float* near, float* far
         }
     return any;
 }
-
 
 // ---- Row filter ---------------------------------------------------------------------------------
 namespace {
@@ -253,15 +250,15 @@ inline uint8_t predict(int type, const uint8_t* cur, const uint8_t* prev, size_t
     int b = prev ? prev[x] : 0;
     int c = prev && x >= 4 ? prev[x - 4] : 0;
     switch (type) {
-    case 1: return uint8_t(a);
-    case 2: return uint8_t(b);
-    case 3: return uint8_t((a + b) >> 1);
-    case 4: return paeth(a, b, c);
-    default: return 0;
+        case 1: return uint8_t(a);
+        case 2: return uint8_t(b);
+        case 3: return uint8_t((a + b) >> 1);
+        case 4: return paeth(a, b, c);
+        default: return 0;
     }
 }
 
-} // namespace
+}  // namespace
 
 void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t>* out, RowFilterChoice choice) {
     const size_t row_bytes = size_t(w) * 4;
@@ -313,4 +310,4 @@ bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint
     return true;
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

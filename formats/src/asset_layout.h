@@ -23,7 +23,6 @@ const char* sectionTypeName(uint32_t type);
 // "key_view[3]" for indexed types, the plain name otherwise; unknown types as "0x........".
 std::string sectionLabel(uint32_t type, uint32_t index);
 
-
 // ---- Content validation (shared by reader and writer) -------------------------------------------
 // Each returns "" when valid, else "field '<field>': <problem>".
 std::string validateCamera(const Camera& c, const AssetLimits& limits, const std::string& field);
@@ -37,4 +36,4 @@ std::string validateBsp(std::span<const BspNode> nodes, uint32_t triangle_count,
 std::string validateKeyView(const KeyViewImage& k, const Camera& camera);
 std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, const AssetLimits& limits);
 
-} // namespace ibvr::formats::detail
+}  // namespace ibvr::formats::detail

@@ -43,7 +43,7 @@ bool search(const json& j, int depth, ViewBox* out) {
     return false;
 }
 
-} // namespace
+}  // namespace
 
 bool findVolumeBox(std::string_view metadata_json, ViewBox* out) {
     json j;
@@ -52,4 +52,4 @@ bool findVolumeBox(std::string_view metadata_json, ViewBox* out) {
     return search(j, 0, out);
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

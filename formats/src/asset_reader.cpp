@@ -20,7 +20,7 @@ namespace {
 void* zstdAlloc(void* opaque, size_t size) { return static_cast<const Allocator*>(opaque)->allocate(size, 16); }
 void zstdFree(void* opaque, void* p) { static_cast<const Allocator*>(opaque)->deallocate(p); }
 
-} // namespace
+}  // namespace
 
 Status AssetReader::Impl::parseHeaderAndTable() {
     const uint64_t size = bytes.size();
@@ -40,8 +40,8 @@ Status AssetReader::Impl::parseHeaderAndTable() {
     major = loadU16(b + kHdrMajor);
     minor = loadU16(b + kHdrMinor);
     if (major != kMajorVersion)
-        return err("header", "field 'major_version': " + std::to_string(major) + " is not supported (this reader reads " +
-                                 std::to_string(kMajorVersion) + ".x" +
+        return err("header", "field 'major_version': " + std::to_string(major) +
+                                 " is not supported (this reader reads " + std::to_string(kMajorVersion) + ".x" +
                                  (major > kMajorVersion ? "; the asset needs a newer reader)" : ")"));
     const uint64_t header_checksum = loadU64(b + kHdrChecksum);
     if (xxh64(b, kHdrChecksum) != header_checksum)
@@ -59,22 +59,24 @@ Status AssetReader::Impl::parseHeaderAndTable() {
                                  std::to_string(limits.max_sections));
     const uint32_t entry_size = loadU32(b + kHdrEntrySize);
     if (entry_size != kEntrySize)
-        return err("header", "field 'table_entry_size': " + std::to_string(entry_size) + " is not " +
-                                 std::to_string(kEntrySize));
+        return err("header",
+                   "field 'table_entry_size': " + std::to_string(entry_size) + " is not " + std::to_string(kEntrySize));
     const uint64_t table_size = uint64_t(count) * kEntrySize;
     if (table_size > size - kHeaderSize)
-        return err("section table", "field 'section_count': " + std::to_string(count) +
-                                        " entries do not fit in the file");
+        return err("section table",
+                   "field 'section_count': " + std::to_string(count) + " entries do not fit in the file");
     const uint64_t table_checksum = loadU64(b + kHdrTableChecksum);
     if (xxh64(b + kHeaderSize, size_t(table_size)) != table_checksum)
-        return err("section table", "field 'table_checksum': " + hex64(table_checksum) +
-                                        " does not match the table bytes");
+        return err("section table",
+                   "field 'table_checksum': " + hex64(table_checksum) + " does not match the table bytes");
 
     entries.resize(count);
     uint64_t prev_end = kHeaderSize + table_size;
     // Labels for messages, built only when one is needed.
-    auto labelOf = [&](uint32_t i) { return i == 0 ? std::string("section table")
-                                                    : "section '" + sectionLabel(entries[i - 1].type, entries[i - 1].index) + "'"; };
+    auto labelOf = [&](uint32_t i) {
+        return i == 0 ? std::string("section table")
+                      : "section '" + sectionLabel(entries[i - 1].type, entries[i - 1].index) + "'";
+    };
     for (uint32_t i = 0; i < count; ++i) {
         const uint8_t* p = b + kHeaderSize + uint64_t(i) * kEntrySize;
         Entry& e = entries[i];
@@ -85,26 +87,28 @@ Status AssetReader::Impl::parseHeaderAndTable() {
         e.decoded_size = loadU64(p + kEntDecodedSize);
         e.checksum = loadU64(p + kEntChecksum);
         e.index = loadU32(p + kEntIndex);
-        auto where = [&] { return "section table entry " + std::to_string(i) + " ('" + sectionLabel(e.type, e.index) + "')"; };
+        auto where = [&] {
+            return "section table entry " + std::to_string(i) + " ('" + sectionLabel(e.type, e.index) + "')";
+        };
         const auto prev_label = [&] { return labelOf(i); };
         if (e.offset < prev_end)
             return err(where(), "field 'offset': " + std::to_string(e.offset) + " overlaps " + prev_label() +
-                                  " (which ends at " + std::to_string(prev_end) + ")");
+                                    " (which ends at " + std::to_string(prev_end) + ")");
         if (e.offset % kAlignment != 0)
             return err(where(), "field 'offset': " + std::to_string(e.offset) + " is not a multiple of 64");
         if (e.offset != alignUp(prev_end))
             return err(where(), "field 'offset': " + std::to_string(e.offset) + " leaves a gap after " + prev_label() +
-                                  " (expected " + std::to_string(alignUp(prev_end)) + ")");
+                                    " (expected " + std::to_string(alignUp(prev_end)) + ")");
         if (e.offset > size)
             return err(where(), "field 'offset': " + std::to_string(e.offset) + " is past the end of the file (" +
-                                  std::to_string(size) + " bytes)");
+                                    std::to_string(size) + " bytes)");
         if (e.stored_size > size - e.offset)
             return err(where(), "field 'stored_size': " + std::to_string(e.stored_size) + " at offset " +
-                                  std::to_string(e.offset) + " runs past the end of the file (" + std::to_string(size) +
-                                  " bytes)");
+                                    std::to_string(e.offset) + " runs past the end of the file (" +
+                                    std::to_string(size) + " bytes)");
         if (e.decoded_size > limits.max_section_bytes)
             return err(where(), "field 'decoded_size': " + std::to_string(e.decoded_size) + " exceeds limit " +
-                                  std::to_string(limits.max_section_bytes));
+                                    std::to_string(limits.max_section_bytes));
         for (uint64_t k = prev_end; k < e.offset; ++k)
             if (b[k] != 0) return err("padding after " + prev_label(), "byte " + std::to_string(k) + " is not zero");
         prev_end = e.offset + e.stored_size;
@@ -122,14 +126,14 @@ Status AssetReader::Impl::decodeFrame(const Entry& e, Vector<uint8_t>* out) cons
     const size_t n = size_t(e.stored_size);
     if (xxh64(p, n) != e.checksum)
         return sectionErr(e, "field 'checksum': " + hex64(e.checksum) + " does not match the stored bytes");
-    if (n < 6 || loadU32(p) != kZstdMagic)
-        return sectionErr(e, "payload: not a zstd frame (bad magic number)");
+    if (n < 6 || loadU32(p) != kZstdMagic) return sectionErr(e, "payload: not a zstd frame (bad magic number)");
     const uint8_t descriptor = p[4];
     if (!(descriptor & 0x04)) return sectionErr(e, "payload: zstd frame has no content checksum");
     if (descriptor & 0x03) return sectionErr(e, "payload: zstd frame needs a dictionary");
     const unsigned long long content = ZSTD_getFrameContentSize(p, n);
     if (content == ZSTD_CONTENTSIZE_ERROR) return sectionErr(e, "payload: zstd frame header is invalid");
-    if (content == ZSTD_CONTENTSIZE_UNKNOWN) return sectionErr(e, "payload: zstd frame does not record its content size");
+    if (content == ZSTD_CONTENTSIZE_UNKNOWN)
+        return sectionErr(e, "payload: zstd frame does not record its content size");
     if (content != e.decoded_size)
         return sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) +
                                  " differs from the zstd frame's content size " + std::to_string(content));
@@ -233,33 +237,34 @@ Status AssetReader::Impl::parseSections() {
         const Entry& e = entries[i];
         if (e.type != kTypeKeyView && e.type != kTypeRaySlices) continue;
         if (e.index >= views)
-            return sectionErr(e, "field 'index': " + std::to_string(e.index) +
-                                       " is not below the camera count " + std::to_string(views));
+            return sectionErr(e, "field 'index': " + std::to_string(e.index) + " is not below the camera count " +
+                                     std::to_string(views));
         Vector<int64_t>& slot = e.type == kTypeKeyView ? key_view_entry : ray_slice_entry;
         if (slot[e.index] != kNone) return sectionErr(e, "appears more than once");
         slot[e.index] = int64_t(i);
         const Camera& c = cameras[e.index];
         // The largest payload the camera allows; refuses huge frames before any allocation.
-        const uint64_t cap = e.type == kTypeKeyView
-                                 ? kKeyViewHeaderSize + filteredSize(c.width, c.height) + 8 + uint64_t(c.width) * c.height
-                                 : kRaySlicesHeaderSize + uint64_t(limits.max_slices_per_view) *
-                                                              (4 + 2 * filteredSize(c.width, c.height));
+        const uint64_t cap =
+            e.type == kTypeKeyView
+                ? kKeyViewHeaderSize + filteredSize(c.width, c.height) + 8 + uint64_t(c.width) * c.height
+                : kRaySlicesHeaderSize +
+                      uint64_t(limits.max_slices_per_view) * (4 + 2 * filteredSize(c.width, c.height));
         if (e.decoded_size > cap)
-            return sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) +
-                                       " exceeds the " + std::to_string(cap) + " bytes its camera allows");
+            return sectionErr(e, "field 'decoded_size': " + std::to_string(e.decoded_size) + " exceeds the " +
+                                     std::to_string(cap) + " bytes its camera allows");
         if (e.type == kTypeRaySlices) ++ray_slice_count;
     }
     for (size_t v = 0; v < views; ++v)
         if (key_view_entry[v] == kNone) return err("section 'key_view[" + std::to_string(v) + "]'", "missing");
     if (ray_slice_count != 0 && ray_slice_count != views)
         return err("section 'ray_slices'", "present for " + std::to_string(ray_slice_count) + " of " +
-                                                 std::to_string(views) + " views (need none or all)");
+                                               std::to_string(views) + " views (need none or all)");
     if (ray_slice_count == 0) ray_slice_entry.clear();
     return Status::success();
 }
 
-Status AssetReader::open(std::string_view name, const AssetLimits& limits, const Allocator& allocator,
-                         FillBytes fill, const void* context) {
+Status AssetReader::open(std::string_view name, const AssetLimits& limits, const Allocator& allocator, FillBytes fill,
+                         const void* context) {
     Status s = Status::success();
     try {
         reset(allocator);
@@ -411,4 +416,4 @@ Status AssetReader::decodeAll(AssetData* out) const {
     return Status::success();
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

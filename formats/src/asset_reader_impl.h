@@ -3,8 +3,8 @@
 // (the payload of each section kind).
 #pragma once
 
-#include "asset_layout.h"
 #include <ibvr/formats/asset_reader.h>
+#include "asset_layout.h"
 #include "bytes.h"
 
 #include <zstd.h>
@@ -30,13 +30,20 @@ inline std::string hex64(uint64_t v) {
     return buf;
 }
 
-} // namespace detail
+}  // namespace detail
 
 struct AssetReader::Impl {
     // Everything below allocates from `allocator` (the Impl itself too: see ImplDeleter).
     explicit Impl(const Allocator& a)
-        : allocator(a), name(ref<char>()), bytes(ref<uint8_t>()), entries(ref<detail::Entry>()), metadata(ref<char>()), cameras(ref<Camera>()),
-          bsp(ref<BspNode>()), key_view_entry(ref<int64_t>()), ray_slice_entry(ref<int64_t>()) {
+        : allocator(a),
+          name(ref<char>()),
+          bytes(ref<uint8_t>()),
+          entries(ref<detail::Entry>()),
+          metadata(ref<char>()),
+          cameras(ref<Camera>()),
+          bsp(ref<BspNode>()),
+          key_view_entry(ref<int64_t>()),
+          ray_slice_entry(ref<int64_t>()) {
         proxy.positions = Vector<float>(ref<float>());
         proxy.indices = Vector<uint32_t>(ref<uint32_t>());
         visibility.bits = Vector<uint64_t>(ref<uint64_t>());
@@ -73,8 +80,7 @@ struct AssetReader::Impl {
         return Status::error(label() + ": " + where + ": " + what);
     }
     std::string label() const { return std::string(name.data(), name.size()); }  // for messages
-    Status notOpen() const { return Status::error(label() + ": no asset open");
-    }
+    Status notOpen() const { return Status::error(label() + ": no asset open"); }
     Status sectionErr(const detail::Entry& e, const std::string& what) const {
         return err("section '" + detail::sectionLabel(e.type, e.index) + "'", what);
     }
@@ -90,4 +96,4 @@ struct AssetReader::Impl {
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
 };
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -18,9 +18,11 @@ Status AssetReader::Impl::parseCameras(const Vector<uint8_t>& p) {
     const uint32_t record = r.u32();
     if (!r.ok()) return sectionErr(e, "field 'count': payload shorter than its 8-byte header");
     if (count > limits.max_views)
-        return sectionErr(e, "field 'count': " + std::to_string(count) + " exceeds limit " + std::to_string(limits.max_views));
+        return sectionErr(
+            e, "field 'count': " + std::to_string(count) + " exceeds limit " + std::to_string(limits.max_views));
     if (record != kCameraRecordSize)
-        return sectionErr(e, "field 'record_size': " + std::to_string(record) + " is not " + std::to_string(kCameraRecordSize));
+        return sectionErr(
+            e, "field 'record_size': " + std::to_string(record) + " is not " + std::to_string(kCameraRecordSize));
     if (r.remaining() != uint64_t(count) * kCameraRecordSize)
         return sectionErr(e, "field 'count': " + std::to_string(count) + " records need " +
                                  std::to_string(uint64_t(count) * kCameraRecordSize) + " bytes, payload has " +
@@ -35,8 +37,7 @@ Status AssetReader::Impl::parseCameras(const Vector<uint8_t>& p) {
         c.ortho_height = r.f64();
         c.width = r.u32();
         c.height = r.u32();
-        if (std::string m = validateCamera(c, limits, "cameras", i); !m.empty())
-            return sectionErr(e, m);
+        if (std::string m = validateCamera(c, limits, "cameras", i); !m.empty()) return sectionErr(e, m);
     }
     return Status::success();
 }
@@ -48,8 +49,8 @@ Status AssetReader::Impl::parseProxy(const Vector<uint8_t>& p) {
     const uint32_t tc = r.u32();
     if (!r.ok()) return sectionErr(e, "field 'vertex_count': payload shorter than its 8-byte header");
     if (vc > limits.max_vertices)
-        return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " exceeds limit " +
-                                 std::to_string(limits.max_vertices));
+        return sectionErr(
+            e, "field 'vertex_count': " + std::to_string(vc) + " exceeds limit " + std::to_string(limits.max_vertices));
     if (tc > limits.max_triangles)
         return sectionErr(e, "field 'triangle_count': " + std::to_string(tc) + " exceeds limit " +
                                  std::to_string(limits.max_triangles));
@@ -86,8 +87,8 @@ Status AssetReader::Impl::parseVisibility(const Vector<uint8_t>& p) {
                                  " is not ceil(view_count/64) = " + std::to_string(wpv));
     const uint64_t need = uint64_t(vc) * wpv * 8;
     if (r.remaining() != need)
-        return sectionErr(e, "field 'bits': need " + std::to_string(need) + " bytes, payload has " +
-                                 std::to_string(r.remaining()));
+        return sectionErr(
+            e, "field 'bits': need " + std::to_string(need) + " bytes, payload has " + std::to_string(r.remaining()));
     visibility.bits.resize(size_t(vc) * wpv);
     for (uint64_t& w : visibility.bits) w = r.u64();
     if (std::string m = validateVisibility(visibility, vc, uint32_t(cameras.size())); !m.empty())
@@ -116,7 +117,8 @@ Status AssetReader::Impl::parseBsp(const Vector<uint8_t>& p) {
         n.first_triangle = r.u32();
         n.triangle_count = r.u32();
     }
-    if (std::string m = validateBsp(bsp, proxy.triangleCount(), limits, &allocator); !m.empty()) return sectionErr(e, m);
+    if (std::string m = validateBsp(bsp, proxy.triangleCount(), limits, &allocator); !m.empty())
+        return sectionErr(e, m);
     return Status::success();
 }
 
@@ -253,4 +255,4 @@ Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) con
     return Status::success();
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -2,9 +2,9 @@
 // writes them atomically. The bytes depend only on the AssetData, the zstd level and the zstd
 // library version: sections in a fixed order, canonical offsets, zero padding, single-threaded zstd
 // per frame (frames are compressed in parallel, but each frame's bytes do not depend on that).
-#include "asset_layout.h"
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/file_write.h>
+#include "asset_layout.h"
 #include "bytes.h"
 
 #include <zstd.h>
@@ -174,8 +174,7 @@ Status validateAsset(const AssetData& a) {
         if (!e.empty()) return fail("cameras", e);
     }
     if (std::string e = validateProxy(a.proxy, limits); !e.empty()) return fail("proxy", e);
-    if (std::string e = validateVisibility(a.visibility, a.proxy.vertexCount(), uint32_t(a.cameras.size()));
-        !e.empty())
+    if (std::string e = validateVisibility(a.visibility, a.proxy.vertexCount(), uint32_t(a.cameras.size())); !e.empty())
         return fail("visibility", e);
     if (std::string e = validateBsp(a.bsp, a.proxy.triangleCount(), limits); !e.empty()) return fail("bsp", e);
     if (a.key_views.size() != a.cameras.size())
@@ -190,8 +189,7 @@ Status validateAsset(const AssetData& a) {
     for (size_t i = 0; i < a.ray_slices.size(); ++i)
         if (std::string e = validateRaySliceView(a.ray_slices[i], a.cameras[i], limits); !e.empty())
             return fail(("ray_slices[" + std::to_string(i) + "]").c_str(), e);
-    if (a.metadata_json.find('\0') != std::string::npos)
-        return fail("metadata", "field 'text': contains a NUL byte");
+    if (a.metadata_json.find('\0') != std::string::npos) return fail("metadata", "field 'text': contains a NUL byte");
     return Status::success();
 }
 
@@ -221,8 +219,8 @@ Status compressAll(std::vector<PendingSection>* sections, int level) {
                 size_t r = ZSTD_compress2(cctx, s.stored.data(), s.stored.size(), s.raw.data(), s.raw.size());
                 if (ZSTD_isError(r)) {
                     std::lock_guard<std::mutex> lock(error_mutex);
-                    error = "encodeAsset: section '" + sectionLabel(s.type, s.index) +
-                            "': zstd: " + ZSTD_getErrorName(r);
+                    error =
+                        "encodeAsset: section '" + sectionLabel(s.type, s.index) + "': zstd: " + ZSTD_getErrorName(r);
                     break;
                 }
                 s.stored.resize(r);
@@ -244,7 +242,7 @@ Status compressAll(std::vector<PendingSection>* sections, int level) {
     return error.empty() ? Status::success() : Status::error(error);
 }
 
-} // namespace
+}  // namespace
 
 Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level) {
     out->clear();
@@ -262,8 +260,7 @@ Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level)
         s.raw = std::move(raw);
         sections.push_back(std::move(s));
     };
-    add(kTypeMetadata, 0, kFlagCritical,
-        std::vector<uint8_t>(asset.metadata_json.begin(), asset.metadata_json.end()));
+    add(kTypeMetadata, 0, kFlagCritical, std::vector<uint8_t>(asset.metadata_json.begin(), asset.metadata_json.end()));
     add(kTypeCameras, 0, kFlagCritical, encodeCameras(asset.cameras));
     add(kTypeProxy, 0, kFlagCritical, encodeProxy(asset.proxy));
     add(kTypeVisibility, 0, kFlagCritical, encodeVisibility(asset.visibility, asset.proxy.vertexCount()));
@@ -315,9 +312,8 @@ Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level)
 
 Status writeAsset(const std::string& path, const AssetData& asset, int level) {
     std::vector<uint8_t> bytes;
-    if (Status s = encodeAsset(asset, &bytes, level); !s.ok())
-        return Status::error(path + ": " + s.message);
+    if (Status s = encodeAsset(asset, &bytes, level); !s.ok()) return Status::error(path + ": " + s.message);
     return writeFileAtomic(path, bytes.data(), bytes.size());
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

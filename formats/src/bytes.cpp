@@ -3,11 +3,11 @@
 
 #include <ibvr/formats/file_read.h>
 
-#include <cerrno>
-#include <cstring>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <cerrno>
+#include <cstring>
 
 #include <limits>
 
@@ -25,7 +25,7 @@ inline uint64_t rotl(uint64_t x, int r) { return (x << r) | (x >> (64 - r)); }
 inline uint64_t round(uint64_t acc, uint64_t input) { return rotl(acc + input * kP2, 31) * kP1; }
 inline uint64_t mergeRound(uint64_t acc, uint64_t val) { return (acc ^ round(0, val)) * kP1 + kP4; }
 
-} // namespace
+}  // namespace
 
 uint64_t xxh64(const void* data, size_t size, uint64_t seed) {
     const uint8_t* p = static_cast<const uint8_t*>(data);
@@ -76,7 +76,7 @@ uint64_t xxh64(const void* data, size_t size, uint64_t seed) {
     return h;
 }
 
-} // namespace detail
+}  // namespace detail
 
 namespace {
 
@@ -84,7 +84,7 @@ std::string sysError(const std::string& path, const char* what) {
     return path + ": " + what + ": " + std::strerror(errno);
 }
 
-} // namespace
+}  // namespace
 
 uint64_t checksumXxh64(const void* data, size_t size, uint64_t seed) { return detail::xxh64(data, size, seed); }
 
@@ -136,7 +136,7 @@ Status readCapped(const char* path_cstr, uint64_t max_bytes, Bytes* out) {
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<uint8_t>* out) {
     return readCapped(path.c_str(), max_bytes, out);
@@ -146,4 +146,4 @@ Status readFileCapped(const char* path, uint64_t max_bytes, Vector<uint8_t>* out
     return readCapped(path, max_bytes, out);
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -22,11 +22,21 @@ using namespace ::ibvr::formats::layout;
 class ByteWriter {
 public:
     explicit ByteWriter(std::vector<uint8_t>* out) : m_out(out) {}
-    void u32(uint32_t v) { put(4, [&](uint8_t* p) { storeU32(p, v); }); }
-    void u64(uint64_t v) { put(8, [&](uint8_t* p) { storeU64(p, v); }); }
-    void i32(int32_t v) { put(4, [&](uint8_t* p) { storeI32(p, v); }); }
-    void f32(float v) { put(4, [&](uint8_t* p) { storeF32(p, v); }); }
-    void f64(double v) { put(8, [&](uint8_t* p) { storeF64(p, v); }); }
+    void u32(uint32_t v) {
+        put(4, [&](uint8_t* p) { storeU32(p, v); });
+    }
+    void u64(uint64_t v) {
+        put(8, [&](uint8_t* p) { storeU64(p, v); });
+    }
+    void i32(int32_t v) {
+        put(4, [&](uint8_t* p) { storeI32(p, v); });
+    }
+    void f32(float v) {
+        put(4, [&](uint8_t* p) { storeF32(p, v); });
+    }
+    void f64(double v) {
+        put(8, [&](uint8_t* p) { storeF64(p, v); });
+    }
     void bytes(const void* data, size_t size) {
         const uint8_t* b = static_cast<const uint8_t*>(data);
         m_out->insert(m_out->end(), b, b + size);
@@ -42,10 +52,9 @@ private:
     std::vector<uint8_t>* m_out;
 };
 
-
 // XXH64 (Yann Collet's xxHash, 64-bit variant; algorithm as published in xxhash's
 // doc/xxhash_spec.md). Written here because zstd does not export its copy publicly. formats/SPEC.md
 // names it normatively; tests/formats check the reference test vectors.
 uint64_t xxh64(const void* data, size_t size, uint64_t seed = 0);
 
-} // namespace ibvr::formats::detail
+}  // namespace ibvr::formats::detail

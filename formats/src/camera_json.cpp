@@ -14,14 +14,15 @@ namespace detail {
 
 namespace {
 struct DepthExceeded {};
-} // namespace
+}  // namespace
 
 bool parseJsonGuarded(std::string_view text, nlohmann::json* out, std::string* error) {
     try {
-        *out = nlohmann::json::parse(text.begin(), text.end(), [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
-            if (depth > kMaxJsonDepth) throw DepthExceeded{};
-            return true;
-        });
+        *out = nlohmann::json::parse(text.begin(), text.end(),
+                                     [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+                                         if (depth > kMaxJsonDepth) throw DepthExceeded{};
+                                         return true;
+                                     });
         return true;
     } catch (const DepthExceeded&) {
         *error = "JSON nests deeper than " + std::to_string(kMaxJsonDepth) + " levels";
@@ -66,14 +67,15 @@ std::string positiveInt(const nlohmann::json& j, const char* key, const std::str
     if (!it->is_number_integer()) return "field '" + f + "': not an integer";
     if (it->is_number_unsigned()) {
         uint64_t v = it->get<uint64_t>();
-        if (v == 0 || v > std::numeric_limits<uint32_t>::max()) return "field '" + f + "': " + std::to_string(v) + " is out of range";
+        if (v == 0 || v > std::numeric_limits<uint32_t>::max())
+            return "field '" + f + "': " + std::to_string(v) + " is out of range";
         *out = uint32_t(v);
         return {};
     }
     return "field '" + f + "': " + std::to_string(it->get<int64_t>()) + " is not positive";
 }
 
-} // namespace
+}  // namespace
 
 std::string cameraFromJsonObject(const nlohmann::json& j, const std::string& field, uint64_t max_pixels, Camera* out) {
     if (!j.is_object()) return "field '" + field + "': not an object";
@@ -102,7 +104,7 @@ std::string cameraFromJsonObject(const nlohmann::json& j, const std::string& fie
     return {};
 }
 
-} // namespace detail
+}  // namespace detail
 
 std::string camerasToJson(std::span<const Camera> cameras) {
     nlohmann::json list = nlohmann::json::array();
@@ -128,12 +130,15 @@ Status camerasFromJson(const std::string& text, const std::string& name, std::ve
             list = &doc["cameras"];
             base = "cameras";
         } else {
-            return Status::error(name + ": field 'views': missing (expected a list of cameras, or an object with "
-                                        "'views' or 'cameras')");
+            return Status::error(name +
+                                 ": field 'views': missing (expected a list of cameras, or an object with "
+                                 "'views' or 'cameras')");
         }
     }
-    if (!list->is_array()) return Status::error(name + ": field '" + (base.empty() ? "(top level)" : base) + "': not a list");
-    if (list->empty()) return Status::error(name + ": field '" + (base.empty() ? "(top level)" : base) + "': no cameras");
+    if (!list->is_array())
+        return Status::error(name + ": field '" + (base.empty() ? "(top level)" : base) + "': not a list");
+    if (list->empty())
+        return Status::error(name + ": field '" + (base.empty() ? "(top level)" : base) + "': no cameras");
     const AssetLimits limits;
     if (list->size() > limits.max_views)
         return Status::error(name + ": field '" + base + "': " + std::to_string(list->size()) +
@@ -148,4 +153,4 @@ Status camerasFromJson(const std::string& text, const std::string& name, std::ve
     return Status::success();
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -19,9 +19,10 @@ Status depthFromSamples(const PngSamples& png, const std::string& name, uint32_t
     for (size_t i = 0; i < depth->size(); ++i) {
         // 8 bit: the float's four bytes, most significant first; 16 bit (the earlier layout): R and
         // G the high and low halves.
-        const uint32_t bits = png.bits == 8 ? (uint32_t(png.rgba8[i * 4]) << 24) | (uint32_t(png.rgba8[i * 4 + 1]) << 16) |
-                                                  (uint32_t(png.rgba8[i * 4 + 2]) << 8) | png.rgba8[i * 4 + 3]
-                                            : (uint32_t(png.rgba16[i * 4]) << 16) | png.rgba16[i * 4 + 1];
+        const uint32_t bits = png.bits == 8
+                                  ? (uint32_t(png.rgba8[i * 4]) << 24) | (uint32_t(png.rgba8[i * 4 + 1]) << 16) |
+                                        (uint32_t(png.rgba8[i * 4 + 2]) << 8) | png.rgba8[i * 4 + 3]
+                                  : (uint32_t(png.rgba16[i * 4]) << 16) | png.rgba16[i * 4 + 1];
         float z;
         std::memcpy(&z, &bits, 4);
         if (!std::isfinite(z) || z < 0.0f)
@@ -31,7 +32,7 @@ Status depthFromSamples(const PngSamples& png, const std::string& name, uint32_t
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status encodeDepthPng(uint32_t width, uint32_t height, const std::vector<float>& depth, std::vector<uint8_t>* out) {
     if (depth.size() != size_t(width) * height) return Status::error("depth: wrong size");
@@ -69,4 +70,4 @@ Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, st
     return depthFromSamples(png, path, width, height, depth);
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

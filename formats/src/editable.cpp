@@ -80,7 +80,8 @@ Status readCount(const json& o, const char* key, uint64_t cap, const std::string
     if (!o.contains(key) || !o[key].is_number_unsigned())
         return Status::error(where + "'" + key + "' is not a non-negative integer");
     *v = o[key].get<uint64_t>();
-    if (*v > cap) return Status::error(where + "'" + key + "': " + std::to_string(*v) + " exceeds limit " + std::to_string(cap));
+    if (*v > cap)
+        return Status::error(where + "'" + key + "': " + std::to_string(*v) + " exceeds limit " + std::to_string(cap));
     return Status::success();
 }
 
@@ -106,7 +107,7 @@ Status decodeBlob(const std::vector<uint8_t>& blob, uint64_t nv, uint64_t nt, co
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 std::string encodeEditableMetadata(const EditableProxy& proxy) {
     json o{{"vertices", proxy.positions.size()},
@@ -127,8 +128,9 @@ Status parseEditableMetadata(std::string_view metadata_json, const std::string& 
     if (!detail::parseJsonGuarded(metadata_json, &meta, &why))
         return Status::error(name + ": section 'metadata': " + why);
     if (!meta.is_object() || !meta.contains("editable") || !meta["editable"].is_object())
-        return Status::error(name + ": not editable: the metadata has no 'editable' object (re-bake with "
-                                    "ibvr-bake bake --editable)");
+        return Status::error(name +
+                             ": not editable: the metadata has no 'editable' object (re-bake with "
+                             "ibvr-bake bake --editable)");
     const json& e = meta["editable"];
     if (!e.contains("format") || !e["format"].is_number_unsigned() || e["format"].get<uint64_t>() != 1)
         return Status::error(name + ": section 'metadata': field 'editable.format': not 1 (needs a newer ibvr-bake)");
@@ -156,4 +158,4 @@ Status parseEditableMetadata(std::string_view metadata_json, const std::string& 
     return Status::success();
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

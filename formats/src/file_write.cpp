@@ -2,14 +2,14 @@
 // atomic replacement, the halt on interruption, and the clean-up of temporaries whose writer died.
 #include <ibvr/formats/file_write.h>
 
-#include <cerrno>
-#include <csignal>
-#include <cstdio>
-#include <cstring>
 #include <dirent.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
 
 #include <atomic>
 #include <mutex>
@@ -51,7 +51,7 @@ std::string baseName(const std::string& path) {
     return slash == std::string::npos ? path : path.substr(slash + 1);
 }
 
-} // namespace
+}  // namespace
 
 void haltAtomicWrites() {
     g_halted.store(true);
@@ -176,4 +176,4 @@ Status syncFileSystem(const std::string& path) {
     return s;
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

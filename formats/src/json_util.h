@@ -24,4 +24,4 @@ nlohmann::json cameraToJsonObject(const Camera& c);
 // `max_pixels` caps width*height. Returns "" or "field '<path>': <problem>".
 std::string cameraFromJsonObject(const nlohmann::json& j, const std::string& field, uint64_t max_pixels, Camera* out);
 
-} // namespace ibvr::formats::detail
+}  // namespace ibvr::formats::detail

@@ -64,8 +64,8 @@ void readFromMemory(png_structp png, png_bytep out, size_t n) {
 
 struct PngReadInfo {
     uint32_t width, height;
-    int bit_depth;       // after transforms: 8 or 16
-    size_t row_bytes;    // after transforms
+    int bit_depth;     // after transforms: 8 or 16
+    size_t row_bytes;  // after transforms
 };
 
 // Reads the header and sets the transforms to RGBA at 8 or 16 bits. Only POD locals.
@@ -159,37 +159,38 @@ void unpaethSse2(uint8_t* cur, const uint8_t* prev, size_t n, size_t bpp) {
 // reconstructed row (nullptr for the first). Returns false for an unknown type.
 bool unfilterRow(int type, uint8_t* cur, const uint8_t* prev, size_t n, size_t bpp) {
     switch (type) {
-    case 0: return true;
-    case 1:
-        for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + cur[x - bpp]);
-        return true;
-    case 2:
-        if (prev)
-            for (size_t x = 0; x < n; ++x) cur[x] = uint8_t(cur[x] + prev[x]);
-        return true;
-    case 3:
-        if (!prev) {
-            for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + (cur[x - bpp] >> 1));
-            return true;
-        }
-        for (size_t x = 0; x < bpp; ++x) cur[x] = uint8_t(cur[x] + (prev[x] >> 1));
-        for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + ((cur[x - bpp] + prev[x]) >> 1));
-        return true;
-    case 4:
-        if (!prev) {  // b = c = 0: Paeth picks a
+        case 0: return true;
+        case 1:
             for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + cur[x - bpp]);
             return true;
-        }
-#if defined(__SSE2__)
-        if (bpp == 4 || bpp == 8) {
-            unpaethSse2(cur, prev, n, bpp);
+        case 2:
+            if (prev)
+                for (size_t x = 0; x < n; ++x) cur[x] = uint8_t(cur[x] + prev[x]);
             return true;
-        }
+        case 3:
+            if (!prev) {
+                for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + (cur[x - bpp] >> 1));
+                return true;
+            }
+            for (size_t x = 0; x < bpp; ++x) cur[x] = uint8_t(cur[x] + (prev[x] >> 1));
+            for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + ((cur[x - bpp] + prev[x]) >> 1));
+            return true;
+        case 4:
+            if (!prev) {  // b = c = 0: Paeth picks a
+                for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + cur[x - bpp]);
+                return true;
+            }
+#if defined(__SSE2__)
+            if (bpp == 4 || bpp == 8) {
+                unpaethSse2(cur, prev, n, bpp);
+                return true;
+            }
 #endif
-        for (size_t x = 0; x < bpp; ++x) cur[x] = uint8_t(cur[x] + prev[x]);
-        for (size_t x = bpp; x < n; ++x) cur[x] = uint8_t(cur[x] + paethPredictor(cur[x - bpp], prev[x], prev[x - bpp]));
-        return true;
-    default: return false;
+            for (size_t x = 0; x < bpp; ++x) cur[x] = uint8_t(cur[x] + prev[x]);
+            for (size_t x = bpp; x < n; ++x)
+                cur[x] = uint8_t(cur[x] + paethPredictor(cur[x - bpp], prev[x], prev[x - bpp]));
+            return true;
+        default: return false;
     }
 }
 
@@ -404,12 +405,23 @@ Status encodeRows(const std::string& name, const std::vector<uint8_t>& pixels, u
     out->reserve(zsize + 64 + (zsize >> 20) * 12);
     static const uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
     out->insert(out->end(), signature, signature + 8);
-    uint8_t ihdr[13] = {uint8_t(w >> 24), uint8_t(w >> 16), uint8_t(w >> 8), uint8_t(w),
-                        uint8_t(h >> 24), uint8_t(h >> 16), uint8_t(h >> 8), uint8_t(h),
-                        uint8_t(bits), uint8_t(color), 0, 0, 0};
+    uint8_t ihdr[13] = {uint8_t(w >> 24),
+                        uint8_t(w >> 16),
+                        uint8_t(w >> 8),
+                        uint8_t(w),
+                        uint8_t(h >> 24),
+                        uint8_t(h >> 16),
+                        uint8_t(h >> 8),
+                        uint8_t(h),
+                        uint8_t(bits),
+                        uint8_t(color),
+                        0,
+                        0,
+                        0};
     putChunk(out, "IHDR", ihdr, sizeof ihdr);
     constexpr size_t kMaxIdat = size_t(1) << 30;
-    for (size_t at = 0; at < zsize; at += kMaxIdat) putChunk(out, "IDAT", zbuf.data() + at, std::min(kMaxIdat, zsize - at));
+    for (size_t at = 0; at < zsize; at += kMaxIdat)
+        putChunk(out, "IDAT", zbuf.data() + at, std::min(kMaxIdat, zsize - at));
     putChunk(out, "IEND", nullptr, 0);
     return Status::success();
 }
@@ -431,7 +443,7 @@ Status checkImage(const std::string& name, const ImageRGBA& image) {
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 float pngStoredAlpha(float a, int bits) {
     const uint32_t max = bits == 8 ? 255u : 65535u;
@@ -474,7 +486,8 @@ Status encodePngSamples(const PngSamples& samples, std::vector<uint8_t>* out, in
     if (n == 0 || (samples.bits == 8 ? samples.rgba8.size() : samples.rgba16.size()) != n)
         return Status::error("PNG: samples do not match " + std::to_string(samples.width) + "x" +
                              std::to_string(samples.height));
-    if (samples.bits == 8) return encodeRows("PNG", samples.rgba8, samples.width, samples.height, 8, 6, zlib_level, out);
+    if (samples.bits == 8)
+        return encodeRows("PNG", samples.rgba8, samples.width, samples.height, 8, 6, zlib_level, out);
     std::vector<uint8_t> pixels(n * 2);
     for (size_t i = 0; i < n; ++i) {  // PNG stores 16-bit samples big-endian
         pixels[i * 2] = uint8_t(samples.rgba16[i] >> 8);
@@ -497,12 +510,11 @@ Status writePngOver(const std::string& path, const ImageRGBA& image, const float
     for (size_t i = 0; i < n; ++i) {
         const float* p = &image.rgba[i * 4];
         const float a = std::isfinite(p[3]) ? std::clamp(p[3], 0.0f, 1.0f) : 0.0f;
-        for (int c = 0; c < 3; ++c) pixels[i * 3 + size_t(c)] = uint8_t(quantize(p[c] + (1.0f - a) * background[c], 255));
+        for (int c = 0; c < 3; ++c)
+            pixels[i * 3 + size_t(c)] = uint8_t(quantize(p[c] + (1.0f - a) * background[c], 255));
     }
     std::vector<uint8_t> bytes;
-    if (Status s = encodeRows(path, pixels, image.width, image.height, 8, 2, kPngSmall, &bytes);
-        !s.ok())
-        return s;
+    if (Status s = encodeRows(path, pixels, image.width, image.height, 8, 2, kPngSmall, &bytes); !s.ok()) return s;
     return writeFileAtomic(path, bytes.data(), bytes.size());
 }
 
@@ -513,7 +525,8 @@ Status readPngSamplesMemory(const uint8_t* data, size_t size, const std::string&
     // before libpng allocates anything for them.
     if (size >= 24 && std::memcmp(data + 12, "IHDR", 4) == 0) {
         auto be32 = [&](size_t at) {
-            return (uint32_t(data[at]) << 24) | (uint32_t(data[at + 1]) << 16) | (uint32_t(data[at + 2]) << 8) | data[at + 3];
+            return (uint32_t(data[at]) << 24) | (uint32_t(data[at + 1]) << 16) | (uint32_t(data[at + 2]) << 8) |
+                   data[at + 3];
         };
         const uint64_t w = be32(16), h = be32(20);
         if (w * h > limits.max_image_pixels)
@@ -602,7 +615,7 @@ Status readPngFile(const std::string& path, const RaySliceLimits& limits, std::v
     return readFileCapped(path, cap, bytes);
 }
 
-} // namespace
+}  // namespace
 
 Status readPngRGBA(const std::string& path, ImageRGBA* out, const RaySliceLimits& limits) {
     std::vector<uint8_t> bytes;
@@ -619,4 +632,4 @@ Status readPngSamples(const std::string& path, PngSamples* out, const RaySliceLi
     return s;
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -34,7 +34,7 @@ bool parseHex64(const std::string& s, uint64_t* out) {
     return true;
 }
 
-} // namespace
+}  // namespace
 
 ProgressFile describeProgressFile(const std::string& file, double depth, const std::vector<uint8_t>& data) {
     return {file, depth, data.size(), checksumXxh64(data.data(), data.size())};
@@ -59,7 +59,8 @@ Status parseProgressRecord(const std::string& text, const std::string& name, Pro
         return Status::error(name + ": not a progress record");
     if (!j.contains("run") || !j["run"].is_string()) return Status::error(name + ": field 'run': not a string");
     out->run = j["run"].get<std::string>();
-    if (!j.contains("view") || !j["view"].is_number_unsigned()) return Status::error(name + ": field 'view': not a view index");
+    if (!j.contains("view") || !j["view"].is_number_unsigned())
+        return Status::error(name + ": field 'view': not a view index");
     out->view = j["view"].get<uint64_t>();
     const json& files = j["files"];
     for (size_t i = 0; i < files.size(); ++i) {
@@ -67,8 +68,7 @@ Status parseProgressRecord(const std::string& text, const std::string& name, Pro
         ProgressFile e;
         if (!f.is_object() || !f.contains("file") || !f["file"].is_string() || !f.contains("depth") ||
             !f["depth"].is_number() || !f.contains("bytes") || !f["bytes"].is_number_unsigned() ||
-            !f.contains("xxh64") || !f["xxh64"].is_string() ||
-            !parseHex64(f["xxh64"].get<std::string>(), &e.xxh64))
+            !f.contains("xxh64") || !f["xxh64"].is_string() || !parseHex64(f["xxh64"].get<std::string>(), &e.xxh64))
             return Status::error(name + ": files[" + std::to_string(i) + "]: malformed");
         e.file = f["file"].get<std::string>();
         e.depth = f["depth"].get<double>();
@@ -90,4 +90,4 @@ std::string progressRunId(const std::string& parameters_text) {
     return hex64(checksumXxh64(parameters_text.data(), parameters_text.size()));
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -90,7 +90,7 @@ std::string validateSet(const RaySliceSet& set, const RaySliceLimits& limits) {
     return {};
 }
 
-} // namespace
+}  // namespace
 
 bool isSafeRelativePngName(const std::string& file) {
     if (file.empty() || file.size() > 1024 || file.front() == '/') return false;
@@ -298,7 +298,7 @@ std::string viewName(size_t view, const char* rest, T n) {
     return name;
 }
 
-} // namespace
+}  // namespace
 
 std::string sliceFileName(size_t view, size_t slice) { return viewName(view, "/slice_%03zu.png", slice); }
 std::string frontSliceFileName(size_t view, size_t slice) { return viewName(view, "/front_%03zu.png", slice); }
@@ -306,4 +306,4 @@ std::string contentDepthFileName(size_t view) { return viewName(view, "%s", "/co
 std::string viewFileName(size_t view, const char* ext) { return viewName(view, ".%s", ext); }
 std::string keyViewDepthFileName(size_t view) { return viewName(view, "%s", "_depth.png"); }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

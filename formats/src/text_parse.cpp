@@ -2,12 +2,12 @@
 // reads (text_parse.h).
 #include <ibvr/formats/text_parse.h>
 
+#include <sys/stat.h>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <sys/stat.h>
 
 namespace ibvr::formats::text {
 
@@ -129,4 +129,4 @@ bool readWholeFile(const std::string& path, uint64_t max_bytes, std::string* out
     return true;
 }
 
-} // namespace ibvr::formats::text
+}  // namespace ibvr::formats::text

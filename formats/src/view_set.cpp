@@ -5,9 +5,9 @@
 #include <ibvr/formats/rayslices.h>
 #include <ibvr/formats/text_parse.h>
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <cmath>
-#include <sys/stat.h>
 
 namespace ibvr::formats {
 
@@ -51,11 +51,10 @@ Status parseCount(std::string_view text, const std::string& spec, const char* wh
     return Status::success();
 }
 
-Status parseAngle(std::string_view text, const std::string& spec, const char* what, double lo, double hi,
-                  double* out) {
+Status parseAngle(std::string_view text, const std::string& spec, const char* what, double lo, double hi, double* out) {
     if (!detail::parseDouble(text, out) || !(*out > lo) || !(*out <= hi))
-        return specError(spec, std::string(what) + " must be a number of degrees in (" + std::to_string(int(lo)) + ", " +
-                                   std::to_string(int(hi)) + "], got " + detail::quoteForMessage(text));
+        return specError(spec, std::string(what) + " must be a number of degrees in (" + std::to_string(int(lo)) +
+                                   ", " + std::to_string(int(hi)) + "], got " + detail::quoteForMessage(text));
     return Status::success();
 }
 
@@ -65,7 +64,7 @@ Status checkCount(uint64_t n, const std::string& spec) {
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 double fitDistance(const ViewBox& volume, const ViewSetParams& p) {
     double c[3], r;
@@ -100,7 +99,8 @@ Status makeViewSet(const std::string& spec, const ViewBox& volume, const ViewSet
                    std::vector<Camera>* out) {
     out->clear();
     if (!(params.fov_deg > 0 && params.fov_deg < 179))
-        return Status::paramError("fov_deg", "fov_deg: must be in (0, 179) degrees, got " + std::to_string(params.fov_deg));
+        return Status::paramError("fov_deg",
+                                  "fov_deg: must be in (0, 179) degrees, got " + std::to_string(params.fov_deg));
     if (params.width == 0 || params.height == 0)
         return Status::paramError("size", "size: width and height must be positive");
     auto parts = detail::split(spec, ":", false);
@@ -165,7 +165,8 @@ Status makeViewSet(const std::string& spec, const ViewBox& volume, const ViewSet
                 const double psi = 2.0 * kPi * double(j) / double(n);
                 double d[3];
                 for (int c = 0; c < 3; ++c)
-                    d[c] = std::cos(alpha) * axis[c] + std::sin(alpha) * (std::cos(psi) * e1[c] + std::sin(psi) * e2[c]);
+                    d[c] =
+                        std::cos(alpha) * axis[c] + std::sin(alpha) * (std::cos(psi) * e1[c] + std::sin(psi) * e2[c]);
                 add(d);
             }
         }
@@ -175,8 +176,8 @@ Status makeViewSet(const std::string& spec, const ViewBox& volume, const ViewSet
         if (Status s = parseCount(parts[1], spec, "N", 1, kMaxViews, &n); !s.ok()) return s;
         const double golden = kPi * (3.0 - std::sqrt(5.0));
         for (int64_t i = 0; i < n; ++i) {
-            const double z = kind == "sphere" ? 1.0 - (2.0 * double(i) + 1.0) / double(n)
-                                              : 1.0 - (double(i) + 0.5) / double(n);
+            const double z =
+                kind == "sphere" ? 1.0 - (2.0 * double(i) + 1.0) / double(n) : 1.0 - (double(i) + 0.5) / double(n);
             double d[3];
             direction(std::asin(std::clamp(z, -1.0, 1.0)), golden * double(i), d);
             add(d);
@@ -186,7 +187,8 @@ Status makeViewSet(const std::string& spec, const ViewBox& volume, const ViewSet
         if (::stat(spec.c_str(), &st) != 0) {
             if (detail::endsWith(spec, ".json"))
                 return Status::paramError("views", spec + ": views: camera file is missing");
-            return specError(spec, "not a view set (rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N) nor a camera file");
+            return specError(spec,
+                             "not a view set (rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N) nor a camera file");
         }
         std::string text, why;
         if (!detail::readWholeFile(spec, kMaxCameraFileBytes, &text, &why))
@@ -209,12 +211,12 @@ Status parseNumbers(const std::string& text, size_t n, const char* form, const c
                                              " numbers), got " + detail::quoteForMessage(text));
     for (size_t i = 0; i < n; ++i)
         if (!detail::parseDouble(parts[i], &out[i]))
-            return Status::paramError(param, std::string(param) + ": " + detail::quoteForMessage(parts[i]) +
-                                                 " is not a finite number");
+            return Status::paramError(
+                param, std::string(param) + ": " + detail::quoteForMessage(parts[i]) + " is not a finite number");
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status parseVec3(const std::string& text, const char* param, double out[3]) {
     return parseNumbers(text, 3, "X,Y,Z", param, out);
@@ -242,4 +244,4 @@ Status parsePlane(const std::string& text, double out[4], const char* param) {
     return Status::success();
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

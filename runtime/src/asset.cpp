@@ -10,8 +10,8 @@
 #include <cstring>
 #include <new>
 
-using ibvr::runtime::Host;
 using ibvr::runtime::fillOut;
+using ibvr::runtime::Host;
 using ibvr::runtime::knownStructSize;
 using ibvr::runtime::structSizeMessage;
 namespace formats = ibvr::formats;
@@ -54,23 +54,26 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
     }
     const auto& proxy = r.proxy();
     const auto& vis = r.visibility();
-    if (proxy.vertexCount() > 0 && (vis.view_count != cameras.size() ||
-                                    vis.bits.size() != size_t(proxy.vertexCount()) * vis.words_per_vertex ||
-                                    uint64_t(vis.words_per_vertex) * 64 < vis.view_count))
+    if (proxy.vertexCount() > 0 &&
+        (vis.view_count != cameras.size() || vis.bits.size() != size_t(proxy.vertexCount()) * vis.words_per_vertex ||
+         uint64_t(vis.words_per_vertex) * 64 < vis.view_count))
         return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                asset->label() + ": visibility: size does not match the vertex and view counts", out_error);
+                                asset->label() + ": visibility: size does not match the vertex and view counts",
+                                out_error);
     const uint32_t nv = proxy.vertexCount();
     for (size_t i = 0; i < proxy.indices.size(); ++i)
         if (proxy.indices[i] >= nv)
             return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                    asset->label() + ": proxy: index " + std::to_string(i) + " out of range", out_error);
+                                    asset->label() + ": proxy: index " + std::to_string(i) + " out of range",
+                                    out_error);
     float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     for (uint32_t v = 0; v < nv; ++v)
         for (int a = 0; a < 3; ++a) {
             const float x = proxy.positions[size_t(v) * 3 + a];
             if (!std::isfinite(x))
                 return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                        asset->label() + ": proxy: vertex " + std::to_string(v) + " is not finite", out_error);
+                                        asset->label() + ": proxy: vertex " + std::to_string(v) + " is not finite",
+                                        out_error);
             lo[a] = v == 0 ? x : std::min(lo[a], x);
             hi[a] = v == 0 ? x : std::max(hi[a], x);
         }
@@ -80,9 +83,10 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
         const int64_t nodes = int64_t(r.bsp().size());
         if (uint64_t(node.first_triangle) > tri || uint64_t(node.triangle_count) > tri - node.first_triangle ||
             node.front >= nodes || node.back >= nodes || node.front < -1 || node.back < -1)
-            return asset->host.fail(IBVR_ERROR_INVALID_ASSET,
-                                    asset->label() + ": bsp: node " + std::to_string(i) + ": child or triangle range out of bounds",
-                                    out_error);
+            return asset->host.fail(
+                IBVR_ERROR_INVALID_ASSET,
+                asset->label() + ": bsp: node " + std::to_string(i) + ": child or triangle range out of bounds",
+                out_error);
     }
     std::copy(lo, lo + 3, asset->bounds_min);
     std::copy(hi, hi + 3, asset->bounds_max);
@@ -146,7 +150,7 @@ ibvr_result openCommon(const ibvr_asset_open_info* info_in, const char* name, ib
     return IBVR_SUCCESS;
 }
 
-} // namespace
+}  // namespace
 
 extern "C" {
 
@@ -156,13 +160,13 @@ const char* ibvr_version_string(void) { return IBVR_VERSION_STRING; }
 
 const char* ibvr_result_string(ibvr_result result) {
     switch (result) {
-    case IBVR_SUCCESS: return "success";
-    case IBVR_ERROR_INVALID_ARGUMENT: return "invalid argument";
-    case IBVR_ERROR_OUT_OF_MEMORY: return "out of memory";
-    case IBVR_ERROR_IO: return "i/o error";
-    case IBVR_ERROR_INVALID_ASSET: return "invalid asset";
-    case IBVR_ERROR_GL: return "OpenGL error";
-    case IBVR_ERROR_LIMIT: return "limit exceeded";
+        case IBVR_SUCCESS: return "success";
+        case IBVR_ERROR_INVALID_ARGUMENT: return "invalid argument";
+        case IBVR_ERROR_OUT_OF_MEMORY: return "out of memory";
+        case IBVR_ERROR_IO: return "i/o error";
+        case IBVR_ERROR_INVALID_ASSET: return "invalid asset";
+        case IBVR_ERROR_GL: return "OpenGL error";
+        case IBVR_ERROR_LIMIT: return "limit exceeded";
     }
     return "unknown result";
 }
@@ -170,8 +174,9 @@ const char* ibvr_result_string(ibvr_result result) {
 ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, double far_z, float view[16],
                                  float projection[16]) {
     if (!camera || !view || !projection) return IBVR_ERROR_INVALID_ARGUMENT;
-    return ibvr::runtime::cameraMatrices(toFormats(*camera), near_z, far_z, view, projection) ? IBVR_SUCCESS
-                                                                                               : IBVR_ERROR_INVALID_ARGUMENT;
+    return ibvr::runtime::cameraMatrices(toFormats(*camera), near_z, far_z, view, projection)
+               ? IBVR_SUCCESS
+               : IBVR_ERROR_INVALID_ARGUMENT;
 }
 
 ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* info, ibvr_asset** out_asset,
@@ -290,4 +295,4 @@ ibvr_result ibvr_asset_depth_range(const ibvr_asset* asset, const ibvr_camera* c
     return IBVR_SUCCESS;
 }
 
-} // extern "C"
+}  // extern "C"

@@ -50,4 +50,4 @@ bool bspBackToFront(std::span<const formats::BspNode> nodes, const double eye[4]
     return ok;
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -15,8 +15,8 @@ bool cameraMatrices(const formats::Camera& camera, double near_z, double far_z, 
 // view stored in an array slot: (s, t) = (x/w, y/w) addresses the slot, slot_w x slot_h texels,
 // whose texel (1 + i - crop_x, 1 + j - crop_y) holds key-view pixel (i, j) (j from the top; one
 // transparent border texel around the crop). w > 0 exactly for points in front of the camera.
-bool keyTextureRows(const formats::Camera& camera, uint32_t crop_x, uint32_t crop_y, uint32_t slot_w,
-                    uint32_t slot_h, float rows[12]);
+bool keyTextureRows(const formats::Camera& camera, uint32_t crop_x, uint32_t crop_y, uint32_t slot_w, uint32_t slot_h,
+                    float rows[12]);
 
 // The depth row of a key camera: dot(row, (X, 1)) is X's depth along its unit view direction N
 // from its eye (the ray-slice and depth-plane convention, formats/SPEC.md §6.6).
@@ -34,4 +34,4 @@ bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out)
 // side of a plane (a, b, c, d) the eye is on is the sign of the dot product.
 void eyeHomogeneous(const Eye& eye, double out[4]);
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

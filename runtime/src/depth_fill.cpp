@@ -39,7 +39,8 @@ void relaxFromRow(uint32_t* row, const uint32_t* prev, uint32_t w) {
         return;
     }
     row[0] = std::min(row[0], std::min(prev[0], prev[1]) + kStep);
-    for (uint32_t x = 1; x + 1 < w; ++x) row[x] = std::min(row[x], std::min(std::min(prev[x - 1], prev[x]), prev[x + 1]) + kStep);
+    for (uint32_t x = 1; x + 1 < w; ++x)
+        row[x] = std::min(row[x], std::min(std::min(prev[x - 1], prev[x]), prev[x + 1]) + kStep);
     row[w - 1] = std::min(row[w - 1], std::min(prev[w - 2], prev[w - 1]) + kStep);
 }
 

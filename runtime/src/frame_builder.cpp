@@ -11,15 +11,24 @@
 namespace ibvr::runtime {
 
 FrameBuilder::FrameBuilder(const Host* host)
-    : m_tri_planes(HostAllocator<float>(host)), m_v_stamp(HostAllocator<uint64_t>(host)),
-      m_v_count(HostAllocator<uint8_t>(host)), m_v_views(HostAllocator<uint32_t>(host)),
-      m_v_weights(HostAllocator<float>(host)), m_node_order(HostAllocator<uint32_t>(host)),
-      m_bsp_stack(HostAllocator<int64_t>(host)), m_bsp_seen(HostAllocator<uint8_t>(host)),
-      m_drawn(HostAllocator<uint32_t>(host)), m_tri_views(HostAllocator<uint32_t>(host)),
-      m_tri_weights(HostAllocator<float>(host)), m_tri_count(HostAllocator<uint8_t>(host)),
-      m_tri_bucket(HostAllocator<uint8_t>(host)), m_importance(HostAllocator<float>(host)),
-      m_importance_stamp(HostAllocator<uint64_t>(host)), m_needed(HostAllocator<uint32_t>(host)),
-      m_used_frame(HostAllocator<uint64_t>(host)), m_corners(HostAllocator<Corner>(host)) {}
+    : m_tri_planes(HostAllocator<float>(host)),
+      m_v_stamp(HostAllocator<uint64_t>(host)),
+      m_v_count(HostAllocator<uint8_t>(host)),
+      m_v_views(HostAllocator<uint32_t>(host)),
+      m_v_weights(HostAllocator<float>(host)),
+      m_node_order(HostAllocator<uint32_t>(host)),
+      m_bsp_stack(HostAllocator<int64_t>(host)),
+      m_bsp_seen(HostAllocator<uint8_t>(host)),
+      m_drawn(HostAllocator<uint32_t>(host)),
+      m_tri_views(HostAllocator<uint32_t>(host)),
+      m_tri_weights(HostAllocator<float>(host)),
+      m_tri_count(HostAllocator<uint8_t>(host)),
+      m_tri_bucket(HostAllocator<uint8_t>(host)),
+      m_importance(HostAllocator<float>(host)),
+      m_importance_stamp(HostAllocator<uint64_t>(host)),
+      m_needed(HostAllocator<uint32_t>(host)),
+      m_used_frame(HostAllocator<uint64_t>(host)),
+      m_corners(HostAllocator<Corner>(host)) {}
 
 void FrameBuilder::init(const formats::ProxyMesh& proxy, uint32_t view_count) {
     const uint32_t nv = proxy.vertexCount(), nt = proxy.triangleCount();
@@ -54,8 +63,8 @@ bool FrameBuilder::orderTriangles(const formats::ProxyMesh& proxy, std::span<con
     // face must not add to it.
     auto addTriangle = [&](uint32_t t) {
         const float* pl = &m_tri_planes[size_t(t) * 4];
-        const double side = double(pl[0]) * eye_h[0] + double(pl[1]) * eye_h[1] + double(pl[2]) * eye_h[2] +
-                            double(pl[3]) * eye_h[3];
+        const double side =
+            double(pl[0]) * eye_h[0] + double(pl[1]) * eye_h[1] + double(pl[2]) * eye_h[2] + double(pl[3]) * eye_h[3];
         if (side > 0) m_drawn.push_back(t);
     };
     if (bsp.empty()) {
@@ -89,10 +98,9 @@ void FrameBuilder::selectViews(const formats::ProxyMesh& proxy, const formats::V
             const uint32_t v = proxy.indices[size_t(tri) * 3 + c];
             if (m_v_stamp[v] != m_stamp) {  // a vertex shared by several triangles is selected once
                 m_v_stamp[v] = m_stamp;
-                m_v_count[v] = uint8_t(selector.select(&proxy.positions[size_t(v) * 3],
-                                                       &vis.bits[size_t(v) * vis.words_per_vertex], excluded,
-                                                       &m_v_views[size_t(v) * kMaxViewsPerVertex],
-                                                       &m_v_weights[size_t(v) * kMaxViewsPerVertex]));
+                m_v_count[v] = uint8_t(selector.select(
+                    &proxy.positions[size_t(v) * 3], &vis.bits[size_t(v) * vis.words_per_vertex], excluded,
+                    &m_v_views[size_t(v) * kMaxViewsPerVertex], &m_v_weights[size_t(v) * kMaxViewsPerVertex]));
             }
             for (uint32_t j = 0; j < m_v_count[v] && j < k; ++j) {
                 const uint32_t view = m_v_views[size_t(v) * kMaxViewsPerVertex + j];
@@ -161,12 +169,11 @@ void FrameBuilder::buildCorners(const formats::ProxyMesh& proxy, const int32_t* 
             std::memcpy(out.pos, &proxy.positions[size_t(vi) * 3], sizeof(out.pos));
             for (uint32_t j = 0; j < count; ++j) {
                 const uint32_t view = m_tri_views[t * kMaxViewsPerTriangle + j];
-                out.weight[j] = view_slot[view] == SlotCache::kNone
-                                    ? 0.0f
-                                    : m_tri_weights[(t * 3 + c) * kMaxViewsPerTriangle + j];
+                out.weight[j] =
+                    view_slot[view] == SlotCache::kNone ? 0.0f : m_tri_weights[(t * 3 + c) * kMaxViewsPerTriangle + j];
             }
         }
     }
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -89,11 +89,11 @@ public:
     uint32_t viewCount() const { return uint32_t(m_used_frame.size()); }
 
 private:
-    uint64_t m_stamp = 0;              // selection pass counter
-    HostVector<float> m_tri_planes;    // 4 per proxy triangle
-    HostVector<uint64_t> m_v_stamp;    // per vertex: pass that filled m_v_views / m_v_weights
+    uint64_t m_stamp = 0;            // selection pass counter
+    HostVector<float> m_tri_planes;  // 4 per proxy triangle
+    HostVector<uint64_t> m_v_stamp;  // per vertex: pass that filled m_v_views / m_v_weights
     HostVector<uint8_t> m_v_count;
-    HostVector<uint32_t> m_v_views;    // kMaxViewsPerVertex per vertex
+    HostVector<uint32_t> m_v_views;  // kMaxViewsPerVertex per vertex
     HostVector<float> m_v_weights;
     HostVector<uint32_t> m_node_order;
     HostVector<int64_t> m_bsp_stack;
@@ -103,7 +103,7 @@ private:
     HostVector<float> m_tri_weights;   // 3 corners x kMaxViewsPerTriangle per drawn triangle
     HostVector<uint8_t> m_tri_count;
     HostVector<uint8_t> m_tri_bucket;
-    HostVector<float> m_importance;    // per view: summed weight this pass
+    HostVector<float> m_importance;  // per view: summed weight this pass
     HostVector<uint64_t> m_importance_stamp;
     HostVector<uint32_t> m_needed;
     HostVector<uint64_t> m_used_frame;  // per view: last frame it was counted in viewsUsed
@@ -112,4 +112,4 @@ private:
     uint32_t m_views_used = 0;
 };
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -7,11 +7,11 @@ namespace ibvr::runtime {
 
 bool loadGlApi(GetProcAddress get_proc_address, GlApi* api, std::string* missing) {
     if (get_proc_address) {
-#define IBVR_GL_LOAD(type, name)                                          \
-    api->name = reinterpret_cast<type>(get_proc_address(#name));          \
-    if (!api->name) {                                                     \
-        *missing = #name;                                                 \
-        return false;                                                     \
+#define IBVR_GL_LOAD(type, name)                                 \
+    api->name = reinterpret_cast<type>(get_proc_address(#name)); \
+    if (!api->name) {                                            \
+        *missing = #name;                                        \
+        return false;                                            \
     }
         IBVR_GL_FUNCTIONS(IBVR_GL_LOAD)
 #undef IBVR_GL_LOAD
@@ -31,4 +31,4 @@ std::string glHex(GLenum value) {
 
 std::string glErrorMessage(GLenum error) { return "GL error " + glHex(error); }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

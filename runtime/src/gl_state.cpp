@@ -5,11 +5,13 @@ namespace ibvr::runtime {
 namespace {
 
 void setEnabled(const GlApi& gl, GLenum cap, GLboolean on) {
-    if (on) gl.glEnable(cap);
-    else gl.glDisable(cap);
+    if (on)
+        gl.glEnable(cap);
+    else
+        gl.glDisable(cap);
 }
 
-} // namespace
+}  // namespace
 
 void saveBindings(const GlApi& gl, SavedGlState* s) {
     gl.glGetIntegerv(GL_CURRENT_PROGRAM, &s->program);
@@ -90,4 +92,4 @@ void restoreDrawState(const GlApi& gl, const SavedGlState& s, bool viewport_chan
     restoreBindings(gl, s);
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -54,4 +54,4 @@ private:
     const GlApi& m_gl;
 };
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

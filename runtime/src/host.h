@@ -28,8 +28,10 @@ public:
     }
     void deallocate(void* ptr) const {
         if (!ptr) return;
-        if (m_allocator.free) m_allocator.free(m_allocator.user, ptr);
-        else std::free(ptr);
+        if (m_allocator.free)
+            m_allocator.free(m_allocator.user, ptr);
+        else
+            std::free(ptr);
     }
 
     // The same allocator for the formats reader (the asset's bytes, sections, zstd contexts).
@@ -100,7 +102,9 @@ public:
     void deallocate(T* p, size_t) { (m_host ? *m_host : Host()).deallocate(p); }
     const Host* host() const { return m_host; }
     template <typename U>
-    bool operator==(const HostAllocator<U>& o) const { return m_host == o.host(); }
+    bool operator==(const HostAllocator<U>& o) const {
+        return m_host == o.host();
+    }
 
 private:
     const Host* m_host = nullptr;
@@ -109,4 +113,4 @@ private:
 template <typename T>
 using HostVector = std::vector<T, HostAllocator<T>>;
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

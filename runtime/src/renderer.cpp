@@ -31,7 +31,6 @@
 // The host's GL state is saved before and restored after (gl_state.h).
 #include "asset_impl.h"
 #include "camera_math.h"
-#include "struct_size.h"
 #include "frame_builder.h"
 #include "gl_api.h"
 #include "gl_state.h"
@@ -39,6 +38,7 @@
 #include "residency.h"
 #include "shaders.h"
 #include "slot_cache.h"
+#include "struct_size.h"
 #include "ulr.h"
 
 #include <algorithm>
@@ -65,7 +65,7 @@ void multiply4(const float a[16], const float b[16], float out[16]) {
         }
 }
 
-} // namespace
+}  // namespace
 
 struct ibvr_renderer {
     explicit ibvr_renderer(const Host& h) : host(h), selector(&host), residency(host, gl), builder(&host) {}
@@ -192,8 +192,10 @@ void ibvr_renderer::drawRun(const DrawProgram& pr, uint32_t bucket, const float 
     gl.glUseProgram(pr.id);
     gl.glUniformMatrix4fv(pr.mvp, 1, GL_FALSE, mvp);
     if (depth_corrected) {
-        if (eye.ortho) gl.glUniform4f(pr.eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
-        else gl.glUniform4f(pr.eye, eye.pos[0], eye.pos[1], eye.pos[2], 1.0f);
+        if (eye.ortho)
+            gl.glUniform4f(pr.eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
+        else
+            gl.glUniform4f(pr.eye, eye.pos[0], eye.pos[1], eye.pos[2], 1.0f);
     }
     gl.glDrawArrays(GL_TRIANGLES, GLint(first), GLsizei(end - first));
 }
@@ -304,8 +306,9 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
     // 2. Back-to-front front-facing triangles.
     if (!builder.orderTriangles(proxy, reader().bsp(), eye) && !logged_bsp_problem) {
         logged_bsp_problem = true;
-        host.log(IBVR_LOG_WARNING, asset->label() + ": bsp: the tree has a cycle or shared subtree; "
-                                                 "nodes reached twice are drawn once");
+        host.log(IBVR_LOG_WARNING, asset->label() +
+                                       ": bsp: the tree has a cycle or shared subtree; "
+                                       "nodes reached twice are drawn once");
     }
 
     const bool set_viewport = v.viewport[2] > 0 && v.viewport[3] > 0;
@@ -404,8 +407,8 @@ std::string createGlObjects(ibvr_renderer* r) {
                                         r->residency.slotHeight());
         const GLenum e = gl.glGetError();
         if (e == GL_OUT_OF_MEMORY)
-            err = "key-view texture array of " + std::to_string(r->residency.textureBytes()) +
-                  " bytes: GL_OUT_OF_MEMORY";
+            err =
+                "key-view texture array of " + std::to_string(r->residency.textureBytes()) + " bytes: GL_OUT_OF_MEMORY";
         else if (e != GL_NO_ERROR)
             err = glErrorMessage(e) + " while creating resources";
     }
@@ -427,7 +430,7 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
     return IBVR_SUCCESS;
 }
 
-} // namespace
+}  // namespace
 
 extern "C" {
 
@@ -510,4 +513,4 @@ ibvr_result ibvr_renderer_get_used_views(const ibvr_renderer* renderer, uint32_t
     return IBVR_SUCCESS;
 }
 
-} // extern "C"
+}  // extern "C"

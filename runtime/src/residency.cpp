@@ -23,12 +23,18 @@ uint16_t halfOf(float x) {
     return uint16_t(h);
 }
 
-} // namespace
+}  // namespace
 
 Residency::Residency(const Host& host, const GlApi& gl)
-    : m_host(host), m_gl(gl), m_slots(&host), m_excluded(HostAllocator<uint8_t>(&host)), m_view_slot(HostAllocator<int32_t>(&host)),
-      m_staging(HostAllocator<uint8_t>(&host)), m_depth_staging(HostAllocator<uint16_t>(&host)),
-      m_fill_scratch(HostAllocator<uint32_t>(&host)), m_slot_rows(HostAllocator<float>(&host)),
+    : m_host(host),
+      m_gl(gl),
+      m_slots(&host),
+      m_excluded(HostAllocator<uint8_t>(&host)),
+      m_view_slot(HostAllocator<int32_t>(&host)),
+      m_staging(HostAllocator<uint8_t>(&host)),
+      m_depth_staging(HostAllocator<uint16_t>(&host)),
+      m_fill_scratch(HostAllocator<uint32_t>(&host)),
+      m_slot_rows(HostAllocator<float>(&host)),
       m_eye_texels(HostAllocator<float>(&host)) {}
 
 std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap, uint32_t max_uploads,
@@ -120,8 +126,7 @@ bool Residency::upload(uint32_t view, int32_t slot) {
     const formats::Camera& cam = m_asset->reader.cameras()[view];
     if (st.ok() && (img.width != cam.width || img.height != cam.height || img.crop_x > img.width ||
                     img.crop_w > img.width - img.crop_x || img.crop_y > img.height ||
-                    img.crop_h > img.height - img.crop_y ||
-                    img.rgba.size() != size_t(img.crop_w) * img.crop_h * 4))
+                    img.crop_h > img.height - img.crop_y || img.rgba.size() != size_t(img.crop_w) * img.crop_h * 4))
         st = formats::Status::error(m_asset->label() + ": key view " + std::to_string(view) +
                                     ": image size or crop does not match its camera");
     if (!st.ok()) {
@@ -143,7 +148,8 @@ bool Residency::upload(uint32_t view, int32_t slot) {
     float rows[kRowTexels * 4] = {};
     keyTextureRows(cam, 0, 0, m_slot_w, m_slot_h, rows);
     if (!img.depth.empty() && img.depth.size() == size_t(img.crop_w) * img.crop_h) {
-        if (m_tex_depths) uploadDepth(img, cam, slot, &rows[12]);
+        if (m_tex_depths)
+            uploadDepth(img, cam, slot, &rows[12]);
         else if (!m_logged_stray_depth) {
             m_logged_stray_depth = true;
             m_host.log(IBVR_LOG_INFO, m_asset->label() + ": key view " + std::to_string(view) +
@@ -259,10 +265,9 @@ bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame,
         m_view_slot[view] = load(view, frame, stats, &failed);
         if (m_view_slot[view] == SlotCache::kNone && !failed && !m_logged_slot_shortage) {
             m_logged_slot_shortage = true;
-            m_host.log(IBVR_LOG_WARNING,
-                       m_asset->label() + ": a frame needs more key views than the " +
-                           std::to_string(m_slots.slotCount()) +
-                           " slots the texture cap allows; the rest use the nearest resident views");
+            m_host.log(IBVR_LOG_WARNING, m_asset->label() + ": a frame needs more key views than the " +
+                                             std::to_string(m_slots.slotCount()) +
+                                             " slots the texture cap allows; the rest use the nearest resident views");
         }
     }
     if (failed) return true;
@@ -288,4 +293,4 @@ void Residency::prefetch(uint64_t frame, const ViewSelector& selector, ibvr_fram
     }
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

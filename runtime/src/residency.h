@@ -90,18 +90,18 @@ private:
     SlotCache m_slots;
     HostVector<uint8_t> m_excluded;
     HostVector<int32_t> m_view_slot;
-    HostVector<uint8_t> m_staging;           // one slot of RGBA8
-    HostVector<uint16_t> m_depth_staging;    // one slot of R16F depth codes (assets with depth planes)
-    HostVector<uint32_t> m_fill_scratch;     // of fillEmptyDepthCodes: one slot's texels
-    HostVector<float> m_slot_rows;           // per slot: the static texels (kRowTexels * 4 floats)
-    HostVector<float> m_eye_texels;          // the per-frame part, rows_per_part * kSlotsPerRow texels
+    HostVector<uint8_t> m_staging;         // one slot of RGBA8
+    HostVector<uint16_t> m_depth_staging;  // one slot of R16F depth codes (assets with depth planes)
+    HostVector<uint32_t> m_fill_scratch;   // of fillEmptyDepthCodes: one slot's texels
+    HostVector<float> m_slot_rows;         // per slot: the static texels (kRowTexels * 4 floats)
+    HostVector<float> m_eye_texels;        // the per-frame part, rows_per_part * kSlotsPerRow texels
     bool m_logged_slot_shortage = false;
     bool m_logged_stray_depth = false;
 
     GLuint m_tex_views = 0, m_tex_rows = 0;
-    GLuint m_tex_depths = 0;         // the R16F depth slots (0 for assets without depth planes)
-    uint32_t m_rows_per_part = 0;    // texel rows of each part of the rows texture
+    GLuint m_tex_depths = 0;       // the R16F depth slots (0 for assets without depth planes)
+    uint32_t m_rows_per_part = 0;  // texel rows of each part of the rows texture
     uint32_t m_slot_w = 0, m_slot_h = 0;
 };
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -188,11 +188,11 @@ void main() {
 }
 )GLSL";
 
-} // namespace
+}  // namespace
 
 std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out) {
-    const char* header = gles ? "#version 300 es\nprecision highp float;\nprecision highp int;\n"
-                              : "#version 330 core\n";
+    const char* header =
+        gles ? "#version 300 es\nprecision highp float;\nprecision highp int;\n" : "#version 330 core\n";
     const char* sources[3] = {header, defines, body};
     GLuint s = gl.glCreateShader(type);
     if (!s) return "glCreateShader failed";
@@ -239,10 +239,13 @@ std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const c
 std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, uint32_t max_views, DrawProgram* out) {
     // In a fixed buffer: creating a renderer allocates nothing outside the host's allocator.
     char defines[1024];
-    int at = std::snprintf(defines, sizeof defines, "#define MAX_VIEWS %u\n#define DEPTH_ITERATIONS %d\n#define ADD_VIEWS addView(v_h[0], s[0]);",
-                           max_views, kDepthIterations);
+    int at =
+        std::snprintf(defines, sizeof defines,
+                      "#define MAX_VIEWS %u\n#define DEPTH_ITERATIONS %d\n#define ADD_VIEWS addView(v_h[0], s[0]);",
+                      max_views, kDepthIterations);
     for (uint32_t k = 1; k < max_views; ++k)
-        at += std::snprintf(defines + at, sizeof defines - size_t(at), " if (v_count > %u) addView(v_h[%u], s[%u]);", k, k, k);
+        at += std::snprintf(defines + at, sizeof defines - size_t(at), " if (v_count > %u) addView(v_h[%u], s[%u]);", k,
+                            k, k);
     std::snprintf(defines + at, sizeof defines - size_t(at), "\n");
     const char* fs = depth_corrected ? kDepthFragmentShader : kFragmentShader;
     std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id);
@@ -276,8 +279,7 @@ std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
     return {};
 }
 
-void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, uint32_t slot_w,
-                                     uint32_t slot_h) const {
+void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, uint32_t slot_w, uint32_t slot_h) const {
     for (uint32_t b = 0; b < kBucketCount; ++b)
         for (const DrawProgram* pr : {&plain[b], &depth[b]}) {
             if (!pr->id) continue;
@@ -300,4 +302,4 @@ void ProgramSet::release(const GlApi& gl) {
     *this = ProgramSet{};
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

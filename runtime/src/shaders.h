@@ -52,4 +52,4 @@ struct ProgramSet {
     void release(const GlApi& gl);
 };
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -55,4 +55,4 @@ bool SlotCache::hasFreeOrEvictable(uint64_t frame) const {
     return false;
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -15,7 +15,8 @@ public:
 
     // Tables on `host`'s allocator (null: malloc).
     explicit SlotCache(const Host* host = nullptr)
-        : m_slot_of_view(HostAllocator<int32_t>(host)), m_view_of_slot(HostAllocator<int32_t>(host)),
+        : m_slot_of_view(HostAllocator<int32_t>(host)),
+          m_view_of_slot(HostAllocator<int32_t>(host)),
           m_last_used(HostAllocator<uint64_t>(host)) {}
 
     void reset(uint32_t slot_count, uint32_t view_count);
@@ -41,4 +42,4 @@ private:
     uint32_t m_resident = 0;
 };
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -30,4 +30,4 @@ void fillOut(const T& value, T* out) {
     out->struct_size = size;
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -18,7 +18,7 @@ inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * 
 
 inline float angleOf(float cosine) { return std::acos(std::clamp(cosine, -1.0f, 1.0f)); }
 
-} // namespace
+}  // namespace
 
 bool makeKeyCamera(const formats::Camera& c, KeyCamera* out) {
     if (!formats::cameraProblem(c).empty()) return false;
@@ -177,17 +177,17 @@ void ViewSelector::beginFrame(const Eye& eye) {
     angle.resize(n);
     for (size_t i = 0; i < n; ++i) angle[i] = angleOf(dot3(&m_dir[3 * i], b));
     std::iota(m_order.begin(), m_order.end(), 0u);
-    std::sort(m_order.begin(), m_order.end(), [&](uint32_t x, uint32_t y) {
-        return angle[x] < angle[y] || (angle[x] == angle[y] && x < y);
-    });
+    std::sort(m_order.begin(), m_order.end(),
+              [&](uint32_t x, uint32_t y) { return angle[x] < angle[y] || (angle[x] == angle[y] && x < y); });
     for (size_t i = 0; i < n; ++i) m_order_angle[i] = angle[m_order[i]];
 }
 
 uint32_t ViewSelector::select(const float p[3], const uint64_t* visibility_row, const uint8_t* excluded,
                               uint32_t* out_views, float* out_weights) const {
     const uint32_t k = m_params.k;
-    const float r = std::sqrt((p[0] - m_centre[0]) * (p[0] - m_centre[0]) + (p[1] - m_centre[1]) * (p[1] - m_centre[1]) +
-                              (p[2] - m_centre[2]) * (p[2] - m_centre[2]));
+    const float r =
+        std::sqrt((p[0] - m_centre[0]) * (p[0] - m_centre[0]) + (p[1] - m_centre[1]) * (p[1] - m_centre[1]) +
+                  (p[2] - m_centre[2]) * (p[2] - m_centre[2]));
     // Parallax bound; without a valid bound (an eye or camera inside the vertex's sphere) every view
     // is visited.
     float slack = kInf;
@@ -228,7 +228,8 @@ uint32_t ViewSelector::select(const float p[3], const uint64_t* visibility_row, 
         if (!ulrPenalty(m_cameras[view], p, m_eye, m_params, &pen)) continue;
         if (count == k + 1 && pen >= best[k].penalty) continue;
         uint32_t pos = count < k + 1 ? count++ : k;
-        while (pos > 0 && (best[pos - 1].penalty > pen || (best[pos - 1].penalty == pen && best[pos - 1].view > view))) {
+        while (pos > 0 &&
+               (best[pos - 1].penalty > pen || (best[pos - 1].penalty == pen && best[pos - 1].view > view))) {
             best[pos] = best[pos - 1];
             --pos;
         }
@@ -244,4 +245,4 @@ uint32_t ViewSelector::select(const float p[3], const uint64_t* visibility_row, 
 
 float ViewSelector::centreAngle(uint32_t a, uint32_t b) const { return angleOf(dot3(&m_dir[3 * a], &m_dir[3 * b])); }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -30,11 +30,11 @@ inline constexpr uint32_t kMaxViewsPerVertex = 3;
 inline constexpr uint32_t kMaxViewsPerTriangle = 3 * kMaxViewsPerVertex;
 inline constexpr float kEpsilon = 1e-6f;
 inline constexpr float kFovMargin = 0.05f;  // outer 5% of the half-image
-inline constexpr float kFovPenalty = 1.0f; // radians at the image border
+inline constexpr float kFovPenalty = 1.0f;  // radians at the image border
 
 struct UlrParams {
-    uint32_t k = 3;                 // views blended per vertex, 1..kMaxViewsPerVertex
-    float resolution_weight = 0.1f; // >= 0
+    uint32_t k = 3;                  // views blended per vertex, 1..kMaxViewsPerVertex
+    float resolution_weight = 0.1f;  // >= 0
 };
 
 // A key camera, precomputed for penalty evaluation.
@@ -78,8 +78,11 @@ class ViewSelector {
 public:
     // Tables on `host`'s allocator (null: malloc).
     explicit ViewSelector(const Host* host = nullptr)
-        : m_cameras(HostAllocator<KeyCamera>(host)), m_dir(HostAllocator<float>(host)), m_dist(HostAllocator<float>(host)),
-          m_order(HostAllocator<uint32_t>(host)), m_order_angle(HostAllocator<float>(host)),
+        : m_cameras(HostAllocator<KeyCamera>(host)),
+          m_dir(HostAllocator<float>(host)),
+          m_dist(HostAllocator<float>(host)),
+          m_order(HostAllocator<uint32_t>(host)),
+          m_order_angle(HostAllocator<float>(host)),
           m_angle(HostAllocator<float>(host)) {}
     void init(std::span<const KeyCamera> cameras, const float centre[3], UlrParams params);
     const HostVector<KeyCamera>& cameras() const { return m_cameras; }
@@ -89,8 +92,8 @@ public:
     // visibility_row: the vertex's visibility words (bit v = view v sees the vertex); excluded: one
     // byte per view, non-zero to leave the view out (e.g. it failed its checksum). Returns the number
     // of views written (<= k).
-    uint32_t select(const float p[3], const uint64_t* visibility_row, const uint8_t* excluded,
-                    uint32_t* out_views, float* out_weights) const;
+    uint32_t select(const float p[3], const uint64_t* visibility_row, const uint8_t* excluded, uint32_t* out_views,
+                    float* out_weights) const;
     // Views in ascending order of their angle from the eye seen from the centre (valid after
     // beginFrame): the prefetch order.
     const HostVector<uint32_t>& frameOrder() const { return m_order; }
@@ -99,16 +102,16 @@ public:
 
 private:
     HostVector<KeyCamera> m_cameras;
-    HostVector<float> m_dir;       // 3 per view: unit direction from the centre towards the camera
-    HostVector<float> m_dist;      // per view: |C - c| (infinite for orthographic cameras)
+    HostVector<float> m_dir;   // 3 per view: unit direction from the centre towards the camera
+    HostVector<float> m_dist;  // per view: |C - c| (infinite for orthographic cameras)
     float m_centre[3] = {0, 0, 0};
-    float m_min_dist = 0;           // min over perspective cameras of |C - c|
+    float m_min_dist = 0;  // min over perspective cameras of |C - c|
     UlrParams m_params;
     Eye m_eye;
-    float m_eye_dist = 0;           // |E - c|, infinite for orthographic eyes
+    float m_eye_dist = 0;          // |E - c|, infinite for orthographic eyes
     HostVector<uint32_t> m_order;  // views by ascending centre angle
     HostVector<float> m_order_angle;
-    HostVector<float> m_angle;     // scratch of beginFrame
+    HostVector<float> m_angle;  // scratch of beginFrame
 };
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

@@ -25,4 +25,4 @@ inline uint32_t bucketOf(uint32_t count) {
     return b;
 }
 
-} // namespace ibvr::runtime
+}  // namespace ibvr::runtime

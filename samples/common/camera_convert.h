@@ -19,4 +19,4 @@ inline formats::Camera fromIbvrCamera(const ibvr_camera& c) {
     return out;
 }
 
-} // namespace ibvr::samples
+}  // namespace ibvr::samples

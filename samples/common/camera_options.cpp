@@ -19,7 +19,7 @@ Status asFlag(Status s) {
     return s;
 }
 
-} // namespace
+}  // namespace
 
 void addCameraOptions(CLI::App& app, CameraOptions* o, const CameraOptionSet& set) {
     auto def = [](const std::string& v) { return v.empty() ? std::string() : " (default " + v + ")"; };
@@ -88,4 +88,4 @@ Status resolveCameras(const CameraOptions& o, const formats::ViewBox* box, std::
     return Status::success();
 }
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli

@@ -24,7 +24,7 @@ struct CameraOptions {
 };
 
 struct CameraOptionSet {
-    bool views = true;                  // register --views
+    bool views = true;  // register --views
     const char* size_help = "image size WxH in pixels";
 };
 
@@ -43,4 +43,4 @@ formats::Status parseCamera(const CameraOptions& o, uint32_t w, uint32_t h, form
 formats::Status resolveCameras(const CameraOptions& o, const formats::ViewBox* box, std::vector<formats::Camera>* out,
                                bool* is_view_set, const CameraOptions& defaults = {});
 
-} // namespace ibvr::cli
+}  // namespace ibvr::cli

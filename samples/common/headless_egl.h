@@ -76,7 +76,8 @@ public:
         EGLint configs = 0;
         eglChooseConfig(m_display, config_attribs, &config, 1, &configs);
         const EGLint context_attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 0, EGL_NONE};
-        m_context = eglCreateContext(m_display, configs > 0 ? config : EGLConfig(nullptr), EGL_NO_CONTEXT, context_attribs);
+        m_context =
+            eglCreateContext(m_display, configs > 0 ? config : EGLConfig(nullptr), EGL_NO_CONTEXT, context_attribs);
         if (m_context == EGL_NO_CONTEXT) return fail(error, "eglCreateContext for OpenGL ES 3.0 failed");
         if (!eglMakeCurrent(m_display, EGL_NO_SURFACE, EGL_NO_SURFACE, m_context))
             return fail(error, "eglMakeCurrent without a surface failed (EGL_KHR_surfaceless_context missing?)");
@@ -132,7 +133,8 @@ public:
         glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, m_color);
         glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, m_depth);
         if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-            if (error) *error = "framebuffer of " + std::to_string(width) + "x" + std::to_string(height) + " is incomplete";
+            if (error)
+                *error = "framebuffer of " + std::to_string(width) + "x" + std::to_string(height) + " is incomplete";
             return false;
         }
         glViewport(0, 0, GLsizei(width), GLsizei(height));
@@ -164,4 +166,4 @@ private:
     uint32_t m_width = 0, m_height = 0;
 };
 
-} // namespace ibvr::samples
+}  // namespace ibvr::samples

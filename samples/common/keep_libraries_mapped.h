@@ -43,4 +43,4 @@ inline void keepLibrariesMappedForLeakCheck() {
 #endif
 }
 
-} // namespace ibvr::samples
+}  // namespace ibvr::samples

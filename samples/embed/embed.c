@@ -3,18 +3,20 @@
  * runtime draw the light field into the same framebuffer, depth-tested against the host's scene and
  * composited premultiplied over it.   Usage: ibvr-embed ASSET.olf [--frames N]                     */
 #define GLFW_INCLUDE_NONE
-#include <GLFW/glfw3.h>
 #include <GLES3/gl3.h>
+#include <GLFW/glfw3.h>
 #include <ibvr/ibvr.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-static const char* kVS = "#version 300 es\nlayout(location=0) in vec3 p; uniform mat4 mvp;\n"
-                         "void main() { gl_Position = mvp * vec4(p, 1.0); }\n";
-static const char* kFS = "#version 300 es\nprecision mediump float; uniform vec3 color; out vec4 o;\n"
-                         "void main() { o = vec4(color, 1.0); }\n";
+static const char* kVS =
+    "#version 300 es\nlayout(location=0) in vec3 p; uniform mat4 mvp;\n"
+    "void main() { gl_Position = mvp * vec4(p, 1.0); }\n";
+static const char* kFS =
+    "#version 300 es\nprecision mediump float; uniform vec3 color; out vec4 o;\n"
+    "void main() { o = vec4(color, 1.0); }\n";
 
 static GLuint shader(GLenum type, const char* src) {
     GLuint s = glCreateShader(type);
@@ -32,7 +34,10 @@ static void mul(const float a[16], const float b[16], float o[16]) { /* o = a * 
 }
 
 int main(int argc, char** argv) {
-    if (argc < 2) { fprintf(stderr, "usage: ibvr-embed ASSET.olf [--frames N]\n"); return 1; }
+    if (argc < 2) {
+        fprintf(stderr, "usage: ibvr-embed ASSET.olf [--frames N]\n");
+        return 1;
+    }
     int frames = argc >= 4 && strcmp(argv[2], "--frames") == 0 ? atoi(argv[3]) : -1;
     ibvr_asset* asset = NULL;
     ibvr_error err;
@@ -42,12 +47,20 @@ int main(int argc, char** argv) {
     }
     ibvr_asset_info info;
     ibvr_asset_get_info(asset, &info);
-    if (!glfwInit()) { fprintf(stderr, "ibvr-embed: no display\n"); ibvr_asset_destroy(asset); return 1; }
+    if (!glfwInit()) {
+        fprintf(stderr, "ibvr-embed: no display\n");
+        ibvr_asset_destroy(asset);
+        return 1;
+    }
     glfwWindowHint(GLFW_CLIENT_API, GLFW_OPENGL_ES_API);
     glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
     glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 0);
     GLFWwindow* window = glfwCreateWindow(640, 480, "ibvr embed", NULL, NULL);
-    if (!window) { fprintf(stderr, "ibvr-embed: no GLES 3 context\n"); glfwTerminate(); return 1; }
+    if (!window) {
+        fprintf(stderr, "ibvr-embed: no GLES 3 context\n");
+        glfwTerminate();
+        return 1;
+    }
     glfwMakeContextCurrent(window);
     glfwSwapInterval(1);
 
@@ -62,7 +75,9 @@ int main(int argc, char** argv) {
     /* The host's scene, placed from the proxy's bounds: a grid under it and a box beside it. */
     float lo[3], hi[3], c[3], r = 0;
     for (int i = 0; i < 3; ++i) {
-        lo[i] = info.bounds_min[i]; hi[i] = info.bounds_max[i]; c[i] = 0.5f * (lo[i] + hi[i]);
+        lo[i] = info.bounds_min[i];
+        hi[i] = info.bounds_max[i];
+        c[i] = 0.5f * (lo[i] + hi[i]);
         r += (hi[i] - lo[i]) * (hi[i] - lo[i]);
     }
     r = 0.5f * sqrtf(r);
@@ -72,9 +87,11 @@ int main(int argc, char** argv) {
         float t = -r + 2 * r * k / 10.0f;
         float seg[12] = {c[0] + t, c[1] - r, lo[2], c[0] + t, c[1] + r, lo[2],
                          c[0] - r, c[1] + t, lo[2], c[0] + r, c[1] + t, lo[2]};
-        memcpy(&scene[n * 3], seg, sizeof seg); n += 4;
+        memcpy(&scene[n * 3], seg, sizeof seg);
+        n += 4;
     }
-    static const int kCube[36] = {0,1,3, 0,3,2, 4,6,7, 4,7,5, 0,4,5, 0,5,1, 2,3,7, 2,7,6, 0,2,6, 0,6,4, 1,5,7, 1,7,3};
+    static const int kCube[36] = {0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
+                                  2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3};
     for (int k = 0; k < 36; ++k) { /* a box of side r/2 at +x of the asset */
         int v = kCube[k];
         scene[n * 3 + 0] = c[0] + 1.2f * r + ((v & 1) ? 0.25f : -0.25f) * r;
@@ -99,7 +116,12 @@ int main(int argc, char** argv) {
         glfwGetFramebufferSize(window, &w, &h);
         double a = glfwGetTime() * 0.3;
         ibvr_camera cam = {{c[0] + 3.2 * r * cos(a), c[1] + 3.2 * r * sin(a), c[2] + 1.2 * r},
-                           {c[0], c[1], c[2]}, {0, 0, 1}, 40.0, 0.0, (uint32_t)w, (uint32_t)h};
+                           {c[0], c[1], c[2]},
+                           {0, 0, 1},
+                           40.0,
+                           0.0,
+                           (uint32_t)w,
+                           (uint32_t)h};
         ibvr_view view = {0};
         ibvr_camera_matrices(&cam, 0.1 * r, 10.0 * r, view.view, view.projection);
         float mvp[16];

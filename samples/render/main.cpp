@@ -48,18 +48,18 @@ struct Options {
     std::exit(1);
 }
 
-
 std::vector<Camera> resolveCameras(const Options& o, const ibvr::Asset& asset, bool* is_set) {
     const std::string& spec = o.camera.views;
     const bool camera_file = spec.size() > 5 && spec.substr(spec.size() - 5) == ".json";
     ibvr::formats::ViewBox box;
     const bool have_box = ibvr::formats::findVolumeBox(asset.metadataJson(), &box);
     if (!spec.empty() && !camera_file && !have_box)
-        die(o.asset + ": metadata: no volume box (\"volume\" with dims/spacing/origin or box_min/box_max); "
-                      "--views SPEC needs it, a JSON camera file does not");
+        die(o.asset +
+            ": metadata: no volume box (\"volume\" with dims/spacing/origin or box_min/box_max); "
+            "--views SPEC needs it, a JSON camera file does not");
     std::vector<Camera> cams;
-    if (ibvr::formats::Status s = ibvr::cli::resolveCameras(o.camera, have_box ? &box : nullptr, &cams, is_set,
-                                                            kCameraDefaults);
+    if (ibvr::formats::Status s =
+            ibvr::cli::resolveCameras(o.camera, have_box ? &box : nullptr, &cams, is_set, kCameraDefaults);
         !s.ok())
         die(s.message);
     return cams;
@@ -71,7 +71,7 @@ void writeTextAtomic(const std::string& path, const std::string& text) {
     if (!st.ok()) die(st.message);
 }
 
-} // namespace
+}  // namespace
 
 int main(int argc, char** argv) {
     Options o;
@@ -79,8 +79,9 @@ int main(int argc, char** argv) {
     app.add_option("asset", o.asset, "ASSET.olf")->required();
     ibvr::cli::addCameraOptions(app, &o.camera);
     app.add_option("--over", o.over, "composite over this opaque background R,G,B in [0,1]; writes RGB");
-    app.add_flag("--all-layers", o.all_layers,
-                 "composite every front-facing proxy layer back to front (the seed paper's method) instead of the nearest");
+    app.add_flag(
+        "--all-layers", o.all_layers,
+        "composite every front-facing proxy layer back to front (the seed paper's method) instead of the nearest");
     app.add_flag("--no-depth-correction", o.no_depth_correction,
                  "sample the key views where the eye ray meets the proxy, ignoring the asset's depth planes");
     app.add_option("--repeat", o.repeat, "render each frame N more times and print ms_per_frame=<mean>")
@@ -94,7 +95,8 @@ int main(int argc, char** argv) {
     float background[3] = {0, 0, 0};
     if (!o.over.empty()) {
         double bg[3];
-        if (!ibvr::formats::parseVec3(o.over, "over", bg).ok() || bg[0] < 0 || bg[0] > 1 || bg[1] < 0 || bg[1] > 1 || bg[2] < 0 || bg[2] > 1)
+        if (!ibvr::formats::parseVec3(o.over, "over", bg).ok() || bg[0] < 0 || bg[0] > 1 || bg[1] < 0 || bg[1] > 1 ||
+            bg[2] < 0 || bg[2] > 1)
             die("--over: '" + o.over + "' is not R,G,B in [0,1]");
         for (int i = 0; i < 3; ++i) background[i] = float(bg[i]);
     }

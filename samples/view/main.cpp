@@ -16,8 +16,8 @@
 
 #include <CLI/CLI.hpp>
 #define GLFW_INCLUDE_NONE
-#include <GLFW/glfw3.h>
 #include <GLES3/gl3.h>
+#include <GLFW/glfw3.h>
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
 #include <imgui.h>
@@ -273,7 +273,7 @@ int runLoop(const Options& o, Viewer& v) {
     return exit_code;
 }
 
-} // namespace
+}  // namespace
 
 int main(int argc, char** argv) {
     Options o;
@@ -301,8 +301,10 @@ int main(int argc, char** argv) {
     glfwSwapInterval(o.no_vsync || !o.screenshot.empty() ? 0 : 1);
     initImGui(v);
     int exit_code = 0;
-    if (Status s = createRenderer(o, v); !s.ok()) exit_code = fail(s.message);
-    else exit_code = runLoop(o, v);
+    if (Status s = createRenderer(o, v); !s.ok())
+        exit_code = fail(s.message);
+    else
+        exit_code = runLoop(o, v);
 
     cancelRecut(v);  // quitting during a re-cut: stop it and wait (it holds v.source)
     v.overlay.destroy();

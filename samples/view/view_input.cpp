@@ -4,8 +4,8 @@
 #include <ibvr/formats/rayslices.h>
 
 #define GLFW_INCLUDE_NONE
-#include <GLFW/glfw3.h>
 #include <GLES3/gl3.h>
+#include <GLFW/glfw3.h>
 #include <backends/imgui_impl_glfw.h>
 #include <imgui.h>
 
@@ -51,23 +51,23 @@ void onKey(GLFWwindow* w, int key, int, int action, int) {
     Viewer* v = viewerOf(w);
     if (action != GLFW_PRESS || ImGui::GetIO().WantCaptureKeyboard) return;
     switch (key) {
-    case GLFW_KEY_R: v->camera = v->home; break;
-    case GLFW_KEY_S:
-        v->want_screenshot = true;
-        v->screenshot_path = nextScreenshotName(*v);
-        break;
-    case GLFW_KEY_W: v->show_wireframe = !v->show_wireframe; break;
-    case GLFW_KEY_C: v->show_cameras = !v->show_cameras; break;
-    case GLFW_KEY_H: v->show_stats = !v->show_stats; break;
-    case GLFW_KEY_P: v->clip.open = !v->clip.open; break;
-    case GLFW_KEY_D: v->depth_correction = !v->depth_correction; break;
-    case GLFW_KEY_ESCAPE:
-    case GLFW_KEY_Q: glfwSetWindowShouldClose(w, GLFW_TRUE); break;
-    default: break;
+        case GLFW_KEY_R: v->camera = v->home; break;
+        case GLFW_KEY_S:
+            v->want_screenshot = true;
+            v->screenshot_path = nextScreenshotName(*v);
+            break;
+        case GLFW_KEY_W: v->show_wireframe = !v->show_wireframe; break;
+        case GLFW_KEY_C: v->show_cameras = !v->show_cameras; break;
+        case GLFW_KEY_H: v->show_stats = !v->show_stats; break;
+        case GLFW_KEY_P: v->clip.open = !v->clip.open; break;
+        case GLFW_KEY_D: v->depth_correction = !v->depth_correction; break;
+        case GLFW_KEY_ESCAPE:
+        case GLFW_KEY_Q: glfwSetWindowShouldClose(w, GLFW_TRUE); break;
+        default: break;
     }
 }
 
-} // namespace
+}  // namespace
 
 bool createWindow(const Options& o, int width, int height, Viewer* v, std::string* error) {
     glfwWindowHint(GLFW_SCALE_TO_MONITOR, GLFW_TRUE);
@@ -96,8 +96,7 @@ bool createWindow(const Options& o, int width, int height, Viewer* v, std::strin
         v->window = glfwCreateWindow(width, height, title.c_str(), nullptr, nullptr);
         if (!v->window) continue;
         glfwMakeContextCurrent(v->window);
-        v->gl_description =
-            std::string(a.name) + " (" + reinterpret_cast<const char*>(glGetString(GL_RENDERER)) + ")";
+        v->gl_description = std::string(a.name) + " (" + reinterpret_cast<const char*>(glGetString(GL_RENDERER)) + ")";
         v->overlay.glsl_version = a.glsl;
         return true;
     }
@@ -157,4 +156,4 @@ bool saveScreenshot(int width, int height, const std::string& path, std::string*
     return s.ok();
 }
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

@@ -38,7 +38,7 @@ void multiply(const float a[16], const float b[16], float out[16]) {
         }
 }
 
-} // namespace
+}  // namespace
 
 bool Overlay::init(const ibvr_asset* asset, std::string* error) {
     const bool es = glsl_version.find("es") != std::string::npos;
@@ -131,7 +131,8 @@ void Overlay::draw(const float view[16], const float projection[16], bool wirefr
         for (uint32_t c = 0; c < m_camera_count; ++c) {
             const float* p = &m_camera_lines[size_t(c) * 16 * 3];
             float r = used[c] ? 1.0f : 0.45f, g = used[c] ? 0.85f : 0.45f, b = used[c] ? 0.1f : 0.5f;
-            for (int k = 0; k < 16; ++k) m_scratch.insert(m_scratch.end(), {p[3 * k], p[3 * k + 1], p[3 * k + 2], r, g, b});
+            for (int k = 0; k < 16; ++k)
+                m_scratch.insert(m_scratch.end(), {p[3 * k], p[3 * k + 1], p[3 * k + 2], r, g, b});
         }
     }
     if (m_scratch.empty()) return;
@@ -155,8 +156,8 @@ void Overlay::draw(const float view[16], const float projection[16], bool wirefr
     glUseProgram(0);
 }
 
-void Overlay::drawPlane(const float view[16], const float projection[16], const double plane[4],
-                        const double centre[3], double half) {
+void Overlay::drawPlane(const float view[16], const float projection[16], const double plane[4], const double centre[3],
+                        double half) {
     if (!m_program) return;
     double n[3] = {plane[0], plane[1], plane[2]};
     const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
@@ -177,7 +178,8 @@ void Overlay::drawPlane(const float view[16], const float projection[16], const 
         for (int i = 0; i < 3; ++i) corner[k][i] = float(p0[i] + half * (su[k] * u[i] + sv[k] * w[i]));
     const float fill[3] = {1.0f, 0.55f, 0.1f};
     std::vector<float> tri, lines;
-    for (int k : {0, 1, 2, 0, 2, 3}) tri.insert(tri.end(), {corner[k][0], corner[k][1], corner[k][2], fill[0], fill[1], fill[2]});
+    for (int k : {0, 1, 2, 0, 2, 3})
+        tri.insert(tri.end(), {corner[k][0], corner[k][1], corner[k][2], fill[0], fill[1], fill[2]});
     for (int k = 0; k < 4; ++k) {
         const int j = (k + 1) % 4;
         lines.insert(lines.end(), {corner[k][0], corner[k][1], corner[k][2], 1.0f, 0.8f, 0.3f});
@@ -222,4 +224,4 @@ void Overlay::destroy() {
     m_vbo = m_vao = m_program = 0;
 }
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

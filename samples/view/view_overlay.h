@@ -40,4 +40,4 @@ private:
     std::vector<float> m_scratch;
 };
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

@@ -54,7 +54,8 @@ void drawStatsWindow(Viewer& v, const ibvr_frame_stats& stats, double fps, doubl
     ImGui::Checkbox("clip plane panel (P)", &v.clip.open);
     ImGui::Checkbox("depth correction (D)", &v.depth_correction);
     ImGui::ColorEdit3("background", v.background, ImGuiColorEditFlags_NoInputs);
-    ImGui::TextDisabled("drag: orbit | right/middle drag: pan | wheel: zoom | R reset | S screenshot | P clip | H hide");
+    ImGui::TextDisabled(
+        "drag: orbit | right/middle drag: pan | wheel: zoom | R reset | S screenshot | P clip | H hide");
     ImGui::End();
 }
 
@@ -66,7 +67,8 @@ void drawPlaneControls(ClipPanel& c) {
         const char* name;
         float az, el;
     };
-    const Preset presets[] = {{"+X", 0, 0}, {"-X", 180, 0}, {"+Y", 90, 0}, {"-Y", -90, 0}, {"+Z", 0, 90}, {"-Z", 0, -90}};
+    const Preset presets[] = {{"+X", 0, 0},   {"-X", 180, 0}, {"+Y", 90, 0},
+                              {"-Y", -90, 0}, {"+Z", 0, 90},  {"-Z", 0, -90}};
     for (const Preset& p : presets) {
         if (ImGui::Button(p.name)) c.azimuth = p.az, c.elevation = p.el;
         ImGui::SameLine();
@@ -97,7 +99,7 @@ void drawJobProgress(RecutJob& job) {
     ImGui::ProgressBar(float(double(done) / double(total)), ImVec2(260, 0), label);
 }
 
-} // namespace
+}  // namespace
 
 void drawClipPanel(Viewer& v) {
     ImGui::SetNextWindowPos(ImVec2(8, 200), ImGuiCond_FirstUseEver);
@@ -126,4 +128,4 @@ void drawClipPanel(Viewer& v) {
     ImGui::End();
 }
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

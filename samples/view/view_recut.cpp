@@ -64,7 +64,7 @@ void runRecut(RecutJob* j, const formats::AssetReader* source, const std::string
     glfwPostEmptyEvent();  // wake a main loop that waits for events
 }
 
-} // namespace
+}  // namespace
 #endif
 
 void startRecut(Viewer& v, std::vector<Plane> planes) {
@@ -93,7 +93,7 @@ void adoptAsset(Viewer& v, ibvr_asset* asset, const RecutJob& job) {
     std::fprintf(stderr, "ibvr-view: re-cut: %.1f s, clip planes: %s\n", job.seconds, planesText(v.planes).c_str());
 }
 
-} // namespace
+}  // namespace
 
 bool finishRecut(Viewer& v) {
     if (!v.job || !v.job->finished) return true;
@@ -154,4 +154,4 @@ void cancelRecut(Viewer& v) {
     v.job.reset();
 }
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

@@ -3,8 +3,8 @@
 // loop (main.cpp). Host-side code: the runtime sees only the GL context and ibvr_renderer_draw.
 #pragma once
 
-#include "camera_options.h"
 #include <orbit_camera.h>
+#include "camera_options.h"
 #include "view_overlay.h"
 
 #include <ibvr/formats/asset_reader.h>
@@ -120,4 +120,4 @@ formats::Status recutBeforeFirstFrame(Viewer& v, const std::vector<Plane>& plane
 // Waits for a running job after asking it to stop (it holds v.source).
 void cancelRecut(Viewer& v);
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

@@ -38,4 +38,4 @@ inline baker::BakeParams smallBake(const std::string& volume) {
     return p;
 }
 
-} // namespace ibvr::test
+}  // namespace ibvr::test

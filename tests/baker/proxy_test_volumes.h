@@ -77,7 +77,9 @@ inline std::vector<std::array<double, 3>> visibleVoxels(const baker::Volume& vol
 inline size_t meshComponents(const baker::Mesh& m) {
     std::vector<uint32_t> parent(m.positions.size());
     for (uint32_t i = 0; i < parent.size(); ++i) parent[i] = i;
-    std::function<uint32_t(uint32_t)> find = [&](uint32_t i) { return parent[i] == i ? i : parent[i] = find(parent[i]); };
+    std::function<uint32_t(uint32_t)> find = [&](uint32_t i) {
+        return parent[i] == i ? i : parent[i] = find(parent[i]);
+    };
     for (const auto& t : m.triangles) {
         parent[find(t[1])] = find(t[0]);
         parent[find(t[2])] = find(t[0]);
@@ -89,4 +91,4 @@ inline size_t meshComponents(const baker::Mesh& m) {
     return n;
 }
 
-} // namespace ibvr::test
+}  // namespace ibvr::test

@@ -6,7 +6,6 @@
 #include "test_util.h"
 
 #include <ibvr/baker/bake.h>
-#include <ibvr/formats/depth_png.h>
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/nrrd_write.h>
@@ -14,6 +13,7 @@
 #include <ibvr/baker/volume.h>
 #include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/depth_png.h>
 
 #include <gtest/gtest.h>
 
@@ -26,7 +26,6 @@ using namespace ibvr;
 using namespace ibvr::baker;
 using ibvr::test::smallBake;
 using ibvr::test::writeBallVolume;
-
 
 TEST(Bake, QuantisationMatchesThePngRoundTrip) {
     std::mt19937 rng(5);
@@ -206,7 +205,7 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
         boxContentDepth(depths, ptrs, 0, &box);
         set.views[v].content_depth = "box_" + std::to_string(v) + ".png";
         ASSERT_TRUE(formats::writeDepthPng(slices + "/" + set.views[v].content_depth, set.views[v].camera.width,
-                                  set.views[v].camera.height, box)
+                                           set.views[v].camera.height, box)
                         .ok());
     }
     ASSERT_TRUE(formats::writeRaySliceSetJson(slices, set).ok());

@@ -64,7 +64,8 @@ void checkPainter(const BspTree& tree, const V3& eye, std::mt19937& rng, int ray
             const V3& p0 = m.positions[m.triangles[t][0]];
             const V3& p1 = m.positions[m.triangles[t][1]];
             const V3& p2 = m.positions[m.triangles[t][2]];
-            V3 target{p0[0] + a * (p1[0] - p0[0]) + b * (p2[0] - p0[0]), p0[1] + a * (p1[1] - p0[1]) + b * (p2[1] - p0[1]),
+            V3 target{p0[0] + a * (p1[0] - p0[0]) + b * (p2[0] - p0[0]),
+                      p0[1] + a * (p1[1] - p0[1]) + b * (p2[1] - p0[1]),
                       p0[2] + a * (p1[2] - p0[2]) + b * (p2[2] - p0[2])};
             V3 d = sub(target, eye);
             std::vector<std::pair<double, size_t>> hits;
@@ -84,7 +85,7 @@ void checkPainter(const BspTree& tree, const V3& eye, std::mt19937& rng, int ray
     }
 }
 
-} // namespace
+}  // namespace
 
 TEST(Bsp, RandomInterpenetratingTrianglesDrawBackToFront) {
     std::mt19937 rng(7);
@@ -92,7 +93,8 @@ TEST(Bsp, RandomInterpenetratingTrianglesDrawBackToFront) {
     Mesh m;
     for (int t = 0; t < 40; ++t) {
         V3 c{u(rng), u(rng), u(rng)};
-        for (int k = 0; k < 3; ++k) m.positions.push_back({c[0] + 0.8 * u(rng), c[1] + 0.8 * u(rng), c[2] + 0.8 * u(rng)});
+        for (int k = 0; k < 3; ++k)
+            m.positions.push_back({c[0] + 0.8 * u(rng), c[1] + 0.8 * u(rng), c[2] + 0.8 * u(rng)});
         m.triangles.push_back({uint32_t(3 * t), uint32_t(3 * t + 1), uint32_t(3 * t + 2)});
     }
     BspTree tree;

@@ -93,4 +93,4 @@ TEST(TfCorpus, Replays) {
     }
 }
 
-} // namespace
+}  // namespace

@@ -113,4 +113,4 @@ TEST(DemoVolume, CommandWritesTheVolume) {
     EXPECT_NE(ibvr::test::readFileBytes(dir + "/err2.txt").find("--size"), std::string::npos);
 }
 
-} // namespace
+}  // namespace

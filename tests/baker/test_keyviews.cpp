@@ -1,8 +1,8 @@
 // tests/baker/test_keyviews.cpp: the depth rasteriser (coverage, watertightness, perspective-correct
 // image-aligned depth, near clipping) and key-view interpolation against closed forms.
 #include <ibvr/baker/keyviews.h>
-#include <ibvr/formats/camera_model.h>
 #include <ibvr/baker/proxy.h>
+#include <ibvr/formats/camera_model.h>
 
 #include "test_util.h"
 
@@ -19,9 +19,15 @@ namespace {
 
 formats::Camera lookDownZ(uint32_t w, uint32_t h, double fov = 40) {
     formats::Camera c;
-    c.eye[0] = 0; c.eye[1] = 0; c.eye[2] = 10;
-    c.at[0] = 0; c.at[1] = 0; c.at[2] = 0;
-    c.up[0] = 0; c.up[1] = 1; c.up[2] = 0;
+    c.eye[0] = 0;
+    c.eye[1] = 0;
+    c.eye[2] = 10;
+    c.at[0] = 0;
+    c.at[1] = 0;
+    c.at[2] = 0;
+    c.up[0] = 0;
+    c.up[1] = 1;
+    c.up[2] = 0;
     c.fov_deg = fov;
     c.width = w;
     c.height = h;
@@ -49,7 +55,7 @@ Mesh jitteredPlane(double s, double z0, int n, unsigned seed) {
     return m;
 }
 
-} // namespace
+}  // namespace
 
 TEST(Raster, PlaneFacingTheCameraHasItsExactImageAlignedDepthAndNoCracks) {
     const auto cam = lookDownZ(64, 48);
@@ -173,7 +179,7 @@ formats::ImageRGBA constant(float r, float g, float b, float a) {
     return img;
 }
 
-} // namespace
+}  // namespace
 
 TEST(KeyView, InterpolatesPremultipliedAndLinearlyBetweenBracketingSlices) {
     Mesh m;  // one triangle, no flags (a cap or user mesh): interpolation
@@ -216,7 +222,7 @@ TEST(KeyView, OuterFacesTakeTheExactFrontSliceAndOneSliceIsMasked) {
     DepthBuffer buf = handBuffer(1.9f, 1.0f, 2.5f);
     formats::ImageRGBA out;
     ASSERT_TRUE(composeKeyView(buf, m, depths, slices, KeyViewParams{}, &out).ok());
-    EXPECT_EQ(out.rgba[4], 0.5f);   // in front of the surface nothing is visible: S(d) = S(d_0)
+    EXPECT_EQ(out.rgba[4], 0.5f);  // in front of the surface nothing is visible: S(d) = S(d_0)
     EXPECT_EQ(out.rgba[8], 0.5f);
     EXPECT_EQ(out.rgba[12], 0.1f);  // behind the last: the last
     KeyViewParams paper;
@@ -370,8 +376,8 @@ TEST(KeyView, ContentDepthIsWhereHalfTheOpacityIsReached) {
     // Cut at 2.75: the content up to there is [2, 2.75] (alpha 0.6 of it by then), half at 2.375.
     EXPECT_NEAR(depth[3], 2.375f, 1e-6);
     // Without front slices there is no content depth.
-    ASSERT_TRUE(composeKeyView(buf, m, {1.0, 2.0, 3.0, 4.0}, {&s, &s, &none, &none}, KeyViewParams{}, &out, &depth)
-                    .ok());
+    ASSERT_TRUE(
+        composeKeyView(buf, m, {1.0, 2.0, 3.0, 4.0}, {&s, &s, &none, &none}, KeyViewParams{}, &out, &depth).ok());
     EXPECT_TRUE(depth.empty());
 }
 

@@ -24,7 +24,7 @@ const char* kTetraPlyAscii =
     "property float z\nproperty uchar red\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
     "0 0 0 1\n1 0 0 2\n0 1 0 3\n0 0 1 4\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
 
-} // namespace
+}  // namespace
 
 TEST(MeshIo, AsciiPlyTetrahedronIsClosedAndOutward) {
     Mesh m;
@@ -54,8 +54,9 @@ TEST(MeshIo, BinaryPlyRoundTripKeepsDoublesFlagsAndMetadata) {
 
 TEST(MeshIo, BigEndianPlyAndQuads) {
     // A unit square as one quad, big-endian float32 coordinates and uint16 indices.
-    std::string h = "ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
-                    "property float z\nelement face 1\nproperty list uchar ushort vertex_indices\nend_header\n";
+    std::string h =
+        "ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uchar ushort vertex_indices\nend_header\n";
     auto be32 = [&](float f) {
         uint32_t u;
         std::memcpy(&u, &f, 4);
@@ -88,9 +89,10 @@ TEST(MeshIo, ObjWithSlashesNegativeIndicesAndPolygons) {
 
 TEST(MeshIo, OffWithColoursAndComments) {
     Mesh m;
-    Status s = parse("COFF\n# comment\n4 4 6\n0 0 0 255 0 0 255\n1 0 0 1 1 1 1\n0 1 0 1 1 1 1\n0 0 1 1 1 1 1\n"
-                     "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3 255 0 0\n",
-                     &m);
+    Status s = parse(
+        "COFF\n# comment\n4 4 6\n0 0 0 255 0 0 255\n1 0 0 1 1 1 1\n0 1 0 1 1 1 1\n0 0 1 1 1 1 1\n"
+        "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3 255 0 0\n",
+        &m);
     ASSERT_TRUE(s.ok()) << s.message;
     EXPECT_TRUE(checkClosedManifold(m, "off").ok());
 }
@@ -100,9 +102,10 @@ TEST(MeshIo, ErrorsNameTheFieldAndTheProblem) {
         std::string text;
         std::string expect;
     };
-    const std::string hdr = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
-                            "property float y\nproperty float z\nelement face 1\n"
-                            "property list uchar uint vertex_indices\nend_header\n";
+    const std::string hdr =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        "property float y\nproperty float z\nelement face 1\n"
+        "property list uchar uint vertex_indices\nend_header\n";
     const std::vector<Case> cases = {
         {"ply\nformat ascii 2.0\nend_header\n", "format"},
         {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement face 0\n"
@@ -176,8 +179,8 @@ TEST(MeshIo, ClosedManifoldCheckFindsEachDefect) {
     // Two tetrahedra sharing one vertex: closed and edge-manifold, not vertex-manifold.
     Mesh bowtie = tetra;
     for (int k = 1; k < 4; ++k)
-        bowtie.positions.push_back({-tetra.positions[size_t(k)][0], -tetra.positions[size_t(k)][1],
-                                    -tetra.positions[size_t(k)][2]});
+        bowtie.positions.push_back(
+            {-tetra.positions[size_t(k)][0], -tetra.positions[size_t(k)][1], -tetra.positions[size_t(k)][2]});
     for (const auto& t : tetra.triangles) {
         std::array<uint32_t, 3> u{};
         for (int k = 0; k < 3; ++k) u[size_t(k)] = t[size_t(k)] == 0 ? 0 : t[size_t(k)] + 3;
@@ -191,14 +194,17 @@ TEST(MeshIo, ClosedManifoldCheckFindsEachDefect) {
 // (ascii from the report, binary from fuzz_mesh) must be refused at once, naming the element.
 TEST(MeshIo, ElementWithoutPropertiesIsRefusedNotLoopedOver) {
     for (const char* file : {"repro_empty_element_hang_ascii.ply", "repro_empty_element_hang_le.ply"}) {
-        const std::string bytes =
-            test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/mesh/" + file);
+        const std::string bytes = test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/mesh/" + file);
         ASSERT_FALSE(bytes.empty()) << file;
-        ASSERT_TRUE(test::finishesWithin(10, [&] {
-            Mesh m;
-            Status s = parse(bytes, &m, MeshFileFormat::Ply);  // as readMesh takes a .ply
-            if (s.ok() || s.message.find("test.mesh: element ") == std::string::npos) std::abort();
-        })) << file << ": the reader hung or did not name the element";
+        ASSERT_TRUE(test::finishesWithin(10,
+                                         [&] {
+                                             Mesh m;
+                                             Status s =
+                                                 parse(bytes, &m, MeshFileFormat::Ply);  // as readMesh takes a .ply
+                                             if (s.ok() || s.message.find("test.mesh: element ") == std::string::npos)
+                                                 std::abort();
+                                         }))
+            << file << ": the reader hung or did not name the element";
         Mesh m;
         Status s = parse(bytes, &m, MeshFileFormat::Ply);
         EXPECT_FALSE(s.ok()) << file;
@@ -209,27 +215,33 @@ TEST(MeshIo, ElementWithoutPropertiesIsRefusedNotLoopedOver) {
 // Rows are checked against the bytes after the header before any is read: counts that the body
 // cannot hold fail with the element's name, in every format, whatever the caps allow.
 TEST(MeshIo, ElementCountsMustFitTheBody) {
-    const std::string head = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
-                             "property float y\nproperty float z\n";
+    const std::string head =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        "property float y\nproperty float z\n";
     const std::string tri = std::string(36, '\0') + std::string("\x03\0\0\0\0\x01\0\0\0\x02\0\0\0", 13);
     Mesh m;
     // Counted lists: 1 byte per empty row at least, so 2^40 rows cannot fit in 49 bytes.
-    std::string many = head + "element extra 1099511627776\nproperty list uchar int l\nelement face 1\n"
-                              "property list uchar int vertex_indices\nend_header\n" + tri;
+    std::string many = head +
+                       "element extra 1099511627776\nproperty list uchar int l\nelement face 1\n"
+                       "property list uchar int vertex_indices\nend_header\n" +
+                       tri;
     Status s = parse(many, &m);
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.message.find("element extra: count 1099511627776 needs more than the 49 bytes"), std::string::npos)
         << s.message;
     // Overflow of count x row size is caught, not wrapped.
-    std::string wrap = head + "element extra 4611686018427387904\nproperty double a\nproperty double b\n"
-                              "element face 1\nproperty list uchar int vertex_indices\nend_header\n" + tri;
+    std::string wrap = head +
+                       "element extra 4611686018427387904\nproperty double a\nproperty double b\n"
+                       "element face 1\nproperty list uchar int vertex_indices\nend_header\n" +
+                       tri;
     s = parse(wrap, &m);
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.message.find("element extra"), std::string::npos) << s.message;
     // Ascii: one token of at least one character per property; a count of 0 needs nothing.
-    std::string asc = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                      "property float z\nelement none 0\nelement face 1\nproperty list uchar int vertex_indices\n"
-                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2";
+    std::string asc =
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement none 0\nelement face 1\nproperty list uchar int vertex_indices\n"
+        "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2";
     s = parse(asc, &m);
     EXPECT_TRUE(s.ok()) << s.message;  // the last token needs no separator after it
     std::string asc_short = asc;

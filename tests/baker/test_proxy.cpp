@@ -21,7 +21,7 @@ size_t countOutsideBrute(const Mesh& m, const std::vector<std::array<double, 3>>
     return n;
 }
 
-} // namespace
+}  // namespace
 
 TEST(MarchingCubes, BallIsClosedOutwardWithTheBallsVolume) {
     auto vol = test::makeVolume(33, test::ballField(0.7));
@@ -128,8 +128,10 @@ TEST(Clip, CutIsCappedClosedAndManifold) {
         double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
         double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
         bool on_x = std::abs(a[0] - 0.1) < 1e-9 && std::abs(b[0] - 0.1) < 1e-9 && std::abs(c[0] - 0.1) < 1e-9;
-        if (on_x) EXPECT_LT(n[0], 0);
-        else EXPECT_LT(n[1] + n[2], 0);
+        if (on_x)
+            EXPECT_LT(n[0], 0);
+        else
+            EXPECT_LT(n[1] + n[2], 0);
     }
     EXPECT_GT(caps, 0u);
     EXPECT_GT(outer, 0u);

@@ -179,9 +179,8 @@ void pixelRay(const Camera& c, uint32_t i, uint32_t j, double o[3], double d[3])
 void checkSphere(const Camera& cam, double step) {
     const int n = 48;
     const double c[3] = {23.5, 23.5, 23.5}, radius = 18.0;
-    auto vol = makeVolume(n, [&](double x, double y, double z) {
-        return radius - std::hypot(x - c[0], y - c[1], z - c[2]);
-    });
+    auto vol =
+        makeVolume(n, [&](double x, double y, double z) { return radius - std::hypot(x - c[0], y - c[1], z - c[2]); });
     const double a = 0.04, sigma = -std::log(1 - a);
     RenderParams p;
     p.step = step;
@@ -230,7 +229,8 @@ TEST(RayCast, UniformSpherePerspective) {
 // because each sample's opacity is corrected for the length it stands for (incl. the last one).
 TEST(RayCast, OpacityCorrectionIsExactForEveryStep) {
     const int n = 24;
-    auto vol = makeVolume(n, [](double, double, double) { return 1.0; }, 0.5);  // box [0, 11.5]^3
+    auto vol = makeVolume(
+        n, [](double, double, double) { return 1.0; }, 0.5);  // box [0, 11.5]^3
     const double a = 0.1, ref = 0.8, length = 11.5;
     TransferFunction tf = stepTf(0.5, a, 0.02, ref);
     for (double step : {0.1, 0.25, 0.37, 0.8, 1.3}) {
@@ -256,8 +256,9 @@ TEST(RayCast, SliceBeforeTheBoxEqualsTheFullRender) {
     double dmin, dmax;
     ibvr::baker::depthRange(vol->info(), cam, &dmin, &dmax);
     std::vector<ImageRGBA> slices;
-    ASSERT_TRUE(rc->renderSlices(cam, {dmin - 5, dmin + 0.3 * (dmax - dmin), dmin + 0.6 * (dmax - dmin)}, &slices,
-                                 nullptr).ok());
+    ASSERT_TRUE(
+        rc->renderSlices(cam, {dmin - 5, dmin + 0.3 * (dmax - dmin), dmin + 0.6 * (dmax - dmin)}, &slices, nullptr)
+            .ok());
     const ImageRGBA full = truth(*rc, cam);
     ASSERT_EQ(slices.size(), 3u);
     ASSERT_GT(alphaSum(full), 10.0);
@@ -317,8 +318,8 @@ TEST(RayCast, FrontSlicesAreTheRayInFrontOfEachPlane) {
         ImageRGBA over = full;
         for (size_t i = 0; i < over.rgba.size(); i += 4)
             for (int c = 0; c < 4; ++c)
-                over.rgba[i + size_t(c)] = fronts[k].rgba[i + size_t(c)] +
-                                           (1.0f - fronts[k].rgba[i + 3]) * slices[k].rgba[i + size_t(c)];
+                over.rgba[i + size_t(c)] =
+                    fronts[k].rgba[i + size_t(c)] + (1.0f - fronts[k].rgba[i + 3]) * slices[k].rgba[i + size_t(c)];
         EXPECT_LT(maxAbsDiff(over, full), a_step) << "front over slice " << k;
         if (k > 0) {
             EXPECT_GT(alphaSum(fronts[k]), alphaSum(fronts[k - 1]));
@@ -414,8 +415,8 @@ TEST(RayCast, SameBytesForAnyThreadCount) {
         auto rc = makeCaster(*vol, smoothTf(), p);
         images.push_back(truth(*rc, cam));
         slices.emplace_back();
-        ASSERT_TRUE(rc->renderSlices(cam, ibvr::baker::evenSliceDepths(vol->info(), cam, 4), &slices.back(), nullptr)
-                        .ok());
+        ASSERT_TRUE(
+            rc->renderSlices(cam, ibvr::baker::evenSliceDepths(vol->info(), cam, 4), &slices.back(), nullptr).ok());
     }
     for (size_t t = 1; t < images.size(); ++t) {
         EXPECT_EQ(0, std::memcmp(images[0].rgba.data(), images[t].rgba.data(), images[0].rgba.size() * 4));
@@ -507,9 +508,8 @@ TEST(RayCast, DistantNarrowPerspectiveApproachesOrthographic) {
 TEST(RayCast, ClipPlaneKeepsItsHalfSpace) {
     const int n = 48;
     const double c[3] = {23.5, 23.5, 23.5}, radius = 18.0;
-    auto vol = makeVolume(n, [&](double x, double y, double z) {
-        return radius - std::hypot(x - c[0], y - c[1], z - c[2]);
-    });
+    auto vol =
+        makeVolume(n, [&](double x, double y, double z) { return radius - std::hypot(x - c[0], y - c[1], z - c[2]); });
     const double a = 0.04, sigma = -std::log(1 - a);
     const Camera cam = orthoAlongY(23.5, 23.5, 44, 44, 44);
     RenderParams p;
@@ -546,7 +546,8 @@ TEST(RayCast, ClipPlaneKeepsItsHalfSpace) {
 
 TEST(RayCast, ShadingDarkensSilhouettes) {
     const int n = 40;
-    auto vol = makeVolume(n, [](double x, double y, double z) { return 15 - std::hypot(x - 19.5, y - 19.5, z - 19.5); });
+    auto vol =
+        makeVolume(n, [](double x, double y, double z) { return 15 - std::hypot(x - 19.5, y - 19.5, z - 19.5); });
     TransferFunction tf = stepTf(0.0, 0.9, 0.5);
     const Camera cam = orthoAlongY(19.5, 19.5, 36, 36, 36);
     RenderParams p;
@@ -619,4 +620,4 @@ TEST(RayCast, DepthRangeAndEvenDepths) {
     EXPECT_DOUBLE_EQ(plane[3], -2.5);  // keeps y >= 2.5
 }
 
-} // namespace
+}  // namespace

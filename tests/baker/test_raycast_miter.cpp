@@ -31,7 +31,7 @@ bool haveMiter() {
            fs::exists(peersDir() + "/miter_render.sh");
 }
 
-#define IBVR_REQUIRE_MITER()                                                                          \
+#define IBVR_REQUIRE_MITER() \
     if (!haveMiter()) GTEST_SKIP() << "teem-miter, /usr/bin/python3 or " << peersDir() << " missing"
 
 int run(const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c_str()); }
@@ -145,8 +145,8 @@ TEST(RayCastMiter, MiterToRaySlicesReadsBackAsARaySliceSet) {
     makePhantom(&p, 0.01);
     ASSERT_TRUE(p.caster);
     const std::string out = p.dir + "/set";
-    ASSERT_EQ(run("IBVR_PEERS=" + peersDir() + " " + std::string(IBVR_SOURCE_DIR) + "/scripts/miter_to_rayslices.sh -i " +
-                  p.volume + " -tf " + p.tf + " -o " + out +
+    ASSERT_EQ(run("IBVR_PEERS=" + peersDir() + " " + std::string(IBVR_SOURCE_DIR) +
+                  "/scripts/miter_to_rayslices.sh -i " + p.volume + " -tf " + p.tf + " -o " + out +
                   " -eye 0 -5 2 -at 0 0 0 -up 0 0 1 -fov 30 -size 48 40 -n 3 -step 0.01"),
               0);
     formats::RaySliceSet set;
@@ -171,4 +171,4 @@ TEST(RayCastMiter, MiterToRaySlicesReadsBackAsARaySliceSet) {
     }
 }
 
-} // namespace
+}  // namespace

@@ -27,7 +27,6 @@ using ibvr::test::writeBallVolume;
 
 namespace {
 
-
 const std::vector<std::array<double, 4>> kPlanes = {{1, 0.2, 0, 0.1}, {0, -0.3, 1, 0.25}};
 
 // One editable bake (unclipped), shared by the tests: the bake is the slow part.
@@ -60,7 +59,7 @@ std::string recutToFile(const std::string& in, const std::vector<std::array<doub
     return test::readFileBytes(out);
 }
 
-} // namespace
+}  // namespace
 
 TEST(Recut, RaySliceBytesAreThePngBytes) {
     std::mt19937 rng(9);
@@ -148,7 +147,8 @@ TEST(Recut, RecutGivesTheBytesOfBakeClip) {
         rp.clip = kPlanes;
         rp.content_depth = false;
         ASSERT_TRUE(recutAssetFile(b.editable, dir + "/recut_nodepth.olf", rp, nullptr).ok());
-        EXPECT_TRUE(test::readFileBytes(dir + "/recut_nodepth.olf") == test::readFileBytes(dir + "/bake_nodepth_clip.olf"))
+        EXPECT_TRUE(test::readFileBytes(dir + "/recut_nodepth.olf") ==
+                    test::readFileBytes(dir + "/bake_nodepth_clip.olf"))
             << "recut --no-depth --clip P differs from bake --editable --no-depth --clip P";
         EXPECT_FALSE(test::readFileBytes(dir + "/recut_nodepth.olf") == want);
     }

@@ -245,4 +245,4 @@ TEST(TransferFunction, HounsfieldMapping) {
     EXPECT_EQ(bone.evaluateOpacity(-16 + 1024), 0.0);
 }
 
-} // namespace
+}  // namespace

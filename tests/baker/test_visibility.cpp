@@ -11,9 +11,15 @@ namespace {
 
 formats::Camera camAt(double ex, double ey, double ez) {
     formats::Camera c;
-    c.eye[0] = ex; c.eye[1] = ey; c.eye[2] = ez;
-    c.at[0] = 0; c.at[1] = 0; c.at[2] = 0;
-    c.up[0] = 0; c.up[1] = 1; c.up[2] = 0;
+    c.eye[0] = ex;
+    c.eye[1] = ey;
+    c.eye[2] = ez;
+    c.at[0] = 0;
+    c.at[1] = 0;
+    c.at[2] = 0;
+    c.up[0] = 0;
+    c.up[1] = 1;
+    c.up[2] = 0;
     c.fov_deg = 40;
     c.width = 64;
     c.height = 64;
@@ -30,13 +36,13 @@ void addSquare(Mesh* m, double half, double z) {
     m->triangles.push_back({b, b + 2, b + 3});
 }
 
-} // namespace
+}  // namespace
 
 TEST(Visibility, VerticesBehindAnOccluderAreHiddenAndSeenFromTheSide) {
     // Big square at z = 1 in front of a small square at z = 0 (camera on +z).
     Mesh m;
-    addSquare(&m, 1.0, 1.0);   // vertices 0..3 (occluder)
-    addSquare(&m, 0.3, 0.0);   // vertices 4..7 (behind it from the front)
+    addSquare(&m, 1.0, 1.0);  // vertices 0..3 (occluder)
+    addSquare(&m, 0.3, 0.0);  // vertices 4..7 (behind it from the front)
     const std::vector<formats::Camera> cams = {camAt(0, 0, 6), camAt(8, 0, 0.5), camAt(0, 0, -6)};
     VisibilityParams p;
     formats::Visibility vis = computeVisibility(m, m, cams, p);

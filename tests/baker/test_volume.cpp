@@ -5,7 +5,7 @@
 #include <ibvr/baker/volume.h>
 
 #include "test_util.h"
-#include "test_volume_util.h"
+#include "volume_test_util.h"
 
 #include <gtest/gtest.h>
 
@@ -24,12 +24,12 @@ using ibvr::test::valueBytes;
 double pattern(int64_t i, int64_t j, int64_t k, ScalarType t) {
     double v = double(i + 3 * j + 7 * k);
     switch (t) {
-    case ScalarType::Int8:
-    case ScalarType::Int16:
-    case ScalarType::Int32: return v - 20;
-    case ScalarType::Float32:
-    case ScalarType::Float64: return v * 0.25 - 3.5;
-    default: return v;
+        case ScalarType::Int8:
+        case ScalarType::Int16:
+        case ScalarType::Int32: return v - 20;
+        case ScalarType::Float32:
+        case ScalarType::Float64: return v * 0.25 - 3.5;
+        default: return v;
     }
 }
 
@@ -40,14 +40,14 @@ std::string payload(ScalarType t, bool big, int64_t nx, int64_t ny, int64_t nz) 
             for (int64_t i = 0; i < nx; ++i) {
                 double v = pattern(i, j, k, t);
                 switch (t) {
-                case ScalarType::Int8: out += valueBytes(int8_t(v), big); break;
-                case ScalarType::UInt8: out += valueBytes(uint8_t(v), big); break;
-                case ScalarType::Int16: out += valueBytes(int16_t(v), big); break;
-                case ScalarType::UInt16: out += valueBytes(uint16_t(v), big); break;
-                case ScalarType::Int32: out += valueBytes(int32_t(v), big); break;
-                case ScalarType::UInt32: out += valueBytes(uint32_t(v), big); break;
-                case ScalarType::Float32: out += valueBytes(float(v), big); break;
-                case ScalarType::Float64: out += valueBytes(double(v), big); break;
+                    case ScalarType::Int8: out += valueBytes(int8_t(v), big); break;
+                    case ScalarType::UInt8: out += valueBytes(uint8_t(v), big); break;
+                    case ScalarType::Int16: out += valueBytes(int16_t(v), big); break;
+                    case ScalarType::UInt16: out += valueBytes(uint16_t(v), big); break;
+                    case ScalarType::Int32: out += valueBytes(int32_t(v), big); break;
+                    case ScalarType::UInt32: out += valueBytes(uint32_t(v), big); break;
+                    case ScalarType::Float32: out += valueBytes(float(v), big); break;
+                    case ScalarType::Float64: out += valueBytes(double(v), big); break;
                 }
             }
     return out;
@@ -122,17 +122,19 @@ void expectPattern(const Volume& v, ScalarType t) {
     EXPECT_EQ(v.info().value_max, float(pattern(kNx - 1, kNy - 1, kNz - 1, t)));
 }
 
-const ScalarType kAllTypes[] = {ScalarType::Int8,   ScalarType::UInt8,  ScalarType::Int16,   ScalarType::UInt16,
-                                ScalarType::Int32,  ScalarType::UInt32, ScalarType::Float32, ScalarType::Float64};
+const ScalarType kAllTypes[] = {ScalarType::Int8,  ScalarType::UInt8,  ScalarType::Int16,   ScalarType::UInt16,
+                                ScalarType::Int32, ScalarType::UInt32, ScalarType::Float32, ScalarType::Float64};
 
 TEST_F(NrrdTest, EveryTypeEndianAndEncoding) {
     for (ScalarType t : kAllTypes) {
         for (bool big : {false, true}) {
             for (const char* enc : {"raw", "gzip", "ascii"}) {
-                std::string body = std::string(enc) == "ascii" ? asciiPayload(t, kNx, kNy, kNz) : payload(t, big, kNx, kNy, kNz);
+                std::string body =
+                    std::string(enc) == "ascii" ? asciiPayload(t, kNx, kNy, kNz) : payload(t, big, kNx, kNy, kNz);
                 if (std::string(enc) == "gzip") body = compress(body);
-                std::string p = write(std::string("v_") + scalarTypeName(t) + (big ? "_be" : "_le") + "_" + enc + ".nrrd",
-                                      header(scalarTypeName(t), enc, big ? "big" : "little") + "\n" + body);
+                std::string p =
+                    write(std::string("v_") + scalarTypeName(t) + (big ? "_be" : "_le") + "_" + enc + ".nrrd",
+                          header(scalarTypeName(t), enc, big ? "big" : "little") + "\n" + body);
                 std::unique_ptr<Volume> v;
                 Status s = load(p, &v);
                 ASSERT_TRUE(s.ok()) << s.message;
@@ -145,11 +147,10 @@ TEST_F(NrrdTest, EveryTypeEndianAndEncoding) {
 
 TEST_F(NrrdTest, TypeAliases) {
     const std::pair<const char*, ScalarType> aliases[] = {
-        {"uchar", ScalarType::UInt8},          {"unsigned char", ScalarType::UInt8}, {"signed char", ScalarType::Int8},
-        {"short", ScalarType::Int16},          {"signed short int", ScalarType::Int16},
-        {"unsigned short", ScalarType::UInt16}, {"ushort", ScalarType::UInt16},     {"int32_t", ScalarType::Int32},
-        {"unsigned int", ScalarType::UInt32},  {"uint", ScalarType::UInt32},        {"float", ScalarType::Float32},
-        {"double", ScalarType::Float64},
+        {"uchar", ScalarType::UInt8},   {"unsigned char", ScalarType::UInt8},    {"signed char", ScalarType::Int8},
+        {"short", ScalarType::Int16},   {"signed short int", ScalarType::Int16}, {"unsigned short", ScalarType::UInt16},
+        {"ushort", ScalarType::UInt16}, {"int32_t", ScalarType::Int32},          {"unsigned int", ScalarType::UInt32},
+        {"uint", ScalarType::UInt32},   {"float", ScalarType::Float32},          {"double", ScalarType::Float64},
     };
     for (auto& [alias, t] : aliases) {
         ScalarType parsed;
@@ -167,14 +168,16 @@ TEST_F(NrrdTest, TypeAliases) {
 
 TEST_F(NrrdTest, Uint8NeedsNoEndianButWiderTypesDo) {
     std::unique_ptr<Volume> v;
-    EXPECT_TRUE(load(write("u8.nrrd", header("uint8", "raw", "") + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz)), &v).ok());
+    EXPECT_TRUE(
+        load(write("u8.nrrd", header("uint8", "raw", "") + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz)), &v)
+            .ok());
     expectError(write("s16.nrrd", header("int16", "raw", "") + "\n" + payload(ScalarType::Int16, false, kNx, kNy, kNz)),
                 "endian", "missing");
 }
 
 TEST_F(NrrdTest, SpacingsWithoutOriginAreCentred) {
     std::string p = write("sp.nrrd", header("uint8", "raw", "", "spacings: 2 0.5 3\n") + "\n" +
-                                          payload(ScalarType::UInt8, false, kNx, kNy, kNz));
+                                         payload(ScalarType::UInt8, false, kNx, kNy, kNz));
     std::unique_ptr<Volume> v;
     ASSERT_TRUE(load(p, &v).ok());
     const VolumeInfo& i = v->info();
@@ -186,7 +189,8 @@ TEST_F(NrrdTest, SpacingsWithoutOriginAreCentred) {
 }
 
 TEST_F(NrrdTest, NoSpacingAtAllMeansUnitSpacingCentred) {
-    std::string p = write("nosp.nrrd", header("uint8", "raw", "") + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz));
+    std::string p =
+        write("nosp.nrrd", header("uint8", "raw", "") + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz));
     std::unique_ptr<Volume> v;
     ASSERT_TRUE(load(p, &v).ok());
     EXPECT_DOUBLE_EQ(v->info().spacing[1], 1);
@@ -241,9 +245,9 @@ TEST_F(NrrdTest, NegativeDirectionFlipsAxisKeepingWorldPositions) {
 
 TEST_F(NrrdTest, PermutedAxes) {
     // File axis 0 runs along world y, axis 1 along world z, axis 2 along world x.
-    std::string p = write("perm.nrrd", header("uint8", "raw", "",
-                                              "space directions: (0,1,0) (0,0,2) (3,0,0)\nspace origin: (0,0,0)\n") +
-                                           "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz));
+    std::string p = write(
+        "perm.nrrd", header("uint8", "raw", "", "space directions: (0,1,0) (0,0,2) (3,0,0)\nspace origin: (0,0,0)\n") +
+                         "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz));
     std::unique_ptr<Volume> v;
     ASSERT_TRUE(load(p, &v).ok());
     const VolumeInfo& i = v->info();
@@ -303,7 +307,8 @@ TEST_F(NrrdTest, MissingDataFile) {
 TEST_F(NrrdTest, LineSkipAndByteSkip) {
     std::string raw = payload(ScalarType::Int16, false, kNx, kNy, kNz);
     write("skip.raw", "line one\nline two\nXYZ" + raw);
-    std::string p = write("skip.nhdr", header("int16", "raw", "little", "data file: skip.raw\nline skip: 2\nbyte skip: 3\n"));
+    std::string p =
+        write("skip.nhdr", header("int16", "raw", "little", "data file: skip.raw\nline skip: 2\nbyte skip: 3\n"));
     std::unique_ptr<Volume> v;
     Status s = load(p, &v);
     ASSERT_TRUE(s.ok()) << s.message;
@@ -322,7 +327,8 @@ TEST_F(NrrdTest, LineSkipAndByteSkip) {
     s = load(p, &v);
     ASSERT_TRUE(s.ok()) << s.message;
     expectPattern(*v, ScalarType::Int16);
-    expectError(write("gzm1.nhdr", header("int16", "gzip", "little", "data file: skip.gz\nbyte skip: -1\n")), "byte skip");
+    expectError(write("gzm1.nhdr", header("int16", "gzip", "little", "data file: skip.gz\nbyte skip: -1\n")),
+                "byte skip");
 }
 
 TEST_F(NrrdTest, ErrorsNameFileFieldAndProblem) {
@@ -333,7 +339,8 @@ TEST_F(NrrdTest, ErrorsNameFileFieldAndProblem) {
     expectError(write("type.nrrd", header("quaternion", "raw", "") + "\n" + good), "type", "unknown type");
     expectError(write("type64.nrrd", header("int64", "raw", "little") + "\n" + good), "type", "64-bit");
     std::string gz = compress(good);
-    expectError(write("trunc.nrrd", header("uint8", "gzip", "") + "\n" + gz.substr(0, gz.size() / 2)), "gzip", "truncated");
+    expectError(write("trunc.nrrd", header("uint8", "gzip", "") + "\n" + gz.substr(0, gz.size() / 2)), "gzip",
+                "truncated");
     std::string bad = gz;
     bad[bad.size() / 2] = char(bad[bad.size() / 2] ^ 0x55);
     bad[bad.size() / 2 + 1] = char(bad[bad.size() / 2 + 1] ^ 0x55);
@@ -343,7 +350,8 @@ TEST_F(NrrdTest, ErrorsNameFileFieldAndProblem) {
         EXPECT_FALSE(s.ok());
         EXPECT_NE(s.message.find("gzip"), std::string::npos) << s.message;
     }
-    expectError(write("gzshort.nrrd", header("uint8", "gzip", "") + "\n" + compress(good.substr(1))), "gzip", "size mismatch");
+    expectError(write("gzshort.nrrd", header("uint8", "gzip", "") + "\n" + compress(good.substr(1))), "gzip",
+                "size mismatch");
     // Headers that promise more than their data can hold are refused before the grid is allocated
     // (4 GiB of float here): raw by the bytes left, gzip by deflate's 1032:1, ascii by 2 bytes a value.
     const std::string big = "NRRD0004\ntype: float\ndimension: 3\nsizes: 1024 1024 1024\nendian: little\nencoding: ";
@@ -353,20 +361,27 @@ TEST_F(NrrdTest, ErrorsNameFileFieldAndProblem) {
     expectError(write("enc.nrrd", header("uint8", "bzip2", "") + "\n" + good), "encoding", "not supported");
     expectError(write("dim.nrrd", "NRRD0004\ntype: uint8\ndimension: 4\nsizes: 1 5 4 3\nencoding: raw\n\n" + good),
                 "dimension");
-    expectError(write("sizes.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 5 4\nencoding: raw\n\n" + good), "sizes");
-    expectError(write("nosize.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nencoding: raw\n\n" + good), "sizes", "missing");
+    expectError(write("sizes.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 5 4\nencoding: raw\n\n" + good),
+                "sizes");
+    expectError(write("nosize.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nencoding: raw\n\n" + good), "sizes",
+                "missing");
     expectError(write("dup.nrrd", header("uint8", "raw", "", "type: uint8\n") + "\n" + good), "type", "twice");
     expectError(write("magic.nrrd", "NRRD0009\n" + header("uint8", "raw", "").substr(9) + "\n" + good), "magic");
-    expectError(write("rot.nrrd", header("uint8", "raw", "", "space directions: (1,1,0) (0,1,0) (0,0,1)\n") + "\n" + good),
-                "space directions", "not axis-aligned");
-    expectError(write("same.nrrd", header("uint8", "raw", "", "space directions: (1,0,0) (2,0,0) (0,0,1)\n") + "\n" + good),
-                "space directions", "two axes");
-    expectError(write("none.nrrd", header("uint8", "raw", "", "space directions: none (0,1,0) (0,0,1)\n") + "\n" + good),
-                "space directions", "none");
+    expectError(
+        write("rot.nrrd", header("uint8", "raw", "", "space directions: (1,1,0) (0,1,0) (0,0,1)\n") + "\n" + good),
+        "space directions", "not axis-aligned");
+    expectError(
+        write("same.nrrd", header("uint8", "raw", "", "space directions: (1,0,0) (2,0,0) (0,0,1)\n") + "\n" + good),
+        "space directions", "two axes");
+    expectError(
+        write("none.nrrd", header("uint8", "raw", "", "space directions: none (0,1,0) (0,0,1)\n") + "\n" + good),
+        "space directions", "none");
     expectError(write("zero.nrrd", header("uint8", "raw", "", "spacings: 1 0 1\n") + "\n" + good), "spacings", "zero");
     expectError(write("nan.nrrd", header("uint8", "raw", "", "spacings: 1 nan 1\n") + "\n" + good), "spacings");
-    expectError(write("origin.nrrd", header("uint8", "raw", "", "space origin: (1,2)\n") + "\n" + good), "space origin");
-    expectError(write("garbage.nrrd", header("uint8", "raw", "", "this is not a field\n") + "\n" + good), "header line");
+    expectError(write("origin.nrrd", header("uint8", "raw", "", "space origin: (1,2)\n") + "\n" + good),
+                "space origin");
+    expectError(write("garbage.nrrd", header("uint8", "raw", "", "this is not a field\n") + "\n" + good),
+                "header line");
     // Float data with a NaN: refused, naming the voxel.
     std::string fl = payload(ScalarType::Float32, false, kNx, kNy, kNz);
     float qnan = std::nanf("");
@@ -376,19 +391,22 @@ TEST_F(NrrdTest, ErrorsNameFileFieldAndProblem) {
 
 TEST_F(NrrdTest, AbsurdAndOverflowingDimsAreRefusedBeforeAllocating) {
     const std::string tail = "encoding: raw\n\n";
-    expectError(write("huge.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 100000 100000 100000\n" + tail), "sizes",
-                "limit");
+    expectError(write("huge.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 100000 100000 100000\n" + tail),
+                "sizes", "limit");
     VolumeLimits loose;
     loose.max_dim = int64_t(1) << 62;
     loose.max_voxels = ~uint64_t(0);
-    expectError(write("ovf.nrrd", "NRRD0004\ntype: double\ndimension: 3\nsizes: 4294967296 4294967296 4294967296\nendian: little\n" + tail),
-                "sizes", "overflow", loose);
+    expectError(
+        write("ovf.nrrd",
+              "NRRD0004\ntype: double\ndimension: 3\nsizes: 4294967296 4294967296 4294967296\nendian: little\n" + tail),
+        "sizes", "overflow", loose);
     expectError(write("many.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 30000 30000 30000\n" + tail), "sizes",
                 "voxels");
     expectError(write("neg.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: -5 4 3\n" + tail), "sizes");
     expectError(write("one.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 5 4 1\n" + tail), "sizes", "at least 2");
-    expectError(write("bigint.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 99999999999999999999999 4 3\n" + tail),
-                "sizes", "not an integer");
+    expectError(
+        write("bigint.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 99999999999999999999999 4 3\n" + tail),
+        "sizes", "not an integer");
 }
 
 TEST_F(NrrdTest, HeaderLengthIsCapped) {
@@ -396,7 +414,8 @@ TEST_F(NrrdTest, HeaderLengthIsCapped) {
     small.max_header_bytes = 256;
     std::string h = header("uint8", "raw", "");
     for (int i = 0; i < 40; ++i) h += "# padding comment line\n";
-    expectError(write("longhdr.nrrd", h + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz)), "header", "limit", small);
+    expectError(write("longhdr.nrrd", h + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz)), "header", "limit",
+                small);
     // A header without an end and no data, longer than the limit.
     expectError(write("endless.nrrd", "NRRD0004\n" + std::string(5000, 'a')), "header", "limit", small);
 }
@@ -442,7 +461,8 @@ TEST_F(NrrdTest, WriterRoundTripsWithPlacement) {
     EXPECT_EQ(v->info().value_max, 255);
     // Nothing but the output is left in the directory (the temporary file was renamed).
     int files = 0;
-    for (auto& e : std::filesystem::directory_iterator(dir)) files += e.path().string().find(".tmp") == std::string::npos ? 1 : 100;
+    for (auto& e : std::filesystem::directory_iterator(dir))
+        files += e.path().string().find(".tmp") == std::string::npos ? 1 : 100;
     EXPECT_EQ(files, 2);
 }
 
@@ -456,8 +476,9 @@ TEST_F(NrrdTest, WriteFailureLeavesNothing) {
 }
 
 TEST_F(NrrdTest, ParseFromMemory) {
-    std::string bytes = header("uint8", "gzip", "", "space directions: (1,0,0) (0,1,0) (0,0,1)\nspace origin: (0,0,0)\n") +
-                        "\n" + compress(payload(ScalarType::UInt8, false, kNx, kNy, kNz));
+    std::string bytes =
+        header("uint8", "gzip", "", "space directions: (1,0,0) (0,1,0) (0,0,1)\nspace origin: (0,0,0)\n") + "\n" +
+        compress(payload(ScalarType::UInt8, false, kNx, kNy, kNz));
     std::unique_ptr<Volume> v;
     Status s = parseVolumeFromMemory(bytes.data(), bytes.size(), "mem", VolumeFormat::Auto, &v);
     ASSERT_TRUE(s.ok()) << s.message;
@@ -470,7 +491,8 @@ TEST_F(NrrdTest, ParseFromMemory) {
 }
 
 TEST_F(NrrdTest, ReadBoxCopiesSubBoxes) {
-    std::string p = write("box.nrrd", header("uint8", "raw", "") + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz));
+    std::string p =
+        write("box.nrrd", header("uint8", "raw", "") + "\n" + payload(ScalarType::UInt8, false, kNx, kNy, kNz));
     std::unique_ptr<Volume> v;
     ASSERT_TRUE(load(p, &v).ok());
     std::vector<float> box(3 * 2 * 2);
@@ -490,4 +512,4 @@ TEST_F(NrrdTest, UnknownFormatAndMissingFile) {
     EXPECT_NE(s.message.find("absent.nrrd"), std::string::npos);
 }
 
-} // namespace
+}  // namespace

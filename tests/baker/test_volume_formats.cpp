@@ -3,7 +3,7 @@
 #include <ibvr/baker/volume.h>
 
 #include "test_util.h"
-#include "test_volume_util.h"
+#include "volume_test_util.h"
 
 #include <gtest/gtest.h>
 
@@ -78,8 +78,10 @@ std::string mhd(const std::string& type, const std::string& extra, const std::st
 
 TEST_F(FormatTest, MetaImageDetachedRawAndZraw) {
     write("m.raw", grid<int16_t>(false));
-    std::string p = write("m.mhd", mhd("MET_SHORT", "ElementSpacing = 0.5 1 2\nOffset = 1 2 3\nBinaryData = True\n"
-                                                    "BinaryDataByteOrderMSB = False\n", "m.raw"));
+    std::string p = write("m.mhd", mhd("MET_SHORT",
+                                       "ElementSpacing = 0.5 1 2\nOffset = 1 2 3\nBinaryData = True\n"
+                                       "BinaryDataByteOrderMSB = False\n",
+                                       "m.raw"));
     auto v = mustLoad(p);
     ASSERT_TRUE(v);
     expectGrid(*v);
@@ -99,8 +101,9 @@ TEST_F(FormatTest, MetaImageDetachedRawAndZraw) {
 }
 
 TEST_F(FormatTest, MetaImageLocalDataAndFlip) {
-    std::string p = write("local.mha", mhd("MET_FLOAT", "TransformMatrix = -1 0 0 0 1 0 0 0 1\nOffset = 10 0 0\n", "LOCAL") +
-                                           grid<float>(false));
+    std::string p =
+        write("local.mha", mhd("MET_FLOAT", "TransformMatrix = -1 0 0 0 1 0 0 0 1\nOffset = 10 0 0\n", "LOCAL") +
+                               grid<float>(false));
     auto v = mustLoad(p);
     ASSERT_TRUE(v);
     // Axis 0 runs along -x: the grid now starts at x = 10 - 3 and is mirrored.
@@ -115,7 +118,8 @@ TEST_F(FormatTest, MetaImageLocalDataAndFlip) {
 TEST_F(FormatTest, MetaImageErrors) {
     expectError(write("e1.mhd", mhd("MET_LONG_LONG", "", "x.raw")), "ElementType", "unsupported");
     expectError(write("e2.mhd", mhd("MET_UCHAR", "", "nothere.raw")), "ElementDataFile", "missing");
-    expectError(write("e3.mhd", "NDims = 2\nDimSize = 4 3\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n"), "NDims");
+    expectError(write("e3.mhd", "NDims = 2\nDimSize = 4 3\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n"),
+                "NDims");
     expectError(write("e4.mha", mhd("MET_UCHAR", "", "LOCAL") + "short"), "data", "size mismatch");
     expectError(write("e5.mhd", mhd("MET_UCHAR", "TransformMatrix = 0.7 0.7 0 -0.7 0.7 0 0 0 1\n", "LOCAL")),
                 "TransformMatrix", "not axis-aligned");
@@ -275,4 +279,4 @@ TEST_F(FormatTest, RawErrors) {
     expectError(write("big_40000x2x2_uint8.raw", "abc"), "dims", "limit");
 }
 
-} // namespace
+}  // namespace

@@ -62,8 +62,8 @@ private:
             0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2};
         uint32_t w[64];
         for (int i = 0; i < 16; ++i)
-            w[i] = uint32_t(m_block[4 * i]) << 24 | uint32_t(m_block[4 * i + 1]) << 16 | uint32_t(m_block[4 * i + 2]) << 8 |
-                   m_block[4 * i + 3];
+            w[i] = uint32_t(m_block[4 * i]) << 24 | uint32_t(m_block[4 * i + 1]) << 16 |
+                   uint32_t(m_block[4 * i + 2]) << 8 | m_block[4 * i + 3];
         for (int i = 16; i < 64; ++i) {
             uint32_t s0 = rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
             uint32_t s1 = rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
@@ -99,14 +99,14 @@ std::string voxelSha(const MemoryVolume& v, ScalarType type) {
         uint8_t b[4];
         size_t n = scalarTypeSize(type);
         switch (type) {
-        case ScalarType::UInt8: b[0] = uint8_t(f); break;
-        case ScalarType::Int16: {
-            int16_t s = int16_t(f);
-            std::memcpy(b, &s, 2);
-            break;
-        }
-        case ScalarType::Float32: std::memcpy(b, &f, 4); break;
-        default: ADD_FAILURE() << "manifest type not handled"; return {};
+            case ScalarType::UInt8: b[0] = uint8_t(f); break;
+            case ScalarType::Int16: {
+                int16_t s = int16_t(f);
+                std::memcpy(b, &s, 2);
+                break;
+            }
+            case ScalarType::Float32: std::memcpy(b, &f, 4); break;
+            default: ADD_FAILURE() << "manifest type not handled"; return {};
         }
         buf.insert(buf.end(), b, b + n);
         if (buf.size() >= (1u << 20)) h.update(buf.data(), buf.size()), buf.clear();
@@ -173,4 +173,4 @@ TEST(SharedVolumes, MatchManifest) {
     }
 }
 
-} // namespace
+}  // namespace

@@ -10,11 +10,11 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
 #include <vector>
 
 namespace ibvr::test {
@@ -70,4 +70,4 @@ inline double psnrRgb(const std::string& a, const std::string& b) {
     return mse == 0 ? 1e9 : 10 * std::log10(1.0 / mse);
 }
 
-} // namespace ibvr::test
+}  // namespace ibvr::test

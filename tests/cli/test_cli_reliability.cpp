@@ -16,20 +16,20 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstring>
-#include <fcntl.h>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <string>
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
 #include <vector>
 
 namespace {
@@ -340,7 +340,8 @@ TEST_P(CliSignals, LeavePreviousOutputOrNone) {
     if (c.when == When::Start) {
         sent_mid_run = waitUntil(pid, [&] { return handlerInstalled(pid); });
     } else if (c.when == When::FirstView) {
-        sent_mid_run = waitUntil(pid, [&] { return countFiles(marker_dir, marker_dir == out ? ".png" : ".json") >= 1; });
+        sent_mid_run =
+            waitUntil(pid, [&] { return countFiles(marker_dir, marker_dir == out ? ".png" : ".json") >= 1; });
     } else {
         // bake: the slices are all kept (views.json), packing and writing remain; slices and
         // truth: the last view's files are being written.
@@ -440,10 +441,10 @@ TEST(CliHostileInput, ProxyWithEmptyElementIsRefusedAtOnce) {
         SCOPED_TRACE(file);
         const std::string proxy = std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/mesh/" + file;
         const std::string out = in.dir + "/a.olf", err = in.dir + "/err.txt";
-        const pid_t pid = spawn("bake " + in.volume + " --tf " + in.tf +
-                                    " --views sphere:8 --size 16x16 --slices 4 --threads 1 --proxy " + proxy +
-                                    " -o " + out,
-                                err);
+        const pid_t pid =
+            spawn("bake " + in.volume + " --tf " + in.tf +
+                      " --views sphere:8 --size 16x16 --slices 4 --threads 1 --proxy " + proxy + " -o " + out,
+                  err);
         const auto end = Clock::now() + std::chrono::seconds(20);
         siginfo_t info{};
         while (Clock::now() < end &&
@@ -512,4 +513,4 @@ TEST(CliFullDisk, EveryWriterFailsCleanly) {
     }
 }
 
-} // namespace
+}  // namespace

@@ -10,13 +10,13 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sys/wait.h>
 #include <string>
 #include <vector>
 
@@ -48,7 +48,8 @@ const char* kCamera = "--eye 0,-5,2 --at 0,0,0 --up 0,0,1 --fov 30 --size 40x32"
 
 TEST(CliTruth, OneCameraWritesAPng) {
     const Inputs in = makeInputs("truth_png");
-    const Result r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " -o " + in.dir + "/out.png", in.dir);
+    const Result r =
+        bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " -o " + in.dir + "/out.png", in.dir);
     ASSERT_EQ(r.code, 0) << r.err;
     formats::ImageRGBA img;
     ASSERT_TRUE(formats::readPngRGBA(in.dir + "/out.png", &img).ok());
@@ -80,7 +81,8 @@ TEST(CliTruth, SameBytesForAnyThreadCount) {
 TEST(CliTruth, ViewSetWritesADirectory) {
     const Inputs in = makeInputs("truth_views");
     const std::string out = in.dir + "/views";
-    const Result r = bake("truth " + in.volume + " --tf " + in.tf + " --views rings:1:90 --size 24x24 -o " + out, in.dir);
+    const Result r =
+        bake("truth " + in.volume + " --tf " + in.tf + " --views rings:1:90 --size 24x24 -o " + out, in.dir);
     ASSERT_EQ(r.code, 0) << r.err;
     for (const char* f : {"view_0000.png", "view_0001.png", "view_0002.png", "view_0003.png", "views.json"})
         EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
@@ -91,14 +93,15 @@ TEST(CliTruth, ViewSetWritesADirectory) {
 
 TEST(CliTruth, OverAndFloatFormats) {
     const Inputs in = makeInputs("truth_formats");
-    Result r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --over 1,1,1 -o " + in.dir + "/w.png",
-                    in.dir);
+    Result r =
+        bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --over 1,1,1 -o " + in.dir + "/w.png", in.dir);
     ASSERT_EQ(r.code, 0) << r.err;
     formats::ImageRGBA img;
     ASSERT_TRUE(formats::readPngRGBA(in.dir + "/w.png", &img).ok());
     EXPECT_FLOAT_EQ(img.rgba[0], 1.0f);  // background white, opaque RGB
     EXPECT_FLOAT_EQ(img.rgba[3], 1.0f);
-    r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --format float -o " + in.dir + "/f.npy", in.dir);
+    r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --format float -o " + in.dir + "/f.npy",
+             in.dir);
     ASSERT_EQ(r.code, 0) << r.err;
     const std::string npy = test::readFileBytes(in.dir + "/f.npy");
     ASSERT_GT(npy.size(), 128u);
@@ -186,8 +189,8 @@ TEST(CliSlices, WritesARaySliceSetThatReadsBack) {
         }
     }
     const std::string lean = in.dir + "/lean";
-    const Result r2 =
-        bake("slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slices 4 --no-front-slices -o " + lean, in.dir);
+    const Result r2 = bake(
+        "slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slices 4 --no-front-slices -o " + lean, in.dir);
     ASSERT_EQ(r2.code, 0) << r2.err;
     formats::RaySliceSet lean_set;
     ASSERT_TRUE(formats::readRaySliceSet(lean, &lean_set).ok());
@@ -211,4 +214,4 @@ TEST(CliSlices, ExplicitDepthsAndViewSets) {
     }
 }
 
-} // namespace
+}  // namespace

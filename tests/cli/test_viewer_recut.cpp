@@ -45,14 +45,15 @@ const Assets& assets() {
     return a;
 }
 
-} // namespace
+}  // namespace
 
 TEST(RecutCli, RecutGivesTheBytesOfBakeClip) {
     if (!fs::exists(toolPath("ibvr-bake"))) GTEST_SKIP() << "ibvr-bake not built";
     const Assets& a = assets();
     ASSERT_TRUE(a.ok);
     const std::string dir = ibvr::test::makeTempDir("recut_cli");
-    ASSERT_EQ(run(toolPath("ibvr-bake") + " bake " + a.volume + kBake + kClip + " --editable -o " + dir + "/be.olf"), 0);
+    ASSERT_EQ(run(toolPath("ibvr-bake") + " bake " + a.volume + kBake + kClip + " --editable -o " + dir + "/be.olf"),
+              0);
     ASSERT_EQ(run(toolPath("ibvr-bake") + " bake " + a.volume + kBake + kClip + " -o " + dir + "/b.olf"), 0);
     ASSERT_EQ(run(toolPath("ibvr-bake") + " recut " + a.editable + kClip + " -o " + dir + "/r.olf"), 0);
     ASSERT_EQ(run(toolPath("ibvr-bake") + " recut " + a.editable + kClip + " --strip-slices -o " + dir + "/rs.olf"), 0);
@@ -81,25 +82,27 @@ TEST(RecutCli, NonEditableAssetFailsWithOneLine) {
     EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
     EXPECT_FALSE(fs::exists(dir + "/out.olf"));
     // The viewer refuses --clip on it the same way, before any window.
-    EXPECT_EQ(run(toolPath("ibvr-view") + " " + dir + "/plain.olf" + kClip + " --screenshot " + dir + "/x.png", err), 1);
+    EXPECT_EQ(run(toolPath("ibvr-view") + " " + dir + "/plain.olf" + kClip + " --screenshot " + dir + "/x.png", err),
+              1);
     const std::string vtext = ibvr::test::readFileBytes(err);
     EXPECT_NE(vtext.find("--editable"), std::string::npos) << vtext;
     EXPECT_FALSE(fs::exists(dir + "/x.png"));
 }
 
 TEST(ViewerRecut, ScreenshotAfterClipMatchesRenderOfRecut) {
-    if (!fs::exists(toolPath("ibvr-view")) || !fs::exists(toolPath("ibvr-render")) || !fs::exists(toolPath("ibvr-bake")) ||
-        run("command -v xvfb-run") != 0)
+    if (!fs::exists(toolPath("ibvr-view")) || !fs::exists(toolPath("ibvr-render")) ||
+        !fs::exists(toolPath("ibvr-bake")) || run("command -v xvfb-run") != 0)
         GTEST_SKIP() << "needs ibvr-view, ibvr-render, ibvr-bake and xvfb-run";
     const Assets& a = assets();
     ASSERT_TRUE(a.ok);
     const std::string dir = ibvr::test::makeTempDir("viewer_recut_shot");
     ASSERT_EQ(run(toolPath("ibvr-bake") + " recut " + a.editable + kClip + " -o " + dir + "/recut.olf"), 0);
     const std::string cam = " --eye 300,-600,250 --at 0,0,0 --up 0,0,1 --fov 30 --size 160x120";
-    ASSERT_EQ(run(toolPath("ibvr-render") + " " + dir + "/recut.olf" + cam + " --over 0.2,0.3,0.4 -o " + dir +
-                  "/render.png"),
+    ASSERT_EQ(
+        run(toolPath("ibvr-render") + " " + dir + "/recut.olf" + cam + " --over 0.2,0.3,0.4 -o " + dir + "/render.png"),
+        0);
+    ASSERT_EQ(run(toolPath("ibvr-render") + " " + a.editable + cam + " --over 0.2,0.3,0.4 -o " + dir + "/whole.png"),
               0);
-    ASSERT_EQ(run(toolPath("ibvr-render") + " " + a.editable + cam + " --over 0.2,0.3,0.4 -o " + dir + "/whole.png"), 0);
     const std::string err = dir + "/view_err.txt";
     ASSERT_EQ(run("xvfb-run -a -s '-screen 0 640x480x24' " + toolPath("ibvr-view") + " " + a.editable + cam + kClip +
                       " --background 0.2,0.3,0.4 --screenshot " + dir + "/view.png",

@@ -23,19 +23,19 @@ using ibvr::test::psnrRgb;
 using ibvr::test::run;
 
 bool haveViewerTools() {
-    return fs::exists(toolPath("ibvr-view")) && fs::exists(toolPath("ibvr-render")) && fs::exists(toolPath("ibvr-bake")) &&
-           run("command -v xvfb-run") == 0;
+    return fs::exists(toolPath("ibvr-view")) && fs::exists(toolPath("ibvr-render")) &&
+           fs::exists(toolPath("ibvr-bake")) && run("command -v xvfb-run") == 0;
 }
 
-} // namespace
+}  // namespace
 
 TEST(ViewerSample, ScreenshotMatchesHeadlessRender) {
     if (!haveViewerTools()) GTEST_SKIP() << "needs ibvr-view, ibvr-render, ibvr-bake and xvfb-run";
     const std::string dir = ibvr::test::makeTempDir("viewer");
     const std::string vol = dir + "/demo.nrrd", asset = dir + "/demo.olf";
     ASSERT_EQ(run(toolPath("ibvr-bake") + " demo-volume --size 48 -o " + vol), 0);
-    ASSERT_EQ(run(toolPath("ibvr-bake") + " bake " + vol + " --views sphere:24 --slices 4 --size 96x96 --faces 2000 -o " +
-                  asset),
+    ASSERT_EQ(run(toolPath("ibvr-bake") + " bake " + vol +
+                  " --views sphere:24 --slices 4 --size 96x96 --faces 2000 -o " + asset),
               0);
     const std::string cam = " --eye 300,-600,250 --at 0,0,0 --up 0,0,1 --fov 30 --size 160x120";
     ASSERT_EQ(run(toolPath("ibvr-render") + " " + asset + cam + " --over 0.2,0.3,0.4 -o " + dir + "/render.png"), 0);
@@ -58,7 +58,8 @@ TEST(ViewerSample, CorruptAssetFailsWithOneLine) {
     const std::string dir = ibvr::test::makeTempDir("viewer_bad");
     ibvr::test::writeFileBytes(dir + "/bad.olf", "not an asset at all");
     const std::string err = dir + "/err.txt";
-    int rc = std::system((toolPath("ibvr-view") + " " + dir + "/bad.olf --screenshot " + dir + "/x.png 2>" + err).c_str());
+    int rc =
+        std::system((toolPath("ibvr-view") + " " + dir + "/bad.olf --screenshot " + dir + "/x.png 2>" + err).c_str());
     ASSERT_TRUE(WIFEXITED(rc));
     EXPECT_EQ(WEXITSTATUS(rc), 1);
     std::string text = ibvr::test::readFileBytes(err);

@@ -1,15 +1,15 @@
 // tests/common/test_util.cpp: data paths and scratch directories for the test suites.
 #include "test_util.h"
 
+#include <sys/wait.h>
+#include <unistd.h>
+#include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <chrono>
-#include <csignal>
 #include <sstream>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
 
 namespace fs = std::filesystem;
 
@@ -79,4 +79,4 @@ bool finishesWithin(double seconds, const std::function<void()>& fn) {
     return false;
 }
 
-} // namespace ibvr::test
+}  // namespace ibvr::test

@@ -21,9 +21,9 @@ std::string toolPath(const std::string& name);
 // with a name instead of a test that never ends.
 bool finishesWithin(double seconds, const std::function<void()>& fn);
 
-} // namespace ibvr::test
+}  // namespace ibvr::test
 
 // Skips the current test when a shared volume is unavailable, with the reason.
-#define IBVR_REQUIRE_VOLUME(var, name)                                                      \
-    std::string var = ::ibvr::test::dataVolume(name);                                       \
+#define IBVR_REQUIRE_VOLUME(var, name)                \
+    std::string var = ::ibvr::test::dataVolume(name); \
     if (var.empty()) GTEST_SKIP() << "IBVR_DATA not set or " << name << " missing"

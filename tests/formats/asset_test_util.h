@@ -147,4 +147,4 @@ inline void expectEqual(const formats::AssetData& a, const formats::AssetData& b
     }
 }
 
-} // namespace ibvr::test
+}  // namespace ibvr::test

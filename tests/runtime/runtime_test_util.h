@@ -82,8 +82,8 @@ inline bool pixelHitsPlaneZ0(const Camera& c, double px, double py, double hit[3
 using KeyViewShader = std::function<std::array<uint8_t, 4>(uint32_t view, const double hit[3])>;
 
 struct QuadAssetOptions {
-    int grid = 8;             // the quad [-1,1]^2 x {0} is split into grid x grid cells
-    bool crop = true;         // store only the bounding rectangle of the quad's pixels
+    int grid = 8;      // the quad [-1,1]^2 x {0} is split into grid x grid cells
+    bool crop = true;  // store only the bounding rectangle of the quad's pixels
 };
 
 // A light field of the quad z = 0, |x|, |y| <= 1 (normal +z), seen by `cameras`: key view pixels
@@ -124,7 +124,8 @@ inline formats::AssetData makeQuadAsset(const std::vector<Camera>& cameras, cons
         for (uint32_t j = 0; j < c.height; ++j)
             for (uint32_t i = 0; i < c.width; ++i) {
                 double hit[3];
-                if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 1 || std::fabs(hit[1]) > 1) continue;
+                if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 1 || std::fabs(hit[1]) > 1)
+                    continue;
                 const auto rgba = shade(k, hit);
                 std::copy(rgba.begin(), rgba.end(), &full[(size_t(j) * c.width + i) * 4]);
                 x0 = std::min(x0, i), y0 = std::min(y0, j), x1 = std::max(x1, i + 1), y1 = std::max(y1, j + 1);
@@ -252,8 +253,9 @@ inline std::vector<Camera> programRingCameras() {
     for (int ring = 0; ring < 3; ++ring)
         for (int a = 0; a < 8; ++a) {
             const double tilt = (8 + 9 * ring) * M_PI / 180, az = (a * 45 + 20 * ring) * M_PI / 180;
-            cams.push_back(makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
-                                      {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
+            cams.push_back(
+                makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
+                           {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
         }
     return cams;
 }
@@ -282,8 +284,8 @@ inline void expectProgramsAgree(const formats::AssetData& data) {
             const uint32_t vi = data.proxy.indices[t * 3 + c];
             uint32_t views[runtime::kMaxViewsPerVertex];
             float weights[runtime::kMaxViewsPerVertex];
-            const uint32_t n = sel.select(&data.proxy.positions[size_t(vi) * 3], &data.visibility.bits[size_t(vi) * words],
-                                          excluded.data(), views, weights);
+            const uint32_t n = sel.select(&data.proxy.positions[size_t(vi) * 3],
+                                          &data.visibility.bits[size_t(vi) * words], excluded.data(), views, weights);
             for (uint32_t j = 0; j < n; ++j) seen[views[j]] = true;
         }
         const auto count = std::count(seen.begin(), seen.end(), true);
@@ -318,4 +320,4 @@ inline void expectProgramsAgree(const formats::AssetData& data) {
     EXPECT_EQ(maxDiff(images[0], images[1], 0, &over), 0) << over << " pixels differ";
 }
 
-} // namespace ibvr::test
+}  // namespace ibvr::test

@@ -3,8 +3,8 @@
 #include "runtime_test_util.h"
 #include "test_util.h"
 
-#include <ibvr/ibvr.hpp>
 #include <ibvr/formats/asset_reader.h>
+#include <ibvr/ibvr.hpp>
 
 #include <gtest/gtest.h>
 
@@ -55,7 +55,7 @@ TEST(AssetApi, OpensAndDescribesAnAsset) {
     EXPECT_NE(std::string(ibvr_asset_metadata_json(asset.get())).find("box_min"), std::string::npos);
     double n = 0, f = 0;
     ASSERT_EQ(ibvr_asset_depth_range(asset.get(), &cam, &n, &f), IBVR_SUCCESS);
-    EXPECT_LT(n, 5.0);   // the quad lies at depth about 5
+    EXPECT_LT(n, 5.0);  // the quad lies at depth about 5
     EXPECT_GT(f, 5.0);
     EXPECT_GT(n, 0.0);
 }
@@ -67,7 +67,8 @@ TEST(AssetApi, RejectsCorruptAssetsWithAClearMessage) {
     bad[1] ^= 0xff;
     ibvr_asset* asset = reinterpret_cast<ibvr_asset*>(&bad);  // must be reset to NULL on failure
     ibvr_error err{};
-    EXPECT_EQ(ibvr_asset_open_memory(bad.data(), bad.size(), "bad.olf", nullptr, &asset, &err), IBVR_ERROR_INVALID_ASSET);
+    EXPECT_EQ(ibvr_asset_open_memory(bad.data(), bad.size(), "bad.olf", nullptr, &asset, &err),
+              IBVR_ERROR_INVALID_ASSET);
     EXPECT_EQ(asset, nullptr);
     EXPECT_EQ(std::string(err.message).rfind("bad.olf: header", 0), 0u) << err.message;
     // Every truncation of the small sections is rejected (prefixes up to the first key view).
@@ -129,7 +130,8 @@ TEST(AssetApi, NullArgumentsAndDefaults) {
     ibvr_asset_open_info half{};
     half.allocator.alloc = [](void*, size_t, size_t) -> void* { return nullptr; };
     const auto bytes = smallAssetBytes();
-    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "a", &half, &asset, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(ibvr_asset_open_memory(bytes.data(), bytes.size(), "a", &half, &asset, nullptr),
+              IBVR_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(ibvr_asset_get_info(nullptr, nullptr), IBVR_ERROR_INVALID_ARGUMENT);
     EXPECT_STREQ(ibvr_asset_metadata_json(nullptr), "");
     ibvr_renderer* r = nullptr;
@@ -139,8 +141,9 @@ TEST(AssetApi, NullArgumentsAndDefaults) {
 
 TEST(AssetApi, ProxyMeshIsTheAssetsOwn) {
     const auto cams = std::vector<Camera>{makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 16, 12)};
-    const ibvr::formats::AssetData data =
-        makeQuadAsset(cams, [](uint32_t, const double*) { return std::array<uint8_t, 4>{1, 2, 3, 4}; });
+    const ibvr::formats::AssetData data = makeQuadAsset(cams, [](uint32_t, const double*) {
+        return std::array<uint8_t, 4>{1, 2, 3, 4};
+    });
     AssetPtr asset = openAsset(encode(data));
     ASSERT_TRUE(asset);
     ibvr_proxy_mesh mesh{};
@@ -257,4 +260,4 @@ TEST(AssetApi, CppWrapperIsMoveOnlyAndReportsErrors) {
     EXPECT_NE(message.find("/nonexistent.olf"), std::string::npos);
 }
 
-} // namespace
+}  // namespace

@@ -48,13 +48,13 @@ std::array<double, 3> behind(const Camera& c, const double hit[3]) {
 formats::AssetData makeDeepAsset(const std::vector<Camera>& cams, std::vector<bool> with_depth = {}, int grid = 8,
                                  double edge = 1e9) {
     auto inside = [edge](const std::array<double, 3>& x) { return std::max(std::fabs(x[0]), std::fabs(x[1])) <= edge; };
-    formats::AssetData a = makeQuadAsset(
-        cams,
-        [&](uint32_t view, const double hit[3]) {
-            const auto x = behind(cams[view], hit);
-            return inside(x) ? patternAt(x[0], x[1]) : std::array<uint8_t, 4>{0, 0, 0, 0};
-        },
-        {grid, true});
+    formats::AssetData a =
+        makeQuadAsset(cams,
+                      [&](uint32_t view, const double hit[3]) {
+                          const auto x = behind(cams[view], hit);
+                          return inside(x) ? patternAt(x[0], x[1]) : std::array<uint8_t, 4>{0, 0, 0, 0};
+                      },
+                      {grid, true});
     if (with_depth.empty()) with_depth.assign(cams.size(), true);
     for (size_t k = 0; k < cams.size(); ++k) {
         if (!with_depth[k]) continue;
@@ -181,10 +181,10 @@ TEST_F(GlTest, CorrectedLookupsShowTheContentWhereTheEyeRaysMeetIt) {
 
 TEST_F(GlTest, ContentEdgesShowWhereTheEyeRaysMeetThem) {
     // The pattern ends at |x|, |y| = kEdge on z = -kDepth; the proxy (z = 0) reaches to 1. Where
-    // the eye's ray (about 45 degrees off the key views) meets the proxy beyond the key views' content but the content plane
-    // inside it, the key texel under the proxy point shows nothing: the walk must still go on to
-    // the content (the filled depth, depth_fill.h), and a ray that meets the plane beyond the edge
-    // must come out transparent. A band 0.08 wide (2 key texels) around the edge is not checked.
+    // the eye's ray (about 45 degrees off the key views) meets the proxy beyond the key views' content but the content
+    // plane inside it, the key texel under the proxy point shows nothing: the walk must still go on to the content (the
+    // filled depth, depth_fill.h), and a ray that meets the plane beyond the edge must come out transparent. A band
+    // 0.08 wide (2 key texels) around the edge is not checked.
     constexpr double kEdge = 0.5, kBand = 0.08;
     const auto cams = downCameras();
     AssetPtr asset = openAsset(encode(makeDeepAsset(cams, {}, 8, kEdge)));
@@ -199,8 +199,7 @@ TEST_F(GlTest, ContentEdgesShowWhereTheEyeRaysMeetThem) {
     for (uint32_t j = 0; j < eye.height; ++j)
         for (uint32_t i = 0; i < eye.width; ++i) {
             double p[3], x[3];
-            if (!pixelHitsPlaneZ(eye, i + 0.5, j + 0.5, 0, p) ||
-                !pixelHitsPlaneZ(eye, i + 0.5, j + 0.5, -kDepth, x) ||
+            if (!pixelHitsPlaneZ(eye, i + 0.5, j + 0.5, 0, p) || !pixelHitsPlaneZ(eye, i + 0.5, j + 0.5, -kDepth, x) ||
                 std::max(std::fabs(p[0]), std::fabs(p[1])) > 0.85)
                 continue;
             const double d = std::max(std::fabs(x[0]), std::fabs(x[1]));
@@ -343,8 +342,9 @@ TEST_F(GlTest, DepthCorrectionTextureCapOfATenthGivesTheSameImages) {
     std::vector<Camera> cams;
     for (uint32_t i = 0; i < 60; ++i) {
         const double ring = 1 + i / 12, az = (i % 12) * 2 * M_PI / 12 + ring * 0.3, tilt = ring * 8 * M_PI / 180;
-        cams.push_back(makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
-                                  {0, 0, 0}, {0, 1, 0}, 20, 48, 48));
+        cams.push_back(
+            makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
+                       {0, 0, 0}, {0, 1, 0}, 20, 48, 48));
     }
     AssetPtr asset = openAsset(encode(makeDeepAsset(cams, {}, 4)));
     ASSERT_TRUE(asset);
@@ -358,8 +358,9 @@ TEST_F(GlTest, DepthCorrectionTextureCapOfATenthGivesTheSameImages) {
     uint32_t streamed = 0;
     for (int f = 0; f < 12; ++f) {
         const double az = f * 0.5, tilt = (10 + 2 * (f % 5)) * M_PI / 180;
-        const Camera eye = makeCamera({9 * std::sin(tilt) * std::cos(az), 9 * std::sin(tilt) * std::sin(az), 9 * std::cos(tilt)},
-                                      {0, 0, 0}, {0, 1, 0}, 20, 48, 48);
+        const Camera eye =
+            makeCamera({9 * std::sin(tilt) * std::cos(az), 9 * std::sin(tilt) * std::sin(az), 9 * std::cos(tilt)},
+                       {0, 0, 0}, {0, 1, 0}, 20, 48, 48);
         const RenderResult a = renderFlags(full.get(), asset.get(), eye, 0);
         const RenderResult b = renderFlags(capped.get(), asset.get(), eye, 0);
         const RenderResult c = renderFlags(full.get(), asset.get(), eye, IBVR_DRAW_NO_DEPTH_CORRECTION);
@@ -428,4 +429,4 @@ TEST_F(GlTest, EveryViewCountDepthProgramCorrectsLikeTheNineViewOne) {
     expectProgramsAgree(makeDeepAsset(programRingCameras(), {}, 12));
 }
 
-} // namespace
+}  // namespace

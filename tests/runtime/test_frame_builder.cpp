@@ -212,8 +212,8 @@ struct SelectionScene {
         for (uint32_t i = 0; i < n; ++i) {
             const double z = 1 - (2 * i + 1.0) / n, r = std::sqrt(1 - z * z), phi = i * 2.399963229728653;
             const std::array<double, 3> eye = {5 * r * std::cos(phi), 5 * r * std::sin(phi), 5 * z};
-            const std::array<double, 3> up = std::fabs(z) > 0.9 ? std::array<double, 3>{1, 0, 0}
-                                                                : std::array<double, 3>{0, 0, 1};
+            const std::array<double, 3> up =
+                std::fabs(z) > 0.9 ? std::array<double, 3>{1, 0, 0} : std::array<double, 3>{0, 0, 1};
             KeyCamera c;
             EXPECT_TRUE(makeKeyCamera(makeCamera(eye, {0, 0, 0}, up, 60, 64, 64), &c));
             cams.push_back(c);
@@ -423,8 +423,7 @@ TEST(FrameBuilder, ViewsWithoutSlot) {
     // The most important view and every third one lose their slot.
     const uint32_t top = fb.needed()[0];
     std::vector<int32_t> slots(s.cams.size());
-    for (uint32_t v = 0; v < slots.size(); ++v)
-        slots[v] = (v == top || v % 3 == 0) ? SlotCache::kNone : int32_t(v + 1);
+    for (uint32_t v = 0; v < slots.size(); ++v) slots[v] = (v == top || v % 3 == 0) ? SlotCache::kNone : int32_t(v + 1);
     for (bool all_layers : {false, true}) {
         const uint64_t frame = all_layers ? 8 : 7;
         fb.buildCorners(s.mesh, slots.data(), all_layers, frame);
@@ -468,4 +467,4 @@ TEST(FrameBuilder, ViewsWithoutSlot) {
     for (size_t t = 0; t < nd; ++t) EXPECT_EQ(fb.triangleBucket(t), kBucketCount);
 }
 
-} // namespace
+}  // namespace

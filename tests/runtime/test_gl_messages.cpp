@@ -17,4 +17,4 @@ TEST(GlMessages, ErrorsInHex) {
     EXPECT_EQ(glHex(0x12345u), "0x12345");
 }
 
-} // namespace
+}  // namespace

@@ -3,8 +3,8 @@
 // midpoint, compositing over the host's background, the host's depth buffer, GL state restoration,
 // streaming under a texture cap, a key view corrupted in the file, and every view-count program
 // giving the 9-view program's bytes.
-#include "runtime_test_util.h"
 #include <ibvr/formats/asset_reader.h>
+#include "runtime_test_util.h"
 
 #include <gtest/gtest.h>
 
@@ -22,7 +22,8 @@ std::array<uint8_t, 4> pattern(uint32_t view, const double hit[3]) {
 }
 
 std::vector<Camera> threeCameras(uint32_t w = 64, uint32_t h = 48) {
-    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h), makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
+    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h),
+            makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
             makeCamera({-0.8, -1.0, 4.7}, {0, 0.1, 0}, {0.2, 1, 0}, 32, w, h)};
 }
 
@@ -42,7 +43,8 @@ TEST_F(GlTest, KeyViewReproducedAtItsOwnCamera) {
         for (uint32_t j = 0; j < c.height; ++j)
             for (uint32_t i = 0; i < c.width; ++i) {
                 double hit[3];
-                if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 1 || std::fabs(hit[1]) > 1) continue;
+                if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 1 || std::fabs(hit[1]) > 1)
+                    continue;
                 const auto p = pattern(k, hit);
                 std::memcpy(&expected[(size_t(j) * c.width + i) * 4], p.data(), 4);
             }
@@ -101,7 +103,8 @@ formats::AssetData makeTwoLayerAsset(const std::vector<Camera>& cams, std::array
     a.cameras = cams;
     for (const auto& [half, z] : {std::pair{1.0, -0.5}, std::pair{0.5, 0.0}}) {
         const uint32_t base = a.proxy.vertexCount();
-        for (const auto& [x, y] : {std::pair{-half, -half}, std::pair{half, -half}, std::pair{half, half}, std::pair{-half, half}})
+        for (const auto& [x, y] :
+             {std::pair{-half, -half}, std::pair{half, -half}, std::pair{half, half}, std::pair{-half, half}})
             for (double c : {x, y, z}) a.proxy.positions.push_back(float(c));
         for (uint32_t i : {0u, 1u, 2u, 0u, 2u, 3u}) a.proxy.indices.push_back(base + i);
     }
@@ -121,9 +124,11 @@ formats::AssetData makeTwoLayerAsset(const std::vector<Camera>& cams, std::array
             for (uint32_t i = 0; i < c.width; ++i) {
                 double hit[3];
                 const std::array<uint8_t, 4>* rgba = nullptr;
-                if (pixelHitsPlaneZ(c, i + 0.5, j + 0.5, 0.0, hit) && std::fabs(hit[0]) <= 0.5 && std::fabs(hit[1]) <= 0.5)
+                if (pixelHitsPlaneZ(c, i + 0.5, j + 0.5, 0.0, hit) && std::fabs(hit[0]) <= 0.5 &&
+                    std::fabs(hit[1]) <= 0.5)
                     rgba = &front;
-                else if (pixelHitsPlaneZ(c, i + 0.5, j + 0.5, -0.5, hit) && std::fabs(hit[0]) <= 1 && std::fabs(hit[1]) <= 1)
+                else if (pixelHitsPlaneZ(c, i + 0.5, j + 0.5, -0.5, hit) && std::fabs(hit[0]) <= 1 &&
+                         std::fabs(hit[1]) <= 1)
                     rgba = &back;
                 if (rgba) std::copy(rgba->begin(), rgba->end(), &img.rgba[(size_t(j) * c.width + i) * 4]);
             }
@@ -245,7 +250,9 @@ TEST_F(GlTest, DepthWriteFlagWritesProxyDepth) {
         glEnable(GL_DEPTH_TEST);
         glDepthFunc(GL_EQUAL);
         glDepthMask(GL_FALSE);
-        static const char* vs = "#version 300 es\nvoid main(){vec2 p=vec2(float((gl_VertexID&1)*4-1),float((gl_VertexID&2)*2-1));gl_Position=vec4(p,1.0,1.0);}";
+        static const char* vs =
+            "#version 300 es\nvoid main(){vec2 "
+            "p=vec2(float((gl_VertexID&1)*4-1),float((gl_VertexID&2)*2-1));gl_Position=vec4(p,1.0,1.0);}";
         static const char* fs = "#version 300 es\nprecision mediump float;out vec4 o;void main(){o=vec4(1.0);}";
         GLuint prog = glCreateProgram();
         for (auto [type, src] : {std::pair{GL_VERTEX_SHADER, vs}, std::pair{GL_FRAGMENT_SHADER, fs}}) {
@@ -270,8 +277,10 @@ TEST_F(GlTest, DepthWriteFlagWritesProxyDepth) {
         glDisable(GL_DEPTH_TEST);
         const std::vector<uint8_t> px = fb.readTopDown();
         const uint8_t centre = px[(size_t(16) * 32 + 16) * 4];
-        if (flags == 0) EXPECT_EQ(centre, 255) << "depth was written without IBVR_DRAW_DEPTH_WRITE";
-        else EXPECT_EQ(centre, 0) << "IBVR_DRAW_DEPTH_WRITE did not write the proxy's depth";
+        if (flags == 0)
+            EXPECT_EQ(centre, 255) << "depth was written without IBVR_DRAW_DEPTH_WRITE";
+        else
+            EXPECT_EQ(centre, 0) << "IBVR_DRAW_DEPTH_WRITE did not write the proxy's depth";
         EXPECT_EQ(px[0], 255);  // off the proxy the depth stays 1 in both cases
     }
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -290,11 +299,26 @@ struct GlSnapshot {
 GlSnapshot snapshot() {
     GlSnapshot s;
     int n = 0;
-    for (GLenum e : {GL_CURRENT_PROGRAM, GL_VERTEX_ARRAY_BINDING, GL_ARRAY_BUFFER_BINDING, GL_ACTIVE_TEXTURE,
-                     GL_PIXEL_UNPACK_BUFFER_BINDING, GL_BLEND_SRC_RGB, GL_BLEND_DST_RGB, GL_BLEND_SRC_ALPHA,
-                     GL_BLEND_DST_ALPHA, GL_BLEND_EQUATION_RGB, GL_BLEND_EQUATION_ALPHA, GL_DEPTH_FUNC,
-                     GL_UNPACK_ALIGNMENT, GL_UNPACK_ROW_LENGTH, GL_UNPACK_SKIP_ROWS, GL_UNPACK_SKIP_PIXELS,
-                     GL_UNPACK_IMAGE_HEIGHT, GL_UNPACK_SKIP_IMAGES, GL_DRAW_FRAMEBUFFER_BINDING, GL_READ_FRAMEBUFFER_BINDING,
+    for (GLenum e : {GL_CURRENT_PROGRAM,
+                     GL_VERTEX_ARRAY_BINDING,
+                     GL_ARRAY_BUFFER_BINDING,
+                     GL_ACTIVE_TEXTURE,
+                     GL_PIXEL_UNPACK_BUFFER_BINDING,
+                     GL_BLEND_SRC_RGB,
+                     GL_BLEND_DST_RGB,
+                     GL_BLEND_SRC_ALPHA,
+                     GL_BLEND_DST_ALPHA,
+                     GL_BLEND_EQUATION_RGB,
+                     GL_BLEND_EQUATION_ALPHA,
+                     GL_DEPTH_FUNC,
+                     GL_UNPACK_ALIGNMENT,
+                     GL_UNPACK_ROW_LENGTH,
+                     GL_UNPACK_SKIP_ROWS,
+                     GL_UNPACK_SKIP_PIXELS,
+                     GL_UNPACK_IMAGE_HEIGHT,
+                     GL_UNPACK_SKIP_IMAGES,
+                     GL_DRAW_FRAMEBUFFER_BINDING,
+                     GL_READ_FRAMEBUFFER_BINDING,
                      GL_ELEMENT_ARRAY_BUFFER_BINDING})
         glGetIntegerv(e, &s.ints[n++]);
     glGetIntegerv(GL_VIEWPORT, &s.ints[n]);
@@ -309,7 +333,8 @@ GlSnapshot snapshot() {
     }
     glActiveTexture(GLenum(active));
     int b = 0;
-    for (GLenum e : {GL_BLEND, GL_DEPTH_TEST, GL_CULL_FACE, GL_SAMPLE_ALPHA_TO_COVERAGE, GL_SCISSOR_TEST, GL_STENCIL_TEST})
+    for (GLenum e :
+         {GL_BLEND, GL_DEPTH_TEST, GL_CULL_FACE, GL_SAMPLE_ALPHA_TO_COVERAGE, GL_SCISSOR_TEST, GL_STENCIL_TEST})
         s.bools[b++] = glIsEnabled(e);
     glGetBooleanv(GL_DEPTH_WRITEMASK, &s.bools[b++]);
     glGetBooleanv(GL_COLOR_WRITEMASK, &s.bools[b]);
@@ -431,8 +456,9 @@ std::vector<Camera> coneCameras(uint32_t n, uint32_t size) {
     for (uint32_t i = 0; i < n; ++i) {
         const double ring = 1 + i / 12, az = (i % 12) * 2 * M_PI / 12 + ring * 0.3;
         const double tilt = ring * 8 * M_PI / 180;
-        cams.push_back(makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
-                                  {0, 0, 0}, {0, 1, 0}, 20, size, size));
+        cams.push_back(
+            makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
+                       {0, 0, 0}, {0, 1, 0}, 20, size, size));
     }
     return cams;
 }
@@ -455,8 +481,9 @@ TEST_F(GlTest, TextureCapOfATenthGivesTheSameImages) {
     uint32_t streamed = 0;
     for (int f = 0; f < 12; ++f) {
         const double az = f * 0.5, tilt = (10 + 2 * (f % 5)) * M_PI / 180;
-        const Camera eye = makeCamera({9 * std::sin(tilt) * std::cos(az), 9 * std::sin(tilt) * std::sin(az), 9 * std::cos(tilt)},
-                                      {0, 0, 0}, {0, 1, 0}, 20, 48, 48);
+        const Camera eye =
+            makeCamera({9 * std::sin(tilt) * std::cos(az), 9 * std::sin(tilt) * std::sin(az), 9 * std::cos(tilt)},
+                       {0, 0, 0}, {0, 1, 0}, 20, 48, 48);
         const RenderResult a = renderWith(full.get(), asset.get(), eye);
         const RenderResult b = renderWith(capped.get(), asset.get(), eye);
         ASSERT_EQ(b.result, IBVR_SUCCESS);
@@ -573,7 +600,7 @@ TEST_F(GlTest, CreateDrawDestroyCyclesReleaseEverything) {
     EXPECT_EQ(glGetError(), GLenum(GL_NO_ERROR));
 }
 
-} // namespace
+}  // namespace
 
 TEST_F(GlTest, UsedViewsListWhatTheLastDrawBlended) {
     // Orthographic key views 20 degrees either side of +z and one looking from -z that no vertex
@@ -591,7 +618,8 @@ TEST_F(GlTest, UsedViewsListWhatTheLastDrawBlended) {
     uint32_t count = 99;
     ASSERT_EQ(ibvr_renderer_get_used_views(r.get(), nullptr, 0, &count), IBVR_SUCCESS);
     EXPECT_EQ(count, 0u);  // nothing drawn yet
-    const RenderResult out = renderWith(r.get(), asset.get(), makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0));
+    const RenderResult out =
+        renderWith(r.get(), asset.get(), makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0));
     ASSERT_EQ(out.result, IBVR_SUCCESS);
     uint32_t views[4] = {7, 7, 7, 7};
     ASSERT_EQ(ibvr_renderer_get_used_views(r.get(), views, 4, &count), IBVR_SUCCESS);

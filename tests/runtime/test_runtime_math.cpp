@@ -142,11 +142,11 @@ TEST(ViewSelector, PrunedSearchEqualsBruteForce) {
         const double l = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) + 1e-9;
         const double r = 4 + 2 * (u(rng) + 1);
         KeyCamera c;
-        ASSERT_TRUE(makeKeyCamera(makeCamera({d[0] / l * r, d[1] / l * r, d[2] / l * r}, {0, 0, 0},
-                                             std::fabs(d[2] / l) > 0.9 ? std::array<double, 3>{1, 0, 0}
-                                                                       : std::array<double, 3>{0, 0, 1},
-                                             i % 7 == 0 ? 20 : 40, 64, 48, i % 11 == 0 ? 3.0 : 0.0),
-                                  &c));
+        ASSERT_TRUE(makeKeyCamera(
+            makeCamera({d[0] / l * r, d[1] / l * r, d[2] / l * r}, {0, 0, 0},
+                       std::fabs(d[2] / l) > 0.9 ? std::array<double, 3>{1, 0, 0} : std::array<double, 3>{0, 0, 1},
+                       i % 7 == 0 ? 20 : 40, 64, 48, i % 11 == 0 ? 3.0 : 0.0),
+            &c));
         cams.push_back(c);
     }
     const float centre[3] = {0, 0, 0};
@@ -205,7 +205,8 @@ TEST(CameraMatrices, ContractPixelCentres) {
             for (int r = 0; r < 4; ++r)
                 eye_p[r] = view[r] * hit[0] + view[4 + r] * hit[1] + view[8 + r] * hit[2] + view[12 + r];
             for (int r = 0; r < 4; ++r)
-                clip[r] = proj[r] * eye_p[0] + proj[4 + r] * eye_p[1] + proj[8 + r] * eye_p[2] + proj[12 + r] * eye_p[3];
+                clip[r] =
+                    proj[r] * eye_p[0] + proj[4 + r] * eye_p[1] + proj[8 + r] * eye_p[2] + proj[12 + r] * eye_p[3];
             const double wx = (clip[0] / clip[3] + 1) / 2 * 40, wy = (clip[1] / clip[3] + 1) / 2 * 30;
             EXPECT_NEAR(wx, i + 0.5, 1e-4);
             EXPECT_NEAR(wy, (29 - j) + 0.5, 1e-4);

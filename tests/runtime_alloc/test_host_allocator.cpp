@@ -32,7 +32,7 @@ struct CountingAllocator {
     }
 };
 
-} // namespace
+}  // namespace
 
 void* operator new(size_t size) {
     if (g_counting.load()) ++g_global_news;
@@ -57,11 +57,12 @@ std::array<uint8_t, 4> pattern(uint32_t view, const double hit[3]) {
 }
 
 std::vector<Camera> threeCameras(uint32_t w, uint32_t h) {
-    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h), makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
+    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h),
+            makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
             makeCamera({-0.8, -1.0, 4.7}, {0, 0.1, 0}, {0.2, 1, 0}, 32, w, h)};
 }
 
-} // namespace
+}  // namespace
 
 TEST(HostAllocator, OpeningAnAssetAllocatesOnlyThroughTheHost) {
     const auto cams = threeCameras(32, 32);
@@ -74,7 +75,7 @@ TEST(HostAllocator, OpeningAnAssetAllocatesOnlyThroughTheHost) {
     g_global_news = 0;
     g_counting = true;
     const ibvr_result r = ibvr_asset_open_memory(bytes.data(), bytes.size(),
-                                            "a-name-longer-than-any-small-string-buffer.olf", &oi, &asset, &err);
+                                                 "a-name-longer-than-any-small-string-buffer.olf", &oi, &asset, &err);
     ibvr_asset_info info{};
     ibvr_asset_get_info(asset, &info);
     ibvr_camera cam{};

@@ -24,7 +24,7 @@ void expectNear(const glm::dvec3& a, const glm::dvec3& b, double tol = 1e-9) {
     EXPECT_NEAR(a.z, b.z, tol);
 }
 
-} // namespace
+}  // namespace
 
 TEST(OrbitCamera, HorizontalDragRotatesAboutUpAndKeepsDistance) {
     OrbitCamera c = frontCamera();

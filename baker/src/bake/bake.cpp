@@ -12,10 +12,10 @@
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/view_set.h>
 
+#include <sys/stat.h>
 #include <chrono>
 #include <cstdio>
 #include <memory>
-#include <sys/stat.h>
 
 namespace ibvr::baker {
 
@@ -59,7 +59,8 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
         return Status::paramError("keep_slices_dir",
                                   p.keep_slices_dir + ": keep_slices_dir: not a directory (create it first)");
     if (p.resume && p.keep_slices_dir.empty())
-        return Status::paramError("resume", "resume: needs a keep_slices_dir (the kept slices are what a bake resumes from)");
+        return Status::paramError("resume",
+                                  "resume: needs a keep_slices_dir (the kept slices are what a bake resumes from)");
     if (Status s = loadVolume(p.volume_path, &in->volume); !s.ok()) return s;
     const VolumeInfo& info = in->volume->info();
     const std::string tf_spec = p.tf_spec.empty() ? defaultTransferFunction(info) : p.tf_spec;
@@ -108,8 +109,8 @@ Status bakeProxy(const BakeParams& p, const BakeInputs& in, Mesh* proxy, std::st
 
 // The kept slices' writer (slice_writer.h), when the bake keeps them: the set planned with the
 // bake's depths and provenance, its run id naming everything the kept bytes depend on.
-std::unique_ptr<SliceSetWriter> keptSliceWriter(const BakeParams& p, const BakeInputs& in, const std::string& slice_meta,
-                                                double step) {
+std::unique_ptr<SliceSetWriter> keptSliceWriter(const BakeParams& p, const BakeInputs& in,
+                                                const std::string& slice_meta, double step) {
     if (p.keep_slices_dir.empty()) return nullptr;
     std::vector<std::vector<double>> depths;
     for (const formats::Camera& c : in.cameras) depths.push_back(evenSliceDepths(in.volume->info(), c, p.slices));
@@ -122,9 +123,8 @@ std::unique_ptr<SliceSetWriter> keptSliceWriter(const BakeParams& p, const BakeI
                    {"step", step},
                    {"tf", in.tf.toJson()},
                    {"volume", volumeFingerprint(p.volume_path, in.volume->info())}};
-    return std::make_unique<SliceSetWriter>(p.keep_slices_dir,
-                                            planSliceSet(in.cameras, depths, layout, slice_meta), layout,
-                                            sliceRunId(run.dump()), p.threads, p.before_write);
+    return std::make_unique<SliceSetWriter>(p.keep_slices_dir, planSliceSet(in.cameras, depths, layout, slice_meta),
+                                            layout, sliceRunId(run.dump()), p.threads, p.before_write);
 }
 
 struct ViewTotals {
@@ -190,7 +190,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
     return kept ? kept->finish() : Status::success();
 }
 
-} // namespace
+}  // namespace
 
 std::string defaultTransferFunction(const VolumeInfo& info) {
     return (info.value_max > 1000 || info.value_min < -500) ? "ct-bone" : "generic";
@@ -251,4 +251,4 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -10,4 +10,4 @@ inline double seconds() {
     return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

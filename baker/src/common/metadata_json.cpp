@@ -30,7 +30,7 @@ json parseOr(const std::string& text, json fallback) {
 
 namespace {
 struct TooDeep {};
-} // namespace
+}  // namespace
 
 bool parseUntrusted(std::string_view text, json* out) {
     try {
@@ -45,4 +45,4 @@ bool parseUntrusted(std::string_view text, json* out) {
     return false;
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

@@ -22,4 +22,4 @@ nlohmann::json parseOr(const std::string& text, nlohmann::json fallback);
 // Metadata is untrusted text: parsed with a nesting cap (dump() and destruction recurse).
 bool parseUntrusted(std::string_view text, nlohmann::json* out);
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

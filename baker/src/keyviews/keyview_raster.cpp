@@ -33,8 +33,8 @@ inline bool ownsEdge(const ScreenVertex& a, const ScreenVertex& b) {
     return dy > 0 || (dy == 0 && dx < 0);
 }
 
-void rasterTriangle(ScreenVertex v0, ScreenVertex v1, ScreenVertex v2, bool perspective, uint32_t tri,
-                    DepthBuffer* out, bool cap_exit) {
+void rasterTriangle(ScreenVertex v0, ScreenVertex v1, ScreenVertex v2, bool perspective, uint32_t tri, DepthBuffer* out,
+                    bool cap_exit) {
     double area = edge(v0, v1, v2.x, v2.y);
     if (!(area != 0) || !std::isfinite(area)) return;
     if (area < 0) {
@@ -74,7 +74,7 @@ void rasterTriangle(ScreenVertex v0, ScreenVertex v1, ScreenVertex v2, bool pers
     }
 }
 
-} // namespace
+}  // namespace
 
 // The clip planes, recovered from the caps (each cap face lies in its plane, outward normal toward
 // the clipped-away side), merged when equal to 1e-9 of the mesh size.
@@ -178,4 +178,4 @@ void rasteriseDepth(const formats::Camera& camera, const Mesh& mesh, DepthBuffer
     }
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -47,7 +47,8 @@ Status readSlice(const std::string& dir, const formats::RaySliceSet& set, size_t
     const std::string field =
         "views[" + std::to_string(view) + "].slices[" + std::to_string(k) + "]." + (front ? "front" : "file");
     if (!formats::isSafeRelativePngName(file))
-        return Status::error(sliceSetPath(dir, "views.json") + ": field '" + field + "': not a safe relative .png name");
+        return Status::error(sliceSetPath(dir, "views.json") + ": field '" + field +
+                             "': not a safe relative .png name");
     const std::string path = sliceSetPath(dir, file);
     if (Status s = formats::readPngSamples(path, out); !s.ok()) return s;
     if (out->width != v.camera.width || out->height != v.camera.height)
@@ -57,7 +58,7 @@ Status readSlice(const std::string& dir, const formats::RaySliceSet& set, size_t
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const std::string& out_dir, unsigned threads,
                        const KeyViewParams& params, const std::function<void(uint64_t, uint64_t)>& progress,
@@ -109,7 +110,7 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
                                       "].content_depth': not a safe relative .png name");
                 else
                     s = formats::readDepthPng(sliceSetPath(slice_dir, view.content_depth), view.camera.width,
-                                     view.camera.height, &box);
+                                              view.camera.height, &box);
             }
             for (size_t k = 0; k < used.size() && s.ok(); ++k) {
                 if (!used[k]) {
@@ -132,7 +133,8 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
             if (s.ok()) s = formats::writePngRGBA(out_dir + "/" + name, key, 8, formats::kPngFast, false);
             if (s.ok() && fronts && params.content_depth) {
                 // The content depth for pack (pack.h); written with fronts only, so every view or none.
-                s = formats::writeDepthPng(out_dir + "/" + formats::keyViewDepthFileName(v), depth.width, depth.height, content_depth, false);
+                s = formats::writeDepthPng(out_dir + "/" + formats::keyViewDepthFileName(v), depth.width, depth.height,
+                                           content_depth, false);
             }
             auto t4 = clock::now();
             local.seconds_read += std::chrono::duration<double>(t2 - t1).count();
@@ -176,4 +178,4 @@ Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy, const st
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

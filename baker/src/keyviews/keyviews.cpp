@@ -256,7 +256,7 @@ float* prepareOutputs(const DepthBuffer& depth, bool fronts, ImageRGBA* out, std
     return fronts ? content_depth->data() : nullptr;
 }
 
-} // namespace
+}  // namespace
 
 Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
                       const std::vector<const ImageRGBA*>& slices, const KeyViewParams& params, ImageRGBA* out,
@@ -274,19 +274,22 @@ Status composeKeyView(const DepthBuffer& depth, const Mesh& mesh, const std::vec
     float* depth_out = prepareOutputs(depth, fronts, out, content_depth);
     std::vector<float> box;
     const float* box_in = nullptr;
-    if (Status s = boxDepthInput(depth, depth_out, box_depth,
-                                 [&](size_t n, float* o) {
-                                     boxDepthWith(depths, n, [&](size_t k, size_t i) { return slices[k]->rgba[i * 4 + 3]; }, o);
-                                 },
-                                 &box, &box_in);
+    if (Status s = boxDepthInput(
+            depth, depth_out, box_depth,
+            [&](size_t n, float* o) {
+                boxDepthWith(
+                    depths, n, [&](size_t k, size_t i) { return slices[k]->rgba[i * 4 + 3]; }, o);
+            },
+            &box, &box_in);
         !s.ok())
         return s;
-    composeWith(depth, mesh, depths, fronts, params,
-                [&](size_t k, size_t i, float o[4]) {
-                    const float* s = &slices[k]->rgba[i * 4];
-                    for (int c = 0; c < 4; ++c) o[c] = s[c];
-                },
-                out->rgba.data(), depth_out, box_in);
+    composeWith(
+        depth, mesh, depths, fronts, params,
+        [&](size_t k, size_t i, float o[4]) {
+            const float* s = &slices[k]->rgba[i * 4];
+            for (int c = 0; c < 4; ++c) o[c] = s[c];
+        },
+        out->rgba.data(), depth_out, box_in);
     return Status::success();
 }
 
@@ -299,12 +302,13 @@ void boxContentDepth(const std::vector<double>& depths, const std::vector<const 
     }
     const size_t n = slices[0]->rgba.size() / 4;
     out->resize(n);
-    boxDepthWith(depths, n,
-                 [&](size_t k, size_t i) {
-                     const float a = slices[k]->rgba[i * 4 + 3];
-                     return png_bits ? formats::pngStoredAlpha(a, png_bits) : a;
-                 },
-                 out->data());
+    boxDepthWith(
+        depths, n,
+        [&](size_t k, size_t i) {
+            const float a = slices[k]->rgba[i * 4 + 3];
+            return png_bits ? formats::pngStoredAlpha(a, png_bits) : a;
+        },
+        out->data());
 }
 
 std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const std::vector<double>& depths,
@@ -322,13 +326,14 @@ std::vector<bool> slicesUsed(const DepthBuffer& depth, const Mesh& mesh, const s
             used[depths.size() - 1] = true;
         }
     }
-    composeWith(depth, mesh, depths, fronts, params,
-                [&](size_t k, size_t, float o[4]) {
-                    used[k] = true;
-                    for (int c = 0; c < 4; ++c) o[c] = 0.0f;
-                },
-                scratch.data(), scratch_depth.empty() ? nullptr : scratch_depth.data(),
-                scratch_box.empty() ? nullptr : scratch_box.data());
+    composeWith(
+        depth, mesh, depths, fronts, params,
+        [&](size_t k, size_t, float o[4]) {
+            used[k] = true;
+            for (int c = 0; c < 4; ++c) o[c] = 0.0f;
+        },
+        scratch.data(), scratch_depth.empty() ? nullptr : scratch_depth.data(),
+        scratch_box.empty() ? nullptr : scratch_box.data());
     return used;
 }
 
@@ -340,7 +345,8 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
                                    if (!slices[k]) return false;
                                    *w = slices[k]->width;
                                    *h = slices[k]->height;
-                                   *floats = (slices[k]->bits == 8 ? slices[k]->rgba8.size() : slices[k]->rgba16.size());
+                                   *floats =
+                                       (slices[k]->bits == 8 ? slices[k]->rgba8.size() : slices[k]->rgba16.size());
                                    return true;
                                });
         !s.ok())
@@ -358,17 +364,19 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
     };
     std::vector<float> box;
     const float* box_in = nullptr;
-    if (Status s = boxDepthInput(depth, depth_out, box_depth,
-                                 [&](size_t n, float* o) {
-                                     boxDepthWith(depths, n,
-                                                  [&](size_t k, size_t i) {
-                                                      float v[4];
-                                                      fetch(k, i, v);
-                                                      return v[3];
-                                                  },
-                                                  o);
-                                 },
-                                 &box, &box_in);
+    if (Status s = boxDepthInput(
+            depth, depth_out, box_depth,
+            [&](size_t n, float* o) {
+                boxDepthWith(
+                    depths, n,
+                    [&](size_t k, size_t i) {
+                        float v[4];
+                        fetch(k, i, v);
+                        return v[3];
+                    },
+                    o);
+            },
+            &box, &box_in);
         !s.ok())
         return s;
     composeWith(depth, mesh, depths, fronts, params, fetch, out->rgba.data(), depth_out, box_in);
@@ -377,4 +385,4 @@ Status composeKeyViewSamples(const DepthBuffer& depth, const Mesh& mesh, const s
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -57,9 +57,8 @@ Status checkClosedManifold(const Mesh& mesh, const std::string& name) {
         const auto& tri = mesh.triangles[t];
         for (int k = 0; k < 3; ++k)
             if (tri[k] >= nv)
-                return Status::error(name + ": face " + std::to_string(t) + ": vertex index " +
-                                     std::to_string(tri[k]) + " out of range (" + std::to_string(nv) +
-                                     " vertices)");
+                return Status::error(name + ": face " + std::to_string(t) + ": vertex index " + std::to_string(tri[k]) +
+                                     " out of range (" + std::to_string(nv) + " vertices)");
         if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2])
             return Status::error(name + ": face " + std::to_string(t) + ": degenerate (repeated vertex)");
         for (int k = 0; k < 3; ++k) {
@@ -106,8 +105,8 @@ Status checkClosedManifold(const Mesh& mesh, const std::string& name) {
     }
     double vol = signedVolume(mesh);
     if (!(vol > 0))
-        return Status::error(name + ": orientation: the mesh encloses a non-positive volume (" +
-                             std::to_string(vol) + "); faces must be counter-clockwise seen from outside");
+        return Status::error(name + ": orientation: the mesh encloses a non-positive volume (" + std::to_string(vol) +
+                             "); faces must be counter-clockwise seen from outside");
     return Status::success();
 }
 
@@ -167,4 +166,4 @@ bool pointInsideClosedMesh(const Mesh& mesh, const std::array<double, 3>& p) {
     return (crossings & 1) != 0;
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

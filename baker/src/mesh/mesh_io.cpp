@@ -158,7 +158,8 @@ Status parseOff(const char* data, size_t size, const std::string& name, const Me
     } else {
         if (!nextContent(&l, &line)) return Status::error(name + ": counts: missing");
     }
-    if (!tokens(l, &tok, 3) || tok.size() < 2) return Status::error(where(name, line) + ": counts: expected nv nf [ne]");
+    if (!tokens(l, &tok, 3) || tok.size() < 2)
+        return Status::error(where(name, line) + ": counts: expected nv nf [ne]");
     int64_t nv = 0, nf = 0;
     if (!parseInt(tok[0], &nv) || !parseInt(tok[1], &nf) || nv < 0 || nf < 0)
         return Status::error(where(name, line) + ": counts: not non-negative integers");
@@ -171,7 +172,8 @@ Status parseOff(const char* data, size_t size, const std::string& name, const Me
     // Each vertex line needs at least 6 bytes ("0 0 0\n"), each face 8: cap reservations by the file.
     out->positions.reserve(size_t(std::min<uint64_t>(uint64_t(nv), size / 6)));
     for (int64_t v = 0; v < nv; ++v) {
-        if (!nextContent(&l, &line)) return Status::error(name + ": vertex " + std::to_string(v) + ": missing (file truncated)");
+        if (!nextContent(&l, &line))
+            return Status::error(name + ": vertex " + std::to_string(v) + ": missing (file truncated)");
         if (!tokens(l, &tok, 16) || tok.size() < 3)
             return Status::error(where(name, line) + ": vertex: expected x y z");
         std::array<double, 3> p{};
@@ -183,7 +185,8 @@ Status parseOff(const char* data, size_t size, const std::string& name, const Me
     std::vector<int64_t> idx;
     out->triangles.reserve(size_t(std::min<uint64_t>(uint64_t(nf), size / 8)));
     for (int64_t f = 0; f < nf; ++f) {
-        if (!nextContent(&l, &line)) return Status::error(name + ": face " + std::to_string(f) + ": missing (file truncated)");
+        if (!nextContent(&l, &line))
+            return Status::error(name + ": face " + std::to_string(f) + ": missing (file truncated)");
         if (!tokens(l, &tok, size_t(limits.max_face_vertices) + 8) || tok.empty())
             return Status::error(where(name, line) + ": face: too many values");
         int64_t n = 0;
@@ -205,10 +208,14 @@ Status parseOff(const char* data, size_t size, const std::string& name, const Me
 enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
 
 bool plyType(std::string_view s, PlyType* t) {
-    static const struct { const char* a; const char* b; PlyType t; } kTypes[] = {
-        {"char", "int8", PlyType::Int8},     {"uchar", "uint8", PlyType::UInt8},   {"short", "int16", PlyType::Int16},
-        {"ushort", "uint16", PlyType::UInt16}, {"int", "int32", PlyType::Int32},   {"uint", "uint32", PlyType::UInt32},
-        {"float", "float32", PlyType::Float32}, {"double", "float64", PlyType::Float64}};
+    static const struct {
+        const char* a;
+        const char* b;
+        PlyType t;
+    } kTypes[] = {{"char", "int8", PlyType::Int8},        {"uchar", "uint8", PlyType::UInt8},
+                  {"short", "int16", PlyType::Int16},     {"ushort", "uint16", PlyType::UInt16},
+                  {"int", "int32", PlyType::Int32},       {"uint", "uint32", PlyType::UInt32},
+                  {"float", "float32", PlyType::Float32}, {"double", "float64", PlyType::Float64}};
     for (const auto& k : kTypes)
         if (s == k.a || s == k.b) {
             *t = k.t;
@@ -219,10 +226,14 @@ bool plyType(std::string_view s, PlyType* t) {
 
 size_t plySize(PlyType t) {
     switch (t) {
-    case PlyType::Int8: case PlyType::UInt8: return 1;
-    case PlyType::Int16: case PlyType::UInt16: return 2;
-    case PlyType::Int32: case PlyType::UInt32: case PlyType::Float32: return 4;
-    case PlyType::Float64: return 8;
+        case PlyType::Int8:
+        case PlyType::UInt8: return 1;
+        case PlyType::Int16:
+        case PlyType::UInt16: return 2;
+        case PlyType::Int32:
+        case PlyType::UInt32:
+        case PlyType::Float32: return 4;
+        case PlyType::Float64: return 8;
     }
     return 1;
 }
@@ -254,14 +265,49 @@ struct BinReader {
         for (size_t i = 0; i < n; ++i) b[i] = data[pos + (big ? n - 1 - i : i)];
         pos += n;
         switch (t) {
-        case PlyType::Int8: { int8_t x; std::memcpy(&x, b, 1); *v = x; break; }
-        case PlyType::UInt8: *v = b[0]; break;
-        case PlyType::Int16: { int16_t x; std::memcpy(&x, b, 2); *v = x; break; }
-        case PlyType::UInt16: { uint16_t x; std::memcpy(&x, b, 2); *v = x; break; }
-        case PlyType::Int32: { int32_t x; std::memcpy(&x, b, 4); *v = x; break; }
-        case PlyType::UInt32: { uint32_t x; std::memcpy(&x, b, 4); *v = x; break; }
-        case PlyType::Float32: { float x; std::memcpy(&x, b, 4); *v = x; break; }
-        case PlyType::Float64: { double x; std::memcpy(&x, b, 8); *v = x; break; }
+            case PlyType::Int8: {
+                int8_t x;
+                std::memcpy(&x, b, 1);
+                *v = x;
+                break;
+            }
+            case PlyType::UInt8: *v = b[0]; break;
+            case PlyType::Int16: {
+                int16_t x;
+                std::memcpy(&x, b, 2);
+                *v = x;
+                break;
+            }
+            case PlyType::UInt16: {
+                uint16_t x;
+                std::memcpy(&x, b, 2);
+                *v = x;
+                break;
+            }
+            case PlyType::Int32: {
+                int32_t x;
+                std::memcpy(&x, b, 4);
+                *v = x;
+                break;
+            }
+            case PlyType::UInt32: {
+                uint32_t x;
+                std::memcpy(&x, b, 4);
+                *v = x;
+                break;
+            }
+            case PlyType::Float32: {
+                float x;
+                std::memcpy(&x, b, 4);
+                *v = x;
+                break;
+            }
+            case PlyType::Float64: {
+                double x;
+                std::memcpy(&x, b, 8);
+                *v = x;
+                break;
+            }
         }
         return true;
     }
@@ -336,8 +382,8 @@ struct PlyHeader {
 };
 
 // The header: format, elements and their properties, the ibvr provenance comment.
-Status parsePlyHeader(const uint8_t* data, size_t size, const std::string& name, const MeshLimits& limits,
-                      PlyHeader* h, std::string* metadata) {
+Status parsePlyHeader(const uint8_t* data, size_t size, const std::string& name, const MeshLimits& limits, PlyHeader* h,
+                      std::string* metadata) {
     Cursor c{reinterpret_cast<const char*>(data), size};
     constexpr size_t kMaxHeader = 1 << 16;
     std::string_view l = trim(c.nextLine());
@@ -359,11 +405,16 @@ Status parsePlyHeader(const uint8_t* data, size_t size, const std::string& name,
         if (l.empty()) continue;
         if (!tokens(l, &tok, 8) || tok.empty()) return Status::error(where(name, line) + ": header: malformed line");
         if (tok[0] == "format") {
-            if (tok.size() != 3 || tok[2] != "1.0") return Status::error(where(name, line) + ": format: expected '<type> 1.0'");
-            if (tok[1] == "ascii") fmt = PlyFormat::Ascii;
-            else if (tok[1] == "binary_little_endian") fmt = PlyFormat::Le;
-            else if (tok[1] == "binary_big_endian") fmt = PlyFormat::Be;
-            else return Status::error(where(name, line) + ": format: unknown '" + std::string(tok[1]) + "'");
+            if (tok.size() != 3 || tok[2] != "1.0")
+                return Status::error(where(name, line) + ": format: expected '<type> 1.0'");
+            if (tok[1] == "ascii")
+                fmt = PlyFormat::Ascii;
+            else if (tok[1] == "binary_little_endian")
+                fmt = PlyFormat::Le;
+            else if (tok[1] == "binary_big_endian")
+                fmt = PlyFormat::Be;
+            else
+                return Status::error(where(name, line) + ": format: unknown '" + std::string(tok[1]) + "'");
             have_format = true;
         } else if (tok[0] == "element") {
             int64_t n = 0;
@@ -385,7 +436,8 @@ Status parsePlyHeader(const uint8_t* data, size_t size, const std::string& name,
                     return Status::error(where(name, line) + ": property: list count must be an integer type");
                 p.name = std::string(tok[4]);
             } else if (tok.size() == 3) {
-                if (!plyType(tok[1], &p.type)) return Status::error(where(name, line) + ": property: unknown type '" + std::string(tok[1]) + "'");
+                if (!plyType(tok[1], &p.type))
+                    return Status::error(where(name, line) + ": property: unknown type '" + std::string(tok[1]) + "'");
                 p.name = std::string(tok[2]);
             } else {
                 return Status::error(where(name, line) + ": property: malformed");
@@ -432,7 +484,8 @@ Status plyLayout(const std::vector<PlyElement>& elements, const std::string& nam
         for (int k = 0; k < 3; ++k)
             if (!p.is_list && p.name == std::string(1, char('x' + k))) xyz[k] = int(i);
     }
-    if (xyz[0] < 0 || xyz[1] < 0 || xyz[2] < 0) return Status::error(name + ": element vertex: needs properties x, y, z");
+    if (xyz[0] < 0 || xyz[1] < 0 || xyz[2] < 0)
+        return Status::error(name + ": element vertex: needs properties x, y, z");
     int& index_prop = out->index_prop;
     int& flags_prop = out->flags_prop;
     for (size_t i = 0; i < face_el->props.size(); ++i) {
@@ -478,7 +531,9 @@ Status readPlyBody(const uint8_t* data, size_t size, const std::string& name, co
             for (size_t pi = 0; pi < e.props.size(); ++pi) {
                 const auto& prop = e.props[pi];
                 // Built only on failure: this runs once per property of every row.
-                auto ctx = [&] { return name + ": element " + e.name + " " + std::to_string(r) + ": property " + prop.name; };
+                auto ctx = [&] {
+                    return name + ": element " + e.name + " " + std::to_string(r) + ": property " + prop.name;
+                };
                 if (prop.is_list) {
                     double n = 0;
                     if (!readValue(prop.count_type, &n)) return Status::error(ctx() + ": truncated or not a number");
@@ -508,7 +563,8 @@ Status readPlyBody(const uint8_t* data, size_t size, const std::string& name, co
             }
             if (is_vertex) out->positions.push_back(p);
             if (is_face) {
-                if (Status s = addPolygon(idx, name + ": element face " + std::to_string(r), limits, out); !s.ok()) return s;
+                if (Status s = addPolygon(idx, name + ": element face " + std::to_string(r), limits, out); !s.ok())
+                    return s;
                 if (flags_prop >= 0)
                     for (size_t k = 2; k < idx.size(); ++k) out->face_flags.push_back(flags);
             }
@@ -525,7 +581,7 @@ Status parsePly(const uint8_t* data, size_t size, const std::string& name, const
     return readPlyBody(data, size, name, limits, h, layout, out);
 }
 
-} // namespace
+}  // namespace
 
 Status parseMesh(const uint8_t* data, size_t size, const std::string& name, MeshFileFormat format, Mesh* out,
                  const MeshLimits& limits) {
@@ -536,17 +592,22 @@ Status parseMesh(const uint8_t* data, size_t size, const std::string& name, Mesh
     if (format == MeshFileFormat::Auto) {
         std::string_view head(reinterpret_cast<const char*>(data), std::min<size_t>(size, 16));
         size_t skip = 0;
-        while (skip < head.size() && (head[skip] == ' ' || head[skip] == '\t' || head[skip] == '\n' || head[skip] == '\r')) ++skip;
+        while (skip < head.size() &&
+               (head[skip] == ' ' || head[skip] == '\t' || head[skip] == '\n' || head[skip] == '\r'))
+            ++skip;
         head.remove_prefix(skip);
-        if (head.substr(0, 3) == "ply") format = MeshFileFormat::Ply;
-        else if (head.find("OFF") != std::string_view::npos && head.find("OFF") < 6) format = MeshFileFormat::Off;
-        else format = MeshFileFormat::Obj;
+        if (head.substr(0, 3) == "ply")
+            format = MeshFileFormat::Ply;
+        else if (head.find("OFF") != std::string_view::npos && head.find("OFF") < 6)
+            format = MeshFileFormat::Off;
+        else
+            format = MeshFileFormat::Obj;
     }
     Status s;
     switch (format) {
-    case MeshFileFormat::Ply: s = parsePly(data, size, name, limits, out); break;
-    case MeshFileFormat::Off: s = parseOff(reinterpret_cast<const char*>(data), size, name, limits, out); break;
-    default: s = parseObj(reinterpret_cast<const char*>(data), size, name, limits, out); break;
+        case MeshFileFormat::Ply: s = parsePly(data, size, name, limits, out); break;
+        case MeshFileFormat::Off: s = parseOff(reinterpret_cast<const char*>(data), size, name, limits, out); break;
+        default: s = parseObj(reinterpret_cast<const char*>(data), size, name, limits, out); break;
     }
     if (!s.ok()) {
         *out = Mesh{};
@@ -563,9 +624,12 @@ Status readMesh(const std::string& path, Mesh* out, const MeshLimits& limits) {
     MeshFileFormat fmt = MeshFileFormat::Auto;
     std::string ext = path.size() >= 4 ? path.substr(path.size() - 4) : "";
     for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
-    if (ext == ".ply") fmt = MeshFileFormat::Ply;
-    else if (ext == ".obj") fmt = MeshFileFormat::Obj;
-    else if (ext == ".off") fmt = MeshFileFormat::Off;
+    if (ext == ".ply")
+        fmt = MeshFileFormat::Ply;
+    else if (ext == ".obj")
+        fmt = MeshFileFormat::Obj;
+    else if (ext == ".off")
+        fmt = MeshFileFormat::Off;
     return parseMesh(bytes.data(), bytes.size(), path, fmt, out, limits);
 }
 
@@ -606,4 +670,4 @@ Status writePly(const std::string& path, const Mesh& mesh) {
     return formats::writeFileAtomic(path, bytes.data(), bytes.size());
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

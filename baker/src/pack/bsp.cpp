@@ -45,8 +45,10 @@ struct Builder {
         bool front = false, back = false;
         for (uint32_t v : tris[t]) {
             double d = p.eval(positions[v]);
-            if (d > eps) front = true;
-            else if (d < -eps) back = true;
+            if (d > eps)
+                front = true;
+            else if (d < -eps)
+                back = true;
         }
         if (front && back) return 2;
         return front ? 1 : back ? -1 : 0;
@@ -117,9 +119,12 @@ Plane chooseSplitter(const Builder& b, const std::vector<uint32_t>& tris, const 
         size_t f = 0, k = 0, s = 0;
         for (size_t i = 0; i < ns; ++i) {
             int cl = b.classify(tris[i * n / ns], p);
-            if (cl == 1) ++f;
-            else if (cl == -1) ++k;
-            else if (cl == 2) ++s;
+            if (cl == 1)
+                ++f;
+            else if (cl == -1)
+                ++k;
+            else if (cl == 2)
+                ++s;
         }
         double score = double(s) * params.split_weight + std::abs(double(f) - double(k));
         if (score < best_score) {
@@ -155,7 +160,7 @@ void emitMesh(const Builder& b, const std::vector<uint32_t>& order, BspTree* out
     }
 }
 
-} // namespace
+}  // namespace
 
 Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out) {
     *out = BspTree{};
@@ -186,7 +191,7 @@ Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out) {
     if (all.empty()) return Status::success();
     out->nodes.push_back({});
     stack.push_back({0, std::move(all)});
-    std::vector<uint32_t> order;      // output triangles (working indices) in node order
+    std::vector<uint32_t> order;  // output triangles (working indices) in node order
     while (!stack.empty()) {
         Work w = std::move(stack.back());
         stack.pop_back();
@@ -201,9 +206,12 @@ Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out) {
         node.first_triangle = uint32_t(order.size());
         for (uint32_t t : w.tris) {
             int cl = b.classify(t, best);
-            if (cl == 0) order.push_back(t);
-            else if (cl == 1) front.push_back(t);
-            else if (cl == -1) back.push_back(t);
+            if (cl == 0)
+                order.push_back(t);
+            else if (cl == 1)
+                front.push_back(t);
+            else if (cl == -1)
+                back.push_back(t);
             else {
                 b.split(t, best, cut, &front, &back);
                 ++out->splits;
@@ -217,8 +225,10 @@ Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out) {
             for (uint32_t t : side) {
                 Plane p;
                 if (!b.planeOf(t, &p)) continue;  // zero-area piece
-                if (b.classify(t, best) == 0) order.push_back(t);
-                else keep.push_back(t);
+                if (b.classify(t, best) == 0)
+                    order.push_back(t);
+                else
+                    keep.push_back(t);
             }
             side.swap(keep);
         };
@@ -271,4 +281,4 @@ void bspBackToFront(const std::vector<formats::BspNode>& nodes, const std::array
     }
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

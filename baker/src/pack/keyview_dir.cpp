@@ -6,16 +6,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <atomic>
 #include <mutex>
-#include <sys/stat.h>
 #include <thread>
 
 namespace ibvr::baker {
 
-using nlohmann::json;
 using formats::ImageRGBA;
+using nlohmann::json;
 
 Status readKeyViewDir(const std::string& dir, unsigned threads, PackInput* out,
                       const std::function<void(uint64_t, uint64_t)>& progress) {
@@ -51,7 +51,8 @@ Status readKeyViewDir(const std::string& dir, unsigned threads, PackInput* out,
             const std::string path = dir + "/" + formats::viewFileName(v);
             Status s = formats::readPngRGBA(path, &img);
             if (s.ok() && with_depth) {
-                s = formats::readDepthPng(dir + "/" + formats::keyViewDepthFileName(v), out->cameras[v].width, out->cameras[v].height, &depth);
+                s = formats::readDepthPng(dir + "/" + formats::keyViewDepthFileName(v), out->cameras[v].width,
+                                          out->cameras[v].height, &depth);
             }
             if (s.ok() && (img.width != out->cameras[v].width || img.height != out->cameras[v].height))
                 s = Status::error(path + ": size " + std::to_string(img.width) + "x" + std::to_string(img.height) +
@@ -79,4 +80,4 @@ Status readKeyViewDir(const std::string& dir, unsigned threads, PackInput* out,
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

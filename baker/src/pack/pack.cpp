@@ -61,7 +61,8 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     json meta = json::object();
     meta["tool"] = std::string("ibvr-bake ") + IBVR_VERSION_STRING;
     meta["source"] = parseOr(input.keyviews_metadata, json::object());
-    meta["proxy"] = input.proxy.metadata.empty() ? json(nullptr) : parseOr(input.proxy.metadata, json(input.proxy.metadata));
+    meta["proxy"] =
+        input.proxy.metadata.empty() ? json(nullptr) : parseOr(input.proxy.metadata, json(input.proxy.metadata));
     meta["pack"] = pack_meta;
     meta["counts"] = counts;
     if (!meta_editable.is_null()) meta["editable"] = std::move(meta_editable);
@@ -77,4 +78,4 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -20,7 +20,7 @@ inline uint32_t quantize(float v, uint32_t max) {
     return uint32_t(std::floor(double(v) * max + 0.5));
 }
 
-} // namespace
+}  // namespace
 
 void quantizeLikePng8(ImageRGBA* image) {
     const size_t n = image->rgba.size() / 4;
@@ -125,4 +125,4 @@ std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip) {
     return formats::encodeEditableMetadata(e);
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

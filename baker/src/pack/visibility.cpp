@@ -53,8 +53,7 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
                         }
                         deepest = std::max(deepest, buf.depth[size_t(y) * cam.width + size_t(x)]);
                     }
-                const double footprint =
-                    f.ortho ? 2.0 * f.half_h / cam.height : 2.0 * z * f.half_h / cam.height;
+                const double footprint = f.ortho ? 2.0 * f.half_h / cam.height : 2.0 * z * f.half_h / cam.height;
                 const double tol = params.rel_tolerance * z + params.pixel_tolerance * footprint;
                 if (z <= double(deepest) + tol) seen.push_back(uint32_t(i));
             }
@@ -77,4 +76,4 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
     return vis;
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -67,8 +67,8 @@ struct Builder {
         if (t > 1) t = 1;
         const auto p0 = position(c0, x, y), p1 = position(c1, x, y);
         id = uint32_t(mesh->positions.size());
-        mesh->positions.push_back({p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1]),
-                                   p0[2] + t * (p1[2] - p0[2])});
+        mesh->positions.push_back(
+            {p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1]), p0[2] + t * (p1[2] - p0[2])});
         return id;
     }
     void emit(uint32_t a, uint32_t b, uint32_t c, const std::array<double, 3>& outward) {
@@ -127,7 +127,7 @@ struct Builder {
     }
 };
 
-} // namespace
+}  // namespace
 
 Status marchingCubes(const Volume& volume, double iso, Mesh* out) {
     const VolumeInfo& info = volume.info();
@@ -172,4 +172,4 @@ Status marchingCubes(const Volume& volume, double iso, Mesh* out) {
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -17,9 +17,7 @@ using detail::seconds;
 
 namespace {
 
-double largestSpacing(const VolumeInfo& info) {
-    return std::max({info.spacing[0], info.spacing[1], info.spacing[2]});
-}
+double largestSpacing(const VolumeInfo& info) { return std::max({info.spacing[0], info.spacing[1], info.spacing[2]}); }
 
 // Visible voxels: TF opacity above the threshold and value >= iso (for --iso auto the second
 // condition is implied). Returns the voxels on the visible region's boundary (a 6-neighbour not
@@ -107,7 +105,7 @@ Status startProxy(const Volume& volume, const TransferFunction& tf, const ProxyP
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, Mesh* out,
                      ProxyReport* report) {
@@ -186,11 +184,11 @@ namespace {
 Mesh icosphere(int level) {
     const double g = (1.0 + std::sqrt(5.0)) / 2.0;
     Mesh m;
-    m.positions = {{-1, g, 0}, {1, g, 0}, {-1, -g, 0}, {1, -g, 0}, {0, -1, g}, {0, 1, g},
-                   {0, -1, -g}, {0, 1, -g}, {g, 0, -1}, {g, 0, 1}, {-g, 0, -1}, {-g, 0, 1}};
-    m.triangles = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+    m.positions = {{-1, g, 0},  {1, g, 0},  {-1, -g, 0}, {1, -g, 0}, {0, -1, g},  {0, 1, g},
+                   {0, -1, -g}, {0, 1, -g}, {g, 0, -1},  {g, 0, 1},  {-g, 0, -1}, {-g, 0, 1}};
+    m.triangles = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
                    {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-                   {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+                   {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
     auto normalise = [](std::array<double, 3>& p) {
         double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
         for (double& c : p) c /= l;
@@ -225,7 +223,7 @@ Mesh icosphere(int level) {
     return m;
 }
 
-} // namespace
+}  // namespace
 
 Mesh makeIcosphere(const std::array<double, 3>& centre, double radius, uint32_t faces) {
     // Level whose face count 20 * 4^L is closest to `faces` in ratio.
@@ -262,8 +260,7 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
     VisibleSet visible;
     if (Status s = startProxy(volume, tf, params, true, &r, &iso, &visible); !s.ok()) return s;
     const auto& pts = visible.all_for_sphere;
-    if (pts.empty())
-        return Status::error(info.source + ": no voxel is visible with this transfer function");
+    if (pts.empty()) return Status::error(info.source + ": no voxel is visible with this transfer function");
     // Ritter's bounding sphere (two sweeps, then grow), exact enough: the result bounds every point.
     auto dist2 = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
         return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
@@ -323,14 +320,15 @@ Status clipMesh(Mesh* mesh, const std::vector<std::array<double, 4>>& planes) {
     for (size_t t = 0; t < mesh->triangles.size(); ++t)
         if (!(mesh->faceFlags(t) & kFaceOuter)) all_outer = false;
     const MeshBounds bounds = meshBounds(*mesh);
-    const double scale = std::max({bounds.max[0] - bounds.min[0], bounds.max[1] - bounds.min[1],
-                                   bounds.max[2] - bounds.min[2], 1e-30});
+    const double scale =
+        std::max({bounds.max[0] - bounds.min[0], bounds.max[1] - bounds.min[1], bounds.max[2] - bounds.min[2], 1e-30});
     std::vector<std::array<double, 4>> unit;
     for (size_t i = 0; i < planes.size(); ++i) {
         const auto& p = planes[i];
         double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
         if (!(l > 0) || !std::isfinite(l) || !std::isfinite(p[3]))
-            return Status::paramError("clip", "clip " + std::to_string(i + 1) + ": plane normal (A,B,C) must be finite and non-zero");
+            return Status::paramError(
+                "clip", "clip " + std::to_string(i + 1) + ": plane normal (A,B,C) must be finite and non-zero");
         unit.push_back({p[0] / l, p[1] / l, p[2] / l, p[3] / l});
         if (Status s = clipMeshCgal(mesh, unit.back()); !s.ok()) return s;
         if (mesh->triangles.empty())
@@ -356,4 +354,4 @@ Status clipMesh(Mesh* mesh, const std::vector<std::array<double, 4>>& planes) {
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

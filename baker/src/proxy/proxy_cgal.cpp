@@ -66,7 +66,7 @@ Mesh fromSurfaceMesh(SurfaceMesh& sm) {
     return out;
 }
 
-} // namespace
+}  // namespace
 
 Status alphaWrap(const Mesh& soup, double alpha, double offset, Mesh* out) {
     if (soup.triangles.empty()) return Status::error("wrap: nothing to wrap (the isosurface is empty)");
@@ -103,10 +103,9 @@ Status simplifyMesh(Mesh* mesh, uint32_t target_faces, double max_distance) {
     SMS::Bounded_normal_change_filter<> filter;
     SMS::Bounded_distance_placement<BasePlacement, K> placement(max_distance);
     try {
-        SMS::edge_collapse(sm, stop,
-                           CGAL::parameters::get_cost(SMS::LindstromTurk_cost<SurfaceMesh>())
-                               .get_placement(placement)
-                               .filter(filter));
+        SMS::edge_collapse(
+            sm, stop,
+            CGAL::parameters::get_cost(SMS::LindstromTurk_cost<SurfaceMesh>()).get_placement(placement).filter(filter));
     } catch (const std::exception& e) {
         return Status::error(std::string("simplify: CGAL edge_collapse failed: ") + e.what());
     }
@@ -171,4 +170,4 @@ uint64_t countPointsOutside(const Mesh& mesh, const std::vector<std::array<doubl
     return outside;
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

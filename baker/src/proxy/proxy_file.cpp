@@ -8,8 +8,8 @@
 
 namespace ibvr::baker {
 
-using nlohmann::json;
 using detail::clipJson;
+using nlohmann::json;
 
 Status loadProxyFile(const std::string& path, Mesh* out) {
     Mesh mesh;
@@ -59,8 +59,8 @@ Status roundTripThroughPly(Mesh* proxy, uint64_t* ply_bytes) {
     const std::string ply = encodePly(*proxy);
     if (ply_bytes) *ply_bytes = ply.size();
     Mesh reread;
-    if (Status s = parseMesh(reinterpret_cast<const uint8_t*>(ply.data()), ply.size(), "proxy", MeshFileFormat::Ply,
-                             &reread);
+    if (Status s =
+            parseMesh(reinterpret_cast<const uint8_t*>(ply.data()), ply.size(), "proxy", MeshFileFormat::Ply, &reread);
         !s.ok())
         return s;
     compactVertices(&reread);
@@ -69,4 +69,4 @@ Status roundTripThroughPly(Mesh* proxy, uint64_t* ply_bytes) {
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -14,4 +14,4 @@ bool meshSelfIntersects(const Mesh& mesh);
 // One plane, keeps plane . (x, 1) >= 0, closes the cut (flags are not carried; clipMesh restores them).
 Status clipMeshCgal(Mesh* mesh, const std::array<double, 4>& plane);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

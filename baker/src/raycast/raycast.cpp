@@ -42,7 +42,6 @@ constexpr uint32_t kMaxImageSide = 16384;
 constexpr uint64_t kMaxOutputPixels = uint64_t(1) << 30;  // slices * width * height
 constexpr double kMaxSamplesPerRay = double(1 << 24);
 
-
 // Premultiplied colour and transmittance of a composited stretch of ray.
 struct Accum {
     float c[3] = {0, 0, 0};
@@ -73,15 +72,15 @@ public:
 
 private:
     struct Ray {
-        double o[3], d[3];           // world, |d| = 1
+        double o[3], d[3];               // world, |d| = 1
         double ov[3], dv[3], inv_dv[3];  // voxel coordinates
-        double anchor = 0;           // t of lattice sample 0 (box entry, or 0 inside the box)
-        double t0 = 0, t1 = 0;       // kept interval (box, t >= 0, clip planes)
-        int64_t j_end = 0;           // lattice samples j < j_end lie in [anchor, t1)
+        double anchor = 0;               // t of lattice sample 0 (box entry, or 0 inside the box)
+        double t0 = 0, t1 = 0;           // kept interval (box, t >= 0, clip planes)
+        int64_t j_end = 0;               // lattice samples j < j_end lie in [anchor, t1)
     };
     struct PixelScratch {
-        std::vector<double> bound;  // per slice: where its integral starts
-        std::vector<int64_t> first; // per slice: first lattice sample at or after bound
+        std::vector<double> bound;   // per slice: where its integral starts
+        std::vector<int64_t> first;  // per slice: first lattice sample at or after bound
         std::vector<Accum> head, segment;
     };
 
@@ -121,8 +120,7 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
     const VolumeInfo& info = volume.info();
     m_params = params;
     m_tf = tf;
-    if (tf.color.empty() && tf.opacity.empty())
-        return Status::error(tf.name + ": transfer function: no points");
+    if (tf.color.empty() && tf.opacity.empty()) return Status::error(tf.name + ": transfer function: no points");
     if (!(tf.unit_distance > 0) || !std::isfinite(tf.unit_distance))
         return Status::error(tf.name + ": ScalarOpacityUnitDistance: must be a positive number");
     double min_spacing = kInf, diag2 = 0;
@@ -139,8 +137,9 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
     m_step = params.step > 0 ? params.step : 0.5 * min_spacing;
     if (!std::isfinite(m_step)) return Status::paramError("step", "step: must be a finite number");
     if (std::sqrt(diag2) / m_step > kMaxSamplesPerRay)
-        return Status::paramError("step", "step: " + std::to_string(m_step) + " is too small for this volume (more than " +
-                             std::to_string(int64_t(kMaxSamplesPerRay)) + " samples per ray)");
+        return Status::paramError("step", "step: " + std::to_string(m_step) +
+                                              " is too small for this volume (more than " +
+                                              std::to_string(int64_t(kMaxSamplesPerRay)) + " samples per ray)");
     for (const auto& p : params.clip) {
         const double nn = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
         if (!(nn > 0) || !std::isfinite(nn) || !std::isfinite(p[3]))
@@ -219,8 +218,7 @@ void RayCasterImpl::classifyAt(const Ray& r, const double p[3], float u, float e
     if constexpr (kMode == Classify::Table) {
         detail::classify(m_table.rgba.data(), int(m_table.size) - 1, u, e);
     } else {
-        const double value =
-            m_vol.to_table > 0 ? m_vol.value_min + double(u) / m_vol.to_table : m_vol.value_min;
+        const double value = m_vol.to_table > 0 ? m_vol.value_min + double(u) / m_vol.to_table : m_vol.value_min;
         float tf[4];
         m_tf.evaluate(value, tf);
         const double a = detail::correctOpacity(tf[3], m_step / m_tf.unit_distance);
@@ -570,8 +568,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
                     if (!setupRay(o, d, &r)) continue;  // images start transparent black
                     integrate(r, planes, fronts, &sc, px.data(), 4, &samples);
                     const size_t at = (size_t(y) * camera.width + x) * 4;
-                    for (size_t k = 0; k < images; ++k)
-                        std::copy_n(&px[k * 4], 4, &(*out)[k].rgba[at]);
+                    for (size_t k = 0; k < images; ++k) std::copy_n(&px[k * 4], 4, &(*out)[k].rgba[at]);
                 }
             }
             const uint64_t done = done_tiles.fetch_add(1) + 1;
@@ -619,7 +616,7 @@ Status RayCasterImpl::renderSlices(const formats::Camera& camera, const std::vec
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status RayCaster::create(const Volume& volume, const TransferFunction& tf, const RenderParams& params,
                          std::unique_ptr<RayCaster>* out) {
@@ -663,4 +660,4 @@ Status validateCamera(const formats::Camera& c) {
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -44,8 +44,7 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
     }
     // Cap before allocating: the bricked copy is ~1.4x the float volume.
     const uint64_t kMaxFloats = uint64_t(1) << 34;  // 64 GiB
-    if (brick_count > kMaxFloats / kBrickFloats)
-        return Status::error(where + "too large for the in-memory ray caster");
+    if (brick_count > kMaxFloats / kBrickFloats) return Status::error(where + "too large for the in-memory ray caster");
     try {
         v.data.reset(new float[size_t(brick_count) * kBrickFloats]);
         v.brick_min.assign(size_t(brick_count), 0.0f);
@@ -154,8 +153,8 @@ double correctOpacity(double a, double step_over_ref) {
     return -std::expm1(step_over_ref * std::log1p(-a));
 }
 
-void buildClassificationTable(const TransferFunction& tf, const BrickedVolume& volume, double step,
-                              uint32_t size, ClassificationTable* out) {
+void buildClassificationTable(const TransferFunction& tf, const BrickedVolume& volume, double step, uint32_t size,
+                              ClassificationTable* out) {
     out->size = size;
     out->rgba.assign(size_t(size + 1) * 4, 0.0f);
     const double ratio = step / tf.unit_distance;
@@ -186,4 +185,4 @@ bool ClassificationTable::transparent(float lo, float hi) const {
     return nonzero_before[size_t(i1) + 1] == nonzero_before[size_t(i0)];
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

@@ -26,14 +26,14 @@ static_assert(kBrickFloats >= kBrickNodes * kBrickNodes * kBrickNodes);
 static_assert(kBrickFloats * sizeof(float) % 64 == 0);
 
 struct BrickedVolume {
-    std::array<int64_t, 3> nodes{0, 0, 0};  // grid nodes per axis
-    std::array<int32_t, 3> bricks{0, 0, 0}; // bricks per axis
+    std::array<int64_t, 3> nodes{0, 0, 0};   // grid nodes per axis
+    std::array<int32_t, 3> bricks{0, 0, 0};  // bricks per axis
     // bricks * kBrickFloats, x fastest inside a brick; not zero-filled (every node is written, the
     // 7 padding floats per brick are never read), which saves a pass over ~1.4x the volume.
     std::unique_ptr<float[]> data;
     std::vector<float> brick_min, brick_max;
-    double value_min = 0, value_max = 0;    // over all voxels
-    double to_table = 0;                    // u = (v - value_min) * to_table
+    double value_min = 0, value_max = 0;  // over all voxels
+    double to_table = 0;                  // u = (v - value_min) * to_table
 
     size_t brickIndex(int32_t bx, int32_t by, int32_t bz) const {
         return (size_t(bz) * size_t(bricks[1]) + size_t(by)) * size_t(bricks[0]) + size_t(bx);
@@ -52,17 +52,17 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
 // a_s = 1 - (1 - a)^(step/ref). One extra entry repeats the last, so index n-1 interpolates safely.
 struct ClassificationTable {
     uint32_t size = 0;
-    std::vector<float> rgba;              // (size + 1) * 4
-    std::vector<uint32_t> nonzero_before; // nonzero_before[i] = #entries < i with a_s > 0 (size + 2)
+    std::vector<float> rgba;               // (size + 1) * 4
+    std::vector<uint32_t> nonzero_before;  // nonzero_before[i] = #entries < i with a_s > 0 (size + 2)
 
     // True when every entry that interpolation at u in [lo, hi] can touch has zero opacity.
     bool transparent(float lo, float hi) const;
 };
 
-void buildClassificationTable(const TransferFunction& tf, const BrickedVolume& volume, double step,
-                              uint32_t size, ClassificationTable* out);
+void buildClassificationTable(const TransferFunction& tf, const BrickedVolume& volume, double step, uint32_t size,
+                              ClassificationTable* out);
 
 // a_s for a reference-step opacity a (clamped to [0, 1]).
 double correctOpacity(double a, double step_over_ref);
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

@@ -49,4 +49,4 @@ inline void classify(const float* table, int last_index, float u, float out[4]) 
     for (int c = 0; c < 4; ++c) out[c] = e[c] + f * (e[c + 4] - e[c]);
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

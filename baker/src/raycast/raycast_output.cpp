@@ -15,8 +15,8 @@ Status writeNpy(const std::string& path, const formats::ImageRGBA& image, const 
     const int channels = background ? 3 : 4;
     // NPY 1.0: magic, version, little-endian uint16 header length, then a Python dict literal
     // padded with spaces to a 64-byte boundary and ended by '\n'.
-    std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(image.height) +
-                         ", " + std::to_string(image.width) + ", " + std::to_string(channels) + "), }";
+    std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(image.height) + ", " +
+                         std::to_string(image.width) + ", " + std::to_string(channels) + "), }";
     const size_t preamble = 10;
     while ((preamble + header.size() + 1) % 64 != 0) header += ' ';
     header += '\n';
@@ -39,4 +39,4 @@ Status writeNpy(const std::string& path, const formats::ImageRGBA& image, const 
     return formats::writeFileAtomic(path, bytes.data(), bytes.size());
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

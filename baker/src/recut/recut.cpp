@@ -7,8 +7,8 @@
 #include "../common/metadata_json.h"
 
 #include <ibvr/baker/keyviews.h>
-#include <ibvr/baker/pack.h>
 #include <ibvr/baker/mesh_io.h>
+#include <ibvr/baker/pack.h>
 #include <ibvr/baker/proxy.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/formats/asset_reader.h>
@@ -72,8 +72,7 @@ std::vector<double> sliceDepths(const json& source, const formats::Camera& camer
     }
 }
 
-
-} // namespace
+}  // namespace
 
 std::string recutUnavailableReason(const formats::AssetReader& reader) {
     if (!reader.hasRaySlices()) return "the asset holds no ray slices (bake it with ibvr-bake bake --editable)";
@@ -104,14 +103,15 @@ formats::Status recordedPackParams(const json& meta, const std::string& name, Pa
         // Assets packed before the field was recorded used the then default, 2 per side.
         pk.depth_scale = pack.contains("depth_scale") ? pack.at("depth_scale").get<uint32_t>() : 2;
     } catch (const json::exception&) {
-        return Status::error(name + ": section 'metadata': field 'pack': missing or malformed bake parameters "
-                                    "(zstd_level, depth_scale, bsp, visibility)");
+        return Status::error(name +
+                             ": section 'metadata': field 'pack': missing or malformed bake parameters "
+                             "(zstd_level, depth_scale, bsp, visibility)");
     }
     if (pk.zstd_level < 1 || pk.zstd_level > 22)
         return Status::error(name + ": section 'metadata': field 'pack.zstd_level': not in 1..22");
     if (pk.depth_scale != 1 && pk.depth_scale != 2)
-        return Status::error(name + ": section 'metadata': field 'pack.depth_scale': " + std::to_string(pk.depth_scale) +
-                             " is not 1 or 2");
+        return Status::error(name + ": section 'metadata': field 'pack.depth_scale': " +
+                             std::to_string(pk.depth_scale) + " is not 1 or 2");
     return Status::success();
 }
 
@@ -185,7 +185,7 @@ formats::Status recomposeKeyViews(const formats::AssetReader& reader, const std:
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 formats::Status recutAsset(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
                            formats::AssetData* out, RecutReport* report) {
@@ -198,7 +198,8 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
     auto progress = [&](const char* stage, uint64_t d, uint64_t n) {
         if (params.progress) params.progress(stage, d, n);
     };
-    if (std::string why = recutUnavailableReason(reader); !why.empty()) return Status::error(name + ": not editable: " + why);
+    if (std::string why = recutUnavailableReason(reader); !why.empty())
+        return Status::error(name + ": not editable: " + why);
 
     json meta;
     if (!detail::parseUntrusted(reader.metadataJson(), &meta) || !meta.is_object())
@@ -255,7 +256,7 @@ int recordedLevel(const formats::AssetData& a) {
     return 19;
 }
 
-} // namespace
+}  // namespace
 
 namespace {
 
@@ -277,7 +278,7 @@ formats::Status recutAndStore(const formats::AssetReader& reader, const std::str
     return formats::Status::success();
 }
 
-} // namespace
+}  // namespace
 
 formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::string& name, const RecutParams& params,
                                 std::vector<uint8_t>* out, RecutReport* report) {
@@ -296,4 +297,4 @@ formats::Status recutAssetFile(const std::string& in_path, const std::string& ou
     });
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -8,11 +8,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
-#include <sys/stat.h>
 #include <thread>
 
 namespace ibvr::baker {
@@ -50,7 +50,7 @@ void parallelFor(size_t n, unsigned threads, F&& fn) {
     for (auto& t : pool) t.join();
 }
 
-} // namespace
+}  // namespace
 
 formats::RaySliceSet planSliceSet(const std::vector<formats::Camera>& cameras,
                                   const std::vector<std::vector<double>>& depths, const SliceSetLayout& layout,
@@ -89,7 +89,11 @@ std::string volumeFingerprint(const std::string& path, const VolumeInfo& info) {
 
 SliceSetWriter::SliceSetWriter(std::string dir, formats::RaySliceSet plan, SliceSetLayout layout, std::string run_id,
                                unsigned threads, std::function<void(const std::string&)> before_write)
-    : m_dir(std::move(dir)), m_plan(std::move(plan)), m_layout(layout), m_run(std::move(run_id)), m_threads(threads),
+    : m_dir(std::move(dir)),
+      m_plan(std::move(plan)),
+      m_layout(layout),
+      m_run(std::move(run_id)),
+      m_threads(threads),
       m_before_write(std::move(before_write)) {}
 
 Status SliceSetWriter::createDir(const std::string& path) const {
@@ -183,7 +187,9 @@ bool SliceSetWriter::checkView(size_t view, std::string* why, std::vector<ImageR
                    " differs from its camera's";
             return false;
         }
-        std::vector<ImageRGBA>* into = e.kind == FileKind::Slice ? slices : e.kind == FileKind::Front ? fronts : nullptr;
+        std::vector<ImageRGBA>* into = e.kind == FileKind::Slice   ? slices
+                                       : e.kind == FileKind::Front ? fronts
+                                                                   : nullptr;
         if (into) into->push_back(std::move(img));
     }
     return true;
@@ -199,7 +205,8 @@ Status SliceSetWriter::writeFile(const std::string& name, double depth, const st
     return Status::success();
 }
 
-Status SliceSetWriter::writeView(size_t view, const std::vector<ImageRGBA>& slices, const std::vector<ImageRGBA>& fronts) {
+Status SliceSetWriter::writeView(size_t view, const std::vector<ImageRGBA>& slices,
+                                 const std::vector<ImageRGBA>& fronts) {
     const formats::RaySliceSetView& planned = m_plan.views[view];
     const size_t count = planned.slices.size();
     const bool with_fronts = m_layout.fronts;
@@ -261,4 +268,4 @@ Status SliceSetWriter::finish() {
     return formats::writeRaySliceSetJson(m_dir, m_plan);
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -6,10 +6,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sys/stat.h>
 
 namespace ibvr::baker {
 
@@ -25,12 +25,16 @@ constexpr int kMaxJsonDepth = 64;
 double piecewiseSegment(double s, double y1, double y2, double midpoint, double sharpness) {
     // Midpoints at exactly 0 or 1 would divide by zero; VTK clamps them into the open interval too.
     midpoint = std::clamp(midpoint, 1e-5, 1.0 - 1e-5);
-    if (s < midpoint) s = 0.5 * s / midpoint;
-    else s = 0.5 + 0.5 * (s - midpoint) / (1.0 - midpoint);
+    if (s < midpoint)
+        s = 0.5 * s / midpoint;
+    else
+        s = 0.5 + 0.5 * (s - midpoint) / (1.0 - midpoint);
     if (sharpness > 0.99) return s < 0.5 ? y1 : y2;
     if (sharpness < 0.01) return (1.0 - s) * y1 + s * y2;
-    if (s < 0.5) s = 0.5 * std::pow(s * 2.0, 1.0 + 10.0 * sharpness);
-    else if (s > 0.5) s = 1.0 - 0.5 * std::pow((1.0 - s) * 2.0, 1.0 + 10.0 * sharpness);
+    if (s < 0.5)
+        s = 0.5 * std::pow(s * 2.0, 1.0 + 10.0 * sharpness);
+    else if (s > 0.5)
+        s = 1.0 - 0.5 * std::pow((1.0 - s) * 2.0, 1.0 + 10.0 * sharpness);
     const double ss = s * s, sss = ss * s;
     const double h1 = 2 * sss - 3 * ss + 1;
     const double h2 = -2 * sss + 3 * ss;
@@ -48,7 +52,7 @@ size_t upperIndex(const std::vector<P>& pts, double value) {
                   pts.begin());
 }
 
-} // namespace
+}  // namespace
 
 double correctedOpacity(double a, double step, double ref) {
     if (!(a > 0)) return 0.0;
@@ -108,8 +112,10 @@ double TransferFunction::lowestVisibleValue(double threshold) const {
                 double hi = s;
                 for (int it = 0; it < 60; ++it) {
                     double mid = 0.5 * (lo + hi);
-                    if (piecewiseSegment(mid, p.a, q.a, p.midpoint, p.sharpness) > threshold) hi = mid;
-                    else lo = mid;
+                    if (piecewiseSegment(mid, p.a, q.a, p.midpoint, p.sharpness) > threshold)
+                        hi = mid;
+                    else
+                        lo = mid;
                 }
                 return p.x + hi * w;
             }
@@ -157,22 +163,29 @@ int jsonDepth(const std::string& text) {
     bool in_string = false, escape = false;
     for (char c : text) {
         if (in_string) {
-            if (escape) escape = false;
-            else if (c == '\\') escape = true;
-            else if (c == '"') in_string = false;
+            if (escape)
+                escape = false;
+            else if (c == '\\')
+                escape = true;
+            else if (c == '"')
+                in_string = false;
             continue;
         }
-        if (c == '"') in_string = true;
-        else if (c == '[' || c == '{') max_depth = std::max(max_depth, ++depth);
-        else if (c == ']' || c == '}') --depth;
+        if (c == '"')
+            in_string = true;
+        else if (c == '[' || c == '{')
+            max_depth = std::max(max_depth, ++depth);
+        else if (c == ']' || c == '}')
+            --depth;
     }
     return max_depth;
 }
 
 Status checkUnit(double v, const std::string& name, const std::string& field, size_t index, const char* what) {
     if (!(v >= 0.0 && v <= 1.0))
-        return err(name, field, std::string("point ") + std::to_string(index) + ": " + what + " " + std::to_string(v) +
-                                    " is outside [0, 1]");
+        return err(name, field,
+                   std::string("point ") + std::to_string(index) + ": " + what + " " + std::to_string(v) +
+                       " is outside [0, 1]");
     return Status::success();
 }
 
@@ -181,8 +194,7 @@ Status numberArray(const nlohmann::json& obj, const char* key, size_t group, con
     auto it = obj.find(key);
     if (it == obj.end()) return err(name, key, "missing");
     if (!it->is_array()) return err(name, key, "not an array");
-    if (it->size() > kMaxPoints * group)
-        return err(name, key, "more than " + std::to_string(kMaxPoints) + " points");
+    if (it->size() > kMaxPoints * group) return err(name, key, "more than " + std::to_string(kMaxPoints) + " points");
     if (it->empty() || it->size() % group != 0)
         return err(name, key,
                    std::to_string(it->size()) + " numbers; expected a non-empty multiple of " + std::to_string(group));
@@ -196,7 +208,6 @@ Status numberArray(const nlohmann::json& obj, const char* key, size_t group, con
     }
     return Status::success();
 }
-
 
 // Points of 4 numbers each (x and three values in [0, 1], named `names`), sorted by x.
 template <class Point>
@@ -214,7 +225,8 @@ Status readPoints(const std::vector<double>& v, const std::string& name, const c
 }
 
 Status parseParaView(const std::string& text, const std::string& name, TransferFunction* out) {
-    if (jsonDepth(text) > kMaxJsonDepth) return err(name, "JSON", "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    if (jsonDepth(text) > kMaxJsonDepth)
+        return err(name, "JSON", "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
     nlohmann::json doc;
     try {
         doc = nlohmann::json::parse(text);
@@ -236,7 +248,8 @@ Status parseParaView(const std::string& text, const std::string& name, TransferF
         std::string space = cs->get<std::string>();
         if (detail::toLower(space) != "rgb")
             return err(name, "ColorSpace",
-                       detail::quoteForMessage(space) + " is not supported (only \"RGB\": colours are interpolated linearly in RGB)");
+                       detail::quoteForMessage(space) +
+                           " is not supported (only \"RGB\": colours are interpolated linearly in RGB)");
     }
     std::vector<double> rgb, pts;
     if (Status s = numberArray(*entry, "RGBPoints", 4, name, &rgb); !s.ok()) return s;
@@ -287,12 +300,14 @@ Status parsePeerText(const std::string& text, const std::string& name, TransferF
             have_ref = true;
             continue;
         }
-        if (tok.size() != 5) return err(name, where, "expected \"value r g b alpha\", got " + detail::quoteForMessage(line));
+        if (tok.size() != 5)
+            return err(name, where, "expected \"value r g b alpha\", got " + detail::quoteForMessage(line));
         double v[5];
         for (int k = 0; k < 5; ++k)
             if (!detail::parseDouble(tok[k], &v[k]))
                 return err(name, where, detail::quoteForMessage(tok[k]) + " is not a finite number");
-        if (tf.color.size() == kMaxPoints) return err(name, where, "more than " + std::to_string(kMaxPoints) + " points");
+        if (tf.color.size() == kMaxPoints)
+            return err(name, where, "more than " + std::to_string(kMaxPoints) + " points");
         const size_t i = tf.color.size();
         const char* what[4] = {"red", "green", "blue", "alpha"};
         for (int k = 0; k < 4; ++k)
@@ -414,8 +429,8 @@ bool builtin(const std::string& spec, double vmin, double vmax, double relative_
 Status loadImpl(const std::string& spec, double vmin, double vmax, double relative_ref, TransferFunction* out) {
     struct stat st {};
     const bool exists = ::stat(spec.c_str(), &st) == 0;
-    const bool looks_like_file = detail::endsWith(spec, ".json") || detail::endsWith(spec, ".txt") ||
-                                 spec.find('/') != std::string::npos;
+    const bool looks_like_file =
+        detail::endsWith(spec, ".json") || detail::endsWith(spec, ".txt") || spec.find('/') != std::string::npos;
     if (!exists && !looks_like_file) {
         if (builtin(spec, vmin, vmax, relative_ref, out)) return Status::success();
         std::string names;
@@ -423,11 +438,12 @@ Status loadImpl(const std::string& spec, double vmin, double vmax, double relati
         return Status::paramError("tf", spec + ": tf: neither a file nor a built-in preset (built-ins: " + names + ")");
     }
     std::string text, why;
-    if (!detail::readWholeFile(spec, kMaxTfFileBytes, &text, &why)) return Status::paramError("tf", spec + ": tf: " + why);
+    if (!detail::readWholeFile(spec, kMaxTfFileBytes, &text, &why))
+        return Status::paramError("tf", spec + ": tf: " + why);
     return parseTransferFunction(text, spec, out);
 }
 
-} // namespace
+}  // namespace
 
 Status parseTransferFunction(const std::string& text, const std::string& name, TransferFunction* out) {
     if (text.size() > kMaxTfFileBytes)
@@ -462,4 +478,4 @@ void hounsfieldMapping(double vmin, double vmax, double* scale, double* offset) 
     }
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

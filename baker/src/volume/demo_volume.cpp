@@ -9,10 +9,10 @@ namespace ibvr::baker {
 namespace {
 
 struct Ellipsoid {
-    double value;         // contribution to the stored value (0..255 scale), see demo_volume.h
-    double a, b, c;       // semi-axes along the ellipsoid's own x, y, z
-    double x0, y0, z0;    // centre
-    double phi_deg;       // rotation about z
+    double value;       // contribution to the stored value (0..255 scale), see demo_volume.h
+    double a, b, c;     // semi-axes along the ellipsoid's own x, y, z
+    double x0, y0, z0;  // centre
+    double phi_deg;     // rotation about z
 };
 
 // Kak & Slaney 3-D geometry; values chosen so every structure has a band of its own (skull 60,
@@ -25,10 +25,8 @@ constexpr Ellipsoid kEllipsoids[] = {
     {-140, 0.1600, 0.410, 0.280, -0.22, 0.0000, 0.00, 18},  // left ventricle (SL -0.2)
     {50, 0.2100, 0.250, 0.410, 0.00, 0.3500, -0.15, 0},     // frontal structure (SL +0.1)
     {100, 0.0460, 0.046, 0.050, 0.00, 0.1000, 0.25, 0},     // lesions (SL +0.1 each) ...
-    {100, 0.0460, 0.046, 0.050, 0.00, -0.1000, 0.25, 0},
-    {100, 0.0460, 0.023, 0.050, -0.08, -0.6050, 0.00, 0},
-    {100, 0.0230, 0.023, 0.020, 0.00, -0.6060, 0.00, 0},
-    {100, 0.0230, 0.046, 0.020, 0.06, -0.6050, 0.00, 0},
+    {100, 0.0460, 0.046, 0.050, 0.00, -0.1000, 0.25, 0},   {100, 0.0460, 0.023, 0.050, -0.08, -0.6050, 0.00, 0},
+    {100, 0.0230, 0.023, 0.020, 0.00, -0.6060, 0.00, 0},   {100, 0.0230, 0.046, 0.020, 0.06, -0.6050, 0.00, 0},
 };
 
 double smoothstep01(double t) {
@@ -50,7 +48,7 @@ double coverage(const Ellipsoid& e, double x, double y, double z, double edge) {
     return smoothstep01(0.5 - sd / edge);
 }
 
-} // namespace
+}  // namespace
 
 double demoPhantomValue(const double p[3], double edge) {
     double v = 0;
@@ -70,7 +68,7 @@ double demoPhantomValue(const double p[3], double edge) {
 Status makeDemoVolume(int size, std::unique_ptr<Volume>* out) {
     if (size < kDemoMinSize || size > kDemoMaxSize)
         return Status::paramError("size", "demo-volume: size: " + std::to_string(size) + " is outside [" +
-                             std::to_string(kDemoMinSize) + ", " + std::to_string(kDemoMaxSize) + "]");
+                                              std::to_string(kDemoMinSize) + ", " + std::to_string(kDemoMaxSize) + "]");
     const int64_t n = size;
     VolumeInfo info;
     info.dims = {n, n, n};
@@ -100,4 +98,4 @@ Status makeDemoVolume(int size, std::unique_ptr<Volume>* out) {
     return Status::success();
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -8,8 +8,8 @@
 // ElementByteOrderMSB, CompressedData (zlib or gzip), HeaderSize (-1 = data at the end of the file),
 // ElementDataFile = LOCAL or one file beside the header (LIST and patterns are refused). Keys match
 // case-sensitively, as MetaIO's do. Without an Offset the box is centred on the world origin.
-#include "volume_text.h"
 #include "volume_io.h"
+#include "volume_text.h"
 
 #include <cmath>
 #include <map>
@@ -35,7 +35,8 @@ Status parseMetaHeader(const ReadRequest& req, Fields* fields, size_t* data_offs
         if (pos > cap) return errorAt(name, "header", "longer than the limit of " + std::to_string(cap) + " bytes");
         size_t nl = all.find('\n', pos);
         if (nl == std::string_view::npos) {
-            if (!req.whole) return errorAt(name, "header", "longer than the limit of " + std::to_string(cap) + " bytes");
+            if (!req.whole)
+                return errorAt(name, "header", "longer than the limit of " + std::to_string(cap) + " bytes");
             nl = all.size();
         }
         std::string_view line = all.substr(pos, nl - pos);
@@ -45,7 +46,8 @@ Status parseMetaHeader(const ReadRequest& req, Fields* fields, size_t* data_offs
         if (trim(line).empty()) continue;
         size_t eq = line.find('=');
         if (eq == std::string_view::npos)
-            return errorAt(name, "header line " + std::to_string(line_no), "not \"Key = Value\": " + quoteForMessage(line));
+            return errorAt(name, "header line " + std::to_string(line_no),
+                           "not \"Key = Value\": " + quoteForMessage(line));
         std::string key(trim(line.substr(0, eq)));
         std::string value(trim(line.substr(eq + 1)));
         if (key.empty()) return errorAt(name, "header line " + std::to_string(line_no), "empty key");
@@ -87,14 +89,16 @@ Status metaLayout(const ReadRequest& req, Fields& f, MetaLayout* out) {
     if (has("ElementNumberOfChannels")) {
         int64_t ch = 0;
         if (!parseInt64(f["ElementNumberOfChannels"], &ch) || ch != 1)
-            return errorAt(name, "ElementNumberOfChannels", quoteForMessage(f["ElementNumberOfChannels"]) + ": only scalar (1-channel) images are supported");
+            return errorAt(
+                name, "ElementNumberOfChannels",
+                quoteForMessage(f["ElementNumberOfChannels"]) + ": only scalar (1-channel) images are supported");
     }
     PayloadLayout& layout = out->layout;
     if (!has("ElementType")) return errorAt(name, "ElementType", "missing");
     {
         static const std::pair<const char*, ScalarType> kTypes[] = {
-            {"MET_CHAR", ScalarType::Int8},   {"MET_UCHAR", ScalarType::UInt8}, {"MET_SHORT", ScalarType::Int16},
-            {"MET_USHORT", ScalarType::UInt16}, {"MET_INT", ScalarType::Int32},  {"MET_UINT", ScalarType::UInt32},
+            {"MET_CHAR", ScalarType::Int8},     {"MET_UCHAR", ScalarType::UInt8},    {"MET_SHORT", ScalarType::Int16},
+            {"MET_USHORT", ScalarType::UInt16}, {"MET_INT", ScalarType::Int32},      {"MET_UINT", ScalarType::UInt32},
             {"MET_FLOAT", ScalarType::Float32}, {"MET_DOUBLE", ScalarType::Float64},
         };
         bool ok = false;
@@ -107,7 +111,8 @@ Status metaLayout(const ReadRequest& req, Fields& f, MetaLayout* out) {
     if (dims.size() != 3) return errorAt(name, "DimSize", "needs 3 sizes, got " + std::to_string(dims.size()));
     for (int a = 0; a < 3; ++a)
         if (!parseInt64(dims[a], &layout.file_dims[a]))
-            return errorAt(name, "DimSize", "axis " + std::to_string(a) + " size " + quoteForMessage(dims[a]) + " is not an integer");
+            return errorAt(name, "DimSize",
+                           "axis " + std::to_string(a) + " size " + quoteForMessage(dims[a]) + " is not an integer");
     if (Status s = checkDims(layout.file_dims, layout.type, *req.limits, name, "DimSize"); !s.ok()) return s;
 
     auto vec3 = [&](const char* key, double v[3]) -> Status {
@@ -119,9 +124,12 @@ Status metaLayout(const ReadRequest& req, Fields& f, MetaLayout* out) {
     };
     auto boolean = [&](const char* key, bool* v) -> Status {
         std::string s = toLower(f[key]);
-        if (s == "true" || s == "1") *v = true;
-        else if (s == "false" || s == "0") *v = false;
-        else return errorAt(name, key, quoteForMessage(f[key]) + " is neither True nor False");
+        if (s == "true" || s == "1")
+            *v = true;
+        else if (s == "false" || s == "0")
+            *v = false;
+        else
+            return errorAt(name, key, quoteForMessage(f[key]) + " is neither True nor False");
         return Status::success();
     };
 
@@ -172,7 +180,7 @@ Status metaLayout(const ReadRequest& req, Fields& f, MetaLayout* out) {
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     const std::string& name = req.name;
@@ -199,8 +207,10 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         }
     } else {
         auto toks = split(df, " \t", true);
-        if (df == "LIST" || startsWith(df, "LIST ") || (toks.size() >= 3 && toks[0].find('%') != std::string_view::npos))
-            return errorAt(name, "ElementDataFile", "multi-file data (LIST or a pattern) is not supported; join the files first");
+        if (df == "LIST" || startsWith(df, "LIST ") ||
+            (toks.size() >= 3 && toks[0].find('%') != std::string_view::npos))
+            return errorAt(name, "ElementDataFile",
+                           "multi-file data (LIST or a pattern) is not supported; join the files first");
         if (req.path.empty())
             return errorAt(name, "ElementDataFile",
                            "a header naming a data file (" + quoteForMessage(df) + ") cannot be read from memory");
@@ -214,7 +224,9 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     if (header_size == -1) {
         int64_t rem = src->remaining();
         if (rem < 0 || uint64_t(rem) < expected)
-            return errorAt(data_name, "data", "size mismatch: the data holds " + std::to_string(rem) + " bytes but " + std::to_string(expected) + " are needed");
+            return errorAt(data_name, "data",
+                           "size mismatch: the data holds " + std::to_string(rem) + " bytes but " +
+                               std::to_string(expected) + " are needed");
         header_size = int64_t(uint64_t(rem) - expected);
     }
     if (header_size > 0)
@@ -226,4 +238,4 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     return decodePayload(*src, layout, PayloadEncoding::Binary, true, data_name, "data", out);
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

@@ -8,8 +8,8 @@
 // sform_code > 0, else the qform when qform_code > 0 (quaternion, qfac = pixdim[0]), each only if
 // axis-aligned; with neither, spacing |pixdim| and the box centred on the world origin.
 // Coordinates are the file's (RAS+) as written.
-#include "volume_text.h"
 #include "volume_io.h"
+#include "volume_text.h"
 
 #include <cmath>
 #include <cstring>
@@ -41,7 +41,7 @@ struct HeaderReader {
     }
 };
 
-} // namespace
+}  // namespace
 
 namespace {
 
@@ -58,15 +58,15 @@ Status niftiType(const HeaderReader& h, const ReadRequest& req, PayloadLayout* o
     for (int a = 0; a < 3; ++a) layout.file_dims[a] = h.i16(size_t(42 + 2 * a));
     const int datatype = h.i16(70);
     switch (datatype) {
-    case 2: layout.type = ScalarType::UInt8; break;
-    case 4: layout.type = ScalarType::Int16; break;
-    case 8: layout.type = ScalarType::Int32; break;
-    case 16: layout.type = ScalarType::Float32; break;
-    case 64: layout.type = ScalarType::Float64; break;
-    case 256: layout.type = ScalarType::Int8; break;
-    case 512: layout.type = ScalarType::UInt16; break;
-    case 768: layout.type = ScalarType::UInt32; break;
-    default: return errorAt(name, "datatype", std::to_string(datatype) + " is not a supported scalar type");
+        case 2: layout.type = ScalarType::UInt8; break;
+        case 4: layout.type = ScalarType::Int16; break;
+        case 8: layout.type = ScalarType::Int32; break;
+        case 16: layout.type = ScalarType::Float32; break;
+        case 64: layout.type = ScalarType::Float64; break;
+        case 256: layout.type = ScalarType::Int8; break;
+        case 512: layout.type = ScalarType::UInt16; break;
+        case 768: layout.type = ScalarType::UInt32; break;
+        default: return errorAt(name, "datatype", std::to_string(datatype) + " is not a supported scalar type");
     }
     const int bitpix = h.i16(72);
     if (bitpix != int(8 * scalarTypeSize(layout.type)))
@@ -103,8 +103,7 @@ Status niftiPlacement(const HeaderReader& h, const std::string& name, const doub
                                 {2 * (b * d - a * c), 2 * (c * d + a * b), a * a + d * d - b * b - c * c}};
         const double qfac = pixdim[0] < 0 ? -1.0 : 1.0;
         for (int ax = 0; ax < 3; ++ax)
-            for (int r = 0; r < 3; ++r)
-                dirs[ax][r] = R[r][ax] * pixdim[ax + 1] * (ax == 2 ? qfac : 1.0);
+            for (int r = 0; r < 3; ++r) dirs[ax][r] = R[r][ax] * pixdim[ax + 1] * (ax == 2 ? qfac : 1.0);
         for (int r = 0; r < 3; ++r) layout.origin[r] = h.f32(size_t(268 + 4 * r));
         if (Status s = axisAlignedLayout(dirs, name, "qform (quatern_b/c/d)", &layout); !s.ok()) return s;
         layout.have_origin = true;
@@ -117,7 +116,7 @@ Status niftiPlacement(const HeaderReader& h, const std::string& name, const doub
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     const std::string& name = req.name;
@@ -145,7 +144,8 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     HeaderReader h{hdr, false};
     if (h.u32(0) != kHeaderBytes) {
         h.swap = true;
-        if (h.u32(0) != kHeaderBytes) return errorAt(name, "sizeof_hdr", "not 348 in either byte order (not a NIfTI-1 file)");
+        if (h.u32(0) != kHeaderBytes)
+            return errorAt(name, "sizeof_hdr", "not 348 in either byte order (not a NIfTI-1 file)");
     }
     const bool single = std::memcmp(hdr + 344, "n+1\0", 4) == 0;
     const bool pair = std::memcmp(hdr + 344, "ni1\0", 4) == 0;
@@ -164,7 +164,8 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     const double vox_offset = h.f32(108);
     if (!std::isfinite(vox_offset) || vox_offset < 0 || (single && vox_offset < double(kHeaderBytes)) ||
         vox_offset > double(req.limits->max_header_bytes) || vox_offset != std::floor(vox_offset))
-        return errorAt(name, "vox_offset", std::to_string(vox_offset) + " is not a whole byte offset in [348, header limit]");
+        return errorAt(name, "vox_offset",
+                       std::to_string(vox_offset) + " is not a whole byte offset in [348, header limit]");
     const double slope = h.f32(112), inter = h.f32(116);
     if (std::isfinite(slope) && slope != 0) {
         layout.scale = slope;
@@ -177,8 +178,10 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         if (req.path.empty()) return errorAt(name, "magic", "\"ni1\" (header + .img pair) cannot be read from memory");
         if (gz) return errorAt(name, "magic", "a compressed .hdr of an .hdr/.img pair is not supported");
         std::string img = req.path;
-        if (endsWith(img, ".hdr")) img = img.substr(0, img.size() - 4) + ".img";
-        else return errorAt(name, "magic", "\"ni1\": the header file must end in .hdr so its .img can be found");
+        if (endsWith(img, ".hdr"))
+            img = img.substr(0, img.size() - 4) + ".img";
+        else
+            return errorAt(name, "magic", "\"ni1\": the header file must end in .hdr so its .img can be found");
         std::unique_ptr<FileSource> data;
         if (Status s = FileSource::open(img, uint64_t(vox_offset), "data", &data); !s.ok()) return s;
         return decodePayload(*data, layout, PayloadEncoding::Binary, true, img, "data", out);
@@ -188,4 +191,4 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     return decodePayload(*src, layout, PayloadEncoding::Binary, true, name, gz ? "data (gzip)" : "data", out);
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

@@ -11,8 +11,8 @@
 // are accepted and ignored. Ignoring `axis mins`, `space` (RAS/LPS) and `centers` is deliberate: the
 // peers (teem's gage, VTK) place voxels from space origin/directions alone, and so does ibvr.
 // Without `space origin`, the box is centred on the world origin (docs/cli.md, "World space").
-#include "volume_text.h"
 #include "volume_io.h"
+#include "volume_text.h"
 
 #include <cmath>
 #include <map>
@@ -76,20 +76,20 @@ Status parseHeader(const ReadRequest& req, NrrdHeader* h) {
         if (line.front() == '#') continue;
         size_t kv = line.find(":=");
         size_t colon = line.find(": ");
-        if (kv != std::string_view::npos && (colon == std::string_view::npos || kv < colon)) continue;  // key/value pair
+        if (kv != std::string_view::npos && (colon == std::string_view::npos || kv < colon))
+            continue;  // key/value pair
         if (colon == std::string_view::npos) {
             // "field:" with an empty value at end of line is legal for a few fields (content).
-            if (!line.empty() && line.back() == ':') colon = line.size() - 1;
+            if (!line.empty() && line.back() == ':')
+                colon = line.size() - 1;
             else
                 return errorAt(name, "header line " + std::to_string(line_no),
                                "not \"field: value\": " + quoteForMessage(line));
         }
         std::string field = normaliseField(trim(line.substr(0, colon)));
         std::string value(trim(colon + 2 <= line.size() ? line.substr(colon + 2) : std::string_view()));
-        if (field.empty())
-            return errorAt(name, "header line " + std::to_string(line_no), "empty field name");
-        if (h->fields.count(field))
-            return errorAt(name, std::string(trim(line.substr(0, colon))), "given twice");
+        if (field.empty()) return errorAt(name, "header line " + std::to_string(line_no), "empty field name");
+        if (h->fields.count(field)) return errorAt(name, std::string(trim(line.substr(0, colon))), "given twice");
         h->fields[field] = value;
         h->spellings[field] = std::string(trim(line.substr(0, colon)));
     }
@@ -107,7 +107,8 @@ Status parseVector(std::string_view tok, const std::string& name, const std::str
                            " components; only 3-D space is supported");
     for (int c = 0; c < 3; ++c)
         if (!parseDouble(parts[c], &v[c]))
-            return errorAt(name, field, where + "vector " + quoteForMessage(tok) + " has a component that is not a finite number");
+            return errorAt(name, field,
+                           where + "vector " + quoteForMessage(tok) + " has a component that is not a finite number");
     return Status::success();
 }
 
@@ -121,8 +122,10 @@ std::vector<std::string_view> splitVectors(std::string_view s) {
         size_t start = i;
         int depth = 0;
         while (i < s.size() && (depth > 0 || (s[i] != ' ' && s[i] != '\t'))) {
-            if (s[i] == '(') ++depth;
-            else if (s[i] == ')') --depth;
+            if (s[i] == '(')
+                ++depth;
+            else if (s[i] == ')')
+                --depth;
             ++i;
         }
         out.push_back(s.substr(start, i - start));
@@ -139,14 +142,16 @@ Status nrrdLayout(const NrrdHeader& h, const ReadRequest& req, PayloadLayout* ou
     PayloadLayout& layout = *out;
     NrrdEncoding& encoding = *out_encoding;
     for (const char* required : {"type", "dimension", "sizes", "encoding"})
-        if (!has(required)) return errorAt(name, required, "missing (a NRRD header needs type, dimension, sizes and encoding)");
+        if (!has(required))
+            return errorAt(name, required, "missing (a NRRD header needs type, dimension, sizes and encoding)");
 
     if (!parseScalarTypeName(get("type"), &layout.type)) {
         std::string t = toLower(get("type"));
-        if (t == "block")
-            return errorAt(name, "type", "\"block\" data is not a scalar volume");
+        if (t == "block") return errorAt(name, "type", "\"block\" data is not a scalar volume");
         if (t.find("long") != std::string::npos || t.find("64") != std::string::npos)
-            return errorAt(name, "type", quoteForMessage(get("type")) + ": 64-bit integers are not supported (convert to int32 or float)");
+            return errorAt(
+                name, "type",
+                quoteForMessage(get("type")) + ": 64-bit integers are not supported (convert to int32 or float)");
         return errorAt(name, "type", "unknown type " + quoteForMessage(get("type")));
     }
     int64_t dimension = 0;
@@ -160,23 +165,33 @@ Status nrrdLayout(const NrrdHeader& h, const ReadRequest& req, PayloadLayout* ou
         return errorAt(name, "sizes", "needs 3 sizes, got " + std::to_string(size_tokens.size()));
     for (int a = 0; a < 3; ++a)
         if (!parseInt64(size_tokens[a], &layout.file_dims[a]))
-            return errorAt(name, "sizes", "axis " + std::to_string(a) + " size " + quoteForMessage(size_tokens[a]) + " is not an integer");
+            return errorAt(
+                name, "sizes",
+                "axis " + std::to_string(a) + " size " + quoteForMessage(size_tokens[a]) + " is not an integer");
     if (Status s = checkDims(layout.file_dims, layout.type, *req.limits, name, "sizes"); !s.ok()) return s;
 
     {
         std::string e = toLower(get("encoding"));
-        if (e == "raw") encoding = NrrdEncoding::Raw;
-        else if (e == "gzip" || e == "gz") encoding = NrrdEncoding::Gzip;
-        else if (e == "ascii" || e == "text" || e == "txt") encoding = NrrdEncoding::Ascii;
+        if (e == "raw")
+            encoding = NrrdEncoding::Raw;
+        else if (e == "gzip" || e == "gz")
+            encoding = NrrdEncoding::Gzip;
+        else if (e == "ascii" || e == "text" || e == "txt")
+            encoding = NrrdEncoding::Ascii;
         else if (e == "bzip2" || e == "bz2" || e == "hex" || e == "zrl")
-            return errorAt(name, "encoding", quoteForMessage(get("encoding")) + " is not supported (use raw, gzip or ascii)");
-        else return errorAt(name, "encoding", "unknown encoding " + quoteForMessage(get("encoding")));
+            return errorAt(name, "encoding",
+                           quoteForMessage(get("encoding")) + " is not supported (use raw, gzip or ascii)");
+        else
+            return errorAt(name, "encoding", "unknown encoding " + quoteForMessage(get("encoding")));
     }
     if (has("endian")) {
         std::string e = toLower(get("endian"));
-        if (e == "little") layout.big_endian = false;
-        else if (e == "big") layout.big_endian = true;
-        else return errorAt(name, "endian", quoteForMessage(get("endian")) + " is neither little nor big");
+        if (e == "little")
+            layout.big_endian = false;
+        else if (e == "big")
+            layout.big_endian = true;
+        else
+            return errorAt(name, "endian", quoteForMessage(get("endian")) + " is neither little nor big");
     } else if (scalarTypeSize(layout.type) > 1 && encoding != NrrdEncoding::Ascii) {
         return errorAt(name, "endian", std::string("missing (required for ") + scalarTypeName(layout.type) + " data)");
     }
@@ -189,7 +204,8 @@ Status nrrdLayout(const NrrdHeader& h, const ReadRequest& req, PayloadLayout* ou
         double dirs[3][3];
         for (int a = 0; a < 3; ++a) {
             if (toLower(toks[a]) == "none")
-                return errorAt(name, "space directions", "axis " + std::to_string(a) + " is \"none\"; all 3 axes must be spatial");
+                return errorAt(name, "space directions",
+                               "axis " + std::to_string(a) + " is \"none\"; all 3 axes must be spatial");
             if (Status s = parseVector(toks[a], name, "space directions", a, dirs[a]); !s.ok()) return s;
         }
         if (Status s = axisAlignedLayout(dirs, name, "space directions", &layout); !s.ok()) return s;
@@ -198,7 +214,9 @@ Status nrrdLayout(const NrrdHeader& h, const ReadRequest& req, PayloadLayout* ou
         if (toks.size() != 3) return errorAt(name, "spacings", "needs 3 spacings, got " + std::to_string(toks.size()));
         for (int a = 0; a < 3; ++a) {
             if (!parseDouble(toks[a], &layout.step[a]))
-                return errorAt(name, "spacings", "axis " + std::to_string(a) + " spacing " + quoteForMessage(toks[a]) + " is not a finite number");
+                return errorAt(
+                    name, "spacings",
+                    "axis " + std::to_string(a) + " spacing " + quoteForMessage(toks[a]) + " is not a finite number");
             if (layout.step[a] == 0) return errorAt(name, "spacings", "axis " + std::to_string(a) + " spacing is zero");
         }
     }
@@ -251,9 +269,11 @@ Status openNrrdData(const NrrdHeader& h, const ReadRequest& req, NrrdData* d) {
         std::string df = get("datafile");
         auto toks = split(df, " \t", true);
         if (!toks.empty() && (toks[0] == "LIST" || (toks.size() >= 3 && toks[0].find('%') != std::string_view::npos)))
-            return errorAt(name, "data file", "multi-file data (LIST or a %d pattern) is not supported; join the files first");
+            return errorAt(name, "data file",
+                           "multi-file data (LIST or a %d pattern) is not supported; join the files first");
         if (req.path.empty())
-            return errorAt(name, "data file", "a detached header cannot be read from memory (it names " + quoteForMessage(df) + ")");
+            return errorAt(name, "data file",
+                           "a detached header cannot be read from memory (it names " + quoteForMessage(df) + ")");
         std::string data_path;
         if (Status s = resolveDataFile(req.path, df, *req.limits, "data file", &data_path); !s.ok()) return s;
         if (Status s = FileSource::open(data_path, 0, "data", &file); !s.ok()) return s;
@@ -273,7 +293,7 @@ Status openNrrdData(const NrrdHeader& h, const ReadRequest& req, NrrdData* d) {
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     const std::string& name = req.name;
@@ -303,7 +323,7 @@ Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
                                    std::to_string(expected) + " are needed");
             skip = uint64_t(rem) - expected;
         }
-        if (skip) 
+        if (skip)
             if (Status s = skipBytes(*src, skip, data_name, "byte skip"); !s.ok()) return s;
         return decodePayload(*src, layout, PayloadEncoding::Binary, true, data_name, data_field, out);
     }
@@ -318,4 +338,4 @@ Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     return decodePayload(*src, layout, PayloadEncoding::Ascii, true, data_name, data_field + " (ascii)", out);
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

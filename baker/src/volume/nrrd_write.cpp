@@ -4,15 +4,15 @@
 
 #include <zlib.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fcntl.h>
-#include <sys/stat.h>
 #include <limits>
-#include <unistd.h>
 
 namespace ibvr::baker {
 
@@ -47,19 +47,19 @@ void storeAs(float v, bool big_endian, std::string* out) {
 void appendValues(ScalarType t, const float* v, size_t n, bool big_endian, std::string* out) {
     for (size_t i = 0; i < n; ++i) {
         switch (t) {
-        case ScalarType::Int8: storeAs<int8_t>(v[i], big_endian, out); break;
-        case ScalarType::UInt8: storeAs<uint8_t>(v[i], big_endian, out); break;
-        case ScalarType::Int16: storeAs<int16_t>(v[i], big_endian, out); break;
-        case ScalarType::UInt16: storeAs<uint16_t>(v[i], big_endian, out); break;
-        case ScalarType::Int32: storeAs<int32_t>(v[i], big_endian, out); break;
-        case ScalarType::UInt32: storeAs<uint32_t>(v[i], big_endian, out); break;
-        case ScalarType::Float32: storeAs<float>(v[i], big_endian, out); break;
-        case ScalarType::Float64: storeAs<double>(v[i], big_endian, out); break;
+            case ScalarType::Int8: storeAs<int8_t>(v[i], big_endian, out); break;
+            case ScalarType::UInt8: storeAs<uint8_t>(v[i], big_endian, out); break;
+            case ScalarType::Int16: storeAs<int16_t>(v[i], big_endian, out); break;
+            case ScalarType::UInt16: storeAs<uint16_t>(v[i], big_endian, out); break;
+            case ScalarType::Int32: storeAs<int32_t>(v[i], big_endian, out); break;
+            case ScalarType::UInt32: storeAs<uint32_t>(v[i], big_endian, out); break;
+            case ScalarType::Float32: storeAs<float>(v[i], big_endian, out); break;
+            case ScalarType::Float64: storeAs<double>(v[i], big_endian, out); break;
         }
     }
 }
 
-} // namespace
+}  // namespace
 
 Status encodeNrrd(const Volume& volume, const NrrdWriteOptions& o, std::string* out) {
     const VolumeInfo& info = volume.info();
@@ -72,7 +72,8 @@ Status encodeNrrd(const Volume& volume, const NrrdWriteOptions& o, std::string* 
     if (!comment.empty()) h += "# " + comment + "\n";
     h += std::string("type: ") + scalarTypeName(type) + "\n";
     h += "dimension: 3\nspace: 3D-right-handed\n";
-    h += "sizes: " + std::to_string(info.dims[0]) + " " + std::to_string(info.dims[1]) + " " + std::to_string(info.dims[2]) + "\n";
+    h += "sizes: " + std::to_string(info.dims[0]) + " " + std::to_string(info.dims[1]) + " " +
+         std::to_string(info.dims[2]) + "\n";
     h += "space directions: (" + fmt(info.spacing[0]) + ",0,0) (0," + fmt(info.spacing[1]) + ",0) (0,0," +
          fmt(info.spacing[2]) + ")\n";
     h += "kinds: domain domain domain\ncenters: node node node\n";
@@ -138,4 +139,4 @@ Status writeNrrd(const std::string& path, const Volume& volume, const NrrdWriteO
     return writeFileAtomic(path, bytes);
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -2,29 +2,33 @@
 // from the open-scivis naming NAME_XxYxZ_TYPE.raw (e.g. bonsai_256x256x256_uint8.raw). The file must
 // hold exactly X*Y*Z*sizeof(TYPE) bytes (a size mismatch almost always means wrong dims or type);
 // a ".raw.gz" file is inflated first. No origin: the box is centred on the world origin.
-#include "volume_text.h"
 #include "volume_io.h"
+#include "volume_text.h"
 
 namespace ibvr::baker {
 
 Status rawHintsFromFileName(const std::string& path, RawHints* out) {
     std::string base = path.substr(path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/') + 1);
     std::string stem = base;
-    if (detail::endsWith(stem, ".raw.gz")) stem.resize(stem.size() - 7);
-    else if (detail::endsWith(stem, ".raw")) stem.resize(stem.size() - 4);
+    if (detail::endsWith(stem, ".raw.gz"))
+        stem.resize(stem.size() - 7);
+    else if (detail::endsWith(stem, ".raw"))
+        stem.resize(stem.size() - 4);
     auto parts = detail::split(stem, "_", false);
     const std::string expect = "expected NAME_XxYxZ_TYPE.raw, e.g. foo_256x256x128_uint8.raw";
     if (parts.size() < 3) return Status::error(path + ": file name: " + expect);
     ScalarType type;
     if (!parseScalarTypeName(std::string(parts.back()), &type))
-        return Status::error(path + ": file name: unknown type " + detail::quoteForMessage(parts.back()) + " (" + expect + ")");
+        return Status::error(path + ": file name: unknown type " + detail::quoteForMessage(parts.back()) + " (" +
+                             expect + ")");
     const std::string dims_text = detail::toLower(parts[parts.size() - 2]);  // split() views into it
     auto dims = detail::split(dims_text, "x", false);
     if (dims.size() != 3) return Status::error(path + ": file name: " + expect);
     RawHints h = *out;
     for (int a = 0; a < 3; ++a)
         if (!detail::parseInt64(dims[size_t(a)], &h.dims[size_t(a)]))
-            return Status::error(path + ": file name: size " + detail::quoteForMessage(dims[size_t(a)]) + " is not an integer (" + expect + ")");
+            return Status::error(path + ": file name: size " + detail::quoteForMessage(dims[size_t(a)]) +
+                                 " is not an integer (" + expect + ")");
     h.type = type;
     h.have_dims = h.have_type = true;
     *out = h;
@@ -33,7 +37,8 @@ Status rawHintsFromFileName(const std::string& path, RawHints* out) {
 
 namespace detail {
 
-Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimits& limits, std::unique_ptr<Volume>* out) {
+Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimits& limits,
+               std::unique_ptr<Volume>* out) {
     PayloadLayout layout;
     layout.file_dims = hints.dims;
     layout.type = hints.type;
@@ -61,5 +66,5 @@ Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimit
     return decodePayload(*file, layout, PayloadEncoding::Binary, true, path, "data", out);
 }
 
-} // namespace detail
-} // namespace ibvr::baker
+}  // namespace detail
+}  // namespace ibvr::baker

@@ -1,39 +1,39 @@
 // baker/src/volume/volume.cpp: MemoryVolume, scalar type names, and the loadVolume / parseVolumeFromMemory
 // dispatch (by extension, then by magic bytes) to the per-format readers.
-#include "volume_text.h"
 #include "volume_io.h"
+#include "volume_text.h"
 
+#include <sys/stat.h>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
-#include <sys/stat.h>
 
 namespace ibvr::baker {
 
 const char* scalarTypeName(ScalarType t) {
     switch (t) {
-    case ScalarType::Int8: return "int8";
-    case ScalarType::UInt8: return "uint8";
-    case ScalarType::Int16: return "int16";
-    case ScalarType::UInt16: return "uint16";
-    case ScalarType::Int32: return "int32";
-    case ScalarType::UInt32: return "uint32";
-    case ScalarType::Float32: return "float";
-    case ScalarType::Float64: return "double";
+        case ScalarType::Int8: return "int8";
+        case ScalarType::UInt8: return "uint8";
+        case ScalarType::Int16: return "int16";
+        case ScalarType::UInt16: return "uint16";
+        case ScalarType::Int32: return "int32";
+        case ScalarType::UInt32: return "uint32";
+        case ScalarType::Float32: return "float";
+        case ScalarType::Float64: return "double";
     }
     return "?";
 }
 
 size_t scalarTypeSize(ScalarType t) {
     switch (t) {
-    case ScalarType::Int8:
-    case ScalarType::UInt8: return 1;
-    case ScalarType::Int16:
-    case ScalarType::UInt16: return 2;
-    case ScalarType::Int32:
-    case ScalarType::UInt32:
-    case ScalarType::Float32: return 4;
-    case ScalarType::Float64: return 8;
+        case ScalarType::Int8:
+        case ScalarType::UInt8: return 1;
+        case ScalarType::Int16:
+        case ScalarType::UInt16: return 2;
+        case ScalarType::Int32:
+        case ScalarType::UInt32:
+        case ScalarType::Float32: return 4;
+        case ScalarType::Float64: return 8;
     }
     return 1;
 }
@@ -45,21 +45,36 @@ bool parseScalarTypeName(const std::string& name, ScalarType* out) {
         ScalarType type;
     };
     static const Alias kAliases[] = {
-        {"signed char", ScalarType::Int8},     {"int8", ScalarType::Int8},
-        {"int8_t", ScalarType::Int8},          {"char", ScalarType::Int8},
-        {"uchar", ScalarType::UInt8},          {"unsigned char", ScalarType::UInt8},
-        {"uint8", ScalarType::UInt8},          {"uint8_t", ScalarType::UInt8},
-        {"short", ScalarType::Int16},          {"short int", ScalarType::Int16},
-        {"signed short", ScalarType::Int16},   {"signed short int", ScalarType::Int16},
-        {"int16", ScalarType::Int16},          {"int16_t", ScalarType::Int16},
-        {"ushort", ScalarType::UInt16},        {"unsigned short", ScalarType::UInt16},
-        {"unsigned short int", ScalarType::UInt16}, {"uint16", ScalarType::UInt16},
-        {"uint16_t", ScalarType::UInt16},      {"int", ScalarType::Int32},
-        {"signed int", ScalarType::Int32},     {"int32", ScalarType::Int32},
-        {"int32_t", ScalarType::Int32},        {"uint", ScalarType::UInt32},
-        {"unsigned int", ScalarType::UInt32},  {"uint32", ScalarType::UInt32},
-        {"uint32_t", ScalarType::UInt32},      {"float", ScalarType::Float32},
-        {"float32", ScalarType::Float32},      {"double", ScalarType::Float64},
+        {"signed char", ScalarType::Int8},
+        {"int8", ScalarType::Int8},
+        {"int8_t", ScalarType::Int8},
+        {"char", ScalarType::Int8},
+        {"uchar", ScalarType::UInt8},
+        {"unsigned char", ScalarType::UInt8},
+        {"uint8", ScalarType::UInt8},
+        {"uint8_t", ScalarType::UInt8},
+        {"short", ScalarType::Int16},
+        {"short int", ScalarType::Int16},
+        {"signed short", ScalarType::Int16},
+        {"signed short int", ScalarType::Int16},
+        {"int16", ScalarType::Int16},
+        {"int16_t", ScalarType::Int16},
+        {"ushort", ScalarType::UInt16},
+        {"unsigned short", ScalarType::UInt16},
+        {"unsigned short int", ScalarType::UInt16},
+        {"uint16", ScalarType::UInt16},
+        {"uint16_t", ScalarType::UInt16},
+        {"int", ScalarType::Int32},
+        {"signed int", ScalarType::Int32},
+        {"int32", ScalarType::Int32},
+        {"int32_t", ScalarType::Int32},
+        {"uint", ScalarType::UInt32},
+        {"unsigned int", ScalarType::UInt32},
+        {"uint32", ScalarType::UInt32},
+        {"uint32_t", ScalarType::UInt32},
+        {"float", ScalarType::Float32},
+        {"float32", ScalarType::Float32},
+        {"double", ScalarType::Float64},
         {"float64", ScalarType::Float64},
     };
     // Collapse runs of blanks so "unsigned  short" matches as NRRD readers do.
@@ -80,7 +95,8 @@ bool parseScalarTypeName(const std::string& name, ScalarType* out) {
     return false;
 }
 
-MemoryVolume::MemoryVolume(VolumeInfo info, std::vector<float> voxels) : m_info(std::move(info)), m_voxels(std::move(voxels)) {
+MemoryVolume::MemoryVolume(VolumeInfo info, std::vector<float> voxels)
+    : m_info(std::move(info)), m_voxels(std::move(voxels)) {
     if (m_voxels.size() != m_info.voxelCount())
         throw std::invalid_argument("MemoryVolume: voxel count does not match dims");
 }
@@ -91,7 +107,8 @@ void MemoryVolume::readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64
         throw std::out_of_range("MemoryVolume::readBox: box outside the grid");
     for (int64_t z = 0; z < nz; ++z) {
         for (int64_t y = 0; y < ny; ++y) {
-            const float* src = m_voxels.data() + (size_t(z0 + z) * size_t(d[1]) + size_t(y0 + y)) * size_t(d[0]) + size_t(x0);
+            const float* src =
+                m_voxels.data() + (size_t(z0 + z) * size_t(d[1]) + size_t(y0 + y)) * size_t(d[0]) + size_t(x0);
             std::memcpy(dst, src, size_t(nx) * sizeof(float));
             dst += nx;
         }
@@ -121,10 +138,10 @@ bool looksLikeMetaImage(const uint8_t* b, size_t n) {
 
 Status dispatch(VolumeFormat format, const ReadRequest& req, std::unique_ptr<Volume>* out) {
     switch (format) {
-    case VolumeFormat::Nrrd: return detail::readNrrd(req, out);
-    case VolumeFormat::MetaImage: return detail::readMetaImage(req, out);
-    case VolumeFormat::Nifti: return detail::readNifti(req, out);
-    default: break;
+        case VolumeFormat::Nrrd: return detail::readNrrd(req, out);
+        case VolumeFormat::MetaImage: return detail::readMetaImage(req, out);
+        case VolumeFormat::Nifti: return detail::readNifti(req, out);
+        default: break;
     }
     return detail::errorAt(req.name, "format", "not a volume this reader knows");
 }
@@ -136,14 +153,13 @@ VolumeFormat sniff(const uint8_t* b, size_t n) {
     return VolumeFormat::Auto;
 }
 
-} // namespace
+}  // namespace
 
 Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits,
                   const RawHints* raw) {
     out->reset();
     struct stat st {};
-    if (::stat(path.c_str(), &st) != 0)
-        return Status::error(path + ": cannot open: " + std::strerror(errno));
+    if (::stat(path.c_str(), &st) != 0) return Status::error(path + ": cannot open: " + std::strerror(errno));
     if (!S_ISREG(st.st_mode)) return Status::error(path + ": not a regular file");
 
     const bool raw_ext = detail::endsWith(path, ".raw") || detail::endsWith(path, ".raw.gz");
@@ -185,11 +201,14 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
     req.limits = &limits;
 
     VolumeFormat format = VolumeFormat::Auto;
-    if (detail::endsWith(path, ".nrrd") || detail::endsWith(path, ".nhdr")) format = VolumeFormat::Nrrd;
-    else if (detail::endsWith(path, ".mhd") || detail::endsWith(path, ".mha")) format = VolumeFormat::MetaImage;
+    if (detail::endsWith(path, ".nrrd") || detail::endsWith(path, ".nhdr"))
+        format = VolumeFormat::Nrrd;
+    else if (detail::endsWith(path, ".mhd") || detail::endsWith(path, ".mha"))
+        format = VolumeFormat::MetaImage;
     else if (detail::endsWith(path, ".nii") || detail::endsWith(path, ".nii.gz") || detail::endsWith(path, ".hdr"))
         format = VolumeFormat::Nifti;
-    else format = sniff(req.bytes, req.size);
+    else
+        format = sniff(req.bytes, req.size);
     if (format == VolumeFormat::Auto)
         return Status::error(path +
                              ": format: unknown volume format (expected .nrrd, .nhdr, .mhd, .mha, .nii, .nii.gz, "
@@ -214,4 +233,4 @@ Status parseVolumeFromMemory(const void* data, size_t size, const std::string& n
     return dispatch(format, req, out);
 }
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

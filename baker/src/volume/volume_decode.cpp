@@ -2,18 +2,18 @@
 // by the NRRD, MetaImage, NIfTI and raw readers. The decoder streams through a fixed 1 MiB buffer
 // and writes each value straight into its place in the float grid, folding axis flips and
 // permutations into the write strides, so no second copy of the volume is ever held.
-#include "volume_text.h"
 #include "volume_io.h"
+#include "volume_text.h"
 
 #include <zlib.h>
 
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <sys/mman.h>
-#include <sys/stat.h>
 
 namespace ibvr::baker::detail {
 
@@ -112,7 +112,8 @@ Status InflateSource::read(uint8_t* dst, size_t n, size_t* got) {
             if (s.zs.avail_in == 0) {
                 if (Status st = refill(); !st.ok()) return st;
                 if (s.zs.avail_in == 0)
-                    return errorAt(m_name, m_field, "truncated gzip/zlib stream (the data ends before the stream does)");
+                    return errorAt(m_name, m_field,
+                                   "truncated gzip/zlib stream (the data ends before the stream does)");
             }
             int r = inflate(&s.zs, Z_NO_FLUSH);
             if (r == Z_STREAM_END) {
@@ -129,7 +130,8 @@ Status InflateSource::read(uint8_t* dst, size_t n, size_t* got) {
             }
             if (r == Z_BUF_ERROR) {
                 if (s.zs.avail_in == 0 && s.inner_eof)
-                    return errorAt(m_name, m_field, "truncated gzip/zlib stream (the data ends before the stream does)");
+                    return errorAt(m_name, m_field,
+                                   "truncated gzip/zlib stream (the data ends before the stream does)");
                 continue;
             }
             if (r != Z_OK) {
@@ -229,8 +231,7 @@ Status axisAlignedLayout(const double dirs[3][3], const std::string& name, const
                                    " is not axis-aligned (rotated volumes are not supported; resample them onto "
                                    "an axis-aligned grid first)");
         }
-        if (used[w])
-            return errorAt(name, field, "two axes run along world " + std::string(kAxisNames[w]));
+        if (used[w]) return errorAt(name, field, "two axes run along world " + std::string(kAxisNames[w]));
         used[w] = true;
         layout->world_axis[a] = w;
         layout->step[a] = v[w];
@@ -262,7 +263,8 @@ Status resolveDataFile(const std::string& header_path, const std::string& data_n
     }
     struct stat st {};
     if (::stat(out_path->c_str(), &st) != 0)
-        return errorAt(header_path, field, "data file " + quoteForMessage(name) + " is missing (looked for " + *out_path + ")");
+        return errorAt(header_path, field,
+                       "data file " + quoteForMessage(name) + " is missing (looked for " + *out_path + ")");
     if (!S_ISREG(st.st_mode))
         return errorAt(header_path, field, "data file " + quoteForMessage(name) + " is not a regular file");
     return Status::success();
@@ -348,14 +350,14 @@ void convert(const uint8_t* src, size_t count, bool swap, bool scaled, double sc
 void convertAny(ScalarType t, const uint8_t* src, size_t count, bool swap, bool scaled, double scale, double offset,
                 Placement* pl) {
     switch (t) {
-    case ScalarType::Int8: convert<int8_t>(src, count, false, scaled, scale, offset, pl); break;
-    case ScalarType::UInt8: convert<uint8_t>(src, count, false, scaled, scale, offset, pl); break;
-    case ScalarType::Int16: convert<int16_t>(src, count, swap, scaled, scale, offset, pl); break;
-    case ScalarType::UInt16: convert<uint16_t>(src, count, swap, scaled, scale, offset, pl); break;
-    case ScalarType::Int32: convert<int32_t>(src, count, swap, scaled, scale, offset, pl); break;
-    case ScalarType::UInt32: convert<uint32_t>(src, count, swap, scaled, scale, offset, pl); break;
-    case ScalarType::Float32: convert<float>(src, count, swap, scaled, scale, offset, pl); break;
-    case ScalarType::Float64: convert<double>(src, count, swap, scaled, scale, offset, pl); break;
+        case ScalarType::Int8: convert<int8_t>(src, count, false, scaled, scale, offset, pl); break;
+        case ScalarType::UInt8: convert<uint8_t>(src, count, false, scaled, scale, offset, pl); break;
+        case ScalarType::Int16: convert<int16_t>(src, count, swap, scaled, scale, offset, pl); break;
+        case ScalarType::UInt16: convert<uint16_t>(src, count, swap, scaled, scale, offset, pl); break;
+        case ScalarType::Int32: convert<int32_t>(src, count, swap, scaled, scale, offset, pl); break;
+        case ScalarType::UInt32: convert<uint32_t>(src, count, swap, scaled, scale, offset, pl); break;
+        case ScalarType::Float32: convert<float>(src, count, swap, scaled, scale, offset, pl); break;
+        case ScalarType::Float64: convert<double>(src, count, swap, scaled, scale, offset, pl); break;
     }
 }
 
@@ -428,7 +430,7 @@ private:
     size_t m_pos = 0, m_len = 0;
 };
 
-} // namespace
+}  // namespace
 
 namespace {
 
@@ -523,7 +525,8 @@ Status readAscii(ByteSource& src, const PayloadLayout& layout, const VolumeInfo&
             return errorAt(name, field,
                            "size mismatch: the ascii data holds " + std::to_string(i) + " values but " +
                                std::to_string(voxels) + " are needed");
-        if (r < 0) return errorAt(name, field, "value " + std::to_string(i) + " is not a number: " + quoteForMessage(bad));
+        if (r < 0)
+            return errorAt(name, field, "value " + std::to_string(i) + " is not a number: " + quoteForMessage(bad));
         pl.put(float(scaled ? layout.scale * v + layout.offset : v));
     }
     return Status::success();
@@ -539,9 +542,10 @@ Status checkEnd(ByteSource& src, const PayloadLayout& layout, PayloadEncoding en
         if (Status s = src.read(extra, 1, &got); !s.ok()) return s;
         if (got)
             return errorAt(name, field,
-                           "size mismatch: the data holds more than the " + std::to_string(voxels * scalarTypeSize(layout.type)) +
-                               " bytes that " + std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) +
-                               "x" + std::to_string(info.dims[2]) + " " + scalarTypeName(layout.type) + " needs");
+                           "size mismatch: the data holds more than the " +
+                               std::to_string(voxels * scalarTypeSize(layout.type)) + " bytes that " +
+                               std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) + "x" +
+                               std::to_string(info.dims[2]) + " " + scalarTypeName(layout.type) + " needs");
     } else {
         NumberReader reader(src);
         double v = 0;
@@ -553,7 +557,7 @@ Status checkEnd(ByteSource& src, const PayloadLayout& layout, PayloadEncoding en
     return Status::success();
 }
 
-} // namespace
+}  // namespace
 
 Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, bool require_end,
                      const std::string& name, const std::string& field, std::unique_ptr<Volume>* out) {
@@ -613,4 +617,4 @@ Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncodi
     return Status::success();
 }
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

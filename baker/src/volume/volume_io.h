@@ -81,7 +81,7 @@ Status skipLines(ByteSource& src, uint64_t n, const std::string& name, const std
 
 // What a header says about the payload and its placement in the world.
 struct PayloadLayout {
-    std::array<int64_t, 3> file_dims{0, 0, 0};   // sizes in file order (axis 0 fastest)
+    std::array<int64_t, 3> file_dims{0, 0, 0};  // sizes in file order (axis 0 fastest)
     ScalarType type = ScalarType::UInt8;
     bool big_endian = false;
     // File axis a runs along world axis world_axis[a] with signed world step step[a] per sample.
@@ -121,11 +121,11 @@ Status resolveDataFile(const std::string& header_path, const std::string& data_n
 // formats, the whole file for parse-from-memory); `path` is "" when parsing from memory (then any
 // reference to another file is refused).
 struct ReadRequest {
-    std::string name;                 // for messages (file path, or the caller's name)
-    std::string path;                 // "" when parsing from memory
-    const uint8_t* bytes = nullptr;   // file prefix or the whole buffer
+    std::string name;                // for messages (file path, or the caller's name)
+    std::string path;                // "" when parsing from memory
+    const uint8_t* bytes = nullptr;  // file prefix or the whole buffer
     size_t size = 0;
-    bool whole = false;               // bytes holds the whole input
+    bool whole = false;  // bytes holds the whole input
     const VolumeLimits* limits = nullptr;
 };
 Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out);
@@ -136,4 +136,4 @@ Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimit
 
 Status errorAt(const std::string& name, const std::string& field, const std::string& problem);
 
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

@@ -6,4 +6,4 @@
 
 namespace ibvr::baker::detail {
 using namespace ibvr::formats::text;
-} // namespace ibvr::baker::detail
+}  // namespace ibvr::baker::detail

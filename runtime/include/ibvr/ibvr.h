@@ -117,7 +117,7 @@ typedef enum ibvr_log_level {
 typedef void (*ibvr_log_fn)(void* user, ibvr_log_level level, const char* message);
 
 typedef struct ibvr_log_callback {
-    ibvr_log_fn fn;          /* NULL: no logging */
+    ibvr_log_fn fn; /* NULL: no logging */
     void* user;
     ibvr_log_level min_level; /* messages below this level are not sent (zero: everything) */
 } ibvr_log_callback;
@@ -151,8 +151,8 @@ typedef struct ibvr_camera {
  * the fragment of GL pixel (i, height-1-j) is the ray of contract pixel (i, j). Pure math, no GL.
  * Fails with IBVR_ERROR_INVALID_ARGUMENT for degenerate cameras (eye == at, up parallel to N, zero
  * size, fov outside (0, 180)). */
-ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, double far_z,
-                                 float view[16], float projection[16]);
+ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, double far_z, float view[16],
+                                 float projection[16]);
 
 /* ---- Assets ------------------------------------------------------------------------------------- */
 
@@ -183,9 +183,8 @@ ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* i
 /* As ibvr_asset_open_file, from memory. The bytes are copied; `data` may be freed afterwards.
  * `name` (may be NULL: "<memory>") is used in messages only. Failure modes as for open_file, without
  * IBVR_ERROR_IO; data == NULL with size > 0 is IBVR_ERROR_INVALID_ARGUMENT. */
-ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name,
-                                   const ibvr_asset_open_info* info, ibvr_asset** out_asset,
-                                   ibvr_error* out_error);
+ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name, const ibvr_asset_open_info* info,
+                                   ibvr_asset** out_asset, ibvr_error* out_error);
 
 /* Destroys the asset. Every renderer created from it must be destroyed first. NULL is a no-op. */
 void ibvr_asset_destroy(ibvr_asset* asset);
@@ -198,7 +197,7 @@ typedef struct ibvr_asset_info {
     uint32_t vertex_count;
     uint32_t triangle_count;
     uint32_t bsp_node_count;
-    float bounds_min[3], bounds_max[3]; /* axis-aligned box of the proxy mesh (world units) */
+    float bounds_min[3], bounds_max[3];       /* axis-aligned box of the proxy mesh (world units) */
     uint32_t max_view_width, max_view_height; /* largest camera image size */
     /* Bytes of GPU memory the renderer needs for one key-view slot and for all of them: the cap of
      * ibvr_renderer_create_info.texture_memory_cap is measured in these units. */
@@ -285,28 +284,31 @@ typedef struct ibvr_renderer_create_info {
  * allocation failed), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
  * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT (NULL asset or out_renderer, half-set
  * allocator, unknown struct_size). */
-ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info,
-                                 ibvr_renderer** out_renderer, ibvr_error* out_error);
+ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info, ibvr_renderer** out_renderer,
+                                 ibvr_error* out_error);
 
 /* Deletes the renderer's GL objects. Precondition: its GL context (or one of its share group) is
  * current. NULL is a no-op. */
 void ibvr_renderer_destroy(ibvr_renderer* renderer);
 
 /* Draw flags. */
-#define IBVR_DRAW_NO_DEPTH_TEST 0x1u  /* do not test against the host's depth buffer */
-#define IBVR_DRAW_DEPTH_WRITE 0x2u    /* write the proxy's depth (off by default: the light field is
-                                         translucent) */
-#define IBVR_DRAW_ALL_LAYERS 0x4u     /* composite every front-facing proxy layer back to front, as the
-                                         seed paper did, instead of the nearest one (see below) */
-#define IBVR_DRAW_NO_DEPTH_CORRECTION 0x8u /* sample every key view where the eye ray meets the
-                                         proxy, ignoring the asset's depth planes (see below) */
+#define IBVR_DRAW_NO_DEPTH_TEST 0x1u /* do not test against the host's depth buffer */
+#define IBVR_DRAW_DEPTH_WRITE                                           \
+    0x2u /* write the proxy's depth (off by default: the light field is \
+            translucent) */
+#define IBVR_DRAW_ALL_LAYERS                                               \
+    0x4u /* composite every front-facing proxy layer back to front, as the \
+            seed paper did, instead of the nearest one (see below) */
+#define IBVR_DRAW_NO_DEPTH_CORRECTION                         \
+    0x8u /* sample every key view where the eye ray meets the \
+       proxy, ignoring the asset's depth planes (see below) */
 
 typedef struct ibvr_view {
     float view[16];       /* world -> eye, column-major */
     float projection[16]; /* eye -> clip, column-major; perspective or orthographic */
     /* x, y, width, height in pixels. width or height 0: the host's current GL_VIEWPORT. */
     int32_t viewport[4];
-    uint32_t flags;       /* IBVR_DRAW_* */
+    uint32_t flags; /* IBVR_DRAW_* */
 } ibvr_view;
 
 /* Draws the light field into the currently bound draw framebuffer.
@@ -343,10 +345,10 @@ typedef struct ibvr_view {
  * does): current program, vertex array binding, GL_ARRAY_BUFFER binding, active texture unit,
  * GL_TEXTURE_2D_ARRAY, GL_TEXTURE_2D and sampler bindings of units 0, 1 and 2, the draw and read
  * framebuffer bindings, colour and depth clear values, GL_SCISSOR_TEST and GL_STENCIL_TEST enables
- * and the colour write mask (changed only while drawing into the offscreen target), GL_BLEND enable, blend functions and equations, GL_DEPTH_TEST enable, depth function, depth
- * write mask, GL_CULL_FACE enable (back faces are culled on the CPU), GL_SAMPLE_ALPHA_TO_COVERAGE
- * enable, viewport, GL_PIXEL_UNPACK_BUFFER binding and the
- * GL_UNPACK_* pixel-store parameters (key views streamed in during the draw).
+ * and the colour write mask (changed only while drawing into the offscreen target), GL_BLEND enable, blend functions
+ * and equations, GL_DEPTH_TEST enable, depth function, depth write mask, GL_CULL_FACE enable (back faces are culled on
+ * the CPU), GL_SAMPLE_ALPHA_TO_COVERAGE enable, viewport, GL_PIXEL_UNPACK_BUFFER binding and the GL_UNPACK_*
+ * pixel-store parameters (key views streamed in during the draw).
  *
  * Key views the frame needs and that are not resident are decoded and uploaded here (see
  * max_uploads_per_draw). A key view that fails its checksum or decoding is reported through the log
@@ -356,15 +358,15 @@ typedef struct ibvr_view {
 ibvr_result ibvr_renderer_draw(ibvr_renderer* renderer, const ibvr_view* view);
 
 typedef struct ibvr_frame_stats {
-    uint32_t struct_size;      /* set by the caller: sizeof(ibvr_frame_stats) or 0 (see Conventions) */
-    uint32_t triangles_drawn;  /* front-facing triangles with at least one key view */
-    uint32_t views_used;       /* distinct key views blended by the last draw */
-    uint32_t uploads;          /* key views decoded and uploaded during the last draw (incl. prefetch) */
-    uint32_t fallbacks;        /* needed views replaced by a resident one (budget or slots exhausted) */
-    uint32_t slot_count;       /* key-view slots (texture array layers) */
-    uint32_t resident_views;   /* views resident after the last draw */
-    uint32_t failed_views;     /* views left out since creation (checksum or decode failure) */
-    uint64_t texture_bytes;    /* GPU memory of the key-view slots */
+    uint32_t struct_size;     /* set by the caller: sizeof(ibvr_frame_stats) or 0 (see Conventions) */
+    uint32_t triangles_drawn; /* front-facing triangles with at least one key view */
+    uint32_t views_used;      /* distinct key views blended by the last draw */
+    uint32_t uploads;         /* key views decoded and uploaded during the last draw (incl. prefetch) */
+    uint32_t fallbacks;       /* needed views replaced by a resident one (budget or slots exhausted) */
+    uint32_t slot_count;      /* key-view slots (texture array layers) */
+    uint32_t resident_views;  /* views resident after the last draw */
+    uint32_t failed_views;    /* views left out since creation (checksum or decode failure) */
+    uint64_t texture_bytes;   /* GPU memory of the key-view slots */
 } ibvr_frame_stats;
 
 /* Statistics of the last draw (all zero before the first). Failure modes: IBVR_ERROR_INVALID_ARGUMENT

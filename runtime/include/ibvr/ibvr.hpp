@@ -39,7 +39,7 @@ public:
 private:
     T* m_p = nullptr;
 };
-} // namespace detail
+}  // namespace detail
 
 class Asset : public detail::Handle<ibvr_asset, ibvr_asset_destroy> {
 public:
@@ -80,8 +80,10 @@ public:
 
 private:
     static ibvr_result finish(ibvr_result r, ibvr_asset* a, const ibvr_error& err, Asset* out, std::string* message) {
-        if (out) *out = Asset(a);
-        else ibvr_asset_destroy(a);
+        if (out)
+            *out = Asset(a);
+        else
+            ibvr_asset_destroy(a);
         if (message) *message = r == IBVR_SUCCESS ? std::string() : std::string(err.message);
         return r;
     }
@@ -97,8 +99,10 @@ public:
         ibvr_renderer* r = nullptr;
         ibvr_error err{};
         const ibvr_result res = ibvr_renderer_create(asset.get(), info, &r, &err);
-        if (out) *out = Renderer(r);
-        else ibvr_renderer_destroy(r);
+        if (out)
+            *out = Renderer(r);
+        else
+            ibvr_renderer_destroy(r);
         if (message) *message = res == IBVR_SUCCESS ? std::string() : std::string(err.message);
         return res;
     }
@@ -112,4 +116,4 @@ public:
     }
 };
 
-} // namespace ibvr
+}  // namespace ibvr

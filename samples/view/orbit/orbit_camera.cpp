@@ -14,7 +14,7 @@ glm::dvec3 rotate(const glm::dvec3& v, const glm::dvec3& axis, double radians) {
     return v * c + glm::cross(axis, v) * s + axis * glm::dot(axis, v) * (1 - c);
 }
 
-} // namespace
+}  // namespace
 
 OrbitCamera orbit(const OrbitCamera& c, double dx, double dy) {
     OrbitCamera r = c;
@@ -43,9 +43,8 @@ OrbitCamera pan(const OrbitCamera& c, double dx, double dy, double viewport_heig
     glm::dvec3 n = glm::normalize(c.at - c.eye);
     glm::dvec3 u = glm::normalize(glm::cross(n, c.up));
     glm::dvec3 v = glm::cross(u, n);
-    double view_height = c.ortho_height > 0
-                             ? c.ortho_height
-                             : 2.0 * glm::length(c.at - c.eye) * std::tan(glm::radians(c.fov_deg) / 2);
+    double view_height =
+        c.ortho_height > 0 ? c.ortho_height : 2.0 * glm::length(c.at - c.eye) * std::tan(glm::radians(c.fov_deg) / 2);
     double world_per_pixel = view_height / viewport_height;
     // Content follows the cursor: moving the cursor right moves the camera left.
     glm::dvec3 delta = (-dx * u + dy * v) * world_per_pixel;
@@ -83,4 +82,4 @@ OrbitCamera fromCamera(const formats::Camera& k) {
     return c;
 }
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

@@ -35,4 +35,4 @@ OrbitCamera zoom(const OrbitCamera& c, double steps, double min_distance, double
 formats::Camera toCamera(const OrbitCamera& c, uint32_t width, uint32_t height);
 OrbitCamera fromCamera(const formats::Camera& c);
 
-} // namespace ibvr::view
+}  // namespace ibvr::view

@@ -21,7 +21,7 @@ namespace ibvr::baker {
 
 struct BakeParams {
     std::string volume_path;
-    std::string tf_spec;             // empty: chosen from the data (defaultTransferFunction)
+    std::string tf_spec;  // empty: chosen from the data (defaultTransferFunction)
     std::string views_spec = "sphere:800";
     double fov_deg = 30.0;
     uint32_t width = 256, height = 256;
@@ -36,8 +36,8 @@ struct BakeParams {
     // Called with each path before the bake writes the file or creates the directory there (the
     // CLI registers it for clean-up).
     std::function<void(const std::string&)> before_write;
-    bool editable = false;           // store the slices in the asset (recut.h)
-    bool content_depth = true;       // depth planes beside the key views (keyviews.h; --no-depth: none)
+    bool editable = false;      // store the slices in the asset (recut.h)
+    bool content_depth = true;  // depth planes beside the key views (keyviews.h; --no-depth: none)
     unsigned threads = 0;
     PackParams pack;
     // (stage, done, total) for "slices", "proxy", "keyviews", "bsp", "visibility", "write".
@@ -65,4 +65,4 @@ std::string defaultTransferFunction(const VolumeInfo& info);
 
 Status bakeAsset(const std::string& out_path, const BakeParams& params, BakeReport* report);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -21,19 +21,19 @@ namespace ibvr::baker {
 struct BspParams {
     // Tuned on the shared CT chest's 10k-triangle proxy (9998 -> 26180 triangles; 8 candidates on a
     // 256 sample gave 31746): building is cheap (0.3 s), every split is drawn every frame.
-    uint32_t candidates = 64;     // splitter candidates per node
-    uint32_t sample = 1024;       // triangles a candidate is scored on
+    uint32_t candidates = 64;  // splitter candidates per node
+    uint32_t sample = 1024;    // triangles a candidate is scored on
     // One split costs this much imbalance. Heavier weights look cheaper per node but leave long
     // unbalanced chains whose planes cut more triangles further down (measured: more splits).
     double split_weight = 8.0;
-    double epsilon = 1e-6;        // coplanarity, relative to the mesh's bounding box size
+    double epsilon = 1e-6;  // coplanarity, relative to the mesh's bounding box size
 };
 
 struct BspTree {
-    Mesh mesh;                            // post-split triangles in node order
-    std::vector<formats::BspNode> nodes;  // node 0 = root
-    std::vector<uint32_t> source_triangle; // per output triangle: the input triangle it came from
-    size_t splits = 0;                    // input triangles that were split (counting each split)
+    Mesh mesh;                              // post-split triangles in node order
+    std::vector<formats::BspNode> nodes;    // node 0 = root
+    std::vector<uint32_t> source_triangle;  // per output triangle: the input triangle it came from
+    size_t splits = 0;                      // input triangles that were split (counting each split)
 };
 
 Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out);
@@ -42,4 +42,4 @@ Status buildBsp(const Mesh& mesh, const BspParams& params, BspTree* out);
 void bspBackToFront(const std::vector<formats::BspNode>& nodes, const std::array<double, 3>& eye,
                     std::vector<uint32_t>* order);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -38,4 +38,4 @@ Status makeDemoVolume(int size, std::unique_ptr<Volume>* out);
 // [-1,1]^3, with edges smoothed over `edge` normalised units (0: hard edges).
 double demoPhantomValue(const double p[3], double edge);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

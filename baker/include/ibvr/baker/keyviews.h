@@ -15,16 +15,16 @@
 
 #include <cstdint>
 #include <functional>
-#include <string>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace ibvr::baker {
 
 struct DepthBuffer {
     uint32_t width = 0, height = 0;
-    std::vector<float> depth;         // +inf where no triangle covers the pixel centre
-    std::vector<uint32_t> triangle;   // front-most triangle, UINT32_MAX where uncovered
+    std::vector<float> depth;        // +inf where no triangle covers the pixel centre
+    std::vector<uint32_t> triangle;  // front-most triangle, UINT32_MAX where uncovered
     // Nearest depth at which the ray crosses a clip plane into clipped-away space; the planes are
     // recovered from the kFaceCap faces. +inf where it does not; empty when the mesh has no caps.
     std::vector<float> cap_exit;
@@ -127,4 +127,4 @@ formats::Status buildKeyViewDir(const std::string& slice_dir, const Mesh& proxy,
                                 unsigned threads, const KeyViewParams& params,
                                 const std::function<void(uint64_t, uint64_t)>& progress, KeyViewStageStats* stats);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -68,4 +68,4 @@ formats::ProxyMesh toProxyMesh(const Mesh& mesh);
 // CGAL's Side_of_triangle_mesh for the full containment check.
 bool pointInsideClosedMesh(const Mesh& mesh, const std::array<double, 3>& p);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -19,12 +19,12 @@
 namespace ibvr::baker {
 
 struct MeshLimits {
-    uint64_t max_file_bytes = 1ull << 31;   // 2 GiB
-    uint64_t max_vertices = 1ull << 24;     // 16 Mi
-    uint64_t max_faces = 1ull << 24;        // polygons in the file
-    uint64_t max_triangles = 1ull << 25;    // after fan triangulation
-    uint32_t max_face_vertices = 256;       // corners of one polygon
-    uint32_t max_properties = 64;           // per PLY element
+    uint64_t max_file_bytes = 1ull << 31;  // 2 GiB
+    uint64_t max_vertices = 1ull << 24;    // 16 Mi
+    uint64_t max_faces = 1ull << 24;       // polygons in the file
+    uint64_t max_triangles = 1ull << 25;   // after fan triangulation
+    uint32_t max_face_vertices = 256;      // corners of one polygon
+    uint32_t max_properties = 64;          // per PLY element
 };
 
 enum class MeshFileFormat { Auto, Ply, Obj, Off };
@@ -40,4 +40,4 @@ Status readMesh(const std::string& path, Mesh* out, const MeshLimits& limits = {
 std::string encodePly(const Mesh& mesh);
 Status writePly(const std::string& path, const Mesh& mesh);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

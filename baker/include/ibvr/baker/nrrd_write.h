@@ -12,12 +12,12 @@
 namespace ibvr::baker {
 
 struct NrrdWriteOptions {
-    bool gzip = true;                   // encoding gzip (zlib level below) or raw
+    bool gzip = true;  // encoding gzip (zlib level below) or raw
     int gzip_level = 6;
     ScalarType type = ScalarType::UInt8;
-    bool use_source_type = true;        // write info().source_type instead of `type`
+    bool use_source_type = true;  // write info().source_type instead of `type`
     bool big_endian = false;
-    std::string comment;                // one "# ..." line (newlines are replaced by blanks)
+    std::string comment;  // one "# ..." line (newlines are replaced by blanks)
 };
 
 // Encodes the volume (header + payload) in memory. Float voxels are converted to the chosen type by
@@ -30,4 +30,4 @@ Status writeNrrd(const std::string& path, const Volume& volume, const NrrdWriteO
 // Atomic write of arbitrary bytes (temporary file in the same directory, fsync, rename).
 Status writeFileAtomic(const std::string& path, const std::string& bytes);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -33,11 +33,11 @@ struct PackParams {
 
 struct PackInput {
     std::vector<formats::Camera> cameras;
-    std::vector<formats::KeyViewImage> key_views;  // one per camera
-    Mesh proxy;                                    // closed proxy (before BSP splitting)
-    std::string keyviews_metadata = "{}";          // keyviewsMetadata() (keyviews.h): the slices' and the stage's
-    std::vector<formats::RaySliceView> ray_slices; // optional (editable): 8-bit straight alpha (raySliceBytes)
-    std::string editable_metadata;                 // with ray_slices: META "editable" (editableMetadata)
+    std::vector<formats::KeyViewImage> key_views;   // one per camera
+    Mesh proxy;                                     // closed proxy (before BSP splitting)
+    std::string keyviews_metadata = "{}";           // keyviewsMetadata() (keyviews.h): the slices' and the stage's
+    std::vector<formats::RaySliceView> ray_slices;  // optional (editable): 8-bit straight alpha (raySliceBytes)
+    std::string editable_metadata;                  // with ray_slices: META "editable" (editableMetadata)
 };
 
 struct PackStats {
@@ -76,4 +76,4 @@ void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, format
 // the baker built) or kept (user meshes).
 std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

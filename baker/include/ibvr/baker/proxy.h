@@ -30,9 +30,9 @@ namespace ibvr::baker {
 
 struct ProxyParams {
     double iso = std::numeric_limits<double>::quiet_NaN();  // NaN: auto (tf.lowestVisibleValue)
-    double opacity_threshold = 0.01;  // a voxel is visible when its TF opacity exceeds this
-    uint32_t faces = 10000;           // target triangle count after simplification
-    double alpha_voxels = 2.0;        // wrap ball size, in units of the largest voxel spacing
+    double opacity_threshold = 0.01;                        // a voxel is visible when its TF opacity exceeds this
+    uint32_t faces = 10000;                                 // target triangle count after simplification
+    double alpha_voxels = 2.0;                              // wrap ball size, in units of the largest voxel spacing
     // Initial wrap offset, same unit. Small because the containment check below grows it wherever a
     // visible voxel would fall outside: every extra voxel of shell is parallax at novel views
     // (docs/benchmarks.md, "Bake settings").
@@ -40,7 +40,7 @@ struct ProxyParams {
     // When the first wrap has more than 4x `faces` triangles, re-wrap once with alpha scaled so the
     // wrap has about `faces` (little simplification, so no chords through thin structures).
     bool adapt_alpha = true;
-    int max_attempts = 4;             // containment retries (offset grows each time)
+    int max_attempts = 4;                     // containment retries (offset grows each time)
     std::vector<std::array<double, 4>> clip;  // keep A x + B y + C z + D >= 0
     // (stage, done, total): stage is "mc", "wrap", "simplify", "check"
     std::function<void(const char*, uint64_t, uint64_t)> progress;
@@ -49,18 +49,19 @@ struct ProxyParams {
 struct ProxyReport {
     double iso = 0;
     uint64_t visible_voxels = 0;
-    uint64_t checked_voxels = 0;     // boundary voxels tested for containment
-    uint64_t outside_voxels = 0;     // after the last attempt (0 unless every attempt failed)
+    uint64_t checked_voxels = 0;  // boundary voxels tested for containment
+    uint64_t outside_voxels = 0;  // after the last attempt (0 unless every attempt failed)
     size_t mc_triangles = 0, wrap_triangles = 0, final_triangles = 0;
-    double offset = 0;               // world units, of the accepted wrap
-    double alpha = 0;                // world units, of the accepted wrap (after adapt_alpha)
+    double offset = 0;  // world units, of the accepted wrap
+    double alpha = 0;   // world units, of the accepted wrap (after adapt_alpha)
     int attempts = 0;
     double seconds_mc = 0, seconds_wrap = 0, seconds_simplify = 0, seconds_check = 0;
 };
 
 // Marching cubes of {value >= iso} over the whole grid, padded with a below-iso layer so the surface
-// is closed at the box (where the data touches the box, the surface lies a quarter voxel outside it). Output is a triangle soup (shared vertices on cell edges), outward-oriented
-// toward lower values; not guaranteed manifold at ambiguous cells (the wrap fixes that).
+// is closed at the box (where the data touches the box, the surface lies a quarter voxel outside it). Output is a
+// triangle soup (shared vertices on cell edges), outward-oriented toward lower values; not guaranteed manifold at
+// ambiguous cells (the wrap fixes that).
 Status marchingCubes(const Volume& volume, double iso, Mesh* out);
 
 // The iso proxy (see the file comment). Every face gets kFaceOuter; clip caps do not.
@@ -115,4 +116,4 @@ Status cutOuterProxy(const Mesh& outer, const std::vector<std::array<double, 4>>
 // compact, check closed and manifold. `ply_bytes`: the size of that PLY.
 Status roundTripThroughPly(Mesh* proxy, uint64_t* ply_bytes = nullptr);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

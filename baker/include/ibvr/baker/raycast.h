@@ -48,10 +48,10 @@
 namespace ibvr::baker {
 
 struct RenderParams {
-    double step = 0.0;                       // <= 0: half the smallest spacing
-    unsigned threads = 0;                    // 0: all cores
-    std::vector<std::array<double, 4>> clip; // keep A x + B y + C z + D >= 0
-    bool shading = false;                    // gradient (Phong) shading
+    double step = 0.0;                        // <= 0: half the smallest spacing
+    unsigned threads = 0;                     // 0: all cores
+    std::vector<std::array<double, 4>> clip;  // keep A x + B y + C z + D >= 0
+    bool shading = false;                     // gradient (Phong) shading
     // Progress callback: (done, total) work units; may be called from worker threads, serialised.
     std::function<void(uint64_t, uint64_t)> progress;
 
@@ -116,4 +116,4 @@ Status validateCamera(const formats::Camera& camera);
 // written as H x W x 3. Atomic (temporary file + rename).
 Status writeNpy(const std::string& path, const formats::ImageRGBA& image, const float* background = nullptr);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

@@ -13,8 +13,8 @@
 
 #include <ibvr/baker/mesh.h>
 #include <ibvr/formats/asset.h>
-#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <array>
@@ -67,4 +67,4 @@ formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::str
 formats::Status recutAssetFile(const std::string& in_path, const std::string& out_path, const RecutParams& params,
                                RecutReport* report);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

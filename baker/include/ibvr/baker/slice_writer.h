@@ -88,4 +88,4 @@ private:
     std::function<void(const std::string&)> m_before_write;
 };
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

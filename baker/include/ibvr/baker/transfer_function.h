@@ -31,16 +31,18 @@ namespace ibvr::baker {
 using formats::Status;
 
 struct TransferFunction {
-    struct ColorPoint { double x, r, g, b; };
+    struct ColorPoint {
+        double x, r, g, b;
+    };
     struct OpacityPoint {
         double x, a;
         double midpoint = 0.5;   // ParaView: where in (0,1) of the segment the value is halfway
         double sharpness = 0.0;  // ParaView: 0 linear .. 1 step
     };
     std::string name;
-    std::vector<ColorPoint> color;     // sorted by x (non-decreasing; equal x makes a jump)
-    std::vector<OpacityPoint> opacity; // sorted by x
-    double unit_distance = 1.0;        // reference step (world units)
+    std::vector<ColorPoint> color;      // sorted by x (non-decreasing; equal x makes a jump)
+    std::vector<OpacityPoint> opacity;  // sorted by x
+    double unit_distance = 1.0;         // reference step (world units)
 
     // Emission colour and reference-step opacity at `value` (NaN gives 0,0,0,0).
     void evaluate(double value, float rgba[4]) const;
@@ -82,4 +84,4 @@ std::vector<std::string> builtinTransferFunctionNames();
 // data = hu * scale + offset.
 void hounsfieldMapping(double value_min, double value_max, double* scale, double* offset);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

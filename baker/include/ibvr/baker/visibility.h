@@ -31,4 +31,4 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
                                       const std::vector<formats::Camera>& cameras, const VisibilityParams& params,
                                       const std::function<void(uint64_t, uint64_t)>& progress = {});
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

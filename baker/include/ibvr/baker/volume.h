@@ -85,8 +85,7 @@ public:
     virtual const VolumeInfo& info() const = 0;
     // Copies voxels [x0, x0+nx) x [y0, y0+ny) x [z0, z0+nz) as float (x fastest) into dst.
     // The box must lie inside the grid.
-    virtual void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz,
-                         float* dst) const = 0;
+    virtual void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz, float* dst) const = 0;
 };
 
 // A volume held in memory as float.
@@ -94,8 +93,7 @@ class MemoryVolume final : public Volume {
 public:
     MemoryVolume(VolumeInfo info, std::vector<float> voxels);
     const VolumeInfo& info() const override { return m_info; }
-    void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz,
-                 float* dst) const override;
+    void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz, float* dst) const override;
     const std::vector<float>& voxels() const { return m_voxels; }
 
 private:
@@ -104,9 +102,9 @@ private:
 };
 
 struct VolumeLimits {
-    int64_t max_dim = 1 << 15;               // per axis
-    uint64_t max_voxels = 1ull << 31;        // 2 Gi voxels (8 GiB as float)
-    uint64_t max_header_bytes = 1 << 20;     // NRRD/MetaImage header text; NIfTI vox_offset
+    int64_t max_dim = 1 << 15;            // per axis
+    uint64_t max_voxels = 1ull << 31;     // 2 Gi voxels (8 GiB as float)
+    uint64_t max_header_bytes = 1 << 20;  // NRRD/MetaImage header text; NIfTI vox_offset
     // Detached headers (NRRD `data file`, MetaImage ElementDataFile) may only name a file in the
     // header's own directory (a plain name or "./name"); with this set, any relative or absolute
     // path is followed.
@@ -140,4 +138,4 @@ Status parseVolumeFromMemory(const void* data, size_t size, const std::string& n
 // the type token accepts the scalar type names above). Error when the name does not follow it.
 Status rawHintsFromFileName(const std::string& path, RawHints* out);
 
-} // namespace ibvr::baker
+}  // namespace ibvr::baker

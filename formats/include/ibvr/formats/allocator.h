@@ -28,8 +28,10 @@ struct Allocator {
     }
     void deallocate(void* p) const {
         if (!p) return;
-        if (free) free(user, p);
-        else std::free(p);
+        if (free)
+            free(user, p);
+        else
+            std::free(p);
     }
 };
 
@@ -52,8 +54,10 @@ public:
         return static_cast<T*>(p);
     }
     void deallocate(T* p, size_t) {
-        if (m_alloc) m_alloc->deallocate(p);
-        else Allocator{}.deallocate(p);
+        if (m_alloc)
+            m_alloc->deallocate(p);
+        else
+            Allocator{}.deallocate(p);
     }
     const Allocator* source() const { return m_alloc; }
     template <typename U>
@@ -73,4 +77,4 @@ template <typename T>
 using Vector = std::vector<T, AllocatorRef<T>>;
 using String = std::basic_string<char, std::char_traits<char>, AllocatorRef<char>>;
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -16,20 +16,20 @@
 namespace ibvr::formats {
 
 // The caps that hold across ibvr (the asset, ray-slice sets, view sets, the baker): one place each.
-constexpr uint32_t kMaxViews = 1u << 16;         // key views of an asset, views of a set
-constexpr uint32_t kMaxSlicesPerView = 1024;     // ray slices of one view
+constexpr uint32_t kMaxViews = 1u << 16;      // key views of an asset, views of a set
+constexpr uint32_t kMaxSlicesPerView = 1024;  // ray slices of one view
 constexpr uint32_t kMaxViewPixels = 8192u * 8192u;
 
 // Caps checked before any allocation (the reader refuses assets that exceed them).
 struct AssetLimits {
-    uint64_t max_file_bytes = 1ull << 34;          // 16 GiB
+    uint64_t max_file_bytes = 1ull << 34;  // 16 GiB
     uint32_t max_views = kMaxViews;
     uint32_t max_view_pixels = kMaxViewPixels;
     uint32_t max_vertices = 1u << 26;
     uint32_t max_triangles = 1u << 26;
     uint32_t max_bsp_nodes = 1u << 27;
-    uint64_t max_section_bytes = 1ull << 33;       // decoded size of one section
-    uint32_t max_sections = 2u * (1u << 16) + 64;  // a key view and a ray-slice section per view
+    uint64_t max_section_bytes = 1ull << 33;           // decoded size of one section
+    uint32_t max_sections = 2u * (1u << 16) + 64;      // a key view and a ray-slice section per view
     uint32_t max_slices_per_view = kMaxSlicesPerView;  // ray slices stored per key view
 };
 
@@ -103,13 +103,13 @@ bool keyViewDepthRange(const float* depth, size_t count, float* near, float* far
 
 // Everything an asset holds, decoded.
 struct AssetData {
-    std::string metadata_json;            // source volume, dims, spacing, TF, bake params, tool version
-    std::vector<Camera> cameras;          // one per key view
+    std::string metadata_json;    // source volume, dims, spacing, TF, bake params, tool version
+    std::vector<Camera> cameras;  // one per key view
     ProxyMesh proxy;
     Visibility visibility;
-    std::vector<BspNode> bsp;             // node 0 is the root (empty when no triangles)
-    std::vector<KeyViewImage> key_views;  // one per camera
-    std::vector<RaySliceView> ray_slices; // empty, or one per camera
+    std::vector<BspNode> bsp;              // node 0 is the root (empty when no triangles)
+    std::vector<KeyViewImage> key_views;   // one per camera
+    std::vector<RaySliceView> ray_slices;  // empty, or one per camera
 };
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -15,4 +15,4 @@ namespace ibvr::formats {
 // JSON.
 bool findVolumeBox(std::string_view metadata_json, ViewBox* out);
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -85,4 +85,4 @@ private:
     std::unique_ptr<Impl, ImplDeleter> m_impl;
 };
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -16,4 +16,4 @@ Status writeAsset(const std::string& path, const AssetData& asset, int level = 1
 // Serialises to bytes (same bytes writeAsset writes).
 Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level = 19);
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -41,4 +41,4 @@ void copyCamera(const From& from, To* to) {
     to->height = from.height;
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

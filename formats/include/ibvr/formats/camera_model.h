@@ -101,7 +101,8 @@ inline std::string cameraProblem(const Camera& c) {
     };
     if (!std::isfinite(c.ortho_height) || c.ortho_height < 0.0)
         return "ortho_height: " + num(c.ortho_height) + " is not a finite value >= 0";
-    if (!c.isOrtho() && !(c.fov_deg > 0.0 && c.fov_deg < 180.0)) return "fov_deg: " + num(c.fov_deg) + " is not in (0, 180)";
+    if (!c.isOrtho() && !(c.fov_deg > 0.0 && c.fov_deg < 180.0))
+        return "fov_deg: " + num(c.fov_deg) + " is not in (0, 180)";
     if (c.width == 0) return "width: is 0";
     if (c.height == 0) return "height: is 0";
     return {};
@@ -122,4 +123,4 @@ inline CameraFrame cameraFrame(const Camera& c) {
     return f;
 }
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -26,4 +26,4 @@ Status decodeDepthPng(const uint8_t* data, size_t size, const std::string& name,
 Status readDepthPng(const std::string& path, uint32_t width, uint32_t height, std::vector<float>* depth,
                     const RaySliceLimits& limits = {});
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

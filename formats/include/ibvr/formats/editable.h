@@ -35,4 +35,4 @@ std::string encodeEditableMetadata(const EditableProxy& proxy);
 Status parseEditableMetadata(std::string_view metadata_json, const std::string& name, EditableProxy* out,
                              const AssetLimits& limits = {});
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -19,4 +19,4 @@ Status readFileCapped(const std::string& path, uint64_t max_bytes, std::vector<u
 // The same into a vector on an Allocator (allocator.h); allocates nothing else unless it fails.
 Status readFileCapped(const char* path, uint64_t max_bytes, Vector<uint8_t>* out);
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -52,4 +52,4 @@ size_t removeStaleTemporaries(const std::string& path);
 // are not followed).
 size_t removeStaleTemporariesUnder(const std::string& dir);
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -58,20 +58,20 @@ constexpr uint32_t kTypeKeyView = fourcc('K', 'V', 'E', 'W');
 constexpr uint32_t kTypeRaySlices = fourcc('R', 'S', 'L', 'C');
 
 // Section payload layouts (decoded bytes; SPEC.md §6).
-constexpr size_t kCamerasHeaderSize = 8;   // u32 count, u32 record_size
-constexpr size_t kCameraRecordSize = 96;   // 3x3 f64 + 2 f64 + 2 u32
+constexpr size_t kCamerasHeaderSize = 8;  // u32 count, u32 record_size
+constexpr size_t kCameraRecordSize = 96;  // 3x3 f64 + 2 f64 + 2 u32
 static_assert(9 * 8 + 2 * 8 + 2 * 4 == kCameraRecordSize);
-constexpr size_t kProxyHeaderSize = 8;     // u32 vertex_count, u32 triangle_count
+constexpr size_t kProxyHeaderSize = 8;  // u32 vertex_count, u32 triangle_count
 constexpr size_t kVisibilityHeaderSize = 16;
 constexpr size_t kBspHeaderSize = 8;
-constexpr size_t kBspNodeSize = 32;        // 4 f32 + 2 i32 + 2 u32
+constexpr size_t kBspNodeSize = 32;  // 4 f32 + 2 i32 + 2 u32
 static_assert(4 * 4 + 2 * 4 + 2 * 4 == kBspNodeSize);
-constexpr size_t kKeyViewHeaderSize = 32;  // 8 u32
-constexpr size_t kRaySlicesHeaderSize = 16;  // 4 u32
-constexpr uint32_t kFilterPngRows = 1;     // the only filter method of 1.0
-constexpr uint32_t kRaySlicesFlagFronts = 1;  // RSLC flags bit 0: the front slices follow the slices
-constexpr uint32_t kKeyViewFlagDepth = 1;     // KVEW flags bit 0: a depth plane follows the rows
-constexpr uint32_t kKeyViewFlagDepthHalf = 2; // KVEW flags bit 1: the depth plane has one code per 2x2 block
+constexpr size_t kKeyViewHeaderSize = 32;      // 8 u32
+constexpr size_t kRaySlicesHeaderSize = 16;    // 4 u32
+constexpr uint32_t kFilterPngRows = 1;         // the only filter method of 1.0
+constexpr uint32_t kRaySlicesFlagFronts = 1;   // RSLC flags bit 0: the front slices follow the slices
+constexpr uint32_t kKeyViewFlagDepth = 1;      // KVEW flags bit 0: a depth plane follows the rows
+constexpr uint32_t kKeyViewFlagDepthHalf = 2;  // KVEW flags bit 1: the depth plane has one code per 2x2 block
 
 // Offsets of sections are multiples of kAlignment.
 inline uint64_t alignUp(uint64_t v) { return (v + (kAlignment - 1)) & ~(kAlignment - 1); }
@@ -132,11 +132,26 @@ public:
         m_pos += n;
         return true;
     }
-    uint32_t u32() { const uint8_t* p; return take(4, &p) ? loadU32(p) : 0; }
-    uint64_t u64() { const uint8_t* p; return take(8, &p) ? loadU64(p) : 0; }
-    int32_t i32() { const uint8_t* p; return take(4, &p) ? loadI32(p) : 0; }
-    float f32() { const uint8_t* p; return take(4, &p) ? loadF32(p) : 0.0f; }
-    double f64() { const uint8_t* p; return take(8, &p) ? loadF64(p) : 0.0; }
+    uint32_t u32() {
+        const uint8_t* p;
+        return take(4, &p) ? loadU32(p) : 0;
+    }
+    uint64_t u64() {
+        const uint8_t* p;
+        return take(8, &p) ? loadU64(p) : 0;
+    }
+    int32_t i32() {
+        const uint8_t* p;
+        return take(4, &p) ? loadI32(p) : 0;
+    }
+    float f32() {
+        const uint8_t* p;
+        return take(4, &p) ? loadF32(p) : 0.0f;
+    }
+    double f64() {
+        const uint8_t* p;
+        return take(8, &p) ? loadF64(p) : 0.0;
+    }
     size_t remaining() const { return m_size - m_pos; }
     size_t position() const { return m_pos; }
     bool ok() const { return m_ok; }
@@ -148,4 +163,4 @@ private:
     bool m_ok = true;
 };
 
-} // namespace ibvr::formats::layout
+}  // namespace ibvr::formats::layout

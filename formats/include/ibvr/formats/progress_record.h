@@ -15,8 +15,8 @@ namespace ibvr::formats {
 constexpr uint64_t kMaxProgressRecordBytes = 4u << 20;  // 1024 slices + side files of short names
 
 struct ProgressFile {
-    std::string file;   // relative to the run's directory
-    double depth = 0;   // the slice's depth (0 for side files such as content_depth.png, .npy)
+    std::string file;  // relative to the run's directory
+    double depth = 0;  // the slice's depth (0 for side files such as content_depth.png, .npy)
     uint64_t bytes = 0;
     uint64_t xxh64 = 0;
 };
@@ -39,4 +39,4 @@ std::string progressRecordPath(const std::string& dir, size_t view);
 // The run id: XXH64 of a text naming everything that determines the run's bytes, as 16 hex digits.
 std::string progressRunId(const std::string& parameters_text);
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

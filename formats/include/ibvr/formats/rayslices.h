@@ -24,8 +24,8 @@ struct ImageRGBA {
 };
 
 struct SliceRecord {
-    double depth = 0.0;     // along N from the eye
-    std::string file;       // relative to the set's directory
+    double depth = 0.0;  // along N from the eye
+    std::string file;    // relative to the set's directory
     // Optional (RAYSLICES.md §2.1): the front slice, the integral from the eye to the plane.
     // Every slice of a view has one, or none does.
     std::string front;
@@ -71,7 +71,7 @@ Status readSliceImage(const std::string& dir, const RaySliceSet& set, size_t vie
 // views.json gives, whatever they are):
 std::string sliceFileName(size_t view, size_t slice);       // "view_NNNN/slice_KKK.png"
 std::string frontSliceFileName(size_t view, size_t slice);  // "view_NNNN/front_KKK.png"
-std::string contentDepthFileName(size_t view);             // "view_NNNN/content_depth.png"
+std::string contentDepthFileName(size_t view);              // "view_NNNN/content_depth.png"
 // A view set's images (key views, `truth --views`, ibvr-render --views): "view_NNNN.<ext>".
 std::string viewFileName(size_t view, const char* ext = "png");
 // The keyviews stage's depth file beside view_NNNN.png, and its provenance file.
@@ -117,8 +117,8 @@ Status encodePngRGBA(const ImageRGBA& image, int bits, std::vector<uint8_t>* out
 // keyviews stage fast (it reads 20 slices per view and uses one or two of them per pixel).
 struct PngSamples {
     uint32_t width = 0, height = 0;
-    int bits = 8;                  // 8: rgba8 holds width*height*4 samples; 16: rgba16 does (host order)
-    std::vector<uint8_t> rgba8;    // the vector not selected by `bits` is unused (it keeps its capacity)
+    int bits = 8;                // 8: rgba8 holds width*height*4 samples; 16: rgba16 does (host order)
+    std::vector<uint8_t> rgba8;  // the vector not selected by `bits` is unused (it keeps its capacity)
     std::vector<uint16_t> rgba16;
     // Pixel i premultiplied in float: bit for bit what readPngRGBA returns for it.
     void premultiplied(size_t i, float out[4]) const {
@@ -148,4 +148,4 @@ Status writePngOver(const std::string& path, const ImageRGBA& image, const float
 std::string camerasToJson(std::span<const Camera> cameras);
 Status camerasFromJson(const std::string& text, const std::string& name, std::vector<Camera>* out);
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -21,4 +21,4 @@ void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t
 // Returns false, with the bad row in *bad_row, when a row's filter type is not 0..4.
 bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint32_t* bad_row);
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

@@ -21,4 +21,4 @@ struct Status {
     static Status paramError(std::string param, std::string msg) { return {false, std::move(msg), std::move(param)}; }
 };
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

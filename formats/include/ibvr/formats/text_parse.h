@@ -19,7 +19,7 @@ std::string_view trim(std::string_view text);
 std::string toLower(std::string_view text);
 // Splits on any of `separators`, dropping empty pieces when `skip_empty`.
 std::vector<std::string_view> split(std::string_view text, std::string_view separators, bool skip_empty);
-bool endsWith(std::string_view text, std::string_view suffix);  // case-insensitive
+bool endsWith(std::string_view text, std::string_view suffix);    // case-insensitive
 bool startsWith(std::string_view text, std::string_view prefix);  // case-sensitive
 
 // a * b and a + b without wrap-around; false on overflow.
@@ -33,4 +33,4 @@ std::string quoteForMessage(std::string_view text, size_t max_chars = 60);
 // *error says why, without the path ("not a regular file", the system's reason, the size).
 bool readWholeFile(const std::string& path, uint64_t max_bytes, std::string* out, std::string* error);
 
-} // namespace ibvr::formats::text
+}  // namespace ibvr::formats::text

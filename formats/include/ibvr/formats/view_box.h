@@ -8,4 +8,4 @@ struct ViewBox {
     double hi[3] = {0, 0, 0};
 };
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

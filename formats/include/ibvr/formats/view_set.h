@@ -39,15 +39,13 @@
 
 namespace ibvr::formats {
 
-
 struct ViewSetParams {
     double fov_deg = 30.0;
     uint32_t width = 256, height = 256;
 };
 
 // Errors name the parameters "views" (the spec), "fov_deg" and "size" (Status::param).
-Status makeViewSet(const std::string& spec, const ViewBox& box, const ViewSetParams& params,
-                   std::vector<Camera>* out);
+Status makeViewSet(const std::string& spec, const ViewBox& box, const ViewSetParams& params, std::vector<Camera>* out);
 
 // The camera at unit direction `dir` (from the box centre towards the eye) as makeViewSet builds it.
 Camera viewFromDirection(const double dir[3], const ViewBox& box, const ViewSetParams& params);
@@ -60,4 +58,4 @@ Status parseVec3(const std::string& text, const char* param, double out[3]);
 Status parseSize(const std::string& text, uint32_t* w, uint32_t* h, const char* param = "size");
 Status parsePlane(const std::string& text, double out[4], const char* param = "clip");
 
-} // namespace ibvr::formats
+}  // namespace ibvr::formats

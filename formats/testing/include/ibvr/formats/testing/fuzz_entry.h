@@ -1,14 +1,14 @@
 // ibvr/formats/testing/fuzz_entry.h: the bodies of the formats fuzz targets, shared by the libFuzzer
-// binaries (fuzz/fuzz_*.cpp) and the corpus-replay test (tests/formats/corpus_replay_test.cpp), so
+// binaries (fuzz/fuzz_*.cpp) and the corpus-replay test (tests/formats/test_corpus_replay.cpp), so
 // the seed corpus keeps guarding the same code without clang. Each entry accepts any bytes; it
 // must return normally for every input, and aborts (a finding) only when a property that must hold
 // for every accepted input is violated (e.g. a decoded asset that does not re-encode and re-read).
 #pragma once
 
 #include <ibvr/formats/asset.h>
-#include <ibvr/formats/asset_writer.h>
-#include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/asset_metadata.h>
+#include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/depth_png.h>
 #include <ibvr/formats/editable.h>
 #include <ibvr/formats/file_read.h>
@@ -18,10 +18,10 @@
 
 #include <zstd.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
-#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <string>
@@ -81,7 +81,8 @@ inline void fuzzAssetBytes(const uint8_t* data, size_t size) {
         back.visibility.bits != all.visibility.bits || back.key_views.size() != all.key_views.size())
         propertyFailed("re-encoding preserves content", "decoded content differs");
     for (size_t v = 0; v < all.key_views.size(); ++v)
-        if (back.key_views[v].rgba != all.key_views[v].rgba) propertyFailed("re-encoding preserves key views", std::to_string(v));
+        if (back.key_views[v].rgba != all.key_views[v].rgba)
+            propertyFailed("re-encoding preserves key views", std::to_string(v));
 }
 
 // Recomputes every checksum of a (mutated) file where its table allows, so mutations reach the
@@ -264,4 +265,4 @@ inline void fuzzProgressRecord(const uint8_t* data, size_t size) {
             propertyFailed("progress record", "file " + std::to_string(i) + " does not round-trip");
 }
 
-} // namespace ibvr::formats::fuzz
+}  // namespace ibvr::formats::fuzz

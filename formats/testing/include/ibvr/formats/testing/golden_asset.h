@@ -18,14 +18,22 @@ inline AssetData tinyAsset() {
         "{\"generator\":\"ibvr golden\",\"volume\":{\"file\":\"none\",\"dims\":[4,4,4],\"spacing\":[1,1,1]},"
         "\"transfer_function\":\"golden\",\"bake\":{\"views\":\"golden:2\",\"slices\":2},\"tool_version\":\"1.0\"}";
     Camera persp;
-    persp.eye[0] = 0; persp.eye[1] = -5; persp.eye[2] = 2;
-    persp.at[0] = 0; persp.at[1] = 0; persp.at[2] = 0;
-    persp.up[0] = 0; persp.up[1] = 0; persp.up[2] = 1;
+    persp.eye[0] = 0;
+    persp.eye[1] = -5;
+    persp.eye[2] = 2;
+    persp.at[0] = 0;
+    persp.at[1] = 0;
+    persp.at[2] = 0;
+    persp.up[0] = 0;
+    persp.up[1] = 0;
+    persp.up[2] = 1;
     persp.fov_deg = 30;
     persp.width = 8;
     persp.height = 6;
     Camera ortho = persp;
-    ortho.eye[0] = 5; ortho.eye[1] = 0; ortho.eye[2] = 0;
+    ortho.eye[0] = 5;
+    ortho.eye[1] = 0;
+    ortho.eye[2] = 0;
     ortho.ortho_height = 2.5;
     a.cameras = {persp, ortho};
 
@@ -37,13 +45,19 @@ inline AssetData tinyAsset() {
     a.visibility.bits = {0x3, 0x1, 0x2, 0x3};
 
     BspNode root;
-    root.plane[0] = 0; root.plane[1] = 0; root.plane[2] = 1; root.plane[3] = -0.25f;
+    root.plane[0] = 0;
+    root.plane[1] = 0;
+    root.plane[2] = 1;
+    root.plane[3] = -0.25f;
     root.front = -1;
     root.back = 1;
     root.first_triangle = 0;
     root.triangle_count = 1;
     BspNode child;
-    child.plane[0] = 1; child.plane[1] = 0; child.plane[2] = 0; child.plane[3] = 0;
+    child.plane[0] = 1;
+    child.plane[1] = 0;
+    child.plane[2] = 0;
+    child.plane[3] = 0;
     child.first_triangle = 1;
     child.triangle_count = 3;
     a.bsp = {root, child};
@@ -86,4 +100,4 @@ inline AssetData tinyAsset() {
     return a;
 }
 
-} // namespace ibvr::formats::golden
+}  // namespace ibvr::formats::golden

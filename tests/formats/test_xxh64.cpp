@@ -1,4 +1,4 @@
-// tests/formats/xxh64_test.cpp: the hand-written XXH64 (formats/src/bytes.cpp) against published
+// tests/formats/test_xxh64.cpp: the hand-written XXH64 (formats/src/bytes.cpp) against published
 // test vectors and against zstd's own frame checksum (the low 32 bits of XXH64 of the content).
 #include <ibvr/formats/file_read.h>
 #include <ibvr/formats/olf_layout.h>
@@ -12,8 +12,10 @@
 using ibvr::formats::layout::loadU32;
 
 namespace {
-uint64_t xxh64(const void* data, size_t size, uint64_t seed = 0) { return ibvr::formats::checksumXxh64(data, size, seed); }
-} // namespace
+uint64_t xxh64(const void* data, size_t size, uint64_t seed = 0) {
+    return ibvr::formats::checksumXxh64(data, size, seed);
+}
+}  // namespace
 
 TEST(Xxh64, ReferenceVectors) {
     EXPECT_EQ(xxh64("", 0), 0xEF46DB3751D8E999ull);
@@ -23,9 +25,7 @@ TEST(Xxh64, ReferenceVectors) {
     EXPECT_EQ(xxh64(fox.data(), fox.size()), 0x0B242D361FDA71BCull);
 }
 
-TEST(Xxh64, SeedChangesTheHash) {
-    EXPECT_NE(xxh64("abc", 3, 0), xxh64("abc", 3, 1));
-}
+TEST(Xxh64, SeedChangesTheHash) { EXPECT_NE(xxh64("abc", 3, 0), xxh64("abc", 3, 1)); }
 
 TEST(Xxh64, MatchesZstdFrameChecksumForEveryLengthPath) {
     // Lengths cover the <32-byte path, the stripe loop, and each tail (8-, 4-, 1-byte steps).

@@ -1,7 +1,7 @@
-// tests/formats/view_set_test.cpp: view sets (counts, order, determinism, distance fitting the
+// tests/formats/test_view_set.cpp: view sets (counts, order, determinism, distance fitting the
 // bounding sphere, poles on z, up vectors), camera files, and the text forms of camera values.
-#include <ibvr/formats/view_set.h>
 #include <ibvr/formats/rayslices.h>
+#include <ibvr/formats/view_set.h>
 
 #include "test_util.h"
 
@@ -15,9 +15,7 @@ namespace {
 using namespace ibvr::formats;
 constexpr double kPi = 3.14159265358979323846;
 
-ViewBox box() {
-    return ViewBox{{5, -3, 1}, {15, 7, 61}};
-}
+ViewBox box() { return ViewBox{{5, -3, 1}, {15, 7, 61}}; }
 
 void centre(const ViewBox& v, double c[3], double* r) {
     double r2 = 0;
@@ -69,7 +67,8 @@ TEST(ViewSets, DistanceFitsTheBoundingSphere) {
     for (const char* spec : {"rings:3:10", "sphere:50", "hemisphere:20", "cone:20:5"}) {
         for (const Camera& cam : views(spec, p)) {
             for (int a = 0; a < 3; ++a) ASSERT_NEAR(cam.at[a], c[a], 1e-12);
-            double d = std::sqrt(std::pow(cam.eye[0] - c[0], 2) + std::pow(cam.eye[1] - c[1], 2) + std::pow(cam.eye[2] - c[2], 2));
+            double d = std::sqrt(std::pow(cam.eye[0] - c[0], 2) + std::pow(cam.eye[1] - c[1], 2) +
+                                 std::pow(cam.eye[2] - c[2], 2));
             ASSERT_NEAR(d, r / std::sin(20 * kPi / 180), 1e-9) << spec;
             EXPECT_EQ(cam.fov_deg, 40);
             EXPECT_EQ(cam.width, 256u);
@@ -183,9 +182,9 @@ TEST(ViewSets, CameraFile) {
 }
 
 TEST(ViewSets, BadSpecs) {
-    for (const char* spec : {"rings:6", "rings:0:4", "rings:6:0", "rings:6:x", "rings:100:4", "rings:3:100",
-                             "sphere:0", "sphere:-3", "sphere:70000", "hemisphere:1.5", "cone:10", "cone:-1:5",
-                             "cone:10:5:+w", "cube:3", "", "rings:1000:0.5"}) {
+    for (const char* spec :
+         {"rings:6", "rings:0:4", "rings:6:0", "rings:6:x", "rings:100:4", "rings:3:100", "sphere:0", "sphere:-3",
+          "sphere:70000", "hemisphere:1.5", "cone:10", "cone:-1:5", "cone:10:5:+w", "cube:3", "", "rings:1000:0.5"}) {
         std::vector<Camera> out;
         Status s = makeViewSet(spec, box(), {}, &out);
         EXPECT_FALSE(s.ok()) << spec;
@@ -239,4 +238,4 @@ TEST(Parsers, Vec3SizePlane) {
     }
 }
 
-} // namespace
+}  // namespace

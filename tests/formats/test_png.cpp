@@ -1,4 +1,4 @@
-// tests/formats/png_test.cpp: PNG I/O (formats/src/png_io.cpp): 8/16-bit round trips through
+// tests/formats/test_png.cpp: PNG I/O (formats/src/png_io.cpp): 8/16-bit round trips through
 // straight alpha, rounding (never truncation), premultiplication, and hostile files.
 #include "test_util.h"
 
@@ -24,7 +24,8 @@ ImageRGBA exactImage(uint32_t w, uint32_t h, uint32_t max) {
     img.rgba.resize(size_t(w) * h * 4);
     for (size_t i = 0; i < size_t(w) * h; ++i) {
         const float a = float((i * 37 + 11) % (max + 1)) / float(max);
-        for (int c = 0; c < 3; ++c) img.rgba[i * 4 + size_t(c)] = float((i * 53 + size_t(c) * 101) % (max + 1)) / float(max) * a;
+        for (int c = 0; c < 3; ++c)
+            img.rgba[i * 4 + size_t(c)] = float((i * 53 + size_t(c) * 101) % (max + 1)) / float(max) * a;
         img.rgba[i * 4 + 3] = a;
     }
     return img;
@@ -76,7 +77,7 @@ std::vector<uint8_t> headerOnlyPng(uint32_t w, uint32_t h, const std::vector<uin
     return png;
 }
 
-} // namespace
+}  // namespace
 
 TEST(Png, RoundTrip8BitIsExactForRepresentableValues) {
     const ImageRGBA in = exactImage(13, 7, 255);
@@ -202,9 +203,9 @@ TEST(Png, HostileFilesAreRejectedWithoutCrashing) {
     z.resize(zn);
     std::vector<uint8_t> claims = headerOnlyPng(8000, 8000, z);
     s = readPngRGBAMemory(claims.data(), claims.size(), "t.png", &out);
-    EXPECT_NE(s.message.find("t.png: field 'IDAT': " + std::to_string(claims.size()) +
-                             " bytes cannot hold 8000x8000 pixels"),
-              std::string::npos)
+    EXPECT_NE(
+        s.message.find("t.png: field 'IDAT': " + std::to_string(claims.size()) + " bytes cannot hold 8000x8000 pixels"),
+        std::string::npos)
         << s.message;
 }
 
@@ -245,7 +246,7 @@ std::vector<uint8_t> withPalette(const std::vector<uint8_t>& png) {
     return out;
 }
 
-} // namespace
+}  // namespace
 
 TEST(Png, FastPathDecodesExactlyWhatLibpngDecodes) {
     for (int bits : {8, 16})
@@ -348,8 +349,8 @@ TEST(Png, WriterFiltersAreValidForLibpng) {
     auto filterTypes = [](const std::vector<uint8_t>& png, uint32_t w, uint32_t h, size_t bpp) {
         std::vector<uint8_t> z;
         for (size_t at = 8; at + 12 <= png.size();) {
-            const size_t len = (size_t(png[at]) << 24) | (size_t(png[at + 1]) << 16) | (size_t(png[at + 2]) << 8) |
-                               png[at + 3];
+            const size_t len =
+                (size_t(png[at]) << 24) | (size_t(png[at + 1]) << 16) | (size_t(png[at + 2]) << 8) | png[at + 3];
             if (std::memcmp(png.data() + at + 4, "IDAT", 4) == 0)
                 z.insert(z.end(), png.begin() + long(at + 8), png.begin() + long(at + 8 + len));
             at += 12 + len;

@@ -1,4 +1,4 @@
-// tests/baker/test_volume_util.h: helpers for the volume-reader tests: typed payload bytes in either
+// tests/baker/volume_test_util.h: helpers for the volume-reader tests: typed payload bytes in either
 // byte order, gzip/zlib compression, and NIfTI-1 header assembly.
 #pragma once
 
@@ -73,4 +73,4 @@ struct NiftiHeader {
     }
 };
 
-} // namespace ibvr::test
+}  // namespace ibvr::test

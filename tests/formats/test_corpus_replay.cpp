@@ -1,9 +1,9 @@
-// tests/formats/corpus_replay_test.cpp: replays each formats fuzz target's seed corpus (and any
+// tests/formats/test_corpus_replay.cpp: replays each formats fuzz target's seed corpus (and any
 // crash reproducer added there) through the same entry function the libFuzzer binary runs
 // (ibvr/formats/testing/fuzz_entry.h), so the corpus guards against regressions in every build, without clang.
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/testing/fuzz_entry.h>
 #include "test_util.h"
-#include <ibvr/formats/asset_reader.h>
 
 #include <gtest/gtest.h>
 
@@ -28,7 +28,7 @@ size_t replay(const std::string& dir, void (*entry)(const uint8_t*, size_t)) {
     return n;
 }
 
-} // namespace
+}  // namespace
 
 TEST(CorpusReplay, Asset) { EXPECT_GE(replay("asset", ibvr::formats::fuzz::fuzzAsset), 3u); }
 TEST(CorpusReplay, ViewsJson) { EXPECT_GE(replay("rayslices/views_json", ibvr::formats::fuzz::fuzzViewsJson), 3u); }
@@ -52,20 +52,22 @@ TEST(CorpusReplay, SideFileSeedsAreMeaningful) {
                     .ok());
     const std::string d = ibvr::test::readFileBytes(dir + "depth_png/depth_4x3_8bit.bin");
     std::vector<float> depth;
-    EXPECT_TRUE(ibvr::formats::decodeDepthPng(reinterpret_cast<const uint8_t*>(d.data()) + 2, d.size() - 2, "seed", 4, 3,
-                                              &depth)
+    EXPECT_TRUE(ibvr::formats::decodeDepthPng(reinterpret_cast<const uint8_t*>(d.data()) + 2, d.size() - 2, "seed", 4,
+                                              3, &depth)
                     .ok());
 }
 
 TEST(CorpusReplay, SeedsAreMeaningful) {
     // The seeds must reach the deep paths: the golden asset and a views.json must be accepted.
     ibvr::formats::AssetReader r;
-    const std::string golden = ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/asset/golden_tiny.olf");
+    const std::string golden =
+        ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/asset/golden_tiny.olf");
     ASSERT_TRUE(r.openMemory(reinterpret_cast<const uint8_t*>(golden.data()), golden.size(), "golden").ok());
     EXPECT_TRUE(r.verify().ok());
     ibvr::formats::RaySliceSet set;
     EXPECT_TRUE(ibvr::formats::parseRaySliceSetJson(
-                    ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/rayslices/views_json/rayslices_views.json"),
+                    ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) +
+                                              "/corpus/rayslices/views_json/rayslices_views.json"),
                     "seed", &set)
                     .ok());
     // And the optional parts: depth planes beside the key views, front slices (in the asset and views.json).
@@ -82,14 +84,16 @@ TEST(CorpusReplay, SeedsAreMeaningful) {
     EXPECT_FALSE(rs.front_rgba.empty());
     // A depth plane with one code per 2x2 block (KVEW flags bit 1).
     ibvr::formats::AssetReader h;
-    const std::string half = ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/asset/depth_half.olf");
+    const std::string half =
+        ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/asset/depth_half.olf");
     ASSERT_TRUE(h.openMemory(reinterpret_cast<const uint8_t*>(half.data()), half.size(), "half").ok());
     EXPECT_TRUE(h.verify().ok());
     ASSERT_TRUE(h.decodeKeyView(0, &k).ok());
     EXPECT_FALSE(k.depth.empty());
     EXPECT_EQ(k.depth_scale, 2u);
     EXPECT_TRUE(ibvr::formats::parseRaySliceSetJson(
-                    ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/rayslices/views_json/rayslices_fronts.json"),
+                    ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) +
+                                              "/corpus/rayslices/views_json/rayslices_fronts.json"),
                     "seed", &set)
                     .ok());
     EXPECT_FALSE(set.views[0].slices[0].front.empty());

@@ -1,4 +1,4 @@
-// tests/formats/asset_test.cpp: the .olf reader and writer against formats/SPEC.md: round trips,
+// tests/formats/test_asset.cpp: the .olf reader and writer against formats/SPEC.md: round trips,
 // golden bytes, corruption of every kind (truncation, any changed byte, trailing bytes), versions,
 // hostile sizes and counts that pass every checksum, unknown sections, lazy per-view decoding.
 #include "asset_test_util.h"
@@ -7,14 +7,14 @@
 #include <ibvr/formats/testing/golden_asset.h>
 
 #include <ibvr/formats/asset.h>
-#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/file_write.h>
 
 #include <gtest/gtest.h>
 
-#include <limits>
 #include <zstd.h>
+#include <limits>
 
 #include <filesystem>
 #include <fstream>
@@ -66,7 +66,7 @@ size_t entryOf(const std::vector<uint8_t>& f, uint32_t type, uint32_t index = 0)
     return 0;
 }
 
-} // namespace
+}  // namespace
 
 // ---- Round trips and golden bytes ---------------------------------------------------------------
 
@@ -189,8 +189,8 @@ TEST(Asset, HalfResolutionDepthPlaneRoundTrips) {
                 for (uint32_t x = 2 * bx; x < std::min(2 * bx + 2, 5u); ++x)
                     expect[y * 5 + x] = k.rgba[(y * 5 + x) * 4 + 3] ? z : 0.0f;
         }
-    EXPECT_EQ(out.depth[1], 0.0f);       // transparent: none
-    EXPECT_GT(out.depth[6], 0.0f);       // no depth of its own, but alpha > 0: the block's
+    EXPECT_EQ(out.depth[1], 0.0f);  // transparent: none
+    EXPECT_GT(out.depth[6], 0.0f);  // no depth of its own, but alpha > 0: the block's
     EXPECT_NE(expect[0], k.depth[6]);
     for (size_t i = 0; i < n; ++i) EXPECT_NEAR(out.depth[i], expect[i], (hi - lo) / 508.0f * 1.01f) << i;
     // A third of the plane's bytes (6 codes instead of 15), and flag bit 1 alone is refused.
@@ -533,7 +533,8 @@ TEST(Asset, CountsOverCapsAreRejectedWithSectionAndField) {
     {
         auto s = base;
         storeU32(findSection(&s, kTypeProxy)->raw.data() + 4, 0x7FFFFFFFu);
-        EXPECT_NE(openAndVerify(assemble(s)).find("field 'triangle_count': 2147483647 exceeds limit"), std::string::npos);
+        EXPECT_NE(openAndVerify(assemble(s)).find("field 'triangle_count': 2147483647 exceeds limit"),
+                  std::string::npos);
     }
     {
         auto s = base;
@@ -713,7 +714,8 @@ TEST(Asset, UnknownOptionalRaySlicesReaderStillShowsAsset) {
     // but an asset without ray slices needs nothing else.
     auto s = explode(committedGolden());
     for (const RawSection& r : s)
-        EXPECT_EQ(r.flags & kFlagCritical, r.type == kTypeRaySlices ? 0u : kFlagCritical) << "type " << r.type << " index " << r.index;
+        EXPECT_EQ(r.flags & kFlagCritical, r.type == kTypeRaySlices ? 0u : kFlagCritical)
+            << "type " << r.type << " index " << r.index;
 }
 
 // ---- Lazy decoding --------------------------------------------------------------------------------

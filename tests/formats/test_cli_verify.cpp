@@ -1,15 +1,15 @@
-// tests/formats/cli_verify_test.cpp: `ibvr-bake verify` and `inspect --json` as the contract states
+// tests/formats/test_cli_verify.cpp: `ibvr-bake verify` and `inspect --json` as the contract states
 // them (exit codes, one line on stderr, the cameras list). Skipped when ibvr-bake is not built
-// (IBVR_BUILD_BAKER=OFF); the library behaviour behind them is covered in asset_test.cpp.
+// (IBVR_BUILD_BAKER=OFF); the library behaviour behind them is covered in test_asset.cpp.
 #include "test_util.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/wait.h>
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
-#include <sys/wait.h>
 
 namespace {
 
@@ -25,14 +25,15 @@ ToolRun runTool(const std::string& args, const std::string& dir) {
     cmd.append(ibvr::test::toolPath("ibvr-bake")).append("' ").append(args);
     cmd.append(" >'").append(out).append("' 2>'").append(err).append("'");
     const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ibvr::test::readFileBytes(out), ibvr::test::readFileBytes(err)};
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ibvr::test::readFileBytes(out),
+            ibvr::test::readFileBytes(err)};
 }
 
 bool haveTool() { return std::filesystem::exists(ibvr::test::toolPath("ibvr-bake")); }
 
 const std::string kGolden = std::string(IBVR_SOURCE_DIR) + "/formats/golden/tiny.olf";
 
-} // namespace
+}  // namespace
 
 TEST(CliVerify, IntactDamagedTruncatedAndExtended) {
     if (!haveTool()) GTEST_SKIP() << "ibvr-bake not built";

@@ -1,4 +1,4 @@
-// tests/formats/rayslices_test.cpp: views.json of ray-slice sets and view sets, camera JSON
+// tests/formats/test_rayslices.cpp: views.json of ray-slice sets and view sets, camera JSON
 // (formats/RAYSLICES.md): round trips and validation of every field.
 #include "test_util.h"
 
@@ -39,7 +39,8 @@ RaySliceSet testSet() {
         RaySliceSetView view;
         view.camera = testCamera(v == 1);
         for (int k = 0; k < 3; ++k)
-            view.slices.push_back({4.0 + 0.5 * k, "view_000" + std::to_string(v) + "/slice_0" + std::to_string(k) + ".png"});
+            view.slices.push_back(
+                {4.0 + 0.5 * k, "view_000" + std::to_string(v) + "/slice_0" + std::to_string(k) + ".png"});
         set.views.push_back(view);
     }
     return set;
@@ -64,7 +65,7 @@ bool sameCamera(const Camera& a, const Camera& b) {
            a.height == b.height;
 }
 
-} // namespace
+}  // namespace
 
 TEST(RaySlices, WriteReadRoundTrip) {
     const std::string dir = ibvr::test::makeTempDir("rs_roundtrip");
@@ -118,7 +119,8 @@ TEST(RaySlices, MissingFieldsAreNamed) {
         json j = testJson();
         json::json_pointer p(c.pointer);
         j[p.parent_pointer()].erase(p.back());
-        EXPECT_EQ(parseError(j).find(std::string("d/views.json: ") + c.expect), 0u) << c.pointer << ": " << parseError(j);
+        EXPECT_EQ(parseError(j).find(std::string("d/views.json: ") + c.expect), 0u)
+            << c.pointer << ": " << parseError(j);
     }
 }
 
@@ -184,7 +186,8 @@ TEST(RaySlices, FileNamesCannotLeaveTheDirectory) {
         j["views"][0]["slices"][0]["file"] = bad;
         EXPECT_NE(parseError(j).find("field 'views[0].slices[0].file'"), std::string::npos) << bad;
     }
-    for (const char* good : {"x.png", "view_0001/slice_03.PNG", "a.b-c_d.png"}) EXPECT_TRUE(isSafeRelativePngName(good)) << good;
+    for (const char* good : {"x.png", "view_0001/slice_03.PNG", "a.b-c_d.png"})
+        EXPECT_TRUE(isSafeRelativePngName(good)) << good;
 }
 
 TEST(RaySlices, HostileDocumentsAreRejected) {
@@ -195,13 +198,16 @@ TEST(RaySlices, HostileDocumentsAreRejected) {
     EXPECT_NE(parseRaySliceSetJson("[]", "d.json", &out).message.find("not an object"), std::string::npos);
     RaySliceLimits l;
     l.max_views = 1;
-    EXPECT_NE(parseRaySliceSetJson(testJson().dump(), "d.json", &out, l).message.find("exceed limit 1"), std::string::npos);
+    EXPECT_NE(parseRaySliceSetJson(testJson().dump(), "d.json", &out, l).message.find("exceed limit 1"),
+              std::string::npos);
     l = {};
     l.max_image_pixels = 10;
-    EXPECT_NE(parseRaySliceSetJson(testJson().dump(), "d.json", &out, l).message.find("exceed limit 10"), std::string::npos);
+    EXPECT_NE(parseRaySliceSetJson(testJson().dump(), "d.json", &out, l).message.find("exceed limit 10"),
+              std::string::npos);
     l = {};
     l.max_json_bytes = 10;
-    EXPECT_NE(parseRaySliceSetJson(testJson().dump(), "d.json", &out, l).message.find("exceed limit 10"), std::string::npos);
+    EXPECT_NE(parseRaySliceSetJson(testJson().dump(), "d.json", &out, l).message.find("exceed limit 10"),
+              std::string::npos);
     Status s = readRaySliceSet("/nonexistent", &out);
     EXPECT_NE(s.message.find("/nonexistent/views.json"), std::string::npos) << s.message;
 }

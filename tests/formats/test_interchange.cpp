@@ -1,4 +1,4 @@
-// tests/formats/interchange_test.cpp: the small byte formats of the bake that live in formats/:
+// tests/formats/test_interchange.cpp: the small byte formats of the bake that live in formats/:
 // META "editable" (exact little-endian bytes, strict parsing), progress records, the META volume
 // box, and the depth PNG's bit-exact round trip.
 #include <ibvr/formats/asset_metadata.h>
@@ -28,7 +28,7 @@ EditableProxy tetra() {
 
 std::string wrap(const std::string& editable) { return "{\"editable\":" + editable + "}"; }
 
-} // namespace
+}  // namespace
 
 TEST(Editable, BlobIsLittleEndianWhateverTheHost) {
     EditableProxy e;
@@ -38,7 +38,8 @@ TEST(Editable, BlobIsLittleEndianWhateverTheHost) {
     const std::string text = encodeEditableMetadata(e);
     // 1.0 = 3ff0000000000000, -2.0 = c000000000000000, 0.5 = 3fe0000000000000, little-endian; then
     // three u32 zeros and the flag byte: base64 of those 37 bytes.
-    EXPECT_NE(text.find("\"data\":\"AAAAAAAA8D8AAAAAAAAAwAAAAAAAAOA/AAAAAAAAAAAAAAAABw==\""), std::string::npos) << text;
+    EXPECT_NE(text.find("\"data\":\"AAAAAAAA8D8AAAAAAAAAwAAAAAAAAOA/AAAAAAAAAAAAAAAABw==\""), std::string::npos)
+        << text;
 }
 
 TEST(Editable, RoundTripAndStrictParsing) {
@@ -109,7 +110,8 @@ TEST(ProgressRecords, RoundTripAndMalformed) {
 
 TEST(AssetMetadata, VolumeBoxFromEitherForm) {
     ViewBox b;
-    ASSERT_TRUE(findVolumeBox(R"({"source":{"slices":{"volume":{"dims":[3,5,2],"spacing":[0.5,1,2],"origin":[1,2,3]}}}})", &b));
+    ASSERT_TRUE(
+        findVolumeBox(R"({"source":{"slices":{"volume":{"dims":[3,5,2],"spacing":[0.5,1,2],"origin":[1,2,3]}}}})", &b));
     EXPECT_EQ(b.lo[0], 1);
     EXPECT_EQ(b.hi[0], 2);  // 1 + (3 - 1) * 0.5
     EXPECT_EQ(b.hi[1], 6);
