@@ -3,10 +3,6 @@
 # One folder per subsystem under src/ (volume, tf, raycast, mesh, proxy, slices, keyviews, pack,
 # recut, bake, common).
 file(GLOB_RECURSE IBVR_BAKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-if(NOT IBVR_BAKER_SOURCES)
-  message(STATUS "baker: no sources yet, skipped")
-  return()
-endif()
 add_library(ibvr_baker ${IBVR_BAKER_SOURCES})
 add_library(ibvr::baker ALIAS ibvr_baker)
 target_include_directories(ibvr_baker PUBLIC include PRIVATE src)

@@ -1,9 +1,5 @@
 # runtime/: the embeddable renderer. Depends on zstd (through ibvr::formats) and OpenGL ES 3 only.
 file(GLOB IBVR_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-if(NOT IBVR_RUNTIME_SOURCES)
-  message(STATUS "runtime: no sources yet, skipped")
-  return()
-endif()
 add_library(ibvr_runtime ${IBVR_RUNTIME_SOURCES})
 add_library(ibvr::runtime ALIAS ibvr_runtime)
 target_include_directories(ibvr_runtime PUBLIC

@@ -19,15 +19,13 @@ namespace ibvr::cli {
 namespace {
 
 struct BakeOptions {
-    std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", iso = "auto", keep, out;
+    std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", keep, out;
     double fov = 30, step = 0;
     int slices = 20;
     PackOptions pack;
-    uint32_t faces = 10000;
-    double alpha_voxels = baker::ProxyParams{}.alpha_voxels, offset_voxels = baker::ProxyParams{}.offset_voxels;
+    ProxyShapeOptions shape;
     unsigned threads = 0;
     bool editable = false, resume = false, no_depth = false;
-    std::vector<std::string> clips;
 };
 
 int runBake(const BakeOptions& o) {
@@ -41,19 +39,7 @@ int runBake(const BakeOptions& o) {
     p.slices = o.slices;
     p.step = o.step;
     p.proxy_spec = o.proxy;
-    p.proxy.faces = o.faces;
-    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) ||
-        !std::isfinite(o.offset_voxels))
-        return fail("--alpha, --offset: must be positive (voxels)");
-    p.proxy.alpha_voxels = o.alpha_voxels;
-    p.proxy.offset_voxels = o.offset_voxels;
-    if (o.iso != "auto") {
-        char* end = nullptr;
-        p.proxy.iso = std::strtod(o.iso.c_str(), &end);
-        if (end == o.iso.c_str() || *end != 0 || !std::isfinite(p.proxy.iso))
-            return fail("--iso: expected 'auto' or a finite number, got '" + o.iso + "'");
-    }
-    if (formats::Status s = parseClips(o.clips, &p.proxy.clip); !s.ok()) return fail(s);
+    if (formats::Status s = toProxyParams(o.shape, &p.proxy); !s.ok()) return fail(s);
     p.keep_slices_dir = o.keep;
     p.resume = o.resume;
     if (o.resume && o.keep.empty())
@@ -107,14 +93,7 @@ IBVR_BAKE_COMMAND(
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
         sub.add_option("--proxy", o->proxy, "proxy: iso (wrapped isosurface), sphere, or a mesh file")
             ->capture_default_str();
-        sub.add_option("--iso", o->iso, "isovalue of the iso proxy, or 'auto'")->capture_default_str();
-        sub.add_option("--faces", o->faces, "proxy triangle target")->capture_default_str();
-        sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
-            ->capture_default_str();
-        sub.add_option("--offset", o->offset_voxels,
-                       "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
-            ->capture_default_str();
-        addClipOption(sub, &o->clips);
+        addProxyShapeOptions(sub, &o->shape);
         sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");
         sub.add_flag("--resume", o->resume,
                      "with --keep-slices: reuse each kept view whose progress record and files check "
@@ -125,7 +104,7 @@ IBVR_BAKE_COMMAND(
                      "correct lookups for depth; docs/benchmarks.md)");
         sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
         addPackOptions(sub, &o->pack);
-        sub.add_option("-o,--output", o->out, "output asset (.olf)")->required();
+        addOutputOption(sub, &o->out, "output asset (.olf)");
         return [o] { return runBake(*o); };
     });
 

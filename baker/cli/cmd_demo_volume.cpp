@@ -46,7 +46,7 @@ IBVR_BAKE_COMMAND("demo-volume", "write the built-in demo volume (3-D Shepp-Loga
                       auto o = std::make_shared<DemoOptions>();
                       sub.add_option("--size", o->size, "samples per axis (16..1024)")->capture_default_str();
                       sub.add_flag("--raw", o->raw, "raw encoding instead of gzip");
-                      sub.add_option("-o,--output", o->out, "output .nrrd file (written atomically)")->required();
+                      addOutputOption(sub, &o->out, "output .nrrd file (written atomically)");
                       return [o] { return runDemo(*o); };
                   });
 

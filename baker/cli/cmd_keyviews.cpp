@@ -59,7 +59,7 @@ IBVR_BAKE_COMMAND(
                      "do not compute the content depth (view_NNNN_depth.png) from the front slices: "
                      "reads only the fronts clip caps need, about 2.5x faster with front slices, but "
                      "the asset gets no depth planes (no depth-corrected lookups; not what bake makes)");
-        sub.add_option("-o,--output", o->out, "output directory (created if missing)")->required();
+        addOutputOption(sub, &o->out, "output directory (created if missing)");
         return [o] { return runKeyViews(*o); };
     });
 

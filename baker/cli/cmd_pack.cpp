@@ -61,7 +61,7 @@ IBVR_BAKE_COMMAND("pack", "pack key views + proxy (BSP, visibility) into an .olf
                       sub.add_option("--proxy", o->proxy, "the proxy the key views were made with")->required();
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
                       addPackOptions(sub, &o->pack);
-                      sub.add_option("-o,--output", o->out, "output asset (.olf, written atomically)")->required();
+                      addOutputOption(sub, &o->out, "output asset (.olf, written atomically)");
                       return [o] { return runPack(*o); };
                   });
 

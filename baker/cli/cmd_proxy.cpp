@@ -15,11 +15,9 @@ namespace ibvr::cli {
 namespace {
 
 struct ProxyOptions {
-    std::string volume, tf, iso = "auto", out;
-    uint32_t faces = 10000;
-    double alpha_voxels = baker::ProxyParams{}.alpha_voxels, offset_voxels = baker::ProxyParams{}.offset_voxels;
+    std::string volume, tf, out;
+    ProxyShapeOptions shape;
     bool sphere = false;
-    std::vector<std::string> clips;
 };
 
 int runProxy(const ProxyOptions& o) {
@@ -29,19 +27,7 @@ int runProxy(const ProxyOptions& o) {
     baker::TransferFunction tf;
     if (formats::Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s);
     baker::ProxyParams params;
-    params.faces = o.faces;
-    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) ||
-        !std::isfinite(o.offset_voxels))
-        return fail("--alpha, --offset: must be positive (voxels)");
-    params.alpha_voxels = o.alpha_voxels;
-    params.offset_voxels = o.offset_voxels;
-    if (o.iso != "auto") {
-        char* end = nullptr;
-        params.iso = std::strtod(o.iso.c_str(), &end);
-        if (end == o.iso.c_str() || *end != 0 || !std::isfinite(params.iso))
-            return fail("--iso: expected 'auto' or a finite number, got '" + o.iso + "'");
-    }
-    if (formats::Status s = parseClips(o.clips, &params.clip); !s.ok()) return fail(s);
+    if (formats::Status s = toProxyParams(o.shape, &params); !s.ok()) return fail(s);
     ProgressBar bar("proxy", 4);
     params.progress = [&](const char* stage, uint64_t, uint64_t) {
         const std::string st = stage;
@@ -72,17 +58,9 @@ IBVR_BAKE_COMMAND(
         auto o = std::make_shared<ProxyOptions>();
         sub.add_option("VOLUME", o->volume, "volume file (.nrrd, .nhdr, .mhd, .mha, .nii, .raw)")->required();
         sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
-        sub.add_option("--iso", o->iso, "isovalue, or 'auto' (lowest value the TF makes visible)")
-            ->capture_default_str();
-        sub.add_option("--faces", o->faces, "target triangle count after simplification")->capture_default_str();
-        sub.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
-            ->capture_default_str();
-        sub.add_option("--offset", o->offset_voxels,
-                       "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
-            ->capture_default_str();
+        addProxyShapeOptions(sub, &o->shape);
         sub.add_flag("--sphere", o->sphere, "bounding sphere of the visible voxels instead of the isosurface");
-        addClipOption(sub, &o->clips);
-        sub.add_option("-o,--output", o->out, "output PLY (binary, written atomically)")->required();
+        addOutputOption(sub, &o->out, "output PLY (binary, written atomically)");
         return [o] { return runProxy(*o); };
     });
 

@@ -58,7 +58,7 @@ IBVR_BAKE_COMMAND("recut", "new clip planes for an --editable asset, without the
                       sub.add_option("--level", o->level,
                                      "zstd level 1..22 (default: the level the asset was baked with)");
                       sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
-                      sub.add_option("-o,--output", o->out, "output asset (.olf, written atomically)")->required();
+                      addOutputOption(sub, &o->out, "output asset (.olf, written atomically)");
                       sub.footer("The planes replace the asset's clip planes; without --clip the result is unclipped.");
                       return [o] { return runRecut(*o); };
                   });

@@ -221,7 +221,7 @@ IBVR_BAKE_COMMAND("slices", "render ray slices (formats/RAYSLICES.md), one pass 
                      "continue an interrupted run into DIR: keep each view whose progress record and files check "
                      "out, render the others (and keep complete views if this run fails too)");
     });
-    sub.add_option("-o,--output", o->out, "output directory (the ray-slice set)")->required();
+    addOutputOption(sub, &o->out, "output directory (the ray-slice set)");
     return [o] { return runSlices(*o); };
 });
 

@@ -131,7 +131,7 @@ IBVR_BAKE_COMMAND("truth", "render the full emission-absorption integral (ground
         sub.add_option("--format", o->format, "png8, png16, or float (float32 premultiplied RGBA .npy, H x W x 4)")
             ->capture_default_str();
     });
-    sub.add_option("-o,--output", o->out, "output image (one camera) or directory (view set)")->required();
+    addOutputOption(sub, &o->out, "output image (one camera) or directory (view set)");
     return [o] { return runTruth(*o); };
 });
 

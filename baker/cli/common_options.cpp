@@ -14,6 +14,39 @@ void addClipOption(CLI::App& app, std::vector<std::string>* clips) {
         ->allow_extra_args(false);
 }
 
+void addProxyShapeOptions(CLI::App& app, ProxyShapeOptions* o) {
+    app.add_option("--iso", o->iso, "isovalue of the iso proxy, or 'auto' (the lowest value the TF makes visible)")
+        ->capture_default_str();
+    app.add_option("--faces", o->faces, "proxy triangle target after simplification")->capture_default_str();
+    app.add_option("--alpha", o->alpha_voxels, "iso proxy: wrap ball size in voxels (larger fills narrower gaps)")
+        ->capture_default_str();
+    app.add_option("--offset", o->offset_voxels,
+                   "iso proxy: initial wrap offset outside the isosurface in voxels (grown where needed)")
+        ->capture_default_str();
+    addClipOption(app, &o->clips);
+}
+
+formats::Status toProxyParams(const ProxyShapeOptions& o, baker::ProxyParams* out) {
+    using formats::Status;
+    out->faces = o.faces;
+    if (!(o.alpha_voxels > 0) || !(o.offset_voxels > 0) || !std::isfinite(o.alpha_voxels) ||
+        !std::isfinite(o.offset_voxels))
+        return Status::error("--alpha, --offset: must be positive (voxels)");
+    out->alpha_voxels = o.alpha_voxels;
+    out->offset_voxels = o.offset_voxels;
+    if (o.iso != "auto") {
+        char* end = nullptr;
+        out->iso = std::strtod(o.iso.c_str(), &end);
+        if (end == o.iso.c_str() || *end != 0 || !std::isfinite(out->iso))
+            return Status::error("--iso: expected 'auto' or a finite number, got '" + o.iso + "'");
+    }
+    return parseClips(o.clips, &out->clip);
+}
+
+void addOutputOption(CLI::App& app, std::string* out, const char* help) {
+    app.add_option("-o,--output", *out, help)->required();
+}
+
 void addPackOptions(CLI::App& app, PackOptions* o) {
     app.add_option("--level", o->level, "zstd level 1..22")->capture_default_str();
     app.add_option("--depth-scale", o->depth_scale,

@@ -6,6 +6,7 @@
 #include "camera_options.h"
 #include "command.h"
 
+#include <ibvr/baker/proxy.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/transfer_function.h>
 #include <ibvr/baker/volume.h>
@@ -30,6 +31,20 @@ void addPackOptions(CLI::App& app, PackOptions* opts);
 // Empty when the values are valid, else the message for the user.
 std::string checkPackOptions(const PackOptions& opts);
 formats::Status parseClips(const std::vector<std::string>& clips, std::vector<std::array<double, 4>>* out);
+
+// What `bake` and `proxy` share: the shape of the iso proxy and the clip planes that cut it.
+struct ProxyShapeOptions {
+    std::string iso = "auto";
+    uint32_t faces = 10000;
+    double alpha_voxels = baker::ProxyParams{}.alpha_voxels, offset_voxels = baker::ProxyParams{}.offset_voxels;
+    std::vector<std::string> clips;
+};
+void addProxyShapeOptions(CLI::App& app, ProxyShapeOptions* opts);
+// Into the proxy parameters; errors name the flag.
+formats::Status toProxyParams(const ProxyShapeOptions& opts, baker::ProxyParams* out);
+
+// -o/--output, required.
+void addOutputOption(CLI::App& app, std::string* out, const char* help);
 
 // What `truth` and `slices` share: the volume, the TF, the cameras, clip planes and the ray caster's
 // switches. addRenderOptions registers them; prepareRender loads and checks them.

@@ -23,6 +23,11 @@ const char* sectionTypeName(uint32_t type);
 // "key_view[3]" for indexed types, the plain name otherwise; unknown types as "0x........".
 std::string sectionLabel(uint32_t type, uint32_t index);
 
+// "field '<field>': <value> exceeds limit <limit>", the message of every cap.
+inline std::string overLimit(const char* field, uint64_t value, uint64_t limit) {
+    return std::string("field '") + field + "': " + std::to_string(value) + " exceeds limit " + std::to_string(limit);
+}
+
 // ---- Content validation (shared by reader and writer) -------------------------------------------
 // Each returns "" when valid, else "field '<field>': <problem>".
 std::string validateCamera(const Camera& c, const AssetLimits& limits, const std::string& field);

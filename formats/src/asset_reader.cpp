@@ -48,15 +48,12 @@ Status AssetReader::Impl::parseHeaderAndTable() {
         return err("header", "field 'header_checksum': " + hex64(header_checksum) + " does not match the header bytes");
     const uint64_t file_size = loadU64(b + kHdrFileSize);
     if (file_size > limits.max_file_bytes)
-        return err("header", "field 'file_size': " + std::to_string(file_size) + " exceeds limit " +
-                                 std::to_string(limits.max_file_bytes));
+        return err("header", overLimit("file_size", file_size, limits.max_file_bytes));
     if (file_size != size)
         return err("header", "field 'file_size': records " + std::to_string(file_size) + " bytes but the file has " +
                                  std::to_string(size) + (size < file_size ? " (truncated)" : " (trailing bytes)"));
     const uint32_t count = loadU32(b + kHdrSectionCount);
-    if (count > limits.max_sections)
-        return err("header", "field 'section_count': " + std::to_string(count) + " exceeds limit " +
-                                 std::to_string(limits.max_sections));
+    if (count > limits.max_sections) return err("header", overLimit("section_count", count, limits.max_sections));
     const uint32_t entry_size = loadU32(b + kHdrEntrySize);
     if (entry_size != kEntrySize)
         return err("header",
@@ -107,8 +104,7 @@ Status AssetReader::Impl::parseHeaderAndTable() {
                                     std::to_string(e.offset) + " runs past the end of the file (" +
                                     std::to_string(size) + " bytes)");
         if (e.decoded_size > limits.max_section_bytes)
-            return err(where(), "field 'decoded_size': " + std::to_string(e.decoded_size) + " exceeds limit " +
-                                    std::to_string(limits.max_section_bytes));
+            return err(where(), overLimit("decoded_size", e.decoded_size, limits.max_section_bytes));
         for (uint64_t k = prev_end; k < e.offset; ++k)
             if (b[k] != 0) return err("padding after " + prev_label(), "byte " + std::to_string(k) + " is not zero");
         prev_end = e.offset + e.stored_size;

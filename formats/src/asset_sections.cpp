@@ -17,9 +17,7 @@ Status AssetReader::Impl::parseCameras(const Vector<uint8_t>& p) {
     const uint32_t count = r.u32();
     const uint32_t record = r.u32();
     if (!r.ok()) return sectionErr(e, "field 'count': payload shorter than its 8-byte header");
-    if (count > limits.max_views)
-        return sectionErr(
-            e, "field 'count': " + std::to_string(count) + " exceeds limit " + std::to_string(limits.max_views));
+    if (count > limits.max_views) return sectionErr(e, overLimit("count", count, limits.max_views));
     if (record != kCameraRecordSize)
         return sectionErr(
             e, "field 'record_size': " + std::to_string(record) + " is not " + std::to_string(kCameraRecordSize));
@@ -48,12 +46,8 @@ Status AssetReader::Impl::parseProxy(const Vector<uint8_t>& p) {
     const uint32_t vc = r.u32();
     const uint32_t tc = r.u32();
     if (!r.ok()) return sectionErr(e, "field 'vertex_count': payload shorter than its 8-byte header");
-    if (vc > limits.max_vertices)
-        return sectionErr(
-            e, "field 'vertex_count': " + std::to_string(vc) + " exceeds limit " + std::to_string(limits.max_vertices));
-    if (tc > limits.max_triangles)
-        return sectionErr(e, "field 'triangle_count': " + std::to_string(tc) + " exceeds limit " +
-                                 std::to_string(limits.max_triangles));
+    if (vc > limits.max_vertices) return sectionErr(e, overLimit("vertex_count", vc, limits.max_vertices));
+    if (tc > limits.max_triangles) return sectionErr(e, overLimit("triangle_count", tc, limits.max_triangles));
     const uint64_t need = uint64_t(vc) * 12 + uint64_t(tc) * 12;
     if (r.remaining() != need)
         return sectionErr(e, "field 'vertex_count': " + std::to_string(vc) + " vertices and " + std::to_string(tc) +
@@ -102,9 +96,7 @@ Status AssetReader::Impl::parseBsp(const Vector<uint8_t>& p) {
     const uint32_t count = r.u32();
     (void)r.u32();  // reserved
     if (!r.ok()) return sectionErr(e, "field 'node_count': payload shorter than its 8-byte header");
-    if (count > limits.max_bsp_nodes)
-        return sectionErr(e, "field 'node_count': " + std::to_string(count) + " exceeds limit " +
-                                 std::to_string(limits.max_bsp_nodes));
+    if (count > limits.max_bsp_nodes) return sectionErr(e, overLimit("node_count", count, limits.max_bsp_nodes));
     if (r.remaining() != uint64_t(count) * kBspNodeSize)
         return sectionErr(e, "field 'node_count': " + std::to_string(count) + " nodes need " +
                                  std::to_string(uint64_t(count) * kBspNodeSize) + " bytes, payload has " +
@@ -228,8 +220,7 @@ Status AssetReader::Impl::decodeRaySlices(uint32_t index, RaySliceView* out) con
         return sectionErr(e, "field 'flags': " + std::to_string(flags) + " has unknown bits");
     const uint32_t images = (flags & kRaySlicesFlagFronts) ? 2 : 1;
     if (count > limits.max_slices_per_view)
-        return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " exceeds limit " +
-                                 std::to_string(limits.max_slices_per_view));
+        return sectionErr(e, overLimit("slice_count", count, limits.max_slices_per_view));
     const uint64_t per_slice = filteredSize(w, h);
     if (r.remaining() != uint64_t(count) * (4 + images * per_slice))
         return sectionErr(e, "field 'slice_count': " + std::to_string(count) + " slices need " +

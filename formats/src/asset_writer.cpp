@@ -167,8 +167,7 @@ Status validateAsset(const AssetData& a) {
         return Status::error(std::string("encodeAsset: section '") + section + "': " + what);
     };
     if (a.cameras.size() > limits.max_views)
-        return fail("cameras", "field 'count': " + std::to_string(a.cameras.size()) + " exceeds limit " +
-                                   std::to_string(limits.max_views));
+        return fail("cameras", overLimit("count", a.cameras.size(), limits.max_views));
     for (size_t i = 0; i < a.cameras.size(); ++i) {
         std::string e = validateCamera(a.cameras[i], limits, "cameras[" + std::to_string(i) + "]");
         if (!e.empty()) return fail("cameras", e);

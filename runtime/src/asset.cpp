@@ -13,7 +13,7 @@
 using ibvr::runtime::fillOut;
 using ibvr::runtime::Host;
 using ibvr::runtime::knownStructSize;
-using ibvr::runtime::structSizeMessage;
+using ibvr::runtime::readCreateInfo;
 namespace formats = ibvr::formats;
 
 namespace {
@@ -117,37 +117,14 @@ ibvr_result openCommon(const ibvr_asset_open_info* info_in, const char* name, ib
         return IBVR_ERROR_INVALID_ARGUMENT;
     }
     *out_asset = nullptr;
-    if (info_in && !knownStructSize<ibvr_asset_open_info>(info_in->struct_size)) {
-        Host::setError(out_error,
-                       structSizeMessage<ibvr_asset_open_info>("ibvr_asset_open", "info", info_in->struct_size));
-        return IBVR_ERROR_INVALID_ARGUMENT;
-    }
-    const ibvr_asset_open_info info = info_in ? *info_in : ibvr_asset_open_info{};
-    if (!Host::validAllocator(info.allocator)) {
-        Host::setError(out_error, "ibvr_asset_open: allocator: alloc and free must both be set or both NULL");
-        return IBVR_ERROR_INVALID_ARGUMENT;
-    }
-    Host host(info.allocator, info.log);
-    ibvr_asset* asset = nullptr;
-    try {
-        asset = host.create<ibvr_asset>(host);
-        if (!asset) return host.fail(IBVR_ERROR_OUT_OF_MEMORY, std::string(name) + ": out of memory", out_error);
+    ibvr_asset_open_info info{};
+    if (!readCreateInfo(info_in, "ibvr_asset_open", &info, out_error)) return IBVR_ERROR_INVALID_ARGUMENT;
+    const Host host(info.allocator, info.log);
+    return createObject(host, name, IBVR_ERROR_INVALID_ASSET, out_error, out_asset, [&](ibvr_asset* asset) {
         asset->name = name;
-        ibvr_result res = open(asset, limitsOf(info));
-        if (res == IBVR_SUCCESS) res = finishOpen(asset, out_error);
-        if (res != IBVR_SUCCESS) {
-            host.destroy(asset);
-            return res;
-        }
-    } catch (const std::bad_alloc&) {
-        host.destroy(asset);
-        return host.fail(IBVR_ERROR_OUT_OF_MEMORY, std::string(name) + ": out of memory", out_error);
-    } catch (const std::exception& e) {
-        host.destroy(asset);
-        return host.fail(IBVR_ERROR_INVALID_ASSET, std::string(name) + ": " + e.what(), out_error);
-    }
-    *out_asset = asset;
-    return IBVR_SUCCESS;
+        const ibvr_result res = open(asset, limitsOf(info));
+        return res == IBVR_SUCCESS ? finishOpen(asset, out_error) : res;
+    });
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 
 #include <ibvr/formats/camera_model.h>
 
+#include <glm/gtc/type_ptr.hpp>
+
 #include <cmath>
 
 namespace ibvr::runtime {
@@ -94,45 +96,6 @@ bool keyDepthRow(const formats::Camera& c, float row[4]) {
     return true;
 }
 
-bool invert4(const double m[16], double inv[16]) {
-    inv[0] = m[5] * m[10] * m[15] - m[5] * m[11] * m[14] - m[9] * m[6] * m[15] + m[9] * m[7] * m[14] +
-             m[13] * m[6] * m[11] - m[13] * m[7] * m[10];
-    inv[4] = -m[4] * m[10] * m[15] + m[4] * m[11] * m[14] + m[8] * m[6] * m[15] - m[8] * m[7] * m[14] -
-             m[12] * m[6] * m[11] + m[12] * m[7] * m[10];
-    inv[8] = m[4] * m[9] * m[15] - m[4] * m[11] * m[13] - m[8] * m[5] * m[15] + m[8] * m[7] * m[13] +
-             m[12] * m[5] * m[11] - m[12] * m[7] * m[9];
-    inv[12] = -m[4] * m[9] * m[14] + m[4] * m[10] * m[13] + m[8] * m[5] * m[14] - m[8] * m[6] * m[13] -
-              m[12] * m[5] * m[10] + m[12] * m[6] * m[9];
-    inv[1] = -m[1] * m[10] * m[15] + m[1] * m[11] * m[14] + m[9] * m[2] * m[15] - m[9] * m[3] * m[14] -
-             m[13] * m[2] * m[11] + m[13] * m[3] * m[10];
-    inv[5] = m[0] * m[10] * m[15] - m[0] * m[11] * m[14] - m[8] * m[2] * m[15] + m[8] * m[3] * m[14] +
-             m[12] * m[2] * m[11] - m[12] * m[3] * m[10];
-    inv[9] = -m[0] * m[9] * m[15] + m[0] * m[11] * m[13] + m[8] * m[1] * m[15] - m[8] * m[3] * m[13] -
-             m[12] * m[1] * m[11] + m[12] * m[3] * m[9];
-    inv[13] = m[0] * m[9] * m[14] - m[0] * m[10] * m[13] - m[8] * m[1] * m[14] + m[8] * m[2] * m[13] +
-              m[12] * m[1] * m[10] - m[12] * m[2] * m[9];
-    inv[2] = m[1] * m[6] * m[15] - m[1] * m[7] * m[14] - m[5] * m[2] * m[15] + m[5] * m[3] * m[14] +
-             m[13] * m[2] * m[7] - m[13] * m[3] * m[6];
-    inv[6] = -m[0] * m[6] * m[15] + m[0] * m[7] * m[14] + m[4] * m[2] * m[15] - m[4] * m[3] * m[14] -
-             m[12] * m[2] * m[7] + m[12] * m[3] * m[6];
-    inv[10] = m[0] * m[5] * m[15] - m[0] * m[7] * m[13] - m[4] * m[1] * m[15] + m[4] * m[3] * m[13] +
-              m[12] * m[1] * m[7] - m[12] * m[3] * m[5];
-    inv[14] = -m[0] * m[5] * m[14] + m[0] * m[6] * m[13] + m[4] * m[1] * m[14] - m[4] * m[2] * m[13] -
-              m[12] * m[1] * m[6] + m[12] * m[2] * m[5];
-    inv[3] = -m[1] * m[6] * m[11] + m[1] * m[7] * m[10] + m[5] * m[2] * m[11] - m[5] * m[3] * m[10] -
-             m[9] * m[2] * m[7] + m[9] * m[3] * m[6];
-    inv[7] = m[0] * m[6] * m[11] - m[0] * m[7] * m[10] - m[4] * m[2] * m[11] + m[4] * m[3] * m[10] +
-             m[8] * m[2] * m[7] - m[8] * m[3] * m[6];
-    inv[11] = -m[0] * m[5] * m[11] + m[0] * m[7] * m[9] + m[4] * m[1] * m[11] - m[4] * m[3] * m[9] -
-              m[8] * m[1] * m[7] + m[8] * m[3] * m[5];
-    inv[15] = m[0] * m[5] * m[10] - m[0] * m[6] * m[9] - m[4] * m[1] * m[10] + m[4] * m[2] * m[9] + m[8] * m[1] * m[6] -
-              m[8] * m[2] * m[5];
-    double det = m[0] * inv[0] + m[1] * inv[4] + m[2] * inv[8] + m[3] * inv[12];
-    if (!(std::fabs(det) > 1e-300) || !std::isfinite(det)) return false;
-    for (int i = 0; i < 16; ++i) inv[i] /= det;
-    return true;
-}
-
 bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out) {
     // Null vector of rows 0, 1, 3 of the projection: the generalised cross product of three 4-vectors.
     double r[3][4];
@@ -144,11 +107,11 @@ bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out)
                r[0][c] * (r[1][a] * r[2][b] - r[1][b] * r[2][a]);
     };
     double ce[4] = {det3(1, 2, 3), -det3(0, 2, 3), det3(0, 1, 3), -det3(0, 1, 2)};
-    double v[16], inv[16];
-    for (int i = 0; i < 16; ++i) v[i] = view[i];
-    if (!invert4(v, inv)) return false;
-    double cw[4];
-    for (int i = 0; i < 4; ++i) cw[i] = inv[i] * ce[0] + inv[4 + i] * ce[1] + inv[8 + i] * ce[2] + inv[12 + i] * ce[3];
+    // The eye in world space: the view matrix's inverse applied to it.
+    const glm::dmat4 v = glm::dmat4(glm::make_mat4(view));
+    const double det = glm::determinant(v);
+    if (!(std::fabs(det) > 1e-300) || !std::isfinite(det)) return false;
+    const glm::dvec4 cw = glm::inverse(v) * glm::dvec4(ce[0], ce[1], ce[2], ce[3]);
     const double len = std::sqrt(cw[0] * cw[0] + cw[1] * cw[1] + cw[2] * cw[2]);
     if (!(len > 0) && !(std::fabs(cw[3]) > 0)) return false;
     Eye e;

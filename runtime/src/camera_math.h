@@ -22,9 +22,6 @@ bool keyTextureRows(const formats::Camera& camera, uint32_t crop_x, uint32_t cro
 // from its eye (the ray-slice and depth-plane convention, formats/SPEC.md §6.6).
 bool keyDepthRow(const formats::Camera& camera, float row[4]);
 
-// Inverse of a column-major 4x4 matrix; false when singular.
-bool invert4(const double m[16], double out[16]);
-
 // The eye of a view/projection pair: the centre of projection (null vector of the projection's
 // x, y and w rows) taken to world space. Orthographic projections give a direction towards the
 // viewer. False for a singular view matrix or a degenerate projection.

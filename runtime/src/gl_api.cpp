@@ -31,4 +31,13 @@ std::string glHex(GLenum value) {
 
 std::string glErrorMessage(GLenum error) { return "GL error " + glHex(error); }
 
+void setTextureSampling(const GlApi& gl, GLenum target, GLint filter) {
+    gl.glTexParameteri(target, GL_TEXTURE_MIN_FILTER, filter);
+    gl.glTexParameteri(target, GL_TEXTURE_MAG_FILTER, filter);
+    gl.glTexParameteri(target, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    gl.glTexParameteri(target, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    gl.glTexParameteri(target, GL_TEXTURE_BASE_LEVEL, 0);
+    gl.glTexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+}
+
 }  // namespace ibvr::runtime

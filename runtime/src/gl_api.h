@@ -90,4 +90,8 @@ std::string glHex(GLenum value);
 // A glGetError result as messages show it: "GL error 0x0505". The one spelling for every message.
 std::string glErrorMessage(GLenum error);
 
+// Sampling of a texture the runtime owns, bound to `target`: `filter` both ways, edges clamped, one
+// mip level.
+void setTextureSampling(const GlApi& gl, GLenum target, GLint filter);
+
 }  // namespace ibvr::runtime

@@ -18,24 +18,16 @@ namespace ibvr::runtime {
 class Host {
 public:
     Host() = default;
-    Host(const ibvr_allocator& allocator, const ibvr_log_callback& log) : m_allocator(allocator), m_log(log) {}
+    Host(const ibvr_allocator& allocator, const ibvr_log_callback& log)
+        : m_alloc{allocator.alloc, allocator.free, allocator.user}, m_log(log) {}
 
-    void* allocate(size_t size, size_t alignment) const {
-        if (size == 0) size = 1;
-        if (m_allocator.alloc) return m_allocator.alloc(m_allocator.user, size, alignment);
-        if (alignment <= alignof(std::max_align_t)) return std::malloc(size);
-        return std::aligned_alloc(alignment, (size + alignment - 1) / alignment * alignment);
-    }
-    void deallocate(void* ptr) const {
-        if (!ptr) return;
-        if (m_allocator.free)
-            m_allocator.free(m_allocator.user, ptr);
-        else
-            std::free(ptr);
-    }
+    void* allocate(size_t size, size_t alignment) const { return m_alloc.allocate(size, alignment); }
+    void deallocate(void* ptr) const { m_alloc.deallocate(ptr); }
 
-    // The same allocator for the formats reader (the asset's bytes, sections, zstd contexts).
-    formats::Allocator formatsAllocator() const { return {m_allocator.alloc, m_allocator.free, m_allocator.user}; }
+    // The host's allocator as the formats reader takes it (the asset's bytes, sections, zstd
+    // contexts), and as the runtime's containers use it (HostAllocator).
+    const formats::Allocator& allocator() const { return m_alloc; }
+    formats::Allocator formatsAllocator() const { return m_alloc; }
 
     void log(ibvr_log_level level, const std::string& message) const {
         if (m_log.fn && level >= m_log.min_level) m_log.fn(m_log.user, level, message.c_str());
@@ -79,35 +71,20 @@ public:
     }
 
 private:
-    ibvr_allocator m_allocator{};
+    formats::Allocator m_alloc{};
     ibvr_log_callback m_log{};
 };
 
-// std::allocator replacement backed by a Host (throws std::bad_alloc like std::allocator); a null
-// Host is malloc/free (objects tests build on their own).
+// The standard-library allocator of the runtime's containers: formats::AllocatorRef over a Host's
+// allocator (throws std::bad_alloc like std::allocator); a null Host is malloc/free (objects tests
+// build on their own).
 template <typename T>
-class HostAllocator {
+class HostAllocator : public formats::AllocatorRef<T> {
 public:
-    using value_type = T;
     HostAllocator() = default;
-    explicit HostAllocator(const Host* host) : m_host(host) {}
+    explicit HostAllocator(const Host* host) : formats::AllocatorRef<T>(host ? &host->allocator() : nullptr) {}
     template <typename U>
-    HostAllocator(const HostAllocator<U>& other) : m_host(other.host()) {}
-    T* allocate(size_t n) {
-        if (n > size_t(-1) / sizeof(T)) throw std::bad_alloc();
-        void* p = (m_host ? *m_host : Host()).allocate(n * sizeof(T), alignof(T) < 16 ? 16 : alignof(T));
-        if (!p) throw std::bad_alloc();
-        return static_cast<T*>(p);
-    }
-    void deallocate(T* p, size_t) { (m_host ? *m_host : Host()).deallocate(p); }
-    const Host* host() const { return m_host; }
-    template <typename U>
-    bool operator==(const HostAllocator<U>& o) const {
-        return m_host == o.host();
-    }
-
-private:
-    const Host* m_host = nullptr;
+    HostAllocator(const HostAllocator<U>& other) : formats::AllocatorRef<T>(other) {}
 };
 
 template <typename T>

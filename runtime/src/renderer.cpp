@@ -149,11 +149,7 @@ std::string ibvr_renderer::ensureTarget(int32_t w, int32_t h) {
     for (GLuint* tex : {&target_color, &target_depth}) {
         if (!*tex) gl.glGenTextures(1, tex);
         gl.glBindTexture(GL_TEXTURE_2D, *tex);
-        gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-        gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-        gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-        gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-        gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+        setTextureSampling(gl, GL_TEXTURE_2D, GL_NEAREST);
     }
     gl.glBindTexture(GL_TEXTURE_2D, target_color);
     gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
@@ -446,32 +442,11 @@ ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_i
         Host::setError(out_error, "ibvr_renderer_create: asset is NULL");
         return IBVR_ERROR_INVALID_ARGUMENT;
     }
-    if (info_in && !knownStructSize<ibvr_renderer_create_info>(info_in->struct_size)) {
-        Host::setError(out_error, structSizeMessage<ibvr_renderer_create_info>("ibvr_renderer_create", "info",
-                                                                               info_in->struct_size));
-        return IBVR_ERROR_INVALID_ARGUMENT;
-    }
-    const ibvr_renderer_create_info info = info_in ? *info_in : ibvr_renderer_create_info{};
-    if (!Host::validAllocator(info.allocator)) {
-        Host::setError(out_error, "ibvr_renderer_create: allocator: alloc and free must both be set or both NULL");
-        return IBVR_ERROR_INVALID_ARGUMENT;
-    }
-    Host host(info.allocator, info.log);
-    ibvr_renderer* r = nullptr;
-    try {
-        r = host.create<ibvr_renderer>(host);
-        if (!r) return host.fail(IBVR_ERROR_OUT_OF_MEMORY, "ibvr_renderer_create: out of memory", out_error);
-        const ibvr_result res = createRenderer(r, asset, info, out_error);
-        if (res != IBVR_SUCCESS) {
-            host.destroy(r);
-            return res;
-        }
-    } catch (const std::bad_alloc&) {
-        host.destroy(r);
-        return host.fail(IBVR_ERROR_OUT_OF_MEMORY, "ibvr_renderer_create: out of memory", out_error);
-    }
-    *out_renderer = r;
-    return IBVR_SUCCESS;
+    ibvr_renderer_create_info info{};
+    if (!readCreateInfo(info_in, "ibvr_renderer_create", &info, out_error)) return IBVR_ERROR_INVALID_ARGUMENT;
+    const Host host(info.allocator, info.log);
+    return createObject(host, "ibvr_renderer_create", IBVR_ERROR_GL, out_error, out_renderer,
+                        [&](ibvr_renderer* r) { return createRenderer(r, asset, info, out_error); });
 }
 
 void ibvr_renderer_destroy(ibvr_renderer* renderer) {

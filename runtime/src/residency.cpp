@@ -82,12 +82,7 @@ void Residency::createTextures() {
         gl.glActiveTexture(unit);
         gl.glGenTextures(1, tex);
         gl.glBindTexture(GL_TEXTURE_2D_ARRAY, *tex);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, filter);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, filter);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_BASE_LEVEL, 0);
-        gl.glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
+        setTextureSampling(gl, GL_TEXTURE_2D_ARRAY, filter);
         gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GLint(internal), GLsizei(std::max(m_slot_w, 1u)),
                         GLsizei(std::max(m_slot_h, 1u)), layers, 0, format, type, nullptr);
     };
@@ -96,9 +91,7 @@ void Residency::createTextures() {
     gl.glActiveTexture(GL_TEXTURE1);
     gl.glGenTextures(1, &m_tex_rows);
     gl.glBindTexture(GL_TEXTURE_2D, m_tex_rows);
-    gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+    setTextureSampling(gl, GL_TEXTURE_2D, GL_NEAREST);
     const uint32_t per_row = std::min<uint32_t>(std::max<uint32_t>(uint32_t(layers), 1), kSlotsPerRow);
     m_rows_per_part = std::max((uint32_t(layers) + kSlotsPerRow - 1) / kSlotsPerRow, 1u);
     gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, GLsizei(per_row * kRowTexels),

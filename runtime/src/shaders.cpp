@@ -49,6 +49,20 @@ void main() {
 }
 )GLSL";
 
+// The main() of both light-field fragment shaders, compiled after either: gather the views' slots,
+// blend them (ADD_VIEWS), normalise. BEGIN_PIXEL is each shader's per-pixel set-up (it #defines it).
+const char* kLightFieldMain = R"GLSL(
+void main() {
+    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
+    BEGIN_PIXEL
+    acc = vec4(0.0);
+    wsum = 0.0;
+    ADD_VIEWS
+    if (wsum <= 0.0) discard;
+    o_color = acc / wsum;
+}
+)GLSL";
+
 // ADD_VIEWS (buildDrawProgram) calls addView for views 0 .. MAX_VIEWS-1, view k under
 // `if (v_count > k)`: a straight line of calls with constant indices rather than a loop. llvmpipe
 // runs both sides of a branch under a mask, so the ifs skip nothing, but each bucket's program has
@@ -72,14 +86,7 @@ void addView(vec4 h, uint slot) {
         wsum += h.w;
     }
 }
-void main() {
-    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
-    acc = vec4(0.0);
-    wsum = 0.0;
-    ADD_VIEWS
-    if (wsum <= 0.0) discard;
-    o_color = acc / wsum;
-}
+#define BEGIN_PIXEL
 )GLSL";
 
 // kFragmentShader with depth-corrected lookups. Per view, the novel ray is X(t) = P + t * dir (t = 0
@@ -155,16 +162,7 @@ void addView(vec4 h, uint slot) {
         wsum += h.w;
     }
 }
-void main() {
-    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
-    dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz);
-    size = vec2(u_slot_size);
-    acc = vec4(0.0);
-    wsum = 0.0;
-    ADD_VIEWS
-    if (wsum <= 0.0) discard;
-    o_color = acc / wsum;
-}
+#define BEGIN_PIXEL dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz); size = vec2(u_slot_size);
 )GLSL";
 
 // The nearest-layer target composited over the host's framebuffer: one triangle covering the viewport.
@@ -190,13 +188,14 @@ void main() {
 
 }  // namespace
 
-std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out) {
+std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out,
+                          const char* tail) {
     const char* header =
         gles ? "#version 300 es\nprecision highp float;\nprecision highp int;\n" : "#version 330 core\n";
-    const char* sources[3] = {header, defines, body};
+    const char* sources[4] = {header, defines, body, tail};
     GLuint s = gl.glCreateShader(type);
     if (!s) return "glCreateShader failed";
-    gl.glShaderSource(s, 3, sources, nullptr);
+    gl.glShaderSource(s, 4, sources, nullptr);
     gl.glCompileShader(s);
     GLint ok = 0;
     gl.glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
@@ -211,11 +210,11 @@ std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* d
 }
 
 std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const char* vs_body, const char* fs_body,
-                        GLuint* out) {
+                        GLuint* out, const char* fs_tail) {
     GLuint vs = 0, fs = 0;
     std::string err = compileShader(gl, gles, GL_VERTEX_SHADER, defines, vs_body, &vs);
     if (!err.empty()) return err;
-    err = compileShader(gl, gles, GL_FRAGMENT_SHADER, defines, fs_body, &fs);
+    err = compileShader(gl, gles, GL_FRAGMENT_SHADER, defines, fs_body, &fs, fs_tail);
     if (!err.empty()) {
         gl.glDeleteShader(vs);
         return err;
@@ -248,7 +247,7 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, u
                             k, k);
     std::snprintf(defines + at, sizeof defines - size_t(at), "\n");
     const char* fs = depth_corrected ? kDepthFragmentShader : kFragmentShader;
-    std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id);
+    std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id, kLightFieldMain);
     if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view program)";
     out->mvp = gl.glGetUniformLocation(out->id, "u_mvp");
     out->rows = gl.glGetUniformLocation(out->id, "u_rows");

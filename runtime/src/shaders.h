@@ -22,13 +22,15 @@ struct DrawProgram {
     GLint mvp = -1, rows = -1, views = -1, depths = -1, eye = -1, eye_row = -1, slot_size = -1;
 };
 
-// Compiles one shader of `type` from `body` behind the version header of the context (gles: GLSL ES
-// 3.00, else GLSL 3.30 core). Empty string on success, else the compile log.
-std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out);
+// Compiles one shader of `type` from the version header of the context (gles: GLSL ES 3.00, else
+// GLSL 3.30 core), `defines`, `body` and `tail`. Empty string on success, else the compile log.
+std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out,
+                          const char* tail = "");
 
-// Compiles and links a program from two shader bodies. Empty string on success, else the log.
+// Compiles and links a program from two shader bodies (the fragment one followed by `fs_tail`).
+// Empty string on success, else the log.
 std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const char* vs_body, const char* fs_body,
-                        GLuint* out);
+                        GLuint* out, const char* fs_tail = "");
 
 // The light-field program of `max_views` views (MAX_VIEWS), plain or depth-corrected, and its
 // uniform locations. Empty string on success.

@@ -4,6 +4,8 @@
 // copy as much as the caller's layout holds.
 #pragma once
 
+#include "host.h"
+
 #include <cstdint>
 #include <string>
 
@@ -20,6 +22,48 @@ std::string structSizeMessage(const char* function, const char* name, uint32_t s
     return std::string(function) + ": " + name + ": struct_size " + std::to_string(size) +
            " is not a layout this library knows (0 or " + std::to_string(sizeof(T)) +
            "; a header newer than the library?)";
+}
+
+// The create-info a call was given (NULL: the defaults), checked: a struct_size this library knows
+// and an allocator with both functions or neither. False, with the message in `out_error`, otherwise.
+template <typename Info>
+bool readCreateInfo(const Info* in, const char* function, Info* out, ibvr_error* out_error) {
+    if (in && !knownStructSize<Info>(in->struct_size)) {
+        Host::setError(out_error, structSizeMessage<Info>(function, "info", in->struct_size));
+        return false;
+    }
+    *out = in ? *in : Info{};
+    if (!Host::validAllocator(out->allocator)) {
+        Host::setError(out_error, std::string(function) + ": allocator: alloc and free must both be set or both NULL");
+        return false;
+    }
+    return true;
+}
+
+// Creates a T on `host` (T's constructor takes the Host) and runs `init(T*)`; on any failure (init's
+// result, an allocation, an exception: `on_exception`) destroys it again and returns the failure,
+// with messages that start with `what`. *out is set only on success.
+template <typename T, typename Init>
+ibvr_result createObject(const Host& host, const char* what, ibvr_result on_exception, ibvr_error* out_error, T** out,
+                         Init&& init) {
+    T* object = nullptr;
+    try {
+        object = host.create<T>(host);
+        if (!object) return host.fail(IBVR_ERROR_OUT_OF_MEMORY, std::string(what) + ": out of memory", out_error);
+        const ibvr_result res = init(object);
+        if (res != IBVR_SUCCESS) {
+            host.destroy(object);
+            return res;
+        }
+    } catch (const std::bad_alloc&) {
+        host.destroy(object);
+        return host.fail(IBVR_ERROR_OUT_OF_MEMORY, std::string(what) + ": out of memory", out_error);
+    } catch (const std::exception& e) {
+        host.destroy(object);
+        return host.fail(on_exception, std::string(what) + ": " + e.what(), out_error);
+    }
+    *out = object;
+    return IBVR_SUCCESS;
 }
 
 // Fills the caller's out struct with `value`, keeping the caller's struct_size.

@@ -16,6 +16,21 @@ constexpr double kPi = 3.14159265358979323846;
 
 inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
+// The unit direction from `p` towards the eye and its distance (infinite for an orthographic eye);
+// false, leaving `dir` as it is, when `p` is the eye itself.
+bool towardEye(const Eye& eye, const float p[3], float dir[3], float* dist) {
+    if (eye.ortho) {
+        for (int i = 0; i < 3; ++i) dir[i] = eye.to_viewer[i];
+        *dist = kInf;
+        return true;
+    }
+    const float q[3] = {eye.pos[0] - p[0], eye.pos[1] - p[1], eye.pos[2] - p[2]};
+    *dist = std::sqrt(dot3(q, q));
+    if (!(*dist > 0)) return false;
+    for (int i = 0; i < 3; ++i) dir[i] = q[i] / *dist;
+    return true;
+}
+
 inline float angleOf(float cosine) { return std::acos(std::clamp(cosine, -1.0f, 1.0f)); }
 
 }  // namespace
@@ -69,17 +84,8 @@ bool ulrPenalty(const KeyCamera& cam, const float p[3], const Eye& eye, const Ul
         for (int i = 0; i < 3; ++i) to_key[i] = -d[i] / key_dist;
     }
     float to_eye[3], eye_dist = kInf;
-    if (eye.ortho) {
-        for (int i = 0; i < 3; ++i) to_eye[i] = eye.to_viewer[i];
-    } else {
-        const float q[3] = {eye.pos[0] - p[0], eye.pos[1] - p[1], eye.pos[2] - p[2]};
-        eye_dist = std::sqrt(dot3(q, q));
-        if (eye_dist > 0) {
-            for (int i = 0; i < 3; ++i) to_eye[i] = q[i] / eye_dist;
-        } else {
-            for (int i = 0; i < 3; ++i) to_eye[i] = to_key[i];
-        }
-    }
+    if (!towardEye(eye, p, to_eye, &eye_dist))
+        for (int i = 0; i < 3; ++i) to_eye[i] = to_key[i];
     float pen = angleOf(dot3(to_key, to_eye)) + fov;
     if (!cam.ortho && !eye.ortho && params.resolution_weight > 0 && eye_dist < key_dist)
         pen += params.resolution_weight * (1.0f - eye_dist / key_dist);
@@ -160,18 +166,7 @@ void ViewSelector::init(std::span<const KeyCamera> cameras, const float centre[3
 void ViewSelector::beginFrame(const Eye& eye) {
     m_eye = eye;
     float b[3];
-    if (eye.ortho) {
-        for (int a = 0; a < 3; ++a) b[a] = eye.to_viewer[a];
-        m_eye_dist = kInf;
-    } else {
-        const float d[3] = {eye.pos[0] - m_centre[0], eye.pos[1] - m_centre[1], eye.pos[2] - m_centre[2]};
-        m_eye_dist = std::sqrt(dot3(d, d));
-        if (m_eye_dist > 0) {
-            for (int a = 0; a < 3; ++a) b[a] = d[a] / m_eye_dist;
-        } else {
-            b[0] = 0, b[1] = 0, b[2] = 1;
-        }
-    }
+    if (!towardEye(eye, m_centre, b, &m_eye_dist)) b[0] = 0, b[1] = 0, b[2] = 1;
     const size_t n = m_cameras.size();
     HostVector<float>& angle = m_angle;
     angle.resize(n);

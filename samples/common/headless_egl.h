@@ -23,11 +23,15 @@
 
 namespace ibvr::samples {
 
-class HeadlessGl {
+// Owners of EGL or GL objects: neither copyable nor movable.
+struct NoCopy {
+    NoCopy() = default;
+    NoCopy(const NoCopy&) = delete;
+    NoCopy& operator=(const NoCopy&) = delete;
+};
+
+class HeadlessGl : NoCopy {
 public:
-    HeadlessGl() = default;
-    HeadlessGl(const HeadlessGl&) = delete;
-    HeadlessGl& operator=(const HeadlessGl&) = delete;
     ~HeadlessGl() {
         if (m_display != EGL_NO_DISPLAY) {
             keepLibrariesMappedForLeakCheck();  // eglTerminate unloads the driver
@@ -108,11 +112,8 @@ private:
 };
 
 // An RGBA8 colour + 24-bit depth framebuffer object.
-class OffscreenFramebuffer {
+class OffscreenFramebuffer : NoCopy {
 public:
-    OffscreenFramebuffer() = default;
-    OffscreenFramebuffer(const OffscreenFramebuffer&) = delete;
-    OffscreenFramebuffer& operator=(const OffscreenFramebuffer&) = delete;
     ~OffscreenFramebuffer() {
         if (m_fbo) glDeleteFramebuffers(1, &m_fbo);
         if (m_color) glDeleteRenderbuffers(1, &m_color);

@@ -119,6 +119,22 @@ bool Overlay::init(const ibvr_asset* asset, std::string* error) {
     return true;
 }
 
+// The program, its matrix and the xyz-rgb vertex layout, depth-tested against the light field's scene.
+void Overlay::begin(const float view[16], const float projection[16]) {
+    float mvp[16];
+    multiply(projection, view, mvp);
+    glUseProgram(m_program);
+    glUniformMatrix4fv(m_mvp_location, 1, GL_FALSE, mvp);
+    glBindVertexArray(m_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, m_vbo);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LEQUAL);
+}
+
 void Overlay::draw(const float view[16], const float projection[16], bool wireframe, bool cameras,
                    const std::vector<uint32_t>& used_views) {
     if (!m_program || (!wireframe && !cameras)) return;
@@ -136,20 +152,9 @@ void Overlay::draw(const float view[16], const float projection[16], bool wirefr
         }
     }
     if (m_scratch.empty()) return;
-    float mvp[16];
-    multiply(projection, view, mvp);
-    glUseProgram(m_program);
-    glUniformMatrix4fv(m_mvp_location, 1, GL_FALSE, mvp);
+    begin(view, projection);
     glUniform1f(m_alpha_location, 1.0f);
-    glBindVertexArray(m_vao);
-    glBindBuffer(GL_ARRAY_BUFFER, m_vbo);
     glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(m_scratch.size() * sizeof(float)), m_scratch.data(), GL_STREAM_DRAW);
-    glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
-    glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LEQUAL);
     glDisable(GL_BLEND);
     glDrawArrays(GL_LINES, 0, GLsizei(m_scratch.size() / 6));
     glBindVertexArray(0);
@@ -189,18 +194,7 @@ void Overlay::drawPlane(const float view[16], const float projection[16], const 
     lines.insert(lines.end(), {float(p0[0]), float(p0[1]), float(p0[2]), 1.0f, 1.0f, 1.0f});
     lines.insert(lines.end(), {float(p0[0] + 0.3 * half * n[0]), float(p0[1] + 0.3 * half * n[1]),
                                float(p0[2] + 0.3 * half * n[2]), 1.0f, 1.0f, 1.0f});
-    float mvp[16];
-    multiply(projection, view, mvp);
-    glUseProgram(m_program);
-    glUniformMatrix4fv(m_mvp_location, 1, GL_FALSE, mvp);
-    glBindVertexArray(m_vao);
-    glBindBuffer(GL_ARRAY_BUFFER, m_vbo);
-    glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
-    glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LEQUAL);
+    begin(view, projection);
     // Translucent fill over the light field, not hiding what lies behind it, then an opaque outline.
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);

@@ -31,6 +31,8 @@ public:
     void destroy();
 
 private:
+    void begin(const float view[16], const float projection[16]);
+
     GLuint m_program = 0;
     GLint m_mvp_location = -1, m_alpha_location = -1;
     GLuint m_vao = 0, m_vbo = 0;

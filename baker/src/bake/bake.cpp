@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 namespace ibvr::baker {
@@ -24,11 +25,6 @@ using formats::ImageRGBA;
 using nlohmann::json;
 
 namespace {
-
-bool isDirectory(const std::string& path) {
-    struct stat st {};
-    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
 
 bool isBuiltProxy(const std::string& spec) { return spec == "iso" || spec.empty() || spec == "sphere"; }
 
@@ -53,9 +49,10 @@ struct BakeInputs {
 };
 
 Status loadInputs(const BakeParams& p, BakeInputs* in) {
+    std::error_code ec;
     if (p.slices < 1 || uint32_t(p.slices) > formats::kMaxSlicesPerView)
         return Status::paramError("slices", "slices: must be in 1.." + std::to_string(formats::kMaxSlicesPerView));
-    if (!p.keep_slices_dir.empty() && !isDirectory(p.keep_slices_dir))
+    if (!p.keep_slices_dir.empty() && !std::filesystem::is_directory(p.keep_slices_dir, ec))
         return Status::paramError("keep_slices_dir",
                                   p.keep_slices_dir + ": keep_slices_dir: not a directory (create it first)");
     if (p.resume && p.keep_slices_dir.empty())

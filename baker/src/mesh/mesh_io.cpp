@@ -253,6 +253,14 @@ struct PlyElement {
 
 // Reads one binary value, bounds-checked; little or big endian.
 struct BinReader {
+    // The value of type T in `b` (host order, as read() arranges it).
+    template <typename T>
+    static double as(const uint8_t* b) {
+        T x;
+        std::memcpy(&x, b, sizeof x);
+        return double(x);
+    }
+
     const uint8_t* data;
     size_t size;
     size_t pos;
@@ -265,49 +273,14 @@ struct BinReader {
         for (size_t i = 0; i < n; ++i) b[i] = data[pos + (big ? n - 1 - i : i)];
         pos += n;
         switch (t) {
-            case PlyType::Int8: {
-                int8_t x;
-                std::memcpy(&x, b, 1);
-                *v = x;
-                break;
-            }
+            case PlyType::Int8: *v = as<int8_t>(b); break;
             case PlyType::UInt8: *v = b[0]; break;
-            case PlyType::Int16: {
-                int16_t x;
-                std::memcpy(&x, b, 2);
-                *v = x;
-                break;
-            }
-            case PlyType::UInt16: {
-                uint16_t x;
-                std::memcpy(&x, b, 2);
-                *v = x;
-                break;
-            }
-            case PlyType::Int32: {
-                int32_t x;
-                std::memcpy(&x, b, 4);
-                *v = x;
-                break;
-            }
-            case PlyType::UInt32: {
-                uint32_t x;
-                std::memcpy(&x, b, 4);
-                *v = x;
-                break;
-            }
-            case PlyType::Float32: {
-                float x;
-                std::memcpy(&x, b, 4);
-                *v = x;
-                break;
-            }
-            case PlyType::Float64: {
-                double x;
-                std::memcpy(&x, b, 8);
-                *v = x;
-                break;
-            }
+            case PlyType::Int16: *v = as<int16_t>(b); break;
+            case PlyType::UInt16: *v = as<uint16_t>(b); break;
+            case PlyType::Int32: *v = as<int32_t>(b); break;
+            case PlyType::UInt32: *v = as<uint32_t>(b); break;
+            case PlyType::Float32: *v = as<float>(b); break;
+            case PlyType::Float64: *v = as<double>(b); break;
         }
         return true;
     }

@@ -13,6 +13,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <thread>
 
 namespace ibvr::baker {
@@ -22,11 +23,6 @@ using formats::Status;
 using nlohmann::json;
 
 namespace {
-
-bool isDirectory(const std::string& path) {
-    struct stat st {};
-    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
 
 std::string npyName(const std::string& png) { return png.substr(0, png.size() - 4) + ".npy"; }
 
@@ -97,9 +93,10 @@ SliceSetWriter::SliceSetWriter(std::string dir, formats::RaySliceSet plan, Slice
       m_before_write(std::move(before_write)) {}
 
 Status SliceSetWriter::createDir(const std::string& path) const {
-    if (isDirectory(path)) return Status::success();
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) return Status::success();
     if (m_before_write) m_before_write(path);  // an empty directory: removed like a file on failure
-    if (::mkdir(path.c_str(), 0755) != 0 && !isDirectory(path))
+    if (::mkdir(path.c_str(), 0755) != 0 && !std::filesystem::is_directory(path, ec))
         return Status::error(path + ": output: cannot create directory: " + std::strerror(errno));
     return Status::success();
 }

@@ -348,6 +348,83 @@ std::string normalisePresetName(const std::string& s) {
     return n;
 }
 
+// How a preset's point values map to the volume's: Hounsfield units (hounsfieldMapping), fractions
+// of the data range (unit distance: the caller's reference step), or the values as they stand.
+enum class PresetValues { Hounsfield, DataRange, AsIs };
+
+struct Preset {
+    const char* name;
+    const char* aliases[2];  // nullptr where unused
+    PresetValues values;
+    double unit_distance;  // for Hounsfield and AsIs
+    std::vector<PresetPoint> points;
+};
+
+const std::vector<Preset>& presets() {
+    static const std::vector<Preset> kPresets = {
+        // VTK's FixedPointVolumeRayCastMapperCT "CT_Skin" (values in HU, unit distance 0.8919).
+        {"ct-skin",
+         {"skin", nullptr},
+         PresetValues::Hounsfield,
+         0.8919,
+         {{-3024, 0, 0, 0, 0, 0.5, 0},
+          {-1000, 0.62, 0.36, 0.18, 0, 0.5, 0},
+          {-500, 0.88, 0.60, 0.29, 1.0, 0.33, 0.45},
+          {3071, 0.83, 0.66, 1.0, 1.0, 0.5, 0}}},
+        // VTK's "CT_Bone".
+        {"ct-bone",
+         {"bone", nullptr},
+         PresetValues::Hounsfield,
+         0.8919,
+         {{-3024, 0, 0, 0, 0, 0.5, 0},
+          {-16, 0.73, 0.25, 0.30, 0, 0.49, 0.61},
+          {641, 0.90, 0.82, 0.56, 0.72, 0.5, 0},
+          {3071, 1, 1, 1, 0.71, 0.5, 0}}},
+        // After Slicer's MR-Default, with its points expressed as fractions of the data range.
+        {"mri",
+         {"mr", "mr-default"},
+         PresetValues::DataRange,
+         0,
+         {{0.00, 0, 0, 0, 0, 0.5, 0},
+          {0.08, 0.17, 0.0, 0.0, 0, 0.5, 0},
+          {0.16, 0.40, 0.15, 0.08, 0.05, 0.5, 0},
+          {0.47, 0.78, 0.47, 0.29, 0.25, 0.5, 0},
+          {0.86, 0.85, 0.84, 0.79, 0.35, 0.5, 0},
+          {1.00, 1, 1, 1, 0.5, 0.5, 0}}},
+        {"generic",
+         {"default", nullptr},
+         PresetValues::DataRange,
+         0,
+         {{0.00, 0.05, 0.05, 0.25, 0, 0.5, 0},
+          {0.10, 0.10, 0.20, 0.60, 0, 0.5, 0},
+          {0.35, 0.10, 0.70, 0.70, 0.02, 0.5, 0},
+          {0.60, 0.90, 0.90, 0.20, 0.10, 0.5, 0},
+          {0.80, 1.00, 0.50, 0.10, 0.30, 0.5, 0},
+          {1.00, 1.00, 1.00, 1.00, 0.60, 0.5, 0}}},
+        // Tuned on demo_volume.h's phantom: one band per structure (skull 60, brain 140, frontal
+        // 190, lesions 240), transparent between the bands so partial-volume edges stay invisible.
+        // Reference step: one voxel of the 128^3 demo (200 mm / 128).
+        {"demo",
+         {nullptr, nullptr},
+         PresetValues::AsIs,
+         1.5625,
+         {{0, 0, 0, 0, 0, 0.5, 0},
+          {45, 0.95, 0.90, 0.80, 0, 0.5, 0},
+          {60, 0.95, 0.90, 0.80, 0.06, 0.5, 0},
+          {75, 0.95, 0.90, 0.80, 0, 0.5, 0},
+          {125, 0.95, 0.55, 0.55, 0, 0.5, 0},
+          {140, 0.95, 0.55, 0.55, 0.008, 0.5, 0},
+          {155, 0.95, 0.55, 0.55, 0, 0.5, 0},
+          {178, 0.30, 0.60, 1.00, 0, 0.5, 0},
+          {190, 0.30, 0.60, 1.00, 0.05, 0.5, 0},
+          {202, 0.30, 0.60, 1.00, 0, 0.5, 0},
+          {226, 1.00, 0.60, 0.10, 0, 0.5, 0},
+          {240, 1.00, 0.60, 0.10, 0.5, 0.5, 0},
+          {255, 1.00, 0.80, 0.30, 0.5, 0.5, 0}}},
+    };
+    return kPresets;
+}
+
 bool builtin(const std::string& spec, double vmin, double vmax, double relative_ref, TransferFunction* out) {
     const std::string n = normalisePresetName(spec);
     if (!(vmax > vmin)) {
@@ -355,72 +432,13 @@ bool builtin(const std::string& spec, double vmin, double vmax, double relative_
         vmin -= 0.5;
         vmax += 0.5;
     }
-    const double range = vmax - vmin;
-    if (n == "ct-skin" || n == "skin") {
-        // VTK's FixedPointVolumeRayCastMapperCT "CT_Skin" (values in HU, unit distance 0.8919).
-        double scale, offset;
-        hounsfieldMapping(vmin, vmax, &scale, &offset);
-        *out = fromPoints("ct-skin",
-                          {{-3024, 0, 0, 0, 0, 0.5, 0},
-                           {-1000, 0.62, 0.36, 0.18, 0, 0.5, 0},
-                           {-500, 0.88, 0.60, 0.29, 1.0, 0.33, 0.45},
-                           {3071, 0.83, 0.66, 1.0, 1.0, 0.5, 0}},
-                          scale, offset, 0.8919);
-        return true;
-    }
-    if (n == "ct-bone" || n == "bone") {
-        double scale, offset;
-        hounsfieldMapping(vmin, vmax, &scale, &offset);
-        *out = fromPoints("ct-bone",
-                          {{-3024, 0, 0, 0, 0, 0.5, 0},
-                           {-16, 0.73, 0.25, 0.30, 0, 0.49, 0.61},
-                           {641, 0.90, 0.82, 0.56, 0.72, 0.5, 0},
-                           {3071, 1, 1, 1, 0.71, 0.5, 0}},
-                          scale, offset, 0.8919);
-        return true;
-    }
-    if (n == "mri" || n == "mr" || n == "mr-default") {
-        // After Slicer's MR-Default, with its points expressed as fractions of the data range.
-        *out = fromPoints("mri",
-                          {{0.00, 0, 0, 0, 0, 0.5, 0},
-                           {0.08, 0.17, 0.0, 0.0, 0, 0.5, 0},
-                           {0.16, 0.40, 0.15, 0.08, 0.05, 0.5, 0},
-                           {0.47, 0.78, 0.47, 0.29, 0.25, 0.5, 0},
-                           {0.86, 0.85, 0.84, 0.79, 0.35, 0.5, 0},
-                           {1.00, 1, 1, 1, 0.5, 0.5, 0}},
-                          range, vmin, relative_ref);
-        return true;
-    }
-    if (n == "generic" || n == "default") {
-        *out = fromPoints("generic",
-                          {{0.00, 0.05, 0.05, 0.25, 0, 0.5, 0},
-                           {0.10, 0.10, 0.20, 0.60, 0, 0.5, 0},
-                           {0.35, 0.10, 0.70, 0.70, 0.02, 0.5, 0},
-                           {0.60, 0.90, 0.90, 0.20, 0.10, 0.5, 0},
-                           {0.80, 1.00, 0.50, 0.10, 0.30, 0.5, 0},
-                           {1.00, 1.00, 1.00, 1.00, 0.60, 0.5, 0}},
-                          range, vmin, relative_ref);
-        return true;
-    }
-    if (n == "demo") {
-        // Tuned on demo_volume.h's phantom: one band per structure (skull 60, brain 140, frontal
-        // 190, lesions 240), transparent between the bands so partial-volume edges stay invisible.
-        // Reference step: one voxel of the 128^3 demo (200 mm / 128).
-        *out = fromPoints("demo",
-                          {{0, 0, 0, 0, 0, 0.5, 0},
-                           {45, 0.95, 0.90, 0.80, 0, 0.5, 0},
-                           {60, 0.95, 0.90, 0.80, 0.06, 0.5, 0},
-                           {75, 0.95, 0.90, 0.80, 0, 0.5, 0},
-                           {125, 0.95, 0.55, 0.55, 0, 0.5, 0},
-                           {140, 0.95, 0.55, 0.55, 0.008, 0.5, 0},
-                           {155, 0.95, 0.55, 0.55, 0, 0.5, 0},
-                           {178, 0.30, 0.60, 1.00, 0, 0.5, 0},
-                           {190, 0.30, 0.60, 1.00, 0.05, 0.5, 0},
-                           {202, 0.30, 0.60, 1.00, 0, 0.5, 0},
-                           {226, 1.00, 0.60, 0.10, 0, 0.5, 0},
-                           {240, 1.00, 0.60, 0.10, 0.5, 0.5, 0},
-                           {255, 1.00, 0.80, 0.30, 0.5, 0.5, 0}},
-                          1.0, 0.0, 1.5625);
+    for (const Preset& p : presets()) {
+        const bool named = n == p.name || (p.aliases[0] && n == p.aliases[0]) || (p.aliases[1] && n == p.aliases[1]);
+        if (!named) continue;
+        double scale = 1, offset = 0, unit = p.unit_distance;
+        if (p.values == PresetValues::Hounsfield) hounsfieldMapping(vmin, vmax, &scale, &offset);
+        if (p.values == PresetValues::DataRange) scale = vmax - vmin, offset = vmin, unit = relative_ref;
+        *out = fromPoints(p.name, p.points, scale, offset, unit);
         return true;
     }
     return false;
@@ -463,7 +481,11 @@ Status loadTransferFunction(const std::string& spec, const VolumeInfo& volume, T
     return loadImpl(spec, volume.value_min, volume.value_max, ref, out);
 }
 
-std::vector<std::string> builtinTransferFunctionNames() { return {"ct-skin", "ct-bone", "mri", "generic", "demo"}; }
+std::vector<std::string> builtinTransferFunctionNames() {
+    std::vector<std::string> names;
+    for (const Preset& p : presets()) names.push_back(p.name);
+    return names;
+}
 
 void hounsfieldMapping(double vmin, double vmax, double* scale, double* offset) {
     if (vmin < -200) {

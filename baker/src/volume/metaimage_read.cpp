@@ -206,19 +206,8 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
             src = file.get();
         }
     } else {
-        auto toks = split(df, " \t", true);
-        if (df == "LIST" || startsWith(df, "LIST ") ||
-            (toks.size() >= 3 && toks[0].find('%') != std::string_view::npos))
-            return errorAt(name, "ElementDataFile",
-                           "multi-file data (LIST or a pattern) is not supported; join the files first");
-        if (req.path.empty())
-            return errorAt(name, "ElementDataFile",
-                           "a header naming a data file (" + quoteForMessage(df) + ") cannot be read from memory");
-        std::string data_path;
-        if (Status s = resolveDataFile(req.path, df, *req.limits, "ElementDataFile", &data_path); !s.ok()) return s;
-        if (Status s = FileSource::open(data_path, 0, "data", &file); !s.ok()) return s;
+        if (Status s = openDetachedData(req, df, "ElementDataFile", &file, &data_name); !s.ok()) return s;
         src = file.get();
-        data_name = data_path;
     }
     const uint64_t expected = payloadBytes(layout);
     if (header_size == -1) {

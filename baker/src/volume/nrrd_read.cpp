@@ -267,18 +267,8 @@ Status openNrrdData(const NrrdHeader& h, const ReadRequest& req, NrrdData* d) {
     data_name = name;
     if (has("datafile")) {
         std::string df = get("datafile");
-        auto toks = split(df, " \t", true);
-        if (!toks.empty() && (toks[0] == "LIST" || (toks.size() >= 3 && toks[0].find('%') != std::string_view::npos)))
-            return errorAt(name, "data file",
-                           "multi-file data (LIST or a %d pattern) is not supported; join the files first");
-        if (req.path.empty())
-            return errorAt(name, "data file",
-                           "a detached header cannot be read from memory (it names " + quoteForMessage(df) + ")");
-        std::string data_path;
-        if (Status s = resolveDataFile(req.path, df, *req.limits, "data file", &data_path); !s.ok()) return s;
-        if (Status s = FileSource::open(data_path, 0, "data", &file); !s.ok()) return s;
+        if (Status s = openDetachedData(req, df, "data file", &file, &data_name); !s.ok()) return s;
         src = file.get();
-        data_name = data_path;
     } else {
         if (!h.has_blank_line)
             return errorAt(name, "data file", "missing: the header has no data after it and names no data file");

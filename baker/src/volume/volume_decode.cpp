@@ -270,6 +270,22 @@ Status resolveDataFile(const std::string& header_path, const std::string& data_n
     return Status::success();
 }
 
+Status openDetachedData(const ReadRequest& req, std::string_view value, const std::string& field,
+                        std::unique_ptr<FileSource>* file, std::string* data_name) {
+    const auto toks = split(value, " \t", true);
+    if (!toks.empty() && (toks[0] == "LIST" || (toks.size() >= 3 && toks[0].find('%') != std::string_view::npos)))
+        return errorAt(req.name, field,
+                       "multi-file data (LIST or a %d pattern) is not supported; join the files first");
+    if (req.path.empty())
+        return errorAt(req.name, field,
+                       "a detached header cannot be read from memory (it names " + quoteForMessage(value) + ")");
+    std::string data_path;
+    if (Status s = resolveDataFile(req.path, std::string(value), *req.limits, field, &data_path); !s.ok()) return s;
+    if (Status s = FileSource::open(data_path, 0, "data", file); !s.ok()) return s;
+    *data_name = data_path;
+    return Status::success();
+}
+
 // ---- Decoding -------------------------------------------------------------------------------------
 
 namespace {

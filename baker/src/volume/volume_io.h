@@ -117,6 +117,13 @@ Status axisAlignedLayout(const double dirs[3][3], const std::string& name, const
 Status resolveDataFile(const std::string& header_path, const std::string& data_name, const VolumeLimits& limits,
                        const std::string& field, std::string* out_path);
 
+// The data file a detached header names in `field` (`value` as written there), opened: refused for
+// multi-file data (LIST, or a pattern with three or more tokens and a %), for a header parsed from
+// memory, and as resolveDataFile refuses. `*data_name` becomes the data file's path.
+struct ReadRequest;
+Status openDetachedData(const ReadRequest& req, std::string_view value, const std::string& field,
+                        std::unique_ptr<FileSource>* file, std::string* data_name);
+
 // Per-format readers. `bytes` holds the start of the file (at most max_header_bytes for the text
 // formats, the whole file for parse-from-memory); `path` is "" when parsing from memory (then any
 // reference to another file is refused).

@@ -132,31 +132,22 @@ public:
         m_pos += n;
         return true;
     }
-    uint32_t u32() {
-        const uint8_t* p;
-        return take(4, &p) ? loadU32(p) : 0;
-    }
-    uint64_t u64() {
-        const uint8_t* p;
-        return take(8, &p) ? loadU64(p) : 0;
-    }
-    int32_t i32() {
-        const uint8_t* p;
-        return take(4, &p) ? loadI32(p) : 0;
-    }
-    float f32() {
-        const uint8_t* p;
-        return take(4, &p) ? loadF32(p) : 0.0f;
-    }
-    double f64() {
-        const uint8_t* p;
-        return take(8, &p) ? loadF64(p) : 0.0;
-    }
+    uint32_t u32() { return field<uint32_t>(4, loadU32); }
+    uint64_t u64() { return field<uint64_t>(8, loadU64); }
+    int32_t i32() { return field<int32_t>(4, loadI32); }
+    float f32() { return field<float>(4, loadF32); }
+    double f64() { return field<double>(8, loadF64); }
     size_t remaining() const { return m_size - m_pos; }
     size_t position() const { return m_pos; }
     bool ok() const { return m_ok; }
 
 private:
+    template <typename T>
+    T field(size_t n, T (*load)(const uint8_t*)) {
+        const uint8_t* p = nullptr;
+        return take(n, &p) ? load(p) : T(0);
+    }
+
     const uint8_t* m_data;
     size_t m_size;
     size_t m_pos = 0;

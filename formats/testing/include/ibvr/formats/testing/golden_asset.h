@@ -17,23 +17,16 @@ inline AssetData tinyAsset() {
     a.metadata_json =
         "{\"generator\":\"ibvr golden\",\"volume\":{\"file\":\"none\",\"dims\":[4,4,4],\"spacing\":[1,1,1]},"
         "\"transfer_function\":\"golden\",\"bake\":{\"views\":\"golden:2\",\"slices\":2},\"tool_version\":\"1.0\"}";
+    auto set3 = [](double* v, double x, double y, double z) { v[0] = x, v[1] = y, v[2] = z; };
     Camera persp;
-    persp.eye[0] = 0;
-    persp.eye[1] = -5;
-    persp.eye[2] = 2;
-    persp.at[0] = 0;
-    persp.at[1] = 0;
-    persp.at[2] = 0;
-    persp.up[0] = 0;
-    persp.up[1] = 0;
-    persp.up[2] = 1;
+    set3(persp.eye, 0, -5, 2);
+    set3(persp.at, 0, 0, 0);
+    set3(persp.up, 0, 0, 1);
     persp.fov_deg = 30;
     persp.width = 8;
     persp.height = 6;
     Camera ortho = persp;
-    ortho.eye[0] = 5;
-    ortho.eye[1] = 0;
-    ortho.eye[2] = 0;
+    set3(ortho.eye, 5, 0, 0);
     ortho.ortho_height = 2.5;
     a.cameras = {persp, ortho};
 
@@ -44,22 +37,17 @@ inline AssetData tinyAsset() {
     a.visibility.words_per_vertex = 1;
     a.visibility.bits = {0x3, 0x1, 0x2, 0x3};
 
-    BspNode root;
-    root.plane[0] = 0;
-    root.plane[1] = 0;
-    root.plane[2] = 1;
-    root.plane[3] = -0.25f;
+    auto node = [](float a0, float a1, float a2, float a3, uint32_t first, uint32_t count) {
+        BspNode n;
+        n.plane[0] = a0, n.plane[1] = a1, n.plane[2] = a2, n.plane[3] = a3;
+        n.first_triangle = first;
+        n.triangle_count = count;
+        return n;
+    };
+    BspNode root = node(0, 0, 1, -0.25f, 0, 1);
     root.front = -1;
     root.back = 1;
-    root.first_triangle = 0;
-    root.triangle_count = 1;
-    BspNode child;
-    child.plane[0] = 1;
-    child.plane[1] = 0;
-    child.plane[2] = 0;
-    child.plane[3] = 0;
-    child.first_triangle = 1;
-    child.triangle_count = 3;
+    const BspNode child = node(1, 0, 0, 0, 1, 3);
     a.bsp = {root, child};
 
     for (uint32_t v = 0; v < 2; ++v) {
