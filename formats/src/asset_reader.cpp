@@ -187,14 +187,14 @@ AssetReader& AssetReader::operator=(AssetReader&&) noexcept = default;
 // and ray slices indexed and bounds-checked against their cameras.
 Status AssetReader::Impl::parseSections() {
     if (Status h = parseHeaderAndTable(); !h.ok()) return h;
-    int64_t meta = kNone, cams = kNone, proxy = kNone, vis = kNone, bsp = kNone;
+    int64_t meta_at = kNone, cams_at = kNone, proxy_at = kNone, vis_at = kNone, bsp_at = kNone;
     for (size_t i = 0; i < entries.size(); ++i) {
         const Entry& e = entries[i];
-        int64_t* single = e.type == kTypeMetadata     ? &meta
-                          : e.type == kTypeCameras    ? &cams
-                          : e.type == kTypeProxy      ? &proxy
-                          : e.type == kTypeVisibility ? &vis
-                          : e.type == kTypeBsp        ? &bsp
+        int64_t* single = e.type == kTypeMetadata     ? &meta_at
+                          : e.type == kTypeCameras    ? &cams_at
+                          : e.type == kTypeProxy      ? &proxy_at
+                          : e.type == kTypeVisibility ? &vis_at
+                          : e.type == kTypeBsp        ? &bsp_at
                                                       : nullptr;
         if (single) {
             if (*single != kNone) return sectionErr(e, "appears more than once");
@@ -207,22 +207,22 @@ Status AssetReader::Impl::parseSections() {
         }
     }
     const char* names[] = {"metadata", "cameras", "proxy", "visibility", "bsp"};
-    const int64_t found[] = {meta, cams, proxy, vis, bsp};
+    const int64_t found[] = {meta_at, cams_at, proxy_at, vis_at, bsp_at};
     for (int k = 0; k < 5; ++k)
         if (found[k] == kNone) return err("section '" + std::string(names[k]) + "'", "missing");
 
     Vector<uint8_t> payload(ref<uint8_t>());
-    if (Status d = decodeFrame(entries[size_t(meta)], &payload); !d.ok()) return d;
+    if (Status d = decodeFrame(entries[size_t(meta_at)], &payload); !d.ok()) return d;
     metadata.assign(payload.begin(), payload.end());
     if (metadata.find('\0') != std::string::npos)
-        return sectionErr(entries[size_t(meta)], "field 'text': contains a NUL byte");
-    if (Status d = decodeFrame(entries[size_t(cams)], &payload); !d.ok()) return d;
+        return sectionErr(entries[size_t(meta_at)], "field 'text': contains a NUL byte");
+    if (Status d = decodeFrame(entries[size_t(cams_at)], &payload); !d.ok()) return d;
     if (Status d = parseCameras(payload); !d.ok()) return d;
-    if (Status d = decodeFrame(entries[size_t(proxy)], &payload); !d.ok()) return d;
+    if (Status d = decodeFrame(entries[size_t(proxy_at)], &payload); !d.ok()) return d;
     if (Status d = parseProxy(payload); !d.ok()) return d;
-    if (Status d = decodeFrame(entries[size_t(vis)], &payload); !d.ok()) return d;
+    if (Status d = decodeFrame(entries[size_t(vis_at)], &payload); !d.ok()) return d;
     if (Status d = parseVisibility(payload); !d.ok()) return d;
-    if (Status d = decodeFrame(entries[size_t(bsp)], &payload); !d.ok()) return d;
+    if (Status d = decodeFrame(entries[size_t(bsp_at)], &payload); !d.ok()) return d;
     if (Status d = parseBsp(payload); !d.ok()) return d;
 
     const size_t views = cameras.size();

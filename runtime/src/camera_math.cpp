@@ -10,8 +10,6 @@
 namespace ibvr::runtime {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 // The camera's frame (formats/camera_model.h), or false for a camera that rule refuses.
 bool basisOf(const formats::Camera& c, formats::CameraFrame* f) {
     if (!formats::cameraProblem(c).empty()) return false;

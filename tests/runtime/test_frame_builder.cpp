@@ -211,11 +211,11 @@ struct SelectionScene {
         const uint32_t n = 40;
         for (uint32_t i = 0; i < n; ++i) {
             const double z = 1 - (2 * i + 1.0) / n, r = std::sqrt(1 - z * z), phi = i * 2.399963229728653;
-            const std::array<double, 3> eye = {5 * r * std::cos(phi), 5 * r * std::sin(phi), 5 * z};
+            const std::array<double, 3> cam_eye = {5 * r * std::cos(phi), 5 * r * std::sin(phi), 5 * z};
             const std::array<double, 3> up =
                 std::fabs(z) > 0.9 ? std::array<double, 3>{1, 0, 0} : std::array<double, 3>{0, 0, 1};
             KeyCamera c;
-            EXPECT_TRUE(makeKeyCamera(makeCamera(eye, {0, 0, 0}, up, 60, 64, 64), &c));
+            EXPECT_TRUE(makeKeyCamera(makeCamera(cam_eye, {0, 0, 0}, up, 60, 64, 64), &c));
             cams.push_back(c);
         }
         // Every view sees every vertex but for a scattered fifth of the pairs.
