@@ -34,6 +34,21 @@ struct CountingAllocator {
 
 }  // namespace
 
+// Under AddressSanitizer, libraries that bound to ASan's operator new before this replacement did
+// (Mesa's LLVM) free through ours, i.e. free(): the same allocator, a "mismatch" only by how this
+// test replaces new. Turn that one check off here; the environment's ASAN_OPTIONS still apply.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define IBVR_TEST_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define IBVR_TEST_ASAN 1
+#endif
+#ifdef IBVR_TEST_ASAN
+extern "C" const char* __asan_default_options() { return "alloc_dealloc_mismatch=0"; }
+#endif
+
 void* operator new(size_t size) {
     if (g_counting.load()) ++g_global_news;
     if (void* p = std::malloc(size ? size : 1)) return p;
