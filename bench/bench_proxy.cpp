@@ -1,6 +1,8 @@
 // bench/bench_proxy.cpp: proxy construction: marching cubes alone and the whole iso proxy (wrap,
 // simplify, containment check), on a generated 96^3 two-ball volume and, with IBVR_DATA set, on the
-// shared CT chest (256x256x133) with ct-bone; plus the BSP and visibility of a 10k-triangle proxy.
+// shared 256-voxel volumes (CT chest, bonsai, aneurism) with the bake's default TF; plus the BSP and visibility of a
+// 10k-triangle proxy.
+#include <ibvr/baker/bake.h>
 #include <ibvr/baker/bsp.h>
 #include <ibvr/baker/proxy.h>
 #include <ibvr/baker/visibility.h>
@@ -73,19 +75,27 @@ void BM_IsoProxy(benchmark::State& state) {
     state.counters["s_simplify"] = r.seconds_simplify;
 }
 
-void BM_IsoProxyCtChest(benchmark::State& state) {
+// The bake's default proxy (no --tf: its default transfer function) of a shared volume; range(0)
+// picks it. What the "proxy stage" target measures: classification, contour, wrap,
+// simplification and the containment check, with the bake's default thread count (all cores).
+const char* const kSharedProxyVolumes[] = {"ct_chest_lidc2_256x256x133_uint8.nrrd", "ct_bonsai_256x256x256_uint8.nrrd",
+                                           "angio_aneurism_256x256x256_uint8.nrrd"};
+
+void BM_IsoProxyShared(benchmark::State& state) {
     const char* root = std::getenv("IBVR_DATA");
     if (!root) {
         state.SkipWithError("IBVR_DATA not set");
         return;
     }
+    const std::string name = kSharedProxyVolumes[state.range(0)];
+    state.SetLabel(name);
     std::unique_ptr<Volume> vol;
-    if (!loadVolume(std::string(root) + "/volumes/ct_chest_lidc2_256x256x133_uint8.nrrd", &vol).ok()) {
-        state.SkipWithError("cannot load ct_chest");
+    if (!loadVolume(std::string(root) + "/volumes/" + name, &vol).ok()) {
+        state.SkipWithError(("cannot load " + name).c_str());
         return;
     }
     TransferFunction tf;
-    loadTransferFunction("ct-bone", vol->info(), &tf);
+    loadTransferFunction(defaultTransferFunction(vol->info()), vol->info(), &tf);
     ProxyParams p;
     Mesh m;
     ProxyReport r;
@@ -93,8 +103,10 @@ void BM_IsoProxyCtChest(benchmark::State& state) {
         Status s = buildIsoProxy(*vol, tf, p, &m, &r);
         if (!s.ok()) state.SkipWithError(s.message.c_str());
     }
+    state.counters["coarse_block"] = double(r.coarse_block[0]);
     state.counters["mc_triangles"] = double(r.mc_triangles);
     state.counters["wrap_triangles"] = double(r.wrap_triangles);
+    state.counters["attempts"] = r.attempts;
     state.counters["s_mc"] = r.seconds_mc;
     state.counters["s_wrap"] = r.seconds_wrap;
     state.counters["s_simplify"] = r.seconds_simplify;
@@ -133,6 +145,6 @@ void BM_BspAndVisibility(benchmark::State& state) {
 
 BENCHMARK(BM_MarchingCubes)->Arg(96)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_IsoProxy)->Arg(96)->Unit(benchmark::kSecond)->Iterations(1);
-BENCHMARK(BM_IsoProxyCtChest)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_IsoProxyShared)->DenseRange(0, 2)->Unit(benchmark::kSecond)->Iterations(1);
 BENCHMARK(BM_BspAndVisibility)->Unit(benchmark::kSecond)->Iterations(1);
 BENCHMARK_MAIN();

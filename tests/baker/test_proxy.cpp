@@ -223,3 +223,102 @@ TEST(IsoProxy, SharedCtHeadProxyHoldsEveryVisibleVoxel) {
     EXPECT_EQ(countPointsOutside(proxy, visible, &worst), 0u) << "worst " << worst;
     EXPECT_LE(proxy.triangles.size(), 3300u);
 }
+
+namespace {
+
+// A 64^3 volume with what a coarse grid finds hardest: a visible shell around a cavity, a plate one
+// voxel thick and a rod one voxel wide, each at arbitrary offsets to the blocks.
+std::unique_ptr<MemoryVolume> coarseTestVolume() {
+    const double voxel = 2.0 / 63;
+    return test::makeVolume(64, [voxel](double x, double y, double z) {
+        const double r = std::sqrt(x * x + y * y + z * z);
+        double v = 100.0 * (1.0 - std::abs(r - 0.5) / 0.12);
+        if (std::abs(x - 0.71) < 0.5 * voxel && std::abs(y) < 0.6 && std::abs(z) < 0.4) v = 100;                // plate
+        if (std::abs(y + 0.73) < 0.5 * voxel && std::abs(z - 0.2) < 0.5 * voxel && std::abs(x) < 0.8) v = 100;  // rod
+        return float(v);
+    });
+}
+
+}  // namespace
+
+TEST(IsoProxy, CoarseGridHoldsEveryVisibleVoxelAndItsTrilinearReach) {
+    auto vol = coarseTestVolume();
+    auto tf = test::stepTf(20, 30);
+    ProxyParams params;
+    params.faces = 2000;
+    params.coarse_cells = 16;  // blocks of 4 voxels
+    Mesh proxy;
+    ProxyReport report;
+    Status s = buildIsoProxy(*vol, tf, params, &proxy, &report);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(report.coarse_block, (std::array<int64_t, 3>{4, 4, 4}));
+    EXPECT_TRUE(checkClosedManifold(proxy, "proxy").ok());
+    bool self = true;
+    EXPECT_TRUE(meshIsClosedManifoldCgal(proxy, &self));
+    EXPECT_FALSE(self);
+    const auto visible = test::visibleVoxels(*vol, tf);
+    ASSERT_GT(visible.size(), 1000u);
+    EXPECT_EQ(report.visible_voxels, visible.size());
+    // Every visible voxel, and every point a trilinear sample can be visible at (one voxel around
+    // each visible voxel, the 26 neighbours' positions).
+    const double voxel = vol->info().spacing[0];
+    std::vector<std::array<double, 3>> reach;
+    for (const auto& p : visible)
+        for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx)
+                    reach.push_back({p[0] + dx * voxel, p[1] + dy * voxel, p[2] + dz * voxel});
+    double worst = 0;
+    EXPECT_EQ(countPointsOutside(proxy, reach, &worst), 0u) << "worst " << worst;
+    // Provenance says the proxy was contoured coarsely.
+    const std::string meta = proxyMetadata("iso", vol->info(), tf, params, report);
+    EXPECT_NE(meta.find("\"coarse_block\":[4,4,4]"), std::string::npos) << meta;
+    // Still "just outside": nothing farther out than the coarse cells' reach (block + 1 voxel + half
+    // a block to the contour, plus the wrap's offset) from the outermost visible matter.
+    double outer = 0;
+    for (const auto& p : visible) outer = std::max(outer, std::abs(p[0]));
+    double max_x = -1;
+    for (const auto& p : proxy.positions) max_x = std::max(max_x, p[0]);
+    EXPECT_LT(max_x, outer + (4 + 1 + 2 + 1) * voxel);
+}
+
+TEST(IsoProxy, CoarseProxyIsTheSameForAnyThreadCount) {
+    auto vol = coarseTestVolume();
+    auto tf = test::stepTf(20, 30);
+    ProxyParams params;
+    params.faces = 1500;
+    params.coarse_cells = 20;
+    Mesh a, b;
+    params.threads = 1;
+    ASSERT_TRUE(buildIsoProxy(*vol, tf, params, &a, nullptr).ok());
+    params.threads = 3;
+    ASSERT_TRUE(buildIsoProxy(*vol, tf, params, &b, nullptr).ok());
+    EXPECT_EQ(a.positions, b.positions);
+    EXPECT_EQ(a.triangles, b.triangles);
+}
+
+TEST(IsoProxy, IntegerDataClassifiesThroughItsTableExactlyAsThroughTheTransferFunction) {
+    // The same integer values, once as uint8 data (table) and once as float data (the TF per voxel),
+    // with TF breakpoints between integers: the same visible set, hence the same proxy.
+    auto f = test::makeVolume(48, [](double x, double y, double z) {
+        return float(std::round(std::clamp(127.5 * (1 + std::sin(3 * x) * std::cos(2 * y) - z * z), 0.0, 255.0)));
+    });
+    VolumeInfo info = f->info();
+    info.source_type = ScalarType::UInt8;
+    MemoryVolume u(info, f->voxels());
+    info.source_type = ScalarType::Float32;
+    MemoryVolume g(info, f->voxels());
+    auto tf = test::stepTf(150.5, 160.25);
+    ProxyParams params;
+    params.faces = 1200;
+    params.coarse_cells = 16;
+    Mesh a, b;
+    ProxyReport ra, rb;
+    ASSERT_TRUE(buildIsoProxy(u, tf, params, &a, &ra).ok());
+    ASSERT_TRUE(buildIsoProxy(g, tf, params, &b, &rb).ok());
+    EXPECT_GT(ra.visible_voxels, 100u);
+    EXPECT_EQ(ra.visible_voxels, rb.visible_voxels);
+    EXPECT_EQ(ra.checked_voxels, rb.checked_voxels);
+    EXPECT_EQ(a.positions, b.positions);
+    EXPECT_EQ(a.triangles, b.triangles);
+}

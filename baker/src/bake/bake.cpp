@@ -78,6 +78,7 @@ Status bakeProxy(const BakeParams& p, const BakeInputs& in, Mesh* proxy, std::st
     const VolumeInfo& info = in.volume->info();
     ProxyParams pp = p.proxy;
     if (p.editable) pp.clip.clear();  // the outer proxy unclipped, cut below as recut cuts it
+    pp.threads = p.threads;
     pp.progress = [&](const char*, uint64_t d, uint64_t n) {
         if (p.progress) p.progress("proxy", d, n);
     };

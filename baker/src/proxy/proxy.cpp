@@ -7,9 +7,11 @@
 #include <ibvr/baker/mesh_io.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <thread>
 
 namespace ibvr::baker {
 
@@ -22,38 +24,69 @@ double largestSpacing(const VolumeInfo& info) { return std::max({info.spacing[0]
 // Visible voxels: TF opacity above the threshold and value >= iso (for --iso auto the second
 // condition is implied). Returns the voxels on the visible region's boundary (a 6-neighbour not
 // visible, or on the grid's edge): a closed surface that contains them contains the whole region
-// unless it pokes into the region's interior, which the wrap's offset rules out.
+// unless it pokes into the region's interior, which the wrap's offset rules out. With `coarse`
+// active, also marks the blocks that hold visible voxels.
 struct VisibleSet {
     uint64_t count = 0;
     std::vector<std::array<double, 3>> boundary;
     std::vector<std::array<double, 3>> all_for_sphere;  // filled only when asked (sphere proxy)
+    CoarseOccupancy coarse;                             // marked when active (flags sized)
 };
 
-Status classify(const Volume& volume, const TransferFunction& tf, double iso, double threshold, bool keep_all,
-                VisibleSet* out) {
+// The visibility rule per value: a table for integer data whose range is small (every value the
+// file can hold is an integer there, so the table gives exactly what evaluating the TF gives), the
+// transfer function itself otherwise.
+class VisibleTest {
+public:
+    VisibleTest(const VolumeInfo& info, const TransferFunction& tf, double iso, double threshold)
+        : m_tf(tf), m_iso(iso), m_threshold(threshold) {
+        const bool integer = info.source_type != ScalarType::Float32 && info.source_type != ScalarType::Float64;
+        const double range = info.value_max - info.value_min;
+        if (!integer || !(range >= 0) || range > double(1 << 20) || std::floor(info.value_min) != info.value_min)
+            return;
+        m_lo = info.value_min;
+        m_table.resize(size_t(range) + 1);
+        for (size_t i = 0; i < m_table.size(); ++i) m_table[i] = evaluate(float(m_lo + double(i))) ? 1 : 0;
+    }
+    bool operator()(float v) const {
+        const double i = double(v) - m_lo;
+        if (i >= 0 && i < double(m_table.size()) && i == std::floor(i)) return m_table[size_t(i)] != 0;
+        return evaluate(v);
+    }
+
+private:
+    bool evaluate(float v) const {
+        float rgba[4];
+        m_tf.evaluate(v, rgba);
+        return v >= m_iso && rgba[3] > m_threshold;
+    }
+    const TransferFunction& m_tf;
+    double m_iso, m_threshold;
+    double m_lo = 0;
+    std::vector<uint8_t> m_table;
+};
+
+// One run of z planes [z0, z1) of classify(): its own window of three planes and its own lists,
+// joined in z order afterwards, so the result does not depend on the thread count.
+void classifyPlanes(const Volume& volume, const VisibleTest& visible, bool keep_all, int64_t z0, int64_t z1,
+                    CoarseOccupancy* coarse, VisibleSet* out) {
     const VolumeInfo& info = volume.info();
     const int64_t nx = info.dims[0], ny = info.dims[1], nz = info.dims[2];
     const size_t plane = size_t(nx * ny);
     std::vector<uint8_t> vis[3] = {std::vector<uint8_t>(plane, 0), std::vector<uint8_t>(plane, 0),
                                    std::vector<uint8_t>(plane, 0)};
     std::vector<float> values(plane);
-    // Classification cache per distinct value would need a bounded range; evaluating the TF is cheap
-    // enough (a binary search over a handful of points) for the volumes the baker takes.
     auto load = [&](int64_t z, std::vector<uint8_t>& dst) {
         if (z < 0 || z >= nz) {
             std::fill(dst.begin(), dst.end(), uint8_t(0));
             return;
         }
         volume.readBox(0, 0, z, nx, ny, 1, values.data());
-        for (size_t i = 0; i < plane; ++i) {
-            const float v = values[i];
-            float rgba[4];
-            tf.evaluate(v, rgba);
-            dst[i] = (v >= iso && rgba[3] > threshold) ? 1 : 0;
-        }
+        for (size_t i = 0; i < plane; ++i) dst[i] = visible(values[i]) ? 1 : 0;
     };
-    load(0, vis[1]);
-    for (int64_t z = 0; z < nz; ++z) {
+    load(z0 - 1, vis[0]);
+    load(z0, vis[1]);
+    for (int64_t z = z0; z < z1; ++z) {
         // vis[0] = z - 1, vis[1] = z, vis[2] = z + 1
         load(z + 1, vis[2]);
         for (int64_t y = 0; y < ny; ++y)
@@ -61,6 +94,7 @@ Status classify(const Volume& volume, const TransferFunction& tf, double iso, do
                 const size_t i = size_t(y * nx + x);
                 if (!vis[1][i]) continue;
                 ++out->count;
+                if (coarse) coarse->mark(x, y, z);
                 const std::array<double, 3> p{info.origin[0] + double(x) * info.spacing[0],
                                               info.origin[1] + double(y) * info.spacing[1],
                                               info.origin[2] + double(z) * info.spacing[2]};
@@ -72,6 +106,38 @@ Status classify(const Volume& volume, const TransferFunction& tf, double iso, do
             }
         std::swap(vis[0], vis[1]);
         std::swap(vis[1], vis[2]);
+    }
+}
+
+// Classifies every voxel with `threads` workers over runs of whole blocks of z planes (so no two
+// workers mark the same block). `block`: the coarse blocks to mark, {0, 0, 0} for none.
+Status classify(const Volume& volume, const TransferFunction& tf, double iso, double threshold, bool keep_all,
+                const std::array<int64_t, 3>& block, unsigned threads, VisibleSet* out) {
+    const VolumeInfo& info = volume.info();
+    const VisibleTest visible(info, tf, iso, threshold);
+    if (block[0] > 0) out->coarse.reset(info, block);
+    const int64_t nz = info.dims[2];
+    const int64_t bz = block[0] > 0 ? block[2] : 1;
+    if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+    // About four runs per worker, each a whole number of blocks.
+    const int64_t runs_wanted = std::max<int64_t>(1, std::min<int64_t>(int64_t(threads) * 4, nz));
+    const int64_t run = std::max<int64_t>(1, (nz + runs_wanted - 1) / runs_wanted + bz - 1) / bz * bz;
+    const int64_t runs = (nz + run - 1) / run;
+    std::vector<VisibleSet> parts(static_cast<size_t>(runs));
+    CoarseOccupancy* coarse = block[0] > 0 ? &out->coarse : nullptr;
+    std::atomic<int64_t> next{0};
+    auto work = [&] {
+        for (int64_t r = next++; r < runs; r = next++)
+            classifyPlanes(volume, visible, keep_all, r * run, std::min(nz, (r + 1) * run), coarse, &parts[size_t(r)]);
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < std::min<unsigned>(threads, unsigned(runs)); ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    for (VisibleSet& part : parts) {
+        out->count += part.count;
+        out->boundary.insert(out->boundary.end(), part.boundary.begin(), part.boundary.end());
+        out->all_for_sphere.insert(out->all_for_sphere.end(), part.all_for_sphere.begin(), part.all_for_sphere.end());
     }
     return Status::success();
 }
@@ -92,17 +158,27 @@ Status resolveIso(const VolumeInfo& info, const TransferFunction& tf, const Prox
 void setAllFlags(Mesh* mesh, uint8_t flags) { mesh->face_flags.assign(mesh->triangles.size(), flags); }
 
 // What both proxies begin with: a fresh report, the face target checked, the isovalue resolved and
-// the visible voxels classified (`keep_all`: every one of them, for the sphere).
+// the visible voxels classified (`keep_all`: every one of them, for the sphere; `block`: the coarse
+// blocks to mark, {0, 0, 0} for none).
 Status startProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, bool keep_all,
-                  ProxyReport* r, double* iso, VisibleSet* visible) {
+                  const std::array<int64_t, 3>& block, ProxyReport* r, double* iso, VisibleSet* visible) {
     *r = ProxyReport{};
     if (params.faces < 4) return Status::paramError("faces", "faces: must be at least 4");
     if (Status s = resolveIso(volume.info(), tf, params, iso); !s.ok()) return s;
     r->iso = *iso;
     if (!keep_all && params.progress) params.progress("mc", 0, 2);
-    if (Status s = classify(volume, tf, *iso, params.opacity_threshold, keep_all, visible); !s.ok()) return s;
+    if (Status s = classify(volume, tf, *iso, params.opacity_threshold, keep_all, block, params.threads, visible);
+        !s.ok())
+        return s;
     r->visible_voxels = visible->count;
     return Status::success();
+}
+
+// The surface the wrap starts from: marching cubes of the volume itself at the isovalue when it
+// fits the coarse budget, else of the conservative coarse occupancy grid (occupancy.cpp).
+Status wrapInput(const Volume& volume, double iso, const VisibleSet& visible, Mesh* soup) {
+    if (visible.coarse.flags.empty()) return marchingCubes(volume, iso, soup);
+    return coarseOccupancySoup(visible.coarse, volume.info(), soup);
 }
 
 }  // namespace
@@ -114,22 +190,40 @@ Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const Pro
     const double t0 = seconds();
     double iso = 0;
     VisibleSet visible;
-    if (Status s = startProxy(volume, tf, params, false, &r, &iso, &visible); !s.ok()) return s;
     const VolumeInfo& info = volume.info();
+    const std::array<int64_t, 3> block = coarseBlockSize(info, params.coarse_cells);
+    const bool coarse = block[0] > 1 || block[1] > 1 || block[2] > 1;
+    const std::array<int64_t, 3> no_block{0, 0, 0};
+    if (Status s = startProxy(volume, tf, params, false, coarse ? block : no_block, &r, &iso, &visible); !s.ok())
+        return s;
+    r.coarse_block = coarse ? block : std::array<int64_t, 3>{1, 1, 1};
     if (visible.count == 0)
         return Status::error(info.source + ": no voxel is visible with this transfer function and iso " +
                              std::to_string(iso));
     Mesh soup;
-    if (Status s = marchingCubes(volume, iso, &soup); !s.ok()) return s;
+    if (Status s = wrapInput(volume, iso, visible, &soup); !s.ok()) return s;
     r.mc_triangles = soup.triangles.size();
     if (params.progress) params.progress("mc", 2, 2);
     r.seconds_mc = seconds() - t0;
 
     const double voxel = largestSpacing(info);
     double alpha = params.alpha_voxels * voxel;
+    bool alpha_adapted = false;
+    if (coarse && params.adapt_alpha) {
+        // A ball smaller than a coarse cell would only trace the cells' staircase.
+        for (int a = 0; a < 3; ++a) alpha = std::max(alpha, double(r.coarse_block[size_t(a)]) * info.spacing[a]);
+        // On the coarse grid the first wrap is sized ahead: a wrap has about kWrapTrianglesPerArea
+        // triangles per alpha^2 of the surface it follows (1.3 to 1.5 measured on CT, angiography and
+        // botany; equilateral triangles of edge alpha would give 2.3), and a wrap at a ball too small
+        // for the face budget costs several times the one that fits it. The rule is the one below
+        // (re-wrap at 1.15 sqrt(wrap / faces) alpha), applied to the predicted wrap; the measured
+        // one may still correct it once.
+        constexpr double kWrapTrianglesPerArea = 1.4;
+        const double predicted = kWrapTrianglesPerArea * meshArea(soup) / (alpha * alpha);
+        if (predicted > 4.0 * double(params.faces)) alpha *= 1.15 * std::sqrt(predicted / double(params.faces));
+    }
     double offset = params.offset_voxels * voxel;
     Mesh mesh;
-    bool alpha_adapted = false;
     for (int attempt = 1; attempt <= std::max(1, params.max_attempts); ++attempt) {
         r.attempts = attempt;
         double t1 = seconds();
@@ -258,7 +352,7 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
     const double t0 = seconds();
     double iso = 0;
     VisibleSet visible;
-    if (Status s = startProxy(volume, tf, params, true, &r, &iso, &visible); !s.ok()) return s;
+    if (Status s = startProxy(volume, tf, params, true, {0, 0, 0}, &r, &iso, &visible); !s.ok()) return s;
     const auto& pts = visible.all_for_sphere;
     if (pts.empty()) return Status::error(info.source + ": no voxel is visible with this transfer function");
     // Ritter's bounding sphere (two sweeps, then grow), exact enough: the result bounds every point.

@@ -34,6 +34,8 @@ std::string proxyMetadata(const std::string& kind, const VolumeInfo& volume, con
            {"offset", report.offset},
            {"clip", clipJson(params.clip)},
            {"triangles", report.final_triangles}};
+    // Only proxies contoured on the coarse grid say so (finer ones keep their bytes from before it).
+    if (report.coarse_block != std::array<int64_t, 3>{1, 1, 1}) j["coarse_block"] = report.coarse_block;
     return j.dump();
 }
 

@@ -3,7 +3,13 @@
 // The iso proxy (buildIsoProxy) is a closed, manifold, outward-oriented triangle mesh just outside
 // everything the transfer function shows:
 //   1. marching cubes on the volume at the isovalue (hand-written, table-free tetrahedral variant;
-//      marching.cpp), with the grid padded by one below-iso layer so surfaces close at the box faces;
+//      marching.cpp), with the grid padded by one below-iso layer so surfaces close at the box faces.
+//      A volume longer than `coarse_cells` voxels along its longest side is contoured coarsely
+//      instead: voxels are grouped into blocks (about `coarse_cells` along that side), every node of
+//      a block grid within reach of a visible voxel is set, and marching cubes of that 0/1 grid gives
+//      a surface that strictly contains every point within one voxel of a visible voxel
+//      (occupancy.cpp). Its cost follows the visible surface at the coarse resolution; the one pass
+//      over every voxel (classification) is multithreaded and uses a table for integer data;
 //   2. CGAL::alpha_wrap_3 of that triangle soup with alpha of two voxels and an offset of 0.3 voxel
 //      (grown where step 4 needs it): the wrap is
 //      watertight, 2-manifold, outer-only (closed interior shells are never reached by the wrapping
@@ -40,7 +46,12 @@ struct ProxyParams {
     // When the first wrap has more than 4x `faces` triangles, re-wrap once with alpha scaled so the
     // wrap has about `faces` (little simplification, so no chords through thin structures).
     bool adapt_alpha = true;
-    int max_attempts = 4;                     // containment retries (offset grows each time)
+    int max_attempts = 4;  // containment retries (offset grows each time)
+    // Volumes whose longest side spans more than this many voxels start the wrap from the coarse
+    // occupancy grid (blocks of voxels about this many along the longest side) instead of marching
+    // cubes of every voxel; 0: always every voxel. See the file comment.
+    uint32_t coarse_cells = 128;
+    unsigned threads = 0;                     // classification workers (0: all cores); the proxy is the same for any
     std::vector<std::array<double, 4>> clip;  // keep A x + B y + C z + D >= 0
     // (stage, done, total): stage is "mc", "wrap", "simplify", "check"
     std::function<void(const char*, uint64_t, uint64_t)> progress;
@@ -55,6 +66,7 @@ struct ProxyReport {
     double offset = 0;  // world units, of the accepted wrap
     double alpha = 0;   // world units, of the accepted wrap (after adapt_alpha)
     int attempts = 0;
+    std::array<int64_t, 3> coarse_block{1, 1, 1};  // voxels per occupancy block ({1, 1, 1}: every voxel)
     double seconds_mc = 0, seconds_wrap = 0, seconds_simplify = 0, seconds_check = 0;
 };
 
