@@ -60,18 +60,6 @@ std::vector<uint8_t> encodeProxy(const ProxyMesh& p) {
     return out;
 }
 
-std::vector<uint8_t> encodeVisibility(const Visibility& v, uint32_t vertex_count) {
-    std::vector<uint8_t> out;
-    out.reserve(kVisibilityHeaderSize + v.bits.size() * 8);
-    ByteWriter w(&out);
-    w.u32(vertex_count);
-    w.u32(v.view_count);
-    w.u32(v.words_per_vertex);
-    w.u32(0);
-    for (uint64_t b : v.bits) w.u64(b);
-    return out;
-}
-
 std::vector<uint8_t> encodeBsp(const std::vector<BspNode>& nodes) {
     std::vector<uint8_t> out;
     out.reserve(kBspHeaderSize + nodes.size() * kBspNodeSize);
@@ -192,6 +180,32 @@ Status validateAsset(const AssetData& a) {
     return Status::success();
 }
 
+// Makes one context with the file's frame parameters (checksum, content size, level).
+ZSTD_CCtx* makeContext(int level) {
+    ZSTD_CCtx* cctx = ZSTD_createCCtx();
+    if (!cctx) return nullptr;
+    ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, level);
+    ZSTD_CCtx_setParameter(cctx, ZSTD_c_checksumFlag, 1);
+    ZSTD_CCtx_setParameter(cctx, ZSTD_c_contentSizeFlag, 1);
+    return cctx;
+}
+
+// One frame; its bytes depend only on the payload and the level.
+std::string compressFrame(ZSTD_CCtx* cctx, const PendingSection& s, std::vector<uint8_t>* frame) {
+    frame->resize(ZSTD_compressBound(s.raw.size()));
+    const size_t r = ZSTD_compress2(cctx, frame->data(), frame->size(), s.raw.data(), s.raw.size());
+    if (ZSTD_isError(r)) return "section '" + sectionLabel(s.type, s.index) + "': zstd: " + ZSTD_getErrorName(r);
+    frame->resize(r);
+    return std::string();
+}
+
+Status checkLevel(int level, const char* who) {
+    if (level < 1 || level > ZSTD_maxCLevel())
+        return Status::error(std::string(who) + ": zstd level " + std::to_string(level) + " is not in [1, " +
+                             std::to_string(ZSTD_maxCLevel()) + "]");
+    return Status::success();
+}
+
 // Compresses every section, several at a time. zstd's output for one frame does not depend on
 // which thread makes it, so the bytes are the same for any thread count.
 Status compressAll(std::vector<PendingSection>* sections, int level) {
@@ -202,27 +216,20 @@ Status compressAll(std::vector<PendingSection>* sections, int level) {
     std::mutex error_mutex;
     std::string error;
     auto work = [&]() {
-        ZSTD_CCtx* cctx = ZSTD_createCCtx();
+        ZSTD_CCtx* cctx = makeContext(level);
         if (!cctx) {
             std::lock_guard<std::mutex> lock(error_mutex);
             error = "encodeAsset: cannot create a zstd context";
             return;
         }
-        ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, level);
-        ZSTD_CCtx_setParameter(cctx, ZSTD_c_checksumFlag, 1);
-        ZSTD_CCtx_setParameter(cctx, ZSTD_c_contentSizeFlag, 1);
         try {
             for (size_t i = next++; i < n; i = next++) {
                 PendingSection& s = (*sections)[i];
-                s.stored.resize(ZSTD_compressBound(s.raw.size()));
-                size_t r = ZSTD_compress2(cctx, s.stored.data(), s.stored.size(), s.raw.data(), s.raw.size());
-                if (ZSTD_isError(r)) {
+                if (std::string e = compressFrame(cctx, s, &s.stored); !e.empty()) {
                     std::lock_guard<std::mutex> lock(error_mutex);
-                    error =
-                        "encodeAsset: section '" + sectionLabel(s.type, s.index) + "': zstd: " + ZSTD_getErrorName(r);
+                    error = "encodeAsset: " + e;
                     break;
                 }
-                s.stored.resize(r);
                 s.raw = {};
             }
         } catch (const std::exception& e) {
@@ -241,13 +248,37 @@ Status compressAll(std::vector<PendingSection>* sections, int level) {
     return error.empty() ? Status::success() : Status::error(error);
 }
 
+// Rank of a section type in the file order (layoutAsset).
+int typeRank(uint32_t type) {
+    switch (type) {
+        case kTypeMetadata: return 0;
+        case kTypeCameras: return 1;
+        case kTypeProxy: return 2;
+        case kTypeVisibility: return 3;
+        case kTypeBsp: return 4;
+        case kTypeKeyView: return 5;
+        case kTypeRaySlices: return 6;
+        default: return -1;
+    }
+}
+
 }  // namespace
 
-Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level) {
+std::vector<uint8_t> visibilityPayload(const Visibility& v, uint32_t vertex_count) {
+    std::vector<uint8_t> out;
+    out.reserve(kVisibilityHeaderSize + v.bits.size() * 8);
+    detail::ByteWriter w(&out);
+    w.u32(vertex_count);
+    w.u32(v.view_count);
+    w.u32(v.words_per_vertex);
+    w.u32(0);
+    for (uint64_t b : v.bits) w.u64(b);
+    return out;
+}
+
+Status compressAssetSections(const AssetData& asset, int level, std::vector<CompressedSection>* out) {
     out->clear();
-    if (level < 1 || level > ZSTD_maxCLevel())
-        return Status::error("encodeAsset: zstd level " + std::to_string(level) + " is not in [1, " +
-                             std::to_string(ZSTD_maxCLevel()) + "]");
+    if (Status s = checkLevel(level, "encodeAsset"); !s.ok()) return s;
     if (Status s = validateAsset(asset); !s.ok()) return s;
 
     std::vector<PendingSection> sections;
@@ -262,7 +293,7 @@ Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level)
     add(kTypeMetadata, 0, kFlagCritical, std::vector<uint8_t>(asset.metadata_json.begin(), asset.metadata_json.end()));
     add(kTypeCameras, 0, kFlagCritical, encodeCameras(asset.cameras));
     add(kTypeProxy, 0, kFlagCritical, encodeProxy(asset.proxy));
-    add(kTypeVisibility, 0, kFlagCritical, encodeVisibility(asset.visibility, asset.proxy.vertexCount()));
+    add(kTypeVisibility, 0, kFlagCritical, visibilityPayload(asset.visibility, asset.proxy.vertexCount()));
     add(kTypeBsp, 0, kFlagCritical, encodeBsp(asset.bsp));
     for (size_t i = 0; i < asset.key_views.size(); ++i)
         add(kTypeKeyView, uint32_t(i), kFlagCritical, encodeKeyView(asset.key_views[i]));
@@ -273,30 +304,78 @@ Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level)
     std::vector<uint64_t> decoded_sizes(sections.size());
     for (size_t i = 0; i < sections.size(); ++i) decoded_sizes[i] = sections[i].raw.size();
     if (Status s = compressAll(&sections, level); !s.ok()) return s;
+    out->resize(sections.size());
+    for (size_t i = 0; i < sections.size(); ++i) {
+        CompressedSection& c = (*out)[i];
+        c.type = sections[i].type;
+        c.index = sections[i].index;
+        c.flags = sections[i].flags;
+        c.decoded_size = decoded_sizes[i];
+        c.frame = std::move(sections[i].stored);
+    }
+    return Status::success();
+}
 
+Status compressSection(uint32_t type, uint32_t index, uint32_t flags, const std::vector<uint8_t>& payload, int level,
+                       CompressedSection* out) {
+    if (Status s = checkLevel(level, "compressSection"); !s.ok()) return s;
+    ZSTD_CCtx* cctx = makeContext(level);
+    if (!cctx) return Status::error("compressSection: cannot create a zstd context");
+    PendingSection s;
+    s.type = type;
+    s.index = index;
+    s.raw = payload;
+    const std::string e = compressFrame(cctx, s, &out->frame);
+    ZSTD_freeCCtx(cctx);
+    if (!e.empty()) return Status::error("compressSection: " + e);
+    out->type = type;
+    out->index = index;
+    out->flags = flags;
+    out->decoded_size = payload.size();
+    return Status::success();
+}
+
+Status layoutAsset(const std::vector<CompressedSection>& sections, std::vector<uint8_t>* out) {
+    out->clear();
+    // File order: each type in its rank, indices counting from 0 within the indexed types.
+    int rank = -1;
+    uint32_t next_index = 0;
+    for (size_t i = 0; i < sections.size(); ++i) {
+        const CompressedSection& s = sections[i];
+        const int r = typeRank(s.type);
+        const std::string where =
+            "layoutAsset: section " + std::to_string(i) + " ('" + sectionLabel(s.type, s.index) + "')";
+        if (r < 0) return Status::error(where + ": unknown type");
+        if (r < rank || (r == rank && r < 5)) return Status::error(where + ": out of file order");
+        if (r != rank) next_index = 0;
+        if (s.index != (r >= 5 ? next_index : 0u)) return Status::error(where + ": index out of order");
+        ++next_index;
+        rank = r;
+    }
+    if (sections.size() > AssetLimits{}.max_sections) return Status::error("layoutAsset: too many sections");
     // Canonical layout: header, table, then each payload at the next multiple of 64.
     const uint64_t table_size = uint64_t(sections.size()) * kEntrySize;
     std::vector<uint64_t> offsets(sections.size());
     uint64_t end = kHeaderSize + table_size;
     for (size_t i = 0; i < sections.size(); ++i) {
         offsets[i] = alignUp(end);
-        end = offsets[i] + sections[i].stored.size();
+        end = offsets[i] + sections[i].frame.size();
     }
     const uint64_t file_size = alignUp(end);
     out->assign(size_t(file_size), 0);
     uint8_t* base = out->data();
 
     for (size_t i = 0; i < sections.size(); ++i) {
-        const PendingSection& s = sections[i];
+        const CompressedSection& s = sections[i];
         uint8_t* e = base + kHeaderSize + i * kEntrySize;
         storeU32(e + kEntType, s.type);
         storeU32(e + kEntFlags, s.flags);
         storeU64(e + kEntOffset, offsets[i]);
-        storeU64(e + kEntStoredSize, s.stored.size());
-        storeU64(e + kEntDecodedSize, decoded_sizes[i]);
-        storeU64(e + kEntChecksum, xxh64(s.stored.data(), s.stored.size()));
+        storeU64(e + kEntStoredSize, s.frame.size());
+        storeU64(e + kEntDecodedSize, s.decoded_size);
+        storeU64(e + kEntChecksum, xxh64(s.frame.data(), s.frame.size()));
         storeU32(e + kEntIndex, s.index);
-        std::memcpy(base + offsets[i], s.stored.data(), s.stored.size());
+        std::memcpy(base + offsets[i], s.frame.data(), s.frame.size());
     }
     std::memcpy(base + kHdrIdentifier, kIdentifier, sizeof(kIdentifier));
     storeU16(base + kHdrMajor, kMajorVersion);
@@ -307,6 +386,13 @@ Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level)
     storeU64(base + kHdrTableChecksum, xxh64(base + kHeaderSize, size_t(table_size)));
     storeU64(base + kHdrChecksum, xxh64(base, kHdrChecksum));
     return Status::success();
+}
+
+Status encodeAsset(const AssetData& asset, std::vector<uint8_t>* out, int level) {
+    out->clear();
+    std::vector<CompressedSection> sections;
+    if (Status s = compressAssetSections(asset, level, &sections); !s.ok()) return s;
+    return layoutAsset(sections, out);
 }
 
 Status writeAsset(const std::string& path, const AssetData& asset, int level) {
