@@ -40,6 +40,7 @@ TARGETS=(
   depth_png:tests/corpus/depth_png
   asset_metadata:tests/corpus/metadata
   progress_record:tests/corpus/progress
+  part:tests/corpus/part
 )
 if [ -n "$only" ]; then
   sel=()

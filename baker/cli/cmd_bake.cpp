@@ -1,5 +1,6 @@
 // baker/cli/cmd_bake.cpp: `ibvr-bake bake VOLUME [--tf TF] [--views SPEC] [--slices N] [--size WxH]
-// [--proxy iso|sphere|FILE] [--clip ...] -o ASSET.olf`: every stage in one process (bake.h), slices
+// [--proxy iso|sphere|FILE] [--clip ...] [--shard K/N] -o ASSET.olf|PART`: every stage in one process
+// (bake.h), or with --shard the part of shard K of N (part.h), slices
 // kept in memory unless --keep-slices. Defaults (see --help) are what the quality targets were met with.
 // The asset is written atomically at the end: a failed or interrupted bake leaves the previous file
 // (or none). Kept slices this run wrote are removed on failure too, unless --resume, which keeps
@@ -13,13 +14,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 namespace ibvr::cli {
 namespace {
 
 struct BakeOptions {
-    std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", keep, out;
+    std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", keep, out, shard;
     double fov = 30, step = 0;
     int slices = 20;
     PackOptions pack;
@@ -58,15 +60,27 @@ int runBake(const BakeOptions& o) {
     if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
     p.pack.zstd_level = o.pack.level;
     p.pack.depth_scale = o.pack.depth_scale;
+    if (!o.shard.empty())
+        if (formats::Status s = baker::parseShardSpec(o.shard, &p.shard); !s.ok()) return fail(s);
     StageProgress bar;
     p.progress = bar.callback();
     baker::BakeReport report;
-    formats::Status s = baker::bakeAsset(o.out, p, &report);
+    formats::Status s;
+    if (o.shard.empty()) {
+        s = baker::bakeAsset(o.out, p, &report);
+    } else {
+        baker::BakePart part;
+        s = baker::bakePart(p, &part, &report);
+        if (s.ok()) s = baker::writePart(o.out, part);
+        std::error_code ec;
+        if (s.ok()) report.asset_bytes = uint64_t(std::filesystem::file_size(o.out, ec));
+    }
     bar.finish();
     if (!s.ok()) return fail(s);
     cleanup.keep();
-    std::fprintf(stderr, "bake: %zu views, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
-                 report.tf_name.c_str(), report.proxy.final_triangles, report.pack.triangles);
+    std::fprintf(stderr, "bake: %zu views%s, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
+                 o.shard.empty() ? "" : (" (the part of shard " + o.shard + ")").c_str(), report.tf_name.c_str(),
+                 report.proxy.final_triangles, report.pack.triangles);
     std::fprintf(stderr, "  %-11s %9s %12s\n", "stage", "seconds", "MB");
     for (const auto& st : report.stages)
         std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
@@ -103,8 +117,11 @@ IBVR_BAKE_COMMAND(
                      "no depth planes beside the key views (a smaller asset; the runtime then cannot "
                      "correct lookups for depth; docs/benchmarks.md)");
         sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
+        sub.add_option("--shard", o->shard,
+                       "K/N: bake only the part shard K of N owns (views v with v % N == K) and write it as a "
+                       "part to -o; `ibvr-bake merge` of all N parts gives this bake's exact bytes");
         addPackOptions(sub, &o->pack);
-        addOutputOption(sub, &o->out, "output asset (.olf)");
+        addOutputOption(sub, &o->out, "output asset (.olf), or the part with --shard");
         return [o] { return runBake(*o); };
     });
 

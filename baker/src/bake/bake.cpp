@@ -10,10 +10,12 @@
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/slice_writer.h>
 #include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/olf_layout.h>
 #include <ibvr/formats/view_set.h>
 
 #include <sys/stat.h>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -136,6 +138,9 @@ struct ViewTotals {
 Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, SliceSetWriter* kept, PackInput* input,
                  ViewTotals* totals) {
     const size_t views = in.cameras.size();
+    const ShardSpec& shard = p.shard;
+    size_t done = 0, owned = 0;
+    for (size_t v = 0; v < views; ++v) owned += shard.owns(v) ? 1 : 0;
     input->key_views.resize(views);
     if (p.editable) input->ray_slices.resize(views);
     std::vector<ImageRGBA> slices, fronts;
@@ -143,6 +148,12 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
     DepthBuffer depth;
     ImageRGBA key;
     for (size_t v = 0; v < views; ++v) {
+        if (!shard.owns(v)) {
+            // Another shard's view: a valid empty placeholder (part.h keeps only the shard's own).
+            input->key_views[v].width = in.cameras[v].width;
+            input->key_views[v].height = in.cameras[v].height;
+            continue;
+        }
         const double a = seconds();
         const std::vector<double> depths = evenSliceDepths(in.volume->info(), in.cameras[v], p.slices);
         std::string why;
@@ -183,7 +194,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         totals->key_bytes += input->key_views[v].rgba.size();
         totals->seconds_slices += b - a;
         totals->seconds_keys += seconds() - b;
-        if (p.progress) p.progress("slices", v + 1, views);
+        if (p.progress) p.progress("slices", ++done, owned);
     }
     return kept ? kept->finish() : Status::success();
 }
@@ -194,21 +205,67 @@ std::string defaultTransferFunction(const VolumeInfo& info) {
     return (info.value_max > 1000 || info.value_min < -500) ? "ct-bone" : "generic";
 }
 
-Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* report) {
-    BakeReport local;
-    BakeReport& rep = report ? *report : local;
-    rep = BakeReport{};
+namespace {
+
+// What the bytes of a bake depend on, for part headers (part.h): the volume's facts (not its path or
+// modification time, so copies on different machines agree), the resolved transfer function and
+// every option but the thread count.
+std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
+    json volume = detail::parseOr(volumeFingerprint(p.volume_path, in.volume->info()), json::object());
+    if (volume.contains("file") && volume["file"].is_object()) volume["file"].erase("mtime_ns");
+    const ProxyParams& q = p.proxy;
+    json clip = json::array();
+    for (const auto& c : q.clip) clip.push_back({c[0], c[1], c[2], c[3]});
+    const json proxy{{"spec", p.proxy_spec},
+                     {"file", isBuiltProxy(p.proxy_spec)
+                                  ? json(nullptr)
+                                  : detail::parseOr(volumeFingerprint(p.proxy_spec, {}), json(nullptr))["file"]},
+                     {"iso", std::isnan(q.iso) ? json("auto") : json(q.iso)},
+                     {"opacity_threshold", q.opacity_threshold},
+                     {"faces", q.faces},
+                     {"alpha_voxels", q.alpha_voxels},
+                     {"offset_voxels", q.offset_voxels},
+                     {"adapt_alpha", q.adapt_alpha},
+                     {"max_attempts", q.max_attempts},
+                     {"coarse_cells", q.coarse_cells},
+                     {"clip", clip}};
+    const PackParams& k = p.pack;
+    const json pack{{"depth_scale", k.depth_scale},
+                    {"bsp", {k.bsp.candidates, k.bsp.sample, k.bsp.split_weight, k.bsp.epsilon}},
+                    {"visibility", {k.visibility.rel_tolerance, k.visibility.pixel_tolerance}}};
+    const json j{{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
+                 {"volume", volume},
+                 {"tf", detail::parseOr(in.tf.toJson(), json(in.tf.name))},
+                 {"views", p.views_spec},
+                 {"fov", p.fov_deg},
+                 {"size", {p.width, p.height}},
+                 {"slices", p.slices},
+                 {"step", p.step},
+                 {"proxy", proxy},
+                 {"editable", p.editable},
+                 {"content_depth", p.content_depth},
+                 {"pack", pack},
+                 {"zstd_level", k.zstd_level}};
+    return j.dump();
+}
+
+// Every stage up to the packed asset: the views outside p.shard stay placeholders. `fingerprint`
+// (may be null): bakeFingerprint of the inputs.
+Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset, std::string* fingerprint) {
     double t = seconds();
     auto stage = [&](const char* name, uint64_t bytes) {
         const double now = seconds();
         rep.stages.push_back({name, now - t, bytes});
         t = now;
     };
+    if (p.shard.count > 1 && (!p.keep_slices_dir.empty() || p.resume))
+        return Status::paramError("shard", "shard: --keep-slices and --resume are for one-process bakes");
 
     BakeInputs in;
     if (Status s = loadInputs(p, &in); !s.ok()) return s;
     rep.tf_name = in.tf.name;
     rep.views = in.cameras.size();
+    if (fingerprint) *fingerprint = bakeFingerprint(p, in);
     stage("load", in.volume->info().voxelCount() * 4);
 
     PackInput input;
@@ -232,20 +289,59 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
     rep.stages.push_back({"slices", totals.seconds_slices, totals.slice_bytes});
     rep.stages.push_back({"keyviews", totals.seconds_keys, totals.key_bytes});
 
-    formats::AssetData asset;
     PackParams pk = p.pack;
     pk.threads = p.threads;
     pk.progress = p.progress;
-    if (Status s = packAsset(input, pk, &asset, &rep.pack); !s.ok()) return s;
+    pk.visibility.view_offset = p.shard.index;
+    pk.visibility.view_stride = p.shard.count;
+    if (Status s = packAsset(input, pk, asset, &rep.pack); !s.ok()) return s;
     rep.stages.push_back({"bsp", rep.pack.seconds_bsp, rep.pack.bsp_nodes * sizeof(formats::BspNode)});
-    rep.stages.push_back({"visibility", rep.pack.seconds_visibility, asset.visibility.bits.size() * 8});
-    t = seconds();
+    rep.stages.push_back({"visibility", rep.pack.seconds_visibility, asset->visibility.bits.size() * 8});
+    return Status::success();
+}
+
+}  // namespace
+
+Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* report) {
+    BakeReport local;
+    BakeReport& rep = report ? *report : local;
+    rep = BakeReport{};
+    if (p.shard.count != 1)
+        return Status::paramError("shard", "shard: bakeAsset bakes the whole asset; use bakePart for a shard");
+    formats::AssetData asset;
+    if (Status s = bakeData(p, rep, &asset, nullptr); !s.ok()) return s;
+    const double t = seconds();
     if (p.progress) p.progress("write", 0, 1);
-    if (Status s = formats::writeAsset(out_path, asset, pk.zstd_level); !s.ok()) return s;
+    if (Status s = formats::writeAsset(out_path, asset, p.pack.zstd_level); !s.ok()) return s;
     struct stat st {};
     rep.asset_bytes = ::stat(out_path.c_str(), &st) == 0 ? uint64_t(st.st_size) : 0;
-    stage("write", rep.asset_bytes);
+    rep.stages.push_back({"write", seconds() - t, rep.asset_bytes});
     if (p.progress) p.progress("write", 1, 1);
+    return Status::success();
+}
+
+Status bakePart(const BakeParams& p, BakePart* part, BakeReport* report) {
+    BakeReport local;
+    BakeReport& rep = report ? *report : local;
+    rep = BakeReport{};
+    *part = BakePart{};
+    formats::AssetData asset;
+    if (Status s = bakeData(p, rep, &asset, &part->header); !s.ok()) return s;
+    const double t = seconds();
+    if (p.progress) p.progress("encode", 0, 1);
+    // Placeholders compress to a few bytes; only the shard's own view sections are kept.
+    std::vector<formats::CompressedSection> all;
+    if (Status s = formats::compressAssetSections(asset, p.pack.zstd_level, &all); !s.ok()) return s;
+    part->shard = p.shard;
+    for (formats::CompressedSection& s : all) {
+        const bool view = s.type == formats::layout::kTypeKeyView || s.type == formats::layout::kTypeRaySlices;
+        if (!view || p.shard.owns(s.index)) part->sections.push_back(std::move(s));
+    }
+    uint64_t bytes = 0;
+    for (const auto& s : part->sections) bytes += s.frame.size();
+    rep.asset_bytes = bytes;
+    rep.stages.push_back({"encode", seconds() - t, bytes});
+    if (p.progress) p.progress("encode", 1, 1);
     return Status::success();
 }
 

@@ -21,7 +21,10 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
     const size_t nv = vertices.positions.size();
     vis.bits.assign(nv * vis.words_per_vertex, 0);
     unsigned threads = params.threads ? params.threads : std::max(1u, std::thread::hardware_concurrency());
-    threads = unsigned(std::min<size_t>(threads, std::max<size_t>(cameras.size(), 1)));
+    const size_t stride = std::max<uint32_t>(1, params.view_stride);
+    const size_t owned =
+        params.view_offset < cameras.size() ? (cameras.size() - params.view_offset - 1) / stride + 1 : 0;
+    threads = unsigned(std::min<size_t>(threads, std::max<size_t>(owned, 1)));
     // Each view writes only its own bit, but bits of one word are shared across views: every thread
     // collects its views' bits per vertex word index and ORs them in under a lock per view batch.
     std::atomic<size_t> next{0}, done{0};
@@ -30,8 +33,9 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
         DepthBuffer buf;
         std::vector<uint32_t> seen;
         for (;;) {
-            const size_t v = next.fetch_add(1);
-            if (v >= cameras.size()) break;
+            const size_t j = next.fetch_add(1);
+            if (j >= owned) break;
+            const size_t v = params.view_offset + j * stride;
             const formats::Camera& cam = cameras[v];
             rasteriseDepth(cam, occluder, &buf);
             const formats::CameraFrame f = formats::cameraFrame(cam);
@@ -65,7 +69,7 @@ formats::Visibility computeVisibility(const Mesh& occluder, const Mesh& vertices
             const size_t d = done.fetch_add(1) + 1;
             if (progress) {
                 std::lock_guard<std::mutex> lock(progress_mutex);
-                progress(d, cameras.size());
+                progress(d, owned);
             }
         }
     };

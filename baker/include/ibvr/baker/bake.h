@@ -10,6 +10,7 @@
 #pragma once
 
 #include <ibvr/baker/pack.h>
+#include <ibvr/baker/part.h>
 #include <ibvr/baker/proxy.h>
 #include <ibvr/baker/volume.h>
 
@@ -39,8 +40,11 @@ struct BakeParams {
     bool editable = false;      // store the slices in the asset (recut.h)
     bool content_depth = true;  // depth planes beside the key views (keyviews.h; --no-depth: none)
     unsigned threads = 0;
+    // Which views this process renders (part.h); {0, 1}: all, i.e. the whole asset (bakeAsset).
+    ShardSpec shard;
     PackParams pack;
-    // (stage, done, total) for "slices", "proxy", "keyviews", "bsp", "visibility", "write".
+    // (stage, done, total) for "slices", "proxy", "keyviews", "bsp", "visibility", "write" ("encode"
+    // instead of "write" for a part).
     std::function<void(const char*, uint64_t, uint64_t)> progress;
 };
 
@@ -64,5 +68,9 @@ struct BakeReport {
 std::string defaultTransferFunction(const VolumeInfo& info);
 
 Status bakeAsset(const std::string& out_path, const BakeParams& params, BakeReport* report);
+
+// The part of the bake that params.shard owns (part.h): every stage the asset needs, with only the
+// shard's own views rendered, composed and compressed. Not with keep_slices_dir or resume.
+Status bakePart(const BakeParams& params, BakePart* part, BakeReport* report);
 
 }  // namespace ibvr::baker

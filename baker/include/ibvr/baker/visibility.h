@@ -22,6 +22,9 @@ struct VisibilityParams {
     double rel_tolerance = 1e-3;
     double pixel_tolerance = 2.0;
     unsigned threads = 0;  // 0: all cores; the result does not depend on it
+    // Only views view_offset + k view_stride get their bits (a shard of a bake, part.h); the others
+    // stay 0.
+    uint32_t view_offset = 0, view_stride = 1;
 };
 
 // `occluder` is rasterised (normally the closed proxy before BSP splitting, so the buffer has no
