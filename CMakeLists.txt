@@ -12,6 +12,8 @@ option(IBVR_BUILD_BENCH "Build the Google Benchmark binaries" ON)
 option(IBVR_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(IBVR_WERROR "Treat warnings as errors" OFF)
 option(IBVR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# `mpirun -np N ibvr-bake bake ...` (docs/distributed.md). AUTO: with MPI when the build finds it.
+set(IBVR_WITH_MPI AUTO CACHE STRING "Build ibvr-bake with MPI: ON, OFF or AUTO")
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

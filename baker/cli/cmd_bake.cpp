@@ -8,6 +8,7 @@
 #include "command.h"
 #include "common_options.h"
 #include "interrupt.h"
+#include "mpi_bake.h"
 
 #include <ibvr/baker/bake.h>
 #include <ibvr/formats/file_write.h>
@@ -62,8 +63,24 @@ int runBake(const BakeOptions& o) {
     p.pack.depth_scale = o.pack.depth_scale;
     if (!o.shard.empty())
         if (formats::Status s = baker::parseShardSpec(o.shard, &p.shard); !s.ok()) return fail(s);
+    auto summary = [&](const baker::BakeReport& report, uint64_t asset_bytes, unsigned ranks) {
+        std::fprintf(stderr, "bake: %zu views%s, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
+                     !o.shard.empty() ? (" (the part of shard " + o.shard + ")").c_str()
+                     : ranks > 1      ? (" over " + std::to_string(ranks) + " MPI ranks (rank 0's stages)").c_str()
+                                      : "",
+                     report.tf_name.c_str(), report.proxy.final_triangles, report.pack.triangles);
+        std::fprintf(stderr, "  %-11s %9s %12s\n", "stage", "seconds", "MB");
+        for (const auto& st : report.stages)
+            std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
+        std::fprintf(stderr, "  %-11s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(asset_bytes) / 1e6,
+                     o.out.c_str());
+    };
     StageProgress bar;
     p.progress = bar.callback();
+    if (o.shard.empty() && launchedByMpiLauncher()) {
+        cleanup.keep();  // rank 0 writes atomically; nothing else to remove
+        return bakeOverMpi(p, o.out, summary);
+    }
     baker::BakeReport report;
     formats::Status s;
     if (o.shard.empty()) {
@@ -78,19 +95,12 @@ int runBake(const BakeOptions& o) {
     bar.finish();
     if (!s.ok()) return fail(s);
     cleanup.keep();
-    std::fprintf(stderr, "bake: %zu views%s, tf %s, proxy %zu triangles (%zu after BSP)\n", report.views,
-                 o.shard.empty() ? "" : (" (the part of shard " + o.shard + ")").c_str(), report.tf_name.c_str(),
-                 report.proxy.final_triangles, report.pack.triangles);
-    std::fprintf(stderr, "  %-11s %9s %12s\n", "stage", "seconds", "MB");
-    for (const auto& st : report.stages)
-        std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
-    std::fprintf(stderr, "  %-11s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(report.asset_bytes) / 1e6,
-                 o.out.c_str());
+    summary(report, report.asset_bytes, 1);
     return 0;
 }
 
 IBVR_BAKE_COMMAND(
-    "bake", "volume -> .olf asset in one process (slices, proxy, key views, pack)", 60,
+    "bake", "volume -> .olf asset (slices, proxy, key views, pack); --shard K/N or mpirun spread it", 60,
     [](CLI::App& sub) -> std::function<int()> {
         auto o = std::make_shared<BakeOptions>();
         sub.add_option("VOLUME", o->volume, "volume file")->required();

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# bench/bench_mpi.sh [BUILD_DIR] [OUT_DIR]: the distributed bake side by side (issue 18): one process
+# with --threads 1 against `mpirun -np 2 ... --threads 1` (shared memory), the same over TCP
+# (--mca btl tcp,self, the transport between machines) and 3 ranks on this machine's cores, on the
+# shared bonsai with `--views sphere:96 --slices 20 --size 256x256`. Prints wall seconds, the speed-up
+# against the one-process run and whether the bytes are identical (cmp). Run on a quiet machine;
+# not in CI (a few minutes on 2 cores). Needs IBVR_DATA and an ibvr-bake built with MPI.
+set -euo pipefail
+build=${1:-build}
+out=${2:-$(mktemp -d /tmp/ibvr-mpi.XXXXXX)}
+bake=$(readlink -f "$build/baker/ibvr-bake")
+vol=${IBVR_DATA:?set IBVR_DATA}/volumes/ct_bonsai_256x256x256_uint8.nrrd
+args="--views sphere:96 --slices 20 --size 256x256 --threads 1"
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+mkdir -p "$out"
+now() { date +%s.%N; }
+run() {  # name, command...
+  local name=$1; shift
+  local t0; t0=$(now)
+  "$@" >"$out/$name.log" 2>&1
+  awk -v n="$name" -v a="$t0" -v b="$(now)" 'BEGIN {printf "%s %.2f\n", n, b - a}'
+}
+{
+  run one "$bake" bake "$vol" $args -o "$out/one.olf"
+  run np2 mpirun --oversubscribe -np 2 "$bake" bake "$vol" $args -o "$out/np2.olf"
+  run np2_tcp mpirun --oversubscribe --mca btl tcp,self -np 2 "$bake" bake "$vol" $args -o "$out/np2_tcp.olf"
+  run np3 mpirun --oversubscribe -np 3 "$bake" bake "$vol" $args -o "$out/np3.olf"
+} | tee "$out/times.txt"
+base=$(awk '$1 == "one" {print $2}' "$out/times.txt")
+printf "%-8s %9s %9s %s\n" run seconds speedup bytes
+while read -r name secs; do
+  same=identical
+  [ "$name" = one ] || cmp -s "$out/one.olf" "$out/$name.olf" || same=DIFFERENT
+  printf "%-8s %9.1f %8.2fx %s\n" "$name" "$secs" "$(awk -v a="$base" -v b="$secs" 'BEGIN {print a / b}')" "$same"
+done <"$out/times.txt"
+echo "logs and assets in $out"
