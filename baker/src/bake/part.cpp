@@ -87,6 +87,34 @@ Status decodeVisibility(const CompressedSection& s, const std::string& name, Vis
     return Status::success();
 }
 
+// The parts are the N different shards of one bake: `owner[k]` is the index of shard k's part.
+Status checkShards(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
+                   std::vector<int64_t>* owner) {
+    if (parts.empty()) return Status::error("merge: no parts given");
+    if (names.size() != parts.size()) return Status::error("merge: a name for each part is needed");
+    const uint32_t n = parts[0].shard.count;
+    owner->assign(n, -1);
+    for (size_t i = 0; i < parts.size(); ++i) {
+        const BakePart& p = parts[i];
+        if (p.shard.count != n)
+            return Status::error(names[i] + ": shard: part of a bake in " + std::to_string(p.shard.count) +
+                                 " shards, but " + names[0] + " is one of " + std::to_string(n));
+        if (p.header != parts[0].header)
+            return Status::error(names[i] + ": " + differingField(p.header, parts[0].header) + ": differs from " +
+                                 names[0] + " (parts of different bakes or options)");
+        int64_t& o = (*owner)[p.shard.index];
+        if (o >= 0)
+            return Status::error(names[i] + ": shard: " + std::to_string(p.shard.index) + "/" + std::to_string(n) +
+                                 " given twice (also " + names[size_t(o)] + ")");
+        o = int64_t(i);
+    }
+    for (uint32_t k = 0; k < n; ++k)
+        if ((*owner)[k] < 0)
+            return Status::error("merge: shard " + std::to_string(k) + "/" + std::to_string(n) +
+                                 " is missing (give all " + std::to_string(n) + " parts)");
+    return Status::success();
+}
+
 // Every decodable part of the merged bytes, decoded once: the reader's checks are the writer's.
 Status checkMerged(const std::vector<uint8_t>& bytes) {
     formats::AssetReader reader;
@@ -209,27 +237,9 @@ Status readPart(const std::string& path, BakePart* out) {
 Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
                   std::vector<uint8_t>* asset) {
     asset->clear();
-    if (parts.empty()) return Status::error("merge: no parts given");
+    std::vector<int64_t> owner;
+    if (Status s = checkShards(parts, names, &owner); !s.ok()) return s;
     const uint32_t n = parts[0].shard.count;
-    std::vector<int64_t> owner(n, -1);
-    for (size_t i = 0; i < parts.size(); ++i) {
-        const BakePart& p = parts[i];
-        if (p.shard.count != n)
-            return Status::error(names[i] + ": shard: part of a bake in " + std::to_string(p.shard.count) +
-                                 " shards, but " + names[0] + " is one of " + std::to_string(n));
-        if (p.header != parts[0].header)
-            return Status::error(names[i] + ": " + differingField(p.header, parts[0].header) + ": differs from " +
-                                 names[0] + " (parts of different bakes or options)");
-        int64_t& o = owner[p.shard.index];
-        if (o >= 0)
-            return Status::error(names[i] + ": shard: " + std::to_string(p.shard.index) + "/" + std::to_string(n) +
-                                 " given twice (also " + names[size_t(o)] + ")");
-        o = int64_t(i);
-    }
-    for (uint32_t k = 0; k < n; ++k)
-        if (owner[k] < 0)
-            return Status::error("merge: shard " + std::to_string(k) + "/" + std::to_string(n) +
-                                 " is missing (give all " + std::to_string(n) + " parts)");
     json header;
     detail::parseUntrusted(parts[0].header, &header);
     const int level =
