@@ -1,6 +1,7 @@
-// baker/cli/mpi_bake.cpp: the bake over MPI ranks (mpi_bake.h). MPI is used for four things only:
-// rank and size, an all-reduce of "did my shard succeed", the parts' bytes to rank 0 (point to point,
-// in chunks below 2^31 bytes), and an all-reduce of "was the asset written". A rank that dies makes
+// baker/cli/mpi_bake.cpp: the bake over MPI ranks (mpi_bake.h). MPI is used for five things only:
+// rank and size, the proxy from rank 0 to the others (non-blocking broadcasts, ProxyExchange), an
+// all-reduce of "did my shard succeed", the parts' bytes to rank 0 (point to point, in chunks below
+// 2^31 bytes), and an all-reduce of "was the asset written". A rank that dies makes
 // the launcher end the job; rank 0 writes atomically at the very end, so no asset is left.
 #include "mpi_bake.h"
 
@@ -12,6 +13,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 #include <vector>
 
 #ifdef IBVR_HAVE_MPI
@@ -67,6 +69,92 @@ void receiveBytes(int rank, std::vector<uint8_t>* bytes) {
                  MPI_COMM_WORLD, MPI_STATUS_IGNORE);
 }
 
+// The proxy from rank 0 to the other ranks by two non-blocking broadcasts (its sizes, then its
+// bytes), so the others render their views' slices while rank 0 builds it instead of every rank
+// building the same proxy. Every rank completes both broadcasts (finish) whatever happened to its
+// bake, so no rank waits for ever; rank 0 announces a failure with sizes that say so.
+class ProxyExchange {
+public:
+    explicit ProxyExchange(int rank) : m_rank(rank) {
+        if (m_rank != 0) post(m_sizes, 2 * sizeof(uint64_t));  // early, so rank 0's broadcast goes out at once
+    }
+    ~ProxyExchange() { finish(); }
+
+    // Rank 0, once: the outcome of its proxy stage.
+    void share(const formats::Status& s, const std::string& ply, const std::string& meta) {
+        if (m_posted != 0) return;
+        const bool ok = s.ok() && ply.size() + meta.size() <= kMaxBytes;
+        m_sizes[0] = ok ? ply.size() : kFailed;
+        m_sizes[1] = ok ? meta.size() : 0;
+        post(m_sizes, 2 * sizeof(uint64_t));
+        if (!ok) return;
+        m_bytes = ply + meta;
+        post(m_bytes.data(), m_bytes.size());
+        // Complete both now: a non-blocking collective progresses only inside MPI calls, and this
+        // rank makes none until its views are done. The others take the bytes at their next view.
+        complete(0, true);
+        complete(1, true);
+    }
+
+    // The other ranks: the proxy once it is there (*ready), without waiting unless `wait`.
+    formats::Status fetch(bool wait, std::string* ply, std::string* meta, bool* ready) {
+        *ready = false;
+        if (!complete(0, wait)) return formats::Status::success();
+        if (m_sizes[0] == kFailed)
+            return formats::Status::error("proxy: rank 0 could not build it (its message above)");
+        if (m_sizes[0] + m_sizes[1] > kMaxBytes) return formats::Status::error("proxy: announced size out of range");
+        if (m_posted == 1) {
+            m_bytes.resize(size_t(m_sizes[0] + m_sizes[1]));
+            post(m_bytes.data(), m_bytes.size());
+        }
+        complete(1, true);  // rank 0 waits in its broadcast until this rank takes the bytes
+        *ply = m_bytes.substr(0, size_t(m_sizes[0]));
+        *meta = m_bytes.substr(size_t(m_sizes[0]));
+        *ready = true;
+        return formats::Status::success();
+    }
+
+    // Completes every broadcast this rank has to take part in.
+    void finish() {
+        if (m_rank == 0 && m_posted == 0) share(formats::Status::error("no proxy"), "", "");
+        if (m_rank != 0) {
+            complete(0, true);
+            if (m_posted == 1 && m_sizes[0] != kFailed && m_sizes[0] + m_sizes[1] <= kMaxBytes) {
+                m_bytes.resize(size_t(m_sizes[0] + m_sizes[1]));
+                post(m_bytes.data(), m_bytes.size());
+            }
+        }
+        for (int i = 0; i < m_posted; ++i) complete(i, true);
+    }
+
+private:
+    static constexpr uint64_t kFailed = ~uint64_t(0), kMaxBytes = uint64_t(1) << 30;
+    void post(void* data, size_t bytes) {
+        MPI_Ibcast(data, int(bytes), MPI_BYTE, 0, MPI_COMM_WORLD, &m_requests[m_posted]);
+        m_done[m_posted] = false;
+        ++m_posted;
+    }
+    bool complete(int i, bool wait) {
+        if (i >= m_posted) return false;
+        if (!m_done[i]) {
+            int flag = 0;
+            if (wait) {
+                MPI_Wait(&m_requests[i], MPI_STATUS_IGNORE);
+                flag = 1;
+            } else {
+                MPI_Test(&m_requests[i], &flag, MPI_STATUS_IGNORE);
+            }
+            m_done[i] = flag != 0;
+        }
+        return m_done[i];
+    }
+    int m_rank = 0, m_posted = 0;
+    uint64_t m_sizes[2] = {0, 0};
+    std::string m_bytes;
+    MPI_Request m_requests[2];
+    bool m_done[2] = {false, false};
+};
+
 // 1 on every rank when any rank passes 1.
 int anyFailed(int mine) {
     int any = 0;
@@ -88,7 +176,20 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
 
     baker::BakeReport report;
     baker::BakePart part;
-    formats::Status s = baker::bakePart(p, &part, &report);
+    formats::Status s;
+    {
+        ProxyExchange exchange(rank);
+        if (size > 1 && rank == 0)
+            p.share_proxy = [&](const formats::Status& st, const std::string& ply, const std::string& meta) {
+                exchange.share(st, ply, meta);
+            };
+        if (size > 1 && rank != 0)
+            p.fetch_proxy = [&](bool wait, std::string* ply, std::string* meta, bool* ready) {
+                return exchange.fetch(wait, ply, meta, ready);
+            };
+        s = baker::bakePart(p, &part, &report);
+        exchange.finish();
+    }
     std::vector<uint8_t> bytes;
     if (s.ok()) s = baker::encodePart(part, &bytes);
     if (!s.ok()) std::fprintf(stderr, "ibvr-bake: rank %d: %s\n", rank, s.message.c_str());

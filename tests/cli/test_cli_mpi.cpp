@@ -67,19 +67,23 @@ pid_t findRank(int rank, const std::string& out) {
 TEST(CliMpi, RanksWriteTheOneProcessBytes) {
     if (!haveMpi()) GTEST_SKIP() << "ibvr-bake without MPI, or no mpirun";
     const test::Inputs in = test::makeInputs("mpi_bytes");
-    const std::string bake = test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf + kArgs;
     const std::string err = in.dir + "/err.txt";
-    ASSERT_EQ(test::run(bake + " -o " + in.dir + "/one.olf", err), 0) << test::readFileBytes(err);
-    const std::string one = test::readFileBytes(in.dir + "/one.olf");
-    struct Case {
-        int ranks;
-        std::string extra;
-    } cases[] = {{2, ""}, {3, ""}, {2, "--mca btl tcp,self"}};
-    for (const Case& c : cases) {
-        const std::string out = in.dir + "/mpi" + std::to_string(c.ranks) + ".olf";
-        fs::remove(out);
-        ASSERT_EQ(test::run(mpirun(c.ranks, c.extra) + bake + " -o " + out, err), 0) << test::readFileBytes(err);
-        EXPECT_TRUE(test::readFileBytes(out) == one) << c.ranks << " ranks " << c.extra;
+    // Rank 0 builds the proxy and hands it (and, editable, the outer proxy) to the others.
+    for (const std::string variant : {"", " --editable --clip=0,1,0,0.2"}) {
+        const std::string bake =
+            test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf + kArgs + variant;
+        ASSERT_EQ(test::run(bake + " -o " + in.dir + "/one.olf", err), 0) << test::readFileBytes(err);
+        const std::string one = test::readFileBytes(in.dir + "/one.olf");
+        struct Case {
+            int ranks;
+            std::string extra;
+        } cases[] = {{2, ""}, {3, ""}, {2, "--mca btl tcp,self"}};
+        for (const Case& c : cases) {
+            const std::string out = in.dir + "/mpi" + std::to_string(c.ranks) + ".olf";
+            fs::remove(out);
+            ASSERT_EQ(test::run(mpirun(c.ranks, c.extra) + bake + " -o " + out, err), 0) << test::readFileBytes(err);
+            EXPECT_TRUE(test::readFileBytes(out) == one) << c.ranks << " ranks " << c.extra << variant;
+        }
     }
 }
 

@@ -7,6 +7,7 @@
 #include "../common/metadata_json.h"
 
 #include <ibvr/baker/keyviews.h>
+#include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/slice_writer.h>
 #include <ibvr/formats/asset_writer.h>
@@ -18,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <memory>
 
 namespace ibvr::baker {
@@ -132,21 +134,122 @@ struct ViewTotals {
     uint64_t slice_bytes = 0, key_bytes = 0;
 };
 
+// One view's slices as the key view is composed from them (after quantizeLikePng8).
+struct RenderedView {
+    size_t view = 0;
+    std::vector<double> depths;
+    std::vector<ImageRGBA> slices, fronts;
+    uint64_t bytes() const {
+        uint64_t n = 0;
+        for (const auto* set : {&slices, &fronts})
+            for (const ImageRGBA& img : *set) n += img.rgba.size() * sizeof(float);
+        return n;
+    }
+};
+
+// Renders (or, resuming, reads back) view v's slices and front slices, quantised as their PNGs are;
+// keeps them for an editable asset.
+Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, SliceSetWriter* kept, size_t v,
+                  PackInput* input, ViewTotals* totals, RenderedView* out) {
+    const double a = seconds();
+    out->view = v;
+    out->depths = evenSliceDepths(in.volume->info(), in.cameras[v], p.slices);
+    std::string why;
+    // A kept view that checks out is read back: its PNGs hold exactly what quantizeLikePng8
+    // makes of the render, so the key view composed from them is the same.
+    const bool resumed = kept && p.resume && kept->checkView(v, &why, &out->slices, &out->fronts);
+    if (p.resume && !resumed && why != "no progress record")
+        std::fprintf(stderr, "ibvr-bake: bake: kept view %zu: %s; rendering it again\n", v, why.c_str());
+    if (!resumed) {
+        RenderStats rs;
+        if (Status s = caster.renderSlices(in.cameras[v], out->depths, &out->slices, &rs, &out->fronts); !s.ok())
+            return s;
+        if (kept)
+            if (Status s = kept->writeView(v, out->slices, out->fronts); !s.ok()) return s;
+    }
+    for (auto* set : {&out->slices, &out->fronts})
+        for (ImageRGBA& img : *set) {
+            quantizeLikePng8(&img);
+            totals->slice_bytes += img.rgba.size();  // 8-bit RGBA bytes: one per float channel
+        }
+    if (p.editable) {
+        formats::RaySliceView& rv = input->ray_slices[v];
+        for (size_t k = 0; k < out->slices.size(); ++k) {
+            rv.depths.push_back(float(out->depths[k]));
+            rv.rgba.push_back(raySliceBytes(out->slices[k]));
+        }
+        for (const ImageRGBA& f : out->fronts) rv.front_rgba.push_back(raySliceBytes(f));
+    }
+    totals->seconds_slices += seconds() - a;
+    return Status::success();
+}
+
+// The key view of a rendered view at the proxy's depth.
+Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView& r, PackInput* input,
+                   ViewTotals* totals) {
+    const double b = seconds();
+    DepthBuffer depth;
+    ImageRGBA key;
+    std::vector<float> content_depth;
+    rasteriseDepth(in.cameras[r.view], input->proxy, &depth);
+    std::vector<const ImageRGBA*> ptrs;  // the slices, then the front slices
+    for (const auto& s : r.slices) ptrs.push_back(&s);
+    for (const auto& f : r.fronts) ptrs.push_back(&f);
+    std::vector<float>* want_depth = p.content_depth ? &content_depth : nullptr;
+    if (Status s = composeKeyView(depth, input->proxy, r.depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
+        return s;
+    quantizeLikePng8(&key);
+    input->key_views[r.view] = toKeyViewImage(key, want_depth);
+    totals->key_bytes += input->key_views[r.view].rgba.size();
+    totals->seconds_keys += seconds() - b;
+    return Status::success();
+}
+
+// Where bakeViews gets a proxy it does not have yet: (wait, ply, editable metadata, ready).
+using ProxySource = std::function<Status(bool, std::string*, std::string*, bool*)>;
+
+// The proxy another thread or process builds, as the PLY round trip gives it.
+Status takeFetchedProxy(const std::string& ply, const std::string& editable_metadata, PackInput* input) {
+    input->proxy = Mesh{};
+    if (Status s = parseMesh(reinterpret_cast<const uint8_t*>(ply.data()), ply.size(), "proxy", MeshFileFormat::Ply,
+                             &input->proxy);
+        !s.ok())
+        return s;
+    compactVertices(&input->proxy);
+    input->editable_metadata = editable_metadata;
+    return checkClosedManifold(input->proxy, "proxy");
+}
+
 // Slices -> key views, view by view (the slices of one view live only while it is composed). Front
 // slices always: the key views' content depth comes from them, and so do clipped key views (also
-// later ones: kept slices may be cut by `proxy --clip`, editable assets by recut).
-Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, SliceSetWriter* kept, PackInput* input,
-                 ViewTotals* totals) {
+// later ones: kept slices may be cut by `proxy --clip`, editable assets by recut). With a `source`
+// the proxy arrives while the views render: until it does, rendered views wait in memory (up to
+// kPendingBytes, then the bake waits for it).
+Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, SliceSetWriter* kept,
+                 const ProxySource& source, PackInput* input, ViewTotals* totals) {
+    constexpr uint64_t kPendingBytes = uint64_t(1) << 30;
     const size_t views = in.cameras.size();
     const ShardSpec& shard = p.shard;
     size_t done = 0, owned = 0;
     for (size_t v = 0; v < views; ++v) owned += shard.owns(v) ? 1 : 0;
     input->key_views.resize(views);
     if (p.editable) input->ray_slices.resize(views);
-    std::vector<ImageRGBA> slices, fronts;
-    std::vector<float> content_depth;
-    DepthBuffer depth;
-    ImageRGBA key;
+    bool have_proxy = !source;
+    std::vector<RenderedView> pending;
+    uint64_t pending_bytes = 0;
+    auto fetch = [&](bool wait) -> Status {
+        std::string ply, meta;
+        bool ready = false;
+        if (Status s = source(wait, &ply, &meta, &ready); !s.ok()) return s;
+        if (!ready) return Status::success();
+        if (Status s = takeFetchedProxy(ply, meta, input); !s.ok()) return s;
+        have_proxy = true;
+        for (const RenderedView& r : pending)
+            if (Status s = composeView(p, in, r, input, totals); !s.ok()) return s;
+        pending.clear();
+        return Status::success();
+    };
+    RenderedView r;
     for (size_t v = 0; v < views; ++v) {
         if (!shard.owns(v)) {
             // Another shard's view: a valid empty placeholder (part.h keeps only the shard's own).
@@ -154,48 +257,19 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
             input->key_views[v].height = in.cameras[v].height;
             continue;
         }
-        const double a = seconds();
-        const std::vector<double> depths = evenSliceDepths(in.volume->info(), in.cameras[v], p.slices);
-        std::string why;
-        // A kept view that checks out is read back: its PNGs hold exactly what quantizeLikePng8
-        // makes of the render, so the key view composed from them is the same.
-        const bool resumed = kept && p.resume && kept->checkView(v, &why, &slices, &fronts);
-        if (p.resume && !resumed && why != "no progress record")
-            std::fprintf(stderr, "ibvr-bake: bake: kept view %zu: %s; rendering it again\n", v, why.c_str());
-        if (!resumed) {
-            RenderStats rs;
-            if (Status s = caster.renderSlices(in.cameras[v], depths, &slices, &rs, &fronts); !s.ok()) return s;
-            if (kept)
-                if (Status s = kept->writeView(v, slices, fronts); !s.ok()) return s;
+        if (Status s = renderView(p, in, caster, kept, v, input, totals, &r); !s.ok()) return s;
+        if (have_proxy) {
+            if (Status s = composeView(p, in, r, input, totals); !s.ok()) return s;
+        } else {
+            pending_bytes += r.bytes();
+            pending.push_back(std::move(r));
+            r = RenderedView{};
+            if (Status s = fetch(pending_bytes >= kPendingBytes); !s.ok()) return s;
         }
-        for (auto* set : {&slices, &fronts})
-            for (ImageRGBA& img : *set) {
-                quantizeLikePng8(&img);
-                totals->slice_bytes += img.rgba.size();  // 8-bit RGBA bytes: one per float channel
-            }
-        if (p.editable) {
-            formats::RaySliceView& rv = input->ray_slices[v];
-            for (size_t k = 0; k < slices.size(); ++k) {
-                rv.depths.push_back(float(depths[k]));
-                rv.rgba.push_back(raySliceBytes(slices[k]));
-            }
-            for (const ImageRGBA& f : fronts) rv.front_rgba.push_back(raySliceBytes(f));
-        }
-        const double b = seconds();
-        rasteriseDepth(in.cameras[v], input->proxy, &depth);
-        std::vector<const ImageRGBA*> ptrs;  // the slices, then the front slices
-        for (const auto& s : slices) ptrs.push_back(&s);
-        for (const auto& f : fronts) ptrs.push_back(&f);
-        std::vector<float>* want_depth = p.content_depth ? &content_depth : nullptr;
-        if (Status s = composeKeyView(depth, input->proxy, depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
-            return s;
-        quantizeLikePng8(&key);
-        input->key_views[v] = toKeyViewImage(key, want_depth);
-        totals->key_bytes += input->key_views[v].rgba.size();
-        totals->seconds_slices += b - a;
-        totals->seconds_keys += seconds() - b;
         if (p.progress) p.progress("slices", ++done, owned);
     }
+    if (!have_proxy)
+        if (Status s = fetch(true); !s.ok()) return s;
     return kept ? kept->finish() : Status::success();
 }
 
@@ -270,8 +344,16 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
 
     PackInput input;
     uint64_t ply_bytes = 0;
-    if (Status s = bakeProxy(p, in, &input.proxy, &input.editable_metadata, &rep, &ply_bytes); !s.ok()) return s;
-    stage("proxy", ply_bytes);
+    const ProxySource& source = p.fetch_proxy;
+    // First, when this process builds it: it is cheap next to the slices and its errors (nothing
+    // visible, a clip removes all) should surface before minutes of rendering. A job that shares it
+    // (MPI) gets the outcome at once, failure included, so that no process waits for ever.
+    if (!source) {
+        Status s = bakeProxy(p, in, &input.proxy, &input.editable_metadata, &rep, &ply_bytes);
+        if (p.share_proxy) p.share_proxy(s, s.ok() ? encodePly(input.proxy) : std::string(), input.editable_metadata);
+        if (!s.ok()) return s;
+        stage("proxy", ply_bytes);
+    }
 
     RenderParams rp;
     rp.step = p.step;
@@ -285,7 +367,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     input.cameras = in.cameras;
     input.keyviews_metadata = json::parse(keyviewsMetadata(slice_meta)).dump();
     ViewTotals totals;
-    if (Status s = bakeViews(p, in, *caster, kept.get(), &input, &totals); !s.ok()) return s;
+    if (Status s = bakeViews(p, in, *caster, kept.get(), source, &input, &totals); !s.ok()) return s;
     rep.stages.push_back({"slices", totals.seconds_slices, totals.slice_bytes});
     rep.stages.push_back({"keyviews", totals.seconds_keys, totals.key_bytes});
 

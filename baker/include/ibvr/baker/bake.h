@@ -42,6 +42,14 @@ struct BakeParams {
     unsigned threads = 0;
     // Which views this process renders (part.h); {0, 1}: all, i.e. the whole asset (bakeAsset).
     ShardSpec shard;
+    // A job of several processes builds the proxy once (baker/cli/mpi_bake.cpp). With share_proxy set,
+    // this process builds it and hands over the outcome, the proxy's PLY bytes and the editable
+    // metadata (also on failure, so that no process waits for ever). With fetch_proxy set, it builds
+    // none: between views it asks (wait false: answer at once, *ready false while it is not there
+    // yet) and meanwhile renders its views' slices, which do not need the proxy. Not with
+    // keep_slices_dir.
+    std::function<void(const Status&, const std::string& ply, const std::string& editable_metadata)> share_proxy;
+    std::function<Status(bool wait, std::string* ply, std::string* editable_metadata, bool* ready)> fetch_proxy;
     PackParams pack;
     // (stage, done, total) for "slices", "proxy", "keyviews", "bsp", "visibility", "write" ("encode"
     // instead of "write" for a part).
