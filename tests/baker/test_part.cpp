@@ -119,3 +119,22 @@ TEST(Part, ShardSpecs) {
     for (const char* bad : {"", "/", "1/1", "8/8", "0/0", "a/2", "1/x", "-1/2", "0/65537", "1/2/3", " 0/2", "0/2 "})
         EXPECT_FALSE(parseShardSpec(bad, &s).ok()) << bad;
 }
+
+TEST(Part, DeclaredSizesAreCappedBeforeAnythingIsAllocated) {
+    BakePart a, b;
+    ASSERT_TRUE(decode(corpus("shard0of2.part"), &a).ok());
+    ASSERT_TRUE(decode(corpus("shard1of2.part"), &b).ok());
+    for (formats::CompressedSection& s : a.sections)
+        if (s.type == 0x42534956) s.decoded_size = uint64_t(1) << 40;  // VISB: a terabyte from a few bytes
+    std::vector<uint8_t> out;
+    Status s = mergeParts({a, b}, {"a", "b"}, &out);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("a: section 'VISB' 0 (visibility): decoded size"), std::string::npos) << s.message;
+    EXPECT_TRUE(out.empty());
+    // Within the default cap but not the frame's own content size: refused too.
+    for (formats::CompressedSection& sec : a.sections)
+        if (sec.type == 0x42534956) sec.decoded_size = 4096;
+    s = mergeParts({a, b}, {"a", "b"}, &out);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("not the frame's"), std::string::npos) << s.message;
+}

@@ -70,10 +70,13 @@ struct VisibilityBits {
     std::vector<uint64_t> bits;
 };
 
-Status decodeVisibility(const CompressedSection& s, const std::string& name, VisibilityBits* out) {
+Status decodeVisibility(const CompressedSection& s, const std::string& name, const formats::AssetLimits& limits,
+                        VisibilityBits* out) {
     const std::string where = name + ": " + label(s) + " (visibility): ";
-    if (s.decoded_size < 16 || s.decoded_size > formats::AssetLimits{}.max_section_bytes)
-        return Status::error(where + "decoded size " + std::to_string(s.decoded_size) + " out of range");
+    if (s.decoded_size < 16 || s.decoded_size > limits.max_section_bytes ||
+        ZSTD_getFrameContentSize(s.frame.data(), s.frame.size()) != s.decoded_size)
+        return Status::error(where + "decoded size " + std::to_string(s.decoded_size) +
+                             " out of range or not the frame's");
     std::vector<uint8_t> raw(size_t(s.decoded_size));
     const size_t r = ZSTD_decompress(raw.data(), raw.size(), s.frame.data(), s.frame.size());
     if (ZSTD_isError(r) || r != raw.size()) return Status::error(where + "frame does not decode to its size");
@@ -116,9 +119,9 @@ Status checkShards(const std::vector<BakePart>& parts, const std::vector<std::st
 }
 
 // Every decodable part of the merged bytes, decoded once: the reader's checks are the writer's.
-Status checkMerged(const std::vector<uint8_t>& bytes) {
+Status checkMerged(const std::vector<uint8_t>& bytes, const formats::AssetLimits& limits) {
     formats::AssetReader reader;
-    if (Status s = reader.openMemory(bytes.data(), bytes.size(), "merged asset"); !s.ok()) return s;
+    if (Status s = reader.openMemory(bytes.data(), bytes.size(), "merged asset", limits); !s.ok()) return s;
     if (Status s = reader.verify(); !s.ok()) return s;
     formats::KeyViewImage k;
     formats::RaySliceView r;
@@ -235,7 +238,7 @@ Status readPart(const std::string& path, BakePart* out) {
 }
 
 Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
-                  std::vector<uint8_t>* asset) {
+                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits) {
     asset->clear();
     std::vector<int64_t> owner;
     if (Status s = checkShards(parts, names, &owner); !s.ok()) return s;
@@ -269,7 +272,7 @@ Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::str
                 if (have_vis) return Status::error(name + ": " + label(s) + ": a second visibility section");
                 have_vis = true;
                 VisibilityBits mine;
-                if (Status st = decodeVisibility(s, name, &mine); !st.ok()) return st;
+                if (Status st = decodeVisibility(s, name, limits, &mine); !st.ok()) return st;
                 if (k == 0) {
                     vis = std::move(mine);
                     continue;
@@ -321,7 +324,7 @@ Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::str
     for (const auto& [index, s] : key_views) sections.push_back(*s);
     for (const auto& [index, s] : ray_slices) sections.push_back(*s);
     if (Status s = formats::layoutAsset(sections, asset); !s.ok()) return s;
-    if (Status s = checkMerged(*asset); !s.ok()) {
+    if (Status s = checkMerged(*asset, limits); !s.ok()) {
         asset->clear();
         return Status::error("merge: the parts do not make a valid asset: " + s.message);
     }

@@ -21,6 +21,7 @@
 // The merged bytes are opened and every key view decoded (AssetReader) before anything is written.
 #pragma once
 
+#include <ibvr/formats/asset.h>
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/status.h>
 
@@ -52,8 +53,10 @@ Status decodePart(const uint8_t* data, size_t size, const std::string& name, Bak
 Status writePart(const std::string& path, const BakePart& part);
 Status readPart(const std::string& path, BakePart* out);
 
-// The asset from all N parts of one bake (any order); `names[i]` names parts[i] in messages.
+// The asset from all N parts of one bake (any order); `names[i]` names parts[i] in messages. The
+// decoded sizes the parts declare are capped by `limits` (max_section_bytes) before anything is
+// allocated for them, and the merged asset is read back under the same limits.
 Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
-                  std::vector<uint8_t>* asset);
+                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits = {});
 
 }  // namespace ibvr::baker
