@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <memory>
 #include <string>
@@ -143,6 +144,35 @@ inline formats::AssetData makeQuadAsset(const std::vector<Camera>& cameras, cons
     }
     return a;
 }
+
+// Opaque surface texture for makeQuadAsset: red and green follow the hit point, blue identifies the
+// key view.
+inline std::array<uint8_t, 4> quadPattern(uint32_t view, const double hit[3]) {
+    return {uint8_t(std::lround((hit[0] + 1) / 2 * 255)), uint8_t(std::lround((hit[1] + 1) / 2 * 255)),
+            uint8_t(40 + 60 * view), 255};
+}
+
+// Three cameras looking at the quad from slightly different places.
+inline std::vector<Camera> threeCameras(uint32_t w = 64, uint32_t h = 48) {
+    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h),
+            makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
+            makeCamera({-0.8, -1.0, 4.7}, {0, 0.1, 0}, {0.2, 1, 0}, 32, w, h)};
+}
+
+// A host allocator (ibvr_allocator) that counts the runtime's allocations: `live` must return to 0.
+struct CountingAllocator {
+    size_t live = 0, total = 0;
+    static void* alloc(void* user, size_t size, size_t alignment) {
+        auto* self = static_cast<CountingAllocator*>(user);
+        ++self->live;
+        ++self->total;
+        return std::aligned_alloc(alignment, (size + alignment - 1) / alignment * alignment);
+    }
+    static void release(void* user, void* p) {
+        --static_cast<CountingAllocator*>(user)->live;
+        std::free(p);
+    }
+};
 
 inline std::vector<uint8_t> encode(const formats::AssetData& a) {
     std::vector<uint8_t> bytes;

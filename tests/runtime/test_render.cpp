@@ -15,21 +15,9 @@ namespace formats = ibvr::formats;
 
 namespace {
 
-// Opaque surface texture: red and green follow the hit point, blue identifies the key view.
-std::array<uint8_t, 4> pattern(uint32_t view, const double hit[3]) {
-    return {uint8_t(std::lround((hit[0] + 1) / 2 * 255)), uint8_t(std::lround((hit[1] + 1) / 2 * 255)),
-            uint8_t(40 + 60 * view), 255};
-}
-
-std::vector<Camera> threeCameras(uint32_t w = 64, uint32_t h = 48) {
-    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h),
-            makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
-            makeCamera({-0.8, -1.0, 4.7}, {0, 0.1, 0}, {0.2, 1, 0}, 32, w, h)};
-}
-
 TEST_F(GlTest, KeyViewReproducedAtItsOwnCamera) {
     const auto cams = threeCameras();
-    const auto bytes = encode(makeQuadAsset(cams, pattern));
+    const auto bytes = encode(makeQuadAsset(cams, quadPattern));
     AssetPtr asset = openAsset(bytes);
     ASSERT_TRUE(asset);
     RendererPtr r = makeRenderer(asset.get());
@@ -45,7 +33,7 @@ TEST_F(GlTest, KeyViewReproducedAtItsOwnCamera) {
                 double hit[3];
                 if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 1 || std::fabs(hit[1]) > 1)
                     continue;
-                const auto p = pattern(k, hit);
+                const auto p = quadPattern(k, hit);
                 std::memcpy(&expected[(size_t(j) * c.width + i) * 4], p.data(), 4);
             }
         size_t over = 0;
@@ -345,7 +333,7 @@ GlSnapshot snapshot() {
 
 TEST_F(GlTest, RestoresTheGlStateItTouches) {
     const auto cams = threeCameras(32, 32);
-    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, pattern)));
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, quadPattern)));
     ibvr::samples::OffscreenFramebuffer fb;
     std::string err;
     ASSERT_TRUE(fb.create(32, 32, &err)) << err;
@@ -431,7 +419,7 @@ TEST_F(GlTest, RestoresTheGlStateItTouches) {
 
 TEST_F(GlTest, GetProcAddressPathMatchesLinkedPath) {
     const auto cams = threeCameras(32, 32);
-    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, pattern)));
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, quadPattern)));
     ibvr_renderer_create_info info{};
     info.get_proc_address = ibvr::samples::HeadlessGl::getProcAddress;
     RendererPtr a = makeRenderer(asset.get(), &info);
@@ -530,7 +518,7 @@ struct LogCapture {
 
 TEST_F(GlTest, CorruptKeyViewIsLoggedAndLeftOut) {
     const auto cams = threeCameras(40, 40);
-    formats::AssetData data = makeQuadAsset(cams, pattern);
+    formats::AssetData data = makeQuadAsset(cams, quadPattern);
     std::vector<uint8_t> bytes = encode(data);
     // Flip a byte in the middle of key view 0's zstd frame: the file still opens (payloads are
     // checked when decoded), the view fails its checksum when it streams in.
@@ -565,24 +553,9 @@ TEST_F(GlTest, CorruptKeyViewIsLoggedAndLeftOut) {
     EXPECT_GT(out.stats.triangles_drawn, 0u);
 }
 
-// Counts the runtime's allocations through the host allocator.
-struct CountingAllocator {
-    size_t live = 0, total = 0;
-    static void* alloc(void* user, size_t size, size_t alignment) {
-        auto* self = static_cast<CountingAllocator*>(user);
-        ++self->live;
-        ++self->total;
-        return std::aligned_alloc(alignment, (size + alignment - 1) / alignment * alignment);
-    }
-    static void release(void* user, void* p) {
-        --static_cast<CountingAllocator*>(user)->live;
-        std::free(p);
-    }
-};
-
 TEST_F(GlTest, CreateDrawDestroyCyclesReleaseEverything) {
     const auto cams = threeCameras(32, 32);
-    const auto bytes = encode(makeQuadAsset(cams, pattern));
+    const auto bytes = encode(makeQuadAsset(cams, quadPattern));
     CountingAllocator counter;
     for (int cycle = 0; cycle < 5; ++cycle) {
         ibvr_asset_open_info oi{};

@@ -18,20 +18,6 @@ namespace {
 std::atomic<bool> g_counting{false};
 std::atomic<size_t> g_global_news{0};
 
-struct CountingAllocator {
-    size_t live = 0, total = 0;
-    static void* alloc(void* user, size_t size, size_t alignment) {
-        auto* self = static_cast<CountingAllocator*>(user);
-        ++self->live;
-        ++self->total;
-        return std::aligned_alloc(alignment, (size + alignment - 1) / alignment * alignment);
-    }
-    static void release(void* user, void* p) {
-        --static_cast<CountingAllocator*>(user)->live;
-        std::free(p);
-    }
-};
-
 }  // namespace
 
 // Under AddressSanitizer, libraries that bound to ASan's operator new before this replacement did
@@ -64,24 +50,9 @@ void operator delete[](void* p, size_t) noexcept { std::free(p); }
 
 using namespace ibvr::test;
 
-namespace {
-
-std::array<uint8_t, 4> pattern(uint32_t view, const double hit[3]) {
-    return {uint8_t(std::lround((hit[0] + 1) / 2 * 255)), uint8_t(std::lround((hit[1] + 1) / 2 * 255)),
-            uint8_t(40 + 60 * view), 255};
-}
-
-std::vector<Camera> threeCameras(uint32_t w, uint32_t h) {
-    return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h),
-            makeCamera({1.2, 0.3, 4.6}, {0.1, 0, 0}, {0, 1, 0}, 30, w, h),
-            makeCamera({-0.8, -1.0, 4.7}, {0, 0.1, 0}, {0.2, 1, 0}, 32, w, h)};
-}
-
-}  // namespace
-
 TEST(HostAllocator, OpeningAnAssetAllocatesOnlyThroughTheHost) {
     const auto cams = threeCameras(32, 32);
-    const auto bytes = encode(makeQuadAsset(cams, pattern));
+    const auto bytes = encode(makeQuadAsset(cams, quadPattern));
     CountingAllocator counter;
     ibvr_asset_open_info oi{};
     oi.allocator = {CountingAllocator::alloc, CountingAllocator::release, &counter};
@@ -117,7 +88,7 @@ std::vector<Camera> ringCameras(uint32_t w, uint32_t h) {
 
 TEST_F(HostAllocatorGl, DrawingAllocatesOnlyThroughTheHost) {
     const auto cams = ringCameras(32, 32);
-    const auto bytes = encode(makeQuadAsset(cams, pattern));
+    const auto bytes = encode(makeQuadAsset(cams, quadPattern));
     CountingAllocator counter;
     ibvr_asset_open_info oi{};
     oi.allocator = {CountingAllocator::alloc, CountingAllocator::release, &counter};

@@ -206,7 +206,7 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
 }
 
 // Where bakeViews gets a proxy it does not have yet: (wait, ply, editable metadata, ready).
-using ProxySource = std::function<Status(bool, std::string*, std::string*, bool*)>;
+using ProxySource = decltype(BakeParams::fetch_proxy);
 
 // The proxy another thread or process builds, as the PLY round trip gives it.
 Status takeFetchedProxy(const std::string& ply, const std::string& editable_metadata, PackInput* input) {
@@ -283,17 +283,15 @@ namespace {
 
 // What the bytes of a bake depend on, for part headers (part.h): the volume's facts (not its path or
 // modification time, so copies on different machines agree), the resolved transfer function and
-// every option but the thread count.
+// every option but the thread count. A proxy file is named by kind only, for the same reason: its
+// content reaches the part as the shared proxy section, which merge compares byte for byte.
 std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
     json volume = detail::parseOr(volumeFingerprint(p.volume_path, in.volume->info()), json::object());
     if (volume.contains("file") && volume["file"].is_object()) volume["file"].erase("mtime_ns");
     const ProxyParams& q = p.proxy;
     json clip = json::array();
     for (const auto& c : q.clip) clip.push_back({c[0], c[1], c[2], c[3]});
-    const json proxy{{"spec", p.proxy_spec},
-                     {"file", isBuiltProxy(p.proxy_spec)
-                                  ? json(nullptr)
-                                  : detail::parseOr(volumeFingerprint(p.proxy_spec, {}), json(nullptr))["file"]},
+    const json proxy{{"spec", isBuiltProxy(p.proxy_spec) ? p.proxy_spec : std::string("file")},
                      {"iso", std::isnan(q.iso) ? json("auto") : json(q.iso)},
                      {"opacity_threshold", q.opacity_threshold},
                      {"faces", q.faces},
