@@ -3,6 +3,7 @@
 #include "command.h"
 #include "interrupt.h"
 
+#include <ibvr/baker/scratch.h>
 #include <ibvr/formats/file_write.h>
 
 #include <sys/stat.h>
@@ -75,12 +76,26 @@ int main(int argc, char** argv) {
                  "Contract: see README.md (command-line contract). Each subcommand has --help."};
     app.set_version_flag("--version", std::string("ibvr-bake ") + IBVR_VERSION_STRING);
     app.require_subcommand(1);
+    // Where data too large for memory goes (ibvr/baker/scratch.h); accepted before or after the
+    // subcommand, and from the environment (so a scheduler's job script can set it once).
+    std::string scratch_dir;
+    uint64_t scratch_memory_mib = ibvr::baker::ScratchOptions{}.memory_limit >> 20;
+    app.add_option("--scratch-dir", scratch_dir,
+                   "directory for scratch files (decoded compressed volumes, the ray caster's bricks when "
+                   "larger than --scratch-memory); default $TMPDIR or /tmp. Files there are unlinked at once: "
+                   "nothing is left behind, whatever ends the run")
+        ->envname("IBVR_SCRATCH_DIR");
+    app.add_option("--scratch-memory", scratch_memory_mib,
+                   "MiB: a scratch buffer larger than this is a file in --scratch-dir instead of memory")
+        ->envname("IBVR_SCRATCH_MEMORY")
+        ->capture_default_str();
     auto commands = commandRegistry();
     std::sort(commands.begin(), commands.end(), [](const Command& a, const Command& b) { return a.order < b.order; });
     std::function<int()> action;
     std::string output;
     for (const Command& c : commands) {
         CLI::App* sub = app.add_subcommand(c.name, c.summary);
+        sub->fallthrough();  // --scratch-dir / --scratch-memory after the subcommand
         auto run = c.setup(*sub);
         sub->callback([&action, &output, run, sub] {
             action = run;
@@ -101,6 +116,10 @@ int main(int argc, char** argv) {
         return fail(e.what());
     }
     if (!action) return fail("no subcommand given (see --help)");
+    if (scratch_memory_mib > (uint64_t(1) << 40)) return fail("--scratch-memory: at most 2^40 MiB");
+    ibvr::baker::setScratchOptions({scratch_dir, scratch_memory_mib << 20});
+    ibvr::baker::setScratchReporter(
+        [](const std::string& line) { std::fprintf(stderr, "ibvr-bake: %s\n", line.c_str()); });
     // A run killed with SIGKILL can leave writeFileAtomic's temporary ("OUT.tmp-PID-N") behind; the
     // next run on the same output (a file, or a directory and everything under it) removes those
     // whose process is gone.

@@ -59,7 +59,7 @@ inline std::vector<std::array<double, 3>> visibleVoxels(const baker::Volume& vol
                                                         double threshold = 0.01) {
     const auto& info = vol.info();
     std::vector<float> all(info.voxelCount());
-    vol.readBox(0, 0, 0, info.dims[0], info.dims[1], info.dims[2], all.data());
+    if (!vol.readBox(0, 0, 0, info.dims[0], info.dims[1], info.dims[2], all.data()).ok()) return {};
     std::vector<std::array<double, 3>> out;
     for (int64_t z = 0; z < info.dims[2]; ++z)
         for (int64_t y = 0; y < info.dims[1]; ++y)

@@ -1,5 +1,7 @@
 // tests/baker/test_demo_volume.cpp: the demo phantom (values of its structures, placement,
 // determinism), its NRRD round trip, the "demo" preset on it, and `ibvr-bake demo-volume`.
+#include "volume_test_util.h"
+
 #include <ibvr/baker/demo_volume.h>
 #include <ibvr/baker/nrrd_write.h>
 #include <ibvr/baker/transfer_function.h>
@@ -18,7 +20,7 @@ using namespace ibvr::baker;
 
 float at(const Volume& v, int64_t x, int64_t y, int64_t z) {
     float f = 0;
-    v.readBox(x, y, z, 1, 1, 1, &f);
+    EXPECT_TRUE(v.readBox(x, y, z, 1, 1, 1, &f).ok());
     return f;
 }
 
@@ -74,12 +76,12 @@ TEST(DemoVolume, DeterministicAndRoundTripsThroughNrrd) {
     std::unique_ptr<Volume> a, b;
     ASSERT_TRUE(makeDemoVolume(40, &a).ok());
     ASSERT_TRUE(makeDemoVolume(40, &b).ok());
-    EXPECT_EQ(static_cast<const MemoryVolume&>(*a).voxels(), static_cast<const MemoryVolume&>(*b).voxels());
+    EXPECT_EQ(ibvr::test::allVoxels(*a), ibvr::test::allVoxels(*b));
     std::string dir = ibvr::test::makeTempDir("demo");
     ASSERT_TRUE(writeNrrd(dir + "/demo.nrrd", *a).ok());
     std::unique_ptr<Volume> r;
     ASSERT_TRUE(loadVolume(dir + "/demo.nrrd", &r).ok());
-    EXPECT_EQ(static_cast<const MemoryVolume&>(*r).voxels(), static_cast<const MemoryVolume&>(*a).voxels());
+    EXPECT_EQ(ibvr::test::allVoxels(*r), ibvr::test::allVoxels(*a));
     EXPECT_EQ(r->info().origin, a->info().origin);
     EXPECT_EQ(r->info().spacing, a->info().spacing);
     EXPECT_FALSE(makeDemoVolume(8, &r).ok());
@@ -105,7 +107,7 @@ TEST(DemoVolume, CommandWritesTheVolume) {
     std::unique_ptr<Volume> v, ref;
     ASSERT_TRUE(loadVolume(out, &v).ok());
     ASSERT_TRUE(makeDemoVolume(24, &ref).ok());
-    EXPECT_EQ(static_cast<const MemoryVolume&>(*v).voxels(), static_cast<const MemoryVolume&>(*ref).voxels());
+    EXPECT_EQ(ibvr::test::allVoxels(*v), ibvr::test::allVoxels(*ref));
     // Bad size: exit 1, one line naming the option, nothing written.
     cmd = tool + " demo-volume --size 3 -o " + dir + "/bad.nrrd 2>" + dir + "/err2.txt";
     EXPECT_NE(std::system(cmd.c_str()), 0);

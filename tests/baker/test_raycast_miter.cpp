@@ -48,7 +48,7 @@ formats::ImageRGBA readPremultNrrd(const std::string& path) {
     img.width = uint32_t(d[1]);
     img.height = uint32_t(d[2]);
     img.rgba.resize(size_t(4) * img.width * img.height);
-    v->readBox(0, 0, 0, d[0], d[1], d[2], img.rgba.data());
+    EXPECT_TRUE(v->readBox(0, 0, 0, d[0], d[1], d[2], img.rgba.data()).ok());
     return img;
 }
 

@@ -69,7 +69,7 @@ std::string asciiPayload(ScalarType t, int64_t nx, int64_t ny, int64_t nz) {
 
 float at(const Volume& v, int64_t x, int64_t y, int64_t z) {
     float f = 0;
-    v.readBox(x, y, z, 1, 1, 1, &f);
+    EXPECT_TRUE(v.readBox(x, y, z, 1, 1, 1, &f).ok());
     return f;
 }
 
@@ -447,7 +447,9 @@ TEST_F(NrrdTest, WriterRoundTripsWithPlacement) {
             EXPECT_EQ(r.spacing, info.spacing);
             EXPECT_EQ(r.origin, info.origin);
             EXPECT_EQ(r.source_type, ScalarType::Int16);
-            EXPECT_EQ(static_cast<const MemoryVolume&>(*v).voxels(), vox);
+            std::vector<float> got(vox.size());
+            ASSERT_TRUE(v->readBox(0, 0, 0, r.dims[0], r.dims[1], r.dims[2], got.data()).ok());
+            EXPECT_EQ(got, vox);
         }
     }
     // Conversion to a narrower type rounds to nearest and clamps.
@@ -496,7 +498,7 @@ TEST_F(NrrdTest, ReadBoxCopiesSubBoxes) {
     std::unique_ptr<Volume> v;
     ASSERT_TRUE(load(p, &v).ok());
     std::vector<float> box(3 * 2 * 2);
-    v->readBox(1, 2, 1, 3, 2, 2, box.data());
+    EXPECT_TRUE(v->readBox(1, 2, 1, 3, 2, 2, box.data()).ok());
     size_t n = 0;
     for (int k = 1; k < 3; ++k)
         for (int j = 2; j < 4; ++j)

@@ -19,7 +19,7 @@ using ibvr::test::valueBytes;
 
 float at(const Volume& v, int64_t x, int64_t y, int64_t z) {
     float f = 0;
-    v.readBox(x, y, z, 1, 1, 1, &f);
+    EXPECT_TRUE(v.readBox(x, y, z, 1, 1, 1, &f).ok());
     return f;
 }
 

@@ -92,24 +92,29 @@ TEST(Sha256, KnownVectors) {
 }
 
 // The decoded voxels written back little-endian in `type`, hashed.
-std::string voxelSha(const MemoryVolume& v, ScalarType type) {
+std::string voxelSha(const Volume& v, ScalarType type) {
     Sha256 h;
     std::vector<uint8_t> buf;
-    for (float f : v.voxels()) {
-        uint8_t b[4];
-        size_t n = scalarTypeSize(type);
-        switch (type) {
-            case ScalarType::UInt8: b[0] = uint8_t(f); break;
-            case ScalarType::Int16: {
-                int16_t s = int16_t(f);
-                std::memcpy(b, &s, 2);
-                break;
+    const auto& d = v.info().dims;
+    std::vector<float> plane(size_t(d[0] * d[1]));
+    for (int64_t z = 0; z < d[2]; ++z) {
+        EXPECT_TRUE(v.readBox(0, 0, z, d[0], d[1], 1, plane.data()).ok());
+        for (float f : plane) {
+            uint8_t b[4];
+            size_t n = scalarTypeSize(type);
+            switch (type) {
+                case ScalarType::UInt8: b[0] = uint8_t(f); break;
+                case ScalarType::Int16: {
+                    int16_t s = int16_t(f);
+                    std::memcpy(b, &s, 2);
+                    break;
+                }
+                case ScalarType::Float32: std::memcpy(b, &f, 4); break;
+                default: ADD_FAILURE() << "manifest type not handled"; return {};
             }
-            case ScalarType::Float32: std::memcpy(b, &f, 4); break;
-            default: ADD_FAILURE() << "manifest type not handled"; return {};
+            buf.insert(buf.end(), b, b + n);
+            if (buf.size() >= (1u << 20)) h.update(buf.data(), buf.size()), buf.clear();
         }
-        buf.insert(buf.end(), b, b + n);
-        if (buf.size() >= (1u << 20)) h.update(buf.data(), buf.size()), buf.clear();
     }
     h.update(buf.data(), buf.size());
     return h.hex();
@@ -169,7 +174,7 @@ TEST(SharedVolumes, MatchManifest) {
         EXPECT_EQ(info.source_type, t);
         // No origin in these files: the box is centred on the world origin.
         for (int a = 0; a < 3; ++a) EXPECT_NEAR(info.boxMin()[a] + info.boxMax()[a], 0.0, 1e-9);
-        EXPECT_EQ(voxelSha(static_cast<const MemoryVolume&>(*v), t), r.sha);
+        EXPECT_EQ(voxelSha(*v, t), r.sha);
     }
 }
 

@@ -1,6 +1,11 @@
 // tests/baker/volume_test_util.h: helpers for the volume-reader tests: typed payload bytes in either
-// byte order, gzip/zlib compression, and NIfTI-1 header assembly.
+// byte order, gzip/zlib compression, NIfTI-1 header assembly, and every voxel of a volume through
+// readBox (the only way in: a loaded volume may be mapped, cached or in memory).
 #pragma once
+
+#include <ibvr/baker/volume.h>
+
+#include <gtest/gtest.h>
 
 #include <zlib.h>
 
@@ -11,6 +16,14 @@
 #include <vector>
 
 namespace ibvr::test {
+
+inline std::vector<float> allVoxels(const baker::Volume& v) {
+    const auto& d = v.info().dims;
+    std::vector<float> out(size_t(v.info().voxelCount()));
+    const baker::Status s = v.readBox(0, 0, 0, d[0], d[1], d[2], out.data());
+    EXPECT_TRUE(s.ok()) << s.message;
+    return out;
+}
 
 // Little- or big-endian bytes of value v stored as T.
 template <typename T>

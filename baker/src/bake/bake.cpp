@@ -338,7 +338,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     rep.tf_name = in.tf.name;
     rep.views = in.cameras.size();
     if (fingerprint) *fingerprint = bakeFingerprint(p, in);
-    stage("load", in.volume->info().voxelCount() * 4);
+    stage("load", in.volume->info().voxelCount() * scalarTypeSize(in.volume->info().source_type));
 
     PackInput input;
     uint64_t ply_bytes = 0;

@@ -146,18 +146,19 @@ Status marchingCubes(const Volume& volume, double iso, Mesh* out) {
     const float pad = kPad;
     std::vector<float> layers[2] = {std::vector<float>(layer_size, pad), std::vector<float>(layer_size, pad)};
     std::vector<float> plane(size_t(nx * ny));
-    auto loadLayer = [&](int64_t padded_z, std::vector<float>& dst) {
+    auto loadLayer = [&](int64_t padded_z, std::vector<float>& dst) -> Status {
         std::fill(dst.begin(), dst.end(), pad);
-        if (padded_z < 1 || padded_z > nz) return;
-        volume.readBox(0, 0, padded_z - 1, nx, ny, 1, plane.data());
+        if (padded_z < 1 || padded_z > nz) return Status::success();
+        if (Status s = volume.readBox(0, 0, padded_z - 1, nx, ny, 1, plane.data()); !s.ok()) return s;
         for (int64_t y = 0; y < ny; ++y)
             std::memcpy(&dst[size_t((y + 1) * b.px + 1)], &plane[size_t(y * nx)], size_t(nx) * sizeof(float));
+        return Status::success();
     };
     b.edge_ids[0].assign(layer_size * 8, UINT32_MAX);
     b.edge_ids[1].assign(layer_size * 8, UINT32_MAX);
-    loadLayer(0, layers[0]);
+    if (Status s = loadLayer(0, layers[0]); !s.ok()) return s;
     for (int64_t z = 0; z + 1 < nz + 2; ++z) {
-        loadLayer(z + 1, layers[1]);
+        if (Status s = loadLayer(z + 1, layers[1]); !s.ok()) return s;
         b.z = z;
         b.layer[0] = layers[0].data();
         b.layer[1] = layers[1].data();

@@ -27,6 +27,7 @@ double largestSpacing(const VolumeInfo& info) { return std::max({info.spacing[0]
 // unless it pokes into the region's interior, which the wrap's offset rules out. With `coarse`
 // active, also marks the blocks that hold visible voxels.
 struct VisibleSet {
+    Status status = Status::success();  // the first read error
     uint64_t count = 0;
     std::vector<std::array<double, 3>> boundary;
     std::vector<std::array<double, 3>> all_for_sphere;  // filled only when asked (sphere proxy)
@@ -79,16 +80,16 @@ void classifyPlanes(const Volume& volume, const VisibleTest& visible, bool keep_
     auto load = [&](int64_t z, std::vector<uint8_t>& dst) {
         if (z < 0 || z >= nz) {
             std::fill(dst.begin(), dst.end(), uint8_t(0));
-            return;
+            return true;
         }
-        volume.readBox(0, 0, z, nx, ny, 1, values.data());
+        out->status = volume.readBox(0, 0, z, nx, ny, 1, values.data());
         for (size_t i = 0; i < plane; ++i) dst[i] = visible(values[i]) ? 1 : 0;
+        return out->status.ok();
     };
-    load(z0 - 1, vis[0]);
-    load(z0, vis[1]);
+    if (!load(z0 - 1, vis[0]) || !load(z0, vis[1])) return;
     for (int64_t z = z0; z < z1; ++z) {
         // vis[0] = z - 1, vis[1] = z, vis[2] = z + 1
-        load(z + 1, vis[2]);
+        if (!load(z + 1, vis[2])) return;
         for (int64_t y = 0; y < ny; ++y)
             for (int64_t x = 0; x < nx; ++x) {
                 const size_t i = size_t(y * nx + x);
@@ -135,6 +136,7 @@ Status classify(const Volume& volume, const TransferFunction& tf, double iso, do
     work();
     for (auto& t : pool) t.join();
     for (VisibleSet& part : parts) {
+        if (!part.status.ok()) return part.status;
         out->count += part.count;
         out->boundary.insert(out->boundary.end(), part.boundary.begin(), part.boundary.end());
         out->all_for_sphere.insert(out->all_for_sphere.end(), part.all_for_sphere.begin(), part.all_for_sphere.end());

@@ -66,6 +66,8 @@ public:
                         std::vector<formats::ImageRGBA>* out, RenderStats* stats,
                         std::vector<formats::ImageRGBA>* fronts) override;
     double step() const override { return m_step; }
+    uint64_t brickBytes() const override { return m_vol.storage.size(); }
+    bool bricksInScratchFile() const override { return m_vol.storage.fileBacked(); }
     void setProgress(std::function<void(uint64_t, uint64_t)> progress) override {
         m_params.progress = std::move(progress);
     }
@@ -86,13 +88,13 @@ private:
 
     bool setupRay(const double o[3], const double d[3], Ray* r) const;
     int64_t firstLatticeAtOrAfter(const Ray& r, double t) const;
-    template <Classify kMode, bool kShade>
+    template <typename T, Classify kMode, bool kShade>
     void march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const;
     // Composites the n samples of `brick` from local position l stepping d per sample into acc
     // (colour c, transmittance t), stopping early below the termination threshold; returns how
     // many were taken.
-    template <Classify kMode, bool kShade>
-    int compositeRun(const Ray& r, const int32_t b[3], const float* brick, const float l[3], const float d[3], int n,
+    template <typename T, Classify kMode, bool kShade>
+    int compositeRun(const Ray& r, const int32_t b[3], const T* brick, const float l[3], const float d[3], int n,
                      Accum* acc) const;
     template <Classify kMode, bool kShade>
     void classifyAt(const Ray& r, const double p[3], float u, float e[4]) const;
@@ -249,10 +251,11 @@ void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
     for (int c = 0; c < 3; ++c) e[c] = e[c] * k + ks * e[3];
 }
 
-template <Classify kMode, bool kShade>
-int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const float* brick, const float l[3],
-                                const float d[3], int n, Accum* acc) const {
+template <typename T, Classify kMode, bool kShade>
+int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const T* brick, const float l[3], const float d[3],
+                                int n, Accum* acc) const {
     const float* table = m_table.rgba.data();
+    const float scale = m_vol.scale;
     const int last_index = int(m_table.size) - 1;
     const float eps = m_eps;
     const float lx = l[0], ly = l[1], lz = l[2], dx = d[0], dy = d[1], dz = d[2];
@@ -272,7 +275,7 @@ int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const float* b
         float values[kChunk];
         while (i < n) {
             const int m = std::min(kChunk, n - i);
-            detail::reconstructRun(brick, lx, ly, lz, dx, dy, dz, i, m, values);
+            detail::reconstructRun(brick, scale, lx, ly, lz, dx, dy, dz, i, m, values);
             int q = 0;
             while (q < m) {
                 float e[4];
@@ -288,7 +291,7 @@ int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const float* b
         while (i < n) {
             const float fi = float(i);
             const float x = lx + fi * dx, y = ly + fi * dy, z = lz + fi * dz;
-            const float u = detail::trilinear(brick, x, y, z);
+            const float u = scale * detail::trilinear(brick, x, y, z);
             float e[4];
             double q[3] = {0, 0, 0};
             if constexpr (kShade) {
@@ -309,7 +312,7 @@ int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const float* b
     return i;
 }
 
-template <Classify kMode, bool kShade>
+template <typename T, Classify kMode, bool kShade>
 void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const {
     const double s = m_step;
     const float eps = m_eps;
@@ -363,13 +366,13 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
                 const double t = r.anchor + double(j) * s;
                 double p[3];
                 for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
-                const float* brick = m_vol.brick(size_t(bi));
+                const T* brick = m_vol.brick<T>(size_t(bi));
                 const float lx = float(p[0] - double(b[0]) * kBrickCells);
                 const float ly = float(p[1] - double(b[1]) * kBrickCells);
                 const float lz = float(p[2] - double(b[2]) * kBrickCells);
                 const float l[3] = {lx, ly, lz}, d[3] = {dx, dy, dz};
                 Accum run{{c0, c1, c2}, tr};
-                const int i = compositeRun<kMode, kShade>(r, b, brick, l, d, int(je - j), &run);
+                const int i = compositeRun<T, kMode, kShade>(r, b, brick, l, d, int(je - j), &run);
                 c0 = run.c[0];
                 c1 = run.c[1];
                 c2 = run.c[2];
@@ -439,14 +442,22 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
         sc->first[k] = std::min(firstLatticeAtOrAfter(r, b), r.j_end);
     }
     const bool exact = m_params.exact_classification, shaded = m_params.shading;
+    const bool wide = m_vol.type == detail::BrickType::UInt16;
+    auto typed = [&](auto tag, int64_t ja, int64_t jb, Accum* acc) {
+        using T = decltype(tag);
+        if (exact)
+            shaded ? march<T, Classify::Exact, true>(r, ja, jb, acc, samples)
+                   : march<T, Classify::Exact, false>(r, ja, jb, acc, samples);
+        else
+            shaded ? march<T, Classify::Table, true>(r, ja, jb, acc, samples)
+                   : march<T, Classify::Table, false>(r, ja, jb, acc, samples);
+    };
     auto run = [&](int64_t ja, int64_t jb, Accum* acc) {
         if (ja >= jb) return;
-        if (exact)
-            shaded ? march<Classify::Exact, true>(r, ja, jb, acc, samples)
-                   : march<Classify::Exact, false>(r, ja, jb, acc, samples);
+        if (wide)
+            typed(uint16_t{}, ja, jb, acc);
         else
-            shaded ? march<Classify::Table, true>(r, ja, jb, acc, samples)
-                   : march<Classify::Table, false>(r, ja, jb, acc, samples);
+            typed(float{}, ja, jb, acc);
     };
     // One walk from front to back: per slice its head sample (ON the plane, standing for the
     // distance to the next lattice point) and its segment of lattice samples up to the next slice.

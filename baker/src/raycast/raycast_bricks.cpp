@@ -10,6 +10,7 @@
 #include <new>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 namespace ibvr::baker::detail {
 
@@ -22,8 +23,123 @@ float BrickedVolume::sample(const double p[3]) const {
         b[a] = std::min(int32_t(x / kBrickCells), bricks[a] - 1);
         l[a] = float(x - double(b[a]) * kBrickCells);
     }
-    return trilinear(brick(brickIndex(b[0], b[1], b[2])), l[0], l[1], l[2]);
+    const size_t i = brickIndex(b[0], b[1], b[2]);
+    if (type == BrickType::UInt16) return scale * trilinear(brick<uint16_t>(i), l[0], l[1], l[2]);
+    return scale * trilinear(brick<float>(i), l[0], l[1], l[2]);
 }
+
+namespace {
+
+// Integer data whose stated range fits 16 bits can be stored as v - vmin exactly.
+bool fitsUInt16(const VolumeInfo& info) {
+    const bool small_integer = info.source_type == ScalarType::Int8 || info.source_type == ScalarType::UInt8 ||
+                               info.source_type == ScalarType::Int16 || info.source_type == ScalarType::UInt16;
+    return small_integer && std::isfinite(info.value_min) && std::isfinite(info.value_max) &&
+           info.value_min <= info.value_max && std::floor(info.value_min) == info.value_min &&
+           info.value_max - info.value_min <= 65535.0;
+}
+
+template <typename T>
+struct Filler {
+    const Volume& volume;
+    BrickedVolume& v;
+    unsigned workers;
+    std::vector<std::vector<float>>& slabs;
+
+    // Pass 1: copies raw values into the bricks, one z row of bricks per task. For uint16 bricks
+    // it also stores v - vmin and the per-brick min-max; false when a value is not an integer in
+    // [vmin, vmax] (a volume whose stated range is wrong: the caller falls back to float bricks).
+    Status run(bool* fits, double* lo_out, double* hi_out, bool* nonfinite_out) {
+        const int64_t nx = v.nodes[0], ny = v.nodes[1], nz = v.nodes[2];
+        const double vmin = v.value_min, vmax = v.value_max;
+        std::vector<double> lo(workers, std::numeric_limits<double>::infinity());
+        std::vector<double> hi(workers, -std::numeric_limits<double>::infinity());
+        std::vector<uint8_t> saw_nonfinite(workers, 0), misfit(workers, 0);
+        std::vector<Status> status(workers, Status::success());
+        std::atomic<int32_t> next_row{0};
+        std::atomic<bool> stop{false};
+        auto copy_rows = [&](unsigned w) {
+            std::vector<float>& slab = slabs[w];
+            for (;;) {
+                const int32_t bz = next_row.fetch_add(1);
+                if (bz >= v.bricks[2] || stop) break;
+                const int64_t z0 = int64_t(bz) * kBrickCells;
+                const int64_t zn = std::min<int64_t>(kBrickNodes, nz - z0);
+                if (Status s = volume.readBox(0, 0, z0, nx, ny, zn, slab.data()); !s.ok()) {
+                    status[w] = s;
+                    stop = true;
+                    break;
+                }
+                if constexpr (std::is_same_v<T, float>) {
+                    for (size_t i = 0, n = size_t(nx * ny * zn); i < n; ++i) {
+                        const float x = slab[i];
+                        if (!std::isfinite(x)) {
+                            saw_nonfinite[w] = 1;
+                            continue;
+                        }
+                        lo[w] = std::min(lo[w], double(x));
+                        hi[w] = std::max(hi[w], double(x));
+                    }
+                } else {
+                    bool bad = false;
+                    for (size_t i = 0, n = size_t(nx * ny * zn); i < n; ++i) {
+                        const double x = double(slab[i]) - vmin;
+                        bad |= !(x >= 0.0 && x <= vmax - vmin && x == std::floor(x));
+                    }
+                    if (bad) {
+                        misfit[w] = 1;
+                        stop = true;
+                        break;
+                    }
+                }
+                for (int32_t by = 0; by < v.bricks[1]; ++by) {
+                    for (int32_t bx = 0; bx < v.bricks[0]; ++bx) {
+                        const size_t index = v.brickIndex(bx, by, bz);
+                        T* const first = const_cast<T*>(v.brick<T>(index));
+                        T* dst = first;
+                        [[maybe_unused]] uint32_t mn = 65535, mx = 0;
+                        for (int lz = 0; lz < kBrickNodes; ++lz) {
+                            const int64_t z = std::min<int64_t>(lz, zn - 1);
+                            for (int ly = 0; ly < kBrickNodes; ++ly) {
+                                const int64_t y = std::min<int64_t>(int64_t(by) * kBrickCells + ly, ny - 1);
+                                const float* src = slab.data() + size_t((z * ny + y) * nx);
+                                for (int lx = 0; lx < kBrickNodes; ++lx) {
+                                    const int64_t x = std::min<int64_t>(int64_t(bx) * kBrickCells + lx, nx - 1);
+                                    if constexpr (std::is_same_v<T, float>) {
+                                        *dst++ = src[x];
+                                    } else {
+                                        const uint32_t q = uint32_t(double(src[x]) - vmin);
+                                        mn = std::min(mn, q);
+                                        mx = std::max(mx, q);
+                                        *dst++ = T(q);
+                                    }
+                                }
+                            }
+                        }
+                        std::fill(first + kBrickNodes * kBrickNodes * kBrickNodes, first + kBrickValues, T(0));
+                        if constexpr (!std::is_same_v<T, float>) {
+                            v.brick_min[index] = float(double(mn) * v.to_table);
+                            v.brick_max[index] = float(double(mx) * v.to_table);
+                        }
+                    }
+                }
+            }
+        };
+        std::vector<std::thread> pool;
+        for (unsigned w = 1; w < workers; ++w) pool.emplace_back(copy_rows, w);
+        copy_rows(0u);
+        for (auto& t : pool) t.join();
+        for (const Status& s : status)
+            if (!s.ok()) return s;
+        *fits = std::find(misfit.begin(), misfit.end(), 1) == misfit.end();
+        *lo_out = *std::min_element(lo.begin(), lo.end());
+        *hi_out = *std::max_element(hi.begin(), hi.end());
+        *nonfinite_out = std::find(saw_nonfinite.begin(), saw_nonfinite.end(), 1) != saw_nonfinite.end();
+        return Status::success();
+    }
+};
+
+}  // namespace
 
 Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned threads, BrickedVolume* out) {
     const VolumeInfo& info = volume.info();
@@ -42,19 +158,17 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
         v.bricks[a] = int32_t((info.dims[a] - 1 + kBrickCells - 1) / kBrickCells);
         brick_count *= uint64_t(v.bricks[a]);
     }
-    // Cap before allocating: the bricked copy is ~1.4x the float volume.
-    const uint64_t kMaxFloats = uint64_t(1) << 34;  // 64 GiB
-    if (brick_count > kMaxFloats / kBrickFloats) return Status::error(where + "too large for the in-memory ray caster");
+    // Cap before allocating: the bricked copy is ~1.4x the voxels (2 or 4 bytes each).
+    const uint64_t kMaxValues = uint64_t(1) << 40;
+    if (brick_count > kMaxValues / kBrickValues) return Status::error(where + "too large for the ray caster");
     try {
-        v.data.reset(new float[size_t(brick_count) * kBrickFloats]);
         v.brick_min.assign(size_t(brick_count), 0.0f);
         v.brick_max.assign(size_t(brick_count), 0.0f);
     } catch (const std::bad_alloc&) {
-        return Status::error(where + "out of memory for the bricked copy (" +
-                             std::to_string(brick_count * kBrickFloats * 4 / (1 << 20)) + " MiB)");
+        return Status::error(where + "out of memory for the brick min-max tables");
     }
 
-    const int64_t nx = info.dims[0], ny = info.dims[1], nz = info.dims[2];
+    const int64_t nx = info.dims[0], ny = info.dims[1];
     const unsigned workers = std::max(1u, std::min(threads, unsigned(v.bricks[2])));
     std::vector<std::vector<float>> slabs(workers);
     try {
@@ -62,59 +176,35 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
     } catch (const std::bad_alloc&) {
         return Status::error(where + "out of memory for the read buffers");
     }
-    std::vector<double> lo(workers, std::numeric_limits<double>::infinity());
-    std::vector<double> hi(workers, -std::numeric_limits<double>::infinity());
-    std::vector<uint8_t> saw_nonfinite(workers, 0);
-    std::atomic<int32_t> next_row{0};
-
-    // Pass 1: copy raw values into the bricks (one z row of bricks per task).
-    auto copy_rows = [&](unsigned w) {
-        std::vector<float>& slab = slabs[w];
-        for (;;) {
-            const int32_t bz = next_row.fetch_add(1);
-            if (bz >= v.bricks[2]) break;
-            const int64_t z0 = int64_t(bz) * kBrickCells;
-            const int64_t zn = std::min<int64_t>(kBrickNodes, nz - z0);
-            volume.readBox(0, 0, z0, nx, ny, zn, slab.data());
-            for (size_t i = 0, n = size_t(nx * ny * zn); i < n; ++i) {
-                const float x = slab[i];
-                if (!std::isfinite(x)) {
-                    saw_nonfinite[w] = 1;
-                    continue;
-                }
-                lo[w] = std::min(lo[w], double(x));
-                hi[w] = std::max(hi[w], double(x));
-            }
-            for (int32_t by = 0; by < v.bricks[1]; ++by) {
-                for (int32_t bx = 0; bx < v.bricks[0]; ++bx) {
-                    float* dst = v.data.get() + v.brickIndex(bx, by, bz) * kBrickFloats;
-                    for (int lz = 0; lz < kBrickNodes; ++lz) {
-                        const int64_t z = std::min<int64_t>(lz, zn - 1);
-                        for (int ly = 0; ly < kBrickNodes; ++ly) {
-                            const int64_t y = std::min<int64_t>(int64_t(by) * kBrickCells + ly, ny - 1);
-                            const float* src = slab.data() + size_t((z * ny + y) * nx);
-                            for (int lx = 0; lx < kBrickNodes; ++lx) {
-                                const int64_t x = std::min<int64_t>(int64_t(bx) * kBrickCells + lx, nx - 1);
-                                *dst++ = src[x];
-                            }
-                        }
-                    }
-                }
-            }
+    const std::string what =
+        "the ray caster's bricks of " + (info.source.empty() ? std::string("a volume") : info.source);
+    double lo = 0, hi = 0;
+    bool nonfinite = false, fits = false;
+    if (fitsUInt16(info)) {
+        v.type = BrickType::UInt16;
+        v.value_min = info.value_min;
+        v.value_max = info.value_max;
+        v.to_table = v.value_max > v.value_min ? double(table_size - 1) / (v.value_max - v.value_min) : 0.0;
+        v.scale = float(v.to_table);
+        if (Status s = ScratchBuffer::create(brick_count * kBrickValues * sizeof(uint16_t), what, &v.storage); !s.ok())
+            return s;
+        Filler<uint16_t> filler{volume, v, workers, slabs};
+        if (Status s = filler.run(&fits, &lo, &hi, &nonfinite); !s.ok()) return s;
+        if (fits) {
+            v.storage.doneWriting();
+            return Status::success();
         }
-    };
-    auto run = [&](auto&& fn) {
-        std::vector<std::thread> pool;
-        for (unsigned w = 1; w < workers; ++w) pool.emplace_back(fn, w);
-        fn(0u);
-        for (auto& t : pool) t.join();
-    };
-    run(copy_rows);
+        v.storage = ScratchBuffer();  // the stated range was wrong: store floats instead
+    }
+    v.type = BrickType::Float;
+    v.scale = 1.0f;
+    if (Status s = ScratchBuffer::create(brick_count * kBrickValues * sizeof(float), what, &v.storage); !s.ok())
+        return s;
+    Filler<float> filler{volume, v, workers, slabs};
+    if (Status s = filler.run(&fits, &lo, &hi, &nonfinite); !s.ok()) return s;
 
-    double vmin = *std::min_element(lo.begin(), lo.end());
-    double vmax = *std::max_element(hi.begin(), hi.end());
+    double vmin = lo, vmax = hi;
     if (!(vmin <= vmax)) vmin = vmax = 0.0;  // every value non-finite
-    const bool nonfinite = std::find(saw_nonfinite.begin(), saw_nonfinite.end(), 1) != saw_nonfinite.end();
     v.value_min = vmin;
     v.value_max = vmax;
     v.to_table = vmax > vmin ? double(table_size - 1) / (vmax - vmin) : 0.0;
@@ -127,7 +217,7 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
             const size_t b0 = next_brick.fetch_add(kChunk);
             if (b0 >= brick_count) break;
             for (size_t b = b0, b1 = std::min<size_t>(b0 + kChunk, brick_count); b < b1; ++b) {
-                float* d = v.data.get() + b * kBrickFloats;
+                float* d = const_cast<float*>(v.brick<float>(b));
                 float mn = std::numeric_limits<float>::infinity(), mx = -mn;
                 for (int i = 0; i < kBrickNodes * kBrickNodes * kBrickNodes; ++i) {
                     const float x = d[i];
@@ -136,13 +226,16 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
                     mn = std::min(mn, u);
                     mx = std::max(mx, u);
                 }
-                std::fill(d + kBrickNodes * kBrickNodes * kBrickNodes, d + kBrickFloats, 0.0f);
                 v.brick_min[b] = mn;
                 v.brick_max[b] = mx;
             }
         }
     };
-    run(map_bricks);
+    std::vector<std::thread> pool;
+    for (unsigned w = 1; w < workers; ++w) pool.emplace_back(map_bricks, w);
+    map_bricks(0u);
+    for (auto& t : pool) t.join();
+    v.storage.doneWriting();
     return Status::success();
 }
 

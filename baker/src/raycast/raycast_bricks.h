@@ -2,15 +2,26 @@
 //
 // Layout: the grid of N-1 cells per axis is cut into bricks of 8^3 cells. Each brick stores its
 // 9^3 nodes (its cells plus the shared face nodes of the next brick, i.e. a one-node apron), so
-// every trilinear fetch of a sample inside a brick touches that brick's ~3 KB only. Values are
-// stored already mapped to classification-table coordinates u = (v - vmin) * (n-1)/(vmax - vmin),
-// which trilinear interpolation commutes with (it is affine), so a sample's table index is its
-// interpolated value. Nodes past the grid's last node (partial bricks) repeat the edge node.
+// every trilinear fetch of a sample inside a brick touches that brick's 1.5-3 KB only. Nodes past
+// the grid's last node (partial bricks) repeat the edge node.
 //
-// Min-max per brick is over exactly the 9^3 nodes, which bound every trilinear value in it.
+// Values: a sample's classification-table coordinate is u = (v - vmin) * (n-1)/(vmax - vmin), which
+// trilinear interpolation commutes with (it is affine), so u is `scale` times the trilinear value of
+// the stored nodes. Two storage types:
+//   - UInt16: integer data whose range fits 16 bits (uint8, int8, int16, uint16 files without a
+//     NIfTI scale): each node stores v - vmin exactly, and scale = (n-1)/(vmax - vmin). Half the
+//     bytes of float, lossless.
+//   - Float: everything else: each node stores u itself (scale = 1).
+// The bricks live in a ScratchBuffer (ibvr/baker/scratch.h): anonymous memory up to the scratch
+// memory limit, a mapped scratch file beyond it, so a volume larger than memory renders with the
+// process's own memory bounded by the brick min-max tables and the read slabs.
+//
+// Min-max per brick (table coordinates) is over exactly the 9^3 nodes, which bound every trilinear
+// value in it.
 #pragma once
 
 #include <ibvr/baker/raycast.h>
+#include <ibvr/baker/scratch.h>
 
 #include <array>
 #include <cstdint>
@@ -21,16 +32,19 @@ namespace ibvr::baker::detail {
 
 constexpr int kBrickCells = 8;
 constexpr int kBrickNodes = kBrickCells + 1;
-constexpr int kBrickFloats = 736;  // 9^3 = 729, padded to a multiple of 64 bytes
-static_assert(kBrickFloats >= kBrickNodes * kBrickNodes * kBrickNodes);
-static_assert(kBrickFloats * sizeof(float) % 64 == 0);
+constexpr int kBrickValues = 736;  // 9^3 = 729, padded so a brick is a whole number of 64-byte lines
+static_assert(kBrickValues >= kBrickNodes * kBrickNodes * kBrickNodes);
+static_assert(kBrickValues * sizeof(float) % 64 == 0 && kBrickValues * sizeof(uint16_t) % 64 == 0);
+
+enum class BrickType { Float, UInt16 };
 
 struct BrickedVolume {
     std::array<int64_t, 3> nodes{0, 0, 0};   // grid nodes per axis
     std::array<int32_t, 3> bricks{0, 0, 0};  // bricks per axis
-    // bricks * kBrickFloats, x fastest inside a brick; not zero-filled (every node is written, the
-    // 7 padding floats per brick are never read), which saves a pass over ~1.4x the volume.
-    std::unique_ptr<float[]> data;
+    BrickType type = BrickType::Float;
+    // bricks * kBrickValues values, x fastest inside a brick; the padding values are zero.
+    ScratchBuffer storage;
+    float scale = 1.0f;  // table coordinate = scale * stored value
     std::vector<float> brick_min, brick_max;
     double value_min = 0, value_max = 0;  // over all voxels
     double to_table = 0;                  // u = (v - value_min) * to_table
@@ -38,7 +52,10 @@ struct BrickedVolume {
     size_t brickIndex(int32_t bx, int32_t by, int32_t bz) const {
         return (size_t(bz) * size_t(bricks[1]) + size_t(by)) * size_t(bricks[0]) + size_t(bx);
     }
-    const float* brick(size_t index) const { return data.get() + index * kBrickFloats; }
+    template <typename T>
+    const T* brick(size_t index) const {
+        return reinterpret_cast<const T*>(storage.data()) + index * kBrickValues;
+    }
     // Trilinear value (table coordinates) at voxel coordinates p, clamped into the grid. Uses the
     // same per-brick arithmetic as the ray caster's inner loop.
     float sample(const double p[3]) const;

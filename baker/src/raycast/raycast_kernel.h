@@ -12,31 +12,37 @@ namespace ibvr::baker::detail {
 // position inside [0, 8]^3 up to rounding: truncation maps -0.0001 to cell 0 and the cell index
 // is capped at 7, so a position a rounding error outside the brick extrapolates by that error
 // from its face instead of reading outside the brick (no float clamps in the hot loop).
-inline float trilinear(const float* brick, float x, float y, float z) {
+// The result is in stored units: the caller multiplies by BrickedVolume::scale (1 for float bricks,
+// where the product is exact).
+template <typename T>
+inline float trilinear(const T* brick, float x, float y, float z) {
     // Integer clamps (cmov, no branches) keep every read inside the brick whatever the input.
     const int ix = std::max(0, std::min(int(x), kBrickCells - 1));
     const int iy = std::max(0, std::min(int(y), kBrickCells - 1));
     const int iz = std::max(0, std::min(int(z), kBrickCells - 1));
     const float fx = x - float(ix), fy = y - float(iy), fz = z - float(iz);
-    const float* c = brick + ix + kBrickNodes * (iy + kBrickNodes * iz);
+    const T* c = brick + ix + kBrickNodes * (iy + kBrickNodes * iz);
     constexpr int kY = kBrickNodes, kZ = kBrickNodes * kBrickNodes;
-    const float c00 = c[0] + fx * (c[1] - c[0]);
-    const float c10 = c[kY] + fx * (c[kY + 1] - c[kY]);
-    const float c01 = c[kZ] + fx * (c[kZ + 1] - c[kZ]);
-    const float c11 = c[kZ + kY] + fx * (c[kZ + kY + 1] - c[kZ + kY]);
+    auto at = [c](int i) { return float(c[i]); };
+    const float c00 = at(0) + fx * (at(1) - at(0));
+    const float c10 = at(kY) + fx * (at(kY + 1) - at(kY));
+    const float c01 = at(kZ) + fx * (at(kZ + 1) - at(kZ));
+    const float c11 = at(kZ + kY) + fx * (at(kZ + kY + 1) - at(kZ + kY));
     const float c0 = c00 + fy * (c10 - c00);
     const float c1 = c01 + fy * (c11 - c01);
     return c0 + fz * (c1 - c0);
 }
 
-// Trilinear values of the m samples (lx, ly, lz) + (i0 + q) (dx, dy, dz), q < m, of one brick.
-// Kept apart from the compositing: the reconstructions are independent of each other, so the
-// CPU overlaps their load and interpolation latencies (AVX2 gathers were measured slower here).
-inline void reconstructRun(const float* brick, float lx, float ly, float lz, float dx, float dy, float dz, int i0,
-                           int m, float* out) {
+// Table coordinates (trilinear value times `scale`) of the m samples (lx, ly, lz) + (i0 + q) (dx, dy,
+// dz), q < m, of one brick. Kept apart from the compositing: the reconstructions are independent of
+// each other, so the CPU overlaps their load and interpolation latencies (AVX2 gathers were
+// measured slower here).
+template <typename T>
+inline void reconstructRun(const T* brick, float scale, float lx, float ly, float lz, float dx, float dy, float dz,
+                           int i0, int m, float* out) {
     for (int q = 0; q < m; ++q) {
         const float fi = float(i0 + q);
-        out[q] = trilinear(brick, lx + fi * dx, ly + fi * dy, lz + fi * dz);
+        out[q] = scale * trilinear(brick, lx + fi * dx, ly + fi * dy, lz + fi * dz);
     }
 }
 

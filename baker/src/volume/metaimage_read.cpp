@@ -199,7 +199,7 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     const std::string df = f["ElementDataFile"];
     if (df == "LOCAL") {
         if (req.whole) {
-            span = std::make_unique<SpanSource>(req.bytes + data_offset, req.size - data_offset);
+            span = std::make_unique<SpanSource>(req.bytes + data_offset, req.size - data_offset, !req.path.empty());
             src = span.get();
         } else {
             if (Status s = FileSource::open(req.path, data_offset, "ElementDataFile", &file); !s.ok()) return s;
@@ -222,9 +222,10 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         if (Status s = skipBytes(*src, uint64_t(header_size), data_name, "HeaderSize"); !s.ok()) return s;
     if (compressed) {
         InflateSource inflated(src, data_name, "data (zlib)");
-        return decodePayload(inflated, layout, PayloadEncoding::Binary, true, data_name, "data (zlib)", out);
+        return decodePayload(inflated, layout, PayloadEncoding::Binary, true, data_name, "data (zlib)", *req.limits,
+                             out);
     }
-    return decodePayload(*src, layout, PayloadEncoding::Binary, true, data_name, "data", out);
+    return decodePayload(*src, layout, PayloadEncoding::Binary, true, data_name, "data", *req.limits, out);
 }
 
 }  // namespace ibvr::baker::detail

@@ -125,7 +125,7 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     std::unique_ptr<InflateSource> inflated;
     ByteSource* src = nullptr;
     if (req.whole || req.path.empty()) {
-        span = std::make_unique<SpanSource>(req.bytes, req.size);
+        span = std::make_unique<SpanSource>(req.bytes, req.size, !req.path.empty());
         src = span.get();
     } else {
         if (Status s = FileSource::open(req.path, 0, "header", &file); !s.ok()) return s;
@@ -184,11 +184,12 @@ Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
             return errorAt(name, "magic", "\"ni1\": the header file must end in .hdr so its .img can be found");
         std::unique_ptr<FileSource> data;
         if (Status s = FileSource::open(img, uint64_t(vox_offset), "data", &data); !s.ok()) return s;
-        return decodePayload(*data, layout, PayloadEncoding::Binary, true, img, "data", out);
+        return decodePayload(*data, layout, PayloadEncoding::Binary, true, img, "data", *req.limits, out);
     }
     if (vox_offset > double(kHeaderBytes))
         if (Status s = skipBytes(*src, uint64_t(vox_offset) - kHeaderBytes, name, "vox_offset"); !s.ok()) return s;
-    return decodePayload(*src, layout, PayloadEncoding::Binary, true, name, gz ? "data (gzip)" : "data", out);
+    return decodePayload(*src, layout, PayloadEncoding::Binary, true, name, gz ? "data (gzip)" : "data", *req.limits,
+                         out);
 }
 
 }  // namespace ibvr::baker::detail

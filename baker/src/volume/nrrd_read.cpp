@@ -273,7 +273,7 @@ Status openNrrdData(const NrrdHeader& h, const ReadRequest& req, NrrdData* d) {
         if (!h.has_blank_line)
             return errorAt(name, "data file", "missing: the header has no data after it and names no data file");
         if (req.path.empty() || req.whole) {
-            span = std::make_unique<SpanSource>(req.bytes + h.data_offset, req.size - h.data_offset);
+            span = std::make_unique<SpanSource>(req.bytes + h.data_offset, req.size - h.data_offset, !req.path.empty());
             src = span.get();
         } else {
             if (Status s = FileSource::open(req.path, h.data_offset, "data", &file); !s.ok()) return s;
@@ -315,17 +315,19 @@ Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         }
         if (skip)
             if (Status s = skipBytes(*src, skip, data_name, "byte skip"); !s.ok()) return s;
-        return decodePayload(*src, layout, PayloadEncoding::Binary, true, data_name, data_field, out);
+        return decodePayload(*src, layout, PayloadEncoding::Binary, true, data_name, data_field, *req.limits, out);
     }
     if (encoding == NrrdEncoding::Gzip) {
         InflateSource inflated(src, data_name, data_field + " (gzip)");
         if (byte_skip > 0)
             if (Status s = skipBytes(inflated, uint64_t(byte_skip), data_name, "byte skip"); !s.ok()) return s;
-        return decodePayload(inflated, layout, PayloadEncoding::Binary, true, data_name, data_field + " (gzip)", out);
+        return decodePayload(inflated, layout, PayloadEncoding::Binary, true, data_name, data_field + " (gzip)",
+                             *req.limits, out);
     }
     if (byte_skip > 0)
         if (Status s = skipBytes(*src, uint64_t(byte_skip), data_name, "byte skip"); !s.ok()) return s;
-    return decodePayload(*src, layout, PayloadEncoding::Ascii, true, data_name, data_field + " (ascii)", out);
+    return decodePayload(*src, layout, PayloadEncoding::Ascii, true, data_name, data_field + " (ascii)", *req.limits,
+                         out);
 }
 
 }  // namespace ibvr::baker::detail

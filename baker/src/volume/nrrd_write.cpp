@@ -95,7 +95,7 @@ Status encodeNrrd(const Volume& volume, const NrrdWriteOptions& o, std::string* 
     }
     std::vector<unsigned char> zbuf(1 << 16);
     for (int64_t z = 0; z < nz; ++z) {
-        volume.readBox(0, 0, z, nx, ny, 1, slab.data());
+        if (Status s = volume.readBox(0, 0, z, nx, ny, 1, slab.data()); !s.ok()) return s;
         raw.clear();
         appendValues(type, slab.data(), slab.size(), o.big_endian, &raw);
         if (!o.gzip) {

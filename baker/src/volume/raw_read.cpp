@@ -54,7 +54,7 @@ Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimit
     const bool gz = detail::endsWith(path, ".gz");
     if (gz) {
         InflateSource inflated(file.get(), path, "data (gzip)");
-        return decodePayload(inflated, layout, PayloadEncoding::Binary, true, path, "data (gzip)", out);
+        return decodePayload(inflated, layout, PayloadEncoding::Binary, true, path, "data (gzip)", limits, out);
     }
     const uint64_t expected = payloadBytes(layout);
     if (file->fileSize() != expected)
@@ -63,7 +63,7 @@ Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimit
                            std::to_string(hints.dims[0]) + "x" + std::to_string(hints.dims[1]) + "x" +
                            std::to_string(hints.dims[2]) + " " + scalarTypeName(hints.type) + " needs " +
                            std::to_string(expected));
-    return decodePayload(*file, layout, PayloadEncoding::Binary, true, path, "data", out);
+    return decodePayload(*file, layout, PayloadEncoding::Binary, true, path, "data", limits, out);
 }
 
 }  // namespace detail

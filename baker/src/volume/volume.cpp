@@ -24,6 +24,16 @@ const char* scalarTypeName(ScalarType t) {
     return "?";
 }
 
+const char* volumeStorageName(VolumeStorage s) {
+    switch (s) {
+        case VolumeStorage::Memory: return "in memory (float)";
+        case VolumeStorage::Mapped: return "memory-mapped file";
+        case VolumeStorage::DecodedMemory: return "decoded into memory";
+        case VolumeStorage::DecodedFile: return "decoded into a scratch file";
+    }
+    return "?";
+}
+
 size_t scalarTypeSize(ScalarType t) {
     switch (t) {
         case ScalarType::Int8:
@@ -101,7 +111,7 @@ MemoryVolume::MemoryVolume(VolumeInfo info, std::vector<float> voxels)
         throw std::invalid_argument("MemoryVolume: voxel count does not match dims");
 }
 
-void MemoryVolume::readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz, float* dst) const {
+Status MemoryVolume::readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz, float* dst) const {
     const auto& d = m_info.dims;
     if (x0 < 0 || y0 < 0 || z0 < 0 || nx < 0 || ny < 0 || nz < 0 || nx > d[0] - x0 || ny > d[1] - y0 || nz > d[2] - z0)
         throw std::out_of_range("MemoryVolume::readBox: box outside the grid");
@@ -113,6 +123,7 @@ void MemoryVolume::readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64
             dst += nx;
         }
     }
+    return Status::success();
 }
 
 namespace {

@@ -2,6 +2,7 @@
 // by the NRRD, MetaImage, NIfTI and raw readers. The decoder streams through a fixed 1 MiB buffer
 // and writes each value straight into its place in the float grid, folding axis flips and
 // permutations into the write strides, so no second copy of the volume is ever held.
+#include "grid_volume.h"
 #include "volume_io.h"
 #include "volume_text.h"
 
@@ -193,14 +194,14 @@ Status checkDims(const std::array<int64_t, 3>& dims, ScalarType type, const Volu
         if (mulOverflow(voxels, uint64_t(dims[a]), &voxels))
             return errorAt(name, field, "the voxel count overflows 64 bits");
     }
-    if (voxels > limits.max_voxels)
+    uint64_t bytes = 0;
+    if (mulOverflow(voxels, scalarTypeSize(type), &bytes)) return errorAt(name, field, "the payload size overflows");
+    if (bytes > limits.max_payload_bytes)
         return errorAt(name, field,
                        std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + " = " +
-                           std::to_string(voxels) + " voxels, more than the limit of " +
-                           std::to_string(limits.max_voxels));
-    uint64_t bytes = 0;
-    if (mulOverflow(voxels, scalarTypeSize(type), &bytes) || bytes > SIZE_MAX / 4)
-        return errorAt(name, field, "the payload size overflows");
+                           std::to_string(voxels) + " voxels of " + scalarTypeName(type) + " = " +
+                           std::to_string(bytes) + " bytes, more than the limit of " +
+                           std::to_string(limits.max_payload_bytes) + " bytes");
     return Status::success();
 }
 
@@ -575,12 +576,88 @@ Status checkEnd(ByteSource& src, const PayloadLayout& layout, PayloadEncoding en
 
 }  // namespace
 
+namespace {
+
+std::string dimsText(const VolumeInfo& info) {
+    return std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) + "x" + std::to_string(info.dims[2]);
+}
+
+// Uncompressed data in a file: mapped where it lies, never copied.
+Status mapPayload(const FileSource& file, const PayloadLayout& layout, bool require_end, VolumeInfo info,
+                  const std::string& name, const std::string& field, std::unique_ptr<Volume>* out) {
+    const uint64_t need = payloadBytes(layout);
+    const uint64_t have = file.fileSize() - file.position();
+    const std::string what = dimsText(info) + " " + scalarTypeName(layout.type);
+    if (have < need)
+        return errorAt(name, field,
+                       "size mismatch: the data holds " + std::to_string(have) + " bytes but " + what + " needs " +
+                           std::to_string(need));
+    if (require_end && have > need)
+        return errorAt(
+            name, field,
+            "size mismatch: the data holds more than the " + std::to_string(need) + " bytes that " + what + " needs");
+    std::shared_ptr<FileMapping> mapping;
+    if (Status s = FileMapping::open(file.path(), field, &mapping); !s.ok()) return s;
+    // The file may have changed between the size check and the mapping.
+    if (mapping->size() < file.position() + need)
+        return errorAt(name, field, "the file shrank while it was being opened");
+    auto volume = std::make_unique<GridVolume>(std::move(info), std::move(mapping), file.position(),
+                                               gridLayoutFor(layout, hostIsBigEndian()));
+    if (Status s = volume->scanRange(0, name, field); !s.ok()) return s;
+    *out = std::move(volume);
+    return Status::success();
+}
+
+// Compressed data from a file: decoded once into a scratch buffer (file-backed when large), as
+// the file's bytes, then read in place like a mapped file.
+Status cachePayload(ByteSource& src, const PayloadLayout& layout, bool require_end, VolumeInfo info,
+                    const std::string& name, const std::string& field, std::unique_ptr<Volume>* out) {
+    const uint64_t need = payloadBytes(layout);
+    ScratchBuffer buffer;
+    if (Status s = ScratchBuffer::create(need, "the decoded voxels of " + name, &buffer); !s.ok()) return s;
+    uint64_t done = 0;
+    while (done < need) {
+        const size_t want = size_t(std::min<uint64_t>(need - done, uint64_t(1) << 24));
+        size_t got = 0;
+        if (Status s = src.read(buffer.data() + done, want, &got); !s.ok()) return s;
+        done += got;
+        if (got < want)
+            return errorAt(name, field,
+                           "size mismatch: the data holds " + std::to_string(done) + " bytes but " + dimsText(info) +
+                               " " + scalarTypeName(layout.type) + " needs " + std::to_string(need));
+    }
+    if (require_end) {
+        uint8_t extra[1];
+        size_t got = 0;
+        if (Status s = src.read(extra, 1, &got); !s.ok()) return s;
+        if (got)
+            return errorAt(name, field,
+                           "size mismatch: the data holds more than the " + std::to_string(need) + " bytes that " +
+                               dimsText(info) + " " + scalarTypeName(layout.type) + " needs");
+    }
+    buffer.doneWriting();
+    auto volume =
+        std::make_unique<GridVolume>(std::move(info), std::move(buffer), gridLayoutFor(layout, hostIsBigEndian()));
+    if (Status s = volume->scanRange(0, name, field); !s.ok()) return s;
+    *out = std::move(volume);
+    return Status::success();
+}
+
+}  // namespace
+
 Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, bool require_end,
-                     const std::string& name, const std::string& field, std::unique_ptr<Volume>* out) {
+                     const std::string& name, const std::string& field, const VolumeLimits& limits,
+                     std::unique_ptr<Volume>* out) {
     VolumeInfo info;
     if (Status s = placedInfo(layout, name, field, &info); !s.ok()) return s;
     const std::array<int64_t, 3> out_dims = info.dims;
     const uint64_t voxels = info.voxelCount();
+    const bool to_memory = encoding == PayloadEncoding::Ascii || !src.backedByFile();
+    if (to_memory && voxels > limits.max_voxels)
+        return errorAt(name, field,
+                       dimsText(info) + " = " + std::to_string(voxels) + " voxels, more than the limit of " +
+                           std::to_string(limits.max_voxels) +
+                           " for a volume decoded into memory (ascii, or parsed from memory)");
     // The input must be able to hold the payload before the grid is allocated for it: a header
     // that promises more voxels than its data can carry costs an error, not gigabytes.
     if (const int64_t most = src.maxRemaining(); most >= 0) {
@@ -596,8 +673,14 @@ Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncodi
                                std::to_string(least));
         }
     }
+    if (encoding == PayloadEncoding::Binary) {
+        if (const FileSource* file = src.file())
+            return mapPayload(*file, layout, require_end, std::move(info), name, field, out);
+        if (src.backedByFile()) return cachePayload(src, layout, require_end, std::move(info), name, field, out);
+    }
+    // Parsed from memory, or ascii: decoded into memory as float (max_voxels checked above).
     std::vector<float> grid;
-    grid.reserve(static_cast<size_t>(voxels));  // checkDims has bounded this
+    grid.reserve(static_cast<size_t>(voxels));
     adviseHugePages(grid.data(), grid.capacity() * sizeof(float));
     grid.resize(static_cast<size_t>(voxels));
     Placement pl = placementFor(layout, out_dims, grid.data());

@@ -26,18 +26,27 @@ public:
     // An upper bound on the bytes left, when one is known (remaining() where that is known); -1
     // otherwise. Lets a decoder refuse a payload the input cannot hold before allocating for it.
     virtual int64_t maxRemaining() const { return remaining(); }
+    // The file this source reads as it is (no decoding in between), or nullptr.
+    virtual const class FileSource* file() const { return nullptr; }
+    // True when the bytes come from a file (possibly through a decoder), not from memory.
+    virtual bool backedByFile() const { return file() != nullptr; }
 };
 
+// Bytes in memory; `from_file`: they are a file's (read whole because it is small), so a volume
+// decoded from them is stored as a file's would be (volume.h, "Storage").
 class SpanSource final : public ByteSource {
 public:
-    SpanSource(const uint8_t* data, size_t size) : m_data(data), m_size(size) {}
+    SpanSource(const uint8_t* data, size_t size, bool from_file = false)
+        : m_data(data), m_size(size), m_from_file(from_file) {}
     Status read(uint8_t* dst, size_t n, size_t* got) override;
     int64_t remaining() const override { return int64_t(m_size - m_pos); }
+    bool backedByFile() const override { return m_from_file; }
 
 private:
     const uint8_t* m_data;
     size_t m_size;
     size_t m_pos = 0;
+    bool m_from_file = false;
 };
 
 // Reads a file from `offset` on. `name` and `field` appear in messages.
@@ -48,7 +57,10 @@ public:
                        std::unique_ptr<FileSource>* out);
     Status read(uint8_t* dst, size_t n, size_t* got) override;
     int64_t remaining() const override { return int64_t(m_size - m_pos); }
+    const FileSource* file() const override { return this; }
     uint64_t fileSize() const { return m_size; }
+    uint64_t position() const { return m_pos; }
+    const std::string& path() const { return m_path; }
 
 private:
     FileSource() = default;
@@ -66,6 +78,7 @@ public:
     Status read(uint8_t* dst, size_t n, size_t* got) override;
     // Deflate expands at most 1032:1, whatever the number of gzip members.
     int64_t maxRemaining() const override;
+    bool backedByFile() const override { return m_inner->backedByFile(); }
 
 private:
     struct State;
@@ -92,8 +105,9 @@ struct PayloadLayout {
     double scale = 1.0, offset = 0.0;       // value = scale * stored + offset (NIfTI scl_*)
 };
 
-// Checks dims against the limits (each >= 2, <= max_dim, product <= max_voxels, product * type size
-// without overflow). `field` names the header field the dims came from.
+// Checks dims against the limits (each >= 2, <= max_dim, product * type size without overflow and
+// <= max_payload_bytes). max_voxels is checked where a volume is decoded into memory. `field` names the header field
+// the dims came from.
 Status checkDims(const std::array<int64_t, 3>& dims, ScalarType type, const VolumeLimits& limits,
                  const std::string& name, const std::string& field);
 // Expected payload bytes (dims must have passed checkDims).
@@ -102,10 +116,14 @@ uint64_t payloadBytes(const PayloadLayout& layout);
 enum class PayloadEncoding { Binary, Ascii };
 
 // Decodes exactly payloadBytes(layout) bytes (Binary) or voxelCount numbers (Ascii) from `src`
-// into a MemoryVolume placed as the layout says. Fails on short data; with `require_end`, also
-// when the source holds more bytes after the payload. `source_label` fills VolumeInfo::source.
+// into a volume placed as the layout says: binary data straight from a file is memory-mapped
+// (a GridVolume over the file), binary data decoded from a file (gzip/zlib) goes once into a
+// scratch buffer read in place (GridVolume), and anything else (ascii, data parsed from memory)
+// becomes a float MemoryVolume of at most limits.max_voxels. Fails on short data; with
+// `require_end`, also when the source holds more bytes after the payload.
 Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, bool require_end,
-                     const std::string& name, const std::string& field, std::unique_ptr<Volume>* out);
+                     const std::string& name, const std::string& field, const VolumeLimits& limits,
+                     std::unique_ptr<Volume>* out);
 
 // Checks a per-axis direction set is axis-aligned (each vector has one non-zero component, the
 // three components distinct) and fills layout.world_axis / layout.step.

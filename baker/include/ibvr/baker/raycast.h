@@ -96,6 +96,11 @@ public:
                                 std::vector<formats::ImageRGBA>* fronts = nullptr) = 0;
     // The step actually used (world units along each ray).
     virtual double step() const = 0;
+    // The ray caster's copy of the volume (bricks of 8^3 cells with a one-node apron): its bytes,
+    // 2 per node for integer data of at most 16 bits and 4 otherwise, and whether it lies in a
+    // scratch file (ibvr/baker/scratch.h) rather than in memory.
+    virtual uint64_t brickBytes() const = 0;
+    virtual bool bricksInScratchFile() const = 0;
     // Replaces the progress callback given in RenderParams (for the following render calls).
     virtual void setProgress(std::function<void(uint64_t, uint64_t)> progress) = 0;
 };

@@ -7,12 +7,12 @@
 // axes (axis 0 along world y, say) is folded the same way. Coordinates are taken as written (no
 // RAS/LPS conversion), exactly as teem's gage and the VTK peer script use them.
 //
-// Access goes through the Volume interface so that bricked or memory-mapped storage can stand
-// behind it: consumers read boxes of voxels as float, never a raw pointer to the whole grid.
+// Access goes through the Volume interface: consumers read boxes of voxels as float, never a raw
+// pointer to the whole grid, so the voxels can stay where and as they are.
 //
 // Readers: safe for untrusted input. Every size is checked with overflow-safe arithmetic against
-// VolumeLimits before anything is allocated; gzip/zlib payloads are inflated into a buffer of exactly
-// the expected size, never more. Every failure is a Status whose message reads
+// VolumeLimits before anything is allocated or mapped; gzip/zlib payloads are inflated into a buffer
+// of exactly the expected size, never more. Every failure is a Status whose message reads
 // "<file>: <field>: <problem>".
 //
 // Supported (details in docs in each reader's source file):
@@ -26,9 +26,17 @@
 //     pixdim as spacing, scl_slope/scl_inter applied, sform (preferred) or qform if axis-aligned.
 //   Raw (.raw): dims/type from RawHints or from the name NAME_XxYxZ_TYPE.raw.
 //
-// Memory: MemoryVolume stores float, i.e. 4 bytes per voxel whatever the file's type (a 256^3 uint8
-// file takes 64 MiB). Decoding streams through a 1 MiB buffer, so the peak is the float grid plus
-// that buffer. int32/uint32/double values beyond 2^24 lose precision in float.
+// Storage (docs/volumes.md, "Volumes larger than memory"): voxels keep their file's type.
+//   - Uncompressed binary data in a file (raw NRRD attached or detached, MetaImage raw, .nii, .img,
+//     .raw) is memory-mapped where it lies: loading costs one pass for the value range and no copy;
+//     the pages are the kernel's page cache, not the process's memory.
+//   - Compressed data in a file (gzip NRRD, .zraw, .nii.gz, .raw.gz) is inflated once into a scratch
+//     buffer (ibvr/baker/scratch.h) of the payload's size in its own type: anonymous memory up to
+//     ScratchOptions::memory_limit, an unlinked scratch file beyond it.
+//   - Ascii data, and anything parsed from memory (parseVolumeFromMemory), is decoded into a float
+//     MemoryVolume of at most VolumeLimits::max_voxels voxels.
+//   A mapped file that is truncated while a bake reads it gives a Status from readBox (the SIGBUS is
+//   caught), never a crash.
 #pragma once
 
 #include <ibvr/formats/status.h>
@@ -52,6 +60,15 @@ size_t scalarTypeSize(ScalarType t);
 // "float64", ...), case-insensitively. False for anything else.
 bool parseScalarTypeName(const std::string& name, ScalarType* out);
 
+// Where a volume's voxels are (see "Storage" above).
+enum class VolumeStorage {
+    Memory,         // float, in the process's memory
+    Mapped,         // the file itself, memory-mapped
+    DecodedMemory,  // a compressed payload decoded into anonymous memory
+    DecodedFile,    // a compressed payload decoded into an unlinked scratch file
+};
+const char* volumeStorageName(VolumeStorage s);
+
 struct VolumeInfo {
     std::array<int64_t, 3> dims{0, 0, 0};
     std::array<double, 3> spacing{1, 1, 1};
@@ -59,6 +76,7 @@ struct VolumeInfo {
     ScalarType source_type = ScalarType::UInt8;
     double value_min = 0, value_max = 0;  // over all voxels
     std::string source;                   // file path or generator name
+    VolumeStorage storage = VolumeStorage::Memory;
 
     std::array<double, 3> boxMin() const { return origin; }
     std::array<double, 3> boxMax() const {
@@ -84,8 +102,10 @@ public:
     virtual ~Volume() = default;
     virtual const VolumeInfo& info() const = 0;
     // Copies voxels [x0, x0+nx) x [y0, y0+ny) x [z0, z0+nz) as float (x fastest) into dst.
-    // The box must lie inside the grid.
-    virtual void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz, float* dst) const = 0;
+    // The box must lie inside the grid (std::out_of_range otherwise). An error reading the storage
+    // (a mapped file truncated under the reader) is the returned Status; dst is then unspecified.
+    virtual Status readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz,
+                           float* dst) const = 0;
 };
 
 // A volume held in memory as float.
@@ -93,7 +113,7 @@ class MemoryVolume final : public Volume {
 public:
     MemoryVolume(VolumeInfo info, std::vector<float> voxels);
     const VolumeInfo& info() const override { return m_info; }
-    void readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz, float* dst) const override;
+    Status readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64_t ny, int64_t nz, float* dst) const override;
     const std::vector<float>& voxels() const { return m_voxels; }
 
 private:
@@ -101,10 +121,13 @@ private:
     std::vector<float> m_voxels;
 };
 
+// What a reader accepts. A mapped volume is bounded by its file; a decoded (compressed) one by
+// max_payload_bytes and by the scratch space (a full disk is an error, ibvr/baker/scratch.h).
 struct VolumeLimits {
-    int64_t max_dim = 1 << 15;            // per axis
-    uint64_t max_voxels = 1ull << 31;     // 2 Gi voxels (8 GiB as float)
-    uint64_t max_header_bytes = 1 << 20;  // NRRD/MetaImage header text; NIfTI vox_offset
+    int64_t max_dim = 1 << 15;                       // samples per axis
+    uint64_t max_payload_bytes = uint64_t(1) << 42;  // 4 TiB: voxels * type size
+    uint64_t max_voxels = 1ull << 31;                // only for volumes decoded into memory as float
+    uint64_t max_header_bytes = 1 << 20;             // NRRD/MetaImage header text; NIfTI vox_offset
     // Detached headers (NRRD `data file`, MetaImage ElementDataFile) may only name a file in the
     // header's own directory (a plain name or "./name"); with this set, any relative or absolute
     // path is followed.
