@@ -358,6 +358,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     rp.threads = p.threads;
     std::unique_ptr<RayCaster> caster;
     if (Status s = RayCaster::create(*in.volume, in.tf, rp, &caster); !s.ok()) return s;
+    stage("bricks", caster->brickBytes());
     const std::string slice_meta = sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step);
     std::unique_ptr<SliceSetWriter> kept = keptSliceWriter(p, in, slice_meta, caster->step());
     if (kept)

@@ -26,12 +26,23 @@ double largestSpacing(const VolumeInfo& info) { return std::max({info.spacing[0]
 // visible, or on the grid's edge): a closed surface that contains them contains the whole region
 // unless it pokes into the region's interior, which the wrap's offset rules out. With `coarse`
 // active, also marks the blocks that hold visible voxels.
+// A voxel by its grid indices (6 bytes: max_dim is 2^15), so that the boundary of a large volume's
+// visible region costs a quarter of what world points would.
+struct VoxelIndex {
+    uint16_t x, y, z;
+};
+
 struct VisibleSet {
     Status status = Status::success();  // the first read error
     uint64_t count = 0;
-    std::vector<std::array<double, 3>> boundary;
-    std::vector<std::array<double, 3>> all_for_sphere;  // filled only when asked (sphere proxy)
-    CoarseOccupancy coarse;                             // marked when active (flags sized)
+    std::vector<VoxelIndex> boundary;
+    CoarseOccupancy coarse;  // marked when active (flags sized)
+
+    std::array<double, 3> world(const VolumeInfo& info, size_t i) const {
+        const VoxelIndex& v = boundary[i];
+        return {info.origin[0] + double(v.x) * info.spacing[0], info.origin[1] + double(v.y) * info.spacing[1],
+                info.origin[2] + double(v.z) * info.spacing[2]};
+    }
 };
 
 // The visibility rule per value: a table for integer data whose range is small (every value the
@@ -69,8 +80,8 @@ private:
 
 // One run of z planes [z0, z1) of classify(): its own window of three planes and its own lists,
 // joined in z order afterwards, so the result does not depend on the thread count.
-void classifyPlanes(const Volume& volume, const VisibleTest& visible, bool keep_all, int64_t z0, int64_t z1,
-                    CoarseOccupancy* coarse, VisibleSet* out) {
+void classifyPlanes(const Volume& volume, const VisibleTest& visible, int64_t z0, int64_t z1, CoarseOccupancy* coarse,
+                    VisibleSet* out) {
     const VolumeInfo& info = volume.info();
     const int64_t nx = info.dims[0], ny = info.dims[1], nz = info.dims[2];
     const size_t plane = size_t(nx * ny);
@@ -96,14 +107,10 @@ void classifyPlanes(const Volume& volume, const VisibleTest& visible, bool keep_
                 if (!vis[1][i]) continue;
                 ++out->count;
                 if (coarse) coarse->mark(x, y, z);
-                const std::array<double, 3> p{info.origin[0] + double(x) * info.spacing[0],
-                                              info.origin[1] + double(y) * info.spacing[1],
-                                              info.origin[2] + double(z) * info.spacing[2]};
-                if (keep_all) out->all_for_sphere.push_back(p);
                 const bool edge = x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1;
                 if (edge || !vis[1][i - 1] || !vis[1][i + 1] || !vis[1][i - size_t(nx)] || !vis[1][i + size_t(nx)] ||
                     !vis[0][i] || !vis[2][i])
-                    out->boundary.push_back(p);
+                    out->boundary.push_back({uint16_t(x), uint16_t(y), uint16_t(z)});
             }
         std::swap(vis[0], vis[1]);
         std::swap(vis[1], vis[2]);
@@ -112,7 +119,7 @@ void classifyPlanes(const Volume& volume, const VisibleTest& visible, bool keep_
 
 // Classifies every voxel with `threads` workers over runs of whole blocks of z planes (so no two
 // workers mark the same block). `block`: the coarse blocks to mark, {0, 0, 0} for none.
-Status classify(const Volume& volume, const TransferFunction& tf, double iso, double threshold, bool keep_all,
+Status classify(const Volume& volume, const TransferFunction& tf, double iso, double threshold,
                 const std::array<int64_t, 3>& block, unsigned threads, VisibleSet* out) {
     const VolumeInfo& info = volume.info();
     const VisibleTest visible(info, tf, iso, threshold);
@@ -129,17 +136,22 @@ Status classify(const Volume& volume, const TransferFunction& tf, double iso, do
     std::atomic<int64_t> next{0};
     auto work = [&] {
         for (int64_t r = next++; r < runs; r = next++)
-            classifyPlanes(volume, visible, keep_all, r * run, std::min(nz, (r + 1) * run), coarse, &parts[size_t(r)]);
+            classifyPlanes(volume, visible, r * run, std::min(nz, (r + 1) * run), coarse, &parts[size_t(r)]);
     };
     std::vector<std::thread> pool;
     for (unsigned t = 1; t < std::min<unsigned>(threads, unsigned(runs)); ++t) pool.emplace_back(work);
     work();
     for (auto& t : pool) t.join();
+    size_t total = 0;
     for (VisibleSet& part : parts) {
         if (!part.status.ok()) return part.status;
+        total += part.boundary.size();
+    }
+    out->boundary.reserve(total);
+    for (VisibleSet& part : parts) {
         out->count += part.count;
         out->boundary.insert(out->boundary.end(), part.boundary.begin(), part.boundary.end());
-        out->all_for_sphere.insert(out->all_for_sphere.end(), part.all_for_sphere.begin(), part.all_for_sphere.end());
+        std::vector<VoxelIndex>().swap(part.boundary);  // freed as it is joined
     }
     return Status::success();
 }
@@ -169,8 +181,7 @@ Status startProxy(const Volume& volume, const TransferFunction& tf, const ProxyP
     if (Status s = resolveIso(volume.info(), tf, params, iso); !s.ok()) return s;
     r->iso = *iso;
     if (!keep_all && params.progress) params.progress("mc", 0, 2);
-    if (Status s = classify(volume, tf, *iso, params.opacity_threshold, keep_all, block, params.threads, visible);
-        !s.ok())
+    if (Status s = classify(volume, tf, *iso, params.opacity_threshold, block, params.threads, visible); !s.ok())
         return s;
     r->visible_voxels = visible->count;
     return Status::success();
@@ -253,7 +264,8 @@ Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const Pro
         if (params.progress) params.progress("check", 0, 1);
         double worst = 0;
         r.checked_voxels = visible.boundary.size();
-        r.outside_voxels = countPointsOutside(mesh, visible.boundary, &worst);
+        r.outside_voxels = countPointsOutside(
+            mesh, visible.boundary.size(), [&](size_t i) { return visible.world(info, i); }, &worst);
         r.seconds_check += seconds() - t3;
         r.offset = offset;
         if (r.outside_voxels == 0) break;
@@ -355,26 +367,30 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
     double iso = 0;
     VisibleSet visible;
     if (Status s = startProxy(volume, tf, params, true, {0, 0, 0}, &r, &iso, &visible); !s.ok()) return s;
-    const auto& pts = visible.all_for_sphere;
-    if (pts.empty()) return Status::error(info.source + ": no voxel is visible with this transfer function");
+    // The boundary voxels suffice: every visible voxel lies on a segment between two of them (walk
+    // along x both ways until the region ends), and a ball holding both ends holds the segment.
+    const size_t n = visible.boundary.size();
+    if (n == 0) return Status::error(info.source + ": no voxel is visible with this transfer function");
+    auto pt = [&](size_t i) { return visible.world(info, i); };
     // Ritter's bounding sphere (two sweeps, then grow), exact enough: the result bounds every point.
     auto dist2 = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
         return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
     };
-    std::array<double, 3> a = pts[0], b = pts[0];
-    for (const auto& p : pts)
-        if (dist2(p, a) > dist2(b, a)) b = p;
+    std::array<double, 3> a = pt(0), b = pt(0);
+    for (size_t i = 0; i < n; ++i)
+        if (const auto p = pt(i); dist2(p, a) > dist2(b, a)) b = p;
     a = b;
-    for (const auto& p : pts)
-        if (dist2(p, b) > dist2(a, b)) a = p;
+    for (size_t i = 0; i < n; ++i)
+        if (const auto p = pt(i); dist2(p, b) > dist2(a, b)) a = p;
     std::array<double, 3> c{(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2};
     double rad = std::sqrt(dist2(a, b)) / 2;
-    for (const auto& p : pts) {
+    for (size_t i = 0; i < n; ++i) {
+        const auto p = pt(i);
         double d = std::sqrt(dist2(p, c));
         if (d > rad) {
             double nr = (rad + d) / 2;
             double k = (nr - rad) / d;
-            for (int i = 0; i < 3; ++i) c[size_t(i)] += (p[size_t(i)] - c[size_t(i)]) * k;
+            for (int a2 = 0; a2 < 3; ++a2) c[size_t(a2)] += (p[size_t(a2)] - c[size_t(a2)]) * k;
             rad = nr;
         }
     }

@@ -150,6 +150,12 @@ bool meshIsClosedManifoldCgal(const Mesh& mesh, bool* self_intersects) {
 
 uint64_t countPointsOutside(const Mesh& mesh, const std::vector<std::array<double, 3>>& points,
                             double* max_distance_outside) {
+    return countPointsOutside(
+        mesh, points.size(), [&](size_t i) { return points[i]; }, max_distance_outside);
+}
+
+uint64_t countPointsOutside(const Mesh& mesh, size_t count, const std::function<std::array<double, 3>(size_t)>& point,
+                            double* max_distance_outside) {
     using Primitive = CGAL::AABB_face_graph_triangle_primitive<SurfaceMesh>;
     using Traits = CGAL::AABB_traits<K, Primitive>;
     using Tree = CGAL::AABB_tree<Traits>;
@@ -159,7 +165,8 @@ uint64_t countPointsOutside(const Mesh& mesh, const std::vector<std::array<doubl
     CGAL::Side_of_triangle_mesh<SurfaceMesh, K, CGAL::Default, Tree> inside(tree);
     uint64_t outside = 0;
     double max_sq = 0;
-    for (const auto& p : points) {
+    for (size_t i = 0; i < count; ++i) {
+        const std::array<double, 3> p = point(i);
         Point q(p[0], p[1], p[2]);
         if (inside(q) == CGAL::ON_UNBOUNDED_SIDE) {
             ++outside;

@@ -106,6 +106,10 @@ bool meshIsClosedManifoldCgal(const Mesh& mesh, bool* self_intersects);
 // largest distance of one of them to the surface (CGAL AABB tree + Side_of_triangle_mesh).
 uint64_t countPointsOutside(const Mesh& mesh, const std::vector<std::array<double, 3>>& points,
                             double* max_distance_outside);
+// The same for `count` points produced on demand (point(i), i < count), so that a caller holding
+// them compactly (voxel indices) never expands them all at once.
+uint64_t countPointsOutside(const Mesh& mesh, size_t count, const std::function<std::array<double, 3>(size_t)>& point,
+                            double* max_distance_outside);
 
 // ---- Proxies from and for files ------------------------------------------------------------------
 
