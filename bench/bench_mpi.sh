@@ -3,7 +3,8 @@
 # with --threads 1 against `mpirun -np 2 ... --threads 1` (shared memory), the same over TCP
 # (--mca btl tcp,self, the transport between machines) and 3 ranks on this machine's cores, on the
 # shared bonsai with `--views sphere:96 --slices 20 --size 256x256`. Prints wall seconds, the speed-up
-# against the one-process run and whether the bytes are identical (cmp). Run on a quiet machine;
+# against the faster one-process run (pinned to each core in turn) and whether the bytes are
+# identical (cmp). Run on a quiet machine;
 # not in CI (a few minutes on 2 cores). Needs IBVR_DATA and an ibvr-bake built with MPI.
 set -euo pipefail
 build=${1:-build}
@@ -20,17 +21,23 @@ run() {  # name, command...
   "$@" >"$out/$name.log" 2>&1
   awk -v n="$name" -v a="$t0" -v b="$(now)" 'BEGIN {printf "%s %.2f\n", n, b - a}'
 }
+# The one-process run on each core in turn (taskset), and the speed-ups against the faster of them:
+# the two vCPUs of a cloud machine need not be equally fast (this workplace's differ by ~30 %), and
+# an unpinned run lands on either.
+cpus=$(nproc)
 {
-  run one "$bake" bake "$vol" $args -o "$out/one.olf"
+  for ((c = 0; c < cpus && c < 2; ++c)); do
+    run "one_cpu$c" taskset -c "$c" "$bake" bake "$vol" $args -o "$out/one.olf"
+  done
   run np2 mpirun --oversubscribe -np 2 "$bake" bake "$vol" $args -o "$out/np2.olf"
   run np2_tcp mpirun --oversubscribe --mca btl tcp,self -np 2 "$bake" bake "$vol" $args -o "$out/np2_tcp.olf"
   run np3 mpirun --oversubscribe -np 3 "$bake" bake "$vol" $args -o "$out/np3.olf"
 } | tee "$out/times.txt"
-base=$(awk '$1 == "one" {print $2}' "$out/times.txt")
+base=$(awk '$1 ~ /^one/ {if (b == "" || $2 < b) b = $2} END {print b}' "$out/times.txt")
 printf "%-8s %9s %9s %s\n" run seconds speedup bytes
 while read -r name secs; do
   same=identical
-  [ "$name" = one ] || cmp -s "$out/one.olf" "$out/$name.olf" || same=DIFFERENT
+  [[ "$name" == one* ]] || cmp -s "$out/one.olf" "$out/$name.olf" || same=DIFFERENT
   printf "%-8s %9.1f %8.2fx %s\n" "$name" "$secs" "$(awk -v a="$base" -v b="$secs" 'BEGIN {print a / b}')" "$same"
 done <"$out/times.txt"
 echo "logs and assets in $out"

@@ -1,7 +1,9 @@
-// baker/cli/mpi_bake.cpp: the bake over MPI ranks (mpi_bake.h). MPI is used for five things only:
-// rank and size, the proxy from rank 0 to the others (non-blocking broadcasts, ProxyExchange), an
-// all-reduce of "did my shard succeed", the parts' bytes to rank 0 (point to point, in chunks below
-// 2^31 bytes), and an all-reduce of "was the asset written". A rank that dies makes
+// baker/cli/mpi_bake.cpp: the bake over MPI ranks (mpi_bake.h). MPI is used for these things only:
+// rank and size, the proxy from rank 0 to the others (non-blocking broadcasts, ProxyExchange), the
+// views balanced at run time (small point-to-point announcements, ViewQueue), a gather of how many
+// views each rank rendered, an all-reduce of "did my shard succeed", the parts' bytes to rank 0
+// (point to point, in chunks below 2^31 bytes), and an all-reduce of "was the asset written". A
+// rank that dies makes
 // the launcher end the job; rank 0 writes atomically at the very end, so no asset is left.
 #include "mpi_bake.h"
 
@@ -9,10 +11,13 @@
 
 #include <ibvr/baker/part.h>
 #include <ibvr/formats/file_write.h>
+#include <ibvr/formats/olf_layout.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -155,6 +160,96 @@ private:
     bool m_done[2] = {false, false};
 };
 
+// Views balanced at run time (work stealing), so that rank 0, which builds the proxy first, renders
+// fewer views: every rank starts with the views v % N == rank; a rank other than 0 that has done
+// its own takes rank 0's not yet started ones, from the last one down. Each view a rank is about to
+// take from rank 0's list (rank 0 included) is announced to every other rank first (one small
+// message each); a rank checks the announcements before it takes one. Two ranks may start the same
+// view at the same moment: both render it, the merge keeps one (the bytes are the same whoever
+// renders a view, MergeViews::AnyShard checks that). The images do not depend on the split.
+class ViewQueue {
+public:
+    ViewQueue(int rank, int size) : m_rank(rank), m_size(size), m_sent(size_t(size), 0) {}
+    ~ViewQueue() { finish(); }
+
+    bool next(size_t views, size_t* view) {
+        if (!m_started) {
+            m_started = true;
+            m_claimed.assign(views, 0);
+            for (size_t v = 0; v < views; ++v) {
+                if (v % size_t(m_size) == size_t(m_rank)) m_own.push_back(v);
+                if (v % size_t(m_size) == 0) m_shared.push_back(v);  // rank 0's: the ones that may be taken
+            }
+        }
+        drain();
+        if (m_rank != 0 && m_own_at < m_own.size()) {
+            *view = m_own[m_own_at++];
+            return true;
+        }
+        if (m_rank == 0) {
+            while (m_own_at < m_own.size() && m_claimed[m_own[m_own_at]]) ++m_own_at;
+            if (m_own_at == m_own.size()) return false;
+            *view = m_own[m_own_at++];
+        } else {
+            while (!m_shared.empty() && m_claimed[m_shared.back()]) m_shared.pop_back();
+            if (m_shared.empty()) return false;
+            *view = m_shared.back();
+            m_shared.pop_back();
+        }
+        announce(*view);
+        return true;
+    }
+
+    // Every rank, once, after its views (also after a failure): receives what was announced to it
+    // and completes what it sent, so no message is left when MPI ends.
+    void finish() {
+        if (m_finished) return;
+        m_finished = true;
+        std::vector<uint64_t> incoming(size_t(m_size), 0);
+        MPI_Alltoall(m_sent.data(), 1, MPI_UINT64_T, incoming.data(), 1, MPI_UINT64_T, MPI_COMM_WORLD);
+        for (int r = 0; r < m_size; ++r)
+            for (uint64_t k = m_received_from[r]; k < incoming[size_t(r)]; ++k) {
+                uint32_t v = 0;
+                MPI_Recv(&v, 1, MPI_UINT32_T, r, kTagClaim, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+            }
+        if (!m_requests.empty()) MPI_Waitall(int(m_requests.size()), m_requests.data(), MPI_STATUSES_IGNORE);
+    }
+
+private:
+    static constexpr int kTagClaim = 3;
+    void drain() {
+        for (;;) {
+            int flag = 0;
+            MPI_Status st;
+            MPI_Iprobe(MPI_ANY_SOURCE, kTagClaim, MPI_COMM_WORLD, &flag, &st);
+            if (!flag) break;
+            uint32_t v = 0;
+            MPI_Recv(&v, 1, MPI_UINT32_T, st.MPI_SOURCE, kTagClaim, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+            ++m_received_from[st.MPI_SOURCE];
+            if (v < m_claimed.size()) m_claimed[v] = 1;
+        }
+    }
+    void announce(size_t view) {
+        m_claimed[view] = 1;
+        m_buffers.push_back(uint32_t(view));  // a deque: the buffers stay put while the sends run
+        for (int r = 0; r < m_size; ++r) {
+            if (r == m_rank) continue;
+            m_requests.emplace_back();
+            MPI_Isend(&m_buffers.back(), 1, MPI_UINT32_T, r, kTagClaim, MPI_COMM_WORLD, &m_requests.back());
+            ++m_sent[size_t(r)];
+        }
+    }
+    int m_rank, m_size;
+    std::vector<uint8_t> m_claimed;
+    std::vector<size_t> m_own, m_shared;
+    size_t m_own_at = 0;
+    std::vector<uint64_t> m_sent;
+    std::map<int, uint64_t> m_received_from;
+    std::deque<uint32_t> m_buffers;
+    std::vector<MPI_Request> m_requests;
+    bool m_started = false, m_finished = false;
+};
+
 // 1 on every rank when any rank passes 1.
 int anyFailed(int mine) {
     int any = 0;
@@ -176,9 +271,12 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
 
     baker::BakeReport report;
     baker::BakePart part;
+    std::vector<uint32_t> rendered_per_rank;
     formats::Status s;
     {
         ProxyExchange exchange(rank);
+        ViewQueue queue(rank, size);
+        if (size > 1) p.next_view = [&](size_t views, size_t* v) { return queue.next(views, v); };
         if (size > 1 && rank == 0)
             p.share_proxy = [&](const formats::Status& st, const std::string& ply, const std::string& meta) {
                 exchange.share(st, ply, meta);
@@ -189,6 +287,12 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
             };
         s = baker::bakePart(p, &part, &report);
         exchange.finish();
+        queue.finish();
+        // How the views were balanced: rank 0 prints every rank's count.
+        uint32_t mine = 0;
+        for (const auto& sec : part.sections) mine += sec.type == formats::layout::kTypeKeyView ? 1 : 0;
+        rendered_per_rank.resize(size_t(size));
+        MPI_Gather(&mine, 1, MPI_UINT32_T, rendered_per_rank.data(), 1, MPI_UINT32_T, 0, MPI_COMM_WORLD);
     }
     std::vector<uint8_t> bytes;
     if (s.ok()) s = baker::encodePart(part, &bytes);
@@ -215,13 +319,18 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
                 written = baker::decodePart(received.data(), received.size(), names[size_t(r)], &parts[size_t(r)]);
         }
         std::vector<uint8_t> asset;
-        if (written.ok()) written = baker::mergeParts(parts, names, &asset);
+        if (written.ok()) written = baker::mergeParts(parts, names, &asset, {}, baker::MergeViews::AnyShard);
         if (written.ok()) written = formats::writeFileAtomic(out, asset.data(), asset.size());
         if (!written.ok()) std::fprintf(stderr, "ibvr-bake: %s\n", written.message.c_str());
         asset_bytes = asset.size();
     }
     const int failed = anyFailed(written.ok() ? 0 : 1);
-    if (!failed && rank == 0 && summary) summary(report, asset_bytes, unsigned(size));
+    if (!failed && rank == 0 && summary) {
+        summary(report, asset_bytes, unsigned(size));
+        std::string counts;
+        for (uint32_t c : rendered_per_rank) counts += " " + std::to_string(c);
+        std::fprintf(stderr, "  views rendered by rank 0..%d:%s (balanced at run time)\n", size - 1, counts.c_str());
+    }
     MPI_Finalize();
     return failed ? 1 : 0;
 }

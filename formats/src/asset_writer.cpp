@@ -276,13 +276,16 @@ std::vector<uint8_t> visibilityPayload(const Visibility& v, uint32_t vertex_coun
     return out;
 }
 
-Status compressAssetSections(const AssetData& asset, int level, std::vector<CompressedSection>* out) {
+Status compressAssetSections(const AssetData& asset, int level, std::vector<CompressedSection>* out,
+                             const std::function<bool(uint32_t type, uint32_t index)>& want) {
     out->clear();
     if (Status s = checkLevel(level, "encodeAsset"); !s.ok()) return s;
     if (Status s = validateAsset(asset); !s.ok()) return s;
 
     std::vector<PendingSection> sections;
-    auto add = [&](uint32_t type, uint32_t index, uint32_t flags, std::vector<uint8_t> raw) {
+    auto add = [&](uint32_t type, uint32_t index, uint32_t flags, auto&& encode) {
+        if (want && !want(type, index)) return;
+        std::vector<uint8_t> raw = encode();
         PendingSection s;
         s.type = type;
         s.index = index;
@@ -290,16 +293,18 @@ Status compressAssetSections(const AssetData& asset, int level, std::vector<Comp
         s.raw = std::move(raw);
         sections.push_back(std::move(s));
     };
-    add(kTypeMetadata, 0, kFlagCritical, std::vector<uint8_t>(asset.metadata_json.begin(), asset.metadata_json.end()));
-    add(kTypeCameras, 0, kFlagCritical, encodeCameras(asset.cameras));
-    add(kTypeProxy, 0, kFlagCritical, encodeProxy(asset.proxy));
-    add(kTypeVisibility, 0, kFlagCritical, visibilityPayload(asset.visibility, asset.proxy.vertexCount()));
-    add(kTypeBsp, 0, kFlagCritical, encodeBsp(asset.bsp));
+    add(kTypeMetadata, 0, kFlagCritical,
+        [&] { return std::vector<uint8_t>(asset.metadata_json.begin(), asset.metadata_json.end()); });
+    add(kTypeCameras, 0, kFlagCritical, [&] { return encodeCameras(asset.cameras); });
+    add(kTypeProxy, 0, kFlagCritical, [&] { return encodeProxy(asset.proxy); });
+    add(kTypeVisibility, 0, kFlagCritical,
+        [&] { return visibilityPayload(asset.visibility, asset.proxy.vertexCount()); });
+    add(kTypeBsp, 0, kFlagCritical, [&] { return encodeBsp(asset.bsp); });
     for (size_t i = 0; i < asset.key_views.size(); ++i)
-        add(kTypeKeyView, uint32_t(i), kFlagCritical, encodeKeyView(asset.key_views[i]));
+        add(kTypeKeyView, uint32_t(i), kFlagCritical, [&] { return encodeKeyView(asset.key_views[i]); });
     // Ray slices are optional: a reader that does not know them can still show the asset.
     for (size_t i = 0; i < asset.ray_slices.size(); ++i)
-        add(kTypeRaySlices, uint32_t(i), 0, encodeRaySlices(asset.ray_slices[i], asset.cameras[i]));
+        add(kTypeRaySlices, uint32_t(i), 0, [&] { return encodeRaySlices(asset.ray_slices[i], asset.cameras[i]); });
 
     std::vector<uint64_t> decoded_sizes(sections.size());
     for (size_t i = 0; i < sections.size(); ++i) decoded_sizes[i] = sections[i].raw.size();
@@ -399,6 +404,38 @@ Status writeAsset(const std::string& path, const AssetData& asset, int level) {
     std::vector<uint8_t> bytes;
     if (Status s = encodeAsset(asset, &bytes, level); !s.ok()) return Status::error(path + ": " + s.message);
     return writeFileAtomic(path, bytes.data(), bytes.size());
+}
+
+ViewSectionCompressor::ViewSectionCompressor(int level) : m_level(level) {
+    if (checkLevel(level, "ViewSectionCompressor").ok()) m_cctx = makeContext(level);
+}
+
+ViewSectionCompressor::~ViewSectionCompressor() { ZSTD_freeCCtx(static_cast<ZSTD_CCtx*>(m_cctx)); }
+
+Status ViewSectionCompressor::compress(uint32_t type, uint32_t index, uint32_t flags, std::vector<uint8_t> payload,
+                                       CompressedSection* out) {
+    if (Status s = checkLevel(m_level, "ViewSectionCompressor"); !s.ok()) return s;
+    if (!m_cctx) return Status::error("ViewSectionCompressor: cannot create a zstd context");
+    PendingSection s;
+    s.type = type;
+    s.index = index;
+    s.raw = std::move(payload);
+    if (const std::string e = compressFrame(static_cast<ZSTD_CCtx*>(m_cctx), s, &out->frame); !e.empty())
+        return Status::error("ViewSectionCompressor: " + e);
+    out->type = type;
+    out->index = index;
+    out->flags = flags;
+    out->decoded_size = s.raw.size();
+    return Status::success();
+}
+
+Status ViewSectionCompressor::keyView(const KeyViewImage& view, uint32_t index, CompressedSection* out) {
+    return compress(kTypeKeyView, index, kFlagCritical, encodeKeyView(view), out);
+}
+
+Status ViewSectionCompressor::raySlices(const RaySliceView& slices, const Camera& camera, uint32_t index,
+                                        CompressedSection* out) {
+    return compress(kTypeRaySlices, index, 0, encodeRaySlices(slices, camera), out);
 }
 
 }  // namespace ibvr::formats

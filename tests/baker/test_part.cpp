@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 using namespace ibvr;
@@ -137,4 +138,62 @@ TEST(Part, DeclaredSizesAreCappedBeforeAnythingIsAllocated) {
     s = mergeParts({a, b}, {"a", "b"}, &out);
     EXPECT_FALSE(s.ok());
     EXPECT_NE(s.message.find("not the frame's"), std::string::npos) << s.message;
+}
+
+// A job that balances its views at run time (MergeViews::AnyShard): any part may hold any view, a
+// view given twice must have the same bytes, every view must be somewhere; parts other than shard
+// 0's may hold views only. Part files (MergeViews::Owner) keep the v % N rule.
+TEST(Part, AnyShardMergeTakesViewsFromAnyPartButEachViewOnceInBytes) {
+    constexpr uint32_t kKeyView = 0x5745564b;  // KVEW
+    BakePart a, b;
+    ASSERT_TRUE(decode(corpus("shard0of2.part"), &a).ok());  // views 0 and 2 of 3
+    ASSERT_TRUE(decode(corpus("shard1of2.part"), &b).ok());  // view 1
+    std::vector<uint8_t> owner, any;
+    ASSERT_TRUE(mergeParts({a, b}, {"a", "b"}, &owner).ok());
+    Status s = mergeParts({a, b}, {"a", "b"}, &any, {}, MergeViews::AnyShard);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(any, owner);
+
+    // View 2 rendered by shard 1 instead.
+    BakePart a2 = a, b2 = b;
+    auto it = std::find_if(a2.sections.begin(), a2.sections.end(),
+                           [&](const formats::CompressedSection& c) { return c.type == kKeyView && c.index == 2; });
+    ASSERT_NE(it, a2.sections.end());
+    b2.sections.push_back(*it);
+    a2.sections.erase(it);
+    std::vector<uint8_t> out;
+    s = mergeParts({a2, b2}, {"a", "b"}, &out);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("view 2 belongs to shard 0, not 1"), std::string::npos) << s.message;
+    s = mergeParts({b2, a2}, {"b", "a"}, &out, {}, MergeViews::AnyShard);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(out, owner);
+
+    // Both rendered view 2: the same bytes are fine, different bytes are not.
+    BakePart b3 = b2;
+    a2.sections.push_back(b3.sections.back());
+    s = mergeParts({a2, b3}, {"a", "b"}, &out, {}, MergeViews::AnyShard);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(out, owner);
+    b3.sections.back().frame.back() ^= 1;
+    s = mergeParts({a2, b3}, {"a", "b"}, &out, {}, MergeViews::AnyShard);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("given twice with different bytes"), std::string::npos) << s.message;
+
+    // Shard 1 with views only: fine in a balanced job, not for part files.
+    BakePart views_only = b;
+    std::erase_if(views_only.sections, [&](const formats::CompressedSection& c) { return c.type != kKeyView; });
+    ASSERT_EQ(views_only.sections.size(), 1u);
+    s = mergeParts({a, views_only}, {"a", "b"}, &out, {}, MergeViews::AnyShard);
+    EXPECT_TRUE(s.ok()) << s.message;
+    s = mergeParts({a, views_only}, {"a", "b"}, &out);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("lacks shared or visibility sections"), std::string::npos) << s.message;
+
+    // A view nobody rendered.
+    views_only.sections.clear();
+    s = mergeParts({a, views_only}, {"a", "b"}, &out, {}, MergeViews::AnyShard);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("key view 1: in no part"), std::string::npos) << s.message;
+    EXPECT_TRUE(out.empty());
 }

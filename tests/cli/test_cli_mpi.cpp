@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -83,6 +84,16 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
             fs::remove(out);
             ASSERT_EQ(test::run(mpirun(c.ranks, c.extra) + bake + " -o " + out, err), 0) << test::readFileBytes(err);
             EXPECT_TRUE(test::readFileBytes(out) == one) << c.ranks << " ranks " << c.extra << variant;
+            // Rank 0 reports how the views were balanced: one count per rank, every view at least once.
+            const std::string log = test::readFileBytes(err);
+            const std::string key = "views rendered by rank 0.." + std::to_string(c.ranks - 1) + ":";
+            const size_t at = log.find(key);
+            ASSERT_NE(at, std::string::npos) << log;
+            std::istringstream counts(log.substr(at + key.size(), log.find('\n', at) - at - key.size()));
+            int sum = 0, n = 0;
+            for (int k; counts >> k;) sum += k, ++n;
+            EXPECT_EQ(n, c.ranks) << log;
+            EXPECT_GE(sum, 9) << log;
         }
     }
 }

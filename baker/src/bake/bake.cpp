@@ -130,7 +130,7 @@ std::unique_ptr<SliceSetWriter> keptSliceWriter(const BakeParams& p, const BakeI
 }
 
 struct ViewTotals {
-    double seconds_slices = 0, seconds_keys = 0;
+    double seconds_slices = 0, seconds_keys = 0, seconds_encode = 0;
     uint64_t slice_bytes = 0, key_bytes = 0;
 };
 
@@ -225,16 +225,39 @@ Status takeFetchedProxy(const std::string& ply, const std::string& editable_meta
 // later ones: kept slices may be cut by `proxy --clip`, editable assets by recut). With a `source`
 // the proxy arrives while the views render: until it does, rendered views wait in memory (up to
 // kPendingBytes, then the bake waits for it).
+// With `sections` (a part), each view's sections are compressed as soon as it is composed, so that
+// a balanced job (p.next_view) balances that work too.
 Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, SliceSetWriter* kept,
-                 const ProxySource& source, PackInput* input, ViewTotals* totals) {
+                 const ProxySource& source, PackInput* input, ViewTotals* totals, std::vector<uint8_t>* rendered,
+                 std::vector<formats::CompressedSection>* sections) {
     constexpr uint64_t kPendingBytes = uint64_t(1) << 30;
     const size_t views = in.cameras.size();
     const ShardSpec& shard = p.shard;
     size_t done = 0, owned = 0;
     for (size_t v = 0; v < views; ++v) owned += shard.owns(v) ? 1 : 0;
+    rendered->assign(views, 0);
     input->key_views.resize(views);
     if (p.editable) input->ray_slices.resize(views);
     bool have_proxy = !source;
+    formats::ViewSectionCompressor compressor(p.pack.zstd_level);
+    auto compose = [&](const RenderedView& r) -> Status {
+        if (Status s = composeView(p, in, r, input, totals); !s.ok()) return s;
+        if (!sections) return Status::success();
+        const double t = seconds();
+        formats::KeyViewImage& k = input->key_views[r.view];
+        if (!k.depth.empty()) k.depth_scale = p.pack.depth_scale;  // as packAsset sets it
+        sections->emplace_back();
+        if (Status s = compressor.keyView(k, uint32_t(r.view), &sections->back()); !s.ok()) return s;
+        if (p.editable) {
+            sections->emplace_back();
+            if (Status s = compressor.raySlices(input->ray_slices[r.view], in.cameras[r.view], uint32_t(r.view),
+                                                &sections->back());
+                !s.ok())
+                return s;
+        }
+        totals->seconds_encode += seconds() - t;
+        return Status::success();
+    };
     std::vector<RenderedView> pending;
     uint64_t pending_bytes = 0;
     auto fetch = [&](bool wait) -> Status {
@@ -245,28 +268,36 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         if (Status s = takeFetchedProxy(ply, meta, input); !s.ok()) return s;
         have_proxy = true;
         for (const RenderedView& r : pending)
-            if (Status s = composeView(p, in, r, input, totals); !s.ok()) return s;
+            if (Status s = compose(r); !s.ok()) return s;
         pending.clear();
         return Status::success();
     };
-    RenderedView r;
+    // Every view starts as a valid empty placeholder (part.h keeps only the views rendered here).
     for (size_t v = 0; v < views; ++v) {
-        if (!shard.owns(v)) {
-            // Another shard's view: a valid empty placeholder (part.h keeps only the shard's own).
-            input->key_views[v].width = in.cameras[v].width;
-            input->key_views[v].height = in.cameras[v].height;
-            continue;
-        }
+        input->key_views[v].width = in.cameras[v].width;
+        input->key_views[v].height = in.cameras[v].height;
+    }
+    size_t next_owned = 0;
+    auto next = [&](size_t* v) {
+        if (p.next_view) return p.next_view(views, v) && *v < views;
+        while (next_owned < views && !shard.owns(next_owned)) ++next_owned;
+        *v = next_owned++;
+        return *v < views;
+    };
+    RenderedView r;
+    for (size_t v = 0; next(&v);) {
+        if ((*rendered)[v]) continue;
+        (*rendered)[v] = 1;
         if (Status s = renderView(p, in, caster, kept, v, input, totals, &r); !s.ok()) return s;
         if (have_proxy) {
-            if (Status s = composeView(p, in, r, input, totals); !s.ok()) return s;
+            if (Status s = compose(r); !s.ok()) return s;
         } else {
             pending_bytes += r.bytes();
             pending.push_back(std::move(r));
             r = RenderedView{};
             if (Status s = fetch(pending_bytes >= kPendingBytes); !s.ok()) return s;
         }
-        if (p.progress) p.progress("slices", ++done, owned);
+        if (p.progress) p.progress("slices", ++done, std::max(owned, done));
     }
     if (!have_proxy)
         if (Status s = fetch(true); !s.ok()) return s;
@@ -322,8 +353,14 @@ std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
 }
 
 // Every stage up to the packed asset: the views outside p.shard stay placeholders. `fingerprint`
-// (may be null): bakeFingerprint of the inputs.
-Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset, std::string* fingerprint) {
+// (may be null): bakeFingerprint of the inputs. `rendered[v]`: view v was rendered here. With
+// `early_shared` (a part) on shard 0 of a job that balances its views (p.next_view), the asset's
+// shared sections are packed and compressed right after the proxy, before the views, into
+// *early_shared: the other processes take more views meanwhile, and this one's work after its
+// views is only theirs (mpi_bake.cpp).
+Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset, std::string* fingerprint,
+                std::vector<uint8_t>* rendered, std::vector<formats::CompressedSection>* early_shared,
+                std::vector<formats::CompressedSection>* view_sections) {
     double t = seconds();
     auto stage = [&](const char* name, uint64_t bytes) {
         const double now = seconds();
@@ -365,16 +402,58 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         if (Status s = kept->prepare(); !s.ok()) return s;
     input.cameras = in.cameras;
     input.keyviews_metadata = json::parse(keyviewsMetadata(slice_meta)).dump();
-    ViewTotals totals;
-    if (Status s = bakeViews(p, in, *caster, kept.get(), source, &input, &totals); !s.ok()) return s;
-    rep.stages.push_back({"slices", totals.seconds_slices, totals.slice_bytes});
-    rep.stages.push_back({"keyviews", totals.seconds_keys, totals.key_bytes});
-
     PackParams pk = p.pack;
     pk.threads = p.threads;
     pk.progress = p.progress;
     pk.visibility.view_offset = p.shard.index;
     pk.visibility.view_stride = p.shard.count;
+    if (p.next_view) {  // views balanced at run time: shard 0 computes every view's bits, the others none
+        pk.visibility.view_offset = p.shard.index == 0 ? 0 : uint32_t(in.cameras.size());
+        pk.visibility.view_stride = 1;
+    }
+    const bool pack_early = early_shared && p.next_view && p.shard.index == 0 && !source;
+    formats::AssetData early;
+    if (pack_early) {
+        PackInput placeholders = input;
+        placeholders.key_views.resize(in.cameras.size());
+        for (size_t v = 0; v < in.cameras.size(); ++v) {
+            placeholders.key_views[v].width = in.cameras[v].width;
+            placeholders.key_views[v].height = in.cameras[v].height;
+        }
+        if (p.editable) placeholders.ray_slices.resize(in.cameras.size());
+        if (Status s = packAsset(placeholders, pk, &early, &rep.pack); !s.ok()) return s;
+        rep.stages.push_back({"bsp", rep.pack.seconds_bsp, rep.pack.bsp_nodes * sizeof(formats::BspNode)});
+        rep.stages.push_back({"visibility", rep.pack.seconds_visibility, early.visibility.bits.size() * 8});
+        const double t_shared = seconds();
+        auto shared = [](uint32_t type, uint32_t) {
+            return type != formats::layout::kTypeKeyView && type != formats::layout::kTypeRaySlices;
+        };
+        if (Status s = formats::compressAssetSections(early, p.pack.zstd_level, early_shared, shared); !s.ok())
+            return s;
+        uint64_t bytes = 0;
+        for (const auto& c : *early_shared) bytes += c.frame.size();
+        rep.stages.push_back({"encode shared", seconds() - t_shared, bytes});
+        t = seconds();
+    }
+    ViewTotals totals;
+    if (Status s = bakeViews(p, in, *caster, kept.get(), source, &input, &totals, rendered, view_sections); !s.ok())
+        return s;
+    rep.stages.push_back({"slices", totals.seconds_slices, totals.slice_bytes});
+    rep.stages.push_back({"keyviews", totals.seconds_keys, totals.key_bytes});
+    if (view_sections) {
+        uint64_t bytes = 0;
+        for (const auto& c : *view_sections) bytes += c.frame.size();
+        rep.stages.push_back({"encode views", totals.seconds_encode, bytes});
+    }
+
+    if (pack_early) {  // the shared sections are done: only the views change
+        early.key_views = input.key_views;
+        for (auto& k : early.key_views)
+            if (!k.depth.empty()) k.depth_scale = pk.depth_scale;
+        early.ray_slices = input.ray_slices;
+        *asset = std::move(early);
+        return Status::success();
+    }
     if (Status s = packAsset(input, pk, asset, &rep.pack); !s.ok()) return s;
     rep.stages.push_back({"bsp", rep.pack.seconds_bsp, rep.pack.bsp_nodes * sizeof(formats::BspNode)});
     rep.stages.push_back({"visibility", rep.pack.seconds_visibility, asset->visibility.bits.size() * 8});
@@ -390,7 +469,8 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
     if (p.shard.count != 1)
         return Status::paramError("shard", "shard: bakeAsset bakes the whole asset; use bakePart for a shard");
     formats::AssetData asset;
-    if (Status s = bakeData(p, rep, &asset, nullptr); !s.ok()) return s;
+    std::vector<uint8_t> rendered;
+    if (Status s = bakeData(p, rep, &asset, nullptr, &rendered, nullptr, nullptr); !s.ok()) return s;
     const double t = seconds();
     if (p.progress) p.progress("write", 0, 1);
     if (Status s = formats::writeAsset(out_path, asset, p.pack.zstd_level); !s.ok()) return s;
@@ -407,17 +487,24 @@ Status bakePart(const BakeParams& p, BakePart* part, BakeReport* report) {
     rep = BakeReport{};
     *part = BakePart{};
     formats::AssetData asset;
-    if (Status s = bakeData(p, rep, &asset, &part->header); !s.ok()) return s;
+    std::vector<uint8_t> rendered;
+    std::vector<formats::CompressedSection> early, views;
+    if (Status s = bakeData(p, rep, &asset, &part->header, &rendered, &early, &views); !s.ok()) return s;
     const double t = seconds();
     if (p.progress) p.progress("encode", 0, 1);
-    // Placeholders compress to a few bytes; only the shard's own view sections are kept.
-    std::vector<formats::CompressedSection> all;
-    if (Status s = formats::compressAssetSections(asset, p.pack.zstd_level, &all); !s.ok()) return s;
+    // The views rendered here (compressed as they were done); the shared sections and the visibility
+    // on every shard of a part file (merge checks that they agree), on shard 0 only in a balanced job
+    // (MergeViews::AnyShard). Compressing the asset also validates all of it.
+    const bool shared_here = p.next_view ? (p.shard.index == 0 && early.empty()) : true;
+    auto want = [&](uint32_t type, uint32_t) {
+        const bool view = type == formats::layout::kTypeKeyView || type == formats::layout::kTypeRaySlices;
+        return !view && shared_here;
+    };
+    std::vector<formats::CompressedSection> shared;
+    if (Status s = formats::compressAssetSections(asset, p.pack.zstd_level, &shared, want); !s.ok()) return s;
     part->shard = p.shard;
-    for (formats::CompressedSection& s : all) {
-        const bool view = s.type == formats::layout::kTypeKeyView || s.type == formats::layout::kTypeRaySlices;
-        if (!view || p.shard.owns(s.index)) part->sections.push_back(std::move(s));
-    }
+    part->sections = early.empty() ? std::move(shared) : std::move(early);
+    for (formats::CompressedSection& s : views) part->sections.push_back(std::move(s));
     uint64_t bytes = 0;
     for (const auto& s : part->sections) bytes += s.frame.size();
     rep.asset_bytes = bytes;

@@ -238,7 +238,7 @@ Status readPart(const std::string& path, BakePart* out) {
 }
 
 Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
-                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits) {
+                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits, MergeViews views) {
     asset->clear();
     std::vector<int64_t> owner;
     if (Status s = checkShards(parts, names, &owner); !s.ok()) return s;
@@ -282,23 +282,30 @@ Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::str
                 for (size_t w = 0; w < vis.bits.size(); ++w) vis.bits[w] |= mine.bits[w];
             } else if (s.type == formats::layout::kTypeKeyView || s.type == formats::layout::kTypeRaySlices) {
                 auto& by_index = s.type == formats::layout::kTypeKeyView ? key_views : ray_slices;
-                if (s.index % n != k)
+                if (views == MergeViews::Owner && s.index % n != k)
                     return Status::error(name + ": " + label(s) + ": view " + std::to_string(s.index) +
                                          " belongs to shard " + std::to_string(s.index % n) + ", not " +
                                          std::to_string(k));
-                if (!by_index.emplace(s.index, &s).second)
-                    return Status::error(name + ": " + label(s) + ": given twice");
+                const auto [at, fresh] = by_index.emplace(s.index, &s);
+                if (!fresh && (views == MergeViews::Owner || at->second->frame != s.frame))
+                    return Status::error(
+                        name + ": " + label(s) +
+                        (views == MergeViews::Owner ? ": given twice" : ": given twice with different bytes"));
             } else {
                 return Status::error(name + ": " + label(s) + ": unknown section type");
             }
         }
-        if (shared_seen != shared.size() || !have_vis)
+        // A balanced job's parts carry the shared sections and the visibility on shard 0 only.
+        const bool views_only = views == MergeViews::AnyShard && k != 0 && shared_seen == 0 && !have_vis;
+        if ((shared_seen != shared.size() || !have_vis) && !views_only)
             return Status::error(name + ": sections: the part lacks shared or visibility sections");
     }
     // Every view once, from its owner; ray slices for none or all.
     for (uint32_t v = 0; v < vis.views; ++v)
         if (!key_views.count(v))
-            return Status::error(names[size_t(owner[v % n])] + ": key view " + std::to_string(v) + ": missing");
+            return Status::error(views == MergeViews::Owner
+                                     ? names[size_t(owner[v % n])] + ": key view " + std::to_string(v) + ": missing"
+                                     : "merge: key view " + std::to_string(v) + ": in no part");
     if (key_views.size() != vis.views)
         return Status::error("merge: key views: " + std::to_string(key_views.size()) + " for " +
                              std::to_string(vis.views) + " views");

@@ -50,6 +50,11 @@ struct BakeParams {
     // keep_slices_dir.
     std::function<void(const Status&, const std::string& ply, const std::string& editable_metadata)> share_proxy;
     std::function<Status(bool wait, std::string* ply, std::string* editable_metadata, bool* ready)> fetch_proxy;
+    // With next_view set (a job that balances its views at run time, baker/cli/mpi_bake.cpp), this
+    // process renders the views it hands out, in that order, until it returns false, instead of the
+    // views `shard` owns; the part holds the views it rendered, and the visibility bits of all
+    // views on shard 0 (none on the others). Merge such parts with MergeViews::AnyShard.
+    std::function<bool(size_t views, size_t* view)> next_view;
     PackParams pack;
     // (stage, done, total) for "slices", "proxy", "keyviews", "bsp", "visibility", "write" ("encode"
     // instead of "write" for a part).

@@ -56,7 +56,12 @@ Status readPart(const std::string& path, BakePart* out);
 // The asset from all N parts of one bake (any order); `names[i]` names parts[i] in messages. The
 // decoded sizes the parts declare are capped by `limits` (max_section_bytes) before anything is
 // allocated for them, and the merged asset is read back under the same limits.
+// Which part may hold which view: Owner, the view's shard (v % N == K; part files, `merge`);
+// AnyShard, any part, a view given by several parts must have the same bytes in each (a job that
+// balanced its views at run time, BakeParams::next_view).
+enum class MergeViews { Owner, AnyShard };
 Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
-                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits = {});
+                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits = {},
+                  MergeViews views = MergeViews::Owner);
 
 }  // namespace ibvr::baker

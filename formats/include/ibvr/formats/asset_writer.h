@@ -6,6 +6,7 @@
 #include <ibvr/formats/asset.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -28,11 +29,31 @@ struct CompressedSection {
     std::vector<uint8_t> frame;
 };
 
-// Validates `asset` (as encodeAsset does) and compresses every section, in file order.
-Status compressAssetSections(const AssetData& asset, int level, std::vector<CompressedSection>* out);
+// Validates `asset` (as encodeAsset does) and compresses every section, in file order; with `want`,
+// only the sections it accepts (type, index) are encoded and compressed.
+Status compressAssetSections(const AssetData& asset, int level, std::vector<CompressedSection>* out,
+                             const std::function<bool(uint32_t type, uint32_t index)>& want = {});
 // Compresses one decoded payload as compressAssetSections does.
 Status compressSection(uint32_t type, uint32_t index, uint32_t flags, const std::vector<uint8_t>& payload, int level,
                        CompressedSection* out);
+// One view's sections as compressAssetSections makes them, one at a time with one reused zstd
+// context (a process that renders views compresses each as it is done; validating the asset is the
+// caller's). Not thread-safe: one per thread.
+class ViewSectionCompressor {
+public:
+    explicit ViewSectionCompressor(int level);
+    ~ViewSectionCompressor();
+    ViewSectionCompressor(const ViewSectionCompressor&) = delete;
+    ViewSectionCompressor& operator=(const ViewSectionCompressor&) = delete;
+    Status keyView(const KeyViewImage& view, uint32_t index, CompressedSection* out);
+    Status raySlices(const RaySliceView& slices, const Camera& camera, uint32_t index, CompressedSection* out);
+
+private:
+    Status compress(uint32_t type, uint32_t index, uint32_t flags, std::vector<uint8_t> payload,
+                    CompressedSection* out);
+    void* m_cctx = nullptr;  // ZSTD_CCtx
+    int m_level = 0;
+};
 // The file from compressed sections given in file order (metadata, cameras, proxy, visibility, bsp,
 // key views by index, ray slices by index): header, table, aligned payloads. It checks the order and
 // the types, not the payloads: open the result with AssetReader to check those.
