@@ -15,6 +15,10 @@
 // Sections: the shared ones (metadata, cameras, proxy, bsp), the shard's visibility (its views' bits
 // only) and the key-view and ray-slice sections of its views, as formats/asset_writer.h compresses them.
 //
+// A job that balances its views at run time (mpirun, BakeParams::next_view) makes parts that hold
+// whichever views their process rendered, the shared sections and the visibility on shard 0 only;
+// those merge with MergeViews::AnyShard.
+//
 // Merging is safe for untrusted parts: every size is checked against the part's bytes and the
 // asset limits, and parts from different bakes or options, a missing or duplicated shard, a view
 // in the wrong part or a damaged frame are refused with one line naming the part and the field.
