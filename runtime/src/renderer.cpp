@@ -53,6 +53,27 @@ namespace formats = ibvr::formats;
 
 namespace {
 
+// Every GL error flag set now, read (and so cleared), as "GL error 0x0500, GL error 0x0502"; "" for none.
+std::string takePendingErrors(const GlApi& gl) {
+    std::string pending;
+    for (GLenum e = gl.glGetError(); e != GL_NO_ERROR; e = gl.glGetError()) {
+        if (!pending.empty()) pending += ", ";
+        pending += glErrorMessage(e);
+        if (pending.size() > 200) break;  // a lost context can report for ever
+    }
+    return pending;
+}
+
+std::string hexBits(uint32_t bits) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "0x%x", bits);
+    return buf;
+}
+
+}  // namespace
+
+namespace {
+
 // Selection passes per frame: a view that fails to decode is excluded and the selection redone.
 constexpr uint32_t kMaxSelectionAttempts = 8;
 
@@ -282,6 +303,42 @@ std::string ibvr_renderer::drawCorners(const ibvr_view& v, const Eye& eye, const
 }
 
 ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
+    if (v.flags & ~IBVR_DRAW_KNOWN_FLAGS)
+        return host.fail(IBVR_ERROR_INVALID_ARGUMENT,
+                         "ibvr_renderer_draw: flags: unknown bits " + hexBits(v.flags & ~IBVR_DRAW_KNOWN_FLAGS),
+                         nullptr);
+    const int32_t w = v.viewport[2], h = v.viewport[3];
+    if (w < 0 || h < 0 || (w == 0) != (h == 0))
+        return host.fail(IBVR_ERROR_INVALID_ARGUMENT,
+                         "ibvr_renderer_draw: viewport: width and height must both be positive, or both 0 for the "
+                         "host's viewport (got " +
+                             std::to_string(w) + "x" + std::to_string(h) + ")",
+                         nullptr);
+    if (w > 0) {
+        GLint dims[2] = {0, 0}, max_texture = 0;
+        gl.glGetIntegerv(GL_MAX_VIEWPORT_DIMS, dims);
+        gl.glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_texture);
+        const bool all_layers = (v.flags & IBVR_DRAW_ALL_LAYERS) != 0;
+        const GLint max_w = all_layers ? dims[0] : std::min(dims[0], max_texture);
+        const GLint max_h = all_layers ? dims[1] : std::min(dims[1], max_texture);
+        if (w > max_w || h > max_h)
+            return host.fail(IBVR_ERROR_LIMIT,
+                             "ibvr_renderer_draw: viewport: " + std::to_string(w) + "x" + std::to_string(h) +
+                                 " exceeds this context's " + std::to_string(max_w) + "x" + std::to_string(max_h) +
+                                 (all_layers ? " (GL_MAX_VIEWPORT_DIMS)"
+                                             : " (GL_MAX_VIEWPORT_DIMS and GL_MAX_TEXTURE_SIZE, for the "
+                                               "nearest-layer target)"),
+                             nullptr);
+    }
+    const bool check_errors = (v.flags & IBVR_DRAW_CHECK_GL_ERRORS) != 0;
+    if (check_errors) {
+        if (const std::string pending = takePendingErrors(gl); !pending.empty())
+            return host.fail(IBVR_ERROR_GL,
+                             "ibvr_renderer_draw: " + pending +
+                                 " was already pending when the draw was called (the host's, not ibvr's; "
+                                 "nothing was drawn)",
+                             nullptr);
+    }
     Eye eye;
     if (!eyeFromMatrices(v.view, v.projection, &eye))
         return host.fail(IBVR_ERROR_INVALID_ARGUMENT, "ibvr_renderer_draw: view: singular view or projection matrix",
@@ -333,8 +390,9 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
             if (!err.empty()) return host.fail(IBVR_ERROR_GL, "ibvr_renderer_draw: " + err, nullptr);
         }
     }
-    const GLenum err = gl.glGetError();
-    if (err != GL_NO_ERROR) return host.fail(IBVR_ERROR_GL, "ibvr_renderer_draw: " + glErrorMessage(err), nullptr);
+    if (check_errors)
+        if (const GLenum err = gl.glGetError(); err != GL_NO_ERROR)
+            return host.fail(IBVR_ERROR_GL, "ibvr_renderer_draw: " + glErrorMessage(err) + " during the draw", nullptr);
     return IBVR_SUCCESS;
 }
 
@@ -366,6 +424,16 @@ ibvr_result loadGl(ibvr_renderer* r, const ibvr_renderer_create_info& info, ibvr
                              version + "\"",
                          out_error);
     }
+    // The host's pending errors are not taken silently: they fail the call, named as the host's
+    // (glGetString above sets none). From here on every error is ibvr's.
+    if (const std::string pending = takePendingErrors(r->gl); !pending.empty()) {
+        r->gl = GlApi{};
+        return host.fail(IBVR_ERROR_GL,
+                         "ibvr_renderer_create: " + pending +
+                             " was already pending when it was called (the host's, not ibvr's; read it with "
+                             "glGetError first)",
+                         out_error);
+    }
     return IBVR_SUCCESS;
 }
 
@@ -393,8 +461,6 @@ std::string createGlObjects(ibvr_renderer* r) {
     const GlApi& gl = r->gl;
     SavedGlState saved;
     saveBindings(gl, &saved);
-    while (gl.glGetError() != GL_NO_ERROR) {
-    }
     std::string err = r->programs.build(gl, r->gles, r->asset->depth_planes);
     if (err.empty()) {
         r->createVertexArray();
@@ -416,6 +482,11 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
                            ibvr_error* out_error) {
     const Host& host = r->host;
     r->asset = asset;
+    if (info.views_per_vertex > kMaxViewsPerVertex)
+        return host.fail(IBVR_ERROR_INVALID_ARGUMENT,
+                         "ibvr_renderer_create: views_per_vertex: " + std::to_string(info.views_per_vertex) +
+                             " is not in 1..3 (0: 3)",
+                         out_error);
     if (const ibvr_result res = loadGl(r, info, out_error); res != IBVR_SUCCESS) return res;
     const int32_t prefetch = info.prefetch_per_draw == 0 ? kDefaultPrefetch : std::max(info.prefetch_per_draw, 0);
     initSelection(r, info);

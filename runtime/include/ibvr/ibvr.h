@@ -270,7 +270,7 @@ typedef struct ibvr_renderer_create_info {
     /* Views predicted next (closest to the eye after those in use) decoded per draw into free or
      * least recently used slots. 0: default (2); negative: no prefetching. */
     int32_t prefetch_per_draw;
-    /* Views blended per vertex, k in [1, 3]. 0: 3. */
+    /* Views blended per vertex, k in [1, 3]. 0: 3. Anything above 3 is IBVR_ERROR_INVALID_ARGUMENT. */
     uint32_t views_per_vertex;
     /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.1; negative: 0. */
     float resolution_weight;
@@ -281,9 +281,10 @@ typedef struct ibvr_renderer_create_info {
  * call changes (texture, buffer, vertex array, unpack state) are restored before it returns.
  * Key views are not decoded here; the first draw decodes the ones it needs.
  * Failure modes: IBVR_ERROR_GL (missing function, shader compile/link log in the message, texture
- * allocation failed), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
+ * allocation failed, a GL error already pending when it was called: see "GL errors" at
+ * ibvr_renderer_draw), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
  * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT (NULL asset or out_renderer, half-set
- * allocator, unknown struct_size). */
+ * allocator, unknown struct_size, views_per_vertex above 3). */
 ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info, ibvr_renderer** out_renderer,
                                  ibvr_error* out_error);
 
@@ -302,11 +303,18 @@ void ibvr_renderer_destroy(ibvr_renderer* renderer);
 #define IBVR_DRAW_NO_DEPTH_CORRECTION                         \
     0x8u /* sample every key view where the eye ray meets the \
        proxy, ignoring the asset's depth planes (see below) */
+#define IBVR_DRAW_CHECK_GL_ERRORS                                                                  \
+    0x10u                           /* check glGetError before and after the draw (see "GL errors" \
+                                       below); off by default: a draw then never calls glGetError */
+#define IBVR_DRAW_KNOWN_FLAGS 0x1fu /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
 typedef struct ibvr_view {
     float view[16];       /* world -> eye, column-major */
     float projection[16]; /* eye -> clip, column-major; perspective or orthographic */
-    /* x, y, width, height in pixels. width or height 0: the host's current GL_VIEWPORT. */
+    /* x, y, width, height in pixels. width and height 0: the host's current GL_VIEWPORT. A negative
+     * width or height, or only one of them 0, is IBVR_ERROR_INVALID_ARGUMENT; a width or height
+     * beyond GL_MAX_VIEWPORT_DIMS (or, without IBVR_DRAW_ALL_LAYERS, GL_MAX_TEXTURE_SIZE: the
+     * nearest-layer target) is IBVR_ERROR_LIMIT. */
     int32_t viewport[4];
     uint32_t flags; /* IBVR_DRAW_* */
 } ibvr_view;
@@ -353,8 +361,21 @@ typedef struct ibvr_view {
  * Key views the frame needs and that are not resident are decoded and uploaded here (see
  * max_uploads_per_draw). A key view that fails its checksum or decoding is reported through the log
  * callback (IBVR_LOG_WARNING), left out from then on, and the frame is still drawn from the others.
- * Returns IBVR_ERROR_GL if GL reported an error during the draw (the state is restored anyway),
- * IBVR_ERROR_INVALID_ARGUMENT for NULL arguments or a singular view matrix. */
+ * GL errors. GL keeps one error flag per kind until glGetError reads it, so a library that calls
+ * glGetError takes whatever the host left pending and cannot tell it from its own. By default a
+ * draw therefore never calls glGetError: the host's pending errors stay where they are for the
+ * host to read, and GL failures show as IBVR_ERROR_GL only where ibvr can see them without the
+ * error flags (an incomplete offscreen target). With IBVR_DRAW_CHECK_GL_ERRORS the draw first reads
+ * the pending errors: if there are any, it draws nothing and returns IBVR_ERROR_GL with a message
+ * that names them as pending before the call (the host's, reported, not lost); otherwise it draws
+ * and then reads them again, and any error now is ibvr's (IBVR_ERROR_GL, the state restored).
+ * ibvr_renderer_create checks always: it must know whether its textures were allocated. A GL error
+ * pending when it is called makes it fail with IBVR_ERROR_GL naming that error as the host's,
+ * before it creates anything.
+ *
+ * Returns IBVR_ERROR_INVALID_ARGUMENT for NULL arguments, a singular view matrix, unknown flags or
+ * a negative (or half-zero) viewport size; IBVR_ERROR_LIMIT for a viewport larger than GL allows
+ * (see ibvr_view); IBVR_ERROR_GL as said above. */
 ibvr_result ibvr_renderer_draw(ibvr_renderer* renderer, const ibvr_view* view);
 
 typedef struct ibvr_frame_stats {
