@@ -121,6 +121,12 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ibvrConfigVersion.c
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ibvrConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/ibvrConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ibvr)
 if(TARGET ibvr_runtime)
+  # The prefix as seen from the installed .pc file (LIBDIR/pkgconfig), e.g. "../..".
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+    message(FATAL_ERROR "ibvr-runtime.pc: CMAKE_INSTALL_LIBDIR must be relative to the prefix")
+  endif()
+  file(RELATIVE_PATH IBVR_PC_PREFIX_FROM_PCDIR "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
+  string(REGEX REPLACE "/$" "" IBVR_PC_PREFIX_FROM_PCDIR "${IBVR_PC_PREFIX_FROM_PCDIR}")
   configure_file(cmake/ibvr-runtime.pc.in ${CMAKE_CURRENT_BINARY_DIR}/ibvr-runtime.pc @ONLY)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ibvr-runtime.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 endif()

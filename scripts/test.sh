@@ -42,7 +42,15 @@ rm -rf "$prefix" "$build/embed-check"
 cmake --install "$build" --prefix "$prefix" >/dev/null
 cmake -S samples/embed -B "$build/embed-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
 cmake --build "$build/embed-check" >/dev/null
-echo "embed sample built against $prefix"
+echo "embed sample built against $prefix (find_package)"
+# The same C host through pkg-config alone: relocatable paths, and a C link of the static C++ libs.
+pc_prefix=$(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --variable=prefix ibvr-runtime)
+[ "$(readlink -f "$pc_prefix")" = "$(readlink -f "$prefix")" ] ||
+  { echo "test.sh: ibvr-runtime.pc points at $pc_prefix, not the install prefix $prefix" >&2; exit 1; }
+# shellcheck disable=SC2046
+cc -std=c11 -Wall -Werror samples/embed/embed.c -o "$build/embed-check/ibvr-embed-pc" \
+  $(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --cflags --libs ibvr-runtime glfw3) -lm
+echo "embed sample built with cc and pkg-config against $prefix"
 
 if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
   stage "sanitizer build (clang, ASan + UBSan + LSan) and ctest"
