@@ -109,7 +109,9 @@ install(TARGETS ${IBVR_INSTALL_TARGETS} EXPORT ibvrTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY formats/include/ibvr DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# Public: ibvr::runtime and its two headers, ibvr/ibvr.h (C) and ibvr/ibvr.hpp (C++ wrapper).
+# libibvr_formats.a is installed and exported only because the static runtime links it; its headers
+# are the repository's own and are not installed (docs/embedding.md).
 if(TARGET ibvr_runtime)
   install(DIRECTORY runtime/include/ibvr DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endif()

@@ -43,6 +43,12 @@ cmake --install "$build" --prefix "$prefix" >/dev/null
 cmake -S samples/embed -B "$build/embed-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
 cmake --build "$build/embed-check" >/dev/null
 echo "embed sample built against $prefix (find_package)"
+# find_package(ibvr) without zstd's CMake config: the package config falls back to pkg-config.
+rm -rf "$build/embed-check-nozstdcfg"
+cmake -S samples/embed -B "$build/embed-check-nozstdcfg" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" \
+  -DCMAKE_DISABLE_FIND_PACKAGE_zstd=TRUE >/dev/null
+cmake --build "$build/embed-check-nozstdcfg" >/dev/null
+echo "embed sample built against $prefix (find_package, zstd through pkg-config)"
 # The same C host through pkg-config alone: relocatable paths, and a C link of the static C++ libs.
 pc_prefix=$(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --variable=prefix ibvr-runtime)
 [ "$(readlink -f "$pc_prefix")" = "$(readlink -f "$prefix")" ] ||

@@ -262,12 +262,7 @@ Status GridVolume::scanRange(unsigned threads, const std::string& name, const st
         hi = std::max(hi, p.hi);
         if (p.bad >= 0 && (bad < 0 || p.bad < bad)) bad = p.bad;
     }
-    if (bad >= 0) {
-        const int64_t x = bad % nx, y = bad / nx % ny, z = bad / nx / ny;
-        return errorAt(name, field,
-                       "voxel (" + std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z) +
-                           ") is NaN or infinite (or beyond float range); non-finite values are not supported");
-    }
+    if (bad >= 0) return errorAt(name, field, nonFiniteVoxelProblem(uint64_t(bad), m_info.dims));
     m_info.value_min = lo;
     m_info.value_max = hi;
     return Status::success();

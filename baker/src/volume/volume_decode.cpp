@@ -22,6 +22,13 @@ Status errorAt(const std::string& name, const std::string& field, const std::str
     return Status::error(name + ": " + field + ": " + problem);
 }
 
+std::string nonFiniteVoxelProblem(uint64_t index, const std::array<int64_t, 3>& dims) {
+    const uint64_t nx = uint64_t(dims[0]), ny = uint64_t(dims[1]);
+    return "voxel (" + std::to_string(index % nx) + "," + std::to_string(index / nx % ny) + "," +
+           std::to_string(index / nx / ny) +
+           ") is NaN or infinite (or beyond float range); non-finite values are not supported";
+}
+
 // ---- Sources --------------------------------------------------------------------------------------
 
 Status SpanSource::read(uint8_t* dst, size_t n, size_t* got) {
@@ -700,16 +707,9 @@ Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncodi
         hi = std::max(hi, v);
         non_finite |= !(std::fabs(v) <= std::numeric_limits<float>::max());
     }
-    if (non_finite) {
-        for (size_t i = 0; i < grid.size(); ++i) {
-            if (std::isfinite(grid[i])) continue;
-            size_t x = i % size_t(out_dims[0]), y = i / size_t(out_dims[0]) % size_t(out_dims[1]),
-                   z = i / size_t(out_dims[0]) / size_t(out_dims[1]);
-            return errorAt(name, field,
-                           "voxel (" + std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z) +
-                               ") is NaN or infinite (or beyond float range); non-finite values are not supported");
-        }
-    }
+    if (non_finite)
+        for (size_t i = 0; i < grid.size(); ++i)
+            if (!std::isfinite(grid[i])) return errorAt(name, field, nonFiniteVoxelProblem(i, out_dims));
     info.value_min = lo;
     info.value_max = hi;
     *out = std::make_unique<MemoryVolume>(std::move(info), std::move(grid));

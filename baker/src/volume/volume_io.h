@@ -160,5 +160,7 @@ Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimit
                std::unique_ptr<Volume>* out);
 
 Status errorAt(const std::string& name, const std::string& field, const std::string& problem);
+// The problem text for a non-finite voxel at linear index `index` (x fastest) of a grid of `dims`.
+std::string nonFiniteVoxelProblem(uint64_t index, const std::array<int64_t, 3>& dims);
 
 }  // namespace ibvr::baker::detail
