@@ -12,6 +12,11 @@ option(IBVR_BUILD_BENCH "Build the Google Benchmark binaries" ON)
 option(IBVR_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(IBVR_WERROR "Treat warnings as errors" OFF)
 option(IBVR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(IBVR_SHARED "Build ibvr_runtime as a shared library (versioned soname) exporting only the ibvr_ C API" OFF)
+if(IBVR_SHARED AND (IBVR_BUILD_TESTS OR IBVR_BUILD_BENCH))
+  message(FATAL_ERROR "IBVR_SHARED: the tests and benchmarks reach into the runtime's internals, which the "
+                      "shared library hides; configure with -DIBVR_BUILD_TESTS=OFF -DIBVR_BUILD_BENCH=OFF")
+endif()
 # `mpirun -np N ibvr-bake bake ...` (docs/distributed.md). AUTO: with MPI when the build finds it.
 set(IBVR_WITH_MPI AUTO CACHE STRING "Build ibvr-bake with MPI: ON, OFF or AUTO")
 
@@ -100,7 +105,12 @@ endif()
 
 # ---- Install / export ---------------------------------------------------------------------------
 include(CMakePackageConfigHelpers)
-set(IBVR_INSTALL_TARGETS ibvr_formats)
+# ibvr_formats is installed (and exported) for the static runtime, which links it; the shared
+# runtime carries it inside.
+set(IBVR_INSTALL_TARGETS)
+if(NOT IBVR_SHARED OR NOT TARGET ibvr_runtime)
+  list(APPEND IBVR_INSTALL_TARGETS ibvr_formats)
+endif()
 if(TARGET ibvr_runtime)
   list(APPEND IBVR_INSTALL_TARGETS ibvr_runtime)
 endif()
@@ -126,6 +136,15 @@ if(TARGET ibvr_runtime)
   # The prefix as seen from the installed .pc file (LIBDIR/pkgconfig), e.g. "../..".
   if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
     message(FATAL_ERROR "ibvr-runtime.pc: CMAKE_INSTALL_LIBDIR must be relative to the prefix")
+  endif()
+  # Static: a host links everything the libraries need (C++ runtime, zstd, GLESv2); shared: only
+  # the library, which carries its own dependencies.
+  if(IBVR_SHARED)
+    set(IBVR_PC_REQUIRES "Requires.private: libzstd glesv2")
+    set(IBVR_PC_LIBS "-L\${libdir} -libvr_runtime")
+  else()
+    set(IBVR_PC_REQUIRES "Requires: libzstd glesv2")
+    set(IBVR_PC_LIBS "-L\${libdir} -libvr_runtime -libvr_formats -lstdc++ -lm -lpthread")
   endif()
   file(RELATIVE_PATH IBVR_PC_PREFIX_FROM_PCDIR "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
   string(REGEX REPLACE "/$" "" IBVR_PC_PREFIX_FROM_PCDIR "${IBVR_PC_PREFIX_FROM_PCDIR}")

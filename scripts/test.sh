@@ -58,6 +58,33 @@ cc -std=c11 -Wall -Werror samples/embed/embed.c -o "$build/embed-check/ibvr-embe
   $(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --cflags --libs ibvr-runtime glfw3) -lm
 echo "embed sample built with cc and pkg-config against $prefix"
 
+stage "shared runtime (IBVR_SHARED): only the C API exported; C and C++ hosts against its install"
+shared=$build-shared
+sprefix=$build/install-shared
+rm -rf "$sprefix" "$build/embed-shared"
+cmake -S . -B "$shared" -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBVR_SHARED=ON -DIBVR_WERROR=ON \
+  -DIBVR_BUILD_BAKER=OFF -DIBVR_BUILD_SAMPLES=OFF -DIBVR_BUILD_TESTS=OFF -DIBVR_BUILD_BENCH=OFF >/dev/null
+cmake --build "$shared" -j "$jobs" >/dev/null
+cmake --install "$shared" --prefix "$sprefix" >/dev/null
+so=$(readlink -f "$sprefix/lib/libibvr_runtime.so")
+soname=$(readelf -d "$so" | sed -n 's/.*SONAME.*\[\(.*\)\]/\1/p')
+[[ "$soname" == libibvr_runtime.so.* ]] || { echo "test.sh: $so: no versioned soname ($soname)" >&2; exit 1; }
+leaked=$(nm -D --defined-only "$so" | awk '$3 != "" && $3 !~ /^ibvr_/ && $3 !~ /^IBVR_/ {print $3}' | head -5)
+[ -z "$leaked" ] || { echo "test.sh: $so exports more than the ibvr_ API: $leaked" >&2; exit 1; }
+echo "$so: soname $soname, exports $(nm -D --defined-only "$so" | grep -c ' ibvr_') ibvr_ functions and nothing else"
+spc="$sprefix/lib/pkgconfig"
+# shellcheck disable=SC2046
+cc -std=c11 -Wall -Werror samples/embed/embed.c -o "$build/embed-shared-c" \
+  $(PKG_CONFIG_PATH="$spc" pkg-config --cflags --libs ibvr-runtime glfw3 glesv2) -lm
+printf '#include <ibvr/ibvr.hpp>\nint main() { return ibvr_version() == IBVR_VERSION ? 0 : 1; }\n' > "$build/host.cpp"
+# shellcheck disable=SC2046
+c++ -std=c++17 -Wall -Werror "$build/host.cpp" -o "$build/host-shared-cpp" \
+  $(PKG_CONFIG_PATH="$spc" pkg-config --cflags --libs ibvr-runtime)
+LD_LIBRARY_PATH="$sprefix/lib" "$build/host-shared-cpp"
+cmake -S samples/embed -B "$build/embed-shared" -G Ninja -DCMAKE_PREFIX_PATH="$sprefix" >/dev/null
+cmake --build "$build/embed-shared" >/dev/null
+echo "C host (pkg-config, find_package) and C++ host (ibvr.hpp, run) built against the shared runtime"
+
 if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
   stage "sanitizer build (clang, ASan + UBSan + LSan) and ctest"
   asan=$root/build-test-asan

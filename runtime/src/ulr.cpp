@@ -94,7 +94,7 @@ bool ulrPenalty(const KeyCamera& cam, const float p[3], const Eye& eye, const Ul
 
 uint32_t ulrBlendWeights(const Candidate* best, uint32_t n, uint32_t k, uint32_t* out_views, float* out_weights) {
     if (n == 0 || k == 0) return 0;
-    float w[kMaxViewsPerVertex + 1];
+    float w[kMaxViewsPerVertex + 1] = {};  // (GCC 12 at -O3 -fvisibility=hidden: maybe-uninitialized)
     uint32_t m = 0;
     float sum = 0;
     if (n <= k) {

@@ -62,6 +62,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* Symbol visibility: the shared library (CMake -DIBVR_SHARED=ON) exports these functions and
+ * nothing else; the static library needs no attribute. */
+#if defined(IBVR_SHARED_BUILD) && (defined(__GNUC__) || defined(__clang__))
+#define IBVR_API __attribute__((visibility("default")))
+#else
+#define IBVR_API
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -81,9 +89,9 @@ extern "C" {
 #define IBVR_VERSION_GET_PATCH(v) (((uint32_t)(v)) & 0xfffu)
 
 /* The version of the library actually linked (IBVR_MAKE_VERSION encoding). */
-uint32_t ibvr_version(void);
+IBVR_API uint32_t ibvr_version(void);
 /* "MAJOR.MINOR.PATCH"; static storage. */
-const char* ibvr_version_string(void);
+IBVR_API const char* ibvr_version_string(void);
 
 /* ---- Results, errors, logging ------------------------------------------------------------------- */
 
@@ -98,7 +106,7 @@ typedef enum ibvr_result {
 } ibvr_result;
 
 /* A short English description of `result` ("success", "invalid asset", ...); static storage. */
-const char* ibvr_result_string(ibvr_result result);
+IBVR_API const char* ibvr_result_string(ibvr_result result);
 
 /* Caller-owned buffer for the message of a failure. Always NUL-terminated; truncated if longer. */
 typedef struct ibvr_error {
@@ -151,8 +159,8 @@ typedef struct ibvr_camera {
  * the fragment of GL pixel (i, height-1-j) is the ray of contract pixel (i, j). Pure math, no GL.
  * Fails with IBVR_ERROR_INVALID_ARGUMENT for degenerate cameras (eye == at, up parallel to N, zero
  * size, fov outside (0, 180)). */
-ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, double far_z, float view[16],
-                                 float projection[16]);
+IBVR_API ibvr_result ibvr_camera_matrices(const ibvr_camera* camera, double near_z, double far_z, float view[16],
+                                          float projection[16]);
 
 /* ---- Assets ------------------------------------------------------------------------------------- */
 
@@ -177,17 +185,18 @@ typedef struct ibvr_asset_open_info {
  * IBVR_ERROR_INVALID_ARGUMENT (NULL path or out_asset, half-set allocator, unknown struct_size).
  * The file is read during the call; it may change or disappear afterwards. `path` and `info` need to
  * live only during the call. */
-ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* info, ibvr_asset** out_asset,
-                                 ibvr_error* out_error);
+IBVR_API ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* info, ibvr_asset** out_asset,
+                                          ibvr_error* out_error);
 
 /* As ibvr_asset_open_file, from memory. The bytes are copied; `data` may be freed afterwards.
  * `name` (may be NULL: "<memory>") is used in messages only. Failure modes as for open_file, without
  * IBVR_ERROR_IO; data == NULL with size > 0 is IBVR_ERROR_INVALID_ARGUMENT. */
-ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name, const ibvr_asset_open_info* info,
-                                   ibvr_asset** out_asset, ibvr_error* out_error);
+IBVR_API ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name,
+                                            const ibvr_asset_open_info* info, ibvr_asset** out_asset,
+                                            ibvr_error* out_error);
 
 /* Destroys the asset. Every renderer created from it must be destroyed first. NULL is a no-op. */
-void ibvr_asset_destroy(ibvr_asset* asset);
+IBVR_API void ibvr_asset_destroy(ibvr_asset* asset);
 
 typedef struct ibvr_asset_info {
     uint32_t struct_size; /* set by the caller: sizeof(ibvr_asset_info) or 0 (see Conventions) */
@@ -207,11 +216,11 @@ typedef struct ibvr_asset_info {
 
 /* Fills *out_info (the layout its struct_size names). Failure modes: IBVR_ERROR_INVALID_ARGUMENT for
  * a NULL argument or an unknown struct_size; *out_info is then left unchanged. Cannot fail otherwise. */
-ibvr_result ibvr_asset_get_info(const ibvr_asset* asset, ibvr_asset_info* out_info);
+IBVR_API ibvr_result ibvr_asset_get_info(const ibvr_asset* asset, ibvr_asset_info* out_info);
 
 /* The key view camera `index`. Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL argument or
  * index >= view_count; *out_camera is then left unchanged. */
-ibvr_result ibvr_asset_get_camera(const ibvr_asset* asset, uint32_t index, ibvr_camera* out_camera);
+IBVR_API ibvr_result ibvr_asset_get_camera(const ibvr_asset* asset, uint32_t index, ibvr_camera* out_camera);
 
 /* The proxy mesh the light field is drawn on, for hosts that draw it themselves (a wireframe,
  * picking, their own depth pre-pass): world-space positions, xyz float triplets, and triangles,
@@ -226,21 +235,21 @@ typedef struct ibvr_proxy_mesh {
 
 /* Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL argument. An asset with an empty proxy
  * gives counts of 0 and NULL arrays. */
-ibvr_result ibvr_asset_get_proxy(const ibvr_asset* asset, ibvr_proxy_mesh* out_mesh);
+IBVR_API ibvr_result ibvr_asset_get_proxy(const ibvr_asset* asset, ibvr_proxy_mesh* out_mesh);
 
 /* The asset's metadata JSON (source volume, transfer function, bake parameters), NUL-terminated,
  * owned by the asset and valid until ibvr_asset_destroy. Cannot fail: a NULL asset gives "". The
  * runtime checks only that it holds no NUL byte, not that it is UTF-8 or parses: treat it as
  * untrusted JSON (formats/SPEC.md §6.1 lists the keys bakers write). */
-const char* ibvr_asset_metadata_json(const ibvr_asset* asset);
+IBVR_API const char* ibvr_asset_metadata_json(const ibvr_asset* asset);
 
 /* Near and far depths (along the camera's N) that enclose the proxy mesh, with a small margin, for
  * ibvr_camera_matrices. near is clamped to at least far * 1e-4 for perspective cameras; when the
  * proxy lies wholly behind a perspective camera the range is (1e-4, 1), which draws nothing.
  * Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL argument or a camera with eye == at or a
  * non-finite position; the outputs are then left unchanged. */
-ibvr_result ibvr_asset_depth_range(const ibvr_asset* asset, const ibvr_camera* camera, double* out_near,
-                                   double* out_far);
+IBVR_API ibvr_result ibvr_asset_depth_range(const ibvr_asset* asset, const ibvr_camera* camera, double* out_near,
+                                            double* out_far);
 
 /* ---- Renderers ---------------------------------------------------------------------------------- */
 
@@ -285,12 +294,12 @@ typedef struct ibvr_renderer_create_info {
  * ibvr_renderer_draw), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
  * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT (NULL asset or out_renderer, half-set
  * allocator, unknown struct_size, views_per_vertex above 3). */
-ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info, ibvr_renderer** out_renderer,
-                                 ibvr_error* out_error);
+IBVR_API ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info,
+                                          ibvr_renderer** out_renderer, ibvr_error* out_error);
 
 /* Deletes the renderer's GL objects. Precondition: its GL context (or one of its share group) is
  * current. NULL is a no-op. */
-void ibvr_renderer_destroy(ibvr_renderer* renderer);
+IBVR_API void ibvr_renderer_destroy(ibvr_renderer* renderer);
 
 /* Draw flags. */
 #define IBVR_DRAW_NO_DEPTH_TEST 0x1u /* do not test against the host's depth buffer */
@@ -376,7 +385,7 @@ typedef struct ibvr_view {
  * Returns IBVR_ERROR_INVALID_ARGUMENT for NULL arguments, a singular view matrix, unknown flags or
  * a negative (or half-zero) viewport size; IBVR_ERROR_LIMIT for a viewport larger than GL allows
  * (see ibvr_view); IBVR_ERROR_GL as said above. */
-ibvr_result ibvr_renderer_draw(ibvr_renderer* renderer, const ibvr_view* view);
+IBVR_API ibvr_result ibvr_renderer_draw(ibvr_renderer* renderer, const ibvr_view* view);
 
 typedef struct ibvr_frame_stats {
     uint32_t struct_size;     /* set by the caller: sizeof(ibvr_frame_stats) or 0 (see Conventions) */
@@ -392,15 +401,15 @@ typedef struct ibvr_frame_stats {
 
 /* Statistics of the last draw (all zero before the first). Failure modes: IBVR_ERROR_INVALID_ARGUMENT
  * for a NULL argument or an unknown struct_size; *out_stats is then left unchanged. */
-ibvr_result ibvr_renderer_get_stats(const ibvr_renderer* renderer, ibvr_frame_stats* out_stats);
+IBVR_API ibvr_result ibvr_renderer_get_stats(const ibvr_renderer* renderer, ibvr_frame_stats* out_stats);
 
 /* The key views blended by the last draw (those counted in ibvr_frame_stats.views_used), in
  * increasing index order: writes min(capacity, count) indices to out_views (may be NULL when
  * capacity is 0) and the full count to *out_count. For viewers that highlight the cameras in use.
  * Failure modes: IBVR_ERROR_INVALID_ARGUMENT for a NULL renderer or out_count, or for out_views NULL
  * with capacity > 0. */
-ibvr_result ibvr_renderer_get_used_views(const ibvr_renderer* renderer, uint32_t* out_views, uint32_t capacity,
-                                         uint32_t* out_count);
+IBVR_API ibvr_result ibvr_renderer_get_used_views(const ibvr_renderer* renderer, uint32_t* out_views, uint32_t capacity,
+                                                  uint32_t* out_count);
 
 #ifdef __cplusplus
 } /* extern "C" */
