@@ -353,6 +353,7 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
     const formats::ProxyMesh& proxy = reader().proxy();
     if (proxy.triangleCount() == 0 || reader().cameras().empty()) {
         stats.resident_views = slots.residentCount();
+        stats.frame_complete = 1;  // nothing to want
         return IBVR_SUCCESS;
     }
 
@@ -378,6 +379,7 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
         builder.buildCorners(proxy, residency.viewSlots(), all_layers, frame);
         const size_t nc = builder.corners().size();
         stats.views_used = builder.viewsUsed();
+        stats.frame_complete = stats.views_missing == 0 ? 1u : 0u;
         stats.triangles_drawn = uint32_t(nc / 3);
         stats.resident_views = slots.residentCount();
 

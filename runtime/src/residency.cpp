@@ -264,8 +264,11 @@ bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame,
         }
     }
     if (failed) return true;
+    stats->views_wanted = uint32_t(needed.size());
+    stats->views_missing = 0;
     for (uint32_t view : needed) {
         if (m_view_slot[view] != SlotCache::kNone) continue;
+        ++stats->views_missing;  // substituted below, or left out when nothing is resident
         m_view_slot[view] = nearestResidentSlot(view, selector);
         if (m_view_slot[view] != SlotCache::kNone) {
             ++stats->fallbacks;
@@ -282,7 +285,10 @@ void Residency::prefetch(uint64_t frame, const ViewSelector& selector, ibvr_fram
     for (uint32_t view : selector.frameOrder()) {
         if (done >= m_prefetch || !m_slots.hasFreeOrEvictable(frame)) break;
         if (m_excluded[view] || m_slots.slotOf(view) != SlotCache::kNone) continue;
-        if (load(view, frame, stats, &failed) != SlotCache::kNone) ++done;
+        if (load(view, frame, stats, &failed) != SlotCache::kNone) {
+            ++done;
+            ++stats->prefetched;
+        }
     }
 }
 

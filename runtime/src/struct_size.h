@@ -1,19 +1,31 @@
 // runtime/src/struct_size.h: the struct_size rule of ibvr.h ("Conventions"). Every struct that crosses
-// the API starts with uint32_t struct_size; 0 means the 0.1 layout. Only that layout exists so far;
-// when fields are appended, the sizes of the older layouts join the list here and the readers below
-// copy as much as the caller's layout holds.
+// the API starts with uint32_t struct_size; 0 means the 0.1 layout. ibvr_frame_stats has grown once
+// (firstLayoutSize); the readers below copy as much as the caller's layout holds.
 #pragma once
 
 #include "host.h"
 
+#include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <string>
 
 namespace ibvr::runtime {
 
+// The size struct_size 0 stands for: the struct's first layout (0.1). Only ibvr_frame_stats has
+// grown so far.
+template <typename T>
+constexpr uint32_t firstLayoutSize() {
+    return uint32_t(sizeof(T));
+}
+template <>
+constexpr uint32_t firstLayoutSize<ibvr_frame_stats>() {
+    return IBVR_FRAME_STATS_SIZE_0_1;
+}
+
 template <typename T>
 bool knownStructSize(uint32_t size) {
-    return size == 0 || size == sizeof(T);
+    return size == 0 || size == sizeof(T) || size == firstLayoutSize<T>();
 }
 
 // "FUNCTION: NAME: struct_size S is not a layout this library knows (0 or N)".
@@ -66,11 +78,13 @@ ibvr_result createObject(const Host& host, const char* what, ibvr_result on_exce
     return IBVR_SUCCESS;
 }
 
-// Fills the caller's out struct with `value`, keeping the caller's struct_size.
+// Fills the caller's out struct with `value` up to the layout its struct_size names (0: the first),
+// never past it, keeping the caller's struct_size.
 template <typename T>
 void fillOut(const T& value, T* out) {
     const uint32_t size = out->struct_size;
-    *out = value;
+    const size_t bytes = std::min<size_t>(size == 0 ? firstLayoutSize<T>() : size, sizeof(T));
+    std::memcpy(static_cast<void*>(out), &value, bytes);
     out->struct_size = size;
 }
 

@@ -185,6 +185,7 @@ Status createRenderer(const Options& o, Viewer& v) {
 // The host's part of a frame after the light field: overlays and panels.
 void drawOverlays(Viewer& v, const ibvr_view& view, double fps, double frame_ms) {
     ibvr_frame_stats stats{};
+    stats.struct_size = sizeof stats;
     ibvr_renderer_get_stats(v.renderer, &stats);
     std::vector<uint32_t> used(v.info.view_count);
     uint32_t used_count = 0;

@@ -45,9 +45,11 @@ void drawStatsWindow(Viewer& v, const ibvr_frame_stats& stats, double fps, doubl
         ImGui::Text("re-cut: %.1f s  (clip planes: %s)", v.last_recut_seconds, planesText(v.planes).c_str());
     else if (v.job)
         ImGui::TextUnformatted("re-cut: running...");
-    ImGui::Text("resident %u / %u slots (%.1f MB)  uploads %u  fallbacks %u  failed %u", stats.resident_views,
-                stats.slot_count, double(stats.texture_bytes) / 1e6, stats.uploads, stats.fallbacks,
-                stats.failed_views);
+    ImGui::Text("resident %u / %u slots (%.1f MB)  uploads %u (%u ahead)  fallbacks %u  failed %u",
+                stats.resident_views, stats.slot_count, double(stats.texture_bytes) / 1e6, stats.uploads,
+                stats.prefetched, stats.fallbacks, stats.failed_views);
+    ImGui::Text("frame %s: %u of %u wanted views resident", stats.frame_complete ? "complete" : "incomplete",
+                stats.views_wanted - stats.views_missing, stats.views_wanted);
     ImGui::Separator();
     ImGui::Checkbox("proxy wireframe (W)", &v.show_wireframe);
     ImGui::Checkbox("key-view cameras (C)", &v.show_cameras);

@@ -250,6 +250,7 @@ inline RenderResult renderWith(ibvr_renderer* renderer, const ibvr_asset* asset,
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
     ibvr_view v = viewFor(asset, c);
     out.result = ibvr_renderer_draw(renderer, &v);
+    out.stats.struct_size = sizeof(ibvr_frame_stats);
     ibvr_renderer_get_stats(renderer, &out.stats);
     out.pixels = fb.readTopDown();
     glBindFramebuffer(GL_FRAMEBUFFER, 0);

@@ -502,11 +502,56 @@ TEST_F(GlTest, UploadBudgetFallsBackThenConverges) {
     RenderResult first_b = renderWith(budget.get(), asset.get(), b);
     EXPECT_LE(first_b.stats.uploads, 1u);
     EXPECT_GT(first_b.stats.fallbacks, 0u);  // the jump needs views that are not resident yet
-    const std::vector<uint8_t> want = renderWith(exact.get(), asset.get(), b).pixels;
+    // The frame says it is not complete, and how much is missing of how much it wanted.
+    EXPECT_EQ(first_b.stats.frame_complete, 0u);
+    EXPECT_GT(first_b.stats.views_missing, 0u);
+    EXPECT_GE(first_b.stats.views_wanted, first_b.stats.views_missing);
+    EXPECT_EQ(first_b.stats.prefetched, 0u);  // prefetch is off
+    const RenderResult ref = renderWith(exact.get(), asset.get(), b);
+    EXPECT_EQ(ref.stats.frame_complete, 1u);
+    EXPECT_EQ(ref.stats.views_missing, 0u);
+    EXPECT_GT(ref.stats.views_wanted, 0u);
+    const std::vector<uint8_t>& want = ref.pixels;
+    // Complete frames are exact: the first frame that reports complete equals the unlimited one.
     RenderResult out;
-    for (int i = 0; i < 12; ++i) out = renderWith(budget.get(), asset.get(), b);
+    int complete_at = -1;
+    for (int i = 0; i < 12; ++i) {
+        out = renderWith(budget.get(), asset.get(), b);
+        if (out.stats.frame_complete && complete_at < 0) {
+            complete_at = i;
+            EXPECT_EQ(out.pixels, want) << "frame " << i << " says complete";
+        }
+    }
+    EXPECT_GE(complete_at, 0);
     EXPECT_EQ(out.stats.fallbacks, 0u);
+    EXPECT_EQ(out.stats.views_wanted, ref.stats.views_wanted);
     EXPECT_EQ(out.pixels, want);
+}
+
+// ibvr_frame_stats grew after 0.1: a caller with the 0.1 layout (struct_size 0 or
+// IBVR_FRAME_STATS_SIZE_0_1) gets exactly those bytes and nothing written past them.
+TEST_F(GlTest, FrameStatsOfTheFirstLayoutAreFilledNoFurther) {
+    const auto cams = threeCameras(32, 32);
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, quadPattern)));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const RenderResult full = renderWith(r.get(), asset.get(), cams[0]);
+    EXPECT_EQ(full.stats.frame_complete, 1u);
+    for (uint32_t size : {0u, IBVR_FRAME_STATS_SIZE_0_1}) {
+        std::vector<uint8_t> buf(sizeof(ibvr_frame_stats) + 16, 0xab);
+        std::memcpy(buf.data(), &size, sizeof size);
+        ASSERT_EQ(ibvr_renderer_get_stats(r.get(), reinterpret_cast<ibvr_frame_stats*>(buf.data())), IBVR_SUCCESS);
+        for (size_t i = IBVR_FRAME_STATS_SIZE_0_1; i < buf.size(); ++i)
+            ASSERT_EQ(buf[i], 0xab) << size << " byte " << i;
+        ibvr_frame_stats got{};
+        std::memcpy(&got, buf.data(), IBVR_FRAME_STATS_SIZE_0_1);
+        EXPECT_EQ(got.struct_size, size);
+        EXPECT_EQ(got.views_used, full.stats.views_used);
+        EXPECT_EQ(got.texture_bytes, full.stats.texture_bytes);
+    }
+    ibvr_frame_stats odd{};
+    odd.struct_size = IBVR_FRAME_STATS_SIZE_0_1 + 4;
+    EXPECT_EQ(ibvr_renderer_get_stats(r.get(), &odd), IBVR_ERROR_INVALID_ARGUMENT);
 }
 
 struct LogCapture {

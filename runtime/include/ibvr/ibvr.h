@@ -397,7 +397,16 @@ typedef struct ibvr_frame_stats {
     uint32_t resident_views;  /* views resident after the last draw */
     uint32_t failed_views;    /* views left out since creation (checksum or decode failure) */
     uint64_t texture_bytes;   /* GPU memory of the key-view slots */
+    /* Appended after the 0.1 layout (IBVR_FRAME_STATS_SIZE_0_1 bytes, which struct_size 0 also
+     * means: a caller that passes it gets the fields above only). Set struct_size to
+     * sizeof(ibvr_frame_stats) to get these. */
+    uint32_t views_wanted;   /* distinct key views the last draw's vertices selected */
+    uint32_t views_missing;  /* of those, not resident in time: drawn from a substitute or left out */
+    uint32_t prefetched;     /* of `uploads`, views decoded ahead of need (predicted next views) */
+    uint32_t frame_complete; /* 1: the last draw used every view it wanted (views_missing 0), so its
+                                image is the one an unlimited upload budget gives; 0 otherwise */
 } ibvr_frame_stats;
+#define IBVR_FRAME_STATS_SIZE_0_1 40u /* the first layout: struct_size .. texture_bytes */
 
 /* Statistics of the last draw (all zero before the first). Failure modes: IBVR_ERROR_INVALID_ARGUMENT
  * for a NULL argument or an unknown struct_size; *out_stats is then left unchanged. */
