@@ -157,7 +157,9 @@ TEST(AssetApi, ProxyMeshIsTheAssetsOwn) {
     ibvr::Asset wrapped;
     const std::vector<uint8_t> bytes = encode(data);
     ASSERT_EQ(ibvr::Asset::openMemory(bytes.data(), bytes.size(), "quad.olf", &wrapped), IBVR_SUCCESS);
-    EXPECT_EQ(wrapped.proxy().triangle_count, mesh.triangle_count);
+    ibvr_proxy_mesh wrapped_mesh{};
+    ASSERT_EQ(wrapped.proxy(&wrapped_mesh), IBVR_SUCCESS);
+    EXPECT_EQ(wrapped_mesh.triangle_count, mesh.triangle_count);
 }
 
 TEST(AssetApi, StructSizeNamesTheLayout) {
@@ -252,7 +254,18 @@ TEST(AssetApi, CppWrapperIsMoveOnlyAndReportsErrors) {
     std::string message;
     ASSERT_EQ(ibvr::Asset::openMemory(bytes.data(), bytes.size(), "w.olf", &a, &message), IBVR_SUCCESS) << message;
     EXPECT_TRUE(a);
-    EXPECT_EQ(a.info().view_count, 2u);
+    ibvr_asset_info ai{};
+    ASSERT_EQ(a.info(&ai), IBVR_SUCCESS);
+    EXPECT_EQ(ai.view_count, 2u);
+    ibvr_camera c{};
+    ASSERT_EQ(a.camera(1, &c), IBVR_SUCCESS);
+    EXPECT_EQ(a.camera(2, &c), IBVR_ERROR_INVALID_ARGUMENT);  // no longer a silent zero camera
+    double n = 0, f = 0;
+    EXPECT_EQ(a.depthRange(c, &n, &f), IBVR_SUCCESS);
+    EXPECT_GT(f, n);
+    EXPECT_EQ(ibvr::version(), ibvr_version());
+    float view[16], proj[16];
+    EXPECT_EQ(ibvr::cameraMatrices(c, n, f, view, proj), IBVR_SUCCESS);
     ibvr::Asset b = std::move(a);
     EXPECT_FALSE(a);
     EXPECT_TRUE(b);

@@ -3,6 +3,8 @@
 // them as the host's, and every argument outside the documented range gets the documented result.
 #include "runtime_test_util.h"
 
+#include <ibvr/ibvr.hpp>
+
 #include <gtest/gtest.h>
 
 #include <string>
@@ -121,6 +123,34 @@ TEST_F(GlTest, DrawArgumentsOutsideTheHeaderGetTheDocumentedResult) {
     // Every documented flag together, and an explicit viewport, still draw.
     EXPECT_EQ(f.draw(IBVR_DRAW_KNOWN_FLAGS & ~IBVR_DRAW_NO_DEPTH_TEST, {0, 0, 32, 32}), IBVR_SUCCESS);
     EXPECT_EQ(f.draw(0, {0, 0, 32, 32}), IBVR_SUCCESS);
+}
+
+// The C++ wrapper reaches every renderer query and reports failures instead of dropping them.
+TEST_F(GlTest, CppRendererWrapperCoversStatsAndUsedViews) {
+    Fixture f;
+    ibvr::Renderer r;
+    std::string message;
+    ASSERT_EQ(ibvr::Renderer::create(ibvr::Asset(), &r, &message), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_FALSE(r);
+    ibvr_asset* raw = f.asset.get();
+    ibvr::Asset borrowed(raw);
+    ASSERT_EQ(ibvr::Renderer::create(borrowed, &r, &message), IBVR_SUCCESS) << message;
+    samples::OffscreenFramebuffer fb;
+    std::string err;
+    ASSERT_TRUE(fb.create(32, 32, &err)) << err;
+    fb.bind();
+    EXPECT_EQ(r.draw(test::viewFor(raw, f.cams[1])), IBVR_SUCCESS);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    ibvr_frame_stats s{};
+    ASSERT_EQ(r.stats(&s), IBVR_SUCCESS);
+    EXPECT_EQ(s.frame_complete, 1u);
+    EXPECT_GT(s.views_wanted, 0u);
+    std::vector<uint32_t> used;
+    ASSERT_EQ(r.usedViews(&used), IBVR_SUCCESS);
+    EXPECT_EQ(used.size(), s.views_used);
+    EXPECT_EQ(r.stats(nullptr), IBVR_ERROR_INVALID_ARGUMENT);
+    r.reset();
+    (void)borrowed.release();  // the fixture owns the asset
 }
 
 }  // namespace

@@ -1,13 +1,17 @@
 // ibvr/ibvr.hpp: a header-only, move-only C++ wrapper over the C API in ibvr.h. It adds RAII
 // ownership and std::string messages and nothing else: every rule of ibvr.h (preconditions, GL
 // context, thread safety, lifetimes: an Asset must outlive its Renderers) applies unchanged.
-// No exceptions are thrown; functions return ibvr_result as the C API does.
+// It covers the whole C API. No exceptions are thrown (beyond std::bad_alloc from usedViews's
+// vector); functions that can fail return ibvr_result as the C API does, [[nodiscard]].
 #pragma once
 
 #include <ibvr/ibvr.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace ibvr {
 
@@ -41,6 +45,17 @@ private:
 };
 }  // namespace detail
 
+// The library as linked (ibvr_version, ibvr_version_string), result names, camera matrices.
+inline uint32_t version() noexcept { return ibvr_version(); }
+inline const char* versionString() noexcept { return ibvr_version_string(); }
+inline const char* resultString(ibvr_result r) noexcept { return ibvr_result_string(r); }
+[[nodiscard]] inline ibvr_result cameraMatrices(const ibvr_camera& camera, double near_z, double far_z, float view[16],
+                                                float projection[16]) noexcept {
+    return ibvr_camera_matrices(&camera, near_z, far_z, view, projection);
+}
+
+// Every accessor that can fail returns the C API's ibvr_result ([[nodiscard]]) and fills an out
+// parameter, as the C API does: nothing is dropped silently.
 class Asset : public detail::Handle<ibvr_asset, ibvr_asset_destroy> {
 public:
     using Handle::Handle;
@@ -60,22 +75,22 @@ public:
         return finish(r, a, err, out, message);
     }
 
-    ibvr_asset_info info() const {
+    // *out with struct_size = sizeof(ibvr_asset_info) (this header's layout).
+    [[nodiscard]] ibvr_result info(ibvr_asset_info* out) const {
         ibvr_asset_info i{};
         i.struct_size = sizeof i;
-        ibvr_asset_get_info(get(), &i);
-        return i;
+        const ibvr_result r = ibvr_asset_get_info(get(), &i);
+        if (r == IBVR_SUCCESS && out) *out = i;
+        return out ? r : IBVR_ERROR_INVALID_ARGUMENT;
     }
-    ibvr_camera camera(uint32_t index) const {
-        ibvr_camera c{};
-        ibvr_asset_get_camera(get(), index, &c);
-        return c;
+    [[nodiscard]] ibvr_result camera(uint32_t index, ibvr_camera* out) const {
+        return ibvr_asset_get_camera(get(), index, out);
     }
-    ibvr_proxy_mesh proxy() const {
-        ibvr_proxy_mesh m{};
-        ibvr_asset_get_proxy(get(), &m);
-        return m;
+    [[nodiscard]] ibvr_result proxy(ibvr_proxy_mesh* out) const { return ibvr_asset_get_proxy(get(), out); }
+    [[nodiscard]] ibvr_result depthRange(const ibvr_camera& camera, double* out_near, double* out_far) const {
+        return ibvr_asset_depth_range(get(), &camera, out_near, out_far);
     }
+    // NULL only for a NULL asset (see ibvr_asset_metadata_json).
     const char* metadataJson() const { return ibvr_asset_metadata_json(get()); }
 
 private:
@@ -107,12 +122,24 @@ public:
         return res;
     }
 
-    ibvr_result draw(const ibvr_view& view) { return ibvr_renderer_draw(get(), &view); }
-    ibvr_frame_stats stats() const {
-        ibvr_frame_stats s{};
-        s.struct_size = sizeof s;
-        ibvr_renderer_get_stats(get(), &s);
-        return s;
+    [[nodiscard]] ibvr_result draw(const ibvr_view& view) { return ibvr_renderer_draw(get(), &view); }
+    // *out with struct_size = sizeof(ibvr_frame_stats) (this header's layout).
+    [[nodiscard]] ibvr_result stats(ibvr_frame_stats* out) const {
+        if (!out) return IBVR_ERROR_INVALID_ARGUMENT;
+        *out = ibvr_frame_stats{};
+        out->struct_size = sizeof *out;
+        return ibvr_renderer_get_stats(get(), out);
+    }
+    // The views the last draw blended (ibvr_renderer_get_used_views), all of them.
+    [[nodiscard]] ibvr_result usedViews(std::vector<uint32_t>* out) const {
+        if (!out) return IBVR_ERROR_INVALID_ARGUMENT;
+        uint32_t count = 0;
+        ibvr_result r = ibvr_renderer_get_used_views(get(), nullptr, 0, &count);
+        if (r != IBVR_SUCCESS) return r;
+        out->resize(count);
+        r = ibvr_renderer_get_used_views(get(), out->data(), count, &count);
+        out->resize(r == IBVR_SUCCESS ? std::min<size_t>(count, out->size()) : 0);
+        return r;
     }
 };
 
