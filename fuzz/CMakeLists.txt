@@ -20,7 +20,8 @@ else()
   add_library(ibvr_fuzz_readers STATIC
     ${src}/volume/volume.cpp ${src}/volume/volume_decode.cpp ${src}/volume/nrrd_read.cpp
     ${src}/volume/metaimage_read.cpp ${src}/volume/nifti_read.cpp ${src}/volume/raw_read.cpp
-    ${src}/volume/grid_volume.cpp ${src}/common/scratch.cpp
+    ${src}/volume/volume_source.cpp ${src}/volume/volume_layout.cpp ${src}/volume/grid_volume.cpp
+    ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
     ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)
   target_include_directories(ibvr_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR}/baker/include PRIVATE ${src})

@@ -17,7 +17,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
-#include <map>
 #include <string>
 #include <vector>
 
@@ -169,7 +168,8 @@ private:
 // renders a view, MergeViews::AnyShard checks that). The images do not depend on the split.
 class ViewQueue {
 public:
-    ViewQueue(int rank, int size) : m_rank(rank), m_size(size), m_sent(size_t(size), 0) {}
+    ViewQueue(int rank, int size)
+        : m_rank(rank), m_size(size), m_sent(size_t(size), 0), m_received_from(size_t(size), 0) {}
     ~ViewQueue() { finish(); }
 
     bool next(size_t views, size_t* view) {
@@ -208,7 +208,7 @@ public:
         std::vector<uint64_t> incoming(size_t(m_size), 0);
         MPI_Alltoall(m_sent.data(), 1, MPI_UINT64_T, incoming.data(), 1, MPI_UINT64_T, MPI_COMM_WORLD);
         for (int r = 0; r < m_size; ++r)
-            for (uint64_t k = m_received_from[r]; k < incoming[size_t(r)]; ++k) {
+            for (uint64_t k = m_received_from[size_t(r)]; k < incoming[size_t(r)]; ++k) {
                 uint32_t v = 0;
                 MPI_Recv(&v, 1, MPI_UINT32_T, r, kTagClaim, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
             }
@@ -225,7 +225,7 @@ private:
             if (!flag) break;
             uint32_t v = 0;
             MPI_Recv(&v, 1, MPI_UINT32_T, st.MPI_SOURCE, kTagClaim, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-            ++m_received_from[st.MPI_SOURCE];
+            ++m_received_from[size_t(st.MPI_SOURCE)];
             if (v < m_claimed.size()) m_claimed[v] = 1;
         }
     }
@@ -243,8 +243,7 @@ private:
     std::vector<uint8_t> m_claimed;
     std::vector<size_t> m_own, m_shared;
     size_t m_own_at = 0;
-    std::vector<uint64_t> m_sent;
-    std::map<int, uint64_t> m_received_from;
+    std::vector<uint64_t> m_sent, m_received_from;  // claims sent to / received from each rank
     std::deque<uint32_t> m_buffers;
     std::vector<MPI_Request> m_requests;
     bool m_started = false, m_finished = false;

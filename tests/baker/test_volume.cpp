@@ -34,23 +34,8 @@ double pattern(int64_t i, int64_t j, int64_t k, ScalarType t) {
 }
 
 std::string payload(ScalarType t, bool big, int64_t nx, int64_t ny, int64_t nz) {
-    std::string out;
-    for (int64_t k = 0; k < nz; ++k)
-        for (int64_t j = 0; j < ny; ++j)
-            for (int64_t i = 0; i < nx; ++i) {
-                double v = pattern(i, j, k, t);
-                switch (t) {
-                    case ScalarType::Int8: out += valueBytes(int8_t(v), big); break;
-                    case ScalarType::UInt8: out += valueBytes(uint8_t(v), big); break;
-                    case ScalarType::Int16: out += valueBytes(int16_t(v), big); break;
-                    case ScalarType::UInt16: out += valueBytes(uint16_t(v), big); break;
-                    case ScalarType::Int32: out += valueBytes(int32_t(v), big); break;
-                    case ScalarType::UInt32: out += valueBytes(uint32_t(v), big); break;
-                    case ScalarType::Float32: out += valueBytes(float(v), big); break;
-                    case ScalarType::Float64: out += valueBytes(double(v), big); break;
-                }
-            }
-    return out;
+    return ibvr::test::typedPayload(t, big, nx, ny, nz,
+                                    [t](int64_t i, int64_t j, int64_t k) { return pattern(i, j, k, t); });
 }
 
 std::string asciiPayload(ScalarType t, int64_t nx, int64_t ny, int64_t nz) {

@@ -61,23 +61,8 @@ double value(int64_t i, int64_t j, int64_t k, ScalarType t) {
 }
 
 std::string payload(ScalarType t, bool big, const std::array<int64_t, 3>& d) {
-    std::string out;
-    for (int64_t k = 0; k < d[2]; ++k)
-        for (int64_t j = 0; j < d[1]; ++j)
-            for (int64_t i = 0; i < d[0]; ++i) {
-                const double v = value(i, j, k, t);
-                switch (t) {
-                    case ScalarType::Int8: out += valueBytes(int8_t(v), big); break;
-                    case ScalarType::UInt8: out += valueBytes(uint8_t(v), big); break;
-                    case ScalarType::Int16: out += valueBytes(int16_t(v), big); break;
-                    case ScalarType::UInt16: out += valueBytes(uint16_t(v), big); break;
-                    case ScalarType::Int32: out += valueBytes(int32_t(v), big); break;
-                    case ScalarType::UInt32: out += valueBytes(uint32_t(v), big); break;
-                    case ScalarType::Float32: out += valueBytes(float(v), big); break;
-                    case ScalarType::Float64: out += valueBytes(double(v), big); break;
-                }
-            }
-    return out;
+    return ibvr::test::typedPayload(t, big, d[0], d[1], d[2],
+                                    [t](int64_t i, int64_t j, int64_t k) { return value(i, j, k, t); });
 }
 
 struct Case {

@@ -34,6 +34,29 @@ std::string valueBytes(T v, bool big_endian) {
     return b;
 }
 
+// The payload of an nx x ny x nz grid of type t (x fastest), voxel (i, j, k) = value(i, j, k) cast to t.
+template <typename Value>
+std::string typedPayload(baker::ScalarType t, bool big_endian, int64_t nx, int64_t ny, int64_t nz, Value value) {
+    using baker::ScalarType;
+    std::string out;
+    for (int64_t k = 0; k < nz; ++k)
+        for (int64_t j = 0; j < ny; ++j)
+            for (int64_t i = 0; i < nx; ++i) {
+                const double v = value(i, j, k);
+                switch (t) {
+                    case ScalarType::Int8: out += valueBytes(int8_t(v), big_endian); break;
+                    case ScalarType::UInt8: out += valueBytes(uint8_t(v), big_endian); break;
+                    case ScalarType::Int16: out += valueBytes(int16_t(v), big_endian); break;
+                    case ScalarType::UInt16: out += valueBytes(uint16_t(v), big_endian); break;
+                    case ScalarType::Int32: out += valueBytes(int32_t(v), big_endian); break;
+                    case ScalarType::UInt32: out += valueBytes(uint32_t(v), big_endian); break;
+                    case ScalarType::Float32: out += valueBytes(float(v), big_endian); break;
+                    case ScalarType::Float64: out += valueBytes(double(v), big_endian); break;
+                }
+            }
+    return out;
+}
+
 // gzip (wrapper = 31) or zlib (wrapper = 15) compression of `raw`.
 inline std::string compress(const std::string& raw, int window_bits = 31) {
     z_stream zs{};

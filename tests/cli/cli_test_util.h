@@ -52,6 +52,15 @@ inline Inputs makeInputs(const std::string& tag) {
 }
 
 // Exit status of a shell command (stdout dropped, stderr to err_file); -1 when it did not exit.
+// True when ibvr-bake was built with MPI and mpirun is installed (the mpirun tests skip otherwise).
+inline bool haveMpi() {
+#ifdef IBVR_TEST_BAKE_HAS_MPI
+    return std::system("command -v mpirun >/dev/null 2>&1") == 0;
+#else
+    return false;
+#endif
+}
+
 inline int run(const std::string& cmd, const std::string& err_file = "/dev/null") {
     int rc = std::system((cmd + " >/dev/null 2>" + err_file).c_str());
     return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;

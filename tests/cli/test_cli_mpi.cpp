@@ -24,14 +24,6 @@ namespace {
 namespace fs = std::filesystem;
 using namespace ibvr;
 
-bool haveMpi() {
-#ifdef IBVR_TEST_BAKE_HAS_MPI
-    return std::system("command -v mpirun >/dev/null 2>&1") == 0;
-#else
-    return false;
-#endif
-}
-
 // mpirun as CI runs it: as root, more ranks than cores allowed. In the sanitizer build the ranks run
 // without leak detection: Open MPI unloads its components at MPI_Finalize, and what they still held
 // (about 20 kB in 30 blocks per rank, Open MPI 4.1.4) is reported from "<unknown module>", which no
@@ -66,7 +58,7 @@ pid_t findRank(int rank, const std::string& out) {
 }  // namespace
 
 TEST(CliMpi, RanksWriteTheOneProcessBytes) {
-    if (!haveMpi()) GTEST_SKIP() << "ibvr-bake without MPI, or no mpirun";
+    if (!test::haveMpi()) GTEST_SKIP() << "ibvr-bake without MPI, or no mpirun";
     const test::Inputs in = test::makeInputs("mpi_bytes");
     const std::string err = in.dir + "/err.txt";
     // Rank 0 builds the proxy and hands it (and, editable, the outer proxy) to the others.
@@ -99,7 +91,7 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
 }
 
 TEST(CliMpi, AFailingOrKilledRankFailsTheJobAndWritesNothing) {
-    if (!haveMpi()) GTEST_SKIP() << "ibvr-bake without MPI, or no mpirun";
+    if (!test::haveMpi()) GTEST_SKIP() << "ibvr-bake without MPI, or no mpirun";
     const test::Inputs in = test::makeInputs("mpi_fail");
     const std::string err = in.dir + "/err.txt";
     // Every rank fails at once (no such volume): exit 1, nothing written.

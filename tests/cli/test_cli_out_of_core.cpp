@@ -22,14 +22,6 @@ using namespace ibvr;
 
 const char* const kArgs = " --views sphere:7 --size 24x24 --slices 4 --faces 600 --level 3 --threads 1";
 
-bool haveMpi() {
-#ifdef IBVR_TEST_BAKE_HAS_MPI
-    return std::system("command -v mpirun >/dev/null 2>&1") == 0;
-#else
-    return false;
-#endif
-}
-
 int run(const std::string& cmd, const std::string& dir, std::string* err) {
     const std::string err_file = dir + "/err.txt";
     const int rc = test::run(cmd, err_file);
@@ -118,7 +110,7 @@ TEST(CliOutOfCore, MappedVolumeGivesTheSameBytesOneProcessShardedAndUnderMpi) {
     ASSERT_EQ(run(tool + " merge" + parts + " -o " + in.dir + "/merged.olf", in.dir, &err), 0) << err;
     EXPECT_TRUE(test::readFileBytes(in.dir + "/merged.olf") == one);
     EXPECT_TRUE(emptyDir(scratch));
-    if (!haveMpi()) GTEST_SKIP() << "ibvr-bake without MPI, or no mpirun: shards and merge only";
+    if (!test::haveMpi()) GTEST_SKIP() << "ibvr-bake without MPI, or no mpirun: shards and merge only";
     for (int ranks : {2, 3}) {
         const std::string out = in.dir + "/mpi" + std::to_string(ranks) + ".olf";
         const std::string cmd =
