@@ -1,8 +1,8 @@
 // bench/bench_runtime.cpp: the runtime's speed through EGL (llvmpipe where there is no GPU):
-// opening an asset, decoding key views, the first frame, the steady frame at 512^2 and 1024^2, the
-// fill of a key view's empty depth texels before upload (per streamed view with depth planes), and
-// the reference 3D-texture ray caster (raycast_gl.h) on the same GL device for volumes from 64^3 to
-// 512^3, so that the light field's flat frame time can be read against ray casting's growth.
+// opening an asset, decoding key views, open -> first frame (slots allocated as needed, or all at create), the steady
+// frame at 512^2 and 1024^2, the fill of a key view's empty depth texels before upload (per streamed view with depth
+// planes), and the reference 3D-texture ray caster (raycast_gl.h) on the same GL device for volumes from 64^3 to 512^3,
+// so that the light field's flat frame time can be read against ray casting's growth.
 //
 // The light field is synthetic until baked assets are at hand: a UV-sphere proxy of exactly 10 000
 // triangles (radius 1), 540 key views from rings:6:4 (6 rings 4 degrees apart, 90 views each, as in
@@ -21,7 +21,10 @@
 
 #include <benchmark/benchmark.h>
 
+#include <sys/resource.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -261,31 +264,76 @@ void BM_KeyViewDecode(benchmark::State& state) {
 }
 BENCHMARK(BM_KeyViewDecode)->Unit(benchmark::kMillisecond);
 
-// Renderer creation, the first draw (decoding and uploading the views it needs) and glFinish.
-void BM_FirstFrame(benchmark::State& state) {
+// Open -> first frame, as a host starts: the asset opened (from IBVR_BENCH_ASSET's file, or the
+// synthetic asset's bytes in memory), a renderer created, the first draw (decoding and uploading
+// the views it needs) and glFinish. Arg 0: the output size; arg 1: 1 for
+// IBVR_RENDERER_ALLOCATE_ALL_SLOTS (every slot allocated at create, the 0.1 behaviour), 0 for the
+// default (slots allocated as the draw needs them). Counters: the time of each step, the slots
+// and GPU memory after the frame, the views the frame wanted.
+void BM_OpenToFirstFrame(benchmark::State& state) {
     Fixture& fx = Fixture::get();
     if (!fx.gl_ok) return state.SkipWithError(fx.gl_error.c_str());
     const uint32_t size = uint32_t(state.range(0));
-    ibvr_asset* asset = openAsset(state);
     ibvr::samples::OffscreenFramebuffer fb;
     std::string err;
     fb.create(size, size, &err);
-    const ibvr_view v = viewAt(asset, 3, 10, size);
+    ibvr_renderer_create_info info{};
+    info.struct_size = sizeof(info);
+    info.flags = state.range(1) ? IBVR_RENDERER_ALLOCATE_ALL_SLOTS : 0u;
+    const char* path = std::getenv("IBVR_BENCH_ASSET");
+    using Clock = std::chrono::steady_clock;
+    auto ms = [](Clock::time_point a, Clock::time_point b) {
+        return std::chrono::duration<double, std::milli>(b - a).count();
+    };
+    double open_ms = 0, create_ms = 0, draw_ms = 0;
+    ibvr_frame_stats st{};
+    st.struct_size = sizeof(st);
     for (auto _ : state) {
-        ibvr_renderer* r = nullptr;
+        const Clock::time_point t0 = Clock::now();
+        ibvr_asset* asset = nullptr;
         ibvr_error e{};
-        if (ibvr_renderer_create(asset, nullptr, &r, &e) != IBVR_SUCCESS) return state.SkipWithError(e.message);
+        const ibvr_result opened =
+            path ? ibvr_asset_open_file(path, nullptr, &asset, &e)
+                 : ibvr_asset_open_memory(fx.bytes.data(), fx.bytes.size(), "bench.olf", nullptr, &asset, &e);
+        if (opened != IBVR_SUCCESS) return state.SkipWithError(e.message);
+        const Clock::time_point t1 = Clock::now();
+        ibvr_renderer* r = nullptr;
+        if (ibvr_renderer_create(asset, &info, &r, &e) != IBVR_SUCCESS) return state.SkipWithError(e.message);
+        glFinish();
+        const Clock::time_point t2 = Clock::now();
+        const ibvr_view v = viewAt(asset, 3, 10, size);
         fb.bind();
         glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
         ibvr_renderer_draw(r, &v);
         glFinish();
+        const Clock::time_point t3 = Clock::now();
+        open_ms += ms(t0, t1), create_ms += ms(t1, t2), draw_ms += ms(t2, t3);
+        ibvr_renderer_get_stats(r, &st);
         state.PauseTiming();
         ibvr_renderer_destroy(r);
+        ibvr_asset_destroy(asset);
+        glFinish();
         state.ResumeTiming();
     }
-    ibvr_asset_destroy(asset);
+    const double n = double(state.iterations());
+    state.counters["open_ms"] = open_ms / n;
+    state.counters["create_ms"] = create_ms / n;
+    state.counters["draw_ms"] = draw_ms / n;
+    state.counters["slots"] = st.slot_count;
+    state.counters["texture_MiB"] = double(st.texture_bytes) / (1 << 20);
+    state.counters["views_wanted"] = st.views_wanted;
+    // The process's peak resident memory so far (llvmpipe's textures live there): meaningful per
+    // mode when each runs in its own process (bench/bench_startup.sh).
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    state.counters["peak_rss_MiB"] = double(usage.ru_maxrss) / 1024;
 }
-BENCHMARK(BM_FirstFrame)->Arg(512)->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+BENCHMARK(BM_OpenToFirstFrame)
+    ->ArgsProduct({{256, 512}, {0, 1}})
+    ->ArgNames({"size", "allocate_all"})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5)
+    ->UseRealTime();
 
 // The runtime fills the empty texels of each depth slot it uploads (depth_fill.h). The slot of a
 // KxK key view is (K+2)^2; here the content is a disc of radius 0.4 K in its middle, with depth

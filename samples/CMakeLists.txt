@@ -2,7 +2,7 @@
 if(NOT TARGET ibvr_runtime)
   return()
 endif()
-foreach(d render view embed)
+foreach(d render view embed headless)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${d}/CMakeLists.txt)
     add_subdirectory(${d})
   endif()

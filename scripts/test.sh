@@ -2,7 +2,9 @@
 # scripts/test.sh: installs what ibvr needs, builds it with warnings as errors and runs the whole
 # test suite with ctest (after checking that every source is clang-formatted, scripts/format.sh),
 # then (each stage can be turned off):
-#   - builds samples/embed against a fresh `cmake --install` tree (find_package(ibvr));
+#   - builds samples/embed and samples/headless against a fresh `cmake --install` tree, static and
+#     shared (find_package(ibvr), and cc with pkg-config alone), and runs the headless C host: its
+#     key-view images must equal ibvr-render's;
 #   - IBVR_TEST_SANITIZE=1 (default; 0 turns it off): a clang build with AddressSanitizer +
 #     UndefinedBehaviorSanitizer (-DIBVR_SANITIZE=ON, samples included) and the whole suite again
 #     under it, LeakSanitizer on, with the real volumes; any report fails the stage;
@@ -57,6 +59,19 @@ pc_prefix=$(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --variable=prefix
 cc -std=c11 -Wall -Werror samples/embed/embed.c -o "$build/embed-check/ibvr-embed-pc" \
   $(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --cflags --libs ibvr-runtime glfw3) -lm
 echo "embed sample built with cc and pkg-config against $prefix"
+# The plain C host without a window, with nothing but pkg-config and EGL (the README's command),
+# and through find_package; each renders key views whose pixels must equal ibvr-render's
+# (tests/cli/test_c_host.cpp, run against these builds through IBVR_C_HOST).
+# shellcheck disable=SC2046
+cc -std=c11 -Wall -Wextra -Werror samples/headless/headless.c -o "$build/host-static-c" \
+  $(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --cflags --libs ibvr-runtime) -lEGL
+rm -rf "$build/headless-check"
+cmake -S samples/headless -B "$build/headless-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
+cmake --build "$build/headless-check" >/dev/null
+for h in "$build/host-static-c" "$build/headless-check/ibvr-headless"; do
+  (cd "$build" && IBVR_C_HOST="$h" ./tests/ibvr_cli_tests --gtest_filter='CHost.*' --gtest_brief=1)
+done
+echo "C host (static; cc + pkg-config, find_package) ran against $prefix: its images equal ibvr-render's"
 
 stage "shared runtime (IBVR_SHARED): only the C API exported; C and C++ hosts against its install"
 shared=$build-shared
@@ -83,7 +98,20 @@ c++ -std=c++17 -Wall -Werror "$build/host.cpp" -o "$build/host-shared-cpp" \
 LD_LIBRARY_PATH="$sprefix/lib" "$build/host-shared-cpp"
 cmake -S samples/embed -B "$build/embed-shared" -G Ninja -DCMAKE_PREFIX_PATH="$sprefix" >/dev/null
 cmake --build "$build/embed-shared" >/dev/null
-echo "C host (pkg-config, find_package) and C++ host (ibvr.hpp, run) built against the shared runtime"
+# shellcheck disable=SC2046
+cc -std=c11 -Wall -Wextra -Werror samples/headless/headless.c -o "$build/host-shared-c" \
+  $(PKG_CONFIG_PATH="$spc" pkg-config --cflags --libs ibvr-runtime) -lEGL
+[ -n "$(readelf -d "$build/host-shared-c" | grep 'NEEDED.*libibvr_runtime.so')" ] ||
+  { echo "test.sh: $build/host-shared-c does not link the shared runtime" >&2; exit 1; }
+rm -rf "$build/headless-shared"
+cmake -S samples/headless -B "$build/headless-shared" -G Ninja -DCMAKE_PREFIX_PATH="$sprefix" >/dev/null
+cmake --build "$build/headless-shared" >/dev/null
+for h in "$build/host-shared-c" "$build/headless-shared/ibvr-headless"; do
+  (cd "$build" && LD_LIBRARY_PATH="$sprefix/lib" IBVR_C_HOST="$h" ./tests/ibvr_cli_tests --gtest_filter='CHost.*' \
+    --gtest_brief=1)
+done
+echo "C hosts (pkg-config, find_package; headless ones run, images equal ibvr-render's) and C++ host (ibvr.hpp, run)"
+echo "built against the shared runtime"
 
 if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
   stage "sanitizer build (clang, ASan + UBSan + LSan) and ctest"

@@ -117,6 +117,13 @@ Status AssetReader::Impl::parseHeaderAndTable() {
     return Status::success();
 }
 
+Status AssetReader::Impl::makeDctx(const Entry& e) const {
+    if (dctx) return Status::success();
+    const ZSTD_customMem mem = {zstdAlloc, zstdFree, const_cast<Allocator*>(&allocator)};
+    dctx = ZSTD_createDCtx_advanced(mem);
+    return dctx ? Status::success() : sectionErr(e, "payload: cannot create a zstd context");
+}
+
 Status AssetReader::Impl::decodeFrame(const Entry& e, Vector<uint8_t>* out) const {
     const uint8_t* p = bytes.data() + e.offset;
     const size_t n = size_t(e.stored_size);
@@ -139,11 +146,7 @@ Status AssetReader::Impl::decodeFrame(const Entry& e, Vector<uint8_t>* out) cons
         return sectionErr(e, "field 'stored_size': " + std::to_string(n) + " but the zstd frame is " +
                                  std::to_string(frame_size) + " bytes");
     out->resize(size_t(e.decoded_size));
-    if (!dctx) {
-        const ZSTD_customMem mem = {zstdAlloc, zstdFree, const_cast<Allocator*>(&allocator)};
-        dctx = ZSTD_createDCtx_advanced(mem);
-        if (!dctx) return sectionErr(e, "payload: cannot create a zstd context");
-    }
+    if (Status s = makeDctx(e); !s.ok()) return s;
     const size_t r = ZSTD_decompressDCtx(dctx, out->data(), out->size(), p, n);
     if (ZSTD_isError(r)) {
         out->clear();
@@ -377,6 +380,14 @@ std::vector<SectionInfo> AssetReader::sections() const {
 Status AssetReader::decodeKeyView(uint32_t index, KeyViewImage* out) const {
     try {
         return impl().decodeKeyView(index, out);
+    } catch (const std::bad_alloc&) {
+        return impl().err("section 'key_view[" + std::to_string(index) + "]'", "out of memory");
+    }
+}
+
+Status AssetReader::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
+    try {
+        return impl().keyViewCrop(index, crop);
     } catch (const std::bad_alloc&) {
         return impl().err("section 'key_view[" + std::to_string(index) + "]'", "out of memory");
     }

@@ -93,6 +93,8 @@ struct AssetReader::Impl {
     Status parseVisibility(const Vector<uint8_t>& p);
     Status parseBsp(const Vector<uint8_t>& p);
     Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
+    Status keyViewCrop(uint32_t index, uint32_t crop[4]) const;
+    Status makeDctx(const detail::Entry& e) const;
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
 };
 

@@ -114,6 +114,51 @@ Status AssetReader::Impl::parseBsp(const Vector<uint8_t>& p) {
     return Status::success();
 }
 
+// The first 32 bytes of the frame only, by streaming decompression into a 32-byte buffer: zstd
+// decodes as little as it must (the first block), and checks no checksum (the whole frame's
+// decode does, before any pixel is used). The crop is checked against the camera as a decode
+// checks it.
+Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
+    if (!open) return notOpen();
+    if (index >= key_view_entry.size())
+        return err("section 'key_view'", "index " + std::to_string(index) + " is not below the view count " +
+                                             std::to_string(key_view_entry.size()));
+    const Entry& e = entries[size_t(key_view_entry[index])];
+    if (e.decoded_size < kKeyViewHeaderSize)
+        return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
+    if (Status s = makeDctx(e); !s.ok()) return s;
+    uint8_t head[kKeyViewHeaderSize];
+    ZSTD_inBuffer in = {bytes.data() + e.offset, size_t(e.stored_size), 0};
+    ZSTD_outBuffer out = {head, sizeof head, 0};
+    ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+    // Each call consumes input or fills output; stop when neither moves (a truncated frame).
+    for (size_t in_before = size_t(-1), out_before = size_t(-1); out.pos < out.size;) {
+        if (in.pos == in_before && out.pos == out_before) break;
+        in_before = in.pos, out_before = out.pos;
+        const size_t r = ZSTD_decompressStream(dctx, &out, &in);
+        if (ZSTD_isError(r)) {
+            ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+            return sectionErr(e, std::string("payload: zstd: ") + ZSTD_getErrorName(r));
+        }
+        if (r == 0) break;  // the frame ended
+    }
+    ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+    if (out.pos < out.size) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
+    ByteReader r(head, sizeof head);
+    const uint32_t width = r.u32(), height = r.u32();
+    crop[0] = r.u32(), crop[1] = r.u32(), crop[2] = r.u32(), crop[3] = r.u32();
+    const Camera& cam = cameras[index];
+    if (width != cam.width || height != cam.height)
+        return sectionErr(e, "field 'width': " + std::to_string(width) + "x" + std::to_string(height) +
+                                 " differs from its camera's " + std::to_string(cam.width) + "x" +
+                                 std::to_string(cam.height));
+    if (crop[0] > width || crop[2] > width - crop[0] || crop[1] > height || crop[3] > height - crop[1])
+        return sectionErr(e, "field 'crop_w': crop " + std::to_string(crop[2]) + "x" + std::to_string(crop[3]) +
+                                 " at " + std::to_string(crop[0]) + "," + std::to_string(crop[1]) + " exceeds " +
+                                 std::to_string(width) + "x" + std::to_string(height));
+    return Status::success();
+}
+
 Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const {
     if (!open) return notOpen();
     if (index >= key_view_entry.size())

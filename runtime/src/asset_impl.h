@@ -27,17 +27,22 @@ struct ibvr_asset {
     // then keeps an R16F depth slot beside each RGBA8 slot, for depth-corrected lookups.
     bool depth_planes = false;
 
-    // Slot size of the texture array: the largest view plus a transparent border texel each side.
+    // The largest slot of the texture arrays: the largest view plus a transparent border texel
+    // each side. The renderer's slots fit the views' crops (Residency), which is often much less.
     uint32_t slotWidth() const { return max_view_width + 2; }
     uint32_t slotHeight() const { return max_view_height + 2; }
-    uint64_t colorSlotBytes() const { return uint64_t(slotWidth()) * slotHeight() * 4; }
-    uint64_t depthSlotBytes() const { return depth_planes ? uint64_t(slotWidth()) * slotHeight() * 2 : 0; }
-    // GPU memory of one slot: RGBA8 colour plus, with depth planes, R16F depth.
-    uint64_t slotBytes() const { return colorSlotBytes() + depthSlotBytes(); }
+    // GPU memory of a slot of w x h texels: RGBA8 colour plus, with depth planes, R16F depth.
+    uint64_t slotBytesAt(uint32_t w, uint32_t h) const { return uint64_t(w) * h * (depth_planes ? 6 : 4); }
+    uint64_t slotBytes() const { return slotBytesAt(slotWidth(), slotHeight()); }
 
     // Thread-safe decode of one key view.
     ibvr::formats::Status decodeKeyView(uint32_t index, ibvr::formats::KeyViewImage* out) const {
         std::lock_guard<std::mutex> lock(decode_mutex);
         return reader.decodeKeyView(index, out);
+    }
+    // Thread-safe read of one key view's crop (x, y, w, h) from the start of its frame.
+    ibvr::formats::Status keyViewCrop(uint32_t index, uint32_t crop[4]) const {
+        std::lock_guard<std::mutex> lock(decode_mutex);
+        return reader.keyViewCrop(index, crop);
     }
 };

@@ -27,6 +27,7 @@ namespace ibvr::runtime {
     X(PFNGLCLEARDEPTHFPROC, glClearDepthf)                         \
     X(PFNGLCOLORMASKPROC, glColorMask)                             \
     X(PFNGLCOMPILESHADERPROC, glCompileShader)                     \
+    X(PFNGLCOPYTEXSUBIMAGE3DPROC, glCopyTexSubImage3D)             \
     X(PFNGLCREATEPROGRAMPROC, glCreateProgram)                     \
     X(PFNGLCREATESHADERPROC, glCreateShader)                       \
     X(PFNGLDELETEBUFFERSPROC, glDeleteBuffers)                     \
@@ -42,6 +43,7 @@ namespace ibvr::runtime {
     X(PFNGLENABLEPROC, glEnable)                                   \
     X(PFNGLENABLEVERTEXATTRIBARRAYPROC, glEnableVertexAttribArray) \
     X(PFNGLFRAMEBUFFERTEXTURE2DPROC, glFramebufferTexture2D)       \
+    X(PFNGLFRAMEBUFFERTEXTURELAYERPROC, glFramebufferTextureLayer) \
     X(PFNGLGENBUFFERSPROC, glGenBuffers)                           \
     X(PFNGLGENFRAMEBUFFERSPROC, glGenFramebuffers)                 \
     X(PFNGLGENTEXTURESPROC, glGenTextures)                         \

@@ -99,7 +99,8 @@ struct ibvr_renderer {
     ViewSelector selector;
     Residency residency;
     FrameBuilder builder;
-    uint64_t frame = 0;  // draws with a valid view so far
+    uint64_t frame = 0;              // draws with a valid view so far
+    uint32_t slot_size_version = 0;  // of the slot size the programs' uniforms hold
     bool logged_bsp_problem = false;
 
     // GL objects.
@@ -128,6 +129,7 @@ struct ibvr_renderer {
     void createVertexArray();
     std::string ensureTarget(int32_t w, int32_t h);
     void selectAndMakeResident(const Eye& eye);
+    const HostVector<uint32_t>& wantedViews(const Eye& eye);
     std::string drawCorners(const ibvr_view& v, const Eye& eye, const int32_t vp[4], const SavedGlState& saved);
     void drawRun(const DrawProgram& pr, uint32_t bucket, const float mvp[16], const Eye& eye, bool depth_corrected);
     void setHostDepthState(uint32_t flags);
@@ -198,6 +200,15 @@ void ibvr_renderer::selectAndMakeResident(const Eye& eye) {
         if (!residency.makeResident(builder.needed(), frame, selector, &stats)) break;
     }
     residency.prefetch(frame, selector, &stats);
+}
+
+// Steps 2 and 3 alone, for ibvr_renderer_query_views: the views a draw from `eye` selects. The next
+// draw redoes both steps, so nothing it reads is left changed.
+const HostVector<uint32_t>& ibvr_renderer::wantedViews(const Eye& eye) {
+    builder.orderTriangles(reader().proxy(), reader().bsp(), eye);
+    selector.beginFrame(eye);
+    builder.selectViews(reader().proxy(), reader().visibility(), selector, residency.excluded());
+    return builder.needed();
 }
 
 // One run of corners with its bucket's program. Uniforms are per program; those that do not change
@@ -348,11 +359,14 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
     const uint32_t failed_before = stats.failed_views;
     stats = ibvr_frame_stats{};
     stats.failed_views = failed_before;
-    stats.slot_count = slots.slotCount();
-    stats.texture_bytes = asset->slotBytes() * slots.slotCount();
+    auto countSlots = [&] {
+        stats.slot_count = slots.slotCount();
+        stats.texture_bytes = residency.textureBytes();
+        stats.resident_views = slots.residentCount();
+    };
     const formats::ProxyMesh& proxy = reader().proxy();
     if (proxy.triangleCount() == 0 || reader().cameras().empty()) {
-        stats.resident_views = slots.residentCount();
+        countSlots();
         stats.frame_complete = 1;  // nothing to want
         return IBVR_SUCCESS;
     }
@@ -374,6 +388,10 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
 
         // 3 + 4. Selection and residency, then prefetch.
         selectAndMakeResident(eye);
+        if (residency.slotSizeVersion() != slot_size_version) {  // the slots grew to fit larger crops
+            slot_size_version = residency.slotSizeVersion();
+            programs.setConstantUniforms(gl, residency.rowsPerPart(), residency.slotWidth(), residency.slotHeight());
+        }
 
         // 5. Corners, then the draw.
         builder.buildCorners(proxy, residency.viewSlots(), all_layers, frame);
@@ -381,7 +399,7 @@ ibvr_result ibvr_renderer::draw(const ibvr_view& v) {
         stats.views_used = builder.viewsUsed();
         stats.frame_complete = stats.views_missing == 0 ? 1u : 0u;
         stats.triangles_drawn = uint32_t(nc / 3);
-        stats.resident_views = slots.residentCount();
+        countSlots();
 
         int32_t vp[4] = {guard.saved.viewport[0], guard.saved.viewport[1], guard.saved.viewport[2],
                          guard.saved.viewport[3]};
@@ -469,6 +487,7 @@ std::string createGlObjects(ibvr_renderer* r) {
         r->residency.createTextures();
         r->programs.setConstantUniforms(gl, r->residency.rowsPerPart(), r->residency.slotWidth(),
                                         r->residency.slotHeight());
+        r->slot_size_version = r->residency.slotSizeVersion();
         const GLenum e = gl.glGetError();
         if (e == GL_OUT_OF_MEMORY)
             err =
@@ -489,10 +508,15 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
                          "ibvr_renderer_create: views_per_vertex: " + std::to_string(info.views_per_vertex) +
                              " is not in 1..3 (0: 3)",
                          out_error);
+    if (info.flags & ~IBVR_RENDERER_KNOWN_FLAGS)
+        return host.fail(
+            IBVR_ERROR_INVALID_ARGUMENT,
+            "ibvr_renderer_create: flags: unknown bits " + hexBits(info.flags & ~IBVR_RENDERER_KNOWN_FLAGS), out_error);
     if (const ibvr_result res = loadGl(r, info, out_error); res != IBVR_SUCCESS) return res;
     const int32_t prefetch = info.prefetch_per_draw == 0 ? kDefaultPrefetch : std::max(info.prefetch_per_draw, 0);
     initSelection(r, info);
-    std::string err = r->residency.init(asset, info.texture_memory_cap, info.max_uploads_per_draw, prefetch);
+    std::string err = r->residency.init(asset, info.texture_memory_cap, info.max_uploads_per_draw, prefetch,
+                                        (info.flags & IBVR_RENDERER_ALLOCATE_ALL_SLOTS) != 0);
     if (!err.empty()) return host.fail(IBVR_ERROR_LIMIT, err, out_error);
     err = createGlObjects(r);
     if (!err.empty()) return host.fail(IBVR_ERROR_GL, "ibvr_renderer_create: " + err, out_error);
@@ -558,6 +582,26 @@ ibvr_result ibvr_renderer_get_used_views(const ibvr_renderer* renderer, uint32_t
         }
     }
     *out_count = count;
+    return IBVR_SUCCESS;
+}
+
+ibvr_result ibvr_renderer_query_views(ibvr_renderer* renderer, const ibvr_view* view, uint32_t* out_views,
+                                      uint32_t capacity, uint32_t* out_count) {
+    if (!renderer || !view || !out_count || (capacity > 0 && !out_views)) return IBVR_ERROR_INVALID_ARGUMENT;
+    *out_count = 0;
+    Eye eye;
+    if (!eyeFromMatrices(view->view, view->projection, &eye))
+        return renderer->host.fail(IBVR_ERROR_INVALID_ARGUMENT,
+                                   "ibvr_renderer_query_views: view: singular view or projection matrix", nullptr);
+    if (renderer->reader().proxy().triangleCount() == 0 || renderer->reader().cameras().empty()) return IBVR_SUCCESS;
+    try {
+        const HostVector<uint32_t>& wanted = renderer->wantedViews(eye);
+        const uint32_t count = uint32_t(wanted.size());
+        std::copy_n(wanted.begin(), std::min(count, capacity), out_views);
+        *out_count = count;
+    } catch (const std::bad_alloc&) {
+        return renderer->host.fail(IBVR_ERROR_OUT_OF_MEMORY, "ibvr_renderer_query_views: out of memory", nullptr);
+    }
     return IBVR_SUCCESS;
 }
 

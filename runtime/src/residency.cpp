@@ -29,6 +29,8 @@ Residency::Residency(const Host& host, const GlApi& gl)
     : m_host(host),
       m_gl(gl),
       m_slots(&host),
+      m_crop_w(HostAllocator<uint16_t>(&host)),
+      m_crop_h(HostAllocator<uint16_t>(&host)),
       m_excluded(HostAllocator<uint8_t>(&host)),
       m_view_slot(HostAllocator<int32_t>(&host)),
       m_staging(HostAllocator<uint8_t>(&host)),
@@ -38,7 +40,7 @@ Residency::Residency(const Host& host, const GlApi& gl)
       m_eye_texels(HostAllocator<float>(&host)) {}
 
 std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap, uint32_t max_uploads,
-                            int32_t prefetch) {
+                            int32_t prefetch, bool allocate_all) {
     m_asset = asset;
     m_max_uploads = max_uploads;
     m_prefetch = prefetch;
@@ -49,9 +51,9 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
     GLint max_layers = 0, max_size = 0;
     m_gl.glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
     m_gl.glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
-    m_slot_w = asset->slotWidth();
-    m_slot_h = asset->slotHeight();
-    if (view_count > 0 && (m_slot_w > uint32_t(max_size) || m_slot_h > uint32_t(max_size)))
+    m_full_w = asset->slotWidth();
+    m_full_h = asset->slotHeight();
+    if (view_count > 0 && (m_full_w > uint32_t(max_size) || m_full_h > uint32_t(max_size)))
         return asset->label() + ": key views: " + std::to_string(asset->max_view_width) + "x" +
                std::to_string(asset->max_view_height) + " exceeds GL_MAX_TEXTURE_SIZE " + std::to_string(max_size);
     uint64_t slot_count = view_count;
@@ -63,52 +65,137 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
     if (slot_count < view_count)
         m_host.log(IBVR_LOG_INFO, asset->label() + ": " + std::to_string(slot_count) + " key-view slots for " +
                                       std::to_string(view_count) + " views: streaming");
-    m_slots.reset(uint32_t(slot_count), view_count);
-    m_staging.resize(size_t(asset->colorSlotBytes()));
+    m_max_slots = uint32_t(slot_count);
+    m_slots.reset(allocate_all ? m_max_slots : 0u, view_count);
+    m_crop_w.assign(view_count, kUnknownCrop);
+    m_crop_h.assign(view_count, kUnknownCrop);
+    m_slot_w = m_slot_h = 1;  // grown to fit the crops of the views made resident
+    if (allocate_all)
+        for (uint32_t v = 0; v < view_count; ++v) fitCrop(v, &m_slot_w, &m_slot_h);
+    const size_t full_texels = size_t(m_full_w) * m_full_h;
+    m_staging.resize(full_texels * 4);
     if (asset->depth_planes) {
-        m_depth_staging.resize(size_t(asset->depthSlotBytes() / 2));
+        m_depth_staging.resize(full_texels);
         m_fill_scratch.resize(m_depth_staging.size());
-        m_slot_rows.assign(size_t(slot_count) * kRowTexels * 4, 0.0f);
+        m_slot_rows.assign(size_t(slot_count) * kRowTexels * 4, 0.0f);  // for every slot there may be
         m_eye_texels.assign(size_t((slot_count + kSlotsPerRow - 1) / kSlotsPerRow) * kSlotsPerRow * 4, 0.0f);
     }
     return {};
 }
 
+// A slot array of `layers` layers bound on texture unit `unit`: key views (RGBA8, LINEAR) or, for
+// `depth`, their depth codes (R16F, NEAREST: a filtered code would blend a near and a far surface
+// into a depth where neither lies; the zero border and CLAMP_TO_EDGE read "none" outside).
+GLuint Residency::newSlotArray(GLenum unit, bool depth, uint32_t layers) const {
+    const GlApi& gl = m_gl;
+    GLuint tex = 0;
+    gl.glActiveTexture(unit);
+    gl.glGenTextures(1, &tex);
+    gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex);
+    setTextureSampling(gl, GL_TEXTURE_2D_ARRAY, depth ? GL_NEAREST : GL_LINEAR);
+    gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, depth ? GL_R16F : GL_RGBA8, GLsizei(std::max(m_slot_w, 1u)),
+                    GLsizei(std::max(m_slot_h, 1u)), GLsizei(std::max(layers, 1u)), 0, depth ? GL_RED : GL_RGBA,
+                    depth ? GL_HALF_FLOAT : GL_UNSIGNED_BYTE, nullptr);
+    return tex;
+}
+
 void Residency::createTextures() {
     const GlApi& gl = m_gl;
-    const GLsizei layers = GLsizei(this->layers());
-    // One slot array (key views, or their depth planes) on texture unit `unit`.
-    auto slotArray = [&](GLenum unit, GLuint* tex, GLint filter, GLenum internal, GLenum format, GLenum type) {
-        gl.glActiveTexture(unit);
-        gl.glGenTextures(1, tex);
-        gl.glBindTexture(GL_TEXTURE_2D_ARRAY, *tex);
-        setTextureSampling(gl, GL_TEXTURE_2D_ARRAY, filter);
-        gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GLint(internal), GLsizei(std::max(m_slot_w, 1u)),
-                        GLsizei(std::max(m_slot_h, 1u)), layers, 0, format, type, nullptr);
-    };
-    slotArray(GL_TEXTURE0, &m_tex_views, GL_LINEAR, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE);
-
+    m_tex_views = newSlotArray(GL_TEXTURE0, false, layers());
+    // The rows texture has a place for every slot there may be, so it never grows (64 bytes a slot).
     gl.glActiveTexture(GL_TEXTURE1);
     gl.glGenTextures(1, &m_tex_rows);
     gl.glBindTexture(GL_TEXTURE_2D, m_tex_rows);
     setTextureSampling(gl, GL_TEXTURE_2D, GL_NEAREST);
-    const uint32_t per_row = std::min<uint32_t>(std::max<uint32_t>(uint32_t(layers), 1), kSlotsPerRow);
-    m_rows_per_part = std::max((uint32_t(layers) + kSlotsPerRow - 1) / kSlotsPerRow, 1u);
+    const uint32_t slots = std::max(m_max_slots, 1u);
+    const uint32_t per_row = std::min(slots, kSlotsPerRow);
+    m_rows_per_part = (slots + kSlotsPerRow - 1) / kSlotsPerRow;
     gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, GLsizei(per_row * kRowTexels),
                     GLsizei(m_rows_per_part * (m_asset->depth_planes ? 2 : 1)), 0, GL_RGBA, GL_FLOAT, nullptr);
-
-    if (m_asset->depth_planes) {
-        // Depth codes: NEAREST (a filtered code would blend a near and a far surface into a
-        // depth where neither lies); the zero border and CLAMP_TO_EDGE read "none" outside.
-        slotArray(GL_TEXTURE2, &m_tex_depths, GL_NEAREST, GL_R16F, GL_RED, GL_HALF_FLOAT);
-    }
+    if (m_asset->depth_planes) m_tex_depths = newSlotArray(GL_TEXTURE2, true, layers());
 }
 
 void Residency::release() {
     if (m_tex_views) m_gl.glDeleteTextures(1, &m_tex_views);
     if (m_tex_rows) m_gl.glDeleteTextures(1, &m_tex_rows);
     if (m_tex_depths) m_gl.glDeleteTextures(1, &m_tex_depths);
-    m_tex_views = m_tex_rows = m_tex_depths = 0;
+    if (m_copy_fbo) m_gl.glDeleteFramebuffers(1, &m_copy_fbo);
+    m_tex_views = m_tex_rows = m_tex_depths = m_copy_fbo = 0;
+}
+
+// Copies layers [0, count) of slot array `from` into `to` (bound on `unit`) through a read
+// framebuffer. False, copying nothing, when the GL cannot read that format back (R16F on an
+// OpenGL ES 3.0 without EXT_color_buffer_half_float or _float).
+bool Residency::copyLayers(GLuint from, GLuint to, uint32_t count, GLenum unit) {
+    const GlApi& gl = m_gl;
+    if (!m_copy_fbo) gl.glGenFramebuffers(1, &m_copy_fbo);
+    gl.glBindFramebuffer(GL_READ_FRAMEBUFFER, m_copy_fbo);
+    gl.glActiveTexture(unit);
+    gl.glBindTexture(GL_TEXTURE_2D_ARRAY, to);
+    bool ok = true;
+    for (uint32_t layer = 0; layer < count; ++layer) {
+        gl.glFramebufferTextureLayer(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, from, 0, GLint(layer));
+        if (layer == 0 && gl.glCheckFramebufferStatus(GL_READ_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+            ok = false;
+            break;
+        }
+        gl.glCopyTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, GLint(layer), 0, 0, GLsizei(m_slot_w), GLsizei(m_slot_h));
+    }
+    gl.glFramebufferTextureLayer(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, 0, 0, 0);
+    return ok;
+}
+
+// Widens *w and *h (slot texels) to hold `view`'s crop and its border, rounded up to 8 texels (so
+// that crops a little larger than those seen so far rarely resize the arrays), at most the full
+// slot. The crop is read once from the start of the view's frame; when that fails the full slot
+// is assumed and the view's decode reports the problem.
+void Residency::fitCrop(uint32_t view, uint32_t* w, uint32_t* h) {
+    if (m_crop_w[view] == kUnknownCrop) {
+        uint32_t crop[4];
+        const bool known = m_asset->keyViewCrop(view, crop).ok();
+        m_crop_w[view] = uint16_t(known ? crop[2] : m_full_w - 2);
+        m_crop_h[view] = uint16_t(known ? crop[3] : m_full_h - 2);
+    }
+    *w = std::max(*w, std::min(m_full_w, (uint32_t(m_crop_w[view]) + 2 + 7) / 8 * 8));
+    *h = std::max(*h, std::min(m_full_h, (uint32_t(m_crop_h[view]) + 2 + 7) / 8 * 8));
+}
+
+// Grows the slot arrays to at least `wanted` slots (by half their size at least, so that a slow
+// orbit does not copy the arrays every frame; at most to maxSlots()) and to at least want_w x
+// want_h texels a slot. The filled slots keep their places: copied on the GPU when only the slot
+// count grows, else (slots resized, or a GL that cannot read the format back) decoded again. True
+// when one of those decodes fails (the view is excluded, as in load()).
+bool Residency::grow(uint32_t wanted, uint32_t want_w, uint32_t want_h, ibvr_frame_stats* stats) {
+    const uint32_t now = m_slots.slotCount();
+    uint32_t target = now;
+    if (wanted > now && now < m_max_slots) target = std::min(m_max_slots, std::max(wanted, now + now / 2));
+    const uint32_t w = std::max(m_slot_w, want_w), h = std::max(m_slot_h, want_h);
+    const bool resized = w != m_slot_w || h != m_slot_h;
+    if (target == 0 || (target == now && !resized)) return false;
+    m_slot_w = w, m_slot_h = h;
+    if (resized) ++m_slot_size_version;
+    const GLuint views = newSlotArray(GL_TEXTURE0, false, target);
+    const GLuint depths = m_tex_depths ? newSlotArray(GL_TEXTURE2, true, target) : 0;
+    const bool copied = now == 0 || (!resized && copyLayers(m_tex_views, views, now, GL_TEXTURE0) &&
+                                     (!depths || copyLayers(m_tex_depths, depths, now, GL_TEXTURE2)));
+    m_gl.glDeleteTextures(1, &m_tex_views);
+    m_tex_views = views;
+    if (depths) {
+        m_gl.glDeleteTextures(1, &m_tex_depths);
+        m_tex_depths = depths;
+    }
+    m_slots.grow(target);
+    if (copied) return false;
+    bool failed = false;
+    for (uint32_t slot = 0; slot < now; ++slot) {
+        const int32_t view = m_slots.viewOf(slot);
+        if (view == SlotCache::kNone || upload(uint32_t(view), int32_t(slot))) continue;
+        m_slots.release(uint32_t(view));
+        m_excluded[size_t(view)] = 1;
+        ++stats->failed_views;
+        failed = true;
+    }
+    return failed;
 }
 
 // Decodes key view `view` into slot `slot`. False (and logs) when the view is bad.
@@ -122,24 +209,29 @@ bool Residency::upload(uint32_t view, int32_t slot) {
                     img.crop_h > img.height - img.crop_y || img.rgba.size() != size_t(img.crop_w) * img.crop_h * 4))
         st = formats::Status::error(m_asset->label() + ": key view " + std::to_string(view) +
                                     ": image size or crop does not match its camera");
+    if (st.ok() && (img.crop_w + 2 > m_slot_w || img.crop_h + 2 > m_slot_h))
+        st = formats::Status::error(m_asset->label() + ": key view " + std::to_string(view) + ": crop " +
+                                    std::to_string(img.crop_w) + "x" + std::to_string(img.crop_h) +
+                                    " is larger than its frame's header said");
     if (!st.ok()) {
         m_host.log(IBVR_LOG_WARNING, st.message + " (key view left out)");
         return false;
     }
-    // The slot holds the whole view at texel offset (1, 1) with a transparent border, so that
-    // bilinear filtering at the crop's and the image's edges blends with transparency, exactly
-    // as the uncropped key view would, and CLAMP_TO_EDGE makes everything outside transparent.
-    std::fill(m_staging.begin(), m_staging.end(), uint8_t(0));
+    // The slot holds the view's crop at texel offset (1, 1) with a transparent border (and
+    // transparent texels right of and below a crop smaller than the slot), so that bilinear
+    // filtering at the crop's edges blends with transparency, exactly as the uncropped key view
+    // would (outside its crop a key view is transparent), and CLAMP_TO_EDGE makes everything
+    // outside transparent.
+    std::fill_n(m_staging.begin(), size_t(m_slot_w) * m_slot_h * 4, uint8_t(0));
     const size_t row_bytes = size_t(img.crop_w) * 4;
     for (uint32_t y = 0; y < img.crop_h; ++y)
-        std::memcpy(&m_staging[((size_t(y) + 1 + img.crop_y) * m_slot_w + 1 + img.crop_x) * 4],
-                    &img.rgba[size_t(y) * row_bytes], row_bytes);
+        std::memcpy(&m_staging[((size_t(y) + 1) * m_slot_w + 1) * 4], &img.rgba[size_t(y) * row_bytes], row_bytes);
     gl.glActiveTexture(GL_TEXTURE0);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_views);
     gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(m_slot_w), GLsizei(m_slot_h), 1, GL_RGBA,
                        GL_UNSIGNED_BYTE, m_staging.data());
     float rows[kRowTexels * 4] = {};
-    keyTextureRows(cam, 0, 0, m_slot_w, m_slot_h, rows);
+    keyTextureRows(cam, img.crop_x, img.crop_y, m_slot_w, m_slot_h, rows);
     if (!img.depth.empty() && img.depth.size() == size_t(img.crop_w) * img.crop_h) {
         if (m_tex_depths)
             uploadDepth(img, cam, slot, &rows[12]);
@@ -172,13 +264,13 @@ void Residency::uploadDepth(const formats::KeyViewImage& img, const formats::Cam
     if (!formats::keyViewDepthRange(img.depth.data(), img.depth.size(), &near_z, &far_z)) return;
     const double span = std::max(double(far_z) - near_z, 1e-3 * double(far_z));
     const double lo = double(near_z) - span / 1024, scale = double(far_z) - lo;
-    std::fill(m_depth_staging.begin(), m_depth_staging.end(), uint16_t(0));
+    std::fill_n(m_depth_staging.begin(), size_t(m_slot_w) * m_slot_h, uint16_t(0));
     for (uint32_t y = 0; y < img.crop_h; ++y)
         for (uint32_t x = 0; x < img.crop_w; ++x) {
             const float z = img.depth[size_t(y) * img.crop_w + x];
             if (!(z > 0 && std::isfinite(z))) continue;
             const double code = std::clamp((double(z) - lo) / scale, 1.0 / 2048, 1.0);
-            m_depth_staging[(size_t(y) + 1 + img.crop_y) * m_slot_w + 1 + img.crop_x + x] = halfOf(float(code));
+            m_depth_staging[(size_t(y) + 1) * m_slot_w + 1 + x] = halfOf(float(code));
         }
     fillEmptyDepthCodes(m_depth_staging.data(), m_slot_w, m_slot_h, m_fill_scratch.data());
     gl.glActiveTexture(GL_TEXTURE2);
@@ -203,7 +295,7 @@ void Residency::uploadEyeTexels(const Eye& eye) {
             m_eye_texels[size_t(slot) * 4 + k] = float(double(r[k * 4]) * e[0] + double(r[k * 4 + 1]) * e[1] +
                                                        double(r[k * 4 + 2]) * e[2] + double(r[k * 4 + 3]) * e[3]);
     }
-    const uint32_t per_row = std::min<uint32_t>(std::max<uint32_t>(m_slots.slotCount(), 1), kSlotsPerRow);
+    const uint32_t per_row = std::min(std::max(m_max_slots, 1u), kSlotsPerRow);
     m_gl.glActiveTexture(GL_TEXTURE1);
     m_gl.glBindTexture(GL_TEXTURE_2D, m_tex_rows);
     m_gl.glTexSubImage2D(GL_TEXTURE_2D, 0, 0, GLint(m_rows_per_part), GLsizei(per_row), GLsizei(m_rows_per_part),
@@ -246,10 +338,22 @@ int32_t Residency::nearestResidentSlot(uint32_t view, const ViewSelector& select
 bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame, const ViewSelector& selector,
                              ibvr_frame_stats* stats) {
     // Touch what is resident first so that loading never evicts a view this frame uses.
+    uint32_t missing = 0, want_w = m_slot_w, want_h = m_slot_h;
     for (uint32_t view : needed) {
         m_view_slot[view] = m_slots.slotOf(view);
-        if (m_view_slot[view] != SlotCache::kNone) m_slots.touch(view, frame);
+        if (m_view_slot[view] != SlotCache::kNone) {
+            m_slots.touch(view, frame);
+        } else {
+            ++missing;
+            fitCrop(view, &want_w, &want_h);
+        }
     }
+    // Slots large enough for what is missing, and room for it and the prefetch after it rather
+    // than evicting views while the arrays may still grow.
+    const bool room = missing <= m_slots.freeCount();
+    if ((!room || want_w > m_slot_w || want_h > m_slot_h) &&
+        grow(room ? 0u : m_slots.residentCount() + missing + uint32_t(std::max(m_prefetch, 0)), want_w, want_h, stats))
+        return true;
     bool failed = false;
     for (uint32_t view : needed) {
         if (m_view_slot[view] != SlotCache::kNone) continue;
@@ -283,8 +387,13 @@ void Residency::prefetch(uint64_t frame, const ViewSelector& selector, ibvr_fram
     int32_t done = 0;
     bool failed = false;
     for (uint32_t view : selector.frameOrder()) {
-        if (done >= m_prefetch || !m_slots.hasFreeOrEvictable(frame)) break;
+        const bool room =
+            m_slots.freeCount() > 0 || (m_slots.slotCount() == m_max_slots && m_slots.hasFreeOrEvictable(frame));
+        if (done >= m_prefetch || !room) break;
         if (m_excluded[view] || m_slots.slotOf(view) != SlotCache::kNone) continue;
+        uint32_t w = m_slot_w, h = m_slot_h;
+        fitCrop(view, &w, &h);
+        if (w > m_slot_w || h > m_slot_h) continue;  // the next frame that needs it resizes the slots
         if (load(view, frame, stats, &failed) != SlotCache::kNone) {
             ++done;
             ++stats->prefetched;

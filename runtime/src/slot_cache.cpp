@@ -10,6 +10,12 @@ void SlotCache::reset(uint32_t slot_count, uint32_t view_count) {
     m_resident = 0;
 }
 
+void SlotCache::grow(uint32_t slot_count) {
+    if (slot_count <= slotCount()) return;
+    m_view_of_slot.resize(slot_count, kNone);
+    m_last_used.resize(slot_count, 0);
+}
+
 void SlotCache::touch(uint32_t view, uint64_t frame) {
     const int32_t s = m_slot_of_view[view];
     if (s != kNone) m_last_used[size_t(s)] = frame;

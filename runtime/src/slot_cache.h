@@ -20,8 +20,11 @@ public:
           m_last_used(HostAllocator<uint64_t>(host)) {}
 
     void reset(uint32_t slot_count, uint32_t view_count);
+    // Appends free slots up to `slot_count` (no fewer than now); resident views keep their slots.
+    void grow(uint32_t slot_count);
     uint32_t slotCount() const { return uint32_t(m_view_of_slot.size()); }
     uint32_t residentCount() const { return m_resident; }
+    uint32_t freeCount() const { return slotCount() - m_resident; }
 
     int32_t slotOf(uint32_t view) const { return m_slot_of_view[view]; }
     int32_t viewOf(uint32_t slot) const { return m_view_of_slot[slot]; }

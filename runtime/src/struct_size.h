@@ -1,6 +1,7 @@
 // runtime/src/struct_size.h: the struct_size rule of ibvr.h ("Conventions"). Every struct that crosses
-// the API starts with uint32_t struct_size; 0 means the 0.1 layout. ibvr_frame_stats has grown once
-// (firstLayoutSize); the readers below copy as much as the caller's layout holds.
+// the API starts with uint32_t struct_size; 0 means the 0.1 layout. ibvr_frame_stats and
+// ibvr_renderer_create_info have grown once (firstLayoutSize); the readers below copy as much as the
+// caller's layout holds.
 #pragma once
 
 #include "host.h"
@@ -12,8 +13,7 @@
 
 namespace ibvr::runtime {
 
-// The size struct_size 0 stands for: the struct's first layout (0.1). Only ibvr_frame_stats has
-// grown so far.
+// The size struct_size 0 stands for: the struct's first layout (0.1).
 template <typename T>
 constexpr uint32_t firstLayoutSize() {
     return uint32_t(sizeof(T));
@@ -21,6 +21,10 @@ constexpr uint32_t firstLayoutSize() {
 template <>
 constexpr uint32_t firstLayoutSize<ibvr_frame_stats>() {
     return IBVR_FRAME_STATS_SIZE_0_1;
+}
+template <>
+constexpr uint32_t firstLayoutSize<ibvr_renderer_create_info>() {
+    return uint32_t(IBVR_RENDERER_CREATE_INFO_SIZE_0_1);
 }
 
 template <typename T>
@@ -37,14 +41,20 @@ std::string structSizeMessage(const char* function, const char* name, uint32_t s
 }
 
 // The create-info a call was given (NULL: the defaults), checked: a struct_size this library knows
-// and an allocator with both functions or neither. False, with the message in `out_error`, otherwise.
+// and an allocator with both functions or neither. Only the layout the caller's struct_size names
+// is read; the fields after it keep their defaults (zero). False, with the message in `out_error`,
+// otherwise.
 template <typename Info>
 bool readCreateInfo(const Info* in, const char* function, Info* out, ibvr_error* out_error) {
     if (in && !knownStructSize<Info>(in->struct_size)) {
         Host::setError(out_error, structSizeMessage<Info>(function, "info", in->struct_size));
         return false;
     }
-    *out = in ? *in : Info{};
+    *out = Info{};
+    if (in) {
+        const uint32_t size = in->struct_size == 0 ? firstLayoutSize<Info>() : in->struct_size;
+        std::memcpy(static_cast<void*>(out), in, std::min<size_t>(size, sizeof(Info)));
+    }
     if (!Host::validAllocator(out->allocator)) {
         Host::setError(out_error, std::string(function) + ": allocator: alloc and free must both be set or both NULL");
         return false;

@@ -52,7 +52,7 @@ void writeFileBytes(const std::string& path, const std::string& bytes) {
 }
 
 std::string toolPath(const std::string& name) {
-    for (const char* sub : {"baker", "samples/render", "samples/view", "samples/embed", ""}) {
+    for (const char* sub : {"baker", "samples/render", "samples/view", "samples/embed", "samples/headless", ""}) {
         fs::path p = fs::path(IBVR_BINARY_DIR) / sub / name;
         if (fs::exists(p)) return p.string();
     }

@@ -774,3 +774,47 @@ TEST(Asset, WriterRejectsInconsistentData) {
     EXPECT_FALSE(encodeAsset(a, &out, 0).ok());
     EXPECT_FALSE(encodeAsset(a, &out, 99).ok());
 }
+
+// keyViewCrop reads a view's crop from the first bytes of its frame: the crop decodeKeyView gives,
+// also for a view whose payload spans several zstd blocks (over 128 KiB) and one that sees nothing.
+TEST(Asset, KeyViewCropFromTheFrameStartEqualsTheDecode) {
+    AssetData in = golden::tinyAsset();
+    ASSERT_GE(in.key_views.size(), 2u);
+    // View 1: a 300 x 200 crop of noise-like pixels in a 320 x 240 view (about 240 KB decoded).
+    Camera& cam = in.cameras[1];
+    cam.width = 320, cam.height = 240;
+    KeyViewImage& big = in.key_views[1];
+    big.width = 320, big.height = 240, big.crop_x = 7, big.crop_y = 21, big.crop_w = 300, big.crop_h = 200;
+    big.depth.clear();
+    big.rgba.resize(size_t(300) * 200 * 4);
+    in.ray_slices.clear();                  // they would have to match the camera's new size
+    KeyViewImage& empty = in.key_views[0];  // view 0 sees nothing
+    empty.crop_x = empty.crop_y = empty.crop_w = empty.crop_h = 0;
+    empty.rgba.clear();
+    empty.depth.clear();
+    uint32_t x = 12345;
+    for (uint8_t& b : big.rgba) b = uint8_t((x = x * 1103515245u + 12345u) >> 24);
+    std::vector<uint8_t> bytes;
+    const Status enc = encodeAsset(in, &bytes, 3);
+    ASSERT_TRUE(enc.ok()) << enc.message;
+    AssetReader r;
+    ASSERT_TRUE(openBytes(bytes, &r).ok());
+    for (uint32_t v = 0; v < r.keyViewCount(); ++v) {
+        uint32_t crop[4] = {9, 9, 9, 9};
+        ASSERT_TRUE(r.keyViewCrop(v, crop).ok()) << v;
+        KeyViewImage k;
+        ASSERT_TRUE(r.decodeKeyView(v, &k).ok());
+        EXPECT_EQ(crop[0], k.crop_x) << v;
+        EXPECT_EQ(crop[1], k.crop_y) << v;
+        EXPECT_EQ(crop[2], k.crop_w) << v;
+        EXPECT_EQ(crop[3], k.crop_h) << v;
+    }
+    uint32_t crop[4];
+    const Status s = r.keyViewCrop(r.keyViewCount(), crop);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("not below the view count"), std::string::npos) << s.message;
+    // Peeking leaves the reader's zstd context ready for whole decodes.
+    KeyViewImage again;
+    ASSERT_TRUE(r.decodeKeyView(1, &again).ok());
+    EXPECT_EQ(again.rgba, big.rgba);
+}

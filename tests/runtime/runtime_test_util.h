@@ -174,6 +174,18 @@ struct CountingAllocator {
     }
 };
 
+// Texels of the slot the runtime gives key views of `a` once all are resident: the largest crop
+// plus a one-texel border each side, each side rounded up to 8, at most the whole view plus border
+// (residency.h).
+inline uint64_t fittedSlotTexels(const formats::AssetData& a) {
+    uint32_t w = 1, h = 1, full_w = 0, full_h = 0;
+    for (const auto& k : a.key_views) {
+        full_w = std::max(full_w, k.width + 2), full_h = std::max(full_h, k.height + 2);
+        w = std::max(w, (k.crop_w + 2 + 7) / 8 * 8), h = std::max(h, (k.crop_h + 2 + 7) / 8 * 8);
+    }
+    return uint64_t(std::min(w, full_w)) * std::min(h, full_h);
+}
+
 inline std::vector<uint8_t> encode(const formats::AssetData& a) {
     std::vector<uint8_t> bytes;
     formats::Status st = formats::encodeAsset(a, &bytes, 3);

@@ -208,8 +208,10 @@ typedef struct ibvr_asset_info {
     uint32_t bsp_node_count;
     float bounds_min[3], bounds_max[3];       /* axis-aligned box of the proxy mesh (world units) */
     uint32_t max_view_width, max_view_height; /* largest camera image size */
-    /* Bytes of GPU memory the renderer needs for one key-view slot and for all of them: the cap of
-     * ibvr_renderer_create_info.texture_memory_cap is measured in these units. */
+    /* Bytes of GPU memory of one key-view slot that holds the asset's largest view whole, and of a
+     * slot per view: upper bounds, and the units of ibvr_renderer_create_info.texture_memory_cap.
+     * A renderer's slots fit the crops of the views it holds (a key view is transparent outside
+     * its crop), usually much less: ibvr_frame_stats.texture_bytes says what it uses. */
     uint64_t key_view_slot_bytes;
     uint64_t key_view_texture_bytes;
 } ibvr_asset_info;
@@ -266,10 +268,11 @@ typedef struct ibvr_renderer_create_info {
     /* Every GL function the runtime calls is loaded through this. NULL: the library uses the
      * OpenGL ES 3 symbols it was linked against (libGLESv2). */
     ibvr_get_proc_address_fn get_proc_address;
-    /* GPU memory for key views, in bytes (see ibvr_asset_info.key_view_slot_bytes). 0: enough for
+    /* GPU memory for key views, in bytes, counted in whole-view slots (cap /
+     * ibvr_asset_info.key_view_slot_bytes slots at most; fitted slots take less). 0: enough for
      * every view of the asset (subject to GL_MAX_ARRAY_TEXTURE_LAYERS). Below the asset's size only
      * the views in use stay resident (least recently used slots are reused) and the others stream in
-     * from their zstd frames. At least one slot is always allocated. */
+     * from their zstd frames. At least one slot. */
     uint64_t texture_memory_cap;
     /* Key views that may be decoded and uploaded per draw for views the frame needs. 0: unlimited:
      * every needed view is made resident before drawing, so every frame is exact, at the price of a
@@ -283,17 +286,39 @@ typedef struct ibvr_renderer_create_info {
     uint32_t views_per_vertex;
     /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.1; negative: 0. */
     float resolution_weight;
+    /* Appended after the 0.1 layout (IBVR_RENDERER_CREATE_INFO_SIZE_0_1 bytes, which struct_size 0
+     * also means): set struct_size to sizeof(ibvr_renderer_create_info) to pass it. */
+    uint32_t flags; /* IBVR_RENDERER_* below; 0: the defaults */
 } ibvr_renderer_create_info;
+#define IBVR_RENDERER_CREATE_INFO_SIZE_0_1 offsetof(ibvr_renderer_create_info, flags)
+
+/* Renderer flags (ibvr_renderer_create_info.flags).
+ * Key-view slots are allocated as draws need them by default: the texture arrays start with one
+ * slot and grow (by half their size at least, the slots already filled copied on the GPU) when a
+ * frame needs more views than they hold, up to what texture_memory_cap allows. Each slot fits the
+ * largest crop of the views loaded so far (read from the first bytes of each view's frame before
+ * it is loaded), plus a border, rounded up to 8 texels; a view with a larger crop resizes the
+ * slots (the resident views are then decoded again). GPU memory then follows the views the frames
+ * have used and the part of the image they cover, not the asset's size, and creating a renderer
+ * costs little. Because the default draw never calls glGetError, a growth that runs out of GPU
+ * memory shows only with IBVR_DRAW_CHECK_GL_ERRORS (or the host's own glGetError). */
+#define IBVR_RENDERER_ALLOCATE_ALL_SLOTS                                                             \
+    0x1u /* allocate every slot (what texture_memory_cap allows) at create, each fitting the largest \
+            crop of the asset (every view's crop read at create): no texture allocation during       \
+            draws, GL_OUT_OF_MEMORY reported by create */
+#define IBVR_RENDERER_KNOWN_FLAGS 0x1u /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
 /* Creates GL resources for drawing `asset`. Preconditions: a GL ES 3.0+ (or desktop GL 3.3 core+)
  * context is current on the calling thread; `asset` outlives the renderer. The GL bindings this
  * call changes (texture, buffer, vertex array, unpack state) are restored before it returns.
- * Key views are not decoded here; the first draw decodes the ones it needs.
+ * Key views are not decoded here; the first draw decodes the ones it needs. Cost: compiling the
+ * programs and a one-slot texture array (about 50 ms on llvmpipe, docs/benchmarks.md "Start-up"),
+ * or with IBVR_RENDERER_ALLOCATE_ALL_SLOTS the whole array as well.
  * Failure modes: IBVR_ERROR_GL (missing function, shader compile/link log in the message, texture
  * allocation failed, a GL error already pending when it was called: see "GL errors" at
  * ibvr_renderer_draw), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
  * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT (NULL asset or out_renderer, half-set
- * allocator, unknown struct_size, views_per_vertex above 3). */
+ * allocator, unknown struct_size, views_per_vertex above 3, unknown flags). */
 IBVR_API ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info,
                                           ibvr_renderer** out_renderer, ibvr_error* out_error);
 
@@ -393,10 +418,11 @@ typedef struct ibvr_frame_stats {
     uint32_t views_used;      /* distinct key views blended by the last draw */
     uint32_t uploads;         /* key views decoded and uploaded during the last draw (incl. prefetch) */
     uint32_t fallbacks;       /* needed views replaced by a resident one (budget or slots exhausted) */
-    uint32_t slot_count;      /* key-view slots (texture array layers) */
+    uint32_t slot_count;      /* key-view slots allocated so far (texture array layers; they grow
+                                 as frames need them unless IBVR_RENDERER_ALLOCATE_ALL_SLOTS) */
     uint32_t resident_views;  /* views resident after the last draw */
     uint32_t failed_views;    /* views left out since creation (checksum or decode failure) */
-    uint64_t texture_bytes;   /* GPU memory of the key-view slots */
+    uint64_t texture_bytes;   /* GPU memory of the key-view slots allocated so far */
     /* Appended after the 0.1 layout (IBVR_FRAME_STATS_SIZE_0_1 bytes, which struct_size 0 also
      * means: a caller that passes it gets the fields above only). Set struct_size to
      * sizeof(ibvr_frame_stats) to get these. */
@@ -419,6 +445,19 @@ IBVR_API ibvr_result ibvr_renderer_get_stats(const ibvr_renderer* renderer, ibvr
  * with capacity > 0. */
 IBVR_API ibvr_result ibvr_renderer_get_used_views(const ibvr_renderer* renderer, uint32_t* out_views, uint32_t capacity,
                                                   uint32_t* out_count);
+
+/* The key views a draw at `view` would blend (the views its vertices select: what
+ * ibvr_frame_stats.views_wanted counts), most important first: writes min(capacity, count) indices
+ * to out_views (may be NULL when capacity is 0) and the full count to *out_count. Only view->view
+ * and view->projection are read. No GL call, nothing drawn or uploaded, the renderer's stats and
+ * used views unchanged, so a host may ask for many cameras (a recorded path, an orbit) before
+ * drawing. Its use: a texture_memory_cap of at least (the largest count + prefetch_per_draw) *
+ * ibvr_asset_info.key_view_slot_bytes keeps every frame of those cameras exact (frame_complete 1)
+ * once the views are resident; below the count of a frame, that frame draws some of its views from
+ * the nearest resident ones (ghosting, never a failure). Failure modes: IBVR_ERROR_INVALID_ARGUMENT
+ * for a NULL renderer, view or out_count, out_views NULL with capacity > 0, or a singular matrix. */
+IBVR_API ibvr_result ibvr_renderer_query_views(ibvr_renderer* renderer, const ibvr_view* view, uint32_t* out_views,
+                                               uint32_t capacity, uint32_t* out_count);
 
 #ifdef __cplusplus
 } /* extern "C" */

@@ -1,8 +1,8 @@
 // ibvr/ibvr.hpp: a header-only, move-only C++ wrapper over the C API in ibvr.h. It adds RAII
 // ownership and std::string messages and nothing else: every rule of ibvr.h (preconditions, GL
 // context, thread safety, lifetimes: an Asset must outlive its Renderers) applies unchanged.
-// It covers the whole C API. No exceptions are thrown (beyond std::bad_alloc from usedViews's
-// vector); functions that can fail return ibvr_result as the C API does, [[nodiscard]].
+// It covers the whole C API. No exceptions are thrown (beyond std::bad_alloc from the vectors of
+// usedViews and queryViews); functions that can fail return ibvr_result as the C API does, [[nodiscard]].
 #pragma once
 
 #include <ibvr/ibvr.h>
@@ -138,6 +138,17 @@ public:
         if (r != IBVR_SUCCESS) return r;
         out->resize(count);
         r = ibvr_renderer_get_used_views(get(), out->data(), count, &count);
+        out->resize(r == IBVR_SUCCESS ? std::min<size_t>(count, out->size()) : 0);
+        return r;
+    }
+    // The views a draw at `v` would blend, most important first (ibvr_renderer_query_views).
+    [[nodiscard]] ibvr_result queryViews(const ibvr_view& v, std::vector<uint32_t>* out) {
+        if (!out) return IBVR_ERROR_INVALID_ARGUMENT;
+        uint32_t count = 0;
+        ibvr_result r = ibvr_renderer_query_views(get(), &v, nullptr, 0, &count);
+        if (r != IBVR_SUCCESS) return r;
+        out->resize(count);
+        r = ibvr_renderer_query_views(get(), &v, out->data(), count, &count);
         out->resize(r == IBVR_SUCCESS ? std::min<size_t>(count, out->size()) : 0);
         return r;
     }

@@ -66,6 +66,10 @@ public:
     // Decodes key view `index` (its own zstd frame, checksum verified) into `out`, whose vectors keep
     // their allocator.
     Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
+    // The crop rectangle of key view `index` (x, y, w, h), from the first bytes of its frame
+    // without decoding the rest (about a tenth of a decode's time) and without verifying the
+    // frame's checksum: for sizing, not for trusting the pixels. Checked against the camera.
+    Status keyViewCrop(uint32_t index, uint32_t crop[4]) const;
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
     // Decodes everything into an AssetData (for tools and round-trip tests).
     Status decodeAll(AssetData* out) const;

@@ -48,7 +48,8 @@ inline AssetLimits fuzzAssetLimits() {
     return l;
 }
 
-// Open + verify + decode every key view and ray slice; an asset that decodes must re-encode, and
+// Open + verify + decode every key view (and read its crop alone: it must agree with the decode)
+// and ray slice; an asset that decodes must re-encode, and
 // the re-encoded bytes must open, verify and decode to the same content.
 inline void fuzzAssetBytes(const uint8_t* data, size_t size) {
     AssetReader reader;
@@ -56,7 +57,11 @@ inline void fuzzAssetBytes(const uint8_t* data, size_t size) {
     const bool intact = reader.verify().ok();
     for (uint32_t v = 0; v < reader.keyViewCount(); ++v) {
         KeyViewImage k;
-        (void)reader.decodeKeyView(v, &k);
+        uint32_t crop[4] = {};
+        const bool peeked = reader.keyViewCrop(v, crop).ok();  // the first bytes only, unverified
+        if (reader.decodeKeyView(v, &k).ok() &&
+            (!peeked || crop[0] != k.crop_x || crop[1] != k.crop_y || crop[2] != k.crop_w || crop[3] != k.crop_h))
+            propertyFailed("a key view that decodes has the crop its first bytes give", "keyViewCrop differs");
     }
     if (reader.hasRaySlices())
         for (uint32_t v = 0; v < reader.keyViewCount(); ++v) {
