@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <limits>
 
 namespace ibvr::formats::detail {
 
@@ -222,14 +224,20 @@ std::string validateRaySliceView(const RaySliceView& r, const Camera& camera, co
 namespace ibvr::formats {
 
 bool keyViewDepthRange(const float* depth, size_t count, float* near, float* far) {
-    bool any = false;
-    for (size_t i = 0; i < count; ++i)
-        if (const float z = depth[i]; z > 0.0f && std::isfinite(z)) {
-            *near = any ? std::min(*near, z) : z;
-            *far = any ? std::max(*far, z) : z;
-            any = true;
-        }
-    return any;
+    // Branch-free over the plane (most texels are 0 or a depth): non-depths map to +inf for the
+    // minimum and 0 for the maximum.
+    const float inf = std::numeric_limits<float>::infinity();
+    float lo = inf, hi = 0.0f;
+    for (size_t i = 0; i < count; ++i) {
+        const float z = depth[i];
+        const bool is_depth = z > 0.0f && z < inf;  // also false for NaN
+        lo = std::min(lo, is_depth ? z : inf);
+        hi = std::max(hi, is_depth ? z : 0.0f);
+    }
+    if (!(lo < inf)) return false;
+    *near = lo;
+    *far = hi;
+    return true;
 }
 
 // ---- Row filter ---------------------------------------------------------------------------------
@@ -293,11 +301,13 @@ void filterRows(const uint8_t* rgba, uint32_t w, uint32_t h, std::vector<uint8_t
     }
 }
 
+// One loop per filter type (the row's type is fixed), so that None and Up vectorise and the others
+// run without a switch per byte; each gives what predict() gives.
 bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint32_t* bad_row) {
     const size_t row_bytes = size_t(w) * 4;
     for (uint32_t y = 0; y < h; ++y) {
         const uint8_t* src = in + size_t(y) * (row_bytes + 1);
-        int type = src[0];
+        const int type = src[0];
         if (type > 4) {
             *bad_row = y;
             return false;
@@ -305,7 +315,31 @@ bool unfilterRows(const uint8_t* in, uint32_t w, uint32_t h, uint8_t* rgba, uint
         ++src;
         uint8_t* cur = rgba + size_t(y) * row_bytes;
         const uint8_t* prev = y > 0 ? cur - row_bytes : nullptr;
-        for (size_t x = 0; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + predict(type, cur, prev, x));
+        const size_t first = std::min<size_t>(4, row_bytes);             // bytes without a left neighbour
+        switch (prev ? type : (type == 2 ? 0 : type == 4 ? 1 : type)) {  // row 0: Up is None, Paeth is Sub
+            case 0: std::memcpy(cur, src, row_bytes); break;
+            case 1:
+                std::memcpy(cur, src, first);
+                for (size_t x = 4; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + cur[x - 4]);
+                break;
+            case 2:
+                for (size_t x = 0; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + prev[x]);
+                break;
+            case 3:
+                if (!prev) {
+                    std::memcpy(cur, src, first);
+                    for (size_t x = 4; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + (cur[x - 4] >> 1));
+                    break;
+                }
+                for (size_t x = 0; x < first; ++x) cur[x] = uint8_t(src[x] + (prev[x] >> 1));
+                for (size_t x = 4; x < row_bytes; ++x) cur[x] = uint8_t(src[x] + ((cur[x - 4] + prev[x]) >> 1));
+                break;
+            default:                                                                    // Paeth with a previous row
+                for (size_t x = 0; x < first; ++x) cur[x] = uint8_t(src[x] + prev[x]);  // paeth(0, b, 0) = b
+                for (size_t x = 4; x < row_bytes; ++x)
+                    cur[x] = uint8_t(src[x] + paeth(cur[x - 4], prev[x], prev[x - 4]));
+                break;
+        }
     }
     return true;
 }

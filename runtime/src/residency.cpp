@@ -265,13 +265,23 @@ void Residency::uploadDepth(const formats::KeyViewImage& img, const formats::Cam
     const double span = std::max(double(far_z) - near_z, 1e-3 * double(far_z));
     const double lo = double(near_z) - span / 1024, scale = double(far_z) - lo;
     std::fill_n(m_depth_staging.begin(), size_t(m_slot_w) * m_slot_h, uint16_t(0));
-    for (uint32_t y = 0; y < img.crop_h; ++y)
+    // Depths come from 8-bit codes, so a row holds runs of equal depths: convert once per run.
+    const double inv_scale = 1.0 / scale;
+    for (uint32_t y = 0; y < img.crop_h; ++y) {
+        const float* row = &img.depth[size_t(y) * img.crop_w];
+        uint16_t* out = &m_depth_staging[(size_t(y) + 1) * m_slot_w + 1];
+        float last_z = 0.0f;
+        uint16_t last_code = 0;
         for (uint32_t x = 0; x < img.crop_w; ++x) {
-            const float z = img.depth[size_t(y) * img.crop_w + x];
+            const float z = row[x];
             if (!(z > 0 && std::isfinite(z))) continue;
-            const double code = std::clamp((double(z) - lo) / scale, 1.0 / 2048, 1.0);
-            m_depth_staging[(size_t(y) + 1) * m_slot_w + 1 + x] = halfOf(float(code));
+            if (z != last_z) {
+                last_z = z;
+                last_code = halfOf(float(std::clamp((double(z) - lo) * inv_scale, 1.0 / 2048, 1.0)));
+            }
+            out[x] = last_code;
         }
+    }
     fillEmptyDepthCodes(m_depth_staging.data(), m_slot_w, m_slot_h, m_fill_scratch.data());
     gl.glActiveTexture(GL_TEXTURE2);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_depths);

@@ -312,7 +312,7 @@ typedef struct ibvr_renderer_create_info {
  * context is current on the calling thread; `asset` outlives the renderer. The GL bindings this
  * call changes (texture, buffer, vertex array, unpack state) are restored before it returns.
  * Key views are not decoded here; the first draw decodes the ones it needs. Cost: compiling the
- * programs and a one-slot texture array (about 50 ms on llvmpipe, docs/benchmarks.md "Start-up"),
+ * programs and a one-slot texture array (16-20 ms on llvmpipe, docs/benchmarks.md "Start-up"),
  * or with IBVR_RENDERER_ALLOCATE_ALL_SLOTS the whole array as well.
  * Failure modes: IBVR_ERROR_GL (missing function, shader compile/link log in the message, texture
  * allocation failed, a GL error already pending when it was called: see "GL errors" at
