@@ -140,7 +140,8 @@ if(TARGET ibvr_runtime)
   # Static: a host links everything the libraries need (C++ runtime, zstd, GLESv2); shared: only
   # the library, which carries its own dependencies.
   if(IBVR_SHARED)
-    set(IBVR_PC_REQUIRES "Requires.private: libzstd glesv2")
+    # GLESv2 stays public: every host of a GL renderer calls GL itself (samples/headless does).
+    set(IBVR_PC_REQUIRES "Requires: glesv2\nRequires.private: libzstd")
     set(IBVR_PC_LIBS "-L\${libdir} -libvr_runtime")
   else()
     set(IBVR_PC_REQUIRES "Requires: libzstd glesv2")

@@ -23,6 +23,18 @@ fi
 echo "test: IBVR_DATA=${IBVR_DATA:-<unset: tests on shared volumes are skipped>}"
 jobs=$(nproc)
 stage() { echo; echo "=== test: $* ($(date +%T))"; }
+# quiet CMD...: runs CMD with its output kept aside, shown (with the command) only if it fails.
+quiet() {
+  local log rc=0
+  log=$(mktemp)
+  "$@" >"$log" 2>&1 || rc=$?
+  if [ "$rc" != 0 ]; then
+    cat "$log" >&2
+    echo "test.sh: failed ($rc): $*" >&2
+  fi
+  rm -f "$log"
+  return "$rc"
+}
 
 stage "format (.clang-format)"
 bash scripts/format.sh --check
@@ -41,15 +53,15 @@ echo "ctest -L gl: $gl_tests GL tests labelled"
 stage "install + samples/embed against the installed tree"
 prefix=$build/install-check
 rm -rf "$prefix" "$build/embed-check"
-cmake --install "$build" --prefix "$prefix" >/dev/null
-cmake -S samples/embed -B "$build/embed-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
-cmake --build "$build/embed-check" >/dev/null
+quiet cmake --install "$build" --prefix "$prefix"
+quiet cmake -S samples/embed -B "$build/embed-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix"
+quiet cmake --build "$build/embed-check"
 echo "embed sample built against $prefix (find_package)"
 # find_package(ibvr) without zstd's CMake config: the package config falls back to pkg-config.
 rm -rf "$build/embed-check-nozstdcfg"
-cmake -S samples/embed -B "$build/embed-check-nozstdcfg" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" \
-  -DCMAKE_DISABLE_FIND_PACKAGE_zstd=TRUE >/dev/null
-cmake --build "$build/embed-check-nozstdcfg" >/dev/null
+quiet cmake -S samples/embed -B "$build/embed-check-nozstdcfg" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" \
+  -DCMAKE_DISABLE_FIND_PACKAGE_zstd=TRUE
+quiet cmake --build "$build/embed-check-nozstdcfg"
 echo "embed sample built against $prefix (find_package, zstd through pkg-config)"
 # The same C host through pkg-config alone: relocatable paths, and a C link of the static C++ libs.
 pc_prefix=$(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --variable=prefix ibvr-runtime)
@@ -66,8 +78,8 @@ echo "embed sample built with cc and pkg-config against $prefix"
 cc -std=c11 -Wall -Wextra -Werror samples/headless/headless.c -o "$build/host-static-c" \
   $(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --cflags --libs ibvr-runtime) -lEGL
 rm -rf "$build/headless-check"
-cmake -S samples/headless -B "$build/headless-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
-cmake --build "$build/headless-check" >/dev/null
+quiet cmake -S samples/headless -B "$build/headless-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix"
+quiet cmake --build "$build/headless-check"
 for h in "$build/host-static-c" "$build/headless-check/ibvr-headless"; do
   (cd "$build" && IBVR_C_HOST="$h" ./tests/ibvr_cli_tests --gtest_filter='CHost.*' --gtest_brief=1)
 done
@@ -77,10 +89,10 @@ stage "shared runtime (IBVR_SHARED): only the C API exported; C and C++ hosts ag
 shared=$build-shared
 sprefix=$build/install-shared
 rm -rf "$sprefix" "$build/embed-shared"
-cmake -S . -B "$shared" -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBVR_SHARED=ON -DIBVR_WERROR=ON \
-  -DIBVR_BUILD_BAKER=OFF -DIBVR_BUILD_SAMPLES=OFF -DIBVR_BUILD_TESTS=OFF -DIBVR_BUILD_BENCH=OFF >/dev/null
-cmake --build "$shared" -j "$jobs" >/dev/null
-cmake --install "$shared" --prefix "$sprefix" >/dev/null
+quiet cmake -S . -B "$shared" -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBVR_SHARED=ON -DIBVR_WERROR=ON \
+  -DIBVR_BUILD_BAKER=OFF -DIBVR_BUILD_SAMPLES=OFF -DIBVR_BUILD_TESTS=OFF -DIBVR_BUILD_BENCH=OFF
+quiet cmake --build "$shared" -j "$jobs"
+quiet cmake --install "$shared" --prefix "$sprefix"
 so=$(readlink -f "$sprefix/lib/libibvr_runtime.so")
 soname=$(readelf -d "$so" | sed -n 's/.*SONAME.*\[\(.*\)\]/\1/p')
 [[ "$soname" == libibvr_runtime.so.* ]] || { echo "test.sh: $so: no versioned soname ($soname)" >&2; exit 1; }
@@ -96,16 +108,16 @@ printf '#include <ibvr/ibvr.hpp>\nint main() { return ibvr_version() == IBVR_VER
 c++ -std=c++17 -Wall -Werror "$build/host.cpp" -o "$build/host-shared-cpp" \
   $(PKG_CONFIG_PATH="$spc" pkg-config --cflags --libs ibvr-runtime)
 LD_LIBRARY_PATH="$sprefix/lib" "$build/host-shared-cpp"
-cmake -S samples/embed -B "$build/embed-shared" -G Ninja -DCMAKE_PREFIX_PATH="$sprefix" >/dev/null
-cmake --build "$build/embed-shared" >/dev/null
+quiet cmake -S samples/embed -B "$build/embed-shared" -G Ninja -DCMAKE_PREFIX_PATH="$sprefix"
+quiet cmake --build "$build/embed-shared"
 # shellcheck disable=SC2046
 cc -std=c11 -Wall -Wextra -Werror samples/headless/headless.c -o "$build/host-shared-c" \
   $(PKG_CONFIG_PATH="$spc" pkg-config --cflags --libs ibvr-runtime) -lEGL
 [ -n "$(readelf -d "$build/host-shared-c" | grep 'NEEDED.*libibvr_runtime.so')" ] ||
   { echo "test.sh: $build/host-shared-c does not link the shared runtime" >&2; exit 1; }
 rm -rf "$build/headless-shared"
-cmake -S samples/headless -B "$build/headless-shared" -G Ninja -DCMAKE_PREFIX_PATH="$sprefix" >/dev/null
-cmake --build "$build/headless-shared" >/dev/null
+quiet cmake -S samples/headless -B "$build/headless-shared" -G Ninja -DCMAKE_PREFIX_PATH="$sprefix"
+quiet cmake --build "$build/headless-shared"
 for h in "$build/host-shared-c" "$build/headless-shared/ibvr-headless"; do
   (cd "$build" && LD_LIBRARY_PATH="$sprefix/lib" IBVR_C_HOST="$h" ./tests/ibvr_cli_tests --gtest_filter='CHost.*' \
     --gtest_brief=1)
