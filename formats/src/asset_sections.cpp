@@ -217,27 +217,31 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
                                      "] is not a finite range");
         const uint8_t* codes = p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + 8;
         const double step = (double(far) - double(near)) / 254.0;
-        Vector<float> stored(size_t(dw) * dh, 0.0f, ref<float>());
+        k.depth_near = near, k.depth_far = far;
+        Vector<uint8_t> stored(size_t(dw) * dh, 0, ref<uint8_t>());
         for (uint32_t y = 0; y < dh; ++y) {
             uint8_t prev = 0;
             for (uint32_t x = 0; x < dw; ++x) {
                 const size_t i = size_t(y) * dw + x;
-                const uint8_t q = uint8_t(prev + codes[i]);
-                prev = q;
-                stored[i] = q == 0 ? 0.0f : float(double(near) + double(q - 1) * step);
+                prev = stored[i] = uint8_t(prev + codes[i]);
             }
         }
         if (!half) {
-            k.depth = std::move(stored);
-        } else {  // every pixel of a block with alpha > 0 takes the block's depth
+            k.depth_code = std::move(stored);
+        } else {  // every pixel of a block with alpha > 0 takes the block's code
             k.depth_scale = 2;
-            k.depth.assign(size_t(n), 0.0f);
+            k.depth_code.assign(size_t(n), 0);
             for (uint32_t y = 0; y < k.crop_h; ++y)
                 for (uint32_t x = 0; x < k.crop_w; ++x) {
                     const size_t i = size_t(y) * k.crop_w + x;
-                    if (k.rgba[i * 4 + 3] != 0) k.depth[i] = stored[size_t(y / 2) * dw + x / 2];
+                    if (k.rgba[i * 4 + 3] != 0) k.depth_code[i] = stored[size_t(y / 2) * dw + x / 2];
                 }
         }
+        float value[256];
+        value[0] = 0.0f;
+        for (int q = 1; q < 256; ++q) value[q] = float(double(near) + double(q - 1) * step);
+        k.depth.resize(size_t(n));
+        for (size_t i = 0; i < size_t(n); ++i) k.depth[i] = value[k.depth_code[i]];
     }
     *out = std::move(k);
     return Status::success();

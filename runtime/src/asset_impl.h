@@ -24,15 +24,15 @@ struct ibvr_asset {
     uint32_t max_view_width = 0, max_view_height = 0;
     // The key views carry depth planes (SPEC §6.6), decided at open from the first key view that
     // decodes with a non-empty crop (the baker writes them for all views or none): the renderer
-    // then keeps an R16F depth slot beside each RGBA8 slot, for depth-corrected lookups.
+    // then keeps an R8 depth slot beside each RGBA8 slot, for depth-corrected lookups.
     bool depth_planes = false;
 
     // The largest slot of the texture arrays: the largest view plus a transparent border texel
     // each side. The renderer's slots fit the views' crops (Residency), which is often much less.
     uint32_t slotWidth() const { return max_view_width + 2; }
     uint32_t slotHeight() const { return max_view_height + 2; }
-    // GPU memory of a slot of w x h texels: RGBA8 colour plus, with depth planes, R16F depth.
-    uint64_t slotBytesAt(uint32_t w, uint32_t h) const { return uint64_t(w) * h * (depth_planes ? 6 : 4); }
+    // GPU memory of a slot of w x h texels: RGBA8 colour plus, with depth planes, R8 depth codes.
+    uint64_t slotBytesAt(uint32_t w, uint32_t h) const { return uint64_t(w) * h * (depth_planes ? 5 : 4); }
     uint64_t slotBytes() const { return slotBytesAt(slotWidth(), slotHeight()); }
 
     // Thread-safe decode of one key view.

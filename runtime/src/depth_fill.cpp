@@ -104,23 +104,22 @@ uint32_t transform(uint32_t* key, uint32_t bw, uint32_t bh) {
     return far_key / kStep;
 }
 
-}  // namespace
-
-uint32_t fillEmptyDepthCodes(uint16_t* codes, uint32_t w, uint32_t h, uint32_t* key) {
+template <typename Code>
+uint32_t fillCodes(Code* codes, uint32_t w, uint32_t h, uint32_t* key) {
     if (w == 0 || h == 0 || w >= 0x8000 || h >= 0x8000) return 0;
     const uint32_t bw = (w + 1) / 2, bh = (h + 1) / 2;
-    uint16_t any = 0;
+    Code any = 0;
     for (uint32_t by = 0; by < bh; ++by) {
-        const uint16_t* r0 = codes + size_t(2 * by) * w;
-        const uint16_t* r1 = 2 * by + 1 < h ? r0 + w : r0;
+        const Code* r0 = codes + size_t(2 * by) * w;
+        const Code* r1 = 2 * by + 1 < h ? r0 + w : r0;
         uint32_t* k = key + size_t(by) * bw;
         for (uint32_t bx = 0; bx < w / 2; ++bx) {
-            const uint16_t c = std::max(std::max(r0[2 * bx], r0[2 * bx + 1]), std::max(r1[2 * bx], r1[2 * bx + 1]));
+            const Code c = std::max(std::max(r0[2 * bx], r0[2 * bx + 1]), std::max(r1[2 * bx], r1[2 * bx + 1]));
             any |= c;
             k[bx] = c ? uint32_t(0xffff - c) : kFar;
         }
         if (w & 1) {
-            const uint16_t c = std::max(r0[w - 1], r1[w - 1]);
+            const Code c = std::max(r0[w - 1], r1[w - 1]);
             any |= c;
             k[bw - 1] = c ? uint32_t(0xffff - c) : kFar;
         }
@@ -128,14 +127,23 @@ uint32_t fillEmptyDepthCodes(uint16_t* codes, uint32_t w, uint32_t h, uint32_t* 
     if (!any) return 0;
     const uint32_t rings = transform(key, bw, bh);
     for (uint32_t y = 0; y < h; ++y) {
-        uint16_t* row = codes + size_t(y) * w;
+        Code* row = codes + size_t(y) * w;
         const uint32_t* k = key + size_t(y / 2) * bw;
         for (uint32_t x = 0; x < w; ++x) {
-            const uint16_t fill = uint16_t(0xffff - (k[x / 2] & 0xffff));
+            const Code fill = Code(0xffff - (k[x / 2] & 0xffff));
             row[x] = row[x] ? row[x] : fill;
         }
     }
     return rings;
+}
+
+}  // namespace
+
+uint32_t fillEmptyDepthCodes(uint16_t* codes, uint32_t w, uint32_t h, uint32_t* scratch) {
+    return fillCodes(codes, w, h, scratch);
+}
+uint32_t fillEmptyDepthCodes(uint8_t* codes, uint32_t w, uint32_t h, uint32_t* scratch) {
+    return fillCodes(codes, w, h, scratch);
 }
 
 }  // namespace ibvr::runtime

@@ -20,10 +20,12 @@ namespace ibvr::runtime {
 // blocks of 2 x 2 texels (the resolution of depth planes stored with depth scale 2, formats/SPEC.md
 // §6.6), each holding the largest code of its texels. Ring by ring outwards from the blocks that
 // hold one, each block without a code takes the largest code among its 8 neighbours that held one
-// before its ring; then each texel without a code takes its block's. Codes are halves in (0, 1],
-// compared as their bit patterns (which order as their values). `scratch` holds w * h entries.
-// Returns the number of rings; a grid without codes stays as it is (0 rings), as does one with a
-// side of 2^15 texels or more (larger than any GL texture a slot can be).
+// before its ring; then each texel without a code takes its block's. Codes grow with depth: the
+// asset's 8-bit codes (what the runtime uploads), or halves in (0, 1] compared as their bit
+// patterns (which order as their values). `scratch` holds w * h entries. Returns the number of
+// rings; a grid without codes stays as it is (0 rings), as does one with a side of 2^15 texels or
+// more (larger than any GL texture a slot can be).
+uint32_t fillEmptyDepthCodes(uint8_t* codes, uint32_t w, uint32_t h, uint32_t* scratch);
 uint32_t fillEmptyDepthCodes(uint16_t* codes, uint32_t w, uint32_t h, uint32_t* scratch);
 
 }  // namespace ibvr::runtime

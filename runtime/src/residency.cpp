@@ -9,21 +9,6 @@
 #include <cstring>
 
 namespace ibvr::runtime {
-namespace {
-
-// IEEE half of a finite x in [2^-14, 1] (normal halves), rounded to nearest even. The depth codes
-// are converted here rather than by the driver so every GL gives the same bits.
-uint16_t halfOf(float x) {
-    uint32_t bits;
-    std::memcpy(&bits, &x, sizeof(bits));
-    const uint32_t exponent = ((bits >> 23) & 0xffu) - 127u + 15u, mantissa = bits & 0x7fffffu;
-    uint32_t h = (exponent << 10) | (mantissa >> 13);
-    const uint32_t rest = mantissa & 0x1fffu;
-    if (rest > 0x1000u || (rest == 0x1000u && (h & 1u))) ++h;  // a carry into the exponent is right
-    return uint16_t(h);
-}
-
-}  // namespace
 
 Residency::Residency(const Host& host, const GlApi& gl)
     : m_host(host),
@@ -34,7 +19,7 @@ Residency::Residency(const Host& host, const GlApi& gl)
       m_excluded(HostAllocator<uint8_t>(&host)),
       m_view_slot(HostAllocator<int32_t>(&host)),
       m_staging(HostAllocator<uint8_t>(&host)),
-      m_depth_staging(HostAllocator<uint16_t>(&host)),
+      m_depth_staging(HostAllocator<uint8_t>(&host)),
       m_fill_scratch(HostAllocator<uint32_t>(&host)),
       m_slot_rows(HostAllocator<float>(&host)),
       m_eye_texels(HostAllocator<float>(&host)) {}
@@ -84,8 +69,9 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
 }
 
 // A slot array of `layers` layers bound on texture unit `unit`: key views (RGBA8, LINEAR) or, for
-// `depth`, their depth codes (R16F, NEAREST: a filtered code would blend a near and a far surface
-// into a depth where neither lies; the zero border and CLAMP_TO_EDGE read "none" outside).
+// `depth`, their depth codes (R8, the asset's 8-bit codes as stored; NEAREST: a filtered code would
+// blend a near and a far surface into a depth where neither lies; the zero border and
+// CLAMP_TO_EDGE read "none" outside).
 GLuint Residency::newSlotArray(GLenum unit, bool depth, uint32_t layers) const {
     const GlApi& gl = m_gl;
     GLuint tex = 0;
@@ -93,9 +79,9 @@ GLuint Residency::newSlotArray(GLenum unit, bool depth, uint32_t layers) const {
     gl.glGenTextures(1, &tex);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex);
     setTextureSampling(gl, GL_TEXTURE_2D_ARRAY, depth ? GL_NEAREST : GL_LINEAR);
-    gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, depth ? GL_R16F : GL_RGBA8, GLsizei(std::max(m_slot_w, 1u)),
+    gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, depth ? GL_R8 : GL_RGBA8, GLsizei(std::max(m_slot_w, 1u)),
                     GLsizei(std::max(m_slot_h, 1u)), GLsizei(std::max(layers, 1u)), 0, depth ? GL_RED : GL_RGBA,
-                    depth ? GL_HALF_FLOAT : GL_UNSIGNED_BYTE, nullptr);
+                    GL_UNSIGNED_BYTE, nullptr);
     return tex;
 }
 
@@ -124,8 +110,8 @@ void Residency::release() {
 }
 
 // Copies layers [0, count) of slot array `from` into `to` (bound on `unit`) through a read
-// framebuffer. False, copying nothing, when the GL cannot read that format back (R16F on an
-// OpenGL ES 3.0 without EXT_color_buffer_half_float or _float).
+// framebuffer. False, copying nothing, when the GL cannot read that format back (RGBA8 and R8 are
+// colour-renderable in every OpenGL ES 3.0, so this is a guard for odd drivers).
 bool Residency::copyLayers(GLuint from, GLuint to, uint32_t count, GLenum unit) {
     const GlApi& gl = m_gl;
     if (!m_copy_fbo) gl.glGenFramebuffers(1, &m_copy_fbo);
@@ -232,7 +218,7 @@ bool Residency::upload(uint32_t view, int32_t slot) {
                        GL_UNSIGNED_BYTE, m_staging.data());
     float rows[kRowTexels * 4] = {};
     keyTextureRows(cam, img.crop_x, img.crop_y, m_slot_w, m_slot_h, rows);
-    if (!img.depth.empty() && img.depth.size() == size_t(img.crop_w) * img.crop_h) {
+    if (!img.depth_code.empty() && img.depth_code.size() == size_t(img.crop_w) * img.crop_h) {
         if (m_tex_depths)
             uploadDepth(img, cam, slot, &rows[12]);
         else if (!m_logged_stray_depth) {
@@ -250,44 +236,33 @@ bool Residency::upload(uint32_t view, int32_t slot) {
     return true;
 }
 
-// Uploads the depth plane of `img` into depth slot `slot` at the colour slot's texel layout, as
-// codes (depth - lo) / scale in (0, 1] (R16F: half the memory of R32F, 2^-11 of the view's
-// depth range), and writes the code row ((N, -N.eye) - (0, 0, 0, lo)) / scale to `code_row`.
-// Texels without depth (transparent, outside the crop, the border) take the code of the content
-// nearest to them (fillEmptyDepthCodes). Leaves the code row zero (no correction) when the plane
-// holds no depth. lo lies a little below the nearest depth so that every depth gets a code well
-// above 0 and a normal half.
+// Uploads the depth plane of `img` into depth slot `slot` at the colour slot's texel layout: the
+// asset's 8-bit codes as stored (R8 reads code q as q / 255; q >= 1 is the depth
+// near + (q - 1) * step, step = (far - near) / 254, so the code of a depth z is (z - lo) / scale with
+// lo = near - step and scale = 255 step, exactly), and writes the code row
+// ((N, -N.eye) - (0, 0, 0, lo)) / scale to `code_row`. Texels without depth (transparent, outside
+// the crop, the border) take the code of the content nearest to them (fillEmptyDepthCodes). Leaves
+// the code row zero (no correction) when the plane holds no depth.
 void Residency::uploadDepth(const formats::KeyViewImage& img, const formats::Camera& cam, int32_t slot,
                             float code_row[4]) {
     const GlApi& gl = m_gl;
-    float near_z = 0, far_z = 0;
-    if (!formats::keyViewDepthRange(img.depth.data(), img.depth.size(), &near_z, &far_z)) return;
-    const double span = std::max(double(far_z) - near_z, 1e-3 * double(far_z));
-    const double lo = double(near_z) - span / 1024, scale = double(far_z) - lo;
-    std::fill_n(m_depth_staging.begin(), size_t(m_slot_w) * m_slot_h, uint16_t(0));
-    // Depths come from 8-bit codes, so a row holds runs of equal depths: convert once per run.
-    const double inv_scale = 1.0 / scale;
-    for (uint32_t y = 0; y < img.crop_h; ++y) {
-        const float* row = &img.depth[size_t(y) * img.crop_w];
-        uint16_t* out = &m_depth_staging[(size_t(y) + 1) * m_slot_w + 1];
-        float last_z = 0.0f;
-        uint16_t last_code = 0;
-        for (uint32_t x = 0; x < img.crop_w; ++x) {
-            const float z = row[x];
-            if (!(z > 0 && std::isfinite(z))) continue;
-            if (z != last_z) {
-                last_z = z;
-                last_code = halfOf(float(std::clamp((double(z) - lo) * inv_scale, 1.0 / 2048, 1.0)));
-            }
-            out[x] = last_code;
-        }
-    }
+    const uint8_t* codes = img.depth_code.data();
+    const size_t n = img.depth_code.size();
+    if (std::find_if(codes, codes + n, [](uint8_t q) { return q != 0; }) == codes + n) return;
+    const double near_z = img.depth_near, far_z = img.depth_far;
+    double step = (far_z - near_z) / 254.0;
+    // One depth only (near = far): any step keeps it at code 1; one a thousandth of the depth.
+    if (!(step > 0)) step = std::max(1e-3 * std::fabs(far_z), 1e-6) / 254.0;
+    const double lo = near_z - step, scale = 255.0 * step;
+    std::fill_n(m_depth_staging.begin(), size_t(m_slot_w) * m_slot_h, uint8_t(0));
+    for (uint32_t y = 0; y < img.crop_h; ++y)
+        std::memcpy(&m_depth_staging[(size_t(y) + 1) * m_slot_w + 1], codes + size_t(y) * img.crop_w, img.crop_w);
     fillEmptyDepthCodes(m_depth_staging.data(), m_slot_w, m_slot_h, m_fill_scratch.data());
     gl.glActiveTexture(GL_TEXTURE2);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_depths);
-    gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 2);
+    gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(m_slot_w), GLsizei(m_slot_h), 1, GL_RED,
-                       GL_HALF_FLOAT, m_depth_staging.data());
+                       GL_UNSIGNED_BYTE, m_depth_staging.data());
     gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
     float depth_row[4];
     if (!keyDepthRow(cam, depth_row)) return;  // cameras are validated at open

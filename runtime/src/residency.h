@@ -4,7 +4,7 @@
 // cannot be loaded this frame, and prefetching the views the next frames are likely to need.
 // The slot arrays grow as frames need slots (unless all are allocated at create): a bigger array,
 // the filled layers copied on the GPU (glCopyTexSubImage3D from a read framebuffer), or decoded
-// again where the GL cannot read the depth format back. Slots fit the crops of the views they
+// again where a driver refuses the read framebuffer. Slots fit the crops of the views they
 // hold (read from the start of each view's frame before it is loaded; the largest so far, rounded
 // up to 8 texels, plus the border), not the whole view: a key view is transparent outside its crop.
 #pragma once
@@ -113,17 +113,17 @@ private:
     HostVector<uint16_t> m_crop_w, m_crop_h;          // per view, once read (fitCrop)
     HostVector<uint8_t> m_excluded;
     HostVector<int32_t> m_view_slot;
-    HostVector<uint8_t> m_staging;         // one slot of RGBA8
-    HostVector<uint16_t> m_depth_staging;  // one slot of R16F depth codes (assets with depth planes)
-    HostVector<uint32_t> m_fill_scratch;   // of fillEmptyDepthCodes: one slot's texels
-    HostVector<float> m_slot_rows;         // per slot: the static texels (kRowTexels * 4 floats)
-    HostVector<float> m_eye_texels;        // the per-frame part, rows_per_part * kSlotsPerRow texels
+    HostVector<uint8_t> m_staging;        // one slot of RGBA8
+    HostVector<uint8_t> m_depth_staging;  // one slot of R8 depth codes (assets with depth planes)
+    HostVector<uint32_t> m_fill_scratch;  // of fillEmptyDepthCodes: one slot's texels
+    HostVector<float> m_slot_rows;        // per slot: the static texels (kRowTexels * 4 floats)
+    HostVector<float> m_eye_texels;       // the per-frame part, rows_per_part * kSlotsPerRow texels
     bool m_logged_slot_shortage = false;
     bool m_logged_stray_depth = false;
 
     GLuint m_tex_views = 0, m_tex_rows = 0;
     GLuint m_copy_fbo = 0;                // the read framebuffer of copyLayers (created at the first growth)
-    GLuint m_tex_depths = 0;              // the R16F depth slots (0 for assets without depth planes)
+    GLuint m_tex_depths = 0;              // the R8 depth slots (0 for assets without depth planes)
     uint32_t m_rows_per_part = 0;         // texel rows of each part of the rows texture
     uint32_t m_slot_w = 0, m_slot_h = 0;  // texels of a slot now
     uint32_t m_full_w = 0, m_full_h = 0;  // of a slot that holds the asset's largest view whole

@@ -199,7 +199,7 @@ TEST_F(GlTest, WithoutDepthPlanesTheSameBytesAsTheFlag) {
     ASSERT_EQ(ibvr_asset_get_info(with.get(), &wi), IBVR_SUCCESS);
     ASSERT_EQ(ibvr_asset_get_info(without.get(), &ni), IBVR_SUCCESS);
     EXPECT_EQ(ni.key_view_slot_bytes, uint64_t(66) * 66 * 4);
-    EXPECT_EQ(wi.key_view_slot_bytes, uint64_t(66) * 66 * 6) << "RGBA8 plus R16F depth";
+    EXPECT_EQ(wi.key_view_slot_bytes, uint64_t(66) * 66 * 5) << "RGBA8 plus R8 depth codes";
     RendererPtr rw = makeRenderer(with.get());
     RendererPtr rn = makeRenderer(without.get());
     ASSERT_TRUE(rw && rn);
@@ -210,7 +210,7 @@ TEST_F(GlTest, WithoutDepthPlanesTheSameBytesAsTheFlag) {
         ASSERT_EQ(a.result, IBVR_SUCCESS);
         // Slots fit the crops (smaller than the 66 x 66 of a whole view and its border).
         EXPECT_EQ(a.stats.texture_bytes, fittedSlotTexels(deep) * 4 * 3);
-        EXPECT_EQ(c.stats.texture_bytes, fittedSlotTexels(deep) * 6 * 3);
+        EXPECT_EQ(c.stats.texture_bytes, fittedSlotTexels(deep) * 5 * 3);
         EXPECT_LT(fittedSlotTexels(deep), uint64_t(66) * 66);
         EXPECT_TRUE(a.pixels == b.pixels) << "flags " << flags;
         EXPECT_TRUE(a.pixels == c.pixels) << "flags " << flags;

@@ -44,7 +44,8 @@ ibvr_renderer_create_info allocateAllInfo() {
 }
 
 // The driver's functions, except that no read framebuffer is complete: as on an OpenGL ES 3.0
-// that cannot read R16F back, and, for the colour slots, a GL where even that copy fails.
+// whose framebuffers cannot read a slot format back (an odd driver: RGBA8 and R8 are
+// colour-renderable in every OpenGL ES 3.0).
 GLenum GL_APIENTRY noReadbackStatus(GLenum target) {
     return target == GL_READ_FRAMEBUFFER ? GLenum(GL_FRAMEBUFFER_UNSUPPORTED) : glCheckFramebufferStatus(target);
 }
@@ -184,7 +185,7 @@ TEST_F(GlTest, AllocateAllSlotsAllocatesAtCreate) {
     const RenderResult a = scene.draw(all.get(), asset.get(), eye);
     EXPECT_EQ(a.stats.slot_count, 60u);
     // Every slot, each fitted to the largest crop of the asset (peeked at create).
-    EXPECT_EQ(a.stats.texture_bytes, fittedSlotTexels(makeDeepAsset(coneOf60(), {}, 4)) * 6 * 60);
+    EXPECT_EQ(a.stats.texture_bytes, fittedSlotTexels(makeDeepAsset(coneOf60(), {}, 4)) * 5 * 60);
     EXPECT_LT(a.stats.texture_bytes, ai.key_view_texture_bytes);
     // With a cap, what the cap allows.
     ibvr_renderer_create_info capped = allocateAllInfo();

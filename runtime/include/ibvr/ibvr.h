@@ -370,7 +370,7 @@ typedef struct ibvr_view {
  * volumes: ribs at many depths behind a chest's skin), so sampling each key view where the eye's ray
  * meets the proxy ghosts such content at views between the key views. When the asset's key views
  * carry depth planes (formats/SPEC.md §6.6; ibvr_asset_info.key_view_slot_bytes then includes an
- * R16F depth slot), each fragment instead walks its eye ray, per key view, to where that view's
+ * R8 depth slot), each fragment instead walks its eye ray, per key view, to where that view's
  * depth plane places the content (up to four search steps, never in front of the proxy) and samples
  * there; the ULR weights stay those of the proxy. Views without a depth plane, and every view with
  * IBVR_DRAW_NO_DEPTH_CORRECTION, are sampled at the proxy; an asset without depth planes draws

@@ -72,7 +72,9 @@ struct KeyViewImage {
     KeyViewImage() = default;
     // Empty, with its vectors on `allocator` (which must outlive them).
     explicit KeyViewImage(const Allocator* allocator)
-        : rgba(AllocatorRef<uint8_t>(allocator)), depth(AllocatorRef<float>(allocator)) {}
+        : rgba(AllocatorRef<uint8_t>(allocator)),
+          depth(AllocatorRef<float>(allocator)),
+          depth_code(AllocatorRef<uint8_t>(allocator)) {}
 
     uint32_t width = 0, height = 0;
     uint32_t crop_x = 0, crop_y = 0, crop_w = 0, crop_h = 0;
@@ -87,6 +89,11 @@ struct KeyViewImage {
     // back to every pixel of the block with alpha > 0. `depth` is always per pixel: the writer
     // reduces it, the reader expands it (and sets this).
     uint32_t depth_scale = 1;
+    // Set by the reader beside `depth` (writers ignore them): the stored codes per pixel, expanded
+    // as `depth` is (0: none; q >= 1: depth_near + (q - 1) * (depth_far - depth_near) / 254), for
+    // consumers that keep the 8 bits (the runtime uploads them as they are).
+    Vector<uint8_t> depth_code;
+    float depth_near = 0, depth_far = 0;
 };
 
 // Optional ray slices (for re-clipping without the volume): per view, slice depths and images
