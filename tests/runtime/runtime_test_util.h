@@ -152,6 +152,19 @@ inline std::array<uint8_t, 4> quadPattern(uint32_t view, const double hit[3]) {
             uint8_t(40 + 60 * view), 255};
 }
 
+// n key cameras in rings of 12 (8 degrees apart in tilt, 8 units from the origin, fov 20), size x
+// size pixels, looking at the quad from above: the streaming and slot tests' key views.
+inline std::vector<Camera> coneCameras(uint32_t n, uint32_t size) {
+    std::vector<Camera> cams;
+    for (uint32_t i = 0; i < n; ++i) {
+        const double ring = 1 + i / 12, az = (i % 12) * 2 * M_PI / 12 + ring * 0.3, tilt = ring * 8 * M_PI / 180;
+        cams.push_back(
+            makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
+                       {0, 0, 0}, {0, 1, 0}, 20, size, size));
+    }
+    return cams;
+}
+
 // Three cameras looking at the quad from slightly different places.
 inline std::vector<Camera> threeCameras(uint32_t w = 64, uint32_t h = 48) {
     return {makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, w, h),

@@ -277,13 +277,7 @@ TEST_F(GlTest, DepthCorrectionRestoresTheGlState) {
 
 TEST_F(GlTest, DepthCorrectionTextureCapOfATenthGivesTheSameImages) {
     // The geometry of test_render's texture-cap test: 60 views in rings of 12, 8 degrees apart.
-    std::vector<Camera> cams;
-    for (uint32_t i = 0; i < 60; ++i) {
-        const double ring = 1 + i / 12, az = (i % 12) * 2 * M_PI / 12 + ring * 0.3, tilt = ring * 8 * M_PI / 180;
-        cams.push_back(
-            makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
-                       {0, 0, 0}, {0, 1, 0}, 20, 48, 48));
-    }
+    const std::vector<Camera> cams = coneCameras(60, 48);
     AssetPtr asset = openAsset(encode(makeDeepAsset(cams, {}, 4)));
     ASSERT_TRUE(asset);
     ibvr_asset_info ai{};

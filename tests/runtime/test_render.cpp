@@ -438,19 +438,7 @@ TEST_F(GlTest, GetProcAddressPathMatchesLinkedPath) {
     EXPECT_NE(std::string(err.message).find("glTexImage3D"), std::string::npos) << err.message;
 }
 
-// A cone of 60 key views with distinct colours, so any view substituted for another shows.
-std::vector<Camera> coneCameras(uint32_t n, uint32_t size) {
-    std::vector<Camera> cams;
-    for (uint32_t i = 0; i < n; ++i) {
-        const double ring = 1 + i / 12, az = (i % 12) * 2 * M_PI / 12 + ring * 0.3;
-        const double tilt = ring * 8 * M_PI / 180;
-        cams.push_back(
-            makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
-                       {0, 0, 0}, {0, 1, 0}, 20, size, size));
-    }
-    return cams;
-}
-
+// Key views from coneCameras with distinct colours, so any view substituted for another shows.
 std::array<uint8_t, 4> viewColour(uint32_t view, const double* hit) {
     return {uint8_t((view * 53) % 256), uint8_t((view * 97 + 30) % 256), uint8_t(std::lround((hit[0] + 1) * 100)), 255};
 }

@@ -17,16 +17,7 @@ using namespace ibvr::test;
 namespace {
 
 // 60 key views in rings of 12, 8 degrees apart, looking at the quad from above.
-std::vector<Camera> coneOf60() {
-    std::vector<Camera> cams;
-    for (uint32_t i = 0; i < 60; ++i) {
-        const double ring = 1 + i / 12, az = (i % 12) * 2 * M_PI / 12 + ring * 0.3, tilt = ring * 8 * M_PI / 180;
-        cams.push_back(
-            makeCamera({8 * std::sin(tilt) * std::cos(az), 8 * std::sin(tilt) * std::sin(az), 8 * std::cos(tilt)},
-                       {0, 0, 0}, {0, 1, 0}, 20, 48, 48));
-    }
-    return cams;
-}
+std::vector<Camera> coneOf60() { return coneCameras(60, 48); }
 
 // Frame f of an orbit that starts between the two inner rings and sweeps outwards and around, so
 // that it keeps needing views it has not used yet.
