@@ -168,34 +168,39 @@ AssetData makeSyntheticAsset() {
     return a;
 }
 
-// Built once per process.
+// Built once per process; the asset's bytes are read (or made) when a benchmark first asks, so
+// that BM_OpenToFirstFrame, which opens the file itself, keeps no copy in its peak memory.
 struct Fixture {
-    std::vector<uint8_t> bytes;
     ibvr::samples::HeadlessGl gl;
     std::string gl_error;
     bool gl_ok = false;
 
-    Fixture() {
-        if (const char* path = std::getenv("IBVR_BENCH_ASSET")) {
-            std::ifstream f(path, std::ios::binary);
-            bytes.assign(std::istreambuf_iterator<char>(f), {});
-        } else {
-            const AssetData a = makeSyntheticAsset();
-            if (!ibvr::formats::encodeAsset(a, &bytes, 3).ok()) throw std::runtime_error("encodeAsset failed");
-            if (const char* out = std::getenv("IBVR_BENCH_WRITE_ASSET")) ibvr::formats::writeAsset(out, a, 3);
-        }
-        gl_ok = gl.init(&gl_error);
-    }
+    Fixture() { gl_ok = gl.init(&gl_error); }
     static Fixture& get() {
         static Fixture f;
         return f;
     }
+    const std::vector<uint8_t>& bytes() {
+        if (!m_bytes.empty()) return m_bytes;
+        if (const char* path = std::getenv("IBVR_BENCH_ASSET")) {
+            std::ifstream f(path, std::ios::binary);
+            m_bytes.assign(std::istreambuf_iterator<char>(f), {});
+        } else {
+            const AssetData a = makeSyntheticAsset();
+            if (!ibvr::formats::encodeAsset(a, &m_bytes, 3).ok()) throw std::runtime_error("encodeAsset failed");
+            if (const char* out = std::getenv("IBVR_BENCH_WRITE_ASSET")) ibvr::formats::writeAsset(out, a, 3);
+        }
+        return m_bytes;
+    }
+
+private:
+    std::vector<uint8_t> m_bytes;
 };
 
 ibvr_asset* openAsset(benchmark::State& state) {
     ibvr_asset* asset = nullptr;
     ibvr_error err{};
-    const auto& b = Fixture::get().bytes;
+    const auto& b = Fixture::get().bytes();
     if (ibvr_asset_open_memory(b.data(), b.size(), "bench.olf", nullptr, &asset, &err) != IBVR_SUCCESS)
         state.SkipWithError(err.message);
     return asset;
@@ -231,7 +236,7 @@ ibvr_view viewAt(ibvr_asset* asset, double lat, double az, uint32_t size) {
 }
 
 void BM_AssetOpen(benchmark::State& state) {
-    const auto& b = Fixture::get().bytes;
+    const auto& b = Fixture::get().bytes();
     uint64_t decoded = 0;
     for (auto _ : state) {
         ibvr_asset* asset = openAsset(state);
@@ -249,7 +254,7 @@ void BM_AssetOpen(benchmark::State& state) {
 BENCHMARK(BM_AssetOpen)->Unit(benchmark::kMillisecond);
 
 void BM_KeyViewDecode(benchmark::State& state) {
-    const auto& b = Fixture::get().bytes;
+    const auto& b = Fixture::get().bytes();
     ibvr::formats::AssetReader r;
     if (!r.openMemory(b.data(), b.size(), "bench.olf").ok()) return state.SkipWithError("open failed");
     uint64_t bytes = 0;
@@ -294,7 +299,7 @@ void BM_OpenToFirstFrame(benchmark::State& state) {
         ibvr_error e{};
         const ibvr_result opened =
             path ? ibvr_asset_open_file(path, nullptr, &asset, &e)
-                 : ibvr_asset_open_memory(fx.bytes.data(), fx.bytes.size(), "bench.olf", nullptr, &asset, &e);
+                 : ibvr_asset_open_memory(fx.bytes().data(), fx.bytes().size(), "bench.olf", nullptr, &asset, &e);
         if (opened != IBVR_SUCCESS) return state.SkipWithError(e.message);
         const Clock::time_point t1 = Clock::now();
         ibvr_renderer* r = nullptr;

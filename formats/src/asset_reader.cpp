@@ -22,11 +22,44 @@ void zstdFree(void* opaque, void* p) { static_cast<const Allocator*>(opaque)->de
 
 }  // namespace
 
+Status AssetReader::Impl::readAt(uint64_t offset, size_t n, uint8_t* dst, const std::string& where) const {
+    if (whole()) {
+        if (offset > bytes.size() || n > bytes.size() - offset)
+            return err(where, "bytes " + std::to_string(offset) + "+" + std::to_string(n) + " are past the end");
+        if (n) std::memcpy(dst, bytes.data() + offset, n);
+        return Status::success();
+    }
+    if (Status s = readPiece(fd, offset, n, dst); !s.ok()) return err(where, s.message);
+    return Status::success();
+}
+
+Status AssetReader::Impl::frameBytes(const Entry& e, const uint8_t** p) const {
+    if (whole()) {
+        *p = bytes.data() + e.offset;  // parseHeaderAndTable checked the bounds
+        return Status::success();
+    }
+    // The frame and the padding after it (to the next multiple of 64, which the table's checks
+    // keep inside the file), checked here as an open checks the padding of a memory source.
+    const std::string label = "section '" + sectionLabel(e.type, e.index) + "'";
+    const uint64_t end = e.offset + e.stored_size;
+    frame_buf.resize(size_t(alignUp(end) - e.offset));
+    if (Status s = readAt(e.offset, frame_buf.size(), frame_buf.data(), label); !s.ok()) return s;
+    for (uint64_t k = end; k < alignUp(end); ++k)
+        if (frame_buf[size_t(k - e.offset)] != 0)
+            return err("padding after " + label, "byte " + std::to_string(k) + " is not zero");
+    *p = frame_buf.data();
+    return Status::success();
+}
+
 Status AssetReader::Impl::parseHeaderAndTable() {
-    const uint64_t size = bytes.size();
-    const uint8_t* b = bytes.data();
+    const uint64_t size = file_size;
     if (size < kHeaderSize)
         return err("header", "file has " + std::to_string(size) + " bytes, less than the 64-byte header (truncated)");
+    if (!whole()) {
+        bytes.resize(kHeaderSize);
+        if (Status s = readAt(0, kHeaderSize, bytes.data(), "header"); !s.ok()) return s;
+    }
+    const uint8_t* b = bytes.data();
     for (size_t i = 0; i < sizeof(kIdentifier); ++i) {
         if (b[i] != kIdentifier[i]) {
             // Bytes 7..11 are the ones that text-mode and 7-bit transfers damage.
@@ -62,6 +95,12 @@ Status AssetReader::Impl::parseHeaderAndTable() {
     if (table_size > size - kHeaderSize)
         return err("section table",
                    "field 'section_count': " + std::to_string(count) + " entries do not fit in the file");
+    if (!whole()) {
+        bytes.resize(size_t(kHeaderSize + table_size));
+        if (Status s = readAt(kHeaderSize, size_t(table_size), bytes.data() + kHeaderSize, "section table"); !s.ok())
+            return s;
+        b = bytes.data();
+    }
     const uint64_t table_checksum = loadU64(b + kHdrTableChecksum);
     if (xxh64(b + kHeaderSize, size_t(table_size)) != table_checksum)
         return err("section table",
@@ -105,12 +144,26 @@ Status AssetReader::Impl::parseHeaderAndTable() {
                                     std::to_string(size) + " bytes)");
         if (e.decoded_size > limits.max_section_bytes)
             return err(where(), overLimit("decoded_size", e.decoded_size, limits.max_section_bytes));
-        for (uint64_t k = prev_end; k < e.offset; ++k)
-            if (b[k] != 0) return err("padding after " + prev_label(), "byte " + std::to_string(k) + " is not zero");
+        // Padding is checked here when the bytes are at hand, else with the frame before it when
+        // that is read (frameBytes).
+        if (whole())
+            for (uint64_t k = prev_end; k < e.offset; ++k)
+                if (b[k] != 0)
+                    return err("padding after " + prev_label(), "byte " + std::to_string(k) + " is not zero");
         prev_end = e.offset + e.stored_size;
     }
-    for (uint64_t k = prev_end; k < size && k < alignUp(prev_end); ++k)
-        if (b[k] != 0) return err("padding after " + labelOf(count), "byte " + std::to_string(k) + " is not zero");
+    if (whole())
+        for (uint64_t k = prev_end; k < size && k < alignUp(prev_end); ++k)
+            if (b[k] != 0) return err("padding after " + labelOf(count), "byte " + std::to_string(k) + " is not zero");
+    if (!whole()) {  // the padding after the table
+        const uint64_t table_end = kHeaderSize + table_size;
+        const uint64_t to = count ? entries[0].offset : alignUp(table_end);
+        uint8_t pad[kAlignment];
+        if (Status s = readAt(table_end, size_t(to - table_end), pad, "padding after section table"); !s.ok()) return s;
+        for (uint64_t k = table_end; k < to; ++k)
+            if (pad[k - table_end] != 0)
+                return err("padding after section table", "byte " + std::to_string(k) + " is not zero");
+    }
     if (alignUp(prev_end) != size)
         return err("header", "field 'file_size': " + std::to_string(size) + " is not the end of the last section (" +
                                  std::to_string(prev_end) + ") rounded up to 64 (trailing bytes)");
@@ -125,7 +178,8 @@ Status AssetReader::Impl::makeDctx(const Entry& e) const {
 }
 
 Status AssetReader::Impl::decodeFrame(const Entry& e, Vector<uint8_t>* out) const {
-    const uint8_t* p = bytes.data() + e.offset;
+    const uint8_t* p = nullptr;
+    if (Status s = frameBytes(e, &p); !s.ok()) return s;
     const size_t n = size_t(e.stored_size);
     if (xxh64(p, n) != e.checksum)
         return sectionErr(e, "field 'checksum': " + hex64(e.checksum) + " does not match the stored bytes");
@@ -262,8 +316,8 @@ Status AssetReader::Impl::parseSections() {
     return Status::success();
 }
 
-Status AssetReader::open(std::string_view name, const AssetLimits& limits, const Allocator& allocator, FillBytes fill,
-                         const void* context) {
+Status AssetReader::open(std::string_view name, const AssetLimits& limits, const Allocator& allocator,
+                         AttachSource attach, const void* context) {
     Status s = Status::success();
     try {
         reset(allocator);
@@ -274,7 +328,7 @@ Status AssetReader::open(std::string_view name, const AssetLimits& limits, const
     Impl& m = *m_impl;
     m.limits = limits;
     try {
-        s = fill(context, m.name.c_str(), &m.bytes);
+        s = attach(context, &m);
         if (s.ok()) s = m.parseSections();
     } catch (const std::bad_alloc&) {
         s = m.err("asset", "out of memory while decoding");
@@ -294,25 +348,28 @@ Status AssetReader::openMemory(const uint8_t* data, size_t size, std::string_vie
     struct Source {
         const uint8_t* data;
         size_t size;
-        uint64_t cap;
-    } source{data, size, limits.max_file_bytes};
-    auto fill = [](const void* context, const char* label, Vector<uint8_t>* bytes) {
+    } source{data, size};
+    auto attach = [](const void* context, Impl* m) {
         const Source& src = *static_cast<const Source*>(context);
-        if (uint64_t(src.size) > src.cap)
-            return Status::error(std::string(label) + ": header: file size " + std::to_string(src.size) +
-                                 " exceeds limit " + std::to_string(src.cap));
-        bytes->assign(src.data, src.data + src.size);
+        if (uint64_t(src.size) > m->limits.max_file_bytes)
+            return Status::error(m->label() + ": header: file size " + std::to_string(src.size) + " exceeds limit " +
+                                 std::to_string(m->limits.max_file_bytes));
+        m->bytes.assign(src.data, src.data + src.size);
+        m->file_size = src.size;
         return Status::success();
     };
-    return open(name, limits, allocator, fill, &source);
+    return open(name, limits, allocator, attach, &source);
 }
 
 Status AssetReader::openFile(std::string_view path, const AssetLimits& limits, const Allocator& allocator) {
-    const uint64_t cap = limits.max_file_bytes;
-    auto fill = [](const void* context, const char* file, Vector<uint8_t>* bytes) {
-        return readFileCapped(file, *static_cast<const uint64_t*>(context), bytes);
+    auto attach = [](const void*, Impl* m) {
+        if (Status s = openForPieces(m->name.c_str(), &m->fd, &m->file_size); !s.ok()) return s;
+        if (m->file_size > m->limits.max_file_bytes)
+            return Status::error(m->label() + ": header: file size " + std::to_string(m->file_size) +
+                                 " exceeds limit " + std::to_string(m->limits.max_file_bytes));
+        return Status::success();
     };
-    return open(path, limits, allocator, fill, &cap);
+    return open(path, limits, allocator, attach, nullptr);
 }
 
 Status AssetReader::verify() const {
@@ -321,8 +378,12 @@ Status AssetReader::verify() const {
     try {
         uint64_t prev_end = kHeaderSize + uint64_t(m.entries.size()) * kEntrySize;
         auto checkPadding = [&](uint64_t from, uint64_t to, const std::string& after) -> Status {
+            uint8_t pad[kAlignment];  // the table's checks bound padding to less than 64 bytes
+            if (to < from || to - from > sizeof pad)
+                return m.err("padding after " + after, "spans " + std::to_string(to - from) + " bytes");
+            if (Status s = m.readAt(from, size_t(to - from), pad, "padding after " + after); !s.ok()) return s;
             for (uint64_t i = from; i < to; ++i)
-                if (m.bytes[size_t(i)] != 0)
+                if (pad[i - from] != 0)
                     return m.err("padding after " + after, "byte " + std::to_string(i) + " is not zero");
             return Status::success();
         };
@@ -337,11 +398,11 @@ Status AssetReader::verify() const {
             prev_end = e.offset + e.stored_size;
             prev_label = "section '" + sectionLabel(e.type, e.index) + "'";
         }
-        if (Status s = checkPadding(prev_end, m.bytes.size(), prev_label); !s.ok()) return s;
+        if (Status s = checkPadding(prev_end, m.file_size, prev_label); !s.ok()) return s;
         // Content of the lazily decoded sections (row filters, crops, depths).
         KeyViewImage k(&m.allocator);
         for (uint32_t v = 0; v < m.key_view_entry.size(); ++v)
-            if (Status s = m.decodeKeyView(v, &k); !s.ok()) return s;
+            if (Status s = m.decodeKeyView(v, &k, {}); !s.ok()) return s;
         RaySliceView r;
         for (uint32_t v = 0; v < m.ray_slice_entry.size(); ++v)
             if (Status s = m.decodeRaySlices(v, &r); !s.ok()) return s;
@@ -353,7 +414,7 @@ Status AssetReader::verify() const {
 
 uint32_t AssetReader::majorVersion() const { return impl().major; }
 uint32_t AssetReader::minorVersion() const { return impl().minor; }
-uint64_t AssetReader::fileSize() const { return impl().open ? impl().bytes.size() : 0; }
+uint64_t AssetReader::fileSize() const { return impl().open ? impl().file_size : 0; }
 std::string_view AssetReader::metadataJson() const { return {impl().metadata.data(), impl().metadata.size()}; }
 const Vector<Camera>& AssetReader::cameras() const { return impl().cameras; }
 const ProxyMesh& AssetReader::proxy() const { return impl().proxy; }
@@ -377,10 +438,11 @@ std::vector<SectionInfo> AssetReader::sections() const {
     return out;
 }
 
-Status AssetReader::decodeKeyView(uint32_t index, KeyViewImage* out) const {
+Status AssetReader::decodeKeyView(uint32_t index, KeyViewImage* out, const KeyViewDecode& what) const {
     try {
-        return impl().decodeKeyView(index, out);
+        return impl().decodeKeyView(index, out, what);
     } catch (const std::bad_alloc&) {
+        emptyKeyView(out);
         return impl().err("section 'key_view[" + std::to_string(index) + "]'", "out of memory");
     }
 }

@@ -30,6 +30,16 @@ inline std::string hex64(uint64_t v) {
     return buf;
 }
 
+// Leaves `k` without an image (no crop, no pixels), its buffers kept for the next decode.
+inline void emptyKeyView(KeyViewImage* k) {
+    k->width = k->height = k->crop_x = k->crop_y = k->crop_w = k->crop_h = 0;
+    k->rgba.clear();
+    k->depth.clear();
+    k->depth_code.clear();
+    k->depth_scale = 1;
+    k->depth_near = k->depth_far = 0;
+}
+
 }  // namespace detail
 
 struct AssetReader::Impl {
@@ -43,13 +53,16 @@ struct AssetReader::Impl {
           cameras(ref<Camera>()),
           bsp(ref<BspNode>()),
           key_view_entry(ref<int64_t>()),
-          ray_slice_entry(ref<int64_t>()) {
+          ray_slice_entry(ref<int64_t>()),
+          frame_buf(ref<uint8_t>()),
+          payload_buf(ref<uint8_t>()) {
         proxy.positions = Vector<float>(ref<float>());
         proxy.indices = Vector<uint32_t>(ref<uint32_t>());
         visibility.bits = Vector<uint64_t>(ref<uint64_t>());
     }
     ~Impl() {
         if (dctx) ZSTD_freeDCtx(dctx);
+        detail::closePieces(fd);
     }
     Impl(const Impl&) = delete;
     Impl& operator=(const Impl&) = delete;
@@ -62,7 +75,12 @@ struct AssetReader::Impl {
     Allocator allocator;
     String name;  // file name as given
     AssetLimits limits;
+    // The source: a memory open keeps a copy of the whole asset in `bytes` (fd < 0); a file open
+    // keeps the file open (fd) and `bytes` holds only the header and section table, every frame
+    // being read when it is decoded (so opening costs the small sections, not the file's size).
     Vector<uint8_t> bytes;
+    int fd = -1;
+    uint64_t file_size = 0;  // the source's size (the file's at open)
     bool open = false;
     uint16_t major = 0, minor = 0;
     Vector<detail::Entry> entries;
@@ -75,6 +93,14 @@ struct AssetReader::Impl {
     Vector<int64_t> ray_slice_entry;  // entry index per view, kNone when absent
     // Created at the first decode, on the allocator; decodes are serialised (one thread at a time).
     mutable ZSTD_DCtx* dctx = nullptr;
+    mutable Vector<uint8_t> frame_buf;    // a file source's frame as read (reused)
+    mutable Vector<uint8_t> payload_buf;  // a key view's decoded payload (reused)
+
+    bool whole() const { return fd < 0; }
+    // `n` bytes at `offset` of the source into `dst`; `where` names the section for messages.
+    Status readAt(uint64_t offset, size_t n, uint8_t* dst, const std::string& where) const;
+    // The stored bytes of `e`: in place for a memory source, read into frame_buf for a file.
+    Status frameBytes(const detail::Entry& e, const uint8_t** p) const;
 
     Status err(const std::string& where, const std::string& what) const {
         return Status::error(label() + ": " + where + ": " + what);
@@ -92,7 +118,8 @@ struct AssetReader::Impl {
     Status parseProxy(const Vector<uint8_t>& p);
     Status parseVisibility(const Vector<uint8_t>& p);
     Status parseBsp(const Vector<uint8_t>& p);
-    Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
+    Status decodeKeyView(uint32_t index, KeyViewImage* out, const KeyViewDecode& what) const;
+    Status decodeKeyViewInto(uint32_t index, KeyViewImage* out, const KeyViewDecode& what) const;
     Status keyViewCrop(uint32_t index, uint32_t crop[4]) const;
     Status makeDctx(const detail::Entry& e) const;
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;

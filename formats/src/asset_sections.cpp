@@ -128,11 +128,32 @@ Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
         return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
     if (Status s = makeDctx(e); !s.ok()) return s;
     uint8_t head[kKeyViewHeaderSize];
-    ZSTD_inBuffer in = {bytes.data() + e.offset, size_t(e.stored_size), 0};
+    // A memory source is decoded in place; a file's frame is read in pieces, as zstd needs them
+    // (the first block is usually all it needs).
+    constexpr size_t kPiece = 16 << 10;
+    uint64_t read_to = 0;  // bytes of the frame read so far (file source)
+    ZSTD_inBuffer in = {nullptr, 0, 0};
+    if (whole()) {
+        in = {bytes.data() + e.offset, size_t(e.stored_size), 0};
+        read_to = e.stored_size;
+    } else {
+        frame_buf.resize(size_t(e.stored_size < kPiece ? e.stored_size : kPiece));
+    }
     ZSTD_outBuffer out = {head, sizeof head, 0};
     ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+    const std::string where = "section '" + sectionLabel(e.type, e.index) + "'";
     // Each call consumes input or fills output; stop when neither moves (a truncated frame).
     for (size_t in_before = size_t(-1), out_before = size_t(-1); out.pos < out.size;) {
+        if (in.pos == in.size && read_to < e.stored_size) {
+            const size_t n = size_t(e.stored_size - read_to < kPiece ? e.stored_size - read_to : kPiece);
+            if (Status s = readAt(e.offset + read_to, n, frame_buf.data(), where); !s.ok()) {
+                ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+                return s;
+            }
+            in = {frame_buf.data(), n, 0};
+            read_to += n;
+            in_before = out_before = size_t(-1);
+        }
         if (in.pos == in_before && out.pos == out_before) break;
         in_before = in.pos, out_before = out.pos;
         const size_t r = ZSTD_decompressStream(dctx, &out, &in);
@@ -159,17 +180,26 @@ Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
     return Status::success();
 }
 
-Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const {
+Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out, const KeyViewDecode& what) const {
+    const Status s = decodeKeyViewInto(index, out, what);
+    if (!s.ok()) emptyKeyView(out);  // no half-decoded image
+    return s;
+}
+
+// Decodes into `out`'s own vectors, so a caller that decodes view after view into one image
+// allocates (and the OS zero-fills) nothing after the first few.
+Status AssetReader::Impl::decodeKeyViewInto(uint32_t index, KeyViewImage* out, const KeyViewDecode& what) const {
     if (!open) return notOpen();
     if (index >= key_view_entry.size())
         return err("section 'key_view'", "index " + std::to_string(index) + " is not below the view count " +
                                              std::to_string(key_view_entry.size()));
     const Entry& e = entries[size_t(key_view_entry[index])];
-    Vector<uint8_t> p(ref<uint8_t>());
+    Vector<uint8_t>& p = payload_buf;
     if (Status s = decodeFrame(e, &p); !s.ok()) return s;
     ByteReader r(p.data(), p.size());
-    // Built beside `out`, on out's allocator, and moved in only when whole.
-    KeyViewImage k(out->rgba.get_allocator().source());
+    KeyViewImage& k = *out;
+    k.depth_scale = 1;
+    k.depth_near = k.depth_far = 0;
     k.width = r.u32();
     k.height = r.u32();
     k.crop_x = r.u32();
@@ -209,6 +239,8 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
     uint32_t bad_row = 0;
     if (!unfilterRows(p.data() + kKeyViewHeaderSize, k.crop_w, k.crop_h, k.rgba.data(), &bad_row))
         return sectionErr(e, "field 'row_filter': row " + std::to_string(bad_row) + " has an unknown filter type");
+    k.depth.clear();
+    k.depth_code.clear();
     if (depth) {
         ByteReader dr(p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h), 8);
         const float near = dr.f32(), far = dr.f32();
@@ -218,32 +250,36 @@ Status AssetReader::Impl::decodeKeyView(uint32_t index, KeyViewImage* out) const
         const uint8_t* codes = p.data() + kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + 8;
         const double step = (double(far) - double(near)) / 254.0;
         k.depth_near = near, k.depth_far = far;
-        Vector<uint8_t> stored(size_t(dw) * dh, 0, ref<uint8_t>());
-        for (uint32_t y = 0; y < dh; ++y) {
-            uint8_t prev = 0;
-            for (uint32_t x = 0; x < dw; ++x) {
-                const size_t i = size_t(y) * dw + x;
-                prev = stored[i] = uint8_t(prev + codes[i]);
+        // Codes are stored as differences along each row (of pixels, or of 2x2 blocks).
+        auto undelta = [&](uint8_t* dst) {
+            for (uint32_t y = 0; y < dh; ++y) {
+                uint8_t prev = 0;
+                const uint8_t* src = codes + size_t(y) * dw;
+                uint8_t* row = dst + size_t(y) * dw;
+                for (uint32_t x = 0; x < dw; ++x) row[x] = prev = uint8_t(prev + src[x]);
             }
-        }
+        };
+        k.depth_code.resize(size_t(n));
         if (!half) {
-            k.depth_code = std::move(stored);
+            undelta(k.depth_code.data());
         } else {  // every pixel of a block with alpha > 0 takes the block's code
             k.depth_scale = 2;
-            k.depth_code.assign(size_t(n), 0);
+            Vector<uint8_t> stored(size_t(dw) * dh, 0, ref<uint8_t>());
+            undelta(stored.data());
             for (uint32_t y = 0; y < k.crop_h; ++y)
                 for (uint32_t x = 0; x < k.crop_w; ++x) {
                     const size_t i = size_t(y) * k.crop_w + x;
-                    if (k.rgba[i * 4 + 3] != 0) k.depth_code[i] = stored[size_t(y / 2) * dw + x / 2];
+                    k.depth_code[i] = k.rgba[i * 4 + 3] != 0 ? stored[size_t(y / 2) * dw + x / 2] : 0;
                 }
         }
-        float value[256];
-        value[0] = 0.0f;
-        for (int q = 1; q < 256; ++q) value[q] = float(double(near) + double(q - 1) * step);
-        k.depth.resize(size_t(n));
-        for (size_t i = 0; i < size_t(n); ++i) k.depth[i] = value[k.depth_code[i]];
+        if (what.float_depth) {
+            float value[256];
+            value[0] = 0.0f;
+            for (int q = 1; q < 256; ++q) value[q] = float(double(near) + double(q - 1) * step);
+            k.depth.resize(size_t(n));
+            for (size_t i = 0; i < size_t(n); ++i) k.depth[i] = value[k.depth_code[i]];
+        }
     }
-    *out = std::move(k);
     return Status::success();
 }
 

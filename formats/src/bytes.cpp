@@ -86,6 +86,47 @@ std::string sysError(const std::string& path, const char* what) {
 
 }  // namespace
 
+namespace detail {
+
+Status openForPieces(const char* path, int* fd_out, uint64_t* size) {
+    *fd_out = -1;
+    const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return Status::error(sysError(path, "cannot open"));
+    struct stat st;
+    if (::fstat(fd, &st) != 0) {
+        Status s = Status::error(sysError(path, "cannot stat"));
+        ::close(fd);
+        return s;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        ::close(fd);
+        return Status::error(std::string(path) + ": not a regular file");
+    }
+    *fd_out = fd;
+    *size = uint64_t(st.st_size);
+    return Status::success();
+}
+
+Status readPiece(int fd, uint64_t offset, size_t n, uint8_t* dst) {
+    size_t done = 0;
+    while (done < n) {
+        const ssize_t r = ::pread(fd, dst + done, n - done, off_t(offset + done));
+        if (r < 0 && errno == EINTR) continue;
+        if (r < 0) return Status::error(std::string("read failed: ") + std::strerror(errno));
+        if (r == 0)
+            return Status::error("the file shrank since it was opened: " + std::to_string(n) + " bytes at offset " +
+                                 std::to_string(offset) + " are no longer there (truncated)");
+        done += size_t(r);
+    }
+    return Status::success();
+}
+
+void closePieces(int fd) {
+    if (fd >= 0) ::close(fd);
+}
+
+}  // namespace detail
+
 uint64_t checksumXxh64(const void* data, size_t size, uint64_t seed) { return detail::xxh64(data, size, seed); }
 
 namespace {

@@ -57,4 +57,12 @@ private:
 // names it normatively; tests/formats check the reference test vectors.
 uint64_t xxh64(const void* data, size_t size, uint64_t seed = 0);
 
+// A file read in pieces (the asset reader's file source): opened read-only, close-on-exec, and
+// refused unless it is a regular file; `size` is its size at open. Messages name `path`.
+Status openForPieces(const char* path, int* fd, uint64_t* size);
+// Reads exactly `n` bytes at `offset` (pread, retried on EINTR); a short read (the file shrank
+// since it was opened) is an error that says so. The message names no file: callers add where.
+Status readPiece(int fd, uint64_t offset, size_t n, uint8_t* dst);
+void closePieces(int fd);
+
 }  // namespace ibvr::formats::detail

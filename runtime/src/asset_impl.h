@@ -36,9 +36,10 @@ struct ibvr_asset {
     uint64_t slotBytes() const { return slotBytesAt(slotWidth(), slotHeight()); }
 
     // Thread-safe decode of one key view.
-    ibvr::formats::Status decodeKeyView(uint32_t index, ibvr::formats::KeyViewImage* out) const {
+    ibvr::formats::Status decodeKeyView(uint32_t index, ibvr::formats::KeyViewImage* out,
+                                        const ibvr::formats::KeyViewDecode& what = {}) const {
         std::lock_guard<std::mutex> lock(decode_mutex);
-        return reader.decodeKeyView(index, out);
+        return reader.decodeKeyView(index, out, what);
     }
     // Thread-safe read of one key view's crop (x, y, w, h) from the start of its frame.
     ibvr::formats::Status keyViewCrop(uint32_t index, uint32_t crop[4]) const {

@@ -10,6 +10,25 @@
 
 namespace ibvr::runtime {
 
+namespace {
+
+// Writes a crop of w x h texels of `texel` bytes at (1, 1) of a slot of slot_w x slot_h texels,
+// every other texel zero; each byte is written once (the slot is rewritten for every upload).
+void placeInSlot(const uint8_t* crop, uint32_t w, uint32_t h, size_t texel, uint32_t slot_w, uint32_t slot_h,
+                 uint8_t* slot) {
+    const size_t stride = size_t(slot_w) * texel, row = size_t(w) * texel;
+    std::memset(slot, 0, stride);
+    for (uint32_t y = 0; y < h; ++y) {
+        uint8_t* dst = slot + (size_t(y) + 1) * stride;
+        std::memset(dst, 0, texel);
+        std::memcpy(dst + texel, crop + size_t(y) * row, row);
+        std::memset(dst + texel + row, 0, stride - texel - row);
+    }
+    std::memset(slot + (size_t(h) + 1) * stride, 0, (size_t(slot_h) - h - 1) * stride);
+}
+
+}  // namespace
+
 Residency::Residency(const Host& host, const GlApi& gl)
     : m_host(host),
       m_gl(gl),
@@ -27,6 +46,7 @@ Residency::Residency(const Host& host, const GlApi& gl)
 std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap, uint32_t max_uploads,
                             int32_t prefetch, bool allocate_all) {
     m_asset = asset;
+    m_img.emplace(&asset->allocator);
     m_max_uploads = max_uploads;
     m_prefetch = prefetch;
     const uint32_t view_count = uint32_t(asset->reader.cameras().size());
@@ -187,8 +207,10 @@ bool Residency::grow(uint32_t wanted, uint32_t want_w, uint32_t want_h, ibvr_fra
 // Decodes key view `view` into slot `slot`. False (and logs) when the view is bad.
 bool Residency::upload(uint32_t view, int32_t slot) {
     const GlApi& gl = m_gl;
-    formats::KeyViewImage img(&m_asset->allocator);
-    formats::Status st = m_asset->decodeKeyView(view, &img);
+    formats::KeyViewImage& img = *m_img;
+    formats::KeyViewDecode what;
+    what.float_depth = false;  // the slots take the 8-bit codes
+    formats::Status st = m_asset->decodeKeyView(view, &img, what);
     const formats::Camera& cam = m_asset->reader.cameras()[view];
     if (st.ok() && (img.width != cam.width || img.height != cam.height || img.crop_x > img.width ||
                     img.crop_w > img.width - img.crop_x || img.crop_y > img.height ||
@@ -208,10 +230,7 @@ bool Residency::upload(uint32_t view, int32_t slot) {
     // filtering at the crop's edges blends with transparency, exactly as the uncropped key view
     // would (outside its crop a key view is transparent), and CLAMP_TO_EDGE makes everything
     // outside transparent.
-    std::fill_n(m_staging.begin(), size_t(m_slot_w) * m_slot_h * 4, uint8_t(0));
-    const size_t row_bytes = size_t(img.crop_w) * 4;
-    for (uint32_t y = 0; y < img.crop_h; ++y)
-        std::memcpy(&m_staging[((size_t(y) + 1) * m_slot_w + 1) * 4], &img.rgba[size_t(y) * row_bytes], row_bytes);
+    placeInSlot(img.rgba.data(), img.crop_w, img.crop_h, 4, m_slot_w, m_slot_h, m_staging.data());
     gl.glActiveTexture(GL_TEXTURE0);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_views);
     gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(m_slot_w), GLsizei(m_slot_h), 1, GL_RGBA,
@@ -254,9 +273,7 @@ void Residency::uploadDepth(const formats::KeyViewImage& img, const formats::Cam
     // One depth only (near = far): any step keeps it at code 1; one a thousandth of the depth.
     if (!(step > 0)) step = std::max(1e-3 * std::fabs(far_z), 1e-6) / 254.0;
     const double lo = near_z - step, scale = 255.0 * step;
-    std::fill_n(m_depth_staging.begin(), size_t(m_slot_w) * m_slot_h, uint8_t(0));
-    for (uint32_t y = 0; y < img.crop_h; ++y)
-        std::memcpy(&m_depth_staging[(size_t(y) + 1) * m_slot_w + 1], codes + size_t(y) * img.crop_w, img.crop_w);
+    placeInSlot(codes, img.crop_w, img.crop_h, 1, m_slot_w, m_slot_h, m_depth_staging.data());
     fillEmptyDepthCodes(m_depth_staging.data(), m_slot_w, m_slot_h, m_fill_scratch.data());
     gl.glActiveTexture(GL_TEXTURE2);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_depths);

@@ -18,6 +18,7 @@
 #include <ibvr/ibvr.h>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 namespace ibvr::runtime {
@@ -113,6 +114,9 @@ private:
     HostVector<uint16_t> m_crop_w, m_crop_h;          // per view, once read (fitCrop)
     HostVector<uint8_t> m_excluded;
     HostVector<int32_t> m_view_slot;
+    // The key view being uploaded, on the asset's allocator, reused so that decoding view after
+    // view allocates nothing after the first few.
+    std::optional<formats::KeyViewImage> m_img;
     HostVector<uint8_t> m_staging;        // one slot of RGBA8
     HostVector<uint8_t> m_depth_staging;  // one slot of R8 depth codes (assets with depth planes)
     HostVector<uint32_t> m_fill_scratch;  // of fillEmptyDepthCodes: one slot's texels

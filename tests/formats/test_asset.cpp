@@ -16,6 +16,9 @@
 #include <zstd.h>
 #include <limits>
 
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -43,11 +46,29 @@ std::vector<uint8_t> committedGolden() {
     return std::vector<uint8_t>(s.begin(), s.end());
 }
 
-// Opens, then verifies; the first failure's message, or "" when both succeed.
+// The same bytes as a file (x.olf in a temporary directory made once).
+std::string asFile(const std::vector<uint8_t>& bytes) {
+    static const std::string dir = ibvr::test::makeTempDir("asset_file_source");
+    const std::string path = dir + "/x.olf";
+    ibvr::test::writeFileBytes(path, std::string(bytes.begin(), bytes.end()));
+    return path;
+}
+
+// Opens, then verifies; the first failure's message, or "" when both succeed. Both sources are
+// tried, memory (the whole asset at hand) and file (frames read when decoded), and must fail
+// alike: the same message, the file's path in place of the name.
 std::string openAndVerify(const std::vector<uint8_t>& bytes, const AssetLimits& limits = {}) {
     AssetReader r;
     Status s = openBytes(bytes, &r, limits);
     if (s.ok()) s = r.verify();
+    const std::string path = asFile(bytes);
+    AssetReader f;
+    Status fs = f.openFile(path, limits);
+    if (fs.ok()) fs = f.verify();
+    std::string file_message = fs.message;
+    if (file_message.rfind(path, 0) == 0) file_message = "x.olf" + file_message.substr(path.size());
+    EXPECT_EQ(s.ok(), fs.ok());
+    EXPECT_EQ(s.message, file_message);
     return s.ok() ? std::string() : s.message;
 }
 
@@ -817,4 +838,165 @@ TEST(Asset, KeyViewCropFromTheFrameStartEqualsTheDecode) {
     KeyViewImage again;
     ASSERT_TRUE(r.decodeKeyView(1, &again).ok());
     EXPECT_EQ(again.rgba, big.rgba);
+}
+
+// ---- The file source: frames read when decoded ---------------------------------------------------
+
+namespace {
+
+// An allocator that counts what is live and its peak (a size header before each block).
+struct CountingHeap {
+    size_t live = 0, peak = 0;
+    static void* alloc(void* user, size_t size, size_t alignment) {
+        auto* h = static_cast<CountingHeap*>(user);
+        const size_t head = alignment > 16 ? alignment : 16;
+        auto* raw = static_cast<uint8_t*>(std::aligned_alloc(head, (size + head + head - 1) / head * head));
+        if (!raw) return nullptr;
+        std::memcpy(raw + head - 16, &size, sizeof size);
+        std::memcpy(raw + head - 8, &head, sizeof head);
+        h->live += size;
+        if (h->live > h->peak) h->peak = h->live;
+        return raw + head;
+    }
+    static void free(void* user, void* p) {
+        auto* h = static_cast<CountingHeap*>(user);
+        auto* b = static_cast<uint8_t*>(p);
+        size_t size, head;
+        std::memcpy(&size, b - 16, sizeof size);
+        std::memcpy(&head, b - 8, sizeof head);
+        h->live -= size;
+        std::free(b - head);
+    }
+    Allocator allocator() { return Allocator{alloc, free, this}; }
+};
+
+// `count` views of 200 x 150 noise (incompressible: about 120 KB a frame).
+AssetData noiseAsset(size_t count) {
+    AssetData a = golden::tinyAsset();
+    a.ray_slices.clear();
+    Camera cam = a.cameras[0];
+    cam.width = 220, cam.height = 170;
+    KeyViewImage kv = a.key_views[0];
+    kv.width = 220, kv.height = 170, kv.crop_x = 10, kv.crop_y = 10, kv.crop_w = 200, kv.crop_h = 150;
+    kv.depth.clear();
+    kv.rgba.resize(size_t(200) * 150 * 4);
+    a.cameras.assign(count, cam);
+    a.key_views.assign(count, kv);
+    uint32_t x = 777;
+    for (KeyViewImage& k : a.key_views)
+        for (uint8_t& b : k.rgba) b = uint8_t((x = x * 1103515245u + 12345u) >> 24);
+    a.visibility.view_count = uint32_t(count);
+    a.visibility.words_per_vertex = uint32_t((count + 63) / 64);
+    a.visibility.bits.assign(size_t(a.proxy.positions.size() / 3) * a.visibility.words_per_vertex, 0);
+    for (size_t i = 0; i < a.visibility.bits.size(); ++i) {
+        const size_t first = (i % a.visibility.words_per_vertex) * 64;  // the views this word holds
+        const size_t n = count - first < 64 ? count - first : 64;
+        a.visibility.bits[i] = n == 64 ? ~0ull : (1ull << n) - 1;
+    }
+    return a;
+}
+
+}  // namespace
+
+TEST(AssetFile, OpensWithoutReadingTheKeyViewsAndDecodesTheSame) {
+    const AssetData in = noiseAsset(24);
+    std::vector<uint8_t> bytes;
+    const Status enc = encodeAsset(in, &bytes, 1);
+    ASSERT_TRUE(enc.ok()) << enc.message;
+    const std::string path = asFile(bytes);
+
+    CountingHeap memory_heap, file_heap;
+    AssetReader from_memory, from_file;
+    ASSERT_TRUE(from_memory.openMemory(bytes.data(), bytes.size(), "x.olf", {}, memory_heap.allocator()).ok());
+    const Status s = from_file.openFile(path, {}, file_heap.allocator());
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_GE(memory_heap.peak, bytes.size());    // the copy of the whole asset
+    EXPECT_LT(file_heap.peak, bytes.size() / 4);  // header, table, small sections, zstd context
+    EXPECT_EQ(from_file.fileSize(), bytes.size());
+    ASSERT_TRUE(from_file.verify().ok());
+    AssetData out;
+    ASSERT_TRUE(from_file.decodeAll(&out).ok());
+    ibvr::test::expectEqual(in, out);
+    // Crops from the frame's first pieces (a frame here is several 16 KiB pieces).
+    for (uint32_t v = 0; v < from_file.keyViewCount(); ++v) {
+        uint32_t crop[4] = {};
+        ASSERT_TRUE(from_file.keyViewCrop(v, crop).ok()) << v;
+        EXPECT_EQ(crop[0], 10u);
+        EXPECT_EQ(crop[1], 10u);
+        EXPECT_EQ(crop[2], 200u);
+        EXPECT_EQ(crop[3], 150u);
+    }
+}
+
+TEST(AssetFile, AFileChangedAfterOpenGivesErrorsNotPixels) {
+    std::vector<uint8_t> bytes;
+    const Status enc = encodeAsset(noiseAsset(3), &bytes, 1);
+    ASSERT_TRUE(enc.ok()) << enc.message;
+    const std::string path = asFile(bytes);
+    AssetReader r;
+    ASSERT_TRUE(r.openFile(path).ok());
+    const auto sections = r.sections();
+    const auto kv =
+        std::find_if(sections.begin(), sections.end(), [](const SectionInfo& s) { return s.name == "key_view[2]"; });
+    ASSERT_NE(kv, sections.end());
+    // One byte of view 2 changed in place: its checksum fails; the others still decode.
+    {
+        std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(std::streamoff(kv->offset + kv->stored_size / 2));
+        f.put(char(bytes[size_t(kv->offset + kv->stored_size / 2)] ^ 0x40));
+    }
+    KeyViewImage k;
+    Status s = r.decodeKeyView(2, &k);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("section 'key_view[2]': field 'checksum'"), std::string::npos) << s.message;
+    EXPECT_TRUE(r.decodeKeyView(0, &k).ok());
+    // Truncated under the reader: the missing frame is an error that says so.
+    fs::resize_file(path, kv->offset + 10);
+    s = r.decodeKeyView(2, &k);
+    EXPECT_FALSE(s.ok());
+    EXPECT_EQ(s.message.rfind(path + ": section 'key_view[2]': ", 0), 0u) << s.message;
+    EXPECT_NE(s.message.find("truncated"), std::string::npos) << s.message;
+    uint32_t crop[4];
+    EXPECT_FALSE(r.keyViewCrop(2, crop).ok());
+    EXPECT_FALSE(r.verify().ok());
+}
+
+TEST(AssetFile, ADirectoryIsNotAnAsset) {
+    AssetReader r;
+    const std::string dir = ibvr::test::makeTempDir("asset_dir");
+    const Status s = r.openFile(dir);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("not a regular file"), std::string::npos) << s.message;
+}
+
+TEST(AssetFile, PaddingAfterAKeyViewIsCheckedWhenTheViewIsRead) {
+    std::vector<uint8_t> bytes;
+    const Status enc = encodeAsset(noiseAsset(3), &bytes, 1);
+    ASSERT_TRUE(enc.ok()) << enc.message;
+    AssetReader probe;
+    ASSERT_TRUE(openBytes(bytes, &probe).ok());
+    uint32_t view = 3;
+    uint64_t end = 0;
+    for (const SectionInfo& s : probe.sections()) {
+        if (s.name.rfind("key_view[", 0) != 0 || (s.offset + s.stored_size) % 64 == 0) continue;
+        view = uint32_t(std::stoul(s.name.substr(9)));
+        end = s.offset + s.stored_size;
+        break;
+    }
+    ASSERT_LT(view, 3u) << "every key-view frame ends on a 64-byte boundary";
+    bytes[size_t(end)] = 7;
+    AssetReader r;
+    ASSERT_TRUE(r.openFile(asFile(bytes)).ok());  // read when the view is
+    KeyViewImage k;
+    const Status s = r.decodeKeyView(view, &k);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("padding after section 'key_view[" + std::to_string(view) + "]': byte " +
+                             std::to_string(end) + " is not zero"),
+              std::string::npos)
+        << s.message;
+    for (uint32_t v = 0; v < 3; ++v) {
+        if (v != view) {
+            EXPECT_TRUE(r.decodeKeyView(v, &k).ok()) << v;
+        }
+    }
 }

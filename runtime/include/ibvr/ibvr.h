@@ -40,16 +40,18 @@
  *
  * Memory
  *   - Everything the library allocates comes from the allocator given at creation (ibvr_allocator;
- *     default malloc/free): the objects, the file's bytes, the parsed sections, zstd's decompression
+ *     default malloc/free): the objects, the asset's bytes, the parsed sections, zstd's decompression
  *     context, decoded key views, per-frame buffers (vertex data, view selections, upload staging)
  *     and the asset's name. A renderer uses its own create-info's allocator for what it owns and the
  *     asset's for decoding key views. On success paths nothing else is allocated (tested by counting
  *     operator new during open and streaming draws).
  *   - Exceptions: the text of a failure or log message is built with std::string (heap) on the way
  *     out; the GL driver allocates as it sees fit.
- *   - Memory use: an open asset holds its file's bytes plus its small sections decoded (cameras,
- *     proxy, visibility bits, BSP); a renderer holds one staging buffer of a key-view slot and its
- *     per-frame arrays, proportional to the proxy's triangle count.
+ *   - Memory use: an open asset holds its header, section table and small sections decoded
+ *     (cameras, proxy, visibility bits, BSP), plus a copy of all its bytes when opened from memory
+ *     or, opened from a file, one buffer of the largest key-view frame read so far; a renderer
+ *     holds one staging buffer of a key-view slot and its per-frame arrays, proportional to the
+ *     proxy's triangle count.
  *
  * Caps on untrusted input (ibvr_asset_open_info; zero selects the default)
  *   file size 16 GiB, 65536 views, 8192 x 8192 pixels per key view (2^26), 2^26 proxy triangles,
@@ -183,8 +185,13 @@ typedef struct ibvr_asset_open_info {
  * Failure modes: IBVR_ERROR_IO (cannot open/read), IBVR_ERROR_INVALID_ASSET (corrupt or unsupported;
  * the message names file, section, field; also an asset over a cap), IBVR_ERROR_OUT_OF_MEMORY,
  * IBVR_ERROR_INVALID_ARGUMENT (NULL path or out_asset, half-set allocator, unknown struct_size).
- * The file is read during the call; it may change or disappear afterwards. `path` and `info` need to
- * live only during the call. */
+ * The asset keeps the file open (one descriptor, close-on-exec, until ibvr_asset_destroy) and reads
+ * only the header, the table and the small sections here; each key view's frame is read when a
+ * renderer first needs it, so opening costs what it reads, not the file's size. Renaming or
+ * deleting the file afterwards is harmless (ibvr-bake replaces assets by rename); changing it in
+ * place makes the changed key views fail their checksums when read (logged, left out of frames,
+ * never drawn unverified). ibvr_asset_open_memory reads everything at once instead. `path` and
+ * `info` need to live only during the call. */
 IBVR_API ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_open_info* info, ibvr_asset** out_asset,
                                           ibvr_error* out_error);
 

@@ -6,9 +6,10 @@
 // a caller can decode one view without touching the others. No global state; a reader may be used
 // from one thread at a time, distinct readers from distinct threads.
 //
-// Memory: every buffer the reader holds (its copy of the file, the parsed sections, scratch for
-// decoding) and its zstd context come from the Allocator given at open (allocator.h; default:
-// malloc). A decoded key view goes into the caller's KeyViewImage, with that object's allocator.
+// Memory: every buffer the reader holds (its copy of a memory source, or a file's header, table and
+// last frame read; the parsed sections; scratch for decoding) and its zstd context come from the
+// Allocator given at open (allocator.h; default: malloc). A decoded key view goes into the caller's KeyViewImage, with
+// that object's allocator.
 #pragma once
 
 #include <ibvr/formats/allocator.h>
@@ -31,6 +32,11 @@ struct SectionInfo {
     uint64_t offset = 0, stored_size = 0, decoded_size = 0;
 };
 
+// What decodeKeyView fills beyond the colours, the crop and the depth codes.
+struct KeyViewDecode {
+    bool float_depth = true;  // KeyViewImage::depth (per pixel, world units)
+};
+
 class AssetReader {
 public:
     AssetReader();
@@ -42,8 +48,13 @@ public:
 
     // Parses and validates header, section table and the small sections (metadata, cameras, proxy,
     // visibility, BSP); key views and ray slices are validated for bounds but decoded on demand.
-    // `name` is used in messages only. The reader copies `data`. `allocator` serves everything the
-    // reader allocates until it is destroyed or opens another asset.
+    // `name` is used in messages only. `allocator` serves everything the reader allocates until it
+    // is destroyed or opens another asset.
+    // openMemory copies `data`. openFile keeps the file open (close-on-exec) and reads only the
+    // header, the table and the small sections at open, then each key view's frame when it is
+    // decoded: memory and open time follow what is read, not the file's size. A file's key-view
+    // and ray-slice frames are checked (checksum, content, the padding after them) when they are
+    // read, so a file changed after open gives errors, never unverified pixels.
     Status openMemory(const uint8_t* data, size_t size, std::string_view name, const AssetLimits& limits = {},
                       const Allocator& allocator = {});
     Status openFile(std::string_view path, const AssetLimits& limits = {}, const Allocator& allocator = {});
@@ -63,9 +74,11 @@ public:
     uint32_t keyViewCount() const;
     bool hasRaySlices() const;
 
-    // Decodes key view `index` (its own zstd frame, checksum verified) into `out`, whose vectors keep
-    // their allocator.
-    Status decodeKeyView(uint32_t index, KeyViewImage* out) const;
+    // Decodes key view `index` (its own zstd frame, checksum verified) into `out`, reusing its
+    // vectors (they keep their allocator and capacity, so decoding view after view into one image
+    // stops allocating). On failure `out` is left empty (no crop, no pixels). `what` may skip the
+    // float depths for a consumer that keeps the 8-bit codes (depth_code, depth_near, depth_far).
+    Status decodeKeyView(uint32_t index, KeyViewImage* out, const KeyViewDecode& what = {}) const;
     // The crop rectangle of key view `index` (x, y, w, h), from the first bytes of its frame
     // without decoding the rest (about a tenth of a decode's time) and without verifying the
     // frame's checksum: for sizing, not for trusting the pixels. Checked against the camera.
@@ -81,10 +94,10 @@ private:
     };
     const Impl& impl() const;  // a moved-from reader behaves as one that opened nothing
     void reset(const Allocator& allocator);
-    // `fill` puts the file's bytes in place; a plain callback, since std::function would allocate.
-    // It gets the name as the reader keeps it, NUL-terminated.
-    using FillBytes = Status (*)(const void* context, const char* name, Vector<uint8_t>* bytes);
-    Status open(std::string_view name, const AssetLimits& limits, const Allocator& allocator, FillBytes fill,
+    // `attach` sets up the source (the bytes of a memory open, the file of a file open) in the new
+    // Impl, whose `name` is set; a plain callback, since std::function would allocate.
+    using AttachSource = Status (*)(const void* context, Impl* impl);
+    Status open(std::string_view name, const AssetLimits& limits, const Allocator& allocator, AttachSource attach,
                 const void* context);
     std::unique_ptr<Impl, ImplDeleter> m_impl;
 };
