@@ -79,12 +79,12 @@ Status AssetReader::Impl::parseHeaderAndTable() {
     const uint64_t header_checksum = loadU64(b + kHdrChecksum);
     if (xxh64(b, kHdrChecksum) != header_checksum)
         return err("header", "field 'header_checksum': " + hex64(header_checksum) + " does not match the header bytes");
-    const uint64_t file_size = loadU64(b + kHdrFileSize);
-    if (file_size > limits.max_file_bytes)
-        return err("header", overLimit("file_size", file_size, limits.max_file_bytes));
-    if (file_size != size)
-        return err("header", "field 'file_size': records " + std::to_string(file_size) + " bytes but the file has " +
-                                 std::to_string(size) + (size < file_size ? " (truncated)" : " (trailing bytes)"));
+    const uint64_t recorded = loadU64(b + kHdrFileSize);
+    if (recorded > limits.max_file_bytes)
+        return err("header", overLimit("file_size", recorded, limits.max_file_bytes));
+    if (recorded != size)
+        return err("header", "field 'file_size': records " + std::to_string(recorded) + " bytes but the file has " +
+                                 std::to_string(size) + (size < recorded ? " (truncated)" : " (trailing bytes)"));
     const uint32_t count = loadU32(b + kHdrSectionCount);
     if (count > limits.max_sections) return err("header", overLimit("section_count", count, limits.max_sections));
     const uint32_t entry_size = loadU32(b + kHdrEntrySize);
