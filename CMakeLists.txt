@@ -60,6 +60,8 @@ endif()
 find_package(glm CONFIG REQUIRED)
 if(IBVR_BUILD_BAKER)
   find_package(CGAL CONFIG REQUIRED)
+  # Google Highway (libhwy-dev): the ray caster's SIMD kernel, dispatched at run time.
+  find_package(hwy CONFIG REQUIRED)
 endif()
 if(IBVR_BUILD_RUNTIME OR IBVR_BUILD_SAMPLES)
   pkg_check_modules(GLES REQUIRED IMPORTED_TARGET glesv2)

@@ -8,7 +8,11 @@ add_library(ibvr::baker ALIAS ibvr_baker)
 target_include_directories(ibvr_baker PUBLIC include PRIVATE src)
 target_link_libraries(ibvr_baker
   PUBLIC ibvr_formats ibvr_rayslices Threads::Threads
-  PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB CGAL::CGAL zstd::libzstd_shared)
+  PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB CGAL::CGAL zstd::libzstd_shared hwy::hwy)
+# The ray caster's scalar and SIMD kernels must round alike on every CPU (raycast_simd.h): no
+# contraction of a * b + c into fused multiply-adds, which only some targets would do.
+set_source_files_properties(src/raycast/raycast.cpp src/raycast/raycast_simd.cpp src/raycast/raycast_bricks.cpp
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_compile_definitions(ibvr_baker PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}"
   CGAL_DISABLE_GMP=0)
 ibvr_set_warnings(ibvr_baker)

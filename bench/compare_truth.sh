@@ -41,7 +41,7 @@ while [ $# -gt 0 ]; do
   esac
 done
 if [ -z "$BAKE" ]; then
-  for b in "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
+  for b in "$ROOT"/build/baker/ibvr-bake "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
 fi
 [ -x "$BAKE" ] || { echo "compare_truth.sh: ibvr-bake not found (build it or pass -bake PATH)" >&2; exit 1; }
 command -v teem-miter >/dev/null || { echo "compare_truth.sh: teem-miter missing (apt-get install teem-apps)" >&2; exit 1; }

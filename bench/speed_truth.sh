@@ -32,7 +32,8 @@ while [ $# -gt 0 ]; do
   esac
 done
 if [ -z "$BAKE" ]; then
-  for b in "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
+  # build/ first: the other build* folders may hold sanitizer or fuzz builds (ASan is ~3x slower).
+  for b in "$ROOT"/build/baker/ibvr-bake "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
 fi
 [ -x "$BAKE" ] || { echo "speed_truth.sh: ibvr-bake not found (pass -bake PATH)" >&2; exit 1; }
 command -v teem-miter >/dev/null || { echo "speed_truth.sh: teem-miter missing (apt-get install teem-apps)" >&2; exit 1; }
@@ -50,6 +51,7 @@ read -r E0 E1 E2 A0 A1 A2 U0 U1 U2 < <($PY "$HERE/peer_cases.py" view "$VOL")
 . "$HERE/timing_lib.sh"  # busy, min
 B=$(busy)
 echo "# $(date -u +%FT%TZ) $(nproc) cpus, bonsai 256^3, ${SIZE}x${SIZE}, step $STEP, $NT threads; cpu busy before start: ${B}%"
+echo "# ibvr-bake: $BAKE"
 [ "$B" -lt 10 ] || echo "# WARNING: other processes are using the CPUs; absolute times are inflated (ratios less so)"
 
 ib= ms= vt= setup=

@@ -33,7 +33,9 @@ endfunction()
 
 ibvr_add_test_suite(ibvr_formats_tests formats ibvr_formats ibvr_rayslices ibvr_formats_testing)
 if(TARGET ibvr_baker)
-  ibvr_add_test_suite(ibvr_baker_tests baker ibvr_baker glm::glm nlohmann_json::nlohmann_json)
+  ibvr_add_test_suite(ibvr_baker_tests baker ibvr_baker glm::glm nlohmann_json::nlohmann_json hwy::hwy)
+  # test_raycast_simd.cpp checks the ray caster's private SIMD kernel against its scalar one.
+  target_include_directories(ibvr_baker_tests PRIVATE ${PROJECT_SOURCE_DIR}/baker/src)
 endif()
 if(TARGET ibvr_runtime)
   ibvr_add_test_suite(ibvr_runtime_tests runtime ibvr_runtime ibvr_formats ibvr_formats_writer ibvr_host_support)

@@ -17,6 +17,7 @@
 #include <memory>
 #include <string>
 #include <system_error>
+#include <thread>
 #include <vector>
 
 namespace ibvr::cli {
@@ -93,6 +94,23 @@ int runTruth(const TruthOptions& o) {
     size_t view = 0;
     caster->setProgress([&](uint64_t done, uint64_t total) { bar.update(view * 1000 + done * 1000 / total); });
     baker::RenderStats totals;
+    // Each view's file is written on a thread of its own while the next view renders (a PNG at
+    // the default level costs a few ms on one core, which would otherwise leave the others idle).
+    struct Writer {
+        std::thread thread;
+        Status status;
+        formats::ImageRGBA image;
+        Status finish() {
+            if (thread.joinable()) thread.join();
+            return status;
+        }
+        ~Writer() { finish(); }
+    } writer;
+    auto writeImage = [&o, over, &background](const std::string& path, const formats::ImageRGBA& image) {
+        if (o.format == "float") return baker::writeNpy(path, image, over ? background : nullptr);
+        if (over) return formats::writePngOver(path, image, background);
+        return formats::writePngRGBA(path, image, o.format == "png16" ? 16 : 8);
+    };
     for (view = 0; view < views; ++view) {
         formats::ImageRGBA image;
         baker::RenderStats stats;
@@ -101,17 +119,18 @@ int runTruth(const TruthOptions& o) {
         totals.rays += stats.rays;
         totals.samples += stats.samples;
         totals.seconds += stats.seconds;
+        if (Status s = writer.finish(); !s.ok()) return fail(s);
         const std::string path = is_view_set ? (fs::path(o.out) / files[view]).string() : o.out;
         if (is_view_set) guard.addFile(path);
-        Status s;
-        if (o.format == "float")
-            s = baker::writeNpy(path, image, over ? background : nullptr);
-        else if (over)
-            s = formats::writePngOver(path, image, background);
-        else
-            s = formats::writePngRGBA(path, image, o.format == "png16" ? 16 : 8);
-        if (!s.ok()) return fail(s);
+        writer.image = std::move(image);
+        try {
+            writer.thread =
+                std::thread([&writer, &writeImage, path] { writer.status = writeImage(path, writer.image); });
+        } catch (const std::system_error&) {
+            writer.status = writeImage(path, writer.image);  // no thread to spare: write here
+        }
     }
+    if (Status s = writer.finish(); !s.ok()) return fail(s);
     bar.finish();
     if (is_view_set) {
         // views.json names PNG files only; float outputs are listed by camera, in file order.

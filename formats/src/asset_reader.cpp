@@ -80,8 +80,7 @@ Status AssetReader::Impl::parseHeaderAndTable() {
     if (xxh64(b, kHdrChecksum) != header_checksum)
         return err("header", "field 'header_checksum': " + hex64(header_checksum) + " does not match the header bytes");
     const uint64_t recorded = loadU64(b + kHdrFileSize);
-    if (recorded > limits.max_file_bytes)
-        return err("header", overLimit("file_size", recorded, limits.max_file_bytes));
+    if (recorded > limits.max_file_bytes) return err("header", overLimit("file_size", recorded, limits.max_file_bytes));
     if (recorded != size)
         return err("header", "field 'file_size': records " + std::to_string(recorded) + " bytes but the file has " +
                                  std::to_string(size) + (size < recorded ? " (truncated)" : " (trailing bytes)"));

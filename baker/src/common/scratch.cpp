@@ -100,6 +100,12 @@ formats::Status ScratchBuffer::create(uint64_t bytes, const std::string& what, S
             return formats::Status::error(what + ": out of memory for " + mib(bytes) + " (" + std::strerror(errno) +
                                           ")");
         b.m_data = static_cast<uint8_t*>(p);
+#ifdef MADV_HUGEPAGE
+        // Transparent huge pages where the system allows them (madvise mode): the ray caster walks
+        // the bricks in every direction, and 4 KiB pages made that a stream of TLB misses. Only a
+        // hint: its failure changes nothing.
+        if (mapped >= (uint64_t(2) << 20)) ::madvise(p, size_t(mapped), MADV_HUGEPAGE);
+#endif
         *out = std::move(b);
         return formats::Status::success();
     }

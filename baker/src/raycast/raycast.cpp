@@ -13,6 +13,9 @@
 
 #include "raycast_bricks.h"
 #include "raycast_kernel.h"
+#include "raycast_simd.h"
+
+#include <hwy/cache_control.h>
 
 #include <ibvr/formats/camera_model.h>
 
@@ -27,6 +30,7 @@
 #include <string>
 #include <system_error>
 #include <thread>
+#include <type_traits>
 
 namespace ibvr::baker {
 
@@ -86,6 +90,7 @@ private:
         std::vector<Accum> head, segment;
     };
 
+    void chessboardDistance();
     bool setupRay(const double o[3], const double d[3], Ray* r) const;
     int64_t firstLatticeAtOrAfter(const Ray& r, double t) const;
     template <typename T, Classify kMode, bool kShade>
@@ -109,9 +114,15 @@ private:
 
     BrickedVolume m_vol;
     ClassificationTable m_table;
+    // The table as the SIMD loop reads it: per entry its RGBA and the difference to the next
+    // entry's (8 floats; the differences are the subtractions classify() makes, so exact).
+    std::vector<float> m_lerp_table;
     TransferFunction m_tf;
     RenderParams m_params;
     std::vector<uint8_t> m_skip;  // per brick: 1 = transparent, skip it
+    // Per brick: the chessboard distance (in bricks, at most 255) to the nearest brick that is not
+    // skipped; from a brick at distance d the walk leaps over the (2d - 1)^3 bricks around it.
+    std::vector<uint8_t> m_dist;
     double m_step = 0;
     double m_box_min[3], m_box_max[3], m_origin[3], m_spacing[3];
     unsigned m_threads = 1;
@@ -156,6 +167,12 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
 
     if (Status s = detail::buildBrickedVolume(volume, params.table_size, m_threads, &m_vol); !s.ok()) return s;
     detail::buildClassificationTable(tf, m_vol, m_step, params.table_size, &m_table);
+    m_lerp_table.assign(size_t(m_table.size) * 8, 0.0f);
+    for (size_t i = 0; i < m_table.size; ++i)
+        for (size_t c = 0; c < 4; ++c) {
+            m_lerp_table[i * 8 + c] = m_table.rgba[i * 4 + c];
+            m_lerp_table[i * 8 + 4 + c] = m_table.rgba[i * 4 + 4 + c] - m_table.rgba[i * 4 + c];
+        }
     // Exact classification can be non-zero between two zero table entries, so only the table
     // path may skip bricks classified through the table.
     const bool skip = params.empty_space_skipping && !params.exact_classification;
@@ -163,7 +180,35 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
     if (skip)
         for (size_t b = 0; b < m_skip.size(); ++b)
             m_skip[b] = m_table.transparent(m_vol.brick_min[b], m_vol.brick_max[b]) ? 1 : 0;
+    chessboardDistance();
     return Status::success();
+}
+
+// Two passes of the 26-neighbour chamfer, exact for the chessboard metric.
+void RayCasterImpl::chessboardDistance() {
+    const int32_t nx = m_vol.bricks[0], ny = m_vol.bricks[1], nz = m_vol.bricks[2];
+    m_dist.assign(m_skip.size(), 0);
+    for (size_t b = 0; b < m_skip.size(); ++b) m_dist[b] = m_skip[b] ? 255 : 0;
+    auto relax = [&](int32_t x, int32_t y, int32_t z, int sign) {
+        uint8_t& d = m_dist[m_vol.brickIndex(x, y, z)];
+        for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    // The 13 neighbours before (sign -1) or after (+1) this brick in scan order.
+                    const int order = (dz * 3 + dy) * 3 + dx;
+                    if (order == 0 || (order < 0) != (sign < 0)) continue;
+                    const int32_t qx = x + dx, qy = y + dy, qz = z + dz;
+                    if (qx < 0 || qy < 0 || qz < 0 || qx >= nx || qy >= ny || qz >= nz) continue;
+                    const uint8_t q = m_dist[m_vol.brickIndex(qx, qy, qz)];
+                    if (q + 1 < d) d = uint8_t(q + 1);
+                }
+    };
+    for (int32_t z = 0; z < nz; ++z)
+        for (int32_t y = 0; y < ny; ++y)
+            for (int32_t x = 0; x < nx; ++x) relax(x, y, z, -1);
+    for (int32_t z = nz; z-- > 0;)
+        for (int32_t y = ny; y-- > 0;)
+            for (int32_t x = nx; x-- > 0;) relax(x, y, z, +1);
 }
 
 bool RayCasterImpl::setupRay(const double o[3], const double d[3], Ray* r) const {
@@ -254,9 +299,7 @@ void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
 template <typename T, Classify kMode, bool kShade>
 int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const T* brick, const float l[3], const float d[3],
                                 int n, Accum* acc) const {
-    const float* table = m_table.rgba.data();
     const float scale = m_vol.scale;
-    const int last_index = int(m_table.size) - 1;
     const float eps = m_eps;
     const float lx = l[0], ly = l[1], lz = l[2], dx = d[0], dy = d[1], dz = d[2];
     float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
@@ -269,24 +312,17 @@ int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const T* brick
     };
     int i = 0;
     if constexpr (kMode == Classify::Table && !kShade) {
-        // Two phases per chunk: the reconstructions are independent of each other (the CPU
-        // overlaps their load/lerp latency chains), only the compositing below is serial.
-        constexpr int kChunk = 32;
-        float values[kChunk];
-        while (i < n) {
-            const int m = std::min(kChunk, n - i);
-            detail::reconstructRun(brick, scale, lx, ly, lz, dx, dy, dz, i, m, values);
-            int q = 0;
-            while (q < m) {
-                float e[4];
-                detail::classify(table, last_index, values[q], e);
-                over(e);
-                ++q;
-                if (tr < eps) break;
-            }
-            i += q;
-            if (tr < eps) break;
-        }
+        // The common case, in SIMD (raycast_simd.h; bit-exact with the loop below).
+        detail::RunParams p;
+        p.scale = scale;
+        std::copy_n(l, 3, p.l);
+        std::copy_n(d, 3, p.d);
+        p.table = m_lerp_table.data();
+        p.last_index = int(m_table.size) - 1;
+        p.eps = eps;
+        float run[4] = {c0, c1, c2, tr};
+        i = detail::compositeRun(brick, p, n, run);
+        c0 = run[0], c1 = run[1], c2 = run[2], tr = run[3];
     } else {
         while (i < n) {
             const float fi = float(i);
@@ -321,26 +357,24 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
     const float dx = float(r.dv[0] * s), dy = float(r.dv[1] * s), dz = float(r.dv[2] * s);
     if (ja >= jb) return;
     // 3-D DDA over the bricks (Amanatides & Woo): stepping over a transparent brick costs a
-    // comparison and an add; only bricks with samples to composite pay for the setup below.
+    // comparison and a multiply-add; only bricks with samples to composite pay for the setup
+    // below, and from a transparent brick far from any visible one the walk leaps (m_dist).
     int32_t b[3], step_b[3];
-    double t_max[3], t_delta[3];
+    double t_max[3];
+    // Where the ray leaves brick coordinate c along axis a (kInf for axes it does not move on):
+    // computed from c every time, never accumulated, so a leap and a walk agree exactly.
+    auto exitAt = [&r, &step_b](int a, int32_t c) {
+        return step_b[a] > 0   ? (double(c + 1) * kBrickCells - r.ov[a]) * r.inv_dv[a]
+               : step_b[a] < 0 ? (double(c) * kBrickCells - r.ov[a]) * r.inv_dv[a]
+                               : kInf;
+    };
     {
         const double t = r.anchor + double(ja) * s;
         for (int a = 0; a < 3; ++a) {
             const double p = r.ov[a] + t * r.dv[a];
             b[a] = std::clamp(int32_t(std::floor(p / kBrickCells)), 0, m_vol.bricks[a] - 1);
-            if (r.dv[a] > 0) {
-                step_b[a] = 1;
-                t_max[a] = (double(b[a] + 1) * kBrickCells - r.ov[a]) * r.inv_dv[a];
-                t_delta[a] = kBrickCells * r.inv_dv[a];
-            } else if (r.dv[a] < 0) {
-                step_b[a] = -1;
-                t_max[a] = (double(b[a]) * kBrickCells - r.ov[a]) * r.inv_dv[a];
-                t_delta[a] = -kBrickCells * r.inv_dv[a];
-            } else {
-                step_b[a] = 0;
-                t_max[a] = t_delta[a] = kInf;
-            }
+            step_b[a] = r.dv[a] > 0 ? 1 : r.dv[a] < 0 ? -1 : 0;
+            t_max[a] = exitAt(a, b[a]);
         }
     }
     const double t_last = r.anchor + double(jb) * s;
@@ -367,6 +401,12 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
                 double p[3];
                 for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
                 const T* brick = m_vol.brick<T>(size_t(bi));
+                // The next brick of the walk, prefetched while this one is composited: the walk
+                // is otherwise bound by the latency of each brick's first loads.
+                if (const int32_t nb = b[axis] + step_b[axis]; nb >= 0 && nb < m_vol.bricks[axis]) {
+                    const char* next = reinterpret_cast<const char*>(m_vol.brick<T>(size_t(bi + stride[axis])));
+                    for (size_t at = 0; at < detail::kBrickValues * sizeof(T); at += 64) hwy::Prefetch(next + at);
+                }
                 const float lx = float(p[0] - double(b[0]) * kBrickCells);
                 const float ly = float(p[1] - double(b[1]) * kBrickCells);
                 const float lz = float(p[2] - double(b[2]) * kBrickCells);
@@ -385,6 +425,35 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
         } else {
             if (t_exit >= t_last) break;  // the rest of the ray lies in this transparent brick
             t_pending = t_exit;
+            if (const int32_t reach = int32_t(m_dist[size_t(bi)]) - 1; reach >= 1) {
+                // Every brick within `reach` of this one (chessboard) is transparent: leave that
+                // cube at once. Per axis, the bricks crossed before the exit are those the walk
+                // would step through (the same exitAt values), at most `reach` of them.
+                double t_leave = kInf;
+                for (int a = 0; a < 3; ++a) t_leave = std::min(t_leave, exitAt(a, b[a] + step_b[a] * reach));
+                if (t_leave >= t_last) break;
+                bool inside = true;
+                for (int a = 0; a < 3; ++a) {
+                    if (step_b[a] == 0) continue;
+                    int32_t c = b[a];
+                    for (int k = 0; k <= reach && exitAt(a, c) <= t_leave; ++k) c += step_b[a];
+                    // Past the grid (rounding at the box faces): the ray is leaving the box, its
+                    // last samples go to the edge brick as the walk's would.
+                    if (c < 0 || c >= m_vol.bricks[a]) {
+                        c = std::clamp(c, 0, m_vol.bricks[a] - 1);
+                        inside = false;
+                    }
+                    b[a] = c;
+                    t_max[a] = exitAt(a, c);
+                }
+                t_pending = t_leave;
+                bi = int64_t(m_vol.brickIndex(b[0], b[1], b[2]));
+                if (!inside)
+                    for (int a = 0; a < 3; ++a)
+                        if (step_b[a] != 0 && (b[a] + step_b[a] < 0 || b[a] + step_b[a] >= m_vol.bricks[a]))
+                            t_max[a] = kInf;
+                continue;
+            }
         }
         // Next brick; leaving the grid (rounding at the box faces) keeps the last brick.
         const int32_t nb = b[axis] + step_b[axis];
@@ -393,7 +462,7 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
         } else {
             b[axis] = nb;
             bi += stride[axis];
-            t_max[axis] += t_delta[axis];
+            t_max[axis] = exitAt(axis, nb);
         }
     }
     acc->c[0] = c0;
@@ -408,6 +477,12 @@ void RayCasterImpl::partialSample(const Ray& r, double t, double weight, Accum* 
     weight = std::min(weight, 1.0);
     double p[3];
     for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
+    // In a transparent brick the sample is transparent (its value lies in the brick's range):
+    // known without reading the brick, which for a ray's first and last samples is a cache miss.
+    if (m_skip[m_vol.brickOf(p)]) {
+        ++*samples;
+        return;
+    }
     const float u = m_vol.sample(p);
     float e[4];
     const bool exact = m_params.exact_classification;
@@ -548,6 +623,28 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
     }
 
     const formats::CameraFrame frame = formats::cameraFrame(camera);
+    // Pixels whose rays cannot meet the box: outside the projection of its corners by more than a
+    // pixel (a margin far above any rounding). Only when every corner is in front of the eye.
+    double cull[4] = {-kInf, kInf, -kInf, kInf};  // x0, x1, y0, y1: pixel centres inside are cast
+    {
+        double lo_x = kInf, hi_x = -kInf, lo_y = kInf, hi_y = -kInf;
+        bool in_front = true;
+        for (int c = 0; c < 8; ++c) {
+            const glm::dvec3 corner((c & 1 ? m_box_max : m_box_min)[0], (c & 2 ? m_box_max : m_box_min)[1],
+                                    (c & 4 ? m_box_max : m_box_min)[2]);
+            double sx, sy, z;
+            frame.project(corner, &sx, &sy, &z);
+            if (!frame.ortho && !(z > 0)) in_front = false;
+            lo_x = std::min(lo_x, sx), hi_x = std::max(hi_x, sx), lo_y = std::min(lo_y, sy), hi_y = std::max(hi_y, sy);
+        }
+        if (in_front && std::isfinite(lo_x + hi_x + lo_y + hi_y)) {
+            cull[0] = lo_x - 1.0, cull[1] = hi_x + 1.0, cull[2] = lo_y - 1.0, cull[3] = hi_y + 1.0;
+        }
+    }
+    auto mayHit = [&cull](uint32_t x, uint32_t y) {
+        const double cx = double(x) + 0.5, cy = double(y) + 0.5;
+        return cx >= cull[0] && cx <= cull[1] && cy >= cull[2] && cy <= cull[3];
+    };
     const uint32_t tiles_x = (camera.width + kTile - 1) / kTile, tiles_y = (camera.height + kTile - 1) / kTile;
     const uint64_t tile_count = uint64_t(tiles_x) * tiles_y;
     std::atomic<uint64_t> next_tile{0};
@@ -571,6 +668,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
             const uint32_t x1 = std::min(x0 + kTile, camera.width), y1 = std::min(y0 + kTile, camera.height);
             for (uint32_t y = y0; y < y1; ++y) {
                 for (uint32_t x = x0; x < x1; ++x) {
+                    if (!mayHit(x, y)) continue;  // images start transparent black
                     glm::dvec3 origin, dir;
                     frame.pixelRay(x, y, &origin, &dir);
                     if (!frame.ortho) dir = formats::unit(dir);

@@ -14,6 +14,15 @@
 
 namespace ibvr::baker::detail {
 
+size_t BrickedVolume::brickOf(const double p[3]) const {
+    int32_t b[3];
+    for (int a = 0; a < 3; ++a) {
+        const double x = std::clamp(p[a], 0.0, double(nodes[a] - 1));
+        b[a] = std::min(int32_t(x / kBrickCells), bricks[a] - 1);
+    }
+    return brickIndex(b[0], b[1], b[2]);
+}
+
 float BrickedVolume::sample(const double p[3]) const {
     int32_t b[3];
     float l[3];

@@ -59,6 +59,8 @@ struct BrickedVolume {
     // Trilinear value (table coordinates) at voxel coordinates p, clamped into the grid. Uses the
     // same per-brick arithmetic as the ray caster's inner loop.
     float sample(const double p[3]) const;
+    // The index of the brick sample(p) reads.
+    size_t brickOf(const double p[3]) const;
 };
 
 // Reads `volume` slab by slab (readBox) with `threads` workers into the bricked layout.

@@ -1,0 +1,187 @@
+// baker/src/raycast/raycast_simd.cpp: see raycast_simd.h. Compiled once per Highway target
+// (foreach_target.h re-includes this file); the dispatch picks the best the CPU has at the first
+// call. Each vector operation below is, lane by lane, the scalar operation of raycast_kernel.h.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "raycast/raycast_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+
+#include <hwy/highway.h>
+
+#include <cstring>
+
+#include "raycast/raycast_bricks.h"
+#include "raycast/raycast_simd.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace ibvr::baker::detail {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using DU = hn::RebindToUnsigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+
+constexpr int kY = kBrickNodes, kZ = kBrickNodes * kBrickNodes;  // node strides
+// Whole vectors are processed: up to a vector's lanes past the chunk (64 covers 2048-bit vectors).
+constexpr int kMaxLanes = 64;
+static_assert(HWY_MAX_BYTES / sizeof(float) <= kMaxLanes);
+constexpr int kSpan = kRunChunk + kMaxLanes;
+
+HWY_INLINE VF lerp(VF a, VF b, VF f) { return hn::Add(a, hn::Mul(f, hn::Sub(b, a))); }  // a + f (b - a)
+
+// int(x) clamped to [0, hi], and the fraction x - float(i) (the kernel's cell arithmetic).
+HWY_INLINE VI cell(DF df, DI di, VF x, int hi, VF* frac) {
+    const VI i = hn::Max(hn::Zero(di), hn::Min(hn::ConvertTo(di, x), hn::Set(di, hi)));
+    *frac = hn::Sub(x, hn::ConvertTo(df, i));
+    return i;
+}
+
+// uint16 nodes: one 32-bit load per row (the node in the low half: little endian) for the m
+// samples of the chunk; the lanes up to `count` get zeros (computed, never used).
+HWY_INLINE void loadCorners(const uint16_t* brick, const int32_t* node, int m, int count, uint32_t (*w)[kSpan]) {
+    for (int q = 0; q < m; ++q) {
+        const uint16_t* c = brick + node[q];
+        std::memcpy(&w[0][q], c, 4);
+        std::memcpy(&w[1][q], c + kY, 4);
+        std::memcpy(&w[2][q], c + kZ, 4);
+        std::memcpy(&w[3][q], c + kZ + kY, 4);
+    }
+    for (int q = m; q < count; ++q) w[0][q] = w[1][q] = w[2][q] = w[3][q] = 0;
+}
+
+HWY_INLINE VF rowLerp16(const uint32_t* w, VF fx) {
+    const DF df;
+    const DI di;
+    const DU du;
+    const auto v = hn::Load(du, w);
+    const VF lo = hn::ConvertTo(df, hn::BitCast(di, hn::And(v, hn::Set(du, 0xffffu))));
+    const VF hi = hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<16>(v)));
+    return lerp(lo, hi, fx);
+}
+
+// The chunk's samples [i0, i0 + m): table entry offsets (in floats) and fractions, for
+// whole vectors (lanes past m hold valid, unused values).
+template <typename T>
+HWY_INLINE void classifyChunk(const T* brick, const RunParams& p, int i0, int m, int32_t* entry, float* frac) {
+    const DF df;
+    const DI di;
+    const int n = int(hn::Lanes(df));
+    const int count = (m + n - 1) / n * n;
+    HWY_ALIGN int32_t node[kSpan];
+    HWY_ALIGN float fxs[kSpan], fys[kSpan], fzs[kSpan];
+    const VF lx = hn::Set(df, p.l[0]), ly = hn::Set(df, p.l[1]), lz = hn::Set(df, p.l[2]);
+    const VF dx = hn::Set(df, p.d[0]), dy = hn::Set(df, p.d[1]), dz = hn::Set(df, p.d[2]);
+    for (int q = 0; q < count; q += n) {
+        const VF fi = hn::Iota(df, float(i0 + q));  // exact: small integers
+        const VF x = hn::Add(lx, hn::Mul(fi, dx)), y = hn::Add(ly, hn::Mul(fi, dy)), z = hn::Add(lz, hn::Mul(fi, dz));
+        VF fx, fy, fz;
+        const VI ix = cell(df, di, x, kBrickCells - 1, &fx);
+        const VI iy = cell(df, di, y, kBrickCells - 1, &fy);
+        const VI iz = cell(df, di, z, kBrickCells - 1, &fz);
+        const VI y9 = hn::Add(hn::ShiftLeft<3>(iy), iy);  // 9 iy and 81 iz by shifts (every target has them)
+        const VI z81 = hn::Add(hn::Add(hn::ShiftLeft<6>(iz), hn::ShiftLeft<4>(iz)), iz);
+        hn::Store(hn::Add(ix, hn::Add(y9, z81)), di, node + q);
+        hn::Store(fx, df, fxs + q);
+        hn::Store(fy, df, fys + q);
+        hn::Store(fz, df, fzs + q);
+    }
+    const VF scale = hn::Set(df, p.scale);
+    auto finish = [&](int q, VF c00, VF c10, VF c01, VF c11) {
+        const VF fy = hn::Load(df, fys + q), fz = hn::Load(df, fzs + q);
+        const VF c0 = lerp(c00, c10, fy);
+        const VF c1 = lerp(c01, c11, fy);
+        const VF u = hn::Mul(scale, lerp(c0, c1, fz));
+        VF f;
+        hn::Store(hn::ShiftLeft<3>(cell(df, di, u, p.last_index, &f)), di, entry + q);  // 8 floats an entry
+        hn::Store(f, df, frac + q);
+    };
+    if constexpr (sizeof(T) == 2) {
+        HWY_ALIGN uint32_t w[4][kSpan];
+        loadCorners(brick, node, m, count, w);
+        for (int q = 0; q < count; q += n) {
+            const VF fx = hn::Load(df, fxs + q);
+            finish(q, rowLerp16(w[0] + q, fx), rowLerp16(w[1] + q, fx), rowLerp16(w[2] + q, fx),
+                   rowLerp16(w[3] + q, fx));
+        }
+    } else {
+        HWY_ALIGN float lo[4][kSpan], hi[4][kSpan];
+        for (int q = 0; q < count; ++q) {
+            const T* c = brick + node[q];
+            const int off[4] = {0, kY, kZ, kZ + kY};
+            for (int k = 0; k < 4; ++k) lo[k][q] = c[off[k]], hi[k][q] = c[off[k] + 1];
+        }
+        for (int q = 0; q < count; q += n) {
+            const VF fx = hn::Load(df, fxs + q);
+            auto row = [&](int k) { return lerp(hn::Load(df, lo[k] + q), hn::Load(df, hi[k] + q), fx); };
+            finish(q, row(0), row(1), row(2), row(3));
+        }
+    }
+}
+
+template <typename T>
+int CompositeRunImpl(const T* brick, const RunParams& p, int n, float* acc) {
+    const float* table = p.table;
+    const float eps = p.eps;
+    float c0 = acc[0], c1 = acc[1], c2 = acc[2], tr = acc[3];
+    HWY_ALIGN int32_t entry[kSpan];
+    HWY_ALIGN float frac[kSpan];
+    int i = 0;
+    while (i < n) {
+        const int m = n - i < kRunChunk ? n - i : kRunChunk;
+        classifyChunk(brick, p, i, m, entry, frac);
+        int q = 0;
+        while (q < m) {
+            const float* e = table + entry[q];
+            const float f = frac[q];
+            ++q;
+            // Both entries transparent (premultiplied: all eight floats zero): the sample changes nothing.
+            if (e[3] == 0.0f && e[7] == 0.0f) continue;
+            // classify() and the compositing of raycast.cpp, channel by channel.
+            const float r = e[0] + f * e[4];
+            const float g = e[1] + f * e[5];
+            const float b = e[2] + f * e[6];
+            const float a = e[3] + f * e[7];
+            c0 += tr * r;
+            c1 += tr * g;
+            c2 += tr * b;
+            tr *= 1.0f - a;
+            if (tr < eps) break;
+        }
+        i += q;
+        if (tr < eps) break;
+    }
+    acc[0] = c0, acc[1] = c1, acc[2] = c2, acc[3] = tr;
+    return i;
+}
+
+int CompositeRun16(const uint16_t* brick, const RunParams& p, int n, float* acc) {
+    return CompositeRunImpl(brick, p, n, acc);
+}
+int CompositeRun32(const float* brick, const RunParams& p, int n, float* acc) {
+    return CompositeRunImpl(brick, p, n, acc);
+}
+int64_t Target() { return HWY_TARGET; }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace ibvr::baker::detail
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace ibvr::baker::detail {
+
+HWY_EXPORT(CompositeRun16);
+HWY_EXPORT(CompositeRun32);
+HWY_EXPORT(Target);
+
+int compositeRun(const uint16_t* brick, const RunParams& p, int n, float acc[4]) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRun16)(brick, p, n, acc);
+}
+int compositeRun(const float* brick, const RunParams& p, int n, float acc[4]) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRun32)(brick, p, n, acc);
+}
+const char* compositeRunTarget() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(Target)()); }
+
+}  // namespace ibvr::baker::detail
+#endif  // HWY_ONCE

@@ -1,0 +1,48 @@
+// baker/src/raycast/raycast_simd.h: the ray caster's inner loop in SIMD (Google Highway, dispatched
+// at run time to the best instruction set the CPU has: AVX-512, AVX2, SSE4, NEON, SVE, ...).
+//
+// One call composites the samples of one ray inside one brick, front to back, in chunks of up to
+// kRunChunk samples:
+//   1. in vectors (lanes = samples): each sample's position, cell and fractions;
+//   2. scalar loads of the cell's four (y, z) corner rows, 32 bits each (a node and its +x
+//      neighbour are adjacent): gathers would do the same, but on AMD CPUs they take about a cycle
+//      per element, which made them slower than the scalar loop they replaced;
+//   3. in vectors: the trilinear value, its classification-table coordinate, entry and fraction;
+//   4. serial: the table lerp of the sample's RGBA (four lanes) and front-to-back compositing,
+//      skipping samples whose two table entries are transparent (exact: they change nothing),
+//      stopping when the transmittance falls below the termination threshold.
+//
+// Bit-exact: each lane performs the operations of detail::trilinear and detail::classify
+// (raycast_kernel.h) and the compositing of raycast.cpp in the same order with the same rounding
+// (no fused multiply-add: these files are compiled with -ffp-contract=off), so every target gives
+// the bytes of the scalar kernel and a bake gives the same asset on every CPU. The tests
+// (tests/baker/test_raycast_simd.cpp) check each target the machine has against the scalar kernel.
+#pragma once
+
+#include <cstdint>
+
+namespace ibvr::baker::detail {
+
+constexpr int kRunChunk = 32;  // samples per chunk
+
+// What a run needs besides the brick: positions (lx, ly, lz) + i (dx, dy, dz), i < n, in
+// brick-local cells; table coordinate = scale * trilinear value; the classification table as
+// (last_index + 1) entries of 8 floats: the entry's premultiplied RGBA and its difference to the
+// next entry's (entry i + 1 minus entry i, as classify() subtracts them); the termination threshold.
+struct RunParams {
+    float scale = 1;
+    float l[3] = {0, 0, 0}, d[3] = {0, 0, 0};
+    const float* table = nullptr;
+    int last_index = 0;
+    float eps = 0;
+};
+
+// Composites samples i < n of `brick` (kBrickValues nodes) behind acc = (r, g, b, transmittance)
+// and returns how many it took (n, or fewer when the transmittance fell below eps).
+int compositeRun(const uint16_t* brick, const RunParams& p, int n, float acc[4]);
+int compositeRun(const float* brick, const RunParams& p, int n, float acc[4]);
+
+// The instruction set the dispatch chose on this CPU ("AVX3", "AVX2", "SSE4", "EMU128", ...).
+const char* compositeRunTarget();
+
+}  // namespace ibvr::baker::detail
