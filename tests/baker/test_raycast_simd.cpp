@@ -13,9 +13,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <string>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace {
@@ -151,8 +151,10 @@ std::unique_ptr<MemoryVolume> blobs(bool integer) {
     for (int z = 0; z < n - 6; ++z)
         for (int y = 0; y < n; ++y)
             for (int x = 0; x < n; ++x) {
-                const double r1 = std::hypot(x - 14.0, y - 20.0, z - 15.0), r2 = std::hypot(x - 27.0, y - 24.0, z - 20.0);
-                double f = 200.0 * std::exp(-r1 * r1 / 40.0) + 150.0 * std::exp(-r2 * r2 / 25.0) + 10.0 * std::sin(0.7 * x);
+                const double r1 = std::hypot(x - 14.0, y - 20.0, z - 15.0),
+                             r2 = std::hypot(x - 27.0, y - 24.0, z - 20.0);
+                double f =
+                    200.0 * std::exp(-r1 * r1 / 40.0) + 150.0 * std::exp(-r2 * r2 / 25.0) + 10.0 * std::sin(0.7 * x);
                 f = std::max(0.0, std::min(255.0, f));
                 const float value = integer ? float(std::round(f)) : float(f) + 0.25f;
                 v[(size_t(z) * n + y) * n + x] = value;
