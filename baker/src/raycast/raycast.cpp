@@ -4,8 +4,9 @@
 //   counter, and each pixel's value depends on nothing but its ray, hence the same bytes for any
 //   thread count and no seams between tiles;
 // - along a ray, the lattice is walked brick by brick (8^3 cells, bricked copy with a one-node
-//   apron): per brick one exit computation, then a tight loop of trilinear fetch + table lookup +
-//   front-to-back compositing inside ~3 KB of voxels; empty bricks are jumped over;
+//   apron): per brick one exit computation, then the SIMD loop of trilinear fetch + table lookup +
+//   front-to-back compositing inside ~3 KB of voxels (raycast_simd.h), the next brick prefetched;
+//   empty bricks are jumped over, far from visible ones many at a time;
 // - ray slices: each ray is cut at the slice planes into segments, every segment composited front
 //   to back in the same single walk, then folded back to front (slice k = head_k over segment k
 //   over slice k+1 without its head), so all slices cost one pass plus one sample per plane.
@@ -30,7 +31,6 @@
 #include <string>
 #include <system_error>
 #include <thread>
-#include <type_traits>
 
 namespace ibvr::baker {
 

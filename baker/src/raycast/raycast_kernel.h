@@ -1,5 +1,6 @@
-// baker/src/raycast/raycast_kernel.h: the per-sample arithmetic shared by the ray caster's inner loop and
-// its generic (partial-step, gradient) samples, so both reconstruct exactly the same values.
+// baker/src/raycast/raycast_kernel.h: the per-sample arithmetic of the ray caster's scalar paths
+// (partial-step and gradient samples, exact classification, shading). The SIMD inner loop
+// (raycast_simd.h) performs these same operations lane by lane, so all reconstruct the same values.
 #pragma once
 
 #include "raycast_bricks.h"
@@ -31,19 +32,6 @@ inline float trilinear(const T* brick, float x, float y, float z) {
     const float c0 = c00 + fy * (c10 - c00);
     const float c1 = c01 + fy * (c11 - c01);
     return c0 + fz * (c1 - c0);
-}
-
-// Table coordinates (trilinear value times `scale`) of the m samples (lx, ly, lz) + (i0 + q) (dx, dy,
-// dz), q < m, of one brick. Kept apart from the compositing: the reconstructions are independent of
-// each other, so the CPU overlaps their load and interpolation latencies (AVX2 gathers were
-// measured slower here).
-template <typename T>
-inline void reconstructRun(const T* brick, float scale, float lx, float ly, float lz, float dx, float dy, float dz,
-                           int i0, int m, float* out) {
-    for (int q = 0; q < m; ++q) {
-        const float fi = float(i0 + q);
-        out[q] = scale * trilinear(brick, lx + fi * dx, ly + fi * dy, lz + fi * dz);
-    }
 }
 
 // Linear interpolation in the classification table at table coordinate u. Trilinear values lie
