@@ -42,7 +42,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr uint32_t kTile = 16;
-constexpr uint32_t kMaxImageSide = 16384;
 constexpr uint64_t kMaxOutputPixels = uint64_t(1) << 30;  // slices * width * height
 constexpr double kMaxSamplesPerRay = double(1 << 24);
 
@@ -90,7 +89,6 @@ private:
         std::vector<Accum> head, segment;
     };
 
-    void chessboardDistance();
     bool setupRay(const double o[3], const double d[3], Ray* r) const;
     int64_t firstLatticeAtOrAfter(const Ray& r, double t) const;
     template <typename T, Classify kMode, bool kShade>
@@ -180,35 +178,8 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
     if (skip)
         for (size_t b = 0; b < m_skip.size(); ++b)
             m_skip[b] = m_table.transparent(m_vol.brick_min[b], m_vol.brick_max[b]) ? 1 : 0;
-    chessboardDistance();
+    detail::chessboardDistance(m_vol, m_skip, &m_dist);
     return Status::success();
-}
-
-// Two passes of the 26-neighbour chamfer, exact for the chessboard metric.
-void RayCasterImpl::chessboardDistance() {
-    const int32_t nx = m_vol.bricks[0], ny = m_vol.bricks[1], nz = m_vol.bricks[2];
-    m_dist.assign(m_skip.size(), 0);
-    for (size_t b = 0; b < m_skip.size(); ++b) m_dist[b] = m_skip[b] ? 255 : 0;
-    auto relax = [&](int32_t x, int32_t y, int32_t z, int sign) {
-        uint8_t& d = m_dist[m_vol.brickIndex(x, y, z)];
-        for (int dz = -1; dz <= 1; ++dz)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    // The 13 neighbours before (sign -1) or after (+1) this brick in scan order.
-                    const int order = (dz * 3 + dy) * 3 + dx;
-                    if (order == 0 || (order < 0) != (sign < 0)) continue;
-                    const int32_t qx = x + dx, qy = y + dy, qz = z + dz;
-                    if (qx < 0 || qy < 0 || qz < 0 || qx >= nx || qy >= ny || qz >= nz) continue;
-                    const uint8_t q = m_dist[m_vol.brickIndex(qx, qy, qz)];
-                    if (q + 1 < d) d = uint8_t(q + 1);
-                }
-    };
-    for (int32_t z = 0; z < nz; ++z)
-        for (int32_t y = 0; y < ny; ++y)
-            for (int32_t x = 0; x < nx; ++x) relax(x, y, z, -1);
-    for (int32_t z = nz; z-- > 0;)
-        for (int32_t y = ny; y-- > 0;)
-            for (int32_t x = nx; x-- > 0;) relax(x, y, z, +1);
 }
 
 bool RayCasterImpl::setupRay(const double o[3], const double d[3], Ray* r) const {
@@ -732,40 +703,6 @@ Status RayCaster::create(const Volume& volume, const TransferFunction& tf, const
     auto impl = std::make_unique<RayCasterImpl>();
     if (Status s = impl->init(volume, tf, params); !s.ok()) return s;
     *out = std::move(impl);
-    return Status::success();
-}
-
-void depthRange(const VolumeInfo& volume, const formats::Camera& camera, double* dmin, double* dmax) {
-    const formats::CameraFrame f = formats::cameraFrame(camera);
-    const auto lo = volume.boxMin(), hi = volume.boxMax();
-    *dmin = kInf;
-    *dmax = -kInf;
-    for (int c = 0; c < 8; ++c) {
-        const double d = f.depth({(c & 1 ? hi : lo)[0], (c & 2 ? hi : lo)[1], (c & 4 ? hi : lo)[2]});
-        *dmin = std::min(*dmin, d);
-        *dmax = std::max(*dmax, d);
-    }
-}
-
-std::vector<double> evenSliceDepths(const VolumeInfo& volume, const formats::Camera& camera, int count) {
-    std::vector<double> out;
-    if (count <= 0) return out;
-    double dmin = 0, dmax = 0;
-    depthRange(volume, camera, &dmin, &dmax);
-    for (int k = 0; k < count; ++k) out.push_back(dmin + double(k) * (dmax - dmin) / double(count));
-    return out;
-}
-
-std::array<double, 4> slicePlane(const formats::Camera& camera, double depth) {
-    const formats::CameraFrame f = formats::cameraFrame(camera);
-    return {f.n.x, f.n.y, f.n.z, -glm::dot(f.n, f.eye) - depth};
-}
-
-Status validateCamera(const formats::Camera& c) {
-    if (c.width < 1 || c.height < 1 || c.width > kMaxImageSide || c.height > kMaxImageSide)
-        return Status::error("camera: size: width and height must be in [1, 16384]");
-    if (std::string why = formats::cameraProblem(c); !why.empty()) return Status::error("camera: " + why);
-    if (!c.isOrtho() && !(c.fov_deg < 179)) return Status::error("camera: fov: must be in (0, 179) degrees");
     return Status::success();
 }
 

@@ -14,25 +14,53 @@
 
 namespace ibvr::baker::detail {
 
-size_t BrickedVolume::brickOf(const double p[3]) const {
-    int32_t b[3];
-    for (int a = 0; a < 3; ++a) {
-        const double x = std::clamp(p[a], 0.0, double(nodes[a] - 1));
-        b[a] = std::min(int32_t(x / kBrickCells), bricks[a] - 1);
-    }
-    return brickIndex(b[0], b[1], b[2]);
+// Two passes of the 26-neighbour chamfer, exact for the chessboard metric.
+void chessboardDistance(const BrickedVolume& volume, const std::vector<uint8_t>& skip, std::vector<uint8_t>* out) {
+    const int32_t nx = volume.bricks[0], ny = volume.bricks[1], nz = volume.bricks[2];
+    std::vector<uint8_t>& dist = *out;
+    dist.assign(skip.size(), 0);
+    for (size_t b = 0; b < skip.size(); ++b) dist[b] = skip[b] ? 255 : 0;
+    auto relax = [&](int32_t x, int32_t y, int32_t z, int sign) {
+        uint8_t& d = dist[volume.brickIndex(x, y, z)];
+        for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    // The 13 neighbours before (sign -1) or after (+1) this brick in scan order.
+                    const int order = (dz * 3 + dy) * 3 + dx;
+                    if (order == 0 || (order < 0) != (sign < 0)) continue;
+                    const int32_t qx = x + dx, qy = y + dy, qz = z + dz;
+                    if (qx < 0 || qy < 0 || qz < 0 || qx >= nx || qy >= ny || qz >= nz) continue;
+                    const uint8_t q = dist[volume.brickIndex(qx, qy, qz)];
+                    if (q + 1 < d) d = uint8_t(q + 1);
+                }
+    };
+    for (int32_t z = 0; z < nz; ++z)
+        for (int32_t y = 0; y < ny; ++y)
+            for (int32_t x = 0; x < nx; ++x) relax(x, y, z, -1);
+    for (int32_t z = nz; z-- > 0;)
+        for (int32_t y = ny; y-- > 0;)
+            for (int32_t x = nx; x-- > 0;) relax(x, y, z, +1);
 }
 
-float BrickedVolume::sample(const double p[3]) const {
+size_t BrickedVolume::locate(const double p[3], float l[3]) const {
     int32_t b[3];
-    float l[3];
     // Generic samples (plane heads, gradients) may lie anywhere: clamp into the grid first.
     for (int a = 0; a < 3; ++a) {
         const double x = std::clamp(p[a], 0.0, double(nodes[a] - 1));
         b[a] = std::min(int32_t(x / kBrickCells), bricks[a] - 1);
         l[a] = float(x - double(b[a]) * kBrickCells);
     }
-    const size_t i = brickIndex(b[0], b[1], b[2]);
+    return brickIndex(b[0], b[1], b[2]);
+}
+
+size_t BrickedVolume::brickOf(const double p[3]) const {
+    float l[3];
+    return locate(p, l);
+}
+
+float BrickedVolume::sample(const double p[3]) const {
+    float l[3];
+    const size_t i = locate(p, l);
     if (type == BrickType::UInt16) return scale * trilinear(brick<uint16_t>(i), l[0], l[1], l[2]);
     return scale * trilinear(brick<float>(i), l[0], l[1], l[2]);
 }

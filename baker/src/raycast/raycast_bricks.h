@@ -61,7 +61,13 @@ struct BrickedVolume {
     float sample(const double p[3]) const;
     // The index of the brick sample(p) reads.
     size_t brickOf(const double p[3]) const;
+    // That index, and p's position in the brick (cells).
+    size_t locate(const double p[3], float l[3]) const;
 };
+
+// Per brick, the chessboard distance (in bricks, at most 255) to the nearest brick whose `skip` is
+// 0 (0 for those): from a brick at distance d, the (2d - 1)^3 bricks around it are all skipped.
+void chessboardDistance(const BrickedVolume& volume, const std::vector<uint8_t>& skip, std::vector<uint8_t>* out);
 
 // Reads `volume` slab by slab (readBox) with `threads` workers into the bricked layout.
 Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned threads, BrickedVolume* out);
