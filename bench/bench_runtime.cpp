@@ -273,7 +273,9 @@ BENCHMARK(BM_KeyViewDecode)->Unit(benchmark::kMillisecond);
 // synthetic asset's bytes in memory), a renderer created, the first draw (decoding and uploading
 // the views it needs) and glFinish. Arg 0: the output size; arg 1: 1 for
 // IBVR_RENDERER_ALLOCATE_ALL_SLOTS (every slot allocated at create, the 0.1 behaviour), 0 for the
-// default (slots allocated as the draw needs them). Counters: the time of each step, the slots
+// default (slots allocated as the draw needs them); arg 2: 0 for IBVR_RENDERER_NO_THREADS (every
+// view decoded on the drawing thread), 1 for the default (the first draw's views decoded on a
+// helper thread while the slot arrays are created). Counters: the time of each step, the slots
 // and GPU memory after the frame, the views the frame wanted.
 void BM_OpenToFirstFrame(benchmark::State& state) {
     Fixture& fx = Fixture::get();
@@ -284,7 +286,8 @@ void BM_OpenToFirstFrame(benchmark::State& state) {
     fb.create(size, size, &err);
     ibvr_renderer_create_info info{};
     info.struct_size = sizeof(info);
-    info.flags = state.range(1) ? IBVR_RENDERER_ALLOCATE_ALL_SLOTS : 0u;
+    info.flags =
+        (state.range(1) ? IBVR_RENDERER_ALLOCATE_ALL_SLOTS : 0u) | (state.range(2) ? 0u : IBVR_RENDERER_NO_THREADS);
     const char* path = std::getenv("IBVR_BENCH_ASSET");
     using Clock = std::chrono::steady_clock;
     auto ms = [](Clock::time_point a, Clock::time_point b) {
@@ -334,8 +337,8 @@ void BM_OpenToFirstFrame(benchmark::State& state) {
     state.counters["peak_rss_MiB"] = double(usage.ru_maxrss) / 1024;
 }
 BENCHMARK(BM_OpenToFirstFrame)
-    ->ArgsProduct({{256, 512}, {0, 1}})
-    ->ArgNames({"size", "allocate_all"})
+    ->ArgsProduct({{256, 512}, {0, 1}, {1, 0}})
+    ->ArgNames({"size", "allocate_all", "threads"})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5)
     ->UseRealTime();

@@ -6,6 +6,7 @@
 #define ZSTD_STATIC_LINKING_ONLY  // ZSTD_createDCtx_advanced: a context on the reader's allocator
 #include "asset_reader_impl.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -452,6 +453,26 @@ Status AssetReader::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
     } catch (const std::bad_alloc&) {
         return impl().err("section 'key_view[" + std::to_string(index) + "]'", "out of memory");
     }
+}
+
+Status AssetReader::reserveKeyViewDecode() const {
+    const Impl& m = impl();
+    if (!m.open) return m.notOpen();
+    try {
+        uint64_t stored = 0, decoded = 0;
+        for (int64_t at : m.key_view_entry) {
+            const detail::Entry& e = m.entries[size_t(at)];
+            stored = std::max(stored, alignUp(e.offset + e.stored_size) - e.offset);
+            decoded = std::max(decoded, e.decoded_size);
+        }
+        if (!m.key_view_entry.empty())
+            if (Status s = m.makeDctx(m.entries[size_t(m.key_view_entry[0])]); !s.ok()) return s;
+        if (!m.whole()) m.frame_buf.reserve(size_t(stored));
+        m.payload_buf.reserve(size_t(decoded));
+    } catch (const std::bad_alloc&) {
+        return m.err("section 'key_view'", "out of memory reserving the decode buffers");
+    }
+    return Status::success();
 }
 
 Status AssetReader::decodeRaySlices(uint32_t index, RaySliceView* out) const {

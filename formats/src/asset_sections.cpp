@@ -3,6 +3,7 @@
 // checked against the limits and the bytes present before anything is allocated.
 #include "asset_reader_impl.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -114,10 +115,14 @@ Status AssetReader::Impl::parseBsp(const Vector<uint8_t>& p) {
     return Status::success();
 }
 
-// The first 32 bytes of the frame only, by streaming decompression into a 32-byte buffer: zstd
-// decodes as little as it must (the first block), and checks no checksum (the whole frame's
-// decode does, before any pixel is used). The crop is checked against the camera as a decode
-// checks it.
+// The first 32 bytes of the frame only, by streaming decompression into a 32-byte buffer, the
+// frame's bytes given to zstd in pieces, a small one first: zstd decodes every block its input
+// holds (into its window, even with the output full), so a piece that ends soon after the first
+// block keeps it to that block. Writers end the first block after the header (SPEC §6.6), so the
+// first 256 bytes hold it; for older frames, whose first block is up to 128 KiB, it starts
+// again with the whole frame. No checksum is
+// checked (the whole frame's decode does, before any pixel is used). The crop is checked against
+// the camera as a decode checks it.
 Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
     if (!open) return notOpen();
     if (index >= key_view_entry.size())
@@ -128,40 +133,43 @@ Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
         return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
     if (Status s = makeDctx(e); !s.ok()) return s;
     uint8_t head[kKeyViewHeaderSize];
-    // A memory source is decoded in place; a file's frame is read in pieces, as zstd needs them
-    // (the first block is usually all it needs).
-    constexpr size_t kPiece = 16 << 10;
-    uint64_t read_to = 0;  // bytes of the frame read so far (file source)
-    ZSTD_inBuffer in = {nullptr, 0, 0};
-    if (whole()) {
-        in = {bytes.data() + e.offset, size_t(e.stored_size), 0};
-        read_to = e.stored_size;
-    } else {
-        frame_buf.resize(size_t(e.stored_size < kPiece ? e.stored_size : kPiece));
-    }
-    ZSTD_outBuffer out = {head, sizeof head, 0};
-    ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+    constexpr size_t kFirstPiece = 256, kPiece = 16 << 10;
+    if (!whole()) frame_buf.resize(size_t(e.stored_size < kPiece ? e.stored_size : kPiece));
     const std::string where = "section '" + sectionLabel(e.type, e.index) + "'";
-    // Each call consumes input or fills output; stop when neither moves (a truncated frame).
-    for (size_t in_before = size_t(-1), out_before = size_t(-1); out.pos < out.size;) {
-        if (in.pos == in.size && read_to < e.stored_size) {
-            const size_t n = size_t(e.stored_size - read_to < kPiece ? e.stored_size - read_to : kPiece);
-            if (Status s = readAt(e.offset + read_to, n, frame_buf.data(), where); !s.ok()) {
-                ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
-                return s;
+    ZSTD_outBuffer out = {head, sizeof head, 0};
+    // Pass 0 gives zstd the first 256 bytes only; pass 1 (a frame whose first block is longer)
+    // starts again with the whole frame (memory) or 16 KiB pieces (file).
+    for (int pass = 0; pass < 2 && out.pos < out.size; ++pass) {
+        const uint64_t limit = pass == 0 && e.stored_size > kFirstPiece ? kFirstPiece : e.stored_size;
+        uint64_t read_to = 0;  // bytes of the frame given to zstd so far
+        ZSTD_inBuffer in = {nullptr, 0, 0};
+        out.pos = 0;
+        ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+        // Each call consumes input or fills output; stop when neither moves (a truncated frame).
+        for (size_t in_before = size_t(-1), out_before = size_t(-1); out.pos < out.size;) {
+            if (in.pos == in.size && read_to < limit) {
+                const size_t n = size_t(whole() ? limit : std::min<uint64_t>(limit - read_to, kPiece));
+                if (whole()) {
+                    in = {bytes.data() + e.offset, n, 0};
+                } else {
+                    if (Status s = readAt(e.offset + read_to, n, frame_buf.data(), where); !s.ok()) {
+                        ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+                        return s;
+                    }
+                    in = {frame_buf.data(), n, 0};
+                }
+                read_to += n;
+                in_before = out_before = size_t(-1);
             }
-            in = {frame_buf.data(), n, 0};
-            read_to += n;
-            in_before = out_before = size_t(-1);
+            if (in.pos == in_before && out.pos == out_before) break;
+            in_before = in.pos, out_before = out.pos;
+            const size_t r = ZSTD_decompressStream(dctx, &out, &in);
+            if (ZSTD_isError(r)) {
+                ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
+                return sectionErr(e, std::string("payload: zstd: ") + ZSTD_getErrorName(r));
+            }
+            if (r == 0) break;  // the frame ended
         }
-        if (in.pos == in_before && out.pos == out_before) break;
-        in_before = in.pos, out_before = out.pos;
-        const size_t r = ZSTD_decompressStream(dctx, &out, &in);
-        if (ZSTD_isError(r)) {
-            ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
-            return sectionErr(e, std::string("payload: zstd: ") + ZSTD_getErrorName(r));
-        }
-        if (r == 0) break;  // the frame ended
     }
     ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
     if (out.pos < out.size) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");

@@ -190,12 +190,36 @@ ZSTD_CCtx* makeContext(int level) {
     return cctx;
 }
 
-// One frame; its bytes depend only on the payload and the level.
+// One frame; its bytes depend only on the payload, its type and the level. A key view's frame
+// ends its first block after the 32-byte header (formats/SPEC.md §6.6), so that a reader that
+// wants only the crop (to size a texture before decoding) decodes 32 bytes, not a whole block.
 std::string compressFrame(ZSTD_CCtx* cctx, const PendingSection& s, std::vector<uint8_t>* frame) {
-    frame->resize(ZSTD_compressBound(s.raw.size()));
-    const size_t r = ZSTD_compress2(cctx, frame->data(), frame->size(), s.raw.data(), s.raw.size());
-    if (ZSTD_isError(r)) return "section '" + sectionLabel(s.type, s.index) + "': zstd: " + ZSTD_getErrorName(r);
-    frame->resize(r);
+    const size_t n = s.raw.size();
+    const size_t head = s.type == kTypeKeyView && n > kKeyViewHeaderSize ? kKeyViewHeaderSize : 0;
+    frame->resize(ZSTD_compressBound(n) + (head ? 64 : 0));  // the extra block's header and slack
+    auto fail = [&](size_t r) {
+        return "section '" + sectionLabel(s.type, s.index) + "': zstd: " + ZSTD_getErrorName(r);
+    };
+    if (!head) {
+        const size_t r = ZSTD_compress2(cctx, frame->data(), frame->size(), s.raw.data(), n);
+        if (ZSTD_isError(r)) return fail(r);
+        frame->resize(r);
+        return std::string();
+    }
+    ZSTD_CCtx_reset(cctx, ZSTD_reset_session_only);
+    if (const size_t r = ZSTD_CCtx_setPledgedSrcSize(cctx, n); ZSTD_isError(r)) return fail(r);
+    ZSTD_outBuffer out = {frame->data(), frame->size(), 0};
+    ZSTD_inBuffer in = {s.raw.data(), head, 0};
+    for (ZSTD_EndDirective mode : {ZSTD_e_flush, ZSTD_e_end}) {
+        if (mode == ZSTD_e_end) in = {s.raw.data(), n, head};
+        for (size_t left = 1; left != 0;) {
+            left = ZSTD_compressStream2(cctx, &out, &in, mode);
+            if (ZSTD_isError(left)) return fail(left);
+            if (left != 0 && out.pos == out.size)
+                return "section '" + sectionLabel(s.type, s.index) + "': zstd: output bound exceeded";
+        }
+    }
+    frame->resize(out.pos);
     return std::string();
 }
 

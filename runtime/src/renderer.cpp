@@ -516,7 +516,8 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
     const int32_t prefetch = info.prefetch_per_draw == 0 ? kDefaultPrefetch : std::max(info.prefetch_per_draw, 0);
     initSelection(r, info);
     std::string err = r->residency.init(asset, info.texture_memory_cap, info.max_uploads_per_draw, prefetch,
-                                        (info.flags & IBVR_RENDERER_ALLOCATE_ALL_SLOTS) != 0);
+                                        (info.flags & IBVR_RENDERER_ALLOCATE_ALL_SLOTS) != 0,
+                                        (info.flags & IBVR_RENDERER_NO_THREADS) == 0);
     if (!err.empty()) return host.fail(IBVR_ERROR_LIMIT, err, out_error);
     err = createGlObjects(r);
     if (!err.empty()) return host.fail(IBVR_ERROR_GL, "ibvr_renderer_create: " + err, out_error);

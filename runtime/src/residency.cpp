@@ -2,32 +2,12 @@
 #include "residency.h"
 
 #include "camera_math.h"
-#include "depth_fill.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
 namespace ibvr::runtime {
-
-namespace {
-
-// Writes a crop of w x h texels of `texel` bytes at (1, 1) of a slot of slot_w x slot_h texels,
-// every other texel zero; each byte is written once (the slot is rewritten for every upload).
-void placeInSlot(const uint8_t* crop, uint32_t w, uint32_t h, size_t texel, uint32_t slot_w, uint32_t slot_h,
-                 uint8_t* slot) {
-    const size_t stride = size_t(slot_w) * texel, row = size_t(w) * texel;
-    std::memset(slot, 0, stride);
-    for (uint32_t y = 0; y < h; ++y) {
-        uint8_t* dst = slot + (size_t(y) + 1) * stride;
-        std::memset(dst, 0, texel);
-        std::memcpy(dst + texel, crop + size_t(y) * row, row);
-        std::memset(dst + texel + row, 0, stride - texel - row);
-    }
-    std::memset(slot + (size_t(h) + 1) * stride, 0, (size_t(slot_h) - h - 1) * stride);
-}
-
-}  // namespace
 
 Residency::Residency(const Host& host, const GlApi& gl)
     : m_host(host),
@@ -41,10 +21,12 @@ Residency::Residency(const Host& host, const GlApi& gl)
       m_depth_staging(HostAllocator<uint8_t>(&host)),
       m_fill_scratch(HostAllocator<uint32_t>(&host)),
       m_slot_rows(HostAllocator<float>(&host)),
-      m_eye_texels(HostAllocator<float>(&host)) {}
+      m_eye_texels(HostAllocator<float>(&host)),
+      m_batch(HostAllocator<uint32_t>(&host)),
+      m_ahead(host) {}
 
 std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap, uint32_t max_uploads,
-                            int32_t prefetch, bool allocate_all) {
+                            int32_t prefetch, bool allocate_all, bool threads) {
     m_asset = asset;
     m_img.emplace(&asset->allocator);
     m_max_uploads = max_uploads;
@@ -52,6 +34,7 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
     const uint32_t view_count = uint32_t(asset->reader.cameras().size());
     m_excluded.assign(view_count, 0);
     m_view_slot.assign(view_count, SlotCache::kNone);
+    m_batch.reserve(view_count);
 
     GLint max_layers = 0, max_size = 0;
     m_gl.glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
@@ -85,6 +68,9 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
         m_slot_rows.assign(size_t(slot_count) * kRowTexels * 4, 0.0f);  // for every slot there may be
         m_eye_texels.assign(size_t((slot_count + kSlotsPerRow - 1) / kSlotsPerRow) * kSlotsPerRow * 4, 0.0f);
     }
+    // Without its buffers the helper stays off and every view is prepared on the drawing thread.
+    if (!m_ahead.init(asset, m_full_w, m_full_h, asset->depth_planes, threads && view_count > 0))
+        m_ahead.init(asset, m_full_w, m_full_h, asset->depth_planes, false);
     return {};
 }
 
@@ -204,48 +190,45 @@ bool Residency::grow(uint32_t wanted, uint32_t want_w, uint32_t want_h, ibvr_fra
     return failed;
 }
 
-// Decodes key view `view` into slot `slot`. False (and logs) when the view is bad.
-bool Residency::upload(uint32_t view, int32_t slot) {
+// Decodes key view `view` into slot `slot` (or takes it from the helper, which prepared it ahead).
+// False (and logs) when the view is bad.
+bool Residency::upload(uint32_t view, int32_t slot, uint32_t* decoded_ahead) {
+    DecodeAhead::Slot ahead;
+    if (m_ahead.take(view, m_slot_w, m_slot_h, &ahead)) {
+        if (decoded_ahead) ++*decoded_ahead;
+        return commit(view, slot, *ahead.info, ahead.rgba, ahead.codes);
+    }
+    uint8_t* codes = m_tex_depths ? m_depth_staging.data() : nullptr;
+    const PreparedView p =
+        prepareKeyView(*m_asset, view, m_slot_w, m_slot_h, &*m_img, m_staging.data(), codes, m_fill_scratch.data());
+    return commit(view, slot, p, m_staging.data(), codes);
+}
+
+// Uploads a prepared view's slot: its colour, its depth codes (when it has a depth plane that
+// holds depth) and its rows. False (and logs) when preparing it failed.
+bool Residency::commit(uint32_t view, int32_t slot, const PreparedView& p, const uint8_t* rgba, const uint8_t* codes) {
     const GlApi& gl = m_gl;
-    formats::KeyViewImage& img = *m_img;
-    formats::KeyViewDecode what;
-    what.float_depth = false;  // the slots take the 8-bit codes
-    formats::Status st = m_asset->decodeKeyView(view, &img, what);
-    const formats::Camera& cam = m_asset->reader.cameras()[view];
-    if (st.ok() && (img.width != cam.width || img.height != cam.height || img.crop_x > img.width ||
-                    img.crop_w > img.width - img.crop_x || img.crop_y > img.height ||
-                    img.crop_h > img.height - img.crop_y || img.rgba.size() != size_t(img.crop_w) * img.crop_h * 4))
-        st = formats::Status::error(m_asset->label() + ": key view " + std::to_string(view) +
-                                    ": image size or crop does not match its camera");
-    if (st.ok() && (img.crop_w + 2 > m_slot_w || img.crop_h + 2 > m_slot_h))
-        st = formats::Status::error(m_asset->label() + ": key view " + std::to_string(view) + ": crop " +
-                                    std::to_string(img.crop_w) + "x" + std::to_string(img.crop_h) +
-                                    " is larger than its frame's header said");
-    if (!st.ok()) {
-        m_host.log(IBVR_LOG_WARNING, st.message + " (key view left out)");
+    if (!p.status.ok()) {
+        const std::string why = p.status.message.empty()
+                                    ? m_asset->label() + ": key view " + std::to_string(view) + ": out of memory"
+                                    : p.status.message;
+        m_host.log(IBVR_LOG_WARNING, why + " (key view left out)");
         return false;
     }
-    // The slot holds the view's crop at texel offset (1, 1) with a transparent border (and
-    // transparent texels right of and below a crop smaller than the slot), so that bilinear
-    // filtering at the crop's edges blends with transparency, exactly as the uncropped key view
-    // would (outside its crop a key view is transparent), and CLAMP_TO_EDGE makes everything
-    // outside transparent.
-    placeInSlot(img.rgba.data(), img.crop_w, img.crop_h, 4, m_slot_w, m_slot_h, m_staging.data());
+    const formats::Camera& cam = m_asset->reader.cameras()[view];
     gl.glActiveTexture(GL_TEXTURE0);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_views);
     gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(m_slot_w), GLsizei(m_slot_h), 1, GL_RGBA,
-                       GL_UNSIGNED_BYTE, m_staging.data());
+                       GL_UNSIGNED_BYTE, rgba);
     float rows[kRowTexels * 4] = {};
-    keyTextureRows(cam, img.crop_x, img.crop_y, m_slot_w, m_slot_h, rows);
-    if (!img.depth_code.empty() && img.depth_code.size() == size_t(img.crop_w) * img.crop_h) {
-        if (m_tex_depths)
-            uploadDepth(img, cam, slot, &rows[12]);
-        else if (!m_logged_stray_depth) {
-            m_logged_stray_depth = true;
-            m_host.log(IBVR_LOG_INFO, m_asset->label() + ": key view " + std::to_string(view) +
-                                          " has a depth plane but the asset's first key view has none: "
-                                          "such views are drawn without depth correction");
-        }
+    keyTextureRows(cam, p.crop_x, p.crop_y, m_slot_w, m_slot_h, rows);
+    if (p.depth) {
+        uploadDepth(p, codes, cam, slot, &rows[12]);
+    } else if (p.stray_depth && !m_logged_stray_depth) {
+        m_logged_stray_depth = true;
+        m_host.log(IBVR_LOG_INFO, m_asset->label() + ": key view " + std::to_string(view) +
+                                      " has a depth plane but the asset's first key view has none: "
+                                      "such views are drawn without depth correction");
     }
     gl.glActiveTexture(GL_TEXTURE1);
     gl.glBindTexture(GL_TEXTURE_2D, m_tex_rows);
@@ -255,31 +238,25 @@ bool Residency::upload(uint32_t view, int32_t slot) {
     return true;
 }
 
-// Uploads the depth plane of `img` into depth slot `slot` at the colour slot's texel layout: the
-// asset's 8-bit codes as stored (R8 reads code q as q / 255; q >= 1 is the depth
-// near + (q - 1) * step, step = (far - near) / 254, so the code of a depth z is (z - lo) / scale with
-// lo = near - step and scale = 255 step, exactly), and writes the code row
-// ((N, -N.eye) - (0, 0, 0, lo)) / scale to `code_row`. Texels without depth (transparent, outside
-// the crop, the border) take the code of the content nearest to them (fillEmptyDepthCodes). Leaves
-// the code row zero (no correction) when the plane holds no depth.
-void Residency::uploadDepth(const formats::KeyViewImage& img, const formats::Camera& cam, int32_t slot,
+// Uploads the filled depth codes `codes` of a prepared view into depth slot `slot`: the asset's
+// 8-bit codes as stored (R8 reads code q as q / 255; q >= 1 is the depth near + (q - 1) * step,
+// step = (far - near) / 254, so the code of a depth z is (z - lo) / scale with lo = near - step and
+// scale = 255 step, exactly), and writes the code row ((N, -N.eye) - (0, 0, 0, lo)) / scale to
+// `code_row`. Texels without depth (transparent, outside the crop, the border) took the code of the
+// content nearest to them when the view was prepared (fillEmptyDepthCodes).
+void Residency::uploadDepth(const PreparedView& p, const uint8_t* codes, const formats::Camera& cam, int32_t slot,
                             float code_row[4]) {
     const GlApi& gl = m_gl;
-    const uint8_t* codes = img.depth_code.data();
-    const size_t n = img.depth_code.size();
-    if (std::find_if(codes, codes + n, [](uint8_t q) { return q != 0; }) == codes + n) return;
-    const double near_z = img.depth_near, far_z = img.depth_far;
+    const double near_z = p.depth_near, far_z = p.depth_far;
     double step = (far_z - near_z) / 254.0;
     // One depth only (near = far): any step keeps it at code 1; one a thousandth of the depth.
     if (!(step > 0)) step = std::max(1e-3 * std::fabs(far_z), 1e-6) / 254.0;
     const double lo = near_z - step, scale = 255.0 * step;
-    placeInSlot(codes, img.crop_w, img.crop_h, 1, m_slot_w, m_slot_h, m_depth_staging.data());
-    fillEmptyDepthCodes(m_depth_staging.data(), m_slot_w, m_slot_h, m_fill_scratch.data());
     gl.glActiveTexture(GL_TEXTURE2);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_depths);
     gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(m_slot_w), GLsizei(m_slot_h), 1, GL_RED,
-                       GL_UNSIGNED_BYTE, m_depth_staging.data());
+                       GL_UNSIGNED_BYTE, codes);
     gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
     float depth_row[4];
     if (!keyDepthRow(cam, depth_row)) return;  // cameras are validated at open
@@ -311,7 +288,7 @@ int32_t Residency::load(uint32_t view, uint64_t frame, ibvr_frame_stats* stats, 
     const int32_t s = m_slots.acquire(view, frame, &evicted);
     if (s == SlotCache::kNone) return s;
     ++stats->uploads;
-    if (!upload(view, s)) {
+    if (!upload(view, s, &stats->decoded_ahead)) {
         m_slots.release(view);
         m_excluded[view] = 1;
         ++stats->failed_views;
@@ -353,7 +330,24 @@ bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame,
     // Slots large enough for what is missing, and room for it and the prefetch after it rather
     // than evicting views while the arrays may still grow.
     const bool room = missing <= m_slots.freeCount();
-    if ((!room || want_w > m_slot_w || want_h > m_slot_h) &&
+    const bool growing = !room || want_w > m_slot_w || want_h > m_slot_h;
+    // When the arrays grow, the views this draw will load (the missing ones, most important first,
+    // within the upload budget) are prepared on the helper while the driver creates the new arrays,
+    // which is most of such a draw; without a growth there is little to overlap with (an upload
+    // costs a fraction of a decode). The helper is joined before this returns, whatever happens.
+    struct Joined {
+        DecodeAhead& ahead;
+        ~Joined() { ahead.finish(); }
+    } joined{m_ahead};
+    if (growing && missing >= DecodeAhead::kMinBatch) {
+        m_batch.clear();
+        const uint32_t budget =
+            m_max_uploads == 0 ? missing : (stats->uploads < m_max_uploads ? m_max_uploads - stats->uploads : 0);
+        for (uint32_t view : needed)
+            if (m_view_slot[view] == SlotCache::kNone && m_batch.size() < budget) m_batch.push_back(view);
+        m_ahead.start(m_batch.data(), uint32_t(m_batch.size()), std::max(m_slot_w, want_w), std::max(m_slot_h, want_h));
+    }
+    if (growing &&
         grow(room ? 0u : m_slots.residentCount() + missing + uint32_t(std::max(m_prefetch, 0)), want_w, want_h, stats))
         return true;
     bool failed = false;

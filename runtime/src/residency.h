@@ -10,6 +10,7 @@
 #pragma once
 
 #include "asset_impl.h"
+#include "decode_ahead.h"
 #include "gl_api.h"
 #include "host.h"
 #include "slot_cache.h"
@@ -48,8 +49,9 @@ public:
     // CPU-side buffers. max_uploads: loads per draw before views fall back to resident ones (0:
     // unlimited); prefetch: views loaded ahead per draw. Empty string on success, else why the
     // asset's key views do not fit the GL (an IBVR_ERROR_LIMIT).
+    // `threads`: a draw that loads many views may prepare them on a helper thread (DecodeAhead).
     std::string init(const ibvr_asset* asset, uint64_t texture_memory_cap, uint32_t max_uploads, int32_t prefetch,
-                     bool allocate_all);
+                     bool allocate_all, bool threads);
     // At create, with the host's bindings saved: the colour and depth slot arrays (texture units 0
     // and 2; layers() of them) and the rows texture (unit 1, for every slot there may be). GL
     // errors are left for the caller to read.
@@ -98,8 +100,10 @@ private:
     bool copyLayers(GLuint from, GLuint to, uint32_t count, GLenum unit);
     bool grow(uint32_t wanted, uint32_t want_w, uint32_t want_h, ibvr_frame_stats* stats);
     void fitCrop(uint32_t view, uint32_t* w, uint32_t* h);
-    bool upload(uint32_t view, int32_t slot);
-    void uploadDepth(const formats::KeyViewImage& img, const formats::Camera& cam, int32_t slot, float code_row[4]);
+    bool upload(uint32_t view, int32_t slot, uint32_t* decoded_ahead = nullptr);
+    bool commit(uint32_t view, int32_t slot, const PreparedView& p, const uint8_t* rgba, const uint8_t* codes);
+    void uploadDepth(const PreparedView& p, const uint8_t* codes, const formats::Camera& cam, int32_t slot,
+                     float code_row[4]);
     int32_t nearestResidentSlot(uint32_t view, const ViewSelector& selector) const;
 
     const Host& m_host;
@@ -114,14 +118,16 @@ private:
     HostVector<uint16_t> m_crop_w, m_crop_h;          // per view, once read (fitCrop)
     HostVector<uint8_t> m_excluded;
     HostVector<int32_t> m_view_slot;
-    // The key view being uploaded, on the asset's allocator, reused so that decoding view after
-    // view allocates nothing after the first few.
+    // The key view being uploaded (when not prepared ahead), on the asset's allocator, reused so that decoding view
+    // after view allocates nothing after the first few.
     std::optional<formats::KeyViewImage> m_img;
     HostVector<uint8_t> m_staging;        // one slot of RGBA8
     HostVector<uint8_t> m_depth_staging;  // one slot of R8 depth codes (assets with depth planes)
     HostVector<uint32_t> m_fill_scratch;  // of fillEmptyDepthCodes: one slot's texels
     HostVector<float> m_slot_rows;        // per slot: the static texels (kRowTexels * 4 floats)
     HostVector<float> m_eye_texels;       // the per-frame part, rows_per_part * kSlotsPerRow texels
+    HostVector<uint32_t> m_batch;         // the views a draw loads, prepared ahead (DecodeAhead)
+    DecodeAhead m_ahead;
     bool m_logged_slot_shortage = false;
     bool m_logged_stray_depth = false;
 

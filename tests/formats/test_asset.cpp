@@ -306,6 +306,27 @@ TEST(Asset, CommittedGoldenAssetDecodesToGoldenContent) {
     ibvr::test::expectEqual(golden::tinyAsset(), out);
 }
 
+// formats/golden/tiny_0_1.olf: the golden asset as 0.1 wrote it (one-shot key-view frames, before
+// the writer ended their first block after the header): still read, with the same content.
+TEST(Asset, AssetWrittenBy01StillDecodesToGoldenContent) {
+    const std::string s = ibvr::test::readFileBytes(std::string(IBVR_SOURCE_DIR) + "/formats/golden/tiny_0_1.olf");
+    ASSERT_FALSE(s.empty()) << "formats/golden/tiny_0_1.olf missing";
+    const std::vector<uint8_t> old(s.begin(), s.end());
+    EXPECT_NE(old, committedGolden());
+    AssetReader r;
+    ASSERT_TRUE(openBytes(old, &r).ok());
+    ASSERT_TRUE(r.verify().ok());
+    AssetData out;
+    ASSERT_TRUE(r.decodeAll(&out).ok());
+    ibvr::test::expectEqual(golden::tinyAsset(), out);
+    for (uint32_t v = 0; v < r.keyViewCount(); ++v) {
+        uint32_t crop[4];
+        ASSERT_TRUE(r.keyViewCrop(v, crop).ok()) << v;
+        EXPECT_EQ(crop[2], out.key_views[v].crop_w) << v;
+        EXPECT_EQ(crop[3], out.key_views[v].crop_h) << v;
+    }
+}
+
 TEST(Asset, WriterReproducesGoldenBytes) {
     std::ifstream v(std::string(IBVR_SOURCE_DIR) + "/formats/golden/tiny.olf.zstd-version");
     unsigned version = 0;
@@ -838,6 +859,48 @@ TEST(Asset, KeyViewCropFromTheFrameStartEqualsTheDecode) {
     KeyViewImage again;
     ASSERT_TRUE(r.decodeKeyView(1, &again).ok());
     EXPECT_EQ(again.rgba, big.rgba);
+
+    // The writer ends a key view's first zstd block after its 32-byte header (SPEC §6.6): zstd
+    // gives the header from the frame's first 256 bytes. Frames written before that (one-shot
+    // ZSTD_compress2, first block up to 128 KiB) give the same crops, from memory and from a file.
+    std::vector<CompressedSection> secs;
+    ASSERT_TRUE(compressAssetSections(in, 3, &secs).ok());
+    std::vector<CompressedSection> old = secs;
+    ZSTD_CCtx* cctx = ZSTD_createCCtx();
+    ZSTD_CCtx_setParameter(cctx, ZSTD_c_checksumFlag, 1);
+    ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, 3);
+    for (size_t i = 0; i < secs.size(); ++i) {
+        if (secs[i].type != kTypeKeyView) continue;
+        const std::vector<uint8_t>& frame = secs[i].frame;
+        uint8_t head[32];
+        ZSTD_DCtx* d = ZSTD_createDCtx();
+        ZSTD_inBuffer fin = {frame.data(), std::min<size_t>(frame.size(), 256), 0};
+        ZSTD_outBuffer fout = {head, sizeof head, 0};
+        while (fout.pos < fout.size && fin.pos < fin.size && !ZSTD_isError(ZSTD_decompressStream(d, &fout, &fin))) {
+        }
+        ZSTD_freeDCtx(d);
+        EXPECT_EQ(fout.pos, sizeof head) << "key view " << secs[i].index << ": header not in the first 256 bytes";
+        std::vector<uint8_t> payload(size_t(secs[i].decoded_size));
+        ASSERT_EQ(ZSTD_decompress(payload.data(), payload.size(), frame.data(), frame.size()), payload.size());
+        std::vector<uint8_t>& one_shot = old[i].frame;
+        one_shot.resize(ZSTD_compressBound(payload.size()));
+        one_shot.resize(ZSTD_compress2(cctx, one_shot.data(), one_shot.size(), payload.data(), payload.size()));
+    }
+    ZSTD_freeCCtx(cctx);
+    std::vector<uint8_t> old_bytes;
+    ASSERT_TRUE(layoutAsset(old, &old_bytes).ok());
+    AssetReader from_memory, from_file;
+    ASSERT_TRUE(openBytes(old_bytes, &from_memory).ok());
+    ASSERT_TRUE(from_file.openFile(asFile(old_bytes)).ok());
+    ASSERT_TRUE(from_memory.verify().ok());
+    for (uint32_t v = 0; v < r.keyViewCount(); ++v) {
+        uint32_t want[4], got[4] = {9, 9, 9, 9}, got_file[4] = {9, 9, 9, 9};
+        ASSERT_TRUE(r.keyViewCrop(v, want).ok());
+        ASSERT_TRUE(from_memory.keyViewCrop(v, got).ok()) << v;
+        ASSERT_TRUE(from_file.keyViewCrop(v, got_file).ok()) << v;
+        EXPECT_TRUE(std::equal(want, want + 4, got)) << v;
+        EXPECT_TRUE(std::equal(want, want + 4, got_file)) << v;
+    }
 }
 
 // ---- The file source: frames read when decoded ---------------------------------------------------

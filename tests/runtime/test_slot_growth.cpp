@@ -284,12 +284,12 @@ TEST_F(GlTest, RendererFlagsAndTheFirstCreateInfoLayout) {
     AssetPtr asset = openAsset(encode(makeDeepAsset(coneOf60(), {}, 4)));
     ibvr_renderer_create_info info{};
     info.struct_size = sizeof(info);
-    info.flags = 0x2u;
+    info.flags = 0x4u;
     ibvr_renderer* r = nullptr;
     ibvr_error err{};
     EXPECT_EQ(ibvr_renderer_create(asset.get(), &info, &r, &err), IBVR_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(r, nullptr);
-    EXPECT_NE(std::string(err.message).find("flags: unknown bits 0x2"), std::string::npos) << err.message;
+    EXPECT_NE(std::string(err.message).find("flags: unknown bits 0x4"), std::string::npos) << err.message;
 
     // A host built against 0.1 passes the first layout (or 0): the bytes after it are not read.
     static_assert(IBVR_RENDERER_CREATE_INFO_SIZE_0_1 < sizeof(ibvr_renderer_create_info));

@@ -36,7 +36,9 @@
  *   - ibvr_asset functions are thread-safe (an asset is immutable after opening; key-view decoding is
  *     serialised by a mutex inside the asset), so several renderers may share one asset.
  *   - An ibvr_renderer belongs to the GL context that was current at its creation (or its share
- *     group) and must be used from one thread at a time, with that context current.
+ *     group) and must be used from one thread at a time, with that context current. A draw that
+ *     loads many views may decode them on a helper thread that it joins before returning (see
+ *     IBVR_RENDERER_NO_THREADS); callbacks are always called on the caller's thread.
  *
  * Memory
  *   - Everything the library allocates comes from the allocator given at creation (ibvr_allocator;
@@ -313,7 +315,16 @@ typedef struct ibvr_renderer_create_info {
     0x1u /* allocate every slot (what texture_memory_cap allows) at create, each fitting the largest \
             crop of the asset (every view's crop read at create): no texture allocation during       \
             draws, GL_OUT_OF_MEMORY reported by create */
-#define IBVR_RENDERER_KNOWN_FLAGS 0x1u /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
+/* By default a draw that loads 8 views or more while the slot arrays grow (the first frame, a
+ * turn to an unseen side) decodes them on a helper thread while the calling thread creates the
+ * larger arrays and uploads: the thread is started by that draw and joined before it returns,
+ * takes the asset's decode mutex, never calls the host's allocator or log callback, and changes
+ * nothing of what is drawn (the same views, bytes, failures and statistics; docs/embedding.md,
+ * "GPU memory and streaming"). Its transient buffer is the prepared slots (at most 128 MiB, from the allocator).
+ * This flag keeps all the work on the calling thread; builds without threads (a browser build
+ * without pthreads) and a failed pthread_create do the same without it. */
+#define IBVR_RENDERER_NO_THREADS 0x2u
+#define IBVR_RENDERER_KNOWN_FLAGS 0x3u /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
 /* Creates GL resources for drawing `asset`. Preconditions: a GL ES 3.0+ (or desktop GL 3.3 core+)
  * context is current on the calling thread; `asset` outlives the renderer. The GL bindings this
@@ -438,6 +449,8 @@ typedef struct ibvr_frame_stats {
     uint32_t prefetched;     /* of `uploads`, views decoded ahead of need (predicted next views) */
     uint32_t frame_complete; /* 1: the last draw used every view it wanted (views_missing 0), so its
                                 image is the one an unlimited upload budget gives; 0 otherwise */
+    uint32_t decoded_ahead;  /* of `uploads`, views decoded on the helper thread while the slot
+                                arrays grew (0 with IBVR_RENDERER_NO_THREADS) */
 } ibvr_frame_stats;
 #define IBVR_FRAME_STATS_SIZE_0_1 40u /* the first layout: struct_size .. texture_bytes */
 

@@ -83,6 +83,10 @@ public:
     // without decoding the rest (about a tenth of a decode's time) and without verifying the
     // frame's checksum: for sizing, not for trusting the pixels. Checked against the camera.
     Status keyViewCrop(uint32_t index, uint32_t crop[4]) const;
+    // Sizes what decodeKeyView and keyViewCrop reuse (the zstd context, the buffers of the largest
+    // key-view frame as read and as decoded), so that they allocate nothing afterwards: for a caller
+    // that decodes on a thread of its own and keeps the allocator's calls on the thread that opened.
+    Status reserveKeyViewDecode() const;
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
     // Decodes everything into an AssetData (for tools and round-trip tests).
     Status decodeAll(AssetData* out) const;
