@@ -13,6 +13,7 @@
 #include <pthread.h>
 #endif
 #if defined(__linux__)
+#include <sched.h>
 #include <sys/mman.h>
 #endif
 
@@ -39,10 +40,10 @@ PreparedView prepareKeyView(const ibvr_asset& asset, uint32_t view, uint32_t slo
     what.float_depth = false;  // the slots take the 8-bit codes
     p.status = asset.decodeKeyView(view, &img, what);
     const formats::Camera& cam = asset.reader.cameras()[view];
-    if (p.status.ok() && (img.width != cam.width || img.height != cam.height || img.crop_x > img.width ||
-                          img.crop_w > img.width - img.crop_x || img.crop_y > img.height ||
-                          img.crop_h > img.height - img.crop_y ||
-                          img.rgba.size() != size_t(img.crop_w) * img.crop_h * 4))
+    if (p.status.ok() &&
+        (img.width != cam.width || img.height != cam.height || img.crop_x > img.width ||
+         img.crop_w > img.width - img.crop_x || img.crop_y > img.height || img.crop_h > img.height - img.crop_y ||
+         img.rgba.size() != size_t(img.crop_w) * img.crop_h * 4))
         p.status = formats::Status::error(asset.label() + ": key view " + std::to_string(view) +
                                           ": image size or crop does not match its camera");
     if (p.status.ok() && (img.crop_w + 2 > slot_w || img.crop_h + 2 > slot_h))
@@ -72,6 +73,15 @@ PreparedView prepareKeyView(const ibvr_asset& asset, uint32_t view, uint32_t slo
     return p;
 }
 
+bool DecodeAhead::severalCpus() {
+#if defined(__linux__)
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof set, &set) == 0) return CPU_COUNT(&set) > 1;
+#endif
+    return true;
+}
+
 DecodeAhead::DecodeAhead(const Host& host)
     : m_host(host),
       m_fill_scratch(HostAllocator<uint32_t>(&host)),
@@ -87,7 +97,7 @@ bool DecodeAhead::init(const ibvr_asset* asset, uint32_t full_w, uint32_t full_h
     m_depth = depth_slots;
     m_threads = false;
 #if IBVR_HAVE_THREADS
-    if (!threads) return true;
+    if (!threads || !severalCpus()) return true;
     const uint32_t views = uint32_t(asset->reader.cameras().size());
     try {
         m_img.emplace(&asset->allocator);
@@ -126,7 +136,8 @@ void DecodeAhead::start(const uint32_t* views, uint32_t count, uint32_t slot_w, 
     // The pool is written once and soon freed: in 2 MiB pages its first touch costs a few page
     // faults instead of one per 4 KiB (a hint; the kernel may ignore it).
     constexpr uintptr_t kHuge = uintptr_t(2) << 20;
-    const uintptr_t lo = (uintptr_t(m_pool) + kHuge - 1) & ~(kHuge - 1), hi = (uintptr_t(m_pool) + bytes) & ~(kHuge - 1);
+    const uintptr_t lo = (uintptr_t(m_pool) + kHuge - 1) & ~(kHuge - 1),
+                    hi = (uintptr_t(m_pool) + bytes) & ~(kHuge - 1);
     if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
 #endif
     try {

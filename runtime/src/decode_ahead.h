@@ -33,10 +33,10 @@ namespace ibvr::runtime {
 
 // What preparing one key view found; the slot's texels are in buffers the caller gave.
 struct PreparedView {
-    formats::Status status;      // not ok: why the view is left out (logged by the drawing thread)
+    formats::Status status;  // not ok: why the view is left out (logged by the drawing thread)
     uint32_t crop_x = 0, crop_y = 0;
-    bool depth = false;          // the depth buffer holds the view's codes, filled (a non-empty plane)
-    bool stray_depth = false;    // the view has a depth plane but the slots keep none
+    bool depth = false;        // the depth buffer holds the view's codes, filled (a non-empty plane)
+    bool stray_depth = false;  // the view has a depth plane but the slots keep none
     double depth_near = 0, depth_far = 0;
 };
 
@@ -67,6 +67,10 @@ public:
     ~DecodeAhead();
     DecodeAhead(const DecodeAhead&) = delete;
     DecodeAhead& operator=(const DecodeAhead&) = delete;
+
+    // Whether this thread may run on more than one CPU: on one (a process pinned to a core) the
+    // helper is not used, as it would only take turns with the drawing thread and add its memory.
+    static bool severalCpus();
 
     // At create: the asset (its views' largest slot is full_w x full_h texels), whether its slots
     // keep depth, and whether a helper may be used at all. Reserves the helper's image and the
@@ -104,9 +108,9 @@ private:
     bool m_threads = false;
     bool m_depth = false;
     std::optional<formats::KeyViewImage> m_img;  // the helper's, reserved for the largest view
-    HostVector<uint32_t> m_fill_scratch;          // the helper's, for the largest slot
-    HostVector<int32_t> m_index;                  // per view: its place in the batch, -1 if none
-    HostVector<PreparedView> m_done;              // per place in the batch, once prepared by the helper
+    HostVector<uint32_t> m_fill_scratch;         // the helper's, for the largest slot
+    HostVector<int32_t> m_index;                 // per view: its place in the batch, -1 if none
+    HostVector<PreparedView> m_done;             // per place in the batch, once prepared by the helper
 
     // The running batch.
     bool m_running = false;
@@ -119,9 +123,9 @@ private:
     std::atomic<uint32_t> m_next{0};  // the first place neither thread has claimed
     std::mutex m_mutex;
     std::condition_variable m_ready_cv;
-    HostVector<uint8_t> m_ready;      // per place: prepared by the helper (under m_mutex)
-    uint32_t m_prepared = 0;          // places the helper prepared (under m_mutex)
-    int64_t m_waiting = -1;           // the place the drawing thread waits for in take() (under m_mutex)
+    HostVector<uint8_t> m_ready;  // per place: prepared by the helper (under m_mutex)
+    uint32_t m_prepared = 0;      // places the helper prepared (under m_mutex)
+    int64_t m_waiting = -1;       // the place the drawing thread waits for in take() (under m_mutex)
     uint64_t m_prepared_total = 0;
 };
 

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <sched.h>
 #include <chrono>
 #include <thread>
 #include <vector>
@@ -53,6 +54,7 @@ Sync prepareHere(const ibvr_asset& asset, uint32_t view, uint32_t w, uint32_t h)
 void expectHelperMatchesDrawingThread(const std::vector<uint8_t>& bytes, uint32_t damaged) {
     AssetPtr asset = openAsset(bytes);
     ASSERT_TRUE(asset);
+    if (!DecodeAhead::severalCpus()) GTEST_SKIP() << "this process may run on one CPU only: no helper";
     const ibvr_asset& a = *asset;
     const uint32_t w = a.slotWidth(), h = a.slotHeight();
     const uint32_t n = uint32_t(a.reader.cameras().size());
@@ -61,7 +63,8 @@ void expectHelperMatchesDrawingThread(const std::vector<uint8_t>& bytes, uint32_
     std::vector<uint32_t> views;
     for (uint32_t v = n; v-- > 0;) views.push_back(v);
     ahead.start(views.data(), n, w, h);
-    for (int i = 0; i < 1000 && ahead.preparedSoFar() < 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    for (int i = 0; i < 1000 && ahead.preparedSoFar() < 2; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
     ASSERT_GE(ahead.preparedSoFar(), 2u) << "the helper did not run";
     uint32_t taken = 0;
     for (uint32_t v : views) {
@@ -130,6 +133,34 @@ TEST(DecodeAhead, StoppedEarlyOrOffLeavesTheViewsToTheDrawingThread) {
     for (uint32_t v : views) EXPECT_FALSE(off.take(v, w, h, &s));
     off.finish();
     EXPECT_EQ(off.preparedAhead(), 0u);
+}
+
+// A drawing thread pinned to one CPU gets no helper (it would only take turns with it).
+TEST(DecodeAhead, NoHelperForAThreadOnOneCpu) {
+    AssetPtr asset = openAsset(encode(makeDeepAsset(coneCameras(60, 48), {}, 4)));
+    ASSERT_TRUE(asset);
+    const ibvr_asset& a = *asset;
+    bool several = true;
+    uint64_t prepared = 1;
+    std::thread pinned([&] {
+        cpu_set_t one;
+        CPU_ZERO(&one);
+        CPU_SET(sched_getcpu() < 0 ? 0 : sched_getcpu(), &one);
+        if (sched_setaffinity(0, sizeof one, &one) != 0) return;
+        several = DecodeAhead::severalCpus();
+        DecodeAhead ahead(a.host);
+        if (!ahead.init(&a, a.slotWidth(), a.slotHeight(), a.depth_planes, true)) return;
+        std::vector<uint32_t> views(40);
+        for (uint32_t i = 0; i < 40; ++i) views[i] = i;
+        ahead.start(views.data(), 40, a.slotWidth(), a.slotHeight());
+        DecodeAhead::Slot s;
+        for (uint32_t v : views) ahead.take(v, a.slotWidth(), a.slotHeight(), &s);
+        ahead.finish();
+        prepared = ahead.preparedAhead();
+    });
+    pinned.join();
+    EXPECT_FALSE(several);
+    EXPECT_EQ(prepared, 0u);
 }
 
 namespace {
@@ -201,5 +232,9 @@ TEST_F(GlTest, NoThreadsDrawsTheSameBytes) {
     // Which thread decodes which view depends on timing (the drawing thread takes what the helper
     // has not reached), but three first frames of dozens of views each with none from the helper
     // would mean that it never runs.
-    EXPECT_GT(ahead, 0u) << "the helper thread decoded nothing";
+    if (DecodeAhead::severalCpus()) {
+        EXPECT_GT(ahead, 0u) << "the helper thread decoded nothing";
+    } else {
+        EXPECT_EQ(ahead, 0u) << "one CPU: no helper";
+    }
 }

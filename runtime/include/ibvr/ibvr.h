@@ -322,7 +322,8 @@ typedef struct ibvr_renderer_create_info {
  * nothing of what is drawn (the same views, bytes, failures and statistics; docs/embedding.md,
  * "GPU memory and streaming"). Its transient buffer is the prepared slots (at most 128 MiB, from the allocator).
  * This flag keeps all the work on the calling thread; builds without threads (a browser build
- * without pthreads) and a failed pthread_create do the same without it. */
+ * without pthreads), a calling thread that may run on one CPU only (its affinity) and a failed
+ * pthread_create do the same without it. */
 #define IBVR_RENDERER_NO_THREADS 0x2u
 #define IBVR_RENDERER_KNOWN_FLAGS 0x3u /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
