@@ -73,6 +73,12 @@ PreparedView prepareKeyView(const ibvr_asset& asset, uint32_t view, uint32_t slo
     return p;
 }
 
+namespace {
+std::atomic<uint32_t> g_leave_to_helper{0};
+}  // namespace
+
+void DecodeAhead::leaveToHelperForTests(uint32_t n) { g_leave_to_helper = n; }
+
 bool DecodeAhead::severalCpus() {
 #if defined(__linux__)
     cpu_set_t set;
@@ -204,8 +210,9 @@ bool DecodeAhead::take(uint32_t view, uint32_t slot_w, uint32_t slot_h, Slot* ou
     const uint32_t i = uint32_t(m_index[view]);
     // Not claimed by the helper yet: the drawing thread takes it (and whatever the helper skipped
     // before it, which the drawing thread has passed).
-    for (uint32_t next = m_next.load(); next <= i;)
-        if (m_next.compare_exchange_weak(next, i + 1)) return false;
+    if (i >= g_leave_to_helper.load(std::memory_order_relaxed))
+        for (uint32_t next = m_next.load(); next <= i;)
+            if (m_next.compare_exchange_weak(next, i + 1)) return false;
     std::unique_lock<std::mutex> lock(m_mutex);
     m_waiting = int64_t(i);
     m_ready_cv.wait(lock, [&] { return m_ready[i] != 0; });

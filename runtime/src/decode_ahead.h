@@ -71,6 +71,10 @@ public:
     // Whether this thread may run on more than one CPU: on one (a process pinned to a core) the
     // helper is not used, as it would only take turns with the drawing thread and add its memory.
     static bool severalCpus();
+    // For tests: the drawing thread leaves the first `n` views of every batch to the helper
+    // (waits for them instead of taking them), so that a test sees the helper's work whatever the
+    // timing. 0, the default, outside tests.
+    static void leaveToHelperForTests(uint32_t n);
 
     // At create: the asset (its views' largest slot is full_w x full_h texels), whether its slots
     // keep depth, and whether a helper may be used at all. Reserves the helper's image and the

@@ -204,6 +204,9 @@ uint32_t expectNoThreadsDrawsTheSame(const std::vector<uint8_t>& bytes, uint32_t
         EXPECT_LE(a.stats.decoded_ahead, a.stats.uploads);
         if (f == 0) {
             EXPECT_GE(a.stats.uploads, DecodeAhead::kMinBatch) << "the first frame should load a batch";
+            if (DecodeAhead::severalCpus()) {
+                EXPECT_GE(a.stats.decoded_ahead, 3u) << "the first frame's batch did not use the helper";
+            }
         }
         ahead += a.stats.decoded_ahead;
         if (f == 11) {
@@ -216,6 +219,11 @@ uint32_t expectNoThreadsDrawsTheSame(const std::vector<uint8_t>& bytes, uint32_t
 }  // namespace
 
 TEST_F(GlTest, NoThreadsDrawsTheSameBytes) {
+    // Each batch's first 3 views from the helper, however the threads are scheduled.
+    DecodeAhead::leaveToHelperForTests(3);
+    struct Reset {
+        ~Reset() { DecodeAhead::leaveToHelperForTests(0); }
+    } reset;
     const auto data = makeDeepAsset(coneCameras(60, 48), {}, 4);
     uint32_t ahead = expectNoThreadsDrawsTheSame(encode(data), 0);
     ahead += expectNoThreadsDrawsTheSame(encode(withoutDepth(data)), 0);
@@ -230,10 +238,9 @@ TEST_F(GlTest, NoThreadsDrawsTheSameBytes) {
     ASSERT_GE(count, 3u);
     ahead += expectNoThreadsDrawsTheSame(damageKeyView(encode(data), wanted[2]), 1);
     // Which thread decodes which view depends on timing (the drawing thread takes what the helper
-    // has not reached), but three first frames of dozens of views each with none from the helper
-    // would mean that it never runs.
+    // has not reached), except for the first 3 of each batch here.
     if (DecodeAhead::severalCpus()) {
-        EXPECT_GT(ahead, 0u) << "the helper thread decoded nothing";
+        EXPECT_GE(ahead, 3u * 3) << "the helper thread decoded too little";
     } else {
         EXPECT_EQ(ahead, 0u) << "one CPU: no helper";
     }
