@@ -30,6 +30,17 @@ Status AssetReader::Impl::readAt(uint64_t offset, size_t n, uint8_t* dst, const 
         if (n) std::memcpy(dst, bytes.data() + offset, n);
         return Status::success();
     }
+    if (source.read) {
+        if (offset > file_size || n > file_size - offset)
+            return err(where, "bytes " + std::to_string(offset) + "+" + std::to_string(n) + " are past the end");
+        switch (n ? source.read(source.user, offset, n, dst) : ByteSource::Read::kOk) {
+            case ByteSource::Read::kOk: return Status::success();
+            case ByteSource::Read::kPending:
+                return Status::notLoaded(label() + ": " + where + ": bytes " + std::to_string(offset) + "+" +
+                                         std::to_string(n) + " are not loaded yet");
+            default: return err(where, "reading bytes " + std::to_string(offset) + "+" + std::to_string(n) + " failed");
+        }
+    }
     if (Status s = readPiece(fd, offset, n, dst); !s.ok()) return err(where, s.message);
     return Status::success();
 }
@@ -372,6 +383,20 @@ Status AssetReader::openFile(std::string_view path, const AssetLimits& limits, c
     return open(path, limits, allocator, attach, nullptr);
 }
 
+Status AssetReader::openSource(const ByteSource& source, std::string_view name, const AssetLimits& limits,
+                               const Allocator& allocator) {
+    if (!source.read) return Status::error(std::string(name) + ": asset: the source has no read function");
+    auto attach = [](const void* context, Impl* m) {
+        m->source = *static_cast<const ByteSource*>(context);
+        m->file_size = m->source.size;
+        if (m->file_size > m->limits.max_file_bytes)
+            return Status::error(m->label() + ": header: file size " + std::to_string(m->file_size) +
+                                 " exceeds limit " + std::to_string(m->limits.max_file_bytes));
+        return Status::success();
+    };
+    return open(name, limits, allocator, attach, &source);
+}
+
 Status AssetReader::verify() const {
     const Impl& m = impl();
     if (!m.open) return m.notOpen();
@@ -447,12 +472,76 @@ Status AssetReader::decodeKeyView(uint32_t index, KeyViewImage* out, const KeyVi
     }
 }
 
-Status AssetReader::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
+Status AssetReader::keyViewHeader(uint32_t index, KeyViewHeader* out) const {
     try {
-        return impl().keyViewCrop(index, crop);
+        return impl().keyViewHeader(index, out);
     } catch (const std::bad_alloc&) {
         return impl().err("section 'key_view[" + std::to_string(index) + "]'", "out of memory");
     }
+}
+
+Status AssetReader::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
+    KeyViewHeader h;
+    Status s = keyViewHeader(index, &h);
+    if (s.ok()) std::copy(h.crop, h.crop + 4, crop);
+    return s;
+}
+
+Status AssetReader::keyViewRange(uint32_t index, uint64_t* offset, uint64_t* size) const {
+    const Impl& m = impl();
+    if (!m.open) return m.notOpen();
+    if (index >= m.key_view_entry.size())
+        return m.err("section 'key_view'", "index " + std::to_string(index) + " is not below the view count " +
+                                               std::to_string(m.key_view_entry.size()));
+    const detail::Entry& e = m.entries[size_t(m.key_view_entry[index])];
+    *offset = e.offset;
+    *size = alignUp(e.offset + e.stored_size) - e.offset;
+    return Status::success();
+}
+
+Status AssetReader::openPrefix(const uint8_t* data, size_t n, std::string_view name, uint64_t* need) {
+    const std::string label(name);
+    if (n < kHeaderSize) {
+        *need = kHeaderSize;
+        return Status::success();
+    }
+    for (size_t i = 0; i < sizeof(kIdentifier); ++i)
+        if (data[i] != kIdentifier[i])
+            return Status::error(label + ": header: field 'identifier': byte " + std::to_string(i) +
+                                 " differs; not an .olf asset");
+    if (xxh64(data, kHdrChecksum) != loadU64(data + kHdrChecksum))
+        return Status::error(label + ": header: field 'header_checksum': does not match the header bytes");
+    const uint32_t count = loadU32(data + kHdrSectionCount);
+    if (loadU32(data + kHdrEntrySize) != kEntrySize)
+        return Status::error(label + ": header: field 'table_entry_size': is not " + std::to_string(kEntrySize));
+    const uint64_t table_end = kHeaderSize + uint64_t(count) * kEntrySize;
+    if (count > AssetLimits{}.max_sections)
+        return Status::error(label + ": header: field 'section_count': " + std::to_string(count) + " exceeds the cap");
+    // The table and the padding after it, up to the first section (or the next multiple of 64).
+    if (n < alignUp(table_end)) {
+        *need = alignUp(table_end);
+        return Status::success();
+    }
+    if (xxh64(data + kHeaderSize, size_t(table_end - kHeaderSize)) != loadU64(data + kHdrTableChecksum))
+        return Status::error(label + ": section table: field 'table_checksum': does not match the table bytes");
+    uint64_t end = alignUp(table_end);
+    for (uint32_t i = 0; i < count; ++i) {
+        const uint8_t* p = data + kHeaderSize + uint64_t(i) * kEntrySize;
+        const uint32_t type = loadU32(p + kEntType);
+        const uint64_t offset = loadU64(p + kEntOffset), stored = loadU64(p + kEntStoredSize);
+        if (offset > (uint64_t(1) << 62) || stored > (uint64_t(1) << 62))
+            return Status::error(label + ": section table entry " + std::to_string(i) +
+                                 ": field 'offset': out of range");
+        if (type == kTypeRaySlices) continue;
+        if (type == kTypeKeyView) {
+            // The probe of depth planes reads key view 0's header from its frame's start.
+            if (loadU32(p + kEntIndex) == 0) end = std::max(end, std::min(alignUp(offset + stored), offset + 256));
+            continue;
+        }
+        end = std::max(end, alignUp(offset + stored));
+    }
+    *need = end;
+    return Status::success();
 }
 
 Status AssetReader::reserveKeyViewDecode() const {

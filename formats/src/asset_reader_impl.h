@@ -80,6 +80,7 @@ struct AssetReader::Impl {
     // being read when it is decoded (so opening costs the small sections, not the file's size).
     Vector<uint8_t> bytes;
     int fd = -1;
+    ByteSource source;       // a host's source (openSource): read like the file, through the callback
     uint64_t file_size = 0;  // the source's size (the file's at open)
     bool open = false;
     uint16_t major = 0, minor = 0;
@@ -96,7 +97,7 @@ struct AssetReader::Impl {
     mutable Vector<uint8_t> frame_buf;    // a file source's frame as read (reused)
     mutable Vector<uint8_t> payload_buf;  // a key view's decoded payload (reused)
 
-    bool whole() const { return fd < 0; }
+    bool whole() const { return fd < 0 && !source.read; }
     // `n` bytes at `offset` of the source into `dst`; `where` names the section for messages.
     Status readAt(uint64_t offset, size_t n, uint8_t* dst, const std::string& where) const;
     // The stored bytes of `e`: in place for a memory source, read into frame_buf for a file.
@@ -120,7 +121,7 @@ struct AssetReader::Impl {
     Status parseBsp(const Vector<uint8_t>& p);
     Status decodeKeyView(uint32_t index, KeyViewImage* out, const KeyViewDecode& what) const;
     Status decodeKeyViewInto(uint32_t index, KeyViewImage* out, const KeyViewDecode& what) const;
-    Status keyViewCrop(uint32_t index, uint32_t crop[4]) const;
+    Status keyViewHeader(uint32_t index, KeyViewHeader* out) const;
     Status makeDctx(const detail::Entry& e) const;
     Status decodeRaySlices(uint32_t index, RaySliceView* out) const;
 };

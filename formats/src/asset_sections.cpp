@@ -123,7 +123,7 @@ Status AssetReader::Impl::parseBsp(const Vector<uint8_t>& p) {
 // again with the whole frame. No checksum is
 // checked (the whole frame's decode does, before any pixel is used). The crop is checked against
 // the camera as a decode checks it.
-Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
+Status AssetReader::Impl::keyViewHeader(uint32_t index, KeyViewHeader* header) const {
     if (!open) return notOpen();
     if (index >= key_view_entry.size())
         return err("section 'key_view'", "index " + std::to_string(index) + " is not below the view count " +
@@ -135,7 +135,6 @@ Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
     uint8_t head[kKeyViewHeaderSize];
     constexpr size_t kFirstPiece = 256, kPiece = 16 << 10;
     if (!whole()) frame_buf.resize(size_t(e.stored_size < kPiece ? e.stored_size : kPiece));
-    const std::string where = "section '" + sectionLabel(e.type, e.index) + "'";
     ZSTD_outBuffer out = {head, sizeof head, 0};
     // Pass 0 gives zstd the first 256 bytes only; pass 1 (a frame whose first block is longer)
     // starts again with the whole frame (memory) or 16 KiB pieces (file).
@@ -152,6 +151,7 @@ Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
                 if (whole()) {
                     in = {bytes.data() + e.offset, n, 0};
                 } else {
+                    const std::string where = "section '" + sectionLabel(e.type, e.index) + "'";
                     if (Status s = readAt(e.offset + read_to, n, frame_buf.data(), where); !s.ok()) {
                         ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
                         return s;
@@ -174,8 +174,13 @@ Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
     ZSTD_DCtx_reset(dctx, ZSTD_reset_session_only);
     if (out.pos < out.size) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
     ByteReader r(head, sizeof head);
-    const uint32_t width = r.u32(), height = r.u32();
+    KeyViewHeader h;
+    h.width = r.u32(), h.height = r.u32();
+    uint32_t* crop = h.crop;
     crop[0] = r.u32(), crop[1] = r.u32(), crop[2] = r.u32(), crop[3] = r.u32();
+    const uint32_t filter = r.u32();
+    h.flags = r.u32();
+    const uint32_t width = h.width, height = h.height;
     const Camera& cam = cameras[index];
     if (width != cam.width || height != cam.height)
         return sectionErr(e, "field 'width': " + std::to_string(width) + "x" + std::to_string(height) +
@@ -185,6 +190,11 @@ Status AssetReader::Impl::keyViewCrop(uint32_t index, uint32_t crop[4]) const {
         return sectionErr(e, "field 'crop_w': crop " + std::to_string(crop[2]) + "x" + std::to_string(crop[3]) +
                                  " at " + std::to_string(crop[0]) + "," + std::to_string(crop[1]) + " exceeds " +
                                  std::to_string(width) + "x" + std::to_string(height));
+    if (filter != kFilterPngRows)
+        return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
+    if ((h.flags & ~(kKeyViewFlagDepth | kKeyViewFlagDepthHalf)) != 0)
+        return sectionErr(e, "field 'flags': " + std::to_string(h.flags) + " has unknown bits");
+    *header = h;
     return Status::success();
 }
 

@@ -3,6 +3,8 @@
 #include "camera_math.h"
 #include "struct_size.h"
 
+#include <ibvr/formats/olf_layout.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -90,19 +92,22 @@ ibvr_result finishOpen(ibvr_asset* asset, ibvr_error* out_error) {
     }
     std::copy(lo, lo + 3, asset->bounds_min);
     std::copy(hi, hi + 3, asset->bounds_max);
-    // Depth planes: probe the first key view that decodes and shows something. Views failing here
-    // are left to the renderer (which excludes them); the probe gives up after a few such failures
-    // so a damaged asset is not decoded in full at open.
+    // Depth planes: the flags of the first key view whose header (the first bytes of its frame,
+    // SPEC §6.6) shows something. Views failing here are left to the renderer (which excludes
+    // them); the probe gives up after a few such failures, and at the first view a streaming
+    // source has not loaded (key view 0's start is in the bytes an open needs).
     constexpr uint32_t kMaxProbeFailures = 4;
     uint32_t failures = 0;
     for (uint32_t i = 0; i < r.keyViewCount() && failures < kMaxProbeFailures; ++i) {
-        formats::KeyViewImage img(&asset->allocator);
-        if (!r.decodeKeyView(i, &img).ok()) {
+        formats::KeyViewHeader h;
+        const formats::Status st = r.keyViewHeader(i, &h);
+        if (st.pending) break;
+        if (!st.ok()) {
             ++failures;
             continue;
         }
-        if (img.crop_w == 0 || img.crop_h == 0) continue;
-        asset->depth_planes = !img.depth.empty();
+        if (h.crop[2] == 0 || h.crop[3] == 0) continue;
+        asset->depth_planes = (h.flags & formats::layout::kKeyViewFlagDepth) != 0;
         break;
     }
     return IBVR_SUCCESS;
@@ -144,6 +149,7 @@ const char* ibvr_result_string(ibvr_result result) {
         case IBVR_ERROR_INVALID_ASSET: return "invalid asset";
         case IBVR_ERROR_GL: return "OpenGL error";
         case IBVR_ERROR_LIMIT: return "limit exceeded";
+        case IBVR_ERROR_NOT_LOADED: return "not loaded yet";
     }
     return "unknown result";
 }
@@ -189,6 +195,59 @@ ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* na
         if (!st.ok()) return asset->host.fail(IBVR_ERROR_INVALID_ASSET, st.message, out_error);
         return IBVR_SUCCESS;
     });
+}
+
+ibvr_result ibvr_asset_open_source(const ibvr_asset_source* source, const char* name, const ibvr_asset_open_info* info,
+                                   ibvr_asset** out_asset, ibvr_error* out_error) {
+    const char* label = name ? name : "<source>";
+    if (!source || !source->read || (source->struct_size != 0 && source->struct_size != sizeof(ibvr_asset_source))) {
+        if (out_asset) *out_asset = nullptr;
+        Host::setError(out_error,
+                       std::string(label) + (!source || !source->read ? ": source or its read function is NULL"
+                                                                      : ": source: unknown struct_size"));
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
+    formats::ByteSource bs;
+    bs.user = const_cast<ibvr_asset_source*>(source);  // copied below, into the asset
+    bs.size = source->size;
+    return openCommon(info, label, out_asset, out_error, [&](ibvr_asset* asset, const formats::AssetLimits& limits) {
+        asset->source = *source;
+        bs.user = &asset->source;
+        bs.read = [](void* user, uint64_t offset, size_t n, uint8_t* dst) {
+            const ibvr_asset_source& src = *static_cast<const ibvr_asset_source*>(user);
+            switch (src.read(src.user, offset, n, dst)) {
+                case IBVR_READ_OK: return formats::ByteSource::Read::kOk;
+                case IBVR_READ_PENDING: return formats::ByteSource::Read::kPending;
+                default: return formats::ByteSource::Read::kError;
+            }
+        };
+        formats::Status st = asset->reader.openSource(bs, label, limits, asset->allocator);
+        if (!st.ok())
+            return asset->host.fail(st.pending ? IBVR_ERROR_NOT_LOADED : IBVR_ERROR_INVALID_ASSET, st.message,
+                                    out_error);
+        return IBVR_SUCCESS;
+    });
+}
+
+ibvr_result ibvr_asset_open_prefix(const void* data, size_t size, uint64_t* out_needed, ibvr_error* out_error) {
+    if (out_error) out_error->message[0] = '\0';
+    if (!out_needed || (!data && size > 0)) {
+        Host::setError(out_error, "ibvr_asset_open_prefix: out_needed is NULL, or data is NULL with size > 0");
+        return IBVR_ERROR_INVALID_ARGUMENT;
+    }
+    const formats::Status st =
+        formats::AssetReader::openPrefix(static_cast<const uint8_t*>(data), size, "<prefix>", out_needed);
+    if (!st.ok()) {
+        Host::setError(out_error, st.message);
+        return IBVR_ERROR_INVALID_ASSET;
+    }
+    return IBVR_SUCCESS;
+}
+
+ibvr_result ibvr_asset_key_view_range(const ibvr_asset* asset, uint32_t index, uint64_t* out_offset,
+                                      uint64_t* out_size) {
+    if (!asset || !out_offset || !out_size) return IBVR_ERROR_INVALID_ARGUMENT;
+    return asset->reader.keyViewRange(index, out_offset, out_size).ok() ? IBVR_SUCCESS : IBVR_ERROR_INVALID_ARGUMENT;
 }
 
 void ibvr_asset_destroy(ibvr_asset* asset) {

@@ -19,6 +19,7 @@ struct ibvr_asset {
     ibvr::formats::String name;  // file name as given, on the host's allocator
     std::string label() const { return std::string(name.data(), name.size()); }  // for messages
     ibvr::formats::AssetReader reader;
+    ibvr_asset_source source{};       // ibvr_asset_open_source's, which the reader's ByteSource calls
     mutable std::mutex decode_mutex;  // the reader decodes from one thread at a time
     float bounds_min[3] = {0, 0, 0}, bounds_max[3] = {0, 0, 0};
     uint32_t max_view_width = 0, max_view_height = 0;
@@ -42,6 +43,10 @@ struct ibvr_asset {
         return reader.decodeKeyView(index, out, what);
     }
     // Thread-safe read of one key view's crop (x, y, w, h) from the start of its frame.
+    ibvr::formats::Status keyViewHeader(uint32_t index, ibvr::formats::KeyViewHeader* out) const {
+        std::lock_guard<std::mutex> lock(decode_mutex);
+        return reader.keyViewHeader(index, out);
+    }
     ibvr::formats::Status keyViewCrop(uint32_t index, uint32_t crop[4]) const {
         std::lock_guard<std::mutex> lock(decode_mutex);
         return reader.keyViewCrop(index, crop);

@@ -17,6 +17,7 @@ Residency::Residency(const Host& host, const GlApi& gl)
       m_crop_h(HostAllocator<uint16_t>(&host)),
       m_excluded(HostAllocator<uint8_t>(&host)),
       m_view_slot(HostAllocator<int32_t>(&host)),
+      m_pending(HostAllocator<uint8_t>(&host)),
       m_staging(HostAllocator<uint8_t>(&host)),
       m_depth_staging(HostAllocator<uint8_t>(&host)),
       m_fill_scratch(HostAllocator<uint32_t>(&host)),
@@ -34,6 +35,7 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
     const uint32_t view_count = uint32_t(asset->reader.cameras().size());
     m_excluded.assign(view_count, 0);
     m_view_slot.assign(view_count, SlotCache::kNone);
+    m_pending.assign(view_count, 0);
     m_batch.reserve(view_count);
 
     GLint max_layers = 0, max_size = 0;
@@ -69,7 +71,8 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
         m_eye_texels.assign(size_t((slot_count + kSlotsPerRow - 1) / kSlotsPerRow) * kSlotsPerRow * 4, 0.0f);
     }
     // Without its buffers the helper stays off and every view is prepared on the drawing thread.
-    if (!m_ahead.init(asset, m_full_w, m_full_h, asset->depth_planes, threads && view_count > 0))
+    // A host's source is read on the calling thread only (ibvr_asset_source), so no helper for it.
+    if (!m_ahead.init(asset, m_full_w, m_full_h, asset->depth_planes, threads && view_count > 0 && !asset->source.read))
         m_ahead.init(asset, m_full_w, m_full_h, asset->depth_planes, false);
     return {};
 }
@@ -140,16 +143,19 @@ bool Residency::copyLayers(GLuint from, GLuint to, uint32_t count, GLenum unit) 
 // Widens *w and *h (slot texels) to hold `view`'s crop and its border, rounded up to 8 texels (so
 // that crops a little larger than those seen so far rarely resize the arrays), at most the full
 // slot. The crop is read once from the start of the view's frame; when that fails the full slot
-// is assumed and the view's decode reports the problem.
-void Residency::fitCrop(uint32_t view, uint32_t* w, uint32_t* h) {
+// is assumed and the view's decode reports the problem. False, changing nothing, when a streaming
+// source has not loaded those bytes yet (the view cannot be loaded this frame).
+bool Residency::fitCrop(uint32_t view, uint32_t* w, uint32_t* h) {
     if (m_crop_w[view] == kUnknownCrop) {
         uint32_t crop[4];
-        const bool known = m_asset->keyViewCrop(view, crop).ok();
-        m_crop_w[view] = uint16_t(known ? crop[2] : m_full_w - 2);
-        m_crop_h[view] = uint16_t(known ? crop[3] : m_full_h - 2);
+        const formats::Status st = m_asset->keyViewCrop(view, crop);
+        if (st.pending) return false;
+        m_crop_w[view] = uint16_t(st.ok() ? crop[2] : m_full_w - 2);
+        m_crop_h[view] = uint16_t(st.ok() ? crop[3] : m_full_h - 2);
     }
     *w = std::max(*w, std::min(m_full_w, (uint32_t(m_crop_w[view]) + 2 + 7) / 8 * 8));
     *h = std::max(*h, std::min(m_full_h, (uint32_t(m_crop_h[view]) + 2 + 7) / 8 * 8));
+    return true;
 }
 
 // Grows the slot arrays to at least `wanted` slots (by half their size at least, so that a slow
@@ -181,8 +187,11 @@ bool Residency::grow(uint32_t wanted, uint32_t want_w, uint32_t want_h, ibvr_fra
     bool failed = false;
     for (uint32_t slot = 0; slot < now; ++slot) {
         const int32_t view = m_slots.viewOf(slot);
-        if (view == SlotCache::kNone || upload(uint32_t(view), int32_t(slot))) continue;
-        m_slots.release(uint32_t(view));
+        if (view == SlotCache::kNone) continue;
+        const Upload u = upload(uint32_t(view), int32_t(slot));
+        if (u == Upload::kOk) continue;
+        m_slots.release(uint32_t(view));  // a view whose bytes the source dropped is just not resident
+        if (u == Upload::kPending) continue;
         m_excluded[size_t(view)] = 1;
         ++stats->failed_views;
         failed = true;
@@ -191,8 +200,8 @@ bool Residency::grow(uint32_t wanted, uint32_t want_w, uint32_t want_h, ibvr_fra
 }
 
 // Decodes key view `view` into slot `slot` (or takes it from the helper, which prepared it ahead).
-// False (and logs) when the view is bad.
-bool Residency::upload(uint32_t view, int32_t slot, uint32_t* decoded_ahead) {
+// kFailed (and logs) when the view is bad, kPending when its bytes are not loaded yet.
+Residency::Upload Residency::upload(uint32_t view, int32_t slot, uint32_t* decoded_ahead) {
     DecodeAhead::Slot ahead;
     if (m_ahead.take(view, m_slot_w, m_slot_h, &ahead)) {
         if (decoded_ahead) ++*decoded_ahead;
@@ -205,15 +214,18 @@ bool Residency::upload(uint32_t view, int32_t slot, uint32_t* decoded_ahead) {
 }
 
 // Uploads a prepared view's slot: its colour, its depth codes (when it has a depth plane that
-// holds depth) and its rows. False (and logs) when preparing it failed.
-bool Residency::commit(uint32_t view, int32_t slot, const PreparedView& p, const uint8_t* rgba, const uint8_t* codes) {
+// holds depth) and its rows. kFailed (and logs) when preparing it failed, kPending (nothing
+// uploaded) when its bytes were not loaded yet.
+Residency::Upload Residency::commit(uint32_t view, int32_t slot, const PreparedView& p, const uint8_t* rgba,
+                                    const uint8_t* codes) {
     const GlApi& gl = m_gl;
+    if (p.status.pending) return Upload::kPending;
     if (!p.status.ok()) {
         const std::string why = p.status.message.empty()
                                     ? m_asset->label() + ": key view " + std::to_string(view) + ": out of memory"
                                     : p.status.message;
         m_host.log(IBVR_LOG_WARNING, why + " (key view left out)");
-        return false;
+        return Upload::kFailed;
     }
     const formats::Camera& cam = m_asset->reader.cameras()[view];
     gl.glActiveTexture(GL_TEXTURE0);
@@ -235,7 +247,7 @@ bool Residency::commit(uint32_t view, int32_t slot, const PreparedView& p, const
     gl.glTexSubImage2D(GL_TEXTURE_2D, 0, GLint((uint32_t(slot) % kSlotsPerRow) * kRowTexels),
                        GLint(uint32_t(slot) / kSlotsPerRow), GLsizei(kRowTexels), 1, GL_RGBA, GL_FLOAT, rows);
     if (!m_slot_rows.empty()) std::memcpy(&m_slot_rows[size_t(slot) * kRowTexels * 4], rows, sizeof(rows));
-    return true;
+    return Upload::kOk;
 }
 
 // Uploads the filled depth codes `codes` of a prepared view into depth slot `slot`: the asset's
@@ -288,7 +300,14 @@ int32_t Residency::load(uint32_t view, uint64_t frame, ibvr_frame_stats* stats, 
     const int32_t s = m_slots.acquire(view, frame, &evicted);
     if (s == SlotCache::kNone) return s;
     ++stats->uploads;
-    if (!upload(view, s, &stats->decoded_ahead)) {
+    const Upload u = upload(view, s, &stats->decoded_ahead);
+    if (u == Upload::kPending) {
+        --stats->uploads;
+        m_slots.release(view);
+        m_pending[view] = 1;
+        return SlotCache::kNone;
+    }
+    if (u == Upload::kFailed) {
         m_slots.release(view);
         m_excluded[view] = 1;
         ++stats->failed_views;
@@ -317,14 +336,17 @@ int32_t Residency::nearestResidentSlot(uint32_t view, const ViewSelector& select
 bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame, const ViewSelector& selector,
                              ibvr_frame_stats* stats) {
     // Touch what is resident first so that loading never evicts a view this frame uses.
+    // Views whose bytes a streaming source has not loaded are skipped this frame (m_pending).
     uint32_t missing = 0, want_w = m_slot_w, want_h = m_slot_h;
     for (uint32_t view : needed) {
+        m_pending[view] = 0;
         m_view_slot[view] = m_slots.slotOf(view);
         if (m_view_slot[view] != SlotCache::kNone) {
             m_slots.touch(view, frame);
-        } else {
+        } else if (fitCrop(view, &want_w, &want_h)) {
             ++missing;
-            fitCrop(view, &want_w, &want_h);
+        } else {
+            m_pending[view] = 1;
         }
     }
     // Slots large enough for what is missing, and room for it and the prefetch after it rather
@@ -344,7 +366,8 @@ bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame,
         const uint32_t budget =
             m_max_uploads == 0 ? missing : (stats->uploads < m_max_uploads ? m_max_uploads - stats->uploads : 0);
         for (uint32_t view : needed)
-            if (m_view_slot[view] == SlotCache::kNone && m_batch.size() < budget) m_batch.push_back(view);
+            if (m_view_slot[view] == SlotCache::kNone && !m_pending[view] && m_batch.size() < budget)
+                m_batch.push_back(view);
         m_ahead.start(m_batch.data(), uint32_t(m_batch.size()), std::max(m_slot_w, want_w), std::max(m_slot_h, want_h));
     }
     if (growing &&
@@ -352,11 +375,11 @@ bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame,
         return true;
     bool failed = false;
     for (uint32_t view : needed) {
-        if (m_view_slot[view] != SlotCache::kNone) continue;
+        if (m_view_slot[view] != SlotCache::kNone || m_pending[view]) continue;
         const bool over_budget = m_max_uploads > 0 && stats->uploads >= m_max_uploads;
         if (over_budget && nearestResidentSlot(view, selector) != SlotCache::kNone) continue;  // fallback below
         m_view_slot[view] = load(view, frame, stats, &failed);
-        if (m_view_slot[view] == SlotCache::kNone && !failed && !m_logged_slot_shortage) {
+        if (m_view_slot[view] == SlotCache::kNone && !failed && !m_pending[view] && !m_logged_slot_shortage) {
             m_logged_slot_shortage = true;
             m_host.log(IBVR_LOG_WARNING, m_asset->label() + ": a frame needs more key views than the " +
                                              std::to_string(m_slots.slotCount()) +
@@ -365,10 +388,11 @@ bool Residency::makeResident(const HostVector<uint32_t>& needed, uint64_t frame,
     }
     if (failed) return true;
     stats->views_wanted = uint32_t(needed.size());
-    stats->views_missing = 0;
+    stats->views_missing = stats->views_pending = 0;
     for (uint32_t view : needed) {
         if (m_view_slot[view] != SlotCache::kNone) continue;
         ++stats->views_missing;  // substituted below, or left out when nothing is resident
+        if (m_pending[view]) ++stats->views_pending;
         m_view_slot[view] = nearestResidentSlot(view, selector);
         if (m_view_slot[view] != SlotCache::kNone) {
             ++stats->fallbacks;
@@ -388,7 +412,7 @@ void Residency::prefetch(uint64_t frame, const ViewSelector& selector, ibvr_fram
         if (done >= m_prefetch || !room) break;
         if (m_excluded[view] || m_slots.slotOf(view) != SlotCache::kNone) continue;
         uint32_t w = m_slot_w, h = m_slot_h;
-        fitCrop(view, &w, &h);
+        if (!fitCrop(view, &w, &h)) continue;        // not loaded yet
         if (w > m_slot_w || h > m_slot_h) continue;  // the next frame that needs it resizes the slots
         if (load(view, frame, stats, &failed) != SlotCache::kNone) {
             ++done;

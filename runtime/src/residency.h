@@ -95,13 +95,14 @@ public:
     uint32_t maxSlots() const { return m_max_slots; }
 
 private:
+    enum class Upload { kOk, kFailed, kPending };
     int32_t load(uint32_t view, uint64_t frame, ibvr_frame_stats* stats, bool* failed);
     GLuint newSlotArray(GLenum unit, bool depth, uint32_t layers) const;
     bool copyLayers(GLuint from, GLuint to, uint32_t count, GLenum unit);
     bool grow(uint32_t wanted, uint32_t want_w, uint32_t want_h, ibvr_frame_stats* stats);
-    void fitCrop(uint32_t view, uint32_t* w, uint32_t* h);
-    bool upload(uint32_t view, int32_t slot, uint32_t* decoded_ahead = nullptr);
-    bool commit(uint32_t view, int32_t slot, const PreparedView& p, const uint8_t* rgba, const uint8_t* codes);
+    bool fitCrop(uint32_t view, uint32_t* w, uint32_t* h);
+    Upload upload(uint32_t view, int32_t slot, uint32_t* decoded_ahead = nullptr);
+    Upload commit(uint32_t view, int32_t slot, const PreparedView& p, const uint8_t* rgba, const uint8_t* codes);
     void uploadDepth(const PreparedView& p, const uint8_t* codes, const formats::Camera& cam, int32_t slot,
                      float code_row[4]);
     int32_t nearestResidentSlot(uint32_t view, const ViewSelector& selector) const;
@@ -118,6 +119,7 @@ private:
     HostVector<uint16_t> m_crop_w, m_crop_h;          // per view, once read (fitCrop)
     HostVector<uint8_t> m_excluded;
     HostVector<int32_t> m_view_slot;
+    HostVector<uint8_t> m_pending;  // per view: its bytes were not loaded yet this frame (streaming source)
     // The key view being uploaded (when not prepared ahead), on the asset's allocator, reused so that decoding view
     // after view allocates nothing after the first few.
     std::optional<formats::KeyViewImage> m_img;

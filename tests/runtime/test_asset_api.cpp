@@ -240,9 +240,10 @@ TEST(AssetApi, VersionAndResultStrings) {
     EXPECT_STREQ(ibvr_version_string(), expect);
     EXPECT_STREQ(ibvr_result_string(IBVR_SUCCESS), "success");
     EXPECT_STREQ(ibvr_result_string(IBVR_ERROR_INVALID_ASSET), "invalid asset");
-    // 7 is past every enumerator yet inside the enum's range (0..7), so C++ allows it; a larger
-    // value would be undefined behaviour in C++ itself (UBSan's -fsanitize=enum reports it).
-    EXPECT_STREQ(ibvr_result_string(ibvr_result(7)), "unknown result");
+    EXPECT_STREQ(ibvr_result_string(IBVR_ERROR_NOT_LOADED), "not loaded yet");
+    // Every value of the enum's range (0..7: 3 bits) is an enumerator now; a value past it would be
+    // undefined behaviour in C++ itself (UBSan's -fsanitize=enum reports it), so "unknown result"
+    // is what a C host passing a stray int gets, untested here.
 }
 
 TEST(AssetApi, CppWrapperIsMoveOnlyAndReportsErrors) {
@@ -271,6 +272,29 @@ TEST(AssetApi, CppWrapperIsMoveOnlyAndReportsErrors) {
     EXPECT_TRUE(b);
     EXPECT_EQ(ibvr::Asset::openFile("/nonexistent.olf", &a, &message), IBVR_ERROR_IO);
     EXPECT_NE(message.find("/nonexistent.olf"), std::string::npos);
+    // Streaming: the prefix, an open from a source, the key views' ranges.
+    uint64_t need = 0;
+    EXPECT_EQ(ibvr::Asset::openPrefix(bytes.data(), 64, &need, &message), IBVR_SUCCESS) << message;
+    EXPECT_GT(need, 64u);
+    EXPECT_EQ(ibvr::Asset::openPrefix("not an asset, just text for the wrapper's message ......", 64, &need, &message),
+              IBVR_ERROR_INVALID_ASSET);
+    EXPECT_NE(message.find("identifier"), std::string::npos) << message;
+    ibvr_asset_source src{};
+    src.read = [](void* user, uint64_t offset, size_t size, void* dst) {
+        std::memcpy(dst, static_cast<const uint8_t*>(user) + offset, size);
+        return IBVR_READ_OK;
+    };
+    src.user = const_cast<uint8_t*>(bytes.data());
+    src.size = bytes.size();
+    ibvr::Asset streamed;
+    ASSERT_EQ(ibvr::Asset::openSource(src, "s.olf", &streamed, &message), IBVR_SUCCESS) << message;
+    uint64_t off = 0, size = 0;
+    EXPECT_EQ(streamed.keyViewRange(1, &off, &size), IBVR_SUCCESS);
+    EXPECT_GT(size, 0u);
+    EXPECT_EQ(streamed.keyViewRange(2, &off, &size), IBVR_ERROR_INVALID_ARGUMENT);
+    src.read = nullptr;
+    EXPECT_EQ(ibvr::Asset::openSource(src, "s.olf", &streamed, &message), IBVR_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(message.find("s.olf"), std::string::npos) << message;
 }
 
 }  // namespace

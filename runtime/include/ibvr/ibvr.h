@@ -106,7 +106,8 @@ typedef enum ibvr_result {
     IBVR_ERROR_IO = 3,               /* the file could not be opened or read */
     IBVR_ERROR_INVALID_ASSET = 4,    /* corrupt, truncated, hostile or unsupported asset bytes */
     IBVR_ERROR_GL = 5,               /* missing GL function, unsupported context, shader or GL error */
-    IBVR_ERROR_LIMIT = 6             /* the asset exceeds a cap of the runtime or of the GL context */
+    IBVR_ERROR_LIMIT = 6,            /* the asset exceeds a cap of the runtime or of the GL context */
+    IBVR_ERROR_NOT_LOADED = 7        /* a streaming source has not loaded the bytes yet (ibvr_asset_source) */
 } ibvr_result;
 
 /* A short English description of `result` ("success", "invalid asset", ...); static storage. */
@@ -203,6 +204,45 @@ IBVR_API ibvr_result ibvr_asset_open_file(const char* path, const ibvr_asset_ope
 IBVR_API ibvr_result ibvr_asset_open_memory(const void* data, size_t size, const char* name,
                                             const ibvr_asset_open_info* info, ibvr_asset** out_asset,
                                             ibvr_error* out_error);
+
+/* A source of the asset's bytes that the host reads for the runtime: an asset streamed over HTTP
+ * range requests (the web viewer), a cache, a custom container. `read` copies `size` bytes at
+ * `offset` into `dst` and returns IBVR_READ_OK, IBVR_READ_PENDING when the host has not loaded those
+ * bytes yet, or IBVR_READ_ERROR. It is called during ibvr_asset_* and ibvr_renderer_draw calls, on
+ * the calling thread (never on the renderer's helper thread: see IBVR_RENDERER_NO_THREADS), and must
+ * not call back into ibvr. */
+typedef enum ibvr_read_result { IBVR_READ_OK = 0, IBVR_READ_PENDING = 1, IBVR_READ_ERROR = 2 } ibvr_read_result;
+typedef struct ibvr_asset_source {
+    uint32_t struct_size; /* sizeof(ibvr_asset_source) or 0 */
+    ibvr_read_result (*read)(void* user, uint64_t offset, size_t size, void* dst);
+    void* user;
+    uint64_t size; /* the asset's size in bytes */
+} ibvr_asset_source;
+
+/* As ibvr_asset_open_file, reading through `source`: the header, the table, the small sections and
+ * the start of key view 0 here (ibvr_asset_open_prefix says which bytes), each key view's frame when
+ * a draw needs it. A key view whose bytes are pending is not an error: the draw that wants it uses
+ * the nearest resident view instead (ibvr_frame_stats.views_pending counts them) and a later draw,
+ * once the host has the bytes, loads it. Checksums are checked as for a file. Failure modes as for
+ * open_file, and IBVR_ERROR_NOT_LOADED when bytes the open reads are pending (the message names
+ * them). `source` is copied; its `user` must outlive the asset. */
+IBVR_API ibvr_result ibvr_asset_open_source(const ibvr_asset_source* source, const char* name,
+                                            const ibvr_asset_open_info* info, ibvr_asset** out_asset,
+                                            ibvr_error* out_error);
+
+/* For a streaming host before ibvr_asset_open_source: given the asset's first `size` bytes, the
+ * bytes [0, *out_needed) the open reads (with fewer than 64 bytes: 64; with the header: through the
+ * section table; with the table: through the small sections and the first 256 bytes of key view 0).
+ * Fetch that many and call again until *out_needed <= size. IBVR_ERROR_INVALID_ASSET (with the
+ * field, as an open names it) for bytes that are not an asset; IBVR_ERROR_INVALID_ARGUMENT for NULL
+ * out_needed, or NULL data with size > 0. */
+IBVR_API ibvr_result ibvr_asset_open_prefix(const void* data, size_t size, uint64_t* out_needed, ibvr_error* out_error);
+
+/* Where key view `index`'s frame lies in the asset's bytes: [*out_offset, *out_offset + *out_size),
+ * the padding after it included (what decoding it reads): what a streaming host fetches for it.
+ * Failure modes: IBVR_ERROR_INVALID_ARGUMENT for NULL arguments or index >= view_count. */
+IBVR_API ibvr_result ibvr_asset_key_view_range(const ibvr_asset* asset, uint32_t index, uint64_t* out_offset,
+                                               uint64_t* out_size);
 
 /* Destroys the asset. Every renderer created from it must be destroyed first. NULL is a no-op. */
 IBVR_API void ibvr_asset_destroy(ibvr_asset* asset);
@@ -322,8 +362,9 @@ typedef struct ibvr_renderer_create_info {
  * nothing of what is drawn (the same views, bytes, failures and statistics; docs/embedding.md,
  * "GPU memory and streaming"). Its transient buffer is the prepared slots (at most 128 MiB, from the allocator).
  * This flag keeps all the work on the calling thread; builds without threads (a browser build
- * without pthreads), a calling thread that may run on one CPU only (its affinity) and a failed
- * pthread_create do the same without it. */
+ * without pthreads), a calling thread that may run on one CPU only (its affinity), an asset read
+ * through a host's source (ibvr_asset_open_source: its callback is called on the calling thread)
+ * and a failed pthread_create do the same without it. */
 #define IBVR_RENDERER_NO_THREADS 0x2u
 #define IBVR_RENDERER_KNOWN_FLAGS 0x3u /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
@@ -452,6 +493,8 @@ typedef struct ibvr_frame_stats {
                                 image is the one an unlimited upload budget gives; 0 otherwise */
     uint32_t decoded_ahead;  /* of `uploads`, views decoded on the helper thread while the slot
                                 arrays grew (0 with IBVR_RENDERER_NO_THREADS) */
+    uint32_t views_pending;  /* of views_missing, those whose bytes a streaming source has not
+                                loaded yet (ibvr_asset_open_source) */
 } ibvr_frame_stats;
 #define IBVR_FRAME_STATS_SIZE_0_1 40u /* the first layout: struct_size .. texture_bytes */
 

@@ -75,6 +75,26 @@ public:
         return finish(r, a, err, out, message);
     }
 
+    // `source` is copied; its `user` must outlive the asset (ibvr_asset_open_source).
+    static ibvr_result openSource(const ibvr_asset_source& source, const std::string& name, Asset* out,
+                                  std::string* message = nullptr, const ibvr_asset_open_info* info = nullptr) {
+        ibvr_asset* a = nullptr;
+        ibvr_error err{};
+        const ibvr_result r = ibvr_asset_open_source(&source, name.c_str(), info, &a, &err);
+        return finish(r, a, err, out, message);
+    }
+    // The bytes [0, *out_needed) an open from a source reads, from the first `size` bytes.
+    [[nodiscard]] static ibvr_result openPrefix(const void* data, size_t size, uint64_t* out_needed,
+                                                std::string* message = nullptr) {
+        ibvr_error err{};
+        const ibvr_result r = ibvr_asset_open_prefix(data, size, out_needed, &err);
+        if (message) *message = r == IBVR_SUCCESS ? std::string() : std::string(err.message);
+        return r;
+    }
+    [[nodiscard]] ibvr_result keyViewRange(uint32_t index, uint64_t* out_offset, uint64_t* out_size) const {
+        return ibvr_asset_key_view_range(get(), index, out_offset, out_size);
+    }
+
     // *out with struct_size = sizeof(ibvr_asset_info) (this header's layout).
     [[nodiscard]] ibvr_result info(ibvr_asset_info* out) const {
         ibvr_asset_info i{};

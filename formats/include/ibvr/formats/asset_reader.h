@@ -32,6 +32,25 @@ struct SectionInfo {
     uint64_t offset = 0, stored_size = 0, decoded_size = 0;
 };
 
+// A source of the asset's bytes that the host reads for the reader: a file fetched over HTTP
+// range requests, a cache, a browser's downloads. `read` copies `n` bytes at `offset` into `dst`
+// and returns kOk, kPending when those bytes are not loaded yet (the reader's call then fails with
+// Status::pending set and nothing changed; the host loads them and calls again), or kError.
+// It is called from the thread that calls into the reader, during the call.
+struct ByteSource {
+    enum class Read { kOk, kPending, kError };
+    Read (*read)(void* user, uint64_t offset, size_t n, uint8_t* dst) = nullptr;
+    void* user = nullptr;
+    uint64_t size = 0;  // the asset's size in bytes
+};
+
+// The first 32 bytes of a key view's payload (SPEC §6.6).
+struct KeyViewHeader {
+    uint32_t width = 0, height = 0;
+    uint32_t crop[4] = {0, 0, 0, 0};  // x, y, w, h
+    uint32_t flags = 0;               // bit 0: a depth plane follows the rows
+};
+
 // What decodeKeyView fills beyond the colours, the crop and the depth codes.
 struct KeyViewDecode {
     bool float_depth = true;  // KeyViewImage::depth (per pixel, world units)
@@ -58,6 +77,20 @@ public:
     Status openMemory(const uint8_t* data, size_t size, std::string_view name, const AssetLimits& limits = {},
                       const Allocator& allocator = {});
     Status openFile(std::string_view path, const AssetLimits& limits = {}, const Allocator& allocator = {});
+    // Reads through `source` as openFile reads the file: the header, the table and the small
+    // sections at open (a pending read there fails the open with Status::pending; openPrefix()
+    // says which bytes it needs), each key view's frame when it is decoded. `name` is for messages.
+    Status openSource(const ByteSource& source, std::string_view name, const AssetLimits& limits = {},
+                      const Allocator& allocator = {});
+    // The bytes [0, *need) an open reads, from the first `n` bytes of an asset: with fewer than the
+    // 64-byte header, 64; with the header, through the section table; with the table, through the
+    // small sections and the first 256 bytes of the first key view's frame (what the open's probe
+    // of depth planes reads). A streaming host fetches that many, calls again, until *need <= n.
+    // Errors name the field (damaged header or table), as an open would.
+    static Status openPrefix(const uint8_t* data, size_t n, std::string_view name, uint64_t* need);
+    // Where key view `index`'s frame lies in the asset: offset and bytes, the padding to the next
+    // multiple of 64 included (what a decode reads).
+    Status keyViewRange(uint32_t index, uint64_t* offset, uint64_t* size) const;
 
     // Checks every checksum (header, table, every frame), the padding and the recorded file size.
     Status verify() const;
@@ -83,6 +116,8 @@ public:
     // without decoding the rest (about a tenth of a decode's time) and without verifying the
     // frame's checksum: for sizing, not for trusting the pixels. Checked against the camera.
     Status keyViewCrop(uint32_t index, uint32_t crop[4]) const;
+    // The same from the same bytes: the whole header (size, crop, flags), checked as a decode checks it.
+    Status keyViewHeader(uint32_t index, KeyViewHeader* out) const;
     // Sizes what decodeKeyView and keyViewCrop reuse (the zstd context, the buffers of the largest
     // key-view frame as read and as decoded), so that they allocate nothing afterwards: for a caller
     // that decodes on a thread of its own and keeps the allocator's calls on the thread that opened.
