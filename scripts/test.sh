@@ -5,6 +5,8 @@
 #   - builds samples/embed and samples/headless against a fresh `cmake --install` tree, static and
 #     shared (find_package(ibvr), and cc with pkg-config alone), and runs the headless C host: its
 #     key-view images must equal ibvr-render's;
+#   - IBVR_TEST_WEB=1 (default; 0 turns it off): the web viewer (scripts/web.sh) in Chromium
+#     headless, tests/web/run.sh: the canvas against ibvr-render, range-free, truncated, damaged;
 #   - IBVR_TEST_SANITIZE=1 (default; 0 turns it off): a clang build with AddressSanitizer +
 #     UndefinedBehaviorSanitizer (-DIBVR_SANITIZE=ON, samples included) and the whole suite again
 #     under it, LeakSanitizer on, with the real volumes; any report fails the stage;
@@ -124,6 +126,18 @@ for h in "$build/host-shared-c" "$build/headless-shared/ibvr-headless"; do
 done
 echo "C hosts (pkg-config, find_package; headless ones run, images equal ibvr-render's) and C++ host (ibvr.hpp, run)"
 echo "built against the shared runtime"
+
+if [ "${IBVR_TEST_WEB:-1}" != 0 ]; then
+  stage "web viewer: the runtime built with Emscripten for WebGL2, in Chromium headless (SwiftShader)"
+  # scripts/web.sh installs Emscripten and zstd's source package (Debian); Chromium from Debian and
+  # playwright-core from npm drive the page. No browser or toolchain is downloaded by a tool.
+  for tool in chromium:chromium node:nodejs npm:npm; do
+    command -v "${tool%%:*}" >/dev/null ||
+      { [ "$(id -u)" = 0 ] && DEBIAN_FRONTEND=noninteractive quiet apt-get install -y -qq "${tool#*:}"; }
+  done
+  quiet bash scripts/web.sh "$build/web-site"
+  bash tests/web/run.sh "$build" "$build/web-site"
+fi
 
 if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
   stage "sanitizer build (clang, ASan + UBSan + LSan) and ctest"

@@ -118,7 +118,7 @@ private:
 
     // The running batch.
     bool m_running = false;
-    uint64_t m_thread = 0;  // pthread_t, kept opaque here
+    [[maybe_unused]] uint64_t m_thread = 0;  // pthread_t, kept opaque here (unused without threads)
     uint32_t m_count = 0, m_slot_w = 0, m_slot_h = 0;
     uint8_t* m_pool = nullptr;  // m_count slots of RGBA (and depth codes), from the host's allocator
     size_t m_slot_bytes = 0;

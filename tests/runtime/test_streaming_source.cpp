@@ -24,7 +24,7 @@ namespace {
 // The asset's bytes, of which the test "loads" ranges; reads of bytes not loaded are pending.
 struct SparseSource {
     std::vector<uint8_t> bytes;
-    std::vector<uint8_t> loaded;  // per byte
+    std::vector<uint8_t> loaded;          // per byte
     uint64_t fail_from = 0, fail_to = 0;  // reads overlapping [fail_from, fail_to) fail
     uint32_t reads = 0;
     std::thread::id owner = std::this_thread::get_id();

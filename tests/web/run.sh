@@ -1,0 +1,119 @@
+#!/usr/bin/env bash
+# tests/web/run.sh BUILD_DIR SITE_DIR [ASSET.olf]: the web viewer's browser tests. Serves SITE_DIR
+# (built by scripts/web.sh) with samples/web/serve.py twice on 127.0.0.1, with and without range
+# support, drives Chromium headless (tests/web/web_test.mjs, playwright-core from npm, installed
+# into BUILD_DIR/web-node), and checks:
+#   - the canvas at a camera between key views matches ibvr-render's image of that camera (BUILD_DIR's)
+#     to >= 40 dB PSNR, with range requests and from a server that ignores them;
+#   - with ranges, the page is `ibvr: ready` having fetched less than the whole asset;
+#   - a truncated asset and a missing one give `ibvr: error` and a message naming the problem, a
+#     damaged key view a message naming its section and checksum (and the rest of the image);
+#   - no page errors, no hangs (each page gets 120 s).
+# Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+build=$(cd "$1" && pwd) site=$(cd "$2" && pwd)
+work=$build/web-test
+rm -rf "$work"
+mkdir -p "$work/site"
+node_dir=$build/web-node
+if [ ! -d "$node_dir/node_modules/playwright-core" ]; then
+  mkdir -p "$node_dir"
+  (cd "$node_dir" && npm install --silent --no-audit --no-fund playwright-core@1 >/dev/null)
+fi
+bake=$build/baker/ibvr-bake render=$build/samples/render/ibvr-render
+asset=${3:-}
+if [ -z "$asset" ]; then
+  "$bake" demo-volume --size 96 -o "$work/demo.nrrd" >"$work/bake.log" 2>&1 || { cat "$work/bake.log" >&2; exit 1; }
+  "$bake" bake "$work/demo.nrrd" --tf demo --views rings:3:12 --size 128x128 -o "$work/demo.olf" >"$work/bake.log" 2>&1 ||
+    { cat "$work/bake.log" >&2; exit 1; }
+  asset=$work/demo.olf
+fi
+cp "$site"/* "$work/site/"
+cp "$asset" "$work/site/asset.olf"
+size=$(stat -c %s "$asset")
+head -c $((size * 2 / 3)) "$asset" > "$work/site/truncated.olf"
+# Damage a byte in the middle of the first key view's frame (after the prefix the open reads).
+/usr/bin/python3 - "$asset" "$work/site/damaged.olf" <<'PY'
+import struct, sys
+b = bytearray(open(sys.argv[1], "rb").read())
+count = struct.unpack_from("<I", b, 24)[0]
+for i in range(count):
+    e = 64 + i * 64
+    kind, offset, stored = b[e:e + 4], struct.unpack_from("<Q", b, e + 8)[0], struct.unpack_from("<Q", b, e + 16)[0]
+    if kind == b"KVEW" and struct.unpack_from("<I", b, e + 48)[0] == 0:
+        b[offset + max(300, stored // 2)] ^= 0x5A
+        break
+open(sys.argv[2], "wb").write(b)
+PY
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+/usr/bin/python3 "$root/samples/web/serve.py" "$work/site" --port 0 --port-file "$work/port" 2>"$work/server.log" &
+pids+=($!)
+/usr/bin/python3 "$root/samples/web/serve.py" "$work/site" --port 0 --port-file "$work/port_noranges" --no-ranges \
+  2>"$work/server_noranges.log" &
+pids+=($!)
+for f in port port_noranges; do
+  for _ in $(seq 100); do [ -s "$work/$f" ] && break; sleep 0.1; done
+  [ -s "$work/$f" ] || { echo "web test: the server did not start" >&2; exit 1; }
+done
+# A camera between the demo bake's key views (its rings are 12 degrees apart), at its scale (the
+# demo volume spans [-100, 100]^3 mm); IBVR_WEB_EYE overrides it for other assets.
+eye=${IBVR_WEB_EYE:-180,-200,90} at=${IBVR_WEB_AT:-0,0,0} up=${IBVR_WEB_UP:-0,0,1}
+query="asset=asset.olf&size=256x256&eye=$eye&at=$at&up=$up&fov=30&background=0.1,0.2,0.3"
+"$render" "$asset" --eye "$eye" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 -o "$work/ref.png" >/dev/null
+cp "$here/web_test.mjs" "$node_dir/"  # ES modules resolve packages beside the script, not by NODE_PATH
+timeout 900 node "$node_dir/web_test.mjs" "$work" "$(cat "$work/port")" \
+  "$(cat "$work/port_noranges")" "$query" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
+/usr/bin/python3 - "$work" "$size" <<'PY'
+import json, math, sys
+import numpy as np
+from PIL import Image
+work, size = sys.argv[1], int(sys.argv[2])
+r = json.load(open(f"{work}/results.json"))
+ref = np.asarray(Image.open(f"{work}/ref.png").convert("RGB")).astype(float)
+bad = []
+def psnr(name):
+    a = np.asarray(Image.open(f"{work}/{name}.png").convert("RGB")).astype(float)
+    if a.shape != ref.shape:
+        return -1
+    mse = ((a - ref) ** 2).mean()
+    return 99.0 if mse == 0 else 10 * math.log10(255 ** 2 / mse)
+for name, case in r.items():
+    if case["errors"]:
+        bad.append(f"{name}: page errors {case['errors']}")
+    if case["timedOut"]:
+        bad.append(f"{name}: no 'ibvr: ready' or 'ibvr: error' within 120 s")
+for name in ("ranges", "no_ranges"):
+    c = r[name]
+    if c["title"] != "ibvr: ready":
+        bad.append(f"{name}: title {c['title']!r}, message {c['message']!r}")
+        continue
+    p = psnr(name)
+    print(f"web test: {name}: ready in {c['viewer']['readyMs']:.0f} ms, {c['viewer']['readyBytes']} of {size} bytes "
+          f"fetched by then; PSNR against ibvr-render {p:.2f} dB")
+    if p < 40:
+        bad.append(f"{name}: PSNR {p:.2f} dB < 40 against ibvr-render")
+if r["ranges"]["viewer"] and r["ranges"]["viewer"]["readyBytes"] is not None and r["ranges"]["viewer"]["readyBytes"] >= size:
+    bad.append("ranges: the whole asset was fetched before the first frame")
+for name, needle in (("truncated", "truncated"), ("missing", "404")):
+    c = r[name]
+    if c["title"] != "ibvr: error" or needle not in c["message"]:
+        bad.append(f"{name}: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' and {needle!r})")
+    else:
+        print(f"web test: {name}: {c['message'].strip()}")
+c = r["damaged"]
+if "checksum" not in c["message"] or "key_view[0]" not in c["message"]:
+    bad.append(f"damaged: message {c['message']!r} names no checksum of key_view[0]")
+else:
+    print(f"web test: damaged: {c['message'].strip()}")
+if "fps" in r and "msPerFrame" in r["fps"]:
+    print(f"web test: fps case: {1000 / r['fps']['msPerFrame']:.1f} frames/s ({r['fps']['msPerFrame']:.1f} ms), "
+          f"first complete frame {r['fps']['viewer']['readyMs']:.0f} ms, {r['fps']['viewer']['readyBytes']} bytes")
+if bad:
+    print("web test: FAILED\n  " + "\n  ".join(bad), file=sys.stderr)
+    sys.exit(1)
+print("web test: passed")
+PY
