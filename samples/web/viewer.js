@@ -119,37 +119,58 @@
     startCamera();
     requestAnimationFrame(frame);
   }
-  function fetchView(v) {
-    if (!M._ibvrw_range(v)) return;
+  const viewRange = (v) => {
+    if (!M._ibvrw_range(v)) return null;
     const out = M._ibvrw_range_out() >> 3;
-    const offset = M.HEAPF64[out], bytes = M.HEAPF64[out + 1];
-    fetchedViews[v] = 1;
+    return [M.HEAPF64[out], M.HEAPF64[out + 1]];
+  };
+  // One request for views lo..hi, whose frames lie back to back in the file.
+  function fetchRun(lo, hi) {
+    const first = viewRange(lo), last = viewRange(hi);
+    const start = first[0], end = last[0] + last[1];
+    for (let v = lo; v <= hi; ++v) fetchedViews[v] = 1;
     ++inflight;
-    fetchRange(offset, offset + bytes).then((data) => {
-      put(offset, data);
-      fetchedViews[v] = 2;
+    fetchRange(start, end).then((data) => {
+      put(start, data);
+      for (let v = lo; v <= hi; ++v) fetchedViews[v] = 2;
     }, (e) => {
-      // Tried again by a later frame, three times at most (then the view stays pending).
-      fetchedViews[v] = ++fetchFailures[v] < 3 ? 0 : 3;
+      // Tried again by a later frame, three times at most (then the views stay pending).
+      for (let v = lo; v <= hi; ++v) fetchedViews[v] = ++fetchFailures[v] < 3 ? 0 : 3;
       showMessage(String(e.message || e));
     }).finally(() => {
       --inflight;
       dirty = true;
     });
   }
-  // The views this camera blends first, nearest first; then the rest, a few at a time.
+  // Starts a request for view v and the views next to it in the file that `take` accepts, up to
+  // 4 MiB (fewer, larger requests: each costs a round trip).
+  function fetchAround(v, take) {
+    const contiguous = (a, b) => {  // a's frame ends where b's begins
+      const ra = viewRange(a), rb = viewRange(b);
+      return ra && rb && ra[0] + ra[1] === rb[0];
+    };
+    let lo = v, hi = v, bytes = viewRange(v)[1];
+    while (lo > 0 && take(lo - 1) && contiguous(lo - 1, lo) && bytes < 4194304) bytes += viewRange(--lo)[1];
+    while (hi + 1 < viewCount && take(hi + 1) && contiguous(hi, hi + 1) && bytes < 4194304) bytes += viewRange(++hi)[1];
+    fetchRun(lo, hi);
+  }
+  // The views this camera blends first, nearest first (with their wanted neighbours in the file);
+  // then the rest, a few at a time.
   function schedule() {
     if (!ranges) return;
     const count = M._ibvrw_wanted(), at = M._ibvrw_wanted_views() >> 2;
+    const wanted = new Uint8Array(viewCount);
+    for (let i = 0; i < count; ++i) wanted[M.HEAPU32[at + i]] = 1;
     let missing = 0;
     for (let i = 0; i < count; ++i) {
       const v = M.HEAPU32[at + i];
       if (fetchedViews[v] === 2) continue;
       ++missing;
-      if (fetchedViews[v] === 0 && inflight < 8) fetchView(v);
+      if (fetchedViews[v] === 0 && inflight < 6) fetchAround(v, (u) => wanted[u] && fetchedViews[u] === 0);
     }
     if (missing === 0)
-      for (let v = 0; v < viewCount && inflight < 2; ++v) if (fetchedViews[v] === 0) fetchView(v);
+      for (let v = 0; v < viewCount && inflight < 2; ++v)
+        if (fetchedViews[v] === 0) fetchAround(v, (u) => fetchedViews[u] === 0);
   }
 
   // ---- The camera --------------------------------------------------------------------------
