@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # scripts/web.sh OUTDIR: builds the web viewer (samples/web) into OUTDIR: index.html, viewer.js and
-# the runtime compiled to WebAssembly for WebGL2 (ibvr.js + ibvr.wasm). Installs what it needs as
+# the runtime compiled to WebAssembly for WebGL2 (ibvr.js + ibvr.wasm), the embeddable module
+# (ibvr-web.mjs, ibvr-web.d.ts) and its npm package (ibvr-web-VERSION.tgz). Installs what it needs as
 # root from Debian: Emscripten (and node-acorn, which its optimiser needs), and the source package
 # of zstd, whose decompressor is compiled in (Debian's zstd 1.5.4, the version the native build
 # links: no download outside Debian, no Emscripten port). Serve OUTDIR with any static server that
@@ -10,7 +11,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 [ $# -eq 1 ] || { echo "usage: scripts/web.sh OUTDIR" >&2; exit 2; }
-out=$1
+out=$(mkdir -p "$1" && cd "$1" && pwd)
 work=${IBVR_WEB_WORK:-$root/build-web}
 need=()
 command -v em++ >/dev/null || need+=(emscripten)
@@ -66,9 +67,18 @@ for f in "$root"/formats/src/{asset_reader,asset_sections,asset_layout,bytes}.cp
 done
 em++ -O2 "${objs[@]}" "${zobjs[@]}" -o "$out/ibvr.js" \
   -sMIN_WEBGL_VERSION=2 -sMAX_WEBGL_VERSION=2 -sALLOW_MEMORY_GROWTH=1 -sMODULARIZE=1 \
-  -sEXPORT_NAME=createIbvr -sENVIRONMENT=web -sEXPORTED_RUNTIME_METHODS=UTF8ToString,stringToUTF8,lengthBytesUTF8,HEAPU8,HEAPU32,HEAPF64 \
+  -sEXPORT_NAME=createIbvr -sENVIRONMENT=web -sEXPORT_ES6=1 -sEXPORTED_RUNTIME_METHODS=UTF8ToString,stringToUTF8,lengthBytesUTF8,HEAPU8,HEAPU32,HEAPF32,HEAPF64 \
   -sEXPORTED_FUNCTIONS=_malloc,_free -sTOTAL_STACK=1048576 --no-entry
-cp "$root"/samples/web/index.html "$root"/samples/web/viewer.js "$out/"
+cp "$root"/samples/web/{index.html,viewer.js,ibvr-web.mjs,ibvr-web.d.ts} "$out/"
+# The npm package (nothing is published): the module, its types, ibvr.js and ibvr.wasm.
+pkg=$work/npm
+rm -rf "$pkg"
+mkdir -p "$pkg"
+cp "$root"/samples/web/{package.json,README.md,ibvr-web.mjs,ibvr-web.d.ts} "$out/ibvr.js" "$out/ibvr.wasm" "$pkg/"
+sed -i "s/\"version\": \"[0-9.]*\"/\"version\": \"$version\"/" "$pkg/package.json"
+if command -v npm >/dev/null; then
+  (cd "$pkg" && npm pack --silent --pack-destination "$(cd "$out" && pwd)" >/dev/null)
+fi
 js=$(gzip -9c "$out/ibvr.js" | wc -c) wasm=$(gzip -9c "$out/ibvr.wasm" | wc -c)
 echo "web.sh: built $out (ibvr.js $(stat -c %s "$out/ibvr.js") B, ibvr.wasm $(stat -c %s "$out/ibvr.wasm") B;" \
   "gzipped together $(( (js + wasm) / 1024 )) KiB)"

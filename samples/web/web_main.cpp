@@ -222,6 +222,18 @@ EMSCRIPTEN_KEEPALIVE const double* ibvrw_stats() {
     return s;
 }
 
+// Destroys the renderer and the asset and frees the store (IbvrViewer.dispose).
+EMSCRIPTEN_KEEPALIVE void ibvrw_close() {
+    if (g.context) emscripten_webgl_make_context_current(g.context);
+    if (g.renderer) ibvr_renderer_destroy(g.renderer);
+    if (g.asset) ibvr_asset_destroy(g.asset);
+    g.renderer = nullptr, g.asset = nullptr;
+    if (g.context) emscripten_webgl_destroy_context(g.context);
+    g.context = 0;
+    std::vector<uint8_t>().swap(g.bytes);
+    std::vector<uint8_t>().swap(g.loaded);
+}
+
 EMSCRIPTEN_KEEPALIVE const char* ibvrw_error() { return g.error.c_str(); }
 EMSCRIPTEN_KEEPALIVE const char* ibvrw_warnings() { return g.warnings.c_str(); }
 

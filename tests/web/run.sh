@@ -7,7 +7,7 @@
 #     to >= 40 dB PSNR, with range requests and from a server that ignores them;
 #   - with ranges, the page is `ibvr: ready` having fetched less than the whole asset;
 #   - a truncated asset and a missing one give `ibvr: error` and a message naming the problem, a
-#     damaged key view a message naming its section and checksum (and the rest of the image);
+#     damaged key views (every third) a message naming their sections and checksums, the rest drawn;
 #   - no page errors, no hangs (each page gets 120 s).
 # Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
 set -euo pipefail
@@ -34,7 +34,8 @@ cp "$site"/* "$work/site/"
 cp "$asset" "$work/site/asset.olf"
 size=$(stat -c %s "$asset")
 head -c $((size * 2 / 3)) "$asset" > "$work/site/truncated.olf"
-# Damage a byte in the middle of the first key view's frame (after the prefix the open reads).
+# Damage a byte in the middle of every third key view's frame (after the 256 bytes the open reads
+# of view 0), so that the first frame wants some of them whatever the camera.
 /usr/bin/python3 - "$asset" "$work/site/damaged.olf" <<'PY'
 import struct, sys
 b = bytearray(open(sys.argv[1], "rb").read())
@@ -42,9 +43,8 @@ count = struct.unpack_from("<I", b, 24)[0]
 for i in range(count):
     e = 64 + i * 64
     kind, offset, stored = b[e:e + 4], struct.unpack_from("<Q", b, e + 8)[0], struct.unpack_from("<Q", b, e + 16)[0]
-    if kind == b"KVEW" and struct.unpack_from("<I", b, e + 48)[0] == 0:
+    if kind == b"KVEW" and struct.unpack_from("<I", b, e + 40)[0] % 3 == 0:  # the entry's index field
         b[offset + max(300, stored // 2)] ^= 0x5A
-        break
 open(sys.argv[2], "wb").write(b)
 PY
 pids=()
@@ -67,7 +67,7 @@ query="asset=asset.olf&size=256x256&eye=$eye&at=$at&up=$up&fov=30&background=0.1
 cp "$here/web_test.mjs" "$node_dir/"  # ES modules resolve packages beside the script, not by NODE_PATH
 timeout 900 node "$node_dir/web_test.mjs" "$work" "$(cat "$work/port")" \
   "$(cat "$work/port_noranges")" "$query" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
-/usr/bin/python3 - "$work" "$size" <<'PY'
+/usr/bin/python3 - "$work" "$size" "$site" <<'PY'
 import json, math, sys
 import numpy as np
 from PIL import Image
@@ -105,13 +105,29 @@ for name, needle in (("truncated", "truncated"), ("missing", "404")):
     else:
         print(f"web test: {name}: {c['message'].strip()}")
 c = r["damaged"]
-if "checksum" not in c["message"] or "key_view[0]" not in c["message"]:
-    bad.append(f"damaged: message {c['message']!r} names no checksum of key_view[0]")
+if c["title"] != "ibvr: ready" or "checksum" not in c["message"] or "section 'key_view[" not in c["message"]:
+    bad.append(f"damaged: title {c['title']!r}, message {c['message']!r} (want the rest drawn and the views' checksums named)")
 else:
     print(f"web test: damaged: {c['message'].strip()}")
 if "fps" in r and "msPerFrame" in r["fps"]:
     print(f"web test: fps case: {1000 / r['fps']['msPerFrame']:.1f} frames/s ({r['fps']['msPerFrame']:.1f} ms), "
           f"first complete frame {r['fps']['viewer']['readyMs']:.0f} ms, {r['fps']['viewer']['readyBytes']} bytes")
+# The npm package: the module, its types and the runtime; the runtime under 500 KiB gzipped.
+import glob, gzip, tarfile
+site = sys.argv[3]
+tgz = glob.glob(f"{site}/ibvr-web-*.tgz")
+if not tgz:
+    bad.append("no npm package (ibvr-web-*.tgz) in the site")
+else:
+    names = set(tarfile.open(tgz[0]).getnames())
+    for want in ("package/package.json", "package/ibvr-web.mjs", "package/ibvr-web.d.ts", "package/ibvr.js",
+                 "package/ibvr.wasm"):
+        if want not in names:
+            bad.append(f"{tgz[0]}: no {want}")
+gz = sum(len(gzip.compress(open(f"{site}/{f}", "rb").read(), 9)) for f in ("ibvr.js", "ibvr.wasm"))
+print(f"web test: ibvr.js + ibvr.wasm {gz / 1024:.0f} KiB gzipped")
+if gz > 500 * 1024:
+    bad.append(f"ibvr.js + ibvr.wasm are {gz / 1024:.0f} KiB gzipped, over 500")
 if bad:
     print("web test: FAILED\n  " + "\n  ".join(bad), file=sys.stderr)
     sys.exit(1)
