@@ -67,9 +67,9 @@ for f in "$root"/formats/src/{asset_reader,asset_sections,asset_layout,bytes}.cp
 done
 em++ -O2 "${objs[@]}" "${zobjs[@]}" -o "$out/ibvr.js" \
   -sMIN_WEBGL_VERSION=2 -sMAX_WEBGL_VERSION=2 -sALLOW_MEMORY_GROWTH=1 -sMODULARIZE=1 \
-  -sEXPORT_NAME=createIbvr -sENVIRONMENT=web -sEXPORT_ES6=1 -sEXPORTED_RUNTIME_METHODS=UTF8ToString,stringToUTF8,lengthBytesUTF8,HEAPU8,HEAPU32,HEAPF32,HEAPF64 \
+  -sEXPORT_NAME=createIbvr -sENVIRONMENT=web -sEXPORT_ES6=1 -sEXPORTED_RUNTIME_METHODS=UTF8ToString,stringToUTF8,lengthBytesUTF8,HEAPU8,HEAPU32,HEAPF32,HEAPF64,specialHTMLTargets \
   -sEXPORTED_FUNCTIONS=_malloc,_free -sTOTAL_STACK=1048576 --no-entry
-cp "$root"/samples/web/{index.html,viewer.js,ibvr-web.mjs,ibvr-web.d.ts} "$out/"
+cp "$root"/samples/web/{index.html,embed.html,viewer.js,ibvr-web.mjs,ibvr-web.d.ts} "$out/"
 # The npm package (nothing is published): the module, its types, ibvr.js and ibvr.wasm.
 pkg=$work/npm
 rm -rf "$pkg"

@@ -39,7 +39,7 @@ export interface IbvrOpenOptions {
   moduleOptions?: Record<string, unknown>;
 }
 
-/** One asset drawn into one canvas (its own WebAssembly instance and WebGL2 context). */
+/** One asset drawn into one canvas (its own WebAssembly instance and WebGL2 context; the canvas need not be in the document). */
 export class IbvrViewer {
   /**
    * Opens an .olf asset from a URL (read with HTTP range requests: only the bytes frames use) or

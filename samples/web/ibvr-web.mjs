@@ -13,7 +13,6 @@
 import createIbvr from './ibvr.js';
 
 const kMaxRun = 4 << 20;
-let canvasIds = 0;
 
 export class IbvrViewer {
   // Opens `source` (a URL string or URL, or an ArrayBuffer holding a whole .olf) for drawing into
@@ -30,7 +29,6 @@ export class IbvrViewer {
   }
 
   constructor(canvas, options) {
-    if (!canvas.id) canvas.id = `ibvr-canvas-${++canvasIds}`;
     this.canvas = canvas;
     this.onupdate = options.onupdate || null;  // called when fetched bytes arrive (draw again)
     this.url = null;
@@ -102,7 +100,9 @@ export class IbvrViewer {
       M.stringToUTF8(s, p, n);
       return p;
     };
-    const n = cstr(name), c = cstr('#' + this.canvas.id);
+    // The canvas by reference (Emscripten's special targets), so it need not be in the document.
+    M.specialHTMLTargets['!ibvr-canvas'] = this.canvas;
+    const n = cstr(name), c = cstr('!ibvr-canvas');
     const res = M._ibvrw_open(n, c);
     M._free(n);
     M._free(c);

@@ -29,8 +29,8 @@ struct Web {
     EMSCRIPTEN_WEBGL_CONTEXT_HANDLE context = 0;
     ibvr_asset_info info{};
     ibvr_frame_stats stats{};
-    std::string error;     // the last failure, for the page
-    std::string warnings;  // the renderer's warnings (views left out), one per line
+    std::string error;       // the last failure, for the page
+    std::string warnings;    // the renderer's warnings (views left out), one per line
     double camera[12] = {};  // eye, at, up, fov, width, height: written by viewer.js
     double range[2] = {};
     std::vector<uint32_t> wanted;

@@ -8,6 +8,9 @@
 #   - with ranges, the page is `ibvr: ready` having fetched less than the whole asset;
 #   - a truncated asset and a missing one give `ibvr: error` and a message naming the problem, a
 #     damaged key views (every third) a message naming their sections and checksums, the rest drawn;
+#   - samples/web/embed.html (the module from an ArrayBuffer, a second viewer opened and disposed)
+#     draws the same image;
+#   - the npm package holds the module, its types and the runtime, under 500 KiB gzipped;
 #   - no page errors, no hangs (each page gets 120 s).
 # Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
 set -euo pipefail
@@ -86,14 +89,17 @@ for name, case in r.items():
         bad.append(f"{name}: page errors {case['errors']}")
     if case["timedOut"]:
         bad.append(f"{name}: no 'ibvr: ready' or 'ibvr: error' within 120 s")
-for name in ("ranges", "no_ranges"):
+for name in ("ranges", "no_ranges", "embed"):
     c = r[name]
     if c["title"] != "ibvr: ready":
         bad.append(f"{name}: title {c['title']!r}, message {c['message']!r}")
         continue
     p = psnr(name)
-    print(f"web test: {name}: ready in {c['viewer']['readyMs']:.0f} ms, {c['viewer']['readyBytes']} of {size} bytes "
-          f"fetched by then; PSNR against ibvr-render {p:.2f} dB")
+    if c["viewer"]:
+        print(f"web test: {name}: ready in {c['viewer']['readyMs']:.0f} ms, {c['viewer']['readyBytes']} of {size} bytes "
+              f"fetched by then; PSNR against ibvr-render {p:.2f} dB")
+    else:
+        print(f"web test: {name} (ibvr-web.mjs from an ArrayBuffer, a second viewer disposed): PSNR against ibvr-render {p:.2f} dB")
     if p < 40:
         bad.append(f"{name}: PSNR {p:.2f} dB < 40 against ibvr-render")
 if r["ranges"]["viewer"] and r["ranges"]["viewer"]["readyBytes"] is not None and r["ranges"]["viewer"]["readyBytes"] >= size:

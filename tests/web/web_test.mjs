@@ -12,12 +12,12 @@ const browser = await chromium.launch({
   args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist', '--no-sandbox'],
 });
 const results = {};
-async function run(name, port, q, { pixels = true, fps = false } = {}) {
+async function run(name, port, q, { pixels = true, fps = false, html = 'index.html', canvasId = 'ibvr-canvas' } = {}) {
   const page = await browser.newPage();
   const errors = [];
   page.on('pageerror', (e) => errors.push(e.message));
   const t0 = Date.now();
-  await page.goto(`http://127.0.0.1:${port}/index.html?${q}`);
+  await page.goto(`http://127.0.0.1:${port}/${html}?${q}`);
   let timedOut = false;
   try {
     await page.waitForFunction(() => document.title.startsWith('ibvr: '), null, { timeout: 120000 });
@@ -26,13 +26,13 @@ async function run(name, port, q, { pixels = true, fps = false } = {}) {
   }
   const r = {
     title: await page.title(), ms: Date.now() - t0, timedOut, errors,
-    message: await page.textContent('#message'), stats: await page.textContent('#stats'),
+    message: await page.textContent('#message'), stats: (await page.$('#stats')) ? await page.textContent('#stats') : '',
     viewer: await page.evaluate(() => window.ibvrViewer ? {
       readyMs: window.ibvrViewer.readyMs, readyBytes: window.ibvrViewer.readyBytes,
       totalBytes: window.ibvrViewer.totalBytes, fetchedBytes: window.ibvrViewer.fetchedBytes } : null),
   };
   if (pixels && r.title === 'ibvr: ready') {
-    const url = await page.evaluate(() => document.getElementById('ibvr-canvas').toDataURL('image/png'));
+    const url = await page.evaluate((id) => document.getElementById(id).toDataURL('image/png'), canvasId);
     fs.writeFileSync(`${outDir}/${name}.png`, Buffer.from(url.split(',')[1], 'base64'));
   }
   if (fps && r.title === 'ibvr: ready') {
@@ -50,6 +50,7 @@ await run('no_ranges', noRangePort, query);
 await run('truncated', rangePort, query.replace(/asset=[^&]*/, 'asset=truncated.olf'), { pixels: false });
 await run('damaged', rangePort, query.replace(/asset=[^&]*/, 'asset=damaged.olf'));
 await run('missing', rangePort, query.replace(/asset=[^&]*/, 'asset=no-such-file.olf'), { pixels: false });
+await run('embed', rangePort, query, { html: 'embed.html', canvasId: 'app-canvas' });
 if (fpsQuery) await run('fps', rangePort, fpsQuery, { pixels: false, fps: true });
 await browser.close();
 fs.writeFileSync(`${outDir}/results.json`, JSON.stringify(results, null, 2));
