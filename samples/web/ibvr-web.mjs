@@ -6,8 +6,8 @@
 // Streaming: open(url) reads the first 64 bytes, then the prefix the runtime's open needs
 // (ibvr_asset_open_prefix: the section table, the small sections); every draw() then asks the
 // runtime which key views the camera blends and fetches those not fetched yet, most important
-// first, a request extended over the wanted views next to it in the file (up to 4 MiB, 6 in
-// flight), and, once a frame's views are all in, the others in the background (2 in flight). Views
+// first, a request extended over the wanted views next to it in the file (the first ones up to
+// 256 KiB, doubling up to 4 MiB; 6 in flight), and, once a frame's views are all in, the others in the background (2 in flight). Views
 // not fetched yet are drawn from the nearest resident one; `onupdate` is called when bytes arrive,
 // so that the host draws again. A server that ignores ranges sends the whole file at once.
 import createIbvr from './ibvr.js';
@@ -39,6 +39,7 @@ export class IbvrViewer {
     this.warnings = '';
     this.fetchError = '';
     this._inflight = 0;
+    this._requests = 0;
     this._disposed = false;
     this.camera = { eye: [0, 0, 1], at: [0, 0, 0], up: [0, 0, 1], fov: 30 };
   }
@@ -141,9 +142,12 @@ export class IbvrViewer {
       const ra = this._range(a), rb = this._range(b);
       return ra && rb && ra[0] + ra[1] === rb[0];
     };
+    // The first requests small (the first image comes after one round trip of little data), then
+    // doubling up to kMaxRun.
+    const cap = Math.min(kMaxRun, (256 << 10) * 2 ** Math.min(this._requests++, 8));
     let lo = v, hi = v, bytes = this._range(v)[1];
-    while (lo > 0 && take(lo - 1) && contiguous(lo - 1, lo) && bytes < kMaxRun) bytes += this._range(--lo)[1];
-    while (hi + 1 < this.viewCount && take(hi + 1) && contiguous(hi, hi + 1) && bytes < kMaxRun)
+    while (lo > 0 && take(lo - 1) && contiguous(lo - 1, lo) && bytes < cap) bytes += this._range(--lo)[1];
+    while (hi + 1 < this.viewCount && take(hi + 1) && contiguous(hi, hi + 1) && bytes < cap)
       bytes += this._range(++hi)[1];
     this._fetchRun(lo, hi);
   }

@@ -46,11 +46,12 @@ canvas.style.height = size[1] + 'px';
 
 let viewer = null, home = null, dirty = true, ready = false;
 const started = performance.now();
-// For tests and benchmarks: when the first complete frame came and what had been fetched by then,
+// For tests and benchmarks: when the first frame showing the light field and the first complete
+// frame came, and what had been fetched by then,
 // and drawFrames(n), which draws n frames back to back (orbiting a little each, finished with a
 // pixel read) and returns the milliseconds per frame.
 window.ibvrViewer = {
-  readyMs: null, readyBytes: null,
+  readyMs: null, readyBytes: null, firstImageMs: null, firstImageBytes: null,
   get totalBytes() { return viewer ? viewer.totalBytes : 0; },
   get fetchedBytes() { return viewer ? viewer.fetchedBytes : 0; },
   drawFrames(n) {
@@ -177,13 +178,17 @@ function frame() {
       return;
     }
     ++frames;
+    if (window.ibvrViewer.firstImageMs === null && viewer.stats().residentViews > 0) {
+      window.ibvrViewer.firstImageMs = performance.now() - started;  // the first frame that shows the light field
+      window.ibvrViewer.firstImageBytes = viewer.fetchedBytes;
+    }
     if (complete && !ready) {
       ready = true;
       window.ibvrViewer.readyMs = performance.now() - started;
       window.ibvrViewer.readyBytes = viewer.fetchedBytes;
       document.title = 'ibvr: ready';
     }
-    if (!complete) dirty = true;  // draw again as pending views arrive
+    // An incomplete frame is drawn again when pending views arrive (onupdate), not every frame.
   }
   const now = performance.now();
   if (now - fpsFrom > 1000) {

@@ -96,8 +96,9 @@ for name in ("ranges", "no_ranges", "embed"):
         continue
     p = psnr(name)
     if c["viewer"]:
-        print(f"web test: {name}: ready in {c['viewer']['readyMs']:.0f} ms, {c['viewer']['readyBytes']} of {size} bytes "
-              f"fetched by then; PSNR against ibvr-render {p:.2f} dB")
+        v = c["viewer"]
+        print(f"web test: {name}: first image in {v['firstImageMs']:.0f} ms ({v['firstImageBytes']} bytes), ready in "
+              f"{v['readyMs']:.0f} ms, {v['readyBytes']} of {size} bytes fetched by then; PSNR against ibvr-render {p:.2f} dB")
     else:
         print(f"web test: {name} (ibvr-web.mjs from an ArrayBuffer, a second viewer disposed): PSNR against ibvr-render {p:.2f} dB")
     if p < 40:

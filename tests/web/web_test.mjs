@@ -29,6 +29,7 @@ async function run(name, port, q, { pixels = true, fps = false, html = 'index.ht
     message: await page.textContent('#message'), stats: (await page.$('#stats')) ? await page.textContent('#stats') : '',
     viewer: await page.evaluate(() => window.ibvrViewer ? {
       readyMs: window.ibvrViewer.readyMs, readyBytes: window.ibvrViewer.readyBytes,
+      firstImageMs: window.ibvrViewer.firstImageMs, firstImageBytes: window.ibvrViewer.firstImageBytes,
       totalBytes: window.ibvrViewer.totalBytes, fetchedBytes: window.ibvrViewer.fetchedBytes } : null),
   };
   if (pixels && r.title === 'ibvr: ready') {
