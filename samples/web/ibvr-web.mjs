@@ -74,6 +74,7 @@ export class IbvrViewer {
       this.totalBytes = first.byteLength;
     }
     this._base = this.M._ibvrw_store(this.totalBytes);
+    if (!this._base) throw new Error(`${url}: ${this._error()}`);
     this._put(0, first);
     if (this.ranges) {
       let have = first.byteLength;
@@ -92,6 +93,7 @@ export class IbvrViewer {
     this.ranges = false;
     this.totalBytes = this.fetchedBytes = buffer.byteLength;
     this._base = this.M._ibvrw_store(this.totalBytes);
+    if (!this._base) throw new Error(`${name}: ${this._error()}`);
     this._put(0, buffer);
     this._openStore(name);
   }

@@ -75,8 +75,16 @@ bool viewFromPage(ibvr_view* v) {
 extern "C" {
 
 // The store for an asset of `total` bytes (everything unloaded); its address, where the page
-// copies what it fetches before calling ibvrw_loaded.
+// copies what it fetches before calling ibvrw_loaded. Null (ibvrw_error says why) for a size this
+// build cannot hold: the size comes from the server (Content-Range), so it is checked before the
+// allocation (wasm32 memory is at most 2 GiB here, and an allocation failure would abort).
 EMSCRIPTEN_KEEPALIVE uint8_t* ibvrw_store(double total) {
+    constexpr double kMaxStore = double(uint64_t(3) << 29);  // 1.5 GiB
+    if (!(total >= 0 && total <= kMaxStore)) {
+        g.error = "the asset's size (" + std::to_string(uint64_t(total >= 0 ? total : 0)) +
+                  " bytes) is more than this browser build holds (1.5 GiB)";
+        return nullptr;
+    }
     g.bytes.assign(size_t(total), 0);
     g.loaded.assign(size_t((uint64_t(total) + kBlock - 1) / kBlock), 0);
     g.loaded_bytes = 0;
