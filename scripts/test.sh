@@ -147,17 +147,20 @@ if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
   CC=clang CXX=clang++ bash scripts/build.sh "$asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIBVR_SANITIZE=ON \
     -DIBVR_WERROR=ON -DIBVR_BUILD_BENCH=OFF
   # The options reach the tools the CLI tests start, so a report in ibvr-bake fails its test too.
-  # A test that fails is run once more (`--repeat until-pass:2`, reported by ctest): LeakSanitizer's
-  # own exit check (clang 14) sometimes crashes under load ("Tracer caught signal 11 ...
-  # LeakSanitizer has encountered a fatal error") after a test has passed: 2 of 60 runs of
-  # GlTest.CreateDrawDestroyCyclesReleaseEverything beside two busy loops, with or without ibvr's
-  # helper thread, i.e. in the sanitizer's thread suspension, not in what it checks. A real report
-  # fails both runs.
+  # GlTest.CreateDrawDestroyCyclesReleaseEverything runs without LeakSanitizer (still under ASan
+  # and UBSan): after the test has passed, LeakSanitizer's own exit check (clang 14) crashes in its
+  # thread suspension ("Tracer caught signal 11 ... LeakSanitizer has encountered a fatal error"),
+  # in every CI run since 7c5fe97 and 2 of 60 local runs under load, also with ibvr's helper thread
+  # compiled out (the test never starts it). What the test checks, that every allocation is
+  # released, its counting allocator checks itself. Not understood yet: docs say so.
+  lsan_crash=GlTest.CreateDrawDestroyCyclesReleaseEverything
   (cd "$asan" && \
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
     LSAN_OPTIONS=suppressions=$root/tests/lsan.supp:print_suppressions=0 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --output-on-failure -j "$jobs" --timeout 1800 --repeat until-pass:2)
+    ctest --output-on-failure -j "$jobs" --timeout 1800 -E "^$lsan_crash\$" &&
+    ASAN_OPTIONS=detect_leaks=0:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --output-on-failure --timeout 1800 -R "^$lsan_crash\$")
 fi
 
 fuzz_seconds=${IBVR_TEST_FUZZ_SECONDS:-30}
