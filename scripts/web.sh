@@ -6,7 +6,7 @@
 # of zstd, whose decompressor is compiled in (Debian's zstd 1.5.4, the version the native build
 # links: no download outside Debian, no Emscripten port). Serve OUTDIR with any static server that
 # answers range requests (e.g. `python3 -m http.server` does not; `samples/web/serve.py` does, as
-# do nginx and Apache) and open index.html?asset=URL (the contract: ../shared/CONTRACT.md).
+# do nginx and Apache) and open index.html?asset=URL (the page contract: docs/cli.md, "The web viewer").
 # Without root, the packages must be installed already.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)

@@ -1,6 +1,6 @@
 // samples/web/viewer.js: the page (index.html) around the embeddable viewer (ibvr-web.mjs, which
 // streams the asset with range requests and draws it with the WebAssembly runtime): the contract's
-// URL parameters (../shared/CONTRACT.md, "The web viewer"), `ibvr: ready` after the first
+// URL parameters (docs/cli.md, "The web viewer"), `ibvr: ready` after the first
 // complete frame, orbit/pan/zoom by mouse and touch, a file picker and drop zone, a progress bar
 // and a stats line.
 import { IbvrViewer } from './ibvr-web.mjs';

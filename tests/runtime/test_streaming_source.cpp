@@ -89,6 +89,24 @@ AssetPtr openFromSource(SparseSource* s, Logged* log, ibvr_result* result = null
     return AssetPtr(a);
 }
 
+// An asset opened from a source holding just the prefix the open needs, and a renderer that logs
+// (the renderer logs the views it leaves out) into `log`.
+struct Streamed {
+    AssetPtr asset;
+    RendererPtr renderer;
+};
+Streamed openStreamed(SparseSource* s, Logged* log) {
+    uint64_t prefix = 0;
+    loadPrefix(s, &prefix);
+    Streamed out;
+    out.asset = openFromSource(s, log);
+    if (!out.asset) return out;
+    ibvr_renderer_create_info ri{};
+    ri.log = {&Logged::fn, log, IBVR_LOG_WARNING};
+    out.renderer = makeRenderer(out.asset.get(), &ri);
+    return out;
+}
+
 Camera eyeAt(double az) {
     return makeCamera({2.2 * std::sin(0.3) * std::cos(az), 2.2 * std::sin(0.3) * std::sin(az), 2.2 * std::cos(0.3)},
                       {0, 0, 0}, {0, 1, 0}, 80, 48, 48);
@@ -159,14 +177,11 @@ TEST_F(GlTest, PendingViewsLoadLaterAndThenDrawWhatAFileDraws) {
     AssetPtr whole = openAsset(bytes);
     RendererPtr whole_r = makeRenderer(whole.get());
     SparseSource s(bytes);
-    uint64_t prefix = 0;
-    loadPrefix(&s, &prefix);
     Logged log;
-    AssetPtr asset = openFromSource(&s, &log);
-    ASSERT_TRUE(asset);
-    ibvr_renderer_create_info ri{};
-    ri.log = {&Logged::fn, &log, IBVR_LOG_WARNING};
-    RendererPtr r = makeRenderer(asset.get(), &ri);
+    Streamed st = openStreamed(&s, &log);
+    ASSERT_TRUE(st.asset);
+    AssetPtr& asset = st.asset;
+    RendererPtr& r = st.renderer;
     ASSERT_TRUE(r && whole_r);
     const Camera eye = eyeAt(0.4);
     // Nothing loaded: every wanted view pending, nothing drawn, nothing failed.
@@ -217,14 +232,11 @@ TEST_F(GlTest, StreamedFramesThatAreDamagedOrUnreadableFailAsFromAFile) {
     const Camera eye = eyeAt(1.1);
     for (int mode = 0; mode < 2; ++mode) {
         SparseSource s(bytes);
-        uint64_t prefix = 0;
-        loadPrefix(&s, &prefix);
         Logged log;
-        AssetPtr asset = openFromSource(&s, &log);
-        ASSERT_TRUE(asset);
-        ibvr_renderer_create_info ri{};
-        ri.log = {&Logged::fn, &log, IBVR_LOG_WARNING};  // the renderer logs the views it leaves out
-        RendererPtr r = makeRenderer(asset.get(), &ri);
+        Streamed st = openStreamed(&s, &log);
+        ASSERT_TRUE(st.asset);
+        AssetPtr& asset = st.asset;
+        RendererPtr& r = st.renderer;
         ibvr_view v = viewFor(asset.get(), eye);
         std::vector<uint32_t> wanted(64);
         uint32_t count = 0;
