@@ -6,9 +6,11 @@ PKGS=(
   build-essential cmake ninja-build pkg-config clang lld libclang-rt-14-dev clang-format
   libzstd-dev libpng-dev libdeflate-dev zlib1g-dev nlohmann-json3-dev libcli11-dev libglm-dev libcgal-dev
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev
+  libgdcm-dev libgdcm-tools libblosc-dev liblz4-dev libexpat1-dev
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libglfw3-dev libimgui-dev libstb-dev
   openmpi-bin libopenmpi-dev
   xvfb xauth teem-apps python3-numpy python3-pil
+  python3-pydicom python3-vtk9 python3-zarr python3-numcodecs
 )
 missing=()
 for p in "${PKGS[@]}"; do

@@ -25,6 +25,7 @@ struct BakeOptions {
     std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", keep, out, shard;
     double fov = 30, step = 0;
     int slices = 20;
+    baker::VolumeSelection select;
     PackOptions pack;
     ProxyShapeOptions shape;
     unsigned threads = 0;
@@ -35,6 +36,7 @@ int runBake(const BakeOptions& o) {
     const double t0 = nowSeconds();
     baker::BakeParams p;
     p.volume_path = o.volume;
+    p.volume_select = o.select;
     p.tf_spec = o.tf;
     p.views_spec = o.views;
     p.fov_deg = o.fov;
@@ -103,7 +105,7 @@ IBVR_BAKE_COMMAND(
     "bake", "volume -> .olf asset (slices, proxy, key views, pack); --shard K/N or mpirun spread it", 60,
     [](CLI::App& sub) -> std::function<int()> {
         auto o = std::make_shared<BakeOptions>();
-        sub.add_option("VOLUME", o->volume, "volume file")->required();
+        addVolumeOptions(sub, &o->volume, &o->select);
         sub.add_option("--tf", o->tf,
                        "transfer function (file or preset); default: ct-bone for CT-like ranges, else generic");
         sub.add_option("--views", o->views,

@@ -16,6 +16,7 @@ namespace {
 
 struct ProxyOptions {
     std::string volume, tf, out;
+    baker::VolumeSelection select;
     ProxyShapeOptions shape;
     bool sphere = false;
 };
@@ -23,7 +24,7 @@ struct ProxyOptions {
 int runProxy(const ProxyOptions& o) {
     const double t0 = nowSeconds();
     std::unique_ptr<baker::Volume> volume;
-    if (formats::Status s = baker::loadVolume(o.volume, &volume); !s.ok()) return fail(s);
+    if (formats::Status s = baker::loadVolume(o.volume, &volume, {}, nullptr, o.select); !s.ok()) return fail(s);
     baker::TransferFunction tf;
     if (formats::Status s = baker::loadTransferFunction(o.tf, volume->info(), &tf); !s.ok()) return fail(s);
     baker::ProxyParams params;
@@ -52,17 +53,17 @@ int runProxy(const ProxyOptions& o) {
     return 0;
 }
 
-IBVR_BAKE_COMMAND(
-    "proxy", "build the proxy surface (closed, manifold, outward PLY) from a volume and TF", 30,
-    [](CLI::App& sub) -> std::function<int()> {
-        auto o = std::make_shared<ProxyOptions>();
-        sub.add_option("VOLUME", o->volume, "volume file (.nrrd, .nhdr, .mhd, .mha, .nii, .raw)")->required();
-        sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
-        addProxyShapeOptions(sub, &o->shape);
-        sub.add_flag("--sphere", o->sphere, "bounding sphere of the visible voxels instead of the isosurface");
-        addOutputOption(sub, &o->out, "output PLY (binary, written atomically)");
-        return [o] { return runProxy(*o); };
-    });
+IBVR_BAKE_COMMAND("proxy", "build the proxy surface (closed, manifold, outward PLY) from a volume and TF", 30,
+                  [](CLI::App& sub) -> std::function<int()> {
+                      auto o = std::make_shared<ProxyOptions>();
+                      addVolumeOptions(sub, &o->volume, &o->select);
+                      sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
+                      addProxyShapeOptions(sub, &o->shape);
+                      sub.add_flag("--sphere", o->sphere,
+                                   "bounding sphere of the visible voxels instead of the isosurface");
+                      addOutputOption(sub, &o->out, "output PLY (binary, written atomically)");
+                      return [o] { return runProxy(*o); };
+                  });
 
 }  // namespace
 }  // namespace ibvr::cli

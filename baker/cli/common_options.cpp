@@ -71,8 +71,15 @@ formats::Status parseClips(const std::vector<std::string>& clips, std::vector<st
     return formats::Status::success();
 }
 
+void addVolumeOptions(CLI::App& app, std::string* volume, baker::VolumeSelection* select) {
+    app.add_option("volume", *volume, "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw)")->required();
+    app.add_option("--array", select->array, "the named data array of an input that holds several");
+    app.add_option("--level", select->level, "the resolution level of a multiscale input (0 = full)")
+        ->check(CLI::NonNegativeNumber);
+}
+
 void addRenderOptions(CLI::App& app, RenderOptions* o, const std::function<void()>& middle) {
-    app.add_option("volume", o->volume, "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw)")->required();
+    addVolumeOptions(app, &o->volume, &o->select);
     app.add_option("--tf", o->tf, "transfer function: ParaView preset .json, peers' text format, or a built-in name")
         ->required();
     addCameraOptions(app, &o->camera);
@@ -93,7 +100,7 @@ formats::Status prepareRender(const RenderOptions& o, PreparedRender* out) {
     using formats::Status;
     if (o.threads > 4096) return Status::error("--threads: at most 4096");
     if (o.step < 0) return Status::error("--step: must be positive");
-    if (Status s = baker::loadVolume(o.volume, &out->volume); !s.ok()) return s;
+    if (Status s = baker::loadVolume(o.volume, &out->volume, {}, nullptr, o.select); !s.ok()) return s;
     if (Status s = baker::loadTransferFunction(o.tf, out->volume->info(), &out->tf); !s.ok()) return s;
     const formats::ViewBox box = out->volume->info().viewBox();
     if (Status s = resolveCameras(o.camera, &box, &out->cameras, &out->is_view_set); !s.ok()) return s;

@@ -43,6 +43,10 @@ void addProxyShapeOptions(CLI::App& app, ProxyShapeOptions* opts);
 // Into the proxy parameters; errors name the flag.
 formats::Status toProxyParams(const ProxyShapeOptions& opts, baker::ProxyParams* out);
 
+// VOLUME (the positional argument; `help` describes it) and --array / --level, which pick the data
+// of an input that holds several (baker::VolumeSelection).
+void addVolumeOptions(CLI::App& app, std::string* volume, baker::VolumeSelection* select);
+
 // -o/--output, required.
 void addOutputOption(CLI::App& app, std::string* out, const char* help);
 
@@ -50,6 +54,7 @@ void addOutputOption(CLI::App& app, std::string* out, const char* help);
 // switches. addRenderOptions registers them; prepareRender loads and checks them.
 struct RenderOptions {
     std::string volume, tf;
+    baker::VolumeSelection select;
     CameraOptions camera = {.size = "256x256"};
     std::vector<std::string> clips;
     double step = 0;

@@ -62,7 +62,7 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
     if (p.resume && p.keep_slices_dir.empty())
         return Status::paramError("resume",
                                   "resume: needs a keep_slices_dir (the kept slices are what a bake resumes from)");
-    if (Status s = loadVolume(p.volume_path, &in->volume); !s.ok()) return s;
+    if (Status s = loadVolume(p.volume_path, &in->volume, {}, nullptr, p.volume_select); !s.ok()) return s;
     const VolumeInfo& info = in->volume->info();
     const std::string tf_spec = p.tf_spec.empty() ? defaultTransferFunction(info) : p.tf_spec;
     if (Status s = loadTransferFunction(tf_spec, info.value_min, info.value_max, &in->tf); !s.ok()) return s;
@@ -319,6 +319,8 @@ namespace {
 std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
     json volume = detail::parseOr(volumeFingerprint(p.volume_path, in.volume->info()), json::object());
     if (volume.contains("file") && volume["file"].is_object()) volume["file"].erase("mtime_ns");
+    if (!p.volume_select.array.empty()) volume["array"] = p.volume_select.array;
+    if (p.volume_select.level != 0) volume["level"] = p.volume_select.level;
     const ProxyParams& q = p.proxy;
     json clip = json::array();
     for (const auto& c : q.clip) clip.push_back({c[0], c[1], c[2], c[3]});

@@ -157,6 +157,14 @@ Status dispatch(VolumeFormat format, const ReadRequest& req, std::unique_ptr<Vol
     return detail::errorAt(req.name, "format", "not a volume this reader knows");
 }
 
+// A selection the format has no use for (see VolumeSelection).
+Status refuseSelection(const std::string& path, const char* formats, const VolumeSelection& select) {
+    if (!select.array.empty())
+        return detail::errorAt(path, "--array", std::string(formats) + " hold one array; there is nothing to select");
+    if (select.level != 0) return detail::errorAt(path, "--level", std::string(formats) + " hold one resolution level");
+    return Status::success();
+}
+
 VolumeFormat sniff(const uint8_t* b, size_t n) {
     if (looksLikeNrrd(b, n)) return VolumeFormat::Nrrd;
     if (looksLikeNifti(b, n) || looksLikeGzip(b, n)) return VolumeFormat::Nifti;
@@ -167,8 +175,9 @@ VolumeFormat sniff(const uint8_t* b, size_t n) {
 }  // namespace
 
 Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits,
-                  const RawHints* raw) {
+                  const RawHints* raw, const VolumeSelection& select) {
     out->reset();
+    if (select.level < 0) return Status::error(path + ": --level: " + std::to_string(select.level) + " is negative");
     struct stat st {};
     if (::stat(path.c_str(), &st) != 0) return Status::error(path + ": cannot open: " + std::strerror(errno));
     if (!S_ISREG(st.st_mode)) return Status::error(path + ": not a regular file");
@@ -186,6 +195,7 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
             if (!hints.have_dims) hints.dims = named.dims, hints.have_dims = true;
             if (!hints.have_type) hints.type = named.type, hints.have_type = true;
         }
+        if (Status s = refuseSelection(path, "raw volumes", select); !s.ok()) return s;
         return detail::readRaw(path, hints, limits, out);
     }
 
@@ -210,6 +220,7 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
     req.size = prefix.size();
     req.whole = uint64_t(st.st_size) == prefix.size();
     req.limits = &limits;
+    req.select = &select;
 
     VolumeFormat format = VolumeFormat::Auto;
     if (detail::endsWith(path, ".nrrd") || detail::endsWith(path, ".nhdr"))
@@ -224,6 +235,7 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
         return Status::error(path +
                              ": format: unknown volume format (expected .nrrd, .nhdr, .mhd, .mha, .nii, .nii.gz, "
                              ".hdr or NAME_XxYxZ_TYPE.raw)");
+    if (Status s = refuseSelection(path, "NRRD, MetaImage and NIfTI files", select); !s.ok()) return s;
     return dispatch(format, req, out);
 }
 

@@ -152,6 +152,7 @@ struct ReadRequest {
     size_t size = 0;
     bool whole = false;  // bytes holds the whole input
     const VolumeLimits* limits = nullptr;
+    const VolumeSelection* select = nullptr;  // never null for loadVolume's requests
 };
 Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out);
 Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out);

@@ -22,7 +22,8 @@ namespace ibvr::baker {
 
 struct BakeParams {
     std::string volume_path;
-    std::string tf_spec;  // empty: chosen from the data (defaultTransferFunction)
+    VolumeSelection volume_select;  // --array / --level
+    std::string tf_spec;            // empty: chosen from the data (defaultTransferFunction)
     std::string views_spec = "sphere:800";
     double fov_deg = 30.0;
     uint32_t width = 256, height = 256;

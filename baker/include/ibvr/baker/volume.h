@@ -145,10 +145,18 @@ struct RawHints {
 
 enum class VolumeFormat { Auto, Nrrd, MetaImage, Nifti, Raw };
 
+// Which data of an input that holds several to read (the CLI's --array and --level). A selection
+// that the input's format has no use for is refused, so a misspelt intent is not silently ignored.
+struct VolumeSelection {
+    std::string array;  // a named data array (VTK .vti point data); "" = the input's active scalars
+    int level = 0;      // a resolution level (OME-Zarr multiscales); 0 = full resolution
+    bool isDefault() const { return array.empty() && level == 0; }
+};
+
 // Loads any supported volume by extension/magic: .nrrd/.nhdr, .mhd/.mha, .nii/.nii.gz, .hdr, .raw.
 // With `raw` given (dims and type set), the file is read as raw voxels whatever its name.
 Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits = {},
-                  const RawHints* raw = nullptr);
+                  const RawHints* raw = nullptr, const VolumeSelection& select = {});
 
 // Parses a volume held entirely in memory: an attached-header NRRD, a MetaImage with
 // ElementDataFile = LOCAL, or a single-file NIfTI-1 (optionally gzip-compressed). Headers that name
