@@ -131,8 +131,9 @@ void BM_Slices8(benchmark::State& state) {
 BENCHMARK(BM_Slices8)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The speed case of bench/speed_truth.sh: 256^3 bonsai (IBVR_DATA), its TF (bench/peer_cases.py
-// bonsai), view from (0.3, -1, 0.4) fitting the bounding sphere into fov 30, step 0.5.
-void BM_BonsaiTruth(benchmark::State& state) {
+// bonsai), view from (0.3, -1, 0.4) fitting the bounding sphere into fov 30, step 0.5. `shade`: the
+// same with --shade (VTK's terms), for the cost of shading per sample.
+void bonsaiTruth(benchmark::State& state, bool shade) {
     const char* data = std::getenv("IBVR_DATA");
     std::unique_ptr<baker::Volume> vol;
     if (!data || !baker::loadVolume(std::string(data) + "/volumes/ct_bonsai_256x256x256_uint8.nrrd", &vol).ok()) {
@@ -154,6 +155,7 @@ void BM_BonsaiTruth(benchmark::State& state) {
     baker::RenderParams params;
     params.step = 0.5;
     params.threads = unsigned(state.range(0));
+    params.shading.enabled = shade;
     std::unique_ptr<baker::RayCaster> rc;
     if (!baker::RayCaster::create(*vol, tf, params, &rc).ok()) std::abort();
     const auto lo = vol->info().boxMin(), hi = vol->info().boxMax();
@@ -176,7 +178,10 @@ void BM_BonsaiTruth(benchmark::State& state) {
     }
     state.SetItemsProcessed(int64_t(samples));
 }
+void BM_BonsaiTruth(benchmark::State& state) { bonsaiTruth(state, false); }
+void BM_BonsaiTruthShaded(benchmark::State& state) { bonsaiTruth(state, true); }
 BENCHMARK(BM_BonsaiTruth)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_BonsaiTruthShaded)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_Prepare(benchmark::State& state) {
     for (auto _ : state) benchmark::DoNotOptimize(caster(2).get());

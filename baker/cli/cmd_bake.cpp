@@ -26,6 +26,7 @@ struct BakeOptions {
     double fov = 30, step = 0;
     int slices = 20;
     baker::VolumeSelection select;
+    ShadingOptions shading;
     PackOptions pack;
     ProxyShapeOptions shape;
     unsigned threads = 0;
@@ -43,6 +44,7 @@ int runBake(const BakeOptions& o) {
     if (formats::Status s = formats::parseSize(o.size, &p.width, &p.height); !s.ok()) return fail(s);
     p.slices = o.slices;
     p.step = o.step;
+    if (formats::Status s = toShadingParams(o.shading, &p.shading); !s.ok()) return fail(s);
     p.proxy_spec = o.proxy;
     if (formats::Status s = toProxyParams(o.shape, &p.proxy); !s.ok()) return fail(s);
     p.keep_slices_dir = o.keep;
@@ -105,7 +107,7 @@ IBVR_BAKE_COMMAND(
     "bake", "volume -> .olf asset (slices, proxy, key views, pack); --shard K/N or mpirun spread it", 60,
     [](CLI::App& sub) -> std::function<int()> {
         auto o = std::make_shared<BakeOptions>();
-        addVolumeOptions(sub, &o->volume, &o->select);
+        addVolumeOptions(sub, &o->volume, &o->select, false);
         sub.add_option("--tf", o->tf,
                        "transfer function (file or preset); default: ct-bone for CT-like ranges, else generic");
         sub.add_option("--views", o->views,
@@ -117,6 +119,7 @@ IBVR_BAKE_COMMAND(
         sub.add_option("--slices", o->slices, "ray slices per view (evenly over the box's depth range)")
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
+        addShadingOptions(sub, &o->shading);
         sub.add_option("--proxy", o->proxy, "proxy: iso (wrapped isosurface), sphere, or a mesh file")
             ->capture_default_str();
         addProxyShapeOptions(sub, &o->shape);

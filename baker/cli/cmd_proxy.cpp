@@ -56,7 +56,7 @@ int runProxy(const ProxyOptions& o) {
 IBVR_BAKE_COMMAND("proxy", "build the proxy surface (closed, manifold, outward PLY) from a volume and TF", 30,
                   [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<ProxyOptions>();
-                      addVolumeOptions(sub, &o->volume, &o->select);
+                      addVolumeOptions(sub, &o->volume, &o->select, true);
                       sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
                       addProxyShapeOptions(sub, &o->shape);
                       sub.add_flag("--sphere", o->sphere,

@@ -51,6 +51,17 @@ struct SlicesOptions {
     bool npy = false, resume = false, no_fronts = false;
 };
 
+// false, or the headlight's terms (as the bake records them).
+nlohmann::json shadingJson(const baker::ShadingParams& sp) {
+    if (!sp.enabled) return false;
+    return {{"model", "headlight"},
+            {"ambient", sp.ambient},
+            {"diffuse", sp.diffuse},
+            {"specular", sp.specular},
+            {"specular_power", sp.specular_power},
+            {"flat_gradient", sp.flat_gradient}};
+}
+
 // Everything the bytes of a slice run depend on, for its run id (slice_progress.h): the whole
 // views.json the run will write (cameras, depths, names, metadata), the encoding, the render
 // switches, the transfer function and the volume file.
@@ -67,7 +78,7 @@ std::string runParameters(const SlicesOptions& o, const PreparedRender& prep, co
                      {"render",
                       {{"step", p.step},
                        {"clip", clip},
-                       {"shading", p.shading},
+                       {"shading", shadingJson(p.shading)},
                        {"termination", p.termination_transmittance},
                        {"skip", p.empty_space_skipping},
                        {"exact", p.exact_classification},
@@ -117,7 +128,7 @@ formats::RaySliceSet planSet(const SlicesOptions& o, const PreparedRender& prep,
                                  {"tf", prep.tf.name.empty() ? o.render.tf : prep.tf.name},
                                  {"step", step},
                                  {"step_along", "ray"},
-                                 {"shading", o.render.shade}};
+                                 {"shading", shadingJson(prep.params.shading)}};
     std::vector<std::vector<double>> depths;
     for (const formats::Camera& c : prep.cameras)
         depths.push_back(fixed_depths.empty() ? baker::evenSliceDepths(prep.volume->info(), c, o.slices)

@@ -1,7 +1,7 @@
 // baker/cli/cmd_truth.cpp: `ibvr-bake truth` renders the full emission-absorption integral (the
 // ground truth every later stage is measured against) for one camera or a view set.
 //   ibvr-bake truth VOLUME --tf TF (CAMERA | --views SPEC) [--step S] [--threads N] [--clip ...]
-//                   [--over R,G,B] [--format png8|png16|float] [--shade] -o OUT
+//                   [--over R,G,B] [--format png8|png16|float] [--shade [--ambient A ...]] -o OUT
 // One camera: OUT is the image. A view set: OUT is a directory with view_0000.png, ... and
 // views.json (each view's camera and file). `--format float` writes float32 premultiplied RGBA
 // .npy (H x W x 4, row 0 = top) for reference comparisons (numpy.load reads it).

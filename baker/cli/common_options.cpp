@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 
@@ -71,15 +72,52 @@ formats::Status parseClips(const std::vector<std::string>& clips, std::vector<st
     return formats::Status::success();
 }
 
-void addVolumeOptions(CLI::App& app, std::string* volume, baker::VolumeSelection* select) {
+void addVolumeOptions(CLI::App& app, std::string* volume, baker::VolumeSelection* select, bool level_alias) {
     app.add_option("volume", *volume, "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw)")->required();
     app.add_option("--array", select->array, "the named data array of an input that holds several");
-    app.add_option("--level", select->level, "the resolution level of a multiscale input (0 = full)")
+    // `bake` (and `recut`) spend --level on the zstd level, so there only the long name selects.
+    app.add_option(level_alias ? "--resolution-level,--level" : "--resolution-level", select->level,
+                   "the resolution level of a multiscale input (0 = full resolution)")
         ->check(CLI::NonNegativeNumber);
 }
 
+void addShadingOptions(CLI::App& app, ShadingOptions* o) {
+    app.add_flag("--shade", o->shade,
+                 "gradient (Phong) shading under a headlight, as VTK/ParaView shade; off by default");
+    const baker::ShadingParams d;
+    auto term = [&](const char* flag, std::optional<float>* v, const char* what, float def) {
+        char text[32];
+        std::snprintf(text, sizeof text, "%g", double(def));
+        app.add_option(flag, *v, std::string("with --shade: ") + what + " (default " + text + ")");
+    };
+    term("--ambient", &o->ambient, "ambient coefficient", d.ambient);
+    term("--diffuse", &o->diffuse, "diffuse coefficient", d.diffuse);
+    term("--specular", &o->specular, "specular coefficient", d.specular);
+    term("--specular-power", &o->specular_power, "specular power", d.specular_power);
+}
+
+formats::Status toShadingParams(const ShadingOptions& o, baker::ShadingParams* out) {
+    *out = baker::ShadingParams{};
+    const std::pair<const char*, const std::optional<float>*> terms[] = {{"--ambient", &o.ambient},
+                                                                         {"--diffuse", &o.diffuse},
+                                                                         {"--specular", &o.specular},
+                                                                         {"--specular-power", &o.specular_power}};
+    for (const auto& [flag, v] : terms) {
+        if (!v->has_value()) continue;
+        if (!o.shade) return formats::Status::error(std::string(flag) + ": only with --shade");
+        if (!(**v >= 0.0f) || !std::isfinite(**v))
+            return formats::Status::error(std::string(flag) + ": must be a finite number >= 0");
+    }
+    out->enabled = o.shade;
+    out->ambient = o.ambient.value_or(out->ambient);
+    out->diffuse = o.diffuse.value_or(out->diffuse);
+    out->specular = o.specular.value_or(out->specular);
+    out->specular_power = o.specular_power.value_or(out->specular_power);
+    return formats::Status::success();
+}
+
 void addRenderOptions(CLI::App& app, RenderOptions* o, const std::function<void()>& middle) {
-    addVolumeOptions(app, &o->volume, &o->select);
+    addVolumeOptions(app, &o->volume, &o->select, true);
     app.add_option("--tf", o->tf, "transfer function: ParaView preset .json, peers' text format, or a built-in name")
         ->required();
     addCameraOptions(app, &o->camera);
@@ -88,7 +126,7 @@ void addRenderOptions(CLI::App& app, RenderOptions* o, const std::function<void(
     app.add_option("--step", o->step,
                    "sample spacing along each ray, world units (default: half the smallest spacing)");
     app.add_option("--threads", o->threads, "worker threads (default: all cores; the result is the same for any)");
-    app.add_flag("--shade", o->shade, "gradient (Phong headlight) shading; off by default");
+    addShadingOptions(app, &o->shading);
     app.add_flag("--no-skip", o->no_skip, "disable empty-space skipping (same result, slower; for checking)");
     app.add_flag("--no-early-termination", o->no_termination,
                  "integrate every sample (early termination changes results by < 1e-4)");
@@ -107,7 +145,7 @@ formats::Status prepareRender(const RenderOptions& o, PreparedRender* out) {
     if (Status s = parseClips(o.clips, &out->params.clip); !s.ok()) return s;
     out->params.step = o.step;
     out->params.threads = o.threads;
-    out->params.shading = o.shade;
+    if (Status s = toShadingParams(o.shading, &out->params.shading); !s.ok()) return s;
     out->params.empty_space_skipping = !o.no_skip;
     out->params.exact_classification = o.exact_tf;
     if (o.no_termination) out->params.termination_transmittance = 0;

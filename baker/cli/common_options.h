@@ -15,6 +15,7 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,9 +44,19 @@ void addProxyShapeOptions(CLI::App& app, ProxyShapeOptions* opts);
 // Into the proxy parameters; errors name the flag.
 formats::Status toProxyParams(const ProxyShapeOptions& opts, baker::ProxyParams* out);
 
-// VOLUME (the positional argument; `help` describes it) and --array / --level, which pick the data
-// of an input that holds several (baker::VolumeSelection).
-void addVolumeOptions(CLI::App& app, std::string* volume, baker::VolumeSelection* select);
+// VOLUME (the positional argument) and --array / --resolution-level, which pick the data of an input
+// that holds several (baker::VolumeSelection); with `level_alias`, --level too (not for `bake`,
+// whose --level is the zstd level).
+void addVolumeOptions(CLI::App& app, std::string* volume, baker::VolumeSelection* select, bool level_alias);
+
+// --shade and the headlight's terms (--ambient, --diffuse, --specular, --specular-power; defaults
+// vtkVolumeProperty's); the terms without --shade are refused.
+struct ShadingOptions {
+    bool shade = false;
+    std::optional<float> ambient, diffuse, specular, specular_power;
+};
+void addShadingOptions(CLI::App& app, ShadingOptions* opts);
+formats::Status toShadingParams(const ShadingOptions& opts, baker::ShadingParams* out);
 
 // -o/--output, required.
 void addOutputOption(CLI::App& app, std::string* out, const char* help);
@@ -59,7 +70,8 @@ struct RenderOptions {
     std::vector<std::string> clips;
     double step = 0;
     unsigned threads = 0;
-    bool shade = false, no_skip = false, no_termination = false, exact_tf = false;
+    ShadingOptions shading;
+    bool no_skip = false, no_termination = false, exact_tf = false;
 };
 
 struct PreparedRender {

@@ -357,7 +357,7 @@ ibvr::formats::Camera camera() {
 ibvr::formats::ImageRGBA render(const Volume& v, bool shade = false) {
     RenderParams p;
     p.threads = 2;
-    p.shading = shade;
+    p.shading.enabled = shade;
     std::unique_ptr<RayCaster> rc;
     Status s = RayCaster::create(v, rampTf(), p, &rc);
     EXPECT_TRUE(s.ok()) << s.message;

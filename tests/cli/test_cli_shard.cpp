@@ -1,6 +1,6 @@
 // tests/cli/test_cli_shard.cpp: the sharded bake through the built ibvr-bake (part.h): the parts of N
 // shards, merged in any order, give exactly the bytes of the one-process bake (plain, editable with
-// a clip, sphere proxy), and merge refuses parts that do not make one bake with one line naming the
+// a clip, sphere proxy, shaded), and merge refuses parts that do not make one bake with one line naming the
 // part and the field, writing nothing.
 #include "cli_test_util.h"
 #include "test_util.h"
@@ -82,7 +82,8 @@ TEST(CliShard, MergedPartsAreTheOneProcessBytesForEveryShardCount) {
 }
 
 TEST(CliShard, EditableClippedAndSphereBakesMergeToTheSameBytes) {
-    for (const std::string extra : {" --editable --clip=0,1,0,0.2", " --proxy sphere --no-depth"}) {
+    for (const std::string extra :
+         {" --editable --clip=0,1,0,0.2", " --proxy sphere --no-depth", " --shade --specular 0.5"}) {
         const Baked b = prepare("shard_variants", extra);
         std::string err;
         ASSERT_EQ(run(b.base + " -o " + b.in.dir + "/one.olf", b.in.dir, &err), 0) << err;

@@ -110,6 +110,26 @@ TEST(CliTruth, OverAndFloatFormats) {
     EXPECT_EQ((npy.size() - 128) % (32 * 40 * 4 * 4), 0u);
 }
 
+TEST(CliTruth, ShadeTakesTheHeadlightTerms) {
+    const Inputs in = makeInputs("truth_shade");
+    auto run = [&](const std::string& flags, const std::string& name) {
+        const Result r = bake("truth " + in.volume + " --tf " + in.tf + " " + kCamera + " " + flags +
+                                  " --format float -o " + in.dir + "/" + name,
+                              in.dir);
+        EXPECT_EQ(r.code, 0) << r.err;
+        return test::readFileBytes(in.dir + "/" + name);
+    };
+    const std::string plain = run("", "plain.npy"), lit = run("--shade", "lit.npy");
+    // The defaults are vtkVolumeProperty's: spelled out, the same bytes; another term, others.
+    const std::string spelled =
+        run("--shade --ambient 0.1 --diffuse 0.7 --specular 0.2 --specular-power 10", "spelled.npy");
+    const std::string dull = run("--shade --specular 0", "dull.npy");
+    ASSERT_FALSE(plain.empty());
+    EXPECT_NE(plain, lit);
+    EXPECT_EQ(lit, spelled);
+    EXPECT_NE(lit, dull);
+}
+
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
     const Inputs in = makeInputs("truth_errors");
     const std::string out = in.dir + "/never.png";
@@ -122,6 +142,9 @@ TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
         "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " -o " + in.dir + "/no/such/dir/x.png",
         "slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slices 3 --slice-depths 4,5 -o " + in.dir + "/s",
         "slices " + in.volume + " --tf " + in.tf + " " + kCamera + " --slice-depths 5,4 -o " + in.dir + "/s",
+        "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --ambient 0.2 -o " + out,
+        "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --shade --specular -1 -o " + out,
+        "bake " + in.volume + " --tf " + in.tf + " --views sphere:2 --size 16x16 --specular-power 5 -o " + out,
     };
     for (const std::string& args : bad) {
         const Result r = bake(args, in.dir);

@@ -34,7 +34,7 @@ bool isBuiltProxy(const std::string& spec) { return spec == "iso" || spec.empty(
 
 // Provenance of the bake's ray slices (views.json "metadata", and the asset's through keyviews).
 std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, const std::string& views_spec,
-                          int slices, double step) {
+                          int slices, double step, const ShadingParams& shading) {
     json j{{"generator", "ibvr-bake bake"},
            {"volume", detail::volumeJson(volume)},
            {"tf", tf.name},
@@ -42,6 +42,7 @@ std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, 
            {"views", views_spec},
            {"slices", slices},
            {"step", step}};
+    if (shading.enabled) j["shading"] = detail::shadingJson(shading);
     return j.dump();
 }
 
@@ -351,6 +352,11 @@ std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
                  {"content_depth", p.content_depth},
                  {"pack", pack},
                  {"zstd_level", k.zstd_level}};
+    if (p.shading.enabled) {
+        json with = j;
+        with["shading"] = detail::shadingJson(p.shading);
+        return with.dump();
+    }
     return j.dump();
 }
 
@@ -395,10 +401,11 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     RenderParams rp;
     rp.step = p.step;
     rp.threads = p.threads;
+    rp.shading = p.shading;
     std::unique_ptr<RayCaster> caster;
     if (Status s = RayCaster::create(*in.volume, in.tf, rp, &caster); !s.ok()) return s;
     stage("bricks", caster->brickBytes());
-    const std::string slice_meta = sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step);
+    const std::string slice_meta = sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step, p.shading);
     std::unique_ptr<SliceSetWriter> kept = keptSliceWriter(p, in, slice_meta, caster->step());
     if (kept)
         if (Status s = kept->prepare(); !s.ok()) return s;

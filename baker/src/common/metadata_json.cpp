@@ -17,6 +17,15 @@ json volumeJson(const VolumeInfo& v) {
                 {"value_range", {v.value_min, v.value_max}}};
 }
 
+json shadingJson(const ShadingParams& s) {
+    return {{"model", "headlight"},
+            {"ambient", s.ambient},
+            {"diffuse", s.diffuse},
+            {"specular", s.specular},
+            {"specular_power", s.specular_power},
+            {"flat_gradient", s.flat_gradient}};
+}
+
 json clipJson(const std::vector<std::array<double, 4>>& clip) {
     json c = json::array();
     for (const auto& p : clip) c.push_back({p[0], p[1], p[2], p[3]});

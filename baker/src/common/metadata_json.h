@@ -3,6 +3,7 @@
 // formats/asset_metadata.h), clip planes, and guarded parsing of metadata text. Private to the baker.
 #pragma once
 
+#include <ibvr/baker/raycast.h>
 #include <ibvr/baker/volume.h>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +17,9 @@ namespace ibvr::baker::detail {
 
 // {"source", "dims", "spacing", "origin", "box_min", "box_max", "type", "value_range"}.
 nlohmann::json volumeJson(const VolumeInfo& volume);
+// {"model": "headlight", "ambient", "diffuse", "specular", "specular_power", "flat_gradient"}; only
+// meaningful when shading is enabled (callers record it then, and nothing otherwise).
+nlohmann::json shadingJson(const ShadingParams& shading);
 nlohmann::json clipJson(const std::vector<std::array<double, 4>>& clip);
 // `text` parsed, or `fallback` when it is not JSON.
 nlohmann::json parseOr(const std::string& text, nlohmann::json fallback);

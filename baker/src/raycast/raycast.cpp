@@ -103,6 +103,11 @@ private:
     void classifyAt(const Ray& r, const double p[3], float u, float e[4]) const;
     void partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const;
     void shade(const Ray& r, const double p[3], float e[4]) const;
+    // shade() for a sample at brick-local (x, y, z) of brick b: the gradient's fetches that stay in
+    // the brick read it directly (the same values BrickedVolume::sample gives there), the others
+    // through sample().
+    template <typename T>
+    void shadeInBrick(const Ray& r, const int32_t b[3], const T* brick, float x, float y, float z, float e[4]) const;
     // Writes slice k at out + k * out_stride; with `fronts`, front slice k at out + (K + k) * out_stride.
     void integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, bool fronts, PixelScratch* s,
                    float* out, size_t out_stride, uint64_t* samples) const;
@@ -122,6 +127,7 @@ private:
     // skipped; from a brick at distance d the walk leaps over the (2d - 1)^3 bricks around it.
     std::vector<uint8_t> m_dist;
     double m_step = 0;
+    double m_flat = 0;  // ShadingParams::flat_gradient's g0 in table coordinates per world unit
     double m_box_min[3], m_box_max[3], m_origin[3], m_spacing[3];
     unsigned m_threads = 1;
     float m_eps = 0;
@@ -161,6 +167,16 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
     if (!(params.termination_transmittance >= 0 && params.termination_transmittance < 1))
         return Status::error("termination_transmittance: must be in [0, 1)");
     m_eps = float(params.termination_transmittance);
+    {
+        const ShadingParams& sp = params.shading;
+        for (const auto& [name, v] :
+             {std::pair{"ambient", sp.ambient}, std::pair{"diffuse", sp.diffuse}, std::pair{"specular", sp.specular},
+              std::pair{"specular power", sp.specular_power}, std::pair{"flat gradient", sp.flat_gradient}})
+            if (!(v >= 0.0f) || !std::isfinite(v))
+                return Status::paramError("shading", std::string("shading: ") + name + " must be a finite number >= 0");
+        // Table coordinates span (table_size - 1) over the value range.
+        m_flat = double(sp.flat_gradient) * double(params.table_size - 1) / min_spacing;
+    }
     m_threads = params.threads ? params.threads : std::max(1u, std::thread::hardware_concurrency());
 
     if (Status s = detail::buildBrickedVolume(volume, params.table_size, m_threads, &m_vol); !s.ok()) return s;
@@ -249,22 +265,43 @@ void RayCasterImpl::classifyAt(const Ray& r, const double p[3], float u, float e
 }
 
 void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
-    // Central differences of the trilinear field one voxel apart, in world units; headlight.
-    glm::dvec3 g;
+    // Central differences of the trilinear field one voxel apart (clamped into the grid), per
+    // world unit, in table coordinates (m_flat is in the same units).
+    double g[3];
     for (int a = 0; a < 3; ++a) {
         double q0[3] = {p[0], p[1], p[2]}, q1[3] = {p[0], p[1], p[2]};
         q0[a] -= 1.0;
         q1[a] += 1.0;
         g[a] = (double(m_vol.sample(q1)) - double(m_vol.sample(q0))) / (2.0 * m_spacing[a]);
     }
-    double diffuse = 1.0, spec = 0.0;
-    if (const double len = glm::length(g); len > 0 && std::isfinite(len)) {
-        diffuse = std::fabs(glm::dot(g / len, formats::toVec3(r.d)));  // light and view both along -d
-        spec = std::pow(diffuse, double(m_params.shininess));
+    detail::shadeHeadlight(m_params.shading, m_flat, g, r.d, e);
+}
+
+template <typename T>
+void RayCasterImpl::shadeInBrick(const Ray& r, const int32_t b[3], const T* brick, float x, float y, float z,
+                                 float e[4]) const {
+    const float l[3] = {x, y, z};
+    double g[3];
+    for (int a = 0; a < 3; ++a) {
+        float v[2];
+        if (l[a] >= 1.0f && l[a] < float(kBrickCells - 1)) {
+            // Both neighbours lie in cells of this brick: l +- 1 is what locate() computes there.
+            for (int s = 0; s < 2; ++s) {
+                float m[3] = {x, y, z};
+                m[a] += s ? 1.0f : -1.0f;
+                v[s] = m_vol.scale * detail::trilinear(brick, m[0], m[1], m[2]);
+            }
+        } else {
+            for (int s = 0; s < 2; ++s) {
+                double q[3] = {double(b[0]) * kBrickCells + double(x), double(b[1]) * kBrickCells + double(y),
+                               double(b[2]) * kBrickCells + double(z)};
+                q[a] += s ? 1.0 : -1.0;
+                v[s] = m_vol.sample(q);
+            }
+        }
+        g[a] = (double(v[1]) - double(v[0])) / (2.0 * m_spacing[a]);
     }
-    const float k = float(m_params.ambient + m_params.diffuse * diffuse);
-    const float ks = float(m_params.specular * spec);
-    for (int c = 0; c < 3; ++c) e[c] = e[c] * k + ks * e[3];
+    detail::shadeHeadlight(m_params.shading, m_flat, g, r.d, e);
 }
 
 template <typename T, Classify kMode, bool kShade>
@@ -300,13 +337,11 @@ int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const T* brick
             const float x = lx + fi * dx, y = ly + fi * dy, z = lz + fi * dz;
             const float u = scale * detail::trilinear(brick, x, y, z);
             float e[4];
-            double q[3] = {0, 0, 0};
+            const double q[3] = {0, 0, 0};
+            classifyAt<kMode, false>(r, q, u, e);
             if constexpr (kShade) {
-                q[0] = double(b[0]) * kBrickCells + double(x);
-                q[1] = double(b[1]) * kBrickCells + double(y);
-                q[2] = double(b[2]) * kBrickCells + double(z);
+                if (e[3] > 0.0f) shadeInBrick(r, b, brick, x, y, z, e);
             }
-            classifyAt<kMode, kShade>(r, q, u, e);
             over(e);
             ++i;
             if (tr < eps) break;
@@ -457,7 +492,7 @@ void RayCasterImpl::partialSample(const Ray& r, double t, double weight, Accum* 
     const float u = m_vol.sample(p);
     float e[4];
     const bool exact = m_params.exact_classification;
-    if (m_params.shading)
+    if (m_params.shading.enabled)
         exact ? classifyAt<Classify::Exact, true>(r, p, u, e) : classifyAt<Classify::Table, true>(r, p, u, e);
     else
         exact ? classifyAt<Classify::Exact, false>(r, p, u, e) : classifyAt<Classify::Table, false>(r, p, u, e);
@@ -487,7 +522,7 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
         sc->bound[k] = b;
         sc->first[k] = std::min(firstLatticeAtOrAfter(r, b), r.j_end);
     }
-    const bool exact = m_params.exact_classification, shaded = m_params.shading;
+    const bool exact = m_params.exact_classification, shaded = m_params.shading.enabled;
     const bool wide = m_vol.type == detail::BrickType::UInt16;
     auto typed = [&](auto tag, int64_t ja, int64_t jb, Accum* acc) {
         using T = decltype(tag);

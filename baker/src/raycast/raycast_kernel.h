@@ -6,6 +6,7 @@
 #include "raycast_bricks.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace ibvr::baker::detail {
 
@@ -41,6 +42,31 @@ inline void classify(const float* table, int last_index, float u, float out[4]) 
     const float f = u - float(i);
     const float* e = table + 4 * i;
     for (int c = 0; c < 4; ++c) out[c] = e[c] + f * (e[c + 4] - e[c]);
+}
+
+// The headlight of ShadingParams (raycast.h) applied to one premultiplied sample e (colour and
+// opacity). `g`: the gradient; `flat`: the magnitude g0 in g's units below which the sample stays
+// unshaded; `d`: the ray's unit direction (light and eye both lie back along it).
+inline void shadeHeadlight(const ShadingParams& sp, double flat, const double g[3], const double d[3], float e[4]) {
+    const double len = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    if (!(len > flat)) return;                         // no normal (also a NaN length): unshaded
+    const double w = std::min(1.0, len / flat - 1.0);  // 0 at g0, 1 from 2 g0 on (flat 0: 1)
+    const double ndl = std::min(1.0, std::fabs(g[0] * d[0] + g[1] * d[1] + g[2] * d[2]) / len);
+    const double k = double(sp.ambient) + double(sp.diffuse) * ndl;
+    double spec = 0.0;
+    if (sp.specular > 0.0f) {
+        // An integer power (VTK's default 10, most presets) by squaring: a tenth of std::pow's time.
+        const double power = double(sp.specular_power);
+        if (power == std::floor(power) && power <= 128.0) {
+            double base = ndl, acc = 1.0;
+            for (unsigned n = unsigned(power); n; n >>= 1, base *= base)
+                if (n & 1u) acc *= base;
+            spec = double(sp.specular) * acc;
+        } else {
+            spec = double(sp.specular) * std::pow(ndl, power);
+        }
+    }
+    for (int c = 0; c < 3; ++c) e[c] = float(double(e[c]) + w * (double(e[c]) * (k - 1.0) + spec * double(e[3])));
 }
 
 }  // namespace ibvr::baker::detail

@@ -177,7 +177,8 @@ VolumeFormat sniff(const uint8_t* b, size_t n) {
 Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits,
                   const RawHints* raw, const VolumeSelection& select) {
     out->reset();
-    if (select.level < 0) return Status::error(path + ": --level: " + std::to_string(select.level) + " is negative");
+    if (select.level < 0)
+        return Status::error(path + ": --resolution-level: " + std::to_string(select.level) + " is negative");
     struct stat st {};
     if (::stat(path.c_str(), &st) != 0) return Status::error(path + ": cannot open: " + std::strerror(errno));
     if (!S_ISREG(st.st_mode)) return Status::error(path + ": not a regular file");

@@ -12,6 +12,7 @@
 #include <ibvr/baker/pack.h>
 #include <ibvr/baker/part.h>
 #include <ibvr/baker/proxy.h>
+#include <ibvr/baker/raycast.h>
 #include <ibvr/baker/volume.h>
 
 #include <functional>
@@ -29,6 +30,7 @@ struct BakeParams {
     uint32_t width = 256, height = 256;
     int slices = 20;
     double step = 0.0;               // <= 0: the ray caster's default
+    ShadingParams shading;           // --shade: each key view lit by its own camera's headlight
     std::string proxy_spec = "iso";  // "iso", "sphere" or a mesh file
     ProxyParams proxy;               // iso, faces, clip (clip also applies to sphere / file)
     std::string keep_slices_dir;     // non-empty: also write the slices there (a slice set)

@@ -47,11 +47,27 @@
 
 namespace ibvr::baker {
 
+// Gradient (Phong) shading under a headlight, as VTK's and ParaView's volume mappers shade (docs/cli.md,
+// "Shading", states the model exactly). Per sample of non-zero opacity, with C its premultiplied
+// colour, a its opacity, g the central-difference gradient of the trilinear field one voxel apart
+// along each axis in world units, n = g/|g|, and l = v = -(the ray's direction), two-sided:
+//   shaded = C (ambient + diffuse |n.l|) + a specular |n.l|^specular_power
+// (white light; the half vector of a headlight is l itself). Where |g| is near zero the normal is
+// undefined and the sample keeps its unshaded colour C: below g0 = flat_gradient * (value range) /
+// (smallest spacing) not shaded, above 2 g0 fully shaded, linear in between (no seam).
+// Gradients read the whole field, not the clipped one, so a slice of a shaded view is the shaded
+// truth clipped at its plane. Defaults are vtkVolumeProperty's.
+struct ShadingParams {
+    bool enabled = false;
+    float ambient = 0.1f, diffuse = 0.7f, specular = 0.2f, specular_power = 10.0f;
+    float flat_gradient = 1e-3f;
+};
+
 struct RenderParams {
     double step = 0.0;                        // <= 0: half the smallest spacing
     unsigned threads = 0;                     // 0: all cores
     std::vector<std::array<double, 4>> clip;  // keep A x + B y + C z + D >= 0
-    bool shading = false;                     // gradient (Phong) shading
+    ShadingParams shading;                    // off by default
     // Progress callback: (done, total) work units; may be called from worker threads, serialised.
     std::function<void(uint64_t, uint64_t)> progress;
 
@@ -63,8 +79,6 @@ struct RenderParams {
     bool exact_classification = false;
     // Entries of the classification table over [value_min, value_max] (>= 2).
     uint32_t table_size = 4096;
-    // Phong headlight terms used when `shading` is on (miter's -ads defaults).
-    float ambient = 0.1f, diffuse = 0.6f, specular = 0.3f, shininess = 32.0f;
 };
 
 struct RenderStats {
@@ -79,7 +93,8 @@ struct RenderStats {
 class RayCaster {
 public:
     // Errors: empty or degenerate volume (fewer than 2 samples on an axis), bad step, bad TF
-    // (no points, unit_distance <= 0), bad clip plane (zero normal), table_size < 2, out of memory.
+    // (no points, unit_distance <= 0), bad clip plane (zero normal), table_size < 2, shading terms
+    // negative or not finite, out of memory.
     static Status create(const Volume& volume, const TransferFunction& tf, const RenderParams& params,
                          std::unique_ptr<RayCaster>* out);
     virtual ~RayCaster() = default;
