@@ -49,7 +49,7 @@ inline std::unique_ptr<MemoryVolume> makeVolume(int n, F f, double spacing = 1.0
 
 // Colour `rgb`, opacity 0 below `edge` and `a` from edge on (sharp ramp of width `ramp`).
 inline TransferFunction stepTf(double edge, double a, double ramp = 0.02, double ref = 1.0, double lo = -1000,
-                        double hi = 1000) {
+                               double hi = 1000) {
     TransferFunction tf;
     tf.name = "step-tf";
     tf.color = {{lo, 1.0, 0.5, 0.25}, {hi, 1.0, 0.5, 0.25}};

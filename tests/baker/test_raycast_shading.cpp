@@ -28,9 +28,8 @@ using namespace raycast_test;
 // whose normal makes cos = sqrt(1 - b^2/R^2) with the view direction.
 struct SphereCase {
     static constexpr double kCentre = 23.5, kRadius = 18.0;
-    std::unique_ptr<MemoryVolume> volume = makeVolume(48, [](double x, double y, double z) {
-        return kRadius - std::hypot(x - kCentre, y - kCentre, z - kCentre);
-    });
+    std::unique_ptr<MemoryVolume> volume = makeVolume(
+        48, [](double x, double y, double z) { return kRadius - std::hypot(x - kCentre, y - kCentre, z - kCentre); });
     Camera cam = orthoAlongY(kCentre, kCentre, 44, 44, 44);
 
     // The pixel's colour under `shading`, and the closed form's cosine there (< 0 off the sphere).
