@@ -11,7 +11,8 @@ target_link_libraries(ibvr_baker
   PRIVATE glm::glm nlohmann_json::nlohmann_json ZLIB::ZLIB CGAL::CGAL zstd::libzstd_shared hwy::hwy)
 # The ray caster's scalar and SIMD kernels must round alike on every CPU (raycast_simd.h): no
 # contraction of a * b + c into fused multiply-adds, which only some targets would do.
-set_source_files_properties(src/raycast/raycast.cpp src/raycast/raycast_simd.cpp src/raycast/raycast_bricks.cpp
+set_source_files_properties(src/raycast/raycast.cpp src/raycast/raycast_walk.cpp src/raycast/raycast_simd.cpp
+  src/raycast/raycast_bricks.cpp
   PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_compile_definitions(ibvr_baker PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}"
   CGAL_DISABLE_GMP=0)

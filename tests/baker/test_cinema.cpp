@@ -94,8 +94,9 @@ TEST(Cinema, DatabaseHoldsEveryKeyViewWithItsCamera) {
     EXPECT_EQ(report.views, reader.keyViewCount());
     const auto rows = parseCsv(test::readFileBytes(out + "/data.csv"));
     ASSERT_EQ(rows.size(), size_t(reader.keyViewCount()) + 1);
-    const std::vector<std::string> header = {"phi",  "theta", "key_view", "eye_x", "eye_y", "eye_z", "at_x", "at_y",
-                                             "at_z", "up_x",  "up_y",     "up_z",  "fov",   "ortho_height", "FILE"};
+    const std::vector<std::string> header = {"phi",   "theta", "key_view", "eye_x",        "eye_y",
+                                             "eye_z", "at_x",  "at_y",     "at_z",         "up_x",
+                                             "up_y",  "up_z",  "fov",      "ortho_height", "FILE"};
     EXPECT_EQ(rows[0], header);
     for (size_t v = 0; v < reader.keyViewCount(); ++v) {
         const auto& row = rows[v + 1];

@@ -28,8 +28,8 @@ TEST(CliCinema, DatabasePassesSpecDAndIsReplacedWhole) {
         ASSERT_EQ(test::run(test::toolPath("ibvr-bake") + " cinema " + asset + " -o " + db, err), 0)
             << test::readFileBytes(err);
         EXPECT_NE(test::readFileBytes(err).find("cinema: "), std::string::npos);
-        const std::string check = "/usr/bin/python3 " + std::string(IBVR_TEST_SOURCE_DIR) +
-                                  "/cinema/check_spec_d.py " + db + " > " + in.dir + "/check.txt 2>&1";
+        const std::string check = "/usr/bin/python3 " + std::string(IBVR_TEST_SOURCE_DIR) + "/cinema/check_spec_d.py " +
+                                  db + " > " + in.dir + "/check.txt 2>&1";
         EXPECT_EQ(test::run(check), 0) << test::readFileBytes(in.dir + "/check.txt");
     }
     size_t images = 0;

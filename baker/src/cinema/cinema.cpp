@@ -81,8 +81,7 @@ formats::ImageRGBA fullImage(const formats::KeyViewImage& kv) {
 }  // namespace
 
 std::string cinemaCsv(std::span<const formats::Camera> cameras, const std::vector<std::string>& files) {
-    std::string out =
-        "phi,theta,key_view,eye_x,eye_y,eye_z,at_x,at_y,at_z,up_x,up_y,up_z,fov,ortho_height,FILE\r\n";
+    std::string out = "phi,theta,key_view,eye_x,eye_y,eye_z,at_x,at_y,at_z,up_x,up_y,up_z,fov,ortho_height,FILE\r\n";
     for (size_t v = 0; v < cameras.size(); ++v) {
         const formats::Camera& c = cameras[v];
         double phi, theta;
@@ -111,8 +110,9 @@ Status writeCinemaDatabase(const std::string& asset_path, const std::string& out
     std::error_code ec;
     const bool replace = fs::exists(out_dir, ec);
     if (replace && !(fs::is_directory(out_dir, ec) && fs::is_regular_file(out_dir + "/data.csv", ec)))
-        return Status::error(out_dir + ": output: exists and is not a Cinema database (no data.csv); remove it or "
-                                       "choose another name");
+        return Status::error(out_dir +
+                             ": output: exists and is not a Cinema database (no data.csv); remove it or "
+                             "choose another name");
     formats::AssetReader reader;
     if (Status s = reader.openFile(asset_path); !s.ok()) return s;
     if (Status s = reader.verify(); !s.ok()) return s;  // every byte, before anything is written

@@ -1,0 +1,377 @@
+// baker/src/raycast/raycast_walk.cpp: one ray of the ray caster (raycast_impl.h): the lattice of
+// sample positions, the walk over the bricks (3-D DDA with empty-space leaps), the runs of samples
+// inside a brick (SIMD for the common case, raycast_simd.h), shading, the partial samples on
+// planes, and the cut into slice segments folded back to front. Compiled, like raycast.cpp, with
+// -ffp-contract=off (baker/CMakeLists.txt): the SIMD and scalar kernels must round alike.
+#include "raycast_impl.h"
+#include "raycast_kernel.h"
+#include "raycast_simd.h"
+
+#include <hwy/cache_control.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace ibvr::baker::detail {
+
+int64_t RayCasterImpl::firstLatticeAtOrAfter(const Ray& r, double t) const {
+    // ceil() of the quotient, then corrected against the lattice positions as they are computed
+    // everywhere else (anchor + j*step), so the answer is exact for those positions.
+    int64_t j = std::max<int64_t>(0, int64_t(std::ceil((t - r.anchor) / m_step)));
+    while (j > 0 && r.anchor + double(j - 1) * m_step >= t) --j;
+    while (r.anchor + double(j) * m_step < t) ++j;
+    return j;
+}
+
+template <Classify kMode, bool kShade>
+void RayCasterImpl::classifyAt(const Ray& r, const double p[3], float u, float e[4]) const {
+    if constexpr (kMode == Classify::Table) {
+        detail::classify(m_table.rgba.data(), int(m_table.size) - 1, u, e);
+    } else {
+        const double value = m_vol.to_table > 0 ? m_vol.value_min + double(u) / m_vol.to_table : m_vol.value_min;
+        float tf[4];
+        m_tf.evaluate(value, tf);
+        const double a = detail::correctOpacity(tf[3], m_step / m_tf.unit_distance);
+        for (int c = 0; c < 3; ++c) e[c] = float(tf[c] * a);
+        e[3] = float(a);
+    }
+    if constexpr (kShade) {
+        if (e[3] > 0.0f) shade(r, p, e);
+    }
+}
+
+void RayCasterImpl::shade(const Ray& r, const double p[3], float e[4]) const {
+    // Central differences of the trilinear field one voxel apart (clamped into the grid), per
+    // world unit, in table coordinates (m_flat is in the same units).
+    double g[3];
+    for (int a = 0; a < 3; ++a) {
+        double q0[3] = {p[0], p[1], p[2]}, q1[3] = {p[0], p[1], p[2]};
+        q0[a] -= 1.0;
+        q1[a] += 1.0;
+        g[a] = (double(m_vol.sample(q1)) - double(m_vol.sample(q0))) / (2.0 * m_spacing[a]);
+    }
+    detail::shadeHeadlight(m_params.shading, m_flat, g, r.d, e);
+}
+
+template <typename T>
+void RayCasterImpl::shadeInBrick(const Ray& r, const int32_t b[3], const T* brick, float x, float y, float z,
+                                 float e[4]) const {
+    const float l[3] = {x, y, z};
+    double g[3];
+    for (int a = 0; a < 3; ++a) {
+        float v[2];
+        if (l[a] >= 1.0f && l[a] < float(kBrickCells - 1)) {
+            // Both neighbours lie in cells of this brick: l +- 1 is what locate() computes there.
+            for (int s = 0; s < 2; ++s) {
+                float m[3] = {x, y, z};
+                m[a] += s ? 1.0f : -1.0f;
+                v[s] = m_vol.scale * detail::trilinear(brick, m[0], m[1], m[2]);
+            }
+        } else {
+            for (int s = 0; s < 2; ++s) {
+                double q[3] = {double(b[0]) * kBrickCells + double(x), double(b[1]) * kBrickCells + double(y),
+                               double(b[2]) * kBrickCells + double(z)};
+                q[a] += s ? 1.0 : -1.0;
+                v[s] = m_vol.sample(q);
+            }
+        }
+        g[a] = (double(v[1]) - double(v[0])) / (2.0 * m_spacing[a]);
+    }
+    detail::shadeHeadlight(m_params.shading, m_flat, g, r.d, e);
+}
+
+template <typename T, Classify kMode, bool kShade>
+int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const T* brick, const float l[3], const float d[3],
+                                int n, Accum* acc) const {
+    const float scale = m_vol.scale;
+    const float eps = m_eps;
+    const float lx = l[0], ly = l[1], lz = l[2], dx = d[0], dy = d[1], dz = d[2];
+    float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
+    // One sample's premultiplied colour and opacity behind what is composited so far.
+    auto over = [&](const float e[4]) {
+        c0 += tr * e[0];
+        c1 += tr * e[1];
+        c2 += tr * e[2];
+        tr *= 1.0f - e[3];
+    };
+    int i = 0;
+    if constexpr (kMode == Classify::Table && !kShade) {
+        // The common case, in SIMD (raycast_simd.h; bit-exact with the loop below).
+        detail::RunParams p;
+        p.scale = scale;
+        std::copy_n(l, 3, p.l);
+        std::copy_n(d, 3, p.d);
+        p.table = m_lerp_table.data();
+        p.last_index = int(m_table.size) - 1;
+        p.eps = eps;
+        float run[4] = {c0, c1, c2, tr};
+        i = detail::compositeRun(brick, p, n, run);
+        c0 = run[0], c1 = run[1], c2 = run[2], tr = run[3];
+    } else {
+        while (i < n) {
+            const float fi = float(i);
+            const float x = lx + fi * dx, y = ly + fi * dy, z = lz + fi * dz;
+            const float u = scale * detail::trilinear(brick, x, y, z);
+            float e[4];
+            const double q[3] = {0, 0, 0};
+            classifyAt<kMode, false>(r, q, u, e);
+            if constexpr (kShade) {
+                if (e[3] > 0.0f) shadeInBrick(r, b, brick, x, y, z, e);
+            }
+            over(e);
+            ++i;
+            if (tr < eps) break;
+        }
+    }
+    acc->c[0] = c0;
+    acc->c[1] = c1;
+    acc->c[2] = c2;
+    acc->t = tr;
+    return i;
+}
+
+template <typename T, Classify kMode, bool kShade>
+void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const {
+    const double s = m_step;
+    const float eps = m_eps;
+    float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
+    uint64_t count = 0;
+    const float dx = float(r.dv[0] * s), dy = float(r.dv[1] * s), dz = float(r.dv[2] * s);
+    if (ja >= jb) return;
+    // 3-D DDA over the bricks (Amanatides & Woo): stepping over a transparent brick costs a
+    // comparison and a multiply-add; only bricks with samples to composite pay for the setup
+    // below, and from a transparent brick far from any visible one the walk leaps (m_dist).
+    int32_t b[3], step_b[3];
+    double t_max[3];
+    // Where the ray leaves brick coordinate c along axis a (kInf for axes it does not move on):
+    // computed from c every time, never accumulated, so a leap and a walk agree exactly.
+    auto exitAt = [&r, &step_b](int a, int32_t c) {
+        return step_b[a] > 0   ? (double(c + 1) * kBrickCells - r.ov[a]) * r.inv_dv[a]
+               : step_b[a] < 0 ? (double(c) * kBrickCells - r.ov[a]) * r.inv_dv[a]
+                               : kInf;
+    };
+    {
+        const double t = r.anchor + double(ja) * s;
+        for (int a = 0; a < 3; ++a) {
+            const double p = r.ov[a] + t * r.dv[a];
+            b[a] = std::clamp(int32_t(std::floor(p / kBrickCells)), 0, m_vol.bricks[a] - 1);
+            step_b[a] = r.dv[a] > 0 ? 1 : r.dv[a] < 0 ? -1 : 0;
+            t_max[a] = exitAt(a, b[a]);
+        }
+    }
+    const double t_last = r.anchor + double(jb) * s;
+    const int64_t stride[3] = {int64_t(step_b[0]), int64_t(step_b[1]) * m_vol.bricks[0],
+                               int64_t(step_b[2]) * m_vol.bricks[0] * m_vol.bricks[1]};
+    int64_t bi = int64_t(m_vol.brickIndex(b[0], b[1], b[2]));
+    int64_t j = ja;
+    double t_pending = -kInf;  // exit of the last transparent brick passed over
+    for (;;) {
+        const int axis = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
+        const double t_exit = t_max[axis];
+        if (!m_skip[size_t(bi)]) {
+            // Samples [j, je) lie in this brick: those before its exit. j continues from the
+            // last brick passed; ceil() of the exits is monotone along the walk, so computing it
+            // only for the last of a run of skipped bricks gives the j a full walk would give.
+            if (t_pending > -kInf) {
+                j = std::clamp<int64_t>(int64_t(std::ceil((t_pending - r.anchor) / s)), j, jb);
+                t_pending = -kInf;
+            }
+            const int64_t je =
+                t_exit < t_last ? std::clamp<int64_t>(int64_t(std::ceil((t_exit - r.anchor) / s)), j, jb) : jb;
+            if (je > j) {
+                const double t = r.anchor + double(j) * s;
+                double p[3];
+                for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
+                const T* brick = m_vol.brick<T>(size_t(bi));
+                // The next brick of the walk, prefetched while this one is composited: the walk
+                // is otherwise bound by the latency of each brick's first loads.
+                if (const int32_t nb = b[axis] + step_b[axis]; nb >= 0 && nb < m_vol.bricks[axis]) {
+                    const char* next = reinterpret_cast<const char*>(m_vol.brick<T>(size_t(bi + stride[axis])));
+                    for (size_t at = 0; at < detail::kBrickValues * sizeof(T); at += 64) hwy::Prefetch(next + at);
+                }
+                const float lx = float(p[0] - double(b[0]) * kBrickCells);
+                const float ly = float(p[1] - double(b[1]) * kBrickCells);
+                const float lz = float(p[2] - double(b[2]) * kBrickCells);
+                const float l[3] = {lx, ly, lz}, d[3] = {dx, dy, dz};
+                Accum run{{c0, c1, c2}, tr};
+                const int i = compositeRun<T, kMode, kShade>(r, b, brick, l, d, int(je - j), &run);
+                c0 = run.c[0];
+                c1 = run.c[1];
+                c2 = run.c[2];
+                tr = run.t;
+                count += uint64_t(i);
+                if (tr < eps) break;
+            }
+            j = je;
+            if (j >= jb) break;
+        } else {
+            if (t_exit >= t_last) break;  // the rest of the ray lies in this transparent brick
+            t_pending = t_exit;
+            if (const int32_t reach = int32_t(m_dist[size_t(bi)]) - 1; reach >= 1) {
+                // Every brick within `reach` of this one (chessboard) is transparent: leave that
+                // cube at once. Per axis, the bricks crossed before the exit are those the walk
+                // would step through (the same exitAt values), at most `reach` of them.
+                double t_leave = kInf;
+                for (int a = 0; a < 3; ++a) t_leave = std::min(t_leave, exitAt(a, b[a] + step_b[a] * reach));
+                if (t_leave >= t_last) break;
+                bool inside = true;
+                for (int a = 0; a < 3; ++a) {
+                    if (step_b[a] == 0) continue;
+                    int32_t c = b[a];
+                    for (int k = 0; k <= reach && exitAt(a, c) <= t_leave; ++k) c += step_b[a];
+                    // Past the grid (rounding at the box faces): the ray is leaving the box, its
+                    // last samples go to the edge brick as the walk's would.
+                    if (c < 0 || c >= m_vol.bricks[a]) {
+                        c = std::clamp(c, 0, m_vol.bricks[a] - 1);
+                        inside = false;
+                    }
+                    b[a] = c;
+                    t_max[a] = exitAt(a, c);
+                }
+                t_pending = t_leave;
+                bi = int64_t(m_vol.brickIndex(b[0], b[1], b[2]));
+                if (!inside)
+                    for (int a = 0; a < 3; ++a)
+                        if (step_b[a] != 0 && (b[a] + step_b[a] < 0 || b[a] + step_b[a] >= m_vol.bricks[a]))
+                            t_max[a] = kInf;
+                continue;
+            }
+        }
+        // Next brick; leaving the grid (rounding at the box faces) keeps the last brick.
+        const int32_t nb = b[axis] + step_b[axis];
+        if (nb < 0 || nb >= m_vol.bricks[axis]) {
+            t_max[axis] = kInf;
+        } else {
+            b[axis] = nb;
+            bi += stride[axis];
+            t_max[axis] = exitAt(axis, nb);
+        }
+    }
+    acc->c[0] = c0;
+    acc->c[1] = c1;
+    acc->c[2] = c2;
+    acc->t = tr;
+    *samples += count;
+}
+
+void RayCasterImpl::partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const {
+    if (!(weight > 0)) return;
+    weight = std::min(weight, 1.0);
+    double p[3];
+    for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
+    // In a transparent brick the sample is transparent (its value lies in the brick's range):
+    // known without reading the brick, which for a ray's first and last samples is a cache miss.
+    if (m_skip[m_vol.brickOf(p)]) {
+        ++*samples;
+        return;
+    }
+    const float u = m_vol.sample(p);
+    float e[4];
+    const bool exact = m_params.exact_classification;
+    if (m_params.shading.enabled)
+        exact ? classifyAt<Classify::Exact, true>(r, p, u, e) : classifyAt<Classify::Table, true>(r, p, u, e);
+    else
+        exact ? classifyAt<Classify::Exact, false>(r, p, u, e) : classifyAt<Classify::Table, false>(r, p, u, e);
+    ++*samples;
+    if (!(e[3] > 0.0f)) return;
+    // The sample stands for weight*step: a_w = 1 - (1 - a_step)^weight, colour scaled alike.
+    const double a = std::min(double(e[3]), 1.0);
+    const double aw = a >= 1.0 ? 1.0 : -std::expm1(weight * std::log1p(-a));
+    const float scale = float(aw / a);
+    for (int c = 0; c < 3; ++c) acc->c[c] += acc->t * e[c] * scale;
+    acc->t *= float(1.0 - aw);
+}
+
+void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double, 4>>& planes, bool fronts,
+                              PixelScratch* sc, float* out, size_t out_stride, uint64_t* samples) const {
+    const size_t k_count = planes.empty() ? 1 : planes.size();
+    const double s = m_step;
+    for (size_t k = 0; k < k_count; ++k) {
+        double b = r.t0;
+        if (!planes.empty()) {
+            // Same arithmetic as a clip plane in setupRay, so slice k == truth clipped at plane k.
+            const auto& p = planes[k];
+            const double f0 = p[0] * r.o[0] + p[1] * r.o[1] + p[2] * r.o[2] + p[3];
+            const double f1 = p[0] * r.d[0] + p[1] * r.d[1] + p[2] * r.d[2];
+            b = std::clamp(-f0 / f1, r.t0, r.t1);
+        }
+        sc->bound[k] = b;
+        sc->first[k] = std::min(firstLatticeAtOrAfter(r, b), r.j_end);
+    }
+    const bool exact = m_params.exact_classification, shaded = m_params.shading.enabled;
+    const bool wide = m_vol.type == detail::BrickType::UInt16;
+    auto typed = [&](auto tag, int64_t ja, int64_t jb, Accum* acc) {
+        using T = decltype(tag);
+        if (exact)
+            shaded ? march<T, Classify::Exact, true>(r, ja, jb, acc, samples)
+                   : march<T, Classify::Exact, false>(r, ja, jb, acc, samples);
+        else
+            shaded ? march<T, Classify::Table, true>(r, ja, jb, acc, samples)
+                   : march<T, Classify::Table, false>(r, ja, jb, acc, samples);
+    };
+    auto run = [&](int64_t ja, int64_t jb, Accum* acc) {
+        if (ja >= jb) return;
+        if (wide)
+            typed(uint16_t{}, ja, jb, acc);
+        else
+            typed(float{}, ja, jb, acc);
+    };
+    // One walk from front to back: per slice its head sample (ON the plane, standing for the
+    // distance to the next lattice point) and its segment of lattice samples up to the next slice.
+    const int64_t j_last = r.j_end - 1;  // stands for [t_last, t1): partial weight
+    // Lattice samples [m, m_next) into `seg`, the last one of the ray with its partial weight.
+    auto segment = [&](int64_t m, int64_t m_next, Accum* seg) {
+        run(m, std::min(m_next, j_last), seg);
+        if (j_last >= m && j_last < m_next && !(seg->t < m_eps)) {
+            const double tl = r.anchor + double(j_last) * s;
+            partialSample(r, tl, (r.t1 - tl) / s, seg, samples);
+        }
+    };
+    for (size_t k = 0; k < k_count; ++k) {
+        const double b = sc->bound[k];
+        const int64_t m = sc->first[k];
+        const int64_t m_next = k + 1 < k_count ? sc->first[k + 1] : r.j_end;
+        Accum head;
+        if (b < r.t1) {
+            const double next = m < r.j_end ? r.anchor + double(m) * s : r.t1;
+            partialSample(r, b, (next - b) / s, &head, samples);
+        }
+        sc->head[k] = head;
+        Accum seg;
+        segment(m, m_next, &seg);
+        sc->segment[k] = seg;
+    }
+    if (fronts) {
+        // Front slice k = everything in front of plane k: what lies before plane 0 (nothing for
+        // planes that start at the box, as evenSliceDepths' do), then head_j over segment_j for j < k.
+        Accum front;
+        const double b0 = sc->bound[0];
+        if (!planes.empty() && b0 > r.t0) {
+            const int64_t m0 = std::min(firstLatticeAtOrAfter(r, r.t0), r.j_end);
+            const double next = m0 < r.j_end ? r.anchor + double(m0) * s : r.t1;
+            partialSample(r, r.t0, (std::min(next, b0) - r.t0) / s, &front, samples);
+            if (!(front.t < m_eps)) segment(m0, sc->first[0], &front);
+        }
+        for (size_t k = 0; k < k_count; ++k) {
+            float* o = out + (k_count + k) * out_stride;
+            o[0] = front.c[0];
+            o[1] = front.c[1];
+            o[2] = front.c[2];
+            o[3] = 1.0f - front.t;
+            front = over(over(front, sc->head[k]), sc->segment[k]);
+        }
+    }
+    // Fold back to front: slice k = head_k over segment_k over (slice k+1 without its head).
+    Accum behind;
+    for (size_t k = k_count; k-- > 0;) {
+        behind = over(sc->segment[k], behind);
+        const Accum slice = over(sc->head[k], behind);
+        float* o = out + k * out_stride;
+        o[0] = slice.c[0];
+        o[1] = slice.c[1];
+        o[2] = slice.c[2];
+        o[3] = 1.0f - slice.t;
+    }
+}
+
+}  // namespace ibvr::baker::detail
