@@ -17,6 +17,9 @@ set_source_files_properties(src/raycast/raycast.cpp src/raycast/raycast_walk.cpp
 target_compile_definitions(ibvr_baker PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}"
   CGAL_DISABLE_GMP=0)
 ibvr_set_warnings(ibvr_baker)
+# OME-Zarr chunks compressed with Blosc (zarr_read.cpp); Debian's libblosc-dev ships blosc.pc.
+pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
+target_link_libraries(ibvr_baker PRIVATE PkgConfig::BLOSC)
 
 file(GLOB IBVR_BAKE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(ibvr-bake ${IBVR_BAKE_CLI_SOURCES})

@@ -181,6 +181,8 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
         return Status::error(path + ": --resolution-level: " + std::to_string(select.level) + " is negative");
     struct stat st {};
     if (::stat(path.c_str(), &st) != 0) return Status::error(path + ": cannot open: " + std::strerror(errno));
+    if (S_ISDIR(st.st_mode) && detail::isZarrDirectory(path, limits))
+        return detail::readZarr(path, limits, select, out);
     if (!S_ISREG(st.st_mode)) return Status::error(path + ": not a regular file");
 
     const bool raw_ext = detail::endsWith(path, ".raw") || detail::endsWith(path, ".raw.gz");
@@ -235,7 +237,7 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
     if (format == VolumeFormat::Auto)
         return Status::error(path +
                              ": format: unknown volume format (expected .nrrd, .nhdr, .mhd, .mha, .nii, .nii.gz, "
-                             ".hdr or NAME_XxYxZ_TYPE.raw)");
+                             ".hdr, NAME_XxYxZ_TYPE.raw or an OME-Zarr .zarr directory)");
     if (Status s = refuseSelection(path, "NRRD, MetaImage and NIfTI files", select); !s.ok()) return s;
     return dispatch(format, req, out);
 }

@@ -159,6 +159,11 @@ Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out);
 Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out);
 Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimits& limits,
                std::unique_ptr<Volume>* out);
+// OME-Zarr (NGFF 0.4, Zarr v2): `path` is the image's directory (zarr_read.cpp). isZarrDirectory:
+// the directory's name ends in .zarr, or its .zattrs holds "multiscales".
+bool isZarrDirectory(const std::string& path, const VolumeLimits& limits);
+Status readZarr(const std::string& path, const VolumeLimits& limits, const VolumeSelection& select,
+                std::unique_ptr<Volume>* out);
 
 Status errorAt(const std::string& name, const std::string& field, const std::string& problem);
 // The problem text for a non-finite voxel at linear index `index` (x fastest) of a grid of `dims`.
