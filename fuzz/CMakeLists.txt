@@ -3,13 +3,13 @@
 # The top-level CMakeLists instruments every library with -fsanitize=fuzzer-no-link when fuzzers are
 # on, so coverage reaches our readers, not only the entry points.
 #   formats targets: fuzz_asset, fuzz_views_json, fuzz_png (ibvr_formats + ibvr_rayslices)
-#   baker targets:   fuzz_volume_header, fuzz_tf, fuzz_mesh, fuzz_part (the baker's readers)
+#   baker targets:   fuzz_volume_header, fuzz_tf, fuzz_mesh, fuzz_part, fuzz_zarr (the baker's readers)
 # A fuzz-only build (-DIBVR_BUILD_BAKER=OFF, as scripts/test.sh configures it) does not need CGAL:
 # the baker targets then link ibvr_fuzz_readers, just the reader sources, instead of ibvr_baker.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "IBVR_BUILD_FUZZERS needs clang (CC=clang CXX=clang++)")
 endif()
-set(IBVR_BAKER_FUZZERS fuzz_mesh fuzz_volume_header fuzz_tf fuzz_part)
+set(IBVR_BAKER_FUZZERS fuzz_mesh fuzz_volume_header fuzz_tf fuzz_part fuzz_zarr)
 if(TARGET ibvr_baker)
   set(IBVR_FUZZ_BAKER_LIB ibvr_baker)
 else()
@@ -21,12 +21,15 @@ else()
     ${src}/volume/volume.cpp ${src}/volume/volume_decode.cpp ${src}/volume/nrrd_read.cpp
     ${src}/volume/metaimage_read.cpp ${src}/volume/nifti_read.cpp ${src}/volume/raw_read.cpp
     ${src}/volume/volume_source.cpp ${src}/volume/volume_layout.cpp ${src}/volume/grid_volume.cpp
+    ${src}/volume/zarr_read.cpp
     ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
     ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)
   target_include_directories(ibvr_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR}/baker/include PRIVATE ${src})
   target_link_libraries(ibvr_fuzz_readers PUBLIC ibvr_rayslices ibvr_formats ibvr_formats_writer
     PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json zstd::libzstd_shared)
+  pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)  # OME-Zarr chunks (zarr_read.cpp)
+  target_link_libraries(ibvr_fuzz_readers PRIVATE PkgConfig::BLOSC)
   ibvr_set_warnings(ibvr_fuzz_readers)
   set(IBVR_FUZZ_BAKER_LIB ibvr_fuzz_readers)
 endif()
@@ -38,6 +41,7 @@ foreach(src ${IBVR_FUZZ_SOURCES})
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   if(name IN_LIST IBVR_BAKER_FUZZERS)
     target_link_libraries(${name} PRIVATE ${IBVR_FUZZ_BAKER_LIB})
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/baker/src)  # fuzz_zarr: volume/zarr_read.h
   else()
     target_link_libraries(${name} PRIVATE ibvr_formats ibvr_rayslices ibvr_formats_testing)
   endif()

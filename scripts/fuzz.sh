@@ -41,6 +41,7 @@ TARGETS=(
   asset_metadata:tests/corpus/metadata
   progress_record:tests/corpus/progress
   part:tests/corpus/part
+  zarr:tests/corpus/zarr
 )
 if [ -n "$only" ]; then
   sel=()

@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include <sys/stat.h>
+#include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -49,8 +51,8 @@ void expectSameVolume(const Volume& zarr, const Volume& nrrd, const std::string&
     EXPECT_EQ(differ, 0u) << what << ": first at voxel " << first;
 }
 
-const char* kVariants[] = {"zlib",       "gzip",   "zstd",    "raw", "blosc_lz4", "blosc_zstd",
-                           "nested",     "msxform", "be",     "tczyx", "levels",  "sparse"};
+const char* kVariants[] = {"zlib",   "gzip",    "zstd", "raw",   "blosc_lz4", "blosc_zstd",
+                           "nested", "msxform", "be",   "tczyx", "levels",    "sparse"};
 
 TEST(VolumeZarr, EveryVariantReadsExactlyTheNrrd) {
     IBVR_REQUIRE_ZARR_IMAGES(z);
@@ -254,15 +256,24 @@ TEST(VolumeZarr, UnsupportedMetadataIsRefusedNamingTheField) {
     };
     const Case cases[] = {
         {"order", "order", [](nlohmann::json& j) { j["order"] = "F"; }},
-        {"filters", "filters", [](nlohmann::json& j) { j["filters"] = {{{"id", "delta"}, {"dtype", "<i2"}}}; }},
+        {"filters", "filters",
+         [](nlohmann::json& j) {
+             j["filters"] = {{{"id", "delta"}, {"dtype", "<i2"}}};
+         }},
         {"dtype", "dtype", [](nlohmann::json& j) { j["dtype"] = "<i8"; }},
         {"dtype1", "dtype", [](nlohmann::json& j) { j["dtype"] = "|i2"; }},
-        {"codec", "compressor.id", [](nlohmann::json& j) { j["compressor"] = {{"id", "lz4"}}; }},
+        {"codec", "compressor.id",
+         [](nlohmann::json& j) {
+             j["compressor"] = {{"id", "lz4"}};
+         }},
         {"sep", "dimension_separator", [](nlohmann::json& j) { j["dimension_separator"] = "-"; }},
         {"fill", "fill_value", [](nlohmann::json& j) { j["fill_value"] = 70000; }},
         {"fillnan", "fill_value", [](nlohmann::json& j) { j["fill_value"] = "NaN"; }},
         {"format", "zarr_format", [](nlohmann::json& j) { j["zarr_format"] = 3; }},
-        {"rank", "shape", [](nlohmann::json& j) { j["shape"] = {93, 64}; }},
+        {"rank", "shape",
+         [](nlohmann::json& j) {
+             j["shape"] = {93, 64};
+         }},
         {"negchunk", "chunks[1]", [](nlohmann::json& j) { j["chunks"][1] = 0; }},
     };
     for (const Case& c : cases) {
@@ -315,6 +326,69 @@ TEST(VolumeZarr, ADirectoryIsZarrByNameOrByItsZattrs) {
     s = loadVolume(empty, &v);
     EXPECT_FALSE(s.ok());
     EXPECT_NE(s.message.find("not a regular file"), std::string::npos) << s.message;
+}
+
+// ---- The fuzz corpus -----------------------------------------------------------------------------
+
+// tests/corpus/zarr through parseZarrFromMemory with fuzz/fuzz_zarr.cpp's limits: ok_* parse, bad_*
+// are refused naming the seed, anything else (a reproducer the fuzzer found) only returns.
+TEST(ZarrCorpus, Replays) {
+    const fs::path dir = fs::path(IBVR_TEST_SOURCE_DIR) / "corpus" / "zarr";
+    std::vector<fs::path> files;
+    for (auto& e : fs::directory_iterator(dir))
+        if (e.is_regular_file() && e.path().extension() != ".py" && e.path().extension() != ".md")
+            files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    VolumeLimits limits;
+    limits.max_voxels = 1u << 20;
+    limits.max_header_bytes = 1u << 16;
+    int ok = 0, bad = 0;
+    for (const fs::path& p : files) {
+        const std::string name = p.filename().string();
+        const std::string bytes = ibvr::test::readFileBytes(p.string());
+        ibvr::baker::detail::ZarrArray array;
+        std::vector<uint8_t> chunk;
+        const Status s = ibvr::baker::detail::parseZarrFromMemory(reinterpret_cast<const uint8_t*>(bytes.data()),
+                                                                  bytes.size(), name, limits, &array, &chunk);
+        if (name.rfind("ok_", 0) == 0) {
+            EXPECT_TRUE(s.ok()) << name << ": " << s.message;
+            EXPECT_EQ(chunk.size(), array.chunk_bytes) << name;
+            ++ok;
+        }
+        if (name.rfind("bad_", 0) == 0) {
+            EXPECT_FALSE(s.ok()) << name;
+            EXPECT_EQ(s.message.rfind(name, 0), 0u) << s.message;
+            EXPECT_EQ(s.message.find('\n'), std::string::npos) << s.message;
+            ++bad;
+        }
+    }
+    EXPECT_GT(ok, 0);
+    EXPECT_GT(bad, 0);
+}
+
+TEST(ZarrCorpus, SeedsDecodeToTheirValues) {
+    // ok_zstd_f4_be: numcodecs' zstd of big-endian floats in [0, 1), fill "NaN".
+    const std::string bytes =
+        ibvr::test::readFileBytes(std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/zarr/ok_zstd_f4_be");
+    ibvr::baker::detail::ZarrArray array;
+    std::vector<uint8_t> chunk;
+    ASSERT_TRUE(ibvr::baker::detail::parseZarrFromMemory(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(),
+                                                         "ok_zstd_f4_be", {}, &array, &chunk)
+                    .ok());
+    EXPECT_TRUE(array.big_endian);
+    EXPECT_EQ(array.type, ScalarType::Float32);
+    EXPECT_EQ(array.codec, ibvr::baker::detail::ZarrCodec::Zstd);
+    ASSERT_EQ(array.fill.size(), 4u);
+    EXPECT_EQ(array.fill[0], 0x7f);  // big-endian quiet NaN
+    EXPECT_EQ(array.fill[1], 0xc0);
+    // Values from numpy's random() in [0, 1): every decoded big-endian float lies there.
+    for (size_t i = 0; i + 4 <= chunk.size(); i += 4) {
+        const uint32_t u = uint32_t(chunk[i]) << 24 | uint32_t(chunk[i + 1]) << 16 | uint32_t(chunk[i + 2]) << 8 |
+                           uint32_t(chunk[i + 3]);
+        float f;
+        std::memcpy(&f, &u, 4);
+        EXPECT_TRUE(f >= 0 && f < 1) << f;
+    }
 }
 
 }  // namespace

@@ -19,8 +19,8 @@ using ibvr::test::kZarrMri;
 const char* kCamera = "--eye 0,-600,150 --at 0,0,0 --up 0,0,1 --fov 40 --size 64x48";
 
 int truth(const std::string& volume, const std::string& extra, const std::string& out, const std::string& err) {
-    return ibvr::test::run(ibvr::test::toolPath("ibvr-bake") + " truth " + volume + " --tf ct-bone " + kCamera +
-                               " " + extra + " -o " + out,
+    return ibvr::test::run(ibvr::test::toolPath("ibvr-bake") + " truth " + volume + " --tf ct-bone " + kCamera + " " +
+                               extra + " -o " + out,
                            err);
 }
 
@@ -32,8 +32,8 @@ TEST(CliZarr, TruthOfTheZarrIsByteIdenticalToTruthOfTheNrrd) {
         ASSERT_EQ(truth(z.nrrd(stem), "", ref, dir + "/err.txt"), 0) << ibvr::test::readFileBytes(dir + "/err.txt");
         const std::string ref_bytes = ibvr::test::readFileBytes(ref);
         ASSERT_FALSE(ref_bytes.empty());
-        for (const char* variant : {"zlib", "gzip", "zstd", "raw", "blosc_lz4", "blosc_zstd", "nested", "msxform",
-                                    "be", "tczyx", "levels", "sparse"}) {
+        for (const char* variant : {"zlib", "gzip", "zstd", "raw", "blosc_lz4", "blosc_zstd", "nested", "msxform", "be",
+                                    "tczyx", "levels", "sparse"}) {
             const std::string out = dir + "/" + stem + "_" + variant + ".png";
             ASSERT_EQ(truth(z.zarr(stem, variant), "", out, dir + "/err.txt"), 0)
                 << variant << ": " << ibvr::test::readFileBytes(dir + "/err.txt");

@@ -67,7 +67,7 @@ inline const ZarrImages& zarrImages() {
 }  // namespace ibvr::test
 
 // Skips without IBVR_DATA, fails when the images could not be made.
-#define IBVR_REQUIRE_ZARR_IMAGES(var)                                         \
-    const ::ibvr::test::ZarrImages& var = ::ibvr::test::zarrImages();        \
-    if (!var.have_data) GTEST_SKIP() << "IBVR_DATA not set";                 \
+#define IBVR_REQUIRE_ZARR_IMAGES(var)                                 \
+    const ::ibvr::test::ZarrImages& var = ::ibvr::test::zarrImages(); \
+    if (!var.have_data) GTEST_SKIP() << "IBVR_DATA not set";          \
     ASSERT_TRUE(var.error.empty()) << var.error

@@ -139,8 +139,8 @@ struct DtypeInfo {
     ScalarType type;
 };
 constexpr DtypeInfo kDtypes[] = {
-    {"i1", ScalarType::Int8},   {"u1", ScalarType::UInt8},   {"i2", ScalarType::Int16},   {"u2", ScalarType::UInt16},
-    {"i4", ScalarType::Int32},  {"u4", ScalarType::UInt32},  {"f4", ScalarType::Float32}, {"f8", ScalarType::Float64},
+    {"i1", ScalarType::Int8},  {"u1", ScalarType::UInt8},  {"i2", ScalarType::Int16},   {"u2", ScalarType::UInt16},
+    {"i4", ScalarType::Int32}, {"u4", ScalarType::UInt32}, {"f4", ScalarType::Float32}, {"f8", ScalarType::Float64},
 };
 
 bool parseDtype(const std::string& s, ScalarType* type, bool* big_endian) {
@@ -333,9 +333,9 @@ Status parseZarrAttrs(const std::string& name, std::string_view text, int level,
             const bool time = type == "time" || (type.empty() && an == "t");
             const bool channel = type == "channel" || (type.empty() && an == "c");
             if (!time && !channel)
-                return errorAt(name, f,
-                               quoteForMessage(an) +
-                                   ": only a time (t) or channel (c) axis of size 1 may come before z, y, x");
+                return errorAt(
+                    name, f,
+                    quoteForMessage(an) + ": only a time (t) or channel (c) axis of size 1 may come before z, y, x");
         }
         out->axes.push_back(an);
     }
@@ -345,9 +345,10 @@ Status parseZarrAttrs(const std::string& name, std::string_view text, int level,
     const Json& ds_list = ms["datasets"];
     out->levels = int(std::min<size_t>(ds_list.size(), 1 << 20));
     if (level < 0 || size_t(level) >= ds_list.size())
-        return errorAt(name, "--level",
-                       std::to_string(level) + " is out of range: the image has " + std::to_string(ds_list.size()) +
-                           (ds_list.size() == 1 ? " level (0)" : " levels (0.." + std::to_string(ds_list.size() - 1) + ")"));
+        return errorAt(
+            name, "--level",
+            std::to_string(level) + " is out of range: the image has " + std::to_string(ds_list.size()) +
+                (ds_list.size() == 1 ? " level (0)" : " levels (0.." + std::to_string(ds_list.size() - 1) + ")"));
     const std::string df = "multiscales[0].datasets[" + std::to_string(level) + "]";
     const Json& ds = ds_list[size_t(level)];
     if (!ds.is_object()) return errorAt(name, df, "not an object");
@@ -399,9 +400,9 @@ Status parseZarrArray(const std::string& name, std::string_view text, const Zarr
         if (!root.contains(key) || !root[key].is_array()) return errorAt(name, key, "missing or not a list");
         const Json& l = root[key];
         if (l.size() != n)
-            return errorAt(name, key,
-                           "has " + std::to_string(l.size()) + " entries but .zattrs lists " + std::to_string(n) +
-                               " axes");
+            return errorAt(
+                name, key,
+                "has " + std::to_string(l.size()) + " entries but .zattrs lists " + std::to_string(n) + " axes");
         v->assign(n, 0);
         for (size_t i = 0; i < n; ++i)
             if (!getInt(l[i], &(*v)[i]) || (*v)[i] < least)
@@ -416,12 +417,11 @@ Status parseZarrArray(const std::string& name, std::string_view text, const Zarr
         return errorAt(name, "dtype", "missing or not a string (structured dtypes are not supported)");
     a.dtype = root["dtype"].get<std::string>();
     if (!parseDtype(a.dtype, &a.type, &a.big_endian))
-        return errorAt(name, "dtype",
-                       quoteForMessage(a.dtype) +
-                           " is not supported (|i1 |u1 <i2 <u2 <i4 <u4 <f4 <f8 or big-endian >i2 ... >f8)");
+        return errorAt(
+            name, "dtype",
+            quoteForMessage(a.dtype) + " is not supported (|i1 |u1 <i2 <u2 <i4 <u4 <f4 <f8 or big-endian >i2 ... >f8)");
     // order, filters, dimension_separator
-    if (!root.contains("order") || !root["order"].is_string())
-        return errorAt(name, "order", "missing or not a string");
+    if (!root.contains("order") || !root["order"].is_string()) return errorAt(name, "order", "missing or not a string");
     if (const std::string o = root["order"].get<std::string>(); o != "C")
         return errorAt(name, "order",
                        quoteForMessage(o) + ": only C order (last axis fastest) is supported" +
@@ -478,15 +478,13 @@ Status parseZarrArray(const std::string& name, std::string_view text, const Zarr
             elems > kZarrMaxChunkBytes)
             return errorAt(name, "chunks",
                            chunkShapeText(a) + ": a chunk is larger than the limit of " +
-                               std::to_string(std::min<uint64_t>(limits.max_voxels, kZarrMaxChunkBytes)) +
-                               " elements");
+                               std::to_string(std::min<uint64_t>(limits.max_voxels, kZarrMaxChunkBytes)) + " elements");
     a.chunk_bytes = elems * scalarTypeSize(a.type);
     if (a.chunk_bytes > kZarrMaxChunkBytes)
         return errorAt(name, "chunks",
                        chunkShapeText(a) + ": a chunk is " + std::to_string(a.chunk_bytes) +
                            " bytes, more than the limit of " + std::to_string(kZarrMaxChunkBytes));
-    for (int w = 0; w < 3; ++w)
-        a.chunk_count[size_t(w)] = (a.dims[size_t(w)] - 1) / a.chunk_dims[size_t(w)] + 1;
+    for (int w = 0; w < 3; ++w) a.chunk_count[size_t(w)] = (a.dims[size_t(w)] - 1) / a.chunk_dims[size_t(w)] + 1;
     // fill_value (after dtype: its meaning depends on it). Missing is read as null.
     return parseFill(name, root.contains("fill_value") ? root["fill_value"] : Json(), a, &a.fill);
 }
@@ -496,9 +494,9 @@ Status decodeZarrChunk(const ZarrArray& a, const uint8_t* data, size_t size, con
     const uint64_t need = a.chunk_bytes;
     const char* codec = zarrCodecName(a.codec);
     auto sizeLie = [&](const std::string& got) {
-        return errorAt(chunk_name, codec,
-                       "decodes to " + got + " bytes, but a " + chunkShapeText(a) + " chunk holds " +
-                           std::to_string(need));
+        return errorAt(
+            chunk_name, codec,
+            "decodes to " + got + " bytes, but a " + chunkShapeText(a) + " chunk holds " + std::to_string(need));
     };
     switch (a.codec) {
         case ZarrCodec::None:
@@ -541,10 +539,11 @@ Status decodeZarrChunk(const ZarrArray& a, const uint8_t* data, size_t size, con
                                    std::to_string(size));
             const int r = blosc_decompress_ctx(data, dst, size_t(need), 1);
             if (r < 0)
-                return errorAt(chunk_name, codec,
-                               "corrupt, or compressed with a codec this c-blosc lacks" +
-                                   (a.blosc_cname.empty() ? std::string() : " (" + quoteForMessage(a.blosc_cname) + ")") +
-                                   " (error " + std::to_string(r) + ")");
+                return errorAt(
+                    chunk_name, codec,
+                    "corrupt, or compressed with a codec this c-blosc lacks" +
+                        (a.blosc_cname.empty() ? std::string() : " (" + quoteForMessage(a.blosc_cname) + ")") +
+                        " (error " + std::to_string(r) + ")");
             if (uint64_t(r) != need) return sizeLie(std::to_string(r));
             return Status::success();
         }
@@ -662,8 +661,7 @@ Status decodeAllChunks(const ZarrArray& a, const std::string& dir, uint8_t* grid
             for (int64_t z = 0; z < ez; ++z)
                 for (int64_t y = 0; y < ey; ++y) {
                     uint8_t* d = grid + size_t(((z0 + z) * ny + (y0 + y)) * nx + x0) * elem;
-                    const uint8_t* src =
-                        missing ? fill_row.data() : chunk.data() + size_t((z * chy + y) * chx) * elem;
+                    const uint8_t* src = missing ? fill_row.data() : chunk.data() + size_t((z * chy + y) * chx) * elem;
                     std::memcpy(d, src, size_t(ex) * elem);
                 }
         }
@@ -688,8 +686,7 @@ Status readZarr(const std::string& path_in, const VolumeLimits& limits, const Vo
     std::string text;
     bool missing = false;
     // .zgroup is optional; when present it must be a Zarr v2 group.
-    if (Status s = readSmallFile(path + "/.zgroup", "zarr_format", limits.max_header_bytes, &text, &missing);
-        !s.ok())
+    if (Status s = readSmallFile(path + "/.zgroup", "zarr_format", limits.max_header_bytes, &text, &missing); !s.ok())
         return s;
     if (!missing) {
         Json group;
@@ -727,8 +724,7 @@ Status readZarr(const std::string& path_in, const VolumeLimits& limits, const Vo
         layout.step[a] = image.scale[a];
         info.spacing[a] = std::fabs(image.scale[a]);
         // A negative scale flips the axis: the grid starts at the far end, every voxel keeps its place.
-        info.origin[a] =
-            image.translation[a] + (image.scale[a] < 0 ? double(array.dims[a] - 1) * image.scale[a] : 0.0);
+        info.origin[a] = image.translation[a] + (image.scale[a] < 0 ? double(array.dims[a] - 1) * image.scale[a] : 0.0);
         if (!std::isfinite(info.origin[a]) || !std::isfinite(info.spacing[a]))
             return errorAt(attrs_name, "coordinateTransformations", "the placement is not finite");
     }

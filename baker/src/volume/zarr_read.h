@@ -37,10 +37,10 @@ struct ZarrArray {
     bool big_endian = false;
     std::string dtype;  // as written, for messages
     ZarrCodec codec = ZarrCodec::None;
-    std::string blosc_cname;     // for messages only
-    std::vector<uint8_t> fill;   // one element in the file's byte order
-    char separator = '.';        // dimension_separator
-    uint64_t chunk_bytes = 0;    // a whole (uncropped) chunk, decoded
+    std::string blosc_cname;                      // for messages only
+    std::vector<uint8_t> fill;                    // one element in the file's byte order
+    char separator = '.';                         // dimension_separator
+    uint64_t chunk_bytes = 0;                     // a whole (uncropped) chunk, decoded
     std::array<int64_t, 3> dims{0, 0, 0};         // x, y, z sizes
     std::array<int64_t, 3> chunk_dims{0, 0, 0};   // x, y, z chunk sizes
     std::array<int64_t, 3> chunk_count{0, 0, 0};  // chunks along x, y, z
