@@ -17,7 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     limits.max_header_bytes = 1u << 16;
     ibvr::baker::detail::ZarrArray array;
     std::vector<uint8_t> chunk;
-    const ibvr::formats::Status s = ibvr::baker::detail::parseZarrFromMemory(data, size, "fuzz", limits, &array, &chunk);
+    const ibvr::formats::Status s =
+        ibvr::baker::detail::parseZarrFromMemory(data, size, "fuzz", limits, &array, &chunk);
     if (s.ok()) {
         // The chunk holds exactly its decoded size, within the caps.
         if (chunk.size() != array.chunk_bytes || array.chunk_bytes > ibvr::baker::detail::kZarrMaxChunkBytes)

@@ -1,4 +1,4 @@
-// ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw).
+// ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw, OME-Zarr).
 // World placement (docs/cli.md, "World space"): voxel (i,j,k) sits at origin + (i*sx, j*sy, k*sz),
 // node-centred; the box is [origin, origin + (N-1)*spacing]. A file without an origin is placed with
 // its box centred on the world origin. Axis-aligned `space directions` are honoured (a negative
@@ -25,6 +25,11 @@
 //   NIfTI-1 (.nii, .nii.gz, .hdr+.img): both byte orders, uint8..uint32/int8/float/double,
 //     pixdim as spacing, scl_slope/scl_inter applied, sform (preferred) or qform if axis-aligned.
 //   Raw (.raw): dims/type from RawHints or from the name NAME_XxYxZ_TYPE.raw.
+//   OME-Zarr (a .zarr directory, NGFF 0.4 over Zarr v2): multiscales[0], axes [t] [c] z y x with t/c
+//     of size 1, level VolumeSelection::level, scale/translation (dataset, then multiscales-level);
+//     dtypes |i1 |u1 <i2 <u2 <i4 <u4 <f4 <f8 and big-endian; compressors none, zlib, gzip, zstd,
+//     blosc; fill_value for absent chunks; order C, no filters. Decoded chunk by chunk into a
+//     scratch buffer in its own type (zarr_read.cpp has the full list of what is refused).
 //
 // Storage (docs/volumes.md, "Volumes larger than memory"): voxels keep their file's type.
 //   - Uncompressed binary data in a file (raw NRRD attached or detached, MetaImage raw, .nii, .img,
@@ -153,7 +158,8 @@ struct VolumeSelection {
     bool isDefault() const { return array.empty() && level == 0; }
 };
 
-// Loads any supported volume by extension/magic: .nrrd/.nhdr, .mhd/.mha, .nii/.nii.gz, .hdr, .raw.
+// Loads any supported volume by extension/magic: .nrrd/.nhdr, .mhd/.mha, .nii/.nii.gz, .hdr, .raw, or
+// an OME-Zarr directory (`select.level` picks its resolution level).
 // With `raw` given (dims and type set), the file is read as raw voxels whatever its name.
 Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits = {},
                   const RawHints* raw = nullptr, const VolumeSelection& select = {});
