@@ -3,6 +3,7 @@
 // that do not divide the shape, "/" separators, big-endian data, t/c axes, two levels and unwritten
 // fill chunks read back exactly the NRRD's grid, placement and values; hostile edits of those images
 // are refused with one line naming the file and the field.
+#include <ibvr/baker/scratch.h>
 #include <ibvr/baker/volume.h>
 
 #include "volume/zarr_read.h"
@@ -117,6 +118,35 @@ TEST(VolumeZarr, LevelOneIsEverySecondVoxelAtTwiceTheSpacing) {
     }
 }
 
+TEST(VolumeZarr, DecodesIntoAScratchFileBeyondTheMemoryLimit) {
+    IBVR_REQUIRE_ZARR_IMAGES(z);
+    const ScratchOptions saved = scratchOptions();
+    ScratchOptions o = saved;
+    o.memory_limit = 0;  // every buffer file-backed
+    setScratchOptions(o);
+    std::unique_ptr<Volume> v, nrrd;
+    const Status s = loadVolume(z.zarr(kZarrCt, "blosc_lz4"), &v);
+    setScratchOptions(saved);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_EQ(v->info().storage, VolumeStorage::DecodedFile);
+    ASSERT_TRUE(loadVolume(z.nrrd(kZarrCt), &nrrd).ok());
+    expectSameVolume(*v, *nrrd, "file-backed");
+}
+
+TEST(VolumeZarr, OnlyTheFirstOfSeveralMultiscalesIsRead) {
+    IBVR_REQUIRE_ZARR_IMAGES(z);
+    const std::string dir = ibvr::test::makeTempDir("zarr_two") + "/two.zarr";
+    fs::copy(z.zarr(kZarrCt, "zlib"), dir, fs::copy_options::recursive);
+    nlohmann::json j = nlohmann::json::parse(ibvr::test::readFileBytes(dir + "/.zattrs"));
+    j["multiscales"].push_back(nlohmann::json{{"broken", true}});
+    ibvr::test::writeFileBytes(dir + "/.zattrs", j.dump());
+    std::unique_ptr<Volume> v, nrrd;
+    const Status s = loadVolume(dir, &v);
+    ASSERT_TRUE(s.ok()) << s.message;
+    ASSERT_TRUE(loadVolume(z.nrrd(kZarrCt), &nrrd).ok());
+    expectSameVolume(*v, *nrrd, dir);
+}
+
 // ---- Hostile inputs -------------------------------------------------------------------------------
 
 // A copy of a good image to break.
@@ -219,6 +249,12 @@ TEST(VolumeZarr, AHugeShapeIsRefusedBeforeAllocating) {
     editJson(dir + "/0/.zarray", [](nlohmann::json& j) {
         j["shape"] = {93, 64, 64};
         j["chunks"] = {100000, 100000, 100000};
+    });
+    expectRefused(dir, dir + "/0/.zarray", "chunks");
+    // 1-voxel chunks over a 30000^2 x 20 grid: 18 million chunk files to open, refused unopened.
+    editJson(dir + "/0/.zarray", [](nlohmann::json& j) {
+        j["shape"] = {20, 30000, 30000};
+        j["chunks"] = {1, 1, 1};
     });
     expectRefused(dir, dir + "/0/.zarray", "chunks");
 }

@@ -23,8 +23,8 @@
 // "path", a level out of range, a dataset path leaving the image's directory, --array, and a
 // chunk that decodes to anything but exactly its size (named by its file). Caps before allocation:
 // .zattrs/.zarray at most VolumeLimits::max_header_bytes, the grid by checkDims, a decoded chunk
-// at most kZarrMaxChunkBytes and max_voxels elements, a chunk file at most a little more than its
-// decoded size. Files are opened non-blocking and must be regular files (a FIFO cannot hang a read).
+// at most kZarrMaxChunkBytes and max_voxels elements, at most kZarrMaxChunks chunks, a chunk file at most a little more
+// than its decoded size. Files are opened non-blocking and must be regular files (a FIFO cannot hang a read).
 //
 // Storage: the grid in its own type in one ScratchBuffer (anonymous memory up to the scratch limit,
 // an unlinked file beyond), read in place by a GridVolume; chunks are decoded a few at a time (one
@@ -484,7 +484,16 @@ Status parseZarrArray(const std::string& name, std::string_view text, const Zarr
         return errorAt(name, "chunks",
                        chunkShapeText(a) + ": a chunk is " + std::to_string(a.chunk_bytes) +
                            " bytes, more than the limit of " + std::to_string(kZarrMaxChunkBytes));
-    for (int w = 0; w < 3; ++w) a.chunk_count[size_t(w)] = (a.dims[size_t(w)] - 1) / a.chunk_dims[size_t(w)] + 1;
+    uint64_t chunk_total = 1;
+    for (int w = 0; w < 3; ++w) {
+        a.chunk_count[size_t(w)] = (a.dims[size_t(w)] - 1) / a.chunk_dims[size_t(w)] + 1;
+        chunk_total *= uint64_t(a.chunk_count[size_t(w)]);  // at most the voxel count: no overflow
+    }
+    // Each chunk is a file to open: tiny chunks over a huge grid would take days, not bytes.
+    if (chunk_total > kZarrMaxChunks)
+        return errorAt(name, "chunks",
+                       chunkShapeText(a) + ": " + std::to_string(chunk_total) + " chunks, more than the limit of " +
+                           std::to_string(kZarrMaxChunks));
     // fill_value (after dtype: its meaning depends on it). Missing is read as null.
     return parseFill(name, root.contains("fill_value") ? root["fill_value"] : Json(), a, &a.fill);
 }

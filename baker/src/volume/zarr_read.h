@@ -48,6 +48,9 @@ struct ZarrArray {
 
 // The largest decoded chunk accepted (one is held per decoding thread).
 constexpr uint64_t kZarrMaxChunkBytes = uint64_t(1) << 28;
+// The most chunks an array may have (each is a file to open): 16.7 million, e.g. 64^3-voxel chunks
+// of a 1 TiB uint8 grid.
+constexpr uint64_t kZarrMaxChunks = uint64_t(1) << 24;
 
 // Parses .zattrs text (`name` is its file name in messages) and picks level `level`.
 Status parseZarrAttrs(const std::string& name, std::string_view text, int level, ZarrImage* out);
