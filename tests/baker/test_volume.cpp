@@ -321,6 +321,11 @@ TEST_F(NrrdTest, ErrorsNameFileFieldAndProblem) {
     expectError(write("short.nrrd", header("uint8", "raw", "") + "\n" + good.substr(0, good.size() - 1)), "data",
                 "size mismatch");
     expectError(write("long.nrrd", header("uint8", "raw", "") + "\n" + good + "x"), "data", "size mismatch");
+    // Regression: extra ascii values within the reader's read-ahead went unnoticed (the end check
+    // started a fresh reader after the first had buffered them).
+    expectError(write("longtxt.nrrd",
+                      header("uint8", "ascii", "") + "\n" + asciiPayload(ScalarType::UInt8, kNx, kNy, kNz) + " 7\n"),
+                "data (ascii)", "more than");
     expectError(write("type.nrrd", header("quaternion", "raw", "") + "\n" + good), "type", "unknown type");
     expectError(write("type64.nrrd", header("int64", "raw", "little") + "\n" + good), "type", "64-bit");
     std::string gz = compress(good);

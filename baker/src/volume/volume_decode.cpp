@@ -255,11 +255,10 @@ Status readBinary(ByteSource& src, const PayloadLayout& layout, const VolumeInfo
     return Status::success();
 }
 
-Status readAscii(ByteSource& src, const PayloadLayout& layout, const VolumeInfo& info, bool scaled,
+Status readAscii(NumberReader& reader, const PayloadLayout& layout, const VolumeInfo& info, bool scaled,
                  const std::string& name, const std::string& field, Placement* pl_out) {
     Placement& pl = *pl_out;
     const uint64_t voxels = info.voxelCount();
-    NumberReader reader(src);
     for (uint64_t i = 0; i < voxels; ++i) {
         double v = 0;
         int r = 0;
@@ -276,9 +275,10 @@ Status readAscii(ByteSource& src, const PayloadLayout& layout, const VolumeInfo&
     return Status::success();
 }
 
-// With `require_end`: the source must hold nothing after the payload.
-Status checkEnd(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, const VolumeInfo& info,
-                const std::string& name, const std::string& field) {
+// With `require_end`: the source must hold nothing after the payload. `ascii` is the reader the
+// values came through (it has read ahead of them).
+Status checkEnd(ByteSource& src, NumberReader* ascii, const PayloadLayout& layout, PayloadEncoding encoding,
+                const VolumeInfo& info, const std::string& name, const std::string& field) {
     const uint64_t voxels = info.voxelCount();
     uint8_t extra[1];
     size_t got = 0;
@@ -291,7 +291,7 @@ Status checkEnd(ByteSource& src, const PayloadLayout& layout, PayloadEncoding en
                                std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) + "x" +
                                std::to_string(info.dims[2]) + " " + scalarTypeName(layout.type) + " needs");
     } else {
-        NumberReader reader(src);
+        NumberReader& reader = *ascii;
         double v = 0;
         int r = 0;
         std::string bad;
@@ -412,12 +412,15 @@ Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncodi
     grid.resize(static_cast<size_t>(voxels));
     Placement pl = placementFor(layout, out_dims, grid.data());
     const bool scaled = !(layout.scale == 1.0 && layout.offset == 0.0);
+    // One reader for the values and the end check: it reads ahead of the values it returns.
+    std::unique_ptr<NumberReader> ascii;
+    if (encoding == PayloadEncoding::Ascii) ascii = std::make_unique<NumberReader>(src);
     if (Status s = encoding == PayloadEncoding::Binary ? readBinary(src, layout, info, scaled, name, field, &pl)
-                                                       : readAscii(src, layout, info, scaled, name, field, &pl);
+                                                       : readAscii(*ascii, layout, info, scaled, name, field, &pl);
         !s.ok())
         return s;
     if (require_end)
-        if (Status s = checkEnd(src, layout, encoding, info, name, field); !s.ok()) return s;
+        if (Status s = checkEnd(src, ascii.get(), layout, encoding, info, name, field); !s.ok()) return s;
 
     // Range and finiteness in one branch-free pass (vectorises); locate a bad voxel only if needed.
     float lo = grid[0], hi = grid[0];
