@@ -20,6 +20,12 @@ ibvr_set_warnings(ibvr_baker)
 # OME-Zarr chunks compressed with Blosc (zarr_read.cpp); Debian's libblosc-dev ships blosc.pc.
 pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
 target_link_libraries(ibvr_baker PRIVATE PkgConfig::BLOSC)
+# The .vti reader (src/volume/vti_read.cpp): expat for the XML, lz4 for vtkLZ4DataCompressor blocks.
+find_package(EXPAT REQUIRED)
+if(NOT TARGET PkgConfig::LZ4)
+  pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+endif()
+target_link_libraries(ibvr_baker PRIVATE EXPAT::EXPAT PkgConfig::LZ4)
 
 file(GLOB IBVR_BAKE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(ibvr-bake ${IBVR_BAKE_CLI_SOURCES})

@@ -3,13 +3,13 @@
 # The top-level CMakeLists instruments every library with -fsanitize=fuzzer-no-link when fuzzers are
 # on, so coverage reaches our readers, not only the entry points.
 #   formats targets: fuzz_asset, fuzz_views_json, fuzz_png (ibvr_formats + ibvr_rayslices)
-#   baker targets:   fuzz_volume_header, fuzz_tf, fuzz_mesh, fuzz_part, fuzz_zarr (the baker's readers)
+#   baker targets:   fuzz_volume_header, fuzz_tf, fuzz_mesh, fuzz_part, fuzz_zarr, fuzz_vti (the baker's readers)
 # A fuzz-only build (-DIBVR_BUILD_BAKER=OFF, as scripts/test.sh configures it) does not need CGAL:
 # the baker targets then link ibvr_fuzz_readers, just the reader sources, instead of ibvr_baker.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "IBVR_BUILD_FUZZERS needs clang (CC=clang CXX=clang++)")
 endif()
-set(IBVR_BAKER_FUZZERS fuzz_mesh fuzz_volume_header fuzz_tf fuzz_part fuzz_zarr)
+set(IBVR_BAKER_FUZZERS fuzz_mesh fuzz_volume_header fuzz_tf fuzz_part fuzz_zarr fuzz_vti)
 if(TARGET ibvr_baker)
   set(IBVR_FUZZ_BAKER_LIB ibvr_baker)
 else()
@@ -22,6 +22,7 @@ else()
     ${src}/volume/metaimage_read.cpp ${src}/volume/nifti_read.cpp ${src}/volume/raw_read.cpp
     ${src}/volume/volume_source.cpp ${src}/volume/volume_layout.cpp ${src}/volume/grid_volume.cpp
     ${src}/volume/zarr_read.cpp
+    ${src}/volume/vti_read.cpp
     ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
     ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)
@@ -30,6 +31,11 @@ else()
     PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json zstd::libzstd_shared)
   pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)  # OME-Zarr chunks (zarr_read.cpp)
   target_link_libraries(ibvr_fuzz_readers PRIVATE PkgConfig::BLOSC)
+  find_package(EXPAT REQUIRED)
+  if(NOT TARGET PkgConfig::LZ4)
+    pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+  endif()
+  target_link_libraries(ibvr_fuzz_readers PRIVATE EXPAT::EXPAT PkgConfig::LZ4)
   ibvr_set_warnings(ibvr_fuzz_readers)
   set(IBVR_FUZZ_BAKER_LIB ibvr_fuzz_readers)
 endif()

@@ -42,6 +42,7 @@ TARGETS=(
   progress_record:tests/corpus/progress
   part:tests/corpus/part
   zarr:tests/corpus/zarr
+  vti:tests/corpus/vti
 )
 if [ -n "$only" ]; then
   sel=()

@@ -1,5 +1,5 @@
-// tests/baker/test_corpus_volume.cpp: replays the fuzz seed corpora (tests/corpus/{nrrd,mhd,nifti,tf})
-// through the same entry points as fuzz/fuzz_volume_header.cpp and fuzz/fuzz_tf.cpp. Seeds named
+// tests/baker/test_corpus_volume.cpp: replays the fuzz seed corpora (tests/corpus/{nrrd,mhd,nifti,vti,tf})
+// through the same entry points as fuzz/fuzz_volume_header.cpp, fuzz/fuzz_vti.cpp and fuzz/fuzz_tf.cpp. Seeds named
 // ok_* must parse, bad_* must be refused with a message naming the seed; every other file (crash
 // reproducers the fuzzers found) only has to come back without crashing.
 #include <ibvr/baker/transfer_function.h>
@@ -74,7 +74,7 @@ TEST_P(VolumeCorpus, Replays) {
     EXPECT_GT(bad, 0) << "the corpus should hold invalid seeds";
 }
 
-INSTANTIATE_TEST_SUITE_P(Formats, VolumeCorpus, ::testing::Values("nrrd", "mhd", "nifti"));
+INSTANTIATE_TEST_SUITE_P(Formats, VolumeCorpus, ::testing::Values("nrrd", "mhd", "nifti", "vti"));
 
 TEST(TfCorpus, Replays) {
     auto files = seeds("tf");

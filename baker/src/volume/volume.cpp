@@ -152,6 +152,7 @@ Status dispatch(VolumeFormat format, const ReadRequest& req, std::unique_ptr<Vol
         case VolumeFormat::Nrrd: return detail::readNrrd(req, out);
         case VolumeFormat::MetaImage: return detail::readMetaImage(req, out);
         case VolumeFormat::Nifti: return detail::readNifti(req, out);
+        case VolumeFormat::Vti: return detail::readVti(req, out);
         default: break;
     }
     return detail::errorAt(req.name, "format", "not a volume this reader knows");
@@ -169,6 +170,7 @@ VolumeFormat sniff(const uint8_t* b, size_t n) {
     if (looksLikeNrrd(b, n)) return VolumeFormat::Nrrd;
     if (looksLikeNifti(b, n) || looksLikeGzip(b, n)) return VolumeFormat::Nifti;
     if (looksLikeMetaImage(b, n)) return VolumeFormat::MetaImage;
+    if (detail::looksLikeVti(b, n)) return VolumeFormat::Vti;
     return VolumeFormat::Auto;
 }
 
@@ -232,12 +234,15 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
         format = VolumeFormat::MetaImage;
     else if (detail::endsWith(path, ".nii") || detail::endsWith(path, ".nii.gz") || detail::endsWith(path, ".hdr"))
         format = VolumeFormat::Nifti;
+    else if (detail::endsWith(path, ".vti"))
+        format = VolumeFormat::Vti;
     else
         format = sniff(req.bytes, req.size);
     if (format == VolumeFormat::Auto)
         return Status::error(path +
                              ": format: unknown volume format (expected .nrrd, .nhdr, .mhd, .mha, .nii, .nii.gz, "
-                             ".hdr, NAME_XxYxZ_TYPE.raw or an OME-Zarr .zarr directory)");
+                             ".hdr, .vti, NAME_XxYxZ_TYPE.raw or an OME-Zarr .zarr directory)");
+    if (format == VolumeFormat::Vti) return detail::readVti(req, out);  // reads --array itself
     if (Status s = refuseSelection(path, "NRRD, MetaImage and NIfTI files", select); !s.ok()) return s;
     return dispatch(format, req, out);
 }
@@ -255,7 +260,7 @@ Status parseVolumeFromMemory(const void* data, size_t size, const std::string& n
         return Status::error(name + ": format: raw volumes need dims and a type (use loadVolume with RawHints)");
     if (format == VolumeFormat::Auto) format = sniff(req.bytes, req.size);
     if (format == VolumeFormat::Auto)
-        return Status::error(name + ": format: not NRRD, MetaImage or NIfTI-1 (no known magic)");
+        return Status::error(name + ": format: not NRRD, MetaImage, NIfTI-1 or VTK image data (no known magic)");
     return dispatch(format, req, out);
 }
 

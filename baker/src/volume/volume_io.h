@@ -157,6 +157,10 @@ struct ReadRequest {
 Status readNrrd(const ReadRequest& req, std::unique_ptr<Volume>* out);
 Status readMetaImage(const ReadRequest& req, std::unique_ptr<Volume>* out);
 Status readNifti(const ReadRequest& req, std::unique_ptr<Volume>* out);
+// VTK XML image data (vti_read.cpp). Reads req.path itself (the prefix is only for sniffing); from
+// memory when req.path is "". looksLikeVti: a <VTKFile ... type="ImageData"> tag near the start.
+Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out);
+bool looksLikeVti(const uint8_t* bytes, size_t size);
 Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimits& limits,
                std::unique_ptr<Volume>* out);
 // OME-Zarr (NGFF 0.4, Zarr v2): `path` is the image's directory (zarr_read.cpp). isZarrDirectory:

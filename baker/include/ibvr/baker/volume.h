@@ -148,7 +148,7 @@ struct RawHints {
     bool have_dims = false, have_type = false;
 };
 
-enum class VolumeFormat { Auto, Nrrd, MetaImage, Nifti, Raw };
+enum class VolumeFormat { Auto, Nrrd, MetaImage, Nifti, Raw, Vti };
 
 // Which data of an input that holds several to read (the CLI's --array and --level). A selection
 // that the input's format has no use for is refused, so a misspelt intent is not silently ignored.
