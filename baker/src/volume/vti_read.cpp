@@ -286,22 +286,22 @@ private:
             if (r != Z_OK)
                 return errorAt(m_name, m_field,
                                block + ": zlib: " +
-                                   (r == Z_BUF_ERROR ? std::string("decodes to more than its ") +
-                                                           std::to_string(want) + " bytes (or is truncated)"
+                                   (r == Z_BUF_ERROR ? std::string("decodes to more than its ") + std::to_string(want) +
+                                                           " bytes (or is truncated)"
                                                      : std::string(r == Z_DATA_ERROR ? "corrupt data" : "error")));
             if (out_len != want)
-                return errorAt(m_name, m_field,
-                               block + ": decodes to " + std::to_string(out_len) + " bytes, not " +
-                                   std::to_string(want));
+                return errorAt(
+                    m_name, m_field,
+                    block + ": decodes to " + std::to_string(out_len) + " bytes, not " + std::to_string(want));
         } else {
             const int r = LZ4_decompress_safe(reinterpret_cast<const char*>(m_packed.data()),
                                               reinterpret_cast<char*>(m_block.data()), int(csize), int(want));
             if (r < 0 || uint64_t(r) != want)
-                return errorAt(m_name, m_field,
-                               block + ": lz4: " +
-                                   (r < 0 ? std::string("corrupt data, or more than its ") + std::to_string(want) +
-                                                " bytes"
-                                          : "decodes to " + std::to_string(r) + " bytes, not " + std::to_string(want)));
+                return errorAt(
+                    m_name, m_field,
+                    block + ": lz4: " +
+                        (r < 0 ? std::string("corrupt data, or more than its ") + std::to_string(want) + " bytes"
+                               : "decodes to " + std::to_string(r) + " bytes, not " + std::to_string(want)));
         }
         m_pos = 0;
         m_len = size_t(want);
@@ -391,8 +391,7 @@ bool takeAttrs(ParseState& st, const char* element, const char** attrs,
 void XMLCALL onStart(void* user, const char* el, const char** attrs) {
     ParseState& st = *static_cast<ParseState*>(user);
     noteEvent(st);
-    if (++st.elements > kMaxElements)
-        return fail(st, "XML", "more than " + std::to_string(kMaxElements) + " elements");
+    if (++st.elements > kMaxElements) return fail(st, "XML", "more than " + std::to_string(kMaxElements) + " elements");
     if (st.stack.size() >= kMaxDepth) return fail(st, "XML", "nested deeper than " + std::to_string(kMaxDepth));
     const std::string parent = st.stack.empty() ? "" : st.stack.back();
     const std::string gparent = st.stack.size() >= 2 ? st.stack[st.stack.size() - 2] : "";
@@ -400,7 +399,8 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
     const std::string e = el;
     VtiDocument& d = st.doc;
     if (st.stack.size() == 1) {
-        if (e != "VTKFile") return fail(st, "VTKFile", "the root element is <" + quoteForMessage(e) + ">, not <VTKFile>");
+        if (e != "VTKFile")
+            return fail(st, "VTKFile", "the root element is <" + quoteForMessage(e) + ">, not <VTKFile>");
         d.have_file = true;
         takeAttrs(st, el, attrs,
                   {{"type", &d.file_type},
@@ -418,7 +418,8 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
                    {"Spacing", &d.spacing},
                    {"Direction", &d.direction}});
     } else if (e == "Piece" && parent == "ImageData") {
-        if (d.pieces.size() >= kMaxArrays) return fail(st, "Piece", "more than " + std::to_string(kMaxArrays) + " pieces");
+        if (d.pieces.size() >= kMaxArrays)
+            return fail(st, "Piece", "more than " + std::to_string(kMaxArrays) + " pieces");
         d.pieces.emplace_back();
         takeAttrs(st, el, attrs, {{"Extent", &d.pieces.back().extent}});
     } else if (e == "PointData" && parent == "Piece") {
@@ -509,8 +510,7 @@ Status parseXml(const ReadRequest& req, const VtiInput& in, VtiDocument* doc) {
                                std::to_string(XML_GetCurrentLineNumber(st.parser)) + " (truncated or not XML?)");
         }
         if (fed - std::min(fed, st.last_event_end) > cap)
-            return errorAt(name, "XML",
-                           "a tag or comment longer than the limit of " + std::to_string(cap) + " bytes");
+            return errorAt(name, "XML", "a tag or comment longer than the limit of " + std::to_string(cap) + " bytes");
         if (last) break;
     }
     *doc = std::move(st.doc);
@@ -519,8 +519,7 @@ Status parseXml(const ReadRequest& req, const VtiInput& in, VtiDocument* doc) {
 
 // ---- Fields ---------------------------------------------------------------------------------------
 
-Status numbers(const std::string& name, const std::string& field, const std::string& text, size_t count,
-               double* out) {
+Status numbers(const std::string& name, const std::string& field, const std::string& text, size_t count, double* out) {
     auto t = split(text, " \t\r\n", true);
     if (t.size() != count)
         return errorAt(name, field, "needs " + std::to_string(count) + " numbers, got " + std::to_string(t.size()));
@@ -541,9 +540,9 @@ Status extent(const std::string& name, const std::string& field, const std::stri
 
 bool vtkType(const std::string& t, ScalarType* out) {
     static const std::pair<const char*, ScalarType> kTypes[] = {
-        {"Int8", ScalarType::Int8},     {"UInt8", ScalarType::UInt8},     {"Int16", ScalarType::Int16},
-        {"UInt16", ScalarType::UInt16}, {"Int32", ScalarType::Int32},     {"UInt32", ScalarType::UInt32},
-        {"Float32", ScalarType::Float32}, {"Float64", ScalarType::Float64}, {"Char", ScalarType::Int8},
+        {"Int8", ScalarType::Int8},         {"UInt8", ScalarType::UInt8},     {"Int16", ScalarType::Int16},
+        {"UInt16", ScalarType::UInt16},     {"Int32", ScalarType::Int32},     {"UInt32", ScalarType::UInt32},
+        {"Float32", ScalarType::Float32},   {"Float64", ScalarType::Float64}, {"Char", ScalarType::Int8},
         {"UnsignedChar", ScalarType::UInt8}};
     for (auto& [n, v] : kTypes)
         if (t == n) return *out = v, true;
@@ -575,8 +574,8 @@ Status chooseArray(const std::string& name, const VtiPiece& p, const VolumeSelec
                                "arrays: " +
                                (p.point.empty() ? std::string("none") : arrayNames(p.point)) + ")");
         return errorAt(name, "--array",
-                       "no point data array named " + quoteForMessage(select.array) + " (point arrays: " +
-                           (p.point.empty() ? std::string("none") : arrayNames(p.point)) + ")");
+                       "no point data array named " + quoteForMessage(select.array) +
+                           " (point arrays: " + (p.point.empty() ? std::string("none") : arrayNames(p.point)) + ")");
     }
     if (p.have_scalars && !p.scalars.empty()) {
         if ((*out = find(p.point, p.scalars))) return Status::success();
@@ -628,7 +627,8 @@ Status readBinaryArray(ByteSource& src, const PayloadLayout& layout, Compressor 
                              std::to_string(layout.file_dims[2]) + " " + scalarTypeName(layout.type);
     if (compressor == Compressor::None) {
         uint64_t bytes = 0;
-        if (Status s = headerWords(src, word, layout.big_endian, 1, &bytes, name, field, "header (byte count)"); !s.ok())
+        if (Status s = headerWords(src, word, layout.big_endian, 1, &bytes, name, field, "header (byte count)");
+            !s.ok())
             return s;
         if (bytes != expected)
             return errorAt(name, field,
@@ -637,18 +637,20 @@ Status readBinaryArray(ByteSource& src, const PayloadLayout& layout, Compressor 
         return decodePayload(src, layout, PayloadEncoding::Binary, require_end, name, field, limits, out);
     }
     uint64_t h[3];
-    if (Status s = headerWords(src, word, layout.big_endian, 3, h, name, field, "compression header"); !s.ok()) return s;
+    if (Status s = headerWords(src, word, layout.big_endian, 3, h, name, field, "compression header"); !s.ok())
+        return s;
     const uint64_t blocks = h[0], block_bytes = h[1];
     uint64_t last_bytes = h[2];
     const std::string hfield = field + " compression header";
-    if (blocks == 0) return errorAt(name, hfield, "0 blocks, but " + what + " needs " + std::to_string(expected) + " bytes");
+    if (blocks == 0)
+        return errorAt(name, hfield, "0 blocks, but " + what + " needs " + std::to_string(expected) + " bytes");
     if (blocks > kMaxBlocks)
         return errorAt(name, hfield,
                        std::to_string(blocks) + " blocks, more than the limit of " + std::to_string(kMaxBlocks));
     if (block_bytes == 0 || block_bytes > kMaxBlockBytes)
-        return errorAt(name, hfield,
-                       "block size " + std::to_string(block_bytes) + " is not between 1 and " +
-                           std::to_string(kMaxBlockBytes));
+        return errorAt(
+            name, hfield,
+            "block size " + std::to_string(block_bytes) + " is not between 1 and " + std::to_string(kMaxBlockBytes));
     if (last_bytes > block_bytes)
         return errorAt(name, hfield,
                        "the last block's size " + std::to_string(last_bytes) + " is more than the block size " +
@@ -663,9 +665,9 @@ Status readBinaryArray(ByteSource& src, const PayloadLayout& layout, Compressor 
                            what + " needs");
     // The table must fit in what the input holds before it is allocated.
     if (const int64_t most = src.maxRemaining(); most >= 0 && blocks > uint64_t(most) / word)
-        return errorAt(name, hfield,
-                       std::to_string(blocks) + " block sizes do not fit in the " + std::to_string(most) +
-                           " bytes left");
+        return errorAt(
+            name, hfield,
+            std::to_string(blocks) + " block sizes do not fit in the " + std::to_string(most) + " bytes left");
     std::vector<uint64_t> sizes(static_cast<size_t>(blocks));
     if (Status s = headerWords(src, word, layout.big_endian, size_t(blocks), sizes.data(), name, field,
                                "compression header (block sizes)");
@@ -739,7 +741,8 @@ Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     if (d.byte_order == "BigEndian")
         big_endian = true;
     else if (d.byte_order != "LittleEndian" && !d.byte_order.empty())
-        return errorAt(name, "VTKFile byte_order", quoteForMessage(d.byte_order) + " is neither LittleEndian nor BigEndian");
+        return errorAt(name, "VTKFile byte_order",
+                       quoteForMessage(d.byte_order) + " is neither LittleEndian nor BigEndian");
     size_t word = 4;
     if (d.header_type == "UInt64")
         word = 8;
@@ -754,7 +757,8 @@ Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         return errorAt(name, "VTKFile compressor",
                        "vtkLZMADataCompressor is not supported (write the file with zlib, lz4 or no compression)");
     else if (!d.compressor.empty())
-        return errorAt(name, "VTKFile compressor", quoteForMessage(d.compressor) + " is not a compressor this reader knows");
+        return errorAt(name, "VTKFile compressor",
+                       quoteForMessage(d.compressor) + " is not a compressor this reader knows");
 
     if (!d.have_image) return errorAt(name, "ImageData", "missing");
     if (d.whole_extent.empty()) return errorAt(name, "ImageData WholeExtent", "missing");
@@ -769,8 +773,9 @@ Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     if (d.pieces.empty()) return errorAt(name, "Piece", "missing");
     if (d.pieces.size() > 1)
         return errorAt(name, "Piece",
-                       std::to_string(d.pieces.size()) + " pieces; only files with one Piece are read (VTK's "
-                                                         "default; join the pieces first)");
+                       std::to_string(d.pieces.size()) +
+                           " pieces; only files with one Piece are read (VTK's "
+                           "default; join the pieces first)");
     const VtiPiece& piece = d.pieces[0];
     {
         int64_t pe[6];
@@ -803,7 +808,8 @@ Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     if (!d.direction.empty())
         if (Status s = numbers(name, "ImageData Direction", d.direction, 9, dir); !s.ok()) return s;
     for (int a = 0; a < 3; ++a)
-        if (spacing[a] == 0) return errorAt(name, "ImageData Spacing", "axis " + std::to_string(a) + " spacing is zero");
+        if (spacing[a] == 0)
+            return errorAt(name, "ImageData Spacing", "axis " + std::to_string(a) + " spacing is zero");
     double dirs[3][3];
     for (int a = 0; a < 3; ++a) {
         // Column a of the row-major Direction matrix is axis a's direction.
@@ -833,7 +839,8 @@ Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     if (format != "appended")
         return errorAt(name, field + " format", quoteForMessage(format) + " is not ascii, binary or appended");
     if (!arr->have_offset) return errorAt(name, field + " offset", "missing (the array is appended)");
-    if (!d.have_appended) return errorAt(name, "AppendedData", "missing (the array " + quoteForMessage(arr->name) + " is appended)");
+    if (!d.have_appended)
+        return errorAt(name, "AppendedData", "missing (the array " + quoteForMessage(arr->name) + " is appended)");
     // The appended data starts after the '_' that follows the start tag (whitespace before it).
     uint64_t base = d.appended_tag_end;
     for (;;) {
@@ -858,7 +865,8 @@ Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
         return readBinaryArray(bytes, layout, compressor, word, false, name, field, limits, out);
     }
     if (d.appended_encoding != "raw")
-        return errorAt(name, "AppendedData encoding", quoteForMessage(d.appended_encoding) + " is neither raw nor base64");
+        return errorAt(name, "AppendedData encoding",
+                       quoteForMessage(d.appended_encoding) + " is neither raw nor base64");
     if (compressor == Compressor::None && in.isFile()) {
         // Uncompressed raw bytes in a file: checked header, then mapped where they lie.
         RangeSource head(in, start, in.size(), name);

@@ -1,4 +1,4 @@
-// ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw, OME-Zarr).
+// ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw, OME-Zarr, VTK .vti).
 // World placement (docs/cli.md, "World space"): voxel (i,j,k) sits at origin + (i*sx, j*sy, k*sz),
 // node-centred; the box is [origin, origin + (N-1)*spacing]. A file without an origin is placed with
 // its box centred on the world origin. Axis-aligned `space directions` are honoured (a negative
@@ -30,6 +30,11 @@
 //     dtypes |i1 |u1 <i2 <u2 <i4 <u4 <f4 <f8 and big-endian; compressors none, zlib, gzip, zstd,
 //     blosc; fill_value for absent chunks; order C, no filters. Decoded chunk by chunk into a
 //     scratch buffer in its own type (zarr_read.cpp has the full list of what is refused).
+//   VTK XML image data (.vti, vtkXMLImageDataWriter's output; expat, zlib, lz4, no VTK): ascii,
+//     inline base64 and appended raw/base64 data; no, zlib or lz4 compression; UInt32/UInt64 headers;
+//     both byte orders; Int8..UInt32, Float32, Float64 scalars; WholeExtent + Origin + Spacing +
+//     axis-aligned Direction; the active point scalars or VolumeSelection::array. Refused: several
+//     pieces, cell data, vectors, 64-bit integers, LZMA, oblique directions (vti_read.cpp).
 //
 // Storage (docs/volumes.md, "Volumes larger than memory"): voxels keep their file's type.
 //   - Uncompressed binary data in a file (raw NRRD attached or detached, MetaImage raw, .nii, .img,
@@ -158,14 +163,14 @@ struct VolumeSelection {
     bool isDefault() const { return array.empty() && level == 0; }
 };
 
-// Loads any supported volume by extension/magic: .nrrd/.nhdr, .mhd/.mha, .nii/.nii.gz, .hdr, .raw, or
-// an OME-Zarr directory (`select.level` picks its resolution level).
+// Loads any supported volume by extension/magic: .nrrd/.nhdr, .mhd/.mha, .nii/.nii.gz, .hdr, .vti, .raw,
+// or an OME-Zarr directory (`select.level` picks its resolution level, `select.array` a .vti array).
 // With `raw` given (dims and type set), the file is read as raw voxels whatever its name.
 Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits = {},
                   const RawHints* raw = nullptr, const VolumeSelection& select = {});
 
 // Parses a volume held entirely in memory: an attached-header NRRD, a MetaImage with
-// ElementDataFile = LOCAL, or a single-file NIfTI-1 (optionally gzip-compressed). Headers that name
+// ElementDataFile = LOCAL, a single-file NIfTI-1 (optionally gzip-compressed) or a .vti. Headers that name
 // a separate data file are refused (no file system access). `name` appears in messages. With
 // VolumeFormat::Auto the format is chosen by magic bytes. This is the fuzzing entry point.
 Status parseVolumeFromMemory(const void* data, size_t size, const std::string& name, VolumeFormat format,
