@@ -228,8 +228,8 @@ TEST(Vti, HostileEditsOfRealFilesAreOneLineErrors) {
         return b;
     };
     ASSERT_GE(word(raw_zlib, 0), 2u);  // several blocks
-    expectRefused(put("block_size_lie.vti", setWord(raw_zlib, 1, word(raw_zlib, 1) * 2)),
-                  "compression header", {}, "do not make");
+    expectRefused(put("block_size_lie.vti", setWord(raw_zlib, 1, word(raw_zlib, 1) * 2)), "compression header", {},
+                  "do not make");
     expectRefused(put("last_size_lie.vti", setWord(raw_zlib, 2, word(raw_zlib, 2) - 1)), "compression header");
     expectRefused(put("block_count_lie.vti", setWord(raw_zlib, 0, 0x7fffffff)), "compression header");
     expectRefused(put("compressed_size_lie.vti", setWord(raw_zlib, 3, word(raw_zlib, 3) - 7)),
@@ -247,19 +247,20 @@ TEST(Vti, HostileEditsOfRealFilesAreOneLineErrors) {
                   "ImageData WholeExtent");
     expectRefused(put("missing_array.vti", edited(raw, "Scalars=\"density\"", "Scalars=\"nothere\"")),
                   "PointData Scalars", {}, "nothere");
-    expectRefused(put("oblique.vti", edited(raw, "Direction=\"1 0 0 0 1 0 0 0 1\"",
-                                            "Direction=\"0.8 -0.6 0 0.6 0.8 0 0 0 1\"")),
-                  "ImageData Direction");
+    expectRefused(
+        put("oblique.vti", edited(raw, "Direction=\"1 0 0 0 1 0 0 0 1\"", "Direction=\"0.8 -0.6 0 0.6 0.8 0 0 0 1\"")),
+        "ImageData Direction");
     expectRefused(put("offset_past_end.vti", edited(raw, "offset=\"0\"", "offset=\"99999999\"")),
                   "DataArray \"density\" offset");
-    expectRefused(put("two_pieces.vti", edited(inline_zlib, "</Piece>", "</Piece><Piece Extent=\"0 1 0 1 0 1\"></Piece>")),
-                  "Piece", {}, "2 pieces");
+    expectRefused(
+        put("two_pieces.vti", edited(inline_zlib, "</Piece>", "</Piece><Piece Extent=\"0 1 0 1 0 1\"></Piece>")),
+        "Piece", {}, "2 pieces");
     expectRefused(put("int64.vti", edited(raw, "type=\"UInt8\"", "type=\"Int64\"")), "DataArray \"density\" type");
     expectRefused(put("vector.vti", edited(raw, "type=\"UInt8\"", "type=\"UInt8\" NumberOfComponents=\"3\"")),
                   "NumberOfComponents");
     expectRefused(put("not_image.vti", edited(raw, "type=\"ImageData\"", "type=\"PImageData\"")), "VTKFile type");
-    expectRefused(put("doctype.vti", "<?xml version=\"1.0\"?>\n<!DOCTYPE a [<!ENTITY x \"xx\">]>\n" + raw), "XML",
-                  {}, "DOCTYPE");
+    expectRefused(put("doctype.vti", "<?xml version=\"1.0\"?>\n<!DOCTYPE a [<!ENTITY x \"xx\">]>\n" + raw), "XML", {},
+                  "DOCTYPE");
     // A tag longer than the header limit is refused while it streams in, not buffered.
     {
         VolumeLimits small;

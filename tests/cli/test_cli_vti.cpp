@@ -46,9 +46,9 @@ TEST(CliVti, TruthOfTheVtiAndOfTheNrrdAreTheSameBytes) {
     ASSERT_EQ(r.code, 0) << r.err;
     const std::string want = test::readFileBytes(dir + "/nrrd.png");
     ASSERT_GT(want.size(), 100u);
-    for (const char* mode : {"ascii", "binary", "binary_lz4_blocks", "appended_raw", "appended_raw_zlib",
-                             "appended_base64_lz4", "header64_binary_zlib", "bigendian_appended_raw_zlib",
-                             "two_arrays"}) {
+    for (const char* mode :
+         {"ascii", "binary", "binary_lz4_blocks", "appended_raw", "appended_raw_zlib", "appended_base64_lz4",
+          "header64_binary_zlib", "bigendian_appended_raw_zlib", "two_arrays"}) {
         SCOPED_TRACE(mode);
         const std::string out = dir + "/" + mode + ".png";
         r = bake("truth " + dir + "/" + mode + ".vti" + camera + " -o " + out, dir);

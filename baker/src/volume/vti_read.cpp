@@ -27,7 +27,7 @@
 // padding) because VTK encodes a compressed array's header and its blocks as separate runs.
 //
 // Caps, before any allocation: one markup token (a tag, a comment) at most max_header_bytes;
-// at most kMaxElements elements and kMaxArrays arrays per piece; WholeExtent through checkDims; the
+// at most kMaxElements elements, kMaxArrays pieces and kMaxArrays arrays in all; WholeExtent through checkDims; the
 // header's byte count (uncompressed) or its blocks' total (compressed) must equal the array's
 // expected bytes exactly; at most kMaxBlocks blocks, each at most kMaxBlockBytes decoded and at most
 // its compressor's bound compressed; every block must decode to exactly its size.
@@ -351,7 +351,7 @@ struct ParseState {
     VtiDocument doc;
     Status error = Status::success();
     std::vector<std::string> stack;
-    size_t elements = 0;
+    size_t elements = 0, arrays = 0;
     uint64_t last_event_end = 0;  // input byte after the last event expat reported
     VtiArray* open_array = nullptr;
     bool stopped_at_appended = false;
@@ -390,6 +390,7 @@ bool takeAttrs(ParseState& st, const char* element, const char** attrs,
 
 void XMLCALL onStart(void* user, const char* el, const char** attrs) {
     ParseState& st = *static_cast<ParseState*>(user);
+    if (!st.error.ok() || st.stopped_at_appended) return;  // expat may call on after XML_StopParser
     noteEvent(st);
     if (++st.elements > kMaxElements) return fail(st, "XML", "more than " + std::to_string(kMaxElements) + " elements");
     if (st.stack.size() >= kMaxDepth) return fail(st, "XML", "nested deeper than " + std::to_string(kMaxDepth));
@@ -409,7 +410,10 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
                    {"compressor", &d.compressor}});
         return;
     }
-    if (e == "ImageData" && parent == "VTKFile") {
+    // Only the elements at their place in VTK's layout count (depth 1 is <VTKFile>); a <Piece> under
+    // an element of another name is not one, nor is anything under it.
+    const size_t depth = st.stack.size();
+    if (e == "ImageData" && depth == 2) {
         if (d.have_image) return fail(st, "ImageData", "given twice");
         d.have_image = true;
         takeAttrs(st, el, attrs,
@@ -417,18 +421,20 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
                    {"Origin", &d.origin},
                    {"Spacing", &d.spacing},
                    {"Direction", &d.direction}});
-    } else if (e == "Piece" && parent == "ImageData") {
+    } else if (e == "Piece" && depth == 3 && parent == "ImageData") {
         if (d.pieces.size() >= kMaxArrays)
             return fail(st, "Piece", "more than " + std::to_string(kMaxArrays) + " pieces");
         d.pieces.emplace_back();
         takeAttrs(st, el, attrs, {{"Extent", &d.pieces.back().extent}});
-    } else if (e == "PointData" && parent == "Piece") {
+    } else if (e == "PointData" && depth == 4 && parent == "Piece" && gparent == "ImageData") {
         VtiPiece& p = d.pieces.back();
         takeAttrs(st, el, attrs, {{"Scalars", &p.scalars}}, {{"Scalars", &p.have_scalars}});
-    } else if (e == "DataArray" && (parent == "PointData" || parent == "CellData") && gparent == "Piece") {
+    } else if (e == "DataArray" && depth == 5 && (parent == "PointData" || parent == "CellData") &&
+               gparent == "Piece" && st.stack[1] == "ImageData") {
         VtiPiece& p = d.pieces.back();
         std::vector<VtiArray>& list = parent == "PointData" ? p.point : p.cell;
-        if (list.size() >= kMaxArrays)
+        // One count over every piece, so the attributes kept stay a few MiB whatever the file says.
+        if (++st.arrays > kMaxArrays)
             return fail(st, parent + " DataArray", "more than " + std::to_string(kMaxArrays) + " arrays");
         list.emplace_back();
         VtiArray& a = list.back();
@@ -450,7 +456,7 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
         }
         a.text_begin = a.text_end = st.last_event_end;
         st.open_array = &a;
-    } else if (e == "AppendedData" && parent == "VTKFile") {
+    } else if (e == "AppendedData" && depth == 2) {
         d.have_appended = true;
         d.appended_tag_end = st.last_event_end;
         takeAttrs(st, el, attrs, {{"encoding", &d.appended_encoding}});
@@ -462,6 +468,7 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
 
 void XMLCALL onEnd(void* user, const char* /*el*/) {
     ParseState& st = *static_cast<ParseState*>(user);
+    if (!st.error.ok() || st.stopped_at_appended) return;
     const XML_Index at = XML_GetCurrentByteIndex(st.parser);
     if (st.open_array && st.stack.size() >= 1 && st.stack.back() == "DataArray" && at >= 0)
         st.open_array->text_end = uint64_t(at);
@@ -696,10 +703,11 @@ Status readBinaryArray(ByteSource& src, const PayloadLayout& layout, Compressor 
     if (require_end) {
         uint8_t extra[1];
         size_t got = 0;
-        if (Status s = src.read(extra, 1, &got); !s.ok()) return s;
-        if (got) {
-            out->reset();
-            return errorAt(name, field, "data after the last compressed block");
+        Status s = src.read(extra, 1, &got);
+        if (s.ok() && got) s = errorAt(name, field, "data after the last compressed block");
+        if (!s.ok()) {
+            out->reset();  // nothing half-read is returned
+            return s;
         }
     }
     return Status::success();
