@@ -130,6 +130,21 @@ private:
     std::string m_name;
 };
 
+// The value of each base64 character; -1 for the rest.
+struct Base64Table {
+    int8_t v[256];
+    constexpr Base64Table() : v() {
+        for (int c = 0; c < 256; ++c) v[c] = -1;
+        for (int c = 'A'; c <= 'Z'; ++c) v[c] = int8_t(c - 'A');
+        for (int c = 'a'; c <= 'z'; ++c) v[c] = int8_t(c - 'a' + 26);
+        for (int c = '0'; c <= '9'; ++c) v[c] = int8_t(c - '0' + 52);
+        v[int('+')] = 62;
+        v[int('/')] = 63;
+    }
+    int operator[](uint8_t c) const { return v[c]; }
+};
+constexpr Base64Table kBase64{};
+
 // Decodes base64 from `inner`, as a sequence of runs: a quartet with '=' padding ends a run and the
 // next quartet starts another. Whitespace is skipped anywhere. With `stop_at_markup` ('<' ends the
 // data: appended base64 runs up to </AppendedData>); otherwise any other character is an error.
@@ -145,6 +160,25 @@ public:
                 continue;
             }
             if (m_ended) break;
+            // Whole quartets of alphabet characters straight from the read-ahead; whitespace,
+            // padding and errors take the careful path below.
+            size_t k = *got;
+            const uint8_t* p = m_in + m_in_pos;
+            const uint8_t* const end = m_in + m_in_len;
+            while (n - k >= 3 && end - p >= 4) {
+                const int a = kBase64[p[0]], b = kBase64[p[1]], c = kBase64[p[2]], d = kBase64[p[3]];
+                if ((a | b | c | d) < 0) break;
+                const uint32_t w = uint32_t(a) << 18 | uint32_t(b) << 12 | uint32_t(c) << 6 | uint32_t(d);
+                dst[k] = uint8_t(w >> 16);
+                dst[k + 1] = uint8_t(w >> 8);
+                dst[k + 2] = uint8_t(w);
+                k += 3;
+                p += 4;
+            }
+            m_chars += uint64_t(p - (m_in + m_in_pos));
+            m_in_pos = size_t(p - m_in);
+            *got = k;
+            if (k == n) break;
             if (Status s = decodeQuartet(); !s.ok()) return s;
         }
         return Status::success();
@@ -172,14 +206,7 @@ private:
         ++m_chars;
         return Status::success();
     }
-    static int value(int c) {
-        if (c >= 'A' && c <= 'Z') return c - 'A';
-        if (c >= 'a' && c <= 'z') return c - 'a' + 26;
-        if (c >= '0' && c <= '9') return c - '0' + 52;
-        if (c == '+') return 62;
-        if (c == '/') return 63;
-        return -1;
-    }
+    static int value(int c) { return c >= 0 && c < 256 ? kBase64[uint8_t(c)] : -1; }
     Status decodeQuartet() {
         int v[4];
         int have = 0, pad = 0;
