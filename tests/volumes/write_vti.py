@@ -56,7 +56,7 @@ def read_nrrd(path):
     return arr, spacing, origin
 
 
-def image(arr, spacing, origin, extent_start=(0, 0, 0), name="density", direction=None, active=True):
+def image(arr, spacing, origin, extent_start=(0, 0, 0), name="density", direction=None, active=True, units=None):
     nz, ny, nx = arr.shape
     img = vtk.vtkImageData()
     x0, y0, z0 = extent_start
@@ -67,6 +67,8 @@ def image(arr, spacing, origin, extent_start=(0, 0, 0), name="density", directio
         img.SetDirectionMatrix(*direction)
     a = numpy_support.numpy_to_vtk(arr.ravel(), deep=1)
     a.SetName(name)
+    if units:  # VTK then writes an <InformationKey> element after the array's data
+        a.GetInformation().Set(vtk.vtkDataArray.UNITS_LABEL(), units)
     if active:
         img.GetPointData().SetScalars(a)
     else:
@@ -122,6 +124,12 @@ def write_all(nrrd, out):
     for name, kw in MODES.items():
         write(image(arr, spacing, origin), os.path.join(out, name + ".vti"), **kw)
         modes.append(name + " same")
+    # An <InformationKey> child after the data (inline binary and ascii).
+    write(image(arr, spacing, origin, units="HU"), os.path.join(out, "information_key.vti"), mode="Binary",
+          compressor="zlib")
+    modes.append("information_key same")
+    write(image(arr, spacing, origin, units="HU"), os.path.join(out, "information_key_ascii.vti"), mode="Ascii")
+    modes.append("information_key_ascii same")
     # An extent that does not start at 0: the origin moves back so the points stay where they were.
     start = (5, -3, 10)
     shifted = [o - s * k for o, s, k in zip(origin, spacing, start)]

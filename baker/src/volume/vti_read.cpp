@@ -379,8 +379,9 @@ struct ParseState {
     Status error = Status::success();
     std::vector<std::string> stack;
     size_t elements = 0, arrays = 0;
-    uint64_t last_event_end = 0;  // input byte after the last event expat reported
-    VtiArray* open_array = nullptr;
+    uint64_t last_event_end = 0;     // input byte after the last event expat reported
+    VtiArray* open_array = nullptr;  // the DataArray whose text is being read, at depth 5
+    bool text_closed = false;        // a child element (VTK's <InformationKey>) ended its text
     bool stopped_at_appended = false;
 };
 
@@ -419,6 +420,12 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
     ParseState& st = *static_cast<ParseState*>(user);
     if (!st.error.ok() || st.stopped_at_appended) return;  // expat may call on after XML_StopParser
     noteEvent(st);
+    // VTK writes <InformationKey> children after an array's data: the data ends where they start.
+    if (st.open_array && st.stack.size() == 5 && !st.text_closed) {
+        const XML_Index at = XML_GetCurrentByteIndex(st.parser);
+        if (at >= 0) st.open_array->text_end = uint64_t(at);
+        st.text_closed = true;
+    }
     if (++st.elements > kMaxElements) return fail(st, "XML", "more than " + std::to_string(kMaxElements) + " elements");
     if (st.stack.size() >= kMaxDepth) return fail(st, "XML", "nested deeper than " + std::to_string(kMaxDepth));
     const std::string parent = st.stack.empty() ? "" : st.stack.back();
@@ -483,6 +490,7 @@ void XMLCALL onStart(void* user, const char* el, const char** attrs) {
         }
         a.text_begin = a.text_end = st.last_event_end;
         st.open_array = &a;
+        st.text_closed = false;
     } else if (e == "AppendedData" && depth == 2) {
         d.have_appended = true;
         d.appended_tag_end = st.last_event_end;
@@ -497,9 +505,10 @@ void XMLCALL onEnd(void* user, const char* /*el*/) {
     ParseState& st = *static_cast<ParseState*>(user);
     if (!st.error.ok() || st.stopped_at_appended) return;
     const XML_Index at = XML_GetCurrentByteIndex(st.parser);
-    if (st.open_array && st.stack.size() >= 1 && st.stack.back() == "DataArray" && at >= 0)
-        st.open_array->text_end = uint64_t(at);
-    st.open_array = nullptr;
+    if (st.open_array && st.stack.size() == 5) {
+        if (!st.text_closed && at >= 0) st.open_array->text_end = uint64_t(at);
+        st.open_array = nullptr;
+    }
     noteEvent(st);
     if (!st.stack.empty()) st.stack.pop_back();
 }
