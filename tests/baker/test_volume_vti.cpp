@@ -157,7 +157,7 @@ TEST(Vti, ArraysAreChosenByScalarsOrArrayAndRefusedOtherwise) {
     expectRefused(dir + "/two_arrays.vti", "--array", missing, "\"density\", \"twice\"");
     VolumeSelection level;
     level.level = 1;
-    expectRefused(dir + "/binary.vti", "--level", level);
+    expectRefused(dir + "/binary.vti", "--resolution-level", level);
     expectRefused(dir + "/cell_data.vti", "CellData", {}, "node-centred");
     VolumeSelection cells;
     cells.array = "cells";

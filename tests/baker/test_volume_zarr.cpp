@@ -273,11 +273,11 @@ TEST(VolumeZarr, ALevelOutOfRangeIsRefusedNamingTheLevels) {
     VolumeSelection sel;
     sel.level = 2;
     const std::string path = z.zarr(kZarrCt, "levels");
-    expectRefused(path, path + "/.zattrs", "--level", sel);
+    expectRefused(path, path + "/.zattrs", "--resolution-level", sel);
     std::unique_ptr<Volume> v;
     EXPECT_NE(loadVolume(path, &v, {}, nullptr, sel).message.find("2 levels (0..1)"), std::string::npos);
     sel.level = 1;
-    expectRefused(z.zarr(kZarrCt, "zlib"), z.zarr(kZarrCt, "zlib") + "/.zattrs", "--level", sel);
+    expectRefused(z.zarr(kZarrCt, "zlib"), z.zarr(kZarrCt, "zlib") + "/.zattrs", "--resolution-level", sel);
     sel.level = 0;
     sel.array = "density";
     expectRefused(path, path, "--array", sel);

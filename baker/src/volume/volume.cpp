@@ -162,7 +162,8 @@ Status dispatch(VolumeFormat format, const ReadRequest& req, std::unique_ptr<Vol
 Status refuseSelection(const std::string& path, const char* formats, const VolumeSelection& select) {
     if (!select.array.empty())
         return detail::errorAt(path, "--array", std::string(formats) + " hold one array; there is nothing to select");
-    if (select.level != 0) return detail::errorAt(path, "--level", std::string(formats) + " hold one resolution level");
+    if (select.level != 0)
+        return detail::errorAt(path, "--resolution-level", std::string(formats) + " hold one resolution level");
     return Status::success();
 }
 

@@ -14,7 +14,7 @@
 //
 // Refused, each with one line naming the file and the field: other VTKFile types (PImageData, ...),
 // several pieces, cell data (ibvr volumes are node-centred), vectors, Int64/UInt64/String/Bit
-// arrays, vtkLZMADataCompressor, oblique directions, DOCTYPEs, --level.
+// arrays, vtkLZMADataCompressor, oblique directions, DOCTYPEs, --resolution-level.
 //
 // How it reads: expat parses the XML in 64 KiB chunks, up to the <AppendedData> start tag when there
 // is one (raw appended bytes are not XML), keeping the attributes it needs and the byte range of each
@@ -766,7 +766,7 @@ Status readVti(const ReadRequest& req, std::unique_ptr<Volume>* out) {
     const VolumeLimits& limits = *req.limits;
     const VolumeSelection no_selection;
     const VolumeSelection& select = req.select ? *req.select : no_selection;
-    if (select.level != 0) return errorAt(name, "--level", ".vti files hold one resolution level");
+    if (select.level != 0) return errorAt(name, "--resolution-level", ".vti files hold one resolution level");
 
     VtiInput in;
     if (!req.path.empty()) {

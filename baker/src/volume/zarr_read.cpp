@@ -6,7 +6,7 @@
 //   .zattrs: multiscales[0] (a file with several images reads the first); "version" "0.4" when
 //     given; "axes" of 3 to 5 entries, the last three the space axes z, y, x in that order (x
 //     fastest), any before them a time ("t") or channel ("c") axis of size 1; datasets[K].path for
-//     --level K (0 = the first listed, full resolution by NGFF's rule); the dataset's
+//     --resolution-level K (0 = the first listed, full resolution by NGFF's rule); the dataset's
 //     coordinateTransformations (a "scale", then optionally a "translation"), then the
 //     multiscales-level ones if any. Voxel (i, j, k) sits at translation + (i, j, k) * scale,
 //     node-centred (NGFF: the translation is voxel 0's centre). A negative scale flips the axis as
@@ -346,7 +346,7 @@ Status parseZarrAttrs(const std::string& name, std::string_view text, int level,
     out->levels = int(std::min<size_t>(ds_list.size(), 1 << 20));
     if (level < 0 || size_t(level) >= ds_list.size())
         return errorAt(
-            name, "--level",
+            name, "--resolution-level",
             std::to_string(level) + " is out of range: the image has " + std::to_string(ds_list.size()) +
                 (ds_list.size() == 1 ? " level (0)" : " levels (0.." + std::to_string(ds_list.size() - 1) + ")"));
     const std::string df = "multiscales[0].datasets[" + std::to_string(level) + "]";
@@ -690,8 +690,9 @@ Status readZarr(const std::string& path_in, const VolumeLimits& limits, const Vo
     std::string path = path_in;
     while (path.size() > 1 && path.back() == '/') path.pop_back();
     if (!select.array.empty())
-        return errorAt(path, "--array",
-                       "an OME-Zarr image holds one array per resolution level; choose a level with --level");
+        return errorAt(
+            path, "--array",
+            "an OME-Zarr image holds one array per resolution level; choose a level with --resolution-level");
     std::string text;
     bool missing = false;
     // .zgroup is optional; when present it must be a Zarr v2 group.
