@@ -138,6 +138,7 @@ bool looksLikeNifti(const uint8_t* b, size_t n) {
     uint32_t be = uint32_t(b[3]) | uint32_t(b[2]) << 8 | uint32_t(b[1]) << 16 | uint32_t(b[0]) << 24;
     return le == 348 || be == 348;
 }
+bool looksLikeDicom(const uint8_t* b, size_t n) { return n >= 132 && std::memcmp(b + 128, "DICM", 4) == 0; }
 bool looksLikeMetaImage(const uint8_t* b, size_t n) {
     std::string_view head(reinterpret_cast<const char*>(b), n < 4096 ? n : 4096);
     for (const char* key : {"ObjectType", "NDims", "DimSize", "ElementType"}) {
@@ -186,6 +187,10 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
     if (::stat(path.c_str(), &st) != 0) return Status::error(path + ": cannot open: " + std::strerror(errno));
     if (S_ISDIR(st.st_mode) && detail::isZarrDirectory(path, limits))
         return detail::readZarr(path, limits, select, out);
+    if (S_ISDIR(st.st_mode)) {  // a DICOM series (dicom_read.cpp)
+        if (Status s = refuseSelection(path, "DICOM series", select); !s.ok()) return s;
+        return detail::readDicom(path, true, limits, out);
+    }
     if (!S_ISREG(st.st_mode)) return Status::error(path + ": not a regular file");
 
     const bool raw_ext = detail::endsWith(path, ".raw") || detail::endsWith(path, ".raw.gz");
@@ -228,6 +233,10 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
     req.limits = &limits;
     req.select = &select;
 
+    if (looksLikeDicom(req.bytes, req.size)) {  // one DICOM file, normally multi-frame
+        if (Status s = refuseSelection(path, "DICOM files", select); !s.ok()) return s;
+        return detail::readDicom(path, false, limits, out);
+    }
     VolumeFormat format = VolumeFormat::Auto;
     if (detail::endsWith(path, ".nrrd") || detail::endsWith(path, ".nhdr"))
         format = VolumeFormat::Nrrd;
@@ -242,7 +251,8 @@ Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const V
     if (format == VolumeFormat::Auto)
         return Status::error(path +
                              ": format: unknown volume format (expected .nrrd, .nhdr, .mhd, .mha, .nii, .nii.gz, "
-                             ".hdr, .vti, NAME_XxYxZ_TYPE.raw or an OME-Zarr .zarr directory)");
+                             ".hdr, .vti, NAME_XxYxZ_TYPE.raw, a DICOM file, a DICOM series directory or an "
+                             "OME-Zarr .zarr directory)");
     if (format == VolumeFormat::Vti) return detail::readVti(req, out);  // reads --array itself
     if (Status s = refuseSelection(path, "NRRD, MetaImage and NIfTI files", select); !s.ok()) return s;
     return dispatch(format, req, out);

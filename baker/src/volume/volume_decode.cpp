@@ -372,6 +372,11 @@ Status cachePayload(ByteSource& src, const PayloadLayout& layout, bool require_e
 
 }  // namespace
 
+Status placedVolumeInfo(const PayloadLayout& layout, const std::string& name, const std::string& field,
+                        VolumeInfo* out) {
+    return placedInfo(layout, name, field, out);
+}
+
 Status decodePayload(ByteSource& src, const PayloadLayout& layout, PayloadEncoding encoding, bool require_end,
                      const std::string& name, const std::string& field, const VolumeLimits& limits,
                      std::unique_ptr<Volume>* out) {

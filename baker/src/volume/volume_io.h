@@ -113,6 +113,11 @@ Status checkDims(const std::array<int64_t, 3>& dims, ScalarType type, const Volu
 // Expected payload bytes (dims must have passed checkDims).
 uint64_t payloadBytes(const PayloadLayout& layout);
 
+// The placed grid (dims, spacing, origin, type) a layout describes, flips and permutations folded in,
+// as decodePayload places it; for readers that fill a ScratchBuffer themselves (DICOM).
+Status placedVolumeInfo(const PayloadLayout& layout, const std::string& name, const std::string& field,
+                        VolumeInfo* out);
+
 enum class PayloadEncoding { Binary, Ascii };
 
 // Decodes exactly payloadBytes(layout) bytes (Binary) or voxelCount numbers (Ascii) from `src`
@@ -168,6 +173,8 @@ Status readRaw(const std::string& path, const RawHints& hints, const VolumeLimit
 bool isZarrDirectory(const std::string& path, const VolumeLimits& limits);
 Status readZarr(const std::string& path, const VolumeLimits& limits, const VolumeSelection& select,
                 std::unique_ptr<Volume>* out);
+// DICOM (dicom_read.cpp): `path` is a directory of one series' slices, or one (multi-frame) file.
+Status readDicom(const std::string& path, bool directory, const VolumeLimits& limits, std::unique_ptr<Volume>* out);
 
 Status errorAt(const std::string& name, const std::string& field, const std::string& problem);
 // The problem text for a non-finite voxel at linear index `index` (x fastest) of a grid of `dims`.
