@@ -3,13 +3,13 @@
 # The top-level CMakeLists instruments every library with -fsanitize=fuzzer-no-link when fuzzers are
 # on, so coverage reaches our readers, not only the entry points.
 #   formats targets: fuzz_asset, fuzz_views_json, fuzz_png (ibvr_formats + ibvr_rayslices)
-#   baker targets:   fuzz_volume_header, fuzz_tf, fuzz_mesh, fuzz_part, fuzz_zarr, fuzz_vti (the baker's readers)
+#   baker targets:   fuzz_volume_header, fuzz_tf, fuzz_mesh, fuzz_part, fuzz_zarr, fuzz_vti, fuzz_dicom (the baker's readers)
 # A fuzz-only build (-DIBVR_BUILD_BAKER=OFF, as scripts/test.sh configures it) does not need CGAL:
 # the baker targets then link ibvr_fuzz_readers, just the reader sources, instead of ibvr_baker.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "IBVR_BUILD_FUZZERS needs clang (CC=clang CXX=clang++)")
 endif()
-set(IBVR_BAKER_FUZZERS fuzz_mesh fuzz_volume_header fuzz_tf fuzz_part fuzz_zarr fuzz_vti)
+set(IBVR_BAKER_FUZZERS fuzz_mesh fuzz_volume_header fuzz_tf fuzz_part fuzz_zarr fuzz_vti fuzz_dicom)
 if(TARGET ibvr_baker)
   set(IBVR_FUZZ_BAKER_LIB ibvr_baker)
 else()
@@ -23,6 +23,7 @@ else()
     ${src}/volume/volume_source.cpp ${src}/volume/volume_layout.cpp ${src}/volume/grid_volume.cpp
     ${src}/volume/zarr_read.cpp
     ${src}/volume/vti_read.cpp
+    ${src}/volume/dicom_read.cpp
     ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
     ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)
@@ -36,6 +37,8 @@ else()
     pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
   endif()
   target_link_libraries(ibvr_fuzz_readers PRIVATE EXPAT::EXPAT PkgConfig::LZ4)
+  find_package(GDCM REQUIRED CONFIG)  # the DICOM reader
+  target_link_libraries(ibvr_fuzz_readers PRIVATE gdcmMSFF)
   ibvr_set_warnings(ibvr_fuzz_readers)
   set(IBVR_FUZZ_BAKER_LIB ibvr_fuzz_readers)
 endif()
@@ -52,3 +55,5 @@ foreach(src ${IBVR_FUZZ_SOURCES})
     target_link_libraries(${name} PRIVATE ibvr_formats ibvr_rayslices ibvr_formats_testing)
   endif()
 endforeach()
+# fuzz_dicom calls the DICOM reader's private entry point (volume/dicom_read.h).
+target_include_directories(fuzz_dicom PRIVATE ${PROJECT_SOURCE_DIR}/baker/src)

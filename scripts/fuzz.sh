@@ -43,6 +43,7 @@ TARGETS=(
   part:tests/corpus/part
   zarr:tests/corpus/zarr
   vti:tests/corpus/vti
+  dicom:tests/corpus/dicom
 )
 if [ -n "$only" ]; then
   sel=()

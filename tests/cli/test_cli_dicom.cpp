@@ -31,9 +31,8 @@ TEST(CliDicom, TruthOfEveryDicomFormIsByteIdenticalToTheNrrd) {
     const std::string bake = ibvr::test::toolPath("ibvr-bake");
     auto truth = [&](const std::string& input, const std::string& png) {
         const std::string err = out + "/" + png + ".err";
-        const int rc = ibvr::test::run(bake + " truth " + input + " --tf " + t + " " + kCamera + " -o " + out + "/" +
-                                           png,
-                                       err);
+        const int rc =
+            ibvr::test::run(bake + " truth " + input + " --tf " + t + " " + kCamera + " -o " + out + "/" + png, err);
         EXPECT_EQ(rc, 0) << input << ": " << ibvr::test::readFileBytes(err);
         return ibvr::test::readFileBytes(out + "/" + png);
     };

@@ -51,9 +51,9 @@ inline std::string dicomInputs(bool* skip, std::string* error) {
 }  // namespace ibvr::test
 
 // Skips the test without IBVR_DATA, fails it when the inputs could not be written.
-#define IBVR_REQUIRE_DICOM(var)                                      \
-    bool var##_skip = false;                                         \
-    std::string var##_error;                                         \
+#define IBVR_REQUIRE_DICOM(var)                                                   \
+    bool var##_skip = false;                                                      \
+    std::string var##_error;                                                      \
     const std::string var = ::ibvr::test::dicomInputs(&var##_skip, &var##_error); \
-    if (var##_skip) GTEST_SKIP() << "IBVR_DATA not set";             \
+    if (var##_skip) GTEST_SKIP() << "IBVR_DATA not set";                          \
     ASSERT_TRUE(var##_error.empty()) << var##_error

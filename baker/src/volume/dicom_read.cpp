@@ -44,6 +44,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -72,7 +73,9 @@ void quietGdcm() {
     });
 }
 
-// An istream over bytes in memory, seekable (GDCM seeks).
+// An istream over bytes in memory, seekable (GDCM seeks). As a file's stream buffer does, it lets a
+// seek go past the end (tellg then says where; reads there find the end): GDCM skips a value it is
+// not asked to read with a seek, and the position after it is how a truncated file shows.
 class MemoryBuf final : public std::streambuf {
 public:
     MemoryBuf(const uint8_t* data, size_t size) {
@@ -83,15 +86,30 @@ public:
 protected:
     pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override {
         if (!(which & std::ios_base::in)) return pos_type(off_type(-1));
-        off_type base = dir == std::ios_base::beg ? 0 : dir == std::ios_base::cur ? gptr() - eback() : egptr() - eback();
+        const off_type here = m_beyond >= 0 ? m_beyond : off_type(gptr() - eback());
+        const off_type base = dir == std::ios_base::beg ? 0 : dir == std::ios_base::cur ? here : egptr() - eback();
+        if (off > 0 && base > std::numeric_limits<off_type>::max() - off) return pos_type(off_type(-1));
         return seekpos(pos_type(base + off), which);
     }
     pos_type seekpos(pos_type pos, std::ios_base::openmode which) override {
         const off_type p = off_type(pos);
-        if (!(which & std::ios_base::in) || p < 0 || p > egptr() - eback()) return pos_type(off_type(-1));
-        setg(eback(), eback() + p, egptr());
+        if (!(which & std::ios_base::in) || p < 0) return pos_type(off_type(-1));
+        const off_type size = egptr() - eback();
+        m_beyond = p > size ? p : -1;
+        setg(eback(), eback() + std::min(p, size), egptr());
         return pos;
     }
+    std::streamsize xsgetn(char* s, std::streamsize n) override {
+        m_beyond = -1;
+        return std::streambuf::xsgetn(s, n);
+    }
+    int_type underflow() override {
+        m_beyond = -1;
+        return traits_type::eof();
+    }
+
+private:
+    off_type m_beyond = -1;  // a position past the end a seek went to
 };
 
 const gdcm::Tag kTransferSyntax(0x0002, 0x0010);
@@ -120,11 +138,11 @@ const gdcm::Tag kPlaneOrientation(0x0020, 0x9116);
 const gdcm::Tag kValueTransformation(0x0028, 0x9145);
 
 const std::set<gdcm::Tag>& headerTags() {
-    static const std::set<gdcm::Tag> tags = {
-        kSopClass,     kSeriesDescription, kSeriesUid,    kPosition,       kOrientation, kSamples,
-        kPhotometric,  kFrames,            kRows,         kColumns,        kPixelSpacing, kBitsAllocated,
-        kBitsStored,   kHighBit,           kPixelRepresentation, kIntercept, kSlope,      kSharedGroups,
-        kPerFrameGroups};
+    static const std::set<gdcm::Tag> tags = {kSopClass,    kSeriesDescription, kSeriesUid,           kPosition,
+                                             kOrientation, kSamples,           kPhotometric,         kFrames,
+                                             kRows,        kColumns,           kPixelSpacing,        kBitsAllocated,
+                                             kBitsStored,  kHighBit,           kPixelRepresentation, kIntercept,
+                                             kSlope,       kSharedGroups,      kPerFrameGroups};
     return tags;
 }
 
@@ -147,9 +165,9 @@ Status decimals(const gdcm::DataSet& ds, const gdcm::Tag& tag, const char* field
     if (s.empty()) return Status::success();
     const auto parts = split(s, "\\", false);
     if (parts.size() != count)
-        return errorAt(where, field,
-                       quoteForMessage(s) + " has " + std::to_string(parts.size()) + " values, not " +
-                           std::to_string(count));
+        return errorAt(
+            where, field,
+            quoteForMessage(s) + " has " + std::to_string(parts.size()) + " values, not " + std::to_string(count));
     for (size_t i = 0; i < count; ++i)
         if (!parseDouble(trim(parts[i]), &out[i]))
             return errorAt(where, field, quoteForMessage(s) + ": " + quoteForMessage(parts[i]) + " is not a number");
@@ -184,7 +202,8 @@ Status frameGeometry(const std::vector<const gdcm::DataSet*>& position_sets,
     const std::string where = f->where();
     for (const gdcm::DataSet* ds : position_sets) {
         if (!ds || f->have_position) continue;
-        if (Status s = decimals(*ds, kPosition, "ImagePositionPatient", 3, where, f->position.data(), &f->have_position);
+        if (Status s =
+                decimals(*ds, kPosition, "ImagePositionPatient", 3, where, f->position.data(), &f->have_position);
             !s.ok())
             return s;
     }
@@ -197,7 +216,8 @@ Status frameGeometry(const std::vector<const gdcm::DataSet*>& position_sets,
     }
     for (const gdcm::DataSet* ds : spacing_sets) {
         if (!ds || f->have_spacing) continue;
-        if (Status s = decimals(*ds, kPixelSpacing, "PixelSpacing", 2, where, f->pixel_spacing.data(), &f->have_spacing);
+        if (Status s =
+                decimals(*ds, kPixelSpacing, "PixelSpacing", 2, where, f->pixel_spacing.data(), &f->have_spacing);
             !s.ok())
             return s;
     }
@@ -372,9 +392,9 @@ Status decodePixels(std::istream& is, const DicomFrame& f, uint8_t* dst, uint64_
         gdcm::Reader lengths;
         lengths.SetStream(is);
         if (size < 0 || !lengths.ReadSelectedTags({pixel_tag}, false))
-            return errorAt(f.file, "PixelData", "GDCM cannot read the file up to its pixel data (truncated or corrupt)");
-        if (!lengths.GetFile().GetDataSet().FindDataElement(pixel_tag))
-            return errorAt(f.file, "PixelData", "missing");
+            return errorAt(f.file, "PixelData",
+                           "GDCM cannot read the file up to its pixel data (truncated or corrupt)");
+        if (!lengths.GetFile().GetDataSet().FindDataElement(pixel_tag)) return errorAt(f.file, "PixelData", "missing");
         const gdcm::VL vl = lengths.GetFile().GetDataSet().GetDataElement(pixel_tag).GetVL();
         if (!vl.IsUndefined()) {
             const std::streamoff end = is.tellg();
@@ -398,9 +418,9 @@ Status decodePixels(std::istream& is, const DicomFrame& f, uint8_t* dst, uint64_
     reader.SetStream(is);
     try {
         if (!reader.Read())
-            return errorAt(f.file, "PixelData",
-                           "GDCM cannot read the image (truncated or corrupt; transfer syntax " +
-                               tsText(f.transfer_syntax) + ")");
+            return errorAt(
+                f.file, "PixelData",
+                "GDCM cannot read the image (truncated or corrupt; transfer syntax " + tsText(f.transfer_syntax) + ")");
         const gdcm::Image& img = reader.GetImage();
         const gdcm::PixelFormat& pf = img.GetPixelFormat();
         const unsigned* d = img.GetDimensions();
@@ -521,9 +541,7 @@ Status decodeSeries(const std::vector<DicomFrame>& frames, const DicomPlan& plan
 
 }  // namespace
 
-std::string DicomFrame::where() const {
-    return frames_in_file > 1 ? file + " frame " + std::to_string(frame) : file;
-}
+std::string DicomFrame::where() const { return frames_in_file > 1 ? file + " frame " + std::to_string(frame) : file; }
 
 Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string& name, const VolumeLimits& limits,
                        DicomPlan* out) {
@@ -547,13 +565,12 @@ Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string&
                        std::to_string(f0.bits_stored) + " is not between 1 and BitsAllocated " +
                            std::to_string(f0.bits_allocated));
     if (f0.high_bit != f0.bits_stored - 1)
-        return errorAt(w0, "HighBit",
-                       std::to_string(f0.high_bit) + " is not BitsStored - 1 (" + std::to_string(f0.bits_stored - 1) +
-                           ")");
+        return errorAt(
+            w0, "HighBit",
+            std::to_string(f0.high_bit) + " is not BitsStored - 1 (" + std::to_string(f0.bits_stored - 1) + ")");
     if (f0.pixel_representation != 0 && f0.pixel_representation != 1)
         return errorAt(w0, "PixelRepresentation", std::to_string(f0.pixel_representation) + " is neither 0 nor 1");
-    if (f0.rows < 1 || f0.columns < 1)
-        return errorAt(w0, f0.rows < 1 ? "Rows" : "Columns", "missing or zero");
+    if (f0.rows < 1 || f0.columns < 1) return errorAt(w0, f0.rows < 1 ? "Rows" : "Columns", "missing or zero");
     if (!f0.have_orientation) return errorAt(w0, "ImageOrientationPatient", "missing");
     if (!f0.have_spacing) return errorAt(w0, "PixelSpacing", "missing");
     for (int i = 0; i < 2; ++i)
@@ -574,15 +591,15 @@ Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string&
         if (!f.have_orientation) return errorAt(w, "ImageOrientationPatient", "missing");
         if (!f.have_spacing) return errorAt(w, "PixelSpacing", "missing");
         for (int i = 0; i < 3; ++i)
-            if (!std::isfinite(f.position[size_t(i)]))
-                return errorAt(w, "ImagePositionPatient", "not finite");
+            if (!std::isfinite(f.position[size_t(i)])) return errorAt(w, "ImagePositionPatient", "not finite");
         if (f.rows != f0.rows) return differs("Rows", std::to_string(f.rows), std::to_string(f0.rows));
         if (f.columns != f0.columns) return differs("Columns", std::to_string(f.columns), std::to_string(f0.columns));
         if (f.samples_per_pixel != f0.samples_per_pixel)
             return differs("SamplesPerPixel", std::to_string(f.samples_per_pixel),
                            std::to_string(f0.samples_per_pixel));
         if (f.photometric != f0.photometric)
-            return differs("PhotometricInterpretation", quoteForMessage(f.photometric), quoteForMessage(f0.photometric));
+            return differs("PhotometricInterpretation", quoteForMessage(f.photometric),
+                           quoteForMessage(f0.photometric));
         if (f.bits_allocated != f0.bits_allocated)
             return differs("BitsAllocated", std::to_string(f.bits_allocated), std::to_string(f0.bits_allocated));
         if (f.bits_stored != f0.bits_stored)
@@ -600,8 +617,7 @@ Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string&
             if (!(std::fabs(f.pixel_spacing[size_t(i)] - f0.pixel_spacing[size_t(i)]) <=
                   1e-4 * f0.pixel_spacing[size_t(i)]))
                 return differs("PixelSpacing", vecText(f.pixel_spacing.data(), 2), vecText(f0.pixel_spacing.data(), 2));
-        if (f.slope != f0.slope)
-            return differs("RescaleSlope", std::to_string(f.slope), std::to_string(f0.slope));
+        if (f.slope != f0.slope) return differs("RescaleSlope", std::to_string(f.slope), std::to_string(f0.slope));
         if (f.intercept != f0.intercept)
             return differs("RescaleIntercept", std::to_string(f.intercept), std::to_string(f0.intercept));
     }
@@ -707,8 +723,8 @@ Status readDicomMemory(const uint8_t* data, size_t size, const std::string& name
     if (Status s = parseDicomHeaders(data, size, name, limits, &frames); !s.ok()) return s;
     DicomPlan plan;
     if (Status s = planDicomSeries(frames, name, limits, &plan); !s.ok()) return s;
-    const uint64_t voxels = uint64_t(plan.layout.file_dims[0]) * uint64_t(plan.layout.file_dims[1]) *
-                            uint64_t(plan.layout.file_dims[2]);
+    const uint64_t voxels =
+        uint64_t(plan.layout.file_dims[0]) * uint64_t(plan.layout.file_dims[1]) * uint64_t(plan.layout.file_dims[2]);
     if (voxels > limits.max_voxels)
         return errorAt(name, "Columns, Rows, slices",
                        std::to_string(voxels) + " voxels, more than the limit of " + std::to_string(limits.max_voxels) +
@@ -740,8 +756,9 @@ Status readDicom(const std::string& path, bool directory, const VolumeLimits& li
             if (!it->is_regular_file(ec2)) continue;  // sub-directories, links to nowhere, sockets
             if (files.size() == kMaxSeriesFiles)
                 return errorAt(path, "directory",
-                               "more than " + std::to_string(kMaxSeriesFiles) + " files; a series directory holds one "
-                                                                                "series' slices");
+                               "more than " + std::to_string(kMaxSeriesFiles) +
+                                   " files; a series directory holds one "
+                                   "series' slices");
             files.push_back(it->path().string());
         }
         std::sort(files.begin(), files.end());  // deterministic messages; slice order comes from positions
@@ -755,7 +772,8 @@ Status readDicom(const std::string& path, bool directory, const VolumeLimits& li
     size_t skipped = 0;
     for (const std::string& file : files) {
         struct stat st {};
-        if (::stat(file.c_str(), &st) != 0) return errorAt(file, "file", std::string("cannot open: ") + std::strerror(errno));
+        if (::stat(file.c_str(), &st) != 0)
+            return errorAt(file, "file", std::string("cannot open: ") + std::strerror(errno));
         if (uint64_t(st.st_size) > max_file)
             return errorAt(file, "file",
                            std::to_string(st.st_size) + " bytes, more than the limit of " + std::to_string(max_file));
@@ -790,8 +808,8 @@ Status readDicom(const std::string& path, bool directory, const VolumeLimits& li
     }
     if (series.empty())
         return errorAt(path, "directory",
-                       "no DICOM image files (" + std::to_string(files.size()) + " files, " +
-                           std::to_string(skipped) + " of them skipped as not DICOM or not an image)");
+                       "no DICOM image files (" + std::to_string(files.size()) + " files, " + std::to_string(skipped) +
+                           " of them skipped as not DICOM or not an image)");
     if (series.size() > 1) {
         std::string list;
         for (const auto& [uid, frames] : series) {
@@ -802,9 +820,9 @@ Status readDicom(const std::string& path, bool directory, const VolumeLimits& li
                     quoteForMessage(description[uid].empty() ? "(no description)" : description[uid]) + " with " +
                     std::to_string(names.size()) + " file" + (names.size() == 1 ? "" : "s");
         }
-        return errorAt(path, "SeriesInstanceUID",
-                       std::to_string(series.size()) +
-                           " series in one directory (give a directory holding one series): " + list);
+        return errorAt(
+            path, "SeriesInstanceUID",
+            std::to_string(series.size()) + " series in one directory (give a directory holding one series): " + list);
     }
     const std::vector<DicomFrame>& frames = series.begin()->second;
     DicomPlan plan;

@@ -24,10 +24,10 @@ struct DicomFrame {
     int bits_allocated = 0, bits_stored = 0, high_bit = -1, pixel_representation = 0, samples_per_pixel = 1;
     std::string photometric;
     bool have_position = false, have_orientation = false, have_spacing = false;
-    std::array<double, 3> position{0, 0, 0};        // ImagePositionPatient (mm, LPS)
+    std::array<double, 3> position{0, 0, 0};              // ImagePositionPatient (mm, LPS)
     std::array<double, 6> orientation{0, 0, 0, 0, 0, 0};  // ImageOrientationPatient: row dir, column dir
-    std::array<double, 2> pixel_spacing{0, 0};      // PixelSpacing: between rows \ between columns
-    double slope = 1.0, intercept = 0.0;             // RescaleSlope / RescaleIntercept
+    std::array<double, 2> pixel_spacing{0, 0};            // PixelSpacing: between rows \ between columns
+    double slope = 1.0, intercept = 0.0;                  // RescaleSlope / RescaleIntercept
     // "<file>" or "<file> frame N" for messages.
     std::string where() const;
 };
