@@ -1,4 +1,5 @@
-// ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw, OME-Zarr, VTK .vti).
+// ibvr/baker/volume.h: scalar volumes and their readers (NRRD, MetaImage, NIfTI-1, raw, OME-Zarr, VTK .vti,
+// DICOM).
 // World placement (docs/cli.md, "World space"): voxel (i,j,k) sits at origin + (i*sx, j*sy, k*sz),
 // node-centred; the box is [origin, origin + (N-1)*spacing]. A file without an origin is placed with
 // its box centred on the world origin. Axis-aligned `space directions` are honoured (a negative
@@ -35,6 +36,12 @@
 //     both byte orders; Int8..UInt32, Float32, Float64 scalars; WholeExtent + Origin + Spacing +
 //     axis-aligned Direction; the active point scalars or VolumeSelection::array. Refused: several
 //     pieces, cell data, vectors, 64-bit integers, LZMA, oblique directions (vti_read.cpp).
+//   DICOM (through GDCM): a directory of one series' slices, or one (multi-frame) file with "DICM" at
+//     byte 128; uint8/int8/uint16/int16, MONOCHROME1/2, Rescale Slope/Intercept applied, raw and
+//     every compressed transfer syntax GDCM decodes. Slices ordered by ImagePositionPatient along the
+//     slice normal, spacing from the positions; placed in patient LPS mm as written (docs/cli.md,
+//     "DICOM inputs", also for how that relates to NRRD `space`). Axis-aligned orientations only.
+//     Decoded once into a scratch buffer in the stored type (as compressed data below).
 //
 // Storage (docs/volumes.md, "Volumes larger than memory"): voxels keep their file's type.
 //   - Uncompressed binary data in a file (raw NRRD attached or detached, MetaImage raw, .nii, .img,
@@ -164,7 +171,8 @@ struct VolumeSelection {
 };
 
 // Loads any supported volume by extension/magic: .nrrd/.nhdr, .mhd/.mha, .nii/.nii.gz, .hdr, .vti, .raw,
-// or an OME-Zarr directory (`select.level` picks its resolution level, `select.array` a .vti array).
+// a DICOM file ("DICM" at byte 128), an OME-Zarr directory (`select.level` picks its resolution level,
+// `select.array` a .vti array) or any other directory (a DICOM series).
 // With `raw` given (dims and type set), the file is read as raw voxels whatever its name.
 Status loadVolume(const std::string& path, std::unique_ptr<Volume>* out, const VolumeLimits& limits = {},
                   const RawHints* raw = nullptr, const VolumeSelection& select = {});
