@@ -24,8 +24,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const ibvr::baker::VolumeInfo& info = volume->info();
         if (info.voxelCount() > limits.max_voxels || !(info.value_min <= info.value_max)) std::abort();
         float corner = 0;
-        if (!volume->readBox(info.dims[0] - 1, info.dims[1] - 1, info.dims[2] - 1, 1, 1, 1, &corner).ok())
-            std::abort();
+        if (!volume->readBox(info.dims[0] - 1, info.dims[1] - 1, info.dims[2] - 1, 1, 1, 1, &corner).ok()) std::abort();
         if (corner < info.value_min || corner > info.value_max) std::abort();
     } else if (s.message.rfind("fuzz", 0) != 0 || s.message.find('\n') != std::string::npos) {
         std::abort();  // every message is one line naming the input

@@ -81,6 +81,8 @@ run_one() {
   # A target stops at its first finding (crash, hang, leak, out of memory) and writes it to the
   # artifact directory; the summary below counts it.
   local rc=0
+  # Leaks inside system libraries (GDCM) are suppressed as in the sanitizer test build (tests/lsan.supp).
+  LSAN_OPTIONS="suppressions=$root/tests/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}" \
   "$work/build/fuzz/fuzz_$name" -max_total_time="$seconds" -timeout="$timeout_s" -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$artifacts/" "${dirs[@]}" >"$log" 2>&1 || rc=$?
   echo "$rc" >"$work/fuzz_$name.rc"

@@ -46,8 +46,8 @@ TEST(DicomCorpus, Replays) {
         const std::string name = p.filename().string();
         const std::string bytes = ibvr::test::readFileBytes(p.string());
         std::unique_ptr<Volume> v;
-        const Status s = detail::readDicomMemory(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), name,
-                                                 limits, &v);
+        const Status s =
+            detail::readDicomMemory(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), name, limits, &v);
         if (name.rfind("ok_", 0) == 0) {
             EXPECT_TRUE(s.ok()) << name << ": " << s.message;
         }
