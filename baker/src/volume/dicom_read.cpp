@@ -17,8 +17,10 @@
 // Refused, each with one line naming the file and the field: several series in one directory (each
 // named), unequal sizes, pixel formats, orientations, spacings or rescales, a missing slice (a gap
 // in the positions), duplicate positions, oblique orientations, colour, transfer syntaxes GDCM
-// cannot decode, truncated files. Files GDCM cannot read as DICOM (README) and DICOM files without
-// an image (DICOMDIR) are skipped, unless they carry the "DICM" preamble and still fail to read.
+// cannot decode, truncated files, deflated data sets, malformed element structures (StructureCheck,
+// run before GDCM sees the bytes: GDCM asserts or crashes on some). Files that are not DICOM
+// (README) and DICOM files without an image (DICOMDIR) are skipped, unless they carry the "DICM"
+// preamble and still fail to read. Files are memory-mapped and read by GDCM from the mapping.
 #include "dicom_read.h"
 
 #include "grid_volume.h"
