@@ -74,9 +74,10 @@ formats::Status parseClips(const std::vector<std::string>& clips, std::vector<st
 
 void addVolumeOptions(CLI::App& app, std::string* volume, baker::VolumeSelection* select, bool level_alias) {
     app.add_option("volume", *volume,
-                   "volume file (.nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw) or an OME-Zarr .zarr directory")
+                   "volume: .nrrd/.nhdr, .mhd/.mha, .nii[.gz], .raw, .vti or a DICOM file, a DICOM series "
+                   "directory, or an OME-Zarr .zarr directory")
         ->required();
-    app.add_option("--array", select->array, "the named data array of an input that holds several");
+    app.add_option("--array", select->array, "the named data array of an input that holds several (.vti point data)");
     // `bake` (and `recut`) spend --level on the zstd level, so there only the long name selects.
     app.add_option(level_alias ? "--resolution-level,--level" : "--resolution-level", select->level,
                    "the resolution level of a multiscale input (0 = full resolution)")

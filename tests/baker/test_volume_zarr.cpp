@@ -361,7 +361,8 @@ TEST(VolumeZarr, ADirectoryIsZarrByNameOrByItsZattrs) {
     const std::string empty = ibvr::test::makeTempDir("zarr_notzarr");
     s = loadVolume(empty, &v);
     EXPECT_FALSE(s.ok());
-    EXPECT_NE(s.message.find("not a regular file"), std::string::npos) << s.message;
+    // Any other directory is read as a DICOM series, which this one is not either.
+    EXPECT_NE(s.message.find("no DICOM image files"), std::string::npos) << s.message;
 }
 
 // ---- The fuzz corpus -----------------------------------------------------------------------------
