@@ -81,9 +81,16 @@ run_one() {
   # A target stops at its first finding (crash, hang, leak, out of memory) and writes it to the
   # artifact directory; the summary below counts it.
   local rc=0
+  # The DICOM reader runs GDCM in a child process with its address space capped, but not under
+  # AddressSanitizer (its shadow memory needs the whole space): there GDCM may allocate, and
+  # zero-fill, a 32-bit value length (4 GiB) for a hostile file before it fails
+  # (tests/corpus/dicom_gdcm_findings/README.md), which takes ~9 s. That known GDCM behaviour is
+  # allowed for the DICOM target (memory and time), so that its runs look for everything else.
+  local rss=2048 t=$timeout_s
+  [ "$name" = dicom ] && rss=4608 t=$((timeout_s > 20 ? timeout_s : 20))
   # Leaks inside system libraries (GDCM) are suppressed as in the sanitizer test build (tests/lsan.supp).
   LSAN_OPTIONS="suppressions=$root/tests/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}" \
-  "$work/build/fuzz/fuzz_$name" -max_total_time="$seconds" -timeout="$timeout_s" -rss_limit_mb=2048 \
+  "$work/build/fuzz/fuzz_$name" -max_total_time="$seconds" -timeout="$t" -rss_limit_mb="$rss" \
     -print_final_stats=1 -artifact_prefix="$artifacts/" "${dirs[@]}" >"$log" 2>&1 || rc=$?
   echo "$rc" >"$work/fuzz_$name.rc"
 }

@@ -40,6 +40,11 @@ TEST(DicomCorpus, Replays) {
         {"bad_oblique.dcm", "ImageOrientationPatient: (0.8,0.6,0,-0.6,0.8,0) is oblique"},
         {"bad_single_frame.dcm", "series: one slice"},
         {"bad_truncated.dcm", "PixelData: truncated"},
+        // GDCM's JPEG-LS codec asserts (aborts) on it: the decoding process dies, the read fails.
+        {"bad_fuzz_gdcm_jpegls_assert.dcm", "PixelData: GDCM died reading it (signal 6)"},
+        // GDCM re-reads it as big endian and asks for a 3 GB value: the capped reading process
+        // cannot have it (under AddressSanitizer, which caps nothing, GDCM's own read then fails).
+        {"bad_fuzz_gdcm_big_endian_retry.dcm", "header"},
     };
     int ok = 0, bad = 0;
     for (const fs::path& p : files) {

@@ -39,9 +39,16 @@
 #include <gdcmTrace.h>
 #include <gdcmTransferSyntax.h>
 
+#include <sys/mman.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -740,6 +747,249 @@ Status decodePixels(std::istream& is, const DicomFrame& f, uint8_t* dst, uint64_
     return Status::success();
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+#define IBVR_DICOM_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define IBVR_DICOM_ASAN 1
+#endif
+#endif
+#ifdef IBVR_DICOM_ASAN
+#include <sanitizer/common_interface_defs.h>
+#endif
+
+// GDCM in a child process. GDCM, as Debian builds it, asserts (aborts) or crashes on some hostile
+// input (a JPEG-LS stream larger than its frame), and re-reading a data set it failed to read as
+// big endian it can allocate a value's 32-bit length (4 GiB) for a file of a kilobyte (both found by
+// fuzz_dicom; tests/corpus/dicom_gdcm_findings). No check of ours foresees every such path, so each
+// file's headers and pixels are read by a child process that writes its result into memory shared
+// with this one: a child that dies is one line naming the file and the signal, never a dead bake,
+// and the child's address space is capped (not under AddressSanitizer, whose shadow memory needs
+// it all) so no length field makes it allocate without bound. One fork per file read, before the
+// bake's own threads start; the cost is a fraction of a millisecond.
+//
+// `work` writes at most `capacity` bytes at the pointer it gets and returns its Status; `take` gets
+// those bytes in this process and whether work succeeded (a failing work may still leave facts
+// there), unless the child died; the result is work's error, or take's.
+Status isolated(const std::string& file, const char* field, size_t capacity, uint64_t memory_cap,
+                const std::function<Status(uint8_t*)>& work,
+                const std::function<Status(const uint8_t*, bool ok)>& take) {
+    constexpr size_t kMessage = 4096;  // the child's status line, after its output
+    const size_t shared_size = capacity + kMessage;
+    void* shared = ::mmap(nullptr, shared_size, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (shared == MAP_FAILED) return errorAt(file, field, "out of memory for the decoded data");
+    struct Unmap {
+        void* p;
+        size_t n;
+        ~Unmap() { ::munmap(p, n); }
+    } unmap{shared, shared_size};
+    uint8_t* output = static_cast<uint8_t*>(shared);
+    char* message = reinterpret_cast<char*>(output + capacity);
+    message[0] = 0;
+    std::fflush(nullptr);
+    const pid_t pid = ::fork();
+    if (pid < 0) {  // no process to spare: do it here
+        const Status st = work(output);
+        const Status taken = take(output, st.ok());
+        return st.ok() ? taken : st;
+    }
+    if (pid == 0) {
+        // A crash here is the parent's error to report, not a crash of the process: no handler
+        // (a sanitizer's or a fuzzer's) may report it or write it down as its own.
+        for (int sig : {SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGTRAP}) std::signal(sig, SIG_DFL);
+#ifdef IBVR_DICOM_ASAN
+        __sanitizer_set_death_callback([] { ::_exit(3); });
+        (void)memory_cap;
+#else
+        struct rlimit rl;
+        if (::getrlimit(RLIMIT_AS, &rl) == 0) {
+            rl.rlim_cur = std::min<rlim_t>(rl.rlim_max, rlim_t(memory_cap));
+            ::setrlimit(RLIMIT_AS, &rl);
+        }
+#endif
+        Status st;
+        try {
+            st = work(output);
+        } catch (...) {
+            st = errorAt(file, field, "GDCM ran out of memory (corrupt or hostile lengths)");
+        }
+        const std::string m = st.ok() ? std::string("K") : "E" + st.message;
+        std::memcpy(message, m.data(), std::min(m.size(), kMessage - 1));
+        message[std::min(m.size(), kMessage - 1)] = 0;
+        ::_exit(0);
+    }
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    if (WIFSIGNALED(status))
+        return errorAt(
+            file, field,
+            "GDCM died reading it (signal " + std::to_string(WTERMSIG(status)) + "): corrupt or hostile data");
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || (message[0] != 'K' && message[0] != 'E'))
+        return errorAt(file, field, "GDCM's reading process failed (corrupt or hostile data)");
+    const bool ok = message[0] == 'K';
+    const Status taken = take(output, ok);
+    return ok ? taken : Status::error(std::string(message + 1));
+}
+
+// The address space a child reading `bytes` of input may use: GDCM's copies of it and room for its
+// codecs and tables.
+uint64_t childMemoryCap(uint64_t bytes) {
+    return std::min<uint64_t>(uint64_t(1) << 46, 4 * bytes + (uint64_t(1) << 30));
+}
+
+Status decodePixelsIsolated(std::istream& is, const DicomFrame& f, uint8_t* dst, uint64_t bytes) {
+    return isolated(
+        f.file, "PixelData", size_t(bytes), childMemoryCap(bytes),
+        [&](uint8_t* out) { return decodePixels(is, f, out, bytes); },
+        [&](const uint8_t* out, bool ok) {
+            if (ok) std::memcpy(dst, out, size_t(bytes));
+            return Status::success();
+        });
+}
+
+// Frame records through the shared memory of isolated(): a count, then per record its fields
+// (strings as a length and bytes), preceded by the not-DICOM flag.
+class RecordWriter {
+public:
+    RecordWriter(uint8_t* p, size_t n) : m_p(p), m_end(p + n) {}
+    template <typename T>
+    void pod(const T& v) {
+        bytes(&v, sizeof v);
+    }
+    void str(const std::string& v) {
+        pod(uint32_t(v.size()));
+        bytes(v.data(), v.size());
+    }
+    bool ok() const { return m_ok; }
+
+private:
+    void bytes(const void* d, size_t n) {
+        if (!m_ok || n > size_t(m_end - m_p)) {
+            m_ok = false;
+            return;
+        }
+        std::memcpy(m_p, d, n);
+        m_p += n;
+    }
+    uint8_t* m_p;
+    uint8_t* m_end;
+    bool m_ok = true;
+};
+class RecordReader {
+public:
+    RecordReader(const uint8_t* p, size_t n) : m_p(p), m_end(p + n) {}
+    template <typename T>
+    void pod(T* v) {
+        bytes(v, sizeof *v);
+    }
+    void str(std::string* v) {
+        uint32_t n = 0;
+        pod(&n);
+        if (!m_ok || n > size_t(m_end - m_p)) {
+            m_ok = false;
+            return;
+        }
+        v->assign(reinterpret_cast<const char*>(m_p), n);
+        m_p += n;
+    }
+    bool ok() const { return m_ok; }
+
+private:
+    void bytes(void* d, size_t n) {
+        if (!m_ok || n > size_t(m_end - m_p)) {
+            m_ok = false;
+            return;
+        }
+        std::memcpy(d, m_p, n);
+        m_p += n;
+    }
+    const uint8_t* m_p;
+    const uint8_t* m_end;
+    bool m_ok = true;
+};
+
+template <typename IO, typename Frame>
+void frameFields(IO& io, Frame& f) {
+    io.str(f.file);
+    io.pod(f.frame);
+    io.pod(f.frames_in_file);
+    io.str(f.series_uid);
+    io.str(f.series_description);
+    io.str(f.transfer_syntax);
+    io.pod(f.rows);
+    io.pod(f.columns);
+    io.pod(f.bits_allocated);
+    io.pod(f.bits_stored);
+    io.pod(f.high_bit);
+    io.pod(f.pixel_representation);
+    io.pod(f.samples_per_pixel);
+    io.str(f.photometric);
+    io.pod(f.have_position);
+    io.pod(f.have_orientation);
+    io.pod(f.have_spacing);
+    io.pod(f.position);
+    io.pod(f.orientation);
+    io.pod(f.pixel_spacing);
+    io.pod(f.slope);
+    io.pod(f.intercept);
+}
+struct PodWriter {  // RecordWriter's interface over const fields
+    RecordWriter& w;
+    template <typename T>
+    void pod(const T& v) {
+        w.pod(v);
+    }
+    void str(const std::string& v) { w.str(v); }
+};
+struct PodReader {
+    RecordReader& r;
+    template <typename T>
+    void pod(T& v) {
+        r.pod(&v);
+    }
+    void str(std::string& v) { r.str(&v); }
+};
+
+// readHeaders in a child (isolated()): `input_bytes` is the file's size, which bounds what GDCM
+// should need.
+Status readHeadersIsolated(std::istream& is, const std::string& name, const VolumeLimits& limits, bool* not_dicom,
+                           std::vector<DicomFrame>* out, uint64_t input_bytes) {
+    constexpr size_t kRecordsBytes = size_t(64) << 20;  // 64 MiB of frame records at most
+    out->clear();
+    *not_dicom = false;
+    return isolated(
+        name, "header", kRecordsBytes, childMemoryCap(input_bytes),
+        [&](uint8_t* shared) {
+            bool nd = false;
+            std::vector<DicomFrame> frames;
+            const Status st = readHeaders(is, name, limits, &nd, &frames);
+            RecordWriter w(shared, kRecordsBytes);
+            PodWriter pw{w};
+            w.pod(uint8_t(nd ? 1 : 0));
+            w.pod(uint64_t(frames.size()));
+            for (const DicomFrame& f : frames) frameFields(pw, f);
+            if (st.ok() && !w.ok()) return errorAt(name, "header", "too many frames to describe");
+            return st;
+        },
+        [&](const uint8_t* shared, bool ok) {
+            RecordReader r(shared, kRecordsBytes);
+            PodReader pr{r};
+            uint8_t nd = 0;
+            uint64_t count = 0;
+            r.pod(&nd);
+            r.pod(&count);
+            *not_dicom = nd != 0;
+            if (!ok) return Status::success();
+            if (!r.ok() || count > kRecordsBytes / 64)
+                return errorAt(name, "header", "the reading process's records are damaged");
+            out->resize(size_t(count));
+            for (DicomFrame& f : *out) frameFields(pr, f);
+            if (!r.ok()) return errorAt(name, "header", "the reading process's records are damaged");
+            return Status::success();
+        });
+}
+
 // Keeps the BitsStored low bits of each sample, sign-extended when signed (bits above HighBit may
 // hold overlays or garbage; GDCM's raw codec leaves them to the caller).
 void fixStoredBits(uint8_t* p, uint64_t samples, int bits_allocated, int bits_stored, bool is_signed) {
@@ -806,7 +1056,7 @@ Status decodeSeries(const std::vector<DicomFrame>& frames, const DicomPlan& plan
     if (one_file) {
         std::unique_ptr<std::istream> is;
         if (Status s = open(frames.front(), &is); !s.ok()) return s;
-        if (Status s = decodePixels(*is, frames.front(), buffer.data(), total); !s.ok()) return s;
+        if (Status s = decodePixelsIsolated(*is, frames.front(), buffer.data(), total); !s.ok()) return s;
         std::vector<size_t> frame_of_slot(plan.order.size());
         for (size_t k = 0; k < plan.order.size(); ++k) frame_of_slot[k] = frames[plan.order[k]].frame;
         if (Status s = permuteSlices(buffer.data(), slice_bytes, frame_of_slot, name); !s.ok()) return s;
@@ -815,7 +1065,8 @@ Status decodeSeries(const std::vector<DicomFrame>& frames, const DicomPlan& plan
             const DicomFrame& f = frames[plan.order[k]];
             std::unique_ptr<std::istream> is;
             if (Status s = open(f, &is); !s.ok()) return s;
-            if (Status s = decodePixels(*is, f, buffer.data() + k * slice_bytes, slice_bytes); !s.ok()) return s;
+            if (Status s = decodePixelsIsolated(*is, f, buffer.data() + k * slice_bytes, slice_bytes); !s.ok())
+                return s;
         }
     }
     fixStoredBits(buffer.data(), total / scalarTypeSize(layout.type), int(scalarTypeSize(layout.type)) * 8,
@@ -1008,7 +1259,7 @@ Status parseDicomHeaders(const uint8_t* data, size_t size, const std::string& na
     bool not_dicom = false;
     std::unique_ptr<BytesStream> is;
     if (Status s = checkedStream(nullptr, data, size, name, &not_dicom, &is); !s.ok()) return s;
-    return readHeaders(*is, name, limits, &not_dicom, out);
+    return readHeadersIsolated(*is, name, limits, &not_dicom, out, size);
 }
 
 Status readDicomMemory(const uint8_t* data, size_t size, const std::string& name, const VolumeLimits& limits,
@@ -1074,7 +1325,7 @@ Status readDicom(const std::string& path, bool directory, const VolumeLimits& li
         std::unique_ptr<BytesStream> is;
         Status s = mappedStream(file, &not_dicom, &is);
         if (s.ok()) {
-            s = readHeaders(*is, file, limits, &not_dicom, &frames);
+            s = readHeadersIsolated(*is, file, limits, &not_dicom, &frames, uint64_t(st.st_size));
             if (!s.ok() && not_dicom && is) not_dicom = !hasDicmPreambleOf(file);
         }
         if (!s.ok()) {
