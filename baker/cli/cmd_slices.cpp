@@ -54,12 +54,7 @@ struct SlicesOptions {
 // false, or the headlight's terms (as the bake records them).
 nlohmann::json shadingJson(const baker::ShadingParams& sp) {
     if (!sp.enabled) return false;
-    return {{"model", "headlight"},
-            {"ambient", sp.ambient},
-            {"diffuse", sp.diffuse},
-            {"specular", sp.specular},
-            {"specular_power", sp.specular_power},
-            {"flat_gradient", sp.flat_gradient}};
+    return nlohmann::json::parse(baker::shadingToJson(sp));
 }
 
 // Everything the bytes of a slice run depend on, for its run id (slice_progress.h): the whole

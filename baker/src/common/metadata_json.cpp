@@ -55,3 +55,9 @@ bool parseUntrusted(std::string_view text, json* out) {
 }
 
 }  // namespace ibvr::baker::detail
+
+namespace ibvr::baker {
+
+std::string shadingToJson(const ShadingParams& shading) { return detail::shadingJson(shading).dump(); }
+
+}  // namespace ibvr::baker

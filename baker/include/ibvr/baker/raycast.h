@@ -63,6 +63,10 @@ struct ShadingParams {
     float flat_gradient = 1e-3f;
 };
 
+// The terms as the bake and the slice sets record them: a JSON object {"model": "headlight",
+// "ambient", "diffuse", "specular", "specular_power", "flat_gradient"} as text.
+std::string shadingToJson(const ShadingParams& shading);
+
 struct RenderParams {
     double step = 0.0;                        // <= 0: half the smallest spacing
     unsigned threads = 0;                     // 0: all cores
