@@ -88,6 +88,7 @@ run_one() {
   # allowed for the DICOM target (memory and time), so that its runs look for everything else.
   local rss=2048 t=$timeout_s
   [ "$name" = dicom ] && rss=4608 t=$((timeout_s > 20 ? timeout_s : 20))
+  # (libFuzzer notes an input over 10 s as a slow unit; that is what the dicom target allows.)
   # Leaks inside system libraries (GDCM) are suppressed as in the sanitizer test build (tests/lsan.supp).
   LSAN_OPTIONS="suppressions=$root/tests/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}" \
   "$work/build/fuzz/fuzz_$name" -max_total_time="$seconds" -timeout="$t" -rss_limit_mb="$rss" \
@@ -110,13 +111,17 @@ for t in "${TARGETS[@]}"; do
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   [ -n "$execs" ] || execs=$(grep -oE '^#[0-9]+' "$log" | tail -1 | tr -d '#')
   files=$(find "$work/corpus-$name" -type f | wc -l)
-  found=$(find "$work/artifacts/$name" -type f | wc -l)
+  # Findings are what libFuzzer stops on (crash-, timeout-, leak-, oom-); a slow-unit- file is its
+  # note of an input slower than -report_slow_units that still finished (exit 0), listed, not failed.
+  found=$(find "$work/artifacts/$name" -type f ! -name 'slow-unit-*' | wc -l)
+  slow=$(find "$work/artifacts/$name" -type f -name 'slow-unit-*' | wc -l)
+  [ "$slow" -gt 0 ] && echo "fuzz_$name: $slow slow input(s) noted (finished within the per-input limit): $work/artifacts/$name" >&2
   rc=$(cat "$work/fuzz_$name.rc")
   printf '| fuzz_%s | %s | %s | %s | %s |\n' "$name" "$seconds" "${execs:-?}" "$files" "$found"
   if [ "$found" -gt 0 ] || [ "$rc" != 0 ]; then
     status=1
     echo "fuzz_$name: exit $rc, findings in $work/artifacts/$name:" >&2
-    find "$work/artifacts/$name" -type f >&2
+    find "$work/artifacts/$name" -type f ! -name 'slow-unit-*' >&2
     grep -E "ERROR|timeout|Timeout|SUMMARY" "$log" | head -20 >&2 || true
   fi
 done
