@@ -83,6 +83,7 @@ volume_of() {
     ct_head) echo "$DATA/volumes/ct_head_headsq_64x64x93_int16.nrrd";;
     ct_tooth) echo "$DATA/volumes/ct_tooth_103x94x161_uint8.nrrd";;
     ct_chest) echo "$DATA/volumes/ct_chest_lidc2_256x256x133_uint8.nrrd";;
+    mri_head) echo "$DATA/volumes/mri_head_headmrvolume_48x62x42_uint8.nrrd";;
     *) return 1;;
   esac
 }
@@ -96,7 +97,7 @@ tf_of() {  # NAME: the -tf entry for NAME, else a bare -tf entry, else the defau
     esac
   done
   [ -n "$tf" ] && { echo "$tf"; return; }
-  case "$1" in ct_tooth) echo generic;; *) echo ct-bone;; esac
+  case "$1" in ct_tooth|mri_head) echo generic;; *) echo ct-bone;; esac
 }
 
 # Novel cameras midway between the key views of a rings:R:S asset (see the header).

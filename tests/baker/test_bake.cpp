@@ -131,6 +131,45 @@ TEST(Bake, KeyViewsCarryTheContentDepthUnlessAskedNot) {
     }
 }
 
+// The one-shot bake renders with the transfer function truth, slices and proxy load: a
+// range-relative preset (generic) takes the volume's smallest spacing as its reference step. The
+// ball's spacing is far from 1, so a bake that loaded the preset with a 1-unit reference (as it
+// once did) renders about ten times the opacity per sample.
+TEST(Bake, OneShotSlicesAreWhatTruthRenders) {
+    const std::string dir = test::makeTempDir("bake_tf_ref");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    const std::string slices = dir + "/slices";
+    std::filesystem::create_directories(slices);
+    p.keep_slices_dir = slices;
+    Status s = bakeAsset(dir + "/a.olf", p, nullptr);
+    ASSERT_TRUE(s.ok()) << s.message;
+    std::unique_ptr<Volume> volume;
+    ASSERT_TRUE(loadVolume(vol, &volume).ok());
+    ASSERT_GT(std::abs(volume->info().spacing[0] - 1.0), 0.5);
+    TransferFunction tf;
+    ASSERT_TRUE(loadTransferFunction("generic", volume->info(), &tf).ok());
+    std::unique_ptr<RayCaster> rc;
+    ASSERT_TRUE(RayCaster::create(*volume, tf, RenderParams{}, &rc).ok());
+    formats::RaySliceSet kept;
+    ASSERT_TRUE(formats::readRaySliceSet(slices, &kept).ok());
+    ASSERT_FALSE(kept.views.empty());
+    for (size_t v = 0; v < kept.views.size(); ++v) {
+        // Slice 0 lies at the box's nearest depth: the whole ray, i.e. the truth image.
+        formats::ImageRGBA slice0, full;
+        ASSERT_TRUE(formats::readSliceImage(slices, kept, v, 0, &slice0).ok());
+        ASSERT_TRUE(rc->renderTruth(kept.views[v].camera, &full, nullptr).ok());
+        ASSERT_EQ(slice0.rgba.size(), full.rgba.size());
+        double alpha = 0, worst = 0;
+        for (size_t i = 0; i < full.rgba.size(); ++i) {
+            worst = std::max(worst, double(std::abs(slice0.rgba[i] - full.rgba[i])));
+            if (i % 4 == 3) alpha += full.rgba[i];
+        }
+        EXPECT_GT(alpha, 5.0) << "view " << v << " shows the ball";
+        EXPECT_LT(worst, 3.0 / 255) << "view " << v << ": kept slice 0 against truth";
+    }
+}
+
 TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     const std::string dir = test::makeTempDir("bake_staged");
     const std::string vol = writeBallVolume(dir);

@@ -66,7 +66,9 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
     if (Status s = loadVolume(p.volume_path, &in->volume, {}, nullptr, p.volume_select); !s.ok()) return s;
     const VolumeInfo& info = in->volume->info();
     const std::string tf_spec = p.tf_spec.empty() ? defaultTransferFunction(info) : p.tf_spec;
-    if (Status s = loadTransferFunction(tf_spec, info.value_min, info.value_max, &in->tf); !s.ok()) return s;
+    // The VolumeInfo overload, as truth, slices and proxy load it: range-relative presets (generic,
+    // mri) take the volume's smallest spacing as their reference step.
+    if (Status s = loadTransferFunction(tf_spec, info, &in->tf); !s.ok()) return s;
     formats::ViewSetParams vsp;
     vsp.fov_deg = p.fov_deg;
     vsp.width = p.width;
