@@ -2,30 +2,32 @@
 # bench/quality_runtime.sh: image quality of the opacity light field at novel views (issue 5, "Quality").
 #
 # usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
-#          [-volumes "ct_head ct_tooth ct_chest"] [-spacings "4 8"] [-size 256] [-key-size K] [-slices 20] [-novel 12]
+#          [-volumes "ct_head ct_tooth ct_chest"] (also mri_head) [-spacings "4 8"] [-size 256] [-key-size K] [-slices 20] [-novel 12]
 #          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-tf "TF | NAME:TF ..."]
-#          [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
+#          [-supersample S] [-filter linear|cubic] [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
 #
 # Per volume V and ring spacing S (degrees):
-#   ibvr-bake bake V --tf TF --views rings:6:S --slices N --size KxK -o A.olf   (timed; asset size)
-#     N = -slices (default 20)
+#   ibvr-bake bake V --tf TF --views rings:6:S --slices N --size KxK [--supersample SS] -o A.olf
+#     (timed; asset size)
+#     N = -slices (default 20); SS = -supersample (default 1: none)
 #     K = -key-size (default: -size N, the novel views' size)
 #   novel cameras MIDWAY between key views: the key cameras come from `ibvr-bake inspect --json A.olf`;
 #     each novel eye is half a step in azimuth and half a step in latitude away from a key eye, i.e.
 #     in the middle of the 4 key views around it (the farthest point from all key views); -novel N of
 #     them, spread evenly in azimuth and cycling over the 5 gaps between the 6 rings.
-#   ibvr-render A.olf --views novel.json --over 0,0,0 -o LF/
+#   ibvr-render A.olf --views novel.json --over 0,0,0 --filter F -o LF/   (F = -filter, default linear)
 #   ibvr-bake truth V --tf TF --views novel.json --over 0,0,0 -o TRUTH/
 #   bench/quality_metrics.py LF TRUTH: PSNR (RGB over black, peak 1) and SSIM (Wang 2004, luma,
 #     11x11 Gaussian sigma 1.5), mean and minimum over the novel views.
-#   the resampling limit (bench/resampling_limit.py): truth at 6 key cameras (KxK), resampled
-#     bilinearly a sub-pixel phase away, against truth rendered there: about what a light field
-#     with perfect geometry that looks its key views up bilinearly would score (an estimate, not a
-#     bound); columns limit_mean / limit_min.
+#   the resampling limit (bench/resampling_limit.py): truth at 6 key cameras (KxK; rendered at SS*K
+#     and box-filtered down, as the bake does), looked up with filter F a sub-pixel phase away,
+#     against truth rendered there: about what a light field with perfect geometry that looks its
+#     key views up that way would score (an estimate, not a bound); columns limit_mean / limit_min.
 # The proxy comparison (-proxy-case, default ct_head at 4 degrees) adds, for the same volume and
 # spacing, the sphere proxy (--proxy sphere) and a clipped iso proxy (--clip 0,1,0,0 in BOTH bake
 # and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
-# TF: ct-bone for the CT volumes, generic for ct_tooth (its uint8 range is not Hounsfield units).
+# TF: ct-bone for the CT volumes, generic for ct_tooth and mri_head (what the bake picks for them:
+# their uint8 ranges are not Hounsfield units).
 # -tf overrides it: a bare TF (a built-in preset or a file) for every volume, NAME:TF for one, e.g.
 # -tf "ct_head:ct-skin ct_chest:ct-skin". The TF and the slice count of each row are the table's
 # last two columns.
@@ -41,6 +43,7 @@ PY=/usr/bin/python3
 DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
 DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 KEY_SIZE= NOVEL=12
 PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS= TF_SPEC= SLICES=20
+SUPERSAMPLE=1 FILTER=linear
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -53,6 +56,8 @@ while [ $# -gt 0 ]; do
     -size) SIZE=$2; shift 2;;
     -key-size) KEY_SIZE=$2; shift 2;;
     -slices) SLICES=$2; shift 2;;
+    -supersample) SUPERSAMPLE=$2; shift 2;;
+    -filter) FILTER=$2; shift 2;;
     -novel) NOVEL=$2; shift 2;;
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
@@ -68,6 +73,8 @@ case "$SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -size: not a positive int
 [ -n "$KEY_SIZE" ] || KEY_SIZE=$SIZE
 case "$KEY_SIZE" in ''|*[!0-9]*) echo "quality_runtime.sh: -key-size: not a positive integer: $KEY_SIZE" >&2; exit 2;; esac
 case "$SLICES" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -slices: not a positive integer: $SLICES" >&2; exit 2;; esac
+case "$SUPERSAMPLE" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -supersample: not a positive integer: $SUPERSAMPLE" >&2; exit 2;; esac
+case "$FILTER" in linear|cubic) ;; *) echo "quality_runtime.sh: -filter: linear or cubic, not $FILTER" >&2; exit 2;; esac
 case "$NOVEL" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -novel: not a positive integer: $NOVEL" >&2; exit 2;; esac
 # Default tools: the most recently built ones among ROOT/build*/ (several build dirs can coexist and
 # the alphabetically first may be stale). The paths used are printed in each case's log.
@@ -151,7 +158,7 @@ with open(out, "w") as f:
 
 now() { date +%s.%N; }
 TSV="$DIR/quality.tsv"
-printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\ttf\tslices\n' > "$TSV"
+printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\ttf\tslices\tsupersample\tfilter\n' > "$TSV"
 FAILED=0
 
 # run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
@@ -175,6 +182,7 @@ run_case() {
   echo "== $name rings:6:$s proxy=$kind tf=$tf" >&2
   local t0 t1 bake_s=nan size_mb=nan views=nan
   if [ -z "$row_fail" ]; then
+    [ "$SUPERSAMPLE" = 1 ] || bake_extra+=(--supersample "$SUPERSAMPLE")
     local cmd=("$BAKE" bake "$vol" --tf "$tf" --views "rings:6:$s" --slices "$SLICES" --size "${KEY_SIZE}x${KEY_SIZE}"
                "${bake_extra[@]}" $BAKE_ARGS -o "$asset")
     echo "\$ ${cmd[*]}" >> "$log"
@@ -198,7 +206,8 @@ run_case() {
   fi
   if [ -z "$row_fail" ]; then
     rm -rf "$case_dir/lf" "$case_dir/truth"
-    local rcmd=("$RENDER" "$asset" --views "$case_dir/novel.json" --over 0,0,0 $RENDER_ARGS -o "$case_dir/lf")
+    local rcmd=("$RENDER" "$asset" --views "$case_dir/novel.json" --over 0,0,0 --filter "$FILTER" $RENDER_ARGS
+                -o "$case_dir/lf")
     local tcmd=("$BAKE" truth "$vol" --tf "$tf" --views "$case_dir/novel.json" "${truth_extra[@]}"
                 --over 0,0,0 -o "$case_dir/truth")
     echo "\$ ${rcmd[*]}" >> "$log"
@@ -210,10 +219,12 @@ run_case() {
   if [ -z "$row_fail" ]; then
     local ld="$case_dir/limit" lline
     rm -rf "$ld"
-    if "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$ld" < "$case_dir/inspect.json" >> "$log" 2>&1 &&
+    if "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$ld" -supersample "$SUPERSAMPLE" \
+         < "$case_dir/inspect.json" >> "$log" 2>&1 &&
        "$BAKE" truth "$vol" --tf "$tf" --views "$ld/key.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/key" >> "$log" 2>&1 &&
        "$BAKE" truth "$vol" --tf "$tf" --views "$ld/shifted.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/shifted" >> "$log" 2>&1 &&
-       lline=$("$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$ld/key" "$ld/shifted" 2>> "$log"); then
+       lline=$("$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$ld/key" "$ld/shifted" \
+                 -supersample "$SUPERSAMPLE" -filter "$FILTER" 2>> "$log"); then
       echo "$lline" >> "$log"
       lim_mean=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$lline")
       lim_min=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$lline")
@@ -230,7 +241,7 @@ run_case() {
   fi
   if [ -n "$row_fail" ]; then
     echo "quality_runtime.sh: $name rings:6:$s $kind: $row_fail (see $log)" >&2
-    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" "$SLICES" >> "$TSV"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
     FAILED=1
     return
   fi
@@ -239,8 +250,8 @@ run_case() {
   pn=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$line")
   sm=$(sed -n 's/.*ssim_mean=\([^ ]*\).*/\1/p' <<< "$line")
   sn=$(sed -n 's/.*ssim_min=\([^ ]*\).*/\1/p' <<< "$line")
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
-    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$tf" "$SLICES" >> "$TSV"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
+    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
   echo "   $line  limit=${lim_mean}/${lim_min}  bake=${bake_s}s asset=${size_mb}MB" >&2
   [ "$KEEP" = 1 ] || rm -f "$asset"
 }

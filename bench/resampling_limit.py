@@ -3,14 +3,17 @@
 point-sampled ground truth, for one volume, TF and pair of resolutions (bench/quality_runtime.sh).
 
 usage:
-  resampling_limit.py cameras KEY_SIZE SIZE OUT_DIR [-n 6] < inspect.json
+  resampling_limit.py cameras KEY_SIZE SIZE OUT_DIR [-n 6] [-supersample S] < inspect.json
       From `ibvr-bake inspect --json ASSET` (stdin) picks n key cameras spread over the asset and
-      writes OUT_DIR/key.json (those cameras at KEY_SIZE^2) and OUT_DIR/shifted.json (the same
+      writes OUT_DIR/key.json (those cameras at (S * KEY_SIZE)^2) and OUT_DIR/shifted.json (the same
       cameras at SIZE^2, turned by a sub-pixel phase: camera j by (fx, fy) SIZE-pixels right and up,
       (fx, fy) = ((j + 0.5) / n, frac(0.5 + j * 0.618034)), a lattice that covers the phases evenly).
-  resampling_limit.py score KEY_SIZE SIZE KEY_TRUTH_DIR SHIFTED_TRUTH_DIR
-      Resamples each key-camera truth image bilinearly at the shifted cameras' pixel centres and
-      prints "limit n=.. psnr_mean=.. psnr_min=.." against the shifted truth.
+  resampling_limit.py score KEY_SIZE SIZE KEY_TRUTH_DIR SHIFTED_TRUTH_DIR [-supersample S] [-filter F]
+      Box-filters each key-camera truth image S x S down to KEY_SIZE^2 (as `ibvr-bake bake
+      --supersample S` does; S = 1: as rendered), looks it up with filter F (linear: bilinear, the
+      default; cubic: Catmull-Rom, as IBVR_DRAW_CUBIC / `ibvr-render --filter cubic` do, clamped to
+      [0, 1]) at the shifted cameras' pixel centres and prints "limit n=.. psnr_mean=.. psnr_min=.."
+      against the shifted truth.
 
 Why: a novel view midway between key views samples every key view between its texels. Even with
 perfect geometry (the same camera, turned by half a pixel) a bilinear lookup cannot recreate what a
@@ -35,7 +38,7 @@ def phase(j, n):
     return (j + 0.5) / n, (0.5 + j * 0.618034) % 1.0
 
 
-def cameras(key_size, size, out_dir, n):
+def cameras(key_size, size, out_dir, n, supersample=1):
     cams = json.load(sys.stdin)["cameras"]
     if not cams:
         sys.exit("resampling_limit.py: asset has no cameras")
@@ -56,7 +59,7 @@ def cameras(key_size, size, out_dir, n):
         else:
             base["ortho_height"] = c["ortho_height"]
             pix = c["ortho_height"] / size
-        k = dict(base, width=key_size, height=key_size)
+        k = dict(base, width=key_size * supersample, height=key_size * supersample)
         s = dict(base, width=size, height=size)
         fx, fy = phase(j, len(pick))
         shift = pix * (fx * right + fy * upv)
@@ -93,7 +96,35 @@ def bilinear(img, ys, xs):
     return (1 - fy) * top + fy * bot
 
 
-def score(key_size, size, key_dir, shifted_dir):
+def catmull_rom(img, ys, xs):
+    """Catmull-Rom bicubic of img at texel coordinates (as bilinear), clamped to [0, 1]."""
+    h, w = img.shape[:2]
+    y0 = np.floor(ys).astype(int)
+    x0 = np.floor(xs).astype(int)
+
+    def weights(f):
+        return [f * (-0.5 + f * (1.0 - 0.5 * f)), 1.0 + f * f * (-2.5 + 1.5 * f), f * (0.5 + f * (2.0 - 1.5 * f)),
+                f * f * (-0.5 + 0.5 * f)]
+    wy = weights(ys - y0)
+    wx = weights(xs - x0)
+    out = np.zeros((len(ys), len(xs), img.shape[2]))
+    for b in range(4):
+        rows = img[np.clip(y0 + b - 1, 0, h - 1)]
+        acc = np.zeros_like(out)
+        for a in range(4):
+            acc += wx[a][None, :, None] * rows[:, np.clip(x0 + a - 1, 0, w - 1)]
+        out += wy[b][:, None, None] * acc
+    return np.clip(out, 0.0, 1.0)
+
+
+def box_down(img, s):
+    if s == 1:
+        return img
+    h, w = img.shape[0] // s, img.shape[1] // s
+    return img[:h * s, :w * s].reshape(h, s, w, s, img.shape[2]).mean(axis=(1, 3))
+
+
+def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear"):
     i = np.arange(size, dtype=float)
     names = []
     while os.path.exists(os.path.join(key_dir, "view_%04d.png" % len(names))):
@@ -107,24 +138,40 @@ def score(key_size, size, key_dir, shifted_dir):
         ys = (i + 0.5 - fy) / size * key_size - 0.5
         key = load(os.path.join(key_dir, name))
         ref = load(os.path.join(shifted_dir, name))
-        if key.shape[:2] != (key_size, key_size) or ref.shape[:2] != (size, size):
+        if key.shape[:2] != (key_size * supersample, key_size * supersample) or ref.shape[:2] != (size, size):
             sys.exit("resampling_limit.py: %s: unexpected image sizes" % name)
-        mse = float(np.mean((bilinear(key, ys, xs) - ref) ** 2))
+        key = box_down(key, supersample)
+        look = catmull_rom(key, ys, xs) if filt == "cubic" else bilinear(key, ys, xs)
+        mse = float(np.mean((look - ref) ** 2))
         vals.append(math.inf if mse == 0 else 10.0 * math.log10(1.0 / mse))
     if not vals:
         sys.exit("resampling_limit.py: no view_NNNN.png in %s" % key_dir)
     print("limit n=%d psnr_mean=%.4f psnr_min=%.4f" % (len(vals), float(np.mean(vals)), min(vals)))
 
 
+def options(rest, allowed):
+    """-name value pairs, each name in allowed (a dict of defaults, converted by their type)."""
+    out = dict(allowed)
+    if len(rest) % 2:
+        sys.exit(__doc__)
+    for k in range(0, len(rest), 2):
+        name = rest[k].lstrip("-")
+        if name not in allowed:
+            sys.exit("resampling_limit.py: unknown option %s\n%s" % (rest[k], __doc__))
+        out[name] = type(allowed[name])(rest[k + 1])
+    if out.get("supersample", 1) < 1 or out.get("filter", "linear") not in ("linear", "cubic"):
+        sys.exit("resampling_limit.py: -supersample must be >= 1, -filter linear or cubic")
+    return out
+
+
 def main():
     a = sys.argv[1:]
     if len(a) >= 4 and a[0] == "cameras":
-        n = 6
-        if len(a) == 6 and a[4] == "-n":
-            n = int(a[5])
-        cameras(int(a[1]), int(a[2]), a[3], n)
-    elif len(a) == 5 and a[0] == "score":
-        score(int(a[1]), int(a[2]), a[3], a[4])
+        o = options(a[4:], {"n": 6, "supersample": 1})
+        cameras(int(a[1]), int(a[2]), a[3], o["n"], o["supersample"])
+    elif len(a) >= 5 and a[0] == "score":
+        o = options(a[5:], {"supersample": 1, "filter": "linear"})
+        score(int(a[1]), int(a[2]), a[3], a[4], o["supersample"], o["filter"])
     else:
         sys.exit(__doc__)
 

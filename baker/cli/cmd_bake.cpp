@@ -25,6 +25,7 @@ struct BakeOptions {
     std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", keep, out, shard;
     double fov = 30, step = 0;
     int slices = 20;
+    unsigned supersample = 1;
     baker::VolumeSelection select;
     ShadingOptions shading;
     PackOptions pack;
@@ -43,6 +44,7 @@ int runBake(const BakeOptions& o) {
     p.fov_deg = o.fov;
     if (formats::Status s = formats::parseSize(o.size, &p.width, &p.height); !s.ok()) return fail(s);
     p.slices = o.slices;
+    p.supersample = o.supersample;
     p.step = o.step;
     if (formats::Status s = toShadingParams(o.shading, &p.shading); !s.ok()) return fail(s);
     p.proxy_spec = o.proxy;
@@ -117,6 +119,11 @@ IBVR_BAKE_COMMAND(
             ->capture_default_str();
         sub.add_option("--size", o->size, "key view size WxH")->capture_default_str();
         sub.add_option("--slices", o->slices, "ray slices per view (evenly over the box's depth range)")
+            ->capture_default_str();
+        sub.add_option("--supersample", o->supersample,
+                       "N x N rays per key-view pixel, box-filtered down to --size before the key view is stored "
+                       "(same asset bytes; N^2 times the rays; not with --editable)")
+            ->check(CLI::Range(1u, baker::kMaxSupersample))
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
         addShadingOptions(sub, &o->shading);

@@ -278,7 +278,14 @@ std::string ibvr_renderer::drawCorners(const ibvr_view& v, const Eye& eye, const
         gl.glViewport(vp[0], vp[1], vp[2], vp[3]);
     }
     const bool depth_corrected = residency.depthsTexture() && !(v.flags & IBVR_DRAW_NO_DEPTH_CORRECTION);
-    const DrawProgram* kind = depth_corrected ? programs.depth : programs.plain;
+    const bool cubic = (v.flags & IBVR_DRAW_CUBIC) != 0;
+    if (cubic && !programs.cubic_plain[0].id) {
+        const std::string err = programs.buildCubic(gl, gles, asset->depth_planes);
+        if (!err.empty()) return err;
+        programs.setConstantUniforms(gl, residency.rowsPerPart(), residency.slotWidth(), residency.slotHeight());
+    }
+    const DrawProgram* kind = cubic ? (depth_corrected ? programs.cubic_depth : programs.cubic_plain)
+                                    : (depth_corrected ? programs.depth : programs.plain);
     if (depth_corrected) {
         residency.uploadEyeTexels(eye);
         gl.glActiveTexture(GL_TEXTURE2);

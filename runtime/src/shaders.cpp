@@ -79,10 +79,39 @@ flat in int v_count;
 layout(location = 0) out vec4 o_color;
 vec4 acc;
 float wsum;
+// LOOKUP(uv, layer): the key view at uv. Bilinear, or with CUBIC a Catmull-Rom bicubic in nine
+// bilinear taps (the middle two taps of each axis merged into one: their weights are both
+// non-negative), clamped back to a valid premultiplied colour (0 <= rgb <= a <= 1: the negative
+// lobes may overshoot at edges).
+#ifdef CUBIC
+vec4 lookupCubic(vec2 uv, float layer) {
+    vec2 size = vec2(textureSize(u_views, 0).xy);
+    vec2 p = uv * size;
+    vec2 t1 = floor(p - 0.5) + 0.5;
+    vec2 f = p - t1;
+    vec2 w0 = f * (-0.5 + f * (1.0 - 0.5 * f));
+    vec2 w1 = 1.0 + f * f * (-2.5 + 1.5 * f);
+    vec2 w2 = f * (0.5 + f * (2.0 - 1.5 * f));
+    vec2 w3 = f * f * (-0.5 + 0.5 * f);
+    vec2 w12 = w1 + w2;
+    vec2 c0 = (t1 - 1.0) / size, c3 = (t1 + 2.0) / size, c12 = (t1 + w2 / w12) / size;
+    vec4 r = (texture(u_views, vec3(c0.x, c0.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c0.y, layer)) * w12.x +
+              texture(u_views, vec3(c3.x, c0.y, layer)) * w3.x) * w0.y;
+    r += (texture(u_views, vec3(c0.x, c12.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c12.y, layer)) * w12.x +
+          texture(u_views, vec3(c3.x, c12.y, layer)) * w3.x) * w12.y;
+    r += (texture(u_views, vec3(c0.x, c3.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c3.y, layer)) * w12.x +
+          texture(u_views, vec3(c3.x, c3.y, layer)) * w3.x) * w3.y;
+    float a = clamp(r.a, 0.0, 1.0);
+    return vec4(clamp(r.rgb, vec3(0.0), vec3(a)), a);
+}
+#define LOOKUP(uv, layer) lookupCubic(uv, layer)
+#else
+#define LOOKUP(uv, layer) texture(u_views, vec3(uv, layer))
+#endif
 void addView(vec4 h, uint slot) {
     // h.z <= 0: behind the key camera, the view has nothing to say about this fragment.
     if (h.w > 0.0 && h.z > 0.0) {
-        acc += h.w * texture(u_views, vec3(h.xy / h.z, float(slot)));
+        acc += h.w * LOOKUP(h.xy / h.z, float(slot));
         wsum += h.w;
     }
 }
@@ -120,6 +149,35 @@ float dir_len;
 vec2 size;
 vec4 acc;
 float wsum;
+// LOOKUP(uv, layer): the key view at uv. Bilinear, or with CUBIC a Catmull-Rom bicubic in nine
+// bilinear taps (the middle two taps of each axis merged into one: their weights are both
+// non-negative), clamped back to a valid premultiplied colour (0 <= rgb <= a <= 1: the negative
+// lobes may overshoot at edges).
+#ifdef CUBIC
+vec4 lookupCubic(vec2 uv, float layer) {
+    vec2 size = vec2(textureSize(u_views, 0).xy);
+    vec2 p = uv * size;
+    vec2 t1 = floor(p - 0.5) + 0.5;
+    vec2 f = p - t1;
+    vec2 w0 = f * (-0.5 + f * (1.0 - 0.5 * f));
+    vec2 w1 = 1.0 + f * f * (-2.5 + 1.5 * f);
+    vec2 w2 = f * (0.5 + f * (2.0 - 1.5 * f));
+    vec2 w3 = f * f * (-0.5 + 0.5 * f);
+    vec2 w12 = w1 + w2;
+    vec2 c0 = (t1 - 1.0) / size, c3 = (t1 + 2.0) / size, c12 = (t1 + w2 / w12) / size;
+    vec4 r = (texture(u_views, vec3(c0.x, c0.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c0.y, layer)) * w12.x +
+              texture(u_views, vec3(c3.x, c0.y, layer)) * w3.x) * w0.y;
+    r += (texture(u_views, vec3(c0.x, c12.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c12.y, layer)) * w12.x +
+          texture(u_views, vec3(c3.x, c12.y, layer)) * w3.x) * w12.y;
+    r += (texture(u_views, vec3(c0.x, c3.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c3.y, layer)) * w12.x +
+          texture(u_views, vec3(c3.x, c3.y, layer)) * w3.x) * w3.y;
+    float a = clamp(r.a, 0.0, 1.0);
+    return vec4(clamp(r.rgb, vec3(0.0), vec3(a)), a);
+}
+#define LOOKUP(uv, layer) lookupCubic(uv, layer)
+#else
+#define LOOKUP(uv, layer) texture(u_views, vec3(uv, layer))
+#endif
 void addView(vec4 h, uint slot) {
     if (h.w > 0.0 && h.z > 0.0) {
         float layer = float(slot);
@@ -158,7 +216,7 @@ void addView(vec4 h, uint slot) {
                 }
             }
         }
-        acc += h.w * texture(u_views, vec3(q.xy / q.z, layer));
+        acc += h.w * LOOKUP(q.xy / q.z, layer);
         wsum += h.w;
     }
 }
@@ -235,7 +293,8 @@ std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const c
     return {};
 }
 
-std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, uint32_t max_views, DrawProgram* out) {
+std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, bool cubic, uint32_t max_views,
+                             DrawProgram* out) {
     // In a fixed buffer: creating a renderer allocates nothing outside the host's allocator.
     char defines[1024];
     int at =
@@ -245,10 +304,10 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, u
     for (uint32_t k = 1; k < max_views; ++k)
         at += std::snprintf(defines + at, sizeof defines - size_t(at), " if (v_count > %u) addView(v_h[%u], s[%u]);", k,
                             k, k);
-    std::snprintf(defines + at, sizeof defines - size_t(at), "\n");
+    std::snprintf(defines + at, sizeof defines - size_t(at), "\n%s", cubic ? "#define CUBIC\n" : "");
     const char* fs = depth_corrected ? kDepthFragmentShader : kFragmentShader;
     std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id, kLightFieldMain);
-    if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view program)";
+    if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view" + (cubic ? " bicubic" : "") + " program)";
     out->mvp = gl.glGetUniformLocation(out->id, "u_mvp");
     out->rows = gl.glGetUniformLocation(out->id, "u_rows");
     out->views = gl.glGetUniformLocation(out->id, "u_views");
@@ -262,9 +321,9 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, u
 std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
     std::string err;
     for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
-        err = buildDrawProgram(gl, gles, false, kViewBuckets[b], &plain[b]);
+        err = buildDrawProgram(gl, gles, false, false, kViewBuckets[b], &plain[b]);
         if (err.empty() && depth_planes) {
-            err = buildDrawProgram(gl, gles, true, kViewBuckets[b], &depth[b]);
+            err = buildDrawProgram(gl, gles, true, false, kViewBuckets[b], &depth[b]);
             if (!err.empty()) err = "depth-correcting " + err;
         }
     }
@@ -278,9 +337,21 @@ std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
     return {};
 }
 
+std::string ProgramSet::buildCubic(const GlApi& gl, bool gles, bool depth_planes) {
+    std::string err;
+    for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
+        err = buildDrawProgram(gl, gles, false, true, kViewBuckets[b], &cubic_plain[b]);
+        if (err.empty() && depth_planes) {
+            err = buildDrawProgram(gl, gles, true, true, kViewBuckets[b], &cubic_depth[b]);
+            if (!err.empty()) err = "depth-correcting " + err;
+        }
+    }
+    return err;
+}
+
 void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, uint32_t slot_w, uint32_t slot_h) const {
     for (uint32_t b = 0; b < kBucketCount; ++b)
-        for (const DrawProgram* pr : {&plain[b], &depth[b]}) {
+        for (const DrawProgram* pr : {&plain[b], &depth[b], &cubic_plain[b], &cubic_depth[b]}) {
             if (!pr->id) continue;
             gl.glUseProgram(pr->id);
             gl.glUniform1i(pr->views, 0);
@@ -293,8 +364,8 @@ void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, ui
 
 void ProgramSet::release(const GlApi& gl) {
     for (uint32_t b = 0; b < kBucketCount; ++b) {
-        if (plain[b].id) gl.glDeleteProgram(plain[b].id);
-        if (depth[b].id) gl.glDeleteProgram(depth[b].id);
+        for (const DrawProgram* pr : {&plain[b], &depth[b], &cubic_plain[b], &cubic_depth[b]})
+            if (pr->id) gl.glDeleteProgram(pr->id);
     }
     if (composite) gl.glDeleteProgram(composite);
     if (composite_vao) gl.glDeleteVertexArrays(1, &composite_vao);

@@ -34,12 +34,18 @@ std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const c
 
 // The light-field program of `max_views` views (MAX_VIEWS), plain or depth-corrected, and its
 // uniform locations. Empty string on success.
-std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, uint32_t max_views, DrawProgram* out);
+// `cubic`: Catmull-Rom bicubic key-view lookups (IBVR_DRAW_CUBIC) instead of bilinear ones.
+std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, bool cubic, uint32_t max_views,
+                             DrawProgram* out);
 
 // Every program a renderer draws with.
 struct ProgramSet {
     DrawProgram plain[kBucketCount];  // plain lookups, by view bucket
     DrawProgram depth[kBucketCount];  // depth-corrected (assets with depth planes), by view bucket
+    // The same with bicubic lookups (IBVR_DRAW_CUBIC), built by the first draw that asks for them
+    // (buildCubic): a renderer that never does compiles none of them.
+    DrawProgram cubic_plain[kBucketCount];
+    DrawProgram cubic_depth[kBucketCount];
     // The composite pass: its program, uniforms and the empty vertex array it draws with.
     GLuint composite = 0, composite_vao = 0;
     GLint loc_color = -1, loc_depth = -1, loc_origin = -1;
@@ -47,6 +53,8 @@ struct ProgramSet {
     // Builds every program (the depth-corrected ones only with `depth_planes`) and the composite
     // pass's vertex array. Empty string on success, else what failed.
     std::string build(const GlApi& gl, bool gles, bool depth_planes);
+    // The bicubic programs (the depth-corrected ones only with `depth_planes`). Empty on success.
+    std::string buildCubic(const GlApi& gl, bool gles, bool depth_planes);
     // The light-field programs' uniforms that stay for the renderer's life: the texture units and,
     // for depth correction, the rows texture's layout and the slot size. Changes the current
     // program (create restores it).

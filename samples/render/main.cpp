@@ -36,9 +36,11 @@ namespace {
 const ibvr::cli::CameraOptions kCameraDefaults = {.at = "0,0,0", .up = "0,0,1", .size = "256x256"};
 
 struct Options {
-    std::string asset, out, over;
+    std::string asset, out, over, filter = "linear";
     ibvr::cli::CameraOptions camera = kCameraDefaults;
     int repeat = 0;
+    uint32_t views_per_vertex = 0;
+    float resolution_weight = 0;
     bool all_layers = false;
     bool no_depth_correction = false;
 };
@@ -84,6 +86,15 @@ int main(int argc, char** argv) {
         "composite every front-facing proxy layer back to front (the seed paper's method) instead of the nearest");
     app.add_flag("--no-depth-correction", o.no_depth_correction,
                  "sample the key views where the eye ray meets the proxy, ignoring the asset's depth planes");
+    app.add_option("--filter", o.filter,
+                   "key-view lookups: linear (bilinear) or cubic (Catmull-Rom bicubic, IBVR_DRAW_CUBIC)")
+        ->check(CLI::IsMember({"linear", "cubic"}))
+        ->capture_default_str();
+    app.add_option("--views-per-vertex", o.views_per_vertex, "key views blended per proxy vertex, 1..3 (default 3)")
+        ->check(CLI::Range(1u, 3u));
+    app.add_option("--resolution-weight", o.resolution_weight,
+                   "ULR resolution penalty weight relative to the angle penalty in radians (default 0.1; "
+                   "negative: none)");
     app.add_option("--repeat", o.repeat, "render each frame N more times and print ms_per_frame=<mean>")
         ->check(CLI::NonNegativeNumber);
     app.add_option("-o,--out", o.out, "output PNG (one camera) or directory (view set)")->required();
@@ -116,6 +127,8 @@ int main(int argc, char** argv) {
     if (!gl.init(&message)) die(message);
     ibvr_renderer_create_info info{};
     info.get_proc_address = ibvr::samples::HeadlessGl::getProcAddress;
+    info.views_per_vertex = o.views_per_vertex;
+    info.resolution_weight = o.resolution_weight;
     ibvr::Renderer renderer;
     if (ibvr::Renderer::create(asset, &renderer, &message, &info) != IBVR_SUCCESS) die(o.asset + ": " + message);
 
@@ -129,6 +142,7 @@ int main(int argc, char** argv) {
         ibvr_view view{};
         if (o.all_layers) view.flags |= IBVR_DRAW_ALL_LAYERS;
         if (o.no_depth_correction) view.flags |= IBVR_DRAW_NO_DEPTH_CORRECTION;
+        if (o.filter == "cubic") view.flags |= IBVR_DRAW_CUBIC;
         double near_z = 0, far_z = 0;
         if (ibvr_asset_depth_range(asset.get(), &cc, &near_z, &far_z) != IBVR_SUCCESS ||
             ibvr_camera_matrices(&cc, near_z, far_z, view.view, view.projection) != IBVR_SUCCESS)

@@ -170,6 +170,75 @@ TEST(Bake, OneShotSlicesAreWhatTruthRenders) {
     }
 }
 
+// A full key view (crop applied) of an asset: RGBA8, width x height, transparent outside the crop.
+std::vector<uint8_t> fullKeyView(const formats::KeyViewImage& k) {
+    std::vector<uint8_t> out(size_t(k.width) * k.height * 4, 0);
+    for (uint32_t y = 0; y < k.crop_h; ++y)
+        for (uint32_t x = 0; x < k.crop_w * 4; ++x)
+            out[(size_t(y + k.crop_y) * k.width + k.crop_x) * 4 + x] = k.rgba[size_t(y) * k.crop_w * 4 + x];
+    return out;
+}
+
+// --supersample 2: each stored key view is the 2 x 2 box filter of the view rendered at twice the
+// size (the same proxy, slices and composition), at the asset's own size; the depth plane is kept.
+TEST(Bake, SupersampledKeyViewsAreTheBoxFilteredLargerOnes) {
+    const std::string dir = test::makeTempDir("bake_supersample");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    p.supersample = 2;
+    Status s = bakeAsset(dir + "/ss.olf", p, nullptr);
+    ASSERT_TRUE(s.ok()) << s.message;
+    BakeParams big = smallBake(vol);
+    big.width *= 2;
+    big.height *= 2;
+    s = bakeAsset(dir + "/big.olf", big, nullptr);
+    ASSERT_TRUE(s.ok()) << s.message;
+    formats::AssetReader ss, large;
+    ASSERT_TRUE(ss.openFile(dir + "/ss.olf").ok());
+    ASSERT_TRUE(large.openFile(dir + "/big.olf").ok());
+    ASSERT_EQ(ss.keyViewCount(), large.keyViewCount());
+    size_t shown = 0;
+    for (uint32_t v = 0; v < ss.keyViewCount(); ++v) {
+        EXPECT_EQ(ss.cameras()[v].width, p.width);
+        EXPECT_EQ(ss.cameras()[v].height, p.height);
+        formats::KeyViewImage a, b;
+        ASSERT_TRUE(ss.decodeKeyView(v, &a).ok());
+        ASSERT_TRUE(large.decodeKeyView(v, &b).ok());
+        ASSERT_EQ(a.width, p.width);
+        ASSERT_EQ(b.width, 2 * p.width);
+        EXPECT_FALSE(a.depth.empty());
+        const std::vector<uint8_t> fa = fullKeyView(a), fb = fullKeyView(b);
+        int worst = 0;
+        for (uint32_t y = 0; y < p.height; ++y)
+            for (uint32_t x = 0; x < p.width; ++x)
+                for (int c = 0; c < 4; ++c) {
+                    int sum = 0;
+                    for (uint32_t dy = 0; dy < 2; ++dy)
+                        for (uint32_t dx = 0; dx < 2; ++dx)
+                            sum += fb[(size_t(2 * y + dy) * b.width + 2 * x + dx) * 4 + size_t(c)];
+                    const int got = fa[(size_t(y) * a.width + x) * 4 + size_t(c)];
+                    // The bake filters before quantising (as PNG 8 does: straight alpha, so a
+                    // level or so per texel), the test after.
+                    worst = std::max(worst, std::abs(4 * got - sum));
+                    shown += c == 3 && got > 0;
+                }
+        EXPECT_LE(worst, 8) << "view " << v << ": 4 x stored against the sum of the 2 x 2 block";
+    }
+    EXPECT_GT(shown, 100u);
+    // Not with an editable asset, and only 1..kMaxSupersample.
+    p.editable = true;
+    s = bakeAsset(dir + "/e.olf", p, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("supersample"), std::string::npos) << s.message;
+    p.editable = false;
+    p.supersample = kMaxSupersample + 1;
+    s = bakeAsset(dir + "/f.olf", p, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("supersample"), std::string::npos) << s.message;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/e.olf"));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/f.olf"));
+}
+
 TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     const std::string dir = test::makeTempDir("bake_staged");
     const std::string vol = writeBallVolume(dir);

@@ -115,6 +115,25 @@ TEST_F(GlTest, CorrectedLookupsShowTheContentWhereTheEyeRaysMeetIt) {
     EXPECT_EQ(over, 0u) << "IBVR_DRAW_NO_DEPTH_CORRECTION: max diff " << m << " over " << checked << " pixels";
 }
 
+// The bicubic programs walk the depth planes as the bilinear ones do: the smooth pattern, where
+// both filters agree to within the tolerance, shows where the eye's rays meet it.
+TEST_F(GlTest, CubicCorrectedLookupsShowTheContentWhereTheEyeRaysMeetIt) {
+    AssetPtr asset = openAsset(encode(makeDeepAsset(downCameras())));
+    ASSERT_TRUE(asset);
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const RenderResult on = renderFlags(r.get(), asset.get(), kOblique, IBVR_DRAW_CUBIC);
+    const RenderResult off =
+        renderFlags(r.get(), asset.get(), kOblique, IBVR_DRAW_CUBIC | IBVR_DRAW_NO_DEPTH_CORRECTION);
+    ASSERT_EQ(on.result, IBVR_SUCCESS);
+    ASSERT_EQ(off.result, IBVR_SUCCESS);
+    size_t over = 0, checked = 0;
+    int m = maskedDiff(on.pixels, expectedImage(kOblique, -kDepth), kTol, &over, &checked);
+    EXPECT_EQ(over, 0u) << "cubic, corrected: max diff " << m << " over " << checked << " pixels";
+    m = maskedDiff(off.pixels, expectedImage(kOblique, 0), kTol, &over, &checked);
+    EXPECT_EQ(over, 0u) << "cubic, uncorrected: max diff " << m << " over " << checked << " pixels";
+}
+
 TEST_F(GlTest, ContentEdgesShowWhereTheEyeRaysMeetThem) {
     // The pattern ends at |x|, |y| = kEdge on z = -kDepth; the proxy (z = 0) reaches to 1. Where
     // the eye's ray (about 45 degrees off the key views) meets the proxy beyond the key views' content but the content

@@ -34,7 +34,7 @@ bool isBuiltProxy(const std::string& spec) { return spec == "iso" || spec.empty(
 
 // Provenance of the bake's ray slices (views.json "metadata", and the asset's through keyviews).
 std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, const std::string& views_spec,
-                          int slices, double step, const ShadingParams& shading) {
+                          int slices, double step, const ShadingParams& shading, uint32_t supersample) {
     json j{{"generator", "ibvr-bake bake"},
            {"volume", detail::volumeJson(volume)},
            {"tf", tf.name},
@@ -43,6 +43,7 @@ std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, 
            {"slices", slices},
            {"step", step}};
     if (shading.enabled) j["shading"] = detail::shadingJson(shading);
+    if (supersample != 1) j["supersample"] = supersample;
     return j.dump();
 }
 
@@ -50,7 +51,8 @@ std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, 
 struct BakeInputs {
     std::unique_ptr<Volume> volume;
     TransferFunction tf;
-    std::vector<formats::Camera> cameras;
+    std::vector<formats::Camera> cameras;         // the key views' cameras, as stored
+    std::vector<formats::Camera> render_cameras;  // what renders them: `supersample` times the size
 };
 
 Status loadInputs(const BakeParams& p, BakeInputs* in) {
@@ -60,6 +62,12 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
     if (!p.keep_slices_dir.empty() && !std::filesystem::is_directory(p.keep_slices_dir, ec))
         return Status::paramError("keep_slices_dir",
                                   p.keep_slices_dir + ": keep_slices_dir: not a directory (create it first)");
+    if (p.supersample < 1 || p.supersample > kMaxSupersample)
+        return Status::paramError("supersample", "supersample: must be in 1.." + std::to_string(kMaxSupersample));
+    if (p.supersample != 1 && p.editable)
+        return Status::paramError("supersample",
+                                  "supersample: not with editable (an editable asset stores its slices at the key "
+                                  "views' size, recut composes them again)");
     if (p.resume && p.keep_slices_dir.empty())
         return Status::paramError("resume",
                                   "resume: needs a keep_slices_dir (the kept slices are what a bake resumes from)");
@@ -73,7 +81,13 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
     vsp.fov_deg = p.fov_deg;
     vsp.width = p.width;
     vsp.height = p.height;
-    return formats::makeViewSet(p.views_spec, info.viewBox(), vsp, &in->cameras);
+    if (Status s = formats::makeViewSet(p.views_spec, info.viewBox(), vsp, &in->cameras); !s.ok()) return s;
+    in->render_cameras = in->cameras;
+    for (formats::Camera& c : in->render_cameras) {
+        c.width *= p.supersample;
+        c.height *= p.supersample;
+    }
+    return Status::success();
 }
 
 // The proxy the key views are composed on, as the staged path would read it back from its PLY,
@@ -118,18 +132,20 @@ std::unique_ptr<SliceSetWriter> keptSliceWriter(const BakeParams& p, const BakeI
                                                 const std::string& slice_meta, double step) {
     if (p.keep_slices_dir.empty()) return nullptr;
     std::vector<std::vector<double>> depths;
-    for (const formats::Camera& c : in.cameras) depths.push_back(evenSliceDepths(in.volume->info(), c, p.slices));
+    for (const formats::Camera& c : in.render_cameras)
+        depths.push_back(evenSliceDepths(in.volume->info(), c, p.slices));
     SliceSetLayout layout;
     layout.png_level = formats::kPngSmall;  // kept, so compressed harder than an intermediate set
     const json run{{"command", "bake --keep-slices"},
                    {"slices_metadata", slice_meta},
-                   {"cameras", formats::camerasToJson(in.cameras)},
+                   {"cameras", formats::camerasToJson(in.render_cameras)},
                    {"png_bits", 8},
                    {"step", step},
                    {"tf", in.tf.toJson()},
                    {"volume", volumeFingerprint(p.volume_path, in.volume->info())}};
-    return std::make_unique<SliceSetWriter>(p.keep_slices_dir, planSliceSet(in.cameras, depths, layout, slice_meta),
-                                            layout, sliceRunId(run.dump()), p.threads, p.before_write);
+    return std::make_unique<SliceSetWriter>(p.keep_slices_dir,
+                                            planSliceSet(in.render_cameras, depths, layout, slice_meta), layout,
+                                            sliceRunId(run.dump()), p.threads, p.before_write);
 }
 
 struct ViewTotals {
@@ -156,7 +172,7 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
                   PackInput* input, ViewTotals* totals, RenderedView* out) {
     const double a = seconds();
     out->view = v;
-    out->depths = evenSliceDepths(in.volume->info(), in.cameras[v], p.slices);
+    out->depths = evenSliceDepths(in.volume->info(), in.render_cameras[v], p.slices);
     std::string why;
     // A kept view that checks out is read back: its PNGs hold exactly what quantizeLikePng8
     // makes of the render, so the key view composed from them is the same.
@@ -165,7 +181,7 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
         std::fprintf(stderr, "ibvr-bake: bake: kept view %zu: %s; rendering it again\n", v, why.c_str());
     if (!resumed) {
         RenderStats rs;
-        if (Status s = caster.renderSlices(in.cameras[v], out->depths, &out->slices, &rs, &out->fronts); !s.ok())
+        if (Status s = caster.renderSlices(in.render_cameras[v], out->depths, &out->slices, &rs, &out->fronts); !s.ok())
             return s;
         if (kept)
             if (Status s = kept->writeView(v, out->slices, out->fronts); !s.ok()) return s;
@@ -187,6 +203,36 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
     return Status::success();
 }
 
+// A supersampled key view box-filtered to 1/n of its size: the mean of each n x n block's
+// premultiplied RGBA; its depth plane (0: none) as the depth of the block's most opaque pixel that
+// has one (the first in row order on a tie), as the asset's half-resolution planes are (SPEC §6.6).
+void downsampleKeyView(uint32_t n, ImageRGBA* key, std::vector<float>* depth) {
+    const uint32_t w = key->width / n, h = key->height / n;
+    ImageRGBA out;
+    out.width = w;
+    out.height = h;
+    out.rgba.assign(size_t(w) * h * 4, 0.0f);
+    std::vector<float> out_depth(depth ? size_t(w) * h : 0, 0.0f);
+    const float inv = 1.0f / float(n * n);
+    for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x) {
+            const size_t o = size_t(y) * w + x;
+            float best = -1.0f;
+            for (uint32_t sy = y * n; sy < y * n + n; ++sy)
+                for (uint32_t sx = x * n; sx < x * n + n; ++sx) {
+                    const size_t i = size_t(sy) * key->width + sx;
+                    for (int c = 0; c < 4; ++c) out.rgba[o * 4 + size_t(c)] += key->rgba[i * 4 + size_t(c)];
+                    if (depth && (*depth)[i] > 0.0f && key->rgba[i * 4 + 3] > best) {
+                        best = key->rgba[i * 4 + 3];
+                        out_depth[o] = (*depth)[i];
+                    }
+                }
+            for (int c = 0; c < 4; ++c) out.rgba[o * 4 + size_t(c)] *= inv;
+        }
+    *key = std::move(out);
+    if (depth) *depth = std::move(out_depth);
+}
+
 // The key view of a rendered view at the proxy's depth.
 Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView& r, PackInput* input,
                    ViewTotals* totals) {
@@ -194,13 +240,14 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
     DepthBuffer depth;
     ImageRGBA key;
     std::vector<float> content_depth;
-    rasteriseDepth(in.cameras[r.view], input->proxy, &depth);
+    rasteriseDepth(in.render_cameras[r.view], input->proxy, &depth);
     std::vector<const ImageRGBA*> ptrs;  // the slices, then the front slices
     for (const auto& s : r.slices) ptrs.push_back(&s);
     for (const auto& f : r.fronts) ptrs.push_back(&f);
     std::vector<float>* want_depth = p.content_depth ? &content_depth : nullptr;
     if (Status s = composeKeyView(depth, input->proxy, r.depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
         return s;
+    if (p.supersample != 1) downsampleKeyView(p.supersample, &key, want_depth);
     quantizeLikePng8(&key);
     input->key_views[r.view] = toKeyViewImage(key, want_depth);
     totals->key_bytes += input->key_views[r.view].rgba.size();
@@ -354,12 +401,11 @@ std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
                  {"content_depth", p.content_depth},
                  {"pack", pack},
                  {"zstd_level", k.zstd_level}};
-    if (p.shading.enabled) {
-        json with = j;
-        with["shading"] = detail::shadingJson(p.shading);
-        return with.dump();
-    }
-    return j.dump();
+    if (!p.shading.enabled && p.supersample == 1) return j.dump();
+    json with = j;  // new keys only when used: fingerprints of earlier parts stay valid
+    if (p.shading.enabled) with["shading"] = detail::shadingJson(p.shading);
+    if (p.supersample != 1) with["supersample"] = p.supersample;
+    return with.dump();
 }
 
 // Every stage up to the packed asset: the views outside p.shard stay placeholders. `fingerprint`
@@ -407,7 +453,8 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     std::unique_ptr<RayCaster> caster;
     if (Status s = RayCaster::create(*in.volume, in.tf, rp, &caster); !s.ok()) return s;
     stage("bricks", caster->brickBytes());
-    const std::string slice_meta = sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step, p.shading);
+    const std::string slice_meta =
+        sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step, p.shading, p.supersample);
     std::unique_ptr<SliceSetWriter> kept = keptSliceWriter(p, in, slice_meta, caster->step());
     if (kept)
         if (Status s = kept->prepare(); !s.ok()) return s;

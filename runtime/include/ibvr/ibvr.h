@@ -397,10 +397,13 @@ IBVR_API void ibvr_renderer_destroy(ibvr_renderer* renderer);
 #define IBVR_DRAW_NO_DEPTH_CORRECTION                         \
     0x8u /* sample every key view where the eye ray meets the \
        proxy, ignoring the asset's depth planes (see below) */
-#define IBVR_DRAW_CHECK_GL_ERRORS                                                                  \
-    0x10u                           /* check glGetError before and after the draw (see "GL errors" \
-                                       below); off by default: a draw then never calls glGetError */
-#define IBVR_DRAW_KNOWN_FLAGS 0x1fu /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
+#define IBVR_DRAW_CHECK_GL_ERRORS                                        \
+    0x10u /* check glGetError before and after the draw (see "GL errors" \
+             below); off by default: a draw then never calls glGetError */
+#define IBVR_DRAW_CUBIC                                                                           \
+    0x20u /* Catmull-Rom bicubic lookups of the key views instead of bilinear ones: sharper where \
+             a pixel falls between key-view texels, nine bilinear taps per view (see below) */
+#define IBVR_DRAW_KNOWN_FLAGS 0x3fu /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
 typedef struct ibvr_view {
     float view[16];       /* world -> eye, column-major */
@@ -437,6 +440,13 @@ typedef struct ibvr_view {
  * exactly as with the flag. Whether the asset has depth planes is read at open from its first key
  * view that shows something (bakers write them for every view or none); a later view with a
  * depth plane in an asset whose first such view has none is drawn uncorrected (logged once).
+ *
+ * Filtering. Key views are looked up bilinearly by default. IBVR_DRAW_CUBIC looks them up with a
+ * Catmull-Rom bicubic (nine bilinear taps; the programs are compiled by the first draw that asks,
+ * 10-20 ms on llvmpipe), clamped to a valid premultiplied colour (0 <= rgb <= alpha <= 1), and
+ * restores detail that a bilinear lookup between texels blurs: docs/benchmarks.md, "Image quality
+ * past the bilinear limit", has what it gains and costs (about +45% frame time on llvmpipe).
+ * Assets baked with `ibvr-bake bake --supersample 2` gain most from it.
  *
  * Composites premultiplied "over" what the host has drawn (glBlendFuncSeparate(ONE,
  * ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA)), tests against the host's depth buffer with

@@ -21,6 +21,8 @@
 
 namespace ibvr::baker {
 
+inline constexpr uint32_t kMaxSupersample = 4;
+
 struct BakeParams {
     std::string volume_path;
     VolumeSelection volume_select;  // --array / --level
@@ -29,6 +31,11 @@ struct BakeParams {
     double fov_deg = 30.0;
     uint32_t width = 256, height = 256;
     int slices = 20;
+    // Rays per key-view pixel along each axis: the slices and key views are rendered at supersample
+    // times width and height and each key view (and its depth plane) is box-filtered down to
+    // width x height before it is stored, so the asset holds the same number of texels.
+    // 1..kMaxSupersample; not with `editable` (the stored slices would have to be rendered size).
+    uint32_t supersample = 1;
     double step = 0.0;               // <= 0: the ray caster's default
     ShadingParams shading;           // --shade: each key view lit by its own camera's headlight
     std::string proxy_spec = "iso";  // "iso", "sphere" or a mesh file

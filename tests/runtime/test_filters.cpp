@@ -1,0 +1,180 @@
+// tests/runtime/test_filters.cpp: the key-view reconstruction filters (bilinear by default,
+// Catmull-Rom bicubic with IBVR_DRAW_CUBIC) against closed forms, rendered with EGL, headless. One
+// orthographic key view looks straight down at the quad z = 0 (16 x 16 texels over [-1, 1]^2), so
+// every novel pixel shows exactly that view filtered at the point where its ray meets the quad: a
+// sharp edge magnified 4 x, and a checkerboard of translucent premultiplied colours seen
+// obliquely, each compared with a reference filter computed here on the key view's bytes. The two
+// filters' expected images differ by far more than the tolerance, so neither can silently fall
+// back to the other. Also: no filter makes a colour brighter than its opacity allows (rgb <= alpha,
+// the premultiplied invariant), at an edge where the cubic's negative lobes overshoot.
+#include "runtime_test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace ibvr::test;
+
+namespace {
+
+constexpr uint32_t kKeySize = 16;  // texels per side of the key view, 2 / 16 world units each
+
+const Camera kKey = makeCamera({0, 0, 3}, {0, 0, 0}, {0, 1, 0}, 0, kKeySize, kKeySize, 2.0);
+
+using Shade = std::function<std::array<uint8_t, 4>(double x, double y)>;
+
+// The key view's bytes (row 0 at the top, y = +1), as makeQuadAsset stores them.
+std::vector<uint8_t> keyTexels(const Shade& shade) {
+    std::vector<uint8_t> t(size_t(kKeySize) * kKeySize * 4);
+    for (uint32_t j = 0; j < kKeySize; ++j)
+        for (uint32_t i = 0; i < kKeySize; ++i) {
+            const double x = -1 + (i + 0.5) * 2.0 / kKeySize, y = 1 - (j + 0.5) * 2.0 / kKeySize;
+            const auto p = shade(x, y);
+            std::copy(p.begin(), p.end(), &t[(size_t(j) * kKeySize + i) * 4]);
+        }
+    return t;
+}
+
+// Catmull-Rom weights of the taps at -1, 0, 1, 2 for a fraction f in [0, 1).
+std::array<double, 4> catmullRom(double f) {
+    return {f * (-0.5 + f * (1.0 - 0.5 * f)), 1.0 + f * f * (-2.5 + 1.5 * f), f * (0.5 + f * (2.0 - 1.5 * f)),
+            f * f * (-0.5 + 0.5 * f)};
+}
+
+// The key view filtered at texel coordinates (u, v) (texel centres at integers; outside the view:
+// transparent, as the slot's border is), in [0, 1] per channel, clamped as the shader clamps the
+// cubic (0 <= rgb <= a <= 1).
+std::array<double, 4> reference(const std::vector<uint8_t>& t, double u, double v, bool cubic) {
+    const double fu = std::floor(u), fv = std::floor(v);
+    const int iu = int(fu), iv = int(fv);
+    std::array<double, 4> wu{}, wv{};
+    int first = 0, taps = 2;
+    if (cubic) {
+        wu = catmullRom(u - fu), wv = catmullRom(v - fv), first = -1, taps = 4;
+    } else {
+        wu = {1 - (u - fu), u - fu, 0, 0}, wv = {1 - (v - fv), v - fv, 0, 0};
+    }
+    std::array<double, 4> r{};
+    for (int b = 0; b < taps; ++b)
+        for (int a = 0; a < taps; ++a) {
+            const int x = iu + first + a, y = iv + first + b;
+            if (x < 0 || y < 0 || x >= int(kKeySize) || y >= int(kKeySize)) continue;
+            for (int c = 0; c < 4; ++c) r[c] += wu[a] * wv[b] * t[(size_t(y) * kKeySize + x) * 4 + c] / 255.0;
+        }
+    r[3] = std::clamp(r[3], 0.0, 1.0);
+    for (int c = 0; c < 3; ++c) r[c] = std::clamp(r[c], 0.0, r[3]);
+    return r;
+}
+
+struct Expected {
+    std::vector<uint8_t> rgba;
+    std::vector<uint8_t> mask;  // pixels checked: their rays meet the quad well inside the view
+};
+
+Expected expected(const Camera& c, const std::vector<uint8_t>& texels, bool cubic) {
+    Expected e;
+    e.rgba.assign(size_t(c.width) * c.height * 4, 0);
+    e.mask.assign(size_t(c.width) * c.height, 0);
+    for (uint32_t j = 0; j < c.height; ++j)
+        for (uint32_t i = 0; i < c.width; ++i) {
+            double hit[3];
+            if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::max(std::fabs(hit[0]), std::fabs(hit[1])) > 0.7)
+                continue;
+            const double u = (hit[0] + 1) * kKeySize / 2 - 0.5, v = (1 - hit[1]) * kKeySize / 2 - 0.5;
+            const auto r = reference(texels, u, v, cubic);
+            const size_t q = size_t(j) * c.width + i;
+            e.mask[q] = 1;
+            for (int ch = 0; ch < 4; ++ch) e.rgba[q * 4 + ch] = uint8_t(std::lround(r[ch] * 255));
+        }
+    return e;
+}
+
+// How many checked pixels differ by more than `tol` in some channel; `worst`: the largest difference.
+size_t countOver(const std::vector<uint8_t>& got, const Expected& e, int tol, int* worst, size_t* checked) {
+    size_t over = 0;
+    *worst = 0;
+    *checked = 0;
+    for (size_t q = 0; q < e.mask.size(); ++q) {
+        if (!e.mask[q]) continue;
+        ++*checked;
+        int m = 0;
+        for (int c = 0; c < 4; ++c) m = std::max(m, std::abs(int(got[q * 4 + c]) - int(e.rgba[q * 4 + c])));
+        *worst = std::max(*worst, m);
+        over += m > tol;
+    }
+    return over;
+}
+
+RenderResult render(ibvr_renderer* r, const ibvr_asset* asset, const Camera& c, uint32_t flags) {
+    RenderResult out;
+    ibvr::samples::OffscreenFramebuffer fb;
+    std::string err;
+    EXPECT_TRUE(fb.create(c.width, c.height, &err)) << err;
+    fb.bind();
+    glClearColor(0, 0, 0, 0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    ibvr_view v = viewFor(asset, c);
+    v.flags = flags;
+    out.result = ibvr_renderer_draw(r, &v);
+    out.pixels = fb.readTopDown();
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    return out;
+}
+
+// Renders `novel` with both filters and checks each against its closed form (at most 1% of the
+// checked pixels beyond `tol`: 8-bit texture-filter weights), after checking that the two closed
+// forms differ by more than `apart` at `min_apart` of the pixels or more.
+void checkFilters(const Shade& shade, const Camera& novel, int tol, int apart, double min_apart) {
+    const std::vector<uint8_t> texels = keyTexels(shade);
+    AssetPtr asset = openAsset(encode(makeQuadAsset({kKey}, [&](uint32_t, const double* hit) {
+        return shade(hit[0], hit[1]);
+    })));
+    ASSERT_TRUE(asset);
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const Expected lin = expected(novel, texels, false), cub = expected(novel, texels, true);
+    int worst = 0;
+    size_t checked = 0;
+    const size_t differ = countOver(lin.rgba, cub, apart, &worst, &checked);
+    ASSERT_GT(checked, 400u);
+    EXPECT_GE(double(differ), min_apart * double(checked)) << "the two filters' closed forms are too alike to tell";
+    for (const bool cubic : {false, true}) {
+        const RenderResult out = render(r.get(), asset.get(), novel, cubic ? IBVR_DRAW_CUBIC : 0);
+        ASSERT_EQ(out.result, IBVR_SUCCESS);
+        const size_t over = countOver(out.pixels, cubic ? cub : lin, tol, &worst, &checked);
+        EXPECT_LE(double(over), 0.01 * double(checked))
+            << (cubic ? "cubic" : "bilinear") << ": " << over << " of " << checked << " pixels off, worst " << worst;
+        // The other filter's closed form does not match.
+        const size_t other = countOver(out.pixels, cubic ? lin : cub, tol, &worst, &checked);
+        EXPECT_GE(double(other), 0.5 * double(differ)) << (cubic ? "cubic" : "bilinear") << " looks like the other";
+        for (size_t q = 0; q < out.pixels.size(); q += 4)
+            for (int c = 0; c < 3; ++c)
+                ASSERT_LE(out.pixels[q + c], out.pixels[q + 3])
+                    << (cubic ? "cubic" : "bilinear") << ": pixel " << q / 4 << " brighter than its alpha";
+    }
+}
+
+TEST_F(GlTest, FiltersMatchTheirClosedFormsAcrossASharpEdge) {
+    // Opaque white left of x = 0, opaque dark grey right of it, magnified 4x at the key's own pose:
+    // pixel centres fall at texel phases 1/8, 3/8, 5/8, 7/8.
+    const Shade edge = [](double x, double) {
+        return x < 0 ? std::array<uint8_t, 4>{255, 255, 255, 255} : std::array<uint8_t, 4>{40, 40, 40, 255};
+    };
+    const Camera novel = makeCamera({0, 0, 3}, {0, 0, 0}, {0, 1, 0}, 0, 4 * kKeySize, 4 * kKeySize, 2.0);
+    // Beside the edge the closed forms differ by up to 0.06 of the contrast (about 13 levels).
+    checkFilters(edge, novel, 2, 6, 0.06);
+}
+
+TEST_F(GlTest, FiltersMatchTheirClosedFormsOnAnObliqueCheckerboard) {
+    // 2 x 2-texel cells of two translucent premultiplied colours, seen from 30 degrees off the key.
+    // The first is as red as its opacity allows (r = a), so a negative lobe on the second (r < a)
+    // makes r > a unless the filter clamps.
+    const Shade board = [](double x, double y) {
+        const bool odd = (int(std::floor((x + 1) * 4)) + int(std::floor((y + 1) * 4))) % 2;
+        return odd ? std::array<uint8_t, 4>{200, 30, 30, 200} : std::array<uint8_t, 4>{0, 20, 60, 80};
+    };
+    const Camera novel = makeCamera({1.2, -0.9, 2.4}, {0, 0, 0}, {0, 1, 0}, 40, 64, 64);
+    checkFilters(board, novel, 3, 6, 0.2);
+}
+
+}  // namespace
