@@ -32,9 +32,15 @@ inline constexpr float kEpsilon = 1e-6f;
 inline constexpr float kFovMargin = 0.05f;  // outer 5% of the half-image
 inline constexpr float kFovPenalty = 1.0f;  // radians at the image border
 
+// The resolution penalty's weight when the host leaves it 0 (ibvr_renderer_create_info): 0.3
+// scored above 0.1 on every shared CT and MRI asset at novel views midway between key views, and
+// the same with the eye nearer than the key views, where every key view is penalised alike
+// (docs/benchmarks.md, "Blending weights").
+inline constexpr float kDefaultResolutionWeight = 0.3f;
+
 struct UlrParams {
-    uint32_t k = 3;                  // views blended per vertex, 1..kMaxViewsPerVertex
-    float resolution_weight = 0.1f;  // >= 0
+    uint32_t k = 3;                                      // views blended per vertex, 1..kMaxViewsPerVertex
+    float resolution_weight = kDefaultResolutionWeight;  // >= 0
 };
 
 // A key camera, precomputed for penalty evaluation.

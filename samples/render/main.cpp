@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
     app.add_option("--views-per-vertex", o.views_per_vertex, "key views blended per proxy vertex, 1..3 (default 3)")
         ->check(CLI::Range(1u, 3u));
     app.add_option("--resolution-weight", o.resolution_weight,
-                   "ULR resolution penalty weight relative to the angle penalty in radians (default 0.1; "
+                   "ULR resolution penalty weight relative to the angle penalty in radians (default 0.3; "
                    "negative: none)");
     app.add_option("--repeat", o.repeat, "render each frame N more times and print ms_per_frame=<mean>")
         ->check(CLI::NonNegativeNumber);

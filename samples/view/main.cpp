@@ -44,8 +44,9 @@ const char* const kAbout =
     "without it the view starts at the asset's first key camera.\n"
     "Controls: left drag orbit, right/middle drag pan, wheel zoom, R reset, S screenshot,\n"
     "W proxy wireframe, C key-view cameras (blended ones highlighted), H stats, P clip-plane panel,\n"
-    "D depth correction (assets with depth planes), Esc quit. Assets baked with `ibvr-bake bake --editable`\n"
-    "can be re-cut in the clip-plane panel (or with --clip, before the first frame); the stats overlay\n"
+    "D depth correction (assets with depth planes), B bicubic key-view lookups, Esc quit.\n"
+    "Assets baked with `ibvr-bake bake --editable` can be re-cut in the clip-plane panel (or with\n"
+    "--clip, before the first frame); the stats overlay\n"
     "says how long the re-cut took.";
 
 // 0: parsed; otherwise the exit code (--help, or a usage error already reported).
@@ -226,6 +227,7 @@ bool frame(const Options& o, Viewer& v, double fps, double frame_ms, int* exit_c
     ibvr_asset_depth_range(v.asset, &c, &znear, &zfar);
     ibvr_view view{};
     if (!v.depth_correction) view.flags |= IBVR_DRAW_NO_DEPTH_CORRECTION;
+    if (v.cubic) view.flags |= IBVR_DRAW_CUBIC;
     if (ibvr_camera_matrices(&c, znear, zfar, view.view, view.projection) != IBVR_SUCCESS) {
         v.camera = v.home;  // a degenerate camera can only come from extreme input; recover
         return true;

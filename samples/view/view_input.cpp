@@ -61,6 +61,7 @@ void onKey(GLFWwindow* w, int key, int, int action, int) {
         case GLFW_KEY_H: v->show_stats = !v->show_stats; break;
         case GLFW_KEY_P: v->clip.open = !v->clip.open; break;
         case GLFW_KEY_D: v->depth_correction = !v->depth_correction; break;
+        case GLFW_KEY_B: v->cubic = !v->cubic; break;
         case GLFW_KEY_ESCAPE:
         case GLFW_KEY_Q: glfwSetWindowShouldClose(w, GLFW_TRUE); break;
         default: break;

@@ -55,6 +55,7 @@ void drawStatsWindow(Viewer& v, const ibvr_frame_stats& stats, double fps, doubl
     ImGui::Checkbox("key-view cameras (C)", &v.show_cameras);
     ImGui::Checkbox("clip plane panel (P)", &v.clip.open);
     ImGui::Checkbox("depth correction (D)", &v.depth_correction);
+    ImGui::Checkbox("bicubic lookups (B)", &v.cubic);
     ImGui::ColorEdit3("background", v.background, ImGuiColorEditFlags_NoInputs);
     ImGui::TextDisabled(
         "drag: orbit | right/middle drag: pan | wheel: zoom | R reset | S screenshot | P clip | H hide");

@@ -72,6 +72,7 @@ struct Viewer {
     float background[3] = {0.1f, 0.1f, 0.12f};
     bool show_wireframe = false, show_cameras = false, show_stats = true;
     bool depth_correction = true;  // off: IBVR_DRAW_NO_DEPTH_CORRECTION (compare the ghosting)
+    bool cubic = false;            // IBVR_DRAW_CUBIC: bicubic key-view lookups
     bool dragging_orbit = false, dragging_pan = false;
     double last_x = 0, last_y = 0;
     int screenshot_counter = 0;

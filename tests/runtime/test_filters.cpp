@@ -126,9 +126,8 @@ RenderResult render(ibvr_renderer* r, const ibvr_asset* asset, const Camera& c, 
 // forms differ by more than `apart` at `min_apart` of the pixels or more.
 void checkFilters(const Shade& shade, const Camera& novel, int tol, int apart, double min_apart) {
     const std::vector<uint8_t> texels = keyTexels(shade);
-    AssetPtr asset = openAsset(encode(makeQuadAsset({kKey}, [&](uint32_t, const double* hit) {
-        return shade(hit[0], hit[1]);
-    })));
+    AssetPtr asset =
+        openAsset(encode(makeQuadAsset({kKey}, [&](uint32_t, const double* hit) { return shade(hit[0], hit[1]); })));
     ASSERT_TRUE(asset);
     RendererPtr r = makeRenderer(asset.get());
     ASSERT_TRUE(r);

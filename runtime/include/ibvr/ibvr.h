@@ -333,7 +333,8 @@ typedef struct ibvr_renderer_create_info {
     int32_t prefetch_per_draw;
     /* Views blended per vertex, k in [1, 3]. 0: 3. Anything above 3 is IBVR_ERROR_INVALID_ARGUMENT. */
     uint32_t views_per_vertex;
-    /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.1; negative: 0. */
+    /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.3
+     * (docs/benchmarks.md, "Blending weights"); negative: 0. */
     float resolution_weight;
     /* Appended after the 0.1 layout (IBVR_RENDERER_CREATE_INFO_SIZE_0_1 bytes, which struct_size 0
      * also means): set struct_size to sizeof(ibvr_renderer_create_info) to pass it. */
