@@ -6,7 +6,10 @@
 // obliquely, each compared with a reference filter computed here on the key view's bytes. The two
 // filters' expected images differ by far more than the tolerance, so neither can silently fall
 // back to the other. Also: no filter makes a colour brighter than its opacity allows (rgb <= alpha,
-// the premultiplied invariant), at an edge where the cubic's negative lobes overshoot.
+// the premultiplied invariant), at an edge where the cubic's negative lobes overshoot; and an
+// opaque red disc blended from three key views over a white host framebuffer keeps full red at
+// every pixel of its silhouette (colour and opacity filtered, blended and composited alike: no dark
+// or bright fringe), with each compositing path.
 #include "runtime_test_util.h"
 
 #include <gtest/gtest.h>
@@ -174,6 +177,50 @@ TEST_F(GlTest, FiltersMatchTheirClosedFormsOnAnObliqueCheckerboard) {
     };
     const Camera novel = makeCamera({1.2, -0.9, 2.4}, {0, 0, 0}, {0, 1, 0}, 40, 64, 64);
     checkFilters(board, novel, 3, 6, 0.2);
+}
+
+TEST_F(GlTest, NoFringeAtSilhouettesOverAWhiteBackground) {
+    // Premultiplied red over white is (1, 1 - a, 1 - a) for any coverage a: red stays 255 and green
+    // equals blue wherever the silhouette is filtered, blended or composited. Filtering straight
+    // colours, or multiplying by alpha twice anywhere, makes the silhouette's red fall (a dark fringe);
+    // blending colour and opacity with different weights makes green and blue differ from 1 - a.
+    const auto disc = [](uint32_t, const double* hit) {
+        return hit[0] * hit[0] + hit[1] * hit[1] < 0.36 ? std::array<uint8_t, 4>{255, 0, 0, 255}
+                                                        : std::array<uint8_t, 4>{0, 0, 0, 0};
+    };
+    const auto cams = threeCameras(40, 40);
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, disc)));
+    ASSERT_TRUE(asset);
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    // Between the key views, magnified so that the silhouette spans several pixels.
+    const Camera novel = makeCamera({0.4, -0.5, 3.8}, {0, 0, 0}, {0, 1, 0}, 30, 96, 96);
+    for (const uint32_t flags : {0u, uint32_t(IBVR_DRAW_CUBIC), uint32_t(IBVR_DRAW_ALL_LAYERS),
+                                 uint32_t(IBVR_DRAW_CUBIC | IBVR_DRAW_ALL_LAYERS)}) {
+        ibvr::samples::OffscreenFramebuffer fb;
+        std::string err;
+        ASSERT_TRUE(fb.create(novel.width, novel.height, &err)) << err;
+        fb.bind();
+        glClearColor(1, 1, 1, 1);
+        glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+        ibvr_view v = viewFor(asset.get(), novel);
+        v.flags = flags;
+        ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
+        const std::vector<uint8_t> px = fb.readTopDown();
+        glBindFramebuffer(GL_FRAMEBUFFER, 0);
+        size_t edge = 0, red = 0;
+        for (size_t q = 0; q < px.size(); q += 4) {
+            const int g = px[q + 1], b = px[q + 2];
+            red += g < 128;
+            if (g < 8 || g > 247) continue;  // inside the disc or outside it
+            ++edge;
+            EXPECT_GE(px[q], 253) << "flags " << flags << ": pixel " << q / 4 << " red " << int(px[q]) << " (fringe)";
+            EXPECT_LE(std::abs(g - b), 2)
+                << "flags " << flags << ": pixel " << q / 4 << " green " << g << " blue " << b;
+        }
+        EXPECT_GT(red, 1000u) << "flags " << flags << ": the disc is drawn";
+        EXPECT_GT(edge, 40u) << "flags " << flags << ": its silhouette is filtered over several pixels";
+    }
 }
 
 }  // namespace
