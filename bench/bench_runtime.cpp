@@ -1,8 +1,8 @@
 // bench/bench_runtime.cpp: the runtime's speed through EGL (llvmpipe where there is no GPU):
 // opening an asset, decoding key views, open -> first frame (slots allocated as needed, or all at create), the steady
-// frame at 512^2 and 1024^2, the fill of a key view's empty depth texels before upload (per streamed view with depth
-// planes), and the reference 3D-texture ray caster (raycast_gl.h) on the same GL device for volumes from 64^3 to 512^3,
-// so that the light field's flat frame time can be read against ray casting's growth.
+// frame at 512^2 and 1024^2 (bilinear and bicubic lookups), the fill of a key view's empty depth texels before upload
+// (per streamed view with depth planes), and the reference 3D-texture ray caster (raycast_gl.h) on the same GL device
+// for volumes from 64^3 to 512^3, so that the light field's flat frame time can be read against ray casting's growth.
 //
 // The light field is synthetic until baked assets are at hand: a UV-sphere proxy of exactly 10 000
 // triangles (radius 1), 540 key views from rings:6:4 (6 rings 4 degrees apart, 90 views each, as in
@@ -382,16 +382,19 @@ void BM_SteadyFrame(benchmark::State& state) {
     std::string err;
     fb.create(size, size, &err);
     double az = 10;
-    for (int i = 0; i < 30; ++i) {  // warm up: views around the start resident
+    for (int i = 0; i < 30; ++i) {  // warm up: views around the start resident (and the programs built)
         ibvr_view v = viewAt(asset, 3, az, size);
+        v.flags |= state.range(2) ? IBVR_DRAW_CUBIC : 0u;
         fb.bind();
         ibvr_renderer_draw(r, &v);
     }
     glFinish();
     uint64_t tris = 0, uploads = 0;
+    const uint32_t filter = state.range(2) ? IBVR_DRAW_CUBIC : 0u;
     for (auto _ : state) {
         az += 0.25;
         ibvr_view v = viewAt(asset, 3, az, size);
+        v.flags |= filter;
         fb.bind();
         glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
         ibvr_renderer_draw(r, &v);
@@ -407,11 +410,14 @@ void BM_SteadyFrame(benchmark::State& state) {
     ibvr_renderer_destroy(r);
     ibvr_asset_destroy(asset);
 }
+// cubic: 1 draws with IBVR_DRAW_CUBIC (bicubic key-view lookups).
 BENCHMARK(BM_SteadyFrame)
-    ->ArgNames({"size", "cap_MiB"})
-    ->Args({512, 0})
-    ->Args({1024, 0})
-    ->Args({512, 32})
+    ->ArgNames({"size", "cap_MiB", "cubic"})
+    ->Args({512, 0, 0})
+    ->Args({512, 0, 1})
+    ->Args({1024, 0, 0})
+    ->Args({1024, 0, 1})
+    ->Args({512, 32, 0})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0)
     ->UseRealTime();

@@ -63,13 +63,8 @@ void main() {
 }
 )GLSL";
 
-// ADD_VIEWS (buildDrawProgram) calls addView for views 0 .. MAX_VIEWS-1, view k under
-// `if (v_count > k)`: a straight line of calls with constant indices rather than a loop. llvmpipe
-// runs both sides of a branch under a mask, so the ifs skip nothing, but each bucket's program has
-// about as many views as its triangles use, and unrolled by hand the depth-correcting shader's
-// frame is faster (docs/benchmarks.md, "Programs by view count"): its loop body is too big for the
-// compiler to unroll, and a loop that is not unrolled indexes v_h[] and s[] indirectly.
-const char* kFragmentShader = R"GLSL(
+// What both light-field fragment shaders declare, and LOOKUP, compiled before either body.
+const char* kFragmentPrelude = R"GLSL(
 uniform highp sampler2DArray u_views;
 in vec4 v_h[MAX_VIEWS];
 flat in uvec4 v_s0;
@@ -79,10 +74,12 @@ flat in int v_count;
 layout(location = 0) out vec4 o_color;
 vec4 acc;
 float wsum;
-// LOOKUP(uv, layer): the key view at uv. Bilinear, or with CUBIC a Catmull-Rom bicubic in nine
-// bilinear taps (the middle two taps of each axis merged into one: their weights are both
-// non-negative), clamped back to a valid premultiplied colour (0 <= rgb <= a <= 1: the negative
-// lobes may overshoot at edges).
+// LOOKUP(uv, layer): the key view at uv. Bilinear, or with CUBIC a Catmull-Rom bicubic in five
+// bilinear taps: the middle two taps of each axis merged into one (their weights are both
+// non-negative), the four corner taps of the 3 x 3 left out and the rest renormalised (the corners'
+// weights sum to 0.25 fx (1 - fx) fy (1 - fy), at most 1/64; nine taps measured no better and 12 %
+// slower, docs/benchmarks.md). The result is clamped back to a valid premultiplied colour
+// (0 <= rgb <= a <= 1): the negative lobes may overshoot at edges.
 #ifdef CUBIC
 vec4 lookupCubic(vec2 uv, float layer) {
     vec2 size = vec2(textureSize(u_views, 0).xy);
@@ -95,12 +92,12 @@ vec4 lookupCubic(vec2 uv, float layer) {
     vec2 w3 = f * f * (-0.5 + 0.5 * f);
     vec2 w12 = w1 + w2;
     vec2 c0 = (t1 - 1.0) / size, c3 = (t1 + 2.0) / size, c12 = (t1 + w2 / w12) / size;
-    vec4 r = (texture(u_views, vec3(c0.x, c0.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c0.y, layer)) * w12.x +
-              texture(u_views, vec3(c3.x, c0.y, layer)) * w3.x) * w0.y;
-    r += (texture(u_views, vec3(c0.x, c12.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c12.y, layer)) * w12.x +
-          texture(u_views, vec3(c3.x, c12.y, layer)) * w3.x) * w12.y;
-    r += (texture(u_views, vec3(c0.x, c3.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c3.y, layer)) * w12.x +
-          texture(u_views, vec3(c3.x, c3.y, layer)) * w3.x) * w3.y;
+    vec4 r = texture(u_views, vec3(c12.x, c0.y, layer)) * (w12.x * w0.y) +
+             texture(u_views, vec3(c0.x, c12.y, layer)) * (w0.x * w12.y) +
+             texture(u_views, vec3(c12.x, c12.y, layer)) * (w12.x * w12.y) +
+             texture(u_views, vec3(c3.x, c12.y, layer)) * (w3.x * w12.y) +
+             texture(u_views, vec3(c12.x, c3.y, layer)) * (w12.x * w3.y);
+    r /= w12.x * w0.y + w0.x * w12.y + w12.x * w12.y + w3.x * w12.y + w12.x * w3.y;
     float a = clamp(r.a, 0.0, 1.0);
     return vec4(clamp(r.rgb, vec3(0.0), vec3(a)), a);
 }
@@ -108,6 +105,15 @@ vec4 lookupCubic(vec2 uv, float layer) {
 #else
 #define LOOKUP(uv, layer) texture(u_views, vec3(uv, layer))
 #endif
+)GLSL";
+
+// ADD_VIEWS (buildDrawProgram) calls addView for views 0 .. MAX_VIEWS-1, view k under
+// `if (v_count > k)`: a straight line of calls with constant indices rather than a loop. llvmpipe
+// runs both sides of a branch under a mask, so the ifs skip nothing, but each bucket's program has
+// about as many views as its triangles use, and unrolled by hand the depth-correcting shader's
+// frame is faster (docs/benchmarks.md, "Programs by view count"): its loop body is too big for the
+// compiler to unroll, and a loop that is not unrolled indexes v_h[] and s[] indirectly.
+const char* kFragmentShader = R"GLSL(
 void addView(vec4 h, uint slot) {
     // h.z <= 0: behind the key camera, the view has nothing to say about this fragment.
     if (h.w > 0.0 && h.z > 0.0) {
@@ -131,53 +137,15 @@ void addView(vec4 h, uint slot) {
 // behind the key camera stops it too. Views without a depth plane (zero code row) sample at P as
 // kFragmentShader does.
 const char* kDepthFragmentShader = R"GLSL(
-uniform highp sampler2DArray u_views;
 uniform highp sampler2D u_rows;
 uniform highp sampler2DArray u_depths;
 uniform vec4 u_eye;     // (eye, 1) perspective; (towards the viewer, 0) orthographic
 uniform int u_eye_row;  // first texel row of the per-frame part of u_rows
 uniform ivec2 u_slot_size;  // texels per slot of u_depths
-in vec4 v_h[MAX_VIEWS];
 in vec3 v_pos;
-flat in uvec4 v_s0;
-flat in uvec4 v_s1;
-flat in uint v_s2;
-flat in int v_count;
-layout(location = 0) out vec4 o_color;
 const int kIterations = DEPTH_ITERATIONS;
 float dir_len;
 vec2 size;
-vec4 acc;
-float wsum;
-// LOOKUP(uv, layer): the key view at uv. Bilinear, or with CUBIC a Catmull-Rom bicubic in nine
-// bilinear taps (the middle two taps of each axis merged into one: their weights are both
-// non-negative), clamped back to a valid premultiplied colour (0 <= rgb <= a <= 1: the negative
-// lobes may overshoot at edges).
-#ifdef CUBIC
-vec4 lookupCubic(vec2 uv, float layer) {
-    vec2 size = vec2(textureSize(u_views, 0).xy);
-    vec2 p = uv * size;
-    vec2 t1 = floor(p - 0.5) + 0.5;
-    vec2 f = p - t1;
-    vec2 w0 = f * (-0.5 + f * (1.0 - 0.5 * f));
-    vec2 w1 = 1.0 + f * f * (-2.5 + 1.5 * f);
-    vec2 w2 = f * (0.5 + f * (2.0 - 1.5 * f));
-    vec2 w3 = f * f * (-0.5 + 0.5 * f);
-    vec2 w12 = w1 + w2;
-    vec2 c0 = (t1 - 1.0) / size, c3 = (t1 + 2.0) / size, c12 = (t1 + w2 / w12) / size;
-    vec4 r = (texture(u_views, vec3(c0.x, c0.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c0.y, layer)) * w12.x +
-              texture(u_views, vec3(c3.x, c0.y, layer)) * w3.x) * w0.y;
-    r += (texture(u_views, vec3(c0.x, c12.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c12.y, layer)) * w12.x +
-          texture(u_views, vec3(c3.x, c12.y, layer)) * w3.x) * w12.y;
-    r += (texture(u_views, vec3(c0.x, c3.y, layer)) * w0.x + texture(u_views, vec3(c12.x, c3.y, layer)) * w12.x +
-          texture(u_views, vec3(c3.x, c3.y, layer)) * w3.x) * w3.y;
-    float a = clamp(r.a, 0.0, 1.0);
-    return vec4(clamp(r.rgb, vec3(0.0), vec3(a)), a);
-}
-#define LOOKUP(uv, layer) lookupCubic(uv, layer)
-#else
-#define LOOKUP(uv, layer) texture(u_views, vec3(uv, layer))
-#endif
 void addView(vec4 h, uint slot) {
     if (h.w > 0.0 && h.z > 0.0) {
         float layer = float(slot);
@@ -247,13 +215,13 @@ void main() {
 }  // namespace
 
 std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out,
-                          const char* tail) {
+                          const char* tail, const char* prelude) {
     const char* header =
         gles ? "#version 300 es\nprecision highp float;\nprecision highp int;\n" : "#version 330 core\n";
-    const char* sources[4] = {header, defines, body, tail};
+    const char* sources[5] = {header, defines, prelude, body, tail};
     GLuint s = gl.glCreateShader(type);
     if (!s) return "glCreateShader failed";
-    gl.glShaderSource(s, 4, sources, nullptr);
+    gl.glShaderSource(s, 5, sources, nullptr);
     gl.glCompileShader(s);
     GLint ok = 0;
     gl.glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
@@ -268,11 +236,11 @@ std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* d
 }
 
 std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const char* vs_body, const char* fs_body,
-                        GLuint* out, const char* fs_tail) {
+                        GLuint* out, const char* fs_tail, const char* fs_prelude) {
     GLuint vs = 0, fs = 0;
     std::string err = compileShader(gl, gles, GL_VERTEX_SHADER, defines, vs_body, &vs);
     if (!err.empty()) return err;
-    err = compileShader(gl, gles, GL_FRAGMENT_SHADER, defines, fs_body, &fs, fs_tail);
+    err = compileShader(gl, gles, GL_FRAGMENT_SHADER, defines, fs_body, &fs, fs_tail, fs_prelude);
     if (!err.empty()) {
         gl.glDeleteShader(vs);
         return err;
@@ -306,7 +274,7 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, b
                             k, k);
     std::snprintf(defines + at, sizeof defines - size_t(at), "\n%s", cubic ? "#define CUBIC\n" : "");
     const char* fs = depth_corrected ? kDepthFragmentShader : kFragmentShader;
-    std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id, kLightFieldMain);
+    std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id, kLightFieldMain, kFragmentPrelude);
     if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view" + (cubic ? " bicubic" : "") + " program)";
     out->mvp = gl.glGetUniformLocation(out->id, "u_mvp");
     out->rows = gl.glGetUniformLocation(out->id, "u_rows");

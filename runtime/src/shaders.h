@@ -23,14 +23,14 @@ struct DrawProgram {
 };
 
 // Compiles one shader of `type` from the version header of the context (gles: GLSL ES 3.00, else
-// GLSL 3.30 core), `defines`, `body` and `tail`. Empty string on success, else the compile log.
+// GLSL 3.30 core), `defines`, `prelude`, `body` and `tail`. Empty string on success, else the log.
 std::string compileShader(const GlApi& gl, bool gles, GLenum type, const char* defines, const char* body, GLuint* out,
-                          const char* tail = "");
+                          const char* tail = "", const char* prelude = "");
 
-// Compiles and links a program from two shader bodies (the fragment one followed by `fs_tail`).
-// Empty string on success, else the log.
+// Compiles and links a program from two shader bodies (the fragment one after `fs_prelude` and
+// followed by `fs_tail`). Empty string on success, else the log.
 std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const char* vs_body, const char* fs_body,
-                        GLuint* out, const char* fs_tail = "");
+                        GLuint* out, const char* fs_tail = "", const char* fs_prelude = "");
 
 // The light-field program of `max_views` views (MAX_VIEWS), plain or depth-corrected, and its
 // uniform locations. Empty string on success.

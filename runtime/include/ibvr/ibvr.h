@@ -403,7 +403,7 @@ IBVR_API void ibvr_renderer_destroy(ibvr_renderer* renderer);
              below); off by default: a draw then never calls glGetError */
 #define IBVR_DRAW_CUBIC                                                                           \
     0x20u /* Catmull-Rom bicubic lookups of the key views instead of bilinear ones: sharper where \
-             a pixel falls between key-view texels, nine bilinear taps per view (see below) */
+             a pixel falls between key-view texels, five bilinear taps per view (see below) */
 #define IBVR_DRAW_KNOWN_FLAGS 0x3fu /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
 typedef struct ibvr_view {
@@ -443,11 +443,12 @@ typedef struct ibvr_view {
  * depth plane in an asset whose first such view has none is drawn uncorrected (logged once).
  *
  * Filtering. Key views are looked up bilinearly by default. IBVR_DRAW_CUBIC looks them up with a
- * Catmull-Rom bicubic (nine bilinear taps; the programs are compiled by the first draw that asks,
- * 10-20 ms on llvmpipe), clamped to a valid premultiplied colour (0 <= rgb <= alpha <= 1), and
- * restores detail that a bilinear lookup between texels blurs: docs/benchmarks.md, "Image quality
- * past the bilinear limit", has what it gains and costs (about +45% frame time on llvmpipe).
- * Assets baked with `ibvr-bake bake --supersample 2` gain most from it.
+ * Catmull-Rom bicubic (five bilinear taps per view), clamped to a valid premultiplied colour
+ * (0 <= rgb <= alpha <= 1); its programs are compiled by the first draw that asks for them, about
+ * as long as ibvr_renderer_create takes to compile its own. It keeps detail that a bilinear lookup
+ * between texels blurs, at a higher fragment cost: docs/benchmarks.md, "Image quality past the
+ * bilinear limit", has what it gains and costs. Assets baked with `ibvr-bake bake --supersample 2`
+ * gain most from it.
  *
  * Composites premultiplied "over" what the host has drawn (glBlendFuncSeparate(ONE,
  * ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA)), tests against the host's depth buffer with
