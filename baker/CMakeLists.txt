@@ -26,7 +26,7 @@ if(NOT TARGET PkgConfig::LZ4)
   pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 endif()
 target_link_libraries(ibvr_baker PRIVATE EXPAT::EXPAT PkgConfig::LZ4)
-# DICOM series (src/volume/dicom_read.cpp) through GDCM (Debian libgdcm-dev): the baker only.
+# DICOM series (src/volume/dicom_*.cpp) through GDCM (Debian libgdcm-dev): the baker only.
 find_package(GDCM REQUIRED CONFIG)
 target_link_libraries(ibvr_baker PRIVATE gdcmMSFF)
 

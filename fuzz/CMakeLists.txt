@@ -23,7 +23,8 @@ else()
     ${src}/volume/volume_source.cpp ${src}/volume/volume_layout.cpp ${src}/volume/grid_volume.cpp
     ${src}/volume/zarr_read.cpp
     ${src}/volume/vti_read.cpp
-    ${src}/volume/dicom_read.cpp
+    ${src}/volume/dicom_read.cpp ${src}/volume/dicom_structure.cpp ${src}/volume/dicom_isolate.cpp
+    ${src}/volume/dicom_series.cpp
     ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
     ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)

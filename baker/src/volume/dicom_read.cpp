@@ -17,12 +17,19 @@
 // Refused, each with one line naming the file and the field: several series in one directory (each
 // named), unequal sizes, pixel formats, orientations, spacings or rescales, a missing slice (a gap
 // in the positions), duplicate positions, oblique orientations, colour, transfer syntaxes GDCM
-// cannot decode, truncated files, deflated data sets, malformed element structures (StructureCheck,
-// run before GDCM sees the bytes: GDCM asserts or crashes on some). Files that are not DICOM
+// cannot decode, truncated files, deflated data sets, malformed element structures (the structure
+// check, run before GDCM sees the bytes: GDCM asserts or crashes on some). Files that are not DICOM
 // (README) and DICOM files without an image (DICOMDIR) are skipped, unless they carry the "DICM"
 // preamble and still fail to read. Files are memory-mapped and read by GDCM from the mapping.
+//
+// This file holds the reading through GDCM (headers into frame records, pixels into the volume) and
+// the directory walk. Its parts elsewhere: the element-structure check (dicom_structure.cpp), the
+// child process GDCM runs in (dicom_isolate.cpp) and the series planner, which orders and places
+// the slices from the frame records alone (dicom_series.cpp).
 #include "dicom_read.h"
 
+#include "dicom_isolate.h"
+#include "dicom_structure.h"
 #include "grid_volume.h"
 #include "volume_text.h"
 
@@ -39,16 +46,9 @@
 #include <gdcmTrace.h>
 #include <gdcmTransferSyntax.h>
 
-#include <sys/mman.h>
-#include <sys/resource.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <algorithm>
 #include <cerrno>
-#include <cmath>
-#include <csignal>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -64,13 +64,8 @@ namespace ibvr::baker::detail {
 
 namespace {
 
-// Files per series directory, and the gap that counts as a missing slice (about 2x the spacing).
+// Files per series directory.
 constexpr size_t kMaxSeriesFiles = 100000;
-constexpr double kGapFactor = 1.5;
-// Slice positions may differ from even spacing by this fraction of the spacing (scanners round
-// positions to a few decimals); orientations must be axis-aligned to this, and agree across slices.
-constexpr double kSpacingTolerance = 0.01;
-constexpr double kOrientationTolerance = 1e-4;
 
 // GDCM reports through a process-wide trace on std::cerr; a reader gives Status lines instead.
 void quietGdcm() {
@@ -327,252 +322,6 @@ Status framesOf(const gdcm::File& file, const std::string& name, const VolumeLim
     return Status::success();
 }
 
-bool hasDicmPreamble(const uint8_t* b, size_t n) { return n >= 132 && std::memcmp(b + 128, "DICM", 4) == 0; }
-
-// ---- The element structure, checked before GDCM sees the bytes ---------------------------------
-//
-// Debian's GDCM is built with assert() on, and asserts (aborts the process) on some malformed
-// element structures; it also allocates a value's declared length before reading it (a 4 GiB
-// length in a 1 KiB file is a 4 GiB allocation). So the bytes are first walked element by element
-// (tag, VR, length; values are not interpreted): every length must fit in what encloses it,
-// sequences and items must nest and end properly, and the File Meta Information must be what the
-// standard says (explicit VR little endian, group 0002, no sequences). This does not read any
-// attribute; GDCM still does all of that.
-class StructureCheck {
-public:
-    StructureCheck(const uint8_t* data, size_t size, const std::string& name) : m_p(data), m_size(size), m_name(name) {}
-
-    Status run(std::string* transfer_syntax) {
-        size_t pos = hasDicmPreamble(m_p, m_size) ? 132 : 0;
-        // File Meta Information: explicit VR little endian, group 0002 only.
-        std::string ts;
-        bool have_meta = false;
-        while (m_size - pos >= 4 && u16(pos, false) == 0x0002) {
-            have_meta = true;
-            Element e;
-            if (Status s = header(pos, m_size, true, false, &e); !s.ok()) return s;
-            if (e.vr == "SQ" || e.undefined)
-                return errorAt(m_name, "File Meta Information", "a sequence or undefined length in group 0002");
-            if (e.element == 0x0010) {
-                ts.assign(reinterpret_cast<const char*>(m_p + e.value), size_t(e.length));
-                while (!ts.empty() && (ts.back() == '\0' || ts.back() == ' ')) ts.pop_back();
-            }
-            pos = e.value + size_t(e.length);
-        }
-        if (m_size - pos < 8)
-            return errorAt(m_name, "data set", "missing or truncated (at byte " + std::to_string(pos) + ")");
-        bool explicit_vr = true, big = false;
-        if (have_meta) {
-            if (ts == "1.2.840.10008.1.2") explicit_vr = false;
-            if (ts == "1.2.840.10008.1.2.2") big = true;
-            if (ts == "1.2.840.10008.1.2.1.99")
-                return errorAt(m_name, "TransferSyntaxUID",
-                               "deflated data sets are not read (inflate it first, e.g. gdcmconv --raw)");
-        } else {
-            // No meta header: GDCM guesses explicit or implicit VR from the first element.
-            explicit_vr = m_size - pos >= 6 && validVr(m_p + pos + 4);
-        }
-        *transfer_syntax = ts;
-        m_rle = ts == "1.2.840.10008.1.2.5";
-        return dataSet(pos, m_size, explicit_vr, big, false, 0, nullptr);
-    }
-
-private:
-    struct Element {
-        uint16_t group = 0, element = 0;
-        std::string vr;
-        uint64_t length = 0;
-        bool undefined = false;
-        size_t value = 0;  // offset of the value
-    };
-
-    uint16_t u16(size_t at, bool big) const {
-        return big ? uint16_t(m_p[at] << 8 | m_p[at + 1]) : uint16_t(m_p[at] | m_p[at + 1] << 8);
-    }
-    uint32_t u32(size_t at, bool big) const {
-        return big ? uint32_t(m_p[at]) << 24 | uint32_t(m_p[at + 1]) << 16 | uint32_t(m_p[at + 2]) << 8 | m_p[at + 3]
-                   : uint32_t(m_p[at + 3]) << 24 | uint32_t(m_p[at + 2]) << 16 | uint32_t(m_p[at + 1]) << 8 | m_p[at];
-    }
-    // The VRs of PS3.5 6.2 (GDCM stops or asserts on any other pair of letters).
-    static bool validVr(const uint8_t* v) {
-        static const char* const kVrs[] = {"AE", "AS", "AT", "CS", "DA", "DS", "DT", "FD", "FL", "IS", "LO", "LT",
-                                           "OB", "OD", "OF", "OL", "OV", "OW", "PN", "SH", "SL", "SQ", "SS", "ST",
-                                           "SV", "TM", "UC", "UI", "UL", "UN", "UR", "US", "UT", "UV"};
-        for (const char* vr : kVrs)
-            if (v[0] == vr[0] && v[1] == vr[1]) return true;
-        return false;
-    }
-    static bool longVr(const std::string& vr) {
-        for (const char* l : {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"})
-            if (vr == l) return true;
-        return false;
-    }
-    std::string at(size_t pos, const Element* e = nullptr) const {
-        char b[64];
-        if (e)
-            std::snprintf(b, sizeof b, "element (%04x,%04x) at byte %zu", e->group, e->element, pos);
-        else
-            std::snprintf(b, sizeof b, "byte %zu", pos);
-        return b;
-    }
-
-    // The element header at pos, inside [.., end); its value must fit before end.
-    Status header(size_t pos, size_t end, bool explicit_vr, bool big, Element* e) const {
-        if (end - pos < 8)
-            return errorAt(m_name, "data set", "truncated: an element header at " + at(pos) + " is cut off");
-        e->group = u16(pos, big);
-        e->element = u16(pos + 2, big);
-        const bool item_tag = e->group == 0xfffe;
-        if (explicit_vr && !item_tag) {
-            if (!validVr(m_p + pos + 4))
-                return errorAt(m_name, "data set", "the VR of " + at(pos, e) + " is not a DICOM VR");
-            e->vr.assign(reinterpret_cast<const char*>(m_p + pos + 4), 2);
-            if (longVr(e->vr)) {
-                if (end - pos < 12)
-                    return errorAt(m_name, "data set", "truncated: the header of " + at(pos, e) + " is cut off");
-                e->length = u32(pos + 8, big);
-                e->value = pos + 12;
-            } else {
-                e->length = u16(pos + 6, big);
-                e->value = pos + 8;
-            }
-        } else {
-            e->length = u32(pos + 4, big);
-            e->value = pos + 8;
-        }
-        e->undefined = e->length == 0xffffffffu;
-        if (!e->undefined && e->length > end - e->value)
-            return errorAt(m_name, e->group == 0x7fe0 ? "PixelData" : "data set",
-                           "truncated: " + at(pos, e) + " declares " + std::to_string(e->length) + " bytes but only " +
-                               std::to_string(end - e->value) + " follow");
-        return Status::success();
-    }
-
-    // Elements in [pos, end) (a defined length), or up to the delimiter `until` (undefined length,
-    // *stop receives the offset after it).
-    Status dataSet(size_t pos, size_t end, bool explicit_vr, bool big, bool delimited, int depth, size_t* stop) {
-        if (depth > kMaxDepth) return errorAt(m_name, "data set", "sequences nested more than 16 deep");
-        while (pos < end) {
-            Element e;
-            if (Status s = header(pos, end, explicit_vr, big, &e); !s.ok()) return s;
-            if (e.group == 0xfffe) {
-                if (delimited && e.element == 0xe00d) {  // item delimitation
-                    *stop = e.value;
-                    return Status::success();
-                }
-                return errorAt(m_name, "data set", "an item tag where an element belongs, " + at(pos, &e));
-            }
-            const bool sequence = e.vr == "SQ" || (!explicit_vr && knownSequence(e)) || (e.undefined && e.vr == "UN");
-            if (e.undefined) {
-                if (e.group == 0x7fe0 && e.element == 0x0010 && depth == 0) {
-                    if (Status s = fragments(e.value, end, big, &pos); !s.ok()) return s;
-                    continue;
-                }
-                if (!sequence && explicit_vr)
-                    return errorAt(m_name, "data set", "undefined length on " + at(pos, &e) + " (VR " + e.vr + ")");
-                // An undefined-length UN is implicit VR little endian inside (PS3.5 6.2.2).
-                if (Status s = items(e.value, end, e.vr == "UN" ? false : explicit_vr, e.vr == "UN" ? false : big, true,
-                                     depth + 1, &pos);
-                    !s.ok())
-                    return s;
-                continue;
-            }
-            if (sequence) {
-                size_t ignored = 0;
-                if (Status s = items(e.value, e.value + size_t(e.length), explicit_vr, big, false, depth + 1, &ignored);
-                    !s.ok())
-                    return s;
-            }
-            pos = e.value + size_t(e.length);
-        }
-        if (delimited) return errorAt(m_name, "data set", "truncated: an item has no end (no item delimitation)");
-        return Status::success();
-    }
-
-    // The items of a sequence in [pos, end) or up to its delimiter.
-    Status items(size_t pos, size_t end, bool explicit_vr, bool big, bool delimited, int depth, size_t* stop) {
-        while (pos < end) {
-            Element e;
-            if (Status s = header(pos, end, false, big, &e); !s.ok()) return s;
-            if (e.group != 0xfffe)
-                return errorAt(m_name, "data set", "a sequence holds " + at(pos, &e) + ", not an item");
-            if (e.element == 0xe0dd && delimited) {
-                *stop = e.value;
-                return Status::success();
-            }
-            if (e.element != 0xe000) return errorAt(m_name, "data set", "unexpected " + at(pos, &e) + " in a sequence");
-            if (e.undefined) {
-                if (Status s = dataSet(e.value, end, explicit_vr, big, true, depth, &pos); !s.ok()) return s;
-            } else {
-                if (Status s = dataSet(e.value, e.value + size_t(e.length), explicit_vr, big, false, depth, nullptr);
-                    !s.ok())
-                    return s;
-                pos = e.value + size_t(e.length);
-            }
-        }
-        if (delimited)
-            return errorAt(m_name, "data set", "truncated: a sequence has no end (no sequence delimitation)");
-        return Status::success();
-    }
-
-    // Encapsulated pixel data: items of defined length up to the sequence delimiter.
-    Status fragments(size_t pos, size_t end, bool big, size_t* stop) const {
-        bool first = true;  // the basic offset table
-        while (pos < end) {
-            Element e;
-            if (Status s = header(pos, end, false, big, &e); !s.ok()) return s;
-            if (e.group == 0xfffe && e.element == 0xe0dd) {
-                *stop = e.value;
-                return Status::success();
-            }
-            if (e.group != 0xfffe || e.element != 0xe000 || e.undefined)
-                return errorAt(m_name, "PixelData",
-                               "encapsulated pixel data holds " + at(pos, &e) + ", not a fragment");
-            if (m_rle && !first)
-                if (Status s = rleHeader(e.value, size_t(e.length)); !s.ok()) return s;
-            first = false;
-            pos = e.value + size_t(e.length);
-        }
-        return errorAt(m_name, "PixelData", "truncated: the encapsulated pixel data has no end");
-    }
-
-    // An RLE fragment's header (PS3.5 G.5): 1 to 15 segments, offsets from 64 on, ascending, inside the
-    // fragment. GDCM's RLE decoder indexes its offset table by the segment count unchecked (a SEGV).
-    Status rleHeader(size_t at_byte, size_t length) const {
-        if (length < 64)
-            return errorAt(m_name, "PixelData",
-                           "an RLE fragment of " + std::to_string(length) + " bytes has no header");
-        const uint32_t n = u32(at_byte, false);
-        if (n < 1 || n > 15)
-            return errorAt(m_name, "PixelData",
-                           "an RLE fragment has " + std::to_string(n) + " segments (1 to 15 allowed)");
-        uint32_t previous = 64;
-        for (uint32_t k = 0; k < n; ++k) {
-            const uint32_t off = u32(at_byte + 4 + 4 * k, false);
-            if ((k == 0 && off != 64) || off < previous || off >= length)
-                return errorAt(m_name, "PixelData",
-                               "RLE segment " + std::to_string(k) + " offset " + std::to_string(off) +
-                                   " is not in ascending order inside the " + std::to_string(length) +
-                                   "-byte fragment");
-            previous = off;
-        }
-        return Status::success();
-    }
-
-    // Sequences the reader looks into, recognised by tag where the VR is not written (implicit VR).
-    static bool knownSequence(const Element& e) {
-        const uint32_t t = uint32_t(e.group) << 16 | e.element;
-        return t == 0x52009229 || t == 0x52009230 || t == 0x00289110 || t == 0x00209113 || t == 0x00209116 ||
-               t == 0x00289145;
-    }
-
-    static constexpr int kMaxDepth = 16;
-    bool m_rle = false;
-    const uint8_t* m_p;
-    size_t m_size;
-    const std::string& m_name;
-};
-
 // Reads the headers of a file or memory stream. *not_dicom: GDCM could not read it as DICOM at all.
 Status readHeaders(std::istream& is, const std::string& name, const VolumeLimits& limits, bool* not_dicom,
                    std::vector<DicomFrame>* out) {
@@ -598,14 +347,14 @@ Status readHeaders(std::istream& is, const std::string& name, const VolumeLimits
     }
 }
 
-// The bytes of a file or of memory, their element structure checked (StructureCheck), as a stream
+// The bytes of a file or of memory, their element structure checked (dicom_structure.h), as a stream
 // for GDCM. *not_dicom: the bytes are not DICOM at all (empty, or the structure check failed
 // without the DICM preamble to say they should be).
 Status checkedStream(std::shared_ptr<FileMapping> map, const uint8_t* data, size_t size, const std::string& name,
                      bool* not_dicom, std::unique_ptr<BytesStream>* out) {
     *not_dicom = false;
     std::string ts;
-    if (Status s = StructureCheck(data, size, name).run(&ts); !s.ok()) {
+    if (Status s = checkDicomStructure(data, size, name, &ts); !s.ok()) {
         *not_dicom = !hasDicmPreamble(data, size);
         return s;
     }
@@ -649,31 +398,6 @@ std::string tsText(const std::string& uid) {
     if (t == gdcm::TransferSyntax::TS_END) return quoteForMessage(uid) + " (a transfer syntax GDCM does not know)";
     const std::string text = gdcm::TransferSyntax::GetTSString(t);
     return quoteForMessage(uid) + (text == uid ? std::string() : " (" + text + ")");
-}
-
-double dot(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-std::string vecText(const double* v, int n) {
-    std::string s = "(";
-    for (int i = 0; i < n; ++i) {
-        char b[32];
-        std::snprintf(b, sizeof b, "%s%g", i ? "," : "", v[i]);
-        s += b;
-    }
-    return s + ")";
-}
-
-// The unit axis (0..2, sign) a direction runs along, if axis-aligned within the tolerance.
-bool snapAxis(const double* v, int* axis, double* sign) {
-    int w = 0;
-    for (int c = 1; c < 3; ++c)
-        if (std::fabs(v[c]) > std::fabs(v[w])) w = c;
-    if (!(std::fabs(std::fabs(v[w]) - 1.0) <= kOrientationTolerance)) return false;
-    for (int c = 0; c < 3; ++c)
-        if (c != w && !(std::fabs(v[c]) <= kOrientationTolerance)) return false;
-    *axis = w;
-    *sign = v[w] < 0 ? -1.0 : 1.0;
-    return true;
 }
 
 // Decodes one file's pixels (all its frames) into dst, which holds exactly `bytes`.
@@ -747,97 +471,6 @@ Status decodePixels(std::istream& is, const DicomFrame& f, uint8_t* dst, uint64_
     return Status::success();
 }
 
-#if defined(__SANITIZE_ADDRESS__)
-#define IBVR_DICOM_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define IBVR_DICOM_ASAN 1
-#endif
-#endif
-#ifdef IBVR_DICOM_ASAN
-#include <sanitizer/common_interface_defs.h>
-#endif
-
-// GDCM in a child process. GDCM, as Debian builds it, asserts (aborts) or crashes on some hostile
-// input (a JPEG-LS stream larger than its frame), and re-reading a data set it failed to read as
-// big endian it can allocate a value's 32-bit length (4 GiB) for a file of a kilobyte (both found by
-// fuzz_dicom; tests/corpus/dicom_gdcm_findings). No check of ours foresees every such path, so each
-// file's headers and pixels are read by a child process that writes its result into memory shared
-// with this one: a child that dies is one line naming the file and the signal, never a dead bake,
-// and the child's address space is capped (not under AddressSanitizer, whose shadow memory needs
-// it all) so no length field makes it allocate without bound. One fork per file read, before the
-// bake's own threads start; the cost is a fraction of a millisecond.
-//
-// `work` writes at most `capacity` bytes at the pointer it gets and returns its Status; `take` gets
-// those bytes in this process and whether work succeeded (a failing work may still leave facts
-// there), unless the child died; the result is work's error, or take's.
-Status isolated(const std::string& file, const char* field, size_t capacity, uint64_t memory_cap,
-                const std::function<Status(uint8_t*)>& work,
-                const std::function<Status(const uint8_t*, bool ok)>& take) {
-    constexpr size_t kMessage = 4096;  // the child's status line, after its output
-    const size_t shared_size = capacity + kMessage;
-    void* shared = ::mmap(nullptr, shared_size, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
-    if (shared == MAP_FAILED) return errorAt(file, field, "out of memory for the decoded data");
-    struct Unmap {
-        void* p;
-        size_t n;
-        ~Unmap() { ::munmap(p, n); }
-    } unmap{shared, shared_size};
-    uint8_t* output = static_cast<uint8_t*>(shared);
-    char* message = reinterpret_cast<char*>(output + capacity);
-    message[0] = 0;
-    std::fflush(nullptr);
-    const pid_t pid = ::fork();
-    if (pid < 0) {  // no process to spare: do it here
-        const Status st = work(output);
-        const Status taken = take(output, st.ok());
-        return st.ok() ? taken : st;
-    }
-    if (pid == 0) {
-        // A crash here is the parent's error to report, not a crash of the process: no handler
-        // (a sanitizer's or a fuzzer's) may report it or write it down as its own.
-        for (int sig : {SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGTRAP}) std::signal(sig, SIG_DFL);
-#ifdef IBVR_DICOM_ASAN
-        __sanitizer_set_death_callback([] { ::_exit(3); });
-        (void)memory_cap;
-#else
-        struct rlimit rl;
-        if (::getrlimit(RLIMIT_AS, &rl) == 0) {
-            rl.rlim_cur = std::min<rlim_t>(rl.rlim_max, rlim_t(memory_cap));
-            ::setrlimit(RLIMIT_AS, &rl);
-        }
-#endif
-        Status st;
-        try {
-            st = work(output);
-        } catch (...) {
-            st = errorAt(file, field, "GDCM ran out of memory (corrupt or hostile lengths)");
-        }
-        const std::string m = st.ok() ? std::string("K") : "E" + st.message;
-        std::memcpy(message, m.data(), std::min(m.size(), kMessage - 1));
-        message[std::min(m.size(), kMessage - 1)] = 0;
-        ::_exit(0);
-    }
-    int status = 0;
-    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-    if (WIFSIGNALED(status))
-        return errorAt(
-            file, field,
-            "GDCM died reading it (signal " + std::to_string(WTERMSIG(status)) + "): corrupt or hostile data");
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || (message[0] != 'K' && message[0] != 'E'))
-        return errorAt(file, field, "GDCM's reading process failed (corrupt or hostile data)");
-    const bool ok = message[0] == 'K';
-    const Status taken = take(output, ok);
-    return ok ? taken : Status::error(std::string(message + 1));
-}
-
-// The address space a child reading `bytes` of input may use: GDCM's copies of it and room for its
-// codecs and tables.
-uint64_t childMemoryCap(uint64_t bytes) {
-    return std::min<uint64_t>(uint64_t(1) << 46, 4 * bytes + (uint64_t(1) << 30));
-}
-
 Status decodePixelsIsolated(std::istream& is, const DicomFrame& f, uint8_t* dst, uint64_t bytes) {
     return isolated(
         f.file, "PixelData", size_t(bytes), childMemoryCap(bytes),
@@ -848,67 +481,8 @@ Status decodePixelsIsolated(std::istream& is, const DicomFrame& f, uint8_t* dst,
         });
 }
 
-// Frame records through the shared memory of isolated(): a count, then per record its fields
-// (strings as a length and bytes), preceded by the not-DICOM flag.
-class RecordWriter {
-public:
-    RecordWriter(uint8_t* p, size_t n) : m_p(p), m_end(p + n) {}
-    template <typename T>
-    void pod(const T& v) {
-        bytes(&v, sizeof v);
-    }
-    void str(const std::string& v) {
-        pod(uint32_t(v.size()));
-        bytes(v.data(), v.size());
-    }
-    bool ok() const { return m_ok; }
-
-private:
-    void bytes(const void* d, size_t n) {
-        if (!m_ok || n > size_t(m_end - m_p)) {
-            m_ok = false;
-            return;
-        }
-        std::memcpy(m_p, d, n);
-        m_p += n;
-    }
-    uint8_t* m_p;
-    uint8_t* m_end;
-    bool m_ok = true;
-};
-class RecordReader {
-public:
-    RecordReader(const uint8_t* p, size_t n) : m_p(p), m_end(p + n) {}
-    template <typename T>
-    void pod(T* v) {
-        bytes(v, sizeof *v);
-    }
-    void str(std::string* v) {
-        uint32_t n = 0;
-        pod(&n);
-        if (!m_ok || n > size_t(m_end - m_p)) {
-            m_ok = false;
-            return;
-        }
-        v->assign(reinterpret_cast<const char*>(m_p), n);
-        m_p += n;
-    }
-    bool ok() const { return m_ok; }
-
-private:
-    void bytes(void* d, size_t n) {
-        if (!m_ok || n > size_t(m_end - m_p)) {
-            m_ok = false;
-            return;
-        }
-        std::memcpy(d, m_p, n);
-        m_p += n;
-    }
-    const uint8_t* m_p;
-    const uint8_t* m_end;
-    bool m_ok = true;
-};
-
+// A frame record's fields through isolated()'s shared memory (PodWriter / PodReader,
+// dicom_isolate.h): one list for both directions, so every DicomFrame field crosses, in one order.
 template <typename IO, typename Frame>
 void frameFields(IO& io, Frame& f) {
     io.str(f.file);
@@ -934,23 +508,6 @@ void frameFields(IO& io, Frame& f) {
     io.pod(f.slope);
     io.pod(f.intercept);
 }
-struct PodWriter {  // RecordWriter's interface over const fields
-    RecordWriter& w;
-    template <typename T>
-    void pod(const T& v) {
-        w.pod(v);
-    }
-    void str(const std::string& v) { w.str(v); }
-};
-struct PodReader {
-    RecordReader& r;
-    template <typename T>
-    void pod(T& v) {
-        r.pod(&v);
-    }
-    void str(std::string& v) { r.str(&v); }
-};
-
 // readHeaders in a child (isolated()): `input_bytes` is the file's size, which bounds what GDCM
 // should need.
 Status readHeadersIsolated(std::istream& is, const std::string& name, const VolumeLimits& limits, bool* not_dicom,
@@ -1085,174 +642,6 @@ Status decodeSeries(const std::vector<DicomFrame>& frames, const DicomPlan& plan
 }
 
 }  // namespace
-
-std::string DicomFrame::where() const { return frames_in_file > 1 ? file + " frame " + std::to_string(frame) : file; }
-
-Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string& name, const VolumeLimits& limits,
-                       DicomPlan* out) {
-    if (frames.empty()) return errorAt(name, "series", "no DICOM images");
-    if (frames.size() < 2)
-        return errorAt(frames[0].where(), "series",
-                       "one slice; a volume needs at least 2 (give the directory of the whole series)");
-    const DicomFrame& f0 = frames[0];
-    const std::string w0 = f0.where();
-    // The pixel format, from the first frame; every other frame must agree.
-    if (f0.samples_per_pixel != 1)
-        return errorAt(w0, "SamplesPerPixel",
-                       std::to_string(f0.samples_per_pixel) + " (colour); only one sample per pixel is supported");
-    if (f0.photometric != "MONOCHROME2" && f0.photometric != "MONOCHROME1")
-        return errorAt(w0, "PhotometricInterpretation",
-                       quoteForMessage(f0.photometric) + "; only MONOCHROME1 and MONOCHROME2 are supported");
-    if (f0.bits_allocated != 8 && f0.bits_allocated != 16)
-        return errorAt(w0, "BitsAllocated", std::to_string(f0.bits_allocated) + "; only 8 and 16 are supported");
-    if (f0.bits_stored < 1 || f0.bits_stored > f0.bits_allocated)
-        return errorAt(w0, "BitsStored",
-                       std::to_string(f0.bits_stored) + " is not between 1 and BitsAllocated " +
-                           std::to_string(f0.bits_allocated));
-    if (f0.high_bit != f0.bits_stored - 1)
-        return errorAt(
-            w0, "HighBit",
-            std::to_string(f0.high_bit) + " is not BitsStored - 1 (" + std::to_string(f0.bits_stored - 1) + ")");
-    if (f0.pixel_representation != 0 && f0.pixel_representation != 1)
-        return errorAt(w0, "PixelRepresentation", std::to_string(f0.pixel_representation) + " is neither 0 nor 1");
-    if (f0.rows < 1 || f0.columns < 1) return errorAt(w0, f0.rows < 1 ? "Rows" : "Columns", "missing or zero");
-    if (!f0.have_orientation) return errorAt(w0, "ImageOrientationPatient", "missing");
-    if (!f0.have_spacing) return errorAt(w0, "PixelSpacing", "missing");
-    for (int i = 0; i < 2; ++i)
-        if (!(f0.pixel_spacing[size_t(i)] > 0) || !std::isfinite(f0.pixel_spacing[size_t(i)]))
-            return errorAt(w0, "PixelSpacing", vecText(f0.pixel_spacing.data(), 2) + " is not positive");
-    if (!(f0.slope != 0) || !std::isfinite(f0.slope) || !std::isfinite(f0.intercept))
-        return errorAt(w0, "RescaleSlope", "slope " + std::to_string(f0.slope) + " is zero or not finite");
-    const bool one_file = f0.frames_in_file > 1;
-    for (const DicomFrame& f : frames) {
-        const std::string w = f.where();
-        auto differs = [&](const char* field, const std::string& a, const std::string& b) {
-            return errorAt(w, field, a + " differs from " + b + " in " + w0 + " (all slices must agree)");
-        };
-        if ((f.frames_in_file > 1) != one_file || (one_file && f.file != f0.file))
-            return errorAt(w, "NumberOfFrames",
-                           "a series is either single-frame files or one multi-frame file; it mixes them with " + w0);
-        if (!f.have_position) return errorAt(w, "ImagePositionPatient", "missing");
-        if (!f.have_orientation) return errorAt(w, "ImageOrientationPatient", "missing");
-        if (!f.have_spacing) return errorAt(w, "PixelSpacing", "missing");
-        for (int i = 0; i < 3; ++i)
-            if (!std::isfinite(f.position[size_t(i)])) return errorAt(w, "ImagePositionPatient", "not finite");
-        if (f.rows != f0.rows) return differs("Rows", std::to_string(f.rows), std::to_string(f0.rows));
-        if (f.columns != f0.columns) return differs("Columns", std::to_string(f.columns), std::to_string(f0.columns));
-        if (f.samples_per_pixel != f0.samples_per_pixel)
-            return differs("SamplesPerPixel", std::to_string(f.samples_per_pixel),
-                           std::to_string(f0.samples_per_pixel));
-        if (f.photometric != f0.photometric)
-            return differs("PhotometricInterpretation", quoteForMessage(f.photometric),
-                           quoteForMessage(f0.photometric));
-        if (f.bits_allocated != f0.bits_allocated)
-            return differs("BitsAllocated", std::to_string(f.bits_allocated), std::to_string(f0.bits_allocated));
-        if (f.bits_stored != f0.bits_stored)
-            return differs("BitsStored", std::to_string(f.bits_stored), std::to_string(f0.bits_stored));
-        if (f.high_bit != f0.high_bit)
-            return differs("HighBit", std::to_string(f.high_bit), std::to_string(f0.high_bit));
-        if (f.pixel_representation != f0.pixel_representation)
-            return differs("PixelRepresentation", std::to_string(f.pixel_representation),
-                           std::to_string(f0.pixel_representation));
-        for (int i = 0; i < 6; ++i)
-            if (!(std::fabs(f.orientation[size_t(i)] - f0.orientation[size_t(i)]) <= kOrientationTolerance))
-                return differs("ImageOrientationPatient", vecText(f.orientation.data(), 6),
-                               vecText(f0.orientation.data(), 6));
-        for (int i = 0; i < 2; ++i)
-            if (!(std::fabs(f.pixel_spacing[size_t(i)] - f0.pixel_spacing[size_t(i)]) <=
-                  1e-4 * f0.pixel_spacing[size_t(i)]))
-                return differs("PixelSpacing", vecText(f.pixel_spacing.data(), 2), vecText(f0.pixel_spacing.data(), 2));
-        if (f.slope != f0.slope) return differs("RescaleSlope", std::to_string(f.slope), std::to_string(f0.slope));
-        if (f.intercept != f0.intercept)
-            return differs("RescaleIntercept", std::to_string(f.intercept), std::to_string(f0.intercept));
-    }
-
-    // Orientation: axis-aligned row and column directions, the normal their cross product.
-    int row_axis = 0, col_axis = 0;
-    double row_sign = 1, col_sign = 1;
-    if (!snapAxis(&f0.orientation[0], &row_axis, &row_sign) || !snapAxis(&f0.orientation[3], &col_axis, &col_sign) ||
-        row_axis == col_axis)
-        return errorAt(w0, "ImageOrientationPatient",
-                       vecText(f0.orientation.data(), 6) +
-                           " is oblique (not axis-aligned within 1e-4); only axial, coronal and sagittal series are "
-                           "supported (resample it first)");
-    double rowdir[3] = {0, 0, 0}, coldir[3] = {0, 0, 0}, normal[3];
-    rowdir[row_axis] = row_sign;
-    coldir[col_axis] = col_sign;
-    normal[0] = rowdir[1] * coldir[2] - rowdir[2] * coldir[1];
-    normal[1] = rowdir[2] * coldir[0] - rowdir[0] * coldir[2];
-    normal[2] = rowdir[0] * coldir[1] - rowdir[1] * coldir[0];
-
-    // Slice order along the normal; every slice on the same line (no shear between slices).
-    const size_t n = frames.size();
-    std::vector<double> along(n);
-    for (size_t i = 0; i < n; ++i) along[i] = dot(frames[i].position.data(), normal);
-    std::vector<size_t> order(n);
-    for (size_t i = 0; i < n; ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return along[a] < along[b]; });
-    const double inplane_tol = 0.05 * std::min(f0.pixel_spacing[0], f0.pixel_spacing[1]);
-    const DicomFrame& first = frames[order[0]];
-    for (size_t i = 0; i < n; ++i) {
-        const DicomFrame& f = frames[i];
-        for (int c = 0; c < 3; ++c) {
-            const double off = (f.position[size_t(c)] - along[i] * normal[c]) -
-                               (first.position[size_t(c)] - along[order[0]] * normal[c]);
-            if (!(std::fabs(off) <= inplane_tol))
-                return errorAt(f.where(), "ImagePositionPatient",
-                               vecText(f.position.data(), 3) + " is not on the line through " +
-                                   vecText(first.position.data(), 3) + " (" + first.where() +
-                                   ") along the slice normal " + vecText(normal, 3));
-        }
-    }
-    double min_gap = 0;
-    for (size_t k = 1; k < n; ++k) {
-        const double gap = along[order[k]] - along[order[k - 1]];
-        if (!(gap > 1e-6 * std::max(1.0, std::fabs(along[order[k]]))) || !std::isfinite(gap))
-            return errorAt(frames[order[k]].where(), "ImagePositionPatient",
-                           vecText(frames[order[k]].position.data(), 3) + " duplicates the position of " +
-                               frames[order[k - 1]].where());
-        if (k == 1 || gap < min_gap) min_gap = gap;
-    }
-    for (size_t k = 1; k < n; ++k) {
-        const DicomFrame& a = frames[order[k - 1]];
-        const DicomFrame& b = frames[order[k]];
-        const double gap = along[order[k]] - along[order[k - 1]];
-        char text[96];
-        std::snprintf(text, sizeof text, "%g mm is %.2g times the smallest slice spacing %g mm", gap, gap / min_gap,
-                      min_gap);
-        if (gap > kGapFactor * min_gap)
-            return errorAt(b.where(), "ImagePositionPatient",
-                           "missing slice(s) between " + a.where() + " at " + vecText(a.position.data(), 3) + " and " +
-                               b.where() + " at " + vecText(b.position.data(), 3) + ": the gap " + text);
-        if (gap - min_gap > kSpacingTolerance * min_gap)
-            return errorAt(b.where(), "ImagePositionPatient",
-                           "unequal slice spacing: the gap from " + a.where() + " is " + text);
-    }
-    const double dz = (along[order[n - 1]] - along[order[0]]) / double(n - 1);
-
-    DicomPlan plan;
-    plan.order = order;
-    plan.bits_stored = f0.bits_stored;
-    plan.is_signed = f0.pixel_representation == 1;
-    PayloadLayout& layout = plan.layout;
-    layout.file_dims = {f0.columns, f0.rows, int64_t(n)};
-    layout.type = f0.bits_allocated == 8 ? (plan.is_signed ? ScalarType::Int8 : ScalarType::UInt8)
-                                         : (plan.is_signed ? ScalarType::Int16 : ScalarType::UInt16);
-    if (Status s = checkDims(layout.file_dims, layout.type, limits, name, "Columns, Rows, slices"); !s.ok()) return s;
-    double dirs[3][3];
-    for (int c = 0; c < 3; ++c) {
-        dirs[0][c] = rowdir[c] * f0.pixel_spacing[1];  // along a row: the column spacing
-        dirs[1][c] = coldir[c] * f0.pixel_spacing[0];  // down a column: the row spacing
-        dirs[2][c] = normal[c] * dz;
-    }
-    if (Status s = axisAlignedLayout(dirs, name, "ImageOrientationPatient", &layout); !s.ok()) return s;
-    layout.have_origin = true;
-    for (int c = 0; c < 3; ++c) layout.origin[size_t(c)] = first.position[size_t(c)];
-    layout.scale = f0.slope;
-    layout.offset = f0.intercept;
-    *out = std::move(plan);
-    return Status::success();
-}
 
 Status parseDicomHeaders(const uint8_t* data, size_t size, const std::string& name, const VolumeLimits& limits,
                          std::vector<DicomFrame>* out) {

@@ -43,6 +43,7 @@ struct DicomPlan {
 // Checks a series' frames agree (sizes, pixel format, orientation, spacing, rescale), orders them by
 // position along the slice normal and refuses gaps, duplicates, uneven spacing and oblique
 // orientations. `name` names the series (its directory or file) in messages about the whole.
+// Defined in dicom_series.cpp, with DicomFrame::where(); the rest of this header in dicom_read.cpp.
 Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string& name, const VolumeLimits& limits,
                        DicomPlan* out);
 
