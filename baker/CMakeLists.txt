@@ -20,7 +20,8 @@ ibvr_set_warnings(ibvr_baker)
 # OME-Zarr chunks compressed with Blosc (zarr_read.cpp); Debian's libblosc-dev ships blosc.pc.
 pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
 target_link_libraries(ibvr_baker PRIVATE PkgConfig::BLOSC)
-# The .vti reader (src/volume/vti_read.cpp): expat for the XML, lz4 for vtkLZ4DataCompressor blocks.
+# The .vti reader (src/volume/vti_read.cpp, vti_decode.cpp): expat for the XML, lz4 for vtkLZ4DataCompressor
+# blocks.
 find_package(EXPAT REQUIRED)
 if(NOT TARGET PkgConfig::LZ4)
   pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)

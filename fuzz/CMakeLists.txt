@@ -22,7 +22,7 @@ else()
     ${src}/volume/metaimage_read.cpp ${src}/volume/nifti_read.cpp ${src}/volume/raw_read.cpp
     ${src}/volume/volume_source.cpp ${src}/volume/volume_layout.cpp ${src}/volume/grid_volume.cpp
     ${src}/volume/zarr_read.cpp
-    ${src}/volume/vti_read.cpp
+    ${src}/volume/vti_read.cpp ${src}/volume/vti_decode.cpp
     ${src}/volume/dicom_read.cpp ${src}/volume/dicom_structure.cpp ${src}/volume/dicom_isolate.cpp
     ${src}/volume/dicom_series.cpp
     ${src}/common/scratch.cpp

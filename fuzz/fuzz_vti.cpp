@@ -1,6 +1,7 @@
 // fuzz/fuzz_vti.cpp: libFuzzer target for the VTK XML image data reader (baker/src/volume/vti_read.cpp:
-// expat, base64 runs, VTK's block headers, zlib and lz4 blocks, ascii) through parseVolumeFromMemory
-// with VolumeFormat::Vti, the entry the corpus replay test uses (tests/baker/test_corpus_volume.cpp).
+// expat, ascii; vti_decode.cpp: base64 runs, VTK's block headers, zlib and lz4 blocks) through
+// parseVolumeFromMemory with VolumeFormat::Vti, the entry the corpus replay test uses
+// (tests/baker/test_corpus_volume.cpp).
 // Seeds: tests/corpus/vti (written by tests/volumes/write_vti.py --corpus with VTK's own writer).
 //   fuzz_vti -max_total_time=60 tests/corpus/vti
 // The limits are tighter than the defaults so each input decodes in microseconds; the caps are the
