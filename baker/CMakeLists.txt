@@ -17,7 +17,7 @@ set_source_files_properties(src/raycast/raycast.cpp src/raycast/raycast_walk.cpp
 target_compile_definitions(ibvr_baker PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}"
   CGAL_DISABLE_GMP=0)
 ibvr_set_warnings(ibvr_baker)
-# OME-Zarr chunks compressed with Blosc (zarr_read.cpp); Debian's libblosc-dev ships blosc.pc.
+# OME-Zarr chunks compressed with Blosc (zarr_parse.cpp); Debian's libblosc-dev ships blosc.pc.
 pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
 target_link_libraries(ibvr_baker PRIVATE PkgConfig::BLOSC)
 # The .vti reader (src/volume/vti_read.cpp, vti_decode.cpp): expat for the XML, lz4 for vtkLZ4DataCompressor

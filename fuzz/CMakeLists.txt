@@ -21,7 +21,7 @@ else()
     ${src}/volume/volume.cpp ${src}/volume/volume_decode.cpp ${src}/volume/nrrd_read.cpp
     ${src}/volume/metaimage_read.cpp ${src}/volume/nifti_read.cpp ${src}/volume/raw_read.cpp
     ${src}/volume/volume_source.cpp ${src}/volume/volume_layout.cpp ${src}/volume/grid_volume.cpp
-    ${src}/volume/zarr_read.cpp
+    ${src}/volume/zarr_read.cpp ${src}/volume/zarr_parse.cpp
     ${src}/volume/vti_read.cpp ${src}/volume/vti_decode.cpp
     ${src}/volume/dicom_read.cpp ${src}/volume/dicom_structure.cpp ${src}/volume/dicom_isolate.cpp
     ${src}/volume/dicom_series.cpp
@@ -31,7 +31,7 @@ else()
   target_include_directories(ibvr_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR}/baker/include PRIVATE ${src})
   target_link_libraries(ibvr_fuzz_readers PUBLIC ibvr_rayslices ibvr_formats ibvr_formats_writer
     PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json zstd::libzstd_shared)
-  pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)  # OME-Zarr chunks (zarr_read.cpp)
+  pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)  # OME-Zarr chunks (zarr_parse.cpp)
   target_link_libraries(ibvr_fuzz_readers PRIVATE PkgConfig::BLOSC)
   find_package(EXPAT REQUIRED)
   if(NOT TARGET PkgConfig::LZ4)
@@ -58,3 +58,5 @@ foreach(src ${IBVR_FUZZ_SOURCES})
 endforeach()
 # fuzz_dicom calls the DICOM reader's private entry point (volume/dicom_read.h).
 target_include_directories(fuzz_dicom PRIVATE ${PROJECT_SOURCE_DIR}/baker/src)
+# volume/zarr_read.h declares its JSON helpers over nlohmann::json (json_fwd.hpp).
+target_link_libraries(fuzz_zarr PRIVATE nlohmann_json::nlohmann_json)

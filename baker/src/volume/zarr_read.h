@@ -1,11 +1,14 @@
 // baker/src/volume/zarr_read.h: the pieces of the OME-Zarr (NGFF 0.4, Zarr v2) reader that work on
 // bytes rather than files: the multiscales metadata (.zattrs), the array metadata (.zarray) and one
-// chunk's decoding. readZarr (volume_io.h) puts them together over a directory; the fuzz target
-// (fuzz/fuzz_zarr.cpp) and the corpus replay call them on bytes from memory. Safe for untrusted
-// input: every message reads "<name>: <field>: <problem>", every size is capped before allocation.
+// chunk's decoding (zarr_parse.cpp). readZarr (volume_io.h, zarr_read.cpp) puts them together over
+// a directory; the fuzz target (fuzz/fuzz_zarr.cpp) and the corpus replay call them on bytes from
+// memory. Safe for untrusted input: every message reads "<name>: <field>: <problem>", every size is
+// capped before allocation.
 #pragma once
 
 #include "volume_io.h"
+
+#include <nlohmann/json_fwd.hpp>
 
 #include <array>
 #include <cstdint>
@@ -65,6 +68,21 @@ Status decodeZarrChunk(const ZarrArray& array, const uint8_t* data, size_t size,
                        uint8_t* dst);
 // The chunk file name (key) of chunk (cx, cy, cz), leading axes at index 0.
 std::string zarrChunkKey(const ZarrArray& array, int64_t cx, int64_t cy, int64_t cz);
+
+// Helpers the reader's two files share (and its tests may call): zarr_parse.cpp defines the JSON and
+// text ones and hostIsBigEndian, zarr_read.cpp readSmallFile.
+// Parses JSON text that must be an object; a parse error is one line naming `name`.
+Status parseJson(const std::string& name, std::string_view text, nlohmann::json* out);
+// An integer JSON value that fits int64_t (not a float, not a larger unsigned).
+bool getInt(const nlohmann::json& j, int64_t* out);
+// "64x64x64 <u2": the chunk shape and dtype, for messages.
+std::string chunkShapeText(const ZarrArray& a);
+bool hostIsBigEndian();
+// Reads a whole regular file of at most max_bytes. Non-blocking open: a FIFO or device in the
+// image's directory is refused instead of blocking. *missing (when given): the file does not exist,
+// which is then not an error.
+Status readSmallFile(const std::string& path, const std::string& field, uint64_t max_bytes, std::string* out,
+                     bool* missing = nullptr);
 
 // The fuzzing entry point: `data` holds the .zattrs text, a NUL byte, the .zarray text, a NUL byte
 // and the bytes of chunk (0, 0, 0); `name` appears in messages. Parses both metadata files (level
