@@ -21,20 +21,9 @@ DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
 PY=/usr/bin/python3
 DIR=shaded_out CASES="ct_head ct_chest ct_tooth bonsai" SIZE=256
 BAKE="${IBVR_BAKE:-}"
-while [ $# -gt 0 ]; do
-  case "$1" in
-    -dir) DIR=$2; shift 2;;
-    -cases) CASES=$2; shift 2;;
-    -size) SIZE=$2; shift 2;;
-    -bake) BAKE=$2; shift 2;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0;;
-    *) echo "compare_shaded.sh: unknown option $1" >&2; exit 2;;
-  esac
-done
-if [ -z "$BAKE" ]; then
-  for b in "$ROOT"/build/baker/ibvr-bake "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
-fi
-[ -x "$BAKE" ] || { echo "compare_shaded.sh: ibvr-bake not found (pass -bake PATH)" >&2; exit 1; }
+. "$HERE/timing_lib.sh"  # compare_options, compare_find_bake
+compare_options compare_shaded.sh "" "$@"
+compare_find_bake compare_shaded.sh
 $PY -c "import vtk" 2>/dev/null || { echo "compare_shaded.sh: python3-vtk9 missing (apt-get install python3-vtk9 xvfb xauth)" >&2; exit 1; }
 mkdir -p "$DIR"
 declare -A FILES=([ct_head]=ct_head_headsq_64x64x93_int16.nrrd [ct_chest]=ct_chest_lidc2_256x256x133_uint8.nrrd

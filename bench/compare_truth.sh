@@ -27,23 +27,9 @@ DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
 PY=/usr/bin/python3
 DIR=compare_out CASES="phantom ct_head ct_chest ct_tooth" SIZE=256 SSIZE=160 K=6 NT=2
 BAKE="${IBVR_BAKE:-}"
-while [ $# -gt 0 ]; do
-  case "$1" in
-    -dir) DIR=$2; shift 2;;
-    -cases) CASES=$2; shift 2;;
-    -size) SIZE=$2; shift 2;;
-    -slice-size) SSIZE=$2; shift 2;;
-    -slices) K=$2; shift 2;;
-    -bake) BAKE=$2; shift 2;;
-    -nt) NT=$2; shift 2;;
-    -h|--help) sed -n '2,26p' "$0"; exit 0;;
-    *) echo "compare_truth.sh: unknown option $1" >&2; exit 2;;
-  esac
-done
-if [ -z "$BAKE" ]; then
-  for b in "$ROOT"/build/baker/ibvr-bake "$ROOT"/build*/baker/ibvr-bake; do [ -x "$b" ] && BAKE=$b && break; done
-fi
-[ -x "$BAKE" ] || { echo "compare_truth.sh: ibvr-bake not found (build it or pass -bake PATH)" >&2; exit 1; }
+. "$HERE/timing_lib.sh"  # compare_options, compare_find_bake
+compare_options compare_truth.sh "-slice-size=SSIZE -slices=K -nt=NT" "$@"
+compare_find_bake compare_truth.sh
 command -v teem-miter >/dev/null || { echo "compare_truth.sh: teem-miter missing (apt-get install teem-apps)" >&2; exit 1; }
 mkdir -p "$DIR"
 

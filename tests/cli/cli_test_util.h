@@ -1,5 +1,5 @@
 // tests/cli/cli_test_util.h: what the command-line tests share: a small blob volume with a peers'
-// text TF on disk, running a command, and PSNR between two PNGs.
+// text TF on disk, running a command (or ibvr-bake, keeping its stderr), and PSNR between two PNGs.
 #pragma once
 
 #include "test_util.h"
@@ -64,6 +64,24 @@ inline bool haveMpi() {
 inline int run(const std::string& cmd, const std::string& err_file = "/dev/null") {
     int rc = std::system((cmd + " >/dev/null 2>" + err_file).c_str());
     return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+// How an ibvr-bake run ended: its exit status (-1 when it did not exit) and its stderr.
+struct BakeResult {
+    int code = -1;
+    std::string err;
+};
+
+// Runs `ibvr-bake ARGS` (stdout left as it is, stderr kept in DIR/stderr.txt), for tests that check
+// an error message as well as the status.
+inline BakeResult bake(const std::string& args, const std::string& dir) {
+    const std::string err_file = dir + "/stderr.txt";
+    const std::string cmd = toolPath("ibvr-bake") + " " + args + " 2>" + err_file;
+    const int status = std::system(cmd.c_str());
+    BakeResult r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.err = readFileBytes(err_file);
+    return r;
 }
 
 // PSNR of the RGB channels of two PNGs (peak 255); 0 when they cannot be compared.

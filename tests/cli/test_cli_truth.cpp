@@ -10,7 +10,6 @@
 
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,20 +24,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace ibvr;
 
-struct Result {
-    int code = -1;
-    std::string err;
-};
-
-Result bake(const std::string& args, const std::string& dir) {
-    const std::string err_file = dir + "/stderr.txt";
-    const std::string cmd = test::toolPath("ibvr-bake") + " " + args + " 2>" + err_file;
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.err = test::readFileBytes(err_file);
-    return r;
-}
+using Result = test::BakeResult;
+using test::bake;
 
 // A 32^3 uint8 blob volume, box [-1, 1]^3, written as NRRD, plus a peers' text TF.
 using test::Inputs;

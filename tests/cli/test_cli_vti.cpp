@@ -15,20 +15,8 @@ namespace {
 
 using namespace ibvr;
 
-struct Result {
-    int code = -1;
-    std::string err;
-};
-
-Result bake(const std::string& args, const std::string& dir) {
-    const std::string err_file = dir + "/stderr.txt";
-    const std::string cmd = test::toolPath("ibvr-bake") + " " + args + " 2>" + err_file;
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.err = test::readFileBytes(err_file);
-    return r;
-}
+using Result = test::BakeResult;
+using test::bake;
 
 TEST(CliVti, TruthOfTheVtiAndOfTheNrrdAreTheSameBytes) {
     const char* data = std::getenv("IBVR_DATA");
