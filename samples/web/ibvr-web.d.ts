@@ -62,6 +62,12 @@ export class IbvrViewer {
   keyCamera(index: number): IbvrCamera | null;
   setCamera(camera: Partial<IbvrCamera>): void;
   /**
+   * The key-view lookups of the next draws: 'linear' (bilinear, the default) or 'cubic'
+   * (Catmull-Rom bicubic: sharper between key-view texels, more work per pixel). Throws on any
+   * other value.
+   */
+  setFilter(filter: 'linear' | 'cubic'): void;
+  /**
    * Draws at the camera over `background` (RGB in 0..1, default black) into the whole canvas and
    * fetches the key views it blends that are not here yet. True when the frame used every view it
    * wanted (the image an unlimited budget gives).

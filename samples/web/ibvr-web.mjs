@@ -181,6 +181,13 @@ export class IbvrViewer {
              fov: h[p + 9] };
   }
   setCamera(camera) { this.camera = { ...this.camera, ...camera }; }
+  // The key-view lookups of the next draws: 'linear' (bilinear, the default) or 'cubic'
+  // (Catmull-Rom bicubic, IBVR_DRAW_CUBIC: sharper between key-view texels, more work per pixel).
+  setFilter(filter) {
+    if (this._disposed) throw new Error('IbvrViewer: disposed');
+    if (filter !== 'linear' && filter !== 'cubic') throw new Error(`filter: 'linear' or 'cubic', not ${filter}`);
+    this.M._ibvrw_set_filter(filter === 'cubic' ? 1 : 0);
+  }
   // Draws at the camera into the whole canvas over `background` (R, G, B in 0..1) and fetches the
   // views it blends that are not here yet. True when the frame used every view it wanted.
   draw(background = [0, 0, 0]) {

@@ -1,6 +1,6 @@
 // samples/web/viewer.js: the page (index.html) around the embeddable viewer (ibvr-web.mjs, which
 // streams the asset with range requests and draws it with the WebAssembly runtime): the contract's
-// URL parameters (docs/cli.md, "The web viewer"), `ibvr: ready` after the first
+// URL parameters (docs/cli.md, "The web viewer"; also filter=linear|cubic), `ibvr: ready` after the first
 // complete frame, orbit/pan/zoom by mouse and touch, a file picker and drop zone, a progress bar
 // and a stats line.
 import { IbvrViewer } from './ibvr-web.mjs';
@@ -21,7 +21,7 @@ const triple = (name, fallback) => {
   if (v.length !== 3 || v.some((x) => !Number.isFinite(x))) throw new Error(`${name}: expected X,Y,Z, got "${s}"`);
   return v;
 };
-let size = [512, 512], background = [0, 0, 0], eyeParam, atParam, upParam, fovParam;
+let size = [512, 512], background = [0, 0, 0], eyeParam, atParam, upParam, fovParam, filterParam;
 try {
   const s = params.get('size');
   if (s !== null) {
@@ -35,6 +35,8 @@ try {
   upParam = triple('up', null);
   fovParam = params.has('fov') ? Number(params.get('fov')) : null;
   if (fovParam !== null && !(fovParam > 0 && fovParam < 180)) throw new Error('fov: expected degrees in (0, 180)');
+  filterParam = params.get('filter') ?? 'linear';
+  if (filterParam !== 'linear' && filterParam !== 'cubic') throw new Error(`filter: expected linear or cubic, got "${filterParam}"`);
 } catch (e) {
   fail(String(e.message || e));
   throw e;
@@ -71,6 +73,7 @@ window.ibvrViewer = {
 function start(v) {
   viewer = v;
   viewer.onupdate = () => { dirty = true; };
+  viewer.setFilter(filterParam);
   const key = viewer.camera;
   viewer.setCamera(eyeParam ? { eye: eyeParam, at: atParam || [0, 0, 0], up: upParam || [0, 0, 1], fov: fovParam || 30 }
                             : { eye: key.eye, at: atParam || key.at, up: upParam || key.up, fov: fovParam || key.fov });

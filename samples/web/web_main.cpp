@@ -34,6 +34,7 @@ struct Web {
     double camera[12] = {};  // eye, at, up, fov, width, height: written by viewer.js
     double range[2] = {};
     std::vector<uint32_t> wanted;
+    uint32_t flags = 0;  // the draws' IBVR_DRAW_* (ibvrw_set_filter)
 };
 Web g;
 
@@ -67,6 +68,7 @@ bool viewFromPage(ibvr_view* v) {
     if (ibvr_asset_depth_range(g.asset, &c, &n, &f) != IBVR_SUCCESS) return false;
     if (ibvr_camera_matrices(&c, n, f, v->view, v->projection) != IBVR_SUCCESS) return false;
     v->viewport[2] = int32_t(c.width), v->viewport[3] = int32_t(c.height);
+    v->flags = g.flags;
     return true;
 }
 
@@ -198,6 +200,9 @@ EMSCRIPTEN_KEEPALIVE int ibvrw_range(uint32_t index) {
     return 1;
 }
 EMSCRIPTEN_KEEPALIVE const double* ibvrw_range_out() { return g.range; }
+
+// The key-view lookups of the draws from now on: 1 bicubic (IBVR_DRAW_CUBIC), 0 bilinear.
+EMSCRIPTEN_KEEPALIVE void ibvrw_set_filter(int cubic) { g.flags = cubic ? IBVR_DRAW_CUBIC : 0u; }
 
 // Draws at ibvrw_camera() over background (r, g, b). 1 when the frame used every view it wanted
 // (frame_complete), 0 when some were pending or substituted, -1 on failure (ibvrw_error).

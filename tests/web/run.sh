@@ -10,6 +10,8 @@
 #     damaged key views (every third) a message naming their sections and checksums, the rest drawn;
 #   - samples/web/embed.html (the module from an ArrayBuffer, a second viewer opened and disposed)
 #     draws the same image;
+#   - filter=cubic matches ibvr-render --filter cubic (>= 40 dB, and closer than the bilinear
+#     image), and an unknown filter is `ibvr: error` naming the parameter;
 #   - the npm package holds the module, its types and the runtime, under 500 KiB gzipped;
 #   - no page errors, no hangs (each page gets 120 s).
 # Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
@@ -67,6 +69,8 @@ done
 eye=${IBVR_WEB_EYE:-180,-200,90} at=${IBVR_WEB_AT:-0,0,0} up=${IBVR_WEB_UP:-0,0,1}
 query="asset=asset.olf&size=256x256&eye=$eye&at=$at&up=$up&fov=30&background=0.1,0.2,0.3"
 "$render" "$asset" --eye "$eye" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 -o "$work/ref.png" >/dev/null
+"$render" "$asset" --eye "$eye" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 --filter cubic \
+  -o "$work/ref_cubic.png" >/dev/null
 cp "$here/web_test.mjs" "$node_dir/"  # ES modules resolve packages beside the script, not by NODE_PATH
 timeout 900 node "$node_dir/web_test.mjs" "$work" "$(cat "$work/port")" \
   "$(cat "$work/port_noranges")" "$query" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
@@ -77,15 +81,16 @@ from PIL import Image
 work, size = sys.argv[1], int(sys.argv[2])
 r = json.load(open(f"{work}/results.json"))
 ref = np.asarray(Image.open(f"{work}/ref.png").convert("RGB")).astype(float)
+ref_cubic = np.asarray(Image.open(f"{work}/ref_cubic.png").convert("RGB")).astype(float)
 bad = []
-def psnr(name):
+def psnr(name, against=ref):
     a = np.asarray(Image.open(f"{work}/{name}.png").convert("RGB")).astype(float)
-    if a.shape != ref.shape:
+    if a.shape != against.shape:
         return -1
-    mse = ((a - ref) ** 2).mean()
+    mse = ((a - against) ** 2).mean()
     return 99.0 if mse == 0 else 10 * math.log10(255 ** 2 / mse)
 for name, case in r.items():
-    if case["errors"]:
+    if case["errors"] and name != "bad_filter":  # a bad parameter throws after showing its error
         bad.append(f"{name}: page errors {case['errors']}")
     if case["timedOut"]:
         bad.append(f"{name}: no 'ibvr: ready' or 'ibvr: error' within 120 s")
@@ -103,6 +108,19 @@ for name in ("ranges", "no_ranges", "embed"):
         print(f"web test: {name} (ibvr-web.mjs from an ArrayBuffer, a second viewer disposed): PSNR against ibvr-render {p:.2f} dB")
     if p < 40:
         bad.append(f"{name}: PSNR {p:.2f} dB < 40 against ibvr-render")
+# filter=cubic: ibvr-render --filter cubic's image, closer to it than to the bilinear one; a filter
+# the page does not know is an error.
+c = r["cubic"]
+if c["title"] != "ibvr: ready":
+    bad.append(f"cubic: title {c['title']!r}, message {c['message']!r}")
+else:
+    pc, pl = psnr("cubic", ref_cubic), psnr("cubic", ref)
+    print(f"web test: cubic: PSNR against ibvr-render --filter cubic {pc:.2f} dB, against bilinear {pl:.2f} dB")
+    if pc < 40 or pc <= pl:
+        bad.append(f"cubic: PSNR {pc:.2f} dB against ibvr-render --filter cubic (want >= 40 and above {pl:.2f})")
+c = r["bad_filter"]
+if c["title"] != "ibvr: error" or "filter" not in c["message"]:
+    bad.append(f"bad_filter: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming filter)")
 if r["ranges"]["viewer"] and r["ranges"]["viewer"]["readyBytes"] is not None and r["ranges"]["viewer"]["readyBytes"] >= size:
     bad.append("ranges: the whole asset was fetched before the first frame")
 for name, needle in (("truncated", "truncated"), ("missing", "404")):

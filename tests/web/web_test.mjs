@@ -52,6 +52,8 @@ await run('truncated', rangePort, query.replace(/asset=[^&]*/, 'asset=truncated.
 await run('damaged', rangePort, query.replace(/asset=[^&]*/, 'asset=damaged.olf'));
 await run('missing', rangePort, query.replace(/asset=[^&]*/, 'asset=no-such-file.olf'), { pixels: false });
 await run('embed', rangePort, query, { html: 'embed.html', canvasId: 'app-canvas' });
+await run('cubic', rangePort, query + '&filter=cubic');
+await run('bad_filter', rangePort, query + '&filter=nearest', { pixels: false });
 if (fpsQuery) await run('fps', rangePort, fpsQuery, { pixels: false, fps: true });
 await browser.close();
 fs.writeFileSync(`${outDir}/results.json`, JSON.stringify(results, null, 2));
