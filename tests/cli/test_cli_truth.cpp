@@ -3,6 +3,7 @@
 // determinism across --threads, and one-line errors with nothing written.
 #include <ibvr/baker/nrrd_write.h>
 #include <ibvr/baker/raycast.h>
+#include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/rayslices.h>
 
 #include "cli_test_util.h"
@@ -117,6 +118,36 @@ TEST(CliTruth, ShadeTakesTheHeadlightTerms) {
     EXPECT_NE(lit, dull);
 }
 
+// bake --supersample 2: the asset's key views keep --size, and the asset says how they were made.
+TEST(CliBake, SupersampleKeepsTheKeyViewSize) {
+    const Inputs in = makeInputs("bake_supersample");
+    const std::string asset = in.dir + "/ss.olf";
+    Result r = bake("bake " + in.volume + " --tf " + in.tf +
+                        " --views sphere:3 --size 24x16 --slices 4 --supersample 2 -o " + asset,
+                    in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    formats::AssetReader reader;
+    ASSERT_TRUE(reader.openFile(asset).ok());
+    ASSERT_EQ(reader.keyViewCount(), 3u);
+    for (uint32_t v = 0; v < reader.keyViewCount(); ++v) {
+        formats::KeyViewImage k;
+        ASSERT_TRUE(reader.decodeKeyView(v, &k).ok());
+        EXPECT_EQ(k.width, 24u);
+        EXPECT_EQ(k.height, 16u);
+    }
+    const std::string meta(reader.metadataJson());
+    EXPECT_TRUE(meta.find("\"supersample\":2") != std::string::npos ||
+                meta.find("\"supersample\": 2") != std::string::npos)
+        << meta;
+    // Out of range: refused before any work.
+    r = bake("bake " + in.volume + " --tf " + in.tf + " --views sphere:3 --size 24x16 --supersample 5 -o " + in.dir +
+                 "/x.olf",
+             in.dir);
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("--supersample"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(in.dir + "/x.olf"));
+}
+
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
     const Inputs in = makeInputs("truth_errors");
     const std::string out = in.dir + "/never.png";
@@ -132,6 +163,7 @@ TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
         "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --ambient 0.2 -o " + out,
         "truth " + in.volume + " --tf " + in.tf + " " + kCamera + " --shade --specular -1 -o " + out,
         "bake " + in.volume + " --tf " + in.tf + " --views sphere:2 --size 16x16 --specular-power 5 -o " + out,
+        "bake " + in.volume + " --tf " + in.tf + " --views sphere:2 --size 16x16 --supersample 2 --editable -o " + out,
     };
     for (const std::string& args : bad) {
         const Result r = bake(args, in.dir);
