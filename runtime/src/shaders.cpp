@@ -286,15 +286,27 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, b
     return {};
 }
 
-std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
+namespace {
+
+// One light-field program per view bucket into plain[], and with `depth_planes` a depth-correcting
+// one into depth[]; bicubic lookups with `cubic`. Empty string on success.
+std::string buildBuckets(const GlApi& gl, bool gles, bool depth_planes, bool cubic, DrawProgram* plain,
+                         DrawProgram* depth) {
     std::string err;
     for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
-        err = buildDrawProgram(gl, gles, false, false, kViewBuckets[b], &plain[b]);
+        err = buildDrawProgram(gl, gles, false, cubic, kViewBuckets[b], &plain[b]);
         if (err.empty() && depth_planes) {
-            err = buildDrawProgram(gl, gles, true, false, kViewBuckets[b], &depth[b]);
+            err = buildDrawProgram(gl, gles, true, cubic, kViewBuckets[b], &depth[b]);
             if (!err.empty()) err = "depth-correcting " + err;
         }
     }
+    return err;
+}
+
+}  // namespace
+
+std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
+    std::string err = buildBuckets(gl, gles, depth_planes, false, plain, depth);
     if (!err.empty()) return err;
     err = linkProgram(gl, gles, "", kCompositeVertexShader, kCompositeFragmentShader, &composite);
     if (!err.empty()) return "composite " + err;
@@ -306,15 +318,7 @@ std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
 }
 
 std::string ProgramSet::buildCubic(const GlApi& gl, bool gles, bool depth_planes) {
-    std::string err;
-    for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
-        err = buildDrawProgram(gl, gles, false, true, kViewBuckets[b], &cubic_plain[b]);
-        if (err.empty() && depth_planes) {
-            err = buildDrawProgram(gl, gles, true, true, kViewBuckets[b], &cubic_depth[b]);
-            if (!err.empty()) err = "depth-correcting " + err;
-        }
-    }
-    return err;
+    return buildBuckets(gl, gles, depth_planes, true, cubic_plain, cubic_depth);
 }
 
 void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, uint32_t slot_w, uint32_t slot_h) const {
