@@ -122,7 +122,7 @@ IBVR_BAKE_COMMAND(
             ->capture_default_str();
         sub.add_option("--supersample", o->supersample,
                        "N x N rays per key-view pixel, box-filtered down to --size before the key view is stored "
-                       "(same asset bytes; N^2 times the rays; not with --editable)")
+                       "(the same texels per key view; N^2 times the rays; not with --editable)")
             ->check(CLI::Range(1u, baker::kMaxSupersample))
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
