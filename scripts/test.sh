@@ -153,14 +153,16 @@ if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
   # in every CI run since 7c5fe97 and 2 of 60 local runs under load, also with ibvr's helper thread
   # compiled out (the test never starts it). What the test checks, that every allocation is
   # released, its counting allocator checks itself. Not understood yet: docs say so.
-  lsan_crash=GlTest.CreateDrawDestroyCyclesReleaseEverything
+  # GlTest.NoFringeAtSilhouettesOverAWhiteBackground met the same crash after passing, once in its
+  # first CI run (0 of 16 local runs, 10 of them under load); it checks pixels, not leaks.
+  lsan_crash='GlTest\.CreateDrawDestroyCyclesReleaseEverything|GlTest\.NoFringeAtSilhouettesOverAWhiteBackground'
   (cd "$asan" && \
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
     LSAN_OPTIONS=suppressions=$root/tests/lsan.supp:print_suppressions=0 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --output-on-failure -j "$jobs" --timeout 1800 -E "^$lsan_crash\$" &&
+    ctest --output-on-failure -j "$jobs" --timeout 1800 -E "^($lsan_crash)\$" &&
     ASAN_OPTIONS=detect_leaks=0:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --output-on-failure --timeout 1800 -R "^$lsan_crash\$")
+    ctest --output-on-failure --timeout 1800 -R "^($lsan_crash)\$")
 fi
 
 fuzz_seconds=${IBVR_TEST_FUZZ_SECONDS:-30}
