@@ -84,10 +84,11 @@ run_one() {
   # The DICOM reader runs GDCM in a child process with its address space capped, but not under
   # AddressSanitizer (its shadow memory needs the whole space): there GDCM may allocate, and
   # zero-fill, a 32-bit value length (4 GiB) for a hostile file before it fails
-  # (tests/corpus/dicom_gdcm_findings/README.md), which takes ~9 s. That known GDCM behaviour is
-  # allowed for the DICOM target (memory and time), so that its runs look for everything else.
+  # (tests/corpus/dicom_gdcm_findings/README.md), which takes 9-10 s on a quiet machine and passed
+  # 20 s once while another sanitizer build ran beside it. That known GDCM behaviour is allowed for
+  # the DICOM target (memory, and 40 s per input), so that its runs look for everything else.
   local rss=2048 t=$timeout_s
-  [ "$name" = dicom ] && rss=4608 t=$((timeout_s > 20 ? timeout_s : 20))
+  [ "$name" = dicom ] && rss=4608 t=$((timeout_s > 40 ? timeout_s : 40))
   # (libFuzzer notes an input over 10 s as a slow unit; that is what the dicom target allows.)
   # Leaks inside system libraries (GDCM) are suppressed as in the sanitizer test build (tests/lsan.supp).
   LSAN_OPTIONS="suppressions=$root/tests/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}" \

@@ -147,22 +147,21 @@ if [ "${IBVR_TEST_SANITIZE:-1}" != 0 ]; then
   CC=clang CXX=clang++ bash scripts/build.sh "$asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIBVR_SANITIZE=ON \
     -DIBVR_WERROR=ON -DIBVR_BUILD_BENCH=OFF
   # The options reach the tools the CLI tests start, so a report in ibvr-bake fails its test too.
-  # GlTest.CreateDrawDestroyCyclesReleaseEverything runs without LeakSanitizer (still under ASan
-  # and UBSan): after the test has passed, LeakSanitizer's own exit check (clang 14) crashes in its
-  # thread suspension ("Tracer caught signal 11 ... LeakSanitizer has encountered a fatal error"),
-  # in every CI run since 7c5fe97 and 2 of 60 local runs under load, also with ibvr's helper thread
-  # compiled out (the test never starts it). What the test checks, that every allocation is
-  # released, its counting allocator checks itself. Not understood yet: docs say so.
-  # GlTest.NoFringeAtSilhouettesOverAWhiteBackground met the same crash after passing, once in its
-  # first CI run (0 of 16 local runs, 10 of them under load); it checks pixels, not leaks.
-  lsan_crash='GlTest\.CreateDrawDestroyCyclesReleaseEverything|GlTest\.NoFringeAtSilhouettesOverAWhiteBackground'
+  # intercept_tls_get_addr=0: up to LLVM 16 (Debian 12 has clang 14) the sanitizers' __tls_get_addr
+  # interceptor takes a dynamic TLS block whose start lies 16 bytes past a page boundary for one
+  # with a pre-2.25 glibc header and reads the two words before it as that block's bounds; since
+  # glibc 2.25 there is no such header (google/sanitizers #1353 and others; Mudlet#9930 found the
+  # cause). Here LeakSanitizer's exit check crashed in its thread suspension, only in GL tests
+  # (Mesa's drivers are dlopen'd), after they had passed: "Tracer caught signal 11 ... LeakSanitizer
+  # has encountered a fatal error". Under ctest GlTest.NoFringeAtSilhouettesOverAWhiteBackground
+  # crashed 5 of 5 times, 0 of 5 with the option. The whole suite passes with the option and
+  # LeakSanitizer on, and reports no new leak.
+  tls=intercept_tls_get_addr=0
   (cd "$asan" && \
-    ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
-    LSAN_OPTIONS=suppressions=$root/tests/lsan.supp:print_suppressions=0 \
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:$tls \
+    LSAN_OPTIONS=suppressions=$root/tests/lsan.supp:print_suppressions=0:$tls \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --output-on-failure -j "$jobs" --timeout 1800 -E "^($lsan_crash)\$" &&
-    ASAN_OPTIONS=detect_leaks=0:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --output-on-failure --timeout 1800 -R "^($lsan_crash)\$")
+    ctest --output-on-failure -j "$jobs" --timeout 1800)
 fi
 
 fuzz_seconds=${IBVR_TEST_FUZZ_SECONDS:-30}
