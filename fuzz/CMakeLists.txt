@@ -24,7 +24,7 @@ else()
     ${src}/volume/zarr_read.cpp ${src}/volume/zarr_parse.cpp
     ${src}/volume/vti_read.cpp ${src}/volume/vti_decode.cpp
     ${src}/volume/dicom_read.cpp ${src}/volume/dicom_structure.cpp ${src}/volume/dicom_isolate.cpp
-    ${src}/volume/dicom_series.cpp
+    ${src}/volume/dicom_series.cpp ${src}/volume/dicom_headers.cpp
     ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
     ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)

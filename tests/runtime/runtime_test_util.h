@@ -282,6 +282,24 @@ inline RenderResult renderWith(ibvr_renderer* renderer, const ibvr_asset* asset,
     return out;
 }
 
+// renderWith with draw `flags` (IBVR_DRAW_*), over a transparent clear.
+inline RenderResult renderFlags(ibvr_renderer* r, const ibvr_asset* asset, const Camera& c, uint32_t flags) {
+    RenderResult out;
+    ibvr::samples::OffscreenFramebuffer fb;
+    std::string err;
+    EXPECT_TRUE(fb.create(c.width, c.height, &err)) << err;
+    fb.bind();
+    glClearColor(0, 0, 0, 0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    ibvr_view v = viewFor(asset, c);
+    v.flags = flags;
+    out.result = ibvr_renderer_draw(r, &v);
+    ibvr_renderer_get_stats(r, &out.stats);
+    out.pixels = fb.readTopDown();
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    return out;
+}
+
 inline RendererPtr makeRenderer(ibvr_asset* asset, const ibvr_renderer_create_info* info = nullptr) {
     ibvr_renderer* r = nullptr;
     ibvr_error err{};

@@ -69,23 +69,6 @@ int maskedDiff(const std::vector<uint8_t>& got, const Expected& e, int tol, size
     return m;
 }
 
-RenderResult renderFlags(ibvr_renderer* r, const ibvr_asset* asset, const Camera& c, uint32_t flags) {
-    RenderResult out;
-    ibvr::samples::OffscreenFramebuffer fb;
-    std::string err;
-    EXPECT_TRUE(fb.create(c.width, c.height, &err)) << err;
-    fb.bind();
-    glClearColor(0, 0, 0, 0);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    ibvr_view v = viewFor(asset, c);
-    v.flags = flags;
-    out.result = ibvr_renderer_draw(r, &v);
-    ibvr_renderer_get_stats(r, &out.stats);
-    out.pixels = fb.readTopDown();
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-    return out;
-}
-
 constexpr int kTol = 10;  // bilinear key-view sampling of the pattern and 8-bit rounding
 
 TEST(DepthCorrectionClosedForm, TheTwoExpectedImagesDiffer) {

@@ -108,22 +108,6 @@ size_t countOver(const std::vector<uint8_t>& got, const Expected& e, int tol, in
     return over;
 }
 
-RenderResult render(ibvr_renderer* r, const ibvr_asset* asset, const Camera& c, uint32_t flags) {
-    RenderResult out;
-    ibvr::samples::OffscreenFramebuffer fb;
-    std::string err;
-    EXPECT_TRUE(fb.create(c.width, c.height, &err)) << err;
-    fb.bind();
-    glClearColor(0, 0, 0, 0);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    ibvr_view v = viewFor(asset, c);
-    v.flags = flags;
-    out.result = ibvr_renderer_draw(r, &v);
-    out.pixels = fb.readTopDown();
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-    return out;
-}
-
 // Renders `novel` with both filters and checks each against its closed form (at most 1% of the
 // checked pixels beyond `tol`: 8-bit texture-filter weights), after checking that the two closed
 // forms differ by more than `apart` at `min_apart` of the pixels or more.
@@ -141,7 +125,7 @@ void checkFilters(const Shade& shade, const Camera& novel, int tol, int apart, d
     ASSERT_GT(checked, 400u);
     EXPECT_GE(double(differ), min_apart * double(checked)) << "the two filters' closed forms are too alike to tell";
     for (const bool cubic : {false, true}) {
-        const RenderResult out = render(r.get(), asset.get(), novel, cubic ? IBVR_DRAW_CUBIC : 0);
+        const RenderResult out = renderFlags(r.get(), asset.get(), novel, cubic ? IBVR_DRAW_CUBIC : 0);
         ASSERT_EQ(out.result, IBVR_SUCCESS);
         const size_t over = countOver(out.pixels, cubic ? cub : lin, tol, &worst, &checked);
         EXPECT_LE(double(over), 0.01 * double(checked))
