@@ -9,11 +9,13 @@
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/nrrd_write.h>
+#include <ibvr/baker/part.h>
 #include <ibvr/baker/raycast.h>
 #include <ibvr/baker/volume.h>
 #include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/depth_png.h>
+#include <ibvr/formats/olf_layout.h>
 
 #include <gtest/gtest.h>
 
@@ -373,4 +375,72 @@ TEST(Bake, ClearErrorsBeforeAnyWork) {
     s = bakeAsset(dir + "/x.olf", p, nullptr);
     EXPECT_FALSE(s.ok());
     EXPECT_NE(s.message.find("nope.nrrd"), std::string::npos) << s.message;
+}
+
+// A job that builds the proxy once (baker/cli/mpi_bake.cpp) in one process: shard 0 builds it and
+// shares it; shard 1 renders while it is "not there yet", its views waiting in memory as 8-bit
+// bytes (bake.cpp, PendingViews), and composes them when it arrives. Every view must have the bytes
+// of the process that had the proxy from the start, whether it waited or not, and the merge must be
+// the one-process asset.
+TEST(Bake, ViewsWaitingForASharedProxyGiveTheBytesOfTheProcessThatBuiltIt) {
+    const std::string dir = test::makeTempDir("bake_wait");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    p.threads = 1;
+    p.views_spec = "sphere:8";
+    ASSERT_TRUE(bakeAsset(dir + "/one.olf", p, nullptr).ok());
+    const size_t kViews = 8;
+    auto every_view = [](size_t* at) {
+        return [at](size_t views, size_t* v) {
+            if (*at >= views) return false;
+            *v = (*at)++;
+            return true;
+        };
+    };
+    for (const int not_ready_calls : {3, 1000}) {  // the proxy after three views; only when waited for
+        SCOPED_TRACE(not_ready_calls);
+        std::string ply, meta;
+        size_t at0 = 0, at1 = 0;
+        BakeParams a = p;
+        a.shard = {0, 2};
+        a.next_view = every_view(&at0);
+        a.share_proxy = [&](const Status& s, const std::string& bytes, const std::string& m) {
+            ASSERT_TRUE(s.ok()) << s.message;
+            ply = bytes;
+            meta = m;
+        };
+        BakePart built, waited;
+        Status s = bakePart(a, &built, nullptr);
+        ASSERT_TRUE(s.ok()) << s.message;
+        ASSERT_FALSE(ply.empty());
+        BakeParams b = p;
+        b.shard = {1, 2};
+        b.next_view = every_view(&at1);
+        int calls = 0, waits = 0;
+        b.fetch_proxy = [&](bool wait, std::string* out_ply, std::string* out_meta, bool* ready) {
+            waits += wait ? 1 : 0;
+            *ready = wait || ++calls > not_ready_calls;
+            if (*ready) *out_ply = ply, *out_meta = meta;
+            return Status::success();
+        };
+        s = bakePart(b, &waited, nullptr);
+        ASSERT_TRUE(s.ok()) << s.message;
+        EXPECT_EQ(waits, not_ready_calls > 100 ? 1 : 0);
+        // Shard 1 of a balanced job holds its views only, each with shard 0's bytes.
+        size_t compared = 0;
+        for (const formats::CompressedSection& w : waited.sections) {
+            ASSERT_EQ(w.type, formats::layout::kTypeKeyView);
+            for (const formats::CompressedSection& c : built.sections)
+                if (c.type == w.type && c.index == w.index) {
+                    EXPECT_EQ(c.frame, w.frame) << "view " << w.index;
+                    ++compared;
+                }
+        }
+        EXPECT_EQ(compared, kViews);
+        std::vector<uint8_t> merged;
+        s = mergeParts({built, waited}, {"built", "waited"}, &merged, {}, MergeViews::AnyShard);
+        ASSERT_TRUE(s.ok()) << s.message;
+        const std::string one = test::readFileBytes(dir + "/one.olf");
+        EXPECT_EQ(std::string(merged.begin(), merged.end()), one);
+    }
 }

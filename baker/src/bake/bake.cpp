@@ -9,6 +9,7 @@
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
 #include <ibvr/baker/raycast.h>
+#include <ibvr/baker/scratch.h>
 #include <ibvr/baker/slice_writer.h>
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/olf_layout.h>
@@ -158,12 +159,78 @@ struct RenderedView {
     size_t view = 0;
     std::vector<double> depths;
     std::vector<ImageRGBA> slices, fronts;
-    uint64_t bytes() const {
-        uint64_t n = 0;
-        for (const auto* set : {&slices, &fronts})
-            for (const ImageRGBA& img : *set) n += img.rgba.size() * sizeof(float);
-        return n;
+};
+
+// Rendered views waiting for the proxy (a process that shares another's proxy renders its views'
+// slices meanwhile), as the 8-bit straight-alpha bytes their PNGs would hold (raySliceBytes): a
+// quarter of the float images' memory, and raySliceImage gives back exactly the floats
+// (quantizeLikePng8's arithmetic), so the key views composed later are the same. The bytes go to
+// one buffer of at most `capacity` bytes, reserved at the first view (ScratchBuffer: 2 MiB pages
+// where the system allows them, a file past --scratch-memory). Memory touched for the first time is
+// slow on a virtual machine (about 2 ms per MB on the one docs/benchmarks.md describes), so the
+// quarter matters as much as the space.
+class PendingViews {
+public:
+    explicit PendingViews(uint64_t capacity) : m_capacity(capacity) {}
+
+    // False when the view does not fit (or no buffer could be had): the caller waits for the proxy.
+    bool add(const RenderedView& r) {
+        uint64_t need = 0;
+        for (const auto* set : {&r.slices, &r.fronts})
+            for (const ImageRGBA& img : *set) need += uint64_t(img.width) * img.height * 4;
+        if (m_buffer.size() == 0 && !m_failed)
+            m_failed = !ScratchBuffer::create(m_capacity, "views waiting for the proxy", &m_buffer).ok();
+        if (m_failed || m_used + need > m_buffer.size()) return false;
+        Entry e{r.view, r.depths, m_used, r.slices.size(), {}};
+        uint8_t* out = m_buffer.data() + m_used;
+        for (const auto* set : {&r.slices, &r.fronts})
+            for (const ImageRGBA& img : *set) {
+                raySliceBytes(img, out);
+                out += uint64_t(img.width) * img.height * 4;
+                e.sizes.emplace_back(img.width, img.height);
+            }
+        m_used += need;
+        m_entries.push_back(std::move(e));
+        return true;
     }
+    size_t size() const { return m_entries.size(); }
+
+    // Each waiting view as the float images it was, in the order added; then the buffer is released.
+    template <typename F>
+    Status drain(F&& compose) {
+        RenderedView r;
+        for (const Entry& e : m_entries) {
+            r.view = e.view;
+            r.depths = e.depths;
+            r.slices.resize(e.slice_count);
+            r.fronts.resize(e.sizes.size() - e.slice_count);
+            const uint8_t* at = m_buffer.data() + e.offset;
+            for (size_t i = 0; i < e.sizes.size(); ++i) {
+                ImageRGBA* img = i < e.slice_count ? &r.slices[i] : &r.fronts[i - e.slice_count];
+                raySliceImage(at, e.sizes[i].first, e.sizes[i].second, img);
+                at += uint64_t(e.sizes[i].first) * e.sizes[i].second * 4;
+            }
+            if (Status s = compose(r); !s.ok()) return s;
+        }
+        m_entries.clear();
+        m_buffer = ScratchBuffer();
+        m_used = 0;
+        return Status::success();
+    }
+
+private:
+    struct Entry {
+        size_t view;
+        std::vector<double> depths;
+        uint64_t offset;
+        size_t slice_count;
+        std::vector<std::pair<uint32_t, uint32_t>> sizes;  // per image, slices then fronts
+    };
+    uint64_t m_capacity;
+    ScratchBuffer m_buffer;
+    uint64_t m_used = 0;
+    bool m_failed = false;
+    std::vector<Entry> m_entries;
 };
 
 // Renders (or, resuming, reads back) view v's slices and front slices, quantised as their PNGs are;
@@ -273,8 +340,8 @@ Status takeFetchedProxy(const std::string& ply, const std::string& editable_meta
 // Slices -> key views, view by view (the slices of one view live only while it is composed). Front
 // slices always: the key views' content depth comes from them, and so do clipped key views (also
 // later ones: kept slices may be cut by `proxy --clip`, editable assets by recut). With a `source`
-// the proxy arrives while the views render: until it does, rendered views wait in memory (up to
-// kPendingBytes, then the bake waits for it).
+// the proxy arrives while the views render: until it does, rendered views wait in memory as 8-bit
+// bytes (PendingViews; up to kPendingBytes, then the bake waits for it).
 // With `sections` (a part), each view's sections are compressed as soon as it is composed, so that
 // a balanced job (p.next_view) balances that work too.
 Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, SliceSetWriter* kept,
@@ -308,8 +375,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         totals->seconds_encode += seconds() - t;
         return Status::success();
     };
-    std::vector<RenderedView> pending;
-    uint64_t pending_bytes = 0;
+    PendingViews pending(kPendingBytes);
     auto fetch = [&](bool wait) -> Status {
         std::string ply, meta;
         bool ready = false;
@@ -317,10 +383,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         if (!ready) return Status::success();
         if (Status s = takeFetchedProxy(ply, meta, input); !s.ok()) return s;
         have_proxy = true;
-        for (const RenderedView& r : pending)
-            if (Status s = compose(r); !s.ok()) return s;
-        pending.clear();
-        return Status::success();
+        return pending.drain(compose);
     };
     // Every view starts as a valid empty placeholder (part.h keeps only the views rendered here).
     for (size_t v = 0; v < views; ++v) {
@@ -339,13 +402,12 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         if ((*rendered)[v]) continue;
         (*rendered)[v] = 1;
         if (Status s = renderView(p, in, caster, kept, v, input, totals, &r); !s.ok()) return s;
+        if (!have_proxy && !pending.add(r))
+            if (Status s = fetch(true); !s.ok()) return s;  // no room left: wait for the proxy
         if (have_proxy) {
             if (Status s = compose(r); !s.ok()) return s;
-        } else {
-            pending_bytes += r.bytes();
-            pending.push_back(std::move(r));
-            r = RenderedView{};
-            if (Status s = fetch(pending_bytes >= kPendingBytes); !s.ok()) return s;
+        } else if (Status s = fetch(false); !s.ok()) {
+            return s;
         }
         if (p.progress) p.progress("slices", ++done, std::max(owned, done));
     }
@@ -512,6 +574,10 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         *asset = std::move(early);
         return Status::success();
     }
+    if (p.next_view && p.shard.index != 0) {  // a balanced job's other processes send their views only
+        asset->key_views = std::move(input.key_views);
+        return Status::success();
+    }
     if (Status s = packAsset(input, pk, asset, &rep.pack); !s.ok()) return s;
     rep.stages.push_back({"bsp", rep.pack.seconds_bsp, rep.pack.bsp_nodes * sizeof(formats::BspNode)});
     rep.stages.push_back({"visibility", rep.pack.seconds_visibility, asset->visibility.bits.size() * 8});
@@ -559,7 +625,9 @@ Status bakePart(const BakeParams& p, BakePart* part, BakeReport* report) {
         return !view && shared_here;
     };
     std::vector<formats::CompressedSection> shared;
-    if (Status s = formats::compressAssetSections(asset, p.pack.zstd_level, &shared, want); !s.ok()) return s;
+    // A balanced job's other processes have no shared sections to check (bakeData packs none there).
+    if (!(p.next_view && p.shard.index != 0))
+        if (Status s = formats::compressAssetSections(asset, p.pack.zstd_level, &shared, want); !s.ok()) return s;
     part->shard = p.shard;
     part->sections = early.empty() ? std::move(shared) : std::move(early);
     for (formats::CompressedSection& s : views) part->sections.push_back(std::move(s));
