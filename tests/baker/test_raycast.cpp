@@ -466,3 +466,35 @@ TEST(RayCast, DepthRangeAndEvenDepths) {
 }
 
 }  // namespace
+
+// Renders reuse the images they are given (raycast.h): whatever those held, from another camera,
+// size or slice count, must not show through where the new view's rays miss the box or are culled.
+TEST(RayCast, ReusedImagesHoldOnlyTheNewView) {
+    auto vol = blobs();
+    auto rc = makeCaster(*vol, smoothTf(), RenderParams{});
+    const Camera near_cam = perspective(19.5, 19.5, 19.5, 40, 32, 32);  // the box fills the image
+    const Camera far_cam = perspective(19.5, 19.5, 19.5, 200, 32, 32);  // most rays miss it
+    ImageRGBA reused = truth(*rc, near_cam);
+    ASSERT_GT(alphaSum(reused), 100.0);
+    ASSERT_TRUE(rc->renderTruth(far_cam, &reused, nullptr).ok());
+    const ImageRGBA fresh = truth(*rc, far_cam);
+    EXPECT_EQ(reused.rgba, fresh.rgba);
+    EXPECT_LT(alphaSum(fresh), 0.5 * alphaSum(truth(*rc, near_cam)));
+
+    double dmin, dmax;
+    ibvr::baker::depthRange(vol->info(), far_cam, &dmin, &dmax);
+    const std::vector<double> three = {dmin + 0.2 * (dmax - dmin), dmin + 0.5 * (dmax - dmin),
+                                       dmin + 0.8 * (dmax - dmin)};
+    std::vector<ImageRGBA> slices, fronts, fresh_slices, fresh_fronts;
+    ASSERT_TRUE(
+        rc->renderSlices(near_cam, ibvr::baker::evenSliceDepths(vol->info(), near_cam, 5), &slices, nullptr, &fronts)
+            .ok());
+    ASSERT_TRUE(rc->renderSlices(far_cam, three, &slices, nullptr, &fronts).ok());
+    ASSERT_TRUE(rc->renderSlices(far_cam, three, &fresh_slices, nullptr, &fresh_fronts).ok());
+    ASSERT_EQ(slices.size(), 3u);
+    ASSERT_EQ(fronts.size(), 3u);
+    for (size_t k = 0; k < 3; ++k) {
+        EXPECT_EQ(slices[k].rgba, fresh_slices[k].rgba) << "slice " << k;
+        EXPECT_EQ(fronts[k].rgba, fresh_fronts[k].rgba) << "front " << k;
+    }
+}

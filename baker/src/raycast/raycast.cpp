@@ -166,12 +166,15 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
     const uint64_t pixels = uint64_t(camera.width) * camera.height;
     if (pixels * images > kMaxOutputPixels)
         return Status::error("slices x width x height: more than 2^30 output pixels");
+    // The images the caller passes in are reused (a view set renders into the same memory view
+    // after view: memory a process touches for the first time is slow on a virtual machine); every
+    // pixel is written below, so they need no clearing.
     try {
-        out->assign(images, formats::ImageRGBA{});
+        out->resize(images);
         for (auto& img : *out) {
             img.width = camera.width;
             img.height = camera.height;
-            img.rgba.assign(size_t(pixels) * 4, 0.0f);
+            img.rgba.resize(size_t(pixels) * 4);
         }
     } catch (const std::bad_alloc&) {
         return Status::error("out of memory for the output images");
@@ -223,15 +226,21 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
             const uint32_t x1 = std::min(x0 + kTile, camera.width), y1 = std::min(y0 + kTile, camera.height);
             for (uint32_t y = y0; y < y1; ++y) {
                 for (uint32_t x = x0; x < x1; ++x) {
-                    if (!mayHit(x, y)) continue;  // images start transparent black
-                    glm::dvec3 origin, dir;
-                    frame.pixelRay(x, y, &origin, &dir);
-                    if (!frame.ortho) dir = formats::unit(dir);
-                    const double o[3] = {origin.x, origin.y, origin.z}, d[3] = {dir.x, dir.y, dir.z};
-                    Ray r;
-                    if (!setupRay(o, d, &r)) continue;  // images start transparent black
-                    integrate(r, planes, fronts, &sc, px.data(), 4, &samples);
                     const size_t at = (size_t(y) * camera.width + x) * 4;
+                    glm::dvec3 origin, dir;
+                    Ray r;
+                    bool hit = mayHit(x, y);
+                    if (hit) {
+                        frame.pixelRay(x, y, &origin, &dir);
+                        if (!frame.ortho) dir = formats::unit(dir);
+                        const double o[3] = {origin.x, origin.y, origin.z}, d[3] = {dir.x, dir.y, dir.z};
+                        hit = setupRay(o, d, &r);
+                    }
+                    if (!hit) {  // transparent black
+                        for (size_t k = 0; k < images; ++k) std::fill_n(&(*out)[k].rgba[at], 4, 0.0f);
+                        continue;
+                    }
+                    integrate(r, planes, fronts, &sc, px.data(), 4, &samples);
                     for (size_t k = 0; k < images; ++k) std::copy_n(&px[k * 4], 4, &(*out)[k].rgba[at]);
                 }
             }
@@ -262,7 +271,8 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
 }
 
 Status RayCasterImpl::renderTruth(const formats::Camera& camera, formats::ImageRGBA* out, RenderStats* stats) {
-    std::vector<formats::ImageRGBA> images;
+    std::vector<formats::ImageRGBA> images(1);
+    images[0] = std::move(*out);  // its memory is reused
     if (Status s = render(camera, nullptr, false, &images, stats); !s.ok()) return s;
     *out = std::move(images[0]);
     return Status::success();
@@ -271,6 +281,11 @@ Status RayCasterImpl::renderTruth(const formats::Camera& camera, formats::ImageR
 Status RayCasterImpl::renderSlices(const formats::Camera& camera, const std::vector<double>& depths,
                                    std::vector<formats::ImageRGBA>* out, RenderStats* stats,
                                    std::vector<formats::ImageRGBA>* fronts) {
+    if (fronts) {  // the front images of an earlier call go back in, so that their memory is reused
+        out->resize(std::min(out->size(), depths.size()));
+        for (formats::ImageRGBA& f : *fronts) out->push_back(std::move(f));
+        fronts->clear();
+    }
     if (Status s = render(camera, &depths, fronts != nullptr, out, stats); !s.ok()) return s;
     if (fronts) {
         fronts->assign(std::make_move_iterator(out->begin() + std::ptrdiff_t(depths.size())),

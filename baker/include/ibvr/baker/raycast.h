@@ -102,7 +102,9 @@ public:
     static Status create(const Volume& volume, const TransferFunction& tf, const RenderParams& params,
                          std::unique_ptr<RayCaster>* out);
     virtual ~RayCaster() = default;
-    // Full integral for `camera` (premultiplied RGBA float).
+    // Full integral for `camera` (premultiplied RGBA float). Both renders replace what `out` (and
+    // `fronts`) held, reusing the memory of the images found there: a caller that renders view
+    // after view into the same vectors touches no new memory.
     virtual Status renderTruth(const formats::Camera& camera, formats::ImageRGBA* out, RenderStats* stats) = 0;
     // Slice k = integral from the plane at depths[k] (along N from the eye) to the back; depths
     // strictly increasing. One pass per ray. With `fronts`, also front slice k = the integral from
