@@ -19,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <future>
 #include <memory>
@@ -162,34 +163,40 @@ struct RenderedView {
 };
 
 // Rendered views waiting for the proxy (a process that shares another's proxy renders its views'
-// slices meanwhile), as the 8-bit straight-alpha bytes their PNGs would hold (raySliceBytes): a
-// quarter of the float images' memory, and raySliceImage gives back exactly the floats
-// (quantizeLikePng8's arithmetic), so the key views composed later are the same. The bytes go to
-// one buffer of at most `capacity` bytes, reserved at the first view (ScratchBuffer: 2 MiB pages
-// where the system allows them, a file past --scratch-memory). Memory touched for the first time is
-// slow on a virtual machine (about 2 ms per MB on the one docs/benchmarks.md describes), so the
-// quarter matters as much as the space.
+// slices meanwhile), as the 8-bit straight-alpha bytes their PNGs would hold (raySliceBytes), and
+// of each image only the rectangle around its pixels with a non-zero alpha byte (about a third of
+// the bonsai's slices): raySliceImageRect gives back exactly the floats (quantizeLikePng8's
+// arithmetic; a zero alpha byte decodes to zeros), so the key views composed later are the same.
+// The bytes go to one buffer of at most `capacity` bytes, reserved at the first view
+// (ScratchBuffer: 2 MiB pages where the system allows them, a file past --scratch-memory). Memory
+// touched for the first time is slow on a virtual machine (about 2 ms per MB on the one
+// docs/benchmarks.md describes), so what is not stored matters as much as the space.
 class PendingViews {
 public:
     explicit PendingViews(uint64_t capacity) : m_capacity(capacity) {}
 
     // False when the view does not fit (or no buffer could be had): the caller waits for the proxy.
     bool add(const RenderedView& r) {
-        uint64_t need = 0;
-        for (const auto* set : {&r.slices, &r.fronts})
-            for (const ImageRGBA& img : *set) need += uint64_t(img.width) * img.height * 4;
         if (m_buffer.size() == 0 && !m_failed)
             m_failed = !ScratchBuffer::create(m_capacity, "views waiting for the proxy", &m_buffer).ok();
-        if (m_failed || m_used + need > m_buffer.size()) return false;
-        Entry e{r.view, r.depths, m_used, r.slices.size(), {}};
-        uint8_t* out = m_buffer.data() + m_used;
+        if (m_failed) return false;
+        Entry e{r.view, r.depths, r.slices.size(), {}};
+        uint64_t at = m_used;
         for (const auto* set : {&r.slices, &r.fronts})
             for (const ImageRGBA& img : *set) {
-                raySliceBytes(img, out);
-                out += uint64_t(img.width) * img.height * 4;
-                e.sizes.emplace_back(img.width, img.height);
+                m_bytes.resize(img.rgba.size());
+                raySliceBytes(img, m_bytes.data());
+                Rect rect{img.width, img.height, 0, 0, 0, 0, at};
+                cropToAlpha(m_bytes.data(), &rect);
+                const uint64_t row = uint64_t(rect.w) * 4;
+                if (at + row * rect.h > m_buffer.size()) return false;  // m_used unchanged: nothing kept
+                for (uint32_t y = 0; y < rect.h; ++y)
+                    std::memcpy(m_buffer.data() + at + y * row,
+                                m_bytes.data() + ((size_t(rect.y0) + y) * img.width + rect.x0) * 4, size_t(row));
+                at += row * rect.h;
+                e.images.push_back(rect);
             }
-        m_used += need;
+        m_used = at;
         m_entries.push_back(std::move(e));
         return true;
     }
@@ -203,12 +210,11 @@ public:
             r.view = e.view;
             r.depths = e.depths;
             r.slices.resize(e.slice_count);
-            r.fronts.resize(e.sizes.size() - e.slice_count);
-            const uint8_t* at = m_buffer.data() + e.offset;
-            for (size_t i = 0; i < e.sizes.size(); ++i) {
+            r.fronts.resize(e.images.size() - e.slice_count);
+            for (size_t i = 0; i < e.images.size(); ++i) {
+                const Rect& q = e.images[i];
                 ImageRGBA* img = i < e.slice_count ? &r.slices[i] : &r.fronts[i - e.slice_count];
-                raySliceImage(at, e.sizes[i].first, e.sizes[i].second, img);
-                at += uint64_t(e.sizes[i].first) * e.sizes[i].second * 4;
+                raySliceImageRect(m_buffer.data() + q.offset, q.x0, q.y0, q.w, q.h, q.width, q.height, img);
             }
             if (Status s = compose(r); !s.ok()) return s;
         }
@@ -219,17 +225,40 @@ public:
     }
 
 private:
+    struct Rect {
+        uint32_t width, height;  // the image's
+        uint32_t x0, y0, w, h;   // the stored rectangle (w = h = 0: nothing but zeros)
+        uint64_t offset;         // of its bytes in the buffer
+    };
     struct Entry {
         size_t view;
         std::vector<double> depths;
-        uint64_t offset;
         size_t slice_count;
-        std::vector<std::pair<uint32_t, uint32_t>> sizes;  // per image, slices then fronts
+        std::vector<Rect> images;  // slices, then fronts
     };
+    // The smallest rectangle holding every pixel whose alpha byte is not 0.
+    static void cropToAlpha(const uint8_t* rgba8, Rect* r) {
+        uint32_t x0 = r->width, x1 = 0, y0 = r->height, y1 = 0;
+        for (uint32_t y = 0; y < r->height; ++y) {
+            const uint8_t* row = rgba8 + size_t(y) * r->width * 4;
+            uint32_t first = r->width, last = 0;
+            for (uint32_t x = 0; x < r->width; ++x)
+                if (row[size_t(x) * 4 + 3] != 0) {
+                    first = std::min(first, x);
+                    last = x;
+                }
+            if (first == r->width) continue;
+            x0 = std::min(x0, first), x1 = std::max(x1, last + 1);
+            y0 = std::min(y0, y), y1 = y + 1;
+        }
+        if (x1 <= x0) x0 = y0 = x1 = y1 = 0;
+        r->x0 = x0, r->y0 = y0, r->w = x1 - x0, r->h = y1 - y0;
+    }
     uint64_t m_capacity;
     ScratchBuffer m_buffer;
     uint64_t m_used = 0;
     bool m_failed = false;
+    std::vector<uint8_t> m_bytes;  // one image's bytes before the crop
     std::vector<Entry> m_entries;
 };
 

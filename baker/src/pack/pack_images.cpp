@@ -104,19 +104,28 @@ std::vector<uint8_t> raySliceBytes(const ImageRGBA& slice) {
 }
 
 void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, ImageRGBA* out) {
+    raySliceImageRect(rgba8, 0, 0, width, height, width, height, out);
+}
+
+void raySliceImageRect(const uint8_t* rgba8, uint32_t x0, uint32_t y0, uint32_t rect_w, uint32_t rect_h, uint32_t width,
+                       uint32_t height, ImageRGBA* out) {
     out->width = width;
     out->height = height;
-    const size_t n = size_t(width) * height;
-    out->rgba.resize(n * 4);
+    const size_t values = size_t(width) * height * 4;
+    if (x0 == 0 && y0 == 0 && rect_w == width && rect_h == height)
+        out->rgba.resize(values);  // every value is written below
+    else
+        out->rgba.assign(values, 0.0f);
     const float inv = 1.0f / 255.0f;  // quantizeLikePng8's arithmetic
-    for (size_t i = 0; i < n; ++i) {
-        const uint8_t* q = rgba8 + i * 4;
-        float* p = &out->rgba[i * 4];
-        float v[4];
-        for (int c = 0; c < 4; ++c) v[c] = float(q[c]) * inv;
-        for (int c = 0; c < 3; ++c) p[c] = v[c] * v[3];
-        p[3] = v[3];
-    }
+    for (uint32_t y = 0; y < rect_h; ++y)
+        for (uint32_t x = 0; x < rect_w; ++x) {
+            const uint8_t* q = rgba8 + (size_t(y) * rect_w + x) * 4;
+            float* p = &out->rgba[((size_t(y0) + y) * width + x0 + x) * 4];
+            float v[4];
+            for (int c = 0; c < 4; ++c) v[c] = float(q[c]) * inv;
+            for (int c = 0; c < 3; ++c) p[c] = v[c] * v[3];
+            p[3] = v[3];
+        }
 }
 
 std::string editableMetadata(const Mesh& outer, bool metadata_follows_clip) {

@@ -72,6 +72,10 @@ std::vector<uint8_t> raySliceBytes(const formats::ImageRGBA& slice);
 void raySliceBytes(const formats::ImageRGBA& slice, uint8_t* rgba8);
 // The inverse, with the arithmetic of quantizeLikePng8 / the PNG reader: premultiplied float.
 void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, formats::ImageRGBA* out);
+// The same for a rectangle of the image (rect_w x rect_h bytes of RGBA at x0, y0); every pixel
+// outside it is what a zero alpha byte gives, (0, 0, 0, 0).
+void raySliceImageRect(const uint8_t* rgba8, uint32_t x0, uint32_t y0, uint32_t rect_w, uint32_t rect_h, uint32_t width,
+                       uint32_t height, formats::ImageRGBA* out);
 
 // The META "editable" object (formats/editable.h) for an asset whose unclipped proxy is `outer`.
 // `metadata_follows_clip`: the proxy's provenance is rewritten for each re-cut's planes (proxies
