@@ -163,7 +163,7 @@ struct RenderedView {
 };
 
 // Rendered views waiting for the proxy (a process that shares another's proxy renders its views'
-// slices meanwhile), as the 8-bit straight-alpha bytes their PNGs would hold (raySliceBytes), and
+// slices meanwhile), as the 8-bit straight-alpha bytes their PNGs would hold (bytesOfQuantized), and
 // of each image only the rectangle around its pixels with a non-zero alpha byte (about a third of
 // the bonsai's slices): raySliceImageRect gives back exactly the floats (quantizeLikePng8's
 // arithmetic; a zero alpha byte decodes to zeros), so the key views composed later are the same.
@@ -185,7 +185,7 @@ public:
         for (const auto* set : {&r.slices, &r.fronts})
             for (const ImageRGBA& img : *set) {
                 m_bytes.resize(img.rgba.size());
-                raySliceBytes(img, m_bytes.data());
+                bytesOfQuantized(img, m_bytes.data());
                 Rect rect{img.width, img.height, 0, 0, 0, 0, at};
                 cropToAlpha(m_bytes.data(), &rect);
                 const uint64_t row = uint64_t(rect.w) * 4;
@@ -236,6 +236,20 @@ private:
         size_t slice_count;
         std::vector<Rect> images;  // slices, then fronts
     };
+    // raySliceBytes for an image that quantizeLikePng8 made (every one here): its values are
+    // q_c/255 * q_a/255 and q_a/255 in float, so q_a = round(255 a) and q_c = round(255 c / a) are
+    // within 1e-4 of integers, and float arithmetic without raySliceBytes' divisions and double
+    // rounding recovers them exactly (pixels with a = 0 decode to zeros whatever their colour).
+    static void bytesOfQuantized(const ImageRGBA& img, uint8_t* out) {
+        const size_t n = img.rgba.size() / 4;
+        const float* p = img.rgba.data();
+        for (size_t i = 0; i < n; ++i) {
+            const float a = p[i * 4 + 3];
+            const float to = a > 0.0f ? 255.0f / a : 0.0f;
+            for (int c = 0; c < 3; ++c) out[i * 4 + size_t(c)] = uint8_t(p[i * 4 + size_t(c)] * to + 0.5f);
+            out[i * 4 + 3] = uint8_t(a * 255.0f + 0.5f);
+        }
+    }
     // The smallest rectangle holding every pixel whose alpha byte is not 0.
     static void cropToAlpha(const uint8_t* rgba8, Rect* r) {
         uint32_t x0 = r->width, x1 = 0, y0 = r->height, y1 = 0;
