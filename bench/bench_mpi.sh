@@ -4,8 +4,8 @@
 # (--mca btl tcp,self, the transport between machines) and 3 ranks on this machine's cores, on the
 # shared bonsai with `--views sphere:96 --slices 20 --size 256x256`. Prints wall seconds, the speed-up
 # against the faster one-process run (pinned to each core in turn) and whether the bytes are
-# identical (cmp). Run on a quiet machine;
-# not in CI (a few minutes on 2 cores). Needs IBVR_DATA and an ibvr-bake built with MPI.
+# identical (cmp), then what Open MPI's start-up alone costs (a no-op MPI program). Run on a quiet
+# machine; not in CI (a few minutes on 2 cores). Needs IBVR_DATA and an ibvr-bake built with MPI.
 set -euo pipefail
 build=${1:-build}
 out=${2:-$(mktemp -d /tmp/ibvr-mpi.XXXXXX)}
@@ -40,4 +40,31 @@ while read -r name secs; do
   [[ "$name" == one* ]] || cmp -s "$out/one.olf" "$out/$name.olf" || same=DIFFERENT
   printf "%-8s %9.1f %8.2fx %s\n" "$name" "$secs" "$(awk -v a="$base" -v b="$secs" 'BEGIN {print a / b}')" "$same"
 done <"$out/times.txt"
+# What Open MPI's start-up alone costs here (every mpirun row above pays it): a program that only
+# initialises and finalises, when mpicc is there. Debian's Open MPI probes PSM/PSM2/OFI in MPI_Init
+# (docs/distributed.md, "MPI start-up").
+if command -v mpicc >/dev/null; then
+  cat >"$out/noop.c" <<'C'
+#include <mpi.h>
+#include <stdio.h>
+#include <time.h>
+static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
+int main(void) {
+    double a = now();
+    MPI_Init(NULL, NULL);
+    double b = now();
+    int rank = 0;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Finalize();
+    if (rank == 0) printf("%.3f %.3f\n", b - a, now() - b);
+    return 0;
+}
+C
+  if mpicc -O2 "$out/noop.c" -o "$out/noop" 2>"$out/noop.log"; then
+    t0=$(now)
+    read -r init fin < <(mpirun --oversubscribe -np 2 "$out/noop")
+    printf "MPI start-up alone (mpirun -np 2 of a no-op): %.2f s wall, MPI_Init %.2f s, MPI_Finalize %.2f s\n" \
+      "$(awk -v a="$t0" -v b="$(now)" 'BEGIN {print b - a}')" "$init" "$fin"
+  fi
+fi
 echo "logs and assets in $out"
