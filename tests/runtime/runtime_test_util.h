@@ -263,8 +263,10 @@ inline ibvr_view viewFor(const ibvr_asset* asset, const Camera& c) {
     return v;
 }
 
+// One draw at camera c into a framebuffer of its own cleared to `clear`, with draw `flags`
+// (IBVR_DRAW_*).
 inline RenderResult renderWith(ibvr_renderer* renderer, const ibvr_asset* asset, const Camera& c,
-                               std::array<float, 4> clear = {0, 0, 0, 0}) {
+                               std::array<float, 4> clear = {0, 0, 0, 0}, uint32_t flags = 0) {
     RenderResult out;
     samples::OffscreenFramebuffer fb;
     std::string err;
@@ -274,6 +276,7 @@ inline RenderResult renderWith(ibvr_renderer* renderer, const ibvr_asset* asset,
     glClearDepthf(1.0f);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
     ibvr_view v = viewFor(asset, c);
+    v.flags = flags;
     out.result = ibvr_renderer_draw(renderer, &v);
     out.stats.struct_size = sizeof(ibvr_frame_stats);
     ibvr_renderer_get_stats(renderer, &out.stats);
@@ -284,20 +287,7 @@ inline RenderResult renderWith(ibvr_renderer* renderer, const ibvr_asset* asset,
 
 // renderWith with draw `flags` (IBVR_DRAW_*), over a transparent clear.
 inline RenderResult renderFlags(ibvr_renderer* r, const ibvr_asset* asset, const Camera& c, uint32_t flags) {
-    RenderResult out;
-    ibvr::samples::OffscreenFramebuffer fb;
-    std::string err;
-    EXPECT_TRUE(fb.create(c.width, c.height, &err)) << err;
-    fb.bind();
-    glClearColor(0, 0, 0, 0);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    ibvr_view v = viewFor(asset, c);
-    v.flags = flags;
-    out.result = ibvr_renderer_draw(r, &v);
-    ibvr_renderer_get_stats(r, &out.stats);
-    out.pixels = fb.readTopDown();
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-    return out;
+    return renderWith(r, asset, c, {0, 0, 0, 0}, flags);
 }
 
 inline RendererPtr makeRenderer(ibvr_asset* asset, const ibvr_renderer_create_info* info = nullptr) {

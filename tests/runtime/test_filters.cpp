@@ -181,17 +181,9 @@ TEST_F(GlTest, NoFringeAtSilhouettesOverAWhiteBackground) {
     const Camera novel = makeCamera({0.4, -0.5, 3.8}, {0, 0, 0}, {0, 1, 0}, 30, 96, 96);
     for (const uint32_t flags : {0u, uint32_t(IBVR_DRAW_CUBIC), uint32_t(IBVR_DRAW_ALL_LAYERS),
                                  uint32_t(IBVR_DRAW_CUBIC | IBVR_DRAW_ALL_LAYERS)}) {
-        ibvr::samples::OffscreenFramebuffer fb;
-        std::string err;
-        ASSERT_TRUE(fb.create(novel.width, novel.height, &err)) << err;
-        fb.bind();
-        glClearColor(1, 1, 1, 1);
-        glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-        ibvr_view v = viewFor(asset.get(), novel);
-        v.flags = flags;
-        ASSERT_EQ(ibvr_renderer_draw(r.get(), &v), IBVR_SUCCESS);
-        const std::vector<uint8_t> px = fb.readTopDown();
-        glBindFramebuffer(GL_FRAMEBUFFER, 0);
+        const RenderResult over_white = renderWith(r.get(), asset.get(), novel, {1, 1, 1, 1}, flags);
+        ASSERT_EQ(over_white.result, IBVR_SUCCESS);
+        const std::vector<uint8_t>& px = over_white.pixels;
         size_t edge = 0, red = 0;
         for (size_t q = 0; q < px.size(); q += 4) {
             const int g = px[q + 1], b = px[q + 2];

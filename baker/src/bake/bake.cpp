@@ -513,6 +513,10 @@ std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
     return with.dump();
 }
 
+// A process of a balanced job (p.next_view) other than shard 0: its part holds views only (shard 0
+// packs the shared sections and the visibility of every view).
+bool sendsViewsOnly(const BakeParams& p) { return p.next_view && p.shard.index != 0; }
+
 // Every stage up to the packed asset: the views outside p.shard stay placeholders. `fingerprint`
 // (may be null): bakeFingerprint of the inputs. `rendered[v]`: view v was rendered here. With
 // `early_shared` (a part) on shard 0 of a job that balances its views (p.next_view), the asset's
@@ -617,7 +621,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         *asset = std::move(early);
         return Status::success();
     }
-    if (p.next_view && p.shard.index != 0) {  // a balanced job's other processes send their views only
+    if (sendsViewsOnly(p)) {
         asset->key_views = std::move(input.key_views);
         return Status::success();
     }
@@ -668,8 +672,8 @@ Status bakePart(const BakeParams& p, BakePart* part, BakeReport* report) {
         return !view && shared_here;
     };
     std::vector<formats::CompressedSection> shared;
-    // A balanced job's other processes have no shared sections to check (bakeData packs none there).
-    if (!(p.next_view && p.shard.index != 0))
+    // Such a process has no shared sections to check (bakeData packs none there).
+    if (!sendsViewsOnly(p))
         if (Status s = formats::compressAssetSections(asset, p.pack.zstd_level, &shared, want); !s.ok()) return s;
     part->shard = p.shard;
     part->sections = early.empty() ? std::move(shared) : std::move(early);

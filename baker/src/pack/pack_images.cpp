@@ -87,19 +87,15 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<f
     return kv;
 }
 
-void raySliceBytes(const ImageRGBA& slice, uint8_t* q) {
+std::vector<uint8_t> raySliceBytes(const ImageRGBA& slice) {
     const size_t n = slice.rgba.size() / 4;
+    std::vector<uint8_t> q(n * 4);
     for (size_t i = 0; i < n; ++i) {
         const float* p = &slice.rgba[i * 4];
         const float a = p[3];
         for (int c = 0; c < 3; ++c) q[i * 4 + size_t(c)] = a > 0.0f ? uint8_t(quantize(p[c] / a, 255)) : 0;
         q[i * 4 + 3] = uint8_t(quantize(a, 255));
     }
-}
-
-std::vector<uint8_t> raySliceBytes(const ImageRGBA& slice) {
-    std::vector<uint8_t> q(slice.rgba.size());
-    raySliceBytes(slice, q.data());
     return q;
 }
 

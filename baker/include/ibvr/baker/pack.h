@@ -68,8 +68,6 @@ formats::KeyViewImage toKeyViewImage(const formats::ImageRGBA& image, const std:
 // An RSLC image from a slice as the bake holds it (premultiplied float, after quantizeLikePng8): the
 // 8-bit straight-alpha bytes its PNG would hold.
 std::vector<uint8_t> raySliceBytes(const formats::ImageRGBA& slice);
-// The same into `rgba8` (width * height * 4 bytes).
-void raySliceBytes(const formats::ImageRGBA& slice, uint8_t* rgba8);
 // The inverse, with the arithmetic of quantizeLikePng8 / the PNG reader: premultiplied float.
 void raySliceImage(const uint8_t* rgba8, uint32_t width, uint32_t height, formats::ImageRGBA* out);
 // The same for a rectangle of the image (rect_w x rect_h bytes of RGBA at x0, y0); every pixel
