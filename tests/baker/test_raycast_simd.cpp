@@ -1,7 +1,7 @@
 // tests/baker/test_raycast_simd.cpp: the ray caster's SIMD inner loop (baker/src/raycast/
 // raycast_simd.h) against the scalar kernel it replaced, on every instruction set this machine
 // runs (Highway's targets, forced one at a time), bit for bit: the loop itself on random bricks,
-// tables and rays, and whole renders (truth and slices, 16-bit and float bricks).
+// tables and rays, and whole renders (truth and slices, 8-bit, 16-bit and float bricks).
 #include "raycast/raycast_kernel.h"
 #include "raycast/raycast_simd.h"
 
@@ -83,16 +83,16 @@ std::vector<float> randomTable(std::mt19937& rng, int size) {
 template <typename T>
 void compareRuns(int64_t target, std::mt19937& rng, int cases) {
     std::uniform_real_distribution<float> unit(0.0f, 1.0f);
-    std::vector<T> brick(detail::kBrickValues, T(0));
+    std::vector<T> brick(detail::kBrickStride<T>, T(0));
     for (int k = 0; k < cases; ++k) {
         const int size = 64 + int(rng() % 200);
         const std::vector<float> table = randomTable(rng, size);
         const std::vector<float> lerp = lerpTable(table, size);
         // Node values spanning the table (and a little past it, so the clamp of the entry is hit).
-        const float range = sizeof(T) == 2 ? 4000.0f : float(size) * 1.1f;
+        const float range = sizeof(T) == 2 ? 4000.0f : sizeof(T) == 1 ? 255.0f : float(size) * 1.1f;
         for (int v = 0; v < detail::kBrickNodes * detail::kBrickNodes * detail::kBrickNodes; ++v)
             brick[size_t(v)] = T(std::floor(unit(rng) * range));
-        const float scale = sizeof(T) == 2 ? float(size) * 1.05f / range : 1.0f;
+        const float scale = sizeof(T) <= 2 ? float(size) * 1.05f / range : 1.0f;
         float l[3], d[3];
         for (int a = 0; a < 3; ++a) {
             l[a] = unit(rng) * 8.0f;
@@ -131,20 +131,26 @@ TEST(RaycastSimd, EveryTargetCompositesBitForBitAsTheScalarKernel) {
         ForceTarget force(t);
         EXPECT_STREQ(detail::compositeRunTarget(), hwy::TargetName(t));
         std::mt19937 rng(1234);
+        compareRuns<uint8_t>(t, rng, 400);
         compareRuns<uint16_t>(t, rng, 400);
         compareRuns<float>(t, rng, 400);
     }
 }
 
-// A volume with surfaces, empty space and a wide value range; integer data gives 16-bit bricks,
-// fractional data float bricks.
-std::unique_ptr<MemoryVolume> blobs(bool integer) {
+// A volume with surfaces, empty space and a wide value range; 8-bit data gives 8-bit bricks, 16-bit
+// data (a range past 255) 16-bit bricks, fractional data float bricks.
+enum class Blobs { UInt8, UInt16, Float };
+std::unique_ptr<MemoryVolume> blobs(Blobs kind) {
+    const bool integer = kind != Blobs::Float;
+    const double gain = kind == Blobs::UInt16 ? 40.0 : 1.0;
     const int n = 41;
     VolumeInfo info;
     info.dims = {n, n, n - 6};
     info.spacing = {1.0, 1.0, 1.5};
     info.origin = {-20, -20, -25};
-    info.source_type = integer ? ScalarType::UInt8 : ScalarType::Float32;
+    info.source_type = kind == Blobs::UInt8    ? ScalarType::UInt8
+                       : kind == Blobs::UInt16 ? ScalarType::UInt16
+                                               : ScalarType::Float32;
     info.source = "blobs";
     std::vector<float> v(size_t(n) * n * (n - 6));
     float lo = 1e30f, hi = -1e30f;
@@ -156,7 +162,7 @@ std::unique_ptr<MemoryVolume> blobs(bool integer) {
                 double f =
                     200.0 * std::exp(-r1 * r1 / 40.0) + 150.0 * std::exp(-r2 * r2 / 25.0) + 10.0 * std::sin(0.7 * x);
                 f = std::max(0.0, std::min(255.0, f));
-                const float value = integer ? float(std::round(f)) : float(f) + 0.25f;
+                const float value = integer ? float(std::round(f * gain)) : float(f) + 0.25f;
                 v[(size_t(z) * n + y) * n + x] = value;
                 lo = std::min(lo, value);
                 hi = std::max(hi, value);
@@ -178,15 +184,26 @@ TEST(RaycastSimd, RendersAreTheSameOnEveryTarget) {
     cam.up[2] = 1;
     cam.fov_deg = 30;
     cam.width = 64, cam.height = 48;
-    for (const bool integer : {true, false}) {
-        const std::unique_ptr<MemoryVolume> vol = blobs(integer);
+    for (const Blobs kind : {Blobs::UInt8, Blobs::UInt16, Blobs::Float}) {
+        const std::unique_ptr<MemoryVolume> vol = blobs(kind);
+        const char* name = kind == Blobs::UInt8    ? " (8-bit bricks)"
+                           : kind == Blobs::UInt16 ? " (16-bit bricks)"
+                                                   : " (float bricks)";
+        TransferFunction scaled = tf;  // the 16-bit blobs hold 40 times the values
+        if (kind == Blobs::UInt16) {
+            for (auto& c : scaled.color) c.x *= 40.0;
+            for (auto& o : scaled.opacity) o.x *= 40.0;
+        }
         std::vector<ImageRGBA> first_truth, first_slices;
         for (int64_t t : targets()) {
             ForceTarget force(t);
             RenderParams params;
             params.threads = 2;
             std::unique_ptr<RayCaster> rc;
-            ASSERT_TRUE(RayCaster::create(*vol, tf, params, &rc).ok());
+            ASSERT_TRUE(RayCaster::create(*vol, scaled, params, &rc).ok());
+            if (kind != Blobs::Float) {
+                EXPECT_EQ(rc->brickBytes() % (kind == Blobs::UInt8 ? 768 : 736 * 2), 0u) << name;
+            }
             ImageRGBA truth;
             ASSERT_TRUE(rc->renderTruth(cam, &truth, nullptr).ok());
             std::vector<ImageRGBA> slices;
@@ -200,7 +217,7 @@ TEST(RaycastSimd, RendersAreTheSameOnEveryTarget) {
                 continue;
             }
             EXPECT_EQ(0, std::memcmp(truth.rgba.data(), first_truth[0].rgba.data(), truth.rgba.size() * sizeof(float)))
-                << hwy::TargetName(t) << (integer ? " (16-bit bricks)" : " (float bricks)");
+                << hwy::TargetName(t) << name;
             ASSERT_EQ(slices.size(), first_slices.size());
             for (size_t k = 0; k < slices.size(); ++k)
                 EXPECT_EQ(0, std::memcmp(slices[k].rgba.data(), first_slices[k].rgba.data(),

@@ -309,7 +309,7 @@ TEST_F(VolumeStorageTest, FileTruncatedWhileMappedIsAnErrorNotACrash) {
 
 // ---- The ray caster's bricks ----------------------------------------------------------------------
 
-MemoryVolume integerVolume(ScalarType declared) {
+MemoryVolume integerVolume(ScalarType declared, double top = 900) {
     VolumeInfo info;
     info.dims = {37, 29, 23};
     info.spacing = {1, 1.25, 0.75};
@@ -321,10 +321,10 @@ MemoryVolume integerVolume(ScalarType declared) {
         for (int64_t j = 0; j < info.dims[1]; ++j)
             for (int64_t i = 0; i < info.dims[0]; ++i) {
                 const double r = std::hypot(double(i) - 18, double(j) - 14, double(k) - 11);
-                vox[n++] = float(std::max(0.0, std::round(900 - 60 * r)));
+                vox[n++] = float(std::max(0.0, std::round(top - top / 15 * r)));
             }
     info.value_min = 0;
-    info.value_max = 900;
+    info.value_max = top;
     return MemoryVolume(info, std::move(vox));
 }
 
@@ -387,8 +387,31 @@ TEST(RayCasterBricks, SixteenBitBricksForSmallIntegersHalfTheBytesSameImage) {
     }
 }
 
-// A volume whose stated range is wrong (values outside it) still renders right: the 16-bit path
-// notices and stores floats.
+// Integers whose range spans at most 255 (uint8 data, or any integer type that narrow): bricks of
+// one byte a node, 768 bytes a brick against float's 736 * 4, and the float bricks' image.
+TEST(RayCasterBricks, EightBitBricksForNarrowIntegersSameImage) {
+    for (const ScalarType type : {ScalarType::UInt8, ScalarType::Int16}) {
+        const MemoryVolume as_int = integerVolume(type, 255), as_float = integerVolume(ScalarType::Float32, 255);
+        std::unique_ptr<RayCaster> a, b;
+        ASSERT_TRUE(RayCaster::create(as_int, rampTf(), {}, &a).ok());
+        ASSERT_TRUE(RayCaster::create(as_float, rampTf(), {}, &b).ok());
+        EXPECT_EQ(a->brickBytes() * (736 * 4), b->brickBytes() * 768);
+        for (bool shade : {false, true}) {
+            const auto ia = render(as_int, shade), ib = render(as_float, shade);
+            ASSERT_EQ(ia.rgba.size(), ib.rgba.size());
+            double worst = 0, sum = 0;
+            for (size_t i = 0; i < ia.rgba.size(); ++i) {
+                worst = std::max(worst, double(std::fabs(ia.rgba[i] - ib.rgba[i])));
+                sum += ib.rgba[i];
+            }
+            EXPECT_GT(sum, 10.0) << "the phantom must be visible";
+            EXPECT_LT(worst, 2e-5) << "shade " << shade;
+        }
+    }
+}
+
+// A volume whose stated range is wrong (values outside it) still renders right: the integer path
+// (8-bit here) notices and stores floats.
 TEST(RayCasterBricks, WrongStatedRangeFallsBackToFloatBricks) {
     MemoryVolume good = integerVolume(ScalarType::Float32);
     VolumeInfo lie = good.info();

@@ -61,19 +61,20 @@ size_t BrickedVolume::brickOf(const double p[3]) const {
 float BrickedVolume::sample(const double p[3]) const {
     float l[3];
     const size_t i = locate(p, l);
+    if (type == BrickType::UInt8) return scale * trilinear(brick<uint8_t>(i), l[0], l[1], l[2]);
     if (type == BrickType::UInt16) return scale * trilinear(brick<uint16_t>(i), l[0], l[1], l[2]);
     return scale * trilinear(brick<float>(i), l[0], l[1], l[2]);
 }
 
 namespace {
 
-// Integer data whose stated range fits 16 bits can be stored as v - vmin exactly.
-bool fitsUInt16(const VolumeInfo& info) {
+// Integer data whose stated range spans at most `span` can be stored as v - vmin exactly.
+bool fitsInteger(const VolumeInfo& info, double span) {
     const bool small_integer = info.source_type == ScalarType::Int8 || info.source_type == ScalarType::UInt8 ||
                                info.source_type == ScalarType::Int16 || info.source_type == ScalarType::UInt16;
     return small_integer && std::isfinite(info.value_min) && std::isfinite(info.value_max) &&
            info.value_min <= info.value_max && std::floor(info.value_min) == info.value_min &&
-           info.value_max - info.value_min <= 65535.0;
+           info.value_max - info.value_min <= span;
 }
 
 template <typename T>
@@ -83,7 +84,7 @@ struct Filler {
     unsigned workers;
     std::vector<std::vector<float>>& slabs;
 
-    // Pass 1: copies raw values into the bricks, one z row of bricks per task. For uint16 bricks
+    // Pass 1: copies raw values into the bricks, one z row of bricks per task. For integer bricks
     // it also stores v - vmin and the per-brick min-max; false when a value is not an integer in
     // [vmin, vmax] (a volume whose stated range is wrong: the caller falls back to float bricks).
     Status run(bool* fits, double* lo_out, double* hi_out, bool* nonfinite_out) {
@@ -95,6 +96,9 @@ struct Filler {
         std::vector<Status> status(workers, Status::success());
         std::atomic<int32_t> next_row{0};
         std::atomic<bool> stop{false};
+        // One task per z row of bricks; inside it, one read per x row of bricks (the 9 x 9 node
+        // rows they share): a buffer of nx * 81 floats that stays in cache, where whole z slabs
+        // of nodes cost fresh memory (on some VMs first touches dominate this stage).
         auto copy_rows = [&](unsigned w) {
             std::vector<float>& slab = slabs[w];
             for (;;) {
@@ -102,46 +106,51 @@ struct Filler {
                 if (bz >= v.bricks[2] || stop) break;
                 const int64_t z0 = int64_t(bz) * kBrickCells;
                 const int64_t zn = std::min<int64_t>(kBrickNodes, nz - z0);
-                if (Status s = volume.readBox(0, 0, z0, nx, ny, zn, slab.data()); !s.ok()) {
-                    status[w] = s;
-                    stop = true;
-                    break;
-                }
-                if constexpr (std::is_same_v<T, float>) {
-                    for (size_t i = 0, n = size_t(nx * ny * zn); i < n; ++i) {
-                        const float x = slab[i];
-                        if (!std::isfinite(x)) {
-                            saw_nonfinite[w] = 1;
-                            continue;
-                        }
-                        lo[w] = std::min(lo[w], double(x));
-                        hi[w] = std::max(hi[w], double(x));
-                    }
-                } else {
-                    bool bad = false;
-                    for (size_t i = 0, n = size_t(nx * ny * zn); i < n; ++i) {
-                        const double x = double(slab[i]) - vmin;
-                        bad |= !(x >= 0.0 && x <= vmax - vmin && x == std::floor(x));
-                    }
-                    if (bad) {
-                        misfit[w] = 1;
+                for (int32_t by = 0; by < v.bricks[1] && !stop; ++by) {
+                    const int64_t y0 = int64_t(by) * kBrickCells;
+                    const int64_t yn = std::min<int64_t>(kBrickNodes, ny - y0);
+                    if (Status s = volume.readBox(0, y0, z0, nx, yn, zn, slab.data()); !s.ok()) {
+                        status[w] = s;
                         stop = true;
                         break;
                     }
-                }
-                for (int32_t by = 0; by < v.bricks[1]; ++by) {
+                    const size_t n = size_t(nx * yn * zn);
+                    if constexpr (std::is_same_v<T, float>) {
+                        for (size_t i = 0; i < n; ++i) {
+                            const float x = slab[i];
+                            if (!std::isfinite(x)) {
+                                saw_nonfinite[w] = 1;
+                                continue;
+                            }
+                            lo[w] = std::min(lo[w], double(x));
+                            hi[w] = std::max(hi[w], double(x));
+                        }
+                    } else {
+                        bool bad = false;
+                        for (size_t i = 0; i < n; ++i) {
+                            const double x = double(slab[i]) - vmin;
+                            bad |= !(x >= 0.0 && x <= vmax - vmin && x == std::floor(x));
+                        }
+                        if (bad) {
+                            misfit[w] = 1;
+                            stop = true;
+                            break;
+                        }
+                    }
                     for (int32_t bx = 0; bx < v.bricks[0]; ++bx) {
                         const size_t index = v.brickIndex(bx, by, bz);
                         T* const first = const_cast<T*>(v.brick<T>(index));
                         T* dst = first;
                         [[maybe_unused]] uint32_t mn = 65535, mx = 0;
+                        const int64_t x0 = int64_t(bx) * kBrickCells;
+                        const bool inner = x0 + kBrickNodes <= nx;  // no node past the grid in x
                         for (int lz = 0; lz < kBrickNodes; ++lz) {
                             const int64_t z = std::min<int64_t>(lz, zn - 1);
                             for (int ly = 0; ly < kBrickNodes; ++ly) {
-                                const int64_t y = std::min<int64_t>(int64_t(by) * kBrickCells + ly, ny - 1);
-                                const float* src = slab.data() + size_t((z * ny + y) * nx);
+                                const int64_t y = std::min<int64_t>(ly, yn - 1);
+                                const float* src = slab.data() + size_t((z * yn + y) * nx);
                                 for (int lx = 0; lx < kBrickNodes; ++lx) {
-                                    const int64_t x = std::min<int64_t>(int64_t(bx) * kBrickCells + lx, nx - 1);
+                                    const int64_t x = inner ? x0 + lx : std::min<int64_t>(x0 + lx, nx - 1);
                                     if constexpr (std::is_same_v<T, float>) {
                                         *dst++ = src[x];
                                     } else {
@@ -153,7 +162,7 @@ struct Filler {
                                 }
                             }
                         }
-                        std::fill(first + kBrickNodes * kBrickNodes * kBrickNodes, first + kBrickValues, T(0));
+                        std::fill(first + kBrickNodes * kBrickNodes * kBrickNodes, first + kBrickStride<T>, T(0));
                         if constexpr (!std::is_same_v<T, float>) {
                             v.brick_min[index] = float(double(mn) * v.to_table);
                             v.brick_max[index] = float(double(mx) * v.to_table);
@@ -195,7 +204,7 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
         v.bricks[a] = int32_t((info.dims[a] - 1 + kBrickCells - 1) / kBrickCells);
         brick_count *= uint64_t(v.bricks[a]);
     }
-    // Cap before allocating: the bricked copy is ~1.4x the voxels (2 or 4 bytes each).
+    // Cap before allocating: the bricked copy is ~1.4x the voxels (1, 2 or 4 bytes each).
     const uint64_t kMaxValues = uint64_t(1) << 40;
     if (brick_count > kMaxValues / kBrickValues) return Status::error(where + "too large for the ray caster");
     try {
@@ -205,11 +214,11 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
         return Status::error(where + "out of memory for the brick min-max tables");
     }
 
-    const int64_t nx = info.dims[0], ny = info.dims[1];
+    const int64_t nx = info.dims[0];
     const unsigned workers = std::max(1u, std::min(threads, unsigned(v.bricks[2])));
     std::vector<std::vector<float>> slabs(workers);
     try {
-        for (auto& s : slabs) s.resize(size_t(nx) * size_t(ny) * kBrickNodes);
+        for (auto& s : slabs) s.resize(size_t(nx) * kBrickNodes * kBrickNodes);
     } catch (const std::bad_alloc&) {
         return Status::error(where + "out of memory for the read buffers");
     }
@@ -217,21 +226,32 @@ Status buildBrickedVolume(const Volume& volume, uint32_t table_size, unsigned th
         "the ray caster's bricks of " + (info.source.empty() ? std::string("a volume") : info.source);
     double lo = 0, hi = 0;
     bool nonfinite = false, fits = false;
-    if (fitsUInt16(info)) {
-        v.type = BrickType::UInt16;
+    // Integer bricks, the narrowest that holds the stated range.
+    auto integer = [&](auto tag, BrickType type, bool* filled) -> Status {
+        using T = decltype(tag);
+        *filled = false;
+        v.type = type;
         v.value_min = info.value_min;
         v.value_max = info.value_max;
         v.to_table = v.value_max > v.value_min ? double(table_size - 1) / (v.value_max - v.value_min) : 0.0;
         v.scale = float(v.to_table);
-        if (Status s = ScratchBuffer::create(brick_count * kBrickValues * sizeof(uint16_t), what, &v.storage); !s.ok())
+        if (Status s = ScratchBuffer::create(brick_count * kBrickStride<T> * sizeof(T), what, &v.storage); !s.ok())
             return s;
-        Filler<uint16_t> filler{volume, v, workers, slabs};
+        Filler<T> filler{volume, v, workers, slabs};
         if (Status s = filler.run(&fits, &lo, &hi, &nonfinite); !s.ok()) return s;
         if (fits) {
             v.storage.doneWriting();
+            *filled = true;
             return Status::success();
         }
         v.storage = ScratchBuffer();  // the stated range was wrong: store floats instead
+        return Status::success();
+    };
+    if (fitsInteger(info, 65535.0)) {
+        bool filled = false;
+        const Status s = fitsInteger(info, 255.0) ? integer(uint8_t{}, BrickType::UInt8, &filled)
+                                                  : integer(uint16_t{}, BrickType::UInt16, &filled);
+        if (!s.ok() || filled) return s;
     }
     v.type = BrickType::Float;
     v.scale = 1.0f;

@@ -7,11 +7,16 @@
 //
 // Values: a sample's classification-table coordinate is u = (v - vmin) * (n-1)/(vmax - vmin), which
 // trilinear interpolation commutes with (it is affine), so u is `scale` times the trilinear value of
-// the stored nodes. Two storage types:
-//   - UInt16: integer data whose range fits 16 bits (uint8, int8, int16, uint16 files without a
-//     NIfTI scale): each node stores v - vmin exactly, and scale = (n-1)/(vmax - vmin). Half the
-//     bytes of float, lossless.
+// the stored nodes. Three storage types:
+//   - UInt8: integer data whose range spans at most 255 (uint8 and int8 files, and any integer
+//     file whose stated range is that narrow): each node stores v - vmin exactly, and
+//     scale = (n-1)/(vmax - vmin). A quarter of the bytes of float, lossless: a ray's path of
+//     bricks then fits the core's first-level cache, which the next ray of its tile reuses.
+//   - UInt16: the same for integer data whose range fits 16 bits (int16 and uint16 files without
+//     a NIfTI scale). Half the bytes of float, lossless.
 //   - Float: everything else: each node stores u itself (scale = 1).
+// An integer brick's trilinear value is the float arithmetic on the same integers whatever their
+// width, so the three give the same samples for data that two of them can hold.
 // The bricks live in a ScratchBuffer (ibvr/baker/scratch.h): anonymous memory up to the scratch
 // memory limit, a mapped scratch file beyond it, so a volume larger than memory renders with the
 // process's own memory bounded by the brick min-max tables and the read slabs.
@@ -35,14 +40,18 @@ constexpr int kBrickNodes = kBrickCells + 1;
 constexpr int kBrickValues = 736;  // 9^3 = 729, padded so a brick is a whole number of 64-byte lines
 static_assert(kBrickValues >= kBrickNodes * kBrickNodes * kBrickNodes);
 static_assert(kBrickValues * sizeof(float) % 64 == 0 && kBrickValues * sizeof(uint16_t) % 64 == 0);
+// Values from one brick to the next for bricks of T: 8-bit bricks pad to 768 bytes (12 lines).
+template <typename T>
+constexpr size_t kBrickStride = sizeof(T) == 1 ? 768 : kBrickValues;
+static_assert(kBrickStride<uint8_t> % 64 == 0 && kBrickStride<uint8_t> >= size_t(kBrickValues));
 
-enum class BrickType { Float, UInt16 };
+enum class BrickType { Float, UInt16, UInt8 };
 
 struct BrickedVolume {
     std::array<int64_t, 3> nodes{0, 0, 0};   // grid nodes per axis
     std::array<int32_t, 3> bricks{0, 0, 0};  // bricks per axis
     BrickType type = BrickType::Float;
-    // bricks * kBrickValues values, x fastest inside a brick; the padding values are zero.
+    // bricks * kBrickStride<T> values, x fastest inside a brick; the padding values are zero.
     ScratchBuffer storage;
     float scale = 1.0f;  // table coordinate = scale * stored value
     std::vector<float> brick_min, brick_max;
@@ -54,7 +63,7 @@ struct BrickedVolume {
     }
     template <typename T>
     const T* brick(size_t index) const {
-        return reinterpret_cast<const T*>(storage.data()) + index * kBrickValues;
+        return reinterpret_cast<const T*>(storage.data()) + index * kBrickStride<T>;
     }
     // Trilinear value (table coordinates) at voxel coordinates p, clamped into the grid. Uses the
     // same per-brick arithmetic as the ray caster's inner loop.

@@ -51,13 +51,32 @@ HWY_INLINE void loadCorners(const uint16_t* brick, const int32_t* node, int m, i
     for (int q = m; q < count; ++q) w[0][q] = w[1][q] = w[2][q] = w[3][q] = 0;
 }
 
-HWY_INLINE VF rowLerp16(const uint32_t* w, VF fx) {
+// uint8 nodes: one 16-bit load per row, zero-extended into the lanes.
+HWY_INLINE void loadCorners(const uint8_t* brick, const int32_t* node, int m, int count, uint32_t (*w)[kSpan]) {
+    auto pair = [](const uint8_t* c) {
+        uint16_t v;
+        std::memcpy(&v, c, 2);
+        return uint32_t(v);
+    };
+    for (int q = 0; q < m; ++q) {
+        const uint8_t* c = brick + node[q];
+        w[0][q] = pair(c);
+        w[1][q] = pair(c + kY);
+        w[2][q] = pair(c + kZ);
+        w[3][q] = pair(c + kZ + kY);
+    }
+    for (int q = m; q < count; ++q) w[0][q] = w[1][q] = w[2][q] = w[3][q] = 0;
+}
+
+// A row's node (low `kBits` of each lane) and its +x neighbour (the next `kBits`), lerped by fx.
+template <int kBits>
+HWY_INLINE VF rowLerp(const uint32_t* w, VF fx) {
     const DF df;
     const DI di;
     const DU du;
     const auto v = hn::Load(du, w);
-    const VF lo = hn::ConvertTo(df, hn::BitCast(di, hn::And(v, hn::Set(du, 0xffffu))));
-    const VF hi = hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<16>(v)));
+    const VF lo = hn::ConvertTo(df, hn::BitCast(di, hn::And(v, hn::Set(du, (1u << kBits) - 1u))));
+    const VF hi = hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<kBits>(v)));
     return lerp(lo, hi, fx);
 }
 
@@ -97,13 +116,14 @@ HWY_INLINE void classifyChunk(const T* brick, const RunParams& p, int i0, int m,
         hn::Store(hn::ShiftLeft<3>(cell(df, di, u, p.last_index, &f)), di, entry + q);  // 8 floats an entry
         hn::Store(f, df, frac + q);
     };
-    if constexpr (sizeof(T) == 2) {
+    if constexpr (sizeof(T) <= 2) {
+        constexpr int kBits = 8 * int(sizeof(T));
         HWY_ALIGN uint32_t w[4][kSpan];
         loadCorners(brick, node, m, count, w);
         for (int q = 0; q < count; q += n) {
             const VF fx = hn::Load(df, fxs + q);
-            finish(q, rowLerp16(w[0] + q, fx), rowLerp16(w[1] + q, fx), rowLerp16(w[2] + q, fx),
-                   rowLerp16(w[3] + q, fx));
+            finish(q, rowLerp<kBits>(w[0] + q, fx), rowLerp<kBits>(w[1] + q, fx), rowLerp<kBits>(w[2] + q, fx),
+                   rowLerp<kBits>(w[3] + q, fx));
         }
     } else {
         HWY_ALIGN float lo[4][kSpan], hi[4][kSpan];
@@ -120,42 +140,89 @@ HWY_INLINE void classifyChunk(const T* brick, const RunParams& p, int i0, int m,
     }
 }
 
+// The serial step of a chunk: samples q < m in order, behind acc = (r, g, b, transmittance).
+// Returns how many it took (m, or fewer when the transmittance fell below eps: *stop).
+// Both entries transparent (premultiplied: all eight floats zero): the sample changes nothing;
+// compared as bits (either zero's sign), one test and one branch.
+HWY_INLINE bool transparentPair(const float* e) {
+    uint32_t a0, a1;
+    std::memcpy(&a0, e + 3, 4);
+    std::memcpy(&a1, e + 7, 4);
+    return ((a0 | a1) << 1) == 0;
+}
+
+#if HWY_TARGET == HWY_SCALAR
+HWY_INLINE int compositeChunk(const float* table, const int32_t* entry, const float* frac, int m, float eps, float* acc,
+                              bool* stop) {
+    float c0 = acc[0], c1 = acc[1], c2 = acc[2], tr = acc[3];
+    int q = 0;
+    while (q < m) {
+        const float* e = table + entry[q];
+        const float f = frac[q];
+        ++q;
+        if (transparentPair(e)) continue;
+        // classify() and the compositing of raycast.cpp, channel by channel.
+        c0 += tr * (e[0] + f * e[4]);
+        c1 += tr * (e[1] + f * e[5]);
+        c2 += tr * (e[2] + f * e[6]);
+        tr *= 1.0f - (e[3] + f * e[7]);
+        if (tr < eps) {
+            *stop = true;
+            break;
+        }
+    }
+    acc[0] = c0, acc[1] = c1, acc[2] = c2, acc[3] = tr;
+    return q;
+}
+#else
+// One sample's four channels at once (lanes r, g, b, a), the transmittance broadcast in every
+// lane: lane by lane the scalar version's operations. (Scalar code kept the four floats in one
+// register and shuffled them around every sample, doubling the transmittance's dependency chain.)
+HWY_INLINE int compositeChunk(const float* table, const int32_t* entry, const float* frac, int m, float eps, float* acc,
+                              bool* stop) {
+    const hn::Full128<float> d4;
+    const auto one = hn::Set(d4, 1.0f);
+    auto c = hn::LoadU(d4, acc);  // lanes 0-2: colour; lane 3 accumulates unused values
+    auto tr = hn::Set(d4, acc[3]);
+    int q = 0;
+    while (q < m) {
+        const float* e = table + entry[q];
+        const float f = frac[q];
+        ++q;
+        if (transparentPair(e)) continue;
+        // classify() and the compositing of raycast.cpp, channel by channel.
+        const auto s = hn::Add(hn::LoadU(d4, e), hn::Mul(hn::Set(d4, f), hn::LoadU(d4, e + 4)));
+        c = hn::Add(c, hn::Mul(tr, s));
+        tr = hn::Mul(tr, hn::Sub(one, hn::Broadcast<3>(s)));
+        if (hn::GetLane(tr) < eps) {
+            *stop = true;
+            break;
+        }
+    }
+    const float t = hn::GetLane(tr);
+    hn::StoreU(c, d4, acc);
+    acc[3] = t;
+    return q;
+}
+#endif
+
 template <typename T>
 int CompositeRunImpl(const T* brick, const RunParams& p, int n, float* acc) {
-    const float* table = p.table;
-    const float eps = p.eps;
-    float c0 = acc[0], c1 = acc[1], c2 = acc[2], tr = acc[3];
     HWY_ALIGN int32_t entry[kSpan];
     HWY_ALIGN float frac[kSpan];
     int i = 0;
-    while (i < n) {
+    bool stop = false;
+    while (i < n && !stop) {
         const int m = n - i < kRunChunk ? n - i : kRunChunk;
         classifyChunk(brick, p, i, m, entry, frac);
-        int q = 0;
-        while (q < m) {
-            const float* e = table + entry[q];
-            const float f = frac[q];
-            ++q;
-            // Both entries transparent (premultiplied: all eight floats zero): the sample changes nothing.
-            if (e[3] == 0.0f && e[7] == 0.0f) continue;
-            // classify() and the compositing of raycast.cpp, channel by channel.
-            const float r = e[0] + f * e[4];
-            const float g = e[1] + f * e[5];
-            const float b = e[2] + f * e[6];
-            const float a = e[3] + f * e[7];
-            c0 += tr * r;
-            c1 += tr * g;
-            c2 += tr * b;
-            tr *= 1.0f - a;
-            if (tr < eps) break;
-        }
-        i += q;
-        if (tr < eps) break;
+        i += compositeChunk(p.table, entry, frac, m, p.eps, acc, &stop);
     }
-    acc[0] = c0, acc[1] = c1, acc[2] = c2, acc[3] = tr;
     return i;
 }
 
+int CompositeRun8(const uint8_t* brick, const RunParams& p, int n, float* acc) {
+    return CompositeRunImpl(brick, p, n, acc);
+}
 int CompositeRun16(const uint16_t* brick, const RunParams& p, int n, float* acc) {
     return CompositeRunImpl(brick, p, n, acc);
 }
@@ -171,10 +238,14 @@ HWY_AFTER_NAMESPACE();
 #if HWY_ONCE
 namespace ibvr::baker::detail {
 
+HWY_EXPORT(CompositeRun8);
 HWY_EXPORT(CompositeRun16);
 HWY_EXPORT(CompositeRun32);
 HWY_EXPORT(Target);
 
+int compositeRun(const uint8_t* brick, const RunParams& p, int n, float acc[4]) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRun8)(brick, p, n, acc);
+}
 int compositeRun(const uint16_t* brick, const RunParams& p, int n, float acc[4]) {
     return HWY_DYNAMIC_DISPATCH(CompositeRun16)(brick, p, n, acc);
 }

@@ -4,11 +4,12 @@
 // One call composites the samples of one ray inside one brick, front to back, in chunks of up to
 // kRunChunk samples:
 //   1. in vectors (lanes = samples): each sample's position, cell and fractions;
-//   2. scalar loads of the cell's four (y, z) corner rows, 32 bits each (a node and its +x
-//      neighbour are adjacent): gathers would do the same, but on AMD CPUs they take about a cycle
-//      per element, which made them slower than the scalar loop they replaced;
+//   2. scalar loads of the cell's four (y, z) corner rows, 16 or 32 bits each for 8- or 16-bit
+//      bricks (a node and its +x neighbour are adjacent): gathers would do the same, but on AMD CPUs they take about a
+//      cycle per element, which made them slower than the scalar loop they replaced;
 //   3. in vectors: the trilinear value, its classification-table coordinate, entry and fraction;
-//   4. serial: the table lerp of the sample's RGBA (four lanes) and front-to-back compositing,
+//   4. serial, one sample's four channels in one 128-bit vector: the table lerp of its RGBA and
+//      front-to-back compositing,
 //      skipping samples whose two table entries are transparent (exact: they change nothing),
 //      stopping when the transmittance falls below the termination threshold.
 //
@@ -37,8 +38,9 @@ struct RunParams {
     float eps = 0;
 };
 
-// Composites samples i < n of `brick` (kBrickValues nodes) behind acc = (r, g, b, transmittance)
+// Composites samples i < n of `brick` (kBrickStride<T> values) behind acc = (r, g, b, transmittance)
 // and returns how many it took (n, or fewer when the transmittance fell below eps).
+int compositeRun(const uint8_t* brick, const RunParams& p, int n, float acc[4]);
 int compositeRun(const uint16_t* brick, const RunParams& p, int n, float acc[4]);
 int compositeRun(const float* brick, const RunParams& p, int n, float acc[4]);
 

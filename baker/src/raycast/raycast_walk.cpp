@@ -187,7 +187,7 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
                 // is otherwise bound by the latency of each brick's first loads.
                 if (const int32_t nb = b[axis] + step_b[axis]; nb >= 0 && nb < m_vol.bricks[axis]) {
                     const char* next = reinterpret_cast<const char*>(m_vol.brick<T>(size_t(bi + stride[axis])));
-                    for (size_t at = 0; at < detail::kBrickValues * sizeof(T); at += 64) hwy::Prefetch(next + at);
+                    for (size_t at = 0; at < detail::kBrickStride<T> * sizeof(T); at += 64) hwy::Prefetch(next + at);
                 }
                 const float lx = float(p[0] - double(b[0]) * kBrickCells);
                 const float ly = float(p[1] - double(b[1]) * kBrickCells);
@@ -299,7 +299,6 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
         sc->first[k] = std::min(firstLatticeAtOrAfter(r, b), r.j_end);
     }
     const bool exact = m_params.exact_classification, shaded = m_params.shading.enabled;
-    const bool wide = m_vol.type == detail::BrickType::UInt16;
     auto typed = [&](auto tag, int64_t ja, int64_t jb, Accum* acc) {
         using T = decltype(tag);
         if (exact)
@@ -311,10 +310,11 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
     };
     auto run = [&](int64_t ja, int64_t jb, Accum* acc) {
         if (ja >= jb) return;
-        if (wide)
-            typed(uint16_t{}, ja, jb, acc);
-        else
-            typed(float{}, ja, jb, acc);
+        switch (m_vol.type) {
+            case detail::BrickType::UInt8: typed(uint8_t{}, ja, jb, acc); break;
+            case detail::BrickType::UInt16: typed(uint16_t{}, ja, jb, acc); break;
+            case detail::BrickType::Float: typed(float{}, ja, jb, acc); break;
+        }
     };
     // One walk from front to back: per slice its head sample (ON the plane, standing for the
     // distance to the next lattice point) and its segment of lattice samples up to the next slice.

@@ -206,9 +206,10 @@ Status GridVolume::scanRange(unsigned threads, const std::string& name, const st
     const int64_t nx = m_info.dims[0], ny = m_info.dims[1], nz = m_info.dims[2];
     if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
     threads = unsigned(std::min<int64_t>(threads, nz));
-    // Planes of about 4 MiB per read.
+    // Reads of about 256 KiB (whole planes, at least one): a buffer that stays in cache, where
+    // larger ones cost fresh memory (on some VMs first touches dominate this scan).
     const int64_t plane = nx * ny;
-    const int64_t rows = std::max<int64_t>(1, std::min<int64_t>(nz, (int64_t(1) << 20) / std::max<int64_t>(1, plane)));
+    const int64_t rows = std::max<int64_t>(1, std::min<int64_t>(nz, (int64_t(1) << 16) / std::max<int64_t>(1, plane)));
     struct Part {
         float lo = std::numeric_limits<float>::infinity(), hi = -std::numeric_limits<float>::infinity();
         int64_t bad = -1;  // first non-finite voxel (linear index), -1 none
