@@ -140,8 +140,6 @@ HWY_INLINE void classifyChunk(const T* brick, const RunParams& p, int i0, int m,
     }
 }
 
-// The serial step of a chunk: samples q < m in order, behind acc = (r, g, b, transmittance).
-// Returns how many it took (m, or fewer when the transmittance fell below eps: *stop).
 // Both entries transparent (premultiplied: all eight floats zero): the sample changes nothing;
 // compared as bits (either zero's sign), one test and one branch.
 HWY_INLINE bool transparentPair(const float* e) {
@@ -151,60 +149,64 @@ HWY_INLINE bool transparentPair(const float* e) {
     return ((a0 | a1) << 1) == 0;
 }
 
+// What the serial step composites into: (r, g, b) and the transmittance. over() adds one
+// sample (its two table entries e and the fraction f: classify() and the compositing of
+// raycast.cpp, channel by channel) and says whether the transmittance fell below eps.
 #if HWY_TARGET == HWY_SCALAR
-HWY_INLINE int compositeChunk(const float* table, const int32_t* entry, const float* frac, int m, float eps, float* acc,
-                              bool* stop) {
-    float c0 = acc[0], c1 = acc[1], c2 = acc[2], tr = acc[3];
-    int q = 0;
-    while (q < m) {
-        const float* e = table + entry[q];
-        const float f = frac[q];
-        ++q;
-        if (transparentPair(e)) continue;
-        // classify() and the compositing of raycast.cpp, channel by channel.
+struct Accumulator {
+    float c0, c1, c2, tr;
+    explicit Accumulator(const float* acc) : c0(acc[0]), c1(acc[1]), c2(acc[2]), tr(acc[3]) {}
+    HWY_INLINE bool over(const float* e, float f, float eps) {
         c0 += tr * (e[0] + f * e[4]);
         c1 += tr * (e[1] + f * e[5]);
         c2 += tr * (e[2] + f * e[6]);
         tr *= 1.0f - (e[3] + f * e[7]);
-        if (tr < eps) {
-            *stop = true;
-            break;
-        }
+        return tr < eps;
     }
-    acc[0] = c0, acc[1] = c1, acc[2] = c2, acc[3] = tr;
-    return q;
-}
+    void store(float* acc) const { acc[0] = c0, acc[1] = c1, acc[2] = c2, acc[3] = tr; }
+};
 #else
 // One sample's four channels at once (lanes r, g, b, a), the transmittance broadcast in every
 // lane: lane by lane the scalar version's operations. (Scalar code kept the four floats in one
 // register and shuffled them around every sample, doubling the transmittance's dependency chain.)
+struct Accumulator {
+    using D4 = hn::Full128<float>;
+    hn::Vec<D4> c, tr;  // c: lanes 0-2 colour, lane 3 accumulates unused values
+    explicit Accumulator(const float* acc) : c(hn::LoadU(D4(), acc)), tr(hn::Set(D4(), acc[3])) {}
+    HWY_INLINE bool over(const float* e, float f, float eps) {
+        const D4 d4;
+        const auto s = hn::Add(hn::LoadU(d4, e), hn::Mul(hn::Set(d4, f), hn::LoadU(d4, e + 4)));
+        c = hn::Add(c, hn::Mul(tr, s));
+        tr = hn::Mul(tr, hn::Sub(hn::Set(d4, 1.0f), hn::Broadcast<3>(s)));
+        return hn::GetLane(tr) < eps;
+    }
+    void store(float* acc) const {
+        const float t = hn::GetLane(tr);
+        hn::StoreU(c, D4(), acc);
+        acc[3] = t;
+    }
+};
+#endif
+
+// The serial step of a chunk: samples q < m in order, behind acc = (r, g, b, transmittance).
+// Returns how many it took (m, or fewer when the transmittance fell below eps: *stop).
 HWY_INLINE int compositeChunk(const float* table, const int32_t* entry, const float* frac, int m, float eps, float* acc,
                               bool* stop) {
-    const hn::Full128<float> d4;
-    const auto one = hn::Set(d4, 1.0f);
-    auto c = hn::LoadU(d4, acc);  // lanes 0-2: colour; lane 3 accumulates unused values
-    auto tr = hn::Set(d4, acc[3]);
+    Accumulator a(acc);
     int q = 0;
     while (q < m) {
         const float* e = table + entry[q];
         const float f = frac[q];
         ++q;
         if (transparentPair(e)) continue;
-        // classify() and the compositing of raycast.cpp, channel by channel.
-        const auto s = hn::Add(hn::LoadU(d4, e), hn::Mul(hn::Set(d4, f), hn::LoadU(d4, e + 4)));
-        c = hn::Add(c, hn::Mul(tr, s));
-        tr = hn::Mul(tr, hn::Sub(one, hn::Broadcast<3>(s)));
-        if (hn::GetLane(tr) < eps) {
+        if (a.over(e, f, eps)) {
             *stop = true;
             break;
         }
     }
-    const float t = hn::GetLane(tr);
-    hn::StoreU(c, d4, acc);
-    acc[3] = t;
+    a.store(acc);
     return q;
 }
-#endif
 
 template <typename T>
 int CompositeRunImpl(const T* brick, const RunParams& p, int n, float* acc) {
