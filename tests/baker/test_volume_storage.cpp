@@ -368,12 +368,8 @@ ibvr::formats::ImageRGBA render(const Volume& v, bool shade = false) {
     return img;
 }
 
-TEST(RayCasterBricks, SixteenBitBricksForSmallIntegersHalfTheBytesSameImage) {
-    const MemoryVolume as_int = integerVolume(ScalarType::Int16), as_float = integerVolume(ScalarType::Float32);
-    std::unique_ptr<RayCaster> a, b;
-    ASSERT_TRUE(RayCaster::create(as_int, rampTf(), {}, &a).ok());
-    ASSERT_TRUE(RayCaster::create(as_float, rampTf(), {}, &b).ok());
-    EXPECT_EQ(a->brickBytes() * 2, b->brickBytes());
+// Integer and float bricks of the same voxels render the same images (to 2e-5), shaded and not.
+void expectSameImages(const Volume& as_int, const Volume& as_float) {
     for (bool shade : {false, true}) {
         const auto ia = render(as_int, shade), ib = render(as_float, shade);
         ASSERT_EQ(ia.rgba.size(), ib.rgba.size());
@@ -387,6 +383,15 @@ TEST(RayCasterBricks, SixteenBitBricksForSmallIntegersHalfTheBytesSameImage) {
     }
 }
 
+TEST(RayCasterBricks, SixteenBitBricksForSmallIntegersHalfTheBytesSameImage) {
+    const MemoryVolume as_int = integerVolume(ScalarType::Int16), as_float = integerVolume(ScalarType::Float32);
+    std::unique_ptr<RayCaster> a, b;
+    ASSERT_TRUE(RayCaster::create(as_int, rampTf(), {}, &a).ok());
+    ASSERT_TRUE(RayCaster::create(as_float, rampTf(), {}, &b).ok());
+    EXPECT_EQ(a->brickBytes() * 2, b->brickBytes());
+    expectSameImages(as_int, as_float);
+}
+
 // Integers whose range spans at most 255 (uint8 data, or any integer type that narrow): bricks of
 // one byte a node, 768 bytes a brick against float's 736 * 4, and the float bricks' image.
 TEST(RayCasterBricks, EightBitBricksForNarrowIntegersSameImage) {
@@ -395,18 +400,9 @@ TEST(RayCasterBricks, EightBitBricksForNarrowIntegersSameImage) {
         std::unique_ptr<RayCaster> a, b;
         ASSERT_TRUE(RayCaster::create(as_int, rampTf(), {}, &a).ok());
         ASSERT_TRUE(RayCaster::create(as_float, rampTf(), {}, &b).ok());
+        SCOPED_TRACE(type == ScalarType::UInt8 ? "uint8" : "int16");
         EXPECT_EQ(a->brickBytes() * (736 * 4), b->brickBytes() * 768);
-        for (bool shade : {false, true}) {
-            const auto ia = render(as_int, shade), ib = render(as_float, shade);
-            ASSERT_EQ(ia.rgba.size(), ib.rgba.size());
-            double worst = 0, sum = 0;
-            for (size_t i = 0; i < ia.rgba.size(); ++i) {
-                worst = std::max(worst, double(std::fabs(ia.rgba[i] - ib.rgba[i])));
-                sum += ib.rgba[i];
-            }
-            EXPECT_GT(sum, 10.0) << "the phantom must be visible";
-            EXPECT_LT(worst, 2e-5) << "shade " << shade;
-        }
+        expectSameImages(as_int, as_float);
     }
 }
 

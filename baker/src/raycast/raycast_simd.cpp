@@ -8,6 +8,7 @@
 #include <hwy/highway.h>
 
 #include <cstring>
+#include <type_traits>
 
 #include "raycast/raycast_bricks.h"
 #include "raycast/raycast_simd.h"
@@ -38,28 +39,20 @@ HWY_INLINE VI cell(DF df, DI di, VF x, int hi, VF* frac) {
     return i;
 }
 
-// uint16 nodes: one 32-bit load per row (the node in the low half: little endian) for the m
-// samples of the chunk; the lanes up to `count` get zeros (computed, never used).
-HWY_INLINE void loadCorners(const uint16_t* brick, const int32_t* node, int m, int count, uint32_t (*w)[kSpan]) {
-    for (int q = 0; q < m; ++q) {
-        const uint16_t* c = brick + node[q];
-        std::memcpy(&w[0][q], c, 4);
-        std::memcpy(&w[1][q], c + kY, 4);
-        std::memcpy(&w[2][q], c + kZ, 4);
-        std::memcpy(&w[3][q], c + kZ + kY, 4);
-    }
-    for (int q = m; q < count; ++q) w[0][q] = w[1][q] = w[2][q] = w[3][q] = 0;
-}
-
-// uint8 nodes: one 16-bit load per row, zero-extended into the lanes.
-HWY_INLINE void loadCorners(const uint8_t* brick, const int32_t* node, int m, int count, uint32_t (*w)[kSpan]) {
-    auto pair = [](const uint8_t* c) {
-        uint16_t v;
-        std::memcpy(&v, c, 2);
+// Integer nodes (uint8 or uint16): one load per row of a node and its +x neighbour (16 or 32
+// bits; the node in the low half: little endian), zero-extended into the lanes, for the m samples
+// of the chunk; the lanes up to `count` get zeros (computed, never used).
+template <typename T>
+HWY_INLINE void loadCorners(const T* brick, const int32_t* node, int m, int count, uint32_t (*w)[kSpan]) {
+    static_assert(sizeof(T) <= 2);
+    using Pair = std::conditional_t<sizeof(T) == 1, uint16_t, uint32_t>;
+    auto pair = [](const T* c) {
+        Pair v;
+        std::memcpy(&v, c, sizeof v);
         return uint32_t(v);
     };
     for (int q = 0; q < m; ++q) {
-        const uint8_t* c = brick + node[q];
+        const T* c = brick + node[q];
         w[0][q] = pair(c);
         w[1][q] = pair(c + kY);
         w[2][q] = pair(c + kZ);
