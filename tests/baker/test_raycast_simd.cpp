@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -32,24 +33,83 @@ struct ForceTarget {
 
 std::vector<int64_t> targets() { return hwy::SupportedAndGeneratedTargets(); }
 
-// The scalar loop of raycast.cpp before the SIMD one (trilinear, classify, composite every
-// sample, stop below eps): what compositeRun must reproduce.
+// A grid of bricks as BrickedVolume lays them out (raycast_bricks.h): nb[0] x nb[1] x nb[2] bricks of
+// 9^3 nodes each, x fastest, cut from one grid of 8 nb + 1 nodes per axis (each brick repeats its
+// neighbours' face nodes), so that a trilinear value is the same whichever brick computes it.
 template <typename T>
-int scalarRun(const T* brick, float scale, const float l[3], const float d[3], int n, const std::vector<float>& table,
-              int last_index, float eps, float acc[4]) {
+struct Bricks {
+    int32_t nb[3];
+    std::vector<T> grid;     // the global nodes
+    std::vector<T> storage;  // the bricks
+
+    int64_t nodes(int a) const { return int64_t(nb[a]) * detail::kBrickCells + 1; }
+    T node(int64_t x, int64_t y, int64_t z) const { return grid[size_t((z * nodes(1) + y) * nodes(0) + x)]; }
+    // Trilinear value of the global grid at voxel position (x, y, z), in double (clamped into the grid).
+    double value(const double q[3]) const {
+        int64_t i[3];
+        double f[3];
+        for (int a = 0; a < 3; ++a) {
+            const double c = std::clamp(q[a], 0.0, double(nodes(a) - 1));
+            i[a] = std::min<int64_t>(int64_t(c), nodes(a) - 2);
+            f[a] = c - double(i[a]);
+        }
+        double v = 0;
+        for (int k = 0; k < 8; ++k) {
+            const int dx = k & 1, dy = (k >> 1) & 1, dz = k >> 2;
+            const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
+            v += w * double(node(i[0] + dx, i[1] + dy, i[2] + dz));
+        }
+        return v;
+    }
+};
+
+template <typename T>
+Bricks<T> randomBricks(std::mt19937& rng, float range) {
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    Bricks<T> b;
+    for (int a = 0; a < 3; ++a) b.nb[a] = 1 + int(rng() % 3);
+    b.grid.resize(size_t(b.nodes(0) * b.nodes(1) * b.nodes(2)));
+    for (T& v : b.grid) v = T(std::floor(unit(rng) * range));
+    const size_t stride = detail::kBrickStride<T>;
+    b.storage.assign(size_t(b.nb[0]) * b.nb[1] * b.nb[2] * stride, T(0));
+    for (int32_t bz = 0; bz < b.nb[2]; ++bz)
+        for (int32_t by = 0; by < b.nb[1]; ++by)
+            for (int32_t bx = 0; bx < b.nb[0]; ++bx) {
+                T* brick = b.storage.data() + ((size_t(bz) * b.nb[1] + by) * b.nb[0] + bx) * stride;
+                for (int z = 0; z < 9; ++z)
+                    for (int y = 0; y < 9; ++y)
+                        for (int x = 0; x < 9; ++x)
+                            brick[x + 9 * (y + 9 * z)] = b.node(bx * 8 + x, by * 8 + y, bz * 8 + z);
+            }
+    return b;
+}
+
+// The scalar loop (samplePosition, trilinear, classify, composite every sample, stop below eps):
+// what compositeRun must reproduce. `values`, when given, receives each sample's table coordinate.
+template <typename T>
+int scalarRun(const Bricks<T>& bricks, const detail::RunParams& p, const std::vector<float>& table, int64_t j, int n,
+              float acc[4], std::vector<float>* values = nullptr) {
     float c0 = acc[0], c1 = acc[1], c2 = acc[2], tr = acc[3];
     int i = 0;
     while (i < n) {
-        const float fi = float(i);
-        const float u = scale * detail::trilinear(brick, l[0] + fi * d[0], l[1] + fi * d[1], l[2] + fi * d[2]);
+        const int64_t at = j + i, block = at - at % detail::kFrameBlock;
+        const detail::SampleFrame f = detail::sampleFrame(p, block);
+        int32_t rel[3];
+        float l[3];
+        detail::samplePosition(f, p, int(at - block), rel, l);
+        const size_t index =
+            (size_t(f.b[2] + rel[2]) * p.bricks[1] + size_t(f.b[1] + rel[1])) * p.bricks[0] + size_t(f.b[0] + rel[0]);
+        const T* brick = bricks.storage.data() + index * detail::kBrickStride<T>;
+        const float u = p.scale * detail::trilinear(brick, l[0], l[1], l[2]);
+        if (values) values->push_back(u);
         float e[4];
-        detail::classify(table.data(), last_index, u, e);
+        detail::classify(table.data(), p.last_index, u, e);
         c0 += tr * e[0];
         c1 += tr * e[1];
         c2 += tr * e[2];
         tr *= 1.0f - e[3];
         ++i;
-        if (tr < eps) break;
+        if (tr < p.eps) break;
     }
     acc[0] = c0, acc[1] = c1, acc[2] = c2, acc[3] = tr;
     return i;
@@ -80,42 +140,93 @@ std::vector<float> randomTable(std::mt19937& rng, int size) {
     return t;
 }
 
+// A random ray through random bricks: positions start anywhere in (and a little outside) the
+// grid, step up to 0.9 cells a sample per axis, and may leave the grid (clamped alike).
+template <typename T>
+detail::RunParams randomRay(std::mt19937& rng, const Bricks<T>& bricks, float scale, const std::vector<float>& lerp,
+                            int size, float eps) {
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    detail::RunParams p;
+    for (int a = 0; a < 3; ++a) {
+        p.bricks[a] = bricks.nb[a];
+        p.ov[a] = (unit(rng) * 1.1 - 0.05) * double(bricks.nb[a] * detail::kBrickCells);
+        p.dv[a] = unit(rng) - 0.5;
+    }
+    p.anchor = unit(rng) * 3.0 - 1.5;
+    p.step = 0.3 + unit(rng) * 1.5;
+    for (int a = 0; a < 3; ++a) p.d[a] = float(p.dv[a] * p.step);
+    p.scale = scale;
+    p.table = lerp.data();
+    p.last_index = size - 1;
+    p.eps = eps;
+    return p;
+}
+
 template <typename T>
 void compareRuns(int64_t target, std::mt19937& rng, int cases) {
-    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
-    std::vector<T> brick(detail::kBrickStride<T>, T(0));
     for (int k = 0; k < cases; ++k) {
         const int size = 64 + int(rng() % 200);
         const std::vector<float> table = randomTable(rng, size);
         const std::vector<float> lerp = lerpTable(table, size);
         // Node values spanning the table (and a little past it, so the clamp of the entry is hit).
         const float range = sizeof(T) == 2 ? 4000.0f : sizeof(T) == 1 ? 255.0f : float(size) * 1.1f;
-        for (int v = 0; v < detail::kBrickNodes * detail::kBrickNodes * detail::kBrickNodes; ++v)
-            brick[size_t(v)] = T(std::floor(unit(rng) * range));
+        const Bricks<T> bricks = randomBricks<T>(rng, range);
         const float scale = sizeof(T) <= 2 ? float(size) * 1.05f / range : 1.0f;
-        float l[3], d[3];
-        for (int a = 0; a < 3; ++a) {
-            l[a] = unit(rng) * 8.0f;
-            d[a] = (unit(rng) - 0.5f) * 0.9f;
-        }
-        const int n = 1 + int(rng() % 90);  // several chunks; positions may leave the brick (clamped alike)
         const float eps = k % 3 == 0 ? 0.0f : k % 3 == 1 ? 1e-4f : 0.3f;
+        const detail::RunParams p = randomRay(rng, bricks, scale, lerp, size, eps);
+        const int64_t j = int64_t(rng() % 300);  // anywhere in a block, past several blocks
+        const int n = 1 + int(rng() % 300);      // several chunks and blocks
         float want[4] = {0.01f * float(k % 5), 0.0f, 0.02f, 1.0f - 0.1f * float(k % 4)};
         float got[4] = {want[0], want[1], want[2], want[3]};
-        const int want_n = scalarRun(brick.data(), scale, l, d, n, table, size - 1, eps, want);
-        detail::RunParams p;
-        p.scale = scale;
-        std::copy_n(l, 3, p.l);
-        std::copy_n(d, 3, p.d);
-        p.table = lerp.data();
-        p.last_index = size - 1;
-        p.eps = eps;
-        const int got_n = detail::compositeRun(brick.data(), p, n, got);
+        const int want_n = scalarRun(bricks, p, table, j, n, want);
+        const int got_n = detail::compositeRun(p, bricks.storage.data(), j, n, got);
         ASSERT_EQ(got_n, want_n) << hwy::TargetName(target) << " case " << k;
         ASSERT_EQ(0, std::memcmp(got, want, sizeof got))
             << hwy::TargetName(target) << " case " << k << ": " << got[0] << " " << got[1] << " " << got[2] << " "
             << got[3] << " vs " << want[0] << " " << want[1] << " " << want[2] << " " << want[3];
     }
+}
+
+// The scalar kernel's samples lie where the ray is: each sample's table coordinate is the
+// trilinear value of the global grid at the ray's position in double, to float rounding, whichever
+// brick and block frame it is computed in (a wrong brick, frame or local coordinate breaks this).
+TEST(RaycastSimd, SamplesLieOnTheRayInTheRightBrick) {
+    std::mt19937 rng(99);
+    const std::vector<float> table = randomTable(rng, 256), lerp = lerpTable(table, 256);
+    int checked = 0;
+    for (int k = 0; k < 200; ++k) {
+        const Bricks<uint16_t> bricks = randomBricks<uint16_t>(rng, 4000.0f);
+        const float scale = 255.0f / 4000.0f;
+        detail::RunParams p = randomRay(rng, bricks, scale, lerp, 256, 0.0f);
+        const int64_t j = int64_t(rng() % 300);
+        const int n = 1 + int(rng() % 300);
+        // Sample j at a random point of the grid, the samples 0.02-0.1 cells apart: most stay inside.
+        std::uniform_real_distribution<double> unit(0.0, 1.0);
+        p.step = 0.02 + 0.08 * unit(rng);
+        const double tj = p.anchor + double(j) * p.step;
+        for (int a = 0; a < 3; ++a) {
+            p.d[a] = float(p.dv[a] * p.step);
+            p.ov[a] = unit(rng) * double(bricks.nodes(a) - 1) - tj * p.dv[a];
+        }
+        std::vector<float> values;
+        float acc[4] = {0, 0, 0, 1};
+        scalarRun(bricks, p, table, j, n, acc, &values);
+        ASSERT_EQ(values.size(), size_t(n));
+        for (int i = 0; i < n; ++i) {
+            const double t = p.anchor + double(j + i) * p.step;
+            double q[3];
+            bool inside = true;
+            for (int a = 0; a < 3; ++a) {
+                q[a] = p.ov[a] + t * p.dv[a];
+                inside = inside && q[a] >= 0.0 && q[a] <= double(bricks.nodes(a) - 1);
+            }
+            if (!inside) continue;  // outside the grid the kernel extrapolates from the edge cell
+            const double want = double(scale) * bricks.value(q);
+            ASSERT_NEAR(values[size_t(i)], want, 1e-3 * 255.0) << "case " << k << " sample " << j + i;
+            ++checked;
+        }
+    }
+    EXPECT_GT(checked, 10000);
 }
 
 TEST(RaycastSimd, EveryTargetCompositesBitForBitAsTheScalarKernel) {

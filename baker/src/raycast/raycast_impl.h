@@ -5,6 +5,7 @@
 #pragma once
 
 #include "raycast_bricks.h"
+#include "raycast_simd.h"
 
 #include <ibvr/baker/raycast.h>
 
@@ -64,14 +65,16 @@ private:
 
     bool setupRay(const double o[3], const double d[3], Ray* r) const;
     int64_t firstLatticeAtOrAfter(const Ray& r, double t) const;
+    // The ray as the sample kernels see it.
+    detail::RunParams runParams(const Ray& r) const;
+    // Composites lattice samples [ja, jb) of the ray into acc: the walk over the bricks.
     template <typename T, Classify kMode, bool kShade>
-    void march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const;
-    // Composites the n samples of `brick` from local position l stepping d per sample into acc
-    // (colour c, transmittance t), stopping early below the termination threshold; returns how
-    // many were taken.
+    void march(const Ray& r, const detail::RunParams& p, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const;
+    // Composites lattice samples j .. j + n - 1 (the bricks they read: samplePosition in
+    // raycast_kernel.h) into acc (colour c, transmittance t), stopping early below the
+    // termination threshold; returns how many were taken.
     template <typename T, Classify kMode, bool kShade>
-    int compositeRun(const Ray& r, const int32_t b[3], const T* brick, const float l[3], const float d[3], int n,
-                     Accum* acc) const;
+    int compositeRun(const Ray& r, const detail::RunParams& p, const T* storage, int64_t j, int n, Accum* acc) const;
     template <Classify kMode, bool kShade>
     void classifyAt(const Ray& r, const double p[3], float u, float e[4]) const;
     void partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const;

@@ -1,9 +1,11 @@
 // baker/src/raycast/raycast_kernel.h: the per-sample arithmetic of the ray caster's scalar paths
-// (partial-step and gradient samples, exact classification, shading). The SIMD inner loop
-// (raycast_simd.h) performs these same operations lane by lane, so all reconstruct the same values.
+// (sample positions, partial-step and gradient samples, exact classification, shading). The SIMD
+// inner loop (raycast_simd.h) performs these same operations lane by lane, so all reconstruct the
+// same values.
 #pragma once
 
 #include "raycast_bricks.h"
+#include "raycast_simd.h"
 
 #include <algorithm>
 #include <cmath>
@@ -33,6 +35,41 @@ inline float trilinear(const T* brick, float x, float y, float z) {
     const float c0 = c00 + fy * (c10 - c00);
     const float c1 = c01 + fy * (c11 - c01);
     return c0 + fz * (c1 - c0);
+}
+
+// Where a ray's lattice samples lie, the same in every kernel. The samples come in blocks of
+// kFrameBlock (block = j rounded down to a multiple of kFrameBlock). Each block has a frame: the
+// block's first position, computed in double, its brick b (clamped into the grid) and the position
+// relative to that brick's corner, in float. Sample j lies float(j - block) steps d from there; its
+// brick is the one that float position falls in (clamped into the grid) and its coordinates are
+// relative to that brick. So a sample's position depends on j alone, not on where a stretch of
+// bricks or a slice begins, and float positions never stray further than one block from a double.
+struct SampleFrame {
+    int32_t b[3];
+    float l[3];
+};
+
+inline SampleFrame sampleFrame(const RunParams& p, int64_t block) {
+    SampleFrame f;
+    const double t = p.anchor + double(block) * p.step;
+    for (int a = 0; a < 3; ++a) {
+        const double x = p.ov[a] + t * p.dv[a];
+        f.b[a] = std::clamp(int32_t(std::floor(x / kBrickCells)), 0, p.bricks[a] - 1);
+        f.l[a] = float(x - double(f.b[a]) * kBrickCells);
+    }
+    return f;
+}
+
+// Sample `i` of the block (i = j - block): its brick relative to the frame's (rel) and its
+// brick-local coordinates (cells).
+inline void samplePosition(const SampleFrame& f, const RunParams& p, int i, int32_t rel[3], float l[3]) {
+    const float fi = float(i);
+    for (int a = 0; a < 3; ++a) {
+        const float x = f.l[a] + fi * p.d[a];
+        const int32_t b = std::max(0, std::min(int32_t(std::floor(x * 0.125f)) + f.b[a], p.bricks[a] - 1));
+        rel[a] = b - f.b[a];
+        l[a] = x - float(rel[a] * kBrickCells);
+    }
 }
 
 // Linear interpolation in the classification table at table coordinate u. Trilinear values lie

@@ -7,10 +7,12 @@
 
 #include <hwy/highway.h>
 
+#include <algorithm>
 #include <cstring>
 #include <type_traits>
 
 #include "raycast/raycast_bricks.h"
+#include "raycast/raycast_kernel.h"
 #include "raycast/raycast_simd.h"
 
 HWY_BEFORE_NAMESPACE();
@@ -40,10 +42,12 @@ HWY_INLINE VI cell(DF df, DI di, VF x, int hi, VF* frac) {
 }
 
 // Integer nodes (uint8 or uint16): one load per row of a node and its +x neighbour (16 or 32
-// bits; the node in the low half: little endian), zero-extended into the lanes, for the m samples
-// of the chunk; the lanes up to `count` get zeros (computed, never used).
+// bits; the node in the low half: little endian), zero-extended into the lanes, for all `count`
+// lanes of the chunk: those past its m samples hold nodes inside the grid's bricks too (the clamps)
+// and are computed but never used. (Zeroing them instead cost four memset calls a chunk.)
+// Lane q reads brick brick0 + rel[q] bricks, node node[q].
 template <typename T>
-HWY_INLINE void loadCorners(const T* brick, const int32_t* node, int m, int count, uint32_t (*w)[kSpan]) {
+HWY_INLINE void loadCorners(const T* brick0, const int32_t* rel, const int32_t* node, int count, uint32_t (*w)[kSpan]) {
     static_assert(sizeof(T) <= 2);
     using Pair = std::conditional_t<sizeof(T) == 1, uint16_t, uint32_t>;
     auto pair = [](const T* c) {
@@ -51,14 +55,13 @@ HWY_INLINE void loadCorners(const T* brick, const int32_t* node, int m, int coun
         std::memcpy(&v, c, sizeof v);
         return uint32_t(v);
     };
-    for (int q = 0; q < m; ++q) {
-        const T* c = brick + node[q];
+    for (int q = 0; q < count; ++q) {
+        const T* c = brick0 + int64_t(rel[q]) * int64_t(kBrickStride<T>) + node[q];
         w[0][q] = pair(c);
         w[1][q] = pair(c + kY);
         w[2][q] = pair(c + kZ);
         w[3][q] = pair(c + kZ + kY);
     }
-    for (int q = m; q < count; ++q) w[0][q] = w[1][q] = w[2][q] = w[3][q] = 0;
 }
 
 // A row's node (low `kBits` of each lane) and its +x neighbour (the next `kBits`), lerped by fx.
@@ -73,21 +76,34 @@ HWY_INLINE VF rowLerp(const uint32_t* w, VF fx) {
     return lerp(lo, hi, fx);
 }
 
-// The chunk's samples [i0, i0 + m): table entry offsets (in floats) and fractions, for
-// whole vectors (lanes past m hold valid, unused values).
+// The block's samples [i0, i0 + m) (i = j - block, frame f): table entry offsets (in floats) and
+// fractions, for whole vectors (lanes past m hold valid, unused values).
 template <typename T>
-HWY_INLINE void classifyChunk(const T* brick, const RunParams& p, int i0, int m, int32_t* entry, float* frac) {
+HWY_INLINE void classifyChunk(const T* storage, const RunParams& p, const SampleFrame& f, int i0, int m, int32_t* entry,
+                              float* frac) {
     const DF df;
     const DI di;
     const int n = int(hn::Lanes(df));
     const int count = (m + n - 1) / n * n;
-    HWY_ALIGN int32_t node[kSpan];
+    HWY_ALIGN int32_t node[kSpan], rel[kSpan];
     HWY_ALIGN float fxs[kSpan], fys[kSpan], fzs[kSpan];
-    const VF lx = hn::Set(df, p.l[0]), ly = hn::Set(df, p.l[1]), lz = hn::Set(df, p.l[2]);
-    const VF dx = hn::Set(df, p.d[0]), dy = hn::Set(df, p.d[1]), dz = hn::Set(df, p.d[2]);
+    const VF eighth = hn::Set(df, 0.125f);
+    const VI zero = hn::Zero(di);
+    // samplePosition() per axis: the float position, its brick (clamped into the grid) relative
+    // to the frame's, and the brick-local coordinate.
+    auto axis = [&](VF fi, int a, VI* rel_b) {
+        const VF x = hn::Add(hn::Set(df, f.l[a]), hn::Mul(fi, hn::Set(df, p.d[a])));
+        const VI fb = hn::Set(di, f.b[a]);
+        const VI b = hn::Max(
+            zero, hn::Min(hn::Add(hn::ConvertTo(di, hn::Floor(hn::Mul(x, eighth))), fb), hn::Set(di, p.bricks[a] - 1)));
+        *rel_b = hn::Sub(b, fb);
+        return hn::Sub(x, hn::ConvertTo(df, hn::ShiftLeft<3>(*rel_b)));
+    };
+    const VI nbx = hn::Set(di, p.bricks[0]), nby = hn::Set(di, p.bricks[1]);
     for (int q = 0; q < count; q += n) {
         const VF fi = hn::Iota(df, float(i0 + q));  // exact: small integers
-        const VF x = hn::Add(lx, hn::Mul(fi, dx)), y = hn::Add(ly, hn::Mul(fi, dy)), z = hn::Add(lz, hn::Mul(fi, dz));
+        VI rx, ry, rz;
+        const VF x = axis(fi, 0, &rx), y = axis(fi, 1, &ry), z = axis(fi, 2, &rz);
         VF fx, fy, fz;
         const VI ix = cell(df, di, x, kBrickCells - 1, &fx);
         const VI iy = cell(df, di, y, kBrickCells - 1, &fy);
@@ -95,24 +111,27 @@ HWY_INLINE void classifyChunk(const T* brick, const RunParams& p, int i0, int m,
         const VI y9 = hn::Add(hn::ShiftLeft<3>(iy), iy);  // 9 iy and 81 iz by shifts (every target has them)
         const VI z81 = hn::Add(hn::Add(hn::ShiftLeft<6>(iz), hn::ShiftLeft<4>(iz)), iz);
         hn::Store(hn::Add(ix, hn::Add(y9, z81)), di, node + q);
+        hn::Store(hn::Add(rx, hn::Mul(nbx, hn::Add(ry, hn::Mul(nby, rz)))), di, rel + q);
         hn::Store(fx, df, fxs + q);
         hn::Store(fy, df, fys + q);
         hn::Store(fz, df, fzs + q);
     }
+    const T* brick0 =
+        storage + int64_t((int64_t(f.b[2]) * p.bricks[1] + f.b[1]) * p.bricks[0] + f.b[0]) * int64_t(kBrickStride<T>);
     const VF scale = hn::Set(df, p.scale);
     auto finish = [&](int q, VF c00, VF c10, VF c01, VF c11) {
         const VF fy = hn::Load(df, fys + q), fz = hn::Load(df, fzs + q);
         const VF c0 = lerp(c00, c10, fy);
         const VF c1 = lerp(c01, c11, fy);
         const VF u = hn::Mul(scale, lerp(c0, c1, fz));
-        VF f;
-        hn::Store(hn::ShiftLeft<3>(cell(df, di, u, p.last_index, &f)), di, entry + q);  // 8 floats an entry
-        hn::Store(f, df, frac + q);
+        VF fr;
+        hn::Store(hn::ShiftLeft<3>(cell(df, di, u, p.last_index, &fr)), di, entry + q);  // 8 floats an entry
+        hn::Store(fr, df, frac + q);
     };
     if constexpr (sizeof(T) <= 2) {
         constexpr int kBits = 8 * int(sizeof(T));
         HWY_ALIGN uint32_t w[4][kSpan];
-        loadCorners(brick, node, m, count, w);
+        loadCorners(brick0, rel, node, count, w);
         for (int q = 0; q < count; q += n) {
             const VF fx = hn::Load(df, fxs + q);
             finish(q, rowLerp<kBits>(w[0] + q, fx), rowLerp<kBits>(w[1] + q, fx), rowLerp<kBits>(w[2] + q, fx),
@@ -121,7 +140,7 @@ HWY_INLINE void classifyChunk(const T* brick, const RunParams& p, int i0, int m,
     } else {
         HWY_ALIGN float lo[4][kSpan], hi[4][kSpan];
         for (int q = 0; q < count; ++q) {
-            const T* c = brick + node[q];
+            const T* c = brick0 + int64_t(rel[q]) * int64_t(kBrickStride<T>) + node[q];
             const int off[4] = {0, kY, kZ, kZ + kY};
             for (int k = 0; k < 4; ++k) lo[k][q] = c[off[k]], hi[k][q] = c[off[k] + 1];
         }
@@ -202,27 +221,34 @@ HWY_INLINE int compositeChunk(const float* table, const int32_t* entry, const fl
 }
 
 template <typename T>
-int CompositeRunImpl(const T* brick, const RunParams& p, int n, float* acc) {
+int CompositeRunImpl(const RunParams& p, const T* storage, int64_t j, int n, float* acc) {
     HWY_ALIGN int32_t entry[kSpan];
     HWY_ALIGN float frac[kSpan];
     int i = 0;
     bool stop = false;
+    int64_t frame_block = -1;
+    SampleFrame f{};
     while (i < n && !stop) {
-        const int m = n - i < kRunChunk ? n - i : kRunChunk;
-        classifyChunk(brick, p, i, m, entry, frac);
+        // The samples of one block (kFrameBlock-aligned lattice indices) share its frame.
+        const int64_t at = j + i;
+        const int64_t block = at - at % kFrameBlock;
+        if (block != frame_block) f = sampleFrame(p, block), frame_block = block;
+        const int i0 = int(at - block);
+        const int m = std::min(std::min(n - i, kRunChunk), kFrameBlock - i0);
+        classifyChunk(storage, p, f, i0, m, entry, frac);
         i += compositeChunk(p.table, entry, frac, m, p.eps, acc, &stop);
     }
     return i;
 }
 
-int CompositeRun8(const uint8_t* brick, const RunParams& p, int n, float* acc) {
-    return CompositeRunImpl(brick, p, n, acc);
+int CompositeRun8(const RunParams& p, const uint8_t* storage, int64_t j, int n, float* acc) {
+    return CompositeRunImpl(p, storage, j, n, acc);
 }
-int CompositeRun16(const uint16_t* brick, const RunParams& p, int n, float* acc) {
-    return CompositeRunImpl(brick, p, n, acc);
+int CompositeRun16(const RunParams& p, const uint16_t* storage, int64_t j, int n, float* acc) {
+    return CompositeRunImpl(p, storage, j, n, acc);
 }
-int CompositeRun32(const float* brick, const RunParams& p, int n, float* acc) {
-    return CompositeRunImpl(brick, p, n, acc);
+int CompositeRun32(const RunParams& p, const float* storage, int64_t j, int n, float* acc) {
+    return CompositeRunImpl(p, storage, j, n, acc);
 }
 int64_t Target() { return HWY_TARGET; }
 
@@ -238,14 +264,14 @@ HWY_EXPORT(CompositeRun16);
 HWY_EXPORT(CompositeRun32);
 HWY_EXPORT(Target);
 
-int compositeRun(const uint8_t* brick, const RunParams& p, int n, float acc[4]) {
-    return HWY_DYNAMIC_DISPATCH(CompositeRun8)(brick, p, n, acc);
+int compositeRun(const RunParams& p, const uint8_t* storage, int64_t j, int n, float acc[4]) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRun8)(p, storage, j, n, acc);
 }
-int compositeRun(const uint16_t* brick, const RunParams& p, int n, float acc[4]) {
-    return HWY_DYNAMIC_DISPATCH(CompositeRun16)(brick, p, n, acc);
+int compositeRun(const RunParams& p, const uint16_t* storage, int64_t j, int n, float acc[4]) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRun16)(p, storage, j, n, acc);
 }
-int compositeRun(const float* brick, const RunParams& p, int n, float acc[4]) {
-    return HWY_DYNAMIC_DISPATCH(CompositeRun32)(brick, p, n, acc);
+int compositeRun(const RunParams& p, const float* storage, int64_t j, int n, float acc[4]) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRun32)(p, storage, j, n, acc);
 }
 const char* compositeRunTarget() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(Target)()); }
 

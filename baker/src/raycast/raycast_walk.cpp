@@ -14,6 +14,17 @@
 
 namespace ibvr::baker::detail {
 
+namespace {
+
+// std::ceil for the walk's sample counts (finite, far inside int64): without SSE4.1 (this file's
+// baseline), std::ceil is a library call, and the walk makes one per brick.
+inline int64_t ceilToInt(double x) {
+    const int64_t i = int64_t(x);  // towards zero: ceil for x <= 0, floor or x for x > 0
+    return i + int64_t(double(i) < x);
+}
+
+}  // namespace
+
 int64_t RayCasterImpl::firstLatticeAtOrAfter(const Ray& r, double t) const {
     // ceil() of the quotient, then corrected against the lattice positions as they are computed
     // everywhere else (anchor + j*step), so the answer is exact for those positions.
@@ -81,66 +92,97 @@ void RayCasterImpl::shadeInBrick(const Ray& r, const int32_t b[3], const T* bric
 }
 
 template <typename T, Classify kMode, bool kShade>
-int RayCasterImpl::compositeRun(const Ray& r, const int32_t b[3], const T* brick, const float l[3], const float d[3],
-                                int n, Accum* acc) const {
-    const float scale = m_vol.scale;
-    const float eps = m_eps;
-    const float lx = l[0], ly = l[1], lz = l[2], dx = d[0], dy = d[1], dz = d[2];
-    float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
-    // One sample's premultiplied colour and opacity behind what is composited so far.
-    auto over = [&](const float e[4]) {
-        c0 += tr * e[0];
-        c1 += tr * e[1];
-        c2 += tr * e[2];
-        tr *= 1.0f - e[3];
-    };
-    int i = 0;
+int RayCasterImpl::compositeRun(const Ray& r, const detail::RunParams& p, const T* storage, int64_t j, int n,
+                                Accum* acc) const {
     if constexpr (kMode == Classify::Table && !kShade) {
         // The common case, in SIMD (raycast_simd.h; bit-exact with the loop below).
-        detail::RunParams p;
-        p.scale = scale;
-        std::copy_n(l, 3, p.l);
-        std::copy_n(d, 3, p.d);
-        p.table = m_lerp_table.data();
-        p.last_index = int(m_table.size) - 1;
-        p.eps = eps;
-        float run[4] = {c0, c1, c2, tr};
-        i = detail::compositeRun(brick, p, n, run);
-        c0 = run[0], c1 = run[1], c2 = run[2], tr = run[3];
+        float run[4] = {acc->c[0], acc->c[1], acc->c[2], acc->t};
+        const int i = detail::compositeRun(p, storage, j, n, run);
+        *acc = Accum{{run[0], run[1], run[2]}, run[3]};
+        return i;
     } else {
+        const float scale = m_vol.scale;
+        const float eps = m_eps;
+        float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
+        int i = 0;
+        int64_t frame_block = -1;
+        detail::SampleFrame f{};
         while (i < n) {
-            const float fi = float(i);
-            const float x = lx + fi * dx, y = ly + fi * dy, z = lz + fi * dz;
-            const float u = scale * detail::trilinear(brick, x, y, z);
+            const int64_t at = j + i, block = at - at % detail::kFrameBlock;
+            if (block != frame_block) f = detail::sampleFrame(p, block), frame_block = block;
+            int32_t rel[3];
+            float l[3];
+            detail::samplePosition(f, p, int(at - block), rel, l);
+            const int32_t b[3] = {f.b[0] + rel[0], f.b[1] + rel[1], f.b[2] + rel[2]};
+            const T* brick = storage + m_vol.brickIndex(b[0], b[1], b[2]) * detail::kBrickStride<T>;
+            const float u = scale * detail::trilinear(brick, l[0], l[1], l[2]);
             float e[4];
             const double q[3] = {0, 0, 0};
             classifyAt<kMode, false>(r, q, u, e);
             if constexpr (kShade) {
-                if (e[3] > 0.0f) shadeInBrick(r, b, brick, x, y, z, e);
+                if (e[3] > 0.0f) shadeInBrick(r, b, brick, l[0], l[1], l[2], e);
             }
-            over(e);
+            c0 += tr * e[0];
+            c1 += tr * e[1];
+            c2 += tr * e[2];
+            tr *= 1.0f - e[3];
             ++i;
             if (tr < eps) break;
         }
+        *acc = Accum{{c0, c1, c2}, tr};
+        return i;
     }
-    acc->c[0] = c0;
-    acc->c[1] = c1;
-    acc->c[2] = c2;
-    acc->t = tr;
-    return i;
+}
+
+detail::RunParams RayCasterImpl::runParams(const Ray& r) const {
+    detail::RunParams p;
+    for (int a = 0; a < 3; ++a) {
+        p.bricks[a] = m_vol.bricks[a];
+        p.ov[a] = r.ov[a];
+        p.dv[a] = r.dv[a];
+        p.d[a] = float(r.dv[a] * m_step);
+    }
+    p.anchor = r.anchor;
+    p.step = m_step;
+    p.scale = m_vol.scale;
+    p.table = m_lerp_table.data();
+    p.last_index = int(m_table.size) - 1;
+    p.eps = m_eps;
+    return p;
 }
 
 template <typename T, Classify kMode, bool kShade>
-void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const {
+void RayCasterImpl::march(const Ray& r, const detail::RunParams& p, int64_t ja, int64_t jb, Accum* acc,
+                          uint64_t* samples) const {
     const double s = m_step;
-    const float eps = m_eps;
-    float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
-    uint64_t count = 0;
-    const float dx = float(r.dv[0] * s), dy = float(r.dv[1] * s), dz = float(r.dv[2] * s);
     if (ja >= jb) return;
+    const T* storage = m_vol.brick<T>(0);
+    const double t_last = r.anchor + double(jb) * s;
+    uint64_t count = 0;
+    // A stretch: the samples from run_j on in consecutive bricks that are not skipped, composited
+    // in one call when the walk reaches a skipped brick or the end (most of a call's cost is its
+    // set-up, and a stretch spans about five bricks). Inside a stretch the walk only notes where
+    // the last brick ends (t_run_end) and fetches the bricks ahead of their use. A stretch longer
+    // than 4 kRunChunk samples is composited early, so that a ray that turns opaque has not walked
+    // far ahead.
+    const double stretch_t = 4.0 * detail::kRunChunk * s;
+    bool in_run = false, opaque = false;
+    int64_t run_j = ja;
+    double t_run_end = -kInf;
+    // Composites [run_j, the first sample at or past t_end) and says whether the ray went opaque.
+    auto flush = [&](double t_end) {
+        const int64_t je = t_end < t_last ? std::clamp<int64_t>(ceilToInt((t_end - r.anchor) / s), run_j, jb) : jb;
+        if (je > run_j) {
+            count += uint64_t(compositeRun<T, kMode, kShade>(r, p, storage, run_j, int(je - run_j), acc));
+            opaque = acc->t < m_eps;
+        }
+        run_j = je;
+        return opaque;
+    };
     // 3-D DDA over the bricks (Amanatides & Woo): stepping over a transparent brick costs a
-    // comparison and a multiply-add; only bricks with samples to composite pay for the setup
-    // below, and from a transparent brick far from any visible one the walk leaps (m_dist).
+    // comparison and a multiply-add; from a transparent brick far from any visible one the walk
+    // leaps (m_dist). The bricks only decide which samples are composited; where each sample lies
+    // and which brick it reads is samplePosition's (raycast_kernel.h), whatever the walk's rounding.
     int32_t b[3], step_b[3];
     double t_max[3];
     // Where the ray leaves brick coordinate c along axis a (kInf for axes it does not move on):
@@ -153,58 +195,47 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
     {
         const double t = r.anchor + double(ja) * s;
         for (int a = 0; a < 3; ++a) {
-            const double p = r.ov[a] + t * r.dv[a];
-            b[a] = std::clamp(int32_t(std::floor(p / kBrickCells)), 0, m_vol.bricks[a] - 1);
+            const double x = r.ov[a] + t * r.dv[a];
+            b[a] = std::clamp(int32_t(std::floor(x / kBrickCells)), 0, m_vol.bricks[a] - 1);
             step_b[a] = r.dv[a] > 0 ? 1 : r.dv[a] < 0 ? -1 : 0;
             t_max[a] = exitAt(a, b[a]);
         }
     }
-    const double t_last = r.anchor + double(jb) * s;
     const int64_t stride[3] = {int64_t(step_b[0]), int64_t(step_b[1]) * m_vol.bricks[0],
                                int64_t(step_b[2]) * m_vol.bricks[0] * m_vol.bricks[1]};
     int64_t bi = int64_t(m_vol.brickIndex(b[0], b[1], b[2]));
-    int64_t j = ja;
     double t_pending = -kInf;  // exit of the last transparent brick passed over
+    double t_run_start = 0;    // where the stretch's first brick ends
     for (;;) {
         const int axis = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
         const double t_exit = t_max[axis];
         if (!m_skip[size_t(bi)]) {
-            // Samples [j, je) lie in this brick: those before its exit. j continues from the
-            // last brick passed; ceil() of the exits is monotone along the walk, so computing it
-            // only for the last of a run of skipped bricks gives the j a full walk would give.
-            if (t_pending > -kInf) {
-                j = std::clamp<int64_t>(int64_t(std::ceil((t_pending - r.anchor) / s)), j, jb);
-                t_pending = -kInf;
-            }
-            const int64_t je =
-                t_exit < t_last ? std::clamp<int64_t>(int64_t(std::ceil((t_exit - r.anchor) / s)), j, jb) : jb;
-            if (je > j) {
-                const double t = r.anchor + double(j) * s;
-                double p[3];
-                for (int a = 0; a < 3; ++a) p[a] = r.ov[a] + t * r.dv[a];
-                const T* brick = m_vol.brick<T>(size_t(bi));
-                // The next brick of the walk, prefetched while this one is composited: the walk
-                // is otherwise bound by the latency of each brick's first loads.
-                if (const int32_t nb = b[axis] + step_b[axis]; nb >= 0 && nb < m_vol.bricks[axis]) {
-                    const char* next = reinterpret_cast<const char*>(m_vol.brick<T>(size_t(bi + stride[axis])));
-                    for (size_t at = 0; at < detail::kBrickStride<T> * sizeof(T); at += 64) hwy::Prefetch(next + at);
+            if (!in_run) {
+                // The stretch starts at the first sample past the last skipped brick: ceil() of
+                // the exits is monotone along the walk, so computing it only for the last of a
+                // run of skipped bricks gives the j a full walk would give.
+                if (t_pending > -kInf) {
+                    run_j = std::clamp<int64_t>(ceilToInt((t_pending - r.anchor) / s), run_j, jb);
+                    t_pending = -kInf;
                 }
-                const float lx = float(p[0] - double(b[0]) * kBrickCells);
-                const float ly = float(p[1] - double(b[1]) * kBrickCells);
-                const float lz = float(p[2] - double(b[2]) * kBrickCells);
-                const float l[3] = {lx, ly, lz}, d[3] = {dx, dy, dz};
-                Accum run{{c0, c1, c2}, tr};
-                const int i = compositeRun<T, kMode, kShade>(r, b, brick, l, d, int(je - j), &run);
-                c0 = run.c[0];
-                c1 = run.c[1];
-                c2 = run.c[2];
-                tr = run.t;
-                count += uint64_t(i);
-                if (tr < eps) break;
+                in_run = true;
+                t_run_start = t_exit;
             }
-            j = je;
-            if (j >= jb) break;
+            t_run_end = t_exit;
+            // Loaded while the walk goes on to the stretch's next bricks: the compositing is
+            // otherwise bound by the latency of each brick's first loads.
+            const char* brick = reinterpret_cast<const char*>(m_vol.brick<T>(size_t(bi)));
+            for (size_t at = 0; at < detail::kBrickStride<T> * sizeof(T); at += 64) hwy::Prefetch(brick + at);
+            if (t_exit >= t_last) break;  // the stretch reaches the end
+            if (t_exit - t_run_start > stretch_t) {
+                if (flush(t_exit)) break;
+                t_run_start = t_exit;
+            }
         } else {
+            if (in_run) {
+                in_run = false;
+                if (flush(t_run_end)) break;
+            }
             if (t_exit >= t_last) break;  // the rest of the ray lies in this transparent brick
             t_pending = t_exit;
             if (const int32_t reach = int32_t(m_dist[size_t(bi)]) - 1; reach >= 1) {
@@ -247,10 +278,7 @@ void RayCasterImpl::march(const Ray& r, int64_t ja, int64_t jb, Accum* acc, uint
             t_max[axis] = exitAt(axis, nb);
         }
     }
-    acc->c[0] = c0;
-    acc->c[1] = c1;
-    acc->c[2] = c2;
-    acc->t = tr;
+    if (in_run && !opaque) flush(t_run_end);
     *samples += count;
 }
 
@@ -299,14 +327,15 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
         sc->first[k] = std::min(firstLatticeAtOrAfter(r, b), r.j_end);
     }
     const bool exact = m_params.exact_classification, shaded = m_params.shading.enabled;
+    const detail::RunParams p = runParams(r);
     auto typed = [&](auto tag, int64_t ja, int64_t jb, Accum* acc) {
         using T = decltype(tag);
         if (exact)
-            shaded ? march<T, Classify::Exact, true>(r, ja, jb, acc, samples)
-                   : march<T, Classify::Exact, false>(r, ja, jb, acc, samples);
+            shaded ? march<T, Classify::Exact, true>(r, p, ja, jb, acc, samples)
+                   : march<T, Classify::Exact, false>(r, p, ja, jb, acc, samples);
         else
-            shaded ? march<T, Classify::Table, true>(r, ja, jb, acc, samples)
-                   : march<T, Classify::Table, false>(r, ja, jb, acc, samples);
+            shaded ? march<T, Classify::Table, true>(r, p, ja, jb, acc, samples)
+                   : march<T, Classify::Table, false>(r, p, ja, jb, acc, samples);
     };
     auto run = [&](int64_t ja, int64_t jb, Accum* acc) {
         if (ja >= jb) return;
