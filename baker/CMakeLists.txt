@@ -27,9 +27,26 @@ if(NOT TARGET PkgConfig::LZ4)
   pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 endif()
 target_link_libraries(ibvr_baker PRIVATE EXPAT::EXPAT PkgConfig::LZ4)
-# DICOM series (src/volume/dicom_*.cpp) through GDCM (Debian libgdcm-dev): the baker only.
+# DICOM series (src/volume/dicom_*.cpp) through GDCM (Debian libgdcm-dev). The part that calls GDCM
+# (dicom/) is a module, loaded the first time a DICOM input is read (src/volume/dicom_gdcm.h): GDCM
+# builds its dictionaries when its libraries load, about 28 ms before main() that every run paid.
+# It lands in lib/ibvr/ of the build tree (beside baker/, tests/, bench/) and of the install tree.
 find_package(GDCM REQUIRED CONFIG)
-target_link_libraries(ibvr_baker PRIVATE gdcmMSFF)
+add_library(ibvr_dicom MODULE dicom/dicom_gdcm.cpp dicom/dicom_headers.cpp)
+target_include_directories(ibvr_dicom PRIVATE src include)
+target_link_libraries(ibvr_dicom PRIVATE gdcmMSFF ibvr_rayslices ibvr_formats)
+target_compile_definitions(ibvr_dicom PRIVATE IBVR_VERSION_STRING="${PROJECT_VERSION}")
+# Only ibvr_dicom_gdcm is exported; the static libraries' symbols stay inside.
+set_target_properties(ibvr_dicom PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib/ibvr)
+target_link_options(ibvr_dicom PRIVATE -Wl,--exclude-libs,ALL)
+ibvr_set_warnings(ibvr_dicom)
+add_dependencies(ibvr_baker ibvr_dicom)
+target_link_libraries(ibvr_baker PRIVATE ${CMAKE_DL_LIBS})
+file(RELATIVE_PATH IBVR_DICOM_INSTALL_RELDIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/ibvr)
+set_source_files_properties(src/volume/dicom_module.cpp PROPERTIES
+  COMPILE_DEFINITIONS IBVR_DICOM_INSTALL_RELDIR="${IBVR_DICOM_INSTALL_RELDIR}")
+install(TARGETS ibvr_dicom LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/ibvr)
 
 file(GLOB IBVR_BAKE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(ibvr-bake ${IBVR_BAKE_CLI_SOURCES})

@@ -24,7 +24,8 @@ else()
     ${src}/volume/zarr_read.cpp ${src}/volume/zarr_parse.cpp
     ${src}/volume/vti_read.cpp ${src}/volume/vti_decode.cpp
     ${src}/volume/dicom_read.cpp ${src}/volume/dicom_structure.cpp ${src}/volume/dicom_isolate.cpp
-    ${src}/volume/dicom_series.cpp ${src}/volume/dicom_headers.cpp
+    ${src}/volume/dicom_series.cpp ${src}/volume/dicom_module.cpp
+    ${PROJECT_SOURCE_DIR}/baker/dicom/dicom_gdcm.cpp ${PROJECT_SOURCE_DIR}/baker/dicom/dicom_headers.cpp
     ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
     ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)
@@ -38,8 +39,9 @@ else()
     pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
   endif()
   target_link_libraries(ibvr_fuzz_readers PRIVATE EXPAT::EXPAT PkgConfig::LZ4)
-  find_package(GDCM REQUIRED CONFIG)  # the DICOM reader
+  find_package(GDCM REQUIRED CONFIG)  # the DICOM reader, its GDCM part compiled in (dicom_gdcm.h)
   target_link_libraries(ibvr_fuzz_readers PRIVATE gdcmMSFF)
+  target_compile_definitions(ibvr_fuzz_readers PRIVATE IBVR_DICOM_LINKED=1 IBVR_VERSION_STRING="${PROJECT_VERSION}")
   ibvr_set_warnings(ibvr_fuzz_readers)
   set(IBVR_FUZZ_BAKER_LIB ibvr_fuzz_readers)
 endif()

@@ -56,6 +56,11 @@ stage "install + samples/embed against the installed tree"
 prefix=$build/install-check
 rm -rf "$prefix" "$build/embed-check"
 quiet cmake --install "$build" --prefix "$prefix"
+# The installed ibvr-bake finds its DICOM module (GDCM, loaded on first use) in the installed tree.
+printf 'ref 1\n0 0 0 0 0\n255 1 1 1 0.5\n' > "$build/install-dicom-tf.txt"
+quiet "$prefix/bin/ibvr-bake" truth tests/corpus/dicom/ok_multiframe_rle.dcm --tf "$build/install-dicom-tf.txt" \
+  --eye 250,-500,150 --at 0,0,0 --up 0,0,1 --fov 40 --size 64x48 -o "$build/install-dicom.png"
+echo "installed ibvr-bake read DICOM through $(cd "$prefix" && ls lib*/ibvr/libibvr_dicom.so)"
 quiet cmake -S samples/embed -B "$build/embed-check" -G Ninja -DCMAKE_PREFIX_PATH="$prefix"
 quiet cmake --build "$build/embed-check"
 echo "embed sample built against $prefix (find_package)"

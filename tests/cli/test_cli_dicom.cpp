@@ -65,4 +65,42 @@ TEST(CliDicom, ARefusedSeriesIsOneLineAndWritesNothing) {
     EXPECT_FALSE(fs::exists(out + "/x.png"));
 }
 
+// The GDCM part is a module loaded on first use (baker/src/volume/dicom_gdcm.h). Without it, or with
+// a file that is not an ibvr DICOM module in its place, a DICOM input is one line naming the file
+// and what was tried; nothing is written, and the other readers do not need it.
+TEST(CliDicom, WithoutItsModuleDicomIsOneLineAndOtherFormatsStillRead) {
+    const std::string out = ibvr::test::makeTempDir("cli_dicom_module");
+    const std::string dcm = std::string(IBVR_TEST_SOURCE_DIR) + "/corpus/dicom/ok_multiframe_rle.dcm";
+    const std::string nrrd = out + "/v.nrrd";
+    {
+        std::ofstream f(nrrd, std::ios::binary);
+        f << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\n\n" << std::string(64, '\x40');
+    }
+    const std::string bake = ibvr::test::toolPath("ibvr-bake");
+    const std::string t = tf(out);
+    const std::string not_module = out + "/libnot_a_module.so";
+    fs::copy_file(bake, not_module);  // loadable by neither dlopen nor as a module
+    for (const std::string& module : {out + "/nowhere/libibvr_dicom.so", not_module}) {
+        SCOPED_TRACE(module);
+        const std::string env = "IBVR_DICOM_MODULE=" + module + " ";
+        const std::string err = out + "/err.txt";
+        const int rc =
+            ibvr::test::run(env + bake + " truth " + dcm + " --tf " + t + " " + kCamera + " -o " + out + "/x.png", err);
+        EXPECT_NE(rc, 0);
+        const std::string text = ibvr::test::readFileBytes(err);
+        EXPECT_NE(text.find(dcm + ": header: DICOM support (GDCM) is not available"), std::string::npos) << text;
+        EXPECT_NE(text.find(module), std::string::npos) << text;
+        EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
+        EXPECT_FALSE(fs::exists(out + "/x.png"));
+        EXPECT_EQ(ibvr::test::run(
+                      env + bake + " truth " + nrrd + " --tf " + t + " " + kCamera + " -o " + out + "/n.png", err),
+                  0)
+            << ibvr::test::readFileBytes(err);
+    }
+    // Found where the build put it (no IBVR_DICOM_MODULE): the same file reads.
+    const std::string err = out + "/ok.txt";
+    EXPECT_EQ(ibvr::test::run(bake + " truth " + dcm + " --tf " + t + " " + kCamera + " -o " + out + "/ok.png", err), 0)
+        << ibvr::test::readFileBytes(err);
+}
+
 }  // namespace

@@ -28,7 +28,7 @@ inline int64_t ceilToInt(double x) {
 int64_t RayCasterImpl::firstLatticeAtOrAfter(const Ray& r, double t) const {
     // ceil() of the quotient, then corrected against the lattice positions as they are computed
     // everywhere else (anchor + j*step), so the answer is exact for those positions.
-    int64_t j = std::max<int64_t>(0, int64_t(std::ceil((t - r.anchor) / m_step)));
+    int64_t j = std::max<int64_t>(0, ceilToInt((t - r.anchor) / m_step));
     while (j > 0 && r.anchor + double(j - 1) * m_step >= t) --j;
     while (r.anchor + double(j) * m_step < t) ++j;
     return j;

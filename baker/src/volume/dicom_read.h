@@ -29,7 +29,7 @@ struct DicomFrame {
     std::array<double, 2> pixel_spacing{0, 0};            // PixelSpacing: between rows \ between columns
     double slope = 1.0, intercept = 0.0;                  // RescaleSlope / RescaleIntercept
     // "<file>" or "<file> frame N" for messages.
-    std::string where() const;
+    std::string where() const { return frames_in_file > 1 ? file + " frame " + std::to_string(frame) : file; }
 };
 
 // The volume a series' frames make.
@@ -43,7 +43,7 @@ struct DicomPlan {
 // Checks a series' frames agree (sizes, pixel format, orientation, spacing, rescale), orders them by
 // position along the slice normal and refuses gaps, duplicates, uneven spacing and oblique
 // orientations. `name` names the series (its directory or file) in messages about the whole.
-// Defined in dicom_series.cpp, with DicomFrame::where(); the rest of this header in dicom_read.cpp.
+// Defined in dicom_series.cpp; the rest of this header in dicom_read.cpp.
 Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string& name, const VolumeLimits& limits,
                        DicomPlan* out);
 

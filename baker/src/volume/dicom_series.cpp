@@ -53,8 +53,6 @@ bool snapAxis(const double* v, int* axis, double* sign) {
 
 }  // namespace
 
-std::string DicomFrame::where() const { return frames_in_file > 1 ? file + " frame " + std::to_string(frame) : file; }
-
 Status planDicomSeries(const std::vector<DicomFrame>& frames, const std::string& name, const VolumeLimits& limits,
                        DicomPlan* out) {
     if (frames.empty()) return errorAt(name, "series", "no DICOM images");

@@ -176,7 +176,9 @@ Status readZarr(const std::string& path, const VolumeLimits& limits, const Volum
 // DICOM (dicom_read.cpp): `path` is a directory of one series' slices, or one (multi-frame) file.
 Status readDicom(const std::string& path, bool directory, const VolumeLimits& limits, std::unique_ptr<Volume>* out);
 
-Status errorAt(const std::string& name, const std::string& field, const std::string& problem);
+inline Status errorAt(const std::string& name, const std::string& field, const std::string& problem) {
+    return Status::error(name + ": " + field + ": " + problem);
+}
 // The problem text for a non-finite voxel at linear index `index` (x fastest) of a grid of `dims`.
 std::string nonFiniteVoxelProblem(uint64_t index, const std::array<int64_t, 3>& dims);
 

@@ -9,10 +9,6 @@
 
 namespace ibvr::baker::detail {
 
-Status errorAt(const std::string& name, const std::string& field, const std::string& problem) {
-    return Status::error(name + ": " + field + ": " + problem);
-}
-
 std::string nonFiniteVoxelProblem(uint64_t index, const std::array<int64_t, 3>& dims) {
     const uint64_t nx = uint64_t(dims[0]), ny = uint64_t(dims[1]);
     return "voxel (" + std::to_string(index % nx) + "," + std::to_string(index / nx % ny) + "," +

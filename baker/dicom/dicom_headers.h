@@ -1,8 +1,8 @@
-// baker/src/volume/dicom_headers.h: a DICOM file's headers, read by GDCM, as frame records (one per
+// baker/dicom/dicom_headers.h: a DICOM file's headers, read by GDCM, as frame records (one per
 // image frame; dicom_read.h): the attributes the reader uses, from the top level of a single-frame
 // file or from a multi-frame file's functional groups. Private to the DICOM reader.
 #pragma once
-#include "dicom_read.h"
+#include "volume/dicom_read.h"
 
 #include <istream>
 #include <string>

@@ -1,10 +1,10 @@
-// baker/src/volume/dicom_headers.cpp: a DICOM file's headers into frame records (dicom_headers.h),
+// baker/dicom/dicom_headers.cpp: a DICOM file's headers into frame records (dicom_headers.h),
 // through GDCM: the tags the reader asks for, their values checked (counts, numbers, sizes), and a
 // multi-frame file's per-frame and shared functional groups (per-frame before shared before the top
-// level). The rest of the reader is in dicom_read.cpp.
+// level). The rest of the reader is in baker/src/volume/dicom_read.cpp.
 #include "dicom_headers.h"
 
-#include "volume_text.h"
+#include "volume/volume_text.h"
 
 #include <gdcmDataSet.h>
 #include <gdcmReader.h>
