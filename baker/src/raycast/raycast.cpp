@@ -38,6 +38,7 @@ using detail::RayCasterImpl;
 namespace {
 
 constexpr uint32_t kTile = 16;
+constexpr size_t kTilePixels = size_t(kTile) * kTile;
 constexpr uint64_t kMaxOutputPixels = uint64_t(1) << 30;  // slices * width * height
 constexpr double kMaxSamplesPerRay = double(1 << 24);
 
@@ -91,7 +92,8 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
 
     if (Status s = detail::buildBrickedVolume(volume, params.table_size, m_threads, &m_vol); !s.ok()) return s;
     detail::buildClassificationTable(tf, m_vol, m_step, params.table_size, &m_table);
-    m_lerp_table.assign(size_t(m_table.size) * 8, 0.0f);
+    m_lerp_table = hwy::AllocateAligned<float>(size_t(m_table.size) * 8);
+    if (!m_lerp_table) return Status::error("the classification table: out of memory");
     for (size_t i = 0; i < m_table.size; ++i)
         for (size_t c = 0; c < 4; ++c) {
             m_lerp_table[i * 8 + c] = m_table.rgba[i * 4 + c];
@@ -106,6 +108,27 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
             m_skip[b] = m_table.transparent(m_vol.brick_min[b], m_vol.brick_max[b]) ? 1 : 0;
     detail::chessboardDistance(m_vol, m_skip, &m_dist);
     return Status::success();
+}
+
+RayCasterImpl::PixelScratch::PixelScratch(size_t slices, size_t pixels) {
+    constexpr size_t kLine = 64;
+    auto lines = [](size_t bytes) { return (bytes + kLine - 1) / kLine * kLine; };
+    const size_t sizes[5] = {lines(slices * sizeof(double)), lines(slices * sizeof(int64_t)),
+                             lines(slices * sizeof(Accum)), lines(slices * sizeof(Accum)),
+                             lines(pixels * 4 * sizeof(float))};
+    size_t total = 0;
+    for (size_t b : sizes) total += b;
+    m_block.resize(total + 2 * kLine);  // a line of padding before and after
+    unsigned char* at = m_block.data() + (kLine - reinterpret_cast<uintptr_t>(m_block.data()) % kLine);
+    bound = new (at) double[slices];
+    at += sizes[0];
+    first = new (at) int64_t[slices];
+    at += sizes[1];
+    head = new (at) Accum[slices];
+    at += sizes[2];
+    segment = new (at) Accum[slices];
+    at += sizes[3];
+    px = new (at) float[pixels * 4];
 }
 
 bool RayCasterImpl::setupRay(const double o[3], const double d[3], Ray* r) const {
@@ -212,12 +235,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
     const auto& progress = m_params.progress;
 
     auto worker = [&]() {
-        PixelScratch sc;
-        sc.bound.resize(k_count);
-        sc.first.resize(k_count);
-        sc.head.resize(k_count);
-        sc.segment.resize(k_count);
-        std::vector<float> px(images * 4);
+        PixelScratch sc(k_count, images * kTilePixels);
         uint64_t samples = 0;
         for (;;) {
             const uint64_t tile = next_tile.fetch_add(1);
@@ -226,7 +244,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
             const uint32_t x1 = std::min(x0 + kTile, camera.width), y1 = std::min(y0 + kTile, camera.height);
             for (uint32_t y = y0; y < y1; ++y) {
                 for (uint32_t x = x0; x < x1; ++x) {
-                    const size_t at = (size_t(y) * camera.width + x) * 4;
+                    float* const px = sc.px + (size_t(y - y0) * kTile + (x - x0)) * 4;
                     glm::dvec3 origin, dir;
                     Ray r;
                     bool hit = mayHit(x, y);
@@ -237,13 +255,18 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
                         hit = setupRay(o, d, &r);
                     }
                     if (!hit) {  // transparent black
-                        for (size_t k = 0; k < images; ++k) std::fill_n(&(*out)[k].rgba[at], 4, 0.0f);
+                        for (size_t k = 0; k < images; ++k) std::fill_n(px + k * kTilePixels * 4, 4, 0.0f);
                         continue;
                     }
-                    integrate(r, planes, fronts, &sc, px.data(), 4, &samples);
-                    for (size_t k = 0; k < images; ++k) std::copy_n(&px[k * 4], 4, &(*out)[k].rgba[at]);
+                    integrate(r, planes, fronts, &sc, px, kTilePixels * 4, &samples);
                 }
             }
+            // The tile into the images, row by row: written pixel by pixel, the lines two threads'
+            // tiles share (rows of neighbouring tiles meet inside a cache line) went back and forth.
+            for (size_t k = 0; k < images; ++k)
+                for (uint32_t y = y0; y < y1; ++y)
+                    std::copy_n(sc.px + (k * kTilePixels + size_t(y - y0) * kTile) * 4, size_t(x1 - x0) * 4,
+                                &(*out)[k].rgba[(size_t(y) * camera.width + x0) * 4]);
             const uint64_t done = done_tiles.fetch_add(1) + 1;
             if (progress) {
                 std::lock_guard<std::mutex> lock(progress_mutex);

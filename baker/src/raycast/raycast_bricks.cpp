@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <new>
 #include <string>
@@ -77,12 +78,55 @@ bool fitsInteger(const VolumeInfo& info, double span) {
            info.value_max - info.value_min <= span;
 }
 
+// The 9 nodes of a brick's row from a row of the slab (x0 on), the last node repeated past the grid.
+template <typename T>
+inline void copyRow(const T* src, int64_t x0, int64_t nx, bool inner, T* dst) {
+    if (inner) {
+        std::memcpy(dst, src + x0, kBrickNodes * sizeof(T));
+        return;
+    }
+    for (int lx = 0; lx < kBrickNodes; ++lx) dst[lx] = src[std::min<int64_t>(x0 + lx, nx - 1)];
+}
+
+// Values v of an integer volume as the integers v - vmin of its bricks (T), false when one is not
+// an integer in [vmin, vmax] (a stated range that is wrong). In float where that is exact (the
+// range and the values below 2^24 in magnitude: the float slab holds such integers exactly), a loop
+// the compiler vectorizes; in double otherwise.
+template <typename T>
+bool toIntegers(const float* slab, size_t n, double vmin, double vmax, std::vector<T>* out) {
+    out->resize(n);
+    T* q = out->data();
+    constexpr double kExact = 16777216.0;  // 2^24
+    if (std::fabs(vmin) < kExact && std::fabs(vmax) < kExact) {
+        const float fmin = float(vmin), range = float(vmax - vmin);
+        uint32_t bad = 0;
+        for (size_t i = 0; i < n; ++i) {
+            const float x = slab[i] - fmin;  // exact for the integers in range
+            float c = x > 0.0f ? x : 0.0f;   // NaN -> 0, then compared unequal below
+            c = c < range ? c : range;
+            const int32_t k = int32_t(c);
+            bad |= uint32_t(float(k) != x);
+            q[i] = T(k);
+        }
+        return bad == 0;
+    }
+    for (size_t i = 0; i < n; ++i) {
+        const double x = double(slab[i]) - vmin;
+        if (!(x >= 0.0 && x <= vmax - vmin && x == std::floor(x))) return false;
+        q[i] = T(x);
+    }
+    return true;
+}
+
 template <typename T>
 struct Filler {
     const Volume& volume;
     BrickedVolume& v;
     unsigned workers;
     std::vector<std::vector<float>>& slabs;
+    // Per worker, the slab as the bricks' integers (integer bricks only).
+    std::vector<std::vector<std::conditional_t<std::is_same_v<T, float>, uint8_t, T>>> ints =
+        std::vector<std::vector<std::conditional_t<std::is_same_v<T, float>, uint8_t, T>>>(workers);
 
     // Pass 1: copies raw values into the bricks, one z row of bricks per task. For integer bricks
     // it also stores v - vmin and the per-brick min-max; false when a value is not an integer in
@@ -126,12 +170,7 @@ struct Filler {
                             hi[w] = std::max(hi[w], double(x));
                         }
                     } else {
-                        bool bad = false;
-                        for (size_t i = 0; i < n; ++i) {
-                            const double x = double(slab[i]) - vmin;
-                            bad |= !(x >= 0.0 && x <= vmax - vmin && x == std::floor(x));
-                        }
-                        if (bad) {
+                        if (!toIntegers(slab.data(), n, vmin, vmax, &ints[w])) {
                             misfit[w] = 1;
                             stop = true;
                             break;
@@ -141,29 +180,29 @@ struct Filler {
                         const size_t index = v.brickIndex(bx, by, bz);
                         T* const first = const_cast<T*>(v.brick<T>(index));
                         T* dst = first;
-                        [[maybe_unused]] uint32_t mn = 65535, mx = 0;
                         const int64_t x0 = int64_t(bx) * kBrickCells;
                         const bool inner = x0 + kBrickNodes <= nx;  // no node past the grid in x
                         for (int lz = 0; lz < kBrickNodes; ++lz) {
                             const int64_t z = std::min<int64_t>(lz, zn - 1);
                             for (int ly = 0; ly < kBrickNodes; ++ly) {
                                 const int64_t y = std::min<int64_t>(ly, yn - 1);
-                                const float* src = slab.data() + size_t((z * yn + y) * nx);
-                                for (int lx = 0; lx < kBrickNodes; ++lx) {
-                                    const int64_t x = inner ? x0 + lx : std::min<int64_t>(x0 + lx, nx - 1);
-                                    if constexpr (std::is_same_v<T, float>) {
-                                        *dst++ = src[x];
-                                    } else {
-                                        const uint32_t q = uint32_t(double(src[x]) - vmin);
-                                        mn = std::min(mn, q);
-                                        mx = std::max(mx, q);
-                                        *dst++ = T(q);
-                                    }
+                                const size_t row = size_t((z * yn + y) * nx);
+                                if constexpr (std::is_same_v<T, float>) {
+                                    copyRow(slab.data() + row, x0, nx, inner, dst);
+                                } else {
+                                    copyRow(ints[w].data() + row, x0, nx, inner, dst);
                                 }
+                                dst += kBrickNodes;
                             }
                         }
                         std::fill(first + kBrickNodes * kBrickNodes * kBrickNodes, first + kBrickStride<T>, T(0));
                         if constexpr (!std::is_same_v<T, float>) {
+                            // Min-max of the 9^3 integers: a reduction the compiler vectorizes.
+                            T mn = std::numeric_limits<T>::max(), mx = 0;
+                            for (int i = 0; i < kBrickNodes * kBrickNodes * kBrickNodes; ++i) {
+                                mn = std::min(mn, first[i]);
+                                mx = std::max(mx, first[i]);
+                            }
                             v.brick_min[index] = float(double(mn) * v.to_table);
                             v.brick_max[index] = float(double(mx) * v.to_table);
                         }

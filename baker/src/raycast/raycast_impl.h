@@ -9,6 +9,8 @@
 
 #include <ibvr/baker/raycast.h>
 
+#include <hwy/aligned_allocator.h>
+
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -57,10 +59,23 @@ private:
         double t0 = 0, t1 = 0;           // kept interval (box, t >= 0, clip planes)
         int64_t j_end = 0;               // lattice samples j < j_end lie in [anchor, t1)
     };
-    struct PixelScratch {
-        std::vector<double> bound;   // per slice: where its integral starts
-        std::vector<int64_t> first;  // per slice: first lattice sample at or after bound
-        std::vector<Accum> head, segment;
+    // A render thread's per-pixel scratch, in one block whose arrays sit on cache lines of their
+    // own: small blocks that two threads allocate from one heap arena can lie side by side, and
+    // the scratch every pixel writes then bounced one line between the cores (a render was 10 %
+    // slower or not depending on the heap's layout, e.g. on the length of the paths given).
+    class PixelScratch {
+    public:
+        PixelScratch(size_t slices, size_t pixels);
+        PixelScratch(const PixelScratch&) = delete;
+        PixelScratch& operator=(const PixelScratch&) = delete;
+        double* bound = nullptr;   // per slice: where its integral starts
+        int64_t* first = nullptr;  // per slice: first lattice sample at or after bound
+        Accum* head = nullptr;     // per slice
+        Accum* segment = nullptr;  // per slice
+        float* px = nullptr;       // RGBA of `pixels` pixels (a tile in each image)
+
+    private:
+        std::vector<unsigned char> m_block;
     };
 
     bool setupRay(const double o[3], const double d[3], Ray* r) const;
@@ -95,7 +110,9 @@ private:
     ClassificationTable m_table;
     // The table as the SIMD loop reads it: per entry its RGBA and the difference to the next
     // entry's (8 floats; the differences are the subtractions classify() makes, so exact).
-    std::vector<float> m_lerp_table;
+    // 64-byte aligned, so that no 32-byte entry straddles two cache lines: with the vector's own
+    // alignment (16 bytes) half of them did, depending on the heap, and a render took 10 % longer.
+    hwy::AlignedFreeUniquePtr<float[]> m_lerp_table;
     TransferFunction m_tf;
     RenderParams m_params;
     std::vector<uint8_t> m_skip;  // per brick: 1 = transparent, skip it

@@ -145,7 +145,7 @@ detail::RunParams RayCasterImpl::runParams(const Ray& r) const {
     p.anchor = r.anchor;
     p.step = m_step;
     p.scale = m_vol.scale;
-    p.table = m_lerp_table.data();
+    p.table = m_lerp_table.get();
     p.last_index = int(m_table.size) - 1;
     p.eps = m_eps;
     return p;

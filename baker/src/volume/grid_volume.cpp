@@ -202,6 +202,42 @@ Status GridVolume::readBox(int64_t x0, int64_t y0, int64_t z0, int64_t nx, int64
     return Status::success();
 }
 
+namespace {
+
+// Widens [*lo, *hi] by the values of v[0, n) and says whether any value is not finite (NaN or
+// infinite; the range is then meaningless: the caller refuses the volume). On
+// the values' bits as integers ordered like the floats (sign-magnitude to two's complement), so the
+// compiler vectorizes the reduction (float min/max reductions it leaves scalar without fast-math).
+bool floatRange(const float* v, size_t n, float* lo, float* hi) {
+    auto key = [](float f) {
+        int32_t b;
+        std::memcpy(&b, &f, 4);
+        return b ^ ((b >> 31) & 0x7fffffff);
+    };
+    int32_t kl = key(*lo), kh = key(*hi);
+    uint32_t special = 0;  // an exponent of all ones: infinite or NaN
+    for (size_t i = 0; i < n; ++i) {
+        int32_t b;
+        std::memcpy(&b, v + i, 4);
+        const int32_t k = b ^ ((b >> 31) & 0x7fffffff);
+        const uint32_t e = uint32_t(b) & 0x7f800000u;
+        special |= uint32_t(e == 0x7f800000u);
+        kl = std::min(kl, k);  // (with non-finite values the range is not used)
+        kh = std::max(kh, k);
+    }
+    auto value = [](int32_t k) {
+        const int32_t b = k ^ ((k >> 31) & 0x7fffffff);
+        float f;
+        std::memcpy(&f, &b, 4);
+        return f;
+    };
+    *lo = value(kl);
+    *hi = value(kh);
+    return special != 0;
+}
+
+}  // namespace
+
 Status GridVolume::scanRange(unsigned threads, const std::string& name, const std::string& field) {
     const int64_t nx = m_info.dims[0], ny = m_info.dims[1], nz = m_info.dims[2];
     if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
@@ -230,15 +266,9 @@ Status GridVolume::scanRange(unsigned threads, const std::string& name, const st
                 stop = true;
                 break;
             }
-            float lo = part.lo, hi = part.hi;
-            bool non_finite = false;
             const size_t count = size_t(plane * n);
-            for (size_t i = 0; i < count; ++i) {
-                const float v = buf[i];
-                lo = std::min(lo, v);
-                hi = std::max(hi, v);
-                non_finite |= !(std::fabs(v) <= std::numeric_limits<float>::max());
-            }
+            float lo = part.lo, hi = part.hi;
+            const bool non_finite = floatRange(buf.data(), count, &lo, &hi);
             part.lo = lo;
             part.hi = hi;
             if (non_finite) {
