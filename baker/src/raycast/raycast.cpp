@@ -3,11 +3,13 @@
 // ray) are the how:
 // - pixels are independent: tiles of 16x16 are handed to `threads` workers through an atomic
 //   counter, and each pixel's value depends on nothing but its ray, hence the same bytes for any
-//   thread count and no seams between tiles;
-// - along a ray, the lattice is walked brick by brick (8^3 cells, bricked copy with a one-node
-//   apron): per brick one exit computation, then the SIMD loop of trilinear fetch + table lookup +
-//   front-to-back compositing inside ~3 KB of voxels (raycast_simd.h), the next brick prefetched;
-//   empty bricks are jumped over, far from visible ones many at a time;
+//   thread count and no seams between tiles; a tile is rendered into the worker's own buffer and
+//   copied into the images at its end (no cache line written by two threads);
+// - along a ray, the bricks are walked (8^3 cells, bricked copy with a one-node apron): a stretch
+//   of consecutive visible bricks is prefetched and then composited in one call of the SIMD loop
+//   of trilinear fetch + table lookup + front-to-back compositing (raycast_simd.h), each sample in
+//   the brick its position falls in (samplePosition, raycast_kernel.h); empty bricks are jumped
+//   over, far from visible ones many at a time;
 // - ray slices: each ray is cut at the slice planes into segments, every segment composited front
 //   to back in the same single walk, then folded back to front (slice k = head_k over segment k
 //   over slice k+1 without its head), so all slices cost one pass plus one sample per plane.

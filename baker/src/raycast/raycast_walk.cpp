@@ -1,6 +1,6 @@
 // baker/src/raycast/raycast_walk.cpp: one ray of the ray caster (raycast_impl.h): the lattice of
-// sample positions, the walk over the bricks (3-D DDA with empty-space leaps), the runs of samples
-// inside a brick (SIMD for the common case, raycast_simd.h), shading, the partial samples on
+// sample positions, the walk over the bricks (3-D DDA with empty-space leaps), the stretches of
+// samples through visible bricks (SIMD for the common case, raycast_simd.h), shading, the partial samples on
 // planes, and the cut into slice segments folded back to front. Compiled, like raycast.cpp, with
 // -ffp-contract=off (baker/CMakeLists.txt): the SIMD and scalar kernels must round alike.
 #include "raycast_impl.h"
