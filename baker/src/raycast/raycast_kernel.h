@@ -73,9 +73,13 @@ inline void samplePosition(const SampleFrame& f, const RunParams& p, int i, int3
 }
 
 // Linear interpolation in the classification table at table coordinate u. Trilinear values lie
-// in [0, size-1] up to rounding; the index is capped at size-1 (whose successor is a copy).
+// in [0, size-1] up to rounding; the index is capped at size-1 (whose successor is a copy). The
+// cap is taken in float before the conversion, so that any u (far outside, NaN) converts without
+// overflow: the same index as capping the converted int, which the SIMD loop does (its conversion
+// saturates).
 inline void classify(const float* table, int last_index, float u, float out[4]) {
-    const int i = std::max(0, std::min(int(u), last_index));
+    const float top = float(last_index);
+    const int i = int(u > 0.0f ? (u < top ? u : top) : 0.0f);
     const float f = u - float(i);
     const float* e = table + 4 * i;
     for (int c = 0; c < 4; ++c) out[c] = e[c] + f * (e[c + 4] - e[c]);
