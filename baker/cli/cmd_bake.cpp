@@ -22,7 +22,7 @@ namespace ibvr::cli {
 namespace {
 
 struct BakeOptions {
-    std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "iso", keep, out, shard;
+    std::string volume, tf, views = "sphere:800", size = "256x256", proxy = "sphere", keep, out, shard;
     double fov = 30, step = 0;
     int slices = 20;
     unsigned supersample = 1;
@@ -127,7 +127,9 @@ IBVR_BAKE_COMMAND(
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
         addShadingOptions(sub, &o->shading);
-        sub.add_option("--proxy", o->proxy, "proxy: iso (wrapped isosurface), sphere, or a mesh file")
+        sub.add_option(
+               "--proxy", o->proxy,
+               "proxy: sphere (bounding sphere of the visible voxels), iso (wrapped isosurface), or a mesh file")
             ->capture_default_str();
         addProxyShapeOptions(sub, &o->shape);
         sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");

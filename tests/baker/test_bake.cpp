@@ -245,6 +245,7 @@ TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     const std::string dir = test::makeTempDir("bake_staged");
     const std::string vol = writeBallVolume(dir);
     BakeParams p = smallBake(vol);
+    p.proxy_spec = "iso";               // what the staged `proxy` stage below builds
     p.proxy.clip = {{1, 0.2, 0, 0.1}};  // keep x + 0.2 y + 0.1 >= 0
     const std::string slices = dir + "/slices";
     std::filesystem::create_directories(slices);

@@ -81,9 +81,10 @@ TEST(CliShard, MergedPartsAreTheOneProcessBytesForEveryShardCount) {
     }
 }
 
-TEST(CliShard, EditableClippedAndSphereBakesMergeToTheSameBytes) {
-    for (const std::string extra :
-         {" --editable --clip=0,1,0,0.2", " --proxy sphere --no-depth", " --shade --specular 0.5"}) {
+// (The default proxy is the sphere; --proxy iso keeps the wrapped isosurface's bakes covered.)
+TEST(CliShard, EditableClippedAndIsoBakesMergeToTheSameBytes) {
+    for (const std::string extra : {" --editable --clip=0,1,0,0.2", " --proxy iso --no-depth",
+                                    " --proxy iso --editable --clip=0,1,0,0.2", " --shade --specular 0.5"}) {
         const Baked b = prepare("shard_variants", extra);
         std::string err;
         ASSERT_EQ(run(b.base + " -o " + b.in.dir + "/one.olf", b.in.dir, &err), 0) << err;

@@ -36,11 +36,11 @@ struct BakeParams {
     // width x height before it is stored, so the asset holds the same number of texels.
     // 1..kMaxSupersample; not with `editable` (the stored slices would have to be rendered size).
     uint32_t supersample = 1;
-    double step = 0.0;               // <= 0: the ray caster's default
-    ShadingParams shading;           // --shade: each key view lit by its own camera's headlight
-    std::string proxy_spec = "iso";  // "iso", "sphere" or a mesh file
-    ProxyParams proxy;               // iso, faces, clip (clip also applies to sphere / file)
-    std::string keep_slices_dir;     // non-empty: also write the slices there (a slice set)
+    double step = 0.0;                  // <= 0: the ray caster's default
+    ShadingParams shading;              // --shade: each key view lit by its own camera's headlight
+    std::string proxy_spec = "sphere";  // "sphere", "iso" or a mesh file (docs/cli.md: why sphere)
+    ProxyParams proxy;                  // iso, faces, clip (clip also applies to sphere / file)
+    std::string keep_slices_dir;        // non-empty: also write the slices there (a slice set)
     // With keep_slices_dir: keep each view whose slices there check out against their progress
     // record (slice_writer.h) and read them back instead of rendering; render the others.
     bool resume = false;
