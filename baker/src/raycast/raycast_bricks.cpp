@@ -124,9 +124,9 @@ struct Filler {
     BrickedVolume& v;
     unsigned workers;
     std::vector<std::vector<float>>& slabs;
-    // Per worker, the slab as the bricks' integers (integer bricks only).
-    std::vector<std::vector<std::conditional_t<std::is_same_v<T, float>, uint8_t, T>>> ints =
-        std::vector<std::vector<std::conditional_t<std::is_same_v<T, float>, uint8_t, T>>>(workers);
+    // Per worker, the slab as the bricks' integers (integer bricks only; unused for float).
+    using Int = std::conditional_t<std::is_same_v<T, float>, uint8_t, T>;
+    std::vector<std::vector<Int>> ints = std::vector<std::vector<Int>>(workers);
 
     // Pass 1: copies raw values into the bricks, one z row of bricks per task. For integer bricks
     // it also stores v - vmin and the per-brick min-max; false when a value is not an integer in

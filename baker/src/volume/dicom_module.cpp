@@ -34,7 +34,9 @@ const DicomGdcm* loadModule(std::string* tried) {
         const std::string dir = programDirectory();
         if (!dir.empty()) {
             candidates.push_back(dir + "/../lib/ibvr/" + kModuleName);
-            candidates.push_back(dir + "/" IBVR_DICOM_INSTALL_RELDIR "/" + kModuleName);
+            // The install tree's, unless it is the same place (libdir "lib").
+            const std::string installed = dir + "/" IBVR_DICOM_INSTALL_RELDIR "/" + kModuleName;
+            if (installed != candidates.back()) candidates.push_back(installed);
         }
     }
     const std::string tag = dicomGdcmBuildTag();

@@ -209,24 +209,24 @@ namespace {
 // the values' bits as integers ordered like the floats (sign-magnitude to two's complement), so the
 // compiler vectorizes the reduction (float min/max reductions it leaves scalar without fast-math).
 bool floatRange(const float* v, size_t n, float* lo, float* hi) {
-    auto key = [](float f) {
+    // Float bits <-> integers ordered like the floats: negative values get their magnitude bits
+    // flipped. The map is its own inverse.
+    auto flip = [](int32_t b) { return b ^ ((b >> 31) & 0x7fffffff); };
+    auto bits = [](float f) {
         int32_t b;
         std::memcpy(&b, &f, 4);
-        return b ^ ((b >> 31) & 0x7fffffff);
+        return b;
     };
-    int32_t kl = key(*lo), kh = key(*hi);
+    int32_t kl = flip(bits(*lo)), kh = flip(bits(*hi));
     uint32_t special = 0;  // an exponent of all ones: infinite or NaN
     for (size_t i = 0; i < n; ++i) {
-        int32_t b;
-        std::memcpy(&b, v + i, 4);
-        const int32_t k = b ^ ((b >> 31) & 0x7fffffff);
-        const uint32_t e = uint32_t(b) & 0x7f800000u;
-        special |= uint32_t(e == 0x7f800000u);
+        const int32_t b = bits(v[i]), k = flip(b);
+        special |= uint32_t((uint32_t(b) & 0x7f800000u) == 0x7f800000u);
         kl = std::min(kl, k);  // (with non-finite values the range is not used)
         kh = std::max(kh, k);
     }
-    auto value = [](int32_t k) {
-        const int32_t b = k ^ ((k >> 31) & 0x7fffffff);
+    auto value = [&](int32_t k) {
+        const int32_t b = flip(k);
         float f;
         std::memcpy(&f, &b, 4);
         return f;
