@@ -25,7 +25,7 @@ struct Corner {
     uint16_t slot[kMaxViewsPerTriangle];
     uint16_t count;  // views used by the triangle: the fragment loop's bound
 };
-static_assert(sizeof(Corner) == 68, "Corner layout is part of the vertex format");
+static_assert(sizeof(Corner) == 88, "Corner layout is part of the vertex format");
 
 class FrameBuilder {
 public:

@@ -6,14 +6,14 @@
 //  2. The BSP tree gives the nodes back to front; back-facing triangles are culled on the CPU (the
 //     key views hold the whole ray behind the front surface, so back faces must not add to it).
 //     (frame_builder.h)
-//  3. Each vertex of a front-facing triangle gets its k <= 3 best visible views and ULR weights;
-//     each triangle blends the union of its corners' views (<= 9), the corner weights of a view the
-//     corner does not use being 0, so a view fades out across the triangle instead of popping.
-//     (frame_builder.h, ulr.h)
+//  3. Each vertex of a front-facing triangle gets its k best visible views (3 by default, at most
+//     4) and ULR weights; each triangle blends the union of its corners' views (<= 3k), the corner weights of a view
+//     the corner does not use being 0, so a view fades out across the triangle instead of popping. (frame_builder.h,
+//     ulr.h)
 //  4. Views the frame needs are made resident (decoded from their zstd frame and uploaded into a
 //     slot of the texture array), then a few predicted views are prefetched. (residency.h)
 //  5. One glDrawArrays of unshared corners per view-count bucket (kViewBuckets: the triangles that
-//     blend at most 3, 4, 6 and 9 views, each with a program of that many varyings; the corners
+//     blend at most 3, 4, 6, 9 and 12 views, each with a program of that many varyings; the corners
 //     from frame_builder.h, the programs from shaders.h). The vertex shader projects each corner
 //     into each of its triangle's key views (3x4 rows per slot, fetched from a float texture); the
 //     interpolated homogeneous coordinates give an exact projective lookup per fragment; the
@@ -149,10 +149,10 @@ void ibvr_renderer::createVertexArray() {
     gl.glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, offset(offsetof(Corner, pos)));
     gl.glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, stride, offset(offsetof(Corner, weight)));
     gl.glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, stride, offset(offsetof(Corner, weight) + 16));
-    gl.glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride, offset(offsetof(Corner, weight) + 32));
+    gl.glVertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, stride, offset(offsetof(Corner, weight) + 32));
     gl.glVertexAttribIPointer(4, 4, GL_UNSIGNED_SHORT, stride, offset(offsetof(Corner, slot)));
     gl.glVertexAttribIPointer(5, 4, GL_UNSIGNED_SHORT, stride, offset(offsetof(Corner, slot) + 8));
-    gl.glVertexAttribIPointer(6, 1, GL_UNSIGNED_SHORT, stride, offset(offsetof(Corner, slot) + 16));
+    gl.glVertexAttribIPointer(6, 4, GL_UNSIGNED_SHORT, stride, offset(offsetof(Corner, slot) + 16));
     gl.glVertexAttribIPointer(7, 1, GL_UNSIGNED_SHORT, stride, offset(offsetof(Corner, count)));
 }
 
@@ -514,7 +514,7 @@ ibvr_result createRenderer(ibvr_renderer* r, ibvr_asset* asset, const ibvr_rende
     if (info.views_per_vertex > kMaxViewsPerVertex)
         return host.fail(IBVR_ERROR_INVALID_ARGUMENT,
                          "ibvr_renderer_create: views_per_vertex: " + std::to_string(info.views_per_vertex) +
-                             " is not in 1..3 (0: 3)",
+                             " is not in 1..4 (0: 3)",
                          out_error);
     if (info.flags & ~IBVR_RENDERER_KNOWN_FLAGS)
         return host.fail(

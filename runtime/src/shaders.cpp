@@ -19,15 +19,15 @@ uniform highp sampler2D u_rows;
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec4 a_w0;
 layout(location = 2) in vec4 a_w1;
-layout(location = 3) in float a_w2;
+layout(location = 3) in vec4 a_w2;
 layout(location = 4) in uvec4 a_s0;
 layout(location = 5) in uvec4 a_s1;
-layout(location = 6) in uint a_s2;
+layout(location = 6) in uvec4 a_s2;
 layout(location = 7) in uint a_count;
 out vec4 v_h[MAX_VIEWS];
 flat out uvec4 v_s0;
 flat out uvec4 v_s1;
-flat out uint v_s2;
+flat out uvec4 v_s2;
 flat out int v_count;
 out vec3 v_pos;
 vec3 project(uint s, vec4 p) {
@@ -39,8 +39,8 @@ void main() {
     vec4 p = vec4(a_pos, 1.0);
     gl_Position = u_mvp * p;
     v_pos = a_pos;
-    float w[9] = float[9](a_w0.x, a_w0.y, a_w0.z, a_w0.w, a_w1.x, a_w1.y, a_w1.z, a_w1.w, a_w2);
-    uint s[9] = uint[9](a_s0.x, a_s0.y, a_s0.z, a_s0.w, a_s1.x, a_s1.y, a_s1.z, a_s1.w, a_s2);
+    float w[12] = float[12](a_w0.x, a_w0.y, a_w0.z, a_w0.w, a_w1.x, a_w1.y, a_w1.z, a_w1.w, a_w2.x, a_w2.y, a_w2.z, a_w2.w);
+    uint s[12] = uint[12](a_s0.x, a_s0.y, a_s0.z, a_s0.w, a_s1.x, a_s1.y, a_s1.z, a_s1.w, a_s2.x, a_s2.y, a_s2.z, a_s2.w);
     for (int i = 0; i < MAX_VIEWS; ++i) v_h[i] = vec4(w[i] > 0.0 ? project(s[i], p) : vec3(0.0), w[i]);
     v_count = int(a_count);
     v_s0 = a_s0;
@@ -53,7 +53,7 @@ void main() {
 // blend them (ADD_VIEWS), normalise. BEGIN_PIXEL is each shader's per-pixel set-up (it #defines it).
 const char* kLightFieldMain = R"GLSL(
 void main() {
-    uint s[9] = uint[9](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2);
+    uint s[12] = uint[12](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2.x, v_s2.y, v_s2.z, v_s2.w);
     BEGIN_PIXEL
     acc = vec4(0.0);
     wsum = 0.0;
@@ -69,7 +69,7 @@ uniform highp sampler2DArray u_views;
 in vec4 v_h[MAX_VIEWS];
 flat in uvec4 v_s0;
 flat in uvec4 v_s1;
-flat in uint v_s2;
+flat in uvec4 v_s2;
 flat in int v_count;
 layout(location = 0) out vec4 o_color;
 vec4 acc;

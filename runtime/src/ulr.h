@@ -26,7 +26,7 @@
 
 namespace ibvr::runtime {
 
-inline constexpr uint32_t kMaxViewsPerVertex = 3;
+inline constexpr uint32_t kMaxViewsPerVertex = 4;  // 3 by default (ibvr.h, views_per_vertex)
 inline constexpr uint32_t kMaxViewsPerTriangle = 3 * kMaxViewsPerVertex;
 inline constexpr float kEpsilon = 1e-6f;
 inline constexpr float kFovMargin = 0.05f;  // outer 5% of the half-image

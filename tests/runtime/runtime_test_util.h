@@ -325,23 +325,25 @@ inline std::vector<Camera> programRingCameras() {
 }
 inline const Camera kProgramEye = makeCamera({0.3, -0.2, 2.2}, {0, 0, 0}, {0, 1, 0}, 60, 96, 96);
 
-// The renderer draws each triangle with the smallest program that holds its view count (3, 4, 6 or
-// 9 views; view_buckets.h, kViewBuckets) and IBVR_DRAW_ALL_LAYERS draws every triangle with the
-// 9-view program. For an asset of one flat layer the two must give the same bytes. First checks,
+// The renderer draws each triangle with the smallest program that holds its view count (3, 4, 6, 9
+// or 12 views; view_buckets.h, kViewBuckets) and IBVR_DRAW_ALL_LAYERS draws every triangle with the
+// 12-view program. For an asset of one flat layer the two must give the same bytes. First checks,
 // with the runtime's own view selection, that the triangles' view counts do reach past 3, 4 and 6
-// at kProgramEye, so that every program is exercised.
-inline void expectProgramsAgree(const formats::AssetData& data) {
+// at kProgramEye, so that every program is exercised (past 9 too with 4 views per vertex).
+inline void expectProgramsAgree(const formats::AssetData& data, uint32_t views_per_vertex = 3) {
     std::vector<runtime::KeyCamera> keys(data.cameras.size());
     for (size_t k = 0; k < keys.size(); ++k) ASSERT_TRUE(runtime::makeKeyCamera(data.cameras[k], &keys[k]));
     const float centre[3] = {0, 0, 0};
     runtime::ViewSelector sel;
-    sel.init(keys, centre, runtime::UlrParams{});
+    runtime::UlrParams params;
+    params.k = views_per_vertex;
+    sel.init(keys, centre, params);
     runtime::Eye eye;
     for (int i = 0; i < 3; ++i) eye.pos[i] = float(kProgramEye.eye[i]);
     sel.beginFrame(eye);
     const std::vector<uint8_t> excluded(keys.size(), 0);
     const uint32_t words = data.visibility.words_per_vertex;
-    uint32_t above3 = 0, above4 = 0, above6 = 0;
+    uint32_t above3 = 0, above4 = 0, above6 = 0, above9 = 0;
     for (uint32_t t = 0; t < data.proxy.triangleCount(); ++t) {
         std::vector<bool> seen(keys.size(), false);
         for (uint32_t c = 0; c < 3; ++c) {
@@ -353,14 +355,20 @@ inline void expectProgramsAgree(const formats::AssetData& data) {
             for (uint32_t j = 0; j < n; ++j) seen[views[j]] = true;
         }
         const auto count = std::count(seen.begin(), seen.end(), true);
-        above3 += count > 3, above4 += count > 4, above6 += count > 6;
+        above3 += count > 3, above4 += count > 4, above6 += count > 6, above9 += count > 9;
     }
     ASSERT_GT(above3, 0u) << "no triangle leaves the 3-view program";
     ASSERT_GT(above4, 0u) << "no triangle leaves the 4-view program";
     ASSERT_GT(above6, 0u) << "no triangle needs the 9-view program";
+    if (views_per_vertex == 4) {
+        ASSERT_GT(above9, 0u) << "no triangle needs the 12-view program";
+    }
 
     AssetPtr asset = openAsset(encode(data));
-    RendererPtr r = makeRenderer(asset.get());
+    ibvr_renderer_create_info info{};
+    info.struct_size = sizeof info;
+    info.views_per_vertex = views_per_vertex;
+    RendererPtr r = makeRenderer(asset.get(), &info);
     ASSERT_TRUE(r);
     samples::OffscreenFramebuffer fb;
     std::string err;

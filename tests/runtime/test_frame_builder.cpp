@@ -252,7 +252,7 @@ struct SelectionScene {
 };
 
 TEST(FrameBuilder, VertexViewsEqualBruteForceUlr) {
-    for (uint32_t k : {3u, 2u}) {
+    for (uint32_t k : {3u, 2u, 4u}) {
         SelectionScene s(k);
         Host host;
         FrameBuilder fb(&host);
@@ -282,63 +282,68 @@ TEST(FrameBuilder, VertexViewsEqualBruteForceUlr) {
 // view is its vertex's weight of it, 0 when the vertex does not use it; each corner's sum is 1.
 // needed() is every view used, by descending summed weight.
 TEST(FrameBuilder, TriangleViewUnionAndCornerWeights) {
-    SelectionScene s;
-    Host host;
-    FrameBuilder fb(&host);
-    fb.init(s.mesh, uint32_t(s.cams.size()));
-    fb.orderTriangles(s.mesh, {}, s.eye);
-    fb.selectViews(s.mesh, s.vis, s.selector, s.excluded.data());
-    std::vector<double> importance(s.cams.size(), 0.0);
-    std::set<uint32_t> used;
-    uint32_t most = 0;
-    for (size_t t = 0; t < fb.drawn().size(); ++t) {
-        const uint32_t tri = fb.drawn()[t];
-        std::vector<uint32_t> expected;
-        for (uint32_t c = 0; c < 3; ++c) {
-            const uint32_t v = s.mesh.indices[size_t(tri) * 3 + c];
-            for (uint32_t j = 0; j < fb.vertexViewCount(v); ++j)
-                if (std::find(expected.begin(), expected.end(), fb.vertexViews(v)[j]) == expected.end())
-                    expected.push_back(fb.vertexViews(v)[j]);
-        }
-        const uint32_t count = fb.triangleViewCount(t);
-        ASSERT_EQ(count, expected.size()) << "triangle " << tri;
-        ASSERT_LE(count, kMaxViewsPerTriangle);
-        most = std::max(most, count);
-        for (uint32_t j = 0; j < count; ++j) EXPECT_EQ(fb.triangleViews(t)[j], expected[j]);
-        for (uint32_t c = 0; c < 3; ++c) {
-            const uint32_t v = s.mesh.indices[size_t(tri) * 3 + c];
-            double sum = 0;
-            for (uint32_t j = 0; j < count; ++j) {
-                const uint32_t view = expected[j];
-                float w = 0;
-                for (uint32_t i = 0; i < fb.vertexViewCount(v); ++i)
-                    if (fb.vertexViews(v)[i] == view) w = fb.vertexWeights(v)[i];
-                EXPECT_EQ(fb.cornerWeights(t, c)[j], w) << "triangle " << tri << " corner " << c << " view " << view;
-                sum += fb.cornerWeights(t, c)[j];
-                importance[view] += w;
-                used.insert(view);
+    for (uint32_t k : {3u, 4u}) {
+        SCOPED_TRACE(k);
+        SelectionScene s(k);
+        Host host;
+        FrameBuilder fb(&host);
+        fb.init(s.mesh, uint32_t(s.cams.size()));
+        fb.orderTriangles(s.mesh, {}, s.eye);
+        fb.selectViews(s.mesh, s.vis, s.selector, s.excluded.data());
+        std::vector<double> importance(s.cams.size(), 0.0);
+        std::set<uint32_t> used;
+        uint32_t most = 0;
+        for (size_t t = 0; t < fb.drawn().size(); ++t) {
+            const uint32_t tri = fb.drawn()[t];
+            std::vector<uint32_t> expected;
+            for (uint32_t c = 0; c < 3; ++c) {
+                const uint32_t v = s.mesh.indices[size_t(tri) * 3 + c];
+                for (uint32_t j = 0; j < fb.vertexViewCount(v); ++j)
+                    if (std::find(expected.begin(), expected.end(), fb.vertexViews(v)[j]) == expected.end())
+                        expected.push_back(fb.vertexViews(v)[j]);
             }
-            EXPECT_NEAR(sum, 1.0, 1e-5) << "triangle " << tri << " corner " << c;
+            const uint32_t count = fb.triangleViewCount(t);
+            ASSERT_EQ(count, expected.size()) << "triangle " << tri;
+            ASSERT_LE(count, kMaxViewsPerTriangle);
+            most = std::max(most, count);
+            for (uint32_t j = 0; j < count; ++j) EXPECT_EQ(fb.triangleViews(t)[j], expected[j]);
+            for (uint32_t c = 0; c < 3; ++c) {
+                const uint32_t v = s.mesh.indices[size_t(tri) * 3 + c];
+                double sum = 0;
+                for (uint32_t j = 0; j < count; ++j) {
+                    const uint32_t view = expected[j];
+                    float w = 0;
+                    for (uint32_t i = 0; i < fb.vertexViewCount(v); ++i)
+                        if (fb.vertexViews(v)[i] == view) w = fb.vertexWeights(v)[i];
+                    EXPECT_EQ(fb.cornerWeights(t, c)[j], w)
+                        << "triangle " << tri << " corner " << c << " view " << view;
+                    sum += fb.cornerWeights(t, c)[j];
+                    importance[view] += w;
+                    used.insert(view);
+                }
+                EXPECT_NEAR(sum, 1.0, 1e-5) << "triangle " << tri << " corner " << c;
+            }
         }
-    }
-    // The scene must make corners disagree, or the union is not exercised.
-    EXPECT_GT(most, kMaxViewsPerVertex);
-    ASSERT_EQ(fb.needed().size(), used.size());
-    EXPECT_EQ(std::set<uint32_t>(fb.needed().begin(), fb.needed().end()), used);
-    for (size_t i = 0; i < fb.needed().size(); ++i) {
-        const uint32_t view = fb.needed()[i];
-        EXPECT_NEAR(fb.importance(view), importance[view], 1e-5);
-        if (i > 0) {
-            EXPECT_GE(fb.importance(fb.needed()[i - 1]), fb.importance(view));
+        // The scene must make corners disagree, or the union is not exercised.
+        EXPECT_GT(most, k);
+        ASSERT_EQ(fb.needed().size(), used.size());
+        EXPECT_EQ(std::set<uint32_t>(fb.needed().begin(), fb.needed().end()), used);
+        for (size_t i = 0; i < fb.needed().size(); ++i) {
+            const uint32_t view = fb.needed()[i];
+            EXPECT_NEAR(fb.importance(view), importance[view], 1e-5);
+            if (i > 0) {
+                EXPECT_GE(fb.importance(fb.needed()[i - 1]), fb.importance(view));
+            }
         }
     }
 }
 
 TEST(FrameBuilder, BucketIsTheSmallestThatHoldsTheViewCount) {
-    // The buckets of 1..9 views: {3, 4, 6, 9}.
-    const uint32_t expected[10] = {0, 0, 0, 0, 1, 2, 2, 3, 3, 3};
+    // The buckets of 1..12 views: {3, 4, 6, 9, 12}.
+    const uint32_t expected[13] = {0, 0, 0, 0, 1, 2, 2, 3, 3, 3, 4, 4, 4};
+    static_assert(kMaxViewsPerTriangle == 12);
     EXPECT_EQ(std::vector<uint32_t>(std::begin(kViewBuckets), std::end(kViewBuckets)),
-              (std::vector<uint32_t>{3, 4, 6, 9}));
+              (std::vector<uint32_t>{3, 4, 6, 9, 12}));
     for (uint32_t n = 1; n <= kMaxViewsPerTriangle; ++n) EXPECT_EQ(bucketOf(n), expected[n]) << n << " views";
 
     SelectionScene s;
@@ -352,11 +357,29 @@ TEST(FrameBuilder, BucketIsTheSmallestThatHoldsTheViewCount) {
     std::set<uint32_t> buckets;
     for (size_t t = 0; t < fb.drawn().size(); ++t) {
         const uint32_t n = fb.triangleViewCount(t);
-        const uint32_t b = n <= 3 ? 0 : n <= 4 ? 1 : n <= 6 ? 2 : 3;
+        const uint32_t b = n <= 3 ? 0 : n <= 4 ? 1 : n <= 6 ? 2 : n <= 9 ? 3 : 4;
         EXPECT_EQ(fb.triangleBucket(t), b) << n << " views";
         buckets.insert(b);
     }
     EXPECT_GE(buckets.size(), 2u);  // the scene reaches past the first bucket
+    // With 4 views per vertex, triangles reach past the 6-view bucket (this scene's corners share
+    // too many views to pass 9; bucketOf's table above covers 10..12).
+    {
+        SelectionScene s4(4);
+        FrameBuilder fb4(&host);
+        fb4.init(s4.mesh, uint32_t(s4.cams.size()));
+        fb4.orderTriangles(s4.mesh, {}, s4.eye);
+        fb4.selectViews(s4.mesh, s4.vis, s4.selector, s4.excluded.data());
+        fb4.buildCorners(s4.mesh, slots.data(), false, 1);
+        uint32_t most = 0;
+        for (size_t t = 0; t < fb4.drawn().size(); ++t) {
+            const uint32_t n = fb4.triangleViewCount(t);
+            most = std::max(most, n);
+            EXPECT_EQ(fb4.triangleBucket(t), bucketOf(n));
+            EXPECT_GE(kViewBuckets[fb4.triangleBucket(t)], n);
+        }
+        EXPECT_GT(most, 6u);
+    }
     // All layers: every triangle in the last bucket.
     fb.buildCorners(s.mesh, slots.data(), true, 2);
     for (size_t t = 0; t < fb.drawn().size(); ++t) EXPECT_EQ(fb.triangleBucket(t), kBucketCount - 1);

@@ -89,9 +89,9 @@ TEST_F(GlTest, CreateRefusesToStartOverTheHostsPendingError) {
     ibvr_renderer_destroy(r);
 }
 
-TEST_F(GlTest, ViewsPerVertexOutsideOneToThreeIsRefused) {
+TEST_F(GlTest, ViewsPerVertexOutsideOneToFourIsRefused) {
     Fixture f;
-    for (uint32_t k : {4u, 7u, 1000u}) {
+    for (uint32_t k : {5u, 7u, 1000u}) {
         ibvr_renderer_create_info ri{};
         ri.views_per_vertex = k;
         ibvr_renderer* r = nullptr;
@@ -100,7 +100,7 @@ TEST_F(GlTest, ViewsPerVertexOutsideOneToThreeIsRefused) {
         EXPECT_EQ(r, nullptr);
         EXPECT_NE(std::string(err.message).find("views_per_vertex"), std::string::npos) << err.message;
     }
-    for (uint32_t k : {0u, 1u, 2u, 3u}) {
+    for (uint32_t k : {0u, 1u, 2u, 3u, 4u}) {
         ibvr_renderer_create_info ri{};
         ri.views_per_vertex = k;
         EXPECT_TRUE(test::makeRenderer(f.asset.get(), &ri)) << k;

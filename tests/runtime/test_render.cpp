@@ -80,6 +80,46 @@ TEST_F(GlTest, MidpointOfTwoViewsIsTheirMix) {
     EXPECT_EQ(out.pixels[3], 0);
 }
 
+// Four orthographic key views 20 degrees around +z (+x, -x, +y, -y) and a fifth 40 degrees off:
+// from +z every vertex sees the four at the same angle. With 4 views per vertex they are blended
+// 1/4 each (the fifth is the ULR threshold); with the default 3 the tie leaves the first three of
+// them, 1/3 each. Each view is one flat colour, so the mix names the views and weights used.
+TEST_F(GlTest, FourViewsPerVertexBlendTheFourAroundTheEyeEvenly) {
+    const double s = std::sin(20 * M_PI / 180) * 5, c5 = std::cos(20 * M_PI / 180) * 5;
+    const double s40 = std::sin(40 * M_PI / 180) * 5, c40 = std::cos(40 * M_PI / 180) * 5;
+    const std::vector<Camera> cams = {makeCamera({s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0),
+                                      makeCamera({-s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0),
+                                      makeCamera({0, s, c5}, {0, 0, 0}, {1, 0, 0}, 30, 48, 48, 3.0),
+                                      makeCamera({0, -s, c5}, {0, 0, 0}, {1, 0, 0}, 30, 48, 48, 3.0),
+                                      makeCamera({s40, 0, c40}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0)};
+    const std::array<std::array<uint8_t, 4>, 5> colour = {
+        {{240, 0, 0, 255}, {0, 240, 0, 255}, {0, 0, 240, 255}, {120, 120, 120, 255}, {0, 0, 0, 255}}};
+    const auto shade = [&](uint32_t view, const double*) { return colour[view]; };
+    AssetPtr asset = openAsset(encode(makeQuadAsset(cams, shade)));
+    const Camera mid = makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0);
+    for (uint32_t k : {4u, 3u}) {
+        SCOPED_TRACE(k);
+        ibvr_renderer_create_info info{};
+        info.struct_size = sizeof info;
+        info.views_per_vertex = k;
+        RendererPtr r = makeRenderer(asset.get(), &info);
+        ASSERT_TRUE(r);
+        const RenderResult out = renderWith(r.get(), asset.get(), mid);
+        ASSERT_EQ(out.result, IBVR_SUCCESS);
+        // k = 4: (240 + 120) / 4 = 90 in red and green, (240 + 120) / 4 = 90 in blue;
+        // k = 3: views 0, 1, 2: 80 each.
+        const int want = k == 4 ? 90 : 80;
+        for (uint32_t j = 12; j < 36; ++j)
+            for (uint32_t i = 12; i < 36; ++i) {
+                const uint8_t* p = &out.pixels[(size_t(j) * 48 + i) * 4];
+                ASSERT_NEAR(p[0], want, 1) << i << "," << j;
+                ASSERT_NEAR(p[1], want, 1) << i << "," << j;
+                ASSERT_NEAR(p[2], want, 1) << i << "," << j;
+                ASSERT_EQ(p[3], 255);
+            }
+    }
+}
+
 // Two parallel quads facing +z: a translucent small one (|x|, |y| <= 0.5, z = 0) in front of an
 // opaque large one (|x|, |y| <= 1, z = -0.5), the back one first in the single BSP node. Like a
 // baked key view, each pixel holds what lies behind the FIRST quad its ray meets: `front` where it
@@ -659,4 +699,15 @@ TEST_F(GlTest, EveryViewCountProgramBlendsLikeTheNineViewOne) {
                                       uint8_t(std::lround((hit[1] + 1) * 100)), 255};
     };
     expectProgramsAgree(makeQuadAsset(programRingCameras(), shade, {.grid = 12}));
+    // 4 views per vertex: 64 cameras 5 degrees apart, so that a triangle's corners pick from
+    // enough different views to need the 12-view program.
+    std::vector<Camera> dense;
+    for (int ring = 0; ring < 4; ++ring)
+        for (int a = 0; a < 16; ++a) {
+            const double tilt = (5 + 5 * ring) * M_PI / 180, az = (a * 22.5 + 11 * ring) * M_PI / 180;
+            dense.push_back(
+                makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
+                           {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
+        }
+    expectProgramsAgree(makeQuadAsset(dense, shade, {.grid = 4}), 4);
 }

@@ -331,7 +331,9 @@ typedef struct ibvr_renderer_create_info {
     /* Views predicted next (closest to the eye after those in use) decoded per draw into free or
      * least recently used slots. 0: default (2); negative: no prefetching. */
     int32_t prefetch_per_draw;
-    /* Views blended per vertex, k in [1, 3]. 0: 3. Anything above 3 is IBVR_ERROR_INVALID_ARGUMENT. */
+    /* Views blended per vertex, k in [1, 4]. 0: 3. Anything above 4 is IBVR_ERROR_INVALID_ARGUMENT.
+     * 4 blends the four key views around an eye between them evenly (sharper on translucent
+     * volumes, about 10-25 % more fragment work; docs/benchmarks.md, "Four views per vertex"). */
     uint32_t views_per_vertex;
     /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.3
      * (docs/benchmarks.md, "Blending weights"); negative: 0. */
@@ -379,7 +381,7 @@ typedef struct ibvr_renderer_create_info {
  * allocation failed, a GL error already pending when it was called: see "GL errors" at
  * ibvr_renderer_draw), IBVR_ERROR_LIMIT (slot size above GL_MAX_TEXTURE_SIZE),
  * IBVR_ERROR_OUT_OF_MEMORY, IBVR_ERROR_INVALID_ARGUMENT (NULL asset or out_renderer, half-set
- * allocator, unknown struct_size, views_per_vertex above 3, unknown flags). */
+ * allocator, unknown struct_size, views_per_vertex above 4, unknown flags). */
 IBVR_API ibvr_result ibvr_renderer_create(ibvr_asset* asset, const ibvr_renderer_create_info* info,
                                           ibvr_renderer** out_renderer, ibvr_error* out_error);
 
