@@ -24,8 +24,10 @@
 #     against truth rendered there: about what a light field with perfect geometry that looks its
 #     key views up that way would score (an estimate, not a bound); columns limit_mean / limit_min.
 # The proxy comparison (-proxy-case, default ct_head at 4 degrees) adds, for the same volume and
-# spacing, the sphere proxy (--proxy sphere) and a clipped iso proxy (--clip 0,1,0,0 in BOTH bake
-# and truth: the half y >= 0 is kept). "iso" is the default proxy and is the row of the main sweep.
+# spacing, the wrapped isosurface (--proxy iso) and the default proxy clipped (--clip 0,1,0,0 in
+# BOTH bake and truth: the half y >= 0 is kept). The main sweep's rows are "sphere", the bake's
+# default proxy since 2026-12-24 (passed as --proxy sphere, so a row means the same whatever the
+# default).
 # TF: ct-bone for the CT volumes, generic for ct_tooth and mri_head (what the bake picks for them:
 # their uint8 ranges are not Hounsfield units).
 # -tf overrides it: a bare TF (a built-in preset or a file) for every volume, NAME:TF for one, e.g.
@@ -167,7 +169,7 @@ run_case() {
   vol=$(volume_of "$name") || { echo "quality_runtime.sh: unknown volume $name" >&2; FAILED=1; return; }
   tf=$(tf_of "$name")
   case "$kind" in
-    iso) ;;
+    iso) bake_extra=(--proxy iso);;
     sphere) bake_extra=(--proxy sphere);;
     clip) bake_extra=(--clip 0,1,0,0); truth_extra=(--clip 0,1,0,0);;
     *) echo "quality_runtime.sh: unknown proxy kind $kind (iso, sphere, clip)" >&2; FAILED=1; return;;
@@ -258,14 +260,14 @@ run_case() {
 
 for name in $VOLUMES; do
   for s in $SPACINGS; do
-    run_case "$name" "$s" iso
+    run_case "$name" "$s" sphere
   done
 done
 pc_name=${PROXY_CASE%%:*} pc_s=${PROXY_CASE##*:}
 if [ -n "$PROXY_CASE" ]; then
   for kind in $PROXIES; do
-    # The iso row of the proxy case is the main sweep's when that ran it.
-    if [ "$kind" = iso ] && grep -q "^$pc_name	$pc_s	iso	" "$TSV"; then continue; fi
+    # The sphere row of the proxy case is the main sweep's when that ran it.
+    if [ "$kind" = sphere ] && grep -q "^$pc_name	$pc_s	sphere	" "$TSV"; then continue; fi
     run_case "$pc_name" "$pc_s" "$kind"
   done
 fi
