@@ -374,7 +374,9 @@ void BM_SteadyFrame(benchmark::State& state) {
     const uint32_t size = uint32_t(state.range(0));
     ibvr_asset* asset = openAsset(state);
     ibvr_renderer_create_info info{};
+    info.struct_size = sizeof info;
     info.texture_memory_cap = uint64_t(state.range(1)) << 20;
+    info.views_per_vertex = uint32_t(state.range(3));
     ibvr_renderer* r = nullptr;
     ibvr_error e{};
     if (ibvr_renderer_create(asset, &info, &r, &e) != IBVR_SUCCESS) return state.SkipWithError(e.message);
@@ -410,14 +412,17 @@ void BM_SteadyFrame(benchmark::State& state) {
     ibvr_renderer_destroy(r);
     ibvr_asset_destroy(asset);
 }
-// cubic: 1 draws with IBVR_DRAW_CUBIC (bicubic key-view lookups).
+// cubic: 1 draws with IBVR_DRAW_CUBIC (bicubic key-view lookups); views: views_per_vertex (3, the
+// default, or 4).
 BENCHMARK(BM_SteadyFrame)
-    ->ArgNames({"size", "cap_MiB", "cubic"})
-    ->Args({512, 0, 0})
-    ->Args({512, 0, 1})
-    ->Args({1024, 0, 0})
-    ->Args({1024, 0, 1})
-    ->Args({512, 32, 0})
+    ->ArgNames({"size", "cap_MiB", "cubic", "views"})
+    ->Args({512, 0, 0, 3})
+    ->Args({512, 0, 1, 3})
+    ->Args({1024, 0, 0, 3})
+    ->Args({1024, 0, 1, 3})
+    ->Args({512, 32, 0, 3})
+    ->Args({512, 0, 0, 4})
+    ->Args({1024, 0, 0, 4})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0)
     ->UseRealTime();
