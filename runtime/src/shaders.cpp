@@ -41,7 +41,11 @@ void main() {
     v_pos = a_pos;
     float w[12] = float[12](a_w0.x, a_w0.y, a_w0.z, a_w0.w, a_w1.x, a_w1.y, a_w1.z, a_w1.w, a_w2.x, a_w2.y, a_w2.z, a_w2.w);
     uint s[12] = uint[12](a_s0.x, a_s0.y, a_s0.z, a_s0.w, a_s1.x, a_s1.y, a_s1.z, a_s1.w, a_s2.x, a_s2.y, a_s2.z, a_s2.w);
-    for (int i = 0; i < MAX_VIEWS; ++i) v_h[i] = vec4(w[i] > 0.0 ? project(s[i], p) : vec3(0.0), w[i]);
+    // Every view of the triangle is projected at every corner, also where the corner's weight of it
+    // is 0 (a view fading out across the triangle): the fragment's key-image point is the
+    // interpolation of all three corners' projections, so skipping one would pull the lookup
+    // towards that corner.
+    for (int i = 0; i < MAX_VIEWS; ++i) v_h[i] = vec4(i < int(a_count) ? project(s[i], p) : vec3(0.0), w[i]);
     v_count = int(a_count);
     v_s0 = a_s0;
     v_s1 = a_s1;

@@ -120,6 +120,152 @@ TEST_F(GlTest, FourViewsPerVertexBlendTheFourAroundTheEyeEvenly) {
     }
 }
 
+// Every key view shows the same surface texture (red and green follow the hit point), so wherever
+// the quad is drawn its colour must be the texture at the pixel's point, whatever views and weights
+// blend there. At kProgramEye the corners of many triangles use different views, so views fade out
+// across triangles: a fading view must still be looked up where the fragment's point projects into
+// it (its projection interpolated from all three corners), not towards the corner that does not
+// use it.
+TEST_F(GlTest, FadingViewsAreLookedUpWhereTheSurfacePointProjects) {
+    const auto shade = [](uint32_t, const double* hit) {
+        return std::array<uint8_t, 4>{uint8_t(std::lround((hit[0] + 1) * 100)),
+                                      uint8_t(std::lround((hit[1] + 1) * 100)), 90, 255};
+    };
+    const formats::AssetData data = makeQuadAsset(programRingCameras(), shade, {.grid = 4});
+    AssetPtr asset = openAsset(encode(data));
+    for (uint32_t k : {3u, 2u}) {
+        SCOPED_TRACE(k);
+        ibvr_renderer_create_info info{};
+        info.struct_size = sizeof info;
+        info.views_per_vertex = k;
+        RendererPtr r = makeRenderer(asset.get(), &info);
+        ASSERT_TRUE(r);
+        const RenderResult out = renderWith(r.get(), asset.get(), kProgramEye);
+        ASSERT_EQ(out.result, IBVR_SUCCESS);
+        size_t checked = 0;
+        double worst = 0;
+        for (uint32_t j = 0; j < kProgramEye.height; ++j)
+            for (uint32_t i = 0; i < kProgramEye.width; ++i) {
+                double hit[3];
+                if (!pixelHitsPlaneZ0(kProgramEye, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 0.9 ||
+                    std::fabs(hit[1]) > 0.9)
+                    continue;
+                const uint8_t* px = &out.pixels[(size_t(j) * kProgramEye.width + i) * 4];
+                if (px[3] < 128) continue;  // mostly views that do not hold this point (off their image)
+                // Premultiplied: the colour over the alpha is the texture where the views hold it.
+                const double a = px[3] / 255.0;
+                worst = std::max(
+                    {worst, std::fabs(px[0] / a - (hit[0] + 1) * 100), std::fabs(px[1] / a - (hit[1] + 1) * 100)});
+                ++checked;
+            }
+        EXPECT_GT(checked, size_t(kProgramEye.width) * kProgramEye.height / 4);
+        EXPECT_LT(worst, 4.0);
+    }
+}
+
+// Triangles that blend 10 to 12 views (4 per vertex, corners that disagree) against a reference
+// on the CPU. Each key view is one flat colour, so a fragment's colour is the perspective-correct
+// barycentric mix of its corners' weighted mean colours (each corner's weights sum to 1): a weight
+// or slot of views 9..11 read wrongly changes it. Pixels whose point some blended view does not see
+// well inside its image (a key view is transparent outside the quad) are left out.
+TEST_F(GlTest, TwelveViewTrianglesBlendEveryCornersViews) {
+    namespace runtime = ibvr::runtime;
+    std::vector<Camera> cams;
+    for (int ring = 0; ring < 4; ++ring)
+        for (int a = 0; a < 16; ++a) {
+            const double tilt = (5 + 5 * ring) * M_PI / 180, az = (a * 22.5 + 11 * ring) * M_PI / 180;
+            cams.push_back(
+                makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
+                           {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
+        }
+    const auto colour = [](uint32_t view) {
+        return std::array<double, 3>{double(3 * view), double(255 - 3 * view), double((view * 37) % 256)};
+    };
+    const auto shade = [&](uint32_t view, const double*) {
+        const auto c = colour(view);
+        return std::array<uint8_t, 4>{uint8_t(c[0]), uint8_t(c[1]), uint8_t(c[2]), 255};
+    };
+    const formats::AssetData data = makeQuadAsset(cams, shade, {.grid = 4});
+    std::vector<runtime::KeyCamera> keys(cams.size());
+    for (size_t k = 0; k < keys.size(); ++k) ASSERT_TRUE(runtime::makeKeyCamera(cams[k], &keys[k]));
+    const float centre[3] = {0, 0, 0};
+    runtime::UlrParams params;
+    params.k = 4;
+    runtime::ViewSelector sel;
+    sel.init(keys, centre, params);
+    runtime::Eye eye;
+    for (int i = 0; i < 3; ++i) eye.pos[i] = float(kProgramEye.eye[i]);
+    sel.beginFrame(eye);
+    const std::vector<uint8_t> excluded(keys.size(), 0);
+    // Per vertex: its views, and its weighted mean colour.
+    std::vector<std::vector<uint32_t>> vviews(data.proxy.vertexCount());
+    std::vector<std::array<double, 3>> mean(data.proxy.vertexCount());
+    for (uint32_t v = 0; v < data.proxy.vertexCount(); ++v) {
+        uint32_t views[runtime::kMaxViewsPerVertex];
+        float w[runtime::kMaxViewsPerVertex];
+        const uint32_t n = sel.select(&data.proxy.positions[size_t(v) * 3], &data.visibility.bits[size_t(v)],
+                                      excluded.data(), views, w);
+        vviews[v].assign(views, views + n);
+        mean[v] = {0, 0, 0};
+        for (uint32_t j = 0; j < n; ++j)
+            for (int c = 0; c < 3; ++c) mean[v][size_t(c)] += w[j] * colour(views[j])[size_t(c)];
+    }
+    // Whether key view `view` sees point p at least 3 texels inside its image.
+    const auto seesWell = [&](uint32_t view, const double* p) {
+        const runtime::KeyCamera& k = keys[view];
+        double d[3], z = 0, x = 0, y = 0;
+        for (int i = 0; i < 3; ++i) d[i] = p[i] - k.eye[i];
+        for (int i = 0; i < 3; ++i) z += d[i] * k.n[i], x += d[i] * k.u[i], y += d[i] * k.v[i];
+        const double margin = 1.0 - 3.0 * 2.0 / 64.0;
+        return z > 0 && std::fabs(x / (z * k.half_w)) < margin && std::fabs(y / (z * k.half_h)) < margin;
+    };
+    AssetPtr asset = openAsset(encode(data));
+    ibvr_renderer_create_info info{};
+    info.struct_size = sizeof info;
+    info.views_per_vertex = 4;
+    RendererPtr r = makeRenderer(asset.get(), &info);
+    ASSERT_TRUE(r);
+    const RenderResult out = renderWith(r.get(), asset.get(), kProgramEye);
+    ASSERT_EQ(out.result, IBVR_SUCCESS);
+    size_t checked = 0;
+    for (uint32_t t = 0; t < data.proxy.triangleCount(); ++t) {
+        const uint32_t* idx = &data.proxy.indices[size_t(t) * 3];
+        std::vector<uint32_t> used;
+        for (int c = 0; c < 3; ++c)
+            for (uint32_t view : vviews[idx[c]])
+                if (std::find(used.begin(), used.end(), view) == used.end()) used.push_back(view);
+        if (used.size() <= 9) continue;
+        const float* p0 = &data.proxy.positions[size_t(idx[0]) * 3];
+        const float* p1 = &data.proxy.positions[size_t(idx[1]) * 3];
+        const float* p2 = &data.proxy.positions[size_t(idx[2]) * 3];
+        for (uint32_t j = 0; j < kProgramEye.height; ++j)
+            for (uint32_t i = 0; i < kProgramEye.width; ++i) {
+                double hit[3];
+                // Away from the quad's border, where key-view lookups mix in the transparent outside.
+                if (!pixelHitsPlaneZ0(kProgramEye, i + 0.5, j + 0.5, hit) || std::fabs(hit[0]) > 0.9 ||
+                    std::fabs(hit[1]) > 0.9)
+                    continue;
+                // Barycentrics of the hit in the triangle (the quad lies in z = 0).
+                const double d = (p1[1] - p2[1]) * (p0[0] - p2[0]) + (p2[0] - p1[0]) * (p0[1] - p2[1]);
+                const double b0 = ((p1[1] - p2[1]) * (hit[0] - p2[0]) + (p2[0] - p1[0]) * (hit[1] - p2[1])) / d;
+                const double b1 = ((p2[1] - p0[1]) * (hit[0] - p2[0]) + (p0[0] - p2[0]) * (hit[1] - p2[1])) / d;
+                const double b2 = 1 - b0 - b1;
+                if (std::min({b0, b1, b2}) < 0.02) continue;  // well inside: no edge pixels
+                if (!std::all_of(used.begin(), used.end(), [&](uint32_t view) { return seesWell(view, hit); }))
+                    continue;
+                const uint8_t* px = &out.pixels[(size_t(j) * kProgramEye.width + i) * 4];
+                ASSERT_EQ(px[3], 255) << "triangle " << t << " pixel " << i << "," << j;
+                for (int c = 0; c < 3; ++c) {
+                    const double want =
+                        b0 * mean[idx[0]][size_t(c)] + b1 * mean[idx[1]][size_t(c)] + b2 * mean[idx[2]][size_t(c)];
+                    ASSERT_NEAR(px[c], want, 2.0) << "triangle " << t << " pixel " << i << "," << j << " channel " << c;
+                }
+                ++checked;
+            }
+    }
+    EXPECT_GT(checked, 50u);  // the scene has triangles past 9 views, and they cover pixels
+}
+
 // Two parallel quads facing +z: a translucent small one (|x|, |y| <= 0.5, z = 0) in front of an
 // opaque large one (|x|, |y| <= 1, z = -0.5), the back one first in the single BSP node. Like a
 // baked key view, each pixel holds what lies behind the FIRST quad its ray meets: `front` where it
