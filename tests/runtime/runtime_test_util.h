@@ -297,6 +297,14 @@ inline RendererPtr makeRenderer(ibvr_asset* asset, const ibvr_renderer_create_in
     return RendererPtr(r);
 }
 
+// makeRenderer blending `views_per_vertex` key views per vertex (ibvr_renderer_create_info).
+inline RendererPtr makeRendererWithViews(ibvr_asset* asset, uint32_t views_per_vertex) {
+    ibvr_renderer_create_info info{};
+    info.struct_size = sizeof info;
+    info.views_per_vertex = views_per_vertex;
+    return makeRenderer(asset, &info);
+}
+
 // Largest per-channel difference and the count of pixels differing by more than `tol`.
 inline int maxDiff(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b, int tol, size_t* over) {
     int m = 0;
@@ -324,6 +332,21 @@ inline std::vector<Camera> programRingCameras() {
     return cams;
 }
 inline const Camera kProgramEye = makeCamera({0.3, -0.2, 2.2}, {0, 0, 0}, {0, 1, 0}, 60, 96, 96);
+
+// 64 key cameras in 4 rings of 16, 5 to 20 degrees from +z, 4 units from the origin, fov 40, 64 x
+// 64: dense enough that with 4 views per vertex the corners of a 4 x 4 quad's triangles seen from
+// kProgramEye pick 10 to 12 views between them.
+inline std::vector<Camera> denseRingCameras() {
+    std::vector<Camera> cams;
+    for (int ring = 0; ring < 4; ++ring)
+        for (int a = 0; a < 16; ++a) {
+            const double tilt = (5 + 5 * ring) * M_PI / 180, az = (a * 22.5 + 11 * ring) * M_PI / 180;
+            cams.push_back(
+                makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
+                           {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
+        }
+    return cams;
+}
 
 // The renderer draws each triangle with the smallest program that holds its view count (3, 4, 6, 9
 // or 12 views; view_buckets.h, kViewBuckets) and IBVR_DRAW_ALL_LAYERS draws every triangle with the
@@ -365,10 +388,7 @@ inline void expectProgramsAgree(const formats::AssetData& data, uint32_t views_p
     }
 
     AssetPtr asset = openAsset(encode(data));
-    ibvr_renderer_create_info info{};
-    info.struct_size = sizeof info;
-    info.views_per_vertex = views_per_vertex;
-    RendererPtr r = makeRenderer(asset.get(), &info);
+    RendererPtr r = makeRendererWithViews(asset.get(), views_per_vertex);
     ASSERT_TRUE(r);
     samples::OffscreenFramebuffer fb;
     std::string err;

@@ -99,10 +99,7 @@ TEST_F(GlTest, FourViewsPerVertexBlendTheFourAroundTheEyeEvenly) {
     const Camera mid = makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 48, 48, 3.0);
     for (uint32_t k : {4u, 3u}) {
         SCOPED_TRACE(k);
-        ibvr_renderer_create_info info{};
-        info.struct_size = sizeof info;
-        info.views_per_vertex = k;
-        RendererPtr r = makeRenderer(asset.get(), &info);
+        RendererPtr r = makeRendererWithViews(asset.get(), k);
         ASSERT_TRUE(r);
         const RenderResult out = renderWith(r.get(), asset.get(), mid);
         ASSERT_EQ(out.result, IBVR_SUCCESS);
@@ -135,10 +132,7 @@ TEST_F(GlTest, FadingViewsAreLookedUpWhereTheSurfacePointProjects) {
     AssetPtr asset = openAsset(encode(data));
     for (uint32_t k : {3u, 2u}) {
         SCOPED_TRACE(k);
-        ibvr_renderer_create_info info{};
-        info.struct_size = sizeof info;
-        info.views_per_vertex = k;
-        RendererPtr r = makeRenderer(asset.get(), &info);
+        RendererPtr r = makeRendererWithViews(asset.get(), k);
         ASSERT_TRUE(r);
         const RenderResult out = renderWith(r.get(), asset.get(), kProgramEye);
         ASSERT_EQ(out.result, IBVR_SUCCESS);
@@ -170,14 +164,7 @@ TEST_F(GlTest, FadingViewsAreLookedUpWhereTheSurfacePointProjects) {
 // well inside its image (a key view is transparent outside the quad) are left out.
 TEST_F(GlTest, TwelveViewTrianglesBlendEveryCornersViews) {
     namespace runtime = ibvr::runtime;
-    std::vector<Camera> cams;
-    for (int ring = 0; ring < 4; ++ring)
-        for (int a = 0; a < 16; ++a) {
-            const double tilt = (5 + 5 * ring) * M_PI / 180, az = (a * 22.5 + 11 * ring) * M_PI / 180;
-            cams.push_back(
-                makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
-                           {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
-        }
+    const std::vector<Camera> cams = denseRingCameras();
     const auto colour = [](uint32_t view) {
         return std::array<double, 3>{double(3 * view), double(255 - 3 * view), double((view * 37) % 256)};
     };
@@ -220,10 +207,7 @@ TEST_F(GlTest, TwelveViewTrianglesBlendEveryCornersViews) {
         return z > 0 && std::fabs(x / (z * k.half_w)) < margin && std::fabs(y / (z * k.half_h)) < margin;
     };
     AssetPtr asset = openAsset(encode(data));
-    ibvr_renderer_create_info info{};
-    info.struct_size = sizeof info;
-    info.views_per_vertex = 4;
-    RendererPtr r = makeRenderer(asset.get(), &info);
+    RendererPtr r = makeRendererWithViews(asset.get(), 4);
     ASSERT_TRUE(r);
     const RenderResult out = renderWith(r.get(), asset.get(), kProgramEye);
     ASSERT_EQ(out.result, IBVR_SUCCESS);
@@ -845,15 +829,6 @@ TEST_F(GlTest, EveryViewCountProgramBlendsLikeTheNineViewOne) {
                                       uint8_t(std::lround((hit[1] + 1) * 100)), 255};
     };
     expectProgramsAgree(makeQuadAsset(programRingCameras(), shade, {.grid = 12}));
-    // 4 views per vertex: 64 cameras 5 degrees apart, so that a triangle's corners pick from
-    // enough different views to need the 12-view program.
-    std::vector<Camera> dense;
-    for (int ring = 0; ring < 4; ++ring)
-        for (int a = 0; a < 16; ++a) {
-            const double tilt = (5 + 5 * ring) * M_PI / 180, az = (a * 22.5 + 11 * ring) * M_PI / 180;
-            dense.push_back(
-                makeCamera({4 * std::sin(tilt) * std::cos(az), 4 * std::sin(tilt) * std::sin(az), 4 * std::cos(tilt)},
-                           {0, 0, 0}, {0, 1, 0}, 40, 64, 64));
-        }
-    expectProgramsAgree(makeQuadAsset(dense, shade, {.grid = 4}), 4);
+    // 4 views per vertex: dense cameras, so that some triangles need the 12-view program.
+    expectProgramsAgree(makeQuadAsset(denseRingCameras(), shade, {.grid = 4}), 4);
 }
