@@ -145,7 +145,10 @@ TEST_F(GlTest, FadingViewsAreLookedUpWhereTheSurfacePointProjects) {
                     std::fabs(hit[1]) > 0.9)
                     continue;
                 const uint8_t* px = &out.pixels[(size_t(j) * kProgramEye.width + i) * 4];
-                if (px[3] < 128) continue;  // mostly views that do not hold this point (off their image)
+                // Every blended view holds this point, opaque: so must the frame be (a view looked up
+                // off the point's projection lands partly outside the quad).
+                EXPECT_EQ(px[3], 255) << i << "," << j;
+                if (px[3] < 128) continue;
                 // Premultiplied: the colour over the alpha is the texture where the views hold it.
                 const double a = px[3] / 255.0;
                 worst = std::max(
