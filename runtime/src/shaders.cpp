@@ -139,7 +139,10 @@ void addView(vec4 h, uint slot) {
 // depth of the content nearest to them (uploadDepth, depth_fill.h), so the walk crosses them; code 0
 // (no depth) is then never read in a view that is walked, and stops the walk as a guard. A step
 // behind the key camera stops it too. Views without a depth plane (zero code row) sample at P as
-// kFragmentShader does.
+// kFragmentShader does. A walked view whose walk ends far from the depth it holds there (more than
+// about DEPTH_RESIDUAL_CODES codes: it sees something else in front of the ray's content, or past
+// it) has its weight scaled down by exp(-(residual / DEPTH_RESIDUAL_CODES)^2), at least 1e-4 so
+// that where every view fails their blend keeps its proportions.
 const char* kDepthFragmentShader = R"GLSL(
 uniform highp sampler2D u_rows;
 uniform highp sampler2DArray u_depths;
@@ -154,15 +157,18 @@ void addView(vec4 h, uint slot) {
     if (h.w > 0.0 && h.z > 0.0) {
         float layer = float(slot);
         vec3 q = h.xyz;
+        float t = 0.0, cp = 0.0, dc = 0.0, wv = h.w;
+        bool walked = false;
         vec4 crow = texelFetch(u_rows, ivec2(int(slot % 512u) * 4 + 3, int(slot / 512u)), 0);
         if (crow != vec4(0.0)) {
             vec4 pe = texelFetch(u_rows, ivec2(int(slot % 512u), u_eye_row + int(slot / 512u)), 0);
-            float cp = dot(crow, vec4(v_pos, 1.0));  // code of P
-            float dc = u_eye.w * cp - pe.w;          // code gained per unit t
+            cp = dot(crow, vec4(v_pos, 1.0));  // code of P
+            dc = u_eye.w * cp - pe.w;          // code gained per unit t
             // Grazing rays (the key view sees the novel ray nearly end-on) are not walked.
             if (dc > 1e-3 * length(crow.xyz) * dir_len) {
+                walked = true;
                 vec3 qd = u_eye.w * h.xyz - pe.xyz;  // key-image point gained per unit t
-                float t = 0.0, t_prev = 0.0, g_prev = 0.0;
+                float t_prev = 0.0, g_prev = 0.0;
                 for (int k = 0; k < kIterations; ++k) {
                     vec2 uv = q.xy / q.z;
                     float code = texture(u_depths, vec3(uv, layer)).r;
@@ -188,8 +194,17 @@ void addView(vec4 h, uint slot) {
                 }
             }
         }
-        acc += h.w * LOOKUP(q.xy / q.z, layer);
-        wsum += h.w;
+        if (walked) {
+            // Where the walk ended, the depth the view holds against the ray's: far apart, the
+            // view did not find the ray's content and counts less (kDepthResidualCodes).
+            float code = texture(u_depths, vec3(q.xy / q.z, layer)).r;
+            if (code > 0.0) {
+                float r = (code - (cp + dc * t)) * (255.0 / float(DEPTH_RESIDUAL_CODES));
+                wv *= max(exp(-r * r), 1e-4);
+            }
+        }
+        acc += wv * LOOKUP(q.xy / q.z, layer);
+        wsum += wv;
     }
 }
 #define BEGIN_PIXEL dir_len = length(u_eye.w > 0.0 ? v_pos - u_eye.xyz : u_eye.xyz); size = vec2(u_slot_size);
@@ -269,10 +284,10 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, b
                              DrawProgram* out) {
     // In a fixed buffer: creating a renderer allocates nothing outside the host's allocator.
     char defines[1024];
-    int at =
-        std::snprintf(defines, sizeof defines,
-                      "#define MAX_VIEWS %u\n#define DEPTH_ITERATIONS %d\n#define ADD_VIEWS addView(v_h[0], s[0]);",
-                      max_views, kDepthIterations);
+    int at = std::snprintf(defines, sizeof defines,
+                           "#define MAX_VIEWS %u\n#define DEPTH_ITERATIONS %d\n#define DEPTH_RESIDUAL_CODES %d\n"
+                           "#define ADD_VIEWS addView(v_h[0], s[0]);",
+                           max_views, kDepthIterations, kDepthResidualCodes);
     for (uint32_t k = 1; k < max_views; ++k)
         at += std::snprintf(defines + at, sizeof defines - size_t(at), " if (v_count > %u) addView(v_h[%u], s[%u]);", k,
                             k, k);

@@ -16,6 +16,14 @@ namespace ibvr::runtime {
 // fragment leaves the search once a step stays on its depth texel, so most take fewer.
 inline constexpr int kDepthIterations = 4;
 
+// How far, in depth codes (255 over a key view's depth range), a depth-corrected lookup may land
+// from the depth its key view holds there before that view counts less: its weight is multiplied
+// by exp(-(residual / kDepthResidualCodes)^2). A walk that ends far from its view's depth did not
+// find the ray's content in that view (the view sees something else in front of it, or past it:
+// a disocclusion). 32 codes, an eighth of the depth range, scored best against 16 and about as
+// 64 on every shared asset (docs/benchmarks.md, "Views whose walk fails").
+inline constexpr int kDepthResidualCodes = 32;
+
 // A light-field program and its uniforms (-1: the program has none of that name).
 struct DrawProgram {
     GLuint id = 0;

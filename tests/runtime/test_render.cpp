@@ -256,9 +256,10 @@ TEST_F(GlTest, TwelveViewTrianglesBlendEveryCornersViews) {
 // Two parallel quads facing +z: a translucent small one (|x|, |y| <= 0.5, z = 0) in front of an
 // opaque large one (|x|, |y| <= 1, z = -0.5), the back one first in the single BSP node. Like a
 // baked key view, each pixel holds what lies behind the FIRST quad its ray meets: `front` where it
-// meets the small quad, `back` where it meets only the large one.
+// meets the small quad, `back` where it meets only the large one. With `depth_planes` each pixel
+// also holds the depth (along its camera's view direction) of the quad it shows.
 formats::AssetData makeTwoLayerAsset(const std::vector<Camera>& cams, std::array<uint8_t, 4> front,
-                                     std::array<uint8_t, 4> back) {
+                                     std::array<uint8_t, 4> back, bool depth_planes = false) {
     formats::AssetData a;
     a.metadata_json = R"({"generator":"ibvr runtime tests","volume":{"box_min":[-1,-1,-1],"box_max":[1,1,1]}})";
     a.cameras = cams;
@@ -281,6 +282,9 @@ formats::AssetData makeTwoLayerAsset(const std::vector<Camera>& cams, std::array
         img.width = img.crop_w = c.width;
         img.height = img.crop_h = c.height;
         img.rgba.assign(size_t(c.width) * c.height * 4, 0);
+        if (depth_planes) img.depth.assign(size_t(c.width) * c.height, 0.0f);
+        const double n[3] = {c.at[0] - c.eye[0], c.at[1] - c.eye[1], c.at[2] - c.eye[2]};
+        const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
         for (uint32_t j = 0; j < c.height; ++j)
             for (uint32_t i = 0; i < c.width; ++i) {
                 double hit[3];
@@ -291,11 +295,55 @@ formats::AssetData makeTwoLayerAsset(const std::vector<Camera>& cams, std::array
                 else if (pixelHitsPlaneZ(c, i + 0.5, j + 0.5, -0.5, hit) && std::fabs(hit[0]) <= 1 &&
                          std::fabs(hit[1]) <= 1)
                     rgba = &back;
-                if (rgba) std::copy(rgba->begin(), rgba->end(), &img.rgba[(size_t(j) * c.width + i) * 4]);
+                if (!rgba) continue;
+                std::copy(rgba->begin(), rgba->end(), &img.rgba[(size_t(j) * c.width + i) * 4]);
+                if (depth_planes) {
+                    double z = 0;
+                    for (int q = 0; q < 3; ++q) z += (hit[q] - c.eye[q]) * n[q] / nl;
+                    img.depth[size_t(j) * c.width + i] = float(z);
+                }
             }
         a.key_views.push_back(std::move(img));
     }
     return a;
+}
+
+// A disocclusion: key views 20 degrees either side of +z over the two quads, opaque, with depth
+// planes; the eye looks straight down. Just beside the front quad's right edge the eye sees the
+// back quad, and so does the right view, but the left one sees the front quad in front of that
+// point: its walk cannot reach the ray's content and ends far from its own depth there. It must
+// count (almost) nothing, so the pixel shows the back quad, not a half-and-half mix with the front
+// one (kDepthResidualCodes). Likewise mirrored at the left edge; over the front quad both views
+// agree.
+TEST_F(GlTest, AViewThatCannotSeeTheRaysContentCountsLess) {
+    const double s = std::sin(20 * M_PI / 180) * 5, c5 = std::cos(20 * M_PI / 180) * 5;
+    const std::vector<Camera> cams = {makeCamera({s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 96, 96, 3.0),
+                                      makeCamera({-s, 0, c5}, {0, 0, 0}, {0, 1, 0}, 30, 96, 96, 3.0)};
+    AssetPtr asset = openAsset(encode(makeTwoLayerAsset(cams, {200, 0, 0, 255}, {0, 0, 200, 255}, true)));
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const Camera eye = makeCamera({0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 30, 96, 96, 3.0);
+    const RenderResult out = renderWith(r.get(), asset.get(), eye);
+    ASSERT_EQ(out.result, IBVR_SUCCESS);
+    size_t beside = 0, over = 0;
+    for (uint32_t j = 0; j < eye.height; ++j)
+        for (uint32_t i = 0; i < eye.width; ++i) {
+            double hit[3];
+            if (!pixelHitsPlaneZ(eye, i + 0.5, j + 0.5, 0.0, hit) || std::fabs(hit[1]) > 0.4) continue;
+            const double x = std::fabs(hit[0]);
+            const uint8_t* p = &out.pixels[(size_t(j) * eye.width + i) * 4];
+            if (x > 0.56 && x < 0.64) {  // the back quad; one view's sight of it is blocked
+                EXPECT_LE(p[0], 6) << i << "," << j;
+                EXPECT_GE(p[2], 194) << i << "," << j;
+                ++beside;
+            } else if (x < 0.4) {  // the front quad, seen by both
+                EXPECT_GE(p[0], 194) << i << "," << j;
+                EXPECT_LE(p[2], 6) << i << "," << j;
+                ++over;
+            }
+        }
+    EXPECT_GT(beside, 20u);
+    EXPECT_GT(over, 100u);
 }
 
 TEST_F(GlTest, OnlyTheNearestProxyLayerContributesUnlessAllLayers) {
