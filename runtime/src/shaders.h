@@ -20,8 +20,8 @@ inline constexpr int kDepthIterations = 4;
 // from the depth its key view holds there before that view counts less: its weight is multiplied
 // by exp(-(residual / kDepthResidualCodes)^2). A walk that ends far from its view's depth did not
 // find the ray's content in that view (the view sees something else in front of it, or past it:
-// a disocclusion). 32 codes, an eighth of the depth range, scored best against 16 and about as
-// 64 on every shared asset (docs/benchmarks.md, "Views whose walk fails").
+// a disocclusion). 32 codes, an eighth of the depth range, scored best of 4, 16, 32 and 64 (64
+// about as well) on the shared CT and MRI heads (docs/benchmarks.md, "Views whose walk fails").
 inline constexpr int kDepthResidualCodes = 32;
 
 // A light-field program and its uniforms (-1: the program has none of that name).

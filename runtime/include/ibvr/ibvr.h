@@ -333,7 +333,8 @@ typedef struct ibvr_renderer_create_info {
     int32_t prefetch_per_draw;
     /* Views blended per vertex, k in [1, 4]. 0: 3. Anything above 4 is IBVR_ERROR_INVALID_ARGUMENT.
      * 4 blends the four key views around an eye between them evenly (sharper on translucent
-     * volumes, about 10-25 % more fragment work; docs/benchmarks.md, "Four views per vertex"). */
+     * volumes, worse at the cut faces of CT scans, about 20-30 % more time per frame;
+     * docs/benchmarks.md, "Four views per vertex"). */
     uint32_t views_per_vertex;
     /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.3
      * (docs/benchmarks.md, "Blending weights"); negative: 0. */
