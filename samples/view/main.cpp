@@ -62,6 +62,10 @@ int parseOptions(int argc, char** argv, Options* o, bool* done) {
                    "render the first frame, save it as PNG (RGB over the background), exit");
     app.add_option("--gl", o->gl, "context: auto (GLES 3.0, else GL 3.3 core), es or core")->capture_default_str();
     app.add_option("--texture-cap-mb", o->texture_cap_mb, "GPU memory cap for key views in MB (0: all resident)");
+    app.add_option("--views-per-vertex", o->views_per_vertex,
+                   "key views blended per proxy vertex, 1..4 (default 3; 4: the four around the eye, "
+                   "docs/benchmarks.md)")
+        ->check(CLI::Range(1u, 4u));
     app.add_flag("--no-vsync", o->no_vsync, "do not wait for vertical sync");
     app.add_option("--clip", o->clips,
                    "re-cut an --editable asset with the clip plane A,B,C,D (keeps A*x+B*y+C*z+D >= 0) before the "
@@ -169,6 +173,8 @@ void initImGui(Viewer& v) {
 
 Status createRenderer(const Options& o, Viewer& v) {
     ibvr_renderer_create_info& rinfo = v.rinfo;
+    rinfo.struct_size = sizeof rinfo;
+    rinfo.views_per_vertex = o.views_per_vertex;
     rinfo.get_proc_address = reinterpret_cast<ibvr_get_proc_address_fn>(glfwGetProcAddress);
     rinfo.texture_memory_cap = uint64_t(std::max(o.texture_cap_mb, 0)) << 20;
     // Interactive: never stall a frame on a burst of uploads; the screenshot wants the exact image.

@@ -51,6 +51,30 @@ TEST(ViewerSample, ScreenshotMatchesHeadlessRender) {
     for (size_t i = 0; i < img.rgba.size(); i += 4)
         if (std::fabs(img.rgba[i] - 0.2f) > 0.02f || std::fabs(img.rgba[i + 2] - 0.4f) > 0.02f) ++differing;
     EXPECT_GT(differing, size_t(img.width * img.height / 50));
+    // --views-per-vertex reaches the renderer. Two rings of key views 20 degrees apart and an eye
+    // midway between four of them (latitude 0 between the rings at -10 and 10, azimuth 0 between
+    // -10 and 10): there 4 views per vertex blend the four evenly and 3 cannot, so the pictures
+    // differ, and the viewer's with 4 must be ibvr-render's with 4.
+    const std::string rings = dir + "/rings.olf";
+    ASSERT_EQ(run(toolPath("ibvr-bake") + " bake " + vol + " --views rings:2:20 --slices 4 --size 96x96 -o " + rings),
+              0);
+    const std::string mid = " --eye 669.21,0,0 --at 0,0,0 --up 0,0,1 --fov 30 --size 160x120";
+    for (const char* k : {"3", "4"}) {
+        ASSERT_EQ(run(toolPath("ibvr-render") + " " + rings + mid + " --over 0.2,0.3,0.4 --views-per-vertex " + k +
+                      " -o " + dir + "/render" + k + ".png"),
+                  0);
+        ASSERT_EQ(
+            run("xvfb-run -a -s '-screen 0 640x480x24' " + toolPath("ibvr-view") + " " + rings + mid +
+                " --background 0.2,0.3,0.4 --views-per-vertex " + k + " --screenshot " + dir + "/view" + k + ".png"),
+            0);
+    }
+    const double same = psnrRgb(dir + "/render4.png", dir + "/view4.png");
+    const double other = psnrRgb(dir + "/render3.png", dir + "/view4.png");
+    EXPECT_GE(same, 40.0);
+    EXPECT_GT(same, other + 3.0) << "the viewer's 4-view picture is not nearer ibvr-render's 4-view one";
+    EXPECT_GE(psnrRgb(dir + "/render3.png", dir + "/view3.png"), 40.0);
+    EXPECT_NE(run(toolPath("ibvr-view") + " " + asset + " --views-per-vertex 5 --screenshot " + dir + "/bad.png"), 0);
+    EXPECT_FALSE(fs::exists(dir + "/bad.png"));
 }
 
 TEST(ViewerSample, CorruptAssetFailsWithOneLine) {
