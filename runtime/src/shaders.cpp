@@ -158,6 +158,7 @@ void addView(vec4 h, uint slot) {
         float layer = float(slot);
         vec3 q = h.xyz;
         float t = 0.0, cp = 0.0, dc = 0.0, wv = h.w;
+        float code_end = -1.0;  // the code of the depth texel under q, once read there; -1: not read
         bool walked = false;
         vec4 crow = texelFetch(u_rows, ivec2(int(slot % 512u) * 4 + 3, int(slot / 512u)), 0);
         if (crow != vec4(0.0)) {
@@ -172,6 +173,7 @@ void addView(vec4 h, uint slot) {
                 for (int k = 0; k < kIterations; ++k) {
                     vec2 uv = q.xy / q.z;
                     float code = texture(u_depths, vec3(uv, layer)).r;
+                    code_end = code;
                     if (code <= 0.0) break;
                     float g = max((code - cp) / dc, 0.0);  // where the ray has that depth
                     float next = g;
@@ -187,17 +189,20 @@ void addView(vec4 h, uint slot) {
                     g_prev = g;
                     t = next;
                     q = q_next;
+                    bool same_texel = floor(q.xy / q.z * size) == floor(uv * size);
+                    if (!same_texel) code_end = -1.0;
                     // A fixed-point step (t = g) that stays on the same nearest-filtered depth
                     // texel: the next step would read the same code and stay, so the walk is done.
                     // (After a secant step t != g, and the next step would still move to g.)
-                    if (next == g && floor(q.xy / q.z * size) == floor(uv * size)) break;
+                    if (next == g && same_texel) break;
                 }
             }
         }
         if (walked) {
             // Where the walk ended, the depth the view holds against the ray's: far apart, the
-            // view did not find the ray's content and counts less (kDepthResidualCodes).
-            float code = texture(u_depths, vec3(q.xy / q.z, layer)).r;
+            // view did not find the ray's content and counts less (kDepthResidualCodes). Most
+            // walks end on the texel they last read, so the code is at hand.
+            float code = code_end >= 0.0 ? code_end : texture(u_depths, vec3(q.xy / q.z, layer)).r;
             if (code > 0.0) {
                 float r = (code - (cp + dc * t)) * (255.0 / float(DEPTH_RESIDUAL_CODES));
                 wv *= max(exp(-r * r), 1e-4);
