@@ -37,6 +37,13 @@ export interface IbvrOpenOptions {
   onupdate?: () => void;
   /** Passed to the Emscripten module factory (e.g. locateFile to serve ibvr.wasm from elsewhere). */
   moduleOptions?: Record<string, unknown>;
+  /**
+   * Key views blended per vertex, 1..4 (default 3, the runtime's). 4 blends the four key views
+   * around an eye between them evenly: sharper on translucent volumes, worse at the cut faces of CT
+   * scans, and about a quarter more work per frame (docs/benchmarks.md, "Four views per vertex").
+   * open() rejects any other value.
+   */
+  viewsPerVertex?: number;
 }
 
 /** One asset drawn into one canvas (its own WebAssembly instance and WebGL2 context; the canvas need not be in the document). */
@@ -58,6 +65,8 @@ export class IbvrViewer {
   readonly warnings: string;
   /** The last failed fetch, if any. */
   readonly fetchError: string;
+  /** Key views blended per vertex (the open option). */
+  readonly viewsPerVertex: number;
   /** Key camera `index`, or null. */
   keyCamera(index: number): IbvrCamera | null;
   setCamera(camera: Partial<IbvrCamera>): void;

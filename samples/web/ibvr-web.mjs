@@ -18,7 +18,10 @@ export class IbvrViewer {
   // Opens `source` (a URL string or URL, or an ArrayBuffer holding a whole .olf) for drawing into
   // `canvas`. Rejects with an Error whose message names the asset and the problem.
   static async open(canvas, source, options = {}) {
+    const k = options.viewsPerVertex ?? 3;
+    if (!Number.isInteger(k) || k < 1 || k > 4) throw new Error(`viewsPerVertex: an integer 1..4, not ${k}`);
     const v = new IbvrViewer(canvas, options);
+    v._viewsPerVertex = k;
     v.M = await createIbvr(options.moduleOptions || {});
     if (source instanceof ArrayBuffer) {
       v._openBuffer(source, options.name || 'asset.olf');
@@ -42,7 +45,10 @@ export class IbvrViewer {
     this._requests = 0;
     this._disposed = false;
     this.camera = { eye: [0, 0, 1], at: [0, 0, 0], up: [0, 0, 1], fov: 30 };
+    this._viewsPerVertex = 3;
   }
+  // The key views blended per vertex (the open option viewsPerVertex).
+  get viewsPerVertex() { return this._viewsPerVertex; }
 
   // ---- The asset's bytes ----
   _put(offset, data) {
@@ -106,7 +112,7 @@ export class IbvrViewer {
     // The canvas by reference (Emscripten's special targets), so it need not be in the document.
     M.specialHTMLTargets['!ibvr-canvas'] = this.canvas;
     const n = cstr(name), c = cstr('!ibvr-canvas');
-    const res = M._ibvrw_open(n, c);
+    const res = M._ibvrw_open(n, c, this._viewsPerVertex);
     M._free(n);
     M._free(c);
     if (res !== 0) throw new Error(this._error());

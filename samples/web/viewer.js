@@ -1,8 +1,8 @@
 // samples/web/viewer.js: the page (index.html) around the embeddable viewer (ibvr-web.mjs, which
 // streams the asset with range requests and draws it with the WebAssembly runtime): the contract's
-// URL parameters (docs/cli.md, "The web viewer"; also filter=linear|cubic), `ibvr: ready` after the first
-// complete frame, orbit/pan/zoom by mouse and touch, a file picker and drop zone, a progress bar
-// and a stats line.
+// URL parameters (docs/cli.md, "The web viewer"; also filter=linear|cubic and views-per-vertex=1..4),
+// `ibvr: ready` after the first complete frame, orbit/pan/zoom by mouse and touch, a file picker and
+// drop zone, a progress bar and a stats line.
 import { IbvrViewer } from './ibvr-web.mjs';
 
 const $ = (id) => document.getElementById(id);
@@ -21,7 +21,7 @@ const triple = (name, fallback) => {
   if (v.length !== 3 || v.some((x) => !Number.isFinite(x))) throw new Error(`${name}: expected X,Y,Z, got "${s}"`);
   return v;
 };
-let size = [512, 512], background = [0, 0, 0], eyeParam, atParam, upParam, fovParam, filterParam;
+let size = [512, 512], background = [0, 0, 0], eyeParam, atParam, upParam, fovParam, filterParam, viewsParam = 3;
 try {
   const s = params.get('size');
   if (s !== null) {
@@ -37,6 +37,11 @@ try {
   if (fovParam !== null && !(fovParam > 0 && fovParam < 180)) throw new Error('fov: expected degrees in (0, 180)');
   filterParam = params.get('filter') ?? 'linear';
   if (filterParam !== 'linear' && filterParam !== 'cubic') throw new Error(`filter: expected linear or cubic, got "${filterParam}"`);
+  const k = params.get('views-per-vertex');
+  if (k !== null) {
+    if (!/^[1-4]$/.test(k)) throw new Error(`views-per-vertex: expected 1, 2, 3 or 4, got "${k}"`);
+    viewsParam = +k;
+  }
 } catch (e) {
   fail(String(e.message || e));
   throw e;
@@ -220,7 +225,7 @@ async function openSource(source, name) {
   document.title = 'ibvr';
   showMessage('');
   try {
-    start(await IbvrViewer.open(canvas, source, { name }));
+    start(await IbvrViewer.open(canvas, source, { name, viewsPerVertex: viewsParam }));
   } catch (e) {
     fail(String(e.message || e));
   }

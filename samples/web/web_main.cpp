@@ -122,8 +122,9 @@ EMSCRIPTEN_KEEPALIVE double ibvrw_prefix_needed(double have) {
 }
 
 // Opens the asset from the store and creates the renderer in a WebGL2 context on `canvas` (a CSS
-// selector). 0 on success, else an ibvr_result (ibvrw_error says why).
-EMSCRIPTEN_KEEPALIVE int ibvrw_open(const char* name, const char* canvas) {
+// selector), blending `views_per_vertex` key views per vertex (1..4; 0: the runtime's default, 3).
+// 0 on success, else an ibvr_result (ibvrw_error says why).
+EMSCRIPTEN_KEEPALIVE int ibvrw_open(const char* name, const char* canvas, uint32_t views_per_vertex) {
     if (g.renderer) ibvr_renderer_destroy(g.renderer);
     if (g.asset) ibvr_asset_destroy(g.asset);
     g.renderer = nullptr, g.asset = nullptr;
@@ -160,6 +161,7 @@ EMSCRIPTEN_KEEPALIVE int ibvrw_open(const char* name, const char* canvas) {
     ibvr_renderer_create_info ci{};
     ci.struct_size = sizeof(ci);
     ci.log = {logWarning, nullptr, IBVR_LOG_WARNING};
+    ci.views_per_vertex = views_per_vertex;
     r = ibvr_renderer_create(g.asset, &ci, &g.renderer, &err);
     if (r != IBVR_SUCCESS) g.error = err.message;
     return r;

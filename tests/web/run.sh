@@ -12,6 +12,9 @@
 #     draws the same image;
 #   - filter=cubic matches ibvr-render --filter cubic (>= 40 dB, and closer than the bilinear
 #     image), and an unknown filter is `ibvr: error` naming the parameter;
+#   - views-per-vertex=4, at an eye midway between four key views, matches ibvr-render
+#     --views-per-vertex 4 (>= 40 dB, and at least 1 dB closer than the 3-view image), and
+#     views-per-vertex=5 is `ibvr: error` naming the parameter;
 #   - the npm package holds the module, its types and the runtime, under 500 KiB gzipped;
 #   - no page errors, no hangs (each page gets 120 s).
 # Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
@@ -68,12 +71,20 @@ done
 # demo volume spans [-100, 100]^3 mm); IBVR_WEB_EYE overrides it for other assets.
 eye=${IBVR_WEB_EYE:-180,-200,90} at=${IBVR_WEB_AT:-0,0,0} up=${IBVR_WEB_UP:-0,0,1}
 query="asset=asset.olf&size=256x256&eye=$eye&at=$at&up=$up&fov=30&background=0.1,0.2,0.3"
+# Midway between four key views of the demo bake (azimuths 0 and 12 degrees, elevations -12 and 0),
+# at half their distance: there the 3-view and 4-view blends differ most (44 dB apart).
+eye4=${IBVR_WEB_EYE4:-${IBVR_WEB_EYE:-34.8,-331,-35}}
+query4="asset=asset.olf&size=256x256&eye=$eye4&at=$at&up=$up&fov=30&background=0.1,0.2,0.3"
+for k in 3 4; do
+  "$render" "$asset" --eye "$eye4" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 \
+    --views-per-vertex $k -o "$work/ref_k$k.png" >/dev/null
+done
 "$render" "$asset" --eye "$eye" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 -o "$work/ref.png" >/dev/null
 "$render" "$asset" --eye "$eye" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 --filter cubic \
   -o "$work/ref_cubic.png" >/dev/null
 cp "$here/web_test.mjs" "$node_dir/"  # ES modules resolve packages beside the script, not by NODE_PATH
 timeout 900 node "$node_dir/web_test.mjs" "$work" "$(cat "$work/port")" \
-  "$(cat "$work/port_noranges")" "$query" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
+  "$(cat "$work/port_noranges")" "$query" "$query4" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
 /usr/bin/python3 - "$work" "$size" "$site" <<'PY'
 import json, math, sys
 import numpy as np
@@ -90,7 +101,7 @@ def psnr(name, against=ref):
     mse = ((a - against) ** 2).mean()
     return 99.0 if mse == 0 else 10 * math.log10(255 ** 2 / mse)
 for name, case in r.items():
-    if case["errors"] and name != "bad_filter":  # a bad parameter throws after showing its error
+    if case["errors"] and name not in ("bad_filter", "bad_views"):  # a bad parameter throws after showing its error
         bad.append(f"{name}: page errors {case['errors']}")
     if case["timedOut"]:
         bad.append(f"{name}: no 'ibvr: ready' or 'ibvr: error' within 120 s")
@@ -121,6 +132,21 @@ else:
 c = r["bad_filter"]
 if c["title"] != "ibvr: error" or "filter" not in c["message"]:
     bad.append(f"bad_filter: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming filter)")
+# views-per-vertex=4: ibvr-render --views-per-vertex 4's image, clearly closer to it than to the
+# 3-view one (a page that ignored the parameter would draw the 3-view blend); 5 is an error.
+c = r["views4"]
+if c["title"] != "ibvr: ready":
+    bad.append(f"views4: title {c['title']!r}, message {c['message']!r}")
+else:
+    ref_k3 = np.asarray(Image.open(f"{work}/ref_k3.png").convert("RGB")).astype(float)
+    ref_k4 = np.asarray(Image.open(f"{work}/ref_k4.png").convert("RGB")).astype(float)
+    p4, p3 = psnr("views4", ref_k4), psnr("views4", ref_k3)
+    print(f"web test: views4: PSNR against ibvr-render --views-per-vertex 4 {p4:.2f} dB, against 3 views {p3:.2f} dB")
+    if p4 < 40 or p4 < p3 + 1:
+        bad.append(f"views4: PSNR {p4:.2f} dB against ibvr-render --views-per-vertex 4 (want >= 40 and >= {p3 + 1:.2f})")
+c = r["bad_views"]
+if c["title"] != "ibvr: error" or "views-per-vertex" not in c["message"]:
+    bad.append(f"bad_views: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming views-per-vertex)")
 if r["ranges"]["viewer"] and r["ranges"]["viewer"]["readyBytes"] is not None and r["ranges"]["viewer"]["readyBytes"] >= size:
     bad.append("ranges: the whole asset was fetched before the first frame")
 for name, needle in (("truncated", "truncated"), ("missing", "404")):

@@ -2,11 +2,12 @@
 // playwright-core against the web viewer served on 127.0.0.1 (tests/web/run.sh starts the servers),
 // and writes what it saw as JSON: per case the page title, message, stats line, the bytes fetched
 // before the first complete frame, and the canvas as a PNG. run.sh checks the results.
-//   node web_test.mjs OUT_DIR RANGE_PORT NORANGE_PORT QUERY [FPS_QUERY]
+//   node web_test.mjs OUT_DIR RANGE_PORT NORANGE_PORT QUERY QUERY_4VIEWS [FPS_QUERY]
+// (QUERY_4VIEWS: the camera of the views-per-vertex=4 case)
 import { chromium } from 'playwright-core';
 import fs from 'fs';
 
-const [outDir, rangePort, noRangePort, query, fpsQuery] = process.argv.slice(2);
+const [outDir, rangePort, noRangePort, query, query4, fpsQuery] = process.argv.slice(2);
 const browser = await chromium.launch({
   executablePath: process.env.IBVR_CHROMIUM || '/usr/bin/chromium', headless: true,
   args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist', '--no-sandbox'],
@@ -54,6 +55,8 @@ await run('missing', rangePort, query.replace(/asset=[^&]*/, 'asset=no-such-file
 await run('embed', rangePort, query, { html: 'embed.html', canvasId: 'app-canvas' });
 await run('cubic', rangePort, query + '&filter=cubic');
 await run('bad_filter', rangePort, query + '&filter=nearest', { pixels: false });
+await run('views4', rangePort, query4 + '&views-per-vertex=4');
+await run('bad_views', rangePort, query + '&views-per-vertex=5', { pixels: false });
 if (fpsQuery) await run('fps', rangePort, fpsQuery, { pixels: false, fps: true });
 await browser.close();
 fs.writeFileSync(`${outDir}/results.json`, JSON.stringify(results, null, 2));
