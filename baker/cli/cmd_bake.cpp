@@ -113,7 +113,9 @@ IBVR_BAKE_COMMAND(
         sub.add_option("--tf", o->tf,
                        "transfer function (file or preset); default: ct-bone for CT-like ranges, else generic");
         sub.add_option("--views", o->views,
-                       "key views: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or a JSON file")
+                       "key views: rings:R:STEP, cone:HALF:STEP, sphere:N, hemisphere:N or a JSON file. Closer key "
+                       "views blend better: on a CT head, key views 2 degrees apart instead of 4 (twice the views and "
+                       "the bytes) gain about 2 dB (docs/embedding.md, \"Image quality\")")
             ->capture_default_str();
         sub.add_option("--fov", o->fov, "full vertical field of view of the key views (degrees)")
             ->capture_default_str();
