@@ -208,18 +208,32 @@ ibvr_asset* openAsset(benchmark::State& state) {
 
 // The eye orbits the centre of the proxy's box at 4 times its largest half extent (4 for the
 // synthetic unit sphere, which then nearly fills the 30 degree view; a real asset fills it too).
+// The eye at latitude `lat` and azimuth `az` (degrees) around the point key camera 0 looks at, as far
+// from it as that camera (the key views' own framing, so that two assets of one volume with
+// different proxies are timed at the same cameras); without key cameras, 4 times the proxy box's
+// largest half-extent from its centre. IBVR_BENCH_ZOOM=F scales that distance (0.5: zoomed in).
 ibvr_view viewAt(ibvr_asset* asset, double lat, double az, uint32_t size) {
     ibvr_asset_info info{};
-    double centre[3] = {0, 0, 0}, ext = 1;  // without info: the synthetic asset's framing
-    if (ibvr_asset_get_info(asset, &info) == IBVR_SUCCESS) {
-        ext = 0;
+    double centre[3] = {0, 0, 0}, dist = 4;  // without info: the synthetic asset's framing
+    ibvr_camera key{};
+    if (ibvr_asset_get_camera(asset, 0, &key) == IBVR_SUCCESS) {
+        dist = 0;
+        for (int i = 0; i < 3; ++i) {
+            centre[i] = key.at[i];
+            dist += (key.eye[i] - key.at[i]) * (key.eye[i] - key.at[i]);
+        }
+        dist = std::sqrt(dist);
+    } else if (ibvr_asset_get_info(asset, &info) == IBVR_SUCCESS) {
+        double ext = 0;
         for (int i = 0; i < 3; ++i) {
             centre[i] = 0.5 * (double(info.bounds_min[i]) + double(info.bounds_max[i]));
             ext = std::max(ext, 0.5 * (double(info.bounds_max[i]) - double(info.bounds_min[i])));
         }
+        dist = 4.0 * ext;
     }
+    if (const char* zoom = std::getenv("IBVR_BENCH_ZOOM"); zoom && std::atof(zoom) > 0) dist *= std::atof(zoom);
     double e[3];
-    orbit(lat, az, 4.0 * ext, e);
+    orbit(lat, az, dist, e);
     ibvr_camera c{};
     for (int i = 0; i < 3; ++i) {
         c.eye[i] = centre[i] + e[i];

@@ -129,9 +129,9 @@ IBVR_BAKE_COMMAND(
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
         addShadingOptions(sub, &o->shading);
-        sub.add_option(
-               "--proxy", o->proxy,
-               "proxy: sphere (bounding sphere of the visible voxels), iso (wrapped isosurface), or a mesh file")
+        sub.add_option("--proxy", o->proxy,
+                       "proxy: sphere (bounding sphere of the visible voxels, cut to their bounding box), iso (wrapped "
+                       "isosurface), or a mesh file")
             ->capture_default_str();
         addProxyShapeOptions(sub, &o->shape);
         sub.add_option("--keep-slices", o->keep, "also write the ray slices to this (existing) directory");

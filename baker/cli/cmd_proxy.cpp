@@ -53,17 +53,18 @@ int runProxy(const ProxyOptions& o) {
     return 0;
 }
 
-IBVR_BAKE_COMMAND("proxy", "build the proxy surface (closed, manifold, outward PLY) from a volume and TF", 30,
-                  [](CLI::App& sub) -> std::function<int()> {
-                      auto o = std::make_shared<ProxyOptions>();
-                      addVolumeOptions(sub, &o->volume, &o->select, true);
-                      sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
-                      addProxyShapeOptions(sub, &o->shape);
-                      sub.add_flag("--sphere", o->sphere,
-                                   "bounding sphere of the visible voxels instead of the isosurface");
-                      addOutputOption(sub, &o->out, "output PLY (binary, written atomically)");
-                      return [o] { return runProxy(*o); };
-                  });
+IBVR_BAKE_COMMAND(
+    "proxy", "build the proxy surface (closed, manifold, outward PLY) from a volume and TF", 30,
+    [](CLI::App& sub) -> std::function<int()> {
+        auto o = std::make_shared<ProxyOptions>();
+        addVolumeOptions(sub, &o->volume, &o->select, true);
+        sub.add_option("--tf", o->tf, "transfer function: preset JSON file or built-in name")->required();
+        addProxyShapeOptions(sub, &o->shape);
+        sub.add_flag("--sphere", o->sphere,
+                     "bounding sphere of the visible voxels, cut to their bounding box, instead of the isosurface");
+        addOutputOption(sub, &o->out, "output PLY (binary, written atomically)");
+        return [o] { return runProxy(*o); };
+    });
 
 }  // namespace
 }  // namespace ibvr::cli

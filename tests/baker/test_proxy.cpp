@@ -173,8 +173,40 @@ TEST(SphereProxy, IcosphereContainsItsSphereAndTheVisibleVoxels) {
     params.faces = 300;
     Mesh proxy;
     ASSERT_TRUE(buildSphereProxy(*vol, tf, params, &proxy, nullptr).ok());
-    EXPECT_EQ(proxy.triangles.size(), 320u);
+    EXPECT_GE(proxy.triangles.size(), 320u);  // the icosphere of 320, cut by the box planes
     EXPECT_EQ(countOutsideBrute(proxy, test::visibleVoxels(*vol, tf)), 0u);
+}
+
+// The sphere is cut to the box of the visible voxels, one voxel wider per axis, within the volume's
+// box: a visible slab along the volume's bottom face gives a proxy no taller than the slab and lying
+// on the face, every visible voxel inside, every face outer.
+TEST(SphereProxy, CutToTheBoxOfTheVisibleVoxels) {
+    const int n = 25;
+    auto vol = test::makeVolume(n, [](double, double, double z) { return z < -0.6 ? 100.0f : 0.0f; });
+    auto tf = test::stepTf(20, 30);
+    const auto visible = test::visibleVoxels(*vol, tf);
+    ASSERT_FALSE(visible.empty());
+    const VolumeInfo& info = vol->info();
+    double top = -1e30;
+    for (const auto& p : visible) top = std::max(top, p[2]);
+    ProxyParams params;
+    params.faces = 1280;
+    Mesh proxy;
+    ASSERT_TRUE(buildSphereProxy(*vol, tf, params, &proxy, nullptr).ok());
+    EXPECT_TRUE(checkClosedManifold(proxy, "proxy").ok());
+    // The voxels of the bottom layer lie on the proxy's bottom face, so containment is "not
+    // strictly outside" (CGAL's side test), not the brute parity test.
+    double outside_by = 0;
+    EXPECT_EQ(countPointsOutside(proxy, visible, &outside_by), 0u) << outside_by;
+    const MeshBounds b = meshBounds(proxy);
+    const auto box_lo = info.boxMin(), box_hi = info.boxMax();
+    for (int a = 0; a < 3; ++a) {
+        EXPECT_GE(b.min[a], box_lo[size_t(a)] - 1e-9) << "axis " << a;
+        EXPECT_LE(b.max[a], box_hi[size_t(a)] + 1e-9) << "axis " << a;
+    }
+    EXPECT_NEAR(b.min[2], box_lo[2], 1e-9);  // on the volume's bottom face
+    EXPECT_LE(b.max[2], top + info.spacing[2] + 1e-9);
+    for (size_t t = 0; t < proxy.triangles.size(); ++t) EXPECT_EQ(proxy.faceFlags(t), kFaceOuter) << t;
 }
 
 TEST(UserProxy, InwardMeshIsFlippedOpenMeshIsRejected) {

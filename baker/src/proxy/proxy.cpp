@@ -1,4 +1,4 @@
-// baker/src/proxy/proxy.cpp: the proxy builders of proxy.h (iso proxy, bounding sphere, user mesh) and
+// baker/src/proxy/proxy.cpp: the proxy builders of proxy.h (iso proxy, bounding sphere cut to a box, user mesh) and
 // clipping with caps; the CGAL work itself lives in proxy_cgal.cpp.
 #include "proxy_internal.h"
 
@@ -400,6 +400,45 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
     rad += diag;
     Mesh mesh = makeIcosphere(c, rad, params.faces);
     r.offset = diag;
+    // Cut to the box that can hold anything visible: the visible voxels' bounds one voxel wider
+    // each way (the trilinear reach along an axis), within the volume's box (nothing is sampled
+    // outside it). Where the visible matter reaches the volume's faces (the cut faces of a scan),
+    // the proxy then lies on them: a ray that misses the box draws nothing, and the depth walk
+    // starts where the ray enters the data, so it cannot settle in the empty space in front of a
+    // cut face that a key view sees edge-on (docs/benchmarks.md, "The sphere cut to the box").
+    std::array<double, 3> lo = pt(0), hi = pt(0);
+    for (size_t i = 0; i < n; ++i) {
+        const auto p = pt(i);
+        for (size_t a2 = 0; a2 < 3; ++a2) lo[a2] = std::min(lo[a2], p[a2]), hi[a2] = std::max(hi[a2], p[a2]);
+    }
+    const auto box_lo = info.boxMin(), box_hi = info.boxMax();
+    double sphere_edge = 0;  // the icosphere's longest edge
+    for (const auto& t : mesh.triangles)
+        for (size_t e = 0; e < 3; ++e)
+            sphere_edge = std::max(sphere_edge, std::sqrt(dist2(mesh.positions[t[e]], mesh.positions[t[(e + 1) % 3]])));
+    bool cut = false;
+    for (size_t a2 = 0; a2 < 3; ++a2) {
+        lo[a2] = std::max(lo[a2] - info.spacing[a2], box_lo[a2]);
+        hi[a2] = std::min(hi[a2] + info.spacing[a2], box_hi[a2]);
+        if (!(hi[a2] - lo[a2] > 1e-6 * rad)) continue;  // a flat volume: the sphere stays whole along it
+        std::array<double, 4> plane{0, 0, 0, 0};        // keeps A x + B y + C z + D >= 0
+        plane[a2] = 1, plane[3] = -lo[a2];
+        if (c[a2] - rad < lo[a2]) {
+            if (Status s = clipMeshCgal(&mesh, plane); !s.ok()) return s;
+            cut = true;
+        }
+        plane[a2] = -1, plane[3] = hi[a2];
+        if (c[a2] + rad > hi[a2]) {
+            if (Status s = clipMeshCgal(&mesh, plane); !s.ok()) return s;
+            cut = true;
+        }
+    }
+    // The cuts come out as a few large triangles, and a triangle blends every view its corners
+    // select: large ones blend up to 12 views over much of the screen, 1.6 times the frame time
+    // zoomed in (docs/benchmarks.md). Remeshed to the icosphere's edge length they cost less
+    // than the whole sphere did.
+    if (cut)
+        if (Status s = remeshFlatFacesCgal(&mesh, sphere_edge); !s.ok()) return s;
     setAllFlags(&mesh, kFaceOuter);
     if (!params.clip.empty())
         if (Status s = clipMesh(&mesh, params.clip); !s.ok()) return s;

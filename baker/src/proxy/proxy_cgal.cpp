@@ -1,7 +1,7 @@
 // baker/src/proxy/proxy_cgal.cpp: every use of CGAL in the baker, kept in one translation unit because
 // CGAL headers take about a minute to compile: alpha wrapping, edge-collapse simplification, plane
-// clipping with caps, and the containment / manifold checks. All of it single-threaded and free of
-// random seeds, so the same input gives the same mesh bytes (the bake is deterministic).
+// clipping with caps, remeshing of flat faces, and the containment / manifold checks. All of it single-threaded and
+// free of random seeds, so the same input gives the same mesh bytes (the bake is deterministic).
 #include "proxy_internal.h"
 
 #include <CGAL/AABB_face_graph_triangle_primitive.h>
@@ -9,7 +9,10 @@
 #include <CGAL/AABB_tree.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/clip.h>
+#include <CGAL/Polygon_mesh_processing/compute_normal.h>
+#include <CGAL/Polygon_mesh_processing/detect_features.h>
 #include <CGAL/Polygon_mesh_processing/orientation.h>
+#include <CGAL/Polygon_mesh_processing/remesh.h>
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
 #include <CGAL/Side_of_triangle_mesh.h>
 #include <CGAL/Surface_mesh.h>
@@ -21,6 +24,7 @@
 #include <CGAL/Surface_mesh_simplification/edge_collapse.h>
 #include <CGAL/alpha_wrap_3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
 
@@ -129,6 +133,30 @@ Status clipMeshCgal(Mesh* mesh, const std::array<double, 4>& plane) {
     } catch (const std::exception& e) {
         return Status::error(std::string("clip: CGAL clip failed: ") + e.what());
     }
+    *mesh = fromSurfaceMesh(sm);
+    return Status::success();
+}
+
+Status remeshFlatFacesCgal(Mesh* mesh, double edge_length) {
+    SurfaceMesh sm = toSurfaceMesh(*mesh);
+    try {
+        // Edges where faces meet at more than 10 degrees (the rims of the flat faces) are kept in
+        // place, split where longer than edge_length; the faces whose normal lies along an axis
+        // are remeshed to edge_length, in their plane. The other faces are left as they are.
+        auto constrained = sm.add_property_map<SurfaceMesh::Edge_index, bool>("e:constrained", false).first;
+        PMP::detect_sharp_edges(sm, 10.0, constrained);
+        std::vector<SurfaceMesh::Face_index> flat;
+        for (auto f : faces(sm)) {
+            const K::Vector_3 n = PMP::compute_face_normal(f, sm);
+            if (std::max({std::abs(n.x()), std::abs(n.y()), std::abs(n.z())}) > 1.0 - 1e-9) flat.push_back(f);
+        }
+        PMP::isotropic_remeshing(
+            flat, edge_length, sm,
+            CGAL::parameters::number_of_iterations(3).edge_is_constrained_map(constrained).protect_constraints(false));
+    } catch (const std::exception& e) {
+        return Status::error(std::string("proxy: CGAL remeshing failed: ") + e.what());
+    }
+    sm.collect_garbage();
     *mesh = fromSurfaceMesh(sm);
     return Status::success();
 }

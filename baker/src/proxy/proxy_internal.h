@@ -17,6 +17,9 @@ Status simplifyMesh(Mesh* mesh, uint32_t target_faces, double max_distance);
 bool meshSelfIntersects(const Mesh& mesh);
 // One plane, keeps plane . (x, 1) >= 0, closes the cut (flags are not carried; clipMesh restores them).
 Status clipMeshCgal(Mesh* mesh, const std::array<double, 4>& plane);
+// Remeshes the faces whose normal lies along an axis (the cuts of buildSphereProxy) to triangles of
+// about `edge_length`, keeping the sharp rims around them in place (CGAL isotropic remeshing).
+Status remeshFlatFacesCgal(Mesh* mesh, double edge_length);
 
 // Total area of the mesh's triangles.
 double meshArea(const Mesh& mesh);

@@ -82,7 +82,9 @@ Status buildIsoProxy(const Volume& volume, const TransferFunction& tf, const Pro
 
 // The bounding sphere of the visible voxels (Ritter's sphere grown by one voxel diagonal), as an
 // icosphere with about `faces` triangles (subdivision level chosen so it is not fewer than faces/4),
-// vertices pushed out so the polyhedron (not just its vertices) contains the sphere.
+// vertices pushed out so the polyhedron (not just its vertices) contains the sphere; then cut to
+// the visible voxels' bounding box grown by one voxel per axis, within the volume's box. Every
+// face is an outer face (nothing visible lies in front of it).
 Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const ProxyParams& params, Mesh* out,
                         ProxyReport* report);
 
