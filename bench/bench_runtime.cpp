@@ -206,8 +206,6 @@ ibvr_asset* openAsset(benchmark::State& state) {
     return asset;
 }
 
-// The eye orbits the centre of the proxy's box at 4 times its largest half extent (4 for the
-// synthetic unit sphere, which then nearly fills the 30 degree view; a real asset fills it too).
 // The eye at latitude `lat` and azimuth `az` (degrees) around the point key camera 0 looks at, as far
 // from it as that camera (the key views' own framing, so that two assets of one volume with
 // different proxies are timed at the same cameras); without key cameras, 4 times the proxy box's
@@ -231,7 +229,8 @@ ibvr_view viewAt(ibvr_asset* asset, double lat, double az, uint32_t size) {
         }
         dist = 4.0 * ext;
     }
-    if (const char* zoom = std::getenv("IBVR_BENCH_ZOOM"); zoom && std::atof(zoom) > 0) dist *= std::atof(zoom);
+    if (const char* zoom = std::getenv("IBVR_BENCH_ZOOM"))
+        if (const double f = std::atof(zoom); f > 0) dist *= f;
     double e[3];
     orbit(lat, az, dist, e);
     ibvr_camera c{};

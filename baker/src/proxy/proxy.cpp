@@ -376,9 +376,13 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
     auto dist2 = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
         return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
     };
-    std::array<double, 3> a = pt(0), b = pt(0);
-    for (size_t i = 0; i < n; ++i)
-        if (const auto p = pt(i); dist2(p, a) > dist2(b, a)) b = p;
+    // The first sweep also finds the visible voxels' bounding box (the cut below).
+    std::array<double, 3> a = pt(0), b = pt(0), lo = pt(0), hi = pt(0);
+    for (size_t i = 0; i < n; ++i) {
+        const auto p = pt(i);
+        if (dist2(p, a) > dist2(b, a)) b = p;
+        for (size_t k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
+    }
     a = b;
     for (size_t i = 0; i < n; ++i)
         if (const auto p = pt(i); dist2(p, b) > dist2(a, b)) a = p;
@@ -406,11 +410,6 @@ Status buildSphereProxy(const Volume& volume, const TransferFunction& tf, const 
     // the proxy then lies on them: a ray that misses the box draws nothing, and the depth walk
     // starts where the ray enters the data, so it cannot settle in the empty space in front of a
     // cut face that a key view sees edge-on (docs/benchmarks.md, "The sphere cut to the box").
-    std::array<double, 3> lo = pt(0), hi = pt(0);
-    for (size_t i = 0; i < n; ++i) {
-        const auto p = pt(i);
-        for (size_t a2 = 0; a2 < 3; ++a2) lo[a2] = std::min(lo[a2], p[a2]), hi[a2] = std::max(hi[a2], p[a2]);
-    }
     const auto box_lo = info.boxMin(), box_hi = info.boxMax();
     double sphere_edge = 0;  // the icosphere's longest edge
     for (const auto& t : mesh.triangles)

@@ -1,7 +1,8 @@
 // baker/src/proxy/proxy_cgal.cpp: every use of CGAL in the baker, kept in one translation unit because
 // CGAL headers take about a minute to compile: alpha wrapping, edge-collapse simplification, plane
-// clipping with caps, remeshing of flat faces, and the containment / manifold checks. All of it single-threaded and
-// free of random seeds, so the same input gives the same mesh bytes (the bake is deterministic).
+// clipping with caps, remeshing of flat faces, and the containment / manifold checks. All of it
+// single-threaded and free of random seeds, so the same input gives the same mesh bytes (the bake
+// is deterministic).
 #include "proxy_internal.h"
 
 #include <CGAL/AABB_face_graph_triangle_primitive.h>

@@ -18,9 +18,9 @@ using formats::Status;
 // Per-face flags (Mesh::face_flags).
 // kFaceOuter: the space in front of this face (outside the mesh) holds nothing the transfer function
 // shows, so along any ray that first hits this face the ray integral is constant from the eye up to
-// the face. Faces of a wrapped isosurface and of the (box-cut) bounding sphere have it; the caps a clip plane
-// adds do not (the slices still hold the clipped-away matter in front of a cap), nor do faces of a
-// user mesh. Key views use it (keyviews.h) to take the exact front slice instead of interpolating.
+// the face. Faces of a wrapped isosurface and of the (box-cut) bounding sphere have it; the caps a
+// clip plane adds do not (the slices still hold the clipped-away matter in front of a cap), nor do
+// faces of a user mesh. Key views use it (keyviews.h) to take the exact front slice instead of interpolating.
 constexpr uint8_t kFaceOuter = 1u;
 // kFaceCap: the face closes a clip plane's cut. Beyond it (on its outer side) lies only clipped-away
 // space: a ray that leaves the proxy through a cap never re-enters the kept half-space, so key views
