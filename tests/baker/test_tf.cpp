@@ -7,7 +7,11 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 namespace {
@@ -204,6 +208,25 @@ TEST(TransferFunction, BuiltinsLoadAndAdaptToTheData) {
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.message.find("ct-skin"), std::string::npos) << "lists the built-ins: " << s.message;
     EXPECT_FALSE(loadTransferFunction("/no/such/file.json", 0, 1, &tf).ok());
+
+    // A folder of a preset's name in the working folder does not hide the preset; a file does.
+    {
+        const std::string dir = ibvr::test::makeTempDir("tf_cwd");
+        char old_cwd[4096];
+        ASSERT_NE(::getcwd(old_cwd, sizeof(old_cwd)), nullptr);
+        ASSERT_EQ(::chdir(dir.c_str()), 0);
+        ASSERT_EQ(::mkdir("ct-bone", 0755), 0);
+        Status folder = loadTransferFunction("ct-bone", 0, 255, &tf);
+        EXPECT_TRUE(folder.ok()) << folder.message;
+        EXPECT_EQ(tf.name, "ct-bone");
+        FILE* f = std::fopen("generic", "w");
+        ASSERT_NE(f, nullptr);
+        std::fputs("not a transfer function", f);
+        std::fclose(f);
+        Status file = loadTransferFunction("generic", 0, 255, &tf);
+        EXPECT_FALSE(file.ok()) << "a file of that name is read as the TF";
+        ASSERT_EQ(::chdir(old_cwd), 0);
+    }
 
     // Range-relative presets follow the data range and take the smallest spacing as reference.
     VolumeInfo info;

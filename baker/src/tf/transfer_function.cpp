@@ -445,8 +445,10 @@ bool builtin(const std::string& spec, double vmin, double vmax, double relative_
 }
 
 Status loadImpl(const std::string& spec, double vmin, double vmax, double relative_ref, TransferFunction* out) {
+    // A folder is never a TF file: `--tf demo` is the preset even where the working folder holds a
+    // folder named demo.
     struct stat st {};
-    const bool exists = ::stat(spec.c_str(), &st) == 0;
+    const bool exists = ::stat(spec.c_str(), &st) == 0 && !S_ISDIR(st.st_mode);
     const bool looks_like_file =
         detail::endsWith(spec, ".json") || detail::endsWith(spec, ".txt") || spec.find('/') != std::string::npos;
     if (!exists && !looks_like_file) {
