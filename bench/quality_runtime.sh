@@ -23,6 +23,10 @@
 #     and box-filtered down, as the bake does), looked up with filter F a sub-pixel phase away,
 #     against truth rendered there: about what a light field with perfect geometry that looks its
 #     key views up that way would score (an estimate, not a bound); columns limit_mean / limit_min.
+#   the same limit at the novel cameras themselves (each one's key view is its own truth at KxK, looked
+#     up at 8 sub-pixel phases; per camera the PSNR of the mean error over its phases): the limit of
+#     exactly the views the row scores, which can lie well below the key cameras' one where a novel
+#     view sees an edge-on face; columns nlimit_mean / nlimit_min.
 # The proxy comparison (-proxy-case, default ct_head at 4 degrees) adds, for the same volume and
 # spacing, the wrapped isosurface (--proxy iso) and the default proxy clipped (--clip 0,1,0,0 in
 # BOTH bake and truth: the half y >= 0 is kept). The main sweep's rows are "sphere", the bake's
@@ -160,7 +164,7 @@ with open(out, "w") as f:
 
 now() { date +%s.%N; }
 TSV="$DIR/quality.tsv"
-printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\ttf\tslices\tsupersample\tfilter\n' > "$TSV"
+printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\tnlimit_mean\tnlimit_min\ttf\tslices\tsupersample\tfilter\n' > "$TSV"
 FAILED=0
 
 # run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
@@ -234,6 +238,23 @@ run_case() {
       row_fail="resampling limit failed"
     fi
   fi
+  local nlim_mean=nan nlim_min=nan
+  if [ -z "$row_fail" ]; then
+    local nd="$case_dir/novel_limit" nline
+    rm -rf "$nd"
+    if "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$nd" -n 0 -phases 8 -supersample "$SUPERSAMPLE" \
+         < "$case_dir/novel.json" >> "$log" 2>&1 &&
+       "$BAKE" truth "$vol" --tf "$tf" --views "$nd/key.json" "${truth_extra[@]}" --over 0,0,0 -o "$nd/key" >> "$log" 2>&1 &&
+       "$BAKE" truth "$vol" --tf "$tf" --views "$nd/shifted.json" "${truth_extra[@]}" --over 0,0,0 -o "$nd/shifted" >> "$log" 2>&1 &&
+       nline=$("$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$nd/key" "$nd/shifted" -phases 8 \
+                 -supersample "$SUPERSAMPLE" -filter "$FILTER" 2>> "$log"); then
+      echo "novel cameras: $nline" >> "$log"
+      nlim_mean=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$nline")
+      nlim_min=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$nline")
+    else
+      row_fail="resampling limit at the novel cameras failed"
+    fi
+  fi
   local line=""
   if [ -z "$row_fail" ]; then
     echo "\$ $PY $HERE/quality_metrics.py --label ${name}_s${s}_${kind} $case_dir/lf $case_dir/truth" >> "$log"
@@ -243,7 +264,7 @@ run_case() {
   fi
   if [ -n "$row_fail" ]; then
     echo "quality_runtime.sh: $name rings:6:$s $kind: $row_fail (see $log)" >&2
-    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t-\t-\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
     FAILED=1
     return
   fi
@@ -252,9 +273,9 @@ run_case() {
   pn=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$line")
   sm=$(sed -n 's/.*ssim_mean=\([^ ]*\).*/\1/p' <<< "$line")
   sn=$(sed -n 's/.*ssim_min=\([^ ]*\).*/\1/p' <<< "$line")
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
-    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
-  echo "   $line  limit=${lim_mean}/${lim_min}  bake=${bake_s}s asset=${size_mb}MB" >&2
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
+    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$nlim_mean" "$nlim_min" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
+  echo "   $line  limit=${lim_mean}/${lim_min} at the novel cameras ${nlim_mean}/${nlim_min}  bake=${bake_s}s asset=${size_mb}MB" >&2
   [ "$KEEP" = 1 ] || rm -f "$asset"
 }
 
@@ -275,5 +296,6 @@ fi
 echo
 column -t -s $'\t' "$TSV" 2>/dev/null || cat "$TSV"
 echo "(novel views: $NOVEL per row, ${SIZE}x${SIZE}, midway between 4 key views; key views ${KEY_SIZE}x${KEY_SIZE};"
-echo " PSNR in dB over black; limit: the resampling limit, bench/resampling_limit.py; table in $TSV)"
+echo " PSNR in dB over black; limit: the resampling limit at 6 key cameras, nlimit: at the novel cameras,"
+echo " bench/resampling_limit.py; table in $TSV)"
 exit $FAILED

@@ -3,17 +3,21 @@
 point-sampled ground truth, for one volume, TF and pair of resolutions (bench/quality_runtime.sh).
 
 usage:
-  resampling_limit.py cameras KEY_SIZE SIZE OUT_DIR [-n 6] [-supersample S] < inspect.json
-      From `ibvr-bake inspect --json ASSET` (stdin) picks n key cameras spread over the asset and
-      writes OUT_DIR/key.json (those cameras at (S * KEY_SIZE)^2) and OUT_DIR/shifted.json (the same
-      cameras at SIZE^2, turned by a sub-pixel phase: camera j by (fx, fy) SIZE-pixels right and up,
-      (fx, fy) = ((j + 0.5) / n, frac(0.5 + j * 0.618034)), a lattice that covers the phases evenly).
-  resampling_limit.py score KEY_SIZE SIZE KEY_TRUTH_DIR SHIFTED_TRUTH_DIR [-supersample S] [-filter F]
+  resampling_limit.py cameras KEY_SIZE SIZE OUT_DIR [-n 6] [-phases 1] [-supersample S] < CAMERAS
+      CAMERAS: `ibvr-bake inspect --json ASSET` (its "cameras") or a JSON list of cameras (a
+      novel.json of bench/quality_runtime.sh). Picks n cameras spread over them (-n 0: all of them)
+      and writes OUT_DIR/key.json (those cameras at (S * KEY_SIZE)^2) and OUT_DIR/shifted.json (the
+      same cameras at SIZE^2, each -phases times, turned by a sub-pixel phase: shifted camera j by
+      (fx, fy) SIZE-pixels right and up, (fx, fy) = ((j + 0.5) / m, frac(0.5 + j * 0.618034)) with
+      m = n * phases, a lattice that covers the phases evenly; shifted camera j is key camera j % n).
+  resampling_limit.py score KEY_SIZE SIZE KEY_TRUTH_DIR SHIFTED_TRUTH_DIR [-phases 1] [-supersample S]
+                            [-filter F] [-per-view]
       Box-filters each key-camera truth image S x S down to KEY_SIZE^2 (as `ibvr-bake bake
       --supersample S` does; S = 1: as rendered), looks it up with filter F (linear: bilinear, the
       default; cubic: Catmull-Rom, as IBVR_DRAW_CUBIC / `ibvr-render --filter cubic` do, clamped to
       [0, 1]) at the shifted cameras' pixel centres and prints "limit n=.. psnr_mean=.. psnr_min=.."
-      against the shifted truth.
+      against the shifted truth: per key camera the PSNR of its mean squared error over its phases,
+      then the mean and minimum over the cameras. -per-view prints each camera's line first.
 
 Why: a novel view midway between key views samples every key view between its texels. Even with
 perfect geometry (the same camera, turned by half a pixel) a bilinear lookup cannot recreate what a
@@ -38,13 +42,18 @@ def phase(j, n):
     return (j + 0.5) / n, (0.5 + j * 0.618034) % 1.0
 
 
-def cameras(key_size, size, out_dir, n, supersample=1):
-    cams = json.load(sys.stdin)["cameras"]
-    if not cams:
-        sys.exit("resampling_limit.py: asset has no cameras")
+def cameras(key_size, size, out_dir, n, supersample=1, phases=1):
+    cams = json.load(sys.stdin)
+    if isinstance(cams, dict):
+        cams = cams.get("cameras", [])
+    if not isinstance(cams, list) or not cams:
+        sys.exit("resampling_limit.py: no cameras on stdin")
+    if n <= 0:
+        n = len(cams)
     pick = [cams[(k * len(cams)) // n] for k in range(min(n, len(cams)))]
     key, shifted = [], []
-    for j, c in enumerate(pick):
+    for j in range(len(pick) * phases):
+        c = pick[j % len(pick)]
         base = {"eye": c["eye"], "at": c["at"], "up": c["up"]}
         e, a, up = (np.asarray(c[k], float) for k in ("eye", "at", "up"))
         f = a - e
@@ -61,12 +70,13 @@ def cameras(key_size, size, out_dir, n, supersample=1):
             pix = c["ortho_height"] / size
         k = dict(base, width=key_size * supersample, height=key_size * supersample)
         s = dict(base, width=size, height=size)
-        fx, fy = phase(j, len(pick))
+        fx, fy = phase(j, len(pick) * phases)
         shift = pix * (fx * right + fy * upv)
         s["at"] = (a + shift).tolist()  # perspective: a turn that moves the image by (fx, fy) pixels
         if "fov_deg" not in c:
             s["eye"] = (e + shift).tolist()  # orthographic: move eye and target alike
-        key.append(k)
+        if j < len(pick):
+            key.append(k)
         shifted.append(s)
     os.makedirs(out_dir, exist_ok=True)
     for name, v in (("key.json", key), ("shifted.json", shifted)):
@@ -124,28 +134,42 @@ def box_down(img, s):
     return img[:h * s, :w * s].reshape(h, s, w, s, img.shape[2]).mean(axis=(1, 3))
 
 
-def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear"):
+def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear", phases=1, per_view=False):
     i = np.arange(size, dtype=float)
-    names = []
-    while os.path.exists(os.path.join(key_dir, "view_%04d.png" % len(names))):
-        names.append("view_%04d.png" % len(names))
-    vals = []
-    for k, name in enumerate(names):
+
+    def count(folder):
+        k = 0
+        while os.path.exists(os.path.join(folder, "view_%04d.png" % k)):
+            k += 1
+        return k
+    n = count(key_dir)
+    if n == 0:
+        sys.exit("resampling_limit.py: no view_NNNN.png in %s" % key_dir)
+    if count(shifted_dir) < n * phases:
+        sys.exit("resampling_limit.py: %s holds fewer than %d x %d views" % (shifted_dir, n, phases))
+    keys = []
+    for k in range(n):
+        key = load(os.path.join(key_dir, "view_%04d.png" % k))
+        if key.shape[:2] != (key_size * supersample, key_size * supersample):
+            sys.exit("resampling_limit.py: view_%04d.png: unexpected key image size" % k)
+        keys.append(box_down(key, supersample))
+    mse = np.zeros(n)
+    for j in range(n * phases):
         # Output pixel centre (i + 0.5) / size, moved fx pixels right (+x) and fy up (-row), in key
         # texel coordinates (texel centre t at (t + 0.5) / key_size).
-        fx, fy = phase(k, len(names))
+        fx, fy = phase(j, n * phases)
         xs = (i + 0.5 + fx) / size * key_size - 0.5
         ys = (i + 0.5 - fy) / size * key_size - 0.5
-        key = load(os.path.join(key_dir, name))
-        ref = load(os.path.join(shifted_dir, name))
-        if key.shape[:2] != (key_size * supersample, key_size * supersample) or ref.shape[:2] != (size, size):
-            sys.exit("resampling_limit.py: %s: unexpected image sizes" % name)
-        key = box_down(key, supersample)
+        ref = load(os.path.join(shifted_dir, "view_%04d.png" % j))
+        if ref.shape[:2] != (size, size):
+            sys.exit("resampling_limit.py: view_%04d.png: unexpected shifted image size" % j)
+        key = keys[j % n]
         look = catmull_rom(key, ys, xs) if filt == "cubic" else bilinear(key, ys, xs)
-        mse = float(np.mean((look - ref) ** 2))
-        vals.append(math.inf if mse == 0 else 10.0 * math.log10(1.0 / mse))
-    if not vals:
-        sys.exit("resampling_limit.py: no view_NNNN.png in %s" % key_dir)
+        mse[j % n] += float(np.mean((look - ref) ** 2)) / phases
+    vals = [math.inf if m == 0 else 10.0 * math.log10(1.0 / m) for m in mse]
+    if per_view:
+        for k, v in enumerate(vals):
+            print("view_%04d psnr=%.4f" % (k, v))
     print("limit n=%d psnr_mean=%.4f psnr_min=%.4f" % (len(vals), float(np.mean(vals)), min(vals)))
 
 
@@ -159,6 +183,8 @@ def options(rest, allowed):
         if name not in allowed:
             sys.exit("resampling_limit.py: unknown option %s\n%s" % (rest[k], __doc__))
         out[name] = type(allowed[name])(rest[k + 1])
+    if out.get("phases", 1) < 1:
+        sys.exit("resampling_limit.py: -phases must be >= 1")
     if out.get("supersample", 1) < 1 or out.get("filter", "linear") not in ("linear", "cubic"):
         sys.exit("resampling_limit.py: -supersample must be >= 1, -filter linear or cubic")
     return out
@@ -167,11 +193,12 @@ def options(rest, allowed):
 def main():
     a = sys.argv[1:]
     if len(a) >= 4 and a[0] == "cameras":
-        o = options(a[4:], {"n": 6, "supersample": 1})
-        cameras(int(a[1]), int(a[2]), a[3], o["n"], o["supersample"])
+        o = options(a[4:], {"n": 6, "phases": 1, "supersample": 1})
+        cameras(int(a[1]), int(a[2]), a[3], o["n"], o["supersample"], o["phases"])
     elif len(a) >= 5 and a[0] == "score":
-        o = options(a[5:], {"supersample": 1, "filter": "linear"})
-        score(int(a[1]), int(a[2]), a[3], a[4], o["supersample"], o["filter"])
+        rest = [x for x in a[5:] if x != "-per-view"]
+        o = options(rest, {"phases": 1, "supersample": 1, "filter": "linear"})
+        score(int(a[1]), int(a[2]), a[3], a[4], o["supersample"], o["filter"], o["phases"], len(rest) < len(a) - 5)
     else:
         sys.exit(__doc__)
 
