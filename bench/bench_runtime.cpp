@@ -425,8 +425,8 @@ void BM_SteadyFrame(benchmark::State& state) {
     ibvr_renderer_destroy(r);
     ibvr_asset_destroy(asset);
 }
-// cubic: 1 draws with IBVR_DRAW_CUBIC (bicubic key-view lookups); views: views_per_vertex (3, the
-// default, or 4).
+// cubic: 1 draws with IBVR_DRAW_CUBIC (bicubic key-view lookups); views: views_per_vertex (3 or 4,
+// the default).
 BENCHMARK(BM_SteadyFrame)
     ->ArgNames({"size", "cap_MiB", "cubic", "views"})
     ->Args({512, 0, 0, 3})
@@ -436,6 +436,8 @@ BENCHMARK(BM_SteadyFrame)
     ->Args({512, 32, 0, 3})
     ->Args({512, 0, 0, 4})
     ->Args({1024, 0, 0, 4})
+    ->Args({512, 0, 1, 4})
+    ->Args({1024, 0, 1, 4})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0)
     ->UseRealTime();

@@ -473,7 +473,8 @@ void initSelection(ibvr_renderer* r, const ibvr_renderer_create_info& info) {
     HostVector<KeyCamera> cams(view_count, KeyCamera{}, HostAllocator<KeyCamera>(&r->host));
     for (uint32_t i = 0; i < view_count; ++i) makeKeyCamera(rd.cameras()[i], &cams[i]);  // validated at open
     UlrParams params;
-    params.k = info.views_per_vertex == 0 ? 3u : std::clamp<uint32_t>(info.views_per_vertex, 1, kMaxViewsPerVertex);
+    params.k = info.views_per_vertex == 0 ? kDefaultViewsPerVertex
+                                          : std::clamp<uint32_t>(info.views_per_vertex, 1, kMaxViewsPerVertex);
     params.resolution_weight =
         info.resolution_weight == 0 ? kDefaultResolutionWeight : std::max(info.resolution_weight, 0.0f);
     const float centre[3] = {(asset->bounds_min[0] + asset->bounds_max[0]) / 2,

@@ -26,7 +26,10 @@
 
 namespace ibvr::runtime {
 
-inline constexpr uint32_t kMaxViewsPerVertex = 4;  // 3 by default (ibvr.h, views_per_vertex)
+inline constexpr uint32_t kMaxViewsPerVertex = 4;
+// Views per vertex when the host leaves views_per_vertex 0 (ibvr.h): 4, the four key views around
+// an eye between them, blended evenly (docs/benchmarks.md, "Four views per vertex as the default").
+inline constexpr uint32_t kDefaultViewsPerVertex = 4;
 inline constexpr uint32_t kMaxViewsPerTriangle = 3 * kMaxViewsPerVertex;
 inline constexpr float kEpsilon = 1e-6f;
 inline constexpr float kFovMargin = 0.05f;  // outer 5% of the half-image
@@ -39,7 +42,7 @@ inline constexpr float kFovPenalty = 1.0f;  // radians at the image border
 inline constexpr float kDefaultResolutionWeight = 0.3f;
 
 struct UlrParams {
-    uint32_t k = 3;                                      // views blended per vertex, 1..kMaxViewsPerVertex
+    uint32_t k = kDefaultViewsPerVertex;                 // views blended per vertex, 1..kMaxViewsPerVertex
     float resolution_weight = kDefaultResolutionWeight;  // >= 0
 };
 

@@ -13,7 +13,7 @@ namespace ibvr::runtime {
 // by the smallest that holds its view count. Most triangles blend only their corners' common 3
 // views, some 4, few more, and llvmpipe interpolates every varying of every fragment whether the
 // shader reads it or not, so one 9-view program for all is much slower (docs/benchmarks.md,
-// "Programs by view count"). 9 is the most with the default 3 views per vertex, 12 with 4. The last
+// "Programs by view count"). 9 is the most with 3 views per vertex, 12 with 4 (the default). The last
 // bucket must be kMaxViewsPerTriangle.
 inline constexpr uint32_t kViewBuckets[] = {3, 4, 6, 9, kMaxViewsPerTriangle};
 inline constexpr uint32_t kBucketCount = uint32_t(sizeof(kViewBuckets) / sizeof(kViewBuckets[0]));

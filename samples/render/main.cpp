@@ -90,9 +90,9 @@ int main(int argc, char** argv) {
                    "key-view lookups: linear (bilinear) or cubic (Catmull-Rom bicubic, IBVR_DRAW_CUBIC)")
         ->check(CLI::IsMember({"linear", "cubic"}))
         ->capture_default_str();
-    app.add_option(
-           "--views-per-vertex", o.views_per_vertex,
-           "key views blended per proxy vertex, 1..4 (default 3; 4: the four around the eye, docs/benchmarks.md)")
+    app.add_option("--views-per-vertex", o.views_per_vertex,
+                   "key views blended per proxy vertex, 1..4 (default 4: the four around the eye; 3 is about 20 % "
+                   "faster, docs/benchmarks.md)")
         ->check(CLI::Range(1u, 4u));
     app.add_option("--resolution-weight", o.resolution_weight,
                    "ULR resolution penalty weight relative to the angle penalty in radians (default 0.3; "

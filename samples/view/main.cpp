@@ -63,8 +63,8 @@ int parseOptions(int argc, char** argv, Options* o, bool* done) {
     app.add_option("--gl", o->gl, "context: auto (GLES 3.0, else GL 3.3 core), es or core")->capture_default_str();
     app.add_option("--texture-cap-mb", o->texture_cap_mb, "GPU memory cap for key views in MB (0: all resident)");
     app.add_option("--views-per-vertex", o->views_per_vertex,
-                   "key views blended per proxy vertex, 1..4 (default 3; 4: the four around the eye, "
-                   "docs/benchmarks.md)")
+                   "key views blended per proxy vertex, 1..4 (default 4: the four around the eye; 3 is "
+                   "about 20 % faster, docs/benchmarks.md)")
         ->check(CLI::Range(1u, 4u));
     app.add_flag("--no-vsync", o->no_vsync, "do not wait for vertical sync");
     app.add_option("--clip", o->clips,

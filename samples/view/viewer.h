@@ -28,7 +28,7 @@ struct Options {
     std::string background = "0.1,0.1,0.12", screenshot;
     std::string gl = "auto";
     int texture_cap_mb = 0;
-    uint32_t views_per_vertex = 0;  // 0: the runtime's default (3)
+    uint32_t views_per_vertex = 0;  // 0: the runtime's default (4)
     bool no_vsync = false;
     std::vector<std::string> clips;
 };

@@ -38,10 +38,9 @@ export interface IbvrOpenOptions {
   /** Passed to the Emscripten module factory (e.g. locateFile to serve ibvr.wasm from elsewhere). */
   moduleOptions?: Record<string, unknown>;
   /**
-   * Key views blended per vertex, 1..4 (default 3, the runtime's). 4 blends the four key views
-   * around an eye between them evenly: sharper on translucent volumes, worse at the cut faces of CT
-   * scans, and about a quarter more work per frame (docs/benchmarks.md, "Four views per vertex").
-   * open() rejects any other value.
+   * Key views blended per vertex, 1..4 (default 4, the runtime's: the four key views around an eye
+   * between them, blended evenly). 3 is about a fifth less work per frame at lower quality
+   * (docs/benchmarks.md, "Four views per vertex as the default"). open() rejects any other value.
    */
   viewsPerVertex?: number;
 }

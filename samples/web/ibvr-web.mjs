@@ -18,7 +18,7 @@ export class IbvrViewer {
   // Opens `source` (a URL string or URL, or an ArrayBuffer holding a whole .olf) for drawing into
   // `canvas`. Rejects with an Error whose message names the asset and the problem.
   static async open(canvas, source, options = {}) {
-    const k = options.viewsPerVertex ?? 3;
+    const k = options.viewsPerVertex ?? 4;
     if (!Number.isInteger(k) || k < 1 || k > 4) throw new Error(`viewsPerVertex: an integer 1..4, not ${k}`);
     const v = new IbvrViewer(canvas, options);
     v._viewsPerVertex = k;
@@ -45,7 +45,7 @@ export class IbvrViewer {
     this._requests = 0;
     this._disposed = false;
     this.camera = { eye: [0, 0, 1], at: [0, 0, 0], up: [0, 0, 1], fov: 30 };
-    this._viewsPerVertex = 3;
+    this._viewsPerVertex = 4;
   }
   // The key views blended per vertex (the open option viewsPerVertex).
   get viewsPerVertex() { return this._viewsPerVertex; }

@@ -21,7 +21,7 @@ const triple = (name, fallback) => {
   if (v.length !== 3 || v.some((x) => !Number.isFinite(x))) throw new Error(`${name}: expected X,Y,Z, got "${s}"`);
   return v;
 };
-let size = [512, 512], background = [0, 0, 0], eyeParam, atParam, upParam, fovParam, filterParam, viewsParam = 3;
+let size = [512, 512], background = [0, 0, 0], eyeParam, atParam, upParam, fovParam, filterParam, viewsParam;  // undefined: the module's default
 try {
   const s = params.get('size');
   if (s !== null) {

@@ -122,7 +122,7 @@ EMSCRIPTEN_KEEPALIVE double ibvrw_prefix_needed(double have) {
 }
 
 // Opens the asset from the store and creates the renderer in a WebGL2 context on `canvas` (a CSS
-// selector), blending `views_per_vertex` key views per vertex (1..4; 0: the runtime's default, 3).
+// selector), blending `views_per_vertex` key views per vertex (1..4; 0: the runtime's default, 4).
 // 0 on success, else an ibvr_result (ibvrw_error says why).
 EMSCRIPTEN_KEEPALIVE int ibvrw_open(const char* name, const char* canvas, uint32_t views_per_vertex) {
     if (g.renderer) ibvr_renderer_destroy(g.renderer);

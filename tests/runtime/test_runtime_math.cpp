@@ -150,41 +150,46 @@ TEST(ViewSelector, PrunedSearchEqualsBruteForce) {
         cams.push_back(c);
     }
     const float centre[3] = {0, 0, 0};
-    ViewSelector sel;
-    sel.init(cams, centre, UlrParams{});
-    std::vector<uint64_t> vis(4);
-    std::vector<uint8_t> excluded(cams.size(), 0);
-    excluded[3] = 1;
-    for (int trial = 0; trial < 200; ++trial) {
-        Eye eye;
-        eye.ortho = trial % 5 == 0;
-        const float e[3] = {u(rng) * 8, u(rng) * 8, u(rng) * 8};
-        const float el = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-        for (int a = 0; a < 3; ++a) {
-            eye.pos[a] = e[a];
-            eye.to_viewer[a] = e[a] / el;
-        }
-        sel.beginFrame(eye);
-        for (auto& w : vis) w = (uint64_t(rng()) << 32) | rng();
-        const float p[3] = {u(rng), u(rng), u(rng)};
-        uint32_t views[3], bviews[3];
-        float w[3], bw[3];
-        const uint32_t n = sel.select(p, vis.data(), excluded.data(), views, w);
-        // Brute force.
-        std::vector<Candidate> all;
-        for (uint32_t v = 0; v < cams.size(); ++v) {
-            float pen;
-            if (!((vis[v >> 6] >> (v & 63)) & 1) || excluded[v]) continue;
-            if (ulrPenalty(cams[v], p, eye, sel.params(), &pen)) all.push_back({v, pen});
-        }
-        std::sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
-            return a.penalty < b.penalty || (a.penalty == b.penalty && a.view < b.view);
-        });
-        const uint32_t bn = ulrBlendWeights(all.data(), uint32_t(std::min<size_t>(all.size(), 4)), 3, bviews, bw);
-        ASSERT_EQ(n, bn) << "trial " << trial;
-        for (uint32_t i = 0; i < n; ++i) {
-            EXPECT_EQ(views[i], bviews[i]) << "trial " << trial;
-            EXPECT_FLOAT_EQ(w[i], bw[i]) << "trial " << trial;
+    for (uint32_t k : {3u, 4u}) {
+        UlrParams params;
+        params.k = k;
+        ViewSelector sel;
+        sel.init(cams, centre, params);
+        std::vector<uint64_t> vis(4);
+        std::vector<uint8_t> excluded(cams.size(), 0);
+        excluded[3] = 1;
+        for (int trial = 0; trial < 200; ++trial) {
+            Eye eye;
+            eye.ortho = trial % 5 == 0;
+            const float e[3] = {u(rng) * 8, u(rng) * 8, u(rng) * 8};
+            const float el = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+            for (int a = 0; a < 3; ++a) {
+                eye.pos[a] = e[a];
+                eye.to_viewer[a] = e[a] / el;
+            }
+            sel.beginFrame(eye);
+            for (auto& w : vis) w = (uint64_t(rng()) << 32) | rng();
+            const float p[3] = {u(rng), u(rng), u(rng)};
+            uint32_t views[kMaxViewsPerVertex], bviews[kMaxViewsPerVertex];
+            float w[kMaxViewsPerVertex], bw[kMaxViewsPerVertex];
+            const uint32_t n = sel.select(p, vis.data(), excluded.data(), views, w);
+            // Brute force: the k + 1 best (the last one is the threshold).
+            std::vector<Candidate> all;
+            for (uint32_t v = 0; v < cams.size(); ++v) {
+                float pen;
+                if (!((vis[v >> 6] >> (v & 63)) & 1) || excluded[v]) continue;
+                if (ulrPenalty(cams[v], p, eye, sel.params(), &pen)) all.push_back({v, pen});
+            }
+            std::sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
+                return a.penalty < b.penalty || (a.penalty == b.penalty && a.view < b.view);
+            });
+            const uint32_t bn =
+                ulrBlendWeights(all.data(), uint32_t(std::min<size_t>(all.size(), k + 1)), k, bviews, bw);
+            ASSERT_EQ(n, bn) << "k " << k << ", trial " << trial;
+            for (uint32_t i = 0; i < n; ++i) {
+                EXPECT_EQ(views[i], bviews[i]) << "k " << k << ", trial " << trial;
+                EXPECT_FLOAT_EQ(w[i], bw[i]) << "k " << k << ", trial " << trial;
+            }
         }
     }
 }

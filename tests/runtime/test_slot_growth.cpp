@@ -105,8 +105,12 @@ void expectGrowthMatchesAllocateAll(const ibvr::formats::AssetData& data, const 
     ASSERT_TRUE(asset);
     ibvr_asset_info ai{};
     ASSERT_EQ(ibvr_asset_get_info(asset.get(), &ai), IBVR_SUCCESS);
-    const ibvr_renderer_create_info all_info = allocateAllInfo();
-    RendererPtr lazy = makeRenderer(asset.get(), lazy_info);
+    // 3 views per vertex: with 4, the orbit below touches 54 of the cone's 60 views, and the last
+    // growth by half fills all 60, so the test could not tell lazy slots from eager ones.
+    ibvr_renderer_create_info all_info = allocateAllInfo(), lazy_copy{};
+    if (lazy_info) lazy_copy = *lazy_info;
+    all_info.views_per_vertex = lazy_copy.views_per_vertex = 3;
+    RendererPtr lazy = makeRenderer(asset.get(), &lazy_copy);
     RendererPtr all = makeRenderer(asset.get(), &all_info);
     ASSERT_TRUE(lazy && all);
     HostScene scene(orbitEye(0));
@@ -145,7 +149,7 @@ void expectGrowthMatchesAllocateAll(const ibvr::formats::AssetData& data, const 
     }
     EXPECT_GE(growths_with_copies, 2u) << "the orbit should make filled arrays grow";
     // Memory follows the views the frames made resident, not the asset's 60.
-    EXPECT_LT(last_slots, 60u);
+    EXPECT_LT(last_slots, 60u) << last_resident << " resident";
     EXPECT_LE(last_slots, last_resident * 3 / 2 + 2);
 }
 

@@ -12,9 +12,10 @@
 #     draws the same image;
 #   - filter=cubic matches ibvr-render --filter cubic (>= 40 dB, and closer than the bilinear
 #     image), and an unknown filter is `ibvr: error` naming the parameter;
-#   - views-per-vertex=4, at an eye midway between four key views, matches ibvr-render
-#     --views-per-vertex 4 (>= 40 dB, and at least 1 dB closer than the 3-view image), and
-#     views-per-vertex=5 is `ibvr: error` naming the parameter;
+#   - at an eye midway between four key views, views-per-vertex=3 matches ibvr-render
+#     --views-per-vertex 3 and no parameter matches --views-per-vertex 4, the default (each >= 40 dB,
+#     and at least 1 dB closer than the other blend's image), and views-per-vertex=5 is
+#     `ibvr: error` naming the parameter;
 #   - the npm package holds the module, its types and the runtime, under 500 KiB gzipped;
 #   - no page errors, no hangs (each page gets 120 s).
 # Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
@@ -132,18 +133,20 @@ else:
 c = r["bad_filter"]
 if c["title"] != "ibvr: error" or "filter" not in c["message"]:
     bad.append(f"bad_filter: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming filter)")
-# views-per-vertex=4: ibvr-render --views-per-vertex 4's image, clearly closer to it than to the
-# 3-view one (a page that ignored the parameter would draw the 3-view blend); 5 is an error.
-c = r["views4"]
-if c["title"] != "ibvr: ready":
-    bad.append(f"views4: title {c['title']!r}, message {c['message']!r}")
-else:
-    ref_k3 = np.asarray(Image.open(f"{work}/ref_k3.png").convert("RGB")).astype(float)
-    ref_k4 = np.asarray(Image.open(f"{work}/ref_k4.png").convert("RGB")).astype(float)
-    p4, p3 = psnr("views4", ref_k4), psnr("views4", ref_k3)
-    print(f"web test: views4: PSNR against ibvr-render --views-per-vertex 4 {p4:.2f} dB, against 3 views {p3:.2f} dB")
-    if p4 < 40 or p4 < p3 + 1:
-        bad.append(f"views4: PSNR {p4:.2f} dB against ibvr-render --views-per-vertex 4 (want >= 40 and >= {p3 + 1:.2f})")
+# At the 4-view eye: views-per-vertex=3 draws ibvr-render --views-per-vertex 3's image and no
+# parameter the default 4-view one, each clearly closer to its own than to the other (a page that
+# ignored the parameter, or had a default of its own, would draw the other blend); 5 is an error.
+ref_k3 = np.asarray(Image.open(f"{work}/ref_k3.png").convert("RGB")).astype(float)
+ref_k4 = np.asarray(Image.open(f"{work}/ref_k4.png").convert("RGB")).astype(float)
+for name, own, other, k, j in (("views3", ref_k3, ref_k4, 3, 4), ("views_default", ref_k4, ref_k3, 4, 3)):
+    c = r[name]
+    if c["title"] != "ibvr: ready":
+        bad.append(f"{name}: title {c['title']!r}, message {c['message']!r}")
+        continue
+    p_own, p_other = psnr(name, own), psnr(name, other)
+    print(f"web test: {name}: PSNR against ibvr-render --views-per-vertex {k} {p_own:.2f} dB, against {j} views {p_other:.2f} dB")
+    if p_own < 40 or p_own < p_other + 1:
+        bad.append(f"{name}: PSNR {p_own:.2f} dB against ibvr-render --views-per-vertex {k} (want >= 40 and >= {p_other + 1:.2f})")
 c = r["bad_views"]
 if c["title"] != "ibvr: error" or "views-per-vertex" not in c["message"]:
     bad.append(f"bad_views: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming views-per-vertex)")

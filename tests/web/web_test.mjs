@@ -3,7 +3,7 @@
 // and writes what it saw as JSON: per case the page title, message, stats line, the bytes fetched
 // before the first complete frame, and the canvas as a PNG. run.sh checks the results.
 //   node web_test.mjs OUT_DIR RANGE_PORT NORANGE_PORT QUERY QUERY_4VIEWS [FPS_QUERY]
-// (QUERY_4VIEWS: the camera of the views-per-vertex=4 case)
+// (QUERY_4VIEWS: the camera of the views-per-vertex cases)
 import { chromium } from 'playwright-core';
 import fs from 'fs';
 
@@ -55,7 +55,8 @@ await run('missing', rangePort, query.replace(/asset=[^&]*/, 'asset=no-such-file
 await run('embed', rangePort, query, { html: 'embed.html', canvasId: 'app-canvas' });
 await run('cubic', rangePort, query + '&filter=cubic');
 await run('bad_filter', rangePort, query + '&filter=nearest', { pixels: false });
-await run('views4', rangePort, query4 + '&views-per-vertex=4');
+await run('views3', rangePort, query4 + '&views-per-vertex=3');
+await run('views_default', rangePort, query4);
 await run('bad_views', rangePort, query + '&views-per-vertex=5', { pixels: false });
 if (fpsQuery) await run('fps', rangePort, fpsQuery, { pixels: false, fps: true });
 await browser.close();

@@ -331,10 +331,10 @@ typedef struct ibvr_renderer_create_info {
     /* Views predicted next (closest to the eye after those in use) decoded per draw into free or
      * least recently used slots. 0: default (2); negative: no prefetching. */
     int32_t prefetch_per_draw;
-    /* Views blended per vertex, k in [1, 4]. 0: 3. Anything above 4 is IBVR_ERROR_INVALID_ARGUMENT.
-     * 4 blends the four key views around an eye between them evenly (sharper on translucent
-     * volumes, worse at the cut faces of CT scans, about 20-30 % more time per frame;
-     * docs/benchmarks.md, "Four views per vertex"). */
+    /* Views blended per vertex, k in [1, 4]. 0: 4, the four key views around an eye between them,
+     * blended evenly. Anything above 4 is IBVR_ERROR_INVALID_ARGUMENT. 3 costs about 20 % less
+     * time per frame and blurs less between views, at lower quality (docs/benchmarks.md, "Four
+     * views per vertex as the default"; until 2026-12-24, 0 meant 3). */
     uint32_t views_per_vertex;
     /* ULR resolution penalty weight, relative to the angle penalty in radians. 0: 0.3
      * (docs/benchmarks.md, "Blending weights"); negative: 0. */
