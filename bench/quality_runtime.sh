@@ -27,6 +27,10 @@
 #     up at 8 sub-pixel phases; per camera the PSNR of the mean error over its phases): the limit of
 #     exactly the views the row scores, which can lie well below the key cameras' one where a novel
 #     view sees an edge-on face; columns nlimit_mean / nlimit_min.
+#   the antialiased truth: truth at the novel cameras at 4x the size, box-filtered 4 x 4 down
+#     (resampling_limit.py antialias). Columns aa_mean / aa_min: the light field against it;
+#     aa_ceil_mean / aa_ceil_min: it against the point-sampled truth, what an ideal antialiased
+#     renderer would score there (the point-sampled truth of a steep TF on coarse voxels aliases).
 # The proxy comparison (-proxy-case, default ct_head at 4 degrees) adds, for the same volume and
 # spacing, the wrapped isosurface (--proxy iso) and the default proxy clipped (--clip 0,1,0,0 in
 # BOTH bake and truth: the half y >= 0 is kept). The main sweep's rows are "sphere", the bake's
@@ -164,7 +168,7 @@ with open(out, "w") as f:
 
 now() { date +%s.%N; }
 TSV="$DIR/quality.tsv"
-printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\tnlimit_mean\tnlimit_min\ttf\tslices\tsupersample\tfilter\n' > "$TSV"
+printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\tnlimit_mean\tnlimit_min\taa_mean\taa_min\taa_ceil_mean\taa_ceil_min\ttf\tslices\tsupersample\tfilter\n' > "$TSV"
 FAILED=0
 
 # run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
@@ -255,6 +259,30 @@ run_case() {
       row_fail="resampling limit at the novel cameras failed"
     fi
   fi
+  local aa_mean=nan aa_min=nan aac_mean=nan aac_min=nan
+  if [ -z "$row_fail" ]; then
+    local ad="$case_dir/antialiased" aline acline
+    rm -rf "$ad"
+    mkdir -p "$ad"
+    if "$PY" -c 'import json, sys
+n = json.load(open(sys.argv[1]))
+for c in n:
+    c["width"], c["height"] = 4 * c["width"], 4 * c["height"]
+json.dump(n, open(sys.argv[2], "w"), indent=1)' "$case_dir/novel.json" "$ad/novel_x4.json" >> "$log" 2>&1 &&
+       "$BAKE" truth "$vol" --tf "$tf" --views "$ad/novel_x4.json" "${truth_extra[@]}" --over 0,0,0 -o "$ad/x4" >> "$log" 2>&1 &&
+       "$PY" "$HERE/resampling_limit.py" antialias 4 "$ad/x4" "$ad/truth" >> "$log" 2>&1 &&
+       aline=$("$PY" "$HERE/quality_metrics.py" --quiet "$case_dir/lf" "$ad/truth" 2>> "$log") &&
+       acline=$("$PY" "$HERE/quality_metrics.py" --quiet "$ad/truth" "$case_dir/truth" 2>> "$log"); then
+      echo "against the antialiased truth: $aline; the antialiased truth against the truth: $acline" >> "$log"
+      aa_mean=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$aline")
+      aa_min=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$aline")
+      aac_mean=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$acline")
+      aac_min=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$acline")
+      rm -rf "$ad/x4"
+    else
+      row_fail="antialiased truth failed"
+    fi
+  fi
   local line=""
   if [ -z "$row_fail" ]; then
     echo "\$ $PY $HERE/quality_metrics.py --label ${name}_s${s}_${kind} $case_dir/lf $case_dir/truth" >> "$log"
@@ -264,7 +292,7 @@ run_case() {
   fi
   if [ -n "$row_fail" ]; then
     echo "quality_runtime.sh: $name rings:6:$s $kind: $row_fail (see $log)" >&2
-    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t-\t-\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\tFAILED\t%s\t-\t-\t-\t-\t-\t-\t-\t-\t-\t-\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" "$size_mb" "$log" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
     FAILED=1
     return
   fi
@@ -273,9 +301,9 @@ run_case() {
   pn=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$line")
   sm=$(sed -n 's/.*ssim_mean=\([^ ]*\).*/\1/p' <<< "$line")
   sn=$(sed -n 's/.*ssim_min=\([^ ]*\).*/\1/p' <<< "$line")
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
-    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$nlim_mean" "$nlim_min" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
-  echo "   $line  limit=${lim_mean}/${lim_min} at the novel cameras ${nlim_mean}/${nlim_min}  bake=${bake_s}s asset=${size_mb}MB" >&2
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$s" "$kind" "$KEY_SIZE" "$views" "$bake_s" \
+    "$size_mb" "$pm" "$pn" "$sm" "$sn" "$lim_mean" "$lim_min" "$nlim_mean" "$nlim_min" "$aa_mean" "$aa_min" "$aac_mean" "$aac_min" "$tf" "$SLICES" "$SUPERSAMPLE" "$FILTER" >> "$TSV"
+  echo "   $line  limit=${lim_mean}/${lim_min} at the novel cameras ${nlim_mean}/${nlim_min}; against the antialiased truth ${aa_mean}/${aa_min} (its ceiling ${aac_mean}/${aac_min})  bake=${bake_s}s asset=${size_mb}MB" >&2
   [ "$KEEP" = 1 ] || rm -f "$asset"
 }
 
@@ -297,5 +325,6 @@ echo
 column -t -s $'\t' "$TSV" 2>/dev/null || cat "$TSV"
 echo "(novel views: $NOVEL per row, ${SIZE}x${SIZE}, midway between 4 key views; key views ${KEY_SIZE}x${KEY_SIZE};"
 echo " PSNR in dB over black; limit: the resampling limit at 6 key cameras, nlimit: at the novel cameras,"
-echo " bench/resampling_limit.py; table in $TSV)"
+echo " bench/resampling_limit.py; aa: against the truth antialiased 4 x 4, aa_ceil: that truth against the"
+echo " point-sampled one; table in $TSV)"
 exit $FAILED

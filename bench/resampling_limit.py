@@ -18,6 +18,11 @@ usage:
       [0, 1]) at the shifted cameras' pixel centres and prints "limit n=.. psnr_mean=.. psnr_min=.."
       against the shifted truth: per key camera the PSNR of its mean squared error over its phases,
       then the mean and minimum over the cameras. -per-view prints each camera's line first.
+  resampling_limit.py antialias S IN_DIR OUT_DIR
+      Box-filters every view_NNNN.png of IN_DIR (a truth rendered at S times the size) S x S down
+      and writes it to OUT_DIR as 8-bit RGB over black: the antialiased truth. Scored against the
+      point-sampled truth (bench/quality_metrics.py) it is what an ideal antialiased renderer
+      would score; bench/quality_runtime.sh reports it and the light field against it.
 
 Why: a novel view midway between key views samples every key view between its texels. Even with
 perfect geometry (the same camera, turned by half a pixel) a bilinear lookup cannot recreate what a
@@ -173,6 +178,20 @@ def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear", ph
     print("limit n=%d psnr_mean=%.4f psnr_min=%.4f" % (len(vals), float(np.mean(vals)), min(vals)))
 
 
+def antialias(s, in_dir, out_dir):
+    os.makedirs(out_dir, exist_ok=True)
+    k = 0
+    while os.path.exists(os.path.join(in_dir, "view_%04d.png" % k)):
+        img = load(os.path.join(in_dir, "view_%04d.png" % k))
+        if img.shape[0] % s or img.shape[1] % s:
+            sys.exit("resampling_limit.py: view_%04d.png: %dx%d is not a multiple of %d" % (k, img.shape[1], img.shape[0], s))
+        out = np.clip(np.rint(box_down(img, s) * 255.0), 0, 255).astype(np.uint8)
+        Image.fromarray(out, "RGB").save(os.path.join(out_dir, "view_%04d.png" % k))
+        k += 1
+    if k == 0:
+        sys.exit("resampling_limit.py: no view_NNNN.png in %s" % in_dir)
+
+
 def options(rest, allowed):
     """-name value pairs, each name in allowed (a dict of defaults, converted by their type)."""
     out = dict(allowed)
@@ -199,6 +218,8 @@ def main():
         rest = [x for x in a[5:] if x != "-per-view"]
         o = options(rest, {"phases": 1, "supersample": 1, "filter": "linear"})
         score(int(a[1]), int(a[2]), a[3], a[4], o["supersample"], o["filter"], o["phases"], len(rest) < len(a) - 5)
+    elif len(a) == 4 and a[0] == "antialias" and a[1].isdigit() and int(a[1]) >= 1:
+        antialias(int(a[1]), a[2], a[3])
     else:
         sys.exit(__doc__)
 
