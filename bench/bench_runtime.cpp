@@ -399,13 +399,13 @@ void BM_SteadyFrame(benchmark::State& state) {
     double az = 10;
     for (int i = 0; i < 30; ++i) {  // warm up: views around the start resident (and the programs built)
         ibvr_view v = viewAt(asset, 3, az, size);
-        v.flags |= state.range(2) ? IBVR_DRAW_CUBIC : 0u;
+        v.flags |= (state.range(2) ? IBVR_DRAW_CUBIC : 0u) | (state.range(4) ? 0u : IBVR_DRAW_NO_MINIFY);
         fb.bind();
         ibvr_renderer_draw(r, &v);
     }
     glFinish();
     uint64_t tris = 0, uploads = 0;
-    const uint32_t filter = state.range(2) ? IBVR_DRAW_CUBIC : 0u;
+    const uint32_t filter = (state.range(2) ? IBVR_DRAW_CUBIC : 0u) | (state.range(4) ? 0u : IBVR_DRAW_NO_MINIFY);
     for (auto _ : state) {
         az += 0.25;
         ibvr_view v = viewAt(asset, 3, az, size);
@@ -426,18 +426,20 @@ void BM_SteadyFrame(benchmark::State& state) {
     ibvr_asset_destroy(asset);
 }
 // cubic: 1 draws with IBVR_DRAW_CUBIC (bicubic key-view lookups); views: views_per_vertex (3 or 4,
-// the default).
+// the default); minify: 0 draws with IBVR_DRAW_NO_MINIFY (one tap where the key views are minified,
+// which at the default framing they are not: IBVR_BENCH_ZOOM=4 at 512^2 makes a pixel 2 texels).
 BENCHMARK(BM_SteadyFrame)
-    ->ArgNames({"size", "cap_MiB", "cubic", "views"})
-    ->Args({512, 0, 0, 3})
-    ->Args({512, 0, 1, 3})
-    ->Args({1024, 0, 0, 3})
-    ->Args({1024, 0, 1, 3})
-    ->Args({512, 32, 0, 3})
-    ->Args({512, 0, 0, 4})
-    ->Args({1024, 0, 0, 4})
-    ->Args({512, 0, 1, 4})
-    ->Args({1024, 0, 1, 4})
+    ->ArgNames({"size", "cap_MiB", "cubic", "views", "minify"})
+    ->Args({512, 0, 0, 3, 1})
+    ->Args({512, 0, 1, 3, 1})
+    ->Args({1024, 0, 0, 3, 1})
+    ->Args({1024, 0, 1, 3, 1})
+    ->Args({512, 32, 0, 3, 1})
+    ->Args({512, 0, 0, 4, 1})
+    ->Args({1024, 0, 0, 4, 1})
+    ->Args({512, 0, 1, 4, 1})
+    ->Args({1024, 0, 1, 4, 1})
+    ->Args({512, 0, 0, 4, 0})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0)
     ->UseRealTime();

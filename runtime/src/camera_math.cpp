@@ -128,6 +128,30 @@ bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out)
     return true;
 }
 
+double keyTexelSize(const formats::Camera& camera, const float point[3]) {
+    if (!formats::cameraProblem(camera).empty()) return 0;
+    const formats::CameraFrame f = formats::cameraFrame(camera);
+    double z = 1;
+    if (!f.ortho) {
+        z = 0;
+        for (int i = 0; i < 3; ++i) z += (double(point[i]) - f.eye[i]) * f.n[i];
+        if (!(z > 0)) return 0;
+    }
+    return 2.0 * f.half_h * z / double(camera.height);
+}
+
+double pixelSizeAt(const float view[16], const float projection[16], int32_t w, int32_t h, const float point[3]) {
+    if (w <= 0 || h <= 0) return 0;
+    const glm::dmat4 v = glm::dmat4(glm::make_mat4(view)), p = glm::dmat4(glm::make_mat4(projection));
+    const glm::dvec4 clip = p * (v * glm::dvec4(point[0], point[1], point[2], 1.0));
+    // NDC spans 2 over the viewport: a pixel is 2 / w of x_ndc = P00 x_view / w_clip (P01 and P02
+    // are 0 for the projections hosts use; their row length covers a skewed one), likewise in y.
+    const double sx = std::sqrt(p[0][0] * p[0][0] + p[1][0] * p[1][0] + p[2][0] * p[2][0]);
+    const double sy = std::sqrt(p[0][1] * p[0][1] + p[1][1] * p[1][1] + p[2][1] * p[2][1]);
+    if (!(clip.w > 0) || !(sx > 0) || !(sy > 0) || !std::isfinite(clip.w)) return 0;
+    return std::min(2.0 * clip.w / (sx * double(w)), 2.0 * clip.w / (sy * double(h)));
+}
+
 void eyeHomogeneous(const Eye& eye, double out[4]) {
     out[0] = eye.ortho ? eye.to_viewer[0] : eye.pos[0];
     out[1] = eye.ortho ? eye.to_viewer[1] : eye.pos[1];

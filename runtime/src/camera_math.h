@@ -27,6 +27,17 @@ bool keyDepthRow(const formats::Camera& camera, float row[4]);
 // viewer. False for a singular view matrix or a degenerate projection.
 bool eyeFromMatrices(const float view[16], const float projection[16], Eye* out);
 
+// The world size of one texel of key camera `camera` at `point` (its height over its image rows at
+// the point's depth along N; orthographic: the window height over the rows). 0 where the point is
+// not in front of the camera or the camera is degenerate.
+double keyTexelSize(const formats::Camera& camera, const float point[3]);
+
+// The world size of one pixel of a w x h viewport at `point` for the host's view and projection
+// (column-major): the smaller of a pixel's width and height there, so that a footprint filter
+// blurs no more than the finer axis asks. 0 where the point is not in front of the eye (clip
+// w <= 0) or the projection is degenerate.
+double pixelSizeAt(const float view[16], const float projection[16], int32_t w, int32_t h, const float point[3]);
+
 // The eye in homogeneous form: (pos, 1) for a point, (to_viewer, 0) for an orthographic eye. The
 // side of a plane (a, b, c, d) the eye is on is the sign of the dot product.
 void eyeHomogeneous(const Eye& eye, double out[4]);

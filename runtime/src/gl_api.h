@@ -67,6 +67,7 @@ namespace ibvr::runtime {
     X(PFNGLTEXPARAMETERIPROC, glTexParameteri)                     \
     X(PFNGLTEXSUBIMAGE2DPROC, glTexSubImage2D)                     \
     X(PFNGLTEXSUBIMAGE3DPROC, glTexSubImage3D)                     \
+    X(PFNGLUNIFORM1FPROC, glUniform1f)                             \
     X(PFNGLUNIFORM1IPROC, glUniform1i)                             \
     X(PFNGLUNIFORM2IPROC, glUniform2i)                             \
     X(PFNGLUNIFORM4FPROC, glUniform4f)                             \

@@ -101,6 +101,10 @@ struct ibvr_renderer {
     FrameBuilder builder;
     uint64_t frame = 0;              // draws with a valid view so far
     uint32_t slot_size_version = 0;  // of the slot size the programs' uniforms hold
+    // The key views' texel size at the asset's centre (the median over its key cameras; world
+    // units), against which a frame's pixel size tells whether the key views are minified.
+    double key_texel = 0;
+    float footprint = 0;  // this frame's footprint taps' offset in key texels (u_footprint); 0: not minified
     bool logged_bsp_problem = false;
 
     // GL objects.
@@ -219,6 +223,7 @@ void ibvr_renderer::drawRun(const DrawProgram& pr, uint32_t bucket, const float 
     if (end == first) return;
     gl.glUseProgram(pr.id);
     gl.glUniformMatrix4fv(pr.mvp, 1, GL_FALSE, mvp);
+    if (pr.footprint >= 0) gl.glUniform1f(pr.footprint, footprint);
     if (depth_corrected) {
         if (eye.ortho)
             gl.glUniform4f(pr.eye, eye.to_viewer[0], eye.to_viewer[1], eye.to_viewer[2], 0.0f);
@@ -278,14 +283,25 @@ std::string ibvr_renderer::drawCorners(const ibvr_view& v, const Eye& eye, const
         gl.glViewport(vp[0], vp[1], vp[2], vp[3]);
     }
     const bool depth_corrected = residency.depthsTexture() && !(v.flags & IBVR_DRAW_NO_DEPTH_CORRECTION);
-    const bool cubic = (v.flags & IBVR_DRAW_CUBIC) != 0;
-    if (cubic && !programs.cubic_plain[0].id) {
-        const std::string err = programs.buildCubic(gl, gles, asset->depth_planes);
+    // Minified key views (a pixel covers more than kMinifyFrom key texels at the asset's centre):
+    // the footprint filter, whatever IBVR_DRAW_CUBIC asks, unless the host turned it off.
+    const float centre[3] = {(asset->bounds_min[0] + asset->bounds_max[0]) / 2,
+                             (asset->bounds_min[1] + asset->bounds_max[1]) / 2,
+                             (asset->bounds_min[2] + asset->bounds_max[2]) / 2};
+    const double texels_per_pixel =
+        key_texel > 0 ? pixelSizeAt(v.view, v.projection, vp[2], vp[3], centre) / key_texel : 0;
+    const bool minify = !(v.flags & IBVR_DRAW_NO_MINIFY) && texels_per_pixel > kMinifyFrom;
+    footprint = minify ? kFootprintTaps * float(std::min(texels_per_pixel, double(kMaxFootprint))) : 0.0f;
+    const bool cubic = !minify && (v.flags & IBVR_DRAW_CUBIC) != 0;
+    if ((cubic && !programs.cubic_plain[0].id) || (minify && !programs.minify_plain[0].id)) {
+        const std::string err = cubic ? programs.buildCubic(gl, gles, asset->depth_planes)
+                                      : programs.buildMinify(gl, gles, asset->depth_planes);
         if (!err.empty()) return err;
         programs.setConstantUniforms(gl, residency.rowsPerPart(), residency.slotWidth(), residency.slotHeight());
     }
-    const DrawProgram* kind = cubic ? (depth_corrected ? programs.cubic_depth : programs.cubic_plain)
-                                    : (depth_corrected ? programs.depth : programs.plain);
+    const DrawProgram* kind = minify  ? (depth_corrected ? programs.minify_depth : programs.minify_plain)
+                              : cubic ? (depth_corrected ? programs.cubic_depth : programs.cubic_plain)
+                                      : (depth_corrected ? programs.depth : programs.plain);
     if (depth_corrected) {
         residency.uploadEyeTexels(eye);
         gl.glActiveTexture(GL_TEXTURE2);
@@ -482,6 +498,14 @@ void initSelection(ibvr_renderer* r, const ibvr_renderer_create_info& info) {
                              (asset->bounds_min[2] + asset->bounds_max[2]) / 2};
     r->selector.init(std::move(cams), centre, params);
     r->builder.init(rd.proxy(), view_count);
+    HostVector<double> texels(HostAllocator<double>(&r->host));
+    texels.reserve(view_count);
+    for (const formats::Camera& c : rd.cameras())
+        if (const double t = keyTexelSize(c, centre); t > 0) texels.push_back(t);
+    if (!texels.empty()) {
+        std::nth_element(texels.begin(), texels.begin() + texels.size() / 2, texels.end());
+        r->key_texel = texels[texels.size() / 2];
+    }
 }
 
 // The programs, the corners' vertex array and the residency textures, with the host's bindings

@@ -83,8 +83,19 @@ float wsum;
 // non-negative), the four corner taps of the 3 x 3 left out and the rest renormalised (the corners'
 // weights sum to 0.25 fx (1 - fx) fy (1 - fy), at most 1/64; nine taps measured no better and 12 %
 // slower, docs/benchmarks.md). The result is clamped back to a valid premultiplied colour
-// (0 <= rgb <= a <= 1): the negative lobes may overshoot at edges.
-#ifdef CUBIC
+// (0 <= rgb <= a <= 1): the negative lobes may overshoot at edges. With MINIFY (a key texel smaller
+// than a pixel) the mean of four bilinear taps u_footprint texels from uv along each axis of the key
+// view: a box over the pixel's footprint there (the key and novel views see the surface from a few
+// degrees apart, so its footprint is close to an axis-aligned square of u_footprint * 4 texels).
+#if defined(MINIFY)
+uniform float u_footprint;
+vec4 lookupFootprint(vec2 uv, float layer) {
+    vec2 d = vec2(u_footprint) / vec2(textureSize(u_views, 0).xy);
+    return 0.25 * (texture(u_views, vec3(uv - d, layer)) + texture(u_views, vec3(uv + vec2(d.x, -d.y), layer)) +
+                   texture(u_views, vec3(uv + vec2(-d.x, d.y), layer)) + texture(u_views, vec3(uv + d, layer)));
+}
+#define LOOKUP(uv, layer) lookupFootprint(uv, layer)
+#elif defined(CUBIC)
 vec4 lookupCubic(vec2 uv, float layer) {
     vec2 size = vec2(textureSize(u_views, 0).xy);
     vec2 p = uv * size;
@@ -285,7 +296,7 @@ std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const c
     return {};
 }
 
-std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, bool cubic, uint32_t max_views,
+std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, LookupFilter filter, uint32_t max_views,
                              DrawProgram* out) {
     // In a fixed buffer: creating a renderer allocates nothing outside the host's allocator.
     char defines[1024];
@@ -296,10 +307,18 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, b
     for (uint32_t k = 1; k < max_views; ++k)
         at += std::snprintf(defines + at, sizeof defines - size_t(at), " if (v_count > %u) addView(v_h[%u], s[%u]);", k,
                             k, k);
-    std::snprintf(defines + at, sizeof defines - size_t(at), "\n%s", cubic ? "#define CUBIC\n" : "");
+    std::snprintf(defines + at, sizeof defines - size_t(at), "\n%s",
+                  filter == LookupFilter::Cubic    ? "#define CUBIC\n"
+                  : filter == LookupFilter::Minify ? "#define MINIFY\n"
+                                                   : "");
     const char* fs = depth_corrected ? kDepthFragmentShader : kFragmentShader;
     std::string err = linkProgram(gl, gles, defines, kVertexShader, fs, &out->id, kLightFieldMain, kFragmentPrelude);
-    if (!err.empty()) return err + " (" + std::to_string(max_views) + "-view" + (cubic ? " bicubic" : "") + " program)";
+    if (!err.empty())
+        return err + " (" + std::to_string(max_views) + "-view" +
+               (filter == LookupFilter::Cubic    ? " bicubic"
+                : filter == LookupFilter::Minify ? " footprint"
+                                                 : "") +
+               " program)";
     out->mvp = gl.glGetUniformLocation(out->id, "u_mvp");
     out->rows = gl.glGetUniformLocation(out->id, "u_rows");
     out->views = gl.glGetUniformLocation(out->id, "u_views");
@@ -307,20 +326,21 @@ std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, b
     out->eye = gl.glGetUniformLocation(out->id, "u_eye");
     out->eye_row = gl.glGetUniformLocation(out->id, "u_eye_row");
     out->slot_size = gl.glGetUniformLocation(out->id, "u_slot_size");
+    out->footprint = gl.glGetUniformLocation(out->id, "u_footprint");
     return {};
 }
 
 namespace {
 
 // One light-field program per view bucket into plain[], and with `depth_planes` a depth-correcting
-// one into depth[]; bicubic lookups with `cubic`. Empty string on success.
-std::string buildBuckets(const GlApi& gl, bool gles, bool depth_planes, bool cubic, DrawProgram* plain,
+// one into depth[], looking the key views up with `filter`. Empty string on success.
+std::string buildBuckets(const GlApi& gl, bool gles, bool depth_planes, LookupFilter filter, DrawProgram* plain,
                          DrawProgram* depth) {
     std::string err;
     for (uint32_t b = 0; b < kBucketCount && err.empty(); ++b) {
-        err = buildDrawProgram(gl, gles, false, cubic, kViewBuckets[b], &plain[b]);
+        err = buildDrawProgram(gl, gles, false, filter, kViewBuckets[b], &plain[b]);
         if (err.empty() && depth_planes) {
-            err = buildDrawProgram(gl, gles, true, cubic, kViewBuckets[b], &depth[b]);
+            err = buildDrawProgram(gl, gles, true, filter, kViewBuckets[b], &depth[b]);
             if (!err.empty()) err = "depth-correcting " + err;
         }
     }
@@ -330,7 +350,7 @@ std::string buildBuckets(const GlApi& gl, bool gles, bool depth_planes, bool cub
 }  // namespace
 
 std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
-    std::string err = buildBuckets(gl, gles, depth_planes, false, plain, depth);
+    std::string err = buildBuckets(gl, gles, depth_planes, LookupFilter::Bilinear, plain, depth);
     if (!err.empty()) return err;
     err = linkProgram(gl, gles, "", kCompositeVertexShader, kCompositeFragmentShader, &composite);
     if (!err.empty()) return "composite " + err;
@@ -342,12 +362,17 @@ std::string ProgramSet::build(const GlApi& gl, bool gles, bool depth_planes) {
 }
 
 std::string ProgramSet::buildCubic(const GlApi& gl, bool gles, bool depth_planes) {
-    return buildBuckets(gl, gles, depth_planes, true, cubic_plain, cubic_depth);
+    return buildBuckets(gl, gles, depth_planes, LookupFilter::Cubic, cubic_plain, cubic_depth);
+}
+
+std::string ProgramSet::buildMinify(const GlApi& gl, bool gles, bool depth_planes) {
+    return buildBuckets(gl, gles, depth_planes, LookupFilter::Minify, minify_plain, minify_depth);
 }
 
 void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, uint32_t slot_w, uint32_t slot_h) const {
     for (uint32_t b = 0; b < kBucketCount; ++b)
-        for (const DrawProgram* pr : {&plain[b], &depth[b], &cubic_plain[b], &cubic_depth[b]}) {
+        for (const DrawProgram* pr :
+             {&plain[b], &depth[b], &cubic_plain[b], &cubic_depth[b], &minify_plain[b], &minify_depth[b]}) {
             if (!pr->id) continue;
             gl.glUseProgram(pr->id);
             gl.glUniform1i(pr->views, 0);
@@ -360,7 +385,8 @@ void ProgramSet::setConstantUniforms(const GlApi& gl, uint32_t rows_per_part, ui
 
 void ProgramSet::release(const GlApi& gl) {
     for (uint32_t b = 0; b < kBucketCount; ++b) {
-        for (const DrawProgram* pr : {&plain[b], &depth[b], &cubic_plain[b], &cubic_depth[b]})
+        for (const DrawProgram* pr :
+             {&plain[b], &depth[b], &cubic_plain[b], &cubic_depth[b], &minify_plain[b], &minify_depth[b]})
             if (pr->id) gl.glDeleteProgram(pr->id);
     }
     if (composite) gl.glDeleteProgram(composite);

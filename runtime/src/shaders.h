@@ -28,7 +28,20 @@ inline constexpr int kDepthResidualCodes = 32;
 struct DrawProgram {
     GLuint id = 0;
     GLint mvp = -1, rows = -1, views = -1, depths = -1, eye = -1, eye_row = -1, slot_size = -1;
+    GLint footprint = -1;  // the footprint programs' tap offset (u_footprint); -1 in the others
 };
+
+// How the light-field programs look the key views up: one bilinear tap, a Catmull-Rom bicubic
+// (IBVR_DRAW_CUBIC), or four bilinear taps over a pixel's footprint where the key views are
+// minified (kMinifyFrom).
+enum class LookupFilter { Bilinear, Cubic, Minify };
+
+// The footprint filter is drawn where a pixel covers more than kMinifyFrom key texels across (at
+// the asset's centre), with its taps kFootprintTaps times that many texels from the point, the
+// footprint counted up to kMaxFootprint texels (beyond it the four taps would leave gaps).
+inline constexpr float kMinifyFrom = 1.25f;
+inline constexpr float kFootprintTaps = 0.25f;
+inline constexpr float kMaxFootprint = 4.0f;
 
 // Compiles one shader of `type` from the version header of the context (gles: GLSL ES 3.00, else
 // GLSL 3.30 core), `defines`, `prelude`, `body` and `tail`. Empty string on success, else the log.
@@ -42,8 +55,8 @@ std::string linkProgram(const GlApi& gl, bool gles, const char* defines, const c
 
 // The light-field program of `max_views` views (MAX_VIEWS), plain or depth-corrected, and its
 // uniform locations. Empty string on success.
-// `cubic`: Catmull-Rom bicubic key-view lookups (IBVR_DRAW_CUBIC) instead of bilinear ones.
-std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, bool cubic, uint32_t max_views,
+// `filter`: how it looks the key views up (LookupFilter).
+std::string buildDrawProgram(const GlApi& gl, bool gles, bool depth_corrected, LookupFilter filter, uint32_t max_views,
                              DrawProgram* out);
 
 // Every program a renderer draws with.
@@ -54,6 +67,9 @@ struct ProgramSet {
     // (buildCubic): a renderer that never does compiles none of them.
     DrawProgram cubic_plain[kBucketCount];
     DrawProgram cubic_depth[kBucketCount];
+    // The same with the footprint filter (minified key views), built by the first draw that needs it.
+    DrawProgram minify_plain[kBucketCount];
+    DrawProgram minify_depth[kBucketCount];
     // The composite pass: its program, uniforms and the empty vertex array it draws with.
     GLuint composite = 0, composite_vao = 0;
     GLint loc_color = -1, loc_depth = -1, loc_origin = -1;
@@ -63,6 +79,8 @@ struct ProgramSet {
     std::string build(const GlApi& gl, bool gles, bool depth_planes);
     // The bicubic programs (the depth-corrected ones only with `depth_planes`). Empty on success.
     std::string buildCubic(const GlApi& gl, bool gles, bool depth_planes);
+    // The footprint programs (the depth-corrected ones only with `depth_planes`). Empty on success.
+    std::string buildMinify(const GlApi& gl, bool gles, bool depth_planes);
     // The light-field programs' uniforms that stay for the renderer's life: the texture units and,
     // for depth correction, the rows texture's layout and the slot size. Changes the current
     // program (create restores it).

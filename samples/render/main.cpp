@@ -1,6 +1,6 @@
 // samples/render/main.cpp: ibvr-render, the headless renderer of the command-line contract (docs/cli.md):
 //     ibvr-render ASSET.olf (CAMERA | --views SPEC) [--over R,G,B] [--repeat N] -o OUT
-// (plus --all-layers and --no-depth-correction, the IBVR_DRAW_* flags of the same names).
+// (plus --all-layers, --no-depth-correction and --no-minify, the IBVR_DRAW_* flags of the same names).
 // It is also the smallest complete host of the runtime: an EGL context without a window
 // (headless_egl.h), a framebuffer object, ibvr_renderer_draw, glReadPixels, PNG.
 //
@@ -43,6 +43,7 @@ struct Options {
     float resolution_weight = 0;
     bool all_layers = false;
     bool no_depth_correction = false;
+    bool no_minify = false;
 };
 
 [[noreturn]] void die(const std::string& message) {
@@ -86,6 +87,9 @@ int main(int argc, char** argv) {
         "composite every front-facing proxy layer back to front (the seed paper's method) instead of the nearest");
     app.add_flag("--no-depth-correction", o.no_depth_correction,
                  "sample the key views where the eye ray meets the proxy, ignoring the asset's depth planes");
+    app.add_flag("--no-minify", o.no_minify,
+                 "where key views are minified (a pixel over more than 1.25 key texels), one bilinear tap per "
+                 "view instead of four over the pixel's footprint (IBVR_DRAW_NO_MINIFY)");
     app.add_option("--filter", o.filter,
                    "key-view lookups: linear (bilinear) or cubic (Catmull-Rom bicubic, IBVR_DRAW_CUBIC)")
         ->check(CLI::IsMember({"linear", "cubic"}))
@@ -145,6 +149,7 @@ int main(int argc, char** argv) {
         if (o.all_layers) view.flags |= IBVR_DRAW_ALL_LAYERS;
         if (o.no_depth_correction) view.flags |= IBVR_DRAW_NO_DEPTH_CORRECTION;
         if (o.filter == "cubic") view.flags |= IBVR_DRAW_CUBIC;
+        if (o.no_minify) view.flags |= IBVR_DRAW_NO_MINIFY;
         double near_z = 0, far_z = 0;
         if (ibvr_asset_depth_range(asset.get(), &cc, &near_z, &far_z) != IBVR_SUCCESS ||
             ibvr_camera_matrices(&cc, near_z, far_z, view.view, view.projection) != IBVR_SUCCESS)

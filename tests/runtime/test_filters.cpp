@@ -9,7 +9,9 @@
 // the premultiplied invariant), at an edge where the cubic's negative lobes overshoot; and an
 // opaque red disc blended from three key views over a white host framebuffer keeps full red at
 // every pixel of its silhouette (colour and opacity filtered, blended and composited alike: no dark
-// or bright fringe), with each compositing path.
+// or bright fringe), with each compositing path. And where the key view is minified, the footprint
+// filter (four bilinear taps, the default there) against its closed form, and IBVR_DRAW_NO_MINIFY
+// against the bilinear one, on a checkerboard of single texels that one tap aliases.
 #include "runtime_test_util.h"
 
 #include <gtest/gtest.h>
@@ -27,13 +29,13 @@ const Camera kKey = makeCamera({0, 0, 3}, {0, 0, 0}, {0, 1, 0}, 0, kKeySize, kKe
 using Shade = std::function<std::array<uint8_t, 4>(double x, double y)>;
 
 // The key view's bytes (row 0 at the top, y = +1), as makeQuadAsset stores them.
-std::vector<uint8_t> keyTexels(const Shade& shade) {
-    std::vector<uint8_t> t(size_t(kKeySize) * kKeySize * 4);
-    for (uint32_t j = 0; j < kKeySize; ++j)
-        for (uint32_t i = 0; i < kKeySize; ++i) {
-            const double x = -1 + (i + 0.5) * 2.0 / kKeySize, y = 1 - (j + 0.5) * 2.0 / kKeySize;
+std::vector<uint8_t> keyTexels(const Shade& shade, uint32_t n = kKeySize) {
+    std::vector<uint8_t> t(size_t(n) * n * 4);
+    for (uint32_t j = 0; j < n; ++j)
+        for (uint32_t i = 0; i < n; ++i) {
+            const double x = -1 + (i + 0.5) * 2.0 / n, y = 1 - (j + 0.5) * 2.0 / n;
             const auto p = shade(x, y);
-            std::copy(p.begin(), p.end(), &t[(size_t(j) * kKeySize + i) * 4]);
+            std::copy(p.begin(), p.end(), &t[(size_t(j) * n + i) * 4]);
         }
     return t;
 }
@@ -47,7 +49,7 @@ std::array<double, 4> catmullRom(double f) {
 // The key view filtered at texel coordinates (u, v) (texel centres at integers; outside the view:
 // transparent, as the slot's border is), in [0, 1] per channel, clamped as the shader clamps the
 // cubic (0 <= rgb <= a <= 1).
-std::array<double, 4> reference(const std::vector<uint8_t>& t, double u, double v, bool cubic) {
+std::array<double, 4> reference(const std::vector<uint8_t>& t, double u, double v, bool cubic, uint32_t n = kKeySize) {
     const double fu = std::floor(u), fv = std::floor(v);
     const int iu = int(fu), iv = int(fv);
     std::array<double, 4> wu{}, wv{};
@@ -61,8 +63,8 @@ std::array<double, 4> reference(const std::vector<uint8_t>& t, double u, double 
     for (int b = 0; b < taps; ++b)
         for (int a = 0; a < taps; ++a) {
             const int x = iu + first + a, y = iv + first + b;
-            if (x < 0 || y < 0 || x >= int(kKeySize) || y >= int(kKeySize)) continue;
-            for (int c = 0; c < 4; ++c) r[c] += wu[a] * wv[b] * t[(size_t(y) * kKeySize + x) * 4 + c] / 255.0;
+            if (x < 0 || y < 0 || x >= int(n) || y >= int(n)) continue;
+            for (int c = 0; c < 4; ++c) r[c] += wu[a] * wv[b] * t[(size_t(y) * n + x) * 4 + c] / 255.0;
         }
     r[3] = std::clamp(r[3], 0.0, 1.0);
     for (int c = 0; c < 3; ++c) r[c] = std::clamp(r[c], 0.0, r[3]);
@@ -196,6 +198,93 @@ TEST_F(GlTest, NoFringeAtSilhouettesOverAWhiteBackground) {
         }
         EXPECT_GT(red, 1000u) << "flags " << flags << ": the disc is drawn";
         EXPECT_GT(edge, 40u) << "flags " << flags << ": its silhouette is filtered over several pixels";
+    }
+}
+
+// The footprint filter's closed form: the mean of four bilinear taps `o` texels from (u, v) along
+// each axis of the key view (shaders.cpp, lookupFootprint); o = 0 is the bilinear lookup itself.
+std::array<double, 4> footprintReference(const std::vector<uint8_t>& t, uint32_t n, double u, double v, double o) {
+    if (o == 0) return reference(t, u, v, false, n);
+    std::array<double, 4> r{};
+    for (const double du : {-o, o})
+        for (const double dv : {-o, o}) {
+            const auto q = reference(t, u + du, v + dv, false, n);
+            for (int c = 0; c < 4; ++c) r[c] += q[c] / 4;
+        }
+    return r;
+}
+
+TEST_F(GlTest, MinifiedKeyViewsAreFilteredOverEachPixelsFootprint) {
+    // Checkerboards of two translucent premultiplied colours in a 256^2 key view over [-1, 1]^2:
+    // one bilinear tap per pixel of a smaller image picks cells by its phase (moire); the footprint
+    // filter's four taps average them. Orthographic novel views straight down, turned 17 degrees
+    // about the view axis (pixel centres at every phase of the key grid): pixels 2.6 key texels wide
+    // over single-texel cells, and 5.2 texels wide (past the largest footprint the filter covers, 4
+    // texels, so its taps stay 1 texel out) over cells of 2 texels, which those taps cancel.
+    constexpr uint32_t kN = 256;
+    const Camera key = makeCamera({0, 0, 3}, {0, 0, 0}, {0, 1, 0}, 0, kN, kN, 2.0);
+    const double key_texel = 2.0 / kN;
+    for (const auto& [texels_per_pixel, cell] : {std::pair{2.6, 1}, std::pair{5.2, 2}}) {
+        const Shade board = [cell = cell](double x, double y) {
+            const bool odd = (int(std::floor((x + 1) * kN / 2 / cell)) + int(std::floor((y + 1) * kN / 2 / cell))) % 2;
+            return odd ? std::array<uint8_t, 4>{200, 30, 30, 200} : std::array<uint8_t, 4>{0, 60, 120, 140};
+        };
+        const std::vector<uint8_t> texels = keyTexels(board, kN);
+        AssetPtr asset =
+            openAsset(encode(makeQuadAsset({key}, [&](uint32_t, const double* hit) { return board(hit[0], hit[1]); })));
+        ASSERT_TRUE(asset);
+        RendererPtr r = makeRenderer(asset.get());
+        ASSERT_TRUE(r);
+        const uint32_t size = 96;
+        const double height = texels_per_pixel * key_texel * size, turn = 17 * 3.14159265358979 / 180;
+        const Camera novel =
+            makeCamera({0, 0, 3}, {0, 0, 0}, {std::sin(turn), std::cos(turn), 0}, 0, size, size, height);
+        const double o = 0.25 * std::min(texels_per_pixel, 4.0);
+        Expected foot, lin;
+        for (Expected* e : {&foot, &lin}) {
+            e->rgba.assign(size_t(size) * size * 4, 0);
+            e->mask.assign(size_t(size) * size, 0);
+        }
+        size_t checked = 0, apart = 0;
+        for (uint32_t j = 0; j < size; ++j)
+            for (uint32_t i = 0; i < size; ++i) {
+                double hit[3];
+                if (!pixelHitsPlaneZ0(novel, i + 0.5, j + 0.5, hit) ||
+                    std::max(std::fabs(hit[0]), std::fabs(hit[1])) > 0.8)
+                    continue;
+                const double u = (hit[0] + 1) * kN / 2 - 0.5, v = (1 - hit[1]) * kN / 2 - 0.5;
+                const size_t q = size_t(j) * size + i;
+                const auto f = footprintReference(texels, kN, u, v, o), l = footprintReference(texels, kN, u, v, 0);
+                int d = 0;
+                for (int c = 0; c < 4; ++c) {
+                    foot.rgba[q * 4 + c] = uint8_t(std::lround(f[c] * 255));
+                    lin.rgba[q * 4 + c] = uint8_t(std::lround(l[c] * 255));
+                    d = std::max(d, std::abs(int(foot.rgba[q * 4 + c]) - int(lin.rgba[q * 4 + c])));
+                }
+                foot.mask[q] = lin.mask[q] = 1;
+                ++checked;
+                apart += d > 12;
+            }
+        ASSERT_GT(checked, 1500u);
+        EXPECT_GE(double(apart), 0.3 * double(checked)) << "one tap and four must differ to be told apart";
+        for (const bool no_minify : {false, true}) {
+            const RenderResult out = renderFlags(r.get(), asset.get(), novel, no_minify ? IBVR_DRAW_NO_MINIFY : 0);
+            ASSERT_EQ(out.result, IBVR_SUCCESS);
+            int worst = 0;
+            size_t n = 0;
+            const size_t over = countOver(out.pixels, no_minify ? lin : foot, 3, &worst, &n);
+            EXPECT_LE(double(over), 0.01 * double(n))
+                << texels_per_pixel << " texels per pixel, " << (no_minify ? "IBVR_DRAW_NO_MINIFY" : "footprint")
+                << ": " << over << " of " << n << " pixels off, worst " << worst;
+            const size_t other = countOver(out.pixels, no_minify ? foot : lin, 3, &worst, &n);
+            EXPECT_GE(double(other), 0.5 * double(apart)) << texels_per_pixel << ": looks like the other filter";
+            // IBVR_DRAW_CUBIC does not apply where the footprint filter does.
+            if (!no_minify) {
+                const RenderResult cubic = renderFlags(r.get(), asset.get(), novel, IBVR_DRAW_CUBIC);
+                ASSERT_EQ(cubic.result, IBVR_SUCCESS);
+                EXPECT_EQ(cubic.pixels, out.pixels) << texels_per_pixel;
+            }
+        }
     }
 }
 

@@ -194,6 +194,29 @@ TEST(ViewSelector, PrunedSearchEqualsBruteForce) {
     }
 }
 
+// The key texel and viewport pixel sizes that decide whether key views are minified.
+TEST(CameraMatrices, KeyTexelAndPixelSizes) {
+    const float origin[3] = {0, 0, 0}, behind[3] = {0, -20, 0};
+    const auto persp = makeCamera({0, -10, 0}, {0, 0, 0}, {0, 0, 1}, 30, 512, 256);
+    const double texel = 2 * 10 * std::tan(15 * M_PI / 180) / 256;
+    EXPECT_NEAR(keyTexelSize(persp, origin), texel, 1e-9);
+    EXPECT_EQ(keyTexelSize(persp, behind), 0.0);
+    const auto ortho = makeCamera({0, -10, 0}, {0, 0, 0}, {0, 0, 1}, 0, 300, 200, 3.0);
+    EXPECT_NEAR(keyTexelSize(ortho, origin), 3.0 / 200, 1e-12);
+    float view[16], proj[16];
+    ASSERT_TRUE(cameraMatrices(persp, 0.5, 50, view, proj));
+    // Its own viewport: square pixels of the key texel's size; half the size: twice as large.
+    EXPECT_NEAR(pixelSizeAt(view, proj, 512, 256, origin), texel, 1e-6);
+    EXPECT_NEAR(pixelSizeAt(view, proj, 256, 128, origin), 2 * texel, 1e-6);
+    // A viewport that stretches the image (256 x 256 for a 2:1 projection): the finer axis.
+    EXPECT_NEAR(pixelSizeAt(view, proj, 256, 256, origin), texel, 1e-6);
+    EXPECT_EQ(pixelSizeAt(view, proj, 512, 256, behind), 0.0);
+    EXPECT_EQ(pixelSizeAt(view, proj, 0, 256, origin), 0.0);
+    ASSERT_TRUE(cameraMatrices(ortho, 0.5, 50, view, proj));
+    EXPECT_NEAR(pixelSizeAt(view, proj, 300, 200, origin), 3.0 / 200, 1e-6);
+    EXPECT_NEAR(pixelSizeAt(view, proj, 150, 100, behind), 3.0 / 100, 1e-6);  // orthographic: any depth
+}
+
 // GL maps NDC x in [-1, 1] onto [0, W] in window coordinates, so pixel i's centre is at window
 // x = i + 0.5; row j from the top is GL row H-1-j. The camera matrices must put the contract ray of
 // pixel (i, j) there.

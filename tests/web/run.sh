@@ -16,6 +16,8 @@
 #     --views-per-vertex 3 and no parameter matches --views-per-vertex 4, the default (each >= 40 dB,
 #     and at least 1 dB closer than the other blend's image), and views-per-vertex=5 is
 #     `ibvr: error` naming the parameter;
+#   - far away in a small canvas, where the key views are minified (the footprint programs), the
+#     canvas matches ibvr-render's image of that camera (>= 40 dB);
 #   - the npm package holds the module, its types and the runtime, under 500 KiB gzipped;
 #   - no page errors, no hangs (each page gets 120 s).
 # Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
@@ -76,6 +78,11 @@ query="asset=asset.olf&size=256x256&eye=$eye&at=$at&up=$up&fov=30&background=0.1
 # at half their distance: there the 3-view and 4-view blends differ most (44 dB apart).
 eye4=${IBVR_WEB_EYE4:-${IBVR_WEB_EYE:-34.8,-331,-35}}
 query4="asset=asset.olf&size=256x256&eye=$eye4&at=$at&up=$up&fov=30&background=0.1,0.2,0.3"
+# Three times as far in a 96x96 canvas: a pixel covers 1.7 key texels, so both draw with the
+# footprint filter (IBVR_WEB_EYE_FAR overrides the eye).
+eye_far=${IBVR_WEB_EYE_FAR:-540,-600,270}
+query_far="asset=asset.olf&size=96x96&eye=$eye_far&at=$at&up=$up&fov=30&background=0.1,0.2,0.3"
+"$render" "$asset" --eye "$eye_far" --at "$at" --up "$up" --fov 30 --size 96x96 --over 0.1,0.2,0.3 -o "$work/ref_far.png" >/dev/null
 for k in 3 4; do
   "$render" "$asset" --eye "$eye4" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 \
     --views-per-vertex $k -o "$work/ref_k$k.png" >/dev/null
@@ -85,7 +92,7 @@ done
   -o "$work/ref_cubic.png" >/dev/null
 cp "$here/web_test.mjs" "$node_dir/"  # ES modules resolve packages beside the script, not by NODE_PATH
 timeout 900 node "$node_dir/web_test.mjs" "$work" "$(cat "$work/port")" \
-  "$(cat "$work/port_noranges")" "$query" "$query4" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
+  "$(cat "$work/port_noranges")" "$query" "$query4" "$query_far" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
 /usr/bin/python3 - "$work" "$size" "$site" <<'PY'
 import json, math, sys
 import numpy as np
@@ -147,6 +154,14 @@ for name, own, other, k, j in (("views3", ref_k3, ref_k4, 3, 4), ("views_default
     print(f"web test: {name}: PSNR against ibvr-render --views-per-vertex {k} {p_own:.2f} dB, against {j} views {p_other:.2f} dB")
     if p_own < 40 or p_own < p_other + 1:
         bad.append(f"{name}: PSNR {p_own:.2f} dB against ibvr-render --views-per-vertex {k} (want >= 40 and >= {p_other + 1:.2f})")
+c = r["minified"]
+if c["title"] != "ibvr: ready":
+    bad.append(f"minified: title {c['title']!r}, message {c['message']!r}")
+else:
+    pf = psnr("minified", np.asarray(Image.open(f"{work}/ref_far.png").convert("RGB")).astype(float))
+    print(f"web test: minified (96x96, 1.7 key texels per pixel): PSNR against ibvr-render {pf:.2f} dB")
+    if pf < 40:
+        bad.append(f"minified: PSNR {pf:.2f} dB < 40 against ibvr-render")
 c = r["bad_views"]
 if c["title"] != "ibvr: error" or "views-per-vertex" not in c["message"]:
     bad.append(f"bad_views: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming views-per-vertex)")

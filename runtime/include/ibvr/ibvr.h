@@ -407,7 +407,10 @@ IBVR_API void ibvr_renderer_destroy(ibvr_renderer* renderer);
 #define IBVR_DRAW_CUBIC                                                                           \
     0x20u /* Catmull-Rom bicubic lookups of the key views instead of bilinear ones: sharper where \
              a pixel falls between key-view texels, five bilinear taps per view (see below) */
-#define IBVR_DRAW_KNOWN_FLAGS 0x3fu /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
+#define IBVR_DRAW_NO_MINIFY                                                                      \
+    0x40u /* where the key views are minified (see "Filtering" below), one bilinear tap per view \
+             as elsewhere instead of four over the pixel's footprint */
+#define IBVR_DRAW_KNOWN_FLAGS 0x7fu /* every flag above; any other bit is IBVR_ERROR_INVALID_ARGUMENT */
 
 typedef struct ibvr_view {
     float view[16];       /* world -> eye, column-major */
@@ -452,6 +455,13 @@ typedef struct ibvr_view {
  * between texels blurs, at a higher fragment cost: docs/benchmarks.md, "Image quality past the
  * bilinear limit", has what it gains and costs. Assets baked with `ibvr-bake bake --supersample 2`
  * gain most from it.
+ * Where the key views are minified, a pixel covering more than 1.25 key texels across at the
+ * asset's centre (the camera farther away than the key cameras, a viewport smaller than the key
+ * views, or key views baked finer than the viewport), each view is looked up as the mean of four
+ * bilinear taps spread over the pixel's footprint (a box of up to 4 x 4 texels), instead of one
+ * tap that aliases; IBVR_DRAW_CUBIC then does not apply. Its programs, too, are compiled by the
+ * first draw that needs them. IBVR_DRAW_NO_MINIFY keeps one bilinear tap (docs/benchmarks.md,
+ * "Minified key views").
  *
  * Composites premultiplied "over" what the host has drawn (glBlendFuncSeparate(ONE,
  * ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA)), tests against the host's depth buffer with
