@@ -103,6 +103,7 @@ struct ibvr_renderer {
     uint32_t slot_size_version = 0;  // of the slot size the programs' uniforms hold
     // The key views' texel size at the asset's centre (the median over its key cameras; world
     // units), against which a frame's pixel size tells whether the key views are minified.
+    float centre[3] = {0, 0, 0};  // of the asset's bounds
     double key_texel = 0;
     float footprint = 0;  // this frame's footprint taps' offset in key texels (u_footprint); 0: not minified
     bool logged_bsp_problem = false;
@@ -285,9 +286,6 @@ std::string ibvr_renderer::drawCorners(const ibvr_view& v, const Eye& eye, const
     const bool depth_corrected = residency.depthsTexture() && !(v.flags & IBVR_DRAW_NO_DEPTH_CORRECTION);
     // Minified key views (a pixel covers more than kMinifyFrom key texels at the asset's centre):
     // the footprint filter, whatever IBVR_DRAW_CUBIC asks, unless the host turned it off.
-    const float centre[3] = {(asset->bounds_min[0] + asset->bounds_max[0]) / 2,
-                             (asset->bounds_min[1] + asset->bounds_max[1]) / 2,
-                             (asset->bounds_min[2] + asset->bounds_max[2]) / 2};
     const double texels_per_pixel =
         key_texel > 0 ? pixelSizeAt(v.view, v.projection, vp[2], vp[3], centre) / key_texel : 0;
     const bool minify = !(v.flags & IBVR_DRAW_NO_MINIFY) && texels_per_pixel > kMinifyFrom;
@@ -493,9 +491,8 @@ void initSelection(ibvr_renderer* r, const ibvr_renderer_create_info& info) {
                                           : std::clamp<uint32_t>(info.views_per_vertex, 1, kMaxViewsPerVertex);
     params.resolution_weight =
         info.resolution_weight == 0 ? kDefaultResolutionWeight : std::max(info.resolution_weight, 0.0f);
-    const float centre[3] = {(asset->bounds_min[0] + asset->bounds_max[0]) / 2,
-                             (asset->bounds_min[1] + asset->bounds_max[1]) / 2,
-                             (asset->bounds_min[2] + asset->bounds_max[2]) / 2};
+    for (int a = 0; a < 3; ++a) r->centre[a] = (asset->bounds_min[a] + asset->bounds_max[a]) / 2;
+    const float* centre = r->centre;
     r->selector.init(std::move(cams), centre, params);
     r->builder.init(rd.proxy(), view_count);
     HostVector<double> texels(HostAllocator<double>(&r->host));
