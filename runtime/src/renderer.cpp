@@ -101,9 +101,9 @@ struct ibvr_renderer {
     FrameBuilder builder;
     uint64_t frame = 0;              // draws with a valid view so far
     uint32_t slot_size_version = 0;  // of the slot size the programs' uniforms hold
+    float centre[3] = {0, 0, 0};     // of the asset's bounds
     // The key views' texel size at the asset's centre (the median over its key cameras; world
     // units), against which a frame's pixel size tells whether the key views are minified.
-    float centre[3] = {0, 0, 0};  // of the asset's bounds
     double key_texel = 0;
     float footprint = 0;  // this frame's footprint taps' offset in key texels (u_footprint); 0: not minified
     bool logged_bsp_problem = false;
