@@ -67,6 +67,7 @@ int runBake(const BakeOptions& o) {
     if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
     p.pack.zstd_level = o.pack.level;
     p.pack.depth_scale = o.pack.depth_scale;
+    p.pack.colour_step = o.pack.colour_step;
     if (!o.shard.empty())
         if (formats::Status s = baker::parseShardSpec(o.shard, &p.shard); !s.ok()) return fail(s);
     auto summary = [&](const baker::BakeReport& report, uint64_t asset_bytes, unsigned ranks) {

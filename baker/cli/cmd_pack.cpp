@@ -36,6 +36,7 @@ int runPack(const PackCommandOptions& o) {
     params.threads = o.threads;
     params.zstd_level = o.pack.level;
     params.depth_scale = o.pack.depth_scale;
+    params.colour_step = o.pack.colour_step;
     StageProgress bar;
     params.progress = bar.callback();
     formats::AssetData asset;

@@ -54,11 +54,17 @@ void addPackOptions(CLI::App& app, PackOptions* o) {
                    "depth planes: 1 = one code per pixel, 2 = per 2x2 pixels (a third of their bytes; the "
                    "quality trade depends on the volume: docs/benchmarks.md)")
         ->capture_default_str();
+    app.add_option("--quantize", o->colour_step,
+                   "key-view colour: 1 lossless; Q in 2..64 rounds each premultiplied channel to a multiple of Q "
+                   "(fewer bytes; the blend of several views averages it out: 512x512 key views at Q 12 take the "
+                   "bytes of 256x256 lossless ones, docs/benchmarks.md \"Quantised key views\")")
+        ->capture_default_str();
 }
 
 std::string checkPackOptions(const PackOptions& o) {
     if (o.level < 1 || o.level > 22) return "--level: must be in 1..22";
     if (o.depth_scale != 1 && o.depth_scale != 2) return "--depth-scale: must be 1 or 2";
+    if (o.colour_step < 1 || o.colour_step > 64) return "--quantize: must be in 1..64";
     return {};
 }
 

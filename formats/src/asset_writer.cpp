@@ -97,6 +97,21 @@ std::vector<float> blockDepth(const KeyViewImage& k, uint32_t* w, uint32_t* h) {
     return out;
 }
 
+}  // namespace
+
+void quantiseColour(uint8_t* rgba, size_t pixels, uint32_t step) {
+    if (step < 2) return;
+    const auto round = [step](int v) { return std::min(255, int((uint32_t(v) + step / 2) / step * step)); };
+    for (size_t i = 0; i < pixels; ++i) {
+        uint8_t* p = rgba + i * 4;
+        const int a = round(p[3]);
+        for (int c = 0; c < 3; ++c) p[c] = uint8_t(std::min(a, round(p[c])));
+        p[3] = uint8_t(a);
+    }
+}
+
+namespace {
+
 std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     std::vector<uint8_t> out;
     const bool depth = !k.depth.empty();
@@ -109,7 +124,13 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     ByteWriter w(&out);
     const uint32_t flags = (depth ? kKeyViewFlagDepth : 0u) | (half ? kKeyViewFlagDepthHalf : 0u);
     for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows, flags}) w.u32(v);
-    filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
+    if (k.colour_step > 1) {
+        std::vector<uint8_t> q(k.rgba.begin(), k.rgba.end());
+        quantiseColour(q.data(), q.size() / 4, k.colour_step);
+        filterRows(q.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
+    } else {
+        filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
+    }
     if (!depth) return out;
     // The depth plane (§6.6): 8-bit codes over [near, far] (0: none), each row delta coded. Eight
     // bits are plenty: a depth error dz moves a lookup by dz tan(angle to the key view), a few

@@ -164,6 +164,19 @@ TEST(Recut, RecutGivesTheBytesOfBakeClip) {
             << "recut --clip P of a --depth-scale 2 bake differs from bake --editable --depth-scale 2 --clip P";
         EXPECT_FALSE(half == want);
     }
+    // Quantised key-view colour (bake --quantize): the recut keeps the asset's step.
+    p.pack.depth_scale = 1;
+    p.pack.colour_step = 8;
+    p.proxy.clip = kPlanes;
+    ASSERT_TRUE(bakeAsset(dir + "/bake_q8_clip.olf", p, nullptr).ok());
+    p.proxy.clip.clear();
+    ASSERT_TRUE(bakeAsset(dir + "/bake_q8.olf", p, nullptr).ok());
+    {
+        const std::string q8 = recutToFile(dir + "/bake_q8.olf", kPlanes, true, dir + "/recut_q8.olf");
+        EXPECT_TRUE(q8 == test::readFileBytes(dir + "/bake_q8_clip.olf"))
+            << "recut --clip P of a --quantize 8 bake differs from bake --editable --quantize 8 --clip P";
+        EXPECT_LT(q8.size(), want.size()) << "the quantised key views take fewer bytes";
+    }
     // The clipped editable asset can be re-cut again: back to no planes gives the unclipped bake.
     const std::string unclipped = recutToFile(dir + "/recut.olf", {}, true, dir + "/unclipped.olf");
     EXPECT_TRUE(unclipped == test::readFileBytes(b.editable)) << "recut of a clipped asset without planes";

@@ -237,6 +237,57 @@ TEST(Asset, HalfResolutionDepthPlaneRoundTrips) {
     EXPECT_FALSE(encodeAsset(in, &full_bytes, 3).ok());
 }
 
+// colour_step: each premultiplied channel rounded to a multiple of the step, alpha first and the
+// colours clamped to it, so the premultiplied invariant holds; the reader sees ordinary RGBA8.
+TEST(Asset, QuantisedKeyViewColourRoundTrips) {
+    // quantiseColour's closed form on a few pixels (step 8): 0 stays 0, halves round up, 255 is
+    // the ceiling, and a colour rounded above the rounded alpha is clamped to it.
+    uint8_t px[] = {0, 0, 0, 0, 3, 4, 5, 12, 250, 251, 252, 255, 100, 100, 100, 99, 9, 0, 0, 3};
+    quantiseColour(px, 5, 8);
+    const uint8_t want[] = {0, 0, 0, 0, 0, 8, 8, 16, 248, 248, 255, 255, 96, 96, 96, 96, 0, 0, 0, 0};
+    for (size_t i = 0; i < sizeof px; ++i) EXPECT_EQ(int(px[i]), int(want[i])) << i;
+
+    AssetData in = golden::tinyAsset();
+    KeyViewImage& k = in.key_views[0];
+    const size_t n = size_t(k.crop_w) * k.crop_h;
+    ASSERT_GT(n, 4u);
+    for (size_t i = 0; i < n; ++i) {
+        const uint8_t a = uint8_t((i * 37) % 256);
+        k.rgba[i * 4 + 3] = a;
+        for (int c = 0; c < 3; ++c) k.rgba[i * 4 + c] = uint8_t(std::min<size_t>(a, (i * 13 + c * 71) % 256));
+    }
+    std::vector<uint8_t> lossless, lossy;
+    ASSERT_TRUE(encodeAsset(in, &lossless, 3).ok());
+    k.colour_step = 12;
+    ASSERT_TRUE(encodeAsset(in, &lossy, 3).ok());
+    AssetReader r;
+    ASSERT_TRUE(openBytes(lossy, &r).ok());
+    ASSERT_TRUE(r.verify().ok());
+    KeyViewImage out;
+    ASSERT_TRUE(r.decodeKeyView(0, &out).ok());
+    EXPECT_EQ(out.colour_step, 1u) << "readers do not report it";
+    std::vector<uint8_t> expect(k.rgba.begin(), k.rgba.end());
+    quantiseColour(expect.data(), n, 12);
+    ASSERT_EQ(out.rgba.size(), expect.size());
+    EXPECT_TRUE(std::equal(expect.begin(), expect.end(), out.rgba.begin()));
+    size_t changed = 0;
+    for (size_t i = 0; i < n; ++i) {
+        const uint8_t* p = &out.rgba[i * 4];
+        EXPECT_TRUE(p[3] % 12 == 0 || p[3] == 255) << i;
+        for (int c = 0; c < 3; ++c) {
+            EXPECT_LE(p[c], p[3]) << i;
+            EXPECT_LE(std::abs(int(p[c]) - int(k.rgba[i * 4 + c])), 12) << i;
+        }
+        changed += !std::equal(p, p + 4, &k.rgba[i * 4]);
+    }
+    EXPECT_GT(changed, n / 2) << "the step was applied";
+    // Step 1 stores the colour as given.
+    AssetReader rl;
+    ASSERT_TRUE(openBytes(lossless, &rl).ok());
+    ASSERT_TRUE(rl.decodeKeyView(0, &out).ok());
+    EXPECT_TRUE(std::equal(k.rgba.begin(), k.rgba.end(), out.rgba.begin()));
+}
+
 TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {
     AssetData in = golden::tinyAsset();
     std::vector<uint8_t> bytes;

@@ -406,6 +406,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         const double t = seconds();
         formats::KeyViewImage& k = input->key_views[r.view];
         if (!k.depth.empty()) k.depth_scale = p.pack.depth_scale;  // as packAsset sets it
+        k.colour_step = p.pack.colour_step;
         sections->emplace_back();
         if (Status s = compressor.keyView(k, uint32_t(r.view), &sections->back()); !s.ok()) return s;
         if (p.editable) {
@@ -491,6 +492,7 @@ std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
                      {"clip", clip}};
     const PackParams& k = p.pack;
     const json pack{{"depth_scale", k.depth_scale},
+                    {"colour_step", k.colour_step},
                     {"bsp", {k.bsp.candidates, k.bsp.sample, k.bsp.split_weight, k.bsp.epsilon}},
                     {"visibility", {k.visibility.rel_tolerance, k.visibility.pixel_tolerance}}};
     const json j{{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
@@ -615,8 +617,10 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
 
     if (pack_early) {  // the shared sections are done: only the views change
         early.key_views = input.key_views;
-        for (auto& k : early.key_views)
+        for (auto& k : early.key_views) {
             if (!k.depth.empty()) k.depth_scale = pk.depth_scale;
+            k.colour_step = pk.colour_step;
+        }
         early.ray_slices = input.ray_slices;
         *asset = std::move(early);
         return Status::success();

@@ -102,6 +102,8 @@ formats::Status recordedPackParams(const json& meta, const std::string& name, Pa
         pk.visibility.pixel_tolerance = vis.at("pixel_tolerance").get<double>();
         // Assets packed before the field was recorded used the then default, 2 per side.
         pk.depth_scale = pack.contains("depth_scale") ? pack.at("depth_scale").get<uint32_t>() : 2;
+        // Assets packed before it was recorded stored their colour losslessly.
+        pk.colour_step = pack.contains("colour_step") ? pack.at("colour_step").get<uint32_t>() : 1;
     } catch (const json::exception&) {
         return Status::error(name +
                              ": section 'metadata': field 'pack': missing or malformed bake parameters "
@@ -112,6 +114,9 @@ formats::Status recordedPackParams(const json& meta, const std::string& name, Pa
     if (pk.depth_scale != 1 && pk.depth_scale != 2)
         return Status::error(name + ": section 'metadata': field 'pack.depth_scale': " +
                              std::to_string(pk.depth_scale) + " is not 1 or 2");
+    if (pk.colour_step < 1 || pk.colour_step > 64)
+        return Status::error(name + ": section 'metadata': field 'pack.colour_step': " +
+                             std::to_string(pk.colour_step) + " is not in 1..64");
     return Status::success();
 }
 

@@ -25,6 +25,10 @@ struct PackParams {
     // most opaque pixel), about a third of the bytes. Key-view colour is unaffected. The trade is
     // measured in docs/benchmarks.md ("depth scale").
     uint32_t depth_scale = 1;
+    // Key-view colour (formats::KeyViewImage::colour_step): 1 lossless; Q in 2..64 rounds each
+    // premultiplied channel to a multiple of Q (lossy, fewer bytes; docs/benchmarks.md, "Quantised
+    // key views").
+    uint32_t colour_step = 1;
     unsigned threads = 0;
     BspParams bsp;
     VisibilityParams visibility;

@@ -89,6 +89,11 @@ struct KeyViewImage {
     // back to every pixel of the block with alpha > 0. `depth` is always per pixel: the writer
     // reduces it, the reader expands it (and sets this).
     uint32_t depth_scale = 1;
+    // How the writer stores the colour: 1, as given; Q in 2..64, each premultiplied channel rounded
+    // to a multiple of Q (alpha first, then each colour clamped to the rounded alpha, so 0 <= rgb
+    // <= a still holds and transparent texels stay 0). Lossy, and smaller under zstd; readers see
+    // ordinary RGBA8 and leave this 1 (docs/benchmarks.md, "Quantised key views").
+    uint32_t colour_step = 1;
     // Set by the reader beside `depth` (writers ignore them): the stored codes per pixel, expanded
     // as `depth` is (0: none; q >= 1: depth_near + (q - 1) * (depth_far - depth_near) / 254), for
     // consumers that keep the 8 bits (the runtime uploads them as they are).

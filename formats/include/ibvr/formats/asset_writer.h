@@ -59,6 +59,11 @@ private:
 // the types, not the payloads: open the result with AssetReader to check those.
 Status layoutAsset(const std::vector<CompressedSection>& sections, std::vector<uint8_t>* out);
 // The decoded payload of a visibility section for `vis` over `vertex_count` vertices (SPEC §6.4).
+// What the writer does to a key view's premultiplied RGBA8 pixels with KeyViewImage::colour_step
+// = step (>= 2; below, nothing): alpha rounded to the nearest multiple of step (at most 255), then
+// each colour channel rounded likewise and clamped to that alpha.
+void quantiseColour(uint8_t* rgba, size_t pixels, uint32_t step);
+
 std::vector<uint8_t> visibilityPayload(const Visibility& vis, uint32_t vertex_count);
 
 }  // namespace ibvr::formats
