@@ -56,8 +56,9 @@ void addPackOptions(CLI::App& app, PackOptions* o) {
         ->capture_default_str();
     app.add_option("--quantize", o->colour_step,
                    "key-view colour: 1 lossless; Q in 2..64 rounds each premultiplied channel to a multiple of Q "
-                   "(fewer bytes; the blend of several views averages it out: 512x512 key views at Q 12 take the "
-                   "bytes of 256x256 lossless ones, docs/benchmarks.md \"Quantised key views\")")
+                   "(fewer bytes, lossy: on a CT head the blend of several views averages it out, 512x512 key views "
+                   "at Q 12 taking the bytes of 256x256 lossless ones; on an MRI head Q 8 costs 1.2 dB; "
+                   "docs/benchmarks.md \"Quantised key views\")")
         ->capture_default_str();
 }
 
