@@ -171,6 +171,21 @@ TSV="$DIR/quality.tsv"
 printf 'dataset\tspacing\tproxy\tkey_size\tviews\tbake_s\tasset_MB\tpsnr_mean\tpsnr_min\tssim_mean\tssim_min\tlimit_mean\tlimit_min\tnlimit_mean\tnlimit_min\taa_mean\taa_min\taa_ceil_mean\taa_ceil_min\ttf\tslices\tsupersample\tfilter\n' > "$TSV"
 FAILED=0
 
+# limit_of CAMERAS.json DIR N PHASES: the resampling limit (bench/resampling_limit.py) at N of the
+# cameras (0: all), PHASES sub-pixel phases each; prints its "limit n=.. psnr_mean=.." line. Uses
+# run_case's vol, tf, truth_extra and log.
+limit_of() {
+  local cams=$1 dir=$2 n=$3 phases=$4
+  rm -rf "$dir"
+  "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$dir" -n "$n" -phases "$phases" \
+    -supersample "$SUPERSAMPLE" < "$cams" >> "$log" 2>&1 &&
+    "$BAKE" truth "$vol" --tf "$tf" --views "$dir/key.json" "${truth_extra[@]}" --over 0,0,0 -o "$dir/key" >> "$log" 2>&1 &&
+    "$BAKE" truth "$vol" --tf "$tf" --views "$dir/shifted.json" "${truth_extra[@]}" --over 0,0,0 -o "$dir/shifted" \
+      >> "$log" 2>&1 &&
+    "$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$dir/key" "$dir/shifted" -phases "$phases" \
+      -supersample "$SUPERSAMPLE" -filter "$FILTER" 2>> "$log"
+}
+
 # run_case NAME SPACING PROXYKIND: one bake + novel renders + truth + metrics, one table row.
 run_case() {
   local name=$1 s=$2 kind=$3 vol tf case_dir bake_extra=() truth_extra=()
@@ -225,16 +240,9 @@ run_case() {
     echo "\$ ${tcmd[*]}" >> "$log"
     "${tcmd[@]}" >> "$log" 2>&1 || row_fail="${row_fail:+$row_fail, }truth failed"
   fi
-  local lim_mean=nan lim_min=nan
+  local lim_mean=nan lim_min=nan nlim_mean=nan nlim_min=nan lline nline
   if [ -z "$row_fail" ]; then
-    local ld="$case_dir/limit" lline
-    rm -rf "$ld"
-    if "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$ld" -supersample "$SUPERSAMPLE" \
-         < "$case_dir/inspect.json" >> "$log" 2>&1 &&
-       "$BAKE" truth "$vol" --tf "$tf" --views "$ld/key.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/key" >> "$log" 2>&1 &&
-       "$BAKE" truth "$vol" --tf "$tf" --views "$ld/shifted.json" "${truth_extra[@]}" --over 0,0,0 -o "$ld/shifted" >> "$log" 2>&1 &&
-       lline=$("$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$ld/key" "$ld/shifted" \
-                 -supersample "$SUPERSAMPLE" -filter "$FILTER" 2>> "$log"); then
+    if lline=$(limit_of "$case_dir/inspect.json" "$case_dir/limit" 6 1); then
       echo "$lline" >> "$log"
       lim_mean=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$lline")
       lim_min=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$lline")
@@ -242,16 +250,8 @@ run_case() {
       row_fail="resampling limit failed"
     fi
   fi
-  local nlim_mean=nan nlim_min=nan
   if [ -z "$row_fail" ]; then
-    local nd="$case_dir/novel_limit" nline
-    rm -rf "$nd"
-    if "$PY" "$HERE/resampling_limit.py" cameras "$KEY_SIZE" "$SIZE" "$nd" -n 0 -phases 8 -supersample "$SUPERSAMPLE" \
-         < "$case_dir/novel.json" >> "$log" 2>&1 &&
-       "$BAKE" truth "$vol" --tf "$tf" --views "$nd/key.json" "${truth_extra[@]}" --over 0,0,0 -o "$nd/key" >> "$log" 2>&1 &&
-       "$BAKE" truth "$vol" --tf "$tf" --views "$nd/shifted.json" "${truth_extra[@]}" --over 0,0,0 -o "$nd/shifted" >> "$log" 2>&1 &&
-       nline=$("$PY" "$HERE/resampling_limit.py" score "$KEY_SIZE" "$SIZE" "$nd/key" "$nd/shifted" -phases 8 \
-                 -supersample "$SUPERSAMPLE" -filter "$FILTER" 2>> "$log"); then
+    if nline=$(limit_of "$case_dir/novel.json" "$case_dir/novel_limit" 0 8); then
       echo "novel cameras: $nline" >> "$log"
       nlim_mean=$(sed -n 's/.*psnr_mean=\([^ ]*\).*/\1/p' <<< "$nline")
       nlim_min=$(sed -n 's/.*psnr_min=\([^ ]*\).*/\1/p' <<< "$nline")
