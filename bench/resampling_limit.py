@@ -11,9 +11,10 @@ usage:
       (fx, fy) SIZE-pixels right and up, (fx, fy) = ((j + 0.5) / m, frac(0.5 + j * 0.618034)) with
       m = n * phases, a lattice that covers the phases evenly; shifted camera j is key camera j % n).
   resampling_limit.py score KEY_SIZE SIZE KEY_TRUTH_DIR SHIFTED_TRUTH_DIR [-phases 1] [-supersample S]
-                            [-filter F] [-per-view]
+                            [-filter F] [-downsample box|fit] [-per-view]
       Box-filters each key-camera truth image S x S down to KEY_SIZE^2 (as `ibvr-bake bake
-      --supersample S` does; S = 1: as rendered), looks it up with filter F (linear: bilinear, the
+      --supersample S` does; S = 1: as rendered; with -downsample fit, the least-squares fit for
+      bilinear lookups, rounded to signed bytes, as `--downsample fit` stores it), looks it up with filter F (linear: bilinear, the
       default; cubic: Catmull-Rom, as IBVR_DRAW_CUBIC / `ibvr-render --filter cubic` do, clamped to
       [0, 1]) at the shifted cameras' pixel centres and prints "limit n=.. psnr_mean=.. psnr_min=.."
       against the shifted truth: per key camera the PSNR of its mean squared error over its phases,
@@ -139,7 +140,27 @@ def box_down(img, s):
     return img[:h * s, :w * s].reshape(h, s, w, s, img.shape[2]).mean(axis=(1, 3))
 
 
-def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear", phases=1, per_view=False):
+def fit_down(img, s):
+    """The texels whose bilinear interpolation is closest in least squares to img (s times finer), as
+    `ibvr-bake bake --downsample fit` stores them (baker/src/bake/key_fit.cpp): x = P_y img P_x^T
+    with P = (U^T U)^-1 U^T per axis, U the interpolation from texels to the fine pixels' centres
+    (edge texels clamped); then rounded to signed bytes (s8 / 127) as the asset holds them."""
+    def proj(k):
+        u = np.zeros((s * k, k))
+        c = (np.arange(s * k) + 0.5) / s - 0.5
+        c0 = np.floor(c).astype(int)
+        f = c - c0
+        for r in range(s * k):
+            u[r, np.clip(c0[r], 0, k - 1)] += 1 - f[r]
+            u[r, np.clip(c0[r] + 1, 0, k - 1)] += f[r]
+        return np.linalg.solve(u.T @ u, u.T)
+    py, px = proj(img.shape[0] // s), proj(img.shape[1] // s)
+    x = np.matmul(np.matmul(py, img.transpose(2, 0, 1)), px.T).transpose(1, 2, 0)
+    return np.clip(np.round(x * 127.0), -127, 127) / 127.0
+
+
+def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear", phases=1, per_view=False,
+          downsample="box"):
     i = np.arange(size, dtype=float)
 
     def count(folder):
@@ -157,7 +178,7 @@ def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear", ph
         key = load(os.path.join(key_dir, "view_%04d.png" % k))
         if key.shape[:2] != (key_size * supersample, key_size * supersample):
             sys.exit("resampling_limit.py: view_%04d.png: unexpected key image size" % k)
-        keys.append(box_down(key, supersample))
+        keys.append(fit_down(key, supersample) if downsample == "fit" and supersample > 1 else box_down(key, supersample))
     mse = np.zeros(n)
     for j in range(n * phases):
         # Output pixel centre (i + 0.5) / size, moved fx pixels right (+x) and fy up (-row), in key
@@ -169,7 +190,7 @@ def score(key_size, size, key_dir, shifted_dir, supersample=1, filt="linear", ph
         if ref.shape[:2] != (size, size):
             sys.exit("resampling_limit.py: view_%04d.png: unexpected shifted image size" % j)
         key = keys[j % n]
-        look = catmull_rom(key, ys, xs) if filt == "cubic" else bilinear(key, ys, xs)
+        look = catmull_rom(key, ys, xs) if filt == "cubic" else np.clip(bilinear(key, ys, xs), 0.0, 1.0)
         mse[j % n] += float(np.mean((look - ref) ** 2)) / phases
     vals = [math.inf if m == 0 else 10.0 * math.log10(1.0 / m) for m in mse]
     if per_view:
@@ -206,6 +227,8 @@ def options(rest, allowed):
         sys.exit("resampling_limit.py: -phases must be >= 1")
     if out.get("supersample", 1) < 1 or out.get("filter", "linear") not in ("linear", "cubic"):
         sys.exit("resampling_limit.py: -supersample must be >= 1, -filter linear or cubic")
+    if out.get("downsample", "box") not in ("box", "fit"):
+        sys.exit("resampling_limit.py: -downsample box or fit")
     return out
 
 
@@ -216,8 +239,9 @@ def main():
         cameras(int(a[1]), int(a[2]), a[3], o["n"], o["supersample"], o["phases"])
     elif len(a) >= 5 and a[0] == "score":
         rest = [x for x in a[5:] if x != "-per-view"]
-        o = options(rest, {"phases": 1, "supersample": 1, "filter": "linear"})
-        score(int(a[1]), int(a[2]), a[3], a[4], o["supersample"], o["filter"], o["phases"], len(rest) < len(a) - 5)
+        o = options(rest, {"phases": 1, "supersample": 1, "filter": "linear", "downsample": "box"})
+        score(int(a[1]), int(a[2]), a[3], a[4], o["supersample"], o["filter"], o["phases"], len(rest) < len(a) - 5,
+              o["downsample"])
     elif len(a) == 4 and a[0] == "antialias" and a[1].isdigit() and int(a[1]) >= 1:
         antialias(int(a[1]), a[2], a[3])
     else:

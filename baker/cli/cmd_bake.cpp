@@ -26,6 +26,7 @@ struct BakeOptions {
     double fov = 30, step = 0;
     int slices = 20;
     unsigned supersample = 1;
+    std::string downsample = "box";
     baker::VolumeSelection select;
     ShadingOptions shading;
     PackOptions pack;
@@ -45,6 +46,7 @@ int runBake(const BakeOptions& o) {
     if (formats::Status s = formats::parseSize(o.size, &p.width, &p.height); !s.ok()) return fail(s);
     p.slices = o.slices;
     p.supersample = o.supersample;
+    p.downsample = o.downsample == "fit" ? baker::BakeParams::Downsample::Fit : baker::BakeParams::Downsample::Box;
     p.step = o.step;
     if (formats::Status s = toShadingParams(o.shading, &p.shading); !s.ok()) return fail(s);
     p.proxy_spec = o.proxy;
@@ -127,6 +129,12 @@ IBVR_BAKE_COMMAND(
                        "N x N rays per key-view pixel, box-filtered down to --size before the key view is stored "
                        "(the same texels per key view; N^2 times the rays; not with --editable)")
             ->check(CLI::Range(1u, baker::kMaxSupersample))
+            ->capture_default_str();
+        sub.add_option("--downsample", o->downsample,
+                       "how a supersampled key view comes down to --size: box (the mean of each N x N block) or fit "
+                       "(the texels whose bilinear interpolation best matches the finer render, stored signed; "
+                       "sharper novel views at the same bytes, docs/cli.md; needs --supersample 2 or more)")
+            ->check(CLI::IsMember({"box", "fit"}))
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
         addShadingOptions(sub, &o->shading);

@@ -192,7 +192,7 @@ Status AssetReader::Impl::keyViewHeader(uint32_t index, KeyViewHeader* header) c
                                  std::to_string(width) + "x" + std::to_string(height));
     if (filter != kFilterPngRows)
         return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
-    if ((h.flags & ~(kKeyViewFlagDepth | kKeyViewFlagDepthHalf)) != 0)
+    if ((h.flags & ~(kKeyViewFlagDepth | kKeyViewFlagDepthHalf | kKeyViewFlagSigned)) != 0)
         return sectionErr(e, "field 'flags': " + std::to_string(h.flags) + " has unknown bits");
     *header = h;
     return Status::success();
@@ -229,12 +229,13 @@ Status AssetReader::Impl::decodeKeyViewInto(uint32_t index, KeyViewImage* out, c
     if (!r.ok()) return sectionErr(e, "field 'width': payload shorter than its 32-byte header");
     if (filter != kFilterPngRows)
         return sectionErr(e, "field 'filter': " + std::to_string(filter) + " is not a known filter method");
-    if ((flags & ~(kKeyViewFlagDepth | kKeyViewFlagDepthHalf)) != 0)
+    if ((flags & ~(kKeyViewFlagDepth | kKeyViewFlagDepthHalf | kKeyViewFlagSigned)) != 0)
         return sectionErr(e, "field 'flags': " + std::to_string(flags) + " has unknown bits");
-    if (flags == kKeyViewFlagDepthHalf)
+    if ((flags & (kKeyViewFlagDepth | kKeyViewFlagDepthHalf)) == kKeyViewFlagDepthHalf)
         return sectionErr(e, "field 'flags': bit 1 (half-resolution depth) without bit 0 (depth plane)");
     const bool depth = (flags & kKeyViewFlagDepth) != 0;
     const bool half = (flags & kKeyViewFlagDepthHalf) != 0;
+    k.signed_texels = (flags & kKeyViewFlagSigned) != 0;
     const Camera& cam = cameras[index];
     if (k.width != cam.width || k.height != cam.height)
         return sectionErr(e, "field 'width': " + std::to_string(k.width) + "x" + std::to_string(k.height) +
@@ -281,13 +282,16 @@ Status AssetReader::Impl::decodeKeyViewInto(uint32_t index, KeyViewImage* out, c
         if (!half) {
             undelta(k.depth_code.data());
         } else {  // every pixel of a block with alpha > 0 takes the block's code
+            const bool sgn = k.signed_texels;
             k.depth_scale = 2;
             Vector<uint8_t> stored(size_t(dw) * dh, 0, ref<uint8_t>());
             undelta(stored.data());
             for (uint32_t y = 0; y < k.crop_h; ++y)
                 for (uint32_t x = 0; x < k.crop_w; ++x) {
                     const size_t i = size_t(y) * k.crop_w + x;
-                    k.depth_code[i] = k.rgba[i * 4 + 3] != 0 ? stored[size_t(y / 2) * dw + x / 2] : 0;
+                    const uint8_t a = k.rgba[i * 4 + 3];
+                    const bool content = sgn ? int8_t(a) > 0 : a != 0;
+                    k.depth_code[i] = content ? stored[size_t(y / 2) * dw + x / 2] : 0;
                 }
         }
         if (what.float_depth) {

@@ -84,12 +84,13 @@ std::vector<float> blockDepth(const KeyViewImage& k, uint32_t* w, uint32_t* h) {
     std::vector<float> out(size_t(*w) * *h, 0.0f);
     for (uint32_t by = 0; by < *h; ++by)
         for (uint32_t bx = 0; bx < *w; ++bx) {
-            int best = -1;
+            int best = -128;  // below every alpha, signed or not
             for (uint32_t y = 2 * by; y < std::min(2 * by + 2, k.crop_h); ++y)
                 for (uint32_t x = 2 * bx; x < std::min(2 * bx + 2, k.crop_w); ++x) {
                     const size_t i = size_t(y) * k.crop_w + x;
-                    if (k.depth[i] > 0.0f && int(k.rgba[i * 4 + 3]) > best) {
-                        best = k.rgba[i * 4 + 3];
+                    const int a = k.signed_texels ? int(int8_t(k.rgba[i * 4 + 3])) : int(k.rgba[i * 4 + 3]);
+                    if (k.depth[i] > 0.0f && a > best) {
+                        best = a;
                         out[size_t(by) * *w + bx] = k.depth[i];
                     }
                 }
@@ -99,8 +100,17 @@ std::vector<float> blockDepth(const KeyViewImage& k, uint32_t* w, uint32_t* h) {
 
 }  // namespace
 
-void quantiseColour(uint8_t* rgba, size_t pixels, uint32_t step) {
+void quantiseColour(uint8_t* rgba, size_t pixels, uint32_t step, bool signed_texels) {
     if (step < 2) return;
+    if (signed_texels) {
+        const int q = int(step);
+        for (size_t i = 0; i < pixels * 4; ++i) {
+            const int v = int(int8_t(rgba[i]));
+            const int r = (v >= 0 ? (v + q / 2) / q : -((-v + q / 2) / q)) * q;
+            rgba[i] = uint8_t(int8_t(std::clamp(r, -127, 127)));
+        }
+        return;
+    }
     const auto round = [step](int v) { return std::min(255, int((uint32_t(v) + step / 2) / step * step)); };
     for (size_t i = 0; i < pixels; ++i) {
         uint8_t* p = rgba + i * 4;
@@ -122,11 +132,12 @@ std::vector<uint8_t> encodeKeyView(const KeyViewImage& k) {
     const size_t n = depth ? size_t(dw) * dh : 0;
     out.reserve(kKeyViewHeaderSize + filteredSize(k.crop_w, k.crop_h) + (depth ? 8 + n : 0));
     ByteWriter w(&out);
-    const uint32_t flags = (depth ? kKeyViewFlagDepth : 0u) | (half ? kKeyViewFlagDepthHalf : 0u);
+    const uint32_t flags = (depth ? kKeyViewFlagDepth : 0u) | (half ? kKeyViewFlagDepthHalf : 0u) |
+                           (k.signed_texels ? kKeyViewFlagSigned : 0u);
     for (uint32_t v : {k.width, k.height, k.crop_x, k.crop_y, k.crop_w, k.crop_h, kFilterPngRows, flags}) w.u32(v);
     if (k.colour_step > 1) {
         std::vector<uint8_t> q(k.rgba.begin(), k.rgba.end());
-        quantiseColour(q.data(), q.size() / 4, k.colour_step);
+        quantiseColour(q.data(), q.size() / 4, k.colour_step, k.signed_texels);
         filterRows(q.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
     } else {
         filterRows(k.rgba.data(), k.crop_w, k.crop_h, &out, RowFilterChoice::None);
@@ -191,6 +202,11 @@ Status validateAsset(const AssetData& a) {
     for (size_t i = 0; i < a.key_views.size(); ++i)
         if (std::string e = validateKeyView(a.key_views[i], a.cameras[i]); !e.empty())
             return fail(("key_view[" + std::to_string(i) + "]").c_str(), e);
+    for (size_t i = 1; i < a.key_views.size(); ++i)
+        if (a.key_views[i].signed_texels != a.key_views[0].signed_texels)
+            return fail(("key_view[" + std::to_string(i) + "]").c_str(),
+                        std::string("texels are ") + (a.key_views[i].signed_texels ? "signed" : "unsigned") +
+                            ", unlike key view 0's (every key view of an asset is signed or none is)");
     if (!a.ray_slices.empty() && a.ray_slices.size() != a.cameras.size())
         return fail("ray_slices", std::to_string(a.ray_slices.size()) + " ray-slice views for " +
                                       std::to_string(a.cameras.size()) + " cameras (need none or one each)");

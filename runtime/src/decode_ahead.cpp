@@ -52,6 +52,7 @@ PreparedView prepareKeyView(const ibvr_asset& asset, uint32_t view, uint32_t slo
                                           " is larger than its frame's header said");
     if (!p.status.ok()) return p;
     p.crop_x = img.crop_x, p.crop_y = img.crop_y;
+    p.signed_texels = img.signed_texels;
     // The slot holds the view's crop at texel offset (1, 1) with a transparent border (and
     // transparent texels right of and below a crop smaller than the slot), so that bilinear
     // filtering at the crop's edges blends with transparency, exactly as the uncropped key view

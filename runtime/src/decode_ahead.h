@@ -35,8 +35,9 @@ namespace ibvr::runtime {
 struct PreparedView {
     formats::Status status;  // not ok: why the view is left out (logged by the drawing thread)
     uint32_t crop_x = 0, crop_y = 0;
-    bool depth = false;        // the depth buffer holds the view's codes, filled (a non-empty plane)
-    bool stray_depth = false;  // the view has a depth plane but the slots keep none
+    bool depth = false;          // the depth buffer holds the view's codes, filled (a non-empty plane)
+    bool stray_depth = false;    // the view has a depth plane but the slots keep none
+    bool signed_texels = false;  // the colour bytes are s8 (formats::KeyViewImage::signed_texels)
     double depth_near = 0, depth_far = 0;
 };
 

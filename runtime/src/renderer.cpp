@@ -285,12 +285,13 @@ std::string ibvr_renderer::drawCorners(const ibvr_view& v, const Eye& eye, const
     }
     const bool depth_corrected = residency.depthsTexture() && !(v.flags & IBVR_DRAW_NO_DEPTH_CORRECTION);
     // Minified key views (a pixel covers more than kMinifyFrom key texels at the asset's centre):
-    // the footprint filter, whatever IBVR_DRAW_CUBIC asks, unless the host turned it off.
+    // the footprint filter, whatever IBVR_DRAW_CUBIC asks, unless the host turned it off. Fitted
+    // (signed) key views are made for bilinear lookups: IBVR_DRAW_CUBIC does not apply to them.
     const double texels_per_pixel =
         key_texel > 0 ? pixelSizeAt(v.view, v.projection, vp[2], vp[3], centre) / key_texel : 0;
     const bool minify = !(v.flags & IBVR_DRAW_NO_MINIFY) && texels_per_pixel > kMinifyFrom;
     footprint = minify ? kFootprintTaps * float(std::min(texels_per_pixel, double(kMaxFootprint))) : 0.0f;
-    const bool cubic = !minify && (v.flags & IBVR_DRAW_CUBIC) != 0;
+    const bool cubic = !minify && !residency.signedTexels() && (v.flags & IBVR_DRAW_CUBIC) != 0;
     if ((cubic && !programs.cubic_plain[0].id) || (minify && !programs.minify_plain[0].id)) {
         const std::string err = cubic ? programs.buildCubic(gl, gles, asset->depth_planes)
                                       : programs.buildMinify(gl, gles, asset->depth_planes);

@@ -77,7 +77,8 @@ std::string Residency::init(const ibvr_asset* asset, uint64_t texture_memory_cap
     return {};
 }
 
-// A slot array of `layers` layers bound on texture unit `unit`: key views (RGBA8, LINEAR) or, for
+// A slot array of `layers` layers bound on texture unit `unit`: key views (RGBA8, or RGBA8_SNORM
+// for signed texels; LINEAR) or, for
 // `depth`, their depth codes (R8, the asset's 8-bit codes as stored; NEAREST: a filtered code would
 // blend a near and a far surface into a depth where neither lies; the zero border and
 // CLAMP_TO_EDGE read "none" outside).
@@ -88,9 +89,10 @@ GLuint Residency::newSlotArray(GLenum unit, bool depth, uint32_t layers) const {
     gl.glGenTextures(1, &tex);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, tex);
     setTextureSampling(gl, GL_TEXTURE_2D_ARRAY, depth ? GL_NEAREST : GL_LINEAR);
-    gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, depth ? GL_R8 : GL_RGBA8, GLsizei(std::max(m_slot_w, 1u)),
+    const GLenum format = depth ? GL_R8 : m_signed_texels ? GL_RGBA8_SNORM : GL_RGBA8;
+    gl.glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GLint(format), GLsizei(std::max(m_slot_w, 1u)),
                     GLsizei(std::max(m_slot_h, 1u)), GLsizei(std::max(layers, 1u)), 0, depth ? GL_RED : GL_RGBA,
-                    GL_UNSIGNED_BYTE, nullptr);
+                    !depth && m_signed_texels ? GL_BYTE : GL_UNSIGNED_BYTE, nullptr);
     return tex;
 }
 
@@ -120,7 +122,7 @@ void Residency::release() {
 
 // Copies layers [0, count) of slot array `from` into `to` (bound on `unit`) through a read
 // framebuffer. False, copying nothing, when the GL cannot read that format back (RGBA8 and R8 are
-// colour-renderable in every OpenGL ES 3.0, so this is a guard for odd drivers).
+// colour-renderable in every OpenGL ES 3.0; RGBA8_SNORM is not, so signed slots are decoded again).
 bool Residency::copyLayers(GLuint from, GLuint to, uint32_t count, GLenum unit) {
     const GlApi& gl = m_gl;
     if (!m_copy_fbo) gl.glGenFramebuffers(1, &m_copy_fbo);
@@ -227,11 +229,26 @@ Residency::Upload Residency::commit(uint32_t view, int32_t slot, const PreparedV
         m_host.log(IBVR_LOG_WARNING, why + " (key view left out)");
         return Upload::kFailed;
     }
+    if (p.signed_texels != m_signed_texels) {
+        if (m_committed_any) {
+            m_host.log(IBVR_LOG_WARNING, m_asset->label() + ": key view " + std::to_string(view) + ": its texels are " +
+                                             (p.signed_texels ? "signed" : "unsigned") +
+                                             ", unlike the views before it (key view left out)");
+            return Upload::kFailed;
+        }
+        // The first view says which the asset's are: no slot holds a view yet, so the array is
+        // made again in that format.
+        m_signed_texels = p.signed_texels;
+        const GLuint views = newSlotArray(GL_TEXTURE0, false, layers());
+        gl.glDeleteTextures(1, &m_tex_views);
+        m_tex_views = views;
+    }
+    m_committed_any = true;
     const formats::Camera& cam = m_asset->reader.cameras()[view];
     gl.glActiveTexture(GL_TEXTURE0);
     gl.glBindTexture(GL_TEXTURE_2D_ARRAY, m_tex_views);
     gl.glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, slot, GLsizei(m_slot_w), GLsizei(m_slot_h), 1, GL_RGBA,
-                       GL_UNSIGNED_BYTE, rgba);
+                       m_signed_texels ? GL_BYTE : GL_UNSIGNED_BYTE, rgba);
     float rows[kRowTexels * 4] = {};
     keyTextureRows(cam, p.crop_x, p.crop_y, m_slot_w, m_slot_h, rows);
     if (p.depth) {

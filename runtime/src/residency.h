@@ -80,6 +80,8 @@ public:
     // Per view: the slot this frame draws it from (resident or fallback), SlotCache::kNone for none.
     const int32_t* viewSlots() const { return m_view_slot.data(); }
     GLuint viewsTexture() const { return m_tex_views; }
+    // Whether the views committed so far hold signed texels (fitted key views).
+    bool signedTexels() const { return m_signed_texels; }
     GLuint rowsTexture() const { return m_tex_rows; }
     GLuint depthsTexture() const { return m_tex_depths; }  // 0 for assets without depth planes
     uint32_t rowsPerPart() const { return m_rows_per_part; }
@@ -132,6 +134,9 @@ private:
     DecodeAhead m_ahead;
     bool m_logged_slot_shortage = false;
     bool m_logged_stray_depth = false;
+    // The key views' texels are signed (RGBA8_SNORM slots): set by the first view committed, as the
+    // asset's other views must be (formats::KeyViewImage::signed_texels); until then RGBA8.
+    bool m_signed_texels = false, m_committed_any = false;
 
     GLuint m_tex_views = 0, m_tex_rows = 0;
     GLuint m_copy_fbo = 0;                // the read framebuffer of copyLayers (created at the first growth)

@@ -54,7 +54,9 @@ void main() {
 )GLSL";
 
 // The main() of both light-field fragment shaders, compiled after either: gather the views' slots,
-// blend them (ADD_VIEWS), normalise. BEGIN_PIXEL is each shader's per-pixel set-up (it #defines it).
+// blend them (ADD_VIEWS), normalise, and clamp to a valid premultiplied colour (0 <= rgb <= a <= 1):
+// fitted key views (signed texels) blend to values a little outside it beside edges. BEGIN_PIXEL
+// is each shader's per-pixel set-up (it #defines it).
 const char* kLightFieldMain = R"GLSL(
 void main() {
     uint s[12] = uint[12](v_s0.x, v_s0.y, v_s0.z, v_s0.w, v_s1.x, v_s1.y, v_s1.z, v_s1.w, v_s2.x, v_s2.y, v_s2.z, v_s2.w);
@@ -63,7 +65,9 @@ void main() {
     wsum = 0.0;
     ADD_VIEWS
     if (wsum <= 0.0) discard;
-    o_color = acc / wsum;
+    vec4 c = acc / wsum;
+    float a = clamp(c.a, 0.0, 1.0);
+    o_color = vec4(clamp(c.rgb, vec3(0.0), vec3(a)), a);
 }
 )GLSL";
 

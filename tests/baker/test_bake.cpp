@@ -19,6 +19,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include <filesystem>
@@ -239,6 +241,143 @@ TEST(Bake, SupersampledKeyViewsAreTheBoxFilteredLargerOnes) {
     EXPECT_NE(s.message.find("supersample"), std::string::npos) << s.message;
     EXPECT_FALSE(std::filesystem::exists(dir + "/e.olf"));
     EXPECT_FALSE(std::filesystem::exists(dir + "/f.olf"));
+}
+
+// The bilinear interpolation of a W x H image to n times its size, as fitKeyView models a key
+// view's lookups: fine pixel i at texel coordinate (i + 0.5) / n - 0.5, edge texels clamped.
+formats::ImageRGBA bilinearUp(const formats::ImageRGBA& x, uint32_t n) {
+    formats::ImageRGBA out;
+    out.width = x.width * n;
+    out.height = x.height * n;
+    out.rgba.assign(size_t(out.width) * out.height * 4, 0.0f);
+    const auto tap = [n](uint32_t i, uint32_t size, uint32_t* lo, uint32_t* hi) {
+        const double c = (i + 0.5) / n - 0.5, c0 = std::floor(c);
+        *lo = uint32_t(std::clamp(c0, 0.0, double(size - 1)));
+        *hi = uint32_t(std::clamp(c0 + 1, 0.0, double(size - 1)));
+        return c - c0;
+    };
+    for (uint32_t j = 0; j < out.height; ++j)
+        for (uint32_t i = 0; i < out.width; ++i) {
+            uint32_t x0, x1, y0, y1;
+            const double fx = tap(i, x.width, &x0, &x1), fy = tap(j, x.height, &y0, &y1);
+            for (int c = 0; c < 4; ++c) {
+                const auto at = [&](uint32_t xx, uint32_t yy) {
+                    return double(x.rgba[(size_t(yy) * x.width + xx) * 4 + c]);
+                };
+                out.rgba[(size_t(j) * out.width + i) * 4 + c] =
+                    float((1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x1, y0)) +
+                          fy * ((1 - fx) * at(x0, y1) + fx * at(x1, y1)));
+            }
+        }
+    return out;
+}
+
+// fitKeyView is the least-squares fit: an image that is itself a bilinear interpolation of W x H
+// texels gives those texels back, and for any image the residual of the fit is orthogonal to every
+// texel's interpolation kernel (the normal equations U^T (U x - T) = 0), at n = 2, 3 and 4 on a
+// non-square image; n = 1 is a copy.
+TEST(Bake, FitKeyViewSolvesTheLeastSquaresFit) {
+    std::mt19937 rng(22);
+    std::uniform_real_distribution<float> u(-0.3f, 1.2f);
+    formats::ImageRGBA x;
+    x.width = 11;
+    x.height = 7;
+    for (size_t i = 0; i < size_t(x.width) * x.height * 4; ++i) x.rgba.push_back(u(rng));
+    for (uint32_t n : {2u, 3u, 4u}) {
+        const formats::ImageRGBA fit = fitKeyView(bilinearUp(x, n), n);
+        ASSERT_EQ(fit.width, x.width);
+        ASSERT_EQ(fit.height, x.height);
+        double worst = 0;
+        for (size_t i = 0; i < x.rgba.size(); ++i) worst = std::max(worst, double(std::fabs(fit.rgba[i] - x.rgba[i])));
+        EXPECT_LT(worst, 1e-4) << "n = " << n << ": the interpolated texels come back";
+        formats::ImageRGBA t;
+        t.width = x.width * n;
+        t.height = x.height * n;
+        for (size_t i = 0; i < size_t(t.width) * t.height * 4; ++i) t.rgba.push_back(u(rng));
+        const formats::ImageRGBA x2 = fitKeyView(t, n), up = bilinearUp(x2, n);
+        // U^T r per texel and channel, with r = U x - T: perturbing texel k by e changes the fine
+        // image by e times its kernel, so U^T r is the residual dotted with bilinearUp of a unit texel.
+        double worst_grad = 0;
+        for (uint32_t k = 0; k < x.width * x.height; k += 5) {
+            formats::ImageRGBA unit = x2;
+            std::fill(unit.rgba.begin(), unit.rgba.end(), 0.0f);
+            for (int c = 0; c < 4; ++c) unit.rgba[size_t(k) * 4 + c] = 1.0f;
+            const formats::ImageRGBA kernel = bilinearUp(unit, n);
+            for (int c = 0; c < 4; ++c) {
+                double g = 0;
+                for (size_t i = c; i < t.rgba.size(); i += 4) g += double(kernel.rgba[i]) * (up.rgba[i] - t.rgba[i]);
+                worst_grad = std::max(worst_grad, std::fabs(g));
+            }
+        }
+        EXPECT_LT(worst_grad, 1e-4) << "n = " << n << ": the normal equations hold";
+        // And it is not the box filter: the box mean of a random image is not a fit.
+        double box_gap = 0;
+        for (uint32_t y = 0; y < x.height; ++y)
+            for (uint32_t xx = 0; xx < x.width; ++xx) {
+                double m = 0;
+                for (uint32_t dy = 0; dy < n; ++dy)
+                    for (uint32_t dx = 0; dx < n; ++dx) m += t.rgba[((size_t(y) * n + dy) * t.width + xx * n + dx) * 4];
+                box_gap = std::max(box_gap, std::fabs(m / (n * n) - x2.rgba[(size_t(y) * x.width + xx) * 4]));
+            }
+        EXPECT_GT(box_gap, 0.05) << "n = " << n;
+    }
+    const formats::ImageRGBA same = fitKeyView(x, 1);
+    EXPECT_EQ(same.rgba, x.rgba);
+}
+
+// --supersample 2 --downsample fit: the key views are stored signed, hold the negative values a
+// fit leaves beside edges, and their bilinear interpolation matches the view rendered at twice the
+// size more closely than the box-filtered key views' does. Fit needs supersample >= 2.
+TEST(Bake, FittedKeyViewsMatchTheLargerRenderBetterThanBoxFiltered) {
+    const std::string dir = test::makeTempDir("bake_fit");
+    const std::string vol = writeBallVolume(dir);
+    BakeParams p = smallBake(vol);
+    p.supersample = 2;
+    ASSERT_TRUE(bakeAsset(dir + "/box.olf", p, nullptr).ok());
+    p.downsample = BakeParams::Downsample::Fit;
+    Status s = bakeAsset(dir + "/fit.olf", p, nullptr);
+    ASSERT_TRUE(s.ok()) << s.message;
+    BakeParams big = smallBake(vol);
+    big.width *= 2;
+    big.height *= 2;
+    ASSERT_TRUE(bakeAsset(dir + "/big.olf", big, nullptr).ok());
+    formats::AssetReader fit, box, large;
+    ASSERT_TRUE(fit.openFile(dir + "/fit.olf").ok());
+    ASSERT_TRUE(box.openFile(dir + "/box.olf").ok());
+    ASSERT_TRUE(large.openFile(dir + "/big.olf").ok());
+    ASSERT_NE(fit.metadataJson().find("\"downsample\": \"fit\""), std::string::npos) << fit.metadataJson();
+    double err_fit = 0, err_box = 0;
+    size_t negative = 0;
+    for (uint32_t v = 0; v < fit.keyViewCount(); ++v) {
+        formats::KeyViewImage a, b, c;
+        ASSERT_TRUE(fit.decodeKeyView(v, &a).ok());
+        ASSERT_TRUE(box.decodeKeyView(v, &b).ok());
+        ASSERT_TRUE(large.decodeKeyView(v, &c).ok());
+        EXPECT_TRUE(a.signed_texels);
+        EXPECT_FALSE(b.signed_texels);
+        const std::vector<uint8_t> fa = fullKeyView(a), fb = fullKeyView(b), fc = fullKeyView(c);
+        formats::ImageRGBA xa, xb;
+        xa.width = xb.width = a.width;
+        xa.height = xb.height = a.height;
+        for (size_t i = 0; i < fa.size(); ++i) {
+            xa.rgba.push_back(float(int8_t(fa[i])) / 127.0f);
+            xb.rgba.push_back(float(fb[i]) / 255.0f);
+            negative += int8_t(fa[i]) < 0;
+        }
+        const formats::ImageRGBA ua = bilinearUp(xa, 2), ub = bilinearUp(xb, 2);
+        for (size_t i = 0; i < fc.size(); ++i) {
+            const double want = fc[i] / 255.0;
+            err_fit += std::pow(std::clamp(double(ua.rgba[i]), 0.0, 1.0) - want, 2);
+            err_box += std::pow(double(ub.rgba[i]) - want, 2);
+        }
+    }
+    EXPECT_GT(negative, 50u);
+    EXPECT_LT(err_fit, 0.7 * err_box) << "fit " << err_fit << " against box " << err_box;
+    p.supersample = 1;
+    s = bakeAsset(dir + "/one.olf", p, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("downsample"), std::string::npos) << s.message;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/one.olf"));
 }
 
 TEST(Bake, StagedPipelineGivesTheOneShotBytes) {

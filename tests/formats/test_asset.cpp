@@ -288,6 +288,53 @@ TEST(Asset, QuantisedKeyViewColourRoundTrips) {
     EXPECT_TRUE(std::equal(k.rgba.begin(), k.rgba.end(), out.rgba.begin()));
 }
 
+// Signed texels (KVEW flags bit 2, fitted key views): the bytes round trip as written, the flag
+// comes back, the half-resolution depth plane gives depth only to texels with alpha > 0 as s8, and
+// a colour step rounds every channel in the signed domain without the alpha clamp.
+TEST(Asset, SignedKeyViewTexelsRoundTrip) {
+    const auto s8 = [](int v) { return uint8_t(int8_t(v)); };
+    uint8_t px[] = {s8(-5), s8(-4), s8(3), s8(4), s8(-127), s8(126), s8(100), s8(-12)};
+    quantiseColour(px, 2, 8, true);
+    const int want[] = {-8, -8, 0, 8, -127, 127, 104, -16};  // halves away from 0, clamped to +-127
+    for (size_t i = 0; i < sizeof px; ++i) EXPECT_EQ(int(int8_t(px[i])), want[i]) << i;
+
+    AssetData in = golden::tinyAsset();
+    KeyViewImage& k = in.key_views[0];
+    const size_t n = size_t(k.crop_w) * k.crop_h;
+    ASSERT_GT(n, 4u);
+    k.signed_texels = true;
+    for (size_t i = 0; i < n * 4; ++i) k.rgba[i] = uint8_t((i * 53 + 7) % 256);
+    k.depth.assign(n, 0.0f);
+    for (size_t i = 0; i < n; ++i) k.depth[i] = 1.0f + 0.01f * float(i);
+    k.depth_scale = 2;
+    std::vector<uint8_t> bytes;
+    const Status mixed = encodeAsset(in, &bytes, 3);
+    EXPECT_FALSE(mixed.ok()) << "every key view is signed or none is";
+    EXPECT_NE(mixed.message.find("key_view[1]"), std::string::npos) << mixed.message;
+    for (KeyViewImage& other : in.key_views) other.signed_texels = true;
+    ASSERT_TRUE(encodeAsset(in, &bytes, 3).ok());
+    AssetReader r;
+    ASSERT_TRUE(openBytes(bytes, &r).ok());
+    ASSERT_TRUE(r.verify().ok());
+    KeyViewImage out;
+    ASSERT_TRUE(r.decodeKeyView(0, &out).ok());
+    EXPECT_TRUE(out.signed_texels);
+    ASSERT_TRUE(std::equal(k.rgba.begin(), k.rgba.end(), out.rgba.begin()));
+    KeyViewHeader h;
+    ASSERT_TRUE(r.keyViewHeader(0, &h).ok());
+    EXPECT_EQ(h.flags & 4u, 4u);
+    ASSERT_EQ(out.depth_code.size(), n);
+    size_t with = 0;
+    for (size_t i = 0; i < n; ++i) {
+        EXPECT_EQ(out.depth_code[i] != 0, int8_t(out.rgba[i * 4 + 3]) > 0) << i;
+        with += out.depth_code[i] != 0;
+    }
+    EXPECT_GT(with, 0u);
+    EXPECT_LT(with, n);
+    ASSERT_TRUE(r.decodeKeyView(1, &out).ok());
+    EXPECT_TRUE(out.signed_texels);
+}
+
 TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {
     AssetData in = golden::tinyAsset();
     std::vector<uint8_t> bytes;
@@ -298,7 +345,7 @@ TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {
         ASSERT_NE(kv, nullptr);
         // KVEW flags: u32 at 28; RSLC flags: the high u16 at 14.
         const size_t at = type == 0x5745564Bu ? 28 : 15;
-        kv->raw[at] |= type == 0x5745564Bu ? 0x04 : 0x02;  // KVEW bit 1 is the half-resolution depth
+        kv->raw[at] |= type == 0x5745564Bu ? 0x08 : 0x02;  // KVEW bits 1 and 2: half-resolution depth, signed
         const std::vector<uint8_t> bad = ibvr::test::assemble(sections);
         AssetReader r;
         ASSERT_TRUE(openBytes(bad, &r).ok());

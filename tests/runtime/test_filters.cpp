@@ -49,7 +49,8 @@ std::array<double, 4> catmullRom(double f) {
 // The key view filtered at texel coordinates (u, v) (texel centres at integers; outside the view:
 // transparent, as the slot's border is), in [0, 1] per channel, clamped as the shader clamps the
 // cubic (0 <= rgb <= a <= 1).
-std::array<double, 4> reference(const std::vector<uint8_t>& t, double u, double v, bool cubic, uint32_t n = kKeySize) {
+std::array<double, 4> reference(const std::vector<uint8_t>& t, double u, double v, bool cubic, uint32_t n = kKeySize,
+                                bool signed_texels = false) {
     const double fu = std::floor(u), fv = std::floor(v);
     const int iu = int(fu), iv = int(fv);
     std::array<double, 4> wu{}, wv{};
@@ -64,7 +65,10 @@ std::array<double, 4> reference(const std::vector<uint8_t>& t, double u, double 
         for (int a = 0; a < taps; ++a) {
             const int x = iu + first + a, y = iv + first + b;
             if (x < 0 || y < 0 || x >= int(n) || y >= int(n)) continue;
-            for (int c = 0; c < 4; ++c) r[c] += wu[a] * wv[b] * t[(size_t(y) * n + x) * 4 + c] / 255.0;
+            for (int c = 0; c < 4; ++c) {
+                const uint8_t byte = t[(size_t(y) * n + x) * 4 + c];
+                r[c] += wu[a] * wv[b] * (signed_texels ? std::max(int8_t(byte) / 127.0, -1.0) : byte / 255.0);
+            }
         }
     r[3] = std::clamp(r[3], 0.0, 1.0);
     for (int c = 0; c < 3; ++c) r[c] = std::clamp(r[c], 0.0, r[3]);
@@ -76,7 +80,7 @@ struct Expected {
     std::vector<uint8_t> mask;  // pixels checked: their rays meet the quad well inside the view
 };
 
-Expected expected(const Camera& c, const std::vector<uint8_t>& texels, bool cubic) {
+Expected expected(const Camera& c, const std::vector<uint8_t>& texels, bool cubic, bool signed_texels = false) {
     Expected e;
     e.rgba.assign(size_t(c.width) * c.height * 4, 0);
     e.mask.assign(size_t(c.width) * c.height, 0);
@@ -86,7 +90,7 @@ Expected expected(const Camera& c, const std::vector<uint8_t>& texels, bool cubi
             if (!pixelHitsPlaneZ0(c, i + 0.5, j + 0.5, hit) || std::max(std::fabs(hit[0]), std::fabs(hit[1])) > 0.7)
                 continue;
             const double u = (hit[0] + 1) * kKeySize / 2 - 0.5, v = (1 - hit[1]) * kKeySize / 2 - 0.5;
-            const auto r = reference(texels, u, v, cubic);
+            const auto r = reference(texels, u, v, cubic, kKeySize, signed_texels);
             const size_t q = size_t(j) * c.width + i;
             e.mask[q] = 1;
             for (int ch = 0; ch < 4; ++ch) e.rgba[q * 4 + ch] = uint8_t(std::lround(r[ch] * 255));
@@ -285,6 +289,50 @@ TEST_F(GlTest, MinifiedKeyViewsAreFilteredOverEachPixelsFootprint) {
                 EXPECT_EQ(cubic.pixels, out.pixels) << texels_per_pixel;
             }
         }
+    }
+}
+
+TEST_F(GlTest, SignedKeyViewsAreReadSignedAndClampedAfterTheBlend) {
+    // A fitted key view (ibvr-bake bake --downsample fit) stores s8 texels, value s / 127: stripes
+    // 2 texels wide of a bright translucent colour and of the small negative values a fit leaves
+    // beside an edge, magnified 4 x at the key's own pose. Bilinear between them must cross zero
+    // (read as unsigned, -30 would be 226 / 255) and be clamped to a valid premultiplied colour
+    // after the blend. IBVR_DRAW_CUBIC does not apply to signed views.
+    const auto s8 = [](int v) { return uint8_t(int8_t(v)); };
+    const Shade stripes = [&](double x, double) {
+        const bool bright = int(std::floor((x + 1) * kKeySize / 4)) % 2 == 0;
+        return bright ? std::array<uint8_t, 4>{s8(110), s8(70), s8(20), s8(120)}
+                      : std::array<uint8_t, 4>{s8(-30), s8(-12), s8(5), s8(-20)};
+    };
+    const std::vector<uint8_t> texels = keyTexels(stripes);
+    ibvr::formats::AssetData data =
+        makeQuadAsset({kKey}, [&](uint32_t, const double* hit) { return stripes(hit[0], hit[1]); });
+    for (ibvr::formats::KeyViewImage& k : data.key_views) k.signed_texels = true;
+    AssetPtr asset = openAsset(encode(data));
+    ASSERT_TRUE(asset);
+    RendererPtr r = makeRenderer(asset.get());
+    ASSERT_TRUE(r);
+    const Camera novel = makeCamera({0, 0, 3}, {0, 0, 0}, {0, 1, 0}, 0, 4 * kKeySize, 4 * kKeySize, 2.0);
+    const Expected want = expected(novel, texels, false, true), as_unsigned = expected(novel, texels, false, false);
+    int worst = 0;
+    size_t checked = 0;
+    const size_t differ = countOver(want.rgba, as_unsigned, 12, &worst, &checked);
+    ASSERT_GT(checked, 1000u);
+    ASSERT_GE(double(differ), 0.5 * double(checked)) << "signed and unsigned readings must differ to be told apart";
+    size_t zero_alpha = 0, partial = 0;  // pixels the clamp sets to 0, pixels between 0 and the bright stripe
+    for (size_t q = 0; q < want.mask.size(); ++q)
+        if (want.mask[q])
+            zero_alpha += want.rgba[q * 4 + 3] == 0, partial += want.rgba[q * 4 + 3] > 0 && want.rgba[q * 4 + 3] < 200;
+    ASSERT_GT(zero_alpha, checked / 5);
+    ASSERT_GT(partial, checked / 10);
+    for (const uint32_t flags : {0u, uint32_t(IBVR_DRAW_CUBIC)}) {
+        const RenderResult out = renderFlags(r.get(), asset.get(), novel, flags);
+        ASSERT_EQ(out.result, IBVR_SUCCESS);
+        const size_t over = countOver(out.pixels, want, 2, &worst, &checked);
+        EXPECT_LE(double(over), 0.01 * double(checked)) << (flags ? "IBVR_DRAW_CUBIC" : "bilinear") << ": " << over
+                                                        << " of " << checked << " pixels off, worst " << worst;
+        for (size_t q = 0; q < out.pixels.size(); q += 4)
+            for (int c = 0; c < 3; ++c) ASSERT_LE(out.pixels[q + c], out.pixels[q + 3]) << "pixel " << q / 4;
     }
 }
 

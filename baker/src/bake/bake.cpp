@@ -36,7 +36,7 @@ bool isBuiltProxy(const std::string& spec) { return spec == "iso" || spec.empty(
 
 // Provenance of the bake's ray slices (views.json "metadata", and the asset's through keyviews).
 std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, const std::string& views_spec,
-                          int slices, double step, const ShadingParams& shading, uint32_t supersample) {
+                          int slices, double step, const ShadingParams& shading, uint32_t supersample, bool fit) {
     json j{{"generator", "ibvr-bake bake"},
            {"volume", detail::volumeJson(volume)},
            {"tf", tf.name},
@@ -46,6 +46,7 @@ std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, 
            {"step", step}};
     if (shading.enabled) j["shading"] = detail::shadingJson(shading);
     if (supersample != 1) j["supersample"] = supersample;
+    if (fit) j["downsample"] = "fit";
     return j.dump();
 }
 
@@ -66,6 +67,9 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
                                   p.keep_slices_dir + ": keep_slices_dir: not a directory (create it first)");
     if (p.supersample < 1 || p.supersample > kMaxSupersample)
         return Status::paramError("supersample", "supersample: must be in 1.." + std::to_string(kMaxSupersample));
+    if (p.downsample == BakeParams::Downsample::Fit && p.supersample < 2)
+        return Status::paramError("downsample",
+                                  "downsample: fit needs supersample >= 2 (it fits the key view to a finer render)");
     if (p.supersample != 1 && p.editable)
         return Status::paramError("supersample",
                                   "supersample: not with editable (an editable asset stores its slices at the key "
@@ -313,10 +317,11 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
     return Status::success();
 }
 
-// A supersampled key view box-filtered to 1/n of its size: the mean of each n x n block's
-// premultiplied RGBA; its depth plane (0: none) as the depth of the block's most opaque pixel that
-// has one (the first in row order on a tie), as the asset's half-resolution planes are (SPEC §6.6).
-void downsampleKeyView(uint32_t n, ImageRGBA* key, std::vector<float>* depth) {
+// A supersampled key view brought down to 1/n of its size: box-filtered (the mean of each n x n
+// block's premultiplied RGBA) or, with `fit`, fitted for bilinear lookups (fitKeyView); its depth
+// plane (0: none) as the depth of the block's most opaque pixel that has one (the first in row
+// order on a tie), as the asset's half-resolution planes are (SPEC §6.6).
+void downsampleKeyView(uint32_t n, bool fit, ImageRGBA* key, std::vector<float>* depth) {
     const uint32_t w = key->width / n, h = key->height / n;
     ImageRGBA out;
     out.width = w;
@@ -339,6 +344,13 @@ void downsampleKeyView(uint32_t n, ImageRGBA* key, std::vector<float>* depth) {
                 }
             for (int c = 0; c < 4; ++c) out.rgba[o * 4 + size_t(c)] *= inv;
         }
+    if (fit) {
+        out = fitKeyView(*key, n);
+        // A texel the fit leaves without opacity shows nothing: no depth (as toKeyViewImage keeps it).
+        if (depth)
+            for (size_t o = 0; o < out_depth.size(); ++o)
+                if (!(out.rgba[o * 4 + 3] > 0.5f / 127.0f)) out_depth[o] = 0.0f;
+    }
     *key = std::move(out);
     if (depth) *depth = std::move(out_depth);
 }
@@ -357,9 +369,10 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
     std::vector<float>* want_depth = p.content_depth ? &content_depth : nullptr;
     if (Status s = composeKeyView(depth, input->proxy, r.depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
         return s;
-    if (p.supersample != 1) downsampleKeyView(p.supersample, &key, want_depth);
-    quantizeLikePng8(&key);
-    input->key_views[r.view] = toKeyViewImage(key, want_depth);
+    const bool fit = p.downsample == BakeParams::Downsample::Fit;
+    if (p.supersample != 1) downsampleKeyView(p.supersample, fit, &key, want_depth);
+    if (!fit) quantizeLikePng8(&key);  // a fitted view is stored signed (toKeyViewImage rounds it)
+    input->key_views[r.view] = toKeyViewImage(key, want_depth, fit);
     totals->key_bytes += input->key_views[r.view].rgba.size();
     totals->seconds_keys += seconds() - b;
     return Status::success();
@@ -508,10 +521,11 @@ std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
                  {"content_depth", p.content_depth},
                  {"pack", pack},
                  {"zstd_level", k.zstd_level}};
-    if (!p.shading.enabled && p.supersample == 1) return j.dump();
+    if (!p.shading.enabled && p.supersample == 1) return j.dump();  // (fit needs supersample >= 2)
     json with = j;  // new keys only when used: fingerprints of earlier parts stay valid
     if (p.shading.enabled) with["shading"] = detail::shadingJson(p.shading);
     if (p.supersample != 1) with["supersample"] = p.supersample;
+    if (p.downsample == BakeParams::Downsample::Fit) with["downsample"] = "fit";
     return with.dump();
 }
 
@@ -564,8 +578,8 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     std::unique_ptr<RayCaster> caster;
     if (Status s = RayCaster::create(*in.volume, in.tf, rp, &caster); !s.ok()) return s;
     stage("bricks", caster->brickBytes());
-    const std::string slice_meta =
-        sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step, p.shading, p.supersample);
+    const std::string slice_meta = sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step, p.shading,
+                                                 p.supersample, p.downsample == BakeParams::Downsample::Fit);
     std::unique_ptr<SliceSetWriter> kept = keptSliceWriter(p, in, slice_meta, caster->step());
     if (kept)
         if (Status s = kept->prepare(); !s.ok()) return s;

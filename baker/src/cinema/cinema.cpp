@@ -64,17 +64,26 @@ std::string imageName(size_t view) {
     return name;
 }
 
-// The key view at its full size, premultiplied float (transparent outside the crop).
+// The key view at its full size, premultiplied float (transparent outside the crop). Signed texels
+// (a fitted key view, formats::KeyViewImage::signed_texels) are clamped to a valid premultiplied
+// colour (0 <= rgb <= a <= 1), as the runtime clamps its blend: an image holds no negative values.
 formats::ImageRGBA fullImage(const formats::KeyViewImage& kv) {
     formats::ImageRGBA img;
     img.width = kv.width;
     img.height = kv.height;
     img.rgba.assign(size_t(kv.width) * kv.height * 4, 0.0f);
     for (uint32_t y = 0; y < kv.crop_h; ++y)
-        for (uint32_t x = 0; x < kv.crop_w; ++x)
-            for (size_t c = 0; c < 4; ++c)
-                img.rgba[((size_t(y) + kv.crop_y) * kv.width + x + kv.crop_x) * 4 + c] =
-                    float(kv.rgba[(size_t(y) * kv.crop_w + x) * 4 + c]) / 255.0f;
+        for (uint32_t x = 0; x < kv.crop_w; ++x) {
+            const uint8_t* src = &kv.rgba[(size_t(y) * kv.crop_w + x) * 4];
+            float* dst = &img.rgba[((size_t(y) + kv.crop_y) * kv.width + x + kv.crop_x) * 4];
+            if (!kv.signed_texels) {
+                for (size_t c = 0; c < 4; ++c) dst[c] = float(src[c]) / 255.0f;
+                continue;
+            }
+            const float a = std::clamp(float(int8_t(src[3])) / 127.0f, 0.0f, 1.0f);
+            for (size_t c = 0; c < 3; ++c) dst[c] = std::clamp(float(int8_t(src[c])) / 127.0f, 0.0f, a);
+            dst[3] = a;
+        }
     return img;
 }
 

@@ -38,8 +38,14 @@ void quantizeLikePng8(ImageRGBA* image) {
     }
 }
 
-formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<float>* depth) {
+formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<float>* depth, bool signed_texels) {
     formats::KeyViewImage kv;
+    kv.signed_texels = signed_texels;
+    const auto toByte = [signed_texels](float v) {
+        if (!signed_texels) return uint8_t(quantize(v, 255));
+        const double s = std::isfinite(v) ? std::clamp(std::round(double(v) * 127.0), -127.0, 127.0) : 0.0;
+        return uint8_t(int8_t(s));
+    };
     kv.width = image.width;
     kv.height = image.height;
     const size_t n = size_t(image.width) * image.height;
@@ -50,7 +56,7 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<f
             const size_t i = size_t(y) * image.width + x;
             bool any = false;
             for (int c = 0; c < 4; ++c) {
-                full[i * 4 + size_t(c)] = uint8_t(quantize(image.rgba[i * 4 + size_t(c)], 255));
+                full[i * 4 + size_t(c)] = toByte(image.rgba[i * 4 + size_t(c)]);
                 any |= full[i * 4 + size_t(c)] != 0;
             }
             if (any) {
@@ -77,7 +83,8 @@ formats::KeyViewImage toKeyViewImage(const ImageRGBA& image, const std::vector<f
                 const size_t src = size_t(y0 + y) * image.width + x0 + x, dst = size_t(y) * kv.crop_w + x;
                 const uint8_t* p = &kv.rgba[dst * 4];
                 const float z = (*depth)[src];
-                if ((p[0] | p[1] | p[2] | p[3]) != 0 && z > 0.0f && std::isfinite(z)) {
+                const bool shows = signed_texels ? int8_t(p[3]) > 0 : (p[0] | p[1] | p[2] | p[3]) != 0;
+                if (shows && z > 0.0f && std::isfinite(z)) {
                     kv.depth[dst] = z;
                     any = true;
                 }

@@ -23,6 +23,15 @@ namespace ibvr::baker {
 
 inline constexpr uint32_t kMaxSupersample = 4;
 
+// The key view whose bilinear interpolation best matches `image` (premultiplied RGBA, n times the
+// size in each axis) in least squares: texel t of the result sits at the centre of image pixels
+// [n t, n t + n), and each image pixel is compared with the bilinear interpolation of the result at
+// its centre (edge texels clamped, as a lookup clamps). The normal equations are separable and
+// tridiagonal per axis, so the fit is exact (Thomas algorithm, rows then columns); values may leave
+// [0, 1] (the undershoot beside an edge that a bilinear lookup smooths back). n >= 1 (1: a copy);
+// the image's size must be a multiple of n.
+formats::ImageRGBA fitKeyView(const formats::ImageRGBA& image, uint32_t n);
+
 struct BakeParams {
     std::string volume_path;
     VolumeSelection volume_select;  // --array / --level
@@ -36,6 +45,13 @@ struct BakeParams {
     // width x height before it is stored, so the asset holds the same number of texels.
     // 1..kMaxSupersample; not with `editable` (the stored slices would have to be rendered size).
     uint32_t supersample = 1;
+    // How a supersampled key view comes down to width x height (supersample >= 2). Box: the mean
+    // of each supersample^2 block (unsigned texels). Fit: the texels whose bilinear interpolation
+    // is closest, in least squares, to the supersampled image (fitKeyView, signed texels,
+    // formats::KeyViewImage::signed_texels): what the runtime's bilinear lookups between texels
+    // then show is the supersampled image at their sub-pixel phase, not a blur of it.
+    enum class Downsample { Box, Fit };
+    Downsample downsample = Downsample::Box;
     double step = 0.0;                  // <= 0: the ray caster's default
     ShadingParams shading;              // --shade: each key view lit by its own camera's headlight
     std::string proxy_spec = "sphere";  // "sphere", "iso" or a mesh file (docs/cli.md: why sphere)

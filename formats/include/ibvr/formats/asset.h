@@ -94,6 +94,12 @@ struct KeyViewImage {
     // <= a still holds and transparent texels stay 0). Lossy, and smaller under zstd; readers see
     // ordinary RGBA8 and leave this 1 (docs/benchmarks.md, "Quantised key views").
     uint32_t colour_step = 1;
+    // SPEC §6.6 flags bit 2: each byte of `rgba` is a two's-complement s8 standing for
+    // max(s / 127, -1) (OpenGL's RGBA8_SNORM) instead of u / 255. Key views fitted for bilinear
+    // lookups (`ibvr-bake bake --downsample fit`) hold small negative values beside edges; 0 is
+    // still 0, so crops, borders and empty views mean what they mean for unsigned texels. Every
+    // key view of an asset is signed or none is.
+    bool signed_texels = false;
     // Set by the reader beside `depth` (writers ignore them): the stored codes per pixel, expanded
     // as `depth` is (0: none; q >= 1: depth_near + (q - 1) * (depth_far - depth_near) / 254), for
     // consumers that keep the 8 bits (the runtime uploads them as they are).

@@ -48,7 +48,7 @@ struct ByteSource {
 struct KeyViewHeader {
     uint32_t width = 0, height = 0;
     uint32_t crop[4] = {0, 0, 0, 0};  // x, y, w, h
-    uint32_t flags = 0;               // bit 0: a depth plane follows the rows
+    uint32_t flags = 0;               // bit 0: a depth plane follows the rows; bit 2: signed texels
 };
 
 // What decodeKeyView fills beyond the colours, the crop and the depth codes.

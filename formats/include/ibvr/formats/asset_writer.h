@@ -61,8 +61,10 @@ Status layoutAsset(const std::vector<CompressedSection>& sections, std::vector<u
 // The decoded payload of a visibility section for `vis` over `vertex_count` vertices (SPEC §6.4).
 // What the writer does to a key view's premultiplied RGBA8 pixels with KeyViewImage::colour_step
 // = step (>= 2; below, nothing): alpha rounded to the nearest multiple of step (at most 255), then
-// each colour channel rounded likewise and clamped to that alpha.
-void quantiseColour(uint8_t* rgba, size_t pixels, uint32_t step);
+// each colour channel rounded likewise and clamped to that alpha. With `signed_texels` (s8 bytes,
+// KeyViewImage::signed_texels) every channel is rounded to the nearest multiple of step, halves away
+// from 0, within [-127, 127], and nothing is clamped to alpha (a fitted view's colour may exceed it).
+void quantiseColour(uint8_t* rgba, size_t pixels, uint32_t step, bool signed_texels = false);
 
 std::vector<uint8_t> visibilityPayload(const Visibility& vis, uint32_t vertex_count);
 

@@ -72,6 +72,7 @@ constexpr uint32_t kFilterPngRows = 1;         // the only filter method of 1.0
 constexpr uint32_t kRaySlicesFlagFronts = 1;   // RSLC flags bit 0: the front slices follow the slices
 constexpr uint32_t kKeyViewFlagDepth = 1;      // KVEW flags bit 0: a depth plane follows the rows
 constexpr uint32_t kKeyViewFlagDepthHalf = 2;  // KVEW flags bit 1: the depth plane has one code per 2x2 block
+constexpr uint32_t kKeyViewFlagSigned = 4;     // KVEW flags bit 2: texels are signed (s8, value s / 127)
 
 // Offsets of sections are multiples of kAlignment.
 inline uint64_t alignUp(uint64_t v) { return (v + (kAlignment - 1)) & ~(kAlignment - 1); }
