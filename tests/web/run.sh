@@ -18,6 +18,8 @@
 #     `ibvr: error` naming the parameter;
 #   - far away in a small canvas, where the key views are minified (the footprint programs), the
 #     canvas matches ibvr-render's image of that camera (>= 40 dB);
+#   - the demo volume baked with fitted key views (--supersample 2 --downsample fit: signed texels,
+#     RGBA8_SNORM in WebGL2) matches ibvr-render's image of it (>= 40 dB);
 #   - the npm package holds the module, its types and the runtime, under 500 KiB gzipped;
 #   - no page errors, no hangs (each page gets 120 s).
 # Without ASSET it bakes the demo volume (generated) small: 36 views of 128^2.
@@ -35,14 +37,17 @@ if [ ! -d "$node_dir/node_modules/playwright-core" ]; then
 fi
 bake=$build/baker/ibvr-bake render=$build/samples/render/ibvr-render
 asset=${3:-}
+"$bake" demo-volume --size 96 -o "$work/demo.nrrd" >"$work/bake.log" 2>&1 || { cat "$work/bake.log" >&2; exit 1; }
+"$bake" bake "$work/demo.nrrd" --tf demo --views rings:3:12 --size 128x128 --supersample 2 --downsample fit \
+  -o "$work/fitted.olf" >"$work/bake_fitted.log" 2>&1 || { cat "$work/bake_fitted.log" >&2; exit 1; }
 if [ -z "$asset" ]; then
-  "$bake" demo-volume --size 96 -o "$work/demo.nrrd" >"$work/bake.log" 2>&1 || { cat "$work/bake.log" >&2; exit 1; }
   "$bake" bake "$work/demo.nrrd" --tf demo --views rings:3:12 --size 128x128 -o "$work/demo.olf" >"$work/bake.log" 2>&1 ||
     { cat "$work/bake.log" >&2; exit 1; }
   asset=$work/demo.olf
 fi
 cp "$site"/* "$work/site/"
 cp "$asset" "$work/site/asset.olf"
+cp "$work/fitted.olf" "$work/site/fitted.olf"
 size=$(stat -c %s "$asset")
 head -c $((size * 2 / 3)) "$asset" > "$work/site/truncated.olf"
 # Damage a byte in the middle of every third key view's frame (after the 256 bytes the open reads
@@ -83,6 +88,10 @@ query4="asset=asset.olf&size=256x256&eye=$eye4&at=$at&up=$up&fov=30&background=0
 eye_far=${IBVR_WEB_EYE_FAR:-540,-600,270}
 query_far="asset=asset.olf&size=96x96&eye=$eye_far&at=$at&up=$up&fov=30&background=0.1,0.2,0.3"
 "$render" "$asset" --eye "$eye_far" --at "$at" --up "$up" --fov 30 --size 96x96 --over 0.1,0.2,0.3 -o "$work/ref_far.png" >/dev/null
+# The fitted demo asset at the demo's camera between key views.
+query_fitted="asset=fitted.olf&size=256x256&eye=180,-200,90&at=0,0,0&up=0,0,1&fov=30&background=0.1,0.2,0.3"
+"$render" "$work/fitted.olf" --eye 180,-200,90 --at 0,0,0 --up 0,0,1 --fov 30 --size 256x256 --over 0.1,0.2,0.3 \
+  -o "$work/ref_fitted.png" >/dev/null
 for k in 3 4; do
   "$render" "$asset" --eye "$eye4" --at "$at" --up "$up" --fov 30 --size 256x256 --over 0.1,0.2,0.3 \
     --views-per-vertex $k -o "$work/ref_k$k.png" >/dev/null
@@ -92,7 +101,7 @@ done
   -o "$work/ref_cubic.png" >/dev/null
 cp "$here/web_test.mjs" "$node_dir/"  # ES modules resolve packages beside the script, not by NODE_PATH
 timeout 900 node "$node_dir/web_test.mjs" "$work" "$(cat "$work/port")" \
-  "$(cat "$work/port_noranges")" "$query" "$query4" "$query_far" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
+  "$(cat "$work/port_noranges")" "$query" "$query4" "$query_far" "$query_fitted" ${IBVR_WEB_FPS_QUERY:+"$IBVR_WEB_FPS_QUERY"}
 /usr/bin/python3 - "$work" "$size" "$site" <<'PY'
 import json, math, sys
 import numpy as np
@@ -162,6 +171,14 @@ else:
     print(f"web test: minified (96x96, 1.7 key texels per pixel): PSNR against ibvr-render {pf:.2f} dB")
     if pf < 40:
         bad.append(f"minified: PSNR {pf:.2f} dB < 40 against ibvr-render")
+c = r["fitted"]
+if c["title"] != "ibvr: ready":
+    bad.append(f"fitted: title {c['title']!r}, message {c['message']!r}")
+else:
+    pf = psnr("fitted", np.asarray(Image.open(f"{work}/ref_fitted.png").convert("RGB")).astype(float))
+    print(f"web test: fitted key views (signed texels): PSNR against ibvr-render {pf:.2f} dB")
+    if pf < 40:
+        bad.append(f"fitted: PSNR {pf:.2f} dB < 40 against ibvr-render")
 c = r["bad_views"]
 if c["title"] != "ibvr: error" or "views-per-vertex" not in c["message"]:
     bad.append(f"bad_views: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming views-per-vertex)")

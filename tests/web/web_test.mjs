@@ -2,12 +2,13 @@
 // playwright-core against the web viewer served on 127.0.0.1 (tests/web/run.sh starts the servers),
 // and writes what it saw as JSON: per case the page title, message, stats line, the bytes fetched
 // before the first complete frame, and the canvas as a PNG. run.sh checks the results.
-//   node web_test.mjs OUT_DIR RANGE_PORT NORANGE_PORT QUERY QUERY_4VIEWS QUERY_FAR [FPS_QUERY]
-// (QUERY_4VIEWS: the camera of the views-per-vertex cases; QUERY_FAR: a small canvas far away)
+//   node web_test.mjs OUT_DIR RANGE_PORT NORANGE_PORT QUERY QUERY_4VIEWS QUERY_FAR QUERY_FITTED [FPS_QUERY]
+// (QUERY_4VIEWS: the camera of the views-per-vertex cases; QUERY_FAR: a small canvas far away;
+// QUERY_FITTED: an asset with fitted key views, signed texels)
 import { chromium } from 'playwright-core';
 import fs from 'fs';
 
-const [outDir, rangePort, noRangePort, query, query4, queryFar, fpsQuery] = process.argv.slice(2);
+const [outDir, rangePort, noRangePort, query, query4, queryFar, queryFitted, fpsQuery] = process.argv.slice(2);
 const browser = await chromium.launch({
   executablePath: process.env.IBVR_CHROMIUM || '/usr/bin/chromium', headless: true,
   args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist', '--no-sandbox'],
@@ -58,6 +59,7 @@ await run('bad_filter', rangePort, query + '&filter=nearest', { pixels: false })
 await run('views3', rangePort, query4 + '&views-per-vertex=3');
 await run('views_default', rangePort, query4);
 await run('minified', rangePort, queryFar);
+await run('fitted', rangePort, queryFitted);
 await run('bad_views', rangePort, query + '&views-per-vertex=5', { pixels: false });
 if (fpsQuery) await run('fps', rangePort, fpsQuery, { pixels: false, fps: true });
 await browser.close();
