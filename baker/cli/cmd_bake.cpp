@@ -132,8 +132,9 @@ IBVR_BAKE_COMMAND(
             ->capture_default_str();
         sub.add_option("--downsample", o->downsample,
                        "how a supersampled key view comes down to --size: box (the mean of each N x N block) or fit "
-                       "(the texels whose bilinear interpolation best matches the finer render, stored signed; "
-                       "sharper novel views at the same bytes, docs/cli.md; needs --supersample 2 or more)")
+                       "(the texels whose bilinear interpolation best matches the finer render, stored signed: "
+                       "sharper novel views; add --quantize 2 on CT-like scans to keep the default's bytes, "
+                       "docs/cli.md; needs --supersample 2 or more)")
             ->check(CLI::IsMember({"box", "fit"}))
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
