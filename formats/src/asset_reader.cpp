@@ -585,8 +585,14 @@ Status AssetReader::decodeAll(AssetData* out) const {
     a.visibility.bits.assign(m.visibility.bits.begin(), m.visibility.bits.end());
     a.bsp.assign(m.bsp.begin(), m.bsp.end());
     a.key_views.resize(m.key_view_entry.size());
-    for (uint32_t v = 0; v < a.key_views.size(); ++v)
+    for (uint32_t v = 0; v < a.key_views.size(); ++v) {
         if (Status s = decodeKeyView(v, &a.key_views[v]); !s.ok()) return s;
+        // Every key view is signed or none is (SPEC §6.6 flags bit 2), as the writer requires.
+        if (a.key_views[v].signed_texels != a.key_views[0].signed_texels)
+            return Status::error(m.label() + ": section 'key_view[" + std::to_string(v) +
+                                 "]': field 'flags': " + (a.key_views[v].signed_texels ? "signed" : "unsigned") +
+                                 " texels, unlike key view 0's");
+    }
     a.ray_slices.resize(m.ray_slice_entry.size());
     for (uint32_t v = 0; v < a.ray_slices.size(); ++v)
         if (Status s = decodeRaySlices(v, &a.ray_slices[v]); !s.ok()) return s;

@@ -335,6 +335,29 @@ TEST(Asset, SignedKeyViewTexelsRoundTrip) {
     EXPECT_TRUE(out.signed_texels);
 }
 
+// A file whose key views are not all signed or all unsigned does not decode as a whole (the writer
+// refuses to write one, so decodeAll must not hand one back; found by fuzz_asset).
+TEST(Asset, MixedSignedKeyViewsDoNotDecodeAsAWhole) {
+    AssetData in = golden::tinyAsset();
+    ASSERT_GE(in.key_views.size(), 2u);
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(encodeAsset(in, &bytes, 3).ok());
+    auto sections = ibvr::test::explode(bytes);
+    ibvr::test::RawSection* kv = ibvr::test::findSection(&sections, 0x5745564Bu, 0);
+    ASSERT_NE(kv, nullptr);
+    kv->raw[28] |= 0x04;  // view 0 signed, the others not
+    const std::vector<uint8_t> mixed = ibvr::test::assemble(sections);
+    AssetReader r;
+    ASSERT_TRUE(openBytes(mixed, &r).ok());
+    KeyViewImage k;
+    ASSERT_TRUE(r.decodeKeyView(0, &k).ok());
+    EXPECT_TRUE(k.signed_texels);
+    AssetData all;
+    const Status s = r.decodeAll(&all);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("key_view[1]"), std::string::npos) << s.message;
+}
+
 TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {
     AssetData in = golden::tinyAsset();
     std::vector<uint8_t> bytes;
