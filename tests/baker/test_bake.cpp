@@ -1,6 +1,7 @@
 // tests/baker/test_bake.cpp: packing and the one-shot bake: deterministic bytes (any thread count),
 // staged (keep-slices -> proxy -> keyviews -> pack) == one-shot with a clip plane, the in-memory PNG
 // quantisation matches the files, crop rectangles.
+#include "bake/key_downsample.h"
 #include "bake_test_util.h"
 #include "proxy_test_volumes.h"
 #include "test_util.h"

@@ -163,22 +163,18 @@ for name, own, other, k, j in (("views3", ref_k3, ref_k4, 3, 4), ("views_default
     print(f"web test: {name}: PSNR against ibvr-render --views-per-vertex {k} {p_own:.2f} dB, against {j} views {p_other:.2f} dB")
     if p_own < 40 or p_own < p_other + 1:
         bad.append(f"{name}: PSNR {p_own:.2f} dB against ibvr-render --views-per-vertex {k} (want >= 40 and >= {p_other + 1:.2f})")
-c = r["minified"]
-if c["title"] != "ibvr: ready":
-    bad.append(f"minified: title {c['title']!r}, message {c['message']!r}")
-else:
-    pf = psnr("minified", np.asarray(Image.open(f"{work}/ref_far.png").convert("RGB")).astype(float))
-    print(f"web test: minified (96x96, 1.7 key texels per pixel): PSNR against ibvr-render {pf:.2f} dB")
-    if pf < 40:
-        bad.append(f"minified: PSNR {pf:.2f} dB < 40 against ibvr-render")
-c = r["fitted"]
-if c["title"] != "ibvr: ready":
-    bad.append(f"fitted: title {c['title']!r}, message {c['message']!r}")
-else:
-    pf = psnr("fitted", np.asarray(Image.open(f"{work}/ref_fitted.png").convert("RGB")).astype(float))
-    print(f"web test: fitted key views (signed texels): PSNR against ibvr-render {pf:.2f} dB")
-    if pf < 40:
-        bad.append(f"fitted: PSNR {pf:.2f} dB < 40 against ibvr-render")
+# A case drawn at its own camera against ibvr-render's image of it there (>= 40 dB).
+def check_against_render(name, ref_png, what):
+    c = r[name]
+    if c["title"] != "ibvr: ready":
+        bad.append(f"{name}: title {c['title']!r}, message {c['message']!r}")
+        return
+    p = psnr(name, np.asarray(Image.open(f"{work}/{ref_png}").convert("RGB")).astype(float))
+    print(f"web test: {what}: PSNR against ibvr-render {p:.2f} dB")
+    if p < 40:
+        bad.append(f"{name}: PSNR {p:.2f} dB < 40 against ibvr-render")
+check_against_render("minified", "ref_far.png", "minified (96x96, 1.7 key texels per pixel)")
+check_against_render("fitted", "ref_fitted.png", "fitted key views (signed texels)")
 c = r["bad_views"]
 if c["title"] != "ibvr: error" or "views-per-vertex" not in c["message"]:
     bad.append(f"bad_views: title {c['title']!r}, message {c['message']!r} (want 'ibvr: error' naming views-per-vertex)")

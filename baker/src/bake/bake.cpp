@@ -1,10 +1,12 @@
 // baker/src/bake/bake.cpp: the one-command bake (bake.h), an orchestrator of the stages' components:
-// load, proxy (proxy.h), slices and key views view by view (raycast.h, slice_writer.h, keyviews.h),
-// pack (pack.h), write.
+// load, proxy (proxy.h), slices and key views view by view (raycast.h, slice_writer.h, keyviews.h,
+// key_downsample.h), pack (pack.h), write. What it records about itself: bake_records.h.
 #include <ibvr/baker/bake.h>
 
 #include "../common/clock.h"
 #include "../common/metadata_json.h"
+#include "bake_records.h"
+#include "key_downsample.h"
 
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
@@ -31,24 +33,6 @@ using formats::ImageRGBA;
 using nlohmann::json;
 
 namespace {
-
-bool isBuiltProxy(const std::string& spec) { return spec == "iso" || spec.empty() || spec == "sphere"; }
-
-// Provenance of the bake's ray slices (views.json "metadata", and the asset's through keyviews).
-std::string sliceMetadata(const VolumeInfo& volume, const TransferFunction& tf, const std::string& views_spec,
-                          int slices, double step, const ShadingParams& shading, uint32_t supersample, bool fit) {
-    json j{{"generator", "ibvr-bake bake"},
-           {"volume", detail::volumeJson(volume)},
-           {"tf", tf.name},
-           {"tf_preset", detail::parseOr(tf.toJson(), json(tf.name))},
-           {"views", views_spec},
-           {"slices", slices},
-           {"step", step}};
-    if (shading.enabled) j["shading"] = detail::shadingJson(shading);
-    if (supersample != 1) j["supersample"] = supersample;
-    if (fit) j["downsample"] = "fit";
-    return j.dump();
-}
 
 // What every stage reads: the volume, its transfer function and the key cameras.
 struct BakeInputs {
@@ -122,7 +106,7 @@ Status bakeProxy(const BakeParams& p, const BakeInputs& in, Mesh* proxy, std::st
         rep->proxy.final_triangles = proxy->triangles.size();
     }
     if (p.editable) {
-        const bool built = isBuiltProxy(p.proxy_spec);
+        const bool built = isBuiltProxySpec(p.proxy_spec);
         *editable_metadata = editableMetadata(*proxy, built);
         const Mesh outer = std::move(*proxy);
         if (Status s = cutOuterProxy(outer, p.proxy.clip, built, proxy); !s.ok())
@@ -317,44 +301,6 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
     return Status::success();
 }
 
-// A supersampled key view brought down to 1/n of its size: box-filtered (the mean of each n x n
-// block's premultiplied RGBA) or, with `fit`, fitted for bilinear lookups (fitKeyView); its depth
-// plane (0: none) as the depth of the block's most opaque pixel that has one (the first in row
-// order on a tie), as the asset's half-resolution planes are (SPEC §6.6).
-void downsampleKeyView(uint32_t n, bool fit, ImageRGBA* key, std::vector<float>* depth) {
-    const uint32_t w = key->width / n, h = key->height / n;
-    ImageRGBA out;
-    out.width = w;
-    out.height = h;
-    out.rgba.assign(size_t(w) * h * 4, 0.0f);
-    std::vector<float> out_depth(depth ? size_t(w) * h : 0, 0.0f);
-    const float inv = 1.0f / float(n * n);
-    for (uint32_t y = 0; y < h; ++y)
-        for (uint32_t x = 0; x < w; ++x) {
-            const size_t o = size_t(y) * w + x;
-            float best = -1.0f;
-            for (uint32_t sy = y * n; sy < y * n + n; ++sy)
-                for (uint32_t sx = x * n; sx < x * n + n; ++sx) {
-                    const size_t i = size_t(sy) * key->width + sx;
-                    for (int c = 0; c < 4; ++c) out.rgba[o * 4 + size_t(c)] += key->rgba[i * 4 + size_t(c)];
-                    if (depth && (*depth)[i] > 0.0f && key->rgba[i * 4 + 3] > best) {
-                        best = key->rgba[i * 4 + 3];
-                        out_depth[o] = (*depth)[i];
-                    }
-                }
-            for (int c = 0; c < 4; ++c) out.rgba[o * 4 + size_t(c)] *= inv;
-        }
-    if (fit) {
-        out = fitKeyView(*key, n);
-        // A texel the fit leaves without opacity shows nothing: no depth (as toKeyViewImage keeps it).
-        if (depth)
-            for (size_t o = 0; o < out_depth.size(); ++o)
-                if (!(out.rgba[o * 4 + 3] > 0.5f / 127.0f)) out_depth[o] = 0.0f;
-    }
-    *key = std::move(out);
-    if (depth) *depth = std::move(out_depth);
-}
-
 // The key view of a rendered view at the proxy's depth.
 Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView& r, PackInput* input,
                    ViewTotals* totals) {
@@ -481,54 +427,6 @@ std::string defaultTransferFunction(const VolumeInfo& info) {
 
 namespace {
 
-// What the bytes of a bake depend on, for part headers (part.h): the volume's facts (not its path or
-// modification time, so copies on different machines agree), the resolved transfer function and
-// every option but the thread count. A proxy file is named by kind only, for the same reason: its
-// content reaches the part as the shared proxy section, which merge compares byte for byte.
-std::string bakeFingerprint(const BakeParams& p, const BakeInputs& in) {
-    json volume = detail::parseOr(volumeFingerprint(p.volume_path, in.volume->info()), json::object());
-    if (volume.contains("file") && volume["file"].is_object()) volume["file"].erase("mtime_ns");
-    if (!p.volume_select.array.empty()) volume["array"] = p.volume_select.array;
-    if (p.volume_select.level != 0) volume["level"] = p.volume_select.level;
-    const ProxyParams& q = p.proxy;
-    json clip = json::array();
-    for (const auto& c : q.clip) clip.push_back({c[0], c[1], c[2], c[3]});
-    const json proxy{{"spec", isBuiltProxy(p.proxy_spec) ? p.proxy_spec : std::string("file")},
-                     {"iso", std::isnan(q.iso) ? json("auto") : json(q.iso)},
-                     {"opacity_threshold", q.opacity_threshold},
-                     {"faces", q.faces},
-                     {"alpha_voxels", q.alpha_voxels},
-                     {"offset_voxels", q.offset_voxels},
-                     {"adapt_alpha", q.adapt_alpha},
-                     {"max_attempts", q.max_attempts},
-                     {"coarse_cells", q.coarse_cells},
-                     {"clip", clip}};
-    const PackParams& k = p.pack;
-    const json pack{{"depth_scale", k.depth_scale},
-                    {"colour_step", k.colour_step},
-                    {"bsp", {k.bsp.candidates, k.bsp.sample, k.bsp.split_weight, k.bsp.epsilon}},
-                    {"visibility", {k.visibility.rel_tolerance, k.visibility.pixel_tolerance}}};
-    const json j{{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},
-                 {"volume", volume},
-                 {"tf", detail::parseOr(in.tf.toJson(), json(in.tf.name))},
-                 {"views", p.views_spec},
-                 {"fov", p.fov_deg},
-                 {"size", {p.width, p.height}},
-                 {"slices", p.slices},
-                 {"step", p.step},
-                 {"proxy", proxy},
-                 {"editable", p.editable},
-                 {"content_depth", p.content_depth},
-                 {"pack", pack},
-                 {"zstd_level", k.zstd_level}};
-    if (!p.shading.enabled && p.supersample == 1) return j.dump();  // (fit needs supersample >= 2)
-    json with = j;  // new keys only when used: fingerprints of earlier parts stay valid
-    if (p.shading.enabled) with["shading"] = detail::shadingJson(p.shading);
-    if (p.supersample != 1) with["supersample"] = p.supersample;
-    if (p.downsample == BakeParams::Downsample::Fit) with["downsample"] = "fit";
-    return with.dump();
-}
-
 // A process of a balanced job (p.next_view) other than shard 0: its part holds views only (shard 0
 // packs the shared sections and the visibility of every view).
 bool sendsViewsOnly(const BakeParams& p) { return p.next_view && p.shard.index != 0; }
@@ -555,7 +453,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     if (Status s = loadInputs(p, &in); !s.ok()) return s;
     rep.tf_name = in.tf.name;
     rep.views = in.cameras.size();
-    if (fingerprint) *fingerprint = bakeFingerprint(p, in);
+    if (fingerprint) *fingerprint = bakeFingerprint(p, in.volume->info(), in.tf);
     stage("load", in.volume->info().voxelCount() * scalarTypeSize(in.volume->info().source_type));
 
     PackInput input;
@@ -578,8 +476,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     std::unique_ptr<RayCaster> caster;
     if (Status s = RayCaster::create(*in.volume, in.tf, rp, &caster); !s.ok()) return s;
     stage("bricks", caster->brickBytes());
-    const std::string slice_meta = sliceMetadata(in.volume->info(), in.tf, p.views_spec, p.slices, p.step, p.shading,
-                                                 p.supersample, p.downsample == BakeParams::Downsample::Fit);
+    const std::string slice_meta = sliceMetadata(p, in.volume->info(), in.tf);
     std::unique_ptr<SliceSetWriter> kept = keptSliceWriter(p, in, slice_meta, caster->step());
     if (kept)
         if (Status s = kept->prepare(); !s.ok()) return s;

@@ -23,15 +23,6 @@ namespace ibvr::baker {
 
 inline constexpr uint32_t kMaxSupersample = 4;
 
-// The key view whose bilinear interpolation best matches `image` (premultiplied RGBA, n times the
-// size in each axis) in least squares: texel t of the result sits at the centre of image pixels
-// [n t, n t + n), and each image pixel is compared with the bilinear interpolation of the result at
-// its centre (edge texels clamped, as a lookup clamps). The normal equations are separable and
-// tridiagonal per axis, so the fit is exact (Thomas algorithm, rows then columns); values may leave
-// [0, 1] (the undershoot beside an edge that a bilinear lookup smooths back). n >= 1 (1: a copy);
-// the image's size must be a multiple of n.
-formats::ImageRGBA fitKeyView(const formats::ImageRGBA& image, uint32_t n);
-
 struct BakeParams {
     std::string volume_path;
     VolumeSelection volume_select;  // --array / --level
@@ -41,13 +32,13 @@ struct BakeParams {
     uint32_t width = 256, height = 256;
     int slices = 20;
     // Rays per key-view pixel along each axis: the slices and key views are rendered at supersample
-    // times width and height and each key view (and its depth plane) is box-filtered down to
-    // width x height before it is stored, so the asset holds the same number of texels.
+    // times width and height and each key view (and its depth plane) is brought down to width x
+    // height (`downsample`) before it is stored, so the asset holds the same number of texels.
     // 1..kMaxSupersample; not with `editable` (the stored slices would have to be rendered size).
     uint32_t supersample = 1;
     // How a supersampled key view comes down to width x height (supersample >= 2). Box: the mean
     // of each supersample^2 block (unsigned texels). Fit: the texels whose bilinear interpolation
-    // is closest, in least squares, to the supersampled image (fitKeyView, signed texels,
+    // is closest, in least squares, to the supersampled image (baker/src/bake/key_downsample.h, signed texels,
     // formats::KeyViewImage::signed_texels): what the runtime's bilinear lookups between texels
     // then show is the supersampled image at their sub-pixel phase, not a blur of it.
     enum class Downsample { Box, Fit };

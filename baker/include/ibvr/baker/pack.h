@@ -66,7 +66,7 @@ void quantizeLikePng8(formats::ImageRGBA* image);
 // Premultiplied float -> the asset's premultiplied RGBA8 with the tightest crop rectangle around the
 // non-zero pixels (an empty view stores a 0 x 0 crop). With `depth` (one per pixel, 0: none), the
 // content depth of the crop's pixels goes with it (0 where the pixel is transparent; none at all
-// when no pixel has one). With `signed_texels` (a fitted view, fitKeyView) the texels are s8,
+// when no pixel has one). With `signed_texels` (a fitted view, baker/src/bake/key_downsample.h) the texels are s8,
 // round(127 v) within [-127, 127] (formats::KeyViewImage::signed_texels), and a pixel is
 // transparent, for its depth, where its alpha is not above 0.
 formats::KeyViewImage toKeyViewImage(const formats::ImageRGBA& image, const std::vector<float>* depth = nullptr,

@@ -1,4 +1,5 @@
-// baker/src/bake/key_fit.cpp: key views fitted for bilinear lookups (fitKeyView, bake.h).
+// baker/src/bake/key_downsample.cpp: supersampled key views brought down to their stored size, by a
+// box filter or fitted for bilinear lookups (key_downsample.h).
 //
 // The runtime looks key views up bilinearly between their texels. A novel view's pixel falls at
 // any sub-pixel phase of a key view, so what it can show is the bilinear interpolation of the
@@ -10,7 +11,7 @@
 // x = Ay^-1 Uy^T T Ux Ax^-1 with A = U^T U per axis, a symmetric tridiagonal matrix (each fine pixel
 // reads two neighbouring texels). Measured in docs/benchmarks.md ("Key views fitted for bilinear
 // lookups"). Written by hand: a tridiagonal solve is twenty lines, and no Debian library we use has it.
-#include <ibvr/baker/bake.h>
+#include "key_downsample.h"
 
 #include <algorithm>
 #include <cmath>
@@ -98,6 +99,41 @@ ImageRGBA fitKeyView(const ImageRGBA& image, uint32_t n) {
         for (size_t i = 0; i < coarse.size(); ++i) out.rgba[i * 4 + size_t(c)] = float(coarse[i]);
     }
     return out;
+}
+
+void downsampleKeyView(uint32_t n, bool fit, ImageRGBA* key, std::vector<float>* depth) {
+    const uint32_t w = key->width / n, h = key->height / n;
+    ImageRGBA out;
+    if (fit) {
+        out = fitKeyView(*key, n);
+    } else {
+        out.width = w;
+        out.height = h;
+        out.rgba.assign(size_t(w) * h * 4, 0.0f);
+    }
+    std::vector<float> out_depth(depth ? size_t(w) * h : 0, 0.0f);
+    const float inv = 1.0f / float(n * n);
+    for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x) {
+            const size_t o = size_t(y) * w + x;
+            float best = -1.0f;
+            for (uint32_t sy = y * n; sy < y * n + n; ++sy)
+                for (uint32_t sx = x * n; sx < x * n + n; ++sx) {
+                    const size_t i = size_t(sy) * key->width + sx;
+                    if (!fit)
+                        for (int c = 0; c < 4; ++c) out.rgba[o * 4 + size_t(c)] += key->rgba[i * 4 + size_t(c)];
+                    if (depth && (*depth)[i] > 0.0f && key->rgba[i * 4 + 3] > best) {
+                        best = key->rgba[i * 4 + 3];
+                        out_depth[o] = (*depth)[i];
+                    }
+                }
+            if (!fit)
+                for (int c = 0; c < 4; ++c) out.rgba[o * 4 + size_t(c)] *= inv;
+            else if (depth && !(out.rgba[o * 4 + 3] > 0.5f / 127.0f))
+                out_depth[o] = 0.0f;
+        }
+    *key = std::move(out);
+    if (depth) *depth = std::move(out_depth);
 }
 
 }  // namespace ibvr::baker
