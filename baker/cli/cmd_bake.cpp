@@ -83,6 +83,14 @@ int runBake(const BakeOptions& o) {
             std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
         std::fprintf(stderr, "  %-11s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(asset_bytes) / 1e6,
                      o.out.c_str());
+        if (!report.colour_steps.empty()) {
+            std::string steps;
+            for (size_t q = 1; q < report.colour_steps.size(); ++q)
+                if (report.colour_steps[q])
+                    steps += (steps.empty() ? "" : ", ") + std::to_string(report.colour_steps[q]) + " at step " +
+                             std::to_string(q);
+            std::fprintf(stderr, "  --quantize auto: key views %s\n", steps.empty() ? "none" : steps.c_str());
+        }
     };
     StageProgress bar;
     p.progress = bar.callback();
@@ -130,11 +138,12 @@ IBVR_BAKE_COMMAND(
                        "(the same texels per key view; N^2 times the rays; not with --editable)")
             ->check(CLI::Range(1u, baker::kMaxSupersample))
             ->capture_default_str();
-        sub.add_option("--downsample", o->downsample,
-                       "how a supersampled key view comes down to --size: box (the mean of each N x N block) or fit "
-                       "(the texels whose bilinear interpolation best matches the finer render, stored signed: "
-                       "sharper novel views; add --quantize 2 on CT-like scans to keep the default's bytes, "
-                       "docs/cli.md; needs --supersample 2 or more)")
+        sub.add_option(
+               "--downsample", o->downsample,
+               "how a supersampled key view comes down to --size: box (the mean of each N x N block) or fit "
+               "(the texels whose bilinear interpolation best matches the finer render, stored signed: "
+               "sharper novel views; with --quantize auto it keeps about the default's bytes, docs/cli.md; needs "
+               "--supersample 2 or more)")
             ->check(CLI::IsMember({"box", "fit"}))
             ->capture_default_str();
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");

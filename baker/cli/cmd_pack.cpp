@@ -22,6 +22,10 @@ struct PackCommandOptions {
 int runPack(const PackCommandOptions& o) {
     const double t0 = nowSeconds();
     if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
+    if (o.pack.colour_step == baker::kColourStepAuto)
+        return fail(
+            "--quantize: auto only with bake --supersample 2 or more (it weighs each key view against the "
+            "finer render it was brought down from)");
     baker::PackInput input;
     if (formats::Status s = baker::loadProxyFile(o.proxy, &input.proxy); !s.ok()) return fail(s);
     {

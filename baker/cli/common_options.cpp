@@ -1,6 +1,8 @@
 // baker/cli/common_options.cpp: shared option parsing and the terminal progress bar.
 #include "common_options.h"
 
+#include <map>
+
 #include <unistd.h>
 #include <chrono>
 #include <cmath>
@@ -58,14 +60,24 @@ void addPackOptions(CLI::App& app, PackOptions* o) {
                    "key-view colour: 1 lossless; Q in 2..64 rounds each premultiplied channel to a multiple of Q "
                    "(fewer bytes, lossy: on a CT head the blend of several views averages it out, 512x512 key views "
                    "at Q 12 taking the bytes of 256x256 lossless ones; on an MRI head Q 8 costs 1.2 dB; "
-                   "docs/benchmarks.md \"Quantised key views\")")
+                   "docs/benchmarks.md \"Quantised key views\"); auto (bake --supersample 2 or more): per key "
+                   "view the coarsest step up to 4 whose rounding adds at most a quarter of the view's own error "
+                   "against the finer render, so coarse scans save bytes and precise ones keep them")
+        ->transform(CLI::Validator(
+            [](std::string& v) {  // auto: PackParams::kColourStepAuto (0), which is not a step to spell
+                if (v == "0") return std::string("0 is not a step (1: lossless; or auto)");
+                if (v == "auto") v = "0";
+                return std::string();
+            },
+            ""))
+        ->type_name("Q|auto")
         ->capture_default_str();
 }
 
 std::string checkPackOptions(const PackOptions& o) {
     if (o.level < 1 || o.level > 22) return "--level: must be in 1..22";
     if (o.depth_scale != 1 && o.depth_scale != 2) return "--depth-scale: must be 1 or 2";
-    if (o.colour_step < 1 || o.colour_step > 64) return "--quantize: must be in 1..64";
+    if (o.colour_step > 64) return "--quantize: must be auto or in 1..64";
     return {};
 }
 

@@ -27,7 +27,7 @@ void addClipOption(CLI::App& app, std::vector<std::string>* clips);
 struct PackOptions {
     int level = 19;
     unsigned depth_scale = 1;  // baker::PackParams::depth_scale
-    unsigned colour_step = 1;  // baker::PackParams::colour_step (--quantize)
+    unsigned colour_step = 1;  // baker::PackParams::colour_step (--quantize; auto: kColourStepAuto, bake only)
 };
 void addPackOptions(CLI::App& app, PackOptions* opts);
 // Empty when the values are valid, else the message for the user.

@@ -24,14 +24,24 @@ const char* flagName(const std::string& param) {
     static const struct {
         const char* param;
         const char* flag;
-    } kFlags[] = {{"views", "--views"},   {"fov_deg", "--fov"},
-                  {"size", "--size"},     {"clip", "--clip"},
-                  {"eye", "--eye"},       {"at", "--at"},
-                  {"up", "--up"},         {"over", "--over"},
-                  {"slices", "--slices"}, {"keep_slices_dir", "--keep-slices"},
-                  {"resume", "--resume"}, {"iso", "--iso"},
-                  {"faces", "--faces"},   {"step", "--step"},
-                  {"tf", "--tf"}};
+    } kFlags[] = {{"views", "--views"},
+                  {"fov_deg", "--fov"},
+                  {"size", "--size"},
+                  {"clip", "--clip"},
+                  {"eye", "--eye"},
+                  {"at", "--at"},
+                  {"up", "--up"},
+                  {"over", "--over"},
+                  {"slices", "--slices"},
+                  {"keep_slices_dir", "--keep-slices"},
+                  {"resume", "--resume"},
+                  {"iso", "--iso"},
+                  {"faces", "--faces"},
+                  {"step", "--step"},
+                  {"tf", "--tf"},
+                  {"supersample", "--supersample"},
+                  {"downsample", "--downsample"},
+                  {"colour_step", "--quantize"}};
     for (const auto& f : kFlags)
         if (param == f.param) return f.flag;
     return "";

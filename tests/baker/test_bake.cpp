@@ -381,6 +381,108 @@ TEST(Bake, FittedKeyViewsMatchTheLargerRenderBetterThanBoxFiltered) {
     EXPECT_FALSE(std::filesystem::exists(dir + "/one.olf"));
 }
 
+// --quantize auto (chooseColourStep): a key view that its texels reproduce exactly keeps every
+// bit, one whose finer render its bilinear interpolation cannot follow takes the coarsest step;
+// signed (fitted) and unsigned (box) views alike. Without a finer render there is nothing to
+// weigh, and the answer is 1.
+TEST(Bake, AutoColourStepWeighsRoundingAgainstTheViewsOwnError) {
+    const uint32_t w = 24, h = 16, n = 2;
+    formats::ImageRGBA ramp;  // opaque, a smooth ramp in every colour channel
+    ramp.width = w;
+    ramp.height = h;
+    for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x)
+            ramp.rgba.insert(ramp.rgba.end(), {0.1f + 0.03f * float(x), 0.2f + 0.02f * float(y), 0.5f, 1.0f});
+    const formats::ImageRGBA smooth = bilinearUp(ramp, n);
+    formats::ImageRGBA checker;  // opaque, alternating per finer pixel: nothing bilinear can follow
+    checker.width = w * n;
+    checker.height = h * n;
+    for (uint32_t y = 0; y < h * n; ++y)
+        for (uint32_t x = 0; x < w * n; ++x) {
+            const float v = ((x + y) & 1) ? 0.8f : 0.2f;
+            checker.rgba.insert(checker.rgba.end(), {v, v, v, 1.0f});
+        }
+    for (bool fit : {true, false}) {
+        formats::ImageRGBA a = smooth, b = checker;
+        downsampleKeyView(n, fit, &a, nullptr);
+        downsampleKeyView(n, fit, &b, nullptr);
+        if (!fit) quantizeLikePng8(&a), quantizeLikePng8(&b);
+        const formats::KeyViewImage ka = toKeyViewImage(a, nullptr, fit), kb = toKeyViewImage(b, nullptr, fit);
+        EXPECT_EQ(chooseColourStep(smooth, n, ka), 1u) << (fit ? "fit" : "box");
+        EXPECT_EQ(chooseColourStep(checker, n, kb), kMaxAutoColourStep) << (fit ? "fit" : "box");
+        EXPECT_EQ(chooseColourStep(checker, 1, kb), 1u);
+        EXPECT_EQ(chooseColourStep(smooth, n + 1, kb), 1u) << "the finer render's size does not match";
+    }
+}
+
+// bake --supersample 2 --downsample fit --quantize auto: each key view is stored at one of the
+// steps 1..kMaxAutoColourStep (its bytes are those of the bake at that step), the report counts the
+// views per step, and the metadata says "auto". Smooth balls keep every bit; voxel noise, finer than
+// a texel, takes a coarser step. Auto needs supersample >= 2.
+TEST(Bake, AutoColourStepIsChosenPerViewAndRecorded) {
+    const std::string dir = test::makeTempDir("bake_auto_step");
+    // Voxel noise inside a ball: detail finer than a texel, which the key views cannot hold.
+    auto noise = test::makeVolume(32, [](double x, double y, double z) {
+        const uint32_t h = uint32_t(int((x + 1) * 16)) * 73856093u ^ uint32_t(int((y + 1) * 16)) * 19349663u ^
+                           uint32_t(int((z + 1) * 16)) * 83492791u;
+        return x * x + y * y + z * z < 0.6 ? float((h >> 8) % 200) : 0.0f;
+    });
+    const std::string noise_path = dir + "/noise.nrrd";
+    ASSERT_TRUE(writeNrrd(noise_path, *noise).ok());
+    for (const std::string& vol : {writeBallVolume(dir), noise_path}) {
+        const bool noisy = vol == noise_path;
+        BakeParams p = smallBake(vol);
+        p.supersample = 2;
+        p.downsample = BakeParams::Downsample::Fit;
+        p.pack.colour_step = kColourStepAuto;
+        BakeReport rep;
+        Status s = bakeAsset(dir + "/auto.olf", p, &rep);
+        ASSERT_TRUE(s.ok()) << s.message;
+        formats::AssetReader autos;
+        ASSERT_TRUE(autos.openFile(dir + "/auto.olf").ok());
+        EXPECT_NE(autos.metadataJson().find("\"colour_step\": \"auto\""), std::string::npos) << autos.metadataJson();
+        ASSERT_EQ(rep.colour_steps.size(), size_t(kMaxAutoColourStep) + 1);
+        uint64_t counted = 0;
+        for (uint64_t c : rep.colour_steps) counted += c;
+        EXPECT_EQ(counted, autos.keyViewCount());
+        EXPECT_EQ(rep.colour_steps[1], noisy ? 0u : autos.keyViewCount()) << vol;
+        std::vector<formats::AssetReader> fixed(kMaxAutoColourStep + 1);
+        for (uint32_t q = 1; q <= kMaxAutoColourStep; ++q) {
+            p.pack.colour_step = q;
+            const std::string path = dir + "/q" + std::to_string(q) + ".olf";
+            ASSERT_TRUE(bakeAsset(path, p, nullptr).ok());
+            ASSERT_TRUE(fixed[q].openFile(path).ok());
+        }
+        std::vector<uint64_t> found(kMaxAutoColourStep + 1, 0);
+        for (uint32_t v = 0; v < autos.keyViewCount(); ++v) {
+            formats::KeyViewImage a;
+            ASSERT_TRUE(autos.decodeKeyView(v, &a).ok());
+            uint32_t step = 0;  // the coarsest step whose bake stored the same bytes
+            for (uint32_t q = kMaxAutoColourStep; q >= 1 && !step; --q) {
+                formats::KeyViewImage b;
+                ASSERT_TRUE(fixed[q].decodeKeyView(v, &b).ok());
+                if (b.rgba == a.rgba) step = q;
+            }
+            ASSERT_NE(step, 0u) << vol << ": view " << v << " is not the bake of any step";
+            found[step] += 1;
+        }
+        // A view whose rounding changes nothing at a coarser step matches that one too, so counted
+        // from the coarsest step down the report never runs ahead of what was found.
+        uint64_t coarser_found = 0, coarser_reported = 0;
+        for (uint32_t q = kMaxAutoColourStep; q >= 1; --q) {
+            coarser_found += found[q];
+            coarser_reported += rep.colour_steps[q];
+            EXPECT_LE(coarser_reported, coarser_found) << vol << ": step " << q;
+        }
+    }
+    BakeParams p = smallBake(noise_path);
+    p.pack.colour_step = kColourStepAuto;
+    Status s = bakeAsset(dir + "/one.olf", p, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("colour_step"), std::string::npos) << s.message;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/one.olf"));
+}
+
 TEST(Bake, StagedPipelineGivesTheOneShotBytes) {
     const std::string dir = test::makeTempDir("bake_staged");
     const std::string vol = writeBallVolume(dir);

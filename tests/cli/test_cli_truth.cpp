@@ -148,6 +148,43 @@ TEST(CliBake, SupersampleKeepsTheKeyViewSize) {
     EXPECT_FALSE(fs::exists(in.dir + "/x.olf"));
 }
 
+// bake --quantize auto: with a supersampled bake it records "auto" and says per step how many key
+// views took it; without one (or with pack, which has no finer render) it is refused by its flag.
+TEST(CliBake, QuantizeAutoSaysWhatItChose) {
+    const Inputs in = makeInputs("bake_quantize_auto");
+    const std::string asset = in.dir + "/auto.olf";
+    Result r = bake(
+        "bake " + in.volume + " --tf " + in.tf +
+            " --views sphere:3 --size 24x16 --slices 4 --supersample 2 --downsample fit --quantize auto -o " + asset,
+        in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.err.find("--quantize auto: key views 3 at step "), std::string::npos) << r.err;
+    formats::AssetReader reader;
+    ASSERT_TRUE(reader.openFile(asset).ok());
+    const std::string meta(reader.metadataJson());
+    EXPECT_TRUE(meta.find("\"colour_step\":\"auto\"") != std::string::npos ||
+                meta.find("\"colour_step\": \"auto\"") != std::string::npos)
+        << meta;
+    r = bake("bake " + in.volume + " --tf " + in.tf + " --views sphere:3 --size 24x16 --quantize auto -o " + in.dir +
+                 "/x.olf",
+             in.dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.err.rfind("ibvr-bake: --quantize: auto needs supersample 2 or more", 0), 0u) << r.err;
+    EXPECT_FALSE(fs::exists(in.dir + "/x.olf"));
+    r = bake("pack " + in.dir + " --proxy " + in.dir + "/none.ply --quantize auto -o " + in.dir + "/x.olf", in.dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.err.rfind("ibvr-bake: --quantize: auto only with bake --supersample", 0), 0u) << r.err;
+    EXPECT_FALSE(fs::exists(in.dir + "/x.olf"));
+    for (const char* q : {"65", "0"}) {
+        r = bake("bake " + in.volume + " --tf " + in.tf + " --views sphere:3 --size 24x16 --supersample 2 --quantize " +
+                     q + " -o " + in.dir + "/x.olf",
+                 in.dir);
+        EXPECT_NE(r.code, 0) << q;
+        EXPECT_NE(r.err.find("--quantize"), std::string::npos) << r.err;
+        EXPECT_FALSE(fs::exists(in.dir + "/x.olf"));
+    }
+}
+
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
     const Inputs in = makeInputs("truth_errors");
     const std::string out = in.dir + "/never.png";

@@ -54,6 +54,10 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
     if (p.downsample == BakeParams::Downsample::Fit && p.supersample < 2)
         return Status::paramError("downsample",
                                   "downsample: fit needs supersample >= 2 (it fits the key view to a finer render)");
+    if (p.pack.colour_step == kColourStepAuto && p.supersample < 2)
+        return Status::paramError("colour_step",
+                                  "colour_step: auto needs supersample 2 or more (it weighs each key view's "
+                                  "rounding against its error to the finer render)");
     if (p.supersample != 1 && p.editable)
         return Status::paramError("supersample",
                                   "supersample: not with editable (an editable asset stores its slices at the key "
@@ -141,6 +145,7 @@ std::unique_ptr<SliceSetWriter> keptSliceWriter(const BakeParams& p, const BakeI
 struct ViewTotals {
     double seconds_slices = 0, seconds_keys = 0, seconds_encode = 0;
     uint64_t slice_bytes = 0, key_bytes = 0;
+    std::vector<uint64_t> colour_steps = std::vector<uint64_t>(kMaxAutoColourStep + 1, 0);  // with auto
 };
 
 // One view's slices as the key view is composed from them (after quantizeLikePng8).
@@ -316,9 +321,17 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
     if (Status s = composeKeyView(depth, input->proxy, r.depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
         return s;
     const bool fit = p.downsample == BakeParams::Downsample::Fit;
+    const bool choose_step = p.pack.colour_step == kColourStepAuto;
+    ImageRGBA fine;
+    if (choose_step) fine = key;
     if (p.supersample != 1) downsampleKeyView(p.supersample, fit, &key, want_depth);
     if (!fit) quantizeLikePng8(&key);  // a fitted view is stored signed (toKeyViewImage rounds it)
     input->key_views[r.view] = toKeyViewImage(key, want_depth, fit);
+    if (choose_step) {
+        const uint32_t q = chooseColourStep(fine, p.supersample, input->key_views[r.view]);
+        input->key_views[r.view].colour_step = q;
+        totals->colour_steps[q] += 1;
+    }
     totals->key_bytes += input->key_views[r.view].rgba.size();
     totals->seconds_keys += seconds() - b;
     return Status::success();
@@ -365,7 +378,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         const double t = seconds();
         formats::KeyViewImage& k = input->key_views[r.view];
         if (!k.depth.empty()) k.depth_scale = p.pack.depth_scale;  // as packAsset sets it
-        k.colour_step = p.pack.colour_step;
+        if (p.pack.colour_step != kColourStepAuto) k.colour_step = p.pack.colour_step;
         sections->emplace_back();
         if (Status s = compressor.keyView(k, uint32_t(r.view), &sections->back()); !s.ok()) return s;
         if (p.editable) {
@@ -520,6 +533,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         return s;
     rep.stages.push_back({"slices", totals.seconds_slices, totals.slice_bytes});
     rep.stages.push_back({"keyviews", totals.seconds_keys, totals.key_bytes});
+    if (p.pack.colour_step == kColourStepAuto) rep.colour_steps = totals.colour_steps;
     if (view_sections) {
         uint64_t bytes = 0;
         for (const auto& c : *view_sections) bytes += c.frame.size();
@@ -530,7 +544,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         early.key_views = input.key_views;
         for (auto& k : early.key_views) {
             if (!k.depth.empty()) k.depth_scale = pk.depth_scale;
-            k.colour_step = pk.colour_step;
+            if (pk.colour_step != kColourStepAuto) k.colour_step = pk.colour_step;
         }
         early.ray_slices = input.ray_slices;
         *asset = std::move(early);

@@ -45,7 +45,7 @@ std::string bakeFingerprint(const BakeParams& p, const VolumeInfo& info, const T
                      {"clip", clip}};
     const PackParams& k = p.pack;
     const json pack{{"depth_scale", k.depth_scale},
-                    {"colour_step", k.colour_step},
+                    {"colour_step", k.colour_step == kColourStepAuto ? json("auto") : json(k.colour_step)},
                     {"bsp", {k.bsp.candidates, k.bsp.sample, k.bsp.split_weight, k.bsp.epsilon}},
                     {"visibility", {k.visibility.rel_tolerance, k.visibility.pixel_tolerance}}};
     const json j{{"generator", std::string("ibvr-bake ") + IBVR_VERSION_STRING},

@@ -13,6 +13,8 @@
 // lookups"). Written by hand: a tridiagonal solve is twenty lines, and no Debian library we use has it.
 #include "key_downsample.h"
 
+#include <ibvr/formats/asset_writer.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -134,6 +136,97 @@ void downsampleKeyView(uint32_t n, bool fit, ImageRGBA* key, std::vector<float>*
         }
     *key = std::move(out);
     if (depth) *depth = std::move(out_depth);
+}
+
+namespace {
+
+// The texels of a stored key view as values over its whole frame (0 outside the crop).
+std::vector<float> storedValues(const formats::KeyViewImage& k, const uint8_t* bytes) {
+    std::vector<float> v(size_t(k.width) * k.height * 4, 0.0f);
+    for (uint32_t y = 0; y < k.crop_h; ++y)
+        for (uint32_t x = 0; x < k.crop_w; ++x)
+            for (int c = 0; c < 4; ++c) {
+                const uint8_t b = bytes[(size_t(y) * k.crop_w + x) * 4 + size_t(c)];
+                v[((size_t(k.crop_y) + y) * k.width + k.crop_x + x) * 4 + size_t(c)] =
+                    k.signed_texels ? std::max(float(int8_t(b)) / 127.0f, -1.0f) : float(b) / 255.0f;
+            }
+    return v;
+}
+
+// The fine pixels whose bilinear taps can reach the crop [x0, x1) x [y0, y1) of a w x h texel grid
+// (n-times-finer pixels; outside them every tap reads a texel outside the crop).
+struct FineRegion {
+    uint32_t x0, x1, y0, y1;
+};
+FineRegion reach(const formats::KeyViewImage& k, uint32_t n) {
+    const auto lo = [n](uint32_t t) { return t > 0 ? (t - 1) * n : 0u; };
+    return {lo(k.crop_x), std::min((k.crop_x + k.crop_w + 1) * n, k.width * n), lo(k.crop_y),
+            std::min((k.crop_y + k.crop_h + 1) * n, k.height * n)};
+}
+
+// The sum over the fine pixels of `r` and the four channels of (U texels - fine)^2, or of
+// (U texels)^2 without `fine`: U the bilinear interpolation of the w x h texels at the centres of
+// the n-times-finer pixels (edge texels clamped, as Axis above and a lookup have it).
+double interpolatedSquare(const std::vector<float>& texels, uint32_t w, uint32_t h, uint32_t n, const FineRegion& r,
+                          const formats::ImageRGBA* fine) {
+    const uint32_t fw = w * n;
+    const auto taps = [&](uint32_t i, uint32_t count, uint32_t* l, uint32_t* rt, float* fr) {
+        const double c = (double(i) + 0.5) / double(n) - 0.5, c0 = std::floor(c);
+        *l = uint32_t(std::clamp<int64_t>(int64_t(c0), 0, int64_t(count) - 1));
+        *rt = uint32_t(std::clamp<int64_t>(int64_t(c0) + 1, 0, int64_t(count) - 1));
+        *fr = float(c - c0);
+    };
+    std::vector<uint32_t> xl(fw), xr(fw);
+    std::vector<float> xf(fw);
+    for (uint32_t i = r.x0; i < r.x1; ++i) taps(i, w, &xl[i], &xr[i], &xf[i]);
+    double sum = 0.0;
+    for (uint32_t fy = r.y0; fy < r.y1; ++fy) {
+        uint32_t y0, y1;
+        float ty;
+        taps(fy, h, &y0, &y1, &ty);
+        const float* r0 = &texels[size_t(y0) * w * 4];
+        const float* r1 = &texels[size_t(y1) * w * 4];
+        for (uint32_t fx = r.x0; fx < r.x1; ++fx)
+            for (int c = 0; c < 4; ++c) {
+                const float t = xf[fx];
+                const float top = r0[xl[fx] * 4 + uint32_t(c)] * (1 - t) + r0[xr[fx] * 4 + uint32_t(c)] * t;
+                const float bot = r1[xl[fx] * 4 + uint32_t(c)] * (1 - t) + r1[xr[fx] * 4 + uint32_t(c)] * t;
+                double d = double(top * (1 - ty) + bot * ty);
+                if (fine) d -= double(fine->rgba[(size_t(fy) * fw + fx) * 4 + size_t(c)]);
+                sum += d * d;
+            }
+    }
+    return sum;
+}
+
+}  // namespace
+
+uint32_t chooseColourStep(const ImageRGBA& fine, uint32_t n, const formats::KeyViewImage& stored) {
+    if (n < 2 || stored.crop_w == 0 || stored.crop_h == 0 || fine.width != stored.width * n ||
+        fine.height != stored.height * n)
+        return 1;
+    // Both errors are sums over the same frame. The rounding's is 0 beyond the crop's reach; there
+    // the resampling error is the finer render's own square (the interpolated texels are 0).
+    const FineRegion r = reach(stored, n);
+    double outside = 0.0;
+    for (uint32_t y = 0; y < fine.height; ++y)
+        for (uint32_t x = 0; x < fine.width; ++x) {
+            if (y >= r.y0 && y < r.y1 && x >= r.x0 && x < r.x1) continue;
+            for (int c = 0; c < 4; ++c) outside += std::pow(double(fine.rgba[(size_t(y) * fine.width + x) * 4 + c]), 2);
+        }
+    const std::vector<float> x = storedValues(stored, stored.rgba.data());
+    const double budget =
+        kAutoColourShare * (outside + interpolatedSquare(x, stored.width, stored.height, n, r, &fine));
+    uint32_t best = 1;
+    for (uint32_t q = 2; q <= kMaxAutoColourStep; ++q) {
+        std::vector<uint8_t> bytes(stored.rgba.begin(), stored.rgba.end());
+        formats::quantiseColour(bytes.data(), bytes.size() / 4, q, stored.signed_texels);
+        std::vector<float> d = storedValues(stored, bytes.data());
+        for (size_t i = 0; i < d.size(); ++i) d[i] -= x[i];
+        if (interpolatedSquare(d, stored.width, stored.height, n, r, nullptr) > budget) break;
+        best = q;
+    }
+    return best;
 }
 
 }  // namespace ibvr::baker

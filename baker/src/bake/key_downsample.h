@@ -3,6 +3,7 @@
 // for bilinear lookups. Internal to the baker (bake.cpp; tests/baker/test_bake.cpp).
 #pragma once
 
+#include <ibvr/formats/asset.h>
 #include <ibvr/formats/rayslices.h>
 
 #include <cstdint>
@@ -25,5 +26,18 @@ formats::ImageRGBA fitKeyView(const formats::ImageRGBA& image, uint32_t n);
 // one (the first in row order on a tie), as the asset's half-resolution planes do (SPEC §6.6); a
 // fitted texel without opacity keeps no depth (as toKeyViewImage stores it).
 void downsampleKeyView(uint32_t n, bool fit, formats::ImageRGBA* key, std::vector<float>* depth);
+
+// `bake --quantize auto` (PackParams::colour_step kColourStepAuto): the coarsest colour step, 1 to
+// kMaxAutoColourStep, whose rounding (formats::quantiseColour, as the writer applies it) adds at most
+// kAutoColourShare of the stored view's own resampling error. Both are measured where a lookup sees
+// them: at the centres of the finer render's pixels (`fine`, n times the stored size, n >= 2, the
+// image the view was brought down from), through the bilinear interpolation of the stored texels
+// (edge texels clamped). The resampling error is |U x - fine|^2 for the stored texels x; the
+// rounding's is |U (x_q - x)|^2. A coarse CT, whose key views miss a lot between their texels,
+// takes a coarse step; a precise MRI keeps every bit. `stored` is the key view as the bake stores
+// it (cropped bytes, signed or not).
+constexpr uint32_t kMaxAutoColourStep = 4;
+constexpr double kAutoColourShare = 0.25;  // at most 10 log10(1.25) = 0.97 dB at the key camera
+uint32_t chooseColourStep(const formats::ImageRGBA& fine, uint32_t n, const formats::KeyViewImage& stored);
 
 }  // namespace ibvr::baker

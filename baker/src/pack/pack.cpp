@@ -47,7 +47,7 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     json pack_meta = json::object(), meta_editable;
     pack_meta["zstd_level"] = params.zstd_level;
     pack_meta["depth_scale"] = params.depth_scale;
-    pack_meta["colour_step"] = params.colour_step;
+    pack_meta["colour_step"] = params.colour_step == kColourStepAuto ? json("auto") : json(params.colour_step);
     pack_meta["bsp"] = bsp_meta;
     pack_meta["visibility"] = json{{"rel_tolerance", params.visibility.rel_tolerance},
                                    {"pixel_tolerance", params.visibility.pixel_tolerance}};
@@ -75,7 +75,7 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     out->key_views = input.key_views;
     for (auto& k : out->key_views) {
         if (!k.depth.empty()) k.depth_scale = params.depth_scale;
-        k.colour_step = params.colour_step;
+        if (params.colour_step != kColourStepAuto) k.colour_step = params.colour_step;
     }
     out->ray_slices = input.ray_slices;
     return Status::success();

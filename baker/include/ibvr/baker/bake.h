@@ -91,6 +91,9 @@ struct BakeReport {
     ProxyReport proxy;
     PackStats pack;
     uint64_t asset_bytes = 0;
+    // With pack.colour_step kColourStepAuto: how many key views took each step (index: the step; a
+    // part counts its own views).
+    std::vector<uint64_t> colour_steps;
 };
 
 // The preset bake uses without --tf: "ct-bone" for data whose range looks like CT Hounsfield units

@@ -19,6 +19,8 @@
 
 namespace ibvr::baker {
 
+constexpr uint32_t kColourStepAuto = 0;
+
 struct PackParams {
     int zstd_level = 19;
     // Depth planes (SPEC §6.6): 1 stores one code per pixel; 2 one per 2x2 block (the depth of its
@@ -27,7 +29,8 @@ struct PackParams {
     uint32_t depth_scale = 1;
     // Key-view colour (formats::KeyViewImage::colour_step): 1 lossless; Q in 2..64 rounds each
     // premultiplied channel to a multiple of Q (lossy, fewer bytes; docs/benchmarks.md, "Quantised
-    // key views").
+    // key views"). kColourStepAuto (bake --supersample 2 or more only): each key view keeps the step
+    // the bake chose for it (chooseColourStep), recorded in the metadata as "auto".
     uint32_t colour_step = 1;
     unsigned threads = 0;
     BspParams bsp;
