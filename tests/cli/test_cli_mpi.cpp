@@ -62,7 +62,8 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
     const test::Inputs in = test::makeInputs("mpi_bytes");
     const std::string err = in.dir + "/err.txt";
     // Rank 0 builds the proxy and hands it (and, editable, the outer proxy) to the others.
-    for (const std::string variant : {"", " --editable --clip=0,1,0,0.2"}) {
+    for (const std::string variant :
+         {"", " --editable --clip=0,1,0,0.2", " --supersample 2 --downsample fit --quantize auto"}) {
         const std::string bake =
             test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf + kArgs + variant;
         ASSERT_EQ(test::run(bake + " -o " + in.dir + "/one.olf", err), 0) << test::readFileBytes(err);
@@ -106,8 +107,8 @@ TEST(CliMpi, AFailingOrKilledRankFailsTheJobAndWritesNothing) {
     // Rank 1 is killed while it bakes: the launcher ends the job, rank 0 never writes.
     const std::string out = in.dir + "/killed.olf";
     const std::string cmd = mpirun(2) + test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf +
-                            " --views sphere:400 --size 48x48 --slices 6 --faces 600 --level 3 --threads 1 -o " + out +
-                            " >/dev/null 2>" + err;
+                            " --views sphere:2000 --size 128x128 --slices 6 --faces 600 --level 3 --threads 1 -o " +
+                            out + " >/dev/null 2>" + err;
     const pid_t job = ::fork();
     if (job == 0) {
         ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
@@ -119,7 +120,7 @@ TEST(CliMpi, AFailingOrKilledRankFailsTheJobAndWritesNothing) {
         victim = findRank(1, out);
     }
     ASSERT_GT(victim, 0) << "rank 1 not found";
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // into its views
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // into its views (the whole bake takes about 8 s)
     ::kill(victim, SIGKILL);
     int status = 0;
     ::waitpid(job, &status, 0);

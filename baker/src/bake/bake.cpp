@@ -369,6 +369,9 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
     for (size_t v = 0; v < views; ++v) owned += shard.owns(v) ? 1 : 0;
     rendered->assign(views, 0);
     input->key_views.resize(views);
+    // Views another shard owns stay empty here, of the kind the owned ones are (an asset's key
+    // views are all signed or none is).
+    for (auto& k : input->key_views) k.signed_texels = p.downsample == BakeParams::Downsample::Fit;
     if (p.editable) input->ray_slices.resize(views);
     bool have_proxy = !source;
     formats::ViewSectionCompressor compressor(p.pack.zstd_level);
@@ -512,6 +515,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         for (size_t v = 0; v < in.cameras.size(); ++v) {
             placeholders.key_views[v].width = in.cameras[v].width;
             placeholders.key_views[v].height = in.cameras[v].height;
+            placeholders.key_views[v].signed_texels = p.downsample == BakeParams::Downsample::Fit;
         }
         if (p.editable) placeholders.ray_slices.resize(in.cameras.size());
         if (Status s = packAsset(placeholders, pk, &early, &rep.pack); !s.ok()) return s;
