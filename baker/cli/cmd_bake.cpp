@@ -32,7 +32,7 @@ struct BakeOptions {
     PackOptions pack;
     ProxyShapeOptions shape;
     unsigned threads = 0;
-    bool editable = false, resume = false, no_depth = false;
+    bool editable = false, resume = false, no_depth = false, depth_from_views = false;
 };
 
 int runBake(const BakeOptions& o) {
@@ -65,6 +65,7 @@ int runBake(const BakeOptions& o) {
     if (!o.keep.empty()) formats::removeStaleTemporariesUnder(o.keep);
     p.editable = o.editable;
     p.content_depth = !o.no_depth;
+    p.depth_from_views = o.depth_from_views;
     p.threads = o.threads;
     if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
     p.pack.zstd_level = o.pack.level;
@@ -83,6 +84,9 @@ int runBake(const BakeOptions& o) {
             std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
         std::fprintf(stderr, "  %-11s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(asset_bytes) / 1e6,
                      o.out.c_str());
+        if (o.depth_from_views)
+            std::fprintf(stderr, "  --depth-from-views: %llu texels took a new depth\n",
+                         (unsigned long long)report.depth_texels_moved);
         if (!report.colour_steps.empty()) {
             std::string steps;
             for (size_t q = 1; q < report.colour_steps.size(); ++q)
@@ -161,6 +165,11 @@ IBVR_BAKE_COMMAND(
         sub.add_flag("--no-depth", o->no_depth,
                      "no depth planes beside the key views (a smaller asset; the runtime then cannot "
                      "correct lookups for depth; docs/benchmarks.md)");
+        sub.add_flag("--depth-from-views", o->depth_from_views,
+                     "refine each depth plane by the neighbouring key views: per texel the depth, a few depth "
+                     "steps around the opacity's median, at which they agree best with its colour (sharper "
+                     "novel views where layered tissue misregisters; needs every view in one process, so not "
+                     "with --shard, MPI or --editable; docs/cli.md)");
         sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
         sub.add_option("--shard", o->shard,
                        "K/N: bake only the part shard K of N owns (views v with v % N == K) and write it as a "

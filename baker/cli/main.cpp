@@ -41,7 +41,8 @@ const char* flagName(const std::string& param) {
                   {"tf", "--tf"},
                   {"supersample", "--supersample"},
                   {"downsample", "--downsample"},
-                  {"colour_step", "--quantize"}};
+                  {"colour_step", "--quantize"},
+                  {"depth_from_views", "--depth-from-views"}};
     for (const auto& f : kFlags)
         if (param == f.param) return f.flag;
     return "";

@@ -1,6 +1,7 @@
 // tests/baker/test_bake.cpp: packing and the one-shot bake: deterministic bytes (any thread count),
 // staged (keep-slices -> proxy -> keyviews -> pack) == one-shot with a clip plane, the in-memory PNG
 // quantisation matches the files, crop rectangles.
+#include "bake/depth_from_views.h"
 #include "bake/key_downsample.h"
 #include "bake_test_util.h"
 #include "proxy_test_volumes.h"
@@ -15,6 +16,7 @@
 #include <ibvr/baker/volume.h>
 #include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/camera_model.h>
 #include <ibvr/formats/depth_png.h>
 #include <ibvr/formats/olf_layout.h>
 
@@ -481,6 +483,144 @@ TEST(Bake, AutoColourStepIsChosenPerViewAndRecorded) {
     EXPECT_FALSE(s.ok());
     EXPECT_NE(s.message.find("colour_step"), std::string::npos) << s.message;
     EXPECT_FALSE(std::filesystem::exists(dir + "/one.olf"));
+}
+
+// refineDepthFromViews on a textured plane seen by five views 10 degrees apart: depth planes put
+// 8 depth steps behind it come back to it (within a step) where the texture shows; a plane of one
+// colour gives the views nothing to agree on, and its depths stay; the thread count changes nothing.
+namespace {
+
+struct PlaneViews {
+    std::vector<formats::Camera> cameras;
+    std::vector<formats::KeyViewImage> views;
+    std::vector<std::vector<float>> truth;  // per view, per texel: the plane's depth
+};
+
+PlaneViews planeViews(bool textured, double offset_steps) {
+    PlaneViews out;
+    const glm::dvec3 normal = glm::normalize(glm::dvec3(0, 1, 1));  // the plane through 0, tilted 45 degrees
+    const double tilt[5][2] = {{0, 0}, {10, 0}, {-10, 0}, {0, 10}, {0, -10}};
+    for (const auto& t : tilt) {
+        formats::Camera c;
+        const double ax = t[0] * M_PI / 180.0, ay = t[1] * M_PI / 180.0;
+        c.eye[0] = 10 * std::sin(ax);
+        c.eye[1] = 10 * std::sin(ay);
+        c.eye[2] = 10 * std::cos(ax) * std::cos(ay);
+        c.at[0] = c.at[1] = c.at[2] = 0;
+        c.up[0] = 0, c.up[1] = 1, c.up[2] = 0;
+        c.width = c.height = 64;
+        c.fov_deg = 30;
+        const formats::CameraFrame f = formats::cameraFrame(c);
+        formats::KeyViewImage k;
+        k.width = k.height = 64;
+        k.crop_w = k.crop_h = 64;
+        std::vector<float> depth(64 * 64), truth(64 * 64);
+        for (uint32_t j = 0; j < 64; ++j)
+            for (uint32_t i = 0; i < 64; ++i) {
+                glm::dvec3 o, d;
+                f.pixelRay(i, j, &o, &d);
+                const double s = -glm::dot(o, normal) / glm::dot(d, normal);
+                const glm::dvec3 hit = o + s * d;
+                const double v =
+                    textured ? 0.5 + 0.2 * std::sin(9.0 * hit.x) * std::cos(7.0 * hit.y) + 0.2 * std::sin(5.0 * hit.z)
+                             : 0.6;
+                const uint8_t b = uint8_t(std::lround(v * 255));
+                k.rgba.insert(k.rgba.end(), {b, b, b, 255});
+                truth[j * 64 + i] = float(f.depth(hit));
+            }
+        float near = 0, far = 0;
+        formats::keyViewDepthRange(truth.data(), truth.size(), &near, &far);
+        const double step = (double(far) - double(near)) / 254.0;
+        for (size_t i = 0; i < depth.size(); ++i) depth[i] = float(truth[i] + offset_steps * step);
+        k.depth.assign(depth.begin(), depth.end());
+        out.cameras.push_back(c);
+        out.views.push_back(std::move(k));
+        out.truth.push_back(truth);
+    }
+    return out;
+}
+
+// The share of view 0's texels (away from its border) whose depth lies within `steps` of the plane.
+double shareNearThePlane(const PlaneViews& p, double steps) {
+    float near = 0, far = 0;
+    formats::keyViewDepthRange(p.truth[0].data(), p.truth[0].size(), &near, &far);
+    const double step = (double(far) - double(near)) / 254.0;
+    size_t in = 0, all = 0;
+    for (uint32_t j = 8; j < 56; ++j)
+        for (uint32_t i = 8; i < 56; ++i, ++all)
+            in += std::fabs(double(p.views[0].depth[j * 64 + i]) - double(p.truth[0][j * 64 + i])) <= steps * step;
+    return double(in) / double(all);
+}
+
+}  // namespace
+
+TEST(Bake, DepthFromViewsFindsTheDepthTheViewsAgreeOn) {
+    PlaneViews p = planeViews(true, 8.0);
+    EXPECT_EQ(shareNearThePlane(p, 1.0), 0.0);
+    PlaneViews q = p;
+    DepthFromViewsParams dp;
+    dp.threads = 1;
+    const uint64_t moved = refineDepthFromViews(p.cameras, &p.views, dp);
+    EXPECT_GT(moved, 5u * 64 * 64 / 2);
+    EXPECT_GT(shareNearThePlane(p, 1.0), 0.9);
+    dp.threads = 3;
+    EXPECT_EQ(refineDepthFromViews(q.cameras, &q.views, dp), moved);
+    for (size_t v = 0; v < p.views.size(); ++v) EXPECT_TRUE(p.views[v].depth == q.views[v].depth) << "view " << v;
+
+    PlaneViews flat = planeViews(false, 8.0);
+    const std::vector<float> before(flat.views[0].depth.begin(), flat.views[0].depth.end());
+    EXPECT_EQ(refineDepthFromViews(flat.cameras, &flat.views, dp), 0u);
+    EXPECT_TRUE(std::equal(before.begin(), before.end(), flat.views[0].depth.begin()));
+}
+
+// bake with depth_from_views: the metadata says so, the report counts the texels that moved, and
+// the depth planes differ from the same bake's without it (nothing else does). It needs every key
+// view and its depth plane in one process.
+TEST(Bake, DepthFromViewsRefinesTheBakesDepthPlanes) {
+    const std::string dir = test::makeTempDir("bake_depth_from_views");
+    auto noise = test::makeVolume(32, [](double x, double y, double z) {
+        const uint32_t h = uint32_t(int((x + 1) * 8)) * 73856093u ^ uint32_t(int((y + 1) * 8)) * 19349663u ^
+                           uint32_t(int((z + 1) * 8)) * 83492791u;
+        return x * x + y * y + z * z < 0.6 ? float(40 + (h >> 8) % 160) : 0.0f;
+    });
+    const std::string vol = dir + "/noise.nrrd";
+    ASSERT_TRUE(writeNrrd(vol, *noise).ok());
+    BakeParams p = smallBake(vol);
+    p.views_spec = "rings:3:10";
+    ASSERT_TRUE(bakeAsset(dir + "/plain.olf", p, nullptr).ok());
+    p.depth_from_views = true;
+    BakeReport rep;
+    Status s = bakeAsset(dir + "/refined.olf", p, &rep);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_GT(rep.depth_texels_moved, 0u);
+    formats::AssetReader plain, refined;
+    ASSERT_TRUE(plain.openFile(dir + "/plain.olf").ok());
+    ASSERT_TRUE(refined.openFile(dir + "/refined.olf").ok());
+    EXPECT_NE(refined.metadataJson().find("\"depth_from_views\": true"), std::string::npos) << refined.metadataJson();
+    ASSERT_EQ(plain.keyViewCount(), refined.keyViewCount());
+    size_t depth_differs = 0;
+    for (uint32_t v = 0; v < plain.keyViewCount(); ++v) {
+        formats::KeyViewImage a, b;
+        ASSERT_TRUE(plain.decodeKeyView(v, &a).ok());
+        ASSERT_TRUE(refined.decodeKeyView(v, &b).ok());
+        EXPECT_TRUE(a.rgba == b.rgba) << "view " << v << ": the colours are the bake's";
+        depth_differs += a.depth_code != b.depth_code;
+    }
+    EXPECT_GT(depth_differs, 0u);
+    for (int bad = 0; bad < 3; ++bad) {
+        BakeParams q = p;
+        if (bad == 0) q.content_depth = false;
+        if (bad == 1) q.editable = true;
+        if (bad == 2) {
+            ASSERT_TRUE(parseShardSpec("1/2", &q.shard).ok());
+        }
+        BakePart part;
+        BakeReport part_rep;
+        s = bad == 2 ? bakePart(q, &part, &part_rep) : bakeAsset(dir + "/bad.olf", q, nullptr);
+        EXPECT_FALSE(s.ok()) << bad;
+        EXPECT_EQ(s.param, "depth_from_views") << bad << ": " << s.message;
+        EXPECT_FALSE(std::filesystem::exists(dir + "/bad.olf"));
+    }
 }
 
 TEST(Bake, StagedPipelineGivesTheOneShotBytes) {

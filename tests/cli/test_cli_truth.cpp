@@ -185,6 +185,21 @@ TEST(CliBake, QuantizeAutoSaysWhatItChose) {
     }
 }
 
+// bake --depth-from-views: says how many texels took a new depth; with --shard (one process does not
+// hold every key view) it is refused by its flag, and nothing is written.
+TEST(CliBake, DepthFromViewsSaysWhatItMovedAndNeedsOneProcess) {
+    const Inputs in = makeInputs("bake_depth_from_views");
+    const std::string base = "bake " + in.volume + " --tf " + in.tf + " --views rings:2:10 --size 24x16 --slices 4";
+    Result r = bake(base + " --depth-from-views -o " + in.dir + "/a.olf", in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.err.find("--depth-from-views: "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(" texels took a new depth"), std::string::npos) << r.err;
+    r = bake(base + " --depth-from-views --shard 0/2 -o " + in.dir + "/p.part", in.dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.err.rfind("ibvr-bake: --depth-from-views: needs", 0), 0u) << r.err;
+    EXPECT_FALSE(fs::exists(in.dir + "/p.part"));
+}
+
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
     const Inputs in = makeInputs("truth_errors");
     const std::string out = in.dir + "/never.png";

@@ -6,6 +6,7 @@
 #include "../common/clock.h"
 #include "../common/metadata_json.h"
 #include "bake_records.h"
+#include "depth_from_views.h"
 #include "key_downsample.h"
 
 #include <ibvr/baker/keyviews.h>
@@ -58,6 +59,10 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
         return Status::paramError("colour_step",
                                   "colour_step: auto needs supersample 2 or more (it weighs each key view's "
                                   "rounding against its error to the finer render)");
+    if (p.depth_from_views && (!p.content_depth || p.editable || p.shard.count > 1 || p.next_view))
+        return Status::paramError("depth_from_views",
+                                  "depth_from_views: needs the depth planes and every key view in one process (not "
+                                  "with no content depth, editable, a shard or MPI)");
     if (p.supersample != 1 && p.editable)
         return Status::paramError("supersample",
                                   "supersample: not with editable (an editable asset stores its slices at the key "
@@ -497,7 +502,9 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     if (kept)
         if (Status s = kept->prepare(); !s.ok()) return s;
     input.cameras = in.cameras;
-    input.keyviews_metadata = json::parse(keyviewsMetadata(slice_meta)).dump();
+    json keyviews_meta = json::parse(keyviewsMetadata(slice_meta));
+    if (p.depth_from_views) keyviews_meta["keyviews"]["depth_from_views"] = true;
+    input.keyviews_metadata = keyviews_meta.dump();
     PackParams pk = p.pack;
     pk.threads = p.threads;
     pk.progress = p.progress;
@@ -557,6 +564,16 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     if (sendsViewsOnly(p)) {
         asset->key_views = std::move(input.key_views);
         return Status::success();
+    }
+    if (p.depth_from_views) {
+        const double t_refine = seconds();
+        DepthFromViewsParams dp;
+        dp.threads = p.threads;
+        dp.progress = [&](uint64_t d, uint64_t n) {
+            if (p.progress) p.progress("depth", d, n);
+        };
+        rep.depth_texels_moved = refineDepthFromViews(input.cameras, &input.key_views, dp);
+        rep.stages.push_back({"depth", seconds() - t_refine, rep.depth_texels_moved * sizeof(float)});
     }
     if (Status s = packAsset(input, pk, asset, &rep.pack); !s.ok()) return s;
     rep.stages.push_back({"bsp", rep.pack.seconds_bsp, rep.pack.bsp_nodes * sizeof(formats::BspNode)});

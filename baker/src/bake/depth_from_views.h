@@ -1,0 +1,39 @@
+// baker/src/bake/depth_from_views.h: the key views' depth planes refined by what their neighbours
+// show (bake --depth-from-views). Internal to the baker (bake.cpp; tests/baker/test_bake.cpp).
+//
+// A key view's depth plane holds, per texel, the depth of the median of its ray's opacity. The
+// runtime finds each key view's texel for a novel ray through that plane, so where the planes of
+// neighbouring views put the same content at different depths (layered translucent tissue, where
+// the median moves between views), the blend of the views misregisters it. This pass chooses, per
+// texel, the depth at which the neighbouring key views agree best with the texel's colour: the
+// plane-sweep test of multi-view stereo, over a small window, among depths a few depth-code steps
+// around the median, and keeps the median unless a candidate matches clearly better.
+// Measured in docs/benchmarks.md ("Depth planes from the neighbouring views").
+#pragma once
+
+#include <ibvr/formats/asset.h>
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace ibvr::baker {
+
+struct DepthFromViewsParams {
+    uint32_t neighbours = 4;  // the key views nearest in view direction that each texel is matched in
+    uint32_t reach = 12;      // candidates: the depth moved by up to this many of its view's code steps
+    uint32_t window = 1;      // the match summed over the (2 window + 1)^2 texels around each texel
+    double accept = 0.9;      // a candidate replaces the depth when its mismatch is below accept x the depth's
+    double min_alpha = 0.05;  // fainter texels keep their depth
+    unsigned threads = 0;     // 0: all cores; never changes the result
+    std::function<void(uint64_t done, uint64_t total)> progress;  // views done
+};
+
+// Refines the depth of every key view that has one, in place (views[i] seen by cameras[i], as an
+// asset holds them: cropped, signed or not). Each view is matched against the other views' colours
+// as they were on entry, so the result does not depend on the order or the thread count. Returns
+// how many texels took a new depth.
+uint64_t refineDepthFromViews(const std::vector<formats::Camera>& cameras, std::vector<formats::KeyViewImage>* views,
+                              const DepthFromViewsParams& params);
+
+}  // namespace ibvr::baker
