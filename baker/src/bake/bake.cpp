@@ -385,8 +385,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         if (!sections) return Status::success();
         const double t = seconds();
         formats::KeyViewImage& k = input->key_views[r.view];
-        if (!k.depth.empty()) k.depth_scale = p.pack.depth_scale;  // as packAsset sets it
-        if (p.pack.colour_step != kColourStepAuto) k.colour_step = p.pack.colour_step;
+        setKeyViewStorage(p.pack, &k);
         sections->emplace_back();
         if (Status s = compressor.keyView(k, uint32_t(r.view), &sections->back()); !s.ok()) return s;
         if (p.editable) {
@@ -553,10 +552,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
 
     if (pack_early) {  // the shared sections are done: only the views change
         early.key_views = input.key_views;
-        for (auto& k : early.key_views) {
-            if (!k.depth.empty()) k.depth_scale = pk.depth_scale;
-            if (pk.colour_step != kColourStepAuto) k.colour_step = pk.colour_step;
-        }
+        for (auto& k : early.key_views) setKeyViewStorage(pk, &k);
         early.ray_slices = input.ray_slices;
         *asset = std::move(early);
         return Status::success();

@@ -34,8 +34,8 @@ inline void texel(const KeyViewImage& k, int x, int y, float* out) {
 inline bool lookup(const KeyViewImage& k, double sx, double sy, float* out) {
     const double x = sx - 0.5, y = sy - 0.5;
     if (!(x >= 0.0) || !(y >= 0.0) || x > double(k.width) - 1.0 || y > double(k.height) - 1.0) return false;
-    const int x0 = std::min(int(x), int(k.width) - 2 < 0 ? 0 : int(k.width) - 2);
-    const int y0 = std::min(int(y), int(k.height) - 2 < 0 ? 0 : int(k.height) - 2);
+    const int x0 = std::max(0, std::min(int(x), int(k.width) - 2));  // x1 = x0 + 1 below, clamped
+    const int y0 = std::max(0, std::min(int(y), int(k.height) - 2));
     const float fx = float(x - x0), fy = float(y - y0);
     float a[4], b[4], c[4], d[4];
     texel(k, x0, y0, a);
@@ -75,13 +75,16 @@ std::vector<float> refineView(const std::vector<formats::CameraFrame>& frames, c
     const formats::CameraFrame& f = frames[v];
     constexpr float kNone = std::numeric_limits<float>::infinity();
     // Which texels take part: a depth, enough opacity. Their own colours.
+    // Their rays, once for every candidate depth.
     std::vector<float> own(n * 4);
     std::vector<uint8_t> active(n, 0);
+    std::vector<glm::dvec3> origins(n), dirs(n);
     for (uint32_t y = 0; y < k.crop_h; ++y)
         for (uint32_t x = 0; x < k.crop_w; ++x) {
             const size_t i = size_t(y) * k.crop_w + x;
             texel(k, int(x + k.crop_x), int(y + k.crop_y), &own[i * 4]);
             active[i] = k.depth[i] > 0.0f && std::isfinite(k.depth[i]) && own[i * 4 + 3] >= p.min_alpha;
+            if (active[i]) f.pixelRay(x + k.crop_x, y + k.crop_y, &origins[i], &dirs[i]);
         }
     std::vector<float> cost(n), sum(n), best(n, kNone), at_depth(n, kNone);
     std::vector<int> best_shift(n, 0);
@@ -95,9 +98,7 @@ std::vector<float> refineView(const std::vector<formats::CameraFrame>& frames, c
                 if (!active[i]) continue;
                 const double d = double(k.depth[i]) + double(s) * step;
                 if (!(d > 0.0)) continue;
-                glm::dvec3 origin, dir;
-                f.pixelRay(x + k.crop_x, y + k.crop_y, &origin, &dir);
-                const glm::dvec3 point = origin + d * dir;
+                const glm::dvec3 point = origins[i] + d * dirs[i];
                 double e = 0.0;
                 int seen = 0;
                 for (uint32_t u : others) {

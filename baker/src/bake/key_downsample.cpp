@@ -25,32 +25,42 @@ namespace {
 using formats::ImageRGBA;
 
 // The 1-D interpolation from `texels` texels to n * texels finer pixels: fine pixel i reads texels
-// c0 and c0 + 1 (clamped) with weights 1 - f and f, at c = (i + 0.5) / n - 0.5 texels.
-struct Axis {
-    uint32_t texels = 0, n = 1;
+// lo[i] and hi[i] (c0 and c0 + 1, clamped) with weights 1 - w_hi[i] and w_hi[i], at
+// c = (i + 0.5) / n - 0.5 texels (c0 = floor(c), w_hi = c - c0).
+struct Taps {
     std::vector<uint32_t> lo, hi;  // per fine pixel
     std::vector<double> w_hi;      // weight of hi (lo has 1 - w_hi)
-    // The Thomas factorisation of A = U^T U: its off-diagonal, c' and the pivots.
-    std::vector<double> off, cp, denom;
 
-    Axis(uint32_t texels_, uint32_t n_) : texels(texels_), n(n_) {
-        const uint32_t fine = texels * n;
-        lo.resize(fine), hi.resize(fine), w_hi.resize(fine);
-        std::vector<double> d(texels, 0.0), e(texels, 0.0);  // e[t]: A(t, t + 1)
-        for (uint32_t i = 0; i < fine; ++i) {
+    Taps(uint32_t texels, uint32_t n) : lo(size_t(texels) * n), hi(lo.size()), w_hi(lo.size()) {
+        for (uint32_t i = 0; i < texels * n; ++i) {
             const double c = (double(i) + 0.5) / double(n) - 0.5;
             const double c0 = std::floor(c);
-            const double f = c - c0;
             const int64_t a = int64_t(c0);
             lo[i] = uint32_t(std::clamp<int64_t>(a, 0, int64_t(texels) - 1));
             hi[i] = uint32_t(std::clamp<int64_t>(a + 1, 0, int64_t(texels) - 1));
-            w_hi[i] = f;
-            if (lo[i] == hi[i]) {
-                d[lo[i]] += 1.0;
+            w_hi[i] = c - c0;
+        }
+    }
+};
+
+// The least-squares fit along one axis: the normal equations A = U^T U of the interpolation.
+struct Axis {
+    uint32_t texels = 0, n = 1;
+    Taps taps;
+    // The Thomas factorisation of A: its off-diagonal, c' and the pivots.
+    std::vector<double> off, cp, denom;
+
+    Axis(uint32_t texels_, uint32_t n_) : texels(texels_), n(n_), taps(texels_, n_) {
+        std::vector<double> d(texels, 0.0), e(texels, 0.0);  // e[t]: A(t, t + 1)
+        for (uint32_t i = 0; i < texels * n; ++i) {
+            const uint32_t lo = taps.lo[i], hi = taps.hi[i];
+            const double f = taps.w_hi[i];
+            if (lo == hi) {
+                d[lo] += 1.0;
             } else {
-                d[lo[i]] += (1.0 - f) * (1.0 - f);
-                d[hi[i]] += f * f;
-                e[lo[i]] += (1.0 - f) * f;  // hi = lo + 1
+                d[lo] += (1.0 - f) * (1.0 - f);
+                d[hi] += f * f;
+                e[lo] += (1.0 - f) * f;  // hi = lo + 1
             }
         }
         // A is diagonally dominant for n >= 1 (every texel is read with weight > 1/2 by a fine
@@ -69,8 +79,8 @@ struct Axis {
         std::fill(scratch, scratch + texels, 0.0);
         for (uint32_t i = 0; i < texels * n; ++i) {
             const double v = fine[size_t(i) * fine_stride];
-            scratch[lo[i]] += (1.0 - w_hi[i]) * v;
-            scratch[hi[i]] += w_hi[i] * v;
+            scratch[taps.lo[i]] += (1.0 - taps.w_hi[i]) * v;
+            scratch[taps.hi[i]] += taps.w_hi[i] * v;
         }
         for (uint32_t t = 0; t < texels; ++t)  // forward sweep
             scratch[t] = (scratch[t] - (t > 0 ? off[t - 1] * scratch[t - 1] : 0.0)) / denom[t];
@@ -166,35 +176,27 @@ FineRegion reach(const formats::KeyViewImage& k, uint32_t n) {
 
 // The sum over the fine pixels of `r` and the four channels of (U texels - fine)^2, or of
 // (U texels)^2 without `fine`: U the bilinear interpolation of the w x h texels at the centres of
-// the n-times-finer pixels (edge texels clamped, as Axis above and a lookup have it).
-double interpolatedSquare(const std::vector<float>& texels, uint32_t w, uint32_t h, uint32_t n, const FineRegion& r,
-                          const formats::ImageRGBA* fine) {
-    const uint32_t fw = w * n;
-    const auto taps = [&](uint32_t i, uint32_t count, uint32_t* l, uint32_t* rt, float* fr) {
-        const double c = (double(i) + 0.5) / double(n) - 0.5, c0 = std::floor(c);
-        *l = uint32_t(std::clamp<int64_t>(int64_t(c0), 0, int64_t(count) - 1));
-        *rt = uint32_t(std::clamp<int64_t>(int64_t(c0) + 1, 0, int64_t(count) - 1));
-        *fr = float(c - c0);
-    };
-    std::vector<uint32_t> xl(fw), xr(fw);
-    std::vector<float> xf(fw);
-    for (uint32_t i = r.x0; i < r.x1; ++i) taps(i, w, &xl[i], &xr[i], &xf[i]);
+// the n-times-finer pixels (edge texels clamped, as the fit and a lookup have it), per axis `tx`
+// and `ty` (Taps(w, n), Taps(h, n)).
+double interpolatedSquare(const std::vector<float>& texels, uint32_t w, const Taps& tx, const Taps& ty,
+                          const FineRegion& r, const formats::ImageRGBA* fine) {
+    const size_t fw = tx.lo.size();
     double sum = 0.0;
     for (uint32_t fy = r.y0; fy < r.y1; ++fy) {
-        uint32_t y0, y1;
-        float ty;
-        taps(fy, h, &y0, &y1, &ty);
-        const float* r0 = &texels[size_t(y0) * w * 4];
-        const float* r1 = &texels[size_t(y1) * w * 4];
-        for (uint32_t fx = r.x0; fx < r.x1; ++fx)
+        const float* r0 = &texels[size_t(ty.lo[fy]) * w * 4];
+        const float* r1 = &texels[size_t(ty.hi[fy]) * w * 4];
+        const double wy = ty.w_hi[fy];
+        for (uint32_t fx = r.x0; fx < r.x1; ++fx) {
+            const size_t a = size_t(tx.lo[fx]) * 4, b = size_t(tx.hi[fx]) * 4;
+            const double wx = tx.w_hi[fx];
             for (int c = 0; c < 4; ++c) {
-                const float t = xf[fx];
-                const float top = r0[xl[fx] * 4 + uint32_t(c)] * (1 - t) + r0[xr[fx] * 4 + uint32_t(c)] * t;
-                const float bot = r1[xl[fx] * 4 + uint32_t(c)] * (1 - t) + r1[xr[fx] * 4 + uint32_t(c)] * t;
-                double d = double(top * (1 - ty) + bot * ty);
+                const double top = r0[a + size_t(c)] * (1 - wx) + r0[b + size_t(c)] * wx;
+                const double bot = r1[a + size_t(c)] * (1 - wx) + r1[b + size_t(c)] * wx;
+                double d = top * (1 - wy) + bot * wy;
                 if (fine) d -= double(fine->rgba[(size_t(fy) * fw + fx) * 4 + size_t(c)]);
                 sum += d * d;
             }
+        }
     }
     return sum;
 }
@@ -214,16 +216,16 @@ uint32_t chooseColourStep(const ImageRGBA& fine, uint32_t n, const formats::KeyV
             if (y >= r.y0 && y < r.y1 && x >= r.x0 && x < r.x1) continue;
             for (int c = 0; c < 4; ++c) outside += std::pow(double(fine.rgba[(size_t(y) * fine.width + x) * 4 + c]), 2);
         }
+    const Taps tx(stored.width, n), ty(stored.height, n);
     const std::vector<float> x = storedValues(stored, stored.rgba.data());
-    const double budget =
-        kAutoColourShare * (outside + interpolatedSquare(x, stored.width, stored.height, n, r, &fine));
+    const double budget = kAutoColourShare * (outside + interpolatedSquare(x, stored.width, tx, ty, r, &fine));
     uint32_t best = 1;
     for (uint32_t q = 2; q <= kMaxAutoColourStep; ++q) {
         std::vector<uint8_t> bytes(stored.rgba.begin(), stored.rgba.end());
         formats::quantiseColour(bytes.data(), bytes.size() / 4, q, stored.signed_texels);
         std::vector<float> d = storedValues(stored, bytes.data());
         for (size_t i = 0; i < d.size(); ++i) d[i] -= x[i];
-        if (interpolatedSquare(d, stored.width, stored.height, n, r, nullptr) > budget) break;
+        if (interpolatedSquare(d, stored.width, tx, ty, r, nullptr) > budget) break;
         best = q;
     }
     return best;

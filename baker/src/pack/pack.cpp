@@ -73,12 +73,14 @@ Status packAsset(const PackInput& input, const PackParams& params, formats::Asse
     out->visibility = std::move(vis);
     out->bsp = std::move(tree.nodes);
     out->key_views = input.key_views;
-    for (auto& k : out->key_views) {
-        if (!k.depth.empty()) k.depth_scale = params.depth_scale;
-        if (params.colour_step != kColourStepAuto) k.colour_step = params.colour_step;
-    }
+    for (auto& k : out->key_views) setKeyViewStorage(params, &k);
     out->ray_slices = input.ray_slices;
     return Status::success();
+}
+
+void setKeyViewStorage(const PackParams& params, formats::KeyViewImage* k) {
+    if (!k->depth.empty()) k->depth_scale = params.depth_scale;
+    if (params.colour_step != kColourStepAuto) k->colour_step = params.colour_step;
 }
 
 }  // namespace ibvr::baker

@@ -62,6 +62,11 @@ Status readKeyViewDir(const std::string& dir, unsigned threads, PackInput* out,
 
 // ---- The bake's images as the asset stores them -------------------------------------------------
 
+// How packAsset stores a key view: its depth plane (when it has one) at params.depth_scale, its
+// colour at params.colour_step, unless that is kColourStepAuto (the view keeps the step the bake
+// chose). For the paths that encode views before packAsset (parts, views balanced at run time).
+void setKeyViewStorage(const PackParams& params, formats::KeyViewImage* k);
+
 // What a PNG round trip at 8 bits does to a premultiplied float image (formats::encodePngRGBA then
 // readPngRGBAMemory), computed in memory with the same arithmetic.
 void quantizeLikePng8(formats::ImageRGBA* image);
