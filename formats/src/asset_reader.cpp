@@ -426,8 +426,12 @@ Status AssetReader::verify() const {
         if (Status s = checkPadding(prev_end, m.file_size, prev_label); !s.ok()) return s;
         // Content of the lazily decoded sections (row filters, crops, depths).
         KeyViewImage k(&m.allocator);
-        for (uint32_t v = 0; v < m.key_view_entry.size(); ++v)
+        bool first_signed = false;
+        for (uint32_t v = 0; v < m.key_view_entry.size(); ++v) {
             if (Status s = m.decodeKeyView(v, &k, {}); !s.ok()) return s;
+            if (v == 0) first_signed = k.signed_texels;
+            if (Status s = m.checkSameSigning(v, k.signed_texels, first_signed); !s.ok()) return s;
+        }
         RaySliceView r;
         for (uint32_t v = 0; v < m.ray_slice_entry.size(); ++v)
             if (Status s = m.decodeRaySlices(v, &r); !s.ok()) return s;
@@ -587,11 +591,8 @@ Status AssetReader::decodeAll(AssetData* out) const {
     a.key_views.resize(m.key_view_entry.size());
     for (uint32_t v = 0; v < a.key_views.size(); ++v) {
         if (Status s = decodeKeyView(v, &a.key_views[v]); !s.ok()) return s;
-        // Every key view is signed or none is (SPEC §6.6 flags bit 2), as the writer requires.
-        if (a.key_views[v].signed_texels != a.key_views[0].signed_texels)
-            return Status::error(m.label() + ": section 'key_view[" + std::to_string(v) +
-                                 "]': field 'flags': " + (a.key_views[v].signed_texels ? "signed" : "unsigned") +
-                                 " texels, unlike key view 0's");
+        if (Status s = m.checkSameSigning(v, a.key_views[v].signed_texels, a.key_views[0].signed_texels); !s.ok())
+            return s;
     }
     a.ray_slices.resize(m.ray_slice_entry.size());
     for (uint32_t v = 0; v < a.ray_slices.size(); ++v)

@@ -111,6 +111,14 @@ struct AssetReader::Impl {
     Status sectionErr(const detail::Entry& e, const std::string& what) const {
         return err("section '" + detail::sectionLabel(e.type, e.index) + "'", what);
     }
+    // Every key view is signed or none is (SPEC §6.6 flags bit 2), as the writer requires; verify()
+    // and decodeAll() both hold key view `v` to key view 0's signing.
+    Status checkSameSigning(uint32_t v, bool signed_texels, bool first_signed) const {
+        if (signed_texels == first_signed) return Status::success();
+        return err(
+            "section 'key_view[" + std::to_string(v) + "]'",
+            std::string("field 'flags': ") + (signed_texels ? "signed" : "unsigned") + " texels, unlike key view 0's");
+    }
 
     Status parseHeaderAndTable();
     Status parseSections();

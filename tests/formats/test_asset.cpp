@@ -336,7 +336,8 @@ TEST(Asset, SignedKeyViewTexelsRoundTrip) {
 }
 
 // A file whose key views are not all signed or all unsigned does not decode as a whole (the writer
-// refuses to write one, so decodeAll must not hand one back; found by fuzz_asset).
+// refuses to write one, so decodeAll must not hand one back; found by fuzz_asset), and does not
+// verify either: verify() checks more than decodeAll, never less (fuzz_asset found that too).
 TEST(Asset, MixedSignedKeyViewsDoNotDecodeAsAWhole) {
     AssetData in = golden::tinyAsset();
     ASSERT_GE(in.key_views.size(), 2u);
@@ -356,6 +357,9 @@ TEST(Asset, MixedSignedKeyViewsDoNotDecodeAsAWhole) {
     const Status s = r.decodeAll(&all);
     EXPECT_FALSE(s.ok());
     EXPECT_NE(s.message.find("key_view[1]"), std::string::npos) << s.message;
+    const Status v = r.verify();
+    EXPECT_FALSE(v.ok());
+    EXPECT_NE(v.message.find("key_view[1]': field 'flags': unsigned texels"), std::string::npos) << v.message;
 }
 
 TEST(Asset, UnknownKeyViewAndRaySliceFlagsAreRejected) {

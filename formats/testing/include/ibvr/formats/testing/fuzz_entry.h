@@ -126,7 +126,8 @@ inline std::vector<uint8_t> assembleFramed(const uint8_t* data, size_t size) {
         const uint32_t fi = r.u32();
         s.flags = fi & 1u;
         s.index = fi >> 1;
-        s.n = std::min<size_t>(r.u32(), r.remaining());
+        const uint32_t length = r.u32();  // before remaining(): argument order is unspecified
+        s.n = std::min<size_t>(length, r.remaining());
         r.take(s.n, &s.p);
         secs.push_back(s);
     }
