@@ -28,10 +28,10 @@ else()
     ${PROJECT_SOURCE_DIR}/baker/dicom/dicom_gdcm.cpp ${PROJECT_SOURCE_DIR}/baker/dicom/dicom_headers.cpp
     ${src}/common/scratch.cpp
     ${src}/tf/transfer_function.cpp ${src}/mesh/mesh_io.cpp ${src}/mesh/mesh.cpp
-    ${src}/bake/part.cpp ${src}/common/metadata_json.cpp)
+    ${src}/bake/part.cpp ${src}/bake/depth_from_views.cpp ${src}/common/metadata_json.cpp)
   target_include_directories(ibvr_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR}/baker/include PRIVATE ${src})
   target_link_libraries(ibvr_fuzz_readers PUBLIC ibvr_rayslices ibvr_formats ibvr_formats_writer
-    PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json zstd::libzstd_shared)
+    PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json zstd::libzstd_shared Threads::Threads)
   pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)  # OME-Zarr chunks (zarr_parse.cpp)
   target_link_libraries(ibvr_fuzz_readers PRIVATE PkgConfig::BLOSC)
   find_package(EXPAT REQUIRED)

@@ -84,7 +84,9 @@ int runBake(const BakeOptions& o) {
             std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
         std::fprintf(stderr, "  %-11s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(asset_bytes) / 1e6,
                      o.out.c_str());
-        if (o.depth_from_views)
+        if (o.depth_from_views && !o.shard.empty())
+            std::fprintf(stderr, "  --depth-from-views: merge refines the depth planes from all the parts' views\n");
+        else if (o.depth_from_views)
             std::fprintf(stderr, "  --depth-from-views: %llu texels took a new depth\n",
                          (unsigned long long)report.depth_texels_moved);
         if (!report.colour_steps.empty()) {
@@ -168,8 +170,8 @@ IBVR_BAKE_COMMAND(
         sub.add_flag("--depth-from-views", o->depth_from_views,
                      "refine each depth plane by the neighbouring key views: per texel the depth, a few depth "
                      "steps around the opacity's median, at which they agree best with its colour (sharper "
-                     "novel views where layered tissue misregisters; needs every view in one process, so not "
-                     "with --shard, MPI or --editable; docs/cli.md)");
+                     "novel views where layered tissue misregisters; with --shard, merge refines them; not with "
+                     "--editable; docs/cli.md)");
         sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
         sub.add_option("--shard", o->shard,
                        "K/N: bake only the part shard K of N owns (views v with v % N == K) and write it as a "

@@ -318,7 +318,17 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
                 written = baker::decodePart(received.data(), received.size(), names[size_t(r)], &parts[size_t(r)]);
         }
         std::vector<uint8_t> asset;
-        if (written.ok()) written = baker::mergeParts(parts, names, &asset, {}, baker::MergeViews::AnyShard);
+        // With --depth-from-views the merge refines the depth planes from every rank's views.
+        baker::MergeReport merged;
+        baker::MergeOptions mo;
+        mo.threads = p.threads;
+        if (p.progress) mo.progress = [&](uint64_t d, uint64_t n) { p.progress("depth", d, n); };
+        if (written.ok())
+            written = baker::mergeParts(parts, names, &asset, {}, baker::MergeViews::AnyShard, &merged, mo);
+        if (merged.depth_from_views) {
+            report.depth_texels_moved = merged.depth_texels_moved;
+            report.stages.push_back({"depth", merged.seconds_depth, merged.depth_texels_moved * sizeof(float)});
+        }
         if (written.ok()) written = formats::writeFileAtomic(out, asset.data(), asset.size());
         if (!written.ok()) std::fprintf(stderr, "ibvr-bake: %s\n", written.message.c_str());
         asset_bytes = asset.size();

@@ -574,8 +574,9 @@ TEST(Bake, DepthFromViewsFindsTheDepthTheViewsAgreeOn) {
 }
 
 // bake with depth_from_views: the metadata says so, the report counts the texels that moved, and
-// the depth planes differ from the same bake's without it (nothing else does). It needs every key
-// view and its depth plane in one process.
+// the depth planes differ from the same bake's without it (nothing else does). Two shards' parts
+// merge to the same bytes, the merge refining what the one process refined. It needs the depth
+// planes, and not editable.
 TEST(Bake, DepthFromViewsRefinesTheBakesDepthPlanes) {
     const std::string dir = test::makeTempDir("bake_depth_from_views");
     auto noise = test::makeVolume(32, [](double x, double y, double z) {
@@ -607,16 +608,36 @@ TEST(Bake, DepthFromViewsRefinesTheBakesDepthPlanes) {
         depth_differs += a.depth_code != b.depth_code;
     }
     EXPECT_GT(depth_differs, 0u);
-    for (int bad = 0; bad < 3; ++bad) {
+
+    std::vector<BakePart> parts(2);
+    for (uint32_t k = 0; k < 2; ++k) {
+        BakeParams q = p;
+        q.shard = {k, 2};
+        ASSERT_TRUE(bakePart(q, &parts[k], nullptr).ok());
+    }
+    std::vector<uint8_t> merged;
+    MergeReport mr;
+    s = mergeParts({parts[1], parts[0]}, {"p1", "p0"}, &merged, {}, MergeViews::Owner, &mr);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_TRUE(mr.depth_from_views);
+    EXPECT_EQ(mr.depth_texels_moved, rep.depth_texels_moved);
+    EXPECT_TRUE(std::string(merged.begin(), merged.end()) == test::readFileBytes(dir + "/refined.olf"))
+        << "the one-process bytes";
+    BakeParams plain_p = p;
+    plain_p.depth_from_views = false;
+    for (uint32_t k = 0; k < 2; ++k) {
+        plain_p.shard = {k, 2};
+        ASSERT_TRUE(bakePart(plain_p, &parts[k], nullptr).ok());
+    }
+    ASSERT_TRUE(mergeParts(parts, {"q0", "q1"}, &merged, {}, MergeViews::Owner, &mr).ok());
+    EXPECT_FALSE(mr.depth_from_views);
+    EXPECT_TRUE(std::string(merged.begin(), merged.end()) == test::readFileBytes(dir + "/plain.olf"));
+
+    for (int bad = 0; bad < 2; ++bad) {
         BakeParams q = p;
         if (bad == 0) q.content_depth = false;
         if (bad == 1) q.editable = true;
-        if (bad == 2) {
-            ASSERT_TRUE(parseShardSpec("1/2", &q.shard).ok());
-        }
-        BakePart part;
-        BakeReport part_rep;
-        s = bad == 2 ? bakePart(q, &part, &part_rep) : bakeAsset(dir + "/bad.olf", q, nullptr);
+        s = bakeAsset(dir + "/bad.olf", q, nullptr);
         EXPECT_FALSE(s.ok()) << bad;
         EXPECT_EQ(s.param, "depth_from_views") << bad << ": " << s.message;
         EXPECT_FALSE(std::filesystem::exists(dir + "/bad.olf"));

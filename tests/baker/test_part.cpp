@@ -85,8 +85,8 @@ TEST(Part, SeedCorpusReplaysAndItsPartsMerge) {
         std::vector<uint8_t> asset;
         (void)mergeParts({p}, {e.path().filename().string()}, &asset);  // alone: fails cleanly or merges
     }
-    EXPECT_EQ(ok, 3);
-    BakePart a, b, e;
+    EXPECT_EQ(ok, 4);
+    BakePart a, b, e, d;
     ASSERT_TRUE(decode(corpus("shard0of2.part"), &a).ok());
     ASSERT_TRUE(decode(corpus("shard1of2.part"), &b).ok());
     ASSERT_TRUE(decode(corpus("editable1.part"), &e).ok());
@@ -102,6 +102,15 @@ TEST(Part, SeedCorpusReplaysAndItsPartsMerge) {
     ASSERT_TRUE(s.ok()) << s.message;
     ASSERT_TRUE(reader.openMemory(one.data(), one.size(), "editable").ok());
     EXPECT_TRUE(reader.hasRaySlices());
+    // A part of a bake with --depth-from-views (sphere:4, 16x16, one shard): the merge refines.
+    ASSERT_TRUE(decode(corpus("depth_from_views1.part"), &d).ok());
+    MergeReport report;
+    s = mergeParts({d}, {"d"}, &one, {}, MergeViews::Owner, &report);
+    ASSERT_TRUE(s.ok()) << s.message;
+    EXPECT_TRUE(report.depth_from_views);
+    EXPECT_GT(report.depth_texels_moved, 0u);
+    ASSERT_TRUE(reader.openMemory(one.data(), one.size(), "refined").ok());
+    EXPECT_TRUE(reader.verify().ok());
     // Alone, a part of two shards names the missing one.
     s = mergeParts({a}, {"a"}, &one);
     EXPECT_FALSE(s.ok());

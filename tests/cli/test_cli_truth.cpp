@@ -185,19 +185,37 @@ TEST(CliBake, QuantizeAutoSaysWhatItChose) {
     }
 }
 
-// bake --depth-from-views: says how many texels took a new depth; with --shard (one process does not
-// hold every key view) it is refused by its flag, and nothing is written.
-TEST(CliBake, DepthFromViewsSaysWhatItMovedAndNeedsOneProcess) {
+// bake --depth-from-views: says how many texels took a new depth; with --shard each part says that
+// merge refines the depth planes, and merge says how many texels it moved: as many as the one
+// process did, for the same bytes. With --editable it is refused by its flag, and nothing is written.
+TEST(CliBake, DepthFromViewsSaysWhatItMovedAlsoWhenMerged) {
     const Inputs in = makeInputs("bake_depth_from_views");
     const std::string base = "bake " + in.volume + " --tf " + in.tf + " --views rings:2:10 --size 24x16 --slices 4";
     Result r = bake(base + " --depth-from-views -o " + in.dir + "/a.olf", in.dir);
     ASSERT_EQ(r.code, 0) << r.err;
-    EXPECT_NE(r.err.find("--depth-from-views: "), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find(" texels took a new depth"), std::string::npos) << r.err;
-    r = bake(base + " --depth-from-views --shard 0/2 -o " + in.dir + "/p.part", in.dir);
+    const auto moved = [](const std::string& err) {
+        const std::string key = "--depth-from-views: ";
+        const size_t at = err.find(key);
+        if (at == std::string::npos || err.find(" texels took a new depth", at) == std::string::npos) return -1LL;
+        return std::atoll(err.c_str() + at + key.size());
+    };
+    const long long one = moved(r.err);
+    EXPECT_GT(one, 0) << r.err;
+    for (int k = 0; k < 2; ++k) {
+        r = bake(base + " --depth-from-views --shard " + std::to_string(k) + "/2 -o " + in.dir + "/p" +
+                     std::to_string(k) + ".part",
+                 in.dir);
+        ASSERT_EQ(r.code, 0) << r.err;
+        EXPECT_NE(r.err.find("--depth-from-views: merge refines the depth planes"), std::string::npos) << r.err;
+    }
+    r = bake("merge " + in.dir + "/p1.part " + in.dir + "/p0.part -o " + in.dir + "/m.olf", in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(moved(r.err), one) << r.err;
+    EXPECT_TRUE(test::readFileBytes(in.dir + "/m.olf") == test::readFileBytes(in.dir + "/a.olf"));
+    r = bake(base + " --depth-from-views --editable -o " + in.dir + "/e.olf", in.dir);
     EXPECT_EQ(r.code, 1);
     EXPECT_EQ(r.err.rfind("ibvr-bake: --depth-from-views: needs", 0), 0u) << r.err;
-    EXPECT_FALSE(fs::exists(in.dir + "/p.part"));
+    EXPECT_FALSE(fs::exists(in.dir + "/e.olf"));
 }
 
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {

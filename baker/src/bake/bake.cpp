@@ -15,6 +15,7 @@
 #include <ibvr/baker/scratch.h>
 #include <ibvr/baker/slice_writer.h>
 #include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/file_write.h>
 #include <ibvr/formats/olf_layout.h>
 #include <ibvr/formats/view_set.h>
 
@@ -59,10 +60,10 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
         return Status::paramError("colour_step",
                                   "colour_step: auto needs supersample 2 or more (it weighs each key view's "
                                   "rounding against its error to the finer render)");
-    if (p.depth_from_views && (!p.content_depth || p.editable || p.shard.count > 1 || p.next_view))
+    if (p.depth_from_views && (!p.content_depth || p.editable))
         return Status::paramError("depth_from_views",
-                                  "depth_from_views: needs the depth planes and every key view in one process (not "
-                                  "with no content depth, editable, a shard or MPI)");
+                                  "depth_from_views: needs the depth planes, and not with editable (recut composes "
+                                  "the key views again)");
     if (p.supersample != 1 && p.editable)
         return Status::paramError("supersample",
                                   "supersample: not with editable (an editable asset stores its slices at the key "
@@ -561,20 +562,19 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         asset->key_views = std::move(input.key_views);
         return Status::success();
     }
-    if (p.depth_from_views) {
-        const double t_refine = seconds();
-        DepthFromViewsParams dp;
-        dp.threads = p.threads;
-        dp.progress = [&](uint64_t d, uint64_t n) {
-            if (p.progress) p.progress("depth", d, n);
-        };
-        rep.depth_texels_moved = refineDepthFromViews(input.cameras, &input.key_views, dp);
-        rep.stages.push_back({"depth", seconds() - t_refine, rep.depth_texels_moved * sizeof(float)});
-    }
     if (Status s = packAsset(input, pk, asset, &rep.pack); !s.ok()) return s;
     rep.stages.push_back({"bsp", rep.pack.seconds_bsp, rep.pack.bsp_nodes * sizeof(formats::BspNode)});
     rep.stages.push_back({"visibility", rep.pack.seconds_visibility, asset->visibility.bits.size() * 8});
     return Status::success();
+}
+
+DepthFromViewsParams depthFromViewsParams(const BakeParams& p) {
+    DepthFromViewsParams dp;
+    dp.threads = p.threads;
+    dp.progress = [progress = p.progress](uint64_t d, uint64_t n) {
+        if (progress) progress("depth", d, n);
+    };
+    return dp;
 }
 
 }  // namespace
@@ -588,9 +588,26 @@ Status bakeAsset(const std::string& out_path, const BakeParams& p, BakeReport* r
     formats::AssetData asset;
     std::vector<uint8_t> rendered;
     if (Status s = bakeData(p, rep, &asset, nullptr, &rendered, nullptr, nullptr); !s.ok()) return s;
-    const double t = seconds();
-    if (p.progress) p.progress("write", 0, 1);
-    if (Status s = formats::writeAsset(out_path, asset, p.pack.zstd_level); !s.ok()) return s;
+    double t = seconds();
+    if (p.depth_from_views) {  // from the views as stored, as a merge does (depth_from_views.h)
+        std::vector<formats::CompressedSection> sections;
+        if (Status s = formats::compressAssetSections(asset, p.pack.zstd_level, &sections); !s.ok()) return s;
+        asset = formats::AssetData{};
+        DepthFromViewsOutcome done;
+        if (Status s = finishDepthFromViews(&sections, p.pack.zstd_level, {}, out_path, depthFromViewsParams(p), &done);
+            !s.ok())
+            return s;
+        rep.depth_texels_moved = done.texels_moved;
+        rep.stages.push_back({"depth", seconds() - t, rep.depth_texels_moved * sizeof(float)});
+        t = seconds();
+        if (p.progress) p.progress("write", 0, 1);
+        std::vector<uint8_t> bytes;
+        if (Status s = formats::layoutAsset(sections, &bytes); !s.ok()) return s;
+        if (Status s = formats::writeFileAtomic(out_path, bytes.data(), bytes.size()); !s.ok()) return s;
+    } else {
+        if (p.progress) p.progress("write", 0, 1);
+        if (Status s = formats::writeAsset(out_path, asset, p.pack.zstd_level); !s.ok()) return s;
+    }
     struct stat st {};
     rep.asset_bytes = ::stat(out_path.c_str(), &st) == 0 ? uint64_t(st.st_size) : 0;
     rep.stages.push_back({"write", seconds() - t, rep.asset_bytes});

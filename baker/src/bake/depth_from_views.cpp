@@ -3,19 +3,29 @@
 // the asset's own camera model; no library we use has it.
 #include "depth_from_views.h"
 
+#include "../common/clock.h"
+#include "../common/metadata_json.h"
+
 #include <ibvr/formats/camera_model.h>
+#include <ibvr/formats/olf_layout.h>
+
+#include <zstd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <mutex>
+#include <string>
+#include <string_view>
 #include <thread>
 
 namespace ibvr::baker {
 namespace {
 
 using formats::KeyViewImage;
+using formats::Status;
 
 // A key view's texel (x, y) of its whole frame, RGBA as the runtime reads it (0 outside the crop).
 inline void texel(const KeyViewImage& k, int x, int y, float* out) {
@@ -152,8 +162,9 @@ std::vector<float> refineView(const std::vector<formats::CameraFrame>& frames, c
 }  // namespace
 
 uint64_t refineDepthFromViews(const std::vector<formats::Camera>& cameras, std::vector<KeyViewImage>* views,
-                              const DepthFromViewsParams& params) {
+                              const DepthFromViewsParams& params, std::vector<uint64_t>* moved_per_view) {
     const size_t count = std::min(cameras.size(), views->size());
+    if (moved_per_view) moved_per_view->assign(views->size(), 0);
     if (count < 2) return 0;
     std::vector<formats::CameraFrame> frames(count);
     for (size_t v = 0; v < count; ++v) frames[v] = formats::cameraFrame(cameras[v]);
@@ -181,8 +192,87 @@ uint64_t refineDepthFromViews(const std::vector<formats::Camera>& cameras, std::
     for (size_t v = 0; v < count; ++v) {
         if (!refined[v].empty()) std::copy(refined[v].begin(), refined[v].end(), (*views)[v].depth.begin());
         total += changed[v];
+        if (moved_per_view) (*moved_per_view)[v] = changed[v];
     }
     return total;
+}
+
+formats::Status finishDepthFromViews(std::vector<formats::CompressedSection>* sections, int level,
+                                     const formats::AssetLimits& limits, const std::string& name,
+                                     const DepthFromViewsParams& params, DepthFromViewsOutcome* outcome) {
+    *outcome = DepthFromViewsOutcome{};
+    const double t0 = detail::seconds();
+    // First the metadata alone (the layout below copies every section): does it ask for the pass?
+    const auto asks = [&](std::string_view text) {
+        nlohmann::json meta;
+        if (!detail::parseUntrusted(text, &meta) || !meta.is_object()) return false;
+        const auto src = meta.find("source");  // {"source": {"keyviews": {...}}}, as the bake writes it
+        if (src == meta.end() || !src->is_object()) return false;
+        const auto kv = src->find("keyviews");
+        if (kv == src->end() || !kv->is_object()) return false;
+        const auto flag = kv->find("depth_from_views");
+        return flag != kv->end() && flag->is_boolean() && flag->get<bool>();
+    };
+    const auto meta = std::find_if(sections->begin(), sections->end(), [](const formats::CompressedSection& c) {
+        return c.type == formats::layout::kTypeMetadata;
+    });
+    if (meta == sections->end() || meta->decoded_size > limits.max_section_bytes ||
+        ZSTD_getFrameContentSize(meta->frame.data(), meta->frame.size()) != meta->decoded_size)
+        return Status::success();  // the read-back judges it
+    std::string text(size_t(meta->decoded_size), '\0');
+    const size_t got = ZSTD_decompress(text.data(), text.size(), meta->frame.data(), meta->frame.size());
+    if (ZSTD_isError(got) || got != text.size() || !asks(text)) return Status::success();
+
+    std::vector<uint8_t> bytes;
+    if (Status s = formats::layoutAsset(*sections, &bytes); !s.ok()) return s;
+    formats::AssetReader reader;
+    if (Status s = reader.openMemory(bytes.data(), bytes.size(), name, limits); !s.ok()) return s;
+    if (!asks(reader.metadataJson())) return Status::success();
+
+    std::vector<KeyViewImage> views(reader.keyViewCount());
+    for (uint32_t v = 0; v < views.size(); ++v) {
+        if (Status s = reader.decodeKeyView(v, &views[v]); !s.ok()) return s;
+        views[v].depth_code.clear();  // the writer reads `depth`
+    }
+    const std::vector<formats::Camera> cameras(reader.cameras().begin(), reader.cameras().end());
+    std::vector<uint64_t> moved;
+    outcome->texels_moved = refineDepthFromViews(cameras, &views, params, &moved);
+    outcome->applied = true;
+
+    // The views that changed, compressed again (several at a time: zstd's frames do not depend on
+    // the thread that makes them), in place of their sections.
+    std::vector<size_t> at(views.size(), SIZE_MAX);
+    for (size_t i = 0; i < sections->size(); ++i) {
+        const formats::CompressedSection& c = (*sections)[i];
+        if (c.type == formats::layout::kTypeKeyView && c.index < at.size()) at[c.index] = i;
+    }
+    std::atomic<size_t> next{0};
+    std::mutex error_lock;
+    Status error = Status::success();
+    auto work = [&] {
+        formats::ViewSectionCompressor compressor(level);
+        for (size_t v; (v = next.fetch_add(1)) < views.size();) {
+            if (!moved[v] || at[v] == SIZE_MAX) continue;
+            formats::CompressedSection c;
+            if (Status s = compressor.keyView(views[v], uint32_t(v), &c); !s.ok()) {
+                std::lock_guard<std::mutex> lock(error_lock);
+                error = s;
+                return;
+            }
+            views[v] = KeyViewImage{};  // done with it
+            (*sections)[at[v]] = std::move(c);
+        }
+    };
+    const unsigned threads =
+        std::max(1u, std::min<unsigned>(params.threads ? params.threads : std::thread::hardware_concurrency(),
+                                        unsigned(std::max<size_t>(1, views.size()))));
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    if (!error.ok()) return error;
+    outcome->seconds = detail::seconds() - t0;
+    return Status::success();
 }
 
 }  // namespace ibvr::baker

@@ -1,5 +1,5 @@
 // baker/src/bake/depth_from_views.h: the key views' depth planes refined by what their neighbours
-// show (bake --depth-from-views). Internal to the baker (bake.cpp; tests/baker/test_bake.cpp).
+// show (bake --depth-from-views). Internal to the baker (bake.cpp, part.cpp; tests/baker/test_bake.cpp).
 //
 // A key view's depth plane holds, per texel, the depth of the median of its ray's opacity. The
 // runtime finds each key view's texel for a novel ray through that plane, so where the planes of
@@ -12,9 +12,13 @@
 #pragma once
 
 #include <ibvr/formats/asset.h>
+#include <ibvr/formats/asset_reader.h>
+#include <ibvr/formats/asset_writer.h>
+#include <ibvr/formats/status.h>
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace ibvr::baker {
@@ -32,8 +36,24 @@ struct DepthFromViewsParams {
 // Refines the depth of every key view that has one, in place (views[i] seen by cameras[i], as an
 // asset holds them: cropped, signed or not). Each view is matched against the other views' colours
 // as they were on entry, so the result does not depend on the order or the thread count. Returns
-// how many texels took a new depth.
+// how many texels took a new depth; `moved_per_view`, when given, gets the count of each view.
 uint64_t refineDepthFromViews(const std::vector<formats::Camera>& cameras, std::vector<formats::KeyViewImage>* views,
-                              const DepthFromViewsParams& params);
+                              const DepthFromViewsParams& params, std::vector<uint64_t>* moved_per_view = nullptr);
+
+// The last step of every bake whose metadata asks for it (source.keyviews.depth_from_views): the sections
+// of the whole asset (file order, as compressAssetSections or a merge makes them) laid out and read
+// back under `limits`, every key view decoded as a reader sees it (colours rounded, depths in their
+// 8-bit codes), refined, and each view that changed compressed again at zstd `level`. The
+// one-process bake, the merge of a sharded bake and an MPI job all finish this way, from the same
+// stored views, so the asset's bytes do not depend on how the bake was spread. Without the
+// metadata field it changes nothing (*applied false). `name` names the asset in messages.
+struct DepthFromViewsOutcome {
+    bool applied = false;
+    uint64_t texels_moved = 0;
+    double seconds = 0;
+};
+formats::Status finishDepthFromViews(std::vector<formats::CompressedSection>* sections, int level,
+                                     const formats::AssetLimits& limits, const std::string& name,
+                                     const DepthFromViewsParams& params, DepthFromViewsOutcome* outcome);
 
 }  // namespace ibvr::baker

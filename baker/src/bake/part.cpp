@@ -3,6 +3,7 @@
 #include <ibvr/baker/part.h>
 
 #include "../common/metadata_json.h"
+#include "depth_from_views.h"
 
 #include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/file_read.h>
@@ -238,8 +239,10 @@ Status readPart(const std::string& path, BakePart* out) {
 }
 
 Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
-                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits, MergeViews views) {
+                  std::vector<uint8_t>* asset, const formats::AssetLimits& limits, MergeViews views,
+                  MergeReport* report, const MergeOptions& options) {
     asset->clear();
+    if (report) *report = MergeReport{};
     std::vector<int64_t> owner;
     if (Status s = checkShards(parts, names, &owner); !s.ok()) return s;
     const uint32_t n = parts[0].shard.count;
@@ -330,6 +333,17 @@ Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::str
     }
     for (const auto& [index, s] : key_views) sections.push_back(*s);
     for (const auto& [index, s] : ray_slices) sections.push_back(*s);
+    DepthFromViewsParams dp;
+    dp.threads = options.threads;
+    dp.progress = options.progress;
+    DepthFromViewsOutcome refined;
+    if (Status s = finishDepthFromViews(&sections, level, limits, "merged asset", dp, &refined); !s.ok())
+        return Status::error("merge: the parts do not make a valid asset: " + s.message);
+    if (report) {
+        report->depth_from_views = refined.applied;
+        report->depth_texels_moved = refined.texels_moved;
+        report->seconds_depth = refined.seconds;
+    }
     if (Status s = formats::layoutAsset(sections, asset); !s.ok()) return s;
     if (Status s = checkMerged(*asset, limits); !s.ok()) {
         asset->clear();

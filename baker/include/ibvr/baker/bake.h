@@ -57,8 +57,9 @@ struct BakeParams {
     bool editable = false;      // store the slices in the asset (recut.h)
     bool content_depth = true;  // depth planes beside the key views (keyviews.h; --no-depth: none)
     // The depth planes refined by the neighbouring key views once all are composed
-    // (baker/src/bake/depth_from_views.h). Needs every key view in one process: not with a shard or
-    // views balanced at run time, nor with editable (recut composes the key views again).
+    // (baker/src/bake/depth_from_views.h): by bakeAsset before it writes, or for a shard or a job
+    // that balances its views at run time, by the merge (mergeParts), from the same stored views, so
+    // the bytes are the same. Not with editable (recut composes the key views again).
     bool depth_from_views = false;
     unsigned threads = 0;
     // Which views this process renders (part.h); {0, 1}: all, i.e. the whole asset (bakeAsset).
@@ -98,7 +99,8 @@ struct BakeReport {
     // With pack.colour_step kColourStepAuto: how many key views took each step (index: the step; a
     // part counts its own views).
     std::vector<uint64_t> colour_steps;
-    uint64_t depth_texels_moved = 0;  // with depth_from_views: the texels that took a new depth
+    // With depth_from_views: the texels that took a new depth (bakeAsset; a part's merge counts them).
+    uint64_t depth_texels_moved = 0;
 };
 
 // The preset bake uses without --tf: "ct-bone" for data whose range looks like CT Hounsfield units

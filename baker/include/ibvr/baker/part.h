@@ -30,6 +30,7 @@
 #include <ibvr/formats/status.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -63,9 +64,22 @@ Status readPart(const std::string& path, BakePart* out);
 // Which part may hold which view: Owner, the view's shard (v % N == K; part files, `merge`);
 // AnyShard, any part, a view given by several parts must have the same bytes in each (a job that
 // balanced its views at run time, BakeParams::next_view).
+// A bake with depth_from_views (bake.h) leaves its parts' depth planes as composed; the merge
+// refines them from all the views (as the one-process bake does before it writes, so the bytes are
+// the same), on `threads` cores (0: all), calling `progress` per view, and says so in *report.
 enum class MergeViews { Owner, AnyShard };
+struct MergeReport {
+    bool depth_from_views = false;  // the metadata asked for it and the merge refined the depth planes
+    uint64_t depth_texels_moved = 0;
+    double seconds_depth = 0;
+};
+struct MergeOptions {
+    unsigned threads = 0;
+    std::function<void(uint64_t done, uint64_t total)> progress;
+};
 Status mergeParts(const std::vector<BakePart>& parts, const std::vector<std::string>& names,
                   std::vector<uint8_t>* asset, const formats::AssetLimits& limits = {},
-                  MergeViews views = MergeViews::Owner);
+                  MergeViews views = MergeViews::Owner, MergeReport* report = nullptr,
+                  const MergeOptions& options = {});
 
 }  // namespace ibvr::baker
