@@ -102,6 +102,33 @@ TEST(Bake, SameBytesTwiceAndForAnyThreadCount) {
         ASSERT_TRUE(reader.decodeKeyView(v, &kv).ok());
         EXPECT_GT(kv.crop_w, 0u);
     }
+    // With more than one thread each view is composed while the next renders (bakeViews): the
+    // same bytes as one thread, also where composing does more (editable slices; fitted key views
+    // with the colour step chosen per view) and for a part, whose sections compress as composed.
+    for (int variant = 0; variant < 2; ++variant) {
+        BakeParams q = smallBake(vol);
+        q.views_spec = "sphere:9";
+        if (variant == 0) q.editable = true;
+        if (variant == 1) {
+            q.supersample = 2;
+            q.downsample = BakeParams::Downsample::Fit;
+            q.pack.colour_step = kColourStepAuto;
+        }
+        std::string one;
+        for (unsigned threads : {1u, 2u, 3u}) {
+            q.threads = threads;
+            const std::string out = dir + "/v" + std::to_string(variant) + "_" + std::to_string(threads) + ".olf";
+            s = bakeAsset(out, q, nullptr);
+            ASSERT_TRUE(s.ok()) << s.message;
+            if (threads == 1) one = test::readFileBytes(out);
+            EXPECT_EQ(test::readFileBytes(out), one) << variant << ", " << threads << " threads";
+        }
+        BakePart part;
+        ASSERT_TRUE(bakePart(q, &part, nullptr).ok());
+        std::vector<uint8_t> merged;
+        ASSERT_TRUE(mergeParts({part}, {"part"}, &merged).ok());
+        EXPECT_EQ(std::string(merged.begin(), merged.end()), one) << variant << ", a part";
+    }
 }
 
 TEST(Bake, KeyViewsCarryTheContentDepthUnlessAskedNot) {

@@ -5,6 +5,7 @@
 
 #include "../common/clock.h"
 #include "../common/metadata_json.h"
+#include "../common/parallel_for.h"
 #include "bake_records.h"
 #include "depth_from_views.h"
 #include "key_downsample.h"
@@ -295,11 +296,13 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
         if (kept)
             if (Status s = kept->writeView(v, out->slices, out->fronts); !s.ok()) return s;
     }
+    std::vector<ImageRGBA*> images;
     for (auto* set : {&out->slices, &out->fronts})
         for (ImageRGBA& img : *set) {
-            quantizeLikePng8(&img);
+            images.push_back(&img);
             totals->slice_bytes += img.rgba.size();  // 8-bit RGBA bytes: one per float channel
         }
+    detail::parallelFor(images.size(), p.threads, [&](size_t i) { quantizeLikePng8(images[i]); });
     if (p.editable) {
         formats::RaySliceView& rv = input->ray_slices[v];
         for (size_t k = 0; k < out->slices.size(); ++k) {
@@ -421,20 +424,41 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
         *v = next_owned++;
         return *v < views;
     };
-    RenderedView r;
+    // A view is composed (and, for a part, compressed) on a thread of its own while the next one
+    // renders: the renderer keeps every core busy and composing is serial, so done in between it
+    // left cores idle. One view at a time, in the order they render, so the key views and the order
+    // of the sections are the same. Not with --threads 1, nor for views whose float images exceed
+    // kOverlapBytes (two of them are alive at once).
+    constexpr uint64_t kOverlapBytes = uint64_t(512) << 20;
+    uint64_t view_bytes = 0;
+    for (const formats::Camera& c : in.render_cameras)
+        view_bytes = std::max(view_bytes, uint64_t(c.width) * c.height * sizeof(float) * 4 * 2 * uint64_t(p.slices));
+    const bool overlap = p.threads != 1 && view_bytes <= kOverlapBytes;
+    auto r = std::make_unique<RenderedView>();
+    // The view being composed; `composing`, declared after it, is destroyed first (and waits).
+    std::unique_ptr<RenderedView> composing_view;
+    std::future<Status> composing;
+    auto settle = [&]() -> Status { return composing.valid() ? composing.get() : Status::success(); };
     for (size_t v = 0; next(&v);) {
         if ((*rendered)[v]) continue;
         (*rendered)[v] = 1;
-        if (Status s = renderView(p, in, caster, kept, v, input, totals, &r); !s.ok()) return s;
-        if (!have_proxy && !pending.add(r))
+        if (Status s = renderView(p, in, caster, kept, v, input, totals, r.get()); !s.ok()) return s;
+        if (!have_proxy && !pending.add(*r))
             if (Status s = fetch(true); !s.ok()) return s;  // no room left: wait for the proxy
-        if (have_proxy) {
-            if (Status s = compose(r); !s.ok()) return s;
+        if (have_proxy && overlap) {
+            if (Status s = settle(); !s.ok()) return s;
+            std::swap(composing_view, r);
+            composing =
+                std::async(std::launch::async, [&compose, view = composing_view.get()] { return compose(*view); });
+            if (!r) r = std::make_unique<RenderedView>();
+        } else if (have_proxy) {
+            if (Status s = compose(*r); !s.ok()) return s;
         } else if (Status s = fetch(false); !s.ok()) {
             return s;
         }
         if (p.progress) p.progress("slices", ++done, std::max(owned, done));
     }
+    if (Status s = settle(); !s.ok()) return s;
     if (!have_proxy)
         if (Status s = fetch(true); !s.ok()) return s;
     return kept ? kept->finish() : Status::success();

@@ -6,6 +6,8 @@
 #include <ibvr/formats/depth_png.h>
 #include <ibvr/formats/file_write.h>
 
+#include "../common/parallel_for.h"
+
 #include <nlohmann/json.hpp>
 
 #include <sys/stat.h>
@@ -22,6 +24,8 @@ using formats::ImageRGBA;
 using formats::Status;
 using nlohmann::json;
 
+using detail::parallelFor;
+
 namespace {
 
 std::string npyName(const std::string& png) { return png.substr(0, png.size() - 4) + ".npy"; }
@@ -29,21 +33,6 @@ std::string npyName(const std::string& png) { return png.substr(0, png.size() - 
 std::string parentOf(const std::string& file) {
     const size_t slash = file.find_last_of('/');
     return slash == std::string::npos ? std::string() : file.substr(0, slash);
-}
-
-// Runs fn(i) for i in [0, n) on up to `threads` threads (0: all cores).
-template <typename F>
-void parallelFor(size_t n, unsigned threads, F&& fn) {
-    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-    const size_t workers = std::min<size_t>(n, threads ? threads : hw);
-    std::atomic<size_t> next{0};
-    auto work = [&] {
-        for (size_t i; (i = next.fetch_add(1)) < n;) fn(i);
-    };
-    std::vector<std::thread> pool;
-    for (size_t t = 1; t < workers; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
 }
 
 }  // namespace
