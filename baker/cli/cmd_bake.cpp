@@ -79,10 +79,10 @@ int runBake(const BakeOptions& o) {
                      : ranks > 1      ? (" over " + std::to_string(ranks) + " MPI ranks (rank 0's stages)").c_str()
                                       : "",
                      report.tf_name.c_str(), report.proxy.final_triangles, report.pack.triangles);
-        std::fprintf(stderr, "  %-11s %9s %12s\n", "stage", "seconds", "MB");
+        std::fprintf(stderr, "  %-13s %9s %12s\n", "stage", "seconds", "MB");
         for (const auto& st : report.stages)
-            std::fprintf(stderr, "  %-11s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
-        std::fprintf(stderr, "  %-11s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(asset_bytes) / 1e6,
+            std::fprintf(stderr, "  %-13s %9.2f %12.2f\n", st.name.c_str(), st.seconds, double(st.bytes) / 1e6);
+        std::fprintf(stderr, "  %-13s %9.2f %12.2f  -> %s\n", "total", nowSeconds() - t0, double(asset_bytes) / 1e6,
                      o.out.c_str());
         if (o.depth_from_views && !o.shard.empty())
             std::fprintf(stderr, "  --depth-from-views: merge refines the depth planes from all the parts' views\n");

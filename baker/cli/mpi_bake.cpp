@@ -1,10 +1,9 @@
 // baker/cli/mpi_bake.cpp: the bake over MPI ranks (mpi_bake.h). MPI is used for these things only:
 // rank and size, the proxy from rank 0 to the others (non-blocking broadcasts, ProxyExchange), the
-// views balanced at run time (small point-to-point announcements, ViewQueue), a gather of how many
-// views each rank rendered, an all-reduce of "did my shard succeed", the parts' bytes to rank 0
-// (point to point, in chunks below 2^31 bytes), and an all-reduce of "was the asset written". A
-// rank that dies makes
-// the launcher end the job; rank 0 writes atomically at the very end, so no asset is left.
+// views balanced at run time (small point-to-point announcements, ViewQueue), gathers of how many
+// views each rank rendered and how long its stages took, an all-reduce of "did my shard succeed", the parts' bytes to
+// rank 0 (point to point, in chunks below 2^31 bytes), and an all-reduce of "was the asset written". A rank that dies
+// makes the launcher end the job; rank 0 writes atomically at the very end, so no asset is left.
 #include "mpi_bake.h"
 
 #include "command.h"
@@ -271,6 +270,7 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
     baker::BakeReport report;
     baker::BakePart part;
     std::vector<uint32_t> rendered_per_rank;
+    std::vector<double> seconds_per_rank;  // per rank: slices, keyviews, every stage
     formats::Status s;
     {
         ProxyExchange exchange(rank);
@@ -292,6 +292,16 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
         for (const auto& sec : part.sections) mine += sec.type == formats::layout::kTypeKeyView ? 1 : 0;
         rendered_per_rank.resize(size_t(size));
         MPI_Gather(&mine, 1, MPI_UINT32_T, rendered_per_rank.data(), 1, MPI_UINT32_T, 0, MPI_COMM_WORLD);
+        // And how long each rank's own stages took (the summary's table is rank 0's): slices, key
+        // views, all of them.
+        double times[3] = {0, 0, 0};
+        for (const auto& st : report.stages) {
+            if (st.name == "slices") times[0] += st.seconds;
+            if (st.name == "keyviews") times[1] += st.seconds;
+            times[2] += st.seconds;
+        }
+        seconds_per_rank.resize(size_t(size) * 3);
+        MPI_Gather(times, 3, MPI_DOUBLE, seconds_per_rank.data(), 3, MPI_DOUBLE, 0, MPI_COMM_WORLD);
     }
     std::vector<uint8_t> bytes;
     if (s.ok()) s = baker::encodePart(part, &bytes);
@@ -339,6 +349,16 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
         std::string counts;
         for (uint32_t c : rendered_per_rank) counts += " " + std::to_string(c);
         std::fprintf(stderr, "  views rendered by rank 0..%d:%s (balanced at run time)\n", size - 1, counts.c_str());
+        const char* what[3] = {"slices", "keyviews", "all stages"};
+        for (int k = 0; k < 3; ++k) {
+            std::string line;
+            char num[32];
+            for (int r = 0; r < size; ++r) {
+                std::snprintf(num, sizeof num, " %.3f", seconds_per_rank[size_t(r) * 3 + size_t(k)]);
+                line += num;
+            }
+            std::fprintf(stderr, "  %s seconds by rank 0..%d:%s\n", what[k], size - 1, line.c_str());
+        }
     }
     MPI_Finalize();
     return failed ? 1 : 0;

@@ -87,6 +87,20 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
             for (int k; counts >> k;) sum += k, ++n;
             EXPECT_EQ(n, c.ranks) << log;
             EXPECT_GE(sum, 9) << log;
+            // And how long each rank's stages took: one time per rank; rank 0 builds the proxy.
+            for (const std::string what : {"slices", "keyviews", "all stages"}) {
+                const std::string tkey = "  " + what + " seconds by rank 0.." + std::to_string(c.ranks - 1) + ":";
+                const size_t tat = log.find(tkey);
+                ASSERT_NE(tat, std::string::npos) << log;
+                std::istringstream times(log.substr(tat + tkey.size(), log.find('\n', tat) - tat - tkey.size()));
+                std::vector<double> t;
+                for (double x; times >> x;) t.push_back(x);
+                ASSERT_EQ(t.size(), size_t(c.ranks)) << log;
+                for (double x : t) EXPECT_GE(x, 0.0) << what << ": " << log;
+                if (what == "all stages") {
+                    EXPECT_GT(t[0], 0.0) << log;
+                }
+            }
         }
     }
 }
