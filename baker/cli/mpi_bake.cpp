@@ -1,9 +1,9 @@
 // baker/cli/mpi_bake.cpp: the bake over MPI ranks (mpi_bake.h). MPI is used for these things only:
 // rank and size, the proxy from rank 0 to the others (non-blocking broadcasts, ProxyExchange), the
 // views balanced at run time (small point-to-point announcements, ViewQueue), gathers of how many
-// views each rank rendered and how long its stages took, an all-reduce of "did my shard succeed", the parts' bytes to
-// rank 0 (point to point, in chunks below 2^31 bytes), and an all-reduce of "was the asset written". A rank that dies
-// makes the launcher end the job; rank 0 writes atomically at the very end, so no asset is left.
+// views each rank rendered, how long its stages took and its colour steps, an all-reduce of "did my shard succeed", the
+// parts' bytes to rank 0 (point to point, in chunks below 2^31 bytes), and an all-reduce of "was the asset written". A
+// rank that dies makes the launcher end the job; rank 0 writes atomically at the very end, so no asset is left.
 #include "mpi_bake.h"
 
 #include "command.h"
@@ -309,6 +309,18 @@ int bakeOverMpi(baker::BakeParams p, const std::string& out,
     if (anyFailed(s.ok() ? 0 : 1)) {
         MPI_Finalize();
         return 1;
+    }
+    // With --quantize auto, the views per colour step over every rank: each view's step once
+    // (a view two ranks took at the same moment has the same step in both), by a max over ranks.
+    if (p.pack.colour_step == baker::kColourStepAuto) {  // every rank: the same options, all succeeded
+        std::vector<uint8_t> all(report.colour_step_of_view.size(), 0);
+        MPI_Reduce(report.colour_step_of_view.data(), all.data(), int(all.size()), MPI_UINT8_T, MPI_MAX, 0,
+                   MPI_COMM_WORLD);
+        if (rank == 0) {
+            std::fill(report.colour_steps.begin(), report.colour_steps.end(), 0);
+            for (uint8_t q : all)
+                if (q > 0 && q < report.colour_steps.size()) ++report.colour_steps[q];
+        }
     }
     // Rank 0 gathers, merges and writes; then everyone learns whether that worked.
     uint64_t asset_bytes = 0;

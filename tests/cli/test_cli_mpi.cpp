@@ -68,6 +68,20 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
             test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf + kArgs + variant;
         ASSERT_EQ(test::run(bake + " -o " + in.dir + "/one.olf", err), 0) << test::readFileBytes(err);
         const std::string one = test::readFileBytes(in.dir + "/one.olf");
+        // The summary lines that count every view (the --quantize auto steps, the depth texels
+        // moved) say under MPI what the one process says.
+        const auto summed = [](const std::string& log) {
+            std::string lines;
+            for (const std::string key : {"  --quantize auto: ", "  --depth-from-views: "}) {
+                const size_t at = log.find(key);
+                if (at != std::string::npos) lines += log.substr(at, log.find('\n', at) - at) + "\n";
+            }
+            return lines;
+        };
+        const std::string one_summary = summed(test::readFileBytes(err));
+        if (!variant.empty() && variant.find("quantize auto") != std::string::npos) {
+            EXPECT_NE(one_summary.find("--quantize auto: key views 9 at step"), std::string::npos) << one_summary;
+        }
         struct Case {
             int ranks;
             std::string extra;
@@ -77,6 +91,7 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
             fs::remove(out);
             ASSERT_EQ(test::run(mpirun(c.ranks, c.extra) + bake + " -o " + out, err), 0) << test::readFileBytes(err);
             EXPECT_TRUE(test::readFileBytes(out) == one) << c.ranks << " ranks " << c.extra << variant;
+            EXPECT_EQ(summed(test::readFileBytes(err)), one_summary) << c.ranks << " ranks" << variant;
             // Rank 0 reports how the views were balanced: one count per rank, every view at least once.
             const std::string log = test::readFileBytes(err);
             const std::string key = "views rendered by rank 0.." + std::to_string(c.ranks - 1) + ":";

@@ -153,6 +153,7 @@ struct ViewTotals {
     double seconds_slices = 0, seconds_keys = 0, seconds_encode = 0;
     uint64_t slice_bytes = 0, key_bytes = 0;
     std::vector<uint64_t> colour_steps = std::vector<uint64_t>(kMaxAutoColourStep + 1, 0);  // with auto
+    std::vector<uint8_t> colour_step_of_view;  // with auto: per view, 0 where not composed here
 };
 
 // One view's slices as the key view is composed from them (after quantizeLikePng8).
@@ -340,6 +341,7 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
         const uint32_t q = chooseColourStep(fine, p.supersample, input->key_views[r.view]);
         input->key_views[r.view].colour_step = q;
         totals->colour_steps[q] += 1;
+        totals->colour_step_of_view[r.view] = uint8_t(q);
     }
     totals->key_bytes += input->key_views[r.view].rgba.size();
     totals->seconds_keys += seconds() - b;
@@ -377,6 +379,7 @@ Status bakeViews(const BakeParams& p, const BakeInputs& in, RayCaster& caster, S
     size_t done = 0, owned = 0;
     for (size_t v = 0; v < views; ++v) owned += shard.owns(v) ? 1 : 0;
     rendered->assign(views, 0);
+    totals->colour_step_of_view.assign(views, 0);
     input->key_views.resize(views);
     // Views another shard owns stay empty here, of the kind the owned ones are (an asset's key
     // views are all signed or none is).
@@ -568,7 +571,10 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
         return s;
     rep.stages.push_back({"slices", totals.seconds_slices, totals.slice_bytes});
     rep.stages.push_back({"keyviews", totals.seconds_keys, totals.key_bytes});
-    if (p.pack.colour_step == kColourStepAuto) rep.colour_steps = totals.colour_steps;
+    if (p.pack.colour_step == kColourStepAuto) {
+        rep.colour_steps = totals.colour_steps;
+        rep.colour_step_of_view = totals.colour_step_of_view;
+    }
     if (view_sections) {
         uint64_t bytes = 0;
         for (const auto& c : *view_sections) bytes += c.frame.size();

@@ -99,6 +99,9 @@ struct BakeReport {
     // With pack.colour_step kColourStepAuto: how many key views took each step (index: the step; a
     // part counts its own views).
     std::vector<uint64_t> colour_steps;
+    // With auto: each view's step, 0 for views not composed here (a job that balances its views
+    // renders some twice; mpi_bake.cpp counts each view once from these).
+    std::vector<uint8_t> colour_step_of_view;
     // With depth_from_views: the texels that took a new depth (bakeAsset; a part's merge counts them).
     uint64_t depth_texels_moved = 0;
 };
