@@ -5,6 +5,7 @@
 
 #include "../common/clock.h"
 #include "../common/metadata_json.h"
+#include "../common/parallel_for.h"
 
 #include <ibvr/formats/camera_model.h>
 #include <ibvr/formats/olf_layout.h>
@@ -170,24 +171,16 @@ uint64_t refineDepthFromViews(const std::vector<formats::Camera>& cameras, std::
     for (size_t v = 0; v < count; ++v) frames[v] = formats::cameraFrame(cameras[v]);
     std::vector<std::vector<float>> refined(count);
     std::vector<uint64_t> changed(count, 0);
-    std::atomic<size_t> next{0}, done{0};
+    std::atomic<size_t> done{0};
     std::mutex progress_lock;
-    auto work = [&] {
-        for (size_t v; (v = next.fetch_add(1)) < count;) {
-            refined[v] = refineView(frames, *views, v, params, &changed[v]);
-            const size_t d = done.fetch_add(1) + 1;
-            if (params.progress) {
-                std::lock_guard<std::mutex> lock(progress_lock);
-                params.progress(d, count);
-            }
+    detail::parallelFor(count, params.threads, [&](size_t v) {
+        refined[v] = refineView(frames, *views, v, params, &changed[v]);
+        const size_t d = done.fetch_add(1) + 1;
+        if (params.progress) {
+            std::lock_guard<std::mutex> lock(progress_lock);
+            params.progress(d, count);
         }
-    };
-    const unsigned threads = std::max(
-        1u, std::min<unsigned>(params.threads ? params.threads : std::thread::hardware_concurrency(), unsigned(count)));
-    std::vector<std::thread> pool;
-    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
+    });
     uint64_t total = 0;
     for (size_t v = 0; v < count; ++v) {
         if (!refined[v].empty()) std::copy(refined[v].begin(), refined[v].end(), (*views)[v].depth.begin());
@@ -202,7 +195,8 @@ formats::Status finishDepthFromViews(std::vector<formats::CompressedSection>* se
                                      const DepthFromViewsParams& params, DepthFromViewsOutcome* outcome) {
     *outcome = DepthFromViewsOutcome{};
     const double t0 = detail::seconds();
-    // First the metadata alone (the layout below copies every section): does it ask for the pass?
+    // The metadata alone, before the layout below copies every section: does it ask for the pass?
+    // (The reader decodes the same frame, so its metadata is this text.)
     const auto asks = [&](std::string_view text) {
         nlohmann::json meta;
         if (!detail::parseUntrusted(text, &meta) || !meta.is_object()) return false;
@@ -227,7 +221,6 @@ formats::Status finishDepthFromViews(std::vector<formats::CompressedSection>* se
     if (Status s = formats::layoutAsset(*sections, &bytes); !s.ok()) return s;
     formats::AssetReader reader;
     if (Status s = reader.openMemory(bytes.data(), bytes.size(), name, limits); !s.ok()) return s;
-    if (!asks(reader.metadataJson())) return Status::success();
 
     std::vector<KeyViewImage> views(reader.keyViewCount());
     for (uint32_t v = 0; v < views.size(); ++v) {
