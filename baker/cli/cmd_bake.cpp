@@ -32,7 +32,7 @@ struct BakeOptions {
     PackOptions pack;
     ProxyShapeOptions shape;
     unsigned threads = 0;
-    bool editable = false, resume = false, no_depth = false, depth_from_views = false;
+    bool editable = false, resume = false, no_depth = false, depth_from_views = false, fit_around = false;
 };
 
 int runBake(const BakeOptions& o) {
@@ -66,6 +66,7 @@ int runBake(const BakeOptions& o) {
     p.editable = o.editable;
     p.content_depth = !o.no_depth;
     p.depth_from_views = o.depth_from_views;
+    p.fit_around = o.fit_around;
     p.threads = o.threads;
     if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
     p.pack.zstd_level = o.pack.level;
@@ -152,6 +153,11 @@ IBVR_BAKE_COMMAND(
                "--supersample 2 or more)")
             ->check(CLI::IsMember({"box", "fit"}))
             ->capture_default_str();
+        sub.add_flag("--fit-around", o->fit_around,
+                     "with --downsample fit: fit each key view also to 8 renders from cameras around it (at the "
+                     "distance of a square's centre from its nearest key view), through its depth plane: better "
+                     "novel views of CT-like scans, a little worse of precise ones (8 more renders per view "
+                     "at --size; not with --clip or --no-depth; docs/cli.md)");
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
         addShadingOptions(sub, &o->shading);
         sub.add_option("--proxy", o->proxy,

@@ -42,7 +42,8 @@ const char* flagName(const std::string& param) {
                   {"supersample", "--supersample"},
                   {"downsample", "--downsample"},
                   {"colour_step", "--quantize"},
-                  {"depth_from_views", "--depth-from-views"}};
+                  {"depth_from_views", "--depth-from-views"},
+                  {"fit_around", "--fit-around"}};
     for (const auto& f : kFlags)
         if (param == f.param) return f.flag;
     return "";

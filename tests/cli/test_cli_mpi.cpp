@@ -63,7 +63,8 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
     const std::string err = in.dir + "/err.txt";
     // Rank 0 builds the proxy and hands it (and, editable, the outer proxy) to the others.
     for (const std::string variant :
-         {"", " --editable --clip=0,1,0,0.2", " --supersample 2 --downsample fit --quantize auto --depth-from-views"}) {
+         {"", " --editable --clip=0,1,0,0.2",
+          " --supersample 2 --downsample fit --quantize auto --depth-from-views --fit-around"}) {
         const std::string bake =
             test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf + kArgs + variant;
         ASSERT_EQ(test::run(bake + " -o " + in.dir + "/one.olf", err), 0) << test::readFileBytes(err);

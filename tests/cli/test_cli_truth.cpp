@@ -218,6 +218,19 @@ TEST(CliBake, DepthFromViewsSaysWhatItMovedAlsoWhenMerged) {
     EXPECT_FALSE(fs::exists(in.dir + "/e.olf"));
 }
 
+// bake --fit-around: needs --downsample fit; refused by its flag otherwise (and with --clip), with
+// nothing written. (Its bytes under --shard and mpirun: tests/cli/test_cli_shard.cpp, test_cli_mpi.cpp.)
+TEST(CliBake, FitAroundIsRefusedByItsFlagWithoutTheFit) {
+    const Inputs in = makeInputs("bake_fit_around_flag");
+    const std::string base = "bake " + in.volume + " --tf " + in.tf + " --views rings:2:10 --size 24x16 --slices 4";
+    for (const std::string extra : {"", " --supersample 2 --downsample fit --clip=0,1,0,0.2"}) {
+        const Result r = bake(base + extra + " --fit-around -o " + in.dir + "/a.olf", in.dir);
+        EXPECT_EQ(r.code, 1) << extra;
+        EXPECT_EQ(r.err.rfind("ibvr-bake: --fit-around: needs", 0), 0u) << r.err;
+        EXPECT_FALSE(fs::exists(in.dir + "/a.olf"));
+    }
+}
+
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
     const Inputs in = makeInputs("truth_errors");
     const std::string out = in.dir + "/never.png";

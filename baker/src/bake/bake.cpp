@@ -9,6 +9,7 @@
 #include "bake_records.h"
 #include "depth_from_views.h"
 #include "key_downsample.h"
+#include "key_fit_around.h"
 
 #include <ibvr/baker/keyviews.h>
 #include <ibvr/baker/mesh_io.h>
@@ -65,6 +66,10 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
         return Status::paramError("depth_from_views",
                                   "depth_from_views: needs the depth planes, and not with editable (recut composes "
                                   "the key views again)");
+    if (p.fit_around && (p.downsample != BakeParams::Downsample::Fit || !p.content_depth || !p.proxy.clip.empty()))
+        return Status::paramError("fit_around",
+                                  "fit_around: needs downsample fit and the depth planes, and not with clip planes "
+                                  "(the renders around each key view would have to be clipped too)");
     if (p.supersample != 1 && p.editable)
         return Status::paramError("supersample",
                                   "supersample: not with editable (an editable asset stores its slices at the key "
@@ -161,6 +166,7 @@ struct RenderedView {
     size_t view = 0;
     std::vector<double> depths;
     std::vector<ImageRGBA> slices, fronts;
+    std::vector<ImageRGBA> around;  // with fit_around: the renders from fitAroundCameras, as quantised
 };
 
 // Rendered views waiting for the proxy (a process that shares another's proxy renders its views'
@@ -181,9 +187,9 @@ public:
         if (m_buffer.size() == 0 && !m_failed)
             m_failed = !ScratchBuffer::create(m_capacity, "views waiting for the proxy", &m_buffer).ok();
         if (m_failed) return false;
-        Entry e{r.view, r.depths, r.slices.size(), {}};
+        Entry e{r.view, r.depths, r.slices.size(), r.fronts.size(), {}};
         uint64_t at = m_used;
-        for (const auto* set : {&r.slices, &r.fronts})
+        for (const auto* set : {&r.slices, &r.fronts, &r.around})
             for (const ImageRGBA& img : *set) {
                 m_bytes.resize(img.rgba.size());
                 bytesOfQuantized(img, m_bytes.data());
@@ -211,10 +217,12 @@ public:
             r.view = e.view;
             r.depths = e.depths;
             r.slices.resize(e.slice_count);
-            r.fronts.resize(e.images.size() - e.slice_count);
+            r.fronts.resize(e.front_count);
+            r.around.resize(e.images.size() - e.slice_count - e.front_count);
             for (size_t i = 0; i < e.images.size(); ++i) {
                 const Rect& q = e.images[i];
-                ImageRGBA* img = i < e.slice_count ? &r.slices[i] : &r.fronts[i - e.slice_count];
+                const size_t f = i - e.slice_count, a = f - e.front_count;
+                ImageRGBA* img = i < e.slice_count ? &r.slices[i] : f < e.front_count ? &r.fronts[f] : &r.around[a];
                 raySliceImageRect(m_buffer.data() + q.offset, q.x0, q.y0, q.w, q.h, q.width, q.height, img);
             }
             if (Status s = compose(r); !s.ok()) return s;
@@ -234,8 +242,8 @@ private:
     struct Entry {
         size_t view;
         std::vector<double> depths;
-        size_t slice_count;
-        std::vector<Rect> images;  // slices, then fronts
+        size_t slice_count, front_count;
+        std::vector<Rect> images;  // slices, then fronts, then the renders around the view
     };
     // raySliceBytes for an image that quantizeLikePng8 made (every one here): its values are
     // q_c/255 * q_a/255 and q_a/255 in float, so q_a = round(255 a) and q_c = round(255 c / a) are
@@ -297,12 +305,24 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
         if (kept)
             if (Status s = kept->writeView(v, out->slices, out->fronts); !s.ok()) return s;
     }
+    // With fit_around, the renders around the view at the stored size, rounded as the slices are
+    // (so that a view that waits for the proxy as 8-bit bytes composes to the same key view).
+    out->around.clear();
+    if (p.fit_around) {
+        const std::vector<formats::Camera> around = fitAroundCameras(in.cameras, v);
+        out->around.resize(around.size());
+        for (size_t k = 0; k < around.size(); ++k) {
+            RenderStats rs;
+            if (Status s = caster.renderTruth(around[k], &out->around[k], &rs); !s.ok()) return s;
+        }
+    }
     std::vector<ImageRGBA*> images;
     for (auto* set : {&out->slices, &out->fronts})
         for (ImageRGBA& img : *set) {
             images.push_back(&img);
             totals->slice_bytes += img.rgba.size();  // 8-bit RGBA bytes: one per float channel
         }
+    for (ImageRGBA& img : out->around) images.push_back(&img);
     detail::parallelFor(images.size(), p.threads, [&](size_t i) { quantizeLikePng8(images[i]); });
     if (p.editable) {
         formats::RaySliceView& rv = input->ray_slices[v];
@@ -333,8 +353,11 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
     const bool fit = p.downsample == BakeParams::Downsample::Fit;
     const bool choose_step = p.pack.colour_step == kColourStepAuto;
     ImageRGBA fine;
-    if (choose_step) fine = key;
+    if (choose_step || p.fit_around) fine = key;
     if (p.supersample != 1) downsampleKeyView(p.supersample, fit, &key, want_depth);
+    if (p.fit_around && want_depth)
+        fitKeyViewAround(in.cameras[r.view], fine, p.supersample, fitAroundCameras(in.cameras, r.view), r.around,
+                         *want_depth, p.threads, &key);
     if (!fit) quantizeLikePng8(&key);  // a fitted view is stored signed (toKeyViewImage rounds it)
     input->key_views[r.view] = toKeyViewImage(key, want_depth, fit);
     if (choose_step) {
@@ -531,6 +554,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     input.cameras = in.cameras;
     json keyviews_meta = json::parse(keyviewsMetadata(slice_meta));
     if (p.depth_from_views) keyviews_meta["keyviews"]["depth_from_views"] = true;
+    if (p.fit_around) keyviews_meta["keyviews"]["fit_around"] = true;
     input.keyviews_metadata = keyviews_meta.dump();
     PackParams pk = p.pack;
     pk.threads = p.threads;

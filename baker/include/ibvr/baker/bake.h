@@ -43,6 +43,10 @@ struct BakeParams {
     // then show is the supersampled image at their sub-pixel phase, not a blur of it.
     enum class Downsample { Box, Fit };
     Downsample downsample = Downsample::Box;
+    // With downsample Fit: each key view fitted also to renders from kFitAroundCameras cameras
+    // around its own, through its depth plane (baker/src/bake/key_fit_around.h), for the cameras
+    // between key views the light field serves. Needs content_depth; not with proxy clip planes.
+    bool fit_around = false;
     double step = 0.0;                  // <= 0: the ray caster's default
     ShadingParams shading;              // --shade: each key view lit by its own camera's headlight
     std::string proxy_spec = "sphere";  // "sphere", "iso" or a mesh file (docs/cli.md: why sphere)
