@@ -5,6 +5,7 @@
 #          [-volumes "ct_head ct_tooth ct_chest"] (also mri_head) [-spacings "4 8"] [-size 256] [-key-size K] [-slices 20] [-novel 12]
 #          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-tf "TF | NAME:TF ..."]
 #          [-supersample S] [-filter linear|cubic] [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
+#          [-cameras midway|edge|random]
 #
 # Per volume V and ring spacing S (degrees):
 #   ibvr-bake bake V --tf TF --views rings:6:S --slices N --size KxK [--supersample SS] -o A.olf
@@ -15,6 +16,10 @@
 #     each novel eye is half a step in azimuth and half a step in latitude away from a key eye, i.e.
 #     in the middle of the 4 key views around it (the farthest point from all key views); -novel N of
 #     them, spread evenly in azimuth and cycling over the 5 gaps between the 6 rings.
+#     -cameras edge: instead, half a step in azimuth from a key eye on its own ring (midway between
+#     two neighbours of one ring, where their lookups fall near their texel rows); -cameras random:
+#     uniform in azimuth and in latitude within the rings' span (Python random.Random(22)). Both are
+#     docs/benchmarks.md's "Other cameras than the midway ones" sets (made the same way there).
 #   ibvr-render A.olf --views novel.json --over 0,0,0 --filter F -o LF/   (F = -filter, default linear)
 #   ibvr-bake truth V --tf TF --views novel.json --over 0,0,0 -o TRUTH/
 #   bench/quality_metrics.py LF TRUTH: PSNR (RGB over black, peak 1) and SSIM (Wang 2004, luma,
@@ -51,7 +56,7 @@ HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
 PY=/usr/bin/python3
 DATA="${IBVR_DATA:?set IBVR_DATA to the shared data folder (it holds volumes/)}"
-DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 KEY_SIZE= NOVEL=12
+DIR=quality_out VOLUMES="ct_head ct_tooth ct_chest" SPACINGS="4 8" SIZE=256 KEY_SIZE= NOVEL=12 CAMERAS=midway
 PROXIES="iso sphere clip" PROXY_CASE="ct_head:4" KEEP=0 BAKE_ARGS="" RENDER_ARGS= TF_SPEC= SLICES=20
 SUPERSAMPLE=1 FILTER=linear
 BAKE="${IBVR_BAKE:-}" RENDER="${IBVR_RENDER:-}"
@@ -69,6 +74,7 @@ while [ $# -gt 0 ]; do
     -supersample) SUPERSAMPLE=$2; shift 2;;
     -filter) FILTER=$2; shift 2;;
     -novel) NOVEL=$2; shift 2;;
+    -cameras) CAMERAS=$2; shift 2;;
     -proxies) PROXIES=$2; shift 2;;
     -proxy-case) PROXY_CASE=$2; shift 2;;
     -tf) TF_SPEC=$2; shift 2;;
@@ -86,6 +92,7 @@ case "$SLICES" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -slices: not a positi
 case "$SUPERSAMPLE" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -supersample: not a positive integer: $SUPERSAMPLE" >&2; exit 2;; esac
 case "$FILTER" in linear|cubic) ;; *) echo "quality_runtime.sh: -filter: linear or cubic, not $FILTER" >&2; exit 2;; esac
 case "$NOVEL" in ''|*[!0-9]*|0) echo "quality_runtime.sh: -novel: not a positive integer: $NOVEL" >&2; exit 2;; esac
+case "$CAMERAS" in midway|edge|random) ;; *) echo "quality_runtime.sh: -cameras: midway, edge or random, not $CAMERAS" >&2; exit 2;; esac
 # Default tools: the most recently built ones among ROOT/build*/ (several build dirs can coexist and
 # the alphabetically first may be stale). The paths used are printed in each case's log.
 newest() { ls -t "$@" 2>/dev/null | head -n 1; }
@@ -120,8 +127,8 @@ tf_of() {  # NAME: the -tf entry for NAME, else a bare -tf entry, else the defau
 # Novel cameras midway between the key views of a rings:R:S asset (see the header).
 novel_cameras() {  # INSPECT.json OUT.json (INSPECT.json: `ibvr-bake inspect --json` of the asset)
   "$PY" -c '
-import json, math, sys
-n_novel, size, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+import json, math, random, sys
+n_novel, size, out, mode = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4]
 cams = json.load(sys.stdin)["cameras"]
 if not cams:
     sys.exit("asset has no cameras")
@@ -137,6 +144,7 @@ lats = sorted(rings)
 if len(lats) < 2:
     sys.exit("need at least 2 rings of latitude, found %d" % len(lats))
 novel = []
+rnd = random.Random(22)
 for k in range(n_novel):
     g = k % (len(lats) - 1)                       # gap between ring g and g+1
     lo, hi = rings[lats[g]], rings[lats[g + 1]]
@@ -152,6 +160,11 @@ for k in range(n_novel):
     lat = math.radians(0.5 * (lats[g] + lats[g + 1]))
     az = math.radians(az0 + 0.5 * step)
     r = 0.5 * (r0 + r1)
+    if mode == "edge":      # midway between two neighbours on ring g (same latitude)
+        lat, r = math.radians(lats[g]), r0
+    elif mode == "random":  # uniform in azimuth, latitude within the span of the rings (seeded)
+        lat = math.radians(rnd.uniform(lats[0], lats[-1]))
+        az = rnd.uniform(0.0, 2.0 * math.pi)
     at = c0["at"]
     eye = [at[0] + r * math.cos(lat) * math.cos(az), at[1] + r * math.cos(lat) * math.sin(az),
            at[2] + r * math.sin(lat)]
@@ -163,7 +176,7 @@ for k in range(n_novel):
     novel.append(cam)
 with open(out, "w") as f:
     json.dump(novel, f, indent=1)
-' "$NOVEL" "$SIZE" "$2" < "$1"
+' "$NOVEL" "$SIZE" "$2" "$CAMERAS" < "$1"
 }
 
 now() { date +%s.%N; }
@@ -323,7 +336,7 @@ fi
 
 echo
 column -t -s $'\t' "$TSV" 2>/dev/null || cat "$TSV"
-echo "(novel views: $NOVEL per row, ${SIZE}x${SIZE}, midway between 4 key views; key views ${KEY_SIZE}x${KEY_SIZE};"
+echo "(novel views: $NOVEL per row, ${SIZE}x${SIZE}, cameras $CAMERAS (midway: between 4 key views); key views ${KEY_SIZE}x${KEY_SIZE};"
 echo " PSNR in dB over black; limit: the resampling limit at 6 key cameras, nlimit: at the novel cameras,"
 echo " bench/resampling_limit.py; aa: against the truth antialiased 4 x 4, aa_ceil: that truth against the"
 echo " point-sampled one; table in $TSV)"
