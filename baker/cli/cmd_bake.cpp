@@ -32,7 +32,8 @@ struct BakeOptions {
     PackOptions pack;
     ProxyShapeOptions shape;
     unsigned threads = 0;
-    bool editable = false, resume = false, no_depth = false, depth_from_views = false, fit_around = false;
+    bool editable = false, resume = false, no_depth = false, depth_from_views = false, fit_around = false,
+         fit_centres = false;
 };
 
 int runBake(const BakeOptions& o) {
@@ -67,6 +68,7 @@ int runBake(const BakeOptions& o) {
     p.content_depth = !o.no_depth;
     p.depth_from_views = o.depth_from_views;
     p.fit_around = o.fit_around;
+    p.fit_centres = o.fit_centres;
     p.threads = o.threads;
     if (const std::string e = checkPackOptions(o.pack); !e.empty()) return fail(e);
     p.pack.zstd_level = o.pack.level;
@@ -158,6 +160,10 @@ IBVR_BAKE_COMMAND(
                      "distance of a square's centre from its nearest key view), through its depth plane: better "
                      "novel views of CT-like scans, a little worse of precise ones (8 more renders per view "
                      "at --size; not with --clip or --no-depth; docs/cli.md)");
+        sub.add_flag("--fit-centres", o->fit_centres,
+                     "with --downsample fit: fit each key view also, at its texel centres, to its camera's "
+                     "point-sampled render at --size (the key view a bake without --supersample stores): better "
+                     "novel views near the key cameras and between them (1/N^2 more rays; docs/cli.md)");
         sub.add_option("--step", o->step, "sampling step in world units (default: half the smallest spacing)");
         addShadingOptions(sub, &o->shading);
         sub.add_option("--proxy", o->proxy,

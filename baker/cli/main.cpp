@@ -43,7 +43,8 @@ const char* flagName(const std::string& param) {
                   {"downsample", "--downsample"},
                   {"colour_step", "--quantize"},
                   {"depth_from_views", "--depth-from-views"},
-                  {"fit_around", "--fit-around"}};
+                  {"fit_around", "--fit-around"},
+                  {"fit_centres", "--fit-centres"}};
     for (const auto& f : kFlags)
         if (param == f.param) return f.flag;
     return "";

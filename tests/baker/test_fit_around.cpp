@@ -1,7 +1,9 @@
 // tests/baker/test_fit_around.cpp: key views fitted for the cameras around them too
 // (baker/src/bake/key_fit_around.h, bake --fit-around): where the cameras lie, that the fit reads
 // the around renders through the depth plane (a textured plane seen from around: consistent with
-// the right depth, not with a wrong one), what they weigh, and the bake that uses it.
+// the right depth, not with a wrong one), what they weigh, and the bake that uses it. And key views
+// fitted at their texel centres too (bake --fit-centres): what the centres weigh, what they do
+// beside an edge, and the bake that uses them.
 #include "bake/key_downsample.h"
 #include "bake/key_fit_around.h"
 #include "bake_test_util.h"
@@ -14,6 +16,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -68,6 +71,17 @@ formats::ImageRGBA planeImage(const formats::Camera& k, formats::Camera c, uint3
             p[0] = float(g), p[1] = float(0.5 * g), p[2] = float(0.25 * g), p[3] = 1.0f;
         }
     return img;
+}
+
+// refitKeyView with around renders only.
+void fitAround(const formats::Camera& key, const formats::ImageRGBA& fine, uint32_t n,
+               const std::vector<formats::Camera>& cams, const std::vector<formats::ImageRGBA>& around,
+               const std::vector<float>& depth, unsigned threads, formats::ImageRGBA* k) {
+    KeyRefit extra;
+    extra.around_cameras = &cams;
+    extra.around = &around;
+    extra.depth = &depth;
+    refitKeyView(key, fine, n, extra, threads, k);
 }
 
 // Mean |a - b| over the texels at least `margin` from the border.
@@ -141,18 +155,18 @@ TEST(FitAround, LooksTheAroundRendersUpThroughTheDepthPlane) {
     const double plane = formats::cameraFrame(key).depth(glm::dvec3(0.0));
 
     formats::ImageRGBA right = plain;
-    fitKeyViewAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, float(plane)), 1, &right);
+    fitAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, float(plane)), 1, &right);
     formats::ImageRGBA wrong = plain;
-    fitKeyViewAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, float(0.8 * plane)), 2, &wrong);
+    fitAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, float(0.8 * plane)), 2, &wrong);
     const double right_diff = meanDifference(right, plain, 4), wrong_diff = meanDifference(wrong, plain, 4);
     EXPECT_LT(right_diff, 0.004) << "the right depth: the around renders agree with the key camera's";
     EXPECT_GT(wrong_diff, 4.0 * right_diff) << right_diff << " " << wrong_diff;
     EXPECT_GT(wrong_diff, 0.01) << right_diff << " " << wrong_diff;
 
     formats::ImageRGBA same = plain;
-    fitKeyViewAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, 0.0f), 1, &same);
+    fitAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, 0.0f), 1, &same);
     EXPECT_TRUE(same.rgba == plain.rgba) << "no depth: unchanged";
-    fitKeyViewAround(key, fine, n, {}, {}, std::vector<float>(size_t(w) * w, float(plane)), 1, &same);
+    fitAround(key, fine, n, {}, {}, std::vector<float>(size_t(w) * w, float(plane)), 1, &same);
     EXPECT_TRUE(same.rgba == plain.rgba) << "no around renders: unchanged";
 }
 
@@ -176,7 +190,7 @@ TEST(FitAround, AroundRendersWeighTheirShareAgainstTheKeyCamerasRender) {
         for (size_t i = 0; i < a.rgba.size(); ++i) a.rgba[i] = colour[i % 4];
     }
     const double plane = formats::cameraFrame(key).depth(glm::dvec3(0.0));
-    fitKeyViewAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, float(plane)), 0, &k);
+    fitAround(key, fine, n, cams, around, std::vector<float>(size_t(w) * w, float(plane)), 0, &k);
     const double expect = kFitAroundShare / (1.0 + kFitAroundShare);
     for (uint32_t j = 8; j < 24; j += 3)
         for (uint32_t i = 8; i < 24; i += 3)
@@ -235,5 +249,157 @@ TEST(FitAround, BakeFitsTheKeyViewsAroundAndSaysSo) {
     q = p;
     q.proxy.clip = {{0, 1, 0, 0}};
     EXPECT_EQ(bakeAsset(dir + "/x.olf", q, nullptr).param, "fit_around");
+    EXPECT_FALSE(std::filesystem::exists(dir + "/x.olf"));
+}
+
+// The centres weigh kFitCentresShare against the finer render: a finer render of one flat colour A
+// and centres of another, B, meet at (A + share B) / (1 + share) on every texel (each texel has n^2
+// finer pixels and one centre; a flat image is what any bilinear lookup of a flat view reads).
+TEST(FitCentres, CentresWeighTheirShareAgainstTheFinerRender) {
+    const uint32_t w = 24, h = 16, n = 2;
+    const float a[4] = {0.8f, 0.4f, 0.2f, 0.9f}, b[4] = {0.2f, 0.1f, 0.6f, 0.3f};
+    formats::ImageRGBA fine, centres;
+    fine.width = w * n, fine.height = h * n;
+    centres.width = w, centres.height = h;
+    for (size_t i = 0; i < size_t(w * n) * (h * n) * 4; ++i) fine.rgba.push_back(a[i % 4]);
+    for (size_t i = 0; i < size_t(w) * h * 4; ++i) centres.rgba.push_back(b[i % 4]);
+    formats::ImageRGBA k = fitKeyView(fine, n);
+    KeyRefit extra;
+    extra.centres = &centres;
+    refitKeyView(gridCameras(w)[4], fine, n, extra, 1, &k);
+    for (size_t i = 0; i < k.rgba.size(); ++i) {
+        const double expect = (a[i % 4] + kFitCentresShare * b[i % 4]) / (1.0 + kFitCentresShare);
+        ASSERT_NEAR(k.rgba[i], expect, 1e-4) << "texel " << i / 4 << ", channel " << i % 4;
+    }
+    // Centres of another size, or none: unchanged.
+    formats::ImageRGBA same = fitKeyView(fine, n), plain = same;
+    centres.width = w + 1;
+    refitKeyView(gridCameras(w)[4], fine, n, extra, 1, &same);
+    EXPECT_TRUE(same.rgba == plain.rgba);
+    refitKeyView(gridCameras(w)[4], fine, n, KeyRefit{}, 1, &same);
+    EXPECT_TRUE(same.rgba == plain.rgba);
+}
+
+// A sharp edge: the finer render is a disc's inside (1) and outside (0), sampled at the finer
+// pixels' centres; the centres are the same disc sampled at the texel centres, as a key view without
+// supersampling holds it. The plain fit reads the disc at its texel centres with an error the
+// point-sampled view does not have (its over- and undershoot beside the edge); fitting the centres
+// too takes more than half of that away, and costs the finer render's pixels far less than it gains.
+TEST(FitCentres, ALookupAtTheTexelCentresComesCloserToThePointSamples) {
+    const uint32_t w = 32, n = 2;
+    const auto disc = [](double x, double y) { return (x - 15.3) * (x - 15.3) + (y - 16.6) * (y - 16.6) < 81.0; };
+    formats::ImageRGBA fine, centres;
+    fine.width = fine.height = w * n;
+    centres.width = centres.height = w;
+    for (uint32_t j = 0; j < w * n; ++j)
+        for (uint32_t i = 0; i < w * n; ++i)
+            for (int c = 0; c < 4; ++c)
+                fine.rgba.push_back(disc((i + 0.5) / n - 0.5, (j + 0.5) / n - 0.5) ? 1.0f : 0.0f);
+    for (uint32_t j = 0; j < w; ++j)
+        for (uint32_t i = 0; i < w; ++i)
+            for (int c = 0; c < 4; ++c) centres.rgba.push_back(disc(i, j) ? 1.0f : 0.0f);
+    const formats::ImageRGBA plain = fitKeyView(fine, n);
+    formats::ImageRGBA fitted = plain;
+    KeyRefit extra;
+    extra.centres = &centres;
+    refitKeyView(gridCameras(w)[4], fine, n, extra, 1, &fitted);
+    const auto centreError = [&](const formats::ImageRGBA& k) {
+        double e = 0;
+        for (size_t i = 0; i < k.rgba.size(); ++i) e += std::pow(double(k.rgba[i]) - double(centres.rgba[i]), 2);
+        return e;
+    };
+    // The finer render's pixels through bilinear lookups (their centres at quarter-texel phases).
+    const auto fineError = [&](const formats::ImageRGBA& k) {
+        double e = 0;
+        for (uint32_t j = 0; j < w * n; ++j)
+            for (uint32_t i = 0; i < w * n; ++i) {
+                const double x = (i + 0.5) / n - 0.5, y = (j + 0.5) / n - 0.5;
+                const int x0 = std::clamp(int(std::floor(x)), 0, int(w) - 1),
+                          y0 = std::clamp(int(std::floor(y)), 0, int(w) - 1);
+                const int x1 = std::min(x0 + 1, int(w) - 1), y1 = std::min(y0 + 1, int(w) - 1);
+                const double fx = std::clamp(x - x0, 0.0, 1.0), fy = std::clamp(y - y0, 0.0, 1.0);
+                const auto at = [&](int xx, int yy) { return double(k.rgba[(size_t(yy) * w + xx) * 4]); };
+                const double v = (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x1, y0)) +
+                                 fy * ((1 - fx) * at(x0, y1) + fx * at(x1, y1));
+                e += std::pow(v - fine.rgba[(size_t(j) * w * n + i) * 4], 2) * 4;
+            }
+        return e;
+    };
+    const double plain_centres = centreError(plain), fitted_centres = centreError(fitted);
+    const double plain_fine = fineError(plain), fitted_fine = fineError(fitted);
+    ASSERT_GT(plain_centres, 1.0) << "the plain fit misses the point samples beside the edge";
+    EXPECT_LT(fitted_centres, 0.5 * plain_centres) << plain_centres << " -> " << fitted_centres;
+    EXPECT_GT(fitted_fine, plain_fine) << "the plain fit is the finer render's least-squares optimum";
+    EXPECT_LT((fitted_fine - plain_fine) * n * n * kFitCentresShare, plain_centres - fitted_centres)
+        << "fine " << plain_fine << " -> " << fitted_fine << ", centres " << plain_centres << " -> " << fitted_centres;
+}
+
+// A key view's full-frame texel (x, y) as the asset stores it, in [-1, 1] or [0, 1]; 0 outside its crop.
+double storedTexel(const formats::KeyViewImage& k, uint32_t x, uint32_t y, int c) {
+    if (x < k.crop_x || y < k.crop_y || x >= k.crop_x + k.crop_w || y >= k.crop_y + k.crop_h) return 0.0;
+    const uint8_t b = k.rgba[(size_t(y - k.crop_y) * k.crop_w + (x - k.crop_x)) * 4 + size_t(c)];
+    return k.signed_texels ? std::max(double(int8_t(b)) / 127.0, -1.0) : double(b) / 255.0;
+}
+
+// bake with fit_centres: the key views at their texel centres come closer to what a bake without
+// supersampling stores (the point-sampled key view) than the plain fit's, also with a clip plane and
+// without depth planes; the metadata says so; the bytes do not depend on the thread count, and a
+// part merges to them. It needs downsample fit, before any work.
+TEST(FitCentres, BakeFitsTheTexelCentresToThePointSampledKeyView) {
+    const std::string dir = test::makeTempDir("bake_fit_centres");
+    const std::string vol = test::writeBallVolume(dir);
+    for (const bool clip : {false, true}) {
+        SCOPED_TRACE(clip ? "clip" : "no clip");
+        BakeParams p = test::smallBake(vol);
+        p.views_spec = "rings:2:20";
+        p.threads = 1;
+        if (clip) p.proxy.clip = {{0.3, 1, 0, 0}};
+        ASSERT_TRUE(bakeAsset(dir + "/point.olf", p, nullptr).ok());
+        p.supersample = 2;
+        p.downsample = BakeParams::Downsample::Fit;
+        ASSERT_TRUE(bakeAsset(dir + "/fit.olf", p, nullptr).ok());
+        p.fit_centres = true;
+        Status s = bakeAsset(dir + "/centres1.olf", p, nullptr);
+        ASSERT_TRUE(s.ok()) << s.message;
+        p.threads = 2;
+        ASSERT_TRUE(bakeAsset(dir + "/centres2.olf", p, nullptr).ok());
+        const std::string one = test::readFileBytes(dir + "/centres1.olf");
+        EXPECT_EQ(test::readFileBytes(dir + "/centres2.olf"), one);
+        BakePart part;
+        ASSERT_TRUE(bakePart(p, &part, nullptr).ok());
+        std::vector<uint8_t> merged;
+        ASSERT_TRUE(mergeParts({part}, {"part"}, &merged).ok());
+        EXPECT_EQ(std::string(merged.begin(), merged.end()), one) << "a part";
+
+        formats::AssetReader point, fit, centres;
+        ASSERT_TRUE(point.openFile(dir + "/point.olf").ok());
+        ASSERT_TRUE(fit.openFile(dir + "/fit.olf").ok());
+        ASSERT_TRUE(centres.openFile(dir + "/centres1.olf").ok());
+        EXPECT_NE(centres.metadataJson().find("\"fit_centres\": true"), std::string::npos);
+        EXPECT_EQ(fit.metadataJson().find("\"fit_centres\""), std::string::npos);
+        double fit_error = 0, centres_error = 0;
+        size_t closer = 0;
+        for (uint32_t v = 0; v < point.keyViewCount(); ++v) {
+            formats::KeyViewImage a, b, c;
+            ASSERT_TRUE(point.decodeKeyView(v, &a).ok());
+            ASSERT_TRUE(fit.decodeKeyView(v, &b).ok());
+            ASSERT_TRUE(centres.decodeKeyView(v, &c).ok());
+            double eb = 0, ec = 0;
+            for (uint32_t y = 0; y < a.height; ++y)
+                for (uint32_t x = 0; x < a.width; ++x)
+                    for (int ch = 0; ch < 4; ++ch) {
+                        eb += std::pow(storedTexel(b, x, y, ch) - storedTexel(a, x, y, ch), 2);
+                        ec += std::pow(storedTexel(c, x, y, ch) - storedTexel(a, x, y, ch), 2);
+                    }
+            closer += ec < eb;
+            fit_error += eb, centres_error += ec;
+        }
+        EXPECT_EQ(closer, size_t(point.keyViewCount())) << "every view comes closer to the point-sampled one";
+        EXPECT_LT(centres_error, 0.75 * fit_error) << fit_error << " -> " << centres_error;
+    }
+    BakeParams q = test::smallBake(vol);
+    q.supersample = 2;
+    q.fit_centres = true;
+    EXPECT_EQ(bakeAsset(dir + "/x.olf", q, nullptr).param, "fit_centres");
     EXPECT_FALSE(std::filesystem::exists(dir + "/x.olf"));
 }

@@ -64,7 +64,7 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
     // Rank 0 builds the proxy and hands it (and, editable, the outer proxy) to the others.
     for (const std::string variant :
          {"", " --editable --clip=0,1,0,0.2",
-          " --supersample 2 --downsample fit --quantize auto --depth-from-views --fit-around"}) {
+          " --supersample 2 --downsample fit --quantize auto --depth-from-views --fit-around --fit-centres"}) {
         const std::string bake =
             test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf + kArgs + variant;
         ASSERT_EQ(test::run(bake + " -o " + in.dir + "/one.olf", err), 0) << test::readFileBytes(err);

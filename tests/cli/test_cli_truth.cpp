@@ -231,6 +231,18 @@ TEST(CliBake, FitAroundIsRefusedByItsFlagWithoutTheFit) {
     }
 }
 
+// bake --fit-centres: needs --downsample fit; refused by its flag otherwise, with nothing written.
+TEST(CliBake, FitCentresIsRefusedByItsFlagWithoutTheFit) {
+    const Inputs in = makeInputs("bake_fit_centres_flag");
+    const std::string base = "bake " + in.volume + " --tf " + in.tf + " --views rings:2:10 --size 24x16 --slices 4";
+    for (const std::string extra : {"", " --supersample 2"}) {
+        const Result r = bake(base + extra + " --fit-centres -o " + in.dir + "/a.olf", in.dir);
+        EXPECT_EQ(r.code, 1) << extra;
+        EXPECT_EQ(r.err.rfind("ibvr-bake: --fit-centres: needs", 0), 0u) << r.err;
+        EXPECT_FALSE(fs::exists(in.dir + "/a.olf"));
+    }
+}
+
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
     const Inputs in = makeInputs("truth_errors");
     const std::string out = in.dir + "/never.png";

@@ -73,6 +73,9 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
         return Status::paramError("fit_around",
                                   "fit_around: needs downsample fit and the depth planes, and not with clip planes "
                                   "(the renders around each key view would have to be clipped too)");
+    if (p.fit_centres && p.downsample != BakeParams::Downsample::Fit)
+        return Status::paramError(
+            "fit_centres", "fit_centres: needs downsample fit (it fits the texel centres beside the finer render)");
     if (p.supersample != 1 && p.editable)
         return Status::paramError("supersample",
                                   "supersample: not with editable (an editable asset stores its slices at the key "
@@ -195,13 +198,25 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
             if (Status s = caster.renderTruth(around[k], &out->around[k], &rs); !s.ok()) return s;
         }
     }
+    // With fit_centres, the view's slices at the stored size too: its key view composed from them
+    // is the point-sampled one the texel centres are fitted to.
+    if (p.fit_centres) {
+        RenderStats rs;
+        if (Status s = caster.renderSlices(in.cameras[v], out->depths, &out->centre_slices, &rs, &out->centre_fronts);
+            !s.ok())
+            return s;
+    } else {
+        out->centre_slices.clear();
+        out->centre_fronts.clear();
+    }
     std::vector<ImageRGBA*> images;
     for (auto* set : {&out->slices, &out->fronts})
         for (ImageRGBA& img : *set) {
             images.push_back(&img);
             totals->slice_bytes += img.rgba.size();  // 8-bit RGBA bytes: one per float channel
         }
-    for (ImageRGBA& img : out->around) images.push_back(&img);
+    for (auto* set : {&out->centre_slices, &out->centre_fronts, &out->around})
+        for (ImageRGBA& img : *set) images.push_back(&img);
     detail::parallelFor(images.size(), p.threads, [&](size_t i) { quantizeLikePng8(images[i]); });
     if (p.editable) {
         formats::RaySliceView& rv = input->ray_slices[v];
@@ -213,6 +228,17 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
     }
     totals->seconds_slices += seconds() - a;
     return Status::success();
+}
+
+// With fit_centres: the key view of a rendered view's slices at the stored size (what a bake without
+// supersampling stores), from `camera` (the view's at that size).
+Status composeAtStoredSize(const formats::Camera& camera, const Mesh& proxy, const RenderedView& r, ImageRGBA* out) {
+    DepthBuffer depth;
+    rasteriseDepth(camera, proxy, &depth);
+    std::vector<const ImageRGBA*> ptrs;  // the slices, then the front slices
+    for (const auto& s : r.centre_slices) ptrs.push_back(&s);
+    for (const auto& f : r.centre_fronts) ptrs.push_back(&f);
+    return composeKeyView(depth, proxy, r.depths, ptrs, KeyViewParams{}, out, nullptr);
 }
 
 // The key view of a rendered view at the proxy's depth.
@@ -232,11 +258,24 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
     const bool fit = p.downsample == BakeParams::Downsample::Fit;
     const bool choose_step = p.pack.colour_step == kColourStepAuto;
     ImageRGBA fine;
-    if (choose_step || p.fit_around) fine = key;
+    if (choose_step || p.fit_around || p.fit_centres) fine = key;
     if (p.supersample != 1) downsampleKeyView(p.supersample, fit, &key, want_depth);
-    if (p.fit_around && want_depth)
-        fitKeyViewAround(in.cameras[r.view], fine, p.supersample, fitAroundCameras(in.cameras, r.view), r.around,
-                         *want_depth, p.threads, &key);
+    if (p.fit_around || p.fit_centres) {
+        KeyRefit extra;
+        ImageRGBA centres;
+        if (p.fit_centres) {
+            if (Status s = composeAtStoredSize(in.cameras[r.view], input->proxy, r, &centres); !s.ok()) return s;
+            extra.centres = &centres;
+        }
+        std::vector<formats::Camera> around;
+        if (p.fit_around && want_depth) {
+            around = fitAroundCameras(in.cameras, r.view);
+            extra.around_cameras = &around;
+            extra.around = &r.around;
+            extra.depth = want_depth;
+        }
+        refitKeyView(in.cameras[r.view], fine, p.supersample, extra, p.threads, &key);
+    }
     if (!fit) quantizeLikePng8(&key);  // a fitted view is stored signed (toKeyViewImage rounds it)
     input->key_views[r.view] = toKeyViewImage(key, want_depth, fit);
     if (choose_step) {
@@ -434,6 +473,7 @@ Status bakeData(const BakeParams& p, BakeReport& rep, formats::AssetData* asset,
     json keyviews_meta = json::parse(keyviewsMetadata(slice_meta));
     if (p.depth_from_views) keyviews_meta["keyviews"]["depth_from_views"] = true;
     if (p.fit_around) keyviews_meta["keyviews"]["fit_around"] = true;
+    if (p.fit_centres) keyviews_meta["keyviews"]["fit_centres"] = true;
     input.keyviews_metadata = keyviews_meta.dump();
     PackParams pk = p.pack;
     pk.threads = p.threads;

@@ -61,12 +61,14 @@ std::string bakeFingerprint(const BakeParams& p, const VolumeInfo& info, const T
                  {"content_depth", p.content_depth},
                  {"pack", pack},
                  {"zstd_level", k.zstd_level}};
-    if (!p.shading.enabled && p.supersample == 1) return j.dump();  // (fit, fit_around need supersample >= 2)
-    json with = j;  // new keys only when used: fingerprints of earlier parts stay valid
+    if (!p.shading.enabled && p.supersample == 1)
+        return j.dump();  // (fit, fit_around, fit_centres need supersample >= 2)
+    json with = j;        // new keys only when used: fingerprints of earlier parts stay valid
     if (p.shading.enabled) with["shading"] = detail::shadingJson(p.shading);
     if (p.supersample != 1) with["supersample"] = p.supersample;
     if (p.downsample == BakeParams::Downsample::Fit) with["downsample"] = "fit";
     if (p.fit_around) with["fit_around"] = true;
+    if (p.fit_centres) with["fit_centres"] = true;
     return with.dump();
 }
 

@@ -1,5 +1,5 @@
-// baker/src/bake/key_fit_around.cpp: fitted key views fitted for the cameras around them too
-// (key_fit_around.h). Written by hand: a sparse least-squares fit of bilinear lookups through a
+// baker/src/bake/key_fit_around.cpp: fitted key views fitted for the cameras around them and at
+// their texel centres too (key_fit_around.h). Written by hand: a sparse least-squares fit of bilinear lookups through a
 // depth plane, with the asset's own camera model; no library we use has it (Eigen's conjugate
 // gradients would do the solve, but the normal equations with nine neighbours per texel are
 // simpler to keep in a band than to assemble as a general sparse matrix).
@@ -142,14 +142,14 @@ std::vector<formats::Camera> fitAroundCameras(const std::vector<formats::Camera>
     return out;
 }
 
-void fitKeyViewAround(const formats::Camera& key_camera, const ImageRGBA& fine, uint32_t n,
-                      const std::vector<formats::Camera>& around_cameras, const std::vector<ImageRGBA>& around,
-                      const std::vector<float>& depth, unsigned threads, ImageRGBA* key) {
-    const uint32_t w = key->width, h = key->height;
-    const size_t texels = size_t(w) * h;
-    if (around.empty() || around.size() != around_cameras.size() || depth.size() != texels || n == 0 ||
-        fine.width != w * n || fine.height != h * n)
-        return;
+namespace {
+
+// The around renders' samples (where their pixels look the key view up, and what they should read
+// there), found on several threads and added to the equations in render order.
+void addAroundSamples(const formats::Camera& key_camera, uint32_t n, const std::vector<formats::Camera>& around_cameras,
+                      const std::vector<ImageRGBA>& around, const std::vector<float>& depth, unsigned threads,
+                      NormalEquations* eq) {
+    const uint32_t w = eq->w, h = eq->h;
     float near = std::numeric_limits<float>::infinity(), far = 0.0f;
     for (float z : depth)
         if (z > 0.0f && std::isfinite(z)) near = std::min(near, z), far = std::max(far, z);
@@ -158,12 +158,6 @@ void fitKeyViewAround(const formats::Camera& key_camera, const ImageRGBA& fine, 
     double code = (double(far) - double(near)) / 254.0;
     if (!(code > 0.0)) code = std::max(1e-3 * double(far), 1e-6) / 254.0;
 
-    NormalEquations eq(w, h);
-    for (uint32_t j = 0; j < fine.height; ++j)
-        for (uint32_t i = 0; i < fine.width; ++i)
-            eq.add((double(i) + 0.5) / double(n) - 0.5, (double(j) + 0.5) / double(n) - 0.5, 1.0,
-                   &fine.rgba[(size_t(j) * fine.width + i) * 4]);
-
     // The texels that hold a depth: a ray is walked only where it projects inside their box.
     uint32_t bx0 = w, by0 = h, bx1 = 0, by1 = 0;
     for (uint32_t j = 0; j < h; ++j)
@@ -171,8 +165,6 @@ void fitKeyViewAround(const formats::Camera& key_camera, const ImageRGBA& fine, 
             if (depth[size_t(j) * w + i] > 0.0f)
                 bx0 = std::min(bx0, i), bx1 = std::max(bx1, i + 1), by0 = std::min(by0, j), by1 = std::max(by1, j + 1);
 
-    // Each around render's samples (where its pixels look the key view up, and what they should
-    // read there), found on several threads and added to the equations in render order.
     struct Sample {
         double x, y;
         const float* target;
@@ -258,7 +250,35 @@ void fitKeyViewAround(const formats::Camera& key_camera, const ImageRGBA& fine, 
     });
     const double weight = kFitAroundShare * double(n) * double(n) / double(around.size());
     for (const std::vector<Sample>& list : samples)
-        for (const Sample& q : list) eq.add(q.x, q.y, weight, q.target);
+        for (const Sample& q : list) eq->add(q.x, q.y, weight, q.target);
+}
+
+}  // namespace
+
+void refitKeyView(const formats::Camera& key_camera, const ImageRGBA& fine, uint32_t n, const KeyRefit& extra,
+                  unsigned threads, ImageRGBA* key) {
+    const uint32_t w = key->width, h = key->height;
+    const size_t texels = size_t(w) * h;
+    if (n == 0 || fine.width != w * n || fine.height != h * n) return;
+    const bool centres = extra.centres && extra.centres->width == w && extra.centres->height == h;
+    const bool around = extra.around && extra.around_cameras && !extra.around->empty() &&
+                        extra.around->size() == extra.around_cameras->size() && extra.depth &&
+                        extra.depth->size() == texels &&
+                        std::any_of(extra.depth->begin(), extra.depth->end(), [](float z) { return z > 0.0f; });
+    if (!centres && !around) return;
+
+    NormalEquations eq(w, h);
+    for (uint32_t j = 0; j < fine.height; ++j)
+        for (uint32_t i = 0; i < fine.width; ++i)
+            eq.add((double(i) + 0.5) / double(n) - 0.5, (double(j) + 0.5) / double(n) - 0.5, 1.0,
+                   &fine.rgba[(size_t(j) * fine.width + i) * 4]);
+    if (centres) {
+        const double weight = kFitCentresShare * double(n) * double(n);
+        for (uint32_t j = 0; j < h; ++j)
+            for (uint32_t i = 0; i < w; ++i)
+                eq.add(double(i), double(j), weight, &extra.centres->rgba[(size_t(j) * w + i) * 4]);
+    }
+    if (around) addAroundSamples(key_camera, n, *extra.around_cameras, *extra.around, *extra.depth, threads, &eq);
     // A faint pull towards the plain fit keeps texels that no sample reaches where they are.
     constexpr double kHold = 1e-4;
     std::vector<double> x(texels * 4);

@@ -1,6 +1,6 @@
-// baker/src/bake/pending_views.h: a rendered view (its slices, front slices and renders around
-// it) and the buffer where rendered views wait, as 8-bit bytes, for a proxy another process builds.
-// Internal to the baker (bake.cpp).
+// baker/src/bake/pending_views.h: a rendered view (its slices, front slices, those at the stored
+// size and renders around it) and the buffer where rendered views wait, as 8-bit bytes, for a proxy another process
+// builds. Internal to the baker (bake.cpp).
 #pragma once
 
 #include <ibvr/baker/pack.h>
@@ -24,6 +24,8 @@ struct RenderedView {
     std::vector<double> depths;
     std::vector<ImageRGBA> slices, fronts;
     std::vector<ImageRGBA> around;  // with fit_around: the renders from fitAroundCameras, as quantised
+    // With fit_centres: the slices and front slices at the stored size (at the same depths).
+    std::vector<ImageRGBA> centre_slices, centre_fronts;
 };
 
 // Rendered views waiting for the proxy (a process that shares another's proxy renders its views'
@@ -44,9 +46,10 @@ public:
         if (m_buffer.size() == 0 && !m_failed)
             m_failed = !ScratchBuffer::create(m_capacity, "views waiting for the proxy", &m_buffer).ok();
         if (m_failed) return false;
-        Entry e{r.view, r.depths, r.slices.size(), r.fronts.size(), {}};
+        Entry e{
+            r.view, r.depths, {r.slices.size(), r.fronts.size(), r.centre_slices.size(), r.centre_fronts.size()}, {}};
         uint64_t at = m_used;
-        for (const auto* set : {&r.slices, &r.fronts, &r.around})
+        for (const auto* set : {&r.slices, &r.fronts, &r.centre_slices, &r.centre_fronts, &r.around})
             for (const ImageRGBA& img : *set) {
                 m_bytes.resize(img.rgba.size());
                 bytesOfQuantized(img, m_bytes.data());
@@ -73,14 +76,16 @@ public:
         for (const Entry& e : m_entries) {
             r.view = e.view;
             r.depths = e.depths;
-            r.slices.resize(e.slice_count);
-            r.fronts.resize(e.front_count);
-            r.around.resize(e.images.size() - e.slice_count - e.front_count);
+            std::vector<ImageRGBA>* sets[] = {&r.slices, &r.fronts, &r.centre_slices, &r.centre_fronts, &r.around};
+            size_t counted = 0;
+            for (size_t k = 0; k < 4; ++k) sets[k]->resize(e.counts[k]), counted += e.counts[k];
+            r.around.resize(e.images.size() - counted);
+            size_t set = 0, first = 0;  // the set image i belongs to, and that set's first image
             for (size_t i = 0; i < e.images.size(); ++i) {
+                while (set < 4 && i - first >= e.counts[set]) first += e.counts[set++];
                 const Rect& q = e.images[i];
-                const size_t f = i - e.slice_count, a = f - e.front_count;
-                ImageRGBA* img = i < e.slice_count ? &r.slices[i] : f < e.front_count ? &r.fronts[f] : &r.around[a];
-                raySliceImageRect(m_buffer.data() + q.offset, q.x0, q.y0, q.w, q.h, q.width, q.height, img);
+                raySliceImageRect(m_buffer.data() + q.offset, q.x0, q.y0, q.w, q.h, q.width, q.height,
+                                  &(*sets[set])[i - first]);
             }
             if (Status s = compose(r); !s.ok()) return s;
         }
@@ -99,8 +104,8 @@ private:
     struct Entry {
         size_t view;
         std::vector<double> depths;
-        size_t slice_count, front_count;
-        std::vector<Rect> images;  // slices, then fronts, then the renders around the view
+        size_t counts[4];          // slices, fronts, centre slices, centre fronts
+        std::vector<Rect> images;  // those, then the renders around the view
     };
     // raySliceBytes for an image that quantizeLikePng8 made (every one here): its values are
     // q_c/255 * q_a/255 and q_a/255 in float, so q_a = round(255 a) and q_c = round(255 c / a) are

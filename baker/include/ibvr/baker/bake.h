@@ -47,6 +47,12 @@ struct BakeParams {
     // around its own, through its depth plane (baker/src/bake/key_fit_around.h), for the cameras
     // between key views the light field serves. Needs content_depth; not with proxy clip planes.
     bool fit_around = false;
+    // With downsample Fit: each key view fitted also, at its texel centres, to the key camera's
+    // point-sampled render at width x height (the key view a bake without supersampling would
+    // store; baker/src/bake/key_fit_around.h), so that cameras close to a key camera, which look its
+    // view up near its texel centres, see what a point-sampled key view shows them. 1 / supersample^2
+    // more rays.
+    bool fit_centres = false;
     double step = 0.0;                  // <= 0: the ray caster's default
     ShadingParams shading;              // --shade: each key view lit by its own camera's headlight
     std::string proxy_spec = "sphere";  // "sphere", "iso" or a mesh file (docs/cli.md: why sphere)
