@@ -182,8 +182,8 @@ IBVR_BAKE_COMMAND(
         sub.add_flag("--depth-from-views", o->depth_from_views,
                      "refine each depth plane by the neighbouring key views: per texel the depth, a few depth "
                      "steps around the opacity's median, at which they agree best with its colour (sharper "
-                     "novel views where layered tissue misregisters; with --shard, merge refines them; not with "
-                     "--editable; docs/cli.md)");
+                     "novel views where layered tissue misregisters; with --shard, merge refines them; an --editable "
+                     "asset's recut refines them again; docs/cli.md)");
         sub.add_option("--threads", o->threads, "worker threads (0: all cores; never changes the bytes)");
         sub.add_option("--shard", o->shard,
                        "K/N: bake only the part shard K of N owns (views v with v % N == K) and write it as a "

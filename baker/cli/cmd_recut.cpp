@@ -40,9 +40,13 @@ int runRecut(const RecutOptions& o) {
     const double mb = ::stat(o.out.c_str(), &st) == 0 ? double(st.st_size) / 1e6 : 0;
     std::fprintf(stderr,
                  "recut: %zu views, %zu clip planes, proxy %zu triangles; proxy %.2fs, keyviews %.2fs, pack %.2fs, "
-                 "encode+write %.2fs, total %.2fs -> %s (%.2f MB)\n",
+                 "depth %.2fs, encode+write %.2fs, total %.2fs -> %s (%.2f MB)\n",
                  r.views, p.clip.size(), r.proxy_triangles, r.seconds_proxy, r.seconds_keyviews, r.seconds_pack,
-                 r.seconds_encode, r.seconds_total, o.out.c_str(), mb);
+                 r.seconds_depth, r.seconds_encode, r.seconds_total, o.out.c_str(), mb);
+    if (r.seconds_depth > 0)
+        std::fprintf(stderr,
+                     "  depth planes refined by the neighbouring views (as baked): %llu texels took a new depth\n",
+                     (unsigned long long)r.depth_texels_moved);
     return 0;
 }
 

@@ -50,13 +50,8 @@ void runRecut(RecutJob* j, const formats::AssetReader* source, const std::string
         j->done = d;
         j->total = std::max<uint64_t>(n, 1);
     };
-    formats::AssetData asset;
-    Status s = baker::recutAsset(*source, name, p, &asset, nullptr);
     std::vector<uint8_t> bytes;
-    if (s.ok()) {
-        p.progress("encode", 0, 1);
-        s = formats::encodeAsset(asset, &bytes, 1);
-    }
+    Status s = baker::recutAssetEncoded(*source, name, p, &bytes, nullptr);
     j->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     j->status = s;
     j->result = std::move(bytes);

@@ -603,7 +603,7 @@ TEST(Bake, DepthFromViewsFindsTheDepthTheViewsAgreeOn) {
 // bake with depth_from_views: the metadata says so, the report counts the texels that moved, and
 // the depth planes differ from the same bake's without it (nothing else does). Two shards' parts
 // merge to the same bytes, the merge refining what the one process refined. It needs the depth
-// planes, and not editable.
+// planes (editable bakes: tests/baker/test_recut.cpp).
 TEST(Bake, DepthFromViewsRefinesTheBakesDepthPlanes) {
     const std::string dir = test::makeTempDir("bake_depth_from_views");
     auto noise = test::makeVolume(32, [](double x, double y, double z) {
@@ -660,15 +660,12 @@ TEST(Bake, DepthFromViewsRefinesTheBakesDepthPlanes) {
     EXPECT_FALSE(mr.depth_from_views);
     EXPECT_TRUE(std::string(merged.begin(), merged.end()) == test::readFileBytes(dir + "/plain.olf"));
 
-    for (int bad = 0; bad < 2; ++bad) {
-        BakeParams q = p;
-        if (bad == 0) q.content_depth = false;
-        if (bad == 1) q.editable = true;
-        s = bakeAsset(dir + "/bad.olf", q, nullptr);
-        EXPECT_FALSE(s.ok()) << bad;
-        EXPECT_EQ(s.param, "depth_from_views") << bad << ": " << s.message;
-        EXPECT_FALSE(std::filesystem::exists(dir + "/bad.olf"));
-    }
+    BakeParams q = p;
+    q.content_depth = false;
+    s = bakeAsset(dir + "/bad.olf", q, nullptr);
+    EXPECT_FALSE(s.ok());
+    EXPECT_EQ(s.param, "depth_from_views") << s.message;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/bad.olf"));
 }
 
 TEST(Bake, StagedPipelineGivesTheOneShotBytes) {

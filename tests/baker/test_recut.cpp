@@ -286,3 +286,73 @@ TEST(Recut, CancelStopsAndWritesNothing) {
     EXPECT_GT(calls, 0);
     EXPECT_FALSE(std::filesystem::exists(dir + "/out.olf"));
 }
+
+// An editable bake with depth_from_views: recut refines the recomposed key views as the bake did, so
+// that recut --clip P gives the bytes of bake --editable --depth-from-views --clip P (and, stripped,
+// of the bake without --editable); the report counts the texels moved; recut --no-depth gives the
+// bake without depth planes (nothing to refine, and its metadata does not claim the pass); a cancel
+// during the pass writes nothing.
+TEST(Recut, RecutRefinesTheDepthPlanesAsTheBakeDid) {
+    const Baked& b = baked();
+    const std::string dir = test::makeTempDir("recut_depth_from_views");
+    BakeParams p = smallBake(b.volume);
+    p.editable = true;
+    p.depth_from_views = true;
+    BakeReport unclipped_report;
+    ASSERT_TRUE(bakeAsset(dir + "/dfv.olf", p, &unclipped_report).ok());
+    ASSERT_GT(unclipped_report.depth_texels_moved, 0u) << "the pass has something to do here";
+    p.proxy.clip = kPlanes;
+    BakeReport clipped_report;
+    ASSERT_TRUE(bakeAsset(dir + "/dfv_clip.olf", p, &clipped_report).ok());
+    p.editable = false;
+    ASSERT_TRUE(bakeAsset(dir + "/dfv_clip_plain.olf", p, nullptr).ok());
+    p.editable = true;
+    p.depth_from_views = false;
+    ASSERT_TRUE(bakeAsset(dir + "/clip.olf", p, nullptr).ok());
+
+    RecutParams rp;
+    rp.clip = kPlanes;
+    rp.threads = 2;
+    RecutReport rep;
+    ASSERT_TRUE(recutAssetFile(dir + "/dfv.olf", dir + "/recut.olf", rp, &rep).ok());
+    const std::string want = test::readFileBytes(dir + "/dfv_clip.olf");
+    EXPECT_TRUE(test::readFileBytes(dir + "/recut.olf") == want)
+        << "recut --clip P differs from bake --editable --depth-from-views --clip P";
+    EXPECT_FALSE(want == test::readFileBytes(dir + "/clip.olf")) << "the pass changes the clipped bake";
+    EXPECT_EQ(rep.depth_texels_moved, clipped_report.depth_texels_moved);
+    EXPECT_GT(rep.seconds_depth, 0.0);
+    std::vector<uint8_t> bytes;
+    const std::string editable = test::readFileBytes(dir + "/dfv.olf");
+    ASSERT_TRUE(recutAssetBytes(reinterpret_cast<const uint8_t*>(editable.data()), editable.size(), "dfv.olf", rp,
+                                &bytes, nullptr)
+                    .ok());
+    EXPECT_TRUE(std::string(bytes.begin(), bytes.end()) == want) << "recutAssetBytes";
+    EXPECT_TRUE(recutToFile(dir + "/dfv.olf", kPlanes, false, dir + "/strip.olf") ==
+                test::readFileBytes(dir + "/dfv_clip_plain.olf"))
+        << "recut --strip-slices --clip P differs from bake --depth-from-views --clip P";
+    // The unclipped bake is a fixed point: no planes give it back.
+    EXPECT_TRUE(recutToFile(dir + "/recut.olf", {}, true, dir + "/back.olf") == editable);
+
+    // --no-depth: as bake --editable --no-depth --clip P.
+    p.content_depth = false;
+    ASSERT_TRUE(bakeAsset(dir + "/nodepth_clip.olf", p, nullptr).ok());
+    rp.content_depth = false;
+    ASSERT_TRUE(recutAssetFile(dir + "/dfv.olf", dir + "/recut_nodepth.olf", rp, &rep).ok());
+    EXPECT_TRUE(test::readFileBytes(dir + "/recut_nodepth.olf") == test::readFileBytes(dir + "/nodepth_clip.olf"));
+    EXPECT_EQ(rep.depth_texels_moved, 0u);
+
+    // A cancel in the depth pass.
+    std::atomic<bool> cancel{false};
+    rp.content_depth = true;
+    rp.cancel = &cancel;
+    rp.threads = 1;
+    bool saw_depth = false;
+    rp.progress = [&](const char* stage, uint64_t, uint64_t) {
+        if (std::string(stage) == "depth") saw_depth = true, cancel = true;
+    };
+    Status s = recutAssetFile(dir + "/dfv.olf", dir + "/cancelled.olf", rp, nullptr);
+    EXPECT_TRUE(saw_depth);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message.find("cancelled"), std::string::npos) << s.message;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/cancelled.olf"));
+}

@@ -63,7 +63,7 @@ TEST(CliMpi, RanksWriteTheOneProcessBytes) {
     const std::string err = in.dir + "/err.txt";
     // Rank 0 builds the proxy and hands it (and, editable, the outer proxy) to the others.
     for (const std::string variant :
-         {"", " --editable --clip=0,1,0,0.2",
+         {"", " --editable --clip=0,1,0,0.2 --depth-from-views",
           " --supersample 2 --downsample fit --quantize auto --depth-from-views --fit-around --fit-centres"}) {
         const std::string bake =
             test::toolPath("ibvr-bake") + " bake " + in.volume + " --tf " + in.tf + kArgs + variant;

@@ -83,11 +83,11 @@ TEST(CliShard, MergedPartsAreTheOneProcessBytesForEveryShardCount) {
 
 // (The default proxy is the sphere; --proxy iso keeps the wrapped isosurface's bakes covered.)
 TEST(CliShard, EditableClippedAndIsoBakesMergeToTheSameBytes) {
-    for (const std::string extra :
-         {" --editable --clip=0,1,0,0.2", " --proxy iso --no-depth", " --proxy iso --editable --clip=0,1,0,0.2",
-          " --shade --specular 0.5", " --supersample 2 --downsample fit --quantize auto",
-          " --supersample 2 --downsample fit --quantize auto --depth-from-views --fit-around",
-          " --supersample 2 --downsample fit --fit-centres --clip=0,1,0,0.2"}) {
+    for (const std::string extra : {" --editable --clip=0,1,0,0.2", " --editable --depth-from-views",
+                                    " --proxy iso --no-depth", " --proxy iso --editable --clip=0,1,0,0.2",
+                                    " --shade --specular 0.5", " --supersample 2 --downsample fit --quantize auto",
+                                    " --supersample 2 --downsample fit --quantize auto --depth-from-views --fit-around",
+                                    " --supersample 2 --downsample fit --fit-centres --clip=0,1,0,0.2"}) {
         const Baked b = prepare("shard_variants", extra);
         std::string err;
         ASSERT_EQ(run(b.base + " -o " + b.in.dir + "/one.olf", b.in.dir, &err), 0) << err;

@@ -187,7 +187,8 @@ TEST(CliBake, QuantizeAutoSaysWhatItChose) {
 
 // bake --depth-from-views: says how many texels took a new depth; with --shard each part says that
 // merge refines the depth planes, and merge says how many texels it moved: as many as the one
-// process did, for the same bytes. With --editable it is refused by its flag, and nothing is written.
+// process did, for the same bytes. An editable asset's recut refines its views again, for the bytes of
+// the bake with the same planes. With --no-depth it is refused by its flag, and nothing is written.
 TEST(CliBake, DepthFromViewsSaysWhatItMovedAlsoWhenMerged) {
     const Inputs in = makeInputs("bake_depth_from_views");
     const std::string base = "bake " + in.volume + " --tf " + in.tf + " --views rings:2:10 --size 24x16 --slices 4";
@@ -212,10 +213,21 @@ TEST(CliBake, DepthFromViewsSaysWhatItMovedAlsoWhenMerged) {
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(moved(r.err), one) << r.err;
     EXPECT_TRUE(test::readFileBytes(in.dir + "/m.olf") == test::readFileBytes(in.dir + "/a.olf"));
+    // Editable: recut refines the recomposed views as the bake does, for the bake's bytes.
+    const std::string clip = " --clip=0,1,0,0.2";
     r = bake(base + " --depth-from-views --editable -o " + in.dir + "/e.olf", in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = bake(base + " --depth-from-views --editable" + clip + " -o " + in.dir + "/e_clip.olf", in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = bake("recut " + in.dir + "/e.olf" + clip + " -o " + in.dir + "/recut.olf", in.dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.err.find("texels took a new depth"), std::string::npos) << r.err;
+    EXPECT_TRUE(test::readFileBytes(in.dir + "/recut.olf") == test::readFileBytes(in.dir + "/e_clip.olf"))
+        << "recut --clip P of a --depth-from-views --editable bake differs from that bake with --clip P";
+    r = bake(base + " --depth-from-views --no-depth -o " + in.dir + "/n.olf", in.dir);
     EXPECT_EQ(r.code, 1);
     EXPECT_EQ(r.err.rfind("ibvr-bake: --depth-from-views: needs", 0), 0u) << r.err;
-    EXPECT_FALSE(fs::exists(in.dir + "/e.olf"));
+    EXPECT_FALSE(fs::exists(in.dir + "/n.olf"));
 }
 
 // bake --fit-around: needs --downsample fit; refused by its flag otherwise (and with --clip), with

@@ -65,10 +65,8 @@ Status loadInputs(const BakeParams& p, BakeInputs* in) {
         return Status::paramError("colour_step",
                                   "colour_step: auto needs supersample 2 or more (it weighs each key view's "
                                   "rounding against its error to the finer render)");
-    if (p.depth_from_views && (!p.content_depth || p.editable))
-        return Status::paramError("depth_from_views",
-                                  "depth_from_views: needs the depth planes, and not with editable (recut composes "
-                                  "the key views again)");
+    if (p.depth_from_views && !p.content_depth)
+        return Status::paramError("depth_from_views", "depth_from_views: needs the depth planes");
     if (p.fit_around && (p.downsample != BakeParams::Downsample::Fit || !p.content_depth || !p.proxy.clip.empty()))
         return Status::paramError("fit_around",
                                   "fit_around: needs downsample fit and the depth planes, and not with clip planes "

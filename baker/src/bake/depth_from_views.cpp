@@ -174,6 +174,7 @@ uint64_t refineDepthFromViews(const std::vector<formats::Camera>& cameras, std::
     std::atomic<size_t> done{0};
     std::mutex progress_lock;
     detail::parallelFor(count, params.threads, [&](size_t v) {
+        if (params.cancel && params.cancel->load()) return;
         refined[v] = refineView(frames, *views, v, params, &changed[v]);
         const size_t d = done.fetch_add(1) + 1;
         if (params.progress) {

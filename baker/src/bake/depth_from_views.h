@@ -1,5 +1,6 @@
 // baker/src/bake/depth_from_views.h: the key views' depth planes refined by what their neighbours
-// show (bake --depth-from-views). Internal to the baker (bake.cpp, part.cpp; tests/baker/test_bake.cpp).
+// show (bake --depth-from-views). Internal to the baker (bake.cpp, part.cpp, recut.cpp;
+// tests/baker/test_bake.cpp).
 //
 // A key view's depth plane holds, per texel, the depth of the median of its ray's opacity. The
 // runtime finds each key view's texel for a novel ray through that plane, so where the planes of
@@ -16,6 +17,7 @@
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/status.h>
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -31,6 +33,9 @@ struct DepthFromViewsParams {
     double min_alpha = 0.05;  // fainter texels keep their depth
     unsigned threads = 0;     // 0: all cores; never changes the result
     std::function<void(uint64_t done, uint64_t total)> progress;  // views done
+    // Polled before each view; once it turns true the views left keep their depths (a caller that
+    // cancels throws the result away: recut).
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 // Refines the depth of every key view that has one, in place (views[i] seen by cameras[i], as an

@@ -1,8 +1,10 @@
 // baker/src/recut/recut.cpp: re-cutting an editable asset with new clip planes (recut.h). Everything the
 // bake did after the ray caster is redone with the bake's own functions (clipMesh, the PLY round
-// trip, rasteriseDepth, composeKeyView, packAsset) and the parameters recorded in the asset's META.
+// trip, rasteriseDepth, composeKeyView, packAsset, the depth pass of bake --depth-from-views) and the
+// parameters recorded in the asset's META.
 #include <ibvr/baker/recut.h>
 
+#include "../bake/depth_from_views.h"
 #include "../common/clock.h"
 #include "../common/metadata_json.h"
 
@@ -14,6 +16,7 @@
 #include <ibvr/formats/asset_reader.h>
 #include <ibvr/formats/asset_writer.h>
 #include <ibvr/formats/editable.h>
+#include <ibvr/formats/file_write.h>
 
 #include <nlohmann/json.hpp>
 
@@ -230,7 +233,11 @@ formats::Status recutAsset(const formats::AssetReader& reader, const std::string
 
     t = seconds();
     input.cameras.assign(reader.cameras().begin(), reader.cameras().end());
-    input.keyviews_metadata = source.dump();
+    json keyviews_source = source;
+    // Without depth planes there is nothing for the depth pass to refine: as bake --no-depth.
+    if (!params.content_depth && keyviews_source.contains("keyviews") && keyviews_source["keyviews"].is_object())
+        keyviews_source["keyviews"].erase("depth_from_views");
+    input.keyviews_metadata = keyviews_source.dump();
     rep.views = input.cameras.size();
     if (Status s = recomposeKeyViews(reader, name, params, source, &input); !s.ok()) return s;
     rep.seconds_keyviews = seconds() - t;
@@ -265,8 +272,9 @@ int recordedLevel(const formats::AssetData& a) {
 
 namespace {
 
-// Re-cuts `reader`'s asset and hands it to `store` (encode to bytes, or write a file), timing that
-// as the encode stage.
+// Re-cuts `reader`'s asset, encodes it as the bake does (with the depth pass where its metadata
+// asks for it, bake --depth-from-views: depth_from_views.h) and hands the bytes to `store` (keep
+// them, or write a file), timing the depth pass and the encoding as their stages.
 template <class Store>
 formats::Status recutAndStore(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
                               RecutReport* report, Store&& store) {
@@ -274,31 +282,59 @@ formats::Status recutAndStore(const formats::AssetReader& reader, const std::str
     RecutReport local;
     RecutReport& rep = report ? *report : local;
     if (formats::Status s = recutAsset(reader, name, params, &asset, &rep); !s.ok()) return s;
-    const double t = seconds();
+    double t = seconds();
+    const int level = recordedLevel(asset);
+    std::vector<formats::CompressedSection> sections;
+    if (formats::Status s = formats::compressAssetSections(asset, level, &sections); !s.ok())
+        return formats::Status::error(name + ": " + s.message);
+    asset = formats::AssetData{};
+    DepthFromViewsParams dp;
+    dp.threads = params.threads;
+    dp.cancel = params.cancel;
+    dp.progress = [&](uint64_t d, uint64_t n) {
+        if (params.progress) params.progress("depth", d, n);
+    };
+    DepthFromViewsOutcome refined;
+    if (formats::Status s = finishDepthFromViews(&sections, level, {}, name, dp, &refined); !s.ok()) return s;
+    if (params.cancel && params.cancel->load()) return formats::Status::error("re-cut cancelled");
+    rep.depth_texels_moved = refined.texels_moved;
+    rep.seconds_depth = refined.applied ? seconds() - t : 0.0;
+    t = seconds();
     if (params.progress) params.progress("encode", 0, 1);
-    if (formats::Status s = store(asset, recordedLevel(asset)); !s.ok()) return s;
+    std::vector<uint8_t> bytes;
+    if (formats::Status s = formats::layoutAsset(sections, &bytes); !s.ok())
+        return formats::Status::error(name + ": " + s.message);
+    sections.clear();
+    if (formats::Status s = store(std::move(bytes)); !s.ok()) return s;
     if (params.progress) params.progress("encode", 1, 1);
     rep.seconds_encode = seconds() - t;
-    rep.seconds_total += rep.seconds_encode;
+    rep.seconds_total += rep.seconds_depth + rep.seconds_encode;
     return formats::Status::success();
 }
 
 }  // namespace
 
+formats::Status recutAssetEncoded(const formats::AssetReader& reader, const std::string& name,
+                                  const RecutParams& params, std::vector<uint8_t>* out, RecutReport* report) {
+    return recutAndStore(reader, name, params, report, [&](std::vector<uint8_t> bytes) {
+        *out = std::move(bytes);
+        return formats::Status::success();
+    });
+}
+
 formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::string& name, const RecutParams& params,
                                 std::vector<uint8_t>* out, RecutReport* report) {
     formats::AssetReader reader;
     if (formats::Status s = reader.openMemory(data, size, name); !s.ok()) return s;
-    return recutAndStore(reader, name, params, report,
-                         [&](const formats::AssetData& a, int level) { return formats::encodeAsset(a, out, level); });
+    return recutAssetEncoded(reader, name, params, out, report);
 }
 
 formats::Status recutAssetFile(const std::string& in_path, const std::string& out_path, const RecutParams& params,
                                RecutReport* report) {
     formats::AssetReader reader;
     if (formats::Status s = reader.openFile(in_path); !s.ok()) return s;
-    return recutAndStore(reader, in_path, params, report, [&](const formats::AssetData& a, int level) {
-        return formats::writeAsset(out_path, a, level);
+    return recutAndStore(reader, in_path, params, report, [&](std::vector<uint8_t> bytes) {
+        return formats::writeFileAtomic(out_path, bytes.data(), bytes.size());
     });
 }
 

@@ -69,7 +69,8 @@ struct BakeParams {
     // The depth planes refined by the neighbouring key views once all are composed
     // (baker/src/bake/depth_from_views.h): by bakeAsset before it writes, or for a shard or a job
     // that balances its views at run time, by the merge (mergeParts), from the same stored views, so
-    // the bytes are the same. Not with editable (recut composes the key views again).
+    // the bytes are the same. An editable asset records it, and recut refines its recomposed views
+    // the same way (recut.h).
     bool depth_from_views = false;
     unsigned threads = 0;
     // Which views this process renders (part.h); {0, 1}: all, i.e. the whole asset (bakeAsset).

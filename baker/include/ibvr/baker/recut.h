@@ -37,8 +37,8 @@ struct RecutParams {
     bool content_depth = true;
     int zstd_level = 0;    // 0: the level recorded in the asset's metadata (same bytes as the bake)
     unsigned threads = 0;  // 0: all cores; never changes the bytes
-    // (stage, done, total) for "proxy", "keyviews", "bsp", "visibility", "encode"; called from the
-    // calling thread or, serialised, from workers.
+    // (stage, done, total) for "proxy", "keyviews", "bsp", "visibility", "depth" (an asset baked
+    // with --depth-from-views), "encode"; called from the calling thread or, serialised, from workers.
     std::function<void(const char*, uint64_t, uint64_t)> progress;
     // Polled between views and stages; when it turns true the re-cut stops with "re-cut cancelled".
     const std::atomic<bool>* cancel = nullptr;
@@ -48,6 +48,9 @@ struct RecutReport {
     size_t views = 0;
     size_t proxy_triangles = 0;  // after clipping, before BSP splitting
     double seconds_proxy = 0, seconds_keyviews = 0, seconds_pack = 0, seconds_encode = 0;
+    // An asset baked with --depth-from-views: its depth planes are refined again, as the bake did.
+    double seconds_depth = 0;
+    uint64_t depth_texels_moved = 0;
     double seconds_total = 0;
 };
 
@@ -56,11 +59,15 @@ struct RecutReport {
 std::string recutUnavailableReason(const formats::AssetReader& reader);
 
 // Re-cuts an open asset into `out` (ready for writeAsset / encodeAsset). `name` (the asset's file)
-// prefixes messages.
+// prefixes messages. The depth planes of an asset baked with --depth-from-views come out as
+// composed, not refined: recutAssetBytes and recutAssetFile also run that pass, as the bake does.
 formats::Status recutAsset(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
                            formats::AssetData* out, RecutReport* report);
-// Same from asset bytes to asset bytes (what a viewer hands to ibvr_asset_open_memory). `name` is
-// used in messages.
+// Re-cuts an open asset into the bytes of the asset (the depth pass included) that a viewer hands to
+// ibvr_asset_open_memory.
+formats::Status recutAssetEncoded(const formats::AssetReader& reader, const std::string& name,
+                                  const RecutParams& params, std::vector<uint8_t>* out, RecutReport* report);
+// Same from asset bytes to asset bytes. `name` is used in messages.
 formats::Status recutAssetBytes(const uint8_t* data, size_t size, const std::string& name, const RecutParams& params,
                                 std::vector<uint8_t>* out, RecutReport* report);
 // File to file; the output is written atomically (nothing half-written on failure or cancel).
