@@ -34,7 +34,26 @@ struct BakeOptions {
     unsigned threads = 0;
     bool editable = false, resume = false, no_depth = false, depth_from_views = false, fit_around = false,
          fit_centres = false;
+    // --fitted, and which of the options it sets were given (those keep their value).
+    bool fitted = false, supersample_given = false, downsample_given = false, quantize_given = false;
 };
+
+// --fitted: the fitted bake of docs/cli.md in one flag, as --supersample 2 --downsample fit --quantize
+// auto --depth-from-views --fit-centres; an option of those given as well keeps its value, and the
+// parts a given option rules out are left off (--downsample box: no fit of the centres; --no-depth:
+// no depth pass). Empty, or the message for the user.
+std::string applyFitted(BakeOptions* o) {
+    if (!o->fitted) return "";
+    if (o->editable)
+        return "--fitted: not with --editable (the fitted bake renders finer than the key views, and an editable "
+               "asset stores its slices at their size)";
+    if (!o->supersample_given) o->supersample = 2;
+    if (!o->downsample_given) o->downsample = "fit";
+    if (!o->quantize_given && o->supersample >= 2) o->pack.colour_step = baker::kColourStepAuto;
+    if (!o->no_depth) o->depth_from_views = true;
+    if (o->downsample == "fit") o->fit_centres = true;
+    return "";
+}
 
 int runBake(const BakeOptions& o) {
     const double t0 = nowSeconds();
@@ -189,8 +208,19 @@ IBVR_BAKE_COMMAND(
                        "K/N: bake only the part shard K of N owns (views v with v % N == K) and write it as a "
                        "part to -o; `ibvr-bake merge` of all N parts gives this bake's exact bytes");
         addPackOptions(sub, &o->pack);
+        sub.add_flag("--fitted", o->fitted,
+                     "the fitted bake in one flag: --supersample 2 --downsample fit --quantize auto "
+                     "--depth-from-views --fit-centres (sharper novel views at about the default's bytes, a bake "
+                     "about 6 times as long; any of those given as well keeps its value; not with --editable; "
+                     "docs/cli.md)");
         addOutputOption(sub, &o->out, "output asset (.olf), or the part with --shard");
-        return [o] { return runBake(*o); };
+        return [o, &sub] {
+            o->supersample_given = sub.get_option("--supersample")->count() > 0;
+            o->downsample_given = sub.get_option("--downsample")->count() > 0;
+            o->quantize_given = sub.get_option("--quantize")->count() > 0;
+            if (const std::string e = applyFitted(o.get()); !e.empty()) return fail(e);
+            return runBake(*o);
+        };
     });
 
 }  // namespace

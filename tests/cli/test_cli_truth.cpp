@@ -255,6 +255,35 @@ TEST(CliBake, FitCentresIsRefusedByItsFlagWithoutTheFit) {
     }
 }
 
+// bake --fitted: the bytes of the five options it stands for; an option of those given as well
+// keeps its value (--quantize 2, --downsample box), --no-depth leaves the depth pass off, and
+// --editable is refused by the flag, with nothing written.
+TEST(CliBake, FittedIsTheFittedBakeInOneFlag) {
+    const Inputs in = makeInputs("bake_fitted");
+    const std::string base = "bake " + in.volume + " --tf " + in.tf + " --views rings:1:30 --size 24x16 --slices 4";
+    const std::string spelled = " --supersample 2 --downsample fit --quantize auto --depth-from-views --fit-centres";
+    const auto same = [&](const std::string& fitted, const std::string& spelt, const char* what) {
+        Result r = bake(base + fitted + " -o " + in.dir + "/a.olf", in.dir);
+        ASSERT_EQ(r.code, 0) << r.err;
+        r = bake(base + spelt + " -o " + in.dir + "/b.olf", in.dir);
+        ASSERT_EQ(r.code, 0) << r.err;
+        EXPECT_TRUE(test::readFileBytes(in.dir + "/a.olf") == test::readFileBytes(in.dir + "/b.olf")) << what;
+    };
+    same(" --fitted", spelled, "--fitted");
+    ASSERT_EQ(bake(base + " -o " + in.dir + "/default.olf", in.dir).code, 0);
+    EXPECT_FALSE(test::readFileBytes(in.dir + "/a.olf") == test::readFileBytes(in.dir + "/default.olf"))
+        << "--fitted is not the default bake";
+    same(" --fitted --quantize 2", " --supersample 2 --downsample fit --quantize 2 --depth-from-views --fit-centres",
+         "--fitted --quantize 2");
+    same(" --fitted --downsample box", " --supersample 2 --quantize auto --depth-from-views", "--downsample box");
+    same(" --fitted --no-depth", " --supersample 2 --downsample fit --quantize auto --fit-centres --no-depth",
+         "--no-depth");
+    const Result r = bake(base + " --fitted --editable -o " + in.dir + "/e.olf", in.dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.err.rfind("ibvr-bake: --fitted: not with --editable", 0), 0u) << r.err;
+    EXPECT_FALSE(fs::exists(in.dir + "/e.olf"));
+}
+
 TEST(CliTruth, BadInputIsOneLineAndWritesNothing) {
     const Inputs in = makeInputs("truth_errors");
     const std::string out = in.dir + "/never.png";

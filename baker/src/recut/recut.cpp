@@ -274,7 +274,8 @@ namespace {
 
 // Re-cuts `reader`'s asset, encodes it as the bake does (with the depth pass where its metadata
 // asks for it, bake --depth-from-views: depth_from_views.h) and hands the bytes to `store` (keep
-// them, or write a file), timing the depth pass and the encoding as their stages.
+// them, or write a file), timing the depth pass (the views it changed compressed again included)
+// and the encoding (compression, layout, store) as their stages.
 template <class Store>
 formats::Status recutAndStore(const formats::AssetReader& reader, const std::string& name, const RecutParams& params,
                               RecutReport* report, Store&& store) {
@@ -283,11 +284,14 @@ formats::Status recutAndStore(const formats::AssetReader& reader, const std::str
     RecutReport& rep = report ? *report : local;
     if (formats::Status s = recutAsset(reader, name, params, &asset, &rep); !s.ok()) return s;
     double t = seconds();
+    if (params.progress) params.progress("encode", 0, 1);
     const int level = recordedLevel(asset);
     std::vector<formats::CompressedSection> sections;
     if (formats::Status s = formats::compressAssetSections(asset, level, &sections); !s.ok())
         return formats::Status::error(name + ": " + s.message);
     asset = formats::AssetData{};
+    rep.seconds_encode = seconds() - t;
+    t = seconds();
     DepthFromViewsParams dp;
     dp.threads = params.threads;
     dp.cancel = params.cancel;
@@ -300,14 +304,13 @@ formats::Status recutAndStore(const formats::AssetReader& reader, const std::str
     rep.depth_texels_moved = refined.texels_moved;
     rep.seconds_depth = refined.applied ? seconds() - t : 0.0;
     t = seconds();
-    if (params.progress) params.progress("encode", 0, 1);
     std::vector<uint8_t> bytes;
     if (formats::Status s = formats::layoutAsset(sections, &bytes); !s.ok())
         return formats::Status::error(name + ": " + s.message);
     sections.clear();
     if (formats::Status s = store(std::move(bytes)); !s.ok()) return s;
     if (params.progress) params.progress("encode", 1, 1);
-    rep.seconds_encode = seconds() - t;
+    rep.seconds_encode += seconds() - t;
     rep.seconds_total += rep.seconds_depth + rep.seconds_encode;
     return formats::Status::success();
 }
