@@ -228,30 +228,29 @@ Status renderView(const BakeParams& p, const BakeInputs& in, RayCaster& caster, 
     return Status::success();
 }
 
-// With fit_centres: the key view of a rendered view's slices at the stored size (what a bake without
-// supersampling stores), from `camera` (the view's at that size).
-Status composeAtStoredSize(const formats::Camera& camera, const Mesh& proxy, const RenderedView& r, ImageRGBA* out) {
+// The key view of `slices` and `fronts` (rendered from `camera` at `depths`) at the proxy's depth,
+// and its content depth where `content_depth` is given.
+Status composeSlices(const formats::Camera& camera, const Mesh& proxy, const std::vector<double>& depths,
+                     const std::vector<ImageRGBA>& slices, const std::vector<ImageRGBA>& fronts, ImageRGBA* out,
+                     std::vector<float>* content_depth) {
     DepthBuffer depth;
     rasteriseDepth(camera, proxy, &depth);
     std::vector<const ImageRGBA*> ptrs;  // the slices, then the front slices
-    for (const auto& s : r.centre_slices) ptrs.push_back(&s);
-    for (const auto& f : r.centre_fronts) ptrs.push_back(&f);
-    return composeKeyView(depth, proxy, r.depths, ptrs, KeyViewParams{}, out, nullptr);
+    for (const auto& s : slices) ptrs.push_back(&s);
+    for (const auto& f : fronts) ptrs.push_back(&f);
+    return composeKeyView(depth, proxy, depths, ptrs, KeyViewParams{}, out, content_depth);
 }
 
 // The key view of a rendered view at the proxy's depth.
 Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView& r, PackInput* input,
                    ViewTotals* totals) {
     const double b = seconds();
-    DepthBuffer depth;
     ImageRGBA key;
     std::vector<float> content_depth;
-    rasteriseDepth(in.render_cameras[r.view], input->proxy, &depth);
-    std::vector<const ImageRGBA*> ptrs;  // the slices, then the front slices
-    for (const auto& s : r.slices) ptrs.push_back(&s);
-    for (const auto& f : r.fronts) ptrs.push_back(&f);
     std::vector<float>* want_depth = p.content_depth ? &content_depth : nullptr;
-    if (Status s = composeKeyView(depth, input->proxy, r.depths, ptrs, KeyViewParams{}, &key, want_depth); !s.ok())
+    if (Status s =
+            composeSlices(in.render_cameras[r.view], input->proxy, r.depths, r.slices, r.fronts, &key, want_depth);
+        !s.ok())
         return s;
     const bool fit = p.downsample == BakeParams::Downsample::Fit;
     const bool choose_step = p.pack.colour_step == kColourStepAuto;
@@ -262,7 +261,11 @@ Status composeView(const BakeParams& p, const BakeInputs& in, const RenderedView
         KeyRefit extra;
         ImageRGBA centres;
         if (p.fit_centres) {
-            if (Status s = composeAtStoredSize(in.cameras[r.view], input->proxy, r, &centres); !s.ok()) return s;
+            // The key view a bake without supersampling stores, from the slices at the stored size.
+            if (Status s = composeSlices(in.cameras[r.view], input->proxy, r.depths, r.centre_slices, r.centre_fronts,
+                                         &centres, nullptr);
+                !s.ok())
+                return s;
             extra.centres = &centres;
         }
         std::vector<formats::Camera> around;
