@@ -2,7 +2,8 @@
 # bench/quality_runtime.sh: image quality of the opacity light field at novel views (issue 5, "Quality").
 #
 # usage: bench/quality_runtime.sh [-dir OUT] [-bake PATH] [-render PATH] [-data DIR]
-#          [-volumes "ct_head ct_tooth ct_chest"] (also mri_head) [-spacings "4 8"] [-size 256] [-key-size K] [-slices 20] [-novel 12]
+#          [-volumes "ct_head ct_tooth ct_chest"] (also mri_head, and angio, bonsai, neghip, isabel: the
+#          shared volumes nothing was tuned on) [-spacings "4 8"] [-size 256] [-key-size K] [-slices 20] [-novel 12]
 #          [-proxies "iso sphere clip"] [-proxy-case ct_head:4] [-tf "TF | NAME:TF ..."]
 #          [-supersample S] [-filter linear|cubic] [-bake-args "ARGS"] [-render-args "ARGS"] [-keep]
 #          [-cameras midway|edge|random]
@@ -41,8 +42,8 @@
 # BOTH bake and truth: the half y >= 0 is kept). The main sweep's rows are "sphere", the bake's
 # default proxy since 2026-12-24 (passed as --proxy sphere, so a row means the same whatever the
 # default).
-# TF: ct-bone for the CT volumes, generic for ct_tooth and mri_head (what the bake picks for them:
-# their uint8 ranges are not Hounsfield units).
+# TF: ct-bone for ct_head and ct_chest, generic for the others (what the bake picks for them:
+# their uint8 and float ranges are not Hounsfield units).
 # -tf overrides it: a bare TF (a built-in preset or a file) for every volume, NAME:TF for one, e.g.
 # -tf "ct_head:ct-skin ct_chest:ct-skin". The TF and the slice count of each row are the table's
 # last two columns.
@@ -108,6 +109,10 @@ volume_of() {
     ct_tooth) echo "$DATA/volumes/ct_tooth_103x94x161_uint8.nrrd";;
     ct_chest) echo "$DATA/volumes/ct_chest_lidc2_256x256x133_uint8.nrrd";;
     mri_head) echo "$DATA/volumes/mri_head_headmrvolume_48x62x42_uint8.nrrd";;
+    angio) echo "$DATA/volumes/angio_aneurism_256x256x256_uint8.nrrd";;
+    bonsai) echo "$DATA/volumes/ct_bonsai_256x256x256_uint8.nrrd";;
+    neghip) echo "$DATA/volumes/sim_neghip_64x64x64_uint8.nrrd";;
+    isabel) echo "$DATA/volumes/sim_isabel_velmag_t30_125x125x25_float32.nrrd";;
     *) return 1;;
   esac
 }
@@ -121,7 +126,7 @@ tf_of() {  # NAME: the -tf entry for NAME, else a bare -tf entry, else the defau
     esac
   done
   [ -n "$tf" ] && { echo "$tf"; return; }
-  case "$1" in ct_tooth|mri_head) echo generic;; *) echo ct-bone;; esac
+  case "$1" in ct_head|ct_chest) echo ct-bone;; *) echo generic;; esac
 }
 
 # Novel cameras midway between the key views of a rings:R:S asset (see the header).

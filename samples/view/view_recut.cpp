@@ -51,7 +51,10 @@ void runRecut(RecutJob* j, const formats::AssetReader* source, const std::string
         j->total = std::max<uint64_t>(n, 1);
     };
     std::vector<uint8_t> bytes;
-    Status s = baker::recutAssetEncoded(*source, name, p, &bytes, nullptr);
+    baker::RecutReport report;
+    Status s = baker::recutAssetEncoded(*source, name, p, &bytes, &report);
+    j->depth_refined = report.seconds_depth > 0;
+    j->depth_texels_moved = report.depth_texels_moved;
     j->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     j->status = s;
     j->result = std::move(bytes);
@@ -86,6 +89,11 @@ void adoptAsset(Viewer& v, ibvr_asset* asset, const RecutJob& job) {
     v.planes = job.planes;
     v.last_recut_seconds = job.seconds;
     std::fprintf(stderr, "ibvr-view: re-cut: %.1f s, clip planes: %s\n", job.seconds, planesText(v.planes).c_str());
+    if (job.depth_refined)
+        std::fprintf(stderr,
+                     "ibvr-view: re-cut: depth planes refined by the neighbouring views (as baked): %llu texels took "
+                     "a new depth\n",
+                     (unsigned long long)job.depth_texels_moved);
 }
 
 }  // namespace

@@ -114,3 +114,44 @@ TEST(ViewerRecut, ScreenshotAfterClipMatchesRenderOfRecut) {
     EXPECT_LT(psnrRgb(dir + "/whole.png", dir + "/view.png"), 35.0);
     EXPECT_NE(ibvr::test::readFileBytes(err).find("re-cut:"), std::string::npos);
 }
+
+// The viewer's re-cut of an asset baked --depth-from-views refines the depth planes again, as
+// `ibvr-bake recut` does: the same texels take a new depth, and the screenshot shows what
+// ibvr-render shows for the CLI's re-cut.
+TEST(ViewerRecut, DepthFromViewsIsRefinedAsTheCliRecutDoes) {
+    if (!fs::exists(toolPath("ibvr-view")) || !fs::exists(toolPath("ibvr-render")) ||
+        !fs::exists(toolPath("ibvr-bake")) || run("command -v xvfb-run") != 0)
+        GTEST_SKIP() << "needs ibvr-view, ibvr-render, ibvr-bake and xvfb-run";
+    const Assets& a = assets();
+    ASSERT_TRUE(a.ok);
+    const std::string dir = ibvr::test::makeTempDir("viewer_recut_dfv");
+    const std::string editable = dir + "/dfv.olf";
+    ASSERT_EQ(
+        run(toolPath("ibvr-bake") + " bake " + a.volume + kBake + " --editable --depth-from-views -o " + editable), 0);
+    const std::string cli_err = dir + "/recut_err.txt";
+    ASSERT_EQ(run(toolPath("ibvr-bake") + " recut " + editable + kClip + " -o " + dir + "/recut.olf", cli_err), 0);
+    // "... (as baked): N texels took a new depth" from both.
+    const auto moved = [](const std::string& text) {
+        const std::string key = "(as baked): ";
+        const size_t at = text.find(key);
+        if (at == std::string::npos) return std::string();
+        const size_t end = text.find(" texels", at);
+        return end == std::string::npos ? std::string() : text.substr(at + key.size(), end - at - key.size());
+    };
+    const std::string cli_moved = moved(ibvr::test::readFileBytes(cli_err));
+    ASSERT_FALSE(cli_moved.empty()) << ibvr::test::readFileBytes(cli_err);
+    EXPECT_NE(cli_moved, "0");
+    const std::string cam = " --eye 300,-600,250 --at 0,0,0 --up 0,0,1 --fov 30 --size 160x120";
+    ASSERT_EQ(
+        run(toolPath("ibvr-render") + " " + dir + "/recut.olf" + cam + " --over 0.2,0.3,0.4 -o " + dir + "/render.png"),
+        0);
+    const std::string err = dir + "/view_err.txt";
+    ASSERT_EQ(run("xvfb-run -a -s '-screen 0 640x480x24' " + toolPath("ibvr-view") + " " + editable + cam + kClip +
+                      " --background 0.2,0.3,0.4 --screenshot " + dir + "/view.png",
+                  err),
+              0)
+        << ibvr::test::readFileBytes(err);
+    const std::string view_text = ibvr::test::readFileBytes(err);
+    EXPECT_EQ(moved(view_text), cli_moved) << view_text;
+    EXPECT_GE(psnrRgb(dir + "/render.png", dir + "/view.png"), 40.0);
+}
