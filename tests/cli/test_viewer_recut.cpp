@@ -45,6 +45,12 @@ const Assets& assets() {
     return a;
 }
 
+// What the viewer tests run: the three tools and an X server for the window.
+bool viewerToolsBuilt() {
+    return fs::exists(toolPath("ibvr-view")) && fs::exists(toolPath("ibvr-render")) &&
+           fs::exists(toolPath("ibvr-bake")) && run("command -v xvfb-run") == 0;
+}
+
 }  // namespace
 
 TEST(RecutCli, RecutGivesTheBytesOfBakeClip) {
@@ -90,9 +96,7 @@ TEST(RecutCli, NonEditableAssetFailsWithOneLine) {
 }
 
 TEST(ViewerRecut, ScreenshotAfterClipMatchesRenderOfRecut) {
-    if (!fs::exists(toolPath("ibvr-view")) || !fs::exists(toolPath("ibvr-render")) ||
-        !fs::exists(toolPath("ibvr-bake")) || run("command -v xvfb-run") != 0)
-        GTEST_SKIP() << "needs ibvr-view, ibvr-render, ibvr-bake and xvfb-run";
+    if (!viewerToolsBuilt()) GTEST_SKIP() << "needs ibvr-view, ibvr-render, ibvr-bake and xvfb-run";
     const Assets& a = assets();
     ASSERT_TRUE(a.ok);
     const std::string dir = ibvr::test::makeTempDir("viewer_recut_shot");
@@ -119,9 +123,7 @@ TEST(ViewerRecut, ScreenshotAfterClipMatchesRenderOfRecut) {
 // `ibvr-bake recut` does: the same texels take a new depth, and the screenshot shows what
 // ibvr-render shows for the CLI's re-cut.
 TEST(ViewerRecut, DepthFromViewsIsRefinedAsTheCliRecutDoes) {
-    if (!fs::exists(toolPath("ibvr-view")) || !fs::exists(toolPath("ibvr-render")) ||
-        !fs::exists(toolPath("ibvr-bake")) || run("command -v xvfb-run") != 0)
-        GTEST_SKIP() << "needs ibvr-view, ibvr-render, ibvr-bake and xvfb-run";
+    if (!viewerToolsBuilt()) GTEST_SKIP() << "needs ibvr-view, ibvr-render, ibvr-bake and xvfb-run";
     const Assets& a = assets();
     ASSERT_TRUE(a.ok);
     const std::string dir = ibvr::test::makeTempDir("viewer_recut_dfv");
