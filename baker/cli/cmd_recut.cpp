@@ -43,10 +43,8 @@ int runRecut(const RecutOptions& o) {
                  "depth %.2fs, encode+write %.2fs, total %.2fs -> %s (%.2f MB)\n",
                  r.views, p.clip.size(), r.proxy_triangles, r.seconds_proxy, r.seconds_keyviews, r.seconds_pack,
                  r.seconds_depth, r.seconds_encode, r.seconds_total, o.out.c_str(), mb);
-    if (r.seconds_depth > 0)
-        std::fprintf(stderr,
-                     "  depth planes refined by the neighbouring views (as baked): %llu texels took a new depth\n",
-                     (unsigned long long)r.depth_texels_moved);
+    if (const std::string depth = baker::recutDepthSummary(r); !depth.empty())
+        std::fprintf(stderr, "  %s\n", depth.c_str());
     return 0;
 }
 

@@ -53,8 +53,7 @@ void runRecut(RecutJob* j, const formats::AssetReader* source, const std::string
     std::vector<uint8_t> bytes;
     baker::RecutReport report;
     Status s = baker::recutAssetEncoded(*source, name, p, &bytes, &report);
-    j->depth_refined = report.seconds_depth > 0;
-    j->depth_texels_moved = report.depth_texels_moved;
+    j->depth_summary = baker::recutDepthSummary(report);
     j->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     j->status = s;
     j->result = std::move(bytes);
@@ -89,11 +88,7 @@ void adoptAsset(Viewer& v, ibvr_asset* asset, const RecutJob& job) {
     v.planes = job.planes;
     v.last_recut_seconds = job.seconds;
     std::fprintf(stderr, "ibvr-view: re-cut: %.1f s, clip planes: %s\n", job.seconds, planesText(v.planes).c_str());
-    if (job.depth_refined)
-        std::fprintf(stderr,
-                     "ibvr-view: re-cut: depth planes refined by the neighbouring views (as baked): %llu texels took "
-                     "a new depth\n",
-                     (unsigned long long)job.depth_texels_moved);
+    if (!job.depth_summary.empty()) std::fprintf(stderr, "ibvr-view: re-cut: %s\n", job.depth_summary.c_str());
 }
 
 }  // namespace

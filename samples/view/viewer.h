@@ -46,10 +46,9 @@ struct RecutJob {
     std::vector<uint8_t> result;  // asset bytes (display-only: no ray slices)
     formats::Status status;
     double seconds = 0;
-    // An asset baked with --depth-from-views: the re-cut refines its depth planes again (0: it
-    // was not).
-    uint64_t depth_texels_moved = 0;
-    bool depth_refined = false;
+    // An asset baked with --depth-from-views: what the re-cut's depth pass did (recutDepthSummary;
+    // empty: there was none).
+    std::string depth_summary;
 };
 
 // The clip-plane panel: the normal by two angles (or an axis preset), the offset from the centre

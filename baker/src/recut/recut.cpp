@@ -317,6 +317,12 @@ formats::Status recutAndStore(const formats::AssetReader& reader, const std::str
 
 }  // namespace
 
+std::string recutDepthSummary(const RecutReport& report) {
+    if (!(report.seconds_depth > 0)) return "";
+    return "depth planes refined by the neighbouring views (as baked): " + std::to_string(report.depth_texels_moved) +
+           " texels took a new depth";
+}
+
 formats::Status recutAssetEncoded(const formats::AssetReader& reader, const std::string& name,
                                   const RecutParams& params, std::vector<uint8_t>* out, RecutReport* report) {
     return recutAndStore(reader, name, params, report, [&](std::vector<uint8_t> bytes) {

@@ -54,6 +54,10 @@ struct RecutReport {
     double seconds_total = 0;
 };
 
+// The line that says what the depth pass of a re-cut did ("depth planes refined ... N texels took a
+// new depth"), for `ibvr-bake recut` and the viewer; empty when the pass did not run.
+std::string recutDepthSummary(const RecutReport& report);
+
 // Why `reader`'s asset cannot be re-cut ("" when it can): no ray slices, or no outer proxy (baked
 // before editable assets stored it).
 std::string recutUnavailableReason(const formats::AssetReader& reader);
