@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # bench/bake_ab.sh OLD_IBVR_BAKE NEW_IBVR_BAKE [REPS]: two builds of ibvr-bake on the same bakes in
 # the same run, in turn (old, new, old, new ...), at the seed paper's head configuration (rings:6:4,
-# 20 slices, 256²): the CT head with the defaults and with fitted key views, the CT chest with the
+# 20 slices, 256²): the CT head with the defaults and with `--fitted`, the CT chest with the
 # defaults. Prints each bake's wall time and peak RSS (/usr/bin/time) and its slices / keyviews
 # stages, and checks that the two builds wrote the same bytes (cmp). Take it on a quiet machine.
 # Needs IBVR_DATA (default /work/shared/data). docs/benchmarks.md ("Composing while the next view
@@ -25,7 +25,7 @@ one() {  # one LABEL BIN VOLUME ARGS...
   echo "$label wall=${wall}s rss=$((rss / 1024))MB $(grep -E '^  (slices|keyviews) ' "$OUT/$label.log" |
     awk '{printf "%s=%s ", $1, $2}')"
 }
-for c in "head:$HEAD:" "chest:$CHEST:" "head_fit:$HEAD:--supersample 2 --downsample fit --quantize auto"; do
+for c in "head:$HEAD:" "chest:$CHEST:" "head_fit:$HEAD:--fitted"; do
   IFS=: read -r name vol args <<<"$c"
   for rep in $(seq "$REPS"); do
     # shellcheck disable=SC2086  # args: several words on purpose

@@ -130,6 +130,23 @@ void BM_Slices8(benchmark::State& state) {
 }
 BENCHMARK(BM_Slices8)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// What a bake renders per view: 20 slices and their front slices (the seed paper's count).
+void BM_Slices20Fronts(benchmark::State& state) {
+    auto rc = caster(unsigned(state.range(0)));
+    const formats::Camera cam = peerCamera();
+    const std::vector<double> depths = baker::evenSliceDepths(phantom().info(), cam, 20);
+    std::vector<formats::ImageRGBA> out, fronts;  // reused view after view, as the bake does
+    uint64_t samples = 0;
+    for (auto _ : state) {
+        baker::RenderStats stats;
+        if (!rc->renderSlices(cam, depths, &out, &stats, &fronts).ok()) std::abort();
+        samples += stats.samples;
+        benchmark::DoNotOptimize(out.data());
+    }
+    state.SetItemsProcessed(int64_t(samples));
+}
+BENCHMARK(BM_Slices20Fronts)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // The speed case of bench/speed_truth.sh: 256^3 bonsai (IBVR_DATA), its TF (bench/peer_cases.py
 // bonsai), view from (0.3, -1, 0.4) fitting the bounding sphere into fov 30, step 0.5. `shade`: the
 // same with --shade (VTK's terms), for the cost of shading per sample.

@@ -430,7 +430,7 @@ Status encodeRows(const std::string& name, const std::vector<uint8_t>& pixels, u
 inline uint32_t quantize(float v, uint32_t max) {
     if (!(v > 0.0f)) return 0;
     if (v >= 1.0f) return max;
-    return uint32_t(std::floor(double(v) * max + 0.5));
+    return uint32_t(double(v) * max + 0.5);  // floor: the value is positive (a call without SSE4.1)
 }
 
 Status checkImage(const std::string& name, const ImageRGBA& image) {

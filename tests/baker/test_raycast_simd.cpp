@@ -229,6 +229,52 @@ TEST(RaycastSimd, SamplesLieOnTheRayInTheRightBrick) {
     EXPECT_GT(checked, 10000);
 }
 
+// compositeRunCut against compositeRun of each segment's part: random cuts (empty segments
+// among them) through random stretches, each segment's accumulator bit for bit, where each stops.
+template <typename T>
+void compareCutRuns(int64_t target, std::mt19937& rng, int cases) {
+    for (int k = 0; k < cases; ++k) {
+        const int size = 64 + int(rng() % 200);
+        const std::vector<float> table = randomTable(rng, size);
+        const std::vector<float> lerp = lerpTable(table, size);
+        const float range = sizeof(T) == 2 ? 4000.0f : sizeof(T) == 1 ? 255.0f : float(size) * 1.1f;
+        const Bricks<T> bricks = randomBricks<T>(rng, range);
+        const float scale = sizeof(T) <= 2 ? float(size) * 1.05f / range : 1.0f;
+        const float eps = k % 3 == 0 ? 0.0f : k % 3 == 1 ? 1e-4f : 0.3f;
+        const detail::RunParams p = randomRay(rng, bricks, scale, lerp, size, eps);
+        const int64_t j = int64_t(rng() % 300);
+        const int n = 1 + int(rng() % 300);
+        // Cuts: the first at or before j, then random steps (0 = an empty segment), past j + n.
+        std::vector<int64_t> cuts = {j - int64_t(rng() % 3)};
+        while (cuts.back() < j + n) cuts.push_back(cuts.back() + int64_t(rng() % 5 == 0 ? 0 : rng() % 40));
+        const size_t segments = cuts.size() - 1;
+        std::vector<detail::Accum> want(segments), got(segments);
+        for (size_t s = 0; s < segments; ++s)
+            want[s] = got[s] = detail::Accum{{0.01f * float(s % 3), 0.0f, 0.02f}, 1.0f - 0.05f * float(s % 4)};
+        // Expected: each segment's part on its own, up to the first that turns opaque.
+        int want_n = 0;
+        size_t want_cur = 0;
+        while (cuts[want_cur + 1] <= j) ++want_cur;
+        for (int64_t at = j; at < j + n;) {
+            while (cuts[want_cur + 1] <= at) ++want_cur;
+            const int64_t end = std::min<int64_t>(j + n, cuts[want_cur + 1]);
+            float acc[4] = {want[want_cur].c[0], want[want_cur].c[1], want[want_cur].c[2], want[want_cur].t};
+            want_n += scalarRun(bricks, p, table, at, int(end - at), acc);
+            want[want_cur] = detail::Accum{{acc[0], acc[1], acc[2]}, acc[3]};
+            if (acc[3] < eps) break;
+            at = end;
+        }
+        size_t cur = 0;
+        const int got_n = detail::compositeRunCut(p, bricks.storage.data(), j, n, cuts.data(), &cur, got.data());
+        ASSERT_EQ(got_n, want_n) << hwy::TargetName(target) << " case " << k;
+        ASSERT_EQ(cur, want_cur) << hwy::TargetName(target) << " case " << k;
+        for (size_t s = 0; s < segments; ++s)
+            ASSERT_EQ(0, std::memcmp(&got[s], &want[s], sizeof(detail::Accum)))
+                << hwy::TargetName(target) << " case " << k << " segment " << s << ": " << got[s].t << " vs "
+                << want[s].t;
+    }
+}
+
 TEST(RaycastSimd, EveryTargetCompositesBitForBitAsTheScalarKernel) {
     const std::vector<int64_t> all = targets();
     ASSERT_FALSE(all.empty());
@@ -245,6 +291,9 @@ TEST(RaycastSimd, EveryTargetCompositesBitForBitAsTheScalarKernel) {
         compareRuns<uint8_t>(t, rng, 400);
         compareRuns<uint16_t>(t, rng, 400);
         compareRuns<float>(t, rng, 400);
+        compareCutRuns<uint8_t>(t, rng, 300);
+        compareCutRuns<uint16_t>(t, rng, 300);
+        compareCutRuns<float>(t, rng, 300);
     }
 }
 

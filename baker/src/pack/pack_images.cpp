@@ -17,7 +17,7 @@ namespace {
 inline uint32_t quantize(float v, uint32_t max) {
     if (!(v > 0.0f)) return 0;
     if (v >= 1.0f) return max;
-    return uint32_t(std::floor(double(v) * max + 0.5));
+    return uint32_t(double(v) * max + 0.5);  // floor: the value is positive (a call without SSE4.1)
 }
 
 }  // namespace
@@ -28,8 +28,12 @@ void quantizeLikePng8(ImageRGBA* image) {
     for (size_t i = 0; i < n; ++i) {
         float* p = &image->rgba[i * 4];
         const float a = p[3];
+        if (!(a > 0.0f)) {  // what the rounding below gives, at once (most pixels of most slices)
+            std::fill_n(p, 4, 0.0f);
+            continue;
+        }
         uint32_t q[4];
-        for (int c = 0; c < 3; ++c) q[c] = a > 0.0f ? quantize(p[c] / a, 255) : 0;
+        for (int c = 0; c < 3; ++c) q[c] = quantize(p[c] / a, 255);
         q[3] = quantize(a, 255);
         float v[4];
         for (int c = 0; c < 4; ++c) v[c] = float(q[c]) * inv;

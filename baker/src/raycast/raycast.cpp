@@ -115,21 +115,23 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
 RayCasterImpl::PixelScratch::PixelScratch(size_t slices, size_t pixels) {
     constexpr size_t kLine = 64;
     auto lines = [](size_t bytes) { return (bytes + kLine - 1) / kLine * kLine; };
-    const size_t sizes[5] = {lines(slices * sizeof(double)), lines(slices * sizeof(int64_t)),
-                             lines(slices * sizeof(Accum)), lines(slices * sizeof(Accum)),
-                             lines(pixels * 4 * sizeof(float))};
+    const size_t sizes[6] = {lines(slices * sizeof(double)),        lines((slices + 1) * sizeof(int64_t)),
+                             lines((slices + 1) * sizeof(int64_t)), lines(slices * sizeof(Accum)),
+                             lines(slices * sizeof(Accum)),         lines(pixels * 4 * sizeof(float))};
     size_t total = 0;
     for (size_t b : sizes) total += b;
     m_block.resize(total + 2 * kLine);  // a line of padding before and after
     unsigned char* at = m_block.data() + (kLine - reinterpret_cast<uintptr_t>(m_block.data()) % kLine);
     bound = new (at) double[slices];
     at += sizes[0];
-    first = new (at) int64_t[slices];
+    first = new (at) int64_t[slices + 1];
     at += sizes[1];
-    head = new (at) Accum[slices];
+    cut = new (at) int64_t[slices + 1];
     at += sizes[2];
-    segment = new (at) Accum[slices];
+    head = new (at) Accum[slices];
     at += sizes[3];
+    segment = new (at) Accum[slices];
+    at += sizes[4];
     px = new (at) float[pixels * 4];
 }
 
@@ -239,11 +241,23 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
     auto worker = [&]() {
         PixelScratch sc(k_count, images * kTilePixels);
         uint64_t samples = 0;
+        auto finishTile = [&] {
+            const uint64_t done = done_tiles.fetch_add(1) + 1;
+            if (progress) {
+                std::lock_guard<std::mutex> lock(progress_mutex);
+                progress(done, tile_count);
+            }
+        };
         for (;;) {
             const uint64_t tile = next_tile.fetch_add(1);
             if (tile >= tile_count) break;
             const uint32_t x0 = uint32_t(tile % tiles_x) * kTile, y0 = uint32_t(tile / tiles_x) * kTile;
             const uint32_t x1 = std::min(x0 + kTile, camera.width), y1 = std::min(y0 + kTile, camera.height);
+            // Pixels whose rays miss are cleared once the tile is done: in the output images at once
+            // when no ray of the tile hits (writing every image's scratch pixel by pixel, the
+            // images' tiles apart, cost more than the rays of a slice set's border tiles).
+            bool missed[kTilePixels];
+            bool any_hit = false;
             for (uint32_t y = y0; y < y1; ++y) {
                 for (uint32_t x = x0; x < x1; ++x) {
                     float* const px = sc.px + (size_t(y - y0) * kTile + (x - x0)) * 4;
@@ -256,24 +270,31 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
                         const double o[3] = {origin.x, origin.y, origin.z}, d[3] = {dir.x, dir.y, dir.z};
                         hit = setupRay(o, d, &r);
                     }
-                    if (!hit) {  // transparent black
-                        for (size_t k = 0; k < images; ++k) std::fill_n(px + k * kTilePixels * 4, 4, 0.0f);
-                        continue;
-                    }
+                    missed[size_t(y - y0) * kTile + (x - x0)] = !hit;
+                    if (!hit) continue;
+                    any_hit = true;
                     integrate(r, planes, fronts, &sc, px, kTilePixels * 4, &samples);
                 }
             }
+            if (!any_hit) {
+                for (size_t k = 0; k < images; ++k)
+                    for (uint32_t y = y0; y < y1; ++y)
+                        std::fill_n(&(*out)[k].rgba[(size_t(y) * camera.width + x0) * 4], size_t(x1 - x0) * 4, 0.0f);
+                finishTile();
+                continue;
+            }
+            for (uint32_t y = y0; y < y1; ++y)  // transparent black
+                for (uint32_t x = x0; x < x1; ++x)
+                    if (missed[size_t(y - y0) * kTile + (x - x0)])
+                        for (size_t k = 0; k < images; ++k)
+                            std::fill_n(sc.px + (k * kTilePixels + size_t(y - y0) * kTile + (x - x0)) * 4, 4, 0.0f);
             // The tile into the images, row by row: written pixel by pixel, the lines two threads'
             // tiles share (rows of neighbouring tiles meet inside a cache line) went back and forth.
             for (size_t k = 0; k < images; ++k)
                 for (uint32_t y = y0; y < y1; ++y)
                     std::copy_n(sc.px + (k * kTilePixels + size_t(y - y0) * kTile) * 4, size_t(x1 - x0) * 4,
                                 &(*out)[k].rgba[(size_t(y) * camera.width + x0) * 4]);
-            const uint64_t done = done_tiles.fetch_add(1) + 1;
-            if (progress) {
-                std::lock_guard<std::mutex> lock(progress_mutex);
-                progress(done, tile_count);
-            }
+            finishTile();
         }
         total_samples += samples;
     };

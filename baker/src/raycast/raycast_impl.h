@@ -21,12 +21,6 @@ namespace ibvr::baker::detail {
 
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Premultiplied colour and transmittance of a composited stretch of ray.
-struct Accum {
-    float c[3] = {0, 0, 0};
-    float t = 1;
-};
-
 // front over back
 inline Accum over(const Accum& front, const Accum& back) {
     Accum r;
@@ -69,7 +63,8 @@ private:
         PixelScratch(const PixelScratch&) = delete;
         PixelScratch& operator=(const PixelScratch&) = delete;
         double* bound = nullptr;   // per slice: where its integral starts
-        int64_t* first = nullptr;  // per slice: first lattice sample at or after bound
+        int64_t* first = nullptr;  // per slice: first lattice sample at or after bound; then the ray's end
+        int64_t* cut = nullptr;    // per slice and the end: where march's segments start
         Accum* head = nullptr;     // per slice
         Accum* segment = nullptr;  // per slice
         float* px = nullptr;       // RGBA of `pixels` pixels (a tile in each image)
@@ -82,14 +77,28 @@ private:
     int64_t firstLatticeAtOrAfter(const Ray& r, double t) const;
     // The ray as the sample kernels see it.
     detail::RunParams runParams(const Ray& r) const;
-    // Composites lattice samples [ja, jb) of the ray into acc: the walk over the bricks.
+    // Composites lattice samples [cuts[k], cuts[k + 1]) of the ray into accs[k], each segment from
+    // its own start, for k < segments (cuts non-decreasing): one walk over the bricks for all of
+    // them (a slice set's segments), taken up again past each segment that turns opaque.
     template <typename T, Classify kMode, bool kShade>
-    void march(const Ray& r, const detail::RunParams& p, int64_t ja, int64_t jb, Accum* acc, uint64_t* samples) const;
+    void march(const Ray& r, const detail::RunParams& p, const int64_t* cuts, size_t segments, Accum* accs,
+               uint64_t* samples) const;
+    // One walk of march from lattice sample ja, with *cur the segment holding ja: true when it
+    // reached the last segment's end, false when segment *cur turned opaque.
+    template <typename T, Classify kMode, bool kShade>
+    bool marchFrom(const Ray& r, const detail::RunParams& p, const T* storage, int64_t ja, const int64_t* cuts,
+                   size_t segments, size_t* cur, Accum* accs, uint64_t* count) const;
     // Composites lattice samples j .. j + n - 1 (the bricks they read: samplePosition in
     // raycast_kernel.h) into acc (colour c, transmittance t), stopping early below the
-    // termination threshold; returns how many were taken.
+    // termination threshold; returns how many were taken. The scalar kernel, for shading and exact
+    // classification (compositeStretch runs the rest in SIMD).
     template <typename T, Classify kMode, bool kShade>
     int compositeRun(const Ray& r, const detail::RunParams& p, const T* storage, int64_t j, int n, Accum* acc) const;
+    // Lattice samples j .. j + n - 1, each into the segment of march's cuts that holds it, from
+    // segment *cur on (detail::compositeRunCut's contract); returns how many were taken.
+    template <typename T, Classify kMode, bool kShade>
+    int compositeStretch(const Ray& r, const detail::RunParams& p, const T* storage, int64_t j, int n,
+                         const int64_t* cuts, size_t* cur, Accum* accs) const;
     template <Classify kMode, bool kShade>
     void classifyAt(const Ray& r, const double p[3], float u, float e[4]) const;
     void partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const;

@@ -241,6 +241,57 @@ int CompositeRunImpl(const RunParams& p, const T* storage, int64_t j, int n, flo
     return i;
 }
 
+// CompositeRunImpl across cuts: each chunk is classified once, and its serial step runs in parts,
+// one per segment it crosses.
+template <typename T>
+int CompositeRunCutImpl(const RunParams& p, const T* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                        Accum* accs) {
+    HWY_ALIGN int32_t entry[kSpan];
+    HWY_ALIGN float frac[kSpan];
+    size_t k = *cur;
+    while (cuts[k + 1] <= j) ++k;
+    float acc[4] = {accs[k].c[0], accs[k].c[1], accs[k].c[2], accs[k].t};
+    int i = 0;
+    bool stop = false;
+    int64_t frame_block = -1;
+    SampleFrame f{};
+    while (i < n && !stop) {
+        const int64_t at = j + i;
+        const int64_t block = at - at % kFrameBlock;
+        if (block != frame_block) f = sampleFrame(p, block), frame_block = block;
+        const int i0 = int(at - block);
+        const int m = std::min(std::min(n - i, kRunChunk), kFrameBlock - i0);
+        classifyChunk(storage, p, f, i0, m, entry, frac);
+        int q = 0;
+        while (q < m && !stop) {
+            if (cuts[k + 1] <= at + q) {  // the next segment starts here (empty ones are passed)
+                accs[k] = Accum{{acc[0], acc[1], acc[2]}, acc[3]};
+                while (cuts[k + 1] <= at + q) ++k;
+                acc[0] = accs[k].c[0], acc[1] = accs[k].c[1], acc[2] = accs[k].c[2], acc[3] = accs[k].t;
+            }
+            const int part = int(std::min<int64_t>(m - q, cuts[k + 1] - (at + q)));
+            q += compositeChunk(p.table, entry + q, frac + q, part, p.eps, acc, &stop);
+        }
+        i += q;
+    }
+    accs[k] = Accum{{acc[0], acc[1], acc[2]}, acc[3]};
+    *cur = k;
+    return i;
+}
+
+int CompositeRunCut8(const RunParams& p, const uint8_t* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                     Accum* accs) {
+    return CompositeRunCutImpl(p, storage, j, n, cuts, cur, accs);
+}
+int CompositeRunCut16(const RunParams& p, const uint16_t* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                      Accum* accs) {
+    return CompositeRunCutImpl(p, storage, j, n, cuts, cur, accs);
+}
+int CompositeRunCut32(const RunParams& p, const float* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                      Accum* accs) {
+    return CompositeRunCutImpl(p, storage, j, n, cuts, cur, accs);
+}
+
 int CompositeRun8(const RunParams& p, const uint8_t* storage, int64_t j, int n, float* acc) {
     return CompositeRunImpl(p, storage, j, n, acc);
 }
@@ -262,6 +313,9 @@ namespace ibvr::baker::detail {
 HWY_EXPORT(CompositeRun8);
 HWY_EXPORT(CompositeRun16);
 HWY_EXPORT(CompositeRun32);
+HWY_EXPORT(CompositeRunCut8);
+HWY_EXPORT(CompositeRunCut16);
+HWY_EXPORT(CompositeRunCut32);
 HWY_EXPORT(Target);
 
 int compositeRun(const RunParams& p, const uint8_t* storage, int64_t j, int n, float acc[4]) {
@@ -272,6 +326,18 @@ int compositeRun(const RunParams& p, const uint16_t* storage, int64_t j, int n, 
 }
 int compositeRun(const RunParams& p, const float* storage, int64_t j, int n, float acc[4]) {
     return HWY_DYNAMIC_DISPATCH(CompositeRun32)(p, storage, j, n, acc);
+}
+int compositeRunCut(const RunParams& p, const uint8_t* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                    Accum* accs) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRunCut8)(p, storage, j, n, cuts, cur, accs);
+}
+int compositeRunCut(const RunParams& p, const uint16_t* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                    Accum* accs) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRunCut16)(p, storage, j, n, cuts, cur, accs);
+}
+int compositeRunCut(const RunParams& p, const float* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                    Accum* accs) {
+    return HWY_DYNAMIC_DISPATCH(CompositeRunCut32)(p, storage, j, n, cuts, cur, accs);
 }
 const char* compositeRunTarget() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(Target)()); }
 

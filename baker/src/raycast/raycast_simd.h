@@ -48,11 +48,30 @@ struct RunParams {
     float eps = 0;
 };
 
+// Premultiplied colour and transmittance of a composited stretch of ray.
+struct Accum {
+    float c[3] = {0, 0, 0};
+    float t = 1;
+};
+
 // Composites lattice samples j .. j + n - 1 behind acc = (r, g, b, transmittance) and returns how
 // many it took (n, or fewer when the transmittance fell below eps). `storage`: the bricks.
 int compositeRun(const RunParams& p, const uint8_t* storage, int64_t j, int n, float acc[4]);
 int compositeRun(const RunParams& p, const uint16_t* storage, int64_t j, int n, float acc[4]);
 int compositeRun(const RunParams& p, const float* storage, int64_t j, int n, float acc[4]);
+
+// compositeRun for a stretch that crosses slice segments: each sample behind the accumulator of
+// the segment that holds it (segment k: samples [cuts[k], cuts[k + 1]), into accs[k]), from
+// segment *cur on (cuts[*cur] <= j; the stretch ends by the last segment's end). The samples are
+// classified in chunks across the cuts; each segment's accumulator gets exactly what
+// compositeRun of its part would give it. Stops when a segment's transmittance falls below eps;
+// *cur is then that segment, else the segment of the last sample. Returns how many it took.
+int compositeRunCut(const RunParams& p, const uint8_t* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                    Accum* accs);
+int compositeRunCut(const RunParams& p, const uint16_t* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                    Accum* accs);
+int compositeRunCut(const RunParams& p, const float* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
+                    Accum* accs);
 
 // The instruction set the dispatch chose on this CPU ("AVX3", "AVX2", "SSE4", "EMU128", ...).
 const char* compositeRunTarget();

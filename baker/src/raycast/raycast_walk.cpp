@@ -94,13 +94,7 @@ void RayCasterImpl::shadeInBrick(const Ray& r, const int32_t b[3], const T* bric
 template <typename T, Classify kMode, bool kShade>
 int RayCasterImpl::compositeRun(const Ray& r, const detail::RunParams& p, const T* storage, int64_t j, int n,
                                 Accum* acc) const {
-    if constexpr (kMode == Classify::Table && !kShade) {
-        // The common case, in SIMD (raycast_simd.h; bit-exact with the loop below).
-        float run[4] = {acc->c[0], acc->c[1], acc->c[2], acc->t};
-        const int i = detail::compositeRun(p, storage, j, n, run);
-        *acc = Accum{{run[0], run[1], run[2]}, run[3]};
-        return i;
-    } else {
+    {
         const float scale = m_vol.scale;
         const float eps = m_eps;
         float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
@@ -134,6 +128,26 @@ int RayCasterImpl::compositeRun(const Ray& r, const detail::RunParams& p, const 
     }
 }
 
+template <typename T, Classify kMode, bool kShade>
+int RayCasterImpl::compositeStretch(const Ray& r, const detail::RunParams& p, const T* storage, int64_t j, int n,
+                                    const int64_t* cuts, size_t* cur, Accum* accs) const {
+    if constexpr (kMode == Classify::Table && !kShade) {
+        // The common case, in SIMD (raycast_simd.h; bit-exact with compositeRun's loop).
+        return detail::compositeRunCut(p, storage, j, n, cuts, cur, accs);
+    } else {
+        int taken = 0;
+        for (int64_t at = j, end = j + n; at < end;) {
+            while (cuts[*cur + 1] <= at) ++*cur;
+            const int64_t part_end = std::min(end, cuts[*cur + 1]);
+            Accum* acc = &accs[*cur];
+            taken += compositeRun<T, kMode, kShade>(r, p, storage, at, int(part_end - at), acc);
+            if (acc->t < m_eps) break;
+            at = part_end;
+        }
+        return taken;
+    }
+}
+
 detail::RunParams RayCasterImpl::runParams(const Ray& r) const {
     detail::RunParams p;
     for (int a = 0; a < 3; ++a) {
@@ -152,29 +166,49 @@ detail::RunParams RayCasterImpl::runParams(const Ray& r) const {
 }
 
 template <typename T, Classify kMode, bool kShade>
-void RayCasterImpl::march(const Ray& r, const detail::RunParams& p, int64_t ja, int64_t jb, Accum* acc,
+void RayCasterImpl::march(const Ray& r, const detail::RunParams& p, const int64_t* cuts, size_t segments, Accum* accs,
                           uint64_t* samples) const {
-    const double s = m_step;
-    if (ja >= jb) return;
     const T* storage = m_vol.brick<T>(0);
-    const double t_last = r.anchor + double(jb) * s;
     uint64_t count = 0;
+    // The walk starts at the first cut and again past each segment that turns opaque. Which
+    // samples a segment takes does not depend on where the walk started (samplePosition places
+    // them; marchFrom), so each segment is what a walk of its own would give.
+    size_t cur = 0;  // the segment being composited
+    for (int64_t ja = cuts[0];;) {
+        while (cur < segments && cuts[cur + 1] <= ja) ++cur;
+        if (cur >= segments) break;
+        if (marchFrom<T, kMode, kShade>(r, p, storage, ja, cuts, segments, &cur, accs, &count)) break;
+        ja = cuts[++cur];
+    }
+    *samples += count;
+}
+
+// One walk of march from lattice sample ja; true when it reached the end of the last segment,
+// false when segment *cur turned opaque (the caller walks on from the next one).
+template <typename T, Classify kMode, bool kShade>
+bool RayCasterImpl::marchFrom(const Ray& r, const detail::RunParams& p, const T* storage, int64_t ja,
+                              const int64_t* cuts, size_t segments, size_t* cur, Accum* accs, uint64_t* count) const {
+    const double s = m_step;
+    const int64_t jb = cuts[segments];
+    const double t_last = r.anchor + double(jb) * s;
     // A stretch: the samples from run_j on in consecutive bricks that are not skipped, composited
-    // in one call when the walk reaches a skipped brick or the end (most of a call's cost is its
-    // set-up, and a stretch spans about five bricks). Inside a stretch the walk only notes where
-    // the last brick ends (t_run_end) and fetches the bricks ahead of their use. A stretch longer
-    // than 4 kRunChunk samples is composited early, so that a ray that turns opaque has not walked
-    // far ahead.
+    // in one call per segment it crosses when the walk reaches a skipped brick or the end (most of
+    // a call's cost is its set-up, and a stretch spans about five bricks). Inside a stretch the
+    // walk only notes where the last brick ends (t_run_end) and fetches the bricks ahead of their
+    // use. A stretch longer than 4 kRunChunk samples is composited early, so that a ray that turns
+    // opaque has not walked far ahead.
     const double stretch_t = 4.0 * detail::kRunChunk * s;
     bool in_run = false, opaque = false;
     int64_t run_j = ja;
     double t_run_end = -kInf;
-    // Composites [run_j, the first sample at or past t_end) and says whether the ray went opaque.
+    // Composites [run_j, the first sample at or past t_end), each sample into its segment, and
+    // says whether a segment went opaque (then *cur is that segment).
     auto flush = [&](double t_end) {
         const int64_t je = t_end < t_last ? std::clamp<int64_t>(ceilToInt((t_end - r.anchor) / s), run_j, jb) : jb;
         if (je > run_j) {
-            count += uint64_t(compositeRun<T, kMode, kShade>(r, p, storage, run_j, int(je - run_j), acc));
-            opaque = acc->t < m_eps;
+            *count +=
+                uint64_t(compositeStretch<T, kMode, kShade>(r, p, storage, run_j, int(je - run_j), cuts, cur, accs));
+            opaque = accs[*cur].t < m_eps;
         }
         run_j = je;
         return opaque;
@@ -279,7 +313,7 @@ void RayCasterImpl::march(const Ray& r, const detail::RunParams& p, int64_t ja, 
         }
     }
     if (in_run && !opaque) flush(t_run_end);
-    *samples += count;
+    return !opaque;
 }
 
 void RayCasterImpl::partialSample(const Ray& r, double t, double weight, Accum* acc, uint64_t* samples) const {
@@ -328,48 +362,48 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
     }
     const bool exact = m_params.exact_classification, shaded = m_params.shading.enabled;
     const detail::RunParams p = runParams(r);
-    auto typed = [&](auto tag, int64_t ja, int64_t jb, Accum* acc) {
+    auto typed = [&](auto tag, const int64_t* cuts, size_t n, Accum* accs) {
         using T = decltype(tag);
         if (exact)
-            shaded ? march<T, Classify::Exact, true>(r, p, ja, jb, acc, samples)
-                   : march<T, Classify::Exact, false>(r, p, ja, jb, acc, samples);
+            shaded ? march<T, Classify::Exact, true>(r, p, cuts, n, accs, samples)
+                   : march<T, Classify::Exact, false>(r, p, cuts, n, accs, samples);
         else
-            shaded ? march<T, Classify::Table, true>(r, p, ja, jb, acc, samples)
-                   : march<T, Classify::Table, false>(r, p, ja, jb, acc, samples);
-    };
-    auto run = [&](int64_t ja, int64_t jb, Accum* acc) {
-        if (ja >= jb) return;
-        switch (m_vol.type) {
-            case detail::BrickType::UInt8: typed(uint8_t{}, ja, jb, acc); break;
-            case detail::BrickType::UInt16: typed(uint16_t{}, ja, jb, acc); break;
-            case detail::BrickType::Float: typed(float{}, ja, jb, acc); break;
-        }
+            shaded ? march<T, Classify::Table, true>(r, p, cuts, n, accs, samples)
+                   : march<T, Classify::Table, false>(r, p, cuts, n, accs, samples);
     };
     // One walk from front to back: per slice its head sample (ON the plane, standing for the
     // distance to the next lattice point) and its segment of lattice samples up to the next slice.
     const int64_t j_last = r.j_end - 1;  // stands for [t_last, t1): partial weight
-    // Lattice samples [m, m_next) into `seg`, the last one of the ray with its partial weight.
-    auto segment = [&](int64_t m, int64_t m_next, Accum* seg) {
-        run(m, std::min(m_next, j_last), seg);
-        if (j_last >= m && j_last < m_next && !(seg->t < m_eps)) {
-            const double tl = r.anchor + double(j_last) * s;
-            partialSample(r, tl, (r.t1 - tl) / s, seg, samples);
+    // Lattice samples [starts[k], starts[k + 1]) into segs[k] for k < n, the ray's last one with
+    // its partial weight (cuts: n + 1 scratch).
+    auto segments = [&](const int64_t* starts, size_t n, int64_t* cuts, Accum* segs) {
+        for (size_t k = 0; k <= n; ++k) cuts[k] = std::min(starts[k], j_last);
+        if (cuts[0] < cuts[n]) {
+            switch (m_vol.type) {
+                case detail::BrickType::UInt8: typed(uint8_t{}, cuts, n, segs); break;
+                case detail::BrickType::UInt16: typed(uint16_t{}, cuts, n, segs); break;
+                case detail::BrickType::Float: typed(float{}, cuts, n, segs); break;
+            }
         }
+        for (size_t k = 0; k < n; ++k)
+            if (j_last >= starts[k] && j_last < starts[k + 1] && !(segs[k].t < m_eps)) {
+                const double tl = r.anchor + double(j_last) * s;
+                partialSample(r, tl, (r.t1 - tl) / s, &segs[k], samples);
+            }
     };
+    sc->first[k_count] = r.j_end;
     for (size_t k = 0; k < k_count; ++k) {
         const double b = sc->bound[k];
         const int64_t m = sc->first[k];
-        const int64_t m_next = k + 1 < k_count ? sc->first[k + 1] : r.j_end;
         Accum head;
         if (b < r.t1) {
             const double next = m < r.j_end ? r.anchor + double(m) * s : r.t1;
             partialSample(r, b, (next - b) / s, &head, samples);
         }
         sc->head[k] = head;
-        Accum seg;
-        segment(m, m_next, &seg);
-        sc->segment[k] = seg;
+        sc->segment[k] = Accum{};
     }
+    segments(sc->first, k_count, sc->cut, sc->segment);
     if (fronts) {
         // Front slice k = everything in front of plane k: what lies before plane 0 (nothing for
         // planes that start at the box, as evenSliceDepths' do), then head_j over segment_j for j < k.
@@ -379,7 +413,11 @@ void RayCasterImpl::integrate(const Ray& r, const std::vector<std::array<double,
             const int64_t m0 = std::min(firstLatticeAtOrAfter(r, r.t0), r.j_end);
             const double next = m0 < r.j_end ? r.anchor + double(m0) * s : r.t1;
             partialSample(r, r.t0, (std::min(next, b0) - r.t0) / s, &front, samples);
-            if (!(front.t < m_eps)) segment(m0, sc->first[0], &front);
+            if (!(front.t < m_eps)) {
+                const int64_t starts[2] = {m0, sc->first[0]};
+                int64_t cuts[2];
+                segments(starts, 1, cuts, &front);
+            }
         }
         for (size_t k = 0; k < k_count; ++k) {
             float* o = out + (k_count + k) * out_stride;
