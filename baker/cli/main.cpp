@@ -7,6 +7,9 @@
 #include <ibvr/formats/file_write.h>
 
 #include <sys/stat.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
@@ -84,6 +87,15 @@ int main(int argc, char** argv) {
     std::signal(SIGXFSZ, SIG_IGN);
     // SIGINT / SIGTERM: halt writes, remove what the command registered, one line, exit 128 + sig.
     installInterruptHandler();
+#if defined(__GLIBC__)
+    // A bake allocates and frees blocks of megabytes view after view (a supersampled view's key
+    // view, its fit and refit), which glibc hands back to the system at once, and every page a
+    // process touches anew costs a fault, slow on a virtual machine: the fitted bake spent a sixth
+    // of its time so (docs/benchmarks.md, "Faster slices"). Blocks up to the largest threshold glibc
+    // takes (32 MiB) come from the heap, and what is freed stays there for the next view.
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
     CLI::App app{"ibvr-bake " IBVR_VERSION_STRING
                  ": bakes volumes into opacity light field assets (.olf).\n"
                  "Contract: see README.md (command-line contract). Each subcommand has --help."};

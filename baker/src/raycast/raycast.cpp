@@ -41,6 +41,10 @@ namespace {
 
 constexpr uint32_t kTile = 16;
 constexpr size_t kTilePixels = size_t(kTile) * kTile;
+// Floats from one image's tile to the next in a thread's scratch: a tile's RGBA and a cache line,
+// so that the images of one pixel, written one after the other, do not all fall in one set of the
+// L1 cache (a tile is 4 KiB).
+constexpr size_t kTileStride = kTilePixels * 4 + 16;
 constexpr uint64_t kMaxOutputPixels = uint64_t(1) << 30;  // slices * width * height
 constexpr double kMaxSamplesPerRay = double(1 << 24);
 
@@ -65,6 +69,7 @@ Status RayCasterImpl::init(const Volume& volume, const TransferFunction& tf, con
         diag2 += (m_box_max[a] - m_box_min[a]) * (m_box_max[a] - m_box_min[a]);
     }
     m_step = params.step > 0 ? params.step : 0.5 * min_spacing;
+    m_inv_step = 1.0 / m_step;
     if (!std::isfinite(m_step)) return Status::paramError("step", "step: must be a finite number");
     if (std::sqrt(diag2) / m_step > kMaxSamplesPerRay)
         return Status::paramError("step", "step: " + std::to_string(m_step) +
@@ -239,7 +244,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
     const auto& progress = m_params.progress;
 
     auto worker = [&]() {
-        PixelScratch sc(k_count, images * kTilePixels);
+        PixelScratch sc(k_count, images * kTileStride / 4);
         uint64_t samples = 0;
         auto finishTile = [&] {
             const uint64_t done = done_tiles.fetch_add(1) + 1;
@@ -273,7 +278,7 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
                     missed[size_t(y - y0) * kTile + (x - x0)] = !hit;
                     if (!hit) continue;
                     any_hit = true;
-                    integrate(r, planes, fronts, &sc, px, kTilePixels * 4, &samples);
+                    integrate(r, planes, fronts, &sc, px, kTileStride, &samples);
                 }
             }
             if (!any_hit) {
@@ -287,12 +292,12 @@ Status RayCasterImpl::render(const formats::Camera& camera, const std::vector<do
                 for (uint32_t x = x0; x < x1; ++x)
                     if (missed[size_t(y - y0) * kTile + (x - x0)])
                         for (size_t k = 0; k < images; ++k)
-                            std::fill_n(sc.px + (k * kTilePixels + size_t(y - y0) * kTile + (x - x0)) * 4, 4, 0.0f);
+                            std::fill_n(sc.px + k * kTileStride + (size_t(y - y0) * kTile + (x - x0)) * 4, 4, 0.0f);
             // The tile into the images, row by row: written pixel by pixel, the lines two threads'
             // tiles share (rows of neighbouring tiles meet inside a cache line) went back and forth.
             for (size_t k = 0; k < images; ++k)
                 for (uint32_t y = y0; y < y1; ++y)
-                    std::copy_n(sc.px + (k * kTilePixels + size_t(y - y0) * kTile) * 4, size_t(x1 - x0) * 4,
+                    std::copy_n(sc.px + k * kTileStride + size_t(y - y0) * kTile * 4, size_t(x1 - x0) * 4,
                                 &(*out)[k].rgba[(size_t(y) * camera.width + x0) * 4]);
             finishTile();
         }

@@ -129,7 +129,8 @@ private:
     // skipped; from a brick at distance d the walk leaps over the (2d - 1)^3 bricks around it.
     std::vector<uint8_t> m_dist;
     double m_step = 0;
-    double m_flat = 0;  // ShadingParams::flat_gradient's g0 in table coordinates per world unit
+    double m_inv_step = 0;  // a first guess of lattice indices (firstLatticeAtOrAfter corrects it)
+    double m_flat = 0;      // ShadingParams::flat_gradient's g0 in table coordinates per world unit
     double m_box_min[3], m_box_max[3], m_origin[3], m_spacing[3];
     unsigned m_threads = 1;
     float m_eps = 0;

@@ -26,9 +26,10 @@ inline int64_t ceilToInt(double x) {
 }  // namespace
 
 int64_t RayCasterImpl::firstLatticeAtOrAfter(const Ray& r, double t) const {
-    // ceil() of the quotient, then corrected against the lattice positions as they are computed
-    // everywhere else (anchor + j*step), so the answer is exact for those positions.
-    int64_t j = std::max<int64_t>(0, ceilToInt((t - r.anchor) / m_step));
+    // ceil() of the quotient (times the inverse: a division per plane and ray cost more), then
+    // corrected against the lattice positions as they are computed everywhere else (anchor +
+    // j*step), so the answer is exact for those positions.
+    int64_t j = std::max<int64_t>(0, ceilToInt((t - r.anchor) * m_inv_step));
     while (j > 0 && r.anchor + double(j - 1) * m_step >= t) --j;
     while (r.anchor + double(j) * m_step < t) ++j;
     return j;
