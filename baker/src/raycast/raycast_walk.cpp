@@ -134,6 +134,14 @@ int RayCasterImpl::compositeStretch(const Ray& r, const detail::RunParams& p, co
                                     const int64_t* cuts, size_t* cur, Accum* accs) const {
     if constexpr (kMode == Classify::Table && !kShade) {
         // The common case, in SIMD (raycast_simd.h; bit-exact with compositeRun's loop).
+        while (cuts[*cur + 1] <= j) ++*cur;
+        if (cuts[*cur + 1] >= j + n) {  // within one segment (a truth render's only one)
+            Accum* acc = &accs[*cur];
+            float run[4] = {acc->c[0], acc->c[1], acc->c[2], acc->t};
+            const int i = detail::compositeRun(p, storage, j, n, run);
+            *acc = Accum{{run[0], run[1], run[2]}, run[3]};
+            return i;
+        }
         return detail::compositeRunCut(p, storage, j, n, cuts, cur, accs);
     } else {
         int taken = 0;
