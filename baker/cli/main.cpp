@@ -90,9 +90,9 @@ int main(int argc, char** argv) {
 #if defined(__GLIBC__)
     // A bake allocates and frees blocks of megabytes view after view (a supersampled view's key
     // view, its fit and refit), which glibc hands back to the system at once, and every page a
-    // process touches anew costs a fault, slow on a virtual machine: the fitted bake spent a sixth
-    // of its time so (docs/benchmarks.md, "Faster slices"). Blocks up to the largest threshold glibc
-    // takes (32 MiB) come from the heap, and what is freed stays there for the next view.
+    // process touches anew costs a fault, slow on a virtual machine (docs/benchmarks.md, "Faster
+    // slices"). Blocks up to the largest threshold glibc takes (32 MiB) come from the heap, and
+    // what is freed stays there for the next view.
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
 #endif
