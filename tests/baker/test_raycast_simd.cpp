@@ -162,24 +162,42 @@ detail::RunParams randomRay(std::mt19937& rng, const Bricks<T>& bricks, float sc
     return p;
 }
 
+// One random case of the comparisons below: a table, bricks spanning it (and a little past it, so
+// the clamp of the entry is hit), a ray through them and a stretch of it (j anywhere in a block,
+// n over several chunks and blocks). p points into lerp: moved, not copied.
+template <typename T>
+struct RandomStretch {
+    std::vector<float> table, lerp;
+    Bricks<T> bricks;
+    detail::RunParams p;
+    int64_t j = 0;
+    int n = 0;
+};
+
+template <typename T>
+RandomStretch<T> randomStretch(std::mt19937& rng, int k) {
+    RandomStretch<T> c;
+    const int size = 64 + int(rng() % 200);
+    c.table = randomTable(rng, size);
+    c.lerp = lerpTable(c.table, size);
+    const float range = sizeof(T) == 2 ? 4000.0f : sizeof(T) == 1 ? 255.0f : float(size) * 1.1f;
+    c.bricks = randomBricks<T>(rng, range);
+    const float scale = sizeof(T) <= 2 ? float(size) * 1.05f / range : 1.0f;
+    const float eps = k % 3 == 0 ? 0.0f : k % 3 == 1 ? 1e-4f : 0.3f;
+    c.p = randomRay(rng, c.bricks, scale, c.lerp, size, eps);
+    c.j = int64_t(rng() % 300);
+    c.n = 1 + int(rng() % 300);
+    return c;
+}
+
 template <typename T>
 void compareRuns(int64_t target, std::mt19937& rng, int cases) {
     for (int k = 0; k < cases; ++k) {
-        const int size = 64 + int(rng() % 200);
-        const std::vector<float> table = randomTable(rng, size);
-        const std::vector<float> lerp = lerpTable(table, size);
-        // Node values spanning the table (and a little past it, so the clamp of the entry is hit).
-        const float range = sizeof(T) == 2 ? 4000.0f : sizeof(T) == 1 ? 255.0f : float(size) * 1.1f;
-        const Bricks<T> bricks = randomBricks<T>(rng, range);
-        const float scale = sizeof(T) <= 2 ? float(size) * 1.05f / range : 1.0f;
-        const float eps = k % 3 == 0 ? 0.0f : k % 3 == 1 ? 1e-4f : 0.3f;
-        const detail::RunParams p = randomRay(rng, bricks, scale, lerp, size, eps);
-        const int64_t j = int64_t(rng() % 300);  // anywhere in a block, past several blocks
-        const int n = 1 + int(rng() % 300);      // several chunks and blocks
+        const RandomStretch<T> c = randomStretch<T>(rng, k);
         float want[4] = {0.01f * float(k % 5), 0.0f, 0.02f, 1.0f - 0.1f * float(k % 4)};
         float got[4] = {want[0], want[1], want[2], want[3]};
-        const int want_n = scalarRun(bricks, p, table, j, n, want);
-        const int got_n = detail::compositeRun(p, bricks.storage.data(), j, n, got);
+        const int want_n = scalarRun(c.bricks, c.p, c.table, c.j, c.n, want);
+        const int got_n = detail::compositeRun(c.p, c.bricks.storage.data(), c.j, c.n, got);
         ASSERT_EQ(got_n, want_n) << hwy::TargetName(target) << " case " << k;
         ASSERT_EQ(0, std::memcmp(got, want, sizeof got))
             << hwy::TargetName(target) << " case " << k << ": " << got[0] << " " << got[1] << " " << got[2] << " "
@@ -234,16 +252,9 @@ TEST(RaycastSimd, SamplesLieOnTheRayInTheRightBrick) {
 template <typename T>
 void compareCutRuns(int64_t target, std::mt19937& rng, int cases) {
     for (int k = 0; k < cases; ++k) {
-        const int size = 64 + int(rng() % 200);
-        const std::vector<float> table = randomTable(rng, size);
-        const std::vector<float> lerp = lerpTable(table, size);
-        const float range = sizeof(T) == 2 ? 4000.0f : sizeof(T) == 1 ? 255.0f : float(size) * 1.1f;
-        const Bricks<T> bricks = randomBricks<T>(rng, range);
-        const float scale = sizeof(T) <= 2 ? float(size) * 1.05f / range : 1.0f;
-        const float eps = k % 3 == 0 ? 0.0f : k % 3 == 1 ? 1e-4f : 0.3f;
-        const detail::RunParams p = randomRay(rng, bricks, scale, lerp, size, eps);
-        const int64_t j = int64_t(rng() % 300);
-        const int n = 1 + int(rng() % 300);
+        const RandomStretch<T> c = randomStretch<T>(rng, k);
+        const int64_t j = c.j;
+        const int n = c.n;
         // Cuts: the first at or before j, then random steps (0 = an empty segment), past j + n.
         std::vector<int64_t> cuts = {j - int64_t(rng() % 3)};
         while (cuts.back() < j + n) cuts.push_back(cuts.back() + int64_t(rng() % 5 == 0 ? 0 : rng() % 40));
@@ -259,13 +270,13 @@ void compareCutRuns(int64_t target, std::mt19937& rng, int cases) {
             while (cuts[want_cur + 1] <= at) ++want_cur;
             const int64_t end = std::min<int64_t>(j + n, cuts[want_cur + 1]);
             float acc[4] = {want[want_cur].c[0], want[want_cur].c[1], want[want_cur].c[2], want[want_cur].t};
-            want_n += scalarRun(bricks, p, table, at, int(end - at), acc);
+            want_n += scalarRun(c.bricks, c.p, c.table, at, int(end - at), acc);
             want[want_cur] = detail::Accum{{acc[0], acc[1], acc[2]}, acc[3]};
-            if (acc[3] < eps) break;
+            if (acc[3] < c.p.eps) break;
             at = end;
         }
         size_t cur = 0;
-        const int got_n = detail::compositeRunCut(p, bricks.storage.data(), j, n, cuts.data(), &cur, got.data());
+        const int got_n = detail::compositeRunCut(c.p, c.bricks.storage.data(), j, n, cuts.data(), &cur, got.data());
         ASSERT_EQ(got_n, want_n) << hwy::TargetName(target) << " case " << k;
         ASSERT_EQ(cur, want_cur) << hwy::TargetName(target) << " case " << k;
         for (size_t s = 0; s < segments; ++s)
