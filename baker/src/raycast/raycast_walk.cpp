@@ -95,38 +95,36 @@ void RayCasterImpl::shadeInBrick(const Ray& r, const int32_t b[3], const T* bric
 template <typename T, Classify kMode, bool kShade>
 int RayCasterImpl::compositeRun(const Ray& r, const detail::RunParams& p, const T* storage, int64_t j, int n,
                                 Accum* acc) const {
-    {
-        const float scale = m_vol.scale;
-        const float eps = m_eps;
-        float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
-        int i = 0;
-        int64_t frame_block = -1;
-        detail::SampleFrame f{};
-        while (i < n) {
-            const int64_t at = j + i, block = at - at % detail::kFrameBlock;
-            if (block != frame_block) f = detail::sampleFrame(p, block), frame_block = block;
-            int32_t rel[3];
-            float l[3];
-            detail::samplePosition(f, p, int(at - block), rel, l);
-            const int32_t b[3] = {f.b[0] + rel[0], f.b[1] + rel[1], f.b[2] + rel[2]};
-            const T* brick = storage + m_vol.brickIndex(b[0], b[1], b[2]) * detail::kBrickStride<T>;
-            const float u = scale * detail::trilinear(brick, l[0], l[1], l[2]);
-            float e[4];
-            const double q[3] = {0, 0, 0};
-            classifyAt<kMode, false>(r, q, u, e);
-            if constexpr (kShade) {
-                if (e[3] > 0.0f) shadeInBrick(r, b, brick, l[0], l[1], l[2], e);
-            }
-            c0 += tr * e[0];
-            c1 += tr * e[1];
-            c2 += tr * e[2];
-            tr *= 1.0f - e[3];
-            ++i;
-            if (tr < eps) break;
+    const float scale = m_vol.scale;
+    const float eps = m_eps;
+    float c0 = acc->c[0], c1 = acc->c[1], c2 = acc->c[2], tr = acc->t;
+    int i = 0;
+    int64_t frame_block = -1;
+    detail::SampleFrame f{};
+    while (i < n) {
+        const int64_t at = j + i, block = at - at % detail::kFrameBlock;
+        if (block != frame_block) f = detail::sampleFrame(p, block), frame_block = block;
+        int32_t rel[3];
+        float l[3];
+        detail::samplePosition(f, p, int(at - block), rel, l);
+        const int32_t b[3] = {f.b[0] + rel[0], f.b[1] + rel[1], f.b[2] + rel[2]};
+        const T* brick = storage + m_vol.brickIndex(b[0], b[1], b[2]) * detail::kBrickStride<T>;
+        const float u = scale * detail::trilinear(brick, l[0], l[1], l[2]);
+        float e[4];
+        const double q[3] = {0, 0, 0};
+        classifyAt<kMode, false>(r, q, u, e);
+        if constexpr (kShade) {
+            if (e[3] > 0.0f) shadeInBrick(r, b, brick, l[0], l[1], l[2], e);
         }
-        *acc = Accum{{c0, c1, c2}, tr};
-        return i;
+        c0 += tr * e[0];
+        c1 += tr * e[1];
+        c2 += tr * e[2];
+        tr *= 1.0f - e[3];
+        ++i;
+        if (tr < eps) break;
     }
+    *acc = Accum{{c0, c1, c2}, tr};
+    return i;
 }
 
 template <typename T, Classify kMode, bool kShade>
