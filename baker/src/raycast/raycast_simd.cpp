@@ -220,11 +220,8 @@ HWY_INLINE int compositeChunk(const float* table, const int32_t* entry, const fl
     return q;
 }
 
-// The chunks of a stretch: each one's positions and classification in vectors (classifyChunk),
-// then serial(at, entry, frac, m, &stop) composites its m samples from lattice index `at` and
-// returns how many it took (setting stop when the transmittance fell below eps).
-template <typename T, class Serial>
-HWY_INLINE int runChunks(const RunParams& p, const T* storage, int64_t j, int n, Serial&& serial) {
+template <typename T>
+int CompositeRunImpl(const RunParams& p, const T* storage, int64_t j, int n, float* acc) {
     HWY_ALIGN int32_t entry[kSpan];
     HWY_ALIGN float frac[kSpan];
     int i = 0;
@@ -239,43 +236,49 @@ HWY_INLINE int runChunks(const RunParams& p, const T* storage, int64_t j, int n,
         const int i0 = int(at - block);
         const int m = std::min(std::min(n - i, kRunChunk), kFrameBlock - i0);
         classifyChunk(storage, p, f, i0, m, entry, frac);
-        i += serial(at, entry, frac, m, &stop);
+        i += compositeChunk(p.table, entry, frac, m, p.eps, acc, &stop);
     }
     return i;
 }
 
-template <typename T>
-int CompositeRunImpl(const RunParams& p, const T* storage, int64_t j, int n, float* acc) {
-    return runChunks(p, storage, j, n, [&](int64_t, const int32_t* entry, const float* frac, int m, bool* stop) {
-        return compositeChunk(p.table, entry, frac, m, p.eps, acc, stop);
-    });
-}
-
 // CompositeRunImpl across cuts: each chunk is classified once, and its serial step runs in parts,
-// one per segment it crosses.
+// one per segment it crosses. The chunk loop is CompositeRunImpl's, written out again: shared
+// through a lambda, truth renders (which only CompositeRunImpl serves) took 4 % longer
+// (docs/benchmarks.md, "Faster slices").
 template <typename T>
 int CompositeRunCutImpl(const RunParams& p, const T* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
                         Accum* accs) {
+    HWY_ALIGN int32_t entry[kSpan];
+    HWY_ALIGN float frac[kSpan];
     size_t k = *cur;
     while (cuts[k + 1] <= j) ++k;
     float acc[4] = {accs[k].c[0], accs[k].c[1], accs[k].c[2], accs[k].t};
-    const int taken =
-        runChunks(p, storage, j, n, [&](int64_t at, const int32_t* entry, const float* frac, int m, bool* stop) {
-            int q = 0;
-            while (q < m && !*stop) {
-                if (cuts[k + 1] <= at + q) {  // the next segment starts here (empty ones are passed)
-                    accs[k] = Accum{{acc[0], acc[1], acc[2]}, acc[3]};
-                    while (cuts[k + 1] <= at + q) ++k;
-                    acc[0] = accs[k].c[0], acc[1] = accs[k].c[1], acc[2] = accs[k].c[2], acc[3] = accs[k].t;
-                }
-                const int part = int(std::min<int64_t>(m - q, cuts[k + 1] - (at + q)));
-                q += compositeChunk(p.table, entry + q, frac + q, part, p.eps, acc, stop);
+    int i = 0;
+    bool stop = false;
+    int64_t frame_block = -1;
+    SampleFrame f{};
+    while (i < n && !stop) {
+        const int64_t at = j + i;
+        const int64_t block = at - at % kFrameBlock;
+        if (block != frame_block) f = sampleFrame(p, block), frame_block = block;
+        const int i0 = int(at - block);
+        const int m = std::min(std::min(n - i, kRunChunk), kFrameBlock - i0);
+        classifyChunk(storage, p, f, i0, m, entry, frac);
+        int q = 0;
+        while (q < m && !stop) {
+            if (cuts[k + 1] <= at + q) {  // the next segment starts here (empty ones are passed)
+                accs[k] = Accum{{acc[0], acc[1], acc[2]}, acc[3]};
+                while (cuts[k + 1] <= at + q) ++k;
+                acc[0] = accs[k].c[0], acc[1] = accs[k].c[1], acc[2] = accs[k].c[2], acc[3] = accs[k].t;
             }
-            return q;
-        });
+            const int part = int(std::min<int64_t>(m - q, cuts[k + 1] - (at + q)));
+            q += compositeChunk(p.table, entry + q, frac + q, part, p.eps, acc, &stop);
+        }
+        i += q;
+    }
     accs[k] = Accum{{acc[0], acc[1], acc[2]}, acc[3]};
     *cur = k;
-    return taken;
+    return i;
 }
 
 int CompositeRunCut8(const RunParams& p, const uint8_t* storage, int64_t j, int n, const int64_t* cuts, size_t* cur,
